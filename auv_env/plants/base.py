@@ -1,0 +1,158 @@
+"""The plant interface shared by every vehicle model.
+
+All quantities use the paper's frames: NED world (x north, y east, z down), SNAME body axes
+(x forward, y starboard, z down), pitch positive nose up, SI units, radians.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+
+import numpy as np
+
+
+class PlantDivergedError(RuntimeError):
+    """The plant state became non-finite or left its valid range.
+
+    Attributes:
+        time: simulation time [s] at which the problem was detected.
+        state: the offending state vector (as far as it is known).
+    """
+
+    def __init__(self, message: str, time: float, state: np.ndarray):
+        super().__init__(f"{message} at t = {time:.6g} s; state = {np.array2string(np.asarray(state), precision=6)}")
+        self.time = float(time)
+        self.state = np.asarray(state, dtype=float).copy()
+
+
+@dataclasses.dataclass(frozen=True)
+class Command:
+    """Actuator command.
+
+    Attributes:
+        delta_s: stern-plane deflection [rad]; positive gives a nose-down pitch moment.
+        delta_r: rudder deflection [rad].
+        thrust: propeller thrust [N] along body x.
+    """
+
+    delta_s: float = 0.0
+    delta_r: float = 0.0
+    thrust: float = 3.86
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.delta_s, self.delta_r, self.thrust], dtype=float)
+
+
+@dataclasses.dataclass(frozen=True)
+class Disturbance:
+    """Exogenous inputs acting on the plant during one advance.
+
+    Attributes:
+        d_out: pitch moment about body y [N m] (the paper's D_out).
+        current_ned: water current velocity in NED [m/s] (north, east, down).
+    """
+
+    d_out: float = 0.0
+    current_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class InitialState:
+    """Initial condition in the paper's frames.
+
+    Attributes:
+        position_ned: body-origin position (x north, y east, z depth) [m].
+        euler: (phi, theta, psi) roll, pitch (nose up positive), yaw [rad].
+        nu: body velocities (u, v, w) [m/s] and rates (p, q, r) [rad/s].
+    """
+
+    position_ned: tuple[float, float, float] = (0.0, 0.0, 5.0)
+    euler: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    nu: tuple[float, float, float, float, float, float] = (1.5436, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantState:
+    """Plant state in the paper's frames.
+
+    Attributes:
+        t: time [s].
+        position_ned: body-origin position, NED [m]; position_ned[2] is depth (positive down).
+        euler: (phi, theta, psi) [rad], ZYX convention, pitch positive nose up.
+        quat: unit quaternion (w, x, y, z) rotating SNAME body vectors into NED.
+        nu: (u, v, w, p, q, r), body-frame linear [m/s] and angular [rad/s] velocities.
+        nu_dot: time derivative of nu [m/s^2, rad/s^2].
+        position_dot: NED velocity of the body origin [m/s]; position_dot[2] is the depth rate.
+    """
+
+    t: float
+    position_ned: np.ndarray
+    euler: np.ndarray
+    quat: np.ndarray
+    nu: np.ndarray
+    nu_dot: np.ndarray
+    position_dot: np.ndarray
+
+    @property
+    def depth(self) -> float:
+        return float(self.position_ned[2])
+
+    def vector(self) -> np.ndarray:
+        """(x, y, z, phi, theta, psi, u, v, w, p, q, r) as one array."""
+        return np.concatenate([self.position_ned, self.euler, self.nu])
+
+
+STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+
+
+class Plant(abc.ABC):
+    """A vehicle model that can be reset and advanced under a command."""
+
+    #: registry name of the plant kind ("mujoco6dof", "reduced3").
+    kind: str = ""
+
+    @property
+    @abc.abstractmethod
+    def timestep(self) -> float:
+        """Physics step [s]; a control period must be a whole multiple of it."""
+
+    @abc.abstractmethod
+    def reset(self, initial: InitialState = InitialState()) -> PlantState:
+        """Reset to ``initial`` at t = 0 and return the state."""
+
+    @abc.abstractmethod
+    def advance(self, duration: float, command: Command, disturbance: Disturbance = Disturbance()) -> PlantState:
+        """Advance by ``duration`` [s] (a whole number of physics steps) holding ``command``.
+
+        Raises:
+            ValueError: ``duration`` is not a whole multiple of ``timestep``.
+            PlantDivergedError: the state became non-finite or diverged.
+        """
+
+    @property
+    @abc.abstractmethod
+    def state(self) -> PlantState:
+        """The current state."""
+
+    @property
+    @abc.abstractmethod
+    def applied_command(self) -> Command:
+        """The command the actuators actually apply (after limits, lag and rate limits)."""
+
+    def hydro_parts(self) -> dict[str, np.ndarray]:
+        """Parts of the hydrodynamic body force [X, Y, Z, K, M, N] at the current state, by name.
+
+        Plants without such a breakdown return an empty dict.
+        """
+        return {}
+
+
+def steps_for(duration: float, timestep: float) -> int:
+    """Number of physics steps in ``duration``; refuses a non-integer multiple of ``timestep``."""
+    n = round(duration / timestep)
+    if n < 1 or abs(n * timestep - duration) > 1e-9 * max(1.0, duration):
+        raise ValueError(
+            f"duration {duration!r} s is not a whole multiple of the physics timestep {timestep!r} s"
+        )
+    return int(n)

@@ -1,0 +1,177 @@
+<!--
+  REMUS 100 autonomous underwater vehicle, with Prestero's combined 6-DOF hydrodynamic model
+  applied by the engine plugin "auv.remus100.hydrodynamics" (src/remus_hydro.c).
+
+  This file is the single place where the vehicle's numbers live. Sources, cited per value:
+    [R] shared/reference/remus100.md (the project's canonical parameter set)
+    [P] T. Prestero, "Verification of a Six-Degree of Freedom Simulation Model for the REMUS
+        Autonomous Underwater Vehicle", MS thesis, MIT/WHOI, 2001
+    [C] W. Chen et al., "Adaptive Terminal Sliding Mode NDO-Based Control of Underactuated AUV in
+        Vertical Plane", 2016, Tables 1 and 2
+
+  Frames: the body frame "remus100" uses SNAME axes (x forward, y starboard, z down) with its
+  origin at the centre of buoyancy. The MuJoCo world is z-up (x north, y west, z up); the trim
+  keyframe therefore holds the body quaternion (0 1 0 0), a half turn about x.
+  MuJoCo's gravity and fluid model are off (see option): weight, buoyancy, drag and every other
+  hydrodynamic term come from the plugin, so nothing is counted twice.
+-->
+<mujoco model="remus100">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.005" integrator="RK4" gravity="0 0 0" density="0" viscosity="0">
+    <flag contact="disable"/>
+  </option>
+  <!-- userdata[0:3]: water current in NED [m/s], read by the plugin -->
+  <size nuserdata="3"/>
+
+  <extension>
+    <plugin plugin="auv.remus100.hydrodynamics">
+      <instance name="hydro">
+        <!-- hydrostatics [C] Table 2; B: other copies of [P] give 302-310 N [R] -->
+        <config key="W" value="299"/>                 <!-- weight [N] -->
+        <config key="B" value="306"/>                 <!-- buoyancy [N] -->
+        <config key="r_B" value="0 0 0"/>             <!-- centre of buoyancy [m] (the origin) -->
+        <!-- added mass [P] via [R]; these enter the mass matrix -->
+        <config key="X_udot" value="-0.93"/>          <!-- kg -->
+        <config key="Y_vdot" value="-35.5"/>          <!-- kg -->
+        <config key="Z_wdot" value="-35.5"/>          <!-- kg [C] -->
+        <config key="K_pdot" value="-0.0704"/>        <!-- kg m^2/rad -->
+        <config key="M_qdot" value="-4.88"/>          <!-- kg m^2/rad [C] -->
+        <config key="N_rdot" value="-4.88"/>          <!-- kg m^2/rad -->
+        <config key="Y_rdot" value="1.93"/>           <!-- kg m/rad -->
+        <config key="N_vdot" value="1.93"/>           <!-- kg m/rad -->
+        <config key="Z_qdot" value="-1.93"/>          <!-- kg m/rad [C] -->
+        <config key="M_wdot" value="-1.93"/>          <!-- kg m [C] -->
+        <!-- added-mass cross terms [P] via [R] -->
+        <config key="X_wq" value="-35.5"/>            <!-- kg/rad -->
+        <config key="X_qq" value="-1.93"/>            <!-- kg m/rad -->
+        <config key="X_vr" value="35.5"/>             <!-- kg/rad -->
+        <config key="X_rr" value="-1.93"/>            <!-- kg m/rad -->
+        <config key="Y_wp" value="35.5"/>             <!-- kg/rad -->
+        <config key="Y_pq" value="1.93"/>             <!-- kg m/rad -->
+        <config key="Z_vp" value="-35.5"/>            <!-- kg/rad -->
+        <config key="Z_rp" value="1.93"/>             <!-- kg m/rad -->
+        <config key="M_vp" value="-1.93"/>            <!-- kg m/rad -->
+        <config key="M_rp" value="4.86"/>             <!-- kg m^2/rad^2 -->
+        <config key="N_wp" value="-1.93"/>            <!-- kg m/rad -->
+        <config key="N_pq" value="-4.86"/>            <!-- kg m^2/rad^2 -->
+        <!-- quadratic cross-flow drag [P] via [R]; M_q|q| from [C] -->
+        <config key="X_uabsu" value="-1.62"/>         <!-- kg/m -->
+        <config key="Y_vabsv" value="-131"/>          <!-- kg/m -->
+        <config key="Y_rabsr" value="0.632"/>         <!-- kg m/rad^2 -->
+        <config key="Z_wabsw" value="-131"/>          <!-- kg/m [C] -->
+        <config key="Z_qabsq" value="-0.632"/>        <!-- kg m/rad^2 [C] -->
+        <config key="K_pabsp" value="-0.130"/>        <!-- kg m^2/rad^2 -->
+        <config key="M_wabsw" value="3.18"/>          <!-- kg [C] -->
+        <config key="M_qabsq" value="-188"/>          <!-- kg m^2/rad^2 [C] -->
+        <config key="N_vabsv" value="-3.18"/>         <!-- kg -->
+        <config key="N_rabsr" value="-94"/>           <!-- kg m^2/rad^2 -->
+        <!-- combined body lift, fin lift and Munk moment [P] via [R] -->
+        <config key="Y_uv" value="-28.6"/>            <!-- kg/m -->
+        <config key="Y_ur" value="5.22"/>             <!-- kg/rad -->
+        <config key="Z_uw" value="-28.6"/>            <!-- kg/m [C] -->
+        <config key="Z_uq" value="-5.22"/>            <!-- kg/rad [C] -->
+        <config key="M_uw" value="24.0"/>             <!-- kg [C] -->
+        <config key="M_uq" value="-2.00"/>            <!-- kg m/rad [C] -->
+        <config key="N_uv" value="-24.0"/>            <!-- kg -->
+        <config key="N_ur" value="-2.00"/>            <!-- kg m/rad -->
+        <!-- control fins [P] via [R]; [C] prints -6.15 for Z_uu, which is M_uu_ds -->
+        <config key="Y_uudr" value="9.64"/>           <!-- kg/(m rad) -->
+        <config key="Z_uuds" value="-9.64"/>          <!-- kg/(m rad) -->
+        <config key="M_uuds" value="-6.15"/>          <!-- kg/rad [C] -->
+        <config key="N_uudr" value="-6.15"/>          <!-- kg/rad -->
+        <!-- propulsion [P] via [R]: nominal thrust and the propeller roll torque at it -->
+        <config key="X_prop" value="3.86"/>           <!-- N -->
+        <config key="K_prop" value="-0.543"/>         <!-- N m -->
+        <!-- actuator limits and servo: fins +-13.6 deg [R]; no lag, no rate limit by default -->
+        <config key="fin_limit" value="0.2374"/>      <!-- rad; "inf" for unlimited fins -->
+        <config key="fin_tau" value="0"/>             <!-- s; first-order lag, 0 = none -->
+        <config key="fin_rate" value="inf"/>          <!-- rad/s; rate limit, inf = none -->
+        <config key="thrust_min" value="0"/>          <!-- N -->
+        <config key="thrust_max" value="10"/>         <!-- N -->
+        <config key="terms" value="all"/>             <!-- force parts applied (for ablations) -->
+        <config key="stern_actuator" value="stern_plane"/>
+        <config key="rudder_actuator" value="rudder"/>
+        <config key="thrust_actuator" value="thrust"/>
+      </instance>
+    </plugin>
+  </extension>
+
+  <asset>
+    <mesh name="hull" file="assets/hull.obj"/>
+    <material name="hull" rgba="0.95 0.75 0.1 1" specular="0.3" shininess="0.4"/>
+    <material name="fin" rgba="0.15 0.15 0.15 1"/>
+    <material name="propeller" rgba="0.3 0.3 0.3 1"/>
+  </asset>
+
+  <default>
+    <default class="remus100">
+      <default class="visual">
+        <geom contype="0" conaffinity="0" group="2" density="0"/>
+      </default>
+      <default class="collision">
+        <geom contype="1" conaffinity="1" group="3" density="0" rgba="0.5 0.5 0.9 0.3"/>
+      </default>
+      <site group="4" size="0.01" rgba="1 0 0 1"/>
+    </default>
+  </default>
+
+  <worldbody>
+    <!-- SNAME body frame; origin = centre of buoyancy. The trim keyframe puts it at 5 m depth -->
+    <body name="remus100" childclass="remus100" pos="0 0 -5" quat="0 1 0 0">
+      <freejoint name="root"/>
+      <plugin instance="hydro"/>
+      <!-- [C] Table 2: m = 30.48 kg, r_G = (0, 0, 0.0196) m; [R]: Ixx, Iyy, Izz = 0.177, 3.45, 3.45
+           kg m^2 about the origin; MuJoCo wants them about the CG: minus m z_G^2 for Ixx and Iyy -->
+      <inertial pos="0 0 0.0196" mass="30.48" diaginertia="0.16529 3.43829 3.45"/>
+      <geom name="hull" class="visual" type="mesh" mesh="hull" material="hull"/>
+      <geom name="hull_collision" class="collision" type="capsule" fromto="0.52 0 0 -0.63 0 0" size="0.0955"/>
+      <site name="cb" pos="0 0 0"/>
+      <site name="cg" pos="0 0 0.0196"/>
+      <site name="imu" pos="0 0 0"/>
+      <site name="pressure" pos="0 0 0"/>
+      <site name="dvl" pos="0 0 0"/>
+      <!-- fins at x_fin = -0.638 m [R]; welded, massless: their pose only shows the applied angle -->
+      <body name="stern_plane_starboard" pos="-0.638 0.089 0">
+        <geom class="visual" type="box" size="0.04 0.043 0.004" material="fin"/>
+        <site name="fin_stern_starboard"/>
+      </body>
+      <body name="stern_plane_port" pos="-0.638 -0.089 0">
+        <geom class="visual" type="box" size="0.04 0.043 0.004" material="fin"/>
+        <site name="fin_stern_port"/>
+      </body>
+      <body name="rudder_top" pos="-0.638 0 -0.089">
+        <geom class="visual" type="box" size="0.04 0.004 0.043" material="fin"/>
+        <site name="fin_rudder_top"/>
+      </body>
+      <body name="rudder_bottom" pos="-0.638 0 0.089">
+        <geom class="visual" type="box" size="0.04 0.004 0.043" material="fin"/>
+        <site name="fin_rudder_bottom"/>
+      </body>
+      <body name="propeller" pos="-0.73 0 0">
+        <geom class="visual" type="cylinder" size="0.05 0.006" zaxis="1 0 0" material="propeller"/>
+        <site name="propeller"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <!-- commands only: the plugin reads ctrl and applies the forces (gain 0 here) -->
+    <general name="stern_plane" site="fin_stern_starboard" gainprm="0" ctrllimited="false"/>
+    <general name="rudder" site="fin_rudder_top" gainprm="0" ctrllimited="false"/>
+    <general name="thrust" site="propeller" gainprm="0" ctrllimited="false"/>
+  </actuator>
+
+  <sensor>
+    <framepos name="pressure_pos" objtype="site" objname="pressure"/>
+    <framequat name="imu_quat" objtype="site" objname="imu"/>
+    <gyro name="imu_gyro" site="imu"/>
+    <accelerometer name="imu_accel" site="imu"/>
+    <velocimeter name="dvl_velocity" site="dvl"/>
+    <plugin name="hydro_parts" instance="hydro"/>
+  </sensor>
+
+  <keyframe>
+    <!-- trim: depth 5 m, level, u = sqrt(X_prop / -X_u|u|) = 1.5436 m/s, nominal thrust -->
+    <key name="trim" qpos="0 0 -5 0 1 0 0" qvel="1.5436 0 0 0 0 0" ctrl="0 0 3.86"/>
+  </keyframe>
+</mujoco>
