@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import sysconfig
 
 import mujoco
 
@@ -13,11 +14,22 @@ _loaded: pathlib.Path | None = None
 
 
 def plugin_library_path() -> pathlib.Path:
-    """Path of the plugin shared library: $AUV_PLUGIN_LIBRARY, else the one installed with auv_env."""
+    """Path of the plugin shared library.
+
+    In order: $AUV_PLUGIN_LIBRARY; the copy beside this module (an installed package); the copy
+    in this interpreter's site-packages (when the source tree is imported in a development
+    checkout next to an installed package).
+    """
     env = os.environ.get("AUV_PLUGIN_LIBRARY")
     if env:
         return pathlib.Path(env)
-    return pathlib.Path(__file__).resolve().parent / "_lib" / _LIB_NAME
+    candidates = [pathlib.Path(__file__).resolve().parent / "_lib" / _LIB_NAME]
+    for key in ("platlib", "purelib"):
+        candidates.append(pathlib.Path(sysconfig.get_paths()[key]) / "auv_env" / "_lib" / _LIB_NAME)
+    for c in candidates:
+        if c.is_file():
+            return c
+    return candidates[0]
 
 
 def load_plugin() -> pathlib.Path:
