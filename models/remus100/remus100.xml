@@ -122,7 +122,7 @@
       <plugin instance="hydro"/>
       <!-- [C] Table 2: m = 30.48 kg, r_G = (0, 0, 0.0196) m; [R]: Ixx, Iyy, Izz = 0.177, 3.45, 3.45
            kg m^2 about the origin; MuJoCo wants them about the CG: minus m z_G^2 for Ixx and Iyy -->
-      <inertial pos="0 0 0.0196" mass="30.48" diaginertia="0.16529 3.43829 3.45"/>
+      <inertial pos="0 0 0.0196" mass="30.48" diaginertia="0.165290803 3.438290803 3.45"/>
       <geom name="hull" class="visual" type="mesh" mesh="hull" material="hull"/>
       <geom name="hull_collision" class="collision" type="capsule" fromto="0.52 0 0 -0.63 0 0" size="0.0955"/>
       <site name="cb" pos="0 0 0"/>
