@@ -3,7 +3,12 @@
 Importing the package registers the hydrodynamics engine plugin with MuJoCo.
 """
 
-from auv_env._plugin import PLUGIN_NAME, load_plugin
+import os
+
+# headless rendering by default (EGL works on CPU with Mesa); must precede dm_control's import
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from auv_env._plugin import PLUGIN_NAME, load_plugin  # noqa: E402
 
 load_plugin()
 

@@ -1,0 +1,108 @@
+"""Composes the REMUS 100 MuJoCo model with dm_control's PyMJCF.
+
+PyMJCF keeps the model editable from Python (coefficients, fin limits, sensors, cameras) before it
+is compiled; the MJCF files stay the single source of the vehicle's numbers and every change made
+here is an explicit override of one of them.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+from collections.abc import Mapping
+
+import mujoco
+from dm_control import mjcf
+
+from auv_env import paths
+from auv_env._plugin import load_plugin
+
+INTEGRATORS = {
+    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+
+#: names of the three command actuators, in Command order
+ACTUATORS = ("stern_plane", "rudder", "thrust")
+#: force parts published by the plugin sensor, in its output order
+HYDRO_PARTS = ("added_mass", "drag", "lift", "fins", "propulsion", "hydrostatics", "transport")
+#: body-frame force components of each part
+AXES = ("X", "Y", "Z", "K", "M", "N")
+#: welded, massless fin bodies and the body axis each turns about (y: stern planes, z: rudders)
+FIN_BODIES = {
+    "stern_plane_starboard": ("stern_plane", 1),
+    "stern_plane_port": ("stern_plane", 1),
+    "rudder_top": ("rudder", 2),
+    "rudder_bottom": ("rudder", 2),
+}
+VEHICLE_BODY = "remus100"
+
+
+def _format(value: float | str) -> str:
+    if isinstance(value, str):
+        return value
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    return repr(float(value))
+
+
+def plugin_config(root: mjcf.RootElement) -> dict[str, mjcf.Element]:
+    """The hydrodynamics plugin's ``<config>`` elements by key."""
+    inst = root.extension.plugin[0].instance[0]
+    return {c.key: c for c in inst.config}
+
+
+def set_plugin_config(root: mjcf.RootElement, overrides: Mapping[str, float | str]) -> None:
+    """Overrides plugin coefficients (numbers or strings such as ``inf`` or a ``terms`` list).
+
+    Raises:
+        KeyError: a key the plugin does not have (the message lists the known keys).
+    """
+    cfg = plugin_config(root)
+    for key, value in overrides.items():
+        if key not in cfg:
+            raise KeyError(f"unknown vehicle parameter {key!r}; known: {', '.join(sorted(cfg))}")
+        cfg[key].value = _format(value)
+
+
+def compose(
+    *,
+    scene: bool = True,
+    timestep: float = 0.005,
+    integrator: str = "RK4",
+    overrides: Mapping[str, float | str] | None = None,
+    path: str | pathlib.Path | None = None,
+) -> mjcf.RootElement:
+    """The model as a PyMJCF tree, with the given options and coefficient overrides.
+
+    Args:
+        scene: include water surface, seabed, lights and cameras (scene.xml) or the vehicle alone.
+        timestep: physics step [s].
+        integrator: one of ``Euler``, ``RK4``, ``implicit``, ``implicitfast``.
+        overrides: plugin config key -> value (e.g. ``{"B": 302, "fin_limit": "inf"}``).
+        path: an MJCF file to load instead of the shipped one.
+    """
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"unknown integrator {integrator!r}; choose one of {', '.join(INTEGRATORS)}")
+    if not (timestep > 0 and math.isfinite(timestep)):
+        raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
+    path = path or (paths.scene_xml() if scene else paths.remus100_xml())
+    root = mjcf.from_path(str(path))
+    root.option.timestep = timestep
+    root.option.integrator = integrator
+    if overrides:
+        set_plugin_config(root, overrides)
+    return root
+
+
+def compile_model(root: mjcf.RootElement) -> mujoco.MjModel:
+    """Compiles a PyMJCF tree (the hydrodynamics plugin is registered first)."""
+    load_plugin()
+    return mujoco.MjModel.from_xml_string(root.to_xml_string(), assets=root.get_assets())
+
+
+def build_model(**kwargs) -> mujoco.MjModel:
+    """``compile_model(compose(**kwargs))``."""
+    return compile_model(compose(**kwargs))

@@ -1,0 +1,205 @@
+"""The full 6-DOF plant: the REMUS 100 MJCF with Prestero's hydrodynamics (engine plugin).
+
+State, commands and disturbances cross this class in the paper's frames; the conversions to
+MuJoCo's frames are those of :mod:`auv_env.frames`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import mujoco
+import numpy as np
+
+from auv_env import frames
+from auv_env import model as model_lib
+from auv_env.plants.base import (
+    Command,
+    Disturbance,
+    InitialState,
+    Plant,
+    PlantDivergedError,
+    PlantState,
+    steps_for,
+)
+
+#: a state beyond these bounds is reported as diverged (the vehicle has left any sane regime)
+MAX_SPEED = 50.0  # m/s
+MAX_RATE = 50.0  # rad/s
+
+
+def _limit(value: float | None) -> float:
+    return math.inf if value is None else float(value)
+
+
+class Mujoco6DOF(Plant):
+    """REMUS 100 in MuJoCo with every term of Prestero's combined model.
+
+    Args:
+        timestep: physics step [s].
+        integrator: ``RK4`` (default), ``Euler``, ``implicit`` or ``implicitfast``.
+        fin_limit: fin deflection limit [rad]; None or inf for unlimited fins.
+        fin_tau: first-order lag time constant of the fins [s]; 0 for none.
+        fin_rate: fin rate limit [rad/s]; inf for none.
+        thrust_limits: (min, max) thrust [N]; None keeps the model file's values.
+        overrides: further plugin coefficients by config key (e.g. ``{"B": 302.0}``).
+        scene: compile the scene (water, cameras) rather than the bare vehicle.
+    """
+
+    kind = "mujoco6dof"
+
+    def __init__(
+        self,
+        timestep: float = 0.005,
+        integrator: str = "RK4",
+        fin_limit: float | None = 0.2374,
+        fin_tau: float = 0.0,
+        fin_rate: float | None = math.inf,
+        thrust_limits: tuple[float, float] | None = None,
+        overrides: Mapping[str, float | str] | None = None,
+        scene: bool = True,
+    ):
+        cfg: dict[str, float | str] = {
+            "fin_limit": _limit(fin_limit),
+            "fin_tau": float(fin_tau),
+            "fin_rate": _limit(fin_rate),
+        }
+        if thrust_limits is not None:
+            cfg["thrust_min"], cfg["thrust_max"] = map(float, thrust_limits)
+        cfg.update(overrides or {})
+        self.mjcf_root = model_lib.compose(scene=scene, timestep=timestep, integrator=integrator, overrides=cfg)
+        self.model = model_lib.compile_model(self.mjcf_root)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, model_lib.VEHICLE_BODY)
+        self._act = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in model_lib.ACTUATORS]
+        sensor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")
+        adr = m.sensor_adr[sensor]
+        self._parts = self.data.sensordata[adr : adr + 6 * len(model_lib.HYDRO_PARTS)].reshape(-1, 6)
+        self._applied = self.data.sensordata[adr + 6 * len(model_lib.HYDRO_PARTS) : adr + 6 * len(model_lib.HYDRO_PARTS) + 3]
+        self._fins = [
+            (mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name), model_lib.ACTUATORS.index(act), axis,
+             m.body_quat[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)].copy())
+            for name, (act, axis) in model_lib.FIN_BODIES.items()
+        ]
+        self._state: PlantState | None = None
+        self._fin_shown: tuple[float, float] | None = None
+        self._d_out = 0.0
+        self.reset()
+
+    # ---------------------------------------------------------------------------------------
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def reset(self, initial: InitialState = InitialState()) -> PlantState:
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        q_ned = frames.quat_from_euler(*initial.euler)
+        q_mj = frames.quat_ned_to_mj(q_ned)
+        d.qpos[0:3] = frames.ned_to_mj_vec(initial.position_ned)
+        d.qpos[3:7] = q_mj
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, q_mj)
+        d.qvel[0:6] = frames.free_qvel(R.reshape(3, 3), initial.nu)
+        d.ctrl[self._act] = Command().as_array()
+        self._set_disturbance(Disturbance())
+        mujoco.mj_forward(m, d)
+        self._update_fins()
+        self._state = self._read_state()
+        return self._state
+
+    def advance(self, duration: float, command: Command, disturbance: Disturbance = Disturbance()) -> PlantState:
+        n = steps_for(duration, self.timestep)
+        m, d = self.model, self.data
+        d.ctrl[self._act] = (command.delta_s, command.delta_r, command.thrust)
+        self._set_disturbance(disturbance)
+        mujoco.mj_step(m, d, n)
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            raise PlantDivergedError("MuJoCo reported a bad acceleration (non-finite qacc)", d.time, self._raw())
+        mujoco.mj_forward(m, d)
+        self._check(d)
+        self._update_fins()
+        self._state = self._read_state()
+        return self._state
+
+    @property
+    def state(self) -> PlantState:
+        assert self._state is not None
+        return self._state
+
+    @property
+    def applied_command(self) -> Command:
+        a = self._applied
+        return Command(delta_s=float(a[0]), delta_r=float(a[1]), thrust=float(a[2]))
+
+    def hydro_parts(self) -> dict[str, np.ndarray]:
+        return {name: self._parts[i].copy() for i, name in enumerate(model_lib.HYDRO_PARTS)}
+
+    # ---------------------------------------------------------------------------------------
+    def _set_disturbance(self, dist: Disturbance) -> None:
+        d = self.data
+        d.userdata[0:3] = dist.current_ned
+        # a pure moment about body y; xfrc_applied takes world-frame torques
+        if dist.d_out or self._d_out:
+            d.xfrc_applied[self._body, 3:6] = d.xmat[self._body][1::3] * dist.d_out
+        self._d_out = dist.d_out
+
+    def _raw(self) -> np.ndarray:
+        return np.concatenate([self.data.qpos, self.data.qvel])
+
+    def _check(self, d: mujoco.MjData) -> None:
+        qv = d.qvel
+        speed = max(abs(qv[0]), abs(qv[1]), abs(qv[2]))
+        rate = max(abs(qv[3]), abs(qv[4]), abs(qv[5]))
+        if not (math.isfinite(speed) and math.isfinite(rate) and math.isfinite(float(d.qpos.sum()))):
+            raise PlantDivergedError("non-finite state", d.time, self._raw())
+        if speed > MAX_SPEED or rate > MAX_RATE:
+            raise PlantDivergedError(
+                f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)", d.time, self._raw()
+            )
+
+    def _update_fins(self) -> None:
+        """Turns the welded, massless fin bodies to the applied angles (visual only)."""
+        applied = (float(self._applied[0]), float(self._applied[1]))
+        if applied == self._fin_shown:
+            return
+        self._fin_shown = applied
+        m = self.model
+        for body, act, axis, q0 in self._fins:
+            half = 0.5 * applied[act]
+            dq = np.array([math.cos(half), 0.0, 0.0, 0.0])
+            dq[1 + axis] = math.sin(half)
+            m.body_quat[body] = frames.quat_mul(q0, dq)
+
+    def _read_state(self) -> PlantState:
+        # plain floats: this runs once per control period and numpy's per-call cost dominates
+        d = self.data
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = d.xmat[self._body].tolist()
+        x, y, z, qw, qx, qy, qz = d.qpos[0:7].tolist()
+        vx, vy, vz, p, q, r = d.qvel[0:6].tolist()
+        ax, ay, az, pd, qd, rd = d.qacc[0:6].tolist()
+        # body velocity and acceleration: R^T v, R^T a - omega x v_b
+        u = r00 * vx + r10 * vy + r20 * vz
+        v = r01 * vx + r11 * vy + r21 * vz
+        w = r02 * vx + r12 * vy + r22 * vz
+        ud = r00 * ax + r10 * ay + r20 * az - (q * w - r * v)
+        vd = r01 * ax + r11 * ay + r21 * az - (r * u - p * w)
+        wd = r02 * ax + r12 * ay + r22 * az - (p * v - q * u)
+        # NED quaternion = (0 1 0 0) * q_mj, see frames.quat_mj_to_ned
+        nw, nx, ny, nz = -qx, qw, -qz, qy
+        if nw < 0:
+            nw, nx, ny, nz = -nw, -nx, -ny, -nz
+        phi = math.atan2(2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
+        theta = math.asin(max(-1.0, min(1.0, 2 * (nw * ny - nz * nx))))
+        psi = math.atan2(2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
+        return PlantState(
+            t=float(d.time),
+            position_ned=np.array((x, -y, -z)),
+            euler=np.array((phi, theta, psi)),
+            quat=np.array((nw, nx, ny, nz)),
+            nu=np.array((u, v, w, p, q, r)),
+            nu_dot=np.array((ud, vd, wd, pd, qd, rd)),
+            position_dot=np.array((vx, -vy, -vz)),
+        )
