@@ -141,7 +141,8 @@ static int parse_terms(const char* s, int enabled[NPART]) {
     } else if (!strcmp(tok, "none")) {
       found = 1;
     }
-    for (int p = 0; p < NPART && !found; p++) {
+    // the transport term belongs to the added mass and is not selectable on its own
+    for (int p = 0; p < P_TRANSPORT && !found; p++) {
       if (!strcmp(tok, kPartNames[p])) {
         enabled[p] = 1;
         found = 1;
@@ -150,6 +151,7 @@ static int parse_terms(const char* s, int enabled[NPART]) {
     if (!found) return -1;
     any = 1;
   }
+  enabled[P_TRANSPORT] = enabled[P_ADDED_MASS];
   return any ? 0 : -1;
 }
 
@@ -178,7 +180,7 @@ static int hydro_configure(const mjModel* m, int instance, Hydro* h) {
   if (parse_terms(s, h->enabled)) {
     return config_error("terms", s,
                         "'all', 'none' or names from: added_mass drag lift fins propulsion "
-                        "hydrostatics transport");
+                        "hydrostatics");
   }
   if (find_actuator(m, instance, kOtherNames[K_ACT_STERN], &h->act[0])) return -1;
   if (find_actuator(m, instance, kOtherNames[K_ACT_RUDDER], &h->act[1])) return -1;
@@ -350,7 +352,6 @@ static void compute_parts(const mjModel* m, const mjData* d, Hydro* h, const mjt
   for (int p = 0; p < NPART; p++) {
     if (!h->enabled[p]) memset(h->parts[p], 0, sizeof(h->parts[p]));
   }
-  if (!h->enabled[P_ADDED_MASS]) memset(h->parts[P_TRANSPORT], 0, sizeof(h->parts[P_TRANSPORT]));
 }
 
 // add T' Ma T to the lower triangle of d->M; T = blockdiag(R', I)

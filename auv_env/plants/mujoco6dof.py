@@ -29,6 +29,13 @@ MAX_SPEED = 50.0  # m/s
 MAX_RATE = 50.0  # rad/s
 
 
+_BAD = (
+    (mujoco.mjtWarning.mjWARN_BADQPOS, "position"),
+    (mujoco.mjtWarning.mjWARN_BADQVEL, "velocity"),
+    (mujoco.mjtWarning.mjWARN_BADQACC, "acceleration"),
+)
+
+
 def _limit(value: float | None) -> float:
     return math.inf if value is None else float(value)
 
@@ -115,9 +122,16 @@ class Mujoco6DOF(Plant):
         m, d = self.model, self.data
         d.ctrl[self._act] = (command.delta_s, command.delta_r, command.thrust)
         self._set_disturbance(disturbance)
+        t0, before = d.time, self.state.vector()
+        if not all(math.isfinite(c) for c in (command.delta_s, command.delta_r, command.thrust)):
+            raise PlantDivergedError(f"non-finite command {command}", t0, before)
         mujoco.mj_step(m, d, n)
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            raise PlantDivergedError("MuJoCo reported a bad acceleration (non-finite qacc)", d.time, self._raw())
+        for kind, what in _BAD:
+            if d.warning[kind].number > 0:
+                # MuJoCo has reset the data: report the period that failed and the state it began with
+                raise PlantDivergedError(
+                    f"MuJoCo found a non-finite or huge {what} in the period starting", t0, before
+                )
         mujoco.mj_forward(m, d)
         self._check(d)
         self._update_fins()
@@ -147,6 +161,7 @@ class Mujoco6DOF(Plant):
         self._d_out = dist.d_out
 
     def _raw(self) -> np.ndarray:
+        """MuJoCo's qpos and qvel (MuJoCo frames), for states that cannot be converted."""
         return np.concatenate([self.data.qpos, self.data.qvel])
 
     def _check(self, d: mujoco.MjData) -> None:
@@ -154,10 +169,11 @@ class Mujoco6DOF(Plant):
         speed = max(abs(qv[0]), abs(qv[1]), abs(qv[2]))
         rate = max(abs(qv[3]), abs(qv[4]), abs(qv[5]))
         if not (math.isfinite(speed) and math.isfinite(rate) and math.isfinite(float(d.qpos.sum()))):
-            raise PlantDivergedError("non-finite state", d.time, self._raw())
+            raise PlantDivergedError("non-finite state (qpos, qvel)", d.time, self._raw())
         if speed > MAX_SPEED or rate > MAX_RATE:
             raise PlantDivergedError(
-                f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)", d.time, self._raw()
+                f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)",
+                d.time, self._read_state().vector(),
             )
 
     def _update_fins(self) -> None:

@@ -1,0 +1,512 @@
+"""Reading and validating scenario files, and ``--set KEY=VALUE`` overrides.
+
+Everything is checked against :mod:`auv_env.scenario.schema` before anything runs. Every problem
+is reported (all of them, one per line) in a :class:`ScenarioError` whose message names where the
+value came from (the file, or ``--set``), the key path and the value.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import pathlib
+import re
+import tomllib
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+from auv_env.scenario import schema
+from auv_env.scenario.errors import ScenarioError
+from auv_env.scenario.fields import Field, FieldError, Table, describe_type, format_value
+
+_SEGMENT = re.compile(r"([A-Za-z0-9_]+)(?:\[(\d+)\])?")
+SET_LABEL = "--set"
+
+
+@dataclasses.dataclass(frozen=True)
+class KeyPath:
+    """A dotted key path, optionally ending in a list index (``disturbance.d_out.phases[2]``).
+
+    Attributes:
+        keys: the table keys, outermost first.
+        index: the list index of the last key, or None.
+    """
+
+    keys: tuple[str, ...]
+    index: int | None = None
+
+    @classmethod
+    def parse(cls, text: str) -> KeyPath:
+        """Parses ``a.b.c`` or ``a.b.c[i]``.
+
+        Raises:
+            ValueError: not a key path (the message quotes it).
+        """
+        parts = text.split(".")
+        keys: list[str] = []
+        index = None
+        for i, part in enumerate(parts):
+            m = _SEGMENT.fullmatch(part)
+            if not m or (m.group(2) is not None and i != len(parts) - 1):
+                raise ValueError(f"'{text}' is not a key path (dotted keys, optionally ending in [index])")
+            keys.append(m.group(1))
+            if m.group(2) is not None:
+                index = int(m.group(2))
+        return cls(tuple(keys), index)
+
+    def __str__(self) -> str:
+        s = ".".join(self.keys)
+        return s if self.index is None else f"{s}[{self.index}]"
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes:
+        source: where it was read from (the file path as given).
+        settings: the resolved settings of one run: every key of the schema with its value
+            (defaults filled in, ``--set`` overrides applied), without the sweep table.
+        sweep: the sweep table as written (validated), or None for a single run.
+        raw: the scenario as written plus overrides, without the sweep table (sweeps re-resolve
+            it with their values applied).
+        origins: key path -> where its value came from, for values not from the file.
+    """
+
+    source: str
+    settings: dict[str, Any]
+    sweep: dict[str, Any] | None = None
+    raw: dict[str, Any] = dataclasses.field(default_factory=dict)
+    origins: dict[str, str] = dataclasses.field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.settings["name"]
+
+    def get(self, path: str) -> Any:
+        """The resolved value at a dotted key path."""
+        return get_path(self.settings, KeyPath.parse(path))
+
+
+# ------------------------------------------------------------------------------------------
+# paths in nested dicts
+
+
+def get_path(data: Mapping[str, Any], path: KeyPath) -> Any:
+    """The value at ``path`` in nested dicts (KeyError if absent)."""
+    node: Any = data
+    for k in path.keys:
+        if not isinstance(node, Mapping) or k not in node:
+            raise KeyError(str(path))
+        node = node[k]
+    if path.index is not None:
+        node = node[path.index]
+    return node
+
+
+def _discriminator_changed(table: Table, node: dict[str, Any], key: str, value: Any) -> None:
+    """Drops the keys of ``node`` that the new variant ``value`` does not have."""
+    variants = table.get_variants()
+    if value not in variants:
+        return
+    keep = {f.name for f in table.fields_for(value)} | {c.name for c in table.children_for(value)}
+    for k in list(node):
+        if k != key and k not in keep:
+            del node[k]
+
+
+def set_path(raw: dict[str, Any], path: KeyPath, value: Any, defaults_from: Table = schema.ROOT) -> None:
+    """Sets ``path`` in nested dicts, creating tables on the way.
+
+    Setting a table's ``kind`` (or a controller's ``name``) to another variant drops the keys the
+    new variant does not have, so ``--set reference.depth.kind=step`` does not leave the sine's
+    keys behind. Setting a list element starts from the list in ``raw`` or the schema default.
+    """
+    node = raw
+    table: Table | None = defaults_from
+    for k in path.keys[:-1]:
+        nxt = node.get(k)
+        if not isinstance(nxt, dict):
+            nxt = {}
+            node[k] = nxt
+        node = nxt
+        table = table.child(k) if table is not None else None
+    last = path.keys[-1]
+    if path.index is None:
+        if table is not None and table.discriminator == last and node.get(last, None) != value:
+            _discriminator_changed(table, node, last, value)
+        node[last] = copy.deepcopy(value)
+        return
+    current = node.get(last)
+    if not isinstance(current, list):
+        f = lookup_field(str(KeyPath(path.keys)), raw)
+        current = list(f.default) if isinstance(f.default, list) else []
+        node[last] = current
+    if path.index >= len(current):
+        raise ValueError(f"index [{path.index}] is past the end of the {len(current)}-element list")
+    current[path.index] = value
+
+
+def _variant_of(table: Table, node: Any) -> str | None:
+    if table.discriminator is None:
+        return None
+    f = table.field(table.discriminator)
+    if isinstance(node, Mapping) and table.discriminator in node:
+        return node[table.discriminator]
+    return None if f is None or f.required else f.default
+
+
+def lookup_field(path: str, raw: Mapping[str, Any] | None) -> Field:
+    """The field at a key path (the element field for ``key[i]``).
+
+    With ``raw`` the variants are those selected in it; without, any variant's key is found.
+
+    Raises:
+        KeyError: no such key; the message names the path and holds a did-you-mean.
+    """
+    kp = KeyPath.parse(path)
+    table: Table = schema.ROOT
+    node: Any = raw
+    for depth, k in enumerate(kp.keys):
+        last = depth == len(kp.keys) - 1
+        variant = _variant_of(table, node) if raw is not None else None
+        if raw is not None:
+            fields = table.fields_for(variant)
+            children = table.children_for(variant)
+        else:
+            fields = table.fields + tuple(f for v in table.get_variants().values() for f in v.fields)
+            children = table.children
+        if table.mapping:
+            if not last:
+                raise KeyError(f"unknown key '{path}'")
+            keys = schema.vehicle_keys()
+            if k not in keys:
+                raise KeyError(f"unknown key '{path}'{schema.suggestion_text(k, keys)}")
+            return Field(k, keys[k], None)
+        for f in fields:
+            if f.name == k:
+                if not last:
+                    raise KeyError(f"unknown key '{path}' ('{'.'.join(kp.keys[:depth + 1])}' is not a table)")
+                if kp.index is not None:
+                    if not f.is_list:
+                        raise KeyError(f"'{'.'.join(kp.keys)}' is not a list; it cannot take an index")
+                    return f.element()
+                return f
+        child = next((c for c in children if c.name == k), None)
+        if child is None:
+            prefix = ".".join(kp.keys[:depth])
+            names = [f.name for f in fields] + [c.name for c in children]
+            full = [f"{prefix}.{n}" if prefix else n for n in names]
+            here = f"{prefix}.{k}" if prefix else k
+            raise KeyError(f"unknown key '{path}'{schema.suggestion_text(here, full)}")
+        if last:
+            raise KeyError(f"'{path}' is a table, not a key")
+        table = child
+        node = node.get(k) if isinstance(node, Mapping) else None
+    raise KeyError(f"unknown key '{path}'")
+
+
+# ------------------------------------------------------------------------------------------
+# validation walk
+
+
+class _Problems:
+    def __init__(self, source: str, origins: Mapping[str, str]):
+        self.source = source
+        self.origins = origins
+        self.items: list[str] = []
+
+    def origin(self, path: str) -> str:
+        best = ""
+        for p in self.origins:
+            if (path == p or path.startswith(p + ".") or path.startswith(p + "[")) and len(p) > len(best):
+                best = p
+        return self.origins[best] if best else self.source
+
+    def add(self, path: str, message: str) -> None:
+        self.items.append(f"{self.origin(path)}: {message}")
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _check_field(f: Field, value: Any, path: str, problems: _Problems) -> Any:
+    try:
+        return f.check(value)
+    except FieldError as e:
+        msg = f"{path} = {format_value(value)}: {e}"
+        if f.choices and isinstance(value, str):
+            msg += schema.suggestion_text(value, f.choices).replace("'", '"')
+        problems.add(path, msg)
+        return None
+
+
+def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, Any]:
+    if not isinstance(raw, Mapping):
+        problems.add(path, f"{path} = {format_value(raw)}: expected a table, got {describe_type(raw)}")
+        return {}
+    if table.mapping:
+        out: dict[str, Any] = {}
+        for k, v in raw.items():
+            p = _join(path, k)
+            try:
+                out[k] = table.mapping_check(k, v) if table.mapping_check else v
+            except KeyError as e:
+                problems.add(p, f"unknown key '{p}' (= {format_value(v)}){e.args[0]}")
+            except FieldError as e:
+                problems.add(p, f"{p} = {format_value(v)}: {e}")
+        return dict(sorted(out.items()))
+
+    resolved: dict[str, Any] = {}
+    variant: str | None = None
+    context = ""
+    variants = table.get_variants()
+    if table.discriminator is not None:
+        dpath = _join(path, table.discriminator)
+        dfield = table.field(table.discriminator)
+        assert dfield is not None
+        if table.discriminator in raw:
+            value = raw[table.discriminator]
+            if not isinstance(value, str):
+                problems.add(dpath, f"{dpath} = {format_value(value)}: expected a string, got {describe_type(value)}")
+            elif value not in variants:
+                choices = ", ".join(f'"{c}"' for c in variants)
+                problems.add(dpath, f"{dpath} = {format_value(value)}: must be one of {choices}"
+                             + schema.suggestion_text(value, variants).replace("'", '"'))
+            else:
+                variant = value
+        elif dfield.required:
+            problems.add(dpath, f"missing required key '{dpath}' ({dfield.doc})")
+        else:
+            variant = dfield.default
+        if variant is not None:
+            resolved[table.discriminator] = variant
+            context = f' for {table.discriminator} "{variant}"'
+    fields = {f.name: f for f in table.fields_for(variant)}
+    children = {c.name: c for c in table.children_for(variant)}
+    for key, value in raw.items():
+        p = _join(path, key)
+        if key == table.discriminator:
+            continue
+        if key in fields:
+            resolved[key] = _check_field(fields[key], value, p, problems)
+        elif key in children:
+            if not children[key].custom:
+                resolved[key] = _walk(children[key], value, p, problems)
+        elif variant is None and table.discriminator is not None and table.discriminator in raw:
+            continue  # the variant itself is wrong; its keys cannot be judged
+        else:
+            owners = [v.name for v in variants.values() if any(f.name == key for f in v.fields)]
+            if key in {c.name for c in table.children} and table.children_variant:
+                owners = [table.children_variant]
+            if owners and variant is not None:
+                hint = f'; it belongs to {table.discriminator} "{owners[0]}"'
+            else:
+                names = list(fields) + list(children)
+                hint = schema.suggestion_text(p, [_join(path, n) for n in names])
+            problems.add(p, f"unknown key '{p}' (= {format_value(value)}){context}{hint}")
+    for name, f in fields.items():
+        if name in resolved or name == table.discriminator:
+            continue
+        if f.required:
+            p = _join(path, name)
+            unit = f" [{f.unit}]" if f.unit else ""
+            problems.add(p, f"missing required key '{p}'{context} ({f.doc}{unit})")
+        else:
+            resolved[name] = copy.deepcopy(f.default)
+    for name, child in children.items():
+        if name not in resolved and not child.custom:
+            resolved[name] = _walk(child, {}, _join(path, name), problems)
+    return resolved
+
+
+def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
+    """Builds each controller's settings (cheap) so that the controllers' own checks run now."""
+    from auv_env.scenario import controllers as ctl
+
+    ctrl = settings.get("controller", {})
+    slots = [("controller", ctrl)]
+    if ctrl.get("name") == "composite":
+        slots = [(f"controller.{k}", ctrl.get(k, {})) for k in ("depth", "heading", "speed")]
+    for path, table in slots:
+        name = table.get("name")
+        if name in (None, "none", "composite"):
+            continue
+        params = {k: v for k, v in table.items() if k not in ("name", "period", "depth", "heading", "speed")}
+        try:
+            ctl.check_params(name, params)
+        except ValueError as e:
+            problems.add(path, f"{path} (controller \"{name}\"): {e}")
+
+
+def _check_consistency(settings: dict[str, Any], problems: _Problems) -> None:
+    """Checks that involve several keys."""
+    try:
+        dt = settings["plant"]["timestep"]
+        period = settings["controller"]["period"]
+        if dt and period:
+            n = round(period / dt)
+            if n < 1 or abs(n * dt - period) > 1e-9 * max(1.0, period):
+                problems.add("controller.period", f"controller.period = {format_value(period)}: must be a whole "
+                             f"multiple of plant.timestep = {format_value(dt)} s")
+    except (KeyError, TypeError):
+        pass
+    for path in ("reference.depth", "reference.heading", "reference.speed"):
+        ref = get_path(settings, KeyPath.parse(path)) if settings.get("reference") else {}
+        if isinstance(ref, Mapping) and ref.get("kind") == "waypoints":
+            t, v = ref.get("times"), ref.get("values")
+            if isinstance(t, list) and isinstance(v, list):
+                if len(t) != len(v):
+                    problems.add(f"{path}.values", f"{path}.values = {format_value(v)}: expected {len(t)} "
+                                 f"numbers (one per time in {path}.times), got {len(v)}")
+                elif any(b <= a for a, b in zip(t, t[1:])):
+                    problems.add(f"{path}.times", f"{path}.times = {format_value(t)}: must be increasing")
+    d = settings.get("disturbance", {}).get("d_out", {})
+    if d.get("kind") == "sines":
+        lens = {k: len(d[k]) for k in ("amplitudes", "frequencies", "phases") if isinstance(d.get(k), list)}
+        if len(set(lens.values())) > 1:
+            problems.add("disturbance.d_out", "disturbance.d_out: amplitudes, frequencies and phases must have "
+                         "the same length, got " + ", ".join(f"{k}: {n}" for k, n in lens.items()))
+    if isinstance(d.get("start"), float) and isinstance(d.get("stop"), float) and d["stop"] < d["start"]:
+        problems.add("disturbance.d_out.stop", f"disturbance.d_out.stop = {format_value(d['stop'])}: must be >= "
+                     f"disturbance.d_out.start = {format_value(d['start'])} s")
+
+
+def resolve(raw: Mapping[str, Any], source: str, origins: Mapping[str, str] | None = None,
+            default_name: str = "") -> dict[str, Any]:
+    """Validates a scenario (without its sweep table) and fills in every default.
+
+    Args:
+        raw: the scenario as parsed from TOML, overrides applied.
+        source: where it came from, for messages (the file path).
+        origins: key path -> label for values not from the file (``--set``, the sweep).
+        default_name: the name when the scenario has none (the file's stem).
+
+    Returns:
+        The resolved settings: every schema key with its value.
+
+    Raises:
+        ScenarioError: every problem found, one per line.
+    """
+    problems = _Problems(source, origins or {})
+    raw = {k: v for k, v in raw.items() if k != "sweep"}
+    settings = _walk(schema.ROOT, raw, "", problems)
+    if not problems.items:
+        _check_consistency(settings, problems)
+    if not problems.items:
+        _check_controllers(settings, problems)
+    if problems.items:
+        raise ScenarioError(problems.items)
+    if not settings.get("name"):
+        settings["name"] = default_name or "scenario"
+    return settings
+
+
+# ------------------------------------------------------------------------------------------
+# overrides and files
+
+
+def parse_value(text: str) -> Any:
+    """A ``--set`` value: TOML syntax (``2``, ``1.5``, ``inf``, ``true``, ``[0, 0, 4]``, ``"x"``),
+    falling back to the text itself as a string (``--set plant.kind=mujoco6dof``)."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_override(text: str) -> tuple[KeyPath, Any]:
+    """Splits ``KEY=VALUE`` into a key path and a typed value.
+
+    Raises:
+        ScenarioError: no ``=``, or the key is not a key path.
+    """
+    if "=" not in text:
+        raise ScenarioError(f"{SET_LABEL} {text}: expected KEY=VALUE, e.g. controller.depth.k1=1.2")
+    key, _, value = text.partition("=")
+    try:
+        kp = KeyPath.parse(key.strip())
+    except ValueError as e:
+        raise ScenarioError(f"{SET_LABEL} {text}: {e}") from None
+    return kp, parse_value(value.strip())
+
+
+def apply_overrides(raw: dict[str, Any], overrides: Iterable[str], origins: dict[str, str]) -> None:
+    """Applies ``KEY=VALUE`` overrides to ``raw`` (in place), recording their origin.
+
+    Raises:
+        ScenarioError: a malformed override or an unknown key (with a did-you-mean).
+    """
+    problems: list[str] = []
+    for text in overrides:
+        try:
+            kp, value = parse_override(text)
+        except ScenarioError as e:
+            problems.extend(e.problems)
+            continue
+        try:
+            if kp.keys[0] == "sweep":
+                raise KeyError(f"'{kp}' cannot be set; sweep tables are edited in the file")
+            set_path(raw, kp, value)
+        except KeyError as e:
+            problems.append(f"{SET_LABEL} {text}: {e.args[0]}")
+            continue
+        except ValueError as e:
+            problems.append(f"{SET_LABEL} {text}: {e}")
+            continue
+        origins[str(kp)] = f"{SET_LABEL} {text}"
+    if problems:
+        raise ScenarioError(problems)
+
+
+def loads_scenario(text: str, source: str = "<string>", overrides: Iterable[str] = (),
+                   default_name: str = "scenario") -> Scenario:
+    """A scenario from TOML text (see :func:`load_scenario`)."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{source}: not valid TOML: {e}") from None
+    return _from_raw(raw, source, overrides, default_name)
+
+
+def load_scenario(path: str | pathlib.Path, overrides: Iterable[str] = ()) -> Scenario:
+    """Reads, validates and resolves a scenario file.
+
+    Args:
+        path: the TOML file.
+        overrides: ``KEY=VALUE`` strings applied on top of the file, type-checked like it.
+
+    Raises:
+        ScenarioError: the file is missing or not TOML, or any key is unknown, of the wrong type,
+            out of range or missing (every problem, one per line).
+    """
+    p = pathlib.Path(path)
+    source = str(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"{source}: no such scenario file") from None
+    except OSError as e:
+        raise ScenarioError(f"{source}: cannot be read: {e.strerror}") from None
+    return loads_scenario(text, source, overrides, default_name=p.stem)
+
+
+def _from_raw(raw: dict[str, Any], source: str, overrides: Iterable[str], default_name: str) -> Scenario:
+    from auv_env.scenario import sweep as sweep_lib
+
+    origins: dict[str, str] = {}
+    sweep = raw.pop("sweep", None)
+    apply_overrides(raw, overrides, origins)
+    settings = resolve(raw, source, origins, default_name)
+    if sweep is not None:
+        sweep = sweep_lib.validate_sweep(sweep, raw, source)
+    if not raw.get("name"):
+        raw["name"] = settings["name"]
+    return Scenario(source=source, settings=settings, sweep=sweep, raw=raw, origins=origins)
+
+
+def is_finite_number(x: Any) -> bool:
+    """True for an int or a finite float (not a bool)."""
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)

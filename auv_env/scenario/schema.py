@@ -1,0 +1,381 @@
+"""Every key a scenario file may hold: type, unit, default, range and meaning.
+
+This table is the single description of the scenario format. :mod:`auv_env.scenario.load`
+validates files against it and :mod:`auv_env.scenario.docs` generates ``scenarios/README.md``
+from it. Controller parameters come from the controllers' own settings dataclasses through the
+registry (see :func:`controller_variants`), so a controller's gains are described in one place.
+
+Frames and units are the paper's: NED world (z is depth, positive down), SNAME body axes, pitch
+positive nose up, SI units, angles in radians.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import functools
+import math
+import typing
+from typing import Any
+
+from auv_env.scenario.fields import REQUIRED, Field, FieldError, Table, Variant
+
+INF = math.inf
+
+# ------------------------------------------------------------------------------------------
+# references: one table per channel, the same kinds with the channel's unit
+
+
+def _reference_table(name: str, unit: str, doc: str, default_kind: str, default_value: float) -> Table:
+    variants = {
+        "none": Variant("none", "no reference: the channel's controller (if any) holds its own set point"),
+        "constant": Variant("constant", "a constant set point", (
+            Field("value", "float", default_value, unit, "the set point"),
+        )),
+        "step": Variant("step", "a step from `initial` to `final` at `time`", (
+            Field("initial", "float", REQUIRED, unit, "value before the step"),
+            Field("final", "float", REQUIRED, unit, "value from the step on"),
+            Field("time", "float", 0.0, "s", "time of the step", low=0.0),
+        )),
+        "ramp": Variant("ramp", "`initial` until `start`, then changing at `rate` until it reaches `final`", (
+            Field("initial", "float", REQUIRED, unit, "value before the ramp"),
+            Field("rate", "float", REQUIRED, f"{unit}/s", "slope of the ramp"),
+            Field("start", "float", 0.0, "s", "time the ramp starts", low=0.0),
+            Field("final", "float", INF, unit, "value where the ramp stops (inf: never)"),
+        )),
+        "sine": Variant("sine", "`offset + amplitude sin(2 pi t / period + phase)`", (
+            Field("offset", "float", REQUIRED, unit, "mean value"),
+            Field("amplitude", "float", REQUIRED, unit, "amplitude"),
+            Field("period", "float", REQUIRED, "s", "period", low=0.0, low_open=True),
+            Field("phase", "float", 0.0, "rad", "phase at t = 0"),
+        )),
+        "waypoints": Variant("waypoints", "piecewise linear through (`times[i]`, `values[i]`), held outside", (
+            Field("times", "float[]", REQUIRED, "s", "increasing times of the waypoints", low=0.0, min_len=1),
+            Field("values", "float[]", REQUIRED, unit, "values at those times", min_len=1),
+        )),
+    }
+    return Table(
+        name, doc,
+        fields=(Field("kind", "str", default_kind, "", "kind of reference", choices=tuple(variants)),),
+        discriminator="kind", variants=variants,
+    )
+
+
+REFERENCE = Table("reference", "Set points the controllers track.", children=(
+    _reference_table("depth", "m", "Depth reference z_d (NED, positive down).", "constant", 5.0),
+    _reference_table("heading", "rad", "Heading reference psi_d (from north, positive to the east).", "none", 0.0),
+    _reference_table("speed", "m/s", "Surge speed reference u_d.", "none", 1.5436),
+))
+
+# ------------------------------------------------------------------------------------------
+# disturbances
+
+#: the paper's D_out = 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2), 20 <= t < 40 s,
+#: written as sum a_i sin(w_i t + phi_i) (cos(x + pi/2) = sin(x + pi))
+PAPER_D_OUT = {
+    "amplitudes": [20.0, 10.0, 6.0],
+    "frequencies": [math.pi / 10, math.pi / 15, math.pi / 20],
+    "phases": [0.0, 0.0, math.pi],
+    "start": 20.0,
+    "stop": 40.0,
+}
+
+_WINDOW = (
+    Field("start", "float", 20.0, "s", "the moment acts from this time on", low=0.0),
+    Field("stop", "float", 40.0, "s", "and stops at this time (inf: never)", low=0.0),
+)
+
+D_OUT = Table(
+    "d_out",
+    "External pitch moment D_out about body y [N m] (the paper's eq. 1), acting in start <= t < stop.",
+    fields=(Field("kind", "str", "none", "", "kind of pitch disturbance", choices=("none", "paper", "sines", "constant")),),
+    discriminator="kind",
+    variants={
+        "none": Variant("none", "no pitch disturbance"),
+        "paper": Variant("paper", "the paper's D_out = 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2) times `scale`", (
+            Field("scale", "float", 1.0, "", "factor on the paper's amplitudes", low=0.0),
+        ) + _WINDOW),
+        "sines": Variant("sines", "sum of a_i sin(w_i t + phi_i) (defaults: the paper's three terms)", (
+            Field("amplitudes", "float[]", PAPER_D_OUT["amplitudes"], "N m", "amplitudes a_i", min_len=1),
+            Field("frequencies", "float[]", PAPER_D_OUT["frequencies"], "rad/s", "angular frequencies w_i", min_len=1),
+            Field("phases", "float[]", PAPER_D_OUT["phases"], "rad", "phases phi_i", min_len=1),
+        ) + _WINDOW),
+        "constant": Variant("constant", "a constant moment", (
+            Field("value", "float", REQUIRED, "N m", "the moment"),
+        ) + _WINDOW),
+    },
+)
+
+CURRENT = Table(
+    "current",
+    "Water current in NED; every hydrodynamic term uses the velocity relative to it (6-DOF plant).",
+    fields=(Field("kind", "str", "none", "", "kind of current", choices=("none", "constant", "gauss_markov")),),
+    discriminator="kind",
+    variants={
+        "none": Variant("none", "still water"),
+        "constant": Variant("constant", "a constant current", (
+            Field("velocity", "float[3]", [0.0, 0.0, 0.0], "m/s", "current velocity (north, east, down)"),
+        )),
+        "gauss_markov": Variant("gauss_markov", "first-order Gauss-Markov speed and direction around a mean (seeded)", (
+            Field("mean_speed", "float", 0.0, "m/s", "mean horizontal current speed", low=0.0),
+            Field("direction", "float", 0.0, "rad", "mean direction the current flows towards, from north"),
+            Field("sigma", "float", 0.05, "m/s", "standard deviation of the speed", low=0.0),
+            Field("tau", "float", 30.0, "s", "correlation time", low=0.0, low_open=True),
+            Field("direction_sigma", "float", 0.0, "rad", "standard deviation of the direction", low=0.0),
+        )),
+    },
+)
+
+DISTURBANCE = Table("disturbance", "Exogenous inputs acting on the plant.", children=(D_OUT, CURRENT))
+
+NOISE = Table(
+    "noise",
+    "Measurement noise added to what the controller sees (seeded by the run's seed).",
+    fields=(Field("kind", "str", "none", "", "kind of noise", choices=("none", "gaussian")),),
+    discriminator="kind",
+    variants={
+        "none": Variant("none", "perfect measurements"),
+        "gaussian": Variant("gaussian", "white Gaussian noise on each measured quantity", (
+            Field("depth", "float", 0.0, "m", "standard deviation of the depth", low=0.0),
+            Field("attitude", "float", 0.0, "rad", "standard deviation of roll, pitch and yaw", low=0.0),
+            Field("rates", "float", 0.0, "rad/s", "standard deviation of p, q, r", low=0.0),
+            Field("velocity", "float", 0.0, "m/s", "standard deviation of u, v, w", low=0.0),
+        )),
+    },
+)
+
+# ------------------------------------------------------------------------------------------
+# plant, actuators, initial state
+
+
+@functools.cache
+def vehicle_keys() -> dict[str, str]:
+    """The vehicle's coefficient names (the plugin config keys) and their type (float or str)."""
+    from auv_env.vehicle import load_vehicle_params
+
+    p = load_vehicle_params()
+    keys = {k: "float" for k in p.coef}
+    keys.update({k: "str" for k in p.strings})
+    return keys
+
+
+def check_override(key: str, value: Any) -> Any:
+    """Validates one ``plant.overrides`` entry against the vehicle's coefficient names.
+
+    Raises:
+        KeyError: not a coefficient of the vehicle (the message holds a did-you-mean).
+        FieldError: a numeric coefficient given a non-number, or a text one a non-string.
+    """
+    keys = vehicle_keys()
+    if key not in keys:
+        raise KeyError(suggestion_text(key, keys))
+    if keys[key] == "str":
+        return Field(key, "str").check(value)
+    return Field(key, "float").check(value)
+
+
+def suggestion_text(key: str, candidates: typing.Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` for the closest candidate, or ``""``."""
+    close = difflib.get_close_matches(key, list(candidates), n=1, cutoff=0.6)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+PLANT = Table(
+    "plant",
+    "The vehicle model.",
+    fields=(
+        Field("kind", "str", REQUIRED, "", "`reduced3`: the paper's eq. (2) (z, theta, q at constant surge speed); "
+              "`mujoco6dof`: the full 6-DOF MuJoCo model", choices=("reduced3", "mujoco6dof")),
+        Field("timestep", "float", 0.005, "s", "physics step; control_period must be a whole multiple of it",
+              low=0.0, high=0.1, low_open=True),
+        Field("integrator", "str", "RK4", "", "MuJoCo integrator (mujoco6dof; reduced3 always uses RK4)",
+              choices=("RK4", "Euler", "implicit", "implicitfast")),
+        Field("surge_speed", "float", 1.54, "m/s", "constant surge speed U_c of the reduced plant (reduced3 only)",
+              low=0.0, low_open=True, high=10.0),
+    ),
+    children=(Table(
+        "overrides",
+        "Vehicle coefficients replacing those of models/remus100/remus100.xml, by plugin config key "
+        "(e.g. `B = 302.0`, `M_qabsq = -150.0`); both plants use them.",
+        mapping=True, mapping_check=check_override,
+    ),),
+)
+
+ACTUATORS = Table(
+    "actuators",
+    "Fin limits and servo dynamics (applied in the plant).",
+    fields=(
+        Field("fin_limit", "float", 0.2374, "rad", "stern-plane and rudder deflection limit (13.6 deg = 0.2374 rad; "
+              "inf: unlimited, as in the paper)", low=0.0, high=INF, low_open=True),
+        Field("fin_tau", "float", 0.0, "s", "first-order lag time constant of the fins (0: none)", low=0.0, high=10.0),
+        Field("fin_rate", "float", INF, "rad/s", "fin rate limit (inf: none)", low=0.0, high=INF, low_open=True),
+    ),
+)
+
+INITIAL = Table(
+    "initial",
+    "Initial state at t = 0.",
+    fields=(
+        Field("position", "float[3]", [0.0, 0.0, 5.0], "m", "body-origin position (north, east, depth)"),
+        Field("euler", "float[3]", [0.0, 0.0, 0.0], "rad", "roll, pitch (nose up positive), yaw",
+              low=-math.pi, high=math.pi),
+        Field("nu", "float[6]", [1.5436, 0.0, 0.0, 0.0, 0.0, 0.0], "m/s, rad/s",
+              "body velocities u, v, w [m/s] and rates p, q, r [rad/s]"),
+    ),
+)
+
+LOGGING = Table(
+    "logging",
+    "What is recorded.",
+    fields=(
+        Field("hydro", "bool", True, "", "record the hydrodynamic force parts (`hydro.<part>.<axis>` columns)"),
+        Field("timeseries", "bool", True, "", "write timeseries.parquet (summary.json is always written)"),
+    ),
+)
+
+# ------------------------------------------------------------------------------------------
+# controllers: variants from the registry
+
+
+def _field_from_dataclass(f: dataclasses.Field, hints: dict[str, Any]) -> Field | None:
+    """A schema field from one settings-dataclass field (None for unsupported types)."""
+    meta = dict(f.metadata or {})
+    hint = hints.get(f.name, f.type)
+    text = str(hint)
+    if hint is bool or text == "bool":
+        typ = "bool"
+    elif hint is int or text == "int":
+        typ = "int"
+    elif hint is float or text == "float":
+        typ = "float"
+    elif hint is str or text == "str":
+        typ = "str"
+    else:
+        return None
+    if f.default is not dataclasses.MISSING:
+        default = f.default
+    elif f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+        default = f.default_factory()  # type: ignore[misc]
+    else:
+        default = REQUIRED
+    if typ == "float" and isinstance(default, int) and not isinstance(default, bool):
+        default = float(default)
+    return Field(
+        f.name, typ, default, meta.get("unit", ""), meta.get("doc", ""),
+        low=meta.get("low"), high=meta.get("high"),
+        low_open=bool(meta.get("low_open", False)), high_open=bool(meta.get("high_open", False)),
+        choices=tuple(meta["choices"]) if meta.get("choices") else None,
+    )
+
+
+def controller_variant(name: str, doc: str, settings_cls: type | None) -> Variant:
+    """A controller's variant: one field per field of its settings dataclass."""
+    fields: list[Field] = []
+    if settings_cls is not None and dataclasses.is_dataclass(settings_cls):
+        hints = typing.get_type_hints(settings_cls)
+        for f in dataclasses.fields(settings_cls):
+            sf = _field_from_dataclass(f, hints)
+            if sf is not None:
+                fields.append(sf)
+    return Variant(name, doc, tuple(fields))
+
+
+@functools.cache
+def controller_variants() -> dict[str, Variant]:
+    """Every registered controller as a variant of the controller tables."""
+    from auv_env.scenario import controllers as ctl
+
+    return {c.name: controller_variant(c.name, c.doc, c.settings) for c in ctl.registered()}
+
+
+def _slot_variants() -> dict[str, Variant]:
+    return {"none": Variant("none", "no controller on this channel"), **controller_variants()}
+
+
+def _root_variants() -> dict[str, Variant]:
+    return {"composite": Variant("composite", "depth, heading and speed controllers from the sub-tables"),
+            **controller_variants()}
+
+
+def _controller_slot(name: str, doc: str, default: Any) -> Table:
+    return Table(
+        name, doc,
+        fields=(Field("name", "str", default, "", "registered controller name (`auv list controllers`), "
+                      "or `none`"),),
+        discriminator="name", variants=_slot_variants,
+    )
+
+
+CONTROLLER = Table(
+    "controller",
+    "The controller. Either one registered controller (`name` plus its parameters in this table), "
+    "or a composite of `[controller.depth]`, `[controller.heading]` and `[controller.speed]`, each "
+    "with its own `name` and parameters. Parameters default to the controller's own defaults.",
+    fields=(
+        Field("name", "str", "composite", "", "a registered controller, or `composite` for the sub-tables below"),
+        Field("period", "float", 0.01, "s", "control period; a whole multiple of plant.timestep",
+              low=0.0, high=10.0, low_open=True),
+    ),
+    children=(
+        _controller_slot("depth", "Depth channel (stern plane) of a composite.", REQUIRED),
+        _controller_slot("heading", "Heading channel (rudder) of a composite.", "none"),
+        _controller_slot("speed", "Speed channel (thrust) of a composite.", "none"),
+    ),
+    discriminator="name", variants=_root_variants, children_variant="composite",
+)
+
+# ------------------------------------------------------------------------------------------
+# sweep (validated by auv_env.scenario.sweep)
+
+SWEEP_FIELDS = (
+    Field("runs", "int", 1, "", "Monte Carlo draws per grid point (with a `[sweep.random]` table)", low=1, high=1_000_000),
+    Field("seed", "int", 0, "", "seed of the Monte Carlo draws", low=0),
+    Field("seeds", "str", "per_run", "", "`per_run`: each run's seed derived from the scenario seed and its "
+          "swept values (stable, different per run); `common`: every run uses the scenario's `seed`",
+          choices=("per_run", "common")),
+)
+
+SWEEP = Table(
+    "sweep",
+    "Turns the scenario into many runs: the Cartesian product of `[sweep.grid]` (key path -> list of "
+    "values), times `runs` Monte Carlo draws of `[sweep.random]` (key path -> distribution). Key "
+    "paths are quoted dotted keys, e.g. `\"controller.depth.k1\" = [1.0, 1.2]`; a list element is "
+    "`key[i]`. Distributions: `{dist = \"uniform\", low, high}`, `{dist = \"normal\", mean, std}`, "
+    "`{dist = \"choice\", values = [...]}`. Every run is validated like a file.",
+    fields=SWEEP_FIELDS,
+    custom=True,
+)
+
+# ------------------------------------------------------------------------------------------
+# the root
+
+ROOT = Table(
+    "",
+    "A scenario: one closed-loop run (or, with a `[sweep]` table, many).",
+    fields=(
+        Field("name", "str", "", "", "scenario name, the prefix of run ids (default: the file name without .toml)",
+              pattern=r"[A-Za-z0-9_.-]*"),
+        Field("description", "str", "", "", "free text (not part of the run id)"),
+        Field("duration", "float", REQUIRED, "s", "simulated time", low=0.0, high=1e6, low_open=True),
+        Field("seed", "int", 0, "", "seed of the run's random processes (noise, Gauss-Markov current)", low=0),
+    ),
+    children=(PLANT, ACTUATORS, INITIAL, REFERENCE, DISTURBANCE, NOISE, CONTROLLER, LOGGING, SWEEP),
+)
+
+
+def field_at(path: str) -> Field:
+    """The field a dotted key path names, for any variant (used for sweep keys).
+
+    Raises:
+        KeyError: no such key (the message holds a did-you-mean).
+    """
+    from auv_env.scenario.load import lookup_field
+
+    return lookup_field(path, None)
+
+
+__all__ = [
+    "ACTUATORS", "CONTROLLER", "CURRENT", "DISTURBANCE", "D_OUT", "FieldError", "INITIAL", "LOGGING", "NOISE",
+    "PAPER_D_OUT", "PLANT", "REFERENCE", "ROOT", "SWEEP", "check_override", "controller_variants",
+    "suggestion_text", "vehicle_keys",
+]
