@@ -27,7 +27,10 @@ INTEGRATORS = {
 #: names of the three command actuators, in Command order
 ACTUATORS = ("stern_plane", "rudder", "thrust")
 #: force parts published by the plugin sensor, in its output order
-HYDRO_PARTS = ("added_mass", "drag", "lift", "fins", "propulsion", "hydrostatics", "transport")
+HYDRO_PARTS = ("added_mass", "drag", "lift", "fins", "propulsion", "hydrostatics", "transport", "disturbance")
+#: userdata layout read by the plugin: current in NED, then the body-frame disturbance wrench
+USERDATA_CURRENT = slice(0, 3)
+USERDATA_WRENCH = slice(3, 9)
 #: body-frame force components of each part
 AXES = ("X", "Y", "Z", "K", "M", "N")
 #: welded, massless fin bodies and the body axis each turns about (y: stern planes, z: rudders)

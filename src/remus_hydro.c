@@ -10,8 +10,10 @@
 //            values, computed by the same code that applies them.
 //
 // Coefficients come from the instance's <config> in the MJCF; every key is required.
-// Runtime inputs: d->ctrl of the three actuators named in the config (commands), and
-// d->userdata[0..2] (if the model has nuserdata >= 3): water current in NED [m/s].
+// Runtime inputs: d->ctrl of the three actuators named in the config (commands);
+// d->userdata[0..2] (if the model has nuserdata >= 3): water current in NED [m/s];
+// d->userdata[3..8] (if nuserdata >= 9): an external disturbance wrench in the body frame
+// [X Y Z K M N] about the origin (e.g. the paper's pitch moment D_out in userdata[7]).
 // No global state: everything lives in the model, the data and the per-data plugin data.
 
 #include <math.h>
@@ -59,9 +61,12 @@ static int allows_inf(int c) {
 }
 
 // force parts, in sensor order
-enum { P_ADDED_MASS = 0, P_DRAG, P_LIFT, P_FINS, P_PROPULSION, P_HYDROSTATICS, P_TRANSPORT, NPART };
-static const char* kPartNames[NPART] = {"added_mass", "drag",         "lift",     "fins",
-                                        "propulsion", "hydrostatics", "transport"};
+enum {
+  P_ADDED_MASS = 0, P_DRAG, P_LIFT, P_FINS, P_PROPULSION, P_HYDROSTATICS, P_TRANSPORT, P_DISTURBANCE,
+  NPART
+};
+static const char* kPartNames[NPART] = {"added_mass",   "drag",      "lift",       "fins",
+                                        "propulsion",   "hydrostatics", "transport", "disturbance"};
 
 #define NSENSOR (6 * NPART + 3)  // parts, then applied stern plane, rudder, thrust
 #define NSTATE 2                 // applied stern plane and rudder (used with servo dynamics)
@@ -142,7 +147,7 @@ static int parse_terms(const char* s, int enabled[NPART]) {
       found = 1;
     }
     // the transport term belongs to the added mass and is not selectable on its own
-    for (int p = 0; p < P_TRANSPORT && !found; p++) {
+    for (int p = 0; p < P_TRANSPORT && !found; p++) {  // transport, disturbance: not selectable
       if (!strcmp(tok, kPartNames[p])) {
         enabled[p] = 1;
         found = 1;
@@ -152,6 +157,7 @@ static int parse_terms(const char* s, int enabled[NPART]) {
     any = 1;
   }
   enabled[P_TRANSPORT] = enabled[P_ADDED_MASS];
+  enabled[P_DISTURBANCE] = 1;  // an external input, not a model term
   return any ? 0 : -1;
 }
 
@@ -347,6 +353,11 @@ static void compute_parts(const mjModel* m, const mjData* d, Hydro* h, const mjt
   mju_cross(wxv, nu + 3, nu);
   for (int i = 0; i < 6; i++) {
     f[i] = h->Ma[i][0] * wxv[0] + h->Ma[i][1] * wxv[1] + h->Ma[i][2] * wxv[2];
+  }
+
+  // external disturbance wrench, body frame
+  if (m->nuserdata >= 9) {
+    for (int i = 0; i < 6; i++) h->parts[P_DISTURBANCE][i] = d->userdata[3 + i];
   }
 
   for (int p = 0; p < NPART; p++) {

@@ -114,6 +114,7 @@ def test_parts_add_up_to_the_applied_generalized_force():
     m, d = vehicle_model()
     set_state(m, d, euler=TILT, nu=(1.4, 0.2, -0.15, 0.3, -0.2, 0.25), ctrl=(0.1, -0.07, 3.5))
     d.userdata[:3] = (0.2, -0.1, 0.05)
+    d.userdata[3:9] = (0.5, -0.4, 0.3, 0.02, 3.0, -0.1)
     mujoco.mj_forward(m, d)
     adr = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")]
     parts = d.sensordata[adr: adr + 6 * len(model_lib.HYDRO_PARTS)].reshape(-1, 6)
@@ -122,14 +123,14 @@ def test_parts_add_up_to_the_applied_generalized_force():
     generalized = np.concatenate([R @ tau[:3], tau[3:]])
     np.testing.assert_allclose(d.qfrc_passive, generalized, rtol=0, atol=1e-12)
     assert np.count_nonzero(np.abs(parts).sum(axis=1) > 1e-6) == len(model_lib.HYDRO_PARTS)
-    np.testing.assert_allclose(d.sensordata[adr + 42: adr + 45], (0.1, -0.07, 3.5))
+    np.testing.assert_allclose(d.sensordata[adr + 48: adr + 51], (0.1, -0.07, 3.5))
 
 
 def test_fin_and_thrust_limits_are_applied():
     m, d = vehicle_model(overrides={"fin_limit": 0.2, "thrust_max": 5.0})
     set_state(m, d, nu=(1.5, 0, 0, 0, 0, 0), ctrl=(0.5, -0.9, 12.0))
     adr = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")]
-    np.testing.assert_allclose(d.sensordata[adr + 42: adr + 45], (0.2, -0.2, 5.0))
+    np.testing.assert_allclose(d.sensordata[adr + 48: adr + 51], (0.2, -0.2, 5.0))
     fins = d.sensordata[adr + 18: adr + 24]
     u = 1.5
     assert fins[4] == pytest.approx(P["M_uuds"] * u * u * 0.2, rel=1e-12)

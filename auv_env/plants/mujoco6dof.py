@@ -92,7 +92,6 @@ class Mujoco6DOF(Plant):
         ]
         self._state: PlantState | None = None
         self._fin_shown: tuple[float, float] | None = None
-        self._d_out = 0.0
         self.reset()
 
     # ---------------------------------------------------------------------------------------
@@ -154,11 +153,9 @@ class Mujoco6DOF(Plant):
     # ---------------------------------------------------------------------------------------
     def _set_disturbance(self, dist: Disturbance) -> None:
         d = self.data
-        d.userdata[0:3] = dist.current_ned
-        # a pure moment about body y; xfrc_applied takes world-frame torques
-        if dist.d_out or self._d_out:
-            d.xfrc_applied[self._body, 3:6] = d.xmat[self._body][1::3] * dist.d_out
-        self._d_out = dist.d_out
+        d.userdata[model_lib.USERDATA_CURRENT] = dist.current_ned
+        # D_out: a pure moment about body y, applied by the plugin in the body frame at every stage
+        d.userdata[7] = dist.d_out
 
     def _raw(self) -> np.ndarray:
         """MuJoCo's qpos and qvel (MuJoCo frames), for states that cannot be converted."""

@@ -20,8 +20,9 @@
   <option timestep="0.005" integrator="RK4" gravity="0 0 0" density="0" viscosity="0">
     <flag contact="disable"/>
   </option>
-  <!-- userdata[0:3]: water current in NED [m/s], read by the plugin -->
-  <size nuserdata="3"/>
+  <!-- read by the plugin: userdata[0:3] water current in NED [m/s]; userdata[3:9] external
+       disturbance wrench in the body frame [X Y Z K M N] (N, N m), e.g. D_out in userdata[7] -->
+  <size nuserdata="9"/>
 
   <extension>
     <plugin plugin="auv.remus100.hydrodynamics">
