@@ -363,15 +363,20 @@ def _check_consistency(settings: dict[str, Any], problems: _Problems) -> None:
                                  f"numbers (one per time in {path}.times), got {len(v)}")
                 elif any(b <= a for a, b in zip(t, t[1:])):
                     problems.add(f"{path}.times", f"{path}.times = {format_value(t)}: must be increasing")
+        if isinstance(ref, Mapping) and ref.get("kind") == "ramp":
+            if isinstance(ref.get("t_start"), float) and isinstance(ref.get("t_end"), float) \
+                    and not ref["t_end"] > ref["t_start"]:
+                problems.add(f"{path}.t_end", f"{path}.t_end = {format_value(ref['t_end'])}: must be after "
+                             f"{path}.t_start = {format_value(ref['t_start'])} s")
     d = settings.get("disturbance", {}).get("d_out", {})
-    if d.get("kind") == "sines":
-        lens = {k: len(d[k]) for k in ("amplitudes", "frequencies", "phases") if isinstance(d.get(k), list)}
+    if d.get("kind") == "harmonics":
+        lens = {k: len(d[k]) for k in ("amplitudes", "periods", "phases") if isinstance(d.get(k), list)}
         if len(set(lens.values())) > 1:
-            problems.add("disturbance.d_out", "disturbance.d_out: amplitudes, frequencies and phases must have "
+            problems.add("disturbance.d_out", "disturbance.d_out: amplitudes, periods and phases must have "
                          "the same length, got " + ", ".join(f"{k}: {n}" for k, n in lens.items()))
-    if isinstance(d.get("start"), float) and isinstance(d.get("stop"), float) and d["stop"] < d["start"]:
-        problems.add("disturbance.d_out.stop", f"disturbance.d_out.stop = {format_value(d['stop'])}: must be >= "
-                     f"disturbance.d_out.start = {format_value(d['start'])} s")
+    if isinstance(d.get("t_start"), float) and isinstance(d.get("t_end"), float) and d["t_end"] < d["t_start"]:
+        problems.add("disturbance.d_out.t_end", f"disturbance.d_out.t_end = {format_value(d['t_end'])}: must be >= "
+                     f"disturbance.d_out.t_start = {format_value(d['t_start'])} s")
 
 
 def resolve(raw: Mapping[str, Any], source: str, origins: Mapping[str, str] | None = None,

@@ -27,31 +27,36 @@ INF = math.inf
 
 
 def _reference_table(name: str, unit: str, doc: str, default_kind: str, default_value: float) -> Table:
+    # field names are those of auv_env.references (Constant, Step, Ramp, Sine, Waypoints)
     variants = {
         "none": Variant("none", "no reference: the channel's controller (if any) holds its own set point"),
         "constant": Variant("constant", "a constant set point", (
             Field("value", "float", default_value, unit, "the set point"),
         )),
-        "step": Variant("step", "a step from `initial` to `final` at `time`", (
-            Field("initial", "float", REQUIRED, unit, "value before the step"),
-            Field("final", "float", REQUIRED, unit, "value from the step on"),
-            Field("time", "float", 0.0, "s", "time of the step", low=0.0),
+        "step": Variant("step", "a step from `before` to `after` at `t_step`", (
+            Field("before", "float", REQUIRED, unit, "value for t < t_step"),
+            Field("after", "float", REQUIRED, unit, "value for t >= t_step"),
+            Field("t_step", "float", 0.0, "s", "time of the step", low=0.0),
         )),
-        "ramp": Variant("ramp", "`initial` until `start`, then changing at `rate` until it reaches `final`", (
-            Field("initial", "float", REQUIRED, unit, "value before the ramp"),
+        "ramp": Variant("ramp", "`start` until `t_start`, then changing at `rate` until `t_end`, then held", (
+            Field("start", "float", REQUIRED, unit, "value before the ramp"),
             Field("rate", "float", REQUIRED, f"{unit}/s", "slope of the ramp"),
-            Field("start", "float", 0.0, "s", "time the ramp starts", low=0.0),
-            Field("final", "float", INF, unit, "value where the ramp stops (inf: never)"),
+            Field("t_start", "float", 0.0, "s", "time the ramp starts", low=0.0),
+            Field("t_end", "float", INF, "s", "time the ramp ends (inf: never; must be after t_start)",
+                  low=0.0, high=INF, low_open=True),
         )),
         "sine": Variant("sine", "`offset + amplitude sin(2 pi t / period + phase)`", (
             Field("offset", "float", REQUIRED, unit, "mean value"),
             Field("amplitude", "float", REQUIRED, unit, "amplitude"),
-            Field("period", "float", REQUIRED, "s", "period", low=0.0, low_open=True),
+            Field("period", "float", REQUIRED, "s", "period", low=0.0, high=INF, low_open=True, high_open=True),
             Field("phase", "float", 0.0, "rad", "phase at t = 0"),
         )),
-        "waypoints": Variant("waypoints", "piecewise linear through (`times[i]`, `values[i]`), held outside", (
-            Field("times", "float[]", REQUIRED, "s", "increasing times of the waypoints", low=0.0, min_len=1),
-            Field("values", "float[]", REQUIRED, unit, "values at those times", min_len=1),
+        "waypoints": Variant("waypoints", "through (`times[i]`, `values[i]`), held before the first and after "
+                             "the last", (
+            Field("times", "float[]", REQUIRED, "s", "strictly increasing times of the waypoints", low=0.0, min_len=1),
+            Field("values", "float[]", REQUIRED, unit, "values at those times (one per time)", min_len=1),
+            Field("shape", "str", "linear", "", "`linear` segments, or `smooth` (quintic: continuous first and "
+                  "second derivatives)", choices=("linear", "smooth")),
         )),
     }
     return Table(
@@ -61,85 +66,92 @@ def _reference_table(name: str, unit: str, doc: str, default_kind: str, default_
     )
 
 
-REFERENCE = Table("reference", "Set points the controllers track.", children=(
+REFERENCE = Table("reference", "Set points the controllers track (auv_env.references).", children=(
     _reference_table("depth", "m", "Depth reference z_d (NED, positive down).", "constant", 5.0),
-    _reference_table("heading", "rad", "Heading reference psi_d (from north, positive to the east).", "none", 0.0),
+    _reference_table("heading", "rad", "Heading reference psi_d (from north, positive towards east).", "none", 0.0),
     _reference_table("speed", "m/s", "Surge speed reference u_d.", "none", 1.5436),
 ))
 
 # ------------------------------------------------------------------------------------------
-# disturbances
+# disturbances (auv_env.disturbances)
 
-#: the paper's D_out = 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2), 20 <= t < 40 s,
-#: written as sum a_i sin(w_i t + phi_i) (cos(x + pi/2) = sin(x + pi))
-PAPER_D_OUT = {
+#: the paper's D_out as sines: 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2)
+#: = sum a_i sin(2 pi t / T_i + phi_i) with cos(x + pi/2) = sin(x + pi)
+PAPER_HARMONICS = {
     "amplitudes": [20.0, 10.0, 6.0],
-    "frequencies": [math.pi / 10, math.pi / 15, math.pi / 20],
+    "periods": [20.0, 30.0, 40.0],
     "phases": [0.0, 0.0, math.pi],
-    "start": 20.0,
-    "stop": 40.0,
 }
 
 _WINDOW = (
-    Field("start", "float", 20.0, "s", "the moment acts from this time on", low=0.0),
-    Field("stop", "float", 40.0, "s", "and stops at this time (inf: never)", low=0.0),
+    Field("t_start", "float", 20.0, "s", "the moment acts from this time on (inclusive)", low=0.0),
+    Field("t_end", "float", 40.0, "s", "until this time (exclusive; inf: never stops)", low=0.0, high=INF),
 )
 
 D_OUT = Table(
     "d_out",
-    "External pitch moment D_out about body y [N m] (the paper's eq. 1), acting in start <= t < stop.",
-    fields=(Field("kind", "str", "none", "", "kind of pitch disturbance", choices=("none", "paper", "sines", "constant")),),
+    "External pitch moment D_out about body y (the paper's eq. 1), acting in t_start <= t < t_end.",
+    fields=(Field("kind", "str", "none", "", "kind of pitch disturbance",
+                  choices=("none", "paper", "harmonics", "constant")),),
     discriminator="kind",
     variants={
         "none": Variant("none", "no pitch disturbance"),
-        "paper": Variant("paper", "the paper's D_out = 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2) times `scale`", (
-            Field("scale", "float", 1.0, "", "factor on the paper's amplitudes", low=0.0),
+        "paper": Variant("paper", "the paper's D_out = 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2) "
+                         "[N m], times `scale`", (
+            Field("scale", "float", 1.0, "", "factor on the paper's amplitudes"),
         ) + _WINDOW),
-        "sines": Variant("sines", "sum of a_i sin(w_i t + phi_i) (defaults: the paper's three terms)", (
-            Field("amplitudes", "float[]", PAPER_D_OUT["amplitudes"], "N m", "amplitudes a_i", min_len=1),
-            Field("frequencies", "float[]", PAPER_D_OUT["frequencies"], "rad/s", "angular frequencies w_i", min_len=1),
-            Field("phases", "float[]", PAPER_D_OUT["phases"], "rad", "phases phi_i", min_len=1),
+        "harmonics": Variant("harmonics", "sum of amplitudes[i] sin(2 pi t / periods[i] + phases[i]) times "
+                             "`scale` (defaults: the paper's three terms)", (
+            Field("amplitudes", "float[]", PAPER_HARMONICS["amplitudes"], "N m", "amplitudes", min_len=1),
+            Field("periods", "float[]", PAPER_HARMONICS["periods"], "s", "periods", low=0.0, high=INF,
+                  low_open=True, high_open=True, min_len=1),
+            Field("phases", "float[]", PAPER_HARMONICS["phases"], "rad", "phases", min_len=1),
+            Field("scale", "float", 1.0, "", "factor on every amplitude"),
         ) + _WINDOW),
         "constant": Variant("constant", "a constant moment", (
-            Field("value", "float", REQUIRED, "N m", "the moment"),
+            Field("d_out", "float", REQUIRED, "N m", "the moment"),
         ) + _WINDOW),
     },
 )
 
 CURRENT = Table(
     "current",
-    "Water current in NED; every hydrodynamic term uses the velocity relative to it (6-DOF plant).",
+    "Water current in NED; every hydrodynamic term of the 6-DOF plant uses the velocity relative to it "
+    "(the reduced plant ignores it).",
     fields=(Field("kind", "str", "none", "", "kind of current", choices=("none", "constant", "gauss_markov")),),
     discriminator="kind",
     variants={
         "none": Variant("none", "still water"),
-        "constant": Variant("constant", "a constant current", (
-            Field("velocity", "float[3]", [0.0, 0.0, 0.0], "m/s", "current velocity (north, east, down)"),
+        "constant": Variant("constant", "a uniform, steady current", (
+            Field("ned", "float[3]", [0.0, 0.0, 0.0], "m/s", "current velocity (north, east, down)"),
         )),
-        "gauss_markov": Variant("gauss_markov", "first-order Gauss-Markov speed and direction around a mean (seeded)", (
-            Field("mean_speed", "float", 0.0, "m/s", "mean horizontal current speed", low=0.0),
-            Field("direction", "float", 0.0, "rad", "mean direction the current flows towards, from north"),
-            Field("sigma", "float", 0.05, "m/s", "standard deviation of the speed", low=0.0),
-            Field("tau", "float", 30.0, "s", "correlation time", low=0.0, low_open=True),
-            Field("direction_sigma", "float", 0.0, "rad", "standard deviation of the direction", low=0.0),
+        "gauss_markov": Variant("gauss_markov", "first-order Gauss-Markov process per NED axis around `mean`, "
+                                "drawn from the run's seed", (
+            Field("mean", "float[3]", [0.0, 0.0, 0.0], "m/s", "mean current (north, east, down)"),
+            Field("sigma", "float[3]", [0.05, 0.05, 0.0], "m/s", "stationary standard deviation per axis",
+                  low=0.0),
+            Field("tau", "float", 60.0, "s", "correlation time", low=0.0, high=INF, low_open=True, high_open=True),
         )),
     },
 )
 
-DISTURBANCE = Table("disturbance", "Exogenous inputs acting on the plant.", children=(D_OUT, CURRENT))
+DISTURBANCE = Table("disturbance", "Exogenous inputs acting on the plant (they add).", children=(D_OUT, CURRENT))
+
+_NOISE_CHANNELS = (
+    ("depth", "m"), ("depth_rate", "m/s"), ("phi", "rad"), ("theta", "rad"), ("psi", "rad"),
+    ("u", "m/s"), ("v", "m/s"), ("w", "m/s"), ("p", "rad/s"), ("q", "rad/s"), ("r", "rad/s"),
+)
 
 NOISE = Table(
     "noise",
-    "Measurement noise added to what the controller sees (seeded by the run's seed).",
+    "Measurement noise added to what the controller sees, drawn from the run's seed.",
     fields=(Field("kind", "str", "none", "", "kind of noise", choices=("none", "gaussian")),),
     discriminator="kind",
     variants={
         "none": Variant("none", "perfect measurements"),
-        "gaussian": Variant("gaussian", "white Gaussian noise on each measured quantity", (
-            Field("depth", "float", 0.0, "m", "standard deviation of the depth", low=0.0),
-            Field("attitude", "float", 0.0, "rad", "standard deviation of roll, pitch and yaw", low=0.0),
-            Field("rates", "float", 0.0, "rad/s", "standard deviation of p, q, r", low=0.0),
-            Field("velocity", "float", 0.0, "m/s", "standard deviation of u, v, w", low=0.0),
+        "gaussian": Variant("gaussian", "white Gaussian noise, one standard deviation per measured quantity", tuple(
+            Field(ch, "float", 0.0, unit, f"standard deviation of {ch}", low=0.0, high=INF, high_open=True)
+            for ch, unit in _NOISE_CHANNELS
         )),
     },
 )
@@ -376,6 +388,6 @@ def field_at(path: str) -> Field:
 
 __all__ = [
     "ACTUATORS", "CONTROLLER", "CURRENT", "DISTURBANCE", "D_OUT", "FieldError", "INITIAL", "LOGGING", "NOISE",
-    "PAPER_D_OUT", "PLANT", "REFERENCE", "ROOT", "SWEEP", "check_override", "controller_variants",
+    "PAPER_HARMONICS", "PLANT", "REFERENCE", "ROOT", "SWEEP", "check_override", "controller_variants",
     "suggestion_text", "vehicle_keys",
 ]

@@ -1,0 +1,318 @@
+"""Sweeps: a grid over any keys and Monte Carlo draws, each run with a stable id and its own seed.
+
+A ``[sweep]`` table turns one scenario into many runs:
+
+* ``[sweep.grid]``: key path -> list of values; the runs are the Cartesian product (in file order).
+* ``[sweep.random]``: key path -> distribution; ``runs`` draws per grid point. Draw ``i`` of a key
+  comes from a generator seeded by (``sweep.seed``, ``i``, the key), so the draws do not depend on
+  the order of the keys, on the other keys, or on the grid point (every grid point sees the same
+  draws: common random numbers).
+* Each run's ``seed`` (noise, Gauss-Markov current) is derived from the scenario's ``seed``, the
+  draw index and the run's swept values (``seeds = "per_run"``), or is the scenario's own seed
+  (``seeds = "common"``).
+
+Every run is resolved and validated like a file before anything runs. Its id is the scenario name
+and a hash of its resolved settings (seed included, ``description`` excluded), so the same
+settings always give the same id, whatever the sweep they come from.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from auv_env.scenario import schema
+from auv_env.scenario.errors import ScenarioError
+from auv_env.scenario.fields import Field, FieldError, describe_type, format_value
+from auv_env.scenario.load import KeyPath, Scenario, lookup_field, resolve, set_path
+
+#: keys a ``[sweep.random]`` distribution table may hold, by ``dist``
+DISTRIBUTIONS = {
+    "uniform": ("low", "high"),
+    "normal": ("mean", "std"),
+    "choice": ("values",),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """One run of a scenario or sweep, ready to execute.
+
+    Attributes:
+        run_id: ``<scenario name>-<12 hex digits of the settings hash>``.
+        index: position in the sweep (0 for a single run).
+        settings: resolved settings of this run (its seed included).
+        swept: key path -> value of the swept keys of this run (empty for a single run).
+        source: the scenario file.
+    """
+
+    run_id: str
+    index: int
+    settings: dict[str, Any]
+    swept: dict[str, Any]
+    source: str
+
+    @property
+    def seed(self) -> int:
+        return int(self.settings["seed"])
+
+
+def jsonable(value: Any) -> Any:
+    """A JSON-safe copy: non-finite floats become the strings "inf", "-inf", "nan"."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, np.floating | np.integer):
+        return jsonable(value.item())
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple | np.ndarray):
+        return [jsonable(v) for v in value]
+    return value
+
+
+def canonical_json(value: Any) -> str:
+    """Sorted-key, compact JSON of ``jsonable(value)`` (the hashing form)."""
+    return json.dumps(jsonable(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def settings_hash(settings: Mapping[str, Any]) -> str:
+    """SHA-256 (hex) of the settings that determine a run's results (``description`` excluded)."""
+    material = {k: v for k, v in settings.items() if k != "description"}
+    return hashlib.sha256(canonical_json(material).encode()).hexdigest()
+
+
+def run_id(settings: Mapping[str, Any]) -> str:
+    """The stable id of a run: ``<name>-<first 12 hex digits of settings_hash>``."""
+    return f"{settings['name']}-{settings_hash(settings)[:12]}"
+
+
+def _key_int(text: str) -> int:
+    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "little")
+
+
+def derived_seed(base: int, draw: int, swept: Mapping[str, Any]) -> int:
+    """A run's own seed (0 <= seed < 2**31) from the base seed, draw index and swept values."""
+    material = canonical_json({"seed": base, "draw": draw, "swept": swept})
+    return _key_int(material) % (2**31)
+
+
+# ------------------------------------------------------------------------------------------
+# validation
+
+
+def _sweep_field(key: str) -> Field:
+    return next(f for f in schema.SWEEP.fields if f.name == key)
+
+
+def _key_field(key: str, where: str, source: str, problems: list[str]) -> Field | None:
+    try:
+        kp = KeyPath.parse(key)
+    except ValueError as e:
+        problems.append(f"{source}: {where}: {e}")
+        return None
+    if kp.keys[0] in ("sweep", "name"):
+        problems.append(f"{source}: {where}: '{kp}' cannot be swept")
+        return None
+    try:
+        return lookup_field(key, None)
+    except KeyError as e:
+        problems.append(f"{source}: {where}: {e.args[0]}")
+        return None
+
+
+def _check(f: Field, value: Any, where: str, source: str, problems: list[str]) -> Any:
+    try:
+        return f.check(value)
+    except FieldError as e:
+        problems.append(f"{source}: {where} = {format_value(value)}: {e}")
+        return None
+
+
+def validate_sweep(sweep: Any, raw: Mapping[str, Any], source: str) -> dict[str, Any]:
+    """Checks a ``[sweep]`` table and returns it with defaults filled in.
+
+    Checks the keys of the table, that every swept key path exists (with a did-you-mean), that
+    grid values and distribution bounds fit the key's type and range; :func:`expand` then
+    validates every run in full.
+
+    Raises:
+        ScenarioError: every problem found, naming the file, the key and the value.
+    """
+    problems: list[str] = []
+    if not isinstance(sweep, Mapping):
+        raise ScenarioError(f"{source}: sweep = {format_value(sweep)}: expected a table, got {describe_type(sweep)}")
+    out: dict[str, Any] = {}
+    names = [f.name for f in schema.SWEEP.fields] + ["grid", "random"]
+    for key, value in sweep.items():
+        p = f"sweep.{key}"
+        if key in ("grid", "random"):
+            continue
+        f = next((f for f in schema.SWEEP.fields if f.name == key), None)
+        if f is None:
+            hint = schema.suggestion_text(p, [f"sweep.{n}" for n in names])
+            problems.append(f"{source}: unknown key '{p}' (= {format_value(value)}){hint}")
+            continue
+        out[key] = _check(f, value, p, source, problems)
+    for f in schema.SWEEP.fields:
+        out.setdefault(f.name, f.default)
+
+    grid = sweep.get("grid", {})
+    out["grid"] = {}
+    if not isinstance(grid, Mapping):
+        problems.append(f"{source}: sweep.grid = {format_value(grid)}: expected a table, got {describe_type(grid)}")
+        grid = {}
+    for key, values in grid.items():
+        where = f'sweep.grid."{key}"'
+        f = _key_field(key, where, source, problems)
+        if f is None:
+            continue
+        if not isinstance(values, list) or not values:
+            problems.append(f"{source}: {where} = {format_value(values)}: expected a non-empty list of values")
+            continue
+        checked = [_check(f, v, f"{where}[{i}]", source, problems) for i, v in enumerate(values)]
+        out["grid"][key] = checked
+
+    rnd = sweep.get("random", {})
+    out["random"] = {}
+    if not isinstance(rnd, Mapping):
+        problems.append(f"{source}: sweep.random = {format_value(rnd)}: expected a table, got {describe_type(rnd)}")
+        rnd = {}
+    for key, spec in rnd.items():
+        where = f'sweep.random."{key}"'
+        f = _key_field(key, where, source, problems)
+        if f is None:
+            continue
+        if key in out["grid"]:
+            problems.append(f"{source}: {where}: the key is also in sweep.grid")
+            continue
+        if not isinstance(spec, Mapping):
+            problems.append(f"{source}: {where} = {format_value(spec)}: expected a table such as "
+                            '{dist = "uniform", low = 0.0, high = 1.0}')
+            continue
+        dist = spec.get("dist")
+        if dist not in DISTRIBUTIONS:
+            choices = ", ".join(f'"{d}"' for d in DISTRIBUTIONS)
+            problems.append(f"{source}: {where}.dist = {format_value(dist)}: must be one of {choices}")
+            continue
+        wanted = DISTRIBUTIONS[dist]
+        extra = [k for k in spec if k not in wanted and k != "dist"]
+        missing = [k for k in wanted if k not in spec]
+        for k in extra:
+            problems.append(f"{source}: unknown key '{where}.{k}' for dist \"{dist}\"; expected "
+                            + ", ".join(wanted))
+        for k in missing:
+            problems.append(f"{source}: missing required key '{where}.{k}' for dist \"{dist}\"")
+        if extra or missing:
+            continue
+        if f.type not in ("float", "int") and dist != "choice":
+            problems.append(f"{source}: {where}: dist \"{dist}\" needs a numeric key; "
+                            f"'{key}' is {f.type_text()}")
+            continue
+        if dist == "uniform":
+            lo = _check(f, spec["low"], f"{where}.low", source, problems)
+            hi = _check(f, spec["high"], f"{where}.high", source, problems)
+            if lo is not None and hi is not None and not lo < hi:
+                problems.append(f"{source}: {where}.high = {format_value(spec['high'])}: must be > "
+                                f"low = {format_value(spec['low'])}")
+            elif lo is not None and hi is not None and (math.isinf(lo) or math.isinf(hi)):
+                problems.append(f"{source}: {where}: low and high must be finite")
+            out["random"][key] = {"dist": dist, "low": lo, "high": hi}
+        elif dist == "normal":
+            num = Field("mean", "float")
+            mean = _check(num, spec["mean"], f"{where}.mean", source, problems)
+            std = _check(Field("std", "float", low=0.0, high=math.inf, low_open=True, high_open=True),
+                         spec["std"], f"{where}.std", source, problems)
+            out["random"][key] = {"dist": dist, "mean": mean, "std": std}
+        else:
+            values = spec["values"]
+            if not isinstance(values, list) or not values:
+                problems.append(f"{source}: {where}.values = {format_value(values)}: expected a non-empty list")
+                continue
+            checked = [_check(f, v, f"{where}.values[{i}]", source, problems) for i, v in enumerate(values)]
+            out["random"][key] = {"dist": dist, "values": checked}
+    if problems:
+        raise ScenarioError(problems)
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# expansion
+
+
+def _draw(spec: Mapping[str, Any], field: Field, rng: np.random.Generator) -> Any:
+    d = spec["dist"]
+    if d == "uniform":
+        v = float(rng.uniform(spec["low"], spec["high"]))
+    elif d == "normal":
+        v = float(rng.normal(spec["mean"], spec["std"]))
+    else:
+        return copy.deepcopy(spec["values"][int(rng.integers(len(spec["values"])))])
+    return int(round(v)) if field.type == "int" else v
+
+
+def _is_discriminator(key: str) -> bool:
+    return key.endswith(".kind") or key.endswith(".name") or key == "controller.name"
+
+
+def single_run(scenario: Scenario) -> RunSpec:
+    """The scenario's one run (its sweep table, if any, ignored)."""
+    settings = copy.deepcopy(scenario.settings)
+    return RunSpec(run_id(settings), 0, settings, {}, scenario.source)
+
+
+def expand(scenario: Scenario) -> list[RunSpec]:
+    """Every run of the scenario's sweep (one run when it has none), validated.
+
+    Raises:
+        ScenarioError: a run's settings are invalid (the message names the swept value).
+    """
+    if scenario.sweep is None:
+        return [single_run(scenario)]
+    sw = scenario.sweep
+    grid: dict[str, list[Any]] = sw["grid"]
+    rnd: dict[str, dict[str, Any]] = sw["random"]
+    runs: int = sw["runs"]
+    base_seed = int(scenario.settings["seed"])
+    fields = {k: lookup_field(k, None) for k in list(grid) + list(rnd)}
+    grid_keys = list(grid)
+    points = list(itertools.product(*(grid[k] for k in grid_keys))) if grid_keys else [()]
+    specs: list[RunSpec] = []
+    seen: dict[str, int] = {}
+    problems: list[str] = []
+    label = f"{scenario.source} [sweep]"
+    for point in points:
+        for draw in range(runs):
+            swept: dict[str, Any] = dict(zip(grid_keys, point))
+            for key in sorted(rnd):
+                rng = np.random.default_rng(np.random.SeedSequence([sw["seed"], draw, _key_int(key)]))
+                swept[key] = _draw(rnd[key], fields[key], rng)
+            raw = copy.deepcopy(scenario.raw)
+            origins = dict(scenario.origins)
+            ordered = sorted(swept, key=lambda k: not _is_discriminator(k))
+            for key in ordered:
+                set_path(raw, KeyPath.parse(key), swept[key])
+                origins[key] = label
+            raw["seed"] = base_seed if sw["seeds"] == "common" else derived_seed(base_seed, draw, swept)
+            origins["seed"] = label
+            try:
+                settings = resolve(raw, scenario.source, origins, scenario.name)
+            except ScenarioError as e:
+                problems.extend(e.problems)
+                continue
+            rid = run_id(settings)
+            if rid in seen:
+                # the same settings twice (e.g. a grid value listed twice): one run
+                continue
+            seen[rid] = len(specs)
+            specs.append(RunSpec(rid, len(specs), settings, swept, scenario.source))
+    if problems:
+        raise ScenarioError(list(dict.fromkeys(problems)))
+    return specs
