@@ -1,0 +1,55 @@
+"""Microseconds per physics step: bare rigid MuJoCo model against the full hydrodynamic model.
+
+Not part of the test run. Usage: python benchmarks/step_cost.py [--steps N]
+
+"bare" is the same vehicle MJCF with the plugin removed (rigid body, no forces): MuJoCo's own
+step cost. "full" is the shipped model with every term of Prestero's model applied by the plugin.
+Both are measured in the same process, interleaved, and the ratio is reported.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import time
+
+import mujoco
+
+import auv_env  # noqa: F401
+from auv_env import model as model_lib
+
+
+def bare_model(integrator: str) -> mujoco.MjModel:
+    root = model_lib.compose(scene=False, integrator=integrator)
+    xml = root.to_xml_string()
+    xml = re.sub(r"<extension>.*?</extension>", "", xml, flags=re.S)
+    xml = re.sub(r"<plugin [^>]*/>", "", xml)
+    return mujoco.MjModel.from_xml_string(xml, assets=root.get_assets())
+
+
+def per_step_us(m: mujoco.MjModel, steps: int, repeats: int = 5) -> float:
+    d = mujoco.MjData(m)
+    best = float("inf")
+    for _ in range(repeats):
+        mujoco.mj_resetDataKeyframe(m, d, 0)
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d, steps)
+        best = min(best, (time.perf_counter() - t0) / steps * 1e6)
+    return best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=20000, help="physics steps per timing (default 20000)")
+    args = ap.parse_args()
+    print(f"{'integrator':<14}{'bare us/step':>14}{'full us/step':>14}{'full/bare':>11}")
+    for integrator in ("RK4", "Euler"):
+        bare = bare_model(integrator)
+        full = model_lib.build_model(scene=False, integrator=integrator)
+        b = per_step_us(bare, args.steps)
+        f = per_step_us(full, args.steps)
+        print(f"{integrator:<14}{b:>14.2f}{f:>14.2f}{f / b:>11.2f}")
+
+
+if __name__ == "__main__":
+    main()
