@@ -1,0 +1,196 @@
+"""Closed-loop runs: a controller flying a plant, with references, disturbances and noise.
+
+Timing: the controller is called every ``control_period`` (its own sample time), the plant is
+advanced one physics step at a time in between, with the command held and the disturbance sampled
+at the start of every physics step. Row k of the log holds the state at t_k = k * control_period,
+the measurement-based command computed at t_k, and the actuator output the plant applied over
+[t_k, t_k+1) (read at the end of that interval). Everything is preallocated; the same inputs give
+the same numbers bit for bit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from auv_env import metrics as metrics_lib
+from auv_env.disturbances import DisturbanceSource, MeasurementNoise
+from auv_env.plants.base import Command, Disturbance, InitialState, Plant, PlantDivergedError, steps_for
+from auv_env.references import Constant, Signal
+from controllers.base import Controller, Measurement, Reference
+
+#: the fixed columns of a run, in order
+BASE_COLUMNS = (
+    "t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
+    "u_dot", "v_dot", "w_dot", "p_dot", "q_dot", "r_dot", "z_dot",
+    "delta_s", "delta_r", "thrust", "delta_s_cmd", "delta_r_cmd", "thrust_cmd",
+    "z_ref", "psi_ref", "u_ref", "d_out", "current_n", "current_e", "current_d",
+)
+_AXES = ("X", "Y", "Z", "K", "M", "N")
+
+
+@dataclasses.dataclass
+class RunResult:
+    """The log and metrics of one run.
+
+    Attributes:
+        columns: time series by name, one row per control sample: t [s]; x, y, z [m] (NED);
+            phi, theta, psi [rad]; u, v, w [m/s]; p, q, r [rad/s]; their derivatives ``*_dot``;
+            z_dot [m/s]; applied delta_s, delta_r [rad], thrust [N]; commanded ``*_cmd``;
+            z_ref [m], psi_ref [rad], u_ref [m/s]; d_out [N m]; current_n/e/d [m/s];
+            ``ctrl.<signal>`` per controller signal; ``hydro.<part>.<X|Y|Z|K|M|N>`` [N, N m]
+            per hydrodynamic part of the plant.
+        metrics: see :func:`auv_env.metrics.compute_metrics`.
+        status: ``"ok"`` or ``"failed"``.
+        error: why the run failed (None if it did not).
+        failed_at: simulation time [s] of the failure (None if it did not fail).
+        wall_time_s: wall-clock duration of the run [s].
+        real_time_factor: simulated seconds per wall-clock second.
+    """
+
+    columns: dict[str, np.ndarray]
+    metrics: dict[str, float]
+    status: str
+    error: str | None
+    failed_at: float | None
+    wall_time_s: float
+    real_time_factor: float
+
+    @property
+    def t(self) -> np.ndarray:
+        """The sample times [s]."""
+        return self.columns["t"]
+
+
+def _seed_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    noise_ss, dist_ss = np.random.SeedSequence(seed).spawn(2)
+    return np.random.default_rng(noise_ss), np.random.default_rng(dist_ss)
+
+
+def run_closed_loop(
+    plant: Plant,
+    controller: Controller,
+    *,
+    duration: float,
+    control_period: float | None = None,
+    depth_ref: Signal,
+    heading_ref: Signal | None = None,
+    speed_ref: Signal | None = None,
+    disturbance: DisturbanceSource | None = None,
+    noise: MeasurementNoise | None = None,
+    seed: int = 0,
+    initial: InitialState = InitialState(),
+    log_hydro: bool = True,
+) -> RunResult:
+    """Runs ``controller`` on ``plant`` for ``duration`` seconds.
+
+    Args:
+        plant: the vehicle model (reset to ``initial`` here).
+        controller: the controller (reset here).
+        duration: simulated time [s]; a whole number of control periods.
+        control_period: controller period [s]; None: the controller's sample time. It must equal the
+            controller's sample time and be a whole multiple of the plant's timestep.
+        depth_ref: desired depth [m] (value and derivatives).
+        heading_ref: desired heading [rad]; None holds the initial heading.
+        speed_ref: desired surge speed [m/s]; None holds the initial surge speed ``initial.nu[0]``.
+        disturbance: disturbance source (None: none).
+        noise: measurement noise (None: none).
+        seed: seeds the noise and any stochastic disturbance that has no seed of its own.
+        initial: initial state.
+        log_hydro: log the plant's hydrodynamic force parts.
+
+    Returns:
+        The run's :class:`RunResult`. A :class:`PlantDivergedError` or a non-finite command ends the
+        run with status ``"failed"``; the columns keep the samples whose control period completed.
+
+    Raises:
+        ValueError: the control period is not a whole multiple of the plant timestep, differs from
+            the controller's sample time, or ``duration`` is not a whole number of periods.
+    """
+    dt = plant.timestep
+    period = controller.sample_time if control_period is None else float(control_period)
+    try:
+        n_sub = steps_for(period, dt)
+    except ValueError:
+        raise ValueError(
+            f"control period {period!r} s is not a whole multiple of the plant timestep {dt!r} s"
+        ) from None
+    if abs(period - controller.sample_time) > 1e-12 * max(1.0, period):
+        raise ValueError(f"control period {period!r} s differs from the controller's sample time "
+                         f"{controller.sample_time!r} s ({type(controller).__name__})")
+    n = round(duration / period)
+    if n < 1 or abs(n * period - duration) > 1e-9 * max(1.0, duration):
+        raise ValueError(f"duration {duration!r} s is not a whole number of control periods ({period!r} s)")
+
+    heading_ref = heading_ref if heading_ref is not None else Constant(float(initial.euler[2]))
+    speed_ref = speed_ref if speed_ref is not None else Constant(float(initial.nu[0]))
+    noise_rng, dist_rng = _seed_rngs(seed)
+    if disturbance is not None:
+        disturbance.reset(dist_rng)
+    noise_std = noise.std() if noise is not None else None
+
+    wall0 = time.perf_counter()
+    state = plant.reset(initial)
+    controller.reset()
+    cols = {name: np.full(n, np.nan) for name in BASE_COLUMNS}
+    sig_cols: dict[str, np.ndarray] | None = None
+    hydro_cols: dict[str, np.ndarray] = {}
+    if log_hydro:
+        hydro_cols = {f"hydro.{part}.{ax}": np.full(n, np.nan) for part in plant.hydro_parts() for ax in _AXES}
+    status, error, failed_at = "ok", None, None
+    done = 0
+    no_dist = Disturbance()
+    for k in range(n):
+        t = k * period
+        meas = Measurement.from_state(state)
+        if noise_std is not None:
+            vals = np.array(meas.as_tuple()[1:]) + noise_std * noise_rng.standard_normal(len(noise_std))
+            meas = Measurement(meas.t, *(float(v) for v in vals))
+        zr, hr, sr = depth_ref.at(t), heading_ref.at(t), speed_ref.at(t)
+        ref = Reference(depth=zr.value, depth_dot=zr.d1, depth_ddot=zr.d2, depth_dddot=zr.d3,
+                        heading=hr.value, heading_dot=hr.d1, speed=sr.value)
+        cmd = controller.step(meas, ref)
+        sigs = controller.signals()
+        if sig_cols is None:
+            sig_cols = {f"ctrl.{name}": np.full(n, np.nan) for name in sigs}
+        dist = disturbance.at(t) if disturbance is not None else no_dist
+        row = (
+            t, *state.position_ned, *state.euler, *state.nu, *state.nu_dot, state.position_dot[2],
+            math.nan, math.nan, math.nan, cmd.delta_s, cmd.delta_r, cmd.thrust,
+            zr.value, hr.value, sr.value, dist.d_out, *dist.current_ned,
+        )
+        for name, value in zip(BASE_COLUMNS, row):
+            cols[name][k] = value
+        for name, value in sigs.items():
+            key = f"ctrl.{name}"
+            if key in sig_cols:
+                sig_cols[key][k] = value
+        if log_hydro:
+            for part, vec in plant.hydro_parts().items():
+                for ax, v in zip(_AXES, vec):
+                    hydro_cols[f"hydro.{part}.{ax}"][k] = v
+        if not all(math.isfinite(v) for v in (cmd.delta_s, cmd.delta_r, cmd.thrust)):
+            status, error, failed_at = "failed", f"non-finite command {cmd} from {type(controller).__name__}", t
+            break
+        try:
+            for j in range(n_sub):
+                d = dist if j == 0 or disturbance is None else disturbance.at(t + j * dt)
+                state = plant.advance(dt, cmd, d)
+        except PlantDivergedError as exc:
+            status, error, failed_at = "failed", str(exc), exc.time
+            break
+        applied: Command = plant.applied_command
+        cols["delta_s"][k], cols["delta_r"][k], cols["thrust"][k] = applied.delta_s, applied.delta_r, applied.thrust
+        done = k + 1
+    wall = time.perf_counter() - wall0
+
+    columns = {name: arr[:done] for name, arr in cols.items()}
+    columns.update({name: arr[:done] for name, arr in (sig_cols or {}).items()})
+    columns.update({name: arr[:done] for name, arr in hydro_cols.items()})
+    met = metrics_lib.compute_metrics(columns, fin_limit=getattr(plant, "fin_limit", None))
+    sim_time = done * period
+    return RunResult(columns=columns, metrics=met, status=status, error=error, failed_at=failed_at,
+                     wall_time_s=wall, real_time_factor=sim_time / wall if wall > 0 else math.inf)

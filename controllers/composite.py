@@ -1,0 +1,86 @@
+"""Depth, heading and speed controllers presented as one.
+
+The stern plane comes from the depth controller, the rudder from the heading controller and the
+thrust from the speed controller. A missing role leaves its channel at a fixed value (rudder 0,
+the vehicle's nominal thrust). Children may run at different sample times: the composite runs at
+the shortest, which must divide the others; a slower child is stepped when its time comes and its
+last output is held in between. Signals are named ``<role>.<signal>`` (``depth.S1``, ...).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from auv_env.plants.base import Command
+from auv_env.vehicle import load_vehicle_params
+from controllers.base import Controller, ControllerSettings, Measurement, Reference
+
+_ROLES = (("depth", "delta_s"), ("heading", "delta_r"), ("speed", "thrust"))
+
+
+@dataclasses.dataclass(frozen=True)
+class CompositeSettings(ControllerSettings):
+    """Settings of a composite: only its sample time [s], derived from the children."""
+
+
+class Composite(Controller):
+    """Depth + heading + speed controllers flown together.
+
+    Args:
+        depth: controller of the stern plane (must set ``delta_s``), or None.
+        heading: controller of the rudder (must set ``delta_r``), or None.
+        speed: controller of the thrust (must set ``thrust``), or None.
+
+    Raises:
+        ValueError: no child, a child that does not set its role's channel, or sample times
+            that are not whole multiples of the shortest.
+    """
+
+    name = "composite"
+    settings_class = CompositeSettings
+
+    def __init__(self, depth: Controller | None = None, heading: Controller | None = None,
+                 speed: Controller | None = None):
+        self.children: dict[str, Controller] = {}
+        for (role, channel), child in zip(_ROLES, (depth, heading, speed)):
+            if child is None:
+                continue
+            if channel not in child.channels:
+                raise ValueError(f"{type(child).__name__} cannot be the {role} controller: it does not set {channel}")
+            self.children[role] = child
+        if not self.children:
+            raise ValueError("a composite needs at least one of depth, heading, speed")
+        base = min(c.sample_time for c in self.children.values())
+        self._every: dict[str, int] = {}
+        for role, child in self.children.items():
+            ratio = round(child.sample_time / base)
+            if abs(ratio * base - child.sample_time) > 1e-9 * child.sample_time:
+                raise ValueError(f"{role} controller sample time {child.sample_time!r} s is not a whole multiple "
+                                 f"of the shortest child's {base!r} s")
+            self._every[role] = ratio
+        self._fixed = Command(delta_s=0.0, delta_r=0.0, thrust=load_vehicle_params().coef["X_prop"])
+        super().__init__(CompositeSettings(sample_time=base))
+
+    @property
+    def channels(self) -> frozenset[str]:  # type: ignore[override]
+        return frozenset(ch for role, ch in _ROLES if role in self.children)
+
+    def reset(self) -> None:
+        for child in self.children.values():
+            child.reset()
+        self._k = 0
+        self._last: dict[str, Command] = {}
+
+    def step(self, meas: Measurement, ref: Reference) -> Command:
+        for role, child in self.children.items():
+            if self._k % self._every[role] == 0:
+                self._last[role] = child.step(meas, ref)
+        self._k += 1
+        out = {"delta_s": self._fixed.delta_s, "delta_r": self._fixed.delta_r, "thrust": self._fixed.thrust}
+        for role, channel in _ROLES:
+            if role in self._last:
+                out[channel] = getattr(self._last[role], channel)
+        return Command(**out)
+
+    def signals(self) -> dict[str, float]:
+        return {f"{role}.{k}": v for role, child in self.children.items() for k, v in child.signals().items()}

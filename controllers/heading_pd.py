@@ -1,0 +1,77 @@
+"""Heading PD on the rudder.
+
+    delta_r = clip(-(kp e_psi + kd (psi_d' - r)), +-delta_max),   e_psi = wrap(psi_d - psi)
+
+The minus sign: N_uu_dr < 0, so a positive rudder turns the nose to port (negative yaw moment);
+turning to starboard (e_psi > 0) needs a negative rudder.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from auv_env.plants.base import Command
+from auv_env.vehicle import load_vehicle_params
+from controllers.base import (
+    Controller,
+    ControllerSettings,
+    Measurement,
+    Reference,
+    clip,
+    require,
+    require_finite,
+    wrap_angle,
+)
+
+
+def _fin_limit() -> float:
+    return load_vehicle_params().fin_limit
+
+
+@dataclasses.dataclass(frozen=True)
+class HeadingPdSettings(ControllerSettings):
+    """Settings of ``heading_pd``.
+
+    Attributes:
+        sample_time: controller sample time [s].
+        kp: heading gain [rad of rudder per rad of heading error] (>= 0).
+        kd: yaw-rate gain [s] (>= 0).
+        delta_max: rudder command limit [rad] (> 0; default the vehicle's fin limit).
+    """
+
+    kp: float = 1.0
+    kd: float = 1.0
+    delta_max: float = dataclasses.field(default_factory=_fin_limit)
+
+    def validate(self) -> None:
+        super().validate()
+        require_finite(self, "kp", "kd")
+        require(self, "kp", self.kp >= 0, ">= 0")
+        require(self, "kd", self.kd >= 0, ">= 0")
+        require(self, "delta_max", self.delta_max > 0, "> 0 [rad] (inf: unlimited)")
+
+
+class HeadingPd(Controller):
+    """Heading PD on the rudder (stern plane left at 0, nominal thrust)."""
+
+    name = "heading_pd"
+    settings_class = HeadingPdSettings
+    channels = frozenset({"delta_r"})
+
+    def _configure(self, settings: ControllerSettings) -> None:
+        self._thrust = load_vehicle_params().coef["X_prop"]
+
+    def reset(self) -> None:
+        self._signals: dict[str, float] = {}
+
+    def step(self, meas: Measurement, ref: Reference) -> Command:
+        s = self.settings
+        assert isinstance(s, HeadingPdSettings)
+        e = wrap_angle(ref.heading - meas.psi)
+        raw = -(s.kp * e + s.kd * (ref.heading_dot - meas.r))
+        delta = clip(raw, s.delta_max)
+        self._signals = {"e_psi": e, "delta_r_unsat": raw}
+        return Command(delta_s=0.0, delta_r=delta, thrust=self._thrust)
+
+    def signals(self) -> dict[str, float]:
+        return dict(self._signals)

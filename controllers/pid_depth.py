@@ -1,0 +1,107 @@
+"""Cascaded depth -> pitch -> stern-plane PID, the classic autopilot of REMUS-class vehicles.
+
+Outer loop (depth to pitch command), with feedforward of the reference's rate through
+z' = -u sin(theta)::
+
+    theta_c = clip(theta_ff + kp_z e_z + ki_z int e_z + kd_z (z' - z_d'), +-theta_max),
+    e_z = z - z_d,   theta_ff = -asin(clip(z_d' / u, +-1))
+
+(too deep, e_z > 0, asks for nose up). Inner loop (pitch to stern plane; positive delta_s
+pitches the nose down, M_uu_ds < 0)::
+
+    delta_s = clip(kp_theta e_t + ki_theta int e_t + kd_theta q, +-delta_max),   e_t = theta - theta_c
+
+Anti-windup by conditional integration: an integrator holds while its loop's output is limited
+and the error would drive it further into the limit. Both integrators advance by forward Euler at
+the sample time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from auv_env.plants.base import Command
+from auv_env.vehicle import load_vehicle_params
+from controllers.base import Controller, ControllerSettings, Measurement, Reference, clip, require, require_finite
+
+
+def _fin_limit() -> float:
+    return load_vehicle_params().fin_limit
+
+
+@dataclasses.dataclass(frozen=True)
+class PidDepthSettings(ControllerSettings):
+    """Settings of ``pid_depth``.
+
+    Attributes:
+        sample_time: controller sample time [s].
+        kp_z: depth proportional gain [rad/m] (>= 0).
+        ki_z: depth integral gain [rad/(m s)] (>= 0).
+        kd_z: depth-rate gain [rad s/m] (>= 0).
+        theta_max: pitch-command limit [rad] (in (0, pi/2)).
+        kp_theta: pitch proportional gain [rad/rad] (>= 0).
+        ki_theta: pitch integral gain [1/s] (>= 0).
+        kd_theta: pitch-rate gain [s] (>= 0).
+        delta_max: stern-plane command limit [rad] (> 0; default the vehicle's fin limit).
+        feedforward: use theta_ff from the reference's depth rate.
+    """
+
+    kp_z: float = 0.3
+    ki_z: float = 0.02
+    kd_z: float = 0.0
+    theta_max: float = 0.5
+    kp_theta: float = 2.0
+    ki_theta: float = 0.5
+    kd_theta: float = 1.5
+    delta_max: float = dataclasses.field(default_factory=_fin_limit)
+    feedforward: bool = True
+
+    def validate(self) -> None:
+        super().validate()
+        require_finite(self, "kp_z", "ki_z", "kd_z", "theta_max", "kp_theta", "ki_theta", "kd_theta")
+        for name in ("kp_z", "ki_z", "kd_z", "kp_theta", "ki_theta", "kd_theta"):
+            require(self, name, getattr(self, name) >= 0, ">= 0")
+        require(self, "theta_max", 0 < self.theta_max < math.pi / 2, "in (0, pi/2) [rad]")
+        require(self, "delta_max", self.delta_max > 0, "> 0 [rad] (inf: unlimited)")
+        require(self, "feedforward", isinstance(self.feedforward, bool), "True or False")
+
+
+class PidDepth(Controller):
+    """Cascaded depth/pitch PID on the stern plane, with conditional-integration anti-windup."""
+
+    name = "pid_depth"
+    settings_class = PidDepthSettings
+    channels = frozenset({"delta_s"})
+
+    def _configure(self, settings: ControllerSettings) -> None:
+        self._thrust = load_vehicle_params().coef["X_prop"]
+
+    def reset(self) -> None:
+        self._int_z = 0.0
+        self._int_t = 0.0
+        self._signals: dict[str, float] = {}
+
+    def step(self, meas: Measurement, ref: Reference) -> Command:
+        s, ts = self.settings, self.sample_time
+        assert isinstance(s, PidDepthSettings)
+        e_z = meas.depth - ref.depth
+        ff = 0.0
+        if s.feedforward and meas.u > 0.1:
+            ff = -math.asin(clip(ref.depth_dot / meas.u, 1.0))
+        theta_raw = ff + s.kp_z * e_z + s.ki_z * self._int_z + s.kd_z * (meas.depth_rate - ref.depth_dot)
+        theta_c = clip(theta_raw, s.theta_max)
+        e_t = meas.theta - theta_c
+        delta_raw = s.kp_theta * e_t + s.ki_theta * self._int_t + s.kd_theta * meas.q
+        delta = clip(delta_raw, s.delta_max)
+        self._signals = {"e_z": e_z, "theta_c": theta_c, "theta_ff": ff, "e_theta": e_t,
+                         "int_z": self._int_z, "int_theta": self._int_t, "delta_s_unsat": delta_raw}
+        # conditional integration: hold while limited and the error pushes further into the limit
+        if theta_raw == theta_c or e_z * theta_raw < 0:
+            self._int_z += ts * e_z
+        if delta_raw == delta or e_t * delta_raw < 0:
+            self._int_t += ts * e_t
+        return Command(delta_s=delta, delta_r=0.0, thrust=self._thrust)
+
+    def signals(self) -> dict[str, float]:
+        return dict(self._signals)

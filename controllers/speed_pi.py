@@ -1,0 +1,88 @@
+"""Surge-speed PI on the thrust, holding U_c (the paper's "main thruster mechanism").
+
+    thrust = clip(T_ff + kp e_u + ki int e_u, [thrust_min, thrust_max]),
+    e_u = u_d - u,   T_ff = -X_u|u| u_d |u_d|
+
+T_ff is the thrust that balances the hull's surge drag at u_d (so the integrator only trims).
+u_d is the reference speed, or the setting ``U_c`` when the reference carries none. Anti-windup
+by conditional integration; forward Euler at the sample time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from auv_env.plants.base import Command
+from auv_env.vehicle import load_vehicle_params
+from controllers.base import Controller, ControllerSettings, Measurement, Reference, require, require_finite
+
+
+def _thrust_min() -> float:
+    return load_vehicle_params().coef["thrust_min"]
+
+
+def _thrust_max() -> float:
+    return load_vehicle_params().coef["thrust_max"]
+
+
+@dataclasses.dataclass(frozen=True)
+class SpeedPiSettings(ControllerSettings):
+    """Settings of ``speed_pi``.
+
+    Attributes:
+        sample_time: controller sample time [s].
+        U_c: speed to hold when the reference has none [m/s] (> 0).
+        kp: proportional gain [N/(m/s)] (>= 0).
+        ki: integral gain [N/m] (>= 0).
+        feedforward: add the drag-balancing thrust T_ff.
+        thrust_min: lowest thrust command [N] (default the vehicle's).
+        thrust_max: highest thrust command [N] (default the vehicle's).
+    """
+
+    U_c: float = 1.54
+    kp: float = 10.0
+    ki: float = 2.0
+    feedforward: bool = True
+    thrust_min: float = dataclasses.field(default_factory=_thrust_min)
+    thrust_max: float = dataclasses.field(default_factory=_thrust_max)
+
+    def validate(self) -> None:
+        super().validate()
+        require_finite(self, "U_c", "kp", "ki", "thrust_min", "thrust_max")
+        require(self, "U_c", self.U_c > 0, "> 0 [m/s]")
+        require(self, "kp", self.kp >= 0, ">= 0")
+        require(self, "ki", self.ki >= 0, ">= 0")
+        require(self, "thrust_max", self.thrust_max > self.thrust_min, "> thrust_min [N]")
+        require(self, "feedforward", isinstance(self.feedforward, bool), "True or False")
+
+
+class SpeedPi(Controller):
+    """Surge-speed PI on the thrust (fins left at 0)."""
+
+    name = "speed_pi"
+    settings_class = SpeedPiSettings
+    channels = frozenset({"thrust"})
+
+    def _configure(self, settings: ControllerSettings) -> None:
+        self._x_uu = load_vehicle_params().coef["X_uabsu"]
+
+    def reset(self) -> None:
+        self._int = 0.0
+        self._signals: dict[str, float] = {}
+
+    def step(self, meas: Measurement, ref: Reference) -> Command:
+        s = self.settings
+        assert isinstance(s, SpeedPiSettings)
+        u_d = s.U_c if ref.speed is None or not math.isfinite(ref.speed) else ref.speed
+        e = u_d - meas.u
+        ff = -self._x_uu * u_d * abs(u_d) if s.feedforward else 0.0
+        raw = ff + s.kp * e + s.ki * self._int
+        thrust = min(max(raw, s.thrust_min), s.thrust_max)
+        self._signals = {"e_u": e, "thrust_ff": ff, "int_u": self._int, "thrust_unsat": raw}
+        if raw == thrust or e * (raw - thrust) < 0:
+            self._int += self.sample_time * e
+        return Command(delta_s=0.0, delta_r=0.0, thrust=thrust)
+
+    def signals(self) -> dict[str, float]:
+        return dict(self._signals)
