@@ -110,3 +110,15 @@ def test_dm_env_environment_matches_the_plant():
     assert ts.reward == pytest.approx(-(s.depth - 5.0) ** 2)
     with pytest.raises(ValueError, match="integer multiple"):
         make_environment(control_period=0.0123)
+
+
+def test_pymjcf_edit_adds_a_sensor():
+    def add_sensor(root):
+        root.sensor.add("framelinvel", name="origin_vel", objtype="site", objname="cb")
+
+    plant = Mujoco6DOF(edit=add_sensor)
+    s = plant.advance(0.5, Command())
+    m, d = plant.model, plant.data
+    i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "origin_vel")
+    np.testing.assert_allclose(frames.mj_to_ned_vec(d.sensordata[m.sensor_adr[i]: m.sensor_adr[i] + 3]),
+                               s.position_dot, atol=1e-12)

@@ -7,10 +7,11 @@ MuJoCo's frames are those of :mod:`auv_env.frames`.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import mujoco
 import numpy as np
+from dm_control import mjcf
 
 from auv_env import frames
 from auv_env import model as model_lib
@@ -52,6 +53,8 @@ class Mujoco6DOF(Plant):
         thrust_limits: (min, max) thrust [N]; None keeps the model file's values.
         overrides: further plugin coefficients by config key (e.g. ``{"B": 302.0}``).
         scene: compile the scene (water, cameras) rather than the bare vehicle.
+        edit: called with the PyMJCF tree before compilation, to add or change sensors, cameras,
+            geoms or anything else (e.g. ``lambda root: root.worldbody.add("camera", ...)``).
     """
 
     kind = "mujoco6dof"
@@ -66,6 +69,7 @@ class Mujoco6DOF(Plant):
         thrust_limits: tuple[float, float] | None = None,
         overrides: Mapping[str, float | str] | None = None,
         scene: bool = True,
+        edit: Callable[[mjcf.RootElement], None] | None = None,
     ):
         cfg: dict[str, float | str] = {
             "fin_limit": _limit(fin_limit),
@@ -76,6 +80,8 @@ class Mujoco6DOF(Plant):
             cfg["thrust_min"], cfg["thrust_max"] = map(float, thrust_limits)
         cfg.update(overrides or {})
         self.mjcf_root = model_lib.compose(scene=scene, timestep=timestep, integrator=integrator, overrides=cfg)
+        if edit is not None:
+            edit(self.mjcf_root)
         self.model = model_lib.compile_model(self.mjcf_root)
         self.data = mujoco.MjData(self.model)
         m = self.model
