@@ -122,3 +122,23 @@ def test_pymjcf_edit_adds_a_sensor():
     i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "origin_vel")
     np.testing.assert_allclose(frames.mj_to_ned_vec(d.sensordata[m.sensor_adr[i]: m.sensor_adr[i] + 3]),
                                s.position_dot, atol=1e-12)
+
+
+def test_advance_sampled_equals_stepwise_advance():
+    """The tight loop of advance_sampled gives the same numbers as one advance per physics step."""
+    from auv_env.disturbances import paper_disturbance
+
+    dist = paper_disturbance()
+    a, b = Mujoco6DOF(fin_limit=None), Mujoco6DOF(fin_limit=None)
+    init = InitialState(nu=(1.54, 0, 0, 0, 0, 0))
+    a.reset(init)
+    b.reset(init)
+    cmd = Command(0.03, -0.01, 3.86)
+    for k in range(20):
+        t0 = 19.0 + 0.05 * k
+        sa = a.advance_sampled(0.05, cmd, dist.at, t0)
+        for j in range(10):
+            sb = b.advance(0.005, cmd, dist.at(t0 + j * 0.005))
+    np.testing.assert_array_equal(sa.vector(), sb.vector())
+    np.testing.assert_array_equal(sa.nu_dot, sb.nu_dot)
+    assert a.fin_limit == math.inf

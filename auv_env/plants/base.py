@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 
@@ -129,6 +130,23 @@ class Plant(abc.ABC):
             ValueError: ``duration`` is not a whole multiple of ``timestep``.
             PlantDivergedError: the state became non-finite or diverged.
         """
+
+    def advance_sampled(
+        self, duration: float, command: Command, disturbance_at: Callable[[float], Disturbance], t0: float
+    ) -> PlantState:
+        """Like :meth:`advance`, with the disturbance sampled at the start of every physics step.
+
+        Args:
+            duration: [s], a whole number of physics steps.
+            command: held over ``duration``.
+            disturbance_at: the disturbance at a time [s].
+            t0: the time of the first step [s] (the caller's clock, e.g. k * control_period).
+        """
+        dt = self.timestep
+        state = self.state
+        for j in range(steps_for(duration, dt)):
+            state = self.advance(dt, command, disturbance_at(t0 + j * dt))
+        return state
 
     @property
     @abc.abstractmethod

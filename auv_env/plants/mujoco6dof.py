@@ -83,6 +83,7 @@ class Mujoco6DOF(Plant):
         if edit is not None:
             edit(self.mjcf_root)
         self.model = model_lib.compile_model(self.mjcf_root)
+        self._fin_limit = float(model_lib.plugin_config(self.mjcf_root)["fin_limit"].value)
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, model_lib.VEHICLE_BODY)
@@ -125,12 +126,16 @@ class Mujoco6DOF(Plant):
     def advance(self, duration: float, command: Command, disturbance: Disturbance = Disturbance()) -> PlantState:
         n = steps_for(duration, self.timestep)
         m, d = self.model, self.data
-        d.ctrl[self._act] = (command.delta_s, command.delta_r, command.thrust)
-        self._set_disturbance(disturbance)
         t0, before = d.time, self.state.vector()
         if not all(math.isfinite(c) for c in (command.delta_s, command.delta_r, command.thrust)):
             raise PlantDivergedError(f"non-finite command {command}", t0, before)
+        d.ctrl[self._act] = (command.delta_s, command.delta_r, command.thrust)
+        self._set_disturbance(disturbance)
         mujoco.mj_step(m, d, n)
+        return self._finish_advance(t0, before)
+
+    def _finish_advance(self, t0: float, before: np.ndarray) -> PlantState:
+        m, d = self.model, self.data
         for kind, what in _BAD:
             if d.warning[kind].number > 0:
                 # MuJoCo has reset the data: report the period that failed and the state it began with
@@ -142,6 +147,30 @@ class Mujoco6DOF(Plant):
         self._update_fins()
         self._state = self._read_state()
         return self._state
+
+    def advance_sampled(
+        self, duration: float, command: Command, disturbance_at: Callable[[float], Disturbance], t0: float
+    ) -> PlantState:
+        """:meth:`advance` with the disturbance sampled every physics step, in one tight loop."""
+        dt = self.timestep
+        n = steps_for(duration, dt)
+        m, d = self.model, self.data
+        t_start, before = d.time, self.state.vector()
+        if not all(math.isfinite(c) for c in (command.delta_s, command.delta_r, command.thrust)):
+            raise PlantDivergedError(f"non-finite command {command}", t_start, before)
+        d.ctrl[self._act] = (command.delta_s, command.delta_r, command.thrust)
+        userdata = d.userdata
+        for j in range(n):
+            dist = disturbance_at(t0 + j * dt)
+            userdata[0:3] = dist.current_ned
+            userdata[7] = dist.d_out
+            mujoco.mj_step(m, d)
+        return self._finish_advance(t_start, before)
+
+    @property
+    def fin_limit(self) -> float:
+        """Fin deflection limit [rad] (inf: unlimited)."""
+        return self._fin_limit
 
     @property
     def state(self) -> PlantState:
