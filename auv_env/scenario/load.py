@@ -322,37 +322,67 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
     return resolved
 
 
+_SETTINGS_ERROR = re.compile(r"^\w+\.(\w+) = .* is out of range: (.*)$", re.S)
+
+
+def _controller_slots(settings: Mapping[str, Any]) -> list[tuple[str, Mapping[str, Any]]]:
+    ctrl = settings.get("controller", {})
+    if ctrl.get("name") == "composite":
+        return [(f"controller.{k}", ctrl.get(k, {})) for k in ("depth", "heading", "speed")]
+    return [("controller", ctrl)]
+
+
 def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
-    """Builds each controller's settings (cheap) so that the controllers' own checks run now."""
+    """Builds each controller's settings, then the controller (cheap), so that the controllers'
+    own checks run now; a refused setting is reported at its key path."""
     from auv_env.scenario import controllers as ctl
 
-    ctrl = settings.get("controller", {})
-    slots = [("controller", ctrl)]
-    if ctrl.get("name") == "composite":
-        slots = [(f"controller.{k}", ctrl.get(k, {})) for k in ("depth", "heading", "speed")]
-    for path, table in slots:
+    ok = True
+    for path, table in _controller_slots(settings):
         name = table.get("name")
         if name in (None, "none", "composite"):
             continue
-        params = {k: v for k, v in table.items() if k not in ("name", "period", "depth", "heading", "speed")}
+        params = ctl.settings_params(table)
         try:
             ctl.check_params(name, params)
         except ValueError as e:
-            problems.add(path, f"{path} (controller \"{name}\"): {e}")
+            ok = False
+            m = _SETTINGS_ERROR.match(str(e))
+            if m and m.group(1) in params:
+                key = _join(path, m.group(1))
+                problems.add(key, f"{key} = {format_value(params[m.group(1)])}: out of range: {m.group(2)}")
+            else:
+                problems.add(path, f"{path} (controller \"{name}\"): {e}")
+    if ok:
+        try:
+            controller = ctl.make(settings["controller"])
+        except ValueError as e:
+            problems.add("controller", f"controller: {e}")
+            return
+        period, duration = controller.sample_time, settings["duration"]
+        n = round(duration / period)
+        if n < 1 or abs(n * period - duration) > 1e-9 * max(1.0, duration):
+            problems.add("duration", f"duration = {format_value(duration)}: must be a whole number of control "
+                         f"periods ({format_value(period)} s, the controller's sample time)")
 
 
 def _check_consistency(settings: dict[str, Any], problems: _Problems) -> None:
     """Checks that involve several keys."""
-    try:
-        dt = settings["plant"]["timestep"]
-        period = settings["controller"]["period"]
-        if dt and period:
+    dt = settings["plant"]["timestep"]
+    for path, table in _controller_slots(settings):
+        period = table.get("sample_time")
+        if isinstance(period, float) and period > 0:
             n = round(period / dt)
             if n < 1 or abs(n * dt - period) > 1e-9 * max(1.0, period):
-                problems.add("controller.period", f"controller.period = {format_value(period)}: must be a whole "
-                             f"multiple of plant.timestep = {format_value(dt)} s")
-    except (KeyError, TypeError):
-        pass
+                problems.add(f"{path}.sample_time", f"{path}.sample_time = {format_value(period)}: must be a "
+                             f"whole multiple of plant.timestep = {format_value(dt)} s")
+    if settings["plant"]["kind"] == "reduced3":
+        act = settings["actuators"]
+        for key, default in (("fin_tau", 0.0), ("fin_rate", math.inf)):
+            if act[key] != default:
+                problems.add(f"actuators.{key}", f"actuators.{key} = {format_value(act[key])}: the reduced3 plant "
+                             f"has no fin dynamics; leave it at {format_value(default)} or use plant.kind = "
+                             '"mujoco6dof"')
     for path in ("reference.depth", "reference.heading", "reference.speed"):
         ref = get_path(settings, KeyPath.parse(path)) if settings.get("reference") else {}
         if isinstance(ref, Mapping) and ref.get("kind") == "waypoints":

@@ -249,55 +249,56 @@ LOGGING = Table(
 # controllers: variants from the registry
 
 
-def _field_from_dataclass(f: dataclasses.Field, hints: dict[str, Any]) -> Field | None:
-    """A schema field from one settings-dataclass field (None for unsupported types)."""
+def _field_from_dataclass(f: dataclasses.Field, hints: dict[str, Any], doc: str) -> Field | None:
+    """A schema field from one settings-dataclass field (None for types a scenario cannot hold).
+
+    Unit and range come from the field's ``metadata`` (``unit``, ``low``, ``high``, ...) if it has
+    them; otherwise the unit is the one in square brackets in its docstring entry. The controller's
+    own ``validate`` checks the range either way.
+    """
     meta = dict(f.metadata or {})
     hint = hints.get(f.name, f.type)
-    text = str(hint)
-    if hint is bool or text == "bool":
-        typ = "bool"
-    elif hint is int or text == "int":
-        typ = "int"
-    elif hint is float or text == "float":
-        typ = "float"
-    elif hint is str or text == "str":
-        typ = "str"
-    else:
+    names = {bool: "bool", int: "int", float: "float", str: "str"}
+    typ = names.get(hint) or (str(hint) if str(hint) in names.values() else None)
+    if typ is None:
         return None
     if f.default is not dataclasses.MISSING:
         default = f.default
-    elif f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
-        default = f.default_factory()  # type: ignore[misc]
+    elif f.default_factory is not dataclasses.MISSING:
+        default = f.default_factory()
     else:
         default = REQUIRED
     if typ == "float" and isinstance(default, int) and not isinstance(default, bool):
         default = float(default)
+    from auv_env.scenario.controllers import unit_of
+
     return Field(
-        f.name, typ, default, meta.get("unit", ""), meta.get("doc", ""),
+        f.name, typ, default, meta.get("unit", unit_of(doc)), meta.get("doc", doc),
         low=meta.get("low"), high=meta.get("high"),
         low_open=bool(meta.get("low_open", False)), high_open=bool(meta.get("high_open", False)),
         choices=tuple(meta["choices"]) if meta.get("choices") else None,
     )
 
 
-def controller_variant(name: str, doc: str, settings_cls: type | None) -> Variant:
+def controller_variant(name: str, doc: str, settings_cls: type | None, field_docs: dict[str, str]) -> Variant:
     """A controller's variant: one field per field of its settings dataclass."""
     fields: list[Field] = []
     if settings_cls is not None and dataclasses.is_dataclass(settings_cls):
         hints = typing.get_type_hints(settings_cls)
         for f in dataclasses.fields(settings_cls):
-            sf = _field_from_dataclass(f, hints)
+            if f.name in ("name", "depth", "heading", "speed"):
+                continue  # reserved by the controller tables
+            sf = _field_from_dataclass(f, hints, field_docs.get(f.name, ""))
             if sf is not None:
                 fields.append(sf)
     return Variant(name, doc, tuple(fields))
 
 
-@functools.cache
 def controller_variants() -> dict[str, Variant]:
-    """Every registered controller as a variant of the controller tables."""
+    """Every registered controller (built-ins and entry points, read now) as a variant."""
     from auv_env.scenario import controllers as ctl
 
-    return {c.name: controller_variant(c.name, c.doc, c.settings) for c in ctl.registered()}
+    return {c.name: controller_variant(c.name, c.doc, c.settings, c.field_docs) for c in ctl.registered()}
 
 
 def _slot_variants() -> dict[str, Variant]:
@@ -322,11 +323,11 @@ CONTROLLER = Table(
     "controller",
     "The controller. Either one registered controller (`name` plus its parameters in this table), "
     "or a composite of `[controller.depth]`, `[controller.heading]` and `[controller.speed]`, each "
-    "with its own `name` and parameters. Parameters default to the controller's own defaults.",
+    "with its own `name` and parameters (a channel without a controller holds rudder 0 or the "
+    "nominal thrust). Parameters default to the controller's own defaults; every controller has a "
+    "`sample_time` [s], a whole multiple of plant.timestep, and the composite runs at the shortest.",
     fields=(
         Field("name", "str", "composite", "", "a registered controller, or `composite` for the sub-tables below"),
-        Field("period", "float", 0.01, "s", "control period; a whole multiple of plant.timestep",
-              low=0.0, high=10.0, low_open=True),
     ),
     children=(
         _controller_slot("depth", "Depth channel (stern plane) of a composite.", REQUIRED),

@@ -1,0 +1,15 @@
+"""Scenario files: one TOML file describes a run (or, with ``[sweep]``, many).
+
+* :mod:`~auv_env.scenario.schema`: every key, with type, unit, default, range and meaning.
+* :mod:`~auv_env.scenario.load`: reading, validation, ``--set`` overrides.
+* :mod:`~auv_env.scenario.sweep`: grids and Monte Carlo draws, run ids and seeds.
+* :mod:`~auv_env.scenario.build`: settings -> plant, controller, references, disturbances; the run.
+* :mod:`~auv_env.scenario.docs`: ``scenarios/README.md`` generated from the schema.
+"""
+
+from auv_env.scenario.errors import ScenarioError
+from auv_env.scenario.load import Scenario, load_scenario, loads_scenario
+from auv_env.scenario.sweep import RunSpec, expand, run_id, single_run
+
+__all__ = ["RunSpec", "Scenario", "ScenarioError", "expand", "load_scenario", "loads_scenario", "run_id",
+           "single_run"]
