@@ -113,7 +113,7 @@ def run_closed_loop(
     dt = plant.timestep
     period = controller.sample_time if control_period is None else float(control_period)
     try:
-        n_sub = steps_for(period, dt)
+        steps_for(period, dt)
     except ValueError:
         raise ValueError(
             f"control period {period!r} s is not a whole multiple of the plant timestep {dt!r} s"
@@ -176,9 +176,10 @@ def run_closed_loop(
             status, error, failed_at = "failed", f"non-finite command {cmd} from {type(controller).__name__}", t
             break
         try:
-            for j in range(n_sub):
-                d = dist if j == 0 or disturbance is None else disturbance.at(t + j * dt)
-                state = plant.advance(dt, cmd, d)
+            if disturbance is None:
+                state = plant.advance(period, cmd, no_dist)
+            else:
+                state = plant.advance_sampled(period, cmd, disturbance.at, t)
         except PlantDivergedError as exc:
             status, error, failed_at = "failed", str(exc), exc.time
             break

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -150,15 +151,30 @@ class Reduced3(Plant):
 
     def advance(self, duration: float, command: Command, disturbance: Disturbance = Disturbance()) -> PlantState:
         n = steps_for(duration, self._dt)
+        d_out = float(disturbance.d_out)
+        return self._integrate(n, command, lambda t: d_out)
+
+    def advance_sampled(
+        self, duration: float, command: Command, disturbance_at: Callable[[float], Disturbance], t0: float
+    ) -> PlantState:
+        """:meth:`advance` with the disturbance sampled at the start of every RK4 step."""
+        n = steps_for(duration, self._dt)
+        h = self._dt
+        return self._integrate(n, command, lambda j: float(disturbance_at(t0 + j * h).d_out))
+
+    def _integrate(self, n: int, command: Command, d_out_of_step: Callable[[int], float]) -> PlantState:
+        """n RK4 steps holding ``command``; D_out [N m] of step j (0-based) is ``d_out_of_step(j)``."""
         ds = min(max(float(command.delta_s), -self.fin_limit), self.fin_limit)
-        self._applied = Command(delta_s=ds, delta_r=float(command.delta_r), thrust=float(command.thrust))
-        self._d_out = float(disturbance.d_out)
         m, h = self.model, self._dt
-        d2 = self._d_out / m.I_eff
         u = m.U_c
         x, z, th, q = (float(v) for v in self._y)
         t0 = self._steps * h
+        if not math.isfinite(ds):
+            raise PlantDivergedError(f"reduced3: non-finite command {command}", t0, self._y)
+        self._applied = Command(delta_s=ds, delta_r=float(command.delta_r), thrust=float(command.thrust))
         for i in range(n):
+            self._d_out = d_out_of_step(i)
+            d2 = self._d_out / m.I_eff
             # RK4 on (x, z, theta, q), scalar arithmetic (numpy's per-call cost dominates at this size)
             k1x, k1z, k1t, k1q = u * math.cos(th), -u * math.sin(th), q, m.q_dot(th, q, ds, d2)
             t2, q2 = th + 0.5 * h * k1t, q + 0.5 * h * k1q
@@ -172,8 +188,9 @@ class Reduced3(Plant):
             th += h / 6.0 * (k1t + 2 * k2t + 2 * k3t + k4t)
             q += h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
             if not (math.isfinite(z) and math.isfinite(th) and math.isfinite(q)) or abs(q) > MAX_RATE:
-                self._y = np.array([x, z, th, q])
-                raise PlantDivergedError("reduced3: non-finite or diverged state", t0 + (i + 1) * h, self._y)
+                bad = np.array([x, z, th, q])
+                self._steps += i
+                raise PlantDivergedError("reduced3: non-finite or diverged state", t0 + (i + 1) * h, bad)
         self._y = np.array([x, z, th, q])
         self._steps += n
         self._state = self._make_state()
