@@ -207,6 +207,10 @@ def _sweep_columns(folder: pathlib.Path) -> tuple[dict[str, Any], list[str], lis
         s = outputs.read_summary(d)
         if s is not None:
             summaries.append(s)
+    if (folder / outputs.SWEEP_SUMMARY).exists():
+        # the sweep's own order (grid order, then draws); runs it does not list go last
+        order = {rid: i for i, rid in enumerate(outputs.read_sweep_summary(folder)["run_id"])}
+        summaries.sort(key=lambda s: order.get(s["run_id"], len(order)))
     swept: list[str] = []
     for s in summaries:
         for k in s.get("swept", {}):

@@ -83,9 +83,19 @@ def unit_of(doc: str) -> str:
     return m.group(1) if m else ""
 
 
-def registered() -> list[ControllerInfo]:
-    """Every controller of the registry (built-ins and entry points), sorted by name."""
+def registered(builtins_only: bool = False) -> list[ControllerInfo]:
+    """Every controller of the registry (built-ins and entry points), sorted by name.
+
+    Args:
+        builtins_only: only the controllers shipped with the testbed (for the generated docs).
+    """
     reg = _registry()
+    if builtins_only:
+        from controllers.registry import BUILTINS, ControllerRegistry
+
+        reg = ControllerRegistry()
+        for cls in BUILTINS:
+            reg.add(cls)
     out = []
     for name in reg.names():
         try:

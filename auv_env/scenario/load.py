@@ -180,7 +180,7 @@ def lookup_field(path: str, raw: Mapping[str, Any] | None) -> Field:
         if table.mapping:
             if not last:
                 raise KeyError(f"unknown key '{path}'")
-            keys = schema.vehicle_keys()
+            keys = schema.overridable_keys()
             if k not in keys:
                 raise KeyError(f"unknown key '{path}'{schema.suggestion_text(k, keys)}")
             return Field(k, keys[k], None)
@@ -254,7 +254,8 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
             try:
                 out[k] = table.mapping_check(k, v) if table.mapping_check else v
             except KeyError as e:
-                problems.add(p, f"unknown key '{p}' (= {format_value(v)}){e.args[0]}")
+                what = "key" if e.args[0].startswith(" cannot") else "unknown key"
+                problems.add(p, f"{what} '{p}' (= {format_value(v)}){e.args[0]}")
             except FieldError as e:
                 problems.add(p, f"{p} = {format_value(v)}: {e}")
         return dict(sorted(out.items()))

@@ -29,7 +29,8 @@ INF = math.inf
 def _reference_table(name: str, unit: str, doc: str, default_kind: str, default_value: float) -> Table:
     # field names are those of auv_env.references (Constant, Step, Ramp, Sine, Waypoints)
     variants = {
-        "none": Variant("none", "no reference: the channel's controller (if any) holds its own set point"),
+        "none": Variant("none", "no reference: the initial value is held (depth: initial depth; heading: "
+                        "initial yaw; speed: initial u)"),
         "constant": Variant("constant", "a constant set point", (
             Field("value", "float", default_value, unit, "the set point"),
         )),
@@ -160,6 +161,11 @@ NOISE = Table(
 # plant, actuators, initial state
 
 
+def overridable_keys() -> dict[str, str]:
+    """The coefficient names ``plant.overrides`` accepts, and their type."""
+    return {k: t for k, t in vehicle_keys().items() if k not in NOT_OVERRIDABLE}
+
+
 @functools.cache
 def vehicle_keys() -> dict[str, str]:
     """The vehicle's coefficient names (the plugin config keys) and their type (float or str)."""
@@ -171,6 +177,18 @@ def vehicle_keys() -> dict[str, str]:
     return keys
 
 
+#: model-file keys that ``plant.overrides`` refuses: the fin keys have their own table, and the
+#: actuator names tie the plugin to the model's actuators
+NOT_OVERRIDABLE = {
+    "fin_limit": "; set actuators.fin_limit instead",
+    "fin_tau": "; set actuators.fin_tau instead",
+    "fin_rate": "; set actuators.fin_rate instead",
+    "stern_actuator": " (it names a model actuator)",
+    "rudder_actuator": " (it names a model actuator)",
+    "thrust_actuator": " (it names a model actuator)",
+}
+
+
 def check_override(key: str, value: Any) -> Any:
     """Validates one ``plant.overrides`` entry against the vehicle's coefficient names.
 
@@ -179,8 +197,10 @@ def check_override(key: str, value: Any) -> Any:
         FieldError: a numeric coefficient given a non-number, or a text one a non-string.
     """
     keys = vehicle_keys()
+    if key in NOT_OVERRIDABLE:
+        raise KeyError(f" cannot be overridden{NOT_OVERRIDABLE[key]}")
     if key not in keys:
-        raise KeyError(suggestion_text(key, keys))
+        raise KeyError(suggestion_text(key, overridable_keys()))
     if keys[key] == "str":
         return Field(key, "str").check(value)
     return Field(key, "float").check(value)
@@ -198,7 +218,7 @@ PLANT = Table(
     fields=(
         Field("kind", "str", REQUIRED, "", "`reduced3`: the paper's eq. (2) (z, theta, q at constant surge speed); "
               "`mujoco6dof`: the full 6-DOF MuJoCo model", choices=("reduced3", "mujoco6dof")),
-        Field("timestep", "float", 0.005, "s", "physics step; control_period must be a whole multiple of it",
+        Field("timestep", "float", 0.005, "s", "physics step; every controller's sample_time must be a whole multiple of it",
               low=0.0, high=0.1, low_open=True),
         Field("integrator", "str", "RK4", "", "MuJoCo integrator (mujoco6dof; reduced3 always uses RK4)",
               choices=("RK4", "Euler", "implicit", "implicitfast")),
