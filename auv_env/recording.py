@@ -1,0 +1,433 @@
+"""Rerun recordings of runs: a ``.rrd`` file per run, written without a viewer.
+
+Everything is logged in bulk with ``send_columns`` on the ``sim_time`` timeline (a duration, from
+the run's ``t`` column), in the paper's frames: the world is NED (``rr.ViewCoordinates.FRD`` at
+``/world``: x north, y east, z down, so the viewer shows "up" as -z) and the vehicle's body frame is
+SNAME (x forward, y starboard, z down), the same axes as the MJCF body frame. The entities are listed
+in ``docs/rerun.md``; :data:`ENTITY_DOCS` holds the same list for code.
+
+A default blueprint (3D view, camera view and grouped time-series panels) is stored in the file, so
+the viewer shows it with no clicks. Runs of one sweep share one application id and get one
+recording id each, so the viewer opens them side by side.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import pathlib
+from collections.abc import Iterable, Mapping, Sequence
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from auv_env import frames
+from auv_env import model as model_lib
+
+#: the timeline every entity is logged on (a duration, seconds of simulated time)
+TIMELINE = "sim_time"
+#: default application id; a sweep passes its scenario name so its runs open side by side
+DEFAULT_APPLICATION_ID = "auv-testbed"
+
+#: time-series groups: entity folder -> (column, series label) pairs, in plotting order
+PLOT_GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
+    "depth": (("z", "z [m]"), ("z_ref", "z_ref [m]")),
+    "attitude": (("phi", "phi [rad]"), ("theta", "theta [rad]"), ("psi", "psi [rad]"),
+                 ("psi_ref", "psi_ref [rad]")),
+    "velocity": (("u", "u [m/s]"), ("v", "v [m/s]"), ("w", "w [m/s]"), ("u_ref", "u_ref [m/s]"),
+                 ("z_dot", "z_dot [m/s]")),
+    "rates": (("p", "p [rad/s]"), ("q", "q [rad/s]"), ("r", "r [rad/s]")),
+    "fins": (("delta_s", "delta_s [rad]"), ("delta_s_cmd", "delta_s_cmd [rad]"),
+             ("delta_r", "delta_r [rad]"), ("delta_r_cmd", "delta_r_cmd [rad]")),
+    "thrust": (("thrust", "thrust [N]"), ("thrust_cmd", "thrust_cmd [N]")),
+    "disturbance": (("d_out", "D_out [N m]"),),
+    "current": (("current_n", "north [m/s]"), ("current_e", "east [m/s]"), ("current_d", "down [m/s]")),
+}
+#: the controller signal whose last name part is this is logged as the D_out estimate
+D_OUT_ESTIMATE = "D_out_hat"
+
+#: documented entities (path -> what it holds); ``<...>`` parts depend on the run
+ENTITY_DOCS: dict[str, str] = {
+    "/world": "ViewCoordinates FRD (NED: x north, y east, z down), static",
+    "/world/auv": "Transform3D per logged step: NED position of the body origin, body-to-NED rotation",
+    "/world/auv/hull": "Mesh3D of the hull (MJCF mesh geom), body frame, static",
+    "/world/auv/propeller": "Transform3D + Cylinders3D (MJCF geoms), static",
+    "/world/auv/fins/<fin body>": "Transform3D per step (turned by the applied deflection) + Boxes3D",
+    "/world/trail": "LineStrips3D, one segment per step: the path so far (3D view shows -inf..cursor)",
+    "/world/reference": "LineStrips3D, one segment per step at the desired depth z_ref under the path",
+    "/plots/depth/z, z_ref": "Scalars [m]",
+    "/plots/attitude/phi, theta, psi, psi_ref": "Scalars [rad]",
+    "/plots/velocity/u, v, w, u_ref, z_dot": "Scalars [m/s]",
+    "/plots/rates/p, q, r": "Scalars [rad/s]",
+    "/plots/fins/delta_s, delta_s_cmd, delta_r, delta_r_cmd": "Scalars [rad]",
+    "/plots/fins/limit_upper, limit_lower": "Scalars [rad], the fin limit (finite limits only)",
+    "/plots/thrust/thrust, thrust_cmd": "Scalars [N]",
+    "/plots/disturbance/d_out, d_out_hat": "Scalars [N m]: applied D_out and the controller's estimate",
+    "/plots/current/current_n, current_e, current_d": "Scalars [m/s], water current in NED",
+    "/plots/controller/<signal>": "Scalars, one per ctrl.<signal> column (dots become path parts)",
+    "/plots/hydro/<part>": "Scalars, six series X, Y, Z [N], K, M, N [N m], body frame",
+    "/camera/<name>": "EncodedImage (JPEG) from headless rendering at the camera rate",
+}
+
+_AXES = model_lib.AXES
+
+
+# ------------------------------------------------------------------------------------------------
+# Vehicle geometry from the compiled MJCF
+
+
+def _rgba8(rgba: np.ndarray) -> list[int]:
+    return [int(round(255 * float(c))) for c in rgba]
+
+
+def _geom_rgba(m: mujoco.MjModel, g: int) -> np.ndarray:
+    mat = m.geom_matid[g]
+    return m.mat_rgba[mat] if mat >= 0 else m.geom_rgba[g]
+
+
+def _quat_xyzw(q_wxyz: np.ndarray) -> np.ndarray:
+    q = np.asarray(q_wxyz, dtype=float)
+    return np.concatenate([q[..., 1:4], q[..., 0:1]], axis=-1)
+
+
+def _mesh_arrays(m: mujoco.MjModel, g: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices (in the geom's body frame), triangle indices and vertex normals of a mesh geom."""
+    mesh = m.geom_dataid[g]
+    va, vn = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
+    fa, fn = m.mesh_faceadr[mesh], m.mesh_facenum[mesh]
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, m.geom_quat[g])
+    verts = m.mesh_vert[va : va + vn] @ R.reshape(3, 3).T + m.geom_pos[g]
+    faces = m.mesh_face[fa : fa + fn].astype(np.uint32)
+    tri = verts[faces]
+    fnorm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normals = np.zeros_like(verts)
+    for k in range(3):
+        np.add.at(normals, faces[:, k], fnorm)
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+    return verts, faces, normals
+
+
+def _log_geoms(rec: rr.RecordingStream, path: str, m: mujoco.MjModel, body: int) -> None:
+    """Logs a body's visual geoms (MJCF group 2) as static primitives at ``path`` (body frame)."""
+    boxes, cyls = [], []
+    for g in np.flatnonzero((m.geom_bodyid == body) & (m.geom_group == 2)):
+        kind, rgba = m.geom_type[g], _rgba8(_geom_rgba(m, g))
+        if kind == mujoco.mjtGeom.mjGEOM_MESH:
+            verts, faces, normals = _mesh_arrays(m, g)
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+            rec.log(f"{path}/{name}", rr.Mesh3D(vertex_positions=verts, triangle_indices=faces,
+                                                vertex_normals=normals, albedo_factor=rgba), static=True)
+        elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+            boxes.append((m.geom_pos[g], m.geom_size[g], _quat_xyzw(m.geom_quat[g]), rgba))
+        elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            cyls.append((m.geom_pos[g], m.geom_size[g], _quat_xyzw(m.geom_quat[g]), rgba))
+    if boxes:
+        c, s, q, col = zip(*boxes)
+        rec.log(path, rr.Boxes3D(centers=c, half_sizes=s, quaternions=q, colors=col, fill_mode="solid"),
+                static=True)
+    if cyls:
+        c, s, q, col = zip(*cyls)
+        rec.log(path, rr.Cylinders3D(centers=c, radii=[x[0] for x in s], lengths=[2 * x[1] for x in s],
+                                     quaternions=q, colors=col, fill_mode="solid"), static=True)
+
+
+def _log_vehicle(rec: rr.RecordingStream, m: mujoco.MjModel, time: rr.TimeColumn,
+                 columns: Mapping[str, np.ndarray], n: int) -> None:
+    vehicle = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, model_lib.VEHICLE_BODY)
+    pos = np.stack([columns["x"], columns["y"], columns["z"]], axis=1)
+    q_ned = frames.quat_from_euler(columns["phi"], columns["theta"], columns["psi"])  # (4, n) w x y z
+    rec.send_columns("/world/auv", indexes=[time],
+                     columns=rr.Transform3D.columns(translation=pos, quaternion=_quat_xyzw(q_ned.T)))
+    _log_geoms(rec, "/world/auv", m, vehicle)
+    fins = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name): (name, act, axis)
+            for name, (act, axis) in model_lib.FIN_BODIES.items()}
+    angles = {
+        "stern_plane": np.asarray(columns.get("delta_s", np.zeros(n)), dtype=float),
+        "rudder": np.asarray(columns.get("delta_r", np.zeros(n)), dtype=float),
+    }
+    for child in np.flatnonzero(m.body_parentid == vehicle):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, child)
+        if child in fins:
+            _, act, axis = fins[child]
+            path = f"/world/auv/fins/{name}"
+            a = np.nan_to_num(angles[act])
+            dq = np.zeros((4, n))
+            dq[0], dq[1 + axis] = np.cos(0.5 * a), np.sin(0.5 * a)
+            q = frames.quat_mul(m.body_quat[child], dq)  # rest pose, then the deflection
+            rec.send_columns(path, indexes=[time], columns=rr.Transform3D.columns(
+                translation=np.repeat(m.body_pos[child][None], n, axis=0), quaternion=_quat_xyzw(q.T)))
+        else:
+            path = f"/world/auv/{name}"
+            rec.log(path, rr.Transform3D(translation=m.body_pos[child],
+                                         quaternion=_quat_xyzw(m.body_quat[child])), static=True)
+        _log_geoms(rec, path, m, child)
+
+
+def _segments(points: np.ndarray) -> np.ndarray:
+    """(n, 3) points -> (n, 2, 3) segments from the previous point to each point."""
+    prev = np.concatenate([points[:1], points[:-1]], axis=0)
+    return np.stack([prev, points], axis=1)
+
+
+# ------------------------------------------------------------------------------------------------
+# Time series
+
+
+def _scalar_series(rec: rr.RecordingStream, path: str, time: rr.TimeColumn, values: np.ndarray,
+                   label: str | Sequence[str], color: Sequence[int] | None = None) -> None:
+    values = np.asarray(values, dtype=np.float64)
+    labels = [label] if isinstance(label, str) else list(label)
+    style = {"names": labels}
+    if color is not None:
+        style["colors"] = [color]
+    rec.log(path, rr.SeriesLines(**style), static=True)
+    cols = rr.Scalars.columns(scalars=values.reshape(len(values), -1).ravel())
+    if values.ndim == 2:
+        cols = cols.partition([values.shape[1]] * len(values))
+    rec.send_columns(path, indexes=[time], columns=cols)
+
+
+def _entity_part(name: str) -> str:
+    return "/".join(p for p in name.split(".") if p)
+
+
+def _log_plots(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[str, np.ndarray],
+               fin_limit: float | None) -> dict[str, list[str]]:
+    """Logs the time series; returns the entity folders per panel group (for the blueprint)."""
+    groups: dict[str, list[str]] = {}
+    for group, entries in PLOT_GROUPS.items():
+        for col, label in entries:
+            if col in columns:
+                _scalar_series(rec, f"/plots/{group}/{col}", time, columns[col], label)
+                if f"/plots/{group}" not in groups.setdefault("motion", []):
+                    groups["motion"].append(f"/plots/{group}")
+    t = np.asarray(columns["t"], dtype=float)
+    if fin_limit is not None and math.isfinite(fin_limit) and t.size:
+        ends = rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])
+        for name, sign in (("limit_upper", 1.0), ("limit_lower", -1.0)):
+            path = f"/plots/fins/{name}"
+            rec.log(path, rr.SeriesLines(names=[f"{name} [rad]"], colors=[[200, 60, 60]]), static=True)
+            rec.send_columns(path, indexes=[ends], columns=rr.Scalars.columns(scalars=[sign * fin_limit] * 2))
+    ctrl = sorted(c for c in columns if c.startswith("ctrl."))
+    for c in ctrl:
+        sub = _entity_part(c[len("ctrl."):])
+        _scalar_series(rec, f"/plots/controller/{sub}", time, columns[c], c[len("ctrl."):])
+        folder = "/plots/controller/" + sub.rsplit("/", 1)[0] if "/" in sub else "/plots/controller"
+        if folder not in groups.setdefault("controller", []):
+            groups["controller"].append(folder)
+    for c in ctrl:
+        if c.rsplit(".", 1)[-1] == D_OUT_ESTIMATE:
+            _scalar_series(rec, "/plots/disturbance/d_out_hat", time, columns[c], f"{c[5:]} [N m]")
+            break
+    parts = []
+    for c in columns:
+        if c.startswith("hydro.") and c.count(".") == 2:
+            part = c.split(".")[1]
+            if part not in parts:
+                parts.append(part)
+    for part in parts:
+        keys = [f"hydro.{part}.{ax}" for ax in _AXES]
+        if all(k in columns for k in keys):
+            vals = np.stack([np.asarray(columns[k], dtype=float) for k in keys], axis=1)
+            _scalar_series(rec, f"/plots/hydro/{part}", time, vals,
+                           [f"{ax} [{'N' if i < 3 else 'N m'}]" for i, ax in enumerate(_AXES)])
+            groups.setdefault("hydro", []).append(f"/plots/hydro/{part}")
+    return groups
+
+
+# ------------------------------------------------------------------------------------------------
+# Camera frames
+
+
+def _jpeg(frame: np.ndarray, quality: int) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(frame).save(buf, format="JPEG", quality=quality)
+    return buf.getvalue()
+
+
+def _log_camera(rec: rr.RecordingStream, name: str, times: np.ndarray, images: Iterable[np.ndarray],
+                quality: int) -> None:
+    blobs = [_jpeg(f, quality) for f in images]
+    if not blobs:
+        return
+    rec.send_columns(f"/camera/{name}", indexes=[rr.TimeColumn(TIMELINE, duration=times[: len(blobs)])],
+                     columns=rr.EncodedImage.columns(blob=blobs, media_type=["image/jpeg"] * len(blobs)))
+
+
+# ------------------------------------------------------------------------------------------------
+# Blueprint
+
+
+def blueprint(groups: Mapping[str, Sequence[str]], cameras: Sequence[str] = ()) -> rrb.Blueprint:
+    """The default layout: 3D view and camera on the left, tabs of time-series grids on the right.
+
+    Args:
+        groups: panel group ("motion", "controller", "hydro") -> entity folders, one time-series
+            view per folder.
+        cameras: camera names logged under ``/camera``.
+
+    """
+    view3d = rrb.Spatial3DView(
+        origin="/world", name="vehicle (NED)",
+        time_ranges=rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
+                                         end=rrb.TimeRangeBoundary.cursor_relative()),
+        eye_controls=rrb.EyeControls3D(tracking_entity="/world/auv", eye_up=[0.0, 0.0, -1.0]),
+    )
+    left = [view3d] + [rrb.Spatial2DView(origin=f"/camera/{c}", name=f"camera {c}") for c in cameras]
+    tabs = []
+    for key, title in (("motion", "motion"), ("controller", "controller"), ("hydro", "hydrodynamics")):
+        folders = groups.get(key, [])
+        if folders:
+            views = [rrb.TimeSeriesView(origin=f, name=f.removeprefix("/plots/")) for f in folders]
+            tabs.append(rrb.Grid(*views, name=title))
+    right = rrb.Tabs(*tabs, active_tab=0) if tabs else rrb.TextDocumentView(origin="/", name="no plots")
+    return rrb.Blueprint(
+        rrb.Horizontal(rrb.Vertical(*left, row_shares=[2] + [1] * len(cameras)), right, column_shares=[2, 3]),
+        rrb.TimePanel(timeline=TIMELINE),
+        collapse_panels=True,
+    )
+
+
+# ------------------------------------------------------------------------------------------------
+
+
+def write_recording(
+    path: str | pathlib.Path,
+    columns: Mapping[str, np.ndarray],
+    *,
+    run_name: str,
+    application_id: str = DEFAULT_APPLICATION_ID,
+    recording_id: str | None = None,
+    fin_limit: float | None = None,
+    model: mujoco.MjModel | None = None,
+    camera_rate_hz: float = 0.0,
+    cameras: Sequence[str] = ("chase",),
+    camera_size: tuple[int, int] = (320, 240),
+    camera_frames: Mapping[str, tuple[np.ndarray, Iterable[np.ndarray]]] | None = None,
+    jpeg_quality: int = 80,
+) -> pathlib.Path:
+    """Writes a run's columns to a Rerun recording file, without a viewer.
+
+    Args:
+        path: the ``.rrd`` file to write (parent folders are made; written to a temporary name and
+            renamed, so no half-written file is left behind).
+        columns: the run's time series (see ``auv_env.runner.RunResult.columns``): at least ``t`` [s],
+            ``x, y, z`` (NED [m]) and ``phi, theta, psi`` [rad]; every other known column is plotted.
+        run_name: the recording's name in the viewer (e.g. the run id).
+        application_id: groups recordings in the viewer; all runs of one sweep use the same one.
+        recording_id: unique id of this recording; None uses ``run_name``.
+        fin_limit: fin deflection limit [rad], drawn on the fin plot when finite.
+        model: compiled MJCF model whose geoms draw the vehicle; None compiles scene.xml.
+        camera_rate_hz: rate of rendered camera frames [Hz]; 0 renders none.
+        cameras: camera names (scene.xml) to render at ``camera_rate_hz``.
+        camera_size: (width, height) of rendered frames [px].
+        camera_frames: ready frames by camera name, as (times [s], RGB frames); they replace rendering.
+        jpeg_quality: JPEG quality of camera frames (1..95).
+
+    Returns:
+        The path written.
+
+    """
+    missing = [c for c in ("t", "x", "y", "z", "phi", "theta", "psi") if c not in columns]
+    if missing:
+        raise KeyError(f"cannot record a run without the columns {missing}")
+    if camera_rate_hz < 0 or not math.isfinite(camera_rate_hz):
+        raise ValueError(f"camera_rate_hz must be a finite rate >= 0 [Hz], got {camera_rate_hz!r}")
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".part")
+    t = np.asarray(columns["t"], dtype=float)
+    n = len(t)
+    time = rr.TimeColumn(TIMELINE, duration=t)
+    m = model if model is not None else model_lib.build_model(scene=True)
+
+    frames_by_cam: dict[str, tuple[np.ndarray, Iterable[np.ndarray]]] = dict(camera_frames or {})
+    if camera_rate_hz > 0 and n:
+        for cam in cameras:
+            if cam not in frames_by_cam:
+                frames_by_cam[cam] = _render_frames(columns, cam, camera_rate_hz, camera_size)
+
+    rec = rr.RecordingStream(application_id=application_id, recording_id=recording_id or run_name,
+                             send_properties=True)
+    with rec:
+        rec.save(tmp)
+        rec.send_recording_name(run_name)
+        rec.log("/world", rr.ViewCoordinates.FRD, static=True)
+        _log_vehicle(rec, m, time, columns, n)
+        pos = np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(float)
+        rec.log("/world/trail", rr.LineStrips3D.from_fields(colors=[[255, 200, 40]], radii=[0.03]),
+                static=True)
+        rec.send_columns("/world/trail", indexes=[time],
+                         columns=rr.LineStrips3D.columns(strips=_segments(pos)))
+        if "z_ref" in columns:
+            ref = pos.copy()
+            ref[:, 2] = np.asarray(columns["z_ref"], dtype=float)
+            rec.log("/world/reference", rr.LineStrips3D.from_fields(colors=[[80, 220, 120]], radii=[0.03]),
+                    static=True)
+            rec.send_columns("/world/reference", indexes=[time],
+                             columns=rr.LineStrips3D.columns(strips=_segments(ref)))
+        groups = _log_plots(rec, time, columns, fin_limit)
+        for cam, (times, images) in frames_by_cam.items():
+            _log_camera(rec, cam, np.asarray(times, dtype=float), images, jpeg_quality)
+        rec.send_blueprint(blueprint(groups, list(frames_by_cam)))
+    rec.flush()
+    tmp.replace(path)
+    return path
+
+
+def _render_frames(columns: Mapping[str, np.ndarray], camera: str, rate_hz: float,
+                   size: tuple[int, int]) -> tuple[np.ndarray, Iterable[np.ndarray]]:
+    """Frame times [s] and a lazy iterator of RGB frames of ``camera`` at ``rate_hz`` [Hz]."""
+    from auv_env import render
+
+    times = render.frame_times(np.asarray(columns["t"], dtype=float), rate_hz)
+    return times, render.render_trajectory(columns, times, camera=camera, size=size)
+
+
+# ------------------------------------------------------------------------------------------------
+# Reading back
+
+
+def read_component(path: str | pathlib.Path, entity: str, component: str) -> tuple[np.ndarray, list]:
+    """Reads one component of one entity back from a ``.rrd`` file (temporal data only).
+
+    Args:
+        path: the recording file.
+        entity: entity path, e.g. ``/plots/depth/z``.
+        component: component column, e.g. ``Scalars:scalars`` or ``Transform3D:translation``.
+
+    Returns:
+        ``sim_time`` [s] per row (sorted) and the row values (each a list, as stored).
+
+    """
+    stream = rr.chunk.RrdReader(path).stream().filter(content=entity, has_timeline=TIMELINE,
+                                                      components=component)
+    times, values = [], []
+    for chunk in stream:
+        if chunk.entity_path != entity:
+            continue
+        batch = chunk.to_record_batch()
+        times.append(batch.column(TIMELINE).cast("int64").to_numpy() * 1e-9)
+        values.extend(batch.column(component).to_pylist())
+    if not times:
+        return np.empty(0), []
+    t = np.concatenate(times)
+    order = np.argsort(t, kind="stable")
+    return t[order], [values[i] for i in order]
+
+
+def read_scalars(path: str | pathlib.Path, entity: str) -> tuple[np.ndarray, np.ndarray]:
+    """``sim_time`` [s] and values of a ``Scalars`` entity; shape (n,) or (n, k) for k series."""
+    t, rows = read_component(path, entity, "Scalars:scalars")
+    vals = np.array(rows, dtype=float)
+    return t, vals[:, 0] if vals.ndim == 2 and vals.shape[1] == 1 else vals
+
+
+def entity_paths(path: str | pathlib.Path) -> set[str]:
+    """Every entity path in the first recording of a ``.rrd`` file."""
+    return {chunk.entity_path for chunk in rr.chunk.RrdReader(path).stream()}

@@ -1,0 +1,178 @@
+"""Rerun recordings: read the .rrd back and check entities, values, blueprint and camera frames."""
+
+from __future__ import annotations
+
+import io
+import math
+import pathlib
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+import rerun as rr
+
+import auv_env  # noqa: F401  (registers the plugin, sets MUJOCO_GL)
+from auv_env import frames, recording
+from auv_env.disturbances import paper_disturbance
+from auv_env.plants.mujoco6dof import Mujoco6DOF
+from auv_env.references import Step
+from auv_env.runner import run_closed_loop
+from controllers.registry import make_composite
+
+DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs" / "rerun.md"
+FIN_LIMIT = 0.2374
+
+
+@pytest.fixture(scope="module")
+def run_columns() -> dict[str, np.ndarray]:
+    """A short 6-DOF run with a depth step (fins move) and the paper's disturbance."""
+    res = run_closed_loop(Mujoco6DOF(fin_limit=FIN_LIMIT), make_composite(), duration=3.0,
+                          depth_ref=Step(5.0, 6.0, 0.5), disturbance=paper_disturbance())
+    assert res.status == "ok"
+    return res.columns
+
+
+@pytest.fixture(scope="module")
+def rrd(run_columns, tmp_path_factory) -> tuple[pathlib.Path, pathlib.Path]:
+    """(run.rrd, timeseries.parquet) written from the same run."""
+    d = tmp_path_factory.mktemp("run")
+    parquet = d / "timeseries.parquet"
+    pq.write_table(pa.table({k: pa.array(v) for k, v in run_columns.items()}), parquet)
+    path = recording.write_recording(d / "run.rrd", run_columns, run_name="test-run",
+                                     application_id="test-app", fin_limit=FIN_LIMIT,
+                                     camera_rate_hz=2.0, camera_size=(64, 48))
+    return path, parquet
+
+
+def test_documented_entities_exist(rrd, run_columns):
+    path, _ = rrd
+    ents = recording.entity_paths(path)
+    expected = {
+        "/world", "/world/auv", "/world/auv/hull", "/world/auv/propeller", "/world/trail", "/world/reference",
+        "/camera/chase",
+    }
+    expected |= {f"/world/auv/fins/{f}" for f in ("stern_plane_starboard", "stern_plane_port",
+                                                   "rudder_top", "rudder_bottom")}
+    for group, entries in recording.PLOT_GROUPS.items():
+        expected |= {f"/plots/{group}/{col}" for col, _ in entries}
+    expected |= {"/plots/fins/limit_upper", "/plots/fins/limit_lower", "/plots/disturbance/d_out_hat"}
+    expected |= {"/plots/controller/" + c[5:].replace(".", "/") for c in run_columns if c.startswith("ctrl.")}
+    expected |= {f"/plots/hydro/{p}" for p in ("added_mass", "drag", "lift", "fins", "propulsion",
+                                                "hydrostatics", "transport", "disturbance")}
+    assert expected <= ents, sorted(expected - ents)
+
+
+def test_depth_series_equals_parquet_exactly(rrd):
+    path, parquet = rrd
+    table = pq.read_table(parquet)
+    t, z = recording.read_scalars(path, "/plots/depth/z")
+    np.testing.assert_array_equal(z, table.column("z").to_numpy())
+    # the sim_time timeline is a duration in ns: exact to the nanosecond
+    np.testing.assert_allclose(t, table.column("t").to_numpy(), rtol=0, atol=1e-9)
+    _, z_ref = recording.read_scalars(path, "/plots/depth/z_ref")
+    np.testing.assert_array_equal(z_ref, table.column("z_ref").to_numpy())
+    assert z_ref[0] == 5.0 and z_ref[-1] == 6.0
+
+
+def test_hydro_part_has_six_series(rrd, run_columns):
+    _, vals = recording.read_scalars(rrd[0], "/plots/hydro/fins")
+    assert vals.shape == (len(run_columns["t"]), 6)
+    np.testing.assert_array_equal(vals[:, 4], run_columns["hydro.fins.M"])
+
+
+def test_fin_limits_and_estimate(rrd, run_columns):
+    t, up = recording.read_scalars(rrd[0], "/plots/fins/limit_upper")
+    _, lo = recording.read_scalars(rrd[0], "/plots/fins/limit_lower")
+    np.testing.assert_array_equal(up, [FIN_LIMIT, FIN_LIMIT])
+    np.testing.assert_array_equal(lo, [-FIN_LIMIT, -FIN_LIMIT])
+    assert t[0] == 0.0 and t[-1] == pytest.approx(run_columns["t"][-1], abs=1e-9)
+    _, est = recording.read_scalars(rrd[0], "/plots/disturbance/d_out_hat")
+    np.testing.assert_array_equal(est, run_columns["ctrl.depth.D_out_hat"])
+
+
+def test_vehicle_pose_is_ned(rrd, run_columns):
+    """/world/auv holds the NED position and the body-to-NED rotation (xyzw) of every step."""
+    c = run_columns
+    _, tr = recording.read_component(rrd[0], "/world/auv", "Transform3D:translation")
+    tr = np.array(tr, dtype=float).reshape(-1, 3)
+    np.testing.assert_allclose(tr, np.stack([c["x"], c["y"], c["z"]], 1), rtol=1e-6, atol=1e-5)
+    _, q = recording.read_component(rrd[0], "/world/auv", "Transform3D:quaternion")
+    q = np.array(q, dtype=float).reshape(-1, 4)
+    q_ref = frames.quat_from_euler(c["phi"], c["theta"], c["psi"]).T  # w x y z
+    np.testing.assert_allclose(q, q_ref[:, [1, 2, 3, 0]], atol=1e-6)
+    # the world is shown as NED (forward/north, right/east, down)
+    ents = rr.chunk.RrdReader(rrd[0]).stream().filter(content="/world", is_static=True).to_chunks()
+    names = [f.name for ch in ents if ch.entity_path == "/world" for f in ch.to_record_batch().schema]
+    assert "ViewCoordinates:xyz" in names
+
+
+def test_fins_turn_by_the_applied_deflection(rrd, run_columns):
+    _, q = recording.read_component(rrd[0], "/world/auv/fins/stern_plane_port", "Transform3D:quaternion")
+    q = np.array(q, dtype=float).reshape(-1, 4)  # x y z w, a turn about body y
+    angle = 2 * np.arctan2(q[:, 1], q[:, 3])
+    ds = run_columns["delta_s"]
+    assert np.max(np.abs(ds)) > 0.05  # the step made the stern planes move
+    np.testing.assert_allclose(angle, ds, atol=1e-6)
+    np.testing.assert_allclose(q[:, [0, 2]], 0.0, atol=1e-7)
+    _, qr = recording.read_component(rrd[0], "/world/auv/fins/rudder_top", "Transform3D:quaternion")
+    qr = np.array(qr, dtype=float).reshape(-1, 4)
+    np.testing.assert_allclose(2 * np.arctan2(qr[:, 2], qr[:, 3]), run_columns["delta_r"], atol=1e-6)
+
+
+def test_trail_is_the_path_so_far(rrd, run_columns):
+    c = run_columns
+    t, strips = recording.read_component(rrd[0], "/world/trail", "LineStrips3D:strips")
+    seg = np.array(strips, dtype=float).reshape(-1, 2, 3)
+    assert len(seg) == len(c["t"])
+    np.testing.assert_allclose(seg[1:, 0], seg[:-1, 1])  # contiguous
+    np.testing.assert_allclose(seg[:, 1, 2], c["z"], atol=1e-5)
+    _, ref = recording.read_component(rrd[0], "/world/reference", "LineStrips3D:strips")
+    np.testing.assert_allclose(np.array(ref, dtype=float).reshape(-1, 2, 3)[:, 1, 2], c["z_ref"], atol=1e-6)
+
+
+def test_camera_frames_at_the_rate(rrd, run_columns):
+    from PIL import Image
+
+    t, blobs = recording.read_component(rrd[0], "/camera/chase", "EncodedImage:blob")
+    duration = run_columns["t"][-1] - run_columns["t"][0]
+    assert len(blobs) == math.floor(duration * 2.0 + 1e-9) + 1
+    np.testing.assert_allclose(np.diff(t), 0.5, atol=1e-9)
+    img = Image.open(io.BytesIO(bytes(blobs[0][0])))  # row 0, its one blob
+    assert img.size == (64, 48)
+
+
+def test_blueprint_is_stored(rrd):
+    reader = rr.chunk.RrdReader(rrd[0])
+    (bp,) = reader.blueprints()
+    assert bp.application_id == "test-app"
+    kinds = []
+    for ch in reader.stream(store=bp):
+        batch = ch.to_record_batch()
+        if "ViewBlueprint:class_identifier" in batch.schema.names:
+            kinds += [v[0] for v in batch.column("ViewBlueprint:class_identifier").to_pylist()]
+    assert kinds.count("3D") == 1 and kinds.count("2D") == 1
+    assert kinds.count("TimeSeries") >= len(recording.PLOT_GROUPS)
+
+
+def test_runs_of_a_sweep_share_the_application_id(run_columns, tmp_path):
+    ids = []
+    for k in range(2):
+        p = recording.write_recording(tmp_path / f"r{k}" / "run.rrd", run_columns, run_name=f"run{k}",
+                                      application_id="sweep-x")
+        (entry,) = rr.chunk.RrdReader(p).recordings()
+        ids.append((entry.application_id, entry.recording_id))
+    assert ids == [("sweep-x", "run0"), ("sweep-x", "run1")]
+    assert not list(tmp_path.rglob("*.part"))
+
+
+def test_missing_pose_columns_refused(tmp_path):
+    with pytest.raises(KeyError, match="phi"):
+        recording.write_recording(tmp_path / "x.rrd", {"t": np.zeros(2), "x": np.zeros(2), "y": np.zeros(2),
+                                                        "z": np.zeros(2)}, run_name="x")
+
+
+def test_docs_list_every_entity():
+    text = DOCS.read_text()
+    for entity in recording.ENTITY_DOCS:
+        assert f"`{entity}`" in text, entity
