@@ -195,6 +195,10 @@ def write_run(
     d.mkdir(parents=True, exist_ok=True)
     if columns is not None:
         atomic_write_parquet(d / TIMESERIES, timeseries_table(columns, {"run_id": run_id}))
+    if columns is not None and summary.get("settings", {}).get("logging", {}).get("rerun"):
+        from auv_env import recording  # run.rrd (logging.rerun = true), before the summary marks completion
+
+        recording.write_run_recording(d, run_id, summary["settings"], columns)
     atomic_write_json(d / SUMMARY, summary)
     return d
 
