@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import io
 import math
+import os
 import pathlib
 from collections.abc import Iterable, Mapping, Sequence
 
@@ -340,7 +341,8 @@ def write_recording(
         raise ValueError(f"camera_rate_hz must be a finite rate >= 0 [Hz], got {camera_rate_hz!r}")
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".part")
+    # the temporary name of auv_env.outputs, so a killed writer's leftover is cleaned up like theirs
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     t = np.asarray(columns["t"], dtype=float)
     n = len(t)
     time = rr.TimeColumn(TIMELINE, duration=t)
@@ -387,6 +389,36 @@ def _render_frames(columns: Mapping[str, np.ndarray], camera: str, rate_hz: floa
 
     times = render.frame_times(np.asarray(columns["t"], dtype=float), rate_hz)
     return times, render.render_trajectory(columns, times, camera=camera, size=size)
+
+
+#: the recording's file name in a run folder
+RUN_FILE = "run.rrd"
+
+
+def write_run_recording(run_folder: str | pathlib.Path, run_id: str, settings: Mapping,
+                        columns: Mapping[str, np.ndarray]) -> pathlib.Path:
+    """Writes ``run_folder/run.rrd`` for a scenario run, as ``logging.rerun = true`` asks.
+
+    The application id is the scenario's name, so every run of a sweep opens under one application;
+    the recording id and name are the run id.
+
+    Args:
+        run_folder: the run's output folder.
+        run_id: the run's id.
+        settings: the resolved scenario (reads ``name``, ``logging.camera_rate`` [Hz],
+            ``logging.camera_size`` ("WxH") and ``actuators.fin_limit`` [rad]).
+        columns: the run's time series.
+    """
+    from auv_env.render import parse_size
+
+    log = settings.get("logging", {})
+    return write_recording(
+        pathlib.Path(run_folder) / RUN_FILE, columns, run_name=run_id,
+        application_id=str(settings.get("name") or DEFAULT_APPLICATION_ID), recording_id=run_id,
+        fin_limit=settings.get("actuators", {}).get("fin_limit"),
+        camera_rate_hz=float(log.get("camera_rate", 0.0)),
+        camera_size=parse_size(str(log.get("camera_size", "320x240"))),
+    )
 
 
 # ------------------------------------------------------------------------------------------------

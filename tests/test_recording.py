@@ -163,7 +163,7 @@ def test_runs_of_a_sweep_share_the_application_id(run_columns, tmp_path):
         (entry,) = rr.chunk.RrdReader(p).recordings()
         ids.append((entry.application_id, entry.recording_id))
     assert ids == [("sweep-x", "run0"), ("sweep-x", "run1")]
-    assert not list(tmp_path.rglob("*.part"))
+    assert not list(tmp_path.rglob("*.tmp"))
 
 
 def test_missing_pose_columns_refused(tmp_path):
@@ -176,3 +176,21 @@ def test_docs_list_every_entity():
     text = DOCS.read_text()
     for entity in recording.ENTITY_DOCS:
         assert f"`{entity}`" in text, entity
+
+
+def test_write_run_writes_run_rrd_when_asked(run_columns, tmp_path):
+    """outputs.write_run writes run.rrd (logging.rerun = true) before summary.json; none otherwise."""
+    from auv_env import outputs
+
+    settings = {"name": "demo", "logging": {"rerun": True, "camera_rate": 0.0},
+                "actuators": {"fin_limit": FIN_LIMIT}}
+    d = outputs.write_run(tmp_path, "demo-abc", {"status": "ok", "settings": settings}, run_columns)
+    rrd = d / recording.RUN_FILE
+    (entry,) = rr.chunk.RrdReader(rrd).recordings()
+    assert (entry.application_id, entry.recording_id) == ("demo", "demo-abc")
+    assert rrd.stat().st_mtime_ns <= (d / outputs.SUMMARY).stat().st_mtime_ns
+    _, z = recording.read_scalars(rrd, "/plots/depth/z")
+    np.testing.assert_array_equal(z, outputs.read_timeseries(d)["z"])
+    settings["logging"]["rerun"] = False
+    d2 = outputs.write_run(tmp_path, "demo-off", {"status": "ok", "settings": settings}, run_columns)
+    assert not (d2 / recording.RUN_FILE).exists()
