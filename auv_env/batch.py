@@ -277,7 +277,7 @@ def _run_dask(todo: Sequence[RunSpec], out: pathlib.Path, scheduler: str, done: 
             fut = client.submit(execute_remote, spec, key=f"auv-run-{spec.run_id}", pure=False, retries=0)
             futures[fut] = spec
         try:
-            for fut in as_completed(list(futures)):
+            for fut in as_completed(list(futures), loop=client.loop):
                 spec = futures[fut]
                 try:
                     summary, data = fut.result()

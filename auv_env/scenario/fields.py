@@ -99,6 +99,8 @@ class Field:
         choices: allowed strings (``str`` fields).
         pattern: a regular expression the whole string must match (``str`` fields).
         min_len: shortest allowed list (``float[]`` fields).
+        finite: numbers must be finite, unless a bound admits inf (``high=math.inf``,
+            ``high_open=False``); False admits +-inf anywhere (NaN is never admitted).
     """
 
     name: str
@@ -113,6 +115,7 @@ class Field:
     choices: tuple[str, ...] | None = None
     pattern: str | None = None
     min_len: int = 0
+    finite: bool = True
 
     @property
     def required(self) -> bool:
@@ -155,8 +158,16 @@ class Field:
             raise FieldError(f"expected an integer, got {describe_type(value)}")
         v = value if integer else float(value)
         lo, hi = self.low, self.high
-        ok = not (isinstance(v, float) and math.isnan(v))
-        if ok and lo is not None:
+        if isinstance(v, float) and not math.isfinite(v):
+            admitted = not math.isnan(v) and (
+                not self.finite
+                or (v > 0 and hi == math.inf and not self.high_open)
+                or (v < 0 and lo == -math.inf and not self.low_open)
+            )
+            if not admitted:
+                raise FieldError("expected a finite number")
+        ok = True
+        if lo is not None:
             ok = v > lo if self.low_open else v >= lo
         if ok and hi is not None:
             ok = v < hi if self.high_open else v <= hi

@@ -208,7 +208,18 @@ def check_override(key: str, value: Any) -> Any:
 
 def suggestion_text(key: str, candidates: typing.Iterable[str]) -> str:
     """``"; did you mean 'x'?"`` for the closest candidate, or ``""``."""
-    close = difflib.get_close_matches(key, list(candidates), n=1, cutoff=0.6)
+    cands = list(candidates)
+
+    def split(x: str) -> tuple[str, str]:
+        head, _, tail = x.rpartition(".")
+        return head, tail
+
+    head, last = split(key)
+    # a candidate that extends what was typed ("atsmc" -> "atsmc_ndo") beats a closer-looking one
+    extended = [c for c in cands if len(last) >= 3 and split(c)[0] == head and split(c)[1].startswith(last)]
+    if len(extended) == 1:
+        return f"; did you mean '{extended[0]}'?"
+    close = difflib.get_close_matches(key, cands, n=1, cutoff=0.6)
     return f"; did you mean '{close[0]}'?" if close else ""
 
 
@@ -262,6 +273,10 @@ LOGGING = Table(
     fields=(
         Field("hydro", "bool", True, "", "record the hydrodynamic force parts (`hydro.<part>.<axis>` columns)"),
         Field("timeseries", "bool", True, "", "write timeseries.parquet (summary.json is always written)"),
+        Field("rerun", "bool", False, "", "also write a Rerun recording run.rrd (see docs/rerun.md)"),
+        Field("camera_rate", "float", 0.0, "Hz", "camera frames per second in run.rrd (0: none)", low=0.0, high=100.0),
+        Field("camera_size", "str", "320x240", "px", "camera frame size in run.rrd, WIDTHxHEIGHT",
+              pattern=r"[1-9][0-9]*x[1-9][0-9]*"),
     ),
 )
 
@@ -297,6 +312,7 @@ def _field_from_dataclass(f: dataclasses.Field, hints: dict[str, Any], doc: str)
         low=meta.get("low"), high=meta.get("high"),
         low_open=bool(meta.get("low_open", False)), high_open=bool(meta.get("high_open", False)),
         choices=tuple(meta["choices"]) if meta.get("choices") else None,
+        finite=False,  # the controller's own validate decides (e.g. delta_max = inf: unlimited)
     )
 
 
