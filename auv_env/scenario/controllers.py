@@ -46,6 +46,11 @@ def _registry() -> Any:
     return default_registry()
 
 
+def registry() -> Any:
+    """A fresh registry (built-ins and the entry points installed now)."""
+    return _registry()
+
+
 _ATTR = re.compile(r"^(\s*)(\w+):\s*(.*)$")
 
 
@@ -118,24 +123,34 @@ def settings_params(table: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in table.items() if k not in RESERVED}
 
 
-def check_params(name: str, params: Mapping[str, Any]) -> None:
+def check_params(name: str, params: Mapping[str, Any], registry: Any = None) -> None:
     """Builds the settings of controller ``name`` from ``params`` (the controller's own checks).
+
+    Args:
+        name: registry name.
+        params: its settings.
+        registry: the registry to use (default: a fresh one).
 
     Raises:
         ValueError: unknown controller, or a setting the controller refuses (its message).
     """
     try:
-        cls = _registry().get(name)
+        cls = (registry or _registry()).get(name)
     except LookupError as exc:
         raise ValueError(str(exc)) from None
     cls.settings_class.from_params(**params)
 
 
-def make(controller: Mapping[str, Any]) -> Any:
-    """The controller a resolved ``controller`` table describes (a composite or one controller)."""
+def make(controller: Mapping[str, Any], registry: Any = None) -> Any:
+    """The controller a resolved ``controller`` table describes (a composite or one controller).
+
+    Args:
+        controller: the resolved ``controller`` table.
+        registry: the registry to use (default: a fresh one).
+    """
     from controllers.composite import Composite
 
-    reg = _registry()
+    reg = registry or _registry()
     if controller["name"] != "composite":
         return reg.make(controller["name"], **settings_params(controller))
     kids = {}

@@ -267,11 +267,22 @@ class Table:
     custom: bool = False
     children_variant: str | None = None
 
-    def get_variants(self) -> Mapping[str, Variant]:
+    def get_variants(self, memo: dict[Any, Mapping[str, Variant]] | None = None) -> Mapping[str, Variant]:
+        """The variants by name.
+
+        Args:
+            memo: a cache for computed variants (registry-backed), shared by one validation pass.
+        """
         v = self.variants
         if v is None:
             return {}
-        return v() if callable(v) else v
+        if not callable(v):
+            return v
+        if memo is None:
+            return v()
+        if v not in memo:
+            memo[v] = v()
+        return memo[v]
 
     def field(self, name: str) -> Field | None:
         for f in self.fields:
@@ -291,9 +302,10 @@ class Table:
             return ()
         return self.children
 
-    def fields_for(self, variant: str | None) -> tuple[Field, ...]:
+    def fields_for(self, variant: str | None, memo: dict[Any, Mapping[str, Variant]] | None = None
+                   ) -> tuple[Field, ...]:
         """The table's fields plus those of ``variant`` (if it is one of its variants)."""
         if variant is None:
             return self.fields
-        var = self.get_variants().get(variant)
+        var = self.get_variants(memo).get(variant)
         return self.fields + (var.fields if var else ())

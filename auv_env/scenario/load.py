@@ -157,7 +157,7 @@ def _variant_of(table: Table, node: Any) -> str | None:
     return None if f is None or f.required else f.default
 
 
-def lookup_field(path: str, raw: Mapping[str, Any] | None) -> Field:
+def lookup_field(path: str, raw: Mapping[str, Any] | None, memo: dict[Any, Any] | None = None) -> Field:
     """The field at a key path (the element field for ``key[i]``).
 
     With ``raw`` the variants are those selected in it; without, any variant's key is found.
@@ -172,10 +172,10 @@ def lookup_field(path: str, raw: Mapping[str, Any] | None) -> Field:
         last = depth == len(kp.keys) - 1
         variant = _variant_of(table, node) if raw is not None else None
         if raw is not None:
-            fields = table.fields_for(variant)
+            fields = table.fields_for(variant, memo)
             children = table.children_for(variant)
         else:
-            fields = table.fields + tuple(f for v in table.get_variants().values() for f in v.fields)
+            fields = table.fields + tuple(f for v in table.get_variants(memo).values() for f in v.fields)
             children = table.children
         if table.mapping:
             if not last:
@@ -212,10 +212,11 @@ def lookup_field(path: str, raw: Mapping[str, Any] | None) -> Field:
 
 
 class _Problems:
-    def __init__(self, source: str, origins: Mapping[str, str]):
+    def __init__(self, source: str, origins: Mapping[str, str], memo: dict[Any, Any] | None = None):
         self.source = source
         self.origins = origins
         self.items: list[str] = []
+        self.memo: dict[Any, Any] = memo if memo is not None else {}
 
     def origin(self, path: str) -> str:
         best = ""
@@ -263,7 +264,7 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
     resolved: dict[str, Any] = {}
     variant: str | None = None
     context = ""
-    variants = table.get_variants()
+    variants = table.get_variants(problems.memo)
     if table.discriminator is not None:
         dpath = _join(path, table.discriminator)
         dfield = table.field(table.discriminator)
@@ -285,7 +286,7 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
         if variant is not None:
             resolved[table.discriminator] = variant
             context = f' for {table.discriminator} "{variant}"'
-    fields = {f.name: f for f in table.fields_for(variant)}
+    fields = {f.name: f for f in table.fields_for(variant, problems.memo)}
     children = {c.name: c for c in table.children_for(variant)}
     for key, value in raw.items():
         p = _join(path, key)
@@ -338,6 +339,9 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
     own checks run now; a refused setting is reported at its key path."""
     from auv_env.scenario import controllers as ctl
 
+    if "registry" not in problems.memo:
+        problems.memo["registry"] = ctl.registry()
+    reg = problems.memo["registry"]
     ok = True
     for path, table in _controller_slots(settings):
         name = table.get("name")
@@ -345,7 +349,7 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
             continue
         params = ctl.settings_params(table)
         try:
-            ctl.check_params(name, params)
+            ctl.check_params(name, params, reg)
         except ValueError as e:
             ok = False
             m = _SETTINGS_ERROR.match(str(e))
@@ -356,7 +360,7 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
                 problems.add(path, f"{path} (controller \"{name}\"): {e}")
     if ok:
         try:
-            controller = ctl.make(settings["controller"])
+            controller = ctl.make(settings["controller"], reg)
         except ValueError as e:
             problems.add("controller", f"controller: {e}")
             return
@@ -411,7 +415,7 @@ def _check_consistency(settings: dict[str, Any], problems: _Problems) -> None:
 
 
 def resolve(raw: Mapping[str, Any], source: str, origins: Mapping[str, str] | None = None,
-            default_name: str = "") -> dict[str, Any]:
+            default_name: str = "", memo: dict[Any, Any] | None = None) -> dict[str, Any]:
     """Validates a scenario (without its sweep table) and fills in every default.
 
     Args:
@@ -419,6 +423,7 @@ def resolve(raw: Mapping[str, Any], source: str, origins: Mapping[str, str] | No
         source: where it came from, for messages (the file path).
         origins: key path -> label for values not from the file (``--set``, the sweep).
         default_name: the name when the scenario has none (the file's stem).
+        memo: cache of registry-backed variants, to share between the runs of a sweep.
 
     Returns:
         The resolved settings: every schema key with its value.
@@ -426,7 +431,7 @@ def resolve(raw: Mapping[str, Any], source: str, origins: Mapping[str, str] | No
     Raises:
         ScenarioError: every problem found, one per line.
     """
-    problems = _Problems(source, origins or {})
+    problems = _Problems(source, origins or {}, memo)
     raw = {k: v for k, v in raw.items() if k != "sweep"}
     settings = _walk(schema.ROOT, raw, "", problems)
     if not problems.items:

@@ -281,7 +281,8 @@ def expand(scenario: Scenario) -> list[RunSpec]:
     rnd: dict[str, dict[str, Any]] = sw["random"]
     runs: int = sw["runs"]
     base_seed = int(scenario.settings["seed"])
-    fields = {k: lookup_field(k, None) for k in list(grid) + list(rnd)}
+    memo: dict[Any, Any] = {}  # one registry snapshot for the whole sweep
+    fields = {k: lookup_field(k, None, memo) for k in list(grid) + list(rnd)}
     grid_keys = list(grid)
     points = list(itertools.product(*(grid[k] for k in grid_keys))) if grid_keys else [()]
     specs: list[RunSpec] = []
@@ -303,7 +304,7 @@ def expand(scenario: Scenario) -> list[RunSpec]:
             raw["seed"] = base_seed if sw["seeds"] == "common" else derived_seed(base_seed, draw, swept)
             origins["seed"] = label
             try:
-                settings = resolve(raw, scenario.source, origins, scenario.name)
+                settings = resolve(raw, scenario.source, origins, scenario.name, memo)
             except ScenarioError as e:
                 problems.extend(e.problems)
                 continue

@@ -1,0 +1,165 @@
+"""Sweeps: grid and Monte Carlo expansion, stable run ids, per-run seeds."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+from auv_env.scenario import expand, load_scenario, loads_scenario, run_id
+from auv_env.scenario.sweep import derived_seed, settings_hash
+
+BASE = """\
+name = "s"
+duration = 2.0
+seed = 11
+
+[plant]
+kind = "reduced3"
+
+[controller.depth]
+name = "atsmc_ndo"
+"""
+
+GRID = BASE + """
+[sweep.grid]
+"controller.depth.k1" = [1.0, 1.2, 1.4]
+"controller.depth.K_Omega1" = [0.0, 0.5]
+"""
+
+MC = BASE + """
+[disturbance.d_out]
+kind = "harmonics"
+
+[sweep]
+runs = 5
+seed = 3
+
+[sweep.random]
+"disturbance.d_out.scale" = { dist = "uniform", low = 0.5, high = 1.5 }
+"disturbance.d_out.phases[1]" = { dist = "normal", mean = 0.0, std = 0.1 }
+"controller.depth.name" = { dist = "choice", values = ["atsmc_ndo", "smc"] }
+"""
+
+
+def test_grid_is_the_cartesian_product_in_file_order():
+    runs = expand(loads_scenario(GRID, "g.toml"))
+    assert [(r.swept["controller.depth.k1"], r.swept["controller.depth.K_Omega1"]) for r in runs] == [
+        (1.0, 0.0), (1.0, 0.5), (1.2, 0.0), (1.2, 0.5), (1.4, 0.0), (1.4, 0.5)]
+    for r in runs:
+        assert r.settings["controller"]["depth"]["k1"] == r.swept["controller.depth.k1"]
+        assert r.settings["controller"]["depth"]["K_Omega1"] == r.swept["controller.depth.K_Omega1"]
+    assert [r.index for r in runs] == list(range(6))
+
+
+def test_run_ids_are_stable_and_depend_only_on_settings():
+    a = expand(loads_scenario(GRID, "g.toml"))
+    b = expand(loads_scenario(GRID, "g.toml"))
+    assert [r.run_id for r in a] == [r.run_id for r in b]
+    assert all(r.run_id.startswith("s-") and len(r.run_id) == len("s-") + 12 for r in a)
+    assert len({r.run_id for r in a}) == 6
+    # reordering the grid keys and values changes the order of the runs, not their ids
+    reordered = BASE + """
+[sweep.grid]
+"controller.depth.K_Omega1" = [0.5, 0.0]
+"controller.depth.k1" = [1.4, 1.2, 1.0]
+"""
+    c = expand(loads_scenario(reordered, "other.toml"))
+    assert {r.run_id for r in c} == {r.run_id for r in a}
+    # the id is a function of the resolved settings (seed included, description excluded)
+    for r in a:
+        assert r.run_id == run_id(r.settings)
+    s = dict(a[0].settings)
+    assert settings_hash({**s, "description": "changed"}) == settings_hash(s)
+    assert settings_hash({**s, "seed": s["seed"] + 1}) != settings_hash(s)
+
+
+def test_a_single_run_equals_the_grid_point_with_the_same_settings():
+    runs = expand(loads_scenario(GRID.replace('"controller.depth.K_Omega1" = [0.0, 0.5]\n', ""), "g.toml"))
+    # with seeds = "common" the runs keep the scenario's seed, so one of them is the plain scenario
+    common = GRID.replace("[sweep.grid]", '[sweep]\nseeds = "common"\n\n[sweep.grid]').replace(
+        '"controller.depth.K_Omega1" = [0.0, 0.5]\n', "")
+    runs_common = expand(loads_scenario(common, "g.toml"))
+    plain = expand(loads_scenario(BASE.replace('name = "atsmc_ndo"', 'name = "atsmc_ndo"\nk1 = 1.2'), "p.toml"))
+    assert plain[0].run_id == runs_common[1].run_id
+    assert plain[0].run_id != runs[1].run_id  # per-run seeds differ from the scenario's
+    assert {r.seed for r in runs_common} == {11}
+
+
+def test_run_ids_do_not_depend_on_the_process():
+    code = ("import json,sys; from auv_env.scenario import expand, loads_scenario; "
+            "print(json.dumps([r.run_id for r in expand(loads_scenario(sys.stdin.read(), 'g.toml'))]))")
+    env = {**os.environ, "PYTHONHASHSEED": "12345"}
+    out = subprocess.run([sys.executable, "-c", code], input=GRID, capture_output=True, text=True, env=env,
+                         check=True).stdout
+    assert json.loads(out) == [r.run_id for r in expand(loads_scenario(GRID, "g.toml"))]
+
+
+def test_each_run_has_its_own_seed():
+    runs = expand(loads_scenario(GRID, "g.toml"))
+    seeds = [r.seed for r in runs]
+    assert len(set(seeds)) == len(seeds)
+    assert all(0 <= s < 2**31 for s in seeds)
+    assert seeds[0] == derived_seed(11, 0, runs[0].swept)
+    # the seed depends on the scenario seed
+    other = expand(loads_scenario(GRID.replace("seed = 11", "seed = 12"), "g.toml"))
+    assert [r.seed for r in other] != seeds
+
+
+def test_monte_carlo_draws_are_seeded_and_independent_of_key_order():
+    runs = expand(loads_scenario(MC, "mc.toml"))
+    assert len(runs) == 5
+    again = expand(loads_scenario(MC, "mc.toml"))
+    assert [r.swept for r in runs] == [r.swept for r in again]
+    for r in runs:
+        assert 0.5 <= r.swept["disturbance.d_out.scale"] < 1.5
+        assert r.settings["disturbance"]["d_out"]["scale"] == r.swept["disturbance.d_out.scale"]
+        assert r.settings["disturbance"]["d_out"]["phases"][1] == r.swept["disturbance.d_out.phases[1]"]
+        assert r.settings["controller"]["depth"]["name"] == r.swept["controller.depth.name"]
+    assert len({r.swept["disturbance.d_out.scale"] for r in runs}) == 5
+    # keys listed in another order draw the same values
+    lines = MC.splitlines()
+    i = lines.index("[sweep.random]")
+    shuffled = "\n".join(lines[:i + 1] + lines[i + 1:][::-1]) + "\n"
+    assert [r.swept for r in expand(loads_scenario(shuffled, "mc.toml"))] == [r.swept for r in runs]
+    # another sweep seed draws other values
+    other = expand(loads_scenario(MC.replace("seed = 3", "seed = 4"), "mc.toml"))
+    assert [r.swept for r in other] != [r.swept for r in runs]
+
+
+def test_choice_of_controller_switches_its_settings():
+    runs = expand(loads_scenario(MC, "mc.toml"))
+    names = {r.settings["controller"]["depth"]["name"] for r in runs}
+    assert names <= {"atsmc_ndo", "smc"}
+    for r in runs:
+        depth = r.settings["controller"]["depth"]
+        assert ("m1" in depth) == (depth["name"] == "atsmc_ndo")
+
+
+def test_grid_times_draws():
+    text = MC.replace("runs = 5", "runs = 2") + '\n[sweep.grid]\n"controller.depth.k1" = [1.0, 2.0]\n'
+    runs = expand(loads_scenario(text, "mc.toml"))
+    assert len(runs) == 4
+    # common random numbers: each grid point sees the same draws
+    assert runs[0].swept["disturbance.d_out.scale"] == runs[2].swept["disturbance.d_out.scale"]
+    assert runs[1].swept["disturbance.d_out.scale"] == runs[3].swept["disturbance.d_out.scale"]
+    assert runs[0].swept["disturbance.d_out.scale"] != runs[1].swept["disturbance.d_out.scale"]
+
+
+def test_duplicate_grid_values_give_one_run():
+    text = BASE + '\n[sweep.grid]\n"controller.depth.k1" = [1.0, 1.0, 2.0]\n'
+    assert len(expand(loads_scenario(text, "g.toml"))) == 2
+
+
+def test_no_sweep_table_is_one_run_with_the_scenario_seed():
+    (r,) = expand(loads_scenario(BASE, "b.toml"))
+    assert r.seed == 11 and r.swept == {} and r.index == 0
+
+
+def test_overrides_apply_to_every_run(tmp_path):
+    p = tmp_path / "g.toml"
+    p.write_text(GRID)
+    runs = expand(load_scenario(p, ("duration=4", "controller.depth.k2=2.0")))
+    assert {r.settings["duration"] for r in runs} == {4.0}
+    assert {r.settings["controller"]["depth"]["k2"] for r in runs} == {2.0}
