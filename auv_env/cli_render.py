@@ -72,8 +72,9 @@ def _columns_of(source: pathlib.Path, overrides: tuple[str, ...], runs_dir: path
 @click.option("--runs-dir", type=click.Path(file_okay=False, path_type=pathlib.Path), default=None,
               help="Where a scenario's run writes its results [default: runs/].")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Progress bar on stderr.")
-def render_command(source: pathlib.Path, out_file: pathlib.Path, camera: str, fps: float, size: tuple[int, int],
-                   speed: float, overrides: tuple[str, ...], runs_dir: pathlib.Path | None, progress: bool) -> None:
+def render_command(source: pathlib.Path, out_file: pathlib.Path, camera: str, fps: float,
+                   size: tuple[int, int], speed: float, overrides: tuple[str, ...],
+                   runs_dir: pathlib.Path | None, progress: bool) -> None:
     """Render a run's trajectory to a video, headlessly (no display needed).
 
     RUN_DIR_OR_SCENARIO is a run folder (with timeseries.parquet), a timeseries.parquet file, or a

@@ -408,6 +408,7 @@ def write_run_recording(run_folder: str | pathlib.Path, run_id: str, settings: M
         settings: the resolved scenario (reads ``name``, ``logging.camera_rate`` [Hz],
             ``logging.camera_size`` ("WxH") and ``actuators.fin_limit`` [rad]).
         columns: the run's time series.
+
     """
     from auv_env.render import parse_size
 

@@ -151,7 +151,8 @@ def test_write_video(tmp_path):
     n = render.write_video(tmp_path / "v.mp4", _columns(), fps=10, size=(64, 48),
                            progress=lambda done, total: seen.append((done, total)))
     assert n == 11 and seen[-1] == (11, 11)
-    frames_ = iio.imread(tmp_path / "v.mp4", plugin="pyav") if _has_pyav() else _read_ffmpeg(tmp_path / "v.mp4")
+    video = tmp_path / "v.mp4"
+    frames_ = iio.imread(video, plugin="pyav") if _has_pyav() else _read_ffmpeg(video)
     assert len(frames_) == 11 and frames_[0].shape == (48, 64, 3)
     assert not list(tmp_path.glob("*.part*"))
 
@@ -187,3 +188,21 @@ def test_render_cli_on_a_run_folder(tmp_path):
     bad = CliRunner().invoke(render_command, [str(run), "--out", str(out), "--size", "big"])
     assert bad.exit_code == 2 and "WIDTHxHEIGHT" in bad.output
     assert cli.COMMANDS.get("render") == "auv_env.cli_render:render_command"
+
+
+def test_auv_render_runs_a_scenario_first(tmp_path):
+    from click.testing import CliRunner
+
+    from auv_env import cli, outputs, paths
+
+    out = tmp_path / "trim.mp4"
+    res = CliRunner().invoke(cli.main, [
+        "render", str(paths.scenarios_dir() / "open_loop_trim.toml"), "--out", str(out),
+        "--set", "duration=1", "--fps", "4", "--size", "32x24", "--runs-dir", str(tmp_path / "runs"),
+        "--no-progress"])
+    assert res.exit_code == 0, res.output
+    (run,) = (tmp_path / "runs").iterdir()
+    t = outputs.read_timeseries(run)["t"]
+    n = math.floor((t[-1] - t[0]) * 4 + 1e-9) + 1  # frames at 4 fps over the logged time
+    assert (run / outputs.SUMMARY).exists() and f"{n} frames, 32x24" in res.output
+    assert out.stat().st_size > 0
