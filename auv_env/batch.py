@@ -109,6 +109,10 @@ def _write_remote(out_dir: pathlib.Path, spec: RunSpec, summary: dict[str, Any],
     d = outputs.run_dir(out_dir, spec.run_id)
     if data is not None:
         outputs.atomic_write_bytes(d / outputs.TIMESERIES, data)
+        if spec.settings.get("logging", {}).get("rerun"):
+            from auv_env import recording  # run.rrd (logging.rerun = true), written here on the client
+
+            recording.write_run_recording(d, spec.run_id, spec.settings, outputs.read_timeseries(d))
     outputs.atomic_write_json(d / outputs.SUMMARY, summary)
 
 
