@@ -194,3 +194,52 @@ def test_write_run_writes_run_rrd_when_asked(run_columns, tmp_path):
     settings["logging"]["rerun"] = False
     d2 = outputs.write_run(tmp_path, "demo-off", {"status": "ok", "settings": settings}, run_columns)
     assert not (d2 / recording.RUN_FILE).exists()
+
+
+def _sweep_file(tmp_path: pathlib.Path) -> pathlib.Path:
+    from auv_env import paths
+
+    text = (paths.scenarios_dir() / "paper_case1.toml").read_text()
+    text += '\n[sweep.grid]\n"controller.depth.k1" = [1.0, 1.2]\n'
+    p = tmp_path / "two_runs.toml"
+    p.write_text(text)
+    return p
+
+
+def test_sweep_writes_one_recording_per_run_under_one_application_id(tmp_path):
+    """`auv sweep` with logging.rerun = true: run.rrd in every run folder, app id = scenario name."""
+    from click.testing import CliRunner
+
+    from auv_env import cli, outputs
+    from auv_env.scenario import load_scenario
+
+    scenario = _sweep_file(tmp_path)
+    name = load_scenario(scenario).name
+    out = tmp_path / "out"
+    res = CliRunner().invoke(cli.main, ["sweep", str(scenario), "--workers", "1", "--out", str(out),
+                                        "--set", "duration=1", "--set", "logging.rerun=true", "--no-progress"])
+    assert res.exit_code == 0, res.output
+    runs = sorted(p for p in out.iterdir() if p.is_dir())
+    assert len(runs) == 2
+    entries = [rr.chunk.RrdReader(r / recording.RUN_FILE).recordings()[0] for r in runs]
+    assert {e.application_id for e in entries} == {name}
+    assert [e.recording_id for e in entries] == [r.name for r in runs]
+    for r in runs:
+        _, z = recording.read_scalars(r / recording.RUN_FILE, "/plots/depth/z")
+        np.testing.assert_array_equal(z, outputs.read_timeseries(r)["z"])
+
+
+def test_cluster_path_writes_the_recording_too(tmp_path):
+    """Runs on a Dask worker send Parquet bytes back; the client writes run.rrd from them."""
+    from auv_env import batch, outputs
+    from auv_env.scenario import expand, load_scenario
+
+    spec = expand(load_scenario(_sweep_file(tmp_path), ["duration=1", "logging.rerun=true",
+                                                         "logging.camera_rate=2", "logging.camera_size=32x24"]))[0]
+    summary, data = batch.execute_remote(spec)
+    batch._write_remote(tmp_path, spec, summary, data)
+    d = outputs.run_dir(tmp_path, spec.run_id)
+    _, z = recording.read_scalars(d / recording.RUN_FILE, "/plots/depth/z")
+    np.testing.assert_array_equal(z, outputs.read_timeseries(d)["z"])
+    _, blobs = recording.read_component(d / recording.RUN_FILE, "/camera/chase", "EncodedImage:blob")
+    assert len(blobs) == 2  # t = 0 and 0.5 s of a 1 s run logged up to t < 1
