@@ -323,7 +323,9 @@ def write_recording(
         application_id: groups recordings in the viewer; all runs of one sweep use the same one.
         recording_id: unique id of this recording; None uses ``run_name``.
         fin_limit: fin deflection limit [rad], drawn on the fin plot when finite.
-        model: compiled MJCF model whose geoms draw the vehicle; None compiles scene.xml.
+        model: compiled scene model whose geoms draw the vehicle (and that renders the camera
+            frames); None compiles scene.xml. Not a plant's model: a plant turns its fin bodies,
+            and the fins' rest orientation is read from the model.
         camera_rate_hz: rate of rendered camera frames [Hz]; 0 renders none.
         cameras: camera names (scene.xml) to render at ``camera_rate_hz``.
         camera_size: (width, height) of rendered frames [px].
@@ -352,7 +354,7 @@ def write_recording(
     if camera_rate_hz > 0 and n:
         for cam in cameras:
             if cam not in frames_by_cam:
-                frames_by_cam[cam] = _render_frames(columns, cam, camera_rate_hz, camera_size)
+                frames_by_cam[cam] = _render_frames(columns, cam, camera_rate_hz, camera_size, m)
 
     rec = rr.RecordingStream(application_id=application_id, recording_id=recording_id or run_name,
                              send_properties=True)
@@ -383,12 +385,12 @@ def write_recording(
 
 
 def _render_frames(columns: Mapping[str, np.ndarray], camera: str, rate_hz: float,
-                   size: tuple[int, int]) -> tuple[np.ndarray, Iterable[np.ndarray]]:
+                   size: tuple[int, int], model: mujoco.MjModel) -> tuple[np.ndarray, Iterable[np.ndarray]]:
     """Frame times [s] and a lazy iterator of RGB frames of ``camera`` at ``rate_hz`` [Hz]."""
     from auv_env import render
 
     times = render.frame_times(np.asarray(columns["t"], dtype=float), rate_hz)
-    return times, render.render_trajectory(columns, times, camera=camera, size=size)
+    return times, render.render_trajectory(columns, times, camera=camera, size=size, model=model)
 
 
 #: the recording's file name in a run folder

@@ -357,6 +357,7 @@ def render_trajectory(
     camera: str = "chase",
     size: tuple[int, int] = (320, 240),
     look: WaterLook = WaterLook(),
+    model: mujoco.MjModel | None = None,
 ) -> Iterator[np.ndarray]:
     """Yields one RGB frame (height, width, 3) uint8 per time in ``times`` [s] of a logged run.
 
@@ -366,10 +367,11 @@ def render_trajectory(
         camera: camera name.
         size: (width, height) [px].
         look: water look.
+        model: a compiled scene model to copy (None: scene.xml).
 
     """
     traj = sample_trajectory(columns, np.asarray(times, dtype=float))
-    with VehicleRenderer(size[0], size[1], camera=camera, look=look) as r:
+    with VehicleRenderer(size[0], size[1], camera=camera, look=look, model=model) as r:
         for k in range(len(times)):
             yield r.render(traj["position"][k], traj["euler"][k], traj["delta_s"][k], traj["delta_r"][k])
 
