@@ -30,6 +30,7 @@ class DisturbanceSource(abc.ABC):
 
         Args:
             rng: generator for stochastic sources (ignored by a source that has its own seed).
+
         """
 
     @abc.abstractmethod
@@ -46,6 +47,7 @@ class DisturbanceSum(DisturbanceSource):
 
     Attributes:
         parts: the sources.
+
     """
 
     parts: tuple[DisturbanceSource, ...]
@@ -76,6 +78,7 @@ class Harmonic:
         period: period [s] (> 0).
         phase: phase [rad].
         kind: ``"sin"`` or ``"cos"``.
+
     """
 
     amplitude: float
@@ -107,6 +110,7 @@ class PitchMoment(DisturbanceSource):
         t_start: window start [s] (inclusive).
         t_end: window end [s] (exclusive).
         scale: factor on every amplitude.
+
     """
 
     terms: tuple[Harmonic, ...] = PAPER_TERMS
@@ -133,6 +137,7 @@ class ConstantMoment(DisturbanceSource):
         d_out: moment [N m].
         t_start: window start [s] (inclusive).
         t_end: window end [s] (exclusive).
+
     """
 
     d_out: float
@@ -149,6 +154,7 @@ class ConstantCurrent(DisturbanceSource):
 
     Attributes:
         ned: current velocity (north, east, down) [m/s].
+
     """
 
     ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -170,10 +176,16 @@ class GaussMarkovCurrent(DisturbanceSource):
         sigma: stationary standard deviation per axis [m/s] (>= 0).
         tau: correlation time [s] (> 0).
         seed: own seed; None draws from the generator the runner passes to ``reset``.
+
     """
 
-    def __init__(self, mean: Sequence[float] = (0.0, 0.0, 0.0), sigma: Sequence[float] = (0.05, 0.05, 0.0),
-                 tau: float = 60.0, seed: int | None = None):
+    def __init__(
+        self,
+        mean: Sequence[float] = (0.0, 0.0, 0.0),
+        sigma: Sequence[float] = (0.05, 0.05, 0.0),
+        tau: float = 60.0,
+        seed: int | None = None,
+    ):
         self.mean = np.array(mean, dtype=float)
         self.sigma = np.array(sigma, dtype=float)
         if self.mean.shape != (3,) or self.sigma.shape != (3,):
@@ -195,11 +207,16 @@ class GaussMarkovCurrent(DisturbanceSource):
         if self._t is None:
             self._t = t
         elif t < self._t:
-            raise ValueError(f"GaussMarkovCurrent sampled backwards in time ({t} s after {self._t} s); reset first")
+            raise ValueError(
+                f"GaussMarkovCurrent sampled backwards in time ({t} s after {self._t} s); reset first"
+            )
         elif t > self._t:
             a = math.exp(-(t - self._t) / self.tau)
-            self._c = self.mean + a * (self._c - self.mean) + self.sigma * math.sqrt(1 - a * a) * \
-                self._rng.standard_normal(3)
+            self._c = (
+                self.mean
+                + a * (self._c - self.mean)
+                + self.sigma * math.sqrt(1 - a * a) * self._rng.standard_normal(3)
+            )
             self._t = t
         n, e, d = (float(v) for v in self._c)
         return Disturbance(current_ned=(n, e, d))
@@ -221,6 +238,7 @@ class MeasurementNoise:
         p: [rad/s].
         q: [rad/s].
         r: [rad/s].
+
     """
 
     depth: float = 0.0
@@ -239,7 +257,9 @@ class MeasurementNoise:
         for name in NOISE_CHANNELS:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"MeasurementNoise.{name} = {v!r}: a standard deviation must be finite and >= 0")
+                raise ValueError(
+                    f"MeasurementNoise.{name} = {v!r}: a standard deviation must be finite and >= 0"
+                )
 
     def std(self) -> np.ndarray:
         """Standard deviations in :data:`NOISE_CHANNELS` order."""

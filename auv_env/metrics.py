@@ -37,7 +37,7 @@ def _first(columns: Mapping[str, np.ndarray], signal: str) -> np.ndarray | None:
 
 
 def depth_error(columns: Mapping[str, np.ndarray]) -> np.ndarray:
-    """z - z_ref [m] per sample."""
+    """Z - z_ref [m] per sample."""
     return np.asarray(columns["z"]) - np.asarray(columns["z_ref"])
 
 
@@ -57,8 +57,9 @@ def settling_time(t: np.ndarray, err: np.ndarray, band: float = SETTLING_BAND) -
     return float(t[last + 1]) if last + 1 < len(t) else math.nan
 
 
-def saturation_fraction(cmd: np.ndarray, applied: np.ndarray, limit: float | None = None,
-                        unsat: np.ndarray | None = None) -> float:
+def saturation_fraction(
+    cmd: np.ndarray, applied: np.ndarray, limit: float | None = None, unsat: np.ndarray | None = None
+) -> float:
     """Fraction of samples where the applied fin sits at ``limit`` or differs from the command.
 
     Args:
@@ -67,6 +68,7 @@ def saturation_fraction(cmd: np.ndarray, applied: np.ndarray, limit: float | Non
         limit: fin limit [rad] if known (None or inf: only command != applied counts).
         unsat: the controller's command before its own limit [rad], if it logs one
             (a controller that clips its output itself also counts as saturated).
+
     """
     if not len(cmd):
         return math.nan
@@ -100,6 +102,7 @@ def compute_metrics(columns: Mapping[str, np.ndarray], *, fin_limit: float | Non
         ``delta_s_unsat`` signal where it has one); ``control_effort`` = integral of delta_s^2 [rad^2 s];
         ``chattering_index`` [rad/s]; ``disturbance_estimate_rms_error`` = RMS of D_out_hat - D_out
         [N m] over the whole run (NaN if the controller has no D_out_hat signal).
+
     """
     t = np.asarray(columns["t"])
     e = depth_error(columns)

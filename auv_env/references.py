@@ -23,6 +23,7 @@ class RefValue:
         d1: first time derivative [unit/s].
         d2: second time derivative [unit/s^2].
         d3: third time derivative [unit/s^3].
+
     """
 
     value: float
@@ -49,6 +50,7 @@ class Constant(Signal):
 
     Attributes:
         value: the reference (units of the signal).
+
     """
 
     value: float
@@ -67,6 +69,7 @@ class Step(Signal):
         before: value for t < t_step.
         after: value for t >= t_step.
         t_step: step time [s].
+
     """
 
     before: float
@@ -86,6 +89,7 @@ class Ramp(Signal):
         rate: slope [unit/s].
         t_start: ramp start [s].
         t_end: ramp end [s] (inf: never ends).
+
     """
 
     start: float
@@ -114,6 +118,7 @@ class Sine(Signal):
         amplitude: amplitude.
         period: period [s] (> 0).
         phase: phase [rad].
+
     """
 
     offset: float
@@ -143,6 +148,7 @@ class Waypoints(Signal):
         times: strictly increasing times [s].
         values: the values at ``times``.
         shape: ``"linear"`` or ``"smooth"``.
+
     """
 
     times: Sequence[float]
@@ -153,8 +159,9 @@ class Waypoints(Signal):
         object.__setattr__(self, "times", tuple(float(t) for t in self.times))
         object.__setattr__(self, "values", tuple(float(v) for v in self.values))
         if len(self.times) < 1 or len(self.times) != len(self.values):
-            raise ValueError(f"Waypoints need as many values as times (>= 1), got {len(self.times)} and "
-                             f"{len(self.values)}")
+            raise ValueError(
+                f"Waypoints need as many values as times (>= 1), got {len(self.times)} and {len(self.values)}"
+            )
         if any(b <= a for a, b in zip(self.times, self.times[1:])):
             raise ValueError(f"Waypoints times must increase strictly, got {self.times}")
         if self.shape not in ("linear", "smooth"):

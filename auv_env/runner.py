@@ -24,10 +24,39 @@ from controllers.base import Controller, Measurement, Reference
 
 #: the fixed columns of a run, in order
 BASE_COLUMNS = (
-    "t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
-    "u_dot", "v_dot", "w_dot", "p_dot", "q_dot", "r_dot", "z_dot",
-    "delta_s", "delta_r", "thrust", "delta_s_cmd", "delta_r_cmd", "thrust_cmd",
-    "z_ref", "psi_ref", "u_ref", "d_out", "current_n", "current_e", "current_d",
+    "t",
+    "x",
+    "y",
+    "z",
+    "phi",
+    "theta",
+    "psi",
+    "u",
+    "v",
+    "w",
+    "p",
+    "q",
+    "r",
+    "u_dot",
+    "v_dot",
+    "w_dot",
+    "p_dot",
+    "q_dot",
+    "r_dot",
+    "z_dot",
+    "delta_s",
+    "delta_r",
+    "thrust",
+    "delta_s_cmd",
+    "delta_r_cmd",
+    "thrust_cmd",
+    "z_ref",
+    "psi_ref",
+    "u_ref",
+    "d_out",
+    "current_n",
+    "current_e",
+    "current_d",
 )
 _AXES = ("X", "Y", "Z", "K", "M", "N")
 
@@ -49,6 +78,7 @@ class RunResult:
         failed_at: simulation time [s] of the failure (None if it did not fail).
         wall_time_s: wall-clock duration of the run [s].
         real_time_factor: simulated seconds per wall-clock second.
+
     """
 
     columns: dict[str, np.ndarray]
@@ -109,6 +139,7 @@ def run_closed_loop(
     Raises:
         ValueError: the control period is not a whole multiple of the plant timestep, differs from
             the controller's sample time, or ``duration`` is not a whole number of periods.
+
     """
     dt = plant.timestep
     period = controller.sample_time if control_period is None else float(control_period)
@@ -119,8 +150,10 @@ def run_closed_loop(
             f"control period {period!r} s is not a whole multiple of the plant timestep {dt!r} s"
         ) from None
     if abs(period - controller.sample_time) > 1e-12 * max(1.0, period):
-        raise ValueError(f"control period {period!r} s differs from the controller's sample time "
-                         f"{controller.sample_time!r} s ({type(controller).__name__})")
+        raise ValueError(
+            f"control period {period!r} s differs from the controller's sample time "
+            f"{controller.sample_time!r} s ({type(controller).__name__})"
+        )
     n = round(duration / period)
     if n < 1 or abs(n * period - duration) > 1e-9 * max(1.0, duration):
         raise ValueError(f"duration {duration!r} s is not a whole number of control periods ({period!r} s)")
@@ -139,7 +172,9 @@ def run_closed_loop(
     sig_cols: dict[str, np.ndarray] | None = None
     hydro_cols: dict[str, np.ndarray] = {}
     if log_hydro:
-        hydro_cols = {f"hydro.{part}.{ax}": np.full(n, np.nan) for part in plant.hydro_parts() for ax in _AXES}
+        hydro_cols = {
+            f"hydro.{part}.{ax}": np.full(n, np.nan) for part in plant.hydro_parts() for ax in _AXES
+        }
     status, error, failed_at = "ok", None, None
     done = 0
     no_dist = Disturbance()
@@ -150,17 +185,38 @@ def run_closed_loop(
             vals = np.array(meas.as_tuple()[1:]) + noise_std * noise_rng.standard_normal(len(noise_std))
             meas = Measurement(meas.t, *(float(v) for v in vals))
         zr, hr, sr = depth_ref.at(t), heading_ref.at(t), speed_ref.at(t)
-        ref = Reference(depth=zr.value, depth_dot=zr.d1, depth_ddot=zr.d2, depth_dddot=zr.d3,
-                        heading=hr.value, heading_dot=hr.d1, speed=sr.value)
+        ref = Reference(
+            depth=zr.value,
+            depth_dot=zr.d1,
+            depth_ddot=zr.d2,
+            depth_dddot=zr.d3,
+            heading=hr.value,
+            heading_dot=hr.d1,
+            speed=sr.value,
+        )
         cmd = controller.step(meas, ref)
         sigs = controller.signals()
         if sig_cols is None:
             sig_cols = {f"ctrl.{name}": np.full(n, np.nan) for name in sigs}
         dist = disturbance.at(t) if disturbance is not None else no_dist
         row = (
-            t, *state.position_ned, *state.euler, *state.nu, *state.nu_dot, state.position_dot[2],
-            math.nan, math.nan, math.nan, cmd.delta_s, cmd.delta_r, cmd.thrust,
-            zr.value, hr.value, sr.value, dist.d_out, *dist.current_ned,
+            t,
+            *state.position_ned,
+            *state.euler,
+            *state.nu,
+            *state.nu_dot,
+            state.position_dot[2],
+            math.nan,
+            math.nan,
+            math.nan,
+            cmd.delta_s,
+            cmd.delta_r,
+            cmd.thrust,
+            zr.value,
+            hr.value,
+            sr.value,
+            dist.d_out,
+            *dist.current_ned,
         )
         for name, value in zip(BASE_COLUMNS, row):
             cols[name][k] = value
@@ -173,7 +229,11 @@ def run_closed_loop(
                 for ax, v in zip(_AXES, vec):
                     hydro_cols[f"hydro.{part}.{ax}"][k] = v
         if not all(math.isfinite(v) for v in (cmd.delta_s, cmd.delta_r, cmd.thrust)):
-            status, error, failed_at = "failed", f"non-finite command {cmd} from {type(controller).__name__}", t
+            status, error, failed_at = (
+                "failed",
+                f"non-finite command {cmd} from {type(controller).__name__}",
+                t,
+            )
             break
         try:
             if disturbance is None:
@@ -184,7 +244,11 @@ def run_closed_loop(
             status, error, failed_at = "failed", str(exc), exc.time
             break
         applied: Command = plant.applied_command
-        cols["delta_s"][k], cols["delta_r"][k], cols["thrust"][k] = applied.delta_s, applied.delta_r, applied.thrust
+        cols["delta_s"][k], cols["delta_r"][k], cols["thrust"][k] = (
+            applied.delta_s,
+            applied.delta_r,
+            applied.thrust,
+        )
         done = k + 1
     wall = time.perf_counter() - wall0
 
@@ -193,5 +257,12 @@ def run_closed_loop(
     columns.update({name: arr[:done] for name, arr in hydro_cols.items()})
     met = metrics_lib.compute_metrics(columns, fin_limit=getattr(plant, "fin_limit", None))
     sim_time = done * period
-    return RunResult(columns=columns, metrics=met, status=status, error=error, failed_at=failed_at,
-                     wall_time_s=wall, real_time_factor=sim_time / wall if wall > 0 else math.inf)
+    return RunResult(
+        columns=columns,
+        metrics=met,
+        status=status,
+        error=error,
+        failed_at=failed_at,
+        wall_time_s=wall,
+        real_time_factor=sim_time / wall if wall > 0 else math.inf,
+    )

@@ -21,8 +21,9 @@ z_d, z_d', z_d'', z_d''' (errata of the paper fixed as noted)::
     (16)         S3 = q - alpha_2
     (17)         sigma = S3 + int (m1 sig^r1(S3) + m2 sig^r2(S3)) dt
     (18)         Psi_hat' = eps2 sigma
-    (19)         delta_s = -(1/M_3) (M_1 q + M_2 sin(theta) + M_4 |q| q + M_5 cos(theta) + Psi_hat + D2_hat
-                                     - alpha_2' + m1 sig^r1(S3) + m2 sig^r2(S3) + L_weight |W_sigma| sign(sigma))
+    (19)         delta_s = -(1/M_3) (M_1 q + M_2 sin(theta) + M_4 |q| q + M_5 cos(theta) + Psi_hat
+                                     + D2_hat - alpha_2' + m1 sig^r1(S3) + m2 sig^r2(S3)
+                                     + L_weight |W_sigma| sign(sigma))
                  W_sigma' = L_W W_sigma + K_sigma sigma,  W_sigma(0) = 0
 
 with sig^r(x) = |x|^r sign(x) and sign(0) = 0. G's first row is -U_c x2 + D_1 with the known
@@ -82,8 +83,21 @@ from controllers.base import (
 )
 
 SIGNALS = (
-    "S1", "S2", "S3", "sigma", "W_sigma", "D1_hat", "D2_hat", "D_out_hat", "Psi_hat", "Omega_1",
-    "alpha_1", "alpha_2", "alpha_1_dot", "alpha_2_dot", "delta_s_unsat",
+    "S1",
+    "S2",
+    "S3",
+    "sigma",
+    "W_sigma",
+    "D1_hat",
+    "D2_hat",
+    "D_out_hat",
+    "Psi_hat",
+    "Omega_1",
+    "alpha_1",
+    "alpha_2",
+    "alpha_1_dot",
+    "alpha_2_dot",
+    "delta_s_unsat",
 )
 
 
@@ -137,16 +151,44 @@ class _SlidingSettings(ControllerSettings):
 
     def validate(self) -> None:
         super().validate()
-        require_finite(self, "U_c", "h1", "h2", "h3", "k1", "k2", "eps1", "eps2", "L_weight", "K_Omega1",
-                       "filter_omega", "filter_zeta")
-        for name in ("U_c", "h1", "h2", "h3", "k1", "k2", "eps1", "eps2", "L_weight", "filter_omega",
-                     "filter_zeta"):
+        require_finite(
+            self,
+            "U_c",
+            "h1",
+            "h2",
+            "h3",
+            "k1",
+            "k2",
+            "eps1",
+            "eps2",
+            "L_weight",
+            "K_Omega1",
+            "filter_omega",
+            "filter_zeta",
+        )
+        for name in (
+            "U_c",
+            "h1",
+            "h2",
+            "h3",
+            "k1",
+            "k2",
+            "eps1",
+            "eps2",
+            "L_weight",
+            "filter_omega",
+            "filter_zeta",
+        ):
             require(self, name, getattr(self, name) > 0, "> 0")
         require(self, "K_Omega1", self.K_Omega1 >= 0, ">= 0 (0 removes the integral part, Case 2)")
         require_choice(self, "alpha_derivatives", ("analytic", "filter"))
         require_choice(self, "depth_rate", ("model", "measured"))
-        require(self, "delta_max", isinstance(self.delta_max, (int, float)) and self.delta_max > 0,
-                "> 0 [rad] (inf: unlimited)")
+        require(
+            self,
+            "delta_max",
+            isinstance(self.delta_max, (int, float)) and self.delta_max > 0,
+            "> 0 [rad] (inf: unlimited)",
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,27 +198,29 @@ class AtsmcNdoSettings(_SlidingSettings):
     Attributes:
         sample_time: controller sample time [s] (default 0.01; the paper does not state one).
         U_c: the constant surge speed the model assumes [m/s].
-        h1: NDO gain on depth, h(x) = h1 z + h2 theta + h3 q [1/m] (> 0).
-        h2: NDO gain on pitch [1/rad] (> 0).
-        h3: NDO gain on pitch rate [s/rad]; the estimate converges at rate h3 [1/s] (> 0).
+        h1: NDO gain on depth, h(x) = h1 z + h2 theta + h3 q [rad/(m s^2)] (> 0).
+        h2: NDO gain on pitch [1/s^2] (> 0).
+        h3: NDO gain on pitch rate [1/s]: the estimate's error decays as exp(-h3 t) (> 0).
         k1: depth surface gain [1/s] (> 0).
         k2: pitch surface gain [1/s] (> 0).
-        eps1: adaptation gain of D1_hat [1/s] (> 0).
-        eps2: adaptation gain of Psi_hat [1/s] (> 0).
-        m1: gain of sig^r1(S3) in sigma and delta_s (>= 0; the paper asks >= 1, ``smc`` uses 0).
-        m2: gain of sig^r2(S3) (>= 0).
-        r1: exponent r1 >= 1.
-        r2: exponent 0 < r2 < 1.
+        eps1: adaptation gain of D1_hat [1/s^2] (> 0).
+        eps2: adaptation gain of Psi_hat [1/s^2] (> 0).
+        m1: gain of sig^r1(S3) in sigma and delta_s [(rad/s^2)/(rad/s)^r1] (>= 0; the paper asks >= 1,
+            ``smc`` uses 0).
+        m2: gain of sig^r2(S3) [(rad/s^2)/(rad/s)^r2] (>= 0).
+        r1: exponent of the first reaching term [-] (>= 1).
+        r2: exponent of the second reaching term [-] (in (0, 1)).
         L_W: leak of the weighted integral W_sigma [1/s] (< 0).
-        K_sigma: input gain of W_sigma (> 0).
-        L_weight: switching gain on |W_sigma| sign(sigma) [rad/s^2 per unit W_sigma] (> 0).
-        K_Omega1: gain of the depth-error integral Omega_1 [1/s] (>= 0; 0 is Case 2's "without Omega_1").
+        K_sigma: input gain of W_sigma [1/s] (> 0); W_sigma has the unit of sigma [rad/s].
+        L_weight: switching gain on |W_sigma| sign(sigma) [1/s] (> 0).
+        K_Omega1: gain of the depth-error integral Omega_1 [1/s^2] (>= 0; 0 is Case 2's "without Omega_1").
         alpha_derivatives: ``"analytic"`` (default) or ``"filter"`` (command filter).
         depth_rate: z' in the analytic derivatives: ``"model"`` (-U_c sin theta, default) or
             ``"measured"`` (the measured depth rate).
         filter_omega: command-filter natural frequency [rad/s] (> 0).
         filter_zeta: command-filter damping ratio (> 0).
         delta_max: limit on the stern-plane command [rad] (default inf: unlimited, as in the paper).
+
     """
 
     m1: float = 1.1
@@ -201,7 +245,7 @@ class _CommandFilter:
     """Second-order filter y'' = w^2 (u - y) - 2 zeta w y', zero-order-hold discretized; gives y'."""
 
     def __init__(self, omega: float, zeta: float, dt: float):
-        a = np.array([[0.0, 1.0], [-omega**2, -2.0 * zeta * omega]])
+        a = np.array([[0.0, 1.0], [-(omega**2), -2.0 * zeta * omega]])
         b = np.array([[0.0], [omega**2]])
         big = np.zeros((3, 3))
         big[:2, :2], big[:2, 2:] = a * dt, b * dt
@@ -234,17 +278,35 @@ class AtsmcNdo(Controller):
         params = load_vehicle_params()
         self.model = ReducedModel.from_params(self._g.U_c, params)
         self._thrust = params.coef["X_prop"]
-        self._filters = tuple(_CommandFilter(self._g.filter_omega, self._g.filter_zeta, settings.sample_time)
-                              for _ in range(2))
+        self._filters = tuple(
+            _CommandFilter(self._g.filter_omega, self._g.filter_zeta, settings.sample_time) for _ in range(2)
+        )
 
     @staticmethod
     def _gains(s: ControllerSettings) -> _Gains:
         assert isinstance(s, AtsmcNdoSettings)
         return _Gains(
-            U_c=s.U_c, h1=s.h1, h2=s.h2, h3=s.h3, k1=s.k1, k2=s.k2, eps1=s.eps1, eps2=s.eps2,
-            m1=s.m1, m2=s.m2, r1=s.r1, r2=s.r2, L_W=s.L_W, K_sigma=s.K_sigma, L_weight=s.L_weight,
-            K_Omega1=s.K_Omega1, adaptive_w=True, analytic=s.alpha_derivatives == "analytic",
-            model_depth_rate=s.depth_rate == "model", filter_omega=s.filter_omega, filter_zeta=s.filter_zeta,
+            U_c=s.U_c,
+            h1=s.h1,
+            h2=s.h2,
+            h3=s.h3,
+            k1=s.k1,
+            k2=s.k2,
+            eps1=s.eps1,
+            eps2=s.eps2,
+            m1=s.m1,
+            m2=s.m2,
+            r1=s.r1,
+            r2=s.r2,
+            L_W=s.L_W,
+            K_sigma=s.K_sigma,
+            L_weight=s.L_weight,
+            K_Omega1=s.K_Omega1,
+            adaptive_w=True,
+            analytic=s.alpha_derivatives == "analytic",
+            model_depth_rate=s.depth_rate == "model",
+            filter_omega=s.filter_omega,
+            filter_zeta=s.filter_zeta,
             delta_max=float(s.delta_max),
         )
 
@@ -291,13 +353,26 @@ class AtsmcNdo(Controller):
         w_sigma = self._w_sigma if g.adaptive_w else 1.0
         d2_hat = self._f + h_x
         g3 = mdl.M1 * q + mdl.M2 * sin_t + mdl.M4 * abs(q) * q + mdl.M5 * cos_t
-        delta_unsat = -(g3 + self._psi_hat + d2_hat - alpha2_dot + reach
-                        + g.L_weight * abs(w_sigma) * sign(sigma)) / mdl.M3
+        delta_unsat = (
+            -(g3 + self._psi_hat + d2_hat - alpha2_dot + reach + g.L_weight * abs(w_sigma) * sign(sigma))
+            / mdl.M3
+        )
         delta = clip(delta_unsat, g.delta_max)
         self._signals = {
-            "S1": s1, "S2": s2, "S3": s3, "sigma": sigma, "W_sigma": w_sigma, "D1_hat": self._d1_hat,
-            "D2_hat": d2_hat, "D_out_hat": d2_hat * mdl.I_eff, "Psi_hat": self._psi_hat, "Omega_1": self._omega1,
-            "alpha_1": alpha1, "alpha_2": alpha2, "alpha_1_dot": alpha1_dot, "alpha_2_dot": alpha2_dot,
+            "S1": s1,
+            "S2": s2,
+            "S3": s3,
+            "sigma": sigma,
+            "W_sigma": w_sigma,
+            "D1_hat": self._d1_hat,
+            "D2_hat": d2_hat,
+            "D_out_hat": d2_hat * mdl.I_eff,
+            "Psi_hat": self._psi_hat,
+            "Omega_1": self._omega1,
+            "alpha_1": alpha1,
+            "alpha_2": alpha2,
+            "alpha_1_dot": alpha1_dot,
+            "alpha_2_dot": alpha2_dot,
             "delta_s_unsat": delta_unsat,
         }
         # advance the internal states one forward-Euler step of length ts

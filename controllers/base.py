@@ -42,6 +42,7 @@ class Measurement:
         p: roll rate [rad/s].
         q: pitch rate [rad/s].
         r: yaw rate [rad/s].
+
     """
 
     t: float
@@ -59,7 +60,18 @@ class Measurement:
 
     #: field names in order (the order of :meth:`as_tuple` and of measurement-noise vectors)
     FIELDS: ClassVar[tuple[str, ...]] = (
-        "t", "depth", "depth_rate", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
+        "t",
+        "depth",
+        "depth_rate",
+        "phi",
+        "theta",
+        "psi",
+        "u",
+        "v",
+        "w",
+        "p",
+        "q",
+        "r",
     )
 
     @classmethod
@@ -67,8 +79,20 @@ class Measurement:
         """The noise-free measurement of a plant state."""
         phi, theta, psi = (float(a) for a in state.euler)
         u, v, w, p, q, r = (float(a) for a in state.nu)
-        return cls(t=float(state.t), depth=float(state.position_ned[2]), depth_rate=float(state.position_dot[2]),
-                   phi=phi, theta=theta, psi=psi, u=u, v=v, w=w, p=p, q=q, r=r)
+        return cls(
+            t=float(state.t),
+            depth=float(state.position_ned[2]),
+            depth_rate=float(state.position_dot[2]),
+            phi=phi,
+            theta=theta,
+            psi=psi,
+            u=u,
+            v=v,
+            w=w,
+            p=p,
+            q=q,
+            r=r,
+        )
 
     def as_tuple(self) -> tuple[float, ...]:
         """The values in :attr:`FIELDS` order."""
@@ -87,6 +111,7 @@ class Reference:
         heading: desired yaw psi_d [rad].
         heading_dot: psi_d' [rad/s].
         speed: desired surge speed [m/s]; None: the controller's own setpoint.
+
     """
 
     depth: float
@@ -110,6 +135,7 @@ def require(settings: Any, name: str, ok: bool, must: str) -> None:
         name: the setting's field name.
         ok: whether the value is acceptable.
         must: what the value must be, e.g. ``"> 0"``.
+
     """
     if not ok:
         value = getattr(settings, name)
@@ -135,6 +161,7 @@ class ControllerSettings:
 
     Attributes:
         sample_time: controller sample time [s]; the runner calls ``step`` this often.
+
     """
 
     sample_time: float = 0.01
@@ -153,7 +180,9 @@ class ControllerSettings:
         known = [f.name for f in dataclasses.fields(cls)]
         for key in params:
             if key not in known:
-                raise SettingsError(f"unknown setting {key!r} for {cls.__name__}; known settings: {', '.join(known)}")
+                raise SettingsError(
+                    f"unknown setting {key!r} for {cls.__name__}; known settings: {', '.join(known)}"
+                )
         return cls(**params)
 
     def replace(self, **changes: Any) -> ControllerSettings:
@@ -173,6 +202,7 @@ class Controller(abc.ABC):
 
     Args:
         settings: an instance of :attr:`settings_class` (default: its defaults).
+
     """
 
     #: registry name
@@ -186,7 +216,9 @@ class Controller(abc.ABC):
         if settings is None:
             settings = self.settings_class()
         if not isinstance(settings, self.settings_class):
-            raise TypeError(f"{type(self).__name__} needs {self.settings_class.__name__}, got {type(settings).__name__}")
+            raise TypeError(
+                f"{type(self).__name__} needs {self.settings_class.__name__}, got {type(settings).__name__}"
+            )
         self.settings = settings
         self._configure(settings)
         self.reset()
@@ -218,6 +250,7 @@ class Controller(abc.ABC):
 
         Returns:
             The command to hold until the next sample (fins [rad], thrust [N]).
+
         """
 
     def signals(self) -> dict[str, float]:
@@ -236,7 +269,7 @@ def sig(x: float, r: float) -> float:
 
 
 def clip(x: float, limit: float) -> float:
-    """x limited to [-limit, limit] (limit may be inf)."""
+    """X limited to [-limit, limit] (limit may be inf)."""
     return min(max(x, -limit), limit)
 
 

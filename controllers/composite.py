@@ -34,19 +34,26 @@ class Composite(Controller):
     Raises:
         ValueError: no child, a child that does not set its role's channel, or sample times
             that are not whole multiples of the shortest.
+
     """
 
     name = "composite"
     settings_class = CompositeSettings
 
-    def __init__(self, depth: Controller | None = None, heading: Controller | None = None,
-                 speed: Controller | None = None):
+    def __init__(
+        self,
+        depth: Controller | None = None,
+        heading: Controller | None = None,
+        speed: Controller | None = None,
+    ):
         self.children: dict[str, Controller] = {}
         for (role, channel), child in zip(_ROLES, (depth, heading, speed)):
             if child is None:
                 continue
             if channel not in child.channels:
-                raise ValueError(f"{type(child).__name__} cannot be the {role} controller: it does not set {channel}")
+                raise ValueError(
+                    f"{type(child).__name__} cannot be the {role} controller: it does not set {channel}"
+                )
             self.children[role] = child
         if not self.children:
             raise ValueError("a composite needs at least one of depth, heading, speed")
@@ -55,8 +62,10 @@ class Composite(Controller):
         for role, child in self.children.items():
             ratio = round(child.sample_time / base)
             if abs(ratio * base - child.sample_time) > 1e-9 * child.sample_time:
-                raise ValueError(f"{role} controller sample time {child.sample_time!r} s is not a whole multiple "
-                                 f"of the shortest child's {base!r} s")
+                raise ValueError(
+                    f"{role} controller sample time {child.sample_time!r} s is not a whole multiple "
+                    f"of the shortest child's {base!r} s"
+                )
             self._every[role] = ratio
         self._fixed = Command(delta_s=0.0, delta_r=0.0, thrust=load_vehicle_params().coef["X_prop"])
         super().__init__(CompositeSettings(sample_time=base))

@@ -22,6 +22,7 @@ class ConstantSettings(ControllerSettings):
         delta_s: stern plane [rad].
         delta_r: rudder [rad].
         thrust: thrust [N] (default the vehicle's nominal X_prop, 3.86 N).
+
     """
 
     delta_s: float = 0.0

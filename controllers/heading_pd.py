@@ -37,6 +37,7 @@ class HeadingPdSettings(ControllerSettings):
         kp: heading gain [rad of rudder per rad of heading error] (>= 0).
         kd: yaw-rate gain [s] (>= 0).
         delta_max: rudder command limit [rad] (> 0; default the vehicle's fin limit).
+
     """
 
     kp: float = 1.0

@@ -23,7 +23,15 @@ import math
 
 from auv_env.plants.base import Command
 from auv_env.vehicle import load_vehicle_params
-from controllers.base import Controller, ControllerSettings, Measurement, Reference, clip, require, require_finite
+from controllers.base import (
+    Controller,
+    ControllerSettings,
+    Measurement,
+    Reference,
+    clip,
+    require,
+    require_finite,
+)
 
 
 def _fin_limit() -> float:
@@ -45,6 +53,7 @@ class PidDepthSettings(ControllerSettings):
         kd_theta: pitch-rate gain [s] (>= 0).
         delta_max: stern-plane command limit [rad] (> 0; default the vehicle's fin limit).
         feedforward: use theta_ff from the reference's depth rate.
+
     """
 
     kp_z: float = 0.3
@@ -94,8 +103,15 @@ class PidDepth(Controller):
         e_t = meas.theta - theta_c
         delta_raw = s.kp_theta * e_t + s.ki_theta * self._int_t + s.kd_theta * meas.q
         delta = clip(delta_raw, s.delta_max)
-        self._signals = {"e_z": e_z, "theta_c": theta_c, "theta_ff": ff, "e_theta": e_t,
-                         "int_z": self._int_z, "int_theta": self._int_t, "delta_s_unsat": delta_raw}
+        self._signals = {
+            "e_z": e_z,
+            "theta_c": theta_c,
+            "theta_ff": ff,
+            "e_theta": e_t,
+            "int_z": self._int_z,
+            "int_theta": self._int_t,
+            "delta_s_unsat": delta_raw,
+        }
         # conditional integration: hold while limited and the error pushes further into the limit
         if theta_raw == theta_c or e_z * theta_raw < 0:
             self._int_z += ts * e_z

@@ -60,7 +60,8 @@ class ControllerRegistry:
     def _add(self, entry: _Entry) -> None:
         if entry.name in self._entries:
             raise DuplicateControllerError(
-                f"controller name {entry.name!r} is taken: {self._entries[entry.name].source} and {entry.source}"
+                f"controller name {entry.name!r} is taken: "
+                f"{self._entries[entry.name].source} and {entry.source}"
             )
         self._entries[entry.name] = entry
 
@@ -93,21 +94,28 @@ class ControllerRegistry:
         Raises:
             ControllerRegistryError: unknown name (with close matches), or an entry point that fails
                 to load or does not give a Controller subclass.
+
         """
         entry = self._entries.get(name)
         if entry is None:
             close = difflib.get_close_matches(name, self.names(), n=3, cutoff=0.5)
             hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-            raise ControllerRegistryError(f"unknown controller {name!r}{hint} Known: {', '.join(self.names())}")
+            raise ControllerRegistryError(
+                f"unknown controller {name!r}{hint} Known: {', '.join(self.names())}"
+            )
         if entry.cls is not None:
             return entry.cls
         assert entry.entry_point is not None
         try:
             obj = entry.entry_point.load()
         except Exception as exc:  # noqa: BLE001 (report any import failure with its source)
-            raise ControllerRegistryError(f"controller {name!r} ({entry.source}) failed to load: {exc}") from exc
+            raise ControllerRegistryError(
+                f"controller {name!r} ({entry.source}) failed to load: {exc}"
+            ) from exc
         if not (isinstance(obj, type) and issubclass(obj, Controller)):
-            raise ControllerRegistryError(f"controller {name!r} ({entry.source}) is {obj!r}, not a Controller subclass")
+            raise ControllerRegistryError(
+                f"controller {name!r} ({entry.source}) is {obj!r}, not a Controller subclass"
+            )
         return obj
 
     def make(self, name: str, **params: Any) -> Controller:
@@ -135,16 +143,24 @@ def make_controller(name: str, **params: Any) -> Controller:
     Raises:
         ControllerRegistryError: unknown name (the message suggests close matches).
         controllers.base.SettingsError: unknown or out-of-range setting (the message names it).
+
     """
     return default_registry().make(name, **params)
 
 
-def make_composite(depth: str | None = "atsmc_ndo", heading: str | None = "heading_pd",
-                   speed: str | None = "speed_pi", *, depth_params: dict[str, Any] | None = None,
-                   heading_params: dict[str, Any] | None = None,
-                   speed_params: dict[str, Any] | None = None) -> Composite:
+def make_composite(
+    depth: str | None = "atsmc_ndo",
+    heading: str | None = "heading_pd",
+    speed: str | None = "speed_pi",
+    *,
+    depth_params: dict[str, Any] | None = None,
+    heading_params: dict[str, Any] | None = None,
+    speed_params: dict[str, Any] | None = None,
+) -> Composite:
     """A :class:`~controllers.composite.Composite` of controllers given by name (None: role left out)."""
     reg = default_registry()
-    kids = [reg.make(n, **(p or {})) if n is not None else None
-            for n, p in ((depth, depth_params), (heading, heading_params), (speed, speed_params))]
+    kids = [
+        reg.make(n, **(p or {})) if n is not None else None
+        for n, p in ((depth, depth_params), (heading, heading_params), (speed, speed_params))
+    ]
     return Composite(depth=kids[0], heading=kids[1], speed=kids[2])

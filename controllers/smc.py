@@ -22,20 +22,21 @@ class SmcSettings(_SlidingSettings):
     Attributes:
         sample_time: controller sample time [s].
         U_c: the constant surge speed the model assumes [m/s].
-        h1: NDO gain on depth [1/m] (> 0).
-        h2: NDO gain on pitch [1/rad] (> 0).
-        h3: NDO gain on pitch rate [s/rad] (> 0).
+        h1: NDO gain on depth [rad/(m s^2)] (> 0).
+        h2: NDO gain on pitch [1/s^2] (> 0).
+        h3: NDO gain on pitch rate [1/s] (> 0).
         k1: depth surface gain [1/s] (> 0).
         k2: pitch surface gain [1/s] (> 0).
-        eps1: adaptation gain of D1_hat [1/s] (> 0).
-        eps2: adaptation gain of Psi_hat [1/s] (> 0).
+        eps1: adaptation gain of D1_hat [1/s^2] (> 0).
+        eps2: adaptation gain of Psi_hat [1/s^2] (> 0).
         L_weight: switching gain on sign(sigma) [rad/s^2] (> 0); delta_s jumps by 2 L_weight / |M_3|.
-        K_Omega1: gain of the depth-error integral [1/s] (>= 0).
+        K_Omega1: gain of the depth-error integral [1/s^2] (>= 0).
         alpha_derivatives: ``"analytic"`` or ``"filter"``.
         depth_rate: ``"model"`` or ``"measured"``.
         filter_omega: command-filter natural frequency [rad/s].
         filter_zeta: command-filter damping ratio.
         delta_max: limit on the stern-plane command [rad] (default inf).
+
     """
 
 
@@ -49,9 +50,26 @@ class Smc(AtsmcNdo):
     def _gains(s: ControllerSettings) -> _Gains:
         assert isinstance(s, SmcSettings)
         return _Gains(
-            U_c=s.U_c, h1=s.h1, h2=s.h2, h3=s.h3, k1=s.k1, k2=s.k2, eps1=s.eps1, eps2=s.eps2,
-            m1=0.0, m2=0.0, r1=1.0, r2=0.5, L_W=-1.0, K_sigma=0.0, L_weight=s.L_weight,
-            K_Omega1=s.K_Omega1, adaptive_w=False, analytic=s.alpha_derivatives == "analytic",
-            model_depth_rate=s.depth_rate == "model", filter_omega=s.filter_omega, filter_zeta=s.filter_zeta,
+            U_c=s.U_c,
+            h1=s.h1,
+            h2=s.h2,
+            h3=s.h3,
+            k1=s.k1,
+            k2=s.k2,
+            eps1=s.eps1,
+            eps2=s.eps2,
+            m1=0.0,
+            m2=0.0,
+            r1=1.0,
+            r2=0.5,
+            L_W=-1.0,
+            K_sigma=0.0,
+            L_weight=s.L_weight,
+            K_Omega1=s.K_Omega1,
+            adaptive_w=False,
+            analytic=s.alpha_derivatives == "analytic",
+            model_depth_rate=s.depth_rate == "model",
+            filter_omega=s.filter_omega,
+            filter_zeta=s.filter_zeta,
             delta_max=float(s.delta_max),
         )

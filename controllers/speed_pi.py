@@ -38,6 +38,7 @@ class SpeedPiSettings(ControllerSettings):
         feedforward: add the drag-balancing thrust T_ff.
         thrust_min: lowest thrust command [N] (default the vehicle's).
         thrust_max: highest thrust command [N] (default the vehicle's).
+
     """
 
     U_c: float = 1.54

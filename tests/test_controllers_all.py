@@ -26,8 +26,11 @@ def flown(name, plant_kind):
     ctrl = make_controller(name)
     if plant_kind == "reduced3" or ctrl.channels >= {"delta_s", "delta_r", "thrust"}:
         return ctrl
-    roles = {"depth": make_controller("pid_depth"), "heading": make_controller("heading_pd"),
-             "speed": make_controller("speed_pi")}
+    roles = {
+        "depth": make_controller("pid_depth"),
+        "heading": make_controller("heading_pd"),
+        "speed": make_controller("speed_pi"),
+    }
     role = {"delta_s": "depth", "delta_r": "heading", "thrust": "speed"}[next(iter(ctrl.channels))]
     roles[role] = ctrl
     return Composite(**roles)
@@ -37,8 +40,17 @@ def flown(name, plant_kind):
 @pytest.mark.parametrize("name", available_controllers())
 def test_every_controller_runs_on_every_plant(name, plant_kind):
     make_plant, duration = PLANTS[plant_kind]
-    runs = [run_closed_loop(make_plant(), flown(name, plant_kind), duration=duration, depth_ref=DEPTH,
-                            heading_ref=Constant(0.0), initial=START) for _ in range(2)]
+    runs = [
+        run_closed_loop(
+            make_plant(),
+            flown(name, plant_kind),
+            duration=duration,
+            depth_ref=DEPTH,
+            heading_ref=Constant(0.0),
+            initial=START,
+        )
+        for _ in range(2)
+    ]
     a, b = runs
     assert a.status == "ok", a.error
     assert all(np.all(np.isfinite(v)) for v in a.columns.values())

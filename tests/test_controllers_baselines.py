@@ -17,8 +17,20 @@ P = load_vehicle_params()
 
 
 def meas(**kw):
-    base = dict(t=0.0, depth=5.0, depth_rate=0.0, phi=0.0, theta=0.0, psi=0.0, u=1.5436, v=0.0, w=0.0, p=0.0, q=0.0,
-                r=0.0)
+    base = dict(
+        t=0.0,
+        depth=5.0,
+        depth_rate=0.0,
+        phi=0.0,
+        theta=0.0,
+        psi=0.0,
+        u=1.5436,
+        v=0.0,
+        w=0.0,
+        p=0.0,
+        q=0.0,
+        r=0.0,
+    )
     base.update(kw)
     return Measurement(**base)
 
@@ -34,8 +46,13 @@ def test_pid_depth_signs_too_deep_pitches_nose_up():
 
 
 def test_pid_depth_step_on_the_reduced_plant_with_real_fin_limits():
-    r = run_closed_loop(Reduced3(fin_limit=P.fin_limit), make_controller("pid_depth"), duration=60.0,
-                        depth_ref=Step(5.0, 8.0, 0.0), initial=InitialState(position_ned=(0, 0, 5.0)))
+    r = run_closed_loop(
+        Reduced3(fin_limit=P.fin_limit),
+        make_controller("pid_depth"),
+        duration=60.0,
+        depth_ref=Step(5.0, 8.0, 0.0),
+        initial=InitialState(position_ned=(0, 0, 5.0)),
+    )
     # measured: settles into +-5 cm after 30.8 s, 3 m below, with the fins saturated 8 % of the time
     assert r.metrics["settling_time"] < 35.0
     assert abs(r.columns["z"][-1] - 8.0) < 0.02
@@ -45,8 +62,13 @@ def test_pid_depth_step_on_the_reduced_plant_with_real_fin_limits():
 
 def test_pid_anti_windup_holds_the_integrators_while_saturated():
     c = make_controller("pid_depth")
-    r = run_closed_loop(Reduced3(fin_limit=P.fin_limit), c, duration=20.0, depth_ref=Step(5.0, 15.0, 0.0),
-                        initial=InitialState(position_ned=(0, 0, 5.0)))
+    r = run_closed_loop(
+        Reduced3(fin_limit=P.fin_limit),
+        c,
+        duration=20.0,
+        depth_ref=Step(5.0, 15.0, 0.0),
+        initial=InitialState(position_ned=(0, 0, 5.0)),
+    )
     col = r.columns
     sat = np.abs(col["ctrl.delta_s_unsat"]) > P.fin_limit
     pushing = sat & (col["ctrl.e_theta"] * col["ctrl.delta_s_unsat"] > 0)
@@ -55,8 +77,10 @@ def test_pid_anti_windup_holds_the_integrators_while_saturated():
     assert np.all(d_int[pushing[:-1]] == 0.0)
     theta_sat = np.abs(col["ctrl.theta_c"]) >= 0.5
     assert theta_sat.sum() > 10
-    assert np.all(np.diff(col["ctrl.int_z"])[theta_sat[:-1] & (col["ctrl.e_z"][:-1] * col["ctrl.theta_c"][:-1] > 0)]
-                  == 0.0)
+    assert np.all(
+        np.diff(col["ctrl.int_z"])[theta_sat[:-1] & (col["ctrl.e_z"][:-1] * col["ctrl.theta_c"][:-1] > 0)]
+        == 0.0
+    )
 
 
 def test_heading_pd_turns_the_right_way_and_wraps():
@@ -72,10 +96,13 @@ def test_heading_pd_turns_the_right_way_and_wraps():
 def test_speed_pi_feedforward_balances_drag_and_the_integrator_trims():
     c = make_controller("speed_pi", kp=0.0, ki=0.0)
     u = P.nominal_speed
-    assert c.step(meas(u=u), Reference(depth=5.0, speed=u)).thrust == pytest.approx(P.coef["X_prop"], rel=1e-9)
+    assert c.step(meas(u=u), Reference(depth=5.0, speed=u)).thrust == pytest.approx(
+        P.coef["X_prop"], rel=1e-9
+    )
     c = make_controller("speed_pi")
     assert c.step(meas(u=1.0), Reference(depth=5.0)).thrust == pytest.approx(
-        -P.coef["X_uabsu"] * 1.54**2 + 10.0 * 0.54)  # no reference speed: holds U_c
+        -P.coef["X_uabsu"] * 1.54**2 + 10.0 * 0.54
+    )  # no reference speed: holds U_c
     c = make_controller("speed_pi", kp=100.0)
     assert c.step(meas(u=0.0), Reference(depth=5.0)).thrust == P.coef["thrust_max"]
     with pytest.raises(SettingsError, match="thrust_max"):
@@ -89,10 +116,16 @@ def test_constant_holds_its_settings_with_the_nominal_thrust():
         make_controller("constant", delta_r=math.inf)
 
 
-@pytest.mark.parametrize("name, params, field", [
-    ("pid_depth", {"kp_z": -1.0}, "kp_z"), ("pid_depth", {"theta_max": 2.0}, "theta_max"),
-    ("heading_pd", {"kd": -0.1}, "kd"), ("speed_pi", {"U_c": 0.0}, "U_c"), ("pid_depth", {"gain": 1.0}, "gain"),
-])
+@pytest.mark.parametrize(
+    "name, params, field",
+    [
+        ("pid_depth", {"kp_z": -1.0}, "kp_z"),
+        ("pid_depth", {"theta_max": 2.0}, "theta_max"),
+        ("heading_pd", {"kd": -0.1}, "kd"),
+        ("speed_pi", {"U_c": 0.0}, "U_c"),
+        ("pid_depth", {"gain": 1.0}, "gain"),
+    ],
+)
 def test_bad_baseline_settings_name_the_setting(name, params, field):
     with pytest.raises(SettingsError, match=rf"\b{field}\b"):
         make_controller(name, **params)
@@ -115,18 +148,27 @@ def test_composite_takes_each_channel_from_its_role():
 
 
 def test_composite_runs_slower_children_at_their_own_rate():
-    comp = Composite(depth=make_controller("pid_depth", sample_time=0.01),
-                     heading=make_controller("heading_pd", sample_time=0.05))
+    comp = Composite(
+        depth=make_controller("pid_depth", sample_time=0.01),
+        heading=make_controller("heading_pd", sample_time=0.05),
+    )
     assert comp.sample_time == 0.01
     outs = [comp.step(meas(psi=-0.01 * k), Reference(depth=5.0)).delta_r for k in range(10)]
     assert outs[0] == outs[4] != outs[5] == outs[9]
     with pytest.raises(ValueError, match="whole multiple"):
-        Composite(depth=make_controller("pid_depth", sample_time=0.02),
-                  heading=make_controller("heading_pd", sample_time=0.03))
+        Composite(
+            depth=make_controller("pid_depth", sample_time=0.02),
+            heading=make_controller("heading_pd", sample_time=0.03),
+        )
 
 
 def test_composite_holds_depth_on_the_reduced_plant():
-    r = run_closed_loop(Reduced3(), make_composite("atsmc_ndo", "heading_pd", "speed_pi"), duration=20.0,
-                        depth_ref=Constant(6.0), initial=InitialState(position_ned=(0, 0, 5.0)))
+    r = run_closed_loop(
+        Reduced3(),
+        make_composite("atsmc_ndo", "heading_pd", "speed_pi"),
+        duration=20.0,
+        depth_ref=Constant(6.0),
+        initial=InitialState(position_ned=(0, 0, 5.0)),
+    )
     assert abs(r.columns["z"][-1] - 6.0) < 5e-3  # measured 1.3e-3 m
     assert "ctrl.depth.D_out_hat" in r.columns and np.isfinite(r.metrics["disturbance_estimate_rms_error"])

@@ -76,3 +76,13 @@ def test_sliding_variables_converge_towards_zero_without_disturbance(calm):
     # sigma keeps decreasing (its slow mode is set by eps2 = 0.01): max 0.038 on [40, 60), 0.026 on [80, 100)
     sigma = np.abs(c["ctrl.sigma"])
     assert np.max(sigma[t >= 80]) < 0.8 * np.max(sigma[(t >= 40) & (t < 60)])
+
+
+def test_the_published_table_is_what_the_code_gives(runs):
+    """docs/paper/metrics.md (embedded in docs/paper_results.md) is up to date."""
+    import pathlib
+
+    docs = pathlib.Path(__file__).resolve().parents[1] / "docs"
+    table = paper.metrics_table({**runs, paper.PID_CASE.key: paper.PID_CASE.run()})
+    assert (docs / "paper" / "metrics.md").read_text() == table
+    assert table.strip() in (docs / "paper_results.md").read_text()

@@ -21,8 +21,11 @@ def paper_rhs(t, x, delta_s, d_out):
     m3, m4, m5 = M_UU * U_C**2 / i_eff, M_QQ / i_eff, -X_W * W_EIG / i_eff
     x1, x2, x3 = x
     d1 = U_C * (x2 - math.sin(x2))
-    return [-U_C * x2 + d1, x3,
-            m1 * x3 + m2 * math.sin(x2) + m3 * delta_s + m4 * abs(x3) * x3 + m5 * math.cos(x2) + d_out / i_eff]
+    return [
+        -U_C * x2 + d1,
+        x3,
+        m1 * x3 + m2 * math.sin(x2) + m3 * delta_s + m4 * abs(x3) * x3 + m5 * math.cos(x2) + d_out / i_eff,
+    ]
 
 
 def zq(plant):
@@ -31,8 +34,9 @@ def zq(plant):
 
 
 def start(plant, z=4.0, theta=0.1, q=-0.2):
-    return plant.reset(InitialState(position_ned=(0.0, 0.0, z), euler=(0.0, theta, 0.0),
-                                    nu=(U_C, 0.0, 0.0, 0.0, q, 0.0)))
+    return plant.reset(
+        InitialState(position_ned=(0.0, 0.0, z), euler=(0.0, theta, 0.0), nu=(U_C, 0.0, 0.0, 0.0, q, 0.0))
+    )
 
 
 def test_constants_match_the_paper():
@@ -68,8 +72,16 @@ def test_ten_second_trajectory_matches_solve_ivp():
     p = Reduced3(timestep=0.005)
     x0 = [4.0, 0.1, -0.2]
     start(p, *x0)
-    ref = solve_ivp(paper_rhs, (0.0, 10.0), x0, args=(0.07, 3.0), method="DOP853", rtol=1e-12, atol=1e-12,
-                    dense_output=True)
+    ref = solve_ivp(
+        paper_rhs,
+        (0.0, 10.0),
+        x0,
+        args=(0.07, 3.0),
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+        dense_output=True,
+    )
     for k in range(1, 11):
         p.advance(1.0, Command(delta_s=0.07), Disturbance(d_out=3.0))
         # RK4 at 5 ms: global error of order 1e-10 on this smooth trajectory
@@ -79,8 +91,16 @@ def test_ten_second_trajectory_matches_solve_ivp():
 def test_rk4_error_falls_with_the_fourth_power_of_the_step():
     # q stays positive on this trajectory: |q| q is only C^1 at q = 0, where RK4 would lose order
     x0 = [4.0, 0.0, 0.01]
-    sol = solve_ivp(paper_rhs, (0.0, 2.0), x0, args=(-0.2, 5.0), method="DOP853", rtol=1e-13, atol=1e-13,
-                    dense_output=True)
+    sol = solve_ivp(
+        paper_rhs,
+        (0.0, 2.0),
+        x0,
+        args=(-0.2, 5.0),
+        method="DOP853",
+        rtol=1e-13,
+        atol=1e-13,
+        dense_output=True,
+    )
     assert np.all(sol.sol(np.linspace(0.0, 2.0, 401))[2] > 0)
     errs = []
     for dt in (0.04, 0.02, 0.01, 0.005):

@@ -26,8 +26,9 @@ def _install_dist(tmp_path, monkeypatch, name, module_code, entry_points):
     info = tmp_path / f"{name}-0.1.dist-info"
     info.mkdir()
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text(f"[{ENTRY_POINT_GROUP}]\n" + "".join(f"{k} = {v}\n"
-                                                                             for k, v in entry_points.items()))
+    (info / "entry_points.txt").write_text(
+        f"[{ENTRY_POINT_GROUP}]\n" + "".join(f"{k} = {v}\n" for k, v in entry_points.items())
+    )
     monkeypatch.syspath_prepend(str(tmp_path))
 
 
@@ -109,8 +110,13 @@ def test_an_entry_point_that_repeats_a_builtin_name_is_refused(tmp_path, monkeyp
 
 
 def test_a_broken_entry_point_is_reported_when_used(tmp_path, monkeypatch):
-    _install_dist(tmp_path, monkeypatch, "broken_ctrl", EXTERNAL,
-                  {"nothing": "broken_ctrl:NOT_A_CONTROLLER", "missing": "no_such_module_xyz:Thing"})
+    _install_dist(
+        tmp_path,
+        monkeypatch,
+        "broken_ctrl",
+        EXTERNAL,
+        {"nothing": "broken_ctrl:NOT_A_CONTROLLER", "missing": "no_such_module_xyz:Thing"},
+    )
     reg = default_registry()
     assert "pid_depth" in reg  # the others still work
     with pytest.raises(ControllerRegistryError, match="not a Controller subclass"):

@@ -29,10 +29,16 @@ PAPER_START = InitialState(position_ned=(0.0, 0.0, 4.0), nu=(1.54, 0.0, 0.0, 0.0
 # references
 
 
-@pytest.mark.parametrize("sig", [
-    paper_depth_reference(), Sine(2.0, 0.5, 7.0, 0.3), Ramp(1.0, 0.2, 1.0, 5.0),
-    Waypoints((0.0, 4.0, 9.0), (5.0, 8.0, 6.0), shape="smooth"), Waypoints((0.0, 4.0), (5.0, 8.0)),
-])
+@pytest.mark.parametrize(
+    "sig",
+    [
+        paper_depth_reference(),
+        Sine(2.0, 0.5, 7.0, 0.3),
+        Ramp(1.0, 0.2, 1.0, 5.0),
+        Waypoints((0.0, 4.0, 9.0), (5.0, 8.0, 6.0), shape="smooth"),
+        Waypoints((0.0, 4.0), (5.0, 8.0)),
+    ],
+)
 def test_reference_derivatives_match_finite_differences(sig):
     h = 1e-4
     for t in (0.7, 2.3, 3.1, 6.4):  # away from the kinks of ramp and linear waypoints
@@ -63,26 +69,34 @@ def test_paper_disturbance_values_and_window():
     d = paper_disturbance()
     assert d.at(19.999).d_out == 0.0 and d.at(40.0).d_out == 0.0
     for t in (20.0, 27.3, 39.9):
-        expect = 20 * math.sin(math.pi * t / 10) + 10 * math.sin(math.pi * t / 15) + 6 * math.cos(math.pi * t / 20
-                                                                                                  + math.pi / 2)
+        expect = (
+            20 * math.sin(math.pi * t / 10)
+            + 10 * math.sin(math.pi * t / 15)
+            + 6 * math.cos(math.pi * t / 20 + math.pi / 2)
+        )
         assert d.at(t).d_out == pytest.approx(expect, abs=1e-12)
     assert d.at(20.0).d_out == pytest.approx(-5 * math.sqrt(3), abs=1e-12)  # the jump at the window start
     half = PitchMoment(scale=0.5, t_start=0.0, t_end=100.0)
     assert half.at(27.3).d_out == pytest.approx(0.5 * d.at(27.3).d_out)
-    assert PitchMoment(terms=(Harmonic(2.0, 4.0, 0.0, "cos"),), t_start=0.0).at(1.0).d_out == pytest.approx(0.0,
-                                                                                                           abs=1e-12)
+    assert PitchMoment(terms=(Harmonic(2.0, 4.0, 0.0, "cos"),), t_start=0.0).at(1.0).d_out == pytest.approx(
+        0.0, abs=1e-12
+    )
 
 
 def test_disturbances_compose_by_addition():
-    both = ConstantMoment(2.0, 0.0, 10.0) + ConstantCurrent((0.1, -0.2, 0.0)) + ConstantCurrent((0.05, 0.0, 0.0))
+    both = (
+        ConstantMoment(2.0, 0.0, 10.0) + ConstantCurrent((0.1, -0.2, 0.0)) + ConstantCurrent((0.05, 0.0, 0.0))
+    )
     d = both.at(1.0)
     assert d.d_out == 2.0 and d.current_ned == pytest.approx((0.15, -0.2, 0.0))
     assert both.at(10.0).d_out == 0.0
 
 
 def test_gauss_markov_current_is_seeded_and_has_its_statistics():
-    a, b = GaussMarkovCurrent(sigma=(0.1, 0.1, 0.0), tau=5.0, seed=3), GaussMarkovCurrent(sigma=(0.1, 0.1, 0.0),
-                                                                                          tau=5.0, seed=3)
+    a, b = (
+        GaussMarkovCurrent(sigma=(0.1, 0.1, 0.0), tau=5.0, seed=3),
+        GaussMarkovCurrent(sigma=(0.1, 0.1, 0.0), tau=5.0, seed=3),
+    )
     ts = np.arange(0.0, 5000.0, 0.5)
     xa = np.array([a.at(t).current_ned for t in ts])
     xb = np.array([b.at(t).current_ned for t in ts])
@@ -107,8 +121,15 @@ def test_metrics_on_synthetic_columns():
     t = np.arange(0.0, 100.0, 0.01)
     e = np.where(t < 10, 1.0, 0.02 * np.sin(t))
     ds = np.where(np.arange(len(t)) % 2 == 0, 0.1, -0.1)  # flips 0.2 rad every 10 ms
-    cols = {"t": t, "z": 5.0 + e, "z_ref": np.full_like(t, 5.0), "delta_s": ds, "delta_s_cmd": ds.copy(),
-            "d_out": np.zeros_like(t), "ctrl.D_out_hat": np.full_like(t, 0.5)}
+    cols = {
+        "t": t,
+        "z": 5.0 + e,
+        "z_ref": np.full_like(t, 5.0),
+        "delta_s": ds,
+        "delta_s_cmd": ds.copy(),
+        "d_out": np.zeros_like(t),
+        "ctrl.D_out_hat": np.full_like(t, 0.5),
+    }
     m = metrics.compute_metrics(cols, fin_limit=0.1)
     assert m["rms_depth_error"] == pytest.approx(0.02 / math.sqrt(2), rel=0.01)
     assert m["max_depth_error"] == pytest.approx(0.02, rel=1e-3)
@@ -132,8 +153,14 @@ def test_metrics_on_synthetic_columns():
 
 def test_columns_are_exactly_the_documented_ones():
     ctrl = make_controller("atsmc_ndo")
-    r = run_closed_loop(Reduced3(), ctrl, duration=1.0, control_period=0.01,
-                        depth_ref=paper_depth_reference(), initial=PAPER_START)
+    r = run_closed_loop(
+        Reduced3(),
+        ctrl,
+        duration=1.0,
+        control_period=0.01,
+        depth_ref=paper_depth_reference(),
+        initial=PAPER_START,
+    )
     sig = {f"ctrl.{s}" for s in ctrl.signals()}
     hydro = {f"hydro.{p}.{a}" for p in ("damping", "restoring", "fins") for a in "XYZKMN"}
     assert set(r.columns) == set(BASE_COLUMNS) | sig | hydro
@@ -150,19 +177,35 @@ def test_columns_are_exactly_the_documented_ones():
 
 def test_control_period_must_be_a_whole_multiple_of_the_plant_step():
     with pytest.raises(ValueError, match=r"0\.0125.*0\.005"):
-        run_closed_loop(Reduced3(timestep=0.005), make_controller("pid_depth", sample_time=0.0125), duration=1.0,
-                        control_period=0.0125, depth_ref=Constant(5.0))
+        run_closed_loop(
+            Reduced3(timestep=0.005),
+            make_controller("pid_depth", sample_time=0.0125),
+            duration=1.0,
+            control_period=0.0125,
+            depth_ref=Constant(5.0),
+        )
     with pytest.raises(ValueError, match="sample time"):
-        run_closed_loop(Reduced3(), make_controller("pid_depth"), duration=1.0, control_period=0.02,
-                        depth_ref=Constant(5.0))
+        run_closed_loop(
+            Reduced3(),
+            make_controller("pid_depth"),
+            duration=1.0,
+            control_period=0.02,
+            depth_ref=Constant(5.0),
+        )
 
 
 def test_runs_are_deterministic_with_noise_and_random_current():
     def once(seed):
         return run_closed_loop(
-            Reduced3(), make_controller("atsmc_ndo"), duration=5.0, depth_ref=paper_depth_reference(),
-            disturbance=paper_disturbance() + GaussMarkovCurrent(), noise=MeasurementNoise(depth=0.01, q=0.001),
-            seed=seed, initial=PAPER_START)
+            Reduced3(),
+            make_controller("atsmc_ndo"),
+            duration=5.0,
+            depth_ref=paper_depth_reference(),
+            disturbance=paper_disturbance() + GaussMarkovCurrent(),
+            noise=MeasurementNoise(depth=0.01, q=0.001),
+            seed=seed,
+            initial=PAPER_START,
+        )
 
     a, b, c = once(1), once(1), once(2)
     assert all(np.array_equal(a.columns[k], b.columns[k]) for k in a.columns)
@@ -225,10 +268,21 @@ def test_a_non_finite_command_ends_the_run(bad):
 
 
 def test_noise_reaches_the_controller_not_the_log():
-    r = run_closed_loop(Reduced3(), make_controller("pid_depth"), duration=2.0, depth_ref=Constant(5.0),
-                        noise=MeasurementNoise(depth=0.05), initial=InitialState(position_ned=(0, 0, 5.0)))
-    clean = run_closed_loop(Reduced3(), make_controller("pid_depth"), duration=2.0, depth_ref=Constant(5.0),
-                            initial=InitialState(position_ned=(0, 0, 5.0)))
+    r = run_closed_loop(
+        Reduced3(),
+        make_controller("pid_depth"),
+        duration=2.0,
+        depth_ref=Constant(5.0),
+        noise=MeasurementNoise(depth=0.05),
+        initial=InitialState(position_ned=(0, 0, 5.0)),
+    )
+    clean = run_closed_loop(
+        Reduced3(),
+        make_controller("pid_depth"),
+        duration=2.0,
+        depth_ref=Constant(5.0),
+        initial=InitialState(position_ned=(0, 0, 5.0)),
+    )
     assert r.columns["z"][0] == 5.0  # the log holds the true state
     e_noisy = r.columns["ctrl.e_z"] - (r.columns["z"] - r.columns["z_ref"])
     assert np.std(e_noisy) == pytest.approx(0.05, rel=0.25)

@@ -52,6 +52,7 @@ class ReducedModel:
         M3: M_uu_ds U_c^2 / I_eff [1/s^2 per rad of fin].
         M4: M_q|q| / I_eff [1/rad].
         M5: -x_G W / I_eff [1/s^2].
+
     """
 
     U_c: float
@@ -80,8 +81,14 @@ class ReducedModel:
 
     def q_dot(self, theta: float, q: float, delta_s: float, d2: float) -> float:
         """Pitch acceleration [rad/s^2] of eq. (2) (D_2 = d2 [rad/s^2])."""
-        return (self.M1 * q + self.M2 * math.sin(theta) + self.M3 * delta_s + self.M4 * abs(q) * q
-                + self.M5 * math.cos(theta) + d2)
+        return (
+            self.M1 * q
+            + self.M2 * math.sin(theta)
+            + self.M3 * delta_s
+            + self.M4 * abs(q) * q
+            + self.M5 * math.cos(theta)
+            + d2
+        )
 
 
 class Reduced3(Plant):
@@ -95,12 +102,18 @@ class Reduced3(Plant):
 
     The command and the disturbance are held constant over each ``advance``; the rudder and the
     thrust of a command have no effect (they are reported as applied, unchanged).
+
     """
 
     kind = "reduced3"
 
-    def __init__(self, timestep: float = 0.005, U_c: float = 1.54,  # noqa: N803
-                 fin_limit: float | None = None, params: VehicleParams | None = None):
+    def __init__(
+        self,
+        timestep: float = 0.005,
+        U_c: float = 1.54,  # noqa: N803
+        fin_limit: float | None = None,
+        params: VehicleParams | None = None,
+    ):
         if not (timestep > 0 and math.isfinite(timestep)):
             raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
         if not (U_c > 0 and math.isfinite(U_c)):
@@ -131,8 +144,9 @@ class Reduced3(Plant):
     def reset(self, initial: InitialState = InitialState()) -> PlantState:
         """Resets to ``initial``; only x, z, theta and q are used (u is U_c, w = 0)."""
         self._steps = 0
-        self._y = np.array([initial.position_ned[0], initial.position_ned[2], initial.euler[1], initial.nu[4]],
-                           dtype=float)
+        self._y = np.array(
+            [initial.position_ned[0], initial.position_ned[2], initial.euler[1], initial.nu[4]], dtype=float
+        )
         self._applied = Command()
         self._d_out = 0.0
         self._state = self._make_state()
@@ -142,14 +156,18 @@ class Reduced3(Plant):
         """Time derivative of (x, z, theta, q) for a fin angle [rad] and pitch moment [N m]."""
         m = self.model
         theta, q = float(y[2]), float(y[3])
-        return np.array([
-            m.U_c * math.cos(theta),
-            -m.U_c * math.sin(theta),
-            q,
-            m.q_dot(theta, q, delta_s, d_out / m.I_eff),
-        ])
+        return np.array(
+            [
+                m.U_c * math.cos(theta),
+                -m.U_c * math.sin(theta),
+                q,
+                m.q_dot(theta, q, delta_s, d_out / m.I_eff),
+            ]
+        )
 
-    def advance(self, duration: float, command: Command, disturbance: Disturbance = Disturbance()) -> PlantState:
+    def advance(
+        self, duration: float, command: Command, disturbance: Disturbance = Disturbance()
+    ) -> PlantState:
         n = steps_for(duration, self._dt)
         d_out = float(disturbance.d_out)
         return self._integrate(n, command, lambda t: d_out)
@@ -163,7 +181,7 @@ class Reduced3(Plant):
         return self._integrate(n, command, lambda j: float(disturbance_at(t0 + j * h).d_out))
 
     def _integrate(self, n: int, command: Command, d_out_of_step: Callable[[int], float]) -> PlantState:
-        """n RK4 steps holding ``command``; D_out [N m] of step j (0-based) is ``d_out_of_step(j)``."""
+        """N RK4 steps holding ``command``; D_out [N m] of step j (0-based) is ``d_out_of_step(j)``."""
         ds = min(max(float(command.delta_s), -self.fin_limit), self.fin_limit)
         m, h = self.model, self._dt
         u = m.U_c
