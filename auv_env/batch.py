@@ -129,7 +129,8 @@ class BatchReport:
     """What a batch did.
 
     Attributes:
-        summaries: every run's summary, in the order of the specs.
+        summaries: every run's summary, in the order of the specs, as its summary.json holds it
+            (NaN as None, inf as "inf").
         skipped: how many runs were already complete and not run again.
         failed: how many runs (skipped ones included) have status ``failed``.
         wall_time_s: wall-clock time of this batch [s].
@@ -224,6 +225,7 @@ def run_many(
     bar = _Progress(len(specs), skipped, prior_failed, progress)
 
     def done(spec: RunSpec, summary: dict[str, Any]) -> None:
+        summary = outputs.to_json(summary)  # as summary.json holds it, whether new or read back
         results[spec.run_id] = summary
         bar.update(summary)
         if on_done is not None:

@@ -1,0 +1,262 @@
+"""Batches: identical results with 1 or 2 local workers and on a real local Dask cluster; failing
+runs are recorded while the others finish; a sweep killed with SIGKILL resumes without loss."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from auv_env import batch, outputs
+from auv_env.scenario import expand, loads_scenario
+
+SWEEP = """\
+name = "b"
+duration = 1.0
+
+[plant]
+kind = "reduced3"
+
+[actuators]
+fin_limit = inf
+
+[initial]
+position = [0.0, 0.0, 4.0]
+
+[reference.depth]
+kind = "sine"
+offset = 5.0
+amplitude = 1.5
+period = 20.0
+
+[disturbance.d_out]
+kind = "paper"
+t_start = 0.5
+
+[noise]
+kind = "gaussian"
+depth = 0.01
+
+[controller.depth]
+name = "atsmc_ndo"
+
+[sweep.grid]
+"controller.depth.k1" = [1.0, 1.4]
+"plant.kind" = ["reduced3", "mujoco6dof"]
+"""
+
+
+def specs_of(text: str, source: str = "b.toml"):
+    return expand(loads_scenario(text, source))
+
+
+def read_all(out, specs):
+    """Every run's (summary without timings/versions, columns) by run id."""
+    res = {}
+    for s in specs:
+        d = out / s.run_id
+        summary = json.loads((d / "summary.json").read_text())
+        for k in ("wall_time_s", "real_time_factor", "versions"):
+            summary.pop(k)
+        res[s.run_id] = (summary, outputs.read_timeseries(d))
+    return res
+
+
+def assert_same(a, b):
+    assert a.keys() == b.keys()
+    for rid in a:
+        (sa, ca), (sb, cb) = a[rid], b[rid]
+        assert sa == sb
+        assert ca.keys() == cb.keys()
+        for k in ca:
+            assert np.array_equal(ca[k], cb[k], equal_nan=True), (rid, k)
+
+
+@pytest.fixture(scope="module")
+def one_worker(tmp_path_factory):
+    specs = specs_of(SWEEP)
+    out = tmp_path_factory.mktemp("w1")
+    report = batch.run_many(specs, out, workers=1, progress=False)
+    return specs, out, report
+
+
+def test_one_worker_runs_everything(one_worker):
+    specs, out, report = one_worker
+    assert len(specs) == 4
+    assert report.skipped == 0 and report.failed == 0
+    assert [s["run_id"] for s in report.summaries] == [s.run_id for s in specs]
+    assert {s["status"] for s in report.summaries} == {"ok"}
+    # the noise made each run's numbers its own
+    z = [outputs.read_timeseries(out / s.run_id)["z"] for s in specs]
+    assert not np.array_equal(z[0], z[2])
+
+
+def test_two_workers_give_identical_results(one_worker, tmp_path):
+    specs, out1, _ = one_worker
+    report = batch.run_many(specs, tmp_path, workers=2, progress=False)
+    assert report.failed == 0 and [s["run_id"] for s in report.summaries] == [s.run_id for s in specs]
+    assert_same(read_all(out1, specs), read_all(tmp_path, specs))
+
+
+def test_a_local_dask_cluster_gives_identical_results(one_worker, tmp_path):
+    from dask.distributed import LocalCluster
+
+    specs, out1, _ = one_worker
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None, silence_logs=40) as cluster:
+        report = batch.run_many(specs, tmp_path, scheduler=cluster.scheduler_address, progress=False)
+    assert report.failed == 0 and [s["run_id"] for s in report.summaries] == [s.run_id for s in specs]
+    assert_same(read_all(out1, specs), read_all(tmp_path, specs))
+
+
+def test_complete_runs_are_skipped(one_worker):
+    specs, out, first = one_worker
+    before = {s.run_id: (out / s.run_id / "summary.json").stat().st_mtime_ns for s in specs}
+    report = batch.run_many(specs, out, workers=2, progress=False)
+    assert report.skipped == 4 and report.failed == 0
+    assert report.summaries == first.summaries
+    assert {s.run_id: (out / s.run_id / "summary.json").stat().st_mtime_ns for s in specs} == before
+
+
+FAILING = """\
+name = "f"
+duration = 1.0
+
+[plant]
+kind = "mujoco6dof"
+
+[controller]
+name = "constant"
+
+[sweep.grid]
+"plant.overrides.terms" = ["all", "nonsense"]
+"""
+
+DIVERGING = """\
+name = "d"
+duration = 1.0
+
+[plant]
+kind = "reduced3"
+
+[initial]
+nu = [1.54, 0.0, 0.0, 0.0, 0.2, 0.0]
+
+[controller]
+name = "constant"
+
+[sweep.grid]
+"plant.overrides.M_qabsq" = [-188.0, 188.0]
+"""
+
+
+def test_failing_runs_are_recorded_and_the_others_finish(tmp_path):
+    # a malformed plugin setting makes building the plant raise; negative pitch damping makes it diverge
+    specs = specs_of(FAILING, "f.toml") + specs_of(DIVERGING, "d.toml")
+    report = batch.run_many(specs, tmp_path, workers=2, progress=False)
+    status = {s["swept"].get("plant.overrides.terms", s["swept"].get("plant.overrides.M_qabsq")): s
+              for s in report.summaries}
+    assert report.failed == 2
+    assert status["all"]["status"] == "ok" and status[-188.0]["status"] == "ok"
+    raised = status["nonsense"]
+    assert raised["status"] == "failed" and raised["error"].startswith("ValueError: ")
+    assert "config key 'terms' has malformed value 'nonsense'" in raised["error"]
+    assert raised["failed_at"] is None and raised["timeseries"] is None
+    assert not (tmp_path / raised["run_id"] / "timeseries.parquet").exists()
+    diverged = status[188.0]
+    assert diverged["status"] == "failed"
+    assert diverged["error"].startswith("reduced3: non-finite or diverged state at t = 0.235 s; state = ")
+    assert diverged["failed_at"] == pytest.approx(0.235)
+    # the failed run keeps the samples before the failure
+    cols = outputs.read_timeseries(tmp_path / diverged["run_id"])
+    assert 0 < len(cols["t"]) < 100 and cols["t"][-1] < diverged["failed_at"]
+    for s in report.summaries:
+        assert outputs.read_summary(tmp_path / s["run_id"])["status"] == s["status"]
+    # started again, the failed runs are skipped, or rerun on request
+    again = batch.run_many(specs, tmp_path, workers=1, progress=False)
+    assert again.skipped == 4 and again.failed == 2
+    rerun = batch.run_many(specs, tmp_path, workers=1, progress=False, rerun_failed=True)
+    assert rerun.skipped == 2 and rerun.failed == 2
+
+
+def test_nan_in_a_run_is_recorded_as_failed(tmp_path, monkeypatch):
+    from auv_env.scenario import build
+
+    real_run = build.run
+
+    def nan_run(settings):
+        result = real_run(settings)
+        if settings["controller"]["depth"]["k1"] == 1.4:
+            result.columns["theta"][37:] = np.nan
+        return result
+
+    monkeypatch.setattr(build, "run", nan_run)
+    specs = specs_of(SWEEP.replace('"plant.kind" = ["reduced3", "mujoco6dof"]\n', ""))
+    report = batch.run_many(specs, tmp_path, workers=1, progress=False)
+    by_k1 = {s["swept"]["controller.depth.k1"]: s for s in report.summaries}
+    assert by_k1[1.0]["status"] == "ok"
+    assert by_k1[1.4]["status"] == "failed"
+    assert by_k1[1.4]["error"] == "non-finite value in column 'theta'"
+    assert by_k1[1.4]["failed_at"] == pytest.approx(0.37)
+
+
+KILL_SWEEP = """\
+name = "k"
+duration = 20.0
+
+[plant]
+kind = "reduced3"
+
+[controller.depth]
+name = "atsmc_ndo"
+
+[sweep.grid]
+"controller.depth.k1" = [0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7]
+"""
+
+
+def _complete(out):
+    return sorted(p.parent.name for p in out.glob("*/summary.json") if outputs.read_summary(p) is not None)
+
+
+def test_a_sweep_killed_with_sigkill_resumes_without_loss(tmp_path):
+    scenario = tmp_path / "k.toml"
+    scenario.write_text(KILL_SWEEP)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "auv_env.cli", "sweep", str(scenario), "--out", str(out), "--workers", "2",
+           "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while len(_complete(out)) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.02)
+        assert proc.poll() is None, "the sweep finished before it could be killed"
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its workers, mid-run
+    finally:
+        proc.wait(timeout=30)
+    done_before = _complete(out)
+    assert 2 <= len(done_before) < 10
+    assert not (out / "summary.parquet").exists()
+    for d in out.iterdir():  # every file there is whole: summaries parse, parquet files read
+        if d.is_dir():
+            for f in d.iterdir():
+                if f.name == "timeseries.parquet":
+                    pq.read_table(f)
+                elif f.name == "summary.json":
+                    json.loads(f.read_text())
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert f"10 ok, 0 failed, {len(done_before)} already complete" in res.stdout
+    assert len(_complete(out)) == 10
+    assert list(out.glob("**/*.tmp")) == []
+    cols = outputs.read_sweep_summary(out)
+    assert sorted(cols["run_id"]) == _complete(out) and set(cols["status"]) == {"ok"}
+    for rid in cols["run_id"]:
+        assert pq.read_table(out / rid / "timeseries.parquet").num_rows == 2000

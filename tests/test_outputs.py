@@ -1,0 +1,164 @@
+"""Result files: atomic writes, summary.json content, timeseries.parquet columns, sweep summary."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from auv_env import batch, outputs
+from auv_env.scenario import loads_scenario, single_run
+
+SCENARIO = """\
+name = "out"
+duration = 1.0
+seed = 5
+
+[plant]
+kind = "reduced3"
+
+[actuators]
+fin_limit = inf
+
+[initial]
+position = [0.0, 0.0, 4.0]
+
+[reference.depth]
+kind = "sine"
+offset = 5.0
+amplitude = 1.5
+period = 20.0
+
+[controller.depth]
+name = "atsmc_ndo"
+"""
+
+REQUIRED_COLUMNS = ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
+                    "delta_s", "delta_r", "thrust", "delta_s_cmd", "delta_r_cmd", "thrust_cmd", "z_ref", "d_out")
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory):
+    out = tmp_path_factory.mktemp("out")
+    spec = single_run(loads_scenario(SCENARIO, "out.toml"))
+    summary = batch.execute(spec, str(out))
+    return out / spec.run_id, spec, summary
+
+
+def test_run_files_and_no_temporaries(run_folder):
+    folder, spec, _ = run_folder
+    assert sorted(p.name for p in folder.iterdir()) == ["summary.json", "timeseries.parquet"]
+    assert folder.name == spec.run_id
+
+
+def test_timeseries_holds_every_column(run_folder):
+    folder, _, _ = run_folder
+    table = pq.read_table(folder / "timeseries.parquet")
+    names = table.column_names
+    for c in REQUIRED_COLUMNS:
+        assert c in names
+    assert any(n.startswith("ctrl.") for n in names)
+    assert "ctrl.depth.D_out_hat" in names and "ctrl.depth.S1" in names
+    assert any(n.startswith("hydro.") for n in names)
+    assert table.num_rows == 100  # 1 s at the controller's 0.01 s
+    assert table.schema.metadata[b"run_id"] == folder.name.encode()
+    cols = outputs.read_timeseries(folder)
+    np.testing.assert_allclose(cols["t"], np.arange(100) * 0.01, rtol=0, atol=1e-12)
+    assert cols["z"][0] == 4.0 and cols["z_ref"][0] == 5.0
+
+
+def test_summary_json(run_folder):
+    folder, spec, summary = run_folder
+    data = json.loads((folder / "summary.json").read_text())
+    assert data == outputs.to_json(summary)
+    assert set(data) == {"run_id", "scenario", "source", "status", "error", "failed_at", "seed", "wall_time_s",
+                         "real_time_factor", "metrics", "swept", "versions", "timeseries", "settings"}
+    assert data["run_id"] == spec.run_id and data["scenario"] == "out" and data["source"] == "out.toml"
+    assert data["status"] == "ok" and data["error"] is None and data["failed_at"] is None
+    assert data["seed"] == 5
+    assert data["wall_time_s"] > 0 and data["real_time_factor"] > 0
+    assert set(data["versions"]) == {"auv-testbed", "mujoco", "numpy", "python"}
+    assert data["versions"]["numpy"] == np.__version__
+    assert data["timeseries"] == "timeseries.parquet"
+    assert data["settings"]["actuators"]["fin_limit"] == "inf"  # JSON has no inf
+    for key in ("rms_depth_error", "max_depth_error", "max_abs_delta_s", "saturation_fraction", "chattering_index"):
+        assert key in data["metrics"]
+    assert data["metrics"]["rms_depth_error_late"] is None  # NaN (no sample after 60 s) -> null
+    assert outputs.read_summary(folder) == data
+
+
+def test_to_json_maps_non_finite_numbers():
+    assert outputs.to_json({"a": math.inf, "b": -math.inf, "c": math.nan, "d": np.float64(1.5),
+                            "e": [np.int64(2), (1.0,)], "f": np.bool_(True)}) == \
+        {"a": "inf", "b": "-inf", "c": None, "d": 1.5, "e": [2, [1.0]], "f": True}
+    assert outputs.from_json_float(None) != outputs.from_json_float(None)  # NaN
+    assert outputs.from_json_float("inf") == math.inf
+
+
+def test_atomic_write_replaces_and_leaves_no_temporary(tmp_path):
+    p = tmp_path / "a" / "f.json"
+    outputs.atomic_write_json(p, {"x": 1})
+    outputs.atomic_write_json(p, {"x": 2})
+    assert json.loads(p.read_text()) == {"x": 2}
+    assert sorted(os.listdir(p.parent)) == ["f.json"]
+
+
+def test_a_failed_write_leaves_the_old_file(tmp_path):
+    p = tmp_path / "f.json"
+    outputs.atomic_write_json(p, {"x": 1})
+    with pytest.raises(TypeError):
+        outputs.atomic_write_json(p, {"x": object()})
+    assert json.loads(p.read_text()) == {"x": 1}
+    assert sorted(os.listdir(tmp_path)) == ["f.json"]
+
+
+def test_stale_temporaries_are_removed_but_live_ones_kept(tmp_path):
+    run = tmp_path / "r-1"
+    run.mkdir()
+    dead = run / ".timeseries.parquet.999999999.tmp"
+    dead.write_bytes(b"half")
+    top = tmp_path / ".summary.parquet.999999998.tmp"
+    top.write_bytes(b"half")
+    live = run / f".summary.json.{os.getppid()}.tmp"  # the parent process is alive
+    live.write_bytes(b"half")
+    removed = outputs.remove_stale_temporaries(tmp_path)
+    assert sorted(p.name for p in removed) == sorted([dead.name, top.name])
+    assert not dead.exists() and not top.exists() and live.exists()
+
+
+def test_read_summary_refuses_incomplete_runs(tmp_path):
+    assert outputs.read_summary(tmp_path / "missing") is None
+    (tmp_path / "summary.json").write_text("{not json")
+    assert outputs.read_summary(tmp_path) is None
+    (tmp_path / "summary.json").write_text(json.dumps({"run_id": "x"}))
+    assert outputs.read_summary(tmp_path) is None
+    (tmp_path / "summary.json").write_text(json.dumps({"run_id": "x", "status": "failed"}))
+    assert outputs.read_summary(tmp_path) == {"run_id": "x", "status": "failed"}
+
+
+def test_sweep_summary_rows(tmp_path):
+    summaries = [
+        {"run_id": "a", "status": "ok", "error": None, "failed_at": None, "seed": 1, "wall_time_s": 0.5,
+         "real_time_factor": 200.0, "swept": {"controller.depth.k1": 1.0, "controller.depth.name": "smc"},
+         "metrics": {"rms_depth_error": 0.1, "chattering_index": 2.0}},
+        {"run_id": "b", "status": "failed", "error": "diverged", "failed_at": 3.25, "seed": 2, "wall_time_s": None,
+         "real_time_factor": None, "swept": {"controller.depth.k1": 2.0, "controller.depth.name": "atsmc_ndo"},
+         "metrics": {"rms_depth_error": None}},
+    ]
+    path = outputs.write_sweep_summary(tmp_path, summaries, ["controller.depth.k1", "controller.depth.name"])
+    assert path == tmp_path / "summary.parquet"
+    cols = outputs.read_sweep_summary(tmp_path)
+    assert list(cols) == ["run_id", "status", "error", "failed_at", "seed", "wall_time_s", "real_time_factor",
+                          "controller.depth.k1", "controller.depth.name", "rms_depth_error", "chattering_index"]
+    assert list(cols["run_id"]) == ["a", "b"] and list(cols["status"]) == ["ok", "failed"]
+    assert list(cols["error"]) == [None, "diverged"]
+    assert cols["failed_at"][1] == 3.25 and math.isnan(cols["failed_at"][0])
+    assert list(cols["controller.depth.k1"]) == [1.0, 2.0]
+    assert list(cols["controller.depth.name"]) == ["smc", "atsmc_ndo"]
+    assert cols["rms_depth_error"][0] == 0.1 and math.isnan(cols["rms_depth_error"][1])
+    assert math.isnan(cols["chattering_index"][1])
+    assert sorted(os.listdir(tmp_path)) == ["summary.parquet"]
