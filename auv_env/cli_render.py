@@ -85,11 +85,10 @@ def render_command(source: pathlib.Path, out_file: pathlib.Path, camera: str, fp
     from tqdm import tqdm
 
     columns, origin = _columns_of(source, overrides, runs_dir)
-    bar = tqdm(total=None, unit="frame", desc="render", disable=not progress, file=sys.stderr)
+    total = len(render_lib.frame_times(columns["t"], fps, speed))
+    bar = tqdm(total=total, unit="frame", desc="render", disable=not progress, file=sys.stderr)
 
     def tick(done: int, total: int) -> None:
-        if bar.total != total:
-            bar.total = total
         bar.update(done - bar.n)
 
     try:
