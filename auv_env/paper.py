@@ -126,11 +126,9 @@ def run_limited() -> dict[str, RunResult]:
 # ------------------------------------------------------------------------------------------------
 # figures
 
-_SHADE = dict(color="0.85", zorder=0)
-
 
 def _shade_disturbance(ax: plt.Axes) -> None:
-    ax.axvspan(20.0, 40.0, **_SHADE, label="D_out acts")
+    ax.axvspan(20.0, 40.0, color="0.85", zorder=0, label="D_out acts")
 
 
 def _depth_and_fin(r: RunResult, title: str, path: pathlib.Path) -> None:

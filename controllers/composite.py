@@ -70,6 +70,14 @@ class Composite(Controller):
         self._fixed = Command(delta_s=0.0, delta_r=0.0, thrust=load_vehicle_params().coef["X_prop"])
         super().__init__(CompositeSettings(sample_time=base))
 
+    @classmethod
+    def from_params(cls, **params: object) -> Composite:
+        """Not available: a composite is built from controllers (see ``registry.make_composite``)."""
+        raise TypeError(
+            "a Composite is built from its children: Composite(depth=..., heading=..., speed=...) "
+            "or controllers.make_composite(depth_name, heading_name, speed_name)"
+        )
+
     @property
     def channels(self) -> frozenset[str]:  # type: ignore[override]
         return frozenset(ch for role, ch in _ROLES if role in self.children)

@@ -172,3 +172,8 @@ def test_composite_holds_depth_on_the_reduced_plant():
     )
     assert abs(r.columns["z"][-1] - 6.0) < 5e-3  # measured 1.3e-3 m
     assert "ctrl.depth.D_out_hat" in r.columns and np.isfinite(r.metrics["disturbance_estimate_rms_error"])
+
+
+def test_a_composite_is_built_from_children_not_from_settings():
+    with pytest.raises(TypeError, match="make_composite"):
+        Composite.from_params(sample_time=0.01)
