@@ -170,7 +170,7 @@ def test_command_filter_option_tracks_like_the_analytic_derivatives():
     a = run(duration=60.0)
     f = run(duration=60.0, alpha_derivatives="filter", filter_omega=30.0)
     assert f.status == "ok"
-    # measured: analytic 2.6e-3 m, filter 2.6e-3 m RMS over 10 <= t < 60 s
+    # measured RMS depth error over 10 <= t < 60 s: analytic 4.52e-3 m, filter 4.67e-3 m
     assert f.metrics["rms_depth_error"] < 2.0 * a.metrics["rms_depth_error"]
     t = f.columns["t"]
     w = t > 20

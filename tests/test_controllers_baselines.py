@@ -53,7 +53,7 @@ def test_pid_depth_step_on_the_reduced_plant_with_real_fin_limits():
         depth_ref=Step(5.0, 8.0, 0.0),
         initial=InitialState(position_ned=(0, 0, 5.0)),
     )
-    # measured: settles into +-5 cm after 30.8 s, 3 m below, with the fins saturated 8 % of the time
+    # measured: settles into +-5 cm after 30.8 s, 3 m below, with the fins saturated 5.2 % of the time
     assert r.metrics["settling_time"] < 35.0
     assert abs(r.columns["z"][-1] - 8.0) < 0.02
     assert 0.0 < r.metrics["saturation_fraction"] < 0.3
