@@ -60,15 +60,39 @@ def _simulate(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any] | None]:
         status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", None
         metrics, wall, rtf = {}, None, None
     summary = outputs.make_summary(
-        run_id=spec.run_id, settings=settings, swept=spec.swept, source=spec.source, status=status,
-        error=error, failed_at=failed_at, metrics=metrics, wall_time_s=wall, real_time_factor=rtf,
+        run_id=spec.run_id,
+        settings=settings,
+        swept=spec.swept,
+        source=spec.source,
+        status=status,
+        error=error,
+        failed_at=failed_at,
+        metrics=metrics,
+        wall_time_s=wall,
+        real_time_factor=rtf,
         timeseries=columns is not None,
     )
     return summary, columns
 
 
 #: columns checked for NaN after a run that reported no failure (the state and the applied command)
-_CHECKED = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r", "delta_s", "delta_r", "thrust")
+_CHECKED = (
+    "x",
+    "y",
+    "z",
+    "phi",
+    "theta",
+    "psi",
+    "u",
+    "v",
+    "w",
+    "p",
+    "q",
+    "r",
+    "delta_s",
+    "delta_r",
+    "thrust",
+)
 
 
 def _first_nonfinite(columns: dict[str, Any]) -> tuple[str, float | None] | None:
@@ -118,9 +142,17 @@ def _write_remote(out_dir: pathlib.Path, spec: RunSpec, summary: dict[str, Any],
 
 def _failed_summary(spec: RunSpec, exc: BaseException) -> dict[str, Any]:
     return outputs.make_summary(
-        run_id=spec.run_id, settings=spec.settings, swept=spec.swept, source=spec.source, status="failed",
-        error=f"{type(exc).__name__}: {exc}", failed_at=None, metrics={}, wall_time_s=None,
-        real_time_factor=None, timeseries=False,
+        run_id=spec.run_id,
+        settings=spec.settings,
+        swept=spec.swept,
+        source=spec.source,
+        status="failed",
+        error=f"{type(exc).__name__}: {exc}",
+        failed_at=None,
+        metrics={},
+        wall_time_s=None,
+        real_time_factor=None,
+        timeseries=False,
     )
 
 
@@ -151,8 +183,16 @@ class _Progress:
         if enabled and total:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, initial=initial, unit="run", delay=delay, file=sys.stderr,
-                            dynamic_ncols=True, desc="runs", smoothing=0.1)
+            self.bar = tqdm(
+                total=total,
+                initial=initial,
+                unit="run",
+                delay=delay,
+                file=sys.stderr,
+                dynamic_ncols=True,
+                desc="runs",
+                smoothing=0.1,
+            )
             self.bar.set_postfix(failed=failed, refresh=False)
 
     def update(self, summary: dict[str, Any]) -> None:
@@ -255,7 +295,9 @@ def run_many(
     return BatchReport(summaries, skipped, failed, time.perf_counter() - t0)
 
 
-def _run_pool(todo: Iterable[RunSpec], out: pathlib.Path, n: int, done: Callable[[RunSpec, dict], None]) -> None:
+def _run_pool(
+    todo: Iterable[RunSpec], out: pathlib.Path, n: int, done: Callable[[RunSpec, dict], None]
+) -> None:
     ctx = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
         futures = {pool.submit(execute, spec, str(out)): spec for spec in todo}
@@ -274,7 +316,9 @@ def _run_pool(todo: Iterable[RunSpec], out: pathlib.Path, n: int, done: Callable
             raise
 
 
-def _run_dask(todo: Sequence[RunSpec], out: pathlib.Path, scheduler: str, done: Callable[[RunSpec, dict], None]) -> None:
+def _run_dask(
+    todo: Sequence[RunSpec], out: pathlib.Path, scheduler: str, done: Callable[[RunSpec, dict], None]
+) -> None:
     from dask.distributed import Client, as_completed
 
     with Client(scheduler, set_as_default=False) as client:

@@ -32,8 +32,10 @@ EXIT_OK, EXIT_RUN_FAILED, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 class _LazyGroup(click.Group):
-    """A group whose commands are imported on first use from :data:`COMMANDS`, and which turns
-    input errors into a message and exit status 2."""
+    """A group whose commands are imported on first use from :data:`COMMANDS`.
+
+    It also turns input errors (:class:`ScenarioError`) into a message and exit status 2.
+    """
 
     def list_commands(self, ctx: click.Context) -> list[str]:
         return sorted(COMMANDS)
@@ -59,11 +61,15 @@ class _LazyGroup(click.Group):
             click.echo(f"error: {e}", err=True)
             ctx.exit(EXIT_INPUT)
         except KeyboardInterrupt:
-            click.echo("interrupted; completed runs are kept (run the same command again to finish)", err=True)
+            click.echo(
+                "interrupted; completed runs are kept (run the same command again to finish)", err=True
+            )
             ctx.exit(EXIT_INTERRUPTED)
 
 
-@click.group(cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.group(
+    cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100}
+)
 @click.option("--debug", is_flag=True, help="Show tracebacks for input errors.")
 @click.version_option(package_name="auv-testbed", message="auv-testbed %(version)s")
 @click.pass_context
@@ -75,7 +81,7 @@ def main(ctx: click.Context, debug: bool) -> None:
       auv run scenarios/paper_case1.toml
       auv sweep scenarios/gain_sweep_atsmc.toml --workers 2
       auv report runs/paper_case1-<id>
-    """
+    """  # noqa: D301 (\b, a backspace, is click's no-rewrap mark)
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
 
@@ -84,9 +90,12 @@ def main(ctx: click.Context, debug: bool) -> None:
 # shared options
 
 _set_option = click.option(
-    "--set", "overrides", multiple=True, metavar="KEY=VALUE",
+    "--set",
+    "overrides",
+    multiple=True,
+    metavar="KEY=VALUE",
     help="Override a scenario key, type-checked like the file (repeatable), e.g. "
-         "--set duration=2 --set controller.depth.k1=1.5 --set actuators.fin_limit=inf.",
+    "--set duration=2 --set controller.depth.k1=1.5 --set actuators.fin_limit=inf.",
 )
 
 
@@ -100,7 +109,13 @@ def _fmt_metric(name: str, value: Any) -> str:
     return f"{name}={value}"
 
 
-_HEADLINE = ("rms_depth_error", "max_depth_error", "max_abs_delta_s", "saturation_fraction", "chattering_index")
+_HEADLINE = (
+    "rms_depth_error",
+    "max_depth_error",
+    "max_abs_delta_s",
+    "saturation_fraction",
+    "chattering_index",
+)
 
 
 # ------------------------------------------------------------------------------------------
@@ -109,11 +124,18 @@ _HEADLINE = ("rms_depth_error", "max_depth_error", "max_abs_delta_s", "saturatio
 
 @click.command("run")
 @click.argument("scenario", type=click.Path(dir_okay=False, path_type=pathlib.Path))
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=pathlib.Path), default=None,
-              help="Output folder; the run writes OUT/<run id>/ [default: runs/ under the current directory].")
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=pathlib.Path),
+    default=None,
+    help="Output folder; the run writes OUT/<run id>/ [default: runs/ under the current directory].",
+)
 @_set_option
 @click.option("--quiet", "-q", is_flag=True, help="Print only the results folder.")
-def run_command(scenario: pathlib.Path, out_dir: pathlib.Path | None, overrides: tuple[str, ...], quiet: bool) -> None:
+def run_command(
+    scenario: pathlib.Path, out_dir: pathlib.Path | None, overrides: tuple[str, ...], quiet: bool
+) -> None:
     """Run one scenario and write its results.
 
     Writes OUT/<run id>/timeseries.parquet and summary.json, and prints where they are. A run id
@@ -127,8 +149,11 @@ def run_command(scenario: pathlib.Path, out_dir: pathlib.Path | None, overrides:
     sc = load_scenario(scenario, overrides)
     out = out_dir if out_dir is not None else outputs.default_out_dir()
     if sc.sweep is not None and not quiet:
-        click.echo(f"note: {scenario} has a [sweep] table; running its base settings once "
-                   "(`auv sweep` runs all of them)", err=True)
+        click.echo(
+            f"note: {scenario} has a [sweep] table; running its base settings once "
+            "(`auv sweep` runs all of them)",
+            err=True,
+        )
     spec = single_run(sc)
     # a single run always runs (and replaces an earlier result with the same id)
     summary_path = outputs.run_dir(out, spec.run_id) / outputs.SUMMARY
@@ -163,19 +188,44 @@ def run_command(scenario: pathlib.Path, out_dir: pathlib.Path | None, overrides:
 
 @click.command("sweep")
 @click.argument("scenario", type=click.Path(dir_okay=False, path_type=pathlib.Path))
-@click.option("--workers", "-j", type=click.IntRange(min=1), default=None,
-              help="Local worker processes [default: one per core]; 1 runs in this process.")
-@click.option("--scheduler", metavar="ADDRESS", default=None,
-              help="Run on a Dask cluster (dask.distributed scheduler address, e.g. tcp://host:8786) "
-                   "instead of the local pool; its workers need this package installed.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=pathlib.Path), default=None,
-              help="Output folder [default: runs/<scenario name>/ under the current directory].")
+@click.option(
+    "--workers",
+    "-j",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Local worker processes [default: one per core]; 1 runs in this process.",
+)
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    default=None,
+    help="Run on a Dask cluster (dask.distributed scheduler address, e.g. tcp://host:8786) "
+    "instead of the local pool; its workers need this package installed.",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=pathlib.Path),
+    default=None,
+    help="Output folder [default: runs/<scenario name>/ under the current directory].",
+)
 @_set_option
 @click.option("--rerun-failed", is_flag=True, help="Run again the runs recorded as failed.")
-@click.option("--progress/--no-progress", default=True, show_default=True,
-              help="Progress bar on stderr (shown after a few seconds).")
-def sweep_command(scenario: pathlib.Path, workers: int | None, scheduler: str | None, out_dir: pathlib.Path | None,
-                  overrides: tuple[str, ...], rerun_failed: bool, progress: bool) -> None:
+@click.option(
+    "--progress/--no-progress",
+    default=True,
+    show_default=True,
+    help="Progress bar on stderr (shown after a few seconds).",
+)
+def sweep_command(
+    scenario: pathlib.Path,
+    workers: int | None,
+    scheduler: str | None,
+    out_dir: pathlib.Path | None,
+    overrides: tuple[str, ...],
+    rerun_failed: bool,
+    progress: bool,
+) -> None:
     """Run every run of a scenario's [sweep] (grid and/or Monte Carlo draws).
 
     Each run writes OUT/<run id>/; OUT/summary.parquet gets one row per run (run_id, status,
@@ -189,15 +239,19 @@ def sweep_command(scenario: pathlib.Path, workers: int | None, scheduler: str | 
     sc = load_scenario(scenario, overrides)
     specs = expand(sc)
     out = out_dir if out_dir is not None else outputs.default_out_dir() / sc.name
-    where = f"Dask scheduler {scheduler}" if scheduler else f"{workers or batch.default_workers()} local workers"
+    where = (
+        f"Dask scheduler {scheduler}" if scheduler else f"{workers or batch.default_workers()} local workers"
+    )
     click.echo(f"{sc.name}: {len(specs)} runs on {where} -> {out}", err=True)
-    report = batch.run_many(specs, out, workers=workers, scheduler=scheduler, progress=progress,
-                            rerun_failed=rerun_failed)
+    report = batch.run_many(
+        specs, out, workers=workers, scheduler=scheduler, progress=progress, rerun_failed=rerun_failed
+    )
     swept = list(sc.sweep["grid"]) + sorted(sc.sweep["random"]) if sc.sweep else []
     path = outputs.write_sweep_summary(out, report.summaries, swept)
     ok = len(report.summaries) - report.failed
-    click.echo(f"{ok} ok, {report.failed} failed, {report.skipped} already complete "
-               f"({report.wall_time_s:.1f} s)")
+    click.echo(
+        f"{ok} ok, {report.failed} failed, {report.skipped} already complete ({report.wall_time_s:.1f} s)"
+    )
     for s in report.summaries:
         if s["status"] != "ok":
             click.echo(f"failed  {s['run_id']}: {s.get('error')}", err=True)
@@ -212,8 +266,13 @@ def sweep_command(scenario: pathlib.Path, workers: int | None, scheduler: str | 
 
 @click.command("list")
 @click.argument("what", type=click.Choice(["controllers", "scenarios"]))
-@click.option("--dir", "directory", type=click.Path(file_okay=False, path_type=pathlib.Path), default=None,
-              help="Folder of scenario files [default: the shipped scenarios/].")
+@click.option(
+    "--dir",
+    "directory",
+    type=click.Path(file_okay=False, path_type=pathlib.Path),
+    default=None,
+    help="Folder of scenario files [default: the shipped scenarios/].",
+)
 def list_command(what: str, directory: pathlib.Path | None) -> None:
     """List the registered controllers or the scenario files.
 
@@ -251,8 +310,13 @@ def list_command(what: str, directory: pathlib.Path | None) -> None:
 
 @click.command("report")
 @click.argument("directory", type=click.Path(exists=True, file_okay=False, path_type=pathlib.Path))
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=pathlib.Path), default=None,
-              help="Where to write the report [default: DIRECTORY/report/].")
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=pathlib.Path),
+    default=None,
+    help="Where to write the report [default: DIRECTORY/report/].",
+)
 def report_command(directory: pathlib.Path, out_dir: pathlib.Path | None) -> None:
     """Figures (PNG) and a markdown metrics table for a run folder or a sweep folder.
 

@@ -244,8 +244,11 @@ def make_summary(
 
 
 def read_summary(path: str | os.PathLike) -> dict[str, Any] | None:
-    """A run's summary (``path`` is the run folder or its summary.json), or None if it is
-    missing, unreadable or has no status (an incomplete run)."""
+    """Reads a run's summary (``path`` is the run folder or its summary.json).
+
+    Returns:
+        The summary, or None if it is missing, unreadable or has no status (an incomplete run).
+    """
     p = pathlib.Path(path)
     if p.is_dir():
         p = p / SUMMARY
@@ -303,18 +306,23 @@ def sweep_rows(summaries: Iterable[Mapping[str, Any]], swept_keys: Sequence[str]
         swept = s.get("swept", {})
         for k in swept_keys:
             v = swept.get(k)
-            cols[k].append(from_json_float(v) if isinstance(v, int | float | None) and not isinstance(v, bool)
-                           else v)
+            cols[k].append(
+                from_json_float(v) if isinstance(v, int | float | None) and not isinstance(v, bool) else v
+            )
         metrics = s.get("metrics", {})
         for k in metric_names:
             cols[k].append(from_json_float(metrics.get(k)))
     return cols
 
 
-def write_sweep_summary(out_dir: str | os.PathLike, summaries: Iterable[Mapping[str, Any]],
-                        swept_keys: Sequence[str]) -> pathlib.Path:
-    """Writes ``DIR/summary.parquet``: one row per run (run_id, status, error, failed_at, seed,
-    wall_time_s, real_time_factor, the swept values, every metric)."""
+def write_sweep_summary(
+    out_dir: str | os.PathLike, summaries: Iterable[Mapping[str, Any]], swept_keys: Sequence[str]
+) -> pathlib.Path:
+    """Writes ``DIR/summary.parquet``, one row per run.
+
+    Columns: run_id, status, error, failed_at, seed, wall_time_s, real_time_factor, the swept
+    values, every metric.
+    """
     import pyarrow as pa
 
     cols = sweep_rows(summaries, swept_keys)
@@ -341,7 +349,21 @@ def default_out_dir() -> pathlib.Path:
 
 
 __all__ = [
-    "SUMMARY", "SWEEP_SUMMARY", "TIMESERIES", "atomic_write_bytes", "atomic_write_json", "atomic_write_parquet",
-    "default_out_dir", "make_summary", "read_summary", "read_sweep_summary", "read_timeseries",
-    "remove_stale_temporaries", "run_dir", "to_json", "versions", "write_run", "write_sweep_summary",
+    "SUMMARY",
+    "SWEEP_SUMMARY",
+    "TIMESERIES",
+    "atomic_write_bytes",
+    "atomic_write_json",
+    "atomic_write_parquet",
+    "default_out_dir",
+    "make_summary",
+    "read_summary",
+    "read_sweep_summary",
+    "read_timeseries",
+    "remove_stale_temporaries",
+    "run_dir",
+    "to_json",
+    "versions",
+    "write_run",
+    "write_sweep_summary",
 ]

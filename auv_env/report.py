@@ -18,13 +18,27 @@ from auv_env import outputs
 
 #: units of the runner's metrics (see auv_env.metrics.compute_metrics)
 METRIC_UNITS = {
-    "rms_depth_error": "m", "max_depth_error": "m", "rms_depth_error_disturbance": "m",
-    "rms_depth_error_late": "m", "iae": "m s", "ise": "m^2 s", "settling_time": "s",
-    "max_abs_delta_s": "rad", "saturation_fraction": "-", "control_effort": "rad^2 s",
-    "chattering_index": "rad/s", "disturbance_estimate_rms_error": "N m",
+    "rms_depth_error": "m",
+    "max_depth_error": "m",
+    "rms_depth_error_disturbance": "m",
+    "rms_depth_error_late": "m",
+    "iae": "m s",
+    "ise": "m^2 s",
+    "settling_time": "s",
+    "max_abs_delta_s": "rad",
+    "saturation_fraction": "-",
+    "control_effort": "rad^2 s",
+    "chattering_index": "rad/s",
+    "disturbance_estimate_rms_error": "N m",
 }
 #: metrics shown in a sweep's table
-HEADLINE = ("rms_depth_error", "max_depth_error", "max_abs_delta_s", "saturation_fraction", "chattering_index")
+HEADLINE = (
+    "rms_depth_error",
+    "max_depth_error",
+    "max_abs_delta_s",
+    "saturation_fraction",
+    "chattering_index",
+)
 #: at most this many runs are overlaid in a sweep's depth figure
 MAX_OVERLAID = 40
 
@@ -80,8 +94,11 @@ def _find(cols: Mapping[str, np.ndarray], suffix: str) -> str | None:
 
 
 def run_figures(cols: Mapping[str, np.ndarray], out: pathlib.Path, title: str) -> list[pathlib.Path]:
-    """The figures of one run: depth and stern plane; w, theta, q; D_out and its estimate;
-    actuators (applied and commanded); heading and speed (when they vary)."""
+    """Draws the figures of one run.
+
+    Depth and stern plane; w, theta, q; D_out and its estimate; actuators (applied and commanded);
+    heading and speed (when they vary).
+    """
     t = cols["t"]
     paths = []
     fig, ax = _figure(2)
@@ -121,8 +138,9 @@ def run_figures(cols: Mapping[str, np.ndarray], out: pathlib.Path, title: str) -
         paths.append(_save(fig, out / "disturbance.png"))
 
     fig, ax = _figure(3)
-    for i, (name, unit, conv) in enumerate((("delta_s", "deg", _deg), ("delta_r", "deg", _deg),
-                                            ("thrust", "N", np.asarray))):
+    for i, (name, unit, conv) in enumerate(
+        (("delta_s", "deg", _deg), ("delta_r", "deg", _deg), ("thrust", "N", np.asarray))
+    ):
         ax[i].plot(t, conv(cols[f"{name}_cmd"]), lw=0.8, alpha=0.7, label="commanded")
         ax[i].plot(t, conv(cols[name]), lw=1.2, label="applied")
         ax[i].set_ylabel(f"{name} [{unit}]")
@@ -148,8 +166,10 @@ def run_figures(cols: Mapping[str, np.ndarray], out: pathlib.Path, title: str) -
 def _metrics_table(metrics: Mapping[str, Any]) -> list[str]:
     lines = ["| metric | value | unit |", "|---|---:|---|"]
     for k, v in metrics.items():
-        lines.append(f"| {k} | {_fmt(outputs.from_json_float(v) if not isinstance(v, str) else v)} | "
-                     f"{METRIC_UNITS.get(k, '')} |")
+        lines.append(
+            f"| {k} | {_fmt(outputs.from_json_float(v) if not isinstance(v, str) else v)} | "
+            f"{METRIC_UNITS.get(k, '')} |"
+        )
     return lines
 
 
@@ -165,7 +185,10 @@ def run_report(run_folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
     status = s["status"]
     if status != "ok":
         at = s.get("failed_at")
-        lines += [f"**Status: failed**{f' at t = {at:.6g} s' if isinstance(at, float) else ''}: {s.get('error')}", ""]
+        lines += [
+            f"**Status: failed**{f' at t = {at:.6g} s' if isinstance(at, float) else ''}: {s.get('error')}",
+            "",
+        ]
     else:
         lines += ["Status: ok", ""]
     plant = settings.get("plant", {})
@@ -180,7 +203,7 @@ def run_report(run_folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
         f"- controller: {names}",
         f"- duration {settings.get('duration')} s, seed {s.get('seed')}, wall time "
         f"{_fmt(s.get('wall_time_s'))} s, {_fmt(s.get('real_time_factor'))}x real time",
-        f"- versions: " + ", ".join(f"{k} {v}" for k, v in s.get("versions", {}).items()),
+        "- versions: " + ", ".join(f"{k} {v}" for k, v in s.get("versions", {}).items()),
     ]
     if s.get("swept"):
         lines.append("- swept: " + ", ".join(f"`{k}` = {_fmt(v)}" for k, v in s["swept"].items()))
@@ -219,14 +242,21 @@ def _sweep_columns(folder: pathlib.Path) -> tuple[dict[str, Any], list[str], lis
     return outputs.sweep_rows(summaries, swept), swept, summaries
 
 
-def sweep_figures(cols: Mapping[str, Sequence[Any]], swept: Sequence[str], summaries: Sequence[Mapping[str, Any]],
-                  folder: pathlib.Path, out: pathlib.Path) -> list[pathlib.Path]:
-    """The figures of a sweep: each headline metric against each numeric swept key, and the depth
-    error of (up to :data:`MAX_OVERLAID`) runs overlaid."""
+def sweep_figures(
+    cols: Mapping[str, Sequence[Any]],
+    swept: Sequence[str],
+    summaries: Sequence[Mapping[str, Any]],
+    folder: pathlib.Path,
+    out: pathlib.Path,
+) -> list[pathlib.Path]:
+    """Draws the figures of a sweep.
+
+    Each headline metric against each numeric swept key, and the depth error of (up to
+    :data:`MAX_OVERLAID`) runs overlaid.
+    """
     paths = []
     ok = np.array([s == "ok" for s in cols["status"]])
-    numeric = [k for k in swept if all(isinstance(v, float | int) for v in cols[k])
-               and len(set(cols[k])) > 1]
+    numeric = [k for k in swept if all(isinstance(v, float | int) for v in cols[k]) and len(set(cols[k])) > 1]
     for key in numeric:
         x = np.asarray(cols[key], dtype=float)
         metrics = [m for m in HEADLINE if m in cols]
@@ -252,8 +282,9 @@ def sweep_figures(cols: Mapping[str, Sequence[Any]], swept: Sequence[str], summa
         c = outputs.read_timeseries(d)
         if not len(c.get("t", [])):
             continue
-        ax[0].plot(c["t"], c["z"] - c["z_ref"], lw=0.8, alpha=0.7,
-                   color="C0" if s["status"] == "ok" else "C3")
+        ax[0].plot(
+            c["t"], c["z"] - c["z_ref"], lw=0.8, alpha=0.7, color="C0" if s["status"] == "ok" else "C3"
+        )
         shown += 1
     if shown:
         ax[0].set_ylabel("z - z_ref [m]")
@@ -272,26 +303,43 @@ def sweep_report(folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
     failed = sum(1 for s in summaries if s["status"] != "ok")
     lines = [f"# Sweep {folder.name}", "", f"{n} runs, {n - failed} ok, {failed} failed.", ""]
     metrics = [m for m in HEADLINE if m in cols]
-    lines.append("| run_id | status | " + " | ".join(f"`{k}`" for k in swept) + " | "
-                 + " | ".join(f"{m} [{METRIC_UNITS.get(m, '')}]" for m in metrics) + " |")
+    lines.append(
+        "| run_id | status | "
+        + " | ".join(f"`{k}`" for k in swept)
+        + " | "
+        + " | ".join(f"{m} [{METRIC_UNITS.get(m, '')}]" for m in metrics)
+        + " |"
+    )
     lines.append("|---|---|" + "---:|" * (len(swept) + len(metrics)))
     for i in range(n):
-        row = [cols["run_id"][i], cols["status"][i]] + [_fmt(cols[k][i]) for k in swept] + \
-              [_fmt(cols[m][i]) for m in metrics]
+        row = (
+            [cols["run_id"][i], cols["status"][i]]
+            + [_fmt(cols[k][i]) for k in swept]
+            + [_fmt(cols[m][i]) for m in metrics]
+        )
         lines.append("| " + " | ".join(str(v) for v in row) + " |")
     errors = [(s["run_id"], s.get("error")) for s in summaries if s["status"] != "ok"]
     if errors:
         lines += ["", "## Failed runs", ""] + [f"- `{rid}`: {err}" for rid, err in errors]
-    ok_vals = {m: np.asarray([v for v, st in zip(cols[m], cols["status"]) if st == "ok"], dtype=float)
-               for m in metrics}
+    ok_vals = {
+        m: np.asarray([v for v, st in zip(cols[m], cols["status"]) if st == "ok"], dtype=float)
+        for m in metrics
+    }
     if any(len(v) for v in ok_vals.values()):
-        lines += ["", "## Statistics over the runs that finished", "", "| metric | mean | std | min | max |",
-                  "|---|---:|---:|---:|---:|"]
+        lines += [
+            "",
+            "## Statistics over the runs that finished",
+            "",
+            "| metric | mean | std | min | max |",
+            "|---|---:|---:|---:|---:|",
+        ]
         for m, v in ok_vals.items():
             v = v[np.isfinite(v)]
             if len(v):
-                lines.append(f"| {m} [{METRIC_UNITS.get(m, '')}] | {_fmt(v.mean())} | {_fmt(v.std())} | "
-                             f"{_fmt(v.min())} | {_fmt(v.max())} |")
+                lines.append(
+                    f"| {m} [{METRIC_UNITS.get(m, '')}] | {_fmt(v.mean())} | {_fmt(v.std())} | "
+                    f"{_fmt(v.min())} | {_fmt(v.max())} |"
+                )
     figs = sweep_figures(cols, swept, summaries, folder, out)
     if figs:
         lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in figs]

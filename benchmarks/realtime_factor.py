@@ -36,10 +36,19 @@ from auv_env.scenario import build, load_scenario  # noqa: E402
 def main(argv: list[str] | None = None) -> int:
     """Runs the benchmark and prints its figures."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "paper_case1_6dof_limited.toml"),
-                    help="scenario file (default: %(default)s)")
-    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                    help="scenario override (repeatable)")
+    ap.add_argument(
+        "--scenario",
+        default=str(ROOT / "scenarios" / "paper_case1_6dof_limited.toml"),
+        help="scenario file (default: %(default)s)",
+    )
+    ap.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="scenario override (repeatable)",
+    )
     ap.add_argument("--repeats", type=int, default=3, help="timed runs (default: %(default)s)")
     ap.add_argument("--cpu", type=int, default=None, help="core to pin to (default: the first allowed)")
     ap.add_argument("--profile", action="store_true", help="print the top functions of one profiled run")
@@ -57,9 +66,19 @@ def main(argv: list[str] | None = None) -> int:
 
     def once():
         o = objs
-        return run_closed_loop(o.plant, o.controller, duration=o.duration, depth_ref=o.depth_ref,
-                               heading_ref=o.heading_ref, speed_ref=o.speed_ref, disturbance=o.disturbance,
-                               noise=o.noise, seed=o.seed, initial=o.initial, log_hydro=o.log_hydro)
+        return run_closed_loop(
+            o.plant,
+            o.controller,
+            duration=o.duration,
+            depth_ref=o.depth_ref,
+            heading_ref=o.heading_ref,
+            speed_ref=o.speed_ref,
+            disturbance=o.disturbance,
+            noise=o.noise,
+            seed=o.seed,
+            initial=o.initial,
+            log_hydro=o.log_hydro,
+        )
 
     once()  # warm-up
     rtf, walls, status = [], [], set()
@@ -70,18 +89,26 @@ def main(argv: list[str] | None = None) -> int:
         status.add(r.status)
     plant = settings["plant"]
     print(f"scenario          {sc.source} ({sc.name})")
-    print(f"plant             {plant['kind']}, {plant['integrator']}, dt = {plant['timestep']} s; "
-          f"controller period {objs.controller.sample_time} s; duration {settings['duration']} s")
-    print(f"machine           {platform.processor() or platform.machine()}, pinned to cpu {cpu}, "
-          f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.2f}")
+    print(
+        f"plant             {plant['kind']}, {plant['integrator']}, dt = {plant['timestep']} s; "
+        f"controller period {objs.controller.sample_time} s; duration {settings['duration']} s"
+    )
+    print(
+        f"machine           {platform.processor() or platform.machine()}, pinned to cpu {cpu}, "
+        f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.2f}"
+    )
     print(f"status            {', '.join(sorted(status))}")
     print(f"build (once)      {build_s * 1e3:.0f} ms")
-    print(f"loop wall time    median {statistics.median(walls):.3f} s, best {min(walls):.3f} s "
-          f"({args.repeats} runs)")
+    print(
+        f"loop wall time    median {statistics.median(walls):.3f} s, best {min(walls):.3f} s "
+        f"({args.repeats} runs)"
+    )
     steps = settings["duration"] / plant["timestep"]
     periods = settings["duration"] / objs.controller.sample_time
-    print(f"per physics step  {statistics.median(walls) / steps * 1e6:.1f} us (all costs included); "
-          f"per control period {statistics.median(walls) / periods * 1e6:.1f} us")
+    print(
+        f"per physics step  {statistics.median(walls) / steps * 1e6:.1f} us (all costs included); "
+        f"per control period {statistics.median(walls) / periods * 1e6:.1f} us"
+    )
     print(f"real-time factor  median {statistics.median(rtf):.0f}x, best {max(rtf):.0f}x (goal >= 500x)")
     if args.profile:
         prof = cProfile.Profile()

@@ -46,19 +46,33 @@ def child(scenario: str, overrides: list[str], workers: int) -> dict:
     kids_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
     sim = sum(s.settings["duration"] for s in specs)
     return {
-        "workers": workers, "runs": len(specs), "failed": report.failed, "wall_s": wall,
-        "runs_per_s": len(specs) / wall, "sim_s_per_wall_s": sim / wall,
-        "worker_peak_rss_mib": self_rss if workers == 1 else kids_rss, "main_peak_rss_mib": self_rss,
+        "workers": workers,
+        "runs": len(specs),
+        "failed": report.failed,
+        "wall_s": wall,
+        "runs_per_s": len(specs) / wall,
+        "sim_s_per_wall_s": sim / wall,
+        "worker_peak_rss_mib": self_rss if workers == 1 else kids_rss,
+        "main_peak_rss_mib": self_rss,
     }
 
 
 def main(argv: list[str] | None = None) -> int:
     """Runs the benchmark and prints its figures."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "monte_carlo_disturbance.toml"),
-                    help="sweep scenario (default: %(default)s)")
-    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                    help="scenario override (repeatable)")
+    ap.add_argument(
+        "--scenario",
+        default=str(ROOT / "scenarios" / "monte_carlo_disturbance.toml"),
+        help="sweep scenario (default: %(default)s)",
+    )
+    ap.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="scenario override (repeatable)",
+    )
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts (default: %(default)s)")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -68,8 +82,10 @@ def main(argv: list[str] | None = None) -> int:
 
     counts = [int(w) for w in args.workers.split(",")]
     print(f"scenario {args.scenario} {' '.join('--set ' + o for o in args.overrides)}")
-    print(f"machine  {platform.machine()}, {len(os.sched_getaffinity(0))} cores available, "
-          f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.2f}")
+    print(
+        f"machine  {platform.machine()}, {len(os.sched_getaffinity(0))} cores available, "
+        f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.2f}"
+    )
     results = []
     for w in counts:
         cmd = [sys.executable, __file__, "--scenario", args.scenario, "--child", str(w)]
@@ -78,12 +94,16 @@ def main(argv: list[str] | None = None) -> int:
         res = subprocess.run(cmd, capture_output=True, text=True, check=True)
         results.append(json.loads(res.stdout.strip().splitlines()[-1]))
     base = results[0]["wall_s"] if results and results[0]["workers"] == 1 else None
-    print(f"{'workers':>7} {'runs':>5} {'failed':>6} {'wall [s]':>9} {'runs/s':>7} {'sim s/s':>8} "
-          f"{'speed-up':>8} {'peak RSS/worker [MiB]':>22}")
+    print(
+        f"{'workers':>7} {'runs':>5} {'failed':>6} {'wall [s]':>9} {'runs/s':>7} {'sim s/s':>8} "
+        f"{'speed-up':>8} {'peak RSS/worker [MiB]':>22}"
+    )
     for r in results:
         speed = f"{base / r['wall_s']:.2f}x" if base else "-"
-        print(f"{r['workers']:>7} {r['runs']:>5} {r['failed']:>6} {r['wall_s']:>9.2f} {r['runs_per_s']:>7.2f} "
-              f"{r['sim_s_per_wall_s']:>8.0f} {speed:>8} {r['worker_peak_rss_mib']:>22.0f}")
+        print(
+            f"{r['workers']:>7} {r['runs']:>5} {r['failed']:>6} {r['wall_s']:>9.2f} {r['runs_per_s']:>7.2f} "
+            f"{r['sim_s_per_wall_s']:>8.0f} {speed:>8} {r['worker_peak_rss_mib']:>22.0f}"
+        )
     return 0
 
 

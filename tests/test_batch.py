@@ -1,5 +1,7 @@
-"""Batches: identical results with 1 or 2 local workers and on a real local Dask cluster; failing
-runs are recorded while the others finish; a sweep killed with SIGKILL resumes without loss."""
+"""Batches: the same results with 1 or 2 local workers and on a real local Dask cluster.
+
+Failing runs are recorded while the others finish; a sweep killed with SIGKILL resumes without loss.
+"""
 
 from __future__ import annotations
 
@@ -109,8 +111,14 @@ def test_a_local_dask_cluster_gives_identical_results(one_worker, tmp_path):
     from dask.distributed import LocalCluster
 
     specs, out1, _ = one_worker
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, silence_logs=40) as cluster:
+    with LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=40,
+    ) as cluster:
         report = batch.run_many(specs, tmp_path, scheduler=cluster.scheduler_address, progress=False)
     assert report.failed == 0 and [s["run_id"] for s in report.summaries] == [s.run_id for s in specs]
     assert_same(read_all(out1, specs), read_all(tmp_path, specs))
@@ -161,8 +169,10 @@ def test_failing_runs_are_recorded_and_the_others_finish(tmp_path):
     # a malformed plugin setting makes building the plant raise; negative pitch damping makes it diverge
     specs = specs_of(FAILING, "f.toml") + specs_of(DIVERGING, "d.toml")
     report = batch.run_many(specs, tmp_path, workers=2, progress=False)
-    status = {s["swept"].get("plant.overrides.terms", s["swept"].get("plant.overrides.M_qabsq")): s
-              for s in report.summaries}
+    status = {
+        s["swept"].get("plant.overrides.terms", s["swept"].get("plant.overrides.M_qabsq")): s
+        for s in report.summaries
+    }
     assert report.failed == 2
     assert status["all"]["status"] == "ok" and status[-188.0]["status"] == "ok"
     raised = status["nonsense"]
@@ -230,8 +240,18 @@ def test_a_sweep_killed_with_sigkill_resumes_without_loss(tmp_path):
     scenario = tmp_path / "k.toml"
     scenario.write_text(KILL_SWEEP)
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "auv_env.cli", "sweep", str(scenario), "--out", str(out), "--workers", "2",
-           "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "auv_env.cli",
+        "sweep",
+        str(scenario),
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--no-progress",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     try:
         deadline = time.monotonic() + 60

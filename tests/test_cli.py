@@ -90,8 +90,17 @@ def test_run_default_out_is_runs_under_the_current_directory(scenario, tmp_path,
 
 
 def test_set_overrides_reach_the_run(scenario, tmp_path):
-    res = invoke("run", str(scenario), "--out", str(tmp_path), "--quiet", "--set", "duration=0.5",
-                 "--set", "controller.depth.k1=1.5")
+    res = invoke(
+        "run",
+        str(scenario),
+        "--out",
+        str(tmp_path),
+        "--quiet",
+        "--set",
+        "duration=0.5",
+        "--set",
+        "controller.depth.k1=1.5",
+    )
     assert res.exit_code == 0
     s = outputs.read_summary(res.output.strip())
     assert s["settings"]["duration"] == 0.5 and s["settings"]["controller"]["depth"]["k1"] == 1.5
@@ -101,8 +110,10 @@ def test_invalid_scenario_exits_2_with_the_message_and_no_traceback(scenario, tm
     scenario.write_text(SCENARIO.replace('name = "atsmc_ndo"', 'name = "atsmc_ndo"\nkk1 = 1.0'))
     res = CliRunner().invoke(cli.main, ["run", str(scenario), "--out", str(tmp_path)])
     assert res.exit_code == 2
-    assert res.output == (f"error: {scenario}: unknown key 'controller.depth.kk1' (= 1.0) for name \"atsmc_ndo\"; "
-                          "did you mean 'controller.depth.k1'?\n")
+    assert res.output == (
+        f"error: {scenario}: unknown key 'controller.depth.kk1' (= 1.0) for name \"atsmc_ndo\"; "
+        "did you mean 'controller.depth.k1'?\n"
+    )
     assert "Traceback" not in res.output
     assert not any(tmp_path.glob("c-*"))
 
@@ -116,29 +127,65 @@ def test_bad_set_exits_2(scenario, tmp_path):
 
 
 def test_a_failed_run_exits_1_and_says_why(scenario, tmp_path):
-    res = CliRunner().invoke(cli.main, ["run", str(scenario), "--out", str(tmp_path), "--set", "controller.name=constant",
-                                        "--set", "plant.overrides.M_qabsq=188", "--set", "initial.nu=[1.54,0,0,0,0.2,0]"])
+    res = CliRunner().invoke(
+        cli.main,
+        [
+            "run",
+            str(scenario),
+            "--out",
+            str(tmp_path),
+            "--set",
+            "controller.name=constant",
+            "--set",
+            "plant.overrides.M_qabsq=188",
+            "--set",
+            "initial.nu=[1.54,0,0,0,0.2,0]",
+        ],
+    )
     assert res.exit_code == 1
     first = res.output.splitlines()[0]
-    assert first.startswith("failed  c-") and ": reduced3: non-finite or diverged state at t = 0.235 s" in first
+    assert (
+        first.startswith("failed  c-") and ": reduced3: non-finite or diverged state at t = 0.235 s" in first
+    )
 
 
 def test_the_module_runs_as_a_script(scenario, tmp_path):
-    res = subprocess.run([sys.executable, "-m", "auv_env.cli", "run", str(scenario), "--out", str(tmp_path),
-                          "--set", "duration=0.2"], capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "auv_env.cli",
+            "run",
+            str(scenario),
+            "--out",
+            str(tmp_path),
+            "--set",
+            "duration=0.2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 0, res.stderr
     assert f"results: {tmp_path}/c-" in res.stdout
-    bad = subprocess.run([sys.executable, "-m", "auv_env.cli", "run", str(scenario), "--set", "durat=1"],
-                         capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        [sys.executable, "-m", "auv_env.cli", "run", str(scenario), "--set", "durat=1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert bad.returncode == 2
     assert bad.stderr == "error: --set durat=1: unknown key 'durat' (= 1); did you mean 'duration'?\n"
 
 
-SWEEP = SCENARIO + """
+SWEEP = (
+    SCENARIO
+    + """
 [sweep.grid]
 "controller.depth.k1" = [1.0, 1.4]
 "controller.depth.K_Omega1" = [0.0, 0.5]
 """
+)
 
 
 def test_sweep_then_report(tmp_path):
@@ -152,7 +199,13 @@ def test_sweep_then_report(tmp_path):
     cols = outputs.read_sweep_summary(out)
     assert list(cols["controller.depth.k1"]) == [1.0, 1.0, 1.4, 1.4]
     assert list(cols["controller.depth.K_Omega1"]) == [0.0, 0.5, 0.0, 0.5]
-    for m in ("rms_depth_error", "max_depth_error", "max_abs_delta_s", "saturation_fraction", "chattering_index"):
+    for m in (
+        "rms_depth_error",
+        "max_depth_error",
+        "max_abs_delta_s",
+        "saturation_fraction",
+        "chattering_index",
+    ):
         assert m in cols
     again = invoke("sweep", str(p), "--out", str(out), "--workers", "2", "--no-progress")
     assert "4 ok, 0 failed, 4 already complete" in again.output
@@ -160,9 +213,15 @@ def test_sweep_then_report(tmp_path):
     assert rep.exit_code == 0 and rep.output == f"report: {out / 'report' / 'report.md'}\n"
     md = (out / "report" / "report.md").read_text()
     assert md.startswith("# Sweep sweep\n\n4 runs, 4 ok, 0 failed.")
-    assert "| run_id | status | `controller.depth.k1` | `controller.depth.K_Omega1` | rms_depth_error [m] |" in md
-    for fig in ("metrics_vs_controller_depth_k1.png", "metrics_vs_controller_depth_K_Omega1.png",
-                "depth_error_runs.png"):
+    assert (
+        "| run_id | status | `controller.depth.k1` | `controller.depth.K_Omega1` | rms_depth_error [m] |"
+        in md
+    )
+    for fig in (
+        "metrics_vs_controller_depth_k1.png",
+        "metrics_vs_controller_depth_K_Omega1.png",
+        "depth_error_runs.png",
+    ):
         assert (out / "report" / fig).stat().st_size > 1000
         assert f"]({fig})" in md
     run = out / cols["run_id"][0]
@@ -176,11 +235,17 @@ def test_sweep_then_report(tmp_path):
 
 def test_sweep_with_a_failing_run_exits_1(tmp_path):
     p = tmp_path / "s.toml"
-    p.write_text(SWEEP.replace('"controller.depth.K_Omega1" = [0.0, 0.5]', '"plant.overrides.M_qabsq" = [-188.0, 188.0]')
-                 .replace('[controller.depth]\nname = "atsmc_ndo"', '[controller]\nname = "constant"')
-                 .replace('"controller.depth.k1" = [1.0, 1.4]\n', "")
-                 .replace("[initial]\n", "[initial]\nnu = [1.54, 0.0, 0.0, 0.0, 0.2, 0.0]\n"))
-    res = CliRunner().invoke(cli.main, ["sweep", str(p), "--out", str(tmp_path / "o"), "--workers", "1", "--no-progress"])
+    p.write_text(
+        SWEEP.replace(
+            '"controller.depth.K_Omega1" = [0.0, 0.5]', '"plant.overrides.M_qabsq" = [-188.0, 188.0]'
+        )
+        .replace('[controller.depth]\nname = "atsmc_ndo"', '[controller]\nname = "constant"')
+        .replace('"controller.depth.k1" = [1.0, 1.4]\n', "")
+        .replace("[initial]\n", "[initial]\nnu = [1.54, 0.0, 0.0, 0.0, 0.2, 0.0]\n")
+    )
+    res = CliRunner().invoke(
+        cli.main, ["sweep", str(p), "--out", str(tmp_path / "o"), "--workers", "1", "--no-progress"]
+    )
     assert res.exit_code == 1
     assert "1 ok, 1 failed, 0 already complete" in res.output
     cols = outputs.read_sweep_summary(tmp_path / "o")
@@ -191,7 +256,10 @@ def test_sweep_with_a_failing_run_exits_1(tmp_path):
 def test_report_of_a_folder_without_results_exits_2(tmp_path):
     res = CliRunner().invoke(cli.main, ["report", str(tmp_path)])
     assert res.exit_code == 2
-    assert res.output == f"error: {tmp_path}: neither a run folder (summary.json) nor a sweep folder (run folders)\n"
+    assert (
+        res.output
+        == f"error: {tmp_path}: neither a run folder (summary.json) nor a sweep folder (run folders)\n"
+    )
 
 
 def test_list_controllers_and_scenarios():
@@ -209,7 +277,8 @@ def test_list_controllers_and_scenarios():
 
 def test_scenarios_readme_is_up_to_date():
     assert docs.readme_path().read_text(encoding="utf-8") == docs.render(), (
-        "scenarios/README.md is out of date: run python -m auv_env.scenario.docs --write")
+        "scenarios/README.md is out of date: run python -m auv_env.scenario.docs --write"
+    )
 
 
 SHIPPED = sorted(paths.scenarios_dir().glob("*.toml"))
@@ -224,8 +293,17 @@ def test_every_shipped_scenario_runs_briefly(path, tmp_path):
         res = invoke("run", str(path), "--out", str(tmp_path), "--set", "duration=2")
         assert res.exit_code in (0, 1), res.output
     else:
-        res = invoke("sweep", str(path), "--out", str(tmp_path), "--set", "duration=2", "--workers", "1",
-                     "--no-progress")
+        res = invoke(
+            "sweep",
+            str(path),
+            "--out",
+            str(tmp_path),
+            "--set",
+            "duration=2",
+            "--workers",
+            "1",
+            "--no-progress",
+        )
         assert res.exit_code in (0, 1), res.output
         assert len(outputs.read_sweep_summary(tmp_path)["run_id"]) == len(expand(sc))
     summaries = [outputs.read_summary(d) for d in tmp_path.iterdir() if d.is_dir()]

@@ -37,8 +37,29 @@ period = 20.0
 name = "atsmc_ndo"
 """
 
-REQUIRED_COLUMNS = ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
-                    "delta_s", "delta_r", "thrust", "delta_s_cmd", "delta_r_cmd", "thrust_cmd", "z_ref", "d_out")
+REQUIRED_COLUMNS = (
+    "t",
+    "x",
+    "y",
+    "z",
+    "phi",
+    "theta",
+    "psi",
+    "u",
+    "v",
+    "w",
+    "p",
+    "q",
+    "r",
+    "delta_s",
+    "delta_r",
+    "thrust",
+    "delta_s_cmd",
+    "delta_r_cmd",
+    "thrust_cmd",
+    "z_ref",
+    "d_out",
+)
 
 
 @pytest.fixture(scope="module")
@@ -75,8 +96,22 @@ def test_summary_json(run_folder):
     folder, spec, summary = run_folder
     data = json.loads((folder / "summary.json").read_text())
     assert data == outputs.to_json(summary)
-    assert set(data) == {"run_id", "scenario", "source", "status", "error", "failed_at", "seed", "wall_time_s",
-                         "real_time_factor", "metrics", "swept", "versions", "timeseries", "settings"}
+    assert set(data) == {
+        "run_id",
+        "scenario",
+        "source",
+        "status",
+        "error",
+        "failed_at",
+        "seed",
+        "wall_time_s",
+        "real_time_factor",
+        "metrics",
+        "swept",
+        "versions",
+        "timeseries",
+        "settings",
+    }
     assert data["run_id"] == spec.run_id and data["scenario"] == "out" and data["source"] == "out.toml"
     assert data["status"] == "ok" and data["error"] is None and data["failed_at"] is None
     assert data["seed"] == 5
@@ -85,16 +120,29 @@ def test_summary_json(run_folder):
     assert data["versions"]["numpy"] == np.__version__
     assert data["timeseries"] == "timeseries.parquet"
     assert data["settings"]["actuators"]["fin_limit"] == "inf"  # JSON has no inf
-    for key in ("rms_depth_error", "max_depth_error", "max_abs_delta_s", "saturation_fraction", "chattering_index"):
+    for key in (
+        "rms_depth_error",
+        "max_depth_error",
+        "max_abs_delta_s",
+        "saturation_fraction",
+        "chattering_index",
+    ):
         assert key in data["metrics"]
     assert data["metrics"]["rms_depth_error_late"] is None  # NaN (no sample after 60 s) -> null
     assert outputs.read_summary(folder) == data
 
 
 def test_to_json_maps_non_finite_numbers():
-    assert outputs.to_json({"a": math.inf, "b": -math.inf, "c": math.nan, "d": np.float64(1.5),
-                            "e": [np.int64(2), (1.0,)], "f": np.bool_(True)}) == \
-        {"a": "inf", "b": "-inf", "c": None, "d": 1.5, "e": [2, [1.0]], "f": True}
+    assert outputs.to_json(
+        {
+            "a": math.inf,
+            "b": -math.inf,
+            "c": math.nan,
+            "d": np.float64(1.5),
+            "e": [np.int64(2), (1.0,)],
+            "f": np.bool_(True),
+        }
+    ) == {"a": "inf", "b": "-inf", "c": None, "d": 1.5, "e": [2, [1.0]], "f": True}
     assert outputs.from_json_float(None) != outputs.from_json_float(None)  # NaN
     assert outputs.from_json_float("inf") == math.inf
 
@@ -142,18 +190,45 @@ def test_read_summary_refuses_incomplete_runs(tmp_path):
 
 def test_sweep_summary_rows(tmp_path):
     summaries = [
-        {"run_id": "a", "status": "ok", "error": None, "failed_at": None, "seed": 1, "wall_time_s": 0.5,
-         "real_time_factor": 200.0, "swept": {"controller.depth.k1": 1.0, "controller.depth.name": "smc"},
-         "metrics": {"rms_depth_error": 0.1, "chattering_index": 2.0}},
-        {"run_id": "b", "status": "failed", "error": "diverged", "failed_at": 3.25, "seed": 2, "wall_time_s": None,
-         "real_time_factor": None, "swept": {"controller.depth.k1": 2.0, "controller.depth.name": "atsmc_ndo"},
-         "metrics": {"rms_depth_error": None}},
+        {
+            "run_id": "a",
+            "status": "ok",
+            "error": None,
+            "failed_at": None,
+            "seed": 1,
+            "wall_time_s": 0.5,
+            "real_time_factor": 200.0,
+            "swept": {"controller.depth.k1": 1.0, "controller.depth.name": "smc"},
+            "metrics": {"rms_depth_error": 0.1, "chattering_index": 2.0},
+        },
+        {
+            "run_id": "b",
+            "status": "failed",
+            "error": "diverged",
+            "failed_at": 3.25,
+            "seed": 2,
+            "wall_time_s": None,
+            "real_time_factor": None,
+            "swept": {"controller.depth.k1": 2.0, "controller.depth.name": "atsmc_ndo"},
+            "metrics": {"rms_depth_error": None},
+        },
     ]
     path = outputs.write_sweep_summary(tmp_path, summaries, ["controller.depth.k1", "controller.depth.name"])
     assert path == tmp_path / "summary.parquet"
     cols = outputs.read_sweep_summary(tmp_path)
-    assert list(cols) == ["run_id", "status", "error", "failed_at", "seed", "wall_time_s", "real_time_factor",
-                          "controller.depth.k1", "controller.depth.name", "rms_depth_error", "chattering_index"]
+    assert list(cols) == [
+        "run_id",
+        "status",
+        "error",
+        "failed_at",
+        "seed",
+        "wall_time_s",
+        "real_time_factor",
+        "controller.depth.k1",
+        "controller.depth.name",
+        "rms_depth_error",
+        "chattering_index",
+    ]
     assert list(cols["run_id"]) == ["a", "b"] and list(cols["status"]) == ["ok", "failed"]
     assert list(cols["error"]) == [None, "diverged"]
     assert cols["failed_at"][1] == 3.25 and math.isnan(cols["failed_at"][0])

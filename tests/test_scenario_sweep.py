@@ -22,13 +22,18 @@ kind = "reduced3"
 name = "atsmc_ndo"
 """
 
-GRID = BASE + """
+GRID = (
+    BASE
+    + """
 [sweep.grid]
 "controller.depth.k1" = [1.0, 1.2, 1.4]
 "controller.depth.K_Omega1" = [0.0, 0.5]
 """
+)
 
-MC = BASE + """
+MC = (
+    BASE
+    + """
 [disturbance.d_out]
 kind = "harmonics"
 
@@ -41,12 +46,19 @@ seed = 3
 "disturbance.d_out.phases[1]" = { dist = "normal", mean = 0.0, std = 0.1 }
 "controller.depth.name" = { dist = "choice", values = ["atsmc_ndo", "smc"] }
 """
+)
 
 
 def test_grid_is_the_cartesian_product_in_file_order():
     runs = expand(loads_scenario(GRID, "g.toml"))
     assert [(r.swept["controller.depth.k1"], r.swept["controller.depth.K_Omega1"]) for r in runs] == [
-        (1.0, 0.0), (1.0, 0.5), (1.2, 0.0), (1.2, 0.5), (1.4, 0.0), (1.4, 0.5)]
+        (1.0, 0.0),
+        (1.0, 0.5),
+        (1.2, 0.0),
+        (1.2, 0.5),
+        (1.4, 0.0),
+        (1.4, 0.5),
+    ]
     for r in runs:
         assert r.settings["controller"]["depth"]["k1"] == r.swept["controller.depth.k1"]
         assert r.settings["controller"]["depth"]["K_Omega1"] == r.swept["controller.depth.K_Omega1"]
@@ -60,11 +72,14 @@ def test_run_ids_are_stable_and_depend_only_on_settings():
     assert all(r.run_id.startswith("s-") and len(r.run_id) == len("s-") + 12 for r in a)
     assert len({r.run_id for r in a}) == 6
     # reordering the grid keys and values changes the order of the runs, not their ids
-    reordered = BASE + """
+    reordered = (
+        BASE
+        + """
 [sweep.grid]
 "controller.depth.K_Omega1" = [0.5, 0.0]
 "controller.depth.k1" = [1.4, 1.2, 1.0]
 """
+    )
     c = expand(loads_scenario(reordered, "other.toml"))
     assert {r.run_id for r in c} == {r.run_id for r in a}
     # the id is a function of the resolved settings (seed included, description excluded)
@@ -79,20 +94,26 @@ def test_a_single_run_equals_the_grid_point_with_the_same_settings():
     runs = expand(loads_scenario(GRID.replace('"controller.depth.K_Omega1" = [0.0, 0.5]\n', ""), "g.toml"))
     # with seeds = "common" the runs keep the scenario's seed, so one of them is the plain scenario
     common = GRID.replace("[sweep.grid]", '[sweep]\nseeds = "common"\n\n[sweep.grid]').replace(
-        '"controller.depth.K_Omega1" = [0.0, 0.5]\n', "")
+        '"controller.depth.K_Omega1" = [0.0, 0.5]\n', ""
+    )
     runs_common = expand(loads_scenario(common, "g.toml"))
-    plain = expand(loads_scenario(BASE.replace('name = "atsmc_ndo"', 'name = "atsmc_ndo"\nk1 = 1.2'), "p.toml"))
+    plain = expand(
+        loads_scenario(BASE.replace('name = "atsmc_ndo"', 'name = "atsmc_ndo"\nk1 = 1.2'), "p.toml")
+    )
     assert plain[0].run_id == runs_common[1].run_id
     assert plain[0].run_id != runs[1].run_id  # per-run seeds differ from the scenario's
     assert {r.seed for r in runs_common} == {11}
 
 
 def test_run_ids_do_not_depend_on_the_process():
-    code = ("import json,sys; from auv_env.scenario import expand, loads_scenario; "
-            "print(json.dumps([r.run_id for r in expand(loads_scenario(sys.stdin.read(), 'g.toml'))]))")
+    code = (
+        "import json,sys; from auv_env.scenario import expand, loads_scenario; "
+        "print(json.dumps([r.run_id for r in expand(loads_scenario(sys.stdin.read(), 'g.toml'))]))"
+    )
     env = {**os.environ, "PYTHONHASHSEED": "12345"}
-    out = subprocess.run([sys.executable, "-c", code], input=GRID, capture_output=True, text=True, env=env,
-                         check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", code], input=GRID, capture_output=True, text=True, env=env, check=True
+    ).stdout
     assert json.loads(out) == [r.run_id for r in expand(loads_scenario(GRID, "g.toml"))]
 
 
@@ -121,7 +142,7 @@ def test_monte_carlo_draws_are_seeded_and_independent_of_key_order():
     # keys listed in another order draw the same values
     lines = MC.splitlines()
     i = lines.index("[sweep.random]")
-    shuffled = "\n".join(lines[:i + 1] + lines[i + 1:][::-1]) + "\n"
+    shuffled = "\n".join(lines[: i + 1] + lines[i + 1 :][::-1]) + "\n"
     assert [r.swept for r in expand(loads_scenario(shuffled, "mc.toml"))] == [r.swept for r in runs]
     # another sweep seed draws other values
     other = expand(loads_scenario(MC.replace("seed = 3", "seed = 4"), "mc.toml"))

@@ -11,5 +11,13 @@ from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.load import Scenario, load_scenario, loads_scenario
 from auv_env.scenario.sweep import RunSpec, expand, run_id, single_run
 
-__all__ = ["RunSpec", "Scenario", "ScenarioError", "expand", "load_scenario", "loads_scenario", "run_id",
-           "single_run"]
+__all__ = [
+    "RunSpec",
+    "Scenario",
+    "ScenarioError",
+    "expand",
+    "load_scenario",
+    "loads_scenario",
+    "run_id",
+    "single_run",
+]

@@ -25,8 +25,13 @@ def make_plant(settings: Mapping[str, Any]) -> Plant:
         from auv_env.plants.mujoco6dof import Mujoco6DOF
 
         return Mujoco6DOF(
-            timestep=plant["timestep"], integrator=plant["integrator"], fin_limit=act["fin_limit"],
-            fin_tau=act["fin_tau"], fin_rate=act["fin_rate"], overrides=overrides, scene=False,
+            timestep=plant["timestep"],
+            integrator=plant["integrator"],
+            fin_limit=act["fin_limit"],
+            fin_tau=act["fin_tau"],
+            fin_rate=act["fin_rate"],
+            overrides=overrides,
+            scene=False,
         )
     if plant["kind"] == "reduced3":
         from auv_env.plants.reduced3 import Reduced3
@@ -39,8 +44,9 @@ def make_plant(settings: Mapping[str, Any]) -> Plant:
             for k, v in overrides.items():
                 (strings if isinstance(v, str) else coef)[k] = v
             params = dataclasses.replace(params, coef=coef, strings=strings)
-        return Reduced3(timestep=plant["timestep"], U_c=plant["surge_speed"], fin_limit=act["fin_limit"],
-                        params=params)
+        return Reduced3(
+            timestep=plant["timestep"], U_c=plant["surge_speed"], fin_limit=act["fin_limit"], params=params
+        )
     raise ValueError(f"unknown plant kind {plant['kind']!r}")
 
 
@@ -50,8 +56,13 @@ def make_signal(table: Mapping[str, Any]) -> ref_lib.Signal | None:
     params = {k: v for k, v in table.items() if k != "kind"}
     if kind == "none":
         return None
-    classes = {"constant": ref_lib.Constant, "step": ref_lib.Step, "ramp": ref_lib.Ramp,
-               "sine": ref_lib.Sine, "waypoints": ref_lib.Waypoints}
+    classes = {
+        "constant": ref_lib.Constant,
+        "step": ref_lib.Step,
+        "ramp": ref_lib.Ramp,
+        "sine": ref_lib.Sine,
+        "waypoints": ref_lib.Waypoints,
+    }
     return classes[kind](**params)
 
 
@@ -60,11 +71,15 @@ def make_disturbance(settings: Mapping[str, Any]) -> dist_lib.DisturbanceSource 
     parts: list[dist_lib.DisturbanceSource] = []
     d = settings["disturbance"]["d_out"]
     if d["kind"] == "paper":
-        parts.append(dist_lib.PitchMoment(dist_lib.PAPER_TERMS, t_start=d["t_start"], t_end=d["t_end"],
-                                          scale=d["scale"]))
+        parts.append(
+            dist_lib.PitchMoment(
+                dist_lib.PAPER_TERMS, t_start=d["t_start"], t_end=d["t_end"], scale=d["scale"]
+            )
+        )
     elif d["kind"] == "harmonics":
-        terms = tuple(dist_lib.Harmonic(a, p, ph, "sin")
-                      for a, p, ph in zip(d["amplitudes"], d["periods"], d["phases"]))
+        terms = tuple(
+            dist_lib.Harmonic(a, p, ph, "sin") for a, p, ph in zip(d["amplitudes"], d["periods"], d["phases"])
+        )
         parts.append(dist_lib.PitchMoment(terms, t_start=d["t_start"], t_end=d["t_end"], scale=d["scale"]))
     elif d["kind"] == "constant":
         parts.append(dist_lib.ConstantMoment(d["d_out"], t_start=d["t_start"], t_end=d["t_end"]))
@@ -154,8 +169,15 @@ def run(settings: Mapping[str, Any]) -> Any:
 
     o = make_run(settings)
     return run_closed_loop(
-        o.plant, o.controller, duration=o.duration, depth_ref=o.depth_ref, heading_ref=o.heading_ref,
-        speed_ref=o.speed_ref, disturbance=o.disturbance, noise=o.noise, seed=o.seed, initial=o.initial,
+        o.plant,
+        o.controller,
+        duration=o.duration,
+        depth_ref=o.depth_ref,
+        heading_ref=o.heading_ref,
+        speed_ref=o.speed_ref,
+        disturbance=o.disturbance,
+        noise=o.noise,
+        seed=o.seed,
+        initial=o.initial,
         log_hydro=o.log_hydro,
     )
-

@@ -66,7 +66,7 @@ def attribute_docs(cls: type) -> dict[str, str]:
             continue
         current: str | None = None
         indent: int | None = None
-        for ln in lines[start + 1:]:
+        for ln in lines[start + 1 :]:
             if not ln.strip():
                 current = None
                 continue
@@ -110,11 +110,15 @@ def registered(builtins_only: bool = False) -> list[ControllerInfo]:
             continue
         doc = inspect.cleandoc(cls.__doc__ or "").splitlines()
         settings = getattr(cls, "settings_class", None)
-        out.append(ControllerInfo(
-            name=name, doc=doc[0] if doc else "", settings=settings,
-            channels=tuple(sorted(getattr(cls, "channels", ()))),
-            field_docs=attribute_docs(settings) if settings is not None else {},
-        ))
+        out.append(
+            ControllerInfo(
+                name=name,
+                doc=doc[0] if doc else "",
+                settings=settings,
+                channels=tuple(sorted(getattr(cls, "channels", ()))),
+                field_docs=attribute_docs(settings) if settings is not None else {},
+            )
+        )
     return out
 
 

@@ -102,8 +102,10 @@ def fields_table(fields: tuple[Field, ...], prefix: str, no_range: str = "-") ->
     lines = ["| key | type | unit | default | range | description |", "|---|---|---|---|---|---|"]
     for f in fields:
         key = f"{prefix}.{f.name}" if prefix else f.name
-        lines.append(f"| `{key}` | {f.type} | {_cell(f.unit) or '-'} | {_cell(_default(f))} | "
-                     f"{_cell(f.range_text()) or no_range} | {_cell(f.doc)} |")
+        lines.append(
+            f"| `{key}` | {f.type} | {_cell(f.unit) or '-'} | {_cell(_default(f))} | "
+            f"{_cell(f.range_text()) or no_range} | {_cell(f.doc)} |"
+        )
     return lines
 
 
@@ -120,7 +122,10 @@ def _table_docs(table: Table, prefix: str, level: int) -> list[str]:
         from auv_env.vehicle import load_vehicle_params
 
         p = load_vehicle_params()
-        values = {**{k: format_value(v) for k, v in p.coef.items()}, **{k: format_value(v) for k, v in p.strings.items()}}
+        values = {
+            **{k: format_value(v) for k, v in p.coef.items()},
+            **{k: format_value(v) for k, v in p.strings.items()},
+        }
         out += ["| key | type | model file value |", "|---|---|---|"]
         out += [f"| `{prefix}.{k}` | {t} | `{values.get(k, '')}` |" for k, t in keys.items()]
         return out + [""]
@@ -130,11 +135,13 @@ def _table_docs(table: Table, prefix: str, level: int) -> list[str]:
     if table.discriminator and not callable(table.variants):
         # static variants (controllers' come from the registry: see controllers_docs)
         for v in table.get_variants().values():
-            out += [f"{'#' * min(level + 1, 6)} `{table.discriminator} = \"{v.name}\"`", "", v.doc, ""]
+            out += [f'{"#" * min(level + 1, 6)} `{table.discriminator} = "{v.name}"`', "", v.doc, ""]
             rows = fields_table(v.fields, prefix)
             out += (rows + [""]) if rows else []
     for child in table.children:
-        out += _table_docs(child, f"{prefix}.{child.name}" if prefix else child.name, level + (1 if table.name else 0))
+        out += _table_docs(
+            child, f"{prefix}.{child.name}" if prefix else child.name, level + (1 if table.name else 0)
+        )
     return out
 
 
@@ -142,14 +149,18 @@ def controllers_docs(level: int = 3) -> list[str]:
     """One table per built-in controller: its settings with defaults, units and meaning."""
     from auv_env.scenario import controllers as ctl
 
-    out = ["## Controller parameters", "",
-           "The keys of `[controller]` (a single controller) or of `[controller.depth]`, "
-           "`[controller.heading]`, `[controller.speed]` (a composite) for each built-in controller; "
-           "`auv list controllers` also shows third-party ones (entry point group "
-           "`auv_testbed.controllers`). Defaults are the controller's own.", ""]
+    out = [
+        "## Controller parameters",
+        "",
+        "The keys of `[controller]` (a single controller) or of `[controller.depth]`, "
+        "`[controller.heading]`, `[controller.speed]` (a composite) for each built-in controller; "
+        "`auv list controllers` also shows third-party ones (entry point group "
+        "`auv_testbed.controllers`). Defaults are the controller's own.",
+        "",
+    ]
     for c in ctl.registered(builtins_only=True):
         v = schema.controller_variant(c.name, c.doc, c.settings, c.field_docs)
-        out += [f"{'#' * level} `name = \"{c.name}\"`", "", f"{c.doc} Sets: {', '.join(c.channels)}.", ""]
+        out += [f'{"#" * level} `name = "{c.name}"`', "", f"{c.doc} Sets: {', '.join(c.channels)}.", ""]
         out += fields_table(v.fields, "", no_range="see description") + [""]
     return out
 
@@ -161,7 +172,9 @@ def shipped_docs() -> list[str]:
     out = ["## Shipped scenarios", "", "| file | runs | description |", "|---|---:|---|"]
     for f in sorted(paths.scenarios_dir().glob("*.toml")):
         sc = load_scenario(f)
-        out.append(f"| [`{f.name}`]({f.name}) | {len(expand(sc))} | {_cell(sc.settings.get('description', ''))} |")
+        out.append(
+            f"| [`{f.name}`]({f.name}) | {len(expand(sc))} | {_cell(sc.settings.get('description', ''))} |"
+        )
     return out + [""]
 
 

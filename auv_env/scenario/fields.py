@@ -119,6 +119,7 @@ class Field:
 
     @property
     def required(self) -> bool:
+        """The key must be given (it has no default)."""
         return self.default is REQUIRED
 
     @property
@@ -129,6 +130,7 @@ class Field:
 
     @property
     def is_list(self) -> bool:
+        """A list of numbers (``float[N]`` or ``float[]``)."""
         return self.type.startswith("float[")
 
     def type_text(self) -> str:
@@ -149,11 +151,14 @@ class Field:
             return f"{'>' if self.low_open else '>='} {_fmt_bound(lo)}"
         if lo is None:
             return f"{'<' if self.high_open else '<='} {_fmt_bound(hi)}"
-        return f"in {'(' if self.low_open else '['}{_fmt_bound(lo)}, {_fmt_bound(hi)}{')' if self.high_open else ']'}"
+        left, right = "(" if self.low_open else "[", ")" if self.high_open else "]"
+        return f"in {left}{_fmt_bound(lo)}, {_fmt_bound(hi)}{right}"
 
     def _check_number(self, value: Any, integer: bool) -> float | int:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise FieldError(f"expected {'an integer' if integer else 'a number'}, got {describe_type(value)}")
+            raise FieldError(
+                f"expected {'an integer' if integer else 'a number'}, got {describe_type(value)}"
+            )
         if integer and not isinstance(value, int):
             raise FieldError(f"expected an integer, got {describe_type(value)}")
         v = value if integer else float(value)
@@ -285,12 +290,14 @@ class Table:
         return memo[v]
 
     def field(self, name: str) -> Field | None:
+        """The field ``name`` of the table (not of a variant), or None."""
         for f in self.fields:
             if f.name == name:
                 return f
         return None
 
     def child(self, name: str) -> Table | None:
+        """The sub-table ``name``, or None."""
         for c in self.children:
             if c.name == name:
                 return c
@@ -302,8 +309,9 @@ class Table:
             return ()
         return self.children
 
-    def fields_for(self, variant: str | None, memo: dict[Any, Mapping[str, Variant]] | None = None
-                   ) -> tuple[Field, ...]:
+    def fields_for(
+        self, variant: str | None, memo: dict[Any, Mapping[str, Variant]] | None = None
+    ) -> tuple[Field, ...]:
         """The table's fields plus those of ``variant`` (if it is one of its variants)."""
         if variant is None:
             return self.fields

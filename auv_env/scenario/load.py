@@ -82,6 +82,7 @@ class Scenario:
 
     @property
     def name(self) -> str:
+        """The scenario's name."""
         return self.settings["name"]
 
     def get(self, path: str) -> Any:
@@ -187,7 +188,9 @@ def lookup_field(path: str, raw: Mapping[str, Any] | None, memo: dict[Any, Any] 
         for f in fields:
             if f.name == k:
                 if not last:
-                    raise KeyError(f"unknown key '{path}' ('{'.'.join(kp.keys[:depth + 1])}' is not a table)")
+                    raise KeyError(
+                        f"unknown key '{path}' ('{'.'.join(kp.keys[: depth + 1])}' is not a table)"
+                    )
                 if kp.index is not None:
                     if not f.is_list:
                         raise KeyError(f"'{'.'.join(kp.keys)}' is not a list; it cannot take an index")
@@ -272,11 +275,16 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
         if table.discriminator in raw:
             value = raw[table.discriminator]
             if not isinstance(value, str):
-                problems.add(dpath, f"{dpath} = {format_value(value)}: expected a string, got {describe_type(value)}")
+                problems.add(
+                    dpath, f"{dpath} = {format_value(value)}: expected a string, got {describe_type(value)}"
+                )
             elif value not in variants:
                 choices = ", ".join(f'"{c}"' for c in variants)
-                problems.add(dpath, f"{dpath} = {format_value(value)}: must be one of {choices}"
-                             + schema.suggestion_text(value, variants).replace("'", '"'))
+                problems.add(
+                    dpath,
+                    f"{dpath} = {format_value(value)}: must be one of {choices}"
+                    + schema.suggestion_text(value, variants).replace("'", '"'),
+                )
             else:
                 variant = value
         elif dfield.required:
@@ -335,8 +343,10 @@ def _controller_slots(settings: Mapping[str, Any]) -> list[tuple[str, Mapping[st
 
 
 def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
-    """Builds each controller's settings, then the controller (cheap), so that the controllers'
-    own checks run now; a refused setting is reported at its key path."""
+    """Builds each controller's settings, then the controller (cheap), so their checks run now.
+
+    A refused setting is reported at its key path.
+    """
     from auv_env.scenario import controllers as ctl
 
     if "registry" not in problems.memo:
@@ -357,7 +367,7 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
                 key = _join(path, m.group(1))
                 problems.add(key, f"{key} = {format_value(params[m.group(1)])}: out of range: {m.group(2)}")
             else:
-                problems.add(path, f"{path} (controller \"{name}\"): {e}")
+                problems.add(path, f'{path} (controller "{name}"): {e}')
     if ok:
         try:
             controller = ctl.make(settings["controller"], reg)
@@ -367,8 +377,11 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
         period, duration = controller.sample_time, settings["duration"]
         n = round(duration / period)
         if n < 1 or abs(n * period - duration) > 1e-9 * max(1.0, duration):
-            problems.add("duration", f"duration = {format_value(duration)}: must be a whole number of control "
-                         f"periods ({format_value(period)} s, the controller's sample time)")
+            problems.add(
+                "duration",
+                f"duration = {format_value(duration)}: must be a whole number of control "
+                f"periods ({format_value(period)} s, the controller's sample time)",
+            )
 
 
 def _check_consistency(settings: dict[str, Any], problems: _Problems) -> None:
@@ -379,43 +392,73 @@ def _check_consistency(settings: dict[str, Any], problems: _Problems) -> None:
         if isinstance(period, float) and period > 0:
             n = round(period / dt)
             if n < 1 or abs(n * dt - period) > 1e-9 * max(1.0, period):
-                problems.add(f"{path}.sample_time", f"{path}.sample_time = {format_value(period)}: must be a "
-                             f"whole multiple of plant.timestep = {format_value(dt)} s")
+                problems.add(
+                    f"{path}.sample_time",
+                    f"{path}.sample_time = {format_value(period)}: must be a "
+                    f"whole multiple of plant.timestep = {format_value(dt)} s",
+                )
     if settings["plant"]["kind"] == "reduced3":
         act = settings["actuators"]
         for key, default in (("fin_tau", 0.0), ("fin_rate", math.inf)):
             if act[key] != default:
-                problems.add(f"actuators.{key}", f"actuators.{key} = {format_value(act[key])}: the reduced3 plant "
-                             f"has no fin dynamics; leave it at {format_value(default)} or use plant.kind = "
-                             '"mujoco6dof"')
+                problems.add(
+                    f"actuators.{key}",
+                    f"actuators.{key} = {format_value(act[key])}: the reduced3 plant "
+                    f"has no fin dynamics; leave it at {format_value(default)} or use plant.kind = "
+                    '"mujoco6dof"',
+                )
     for path in ("reference.depth", "reference.heading", "reference.speed"):
         ref = get_path(settings, KeyPath.parse(path)) if settings.get("reference") else {}
         if isinstance(ref, Mapping) and ref.get("kind") == "waypoints":
             t, v = ref.get("times"), ref.get("values")
             if isinstance(t, list) and isinstance(v, list):
                 if len(t) != len(v):
-                    problems.add(f"{path}.values", f"{path}.values = {format_value(v)}: expected {len(t)} "
-                                 f"numbers (one per time in {path}.times), got {len(v)}")
+                    problems.add(
+                        f"{path}.values",
+                        f"{path}.values = {format_value(v)}: expected {len(t)} "
+                        f"numbers (one per time in {path}.times), got {len(v)}",
+                    )
                 elif any(b <= a for a, b in zip(t, t[1:])):
                     problems.add(f"{path}.times", f"{path}.times = {format_value(t)}: must be increasing")
         if isinstance(ref, Mapping) and ref.get("kind") == "ramp":
-            if isinstance(ref.get("t_start"), float) and isinstance(ref.get("t_end"), float) \
-                    and not ref["t_end"] > ref["t_start"]:
-                problems.add(f"{path}.t_end", f"{path}.t_end = {format_value(ref['t_end'])}: must be after "
-                             f"{path}.t_start = {format_value(ref['t_start'])} s")
+            if (
+                isinstance(ref.get("t_start"), float)
+                and isinstance(ref.get("t_end"), float)
+                and not ref["t_end"] > ref["t_start"]
+            ):
+                problems.add(
+                    f"{path}.t_end",
+                    f"{path}.t_end = {format_value(ref['t_end'])}: must be after "
+                    f"{path}.t_start = {format_value(ref['t_start'])} s",
+                )
     d = settings.get("disturbance", {}).get("d_out", {})
     if d.get("kind") == "harmonics":
         lens = {k: len(d[k]) for k in ("amplitudes", "periods", "phases") if isinstance(d.get(k), list)}
         if len(set(lens.values())) > 1:
-            problems.add("disturbance.d_out", "disturbance.d_out: amplitudes, periods and phases must have "
-                         "the same length, got " + ", ".join(f"{k}: {n}" for k, n in lens.items()))
-    if isinstance(d.get("t_start"), float) and isinstance(d.get("t_end"), float) and d["t_end"] < d["t_start"]:
-        problems.add("disturbance.d_out.t_end", f"disturbance.d_out.t_end = {format_value(d['t_end'])}: must be >= "
-                     f"disturbance.d_out.t_start = {format_value(d['t_start'])} s")
+            problems.add(
+                "disturbance.d_out",
+                "disturbance.d_out: amplitudes, periods and phases must have "
+                "the same length, got " + ", ".join(f"{k}: {n}" for k, n in lens.items()),
+            )
+    if (
+        isinstance(d.get("t_start"), float)
+        and isinstance(d.get("t_end"), float)
+        and d["t_end"] < d["t_start"]
+    ):
+        problems.add(
+            "disturbance.d_out.t_end",
+            f"disturbance.d_out.t_end = {format_value(d['t_end'])}: must be >= "
+            f"disturbance.d_out.t_start = {format_value(d['t_start'])} s",
+        )
 
 
-def resolve(raw: Mapping[str, Any], source: str, origins: Mapping[str, str] | None = None,
-            default_name: str = "", memo: dict[Any, Any] | None = None) -> dict[str, Any]:
+def resolve(
+    raw: Mapping[str, Any],
+    source: str,
+    origins: Mapping[str, str] | None = None,
+    default_name: str = "",
+    memo: dict[Any, Any] | None = None,
+) -> dict[str, Any]:
     """Validates a scenario (without its sweep table) and fills in every default.
 
     Args:
@@ -450,8 +493,11 @@ def resolve(raw: Mapping[str, Any], source: str, origins: Mapping[str, str] | No
 
 
 def parse_value(text: str) -> Any:
-    """A ``--set`` value: TOML syntax (``2``, ``1.5``, ``inf``, ``true``, ``[0, 0, 4]``, ``"x"``),
-    falling back to the text itself as a string (``--set plant.kind=mujoco6dof``)."""
+    """Parses a ``--set`` value.
+
+    TOML syntax (``2``, ``1.5``, ``inf``, ``true``, ``[0, 0, 4]``, ``"x"``), falling back to the text
+    itself as a string (``--set plant.kind=mujoco6dof``).
+    """
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
@@ -502,8 +548,9 @@ def apply_overrides(raw: dict[str, Any], overrides: Iterable[str], origins: dict
         raise ScenarioError(problems)
 
 
-def loads_scenario(text: str, source: str = "<string>", overrides: Iterable[str] = (),
-                   default_name: str = "scenario") -> Scenario:
+def loads_scenario(
+    text: str, source: str = "<string>", overrides: Iterable[str] = (), default_name: str = "scenario"
+) -> Scenario:
     """A scenario from TOML text (see :func:`load_scenario`)."""
     try:
         raw = tomllib.loads(text)

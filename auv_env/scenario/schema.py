@@ -29,49 +29,109 @@ INF = math.inf
 def _reference_table(name: str, unit: str, doc: str, default_kind: str, default_value: float) -> Table:
     # field names are those of auv_env.references (Constant, Step, Ramp, Sine, Waypoints)
     variants = {
-        "none": Variant("none", "no reference: the initial value is held (depth: initial depth; heading: "
-                        "initial yaw; speed: initial u)"),
-        "constant": Variant("constant", "a constant set point", (
-            Field("value", "float", default_value, unit, "the set point"),
-        )),
-        "step": Variant("step", "a step from `before` to `after` at `t_step`", (
-            Field("before", "float", REQUIRED, unit, "value for t < t_step"),
-            Field("after", "float", REQUIRED, unit, "value for t >= t_step"),
-            Field("t_step", "float", 0.0, "s", "time of the step", low=0.0),
-        )),
-        "ramp": Variant("ramp", "`start` until `t_start`, then changing at `rate` until `t_end`, then held", (
-            Field("start", "float", REQUIRED, unit, "value before the ramp"),
-            Field("rate", "float", REQUIRED, f"{unit}/s", "slope of the ramp"),
-            Field("t_start", "float", 0.0, "s", "time the ramp starts", low=0.0),
-            Field("t_end", "float", INF, "s", "time the ramp ends (inf: never; must be after t_start)",
-                  low=0.0, high=INF, low_open=True),
-        )),
-        "sine": Variant("sine", "`offset + amplitude sin(2 pi t / period + phase)`", (
-            Field("offset", "float", REQUIRED, unit, "mean value"),
-            Field("amplitude", "float", REQUIRED, unit, "amplitude"),
-            Field("period", "float", REQUIRED, "s", "period", low=0.0, high=INF, low_open=True, high_open=True),
-            Field("phase", "float", 0.0, "rad", "phase at t = 0"),
-        )),
-        "waypoints": Variant("waypoints", "through (`times[i]`, `values[i]`), held before the first and after "
-                             "the last", (
-            Field("times", "float[]", REQUIRED, "s", "strictly increasing times of the waypoints", low=0.0, min_len=1),
-            Field("values", "float[]", REQUIRED, unit, "values at those times (one per time)", min_len=1),
-            Field("shape", "str", "linear", "", "`linear` segments, or `smooth` (quintic: continuous first and "
-                  "second derivatives)", choices=("linear", "smooth")),
-        )),
+        "none": Variant(
+            "none",
+            "no reference: the initial value is held (depth: initial depth; heading: "
+            "initial yaw; speed: initial u)",
+        ),
+        "constant": Variant(
+            "constant",
+            "a constant set point",
+            (Field("value", "float", default_value, unit, "the set point"),),
+        ),
+        "step": Variant(
+            "step",
+            "a step from `before` to `after` at `t_step`",
+            (
+                Field("before", "float", REQUIRED, unit, "value for t < t_step"),
+                Field("after", "float", REQUIRED, unit, "value for t >= t_step"),
+                Field("t_step", "float", 0.0, "s", "time of the step", low=0.0),
+            ),
+        ),
+        "ramp": Variant(
+            "ramp",
+            "`start` until `t_start`, then changing at `rate` until `t_end`, then held",
+            (
+                Field("start", "float", REQUIRED, unit, "value before the ramp"),
+                Field("rate", "float", REQUIRED, f"{unit}/s", "slope of the ramp"),
+                Field("t_start", "float", 0.0, "s", "time the ramp starts", low=0.0),
+                Field(
+                    "t_end",
+                    "float",
+                    INF,
+                    "s",
+                    "time the ramp ends (inf: never; must be after t_start)",
+                    low=0.0,
+                    high=INF,
+                    low_open=True,
+                ),
+            ),
+        ),
+        "sine": Variant(
+            "sine",
+            "`offset + amplitude sin(2 pi t / period + phase)`",
+            (
+                Field("offset", "float", REQUIRED, unit, "mean value"),
+                Field("amplitude", "float", REQUIRED, unit, "amplitude"),
+                Field(
+                    "period",
+                    "float",
+                    REQUIRED,
+                    "s",
+                    "period",
+                    low=0.0,
+                    high=INF,
+                    low_open=True,
+                    high_open=True,
+                ),
+                Field("phase", "float", 0.0, "rad", "phase at t = 0"),
+            ),
+        ),
+        "waypoints": Variant(
+            "waypoints",
+            "through (`times[i]`, `values[i]`), held before the first and after the last",
+            (
+                Field(
+                    "times",
+                    "float[]",
+                    REQUIRED,
+                    "s",
+                    "strictly increasing times of the waypoints",
+                    low=0.0,
+                    min_len=1,
+                ),
+                Field("values", "float[]", REQUIRED, unit, "values at those times (one per time)", min_len=1),
+                Field(
+                    "shape",
+                    "str",
+                    "linear",
+                    "",
+                    "`linear` segments, or `smooth` (quintic: continuous first and second derivatives)",
+                    choices=("linear", "smooth"),
+                ),
+            ),
+        ),
     }
     return Table(
-        name, doc,
+        name,
+        doc,
         fields=(Field("kind", "str", default_kind, "", "kind of reference", choices=tuple(variants)),),
-        discriminator="kind", variants=variants,
+        discriminator="kind",
+        variants=variants,
     )
 
 
-REFERENCE = Table("reference", "Set points the controllers track (auv_env.references).", children=(
-    _reference_table("depth", "m", "Depth reference z_d (NED, positive down).", "constant", 5.0),
-    _reference_table("heading", "rad", "Heading reference psi_d (from north, positive towards east).", "none", 0.0),
-    _reference_table("speed", "m/s", "Surge speed reference u_d.", "none", 1.5436),
-))
+REFERENCE = Table(
+    "reference",
+    "Set points the controllers track (auv_env.references).",
+    children=(
+        _reference_table("depth", "m", "Depth reference z_d (NED, positive down).", "constant", 5.0),
+        _reference_table(
+            "heading", "rad", "Heading reference psi_d (from north, positive towards east).", "none", 0.0
+        ),
+        _reference_table("speed", "m/s", "Surge speed reference u_d.", "none", 1.5436),
+    ),
+)
 
 # ------------------------------------------------------------------------------------------
 # disturbances (auv_env.disturbances)
@@ -92,26 +152,53 @@ _WINDOW = (
 D_OUT = Table(
     "d_out",
     "External pitch moment D_out about body y (the paper's eq. 1), acting in t_start <= t < t_end.",
-    fields=(Field("kind", "str", "none", "", "kind of pitch disturbance",
-                  choices=("none", "paper", "harmonics", "constant")),),
+    fields=(
+        Field(
+            "kind",
+            "str",
+            "none",
+            "",
+            "kind of pitch disturbance",
+            choices=("none", "paper", "harmonics", "constant"),
+        ),
+    ),
     discriminator="kind",
     variants={
         "none": Variant("none", "no pitch disturbance"),
-        "paper": Variant("paper", "the paper's D_out = 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2) "
-                         "[N m], times `scale`", (
-            Field("scale", "float", 1.0, "", "factor on the paper's amplitudes"),
-        ) + _WINDOW),
-        "harmonics": Variant("harmonics", "sum of amplitudes[i] sin(2 pi t / periods[i] + phases[i]) times "
-                             "`scale` (defaults: the paper's three terms)", (
-            Field("amplitudes", "float[]", PAPER_HARMONICS["amplitudes"], "N m", "amplitudes", min_len=1),
-            Field("periods", "float[]", PAPER_HARMONICS["periods"], "s", "periods", low=0.0, high=INF,
-                  low_open=True, high_open=True, min_len=1),
-            Field("phases", "float[]", PAPER_HARMONICS["phases"], "rad", "phases", min_len=1),
-            Field("scale", "float", 1.0, "", "factor on every amplitude"),
-        ) + _WINDOW),
-        "constant": Variant("constant", "a constant moment", (
-            Field("d_out", "float", REQUIRED, "N m", "the moment"),
-        ) + _WINDOW),
+        "paper": Variant(
+            "paper",
+            "the paper's D_out = 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2) "
+            "[N m], times `scale`",
+            (Field("scale", "float", 1.0, "", "factor on the paper's amplitudes"),) + _WINDOW,
+        ),
+        "harmonics": Variant(
+            "harmonics",
+            "sum of amplitudes[i] sin(2 pi t / periods[i] + phases[i]) times "
+            "`scale` (defaults: the paper's three terms)",
+            (
+                Field("amplitudes", "float[]", PAPER_HARMONICS["amplitudes"], "N m", "amplitudes", min_len=1),
+                Field(
+                    "periods",
+                    "float[]",
+                    PAPER_HARMONICS["periods"],
+                    "s",
+                    "periods",
+                    low=0.0,
+                    high=INF,
+                    low_open=True,
+                    high_open=True,
+                    min_len=1,
+                ),
+                Field("phases", "float[]", PAPER_HARMONICS["phases"], "rad", "phases", min_len=1),
+                Field("scale", "float", 1.0, "", "factor on every amplitude"),
+            )
+            + _WINDOW,
+        ),
+        "constant": Variant(
+            "constant",
+            "a constant moment",
+            (Field("d_out", "float", REQUIRED, "N m", "the moment"),) + _WINDOW,
+        ),
     },
 )
 
@@ -119,28 +206,62 @@ CURRENT = Table(
     "current",
     "Water current in NED; every hydrodynamic term of the 6-DOF plant uses the velocity relative to it "
     "(the reduced plant ignores it).",
-    fields=(Field("kind", "str", "none", "", "kind of current", choices=("none", "constant", "gauss_markov")),),
+    fields=(
+        Field("kind", "str", "none", "", "kind of current", choices=("none", "constant", "gauss_markov")),
+    ),
     discriminator="kind",
     variants={
         "none": Variant("none", "still water"),
-        "constant": Variant("constant", "a uniform, steady current", (
-            Field("ned", "float[3]", [0.0, 0.0, 0.0], "m/s", "current velocity (north, east, down)"),
-        )),
-        "gauss_markov": Variant("gauss_markov", "first-order Gauss-Markov process per NED axis around `mean`, "
-                                "drawn from the run's seed", (
-            Field("mean", "float[3]", [0.0, 0.0, 0.0], "m/s", "mean current (north, east, down)"),
-            Field("sigma", "float[3]", [0.05, 0.05, 0.0], "m/s", "stationary standard deviation per axis",
-                  low=0.0),
-            Field("tau", "float", 60.0, "s", "correlation time", low=0.0, high=INF, low_open=True, high_open=True),
-        )),
+        "constant": Variant(
+            "constant",
+            "a uniform, steady current",
+            (Field("ned", "float[3]", [0.0, 0.0, 0.0], "m/s", "current velocity (north, east, down)"),),
+        ),
+        "gauss_markov": Variant(
+            "gauss_markov",
+            "first-order Gauss-Markov process per NED axis around `mean`, drawn from the run's seed",
+            (
+                Field("mean", "float[3]", [0.0, 0.0, 0.0], "m/s", "mean current (north, east, down)"),
+                Field(
+                    "sigma",
+                    "float[3]",
+                    [0.05, 0.05, 0.0],
+                    "m/s",
+                    "stationary standard deviation per axis",
+                    low=0.0,
+                ),
+                Field(
+                    "tau",
+                    "float",
+                    60.0,
+                    "s",
+                    "correlation time",
+                    low=0.0,
+                    high=INF,
+                    low_open=True,
+                    high_open=True,
+                ),
+            ),
+        ),
     },
 )
 
-DISTURBANCE = Table("disturbance", "Exogenous inputs acting on the plant (they add).", children=(D_OUT, CURRENT))
+DISTURBANCE = Table(
+    "disturbance", "Exogenous inputs acting on the plant (they add).", children=(D_OUT, CURRENT)
+)
 
 _NOISE_CHANNELS = (
-    ("depth", "m"), ("depth_rate", "m/s"), ("phi", "rad"), ("theta", "rad"), ("psi", "rad"),
-    ("u", "m/s"), ("v", "m/s"), ("w", "m/s"), ("p", "rad/s"), ("q", "rad/s"), ("r", "rad/s"),
+    ("depth", "m"),
+    ("depth_rate", "m/s"),
+    ("phi", "rad"),
+    ("theta", "rad"),
+    ("psi", "rad"),
+    ("u", "m/s"),
+    ("v", "m/s"),
+    ("w", "m/s"),
+    ("p", "rad/s"),
+    ("q", "rad/s"),
+    ("r", "rad/s"),
 )
 
 NOISE = Table(
@@ -150,10 +271,16 @@ NOISE = Table(
     discriminator="kind",
     variants={
         "none": Variant("none", "perfect measurements"),
-        "gaussian": Variant("gaussian", "white Gaussian noise, one standard deviation per measured quantity", tuple(
-            Field(ch, "float", 0.0, unit, f"standard deviation of {ch}", low=0.0, high=INF, high_open=True)
-            for ch, unit in _NOISE_CHANNELS
-        )),
+        "gaussian": Variant(
+            "gaussian",
+            "white Gaussian noise, one standard deviation per measured quantity",
+            tuple(
+                Field(
+                    ch, "float", 0.0, unit, f"standard deviation of {ch}", low=0.0, high=INF, high_open=True
+                )
+                for ch, unit in _NOISE_CHANNELS
+            ),
+        ),
     },
 )
 
@@ -227,31 +354,82 @@ PLANT = Table(
     "plant",
     "The vehicle model.",
     fields=(
-        Field("kind", "str", REQUIRED, "", "`reduced3`: the paper's eq. (2) (z, theta, q at constant surge speed); "
-              "`mujoco6dof`: the full 6-DOF MuJoCo model", choices=("reduced3", "mujoco6dof")),
-        Field("timestep", "float", 0.005, "s", "physics step; every controller's sample_time must be a whole multiple of it",
-              low=0.0, high=0.1, low_open=True),
-        Field("integrator", "str", "RK4", "", "MuJoCo integrator (mujoco6dof; reduced3 always uses RK4)",
-              choices=("RK4", "Euler", "implicit", "implicitfast")),
-        Field("surge_speed", "float", 1.54, "m/s", "constant surge speed U_c of the reduced plant (reduced3 only)",
-              low=0.0, low_open=True, high=10.0),
+        Field(
+            "kind",
+            "str",
+            REQUIRED,
+            "",
+            "`reduced3`: the paper's eq. (2) (z, theta, q at constant surge speed); "
+            "`mujoco6dof`: the full 6-DOF MuJoCo model",
+            choices=("reduced3", "mujoco6dof"),
+        ),
+        Field(
+            "timestep",
+            "float",
+            0.005,
+            "s",
+            "physics step; every controller's sample_time must be a whole multiple of it",
+            low=0.0,
+            high=0.1,
+            low_open=True,
+        ),
+        Field(
+            "integrator",
+            "str",
+            "RK4",
+            "",
+            "MuJoCo integrator (mujoco6dof; reduced3 always uses RK4)",
+            choices=("RK4", "Euler", "implicit", "implicitfast"),
+        ),
+        Field(
+            "surge_speed",
+            "float",
+            1.54,
+            "m/s",
+            "constant surge speed U_c of the reduced plant (reduced3 only)",
+            low=0.0,
+            low_open=True,
+            high=10.0,
+        ),
     ),
-    children=(Table(
-        "overrides",
-        "Vehicle coefficients replacing those of models/remus100/remus100.xml, by plugin config key "
-        "(e.g. `B = 302.0`, `M_qabsq = -150.0`); both plants use them.",
-        mapping=True, mapping_check=check_override,
-    ),),
+    children=(
+        Table(
+            "overrides",
+            "Vehicle coefficients replacing those of models/remus100/remus100.xml, by plugin config key "
+            "(e.g. `B = 302.0`, `M_qabsq = -150.0`); both plants use them.",
+            mapping=True,
+            mapping_check=check_override,
+        ),
+    ),
 )
 
 ACTUATORS = Table(
     "actuators",
     "Fin limits and servo dynamics (applied in the plant).",
     fields=(
-        Field("fin_limit", "float", 0.2374, "rad", "stern-plane and rudder deflection limit (13.6 deg = 0.2374 rad; "
-              "inf: unlimited, as in the paper)", low=0.0, high=INF, low_open=True),
-        Field("fin_tau", "float", 0.0, "s", "first-order lag time constant of the fins (0: none)", low=0.0, high=10.0),
-        Field("fin_rate", "float", INF, "rad/s", "fin rate limit (inf: none)", low=0.0, high=INF, low_open=True),
+        Field(
+            "fin_limit",
+            "float",
+            0.2374,
+            "rad",
+            "stern-plane and rudder deflection limit (13.6 deg = 0.2374 rad; "
+            "inf: unlimited, as in the paper)",
+            low=0.0,
+            high=INF,
+            low_open=True,
+        ),
+        Field(
+            "fin_tau",
+            "float",
+            0.0,
+            "s",
+            "first-order lag time constant of the fins (0: none)",
+            low=0.0,
+            high=10.0,
+        ),
+        Field(
+            "fin_rate", "float", INF, "rad/s", "fin rate limit (inf: none)", low=0.0, high=INF, low_open=True
+        ),
     ),
 )
 
@@ -260,10 +438,22 @@ INITIAL = Table(
     "Initial state at t = 0.",
     fields=(
         Field("position", "float[3]", [0.0, 0.0, 5.0], "m", "body-origin position (north, east, depth)"),
-        Field("euler", "float[3]", [0.0, 0.0, 0.0], "rad", "roll, pitch (nose up positive), yaw",
-              low=-math.pi, high=math.pi),
-        Field("nu", "float[6]", [1.5436, 0.0, 0.0, 0.0, 0.0, 0.0], "m/s, rad/s",
-              "body velocities u, v, w [m/s] and rates p, q, r [rad/s]"),
+        Field(
+            "euler",
+            "float[3]",
+            [0.0, 0.0, 0.0],
+            "rad",
+            "roll, pitch (nose up positive), yaw",
+            low=-math.pi,
+            high=math.pi,
+        ),
+        Field(
+            "nu",
+            "float[6]",
+            [1.5436, 0.0, 0.0, 0.0, 0.0, 0.0],
+            "m/s, rad/s",
+            "body velocities u, v, w [m/s] and rates p, q, r [rad/s]",
+        ),
     ),
 )
 
@@ -271,12 +461,28 @@ LOGGING = Table(
     "logging",
     "What is recorded.",
     fields=(
-        Field("hydro", "bool", True, "", "record the hydrodynamic force parts (`hydro.<part>.<axis>` columns)"),
+        Field(
+            "hydro", "bool", True, "", "record the hydrodynamic force parts (`hydro.<part>.<axis>` columns)"
+        ),
         Field("timeseries", "bool", True, "", "write timeseries.parquet (summary.json is always written)"),
         Field("rerun", "bool", False, "", "also write a Rerun recording run.rrd (see docs/rerun.md)"),
-        Field("camera_rate", "float", 0.0, "Hz", "camera frames per second in run.rrd (0: none)", low=0.0, high=100.0),
-        Field("camera_size", "str", "320x240", "px", "camera frame size in run.rrd, WIDTHxHEIGHT",
-              pattern=r"[1-9][0-9]*x[1-9][0-9]*"),
+        Field(
+            "camera_rate",
+            "float",
+            0.0,
+            "Hz",
+            "camera frames per second in run.rrd (0: none)",
+            low=0.0,
+            high=100.0,
+        ),
+        Field(
+            "camera_size",
+            "str",
+            "320x240",
+            "px",
+            "camera frame size in run.rrd, WIDTHxHEIGHT",
+            pattern=r"[1-9][0-9]*x[1-9][0-9]*",
+        ),
     ),
 )
 
@@ -308,9 +514,15 @@ def _field_from_dataclass(f: dataclasses.Field, hints: dict[str, Any], doc: str)
     from auv_env.scenario.controllers import unit_of
 
     return Field(
-        f.name, typ, default, meta.get("unit", unit_of(doc)), meta.get("doc", doc),
-        low=meta.get("low"), high=meta.get("high"),
-        low_open=bool(meta.get("low_open", False)), high_open=bool(meta.get("high_open", False)),
+        f.name,
+        typ,
+        default,
+        meta.get("unit", unit_of(doc)),
+        meta.get("doc", doc),
+        low=meta.get("low"),
+        high=meta.get("high"),
+        low_open=bool(meta.get("low_open", False)),
+        high_open=bool(meta.get("high_open", False)),
         choices=tuple(meta["choices"]) if meta.get("choices") else None,
         finite=False,  # the controller's own validate decides (e.g. delta_max = inf: unlimited)
     )
@@ -342,16 +554,23 @@ def _slot_variants() -> dict[str, Variant]:
 
 
 def _root_variants() -> dict[str, Variant]:
-    return {"composite": Variant("composite", "depth, heading and speed controllers from the sub-tables"),
-            **controller_variants()}
+    return {
+        "composite": Variant("composite", "depth, heading and speed controllers from the sub-tables"),
+        **controller_variants(),
+    }
 
 
 def _controller_slot(name: str, doc: str, default: Any) -> Table:
     return Table(
-        name, doc,
-        fields=(Field("name", "str", default, "", "registered controller name (`auv list controllers`), "
-                      "or `none`"),),
-        discriminator="name", variants=_slot_variants,
+        name,
+        doc,
+        fields=(
+            Field(
+                "name", "str", default, "", "registered controller name (`auv list controllers`), or `none`"
+            ),
+        ),
+        discriminator="name",
+        variants=_slot_variants,
     )
 
 
@@ -363,34 +582,52 @@ CONTROLLER = Table(
     "nominal thrust). Parameters default to the controller's own defaults; every controller has a "
     "`sample_time` [s], a whole multiple of plant.timestep, and the composite runs at the shortest.",
     fields=(
-        Field("name", "str", "composite", "", "a registered controller, or `composite` for the sub-tables below"),
+        Field(
+            "name", "str", "composite", "", "a registered controller, or `composite` for the sub-tables below"
+        ),
     ),
     children=(
         _controller_slot("depth", "Depth channel (stern plane) of a composite.", REQUIRED),
         _controller_slot("heading", "Heading channel (rudder) of a composite.", "none"),
         _controller_slot("speed", "Speed channel (thrust) of a composite.", "none"),
     ),
-    discriminator="name", variants=_root_variants, children_variant="composite",
+    discriminator="name",
+    variants=_root_variants,
+    children_variant="composite",
 )
 
 # ------------------------------------------------------------------------------------------
 # sweep (validated by auv_env.scenario.sweep)
 
 SWEEP_FIELDS = (
-    Field("runs", "int", 1, "", "Monte Carlo draws per grid point (with a `[sweep.random]` table)", low=1, high=1_000_000),
+    Field(
+        "runs",
+        "int",
+        1,
+        "",
+        "Monte Carlo draws per grid point (with a `[sweep.random]` table)",
+        low=1,
+        high=1_000_000,
+    ),
     Field("seed", "int", 0, "", "seed of the Monte Carlo draws", low=0),
-    Field("seeds", "str", "per_run", "", "`per_run`: each run's seed derived from the scenario seed and its "
-          "swept values (stable, different per run); `common`: every run uses the scenario's `seed`",
-          choices=("per_run", "common")),
+    Field(
+        "seeds",
+        "str",
+        "per_run",
+        "",
+        "`per_run`: each run's seed derived from the scenario seed and its "
+        "swept values (stable, different per run); `common`: every run uses the scenario's `seed`",
+        choices=("per_run", "common"),
+    ),
 )
 
 SWEEP = Table(
     "sweep",
     "Turns the scenario into many runs: the Cartesian product of `[sweep.grid]` (key path -> list of "
     "values), times `runs` Monte Carlo draws of `[sweep.random]` (key path -> distribution). Key "
-    "paths are quoted dotted keys, e.g. `\"controller.depth.k1\" = [1.0, 1.2]`; a list element is "
-    "`key[i]`. Distributions: `{dist = \"uniform\", low, high}`, `{dist = \"normal\", mean, std}`, "
-    "`{dist = \"choice\", values = [...]}`. Every run is validated like a file.",
+    'paths are quoted dotted keys, e.g. `"controller.depth.k1" = [1.0, 1.2]`; a list element is '
+    '`key[i]`. Distributions: `{dist = "uniform", low, high}`, `{dist = "normal", mean, std}`, '
+    '`{dist = "choice", values = [...]}`. Every run is validated like a file.',
     fields=SWEEP_FIELDS,
     custom=True,
 )
@@ -402,11 +639,19 @@ ROOT = Table(
     "",
     "A scenario: one closed-loop run (or, with a `[sweep]` table, many).",
     fields=(
-        Field("name", "str", "", "", "scenario name, the prefix of run ids (default: the file name without .toml)",
-              pattern=r"[A-Za-z0-9_.-]*"),
+        Field(
+            "name",
+            "str",
+            "",
+            "",
+            "scenario name, the prefix of run ids (default: the file name without .toml)",
+            pattern=r"[A-Za-z0-9_.-]*",
+        ),
         Field("description", "str", "", "", "free text (not part of the run id)"),
         Field("duration", "float", REQUIRED, "s", "simulated time", low=0.0, high=1e6, low_open=True),
-        Field("seed", "int", 0, "", "seed of the run's random processes (noise, Gauss-Markov current)", low=0),
+        Field(
+            "seed", "int", 0, "", "seed of the run's random processes (noise, Gauss-Markov current)", low=0
+        ),
     ),
     children=(PLANT, ACTUATORS, INITIAL, REFERENCE, DISTURBANCE, NOISE, CONTROLLER, LOGGING, SWEEP),
 )
@@ -424,7 +669,22 @@ def field_at(path: str) -> Field:
 
 
 __all__ = [
-    "ACTUATORS", "CONTROLLER", "CURRENT", "DISTURBANCE", "D_OUT", "FieldError", "INITIAL", "LOGGING", "NOISE",
-    "PAPER_HARMONICS", "PLANT", "REFERENCE", "ROOT", "SWEEP", "check_override", "controller_variants",
-    "suggestion_text", "vehicle_keys",
+    "ACTUATORS",
+    "CONTROLLER",
+    "CURRENT",
+    "DISTURBANCE",
+    "D_OUT",
+    "FieldError",
+    "INITIAL",
+    "LOGGING",
+    "NOISE",
+    "PAPER_HARMONICS",
+    "PLANT",
+    "REFERENCE",
+    "ROOT",
+    "SWEEP",
+    "check_override",
+    "controller_variants",
+    "suggestion_text",
+    "vehicle_keys",
 ]

@@ -62,6 +62,7 @@ class RunSpec:
 
     @property
     def seed(self) -> int:
+        """The run's own seed."""
         return int(self.settings["seed"])
 
 
@@ -148,7 +149,9 @@ def validate_sweep(sweep: Any, raw: Mapping[str, Any], source: str) -> dict[str,
     """
     problems: list[str] = []
     if not isinstance(sweep, Mapping):
-        raise ScenarioError(f"{source}: sweep = {format_value(sweep)}: expected a table, got {describe_type(sweep)}")
+        raise ScenarioError(
+            f"{source}: sweep = {format_value(sweep)}: expected a table, got {describe_type(sweep)}"
+        )
     out: dict[str, Any] = {}
     names = [f.name for f in schema.SWEEP.fields] + ["grid", "random"]
     for key, value in sweep.items():
@@ -167,7 +170,9 @@ def validate_sweep(sweep: Any, raw: Mapping[str, Any], source: str) -> dict[str,
     grid = sweep.get("grid", {})
     out["grid"] = {}
     if not isinstance(grid, Mapping):
-        problems.append(f"{source}: sweep.grid = {format_value(grid)}: expected a table, got {describe_type(grid)}")
+        problems.append(
+            f"{source}: sweep.grid = {format_value(grid)}: expected a table, got {describe_type(grid)}"
+        )
         grid = {}
     for key, values in grid.items():
         where = f'sweep.grid."{key}"'
@@ -175,7 +180,9 @@ def validate_sweep(sweep: Any, raw: Mapping[str, Any], source: str) -> dict[str,
         if f is None:
             continue
         if not isinstance(values, list) or not values:
-            problems.append(f"{source}: {where} = {format_value(values)}: expected a non-empty list of values")
+            problems.append(
+                f"{source}: {where} = {format_value(values)}: expected a non-empty list of values"
+            )
             continue
         checked = [_check(f, v, f"{where}[{i}]", source, problems) for i, v in enumerate(values)]
         out["grid"][key] = checked
@@ -183,7 +190,9 @@ def validate_sweep(sweep: Any, raw: Mapping[str, Any], source: str) -> dict[str,
     rnd = sweep.get("random", {})
     out["random"] = {}
     if not isinstance(rnd, Mapping):
-        problems.append(f"{source}: sweep.random = {format_value(rnd)}: expected a table, got {describe_type(rnd)}")
+        problems.append(
+            f"{source}: sweep.random = {format_value(rnd)}: expected a table, got {describe_type(rnd)}"
+        )
         rnd = {}
     for key, spec in rnd.items():
         where = f'sweep.random."{key}"'
@@ -194,8 +203,10 @@ def validate_sweep(sweep: Any, raw: Mapping[str, Any], source: str) -> dict[str,
             problems.append(f"{source}: {where}: the key is also in sweep.grid")
             continue
         if not isinstance(spec, Mapping):
-            problems.append(f"{source}: {where} = {format_value(spec)}: expected a table such as "
-                            '{dist = "uniform", low = 0.0, high = 1.0}')
+            problems.append(
+                f"{source}: {where} = {format_value(spec)}: expected a table such as "
+                '{dist = "uniform", low = 0.0, high = 1.0}'
+            )
             continue
         dist = spec.get("dist")
         if dist not in DISTRIBUTIONS:
@@ -206,35 +217,46 @@ def validate_sweep(sweep: Any, raw: Mapping[str, Any], source: str) -> dict[str,
         extra = [k for k in spec if k not in wanted and k != "dist"]
         missing = [k for k in wanted if k not in spec]
         for k in extra:
-            problems.append(f"{source}: unknown key '{where}.{k}' for dist \"{dist}\"; expected "
-                            + ", ".join(wanted))
+            problems.append(
+                f"{source}: unknown key '{where}.{k}' for dist \"{dist}\"; expected " + ", ".join(wanted)
+            )
         for k in missing:
             problems.append(f"{source}: missing required key '{where}.{k}' for dist \"{dist}\"")
         if extra or missing:
             continue
         if f.type not in ("float", "int") and dist != "choice":
-            problems.append(f"{source}: {where}: dist \"{dist}\" needs a numeric key; "
-                            f"'{key}' is {f.type_text()}")
+            problems.append(
+                f"{source}: {where}: dist \"{dist}\" needs a numeric key; '{key}' is {f.type_text()}"
+            )
             continue
         if dist == "uniform":
             lo = _check(f, spec["low"], f"{where}.low", source, problems)
             hi = _check(f, spec["high"], f"{where}.high", source, problems)
             if lo is not None and hi is not None and not lo < hi:
-                problems.append(f"{source}: {where}.high = {format_value(spec['high'])}: must be > "
-                                f"low = {format_value(spec['low'])}")
+                problems.append(
+                    f"{source}: {where}.high = {format_value(spec['high'])}: must be > "
+                    f"low = {format_value(spec['low'])}"
+                )
             elif lo is not None and hi is not None and (math.isinf(lo) or math.isinf(hi)):
                 problems.append(f"{source}: {where}: low and high must be finite")
             out["random"][key] = {"dist": dist, "low": lo, "high": hi}
         elif dist == "normal":
             num = Field("mean", "float")
             mean = _check(num, spec["mean"], f"{where}.mean", source, problems)
-            std = _check(Field("std", "float", low=0.0, high=math.inf, low_open=True, high_open=True),
-                         spec["std"], f"{where}.std", source, problems)
+            std = _check(
+                Field("std", "float", low=0.0, high=math.inf, low_open=True, high_open=True),
+                spec["std"],
+                f"{where}.std",
+                source,
+                problems,
+            )
             out["random"][key] = {"dist": dist, "mean": mean, "std": std}
         else:
             values = spec["values"]
             if not isinstance(values, list) or not values:
-                problems.append(f"{source}: {where}.values = {format_value(values)}: expected a non-empty list")
+                problems.append(
+                    f"{source}: {where}.values = {format_value(values)}: expected a non-empty list"
+                )
                 continue
             checked = [_check(f, v, f"{where}.values[{i}]", source, problems) for i, v in enumerate(values)]
             out["random"][key] = {"dist": dist, "values": checked}
