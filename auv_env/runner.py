@@ -168,16 +168,17 @@ def run_closed_loop(
     wall0 = time.perf_counter()
     state = plant.reset(initial)
     controller.reset()
-    cols = {name: np.full(n, np.nan) for name in BASE_COLUMNS}
-    sig_cols: dict[str, np.ndarray] | None = None
-    hydro_cols: dict[str, np.ndarray] = {}
-    if log_hydro:
-        hydro_cols = {
-            f"hydro.{part}.{ax}": np.full(n, np.nan) for part in plant.hydro_parts() for ax in _AXES
-        }
+    # one preallocated block per column group; a row is written with one numpy call
+    base = np.full((n, len(BASE_COLUMNS)), np.nan)
+    i_applied = BASE_COLUMNS.index("delta_s")
+    sig_names: list[str] | None = None
+    sig_log: np.ndarray | None = None
+    hydro_names = [f"hydro.{part}.{ax}" for part in plant.hydro_parts() for ax in _AXES] if log_hydro else []
+    hydro_log = np.full((n, len(hydro_names)), np.nan)
     status, error, failed_at = "ok", None, None
     done = 0
     no_dist = Disturbance()
+    nan = math.nan
     for k in range(n):
         t = k * period
         meas = Measurement.from_state(state)
@@ -196,19 +197,20 @@ def run_closed_loop(
         )
         cmd = controller.step(meas, ref)
         sigs = controller.signals()
-        if sig_cols is None:
-            sig_cols = {f"ctrl.{name}": np.full(n, np.nan) for name in sigs}
+        if sig_names is None:
+            sig_names = list(sigs)
+            sig_log = np.full((n, len(sig_names)), np.nan)
         dist = disturbance.at(t) if disturbance is not None else no_dist
-        row = (
+        base[k] = (
             t,
             *state.position_ned,
             *state.euler,
             *state.nu,
             *state.nu_dot,
             state.position_dot[2],
-            math.nan,
-            math.nan,
-            math.nan,
+            nan,
+            nan,
+            nan,
             cmd.delta_s,
             cmd.delta_r,
             cmd.thrust,
@@ -218,16 +220,9 @@ def run_closed_loop(
             dist.d_out,
             *dist.current_ned,
         )
-        for name, value in zip(BASE_COLUMNS, row):
-            cols[name][k] = value
-        for name, value in sigs.items():
-            key = f"ctrl.{name}"
-            if key in sig_cols:
-                sig_cols[key][k] = value
+        sig_log[k] = [sigs.get(name, nan) for name in sig_names]
         if log_hydro:
-            for part, vec in plant.hydro_parts().items():
-                for ax, v in zip(_AXES, vec):
-                    hydro_cols[f"hydro.{part}.{ax}"][k] = v
+            hydro_log[k] = plant.hydro_parts_vector()
         if not all(math.isfinite(v) for v in (cmd.delta_s, cmd.delta_r, cmd.thrust)):
             status, error, failed_at = (
                 "failed",
@@ -244,17 +239,14 @@ def run_closed_loop(
             status, error, failed_at = "failed", str(exc), exc.time
             break
         applied: Command = plant.applied_command
-        cols["delta_s"][k], cols["delta_r"][k], cols["thrust"][k] = (
-            applied.delta_s,
-            applied.delta_r,
-            applied.thrust,
-        )
+        base[k, i_applied : i_applied + 3] = (applied.delta_s, applied.delta_r, applied.thrust)
         done = k + 1
     wall = time.perf_counter() - wall0
 
-    columns = {name: arr[:done] for name, arr in cols.items()}
-    columns.update({name: arr[:done] for name, arr in (sig_cols or {}).items()})
-    columns.update({name: arr[:done] for name, arr in hydro_cols.items()})
+    columns = {name: base[:done, i].copy() for i, name in enumerate(BASE_COLUMNS)}
+    if sig_log is not None:
+        columns.update({f"ctrl.{name}": sig_log[:done, i].copy() for i, name in enumerate(sig_names)})
+    columns.update({name: hydro_log[:done, i].copy() for i, name in enumerate(hydro_names)})
     met = metrics_lib.compute_metrics(columns, fin_limit=getattr(plant, "fin_limit", None))
     sim_time = done * period
     return RunResult(

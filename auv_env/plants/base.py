@@ -165,6 +165,11 @@ class Plant(abc.ABC):
         """
         return {}
 
+    def hydro_parts_vector(self) -> np.ndarray:
+        """The parts of :meth:`hydro_parts` concatenated in its order (6 values per part)."""
+        parts = self.hydro_parts()
+        return np.concatenate(list(parts.values())) if parts else np.empty(0)
+
 
 def steps_for(duration: float, timestep: float) -> int:
     """Number of physics steps in ``duration``; refuses a non-integer multiple of ``timestep``."""

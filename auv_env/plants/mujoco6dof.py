@@ -90,13 +90,17 @@ class Mujoco6DOF(Plant):
         self._act = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in model_lib.ACTUATORS]
         sensor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")
         adr = m.sensor_adr[sensor]
-        self._parts = self.data.sensordata[adr : adr + 6 * len(model_lib.HYDRO_PARTS)].reshape(-1, 6)
+        self._parts_flat = self.data.sensordata[adr : adr + 6 * len(model_lib.HYDRO_PARTS)]
+        self._parts = self._parts_flat.reshape(-1, 6)
         self._applied = self.data.sensordata[adr + 6 * len(model_lib.HYDRO_PARTS) : adr + 6 * len(model_lib.HYDRO_PARTS) + 3]
+        # fin bodies, their actuator, turning axis, rest quaternion (identity: checked below)
         self._fins = [
             (mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name), model_lib.ACTUATORS.index(act), axis,
              m.body_quat[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)].copy())
             for name, (act, axis) in model_lib.FIN_BODIES.items()
         ]
+        if any(not np.array_equal(q0, (1, 0, 0, 0)) for *_, q0 in self._fins):
+            raise ValueError("fin bodies must have the identity rest orientation in the MJCF")
         self._state: PlantState | None = None
         self._fin_shown: tuple[float, float] | None = None
         self.reset()
@@ -185,6 +189,9 @@ class Mujoco6DOF(Plant):
     def hydro_parts(self) -> dict[str, np.ndarray]:
         return {name: self._parts[i].copy() for i, name in enumerate(model_lib.HYDRO_PARTS)}
 
+    def hydro_parts_vector(self) -> np.ndarray:
+        return self._parts_flat.copy()
+
     # ---------------------------------------------------------------------------------------
     def _set_disturbance(self, dist: Disturbance) -> None:
         d = self.data
@@ -215,11 +222,13 @@ class Mujoco6DOF(Plant):
             return
         self._fin_shown = applied
         m = self.model
-        for body, act, axis, q0 in self._fins:
+        # the fin bodies' rest orientation is the identity: the turned quaternion is (cos, 0.., sin, ..)
+        for body, act, axis, _ in self._fins:
             half = 0.5 * applied[act]
-            dq = np.array([math.cos(half), 0.0, 0.0, 0.0])
-            dq[1 + axis] = math.sin(half)
-            m.body_quat[body] = frames.quat_mul(q0, dq)
+            quat = m.body_quat[body]
+            quat[:] = 0.0
+            quat[0] = math.cos(half)
+            quat[1 + axis] = math.sin(half)
 
     def _read_state(self) -> PlantState:
         # plain floats: this runs once per control period and numpy's per-call cost dominates
