@@ -11,6 +11,7 @@ from click.testing import CliRunner
 
 from auv_env import cli, outputs, paths
 from auv_env.scenario import docs
+from controllers import available_controllers
 
 SCENARIO = """\
 name = "c"
@@ -265,7 +266,8 @@ def test_report_of_a_folder_without_results_exits_2(tmp_path):
 def test_list_controllers_and_scenarios():
     res = invoke("list", "controllers")
     names = [ln.split()[0] for ln in res.output.splitlines()]
-    assert names == ["atsmc_ndo", "constant", "heading_pd", "pid_depth", "smc", "speed_pi"]
+    assert names == available_controllers()
+    assert {"atsmc_ndo", "constant", "heading_pd", "pid_depth", "smc", "speed_pi"} <= set(names)
     res = invoke("list", "scenarios")
     rows = {ln.split()[0]: ln for ln in res.output.splitlines()}
     assert set(rows) == {p.stem for p in paths.scenarios_dir().glob("*.toml")}

@@ -9,6 +9,7 @@ import pytest
 
 from auv_env import paths
 from auv_env.scenario import ScenarioError, expand, load_scenario
+from controllers import available_controllers
 
 BASE = """\
 duration = 2.0
@@ -164,10 +165,9 @@ def test_not_one_of_the_choices(tmp_path):
 
 def test_unknown_controller_name(tmp_path):
     p = write(tmp_path, BASE.replace('name = "atsmc_ndo"', 'name = "atsmc"'))
+    names = ", ".join(f'"{n}"' for n in ["none", *available_controllers()])
     assert problems(p) == [
-        f'{p}: controller.depth.name = "atsmc": must be one of "none", "atsmc_ndo", "constant", '
-        '"heading_pd", '
-        '"pid_depth", "smc", "speed_pi"; did you mean "atsmc_ndo"?'
+        f'{p}: controller.depth.name = "atsmc": must be one of {names}; did you mean "atsmc_ndo"?'
     ]
 
 

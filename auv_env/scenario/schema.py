@@ -344,8 +344,8 @@ def suggestion_text(key: str, candidates: typing.Iterable[str]) -> str:
     head, last = split(key)
     # a candidate that extends what was typed ("atsmc" -> "atsmc_ndo") beats a closer-looking one
     extended = [c for c in cands if len(last) >= 3 and split(c)[0] == head and split(c)[1].startswith(last)]
-    if len(extended) == 1:
-        return f"; did you mean '{extended[0]}'?"
+    if extended:
+        return f"; did you mean '{min(extended, key=len)}'?"
     close = difflib.get_close_matches(key, cands, n=1, cutoff=0.6)
     return f"; did you mean '{close[0]}'?" if close else ""
 
