@@ -224,6 +224,7 @@ def run_many(
     progress: bool = True,
     rerun_failed: bool = False,
     on_done: Callable[[dict[str, Any]], None] | None = None,
+    progress_delay: float = 2.0,
 ) -> BatchReport:
     """Runs every spec not already complete in ``out_dir``.
 
@@ -236,6 +237,7 @@ def run_many(
         progress: show a progress bar (after a few seconds) on stderr.
         rerun_failed: run again the runs recorded as failed.
         on_done: called with each new summary as its run completes.
+        progress_delay: seconds before the progress bar appears (short batches show none).
 
     Returns:
         A :class:`BatchReport`.
@@ -262,7 +264,7 @@ def run_many(
             todo.append(spec)
     skipped = len(results)
     prior_failed = sum(1 for s in results.values() if s["status"] != "ok")
-    bar = _Progress(len(specs), skipped, prior_failed, progress)
+    bar = _Progress(len(specs), skipped, prior_failed, progress, progress_delay)
 
     def done(spec: RunSpec, summary: dict[str, Any]) -> None:
         summary = outputs.to_json(summary)  # as summary.json holds it, whether new or read back

@@ -280,3 +280,13 @@ def test_a_sweep_killed_with_sigkill_resumes_without_loss(tmp_path):
     assert sorted(cols["run_id"]) == _complete(out) and set(cols["status"]) == {"ok"}
     for rid in cols["run_id"]:
         assert pq.read_table(out / rid / "timeseries.parquet").num_rows == 2000
+
+
+def test_progress_bar_shows_done_failed_rate_and_time_left(tmp_path, capsys):
+    specs = specs_of(DIVERGING, "d.toml")
+    batch.run_many(specs, tmp_path, workers=1, progress=True, progress_delay=0.0)
+    err = capsys.readouterr().err
+    final = err.replace("\r", "\n").strip().splitlines()[-1]
+    # e.g. "runs: 100%|##########| 2/2 [00:00<00:00, 9.1run/s, failed=1]"
+    assert final.startswith("runs: 100%") and " 2/2 [" in final and "run/s, failed=1]" in final
+    assert "<00:00" in final  # elapsed<remaining
