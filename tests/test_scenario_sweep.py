@@ -7,7 +7,9 @@ import os
 import subprocess
 import sys
 
-from auv_env.scenario import expand, load_scenario, loads_scenario, run_id
+import pytest
+
+from auv_env.scenario import ScenarioError, expand, load_scenario, loads_scenario, run_id
 from auv_env.scenario.sweep import derived_seed, settings_hash
 
 BASE = """\
@@ -184,3 +186,20 @@ def test_overrides_apply_to_every_run(tmp_path):
     runs = expand(load_scenario(p, ("duration=4", "controller.depth.k2=2.0")))
     assert {r.settings["duration"] for r in runs} == {4.0}
     assert {r.settings["controller"]["depth"]["k2"] for r in runs} == {2.0}
+
+
+def test_set_on_a_swept_key_is_refused(tmp_path):
+    p = tmp_path / "g.toml"
+    p.write_text(GRID)
+    with pytest.raises(ScenarioError) as info:
+        expand(load_scenario(p, ("controller.depth.k1=2.0", "controller.depth={name='smc'}")))
+    assert info.value.problems == [
+        "--set controller.depth.k1=2.0: 'controller.depth.k1' is swept by sweep.grid; the sweep would "
+        "replace the value in every run (edit the sweep table instead)",
+        "--set controller.depth={name='smc'}: 'controller.depth.k1' is swept by sweep.grid; the sweep would "
+        "replace the value in every run (edit the sweep table instead)",
+        "--set controller.depth={name='smc'}: 'controller.depth.K_Omega1' is swept by sweep.grid; the sweep "
+        "would replace the value in every run (edit the sweep table instead)",
+    ]
+    # a single run of the same file takes the override (its sweep table is not used)
+    assert load_scenario(p, ("controller.depth.k1=2.0",)).settings["controller"]["depth"]["k1"] == 2.0

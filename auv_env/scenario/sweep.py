@@ -284,6 +284,12 @@ def _is_discriminator(key: str) -> bool:
     return key.endswith(".kind") or key.endswith(".name") or key == "controller.name"
 
 
+def _overlaps(a: str, b: str) -> bool:
+    """One key path is the other or lies inside it (``x.y`` and ``x.y.z``, ``x.y`` and ``x.y[1]``)."""
+    short, long = sorted((a, b), key=len)
+    return long == short or long.startswith(short + ".") or long.startswith(short + "[")
+
+
 def single_run(scenario: Scenario) -> RunSpec:
     """The scenario's one run (its sweep table, if any, ignored)."""
     settings = copy.deepcopy(scenario.settings)
@@ -294,13 +300,25 @@ def expand(scenario: Scenario) -> list[RunSpec]:
     """Every run of the scenario's sweep (one run when it has none), validated.
 
     Raises:
-        ScenarioError: a run's settings are invalid (the message names the swept value).
+        ScenarioError: a run's settings are invalid (the message names the swept value), or a
+            ``--set`` override names a swept key (the sweep would replace its value in every run).
     """
     if scenario.sweep is None:
         return [single_run(scenario)]
     sw = scenario.sweep
     grid: dict[str, list[Any]] = sw["grid"]
     rnd: dict[str, dict[str, Any]] = sw["random"]
+    clashes = []
+    for path, origin in scenario.origins.items():
+        for key in list(grid) + list(rnd):
+            if _overlaps(path, key):
+                table = "sweep.grid" if key in grid else "sweep.random"
+                clashes.append(
+                    f"{origin}: '{key}' is swept by {table}; the sweep would replace the value in "
+                    "every run (edit the sweep table instead)"
+                )
+    if clashes:
+        raise ScenarioError(clashes)
     runs: int = sw["runs"]
     base_seed = int(scenario.settings["seed"])
     memo: dict[Any, Any] = {}  # one registry snapshot for the whole sweep
