@@ -390,7 +390,9 @@ def _render_frames(columns: Mapping[str, np.ndarray], camera: str, rate_hz: floa
     from auv_env import render
 
     times = render.frame_times(np.asarray(columns["t"], dtype=float), rate_hz)
-    return times, render.render_trajectory(columns, times, camera=camera, size=size, model=model)
+    # no anti-aliasing: about 2.3x cheaper on a CPU, and the frames are a small panel in the viewer
+    look = render.WaterLook(multisamples=0)
+    return times, render.render_trajectory(columns, times, camera=camera, size=size, model=model, look=look)
 
 
 #: the recording's file name in a run folder
