@@ -103,6 +103,10 @@ def _mesh_arrays(m: mujoco.MjModel, g: int) -> tuple[np.ndarray, np.ndarray, np.
     verts = m.mesh_vert[va : va + vn] @ R.reshape(3, 3).T + m.geom_pos[g]
     faces = m.mesh_face[fa : fa + fn].astype(np.uint32)
     tri = verts[faces]
+    # Rerun's front faces wind counter-clockwise seen from outside: flip a mesh of negative volume
+    if np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() < 0:
+        faces = faces[:, [0, 2, 1]]
+        tri = verts[faces]
     fnorm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     normals = np.zeros_like(verts)
     for k in range(3):

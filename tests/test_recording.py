@@ -243,3 +243,18 @@ def test_cluster_path_writes_the_recording_too(tmp_path):
     np.testing.assert_array_equal(z, outputs.read_timeseries(d)["z"])
     _, blobs = recording.read_component(d / recording.RUN_FILE, "/camera/chase", "EncodedImage:blob")
     assert len(blobs) == 2  # t = 0 and 0.5 s of a 1 s run logged up to t < 1
+
+
+def test_hull_mesh_is_the_mjcf_hull_facing_outwards(rrd):
+    """/world/auv/hull: the MJCF hull in the body frame, counter-clockwise faces (Rerun's front)."""
+    chunks = rr.chunk.RrdReader(rrd[0]).stream().filter(content="/world/auv/hull", is_static=True).to_chunks()
+    batch = next(c.to_record_batch() for c in chunks if c.entity_path == "/world/auv/hull")
+    v = np.array(batch.column("Mesh3D:vertex_positions").to_pylist()[0], dtype=float)
+    f = np.array(batch.column("Mesh3D:triangle_indices").to_pylist()[0], dtype=int)
+    tri = v[f]
+    volume = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6
+    # 1.33 m long, 0.191 m across: between a cone and the enclosing cylinder
+    cylinder = math.pi * 0.0955**2 * (0.611 + 0.7217)
+    assert cylinder / 3 < volume < cylinder
+    np.testing.assert_allclose(v.min(0), [-0.7217, -0.0955, -0.0955], atol=1e-4)
+    np.testing.assert_allclose(v.max(0), [0.611, 0.0955, 0.0955], atol=1e-4)
