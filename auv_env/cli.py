@@ -103,6 +103,11 @@ def _scenario_path(ctx: click.Context, param: click.Parameter, value: str) -> pa
     return pathlib.Path(value)
 
 
+def _one_line(text: Any) -> str:
+    """An error message on one line (a diverged state's array spans several)."""
+    return " ".join(str(text).split())
+
+
 def _fmt_metric(name: str, value: Any) -> str:
     if isinstance(value, float):
         return f"{name}={value:.4g}"
@@ -175,7 +180,7 @@ def run_command(
         else:
             at = s.get("failed_at")
             line += f"  at t = {at:.6g} s" if isinstance(at, float) else ""
-            line += f": {s.get('error')}"
+            line += f": {_one_line(s.get('error'))}"
         click.echo(line)
         click.echo(f"results: {where}")
     if s["status"] != "ok":
@@ -254,7 +259,7 @@ def sweep_command(
     )
     for s in report.summaries:
         if s["status"] != "ok":
-            click.echo(f"failed  {s['run_id']}: {s.get('error')}", err=True)
+            click.echo(f"failed  {s['run_id']}: {_one_line(s.get('error'))}", err=True)
     click.echo(f"summary: {path}")
     if report.failed:
         sys.exit(EXIT_RUN_FAILED)

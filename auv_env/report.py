@@ -78,6 +78,10 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
+def _one_line(text: Any) -> str:
+    return " ".join(str(text).split())
+
+
 def _deg(x: np.ndarray) -> np.ndarray:
     return np.degrees(np.asarray(x, dtype=float))
 
@@ -186,7 +190,8 @@ def run_report(run_folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
     if status != "ok":
         at = s.get("failed_at")
         lines += [
-            f"**Status: failed**{f' at t = {at:.6g} s' if isinstance(at, float) else ''}: {s.get('error')}",
+            f"**Status: failed**{f' at t = {at:.6g} s' if isinstance(at, float) else ''}: "
+            f"{_one_line(s.get('error'))}",
             "",
         ]
     else:
@@ -318,7 +323,7 @@ def sweep_report(folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
             + [_fmt(cols[m][i]) for m in metrics]
         )
         lines.append("| " + " | ".join(str(v) for v in row) + " |")
-    errors = [(s["run_id"], s.get("error")) for s in summaries if s["status"] != "ok"]
+    errors = [(s["run_id"], _one_line(s.get("error"))) for s in summaries if s["status"] != "ok"]
     if errors:
         lines += ["", "## Failed runs", ""] + [f"- `{rid}`: {err}" for rid, err in errors]
     ok_vals = {
