@@ -1,0 +1,216 @@
+r"""What the paper's simplifying assumptions leave out, measured on a run, as ``diag.<name>`` columns.
+
+Chen et al. (2016) design ATSMC + NDO on the reduced model of their eq. (2), obtained from the
+vertical-plane equations (1) by assuming w = 0 and w' = 0, u = U_c, x_B = z_B = 0, and treating
+D_1 = U_c (theta - sin theta) as a small "internal disturbance"; their fins are unbounded. Every
+quantity here is computed from a run's logged columns (:class:`auv_env.runner.RunResult`), so it
+can be added to any run of either plant, after the fact:
+
+==============================  ======  ===========================================================
+column                          unit    meaning
+==============================  ======  ===========================================================
+``diag.w``                      m/s     heave velocity (eq. 2 assumes 0)
+``diag.w_dot``                  m/s^2   heave acceleration, MuJoCo's ``qacc`` in body axes (eq. 2: 0)
+``diag.u_error``                m/s     u - U_c (eq. 2 assumes u = U_c)
+``diag.aoa``                    rad     angle of attack atan2(w, u)
+``diag.D1``                     m/s     D_1 = U_c (theta - sin theta), the paper's internal disturbance
+``diag.depth_rate_model``       m/s     eq. 2's depth rate -U_c x_2 + D_1 = -U_c sin(theta)
+``diag.depth_rate_error``       m/s     z' + U_c sin(theta); w cos(theta) - (u - U_c) sin(theta) if no current
+``diag.q_dot_model``            rad/s^2 right-hand side of eq. 2 with the applied fin and D_out
+``diag.pitch_residual``         rad/s^2 measured q' minus ``diag.q_dot_model``: the pitch dynamics
+                                        the reduced model does not know (Munk moment, heave coupling,
+                                        fin effectiveness at u != U_c, roll coupling, ...)
+``diag.pitch_residual_moment``  N m     the same times I_yy - M_qdot
+``diag.d_out_applied``          N m     the D_out in effect for the row's q' (see below)
+``diag.lumped_d_out``           N m     D_out plus the residual moment: what an NDO built on eq. 2
+                                        lumps together and estimates as "D_out"
+``diag.D_out_hat``              N m     the controller's estimate (``ctrl.[depth.]D_out_hat``), if any
+``diag.ndo_error``              N m     D_out_hat - D_out (the applied one)
+``diag.ndo_lumped_error``       N m     D_out_hat - lumped D_out
+``diag.fin_saturated``          0/1     the fin at its limit, or the applied fin differs from the
+                                        command or from the controller's unsaturated command
+``diag.fin_excess``             rad     (unsaturated) command minus applied fin
+``diag.phi``                    rad     roll (the vertical-plane model assumes none)
+==============================  ======  ===========================================================
+
+Timing. Row k of a run holds the state and its derivatives at t_k, computed by the plant with the
+actuator output and the disturbance of the interval that ended at t_k: the applied fin of row k - 1
+(0 at row 0, a plant's reset command) and the disturbance sampled at the last physics step of that
+interval. The fin of the model's right-hand side is therefore the previous row's ``delta_s``; the
+disturbance is ``hydro.disturbance.M`` when the plant logs it (the 6-DOF plant: exactly the moment
+in effect), otherwise the ``d_out`` column (sampled at t_k, one physics step later than the one in
+effect; on the reduced plant the pitch residual is then bounded by max |D_out'| dt / (I_yy - M_qdot)).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, MutableMapping
+from typing import Any
+
+import numpy as np
+
+from auv_env.plants.reduced3 import ReducedModel
+from auv_env.vehicle import VehicleParams, load_vehicle_params
+
+#: the columns :func:`add_diagnostics` adds (those that need a controller signal only when it exists)
+NAMES = (
+    "diag.w",
+    "diag.w_dot",
+    "diag.u_error",
+    "diag.aoa",
+    "diag.D1",
+    "diag.depth_rate_model",
+    "diag.depth_rate_error",
+    "diag.q_dot_model",
+    "diag.pitch_residual",
+    "diag.pitch_residual_moment",
+    "diag.d_out_applied",
+    "diag.lumped_d_out",
+    "diag.D_out_hat",
+    "diag.ndo_error",
+    "diag.ndo_lumped_error",
+    "diag.fin_saturated",
+    "diag.fin_excess",
+    "diag.phi",
+)
+
+#: default surge speed of the paper [m/s]
+PAPER_U_C = 1.54
+
+
+def controller_signal(columns: Mapping[str, np.ndarray], signal: str) -> np.ndarray | None:
+    """The controller signal ``ctrl.<signal>`` or a composite's ``ctrl.depth.<signal>`` (None: absent)."""
+    for key in (f"ctrl.{signal}", f"ctrl.depth.{signal}"):
+        if key in columns:
+            return np.asarray(columns[key], dtype=float)
+    return None
+
+
+def previous_row(x: np.ndarray, first: float = 0.0) -> np.ndarray:
+    """``x`` shifted one row later: out[0] = ``first``, out[k] = x[k - 1]."""
+    out = np.empty_like(np.asarray(x, dtype=float))
+    if len(out):
+        out[0] = first
+        out[1:] = x[:-1]
+    return out
+
+
+def add_diagnostics(
+    columns: MutableMapping[str, np.ndarray],
+    *,
+    U_c: float,  # noqa: N803 (the paper's symbol)
+    vehicle_params: VehicleParams | None = None,
+    fin_limit: float | None = None,
+) -> MutableMapping[str, np.ndarray]:
+    """Adds the ``diag.*`` columns (see the module docstring) to a run's columns, in place.
+
+    Args:
+        columns: the run's columns (at least t, theta, u, w, q, w_dot, q_dot, z_dot, phi, delta_s,
+            delta_s_cmd, d_out); ``ctrl.[depth.]D_out_hat`` and ``ctrl.[depth.]delta_s_unsat`` are
+            used when present, ``hydro.disturbance.M`` likewise.
+        U_c: the constant surge speed of the reduced model [m/s] (the paper's 1.54).
+        vehicle_params: the vehicle's parameters for M_1..M_5 (default: the model file's).
+        fin_limit: the plant's stern-plane limit [rad] (None or inf: only a command that differs from
+            the applied fin counts as saturated).
+
+    Returns:
+        ``columns``, with the diagnostic columns added (float64 arrays of the same length).
+
+    """
+    params = vehicle_params if vehicle_params is not None else load_vehicle_params()
+    model = ReducedModel.from_params(U_c, params)
+    col = {
+        k: np.asarray(columns[k], dtype=float)
+        for k in ("theta", "u", "w", "q", "w_dot", "q_dot", "z_dot", "phi", "delta_s", "delta_s_cmd", "d_out")
+    }
+    theta, q = col["theta"], col["q"]
+    out: dict[str, np.ndarray] = {}
+    out["diag.w"] = col["w"].copy()
+    out["diag.w_dot"] = col["w_dot"].copy()
+    out["diag.u_error"] = col["u"] - U_c
+    out["diag.aoa"] = np.arctan2(col["w"], col["u"])
+    out["diag.D1"] = U_c * (theta - np.sin(theta))
+    out["diag.depth_rate_model"] = -U_c * np.sin(theta)
+    out["diag.depth_rate_error"] = col["z_dot"] - out["diag.depth_rate_model"]
+    fin_in_effect = previous_row(col["delta_s"])
+    if "hydro.disturbance.M" in columns:
+        d_out = np.asarray(columns["hydro.disturbance.M"], dtype=float).copy()
+    else:
+        d_out = col["d_out"].copy()
+    out["diag.d_out_applied"] = d_out
+    q_model = (
+        model.M1 * q
+        + model.M2 * np.sin(theta)
+        + model.M3 * fin_in_effect
+        + model.M4 * np.abs(q) * q
+        + model.M5 * np.cos(theta)
+        + d_out / model.I_eff
+    )
+    out["diag.q_dot_model"] = q_model
+    out["diag.pitch_residual"] = col["q_dot"] - q_model
+    out["diag.pitch_residual_moment"] = model.I_eff * out["diag.pitch_residual"]
+    out["diag.lumped_d_out"] = d_out + out["diag.pitch_residual_moment"]
+    est = controller_signal(columns, "D_out_hat")
+    if est is not None:
+        out["diag.D_out_hat"] = est.copy()
+        out["diag.ndo_error"] = est - col["d_out"]
+        out["diag.ndo_lumped_error"] = est - out["diag.lumped_d_out"]
+    applied, cmd = col["delta_s"], col["delta_s_cmd"]
+    unsat = controller_signal(columns, "delta_s_unsat")
+    wanted = unsat if unsat is not None else cmd
+    sat = np.abs(cmd - applied) > 1e-9
+    if unsat is not None:
+        sat |= np.abs(unsat - applied) > 1e-9
+    if fin_limit is not None and math.isfinite(fin_limit):
+        sat |= np.abs(applied) >= fin_limit * (1 - 1e-9)
+    out["diag.fin_saturated"] = sat.astype(float)
+    out["diag.fin_excess"] = wanted - applied
+    out["diag.phi"] = col["phi"].copy()
+    columns.update(out)
+    return columns
+
+
+def settings_u_c(settings: Mapping[str, Any]) -> float:
+    """The reduced model's U_c [m/s] for a run's resolved settings.
+
+    The depth controller's ``U_c`` setting if it has one; else the reduced plant's ``surge_speed``;
+    else a constant speed reference; else the paper's 1.54 m/s.
+    """
+    ctl = settings.get("controller", {})
+    for table in (ctl.get("depth", {}) if isinstance(ctl.get("depth"), Mapping) else {}, ctl):
+        v = table.get("U_c") if isinstance(table, Mapping) else None
+        if isinstance(v, int | float) and not isinstance(v, bool) and v > 0:
+            return float(v)
+    plant = settings.get("plant", {})
+    if plant.get("kind") == "reduced3" and isinstance(plant.get("surge_speed"), int | float):
+        return float(plant["surge_speed"])
+    speed = settings.get("reference", {}).get("speed", {})
+    if speed.get("kind") == "constant" and isinstance(speed.get("value"), int | float):
+        return float(speed["value"])
+    return PAPER_U_C
+
+
+def settings_fin_limit(settings: Mapping[str, Any]) -> float | None:
+    """The plant's stern-plane limit [rad] from resolved settings (None if not given)."""
+    v = settings.get("actuators", {}).get("fin_limit")
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        return float(v)
+    if isinstance(v, str):
+        try:
+            return float(v)
+        except ValueError:
+            return None
+    return None
+
+
+def attach(result: Any, settings: Mapping[str, Any]) -> Any:
+    """Adds the diagnostics to a :class:`~auv_env.runner.RunResult` built from ``settings`` (in place).
+
+    The vehicle parameters are the model file's (scenario overrides of hydrodynamic coefficients are
+    not applied: the diagnostics measure the paper's model, whose constants come from the model file,
+    against the plant). Returns ``result``.
+    """
+    if len(result.columns.get("t", ())):
+        add_diagnostics(result.columns, U_c=settings_u_c(settings), fin_limit=settings_fin_limit(settings))
+    return result
