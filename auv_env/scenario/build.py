@@ -168,7 +168,7 @@ def run(settings: Mapping[str, Any]) -> Any:
     from auv_env.runner import run_closed_loop
 
     o = make_run(settings)
-    return run_closed_loop(
+    result = run_closed_loop(
         o.plant,
         o.controller,
         duration=o.duration,
@@ -181,3 +181,8 @@ def run(settings: Mapping[str, Any]) -> Any:
         initial=o.initial,
         log_hydro=o.log_hydro,
     )
+    if o.plant.kind == "mujoco6dof":  # diag.* columns: the paper's assumptions measured
+        from auv_env import diagnostics
+
+        diagnostics.attach(result, settings)
+    return result
