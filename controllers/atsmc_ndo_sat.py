@@ -159,9 +159,28 @@ class AtsmcNdoSatSettings(ControllerSettings):
     depth_rate: str = "model"
 
     def validate(self) -> None:
+        """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
         super().validate()
-        names = ("U_c", "h1", "h2", "h3", "k1", "k2", "eps1", "eps2", "m1", "m2", "r1", "r2", "L_W",
-                 "K_sigma", "L_weight", "K_Omega1", "theta_max", "q_max")
+        names = (
+            "U_c",
+            "h1",
+            "h2",
+            "h3",
+            "k1",
+            "k2",
+            "eps1",
+            "eps2",
+            "m1",
+            "m2",
+            "r1",
+            "r2",
+            "L_W",
+            "K_sigma",
+            "L_weight",
+            "K_Omega1",
+            "theta_max",
+            "q_max",
+        )
         require_finite(self, *names)
         for name in ("U_c", "h1", "h2", "h3", "k1", "k2", "eps1", "eps2", "K_sigma", "L_weight", "q_max"):
             require(self, name, getattr(self, name) > 0, "> 0")
@@ -174,7 +193,9 @@ class AtsmcNdoSatSettings(ControllerSettings):
         require(
             self,
             "delta_max",
-            isinstance(self.delta_max, (int, float)) and not isinstance(self.delta_max, bool) and self.delta_max > 0,
+            isinstance(self.delta_max, (int, float))
+            and not isinstance(self.delta_max, bool)
+            and self.delta_max > 0,
             "> 0 [rad] (inf: unlimited)",
         )
         require(self, "theta_max", 0 < self.theta_max < math.pi / 2, "in (0, pi/2) [rad]")
@@ -204,6 +225,7 @@ class AtsmcNdoSat(Controller):
         self._a_ds = c["M_uuds"] / ie
 
     def reset(self) -> None:
+        """Zeroes the internal states (the NDO state is set from the first measurement)."""
         self._f: float | None = None  # NDO internal state; f(0) = -h(x(0)) so that D2_hat(0) = 0
         self._d1_hat = 0.0
         self._omega1 = 0.0
@@ -221,11 +243,18 @@ class AtsmcNdoSat(Controller):
             g3 = mdl.M1 * q + mdl.M2 * sin_t + mdl.M4 * abs(q) * q + mdl.M5 * cos_t
             return g3, mdl.M3
         u, w = max(meas.u, U_MIN), meas.w
-        g3 = (self._a_uq * u * q + mdl.M2 * sin_t + mdl.M4 * abs(q) * q + mdl.M5 * cos_t
-              + self._a_uw * u * w + self._a_ww * w * abs(w))
+        g3 = (
+            self._a_uq * u * q
+            + mdl.M2 * sin_t
+            + mdl.M4 * abs(q) * q
+            + mdl.M5 * cos_t
+            + self._a_uw * u * w
+            + self._a_ww * w * abs(w)
+        )
         return g3, self._a_ds * u * u
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
+        """The stern-plane command [rad] for this sample; advances the internal states one sample."""
         g, mdl, ts = self.settings, self.model, self.sample_time
         assert isinstance(g, AtsmcNdoSatSettings)
         uc = g.U_c
@@ -317,4 +346,5 @@ class AtsmcNdoSat(Controller):
         return Command(delta_s=delta, delta_r=0.0, thrust=self._thrust)
 
     def signals(self) -> dict[str, float]:
+        """The internal signals of the last sample, by name (see :data:`SIGNALS`)."""
         return dict(self._signals)
