@@ -20,6 +20,7 @@ import importlib.metadata
 from typing import Any
 
 from controllers.atsmc_ndo import AtsmcNdo
+from controllers.atsmc_ndo_sat import AtsmcNdoSat
 from controllers.base import Controller
 from controllers.composite import Composite
 from controllers.constant import ConstantCommand
@@ -32,7 +33,7 @@ from controllers.speed_pi import SpeedPi
 ENTRY_POINT_GROUP = "auv_testbed.controllers"
 
 #: the built-in controllers (each class carries its registry name)
-BUILTINS: tuple[type[Controller], ...] = (AtsmcNdo, Smc, PidDepth, HeadingPd, SpeedPi, ConstantCommand)
+BUILTINS: tuple[type[Controller], ...] = (AtsmcNdo, Smc, PidDepth, HeadingPd, SpeedPi, ConstantCommand, AtsmcNdoSat)
 
 
 class ControllerRegistryError(LookupError):
