@@ -19,7 +19,6 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import io
-import math
 import multiprocessing
 import os
 import pathlib
@@ -292,6 +291,8 @@ def run_many(
                 _run_pool(todo, out, n, done)
     finally:
         bar.close()
+    # temporaries of writers that died meanwhile (e.g. orphaned workers of a killed sweep)
+    outputs.remove_stale_temporaries(out)
     summaries = [results[i] for i in ids if i in results]
     failed = sum(1 for s in summaries if s["status"] != "ok")
     return BatchReport(summaries, skipped, failed, time.perf_counter() - t0)
@@ -342,8 +343,3 @@ def _run_dask(
         except BaseException:
             client.cancel(list(futures))
             raise
-
-
-def nan_if_none(x: float | None) -> float:
-    """None -> NaN (for timings of failed runs)."""
-    return math.nan if x is None else float(x)

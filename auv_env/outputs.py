@@ -100,6 +100,7 @@ def atomic_write_parquet(path: str | os.PathLike, table: Any) -> pathlib.Path:
 
 
 def _pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs on this machine (a zombie, killed but not reaped, does not)."""
     if pid == os.getpid():
         return False
     try:
@@ -108,7 +109,11 @@ def _pid_alive(pid: int) -> bool:
         return False
     except PermissionError:
         return True
-    return True
+    try:
+        stat = pathlib.Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return True  # no /proc: trust the signal check
+    return stat.rpartition(")")[2].split()[0] != "Z"
 
 
 def remove_stale_temporaries(out_dir: str | os.PathLike) -> list[pathlib.Path]:

@@ -5,6 +5,10 @@ from __future__ import annotations
 import json
 import math
 import os
+import pathlib
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -237,3 +241,19 @@ def test_sweep_summary_rows(tmp_path):
     assert cols["rms_depth_error"][0] == 0.1 and math.isnan(cols["rms_depth_error"][1])
     assert math.isnan(cols["chattering_index"][1])
     assert sorted(os.listdir(tmp_path)) == ["summary.parquet"]
+
+
+def test_a_zombie_writer_counts_as_dead(tmp_path):
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:  # exited but not reaped: a zombie
+        state = pathlib.Path(f"/proc/{child.pid}/stat").read_text().rpartition(")")[2].split()[0]
+        if state == "Z":
+            break
+        time.sleep(0.01)
+    stale = tmp_path / f".timeseries.parquet.{child.pid}.tmp"
+    stale.write_bytes(b"half")
+    try:
+        assert outputs.remove_stale_temporaries(tmp_path) == [stale]
+    finally:
+        child.wait()

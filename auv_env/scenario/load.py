@@ -593,8 +593,3 @@ def _from_raw(raw: dict[str, Any], source: str, overrides: Iterable[str], defaul
     if not raw.get("name"):
         raw["name"] = settings["name"]
     return Scenario(source=source, settings=settings, sweep=sweep, raw=raw, origins=origins)
-
-
-def is_finite_number(x: Any) -> bool:
-    """True for an int or a finite float (not a bool)."""
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)

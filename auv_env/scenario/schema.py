@@ -657,17 +657,6 @@ ROOT = Table(
 )
 
 
-def field_at(path: str) -> Field:
-    """The field a dotted key path names, for any variant (used for sweep keys).
-
-    Raises:
-        KeyError: no such key (the message holds a did-you-mean).
-    """
-    from auv_env.scenario.load import lookup_field
-
-    return lookup_field(path, None)
-
-
 __all__ = [
     "ACTUATORS",
     "CONTROLLER",
