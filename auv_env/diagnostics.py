@@ -21,7 +21,7 @@ column                          unit    meaning
                                         the reduced model does not know (Munk moment, heave coupling,
                                         fin effectiveness at u != U_c, roll coupling, ...)
 ``diag.pitch_residual_moment``  N m     the same times I_yy - M_qdot
-``diag.d_out_applied``          N m     the D_out in effect for the row's q' (see below)
+``diag.d_out_applied``          N m     the D_out in effect for the row's q' (see "Timing" below)
 ``diag.lumped_d_out``           N m     D_out plus the residual moment: what an NDO built on eq. 2
                                         lumps together and estimates as "D_out"
 ``diag.D_out_hat``              N m     the controller's estimate (``ctrl.[depth.]D_out_hat``), if any
@@ -38,8 +38,10 @@ actuator output and the disturbance of the interval that ended at t_k: the appli
 (0 at row 0, a plant's reset command) and the disturbance sampled at the last physics step of that
 interval. The fin of the model's right-hand side is therefore the previous row's ``delta_s``; the
 disturbance is ``hydro.disturbance.M`` when the plant logs it (the 6-DOF plant: exactly the moment
-in effect), otherwise the ``d_out`` column (sampled at t_k, one physics step later than the one in
-effect; on the reduced plant the pitch residual is then bounded by max |D_out'| dt / (I_yy - M_qdot)).
+in effect), otherwise the previous row's ``d_out`` (0 at row 0): D_out at t_k - T instead of
+t_k - dt for a control period T and a physics step dt, so that a jump of D_out is never
+misplaced; on the reduced plant the pitch residual is then at most max |D_out'| (T - dt) /
+(I_yy - M_qdot), and exactly 0 without D_out or with T = dt.
 """
 
 from __future__ import annotations
@@ -137,7 +139,7 @@ def add_diagnostics(
     if "hydro.disturbance.M" in columns:
         d_out = np.asarray(columns["hydro.disturbance.M"], dtype=float).copy()
     else:
-        d_out = col["d_out"].copy()
+        d_out = previous_row(col["d_out"])
     out["diag.d_out_applied"] = d_out
     q_model = (
         model.M1 * q
