@@ -45,6 +45,9 @@ PLOT_GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
     "thrust": (("thrust", "thrust [N]"), ("thrust_cmd", "thrust_cmd [N]")),
     "disturbance": (("d_out", "D_out [N m]"),),
     "current": (("current_n", "north [m/s]"), ("current_e", "east [m/s]"), ("current_d", "down [m/s]")),
+    "acceleration": (("u_dot", "u_dot [m/s^2]"), ("v_dot", "v_dot [m/s^2]"), ("w_dot", "w_dot [m/s^2]"),
+                     ("p_dot", "p_dot [rad/s^2]"), ("q_dot", "q_dot [rad/s^2]"),
+                     ("r_dot", "r_dot [rad/s^2]")),
 }
 #: the controller signal whose last name part is this is logged as the D_out estimate
 D_OUT_ESTIMATE = "D_out_hat"
@@ -67,8 +70,10 @@ ENTITY_DOCS: dict[str, str] = {
     "/plots/thrust/thrust, thrust_cmd": "Scalars [N]",
     "/plots/disturbance/d_out, d_out_hat": "Scalars [N m]: applied D_out and the controller's estimate",
     "/plots/current/current_n, current_e, current_d": "Scalars [m/s], water current in NED",
+    "/plots/acceleration/u_dot, v_dot, w_dot, p_dot, q_dot, r_dot": "Scalars [m/s^2, rad/s^2]",
     "/plots/controller/<signal>": "Scalars, one per ctrl.<signal> column (dots become path parts)",
     "/plots/hydro/<part>": "Scalars, six series X, Y, Z [N], K, M, N [N m], body frame",
+    "/plots/<prefix>/<name>": "Scalars, any other column <prefix>.<name> (e.g. diag.w); undotted: other",
     "/camera/<name>": "EncodedImage (JPEG) from headless rendering at the camera rate",
 }
 
@@ -240,6 +245,17 @@ def _log_plots(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[st
             _scalar_series(rec, f"/plots/hydro/{part}", time, vals,
                            [f"{ax} [{'N' if i < 3 else 'N m'}]" for i, ax in enumerate(_AXES)])
             groups.setdefault("hydro", []).append(f"/plots/hydro/{part}")
+    # any other column (e.g. diag.* diagnostics): /plots/<prefix>/<name>, one panel per prefix
+    known = {"t"} | {col for entries in PLOT_GROUPS.values() for col, _ in entries}
+    for c in columns:
+        if c in known or c.startswith(("ctrl.", "hydro.")):
+            continue
+        head, _, tail = c.partition(".") if "." in c else ("other", "", c)
+        if head in PLOT_GROUPS or head in ("controller", "hydro"):
+            head = f"{head}_"
+        _scalar_series(rec, f"/plots/{head}/{_entity_part(tail)}", time, columns[c], c)
+        if f"/plots/{head}" not in groups.setdefault("more", []):
+            groups["more"].append(f"/plots/{head}")
     return groups
 
 
@@ -272,7 +288,7 @@ def blueprint(groups: Mapping[str, Sequence[str]], cameras: Sequence[str] = ()) 
     """The default layout: 3D view and camera on the left, tabs of time-series grids on the right.
 
     Args:
-        groups: panel group ("motion", "controller", "hydro") -> entity folders, one time-series
+        groups: panel group ("motion", "controller", "hydro", "more") -> entity folders, one time-series
             view per folder.
         cameras: camera names logged under ``/camera``.
 
@@ -285,7 +301,8 @@ def blueprint(groups: Mapping[str, Sequence[str]], cameras: Sequence[str] = ()) 
     )
     left = [view3d] + [rrb.Spatial2DView(origin=f"/camera/{c}", name=f"camera {c}") for c in cameras]
     tabs = []
-    for key, title in (("motion", "motion"), ("controller", "controller"), ("hydro", "hydrodynamics")):
+    for key, title in (("motion", "motion"), ("controller", "controller"), ("hydro", "hydrodynamics"),
+                       ("more", "more")):
         folders = groups.get(key, [])
         if folders:
             views = [rrb.TimeSeriesView(origin=f, name=f.removeprefix("/plots/")) for f in folders]

@@ -217,7 +217,8 @@ def test_sweep_writes_one_recording_per_run_under_one_application_id(tmp_path):
     name = load_scenario(scenario).name
     out = tmp_path / "out"
     res = CliRunner().invoke(cli.main, ["sweep", str(scenario), "--workers", "1", "--out", str(out),
-                                        "--set", "duration=1", "--set", "logging.rerun=true", "--no-progress"])
+                                        "--set", "duration=1", "--set", "logging.rerun=true",
+                                        "--no-progress"])
     assert res.exit_code == 0, res.output
     runs = sorted(p for p in out.iterdir() if p.is_dir())
     assert len(runs) == 2
@@ -234,8 +235,8 @@ def test_cluster_path_writes_the_recording_too(tmp_path):
     from auv_env import batch, outputs
     from auv_env.scenario import expand, load_scenario
 
-    spec = expand(load_scenario(_sweep_file(tmp_path), ["duration=1", "logging.rerun=true",
-                                                         "logging.camera_rate=2", "logging.camera_size=32x24"]))[0]
+    sets = ["duration=1", "logging.rerun=true", "logging.camera_rate=2", "logging.camera_size=32x24"]
+    spec = expand(load_scenario(_sweep_file(tmp_path), sets))[0]
     summary, data = batch.execute_remote(spec)
     batch._write_remote(tmp_path, spec, summary, data)
     d = outputs.run_dir(tmp_path, spec.run_id)
@@ -258,3 +259,17 @@ def test_hull_mesh_is_the_mjcf_hull_facing_outwards(rrd):
     assert cylinder / 3 < volume < cylinder
     np.testing.assert_allclose(v.min(0), [-0.7217, -0.0955, -0.0955], atol=1e-4)
     np.testing.assert_allclose(v.max(0), [0.611, 0.0955, 0.0955], atol=1e-4)
+
+
+def test_other_columns_are_plotted_by_prefix(run_columns, tmp_path):
+    """Columns beyond the known ones (e.g. diag.*) land under /plots/<prefix>/<name>, exactly."""
+    cols = dict(run_columns)
+    cols["diag.w"] = np.asarray(run_columns["w"]) * 2.0
+    cols["extra"] = np.arange(len(run_columns["t"]), dtype=float)
+    p = recording.write_recording(tmp_path / "x.rrd", cols, run_name="x")
+    _, w2 = recording.read_scalars(p, "/plots/diag/w")
+    np.testing.assert_array_equal(w2, cols["diag.w"])
+    _, extra = recording.read_scalars(p, "/plots/other/extra")
+    np.testing.assert_array_equal(extra, cols["extra"])
+    _, qd = recording.read_scalars(p, "/plots/acceleration/q_dot")
+    np.testing.assert_array_equal(qd, run_columns["q_dot"])
