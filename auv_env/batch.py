@@ -39,7 +39,9 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _simulate(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any] | None]:
+def _simulate(
+    spec: RunSpec, run_progress: Callable[[float, float], None] | None = None
+) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """Runs one spec: (summary, columns or None). Never raises for a failing run."""
     from auv_env.scenario import build
 
@@ -47,7 +49,7 @@ def _simulate(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any] | None]:
     want_columns = bool(settings.get("logging", {}).get("timeseries", True))
     columns = None
     try:
-        result = build.run(settings)
+        result = build.run(settings, progress=run_progress)
         status, error, failed_at = result.status, result.error, result.failed_at
         metrics, wall, rtf = result.metrics, result.wall_time_s, result.real_time_factor
         columns = result.columns if want_columns else None
@@ -109,9 +111,14 @@ def _first_nonfinite(columns: dict[str, Any]) -> tuple[str, float | None] | None
     return None
 
 
-def execute(spec: RunSpec, out_dir: str) -> dict[str, Any]:
-    """Runs one spec and writes its files into ``out_dir``; returns its summary."""
-    summary, columns = _simulate(spec)
+def execute(
+    spec: RunSpec, out_dir: str, run_progress: Callable[[float, float], None] | None = None
+) -> dict[str, Any]:
+    """Runs one spec and writes its files into ``out_dir``; returns its summary.
+
+    ``run_progress`` is called with (simulated time done, duration) [s] during the run.
+    """
+    summary, columns = _simulate(spec, run_progress)
     outputs.write_run(out_dir, spec.run_id, summary, columns)
     return summary
 
@@ -224,6 +231,7 @@ def run_many(
     rerun_failed: bool = False,
     on_done: Callable[[dict[str, Any]], None] | None = None,
     progress_delay: float = 2.0,
+    run_progress: Callable[[float, float], None] | None = None,
 ) -> BatchReport:
     """Runs every spec not already complete in ``out_dir``.
 
@@ -237,6 +245,8 @@ def run_many(
         rerun_failed: run again the runs recorded as failed.
         on_done: called with each new summary as its run completes.
         progress_delay: seconds before the progress bar appears (short batches show none).
+        run_progress: for runs executed in this process (one worker, no scheduler): called with
+            (simulated time done, duration) [s] during each run.
 
     Returns:
         A :class:`BatchReport`.
@@ -282,7 +292,7 @@ def run_many(
             if n == 1:
                 for spec in todo:
                     try:
-                        summary = execute(spec, str(out))
+                        summary = execute(spec, str(out), run_progress)
                     except Exception as exc:  # writing failed: record it in the main process
                         summary = _failed_summary(spec, exc)
                         outputs.write_run(out, spec.run_id, summary, None)

@@ -12,6 +12,7 @@ message, never a traceback (``auv --debug ...`` shows one). The command never pr
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import pathlib
 import sys
@@ -128,6 +129,35 @@ _HEADLINE = (
 # run
 
 
+@contextlib.contextmanager
+def _run_progress_bar(enabled: bool):
+    """A tqdm bar over simulated seconds for one run, shown only if it lasts more than 2 s."""
+    if not enabled:
+        yield None
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=None,
+        unit="sim s",
+        desc="run",
+        delay=2.0,
+        file=sys.stderr,
+        leave=False,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}, {rate_fmt}]",
+    )
+
+    def on_progress(done: float, total: float) -> None:
+        if bar.total is None:
+            bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        yield on_progress
+    finally:
+        bar.close()
+
+
 @click.command("run")
 @click.argument("scenario", type=click.Path(dir_okay=False, path_type=pathlib.Path))
 @click.option(
@@ -165,7 +195,8 @@ def run_command(
     summary_path = outputs.run_dir(out, spec.run_id) / outputs.SUMMARY
     if summary_path.exists():
         summary_path.unlink()
-    report = batch.run_many([spec], out, workers=1, progress=False)
+    with _run_progress_bar(enabled=not quiet) as on_progress:
+        report = batch.run_many([spec], out, workers=1, progress=False, run_progress=on_progress)
     s = report.summaries[0]
     where = outputs.run_dir(out, spec.run_id)
     if quiet:

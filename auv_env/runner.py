@@ -11,6 +11,7 @@ the same numbers bit for bit.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 import math
 import time
 
@@ -114,6 +115,7 @@ def run_closed_loop(
     seed: int = 0,
     initial: InitialState = InitialState(),
     log_hydro: bool = True,
+    progress: Callable[[float, float], None] | None = None,
 ) -> RunResult:
     """Runs ``controller`` on ``plant`` for ``duration`` seconds.
 
@@ -131,6 +133,7 @@ def run_closed_loop(
         seed: seeds the noise and any stochastic disturbance that has no seed of its own.
         initial: initial state.
         log_hydro: log the plant's hydrodynamic force parts.
+        progress: called with (simulated time done [s], duration [s]) about 200 times per run.
 
     Returns:
         The run's :class:`RunResult`. A :class:`PlantDivergedError` or a non-finite command ends the
@@ -179,6 +182,7 @@ def run_closed_loop(
     done = 0
     no_dist = Disturbance()
     nan = math.nan
+    progress_every = max(1, n // 200)
     for k in range(n):
         t = k * period
         meas = Measurement.from_state(state)
@@ -241,6 +245,8 @@ def run_closed_loop(
         applied: Command = plant.applied_command
         base[k, i_applied : i_applied + 3] = (applied.delta_s, applied.delta_r, applied.thrust)
         done = k + 1
+        if progress is not None and done % progress_every == 0:
+            progress(done * period, duration)
     wall = time.perf_counter() - wall0
 
     columns = {name: base[:done, i].copy() for i, name in enumerate(BASE_COLUMNS)}

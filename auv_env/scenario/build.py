@@ -9,7 +9,7 @@ noise (:mod:`auv_env.disturbances`), and an :class:`~auv_env.plants.base.Initial
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from auv_env import disturbances as dist_lib
@@ -159,8 +159,12 @@ def make_run(settings: Mapping[str, Any]) -> RunObjects:
     )
 
 
-def run(settings: Mapping[str, Any]) -> Any:
+def run(settings: Mapping[str, Any], progress: Callable[[float, float], None] | None = None) -> Any:
     """Builds the run and executes it with :func:`auv_env.runner.run_closed_loop`.
+
+    Args:
+        settings: the resolved scenario.
+        progress: passed to the runner: called with (simulated time done, duration) [s].
 
     Returns:
         The :class:`~auv_env.runner.RunResult`.
@@ -180,6 +184,7 @@ def run(settings: Mapping[str, Any]) -> Any:
         seed=o.seed,
         initial=o.initial,
         log_hydro=o.log_hydro,
+        progress=progress,
     )
     if o.plant.kind == "mujoco6dof":  # diag.* columns: the paper's assumptions measured
         from auv_env import diagnostics
