@@ -40,15 +40,16 @@ def main(n_axial: int = 48, n_around: int = 32) -> None:
             verts.append((X_NOSE - xi, r * math.cos(a), r * math.sin(a)))
     verts.append((X_NOSE - length, 0.0, 0.0))
     ring = lambda i, k: 2 + i * n_around + (k % n_around)  # noqa: E731 (1-based OBJ index)
+    # counter-clockwise seen from outside (outward normals)
     for k in range(n_around):
-        faces.append((1, ring(0, k + 1), ring(0, k)))
+        faces.append((1, ring(0, k), ring(0, k + 1)))
     for i in range(n_axial - 1):
         for k in range(n_around):
-            faces.append((ring(i, k), ring(i, k + 1), ring(i + 1, k + 1)))
-            faces.append((ring(i, k), ring(i + 1, k + 1), ring(i + 1, k)))
+            faces.append((ring(i, k), ring(i + 1, k + 1), ring(i, k + 1)))
+            faces.append((ring(i, k), ring(i + 1, k), ring(i + 1, k + 1)))
     last = len(verts)
     for k in range(n_around):
-        faces.append((last, ring(n_axial - 1, k), ring(n_axial - 1, k + 1)))
+        faces.append((last, ring(n_axial - 1, k + 1), ring(n_axial - 1, k)))
     out = pathlib.Path(__file__).with_name("assets") / "hull.obj"
     out.parent.mkdir(exist_ok=True)
     with out.open("w") as f:

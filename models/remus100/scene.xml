@@ -1,14 +1,19 @@
 <!--
   Scene: the REMUS 100 (remus100.xml) in open water. MuJoCo world is z-up (x north, y west,
   z up); the water surface is the plane z = 0 and the seabed lies at 30 m depth.
-  Visual only: contacts are disabled in remus100.xml, planes have contype 0.
+  Visual only: contacts are disabled in remus100.xml, planes have contype 0. The planes' third
+  size (10 m) is their drawing-grid spacing: a fine grid makes software rendering ~6x slower.
 -->
 <mujoco model="remus100_scene">
   <include file="remus100.xml"/>
 
+  <!-- extent sets the length scale of the visual settings below (MuJoCo scales fog, znear and
+       zfar by it; left to the compiler it would be the 200 m planes): fog from 4 to 40 m -->
+  <statistic extent="2" center="0 0 -5"/>
+
   <visual>
     <global offwidth="1280" offheight="960" elevation="-20" azimuth="150"/>
-    <map fogstart="4" fogend="25" znear="0.01" zfar="100"/>
+    <map fogstart="2" fogend="20" znear="0.01" zfar="150"/>
     <rgba fog="0.02 0.22 0.32 1" haze="0.05 0.3 0.4 1"/>
     <headlight ambient="0.35 0.4 0.45" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
     <quality shadowsize="0"/>
@@ -28,9 +33,9 @@
            diffuse="0.6 0.65 0.7" specular="0.1 0.1 0.1"/>
     <light name="fill" directional="true" pos="0 0 10" dir="0.3 -0.3 -1" castshadow="false"
            diffuse="0.25 0.3 0.35" specular="0 0 0"/>
-    <geom name="water_surface" type="plane" size="200 200 0.1" pos="0 0 0" material="surface"
+    <geom name="water_surface" type="plane" size="200 200 10" pos="0 0 0" material="surface"
           contype="0" conaffinity="0" group="1"/>
-    <geom name="seabed" type="plane" size="200 200 0.1" pos="0 0 -30" material="seabed"
+    <geom name="seabed" type="plane" size="200 200 10" pos="0 0 -30" material="seabed"
           contype="0" conaffinity="0" group="1"/>
     <!-- cameras follow the vehicle's centre of mass (the only mass in the scene) with fixed
          world orientation: chase from behind and above, side from starboard -->
