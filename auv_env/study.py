@@ -100,6 +100,12 @@ RUNS = (
         "study_case2_limited.toml",
         ("plant.kind=reduced3", "plant.surge_speed=1.54", _SAT),
     ),
+    StudyRun(
+        "sat_unlimited_no_dout",
+        "case 3 without D_out, unlimited fins, atsmc_ndo_sat told none: the fin the reference needs",
+        "study_case3_speed_loop.toml",
+        (_SAT, "actuators.fin_limit=inf", "controller.depth.delta_max=inf", "disturbance.d_out.kind=none"),
+    ),
     # ablation of the saturation-aware variant on case 3: one ingredient removed at a time
     StudyRun(
         "abl_no_antiwindup",
@@ -124,6 +130,18 @@ RUNS = (
         "with eq. 2's pitch model (w = 0, u = U_c)",
         "study_case3_speed_loop.toml",
         (_SAT, "controller.depth.pitch_model=paper"),
+    ),
+    StudyRun(
+        "abl_slow_ndo",
+        "with the paper's NDO gain h3 = 1",
+        "study_case3_speed_loop.toml",
+        (_SAT, "controller.depth.h3=1.0"),
+    ),
+    StudyRun(
+        "abl_slow_ndo_paper_model",
+        "with h3 = 1 and eq. 2's pitch model",
+        "study_case3_speed_loop.toml",
+        (_SAT, "controller.depth.h3=1.0", "controller.depth.pitch_model=paper"),
     ),
     StudyRun(
         "abl_paper_gains",
@@ -361,6 +379,11 @@ def run_facts(folder: pathlib.Path) -> dict[str, Any]:
         "min_u": float(np.min(c["u"])) if len(t) else math.nan,
         "max_abs_delta_s_cmd": float(np.max(np.abs(cmd))) if len(t) else math.nan,
         "fin_beyond_limit_fraction": float(np.mean(np.abs(cmd) > FIN * (1 + 1e-9))) if len(t) else math.nan,
+        "late_delta_s_min": float(np.min(c["delta_s"][t >= 60.0])) if (t >= 60.0).any() else math.nan,
+        "late_delta_s_max": float(np.max(c["delta_s"][t >= 60.0])) if (t >= 60.0).any() else math.nan,
+        "late_saturation_fraction": float(np.mean(c["diag.fin_saturated"][t >= 60.0]))
+        if "diag.fin_saturated" in c and (t >= 60.0).any()
+        else math.nan,
         **m,
     }
     facts["verdict"] = verdict(facts)
@@ -719,6 +742,8 @@ def write_study(out: pathlib.Path, runs_dir: pathlib.Path, workers: int | None =
         "abl_unbounded",
         "abl_cross_term",
         "abl_paper_model",
+        "abl_slow_ndo",
+        "abl_slow_ndo_paper_model",
         "abl_paper_gains",
         "case3_told",
     ]
@@ -738,6 +763,19 @@ def write_study(out: pathlib.Path, runs_dir: pathlib.Path, workers: int | None =
     lines += assumption_matrix(checks, {**labels, "ctl_atsmc_ndo_sat_case3": "atsmc_ndo_sat, case 3"})
     lines += ["", "## Case 4: the saturation-aware variant against the paper's version and the PID", ""]
     lines += cases_table(facts, ctl, labels)
+    lines += [
+        "",
+        "Fin use in steady state (t >= 60 s):",
+        "",
+        "| run | min delta_s [rad] | max delta_s [rad] | saturated [-] |",
+        "|---|---|---|---|",
+    ]
+    for k in ["sat_unlimited_no_dout", "ctl_atsmc_ndo_sat_case3", "ctl_pid_depth_case3"]:
+        f = facts[k]
+        lines.append(
+            f"| {labels[k]} | {_fmt(f['late_delta_s_min'])} | {_fmt(f['late_delta_s_max'])} | "
+            f"{_fmt(f['late_saturation_fraction'])} |"
+        )
     lines += ["", "## Ablation of atsmc_ndo_sat on case 3", ""]
     lines += cases_table(facts, abl, lab_abl)
     lines += ["", "## Case 5: reference sweep, RMS(z - z_d) over t >= 60 s [m] (div: diverged)", ""]
