@@ -201,7 +201,7 @@ def test_nan_in_a_run_is_recorded_as_failed(tmp_path, monkeypatch):
 
     real_run = build.run
 
-    def nan_run(settings):
+    def nan_run(settings, progress=None):
         result = real_run(settings)
         if settings["controller"]["depth"]["k1"] == 1.4:
             result.columns["theta"][37:] = np.nan
