@@ -311,7 +311,17 @@ def run_many(
 def _run_pool(
     todo: Iterable[RunSpec], out: pathlib.Path, n: int, done: Callable[[RunSpec, dict], None]
 ) -> None:
-    ctx = multiprocessing.get_context("spawn")
+    # fork where available: workers inherit the imported modules (MuJoCo, dm_control, the plugin
+    # registration) instead of importing them anew (about 2 s per worker with spawn, which cost a
+    # 16-run sweep a fifth of its 2-worker speed-up); the parent starts no threads before this
+    if "fork" in multiprocessing.get_all_start_methods():
+        import auv_env.plants.mujoco6dof  # noqa: F401  (loaded once, inherited by the workers)
+        import auv_env.plants.reduced3  # noqa: F401
+        from auv_env.scenario import build  # noqa: F401
+
+        ctx = multiprocessing.get_context("fork")
+    else:  # pragma: no cover (not Linux)
+        ctx = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
         futures = {pool.submit(execute, spec, str(out)): spec for spec in todo}
         try:
