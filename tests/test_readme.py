@@ -1,0 +1,48 @@
+"""The README: its controller example is the tested one, and it links what exists."""
+
+from __future__ import annotations
+
+import pathlib
+import re
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def _python_blocks(text: str) -> list[str]:
+    return re.findall(r"```python\n(.*?)```", text, flags=re.S)
+
+
+def test_write_your_own_controller_example_runs():
+    readme = (ROOT / "README.md").read_text()
+    section = readme.split("### Write your own controller")[1].split("## The paper reproduced")[0]
+    blocks = _python_blocks(section)
+    assert len(blocks) == 2
+    assert 25 <= len(blocks[0].strip().splitlines()) <= 45  # "about 30 lines"
+    ns: dict = {}
+    exec(compile(blocks[0] + blocks[1], "README.md", "exec"), ns)
+    result = ns["result"]
+    assert result.status == "ok"
+    assert abs(result.columns["z"][-1] - 7.0) < 0.05  # the 2 m step is reached
+    assert "ctrl.e_z" in result.columns
+
+
+def test_plant_example_runs():
+    readme = (ROOT / "README.md").read_text()
+    block = _python_blocks(readme.split("## Plants")[1].split("## Command line")[0])[0]
+    exec(compile(block.replace("print(", "(lambda *a: a)("), "README.md", "exec"), {})
+
+
+def test_links_exist():
+    readme = (ROOT / "README.md").read_text()
+    for target in re.findall(r"\]\(([^)#]+)\)", readme):
+        if target.startswith("http"):
+            continue
+        assert (ROOT / target).exists(), target
+
+
+def test_quick_start_commands_match_ci():
+    readme = (ROOT / "README.md").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
+    test_cmd = 'python3 -m pip install ".[test]" && python3 -m pytest'
+    assert test_cmd in readme and test_cmd in ci
+    assert "python3 -m pip install . && auv run scenarios/paper_case1.toml" in readme
