@@ -80,8 +80,11 @@ class DepthTrackingTask(control.Task):
     def action_spec(self, physics: AUVPhysics) -> specs.BoundedArray:
         lim = self._fin_limit
         return specs.BoundedArray(
-            shape=(3,), dtype=float, minimum=[-lim, -lim, self._thrust_range[0]],
-            maximum=[lim, lim, self._thrust_range[1]], name="delta_s_delta_r_thrust",
+            shape=(3,),
+            dtype=float,
+            minimum=[-lim, -lim, self._thrust_range[0]],
+            maximum=[lim, lim, self._thrust_range[1]],
+            name="delta_s_delta_r_thrust",
         )
 
     def before_step(self, action, physics: AUVPhysics) -> None:
@@ -90,9 +93,12 @@ class DepthTrackingTask(control.Task):
     def get_observation(self, physics: AUVPhysics) -> collections.OrderedDict:
         pos, eul, nu = physics.position_ned(), physics.euler(), physics.nu()
         return collections.OrderedDict(
-            depth=np.array([pos[2]]), depth_rate=np.array([physics.depth_rate()]),
+            depth=np.array([pos[2]]),
+            depth_rate=np.array([physics.depth_rate()]),
             depth_ref=np.array([self._depth_ref(physics.data.time)]),
-            attitude=eul, body_velocity=nu[:3], body_rates=nu[3:],
+            attitude=eul,
+            body_velocity=nu[:3],
+            body_rates=nu[3:],
         )
 
     def get_reward(self, physics: AUVPhysics) -> float:
@@ -117,5 +123,8 @@ def make_environment(
     model_lib.load_plugin()
     physics = AUVPhysics.from_xml_string(root.to_xml_string(), assets=root.get_assets())
     return control.Environment(
-        physics, task or DepthTrackingTask(), time_limit=time_limit, control_timestep=control_period,
+        physics,
+        task or DepthTrackingTask(),
+        time_limit=time_limit,
+        control_timestep=control_period,
     )

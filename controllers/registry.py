@@ -33,7 +33,15 @@ from controllers.speed_pi import SpeedPi
 ENTRY_POINT_GROUP = "auv_testbed.controllers"
 
 #: the built-in controllers (each class carries its registry name)
-BUILTINS: tuple[type[Controller], ...] = (AtsmcNdo, Smc, PidDepth, HeadingPd, SpeedPi, ConstantCommand, AtsmcNdoSat)
+BUILTINS: tuple[type[Controller], ...] = (
+    AtsmcNdo,
+    Smc,
+    PidDepth,
+    HeadingPd,
+    SpeedPi,
+    ConstantCommand,
+    AtsmcNdoSat,
+)
 
 
 class ControllerRegistryError(LookupError):

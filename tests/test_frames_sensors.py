@@ -24,7 +24,9 @@ def test_euler_quaternion_round_trip_and_rotation_matrix():
         R = np.empty(9)
         mujoco.mju_quat2Mat(R, q)
         np.testing.assert_allclose(R.reshape(3, 3), frames.rotation_from_euler(*e), atol=1e-12)
-        np.testing.assert_allclose(frames.quat_mj_to_ned(frames.quat_ned_to_mj(q)), q * np.sign(q[0]), atol=1e-12)
+        np.testing.assert_allclose(
+            frames.quat_mj_to_ned(frames.quat_ned_to_mj(q)), q * np.sign(q[0]), atol=1e-12
+        )
 
 
 def test_known_orientations():
@@ -52,13 +54,21 @@ def test_body_velocity_and_acceleration_conversions():
 def test_plant_state_and_sensors_agree():
     """Depth from the pressure site, IMU attitude and rates, DVL velocity: all equal the state."""
     plant = Mujoco6DOF()
-    plant.reset(InitialState(position_ned=(3, -2, 7), euler=(0.1, -0.2, 0.5), nu=(1.5, 0.1, -0.05, 0.02, 0.03, -0.01)))
+    plant.reset(
+        InitialState(position_ned=(3, -2, 7), euler=(0.1, -0.2, 0.5), nu=(1.5, 0.1, -0.05, 0.02, 0.03, -0.01))
+    )
     s = plant.advance(1.0, Command(0.05, -0.03, 3.86), Disturbance(d_out=1.0))
     m, d = plant.model, plant.data
-    sens = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): d.sensordata[m.sensor_adr[i]: m.sensor_adr[i] + m.sensor_dim[i]]
-            for i in range(m.nsensor)}
+    sens = {
+        mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): d.sensordata[
+            m.sensor_adr[i] : m.sensor_adr[i] + m.sensor_dim[i]
+        ]
+        for i in range(m.nsensor)
+    }
     assert frames.mj_to_ned_vec(sens["pressure_pos"])[2] == pytest.approx(s.depth, abs=1e-12)
-    np.testing.assert_allclose(frames.euler_from_quat(frames.quat_mj_to_ned(sens["imu_quat"])), s.euler, atol=1e-12)
+    np.testing.assert_allclose(
+        frames.euler_from_quat(frames.quat_mj_to_ned(sens["imu_quat"])), s.euler, atol=1e-12
+    )
     np.testing.assert_allclose(sens["imu_gyro"], s.nu[3:], atol=1e-12)
     np.testing.assert_allclose(sens["dvl_velocity"], s.nu[:3], atol=1e-12)
     # depth rate: NED velocity of the origin = R(euler) (u, v, w)
@@ -84,7 +94,9 @@ def test_non_multiple_duration_and_nan_are_clear_errors():
 
     plant = Mujoco6DOF()
     plant.reset()
-    with pytest.raises(ValueError, match=r"duration 0.0123 s is not a whole multiple of the physics timestep 0.005 s"):
+    with pytest.raises(
+        ValueError, match=r"duration 0.0123 s is not a whole multiple of the physics timestep 0.005 s"
+    ):
         plant.advance(0.0123, Command())
     plant.advance(0.5, Command())
     with pytest.raises(PlantDivergedError, match=r"non-finite command .* at t = 0.5 s; state = \[") as err:
@@ -107,7 +119,7 @@ def test_dm_env_environment_matches_the_plant():
     s = plant.advance(1.0, Command(0.0, 0.0, 3.86))
     assert ts.observation["depth"][0] == pytest.approx(s.depth, abs=1e-12)
     np.testing.assert_allclose(ts.observation["attitude"], s.euler, atol=1e-12)
-    assert ts.reward == pytest.approx(-(s.depth - 5.0) ** 2)
+    assert ts.reward == pytest.approx(-((s.depth - 5.0) ** 2))
     with pytest.raises(ValueError, match="integer multiple"):
         make_environment(control_period=0.0123)
 
@@ -120,8 +132,9 @@ def test_pymjcf_edit_adds_a_sensor():
     s = plant.advance(0.5, Command())
     m, d = plant.model, plant.data
     i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "origin_vel")
-    np.testing.assert_allclose(frames.mj_to_ned_vec(d.sensordata[m.sensor_adr[i]: m.sensor_adr[i] + 3]),
-                               s.position_dot, atol=1e-12)
+    np.testing.assert_allclose(
+        frames.mj_to_ned_vec(d.sensordata[m.sensor_adr[i] : m.sensor_adr[i] + 3]), s.position_dot, atol=1e-12
+    )
 
 
 def test_advance_sampled_equals_stepwise_advance():

@@ -16,8 +16,18 @@ from mj_helpers import added_mass_body, body_nu, full_M, rigid_mass_body, set_st
 
 P = load_vehicle_params()
 # no added-mass couplings, and the cross terms they imply (X_qq = Z_qdot, X_rr = -Y_rdot, ...) zeroed
-UNCOUPLED = {"Z_qdot": 0.0, "M_wdot": 0.0, "Y_rdot": 0.0, "N_vdot": 0.0, "X_qq": 0.0, "X_rr": 0.0,
-             "Y_pq": 0.0, "Z_rp": 0.0, "M_vp": 0.0, "N_wp": 0.0}
+UNCOUPLED = {
+    "Z_qdot": 0.0,
+    "M_wdot": 0.0,
+    "Y_rdot": 0.0,
+    "N_vdot": 0.0,
+    "X_qq": 0.0,
+    "X_rr": 0.0,
+    "Y_pq": 0.0,
+    "Z_rp": 0.0,
+    "M_vp": 0.0,
+    "N_wp": 0.0,
+}
 INTEGRATORS = ["Euler", "RK4", "implicitfast"]
 TILT = (0.3, -0.4, 1.0)
 
@@ -30,8 +40,9 @@ def test_rigid_twin_constant_body_force(integrator, axis):
     CG at the origin and no added-mass couplings, so each axis is decoupled; only the added mass
     acts (terms = added_mass), and it must behave exactly as extra rigid inertia.
     """
-    m, d = vehicle_model(integrator=integrator, timestep=0.01, cg=(0, 0, 0),
-                         overrides={**UNCOUPLED, "terms": "added_mass"})
+    m, d = vehicle_model(
+        integrator=integrator, timestep=0.01, cg=(0, 0, 0), overrides={**UNCOUPLED, "terms": "added_mass"}
+    )
     set_state(m, d, euler=TILT)
     inertia = [P.mass] * 3 + list(P.inertia_cg)  # CG moved to the origin: diaginertia is about it
     added = [-P["X_udot"], -P["Y_vdot"], -P["Z_wdot"], -P["K_pdot"], -P["M_qdot"], -P["N_rdot"]]
@@ -44,10 +55,10 @@ def test_rigid_twin_constant_body_force(integrator, axis):
         # xfrc_applied is a world-frame force at the CG (= origin here) and a world torque
         R = d.xmat[1].reshape(3, 3)
         d.xfrc_applied[1] = 0
-        d.xfrc_applied[1, 3 * (axis // 3): 3 * (axis // 3) + 3] = R @ e
+        d.xfrc_applied[1, 3 * (axis // 3) : 3 * (axis // 3) + 3] = R @ e
         mujoco.mj_step(m, d)
     d.xfrc_applied[1] = 0
-    d.xfrc_applied[1, 3 * (axis // 3): 3 * (axis // 3) + 3] = d.xmat[1].reshape(3, 3) @ e
+    d.xfrc_applied[1, 3 * (axis // 3) : 3 * (axis // 3) + 3] = d.xmat[1].reshape(3, 3) @ e
     mujoco.mj_forward(m, d)
     nu = body_nu(d)
     nu_dot = frames.body_acceleration(d.xmat[1].reshape(3, 3), d.qvel, d.qacc)
@@ -117,21 +128,21 @@ def test_parts_add_up_to_the_applied_generalized_force():
     d.userdata[3:9] = (0.5, -0.4, 0.3, 0.02, 3.0, -0.1)
     mujoco.mj_forward(m, d)
     adr = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")]
-    parts = d.sensordata[adr: adr + 6 * len(model_lib.HYDRO_PARTS)].reshape(-1, 6)
+    parts = d.sensordata[adr : adr + 6 * len(model_lib.HYDRO_PARTS)].reshape(-1, 6)
     tau = parts.sum(axis=0)
     R = d.xmat[1].reshape(3, 3)
     generalized = np.concatenate([R @ tau[:3], tau[3:]])
     np.testing.assert_allclose(d.qfrc_passive, generalized, rtol=0, atol=1e-12)
     assert np.count_nonzero(np.abs(parts).sum(axis=1) > 1e-6) == len(model_lib.HYDRO_PARTS)
-    np.testing.assert_allclose(d.sensordata[adr + 48: adr + 51], (0.1, -0.07, 3.5))
+    np.testing.assert_allclose(d.sensordata[adr + 48 : adr + 51], (0.1, -0.07, 3.5))
 
 
 def test_fin_and_thrust_limits_are_applied():
     m, d = vehicle_model(overrides={"fin_limit": 0.2, "thrust_max": 5.0})
     set_state(m, d, nu=(1.5, 0, 0, 0, 0, 0), ctrl=(0.5, -0.9, 12.0))
     adr = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")]
-    np.testing.assert_allclose(d.sensordata[adr + 48: adr + 51], (0.2, -0.2, 5.0))
-    fins = d.sensordata[adr + 18: adr + 24]
+    np.testing.assert_allclose(d.sensordata[adr + 48 : adr + 51], (0.2, -0.2, 5.0))
+    fins = d.sensordata[adr + 18 : adr + 24]
     u = 1.5
     assert fins[4] == pytest.approx(P["M_uuds"] * u * u * 0.2, rel=1e-12)
     assert fins[5] == pytest.approx(P["N_uudr"] * u * u * -0.2, rel=1e-12)

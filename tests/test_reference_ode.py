@@ -98,14 +98,16 @@ def test_rigid_body_terms_match_prestero_equations():
         ax = du - v * r + w * q
         ay = dv - w * pp + u * r
         az = dw - u * q + v * pp
-        prestero = np.array([
-            m * (ax - xg * (q**2 + r**2) + yg * (pp * q - dr) + zg * (pp * r + dq)),
-            m * (ay - yg * (r**2 + pp**2) + zg * (q * r - dp) + xg * (q * pp + dr)),
-            m * (az - zg * (pp**2 + q**2) + xg * (r * pp - dq) + yg * (r * q + dp)),
-            ixx * dp + (izz - iyy) * q * r + m * (yg * az - zg * ay),
-            iyy * dq + (ixx - izz) * r * pp + m * (zg * ax - xg * az),
-            izz * dr + (iyy - ixx) * pp * q + m * (xg * ay - yg * ax),
-        ])
+        prestero = np.array(
+            [
+                m * (ax - xg * (q**2 + r**2) + yg * (pp * q - dr) + zg * (pp * r + dq)),
+                m * (ay - yg * (r**2 + pp**2) + zg * (q * r - dp) + xg * (q * pp + dr)),
+                m * (az - zg * (pp**2 + q**2) + xg * (r * pp - dq) + yg * (r * q + dp)),
+                ixx * dp + (izz - iyy) * q * r + m * (yg * az - zg * ay),
+                iyy * dq + (ixx - izz) * r * pp + m * (zg * ax - xg * az),
+                izz * dr + (iyy - ixx) * pp * q + m * (xg * ay - yg * ax),
+            ]
+        )
         nu = np.array([u, v, w, pp, q, r])
         ours = ref.rigid_body_mass_matrix(p) @ nd + ref.rigid_body_coriolis_force(nu, p)
         np.testing.assert_allclose(ours, prestero, rtol=1e-12, atol=1e-12)
@@ -211,8 +213,13 @@ def test_tabled_plus_munk_parts_reproduce_exact_added_mass_force():
 def test_coriolis_terms_do_no_work():
     """nu . C_RB(nu) nu = 0 and nu . C_A(nu) nu = 0, also for a generic (non-axisymmetric) M_A."""
     rng = np.random.default_rng(RNG_SEED + 4)
-    p = ref.with_changes(CANON, **{k: CANON[k] * rng.uniform(0.5, 1.5) for k in (
-        "X_udot", "Y_vdot", "Z_wdot", "K_pdot", "M_qdot", "N_rdot", "Y_rdot", "Z_qdot")})
+    p = ref.with_changes(
+        CANON,
+        **{
+            k: CANON[k] * rng.uniform(0.5, 1.5)
+            for k in ("X_udot", "Y_vdot", "Z_wdot", "K_pdot", "M_qdot", "N_rdot", "Y_rdot", "Z_qdot")
+        },
+    )
     p["N_vdot"], p["M_wdot"] = p["Y_rdot"], p["Z_qdot"]
     for _ in range(5):
         nu = rng.normal(size=6)
@@ -225,8 +232,9 @@ def test_exact_cross_terms_conserve_kinetic_energy():
     p = ref.with_changes(CANON, W=0.0, B=0.0)
     x0 = ref.trim_state(5.0, 1.0)
     x0[6:12] = [1.0, 0.2, -0.15, 0.5, 0.3, -0.2]
-    t, xs = ref.simulate(x0, 20.0, p, {}, t_eval=np.linspace(0, 20, 201), cross_terms="exact",
-                         terms={"cross"})
+    t, xs = ref.simulate(
+        x0, 20.0, p, {}, t_eval=np.linspace(0, 20, 201), cross_terms="exact", terms={"cross"}
+    )
     ke = np.array([ref.kinetic_energy(s[6:], p) for s in xs])
     assert np.max(np.abs(ke / ke[0] - 1.0)) < 1e-8
     assert np.ptp(xs[:, 9]) > 0.1  # the motion is not trivial
@@ -243,8 +251,9 @@ def test_exact_cross_terms_conserve_energy_with_hydrostatics():
     p = ref.with_changes(CANON, B=CANON["W"])
     x0 = ref.trim_state(5.0, 1.0)
     x0[3:12] = [0.3, -0.2, 0.0, 1.0, 0.2, -0.15, 0.5, 0.3, -0.2]
-    _, xs = ref.simulate(x0, 20.0, p, {}, t_eval=np.linspace(0, 20, 201), cross_terms="exact",
-                         terms={"cross", "hydrostatics"})
+    _, xs = ref.simulate(
+        x0, 20.0, p, {}, t_eval=np.linspace(0, 20, 201), cross_terms="exact", terms={"cross", "hydrostatics"}
+    )
     e = np.array([ref.kinetic_energy(s[6:], p) + ref.potential_energy(s, p) for s in xs])
     ke0 = ref.kinetic_energy(x0[6:], p)
     assert np.max(np.abs(e - e[0])) / ke0 < 1e-8
@@ -326,8 +335,7 @@ def test_uniform_current_is_galilean(cross_terms):
     x_cur[6:9] += ref.rotation(*x_still[3:6]).T @ c
     t_eval = np.linspace(0.0, 5.0, 11)
     t, xs = ref.simulate(x_still, 5.0, CANON, ctl, t_eval=t_eval, cross_terms=cross_terms)
-    _, xc = ref.simulate(x_cur, 5.0, CANON, {**ctl, "current_ned": c}, t_eval=t_eval,
-                         cross_terms=cross_terms)
+    _, xc = ref.simulate(x_cur, 5.0, CANON, {**ctl, "current_ned": c}, t_eval=t_eval, cross_terms=cross_terms)
     np.testing.assert_allclose(xc[:, :3], xs[:, :3] + np.outer(t, c), atol=1e-8)
     np.testing.assert_allclose(xc[:, 3:6], xs[:, 3:6], atol=1e-8)
     nu_r = np.array([xc[k, 6:9] - ref.rotation(*xc[k, 3:6]).T @ c for k in range(len(t))])

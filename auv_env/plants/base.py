@@ -22,7 +22,9 @@ class PlantDivergedError(RuntimeError):
     """
 
     def __init__(self, message: str, time: float, state: np.ndarray):
-        super().__init__(f"{message} at t = {time:.6g} s; state = {np.array2string(np.asarray(state), precision=6)}")
+        super().__init__(
+            f"{message} at t = {time:.6g} s; state = {np.array2string(np.asarray(state), precision=6)}"
+        )
         self.time = float(time)
         self.state = np.asarray(state, dtype=float).copy()
 
@@ -123,7 +125,9 @@ class Plant(abc.ABC):
         """Reset to ``initial`` at t = 0 and return the state."""
 
     @abc.abstractmethod
-    def advance(self, duration: float, command: Command, disturbance: Disturbance = Disturbance()) -> PlantState:
+    def advance(
+        self, duration: float, command: Command, disturbance: Disturbance = Disturbance()
+    ) -> PlantState:
         """Advance by ``duration`` [s] (a whole number of physics steps) holding ``command``.
 
         Raises:

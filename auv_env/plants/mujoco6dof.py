@@ -79,7 +79,9 @@ class Mujoco6DOF(Plant):
         if thrust_limits is not None:
             cfg["thrust_min"], cfg["thrust_max"] = map(float, thrust_limits)
         cfg.update(overrides or {})
-        self.mjcf_root = model_lib.compose(scene=scene, timestep=timestep, integrator=integrator, overrides=cfg)
+        self.mjcf_root = model_lib.compose(
+            scene=scene, timestep=timestep, integrator=integrator, overrides=cfg
+        )
         if edit is not None:
             edit(self.mjcf_root)
         self.model = model_lib.compile_model(self.mjcf_root)
@@ -92,11 +94,17 @@ class Mujoco6DOF(Plant):
         adr = m.sensor_adr[sensor]
         self._parts_flat = self.data.sensordata[adr : adr + 6 * len(model_lib.HYDRO_PARTS)]
         self._parts = self._parts_flat.reshape(-1, 6)
-        self._applied = self.data.sensordata[adr + 6 * len(model_lib.HYDRO_PARTS) : adr + 6 * len(model_lib.HYDRO_PARTS) + 3]
+        self._applied = self.data.sensordata[
+            adr + 6 * len(model_lib.HYDRO_PARTS) : adr + 6 * len(model_lib.HYDRO_PARTS) + 3
+        ]
         # fin bodies, their actuator, turning axis, rest quaternion (identity: checked below)
         self._fins = [
-            (mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name), model_lib.ACTUATORS.index(act), axis,
-             m.body_quat[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)].copy())
+            (
+                mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name),
+                model_lib.ACTUATORS.index(act),
+                axis,
+                m.body_quat[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)].copy(),
+            )
             for name, (act, axis) in model_lib.FIN_BODIES.items()
         ]
         if any(not np.array_equal(q0, (1, 0, 0, 0)) for *_, q0 in self._fins):
@@ -127,7 +135,9 @@ class Mujoco6DOF(Plant):
         self._state = self._read_state()
         return self._state
 
-    def advance(self, duration: float, command: Command, disturbance: Disturbance = Disturbance()) -> PlantState:
+    def advance(
+        self, duration: float, command: Command, disturbance: Disturbance = Disturbance()
+    ) -> PlantState:
         n = steps_for(duration, self.timestep)
         m, d = self.model, self.data
         t0, before = d.time, self.state.vector()
@@ -212,7 +222,8 @@ class Mujoco6DOF(Plant):
         if speed > MAX_SPEED or rate > MAX_RATE:
             raise PlantDivergedError(
                 f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)",
-                d.time, self._read_state().vector(),
+                d.time,
+                self._read_state().vector(),
             )
 
     def _update_fins(self) -> None:

@@ -24,8 +24,11 @@ def radius(xi: float) -> float:
     if xi <= l_f:
         return 0.5 * D
     s = xi - l_f
-    return (0.5 * D - (3 * D / (2 * C**2) - math.tan(THETA) / C) * s**2
-            + (D / C**3 - math.tan(THETA) / C**2) * s**3)
+    return (
+        0.5 * D
+        - (3 * D / (2 * C**2) - math.tan(THETA) / C) * s**2
+        + (D / C**3 - math.tan(THETA) / C**2) * s**3
+    )
 
 
 def main(n_axial: int = 48, n_around: int = 32) -> None:

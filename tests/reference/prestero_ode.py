@@ -41,6 +41,8 @@ TERMS: tuple[str, ...] = ("hydrostatics", "drag", "cross", "lift", "fins", "prop
 
 CROSS_TERM_VARIANTS: tuple[str, ...] = ("tabled", "exact")
 
+# rows grouped as in Prestero's tables (not reformatted)
+# fmt: off
 _COEF_KEYS: tuple[str, ...] = (
     "X_udot", "Y_vdot", "Z_wdot", "K_pdot", "M_qdot", "N_rdot", "Y_rdot", "N_vdot", "Z_qdot", "M_wdot",
     "X_wq", "X_qq", "X_vr", "X_rr", "Y_wp", "Y_pq", "Z_vp", "Z_rp", "M_vp", "M_rp", "N_wp", "N_pq",
@@ -50,6 +52,7 @@ _COEF_KEYS: tuple[str, ...] = (
     "Y_uudr", "Z_uuds", "M_uuds", "N_uudr",
     "X_prop", "K_prop",
 )
+# fmt: on
 PARAM_KEYS: tuple[str, ...] = ("m", "W", "B", "r_G", "r_B", "I0") + _COEF_KEYS
 """Every key of a parameter dict (see :func:`canonical_params`)."""
 
@@ -69,6 +72,8 @@ def canonical_params() -> dict:
         about the body origin [kg m^2], and the hydrodynamic coefficients in SNAME notation
         (``X_uabsu`` is X_u|u|, ``Z_uuds`` is Z_uu_ds, ...), SI units as in the document.
     """
+    # rows grouped as in Prestero's tables (not reformatted)
+    # fmt: off
     return {
         # mass, geometry
         "m": 30.48, "W": 299.0, "B": 306.0,
@@ -94,6 +99,7 @@ def canonical_params() -> dict:
         # propulsion
         "X_prop": 3.86, "K_prop": -0.543,
     }
+    # fmt: on
 
 
 def params_from_vehicle(vp) -> dict:
@@ -111,8 +117,11 @@ def params_from_vehicle(vp) -> dict:
         KeyError: a coefficient is missing from ``vp.coef``.
     """
     p = {
-        "m": float(vp.mass), "W": float(vp.coef["W"]), "B": float(vp.coef["B"]),
-        "r_G": np.array(vp.r_G, dtype=float), "r_B": np.array(vp.r_B, dtype=float),
+        "m": float(vp.mass),
+        "W": float(vp.coef["W"]),
+        "B": float(vp.coef["B"]),
+        "r_G": np.array(vp.r_G, dtype=float),
+        "r_B": np.array(vp.r_B, dtype=float),
         "I0": np.array(vp.inertia_origin, dtype=float),
     }
     for key in _COEF_KEYS:
@@ -261,6 +270,8 @@ def added_mass_cross_coefficients(params: Mapping) -> dict:
         ``M_qdot = N_rdot``).
     """
     p = params
+    # rows grouped by force component (not reformatted)
+    # fmt: off
     return {
         "X_wq": p["Z_wdot"], "X_qq": p["Z_qdot"], "X_vr": -p["Y_vdot"], "X_rr": -p["Y_rdot"],
         "Y_wp": -p["Z_wdot"], "Y_pq": -p["Z_qdot"],
@@ -270,6 +281,7 @@ def added_mass_cross_coefficients(params: Mapping) -> dict:
         "K_vw": p["Z_wdot"] - p["Y_vdot"], "K_rw": -p["Y_rdot"] - p["M_wdot"],
         "K_qv": p["Z_qdot"] + p["N_vdot"], "K_qr": p["N_rdot"] - p["M_qdot"],
     }
+    # fmt: on
 
 
 def added_mass_parts_of_combined(params: Mapping) -> dict:
@@ -281,11 +293,14 @@ def added_mass_parts_of_combined(params: Mapping) -> dict:
         ``N_uv = Y_vdot - X_udot`` (Munk), ``N_ur = Y_rdot``, the others zero.
     """
     p = params
+    # rows grouped by force component (not reformatted)
+    # fmt: off
     return {
         "Y_uv": 0.0, "Y_ur": p["X_udot"], "Z_uw": 0.0, "Z_uq": -p["X_udot"],
         "M_uw": p["X_udot"] - p["Z_wdot"], "M_uq": -p["Z_qdot"],
         "N_uv": p["Y_vdot"] - p["X_udot"], "N_ur": p["Y_rdot"],
     }
+    # fmt: on
 
 
 def tabled_cross_force(nu_r: np.ndarray, params: Mapping) -> np.ndarray:
@@ -300,14 +315,16 @@ def tabled_cross_force(nu_r: np.ndarray, params: Mapping) -> np.ndarray:
     """
     p = params
     u, v, w, pp, q, r = nu_r
-    return np.array([
-        p["X_wq"] * w * q + p["X_qq"] * q * q + p["X_vr"] * v * r + p["X_rr"] * r * r,
-        p["Y_wp"] * w * pp + p["Y_pq"] * pp * q,
-        p["Z_vp"] * v * pp + p["Z_rp"] * r * pp,
-        0.0,
-        p["M_vp"] * v * pp + p["M_rp"] * r * pp,
-        p["N_wp"] * w * pp + p["N_pq"] * pp * q,
-    ])
+    return np.array(
+        [
+            p["X_wq"] * w * q + p["X_qq"] * q * q + p["X_vr"] * v * r + p["X_rr"] * r * r,
+            p["Y_wp"] * w * pp + p["Y_pq"] * pp * q,
+            p["Z_vp"] * v * pp + p["Z_rp"] * r * pp,
+            0.0,
+            p["M_vp"] * v * pp + p["M_rp"] * r * pp,
+            p["N_wp"] * w * pp + p["N_pq"] * pp * q,
+        ]
+    )
 
 
 def combined_lift_force(nu_r: np.ndarray, coefs: Mapping) -> np.ndarray:
@@ -322,14 +339,16 @@ def combined_lift_force(nu_r: np.ndarray, coefs: Mapping) -> np.ndarray:
     """
     u, v, w, _, q, r = nu_r
     c = coefs
-    return np.array([
-        0.0,
-        c["Y_uv"] * u * v + c["Y_ur"] * u * r,
-        c["Z_uw"] * u * w + c["Z_uq"] * u * q,
-        0.0,
-        c["M_uw"] * u * w + c["M_uq"] * u * q,
-        c["N_uv"] * u * v + c["N_ur"] * u * r,
-    ])
+    return np.array(
+        [
+            0.0,
+            c["Y_uv"] * u * v + c["Y_ur"] * u * r,
+            c["Z_uw"] * u * w + c["Z_uq"] * u * q,
+            0.0,
+            c["M_uw"] * u * w + c["M_uq"] * u * q,
+            c["N_uv"] * u * v + c["N_ur"] * u * r,
+        ]
+    )
 
 
 # --------------------------------------------------------------------------------------------------
@@ -344,8 +363,13 @@ def _controls(controls: Mapping | None) -> tuple[float, float, float, float, np.
     cur = np.asarray(c.get("current_ned", (0.0, 0.0, 0.0)), dtype=float)
     if cur.shape != (3,):
         raise ValueError(f"current_ned must hold 3 numbers, got {cur!r}")
-    return (float(c.get("delta_s", 0.0)), float(c.get("delta_r", 0.0)), float(c.get("thrust", 0.0)),
-            float(c.get("d_out", 0.0)), cur)
+    return (
+        float(c.get("delta_s", 0.0)),
+        float(c.get("delta_r", 0.0)),
+        float(c.get("thrust", 0.0)),
+        float(c.get("d_out", 0.0)),
+        cur,
+    )
 
 
 def _check_options(cross_terms: str, terms: Iterable[str]) -> frozenset:
@@ -358,8 +382,14 @@ def _check_options(cross_terms: str, terms: Iterable[str]) -> frozenset:
     return terms
 
 
-def force_parts(x: np.ndarray, params: Mapping, controls: Mapping | None = None, *,
-                cross_terms: str = "tabled", terms: Iterable[str] = TERMS) -> dict:
+def force_parts(
+    x: np.ndarray,
+    params: Mapping,
+    controls: Mapping | None = None,
+    *,
+    cross_terms: str = "tabled",
+    terms: Iterable[str] = TERMS,
+) -> dict:
     """Every part of the right-hand side of ``(M_RB + M_A) nu_dot = ...``, by name.
 
     Args:
@@ -393,17 +423,20 @@ def force_parts(x: np.ndarray, params: Mapping, controls: Mapping | None = None,
 
     g_b = rot.T @ np.array([0.0, 0.0, 1.0])
     r_g, r_b = np.asarray(p["r_G"], dtype=float), np.asarray(p["r_B"], dtype=float)
-    parts["hydrostatics"] = np.concatenate([
-        (p["W"] - p["B"]) * g_b, np.cross(r_g, p["W"] * g_b) + np.cross(r_b, -p["B"] * g_b)])
+    parts["hydrostatics"] = np.concatenate(
+        [(p["W"] - p["B"]) * g_b, np.cross(r_g, p["W"] * g_b) + np.cross(r_b, -p["B"] * g_b)]
+    )
 
-    parts["drag"] = np.array([
-        p["X_uabsu"] * u * abs(u),
-        p["Y_vabsv"] * v * abs(v) + p["Y_rabsr"] * r * abs(r),
-        p["Z_wabsw"] * w * abs(w) + p["Z_qabsq"] * q * abs(q),
-        p["K_pabsp"] * pp * abs(pp),
-        p["M_wabsw"] * w * abs(w) + p["M_qabsq"] * q * abs(q),
-        p["N_vabsv"] * v * abs(v) + p["N_rabsr"] * r * abs(r),
-    ])
+    parts["drag"] = np.array(
+        [
+            p["X_uabsu"] * u * abs(u),
+            p["Y_vabsv"] * v * abs(v) + p["Y_rabsr"] * r * abs(r),
+            p["Z_wabsw"] * w * abs(w) + p["Z_qabsq"] * q * abs(q),
+            p["K_pabsp"] * pp * abs(pp),
+            p["M_wabsw"] * w * abs(w) + p["M_qabsq"] * q * abs(q),
+            p["N_vabsv"] * v * abs(v) + p["N_rabsr"] * r * abs(r),
+        ]
+    )
 
     if cross_terms == "tabled":
         parts["cross"] = tabled_cross_force(nu_r, p)
@@ -413,9 +446,16 @@ def force_parts(x: np.ndarray, params: Mapping, controls: Mapping | None = None,
         am = added_mass_parts_of_combined(p)
         parts["lift"] = combined_lift_force(nu_r, {k: p[k] - am[k] for k in am})
 
-    parts["fins"] = np.array([
-        0.0, p["Y_uudr"] * u * u * delta_r, p["Z_uuds"] * u * u * delta_s, 0.0,
-        p["M_uuds"] * u * u * delta_s, p["N_uudr"] * u * u * delta_r])
+    parts["fins"] = np.array(
+        [
+            0.0,
+            p["Y_uudr"] * u * u * delta_r,
+            p["Z_uuds"] * u * u * delta_s,
+            0.0,
+            p["M_uuds"] * u * u * delta_s,
+            p["N_uudr"] * u * u * delta_r,
+        ]
+    )
 
     k_prop = p["K_prop"] * thrust / p["X_prop"] if p["X_prop"] != 0.0 else 0.0
     parts["prop"] = np.array([thrust, 0.0, 0.0, k_prop, 0.0, 0.0])
@@ -432,15 +472,28 @@ def force_parts(x: np.ndarray, params: Mapping, controls: Mapping | None = None,
     return parts
 
 
-def nu_dot(x: np.ndarray, params: Mapping, controls: Mapping | None = None, *,
-           cross_terms: str = "tabled", terms: Iterable[str] = TERMS) -> np.ndarray:
+def nu_dot(
+    x: np.ndarray,
+    params: Mapping,
+    controls: Mapping | None = None,
+    *,
+    cross_terms: str = "tabled",
+    terms: Iterable[str] = TERMS,
+) -> np.ndarray:
     """Body acceleration ``[u, v, w, p, q, r]_dot`` [m/s^2, rad/s^2] (arguments as :func:`force_parts`)."""
     f = force_parts(x, params, controls, cross_terms=cross_terms, terms=terms)["total"]
     return np.linalg.solve(mass_matrix(params), f)
 
 
-def rhs(t: float, x: np.ndarray, params: Mapping, controls: Mapping | None = None, *,
-        cross_terms: str = "tabled", terms: Iterable[str] = TERMS) -> np.ndarray:
+def rhs(
+    t: float,
+    x: np.ndarray,
+    params: Mapping,
+    controls: Mapping | None = None,
+    *,
+    cross_terms: str = "tabled",
+    terms: Iterable[str] = TERMS,
+) -> np.ndarray:
     """State derivative ``dx/dt`` (12,) for ``solve_ivp``; the model is time-invariant.
 
     Args:
@@ -463,9 +516,18 @@ def rhs(t: float, x: np.ndarray, params: Mapping, controls: Mapping | None = Non
     return out
 
 
-def simulate(x0: np.ndarray, t_final: float, params: Mapping, controls: Mapping | None = None,
-             t_eval: np.ndarray | None = None, rtol: float = 1e-11, atol: float = 1e-12, *,
-             cross_terms: str = "tabled", terms: Iterable[str] = TERMS) -> tuple[np.ndarray, np.ndarray]:
+def simulate(
+    x0: np.ndarray,
+    t_final: float,
+    params: Mapping,
+    controls: Mapping | None = None,
+    t_eval: np.ndarray | None = None,
+    rtol: float = 1e-11,
+    atol: float = 1e-12,
+    *,
+    cross_terms: str = "tabled",
+    terms: Iterable[str] = TERMS,
+) -> tuple[np.ndarray, np.ndarray]:
     """Integrates :func:`rhs` from t = 0 with scipy's DOP853 (controls constant over the run).
 
     Args:
@@ -493,8 +555,15 @@ def simulate(x0: np.ndarray, t_final: float, params: Mapping, controls: Mapping 
         out[6:12] = minv @ force_parts(x, params, controls, cross_terms=cross_terms, terms=terms)["total"]
         return out
 
-    sol = solve_ivp(f, (0.0, float(t_final)), np.asarray(x0, dtype=float), method="DOP853",
-                    t_eval=t_eval, rtol=rtol, atol=atol)
+    sol = solve_ivp(
+        f,
+        (0.0, float(t_final)),
+        np.asarray(x0, dtype=float),
+        method="DOP853",
+        t_eval=t_eval,
+        rtol=rtol,
+        atol=atol,
+    )
     if not sol.success:
         raise RuntimeError(f"solve_ivp failed: {sol.message}")
     return sol.t, sol.y.T
