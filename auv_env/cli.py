@@ -144,7 +144,9 @@ def _run_progress_bar(enabled: bool):
         delay=2.0,
         file=sys.stderr,
         leave=False,
-        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}, {rate_fmt}]",
+        bar_format=(
+            "{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}, {rate_fmt}]"
+        ),
     )
 
     def on_progress(done: float, total: float) -> None:

@@ -53,11 +53,13 @@ class DisturbanceSum(DisturbanceSource):
     parts: tuple[DisturbanceSource, ...]
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
+        """Resets every part, each with its own generator spawned from ``rng``."""
         children = rng.spawn(len(self.parts)) if rng is not None else [None] * len(self.parts)
         for part, child in zip(self.parts, children):
             part.reset(child)
 
     def at(self, t: float) -> Disturbance:
+        """The parts' disturbances at ``t`` [s], added (moments [N m], currents [m/s])."""
         d_out, cur = 0.0, [0.0, 0.0, 0.0]
         for part in self.parts:
             d = part.at(t)
@@ -93,6 +95,7 @@ class Harmonic:
             raise ValueError(f"Harmonic kind must be 'sin' or 'cos', got {self.kind!r}")
 
     def __call__(self, t: float) -> float:
+        """The term's value at ``t`` [s] (in the unit of ``amplitude``, N m)."""
         x = 2.0 * math.pi * t / self.period + self.phase
         return self.amplitude * (math.sin(x) if self.kind == "sin" else math.cos(x))
 
@@ -119,6 +122,7 @@ class PitchMoment(DisturbanceSource):
     scale: float = 1.0
 
     def at(self, t: float) -> Disturbance:
+        """D_out = scale * sum of the harmonics at ``t`` [s] inside [t_start, t_end), else 0 [N m]."""
         if not self.t_start <= t < self.t_end:
             return Disturbance()
         return Disturbance(d_out=self.scale * sum(h(t) for h in self.terms))
@@ -145,6 +149,7 @@ class ConstantMoment(DisturbanceSource):
     t_end: float = math.inf
 
     def at(self, t: float) -> Disturbance:
+        """``d_out`` [N m] at ``t`` [s] inside [t_start, t_end), else no disturbance."""
         return Disturbance(d_out=float(self.d_out)) if self.t_start <= t < self.t_end else Disturbance()
 
 
@@ -160,6 +165,7 @@ class ConstantCurrent(DisturbanceSource):
     ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def at(self, t: float) -> Disturbance:
+        """The current ``ned`` [m/s] (no moment), whatever ``t`` [s]."""
         n, e, d = (float(v) for v in self.ned)
         return Disturbance(current_ned=(n, e, d))
 
@@ -199,11 +205,13 @@ class GaussMarkovCurrent(DisturbanceSource):
         self.reset()
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
+        """Restarts the process (own ``seed``, else ``rng``) and draws its first value."""
         self._rng = np.random.default_rng(self.seed) if (self.seed is not None or rng is None) else rng
         self._t: float | None = None
         self._c = self.mean + self.sigma * self._rng.standard_normal(3)
 
     def at(self, t: float) -> Disturbance:
+        """The current [m/s] at ``t`` [s] (non-decreasing since ``reset``), no moment."""
         if self._t is None:
             self._t = t
         elif t < self._t:

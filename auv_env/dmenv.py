@@ -68,6 +68,7 @@ class DepthTrackingTask(control.Task):
         self._thrust_range = thrust_range
 
     def initialize_episode(self, physics: AUVPhysics) -> None:
+        """Puts the vehicle in the initial state (paper frames) with nominal thrust 3.86 N."""
         i = self._initial
         with physics.reset_context():
             q_mj = frames.quat_ned_to_mj(frames.quat_from_euler(*i.euler))
@@ -78,6 +79,7 @@ class DepthTrackingTask(control.Task):
             physics.data.ctrl[:] = (0.0, 0.0, 3.86)
 
     def action_spec(self, physics: AUVPhysics) -> specs.BoundedArray:
+        """(delta_s, delta_r [rad] within the fin limit, thrust [N] within the thrust range)."""
         lim = self._fin_limit
         return specs.BoundedArray(
             shape=(3,),
@@ -88,9 +90,11 @@ class DepthTrackingTask(control.Task):
         )
 
     def before_step(self, action, physics: AUVPhysics) -> None:
+        """Applies the action (delta_s, delta_r [rad], thrust [N]) to the actuators."""
         physics.data.ctrl[:] = action
 
     def get_observation(self, physics: AUVPhysics) -> collections.OrderedDict:
+        """Depth [m], depth rate [m/s], depth reference [m], attitude [rad], body velocities and rates."""
         pos, eul, nu = physics.position_ned(), physics.euler(), physics.nu()
         return collections.OrderedDict(
             depth=np.array([pos[2]]),
@@ -102,6 +106,7 @@ class DepthTrackingTask(control.Task):
         )
 
     def get_reward(self, physics: AUVPhysics) -> float:
+        """Minus the squared depth error [m^2]."""
         return -float((physics.position_ned()[2] - self._depth_ref(physics.data.time)) ** 2)
 
 

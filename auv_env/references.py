@@ -56,6 +56,7 @@ class Constant(Signal):
     value: float
 
     def at(self, t: float) -> RefValue:
+        """``value`` at any ``t`` [s], derivatives zero."""
         return RefValue(float(self.value))
 
 
@@ -77,6 +78,7 @@ class Step(Signal):
     t_step: float = 0.0
 
     def at(self, t: float) -> RefValue:
+        """``before`` for ``t`` < ``t_step`` [s], ``after`` from then on; derivatives zero."""
         return RefValue(float(self.after if t >= self.t_step else self.before))
 
 
@@ -102,6 +104,7 @@ class Ramp(Signal):
             raise ValueError(f"Ramp t_end ({self.t_end!r} s) must be after t_start ({self.t_start!r} s)")
 
     def at(self, t: float) -> RefValue:
+        """The ramp's value at ``t`` [s], with slope ``rate`` [unit/s] while it ramps."""
         if t < self.t_start:
             return RefValue(float(self.start))
         if t >= self.t_end:
@@ -131,6 +134,7 @@ class Sine(Signal):
             raise ValueError(f"Sine period must be > 0 s, got {self.period!r}")
 
     def at(self, t: float) -> RefValue:
+        """The sine's value and its first three derivatives at ``t`` [s]."""
         w = 2.0 * math.pi / self.period
         s, c = math.sin(w * t + self.phase), math.cos(w * t + self.phase)
         a = self.amplitude
@@ -168,6 +172,7 @@ class Waypoints(Signal):
             raise ValueError(f"Waypoints shape must be 'linear' or 'smooth', got {self.shape!r}")
 
     def at(self, t: float) -> RefValue:
+        """The interpolated value at ``t`` [s] and its derivatives (up to the third if smooth)."""
         ts, vs = self.times, self.values
         if t <= ts[0]:
             return RefValue(vs[0])

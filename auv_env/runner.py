@@ -11,9 +11,9 @@ the same numbers bit for bit.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 

@@ -231,6 +231,7 @@ class AtsmcNdoSettings(_SlidingSettings):
     K_sigma: float = 1.0
 
     def validate(self) -> None:
+        """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
         super().validate()
         require_finite(self, "m1", "m2", "r1", "r2", "L_W", "K_sigma")
         require(self, "m1", self.m1 >= 0, ">= 0")
@@ -311,6 +312,7 @@ class AtsmcNdo(Controller):
         )
 
     def reset(self) -> None:
+        """Zeroes the internal states and restarts the command filters (NDO state: set at the first step)."""
         self._f: float | None = None  # NDO internal state; set from h(x(0)) at the first sample
         self._d1_hat = 0.0
         self._omega1 = 0.0
@@ -322,6 +324,7 @@ class AtsmcNdo(Controller):
         self._signals: dict[str, float] = {}
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
+        """The stern-plane command [rad] of eq. (19) for this sample; advances the internal states."""
         g, mdl, ts = self._g, self.model, self.sample_time
         uc = g.U_c
         z, th, q = meas.depth, meas.theta, meas.q
@@ -387,4 +390,5 @@ class AtsmcNdo(Controller):
         return Command(delta_s=delta, delta_r=0.0, thrust=self._thrust)
 
     def signals(self) -> dict[str, float]:
+        """The internal signals of the last sample, by name (see :data:`SIGNALS`)."""
         return dict(self._signals)

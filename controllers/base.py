@@ -259,7 +259,7 @@ class Controller(abc.ABC):
 
 
 def sign(x: float) -> float:
-    """Sign with sign(0) = 0 (the paper's definition under eq. 17)."""
+    """The sign of ``x`` as -1.0, 0.0 or 1.0, zero at zero (the paper's definition under eq. 17)."""
     return float((x > 0) - (x < 0))
 
 

@@ -80,15 +80,18 @@ class Composite(Controller):
 
     @property
     def channels(self) -> frozenset[str]:  # type: ignore[override]
+        """The channels of the roles present (of ``delta_s``, ``delta_r``, ``thrust``)."""
         return frozenset(ch for role, ch in _ROLES if role in self.children)
 
     def reset(self) -> None:
+        """Resets every child and the sample count, and forgets the children's held outputs."""
         for child in self.children.values():
             child.reset()
         self._k = 0
         self._last: dict[str, Command] = {}
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
+        """Steps each child whose sample has come; their channels (fins [rad], thrust [N]) in one command."""
         for role, child in self.children.items():
             if self._k % self._every[role] == 0:
                 self._last[role] = child.step(meas, ref)
@@ -100,4 +103,5 @@ class Composite(Controller):
         return Command(**out)
 
     def signals(self) -> dict[str, float]:
+        """The children's signals of their latest steps, named ``<role>.<signal>``."""
         return {f"{role}.{k}": v for role, child in self.children.items() for k, v in child.signals().items()}

@@ -30,6 +30,7 @@ class ConstantSettings(ControllerSettings):
     thrust: float = dataclasses.field(default_factory=_nominal_thrust)
 
     def validate(self) -> None:
+        """Raises :class:`~controllers.base.SettingsError` unless the fin angles and the thrust are finite."""
         super().validate()
         require_finite(self, "delta_s", "delta_r", "thrust")
 
@@ -41,9 +42,11 @@ class ConstantCommand(Controller):
     settings_class = ConstantSettings
 
     def reset(self) -> None:
+        """Nothing to reset: the controller has no state."""
         pass
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
+        """The settings' delta_s, delta_r [rad] and thrust [N], whatever the measurement."""
         s = self.settings
         assert isinstance(s, ConstantSettings)
         return Command(delta_s=s.delta_s, delta_r=s.delta_r, thrust=s.thrust)

@@ -45,6 +45,7 @@ class HeadingPdSettings(ControllerSettings):
     delta_max: float = dataclasses.field(default_factory=_fin_limit)
 
     def validate(self) -> None:
+        """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
         super().validate()
         require_finite(self, "kp", "kd")
         require(self, "kp", self.kp >= 0, ">= 0")
@@ -63,9 +64,11 @@ class HeadingPd(Controller):
         self._thrust = load_vehicle_params().coef["X_prop"]
 
     def reset(self) -> None:
+        """Forgets the latest signals (the controller has no other state)."""
         self._signals: dict[str, float] = {}
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
+        """The rudder command [rad] for this sample (stern plane 0, nominal thrust)."""
         s = self.settings
         assert isinstance(s, HeadingPdSettings)
         e = wrap_angle(ref.heading - meas.psi)
@@ -75,4 +78,5 @@ class HeadingPd(Controller):
         return Command(delta_s=0.0, delta_r=delta, thrust=self._thrust)
 
     def signals(self) -> dict[str, float]:
+        """The last sample's heading error ``e_psi`` and unlimited rudder ``delta_r_unsat`` [rad]."""
         return dict(self._signals)

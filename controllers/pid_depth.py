@@ -67,6 +67,7 @@ class PidDepthSettings(ControllerSettings):
     feedforward: bool = True
 
     def validate(self) -> None:
+        """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
         super().validate()
         require_finite(self, "kp_z", "ki_z", "kd_z", "theta_max", "kp_theta", "ki_theta", "kd_theta")
         for name in ("kp_z", "ki_z", "kd_z", "kp_theta", "ki_theta", "kd_theta"):
@@ -87,11 +88,13 @@ class PidDepth(Controller):
         self._thrust = load_vehicle_params().coef["X_prop"]
 
     def reset(self) -> None:
+        """Zeroes both integrators."""
         self._int_z = 0.0
         self._int_t = 0.0
         self._signals: dict[str, float] = {}
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
+        """The stern-plane command [rad] (rudder 0, nominal thrust); advances both integrators one sample."""
         s, ts = self.settings, self.sample_time
         assert isinstance(s, PidDepthSettings)
         e_z = meas.depth - ref.depth
@@ -120,4 +123,5 @@ class PidDepth(Controller):
         return Command(delta_s=delta, delta_r=0.0, thrust=self._thrust)
 
     def signals(self) -> dict[str, float]:
+        """The last sample's errors, pitch command and feedforward, integrators and unlimited fin [m, rad]."""
         return dict(self._signals)

@@ -49,6 +49,7 @@ class SpeedPiSettings(ControllerSettings):
     thrust_max: float = dataclasses.field(default_factory=_thrust_max)
 
     def validate(self) -> None:
+        """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
         super().validate()
         require_finite(self, "U_c", "kp", "ki", "thrust_min", "thrust_max")
         require(self, "U_c", self.U_c > 0, "> 0 [m/s]")
@@ -69,10 +70,12 @@ class SpeedPi(Controller):
         self._x_uu = load_vehicle_params().coef["X_uabsu"]
 
     def reset(self) -> None:
+        """Zeroes the integrator."""
         self._int = 0.0
         self._signals: dict[str, float] = {}
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
+        """The thrust command [N] for this sample (fins 0); advances the integrator."""
         s = self.settings
         assert isinstance(s, SpeedPiSettings)
         u_d = s.U_c if ref.speed is None or not math.isfinite(ref.speed) else ref.speed
@@ -86,4 +89,5 @@ class SpeedPi(Controller):
         return Command(delta_s=0.0, delta_r=0.0, thrust=thrust)
 
     def signals(self) -> dict[str, float]:
+        """The last sample's speed error [m/s], integrator [m], feedforward and unlimited thrust [N]."""
         return dict(self._signals)

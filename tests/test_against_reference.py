@@ -10,10 +10,10 @@ import math
 
 import numpy as np
 import pytest
+from reference import prestero_ode as ref
 
 from auv_env.plants.base import Command, Disturbance, InitialState
 from auv_env.plants.mujoco6dof import Mujoco6DOF
-from reference import prestero_ode as ref
 
 DURATION = 30.0
 CASES = {

@@ -7,12 +7,12 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from mj_helpers import added_mass_body, body_nu, full_M, rigid_mass_body, set_state, vehicle_model
 
 import auv_env  # noqa: F401  (registers the plugin)
 from auv_env import frames
 from auv_env import model as model_lib
 from auv_env.vehicle import load_vehicle_params
-from mj_helpers import added_mass_body, body_nu, full_M, rigid_mass_body, set_state, vehicle_model
 
 P = load_vehicle_params()
 # no added-mass couplings, and the cross terms they imply (X_qq = Z_qdot, X_rr = -Y_rdot, ...) zeroed

@@ -211,7 +211,10 @@ def test_tabled_plus_munk_parts_reproduce_exact_added_mass_force():
 
 
 def test_coriolis_terms_do_no_work():
-    """nu . C_RB(nu) nu = 0 and nu . C_A(nu) nu = 0, also for a generic (non-axisymmetric) M_A."""
+    """The Coriolis terms do no work: nu . C_RB(nu) nu = 0 and nu . C_A(nu) nu = 0.
+
+    Also for a generic (non-axisymmetric) M_A.
+    """
     rng = np.random.default_rng(RNG_SEED + 4)
     p = ref.with_changes(
         CANON,
@@ -324,9 +327,11 @@ def test_roll_period_with_cg_below_cb():
 
 @pytest.mark.parametrize("cross_terms", ref.CROSS_TERM_VARIANTS)
 def test_uniform_current_is_galilean(cross_terms):
-    """In a constant NED current c, motion relative to the water is that in still water, and
-    the NED position is shifted by c t (the rigid-body and added-mass terms are parametrized
-    so that this holds exactly)."""
+    """In a constant NED current c, motion relative to the water is that in still water.
+
+    The NED position is shifted by c t (the rigid-body and added-mass terms are parametrized
+    so that this holds exactly).
+    """
     c = np.array([0.3, -0.2, 0.05])
     ctl = {"delta_s": 0.05, "delta_r": -0.04, "thrust": 3.86}
     x_still = ref.trim_state(5.0, 1.5)

@@ -44,6 +44,7 @@ class Command:
     thrust: float = 3.86
 
     def as_array(self) -> np.ndarray:
+        """(delta_s [rad], delta_r [rad], thrust [N]) as one array."""
         return np.array([self.delta_s, self.delta_r, self.thrust], dtype=float)
 
 
@@ -99,6 +100,7 @@ class PlantState:
 
     @property
     def depth(self) -> float:
+        """Depth z [m], NED, positive down."""
         return float(self.position_ned[2])
 
     def vector(self) -> np.ndarray:

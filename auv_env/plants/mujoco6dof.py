@@ -116,9 +116,11 @@ class Mujoco6DOF(Plant):
     # ---------------------------------------------------------------------------------------
     @property
     def timestep(self) -> float:
+        """MuJoCo's physics step [s] (``model.opt.timestep``)."""
         return float(self.model.opt.timestep)
 
     def reset(self, initial: InitialState = InitialState()) -> PlantState:
+        """Resets MuJoCo's data to ``initial`` (paper frames) at t = 0, nominal command, no disturbance."""
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         q_ned = frames.quat_from_euler(*initial.euler)
@@ -138,6 +140,7 @@ class Mujoco6DOF(Plant):
     def advance(
         self, duration: float, command: Command, disturbance: Disturbance = Disturbance()
     ) -> PlantState:
+        """Steps MuJoCo ``duration`` [s] holding ``command`` and ``disturbance`` (:meth:`Plant.advance`)."""
         n = steps_for(duration, self.timestep)
         m, d = self.model, self.data
         t0, before = d.time, self.state.vector()
@@ -188,18 +191,22 @@ class Mujoco6DOF(Plant):
 
     @property
     def state(self) -> PlantState:
+        """The state read after the latest reset or advance (paper frames)."""
         assert self._state is not None
         return self._state
 
     @property
     def applied_command(self) -> Command:
+        """The fin angles [rad] and thrust [N] the plugin applies (after its limits, lag and rate limit)."""
         a = self._applied
         return Command(delta_s=float(a[0]), delta_r=float(a[1]), thrust=float(a[2]))
 
     def hydro_parts(self) -> dict[str, np.ndarray]:
+        """The plugin's hydrodynamic parts [X, Y, Z, K, M, N] [N, N m] at the current state, by name."""
         return {name: self._parts[i].copy() for i, name in enumerate(model_lib.HYDRO_PARTS)}
 
     def hydro_parts_vector(self) -> np.ndarray:
+        """The plugin's hydrodynamic parts concatenated (6 values per part) [N, N m]."""
         return self._parts_flat.copy()
 
     # ---------------------------------------------------------------------------------------

@@ -134,6 +134,7 @@ class Reduced3(Plant):
     # ---------------------------------------------------------------------------------------
     @property
     def timestep(self) -> float:
+        """The RK4 step [s]."""
         return self._dt
 
     @property
@@ -168,6 +169,7 @@ class Reduced3(Plant):
     def advance(
         self, duration: float, command: Command, disturbance: Disturbance = Disturbance()
     ) -> PlantState:
+        """RK4 steps for ``duration`` [s] holding ``command`` and D_out [N m] (the current is ignored)."""
         n = steps_for(duration, self._dt)
         d_out = float(disturbance.d_out)
         return self._integrate(n, command, lambda t: d_out)
@@ -216,11 +218,13 @@ class Reduced3(Plant):
 
     @property
     def state(self) -> PlantState:
+        """The state after the latest reset or advance (paper frames; u = U_c, w = 0)."""
         assert self._state is not None
         return self._state
 
     @property
     def applied_command(self) -> Command:
+        """The latest command with delta_s clipped to ``fin_limit`` [rad] (rudder, thrust as given)."""
         return self._applied
 
     def hydro_parts(self) -> dict[str, np.ndarray]:

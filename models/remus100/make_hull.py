@@ -32,6 +32,7 @@ def radius(xi: float) -> float:
 
 
 def main(n_axial: int = 48, n_around: int = 32) -> None:
+    """Writes ``assets/hull.obj``: ``n_axial`` cosine-spaced rings of ``n_around`` vertices, two tips."""
     length = A + B_MID + C - A_OFF - C_OFF
     xis = [length * (1 - math.cos(math.pi * i / (n_axial - 1))) / 2 for i in range(n_axial)]
     verts, faces = [], []

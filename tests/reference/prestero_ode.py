@@ -157,7 +157,9 @@ def rotation(phi: float, theta: float, psi: float) -> np.ndarray:
     """Rotation matrix body -> NED for ZYX Euler angles, ``R = Rz(psi) Ry(theta) Rx(phi)``.
 
     Args:
-        phi, theta, psi: roll, pitch (positive nose up), yaw [rad].
+        phi: roll [rad].
+        theta: pitch [rad], positive nose up.
+        psi: yaw [rad].
 
     Returns:
         (3, 3) array; ``v_ned = R @ v_body``.
@@ -175,7 +177,8 @@ def euler_rate_matrix(phi: float, theta: float) -> np.ndarray:
     """``T(phi, theta)`` with ``[phi, theta, psi]_dot = T @ [p, q, r]`` (singular at theta = +-pi/2).
 
     Args:
-        phi, theta: roll, pitch [rad].
+        phi: roll [rad].
+        theta: pitch [rad].
 
     Returns:
         (3, 3) array.
@@ -533,9 +536,13 @@ def simulate(
     Args:
         x0: initial state (12,).
         t_final: end time [s].
-        params, controls, cross_terms, terms: see :func:`force_parts`.
+        params: parameter dict, see :func:`force_parts`.
+        controls: held constant, see :func:`force_parts`.
         t_eval: output times [s] (default: the solver's steps).
-        rtol, atol: solver tolerances.
+        rtol: relative tolerance of the solver.
+        atol: absolute tolerance of the solver.
+        cross_terms: ``"tabled"`` or ``"exact"``, see :func:`force_parts`.
+        terms: the parts of ``tau`` to include, see :func:`force_parts`.
 
     Returns:
         ``(t, X)``: times (n,) [s] and states (n, 12).
