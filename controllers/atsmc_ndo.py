@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -234,12 +235,55 @@ class AtsmcNdoSettings(_SlidingSettings):
         """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
         super().validate()
         require_finite(self, "m1", "m2", "r1", "r2", "L_W", "K_sigma")
-        require(self, "m1", self.m1 >= 0, ">= 0")
-        require(self, "m2", self.m2 >= 0, ">= 0")
-        require(self, "r1", self.r1 >= 1, ">= 1")
-        require(self, "r2", 0 < self.r2 < 1, "in (0, 1)")
-        require(self, "L_W", self.L_W < 0, "< 0")
+        _require_reaching_law(self)
         require(self, "K_sigma", self.K_sigma > 0, "> 0")
+
+
+def _require_reaching_law(s: Any) -> None:
+    """The ranges of m1, m2 (>= 0), r1 (>= 1), r2 (in (0, 1)) and L_W (< 0), in that order."""
+    require(s, "m1", s.m1 >= 0, ">= 0")
+    require(s, "m2", s.m2 >= 0, ">= 0")
+    require(s, "r1", s.r1 >= 1, ">= 1")
+    require(s, "r2", 0 < s.r2 < 1, "in (0, 1)")
+    require(s, "L_W", s.L_W < 0, "< 0")
+
+
+def _sliding_gains(
+    s: _SlidingSettings,
+    *,
+    m1: float,
+    m2: float,
+    r1: float,
+    r2: float,
+    L_W: float,  # noqa: N803 (the paper's symbol)
+    K_sigma: float,  # noqa: N803
+    adaptive_w: bool,
+) -> _Gains:
+    """The core's gains: the settings ``atsmc_ndo`` and ``smc`` share, plus the reaching law given."""
+    return _Gains(
+        U_c=s.U_c,
+        h1=s.h1,
+        h2=s.h2,
+        h3=s.h3,
+        k1=s.k1,
+        k2=s.k2,
+        eps1=s.eps1,
+        eps2=s.eps2,
+        m1=m1,
+        m2=m2,
+        r1=r1,
+        r2=r2,
+        L_W=L_W,
+        K_sigma=K_sigma,
+        L_weight=s.L_weight,
+        K_Omega1=s.K_Omega1,
+        adaptive_w=adaptive_w,
+        analytic=s.alpha_derivatives == "analytic",
+        model_depth_rate=s.depth_rate == "model",
+        filter_omega=s.filter_omega,
+        filter_zeta=s.filter_zeta,
+        delta_max=float(s.delta_max),
+    )
 
 
 class _CommandFilter:
@@ -286,29 +330,8 @@ class AtsmcNdo(Controller):
     @staticmethod
     def _gains(s: ControllerSettings) -> _Gains:
         assert isinstance(s, AtsmcNdoSettings)
-        return _Gains(
-            U_c=s.U_c,
-            h1=s.h1,
-            h2=s.h2,
-            h3=s.h3,
-            k1=s.k1,
-            k2=s.k2,
-            eps1=s.eps1,
-            eps2=s.eps2,
-            m1=s.m1,
-            m2=s.m2,
-            r1=s.r1,
-            r2=s.r2,
-            L_W=s.L_W,
-            K_sigma=s.K_sigma,
-            L_weight=s.L_weight,
-            K_Omega1=s.K_Omega1,
-            adaptive_w=True,
-            analytic=s.alpha_derivatives == "analytic",
-            model_depth_rate=s.depth_rate == "model",
-            filter_omega=s.filter_omega,
-            filter_zeta=s.filter_zeta,
-            delta_max=float(s.delta_max),
+        return _sliding_gains(
+            s, m1=s.m1, m2=s.m2, r1=s.r1, r2=s.r2, L_W=s.L_W, K_sigma=s.K_sigma, adaptive_w=True
         )
 
     def reset(self) -> None:

@@ -58,6 +58,7 @@ import math
 from auv_env.plants.base import Command
 from auv_env.plants.reduced3 import ReducedModel
 from auv_env.vehicle import load_vehicle_params
+from controllers import atsmc_ndo
 from controllers.base import (
     Controller,
     ControllerSettings,
@@ -69,34 +70,14 @@ from controllers.base import (
     require_finite,
     sig,
     sign,
+    vehicle_fin_limit,
 )
 
 #: floor on the measured surge speed in the controller's model [m/s] (keeps M_3(u) away from 0)
 U_MIN = 0.3
 
-SIGNALS = (
-    "S1",
-    "S2",
-    "S3",
-    "sigma",
-    "W_sigma",
-    "D1_hat",
-    "D2_hat",
-    "D_out_hat",
-    "Psi_hat",
-    "Omega_1",
-    "alpha_1",
-    "alpha_2",
-    "alpha_1_dot",
-    "alpha_2_dot",
-    "delta_s_unsat",
-    "saturated",
-    "held",
-)
-
-
-def _fin_limit() -> float:
-    return load_vehicle_params().fin_limit
+#: those of ``atsmc_ndo``, then whether the fin is saturated (1/0) and how many integrators are held
+SIGNALS = (*atsmc_ndo.SIGNALS, "saturated", "held")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,7 +131,7 @@ class AtsmcNdoSatSettings(ControllerSettings):
     K_sigma: float = 1.0
     L_weight: float = 1.0
     K_Omega1: float = 0.25
-    delta_max: float = dataclasses.field(default_factory=_fin_limit)
+    delta_max: float = dataclasses.field(default_factory=vehicle_fin_limit)
     theta_max: float = 0.5
     q_max: float = 0.3
     anti_windup: str = "conditional"
@@ -184,11 +165,7 @@ class AtsmcNdoSatSettings(ControllerSettings):
         require_finite(self, *names)
         for name in ("U_c", "h1", "h2", "h3", "k1", "k2", "eps1", "eps2", "K_sigma", "L_weight", "q_max"):
             require(self, name, getattr(self, name) > 0, "> 0")
-        require(self, "m1", self.m1 >= 0, ">= 0")
-        require(self, "m2", self.m2 >= 0, ">= 0")
-        require(self, "r1", self.r1 >= 1, ">= 1")
-        require(self, "r2", 0 < self.r2 < 1, "in (0, 1)")
-        require(self, "L_W", self.L_W < 0, "< 0")
+        atsmc_ndo._require_reaching_law(self)
         require(self, "K_Omega1", self.K_Omega1 >= 0, ">= 0")
         require(
             self,

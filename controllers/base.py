@@ -16,6 +16,7 @@ import math
 from typing import Any, ClassVar
 
 from auv_env.plants.base import Command, PlantState
+from auv_env.vehicle import load_vehicle_params
 
 #: the actuator channels of a :class:`~auv_env.plants.base.Command`
 CHANNELS = ("delta_s", "delta_r", "thrust")
@@ -153,6 +154,16 @@ def require_finite(settings: Any, *names: str) -> None:
 def require_choice(settings: Any, name: str, choices: tuple[str, ...]) -> None:
     """The named setting must be one of ``choices``."""
     require(settings, name, getattr(settings, name) in choices, f"one of {choices}")
+
+
+def vehicle_fin_limit() -> float:
+    """The vehicle's fin deflection limit [rad] from its model file (default of ``delta_max`` settings)."""
+    return load_vehicle_params().fin_limit
+
+
+def vehicle_thrust() -> float:
+    """The vehicle's nominal thrust X_prop [N] from its model file (held by controllers not setting it)."""
+    return load_vehicle_params().coef["X_prop"]
 
 
 @dataclasses.dataclass(frozen=True)

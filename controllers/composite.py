@@ -12,8 +12,7 @@ from __future__ import annotations
 import dataclasses
 
 from auv_env.plants.base import Command
-from auv_env.vehicle import load_vehicle_params
-from controllers.base import Controller, ControllerSettings, Measurement, Reference
+from controllers.base import Controller, ControllerSettings, Measurement, Reference, vehicle_thrust
 
 _ROLES = (("depth", "delta_s"), ("heading", "delta_r"), ("speed", "thrust"))
 
@@ -67,7 +66,7 @@ class Composite(Controller):
                     f"of the shortest child's {base!r} s"
                 )
             self._every[role] = ratio
-        self._fixed = Command(delta_s=0.0, delta_r=0.0, thrust=load_vehicle_params().coef["X_prop"])
+        self._fixed = Command(delta_s=0.0, delta_r=0.0, thrust=vehicle_thrust())
         super().__init__(CompositeSettings(sample_time=base))
 
     @classmethod

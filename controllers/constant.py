@@ -5,12 +5,14 @@ from __future__ import annotations
 import dataclasses
 
 from auv_env.plants.base import Command
-from auv_env.vehicle import load_vehicle_params
-from controllers.base import Controller, ControllerSettings, Measurement, Reference, require_finite
-
-
-def _nominal_thrust() -> float:
-    return load_vehicle_params().coef["X_prop"]
+from controllers.base import (
+    Controller,
+    ControllerSettings,
+    Measurement,
+    Reference,
+    require_finite,
+    vehicle_thrust,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -27,7 +29,7 @@ class ConstantSettings(ControllerSettings):
 
     delta_s: float = 0.0
     delta_r: float = 0.0
-    thrust: float = dataclasses.field(default_factory=_nominal_thrust)
+    thrust: float = dataclasses.field(default_factory=vehicle_thrust)
 
     def validate(self) -> None:
         """Raises :class:`~controllers.base.SettingsError` unless the fin angles and the thrust are finite."""

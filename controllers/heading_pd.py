@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 
 from auv_env.plants.base import Command
-from auv_env.vehicle import load_vehicle_params
 from controllers.base import (
     Controller,
     ControllerSettings,
@@ -20,12 +19,10 @@ from controllers.base import (
     clip,
     require,
     require_finite,
+    vehicle_fin_limit,
+    vehicle_thrust,
     wrap_angle,
 )
-
-
-def _fin_limit() -> float:
-    return load_vehicle_params().fin_limit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,7 +39,7 @@ class HeadingPdSettings(ControllerSettings):
 
     kp: float = 1.0
     kd: float = 1.0
-    delta_max: float = dataclasses.field(default_factory=_fin_limit)
+    delta_max: float = dataclasses.field(default_factory=vehicle_fin_limit)
 
     def validate(self) -> None:
         """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
@@ -61,7 +58,7 @@ class HeadingPd(Controller):
     channels = frozenset({"delta_r"})
 
     def _configure(self, settings: ControllerSettings) -> None:
-        self._thrust = load_vehicle_params().coef["X_prop"]
+        self._thrust = vehicle_thrust()
 
     def reset(self) -> None:
         """Forgets the latest signals (the controller has no other state)."""

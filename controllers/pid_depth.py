@@ -22,7 +22,6 @@ import dataclasses
 import math
 
 from auv_env.plants.base import Command
-from auv_env.vehicle import load_vehicle_params
 from controllers.base import (
     Controller,
     ControllerSettings,
@@ -31,11 +30,9 @@ from controllers.base import (
     clip,
     require,
     require_finite,
+    vehicle_fin_limit,
+    vehicle_thrust,
 )
-
-
-def _fin_limit() -> float:
-    return load_vehicle_params().fin_limit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,7 +60,7 @@ class PidDepthSettings(ControllerSettings):
     kp_theta: float = 2.0
     ki_theta: float = 0.5
     kd_theta: float = 1.5
-    delta_max: float = dataclasses.field(default_factory=_fin_limit)
+    delta_max: float = dataclasses.field(default_factory=vehicle_fin_limit)
     feedforward: bool = True
 
     def validate(self) -> None:
@@ -85,7 +82,7 @@ class PidDepth(Controller):
     channels = frozenset({"delta_s"})
 
     def _configure(self, settings: ControllerSettings) -> None:
-        self._thrust = load_vehicle_params().coef["X_prop"]
+        self._thrust = vehicle_thrust()
 
     def reset(self) -> None:
         """Zeroes both integrators."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from controllers.atsmc_ndo import AtsmcNdo, _Gains, _SlidingSettings
+from controllers.atsmc_ndo import AtsmcNdo, _Gains, _sliding_gains, _SlidingSettings
 from controllers.base import ControllerSettings
 
 
@@ -49,27 +49,5 @@ class Smc(AtsmcNdo):
     @staticmethod
     def _gains(s: ControllerSettings) -> _Gains:
         assert isinstance(s, SmcSettings)
-        return _Gains(
-            U_c=s.U_c,
-            h1=s.h1,
-            h2=s.h2,
-            h3=s.h3,
-            k1=s.k1,
-            k2=s.k2,
-            eps1=s.eps1,
-            eps2=s.eps2,
-            m1=0.0,
-            m2=0.0,
-            r1=1.0,
-            r2=0.5,
-            L_W=-1.0,
-            K_sigma=0.0,
-            L_weight=s.L_weight,
-            K_Omega1=s.K_Omega1,
-            adaptive_w=False,
-            analytic=s.alpha_derivatives == "analytic",
-            model_depth_rate=s.depth_rate == "model",
-            filter_omega=s.filter_omega,
-            filter_zeta=s.filter_zeta,
-            delta_max=float(s.delta_max),
-        )
+        # m_1 = m_2 = 0 and W_sigma = 1 (r1, r2, L_W and K_sigma then play no part)
+        return _sliding_gains(s, m1=0.0, m2=0.0, r1=1.0, r2=0.5, L_W=-1.0, K_sigma=0.0, adaptive_w=False)
