@@ -141,15 +141,20 @@ class Mujoco6DOF(Plant):
         self, duration: float, command: Command, disturbance: Disturbance = Disturbance()
     ) -> PlantState:
         """Steps MuJoCo ``duration`` [s] holding ``command`` and ``disturbance`` (:meth:`Plant.advance`)."""
+        n, t0, before = self._start_advance(duration, command)
+        self._set_disturbance(disturbance)
+        mujoco.mj_step(self.model, self.data, n)
+        return self._finish_advance(t0, before)
+
+    def _start_advance(self, duration: float, command: Command) -> tuple[int, float, np.ndarray]:
+        """Checks ``duration`` and ``command``, sets the actuators; (steps, start time [s], state vector)."""
         n = steps_for(duration, self.timestep)
-        m, d = self.model, self.data
+        d = self.data
         t0, before = d.time, self.state.vector()
         if not all(math.isfinite(c) for c in (command.delta_s, command.delta_r, command.thrust)):
             raise PlantDivergedError(f"non-finite command {command}", t0, before)
         d.ctrl[self._act] = (command.delta_s, command.delta_r, command.thrust)
-        self._set_disturbance(disturbance)
-        mujoco.mj_step(m, d, n)
-        return self._finish_advance(t0, before)
+        return n, t0, before
 
     def _finish_advance(self, t0: float, before: np.ndarray) -> PlantState:
         m, d = self.model, self.data
@@ -169,13 +174,9 @@ class Mujoco6DOF(Plant):
         self, duration: float, command: Command, disturbance_at: Callable[[float], Disturbance], t0: float
     ) -> PlantState:
         """:meth:`advance` with the disturbance sampled every physics step, in one tight loop."""
+        n, t_start, before = self._start_advance(duration, command)
         dt = self.timestep
-        n = steps_for(duration, dt)
         m, d = self.model, self.data
-        t_start, before = d.time, self.state.vector()
-        if not all(math.isfinite(c) for c in (command.delta_s, command.delta_r, command.thrust)):
-            raise PlantDivergedError(f"non-finite command {command}", t_start, before)
-        d.ctrl[self._act] = (command.delta_s, command.delta_r, command.thrust)
         userdata = d.userdata
         for j in range(n):
             dist = disturbance_at(t0 + j * dt)
