@@ -76,31 +76,14 @@ def _simulate(
     return summary, columns
 
 
-#: columns checked for NaN after a run that reported no failure (the state and the applied command)
-_CHECKED = (
-    "x",
-    "y",
-    "z",
-    "phi",
-    "theta",
-    "psi",
-    "u",
-    "v",
-    "w",
-    "p",
-    "q",
-    "r",
-    "delta_s",
-    "delta_r",
-    "thrust",
-)
-
-
 def _first_nonfinite(columns: dict[str, Any]) -> tuple[str, float | None] | None:
+    """(column, time [s]) of the first NaN or inf in the state and the applied command, if any."""
     import numpy as np
 
+    from auv_env.runner import STATE_AND_APPLIED
+
     t = columns.get("t")
-    for name in _CHECKED:
+    for name in STATE_AND_APPLIED:
         col = columns.get(name)
         if col is None or not len(col):
             continue

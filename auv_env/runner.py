@@ -19,25 +19,24 @@ import numpy as np
 
 from auv_env import metrics as metrics_lib
 from auv_env.disturbances import DisturbanceSource, MeasurementNoise
-from auv_env.plants.base import Command, Disturbance, InitialState, Plant, PlantDivergedError, steps_for
+from auv_env.plants.base import (
+    STATE_NAMES,
+    Command,
+    Disturbance,
+    InitialState,
+    Plant,
+    PlantDivergedError,
+    steps_for,
+)
 from auv_env.references import Constant, Signal
-from controllers.base import Controller, Measurement, Reference
+from controllers.base import CHANNELS, Controller, Measurement, Reference
 
+#: the columns of the state (x ... r) and of the applied command (delta_s, delta_r, thrust)
+STATE_AND_APPLIED = (*STATE_NAMES, *CHANNELS)
 #: the fixed columns of a run, in order
 BASE_COLUMNS = (
     "t",
-    "x",
-    "y",
-    "z",
-    "phi",
-    "theta",
-    "psi",
-    "u",
-    "v",
-    "w",
-    "p",
-    "q",
-    "r",
+    *STATE_NAMES,
     "u_dot",
     "v_dot",
     "w_dot",
@@ -45,9 +44,7 @@ BASE_COLUMNS = (
     "q_dot",
     "r_dot",
     "z_dot",
-    "delta_s",
-    "delta_r",
-    "thrust",
+    *CHANNELS,
     "delta_s_cmd",
     "delta_r_cmd",
     "thrust_cmd",
