@@ -132,6 +132,29 @@ class RunObjects:
     seed: int
     log_hydro: bool
 
+    def run(self, progress: Callable[[float, float], None] | None = None) -> Any:
+        """Runs these objects with :func:`auv_env.runner.run_closed_loop`; returns its ``RunResult``.
+
+        Args:
+            progress: passed to the runner: called with (simulated time done, duration) [s].
+        """
+        from auv_env.runner import run_closed_loop
+
+        return run_closed_loop(
+            self.plant,
+            self.controller,
+            duration=self.duration,
+            depth_ref=self.depth_ref,
+            heading_ref=self.heading_ref,
+            speed_ref=self.speed_ref,
+            disturbance=self.disturbance,
+            noise=self.noise,
+            seed=self.seed,
+            initial=self.initial,
+            log_hydro=self.log_hydro,
+            progress=progress,
+        )
+
 
 def make_run(settings: Mapping[str, Any]) -> RunObjects:
     """Builds every object of a run.
@@ -169,23 +192,8 @@ def run(settings: Mapping[str, Any], progress: Callable[[float, float], None] | 
     Returns:
         The :class:`~auv_env.runner.RunResult`.
     """
-    from auv_env.runner import run_closed_loop
-
     o = make_run(settings)
-    result = run_closed_loop(
-        o.plant,
-        o.controller,
-        duration=o.duration,
-        depth_ref=o.depth_ref,
-        heading_ref=o.heading_ref,
-        speed_ref=o.speed_ref,
-        disturbance=o.disturbance,
-        noise=o.noise,
-        seed=o.seed,
-        initial=o.initial,
-        log_hydro=o.log_hydro,
-        progress=progress,
-    )
+    result = o.run(progress)
     if o.plant.kind == "mujoco6dof":  # diag.* columns: the paper's assumptions measured
         from auv_env import diagnostics
 
