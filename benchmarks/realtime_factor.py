@@ -16,7 +16,6 @@ controller). Goal: at least 500x for ``paper_case1_6dof_limited.toml``.
 
 from __future__ import annotations
 
-import argparse
 import cProfile
 import os
 import pathlib
@@ -29,26 +28,13 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from auv_env.runner import run_closed_loop  # noqa: E402
 from auv_env.scenario import build, load_scenario  # noqa: E402
+from benchmarks._cli import scenario_parser  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
     """Runs the benchmark and prints its figures."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument(
-        "--scenario",
-        default=str(ROOT / "scenarios" / "paper_case1_6dof_limited.toml"),
-        help="scenario file (default: %(default)s)",
-    )
-    ap.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="scenario override (repeatable)",
-    )
+    ap = scenario_parser(__doc__, str(ROOT / "scenarios" / "paper_case1_6dof_limited.toml"), "scenario file")
     ap.add_argument("--repeats", type=int, default=3, help="timed runs (default: %(default)s)")
     ap.add_argument("--cpu", type=int, default=None, help="core to pin to (default: the first allowed)")
     ap.add_argument("--profile", action="store_true", help="print the top functions of one profiled run")
@@ -64,22 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     objs = build.make_run(settings)
     build_s = time.perf_counter() - t0
 
-    def once():
-        o = objs
-        return run_closed_loop(
-            o.plant,
-            o.controller,
-            duration=o.duration,
-            depth_ref=o.depth_ref,
-            heading_ref=o.heading_ref,
-            speed_ref=o.speed_ref,
-            disturbance=o.disturbance,
-            noise=o.noise,
-            seed=o.seed,
-            initial=o.initial,
-            log_hydro=o.log_hydro,
-        )
-
+    once = objs.run  # the closed loop alone (build.run adds the diag.* columns)
     once()  # warm-up
     rtf, walls, status = [], [], set()
     for _ in range(args.repeats):

@@ -31,6 +31,8 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks._cli import scenario_parser  # noqa: E402
+
 
 def child(scenario: str, overrides: list[str], workers: int) -> dict:
     """Runs the sweep once (in this process) and returns its figures."""
@@ -59,20 +61,7 @@ def child(scenario: str, overrides: list[str], workers: int) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs the benchmark and prints its figures."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument(
-        "--scenario",
-        default=str(ROOT / "scenarios" / "monte_carlo_disturbance.toml"),
-        help="sweep scenario (default: %(default)s)",
-    )
-    ap.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="scenario override (repeatable)",
-    )
+    ap = scenario_parser(__doc__, str(ROOT / "scenarios" / "monte_carlo_disturbance.toml"), "sweep scenario")
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts (default: %(default)s)")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
