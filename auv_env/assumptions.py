@@ -371,11 +371,7 @@ def _figure(rows: int, cols: int = 1, height: float = 1.9, width: float = 9.0) -
 
 
 def _save(fig: Any, path: pathlib.Path) -> pathlib.Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=100)
-    tmp.replace(path)
-    return path
+    return outputs.write_png(fig, path, dpi=100)
 
 
 _PLOTTED = (

@@ -15,13 +15,14 @@ Temporary files left by a killed process are named ``.<name>.<pid>.tmp`` and are
 
 from __future__ import annotations
 
+import contextlib
 import importlib.metadata
 import json
 import math
 import os
 import pathlib
 import platform
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -59,20 +60,27 @@ def _temp_path(path: pathlib.Path) -> pathlib.Path:
     return path.with_name(f".{path.name}.{os.getpid()}.tmp")
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> pathlib.Path:
-    """Writes ``data`` to ``path`` atomically (temporary file, fsync, rename)."""
-    path = pathlib.Path(path)
+@contextlib.contextmanager
+def _replacing(path: pathlib.Path) -> Iterator[pathlib.Path]:
+    """Yields a temporary file beside ``path``; renamed onto ``path`` if the block succeeds, else removed."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = _temp_path(path)
     try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
+        yield tmp
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> pathlib.Path:
+    """Writes ``data`` to ``path`` atomically (temporary file, fsync, rename)."""
+    path = pathlib.Path(path)
+    with _replacing(path) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
     return path
 
 
@@ -86,16 +94,19 @@ def atomic_write_parquet(path: str | os.PathLike, table: Any) -> pathlib.Path:
     import pyarrow.parquet as pq
 
     path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _temp_path(path)
-    try:
+    with _replacing(path) as tmp:
         pq.write_table(table, tmp)
         with open(tmp, "rb+") as f:
             os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    return path
+
+
+def write_png(fig: Any, path: pathlib.Path, dpi: int) -> pathlib.Path:
+    """Saves a matplotlib figure as ``path`` (PNG at ``dpi``), written as ``.<name>.tmp.png`` and renamed."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=dpi)
+    tmp.replace(path)
     return path
 
 

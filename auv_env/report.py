@@ -58,11 +58,7 @@ def _figure(rows: int, height: float = 2.2) -> Any:
 
 
 def _save(fig: Any, path: pathlib.Path) -> pathlib.Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
-    tmp.replace(path)
-    return path
+    return outputs.write_png(fig, path, dpi=110)
 
 
 def _fmt(value: Any) -> str:
