@@ -15,29 +15,16 @@ import time
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from scenario_texts import REDUCED3_SINE_TRACKING
 
 from auv_env import batch, outputs
 from auv_env.scenario import expand, loads_scenario
 
-SWEEP = """\
+SWEEP = f"""\
 name = "b"
 duration = 1.0
 
-[plant]
-kind = "reduced3"
-
-[actuators]
-fin_limit = inf
-
-[initial]
-position = [0.0, 0.0, 4.0]
-
-[reference.depth]
-kind = "sine"
-offset = 5.0
-amplitude = 1.5
-period = 20.0
-
+{REDUCED3_SINE_TRACKING}
 [disturbance.d_out]
 kind = "paper"
 t_start = 0.5

@@ -8,30 +8,17 @@ import sys
 
 import pytest
 from click.testing import CliRunner
+from scenario_texts import REDUCED3_SINE_TRACKING
 
 from auv_env import cli, outputs, paths
 from auv_env.scenario import docs
 from controllers import available_controllers
 
-SCENARIO = """\
+SCENARIO = f"""\
 name = "c"
 duration = 1.0
 
-[plant]
-kind = "reduced3"
-
-[actuators]
-fin_limit = inf
-
-[initial]
-position = [0.0, 0.0, 4.0]
-
-[reference.depth]
-kind = "sine"
-offset = 5.0
-amplitude = 1.5
-period = 20.0
-
+{REDUCED3_SINE_TRACKING}
 [disturbance.d_out]
 kind = "paper"
 t_start = 0.5

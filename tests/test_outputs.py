@@ -13,30 +13,17 @@ import time
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from scenario_texts import REDUCED3_SINE_TRACKING
 
 from auv_env import batch, outputs
 from auv_env.scenario import loads_scenario, single_run
 
-SCENARIO = """\
+SCENARIO = f"""\
 name = "out"
 duration = 1.0
 seed = 5
 
-[plant]
-kind = "reduced3"
-
-[actuators]
-fin_limit = inf
-
-[initial]
-position = [0.0, 0.0, 4.0]
-
-[reference.depth]
-kind = "sine"
-offset = 5.0
-amplitude = 1.5
-period = 20.0
-
+{REDUCED3_SINE_TRACKING}
 [controller.depth]
 name = "atsmc_ndo"
 """
