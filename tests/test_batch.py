@@ -94,19 +94,9 @@ def test_two_workers_give_identical_results(one_worker, tmp_path):
     assert_same(read_all(out1, specs), read_all(tmp_path, specs))
 
 
-def test_a_local_dask_cluster_gives_identical_results(one_worker, tmp_path):
-    from dask.distributed import LocalCluster
-
+def test_a_local_dask_cluster_gives_identical_results(one_worker, tmp_path, local_dask_cluster):
     specs, out1, _ = one_worker
-    with LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=40,
-    ) as cluster:
-        report = batch.run_many(specs, tmp_path, scheduler=cluster.scheduler_address, progress=False)
+    report = batch.run_many(specs, tmp_path, scheduler=local_dask_cluster.scheduler_address, progress=False)
     assert report.failed == 0 and [s["run_id"] for s in report.summaries] == [s.run_id for s in specs]
     assert_same(read_all(out1, specs), read_all(tmp_path, specs))
 

@@ -302,33 +302,14 @@ def test_every_shipped_scenario_runs_briefly(path, tmp_path):
         assert len(cols["t"]) == 200 and cols["t"][-1] == pytest.approx(1.99)
 
 
-def test_sweep_on_a_dask_scheduler(tmp_path):
-    from dask.distributed import LocalCluster
-
+def test_sweep_on_a_dask_scheduler(tmp_path, local_dask_cluster):
+    address = local_dask_cluster.scheduler_address
     p = tmp_path / "s.toml"
     p.write_text(
         SWEEP.replace('name = "c"', 'name = "s"').replace('"controller.depth.K_Omega1" = [0.0, 0.5]\n', "")
     )
-    with LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=40,
-    ) as cluster:
-        res = invoke(
-            "sweep",
-            str(p),
-            "--out",
-            str(tmp_path / "o"),
-            "--scheduler",
-            cluster.scheduler_address,
-            "--no-progress",
-        )
+    res = invoke("sweep", str(p), "--out", str(tmp_path / "o"), "--scheduler", address, "--no-progress")
     assert res.exit_code == 0, res.output
-    assert res.output.startswith(
-        f"s: 2 runs on Dask scheduler {cluster.scheduler_address} -> {tmp_path / 'o'}\n"
-    )
+    assert res.output.startswith(f"s: 2 runs on Dask scheduler {address} -> {tmp_path / 'o'}\n")
     assert "2 ok, 0 failed, 0 already complete" in res.output
     assert list(outputs.read_sweep_summary(tmp_path / "o")["status"]) == ["ok", "ok"]
