@@ -77,6 +77,7 @@ from controllers.base import (
     Reference,
     clip,
     require,
+    require_limit,
     require_choice,
     require_finite,
     sig,
@@ -184,12 +185,7 @@ class _SlidingSettings(ControllerSettings):
         require(self, "K_Omega1", self.K_Omega1 >= 0, ">= 0 (0 removes the integral part, Case 2)")
         require_choice(self, "alpha_derivatives", ("analytic", "filter"))
         require_choice(self, "depth_rate", ("model", "measured"))
-        require(
-            self,
-            "delta_max",
-            isinstance(self.delta_max, (int, float)) and self.delta_max > 0,
-            "> 0 [rad] (inf: unlimited)",
-        )
+        require_limit(self, "delta_max")
 
 
 @dataclasses.dataclass(frozen=True)

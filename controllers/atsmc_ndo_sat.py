@@ -66,6 +66,7 @@ from controllers.base import (
     Reference,
     clip,
     require,
+    require_limit,
     require_choice,
     require_finite,
     sig,
@@ -167,14 +168,7 @@ class AtsmcNdoSatSettings(ControllerSettings):
             require(self, name, getattr(self, name) > 0, "> 0")
         atsmc_ndo._require_reaching_law(self)
         require(self, "K_Omega1", self.K_Omega1 >= 0, ">= 0")
-        require(
-            self,
-            "delta_max",
-            isinstance(self.delta_max, (int, float))
-            and not isinstance(self.delta_max, bool)
-            and self.delta_max > 0,
-            "> 0 [rad] (inf: unlimited)",
-        )
+        require_limit(self, "delta_max")
         require(self, "theta_max", 0 < self.theta_max < math.pi / 2, "in (0, pi/2) [rad]")
         require_choice(self, "anti_windup", ("conditional", "none"))
         require_choice(self, "pitch_model", ("measured", "paper"))

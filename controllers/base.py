@@ -151,6 +151,13 @@ def require_finite(settings: Any, *names: str) -> None:
         require(settings, n, ok, "a finite number")
 
 
+def require_limit(settings: Any, name: str) -> None:
+    """The named setting must be a command limit: a positive real number [rad], or inf (unlimited)."""
+    v = getattr(settings, name)
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+    require(settings, name, ok, "> 0 [rad] (inf: unlimited)")
+
+
 def require_choice(settings: Any, name: str, choices: tuple[str, ...]) -> None:
     """The named setting must be one of ``choices``."""
     require(settings, name, getattr(settings, name) in choices, f"one of {choices}")

@@ -18,6 +18,7 @@ from controllers.base import (
     Reference,
     clip,
     require,
+    require_limit,
     require_finite,
     vehicle_fin_limit,
     vehicle_thrust,
@@ -47,7 +48,7 @@ class HeadingPdSettings(ControllerSettings):
         require_finite(self, "kp", "kd")
         require(self, "kp", self.kp >= 0, ">= 0")
         require(self, "kd", self.kd >= 0, ">= 0")
-        require(self, "delta_max", self.delta_max > 0, "> 0 [rad] (inf: unlimited)")
+        require_limit(self, "delta_max")
 
 
 class HeadingPd(Controller):

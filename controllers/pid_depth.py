@@ -29,6 +29,7 @@ from controllers.base import (
     Reference,
     clip,
     require,
+    require_limit,
     require_finite,
     vehicle_fin_limit,
     vehicle_thrust,
@@ -70,7 +71,7 @@ class PidDepthSettings(ControllerSettings):
         for name in ("kp_z", "ki_z", "kd_z", "kp_theta", "ki_theta", "kd_theta"):
             require(self, name, getattr(self, name) >= 0, ">= 0")
         require(self, "theta_max", 0 < self.theta_max < math.pi / 2, "in (0, pi/2) [rad]")
-        require(self, "delta_max", self.delta_max > 0, "> 0 [rad] (inf: unlimited)")
+        require_limit(self, "delta_max")
         require(self, "feedforward", isinstance(self.feedforward, bool), "True or False")
 
 

@@ -123,3 +123,12 @@ def test_a_broken_entry_point_is_reported_when_used(tmp_path, monkeypatch):
         reg.get("nothing")
     with pytest.raises(ControllerRegistryError, match="failed to load"):
         reg.get("missing")
+
+
+@pytest.mark.parametrize("name", ["atsmc_ndo", "atsmc_ndo_sat", "smc", "pid_depth", "heading_pd"])
+@pytest.mark.parametrize("bad", [True, "0.2", 0.0, -0.1])
+def test_every_command_limit_is_checked_the_same_way(name, bad):
+    """delta_max: a positive number of radians or inf, with one message for every controller."""
+    with pytest.raises(SettingsError, match=r"\.delta_max = .* is out of range: must be > 0 \[rad\] \(inf: unlimited\)"):
+        make_controller(name, delta_max=bad)
+    assert make_controller(name, delta_max=float("inf")).settings.delta_max == float("inf")
