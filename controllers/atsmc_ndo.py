@@ -77,9 +77,9 @@ from controllers.base import (
     Reference,
     clip,
     require,
-    require_limit,
     require_choice,
     require_finite,
+    require_limit,
     sig,
     sign,
 )

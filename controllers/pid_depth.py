@@ -29,8 +29,8 @@ from controllers.base import (
     Reference,
     clip,
     require,
-    require_limit,
     require_finite,
+    require_limit,
     vehicle_fin_limit,
     vehicle_thrust,
 )

@@ -129,6 +129,7 @@ def test_a_broken_entry_point_is_reported_when_used(tmp_path, monkeypatch):
 @pytest.mark.parametrize("bad", [True, "0.2", 0.0, -0.1])
 def test_every_command_limit_is_checked_the_same_way(name, bad):
     """delta_max: a positive number of radians or inf, with one message for every controller."""
-    with pytest.raises(SettingsError, match=r"\.delta_max = .* is out of range: must be > 0 \[rad\] \(inf: unlimited\)"):
+    message = r"\.delta_max = .* is out of range: must be > 0 \[rad\] \(inf: unlimited\)"
+    with pytest.raises(SettingsError, match=message):
         make_controller(name, delta_max=bad)
     assert make_controller(name, delta_max=float("inf")).settings.delta_max == float("inf")
