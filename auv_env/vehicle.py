@@ -16,7 +16,7 @@ import numpy as np
 
 from auv_env import paths
 
-_STRING_KEYS = {"terms", "stern_actuator", "rudder_actuator", "thrust_actuator", "r_B"}
+_STRING_KEYS = {"terms", "stern_actuator", "rudder_actuator", "thrust_actuator", "r_B", "surface", "waves"}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -14,6 +14,19 @@
 // d->userdata[0..2] (if the model has nuserdata >= 3): water current in NED [m/s];
 // d->userdata[3..8] (if nuserdata >= 9): an external disturbance wrench in the body frame
 // [X Y Z K M N] about the origin (e.g. the paper's pitch moment D_out in userdata[7]).
+//
+// The sea (config keys surface, waves, hull_*, g): with surface="on" the water has a free surface
+// at MuJoCo world z = 0 (NED depth 0), displaced by the configured wave components. The submerged
+// volume of the hull (a Myring body of revolution, hull_* keys) under the local, inclined waterline
+// is integrated along the hull (composite Gauss-Legendre over circular sections, each cut exactly by
+// the waterline plane); buoyancy scales with the submerged fraction f = V_sub / V_hull and acts at
+// the centroid of the submerged part (shifted from r_B by the centroid's move); added mass, drag,
+// lift and the added-mass velocity terms scale with f, the fins and the propeller with the wet
+// fraction of the hull section at their station. A vehicle whose whole hull lies below the lowest
+// possible surface gets f = 1 exactly and no wave-free number changes. Waves (Airy, deep water) add
+// their orbital velocity at the centre of buoyancy to the current (relative velocity) and their
+// local acceleration a gives the force f (M_A + rho V [I; S(r_CB)]) [R' a; 0] (Froude-Krylov plus
+// added mass), evaluated at every call (every integrator stage) from d->time and the pose.
 // No global state: everything lives in the model, the data and the per-data plugin data.
 
 #include <math.h>
@@ -40,7 +53,9 @@
   X(Y_uv) X(Y_ur) X(Z_uw) X(Z_uq) X(M_uw) X(M_uq) X(N_uv) X(N_ur)                           \
   X(Y_uudr) X(Z_uuds) X(M_uuds) X(N_uudr)                                                   \
   X(X_prop) X(K_prop)                                                                       \
-  X(fin_limit) X(fin_tau) X(fin_rate) X(thrust_min) X(thrust_max)
+  X(fin_limit) X(fin_tau) X(fin_rate) X(thrust_min) X(thrust_max)                          \
+  X(hull_a) X(hull_a_offset) X(hull_b) X(hull_c) X(hull_c_offset) X(hull_n) X(hull_theta)   \
+  X(hull_d) X(hull_x_nose) X(hull_panels) X(g)
 
 #define AS_ENUM(name) C_##name,
 enum { COEF_LIST(AS_ENUM) NCOEF };
@@ -51,9 +66,9 @@ static const char* kCoefNames[NCOEF] = {COEF_LIST(AS_STRING)};
 #undef AS_STRING
 
 // keys that are not plain numbers
-enum { K_R_B = 0, K_TERMS, K_ACT_STERN, K_ACT_RUDDER, K_ACT_THRUST, NOTHER };
+enum { K_R_B = 0, K_TERMS, K_ACT_STERN, K_ACT_RUDDER, K_ACT_THRUST, K_SURFACE, K_WAVES, NOTHER };
 static const char* kOtherNames[NOTHER] = {"r_B", "terms", "stern_actuator", "rudder_actuator",
-                                          "thrust_actuator"};
+                                          "thrust_actuator", "surface", "waves"};
 
 // coefficients that may be "inf"
 static int allows_inf(int c) {
@@ -68,7 +83,26 @@ enum {
 static const char* kPartNames[NPART] = {"added_mass",   "drag",      "lift",       "fins",
                                         "propulsion",   "hydrostatics", "transport", "disturbance"};
 
-#define NSENSOR (6 * NPART + 3)  // parts, then applied stern plane, rudder, thrust
+// environment outputs, after the parts, the applied values and the wave force
+enum {
+  E_SURFACE = 0,  // 1 if the free surface is on
+  E_FRACTION,     // submerged volume fraction f of the hull
+  E_ETA,          // wave elevation upward [m] at the horizontal position of the body origin
+  E_TOP,          // height [m] of the highest hull point above the local surface (> 0: broached)
+  E_VW,           // wave orbital velocity at the body origin, NED [m/s] (3 values)
+  E_AW = E_VW + 3,  // wave local acceleration at the body origin, NED [m/s^2] (3 values)
+  E_FIN_WET = E_AW + 3,  // wet fraction of the hull section at the stern-plane station
+  E_PROP_WET,     // wet fraction of the hull section at the propeller station
+  NENV
+};
+
+#define MAXWAVE 512           // wave components
+#define MAXPANEL 32           // Gauss-Legendre panels per hull segment (nose, middle, tail)
+#define NGAUSS 4
+#define MAXSTATION (3 * MAXPANEL * NGAUSS)
+
+// parts, then applied stern plane, rudder, thrust, then the wave force, then the environment
+#define NSENSOR (6 * NPART + 3 + 6 + NENV)
 #define NSTATE 2                 // applied stern plane and rudder (used with servo dynamics)
 
 static const char* kAttributes[NCOEF + NOTHER];
@@ -91,6 +125,17 @@ typedef struct {
   int haveLast;
   mjtNum parts[NPART][6];
   mjtNum applied[3];
+  // the sea
+  int surface;                  // 1: free surface at world z = 0
+  int nwave;                    // wave components: amplitude [m], omega [rad/s], k [rad/m],
+  mjtNum wave[MAXWAVE][6];      //   cos and sin of the direction (toward, from north), phase [rad]
+  mjtNum eta_max;               // sum of the amplitudes [m]
+  int nst;                      // hull quadrature stations: body x [m], weight [m], radius [m]
+  mjtNum st_x[MAXSTATION], st_w[MAXSTATION], st_r[MAXSTATION];
+  mjtNum x_nose, x_tail, r_tail, r_max;
+  mjtNum V0, xc0;               // hull volume [m^3] and its centroid x [m] (same quadrature)
+  mjtNum wave_force[6];         // Froude-Krylov and added-mass force of the wave acceleration
+  mjtNum env[NENV];
 } Hydro;
 
 // ---------------------------------------------------------------------------------------------
@@ -161,6 +206,118 @@ static int parse_terms(const char* s, int enabled[NPART]) {
   return any ? 0 : -1;
 }
 
+// ---------------------------------------------------------------------------------------------
+// the sea: hull geometry (Myring profile, Prestero 2001 Table 2.1) and wave components
+
+// hull radius [m] at distance xi aft of the nose tip (Myring profile, as models/remus100/make_hull.py)
+static mjtNum myring_radius(const mjtNum* c, mjtNum xi) {
+  const mjtNum a = c[C_hull_a], aoff = c[C_hull_a_offset], b = c[C_hull_b], cc = c[C_hull_c];
+  const mjtNum n = c[C_hull_n], th = c[C_hull_theta], d = c[C_hull_d];
+  const mjtNum l_nose = a - aoff, l_f = l_nose + b;
+  if (xi <= l_nose) {
+    mjtNum e = (xi + aoff - a) / a;
+    mjtNum v = 1.0 - e * e;
+    return 0.5 * d * pow(v > 0 ? v : 0.0, 1.0 / n);
+  }
+  if (xi <= l_f) return 0.5 * d;
+  mjtNum s = xi - l_f;
+  return 0.5 * d - (3 * d / (2 * cc * cc) - tan(th) / cc) * s * s +
+         (d / (cc * cc * cc) - tan(th) / (cc * cc)) * s * s * s;
+}
+
+static int parse_sea(const mjModel* m, int instance, Hydro* h) {
+  const mjtNum* c = h->c;
+  const char* s = mj_getPluginConfig(m, instance, kOtherNames[K_SURFACE]);
+  if (!s || !*s) return config_error("surface", NULL, "on or off");
+  if (!strcmp(s, "on")) {
+    h->surface = 1;
+  } else if (!strcmp(s, "off")) {
+    h->surface = 0;
+  } else {
+    return config_error("surface", s, "on or off");
+  }
+  // hull profile
+  const int geom[] = {C_hull_a, C_hull_b, C_hull_c, C_hull_n, C_hull_d};
+  for (int i = 0; i < 5; i++) {
+    if (!(c[geom[i]] > 0)) return config_error(kCoefNames[geom[i]], mj_getPluginConfig(m, instance, kCoefNames[geom[i]]), "a positive number");
+  }
+  if (!(c[C_hull_a_offset] >= 0 && c[C_hull_a_offset] < c[C_hull_a])) return config_error("hull_a_offset", mj_getPluginConfig(m, instance, "hull_a_offset"), "a length in [0, hull_a) [m]");
+  if (!(c[C_hull_c_offset] >= 0 && c[C_hull_c_offset] < c[C_hull_c])) return config_error("hull_c_offset", mj_getPluginConfig(m, instance, "hull_c_offset"), "a length in [0, hull_c) [m]");
+  if (!(c[C_g] > 0)) return config_error("g", mj_getPluginConfig(m, instance, "g"), "a positive acceleration [m/s^2]");
+  int panels = (int)c[C_hull_panels];
+  if (!(c[C_hull_panels] == panels && panels >= 1 && panels <= MAXPANEL)) return config_error("hull_panels", mj_getPluginConfig(m, instance, "hull_panels"), "a whole number from 1 to 32");
+  const mjtNum l_nose = c[C_hull_a] - c[C_hull_a_offset], l_f = l_nose + c[C_hull_b];
+  const mjtNum length = l_f + c[C_hull_c] - c[C_hull_c_offset];
+  const mjtNum seg[4] = {0, l_nose, l_f, length};
+  // 4-point Gauss-Legendre nodes and weights on [-1, 1]
+  const mjtNum gx[NGAUSS] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526};
+  const mjtNum gw[NGAUSS] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538};
+  h->nst = 0;
+  h->V0 = 0;
+  mjtNum mx = 0;
+  h->r_max = 0;
+  for (int sg = 0; sg < 3; sg++) {
+    mjtNum len = (seg[sg + 1] - seg[sg]) / panels;
+    for (int pn = 0; pn < panels; pn++) {
+      mjtNum mid = seg[sg] + (pn + 0.5) * len;
+      for (int k = 0; k < NGAUSS; k++) {
+        mjtNum xi = mid + 0.5 * len * gx[k];
+        int i = h->nst++;
+        h->st_x[i] = c[C_hull_x_nose] - xi;
+        h->st_w[i] = 0.5 * len * gw[k];
+        h->st_r[i] = myring_radius(c, xi);
+        mjtNum a = M_PI * h->st_r[i] * h->st_r[i] * h->st_w[i];
+        h->V0 += a;
+        mx += a * h->st_x[i];
+        if (h->st_r[i] > h->r_max) h->r_max = h->st_r[i];
+      }
+    }
+  }
+  h->xc0 = mx / h->V0;
+  h->x_nose = c[C_hull_x_nose];
+  h->x_tail = c[C_hull_x_nose] - length;
+  h->r_tail = myring_radius(c, length);
+  if (h->r_tail > h->r_max) h->r_max = h->r_tail;
+
+  // wave components: "none" or groups of five numbers
+  //   amplitude [m], omega [rad/s], wavenumber k [rad/m], direction [rad] (toward, from north,
+  //   positive toward east), phase [rad]; elevation eta = sum a cos(k (x cos b + y sin b) - w t + e)
+  s = mj_getPluginConfig(m, instance, kOtherNames[K_WAVES]);
+  if (!s || !*s) return config_error("waves", NULL, "none or groups of five numbers");
+  h->nwave = 0;
+  h->eta_max = 0;
+  if (strcmp(s, "none")) {
+    const char* p = s;
+    mjtNum vals[5];
+    int nv = 0;
+    while (1) {
+      while (*p == ' ' || *p == '\t' || *p == ',' || *p == ';' || *p == '\n') p++;
+      if (!*p) break;
+      char* end = NULL;
+      double v = strtod(p, &end);
+      if (end == p || !isfinite(v)) return config_error("waves", s, "none or groups of five finite numbers");
+      p = end;
+      vals[nv++] = v;
+      if (nv == 5) {
+        if (h->nwave >= MAXWAVE) return config_error("waves", "(too many components)", "at most 512 components");
+        if (!(vals[0] >= 0 && vals[1] > 0 && vals[2] > 0)) return config_error("waves", s, "amplitude >= 0, omega > 0 and k > 0 in every component");
+        mjtNum* w = h->wave[h->nwave++];
+        w[0] = vals[0];
+        w[1] = vals[1];
+        w[2] = vals[2];
+        w[3] = cos(vals[3]);
+        w[4] = sin(vals[3]);
+        w[5] = vals[4];
+        h->eta_max += vals[0];
+        nv = 0;
+      }
+    }
+    if (nv) return config_error("waves", s, "none or groups of five numbers");
+    if (h->nwave && !h->surface) return config_error("waves", s, "none when surface is off (waves need the free surface)");
+  }
+  return 0;
+}
+
 static int hydro_configure(const mjModel* m, int instance, Hydro* h) {
   for (int k = 0; k < NCOEF; k++) {
     const char* s = mj_getPluginConfig(m, instance, kCoefNames[k]);
@@ -188,6 +345,7 @@ static int hydro_configure(const mjModel* m, int instance, Hydro* h) {
                         "'all', 'none' or names from: added_mass drag lift fins propulsion "
                         "hydrostatics");
   }
+  if (parse_sea(m, instance, h)) return -1;
   if (find_actuator(m, instance, kOtherNames[K_ACT_STERN], &h->act[0])) return -1;
   if (find_actuator(m, instance, kOtherNames[K_ACT_RUDDER], &h->act[1])) return -1;
   if (find_actuator(m, instance, kOtherNames[K_ACT_THRUST], &h->act[2])) return -1;
@@ -283,8 +441,12 @@ static void applied_values(const mjModel* m, const mjData* d, int instance, Hydr
   h->applied[2] = clampd(d->ctrl[h->act[2]], h->c[C_thrust_min], h->c[C_thrust_max]);
 }
 
+// f: submerged fraction; shift: move of the centre of buoyancy [m]; a_b: wave acceleration in the
+// body frame [m/s^2] (the fins and propeller scale with the wet fractions in h->env)
 static void compute_parts(const mjModel* m, const mjData* d, Hydro* h, const mjtNum nu[6],
-                          const mjtNum g_b[3]) {
+                          const mjtNum g_b[3], mjtNum frac, const mjtNum shift[3],
+                          const mjtNum a_b[3]) {
+  const mjtNum f_sub = frac;
   const mjtNum* c = h->c;
   const mjtNum u = nu[0], v = nu[1], w = nu[2], p = nu[3], q = nu[4], r = nu[5];
   const mjtNum ds = h->applied[0], dr = h->applied[1], T = h->applied[2];
@@ -336,11 +498,13 @@ static void compute_parts(const mjModel* m, const mjData* d, Hydro* h, const mjt
   // hydrostatics: weight W at the centre of gravity, buoyancy B at the centre of buoyancy
   f = h->parts[P_HYDROSTATICS];
   const mjtNum* rG = m->body_ipos + 3 * h->body;
+  const mjtNum Bf = f_sub * c[C_B];  // buoyancy of the submerged part, at its centroid
+  const mjtNum rB[3] = {h->r_B[0] + shift[0], h->r_B[1] + shift[1], h->r_B[2] + shift[2]};
   mjtNum Wg[3] = {c[C_W] * g_b[0], c[C_W] * g_b[1], c[C_W] * g_b[2]};
-  mjtNum Bg[3] = {-c[C_B] * g_b[0], -c[C_B] * g_b[1], -c[C_B] * g_b[2]};
+  mjtNum Bg[3] = {-Bf * g_b[0], -Bf * g_b[1], -Bf * g_b[2]};
   mjtNum mW[3], mB[3];
   mju_cross(mW, rG, Wg);
-  mju_cross(mB, h->r_B, Bg);
+  mju_cross(mB, rB, Bg);
   for (int i = 0; i < 3; i++) {
     f[i] = Wg[i] + Bg[i];
     f[3 + i] = mW[i] + mB[i];
@@ -360,13 +524,179 @@ static void compute_parts(const mjModel* m, const mjData* d, Hydro* h, const mjt
     for (int i = 0; i < 6; i++) h->parts[P_DISTURBANCE][i] = d->userdata[3 + i];
   }
 
+  // the water's share of the hull: added-mass terms, drag and lift with the submerged fraction,
+  // fins and propeller with the wet fraction at their station (f = 1 exactly when submerged)
+  const int by_f[] = {P_ADDED_MASS, P_DRAG, P_LIFT, P_TRANSPORT};
+  for (int k = 0; k < 4; k++)
+    for (int i = 0; i < 6; i++) h->parts[by_f[k]][i] *= f_sub;
+  for (int i = 0; i < 6; i++) {
+    h->parts[P_FINS][i] *= h->env[E_FIN_WET];
+    h->parts[P_PROPULSION][i] *= h->env[E_PROP_WET];
+  }
+
   for (int p = 0; p < NPART; p++) {
     if (!h->enabled[p]) memset(h->parts[p], 0, sizeof(h->parts[p]));
   }
+
+  // wave acceleration: Froude-Krylov (displaced mass rho V_sub = f B / g at the centre of buoyancy)
+  // with the hydrostatics, added mass f M_A with the added-mass terms
+  memset(h->wave_force, 0, sizeof(h->wave_force));
+  if (h->nwave) {
+    if (h->enabled[P_HYDROSTATICS]) {
+      const mjtNum mfk = Bf / c[C_g];
+      mjtNum F[3] = {mfk * a_b[0], mfk * a_b[1], mfk * a_b[2]}, Mo[3];
+      mju_cross(Mo, rB, F);
+      for (int i = 0; i < 3; i++) {
+        h->wave_force[i] += F[i];
+        h->wave_force[3 + i] += Mo[i];
+      }
+    }
+    if (h->enabled[P_ADDED_MASS]) {
+      for (int i = 0; i < 6; i++)
+        h->wave_force[i] += f_sub * (h->Ma[i][0] * a_b[0] + h->Ma[i][1] * a_b[1] + h->Ma[i][2] * a_b[2]);
+    }
+  }
+}
+
+// wave elevation (upward) [m] at NED (xn, ye) and, if v is not NULL, the orbital velocity v and local
+// acceleration a (NED) at depth zd below the mean surface (deep water, decay exp(-k zd); above the
+// mean surface the values at zd = 0 are used)
+static mjtNum wave_at(const Hydro* h, mjtNum t, mjtNum xn, mjtNum ye, mjtNum zd, mjtNum v[3],
+                      mjtNum a[3]) {
+  mjtNum eta = 0;
+  if (v) v[0] = v[1] = v[2] = a[0] = a[1] = a[2] = 0;
+  const mjtNum depth = zd > 0 ? zd : 0;
+  for (int i = 0; i < h->nwave; i++) {
+    const mjtNum* w = h->wave[i];
+    const mjtNum th = w[2] * (xn * w[3] + ye * w[4]) - w[1] * t + w[5];
+    const mjtNum c = cos(th);
+    eta += w[0] * c;
+    if (v) {
+      const mjtNum sn = sin(th);
+      const mjtNum aw = w[0] * w[1] * exp(-w[2] * depth), aww = aw * w[1];
+      v[0] += aw * c * w[3];
+      v[1] += aw * c * w[4];
+      v[2] -= aw * sn;
+      a[0] += aww * sn * w[3];
+      a[1] += aww * sn * w[4];
+      a[2] += aww * c;
+    }
+  }
+  return eta;
+}
+
+// wet area [m^2] of a circular section of radius r whose centre lies delta [m] below the waterline,
+// the section plane's upward direction having vertical component s; *moment: first moment of the
+// wet area about the centre along that upward direction [m^3]
+static mjtNum section_wet(mjtNum r, mjtNum delta, mjtNum s, mjtNum* moment) {
+  *moment = 0;
+  if (s < 1e-12) return delta > 0 ? M_PI * r * r : 0;  // section plane horizontal
+  const mjtNum t = delta / s;                          // waterline height above the centre
+  if (t >= r) return M_PI * r * r;
+  if (t <= -r) return 0;
+  const mjtNum q = sqrt(r * r - t * t);
+  *moment = -(2.0 / 3.0) * q * q * q;
+  return M_PI * r * r - (r * r * acos(t / r) - t * q);
+}
+
+static mjtNum hull_radius_at(const Hydro* h, mjtNum x) {
+  mjtNum xi = h->x_nose - x;
+  const mjtNum length = h->x_nose - h->x_tail;
+  return myring_radius(h->c, xi < 0 ? 0 : (xi > length ? length : xi));
+}
+
+// wet fraction of the hull section at body station x (centre at world height zc, local surface eta)
+static mjtNum station_wet(const Hydro* h, mjtNum x, mjtNum zc, mjtNum eta, mjtNum s) {
+  mjtNum r = hull_radius_at(h, x), mom;
+  if (r <= 0) return eta - zc > 0 ? 1.0 : 0.0;
+  return section_wet(r, eta - zc, s, &mom) / (M_PI * r * r);
+}
+
+// the sea at the current pose: fills h->env, the wave velocity and acceleration (MuJoCo world) and
+// returns the submerged fraction; shift: move of the centre of buoyancy (body frame) [m]
+static mjtNum sea_state(const mjModel* m, const mjData* d, Hydro* h, const mjtNum R[9],
+                        const mjtNum pos[3], mjtNum shift[3], mjtNum vw_world[3],
+                        mjtNum aw_world[3]) {
+  mjtNum* e = h->env;
+  memset(e, 0, sizeof(h->env));
+  shift[0] = shift[1] = shift[2] = 0;
+  vw_world[0] = vw_world[1] = vw_world[2] = aw_world[0] = aw_world[1] = aw_world[2] = 0;
+  e[E_FRACTION] = 1;
+  e[E_FIN_WET] = 1;
+  e[E_PROP_WET] = 1;
+  e[E_SURFACE] = h->surface;
+  const mjtNum ax[3] = {R[0], R[3], R[6]};  // body x in the world
+  const mjtNum up[3] = {R[6], R[7], R[8]};  // world up in the body frame
+  const mjtNum s = sqrt(up[1] * up[1] + up[2] * up[2]);
+  const mjtNum reach = fabs(h->x_nose) > fabs(h->x_tail) ? fabs(h->x_nose) : fabs(h->x_tail);
+  const mjtNum bound = pos[2] + reach * fabs(up[0]) + h->r_max * s;  // above the hull's top
+  if (!h->surface) {
+    e[E_TOP] = bound;
+    return 1;
+  }
+  const mjtNum t = d->time;
+  mjtNum vn[3], an[3];
+  e[E_ETA] = wave_at(h, t, pos[0], -pos[1], -pos[2], vn, an);
+  for (int i = 0; i < 3; i++) {
+    e[E_VW + i] = vn[i];
+    e[E_AW + i] = an[i];
+  }
+  vw_world[0] = vn[0], vw_world[1] = -vn[1], vw_world[2] = -vn[2];
+  aw_world[0] = an[0], aw_world[1] = -an[1], aw_world[2] = -an[2];
+  if (bound < -h->eta_max - 1e-9) {  // the whole hull lies below the lowest possible surface
+    e[E_TOP] = bound + h->eta_max;     // an upper bound of the height above the local surface
+    return 1;
+  }
+  mjtNum V = 0, mxx = 0, mup = 0, top = -INFINITY;
+  int all_wet = 1;
+  for (int i = 0; i < h->nst; i++) {
+    const mjtNum x = h->st_x[i], r = h->st_r[i];
+    const mjtNum px = pos[0] + x * ax[0], py = pos[1] + x * ax[1], pz = pos[2] + x * ax[2];
+    const mjtNum eta = h->nwave ? wave_at(h, t, px, -py, 0, NULL, NULL) : 0;
+    mjtNum mom;
+    const mjtNum area = section_wet(r, eta - pz, s, &mom);
+    if (area != M_PI * r * r) all_wet = 0;
+    V += area * h->st_w[i];
+    mxx += area * h->st_w[i] * x;
+    mup += mom * h->st_w[i];
+    const mjtNum ti = pz + r * s - eta;
+    if (ti > top) top = ti;
+  }
+  // the ends of the hull (nose tip, truncated tail) lie beyond the quadrature stations
+  const mjtNum ends[2][2] = {{h->x_nose, 0}, {h->x_tail, h->r_tail}};
+  for (int k = 0; k < 2; k++) {
+    const mjtNum x = ends[k][0];
+    const mjtNum px = pos[0] + x * ax[0], py = pos[1] + x * ax[1], pz = pos[2] + x * ax[2];
+    const mjtNum eta = h->nwave ? wave_at(h, t, px, -py, 0, NULL, NULL) : 0;
+    const mjtNum ti = pz + ends[k][1] * s - eta;
+    if (ti > top) top = ti;
+  }
+  e[E_TOP] = top;
+  // fins and propeller: the wet fraction of the hull section at their actuator site's station
+  for (int k = 0; k < 2; k++) {
+    const int act = h->act[k == 0 ? 0 : 2];
+    if (m->actuator_trntype[act] != mjTRN_SITE) continue;
+    const mjtNum* sp = d->site_xpos + 3 * m->actuator_trnid[2 * act];
+    const mjtNum x = ax[0] * (sp[0] - pos[0]) + ax[1] * (sp[1] - pos[1]) + ax[2] * (sp[2] - pos[2]);
+    const mjtNum px = pos[0] + x * ax[0], py = pos[1] + x * ax[1], pz = pos[2] + x * ax[2];
+    const mjtNum eta = h->nwave ? wave_at(h, t, px, -py, 0, NULL, NULL) : 0;
+    e[k == 0 ? E_FIN_WET : E_PROP_WET] = station_wet(h, x, pz, eta, s);
+  }
+  if (all_wet) return 1;
+  e[E_FRACTION] = V / h->V0;
+  if (V > 0) {
+    // centroid of the wet part, less the centroid of the whole hull (body frame)
+    shift[0] = mxx / V - h->xc0;
+    if (s >= 1e-12) {
+      shift[1] = mup / V * up[1] / s;
+      shift[2] = mup / V * up[2] / s;
+    }
+  }
+  return e[E_FRACTION];
 }
 
 // add T' Ma T to the lower triangle of d->M; T = blockdiag(R', I)
-static void add_added_mass(const mjModel* m, mjData* d, Hydro* h, const mjtNum R[9]) {
+static void add_added_mass(const mjModel* m, mjData* d, Hydro* h, const mjtNum R[9], mjtNum f) {
   // do nothing if d->M still holds exactly what this plugin left there (pipeline re-run without
   // mj_makeM, e.g. mj_forwardSkip(mjSTAGE_POS)): the factorization is already the right one
   if (h->haveLast) {
@@ -393,7 +723,7 @@ static void add_added_mass(const mjModel* m, mjData* d, Hydro* h, const mjtNum R
             for (int l = 0; l < 3; l++) {
               mjtNum left = bi == 0 ? Rm[i][k] : (i == k);
               mjtNum right = bj == 0 ? Rm[j][l] : (j == l);
-              s += left * h->Ma[3 * bi + k][3 * bj + l] * right;
+              s += left * (f * h->Ma[3 * bi + k][3 * bj + l]) * right;
             }
           }
           A[3 * bi + i][3 * bj + j] = s;
@@ -421,6 +751,14 @@ static void hydro_passive(const mjModel* m, mjData* d, int instance, Hydro* h) {
     vrel_w[1] += d->userdata[1];
     vrel_w[2] += d->userdata[2];
   }
+  // the sea: submerged fraction, centre-of-buoyancy move, wave velocity and acceleration
+  mjtNum shift[3], vw[3], aw[3];
+  const mjtNum f = sea_state(m, d, h, R, d->xpos + 3 * h->body, shift, vw, aw);
+  if (h->nwave) {
+    for (int i = 0; i < 3; i++) vrel_w[i] -= vw[i];
+  }
+  mjtNum a_b[3];
+  mju_mulMatTVec3(a_b, R, aw);
   mjtNum nu[6];
   mju_mulMatTVec3(nu, R, vrel_w);
   nu[3] = qvel[3];
@@ -431,11 +769,13 @@ static void hydro_passive(const mjModel* m, mjData* d, int instance, Hydro* h) {
   mju_mulMatTVec3(g_b, R, down_w);
 
   applied_values(m, d, instance, h);
-  compute_parts(m, d, h, nu, g_b);
+  compute_parts(m, d, h, nu, g_b, f, shift, a_b);
 
   mjtNum tau[6] = {0};
   for (int p = 0; p < NPART; p++)
     for (int i = 0; i < 6; i++) tau[i] += h->parts[p][i];
+  if (h->nwave)
+    for (int i = 0; i < 6; i++) tau[i] += h->wave_force[i];
   mjtNum f_w[3];
   mju_mulMatVec3(f_w, R, tau);
   mjtNum* qfrc = d->qfrc_passive + h->dofadr;
@@ -443,7 +783,7 @@ static void hydro_passive(const mjModel* m, mjData* d, int instance, Hydro* h) {
     qfrc[i] += f_w[i];
     qfrc[3 + i] += tau[3 + i];
   }
-  if (h->enabled[P_ADDED_MASS]) add_added_mass(m, d, h, R);
+  if (h->enabled[P_ADDED_MASS]) add_added_mass(m, d, h, R, f);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -493,6 +833,8 @@ static void hydro_compute(const mjModel* m, mjData* d, int instance, int capabil
     for (int p = 0; p < NPART; p++)
       for (int i = 0; i < 6; i++) out[6 * p + i] = h->parts[p][i];
     for (int i = 0; i < 3; i++) out[6 * NPART + i] = h->applied[i];
+    for (int i = 0; i < 6; i++) out[6 * NPART + 3 + i] = h->wave_force[i];
+    for (int i = 0; i < NENV; i++) out[6 * NPART + 9 + i] = h->env[i];
   }
 }
 

@@ -89,6 +89,25 @@
         <config key="fin_rate" value="inf"/>          <!-- rad/s; rate limit, inf = none -->
         <config key="thrust_min" value="0"/>          <!-- N -->
         <config key="thrust_max" value="10"/>         <!-- N -->
+        <!-- hull profile for the submerged volume: Myring shape [P] Table 2.1 (also drawn by
+             make_hull.py); the body origin (centre of buoyancy) lies hull_x_nose aft of the nose -->
+        <config key="hull_a" value="0.191"/>          <!-- m; nose length of the Myring profile -->
+        <config key="hull_a_offset" value="0.0165"/>  <!-- m; nose offset -->
+        <config key="hull_b" value="0.654"/>          <!-- m; cylindrical mid-body length -->
+        <config key="hull_c" value="0.541"/>          <!-- m; tail length -->
+        <config key="hull_c_offset" value="0.0368"/>  <!-- m; tail offset -->
+        <config key="hull_n" value="2.0"/>            <!-- nose exponent -->
+        <config key="hull_theta" value="0.436"/>      <!-- rad; tail half-angle -->
+        <config key="hull_d" value="0.191"/>          <!-- m; maximum diameter -->
+        <config key="hull_x_nose" value="0.611"/>     <!-- m; nose tip ahead of the origin [P] -->
+        <config key="hull_panels" value="8"/>         <!-- Gauss-Legendre panels per hull segment -->
+        <!-- the sea (environment; set by the scenario's environment and disturbance.waves tables):
+             free surface at NED depth 0, on or off; wave components "none" or five numbers each:
+             amplitude [m], omega [rad/s], wavenumber [rad/m], direction toward [rad, from north,
+             positive east], phase [rad]; g for the displaced mass B / g of the Froude-Krylov force -->
+        <config key="surface" value="on"/>
+        <config key="waves" value="none"/>
+        <config key="g" value="9.81"/>                <!-- m/s^2 -->
         <config key="terms" value="all"/>             <!-- force parts applied (for ablations) -->
         <config key="stern_actuator" value="stern_plane"/>
         <config key="rudder_actuator" value="rudder"/>
