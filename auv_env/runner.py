@@ -69,7 +69,8 @@ class RunResult:
             z_dot [m/s]; applied delta_s, delta_r [rad], thrust [N]; commanded ``*_cmd``;
             z_ref [m], psi_ref [rad], u_ref [m/s]; d_out [N m]; current_n/e/d [m/s];
             ``ctrl.<signal>`` per controller signal; ``hydro.<part>.<X|Y|Z|K|M|N>`` [N, N m]
-            per hydrodynamic part of the plant.
+            per hydrodynamic part of the plant; ``env.*`` (water surface, floor, waves; see
+            :mod:`auv_env.environment`) for plants that model the sea.
         metrics: see :func:`auv_env.metrics.compute_metrics`.
         status: ``"ok"`` or ``"failed"``.
         error: why the run failed (None if it did not).
@@ -175,6 +176,10 @@ def run_closed_loop(
     sig_log: np.ndarray | None = None
     hydro_names = [f"hydro.{part}.{ax}" for part in plant.hydro_parts() for ax in _AXES] if log_hydro else []
     hydro_log = np.full((n, len(hydro_names)), np.nan)
+    # env.* columns (water surface, floor, waves) from plants that model the sea
+    env_of = getattr(plant, "environment", None)
+    env_names = list(env_of()) if env_of is not None else []
+    env_log = np.full((n, len(env_names)), np.nan)
     status, error, failed_at = "ok", None, None
     done = 0
     no_dist = Disturbance()
@@ -224,6 +229,8 @@ def run_closed_loop(
         sig_log[k] = [sigs.get(name, nan) for name in sig_names]
         if log_hydro:
             hydro_log[k] = plant.hydro_parts_vector()
+        if env_names:
+            env_log[k] = list(env_of().values())
         if not all(math.isfinite(v) for v in (cmd.delta_s, cmd.delta_r, cmd.thrust)):
             status, error, failed_at = (
                 "failed",
@@ -250,6 +257,7 @@ def run_closed_loop(
     if sig_log is not None:
         columns.update({f"ctrl.{name}": sig_log[:done, i].copy() for i, name in enumerate(sig_names)})
     columns.update({name: hydro_log[:done, i].copy() for i, name in enumerate(hydro_names)})
+    columns.update({name: env_log[:done, i].copy() for i, name in enumerate(env_names)})
     met = metrics_lib.compute_metrics(columns, fin_limit=getattr(plant, "fin_limit", None))
     sim_time = done * period
     return RunResult(

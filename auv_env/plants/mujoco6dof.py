@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from auv_env import frames
+from auv_env import environment, frames
 from auv_env import model as model_lib
 from auv_env.plants.base import (
     Command,
@@ -24,6 +24,7 @@ from auv_env.plants.base import (
     PlantState,
     steps_for,
 )
+from auv_env.waves import WaveField
 
 #: a state beyond these bounds is reported as diverged (the vehicle has left any sane regime)
 MAX_SPEED = 50.0  # m/s
@@ -55,6 +56,9 @@ class Mujoco6DOF(Plant):
         scene: compile the scene (water, cameras) rather than the bare vehicle.
         edit: called with the PyMJCF tree before compilation, to add or change sensors, cameras,
             geoms or anything else (e.g. ``lambda root: root.worldbody.add("camera", ...)``).
+        surface: a free surface at NED depth 0 (the plugin's ``surface`` key); False: unbounded water.
+        floor_depth: NED depth [m] of a rigid sea floor (MuJoCo contacts); None: no floor.
+        waves: the wave field (:mod:`auv_env.waves`); None: calm water.
     """
 
     kind = "mujoco6dof"
@@ -70,6 +74,9 @@ class Mujoco6DOF(Plant):
         overrides: Mapping[str, float | str] | None = None,
         scene: bool = True,
         edit: Callable[[mjcf.RootElement], None] | None = None,
+        surface: bool = True,
+        floor_depth: float | None = None,
+        waves: WaveField | None = None,
     ):
         cfg: dict[str, float | str] = {
             "fin_limit": _limit(fin_limit),
@@ -78,10 +85,15 @@ class Mujoco6DOF(Plant):
         }
         if thrust_limits is not None:
             cfg["thrust_min"], cfg["thrust_max"] = map(float, thrust_limits)
+        cfg["surface"] = "on" if surface else "off"
+        if waves is not None and waves.n:
+            cfg["waves"] = waves.config()
         cfg.update(overrides or {})
         self.mjcf_root = model_lib.compose(
             scene=scene, timestep=timestep, integrator=integrator, overrides=cfg
         )
+        if floor_depth is not None and math.isfinite(floor_depth):
+            environment.add_floor(self.mjcf_root, float(floor_depth))
         if edit is not None:
             edit(self.mjcf_root)
         self.model = model_lib.compile_model(self.mjcf_root)
@@ -97,6 +109,21 @@ class Mujoco6DOF(Plant):
         self._applied = self.data.sensordata[
             adr + 6 * len(model_lib.HYDRO_PARTS) : adr + 6 * len(model_lib.HYDRO_PARTS) + 3
         ]
+        self._wave_force = self.data.sensordata[
+            adr + environment.WAVE_FORCE_OFFSET : adr + environment.WAVE_FORCE_OFFSET + 6
+        ]
+        self._env = self.data.sensordata[
+            adr + environment.ENV_OFFSET : adr + environment.ENV_OFFSET + len(environment.ENV_FIELDS)
+        ]
+        cfg_now = model_lib.plugin_config(self.mjcf_root)
+        self._weight, self._buoyancy = float(cfg_now["W"].value), float(cfg_now["B"].value)
+        self._floor_geom = (
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, environment.FLOOR_GEOM)
+            if environment.floor_depth(m) is not None
+            else -1
+        )
+        self.waves = waves
+        self._has_waves = waves is not None and waves.n > 0
         # fin bodies, their actuator, turning axis, rest quaternion (identity: checked below)
         self._fins = [
             (
@@ -203,11 +230,47 @@ class Mujoco6DOF(Plant):
         return Command(delta_s=float(a[0]), delta_r=float(a[1]), thrust=float(a[2]))
 
     def hydro_parts(self) -> dict[str, np.ndarray]:
-        """The plugin's hydrodynamic parts [X, Y, Z, K, M, N] [N, N m] at the current state, by name."""
-        return {name: self._parts[i].copy() for i, name in enumerate(model_lib.HYDRO_PARTS)}
+        """The plugin's hydrodynamic parts [X, Y, Z, K, M, N] [N, N m] at the current state, by name.
+
+        With waves, a last part ``waves``: the Froude-Krylov and added-mass force of the wave
+        acceleration (the wave velocity enters the other parts as a relative velocity).
+        """
+        parts = {name: self._parts[i].copy() for i, name in enumerate(model_lib.HYDRO_PARTS)}
+        if self._has_waves:
+            parts["waves"] = self._wave_force.copy()
+        return parts
+
+    def wave_force(self) -> np.ndarray:
+        """The wave acceleration's Froude-Krylov and added-mass force [X..N] [N, N m] (body frame)."""
+        return self._wave_force.copy()
+
+    def environment_raw(self) -> dict[str, float]:
+        """The plugin's environment outputs by name (:data:`auv_env.environment.ENV_FIELDS`)."""
+        return dict(zip(environment.ENV_FIELDS, self._env.tolist()))
+
+    def floor_contact(self) -> bool:
+        """Whether the hull touches the sea floor now."""
+        g = self._floor_geom
+        if g < 0:
+            return False
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.geom1 == g or c.geom2 == g:
+                return True
+        return False
+
+    def environment(self) -> dict[str, float]:
+        """The ``env.*`` signals now (:data:`auv_env.environment.COLUMNS`)."""
+        vals = environment.signals(
+            self._env, weight=self._weight, buoyancy=self._buoyancy, floor_contact=self.floor_contact()
+        )
+        return dict(zip(environment.COLUMNS, vals))
 
     def hydro_parts_vector(self) -> np.ndarray:
         """The plugin's hydrodynamic parts concatenated (6 values per part) [N, N m]."""
+        if self._has_waves:
+            return np.concatenate([self._parts_flat, self._wave_force])
         return self._parts_flat.copy()
 
     # ---------------------------------------------------------------------------------------

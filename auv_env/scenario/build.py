@@ -9,6 +9,7 @@ noise (:mod:`auv_env.disturbances`), and an :class:`~auv_env.plants.base.Initial
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -24,6 +25,8 @@ def make_plant(settings: Mapping[str, Any]) -> Plant:
     if plant["kind"] == "mujoco6dof":
         from auv_env.plants.mujoco6dof import Mujoco6DOF
 
+        env = settings.get("environment", {})
+        floor = env.get("floor_depth", math.inf)
         return Mujoco6DOF(
             timestep=plant["timestep"],
             integrator=plant["integrator"],
@@ -32,6 +35,9 @@ def make_plant(settings: Mapping[str, Any]) -> Plant:
             fin_rate=act["fin_rate"],
             overrides=overrides,
             scene=False,
+            surface=bool(env.get("surface", True)),
+            floor_depth=floor if math.isfinite(floor) else None,
+            waves=make_waves(settings),
         )
     if plant["kind"] == "reduced3":
         from auv_env.plants.reduced3 import Reduced3
@@ -48,6 +54,29 @@ def make_plant(settings: Mapping[str, Any]) -> Plant:
             timestep=plant["timestep"], U_c=plant["surge_speed"], fin_limit=act["fin_limit"], params=params
         )
     raise ValueError(f"unknown plant kind {plant['kind']!r}")
+
+
+def make_waves(settings: Mapping[str, Any]) -> Any:
+    """The wave field of ``disturbance.waves`` (None for kind ``none``)."""
+    from auv_env import waves as waves_lib
+    from auv_env.vehicle import load_vehicle_params
+
+    w = settings["disturbance"].get("waves", {"kind": "none"})
+    if w["kind"] == "none":
+        return None
+    g = load_vehicle_params().coef["g"]
+    if w["kind"] == "regular":
+        return waves_lib.regular(w["height"], w["period"], w["direction"], w["phase"], g=g)
+    return waves_lib.irregular(
+        w["height"],
+        w["period"],
+        spectrum=w["spectrum"],
+        components=w["components"],
+        direction=w["direction"],
+        seed=w["seed"],
+        gamma=w["gamma"],
+        g=g,
+    )
 
 
 def make_signal(table: Mapping[str, Any]) -> ref_lib.Signal | None:
@@ -195,7 +224,8 @@ def run(settings: Mapping[str, Any], progress: Callable[[float, float], None] | 
     o = make_run(settings)
     result = o.run(progress)
     if o.plant.kind == "mujoco6dof":  # diag.* columns: the paper's assumptions measured
-        from auv_env import diagnostics
+        from auv_env import diagnostics, environment
 
         diagnostics.attach(result, settings)
+        result.metrics.update(environment.event_metrics(result.columns))
     return result

@@ -384,6 +384,34 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
             )
 
 
+# ---- the sea (issue 11): environment and disturbance.waves
+def _check_sea(settings: dict[str, Any], problems: _Problems) -> None:
+    """Waves need the 6-DOF plant and the free surface; the reduced plant has no environment."""
+    waves = settings.get("disturbance", {}).get("waves", {})
+    env = settings.get("environment", {})
+    kind = waves.get("kind", "none") if isinstance(waves, Mapping) else "none"
+    if kind != "none" and settings["plant"]["kind"] == "reduced3":
+        problems.add(
+            "disturbance.waves.kind",
+            f'disturbance.waves.kind = "{kind}": the reduced3 plant has no waves; use plant.kind = "mujoco6dof"',
+        )
+    elif kind != "none" and env.get("surface") is False:
+        problems.add(
+            "disturbance.waves.kind",
+            f'disturbance.waves.kind = "{kind}": waves need the free surface; set environment.surface = true',
+        )
+    floor = env.get("floor_depth")
+    if settings["plant"]["kind"] == "reduced3" and isinstance(floor, float) and math.isfinite(floor):
+        problems.add(
+            "environment.floor_depth",
+            f"environment.floor_depth = {format_value(floor)}: the reduced3 plant has no sea floor; "
+            'use plant.kind = "mujoco6dof"',
+        )
+
+
+# ---- end of the sea
+
+
 def _check_consistency(settings: dict[str, Any], problems: _Problems) -> None:
     """Checks that involve several keys."""
     dt = settings["plant"]["timestep"]
@@ -407,6 +435,7 @@ def _check_consistency(settings: dict[str, Any], problems: _Problems) -> None:
                     f"has no fin dynamics; leave it at {format_value(default)} or use plant.kind = "
                     '"mujoco6dof"',
                 )
+    _check_sea(settings, problems)
     for path in ("reference.depth", "reference.heading", "reference.speed"):
         ref = get_path(settings, KeyPath.parse(path)) if settings.get("reference") else {}
         if isinstance(ref, Mapping) and ref.get("kind") == "waypoints":

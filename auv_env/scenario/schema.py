@@ -246,8 +246,63 @@ CURRENT = Table(
     },
 )
 
+# ---- the sea (issue 11): waves (auv_env.waves), applied by the plugin at every integrator stage
+WAVES = Table(
+    "waves",
+    "Ocean waves (mujoco6dof only, needs `environment.surface = true`): linear deep-water (Airy) "
+    "waves; their orbital velocity, decaying as exp(-k z), enters every hydrodynamic term as a "
+    "relative velocity and their acceleration gives the Froude-Krylov and added-mass forces, "
+    "evaluated at the vehicle's position at every integrator stage (auv_env/waves.py).",
+    fields=(
+        Field(
+            "kind",
+            "str",
+            "none",
+            "",
+            "kind of sea: `regular` one Airy wave; `irregular` a seeded set of components of a spectrum",
+            choices=("none", "regular", "irregular"),
+        ),
+    ),
+    discriminator="kind",
+    variants={
+        "none": Variant("none", "calm water"),
+        "regular": Variant(
+            "regular",
+            "one Airy wave of crest-to-trough `height` and `period`",
+            (
+                Field("height", "float", REQUIRED, "m", "wave height (crest to trough)", low=0.0, high=30.0),
+                Field("period", "float", REQUIRED, "s", "wave period", low=0.5, high=30.0),
+                Field("direction", "float", 0.0, "rad", "direction the waves travel toward (NED, from north)"),
+                Field("phase", "float", 0.0, "rad", "phase at t = 0 and the origin (crest there for 0)"),
+            ),
+        ),
+        "irregular": Variant(
+            "irregular",
+            "long-crested irregular sea: `components` waves of a JONSWAP or Pierson-Moskowitz spectrum, "
+            "random phases and frequencies in 0.5-3 times the peak frequency, drawn from `seed`",
+            (
+                Field("height", "float", REQUIRED, "m", "significant wave height H_s", low=0.0, high=30.0),
+                Field("period", "float", REQUIRED, "s", "peak period T_p", low=0.5, high=30.0),
+                Field(
+                    "spectrum",
+                    "str",
+                    "jonswap",
+                    "",
+                    "wave spectrum (DNV-RP-C205 sec. 3.5.5)",
+                    choices=("jonswap", "pierson_moskowitz"),
+                ),
+                Field("gamma", "float", 3.3, "", "JONSWAP peak enhancement factor", low=1.0, high=7.0),
+                Field("components", "int", 32, "", "number of wave components", low=1, high=512),
+                Field("direction", "float", 0.0, "rad", "direction the waves travel toward (NED, from north)"),
+                Field("seed", "int", 0, "", "seed of the components' phases and frequencies", low=0),
+            ),
+        ),
+    },
+)
+# ---- end of the sea (waves)
+
 DISTURBANCE = Table(
-    "disturbance", "Exogenous inputs acting on the plant (they add).", children=(D_OUT, CURRENT)
+    "disturbance", "Exogenous inputs acting on the plant (they add).", children=(D_OUT, CURRENT, WAVES)
 )
 
 _NOISE_CHANNELS = (
@@ -313,6 +368,8 @@ NOT_OVERRIDABLE = {
     "stern_actuator": " (it names a model actuator)",
     "rudder_actuator": " (it names a model actuator)",
     "thrust_actuator": " (it names a model actuator)",
+    "surface": "; set environment.surface instead",
+    "waves": "; set disturbance.waves instead",
 }
 
 
@@ -632,6 +689,43 @@ SWEEP = Table(
     custom=True,
 )
 
+# ---- the sea (issue 11): water surface and floor (auv_env.environment)
+ENVIRONMENT = Table(
+    "environment",
+    "The water around the vehicle (mujoco6dof; the reduced plant has no surface or floor). "
+    "The still-water surface lies at NED depth 0.",
+    fields=(
+        Field(
+            "surface",
+            "bool",
+            True,
+            "",
+            "a free surface at depth 0: the hull's buoyancy, added mass and damping follow its submerged "
+            "volume (false: unbounded water)",
+        ),
+        Field(
+            "floor_depth",
+            "float",
+            INF,
+            "m",
+            "depth of a rigid sea floor (MuJoCo contacts, friction from models/remus100/scene.xml); "
+            "inf: none",
+            low=0.0,
+            high=INF,
+            low_open=True,
+        ),
+        Field(
+            "allow_surfacing",
+            "bool",
+            False,
+            "",
+            "whether the vehicle may leave the water (false: a run whose hull broaches gets the verdict "
+            "`surfaced`)",
+        ),
+    ),
+)
+# ---- end of the sea (environment)
+
 # ------------------------------------------------------------------------------------------
 # the root
 
@@ -653,7 +747,7 @@ ROOT = Table(
             "seed", "int", 0, "", "seed of the run's random processes (noise, Gauss-Markov current)", low=0
         ),
     ),
-    children=(PLANT, ACTUATORS, INITIAL, REFERENCE, DISTURBANCE, NOISE, CONTROLLER, LOGGING, SWEEP),
+    children=(PLANT, ACTUATORS, INITIAL, REFERENCE, DISTURBANCE, ENVIRONMENT, NOISE, CONTROLLER, LOGGING, SWEEP),
 )
 
 
@@ -663,6 +757,7 @@ __all__ = [
     "CURRENT",
     "DISTURBANCE",
     "D_OUT",
+    "ENVIRONMENT",
     "FieldError",
     "INITIAL",
     "LOGGING",
@@ -672,6 +767,7 @@ __all__ = [
     "REFERENCE",
     "ROOT",
     "SWEEP",
+    "WAVES",
     "check_override",
     "controller_variants",
     "suggestion_text",

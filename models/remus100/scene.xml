@@ -1,7 +1,8 @@
 <!--
   Scene: the REMUS 100 (remus100.xml) in open water. MuJoCo world is z-up (x north, y west,
-  z up); the water surface is the plane z = 0 and the seabed lies at 30 m depth.
-  Visual only: contacts are disabled in remus100.xml, planes have contype 0. The planes' third
+  z up); the water surface is the plane z = 0 (the plugin's free surface, config key surface) and
+  the seabed lies at 30 m depth. Visual only by default: contacts are disabled in remus100.xml,
+  planes have contype 0 (a scenario's environment.floor_depth makes the seabed a rigid floor). The planes' third
   size (10 m) is their drawing-grid spacing: a fine grid makes software rendering ~6x slower.
 -->
 <mujoco model="remus100_scene">
@@ -35,8 +36,12 @@
            diffuse="0.25 0.3 0.35" specular="0 0 0"/>
     <geom name="water_surface" type="plane" size="200 200 10" pos="0 0 0" material="surface"
           contype="0" conaffinity="0" group="1"/>
+    <!-- seabed: visual at 30 m unless a scenario sets environment.floor_depth; then it is moved
+         there and collides with the hull capsule (auv_env/environment.py), with this friction
+         (sliding, torsional, rolling: a hull on sand, project choice, no data in [P]/[C]) and
+         MuJoCo's default contact softness -->
     <geom name="seabed" type="plane" size="200 200 10" pos="0 0 -30" material="seabed"
-          contype="0" conaffinity="0" group="1"/>
+          contype="0" conaffinity="0" group="1" friction="0.5 0.005 0.0001" solref="0.02 1"/>
     <!-- cameras follow the vehicle's centre of mass (the only mass in the scene) with fixed
          world orientation: chase from behind and above, side from starboard -->
     <camera name="chase" mode="trackcom" pos="-2.2 0 -4.3" xyaxes="0 -1 0 0.3 0 1" fovy="50"/>
