@@ -55,7 +55,20 @@ COLUMNS = (
 )
 #: layout of the plugin sensor's environment block (after 8 parts x 6, 3 applied values, 6 wave force)
 ENV_OFFSET = 57
-ENV_FIELDS = ("surface", "fraction", "eta", "top", "vw_n", "vw_e", "vw_d", "aw_n", "aw_e", "aw_d", "fin_wet", "prop_wet")
+ENV_FIELDS = (
+    "surface",
+    "fraction",
+    "eta",
+    "top",
+    "vw_n",
+    "vw_e",
+    "vw_d",
+    "aw_n",
+    "aw_e",
+    "aw_d",
+    "fin_wet",
+    "prop_wet",
+)
 WAVE_FORCE_OFFSET = 51
 #: events reported in the run's metrics (summary.json): env.<event>_time [s], env.<event>_first_t [s]
 EVENTS = ("broached", "floating", "floor_contact")
@@ -135,7 +148,9 @@ def signals(env: np.ndarray, *, weight: float, buoyancy: float, floor_contact: b
     """
     surface, frac, eta, top = float(env[0]), float(env[1]), float(env[2]), float(env[3])
     broached = 1.0 if surface and top > 0 else 0.0
-    floating = 1.0 if broached and buoyancy > weight and (1 - frac) * buoyancy >= 0.5 * (buoyancy - weight) else 0.0
+    floating = (
+        1.0 if broached and buoyancy > weight and (1 - frac) * buoyancy >= 0.5 * (buoyancy - weight) else 0.0
+    )
     return (
         eta,
         frac,

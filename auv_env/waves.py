@@ -86,13 +86,17 @@ class WaveField:
 NONE = WaveField(np.zeros((0, 5)))
 
 
-def regular(height: float, period: float, direction: float = 0.0, phase: float = 0.0, *, g: float) -> WaveField:
-    """One Airy wave of crest-to-trough ``height`` [m] and ``period`` [s], travelling toward ``direction`` [rad]."""
+def regular(
+    height: float, period: float, direction: float = 0.0, phase: float = 0.0, *, g: float
+) -> WaveField:
+    """One Airy wave of crest-to-trough ``height`` [m] and ``period`` [s] toward ``direction`` [rad]."""
     omega = 2.0 * math.pi / period
     return WaveField(np.array([[0.5 * height, omega, omega * omega / g, direction, phase]]))
 
 
-def spectral_density(omega: np.ndarray, hs: float, tp: float, spectrum: str, gamma: float = 3.3) -> np.ndarray:
+def spectral_density(
+    omega: np.ndarray, hs: float, tp: float, spectrum: str, gamma: float = 3.3
+) -> np.ndarray:
     """Wave spectrum S(omega) [m^2 s/rad] of significant height ``hs`` [m] and peak period ``tp`` [s].
 
     Pierson-Moskowitz in the Hs-Tp form and JONSWAP with peak enhancement ``gamma``, sigma 0.07 / 0.09

@@ -393,7 +393,8 @@ def _check_sea(settings: dict[str, Any], problems: _Problems) -> None:
     if kind != "none" and settings["plant"]["kind"] == "reduced3":
         problems.add(
             "disturbance.waves.kind",
-            f'disturbance.waves.kind = "{kind}": the reduced3 plant has no waves; use plant.kind = "mujoco6dof"',
+            f'disturbance.waves.kind = "{kind}": the reduced3 plant has no waves; '
+            'use plant.kind = "mujoco6dof"',
         )
     elif kind != "none" and env.get("surface") is False:
         problems.add(

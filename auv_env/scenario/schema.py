@@ -272,7 +272,7 @@ WAVES = Table(
             (
                 Field("height", "float", REQUIRED, "m", "wave height (crest to trough)", low=0.0, high=30.0),
                 Field("period", "float", REQUIRED, "s", "wave period", low=0.5, high=30.0),
-                Field("direction", "float", 0.0, "rad", "direction the waves travel toward (NED, from north)"),
+                Field("direction", "float", 0.0, "rad", "direction the waves travel toward (from north)"),
                 Field("phase", "float", 0.0, "rad", "phase at t = 0 and the origin (crest there for 0)"),
             ),
         ),
@@ -293,7 +293,7 @@ WAVES = Table(
                 ),
                 Field("gamma", "float", 3.3, "", "JONSWAP peak enhancement factor", low=1.0, high=7.0),
                 Field("components", "int", 32, "", "number of wave components", low=1, high=512),
-                Field("direction", "float", 0.0, "rad", "direction the waves travel toward (NED, from north)"),
+                Field("direction", "float", 0.0, "rad", "direction the waves travel toward (from north)"),
                 Field("seed", "int", 0, "", "seed of the components' phases and frequencies", low=0),
             ),
         ),
@@ -747,7 +747,9 @@ ROOT = Table(
             "seed", "int", 0, "", "seed of the run's random processes (noise, Gauss-Markov current)", low=0
         ),
     ),
-    children=(PLANT, ACTUATORS, INITIAL, REFERENCE, DISTURBANCE, ENVIRONMENT, NOISE, CONTROLLER, LOGGING, SWEEP),
+    children=(
+        PLANT, ACTUATORS, INITIAL, REFERENCE, DISTURBANCE, ENVIRONMENT, NOISE, CONTROLLER, LOGGING, SWEEP
+    ),
 )
 
 

@@ -17,6 +17,15 @@ Equations:
     with ``v_c = R^T c_ned`` the constant current in the body frame and ``nu_r = nu - [v_c; 0]``.
     ``tau`` is the sum of the parts in :data:`TERMS` (see :func:`force_parts`).
 
+The sea (``sea=``, a :class:`Sea`; None: unbounded, calm water as before): a free surface at NED
+depth 0 displaced by deep-water Airy wave components. The hull (Myring profile, Prestero Table 2.1)
+is cut into thin slices; each circular slice is cut by the local waterline plane (a circular
+segment), which gives the submerged fraction ``f = V_sub / V_hull`` and the centroid of the wet
+part. Then: buoyancy ``f B`` at ``r_B`` plus the centroid's move; ``M_A``, the added-mass velocity
+terms, drag and lift times ``f``; fins and propeller times the wet fraction of the slice at their
+station; the wave orbital velocity at the origin adds to the current (relative velocity) and the
+wave acceleration ``a`` adds ``f (B/g) a`` at the centre of buoyancy and ``f M_A [a; 0]``.
+
 Cross terms, two variants (``cross_terms=``):
     * ``"tabled"`` (default, Prestero): the added-mass cross terms exactly as tabled (X_wq ... N_pq, no K
       terms) plus the combined lift/Munk coefficients (Y_uv ... N_ur) as tabled.
@@ -30,6 +39,7 @@ Cross terms, two variants (``cross_terms=``):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Mapping
 
@@ -355,6 +365,147 @@ def combined_lift_force(nu_r: np.ndarray, coefs: Mapping) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------------
+# the sea: free surface and waves
+
+
+_STATIONS: dict = {}
+
+
+@dataclasses.dataclass(frozen=True)
+class Sea:
+    """Free surface (NED depth 0) and deep-water waves around the hull.
+
+    Attributes:
+        hull: Myring profile ``a, a_offset, b, c, c_offset, n, theta, d`` [m, -, rad] and ``x_nose``
+            (nose tip ahead of the origin) [m].
+        g: gravity [m/s^2] (displaced mass ``B / g``).
+        waves: (n, 5) components: amplitude [m], omega [rad/s], k [rad/m], direction toward [rad],
+            phase [rad]; ``eta = sum a cos(k (x cos b + y sin b) - omega t + phase)``.
+        x_fin: body x of the fins [m].
+        x_prop: body x of the propeller [m].
+        slices: number of equal slices of the hull (midpoint rule).
+    """
+
+    hull: Mapping
+    g: float
+    waves: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 5)))
+    x_fin: float = -0.638
+    x_prop: float = -0.73
+    slices: int = 4000
+
+    def length(self) -> float:
+        """Hull length [m]: a + b + c - a_offset - c_offset."""
+        h = self.hull
+        return h["a"] + h["b"] + h["c"] - h["a_offset"] - h["c_offset"]
+
+    def radius(self, xi: float) -> float:
+        """Hull radius [m] at ``xi`` [m] aft of the nose tip (Myring nose, cylinder, cubic tail)."""
+        h = self.hull
+        d, a, n = h["d"], h["a"], h["n"]
+        l_nose = a - h["a_offset"]
+        if xi <= l_nose:
+            return 0.5 * d * max(0.0, 1.0 - ((xi - l_nose) / a) ** 2) ** (1.0 / n)
+        if xi <= l_nose + h["b"]:
+            return 0.5 * d
+        s, c, tt = xi - l_nose - h["b"], h["c"], math.tan(h["theta"])
+        return 0.5 * d - (1.5 * d / c**2 - tt / c) * s**2 + (d / c**3 - tt / c**2) * s**3
+
+    def stations(self) -> tuple[np.ndarray, float, np.ndarray]:
+        """Slice centres (body x) [m], slice width [m], radii [m]."""
+        key = (tuple(sorted(self.hull.items())), self.slices)
+        if key not in _STATIONS:
+            n = self.slices
+            width = self.length() / n
+            xi = (np.arange(n) + 0.5) * width
+            _STATIONS[key] = (self.hull["x_nose"] - xi, width, np.array([self.radius(v) for v in xi]))
+        return _STATIONS[key]
+
+    def elevation(self, t: float, north: float, east: float) -> float:
+        """Upward surface elevation [m]."""
+        a, w, k, b, e = np.asarray(self.waves, dtype=float).reshape(-1, 5).T
+        return float(np.sum(a * np.cos(k * (north * np.cos(b) + east * np.sin(b)) - w * t + e)))
+
+    def kinematics(self, t: float, pos_ned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Orbital velocity and local acceleration (NED) at a point; above depth 0 those at depth 0."""
+        a, w, k, b, e = np.asarray(self.waves, dtype=float).reshape(-1, 5).T
+        th = k * (pos_ned[0] * np.cos(b) + pos_ned[1] * np.sin(b)) - w * t + e
+        amp = a * w * np.exp(-k * max(float(pos_ned[2]), 0.0))
+        horiz = np.array([np.cos(b), np.sin(b)])
+        vel = np.array([np.sum(amp * np.cos(th) * horiz[0]), np.sum(amp * np.cos(th) * horiz[1]),
+                        -np.sum(amp * np.sin(th))])
+        acc = np.array([np.sum(amp * w * np.sin(th) * horiz[0]), np.sum(amp * w * np.sin(th) * horiz[1]),
+                        np.sum(amp * w * np.cos(th))])
+        return vel, acc
+
+
+def wet_slices(r: np.ndarray, depth: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(wet area [m^2], wet centroid offset along the slice's upward direction [m]) of circles.
+
+    Each circle's centre lies ``depth`` below the waterline; ``s`` is the vertical component of the
+    slice plane's upward direction. The dry part is a circular segment of central angle
+    ``alpha = 2 acos(h / r)``, ``h = depth / s``: area ``r^2 (alpha - sin alpha) / 2``, centroid
+    ``4 r sin^3(alpha / 2) / (3 (alpha - sin alpha))`` from the centre.
+    """
+    r = np.asarray(r, dtype=float)
+    depth = np.asarray(depth, dtype=float)
+    full = math.pi * r * r
+    if s < 1e-12:
+        return np.where(depth > 0, full, 0.0), np.zeros_like(r)
+    h = np.clip(depth / s / np.where(r > 0, r, 1.0), -1.0, 1.0)
+    alpha = 2.0 * np.arccos(h)
+    dry = 0.5 * r * r * (alpha - np.sin(alpha))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ybar = np.where(dry > 0, 4.0 * r * np.sin(0.5 * alpha) ** 3 / (3.0 * (alpha - np.sin(alpha))), 0.0)
+        wet = full - dry
+        off = np.where(wet > 0, -dry * ybar / wet, 0.0)
+    return wet, off
+
+
+def submersion(x: np.ndarray, t: float, sea: Sea) -> dict:
+    """How much of the hull is under the local surface, at state ``x`` and time ``t``.
+
+    Returns:
+        dict: ``fraction`` f [-], ``shift`` (move of the centre of buoyancy, body frame) [m],
+        ``fin_wet``, ``prop_wet`` (wet fraction of the slice at the fin and propeller stations) [-],
+        ``top`` (height of the highest slice top above the local surface) [m].
+    """
+    x = np.asarray(x, dtype=float)
+    rot = rotation(*x[3:6])
+    up_b = rot.T @ np.array([0.0, 0.0, -1.0])
+    s = math.hypot(up_b[1], up_b[2])
+    xs, width, rs = sea.stations()
+    v0 = float(np.sum(math.pi * rs**2) * width)
+    xc0 = float(np.sum(math.pi * rs**2 * xs) * width) / v0
+    axis = rot[:, 0]
+
+    def below_surface(xb: np.ndarray) -> np.ndarray:
+        p = x[0:3][None, :] + np.asarray(xb)[:, None] * axis[None, :]
+        a, w, k, b, e = np.asarray(sea.waves, dtype=float).reshape(-1, 5).T
+        th = k[None, :] * (p[:, :1] * np.cos(b)[None, :] + p[:, 1:2] * np.sin(b)[None, :]) - w * t + e
+        eta = np.sum(a[None, :] * np.cos(th), axis=1)
+        return eta + p[:, 2]
+
+    depth = below_surface(xs)
+    wet, off = wet_slices(rs, depth, s)
+    vol = float(np.sum(wet) * width)
+    shift = np.zeros(3)
+    if vol > 0:
+        shift[0] = float(np.sum(wet * xs) * width) / vol - xc0
+        if s >= 1e-12:
+            shift[1:] = float(np.sum(wet * off) * width) / vol * up_b[1:] / s
+    stations = np.array([sea.x_fin, sea.x_prop])
+    r_st = np.array([sea.radius(min(max(sea.hull["x_nose"] - xb, 0.0), sea.length())) for xb in stations])
+    wet_st, _ = wet_slices(r_st, below_surface(stations), s)
+    return {
+        "fraction": vol / v0,
+        "shift": shift,
+        "fin_wet": float(wet_st[0] / (math.pi * r_st[0] ** 2)),
+        "prop_wet": float(wet_st[1] / (math.pi * r_st[1] ** 2)),
+        "top": float(np.max(-depth + rs * s)),
+    }
+
+
+# --------------------------------------------------------------------------------------------------
 # forces and the right-hand side
 
 
@@ -392,6 +543,8 @@ def force_parts(
     *,
     cross_terms: str = "tabled",
     terms: Iterable[str] = TERMS,
+    sea: Sea | None = None,
+    t: float = 0.0,
 ) -> dict:
     """Every part of the right-hand side of ``(M_RB + M_A) nu_dot = ...``, by name.
 
@@ -404,6 +557,9 @@ def force_parts(
             saturation is applied.
         cross_terms: ``"tabled"`` or ``"exact"`` (see the module docstring).
         terms: the parts of ``tau`` to include (subset of :data:`TERMS`); the others are zero.
+        sea: the free surface and waves (None: unbounded calm water); then the mass matrix is
+            ``M_RB + f M_A`` (see :func:`mass_matrix_at`).
+        t: time [s] (for the waves).
 
     Returns:
         dict of (6,) body-frame arrays [N, N m]: the parts of :data:`TERMS` (``hydrostatics``,
@@ -418,6 +574,14 @@ def force_parts(
     phi, theta, psi = x[3:6]
     nu = x[6:12]
     rot = rotation(phi, theta, psi)
+    frac, shift, fin_wet, prop_wet = 1.0, np.zeros(3), 1.0, 1.0
+    a_wave = np.zeros(3)
+    if sea is not None:
+        sub = submersion(x, t, sea)
+        frac, shift, fin_wet, prop_wet = sub["fraction"], sub["shift"], sub["fin_wet"], sub["prop_wet"]
+        if len(sea.waves):
+            v_wave, a_wave = sea.kinematics(t, x[0:3])
+            c_ned = c_ned + v_wave
     v_c = rot.T @ c_ned
     nu_r = nu - np.concatenate([v_c, np.zeros(3)])
     u, v, w, pp, q, r = nu_r
@@ -425,9 +589,11 @@ def force_parts(
     parts: dict[str, np.ndarray] = {}
 
     g_b = rot.T @ np.array([0.0, 0.0, 1.0])
-    r_g, r_b = np.asarray(p["r_G"], dtype=float), np.asarray(p["r_B"], dtype=float)
+    r_g = np.asarray(p["r_G"], dtype=float)
+    r_b = np.asarray(p["r_B"], dtype=float) + shift
+    b_sub = frac * p["B"]
     parts["hydrostatics"] = np.concatenate(
-        [(p["W"] - p["B"]) * g_b, np.cross(r_g, p["W"] * g_b) + np.cross(r_b, -p["B"] * g_b)]
+        [(p["W"] - b_sub) * g_b, np.cross(r_g, p["W"] * g_b) + np.cross(r_b, -b_sub * g_b)]
     )
 
     parts["drag"] = np.array(
@@ -464,15 +630,38 @@ def force_parts(
     parts["prop"] = np.array([thrust, 0.0, 0.0, k_prop, 0.0, 0.0])
     parts["disturbance"] = np.array([0.0, 0.0, 0.0, 0.0, d_out, 0.0])
 
+    # the water's share of the hull
+    for name in ("drag", "cross", "lift"):
+        parts[name] = frac * parts[name]
+    parts["fins"] = fin_wet * parts["fins"]
+    parts["prop"] = prop_wet * parts["prop"]
+
     for name in TERMS:
         if name not in terms:
             parts[name] = zero.copy()
 
     parts["coriolis_rb"] = -rigid_body_coriolis_force(nu, p)
     omega = nu[3:]
-    parts["current_inertia"] = -added_mass_matrix(p) @ np.concatenate([np.cross(omega, v_c), np.zeros(3)])
-    parts["total"] = sum((parts[k] for k in (*TERMS, "coriolis_rb", "current_inertia")), zero.copy())
+    m_a = frac * added_mass_matrix(p)
+    parts["current_inertia"] = -m_a @ np.concatenate([np.cross(omega, v_c), np.zeros(3)])
+    # wave acceleration: Froude-Krylov at the centre of buoyancy and the added-mass force
+    waves = zero.copy()
+    if sea is not None and len(sea.waves):
+        a_b = rot.T @ a_wave
+        if "hydrostatics" in terms:
+            fk = b_sub / sea.g * a_b
+            waves += np.concatenate([fk, np.cross(r_b, fk)])
+        waves += m_a @ np.concatenate([a_b, np.zeros(3)])
+    parts["waves"] = waves
+    parts["total"] = sum((parts[k] for k in (*TERMS, "coriolis_rb", "current_inertia", "waves")), zero.copy())
+    parts["fraction"] = frac
     return parts
+
+
+def mass_matrix_at(x: np.ndarray, params: Mapping, sea: Sea | None = None, t: float = 0.0) -> np.ndarray:
+    """``M_RB + f M_A`` at a state (f = 1 without a sea)."""
+    frac = 1.0 if sea is None else submersion(x, t, sea)["fraction"]
+    return rigid_body_mass_matrix(params) + frac * added_mass_matrix(params)
 
 
 def nu_dot(
@@ -530,6 +719,7 @@ def simulate(
     *,
     cross_terms: str = "tabled",
     terms: Iterable[str] = TERMS,
+    sea: Sea | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Integrates :func:`rhs` from t = 0 with scipy's DOP853 (controls constant over the run).
 
@@ -543,6 +733,7 @@ def simulate(
         atol: absolute tolerance of the solver.
         cross_terms: ``"tabled"`` or ``"exact"``, see :func:`force_parts`.
         terms: the parts of ``tau`` to include, see :func:`force_parts`.
+        sea: free surface and waves (see :func:`force_parts`); None: unbounded calm water.
 
     Returns:
         ``(t, X)``: times (n,) [s] and states (n, 12).
@@ -554,12 +745,20 @@ def simulate(
     _controls(controls)
     minv = np.linalg.inv(mass_matrix(params))
 
+    m_a = added_mass_matrix(params)
+    m_rb = rigid_body_mass_matrix(params)
+
     def f(t, x):
         phi, theta, psi = x[3:6]
         out = np.empty(12)
         out[0:3] = rotation(phi, theta, psi) @ x[6:9]
         out[3:6] = euler_rate_matrix(phi, theta) @ x[9:12]
-        out[6:12] = minv @ force_parts(x, params, controls, cross_terms=cross_terms, terms=terms)["total"]
+        if sea is None:
+            out[6:12] = minv @ force_parts(x, params, controls, cross_terms=cross_terms, terms=terms)["total"]
+        else:
+            parts = force_parts(x, params, controls, cross_terms=cross_terms, terms=terms, sea=sea, t=t)
+            m = m_rb + parts["fraction"] * m_a
+            out[6:12] = np.linalg.solve(m, parts["total"])
         return out
 
     sol = solve_ivp(
