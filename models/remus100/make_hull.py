@@ -1,18 +1,32 @@
 """Writes ``assets/hull.obj``: the REMUS 100 hull as a Myring profile of revolution.
 
-Profile parameters from Prestero (2001), Table 2.1 (a, a_offset, b, c, c_offset, n, theta, d).
-The body origin (centre of buoyancy) lies 0.611 m aft of the nose. Body axes are SNAME
-(x forward, y starboard, z down); the hull is axisymmetric about x.
+Profile parameters from Prestero (2001), Table 2.1 (a, a_offset, b, c, c_offset, n, theta, d),
+read from the plugin config of ``remus100.xml`` (keys ``hull_*``), where the engine plugin also
+reads them to integrate the submerged volume. The body origin (centre of buoyancy) lies
+``hull_x_nose`` = 0.611 m aft of the nose. Body axes are SNAME (x forward, y starboard, z down); the
+hull is axisymmetric about x.
 
 Run: python models/remus100/make_hull.py
 """
 
 import math
 import pathlib
+import xml.etree.ElementTree as ET
 
-A, A_OFF, B_MID, C, C_OFF = 0.191, 0.0165, 0.654, 0.541, 0.0368
-N, THETA, D = 2.0, 0.436, 0.191
-X_NOSE = 0.611  # nose tip, ahead of the centre of buoyancy [m]
+
+def _hull_config() -> dict[str, float]:
+    root = ET.parse(pathlib.Path(__file__).with_name("remus100.xml")).getroot()
+    return {
+        c.get("key"): float(c.get("value"))
+        for c in root.iter("config")
+        if c.get("key", "").startswith("hull_")
+    }
+
+
+_H = _hull_config()
+A, A_OFF, B_MID, C, C_OFF = (_H[f"hull_{k}"] for k in ("a", "a_offset", "b", "c", "c_offset"))
+N, THETA, D = _H["hull_n"], _H["hull_theta"], _H["hull_d"]
+X_NOSE = _H["hull_x_nose"]  # nose tip, ahead of the centre of buoyancy [m]
 
 
 def radius(xi: float) -> float:
