@@ -14,6 +14,9 @@ D_out and z(0) = 4 m unless noted):
 4. ``study_controllers``: ``atsmc_ndo``, ``atsmc_ndo_sat`` and ``pid_depth`` on cases 2 and 3.
 5. ``study_reference_sweep``: reference amplitude x period for the three controllers (case 3's
    conditions, no D_out, started on the reference).
+6. Waves (no runs): the pitch moment that real seas exert on the vehicle on the paper's path
+   (sea states 3-5, head and following, 5 m and 2 m), against the paper's D_out
+   (:func:`auv_env.wave_moment.wave_case`).
 
 Alongside: the same scenario on the reduced plant (``paper_case1``), the paper's controller told
 the fin limit, an ablation of the saturation-aware variant, and the physical limits (steady trim of
@@ -700,6 +703,9 @@ def write_study(out: pathlib.Path, runs_dir: pathlib.Path, workers: int | None =
         r = assumptions.load_run(folders[k])
         checks[k] = assumptions.check_run(r.columns, U_c=r.U_c)[0]
     grid = sweep_grid(ran["sweep_dir"])
+    from auv_env import wave_moment
+
+    waves = wave_moment.wave_case()
     figs = {
         "cases": fig_cases(
             folders,
@@ -797,7 +803,9 @@ def write_study(out: pathlib.Path, runs_dir: pathlib.Path, workers: int | None =
                 + " |"
             )
         lines.append("")
-    lines += ["## The physical limit", ""]
+    lines += ["## Case 6: the wave pitch moment on the paper's path against D_out", ""]
+    lines += wave_moment.table(waves)
+    lines += ["", "## The physical limit", ""]
     lv, dv, cl = lim["trim_level"], lim["trim_dive_peak"], lim["trim_climb_peak"]
     fa = lim["fin_moment_authority"]
     lines += [
@@ -832,6 +840,7 @@ def write_study(out: pathlib.Path, runs_dir: pathlib.Path, workers: int | None =
         "facts": facts,
         "limits": lim,
         "sweep": grid,
+        "waves": waves,
         "checks": {k: [dataclasses.asdict(c) for c in v] for k, v in checks.items()},
         "figures": {k: str(p.name) for k, p in figs.items()},
         "run_folders": {k: str(v) for k, v in folders.items()},
