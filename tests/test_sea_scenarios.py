@@ -65,17 +65,21 @@ def test_irregular_waves_resolve_every_key(tmp_path):
         (
             "reduced3",
             '[disturbance.waves]\nkind = "regular"\nheight = 1.0\nperiod = 6.0\n',
-            'disturbance.waves.kind = "regular": the reduced3 plant has no waves; use plant.kind = "mujoco6dof"',
+            'disturbance.waves.kind = "regular": the reduced3 plant has no waves; '
+            'use plant.kind = "mujoco6dof"',
         ),
         (
             "mujoco6dof",
-            '[disturbance.waves]\nkind = "regular"\nheight = 1.0\nperiod = 6.0\n[environment]\nsurface = false\n',
-            'disturbance.waves.kind = "regular": waves need the free surface; set environment.surface = true',
+            '[disturbance.waves]\nkind = "regular"\nheight = 1.0\nperiod = 6.0\n'
+            "[environment]\nsurface = false\n",
+            'disturbance.waves.kind = "regular": waves need the free surface; '
+            "set environment.surface = true",
         ),
         (
             "reduced3",
             "[environment]\nfloor_depth = 20.0\n",
-            'environment.floor_depth = 20.0: the reduced3 plant has no sea floor; use plant.kind = "mujoco6dof"',
+            "environment.floor_depth = 20.0: the reduced3 plant has no sea floor; "
+            'use plant.kind = "mujoco6dof"',
         ),
         (
             "mujoco6dof",
