@@ -100,6 +100,8 @@ enum {
 #define MAXPANEL 32           // Gauss-Legendre panels per hull segment (nose, middle, tail)
 #define NGAUSS 4
 #define MAXSTATION (3 * MAXPANEL * NGAUSS)
+#define NCHEB 12              // Chebyshev nodes of the surface elevation along the hull
+#define CHEB_KL_MAX 4.0       // interpolate when every k * hull length is below this
 
 // parts, then applied stern plane, rudder, thrust, then the wave force, then the environment
 #define NSENSOR (6 * NPART + 3 + 6 + NENV)
@@ -132,6 +134,11 @@ typedef struct {
   mjtNum eta_max;               // sum of the amplitudes [m]
   int nst;                      // hull quadrature stations: body x [m], weight [m], radius [m]
   mjtNum st_x[MAXSTATION], st_w[MAXSTATION], st_r[MAXSTATION];
+  // the elevation along the hull: exact at NCHEB Chebyshev nodes (body x), interpolated to the
+  // stations (interp[i][j]); the error is below ((k L / 2)^NCHEB / NCHEB!) of each amplitude
+  int cheb;
+  mjtNum cheb_x[NCHEB];
+  mjtNum interp[MAXSTATION][NCHEB];
   mjtNum x_nose, x_tail, r_tail, r_max;
   mjtNum V0, xc0;               // hull volume [m^3] and its centroid x [m] (same quadrature)
   mjtNum wave_force[6];         // Froude-Krylov and added-mass force of the wave acceleration
@@ -277,6 +284,29 @@ static int parse_sea(const mjModel* m, int instance, Hydro* h) {
   h->x_nose = c[C_hull_x_nose];
   h->x_tail = c[C_hull_x_nose] - length;
   h->r_tail = myring_radius(c, length);
+  // Chebyshev nodes (first kind) over the hull and the barycentric interpolation to the stations
+  {
+    const mjtNum mid = 0.5 * (h->x_nose + h->x_tail), half = 0.5 * (h->x_nose - h->x_tail);
+    mjtNum wj[NCHEB];
+    for (int j = 0; j < NCHEB; j++) {
+      const mjtNum a = M_PI * (2 * j + 1) / (2.0 * NCHEB);
+      h->cheb_x[j] = mid + half * cos(a);
+      wj[j] = ((j % 2) ? -1.0 : 1.0) * sin(a);
+    }
+    for (int i = 0; i < h->nst; i++) {
+      mjtNum den = 0;
+      int exact = -1;
+      for (int j = 0; j < NCHEB; j++) {
+        const mjtNum dx = h->st_x[i] - h->cheb_x[j];
+        if (dx == 0) exact = j;
+        h->interp[i][j] = exact < 0 ? wj[j] / dx : 0;
+        den += exact < 0 ? h->interp[i][j] : 0;
+      }
+      for (int j = 0; j < NCHEB; j++) {
+        h->interp[i][j] = exact >= 0 ? (j == exact) : h->interp[i][j] / den;
+      }
+    }
+  }
   if (h->r_tail > h->r_max) h->r_max = h->r_tail;
 
   // wave components: "none" or groups of five numbers
@@ -313,6 +343,9 @@ static int parse_sea(const mjModel* m, int instance, Hydro* h) {
       }
     }
     if (nv) return config_error("waves", s, "none or groups of five numbers");
+    h->cheb = 1;
+    for (int i = 0; i < h->nwave; i++)
+      if (h->wave[i][2] * (h->x_nose - h->x_tail) > CHEB_KL_MAX) h->cheb = 0;
     if (h->nwave && !h->surface) return config_error("waves", s, "none when surface is off (waves need the free surface)");
   }
   return 0;
@@ -649,10 +682,23 @@ static mjtNum sea_state(const mjModel* m, const mjData* d, Hydro* h, const mjtNu
   }
   mjtNum V = 0, mxx = 0, mup = 0, top = -INFINITY;
   int all_wet = 1;
+  mjtNum eta_node[NCHEB];
+  const int cheb = h->nwave && h->cheb;
+  if (cheb) {
+    for (int j = 0; j < NCHEB; j++) {
+      const mjtNum x = h->cheb_x[j];
+      eta_node[j] = wave_at(h, t, pos[0] + x * ax[0], -(pos[1] + x * ax[1]), 0, NULL, NULL);
+    }
+  }
   for (int i = 0; i < h->nst; i++) {
     const mjtNum x = h->st_x[i], r = h->st_r[i];
     const mjtNum px = pos[0] + x * ax[0], py = pos[1] + x * ax[1], pz = pos[2] + x * ax[2];
-    const mjtNum eta = h->nwave ? wave_at(h, t, px, -py, 0, NULL, NULL) : 0;
+    mjtNum eta = 0;
+    if (cheb) {
+      for (int j = 0; j < NCHEB; j++) eta += h->interp[i][j] * eta_node[j];
+    } else if (h->nwave) {
+      eta = wave_at(h, t, px, -py, 0, NULL, NULL);
+    }
     mjtNum mom;
     const mjtNum area = section_wet(r, eta - pz, s, &mom);
     if (area != M_PI * r * r) all_wet = 0;
