@@ -181,3 +181,18 @@ def event_metrics(columns: Mapping[str, np.ndarray]) -> dict[str, float]:
     eta = np.asarray(columns["env.eta"])
     out["env.max_abs_eta"] = float(np.max(np.abs(eta))) if len(eta) else math.nan
     return out
+
+
+def scene_model(settings: Mapping):
+    """The compiled scene (scene.xml) of a scenario for renderers: the seabed at its floor depth.
+
+    Renderers (:func:`auv_env.render.render_trajectory`, ``model=``) draw the water surface plane
+    at depth 0 and the seabed where the scenario's floor is (30 m, scene.xml's, when it has none).
+    """
+    from auv_env import model as model_lib
+
+    root = model_lib.compose(scene=True)
+    floor = scene_levels(settings)["floor_depth"]
+    if floor is not None:
+        add_floor(root, floor)
+    return model_lib.compile_model(root)

@@ -124,3 +124,13 @@ def test_floor_scenario_records_the_contact(tmp_path):
     result = build.run(single_run(load_scenario(_write(tmp_path, text))).settings)
     assert result.metrics["env.floor_contact_time"] > 5.0
     assert result.columns["z"].max() < 10.0
+
+
+def test_scene_model_puts_the_seabed_at_the_floor_depth(tmp_path):
+    import mujoco
+
+    text = BASE.format(kind="mujoco6dof") + "[environment]\nfloor_depth = 12.5\n"
+    m = environment.scene_model(load_scenario(_write(tmp_path, text)).settings)
+    assert environment.floor_depth(m) == 12.5
+    gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, environment.SURFACE_GEOM)
+    assert m.geom_pos[gid][2] == environment.SURFACE_DEPTH
