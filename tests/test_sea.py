@@ -86,10 +86,12 @@ def test_positively_buoyant_vehicle_rises_and_floats_at_the_hand_computed_draft(
     # W/B = 299/306: 2.3 % of the hull out of the water; the level hull's axis lies ~8 cm down
     assert 0.07 < draft < 0.09
     p = Mujoco6DOF()
-    X = _run(p, np.r_[0, 0, 2.0, np.zeros(9)], 160.0, (0.0, 0.0, 0.0), step=10.0)
+    X = _run(p, np.r_[0, 0, 2.0, np.zeros(9)], 160.0, (0.0, 0.0, 0.0), step=1.0)
     assert X[:, 2].min() > -0.2  # it never leaves the water
     final = X[-1]
-    assert final[2] == pytest.approx(draft, abs=1e-3)
+    # the heave-pitch motion at the surface is lightly damped: +-1.5 mm about the draft after 100 s
+    assert X[100:, 2].mean() == pytest.approx(draft, abs=5e-4)
+    assert np.abs(X[100:, 2] - draft).max() < 3e-3
     assert abs(final[4]) < math.radians(0.5) and abs(final[3]) < 1e-6  # nearly level, no roll
     assert np.abs(final[6:]).max() < 1e-2  # settling (the surge mode at the surface is lightly damped)
     env = p.environment()
