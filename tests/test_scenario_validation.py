@@ -62,7 +62,11 @@ def test_minimal_file_resolves_every_default(tmp_path):
         "heading": {"kind": "none"},
         "speed": {"kind": "none"},
     }
-    assert s["disturbance"] == {"d_out": {"kind": "none"}, "current": {"kind": "none"}}
+    assert s["disturbance"] == {
+        "d_out": {"kind": "none"},
+        "current": {"kind": "none"},
+        "waves": {"kind": "none"},
+    }
     assert s["noise"] == {"kind": "none"}
     assert s["logging"] == {
         "hydro": True,
