@@ -565,7 +565,9 @@ def force_parts(
         dict of (6,) body-frame arrays [N, N m]: the parts of :data:`TERMS` (``hydrostatics``,
         ``drag``, ``cross`` (added-mass velocity terms), ``lift`` (combined u-terms), ``fins``,
         ``prop``, ``disturbance``), ``coriolis_rb`` (``-C_RB(nu) nu``), ``current_inertia``
-        (``-M_A [omega x v_c; 0]``) and ``total`` (their sum).
+        (``-f M_A [omega x v_c; 0]``), ``waves`` (the wave acceleration's Froude-Krylov and
+        added-mass force, zero without waves) and ``total`` (their sum); and ``fraction``, the
+        submerged fraction f (a float, 1 without a sea).
     """
     terms = _check_options(cross_terms, terms)
     p = params
