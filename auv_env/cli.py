@@ -6,8 +6,11 @@ only when its verb is used. To add a verb, write a ``click.Command`` in your mod
 line.
 
 Exit status: 0 success; 1 a run failed (its results are recorded); 2 invalid input (a scenario
-error naming the file, key and value, or a bad option); 130 interrupted. Input errors print a
-message, never a traceback (``auv --debug ...`` shows one). The command never prompts.
+error naming the file, key and value, a bad option, an unusable output folder or scheduler
+address, a folder another sweep is writing into); 3 the Dask scheduler was lost mid-sweep (nothing
+wrong recorded: run the command again); 130 interrupted (SIGINT), 143 terminated (SIGTERM).
+Input errors print one line, never a traceback (``auv --debug ...`` shows one). The command never
+prompts.
 """
 
 from __future__ import annotations
@@ -30,7 +33,11 @@ COMMANDS: dict[str, str] = {
     "assumptions": "auv_env.cli_assumptions:assumptions_command",
 }
 
-EXIT_OK, EXIT_RUN_FAILED, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_RUN_FAILED, EXIT_INPUT, EXIT_INFRASTRUCTURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+
+class InputError(Exception):
+    """A user error found by the command line itself (one line; exit status 2)."""
 
 
 class _LazyGroup(click.Group):
@@ -53,20 +60,35 @@ class _LazyGroup(click.Group):
         return cmd
 
     def invoke(self, ctx: click.Context) -> Any:
+        from auv_env.batch import Interrupted, SchedulerLost
+        from auv_env.outputs import FolderBusyError
         from auv_env.scenario.errors import ScenarioError
 
+        debug = bool(ctx.obj and ctx.obj.get("debug"))
         try:
             return super().invoke(ctx)
-        except ScenarioError as e:
-            if ctx.obj and ctx.obj.get("debug"):
+        except (ScenarioError, InputError, FolderBusyError) as e:
+            if debug:
                 raise
             click.echo(f"error: {e}", err=True)
             ctx.exit(EXIT_INPUT)
-        except KeyboardInterrupt:
+        except SchedulerLost as e:
+            if debug:
+                raise
             click.echo(
-                "interrupted; completed runs are kept (run the same command again to finish)", err=True
+                f"error: {_one_line(e)}; complete runs are kept (run the same command again)", err=True
             )
-            ctx.exit(EXIT_INTERRUPTED)
+            ctx.exit(EXIT_INFRASTRUCTURE)
+        except (KeyboardInterrupt, Interrupted) as e:
+            import signal
+
+            signum = e.signum if isinstance(e, Interrupted) else signal.SIGINT
+            what = "terminated (SIGTERM)" if signum == signal.SIGTERM else "interrupted (SIGINT)"
+            click.echo(
+                f"{what}; complete runs are kept, workers stopped (run the same command again to finish)",
+                err=True,
+            )
+            ctx.exit(128 + int(signum))
 
 
 @click.group(
@@ -108,6 +130,39 @@ def _scenario_path(ctx: click.Context, param: click.Parameter, value: str) -> pa
 def _one_line(text: Any) -> str:
     """An error message on one line (a diverged state's array spans several)."""
     return " ".join(str(text).split())
+
+
+def check_out_dir(out: pathlib.Path, option: str = "--out") -> pathlib.Path:
+    """Creates the output folder if needed and checks that files can be written there.
+
+    Raises:
+        InputError: a file is there, it cannot be created, or it is not writable (one line).
+    """
+    import os
+    import tempfile
+
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{option} {out}: not a folder (a file of that name exists)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"{option} {out}: cannot create the folder ({e.strerror or e})") from None
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".probe.", suffix=".tmp", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise InputError(f"{option} {out}: cannot write there ({e.strerror or e})") from None
+    return out
+
+
+def _print_warnings(settings_list: Any, source: str) -> None:
+    from auv_env.scenario import cost
+
+    worst = max(settings_list, key=cost.predicted_wall_time, default=None)
+    if worst is not None:
+        for w in cost.warnings(worst, source):
+            click.echo(f"warning: {w}", err=True)
 
 
 def _fmt_metric(name: str, value: Any) -> str:
@@ -170,16 +225,28 @@ def _run_progress_bar(enabled: bool):
     help="Output folder; the run writes OUT/<run id>/ [default: runs/ under the current directory].",
 )
 @_set_option
+@click.option(
+    "--run-timeout",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    metavar="SECONDS",
+    help="Wall-clock limit of the run [default: limits.run_timeout, or 60 s + 10x its predicted time].",
+)
 @click.option("--quiet", "-q", is_flag=True, help="Print only the results folder.")
 def run_command(
-    scenario: pathlib.Path, out_dir: pathlib.Path | None, overrides: tuple[str, ...], quiet: bool
+    scenario: pathlib.Path,
+    out_dir: pathlib.Path | None,
+    overrides: tuple[str, ...],
+    run_timeout: float | None,
+    quiet: bool,
 ) -> None:
     """Run one scenario and write its results.
 
     Writes OUT/<run id>/timeseries.parquet and summary.json, and prints where they are. A run id
     is the scenario name and a hash of its resolved settings. A scenario with a [sweep] table runs
-    its base settings once (use `auv sweep` for all its runs). Exit status 1 if the run failed
-    (diverged, NaN or raised: the reason is in summary.json), 2 for an invalid scenario.
+    its base settings once (use `auv sweep` for all its runs). An earlier result with the same id
+    is replaced only when the new run completes. Exit status 1 if the run failed (diverged, NaN,
+    raised or timed out: the reason is in summary.json), 2 for an invalid scenario.
     """
     from auv_env import batch, outputs
     from auv_env.scenario import load_scenario, single_run
@@ -193,12 +260,20 @@ def run_command(
             err=True,
         )
     spec = single_run(sc)
-    # a single run always runs (and replaces an earlier result with the same id)
-    summary_path = outputs.run_dir(out, spec.run_id) / outputs.SUMMARY
-    if summary_path.exists():
-        summary_path.unlink()
+    check_out_dir(out)
+    if not quiet:
+        _print_warnings([spec.settings], str(scenario))
+    # a single run always runs (and replaces an earlier result with the same id once it completes)
     with _run_progress_bar(enabled=not quiet) as on_progress:
-        report = batch.run_many([spec], out, workers=1, progress=False, run_progress=on_progress)
+        report = batch.run_many(
+            [spec],
+            out,
+            workers=1,
+            progress=False,
+            run_progress=on_progress,
+            force=True,
+            run_timeout=run_timeout,
+        )
     s = report.summaries[0]
     where = outputs.run_dir(out, spec.run_id)
     if quiet:
@@ -251,6 +326,43 @@ def run_command(
 @_set_option
 @click.option("--rerun-failed", is_flag=True, help="Run again the runs recorded as failed.")
 @click.option(
+    "--engine",
+    type=click.Choice(["batch", "pool"]),
+    default="batch",
+    show_default=True,
+    help="batch: each worker steps a batch of runs together (auv_env.engine; the pool engine if it "
+    "is not installed); pool: one run at a time per worker.",
+)
+@click.option(
+    "--batch-size",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Runs per batch [default: 64 for the batch engine, 1 for pool].",
+)
+@click.option(
+    "--run-timeout",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    metavar="SECONDS",
+    help="Wall-clock limit of each run [default: limits.run_timeout, or 60 s + 10x its predicted "
+    "time]; a run past it is recorded as failed (timeout) and the sweep goes on.",
+)
+@click.option(
+    "--retries",
+    type=click.IntRange(min=0),
+    default=2,
+    show_default=True,
+    help="Retries, alone on a fresh worker, of a run whose worker died (killed, crashed, out of "
+    "memory) before it is recorded as the culprit.",
+)
+@click.option(
+    "--max-runs",
+    type=click.IntRange(min=1),
+    default=100_000,
+    show_default=True,
+    help="Refuse a sweep of more runs (its size is computed before it is expanded).",
+)
+@click.option(
     "--progress/--no-progress",
     default=True,
     show_default=True,
@@ -263,6 +375,11 @@ def sweep_command(
     out_dir: pathlib.Path | None,
     overrides: tuple[str, ...],
     rerun_failed: bool,
+    engine: str,
+    batch_size: int | None,
+    run_timeout: float | None,
+    retries: int,
+    max_runs: int,
     progress: bool,
 ) -> None:
     """Run every run of a scenario's [sweep] (grid and/or Monte Carlo draws).
@@ -270,21 +387,45 @@ def sweep_command(
     Each run writes OUT/<run id>/; OUT/summary.parquet gets one row per run (run_id, status,
     error, the swept values, every metric). Runs already complete in OUT are skipped, so an
     interrupted sweep (even killed) finishes when started again. Results are identical whatever
-    the number of workers or the executor. Exit status 1 if any run failed (the others finish).
+    the number of workers, the engine or the executor. A run past its wall-clock limit is recorded
+    as failed (timeout); a run whose worker dies is retried alone on a fresh worker, and recorded as
+    failed (the culprit) only if it kills its worker every time. SIGTERM or SIGINT stop every
+    worker (exit 143 / 130); complete runs stay complete. Exit status 1 if any run failed (the
+    others finish).
     """
     from auv_env import batch, outputs
-    from auv_env.scenario import expand, load_scenario
+    from auv_env.scenario import load_scenario
+    from auv_env.scenario import sweep as sweep_lib
 
     sc = load_scenario(scenario, overrides)
-    specs = expand(sc)
+    n = sweep_lib.check_sweep_size(sc, max_runs)
+    if scheduler is not None:
+        try:
+            batch.check_scheduler(scheduler)
+        except ValueError as e:
+            raise InputError(str(e)) from None
     out = out_dir if out_dir is not None else outputs.default_out_dir() / sc.name
+    check_out_dir(out)
+    specs = _expand_with_progress(sc, n, max_runs, progress)
+    _print_warnings([s.settings for s in specs], str(scenario))
     where = (
         f"Dask scheduler {scheduler}" if scheduler else f"{workers or batch.default_workers()} local workers"
     )
     click.echo(f"{sc.name}: {len(specs)} runs on {where} -> {out}", err=True)
     report = batch.run_many(
-        specs, out, workers=workers, scheduler=scheduler, progress=progress, rerun_failed=rerun_failed
+        specs,
+        out,
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+        rerun_failed=rerun_failed,
+        engine=engine,
+        batch_size=batch_size,
+        run_timeout=run_timeout,
+        retries=retries,
     )
+    for note in report.notes:
+        click.echo(f"note: {note}", err=True)
     swept = list(sc.sweep["grid"]) + sorted(sc.sweep["random"]) if sc.sweep else []
     path = outputs.write_sweep_summary(out, report.summaries, swept)
     ok = len(report.summaries) - report.failed
@@ -297,6 +438,21 @@ def sweep_command(
     click.echo(f"summary: {path}")
     if report.failed:
         sys.exit(EXIT_RUN_FAILED)
+
+
+def _expand_with_progress(sc: Any, n: int, max_runs: int, enabled: bool) -> list[Any]:
+    """The sweep's runs; a large sweep says how large first and shows its expansion's progress."""
+    from auv_env.scenario import sweep as sweep_lib
+
+    if n < 2000:
+        return sweep_lib.expand(sc, max_runs)
+    click.echo(f"{sc.name}: expanding and validating {n} runs", err=True)
+    if not enabled:
+        return sweep_lib.expand(sc, max_runs)
+    from tqdm import tqdm
+
+    with tqdm(total=n, unit="run", desc="expanding", file=sys.stderr, delay=1.0, leave=False) as bar:
+        return sweep_lib.expand(sc, max_runs, progress=lambda done, total: bar.update(done - bar.n))
 
 
 # ------------------------------------------------------------------------------------------
@@ -368,6 +524,11 @@ def report_command(directory: pathlib.Path, out_dir: pathlib.Path | None) -> Non
         path = report.write_report(directory, out_dir)
     except report.ReportError as e:
         click.echo(f"error: {e}", err=True)
+        sys.exit(EXIT_INPUT)
+    except (OSError, ValueError) as e:  # a truncated or foreign file (pyarrow.ArrowInvalid is a ValueError)
+        if click.get_current_context().find_root().obj.get("debug"):
+            raise
+        click.echo(f"error: {directory}: unreadable results: {_one_line(e)}", err=True)
         sys.exit(EXIT_INPUT)
     click.echo(f"report: {path}")
 

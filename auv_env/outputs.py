@@ -8,20 +8,28 @@ Layout of an output folder ``DIR``::
 
 Every file is written under a temporary name in the same folder and then renamed
 (``os.replace``), so a reader, or a sweep killed at any instant, never sees a half-written file.
-A run's ``summary.json`` is written last: its presence (with a status) marks the run complete.
-Temporary files left by a killed process are named ``.<name>.<pid>.tmp`` and are removed by
-:func:`remove_stale_temporaries` when a sweep starts again.
+A run's files are written into a temporary folder ``.<run id>.<pid>.tmp`` beside its folder and
+swapped in when they are all written, so an existing run folder is replaced only by a complete
+new run. A run's ``summary.json`` (written last) marks it complete and records the size and
+SHA-256 of every other file of the run (``files``); :func:`verify_run` checks them, so a restart
+recomputes a run whose files were truncated or deleted since. Temporaries left by a killed
+process (``.<name>.<pid>.tmp``) are removed by :func:`remove_stale_temporaries` when a sweep
+starts again. :func:`sweep_lock` admits one sweep per output folder at a time.
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
+import hashlib
 import importlib.metadata
 import json
 import math
 import os
 import pathlib
 import platform
+import shutil
+import time
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import Any
 
@@ -144,7 +152,15 @@ def remove_stale_temporaries(out_dir: str | os.PathLike) -> list[pathlib.Path]:
             parts = p.name.rsplit(".", 2)
             if len(parts) == 3 and parts[1].isdigit() and _pid_alive(int(parts[1])):
                 continue
-            if p.is_file():
+            if p.is_dir() and not p.is_symlink():
+                old = p.name.endswith(f"{_OLD}.{parts[1]}.tmp") if len(parts) == 3 else False
+                target = p.parent / p.name[1:].rsplit(".", 3 if old else 2)[0]
+                if old and not target.exists():  # killed between the two renames of a swap
+                    os.replace(p, target)
+                else:
+                    shutil.rmtree(p, ignore_errors=True)
+                removed.append(p)
+            elif p.is_file():
                 p.unlink(missing_ok=True)
                 removed.append(p)
     return removed
@@ -174,9 +190,73 @@ def to_json(value: Any) -> Any:
 # per run
 
 
+_OLD = ".old"
+
+
+def check_run_name(run_id: str) -> str:
+    """``run_id`` if it is a safe folder name (one path component, not hidden, printable).
+
+    Raises:
+        ValueError: a name that would leave the output folder or clash with temporaries.
+    """
+    if (
+        not isinstance(run_id, str)
+        or not run_id
+        or run_id in (".", "..")
+        or run_id.startswith(".")
+        or any(c in run_id for c in "/\\\0")
+        or not run_id.isprintable()
+        or len(run_id.encode()) > 200
+    ):
+        raise ValueError(f"run id {run_id!r} is not a safe folder name")
+    return run_id
+
+
 def run_dir(out_dir: str | os.PathLike, run_id: str) -> pathlib.Path:
-    """The folder of one run."""
-    return pathlib.Path(out_dir) / run_id
+    """The folder of one run.
+
+    Raises:
+        ValueError: ``run_id`` is not a safe folder name (see :func:`check_run_name`).
+    """
+    return pathlib.Path(out_dir) / check_run_name(run_id)
+
+
+def file_record(path: pathlib.Path) -> dict[str, Any]:
+    """``{"size": bytes, "sha256": hex}`` of a file."""
+    h = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+            size += len(chunk)
+    return {"size": size, "sha256": h.hexdigest()}
+
+
+def verify_run(folder: str | os.PathLike, summary: Mapping[str, Any]) -> str | None:
+    """Checks a complete run's files against the sizes and checksums its summary records.
+
+    Returns:
+        None if every recorded file is there, whole and unchanged; else what is wrong (one line).
+    """
+    folder = pathlib.Path(folder)
+    files = summary.get("files")
+    if not isinstance(files, Mapping):  # a summary from before checksums: the files must exist
+        name = summary.get("timeseries")
+        if isinstance(name, str) and not (folder / name).is_file():
+            return f"{name} is missing"
+        return None
+    for name, rec in files.items():
+        p = folder / name
+        if not p.is_file():
+            return f"{name} is missing"
+        if not isinstance(rec, Mapping):
+            return f"{name}: no size and checksum recorded"
+        size = p.stat().st_size
+        if size != rec.get("size"):
+            return f"{name} has {size} bytes, {rec.get('size')} recorded"
+        if file_record(p)["sha256"] != rec.get("sha256"):
+            return f"{name} differs from its recorded checksum"
+    return None
 
 
 def timeseries_table(columns: Mapping[str, np.ndarray], metadata: Mapping[str, str] | None = None) -> Any:
@@ -195,28 +275,115 @@ def write_run(
     run_id: str,
     summary: Mapping[str, Any],
     columns: Mapping[str, np.ndarray] | None,
-) -> pathlib.Path:
+    timeseries_bytes: bytes | None = None,
+) -> dict[str, Any]:
     """Writes one run's files: ``timeseries.parquet`` (if ``columns``), then ``summary.json``.
+
+    The files are written into a temporary folder and swapped in when complete: an existing
+    folder of the same run is replaced only by a complete new one (a kill at any moment leaves
+    the old run or the new one, never a mix).
 
     Args:
         out_dir: the output folder.
         run_id: the run's id (its folder name).
         summary: the content of ``summary.json`` (see :func:`make_summary`).
         columns: the time series, or None not to write them.
+        timeseries_bytes: the time series already encoded as Parquet (instead of ``columns``).
 
     Returns:
-        The run's folder.
+        The summary as written, with ``files`` (name -> size and SHA-256) added.
     """
-    d = run_dir(out_dir, run_id)
-    d.mkdir(parents=True, exist_ok=True)
-    if columns is not None:
-        atomic_write_parquet(d / TIMESERIES, timeseries_table(columns, {"run_id": run_id}))
-    if columns is not None and summary.get("settings", {}).get("logging", {}).get("rerun"):
-        from auv_env import recording  # run.rrd (logging.rerun = true), before the summary marks completion
+    final = run_dir(out_dir, run_id)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    d = final.with_name(f".{run_id}.{os.getpid()}.tmp")
+    if d.exists():
+        shutil.rmtree(d)
+    d.mkdir()
+    try:
+        if timeseries_bytes is not None:
+            atomic_write_bytes(d / TIMESERIES, timeseries_bytes)
+        elif columns is not None:
+            atomic_write_parquet(d / TIMESERIES, timeseries_table(columns, {"run_id": run_id}))
+        if (d / TIMESERIES).exists() and summary.get("settings", {}).get("logging", {}).get("rerun"):
+            from auv_env import recording  # run.rrd (logging.rerun = true)
 
-        recording.write_run_recording(d, run_id, summary["settings"], columns)
-    atomic_write_json(d / SUMMARY, summary)
-    return d
+            if columns is None:
+                columns = read_timeseries(d)
+            recording.write_run_recording(d, run_id, summary["settings"], columns)
+        files = {p.name: file_record(p) for p in sorted(d.iterdir()) if p.is_file()}
+        written = {**summary, "files": files}
+        atomic_write_json(d / SUMMARY, written)
+        _swap_in(d, final)
+    finally:
+        if d.exists():
+            shutil.rmtree(d, ignore_errors=True)
+    return written
+
+
+def _swap_in(new: pathlib.Path, final: pathlib.Path) -> None:
+    """Puts the complete folder ``new`` at ``final``, replacing what was there."""
+    if final.is_dir() and not final.is_symlink():
+        old = final.with_name(f".{final.name}{_OLD}.{os.getpid()}.tmp")
+        os.replace(final, old)
+        os.replace(new, final)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        if final.exists() or final.is_symlink():
+            final.unlink()
+        os.replace(new, final)
+
+
+# ------------------------------------------------------------------------------------------
+# one sweep per output folder
+
+LOCK = ".lock"
+_HELD: dict[str, list[Any]] = {}
+
+
+class FolderBusyError(RuntimeError):
+    """Another process is writing into the output folder."""
+
+
+@contextlib.contextmanager
+def sweep_lock(out_dir: str | os.PathLike) -> Iterator[None]:
+    """Holds ``DIR/.lock`` (an advisory ``flock``, released by the kernel when the process dies).
+
+    Re-entrant within a process.
+
+    Raises:
+        FolderBusyError: another process holds it (the message names that process).
+    """
+    out = pathlib.Path(out_dir)
+    key = str(out.resolve())
+    if key in _HELD:
+        _HELD[key][1] += 1
+        try:
+            yield
+        finally:
+            _HELD[key][1] -= 1
+        return
+    path = out / LOCK
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        try:
+            holder = os.pread(fd, 4096, 0).decode(errors="replace").strip()
+        finally:
+            os.close(fd)
+        who = f" ({holder})" if holder else ""
+        raise FolderBusyError(
+            f"{out}: another sweep is writing into this folder{who}; wait for it to finish or use "
+            "another --out"
+        ) from None
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"pid {os.getpid()}, since {time.strftime('%Y-%m-%d %H:%M:%S')}".encode(), 0)
+        _HELD[key] = [fd, 0]
+        yield
+    finally:
+        _HELD.pop(key, None)
+        os.close(fd)  # releases the lock (children that inherited the descriptor hold it on)
 
 
 def make_summary(
@@ -371,14 +538,18 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_parquet",
+    "check_run_name",
     "default_out_dir",
+    "file_record",
     "make_summary",
     "read_summary",
     "read_sweep_summary",
     "read_timeseries",
     "remove_stale_temporaries",
     "run_dir",
+    "sweep_lock",
     "to_json",
+    "verify_run",
     "versions",
     "write_run",
     "write_sweep_summary",

@@ -15,10 +15,11 @@ import time
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from fault_fixtures import fault_plan, grid_scenario  # noqa: F401 (a fixture)
 from scenario_texts import REDUCED3_SINE_TRACKING
 
 from auv_env import batch, outputs
-from auv_env.scenario import expand, loads_scenario
+from auv_env.scenario import ScenarioError, expand, loads_scenario
 
 SWEEP = f"""\
 name = "b"
@@ -110,20 +111,6 @@ def test_complete_runs_are_skipped(one_worker):
     assert {s.run_id: (out / s.run_id / "summary.json").stat().st_mtime_ns for s in specs} == before
 
 
-FAILING = """\
-name = "f"
-duration = 1.0
-
-[plant]
-kind = "mujoco6dof"
-
-[controller]
-name = "constant"
-
-[sweep.grid]
-"plant.overrides.terms" = ["all", "nonsense"]
-"""
-
 DIVERGING = """\
 name = "d"
 duration = 1.0
@@ -142,21 +129,19 @@ name = "constant"
 """
 
 
-def test_failing_runs_are_recorded_and_the_others_finish(tmp_path):
-    # a malformed plugin setting makes building the plant raise; negative pitch damping makes it diverge
-    specs = specs_of(FAILING, "f.toml") + specs_of(DIVERGING, "d.toml")
+def test_failing_runs_are_recorded_and_the_others_finish(tmp_path, fault_plan):  # noqa: F811
+    # a controller that raises (at t = 0); negative pitch damping makes a run diverge
+    fault_plan.set({0.05: {"fault": "raise", "at": 0.0}})
+    specs = specs_of(grid_scenario("f", [0.0, 0.05]), "f.toml") + specs_of(DIVERGING, "d.toml")
     report = batch.run_many(specs, tmp_path, workers=2, progress=False)
     status = {
-        s["swept"].get("plant.overrides.terms", s["swept"].get("plant.overrides.M_qabsq")): s
+        s["swept"].get("controller.delta_s", s["swept"].get("plant.overrides.M_qabsq")): s
         for s in report.summaries
     }
     assert report.failed == 2
-    assert status["all"]["status"] == "ok" and status[-188.0]["status"] == "ok"
-    raised = status["nonsense"]
-    assert raised["status"] == "failed" and raised["error"].startswith("ValueError: ")
-    assert "config key 'terms' has malformed value 'nonsense'" in raised["error"]
-    assert raised["failed_at"] is None and raised["timeseries"] is None
-    assert not (tmp_path / raised["run_id"] / "timeseries.parquet").exists()
+    assert status[0.0]["status"] == "ok" and status[-188.0]["status"] == "ok"
+    raised = status[0.05]
+    assert raised["status"] == "failed" and raised["error"].startswith("ValueError: injected fault")
     diverged = status[188.0]
     assert diverged["status"] == "failed"
     assert diverged["error"].startswith("reduced3: non-finite or diverged state at t = 0.235 s; state = ")
@@ -171,6 +156,19 @@ def test_failing_runs_are_recorded_and_the_others_finish(tmp_path):
     assert again.skipped == 4 and again.failed == 2
     rerun = batch.run_many(specs, tmp_path, workers=1, progress=False, rerun_failed=True)
     assert rerun.skipped == 2 and rerun.failed == 2
+
+
+def test_a_malformed_plugin_setting_is_refused_at_load():
+    # the plugin's config rules are checked in Python before anything runs (formerly a failed run)
+    text = DIVERGING.replace(
+        '"plant.overrides.M_qabsq" = [-188.0, 188.0]', '"plant.overrides.terms" = ["nonsense"]'
+    )
+    with pytest.raises(ScenarioError) as e:
+        specs_of(text, "d.toml")
+    assert str(e.value) == (
+        'd.toml [sweep]: plant.overrides.terms = "nonsense": expected "all", "none" or names from: '
+        "added_mass drag lift fins propulsion hydrostatics"
+    )
 
 
 def test_nan_in_a_run_is_recorded_as_failed(tmp_path, monkeypatch):

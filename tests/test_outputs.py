@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -102,6 +103,14 @@ def test_summary_json(run_folder):
         "versions",
         "timeseries",
         "settings",
+        "files",
+    }
+    ts = folder / "timeseries.parquet"
+    assert data["files"] == {
+        "timeseries.parquet": {
+            "size": ts.stat().st_size,
+            "sha256": hashlib.sha256(ts.read_bytes()).hexdigest(),
+        }
     }
     assert data["run_id"] == spec.run_id and data["scenario"] == "out" and data["source"] == "out.toml"
     assert data["status"] == "ok" and data["error"] is None and data["failed_at"] is None

@@ -382,6 +382,31 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
                 f"duration = {format_value(duration)}: must be a whole number of control "
                 f"periods ({format_value(period)} s, the controller's sample time)",
             )
+        else:
+            _check_memory(settings, period, problems)
+
+
+def _check_memory(settings: dict[str, Any], period: float, problems: _Problems) -> None:
+    """Refuses a run whose time series would not fit the memory limit (it is preallocated)."""
+    from auv_env.scenario import cost
+
+    need, samples, cols = cost.log_bytes(settings, period)
+    limit, how = cost.memory_limit(settings)
+    if need > limit:
+        problems.add(
+            "duration",
+            f"duration = {format_value(settings['duration'])}: the run's time series would need about "
+            f"{cost.gib(need)} of memory ({samples} samples of {format_value(period)} s x about {cols} "
+            f"columns), more than {cost.gib(limit)} ({how}); shorten duration, lengthen the "
+            "controller's sample_time, set logging.hydro = false or raise limits.memory",
+        )
+
+
+def _check_plant(settings: dict[str, Any], problems: _Problems) -> None:
+    """The plugin's config rules and physically possible coefficients, for both plants."""
+    from auv_env.scenario import plant_checks
+
+    plant_checks.check_overrides(settings["plant"].get("overrides", {}), problems.add)
 
 
 def _check_consistency(settings: dict[str, Any], problems: _Problems) -> None:
@@ -479,6 +504,7 @@ def resolve(
     settings = _walk(schema.ROOT, raw, "", problems)
     if not problems.items:
         _check_consistency(settings, problems)
+        _check_plant(settings, problems)
     if not problems.items:
         _check_controllers(settings, problems)
     if problems.items:
@@ -573,12 +599,42 @@ def load_scenario(path: str | pathlib.Path, overrides: Iterable[str] = ()) -> Sc
     p = pathlib.Path(path)
     source = str(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        data = p.read_bytes()
     except FileNotFoundError:
         raise ScenarioError(f"{source}: no such scenario file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{source}: is a folder, not a scenario file") from None
     except OSError as e:
         raise ScenarioError(f"{source}: cannot be read: {e.strerror}") from None
-    return loads_scenario(text, source, overrides, default_name=p.stem)
+    return loads_scenario(decode_text(data, source), source, overrides, default_name=p.stem)
+
+
+def decode_text(data: bytes, source: str) -> str:
+    """A scenario file's text: UTF-8 (a leading byte-order mark allowed).
+
+    Raises:
+        ScenarioError: UTF-16/UTF-32 text, a binary file, or bytes that are not UTF-8 (one line).
+    """
+    for bom, name in (
+        (b"\xff\xfe\x00\x00", "UTF-32"),
+        (b"\x00\x00\xfe\xff", "UTF-32"),
+        (b"\xff\xfe", "UTF-16"),
+        (b"\xfe\xff", "UTF-16"),
+    ):
+        if data.startswith(bom):
+            raise ScenarioError(f"{source}: the file is {name} text; scenario files are UTF-8 (TOML)")
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    if b"\x00" in data[:4096]:
+        raise ScenarioError(f"{source}: a binary file (it holds NUL bytes), not a TOML scenario")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = data[: e.start].count(b"\n") + 1
+        raise ScenarioError(
+            f"{source}: not UTF-8 text (byte 0x{data[e.start]:02x} at line {line}); scenario files "
+            "are UTF-8 (TOML)"
+        ) from None
 
 
 def _from_raw(raw: dict[str, Any], source: str, overrides: Iterable[str], default_name: str) -> Scenario:

@@ -486,6 +486,32 @@ LOGGING = Table(
     ),
 )
 
+LIMITS = Table(
+    "limits",
+    "What a run may cost (execution policy: not part of the run id). A run past its wall-clock "
+    "limit is recorded as failed (timeout) and the sweep goes on; a run whose time series would "
+    "not fit the memory limit is refused when the scenario is loaded.",
+    fields=(
+        Field(
+            "run_timeout",
+            "float",
+            0.0,
+            "s",
+            "wall-clock limit of one run (0: 60 s plus 10 times its predicted wall time; "
+            "`--run-timeout` overrides it)",
+            low=0.0,
+        ),
+        Field(
+            "memory",
+            "float",
+            0.0,
+            "MiB",
+            "memory the run's in-memory time series may take (0: half of this machine's memory)",
+            low=0.0,
+        ),
+    ),
+)
+
 # ------------------------------------------------------------------------------------------
 # controllers: variants from the registry
 
@@ -644,8 +670,9 @@ ROOT = Table(
             "str",
             "",
             "",
-            "scenario name, the prefix of run ids (default: the file name without .toml)",
-            pattern=r"[A-Za-z0-9_.-]*",
+            "scenario name, the prefix of run ids and a folder name (default: the file name "
+            "without .toml); letters, digits, `_`, `.`, `-`, not starting with `.`",
+            pattern=r"([A-Za-z0-9_-][A-Za-z0-9_.-]{0,99})?",
         ),
         Field("description", "str", "", "", "free text (not part of the run id)"),
         Field("duration", "float", REQUIRED, "s", "simulated time", low=0.0, high=1e6, low_open=True),
@@ -653,7 +680,7 @@ ROOT = Table(
             "seed", "int", 0, "", "seed of the run's random processes (noise, Gauss-Markov current)", low=0
         ),
     ),
-    children=(PLANT, ACTUATORS, INITIAL, REFERENCE, DISTURBANCE, NOISE, CONTROLLER, LOGGING, SWEEP),
+    children=(PLANT, ACTUATORS, INITIAL, REFERENCE, DISTURBANCE, NOISE, CONTROLLER, LOGGING, LIMITS, SWEEP),
 )
 
 
@@ -665,6 +692,7 @@ __all__ = [
     "D_OUT",
     "FieldError",
     "INITIAL",
+    "LIMITS",
     "LOGGING",
     "NOISE",
     "PAPER_HARMONICS",

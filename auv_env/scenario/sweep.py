@@ -24,7 +24,7 @@ import hashlib
 import itertools
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -84,9 +84,13 @@ def canonical_json(value: Any) -> str:
     return json.dumps(jsonable(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
+#: top-level keys that do not determine a run's results (not hashed into its id)
+NOT_HASHED = ("description", "limits")
+
+
 def settings_hash(settings: Mapping[str, Any]) -> str:
-    """SHA-256 (hex) of the settings that determine a run's results (``description`` excluded)."""
-    material = {k: v for k, v in settings.items() if k != "description"}
+    """SHA-256 (hex) of the settings that determine a run's results (not ``description``, ``limits``)."""
+    material = {k: v for k, v in settings.items() if k not in NOT_HASHED}
     return hashlib.sha256(canonical_json(material).encode()).hexdigest()
 
 
@@ -296,15 +300,59 @@ def single_run(scenario: Scenario) -> RunSpec:
     return RunSpec(run_id(settings), 0, settings, {}, scenario.source)
 
 
-def expand(scenario: Scenario) -> list[RunSpec]:
-    """Every run of the scenario's sweep (one run when it has none), validated.
+#: the most runs :func:`expand` expands unless told otherwise (``auv sweep --max-runs``)
+DEFAULT_MAX_RUNS = 100_000
+
+
+def sweep_size(scenario: Scenario) -> int:
+    """How many runs the sweep expands to, before removing duplicates (computed, not expanded)."""
+    if scenario.sweep is None:
+        return 1
+    n = scenario.sweep["runs"]
+    for values in scenario.sweep["grid"].values():
+        n *= len(values)
+    return n
+
+
+def check_sweep_size(scenario: Scenario, max_runs: int = DEFAULT_MAX_RUNS) -> int:
+    """The sweep's size, if at most ``max_runs``.
 
     Raises:
-        ScenarioError: a run's settings are invalid (the message names the swept value), or a
-            ``--set`` override names a swept key (the sweep would replace its value in every run).
+        ScenarioError: a larger sweep (the message gives the factors and the limit).
+    """
+    n = sweep_size(scenario)
+    if n > max_runs:
+        sw = scenario.sweep or {}
+        factors = [f'{len(v)} values of "{k}"' for k, v in sw.get("grid", {}).items()]
+        if sw.get("runs", 1) > 1:
+            factors.append(f"sweep.runs = {sw['runs']}")
+        raise ScenarioError(
+            f"{scenario.source}: [sweep] has {n} runs ({' x '.join(factors)}), more than the limit of "
+            f"{max_runs} (auv sweep --max-runs)"
+        )
+    return n
+
+
+def expand(
+    scenario: Scenario,
+    max_runs: int = DEFAULT_MAX_RUNS,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[RunSpec]:
+    """Every run of the scenario's sweep (one run when it has none), validated.
+
+    Args:
+        scenario: the scenario.
+        max_runs: refuse a sweep of more runs (its size is computed before anything is expanded).
+        progress: called with (runs expanded, total) while expanding.
+
+    Raises:
+        ScenarioError: a run's settings are invalid (the message names the swept value), a
+            ``--set`` override names a swept key (the sweep would replace its value in every run),
+            or the sweep has more than ``max_runs`` runs.
     """
     if scenario.sweep is None:
         return [single_run(scenario)]
+    total = check_sweep_size(scenario, max_runs)
     sw = scenario.sweep
     grid: dict[str, list[Any]] = sw["grid"]
     rnd: dict[str, dict[str, Any]] = sw["random"]
@@ -324,13 +372,18 @@ def expand(scenario: Scenario) -> list[RunSpec]:
     memo: dict[Any, Any] = {}  # one registry snapshot for the whole sweep
     fields = {k: lookup_field(k, None, memo) for k in list(grid) + list(rnd)}
     grid_keys = list(grid)
-    points = list(itertools.product(*(grid[k] for k in grid_keys))) if grid_keys else [()]
+    points = itertools.product(*(grid[k] for k in grid_keys)) if grid_keys else [()]
     specs: list[RunSpec] = []
     seen: dict[str, int] = {}
     problems: list[str] = []
     label = f"{scenario.source} [sweep]"
+    every = max(1, total // 200)
+    count = 0
     for point in points:
         for draw in range(runs):
+            count += 1
+            if progress is not None and (count % every == 0 or count == total):
+                progress(count, total)
             swept: dict[str, Any] = dict(zip(grid_keys, point))
             for key in sorted(rnd):
                 rng = np.random.default_rng(np.random.SeedSequence([sw["seed"], draw, _key_int(key)]))

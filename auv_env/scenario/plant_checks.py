@@ -1,0 +1,143 @@
+"""Checks of ``plant.overrides`` at load time, for both plants, before anything runs.
+
+The hydrodynamics plugin (``src/remus_hydro.c``) parses its config when the model compiles; an
+entry it refuses would surface only as a failed run at t = 0, and the reduced plant does not read
+some entries at all. These checks apply the plugin's rules in Python (the same keys, the same
+accepted values), and refuse coefficients no vehicle can have: a weight or buoyancy below zero,
+and added-mass terms that make the vehicle's total inertia ``M_RB + M_A`` indefinite (no longer
+positive definite, so an acceleration no longer follows from a force).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from auv_env.scenario.fields import format_value
+
+#: force parts ``terms`` may name (besides ``all`` and ``none``), as the plugin parses them
+TERMS = ("added_mass", "drag", "lift", "fins", "propulsion", "hydrostatics")
+#: coefficients the plugin accepts as ``inf``
+INF_OK = {"fin_limit", "fin_rate", "thrust_min", "thrust_max"}
+#: the added-mass coefficients (the plugin puts them into the mass matrix)
+ADDED_MASS = (
+    "X_udot",
+    "Y_vdot",
+    "Z_wdot",
+    "K_pdot",
+    "M_qdot",
+    "N_rdot",
+    "Y_rdot",
+    "N_vdot",
+    "Z_qdot",
+    "M_wdot",
+)
+
+
+@functools.cache
+def _params() -> Any:
+    from auv_env.vehicle import load_vehicle_params
+
+    return load_vehicle_params()
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    x, y, z = r
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def total_inertia(coef: Mapping[str, float]) -> np.ndarray:
+    """``M_RB + M_A`` (6 x 6, SNAME body axes, about the body origin) with the coefficients ``coef``."""
+    p = _params()
+    m, r_g = p.mass, p.r_G
+    m_rb = np.zeros((6, 6))
+    m_rb[:3, :3] = m * np.eye(3)
+    m_rb[:3, 3:] = -m * _skew(r_g)
+    m_rb[3:, :3] = m * _skew(r_g)
+    m_rb[3:, 3:] = np.diag(p.inertia_origin)
+    c = coef
+    m_a = -np.array(
+        [
+            [c["X_udot"], 0, 0, 0, 0, 0],
+            [0, c["Y_vdot"], 0, 0, 0, c["Y_rdot"]],
+            [0, 0, c["Z_wdot"], 0, c["Z_qdot"], 0],
+            [0, 0, 0, c["K_pdot"], 0, 0],
+            [0, 0, c["M_wdot"], 0, c["M_qdot"], 0],
+            [0, c["N_vdot"], 0, 0, 0, c["N_rdot"]],
+        ],
+        dtype=float,
+    )
+    return m_rb + m_a
+
+
+def check_overrides(overrides: Mapping[str, Any], add: Callable[[str, str], None]) -> None:
+    """Reports every refused ``plant.overrides`` entry with ``add(key path, message)``."""
+    p = _params()
+    coef = dict(p.coef)
+    bad: set[str] = set()
+
+    def refuse(key: str, why: str) -> None:
+        bad.add(key)
+        path = f"plant.overrides.{key}"
+        add(path, f"{path} = {format_value(overrides[key])}: {why}")
+
+    for key, value in overrides.items():
+        if key == "terms":
+            tokens = [t for t in str(value).replace(",", " ").split() if t]
+            unknown = [t for t in tokens if t not in (*TERMS, "all", "none")]
+            if not tokens or unknown:
+                refuse(key, f'expected "all", "none" or names from: {" ".join(TERMS)}')
+        elif key == "r_B":
+            try:
+                xyz = [float(t) for t in str(value).split()]
+            except ValueError:
+                xyz = []
+            if len(xyz) != 3 or not all(math.isfinite(v) for v in xyz):
+                refuse(key, 'expected three numbers [m], e.g. "0 0 0"')
+        elif isinstance(value, float):
+            if math.isnan(value) or (math.isinf(value) and key not in INF_OK):
+                refuse(key, "expected a finite number")
+            else:
+                coef[key] = value
+    for key, ok, why in (
+        ("W", coef["W"] > 0, "must be > 0 [N] (the weight; a vehicle has positive mass)"),
+        ("B", coef["B"] >= 0, "must be >= 0 [N] (the buoyancy)"),
+        (
+            "thrust_max",
+            coef["thrust_max"] >= coef["thrust_min"],
+            f"must be >= thrust_min = {coef['thrust_min']:g} [N]",
+        ),
+        (
+            "thrust_min",
+            coef["thrust_min"] <= coef["thrust_max"],
+            f"must be <= thrust_max = {coef['thrust_max']:g} [N]",
+        ),
+        ("X_prop", coef["X_prop"] != 0, "must be non-zero (the nominal thrust [N])"),
+        (
+            "N_vdot",
+            coef["N_vdot"] == coef["Y_rdot"],
+            f"must equal Y_rdot = {coef['Y_rdot']:g} (M_A is symmetric)",
+        ),
+        (
+            "M_wdot",
+            coef["M_wdot"] == coef["Z_qdot"],
+            f"must equal Z_qdot = {coef['Z_qdot']:g} (M_A is symmetric)",
+        ),
+    ):
+        if key in overrides and key not in bad and not ok:
+            refuse(key, why)
+    touched = [k for k in ADDED_MASS if k in overrides and k not in bad]
+    if touched and not bad.intersection(ADDED_MASS):
+        sym = total_inertia(coef)
+        sym = 0.5 * (sym + sym.T)
+        low = float(np.linalg.eigvalsh(sym)[0])
+        if not low > 0:
+            refuse(
+                touched[0],
+                "the vehicle's inertia M_RB + M_A would not be positive definite (smallest eigenvalue "
+                f"{low:.4g}); added-mass coefficients are negative, or small beside the rigid body's",
+            )
