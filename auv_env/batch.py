@@ -546,7 +546,7 @@ class _Supervisor:
                 continue
             tries = len(self.deaths[spec.run_id])
             error = (
-                f"worker died: this run killed its worker process {tries} times out of {tries} tries "
+                f"worker died: this run killed its worker process each of the {tries} times it ran alone "
                 f"({why}); the run is the culprit (a crash in its controller or plant, or out of memory)"
             )
             self._record(spec, _failed_summary(spec, error))
@@ -566,6 +566,10 @@ def execute_remote(
     batch of one that times out is recorded as timed out). The stuck thread stays in the worker.
     """
     import pyarrow.parquet as pq
+
+    import auv_env.plants.mujoco6dof  # noqa: F401 (imported before the clocks start: a fresh
+    import auv_env.plants.reduced3  # noqa: F401   worker's imports are not the run's time)
+    from auv_env.scenario import build  # noqa: F401
 
     if isinstance(specs, RunSpec):
         specs = [specs]
@@ -712,8 +716,8 @@ def _run_dask(
                     else:
                         n = deaths[spec.run_id]
                         error = (
-                            f"worker died: this run lost its Dask worker {n} times out of {n} tries "
-                            f"({type(exc).__name__}); the run is the culprit"
+                            f"worker died: this run lost its Dask worker each of the {n} times it ran "
+                            f"alone ({type(exc).__name__}); the run is the culprit"
                         )
                         write(spec, _failed_summary(spec, error), None)
                     continue
