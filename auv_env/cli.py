@@ -61,13 +61,14 @@ class _LazyGroup(click.Group):
 
     def invoke(self, ctx: click.Context) -> Any:
         from auv_env.batch import Interrupted, SchedulerLost
+        from auv_env.cli import InputError as ModuleInputError  # this file may also run as __main__
         from auv_env.outputs import FolderBusyError
         from auv_env.scenario.errors import ScenarioError
 
         debug = bool(ctx.obj and ctx.obj.get("debug"))
         try:
             return super().invoke(ctx)
-        except (ScenarioError, InputError, FolderBusyError) as e:
+        except (ScenarioError, InputError, ModuleInputError, FolderBusyError) as e:
             if debug:
                 raise
             click.echo(f"error: {e}", err=True)
@@ -156,12 +157,12 @@ def check_out_dir(out: pathlib.Path, option: str = "--out") -> pathlib.Path:
     return out
 
 
-def _print_warnings(settings_list: Any, source: str) -> None:
+def _print_warnings(settings_list: Any, source: str, timeout: float | None) -> None:
     from auv_env.scenario import cost
 
     worst = max(settings_list, key=cost.predicted_wall_time, default=None)
     if worst is not None:
-        for w in cost.warnings(worst, source):
+        for w in cost.warnings(worst, source, timeout):
             click.echo(f"warning: {w}", err=True)
 
 
@@ -220,7 +221,7 @@ def _run_progress_bar(enabled: bool):
 @click.option(
     "--out",
     "out_dir",
-    type=click.Path(file_okay=False, path_type=pathlib.Path),
+    type=click.Path(path_type=pathlib.Path),
     default=None,
     help="Output folder; the run writes OUT/<run id>/ [default: runs/ under the current directory].",
 )
@@ -262,7 +263,7 @@ def run_command(
     spec = single_run(sc)
     check_out_dir(out)
     if not quiet:
-        _print_warnings([spec.settings], str(scenario))
+        _print_warnings([spec.settings], str(scenario), run_timeout)
     # a single run always runs (and replaces an earlier result with the same id once it completes)
     with _run_progress_bar(enabled=not quiet) as on_progress:
         report = batch.run_many(
@@ -319,7 +320,7 @@ def run_command(
 @click.option(
     "--out",
     "out_dir",
-    type=click.Path(file_okay=False, path_type=pathlib.Path),
+    type=click.Path(path_type=pathlib.Path),
     default=None,
     help="Output folder [default: runs/<scenario name>/ under the current directory].",
 )
@@ -407,7 +408,7 @@ def sweep_command(
     out = out_dir if out_dir is not None else outputs.default_out_dir() / sc.name
     check_out_dir(out)
     specs = _expand_with_progress(sc, n, max_runs, progress)
-    _print_warnings([s.settings for s in specs], str(scenario))
+    _print_warnings([s.settings for s in specs], str(scenario), run_timeout)
     where = (
         f"Dask scheduler {scheduler}" if scheduler else f"{workers or batch.default_workers()} local workers"
     )

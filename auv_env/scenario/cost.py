@@ -113,8 +113,11 @@ def wall_text(seconds: float) -> str:
     return f"{seconds / 86400:.1f} days"
 
 
-def warnings(settings: Mapping[str, Any], source: str) -> list[str]:
-    """Warnings about a run that will take long (one line each, naming the keys)."""
+def warnings(settings: Mapping[str, Any], source: str, timeout: float | None = None) -> list[str]:
+    """Warnings about a run that will take long (one line each, naming the keys).
+
+    ``timeout`` is the limit given on the command line, if any (it replaces the scenario's).
+    """
     wall = predicted_wall_time(settings)
     if wall <= WARN_WALL_S:
         return []
@@ -122,5 +125,9 @@ def warnings(settings: Mapping[str, Any], source: str) -> list[str]:
     return [
         f"{source}: plant.timestep = {dt!r} with duration = {duration!r}: about {wall_text(wall)} of "
         f"wall time predicted per run ({duration / dt:.3g} physics steps); its time limit is "
-        f"{wall_text(run_timeout(settings))} (limits.run_timeout)"
+        + (
+            f"{wall_text(timeout)} (--run-timeout)"
+            if timeout
+            else f"{wall_text(run_timeout(settings))} (limits.run_timeout)"
+        )
     ]
