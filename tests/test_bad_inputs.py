@@ -207,8 +207,8 @@ def test_added_mass_that_makes_the_inertia_indefinite(scenario, tmp_path, plant)
     refused(
         res,
         "--set plant.overrides.M_qdot=1000: plant.overrides.M_qdot = 1000.0: the vehicle's inertia "
-        f"M_RB + M_A would not be positive definite (smallest eigenvalue {low:.4g}); added-mass coefficients are "
-        "negative, or small beside the rigid body's",
+        f"M_RB + M_A would not be positive definite (smallest eigenvalue {low:.4g}); added-mass "
+        "coefficients are negative, or small beside the rigid body's",
     )
     # a plausible change is accepted
     assert (
@@ -229,8 +229,8 @@ def test_a_run_that_would_not_fit_in_memory(scenario, tmp_path):
     refused(
         res,
         "--set duration=1e5: duration = 100000.0: the run's time series would need about "
-        f"{cost.gib(need)} of memory (10000000 samples of 0.01 s x about {settings_cols} columns), more than 4 GiB "
-        "(limits.memory = 4096 MiB); shorten duration, lengthen the controller's sample_time, set "
+        f"{cost.gib(need)} of memory (10000000 samples of 0.01 s x about {settings_cols} columns), more "
+        "than 4 GiB (limits.memory = 4096 MiB); shorten duration, lengthen the controller's sample_time, set "
         "logging.hydro = false or raise limits.memory",
     )
     assert need == pytest.approx(
