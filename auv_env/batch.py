@@ -453,6 +453,9 @@ class _Supervisor:
             self.workers.clear()
 
     def _start_tasks(self) -> None:
+        for w in [w for w in self.workers if w.task is None and not w.proc.is_alive()]:
+            w.kill()  # died while idle (killed from outside): replaced below
+            self.workers.remove(w)
         idle = [w for w in self.workers if w.task is None]
         while self.queue and (idle or len(self.workers) < self.n):
             if idle:
@@ -461,7 +464,12 @@ class _Supervisor:
                 w = _Worker(self.ctx, self.out, self.engine, self.run_progress is not None)
                 self.workers.append(w)
             task = self.queue.popleft()
-            w.assign(task, [self.limit_of(s) for s in task.specs])
+            try:
+                w.assign(task, [self.limit_of(s) for s in task.specs])
+            except OSError:  # the worker died before it could take the task: a fresh one takes it
+                self.queue.appendleft(task)
+                w.kill()
+                self.workers.remove(w)
 
     def _wait(self) -> None:
         busy = [w for w in self.workers if w.task is not None]
