@@ -628,11 +628,13 @@ def check_scheduler(address: str, timeout: float = 3.0) -> None:
     import urllib.parse
 
     u = urllib.parse.urlsplit(address if "://" in address else f"tcp://{address}")
+    if u.scheme not in ("tcp", "tls"):  # inproc://, ucx://: left to Dask
+        return
     try:
         port = u.port
     except ValueError:
         port = None
-    if u.scheme not in ("tcp", "tls") or not u.hostname or port is None or u.path not in ("", "/"):
+    if not u.hostname or port is None or u.path not in ("", "/"):
         raise ValueError(f"--scheduler {address}: not a scheduler address; expected tcp://host:port")
     try:
         with socket.create_connection((u.hostname, port), timeout=timeout):
@@ -642,22 +644,19 @@ def check_scheduler(address: str, timeout: float = 3.0) -> None:
         raise ValueError(f"--scheduler {address}: cannot connect ({why})") from None
     if u.scheme == "tls":
         return
+    import asyncio
+
     from distributed.comm.core import CommClosedError, connect
-    from distributed.utils import sync
 
     async def handshake() -> None:
         comm = await connect(address if "://" in address else f"tcp://{address}", timeout=timeout)
         try:
             await comm.write({"op": "identity"})
-            import asyncio
-
             reply = await asyncio.wait_for(comm.read(), timeout)
         finally:
             await comm.close()
         if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
             raise OSError("it is not a Dask scheduler")
-
-    import asyncio
 
     try:
         asyncio.run(asyncio.wait_for(handshake(), timeout + 1))
@@ -666,7 +665,6 @@ def check_scheduler(address: str, timeout: float = 3.0) -> None:
         if isinstance(e, asyncio.TimeoutError | TimeoutError):
             why = f"no answer within {timeout:g} s"
         raise ValueError(f"--scheduler {address}: no Dask scheduler answered ({why})") from None
-    del sync
 
 
 def _run_dask(
