@@ -581,6 +581,7 @@ def execute_remote(
 
     if isinstance(specs, RunSpec):
         specs = [specs]
+    _warm_up(specs[0])
     limits = list(limits) if limits is not None else [None] * len(specs)
     results: dict[str, tuple[dict[str, Any], bytes | None]] = {}
 
@@ -604,7 +605,8 @@ def execute_remote(
     thread = threading.Thread(target=work, daemon=True, name="auv-run")
     thread.start()
     total = sum(x for x in limits if x is not None) if all(x is not None for x in limits) else None
-    thread.join(None if total is None else total + KILL_GRACE_S)
+    # the backstop for a thread that never reports progress again (a sleeping controller)
+    thread.join(None if total is None else total + max(KILL_GRACE_S, total / len(specs)))
     out: list[tuple[str, dict[str, Any] | None, bytes | None]] = []
     for spec, limit in zip(specs, limits, strict=True):
         if spec.run_id in results:
@@ -615,6 +617,25 @@ def execute_remote(
         else:
             out.append((spec.run_id, None, None))
     return out
+
+
+_WARM: set[str] = set()
+
+
+def _warm_up(spec: RunSpec) -> None:
+    """Builds one run's objects once per worker process and plant kind, before any clock starts.
+
+    A fresh cluster worker's first run otherwise pays for reading the model, the controller
+    registry and first calls into the libraries, which on a loaded machine can exceed a short limit.
+    """
+    kind = spec.settings["plant"]["kind"]
+    if kind in _WARM:
+        return
+    from auv_env.scenario import build
+
+    with contextlib.suppress(Exception):  # a run that cannot be built fails in its own right later
+        build.make_run(spec.settings)
+    _WARM.add(kind)
 
 
 def check_scheduler(address: str, timeout: float = 3.0) -> None:
