@@ -68,6 +68,14 @@ class _LazyGroup(click.Group):
         debug = bool(ctx.obj and ctx.obj.get("debug"))
         try:
             return super().invoke(ctx)
+        except click.exceptions.NoArgsIsHelpError:
+            raise
+        except click.UsageError as e:  # a bad option or argument: one line, like every input error
+            if debug:
+                raise
+            where = f" (see 'auv {e.ctx.info_name} --help')" if e.ctx is not None and e.ctx.parent else ""
+            click.echo(f"error: {_one_line(e.format_message())}{where}", err=True)
+            ctx.exit(EXIT_INPUT)
         except (ScenarioError, InputError, ModuleInputError, FolderBusyError) as e:
             if debug:
                 raise
