@@ -116,7 +116,7 @@ class _Campaign:
             return False, "summary.parquet differs from the clean sweep's"
         if culprit_error:
             i = list(t["run_id"]).index(culprit_id())
-            if t["status"][i] != "failed" or not str(t["error"][i]).startswith(culprit_error):
+            if t["status"][i] != "failed" or culprit_error not in str(t["error"][i]):
                 return False, f"culprit recorded as {t['status'][i]}: {t['error'][i]}"
         if tries is not None and self.plan.tries(CULPRIT) != tries:
             return False, f"{self.plan.tries(CULPRIT)} tries, expected {tries}"

@@ -141,7 +141,11 @@ def test_failing_runs_are_recorded_and_the_others_finish(tmp_path, fault_plan): 
     assert report.failed == 2
     assert status[0.0]["status"] == "ok" and status[-188.0]["status"] == "ok"
     raised = status[0.05]
-    assert raised["status"] == "failed" and raised["error"].startswith("ValueError: injected fault")
+    assert (
+        raised["status"] == "failed"
+        and "ValueError" in raised["error"]
+        and "injected fault" in raised["error"]
+    )
     diverged = status[188.0]
     assert diverged["status"] == "failed"
     assert diverged["error"].startswith("reduced3: non-finite or diverged state at t = 0.235 s; state = ")

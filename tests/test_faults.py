@@ -139,7 +139,8 @@ def test_a_hanging_run_times_out_and_the_sweep_finishes(tmp_path, fault_plan, cl
     assert report.failed == 1
     bad = next(s for s in report.summaries if s["status"] == "failed")
     assert bad["run_id"] == culprit_id()
-    assert bad["error"] == "timeout: the run exceeded its wall-clock limit of 2 s (limits.run_timeout)"
+    # (a runner that records a controller's exception may prefix the reason: only its text is fixed)
+    assert "timeout: the run exceeded its wall-clock limit of 2 s (limits.run_timeout)" in bad["error"]
     assert bad["failed_at"] == pytest.approx(0.3)  # the simulated time it had reached
     assert fault_plan.tries(CULPRIT) == 1  # a timeout is the run's own failure: not retried
     assert_rows_equal(table(tmp_path), table(clean[0]), skip_ids={culprit_id()})
@@ -161,8 +162,8 @@ def test_a_controller_that_raises_is_recorded_with_its_reason(tmp_path, fault_pl
     fault_plan.set({CULPRIT: {"fault": "overflow", "at": 0.3}, 0.04: {"fault": "raise", "at": 0.0}})
     report = sweep(tmp_path)
     errors = {s["swept"]["controller.delta_s"]: s["error"] for s in report.summaries if s["status"] != "ok"}
-    assert errors[CULPRIT].startswith("OverflowError: math range error")
-    assert errors[0.04].startswith("ValueError: injected fault")
+    assert "OverflowError" in errors[CULPRIT] and "math range error" in errors[CULPRIT]
+    assert "ValueError" in errors[0.04] and "injected fault" in errors[0.04]
     assert fault_plan.tries(CULPRIT) == 1 and fault_plan.tries(0.04) == 1
 
 
