@@ -835,7 +835,7 @@ def completed_summary(out_dir: pathlib.Path, spec: RunSpec) -> dict[str, Any] | 
 
 
 @contextlib.contextmanager
-def _signals_raise() -> Iterator[None]:
+def signals_raise() -> Iterator[None]:
     """SIGTERM and SIGINT raise :class:`Interrupted` in this (main) thread while the block runs."""
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -930,7 +930,7 @@ def run_many(
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    with outputs.sweep_lock(out), _signals_raise():
+    with outputs.sweep_lock(out), signals_raise():
         outputs.remove_stale_temporaries(out)
         results: dict[str, dict[str, Any]] = {}
         todo: list[RunSpec] = []

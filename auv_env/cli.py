@@ -60,14 +60,15 @@ class _LazyGroup(click.Group):
         return cmd
 
     def invoke(self, ctx: click.Context) -> Any:
-        from auv_env.batch import Interrupted, SchedulerLost
+        from auv_env.batch import Interrupted, SchedulerLost, signals_raise
         from auv_env.cli import InputError as ModuleInputError  # this file may also run as __main__
         from auv_env.outputs import FolderBusyError
         from auv_env.scenario.errors import ScenarioError
 
         debug = bool(ctx.obj and ctx.obj.get("debug"))
         try:
-            return super().invoke(ctx)
+            with signals_raise():  # SIGTERM too ends with a message and 143, while loading as well
+                return super().invoke(ctx)
         except click.exceptions.NoArgsIsHelpError:
             raise
         except click.UsageError as e:  # a bad option or argument: one line, like every input error
