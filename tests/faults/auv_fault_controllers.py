@@ -17,6 +17,7 @@ tries of the run fault (-1: every try); tries are counted with files beside the 
 from __future__ import annotations
 
 import ctypes
+import faulthandler
 import json
 import os
 import pathlib
@@ -78,6 +79,7 @@ class Faulty(ConstantCommand):
             while True:
                 pass
         elif kind == "crash":
+            faulthandler.disable()  # no traceback dump (pytest enables it): a plain crash
             ctypes.string_at(0)
         elif kind == "kill":
             os.kill(os.getpid(), signal.SIGKILL)
