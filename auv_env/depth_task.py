@@ -79,6 +79,14 @@ def action_bounds(
     return np.array([low[c] for c in names], float), np.array([high[c] for c in names], float)
 
 
+def thrust_limits(settings: Mapping[str, Any]) -> tuple[float, float]:
+    """(min, max) thrust [N]: the vehicle file's ``thrust_min``, ``thrust_max`` or their plant overrides."""
+    from auv_env.vehicle import load_vehicle_params
+
+    coef = {**load_vehicle_params().coef, **settings["plant"]["overrides"]}
+    return float(coef["thrust_min"]), float(coef["thrust_max"])
+
+
 def channel_names(channels: str) -> tuple[str, ...]:
     """The command channels of the ``channels`` option (see :data:`CHANNEL_SETS`).
 

@@ -40,7 +40,7 @@ import numpy as np
 from gymnasium import spaces
 
 from auv_env import depth_task as task
-from auv_env.depth_task import OBSERVATION, LossLimits, RewardWeights
+from auv_env.depth_task import OBSERVATION, LossLimits, RewardWeights, thrust_limits
 from auv_env.gym_registration import ENV_ID
 from auv_env.plants.base import Command, Disturbance, PlantDivergedError, PlantState, steps_for
 from auv_env.references import Constant
@@ -64,14 +64,6 @@ def _settings(scenario: Any, overrides: Iterable[str]) -> dict[str, Any]:
     raise TypeError(
         f"scenario must be a path, a Scenario or resolved settings, got {type(scenario).__name__}"
     )
-
-
-def thrust_limits(settings: Mapping[str, Any]) -> tuple[float, float]:
-    """(min, max) thrust [N]: the vehicle file's ``thrust_min``, ``thrust_max`` or their plant overrides."""
-    from auv_env.vehicle import load_vehicle_params
-
-    coef = {**load_vehicle_params().coef, **settings["plant"]["overrides"]}
-    return float(coef["thrust_min"]), float(coef["thrust_max"])
 
 
 def helper_controller(controller: Any, channels: str) -> Any:
