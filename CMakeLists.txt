@@ -13,6 +13,17 @@ endif()
 string(REPLACE "\n" ";" _mj_lines "${_mj_out}")
 list(GET _mj_lines 0 MUJOCO_DIR)
 list(GET _mj_lines 1 MUJOCO_VERSION)
+
+# The plugin uses MuJoCo's C API and ABI (mjpPlugin, mjModel/mjData layout) of this version range;
+# pyproject.toml's `mujoco` requirements state the same range (tests/test_packaging.py checks both).
+set(AUV_MUJOCO_MIN "4.0.1")
+set(AUV_MUJOCO_BELOW "4.1")
+if(MUJOCO_VERSION VERSION_LESS AUV_MUJOCO_MIN OR NOT MUJOCO_VERSION VERSION_LESS AUV_MUJOCO_BELOW)
+  message(FATAL_ERROR
+    "mujoco ${MUJOCO_VERSION} (at ${MUJOCO_DIR}) is outside the range the hydrodynamics plugin is "
+    "written for: >=${AUV_MUJOCO_MIN},<${AUV_MUJOCO_BELOW}. Install a mujoco in that range "
+    "(pip install \"mujoco>=${AUV_MUJOCO_MIN},<${AUV_MUJOCO_BELOW}\") and build again.")
+endif()
 find_library(MUJOCO_LIB NAMES "libmujoco.so.${MUJOCO_VERSION}" mujoco PATHS "${MUJOCO_DIR}" NO_DEFAULT_PATH REQUIRED)
 message(STATUS "MuJoCo ${MUJOCO_VERSION}: ${MUJOCO_DIR}")
 

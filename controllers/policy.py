@@ -25,6 +25,7 @@ wraps a callable directly.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib
 import re
 from collections.abc import Callable
@@ -50,6 +51,14 @@ _IMPORT_PATH = re.compile(r"[A-Za-z_][\w.]*:[A-Za-z_][\w.]*")
 POLICY_CHANNELS = {"all": CHANNELS, "depth": ("delta_s",)}
 
 
+@functools.cache
+def _surge_drag() -> float:
+    """-X_u|u| [kg/m] from the vehicle's model file (read once per process)."""
+    from auv_env.vehicle import load_vehicle_params
+
+    return -load_vehicle_params().coef["X_uabsu"]
+
+
 def linear_feedback(obs: np.ndarray) -> np.ndarray:
     """A hand-written policy of the environment's form: linear feedback from the observation.
 
@@ -66,15 +75,18 @@ def linear_feedback(obs: np.ndarray) -> np.ndarray:
         (delta_s [rad], delta_r [rad], thrust [N]).
     """
     from auv_env.depth_task import OBSERVATION, wrap
-    from auv_env.vehicle import load_vehicle_params
 
     o = dict(zip(OBSERVATION, np.asarray(obs, dtype=float)))
     theta_c = 0.3 * (o["depth"] - o["z_ref"])
     delta_s = 2.0 * (o["theta"] - theta_c) + 1.5 * o["q"]
     delta_r = -(float(wrap(o["psi_ref"] - o["psi"])) - o["r"])
-    drag = -load_vehicle_params().coef["X_uabsu"] * o["u_ref"] * abs(o["u_ref"])
-    thrust = drag + 10.0 * (o["u_ref"] - o["u"])
+    thrust = _surge_drag() * o["u_ref"] * abs(o["u_ref"]) + 10.0 * (o["u_ref"] - o["u"])
     return np.array([delta_s, delta_r, thrust])
+
+
+def linear_depth_feedback(obs: np.ndarray) -> np.ndarray:
+    """The stern-plane part of :func:`linear_feedback`, (delta_s [rad],), for ``channels = "depth"``."""
+    return linear_feedback(obs)[:1]
 
 
 def load_callable(path: str) -> Callable[[np.ndarray], Any]:

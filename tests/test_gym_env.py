@@ -1,0 +1,257 @@
+"""auv_testbed/DepthTracking-v0: built from scenario files, checked by Gymnasium, equal to ``auv run``."""
+
+import math
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import auv_env  # noqa: F401 (registers the environment)
+from auv_env import depth_task as task
+from auv_env.gym_registration import ENV_ID
+from auv_env.scenario import build
+from auv_env.scenario.load import load_scenario
+from controllers.policy import linear_depth_feedback, linear_feedback
+
+LIMITED = "scenarios/paper_case1_6dof_limited.toml"
+#: 10 s of the limited Case 1 with half the paper's D_out from 2 s, noise and a Gauss-Markov current
+NOISY = [
+    "duration=10.0",
+    "disturbance.d_out.t_start=2.0",
+    "disturbance.d_out.scale=0.5",
+    "noise.kind=gaussian",
+    "noise.depth=0.02",
+    "noise.theta=0.002",
+    "noise.q=0.001",
+    "disturbance.current.kind=gauss_markov",
+    "disturbance.current.sigma=[0.05, 0.05, 0.0]",
+    "disturbance.current.tau=5.0",
+]
+#: Gymnasium's advice for spaces it cannot know are physical (real units, unbounded measurements)
+ADVICE = (
+    "For Box action spaces, we recommend using a symmetric and normalized space",
+    "A Box observation space minimum value is -infinity",
+    "A Box observation space maximum value is infinity",
+)
+
+
+def fly(env, policy, seed=None):
+    """Runs one episode with ``policy``; (true z per step start, rewards, infos, last flags)."""
+    obs, info = env.reset(seed=seed)
+    zs, rewards, infos = [], [], []
+    while True:
+        zs.append(env.unwrapped.plant.state.position_ned[2])
+        obs, r, terminated, truncated, info = env.step(policy(obs))
+        rewards.append(r)
+        infos.append(info)
+        if terminated or truncated:
+            return np.array(zs), np.array(rewards), infos, (terminated, truncated)
+
+
+def test_registered_on_import_and_by_module_prefix():
+    assert ENV_ID in gymnasium.registry
+    env = gymnasium.make("auv_env:" + ENV_ID, scenario=LIMITED)
+    assert env.unwrapped.spec.id == ENV_ID
+    env.close()
+
+
+@pytest.mark.parametrize("channels", ["all", "depth"])
+def test_gymnasium_env_checker_passes(channels):
+    env = gymnasium.make(
+        ENV_ID, scenario=LIMITED, channels=channels, render_mode="rgb_array", render_size=(64, 48)
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=channels == "depth")
+    others = [str(w.message) for w in caught if not any(a in str(w.message) for a in ADVICE)]
+    assert others == []
+    env.close()
+
+
+def test_spaces_come_from_the_scenario_and_the_vehicle_file():
+    env = gymnasium.make(ENV_ID, scenario=LIMITED)
+    a, o = env.action_space, env.observation_space
+    # fins +-13.6 deg from [actuators], thrust 0..10 N from models/remus100/remus100.xml
+    np.testing.assert_array_equal(a.low, [-0.2374, -0.2374, 0.0])
+    np.testing.assert_array_equal(a.high, [0.2374, 0.2374, 10.0])
+    assert o.shape == (16,) and o.dtype == np.float64
+    obs, info = env.reset()
+    m = dict(zip(task.OBSERVATION, obs))
+    # the file's initial state and references: z = 4 m, u = 1.54 m/s; z_d = 5 + 1.5 sin(pi t/10)
+    assert (m["depth"], m["u"], m["z_ref"], m["u_ref"], m["psi_ref"]) == (4.0, 1.54, 5.0, 1.54, 0.0)
+    assert m["z_ref_dot"] == pytest.approx(1.5 * math.pi / 10)
+    assert info == {"t": 0.0, "seed": 0}
+    depth = gymnasium.make(ENV_ID, scenario=LIMITED, channels="depth", overrides=["actuators.fin_limit=0.1"])
+    np.testing.assert_array_equal(depth.action_space.low, [-0.1])
+    wide = gymnasium.make(ENV_ID, scenario=LIMITED, overrides=["plant.overrides.thrust_max=20.0"])
+    assert wide.action_space.high[2] == 20.0
+
+
+def test_same_actions_give_the_numbers_of_auv_run_bit_for_bit():
+    """The policy controller in a scenario run and the same policy in the env: identical trajectories."""
+    settings = load_scenario(LIMITED, [*NOISY, "controller.name=policy"]).settings
+    result = build.run(settings)
+    assert result.status == "ok"
+    env = gymnasium.make(ENV_ID, scenario=LIMITED, overrides=NOISY, control_period=0.01)
+    zs, rewards, infos, (terminated, truncated) = fly(env, linear_feedback)
+    assert (terminated, truncated) == (False, True)
+    assert len(zs) == len(result.t) == 1000
+    np.testing.assert_array_equal(zs, result.columns["z"])
+    applied = np.array([i["applied"] for i in infos])
+    np.testing.assert_array_equal(applied[:, 0], result.columns["delta_s"])
+    np.testing.assert_array_equal(applied[:, 2], result.columns["thrust"])
+    # the return is minus the integral of the squared depth error (rectangle rule at t_1 .. t_n)
+    e = np.array([i["depth_error"] for i in infos])
+    np.testing.assert_allclose(
+        e[:-1], (result.columns["z"] - result.columns["z_ref"])[1:], rtol=0, atol=1e-12
+    )
+    assert rewards.sum() == pytest.approx(-0.01 * np.sum(e**2), rel=1e-12)
+
+
+def test_seeds_reproduce_and_differ():
+    env = gymnasium.make(ENV_ID, scenario=LIMITED, overrides=[*NOISY, "duration=1.0"])
+    a = fly(env, linear_feedback, seed=3)[0]
+    b = fly(env, linear_feedback, seed=3)[0]
+    c = fly(env, linear_feedback, seed=4)[0]
+    np.testing.assert_array_equal(a, b)
+    assert np.max(np.abs(a - c)) > 1e-6
+
+
+def test_reward_parts_add_up_and_are_the_documented_squares():
+    weights = {"depth": 2.0, "heading": 3.0, "speed": 5.0, "fins": 7.0}
+    env = gymnasium.make(ENV_ID, scenario=LIMITED, reward_weights=weights)
+    env.reset()
+    obs, reward, *_, info = env.step(np.array([0.1, -0.05, 3.86]))
+    p = info["reward_parts"]
+    assert set(p) == set(task.REWARD_PARTS)
+    assert reward == pytest.approx(sum(p.values()), rel=1e-15)
+    s, dt = env.unwrapped.plant.state, 0.01
+    m = dict(zip(task.OBSERVATION, obs))
+    assert p["depth"] == pytest.approx(-dt * 2.0 * (s.position_ned[2] - m["z_ref"]) ** 2, rel=1e-12)
+    assert p["heading"] == pytest.approx(-dt * 3.0 * s.euler[2] ** 2, rel=1e-12)
+    assert p["speed"] == pytest.approx(-dt * 5.0 * (s.nu[0] - 1.54) ** 2, rel=1e-12)
+    # the fins are servo-free in this scenario: applied = commanded
+    assert p["fins"] == pytest.approx(-dt * 7.0 * (0.1**2 + 0.05**2), rel=1e-12)
+    with pytest.raises(ValueError, match="unknown reward part 'depht'; parts: depth, heading"):
+        gymnasium.make(ENV_ID, scenario=LIMITED, reward_weights={"depht": 1.0})
+
+
+def test_lost_terminates_and_the_duration_truncates():
+    # a constant full nose-down fin: the vehicle pitches down past 30 deg within 10 s
+    env = gymnasium.make(
+        ENV_ID,
+        scenario=LIMITED,
+        overrides=["duration=10.0"],
+        reward_weights={"lost": 100.0},
+        loss_limits={"pitch": math.radians(30.0)},
+    )
+    zs, rewards, infos, flags = fly(env, lambda obs: np.array([0.2374, 0.0, 3.86]))
+    assert flags == (True, False)
+    last = infos[-1]
+    assert last["lost"] and env.unwrapped.plant.state.euler[1] < -math.radians(30)
+    assert last["reward_parts"]["lost"] == -100.0
+    assert not infos[-2]["lost"] and infos[-2]["reward_parts"]["lost"] == 0.0
+    # thresholds are options: a 1 cm depth-error limit from t = 0 ends the episode at once
+    strict = gymnasium.make(ENV_ID, scenario=LIMITED, loss_limits={"depth_error": 0.01, "after": 0.0})
+    strict.reset()
+    assert strict.step(np.array([0.0, 0.0, 3.86]))[2] is True
+    short = gymnasium.make(ENV_ID, scenario=LIMITED, overrides=["duration=0.5"], control_period=0.05)
+    assert fly(short, linear_feedback)[3] == (False, True)
+    assert short.unwrapped.n_steps == 10
+
+
+def test_lost_is_the_verdict_definition():
+    limits = task.LossLimits()
+    t = np.array([5.0, 10.0, 10.0, 3.0, 50.0])
+    e = np.array([6.0, 5.0, -5.01, 0.0, 0.0])
+    theta = np.array([0.0, 0.0, 0.0, -math.radians(60.5), math.radians(59.9)])
+    np.testing.assert_array_equal(task.lost(t, e, theta, limits), [False, False, True, True, False])
+
+
+def test_divergence_terminates_with_the_reason():
+    env = gymnasium.make(ENV_ID, scenario=LIMITED)
+    env.reset()
+    obs0 = env.unwrapped._observe()
+    env.unwrapped.plant.data.qvel[0] = 80.0  # beyond the plant's 50 m/s divergence bound
+    obs, reward, terminated, truncated, info = env.step(np.array([0.0, 0.0, 3.86]))
+    assert (terminated, truncated) == (True, False)
+    assert "state diverged" in info["diverged"]
+    np.testing.assert_array_equal(obs, obs0)
+
+
+def test_depth_channel_uses_the_scenarios_heading_and_speed_loops():
+    """channels='depth' equals a scenario run with the policy in the depth slot of the composite."""
+    short = ["duration=8.0"]
+    depth_only = [
+        "controller.depth.name=policy",
+        "controller.depth.channels=depth",
+        "controller.depth.policy=controllers.policy:linear_depth_feedback",
+    ]
+    result = build.run(load_scenario(LIMITED, [*short, *depth_only]).settings)
+    env = gymnasium.make(ENV_ID, scenario=LIMITED, channels="depth", overrides=short)
+    assert env.action_space.shape == (1,)
+    zs, _, infos, flags = fly(env, linear_depth_feedback)
+    assert flags == (False, True)
+    np.testing.assert_array_equal(zs, result.columns["z"])
+    applied = np.array([i["applied"] for i in infos])
+    # heading_pd moved the rudder and speed_pi the thrust, as in the scenario run
+    np.testing.assert_array_equal(applied[:, 1], result.columns["delta_r"])
+    np.testing.assert_array_equal(applied[:, 2], result.columns["thrust"])
+    assert np.ptp(applied[:, 2]) > 0.1
+    with pytest.raises(ValueError, match=r"control_period = 0.05 s: with channels='depth' it must equal"):
+        gymnasium.make(ENV_ID, scenario=LIMITED, channels="depth", control_period=0.05)
+
+
+def test_reduced_plant_scenario():
+    env = gymnasium.make(ENV_ID, scenario="scenarios/paper_case1.toml", overrides=["duration=10.0"])
+    zs, _, _, flags = fly(env, linear_feedback)
+    assert flags == (False, True)
+    assert env.unwrapped.plant.kind == "reduced3"
+
+
+def test_bad_options_are_named():
+    with pytest.raises(ValueError, match=r"channels = 'fins': must be one of \('all', 'depth'\)"):
+        gymnasium.make(ENV_ID, scenario=LIMITED, channels="fins")
+    with pytest.raises(
+        ValueError, match=r"control_period = 0.0123 s: must be a whole multiple of plant.timestep"
+    ):
+        gymnasium.make(ENV_ID, scenario=LIMITED, control_period=0.0123)
+    with pytest.raises(ValueError, match=r"loss limit pitch = -1.0: must be a number >= 0"):
+        gymnasium.make(ENV_ID, scenario=LIMITED, loss_limits={"pitch": -1.0})
+    with pytest.raises(Exception, match=r"no_such.toml: no such scenario file"):
+        gymnasium.make(ENV_ID, scenario="no_such.toml")
+
+
+def test_rgb_array_frames(tmp_path):
+    env = gymnasium.make(ENV_ID, scenario=LIMITED, render_mode="rgb_array", render_size=(160, 120))
+    env.reset()
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    assert frame.std() > 5  # not a blank image: the hull and the water
+    import imageio.v3 as iio
+
+    iio.imwrite(tmp_path / "frame.png", frame)
+    env.close()
+
+
+def test_task_functions_work_on_batches():
+    """The array functions a vector env reuses: N vehicles at once, each row as if alone."""
+    rng = np.random.default_rng(0)
+    n = 5
+    state, ref, applied = rng.normal(size=(n, 4)), rng.normal(size=(n, 5)), rng.normal(size=(n, 3))
+    lost = rng.random(n) > 0.5
+    w = task.RewardWeights(depth=1.0, heading=2.0, speed=3.0, fins=4.0, lost=5.0)
+    batch = task.reward_parts(state, ref, applied, lost, w, 0.05)
+    for i in range(n):
+        one = task.reward_parts(
+            state[i : i + 1], ref[i : i + 1], applied[i : i + 1], lost[i : i + 1], w, 0.05
+        )
+        for k in task.REWARD_PARTS:
+            assert batch[k][i] == one[k][0]
+    others = np.tile([0.0, 0.01, 3.86], (n, 1))
+    full = task.full_command(applied[:, :1], others, "depth")
+    np.testing.assert_array_equal(full[:, 0], applied[:, 0])
+    np.testing.assert_array_equal(full[:, 1:], others[:, 1:])
+    assert task.observation(rng.normal(size=(n, 11)), ref).shape == (n, 16)
