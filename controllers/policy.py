@@ -113,8 +113,8 @@ class PolicySettings(ControllerSettings):
     Attributes:
         sample_time: controller sample time [s] (the control period the policy was trained at).
         policy: import path of the callable observation -> action, `module:attribute` (default: the
-            hand-written :func:`linear_feedback`).
-        channels: `all` (the action is delta_s, delta_r [rad], thrust [N]) or `depth` (delta_s [rad]).
+            hand-written `linear_feedback` of controllers/policy.py).
+        channels: `all`: the action is delta_s, delta_r, thrust; `depth`: delta_s only.
     """
 
     policy: str = "controllers.policy:linear_feedback"

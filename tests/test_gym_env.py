@@ -255,3 +255,17 @@ def test_task_functions_work_on_batches():
     np.testing.assert_array_equal(full[:, 0], applied[:, 0])
     np.testing.assert_array_equal(full[:, 1:], others[:, 1:])
     assert task.observation(rng.normal(size=(n, 11)), ref).shape == (n, 16)
+
+
+def test_the_readme_example_runs():
+    import pathlib
+    import re
+
+    readme = (pathlib.Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("## Learning-based control")[1].split("\n## ")[0]
+    (block,) = re.findall(r"```python\n(.*?)```", section, flags=re.S)
+    ns: dict = {}
+    exec(compile(block.replace("print(", "(lambda *a: a)("), "README.md", "exec"), ns)
+    assert ns["frame"].shape == (240, 320, 3)
+    assert set(ns["info"]["reward_parts"]) == set(task.REWARD_PARTS)
+    ns["env"].close()

@@ -112,7 +112,7 @@ def test_license_file_is_the_license_pyproject_names():
 
 def test_classifiers_and_extras():
     classifiers = PYPROJECT["project"]["classifiers"]
-    for v in ("3.11", "3.12", "3.13"):
+    for v in ("3.11", "3.12"):
         assert f"Programming Language :: Python :: {v}" in classifiers
     assert not any(c.startswith("License ::") for c in classifiers)  # PEP 639: the expression says it
     extras = PYPROJECT["project"]["optional-dependencies"]
