@@ -48,16 +48,13 @@ def test_a_scenario_sets_limits_timing_and_applies_the_disturbance_every_physics
 
 def test_noise_is_the_scenarios_and_seeded():
     over = ["duration=0.1", "noise.kind=gaussian", "noise.depth=0.5", "noise.theta=0.01"]
-    obs = []
-    for _ in range(2):
-        env = make_environment(scenario=load_scenario(LIMITED, over))
-        obs.append(env.reset().observation)
-    np.testing.assert_array_equal(obs[0]["depth"], obs[1]["depth"])
-    assert obs[0]["depth"][0] != 4.0 and abs(obs[0]["depth"][0] - 4.0) < 2.5  # 5 sigma
-    np.testing.assert_array_equal(obs[0]["body_rates"], [0.0, 0.0, 0.0])  # no noise on p, q, r
-    again = make_environment(scenario=load_scenario(LIMITED, over))
-    again.reset()
-    assert again.reset().observation["depth"][0] != obs[0]["depth"][0]  # episode 2: another seed
+    envs = [make_environment(scenario=load_scenario(LIMITED, over)) for _ in range(2)]
+    first = [env.reset().observation for env in envs]
+    np.testing.assert_array_equal(first[0]["depth"], first[1]["depth"])  # the scenario's seed
+    assert first[0]["depth"][0] != 4.0 and abs(first[0]["depth"][0] - 4.0) < 2.5  # 5 sigma
+    assert first[0]["attitude"][1] != 0.0
+    np.testing.assert_array_equal(first[0]["body_rates"], [0.0, 0.0, 0.0])  # no noise on p, q, r
+    assert envs[1].reset().observation["depth"][0] != first[0]["depth"][0]  # episode 2: another seed
 
 
 def test_only_the_6dof_plant():

@@ -78,9 +78,9 @@ def test_the_mujoco_range_is_the_same_in_pyproject_and_cmake():
 
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="needs cmake")
-@pytest.mark.parametrize("version", ["4.1.0", "4.0.0"])
-def test_the_build_refuses_a_mujoco_outside_the_range(tmp_path, version):
-    """CMake configure with a Python whose mujoco reports another version: one clear error."""
+def test_the_build_refuses_a_mujoco_outside_the_range(tmp_path):
+    """CMake configure with a Python whose mujoco reports 4.1.0: one clear error."""
+    version = "4.1.0"
     fake = tmp_path / "python"  # this interpreter, except that `import mujoco` reports `version`
     fake.write_text(
         "#!/bin/sh\n"

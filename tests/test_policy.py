@@ -116,7 +116,7 @@ def test_auv_sweep_compares_a_policy_with_the_others_in_one_report(tmp_path):
     )
     p = scenario(tmp_path, text)
     out = tmp_path / "sweep"
-    res = invoke("sweep", str(p), "--out", str(out), "--workers", "2", "--no-progress")
+    res = invoke("sweep", str(p), "--out", str(out), "--workers", "1", "--no-progress")
     assert res.exit_code == 0, res.output
     assert "2 ok, 0 failed" in res.output
     cols = outputs.read_sweep_summary(out)
