@@ -227,6 +227,20 @@ class LossLimits:
             if not (isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0 and not math.isnan(v)):
                 raise ValueError(f"loss limit {name} = {v!r}: must be a number >= 0")
 
+    @classmethod
+    def from_mapping(cls, limits: Mapping[str, float] | None) -> LossLimits:
+        """Limits from a mapping of field name -> value (missing fields keep their defaults).
+
+        Raises:
+            ValueError: an unknown name, or a value that is negative or not a number.
+        """
+        limits = dict(limits or {})
+        known = [f.name for f in dataclasses.fields(cls)]
+        for k in limits:
+            if k not in known:
+                raise ValueError(f"unknown loss limit {k!r}; limits: {', '.join(known)}")
+        return cls(**limits)
+
 
 def lost(t: np.ndarray, depth_error: np.ndarray, theta: np.ndarray, limits: LossLimits) -> np.ndarray:
     """Whether each vehicle is lost now (bool, shape (N,)).

@@ -134,7 +134,7 @@ class DepthTrackingEnv(gymnasium.Env):
             else RewardWeights.from_mapping(reward_weights)
         )
         self.limits = (
-            loss_limits if isinstance(loss_limits, LossLimits) else LossLimits(**dict(loss_limits or {}))
+            loss_limits if isinstance(loss_limits, LossLimits) else LossLimits.from_mapping(loss_limits)
         )
         objs = build.make_run(self.settings)
         self.plant = objs.plant

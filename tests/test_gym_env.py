@@ -220,6 +220,8 @@ def test_bad_options_are_named():
         gymnasium.make(ENV_ID, scenario=LIMITED, control_period=0.0123)
     with pytest.raises(ValueError, match=r"loss limit pitch = -1.0: must be a number >= 0"):
         gymnasium.make(ENV_ID, scenario=LIMITED, loss_limits={"pitch": -1.0})
+    with pytest.raises(ValueError, match=r"unknown loss limit 'pich'; limits: depth_error, after, pitch"):
+        gymnasium.make(ENV_ID, scenario=LIMITED, loss_limits={"pich": 1.0})
     with pytest.raises(Exception, match=r"no_such.toml: no such scenario file"):
         gymnasium.make(ENV_ID, scenario="no_such.toml")
 
