@@ -35,9 +35,15 @@ import pathlib
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-import gymnasium
 import numpy as np
-from gymnasium import spaces
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ImportError as exc:  # the optional dependency of the `gym` extra
+    raise ImportError(
+        "auv_env.gym_env needs Gymnasium: pip install 'auv-testbed[gym]' (or pip install gymnasium)"
+    ) from exc
 
 from auv_env import depth_task as task
 from auv_env.depth_task import OBSERVATION, LossLimits, RewardWeights, thrust_limits
