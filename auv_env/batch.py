@@ -60,6 +60,8 @@ def _simulate(
     except Exception as exc:  # a run that raises is recorded, not propagated
         status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", None
         metrics, wall, rtf = {}, None, None
+    from auv_env import verdict
+
     summary = outputs.make_summary(
         run_id=spec.run_id,
         settings=settings,
@@ -72,6 +74,7 @@ def _simulate(
         wall_time_s=wall,
         real_time_factor=rtf,
         timeseries=columns is not None,
+        verdict=verdict.judge(status, result.columns if status == "ok" else None, settings),
     )
     return summary, columns
 

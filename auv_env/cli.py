@@ -111,9 +111,43 @@ def _one_line(text: Any) -> str:
 
 
 def _fmt_metric(name: str, value: Any) -> str:
+    from auv_env.report import METRIC_UNITS
+
+    unit = METRIC_UNITS.get(name, "")
+    unit = f" {unit}" if unit and unit != "-" else ""
     if isinstance(value, float):
-        return f"{name}={value:.4g}"
-    return f"{name}={value}"
+        return f"{name}={value:.4g}{unit}"
+    if value is None:
+        return f"{name}=-"
+    return f"{name}={value}{unit}"
+
+
+def _result_lines(s: dict[str, Any], where: pathlib.Path) -> list[str]:
+    """What `auv run` prints: status, run id, verdict and headline metrics; the folder; what to look at next.
+
+    The status says whether the run completed (``ok``) or the plant failed; the verdict (see
+    :mod:`auv_env.verdict`) whether the vehicle stayed under control.
+    """
+    from auv_env import recording
+
+    verdict = s.get("verdict") or ("controlled" if s["status"] == "ok" else "diverged")
+    line = f"{s['status']}  {s['run_id']}  verdict={verdict}"
+    if s["status"] == "ok":
+        m = s.get("metrics", {})
+        line += "  " + "  ".join(_fmt_metric(k, m[k]) for k in _HEADLINE if k in m)
+        rtf = s.get("real_time_factor")
+        if isinstance(rtf, float):
+            line += f"  ({rtf:.0f}x real time)"
+    else:
+        at = s.get("failed_at")
+        line += f"  at t = {at:.6g} s" if isinstance(at, float) else ""
+        line += f": {_one_line(s.get('error'))}"
+    look = f"look: auv report {where}"
+    if (where / recording.RUN_FILE).exists():
+        look += f"   or   rerun {where / recording.RUN_FILE}"
+    else:
+        look += "   (add --viewer to watch it live in Rerun)"
+    return [line, f"results: {where}", look]
 
 
 _HEADLINE = (
@@ -204,19 +238,8 @@ def run_command(
     if quiet:
         click.echo(str(where))
     else:
-        line = f"{s['status']}  {spec.run_id}"
-        if s["status"] == "ok":
-            m = s.get("metrics", {})
-            line += "  " + "  ".join(_fmt_metric(k, m[k]) for k in _HEADLINE if k in m)
-            rtf = s.get("real_time_factor")
-            if isinstance(rtf, float):
-                line += f"  ({rtf:.0f}x real time)"
-        else:
-            at = s.get("failed_at")
-            line += f"  at t = {at:.6g} s" if isinstance(at, float) else ""
-            line += f": {_one_line(s.get('error'))}"
-        click.echo(line)
-        click.echo(f"results: {where}")
+        for line in _result_lines(s, where):
+            click.echo(line)
     if s["status"] != "ok":
         sys.exit(EXIT_RUN_FAILED)
 

@@ -31,7 +31,9 @@ TIMESERIES = "timeseries.parquet"
 SUMMARY = "summary.json"
 SWEEP_SUMMARY = "summary.parquet"
 #: the fixed leading columns of a sweep summary
-SWEEP_COLUMNS = ("run_id", "status", "error", "failed_at", "seed", "wall_time_s", "real_time_factor")
+SWEEP_COLUMNS = (
+    "run_id", "status", "verdict", "error", "failed_at", "seed", "wall_time_s", "real_time_factor",
+)
 
 
 def versions() -> dict[str, str]:
@@ -232,12 +234,15 @@ def make_summary(
     wall_time_s: float | None,
     real_time_factor: float | None,
     timeseries: bool,
+    verdict: str | None = None,
 ) -> dict[str, Any]:
     """The content of a run's ``summary.json``.
 
     Keys: ``run_id``, ``scenario`` (name), ``source`` (file), ``status`` (``ok`` or ``failed``),
-    ``error`` (the reason, or null), ``failed_at`` (simulation time [s] of the failure, or null),
-    ``seed``, ``wall_time_s`` (the simulation loop [s]), ``real_time_factor``, ``metrics``,
+    ``verdict`` (``controlled``, ``lost``, ``surfaced`` or ``diverged``: see :mod:`auv_env.verdict`;
+    None gives the one the status alone implies), ``error`` (the reason, or null), ``failed_at``
+    (simulation time [s] of the failure, or null), ``seed``, ``wall_time_s`` (the simulation loop
+    [s]), ``real_time_factor``, ``metrics``,
     ``swept`` (key path -> value), ``versions``, ``timeseries`` (file name or null) and
     ``settings`` (the resolved scenario).
     """
@@ -246,6 +251,7 @@ def make_summary(
         "scenario": settings.get("name"),
         "source": source,
         "status": status,
+        "verdict": verdict if verdict is not None else ("controlled" if status == "ok" else "diverged"),
         "error": error,
         "failed_at": failed_at,
         "seed": int(settings.get("seed", 0)),
@@ -314,6 +320,7 @@ def sweep_rows(summaries: Iterable[Mapping[str, Any]], swept_keys: Sequence[str]
     for s in summaries:
         cols["run_id"].append(s["run_id"])
         cols["status"].append(s["status"])
+        cols["verdict"].append(s.get("verdict") or ("controlled" if s["status"] == "ok" else "diverged"))
         cols["error"].append(s.get("error"))
         cols["failed_at"].append(from_json_float(s.get("failed_at")))
         cols["seed"].append(int(s.get("seed", 0)))
@@ -336,7 +343,7 @@ def write_sweep_summary(
 ) -> pathlib.Path:
     """Writes ``DIR/summary.parquet``, one row per run.
 
-    Columns: run_id, status, error, failed_at, seed, wall_time_s, real_time_factor, the swept
+    Columns: run_id, status, verdict, error, failed_at, seed, wall_time_s, real_time_factor, the swept
     values, every metric.
     """
     import pyarrow as pa

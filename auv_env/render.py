@@ -137,6 +137,48 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 # ------------------------------------------------------------------------------------------------
+# The scene's water surface and sea floor
+
+#: geom names of the planes in scene.xml
+SURFACE_GEOM, FLOOR_GEOM = "water_surface", "seabed"
+
+
+def scene_levels(
+    model: mujoco.MjModel | None = None, settings: Mapping | None = None
+) -> dict[str, float | None]:
+    """Depths [m] (NED, positive down) of the water surface and the sea floor of the scene.
+
+    ``environment.floor_depth`` of a resolved scenario (``settings``), where it has the key, takes
+    precedence over the scene's seabed plane.
+
+    Args:
+        model: a compiled scene model (None: scene.xml, compiled once per process).
+        settings: a resolved scenario, or None.
+
+    Returns:
+        ``surface`` and ``floor`` depths [m]; None for a plane the scene does not have.
+    """
+    m = model if model is not None else _scene_model()
+    out: dict[str, float | None] = {}
+    for key, name in (("surface", SURFACE_GEOM), ("floor", FLOOR_GEOM)):
+        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)
+        out[key] = None if g < 0 else float(frames.mj_to_ned_vec(m.geom_pos[g])[2])
+    env = (settings or {}).get("environment", {}) or {}
+    if env.get("floor_depth") is not None:
+        out["floor"] = float(env["floor_depth"])
+    return out
+
+
+_SCENE: list[mujoco.MjModel] = []
+
+
+def _scene_model() -> mujoco.MjModel:
+    if not _SCENE:
+        _SCENE.append(model_lib.build_model(scene=True))
+    return _SCENE[0]
+
+
+# ------------------------------------------------------------------------------------------------
 
 
 def render_model(

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_env import outputs
+from auv_env import outputs, plotting
 
 #: units of the runner's metrics (see auv_env.metrics.compute_metrics)
 METRIC_UNITS = {
@@ -47,18 +47,8 @@ class ReportError(ValueError):
     """The folder holds neither a run nor a sweep."""
 
 
-def _figure(rows: int, height: float = 2.2) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(9.0, 0.6 + height * rows), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
-    return fig, axes
-
-
 def _save(fig: Any, path: pathlib.Path) -> pathlib.Path:
-    return outputs.write_png(fig, path, dpi=110)
+    return plotting.save(fig, path, dpi=110)
 
 
 def _fmt(value: Any) -> str:
@@ -78,10 +68,6 @@ def _one_line(text: Any) -> str:
     return " ".join(str(text).split())
 
 
-def _deg(x: np.ndarray) -> np.ndarray:
-    return np.degrees(np.asarray(x, dtype=float))
-
-
 def _find(cols: Mapping[str, np.ndarray], suffix: str) -> str | None:
     for k in cols:
         if k.startswith("ctrl.") and k.split(".")[-1] == suffix:
@@ -93,74 +79,180 @@ def _find(cols: Mapping[str, np.ndarray], suffix: str) -> str | None:
 # one run
 
 
-def run_figures(cols: Mapping[str, np.ndarray], out: pathlib.Path, title: str) -> list[pathlib.Path]:
-    """Draws the figures of one run.
+def run_limits(settings: Mapping[str, Any] | None) -> dict[str, Any]:
+    """What a run's figures draw besides its data, from its resolved scenario.
 
-    Depth and stern plane; w, theta, q; D_out and its estimate; actuators (applied and commanded);
-    heading and speed (when they vary).
+    Returns:
+        ``fin_limit`` [rad] (inf: unlimited), ``thrust`` (min, max) [N] (the model's, or the
+        scenario's ``plant.overrides``), ``d_out_window`` (t_start, t_end) [s] or None, and the
+        scene's ``surface`` and ``floor`` depths [m].
     """
-    t = cols["t"]
-    paths = []
-    fig, ax = _figure(2)
-    ax[0].plot(t, cols["z_ref"], "k--", lw=1, label="z_ref")
-    ax[0].plot(t, cols["z"], lw=1.4, label="z")
-    ax[0].invert_yaxis()
-    ax[0].set_ylabel("depth [m]")
-    ax[0].legend(loc="best", fontsize=8)
-    ax[0].set_title(title, fontsize=10)
-    ax[1].plot(t, _deg(cols["delta_s_cmd"]), lw=0.8, alpha=0.7, label="commanded")
-    ax[1].plot(t, _deg(cols["delta_s"]), lw=1.2, label="applied")
-    ax[1].set_ylabel("stern plane [deg]")
-    ax[1].set_xlabel("t [s]")
-    ax[1].legend(loc="best", fontsize=8)
-    paths.append(_save(fig, out / "depth.png"))
+    from auv_env.render import scene_levels
+    from auv_env.vehicle import load_vehicle_params
 
-    fig, ax = _figure(3)
-    ax[0].plot(t, cols["w"], lw=1.2)
-    ax[0].set_ylabel("w [m/s]")
-    ax[1].plot(t, _deg(cols["theta"]), lw=1.2)
-    ax[1].set_ylabel("theta [deg]")
-    ax[2].plot(t, _deg(cols["q"]), lw=1.2)
-    ax[2].set_ylabel("q [deg/s]")
+    settings = settings or {}
+    vp = load_vehicle_params()
+    over = settings.get("plant", {}).get("overrides", {}) or {}
+    fin = outputs.from_json_float(settings.get("actuators", {}).get("fin_limit", vp.fin_limit))
+    thrust = tuple(outputs.from_json_float(over.get(k, vp[k])) for k in ("thrust_min", "thrust_max"))
+    d = settings.get("disturbance", {}).get("d_out", {}) or {}
+    window = None
+    if d.get("kind", "none") != "none" and "t_start" in d:
+        window = (outputs.from_json_float(d["t_start"]), outputs.from_json_float(d.get("t_end", math.inf)))
+    return {"fin_limit": fin, "thrust": thrust, "d_out_window": window, **scene_levels(settings=settings)}
+
+
+def _fin_band(limit: float, applied: np.ndarray) -> tuple[float, float] | None:
+    """The fin axis: the limit band (1.3x) when finite, else the applied angle's quantiles."""
+    if math.isfinite(limit):
+        return -1.3 * limit, 1.3 * limit
+    return plotting.quantile_band([applied])
+
+
+def _legend(ax: Any) -> None:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="lower right", fontsize=7, ncol=4)
+
+
+def run_figure_set(
+    cols: Mapping[str, np.ndarray], settings: Mapping[str, Any] | None, title: str
+) -> dict[str, Any]:
+    """The figures of one run (name -> matplotlib Figure), each axis at its signal's physical range.
+
+    ``depth``: depth and reference (down, surface and sea floor), depth error, stern plane;
+    ``pitch``: w, theta, q; ``disturbance``: D_out and the controller's estimate at D_out's scale;
+    ``actuators``: delta_s, delta_r, thrust, applied and commanded, with their limits;
+    ``heading_speed`` (when they vary): psi (unwrapped) and u with their references. Angles in rad
+    (degrees on the right-hand axis). Samples off an axis's range are named on it (see
+    :func:`auv_env.plotting.clip_axis`).
+    """
+    lim = run_limits(settings)
+    t = np.asarray(cols["t"], dtype=float)
+    figs: dict[str, Any] = {}
+    window = lim["d_out_window"] if np.any(np.asarray(cols["d_out"]) != 0) else None
+
+    def shade(ax: Any) -> None:
+        if window is not None:
+            plotting.shade(ax, window[0], min(window[1], float(t[-1])), "D_out acts")
+
+    fig, ax = plotting.figure(3)
+    ax = ax[:, 0]
+    ax[0].plot(t, cols["z_ref"], "k--", lw=1, label="z_ref")
+    ax[0].plot(t, cols["z"], "C0", lw=1.4, label="z")
+    plotting.depth_axis(ax[0], t, {"z": cols["z"], "z_ref": cols["z_ref"]}, lim["floor"])
+    ax[0].set_ylabel("depth z [m] (down)")
+    ax[0].set_title(title, fontsize=10)
+    e = np.asarray(cols["z"], dtype=float) - np.asarray(cols["z_ref"], dtype=float)
+    shade(ax[1])
+    ax[1].plot(t, e, "C3", lw=1.0)
+    ax[1].axhline(0.0, color="0.5", lw=0.6)
+    plotting.clip_axis(ax[1], t, {"z - z_ref": e}, "m", include=(0.0,))
+    ax[1].set_ylabel("z - z_ref [m]")
+    ax[2].plot(t, cols["delta_s_cmd"], "C1", lw=0.8, alpha=0.8, label="commanded")
+    ax[2].plot(t, cols["delta_s"], "C0", lw=1.2, label="applied")
+    plotting.limit_lines(ax[2], -lim["fin_limit"], lim["fin_limit"], "fin limit")
+    plotting.clip_axis(
+        ax[2],
+        t,
+        {"delta_s_cmd": cols["delta_s_cmd"], "delta_s": cols["delta_s"]},
+        "rad",
+        band=_fin_band(lim["fin_limit"], cols["delta_s"]),
+    )
+    plotting.degrees_twin(ax[2])
+    ax[2].set_ylabel("stern plane [rad]")
     ax[2].set_xlabel("t [s]")
-    ax[0].set_title("heave, pitch and pitch rate", fontsize=10)
-    paths.append(_save(fig, out / "pitch.png"))
+    for a in ax:
+        _legend(a)
+        a.grid(alpha=0.3)
+    figs["depth"] = fig
+
+    fig, ax = plotting.figure(3)
+    ax = ax[:, 0]
+    for a, (name, label, unit) in zip(
+        ax, (("w", "w [m/s]", "m/s"), ("theta", "theta [rad]", "rad"), ("q", "q [rad/s]", "rad/s"))
+    ):
+        a.plot(t, cols[name], lw=1.2)
+        plotting.clip_axis(a, t, {name: cols[name]}, unit, include=(0.0,))
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+    plotting.degrees_twin(ax[1])
+    plotting.degrees_twin(ax[2])
+    ax[2].set_xlabel("t [s]")
+    ax[0].set_title(f"{title}: heave, pitch and pitch rate", fontsize=10)
+    figs["pitch"] = fig
 
     est = _find(cols, "D_out_hat")
     if np.any(np.asarray(cols["d_out"]) != 0) or est:
-        fig, ax = _figure(1, 2.6)
-        ax[0].plot(t, cols["d_out"], "k", lw=1.2, label="D_out applied")
+        fig, ax = plotting.figure(1, height=2.8)
+        ax = ax[0, 0]
+        shade(ax)
+        ax.plot(t, cols["d_out"], "k", lw=1.2, label="D_out applied")
+        series = {"D_out": cols["d_out"]}
         if est:
-            ax[0].plot(t, cols[est], lw=1.0, label="D_out estimate")
-        ax[0].set_ylabel("pitch moment [N m]")
-        ax[0].set_xlabel("t [s]")
-        ax[0].legend(loc="best", fontsize=8)
-        paths.append(_save(fig, out / "disturbance.png"))
+            ax.plot(t, cols[est], "C1", lw=1.0, label="D_out_hat (estimate)")
+            series["D_out_hat"] = cols[est]
+        applied = np.asarray(cols["d_out"], dtype=float)
+        band = (float(np.nanmin(applied)), float(np.nanmax(applied))) if np.any(applied != 0) else None
+        plotting.clip_axis(ax, t, series, "N m", band=band, include=(0.0,))
+        ax.set_ylabel("pitch moment [N m]")
+        ax.set_xlabel("t [s]")
+        ax.set_title(f"{title}: D_out and its estimate, at D_out's scale", fontsize=10)
+        _legend(ax)
+        ax.grid(alpha=0.3)
+        figs["disturbance"] = fig
 
-    fig, ax = _figure(3)
-    for i, (name, unit, conv) in enumerate(
-        (("delta_s", "deg", _deg), ("delta_r", "deg", _deg), ("thrust", "N", np.asarray))
-    ):
-        ax[i].plot(t, conv(cols[f"{name}_cmd"]), lw=0.8, alpha=0.7, label="commanded")
-        ax[i].plot(t, conv(cols[name]), lw=1.2, label="applied")
-        ax[i].set_ylabel(f"{name} [{unit}]")
-    ax[0].legend(loc="best", fontsize=8)
+    fig, ax = plotting.figure(3)
+    ax = ax[:, 0]
+    rows = (
+        ("delta_s", "rad", (-lim["fin_limit"], lim["fin_limit"]), "fin limit"),
+        ("delta_r", "rad", (-lim["fin_limit"], lim["fin_limit"]), "fin limit"),
+        ("thrust", "N", lim["thrust"], "thrust limits"),
+    )
+    for a, (name, unit, (lo, hi), what) in zip(ax, rows):
+        a.plot(t, cols[f"{name}_cmd"], "C1", lw=0.8, alpha=0.8, label="commanded")
+        a.plot(t, cols[name], "C0", lw=1.2, label="applied")
+        plotting.limit_lines(a, lo, hi, what)
+        if name == "thrust":
+            band = (lo, hi) if math.isfinite(lo) and math.isfinite(hi) else None
+        else:
+            band = _fin_band(hi, cols[name])
+        plotting.clip_axis(a, t, {f"{name}_cmd": cols[f"{name}_cmd"], name: cols[name]}, unit, band=band)
+        a.set_ylabel(f"{name} [{unit}]")
+        a.grid(alpha=0.3)
+        _legend(a)
+    plotting.degrees_twin(ax[0])
+    plotting.degrees_twin(ax[1])
+    ax[0].set_title(f"{title}: actuators, applied and commanded", fontsize=10)
     ax[2].set_xlabel("t [s]")
-    paths.append(_save(fig, out / "actuators.png"))
+    figs["actuators"] = fig
 
     if np.ptp(cols["psi"]) > 1e-9 or np.ptp(cols["u"]) > 1e-9:
-        fig, ax = _figure(2)
-        ax[0].plot(t, _deg(cols["psi_ref"]), "k--", lw=1, label="psi_ref")
-        ax[0].plot(t, _deg(cols["psi"]), lw=1.2, label="psi")
-        ax[0].set_ylabel("heading [deg]")
-        ax[0].legend(loc="best", fontsize=8)
+        fig, ax = plotting.figure(2)
+        ax = ax[:, 0]
+        psi, psi_ref = plotting.unwrap(cols["psi"]), plotting.unwrap(cols["psi_ref"])
+        ax[0].plot(t, psi_ref, "k--", lw=1, label="psi_ref")
+        ax[0].plot(t, psi, lw=1.2, label="psi (unwrapped)")
+        plotting.clip_axis(ax[0], t, {"psi": psi, "psi_ref": psi_ref}, "rad")
+        plotting.degrees_twin(ax[0])
+        ax[0].set_ylabel("heading [rad]")
         ax[1].plot(t, cols["u_ref"], "k--", lw=1, label="u_ref")
         ax[1].plot(t, cols["u"], lw=1.2, label="u")
-        ax[1].set_ylabel("surge [m/s]")
+        plotting.clip_axis(ax[1], t, {"u": cols["u"], "u_ref": cols["u_ref"]}, "m/s", include=(0.0,))
+        ax[1].set_ylabel("surge u [m/s]")
         ax[1].set_xlabel("t [s]")
-        ax[1].legend(loc="best", fontsize=8)
-        paths.append(_save(fig, out / "heading_speed.png"))
-    return paths
+        ax[0].set_title(f"{title}: heading and speed", fontsize=10)
+        for a in ax:
+            _legend(a)
+            a.grid(alpha=0.3)
+        figs["heading_speed"] = fig
+    return figs
+
+
+def run_figures(
+    cols: Mapping[str, np.ndarray], out: pathlib.Path, title: str, settings: Mapping[str, Any] | None = None
+) -> list[pathlib.Path]:
+    """Draws the figures of one run (:func:`run_figure_set`) as ``out/<name>.png``."""
+    return [_save(fig, out / f"{name}.png") for name, fig in run_figure_set(cols, settings, title).items()]
 
 
 def _metrics_table(metrics: Mapping[str, Any]) -> list[str]:
@@ -171,6 +263,15 @@ def _metrics_table(metrics: Mapping[str, Any]) -> list[str]:
             f"{METRIC_UNITS.get(k, '')} |"
         )
     return lines
+
+
+def _verdict_reason(run_folder: pathlib.Path, s: Mapping[str, Any], verdict: str) -> str:
+    from auv_env import verdict as verdict_lib
+
+    if verdict == "diverged" or not (run_folder / outputs.TIMESERIES).exists():
+        return ""
+    cols = outputs.read_timeseries(run_folder)
+    return f" ({verdict_lib.reason(verdict, cols, s.get('settings'))})"
 
 
 def run_report(run_folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
@@ -191,7 +292,9 @@ def run_report(run_folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
             "",
         ]
     else:
-        lines += ["Status: ok", ""]
+        lines += ["Status: ok (the run completed)", ""]
+    verdict = s.get("verdict") or ("controlled" if status == "ok" else "diverged")
+    lines += [f"**Verdict: {verdict}**{_verdict_reason(run_folder, s, verdict)}", ""]
     plant = settings.get("plant", {})
     ctrl = settings.get("controller", {})
     names = ctrl.get("name")
@@ -213,7 +316,7 @@ def run_report(run_folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
     if ts.exists():
         cols = outputs.read_timeseries(run_folder)
         if len(cols.get("t", [])):
-            figs = run_figures(cols, out, s["run_id"])
+            figs = run_figures(cols, out, s["run_id"], settings)
             lines += ["", "## Figures", ""]
             lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in figs]
     path = out / "report.md"
@@ -243,6 +346,28 @@ def _sweep_columns(folder: pathlib.Path) -> tuple[dict[str, Any], list[str], lis
     return outputs.sweep_rows(summaries, swept), swept, summaries
 
 
+def swept_unit(key: str, settings: Mapping[str, Any] | None = None) -> str:
+    """The unit of a swept key path (from the scenario schema); "" if it has none or is unknown."""
+    from auv_env.scenario.load import lookup_field
+
+    try:
+        return lookup_field(key, settings).unit
+    except (KeyError, TypeError, ValueError):
+        try:
+            return lookup_field(key, None).unit
+        except (KeyError, TypeError, ValueError):
+            return ""
+
+
+def _key_label(key: str, settings: Mapping[str, Any] | None) -> str:
+    unit = swept_unit(key, settings)
+    return f"{key} [{unit}]" if unit else key
+
+
+#: marker per verdict in sweep figures
+_MARKERS = {"controlled": "o", "lost": "^", "surfaced": "s", "diverged": "x"}
+
+
 def sweep_figures(
     cols: Mapping[str, Sequence[Any]],
     swept: Sequence[str],
@@ -252,28 +377,65 @@ def sweep_figures(
 ) -> list[pathlib.Path]:
     """Draws the figures of a sweep.
 
-    Each headline metric against each numeric swept key, and the depth error of (up to
-    :data:`MAX_OVERLAID`) runs overlaid.
+    Each headline metric against each numeric swept key (with its unit), coloured by the other
+    swept keys' values (so the points of a 2- or 3-factor grid do not merge) and shaped by the
+    run's verdict (diverged runs, which have no metrics, are drawn at the axis bottom); and the
+    depth error of (up to :data:`MAX_OVERLAID`) runs overlaid.
     """
     paths = []
-    ok = np.array([s == "ok" for s in cols["status"]])
+    settings = summaries[0].get("settings") if summaries else None
+    verdicts = list(
+        cols.get("verdict", ["controlled" if st == "ok" else "diverged" for st in cols["status"]])
+    )
     numeric = [k for k in swept if all(isinstance(v, float | int) for v in cols[k]) and len(set(cols[k])) > 1]
+    varying = [k for k in swept if len({str(v) for v in cols[k]}) > 1]
     for key in numeric:
         x = np.asarray(cols[key], dtype=float)
+        others = [k for k in varying if k != key]
+        combo = [
+            ", ".join(f"{k.rsplit('.', 1)[-1]}={_fmt(cols[k][i])}" for k in others) for i in range(len(x))
+        ]
+        colours, legend = plotting.colour_key(combo)
         metrics = [m for m in HEADLINE if m in cols]
-        fig, ax = _figure(len(metrics), 1.8)
+        fig, ax = plotting.figure(len(metrics), height=1.8)
+        ax = ax[:, 0]
         for a, m in zip(ax, metrics):
             y = np.asarray(cols[m], dtype=float)
-            a.plot(x[ok], y[ok], "o", ms=4, label="ok")
-            if (~ok).any():
-                a.plot(x[~ok], np.zeros((~ok).sum()), "rx", ms=6, label="failed (at 0)")
+            finite = y[np.isfinite(y)]
+            bottom = float(finite.min()) if finite.size else 0.0
+            for i in range(len(x)):
+                v = verdicts[i]
+                yi = y[i] if np.isfinite(y[i]) else bottom
+                a.plot(
+                    x[i],
+                    yi,
+                    _MARKERS.get(v, "o"),
+                    ms=5,
+                    color=colours[i],
+                    mfc="none" if v != "controlled" else colours[i],
+                )
             a.set_ylabel(f"{m}\n[{METRIC_UNITS.get(m, '')}]", fontsize=8)
-        ax[0].legend(loc="best", fontsize=8)
-        ax[-1].set_xlabel(key)
+            a.grid(alpha=0.3)
+        handles = []
+        from matplotlib.lines import Line2D
+
+        if others and len(legend) <= 12:
+            handles += [Line2D([], [], ls="", marker="o", color=c, label=lab) for lab, c in legend.items()]
+        handles += [
+            Line2D([], [], ls="", marker=_MARKERS[v], color="0.3", mfc="none", label=v)
+            for v in _MARKERS
+            if v in verdicts
+        ]
+        ax[0].legend(handles=handles, loc="best", fontsize=7, ncol=2)
+        ax[-1].set_xlabel(_key_label(key, settings))
+        ax[0].set_title(f"{_sweep_title(summaries, folder)}: metrics against {key}", fontsize=10)
         safe = key.replace(".", "_").replace("[", "_").replace("]", "")
         paths.append(_save(fig, out / f"metrics_vs_{safe}.png"))
-    fig, ax = _figure(1, 3.0)
+    fig, ax = plotting.figure(1, height=3.0)
+    ax = ax[0, 0]
     shown = 0
+    t_all: list[np.ndarray] = []
+    e_all: list[np.ndarray] = []
     for s in summaries:
         if shown >= MAX_OVERLAID:
             break
@@ -283,16 +445,29 @@ def sweep_figures(
         c = outputs.read_timeseries(d)
         if not len(c.get("t", [])):
             continue
-        ax[0].plot(
-            c["t"], c["z"] - c["z_ref"], lw=0.8, alpha=0.7, color="C0" if s["status"] == "ok" else "C3"
-        )
+        e = c["z"] - c["z_ref"]
+        ax.plot(c["t"], e, lw=0.8, alpha=0.7, color="C0" if s["status"] == "ok" else "C3")
+        t_all.append(c["t"])
+        e_all.append(e)
         shown += 1
     if shown:
-        ax[0].set_ylabel("z - z_ref [m]")
-        ax[0].set_xlabel("t [s]")
-        ax[0].set_title(f"depth error of {shown} runs (red: failed)", fontsize=10)
+        if t_all:
+            t_cat, e_cat = np.concatenate(t_all), np.concatenate(e_all)
+            plotting.clip_axis(ax, t_cat, {"z - z_ref": e_cat}, "m", include=(0.0,))
+        ax.set_ylabel("z - z_ref [m]")
+        ax.set_xlabel("t [s]")
+        ax.set_title(
+            f"{_sweep_title(summaries, folder)}: depth error of {shown} runs (red: failed)", fontsize=10
+        )
+        ax.grid(alpha=0.3)
         paths.append(_save(fig, out / "depth_error_runs.png"))
     return paths
+
+
+def _sweep_title(summaries: Sequence[Mapping[str, Any]], folder: pathlib.Path) -> str:
+    """The scenario's name (what the sweep ran), or the folder's if the runs do not say."""
+    names = sorted({str(s.get("scenario")) for s in summaries if s.get("scenario")})
+    return ", ".join(names) if names else folder.name
 
 
 def sweep_report(folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
@@ -302,19 +477,30 @@ def sweep_report(folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
         raise ReportError(f"{folder}: no run folders with a summary.json")
     n = len(summaries)
     failed = sum(1 for s in summaries if s["status"] != "ok")
-    lines = [f"# Sweep {folder.name}", "", f"{n} runs, {n - failed} ok, {failed} failed.", ""]
+    settings = summaries[0].get("settings", {})
+    verdicts = cols["verdict"]
+    counts = ", ".join(
+        f"{sum(1 for v in verdicts if v == name)} {name}" for name in _MARKERS if name in verdicts
+    )
+    lines = [f"# Sweep {_sweep_title(summaries, folder)}", ""]
+    if settings.get("description"):
+        lines += [settings["description"], ""]
+    lines += [
+        f"Results in `{folder}`. {n} runs, {n - failed} ok, {failed} failed. Verdicts: {counts}.",
+        "",
+    ]
     metrics = [m for m in HEADLINE if m in cols]
     lines.append(
-        "| run_id | status | "
-        + " | ".join(f"`{k}`" for k in swept)
+        "| run_id | status | verdict | "
+        + " | ".join(f"`{k}` [{swept_unit(k, settings) or '-'}]" for k in swept)
         + " | "
         + " | ".join(f"{m} [{METRIC_UNITS.get(m, '')}]" for m in metrics)
         + " |"
     )
-    lines.append("|---|---|" + "---:|" * (len(swept) + len(metrics)))
+    lines.append("|---|---|---|" + "---:|" * (len(swept) + len(metrics)))
     for i in range(n):
         row = (
-            [cols["run_id"][i], cols["status"][i]]
+            [cols["run_id"][i], cols["status"][i], verdicts[i]]
             + [_fmt(cols[k][i]) for k in swept]
             + [_fmt(cols[m][i]) for m in metrics]
         )

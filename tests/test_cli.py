@@ -200,9 +200,11 @@ def test_sweep_then_report(tmp_path):
     rep = invoke("report", str(out))
     assert rep.exit_code == 0 and rep.output == f"report: {out / 'report' / 'report.md'}\n"
     md = (out / "report" / "report.md").read_text()
-    assert md.startswith("# Sweep sweep\n\n4 runs, 4 ok, 0 failed.")
+    # titled by the scenario that was swept (its name is "s"), not by the results folder ("sweep")
+    assert md.startswith(f"# Sweep s\n\nResults in `{out}`. 4 runs, 4 ok, 0 failed. Verdicts: 4 controlled.")
     assert (
-        "| run_id | status | `controller.depth.k1` | `controller.depth.K_Omega1` | rms_depth_error [m] |"
+        "| run_id | status | verdict | `controller.depth.k1` [1/s] | `controller.depth.K_Omega1` [1/s^2] | "
+        "rms_depth_error [m] |"
         in md
     )
     for fig in (

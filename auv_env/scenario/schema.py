@@ -597,6 +597,45 @@ CONTROLLER = Table(
 )
 
 # ------------------------------------------------------------------------------------------
+# verdict thresholds (auv_env.verdict): they judge a run, the simulation does not read them
+
+VERDICT = Table(
+    "verdict",
+    "Thresholds of the run's verdict (`controlled`, `lost`, `surfaced`, `diverged`; see "
+    "auv_env/verdict.py). A completed run is `lost` when, over t >= `t_start`, max |z - z_ref| exceeds "
+    "`max_depth_error` or max |pitch| exceeds `max_pitch`.",
+    fields=(
+        Field(
+            "t_start",
+            "float",
+            10.0,
+            "s",
+            "start of the judged window (the initial transient is not judged)",
+            low=0.0,
+        ),
+        Field(
+            "max_depth_error",
+            "float",
+            5.0,
+            "m",
+            "largest |z - z_ref| over t >= t_start of a controlled run",
+            low=0.0,
+            low_open=True,
+        ),
+        Field(
+            "max_pitch",
+            "float",
+            1.0471975511965976,
+            "rad",
+            "largest |pitch| over t >= t_start of a controlled run (60 deg = 1.0472 rad)",
+            low=0.0,
+            high=math.pi,
+            low_open=True,
+        ),
+    ),
+)
+
+# ------------------------------------------------------------------------------------------
 # sweep (validated by auv_env.scenario.sweep)
 
 SWEEP_FIELDS = (
@@ -653,7 +692,7 @@ ROOT = Table(
             "seed", "int", 0, "", "seed of the run's random processes (noise, Gauss-Markov current)", low=0
         ),
     ),
-    children=(PLANT, ACTUATORS, INITIAL, REFERENCE, DISTURBANCE, NOISE, CONTROLLER, LOGGING, SWEEP),
+    children=(PLANT, ACTUATORS, INITIAL, REFERENCE, DISTURBANCE, NOISE, CONTROLLER, LOGGING, VERDICT, SWEEP),
 )
 
 
@@ -672,6 +711,7 @@ __all__ = [
     "REFERENCE",
     "ROOT",
     "SWEEP",
+    "VERDICT",
     "check_override",
     "controller_variants",
     "suggestion_text",

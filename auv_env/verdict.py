@@ -1,0 +1,122 @@
+"""Run verdicts: did the controller keep the vehicle under control?
+
+A run's ``status`` says whether it *completed* (``ok``) or the plant failed (``failed``). The
+verdict says what a person wants to know beside it:
+
+* ``diverged``: the run failed (the state became non-finite, the plant raised, ...);
+* ``surfaced``: the hull broke the water surface (the column ``env.broached`` is 1 at some sample)
+  and the scenario does not allow it (``environment.allow_surfacing`` false or absent);
+* ``lost``: over t >= ``verdict.t_start`` (the initial transient excluded), max |z - z_ref| above
+  ``verdict.max_depth_error``, or max |pitch| beyond ``verdict.max_pitch`` (the vehicle loops);
+* ``controlled``: none of these.
+
+The order above is the precedence (a run that surfaced and was lost is ``surfaced``). The
+thresholds are scenario settings (table ``[verdict]``); their defaults are the study's definition
+(5 m over t >= 10 s, 60 deg = 1.0472 rad).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+#: every verdict, best first
+VERDICTS = ("controlled", "lost", "surfaced", "diverged")
+#: default thresholds (the [verdict] table's defaults): t_start [s], max_depth_error [m], max_pitch [rad]
+DEFAULTS = {"t_start": 10.0, "max_depth_error": 5.0, "max_pitch": math.radians(60.0)}
+#: the column set to 1.0 while any part of the hull is above the water surface (from the sea model)
+BROACHED = "env.broached"
+
+
+def thresholds(settings: Mapping[str, Any] | None) -> dict[str, float]:
+    """The verdict thresholds of a resolved scenario (the defaults for what it does not set)."""
+    given = dict((settings or {}).get("verdict", {}) or {})
+    return {k: float(given.get(k, v)) for k, v in DEFAULTS.items()}
+
+
+def _surfacing_allowed(settings: Mapping[str, Any] | None) -> bool:
+    env = (settings or {}).get("environment", {}) or {}
+    return bool(env.get("allow_surfacing", False))
+
+
+def facts(columns: Mapping[str, np.ndarray], settings: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The measured quantities a verdict rests on.
+
+    Args:
+        columns: the run's time series (at least ``t``, ``z``, ``z_ref``, ``theta``; ``env.broached``
+            where the sea model logs it).
+        settings: the resolved scenario (reads ``verdict.*`` and ``environment.allow_surfacing``).
+
+    Returns:
+        ``max_depth_error`` [m] and ``max_abs_pitch`` [rad] over t >= t_start (NaN if no sample),
+        ``broached`` (bool: ``env.broached`` is 1 at some sample; False without the column) and
+        ``first_broach`` (t [s] of the first such sample, or None).
+    """
+    th = thresholds(settings)
+    t = np.asarray(columns["t"], dtype=float)
+    e = np.asarray(columns["z"], dtype=float) - np.asarray(columns["z_ref"], dtype=float)
+    late = e[t >= th["t_start"]]
+    theta = np.asarray(columns["theta"], dtype=float)[t >= th["t_start"]]
+    out: dict[str, Any] = {
+        "max_depth_error": float(np.max(np.abs(late))) if late.size else math.nan,
+        "max_abs_pitch": float(np.max(np.abs(theta))) if theta.size else math.nan,
+        "broached": False,
+        "first_broach": None,
+    }
+    if BROACHED in columns:
+        b = np.asarray(columns[BROACHED], dtype=float) >= 0.5
+        if b.any():
+            out["broached"] = True
+            out["first_broach"] = float(t[int(np.argmax(b))])
+    return out
+
+
+def judge(
+    status: str, columns: Mapping[str, np.ndarray] | None, settings: Mapping[str, Any] | None = None
+) -> str:
+    """The verdict of a run (one of :data:`VERDICTS`).
+
+    Args:
+        status: the run's status (``ok`` or ``failed``).
+        columns: its time series (None: only the status is known, so ``controlled`` for ``ok``).
+        settings: the resolved scenario (thresholds, ``environment.allow_surfacing``).
+    """
+    if status != "ok":
+        return "diverged"
+    if columns is None or not len(columns.get("t", ())):
+        return "controlled"
+    f = facts(columns, settings)
+    th = thresholds(settings)
+    if f["broached"] and not _surfacing_allowed(settings):
+        return "surfaced"
+    # a NaN error (no sample after t_start) does not make a run lost; comparisons are written so
+    if f["max_depth_error"] > th["max_depth_error"] or f["max_abs_pitch"] > th["max_pitch"]:
+        return "lost"
+    return "controlled"
+
+
+def reason(
+    verdict: str, columns: Mapping[str, np.ndarray] | None, settings: Mapping[str, Any] | None = None
+) -> str:
+    """One line explaining a verdict with its numbers and units, e.g. for a report."""
+    if verdict == "diverged":
+        return "the run failed (see the status and error)"
+    if columns is None or not len(columns.get("t", ())):
+        return "no time series to judge; the run completed"
+    f, th = facts(columns, settings), thresholds(settings)
+    parts = [
+        f"max |z - z_ref| over t >= {th['t_start']:g} s = {f['max_depth_error']:.3g} m "
+        f"(limit {th['max_depth_error']:g} m)",
+        f"max |pitch| over t >= {th['t_start']:g} s = {math.degrees(f['max_abs_pitch']):.3g} deg "
+        f"(limit {math.degrees(th['max_pitch']):.3g} deg)",
+    ]
+    if f["broached"]:
+        allowed = "allowed" if _surfacing_allowed(settings) else "not allowed"
+        parts.append(f"the hull broke the surface at t = {f['first_broach']:.3g} s ({allowed})")
+    return "; ".join(parts)
+
+
+__all__ = ["BROACHED", "DEFAULTS", "VERDICTS", "facts", "judge", "reason", "thresholds"]
