@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_env import diagnostics, outputs
+from auv_env import diagnostics, outputs, plotting
 from auv_env.vehicle import load_vehicle_params
 
 #: evaluation windows [s]: (label, t_min, t_max)
@@ -361,17 +361,11 @@ def parameter_checks() -> list[tuple[str, str, bool]]:
 
 
 def _figure(rows: int, cols: int = 1, height: float = 1.9, width: float = 9.0) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, 0.7 + height * rows), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, cols, sharex=True, squeeze=False)
-    return fig, axes
+    return plotting.figure(rows, cols, height=height, width=width)
 
 
 def _save(fig: Any, path: pathlib.Path) -> pathlib.Path:
-    return outputs.write_png(fig, path, dpi=100)
+    return plotting.save(fig, path, dpi=100)
 
 
 _PLOTTED = (
@@ -415,9 +409,11 @@ def assumption_figure(
     )
     ax.plot(t, cols["delta_s"], lw=0.9, color="C0", label="applied")
     lim = load_vehicle_params().fin_limit
-    ax.axhline(lim, color="C3", ls="--", lw=0.8)
-    ax.axhline(-lim, color="C3", ls="--", lw=0.8)
-    ax.set_ylim(-4 * lim, 4 * lim)
+    plotting.limit_lines(ax, -lim, lim, None)
+    wanted = ax.lines[0].get_ydata()
+    plotting.clip_axis(
+        ax, t, {"wanted": wanted, "applied": cols["delta_s"]}, "rad", band=(-3.5 * lim, 3.5 * lim)
+    )
     ax.set_ylabel("delta_s [rad]", fontsize=8)
     ax.legend(fontsize=7, loc="upper right")
     ax.grid(alpha=0.3)
@@ -653,11 +649,15 @@ def comparison_figure(runs: Sequence[Run], path: pathlib.Path, title: str = "") 
         a.tick_params(labelsize=7)
     ds = np.concatenate([r.columns["delta_s"] for r in runs])
     m = float(np.nanmax(np.abs(ds))) if len(ds) else 1.0
-    ax[2].set_ylim(-min(1.2 * m, 10 * lim) - 1e-3, min(1.2 * m, 10 * lim) + 1e-3)
+    band = min(m, 10 * lim / 1.2) + 1e-3
+    plotting.clip_axis(ax[2], np.concatenate([r.columns["t"] for r in runs]), {"delta_s": ds}, "rad",
+                       band=(-band, band))
     est_all = [diagnostics.controller_signal(r.columns, "D_out_hat") for r in runs]
     scale = max([float(np.nanmax(np.abs(r0.columns["d_out"]))) if len(r0.columns["d_out"]) else 1.0, 1.0])
     if any(e is not None for e in est_all):
-        ax[3].set_ylim(-4 * scale, 4 * scale)
+        t_all = np.concatenate([r.columns["t"] for r, e in zip(runs, est_all) if e is not None])
+        e_all = np.concatenate([e for e in est_all if e is not None])
+        plotting.clip_axis(ax[3], t_all, {"D_out_hat": e_all}, "N m", band=(-3.2 * scale, 3.2 * scale))
     ax[-1].set_xlabel("t [s]", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=9)
