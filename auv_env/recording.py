@@ -35,8 +35,8 @@ DEFAULT_APPLICATION_ID = "auv-testbed"
 #: time-series groups: entity folder -> (column, series label) pairs, in plotting order
 PLOT_GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
     "depth": (("z", "z [m]"), ("z_ref", "z_ref [m]")),
-    "attitude": (("phi", "phi [rad]"), ("theta", "theta [rad]"), ("psi", "psi [rad]"),
-                 ("psi_ref", "psi_ref [rad]")),
+    "attitude": (("phi", "phi [rad]"), ("theta", "theta [rad]"), ("psi", "psi (unwrapped) [rad]"),
+                 ("psi_ref", "psi_ref (unwrapped) [rad]")),
     "velocity": (("u", "u [m/s]"), ("v", "v [m/s]"), ("w", "w [m/s]"), ("u_ref", "u_ref [m/s]"),
                  ("z_dot", "z_dot [m/s]")),
     "rates": (("p", "p [rad/s]"), ("q", "q [rad/s]"), ("r", "r [rad/s]")),
@@ -145,13 +145,14 @@ def _log_geoms(rec: rr.RecordingStream, path: str, m: mujoco.MjModel, body: int)
 
 
 def _log_vehicle(rec: rr.RecordingStream, m: mujoco.MjModel, time: rr.TimeColumn,
-                 columns: Mapping[str, np.ndarray], n: int) -> None:
+                 columns: Mapping[str, np.ndarray], n: int, static: bool = True) -> None:
     vehicle = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, model_lib.VEHICLE_BODY)
     pos = np.stack([columns["x"], columns["y"], columns["z"]], axis=1)
     q_ned = frames.quat_from_euler(columns["phi"], columns["theta"], columns["psi"])  # (4, n) w x y z
     rec.send_columns("/world/auv", indexes=[time],
                      columns=rr.Transform3D.columns(translation=pos, quaternion=_quat_xyzw(q_ned.T)))
-    _log_geoms(rec, "/world/auv", m, vehicle)
+    if static:
+        _log_geoms(rec, "/world/auv", m, vehicle)
     fins = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name): (name, act, axis)
             for name, (act, axis) in model_lib.FIN_BODIES.items()}
     angles = {
@@ -169,16 +170,19 @@ def _log_vehicle(rec: rr.RecordingStream, m: mujoco.MjModel, time: rr.TimeColumn
             q = frames.quat_mul(m.body_quat[child], dq)  # rest pose, then the deflection
             rec.send_columns(path, indexes=[time], columns=rr.Transform3D.columns(
                 translation=np.repeat(m.body_pos[child][None], n, axis=0), quaternion=_quat_xyzw(q.T)))
-        else:
+        elif static:
             path = f"/world/auv/{name}"
             rec.log(path, rr.Transform3D(translation=m.body_pos[child],
                                          quaternion=_quat_xyzw(m.body_quat[child])), static=True)
-        _log_geoms(rec, path, m, child)
+        else:
+            continue
+        if static:
+            _log_geoms(rec, path, m, child)
 
 
-def _segments(points: np.ndarray) -> np.ndarray:
-    """(n, 3) points -> (n, 2, 3) segments from the previous point to each point."""
-    prev = np.concatenate([points[:1], points[:-1]], axis=0)
+def _segments(points: np.ndarray, before: np.ndarray | None = None) -> np.ndarray:
+    """(n, 3) points -> (n, 2, 3) segments from the previous point (``before`` for the first) to each."""
+    prev = np.concatenate([points[:1] if before is None else before[None], points[:-1]], axis=0)
     return np.stack([prev, points], axis=1)
 
 
@@ -187,13 +191,14 @@ def _segments(points: np.ndarray) -> np.ndarray:
 
 
 def _scalar_series(rec: rr.RecordingStream, path: str, time: rr.TimeColumn, values: np.ndarray,
-                   label: str | Sequence[str], color: Sequence[int] | None = None) -> None:
+                   label: str | Sequence[str], color: Sequence[int] | None = None, style: bool = True) -> None:
     values = np.asarray(values, dtype=np.float64)
     labels = [label] if isinstance(label, str) else list(label)
-    style = {"names": labels}
-    if color is not None:
-        style["colors"] = [color]
-    rec.log(path, rr.SeriesLines(**style), static=True)
+    if style:
+        lines = {"names": labels}
+        if color is not None:
+            lines["colors"] = [color]
+        rec.log(path, rr.SeriesLines(**lines), static=True)
     cols = rr.Scalars.columns(scalars=values.reshape(len(values), -1).ravel())
     if values.ndim == 2:
         cols = cols.partition([values.shape[1]] * len(values))
@@ -205,13 +210,13 @@ def _entity_part(name: str) -> str:
 
 
 def _log_plots(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[str, np.ndarray],
-               fin_limit: float | None) -> dict[str, list[str]]:
+               fin_limit: float | None, style: bool = True) -> dict[str, list[str]]:
     """Logs the time series; returns the entity folders per panel group (for the blueprint)."""
     groups: dict[str, list[str]] = {}
     for group, entries in PLOT_GROUPS.items():
         for col, label in entries:
             if col in columns:
-                _scalar_series(rec, f"/plots/{group}/{col}", time, columns[col], label)
+                _scalar_series(rec, f"/plots/{group}/{col}", time, columns[col], label, style=style)
                 if f"/plots/{group}" not in groups.setdefault("motion", []):
                     groups["motion"].append(f"/plots/{group}")
     t = np.asarray(columns["t"], dtype=float)
@@ -219,18 +224,20 @@ def _log_plots(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[st
         ends = rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])
         for name, sign in (("limit_upper", 1.0), ("limit_lower", -1.0)):
             path = f"/plots/fins/{name}"
-            rec.log(path, rr.SeriesLines(names=[f"{name} [rad]"], colors=[[200, 60, 60]]), static=True)
+            if style:
+                rec.log(path, rr.SeriesLines(names=[f"{name} [rad]"], colors=[[200, 60, 60]]), static=True)
             rec.send_columns(path, indexes=[ends], columns=rr.Scalars.columns(scalars=[sign * fin_limit] * 2))
     ctrl = sorted(c for c in columns if c.startswith("ctrl."))
     for c in ctrl:
         sub = _entity_part(c[len("ctrl."):])
-        _scalar_series(rec, f"/plots/controller/{sub}", time, columns[c], c[len("ctrl."):])
+        _scalar_series(rec, f"/plots/controller/{sub}", time, columns[c], c[len("ctrl."):], style=style)
         folder = "/plots/controller/" + sub.rsplit("/", 1)[0] if "/" in sub else "/plots/controller"
         if folder not in groups.setdefault("controller", []):
             groups["controller"].append(folder)
     for c in ctrl:
         if c.rsplit(".", 1)[-1] == D_OUT_ESTIMATE:
-            _scalar_series(rec, "/plots/disturbance/d_out_hat", time, columns[c], f"{c[5:]} [N m]")
+            _scalar_series(rec, "/plots/disturbance/d_out_hat", time, columns[c], f"{c[5:]} [N m]",
+                           style=style)
             break
     parts = []
     for c in columns:
@@ -243,7 +250,7 @@ def _log_plots(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[st
         if all(k in columns for k in keys):
             vals = np.stack([np.asarray(columns[k], dtype=float) for k in keys], axis=1)
             _scalar_series(rec, f"/plots/hydro/{part}", time, vals,
-                           [f"{ax} [{'N' if i < 3 else 'N m'}]" for i, ax in enumerate(_AXES)])
+                           [f"{ax} [{'N' if i < 3 else 'N m'}]" for i, ax in enumerate(_AXES)], style=style)
             groups.setdefault("hydro", []).append(f"/plots/hydro/{part}")
     # any other column (e.g. diag.* diagnostics): /plots/<prefix>/<name>, one panel per prefix
     known = {"t"} | {col for entries in PLOT_GROUPS.values() for col, _ in entries}
@@ -253,7 +260,7 @@ def _log_plots(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[st
         head, _, tail = c.partition(".") if "." in c else ("other", "", c)
         if head in PLOT_GROUPS or head in ("controller", "hydro"):
             head = f"{head}_"
-        _scalar_series(rec, f"/plots/{head}/{_entity_part(tail)}", time, columns[c], c)
+        _scalar_series(rec, f"/plots/{head}/{_entity_part(tail)}", time, columns[c], c, style=style)
         if f"/plots/{head}" not in groups.setdefault("more", []):
             groups["more"].append(f"/plots/{head}")
     return groups
@@ -281,31 +288,145 @@ def _log_camera(rec: rr.RecordingStream, name: str, times: np.ndarray, images: I
 
 
 # ------------------------------------------------------------------------------------------------
-# Blueprint
+# Blueprint: panel ranges and the 3D view's framing
+
+#: a panel whose full data range is this many times its 0.5-99.5 % quantile range gets an explicit range
+MISLEADING_RATIO = 3.0
 
 
-def blueprint(groups: Mapping[str, Sequence[str]], cameras: Sequence[str] = ()) -> rrb.Blueprint:
+def _band(values: Sequence[np.ndarray], q: float = 0.005) -> tuple[float, float] | None:
+    v = np.concatenate([np.asarray(x, dtype=float).ravel() for x in values]) if values else np.empty(0)
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return None
+    return float(np.quantile(v, q)), float(np.quantile(v, 1.0 - q))
+
+
+def _padded(lo: float, hi: float, margin: float = 0.12) -> tuple[float, float]:
+    span = hi - lo if hi > lo else max(abs(hi), 1.0) * 0.1
+    return lo - margin * span, hi + margin * span
+
+
+def panel_ranges(columns: Mapping[str, np.ndarray], *, fin_limit: float | None = None,
+                 thrust_limits: tuple[float, float] | None = None,
+                 floor_depth: float | None = None) -> dict[str, tuple[float, float]]:
+    """Explicit y-ranges of the time-series panels, where the data's own range would mislead.
+
+    * ``/plots/fins``: 1.3x the fin limit (when finite), so the applied deflection and the limit
+      lines stay readable whatever the controller commands;
+    * ``/plots/thrust``: the thrust limits;
+    * ``/plots/disturbance``: the applied D_out (when nonzero), not its estimate;
+    * ``/plots/depth``: from the surface (0) to the data, at most to the sea floor, drawn with depth
+      increasing downwards (the range is given as (deepest, shallowest));
+    * any other panel (controller, hydrodynamics, ...) whose full range is more than
+      :data:`MISLEADING_RATIO` times its 0.5-99.5 % quantile range: that quantile range.
+
+    Args:
+        columns: the run's columns.
+        fin_limit: fin limit [rad] (None or inf: none).
+        thrust_limits: (min, max) thrust [N].
+        floor_depth: the sea floor's depth [m], or None.
+
+    Returns:
+        Panel entity folder -> (first, second) value of the y-axis range (bottom to top).
+    """
+    out: dict[str, tuple[float, float]] = {}
+    if fin_limit is not None and math.isfinite(fin_limit):
+        out["/plots/fins"] = (-1.3 * fin_limit, 1.3 * fin_limit)
+    if thrust_limits is not None and all(math.isfinite(x) for x in thrust_limits):
+        out["/plots/thrust"] = _padded(*thrust_limits)
+    d = np.asarray(columns.get("d_out", []), dtype=float)
+    if d.size and np.any(d != 0):
+        out["/plots/disturbance"] = _padded(float(np.nanmin(d)), float(np.nanmax(d)))
+    depth = [np.asarray(columns[c], dtype=float) for c in ("z", "z_ref") if c in columns]
+    band = _band(depth, q=0.0)
+    if band is not None:
+        lo, hi = min(band[0], 0.0), max(band[1], 0.0)
+        if floor_depth is not None and math.isfinite(floor_depth):
+            lo, hi = max(lo, -0.1 * floor_depth), min(hi, floor_depth)
+        lo, hi = _padded(lo, hi, 0.05)
+        out["/plots/depth"] = (hi, lo)
+    folders: dict[str, list[np.ndarray]] = {}
+    for c, v in columns.items():
+        if c.startswith("ctrl."):
+            sub = _entity_part(c[len("ctrl."):])
+            folders.setdefault("/plots/controller/" + sub.rsplit("/", 1)[0] if "/" in sub
+                               else "/plots/controller", []).append(v)
+        elif c.startswith("hydro.") and c.count(".") == 2:
+            folders.setdefault(f"/plots/hydro/{c.split('.')[1]}", []).append(v)
+    for group, entries in PLOT_GROUPS.items():
+        folders.setdefault(f"/plots/{group}", []).extend(columns[col] for col, _ in entries if col in columns)
+    for folder, values in folders.items():
+        if folder in out or not values:
+            continue
+        full, core = _band(values, q=0.0), _band(values)
+        if full is None or core is None:
+            continue
+        core_span = max(core[1] - core[0], 1e-12)
+        if (full[1] - full[0]) > MISLEADING_RATIO * core_span:
+            out[folder] = _padded(*core)
+    return out
+
+
+def framing(columns: Mapping[str, np.ndarray], floor_depth: float | None = None) -> dict[str, list[float]]:
+    """Where the 3D view's eye sits: the whole path in view, from starboard-aft and above (NED [m]).
+
+    Returns:
+        ``look_target`` (the middle of the path's bounding box, surface included) and ``position``.
+    """
+    pts = np.stack([np.asarray(columns[c], dtype=float) for c in ("x", "y", "z")], axis=1)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if not len(pts):
+        pts = np.zeros((1, 3))
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    lo[2], hi[2] = min(lo[2], 0.0), max(hi[2], 0.0)
+    if floor_depth is not None and math.isfinite(floor_depth):
+        hi[2] = min(max(hi[2], 0.0), floor_depth)
+    centre = 0.5 * (lo + hi)
+    size = max(float(np.linalg.norm(hi - lo)), 12.0)
+    # aft (-x), to starboard (+y) and above (-z) of the path's middle
+    eye = centre + size * np.array([-0.55, 0.75, -0.45])
+    return {"look_target": centre.tolist(), "position": eye.tolist()}
+
+
+def blueprint(groups: Mapping[str, Sequence[str]], cameras: Sequence[str] = (),
+              ranges: Mapping[str, tuple[float, float]] | None = None,
+              eye: Mapping[str, Sequence[float]] | None = None) -> rrb.Blueprint:
     """The default layout: 3D view and camera on the left, tabs of time-series grids on the right.
 
     Args:
         groups: panel group ("motion", "controller", "hydro", "more") -> entity folders, one time-series
             view per folder.
         cameras: camera names logged under ``/camera``.
+        ranges: panel folder -> explicit y-range (see :func:`panel_ranges`); other panels fit their data.
+        eye: the 3D view's ``position`` and ``look_target`` (see :func:`framing`); None tracks the vehicle.
 
     """
+    if eye is not None:
+        controls = rrb.EyeControls3D(position=eye["position"], look_target=eye["look_target"],
+                                     eye_up=[0.0, 0.0, -1.0])
+    else:
+        controls = rrb.EyeControls3D(tracking_entity="/world/auv", eye_up=[0.0, 0.0, -1.0])
     view3d = rrb.Spatial3DView(
-        origin="/world", name="vehicle (NED)",
+        origin="/world", name="vehicle (NED; surface, sea floor, trail, reference depth)",
         time_ranges=rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
                                          end=rrb.TimeRangeBoundary.cursor_relative()),
-        eye_controls=rrb.EyeControls3D(tracking_entity="/world/auv", eye_up=[0.0, 0.0, -1.0]),
+        eye_controls=controls,
     )
     left = [view3d] + [rrb.Spatial2DView(origin=f"/camera/{c}", name=f"camera {c}") for c in cameras]
+    ranges = ranges or {}
     tabs = []
     for key, title in (("motion", "motion"), ("controller", "controller"), ("hydro", "hydrodynamics"),
                        ("more", "more")):
         folders = groups.get(key, [])
         if folders:
-            views = [rrb.TimeSeriesView(origin=f, name=f.removeprefix("/plots/")) for f in folders]
+            views = []
+            for f in folders:
+                name = f.removeprefix("/plots/")
+                if f == "/plots/depth":
+                    name = "depth (down)"
+                axis = rrb.ScalarAxis(range=ranges[f]) if f in ranges else None
+                views.append(rrb.TimeSeriesView(origin=f, name=name, axis_y=axis))
             tabs.append(rrb.Grid(*views, name=title))
     right = rrb.Tabs(*tabs, active_tab=0) if tabs else rrb.TextDocumentView(origin="/", name="no plots")
     return rrb.Blueprint(
@@ -313,6 +434,77 @@ def blueprint(groups: Mapping[str, Sequence[str]], cameras: Sequence[str] = ()) 
         rrb.TimePanel(timeline=TIMELINE),
         collapse_panels=True,
     )
+
+
+# ------------------------------------------------------------------------------------------------
+# The scene around the vehicle: water surface and sea floor (from scene.xml)
+
+
+def _log_scene(rec: rr.RecordingStream, m: mujoco.MjModel, floor_depth: float | None) -> None:
+    """The scene's water surface and sea floor planes as static boxes in NED (``/world/scene``)."""
+    from auv_env import render
+
+    for name, entity, rgba, thick in ((render.SURFACE_GEOM, "surface", [70, 160, 210, 70], 0.02),
+                                      (render.FLOOR_GEOM, "floor", [150, 130, 95, 255], 0.3)):
+        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)
+        if g < 0:
+            continue
+        centre = frames.mj_to_ned_vec(m.geom_pos[g]).astype(float)
+        if entity == "floor" and floor_depth is not None:
+            centre[2] = floor_depth
+        half = [float(m.geom_size[g][0]), float(m.geom_size[g][1]), thick]
+        if entity == "floor":
+            centre[2] += thick  # the top face at the floor depth
+        rec.log(f"/world/scene/{entity}", rr.Boxes3D(centers=[centre], half_sizes=[half], colors=[rgba],
+                                                      fill_mode="solid"), static=True)
+
+
+def _unwrapped(columns: Mapping[str, np.ndarray], before: Mapping[str, float] | None = None) -> dict:
+    """The columns with psi and psi_ref unwrapped (continuing from ``before``'s raw and unwrapped values)."""
+    out = dict(columns)
+    for c in ("psi", "psi_ref"):
+        if c not in columns:
+            continue
+        v = np.asarray(columns[c], dtype=float)
+        if before is not None and f"{c}:raw" in before:
+            w = np.unwrap(np.concatenate([[before[f"{c}:raw"]], v]))[1:]
+            w += before[f"{c}:unwrapped"] - before[f"{c}:raw"]
+        else:
+            w = np.unwrap(v) if np.all(np.isfinite(v)) else v
+        out[c] = w
+    return out
+
+
+def _log_block(rec: rr.RecordingStream, m: mujoco.MjModel, columns: Mapping[str, np.ndarray],
+               fin_limit: float | None, first: bool, before: np.ndarray | None = None) -> dict[str, list[str]]:
+    """Logs rows of a run (all of it, or the next block of a live run); returns the panel groups."""
+    t = np.asarray(columns["t"], dtype=float)
+    n = len(t)
+    time = rr.TimeColumn(TIMELINE, duration=t)
+    _log_vehicle(rec, m, time, columns, n, static=first)
+    pos = np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(float)
+    if first:
+        rec.log("/world/trail", rr.LineStrips3D.from_fields(colors=[[255, 200, 40]], radii=[0.03]),
+                static=True)
+    rec.send_columns("/world/trail", indexes=[time],
+                     columns=rr.LineStrips3D.columns(strips=_segments(pos, None if before is None else before[0])))
+    if "z_ref" in columns:
+        ref = pos.copy()
+        ref[:, 2] = np.asarray(columns["z_ref"], dtype=float)
+        if first:
+            rec.log("/world/reference", rr.LineStrips3D.from_fields(colors=[[80, 220, 120]], radii=[0.03]),
+                    static=True)
+        rec.send_columns("/world/reference", indexes=[time],
+                         columns=rr.LineStrips3D.columns(strips=_segments(ref, None if before is None
+                                                                          else before[1])))
+    return _log_plots(rec, time, columns, fin_limit, style=first)
+
+
+def _thrust_limits() -> tuple[float, float]:
+    from auv_env.vehicle import load_vehicle_params
+
+    vp = load_vehicle_params()
+    return float(vp["thrust_min"]), float(vp["thrust_max"])
 
 
 # ------------------------------------------------------------------------------------------------
@@ -332,6 +524,7 @@ def write_recording(
     camera_size: tuple[int, int] = (320, 240),
     camera_frames: Mapping[str, tuple[np.ndarray, Iterable[np.ndarray]]] | None = None,
     jpeg_quality: int = 80,
+    floor_depth: float | None = None,
 ) -> pathlib.Path:
     """Writes a run's columns to a Rerun recording file, without a viewer.
 
@@ -352,6 +545,7 @@ def write_recording(
         camera_size: (width, height) of rendered frames [px].
         camera_frames: ready frames by camera name, as (times [s], RGB frames); they replace rendering.
         jpeg_quality: JPEG quality of camera frames (1..95).
+        floor_depth: the sea floor's depth [m] (None: the scene's seabed plane).
 
     Returns:
         The path written.
@@ -366,9 +560,7 @@ def write_recording(
     path.parent.mkdir(parents=True, exist_ok=True)
     # the temporary name of auv_env.outputs, so a killed writer's leftover is cleaned up like theirs
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    t = np.asarray(columns["t"], dtype=float)
-    n = len(t)
-    time = rr.TimeColumn(TIMELINE, duration=t)
+    n = len(columns["t"])
     m = model if model is not None else model_lib.build_model(scene=True)
 
     frames_by_cam: dict[str, tuple[np.ndarray, Iterable[np.ndarray]]] = dict(camera_frames or {})
@@ -381,28 +573,34 @@ def write_recording(
                              send_properties=True)
     with rec:
         rec.save(tmp)
-        rec.send_recording_name(run_name)
-        rec.log("/world", rr.ViewCoordinates.FRD, static=True)
-        _log_vehicle(rec, m, time, columns, n)
-        pos = np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(float)
-        rec.log("/world/trail", rr.LineStrips3D.from_fields(colors=[[255, 200, 40]], radii=[0.03]),
-                static=True)
-        rec.send_columns("/world/trail", indexes=[time],
-                         columns=rr.LineStrips3D.columns(strips=_segments(pos)))
-        if "z_ref" in columns:
-            ref = pos.copy()
-            ref[:, 2] = np.asarray(columns["z_ref"], dtype=float)
-            rec.log("/world/reference", rr.LineStrips3D.from_fields(colors=[[80, 220, 120]], radii=[0.03]),
-                    static=True)
-            rec.send_columns("/world/reference", indexes=[time],
-                             columns=rr.LineStrips3D.columns(strips=_segments(ref)))
-        groups = _log_plots(rec, time, columns, fin_limit)
+        groups = _log_run(rec, m, columns, run_name=run_name, fin_limit=fin_limit, floor_depth=floor_depth)
         for cam, (times, images) in frames_by_cam.items():
             _log_camera(rec, cam, np.asarray(times, dtype=float), images, jpeg_quality)
-        rec.send_blueprint(blueprint(groups, list(frames_by_cam)))
+        rec.send_blueprint(run_blueprint(columns, groups, list(frames_by_cam), fin_limit=fin_limit,
+                                         floor_depth=floor_depth))
     rec.flush()
     tmp.replace(path)
     return path
+
+
+def _log_run(rec: rr.RecordingStream, m: mujoco.MjModel, columns: Mapping[str, np.ndarray], *, run_name: str,
+             fin_limit: float | None, floor_depth: float | None) -> dict[str, list[str]]:
+    """Logs a whole run (static scene and vehicle, every row); returns the panel groups."""
+    rec.send_recording_name(run_name)
+    rec.log("/world", rr.ViewCoordinates.FRD, static=True)
+    _log_scene(rec, m, floor_depth)
+    return _log_block(rec, m, _unwrapped(columns), fin_limit, first=True)
+
+
+def run_blueprint(columns: Mapping[str, np.ndarray], groups: Mapping[str, Sequence[str]],
+                  cameras: Sequence[str] = (), *, fin_limit: float | None = None,
+                  floor_depth: float | None = None) -> rrb.Blueprint:
+    """The blueprint of a run: :func:`blueprint` with :func:`panel_ranges` and :func:`framing`."""
+    from auv_env import render
+
+    floor = floor_depth if floor_depth is not None else render.scene_levels()["floor"]
+    ranges = panel_ranges(columns, fin_limit=fin_limit, thrust_limits=_thrust_limits(), floor_depth=floor)
+    return blueprint(groups, cameras, ranges=ranges, eye=framing(columns, floor))
 
 
 def _render_frames(columns: Mapping[str, np.ndarray], camera: str, rate_hz: float,
@@ -444,6 +642,7 @@ def write_run_recording(run_folder: str | pathlib.Path, run_id: str, settings: M
         fin_limit=settings.get("actuators", {}).get("fin_limit"),
         camera_rate_hz=float(log.get("camera_rate", 0.0)),
         camera_size=parse_size(str(log.get("camera_size", "320x240"))),
+        floor_depth=(settings.get("environment", {}) or {}).get("floor_depth"),
     )
 
 
