@@ -191,7 +191,8 @@ def _segments(points: np.ndarray, before: np.ndarray | None = None) -> np.ndarra
 
 
 def _scalar_series(rec: rr.RecordingStream, path: str, time: rr.TimeColumn, values: np.ndarray,
-                   label: str | Sequence[str], color: Sequence[int] | None = None, style: bool = True) -> None:
+                   label: str | Sequence[str], color: Sequence[int] | None = None,
+                   style: bool = True) -> None:
     values = np.asarray(values, dtype=np.float64)
     labels = [label] if isinstance(label, str) else list(label)
     if style:
@@ -209,8 +210,35 @@ def _entity_part(name: str) -> str:
     return "/".join(p for p in name.split(".") if p)
 
 
+def _log_depth_down(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[str, np.ndarray],
+                    floor_depth: float | None, style: bool) -> None:
+    """``/plots/depth/down/*``: -z and -z_ref, the surface and the floor, for a panel where deeper is lower.
+
+    A Rerun time-series axis always grows upwards, so depth is drawn as its negative there (the
+    values under ``/plots/depth/z`` and ``z_ref`` stay the parquet columns).
+    """
+    for col, label, colour in (("z", "z, drawn as -z [m]", [90, 170, 255]),
+                               ("z_ref", "z_ref, drawn as -z_ref [m]", [240, 240, 240])):
+        if col in columns:
+            down = -np.asarray(columns[col], dtype=float)
+            _scalar_series(rec, f"/plots/depth/down/{col}", time, down, label, colour, style=style)
+    t = np.asarray(columns["t"], dtype=float)
+    if not t.size:
+        return
+    ends = rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])
+    levels = [("surface", 0.0, [70, 160, 210])]
+    if floor_depth is not None and math.isfinite(floor_depth):
+        levels.append(("floor", floor_depth, [150, 130, 95]))
+    for name, depth, colour in levels:
+        path = f"/plots/depth/down/{name}"
+        if style:
+            rec.log(path, rr.SeriesLines(names=[f"{name} ({depth:g} m)"], colors=[colour]), static=True)
+        rec.send_columns(path, indexes=[ends], columns=rr.Scalars.columns(scalars=[-depth] * 2))
+
+
 def _log_plots(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[str, np.ndarray],
-               fin_limit: float | None, style: bool = True) -> dict[str, list[str]]:
+               fin_limit: float | None, style: bool = True, floor_depth: float | None = None
+               ) -> dict[str, list[str]]:
     """Logs the time series; returns the entity folders per panel group (for the blueprint)."""
     groups: dict[str, list[str]] = {}
     for group, entries in PLOT_GROUPS.items():
@@ -219,6 +247,7 @@ def _log_plots(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[st
                 _scalar_series(rec, f"/plots/{group}/{col}", time, columns[col], label, style=style)
                 if f"/plots/{group}" not in groups.setdefault("motion", []):
                     groups["motion"].append(f"/plots/{group}")
+    _log_depth_down(rec, time, columns, floor_depth, style)
     t = np.asarray(columns["t"], dtype=float)
     if fin_limit is not None and math.isfinite(fin_limit) and t.size:
         ends = rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])
@@ -316,8 +345,8 @@ def panel_ranges(columns: Mapping[str, np.ndarray], *, fin_limit: float | None =
       lines stay readable whatever the controller commands;
     * ``/plots/thrust``: the thrust limits;
     * ``/plots/disturbance``: the applied D_out (when nonzero), not its estimate;
-    * ``/plots/depth``: from the surface (0) to the data, at most to the sea floor, drawn with depth
-      increasing downwards (the range is given as (deepest, shallowest));
+    * ``/plots/depth``: from the surface (0) to the data, at most to the sea floor, in -z (the panel
+      draws -z so that deeper is lower);
     * any other panel (controller, hydrodynamics, ...) whose full range is more than
       :data:`MISLEADING_RATIO` times its 0.5-99.5 % quantile range: that quantile range.
 
@@ -345,7 +374,7 @@ def panel_ranges(columns: Mapping[str, np.ndarray], *, fin_limit: float | None =
         if floor_depth is not None and math.isfinite(floor_depth):
             lo, hi = max(lo, -0.1 * floor_depth), min(hi, floor_depth)
         lo, hi = _padded(lo, hi, 0.05)
-        out["/plots/depth"] = (hi, lo)
+        out["/plots/depth"] = (-hi, -lo)  # the panel draws -z (deeper is lower)
     folders: dict[str, list[np.ndarray]] = {}
     for c, v in columns.items():
         if c.startswith("ctrl."):
@@ -379,13 +408,14 @@ def framing(columns: Mapping[str, np.ndarray], floor_depth: float | None = None)
     if not len(pts):
         pts = np.zeros((1, 3))
     lo, hi = pts.min(axis=0), pts.max(axis=0)
-    lo[2], hi[2] = min(lo[2], 0.0), max(hi[2], 0.0)
-    if floor_depth is not None and math.isfinite(floor_depth):
-        hi[2] = min(max(hi[2], 0.0), floor_depth)
+    bottom = floor_depth if floor_depth is not None and math.isfinite(floor_depth) else max(hi[2], 1.0) * 2
+    lo[2], hi[2] = np.clip([lo[2], hi[2]], 0.0, bottom)  # a path out of the water is framed at the surface
     centre = 0.5 * (lo + hi)
     size = max(float(np.linalg.norm(hi - lo)), 12.0)
-    # aft (-x), to starboard (+y) and above (-z) of the path's middle
-    eye = centre + size * np.array([-0.55, 0.75, -0.45])
+    # aft (-x) and to starboard (+y) of the path's middle, just under the surface, looking down at the
+    # path with the sea floor behind it
+    eye = centre + size * np.array([-0.45, 0.65, 0.0])
+    eye[2] = max(0.5, centre[2] - 0.3 * size)
     return {"look_target": centre.tolist(), "position": eye.tolist()}
 
 
@@ -422,11 +452,12 @@ def blueprint(groups: Mapping[str, Sequence[str]], cameras: Sequence[str] = (),
         if folders:
             views = []
             for f in folders:
-                name = f.removeprefix("/plots/")
-                if f == "/plots/depth":
-                    name = "depth (down)"
                 axis = rrb.ScalarAxis(range=ranges[f]) if f in ranges else None
-                views.append(rrb.TimeSeriesView(origin=f, name=name, axis_y=axis))
+                if f == "/plots/depth":  # deeper is lower: the -z series (see _log_depth_down)
+                    views.append(rrb.TimeSeriesView(origin=f, contents=f"{f}/down/**", axis_y=axis,
+                                                    name="depth, deeper is lower (axis: -z [m])"))
+                else:
+                    views.append(rrb.TimeSeriesView(origin=f, name=f.removeprefix("/plots/"), axis_y=axis))
             tabs.append(rrb.Grid(*views, name=title))
     right = rrb.Tabs(*tabs, active_tab=0) if tabs else rrb.TextDocumentView(origin="/", name="no plots")
     return rrb.Blueprint(
@@ -476,7 +507,8 @@ def _unwrapped(columns: Mapping[str, np.ndarray], before: Mapping[str, float] | 
 
 
 def _log_block(rec: rr.RecordingStream, m: mujoco.MjModel, columns: Mapping[str, np.ndarray],
-               fin_limit: float | None, first: bool, before: np.ndarray | None = None) -> dict[str, list[str]]:
+               fin_limit: float | None, first: bool, before: np.ndarray | None = None,
+               floor_depth: float | None = None) -> dict[str, list[str]]:
     """Logs rows of a run (all of it, or the next block of a live run); returns the panel groups."""
     t = np.asarray(columns["t"], dtype=float)
     n = len(t)
@@ -484,20 +516,20 @@ def _log_block(rec: rr.RecordingStream, m: mujoco.MjModel, columns: Mapping[str,
     _log_vehicle(rec, m, time, columns, n, static=first)
     pos = np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(float)
     if first:
-        rec.log("/world/trail", rr.LineStrips3D.from_fields(colors=[[255, 200, 40]], radii=[0.03]),
+        rec.log("/world/trail", rr.LineStrips3D.from_fields(colors=[[255, 200, 40]], radii=[-2.5]),
                 static=True)
-    rec.send_columns("/world/trail", indexes=[time],
-                     columns=rr.LineStrips3D.columns(strips=_segments(pos, None if before is None else before[0])))
+    trail = _segments(pos, None if before is None else before[0])
+    rec.send_columns("/world/trail", indexes=[time], columns=rr.LineStrips3D.columns(strips=trail))
     if "z_ref" in columns:
         ref = pos.copy()
         ref[:, 2] = np.asarray(columns["z_ref"], dtype=float)
         if first:
-            rec.log("/world/reference", rr.LineStrips3D.from_fields(colors=[[80, 220, 120]], radii=[0.03]),
+            rec.log("/world/reference", rr.LineStrips3D.from_fields(colors=[[80, 220, 120]], radii=[-2.0]),
                     static=True)
         rec.send_columns("/world/reference", indexes=[time],
                          columns=rr.LineStrips3D.columns(strips=_segments(ref, None if before is None
                                                                           else before[1])))
-    return _log_plots(rec, time, columns, fin_limit, style=first)
+    return _log_plots(rec, time, columns, fin_limit, style=first, floor_depth=floor_depth)
 
 
 def _thrust_limits() -> tuple[float, float]:
@@ -589,7 +621,11 @@ def _log_run(rec: rr.RecordingStream, m: mujoco.MjModel, columns: Mapping[str, n
     rec.send_recording_name(run_name)
     rec.log("/world", rr.ViewCoordinates.FRD, static=True)
     _log_scene(rec, m, floor_depth)
-    return _log_block(rec, m, _unwrapped(columns), fin_limit, first=True)
+    if floor_depth is None:
+        from auv_env import render
+
+        floor_depth = render.scene_levels(m)["floor"]
+    return _log_block(rec, m, _unwrapped(columns), fin_limit, first=True, floor_depth=floor_depth)
 
 
 def run_blueprint(columns: Mapping[str, np.ndarray], groups: Mapping[str, Sequence[str]],
