@@ -40,7 +40,7 @@ def default_workers() -> int:
 
 
 def _simulate(
-    spec: RunSpec, run_progress: Callable[[float, float], None] | None = None
+    spec: RunSpec, run_progress: Callable[[float, float], None] | None = None, run_observer: Any = None
 ) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """Runs one spec: (summary, columns or None). Never raises for a failing run."""
     from auv_env.scenario import build
@@ -49,7 +49,7 @@ def _simulate(
     want_columns = bool(settings.get("logging", {}).get("timeseries", True))
     columns = None
     try:
-        result = build.run(settings, progress=run_progress)
+        result = build.run(settings, progress=run_progress, observer=run_observer)
         status, error, failed_at = result.status, result.error, result.failed_at
         metrics, wall, rtf = result.metrics, result.wall_time_s, result.real_time_factor
         columns = result.columns if want_columns else None
@@ -98,13 +98,17 @@ def _first_nonfinite(columns: dict[str, Any]) -> tuple[str, float | None] | None
 
 
 def execute(
-    spec: RunSpec, out_dir: str, run_progress: Callable[[float, float], None] | None = None
+    spec: RunSpec,
+    out_dir: str,
+    run_progress: Callable[[float, float], None] | None = None,
+    run_observer: Any = None,
 ) -> dict[str, Any]:
     """Runs one spec and writes its files into ``out_dir``; returns its summary.
 
-    ``run_progress`` is called with (simulated time done, duration) [s] during the run.
+    ``run_progress`` is called with (simulated time done, duration) [s] during the run,
+    ``run_observer`` with each block of new rows (see ``auv_env.runner.run_closed_loop``).
     """
-    summary, columns = _simulate(spec, run_progress)
+    summary, columns = _simulate(spec, run_progress, run_observer)
     outputs.write_run(out_dir, spec.run_id, summary, columns)
     return summary
 
@@ -218,6 +222,7 @@ def run_many(
     on_done: Callable[[dict[str, Any]], None] | None = None,
     progress_delay: float = 2.0,
     run_progress: Callable[[float, float], None] | None = None,
+    run_observer: Any = None,
 ) -> BatchReport:
     """Runs every spec not already complete in ``out_dir``.
 
@@ -233,6 +238,8 @@ def run_many(
         progress_delay: seconds before the progress bar appears (short batches show none).
         run_progress: for runs executed in this process (one worker, no scheduler): called with
             (simulated time done, duration) [s] during each run.
+        run_observer: for runs executed in this process: called with each block of new rows
+            (see ``auv_env.runner.run_closed_loop``).
 
     Returns:
         A :class:`BatchReport`.
@@ -278,7 +285,7 @@ def run_many(
             if n == 1:
                 for spec in todo:
                     try:
-                        summary = execute(spec, str(out), run_progress)
+                        summary = execute(spec, str(out), run_progress, run_observer)
                     except Exception as exc:  # writing failed: record it in the main process
                         summary = _failed_summary(spec, exc)
                         outputs.write_run(out, spec.run_id, summary, None)

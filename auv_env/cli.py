@@ -101,8 +101,40 @@ _set_option = click.option(
 )
 
 
+def resolve_scenario(value: str | pathlib.Path) -> pathlib.Path:
+    """A scenario argument: a file path, or the name of a shipped scenario (``paper_case1``).
+
+    A path that exists is used as it is; otherwise ``NAME`` or ``NAME.toml`` is looked up in the
+    shipped ``scenarios/`` folder (`auv list scenarios` prints where it is).
+
+    Raises:
+        click.BadParameter: neither a file nor a shipped scenario's name.
+    """
+    from auv_env import paths
+
+    p = pathlib.Path(value)
+    if p.exists():
+        return p
+    shipped = paths.scenarios_dir() / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
+    if p.parent == pathlib.Path(".") and shipped.is_file():
+        return shipped
+    names = sorted(f.stem for f in paths.scenarios_dir().glob("*.toml"))
+    import difflib
+
+    close = difflib.get_close_matches(p.stem, names, n=3)
+    hint = f"; did you mean {', '.join(close)}?" if close else f"; shipped scenarios: {', '.join(names)}"
+    raise click.BadParameter(f"{value}: no such file, and no shipped scenario of that name{hint}",
+                             param_hint="SCENARIO")
+
+
 def _scenario_path(ctx: click.Context, param: click.Parameter, value: str) -> pathlib.Path:
-    return pathlib.Path(value)
+    return resolve_scenario(value)
+
+
+def echo_notes(sc: Any) -> None:
+    """Prints a scenario's notes (e.g. keys a ``--set`` dropped) on stderr."""
+    for note in getattr(sc, "notes", ()):
+        click.echo(f"note: {note}", err=True)
 
 
 def _one_line(text: Any) -> str:
@@ -195,7 +227,7 @@ def _run_progress_bar(enabled: bool):
 
 
 @click.command("run")
-@click.argument("scenario", type=click.Path(dir_okay=False, path_type=pathlib.Path))
+@click.argument("scenario", callback=_scenario_path)
 @click.option(
     "--out",
     "out_dir",
@@ -205,20 +237,41 @@ def _run_progress_bar(enabled: bool):
 )
 @_set_option
 @click.option("--quiet", "-q", is_flag=True, help="Print only the results folder.")
+@click.option(
+    "--viewer",
+    is_flag=True,
+    help="Start a Rerun viewer and stream the run to it live (needs the `rerun` executable and a display).",
+)
+@click.option(
+    "--connect",
+    "connect_url",
+    metavar="URL",
+    default=None,
+    help="Stream the run live to a running Rerun viewer or server, e.g. rerun+http://127.0.0.1:9876/proxy.",
+)
 def run_command(
-    scenario: pathlib.Path, out_dir: pathlib.Path | None, overrides: tuple[str, ...], quiet: bool
+    scenario: pathlib.Path,
+    out_dir: pathlib.Path | None,
+    overrides: tuple[str, ...],
+    quiet: bool,
+    viewer: bool = False,
+    connect_url: str | None = None,
 ) -> None:
     """Run one scenario and write its results.
 
     Writes OUT/<run id>/timeseries.parquet and summary.json, and prints where they are. A run id
     is the scenario name and a hash of its resolved settings. A scenario with a [sweep] table runs
-    its base settings once (use `auv sweep` for all its runs). Exit status 1 if the run failed
-    (diverged, NaN or raised: the reason is in summary.json), 2 for an invalid scenario.
+    its base settings once (use `auv sweep` for all its runs). SCENARIO is a file or the name of a
+    shipped scenario (`auv list scenarios`). The printed line gives the status (ok: the run
+    completed), the verdict (controlled, lost, surfaced or diverged) and the headline metrics with
+    units. Exit status 1 if the run failed (diverged, NaN or raised: the reason is in
+    summary.json), 2 for an invalid scenario.
     """
     from auv_env import batch, outputs
     from auv_env.scenario import load_scenario, single_run
 
     sc = load_scenario(scenario, overrides)
+    echo_notes(sc)
     out = out_dir if out_dir is not None else outputs.default_out_dir()
     if sc.sweep is not None and not quiet:
         click.echo(
@@ -231,10 +284,17 @@ def run_command(
     summary_path = outputs.run_dir(out, spec.run_id) / outputs.SUMMARY
     if summary_path.exists():
         summary_path.unlink()
+    live = _live_stream(spec, viewer, connect_url)
     with _run_progress_bar(enabled=not quiet) as on_progress:
-        report = batch.run_many([spec], out, workers=1, progress=False, run_progress=on_progress)
+        report = batch.run_many(
+            [spec], out, workers=1, progress=False, run_progress=on_progress, run_observer=live
+        )
     s = report.summaries[0]
     where = outputs.run_dir(out, spec.run_id)
+    if live is not None:
+        ts = where / outputs.TIMESERIES
+        live.finish(outputs.read_timeseries(where) if ts.exists() else None)
+        live.close()
     if quiet:
         click.echo(str(where))
     else:
@@ -244,12 +304,25 @@ def run_command(
         sys.exit(EXIT_RUN_FAILED)
 
 
+def _live_stream(spec: Any, viewer: bool, url: str | None) -> Any:
+    """The live Rerun stream `auv run --viewer` / `--connect URL` asks for, or None."""
+    if not viewer and url is None:
+        return None
+    from auv_env import recording
+
+    try:
+        return recording.live_stream(spec.settings, spec.run_id, spawn=viewer and url is None, url=url)
+    except Exception as e:  # no viewer executable, a bad URL: say so, run anyway
+        click.echo(f"warning: no live Rerun stream ({_one_line(e)}); running without it", err=True)
+        return None
+
+
 # ------------------------------------------------------------------------------------------
 # sweep
 
 
 @click.command("sweep")
-@click.argument("scenario", type=click.Path(dir_okay=False, path_type=pathlib.Path))
+@click.argument("scenario", callback=_scenario_path)
 @click.option(
     "--workers",
     "-j",
@@ -279,6 +352,13 @@ def run_command(
     show_default=True,
     help="Progress bar on stderr (shown after a few seconds).",
 )
+@click.option(
+    "--connect",
+    "connect_url",
+    metavar="URL",
+    default=None,
+    help="Send each finished run to a running Rerun viewer or server (e.g. rerun+http://127.0.0.1:9876/proxy).",
+)
 def sweep_command(
     scenario: pathlib.Path,
     workers: int | None,
@@ -287,6 +367,7 @@ def sweep_command(
     overrides: tuple[str, ...],
     rerun_failed: bool,
     progress: bool,
+    connect_url: str | None = None,
 ) -> None:
     """Run every run of a scenario's [sweep] (grid and/or Monte Carlo draws).
 
@@ -299,6 +380,7 @@ def sweep_command(
     from auv_env.scenario import expand, load_scenario
 
     sc = load_scenario(scenario, overrides)
+    echo_notes(sc)
     specs = expand(sc)
     out = out_dir if out_dir is not None else outputs.default_out_dir() / sc.name
     where = (
@@ -306,7 +388,13 @@ def sweep_command(
     )
     click.echo(f"{sc.name}: {len(specs)} runs on {where} -> {out}", err=True)
     report = batch.run_many(
-        specs, out, workers=workers, scheduler=scheduler, progress=progress, rerun_failed=rerun_failed
+        specs,
+        out,
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+        rerun_failed=rerun_failed,
+        on_done=_sender(out, connect_url),
     )
     swept = list(sc.sweep["grid"]) + sorted(sc.sweep["random"]) if sc.sweep else []
     path = outputs.write_sweep_summary(out, report.summaries, swept)
@@ -320,6 +408,25 @@ def sweep_command(
     click.echo(f"summary: {path}")
     if report.failed:
         sys.exit(EXIT_RUN_FAILED)
+
+
+def _sender(out: pathlib.Path, url: str | None) -> Any:
+    """`auv sweep --connect URL`: a callback sending each finished run to the viewer (None without URL)."""
+    if url is None:
+        return None
+    from auv_env import outputs, recording
+
+    def send(summary: dict[str, Any]) -> None:
+        d = outputs.run_dir(out, summary["run_id"])
+        if not (d / outputs.TIMESERIES).exists():
+            return
+        try:
+            cols = outputs.read_timeseries(d)
+            recording.send_run(summary.get("settings", {}), summary["run_id"], cols, url)
+        except Exception as e:  # the viewer went away: the sweep goes on
+            click.echo(f"warning: could not send {summary['run_id']} to {url}: {_one_line(e)}", err=True)
+
+    return send
 
 
 # ------------------------------------------------------------------------------------------
@@ -355,6 +462,7 @@ def list_command(what: str, directory: pathlib.Path | None) -> None:
 
     folder = directory if directory is not None else paths.scenarios_dir()
     files = sorted(folder.glob("*.toml"))
+    click.echo(f"scenarios in {folder.resolve()} (run one by name: auv run NAME)", err=True)
     width = max((len(f.stem) for f in files), default=4)
     for f in files:
         try:

@@ -724,3 +724,153 @@ def read_scalars(path: str | pathlib.Path, entity: str) -> tuple[np.ndarray, np.
 def entity_paths(path: str | pathlib.Path) -> set[str]:
     """Every entity path in the first recording of a ``.rrd`` file."""
     return {chunk.entity_path for chunk in rr.chunk.RrdReader(path).stream()}
+
+
+# ------------------------------------------------------------------------------------------------
+# Live streaming
+
+
+class LiveStream:
+    """Streams a run to a Rerun viewer while it runs: the entities and blueprint of ``run.rrd``.
+
+    Use it as the runner's ``observer`` (``auv_env.runner.run_closed_loop``): each call logs the new
+    rows (buffered to at most one send per ``flush_interval`` seconds of wall time); :meth:`finish`
+    logs what the run attached afterwards (e.g. ``diag.*`` columns) and sends the blueprint with the
+    ranges of the whole run. The recording file written at the end of the run is not affected.
+
+    Args:
+        run_name: the recording's name (the run id); it is also the recording id, so the live
+            stream and the file are one recording in the viewer.
+        application_id: the application id (the scenario name).
+        spawn: start a viewer (the ``rerun`` executable) and stream to it.
+        url: stream to a running viewer or server instead (e.g. ``rerun+http://127.0.0.1:9876/proxy``).
+        fin_limit: fin limit [rad], drawn on the fin panel.
+        floor_depth: the sea floor's depth [m] (None: the scene's seabed).
+        flush_interval: least wall time between two sends [s].
+        stream: an existing ``rr.RecordingStream`` to log to (then ``spawn`` and ``url`` are not used).
+    """
+
+    def __init__(self, run_name: str, *, application_id: str = DEFAULT_APPLICATION_ID, spawn: bool = False,
+                 url: str | None = None, fin_limit: float | None = None, floor_depth: float | None = None,
+                 flush_interval: float = 0.25, stream: rr.RecordingStream | None = None):
+        import time
+
+        from auv_env import render
+
+        self._clock = time.monotonic
+        self.rec = stream if stream is not None else rr.RecordingStream(
+            application_id=application_id, recording_id=run_name, send_properties=True)
+        if stream is None:
+            if spawn:
+                self.rec.spawn(connect=True)
+            elif url is not None:
+                self.rec.connect_grpc(url)
+            else:
+                raise ValueError("LiveStream needs spawn=True, a url or a stream")
+        self.model = model_lib.build_model(scene=True)
+        self.fin_limit = fin_limit
+        floor = floor_depth if floor_depth is not None else render.scene_levels(self.model)["floor"]
+        self.floor_depth = floor
+        self.flush_interval = flush_interval
+        self._pending: list[Mapping[str, np.ndarray]] = []
+        self._last_flush = -math.inf
+        self._first = True
+        self._keys: set[str] = set()
+        self._before: np.ndarray | None = None
+        self._psi: dict[str, float] = {}
+        self.groups: dict[str, list[str]] = {}
+        self.rows = 0
+        self.rec.send_recording_name(run_name)
+        self.rec.log("/world", rr.ViewCoordinates.FRD, static=True)
+        _log_scene(self.rec, self.model, floor_depth)
+
+    def __call__(self, rows: Mapping[str, np.ndarray]) -> None:
+        """Takes the next block of rows (column -> array); sends when ``flush_interval`` has passed."""
+        self._pending.append(rows)
+        if self._clock() - self._last_flush >= self.flush_interval:
+            self.flush()
+
+    def flush(self) -> None:
+        """Sends the buffered rows now."""
+        if not self._pending:
+            return
+        block = {k: np.concatenate([np.asarray(p[k], dtype=float) for p in self._pending])
+                 for k in self._pending[0]}
+        self._pending = []
+        self._last_flush = self._clock()
+        if not len(block.get("t", ())):
+            return
+        unwrapped = _unwrapped(block, self._psi or None)
+        for c in ("psi", "psi_ref"):
+            if c in block:
+                self._psi[f"{c}:raw"] = float(block[c][-1])
+                self._psi[f"{c}:unwrapped"] = float(unwrapped[c][-1])
+        groups = _log_block(self.rec, self.model, unwrapped, self.fin_limit, self._first, self._before,
+                            floor_depth=self.floor_depth)
+        last = np.array([block["x"][-1], block["y"][-1], block["z"][-1]], dtype=float)
+        ref = last.copy()
+        if "z_ref" in block:
+            ref[2] = float(block["z_ref"][-1])
+        self._before = np.stack([last, ref])
+        if self._first:
+            self.groups = {k: list(v) for k, v in groups.items()}
+            ranges = panel_ranges(block, fin_limit=self.fin_limit, thrust_limits=_thrust_limits(),
+                                  floor_depth=self.floor_depth)
+            self.rec.send_blueprint(blueprint(self.groups, ranges=ranges))
+            self._keys = set(block)
+            self._first = False
+        self.rows += len(block["t"])
+
+    def finish(self, columns: Mapping[str, np.ndarray] | None = None) -> None:
+        """Sends what is left, the columns the run attached afterwards, and the whole run's blueprint.
+
+        Args:
+            columns: the run's final columns (None: only flush).
+        """
+        self.flush()
+        if columns is not None and len(columns.get("t", ())):
+            extra = {c: v for c, v in columns.items() if c not in self._keys or c == "t"}
+            if len(extra) > 1:  # columns the run attached after the loop (e.g. diag.*)
+                time = rr.TimeColumn(TIMELINE, duration=np.asarray(columns["t"], dtype=float))
+                more = _log_plots(self.rec, time, extra, None, style=True)
+                for k, v in more.items():
+                    for f in v:
+                        if f not in self.groups.setdefault(k, []):
+                            self.groups[k].append(f)
+            self.rec.send_blueprint(run_blueprint(columns, self.groups, fin_limit=self.fin_limit,
+                                                  floor_depth=self.floor_depth))
+        self.rec.flush()
+
+    def close(self) -> None:
+        """Flushes and disconnects."""
+        self.rec.flush()
+        self.rec.disconnect()
+
+
+def live_stream(settings: Mapping, run_id: str, *, spawn: bool = False, url: str | None = None) -> LiveStream:
+    """A :class:`LiveStream` for a scenario run (application id, fin limit and floor from its settings)."""
+    return LiveStream(run_id, application_id=str(settings.get("name") or DEFAULT_APPLICATION_ID), spawn=spawn,
+                      url=url, fin_limit=_finite_or_none(settings.get("actuators", {}).get("fin_limit")),
+                      floor_depth=(settings.get("environment", {}) or {}).get("floor_depth"))
+
+
+def _finite_or_none(value) -> float | None:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def send_run(settings: Mapping, run_id: str, columns: Mapping[str, np.ndarray], url: str) -> None:
+    """Sends a finished run (the entities and blueprint of its ``run.rrd``) to a viewer or server."""
+    rec = rr.RecordingStream(application_id=str(settings.get("name") or DEFAULT_APPLICATION_ID),
+                             recording_id=run_id, send_properties=True)
+    rec.connect_grpc(url)
+    fin = _finite_or_none(settings.get("actuators", {}).get("fin_limit"))
+    floor = (settings.get("environment", {}) or {}).get("floor_depth")
+    m = model_lib.build_model(scene=True)
+    groups = _log_run(rec, m, columns, run_name=run_id, fin_limit=fin, floor_depth=floor)
+    rec.send_blueprint(run_blueprint(columns, groups, fin_limit=fin, floor_depth=floor))
+    rec.flush()
+    rec.disconnect()

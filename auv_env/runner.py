@@ -98,6 +98,16 @@ def _seed_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
     return np.random.default_rng(noise_ss), np.random.default_rng(dist_ss)
 
 
+def _rows(base: np.ndarray, sig_names: list[str] | None, sig_log: np.ndarray | None, hydro_names: list[str],
+          hydro_log: np.ndarray, lo: int, hi: int) -> dict[str, np.ndarray]:
+    """Rows lo..hi-1 of the run's logs as columns (copies)."""
+    rows = {name: base[lo:hi, i].copy() for i, name in enumerate(BASE_COLUMNS)}
+    if sig_log is not None:
+        rows.update({f"ctrl.{name}": sig_log[lo:hi, i].copy() for i, name in enumerate(sig_names)})
+    rows.update({name: hydro_log[lo:hi, i].copy() for i, name in enumerate(hydro_names)})
+    return rows
+
+
 def run_closed_loop(
     plant: Plant,
     controller: Controller,
@@ -113,6 +123,7 @@ def run_closed_loop(
     initial: InitialState = InitialState(),
     log_hydro: bool = True,
     progress: Callable[[float, float], None] | None = None,
+    observer: Callable[[dict[str, np.ndarray]], None] | None = None,
 ) -> RunResult:
     """Runs ``controller`` on ``plant`` for ``duration`` seconds.
 
@@ -131,6 +142,9 @@ def run_closed_loop(
         initial: initial state.
         log_hydro: log the plant's hydrodynamic force parts.
         progress: called with (simulated time done [s], duration [s]) about 200 times per run.
+        observer: called with the rows logged since its last call (column name -> array, the
+            runner's own columns), about 200 times per run and once at the end (e.g. to stream
+            a run live, see ``auv_env.recording.LiveStream``).
 
     Returns:
         The run's :class:`RunResult`. A :class:`PlantDivergedError` or a non-finite command ends the
@@ -180,6 +194,7 @@ def run_closed_loop(
     no_dist = Disturbance()
     nan = math.nan
     progress_every = max(1, n // 200)
+    observed = 0  # rows already passed to the observer
     for k in range(n):
         t = k * period
         meas = Measurement.from_state(state)
@@ -244,6 +259,11 @@ def run_closed_loop(
         done = k + 1
         if progress is not None and done % progress_every == 0:
             progress(done * period, duration)
+        if observer is not None and done % progress_every == 0:
+            observer(_rows(base, sig_names, sig_log, hydro_names, hydro_log, observed, done))
+            observed = done
+    if observer is not None and done > observed:
+        observer(_rows(base, sig_names, sig_log, hydro_names, hydro_log, observed, done))
     wall = time.perf_counter() - wall0
 
     columns = {name: base[:done, i].copy() for i, name in enumerate(BASE_COLUMNS)}

@@ -132,11 +132,12 @@ class RunObjects:
     seed: int
     log_hydro: bool
 
-    def run(self, progress: Callable[[float, float], None] | None = None) -> Any:
+    def run(self, progress: Callable[[float, float], None] | None = None, observer: Any = None) -> Any:
         """Runs these objects with :func:`auv_env.runner.run_closed_loop`; returns its ``RunResult``.
 
         Args:
             progress: passed to the runner: called with (simulated time done, duration) [s].
+            observer: passed to the runner: called with each block of new rows.
         """
         from auv_env.runner import run_closed_loop
 
@@ -153,6 +154,7 @@ class RunObjects:
             initial=self.initial,
             log_hydro=self.log_hydro,
             progress=progress,
+            observer=observer,
         )
 
 
@@ -182,18 +184,21 @@ def make_run(settings: Mapping[str, Any]) -> RunObjects:
     )
 
 
-def run(settings: Mapping[str, Any], progress: Callable[[float, float], None] | None = None) -> Any:
+def run(
+    settings: Mapping[str, Any], progress: Callable[[float, float], None] | None = None, observer: Any = None
+) -> Any:
     """Builds the run and executes it with :func:`auv_env.runner.run_closed_loop`.
 
     Args:
         settings: the resolved scenario.
         progress: passed to the runner: called with (simulated time done, duration) [s].
+        observer: passed to the runner: called with each block of new rows (column -> array).
 
     Returns:
         The :class:`~auv_env.runner.RunResult`.
     """
     o = make_run(settings)
-    result = o.run(progress)
+    result = o.run(progress, observer)
     if o.plant.kind == "mujoco6dof":  # diag.* columns: the paper's assumptions measured
         from auv_env import diagnostics
 

@@ -72,6 +72,7 @@ class Scenario:
         raw: the scenario as written plus overrides, without the sweep table (sweeps re-resolve
             it with their values applied).
         origins: key path -> where its value came from, for values not from the file.
+        notes: what the user should be told (e.g. a ``--set`` that dropped keys of the file).
     """
 
     source: str
@@ -79,6 +80,7 @@ class Scenario:
     sweep: dict[str, Any] | None = None
     raw: dict[str, Any] = dataclasses.field(default_factory=dict)
     origins: dict[str, str] = dataclasses.field(default_factory=dict)
+    notes: list[str] = dataclasses.field(default_factory=list)
 
     @property
     def name(self) -> str:
@@ -106,23 +108,31 @@ def get_path(data: Mapping[str, Any], path: KeyPath) -> Any:
     return node
 
 
-def _discriminator_changed(table: Table, node: dict[str, Any], key: str, value: Any) -> None:
-    """Drops the keys of ``node`` that the new variant ``value`` does not have."""
+def _discriminator_changed(table: Table, node: dict[str, Any], key: str, value: Any) -> list[str]:
+    """Drops the keys of ``node`` that the new variant ``value`` does not have; returns their names."""
     variants = table.get_variants()
     if value not in variants:
-        return
+        return []
     keep = {f.name for f in table.fields_for(value)} | {c.name for c in table.children_for(value)}
+    dropped = []
     for k in list(node):
         if k != key and k not in keep:
             del node[k]
+            dropped.append(k)
+    return dropped
 
 
-def set_path(raw: dict[str, Any], path: KeyPath, value: Any, defaults_from: Table = schema.ROOT) -> None:
+def set_path(
+    raw: dict[str, Any], path: KeyPath, value: Any, defaults_from: Table = schema.ROOT
+) -> list[str]:
     """Sets ``path`` in nested dicts, creating tables on the way.
 
     Setting a table's ``kind`` (or a controller's ``name``) to another variant drops the keys the
     new variant does not have, so ``--set reference.depth.kind=step`` does not leave the sine's
     keys behind. Setting a list element starts from the list in ``raw`` or the schema default.
+
+    Returns:
+        The key paths dropped that way (empty when none).
     """
     node = raw
     table: Table | None = defaults_from
@@ -135,10 +145,13 @@ def set_path(raw: dict[str, Any], path: KeyPath, value: Any, defaults_from: Tabl
         table = table.child(k) if table is not None else None
     last = path.keys[-1]
     if path.index is None:
+        dropped: list[str] = []
         if table is not None and table.discriminator == last and node.get(last, None) != value:
-            _discriminator_changed(table, node, last, value)
+            prefix = ".".join(path.keys[:-1])
+            gone = _discriminator_changed(table, node, last, value)
+            dropped = [f"{prefix}.{k}" if prefix else k for k in gone]
         node[last] = copy.deepcopy(value)
-        return
+        return dropped
     current = node.get(last)
     if not isinstance(current, list):
         f = lookup_field(str(KeyPath(path.keys)), raw)
@@ -147,6 +160,7 @@ def set_path(raw: dict[str, Any], path: KeyPath, value: Any, defaults_from: Tabl
     if path.index >= len(current):
         raise ValueError(f"index [{path.index}] is past the end of the {len(current)}-element list")
     current[path.index] = value
+    return []
 
 
 def _variant_of(table: Table, node: Any) -> str | None:
@@ -520,13 +534,18 @@ def parse_override(text: str) -> tuple[KeyPath, Any]:
     return kp, parse_value(value.strip())
 
 
-def apply_overrides(raw: dict[str, Any], overrides: Iterable[str], origins: dict[str, str]) -> None:
+def apply_overrides(raw: dict[str, Any], overrides: Iterable[str], origins: dict[str, str]) -> list[str]:
     """Applies ``KEY=VALUE`` overrides to ``raw`` (in place), recording their origin.
+
+    Returns:
+        Notes for the user: one per override that dropped keys of the file (a changed ``kind`` or
+        controller ``name``), naming them.
 
     Raises:
         ScenarioError: a malformed override or an unknown key (with a did-you-mean).
     """
     problems: list[str] = []
+    notes: list[str] = []
     for text in overrides:
         try:
             kp, value = parse_override(text)
@@ -536,7 +555,9 @@ def apply_overrides(raw: dict[str, Any], overrides: Iterable[str], origins: dict
         try:
             if kp.keys[0] == "sweep":
                 raise KeyError(f"'{kp}' cannot be set; sweep tables are edited in the file")
-            set_path(raw, kp, value)
+            dropped = set_path(raw, kp, value)
+            if dropped:
+                notes.append(f"{SET_LABEL} {text} dropped {', '.join(dropped)} (not keys of {value!r})")
         except KeyError as e:
             problems.append(f"{SET_LABEL} {text}: {e.args[0]}")
             continue
@@ -546,6 +567,7 @@ def apply_overrides(raw: dict[str, Any], overrides: Iterable[str], origins: dict
         origins[str(kp)] = f"{SET_LABEL} {text}"
     if problems:
         raise ScenarioError(problems)
+    return notes
 
 
 def loads_scenario(
@@ -586,10 +608,10 @@ def _from_raw(raw: dict[str, Any], source: str, overrides: Iterable[str], defaul
 
     origins: dict[str, str] = {}
     sweep = raw.pop("sweep", None)
-    apply_overrides(raw, overrides, origins)
+    notes = apply_overrides(raw, overrides, origins)
     settings = resolve(raw, source, origins, default_name)
     if sweep is not None:
         sweep = sweep_lib.validate_sweep(sweep, raw, source)
     if not raw.get("name"):
         raw["name"] = settings["name"]
-    return Scenario(source=source, settings=settings, sweep=sweep, raw=raw, origins=origins)
+    return Scenario(source=source, settings=settings, sweep=sweep, raw=raw, origins=origins, notes=notes)
