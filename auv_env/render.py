@@ -27,6 +27,18 @@ from auv_env import model as model_lib
 
 #: cameras defined in scene.xml
 CAMERAS = ("chase", "side")
+#: colours (RGBA in [0, 1]) and width [m] of the markers drawn in videos
+TRAIL_RGBA = (1.0, 0.35, 0.1, 1.0)
+TRAIL_WIDTH = 0.015
+REFERENCE_RGBA = (0.3, 0.9, 0.45, 0.9)
+#: half length [m] of the reference-depth line drawn through the vehicle
+REFERENCE_HALF_LENGTH = 4.0
+#: the file types write_video can produce (imageio-ffmpeg's H.264 in an MP4 container)
+VIDEO_SUFFIXES = (".mp4",)
+#: a video of a run longer than this [s] is sped up to last this long by default (see default_speed)
+DEFAULT_VIDEO_LENGTH = 30.0
+#: the trail shows this many seconds of simulated time behind the vehicle
+TRAIL_SECONDS = 30.0
 #: columns a trajectory needs: NED position [m] and ZYX Euler angles [rad]; fins are optional
 POSE_COLUMNS = ("t", "x", "y", "z", "phi", "theta", "psi")
 
@@ -287,6 +299,8 @@ class VehicleRenderer:
         camera: str | None = None,
         show_vehicle: bool = True,
         out: np.ndarray | None = None,
+        trail: np.ndarray | None = None,
+        depth_ref: float | None = None,
     ) -> np.ndarray:
         """One RGB frame, shape (height, width, 3), uint8.
 
@@ -298,6 +312,8 @@ class VehicleRenderer:
             camera: camera name; None uses the default.
             show_vehicle: False hides the vehicle (the empty scene from the same camera).
             out: optional preallocated output array.
+            trail: the path so far, (k, 3) NED points [m], drawn as a yellow line; None: none.
+            depth_ref: the reference depth [m], drawn as a green line through the vehicle's position.
 
         """
         if position_ned is not None or euler is not None:
@@ -307,7 +323,38 @@ class VehicleRenderer:
         cam = self.camera if camera is None else self._camera_id(camera)
         self.option.geomgroup[2] = 1 if show_vehicle else 0
         self._renderer.update_scene(self.data, camera=cam, scene_option=self.option)
+        if trail is not None or depth_ref is not None:
+            self._add_markers(trail, depth_ref)
         return self._renderer.render(out=out)
+
+    def _add_markers(self, trail: np.ndarray | None, depth_ref: float | None) -> None:
+        """Adds the trail (NED points [m]) and a line at the reference depth [m] to the scene."""
+        scn = self._renderer.scene
+        if depth_ref is not None and math.isfinite(depth_ref) and scn.ngeom < scn.maxgeom:
+            # a line at the reference depth through the vehicle's north-east position, along its heading
+            here = frames.mj_to_ned_vec(self.data.qpos[0:3]).astype(float)
+            psi = float(frames.euler_from_quat(frames.quat_mj_to_ned(self.data.qpos[3:7]))[2])
+            along = np.array([math.cos(psi), math.sin(psi), 0.0]) * REFERENCE_HALF_LENGTH
+            here[2] = depth_ref
+            g = scn.geoms[scn.ngeom]
+            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.eye(3).ravel(),
+                                np.array(REFERENCE_RGBA, dtype=np.float32))
+            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, TRAIL_WIDTH,
+                                 frames.ned_to_mj_vec(here - along), frames.ned_to_mj_vec(here + along))
+            scn.ngeom += 1
+        if trail is None or len(trail) < 2:
+            return
+        pts = np.array([frames.ned_to_mj_vec(p) for p in np.asarray(trail, dtype=float)])
+        for a, b in zip(pts[:-1], pts[1:]):
+            if scn.ngeom >= scn.maxgeom:
+                break
+            if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or np.allclose(a, b):
+                continue
+            g = scn.geoms[scn.ngeom]
+            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.eye(3).ravel(),
+                                np.array(TRAIL_RGBA, dtype=np.float32))
+            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, TRAIL_WIDTH, a, b)
+            scn.ngeom += 1
 
     def project(self, point_ned: Sequence[float], camera: str | None = None) -> tuple[float, float]:
         """Pixel coordinates (column, row) of a NED point [m] in the current frame of a camera."""
@@ -400,6 +447,7 @@ def render_trajectory(
     size: tuple[int, int] = (320, 240),
     look: WaterLook = WaterLook(),
     model: mujoco.MjModel | None = None,
+    annotate: bool = False,
 ) -> Iterator[np.ndarray]:
     """Yields one RGB frame (height, width, 3) uint8 per time in ``times`` [s] of a logged run.
 
@@ -410,12 +458,83 @@ def render_trajectory(
         size: (width, height) [px].
         look: water look.
         model: a compiled scene model to copy (None: scene.xml).
+        annotate: draw the trail (the last :data:`TRAIL_SECONDS` s), a line at the reference depth
+            and the status line (:func:`status_line`) on each frame.
 
     """
-    traj = sample_trajectory(columns, np.asarray(times, dtype=float))
+    times = np.asarray(times, dtype=float)
+    traj = sample_trajectory(columns, times)
+    ref = _interp_column(columns, "z_ref", times) if annotate else None
     with VehicleRenderer(size[0], size[1], camera=camera, look=look, model=model) as r:
         for k in range(len(times)):
-            yield r.render(traj["position"][k], traj["euler"][k], traj["delta_s"][k], traj["delta_r"][k])
+            if not annotate:
+                yield r.render(traj["position"][k], traj["euler"][k], traj["delta_s"][k], traj["delta_r"][k])
+                continue
+            lo = int(np.searchsorted(times, times[k] - TRAIL_SECONDS))
+            trail = traj["position"][lo : k + 1][:: max(1, (k + 1 - lo) // 150)]
+            if len(trail) and not np.array_equal(trail[-1], traj["position"][k]):
+                trail = np.vstack([trail, traj["position"][k]])
+            frame = r.render(traj["position"][k], traj["euler"][k], traj["delta_s"][k], traj["delta_r"][k],
+                             trail=trail, depth_ref=None if ref is None else float(ref[k]))
+            yield overlay_text(frame, status_line(times[k], traj["position"][k][2],
+                                                  None if ref is None else float(ref[k]), traj["delta_s"][k]))
+
+
+def _interp_column(columns: Mapping[str, np.ndarray], name: str, times: np.ndarray) -> np.ndarray | None:
+    if name not in columns:
+        return None
+    t = np.asarray(columns["t"], dtype=float)
+    y = np.asarray(columns[name], dtype=float)
+    ok = np.isfinite(t) & np.isfinite(y)
+    return np.interp(times, t[ok], y[ok]) if ok.any() else None
+
+
+def status_line(t: float, depth: float, depth_ref: float | None, delta_s: float) -> str:
+    """The line written on each video frame: time, depth, reference depth and stern-plane angle."""
+    ref = f"   ref {depth_ref:6.2f} m" if depth_ref is not None else ""
+    return (f"t {t:6.1f} s   depth {depth:6.2f} m{ref}   delta_s {delta_s:+.3f} rad "
+            f"({math.degrees(delta_s):+5.1f} deg)")
+
+
+def overlay_text(frame: np.ndarray, text: str) -> np.ndarray:
+    """``frame`` with ``text`` written on a dark band along its top edge (PIL's default font)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    img = Image.fromarray(frame)
+    draw = ImageDraw.Draw(img)
+    size = max(10, frame.shape[0] // 28)
+    try:
+        font = ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1: a fixed bitmap font
+        font = ImageFont.load_default()
+    box = draw.textbbox((6, 4), text, font=font)
+    draw.rectangle((0, 0, frame.shape[1], box[3] + 4), fill=(0, 0, 0))
+    draw.text((6, 4), text, fill=(235, 235, 235), font=font)
+    return np.asarray(img)
+
+
+def default_speed(t: np.ndarray, length: float = DEFAULT_VIDEO_LENGTH) -> float:
+    """Simulated seconds per video second so that a run lasts at most ``length`` seconds of video.
+
+    1 (real time) for runs up to ``length`` s; a 100 s run with the default 30 s plays at 3.33x.
+    """
+    t = np.asarray(t, dtype=float)
+    t = t[np.isfinite(t)]
+    duration = float(t[-1] - t[0]) if t.size else 0.0
+    return max(1.0, duration / length)
+
+
+def check_video_path(path: str | pathlib.Path) -> pathlib.Path:
+    """The path, if :func:`write_video` can produce its file type.
+
+    Raises:
+        ValueError: another extension (e.g. ``.avi``): the writer makes H.264 in MP4 only.
+    """
+    p = pathlib.Path(path)
+    if p.suffix.lower() not in VIDEO_SUFFIXES:
+        raise ValueError(f"{p}: cannot write a {p.suffix or 'extensionless'} file; the video writer makes "
+                         f"H.264 in {', '.join(VIDEO_SUFFIXES)} only (name the file e.g. {p.stem}.mp4)")
+    return p
 
 
 def write_video(
@@ -425,37 +544,44 @@ def write_video(
     camera: str = "chase",
     fps: float = 30.0,
     size: tuple[int, int] = (640, 480),
-    speed: float = 1.0,
+    speed: float | None = 1.0,
     look: WaterLook = WaterLook(),
     progress: Callable[[int, int], None] | None = None,
+    annotate: bool = True,
 ) -> int:
     """Renders a logged run to an mp4 (H.264, via imageio-ffmpeg's bundled encoder).
 
     Args:
-        path: output file (``.mp4``).
+        path: output file (``.mp4``; any other extension is refused, see :func:`check_video_path`).
         columns: the run's columns (see :func:`sample_trajectory`).
         camera: camera name.
         fps: video frames per second.
         size: (width, height) [px]; even numbers suit H.264 best.
-        speed: simulated seconds per second of video.
+        speed: simulated seconds per second of video; None: :func:`default_speed`.
         look: water look.
         progress: called as ``progress(done, total)`` after each frame.
+        annotate: the trail, the reference depth and the status line on each frame.
 
     Returns:
         The number of frames written.
 
+    Raises:
+        ValueError: an extension the writer cannot produce.
+
     """
     import imageio.v2 as imageio
 
-    times = frame_times(np.asarray(columns["t"], dtype=float), fps, speed)
-    path = pathlib.Path(path)
+    path = check_video_path(path)
+    t = np.asarray(columns["t"], dtype=float)
+    times = frame_times(t, fps, default_speed(t) if speed is None else speed)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".part.mp4")
     n = 0
     # macro_block_size=1: any frame size; yuv420p plays everywhere
     with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=8, macro_block_size=1,
                             ffmpeg_log_level="error", pixelformat="yuv420p") as w:
-        for frame in render_trajectory(columns, times, camera=camera, size=size, look=look):
+        frames_ = render_trajectory(columns, times, camera=camera, size=size, look=look, annotate=annotate)
+        for frame in frames_:
             w.append_data(frame)
             n += 1
             if progress is not None:
