@@ -385,6 +385,8 @@ def panel_ranges(columns: Mapping[str, np.ndarray], *, fin_limit: float | None =
             folders.setdefault(f"/plots/hydro/{c.split('.')[1]}", []).append(v)
     for group, entries in PLOT_GROUPS.items():
         folders.setdefault(f"/plots/{group}", []).extend(columns[col] for col, _ in entries if col in columns)
+    folders["/plots/disturbance"].extend(v for c, v in columns.items()
+                                         if c.startswith("ctrl.") and c.rsplit(".", 1)[-1] == D_OUT_ESTIMATE)
     for folder, values in folders.items():
         if folder in out or not values:
             continue
@@ -752,7 +754,7 @@ class LiveStream:
 
     def __init__(self, run_name: str, *, application_id: str = DEFAULT_APPLICATION_ID, spawn: bool = False,
                  url: str | None = None, fin_limit: float | None = None, floor_depth: float | None = None,
-                 flush_interval: float = 0.25, stream: rr.RecordingStream | None = None):
+                 flush_interval: float = 0.5, stream: rr.RecordingStream | None = None):
         import time
 
         from auv_env import render

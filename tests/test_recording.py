@@ -273,3 +273,91 @@ def test_other_columns_are_plotted_by_prefix(run_columns, tmp_path):
     np.testing.assert_array_equal(extra, cols["extra"])
     _, qd = recording.read_scalars(p, "/plots/acceleration/q_dot")
     np.testing.assert_array_equal(qd, run_columns["q_dot"])
+
+
+def _blueprint_ranges(path) -> dict[str, list[float]]:
+    """Time-series view origin -> its explicit y-range, read from the blueprint stored in a .rrd."""
+    reader = rr.chunk.RrdReader(path)
+    bp = reader.blueprints()[-1]  # a live stream sends one at its start and one at its end
+    origins, ranges = {}, {}
+    for ch in reader.stream(store=bp):
+        batch = ch.to_record_batch()
+        names = batch.schema.names
+        if "ViewBlueprint:space_origin" in names:
+            origins[ch.entity_path] = batch.column("ViewBlueprint:space_origin").to_pylist()[-1][0]
+        if "ScalarAxis:range" in names:
+            ranges[ch.entity_path.rsplit("/", 1)[0]] = batch.column("ScalarAxis:range").to_pylist()[-1][0]
+    return {origins[v]: r for v, r in ranges.items()}
+
+
+def test_blueprint_ranges_where_the_data_misleads(run_columns, tmp_path):
+    """Fins at the limit band, D_out at its own scale, thrust at its limits, depth drawn down."""
+    cols = dict(run_columns)
+    cols["delta_s_cmd"] = cols["delta_s_cmd"].copy()
+    cols["delta_s_cmd"][100] = -3.0e4  # a command off every scale, as the paper's controller gives
+    est = next(c for c in cols if c.endswith("D_out_hat"))
+    cols[est] = cols[est].copy()
+    cols[est][200] = -4.0e5
+    cols["d_out"] = 10.0 * np.sin(cols["t"])
+    path = recording.write_recording(tmp_path / "r.rrd", cols, run_name="r", fin_limit=FIN_LIMIT)
+    ranges = _blueprint_ranges(path)
+    np.testing.assert_allclose(ranges["/plots/fins"], [-1.3 * FIN_LIMIT, 1.3 * FIN_LIMIT])
+    d = cols["d_out"]
+    span = d.max() - d.min()
+    np.testing.assert_allclose(ranges["/plots/disturbance"], [d.min() - 0.12 * span, d.max() + 0.12 * span])
+    np.testing.assert_allclose(ranges["/plots/thrust"], [-1.2, 11.2])  # thrust_min 0, thrust_max 10 N
+    lo, hi = ranges["/plots/depth"]
+    assert lo < -max(cols["z"]) and hi > 0.0  # the panel draws -z: surface at the top, deeper lower
+    _, down = recording.read_scalars(path, "/plots/depth/down/z")
+    np.testing.assert_array_equal(down, -cols["z"])
+
+
+def test_heading_is_unwrapped_in_the_recording(run_columns, tmp_path):
+    cols = dict(run_columns)
+    n = len(cols["t"])
+    cols["psi"] = np.angle(np.exp(1j * np.linspace(3.0, 3.4, n)))  # crosses +pi: wraps to -pi
+    path = recording.write_recording(tmp_path / "r.rrd", cols, run_name="r")
+    _, psi = recording.read_scalars(path, "/plots/attitude/psi")
+    np.testing.assert_allclose(psi, np.linspace(3.0, 3.4, n), atol=1e-12)
+
+
+def test_scene_and_framing(rrd, run_columns):
+    ents = recording.entity_paths(rrd[0])
+    assert {"/world/scene/surface", "/world/scene/floor"} <= ents
+    eye = recording.framing(run_columns, 30.0)
+    assert 0.0 < eye["position"][2] < 30.0  # under water, above the floor
+    x = run_columns["x"]
+    assert x.min() <= eye["look_target"][0] <= x.max()
+
+
+def test_live_stream_logs_what_the_file_holds(tmp_path):
+    """The runner's observer streams blocks; the result equals the recording written at the end."""
+    live_file = tmp_path / "live.rrd"
+    rec = rr.RecordingStream(application_id="a", recording_id="r")
+    rec.save(live_file)
+    live = recording.LiveStream("r", stream=rec, fin_limit=FIN_LIMIT, flush_interval=0.3)
+    res = run_closed_loop(Mujoco6DOF(fin_limit=FIN_LIMIT), make_composite(), duration=2.0,
+                          depth_ref=Step(5.0, 6.0, 0.5), observer=live)
+    live.finish(res.columns)
+    rec.flush()
+    assert live.rows == len(res.columns["t"]) == 200
+    pairs = (("/plots/depth/z", "z"), ("/plots/fins/delta_s", "delta_s"), ("/plots/velocity/w", "w"))
+    for entity, col in pairs:
+        _, v = recording.read_scalars(live_file, entity)
+        np.testing.assert_array_equal(v, res.columns[col])
+    _, trail = recording.read_component(live_file, "/world/trail", "LineStrips3D:strips")
+    assert len(trail) == 200
+    # every segment starts where the previous one ended, across the blocks too
+    ends = np.array([s[0][1] for s in trail])
+    starts = np.array([s[0][0] for s in trail])
+    np.testing.assert_allclose(starts[1:], ends[:-1], atol=1e-5)
+    assert "/plots/fins" in _blueprint_ranges(live_file)
+
+
+def test_estimate_alone_does_not_scale_the_disturbance_panel(run_columns):
+    cols = dict(run_columns)  # D_out is 0 over these 3 s; the estimate gets one wild sample
+    est = next(c for c in cols if c.endswith("D_out_hat"))
+    cols[est] = np.sin(5.0 * cols["t"])
+    cols[est][10] = 4.0e5
+    lo, hi = recording.panel_ranges(cols)["/plots/disturbance"]
+    assert -2.0 < lo < -0.5 and 0.5 < hi < 2.0
