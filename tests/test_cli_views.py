@@ -1,0 +1,71 @@
+"""What `auv` shows: the verdict line with units, shipped scenarios by name, dropped keys, video types."""
+
+import click
+import pytest
+from click.testing import CliRunner
+
+from auv_env import cli, paths, render
+
+
+def invoke(*args: str):
+    return CliRunner().invoke(cli.main, list(args), catch_exceptions=False)
+
+
+def test_shipped_scenario_by_name():
+    assert cli.resolve_scenario("paper_case1") == paths.scenarios_dir() / "paper_case1.toml"
+    assert cli.resolve_scenario("paper_case1.toml") == paths.scenarios_dir() / "paper_case1.toml"
+    with pytest.raises(click.BadParameter, match=r"paper_cas1: no such file.*did you mean paper_case1"):
+        cli.resolve_scenario("paper_cas1")
+
+
+def test_run_prints_status_verdict_units_and_where_to_look(tmp_path):
+    res = invoke("run", "paper_case1", "--out", str(tmp_path), "--set", "duration=12", "--quiet")
+    folder = res.output.strip()
+    res = invoke("run", "paper_case1", "--out", str(tmp_path), "--set", "duration=12")
+    line, results, look = res.output.splitlines()[-3:]
+    assert line.startswith("ok  paper_case1-") and "  verdict=controlled  " in line
+    assert " m  max_depth_error=" in line and "max_abs_delta_s=36.21 rad" in line
+    assert "chattering_index=" in line and " rad/s" in line
+    assert results == f"results: {folder}"
+    assert look.startswith(f"look: auv report {folder}")
+
+
+def test_a_set_that_drops_keys_says_so_on_stderr(tmp_path):
+    res = CliRunner().invoke(
+        cli.main,
+        [
+            "run",
+            "paper_case1",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "duration=1",
+            "-q",
+            "--set",
+            "reference.depth.kind=constant",
+        ],
+    )
+    assert res.exit_code == 0
+    assert (
+        "note: --set reference.depth.kind=constant dropped reference.depth.offset, "
+        "reference.depth.amplitude, reference.depth.period (not keys of 'constant')"
+    ) in res.stderr
+    assert "note:" not in res.stdout
+
+
+def test_render_refuses_what_the_writer_cannot_make(tmp_path):
+    res = CliRunner().invoke(cli.main, ["render", "paper_case1", "--out", str(tmp_path / "v.avi")])
+    assert res.exit_code == 2
+    assert "cannot write a .avi file; the video writer makes H.264 in .mp4 only" in res.output
+    with pytest.raises(ValueError, match=r"v.gif: cannot write a .gif file"):
+        render.check_video_path(tmp_path / "v.gif")
+
+
+def test_default_video_speed_and_status_line():
+    import numpy as np
+
+    assert render.default_speed(np.arange(0.0, 20.01, 0.01)) == 1.0
+    assert render.default_speed(np.arange(0.0, 100.001, 0.01)) == pytest.approx(100.0 / 30.0)
+    assert render.status_line(12.0, 5.021, 5.0, 0.2374) == (
+        "t   12.0 s   depth   5.02 m   ref   5.00 m   delta_s +0.237 rad (+13.6 deg)"
+    )
