@@ -46,3 +46,47 @@ def test_quick_start_commands_match_ci():
     test_cmd = 'python3 -m pip install ".[test]" && python3 -m pytest'
     assert test_cmd in readme and test_cmd in ci
     assert "python3 -m pip install . && auv run scenarios/paper_case1.toml" in readme
+
+
+def _readme_options(readme: str) -> dict[str, set[str]]:
+    """Verb -> the options its table in "Every option of every verb" lists."""
+    section = readme.split("### Every option of every verb")[1].split("\n## ")[0]
+    out = {}
+    for part in section.split("#### `auv ")[1:]:
+        verb = part.split()[0]
+        out[verb] = set(re.findall(r"`(-{1,2}[a-z][a-z-]*)`", part.split("\n", 1)[1]))
+    return out
+
+
+def test_readme_lists_every_option_of_every_verb():
+    import click
+
+    from auv_env import cli
+
+    readme = (ROOT / "README.md").read_text()
+    documented = _readme_options(readme)
+    ctx = click.Context(cli.main)
+    assert set(documented) == set(cli.COMMANDS)
+    for verb in cli.COMMANDS:
+        cmd = cli.main.get_command(ctx, verb)
+        options = {o for p in cmd.params if isinstance(p, click.Option) for o in p.opts + p.secondary_opts}
+        assert documented[verb] == options, verb
+        assert f"#### `auv {verb} " in readme
+
+
+def test_external_package_pyproject_is_complete():
+    import tomllib
+
+    section = (ROOT / "README.md").read_text().split("### Write your own controller")[1].split("\n## ")[0]
+    (block,) = re.findall(r"```toml\n(.*?)```", section, flags=re.S)
+    data = tomllib.loads(block)
+    assert data["build-system"]["build-backend"] and data["build-system"]["requires"]
+    assert (
+        data["project"]["name"]
+        and data["project"]["version"]
+        and "auv-testbed" in data["project"]["dependencies"]
+    )
+    assert data["project"]["entry-points"]["auv_testbed.controllers"] == {
+        "my_pitch_pd": "my_package.pitch_pd:PitchPd"
+    }
+    assert "src/my_package/pitch_pd.py" in section
