@@ -292,9 +292,7 @@ def run_command(
     s = report.summaries[0]
     where = outputs.run_dir(out, spec.run_id)
     if live is not None:
-        ts = where / outputs.TIMESERIES
-        live.finish(outputs.read_timeseries(where) if ts.exists() else None)
-        live.close()
+        _finish_live(live, where)
     if quiet:
         click.echo(str(where))
     else:
@@ -302,6 +300,19 @@ def run_command(
             click.echo(line)
     if s["status"] != "ok":
         sys.exit(EXIT_RUN_FAILED)
+
+
+def _finish_live(live: Any, where: pathlib.Path) -> None:
+    """Sends the rest of the run to the live viewer; a viewer that went away is a warning, not an error."""
+    from auv_env import outputs
+
+    try:
+        ts = where / outputs.TIMESERIES
+        live.finish(outputs.read_timeseries(where) if ts.exists() else None)
+        live.close()
+    except Exception as e:  # the viewer did not start or closed: the results are on disk anyway
+        click.echo(f"warning: the live Rerun stream failed ({_one_line(e)}); the results are complete",
+                   err=True)
 
 
 def _live_stream(spec: Any, viewer: bool, url: str | None) -> Any:

@@ -735,6 +735,10 @@ def entity_paths(path: str | pathlib.Path) -> set[str]:
 # Live streaming
 
 
+#: the longest a live stream waits for the viewer to take what was sent [s]
+FLUSH_TIMEOUT = 20.0
+
+
 class LiveStream:
     """Streams a run to a Rerun viewer while it runs: the entities and blueprint of ``run.rrd``.
 
@@ -844,11 +848,11 @@ class LiveStream:
                             self.groups[k].append(f)
             self.rec.send_blueprint(run_blueprint(columns, self.groups, fin_limit=self.fin_limit,
                                                   floor_depth=self.floor_depth))
-        self.rec.flush()
+        self.rec.flush(timeout_sec=FLUSH_TIMEOUT)
 
     def close(self) -> None:
-        """Flushes and disconnects."""
-        self.rec.flush()
+        """Flushes (waiting at most :data:`FLUSH_TIMEOUT` s for a viewer that went away) and disconnects."""
+        self.rec.flush(timeout_sec=FLUSH_TIMEOUT)
         self.rec.disconnect()
 
 
@@ -877,5 +881,5 @@ def send_run(settings: Mapping, run_id: str, columns: Mapping[str, np.ndarray], 
     m = model_lib.build_model(scene=True)
     groups = _log_run(rec, m, columns, run_name=run_id, fin_limit=fin, floor_depth=floor)
     rec.send_blueprint(run_blueprint(columns, groups, fin_limit=fin, floor_depth=floor))
-    rec.flush()
+    rec.flush(timeout_sec=FLUSH_TIMEOUT)
     rec.disconnect()
