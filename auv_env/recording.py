@@ -402,26 +402,27 @@ def panel_ranges(columns: Mapping[str, np.ndarray], *, fin_limit: float | None =
     return out
 
 
+#: the 3D view's eye relative to the vehicle (NED [m]): 14 m aft, 10 m to starboard, 2 m above
+EYE_OFFSET = (-14.0, 10.0, -2.0)
+
+
 def framing(columns: Mapping[str, np.ndarray], floor_depth: float | None = None) -> dict[str, list[float]]:
-    """Where the 3D view's eye sits: the whole path in view, from starboard-aft and above (NED [m]).
+    """Where the 3D view's eye starts (NED [m]); the view then follows the vehicle at that offset.
+
+    The eye sits :data:`EYE_OFFSET` from the vehicle's first position (aft, to starboard and a little
+    above), far enough to show the trail behind it and the surface above, and always under water.
 
     Returns:
-        ``look_target`` (the middle of the path's bounding box, surface included) and ``position``.
+        ``look_target`` (the vehicle's first position) and ``position``.
     """
     pts = np.stack([np.asarray(columns[c], dtype=float) for c in ("x", "y", "z")], axis=1)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
-    if not len(pts):
-        pts = np.zeros((1, 3))
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    bottom = floor_depth if floor_depth is not None and math.isfinite(floor_depth) else max(hi[2], 1.0) * 2
-    lo[2], hi[2] = np.clip([lo[2], hi[2]], 0.0, bottom)  # a path out of the water is framed at the surface
-    centre = 0.5 * (lo + hi)
-    size = max(float(np.linalg.norm(hi - lo)), 12.0)
-    # aft (-x) and to starboard (+y) of the path's middle, just under the surface, looking down at the
-    # path with the sea floor behind it
-    eye = centre + size * np.array([-0.45, 0.65, 0.0])
-    eye[2] = max(0.5, centre[2] - 0.3 * size)
-    return {"look_target": centre.tolist(), "position": eye.tolist()}
+    start = pts[0].copy() if len(pts) else np.zeros(3)
+    bottom = floor_depth if floor_depth is not None and math.isfinite(floor_depth) else math.inf
+    start[2] = min(max(start[2], 0.0), bottom)
+    eye = start + np.asarray(EYE_OFFSET)
+    eye[2] = min(max(eye[2], 0.3), bottom - 0.3)
+    return {"look_target": start.tolist(), "position": eye.tolist()}
 
 
 def blueprint(groups: Mapping[str, Sequence[str]], cameras: Sequence[str] = (),
@@ -434,12 +435,13 @@ def blueprint(groups: Mapping[str, Sequence[str]], cameras: Sequence[str] = (),
             view per folder.
         cameras: camera names logged under ``/camera``.
         ranges: panel folder -> explicit y-range (see :func:`panel_ranges`); other panels fit their data.
-        eye: the 3D view's ``position`` and ``look_target`` (see :func:`framing`); None tracks the vehicle.
+        eye: the 3D view's starting ``position`` and ``look_target`` (see :func:`framing`); the view
+            follows the vehicle either way.
 
     """
     if eye is not None:
         controls = rrb.EyeControls3D(position=eye["position"], look_target=eye["look_target"],
-                                     eye_up=[0.0, 0.0, -1.0])
+                                     eye_up=[0.0, 0.0, -1.0], tracking_entity="/world/auv")
     else:
         controls = rrb.EyeControls3D(tracking_entity="/world/auv", eye_up=[0.0, 0.0, -1.0])
     view3d = rrb.Spatial3DView(
