@@ -49,7 +49,9 @@ def _simulate(
     want_columns = bool(settings.get("logging", {}).get("timeseries", True))
     columns = None
     try:
-        result = build.run(settings, progress=run_progress, observer=run_observer)
+        # the observer only when there is one: build.run's two-argument form stays the common call
+        extra = {"observer": run_observer} if run_observer is not None else {}
+        result = build.run(settings, progress=run_progress, **extra)
         status, error, failed_at = result.status, result.error, result.failed_at
         metrics, wall, rtf = result.metrics, result.wall_time_s, result.real_time_factor
         columns = result.columns if want_columns else None
