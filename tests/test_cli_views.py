@@ -69,3 +69,30 @@ def test_default_video_speed_and_status_line():
     assert render.status_line(12.0, 5.021, 5.0, 0.2374) == (
         "t   12.0 s   depth   5.02 m   ref   5.00 m   delta_s +0.237 rad (+13.6 deg)"
     )
+
+
+def test_sweep_connect_sends_each_finished_run(tmp_path):
+    import rerun as rr
+
+    server = rr.RecordingStream("test-server")
+    url = server.serve_grpc(grpc_port=_free_port())
+    p = tmp_path / "s.toml"
+    p.write_text(
+        'duration = 0.5\n[plant]\nkind = "reduced3"\n[controller.depth]\nname = "atsmc_ndo"\n'
+        '[sweep.grid]\n"controller.depth.k1" = [1.0, 1.4]\n'
+    )
+    res = CliRunner().invoke(
+        cli.main,
+        ["sweep", str(p), "--out", str(tmp_path / "o"), "--workers", "1", "--no-progress", "--connect", url],
+    )
+    assert res.exit_code == 0, res.output
+    assert "2 ok, 0 failed" in res.stdout
+    assert "could not send" not in res.stderr
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
