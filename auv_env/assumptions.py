@@ -622,7 +622,7 @@ def comparison_figure(runs: Sequence[Run], path: pathlib.Path, title: str = "") 
     for i, r in enumerate(runs):
         c, t = r.columns, r.columns["t"]
         ax[0].plot(t, c["z"], lw=1.0, color=f"C{i}", label=r.label)
-        ax[1].plot(t, np.degrees(c["theta"]), lw=0.9, color=f"C{i}")
+        ax[1].plot(t, c["theta"], lw=0.9, color=f"C{i}")
         ax[2].plot(t, c["delta_s"], lw=0.9, color=f"C{i}")
         est = diagnostics.controller_signal(c, "D_out_hat")
         if est is not None:
@@ -643,7 +643,9 @@ def comparison_figure(runs: Sequence[Run], path: pathlib.Path, title: str = "") 
     ax[0].legend(fontsize=7, loc="lower right")
     ax[3].legend(fontsize=7, loc="upper right")
     ax[4].legend(fontsize=6, loc="upper right", ncol=2)
-    for a, lab in zip(ax, ("depth z [m]", "pitch [deg]", "delta_s [rad]", "D_out_hat [N m]", "D_1 [m/s]")):
+    plotting.degrees_twin(ax[1])
+    plotting.degrees_twin(ax[2])
+    for a, lab in zip(ax, ("depth z [m]", "pitch [rad]", "delta_s [rad]", "D_out_hat [N m]", "D_1 [m/s]")):
         a.set_ylabel(lab, fontsize=8)
         a.grid(alpha=0.3)
         a.tick_params(labelsize=7)
