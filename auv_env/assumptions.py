@@ -643,6 +643,14 @@ def comparison_figure(runs: Sequence[Run], path: pathlib.Path, title: str = "") 
     ax[0].legend(fontsize=7, loc="lower right")
     ax[3].legend(fontsize=7, loc="upper right")
     ax[4].legend(fontsize=6, loc="upper right", ncol=2)
+    d1 = np.concatenate([r.columns["diag.D1"] for r in runs])
+    d1_all = {
+        f"D1_hat (run {i})": diagnostics.controller_signal(r.columns, "D1_hat") for i, r in enumerate(runs)
+    }
+    d1_scale = max(float(np.nanmax(np.abs(d1))) if d1.size else 0.0, 0.05)
+    plotting.clip_axis(ax[4], r0.columns["t"], {k: v for k, v in d1_all.items() if v is not None and
+                                                 len(v) == len(r0.columns["t"])}, "m/s",
+                       band=(-3.0 * d1_scale, 3.0 * d1_scale))
     plotting.degrees_twin(ax[1])
     plotting.degrees_twin(ax[2])
     for a, lab in zip(ax, ("depth z [m]", "pitch [rad]", "delta_s [rad]", "D_out_hat [N m]", "D_1 [m/s]")):
