@@ -104,27 +104,29 @@ _set_option = click.option(
 def resolve_scenario(value: str | pathlib.Path) -> pathlib.Path:
     """A scenario argument: a file path, or the name of a shipped scenario (``paper_case1``).
 
-    A path that exists is used as it is; otherwise ``NAME`` or ``NAME.toml`` is looked up in the
+    A path that exists, or one with a folder part, is used as it is (a missing file is reported by
+    the loader); a bare ``NAME`` or ``NAME.toml`` that does not exist here is looked up in the
     shipped ``scenarios/`` folder (`auv list scenarios` prints where it is).
 
     Raises:
-        click.BadParameter: neither a file nor a shipped scenario's name.
+        ScenarioError: a bare name that is neither a file here nor a shipped scenario (with the
+            closest shipped names).
     """
-    from auv_env import paths
-
-    p = pathlib.Path(value)
-    if p.exists():
-        return p
-    shipped = paths.scenarios_dir() / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
-    if p.parent == pathlib.Path(".") and shipped.is_file():
-        return shipped
-    names = sorted(f.stem for f in paths.scenarios_dir().glob("*.toml"))
     import difflib
 
+    from auv_env import paths
+    from auv_env.scenario.errors import ScenarioError
+
+    p = pathlib.Path(value)
+    if p.exists() or p.parent != pathlib.Path("."):
+        return p
+    shipped = paths.scenarios_dir() / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
+    if shipped.is_file():
+        return shipped
+    names = sorted(f.stem for f in paths.scenarios_dir().glob("*.toml"))
     close = difflib.get_close_matches(p.stem, names, n=3)
-    hint = f"; did you mean {', '.join(close)}?" if close else f"; shipped scenarios: {', '.join(names)}"
-    raise click.BadParameter(f"{value}: no such file, and no shipped scenario of that name{hint}",
-                             param_hint="SCENARIO")
+    hint = f"; did you mean {', '.join(close)}?" if close else f" (shipped: {', '.join(names)})"
+    raise ScenarioError(f"{value}: no such scenario file, nor a shipped scenario of that name{hint}")
 
 
 def _scenario_path(ctx: click.Context, param: click.Parameter, value: str) -> pathlib.Path:
@@ -271,7 +273,6 @@ def run_command(
     from auv_env.scenario import load_scenario, single_run
 
     sc = load_scenario(scenario, overrides)
-    echo_notes(sc)
     out = out_dir if out_dir is not None else outputs.default_out_dir()
     if sc.sweep is not None and not quiet:
         click.echo(
@@ -291,13 +292,14 @@ def run_command(
         )
     s = report.summaries[0]
     where = outputs.run_dir(out, spec.run_id)
-    if live is not None:
-        _finish_live(live, where)
     if quiet:
         click.echo(str(where))
     else:
         for line in _result_lines(s, where):
             click.echo(line)
+    if live is not None:
+        _finish_live(live, where)
+    echo_notes(sc)  # after the result line, which stays the first line of the output
     if s["status"] != "ok":
         sys.exit(EXIT_RUN_FAILED)
 
@@ -454,7 +456,9 @@ def _sender(out: pathlib.Path, url: str | None) -> Any:
     help="Folder of scenario files [default: the shipped scenarios/].",
 )
 def list_command(what: str, directory: pathlib.Path | None) -> None:
-    """List the registered controllers or the scenario files.
+    """List the registered controllers or the scenario files (with where each file is).
+
+    A shipped scenario runs by its name: `auv run paper_case1`.
 
     Controllers include third-party ones registered through the `auv_testbed.controllers` entry
     point; `name` is what a scenario's controller table takes.
@@ -473,14 +477,13 @@ def list_command(what: str, directory: pathlib.Path | None) -> None:
 
     folder = directory if directory is not None else paths.scenarios_dir()
     files = sorted(folder.glob("*.toml"))
-    click.echo(f"scenarios in {folder.resolve()} (run one by name: auv run NAME)", err=True)
     width = max((len(f.stem) for f in files), default=4)
     for f in files:
         try:
             sc = load_scenario(f)
             n = len(expand(sc))
             desc = sc.settings.get("description", "")
-            click.echo(f"{f.stem:<{width}}  {n:>4} run{'s' if n != 1 else ' '}  {desc}")
+            click.echo(f"{f.stem:<{width}}  {n:>4} run{'s' if n != 1 else ' '}  {desc}  [{f.resolve()}]")
         except ScenarioError as e:
             click.echo(f"{f.stem:<{width}}  invalid: {e.problems[0]}")
 

@@ -1,10 +1,10 @@
 """What `auv` shows: the verdict line with units, shipped scenarios by name, dropped keys, video types."""
 
-import click
 import pytest
 from click.testing import CliRunner
 
 from auv_env import cli, paths, render
+from auv_env.scenario.errors import ScenarioError
 
 
 def invoke(*args: str):
@@ -14,8 +14,11 @@ def invoke(*args: str):
 def test_shipped_scenario_by_name():
     assert cli.resolve_scenario("paper_case1") == paths.scenarios_dir() / "paper_case1.toml"
     assert cli.resolve_scenario("paper_case1.toml") == paths.scenarios_dir() / "paper_case1.toml"
-    with pytest.raises(click.BadParameter, match=r"paper_cas1: no such file.*did you mean paper_case1"):
+    with pytest.raises(ScenarioError, match=r"paper_cas1: no such scenario file.*did you mean paper_case1"):
         cli.resolve_scenario("paper_cas1")
+    res = CliRunner().invoke(cli.main, ["run", "paper_cas1"])
+    assert res.exit_code == 2
+    assert res.stderr.startswith("error: paper_cas1: no such scenario file, nor a shipped scenario")
 
 
 def test_run_prints_status_verdict_units_and_where_to_look(tmp_path):

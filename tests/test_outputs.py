@@ -92,6 +92,7 @@ def test_summary_json(run_folder):
         "scenario",
         "source",
         "status",
+        "verdict",  # issue 10: the control verdict beside the status
         "error",
         "failed_at",
         "seed",
@@ -210,6 +211,7 @@ def test_sweep_summary_rows(tmp_path):
     assert list(cols) == [
         "run_id",
         "status",
+        "verdict",  # issue 10; summaries without one get the verdict their status implies
         "error",
         "failed_at",
         "seed",
@@ -221,6 +223,7 @@ def test_sweep_summary_rows(tmp_path):
         "chattering_index",
     ]
     assert list(cols["run_id"]) == ["a", "b"] and list(cols["status"]) == ["ok", "failed"]
+    assert list(cols["verdict"]) == ["controlled", "diverged"]
     assert list(cols["error"]) == [None, "diverged"]
     assert cols["failed_at"][1] == 3.25 and math.isnan(cols["failed_at"][0])
     assert list(cols["controller.depth.k1"]) == [1.0, 2.0]
