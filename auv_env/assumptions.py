@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_env import diagnostics, outputs
+from auv_env import diagnostics, outputs, plotting
 from auv_env.vehicle import load_vehicle_params
 
 #: evaluation windows [s]: (label, t_min, t_max)
@@ -361,17 +361,11 @@ def parameter_checks() -> list[tuple[str, str, bool]]:
 
 
 def _figure(rows: int, cols: int = 1, height: float = 1.9, width: float = 9.0) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, 0.7 + height * rows), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, cols, sharex=True, squeeze=False)
-    return fig, axes
+    return plotting.figure(rows, cols, height=height, width=width)
 
 
 def _save(fig: Any, path: pathlib.Path) -> pathlib.Path:
-    return outputs.write_png(fig, path, dpi=100)
+    return plotting.save(fig, path, dpi=100)
 
 
 _PLOTTED = (
@@ -415,9 +409,11 @@ def assumption_figure(
     )
     ax.plot(t, cols["delta_s"], lw=0.9, color="C0", label="applied")
     lim = load_vehicle_params().fin_limit
-    ax.axhline(lim, color="C3", ls="--", lw=0.8)
-    ax.axhline(-lim, color="C3", ls="--", lw=0.8)
-    ax.set_ylim(-4 * lim, 4 * lim)
+    plotting.limit_lines(ax, -lim, lim, None)
+    wanted = ax.lines[0].get_ydata()
+    plotting.clip_axis(
+        ax, t, {"wanted": wanted, "applied": cols["delta_s"]}, "rad", band=(-3.5 * lim, 3.5 * lim)
+    )
     ax.set_ylabel("delta_s [rad]", fontsize=8)
     ax.legend(fontsize=7, loc="upper right")
     ax.grid(alpha=0.3)
@@ -626,7 +622,7 @@ def comparison_figure(runs: Sequence[Run], path: pathlib.Path, title: str = "") 
     for i, r in enumerate(runs):
         c, t = r.columns, r.columns["t"]
         ax[0].plot(t, c["z"], lw=1.0, color=f"C{i}", label=r.label)
-        ax[1].plot(t, np.degrees(c["theta"]), lw=0.9, color=f"C{i}")
+        ax[1].plot(t, c["theta"], lw=0.9, color=f"C{i}")
         ax[2].plot(t, c["delta_s"], lw=0.9, color=f"C{i}")
         est = diagnostics.controller_signal(c, "D_out_hat")
         if est is not None:
@@ -647,17 +643,31 @@ def comparison_figure(runs: Sequence[Run], path: pathlib.Path, title: str = "") 
     ax[0].legend(fontsize=7, loc="lower right")
     ax[3].legend(fontsize=7, loc="upper right")
     ax[4].legend(fontsize=6, loc="upper right", ncol=2)
-    for a, lab in zip(ax, ("depth z [m]", "pitch [deg]", "delta_s [rad]", "D_out_hat [N m]", "D_1 [m/s]")):
+    d1 = np.concatenate([r.columns["diag.D1"] for r in runs])
+    d1_all = {
+        f"D1_hat (run {i})": diagnostics.controller_signal(r.columns, "D1_hat") for i, r in enumerate(runs)
+    }
+    d1_scale = max(float(np.nanmax(np.abs(d1))) if d1.size else 0.0, 0.05)
+    plotting.clip_axis(ax[4], r0.columns["t"], {k: v for k, v in d1_all.items() if v is not None and
+                                                 len(v) == len(r0.columns["t"])}, "m/s",
+                       band=(-3.0 * d1_scale, 3.0 * d1_scale))
+    plotting.degrees_twin(ax[1])
+    plotting.degrees_twin(ax[2])
+    for a, lab in zip(ax, ("depth z [m]", "pitch [rad]", "delta_s [rad]", "D_out_hat [N m]", "D_1 [m/s]")):
         a.set_ylabel(lab, fontsize=8)
         a.grid(alpha=0.3)
         a.tick_params(labelsize=7)
     ds = np.concatenate([r.columns["delta_s"] for r in runs])
     m = float(np.nanmax(np.abs(ds))) if len(ds) else 1.0
-    ax[2].set_ylim(-min(1.2 * m, 10 * lim) - 1e-3, min(1.2 * m, 10 * lim) + 1e-3)
+    band = min(m, 10 * lim / 1.2) + 1e-3
+    plotting.clip_axis(ax[2], np.concatenate([r.columns["t"] for r in runs]), {"delta_s": ds}, "rad",
+                       band=(-band, band))
     est_all = [diagnostics.controller_signal(r.columns, "D_out_hat") for r in runs]
     scale = max([float(np.nanmax(np.abs(r0.columns["d_out"]))) if len(r0.columns["d_out"]) else 1.0, 1.0])
     if any(e is not None for e in est_all):
-        ax[3].set_ylim(-4 * scale, 4 * scale)
+        t_all = np.concatenate([r.columns["t"] for r, e in zip(runs, est_all) if e is not None])
+        e_all = np.concatenate([e for e in est_all if e is not None])
+        plotting.clip_axis(ax[3], t_all, {"D_out_hat": e_all}, "N m", band=(-3.2 * scale, 3.2 * scale))
     ax[-1].set_xlabel("t [s]", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=9)

@@ -113,6 +113,7 @@ def _simulate(
     run_progress: Callable[[float, float], None] | None = None,
     deadline: float | None = None,
     limit: float | None = None,
+    run_observer: Any = None,
 ) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """Runs one spec: (summary, columns or None). Never raises for a failing run.
 
@@ -122,7 +123,10 @@ def _simulate(
         deadline: ``time.monotonic()`` after which the run stops with a timeout (checked whenever
             the runner reports progress, about 200 times per run), or None.
         limit: the wall-clock limit behind ``deadline`` [s], for the message.
+        run_observer: called with each block of new rows (see ``auv_env.runner.run_closed_loop``),
+            e.g. a live Rerun stream, or None.
     """
+    from auv_env import verdict
     from auv_env.scenario import build
 
     settings = spec.settings
@@ -138,7 +142,9 @@ def _simulate(
             run_progress(done, total)
 
     try:
-        result = build.run(settings, progress=progress)
+        # the observer only when there is one: build.run's two-argument form stays the common call
+        extra = {"observer": run_observer} if run_observer is not None else {}
+        result = build.run(settings, progress=progress, **extra)
         status, error, failed_at = result.status, result.error, result.failed_at
         metrics, wall, rtf = result.metrics, result.wall_time_s, result.real_time_factor
         columns = result.columns if want_columns else None
@@ -164,6 +170,7 @@ def _simulate(
         wall_time_s=wall,
         real_time_factor=rtf,
         timeseries=columns is not None,
+        verdict=verdict.judge(status, result.columns if status == "ok" else None, settings),
     )
     return summary, columns
 
@@ -242,6 +249,7 @@ def simulate_pool(
     *,
     run_progress: Callable[[float, float], None] | None = None,
     limits: Sequence[float] | None = None,
+    run_observer: Any = None,
 ) -> None:
     """The ``pool`` engine: the runs one after the other, each with its own wall-clock limit.
 
@@ -251,6 +259,7 @@ def simulate_pool(
         run_progress: called with (simulated time done, duration) [s] during each run.
         limits: each run's wall-clock limit [s] (None: none). The limit interrupts a controller
             that sleeps (SIGALRM, main thread) and a loop that reports progress.
+        run_observer: passed to each run (see :func:`_simulate`).
     """
     for i, spec in enumerate(specs):
         limit = limits[i] if limits is not None else None
@@ -258,7 +267,7 @@ def simulate_pool(
         disarm = _alarm(limit)
         try:
             try:
-                summary, columns = _simulate(spec, run_progress, deadline, limit)
+                summary, columns = _simulate(spec, run_progress, deadline, limit, run_observer)
             except RunTimeout as exc:  # the alarm arrived outside the run's own try
                 summary, columns = _failed_summary(spec, str(exc)), None
         finally:
@@ -874,6 +883,7 @@ def run_many(
     batch_size: int | None = None,
     run_timeout: float | None = None,
     retries: int = DEFAULT_RETRIES,
+    run_observer: Any = None,
 ) -> BatchReport:
     """Runs every spec not already complete in ``out_dir``.
 
@@ -898,6 +908,10 @@ def run_many(
             or one derived from its predicted cost).
         retries: how many times a run whose worker died is retried alone before it is recorded as
             the culprit.
+        run_observer: called with each block of new rows of every run (see
+            ``auv_env.runner.run_closed_loop``), e.g. a live Rerun stream. The runs then execute in
+            this process, one after the other (the stream's connection lives here), with their
+            wall-clock limits but without a worker's isolation. Ignored with ``scheduler``.
 
     Returns:
         A :class:`BatchReport`.
@@ -962,6 +976,15 @@ def run_many(
         try:
             if not todo:
                 pass
+            elif run_observer is not None and scheduler is None:
+
+                def on_result(spec: RunSpec, summary: dict[str, Any], columns: dict | None) -> None:
+                    done(spec, outputs.write_run(out, spec.run_id, summary, columns))
+
+                limits = [limit_of(s) for s in todo]
+                simulate_pool(
+                    todo, on_result, run_progress=run_progress, limits=limits, run_observer=run_observer
+                )
             elif scheduler is not None:
                 # Dask batches: one per run unless the batch engine steps several together
                 n = len(todo) if used_engine == "pool" else max(1, math.ceil(len(todo) / size))

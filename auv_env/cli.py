@@ -133,8 +133,42 @@ _set_option = click.option(
 )
 
 
+def resolve_scenario(value: str | pathlib.Path) -> pathlib.Path:
+    """A scenario argument: a file path, or the name of a shipped scenario (``paper_case1``).
+
+    A path that exists, or one with a folder part, is used as it is (a missing file is reported by
+    the loader); a bare ``NAME`` or ``NAME.toml`` that does not exist here is looked up in the
+    shipped ``scenarios/`` folder (`auv list scenarios` prints where it is).
+
+    Raises:
+        ScenarioError: a bare name that is neither a file here nor a shipped scenario (with the
+            closest shipped names).
+    """
+    import difflib
+
+    from auv_env import paths
+    from auv_env.scenario.errors import ScenarioError
+
+    p = pathlib.Path(value)
+    if p.exists() or p.parent != pathlib.Path("."):
+        return p
+    shipped = paths.scenarios_dir() / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
+    if shipped.is_file():
+        return shipped
+    names = sorted(f.stem for f in paths.scenarios_dir().glob("*.toml"))
+    close = difflib.get_close_matches(p.stem, names, n=3)
+    hint = f"; did you mean {', '.join(close)}?" if close else f" (shipped: {', '.join(names)})"
+    raise ScenarioError(f"{value}: no such scenario file, nor a shipped scenario of that name{hint}")
+
+
 def _scenario_path(ctx: click.Context, param: click.Parameter, value: str) -> pathlib.Path:
-    return pathlib.Path(value)
+    return resolve_scenario(value)
+
+
+def echo_notes(sc: Any) -> None:
+    """Prints a scenario's notes (e.g. keys a ``--set`` dropped) on stderr."""
+    for note in getattr(sc, "notes", ()):
+        click.echo(f"note: {note}", err=True)
 
 
 def _one_line(text: Any) -> str:
@@ -176,9 +210,43 @@ def _print_warnings(settings_list: Any, source: str, timeout: float | None) -> N
 
 
 def _fmt_metric(name: str, value: Any) -> str:
+    from auv_env.report import METRIC_UNITS
+
+    unit = METRIC_UNITS.get(name, "")
+    unit = f" {unit}" if unit and unit != "-" else ""
     if isinstance(value, float):
-        return f"{name}={value:.4g}"
-    return f"{name}={value}"
+        return f"{name}={value:.4g}{unit}"
+    if value is None:
+        return f"{name}=-"
+    return f"{name}={value}{unit}"
+
+
+def _result_lines(s: dict[str, Any], where: pathlib.Path) -> list[str]:
+    """What `auv run` prints: status, run id, verdict and headline metrics; the folder; what to look at next.
+
+    The status says whether the run completed (``ok``) or the plant failed; the verdict (see
+    :mod:`auv_env.verdict`) whether the vehicle stayed under control.
+    """
+    from auv_env import recording
+
+    verdict = s.get("verdict") or ("controlled" if s["status"] == "ok" else "diverged")
+    line = f"{s['status']}  {s['run_id']}  verdict={verdict}"
+    if s["status"] == "ok":
+        m = s.get("metrics", {})
+        line += "  " + "  ".join(_fmt_metric(k, m[k]) for k in _HEADLINE if k in m)
+        rtf = s.get("real_time_factor")
+        if isinstance(rtf, float):
+            line += f"  ({rtf:.0f}x real time)"
+    else:
+        at = s.get("failed_at")
+        line += f"  at t = {at:.6g} s" if isinstance(at, float) else ""
+        line += f": {_one_line(s.get('error'))}"
+    look = f"look: auv report {where}"
+    if (where / recording.RUN_FILE).exists():
+        look += f"   or   rerun {where / recording.RUN_FILE}"
+    else:
+        look += "   (add --viewer to watch it live in Rerun)"
+    return [line, f"results: {where}", look]
 
 
 _HEADLINE = (
@@ -226,7 +294,7 @@ def _run_progress_bar(enabled: bool):
 
 
 @click.command("run")
-@click.argument("scenario", type=click.Path(dir_okay=False, path_type=pathlib.Path))
+@click.argument("scenario", callback=_scenario_path)
 @click.option(
     "--out",
     "out_dir",
@@ -243,20 +311,37 @@ def _run_progress_bar(enabled: bool):
     help="Wall-clock limit of the run [default: limits.run_timeout, or 60 s + 10x its predicted time].",
 )
 @click.option("--quiet", "-q", is_flag=True, help="Print only the results folder.")
+@click.option(
+    "--viewer",
+    is_flag=True,
+    help="Start a Rerun viewer and stream the run to it live (needs the `rerun` executable and a display).",
+)
+@click.option(
+    "--connect",
+    "connect_url",
+    metavar="URL",
+    default=None,
+    help="Stream the run live to a running Rerun viewer or server, e.g. rerun+http://127.0.0.1:9876/proxy.",
+)
 def run_command(
     scenario: pathlib.Path,
     out_dir: pathlib.Path | None,
     overrides: tuple[str, ...],
     run_timeout: float | None,
     quiet: bool,
+    viewer: bool = False,
+    connect_url: str | None = None,
 ) -> None:
     """Run one scenario and write its results.
 
     Writes OUT/<run id>/timeseries.parquet and summary.json, and prints where they are. A run id
     is the scenario name and a hash of its resolved settings. A scenario with a [sweep] table runs
-    its base settings once (use `auv sweep` for all its runs). An earlier result with the same id
-    is replaced only when the new run completes. Exit status 1 if the run failed (diverged, NaN,
-    raised or timed out: the reason is in summary.json), 2 for an invalid scenario.
+    its base settings once (use `auv sweep` for all its runs). SCENARIO is a file or the name of a
+    shipped scenario (`auv list scenarios`). An earlier result with the same id is replaced only
+    when the new run completes. The printed line gives the status (ok: the run completed), the
+    verdict (controlled, lost, surfaced or diverged) and the headline metrics with units. Exit
+    status 1 if the run failed (diverged, NaN, raised or timed out: the reason is in
+    summary.json), 2 for an invalid scenario.
     """
     from auv_env import batch, outputs
     from auv_env.scenario import load_scenario, single_run
@@ -273,6 +358,7 @@ def run_command(
     check_out_dir(out)
     if not quiet:
         _print_warnings([spec.settings], str(scenario), run_timeout)
+    live = _live_stream(spec, viewer, connect_url)
     # a single run always runs (and replaces an earlier result with the same id once it completes)
     with _run_progress_bar(enabled=not quiet) as on_progress:
         report = batch.run_many(
@@ -283,27 +369,46 @@ def run_command(
             run_progress=on_progress,
             force=True,
             run_timeout=run_timeout,
+            run_observer=live,
         )
     s = report.summaries[0]
     where = outputs.run_dir(out, spec.run_id)
     if quiet:
         click.echo(str(where))
     else:
-        line = f"{s['status']}  {spec.run_id}"
-        if s["status"] == "ok":
-            m = s.get("metrics", {})
-            line += "  " + "  ".join(_fmt_metric(k, m[k]) for k in _HEADLINE if k in m)
-            rtf = s.get("real_time_factor")
-            if isinstance(rtf, float):
-                line += f"  ({rtf:.0f}x real time)"
-        else:
-            at = s.get("failed_at")
-            line += f"  at t = {at:.6g} s" if isinstance(at, float) else ""
-            line += f": {_one_line(s.get('error'))}"
-        click.echo(line)
-        click.echo(f"results: {where}")
+        for line in _result_lines(s, where):
+            click.echo(line)
+    if live is not None:
+        _finish_live(live, where)
+    echo_notes(sc)  # after the result line, which stays the first line of the output
     if s["status"] != "ok":
         sys.exit(EXIT_RUN_FAILED)
+
+
+def _finish_live(live: Any, where: pathlib.Path) -> None:
+    """Sends the rest of the run to the live viewer; a viewer that went away is a warning, not an error."""
+    from auv_env import outputs
+
+    try:
+        ts = where / outputs.TIMESERIES
+        live.finish(outputs.read_timeseries(where) if ts.exists() else None)
+        live.close()
+    except Exception as e:  # the viewer did not start or closed: the results are on disk anyway
+        click.echo(f"warning: the live Rerun stream failed ({_one_line(e)}); the results are complete",
+                   err=True)
+
+
+def _live_stream(spec: Any, viewer: bool, url: str | None) -> Any:
+    """The live Rerun stream `auv run --viewer` / `--connect URL` asks for, or None."""
+    if not viewer and url is None:
+        return None
+    from auv_env import recording
+
+    try:
+        return recording.live_stream(spec.settings, spec.run_id, spawn=viewer and url is None, url=url)
+    except Exception as e:  # no viewer executable, a bad URL: say so, run anyway
+        click.echo(f"warning: no live Rerun stream ({_one_line(e)}); running without it", err=True)
+        return None
 
 
 # ------------------------------------------------------------------------------------------
@@ -311,7 +416,7 @@ def run_command(
 
 
 @click.command("sweep")
-@click.argument("scenario", type=click.Path(dir_okay=False, path_type=pathlib.Path))
+@click.argument("scenario", callback=_scenario_path)
 @click.option(
     "--workers",
     "-j",
@@ -378,6 +483,13 @@ def run_command(
     show_default=True,
     help="Progress bar on stderr (shown after a few seconds).",
 )
+@click.option(
+    "--connect",
+    "connect_url",
+    metavar="URL",
+    default=None,
+    help="Send each finished run to a running Rerun viewer or server (e.g. rerun+http://127.0.0.1:9876/proxy).",
+)
 def sweep_command(
     scenario: pathlib.Path,
     workers: int | None,
@@ -391,6 +503,7 @@ def sweep_command(
     retries: int,
     max_runs: int,
     progress: bool,
+    connect_url: str | None = None,
 ) -> None:
     """Run every run of a scenario's [sweep] (grid and/or Monte Carlo draws).
 
@@ -408,6 +521,7 @@ def sweep_command(
     from auv_env.scenario import sweep as sweep_lib
 
     sc = load_scenario(scenario, overrides)
+    echo_notes(sc)
     n = sweep_lib.check_sweep_size(sc, max_runs)
     if scheduler is not None:
         try:
@@ -433,6 +547,7 @@ def sweep_command(
         batch_size=batch_size,
         run_timeout=run_timeout,
         retries=retries,
+        on_done=_sender(out, connect_url),
     )
     for note in report.notes:
         click.echo(f"note: {note}", err=True)
@@ -465,6 +580,25 @@ def _expand_with_progress(sc: Any, n: int, max_runs: int, enabled: bool) -> list
         return sweep_lib.expand(sc, max_runs, progress=lambda done, total: bar.update(done - bar.n))
 
 
+def _sender(out: pathlib.Path, url: str | None) -> Any:
+    """`auv sweep --connect URL`: a callback sending each finished run to the viewer (None without URL)."""
+    if url is None:
+        return None
+    from auv_env import outputs, recording
+
+    def send(summary: dict[str, Any]) -> None:
+        d = outputs.run_dir(out, summary["run_id"])
+        if not (d / outputs.TIMESERIES).exists():
+            return
+        try:
+            cols = outputs.read_timeseries(d)
+            recording.send_run(summary.get("settings", {}), summary["run_id"], cols, url)
+        except Exception as e:  # the viewer went away: the sweep goes on
+            click.echo(f"warning: could not send {summary['run_id']} to {url}: {_one_line(e)}", err=True)
+
+    return send
+
+
 # ------------------------------------------------------------------------------------------
 # list
 
@@ -479,7 +613,9 @@ def _expand_with_progress(sc: Any, n: int, max_runs: int, enabled: bool) -> list
     help="Folder of scenario files [default: the shipped scenarios/].",
 )
 def list_command(what: str, directory: pathlib.Path | None) -> None:
-    """List the registered controllers or the scenario files.
+    """List the registered controllers or the scenario files (with where each file is).
+
+    A shipped scenario runs by its name: `auv run paper_case1`.
 
     Controllers include third-party ones registered through the `auv_testbed.controllers` entry
     point; `name` is what a scenario's controller table takes.
@@ -504,7 +640,7 @@ def list_command(what: str, directory: pathlib.Path | None) -> None:
             sc = load_scenario(f)
             n = len(expand(sc))
             desc = sc.settings.get("description", "")
-            click.echo(f"{f.stem:<{width}}  {n:>4} run{'s' if n != 1 else ' '}  {desc}")
+            click.echo(f"{f.stem:<{width}}  {n:>4} run{'s' if n != 1 else ' '}  {desc}  [{f.resolve()}]")
         except ScenarioError as e:
             click.echo(f"{f.stem:<{width}}  invalid: {e.problems[0]}")
 
