@@ -62,7 +62,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, ClassVar
 
 import numpy as np
 import scipy.linalg
@@ -70,6 +71,7 @@ import scipy.linalg
 from auv_env.plants.base import Command
 from auv_env.plants.reduced3 import ReducedModel
 from auv_env.vehicle import load_vehicle_params
+from controllers import batched
 from controllers.base import (
     Controller,
     ControllerSettings,
@@ -313,6 +315,8 @@ class AtsmcNdo(Controller):
     name = "atsmc_ndo"
     settings_class = AtsmcNdoSettings
     channels = frozenset({"delta_s"})
+    #: vectorized (:mod:`controllers.batched`): set below, after the batch class
+    batch_class: ClassVar[type[batched.BatchController] | None] = None
 
     def _configure(self, settings: ControllerSettings) -> None:
         self._g = self._gains(settings)
@@ -411,3 +415,114 @@ class AtsmcNdo(Controller):
     def signals(self) -> dict[str, float]:
         """The internal signals of the last sample, by name (see :data:`SIGNALS`)."""
         return dict(self._signals)
+
+
+class AtsmcNdoBatch(batched.BatchController):
+    """``atsmc_ndo`` (and ``smc``) for N runs at once, the scalar :meth:`AtsmcNdo.step` array by array.
+
+    Only the analytic alpha derivatives are vectorized; runs with ``alpha_derivatives = "filter"``
+    go through :class:`~controllers.batched.ScalarLoop`.
+    """
+
+    @classmethod
+    def supports(cls, controllers: Sequence[Controller]) -> bool:
+        """Analytic alpha derivatives only (the command filters stay scalar)."""
+        return all(c._g.analytic for c in controllers)  # type: ignore[attr-defined]
+
+    def reset(self) -> None:
+        """Zeroes the internal states (the NDO state is set at the first step)."""
+        cs = self.controllers
+        gains = [c._g for c in cs]  # type: ignore[attr-defined]
+        models = [c.model for c in cs]  # type: ignore[attr-defined]
+
+        def g(name: str) -> np.ndarray:
+            return np.array([float(getattr(x, name)) for x in gains])
+
+        def m(name: str) -> np.ndarray:
+            return np.array([float(getattr(x, name)) for x in models])
+
+        self._k = {n: g(n) for n in ("U_c", "h1", "h2", "h3", "k1", "k2", "eps1", "eps2", "m1", "m2")}
+        self._k.update({n: g(n) for n in ("r1", "r2", "L_W", "K_sigma", "L_weight", "K_Omega1", "delta_max")})
+        self._m = {n: m(n) for n in ("M1", "M2", "M3", "M4", "M5", "I_eff")}
+        self._adaptive = gains[0].adaptive_w  # a class property (atsmc_ndo: True, smc: False)
+        self._model_rate = np.array([x.model_depth_rate for x in gains])
+        self._thrust = np.array([float(c._thrust) for c in cs])  # type: ignore[attr-defined]
+        n = self.n
+        self._f: np.ndarray | None = None
+        self._d1_hat = np.zeros(n)
+        self._omega1 = np.zeros(n)
+        self._sig_int = np.zeros(n)
+        self._psi_hat = np.zeros(n)
+        self._w_sigma = np.zeros(n)
+        self._signals: dict[str, np.ndarray] = {}
+
+    def step(self, meas: batched.BatchMeasurement, ref: batched.BatchReference) -> np.ndarray:
+        """Eq. (19) for every run; advances the internal states (see :meth:`AtsmcNdo.step`)."""
+        k, mdl, ts = self._k, self._m, self.sample_time
+        uc = k["U_c"]
+        z, th, q = meas.depth, meas.theta, meas.q
+        sin_t, cos_t = batched.libm(math.sin, th), batched.libm(math.cos, th)
+        h_x = k["h1"] * z + k["h2"] * th + k["h3"] * q
+        if self._f is None:
+            self._f = -h_x
+        z_dot = np.where(self._model_rate, -uc * sin_t, meas.depth_rate)
+        s1 = z - ref.depth
+        s1_dot = z_dot - ref.depth_dot
+        alpha1 = (k["k1"] * s1 + self._d1_hat + k["K_Omega1"] * self._omega1 - ref.depth_dot) / uc
+        alpha1_dot = (k["k1"] * s1_dot + (k["eps1"] + k["K_Omega1"]) * s1 - ref.depth_ddot) / uc
+        s2 = th - alpha1
+        alpha2 = -k["k2"] * s2 + alpha1_dot + uc * s1
+        s1_ddot = -uc * cos_t * q - ref.depth_ddot
+        alpha1_ddot = (k["k1"] * s1_ddot + (k["eps1"] + k["K_Omega1"]) * s1_dot - ref.depth_dddot) / uc
+        alpha2_dot = -k["k2"] * (q - alpha1_dot) + alpha1_ddot + uc * s1_dot
+        s3 = q - alpha2
+        sigma = s3 + self._sig_int
+        reach = k["m1"] * batched.sig(s3, k["r1"]) + k["m2"] * batched.sig(s3, k["r2"])
+        w_sigma = self._w_sigma if self._adaptive else np.ones(self.n)
+        d2_hat = self._f + h_x
+        g3 = mdl["M1"] * q + mdl["M2"] * sin_t + mdl["M4"] * np.abs(q) * q + mdl["M5"] * cos_t
+        delta_unsat = (
+            -(
+                g3
+                + self._psi_hat
+                + d2_hat
+                - alpha2_dot
+                + reach
+                + k["L_weight"] * np.abs(w_sigma) * batched.sign(sigma)
+            )
+            / mdl["M3"]
+        )
+        delta = batched.clip(delta_unsat, k["delta_max"])
+        self._signals = {
+            "S1": s1,
+            "S2": s2,
+            "S3": s3,
+            "sigma": sigma,
+            "W_sigma": w_sigma,
+            "D1_hat": self._d1_hat,
+            "D2_hat": d2_hat,
+            "D_out_hat": d2_hat * mdl["I_eff"],
+            "Psi_hat": self._psi_hat,
+            "Omega_1": self._omega1,
+            "alpha_1": alpha1,
+            "alpha_2": alpha2,
+            "alpha_1_dot": alpha1_dot,
+            "alpha_2_dot": alpha2_dot,
+            "delta_s_unsat": delta_unsat,
+        }
+        f_dot = -(k["h1"] * (-uc * sin_t) + k["h2"] * q + k["h3"] * (g3 + mdl["M3"] * delta + d2_hat))
+        self._f = self._f + ts * f_dot
+        self._d1_hat = self._d1_hat + ts * k["eps1"] * s1
+        self._omega1 = self._omega1 + ts * s1
+        self._sig_int = self._sig_int + ts * reach
+        self._psi_hat = self._psi_hat + ts * k["eps2"] * sigma
+        if self._adaptive:
+            self._w_sigma = self._w_sigma + ts * (k["L_W"] * self._w_sigma + k["K_sigma"] * sigma)
+        return batched.commands(self.n, delta, 0.0, self._thrust)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """The internal signals of the last sample (see :data:`SIGNALS`), each ``(N,)``."""
+        return dict(self._signals)
+
+
+AtsmcNdo.batch_class = AtsmcNdoBatch

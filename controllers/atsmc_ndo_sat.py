@@ -54,11 +54,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import ClassVar
+
+import numpy as np
 
 from auv_env.plants.base import Command
 from auv_env.plants.reduced3 import ReducedModel
 from auv_env.vehicle import load_vehicle_params
-from controllers import atsmc_ndo
+from controllers import atsmc_ndo, batched
 from controllers.base import (
     Controller,
     ControllerSettings,
@@ -182,6 +185,8 @@ class AtsmcNdoSat(Controller):
     name = "atsmc_ndo_sat"
     settings_class = AtsmcNdoSatSettings
     channels = frozenset({"delta_s"})
+    #: vectorized (:mod:`controllers.batched`): set below, after the batch class
+    batch_class: ClassVar[type[batched.BatchController] | None] = None
 
     def _configure(self, settings: ControllerSettings) -> None:
         assert isinstance(settings, AtsmcNdoSatSettings)
@@ -319,3 +324,130 @@ class AtsmcNdoSat(Controller):
     def signals(self) -> dict[str, float]:
         """The internal signals of the last sample, by name (see :data:`SIGNALS`)."""
         return dict(self._signals)
+
+
+class AtsmcNdoSatBatch(batched.BatchController):
+    """``atsmc_ndo_sat`` for N runs at once, the scalar :meth:`AtsmcNdoSat.step` array by array."""
+
+    def reset(self) -> None:
+        """Zeroes the internal states (the NDO state is set at the first step)."""
+        names = ("U_c", "h1", "h2", "h3", "k1", "k2", "eps1", "eps2", "m1", "m2", "r1", "r2", "L_W")
+        names += ("K_sigma", "L_weight", "K_Omega1", "delta_max", "theta_max", "q_max")
+        self._k = {n: self.array(n) for n in names}
+        cs = self.controllers
+        self._m = {n: np.array([float(getattr(c.model, n)) for c in cs]) for n in ("M1", "M2", "M3", "M4")}
+        self._m.update({n: np.array([float(getattr(c.model, n)) for c in cs]) for n in ("M5", "I_eff")})
+        for a in ("_a_uq", "_a_uw", "_a_ww", "_a_ds"):
+            self._m[a] = np.array([float(getattr(c, a)) for c in cs])
+        self._paper_model = self.flag("pitch_model", "paper")
+        self._conditional = self.flag("anti_windup", "conditional")
+        self._cross = np.where(self.flag("cross_term", "paper"), 1.0, 0.0)
+        self._model_rate = self.flag("depth_rate", "model")
+        self._thrust = np.array([float(c._thrust) for c in cs])  # type: ignore[attr-defined]
+        n = self.n
+        self._f: np.ndarray | None = None
+        self._d1_hat = np.zeros(n)
+        self._omega1 = np.zeros(n)
+        self._sig_int = np.zeros(n)
+        self._psi_hat = np.zeros(n)
+        self._w_sigma = np.zeros(n)
+        self._signals: dict[str, np.ndarray] = {}
+
+    def step(self, meas: batched.BatchMeasurement, ref: batched.BatchReference) -> np.ndarray:
+        """The stern-plane command of every run; advances the states (see :meth:`AtsmcNdoSat.step`)."""
+        g, mdl, ts = self._k, self._m, self.sample_time
+        uc = g["U_c"]
+        z, th, q = meas.depth, meas.theta, meas.q
+        sin_t, cos_t = batched.libm(math.sin, th), batched.libm(math.cos, th)
+        h_x = g["h1"] * z + g["h2"] * th + g["h3"] * q
+        if self._f is None:
+            self._f = -h_x
+        z_dot = np.where(self._model_rate, -uc * sin_t, meas.depth_rate)
+        s1 = z - ref.depth
+        s1_dot = z_dot - ref.depth_dot
+        s1_ddot = -uc * cos_t * q - ref.depth_ddot
+        kk = g["eps1"] + g["K_Omega1"]
+        a1 = (g["k1"] * s1 + self._d1_hat + g["K_Omega1"] * self._omega1 - ref.depth_dot) / uc
+        a1_d = (g["k1"] * s1_dot + kk * s1 - ref.depth_ddot) / uc
+        a1_dd = (g["k1"] * s1_ddot + kk * s1_dot - ref.depth_dddot) / uc
+        tm = g["theta_max"]
+        t1 = batched.libm(math.tanh, a1 / tm)
+        sech1 = 1.0 - t1 * t1
+        alpha1 = tm * t1
+        alpha1_dot = sech1 * a1_d
+        alpha1_ddot = sech1 * (a1_dd - 2.0 * t1 * a1_d * a1_d / tm)
+        s2 = th - alpha1
+        cross = self._cross
+        a2 = -g["k2"] * s2 + alpha1_dot + cross * uc * s1
+        a2_d = -g["k2"] * (q - alpha1_dot) + alpha1_ddot + cross * uc * s1_dot
+        t2 = batched.libm(math.tanh, a2 / g["q_max"])
+        alpha2 = g["q_max"] * t2
+        alpha2_dot = (1.0 - t2 * t2) * a2_d
+        s3 = q - alpha2
+        sigma = s3 + self._sig_int
+        reach = g["m1"] * batched.sig(s3, g["r1"]) + g["m2"] * batched.sig(s3, g["r2"])
+        w_sigma = self._w_sigma
+        d2_hat = self._f + h_x
+        # the pitch model: eq. (2) at U_c, or with the measured u (floored) and w
+        g3_paper = mdl["M1"] * q + mdl["M2"] * sin_t + mdl["M4"] * np.abs(q) * q + mdl["M5"] * cos_t
+        u, w = np.maximum(meas.u, U_MIN), meas.w
+        g3_meas = (
+            mdl["_a_uq"] * u * q
+            + mdl["M2"] * sin_t
+            + mdl["M4"] * np.abs(q) * q
+            + mdl["M5"] * cos_t
+            + mdl["_a_uw"] * u * w
+            + mdl["_a_ww"] * w * np.abs(w)
+        )
+        g3 = np.where(self._paper_model, g3_paper, g3_meas)
+        m3 = np.where(self._paper_model, mdl["M3"], mdl["_a_ds"] * u * u)
+        sgn_sigma = batched.sign(sigma)
+        switching = g["L_weight"] * np.abs(w_sigma) * sgn_sigma
+        delta_unsat = -(g3 + self._psi_hat + d2_hat - alpha2_dot + reach + switching) / m3
+        delta = batched.clip(delta_unsat, g["delta_max"])
+        sat_dir = np.where(delta != delta_unsat, batched.sign(delta_unsat), 0.0)
+        d_omega = ts * s1
+        d_d1 = ts * g["eps1"] * s1
+        d_sig = ts * reach
+        d_psi = ts * g["eps2"] * sigma
+        d_w = ts * (g["L_W"] * w_sigma + g["K_sigma"] * sigma)
+        sat = self._conditional & (sat_dir != 0.0)
+        hold_sig = sat
+        hold_psi = sat & (sat_dir * d_psi * (-1.0 / m3) > 0)
+        w_new = w_sigma + d_w
+        hold_w = sat & (sat_dir * sgn_sigma * batched.sign(w_new) * (np.abs(w_new) - np.abs(w_sigma)) > 0)
+        hold_outer = (sat & (sat_dir * s1 < 0)) | (self._conditional & (np.abs(a1) > tm) & (a1 * s1 > 0))
+        self._signals = {
+            "S1": s1,
+            "S2": s2,
+            "S3": s3,
+            "sigma": sigma,
+            "W_sigma": w_sigma,
+            "D1_hat": self._d1_hat,
+            "D2_hat": d2_hat,
+            "D_out_hat": d2_hat * mdl["I_eff"],
+            "Psi_hat": self._psi_hat,
+            "Omega_1": self._omega1,
+            "alpha_1": alpha1,
+            "alpha_2": alpha2,
+            "alpha_1_dot": alpha1_dot,
+            "alpha_2_dot": alpha2_dot,
+            "delta_s_unsat": delta_unsat,
+            "saturated": np.where(sat_dir != 0.0, 1.0, 0.0),
+            "held": hold_outer * 1.0 + hold_sig + hold_psi + hold_w,
+        }
+        f_dot = -(g["h1"] * z_dot + g["h2"] * q + g["h3"] * (g3 + m3 * delta + d2_hat))
+        self._f = self._f + ts * f_dot
+        self._omega1 = np.where(hold_outer, self._omega1, self._omega1 + d_omega)
+        self._d1_hat = np.where(hold_outer, self._d1_hat, self._d1_hat + d_d1)
+        self._sig_int = np.where(hold_sig, self._sig_int, self._sig_int + d_sig)
+        self._psi_hat = np.where(hold_psi, self._psi_hat, self._psi_hat + d_psi)
+        self._w_sigma = np.where(hold_w, self._w_sigma, w_new)
+        return batched.commands(self.n, delta, 0.0, self._thrust)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """The internal signals of the last sample (see :data:`SIGNALS`), each ``(N,)``."""
+        return dict(self._signals)
+
+
+AtsmcNdoSat.batch_class = AtsmcNdoSatBatch

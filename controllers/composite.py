@@ -10,8 +10,13 @@ last output is held in between. Signals are named ``<role>.<signal>`` (``depth.S
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
+from typing import ClassVar
+
+import numpy as np
 
 from auv_env.plants.base import Command
+from controllers import batched
 from controllers.base import Controller, ControllerSettings, Measurement, Reference, vehicle_thrust
 
 _ROLES = (("depth", "delta_s"), ("heading", "delta_r"), ("speed", "thrust"))
@@ -38,6 +43,8 @@ class Composite(Controller):
 
     name = "composite"
     settings_class = CompositeSettings
+    #: vectorized (:mod:`controllers.batched`): set below, after the batch class
+    batch_class: ClassVar[type[batched.BatchController] | None] = None
 
     def __init__(
         self,
@@ -104,3 +111,68 @@ class Composite(Controller):
     def signals(self) -> dict[str, float]:
         """The children's signals of their latest steps, named ``<role>.<signal>``."""
         return {f"{role}.{k}": v for role, child in self.children.items() for k, v in child.signals().items()}
+
+
+class CompositeBatch(batched.BatchController):
+    """N composites of the same shape (same roles, same child sample times) stepped together.
+
+    Each role's children form their own batch (:func:`controllers.batched.make_batch`: vectorized
+    where the child class is, a loop otherwise).
+    """
+
+    @classmethod
+    def supports(cls, controllers: Sequence[Controller]) -> bool:
+        """Same roles and the same child sample times in every composite."""
+        shapes = {tuple((r, c._every[r]) for r in c.children) for c in controllers}  # type: ignore[attr-defined]
+        return len(shapes) == 1
+
+    def reset(self) -> None:
+        """Builds (once) and resets each role's batch, the sample count and the held outputs."""
+        first = self.controllers[0]
+        assert isinstance(first, Composite)
+        if not hasattr(self, "_kids"):
+            self._kids = {
+                role: batched.make_batch([c.children[role] for c in self.controllers])  # type: ignore[attr-defined]
+                for role in first.children
+            }
+            self._every = dict(first._every)
+            self._fixed = np.array([first._fixed.delta_s, first._fixed.delta_r, first._fixed.thrust])
+        for kid in self._kids.values():
+            kid.reset()
+        self._k = 0
+        self._last: dict[str, np.ndarray] = {}
+
+    def step(self, meas: batched.BatchMeasurement, ref: batched.BatchReference) -> np.ndarray:
+        """Steps each role whose sample has come; their channels in one ``(N, 3)`` command."""
+        for role, kid in self._kids.items():
+            if self._k % self._every[role] == 0:
+                self._last[role] = kid.step(meas, ref)
+        self._k += 1
+        out = np.empty((self.n, 3))
+        out[:] = self._fixed
+        for i, (role, _) in enumerate(_ROLES):
+            if role in self._last:
+                out[:, i] = self._last[role][:, i]
+        return out
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """The children's signals, named ``<role>.<signal>``."""
+        return {f"{role}.{k}": v for role, kid in self._kids.items() for k, v in kid.signals().items()}
+
+    def run_signal_names(self, i: int) -> list[str] | None:
+        """Run ``i``'s names (a looped child logs the names of that run's own first step)."""
+        names = []
+        for role, kid in self._kids.items():
+            own = kid.run_signal_names(i)
+            names += [f"{role}.{k}" for k in (own if own is not None else kid.signals())]
+        return names
+
+    def failed(self) -> dict[int, BaseException]:
+        """Runs whose child controller raised."""
+        out: dict[int, BaseException] = {}
+        for kid in self._kids.values():
+            out.update(kid.failed())
+        return out
+
+
+Composite.batch_class = CompositeBatch

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
+
+import numpy as np
 
 from auv_env.plants.base import Command
+from controllers import batched
 from controllers.base import (
     Controller,
     ControllerSettings,
@@ -41,6 +45,8 @@ class ConstantCommand(Controller):
     """Holds the command given by its settings."""
 
     name = "constant"
+    #: vectorized (:mod:`controllers.batched`): set below, after the batch class
+    batch_class: ClassVar[type[batched.BatchController] | None] = None
     settings_class = ConstantSettings
 
     def reset(self) -> None:
@@ -52,3 +58,19 @@ class ConstantCommand(Controller):
         s = self.settings
         assert isinstance(s, ConstantSettings)
         return Command(delta_s=s.delta_s, delta_r=s.delta_r, thrust=s.thrust)
+
+
+class ConstantBatch(batched.BatchController):
+    """``constant`` for N runs at once."""
+
+    def reset(self) -> None:
+        """Reads every run's fixed command."""
+        ds, dr, th = self.array("delta_s"), self.array("delta_r"), self.array("thrust")
+        self._cmd = batched.commands(self.n, ds, dr, th)
+
+    def step(self, meas: batched.BatchMeasurement, ref: batched.BatchReference) -> np.ndarray:
+        """Every run's delta_s, delta_r [rad] and thrust [N]."""
+        return self._cmd.copy()
+
+
+ConstantCommand.batch_class = ConstantBatch

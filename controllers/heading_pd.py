@@ -9,8 +9,12 @@ turning to starboard (e_psi > 0) needs a negative rudder.
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
+
+import numpy as np
 
 from auv_env.plants.base import Command
+from controllers import batched
 from controllers.base import (
     Controller,
     ControllerSettings,
@@ -55,6 +59,8 @@ class HeadingPd(Controller):
     """Heading PD on the rudder (stern plane left at 0, nominal thrust)."""
 
     name = "heading_pd"
+    #: vectorized (:mod:`controllers.batched`): set below, after the batch class
+    batch_class: ClassVar[type[batched.BatchController] | None] = None
     settings_class = HeadingPdSettings
     channels = frozenset({"delta_r"})
 
@@ -78,3 +84,29 @@ class HeadingPd(Controller):
     def signals(self) -> dict[str, float]:
         """The last sample's heading error ``e_psi`` and unlimited rudder ``delta_r_unsat`` [rad]."""
         return dict(self._signals)
+
+
+class HeadingPdBatch(batched.BatchController):
+    """``heading_pd`` for N runs at once, the scalar :meth:`HeadingPd.step` array by array."""
+
+    def reset(self) -> None:
+        """Forgets the latest signals."""
+        self._k = {n: self.array(n) for n in ("kp", "kd", "delta_max")}
+        self._thrust = np.array([float(c._thrust) for c in self.controllers])  # type: ignore[attr-defined]
+        self._signals: dict[str, np.ndarray] = {}
+
+    def step(self, meas: batched.BatchMeasurement, ref: batched.BatchReference) -> np.ndarray:
+        """The rudder command of every run (see :meth:`HeadingPd.step`)."""
+        s = self._k
+        e = batched.wrap_angle(ref.heading - meas.psi)
+        raw = -(s["kp"] * e + s["kd"] * (ref.heading_dot - meas.r))
+        delta = batched.clip(raw, s["delta_max"])
+        self._signals = {"e_psi": e, "delta_r_unsat": raw}
+        return batched.commands(self.n, 0.0, delta, self._thrust)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """The last sample's ``e_psi`` and ``delta_r_unsat`` [rad], each ``(N,)``."""
+        return dict(self._signals)
+
+
+HeadingPd.batch_class = HeadingPdBatch

@@ -20,8 +20,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import ClassVar
+
+import numpy as np
 
 from auv_env.plants.base import Command
+from controllers import batched
 from controllers.base import (
     Controller,
     ControllerSettings,
@@ -79,6 +83,8 @@ class PidDepth(Controller):
     """Cascaded depth/pitch PID on the stern plane, with conditional-integration anti-windup."""
 
     name = "pid_depth"
+    #: vectorized (:mod:`controllers.batched`): set below, after the batch class
+    batch_class: ClassVar[type[batched.BatchController] | None] = None
     settings_class = PidDepthSettings
     channels = frozenset({"delta_s"})
 
@@ -123,3 +129,55 @@ class PidDepth(Controller):
     def signals(self) -> dict[str, float]:
         """The last sample's errors, pitch command and feedforward, integrators and unlimited fin [m, rad]."""
         return dict(self._signals)
+
+
+class PidDepthBatch(batched.BatchController):
+    """``pid_depth`` for N runs at once, the scalar :meth:`PidDepth.step` array by array."""
+
+    def reset(self) -> None:
+        """Zeroes both integrators of every run."""
+        names = ("kp_z", "ki_z", "kd_z", "theta_max", "kp_theta", "ki_theta", "kd_theta", "delta_max")
+        self._k = {n: self.array(n) for n in names}
+        self._ff = self.flag("feedforward", True)
+        self._thrust = np.array([float(c._thrust) for c in self.controllers])  # type: ignore[attr-defined]
+        self._int_z = np.zeros(self.n)
+        self._int_t = np.zeros(self.n)
+        self._signals: dict[str, np.ndarray] = {}
+
+    def step(self, meas: batched.BatchMeasurement, ref: batched.BatchReference) -> np.ndarray:
+        """The stern-plane command of every run; advances the integrators (see :meth:`PidDepth.step`)."""
+        s, ts = self._k, self.sample_time
+        e_z = meas.depth - ref.depth
+        ff = np.zeros(self.n)
+        use = self._ff & (meas.u > 0.1)
+        if use.any():
+            ratio = batched.clip(ref.depth_dot[use] / meas.u[use], np.ones(int(use.sum())))
+            ff[use] = -batched.libm(math.asin, ratio)
+        theta_raw = (
+            ff + s["kp_z"] * e_z + s["ki_z"] * self._int_z + s["kd_z"] * (meas.depth_rate - ref.depth_dot)
+        )
+        theta_c = batched.clip(theta_raw, s["theta_max"])
+        e_t = meas.theta - theta_c
+        delta_raw = s["kp_theta"] * e_t + s["ki_theta"] * self._int_t + s["kd_theta"] * meas.q
+        delta = batched.clip(delta_raw, s["delta_max"])
+        self._signals = {
+            "e_z": e_z,
+            "theta_c": theta_c,
+            "theta_ff": ff,
+            "e_theta": e_t,
+            "int_z": self._int_z,
+            "int_theta": self._int_t,
+            "delta_s_unsat": delta_raw,
+        }
+        grow_z = (theta_raw == theta_c) | (e_z * theta_raw < 0)
+        grow_t = (delta_raw == delta) | (e_t * delta_raw < 0)
+        self._int_z = np.where(grow_z, self._int_z + ts * e_z, self._int_z)
+        self._int_t = np.where(grow_t, self._int_t + ts * e_t, self._int_t)
+        return batched.commands(self.n, delta, 0.0, self._thrust)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """The last sample's signals (as the scalar's), each ``(N,)``."""
+        return dict(self._signals)
+
+
+PidDepth.batch_class = PidDepthBatch

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from controllers.atsmc_ndo import AtsmcNdo, _Gains, _sliding_gains, _SlidingSettings
+from controllers.atsmc_ndo import AtsmcNdo, AtsmcNdoBatch, _Gains, _sliding_gains, _SlidingSettings
 from controllers.base import ControllerSettings
 
 
@@ -45,6 +45,8 @@ class Smc(AtsmcNdo):
 
     name = "smc"
     settings_class = SmcSettings
+    #: vectorized by the ``atsmc_ndo`` batch class (W_sigma = 1, m_1 = m_2 = 0 come from the gains)
+    batch_class = AtsmcNdoBatch
 
     @staticmethod
     def _gains(s: ControllerSettings) -> _Gains:

@@ -12,9 +12,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import ClassVar
+
+import numpy as np
 
 from auv_env.plants.base import Command
 from auv_env.vehicle import load_vehicle_params
+from controllers import batched
 from controllers.base import Controller, ControllerSettings, Measurement, Reference, require, require_finite
 
 
@@ -63,6 +67,8 @@ class SpeedPi(Controller):
     """Surge-speed PI on the thrust (fins left at 0)."""
 
     name = "speed_pi"
+    #: vectorized (:mod:`controllers.batched`): set below, after the batch class
+    batch_class: ClassVar[type[batched.BatchController] | None] = None
     settings_class = SpeedPiSettings
     channels = frozenset({"thrust"})
 
@@ -91,3 +97,35 @@ class SpeedPi(Controller):
     def signals(self) -> dict[str, float]:
         """The last sample's speed error [m/s], integrator [m], feedforward and unlimited thrust [N]."""
         return dict(self._signals)
+
+
+class SpeedPiBatch(batched.BatchController):
+    """``speed_pi`` for N runs at once, the scalar :meth:`SpeedPi.step` array by array."""
+
+    def reset(self) -> None:
+        """Zeroes every run's integrator."""
+        self._k = {n: self.array(n) for n in ("U_c", "kp", "ki", "thrust_min", "thrust_max")}
+        self._ff = self.flag("feedforward", True)
+        self._x_uu = np.array([float(c._x_uu) for c in self.controllers])  # type: ignore[attr-defined]
+        self._int = np.zeros(self.n)
+        self._signals: dict[str, np.ndarray] = {}
+
+    def step(self, meas: batched.BatchMeasurement, ref: batched.BatchReference) -> np.ndarray:
+        """The thrust command of every run; advances the integrators (see :meth:`SpeedPi.step`)."""
+        s = self._k
+        u_d = np.where(np.isfinite(ref.speed), ref.speed, s["U_c"])
+        e = u_d - meas.u
+        ff = np.where(self._ff, -self._x_uu * u_d * np.abs(u_d), 0.0)
+        raw = ff + s["kp"] * e + s["ki"] * self._int
+        thrust = np.minimum(np.maximum(raw, s["thrust_min"]), s["thrust_max"])
+        self._signals = {"e_u": e, "thrust_ff": ff, "int_u": self._int, "thrust_unsat": raw}
+        grow = (raw == thrust) | (e * (raw - thrust) < 0)
+        self._int = np.where(grow, self._int + self.sample_time * e, self._int)
+        return batched.commands(self.n, 0.0, 0.0, thrust)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """The last sample's signals (as the scalar's), each ``(N,)``."""
+        return dict(self._signals)
+
+
+SpeedPi.batch_class = SpeedPiBatch
