@@ -1,0 +1,398 @@
+"""Many runs of a plant advanced together: the 6-DOF vehicle in MuJoCo's C rollout, others in a loop.
+
+:class:`MujocoBatch` advances N runs of the 6-DOF plant one control period at a time with
+``mujoco.rollout.Rollout`` (the stepping loop in C, on a thread pool when ``threads`` > 1, one
+``MjData`` per thread). The command and the disturbance reach MuJoCo as the rollout's per-step
+control vector (``ctrl`` and ``userdata``, :data:`CONTROL_SPEC`), so each run sees a disturbance
+sampled at every physics step, exactly as :meth:`Mujoco6DOF.advance_sampled` applies it. After the
+period each run's end state goes through one ``mj_forward`` (as the one-run plant does) for its
+accelerations and the plugin's sensor (hydrodynamic parts, applied command).
+
+API (the Gymnasium vector environment builds on it)::
+
+    batch = MujocoBatch([plant] * n)                  # runs may share a Mujoco6DOF (its model)
+    state = batch.reset([InitialState(), ...])        # BatchState, paper frames
+    state = batch.advance(0.01, commands, dist)       # commands (n, 3); dist (n, steps, 4)
+    batch.diverged                                    # (n,) bool: runs whose period failed
+
+``commands`` holds (delta_s [rad], delta_r [rad], thrust [N]) per run; ``dist`` holds per run and
+physics step (D_out [N m], current north, east, down [m/s]); ``None`` is no disturbance. A
+:class:`BatchState` is the batched :class:`~auv_env.plants.base.PlantState` (same fields, each
+with a leading run axis) plus the applied command and the hydrodynamic parts. ``advance`` takes an
+optional index array to advance only some runs (the others keep their state).
+
+Per-run models. The plugin reads its coefficients into each ``MjData`` when the data is made, so
+runs with different vehicle overrides (different ``Mujoco6DOF`` objects) are advanced in one
+rollout call per model, each with its own thread data; runs of one model share one call.
+
+The fin bodies of the one-run plant are turned to the applied angles for pictures; they are
+welded and massless, and a batch (which renders nothing) leaves them at rest: the numbers are the
+same bit for bit (tested).
+
+:class:`LoopPlant` runs any :class:`~auv_env.plants.base.Plant` (one object per run) in a loop,
+with the one-run plant's own ``advance`` and ``advance_sampled``: the fallback for plants that
+have no batched form (the reduced plant, whose step is a few microseconds of Python anyway).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+
+import mujoco
+import mujoco.rollout
+import numpy as np
+
+from auv_env import model as model_lib
+from auv_env.plants.base import Command, Disturbance, InitialState, Plant, PlantDivergedError, steps_for
+from auv_env.plants.mujoco6dof import MAX_RATE, MAX_SPEED, Mujoco6DOF
+
+_S = mujoco.mjtState
+#: what the rollout's per-step control vector sets: the actuator commands and the userdata
+CONTROL_SPEC = int(_S.mjSTATE_CTRL | _S.mjSTATE_USERDATA)
+_FULL = int(_S.mjSTATE_FULLPHYSICS)
+_FORWARD = _FULL | CONTROL_SPEC
+
+
+def _libm(fn: Callable[..., float], *xs: np.ndarray) -> np.ndarray:
+    return np.array(list(map(fn, *(x.tolist() for x in xs))), dtype=float)
+
+
+@dataclasses.dataclass
+class BatchState:
+    """The states of N runs in the paper's frames (each field has a leading run axis).
+
+    Attributes:
+        t: time [s], (N,).
+        position_ned: body-origin position, NED [m], (N, 3).
+        euler: (phi, theta, psi) [rad], (N, 3).
+        quat: unit quaternion (w, x, y, z) body to NED, (N, 4).
+        nu: (u, v, w, p, q, r) [m/s, rad/s], (N, 6).
+        nu_dot: time derivative of nu, (N, 6).
+        position_dot: NED velocity [m/s], (N, 3).
+        applied: the applied (delta_s [rad], delta_r [rad], thrust [N]), (N, 3).
+        hydro: the hydrodynamic parts [X Y Z K M N] per part, concatenated, (N, 6 * parts).
+    """
+
+    t: np.ndarray
+    position_ned: np.ndarray
+    euler: np.ndarray
+    quat: np.ndarray
+    nu: np.ndarray
+    nu_dot: np.ndarray
+    position_dot: np.ndarray
+    applied: np.ndarray
+    hydro: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int, nhydro: int) -> BatchState:
+        """A state of ``n`` runs filled with NaN."""
+        f = np.full
+        nan = math.nan
+        return cls(
+            f(n, nan), f((n, 3), nan), f((n, 3), nan), f((n, 4), nan), f((n, 6), nan), f((n, 6), nan),
+            f((n, 3), nan), f((n, 3), nan), f((n, nhydro), nan),
+        )  # fmt: skip
+
+
+def _component_offsets(m: mujoco.MjModel, spec: int) -> dict[int, tuple[int, int]]:
+    """(start, size) of each state component in a vector of ``spec`` (MuJoCo orders them by bit)."""
+    out, start, bit = {}, 0, 1
+    while bit <= spec:
+        if spec & bit:
+            size = mujoco.mj_stateSize(m, bit)
+            out[bit] = (start, size)
+            start += size
+        bit <<= 1
+    return out
+
+
+class MujocoBatch:
+    """N runs of :class:`~auv_env.plants.mujoco6dof.Mujoco6DOF` advanced together (see the module docstring).
+
+    Args:
+        plants: one plant per run; runs of the same object share its model. Their timesteps must agree.
+        threads: rollout threads (1: the calling thread).
+    """
+
+    def __init__(self, plants: Sequence[Mujoco6DOF], threads: int = 1):
+        if not plants:
+            raise ValueError("a batch needs at least one run")
+        self.plants = list(plants)
+        self.n = len(self.plants)
+        steps = {p.timestep for p in self.plants}
+        if len(steps) != 1:
+            raise ValueError(f"the runs of a batch must share one timestep, got {sorted(steps)}")
+        self.timestep = steps.pop()
+        self.threads = max(1, int(threads))
+        self._models: list[Mujoco6DOF] = []
+        self._group = np.empty(self.n, dtype=int)
+        for i, p in enumerate(self.plants):
+            for g, q in enumerate(self._models):
+                if q is p:
+                    break
+            else:
+                self._models.append(p)
+                g = len(self._models) - 1
+            self._group[i] = g
+        first = self._models[0]
+        m = first.model
+        self._nstate = mujoco.mj_stateSize(m, _FULL)
+        self._nctrl = mujoco.mj_stateSize(m, CONTROL_SPEC)
+        self._act = list(first._act)
+        off = _component_offsets(m, _FORWARD)
+        # where the full-physics state and the control vector sit in an mj_setState vector of both
+        self._fwd_full = np.concatenate(
+            [np.arange(s, s + z) for b, (s, z) in off.items() if b & _FULL and z] or [np.arange(0)]
+        )
+        self._fwd_ctrl = np.concatenate(
+            [np.arange(s, s + z) for b, (s, z) in off.items() if b & CONTROL_SPEC and z] or [np.arange(0)]
+        )
+        coff = _component_offsets(m, CONTROL_SPEC)
+        ud0 = coff[int(_S.mjSTATE_USERDATA)][0]
+        self._ud_current = ud0 + np.arange(3)  # userdata[0:3]: current, NED
+        self._ud_dout = ud0 + model_lib.USERDATA_WRENCH.start + 4  # userdata[7]: M of the wrench
+        sensor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")
+        adr = int(m.sensor_adr[sensor])
+        self._nhydro = 6 * len(model_lib.HYDRO_PARTS)
+        self._sens = slice(adr, adr + self._nhydro + 3)
+        self._body = first._body
+        self._rollout = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
+        self._thread_data = [[mujoco.MjData(p.model) for _ in range(self.threads)] for p in self._models]
+        self._scratch = [mujoco.MjData(p.model) for p in self._models]
+        self._phys = np.zeros((self.n, self._nstate))
+        self._last_ctrl = np.zeros((self.n, self._nctrl))
+        self.state = BatchState.empty(self.n, self._nhydro)
+        self.diverged = np.zeros(self.n, dtype=bool)
+        self.errors: dict[int, str] = {}
+
+    @property
+    def fin_limits(self) -> np.ndarray:
+        """Each run's fin deflection limit [rad] (inf: unlimited), (N,)."""
+        return np.array([p.fin_limit for p in self.plants])
+
+    def close(self) -> None:
+        """Stops the rollout's thread pool."""
+        self._rollout.close()
+
+    # -------------------------------------------------------------------------------------
+    def reset(self, initials: Sequence[InitialState]) -> BatchState:
+        """Every run to its initial state (paper frames) at t = 0, nominal command, no disturbance."""
+        if len(initials) != self.n:
+            raise ValueError(f"reset needs {self.n} initial states, got {len(initials)}")
+        qacc, xmat, sens = np.empty((self.n, 6)), np.empty((self.n, 9)), np.empty((self.n, self._nhydro + 3))
+        for i, (p, init) in enumerate(zip(self.plants, initials)):
+            p.reset(init)  # the one-run plant's reset (and its mj_forward)
+            d = p.data
+            mujoco.mj_getState(p.model, d, self._phys[i], _FULL)
+            mujoco.mj_getState(p.model, d, self._last_ctrl[i], CONTROL_SPEC)
+            qacc[i], xmat[i], sens[i] = d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]
+        self.diverged[:] = False
+        self.errors = {}
+        self.state = self._read(np.arange(self.n), qacc, xmat, sens, BatchState.empty(self.n, self._nhydro))
+        return self.state
+
+    def advance(
+        self,
+        duration: float,
+        commands: np.ndarray,
+        disturbance: np.ndarray | None = None,
+        idx: np.ndarray | None = None,
+    ) -> BatchState:
+        """Steps the runs ``idx`` (default all) ``duration`` [s] holding their commands.
+
+        Args:
+            duration: a whole number of physics steps [s].
+            commands: (len(idx), 3) delta_s [rad], delta_r [rad], thrust [N].
+            disturbance: (len(idx), steps, 4) D_out [N m] and current NED [m/s] per physics step,
+                or None for none.
+            idx: the runs to advance (default: all).
+
+        Returns:
+            :attr:`state`, updated for ``idx``. Runs whose period failed (non-finite command,
+            MuJoCo's bad-state reset, non-finite or diverged state) are set in :attr:`diverged`
+            with a reason in :attr:`errors`; their state is not updated.
+        """
+        nstep = steps_for(duration, self.timestep)
+        idx = np.arange(self.n) if idx is None else np.asarray(idx, dtype=int)
+        commands = np.asarray(commands, dtype=float).reshape(len(idx), 3)
+        ok_cmd = np.isfinite(commands).all(axis=1)
+        for i in idx[~ok_cmd]:
+            self._fail(int(i), "non-finite command")
+        idx, commands = idx[ok_cmd], commands[ok_cmd]
+        if disturbance is not None:
+            disturbance = np.asarray(disturbance, dtype=float)[ok_cmd]
+        if not len(idx):
+            return self.state
+        control = np.zeros((len(idx), nstep, self._nctrl))
+        control[:, :, self._act] = commands[:, None, :]
+        if disturbance is not None:
+            control[:, :, self._ud_dout] = disturbance[:, :, 0]
+            control[:, :, self._ud_current] = disturbance[:, :, 1:4]
+        end = np.empty((len(idx), self._nstate))
+        t_end = self._phys[idx, 0].copy()
+        for _ in range(nstep):  # the clock as MuJoCo advances it, one addition per step
+            t_end += self.timestep
+        for g, p in enumerate(self._models):
+            rows = np.flatnonzero(self._group[idx] == g)
+            if not len(rows):
+                continue
+            nb = len(rows)
+            st = np.empty((nb, nstep, self._nstate))
+            sd = np.empty((nb, nstep, p.model.nsensordata))
+            self._rollout.rollout(
+                [p.model] * nb,
+                self._thread_data[g],
+                np.ascontiguousarray(self._phys[idx[rows]]),
+                np.ascontiguousarray(control[rows]),
+                control_spec=CONTROL_SPEC,
+                nstep=nstep,
+                skip_checks=True,
+                state=st,
+                sensordata=sd,
+            )
+            end[rows] = st[:, -1, :]
+        # MuJoCo resets a run whose state goes bad (its clock restarts): that period failed
+        good = end[:, 0] == t_end
+        for i in idx[~good]:
+            self._fail(int(i), "MuJoCo found a non-finite or huge state in the period")
+        idx, end, control = idx[good], end[good], control[good]
+        qvel = end[:, 8:14]
+        finite = np.isfinite(end).all(axis=1)
+        for i in idx[~finite]:
+            self._fail(int(i), "non-finite state (qpos, qvel)")
+        idx, end, control, qvel = idx[finite], end[finite], control[finite], qvel[finite]
+        self._phys[idx] = end
+        self._last_ctrl[idx] = control[:, -1, :]
+        na = len(idx)
+        qacc, xmat, sens = np.empty((na, 6)), np.empty((na, 9)), np.empty((na, self._nhydro + 3))
+        vec = np.empty(len(self._fwd_full) + len(self._fwd_ctrl))
+        for r, i in enumerate(idx.tolist()):
+            g = self._group[i]
+            m, d = self._models[g].model, self._scratch[g]
+            vec[self._fwd_full] = end[r]
+            vec[self._fwd_ctrl] = control[r, -1]
+            mujoco.mj_setState(m, d, vec, _FORWARD)
+            mujoco.mj_forward(m, d)
+            qacc[r], xmat[r], sens[r] = d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]
+        self._read(idx, qacc, xmat, sens, self.state)
+        speed = np.abs(qvel[:, 0:3]).max(axis=1)
+        rate = np.abs(qvel[:, 3:6]).max(axis=1)
+        for i in idx[(speed > MAX_SPEED) | (rate > MAX_RATE)]:
+            self._fail(int(i), f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)")
+        return self.state
+
+    def _fail(self, i: int, why: str) -> None:
+        self.diverged[i] = True
+        self.errors.setdefault(i, f"{why} at t = {self._phys[i, 0]:.6g} s")
+
+    def _read(
+        self, idx: np.ndarray, qacc: np.ndarray, xmat: np.ndarray, sens: np.ndarray, out: BatchState
+    ) -> BatchState:
+        """Fills ``out`` rows ``idx`` from MuJoCo's arrays, as :meth:`Mujoco6DOF._read_state` does."""
+        ph = self._phys[idx]
+        x, y, z = ph[:, 1], ph[:, 2], ph[:, 3]
+        qw, qx, qy, qz = ph[:, 4], ph[:, 5], ph[:, 6], ph[:, 7]
+        vx, vy, vz, p, q, r = (ph[:, 8 + j] for j in range(6))
+        ax, ay, az, pd, qd, rd = (qacc[:, j] for j in range(6))
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (xmat[:, j] for j in range(9))
+        u = r00 * vx + r10 * vy + r20 * vz
+        v = r01 * vx + r11 * vy + r21 * vz
+        w = r02 * vx + r12 * vy + r22 * vz
+        ud = r00 * ax + r10 * ay + r20 * az - (q * w - r * v)
+        vd = r01 * ax + r11 * ay + r21 * az - (r * u - p * w)
+        wd = r02 * ax + r12 * ay + r22 * az - (p * v - q * u)
+        flip = -qx < 0
+        nw = np.where(flip, qx, -qx)
+        nx = np.where(flip, -qw, qw)
+        ny = np.where(flip, qz, -qz)
+        nz = np.where(flip, -qy, qy)
+        phi = _libm(math.atan2, 2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
+        s = 2 * (nw * ny - nz * nx)
+        theta = _libm(math.asin, np.maximum(-1.0, np.minimum(1.0, s)))
+        psi = _libm(math.atan2, 2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
+        out.t[idx] = ph[:, 0]
+        out.position_ned[idx] = np.stack([x, -y, -z], axis=1)
+        out.euler[idx] = np.stack([phi, theta, psi], axis=1)
+        out.quat[idx] = np.stack([nw, nx, ny, nz], axis=1)
+        out.nu[idx] = np.stack([u, v, w, p, q, r], axis=1)
+        out.nu_dot[idx] = np.stack([ud, vd, wd, pd, qd, rd], axis=1)
+        out.position_dot[idx] = np.stack([vx, -vy, -vz], axis=1)
+        out.hydro[idx] = sens[:, : self._nhydro]
+        out.applied[idx] = sens[:, self._nhydro :]
+        return out
+
+
+class LoopPlant:
+    """Any plants in a batch: one :class:`~auv_env.plants.base.Plant` per run, advanced in a loop.
+
+    Args:
+        plants: one plant object per run (not shared).
+    """
+
+    def __init__(self, plants: Sequence[Plant]):
+        self.plants = list(plants)
+        self.n = len(self.plants)
+        self.timestep = self.plants[0].timestep
+        self._nhydro = len(self.plants[0].hydro_parts_vector())
+        self.state = BatchState.empty(self.n, self._nhydro)
+        self.diverged = np.zeros(self.n, dtype=bool)
+        self.errors: dict[int, str] = {}
+
+    @property
+    def fin_limits(self) -> np.ndarray:
+        """Each run's fin deflection limit [rad] (inf or None: unlimited), (N,)."""
+        return np.array([getattr(p, "fin_limit", math.inf) for p in self.plants], dtype=float)
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+    def reset(self, initials: Sequence[InitialState]) -> BatchState:
+        """Resets every run's plant to its initial state."""
+        for i, (p, init) in enumerate(zip(self.plants, initials)):
+            self._store(i, p, p.reset(init))
+        self.diverged[:] = False
+        self.errors = {}
+        return self.state
+
+    def advance_each(
+        self,
+        duration: float,
+        commands: np.ndarray,
+        disturbance_at: Sequence[Callable[[float], Disturbance] | None],
+        t0: float,
+        idx: np.ndarray,
+    ) -> BatchState:
+        """Advances runs ``idx`` as the one-run loop does (``advance`` or ``advance_sampled`` from ``t0``)."""
+        no_dist = Disturbance()
+        for r, i in enumerate(idx.tolist()):
+            p = self.plants[i]
+            c = commands[r]
+            cmd = Command(delta_s=float(c[0]), delta_r=float(c[1]), thrust=float(c[2]))
+            try:
+                at = disturbance_at[i]
+                if at is None:
+                    state = p.advance(duration, cmd, no_dist)
+                else:
+                    state = p.advance_sampled(duration, cmd, at, t0)
+            except PlantDivergedError as exc:
+                self.diverged[i] = True
+                self.errors[i] = str(exc)
+                continue
+            except Exception as exc:  # recorded for the run; the others go on
+                self.diverged[i] = True
+                self.errors[i] = f"{type(exc).__name__}: {exc}"
+                continue
+            self._store(i, p, state)
+        return self.state
+
+    def _store(self, i: int, p: Plant, s) -> None:  # noqa: ANN001
+        st = self.state
+        st.t[i] = s.t
+        st.position_ned[i], st.euler[i], st.quat[i] = s.position_ned, s.euler, s.quat
+        st.nu[i], st.nu_dot[i], st.position_dot[i] = s.nu, s.nu_dot, s.position_dot
+        a = p.applied_command
+        st.applied[i] = (a.delta_s, a.delta_r, a.thrust)
+        if self._nhydro:
+            st.hydro[i] = p.hydro_parts_vector()
