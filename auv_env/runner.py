@@ -133,8 +133,11 @@ def run_closed_loop(
         progress: called with (simulated time done [s], duration [s]) about 200 times per run.
 
     Returns:
-        The run's :class:`RunResult`. A :class:`PlantDivergedError` or a non-finite command ends the
-        run with status ``"failed"``; the columns keep the samples whose control period completed.
+        The run's :class:`RunResult`. A :class:`PlantDivergedError`, a non-finite command, or any
+        exception the controller, the plant or the disturbance raises (``OverflowError``,
+        ``ValueError: math domain error``, ...) ends the run with status ``"failed"``, its reason
+        (``"<ExceptionType>: <message>"``) and the time of the control period it happened in; the
+        columns keep the samples whose control period completed.
 
     Raises:
         ValueError: the control period is not a whole multiple of the plant timestep, differs from
@@ -196,12 +199,20 @@ def run_closed_loop(
             heading_dot=hr.d1,
             speed=sr.value,
         )
-        cmd = controller.step(meas, ref)
-        sigs = controller.signals()
+        try:
+            cmd = controller.step(meas, ref)
+            sigs = controller.signals()
+        except Exception as exc:  # e.g. OverflowError, ValueError('math domain error'): this run fails
+            status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
+            break
         if sig_names is None:
             sig_names = list(sigs)
             sig_log = np.full((n, len(sig_names)), np.nan)
-        dist = disturbance.at(t) if disturbance is not None else no_dist
+        try:
+            dist = disturbance.at(t) if disturbance is not None else no_dist
+        except Exception as exc:
+            status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
+            break
         base[k] = (
             t,
             *state.position_ned,
@@ -238,6 +249,9 @@ def run_closed_loop(
                 state = plant.advance_sampled(period, cmd, disturbance.at, t)
         except PlantDivergedError as exc:
             status, error, failed_at = "failed", str(exc), exc.time
+            break
+        except Exception as exc:  # anything else the plant or a disturbance raises ends this run only
+            status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
             break
         applied: Command = plant.applied_command
         base[k, i_applied : i_applied + 3] = (applied.delta_s, applied.delta_r, applied.thrust)

@@ -1,0 +1,521 @@
+"""The batch engine: many runs of a scenario family advanced together, one control period at a time.
+
+:func:`simulate_batch` takes run specs (:class:`~auv_env.scenario.sweep.RunSpec`), groups those it
+can advance together (same plant kind and timestep, control period, duration, hydro logging and
+controller structure) and runs each group as one batch:
+
+* the physics of all runs of a group in C (:class:`~auv_env.plants.batched.MujocoBatch`:
+  ``mujoco.rollout`` with per-step commands and disturbances), or in a loop for plants without a
+  batched form (:class:`~auv_env.plants.batched.LoopPlant`);
+* the controllers vectorized (:func:`controllers.batched.make_batch`; a third-party scalar
+  controller runs as one instance per run, called in a loop);
+* references, disturbances and measurement noise tabulated per run before the loop (they do not
+  depend on the state), with the arithmetic and the call sequence of the one-run runner
+  (:func:`auv_env.runner.run_closed_loop`), so every number is the same bit for bit.
+
+For every spec, ``on_result(spec, summary, columns)`` receives what :func:`simulate_one` (the
+one-run path, the same as ``auv_env.batch._simulate``) returns for it: the same summary keys and
+values (but the timing: a batched run's ``wall_time_s`` is its share, 1/N, of its batch's loop),
+the same columns, ``columns`` None when ``logging.timeseries`` is false. A run that fails in a
+batch (non-finite command, signal or state, a diverged plant, a controller that raised) is stopped
+there and then replayed alone on the one-run path, which records its reason, time and columns up
+to the failure exactly as a single run would; the rest of the batch goes on. Specs the engine
+cannot batch (settings that do not build, a control period that does not fit the timestep) also
+take the one-run path. Nothing a run does makes :func:`simulate_batch` raise.
+
+Memory: a batch holds its runs' time series while it runs (about 90 float64 columns per control
+sample per run with hydrodynamic logging: about 7 MB per 100 s run at 100 Hz); each run's columns
+are handed to ``on_result`` and dropped when its batch ends.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from auv_env import metrics as metrics_lib
+from auv_env import outputs
+from auv_env import references as ref_lib
+from auv_env.disturbances import (
+    ConstantCurrent,
+    ConstantMoment,
+    DisturbanceSource,
+    DisturbanceSum,
+    PitchMoment,
+)
+from auv_env.plants.base import STATE_NAMES, steps_for
+from auv_env.runner import _AXES, BASE_COLUMNS, RunResult, _seed_rngs
+from auv_env.scenario.sweep import RunSpec
+from controllers import batched
+
+OnResult = Callable[[RunSpec, dict[str, Any], "dict[str, np.ndarray] | None"], None]
+
+
+# ------------------------------------------------------------------------------------------
+# one run, the one-run path
+
+
+def first_nonfinite(columns: dict[str, Any]) -> tuple[str, float | None] | None:
+    """(column, time [s]) of the first NaN or inf in the state and the applied command, if any."""
+    from auv_env.runner import STATE_AND_APPLIED
+
+    t = columns.get("t")
+    for name in STATE_AND_APPLIED:
+        col = columns.get(name)
+        if col is None or not len(col):
+            continue
+        bad = ~np.isfinite(col)
+        if bad.any():
+            i = int(np.argmax(bad))
+            return name, float(t[i]) if t is not None else None
+    return None
+
+
+def summarize(
+    spec: RunSpec, result: RunResult | None, exc: BaseException | None = None
+) -> tuple[dict[str, Any], dict[str, np.ndarray] | None]:
+    """(summary, columns or None) of a run from its result, or from the exception that stopped it."""
+    settings = spec.settings
+    want_columns = bool(settings.get("logging", {}).get("timeseries", True))
+    columns = None
+    if result is not None:
+        status, error, failed_at = result.status, result.error, result.failed_at
+        metrics, wall, rtf = result.metrics, result.wall_time_s, result.real_time_factor
+        columns = result.columns if want_columns else None
+        if status == "ok":
+            bad = first_nonfinite(result.columns)
+            if bad is not None:
+                status, error, failed_at = "failed", f"non-finite value in column {bad[0]!r}", bad[1]
+    else:
+        status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", None
+        metrics, wall, rtf = {}, None, None
+    summary = outputs.make_summary(
+        run_id=spec.run_id,
+        settings=settings,
+        swept=spec.swept,
+        source=spec.source,
+        status=status,
+        error=error,
+        failed_at=failed_at,
+        metrics=metrics,
+        wall_time_s=wall,
+        real_time_factor=rtf,
+        timeseries=columns is not None,
+    )
+    return summary, columns
+
+
+def simulate_one(
+    spec: RunSpec, run_progress: Callable[[float, float], None] | None = None
+) -> tuple[dict[str, Any], dict[str, np.ndarray] | None]:
+    """Runs one spec on the one-run path: (summary, columns or None). Never raises for a failing run."""
+    from auv_env.scenario import build
+
+    try:
+        result = build.run(spec.settings, progress=run_progress)
+    except Exception as exc:  # a run that raises is recorded, not propagated
+        return summarize(spec, None, exc)
+    return summarize(spec, result)
+
+
+# ------------------------------------------------------------------------------------------
+# tabulated inputs
+
+
+def _tabulate_known(src: DisturbanceSource, t: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(D_out, current (..., 3)) of a deterministic source at the times ``t``, as its ``at`` computes them."""
+    if isinstance(src, PitchMoment):
+        d = np.zeros(t.shape)
+        inside = (src.t_start <= t) & (t < src.t_end)
+        tt = t[inside]
+        total = np.zeros(tt.shape)
+        for h in src.terms:
+            x = 2.0 * math.pi * tt / h.period + h.phase
+            f = batched.libm(math.sin if h.kind == "sin" else math.cos, x)
+            total = total + h.amplitude * f
+        d[inside] = src.scale * total
+        return d, np.zeros((*t.shape, 3))
+    if isinstance(src, ConstantMoment):
+        inside = (src.t_start <= t) & (t < src.t_end)
+        return np.where(inside, float(src.d_out), 0.0), np.zeros((*t.shape, 3))
+    if isinstance(src, ConstantCurrent):
+        cur = np.empty((*t.shape, 3))
+        cur[...] = [float(v) for v in src.ned]
+        return np.zeros(t.shape), cur
+    if isinstance(src, DisturbanceSum):
+        d, cur = np.zeros(t.shape), np.zeros((*t.shape, 3))
+        for part in src.parts:
+            sub = _tabulate_known(part, t)
+            if sub is None:
+                return None
+            d, cur = d + sub[0], cur + sub[1]
+        return d, cur
+    return None
+
+
+def tabulate_disturbance(
+    src: DisturbanceSource | None, rng: np.random.Generator, n: int, period: float, dt: float, steps: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """A run's disturbance: (logged (n, 4), per physics step (n, steps, 4)); columns D_out, current NED.
+
+    The source is reset with ``rng`` and sampled as the one-run runner samples it: at t_k = k period
+    for the log, then at t_k + j dt for each physics step. Deterministic sources are evaluated as
+    arrays (same arithmetic); any other is called in that same order.
+    """
+    logged, per_step = np.zeros((n, 4)), np.zeros((n, steps, 4))
+    if src is None:
+        return logged, per_step
+    src.reset(rng)
+    tk = np.arange(n) * period
+    times = tk[:, None] + np.arange(steps)[None, :] * dt
+    known = _tabulate_known(src, np.concatenate([tk[:, None], times], axis=1))
+    if known is not None:
+        d, cur = known
+        logged[:, 0], logged[:, 1:] = d[:, 0], cur[:, 0]
+        per_step[:, :, 0], per_step[:, :, 1:] = d[:, 1:], cur[:, 1:]
+        return logged, per_step
+    for k in range(n):
+        t = k * period
+        x = src.at(t)
+        logged[k] = (x.d_out, *x.current_ned)
+        for j in range(steps):
+            x = src.at(t + j * dt)
+            per_step[k, j] = (x.d_out, *x.current_ned)
+    return logged, per_step
+
+
+def _tabulate_signal(sig: ref_lib.Signal, n: int, period: float) -> np.ndarray:
+    """(n, 4): value and three derivatives of a reference at t_k = k period."""
+    out = np.empty((n, 4))
+    for k in range(n):
+        r = sig.at(k * period)
+        out[k] = (r.value, r.d1, r.d2, r.d3)
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# a batch
+
+
+@dataclasses.dataclass
+class _Run:
+    spec: RunSpec
+    objects: Any  # build.RunObjects
+    period: float
+    n: int
+
+
+def _model_key(settings: dict[str, Any]) -> str:
+    return json.dumps([settings["plant"], settings["actuators"]], sort_keys=True, default=str)
+
+
+def _controller_key(c: Any) -> Any:
+    kids = getattr(c, "children", None)
+    if kids is not None:
+        return ("composite", tuple((r, _controller_key(k)) for r, k in kids.items()))
+    return (type(c).__module__, type(c).__qualname__, c.sample_time)
+
+
+def _prepare(spec: RunSpec) -> _Run | None:
+    """The run's objects and its loop sizes, or None where only the one-run path can tell what happens."""
+    from auv_env.scenario import build
+
+    try:
+        settings = spec.settings
+        refs = settings["reference"]
+        depth_ref = build.make_signal(refs["depth"])
+        if depth_ref is None:  # as build.make_run: hold the initial depth
+            depth_ref = ref_lib.Constant(float(settings["initial"]["position"][2]))
+        objs = build.RunObjects(
+            plant=None,  # type: ignore[arg-type]  (made per batch: one model per distinct plant)
+            controller=build.make_controller(settings),
+            depth_ref=depth_ref,
+            heading_ref=build.make_signal(refs["heading"]),
+            speed_ref=build.make_signal(refs["speed"]),
+            disturbance=build.make_disturbance(settings),
+            noise=build.make_noise(settings),
+            initial=build.make_initial(settings),
+            duration=float(settings["duration"]),
+            seed=int(settings["seed"]),
+            log_hydro=bool(settings["logging"]["hydro"]),
+        )
+        period = float(objs.controller.sample_time)
+        steps_for(period, float(settings["plant"]["timestep"]))
+        n = round(objs.duration / period)
+        if n < 1 or abs(n * period - objs.duration) > 1e-9 * max(1.0, objs.duration):
+            return None
+    except Exception:  # the one-run path records exactly what goes wrong
+        return None
+    return _Run(spec, objs, period, n)
+
+
+def _group_key(run: _Run) -> Any:
+    s = run.spec.settings
+    return (
+        s["plant"]["kind"],
+        float(s["plant"]["timestep"]),
+        run.period,
+        run.n,
+        run.objects.log_hydro,
+        _controller_key(run.objects.controller),
+    )
+
+
+class _Batch:
+    """One group of runs advanced together."""
+
+    def __init__(self, runs: list[_Run], threads: int):
+        from auv_env.scenario import build
+
+        self.runs = runs
+        self.size = len(runs)
+        first = runs[0]
+        self.period, self.n = first.period, first.n
+        self.dt = float(first.spec.settings["plant"]["timestep"])
+        self.steps = steps_for(self.period, self.dt)
+        self.kind = first.spec.settings["plant"]["kind"]
+        self.log_hydro = first.objects.log_hydro
+        if self.kind == "mujoco6dof":
+            from auv_env.plants.batched import MujocoBatch
+
+            models: dict[str, Any] = {}
+            plants = []
+            for r in runs:
+                key = _model_key(r.spec.settings)
+                if key not in models:
+                    models[key] = build.make_plant(r.spec.settings)
+                plants.append(models[key])
+            self.plant: Any = MujocoBatch(plants, threads=threads)
+        else:
+            from auv_env.plants.batched import LoopPlant
+
+            self.plant = LoopPlant([build.make_plant(r.spec.settings) for r in runs])
+        self.controller = batched.make_batch([r.objects.controller for r in runs])
+
+    def run(
+        self, emit: Callable[[int, RunResult | None], None], progress: Callable[[float, float], None] | None
+    ) -> None:
+        """Runs the batch; ``emit(i, result)`` for each run as it ends (None: replay it alone)."""
+        nb, n, period, dt, steps = self.size, self.n, self.period, self.dt, self.steps
+        loop_plant = self.kind != "mujoco6dof"
+        # inputs that do not depend on the state, tabulated per run as the one-run runner computes them
+        refs = np.empty((nb, n, 7))  # z, z', z'', z''', psi, psi', u
+        cache: dict[Any, np.ndarray] = {}
+        noise = np.zeros((nb, n, 11))
+        dist_log = np.zeros((nb, n, 4))
+        dist_steps = np.zeros((nb, n, steps, 4)) if not loop_plant else None
+        dist_live: list[Any] = []
+        for i, r in enumerate(self.runs):
+            o = r.objects
+            hr = o.heading_ref if o.heading_ref is not None else ref_lib.Constant(float(o.initial.euler[2]))
+            sr = o.speed_ref if o.speed_ref is not None else ref_lib.Constant(float(o.initial.nu[0]))
+            for sig, cols in ((o.depth_ref, slice(0, 4)), (hr, slice(4, 6)), (sr, slice(6, 7))):
+                if sig not in cache:
+                    cache[sig] = _tabulate_signal(sig, n, period)
+                refs[i, :, cols] = cache[sig][:, : cols.stop - cols.start]
+            noise_rng, dist_rng = _seed_rngs(o.seed)
+            if o.noise is not None:
+                noise[i] = o.noise.std() * noise_rng.standard_normal((n, 11))
+            if loop_plant:
+                if o.disturbance is not None:
+                    o.disturbance.reset(dist_rng)
+                dist_live.append(o.disturbance)
+            else:
+                dist_log[i], dist_steps[i] = tabulate_disturbance(
+                    o.disturbance, dist_rng, n, period, dt, steps
+                )
+        has_noise = np.array([r.objects.noise is not None for r in self.runs])
+
+        wall0 = time.perf_counter()
+        plant, ctl = self.plant, self.controller
+        state = plant.reset([r.objects.initial for r in self.runs])
+        ctl.reset()
+        base = np.full((n, nb, len(BASE_COLUMNS)), np.nan)
+        i_applied = BASE_COLUMNS.index("delta_s")
+        nhydro = plant.state.hydro.shape[1] if self.log_hydro else 0
+        hydro = np.full((n, nb, nhydro), np.nan) if self.log_hydro else None
+        sig_names: list[str] | None = None
+        sig_log: np.ndarray | None = None
+        active = np.ones(nb, dtype=bool)
+        progress_every = max(1, n // 200)
+        done = 0
+        for k in range(n):
+            t = k * period
+            idx = np.flatnonzero(active)
+            if not len(idx):
+                break
+            st = state
+            meas_vals = np.concatenate(
+                [st.position_ned[:, 2:3], st.position_dot[:, 2:3], st.euler, st.nu], axis=1
+            )  # depth, depth_rate, phi, theta, psi, u, v, w, p, q, r
+            if has_noise.any():
+                meas_vals = np.where(has_noise[:, None], meas_vals + noise[:, k], meas_vals)
+            mv = meas_vals.T
+            meas = batched.BatchMeasurement(st.t, *mv)
+            rk = refs[:, k]
+            ref = batched.BatchReference(rk[:, 0], rk[:, 1], rk[:, 2], rk[:, 3], rk[:, 4], rk[:, 5], rk[:, 6])
+            with np.errstate(all="ignore"):
+                cmd = ctl.step(meas, ref)
+            sigs = ctl.signals()
+            if sig_names is None:
+                sig_names = list(sigs)
+                sig_log = np.full((n, nb, len(sig_names)), np.nan)
+            nan = math.nan
+            sig_row = (
+                np.stack([sigs.get(name, np.full(nb, nan)) for name in sig_names], axis=1)
+                if sig_names
+                else None
+            )
+            row = base[k]
+            row[:, 0] = t
+            row[:, 1:4] = st.position_ned
+            row[:, 4:7] = st.euler
+            row[:, 7:13] = st.nu
+            row[:, 13:19] = st.nu_dot
+            row[:, 19] = st.position_dot[:, 2]
+            row[:, 23:26] = cmd
+            row[:, 26] = rk[:, 0]
+            row[:, 27] = rk[:, 4]
+            row[:, 28] = rk[:, 6]
+            if loop_plant:  # the one-run order: the logged sample, then the plant's per-step samples
+                for i in idx.tolist():
+                    if dist_live[i] is not None:
+                        x = dist_live[i].at(t)
+                        dist_log[i, k] = (x.d_out, *x.current_ned)
+            row[:, 29:33] = dist_log[:, k]
+            if sig_row is not None:
+                sig_log[k] = sig_row
+            if hydro is not None:
+                hydro[k] = st.hydro
+            # a run whose command or signals are not finite, or whose controller raised, stops here
+            bad = ~np.isfinite(cmd).all(axis=1)
+            if sig_row is not None:
+                bad |= ~np.isfinite(sig_row).all(axis=1)
+            for i in ctl.failed():
+                bad[i] = True
+            for i in np.flatnonzero(bad & active):
+                active[i] = False
+                emit(int(i), None)
+            idx = np.flatnonzero(active)
+            if not len(idx):
+                break
+            if loop_plant:
+                plant.advance_each(period, cmd[idx], dist_live, t, idx)
+            else:
+                plant.advance(period, cmd[idx], dist_steps[idx, k], idx)
+            for i in np.flatnonzero(plant.diverged & active):
+                active[i] = False
+                emit(int(i), None)
+            idx = np.flatnonzero(active)
+            state = plant.state
+            base[k, idx, i_applied : i_applied + 3] = state.applied[idx]
+            done = k + 1
+            if progress is not None and done % progress_every == 0:
+                progress(done * period, n * period)
+        wall = time.perf_counter() - wall0
+        plant.close()
+        share = wall / nb
+        sim_time = done * period
+        hydro_names = []
+        if self.log_hydro:
+            from auv_env import model as model_lib
+
+            parts = model_lib.HYDRO_PARTS if not loop_plant else list(plant.plants[0].hydro_parts())
+            hydro_names = [f"hydro.{part}.{ax}" for part in parts for ax in _AXES]
+        fin_limits = plant.fin_limits
+        for i in np.flatnonzero(active):
+            i = int(i)
+            columns = {name: base[:done, i, c].copy() for c, name in enumerate(BASE_COLUMNS)}
+            if sig_names:
+                own = ctl.run_signal_names(i)
+                own = sig_names if own is None else own
+                columns.update(
+                    {
+                        f"ctrl.{name}": sig_log[:done, i, c].copy()
+                        for c, name in enumerate(sig_names)
+                        if name in own
+                    }
+                )
+            if hydro is not None:
+                columns.update({name: hydro[:done, i, c].copy() for c, name in enumerate(hydro_names)})
+            met = metrics_lib.compute_metrics(columns, fin_limit=float(fin_limits[i]))
+            emit(
+                i,
+                RunResult(
+                    columns=columns,
+                    metrics=met,
+                    status="ok",
+                    error=None,
+                    failed_at=None,
+                    wall_time_s=share,
+                    real_time_factor=sim_time / share if share > 0 else math.inf,
+                ),
+            )
+
+
+def simulate_batch(
+    specs: Sequence[RunSpec],
+    on_result: OnResult,
+    *,
+    run_progress: Callable[[float, float], None] | None = None,
+    threads: int = 1,
+) -> None:
+    """Runs the specs together; calls ``on_result(spec, summary, columns)`` as each run ends.
+
+    Args:
+        specs: the runs (any scenarios; grouped into batches of runs that can advance together).
+        on_result: called once per spec, in order of completion, with what :func:`simulate_one`
+            gives for it (``columns`` None when ``logging.timeseries`` is false).
+        run_progress: called with (simulated time done, duration) [s] about 200 times per batch.
+        threads: rollout threads per batch of 6-DOF runs (1: this thread).
+    """
+    groups: dict[Any, list[_Run]] = {}
+    for spec in specs:
+        run = _prepare(spec)
+        if run is None:
+            on_result(spec, *simulate_one(spec))
+            continue
+        groups.setdefault(_group_key(run), []).append(run)
+    for runs in groups.values():
+        try:
+            batch = _Batch(runs, threads)
+        except Exception:  # e.g. a plant that does not build: each run records its own failure
+            for r in runs:
+                on_result(r.spec, *simulate_one(r.spec))
+            continue
+        _run_group(batch, on_result, run_progress)
+
+
+def _run_group(
+    batch: _Batch, on_result: OnResult, run_progress: Callable[[float, float], None] | None
+) -> None:
+    from auv_env import diagnostics
+
+    reported: set[int] = set()
+
+    def emit(i: int, result: RunResult | None) -> None:
+        spec = batch.runs[i].spec
+        reported.add(i)
+        if result is None:  # failed in the batch: the one-run path records it exactly
+            on_result(spec, *simulate_one(spec))
+            return
+        if batch.kind == "mujoco6dof":
+            diagnostics.attach(result, spec.settings)
+        on_result(spec, *summarize(spec, result))
+
+    try:
+        batch.run(emit, run_progress)
+    except Exception:  # the engine itself failed: the runs not yet reported go the one-run way
+        for i, r in enumerate(batch.runs):
+            if i not in reported:
+                reported.add(i)
+                on_result(r.spec, *simulate_one(r.spec))
+
+
+__all__ = ["STATE_NAMES", "simulate_batch", "simulate_one", "summarize", "tabulate_disturbance"]
