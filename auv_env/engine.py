@@ -270,7 +270,7 @@ def _group_key(run: _Run) -> Any:
 class _Batch:
     """One group of runs advanced together."""
 
-    def __init__(self, runs: list[_Run], threads: int):
+    def __init__(self, runs: list[_Run], threads: int, models: dict[str, Any]):
         from auv_env.scenario import build
 
         self.runs = runs
@@ -284,7 +284,6 @@ class _Batch:
         if self.kind == "mujoco6dof":
             from auv_env.plants.batched import MujocoBatch
 
-            models: dict[str, Any] = {}
             plants = []
             for r in runs:
                 key = _model_key(r.spec.settings)
@@ -366,12 +365,11 @@ class _Batch:
             if sig_names is None:
                 sig_names = list(sigs)
                 sig_log = np.full((n, nb, len(sig_names)), np.nan)
-            nan = math.nan
-            sig_row = (
-                np.stack([sigs.get(name, np.full(nb, nan)) for name in sig_names], axis=1)
-                if sig_names
-                else None
-            )
+            sig_row = sig_log[k] if sig_names else None
+            if sig_row is not None:
+                for c, name in enumerate(sig_names):
+                    v = sigs.get(name)
+                    sig_row[:, c] = math.nan if v is None else v
             row = base[k]
             row[:, 0] = t
             row[:, 1:4] = st.position_ned
@@ -389,8 +387,6 @@ class _Batch:
                         x = dist_live[i].at(t)
                         dist_log[i, k] = (x.d_out, *x.current_ned)
             row[:, 29:33] = dist_log[:, k]
-            if sig_row is not None:
-                sig_log[k] = sig_row
             if hydro is not None:
                 hydro[k] = st.hydro
             # a run whose command or signals are not finite, or whose controller raised, stops here
@@ -465,6 +461,7 @@ def simulate_batch(
     *,
     run_progress: Callable[[float, float], None] | None = None,
     threads: int = 1,
+    min_batch: int = 2,
 ) -> None:
     """Runs the specs together; calls ``on_result(spec, summary, columns)`` as each run ends.
 
@@ -474,8 +471,10 @@ def simulate_batch(
             gives for it (``columns`` None when ``logging.timeseries`` is false).
         run_progress: called with (simulated time done, duration) [s] about 200 times per batch.
         threads: rollout threads per batch of 6-DOF runs (1: this thread).
+        min_batch: a group of fewer runs takes the one-run path (which is faster for a single run).
     """
     groups: dict[Any, list[_Run]] = {}
+    models: dict[str, Any] = {}  # one compiled plant per distinct plant settings, shared by the batches
     for spec in specs:
         run = _prepare(spec)
         if run is None:
@@ -483,8 +482,12 @@ def simulate_batch(
             continue
         groups.setdefault(_group_key(run), []).append(run)
     for runs in groups.values():
+        if len(runs) < min_batch:
+            for r in runs:
+                on_result(r.spec, *simulate_one(r.spec, run_progress))
+            continue
         try:
-            batch = _Batch(runs, threads)
+            batch = _Batch(runs, threads, models)
         except Exception:  # e.g. a plant that does not build: each run records its own failure
             for r in runs:
                 on_result(r.spec, *simulate_one(r.spec))

@@ -161,6 +161,11 @@ class MujocoBatch:
         self._rollout = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
         self._thread_data = [[mujoco.MjData(p.model) for _ in range(self.threads)] for p in self._models]
         self._scratch = [mujoco.MjData(p.model) for p in self._models]
+        # (model, scratch data, views of its qacc, body xmat and plugin sensor) per model
+        self._fwd = [
+            (p.model, d, (d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]))
+            for p, d in zip(self._models, self._scratch)
+        ]
         self._phys = np.zeros((self.n, self._nstate))
         self._last_ctrl = np.zeros((self.n, self._nctrl))
         self.state = BatchState.empty(self.n, self._nhydro)
@@ -266,16 +271,18 @@ class MujocoBatch:
         self._phys[idx] = end
         self._last_ctrl[idx] = control[:, -1, :]
         na = len(idx)
-        qacc, xmat, sens = np.empty((na, 6)), np.empty((na, 9)), np.empty((na, self._nhydro + 3))
-        vec = np.empty(len(self._fwd_full) + len(self._fwd_ctrl))
-        for r, i in enumerate(idx.tolist()):
-            g = self._group[i]
-            m, d = self._models[g].model, self._scratch[g]
-            vec[self._fwd_full] = end[r]
-            vec[self._fwd_ctrl] = control[r, -1]
-            mujoco.mj_setState(m, d, vec, _FORWARD)
+        vecs = np.empty((na, len(self._fwd_full) + len(self._fwd_ctrl)))
+        vecs[:, self._fwd_full] = end
+        vecs[:, self._fwd_ctrl] = control[:, -1]
+        out = np.empty((na, 15 + self._nhydro + 3))  # qacc (6), xmat (9), sensor
+        groups = self._group[idx].tolist()
+        for r in range(na):
+            m, d, (v_acc, v_mat, v_sens) = self._fwd[groups[r]]
+            mujoco.mj_setState(m, d, vecs[r], _FORWARD)
             mujoco.mj_forward(m, d)
-            qacc[r], xmat[r], sens[r] = d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]
+            row = out[r]
+            row[0:6], row[6:15], row[15:] = v_acc, v_mat, v_sens
+        qacc, xmat, sens = out[:, 0:6], out[:, 6:15], out[:, 15:]
         self._read(idx, qacc, xmat, sens, self.state)
         speed = np.abs(qvel[:, 0:3]).max(axis=1)
         rate = np.abs(qvel[:, 3:6]).max(axis=1)
@@ -312,15 +319,23 @@ class MujocoBatch:
         s = 2 * (nw * ny - nz * nx)
         theta = _libm(math.asin, np.maximum(-1.0, np.minimum(1.0, s)))
         psi = _libm(math.atan2, 2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
-        out.t[idx] = ph[:, 0]
-        out.position_ned[idx] = np.stack([x, -y, -z], axis=1)
-        out.euler[idx] = np.stack([phi, theta, psi], axis=1)
-        out.quat[idx] = np.stack([nw, nx, ny, nz], axis=1)
-        out.nu[idx] = np.stack([u, v, w, p, q, r], axis=1)
-        out.nu_dot[idx] = np.stack([ud, vd, wd, pd, qd, rd], axis=1)
-        out.position_dot[idx] = np.stack([vx, -vy, -vz], axis=1)
-        out.hydro[idx] = sens[:, : self._nhydro]
-        out.applied[idx] = sens[:, self._nhydro :]
+        rows = slice(None) if len(idx) == self.n else idx
+        out.t[rows] = ph[:, 0]
+        for arr, cols in (
+            (out.position_ned, (x, -y, -z)),
+            (out.euler, (phi, theta, psi)),
+            (out.quat, (nw, nx, ny, nz)),
+            (out.nu, (u, v, w, p, q, r)),
+            (out.nu_dot, (ud, vd, wd, pd, qd, rd)),
+            (out.position_dot, (vx, -vy, -vz)),
+        ):
+            block = arr[rows] if rows is not idx else np.empty((len(idx), arr.shape[1]))
+            for j, c in enumerate(cols):
+                block[:, j] = c
+            if rows is idx:
+                arr[idx] = block
+        out.hydro[rows] = sens[:, : self._nhydro]
+        out.applied[rows] = sens[:, self._nhydro :]
         return out
 
 

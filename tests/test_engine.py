@@ -1,0 +1,167 @@
+"""The batch engine gives, run by run, exactly what the one-run path gives.
+
+Every shipped scenario (shortened) and every shipped controller, batched, against
+:func:`auv_env.engine.simulate_one` (the one-run path of ``auv_env.batch._simulate``): the same
+summary (timing aside), the same columns bit for bit. Failures stay per run and are recorded as a
+single run records them.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+
+import numpy as np
+import pytest
+from scenario_texts import REDUCED3_SINE_TRACKING
+
+from auv_env import engine
+from auv_env.scenario import expand, load_scenario, loads_scenario
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
+TIMING = ("wall_time_s", "real_time_factor")
+
+
+def _same(a, b, path=""):
+    """Equal values, NaN equal to NaN, the timing keys skipped; names the first difference."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), (path, set(a) ^ set(b))
+        for k in a:
+            if k not in TIMING:
+                _same(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, float) and isinstance(b, float):
+        assert a == b or (math.isnan(a) and math.isnan(b)), (path, a, b)
+    else:
+        assert a == b, (path, a, b)
+
+
+def _batched(specs, **kw):
+    got, order = {}, []
+
+    def on_result(spec, summary, columns):
+        assert spec.run_id not in got, "one result per run"
+        got[spec.run_id] = (summary, columns)
+        order.append(spec.run_id)
+
+    engine.simulate_batch(specs, on_result, **kw)
+    assert sorted(order) == sorted(s.run_id for s in specs)
+    return got
+
+
+def _check_identical(specs, **kw):
+    got = _batched(specs, min_batch=1, **kw)
+    for spec in specs:
+        summary, columns = engine.simulate_one(spec)
+        b_summary, b_columns = got[spec.run_id]
+        _same(summary, b_summary)
+        assert (columns is None) == (b_columns is None)
+        if columns is not None:
+            assert list(columns) == list(b_columns)
+            for name, col in columns.items():
+                assert np.array_equal(col, b_columns[name], equal_nan=True), name
+    return got
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_every_shipped_scenario_is_bit_identical(path):
+    specs = expand(load_scenario(path, ["duration=1.0"]))[:3]
+    got = _check_identical(specs)
+    assert all(s["status"] == "ok" for s, _ in got.values())
+
+
+def test_6dof_runs_are_bit_identical_with_noise_and_a_gauss_markov_current():
+    # D_out from 3 s on; the current is stochastic, seeded per run
+    text = (ROOT / "scenarios" / "paper_case1_6dof_limited.toml").read_text()
+    text = text.replace("duration = 100.0", "duration = 6.0").replace("t_start = 20.0", "t_start = 3.0")
+    text += '[disturbance.current]\nkind = "gauss_markov"\n[noise]\nkind = "gaussian"\ndepth = 0.02\n'
+    text += '[sweep.grid]\n"seed" = [1, 2, 3]\n'
+    specs = expand(loads_scenario(text))
+    got = _check_identical(specs)
+    # the runs differ (their seeds do): the engine did not mix them up
+    z = [got[s.run_id][1]["z"][-1] for s in specs]
+    assert len(set(z)) == 3
+
+
+BASE = f"""\
+name = "e"
+duration = 2.0
+
+{REDUCED3_SINE_TRACKING}
+[disturbance.d_out]
+kind = "paper"
+t_start = 0.5
+
+[controller.depth]
+name = "atsmc_ndo"
+"""
+
+
+def test_specs_of_different_plants_controllers_and_durations_in_one_call():
+    specs = []
+    for text in (
+        BASE,
+        BASE.replace("duration = 2.0", "duration = 1.0"),
+        BASE + 'alpha_derivatives = "filter"\n',  # not vectorized: a scalar loop inside the batch
+        BASE.replace('name = "atsmc_ndo"', 'name = "smc"'),
+        BASE.replace('name = "atsmc_ndo"', 'name = "pid_depth"'),
+    ):
+        specs += expand(loads_scenario(text + '[sweep.grid]\n"seed" = [1, 2]\n'))
+    _check_identical(specs)
+
+
+def test_a_diverging_run_fails_alone_with_the_one_run_record():
+    text = BASE + 'h3 = 1.0e6\n[sweep.grid]\n"controller.depth.k1" = [1.2, 1.3]\n"seed" = [1, 2]\n'
+    specs = expand(loads_scenario(text.replace("h3 = 1.0e6\n", "")))[:2]
+    bad = expand(loads_scenario(text))[:1]
+    got = _check_identical(specs + bad)
+    assert [got[s.run_id][0]["status"] for s in specs] == ["ok", "ok"]
+    summary, columns = got[bad[0].run_id]
+    assert summary["status"] == "failed" and summary["failed_at"] is not None
+    assert 0 < len(columns["t"]) < 200
+
+
+def test_a_controller_that_raises_fails_alone_with_its_time_and_columns(monkeypatch):
+    from controllers.heading_pd import HeadingPd
+
+    step = HeadingPd.step
+
+    def flaky(self, meas, ref):
+        if self.settings.kp == 2.0 and meas.t >= 0.5:
+            raise ValueError("math domain error")
+        return step(self, meas, ref)
+
+    monkeypatch.setattr(HeadingPd, "batch_class", None)  # a scalar (third-party-like) controller
+    monkeypatch.setattr(HeadingPd, "step", flaky)
+    text = BASE.replace('[controller.depth]\nname = "atsmc_ndo"\n', "")
+    text += '[controller.depth]\nname = "pid_depth"\n[controller.heading]\nname = "heading_pd"\n'
+    text += '[sweep.grid]\n"controller.heading.kp" = [1.0, 2.0, 3.0]\n'
+    specs = expand(loads_scenario(text))
+    got = _check_identical(specs)
+    status = [got[s.run_id][0]["status"] for s in specs]
+    assert status == ["ok", "failed", "ok"]
+    summary, columns = got[specs[1].run_id]
+    assert summary["error"] == "ValueError: math domain error"
+    assert summary["failed_at"] == 0.5
+    assert columns["t"][-1] == pytest.approx(0.49)  # the samples before the failure are kept
+
+
+def test_timeseries_off_gives_no_columns_but_the_same_metrics():
+    specs = expand(loads_scenario(BASE + '[logging]\ntimeseries = false\n[sweep.grid]\n"seed" = [1, 2]\n'))
+    got = _check_identical(specs)
+    assert all(cols is None for _, cols in got.values())
+    assert all(s["metrics"]["iae"] > 0 for s, _ in got.values())
+
+
+def test_a_spec_that_does_not_build_is_recorded_by_the_one_run_path():
+    import copy
+    import dataclasses
+
+    spec = expand(loads_scenario(BASE))[0]
+    settings = copy.deepcopy(spec.settings)
+    settings["plant"]["timestep"] = 0.003  # the control period (0.01 s) is not a whole multiple of it
+    specs = [dataclasses.replace(spec, settings=settings)]
+    got = _check_identical(specs)
+    summary, columns = got[specs[0].run_id]
+    assert summary["status"] == "failed" and "not a whole multiple of the plant timestep" in summary["error"]
+    assert columns is None
