@@ -164,11 +164,47 @@ def run_closed_loop(
     heading_ref = heading_ref if heading_ref is not None else Constant(float(initial.euler[2]))
     speed_ref = speed_ref if speed_ref is not None else Constant(float(initial.nu[0]))
     noise_rng, dist_rng = _seed_rngs(seed)
-    if disturbance is not None:
-        disturbance.reset(dist_rng)
     noise_std = noise.std() if noise is not None else None
 
     wall0 = time.perf_counter()
+    fast = getattr(plant, "advance_table", None) is not None and plant.data.userdata.shape[0] >= 9
+    if fast:
+        loop = _fast_loop(
+            plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
+            noise_rng, dist_rng, initial, log_hydro, progress, duration,
+        )  # fmt: skip
+    else:
+        if disturbance is not None:
+            disturbance.reset(dist_rng)
+        loop = _loop(
+            plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
+            noise_rng, initial, log_hydro, progress, duration,
+        )  # fmt: skip
+    base, sig_names, sig_log, hydro_names, hydro_log, status, error, failed_at, done = loop
+    wall = time.perf_counter() - wall0
+
+    columns = {name: base[:done, i].copy() for i, name in enumerate(BASE_COLUMNS)}
+    if sig_log is not None:
+        columns.update({f"ctrl.{name}": sig_log[:done, i].copy() for i, name in enumerate(sig_names)})
+    columns.update({name: hydro_log[:done, i].copy() for i, name in enumerate(hydro_names)})
+    met = metrics_lib.compute_metrics(columns, fin_limit=getattr(plant, "fin_limit", None))
+    sim_time = done * period
+    return RunResult(
+        columns=columns,
+        metrics=met,
+        status=status,
+        error=error,
+        failed_at=failed_at,
+        wall_time_s=wall,
+        real_time_factor=sim_time / wall if wall > 0 else math.inf,
+    )
+
+
+def _loop(
+    plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
+    noise_rng, initial, log_hydro, progress, duration,
+):  # fmt: skip  # noqa: ANN001, ANN202
+    """The loop for any plant: references and disturbances sampled as the loop goes."""
     state = plant.reset(initial)
     controller.reset()
     # one preallocated block per column group; a row is written with one numpy call
@@ -258,20 +294,86 @@ def run_closed_loop(
         done = k + 1
         if progress is not None and done % progress_every == 0:
             progress(done * period, duration)
-    wall = time.perf_counter() - wall0
+    return base, sig_names, sig_log, hydro_names, hydro_log, status, error, failed_at, done
 
-    columns = {name: base[:done, i].copy() for i, name in enumerate(BASE_COLUMNS)}
-    if sig_log is not None:
-        columns.update({f"ctrl.{name}": sig_log[:done, i].copy() for i, name in enumerate(sig_names)})
-    columns.update({name: hydro_log[:done, i].copy() for i, name in enumerate(hydro_names)})
-    met = metrics_lib.compute_metrics(columns, fin_limit=getattr(plant, "fin_limit", None))
-    sim_time = done * period
-    return RunResult(
-        columns=columns,
-        metrics=met,
-        status=status,
-        error=error,
-        failed_at=failed_at,
-        wall_time_s=wall,
-        real_time_factor=sim_time / wall if wall > 0 else math.inf,
-    )
+
+def _fast_loop(
+    plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
+    noise_rng, dist_rng, initial, log_hydro, progress, duration,
+):  # fmt: skip  # noqa: ANN001, ANN202
+    """The loop for the 6-DOF plant: the same numbers as :func:`_loop`, less Python per period.
+
+    References and disturbances do not depend on the state: they are tabulated first
+    (:mod:`auv_env.tabulate`, the same arithmetic and call order), the plant steps through a
+    table of its per-step inputs and hands back its state as plain floats.
+    """
+    from auv_env import tabulate
+
+    dt = plant.timestep
+    steps = steps_for(period, dt)
+    zr_t = tabulate.tabulate_signal(depth_ref, n, period).tolist()
+    hr_t = tabulate.tabulate_signal(heading_ref, n, period).tolist()
+    sr_t = tabulate.tabulate_signal(speed_ref, n, period).tolist()
+    dist_log, dist_steps = tabulate.tabulate_disturbance(disturbance, dist_rng, n, period, dt, steps)
+    ud = np.zeros((n, steps, plant.data.userdata.shape[0]))
+    ud[:, :, 0:3] = dist_steps[:, :, 1:4]
+    ud[:, :, 7] = dist_steps[:, :, 0]
+    dist_rows = dist_log.tolist()
+
+    plant.reset(initial)
+    row = plant.row()
+    controller.reset()
+    base = np.full((n, len(BASE_COLUMNS)), np.nan)
+    i_applied = BASE_COLUMNS.index("delta_s")
+    sig_names: list[str] | None = None
+    sig_log: np.ndarray | None = None
+    hydro_names = [f"hydro.{part}.{ax}" for part in plant.hydro_parts() for ax in _AXES] if log_hydro else []
+    hydro_log = np.full((n, len(hydro_names)), np.nan)
+    applied = plant.applied_view()
+    status, error, failed_at = "ok", None, None
+    done = 0
+    nan = math.nan
+    isfinite = math.isfinite
+    progress_every = max(1, n // 200)
+    for k in range(n):
+        t = k * period
+        meas = Measurement(row[0], row[3], row[21], *row[4:13])
+        if noise_std is not None:
+            vals = np.array(meas.as_tuple()[1:]) + noise_std * noise_rng.standard_normal(len(noise_std))
+            meas = Measurement(meas.t, *(float(v) for v in vals))
+        zr, hr, sr = zr_t[k], hr_t[k], sr_t[k]
+        ref = Reference(zr[0], zr[1], zr[2], zr[3], hr[0], hr[1], sr[0])
+        try:
+            cmd = controller.step(meas, ref)
+            sigs = controller.signals()
+        except Exception as exc:  # e.g. OverflowError, ValueError('math domain error'): this run fails
+            status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
+            break
+        if sig_names is None:
+            sig_names = list(sigs)
+            sig_log = np.full((n, len(sig_names)), np.nan)
+        c = (cmd.delta_s, cmd.delta_r, cmd.thrust)
+        base[k] = (t, *row[1:19], row[21], nan, nan, nan, *c, zr[0], hr[0], sr[0], *dist_rows[k])
+        sig_log[k] = [sigs.get(name, nan) for name in sig_names]
+        if log_hydro:
+            hydro_log[k] = plant.hydro_parts_vector()
+        if not (isfinite(c[0]) and isfinite(c[1]) and isfinite(c[2])):
+            status, error, failed_at = (
+                "failed",
+                f"non-finite command {cmd} from {type(controller).__name__}",
+                t,
+            )
+            break
+        try:
+            row = plant.advance_table(c, ud[k])
+        except PlantDivergedError as exc:
+            status, error, failed_at = "failed", str(exc), exc.time
+            break
+        except Exception as exc:  # anything else the plant raises ends this run only
+            status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
+            break
+        base[k, i_applied : i_applied + 3] = applied
+        done = k + 1
+        if progress is not None and done % progress_every == 0:
+            progress(done * period, duration)
+    return base, sig_names, sig_log, hydro_names, hydro_log, status, error, failed_at, done

@@ -74,6 +74,7 @@ class Composite(Controller):
                 )
             self._every[role] = ratio
         self._fixed = Command(delta_s=0.0, delta_r=0.0, thrust=vehicle_thrust())
+        self._plan = [(role, child, self._every[role]) for role, child in self.children.items()]
         super().__init__(CompositeSettings(sample_time=base))
 
     @classmethod
@@ -98,15 +99,16 @@ class Composite(Controller):
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
         """Steps each child whose sample has come; their channels (fins [rad], thrust [N]) in one command."""
-        for role, child in self.children.items():
-            if self._k % self._every[role] == 0:
-                self._last[role] = child.step(meas, ref)
-        self._k += 1
-        out = {"delta_s": self._fixed.delta_s, "delta_r": self._fixed.delta_r, "thrust": self._fixed.thrust}
-        for role, channel in _ROLES:
-            if role in self._last:
-                out[channel] = getattr(self._last[role], channel)
-        return Command(**out)
+        k, last = self._k, self._last
+        for role, child, every in self._plan:
+            if k % every == 0:
+                last[role] = child.step(meas, ref)
+        self._k = k + 1
+        fixed = self._fixed
+        ds = last["depth"].delta_s if "depth" in last else fixed.delta_s
+        dr = last["heading"].delta_r if "heading" in last else fixed.delta_r
+        th = last["speed"].thrust if "speed" in last else fixed.thrust
+        return Command(delta_s=ds, delta_r=dr, thrust=th)
 
     def signals(self) -> dict[str, float]:
         """The children's signals of their latest steps, named ``<role>.<signal>``."""

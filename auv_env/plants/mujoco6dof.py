@@ -110,6 +110,8 @@ class Mujoco6DOF(Plant):
         if any(not np.array_equal(q0, (1, 0, 0, 0)) for *_, q0 in self._fins):
             raise ValueError("fin bodies must have the identity rest orientation in the MJCF")
         self._state: PlantState | None = None
+        self._row: tuple[float, ...] = ()
+        self._warnings = [(self.data.warning[kind], what) for kind, what in _BAD]  # live views
         self._fin_shown: tuple[float, float] | None = None
         self.reset()
 
@@ -134,8 +136,9 @@ class Mujoco6DOF(Plant):
         self._set_disturbance(Disturbance())
         mujoco.mj_forward(m, d)
         self._update_fins()
-        self._state = self._read_state()
-        return self._state
+        self._row = self._read_row()
+        self._state = None
+        return self.state
 
     def advance(
         self, duration: float, command: Command, disturbance: Disturbance = Disturbance()
@@ -146,29 +149,66 @@ class Mujoco6DOF(Plant):
         mujoco.mj_step(self.model, self.data, n)
         return self._finish_advance(t0, before)
 
-    def _start_advance(self, duration: float, command: Command) -> tuple[int, float, np.ndarray]:
-        """Checks ``duration`` and ``command``, sets the actuators; (steps, start time [s], state vector)."""
+    def _start_advance(self, duration: float, command: Command) -> tuple[int, float, tuple[float, ...]]:
+        """Checks ``duration`` and ``command``, sets the actuators; (steps, start time [s], state row)."""
         n = steps_for(duration, self.timestep)
-        d = self.data
-        t0, before = d.time, self.state.vector()
-        if not all(math.isfinite(c) for c in (command.delta_s, command.delta_r, command.thrust)):
-            raise PlantDivergedError(f"non-finite command {command}", t0, before)
-        d.ctrl[self._act] = (command.delta_s, command.delta_r, command.thrust)
-        return n, t0, before
+        return (n, *self._start_row((command.delta_s, command.delta_r, command.thrust)))
 
-    def _finish_advance(self, t0: float, before: np.ndarray) -> PlantState:
+    def _start_row(self, cmd: tuple[float, float, float]) -> tuple[float, tuple[float, ...]]:
+        d = self.data
+        t0, before = d.time, self._row
+        if not all(math.isfinite(c) for c in cmd):
+            raise PlantDivergedError(f"non-finite command {Command(*cmd)}", t0, np.array(before[1:13]))
+        d.ctrl[self._act] = cmd
+        return t0, before
+
+    def _finish_advance(self, t0: float, before: tuple[float, ...]) -> PlantState:
+        self._finish_row(t0, before)
+        return self.state
+
+    def _finish_row(self, t0: float, before: tuple[float, ...]) -> tuple[float, ...]:
         m, d = self.model, self.data
-        for kind, what in _BAD:
-            if d.warning[kind].number > 0:
+        for warning, what in self._warnings:
+            if warning.number > 0:
                 # MuJoCo has reset the data: report the period that failed and the state it began with
                 raise PlantDivergedError(
-                    f"MuJoCo found a non-finite or huge {what} in the period starting", t0, before
+                    f"MuJoCo found a non-finite or huge {what} in the period starting",
+                    t0,
+                    np.array(before[1:13]),
                 )
         mujoco.mj_forward(m, d)
-        self._check(d)
+        row = self._read_row()
+        self._check_row(d, row)
         self._update_fins()
-        self._state = self._read_state()
-        return self._state
+        self._row = row
+        self._state = None
+        return row
+
+    def advance_table(self, command: tuple[float, float, float], userdata: np.ndarray) -> tuple[float, ...]:
+        """One physics step per row of ``userdata`` holding ``command``; the runner's fast path.
+
+        Args:
+            command: (delta_s [rad], delta_r [rad], thrust [N]).
+            userdata: (steps, nuserdata): the plugin's inputs of each step (current NED, wrench).
+
+        Returns:
+            The state row of :meth:`row`.
+        """
+        t0, before = self._start_row(command)
+        m, d = self.model, self.data
+        ud = d.userdata
+        for row in userdata:
+            ud[:] = row
+            mujoco.mj_step(m, d)
+        return self._finish_row(t0, before)
+
+    def row(self) -> tuple[float, ...]:
+        """The state as plain floats, paper frames (see :class:`PlantState`).
+
+        (t, x, y, z, phi, theta, psi, u, v, w, p, q, r, u_dot ... r_dot, x_dot, y_dot, z_dot, quaternion
+        w, x, y, z).
+        """
+        return self._row
 
     def advance_sampled(
         self, duration: float, command: Command, disturbance_at: Callable[[float], Disturbance], t0: float
@@ -193,7 +233,17 @@ class Mujoco6DOF(Plant):
     @property
     def state(self) -> PlantState:
         """The state read after the latest reset or advance (paper frames)."""
-        assert self._state is not None
+        if self._state is None:
+            r = self._row
+            self._state = PlantState(
+                t=r[0],
+                position_ned=np.array(r[1:4]),
+                euler=np.array(r[4:7]),
+                quat=np.array(r[22:26]),
+                nu=np.array(r[7:13]),
+                nu_dot=np.array(r[13:19]),
+                position_dot=np.array(r[19:22]),
+            )
         return self._state
 
     @property
@@ -201,6 +251,10 @@ class Mujoco6DOF(Plant):
         """The fin angles [rad] and thrust [N] the plugin applies (after its limits, lag and rate limit)."""
         a = self._applied
         return Command(delta_s=float(a[0]), delta_r=float(a[1]), thrust=float(a[2]))
+
+    def applied_view(self) -> np.ndarray:
+        """The plugin's applied (delta_s [rad], delta_r [rad], thrust [N]) as a live view of its sensor."""
+        return self._applied
 
     def hydro_parts(self) -> dict[str, np.ndarray]:
         """The plugin's hydrodynamic parts [X, Y, Z, K, M, N] [N, N m] at the current state, by name."""
@@ -221,17 +275,18 @@ class Mujoco6DOF(Plant):
         """MuJoCo's qpos and qvel (MuJoCo frames), for states that cannot be converted."""
         return np.concatenate([self.data.qpos, self.data.qvel])
 
-    def _check(self, d: mujoco.MjData) -> None:
-        qv = d.qvel
-        speed = max(abs(qv[0]), abs(qv[1]), abs(qv[2]))
-        rate = max(abs(qv[3]), abs(qv[4]), abs(qv[5]))
-        if not (math.isfinite(speed) and math.isfinite(rate) and math.isfinite(float(d.qpos.sum()))):
+    def _check_row(self, d: mujoco.MjData, row: tuple[float, ...]) -> None:
+        """:meth:`_check` on the floats of the state row just read."""
+        vx, vy, vz, p, q, r = self._qvel_list
+        speed = max(abs(vx), abs(vy), abs(vz))
+        rate = max(abs(p), abs(q), abs(r))
+        if not (math.isfinite(speed) and math.isfinite(rate) and math.isfinite(sum(self._qpos_list))):
             raise PlantDivergedError("non-finite state (qpos, qvel)", d.time, self._raw())
         if speed > MAX_SPEED or rate > MAX_RATE:
             raise PlantDivergedError(
                 f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)",
                 d.time,
-                self._read_state().vector(),
+                np.array(row[1:13]),
             )
 
     def _update_fins(self) -> None:
@@ -250,11 +305,18 @@ class Mujoco6DOF(Plant):
             quat[1 + axis] = math.sin(half)
 
     def _read_state(self) -> PlantState:
+        self._row = self._read_row()
+        self._state = None
+        return self.state
+
+    def _read_row(self) -> tuple[float, ...]:
         # plain floats: this runs once per control period and numpy's per-call cost dominates
         d = self.data
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = d.xmat[self._body].tolist()
-        x, y, z, qw, qx, qy, qz = d.qpos[0:7].tolist()
-        vx, vy, vz, p, q, r = d.qvel[0:6].tolist()
+        self._qpos_list = qpos = d.qpos.tolist()
+        self._qvel_list = qvel = d.qvel[0:6].tolist()
+        x, y, z, qw, qx, qy, qz = qpos[0:7]
+        vx, vy, vz, p, q, r = qvel
         ax, ay, az, pd, qd, rd = d.qacc[0:6].tolist()
         # body velocity and acceleration: R^T v, R^T a - omega x v_b
         u = r00 * vx + r10 * vy + r20 * vz
@@ -270,12 +332,7 @@ class Mujoco6DOF(Plant):
         phi = math.atan2(2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
         theta = math.asin(max(-1.0, min(1.0, 2 * (nw * ny - nz * nx))))
         psi = math.atan2(2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
-        return PlantState(
-            t=float(d.time),
-            position_ned=np.array((x, -y, -z)),
-            euler=np.array((phi, theta, psi)),
-            quat=np.array((nw, nx, ny, nz)),
-            nu=np.array((u, v, w, p, q, r)),
-            nu_dot=np.array((ud, vd, wd, pd, qd, rd)),
-            position_dot=np.array((vx, -vy, -vz)),
-        )
+        return (
+            float(d.time), x, -y, -z, phi, theta, psi, u, v, w, p, q, r,
+            ud, vd, wd, pd, qd, rd, vx, -vy, -vz, nw, nx, ny, nz,
+        )  # fmt: skip
