@@ -335,6 +335,7 @@ class _Batch:
                 progress(done * period, n * period)
         wall = time.perf_counter() - wall0
         plant.close()
+        self.loop_s = wall
         share = wall / nb
         sim_time = done * period
         hydro_names = []
@@ -381,6 +382,7 @@ def simulate_batch(
     run_progress: Callable[[float, float], None] | None = None,
     threads: int = 1,
     min_batch: int = 2,
+    stats: dict[str, float] | None = None,
 ) -> None:
     """Runs the specs together; calls ``on_result(spec, summary, columns)`` as each run ends.
 
@@ -391,6 +393,8 @@ def simulate_batch(
         run_progress: called with (simulated time done, duration) [s] about 200 times per batch.
         threads: rollout threads per batch of 6-DOF runs (1: this thread).
         min_batch: a group of fewer runs takes the one-run path (which is faster for a single run).
+        stats: if given, wall times [s] are added to it: ``loop_s`` (the batches' loops), ``step_s``
+            (MuJoCo's rollouts: mj_step), ``forward_s`` (the end-of-period mj_forward calls).
     """
     groups: dict[Any, list[_Run]] = {}
     models: dict[str, Any] = {}  # one compiled plant per distinct plant settings, shared by the batches
@@ -412,6 +416,10 @@ def simulate_batch(
                 on_result(r.spec, *simulate_one(r.spec))
             continue
         _run_group(batch, on_result, run_progress)
+        if stats is not None:
+            stats["loop_s"] = stats.get("loop_s", 0.0) + getattr(batch, "loop_s", 0.0)
+            for key in ("step_s", "forward_s"):
+                stats[key] = stats.get(key, 0.0) + getattr(batch.plant, key, 0.0)
 
 
 def _run_group(

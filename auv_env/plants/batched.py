@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from collections.abc import Callable, Sequence
 
 import mujoco
@@ -171,6 +172,9 @@ class MujocoBatch:
         self.state = BatchState.empty(self.n, self._nhydro)
         self.diverged = np.zeros(self.n, dtype=bool)
         self.errors: dict[int, str] = {}
+        #: wall time [s] spent in MuJoCo: the rollouts (mj_step) and the end-of-period mj_forward calls
+        self.step_s = 0.0
+        self.forward_s = 0.0
 
     @property
     def fin_limits(self) -> np.ndarray:
@@ -244,6 +248,7 @@ class MujocoBatch:
             if not len(rows):
                 continue
             nb = len(rows)
+            c0 = time.perf_counter()
             st = np.empty((nb, nstep, self._nstate))
             sd = np.empty((nb, nstep, p.model.nsensordata))
             self._rollout.rollout(
@@ -258,6 +263,7 @@ class MujocoBatch:
                 sensordata=sd,
             )
             end[rows] = st[:, -1, :]
+            self.step_s += time.perf_counter() - c0
         # MuJoCo resets a run whose state goes bad (its clock restarts): that period failed
         good = end[:, 0] == t_end
         for i in idx[~good]:
@@ -276,12 +282,14 @@ class MujocoBatch:
         vecs[:, self._fwd_ctrl] = control[:, -1]
         out = np.empty((na, 15 + self._nhydro + 3))  # qacc (6), xmat (9), sensor
         groups = self._group[idx].tolist()
+        c0 = time.perf_counter()
         for r in range(na):
             m, d, (v_acc, v_mat, v_sens) = self._fwd[groups[r]]
             mujoco.mj_setState(m, d, vecs[r], _FORWARD)
             mujoco.mj_forward(m, d)
             row = out[r]
             row[0:6], row[6:15], row[15:] = v_acc, v_mat, v_sens
+        self.forward_s += time.perf_counter() - c0
         qacc, xmat, sens = out[:, 0:6], out[:, 6:15], out[:, 15:]
         self._read(idx, qacc, xmat, sens, self.state)
         speed = np.abs(qvel[:, 0:3]).max(axis=1)

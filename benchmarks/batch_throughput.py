@@ -1,0 +1,170 @@
+"""Aggregate real-time factor of a Monte Carlo batch: the batch engine against one run at a time.
+
+Usage::
+
+    python benchmarks/batch_throughput.py                          # 64 x 100 s monte_carlo_disturbance
+    python benchmarks/batch_throughput.py --set duration=10 --sizes 1,16,64,256
+
+Every figure comes from a fresh child process pinned to one core (``taskset``-like, with
+``os.sched_setaffinity``), run one after the other in this one invocation:
+
+* ``one at a time``: ``auv_env.engine.simulate_one`` in a loop over the specs, i.e. what
+  ``auv_env.batch._simulate`` (the pool engine of ``auv sweep``) does per run, files not written;
+* ``batch B``: ``auv_env.engine.simulate_batch`` over the same specs in chunks of B runs
+  (``min_batch=1``: B = 1 goes through the batch engine too);
+* ``2 workers``: the specs split in two halves, each half in its own process on its own core,
+  for both engines (wall time of the slower half).
+
+Reported per line: wall time, aggregate real-time factor (simulated seconds of all runs per wall
+second) and its ratio to one-at-a-time, the share of the batch loop's wall time spent in MuJoCo
+(the rollouts' ``mj_step`` and the end-of-period ``mj_forward``), and the peak resident memory of
+the worker (``ru_maxrss``). ``sweep`` runs more than the scenario's 16 draws by setting
+``[sweep] runs`` in the scenario text. Goal: the batch engine at 500x or more on one core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import platform
+import resource
+import subprocess
+import sys
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks._cli import scenario_parser  # noqa: E402
+
+
+def specs_for(scenario: str, overrides: list[str], runs: int) -> list:
+    """The sweep's specs with ``[sweep] runs`` set to ``runs``."""
+    import re
+
+    from auv_env.scenario import expand, loads_scenario
+
+    text = pathlib.Path(scenario).read_text()
+    text, n = re.subn(r"(?m)^runs\s*=\s*\d+", f"runs = {runs}", text)
+    if n != 1:
+        raise SystemExit(f"{scenario}: no single '[sweep] runs = N' line to set")
+    return expand(loads_scenario(text, scenario, overrides))
+
+
+def child(scenario: str, overrides: list[str], runs: int, mode: str, part: str) -> dict:
+    """One measurement in this process (pinned to one core): mode ``one`` or ``batch:<B>``."""
+    from auv_env import engine
+
+    specs = specs_for(scenario, overrides, runs)
+    if part != "all":
+        i, k = (int(v) for v in part.split("/"))
+        specs = specs[i::k]
+    stats: dict[str, float] = {}
+    failed = 0
+
+    def on_result(spec, summary, columns) -> None:  # noqa: ANN001
+        nonlocal failed
+        failed += summary["status"] != "ok"
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    if mode == "one":
+        for spec in specs:
+            on_result(spec, *engine.simulate_one(spec))
+    else:
+        size = int(mode.split(":")[1])
+        for j in range(0, len(specs), size):
+            engine.simulate_batch(specs[j : j + size], on_result, min_batch=1, stats=stats)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {
+        "runs": len(specs),
+        "failed": failed,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "sim_s": sum(float(s.settings["duration"]) for s in specs),
+        "mujoco_share": (stats.get("step_s", 0.0) + stats.get("forward_s", 0.0)) / stats["loop_s"]
+        if stats.get("loop_s")
+        else None,
+        "step_share": stats.get("step_s", 0.0) / stats["loop_s"] if stats.get("loop_s") else None,
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+
+
+def _spawn(args: argparse.Namespace, mode: str, part: str, cpu: int) -> subprocess.Popen:
+    cmd = [sys.executable, __file__, "--scenario", args.scenario, "--runs", str(args.runs)]
+    cmd += ["--child", mode, "--part", part, "--cpu", str(cpu)]
+    for o in args.overrides:
+        cmd += ["--set", o]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+
+
+def _result(p: subprocess.Popen) -> dict:
+    out, _ = p.communicate()
+    if p.returncode:
+        raise SystemExit(f"child failed ({p.returncode})")
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Runs the benchmark and prints its figures."""
+    ap = scenario_parser(__doc__, str(ROOT / "scenarios" / "monte_carlo_disturbance.toml"), "sweep scenario")
+    ap.add_argument("--runs", type=int, default=64, help="runs of the sweep (default: %(default)s)")
+    ap.add_argument("--sizes", default="1,16,64,256", help="batch sizes (default: %(default)s)")
+    ap.add_argument("--no-two-workers", action="store_true", help="skip the 2-worker lines")
+    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--part", default="all", help=argparse.SUPPRESS)
+    ap.add_argument("--cpu", type=int, default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    allowed = sorted(os.sched_getaffinity(0))
+    if args.child is not None:
+        os.sched_setaffinity(0, {args.cpu if args.cpu is not None else allowed[0]})
+        print(json.dumps(child(args.scenario, args.overrides, args.runs, args.child, args.part)))
+        return 0
+
+    print(f"scenario {args.scenario}, {args.runs} runs {' '.join('--set ' + o for o in args.overrides)}")
+    print(
+        f"machine  {platform.machine()}, {len(allowed)} cores available, Python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.2f}"
+    )
+    lines = [("one at a time, 1 core", [("one", "all", allowed[0])])]
+    for b in (int(v) for v in args.sizes.split(",")):
+        lines.append((f"batch {b}, 1 core", [(f"batch:{b}", "all", allowed[0])]))
+    if not args.no_two_workers and len(allowed) >= 2:
+        lines.append(("one at a time, 2 workers", [("one", f"{i}/2", allowed[i]) for i in range(2)]))
+        big = max(int(v) for v in args.sizes.split(","))
+        lines.append((f"batch {big}, 2 workers", [(f"batch:{big}", f"{i}/2", allowed[i]) for i in range(2)]))
+    base_rtf = None
+    print(
+        f"{'':26}{'wall s':>9}{'agg. RTF':>10}{'x one':>8}{'CPU RTF':>9}{'MuJoCo':>8}{'step':>7}"
+        f"{'RSS MiB':>9}"
+    )
+    for label, parts in lines:
+        procs = [_spawn(args, mode, part, cpu) for mode, part, cpu in parts]
+        res = [_result(p) for p in procs]
+        wall = max(r["wall_s"] for r in res)
+        sim = sum(r["sim_s"] for r in res)
+        cpu = max(r["cpu_s"] for r in res)
+        rtf = sim / wall
+        if base_rtf is None:
+            base_rtf = rtf
+        share = [r["mujoco_share"] for r in res if r["mujoco_share"] is not None]
+        step = [r["step_share"] for r in res if r["step_share"] is not None]
+        cpu_rtf = sim / cpu / len(res)
+        print(
+            f"{label:26}{wall:9.2f}{rtf:9.0f}x{rtf / base_rtf:7.2f}x{cpu_rtf:8.0f}x"
+            f"{(f'{100 * sum(share) / len(share):.0f} %' if share else '-'):>8}"
+            f"{(f'{100 * sum(step) / len(step):.0f} %' if step else '-'):>7}"
+            f"{max(r['peak_rss_mib'] for r in res):9.0f}"
+            + (f"  ({sum(r['failed'] for r in res)} failed)" if any(r["failed"] for r in res) else "")
+        )
+    print(
+        "agg. RTF: simulated seconds of all runs per wall second; CPU RTF: per CPU second of a worker "
+        "(less sensitive to other load); MuJoCo/step: share of the batch loop's wall time in MuJoCo "
+        "(mj_step + mj_forward) and in mj_step alone"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
