@@ -116,7 +116,6 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"{'dt [ms]':>8}{'open pos [m]':>15}{'open ang [rad]':>16}{'closed pos [m]':>16}"
         f"{'closed ang [rad]':>18}"
-        f"{'closed ang [rad]':>18}"
     )
     for dt in (float(v) for v in args.steps.split(",")):
         op, oa = open_loop(dt, args.duration)
