@@ -1,0 +1,95 @@
+"""Single-run speed-up: the real-time factor of ``auv run``'s loop here against an older revision.
+
+Usage::
+
+    python benchmarks/single_run_speedup.py --baseline d2116cb     # issue 15's branch point
+    python benchmarks/single_run_speedup.py --baseline REV --scenario scenarios/paper_case1.toml
+
+The baseline revision is extracted with ``git archive`` into a temporary folder. Both trees run
+the same scenario (recording off: ``logging.hydro = false``, no files) in fresh child processes
+pinned to the same core, alternating, ``--rounds`` times each; the loop is timed as
+``RunResult.real_time_factor`` does (wall clock) and also in CPU time of the process (less
+sensitive to other load on a shared machine). Reported: the median real-time factor of each tree
+and their ratio. Goal: at least 2x on ``paper_case1_6dof_limited``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import statistics
+import subprocess
+import sys
+import tempfile
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks._cli import scenario_parser  # noqa: E402
+
+CHILD = """
+import json, os, sys, time
+os.sched_setaffinity(0, {CPU})
+sys.path.insert(0, os.getcwd())
+from auv_env.scenario import build, load_scenario
+sc = load_scenario(SCENARIO, ["logging.hydro=false", "logging.timeseries=false", *OVERRIDES])
+o = build.make_run(sc.settings)
+o.run()  # warm-up
+w0, c0 = time.perf_counter(), time.process_time()
+r = o.run()
+wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+print(json.dumps({"status": r.status, "wall_rtf": sc.settings["duration"] / wall,
+                  "cpu_rtf": sc.settings["duration"] / cpu}))
+"""
+
+
+def _measure(tree: pathlib.Path, scenario: str, overrides: list[str], cpu: int) -> dict:
+    code = (
+        CHILD.replace("CPU", str(cpu))
+        .replace("SCENARIO", repr(scenario))
+        .replace("OVERRIDES", repr(overrides))
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=tree, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Runs the benchmark and prints its figures."""
+    ap = scenario_parser(__doc__, str(ROOT / "scenarios" / "paper_case1_6dof_limited.toml"), "scenario file")
+    ap.add_argument("--baseline", required=True, help="git revision to compare against (e.g. d2116cb)")
+    ap.add_argument("--rounds", type=int, default=3, help="alternating runs per tree (default: %(default)s)")
+    args = ap.parse_args(argv)
+    cpu = sorted(os.sched_getaffinity(0))[0]
+    scenario = str(pathlib.Path(args.scenario).resolve())
+    with tempfile.TemporaryDirectory() as tmp:
+        base = pathlib.Path(tmp)
+        archive = subprocess.run(
+            ["git", "-C", str(ROOT), "archive", args.baseline], capture_output=True, check=True
+        )
+        subprocess.run(["tar", "-x", "-C", str(base)], input=archive.stdout, check=True)
+        res: dict[str, list[dict]] = {"baseline": [], "this tree": []}
+        for _ in range(args.rounds):
+            res["baseline"].append(_measure(base, scenario, args.overrides, cpu))
+            res["this tree"].append(_measure(ROOT, scenario, args.overrides, cpu))
+    print(f"scenario {args.scenario}, pinned to cpu {cpu}, load average {os.getloadavg()[0]:.2f}")
+    med = {}
+    for name, rs in res.items():
+        med[name] = (
+            statistics.median(r["wall_rtf"] for r in rs),
+            statistics.median(r["cpu_rtf"] for r in rs),
+        )
+        print(
+            f"{name:10} ({args.baseline if name == 'baseline' else 'HEAD'}): real-time factor median "
+            f"{med[name][0]:.0f}x wall, {med[name][1]:.0f}x CPU "
+            f"({', '.join(sorted({r['status'] for r in rs}))})"
+        )
+    print(
+        f"speed-up: {med['this tree'][0] / med['baseline'][0]:.2f}x wall clock, "
+        f"{med['this tree'][1] / med['baseline'][1]:.2f}x CPU time (goal >= 2x)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
