@@ -112,6 +112,7 @@ class Mujoco6DOF(Plant):
         self._state: PlantState | None = None
         self._row: tuple[float, ...] = ()
         self._warnings = [(self.data.warning[kind], what) for kind, what in _BAD]  # live views
+        self._fin_quats = [(m.body_quat[body], act, axis) for body, act, axis, _ in self._fins]  # views
         self._fin_shown: tuple[float, float] | None = None
         self.reset()
 
@@ -291,18 +292,16 @@ class Mujoco6DOF(Plant):
 
     def _update_fins(self) -> None:
         """Turns the welded, massless fin bodies to the applied angles (visual only)."""
-        applied = (float(self._applied[0]), float(self._applied[1]))
+        applied = tuple(self._applied[0:2].tolist())
         if applied == self._fin_shown:
             return
         self._fin_shown = applied
-        m = self.model
         # the fin bodies' rest orientation is the identity: the turned quaternion is (cos, 0.., sin, ..)
-        for body, act, axis, _ in self._fins:
-            half = 0.5 * applied[act]
-            quat = m.body_quat[body]
-            quat[:] = 0.0
-            quat[0] = math.cos(half)
-            quat[1 + axis] = math.sin(half)
+        turns = [(math.cos(0.5 * a), math.sin(0.5 * a)) for a in applied]
+        for quat, act, axis in self._fin_quats:
+            vals = [turns[act][0], 0.0, 0.0, 0.0]
+            vals[1 + axis] = turns[act][1]
+            quat[:] = vals
 
     def _read_state(self) -> PlantState:
         self._row = self._read_row()
