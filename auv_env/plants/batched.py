@@ -161,6 +161,13 @@ class MujocoBatch:
         self._body = first._body
         self._rollout = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
         self._thread_data = [[mujoco.MjData(p.model) for _ in range(self.threads)] for p in self._models]
+        bad = (
+            mujoco.mjtWarning.mjWARN_BADQPOS,
+            mujoco.mjtWarning.mjWARN_BADQVEL,
+            mujoco.mjtWarning.mjWARN_BADQACC,
+        )
+        # live views of the thread data's bad-state warning counters, per model
+        self._warnings = [[d.warning[k] for d in datas for k in bad] for datas in self._thread_data]
         self._scratch = [mujoco.MjData(p.model) for p in self._models]
         # (model, scratch data, views of its qacc, body xmat and plugin sensor) per model
         self._fwd = [
@@ -249,6 +256,7 @@ class MujocoBatch:
                 continue
             nb = len(rows)
             c0 = time.perf_counter()
+            warned = sum(w.number for w in self._warnings[g])
             st = np.empty((nb, nstep, self._nstate))
             sd = np.empty((nb, nstep, p.model.nsensordata))
             self._rollout.rollout(
@@ -263,9 +271,15 @@ class MujocoBatch:
                 sensordata=sd,
             )
             end[rows] = st[:, -1, :]
+            if sum(w.number for w in self._warnings[g]) != warned:
+                # MuJoCo reset a run (a bad state): the clock check below finds it, except for a
+                # reset in the very first step of a run; fail the rows whose clock did not run on
+                # from the start, or, if none shows it, every row of this call (none is trusted)
+                late = end[rows, 0] != t_end[rows]
+                end[rows[late] if late.any() else rows, 0] = math.nan
             self.step_s += time.perf_counter() - c0
         # MuJoCo resets a run whose state goes bad (its clock restarts): that period failed
-        good = end[:, 0] == t_end
+        good = end[:, 0] == t_end  # (NaN: marked bad above)
         for i in idx[~good]:
             self._fail(int(i), "MuJoCo found a non-finite or huge state in the period")
         idx, end, control = idx[good], end[good], control[good]
