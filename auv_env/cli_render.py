@@ -26,10 +26,8 @@ def _columns_of(source: pathlib.Path, overrides: tuple[str, ...], runs_dir: path
 
     if source.is_dir():
         if not (source / outputs.TIMESERIES).exists():
-            raise click.BadParameter(
-                f"{source} has no {outputs.TIMESERIES} (is it a run folder?)",
-                param_hint="RUN_DIR_OR_SCENARIO",
-            )
+            raise click.BadParameter(f"{source} has no {outputs.TIMESERIES} (is it a run folder?)",
+                                     param_hint="RUN_DIR_OR_SCENARIO")
         return outputs.read_timeseries(source), str(source)
     if source.suffix == ".parquet":
         import pyarrow.parquet as pq
@@ -57,68 +55,26 @@ def _columns_of(source: pathlib.Path, overrides: tuple[str, ...], runs_dir: path
 
 
 @click.command("render")
-@click.argument("source", metavar="RUN_DIR_OR_SCENARIO", type=click.Path(exists=True, path_type=pathlib.Path))
-@click.option(
-    "--out",
-    "out_file",
-    required=True,
-    type=click.Path(dir_okay=False, path_type=pathlib.Path),
-    help="The video file to write (.mp4, H.264).",
-)
-@click.option(
-    "--camera",
-    default="chase",
-    show_default=True,
-    type=click.Choice(render_lib.CAMERAS),
-    help="Camera of scene.xml: chase (behind and above) or side (from starboard).",
-)
-@click.option(
-    "--fps",
-    default=30.0,
-    show_default=True,
-    type=click.FloatRange(min=1.0, max=240.0),
-    help="Video frames per second.",
-)
-@click.option(
-    "--size",
-    default="640x480",
-    show_default=True,
-    callback=_size,
-    metavar="WxH",
-    help="Frame size in pixels.",
-)
-@click.option(
-    "--speed",
-    default=1.0,
-    show_default=True,
-    type=click.FloatRange(min=0.01, max=1000.0),
-    help="Simulated seconds per second of video (1: real time).",
-)
-@click.option(
-    "--set",
-    "overrides",
-    multiple=True,
-    metavar="KEY=VALUE",
-    help="Scenario overrides, as for `auv run` (only when SOURCE is a scenario).",
-)
-@click.option(
-    "--runs-dir",
-    type=click.Path(file_okay=False, path_type=pathlib.Path),
-    default=None,
-    help="Where a scenario's run writes its results [default: runs/].",
-)
+@click.argument("source", metavar="RUN_DIR_OR_SCENARIO",
+                type=click.Path(exists=True, path_type=pathlib.Path))
+@click.option("--out", "out_file", required=True, type=click.Path(dir_okay=False, path_type=pathlib.Path),
+              help="The video file to write (.mp4, H.264).")
+@click.option("--camera", default="chase", show_default=True, type=click.Choice(render_lib.CAMERAS),
+              help="Camera of scene.xml: chase (behind and above) or side (from starboard).")
+@click.option("--fps", default=30.0, show_default=True, type=click.FloatRange(min=1.0, max=240.0),
+              help="Video frames per second.")
+@click.option("--size", default="640x480", show_default=True, callback=_size, metavar="WxH",
+              help="Frame size in pixels.")
+@click.option("--speed", default=1.0, show_default=True, type=click.FloatRange(min=0.01, max=1000.0),
+              help="Simulated seconds per second of video (1: real time).")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Scenario overrides, as for `auv run` (only when SOURCE is a scenario).")
+@click.option("--runs-dir", type=click.Path(file_okay=False, path_type=pathlib.Path), default=None,
+              help="Where a scenario's run writes its results [default: runs/].")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Progress bar on stderr.")
-def render_command(
-    source: pathlib.Path,
-    out_file: pathlib.Path,
-    camera: str,
-    fps: float,
-    size: tuple[int, int],
-    speed: float,
-    overrides: tuple[str, ...],
-    runs_dir: pathlib.Path | None,
-    progress: bool,
-) -> None:
+def render_command(source: pathlib.Path, out_file: pathlib.Path, camera: str, fps: float,
+                   size: tuple[int, int], speed: float, overrides: tuple[str, ...],
+                   runs_dir: pathlib.Path | None, progress: bool) -> None:
     """Render a run's trajectory to a video, headlessly (no display needed).
 
     RUN_DIR_OR_SCENARIO is a run folder (with timeseries.parquet), a timeseries.parquet file, or a
@@ -136,9 +92,8 @@ def render_command(
         bar.update(done - bar.n)
 
     try:
-        n = render_lib.write_video(
-            out_file, columns, camera=camera, fps=fps, size=size, speed=speed, progress=tick
-        )
+        n = render_lib.write_video(out_file, columns, camera=camera, fps=fps, size=size, speed=speed,
+                                   progress=tick)
     finally:
         bar.close()
     click.echo(f"video: {out_file} ({n} frames, {size[0]}x{size[1]}, {fps:g} fps, from {origin})")

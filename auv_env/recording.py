@@ -35,37 +35,19 @@ DEFAULT_APPLICATION_ID = "auv-testbed"
 #: time-series groups: entity folder -> (column, series label) pairs, in plotting order
 PLOT_GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
     "depth": (("z", "z [m]"), ("z_ref", "z_ref [m]")),
-    "attitude": (
-        ("phi", "phi [rad]"),
-        ("theta", "theta [rad]"),
-        ("psi", "psi [rad]"),
-        ("psi_ref", "psi_ref [rad]"),
-    ),
-    "velocity": (
-        ("u", "u [m/s]"),
-        ("v", "v [m/s]"),
-        ("w", "w [m/s]"),
-        ("u_ref", "u_ref [m/s]"),
-        ("z_dot", "z_dot [m/s]"),
-    ),
+    "attitude": (("phi", "phi [rad]"), ("theta", "theta [rad]"), ("psi", "psi [rad]"),
+                 ("psi_ref", "psi_ref [rad]")),
+    "velocity": (("u", "u [m/s]"), ("v", "v [m/s]"), ("w", "w [m/s]"), ("u_ref", "u_ref [m/s]"),
+                 ("z_dot", "z_dot [m/s]")),
     "rates": (("p", "p [rad/s]"), ("q", "q [rad/s]"), ("r", "r [rad/s]")),
-    "fins": (
-        ("delta_s", "delta_s [rad]"),
-        ("delta_s_cmd", "delta_s_cmd [rad]"),
-        ("delta_r", "delta_r [rad]"),
-        ("delta_r_cmd", "delta_r_cmd [rad]"),
-    ),
+    "fins": (("delta_s", "delta_s [rad]"), ("delta_s_cmd", "delta_s_cmd [rad]"),
+             ("delta_r", "delta_r [rad]"), ("delta_r_cmd", "delta_r_cmd [rad]")),
     "thrust": (("thrust", "thrust [N]"), ("thrust_cmd", "thrust_cmd [N]")),
     "disturbance": (("d_out", "D_out [N m]"),),
     "current": (("current_n", "north [m/s]"), ("current_e", "east [m/s]"), ("current_d", "down [m/s]")),
-    "acceleration": (
-        ("u_dot", "u_dot [m/s^2]"),
-        ("v_dot", "v_dot [m/s^2]"),
-        ("w_dot", "w_dot [m/s^2]"),
-        ("p_dot", "p_dot [rad/s^2]"),
-        ("q_dot", "q_dot [rad/s^2]"),
-        ("r_dot", "r_dot [rad/s^2]"),
-    ),
+    "acceleration": (("u_dot", "u_dot [m/s^2]"), ("v_dot", "v_dot [m/s^2]"), ("w_dot", "w_dot [m/s^2]"),
+                     ("p_dot", "p_dot [rad/s^2]"), ("q_dot", "q_dot [rad/s^2]"),
+                     ("r_dot", "r_dot [rad/s^2]")),
 }
 #: the controller signal whose last name part is this is logged as the D_out estimate
 D_OUT_ESTIMATE = "D_out_hat"
@@ -146,56 +128,32 @@ def _log_geoms(rec: rr.RecordingStream, path: str, m: mujoco.MjModel, body: int)
         if kind == mujoco.mjtGeom.mjGEOM_MESH:
             verts, faces, normals = _mesh_arrays(m, g)
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
-            rec.log(
-                f"{path}/{name}",
-                rr.Mesh3D(
-                    vertex_positions=verts, triangle_indices=faces, vertex_normals=normals, albedo_factor=rgba
-                ),
-                static=True,
-            )
+            rec.log(f"{path}/{name}", rr.Mesh3D(vertex_positions=verts, triangle_indices=faces,
+                                                vertex_normals=normals, albedo_factor=rgba), static=True)
         elif kind == mujoco.mjtGeom.mjGEOM_BOX:
             boxes.append((m.geom_pos[g], m.geom_size[g], _quat_xyzw(m.geom_quat[g]), rgba))
         elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
             cyls.append((m.geom_pos[g], m.geom_size[g], _quat_xyzw(m.geom_quat[g]), rgba))
     if boxes:
         c, s, q, col = zip(*boxes)
-        rec.log(
-            path,
-            rr.Boxes3D(centers=c, half_sizes=s, quaternions=q, colors=col, fill_mode="solid"),
-            static=True,
-        )
+        rec.log(path, rr.Boxes3D(centers=c, half_sizes=s, quaternions=q, colors=col, fill_mode="solid"),
+                static=True)
     if cyls:
         c, s, q, col = zip(*cyls)
-        rec.log(
-            path,
-            rr.Cylinders3D(
-                centers=c,
-                radii=[x[0] for x in s],
-                lengths=[2 * x[1] for x in s],
-                quaternions=q,
-                colors=col,
-                fill_mode="solid",
-            ),
-            static=True,
-        )
+        rec.log(path, rr.Cylinders3D(centers=c, radii=[x[0] for x in s], lengths=[2 * x[1] for x in s],
+                                     quaternions=q, colors=col, fill_mode="solid"), static=True)
 
 
-def _log_vehicle(
-    rec: rr.RecordingStream, m: mujoco.MjModel, time: rr.TimeColumn, columns: Mapping[str, np.ndarray], n: int
-) -> None:
+def _log_vehicle(rec: rr.RecordingStream, m: mujoco.MjModel, time: rr.TimeColumn,
+                 columns: Mapping[str, np.ndarray], n: int) -> None:
     vehicle = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, model_lib.VEHICLE_BODY)
     pos = np.stack([columns["x"], columns["y"], columns["z"]], axis=1)
     q_ned = frames.quat_from_euler(columns["phi"], columns["theta"], columns["psi"])  # (4, n) w x y z
-    rec.send_columns(
-        "/world/auv",
-        indexes=[time],
-        columns=rr.Transform3D.columns(translation=pos, quaternion=_quat_xyzw(q_ned.T)),
-    )
+    rec.send_columns("/world/auv", indexes=[time],
+                     columns=rr.Transform3D.columns(translation=pos, quaternion=_quat_xyzw(q_ned.T)))
     _log_geoms(rec, "/world/auv", m, vehicle)
-    fins = {
-        mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name): (name, act, axis)
-        for name, (act, axis) in model_lib.FIN_BODIES.items()
-    }
+    fins = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name): (name, act, axis)
+            for name, (act, axis) in model_lib.FIN_BODIES.items()}
     angles = {
         "stern_plane": np.asarray(columns.get("delta_s", np.zeros(n)), dtype=float),
         "rudder": np.asarray(columns.get("delta_r", np.zeros(n)), dtype=float),
@@ -209,20 +167,12 @@ def _log_vehicle(
             dq = np.zeros((4, n))
             dq[0], dq[1 + axis] = np.cos(0.5 * a), np.sin(0.5 * a)
             q = frames.quat_mul(m.body_quat[child], dq)  # rest pose, then the deflection
-            rec.send_columns(
-                path,
-                indexes=[time],
-                columns=rr.Transform3D.columns(
-                    translation=np.repeat(m.body_pos[child][None], n, axis=0), quaternion=_quat_xyzw(q.T)
-                ),
-            )
+            rec.send_columns(path, indexes=[time], columns=rr.Transform3D.columns(
+                translation=np.repeat(m.body_pos[child][None], n, axis=0), quaternion=_quat_xyzw(q.T)))
         else:
             path = f"/world/auv/{name}"
-            rec.log(
-                path,
-                rr.Transform3D(translation=m.body_pos[child], quaternion=_quat_xyzw(m.body_quat[child])),
-                static=True,
-            )
+            rec.log(path, rr.Transform3D(translation=m.body_pos[child],
+                                         quaternion=_quat_xyzw(m.body_quat[child])), static=True)
         _log_geoms(rec, path, m, child)
 
 
@@ -236,14 +186,8 @@ def _segments(points: np.ndarray) -> np.ndarray:
 # Time series
 
 
-def _scalar_series(
-    rec: rr.RecordingStream,
-    path: str,
-    time: rr.TimeColumn,
-    values: np.ndarray,
-    label: str | Sequence[str],
-    color: Sequence[int] | None = None,
-) -> None:
+def _scalar_series(rec: rr.RecordingStream, path: str, time: rr.TimeColumn, values: np.ndarray,
+                   label: str | Sequence[str], color: Sequence[int] | None = None) -> None:
     values = np.asarray(values, dtype=np.float64)
     labels = [label] if isinstance(label, str) else list(label)
     style = {"names": labels}
@@ -260,9 +204,8 @@ def _entity_part(name: str) -> str:
     return "/".join(p for p in name.split(".") if p)
 
 
-def _log_plots(
-    rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[str, np.ndarray], fin_limit: float | None
-) -> dict[str, list[str]]:
+def _log_plots(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[str, np.ndarray],
+               fin_limit: float | None) -> dict[str, list[str]]:
     """Logs the time series; returns the entity folders per panel group (for the blueprint)."""
     groups: dict[str, list[str]] = {}
     for group, entries in PLOT_GROUPS.items():
@@ -280,8 +223,8 @@ def _log_plots(
             rec.send_columns(path, indexes=[ends], columns=rr.Scalars.columns(scalars=[sign * fin_limit] * 2))
     ctrl = sorted(c for c in columns if c.startswith("ctrl."))
     for c in ctrl:
-        sub = _entity_part(c[len("ctrl.") :])
-        _scalar_series(rec, f"/plots/controller/{sub}", time, columns[c], c[len("ctrl.") :])
+        sub = _entity_part(c[len("ctrl."):])
+        _scalar_series(rec, f"/plots/controller/{sub}", time, columns[c], c[len("ctrl."):])
         folder = "/plots/controller/" + sub.rsplit("/", 1)[0] if "/" in sub else "/plots/controller"
         if folder not in groups.setdefault("controller", []):
             groups["controller"].append(folder)
@@ -299,13 +242,8 @@ def _log_plots(
         keys = [f"hydro.{part}.{ax}" for ax in _AXES]
         if all(k in columns for k in keys):
             vals = np.stack([np.asarray(columns[k], dtype=float) for k in keys], axis=1)
-            _scalar_series(
-                rec,
-                f"/plots/hydro/{part}",
-                time,
-                vals,
-                [f"{ax} [{'N' if i < 3 else 'N m'}]" for i, ax in enumerate(_AXES)],
-            )
+            _scalar_series(rec, f"/plots/hydro/{part}", time, vals,
+                           [f"{ax} [{'N' if i < 3 else 'N m'}]" for i, ax in enumerate(_AXES)])
             groups.setdefault("hydro", []).append(f"/plots/hydro/{part}")
     # any other column (e.g. diag.* diagnostics): /plots/<prefix>/<name>, one panel per prefix
     known = {"t"} | {col for entries in PLOT_GROUPS.values() for col, _ in entries}
@@ -333,17 +271,13 @@ def _jpeg(frame: np.ndarray, quality: int) -> bytes:
     return buf.getvalue()
 
 
-def _log_camera(
-    rec: rr.RecordingStream, name: str, times: np.ndarray, images: Iterable[np.ndarray], quality: int
-) -> None:
+def _log_camera(rec: rr.RecordingStream, name: str, times: np.ndarray, images: Iterable[np.ndarray],
+                quality: int) -> None:
     blobs = [_jpeg(f, quality) for f in images]
     if not blobs:
         return
-    rec.send_columns(
-        f"/camera/{name}",
-        indexes=[rr.TimeColumn(TIMELINE, duration=times[: len(blobs)])],
-        columns=rr.EncodedImage.columns(blob=blobs, media_type=["image/jpeg"] * len(blobs)),
-    )
+    rec.send_columns(f"/camera/{name}", indexes=[rr.TimeColumn(TIMELINE, duration=times[: len(blobs)])],
+                     columns=rr.EncodedImage.columns(blob=blobs, media_type=["image/jpeg"] * len(blobs)))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -360,21 +294,15 @@ def blueprint(groups: Mapping[str, Sequence[str]], cameras: Sequence[str] = ()) 
 
     """
     view3d = rrb.Spatial3DView(
-        origin="/world",
-        name="vehicle (NED)",
-        time_ranges=rrb.VisibleTimeRange(
-            TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()
-        ),
+        origin="/world", name="vehicle (NED)",
+        time_ranges=rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
+                                         end=rrb.TimeRangeBoundary.cursor_relative()),
         eye_controls=rrb.EyeControls3D(tracking_entity="/world/auv", eye_up=[0.0, 0.0, -1.0]),
     )
     left = [view3d] + [rrb.Spatial2DView(origin=f"/camera/{c}", name=f"camera {c}") for c in cameras]
     tabs = []
-    for key, title in (
-        ("motion", "motion"),
-        ("controller", "controller"),
-        ("hydro", "hydrodynamics"),
-        ("more", "more"),
-    ):
+    for key, title in (("motion", "motion"), ("controller", "controller"), ("hydro", "hydrodynamics"),
+                       ("more", "more")):
         folders = groups.get(key, [])
         if folders:
             views = [rrb.TimeSeriesView(origin=f, name=f.removeprefix("/plots/")) for f in folders]
@@ -449,32 +377,25 @@ def write_recording(
             if cam not in frames_by_cam:
                 frames_by_cam[cam] = _render_frames(columns, cam, camera_rate_hz, camera_size, m)
 
-    rec = rr.RecordingStream(
-        application_id=application_id, recording_id=recording_id or run_name, send_properties=True
-    )
+    rec = rr.RecordingStream(application_id=application_id, recording_id=recording_id or run_name,
+                             send_properties=True)
     with rec:
         rec.save(tmp)
         rec.send_recording_name(run_name)
         rec.log("/world", rr.ViewCoordinates.FRD, static=True)
         _log_vehicle(rec, m, time, columns, n)
         pos = np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(float)
-        rec.log(
-            "/world/trail", rr.LineStrips3D.from_fields(colors=[[255, 200, 40]], radii=[0.03]), static=True
-        )
-        rec.send_columns(
-            "/world/trail", indexes=[time], columns=rr.LineStrips3D.columns(strips=_segments(pos))
-        )
+        rec.log("/world/trail", rr.LineStrips3D.from_fields(colors=[[255, 200, 40]], radii=[0.03]),
+                static=True)
+        rec.send_columns("/world/trail", indexes=[time],
+                         columns=rr.LineStrips3D.columns(strips=_segments(pos)))
         if "z_ref" in columns:
             ref = pos.copy()
             ref[:, 2] = np.asarray(columns["z_ref"], dtype=float)
-            rec.log(
-                "/world/reference",
-                rr.LineStrips3D.from_fields(colors=[[80, 220, 120]], radii=[0.03]),
-                static=True,
-            )
-            rec.send_columns(
-                "/world/reference", indexes=[time], columns=rr.LineStrips3D.columns(strips=_segments(ref))
-            )
+            rec.log("/world/reference", rr.LineStrips3D.from_fields(colors=[[80, 220, 120]], radii=[0.03]),
+                    static=True)
+            rec.send_columns("/world/reference", indexes=[time],
+                             columns=rr.LineStrips3D.columns(strips=_segments(ref)))
         groups = _log_plots(rec, time, columns, fin_limit)
         for cam, (times, images) in frames_by_cam.items():
             _log_camera(rec, cam, np.asarray(times, dtype=float), images, jpeg_quality)
@@ -484,13 +405,8 @@ def write_recording(
     return path
 
 
-def _render_frames(
-    columns: Mapping[str, np.ndarray],
-    camera: str,
-    rate_hz: float,
-    size: tuple[int, int],
-    model: mujoco.MjModel,
-) -> tuple[np.ndarray, Iterable[np.ndarray]]:
+def _render_frames(columns: Mapping[str, np.ndarray], camera: str, rate_hz: float,
+                   size: tuple[int, int], model: mujoco.MjModel) -> tuple[np.ndarray, Iterable[np.ndarray]]:
     """Frame times [s] and a lazy iterator of RGB frames of ``camera`` at ``rate_hz`` [Hz]."""
     from auv_env import render
 
@@ -504,9 +420,8 @@ def _render_frames(
 RUN_FILE = "run.rrd"
 
 
-def write_run_recording(
-    run_folder: str | pathlib.Path, run_id: str, settings: Mapping, columns: Mapping[str, np.ndarray]
-) -> pathlib.Path:
+def write_run_recording(run_folder: str | pathlib.Path, run_id: str, settings: Mapping,
+                        columns: Mapping[str, np.ndarray]) -> pathlib.Path:
     """Writes ``run_folder/run.rrd`` for a scenario run, as ``logging.rerun = true`` asks.
 
     The application id is the scenario's name, so every run of a sweep opens under one application;
@@ -524,11 +439,8 @@ def write_run_recording(
 
     log = settings.get("logging", {})
     return write_recording(
-        pathlib.Path(run_folder) / RUN_FILE,
-        columns,
-        run_name=run_id,
-        application_id=str(settings.get("name") or DEFAULT_APPLICATION_ID),
-        recording_id=run_id,
+        pathlib.Path(run_folder) / RUN_FILE, columns, run_name=run_id,
+        application_id=str(settings.get("name") or DEFAULT_APPLICATION_ID), recording_id=run_id,
         fin_limit=settings.get("actuators", {}).get("fin_limit"),
         camera_rate_hz=float(log.get("camera_rate", 0.0)),
         camera_size=parse_size(str(log.get("camera_size", "320x240"))),
@@ -551,9 +463,8 @@ def read_component(path: str | pathlib.Path, entity: str, component: str) -> tup
         ``sim_time`` [s] per row (sorted) and the row values (each a list, as stored).
 
     """
-    stream = (
-        rr.chunk.RrdReader(path).stream().filter(content=entity, has_timeline=TIMELINE, components=component)
-    )
+    stream = rr.chunk.RrdReader(path).stream().filter(content=entity, has_timeline=TIMELINE,
+                                                      components=component)
     times, values = [], []
     for chunk in stream:
         if chunk.entity_path != entity:

@@ -216,13 +216,8 @@ class VehicleRenderer:
             raise ValueError(f"unknown camera {name!r}; the scene has {', '.join(sorted(self._cameras))}")
         return self._cameras[name]
 
-    def set_pose(
-        self,
-        position_ned: Sequence[float],
-        euler: Sequence[float],
-        delta_s: float = 0.0,
-        delta_r: float = 0.0,
-    ) -> None:
+    def set_pose(self, position_ned: Sequence[float], euler: Sequence[float], delta_s: float = 0.0,
+                 delta_r: float = 0.0) -> None:
         """Places the vehicle and turns its fins (positions the cameras too).
 
         Args:
@@ -416,15 +411,8 @@ def write_video(
     tmp = path.with_name(path.name + ".part.mp4")
     n = 0
     # macro_block_size=1: any frame size; yuv420p plays everywhere
-    with imageio.get_writer(
-        tmp,
-        fps=fps,
-        codec="libx264",
-        quality=8,
-        macro_block_size=1,
-        ffmpeg_log_level="error",
-        pixelformat="yuv420p",
-    ) as w:
+    with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=8, macro_block_size=1,
+                            ffmpeg_log_level="error", pixelformat="yuv420p") as w:
         for frame in render_trajectory(columns, times, camera=camera, size=size, look=look):
             w.append_data(frame)
             n += 1

@@ -107,12 +107,6 @@ def load_vehicle_params(path: str | pathlib.Path | None = None) -> VehicleParams
     shift = mass * np.array([r_G[1] ** 2 + r_G[2] ** 2, r_G[0] ** 2 + r_G[2] ** 2, r_G[0] ** 2 + r_G[1] ** 2])
     r_B = _floats(strings.get("r_B", "0 0 0"), 3, "r_B", path)
     return VehicleParams(
-        mass=mass,
-        r_G=r_G,
-        r_B=r_B,
-        inertia_origin=i_cg + shift,
-        inertia_cg=i_cg,
-        coef=coef,
-        strings=strings,
-        source=path,
+        mass=mass, r_G=r_G, r_B=r_B, inertia_origin=i_cg + shift, inertia_cg=i_cg,
+        coef=coef, strings=strings, source=path,
     )
