@@ -23,8 +23,8 @@ to the failure exactly as a single run would; the rest of the batch goes on. Spe
 cannot batch (settings that do not build, a control period that does not fit the timestep) also
 take the one-run path. Nothing a run does makes :func:`simulate_batch` raise.
 
-Memory: a batch holds its runs' time series while it runs (about 90 float64 columns per control
-sample per run with hydrodynamic logging: about 7 MB per 100 s run at 100 Hz); each run's columns
+Memory: a batch holds its runs' time series while it runs (about 120 float64 columns per control
+sample per run with hydrodynamic logging: about 10 MB per 100 s run at 100 Hz); each run's columns
 are handed to ``on_result`` and dropped when its batch ends.
 """
 
