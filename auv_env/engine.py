@@ -42,7 +42,7 @@ import numpy as np
 from auv_env import metrics as metrics_lib
 from auv_env import outputs
 from auv_env import references as ref_lib
-from auv_env.plants.base import STATE_NAMES, steps_for
+from auv_env.plants.base import steps_for
 from auv_env.runner import _AXES, BASE_COLUMNS, RunResult, _seed_rngs
 from auv_env.scenario.sweep import RunSpec
 from auv_env.tabulate import tabulate_disturbance, tabulate_signal
@@ -448,4 +448,4 @@ def _run_group(
                 on_result(r.spec, *simulate_one(r.spec))
 
 
-__all__ = ["STATE_NAMES", "simulate_batch", "simulate_one", "summarize", "tabulate_disturbance"]
+__all__ = ["simulate_batch", "simulate_one", "summarize", "tabulate_disturbance"]
