@@ -69,8 +69,7 @@ class RunResult:
             z_dot [m/s]; applied delta_s, delta_r [rad], thrust [N]; commanded ``*_cmd``;
             z_ref [m], psi_ref [rad], u_ref [m/s]; d_out [N m]; current_n/e/d [m/s];
             ``ctrl.<signal>`` per controller signal; ``hydro.<part>.<X|Y|Z|K|M|N>`` [N, N m]
-            per hydrodynamic part of the plant; ``env.*`` (water surface, floor, waves; see
-            :mod:`auv_env.environment`) for plants that model the sea.
+            per hydrodynamic part of the plant.
         metrics: see :func:`auv_env.metrics.compute_metrics`.
         status: ``"ok"`` or ``"failed"``.
         error: why the run failed (None if it did not).
@@ -99,14 +98,17 @@ def _seed_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
     return np.random.default_rng(noise_ss), np.random.default_rng(dist_ss)
 
 
-def _rows(base: np.ndarray, sig_names: list[str] | None, sig_log: np.ndarray | None, hydro_names: list[str],
-          hydro_log: np.ndarray, lo: int, hi: int) -> dict[str, np.ndarray]:
-    """Rows lo..hi-1 of the run's logs as columns (copies)."""
-    rows = {name: base[lo:hi, i].copy() for i, name in enumerate(BASE_COLUMNS)}
-    if sig_log is not None:
-        rows.update({f"ctrl.{name}": sig_log[lo:hi, i].copy() for i, name in enumerate(sig_names)})
-    rows.update({name: hydro_log[lo:hi, i].copy() for i, name in enumerate(hydro_names)})
-    return rows
+def _rows(logs: list[tuple[list[str], np.ndarray]], lo: int, hi: int) -> dict[str, np.ndarray]:
+    """Rows lo..hi-1 of the run's logs (pairs of column names and their block) as columns (copies)."""
+    return {name: log[lo:hi, i].copy() for names, log in logs for i, name in enumerate(names)}
+
+
+def _observe(observer, logs, observed: int, done: int, every: int, final: bool = False) -> int:  # noqa: ANN001
+    """Passes the rows logged since ``observed`` to ``observer`` every ``every`` periods (and at the end)."""
+    if observer is not None and done > observed and (final or done % every == 0):
+        observer(_rows(logs, observed, done))
+        return done
+    return observed
 
 
 def run_closed_loop(
@@ -148,8 +150,11 @@ def run_closed_loop(
             a run live, see ``auv_env.recording.LiveStream``).
 
     Returns:
-        The run's :class:`RunResult`. A :class:`PlantDivergedError` or a non-finite command ends the
-        run with status ``"failed"``; the columns keep the samples whose control period completed.
+        The run's :class:`RunResult`. A :class:`PlantDivergedError`, a non-finite command, or any
+        exception the controller, the plant or the disturbance raises (``OverflowError``,
+        ``ValueError: math domain error``, ...) ends the run with status ``"failed"``, its reason
+        (``"<ExceptionType>: <message>"``) and the time of the control period it happened in; the
+        columns keep the samples whose control period completed.
 
     Raises:
         ValueError: the control period is not a whole multiple of the plant timestep, differs from
@@ -176,11 +181,54 @@ def run_closed_loop(
     heading_ref = heading_ref if heading_ref is not None else Constant(float(initial.euler[2]))
     speed_ref = speed_ref if speed_ref is not None else Constant(float(initial.nu[0]))
     noise_rng, dist_rng = _seed_rngs(seed)
-    if disturbance is not None:
-        disturbance.reset(dist_rng)
     noise_std = noise.std() if noise is not None else None
 
     wall0 = time.perf_counter()
+    fast = getattr(plant, "advance_table", None) is not None and plant.data.userdata.shape[0] >= 9
+    if fast:
+        loop = _fast_loop(
+            plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
+            noise_rng, dist_rng, initial, log_hydro, progress, duration, observer,
+        )  # fmt: skip
+    else:
+        if disturbance is not None:
+            disturbance.reset(dist_rng)
+        loop = _loop(
+            plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
+            noise_rng, initial, log_hydro, progress, duration, observer,
+        )  # fmt: skip
+    logs, status, error, failed_at, done = loop
+    wall = time.perf_counter() - wall0
+
+    columns = _rows(logs, 0, done)
+    met = metrics_lib.compute_metrics(columns, fin_limit=getattr(plant, "fin_limit", None))
+    sim_time = done * period
+    return RunResult(
+        columns=columns,
+        metrics=met,
+        status=status,
+        error=error,
+        failed_at=failed_at,
+        wall_time_s=wall,
+        real_time_factor=sim_time / wall if wall > 0 else math.inf,
+    )
+
+
+def _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log):  # noqa: ANN001, ANN202
+    """The run's log blocks as (column names, block) pairs, in column order."""
+    logs = [(list(BASE_COLUMNS), base)]
+    if sig_log is not None:
+        logs.append(([f"ctrl.{name}" for name in sig_names], sig_log))
+    logs.append((hydro_names, hydro_log))
+    logs.append((env_names, env_log))
+    return logs
+
+
+def _loop(
+    plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
+    noise_rng, initial, log_hydro, progress, duration, observer,
+):  # fmt: skip  # noqa: ANN001, ANN202
+    """The loop for any plant: references and disturbances sampled as the loop goes."""
     state = plant.reset(initial)
     controller.reset()
     # one preallocated block per column group; a row is written with one numpy call
@@ -194,12 +242,12 @@ def run_closed_loop(
     env_of = getattr(plant, "environment", None)
     env_names = list(env_of()) if env_of is not None else []
     env_log = np.full((n, len(env_names)), np.nan)
+    observed = 0  # rows already passed to the observer
     status, error, failed_at = "ok", None, None
     done = 0
     no_dist = Disturbance()
     nan = math.nan
     progress_every = max(1, n // 200)
-    observed = 0  # rows already passed to the observer
     for k in range(n):
         t = k * period
         meas = Measurement.from_state(state)
@@ -216,12 +264,20 @@ def run_closed_loop(
             heading_dot=hr.d1,
             speed=sr.value,
         )
-        cmd = controller.step(meas, ref)
-        sigs = controller.signals()
+        try:
+            cmd = controller.step(meas, ref)
+            sigs = controller.signals()
+        except Exception as exc:  # e.g. OverflowError, ValueError('math domain error'): this run fails
+            status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
+            break
         if sig_names is None:
             sig_names = list(sigs)
             sig_log = np.full((n, len(sig_names)), np.nan)
-        dist = disturbance.at(t) if disturbance is not None else no_dist
+        try:
+            dist = disturbance.at(t) if disturbance is not None else no_dist
+        except Exception as exc:
+            status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
+            break
         base[k] = (
             t,
             *state.position_ned,
@@ -261,31 +317,111 @@ def run_closed_loop(
         except PlantDivergedError as exc:
             status, error, failed_at = "failed", str(exc), exc.time
             break
+        except Exception as exc:  # anything else the plant or a disturbance raises ends this run only
+            status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
+            break
         applied: Command = plant.applied_command
         base[k, i_applied : i_applied + 3] = (applied.delta_s, applied.delta_r, applied.thrust)
         done = k + 1
         if progress is not None and done % progress_every == 0:
             progress(done * period, duration)
         if observer is not None and done % progress_every == 0:
-            observer(_rows(base, sig_names, sig_log, hydro_names, hydro_log, observed, done))
-            observed = done
-    if observer is not None and done > observed:
-        observer(_rows(base, sig_names, sig_log, hydro_names, hydro_log, observed, done))
-    wall = time.perf_counter() - wall0
+            logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
+            observed = _observe(observer, logs, observed, done, progress_every)
+    logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
+    _observe(observer, logs, observed, done, progress_every, final=True)
+    return logs, status, error, failed_at, done
 
-    columns = {name: base[:done, i].copy() for i, name in enumerate(BASE_COLUMNS)}
-    if sig_log is not None:
-        columns.update({f"ctrl.{name}": sig_log[:done, i].copy() for i, name in enumerate(sig_names)})
-    columns.update({name: hydro_log[:done, i].copy() for i, name in enumerate(hydro_names)})
-    columns.update({name: env_log[:done, i].copy() for i, name in enumerate(env_names)})
-    met = metrics_lib.compute_metrics(columns, fin_limit=getattr(plant, "fin_limit", None))
-    sim_time = done * period
-    return RunResult(
-        columns=columns,
-        metrics=met,
-        status=status,
-        error=error,
-        failed_at=failed_at,
-        wall_time_s=wall,
-        real_time_factor=sim_time / wall if wall > 0 else math.inf,
-    )
+
+def _fast_loop(
+    plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
+    noise_rng, dist_rng, initial, log_hydro, progress, duration, observer,
+):  # fmt: skip  # noqa: ANN001, ANN202
+    """The loop for the 6-DOF plant: the same numbers as :func:`_loop`, less Python per period.
+
+    References and disturbances do not depend on the state: they are tabulated first
+    (:mod:`auv_env.tabulate`, the same arithmetic and call order), the plant steps through a
+    table of its per-step inputs and hands back its state as plain floats.
+    """
+    from auv_env import tabulate
+
+    dt = plant.timestep
+    steps = steps_for(period, dt)
+    zr_t = tabulate.tabulate_signal(depth_ref, n, period).tolist()
+    hr_t = tabulate.tabulate_signal(heading_ref, n, period).tolist()
+    sr_t = tabulate.tabulate_signal(speed_ref, n, period).tolist()
+    dist_log, dist_steps = tabulate.tabulate_disturbance(disturbance, dist_rng, n, period, dt, steps)
+    ud = np.zeros((n, steps, plant.data.userdata.shape[0]))
+    ud[:, :, 0:3] = dist_steps[:, :, 1:4]
+    ud[:, :, 7] = dist_steps[:, :, 0]
+    dist_rows = dist_log.tolist()
+
+    plant.reset(initial)
+    row = plant.row()
+    controller.reset()
+    base = np.full((n, len(BASE_COLUMNS)), np.nan)
+    i_applied = BASE_COLUMNS.index("delta_s")
+    sig_names: list[str] | None = None
+    sig_log: np.ndarray | None = None
+    hydro_names = [f"hydro.{part}.{ax}" for part in plant.hydro_parts() for ax in _AXES] if log_hydro else []
+    hydro_log = np.full((n, len(hydro_names)), np.nan)
+    # env.* columns (water surface, floor, waves) from plants that model the sea
+    env_of = getattr(plant, "environment", None)
+    env_names = list(env_of()) if env_of is not None else []
+    env_log = np.full((n, len(env_names)), np.nan)
+    observed = 0  # rows already passed to the observer
+    applied = plant.applied_view()
+    status, error, failed_at = "ok", None, None
+    done = 0
+    nan = math.nan
+    isfinite = math.isfinite
+    progress_every = max(1, n // 200)
+    for k in range(n):
+        t = k * period
+        meas = Measurement(row[0], row[3], row[21], *row[4:13])
+        if noise_std is not None:
+            vals = np.array(meas.as_tuple()[1:]) + noise_std * noise_rng.standard_normal(len(noise_std))
+            meas = Measurement(meas.t, *(float(v) for v in vals))
+        zr, hr, sr = zr_t[k], hr_t[k], sr_t[k]
+        ref = Reference(zr[0], zr[1], zr[2], zr[3], hr[0], hr[1], sr[0])
+        try:
+            cmd = controller.step(meas, ref)
+            sigs = controller.signals()
+        except Exception as exc:  # e.g. OverflowError, ValueError('math domain error'): this run fails
+            status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
+            break
+        if sig_names is None:
+            sig_names = list(sigs)
+            sig_log = np.full((n, len(sig_names)), np.nan)
+        c = (cmd.delta_s, cmd.delta_r, cmd.thrust)
+        base[k] = (t, *row[1:19], row[21], nan, nan, nan, *c, zr[0], hr[0], sr[0], *dist_rows[k])
+        sig_log[k] = [sigs.get(name, nan) for name in sig_names]
+        if log_hydro:
+            hydro_log[k] = plant.hydro_parts_vector()
+        if env_names:
+            env_log[k] = list(env_of().values())
+        if not (isfinite(c[0]) and isfinite(c[1]) and isfinite(c[2])):
+            status, error, failed_at = (
+                "failed",
+                f"non-finite command {cmd} from {type(controller).__name__}",
+                t,
+            )
+            break
+        try:
+            row = plant.advance_table(c, ud[k])
+        except PlantDivergedError as exc:
+            status, error, failed_at = "failed", str(exc), exc.time
+            break
+        except Exception as exc:  # anything else the plant raises ends this run only
+            status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
+            break
+        base[k, i_applied : i_applied + 3] = applied
+        done = k + 1
+        if progress is not None and done % progress_every == 0:
+            progress(done * period, duration)
+        if observer is not None and done % progress_every == 0:
+            logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
+            observed = _observe(observer, logs, observed, done, progress_every)
+    logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
+    _observe(observer, logs, observed, done, progress_every, final=True)
+    return logs, status, error, failed_at, done
