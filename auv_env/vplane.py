@@ -1,0 +1,232 @@
+"""The vehicle in the vertical plane, written once in CasADi (the bound and ``nmpc_depth`` share it).
+
+Two models, both with the state ``x = (u, w, q, z, theta)`` (body surge and heave velocity over
+ground [m/s], pitch rate [rad/s], depth [m] NED positive down, pitch [rad] positive nose up), the
+input ``a = (delta_s, thrust)`` (applied stern plane [rad], thrust [N]) and the disturbance
+``d = (D_out, c_n, c_d)`` (pitch moment [N m], north and down water current [m/s]):
+
+- ``mujoco6dof``: the 6-DOF plant's equations (Prestero's combined model as ``src/remus_hydro.c``
+  applies it, the rigid body as MuJoCo integrates it) restricted to v = p = r = 0, phi = psi = 0.
+  With the relative velocity ``nu_r = nu - R^T v_c`` of a constant current::
+
+      (M_RB + M_A) nu' = tau(nu_r) - C_RB(nu) nu - M_A (omega x R^T v_c)
+      z' = -u sin(theta) + w cos(theta),   theta' = q
+
+  where ``tau`` holds the drag, lift, fin, added-mass cross terms (Prestero's tabled ones plus the
+  Munk parts of the combined coefficients: together the combined coefficients), thrust,
+  hydrostatics (W at r_G, B at r_B) and D_out. The last term comes from the plugin's transport term
+  (MuJoCo's free joint holds the world-frame linear velocity): it makes the added mass act on
+  nu_r'. The surge, heave and pitch rows decouple exactly from sway, roll and yaw here because
+  x_G = y_G = 0 and the added-mass matrix couples only (w, q) and (v, r); the east current (sway) is
+  not represented.
+- ``reduced3``: the paper's eq. (2) at constant U_c (``auv_env.plants.reduced3``): u' = w' = 0,
+  z' = -U_c sin(theta), q' = M_1 q + M_2 sin(theta) + M_3 delta_s + M_4 |q| q + M_5 cos(theta)
+  + D_out / I'; thrust and current have no effect.
+
+Every number comes from the model file (:func:`auv_env.vehicle.load_vehicle_params`) with the
+scenario's ``plant.overrides`` applied (:func:`vehicle_for`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from auv_env.vehicle import VehicleParams, load_vehicle_params
+
+#: state, input and disturbance names, in vector order
+STATES = ("u", "w", "q", "z", "theta")
+INPUTS = ("delta_s", "thrust")
+DISTURBANCES = ("d_out", "current_n", "current_d")
+NX, NA, ND = len(STATES), len(INPUTS), len(DISTURBANCES)
+
+
+def vehicle_for(overrides: Mapping[str, Any] | None = None) -> VehicleParams:
+    """The model file's parameters with plugin-coefficient ``overrides`` (a scenario's ``plant.overrides``)."""
+    params = load_vehicle_params()
+    if not overrides:
+        return params
+    coef, strings = dict(params.coef), dict(params.strings)
+    for k, v in overrides.items():
+        (strings if isinstance(v, str) else coef)[k] = float(v) if not isinstance(v, str) else v
+    return dataclasses.replace(params, coef=coef, strings=strings)
+
+
+@dataclasses.dataclass(frozen=True)
+class Limits:
+    """The actuator limits a plan must respect.
+
+    Attributes:
+        fin_limit: stern-plane deflection limit [rad] (inf: unlimited).
+        fin_rate: stern-plane rate limit [rad/s] (inf: none).
+        thrust_min: least thrust [N].
+        thrust_max: largest thrust [N].
+    """
+
+    fin_limit: float
+    fin_rate: float
+    thrust_min: float
+    thrust_max: float
+
+
+class PlaneModel:
+    """The vertical-plane dynamics as a CasADi function ``f(x, a, d) -> x'``.
+
+    Args:
+        kind: ``"mujoco6dof"`` or ``"reduced3"`` (see the module docstring).
+        params: vehicle parameters (default: the model file's).
+        surge_speed: U_c of the reduced model [m/s] (``reduced3`` only).
+    """
+
+    def __init__(self, kind: str = "mujoco6dof", params: VehicleParams | None = None, surge_speed: float = 1.54):
+        if kind not in ("mujoco6dof", "reduced3"):
+            raise ValueError(f"unknown plane model kind {kind!r} (expected 'mujoco6dof' or 'reduced3')")
+        self.kind = kind
+        self.params = params if params is not None else load_vehicle_params()
+        self.surge_speed = float(surge_speed)
+        x, a, d = ca.SX.sym("x", NX), ca.SX.sym("a", NA), ca.SX.sym("d", ND)
+        xdot = self._rhs_6dof(x, a, d) if kind == "mujoco6dof" else self._rhs_reduced(x, a, d)
+        #: CasADi Function f(x, a, d) -> x'
+        self.f = ca.Function("plane_rhs", [x, a, d], [xdot], ["x", "a", "d"], ["xdot"])
+
+    # ---------------------------------------------------------------------------------------
+    def _rhs_6dof(self, x: ca.SX, a: ca.SX, d: ca.SX) -> ca.SX:
+        p, c = self.params, self.params.coef
+        u, w, q, z, th = (x[i] for i in range(NX))
+        ds, thrust = a[0], a[1]
+        d_out, cn, cd = d[0], d[1], d[2]
+        s, co = ca.sin(th), ca.cos(th)
+        # current in body axes (psi = phi = 0) and the relative velocity
+        cu, cw = cn * co - cd * s, cn * s + cd * co
+        ur, wr = u - cu, w - cw
+        m = p.mass
+        xg, _, zg = (float(v) for v in p.r_G)
+        xb, _, zb = (float(v) for v in p.r_B)
+        iyy = float(p.inertia_origin[1])
+        # hydrodynamic and hydrostatic forces (X, Z, M) as the plugin computes them, nu_r
+        down = (-s, co)  # body-frame unit vector pointing down (x, z components)
+        fx_h = (c["W"] - c["B"]) * down[0]
+        fz_h = (c["W"] - c["B"]) * down[1]
+        # y-moment of r x F: r_z F_x - r_x F_z, weight at r_G, buoyancy (-B) at r_B
+        my_h = zg * c["W"] * down[0] - xg * c["W"] * down[1] - (zb * c["B"] * down[0] - xb * c["B"] * down[1])
+        fx = (
+            c["X_uabsu"] * ur * ca.fabs(ur)
+            + c["X_wq"] * wr * q
+            + c["X_qq"] * q * q
+            + thrust
+            + fx_h
+        )
+        fz = (
+            c["Z_wabsw"] * wr * ca.fabs(wr)
+            + c["Z_qabsq"] * q * ca.fabs(q)
+            + c["Z_uw"] * ur * wr
+            + c["Z_uq"] * ur * q
+            + c["Z_uuds"] * ur * ur * ds
+            + fz_h
+        )
+        my = (
+            c["M_wabsw"] * wr * ca.fabs(wr)
+            + c["M_qabsq"] * q * ca.fabs(q)
+            + c["M_uw"] * ur * wr
+            + c["M_uq"] * ur * q
+            + c["M_uuds"] * ur * ur * ds
+            + my_h
+            + d_out
+        )
+        # rigid-body Coriolis (Fossen, r_G = (x_G, 0, z_G), v = p = r = 0), moved to the right
+        fx -= m * (w * q - xg * q * q)
+        fz -= m * (-u * q - zg * q * q)
+        my -= m * (zg * w * q + xg * u * q)
+        # added mass acting on nu_r' = nu' + omega x R^T v_c: move M_A (omega x c_b) to the right
+        ma = np.array(
+            [
+                [-c["X_udot"], 0.0, 0.0],
+                [0.0, -c["Z_wdot"], -c["Z_qdot"]],
+                [0.0, -c["M_wdot"], -c["M_qdot"]],
+            ]
+        )
+        oxc = (q * cw, -q * cu)  # (x, z) components of omega x c_b, omega = (0, q, 0)
+        rhs = ca.vertcat(
+            fx - (ma[0, 0] * oxc[0]),
+            fz - (ma[1, 1] * oxc[1]),
+            my - (ma[2, 1] * oxc[1]),
+        )
+        mrb = np.array([[m, 0.0, m * zg], [0.0, m, -m * xg], [m * zg, -m * xg, iyy]])
+        minv = np.linalg.inv(mrb + ma)
+        nudot = ca.mtimes(ca.DM(minv), rhs)
+        zdot = -u * s + w * co
+        return ca.vertcat(nudot, zdot, q)
+
+    def _rhs_reduced(self, x: ca.SX, a: ca.SX, d: ca.SX) -> ca.SX:
+        from auv_env.plants.reduced3 import ReducedModel
+
+        mdl = ReducedModel.from_params(self.surge_speed, self.params)
+        q, th = x[2], x[4]
+        qdot = (
+            mdl.M1 * q
+            + mdl.M2 * ca.sin(th)
+            + mdl.M3 * a[0]
+            + mdl.M4 * ca.fabs(q) * q
+            + mdl.M5 * ca.cos(th)
+            + d[0] / mdl.I_eff
+        )
+        return ca.vertcat(0.0, 0.0, qdot, -mdl.U_c * ca.sin(th), q)
+
+    # ---------------------------------------------------------------------------------------
+    def rk4(self, h: float, substeps: int = 1) -> ca.Function:
+        """One step of ``h`` [s] in ``substeps`` RK4 steps: F(x, a0, a1, d0, dm, d1) -> x(t + h).
+
+        The input varies linearly from ``a0`` to ``a1`` over the step (a fin moving at a constant
+        rate; pass a0 = a1 for a held input) and the disturbance is quadratic through ``d0``, ``dm``,
+        ``d1`` (its values at the start, middle and end of the step).
+        """
+        x = ca.SX.sym("x", NX)
+        a0, a1 = ca.SX.sym("a0", NA), ca.SX.sym("a1", NA)
+        d0, dm, d1 = ca.SX.sym("d0", ND), ca.SX.sym("dm", ND), ca.SX.sym("d1", ND)
+
+        def a_at(s: float) -> ca.SX:
+            return a0 + s * (a1 - a0)
+
+        def d_at(s: float) -> ca.SX:  # Lagrange through s = 0, 1/2, 1
+            return d0 * (2 * s - 1) * (s - 1) + dm * 4 * s * (1 - s) + d1 * s * (2 * s - 1)
+
+        hs = h / substeps
+        xk = x
+        for i in range(substeps):
+            s0, sm, s1 = i / substeps, (i + 0.5) / substeps, (i + 1) / substeps
+            k1 = self.f(xk, a_at(s0), d_at(s0))
+            k2 = self.f(xk + hs / 2 * k1, a_at(sm), d_at(sm))
+            k3 = self.f(xk + hs / 2 * k2, a_at(sm), d_at(sm))
+            k4 = self.f(xk + hs * k3, a_at(s1), d_at(s1))
+            xk = xk + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return ca.Function("plane_rk4", [x, a0, a1, d0, dm, d1], [xk])
+
+    def derivatives(self, x: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """x' [per second] for states ``x`` (n, 5), inputs ``a`` (n, 2) and disturbances ``d`` (n, 3)."""
+        fm = self.f.map(len(x))
+        return np.asarray(fm(np.asarray(x).T, np.asarray(a).T, np.asarray(d).T)).T
+
+
+def limits_for(settings: Mapping[str, Any], params: VehicleParams) -> Limits:
+    """The actuator limits of a resolved scenario (``actuators`` table, thrust from the model file)."""
+    act = settings["actuators"]
+    fin_limit = act["fin_limit"]
+    fin_limit = math.inf if fin_limit is None else float(fin_limit)
+    return Limits(
+        fin_limit=fin_limit,
+        fin_rate=float(act.get("fin_rate", math.inf)),
+        thrust_min=float(params.coef["thrust_min"]),
+        thrust_max=float(params.coef["thrust_max"]),
+    )
+
+
+def model_for(settings: Mapping[str, Any]) -> PlaneModel:
+    """The plane model of a resolved scenario's plant (kind, surge speed, coefficient overrides)."""
+    plant = settings["plant"]
+    params = vehicle_for(plant.get("overrides"))
+    return PlaneModel(plant["kind"], params, surge_speed=float(plant.get("surge_speed", 1.54)))
