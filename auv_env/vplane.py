@@ -47,7 +47,7 @@ NX, NA, ND = len(STATES), len(INPUTS), len(DISTURBANCES)
 
 
 def vehicle_for(overrides: Mapping[str, Any] | None = None) -> VehicleParams:
-    """The model file's parameters with plugin-coefficient ``overrides`` (a scenario's ``plant.overrides``)."""
+    """The model file's parameters with coefficient ``overrides`` (a scenario's ``plant.overrides``)."""
     params = load_vehicle_params()
     if not overrides:
         return params
@@ -83,7 +83,9 @@ class PlaneModel:
         surge_speed: U_c of the reduced model [m/s] (``reduced3`` only).
     """
 
-    def __init__(self, kind: str = "mujoco6dof", params: VehicleParams | None = None, surge_speed: float = 1.54):
+    def __init__(
+        self, kind: str = "mujoco6dof", params: VehicleParams | None = None, surge_speed: float = 1.54
+    ):
         if kind not in ("mujoco6dof", "reduced3"):
             raise ValueError(f"unknown plane model kind {kind!r} (expected 'mujoco6dof' or 'reduced3')")
         self.kind = kind
@@ -207,7 +209,7 @@ class PlaneModel:
         return ca.Function("plane_rk4", [x, a0, a1, d0, dm, d1], [xk])
 
     def derivatives(self, x: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
-        """x' [per second] for states ``x`` (n, 5), inputs ``a`` (n, 2) and disturbances ``d`` (n, 3)."""
+        """The derivatives x' for states ``x`` (n, 5), inputs ``a`` (n, 2), disturbances ``d`` (n, 3)."""
         fm = self.f.map(len(x))
         return np.asarray(fm(np.asarray(x).T, np.asarray(a).T, np.asarray(d).T)).T
 
