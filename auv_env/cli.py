@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "report": "auv_env.cli:report_command",
     "render": "auv_env.cli_render:render_command",
     "assumptions": "auv_env.cli_assumptions:assumptions_command",
+    "bound": "auv_env.cli_bound:bound_command",
 }
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130

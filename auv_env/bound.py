@@ -1,0 +1,453 @@
+r"""The best achievable depth tracking of a scenario: a clairvoyant optimum (``auv bound``).
+
+The bound is the minimum over every stern-plane and thrust history within the real limits
+(deflection, rate, thrust) of the tracking cost
+
+.. math::  J = \int_{t \ge 10} (z - z_d)^2 \, dt + w_\delta \int \dot\delta_s^2 \, dt
+
+on the scenario's vertical-plane model (:mod:`auv_env.vplane`, the same coefficients as the plant),
+with the disturbance (D_out, current) known in advance over the whole run. A causal controller
+knows less, so its cost cannot be lower (up to the small fin-motion term and the discretization,
+see below): the bound says how far a controller is from the best possible.
+
+Transcription: direct multiple shooting over the whole horizon, intervals of ``interval`` [s]
+(default 0.1 s), ``substeps`` RK4 steps each; the applied fin is a state at the nodes, linear in
+time between them (so its rate is piecewise constant and the rate limit is a linear constraint),
+the thrust is held over each interval. The disturbance is sampled where the plant samples it (every
+physics step) and enters each interval through its start, middle and end values. The squared
+error is integrated with the trapezoidal rule on the nodes. IPOPT (``tol``, exact Hessian) solves
+it from a warm start: the model flown by a saturated cascaded PD (depth -> pitch -> fin).
+
+The optimal inputs are then re-simulated on the plant's timestep and sampled at the controller
+sample time of the scenario, and the run metrics (:func:`auv_env.metrics.compute_metrics`) are
+computed from those samples, so the RMS values use the same windows and rectangle sums as a run's.
+
+``w_delta`` (``fin_rate_weight``, default 1e-3 m^2 s^2 / rad^2) only regularizes the fin (an
+unweighted optimum may chatter where it does not matter); at 0.1 rad/s of fin motion over 90 s it
+adds 1e-3 m^2 s to a tracking cost of order 10 m^2 s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from auv_env import metrics as metrics_lib
+from auv_env import vplane
+
+#: the run metrics' main window starts here [s] (``rms_depth_error``: t >= 10 s)
+WINDOW_START = 10.0
+
+
+@dataclasses.dataclass(frozen=True)
+class BoundOptions:
+    """Settings of the optimal-control problem.
+
+    Attributes:
+        interval: shooting interval [s] (a whole multiple of the plant timestep).
+        substeps: RK4 steps per interval.
+        fin_rate_weight: w_delta, weight on the integral of the fin rate squared [m^2 s^2/rad^2].
+        tol: IPOPT's convergence tolerance (``tol``).
+        max_iter: IPOPT's iteration limit.
+        window_start: the cost integrates the squared depth error from this time on [s].
+    """
+
+    interval: float = 0.1
+    substeps: int = 2
+    fin_rate_weight: float = 1e-3
+    tol: float = 1e-8
+    max_iter: int = 3000
+    window_start: float = WINDOW_START
+
+    def __post_init__(self) -> None:
+        for name, ok, must in (
+            ("interval", self.interval > 0, "> 0 [s]"),
+            ("substeps", isinstance(self.substeps, int) and self.substeps >= 1, "an integer >= 1"),
+            ("fin_rate_weight", self.fin_rate_weight >= 0, ">= 0"),
+            ("tol", self.tol > 0, "> 0"),
+            ("max_iter", isinstance(self.max_iter, int) and self.max_iter >= 1, "an integer >= 1"),
+        ):
+            if not ok:
+                raise ValueError(
+                    f"BoundOptions.{name} = {getattr(self, name)!r} is out of range: must be {must}"
+                )
+
+
+@dataclasses.dataclass
+class BoundResult:
+    """The optimum and its re-simulation.
+
+    Attributes:
+        scenario: the scenario's name.
+        cost: the optimal J [m^2 s].
+        cost_tracking: its tracking part [m^2 s].
+        cost_fin: its fin-motion part [m^2 s].
+        metrics: run metrics of the re-simulated optimum (see :func:`auv_env.metrics.compute_metrics`).
+        solver: IPOPT's status, success, iterations, tolerance and wall time, and the transcription.
+        nodes: the optimal trajectory at the shooting nodes: t, u, w, q, z, theta, delta_s, thrust,
+            z_ref, d_out, current_n, current_d.
+        columns: the re-simulated optimum at the controller samples (the run column names).
+        node_vs_resim: max |z| difference between the nodes and the re-simulation [m].
+    """
+
+    scenario: str
+    cost: float
+    cost_tracking: float
+    cost_fin: float
+    metrics: dict[str, float]
+    solver: dict[str, Any]
+    nodes: dict[str, np.ndarray]
+    columns: dict[str, np.ndarray]
+    node_vs_resim: float
+
+    def summary(self) -> dict[str, Any]:
+        """What ``bound.json`` holds."""
+        return {
+            "scenario": self.scenario,
+            "cost": self.cost,
+            "cost_tracking": self.cost_tracking,
+            "cost_fin": self.cost_fin,
+            "rms_depth_error": self.metrics["rms_depth_error"],
+            "max_depth_error": self.metrics["max_depth_error"],
+            "rms_depth_error_disturbance": self.metrics["rms_depth_error_disturbance"],
+            "rms_depth_error_late": self.metrics["rms_depth_error_late"],
+            "metrics": self.metrics,
+            "solver": self.solver,
+            "node_vs_resim_max_abs_z": self.node_vs_resim,
+        }
+
+
+# ------------------------------------------------------------------------------------------
+# the scenario's inputs on a time grid
+
+
+def _dist_rng(seed: int) -> np.random.Generator:
+    """The generator the runner hands to the disturbance (runner._seed_rngs: the second spawn)."""
+    _, dist_ss = np.random.SeedSequence(seed).spawn(2)
+    return np.random.default_rng(dist_ss)
+
+
+def scenario_inputs(settings: Mapping[str, Any], dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(z_ref [m], d (n+1, 3)) at t = 0, dt, ..., n dt, sampled in time order as the runner does."""
+    from auv_env.scenario import build
+
+    ref = build.make_signal(settings["reference"]["depth"])
+    if ref is None:
+        from auv_env import references
+
+        ref = references.Constant(float(settings["initial"]["position"][2]))
+    source = build.make_disturbance(settings)
+    if source is not None:
+        source.reset(_dist_rng(int(settings["seed"])))
+    t = np.arange(n + 1) * dt
+    z_ref = np.array([ref.at(float(tk)).value for tk in t])
+    d = np.zeros((n + 1, vplane.ND))
+    if source is not None:
+        for k, tk in enumerate(t):
+            s = source.at(float(tk))
+            d[k] = (s.d_out, s.current_ned[0], s.current_ned[2])
+    return z_ref, d
+
+
+def initial_state(settings: Mapping[str, Any]) -> np.ndarray:
+    """(u, w, q, z, theta) of the scenario's initial state."""
+    i = settings["initial"]
+    return np.array([i["nu"][0], i["nu"][2], i["nu"][4], i["position"][2], i["euler"][1]], dtype=float)
+
+
+def _pd_guess(
+    step: ca.Function, x0: np.ndarray, z_ref: np.ndarray, d: np.ndarray, lim: vplane.Limits, thrust: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Warm start: the model flown by a saturated cascaded PD; (states (N+1, 5), fins (N+1,))."""
+    n = len(z_ref) - 1
+    fin_lim = min(lim.fin_limit, 0.5)
+    xs, ds = np.empty((n + 1, vplane.NX)), np.zeros(n + 1)
+    xs[0] = x0
+    for k in range(n):
+        u, w, q, z, th = xs[k]
+        th_d = float(np.clip(0.3 * (z - z_ref[k]), -0.4, 0.4))  # too deep: nose up
+        ds[k] = float(np.clip(1.5 * (th - th_d) + 1.5 * q, -fin_lim, fin_lim))
+        a = [ds[k], thrust]
+        nxt = np.asarray(step(xs[k], a, a, d[2 * k], d[2 * k + 1], d[2 * k + 2])).ravel()
+        xs[k + 1] = nxt if np.all(np.isfinite(nxt)) else xs[k]
+    ds[n] = ds[n - 1]
+    return xs, ds
+
+
+# ------------------------------------------------------------------------------------------
+
+
+def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOptions()) -> BoundResult:
+    """Solves the scenario's clairvoyant optimal-tracking problem (see the module docstring).
+
+    Args:
+        settings: a resolved scenario (:func:`auv_env.scenario.load.load_scenario`).
+        options: the transcription and solver settings.
+
+    Raises:
+        ValueError: the interval is not a whole multiple of the plant timestep, or the duration not a
+            whole number of intervals.
+    """
+    model = vplane.model_for(settings)
+    lim = vplane.limits_for(settings, model.params)
+    dt = float(settings["plant"]["timestep"])
+    duration = float(settings["duration"])
+    h = options.interval
+    per = round(h / dt)
+    if per < 1 or abs(per * dt - h) > 1e-9 * h or per % 2:
+        raise ValueError(f"bound interval {h!r} s must be an even multiple of plant.timestep = {dt!r} s")
+    n = round(duration / h)
+    if abs(n * h - duration) > 1e-9 * max(1.0, duration):
+        raise ValueError(f"duration {duration!r} s is not a whole number of bound intervals ({h!r} s)")
+    fine_n = n * per
+    z_ref_fine, d_fine = scenario_inputs(settings, dt, fine_n)
+    half = per // 2
+    d_half = d_fine[::half]  # values at t = 0, h/2, h, ...
+    z_ref = z_ref_fine[::per]
+    t_nodes = np.arange(n + 1) * h
+    thrust_nom = float(model.params.coef["X_prop"])
+    reduced = model.kind == "reduced3"
+
+    step = model.rk4(h, options.substeps)
+    x0 = initial_state(settings)
+    x_guess, ds_guess = _pd_guess(step, x0, z_ref, d_half, lim, thrust_nom)
+
+    # variables: X (5 x N+1), delta (N+1), thrust (N)
+    X = ca.MX.sym("X", vplane.NX, n + 1)
+    DS = ca.MX.sym("DS", 1, n + 1)
+    TH = ca.MX.sym("TH", 1, n)
+    D0 = ca.DM(d_half[0:-1:2].T)
+    DM_ = ca.DM(d_half[1::2].T)
+    D1 = ca.DM(d_half[2::2].T)
+    a0 = ca.vertcat(DS[:, :-1], TH)
+    a1 = ca.vertcat(DS[:, 1:], TH)
+    x_next = step.map(n, "serial")(X[:, :-1], a0, a1, D0, DM_, D1)
+    g = [ca.reshape(X[:, 0] - x0, -1, 1), ca.reshape(X[:, 1:] - x_next, -1, 1)]
+    lbg = [np.zeros(vplane.NX * (n + 1))]
+    ubg = [np.zeros(vplane.NX * (n + 1))]
+    dds = DS[:, 1:] - DS[:, :-1]
+    if math.isfinite(lim.fin_rate):
+        g.append(ca.reshape(dds, -1, 1))
+        lbg.append(np.full(n, -lim.fin_rate * h))
+        ubg.append(np.full(n, lim.fin_rate * h))
+    # trapezoidal weights of the squared error over t >= window_start
+    wts = np.where(t_nodes >= options.window_start - 1e-9, h, 0.0)
+    first = int(np.argmax(wts > 0)) if np.any(wts > 0) else n
+    wts[first] *= 0.5
+    wts[-1] *= 0.5
+    e = X[3, :] - ca.DM(z_ref).T
+    j_track = ca.sum2(ca.DM(wts).T * e**2)
+    j_fin = options.fin_rate_weight * ca.sumsqr(dds) / h
+    w = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(DS, -1, 1), ca.reshape(TH, -1, 1))
+    fin = lim.fin_limit if math.isfinite(lim.fin_limit) else 1e20
+    lbx = np.concatenate(
+        [np.full(vplane.NX * (n + 1), -np.inf), np.full(n + 1, -fin), np.full(n, lim.thrust_min)]
+    )
+    ubx = np.concatenate(
+        [np.full(vplane.NX * (n + 1), np.inf), np.full(n + 1, fin), np.full(n, lim.thrust_max)]
+    )
+    if reduced:  # thrust has no effect on eq. (2): hold it at the nominal value
+        lbx[-n:] = ubx[-n:] = thrust_nom
+    if math.isfinite(lim.fin_rate):  # the servo state starts at 0 (plugin reset)
+        lbx[vplane.NX * (n + 1)] = ubx[vplane.NX * (n + 1)] = 0.0
+    w0 = np.concatenate(
+        [
+            x_guess.T.ravel(order="F"),
+            ds_guess,
+            np.full(n, np.clip(thrust_nom, lim.thrust_min, lim.thrust_max)),
+        ]
+    )
+    nlp = {"x": w, "f": j_track + j_fin, "g": ca.vertcat(*g)}
+    solver = ca.nlpsol(
+        "bound",
+        "ipopt",
+        nlp,
+        {
+            "ipopt.tol": options.tol,
+            "ipopt.max_iter": options.max_iter,
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+        },
+    )
+    wall0 = time.perf_counter()
+    sol = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+    wall = time.perf_counter() - wall0
+    stats = solver.stats()
+    wopt = np.asarray(sol["x"]).ravel()
+    nx = vplane.NX * (n + 1)
+    x_opt = wopt[:nx].reshape((n + 1, vplane.NX))
+    ds_opt = wopt[nx : nx + n + 1]
+    th_opt = wopt[nx + n + 1 :]
+    e_opt = x_opt[:, 3] - z_ref
+    cost_track = float(np.sum(wts * e_opt**2))
+    cost_fin = float(options.fin_rate_weight * np.sum(np.diff(ds_opt) ** 2) / h)
+
+    columns, z_fine_nodes = _resimulate(settings, model, ds_opt, th_opt, x_opt, z_ref_fine, d_fine, per)
+    met = metrics_lib.compute_metrics(columns, fin_limit=lim.fin_limit)
+    nodes = {
+        "t": t_nodes,
+        **{name: x_opt[:, i] for i, name in enumerate(vplane.STATES)},
+        "delta_s": ds_opt,
+        "thrust": np.append(th_opt, th_opt[-1]),
+        "z_ref": z_ref,
+        "d_out": d_fine[::per, 0],
+        "current_n": d_fine[::per, 1],
+        "current_d": d_fine[::per, 2],
+    }
+    solver_info = {
+        "solver": "ipopt",
+        "status": stats["return_status"],
+        "success": bool(stats["success"]),
+        "iterations": int(stats["iter_count"]),
+        "tol": options.tol,
+        "wall_time_s": wall,
+        "transcription": "direct multiple shooting, RK4",
+        "intervals": n,
+        **dataclasses.asdict(options),
+        "model": model.kind,
+        "limits": dataclasses.asdict(lim),
+    }
+    return BoundResult(
+        scenario=str(settings["name"]),
+        cost=float(sol["f"]),
+        cost_tracking=cost_track,
+        cost_fin=cost_fin,
+        metrics=met,
+        solver=solver_info,
+        nodes=nodes,
+        columns=columns,
+        node_vs_resim=float(np.max(np.abs(z_fine_nodes - x_opt[:, 3]))),
+    )
+
+
+def _resimulate(
+    settings: Mapping[str, Any],
+    model: vplane.PlaneModel,
+    ds: np.ndarray,
+    th: np.ndarray,
+    x_nodes: np.ndarray,
+    z_ref_fine: np.ndarray,
+    d_fine: np.ndarray,
+    per: int,
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The optimum on the plant timestep, each interval from its node.
+
+    Returns:
+        The columns at the controller samples, and z at the end of each interval (its node's next).
+    """
+    x0 = x_nodes[0]
+    dt = float(settings["plant"]["timestep"])
+    n = len(th)
+    fine_n = n * per
+    s = (np.arange(fine_n + 1) % per) / per
+    k = np.minimum(np.arange(fine_n + 1) // per, n - 1)
+    s[-1] = 1.0
+    ds_fine = ds[k] + s * (ds[k + 1] - ds[k])
+    th_fine = th[k]
+    # each interval restarts from its node (as the transcription does), then physics steps of dt:
+    # fin linear between the ends of each step, the disturbance at the step's ends (midpoint: mean)
+    step = model.rk4(dt, 1)
+    inner = step.mapaccum("interval", per)
+    a0 = np.vstack([ds_fine[:-1], th_fine[:-1]])
+    a1 = np.vstack([ds_fine[1:], th_fine[:-1]])
+    d0, d1 = d_fine[:-1].T, d_fine[1:].T
+    out = inner.map(n)(x_nodes[:-1].T, a0, a1, d0, 0.5 * (d0 + d1), d1)
+    xs = np.empty((fine_n + 1, vplane.NX))
+    xs[0] = x0
+    xs[1:] = np.asarray(out).T
+    ends = xs[per::per, 3]
+    # controller samples: every per_ctrl physics steps
+    ctrl_dt = _sample_time(settings)
+    per_ctrl = max(1, round(ctrl_dt / dt))
+    idx = np.arange(0, fine_n, per_ctrl)
+    cols = {
+        "t": idx * dt,
+        "u": xs[idx, 0],
+        "w": xs[idx, 1],
+        "q": xs[idx, 2],
+        "z": xs[idx, 3],
+        "theta": xs[idx, 4],
+        "delta_s": ds_fine[idx],
+        "delta_s_cmd": ds_fine[idx],
+        "thrust": th_fine[idx],
+        "z_ref": z_ref_fine[idx],
+        "d_out": d_fine[idx, 0],
+        "current_n": d_fine[idx, 1],
+        "current_d": d_fine[idx, 2],
+    }
+    return cols, np.concatenate([[x0[3]], ends])
+
+
+def _sample_time(settings: Mapping[str, Any]) -> float:
+    """The depth controller's sample time [s] (the run metrics' sample spacing)."""
+    ctrl = settings["controller"]
+    table = ctrl.get("depth", ctrl) if ctrl.get("name") == "composite" else ctrl
+    return float(table.get("sample_time", 0.01))
+
+
+# ------------------------------------------------------------------------------------------
+# outputs
+
+
+def write_bound(result: BoundResult, out_dir: str | pathlib.Path) -> pathlib.Path:
+    """Writes ``bound.json``, ``trajectory.parquet`` (nodes), ``samples.parquet`` and ``bound.png``."""
+    import pyarrow as pa
+
+    from auv_env import outputs
+
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    outputs.atomic_write_parquet(out / "trajectory.parquet", pa.table(result.nodes))
+    outputs.atomic_write_parquet(out / "samples.parquet", pa.table(result.columns))
+    figure(result, out / "bound.png")
+    return outputs.atomic_write_json(out / "bound.json", result.summary())
+
+
+def figure(result: BoundResult, path: pathlib.Path) -> pathlib.Path:
+    """Depth and reference, depth error, optimal fin and thrust, D_out over time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from auv_env import outputs
+
+    c = result.columns
+    t = c["t"]
+    fig, ax = plt.subplots(4, 1, figsize=(10, 8.5), sharex=True, constrained_layout=True)
+    ax[0].plot(t, c["z_ref"], "k--", lw=1, label="z_d")
+    ax[0].plot(t, c["z"], lw=1.2, label="optimal z")
+    ax[0].invert_yaxis()
+    ax[0].set_ylabel("depth z [m]")
+    ax[0].legend(loc="upper right")
+    ax[0].set_title(
+        f"{result.scenario}: the clairvoyant optimum, RMS depth error (t >= 10 s) "
+        f"{result.metrics['rms_depth_error']:.3g} m ({result.solver['status']})"
+    )
+    ax[1].plot(t, c["z"] - c["z_ref"], lw=1.2)
+    ax[1].axvline(WINDOW_START, color="0.6", lw=0.8, ls=":")
+    ax[1].set_ylabel("z - z_d [m]")
+    lim = result.solver["limits"]["fin_limit"]
+    ax[2].plot(t, np.degrees(c["delta_s"]), lw=1.2)
+    if math.isfinite(lim):
+        for s in (-1, 1):
+            ax[2].axhline(s * math.degrees(lim), color="r", lw=0.8, ls="--")
+    ax[2].set_ylabel("stern plane [deg]")
+    ax3 = ax[3]
+    ax3.plot(t, c["d_out"], color="tab:gray", lw=1.0, label="D_out [N m]")
+    ax3.plot(t, c["thrust"], color="tab:green", lw=1.0, label="thrust [N]")
+    ax3.legend(loc="upper right")
+    ax3.set_xlabel("t [s]")
+    for a in ax:
+        a.grid(alpha=0.3)
+    outputs.write_png(fig, path, dpi=110)
+    plt.close(fig)
+    return path
