@@ -44,6 +44,10 @@ from auv_env import vplane
 
 #: the run metrics' main window starts here [s] (``rms_depth_error``: t >= 10 s)
 WINDOW_START = 10.0
+#: the pitch beyond which a run counts as lost (the leaderboard's verdict) [rad]; the bound keeps within it
+MAX_PITCH = math.radians(60.0)
+#: a fin within this of its limit counts as saturated in the bound's metrics [rad] (IPOPT stays inside)
+SATURATION_TOL = 1e-4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,6 +61,9 @@ class BoundOptions:
         tol: IPOPT's convergence tolerance (``tol``).
         max_iter: IPOPT's iteration limit.
         window_start: the cost integrates the squared depth error from this time on [s].
+        max_pitch: |theta| stays within this at the nodes [rad] (inf: free). Default 60 deg: a run
+            beyond it is lost, and the unconstrained optimum does use steep dives where the horizon
+            ends (it slows the vehicle down).
     """
 
     interval: float = 0.1
@@ -65,6 +72,7 @@ class BoundOptions:
     tol: float = 1e-8
     max_iter: int = 3000
     window_start: float = WINDOW_START
+    max_pitch: float = MAX_PITCH
 
     def __post_init__(self) -> None:
         for name, ok, must in (
@@ -73,6 +81,7 @@ class BoundOptions:
             ("fin_rate_weight", self.fin_rate_weight >= 0, ">= 0"),
             ("tol", self.tol > 0, "> 0"),
             ("max_iter", isinstance(self.max_iter, int) and self.max_iter >= 1, "an integer >= 1"),
+            ("max_pitch", self.max_pitch > 0, "> 0 [rad] (inf: free)"),
         ):
             if not ok:
                 raise ValueError(
@@ -247,12 +256,10 @@ def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOpti
     j_fin = options.fin_rate_weight * ca.sumsqr(dds) / h
     w = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(DS, -1, 1), ca.reshape(TH, -1, 1))
     fin = lim.fin_limit if math.isfinite(lim.fin_limit) else 1e20
-    lbx = np.concatenate(
-        [np.full(vplane.NX * (n + 1), -np.inf), np.full(n + 1, -fin), np.full(n, lim.thrust_min)]
-    )
-    ubx = np.concatenate(
-        [np.full(vplane.NX * (n + 1), np.inf), np.full(n + 1, fin), np.full(n, lim.thrust_max)]
-    )
+    x_lo = np.tile([-np.inf, -np.inf, -np.inf, -np.inf, -options.max_pitch], n + 1)
+    x_hi = np.tile([np.inf, np.inf, np.inf, np.inf, options.max_pitch], n + 1)
+    lbx = np.concatenate([x_lo, np.full(n + 1, -fin), np.full(n, lim.thrust_min)])
+    ubx = np.concatenate([x_hi, np.full(n + 1, fin), np.full(n, lim.thrust_max)])
     if reduced:  # thrust has no effect on eq. (2): hold it at the nominal value
         lbx[-n:] = ubx[-n:] = thrust_nom
     if math.isfinite(lim.fin_rate):  # the servo state starts at 0 (plugin reset)
@@ -292,6 +299,11 @@ def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOpti
 
     columns, z_fine_nodes = _resimulate(settings, model, ds_opt, th_opt, x_opt, z_ref_fine, d_fine, per)
     met = metrics_lib.compute_metrics(columns, fin_limit=lim.fin_limit)
+    if math.isfinite(lim.fin_limit):
+        met["saturation_fraction"] = float(
+            np.mean(np.abs(columns["delta_s"]) >= lim.fin_limit - SATURATION_TOL)
+        )
+    met["max_abs_theta"] = float(np.max(np.abs(columns["theta"])))
     nodes = {
         "t": t_nodes,
         **{name: x_opt[:, i] for i, name in enumerate(vplane.STATES)},

@@ -1,0 +1,95 @@
+"""The tracking bound (auv_env.bound): IPOPT converges, and the optimum is achieved on the 6-DOF plant."""
+
+import numpy as np
+import pytest
+
+from auv_env import bound
+from auv_env.plants.base import Command
+from auv_env.scenario import build
+from auv_env.scenario.load import load_scenario
+from controllers.base import Measurement, Reference
+from controllers.heading_pd import HeadingPd
+
+# 20 s of the paper's task on the 6-DOF plant with real fins, D_out (at 0.4 of the paper's
+# amplitudes) from t = 8 s, the cost window from t = 5 s: short enough for the suite
+SHORT = [
+    "duration=20",
+    "disturbance.d_out.t_start=8",
+    "disturbance.d_out.t_end=20",
+    "disturbance.d_out.scale=0.4",
+]
+OPTIONS = bound.BoundOptions(window_start=5.0)
+
+
+def _settings(extra=()):
+    return load_scenario("scenarios/paper_case1_6dof_limited.toml", SHORT + list(extra)).settings
+
+
+@pytest.fixture(scope="module")
+def solved():
+    s = _settings()
+    return s, bound.compute_bound(s, OPTIONS)
+
+
+def test_ipopt_converges_and_the_cost_is_the_samples_cost(solved):
+    _, r = solved
+    assert r.solver["status"] == "Solve_Succeeded" and r.solver["success"]
+    assert r.solver["tol"] == 1e-8
+    # each interval re-integrated from its node on the plant step lands on the next node
+    assert r.node_vs_resim < 1e-5
+    # the trapezoidal cost on the nodes equals the rectangle sum of the samples over t >= 5 s
+    c = r.columns
+    w = c["t"] >= 5.0
+    e = c["z"][w] - c["z_ref"][w]
+    assert float(np.sum(e * e) * 0.01) == pytest.approx(r.cost_tracking, rel=0.02, abs=1e-6)
+    assert r.cost == pytest.approx(r.cost_tracking + r.cost_fin, rel=1e-6, abs=1e-9)
+    # within the limits
+    assert np.max(np.abs(r.nodes["delta_s"])) <= 0.2374 + 1e-8
+    assert np.max(np.abs(r.nodes["theta"])) <= bound.MAX_PITCH + 1e-8
+    assert np.all((r.nodes["thrust"] >= -1e-8) & (r.nodes["thrust"] <= 10 + 1e-8))
+
+
+def _fly(settings, r, gains=(2.0, 1.0, 2.0)):
+    """The optimal fin and thrust on the 6-DOF plant, with a small feedback along the optimum."""
+    kt, kz, kq = gains
+    nodes = r.nodes
+    plant = build.make_plant(settings)
+    dist = build.make_disturbance(settings)
+    state = plant.reset(build.make_initial(settings))
+    heading = HeadingPd()
+    ts, errs = 0.01, []
+    for k in range(round(settings["duration"] / ts)):
+        t = k * ts
+        z, th, q = (np.interp(t, nodes["t"], nodes[n]) for n in ("z", "theta", "q"))
+        meas = Measurement.from_state(state)
+        errs.append(meas.depth - z)
+        ds = np.interp(t + ts / 2, nodes["t"], nodes["delta_s"])
+        ds += kt * (meas.theta - th) - kz * (meas.depth - z) + kq * (meas.q - q)
+        thrust = nodes["thrust"][min(int(t / OPTIONS.interval), len(nodes["thrust"]) - 1)]
+        dr = heading.step(meas, Reference(depth=0.0)).delta_r
+        state = plant.advance_sampled(ts, Command(delta_s=ds, delta_r=dr, thrust=thrust), dist.at, t)
+    return np.max(np.abs(errs))
+
+
+def test_the_optimum_is_achieved_on_the_6dof_plant_without_the_propeller_roll_torque():
+    # K_prop = 0: the plant stays in the vertical plane and follows the optimum to millimetres
+    s = _settings(["plant.overrides.K_prop=0.0"])
+    r = bound.compute_bound(s, OPTIONS)
+    assert r.solver["success"]
+    assert _fly(s, r) < 0.01
+
+
+def test_the_optimum_is_achieved_on_the_6dof_plant_to_within_the_roll_coupling(solved):
+    # the propeller's roll torque rolls the real vehicle (outside the vertical-plane model): the
+    # optimum is followed to within 0.15 m (measured 0.12 m)
+    s, r = solved
+    assert _fly(s, r) < 0.15
+
+
+def test_bad_interval_is_refused():
+    with pytest.raises(
+        ValueError, match=r"bound interval 0.0075 s must be an even multiple of plant.timestep"
+    ):
+        bound.compute_bound(_settings(), bound.BoundOptions(interval=0.0075))
+    with pytest.raises(ValueError, match=r"BoundOptions.substeps = 0 is out of range"):
+        bound.BoundOptions(substeps=0)
