@@ -29,6 +29,7 @@ COMMANDS: dict[str, str] = {
     "render": "auv_env.cli_render:render_command",
     "assumptions": "auv_env.cli_assumptions:assumptions_command",
     "bound": "auv_env.cli_bound:bound_command",
+    "leaderboard": "auv_env.cli_leaderboard:leaderboard_command",
 }
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130

@@ -25,6 +25,7 @@ from controllers.base import Controller
 from controllers.composite import Composite
 from controllers.constant import ConstantCommand
 from controllers.heading_pd import HeadingPd
+from controllers.nmpc_depth import NmpcDepth
 from controllers.pid_depth import PidDepth
 from controllers.smc import Smc
 from controllers.speed_pi import SpeedPi
@@ -41,6 +42,7 @@ BUILTINS: tuple[type[Controller], ...] = (
     SpeedPi,
     ConstantCommand,
     AtsmcNdoSat,
+    NmpcDepth,
 )
 
 

@@ -1,0 +1,331 @@
+"""The leaderboard: every depth controller on a fixed benchmark set, each RMS against the scenario's bound.
+
+``auv leaderboard`` (or ``python -m auv_env.leaderboard``) runs every shipped depth controller on
+:data:`BENCHMARKS`, computes each benchmark's tracking bound (:mod:`auv_env.bound`), keeps the
+numbers in ``docs/leaderboard/results.json`` and writes ``docs/leaderboard.md`` and its figures.
+``auv leaderboard --add NAME [--set KEY=VALUE ...]`` runs one more controller (a third-party one
+registered under the ``auv_testbed.controllers`` entry point, see :mod:`controllers.registry`) on
+the same set and adds its rows to the same table.
+
+The benchmark set is a list: a new scenario (e.g. the wave scenarios of the issue "The sea around
+the vehicle", once they exist) is added with one :class:`Benchmark` line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import json
+import math
+import pathlib
+import sys
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from auv_env import paths
+
+#: a run is lost when max |e| over t >= 10 s is above this [m] ...
+LOST_DEPTH_ERROR = 5.0
+#: ... or when |pitch| goes beyond this [rad]
+LOST_PITCH = math.radians(60.0)
+
+#: the shipped depth controllers, in table order
+CONTROLLERS = ("atsmc_ndo", "smc", "pid_depth", "atsmc_ndo_sat", "nmpc_depth")
+
+
+@dataclasses.dataclass(frozen=True)
+class Benchmark:
+    """One scenario of the benchmark set.
+
+    Attributes:
+        key: identifier (results, file names).
+        label: what it is, for the table.
+        scenario: file name in ``scenarios/``.
+        slot: the scenario key of the depth controller (``controller`` or ``controller.depth``).
+        runs: for a scenario with a sweep, how many of its runs (None: one run, the file as it is).
+        overrides: ``--set`` style overrides applied first.
+    """
+
+    key: str
+    label: str
+    scenario: str
+    slot: str = "controller.depth"
+    runs: int | None = None
+    overrides: tuple[str, ...] = ()
+
+
+#: the fixed benchmark set (add wave scenarios here when they exist)
+BENCHMARKS: list[Benchmark] = [
+    Benchmark(
+        "paper_reduced",
+        "the paper's task on the reduced plant (eq. 2), unlimited fins",
+        "paper_case1.toml",
+        slot="controller",
+    ),
+    Benchmark(
+        "paper_6dof_speed",
+        "the paper's task on the 6-DOF plant, +-13.6 deg fins, speed loop",
+        "paper_case1_6dof_limited.toml",
+    ),
+    Benchmark(
+        "paper_6dof_thrust",
+        "the paper's task on the 6-DOF plant, +-13.6 deg fins, constant thrust",
+        "study_case2_limited.toml",
+    ),
+    Benchmark(
+        "monte_carlo",
+        "Monte Carlo over D_out amplitudes/phases and currents (6-DOF, real fins)",
+        "monte_carlo_disturbance.toml",
+        runs=16,
+    ),
+]
+
+
+def verdict(status: str, max_depth_error: float, max_abs_theta: float) -> str:
+    """``diverged`` (the plant failed), ``lost`` (max |e| over t >= 10 s above 5 m or |pitch| beyond 60 deg), or ``controlled``."""  # noqa: E501
+    if status != "ok":
+        return "diverged"
+    if not (max_depth_error <= LOST_DEPTH_ERROR) or not (max_abs_theta <= LOST_PITCH):
+        return "lost"
+    return "controlled"
+
+
+# ------------------------------------------------------------------------------------------
+
+
+def _controller_overrides(bench: Benchmark, name: str, extra: Sequence[str]) -> list[str]:
+    from controllers.registry import default_registry
+
+    cls = default_registry().get(name)
+    st = cls.settings_class().sample_time
+    return [
+        f"{bench.slot}.name={name}",
+        f"{bench.slot}.sample_time={st!r}",
+        *[f"{bench.slot}.{e}" for e in extra],
+    ]
+
+
+def benchmark_settings(bench: Benchmark, overrides: Sequence[str] = ()) -> list[dict[str, Any]]:
+    """The resolved settings of each run of ``bench`` (its sweep's first ``runs``), with ``overrides``."""
+    from auv_env.scenario import sweep as sweep_lib
+    from auv_env.scenario.load import load_scenario
+
+    sc = load_scenario(paths.scenarios_dir() / bench.scenario, [*bench.overrides, *overrides])
+    if bench.runs is None:
+        return [copy.deepcopy(sc.settings)]
+    return [spec.settings for spec in sweep_lib.expand(sc)[: bench.runs]]
+
+
+def run_one(settings: Mapping[str, Any]) -> dict[str, Any]:
+    """One run: its metrics, verdict, wall time and real-time factor (and NMPC solve times)."""
+    from auv_env.scenario import build
+    from controllers.nmpc_depth import solve_time_summary
+
+    result = build.run(settings)
+    c = result.columns
+    theta = np.asarray(c["theta"])
+    max_theta = float(np.max(np.abs(theta))) if len(theta) else math.nan
+    m = dict(result.metrics)
+    return {
+        "status": result.status,
+        "verdict": verdict(result.status, m["max_depth_error"], max_theta),
+        "max_abs_theta": max_theta,
+        "wall_time_s": result.wall_time_s,
+        "real_time_factor": result.real_time_factor,
+        **{
+            k: m[k]
+            for k in (
+                "rms_depth_error",
+                "max_depth_error",
+                "control_effort",
+                "saturation_fraction",
+                "chattering_index",
+                "max_abs_delta_s",
+            )
+        },
+        **solve_time_summary(c),
+    }
+
+
+def run_benchmark(bench: Benchmark, name: str, extra: Sequence[str] = ()) -> dict[str, Any]:
+    """Every run of ``bench`` with depth controller ``name``; the mean of each number over the runs."""
+    runs = [run_one(s) for s in benchmark_settings(bench, _controller_overrides(bench, name, extra))]
+    out: dict[str, Any] = {"runs": len(runs)}
+    for k in runs[0]:
+        if k in ("status", "verdict"):
+            continue
+        vals = np.array([r[k] for r in runs], dtype=float)
+        out[k] = float(np.mean(vals))
+        if len(runs) > 1 and k in ("rms_depth_error", "max_depth_error"):
+            out[k + "_worst"] = float(np.max(vals))
+    verdicts = [r["verdict"] for r in runs]
+    out["verdict"] = (
+        verdicts[0] if len(runs) == 1 else f"{verdicts.count('controlled')}/{len(runs)} controlled"
+    )
+    out["per_run_rms"] = [r["rms_depth_error"] for r in runs]
+    return out
+
+
+def bound_benchmark(bench: Benchmark) -> dict[str, Any]:
+    """The bound of each run of ``bench``: the mean RMS, and the per-run values."""
+    from auv_env import bound
+
+    rows = []
+    for s in benchmark_settings(bench):
+        r = bound.compute_bound(s)
+        rows.append(
+            {
+                "rms_depth_error": r.metrics["rms_depth_error"],
+                "status": r.solver["status"],
+                "max_depth_error": r.metrics["max_depth_error"],
+                "cost": r.cost,
+            }
+        )
+    return {
+        "rms_depth_error": float(np.mean([r["rms_depth_error"] for r in rows])),
+        "per_run_rms": [r["rms_depth_error"] for r in rows],
+        "status": sorted({r["status"] for r in rows}),
+        "runs": len(rows),
+    }
+
+
+# ------------------------------------------------------------------------------------------
+# results file and the markdown table
+
+
+def results_path() -> pathlib.Path:
+    """``docs/leaderboard/results.json`` of this checkout."""
+    return paths.models_dir().parent / "docs" / "leaderboard" / "results.json"
+
+
+def load_results(path: pathlib.Path | None = None) -> dict[str, Any]:
+    """The stored results (empty tables if there are none)."""
+    path = path or results_path()
+    if path.exists():
+        return json.loads(path.read_text())
+    return {"bounds": {}, "runs": {}}
+
+
+def _f(v: Any, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{v:.{digits}g}"
+
+
+def _ratio(rms: float, bound_rms: float | None) -> str:
+    if bound_rms is None or not math.isfinite(rms):
+        return "-"
+    if bound_rms < 1e-3:
+        return "(bound ~0)"
+    return f"{rms / bound_rms:.2f}x"
+
+
+def render(results: Mapping[str, Any]) -> str:
+    """The leaderboard's markdown tables, one per benchmark."""
+    lines: list[str] = []
+    for bench in BENCHMARKS:
+        rows = results["runs"].get(bench.key, {})
+        b = results["bounds"].get(bench.key)
+        lines += [f"### {bench.label}", ""]
+        src = f"`scenarios/{bench.scenario}`" + (
+            f", its first {bench.runs} runs (means)" if bench.runs else ""
+        )
+        b_rms = b["rms_depth_error"] if b else None
+        lines += [
+            f"Scenario: {src}. Bound (clairvoyant optimum, `auv bound`): "
+            f"**{_f(b_rms)} m** RMS over t >= 10 s" + (f" ({', '.join(b['status'])})" if b else "") + ".",
+            "",
+        ]
+        lines += [
+            "| controller | verdict | RMS e [m] | RMS / bound | max e [m] | fin use int(delta_s^2) [rad^2 s] "
+            "| saturated [%] | real-time factor | solve time mean/max [ms] |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        order = sorted(
+            rows,
+            key=lambda n: (
+                rows[n]["rms_depth_error"] if math.isfinite(rows[n]["rms_depth_error"]) else math.inf
+            ),
+        )
+        for name in order:
+            r = rows[name]
+            st = (
+                f"{1e3 * r['solve_time_mean']:.0f} / {1e3 * r['solve_time_max']:.0f}"
+                if math.isfinite(r.get("solve_time_mean", math.nan))
+                else "-"
+            )
+            worst = f" (worst {_f(r['rms_depth_error_worst'])})" if "rms_depth_error_worst" in r else ""
+            lines.append(
+                f"| `{name}` | {r['verdict']} | {_f(r['rms_depth_error'])}{worst} | "
+                f"{_ratio(r['rms_depth_error'], b_rms)} | {_f(r['max_depth_error'])} | "
+                f"{_f(r['control_effort'])} | "
+                f"{_f(100 * r['saturation_fraction'], 3)} | {_f(r['real_time_factor'])} | {st} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_markdown(results: Mapping[str, Any], path: pathlib.Path) -> pathlib.Path:
+    """Replaces the generated part of ``docs/leaderboard.md`` (between its markers) with :func:`render`."""
+    begin, end = "<!-- leaderboard:begin -->", "<!-- leaderboard:end -->"
+    text = path.read_text() if path.exists() else f"# Leaderboard\n\n{begin}\n{end}\n"
+    head, _, rest = text.partition(begin)
+    _, _, tail = rest.partition(end)
+    path.write_text(f"{head}{begin}\n{render(results)}\n{end}{tail}")
+    return path
+
+
+def save(results: Mapping[str, Any], path: pathlib.Path | None = None) -> pathlib.Path:
+    """Writes the results file (atomically)."""
+    from auv_env import outputs
+
+    return outputs.atomic_write_json(path or results_path(), results)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m auv_env.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound] [--runs N]``."""
+    ap = argparse.ArgumentParser(prog="auv leaderboard", description=__doc__.splitlines()[0])
+    ap.add_argument("--add", metavar="NAME", help="run only this controller (registry name) and add its rows")
+    ap.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a setting of the added controller, e.g. --set k1=1.5 (repeatable)",
+    )
+    ap.add_argument("--only", action="append", metavar="KEY", help="only these benchmarks (repeatable)")
+    ap.add_argument("--no-bound", action="store_true", help="keep the stored bounds")
+    ap.add_argument("--runs", type=int, default=None, help="Monte Carlo runs (default: the benchmark's)")
+    ap.add_argument(
+        "--results", type=pathlib.Path, default=None, help="results file [docs/leaderboard/results.json]"
+    )
+    ap.add_argument("--markdown", type=pathlib.Path, default=None, help="markdown file [docs/leaderboard.md]")
+    args = ap.parse_args(argv)
+    res_path = args.results or results_path()
+    md_path = args.markdown or res_path.parent.parent / "leaderboard.md"
+    results = load_results(res_path)
+    names = [args.add] if args.add else list(CONTROLLERS)
+    benches = [b for b in BENCHMARKS if not args.only or b.key in args.only]
+    if args.runs is not None:
+        benches = [dataclasses.replace(b, runs=args.runs) if b.runs else b for b in benches]
+    for bench in benches:
+        if not args.no_bound and not args.add:
+            results["bounds"][bench.key] = bound_benchmark(bench)
+            print(f"bound {bench.key}: {results['bounds'][bench.key]['rms_depth_error']:.4g} m", flush=True)
+        for name in names:
+            row = run_benchmark(bench, name, args.settings)
+            results["runs"].setdefault(bench.key, {})[name] = row
+            print(f"{bench.key} {name}: rms {row['rms_depth_error']:.4g} m, {row['verdict']}", flush=True)
+            save(results, res_path)
+    save(results, res_path)
+    write_markdown(results, md_path)
+    print(f"leaderboard: {md_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,261 @@
+r"""``nmpc_depth``: nonlinear model-predictive depth control on the vertical-plane model.
+
+At every sample the controller solves, with IPOPT (CasADi), a finite-horizon optimal-control
+problem on :mod:`auv_env.vplane` (the 6-DOF plant's equations in the vertical plane, the model
+file's coefficients) from the measured state (u, w, q, z, theta)::
+
+    min  sum_k [ (z_k - z_d,k)^2 + w_theta (theta_k - theta_prev,k)^2 ] h
+         + w_rate sum_k (delta_k - delta_k-1)^2 / h + w_end (z_N - z_d,N)^2
+    s.t. x_k+1 = RK4(x_k, delta_k, thrust, D_out_hat),  |delta_k| <= delta_max,
+         |delta_k - delta_k-1| <= fin_rate h
+
+over ``horizon`` steps of one sample time h, the stern plane held over each step (as the runner
+holds it), the thrust at the vehicle's nominal value (a speed controller holds the speed; this one
+sets only the stern plane). The first move is applied. Warm start: the previous solution shifted
+by one step.
+
+The future reference is the Taylor series of the reference's value and its three derivatives
+(what :class:`~controllers.base.Reference` carries); for the paper's sine over a 3 s horizon it is
+within 2 cm of the true reference.
+
+The disturbance is not known: an NDO (discrete disturbance observer) estimates a constant pitch
+moment D_out_hat from the one-step prediction error of the pitch rate,
+``D_out_hat += ndo_gain (q_measured - q_predicted) / (dq/dD_out)``, which also absorbs what the
+model lacks (roll coupling, the speed loop's thrust). The estimate is held over the horizon.
+
+Signals: ``D_out_hat`` [N m], ``solve_time`` [s] (wall clock of the IPOPT call, so not
+reproducible bit for bit), ``iterations``, ``solved`` (1 if IPOPT converged, else 0: the returned
+iterate is used), ``z_pred_end`` (predicted depth at the horizon's end [m]).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import casadi as ca
+import numpy as np
+
+from auv_env import vplane
+from auv_env.plants.base import Command
+from controllers.base import (
+    Controller,
+    ControllerSettings,
+    Measurement,
+    Reference,
+    clip,
+    require,
+    require_finite,
+    require_limit,
+    vehicle_fin_limit,
+    vehicle_thrust,
+)
+
+#: the signals ``nmpc_depth`` logs
+SIGNALS = ("D_out_hat", "solve_time", "iterations", "solved", "z_pred_end")
+
+
+@dataclasses.dataclass(frozen=True)
+class NmpcDepthSettings(ControllerSettings):
+    """Settings of ``nmpc_depth``.
+
+    Attributes:
+        sample_time: controller sample time, also the prediction step [s].
+        horizon: prediction horizon [steps] (>= 2).
+        substeps: RK4 steps per prediction step (>= 1).
+        w_rate: weight on the squared fin rate [m^2 s^2/rad^2] (>= 0).
+        w_theta: weight on pitch motion between solves [m^2/rad^2] (>= 0).
+        w_end: weight on the squared depth error at the horizon's end [m^2 -> m^2 s] (>= 0).
+        delta_max: stern-plane limit [rad] (> 0; default the vehicle's fin limit).
+        fin_rate: stern-plane rate limit [rad/s] (> 0; inf: none).
+        thrust: thrust assumed in the prediction [N] (> 0; default the vehicle's X_prop).
+        ndo_gain: gain of the disturbance observer per sample [-] (in [0, 1]; 0: no estimate).
+        max_iter: IPOPT iteration limit per sample (>= 1).
+        tol: IPOPT tolerance (> 0).
+    """
+
+    sample_time: float = 0.1
+    horizon: int = 30
+    substeps: int = 2
+    w_rate: float = 1e-3
+    w_theta: float = 0.0
+    w_end: float = 1.0
+    delta_max: float = dataclasses.field(default_factory=vehicle_fin_limit)
+    fin_rate: float = math.inf
+    thrust: float = dataclasses.field(default_factory=vehicle_thrust)
+    ndo_gain: float = 0.3
+    max_iter: int = 50
+    tol: float = 1e-6
+
+    def validate(self) -> None:
+        """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
+        super().validate()
+        for name in ("horizon", "substeps", "max_iter"):
+            v = getattr(self, name)
+            require(self, name, isinstance(v, int) and not isinstance(v, bool) and v >= 1, "an integer >= 1")
+        require(self, "horizon", self.horizon >= 2, "an integer >= 2")
+        require_finite(self, "w_rate", "w_theta", "w_end", "thrust", "ndo_gain", "tol")
+        for name in ("w_rate", "w_theta", "w_end"):
+            require(self, name, getattr(self, name) >= 0, ">= 0")
+        require_limit(self, "delta_max")
+        require(self, "fin_rate", self.fin_rate > 0, "> 0 [rad/s] (inf: none)")
+        require(self, "thrust", self.thrust > 0, "> 0 [N]")
+        require(self, "ndo_gain", 0 <= self.ndo_gain <= 1, "in [0, 1]")
+        require(self, "tol", self.tol > 0, "> 0")
+
+
+class NmpcDepth(Controller):
+    """Receding-horizon optimal control of the stern plane (IPOPT), with a pitch-moment NDO."""
+
+    name = "nmpc_depth"
+    settings_class = NmpcDepthSettings
+    channels = frozenset({"delta_s"})
+
+    def _configure(self, settings: ControllerSettings) -> None:
+        assert isinstance(settings, NmpcDepthSettings)
+        s = settings
+        n, h = s.horizon, s.sample_time
+        model = vplane.PlaneModel("mujoco6dof", vplane.vehicle_for())
+        step = model.rk4(h, s.substeps)
+        x = ca.SX.sym("x", vplane.NX)
+        a = ca.SX.sym("a", vplane.NA)
+        d = ca.SX.sym("d", vplane.ND)
+        xn = step(x, a, a, d, d, d)
+        #: one prediction step and its sensitivity to D_out (for the NDO)
+        self._step = ca.Function("nmpc_step", [x, a, d], [xn, ca.jacobian(xn[2], d[0])])
+        X = ca.MX.sym("X", vplane.NX, n + 1)
+        DS = ca.MX.sym("DS", 1, n)
+        P = ca.MX.sym("P", vplane.NX + 2 + (n + 1) + (n + 1))  # x0, D_out_hat, delta_prev, z_d, theta_prev
+        x0, dhat, dprev = P[: vplane.NX], P[vplane.NX], P[vplane.NX + 1]
+        zd = P[vplane.NX + 2 : vplane.NX + 3 + n]
+        thp = P[vplane.NX + 3 + n :]
+        thrust = s.thrust
+        dv = ca.vertcat(dhat, 0.0, 0.0)
+        A = ca.vertcat(DS, ca.DM.ones(1, n) * thrust)
+        Dm = ca.repmat(dv, 1, n)
+        xnext = step.map(n)(X[:, :-1], A, A, Dm, Dm, Dm)
+        g = [X[:, 0] - x0, ca.reshape(X[:, 1:] - xnext, -1, 1)]
+        e = X[3, :].T - zd
+        moves = ca.horzcat(DS[0] - dprev, DS[:, 1:] - DS[:, :-1])
+        j = h * ca.sumsqr(e[1:]) + s.w_end * e[-1] ** 2 + s.w_rate * ca.sumsqr(moves) / h
+        j += s.w_theta * h * ca.sumsqr(X[4, :].T - thp)
+        self._ng_dyn = vplane.NX * (n + 1)
+        lbg, ubg = [0.0] * self._ng_dyn, [0.0] * self._ng_dyn
+        if math.isfinite(s.fin_rate):
+            g.append(moves.T)
+            lbg += [-s.fin_rate * h] * n
+            ubg += [s.fin_rate * h] * n
+        w = ca.vertcat(ca.reshape(X, -1, 1), DS.T)
+        self._nw = vplane.NX * (n + 1) + n
+        self._lbg, self._ubg = np.array(lbg), np.array(ubg)
+        lim = s.delta_max if math.isfinite(s.delta_max) else 1e20
+        self._lbx = np.concatenate([np.full(vplane.NX * (n + 1), -np.inf), np.full(n, -lim)])
+        self._ubx = np.concatenate([np.full(vplane.NX * (n + 1), np.inf), np.full(n, lim)])
+        self._solver = ca.nlpsol(
+            "nmpc_depth",
+            "ipopt",
+            {"x": w, "f": j, "g": ca.vertcat(*g), "p": P},
+            {
+                "ipopt.print_level": 0,
+                "ipopt.sb": "yes",
+                "print_time": False,
+                "ipopt.max_iter": s.max_iter,
+                "ipopt.tol": s.tol,
+                "ipopt.acceptable_tol": 1e-4,
+                "ipopt.warm_start_init_point": "yes",
+                "ipopt.mu_init": 1e-3,
+            },
+        )
+        self._tau = h * np.arange(n + 1)
+
+    def reset(self) -> None:
+        """Clears the warm start, the observer and the last command."""
+        self._w0: np.ndarray | None = None
+        self._lam_g: np.ndarray | None = None
+        self._lam_x: np.ndarray | None = None
+        self._d_hat = 0.0
+        self._prev: tuple[np.ndarray, float] | None = None  # (state, applied fin) of the last sample
+        self._delta = 0.0
+        self._signals: dict[str, float] = {}
+
+    @staticmethod
+    def _state(meas: Measurement) -> np.ndarray:
+        return np.array([meas.u, meas.w, meas.q, meas.depth, meas.theta])
+
+    def step(self, meas: Measurement, ref: Reference) -> Command:
+        """The stern-plane command [rad] of the first optimal move; advances the observer, warm start."""
+        s = self.settings
+        assert isinstance(s, NmpcDepthSettings)
+        n = s.horizon
+        x = self._state(meas)
+        # NDO: the pitch-rate prediction error of the last step, mapped to a pitch moment
+        if self._prev is not None and s.ndo_gain > 0:
+            xp, dp = self._prev
+            pred, sens = self._step(xp, [dp, s.thrust], [self._d_hat, 0.0, 0.0])
+            b = float(sens)
+            if abs(b) > 0:
+                self._d_hat += s.ndo_gain * (meas.q - float(pred[2])) / b
+        tau = self._tau
+        zd = ref.depth + ref.depth_dot * tau + ref.depth_ddot * tau**2 / 2 + ref.depth_dddot * tau**3 / 6
+        if self._w0 is None:
+            xs = np.tile(x, n + 1)
+            w0 = np.concatenate([xs, np.full(n, self._delta)])
+            th_prev = np.full(n + 1, meas.theta)
+        else:
+            # shift the previous solution by one step, its first node replaced by the measurement
+            nx = vplane.NX
+            xs = self._w0[: nx * (n + 1)].reshape(n + 1, nx)
+            ds = self._w0[nx * (n + 1) :]
+            xs = np.vstack([x, xs[2:], xs[-1:]])
+            ds = np.concatenate([ds[1:], ds[-1:]])
+            th_prev = np.concatenate([xs[1:, 4], xs[-1:, 4]])
+            w0 = np.concatenate([xs.ravel(), ds])
+        p = np.concatenate([x, [self._d_hat, self._delta], zd, th_prev])
+        args = {"x0": w0, "p": p, "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg}
+        if self._lam_g is not None:
+            args["lam_g0"], args["lam_x0"] = self._lam_g, self._lam_x
+        t0 = time.perf_counter()
+        sol = self._solver(**args)
+        wall = time.perf_counter() - t0
+        stats = self._solver.stats()
+        wopt = np.asarray(sol["x"]).ravel()
+        ok = bool(stats["success"]) and np.all(np.isfinite(wopt))
+        if np.all(np.isfinite(wopt)):
+            self._w0 = wopt
+            self._lam_g = np.asarray(sol["lam_g"]).ravel()
+            self._lam_x = np.asarray(sol["lam_x"]).ravel()
+            delta = float(wopt[vplane.NX * (n + 1)])
+        else:  # keep the last command and restart cold
+            self._w0 = self._lam_g = self._lam_x = None
+            delta = self._delta
+        delta = clip(delta, s.delta_max)
+        self._prev = (x, delta)
+        self._delta = delta
+        self._signals = {
+            "D_out_hat": self._d_hat,
+            "solve_time": wall,
+            "iterations": float(stats["iter_count"]),
+            "solved": 1.0 if ok else 0.0,
+            "z_pred_end": float(wopt[vplane.NX * n + 3]) if np.all(np.isfinite(wopt)) else math.nan,
+        }
+        return Command(delta_s=delta, delta_r=0.0, thrust=s.thrust)
+
+    def signals(self) -> dict[str, float]:
+        """The signals of the last sample (see :data:`SIGNALS`)."""
+        return dict(self._signals)
+
+
+def solve_time_summary(columns: dict[str, np.ndarray]) -> dict[str, float]:
+    """Mean, 95th percentile and max of a run's ``solve_time`` signal [s] (NaN without one)."""
+    for key in ("ctrl.solve_time", "ctrl.depth.solve_time"):
+        if key in columns:
+            st = np.asarray(columns[key])
+            st = st[np.isfinite(st)]
+            if len(st):
+                return {
+                    "solve_time_mean": float(np.mean(st)),
+                    "solve_time_p95": float(np.percentile(st, 95)),
+                    "solve_time_max": float(np.max(st)),
+                }
+    return {"solve_time_mean": math.nan, "solve_time_p95": math.nan, "solve_time_max": math.nan}
