@@ -281,6 +281,7 @@ def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOpti
             "ipopt.max_iter": options.max_iter,
             "ipopt.print_level": 0,
             "print_time": False,
+            "expand": True,
             "ipopt.sb": "yes",
         },
     )

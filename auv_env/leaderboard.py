@@ -119,13 +119,40 @@ def benchmark_settings(bench: Benchmark, overrides: Sequence[str] = ()) -> list[
     return [spec.settings for spec in sweep_lib.expand(sc)[: bench.runs]]
 
 
-def run_one(settings: Mapping[str, Any]) -> dict[str, Any]:
-    """One run: its metrics, verdict, wall time and real-time factor (and NMPC solve times)."""
+#: the benchmark whose time series are kept for the figures
+FIGURE_BENCHMARK = "paper_6dof_speed"
+_SERIES = ("t", "z", "z_ref", "delta_s", "theta")
+
+
+def series_dir(results_file: pathlib.Path) -> pathlib.Path:
+    """Where the figures' time series live (next to the results file)."""
+    return results_file.parent / "series"
+
+
+def _save_series(columns: Mapping[str, np.ndarray], path: pathlib.Path) -> None:
+    import pyarrow as pa
+
+    from auv_env import outputs
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cols = {k: np.asarray(columns[k], dtype=np.float32) for k in _SERIES if k in columns}
+    outputs.atomic_write_parquet(path, pa.table(cols))
+
+
+def run_one(settings: Mapping[str, Any], keep: pathlib.Path | None = None) -> dict[str, Any]:
+    """One run: its metrics, verdict, wall time and real-time factor (and NMPC solve times).
+
+    Args:
+        settings: the resolved scenario.
+        keep: write the run's depth, reference, fin and pitch series here (Parquet) if given.
+    """
     from auv_env.scenario import build
     from controllers.nmpc_depth import solve_time_summary
 
     result = build.run(settings)
     c = result.columns
+    if keep is not None:
+        _save_series(c, keep)
     theta = np.asarray(c["theta"])
     max_theta = float(np.max(np.abs(theta))) if len(theta) else math.nan
     m = dict(result.metrics)
@@ -150,9 +177,18 @@ def run_one(settings: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def run_benchmark(bench: Benchmark, name: str, extra: Sequence[str] = ()) -> dict[str, Any]:
-    """Every run of ``bench`` with depth controller ``name``; the mean of each number over the runs."""
-    runs = [run_one(s) for s in benchmark_settings(bench, _controller_overrides(bench, name, extra))]
+def run_benchmark(
+    bench: Benchmark, name: str, extra: Sequence[str] = (), keep: pathlib.Path | None = None
+) -> dict[str, Any]:
+    """Every run of ``bench`` with depth controller ``name``; the mean of each number over the runs.
+
+    ``keep``: a folder for the first run's time series (``<name>.parquet``).
+    """
+    settings = benchmark_settings(bench, _controller_overrides(bench, name, extra))
+    runs = [
+        run_one(s, keep / f"{name}.parquet" if keep is not None and i == 0 else None)
+        for i, s in enumerate(settings)
+    ]
     out: dict[str, Any] = {"runs": len(runs)}
     for k in runs[0]:
         if k in ("status", "verdict"):
@@ -169,13 +205,18 @@ def run_benchmark(bench: Benchmark, name: str, extra: Sequence[str] = ()) -> dic
     return out
 
 
-def bound_benchmark(bench: Benchmark) -> dict[str, Any]:
-    """The bound of each run of ``bench``: the mean RMS, and the per-run values."""
+def bound_benchmark(bench: Benchmark, keep: pathlib.Path | None = None) -> dict[str, Any]:
+    """The bound of each run of ``bench``: the mean RMS, and the per-run values.
+
+    ``keep``: a folder for the first run's optimal series (``bound.parquet``).
+    """
     from auv_env import bound
 
     rows = []
-    for s in benchmark_settings(bench):
+    for i, s in enumerate(benchmark_settings(bench)):
         r = bound.compute_bound(s)
+        if keep is not None and i == 0:
+            _save_series(r.columns, keep / "bound.parquet")
         rows.append(
             {
                 "rms_depth_error": r.metrics["rms_depth_error"],
@@ -285,6 +326,60 @@ def save(results: Mapping[str, Any], path: pathlib.Path | None = None) -> pathli
     return outputs.atomic_write_json(path or results_path(), results)
 
 
+def figures(folder: pathlib.Path, out: pathlib.Path) -> list[pathlib.Path]:
+    """``bound_vs_controllers.png`` (depth error over time) and ``fin_bound_vs_atsmc_ndo_sat.png``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pyarrow.parquet as pq
+
+    from auv_env import outputs
+
+    if not (folder / "bound.parquet").exists():
+        return []
+    series = {
+        p.stem: {k: np.asarray(v) for k, v in pq.read_table(p).to_pydict().items()}
+        for p in sorted(folder.glob("*.parquet"))
+    }
+    written = []
+    fig, ax = plt.subplots(figsize=(10, 4.2), constrained_layout=True)
+    for name, c in sorted(series.items(), key=lambda kv: kv[0] != "bound"):
+        e = c["z"] - c["z_ref"]
+        if name == "bound":
+            ax.plot(c["t"], e, "k", lw=2.0, label="bound (clairvoyant optimum)", zorder=5)
+        else:
+            ax.plot(c["t"], e, lw=1.0, label=name)
+    ax.axvspan(20, 40, color="0.9", zorder=0, label="D_out acts")
+    ax.set_ylim(-4, 4)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("depth error z - z_d [m]")
+    ax.set_title("The paper's task on the 6-DOF plant with +-13.6 deg fins and the speed loop")
+    ax.legend(loc="lower right", ncol=3, fontsize=8)
+    ax.grid(alpha=0.3)
+    written.append(outputs.write_png(fig, out / "bound_vs_controllers.png", dpi=110))
+    plt.close(fig)
+    if "atsmc_ndo_sat" in series:
+        fig, ax = plt.subplots(figsize=(10, 3.6), constrained_layout=True)
+        for name, style in (
+            ("bound", dict(color="k", lw=1.6)),
+            ("atsmc_ndo_sat", dict(color="tab:orange", lw=1.0)),
+        ):
+            c = series[name]
+            ax.plot(
+                c["t"], np.degrees(c["delta_s"]), label="optimal fin" if name == "bound" else name, **style
+            )
+        ax.axvspan(20, 40, color="0.9", zorder=0)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("stern plane [deg]")
+        ax.set_title("Stern plane: the optimum against atsmc_ndo_sat (same task)")
+        ax.legend(loc="lower right")
+        ax.grid(alpha=0.3)
+        written.append(outputs.write_png(fig, out / "fin_bound_vs_atsmc_ndo_sat.png", dpi=110))
+        plt.close(fig)
+    return written
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m auv_env.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound] [--runs N]``."""
     ap = argparse.ArgumentParser(prog="auv leaderboard", description=__doc__.splitlines()[0])
@@ -313,15 +408,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.runs is not None:
         benches = [dataclasses.replace(b, runs=args.runs) if b.runs else b for b in benches]
     for bench in benches:
+        keep = series_dir(res_path) / bench.key if bench.key == FIGURE_BENCHMARK else None
         if not args.no_bound and not args.add:
-            results["bounds"][bench.key] = bound_benchmark(bench)
+            results["bounds"][bench.key] = bound_benchmark(bench, keep)
             print(f"bound {bench.key}: {results['bounds'][bench.key]['rms_depth_error']:.4g} m", flush=True)
         for name in names:
-            row = run_benchmark(bench, name, args.settings)
+            row = run_benchmark(bench, name, args.settings, keep)
             results["runs"].setdefault(bench.key, {})[name] = row
             print(f"{bench.key} {name}: rms {row['rms_depth_error']:.4g} m, {row['verdict']}", flush=True)
             save(results, res_path)
     save(results, res_path)
+    figures(series_dir(res_path) / FIGURE_BENCHMARK, res_path.parent)
     write_markdown(results, md_path)
     print(f"leaderboard: {md_path}")
     return 0

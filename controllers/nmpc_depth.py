@@ -4,10 +4,10 @@ At every sample the controller solves, with IPOPT (CasADi), a finite-horizon opt
 problem on :mod:`auv_env.vplane` (the 6-DOF plant's equations in the vertical plane, the model
 file's coefficients) from the measured state (u, w, q, z, theta)::
 
-    min  sum_k [ (z_k - z_d,k)^2 + w_theta (theta_k - theta_prev,k)^2 ] h
-         + w_rate sum_k (delta_k - delta_k-1)^2 / h + w_end (z_N - z_d,N)^2
+    min  sum_k (z_k - z_d,k)^2 h + w_rate sum_k (delta_k - delta_k-1)^2 / h + w_end (z_N - z_d,N)^2
+         + w_pitch sum_k s_k^2 h
     s.t. x_k+1 = RK4(x_k, delta_k, thrust, D_out_hat),  |delta_k| <= delta_max,
-         |delta_k - delta_k-1| <= fin_rate h
+         |delta_k - delta_k-1| <= fin_rate h,  |theta_k| <= theta_max + s_k,  s_k >= 0
 
 over ``horizon`` steps of one sample time h, the stern plane held over each step (as the runner
 holds it), the thrust at the vehicle's nominal value (a speed controller holds the speed; this one
@@ -18,10 +18,11 @@ The future reference is the Taylor series of the reference's value and its three
 (what :class:`~controllers.base.Reference` carries); for the paper's sine over a 3 s horizon it is
 within 2 cm of the true reference.
 
-The disturbance is not known: an NDO (discrete disturbance observer) estimates a constant pitch
-moment D_out_hat from the one-step prediction error of the pitch rate,
+The disturbance is not known: an NDO (discrete disturbance observer) estimates a pitch moment
+D_out_hat from the one-step prediction error of the pitch rate,
 ``D_out_hat += ndo_gain (q_measured - q_predicted) / (dq/dD_out)``, which also absorbs what the
-model lacks (roll coupling, the speed loop's thrust). The estimate is held over the horizon.
+model lacks (roll coupling, the speed loop's thrust). Over the horizon the estimate is held
+(``disturbance_model = "constant"``) or extrapolated with its filtered rate of change (``"ramp"``).
 
 Signals: ``D_out_hat`` [N m], ``solve_time`` [s] (wall clock of the IPOPT call, so not
 reproducible bit for bit), ``iterations``, ``solved`` (1 if IPOPT converged, else 0: the returned
@@ -46,6 +47,7 @@ from controllers.base import (
     Reference,
     clip,
     require,
+    require_choice,
     require_finite,
     require_limit,
     vehicle_fin_limit,
@@ -65,12 +67,16 @@ class NmpcDepthSettings(ControllerSettings):
         horizon: prediction horizon [steps] (>= 2).
         substeps: RK4 steps per prediction step (>= 1).
         w_rate: weight on the squared fin rate [m^2 s^2/rad^2] (>= 0).
-        w_theta: weight on pitch motion between solves [m^2/rad^2] (>= 0).
-        w_end: weight on the squared depth error at the horizon's end [m^2 -> m^2 s] (>= 0).
+        w_end: weight on the squared depth error at the horizon's end [s] (>= 0).
         delta_max: stern-plane limit [rad] (> 0; default the vehicle's fin limit).
         fin_rate: stern-plane rate limit [rad/s] (> 0; inf: none).
         thrust: thrust assumed in the prediction [N] (> 0; default the vehicle's X_prop).
+        theta_max: soft bound on the predicted pitch [rad] (in (0, pi/2)).
+        w_pitch: weight on the squared excess of pitch over ``theta_max`` [m^2/rad^2] (>= 0).
         ndo_gain: gain of the disturbance observer per sample [-] (in [0, 1]; 0: no estimate).
+        disturbance_model: the estimate over the horizon: ``"constant"`` (held) or ``"ramp"``
+            (extrapolated with its filtered rate of change).
+        rate_filter: per-sample smoothing factor of that rate [-] (in (0, 1]).
         max_iter: IPOPT iteration limit per sample (>= 1).
         tol: IPOPT tolerance (> 0).
     """
@@ -79,12 +85,15 @@ class NmpcDepthSettings(ControllerSettings):
     horizon: int = 30
     substeps: int = 2
     w_rate: float = 1e-3
-    w_theta: float = 0.0
     w_end: float = 1.0
     delta_max: float = dataclasses.field(default_factory=vehicle_fin_limit)
     fin_rate: float = math.inf
     thrust: float = dataclasses.field(default_factory=vehicle_thrust)
+    theta_max: float = 0.6
+    w_pitch: float = 100.0
     ndo_gain: float = 0.3
+    disturbance_model: str = "constant"
+    rate_filter: float = 0.05
     max_iter: int = 50
     tol: float = 1e-6
 
@@ -95,14 +104,19 @@ class NmpcDepthSettings(ControllerSettings):
             v = getattr(self, name)
             require(self, name, isinstance(v, int) and not isinstance(v, bool) and v >= 1, "an integer >= 1")
         require(self, "horizon", self.horizon >= 2, "an integer >= 2")
-        require_finite(self, "w_rate", "w_theta", "w_end", "thrust", "ndo_gain", "tol")
-        for name in ("w_rate", "w_theta", "w_end"):
+        require_finite(self, "w_rate", "w_end", "thrust", "ndo_gain", "tol")
+        require_finite(self, "theta_max", "w_pitch")
+        require(self, "theta_max", 0 < self.theta_max < math.pi / 2, "in (0, pi/2) [rad]")
+        for name in ("w_rate", "w_end", "w_pitch"):
             require(self, name, getattr(self, name) >= 0, ">= 0")
         require_limit(self, "delta_max")
         require(self, "fin_rate", self.fin_rate > 0, "> 0 [rad/s] (inf: none)")
         require(self, "thrust", self.thrust > 0, "> 0 [N]")
         require(self, "ndo_gain", 0 <= self.ndo_gain <= 1, "in [0, 1]")
         require(self, "tol", self.tol > 0, "> 0")
+        require_choice(self, "disturbance_model", ("constant", "ramp"))
+        require_finite(self, "rate_filter")
+        require(self, "rate_filter", 0 < self.rate_filter <= 1, "in (0, 1]")
 
 
 class NmpcDepth(Controller):
@@ -126,32 +140,39 @@ class NmpcDepth(Controller):
         self._step = ca.Function("nmpc_step", [x, a, d], [xn, ca.jacobian(xn[2], d[0])])
         X = ca.MX.sym("X", vplane.NX, n + 1)
         DS = ca.MX.sym("DS", 1, n)
-        P = ca.MX.sym("P", vplane.NX + 2 + (n + 1) + (n + 1))  # x0, D_out_hat, delta_prev, z_d, theta_prev
-        x0, dhat, dprev = P[: vplane.NX], P[vplane.NX], P[vplane.NX + 1]
-        zd = P[vplane.NX + 2 : vplane.NX + 3 + n]
-        thp = P[vplane.NX + 3 + n :]
+        P = ca.MX.sym("P", vplane.NX + 1 + (n + 1) + (n + 1))  # x0, delta_prev, z_d, D_out over the horizon
+        x0, dprev = P[: vplane.NX], P[vplane.NX]
+        zd = P[vplane.NX + 1 : vplane.NX + 2 + n]
+        dh = P[vplane.NX + 2 + n :].T
         thrust = s.thrust
-        dv = ca.vertcat(dhat, 0.0, 0.0)
         A = ca.vertcat(DS, ca.DM.ones(1, n) * thrust)
-        Dm = ca.repmat(dv, 1, n)
-        xnext = step.map(n)(X[:, :-1], A, A, Dm, Dm, Dm)
+        zeros = ca.DM.zeros(2, n)
+        d0, d1 = ca.vertcat(dh[:, :-1], zeros), ca.vertcat(dh[:, 1:], zeros)
+        xnext = step.map(n)(X[:, :-1], A, A, d0, 0.5 * (d0 + d1), d1)
         g = [X[:, 0] - x0, ca.reshape(X[:, 1:] - xnext, -1, 1)]
         e = X[3, :].T - zd
         moves = ca.horzcat(DS[0] - dprev, DS[:, 1:] - DS[:, :-1])
         j = h * ca.sumsqr(e[1:]) + s.w_end * e[-1] ** 2 + s.w_rate * ca.sumsqr(moves) / h
-        j += s.w_theta * h * ca.sumsqr(X[4, :].T - thp)
         self._ng_dyn = vplane.NX * (n + 1)
         lbg, ubg = [0.0] * self._ng_dyn, [0.0] * self._ng_dyn
         if math.isfinite(s.fin_rate):
             g.append(moves.T)
             lbg += [-s.fin_rate * h] * n
             ubg += [s.fin_rate * h] * n
-        w = ca.vertcat(ca.reshape(X, -1, 1), DS.T)
-        self._nw = vplane.NX * (n + 1) + n
+        # soft pitch bound: |theta_k| <= theta_max + s_k, s_k >= 0, penalty w_pitch s_k^2 h
+        S = ca.MX.sym("S", 1, n)
+        g += [(X[4, 1:] - S).T, (X[4, 1:] + S).T]
+        lbg += [-np.inf] * n + [-s.theta_max] * n
+        ubg += [s.theta_max] * n + [np.inf] * n
+        j += s.w_pitch * h * ca.sumsqr(S)
+        w = ca.vertcat(ca.reshape(X, -1, 1), DS.T, S.T)
+        self._nw = vplane.NX * (n + 1) + 2 * n
         self._lbg, self._ubg = np.array(lbg), np.array(ubg)
         lim = s.delta_max if math.isfinite(s.delta_max) else 1e20
-        self._lbx = np.concatenate([np.full(vplane.NX * (n + 1), -np.inf), np.full(n, -lim)])
-        self._ubx = np.concatenate([np.full(vplane.NX * (n + 1), np.inf), np.full(n, lim)])
+        self._lbx = np.concatenate([np.full(vplane.NX * (n + 1), -np.inf), np.full(n, -lim), np.zeros(n)])
+        self._ubx = np.concatenate(
+            [np.full(vplane.NX * (n + 1), np.inf), np.full(n, lim), np.full(n, np.inf)]
+        )
         self._solver = ca.nlpsol(
             "nmpc_depth",
             "ipopt",
@@ -160,6 +181,7 @@ class NmpcDepth(Controller):
                 "ipopt.print_level": 0,
                 "ipopt.sb": "yes",
                 "print_time": False,
+                "expand": True,
                 "ipopt.max_iter": s.max_iter,
                 "ipopt.tol": s.tol,
                 "ipopt.acceptable_tol": 1e-4,
@@ -175,6 +197,7 @@ class NmpcDepth(Controller):
         self._lam_g: np.ndarray | None = None
         self._lam_x: np.ndarray | None = None
         self._d_hat = 0.0
+        self._d_rate = 0.0
         self._prev: tuple[np.ndarray, float] | None = None  # (state, applied fin) of the last sample
         self._delta = 0.0
         self._signals: dict[str, float] = {}
@@ -195,23 +218,28 @@ class NmpcDepth(Controller):
             pred, sens = self._step(xp, [dp, s.thrust], [self._d_hat, 0.0, 0.0])
             b = float(sens)
             if abs(b) > 0:
-                self._d_hat += s.ndo_gain * (meas.q - float(pred[2])) / b
+                step_d = s.ndo_gain * (meas.q - float(pred[2])) / b
+                self._d_hat += step_d
+                if s.disturbance_model == "ramp":
+                    beta = s.rate_filter
+                    self._d_rate += beta * (step_d / s.sample_time - self._d_rate)
         tau = self._tau
         zd = ref.depth + ref.depth_dot * tau + ref.depth_ddot * tau**2 / 2 + ref.depth_dddot * tau**3 / 6
         if self._w0 is None:
             xs = np.tile(x, n + 1)
-            w0 = np.concatenate([xs, np.full(n, self._delta)])
-            th_prev = np.full(n + 1, meas.theta)
+            w0 = np.concatenate([xs, np.full(n, self._delta), np.zeros(n)])
         else:
             # shift the previous solution by one step, its first node replaced by the measurement
             nx = vplane.NX
             xs = self._w0[: nx * (n + 1)].reshape(n + 1, nx)
-            ds = self._w0[nx * (n + 1) :]
+            ds = self._w0[nx * (n + 1) : nx * (n + 1) + n]
+            sl = self._w0[nx * (n + 1) + n :]
             xs = np.vstack([x, xs[2:], xs[-1:]])
             ds = np.concatenate([ds[1:], ds[-1:]])
-            th_prev = np.concatenate([xs[1:, 4], xs[-1:, 4]])
-            w0 = np.concatenate([xs.ravel(), ds])
-        p = np.concatenate([x, [self._d_hat, self._delta], zd, th_prev])
+            sl = np.concatenate([sl[1:], sl[-1:]])
+            w0 = np.concatenate([xs.ravel(), ds, sl])
+        d_pred = self._d_hat + self._d_rate * tau
+        p = np.concatenate([x, [self._delta], zd, d_pred])
         args = {"x0": w0, "p": p, "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg}
         if self._lam_g is not None:
             args["lam_g0"], args["lam_x0"] = self._lam_g, self._lam_x
