@@ -64,6 +64,8 @@ class BoundOptions:
         max_pitch: |theta| stays within this at the nodes [rad] (inf: free). Default 60 deg: a run
             beyond it is lost, and the unconstrained optimum does use steep dives where the horizon
             ends (it slows the vehicle down).
+        thrust: ``"free"`` (any history within the thrust limits: the bound of the issue) or
+            ``"nominal"`` (held at X_prop: what the stern plane alone can do).
     """
 
     interval: float = 0.1
@@ -73,6 +75,7 @@ class BoundOptions:
     max_iter: int = 3000
     window_start: float = WINDOW_START
     max_pitch: float = MAX_PITCH
+    thrust: str = "free"
 
     def __post_init__(self) -> None:
         for name, ok, must in (
@@ -82,6 +85,7 @@ class BoundOptions:
             ("tol", self.tol > 0, "> 0"),
             ("max_iter", isinstance(self.max_iter, int) and self.max_iter >= 1, "an integer >= 1"),
             ("max_pitch", self.max_pitch > 0, "> 0 [rad] (inf: free)"),
+            ("thrust", self.thrust in ("free", "nominal"), "'free' or 'nominal'"),
         ):
             if not ok:
                 raise ValueError(
@@ -260,7 +264,7 @@ def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOpti
     x_hi = np.tile([np.inf, np.inf, np.inf, np.inf, options.max_pitch], n + 1)
     lbx = np.concatenate([x_lo, np.full(n + 1, -fin), np.full(n, lim.thrust_min)])
     ubx = np.concatenate([x_hi, np.full(n + 1, fin), np.full(n, lim.thrust_max)])
-    if reduced:  # thrust has no effect on eq. (2): hold it at the nominal value
+    if reduced or options.thrust == "nominal":  # eq. (2) has no thrust: hold it at the nominal value
         lbx[-n:] = ubx[-n:] = thrust_nom
     if math.isfinite(lim.fin_rate):  # the servo state starts at 0 (plugin reset)
         lbx[vplane.NX * (n + 1)] = ubx[vplane.NX * (n + 1)] = 0.0

@@ -43,6 +43,13 @@ import click
     show_default=True,
     help="IPOPT tolerance.",
 )
+@click.option(
+    "--thrust",
+    type=click.Choice(["free", "nominal"]),
+    default="free",
+    show_default=True,
+    help="free: any thrust history within the limits; nominal: held at X_prop (the fin alone).",
+)
 def bound_command(
     scenario: pathlib.Path,
     out_dir: pathlib.Path | None,
@@ -50,6 +57,7 @@ def bound_command(
     interval: float,
     fin_rate_weight: float,
     tol: float,
+    thrust: str,
 ) -> None:
     """The clairvoyant optimum of the depth-tracking cost of SCENARIO (a lower bound).
 
@@ -64,7 +72,9 @@ def bound_command(
 
     sc = load_scenario(scenario, overrides)
     try:
-        options = bound.BoundOptions(interval=interval, fin_rate_weight=fin_rate_weight, tol=tol)
+        options = bound.BoundOptions(
+            interval=interval, fin_rate_weight=fin_rate_weight, tol=tol, thrust=thrust
+        )
         result = bound.compute_bound(sc.settings, options)
     except ValueError as e:
         click.echo(f"error: {scenario}: {e}", err=True)

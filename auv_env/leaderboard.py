@@ -101,11 +101,10 @@ def _controller_overrides(bench: Benchmark, name: str, extra: Sequence[str]) -> 
 
     cls = default_registry().get(name)
     st = cls.settings_class().sample_time
-    return [
-        f"{bench.slot}.name={name}",
-        f"{bench.slot}.sample_time={st!r}",
-        *[f"{bench.slot}.{e}" for e in extra],
-    ]
+    out = [f"{bench.slot}.name={name}", f"{bench.slot}.sample_time={st!r}"]
+    if any(f.name == "log_solve_time" for f in dataclasses.fields(cls.settings_class)):
+        out.append(f"{bench.slot}.log_solve_time=true")
+    return out + [f"{bench.slot}.{e}" for e in extra]
 
 
 def benchmark_settings(bench: Benchmark, overrides: Sequence[str] = ()) -> list[dict[str, Any]]:

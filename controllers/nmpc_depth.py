@@ -24,9 +24,10 @@ D_out_hat from the one-step prediction error of the pitch rate,
 model lacks (roll coupling, the speed loop's thrust). Over the horizon the estimate is held
 (``disturbance_model = "constant"``) or extrapolated with its filtered rate of change (``"ramp"``).
 
-Signals: ``D_out_hat`` [N m], ``solve_time`` [s] (wall clock of the IPOPT call, so not
-reproducible bit for bit), ``iterations``, ``solved`` (1 if IPOPT converged, else 0: the returned
-iterate is used), ``z_pred_end`` (predicted depth at the horizon's end [m]).
+Signals: ``D_out_hat`` [N m], ``solve_time`` [s] (wall clock of the IPOPT call, logged with
+``log_solve_time = true``: it is not reproducible, so it is off by default and NaN),
+``iterations``, ``solved`` (1 if IPOPT converged, else 0: the returned iterate is used),
+``z_pred_end`` (predicted depth at the horizon's end [m]).
 """
 
 from __future__ import annotations
@@ -79,9 +80,11 @@ class NmpcDepthSettings(ControllerSettings):
         rate_filter: per-sample smoothing factor of that rate [-] (in (0, 1]).
         max_iter: IPOPT iteration limit per sample (>= 1).
         tol: IPOPT tolerance (> 0).
+        log_solve_time: whether to log each solve's wall-clock time as the signal ``solve_time``
+            (off by default: a wall-clock signal makes two runs differ; NaN when off).
     """
 
-    sample_time: float = 0.1
+    sample_time: float = 0.2
     horizon: int = 30
     substeps: int = 2
     w_rate: float = 1e-3
@@ -96,6 +99,7 @@ class NmpcDepthSettings(ControllerSettings):
     rate_filter: float = 0.05
     max_iter: int = 50
     tol: float = 1e-6
+    log_solve_time: bool = False
 
     def validate(self) -> None:
         """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
@@ -114,6 +118,7 @@ class NmpcDepthSettings(ControllerSettings):
         require(self, "thrust", self.thrust > 0, "> 0 [N]")
         require(self, "ndo_gain", 0 <= self.ndo_gain <= 1, "in [0, 1]")
         require(self, "tol", self.tol > 0, "> 0")
+        require(self, "log_solve_time", isinstance(self.log_solve_time, bool), "true or false")
         require_choice(self, "disturbance_model", ("constant", "ramp"))
         require_finite(self, "rate_filter")
         require(self, "rate_filter", 0 < self.rate_filter <= 1, "in (0, 1]")
@@ -262,7 +267,7 @@ class NmpcDepth(Controller):
         self._delta = delta
         self._signals = {
             "D_out_hat": self._d_hat,
-            "solve_time": wall,
+            "solve_time": wall if s.log_solve_time else math.nan,
             "iterations": float(stats["iter_count"]),
             "solved": 1.0 if ok else 0.0,
             "z_pred_end": float(wopt[vplane.NX * n + 3]) if np.all(np.isfinite(wopt)) else math.nan,

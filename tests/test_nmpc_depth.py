@@ -36,7 +36,7 @@ def held_against_a_constant_moment():
     # hold 5 m against D_out = 2 N m (within the fins' authority) from t = 2 s; the propeller's roll
     # torque is off so that the vehicle stays in the vertical plane of the controller's model
     plant = Mujoco6DOF(overrides={"K_prop": 0.0}, scene=False)
-    ctl = make_controller("nmpc_depth", horizon=15)
+    ctl = make_controller("nmpc_depth", horizon=15, log_solve_time=True)
     return run_closed_loop(
         plant,
         ctl,

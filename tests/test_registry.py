@@ -17,7 +17,16 @@ from controllers.registry import (
     default_registry,
 )
 
-BUILTIN_NAMES = ["atsmc_ndo", "atsmc_ndo_sat", "constant", "heading_pd", "pid_depth", "smc", "speed_pi"]
+BUILTIN_NAMES = [
+    "atsmc_ndo",
+    "atsmc_ndo_sat",
+    "constant",
+    "heading_pd",
+    "nmpc_depth",
+    "pid_depth",
+    "smc",
+    "speed_pi",
+]
 
 
 def _install_dist(tmp_path, monkeypatch, name, module_code, entry_points):
