@@ -245,8 +245,21 @@ def load_results(path: pathlib.Path | None = None) -> dict[str, Any]:
     """The stored results (empty tables if there are none)."""
     path = path or results_path()
     if path.exists():
-        return json.loads(path.read_text())
+        return _from_json(json.loads(path.read_text()))
     return {"bounds": {}, "runs": {}}
+
+
+def _from_json(value: Any) -> Any:
+    """Undoes :func:`auv_env.outputs.to_json` for numbers: None -> NaN, "inf"/"-inf" -> +-inf."""
+    if value is None:
+        return math.nan
+    if value in ("inf", "-inf"):
+        return float(value)
+    if isinstance(value, dict):
+        return {k: _from_json(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_from_json(v) for v in value]
+    return value
 
 
 def _f(v: Any, digits: int = 3) -> str:

@@ -25,7 +25,7 @@ model lacks (roll coupling, the speed loop's thrust). Over the horizon the estim
 (``disturbance_model = "constant"``) or extrapolated with its filtered rate of change (``"ramp"``).
 
 Signals: ``D_out_hat`` [N m], ``solve_time`` [s] (wall clock of the IPOPT call, logged with
-``log_solve_time = true``: it is not reproducible, so it is off by default and NaN),
+``log_solve_time = true``: it is not reproducible, so it is off by default and absent),
 ``iterations``, ``solved`` (1 if IPOPT converged, else 0: the returned iterate is used),
 ``z_pred_end`` (predicted depth at the horizon's end [m]).
 """
@@ -81,7 +81,7 @@ class NmpcDepthSettings(ControllerSettings):
         max_iter: IPOPT iteration limit per sample (>= 1).
         tol: IPOPT tolerance (> 0).
         log_solve_time: whether to log each solve's wall-clock time as the signal ``solve_time``
-            (off by default: a wall-clock signal makes two runs differ; NaN when off).
+            (off by default: a wall-clock signal makes two runs differ; absent when off).
     """
 
     sample_time: float = 0.2
@@ -95,7 +95,7 @@ class NmpcDepthSettings(ControllerSettings):
     theta_max: float = 0.6
     w_pitch: float = 100.0
     ndo_gain: float = 0.3
-    disturbance_model: str = "constant"
+    disturbance_model: str = "ramp"
     rate_filter: float = 0.05
     max_iter: int = 50
     tol: float = 1e-6
@@ -267,11 +267,12 @@ class NmpcDepth(Controller):
         self._delta = delta
         self._signals = {
             "D_out_hat": self._d_hat,
-            "solve_time": wall if s.log_solve_time else math.nan,
             "iterations": float(stats["iter_count"]),
             "solved": 1.0 if ok else 0.0,
             "z_pred_end": float(wopt[vplane.NX * n + 3]) if np.all(np.isfinite(wopt)) else math.nan,
         }
+        if s.log_solve_time:
+            self._signals["solve_time"] = wall
         return Command(delta_s=delta, delta_r=0.0, thrust=s.thrust)
 
     def signals(self) -> dict[str, float]:
