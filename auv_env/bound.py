@@ -61,9 +61,9 @@ class BoundOptions:
         tol: IPOPT's convergence tolerance (``tol``).
         max_iter: IPOPT's iteration limit.
         window_start: the cost integrates the squared depth error from this time on [s].
-        max_pitch: |theta| stays within this at the nodes [rad] (inf: free). Default 60 deg: a run
-            beyond it is lost, and the unconstrained optimum does use steep dives where the horizon
-            ends (it slows the vehicle down).
+        max_pitch: |theta| stays within this at the nodes from ``window_start`` on [rad] (inf:
+            free). Default 60 deg: a run beyond it there is lost, and the unconstrained optimum
+            does use steep dives where the horizon ends (it slows the vehicle down).
         thrust: ``"free"`` (any history within the thrust limits: the bound of the issue) or
             ``"nominal"`` (held at X_prop: what the stern plane alone can do).
     """
@@ -260,8 +260,10 @@ def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOpti
     j_fin = options.fin_rate_weight * ca.sumsqr(dds) / h
     w = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(DS, -1, 1), ca.reshape(TH, -1, 1))
     fin = lim.fin_limit if math.isfinite(lim.fin_limit) else 1e20
-    x_lo = np.tile([-np.inf, -np.inf, -np.inf, -np.inf, -options.max_pitch], n + 1)
-    x_hi = np.tile([np.inf, np.inf, np.inf, np.inf, options.max_pitch], n + 1)
+    # the pitch bound holds where the verdict looks (t >= window_start)
+    pitch_lim = np.where(t_nodes >= options.window_start - 1e-9, options.max_pitch, np.inf)
+    x_lo = np.column_stack([np.full((n + 1, 4), -np.inf), -pitch_lim]).ravel()
+    x_hi = np.column_stack([np.full((n + 1, 4), np.inf), pitch_lim]).ravel()
     lbx = np.concatenate([x_lo, np.full(n + 1, -fin), np.full(n, lim.thrust_min)])
     ubx = np.concatenate([x_hi, np.full(n + 1, fin), np.full(n, lim.thrust_max)])
     if reduced or options.thrust == "nominal":  # eq. (2) has no thrust: hold it at the nominal value

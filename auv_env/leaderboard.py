@@ -27,9 +27,11 @@ import numpy as np
 
 from auv_env import paths
 
+#: the verdict looks at t >= this [s] (the run metrics' window)
+WINDOW_START = 10.0
 #: a run is lost when max |e| over t >= 10 s is above this [m] ...
 LOST_DEPTH_ERROR = 5.0
-#: ... or when |pitch| goes beyond this [rad]
+#: ... or when |pitch| over t >= 10 s goes beyond this [rad]
 LOST_PITCH = math.radians(60.0)
 
 #: the shipped depth controllers, in table order
@@ -152,13 +154,14 @@ def run_one(settings: Mapping[str, Any], keep: pathlib.Path | None = None) -> di
     c = result.columns
     if keep is not None:
         _save_series(c, keep)
-    theta = np.asarray(c["theta"])
+    late = np.asarray(c["t"]) >= WINDOW_START
+    theta = np.asarray(c["theta"])[late]
     max_theta = float(np.max(np.abs(theta))) if len(theta) else math.nan
     m = dict(result.metrics)
     return {
         "status": result.status,
         "verdict": verdict(result.status, m["max_depth_error"], max_theta),
-        "max_abs_theta": max_theta,
+        "max_abs_theta": max_theta,  # over t >= 10 s
         "wall_time_s": result.wall_time_s,
         "real_time_factor": result.real_time_factor,
         **{

@@ -8,7 +8,7 @@ import pytest
 from auv_env import leaderboard
 from auv_env.scenario import build
 
-# the paper's task on the reduced plant, 12 s (the metrics start at 10 s): enough to rank two controllers in the suite's time
+# the paper's task on the reduced plant, 12 s (the metrics start at 10 s): short enough for the suite
 TINY = [
     leaderboard.Benchmark(
         "tiny",
