@@ -289,6 +289,13 @@ def render(results: Mapping[str, Any]) -> str:
         src = f"`scenarios/{bench.scenario}`" + (
             f", its first {bench.runs} runs (means)" if bench.runs else ""
         )
+        if not rows and not b:
+            lines += [
+                "Not in this generation of the page (the runs did not fit its time): "
+                f"`python3 -m auv_env.leaderboard --only {bench.key}` fills it.",
+                "",
+            ]
+            continue
         b_rms = b["rms_depth_error"] if b else None
         lines += [
             f"Scenario: {src}. Bound (clairvoyant optimum, `auv bound`): "
