@@ -103,7 +103,9 @@ def _controller_overrides(bench: Benchmark, name: str, extra: Sequence[str]) -> 
 
     cls = default_registry().get(name)
     st = cls.settings_class().sample_time
-    out = [f"{bench.slot}.name={name}", f"{bench.slot}.sample_time={st!r}"]
+    # naming another controller drops the keys it does not have; passing through "constant" first
+    # drops the scenario's gains that the new controller shares (k1, k2, ...): it runs on its defaults
+    out = [f"{bench.slot}.name=constant", f"{bench.slot}.name={name}", f"{bench.slot}.sample_time={st!r}"]
     if any(f.name == "log_solve_time" for f in dataclasses.fields(cls.settings_class)):
         out.append(f"{bench.slot}.log_solve_time=true")
     return out + [f"{bench.slot}.{e}" for e in extra]
@@ -227,12 +229,18 @@ def bound_benchmark(bench: Benchmark, keep: pathlib.Path | None = None) -> dict[
                 "cost": r.cost,
             }
         )
-    return {
+    out = {
         "rms_depth_error": float(np.mean([r["rms_depth_error"] for r in rows])),
         "per_run_rms": [r["rms_depth_error"] for r in rows],
         "status": sorted({r["status"] for r in rows}),
         "runs": len(rows),
     }
+    first = benchmark_settings(bench)[0]
+    if bench.runs is None and first["plant"]["kind"] == "mujoco6dof":
+        # the fin alone (thrust held at X_prop): the fair bound for a fin-only design
+        nom = bound.compute_bound(first, bound.BoundOptions(thrust="nominal"))
+        out["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"]
+    return out
 
 
 # ------------------------------------------------------------------------------------------
@@ -297,15 +305,23 @@ def render(results: Mapping[str, Any]) -> str:
             ]
             continue
         b_rms = b["rms_depth_error"] if b else None
+        b_nom = b.get("rms_depth_error_nominal_thrust") if b else None
+        nom_txt = (
+            f"; with the thrust held at X_prop (the fin alone) {_f(b_nom)} m" if b_nom is not None else ""
+        )
         lines += [
             f"Scenario: {src}. Bound (clairvoyant optimum, `auv bound`): "
-            f"**{_f(b_rms)} m** RMS over t >= 10 s" + (f" ({', '.join(b['status'])})" if b else "") + ".",
+            f"**{_f(b_rms)} m** RMS over t >= 10 s"
+            + (f" ({', '.join(b['status'])})" if b else "")
+            + nom_txt
+            + ".",
             "",
         ]
         lines += [
-            "| controller | verdict | RMS e [m] | RMS / bound | max e [m] | fin use int(delta_s^2) [rad^2 s] "
+            "| controller | verdict | RMS e [m] | RMS / bound | RMS / fin-only bound | max e [m] "
+            "| fin use int(delta_s^2) [rad^2 s] "
             "| saturated [%] | real-time factor | solve time mean/max [ms] |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         order = sorted(
             rows,
@@ -323,7 +339,8 @@ def render(results: Mapping[str, Any]) -> str:
             worst = f" (worst {_f(r['rms_depth_error_worst'])})" if "rms_depth_error_worst" in r else ""
             lines.append(
                 f"| `{name}` | {r['verdict']} | {_f(r['rms_depth_error'])}{worst} | "
-                f"{_ratio(r['rms_depth_error'], b_rms)} | {_f(r['max_depth_error'])} | "
+                f"{_ratio(r['rms_depth_error'], b_rms)} | {_ratio(r['rms_depth_error'], b_nom)} | "
+                f"{_f(r['max_depth_error'])} | "
                 f"{_f(r['control_effort'])} | "
                 f"{_f(100 * r['saturation_fraction'], 3)} | {_f(r['real_time_factor'])} | {st} |"
             )

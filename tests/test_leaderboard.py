@@ -52,3 +52,12 @@ def test_rows_are_the_runs_and_a_controller_is_added_by_one_command(tmp_path, mo
     text = md.read_text()
     assert text.startswith("# Leaderboard\n\nintro\n") and text.rstrip().endswith("after")
     assert "| `pid_depth` |" in text and "| `smc` |" in text
+
+
+def test_each_controller_runs_on_its_own_defaults():
+    # paper_case1.toml sets the paper's gains (k1 = 1.2, h3 = 1, ...): atsmc_ndo_sat must not inherit them
+    bench = leaderboard.BENCHMARKS[0]
+    over = leaderboard._controller_overrides(bench, "atsmc_ndo_sat", ["k2=0.4"])
+    ctrl = leaderboard.benchmark_settings(bench, over)[0]["controller"]
+    assert ctrl["name"] == "atsmc_ndo_sat"
+    assert (ctrl["k1"], ctrl["h3"], ctrl["k2"]) == (0.85, 7.0, 0.4)
