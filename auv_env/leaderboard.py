@@ -282,7 +282,7 @@ def _f(v: Any, digits: int = 3) -> str:
 def _ratio(rms: float, bound_rms: float | None) -> str:
     if bound_rms is None or not math.isfinite(rms):
         return "-"
-    if bound_rms < 1e-3:
+    if bound_rms < 1e-2:
         return "(bound ~0)"
     return f"{rms / bound_rms:.2f}x"
 
@@ -293,10 +293,9 @@ def render(results: Mapping[str, Any]) -> str:
     for bench in BENCHMARKS:
         rows = results["runs"].get(bench.key, {})
         b = results["bounds"].get(bench.key)
+        n_runs = b.get("runs") if b else next(iter(rows.values()), {}).get("runs")
         lines += [f"### {bench.label}", ""]
-        src = f"`scenarios/{bench.scenario}`" + (
-            f", its first {bench.runs} runs (means)" if bench.runs else ""
-        )
+        src = f"`scenarios/{bench.scenario}`" + (f", its first {n_runs} runs (means)" if bench.runs else "")
         if not rows and not b:
             lines += [
                 "Not in this generation of the page (the runs did not fit its time): "
