@@ -25,6 +25,7 @@ from controllers.base import Controller
 from controllers.composite import Composite
 from controllers.constant import ConstantCommand
 from controllers.heading_pd import HeadingPd
+from controllers.nmpc_depth import NmpcDepth
 from controllers.pid_depth import PidDepth
 from controllers.policy import Policy
 from controllers.smc import Smc
@@ -43,6 +44,7 @@ BUILTINS: tuple[type[Controller], ...] = (
     ConstantCommand,
     AtsmcNdoSat,
     Policy,
+    NmpcDepth,
 )
 
 

@@ -22,6 +22,7 @@ BUILTIN_NAMES = [
     "atsmc_ndo_sat",
     "constant",
     "heading_pd",
+    "nmpc_depth",
     "pid_depth",
     "policy",
     "smc",

@@ -1,0 +1,466 @@
+"""The leaderboard: every depth controller on a fixed benchmark set, each RMS against the scenario's bound.
+
+``auv leaderboard`` (or ``python -m auv_env.leaderboard``) runs every shipped depth controller on
+:data:`BENCHMARKS`, computes each benchmark's tracking bound (:mod:`auv_env.bound`), keeps the
+numbers in ``docs/leaderboard/results.json`` and writes ``docs/leaderboard.md`` and its figures.
+``auv leaderboard --add NAME [--set KEY=VALUE ...]`` runs one more controller (a third-party one
+registered under the ``auv_testbed.controllers`` entry point, see :mod:`controllers.registry`) on
+the same set and adds its rows to the same table.
+
+The benchmark set is a list: a new scenario (e.g. the wave scenarios of the issue "The sea around
+the vehicle", once they exist) is added with one :class:`Benchmark` line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import json
+import math
+import pathlib
+import sys
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from auv_env import paths
+
+#: the verdict looks at t >= this [s] (the run metrics' window)
+WINDOW_START = 10.0
+#: a run is lost when max |e| over t >= 10 s is above this [m] ...
+LOST_DEPTH_ERROR = 5.0
+#: ... or when |pitch| over t >= 10 s goes beyond this [rad]
+LOST_PITCH = math.radians(60.0)
+
+#: the shipped depth controllers, in table order
+CONTROLLERS = ("atsmc_ndo", "smc", "pid_depth", "atsmc_ndo_sat", "nmpc_depth")
+
+
+@dataclasses.dataclass(frozen=True)
+class Benchmark:
+    """One scenario of the benchmark set.
+
+    Attributes:
+        key: identifier (results, file names).
+        label: what it is, for the table.
+        scenario: file name in ``scenarios/``.
+        slot: the scenario key of the depth controller (``controller`` or ``controller.depth``).
+        runs: for a scenario with a sweep, how many of its runs (None: one run, the file as it is).
+        overrides: ``--set`` style overrides applied first.
+    """
+
+    key: str
+    label: str
+    scenario: str
+    slot: str = "controller.depth"
+    runs: int | None = None
+    overrides: tuple[str, ...] = ()
+
+
+#: the fixed benchmark set (add wave scenarios here when they exist)
+BENCHMARKS: list[Benchmark] = [
+    Benchmark(
+        "paper_reduced",
+        "the paper's task on the reduced plant (eq. 2), unlimited fins",
+        "paper_case1.toml",
+        slot="controller",
+    ),
+    Benchmark(
+        "paper_6dof_speed",
+        "the paper's task on the 6-DOF plant, +-13.6 deg fins, speed loop",
+        "paper_case1_6dof_limited.toml",
+    ),
+    Benchmark(
+        "paper_6dof_thrust",
+        "the paper's task on the 6-DOF plant, +-13.6 deg fins, constant thrust",
+        "study_case2_limited.toml",
+    ),
+    Benchmark(
+        "monte_carlo",
+        "Monte Carlo over D_out amplitudes/phases and currents (6-DOF, real fins)",
+        "monte_carlo_disturbance.toml",
+        runs=16,
+    ),
+]
+
+
+def verdict(status: str, max_depth_error: float, max_abs_theta: float) -> str:
+    """``diverged`` (the plant failed), ``lost`` (max |e| over t >= 10 s above 5 m or |pitch| beyond 60 deg), or ``controlled``."""  # noqa: E501
+    if status != "ok":
+        return "diverged"
+    if not (max_depth_error <= LOST_DEPTH_ERROR) or not (max_abs_theta <= LOST_PITCH):
+        return "lost"
+    return "controlled"
+
+
+# ------------------------------------------------------------------------------------------
+
+
+def _controller_overrides(bench: Benchmark, name: str, extra: Sequence[str]) -> list[str]:
+    from controllers.registry import default_registry
+
+    cls = default_registry().get(name)
+    st = cls.settings_class().sample_time
+    # naming another controller drops the keys it does not have; passing through "constant" first
+    # drops the scenario's gains that the new controller shares (k1, k2, ...): it runs on its defaults
+    out = [f"{bench.slot}.name=constant", f"{bench.slot}.name={name}", f"{bench.slot}.sample_time={st!r}"]
+    if any(f.name == "log_solve_time" for f in dataclasses.fields(cls.settings_class)):
+        out.append(f"{bench.slot}.log_solve_time=true")
+    return out + [f"{bench.slot}.{e}" for e in extra]
+
+
+def benchmark_settings(bench: Benchmark, overrides: Sequence[str] = ()) -> list[dict[str, Any]]:
+    """The resolved settings of each run of ``bench`` (its sweep's first ``runs``), with ``overrides``."""
+    from auv_env.scenario import sweep as sweep_lib
+    from auv_env.scenario.load import load_scenario
+
+    sc = load_scenario(paths.scenarios_dir() / bench.scenario, [*bench.overrides, *overrides])
+    if bench.runs is None:
+        return [copy.deepcopy(sc.settings)]
+    return [spec.settings for spec in sweep_lib.expand(sc)[: bench.runs]]
+
+
+#: the benchmark whose time series are kept for the figures
+FIGURE_BENCHMARK = "paper_6dof_speed"
+_SERIES = ("t", "z", "z_ref", "delta_s", "theta")
+
+
+def series_dir(results_file: pathlib.Path) -> pathlib.Path:
+    """Where the figures' time series live (next to the results file)."""
+    return results_file.parent / "series"
+
+
+def _save_series(columns: Mapping[str, np.ndarray], path: pathlib.Path) -> None:
+    import pyarrow as pa
+
+    from auv_env import outputs
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cols = {k: np.asarray(columns[k], dtype=np.float32) for k in _SERIES if k in columns}
+    outputs.atomic_write_parquet(path, pa.table(cols))
+
+
+def run_one(settings: Mapping[str, Any], keep: pathlib.Path | None = None) -> dict[str, Any]:
+    """One run: its metrics, verdict, wall time and real-time factor (and NMPC solve times).
+
+    Args:
+        settings: the resolved scenario.
+        keep: write the run's depth, reference, fin and pitch series here (Parquet) if given.
+    """
+    from auv_env.scenario import build
+    from controllers.nmpc_depth import solve_time_summary
+
+    result = build.run(settings)
+    c = result.columns
+    if keep is not None:
+        _save_series(c, keep)
+    late = np.asarray(c["t"]) >= WINDOW_START
+    theta = np.asarray(c["theta"])[late]
+    max_theta = float(np.max(np.abs(theta))) if len(theta) else math.nan
+    m = dict(result.metrics)
+    return {
+        "status": result.status,
+        "verdict": verdict(result.status, m["max_depth_error"], max_theta),
+        "max_abs_theta": max_theta,  # over t >= 10 s
+        "wall_time_s": result.wall_time_s,
+        "real_time_factor": result.real_time_factor,
+        **{
+            k: m[k]
+            for k in (
+                "rms_depth_error",
+                "max_depth_error",
+                "control_effort",
+                "saturation_fraction",
+                "chattering_index",
+                "max_abs_delta_s",
+            )
+        },
+        **solve_time_summary(c),
+    }
+
+
+def run_benchmark(
+    bench: Benchmark, name: str, extra: Sequence[str] = (), keep: pathlib.Path | None = None
+) -> dict[str, Any]:
+    """Every run of ``bench`` with depth controller ``name``; the mean of each number over the runs.
+
+    ``keep``: a folder for the first run's time series (``<name>.parquet``).
+    """
+    settings = benchmark_settings(bench, _controller_overrides(bench, name, extra))
+    runs = [
+        run_one(s, keep / f"{name}.parquet" if keep is not None and i == 0 else None)
+        for i, s in enumerate(settings)
+    ]
+    out: dict[str, Any] = {"runs": len(runs)}
+    for k in runs[0]:
+        if k in ("status", "verdict"):
+            continue
+        vals = np.array([r[k] for r in runs], dtype=float)
+        out[k] = float(np.mean(vals))
+        if len(runs) > 1 and k in ("rms_depth_error", "max_depth_error"):
+            out[k + "_worst"] = float(np.max(vals))
+    verdicts = [r["verdict"] for r in runs]
+    out["verdict"] = (
+        verdicts[0] if len(runs) == 1 else f"{verdicts.count('controlled')}/{len(runs)} controlled"
+    )
+    out["per_run_rms"] = [r["rms_depth_error"] for r in runs]
+    return out
+
+
+def bound_benchmark(bench: Benchmark, keep: pathlib.Path | None = None) -> dict[str, Any]:
+    """The bound of each run of ``bench``: the mean RMS, and the per-run values.
+
+    ``keep``: a folder for the first run's optimal series (``bound.parquet``).
+    """
+    from auv_env import bound
+
+    rows = []
+    for i, s in enumerate(benchmark_settings(bench)):
+        r = bound.compute_bound(s)
+        if keep is not None and i == 0:
+            _save_series(r.columns, keep / "bound.parquet")
+        rows.append(
+            {
+                "rms_depth_error": r.metrics["rms_depth_error"],
+                "status": r.solver["status"],
+                "max_depth_error": r.metrics["max_depth_error"],
+                "cost": r.cost,
+            }
+        )
+    out = {
+        "rms_depth_error": float(np.mean([r["rms_depth_error"] for r in rows])),
+        "per_run_rms": [r["rms_depth_error"] for r in rows],
+        "status": sorted({r["status"] for r in rows}),
+        "runs": len(rows),
+    }
+    first = benchmark_settings(bench)[0]
+    if bench.runs is None and first["plant"]["kind"] == "mujoco6dof":
+        # the fin alone (thrust held at X_prop): the fair bound for a fin-only design
+        nom = bound.compute_bound(first, bound.BoundOptions(thrust="nominal"))
+        out["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"]
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# results file and the markdown table
+
+
+def results_path() -> pathlib.Path:
+    """``docs/leaderboard/results.json`` of this checkout."""
+    return paths.models_dir().parent / "docs" / "leaderboard" / "results.json"
+
+
+def load_results(path: pathlib.Path | None = None) -> dict[str, Any]:
+    """The stored results (empty tables if there are none)."""
+    path = path or results_path()
+    if path.exists():
+        return _from_json(json.loads(path.read_text()))
+    return {"bounds": {}, "runs": {}}
+
+
+def _from_json(value: Any) -> Any:
+    """Undoes :func:`auv_env.outputs.to_json` for numbers: None -> NaN, "inf"/"-inf" -> +-inf."""
+    if value is None:
+        return math.nan
+    if value in ("inf", "-inf"):
+        return float(value)
+    if isinstance(value, dict):
+        return {k: _from_json(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_from_json(v) for v in value]
+    return value
+
+
+def _f(v: Any, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{v:.{digits}g}"
+
+
+def _ratio(rms: float, bound_rms: float | None) -> str:
+    if bound_rms is None or not math.isfinite(rms):
+        return "-"
+    if bound_rms < 1e-2:
+        return "(bound ~0)"
+    return f"{rms / bound_rms:.2f}x"
+
+
+def render(results: Mapping[str, Any]) -> str:
+    """The leaderboard's markdown tables, one per benchmark."""
+    lines: list[str] = []
+    for bench in BENCHMARKS:
+        rows = results["runs"].get(bench.key, {})
+        b = results["bounds"].get(bench.key)
+        n_runs = b.get("runs") if b else next(iter(rows.values()), {}).get("runs")
+        lines += [f"### {bench.label}", ""]
+        src = f"`scenarios/{bench.scenario}`" + (f", its first {n_runs} runs (means)" if bench.runs else "")
+        if not rows and not b:
+            lines += [
+                "Not in this generation of the page (the runs did not fit its time): "
+                f"`python3 -m auv_env.leaderboard --only {bench.key}` fills it.",
+                "",
+            ]
+            continue
+        b_rms = b["rms_depth_error"] if b else None
+        b_nom = b.get("rms_depth_error_nominal_thrust") if b else None
+        nom_txt = (
+            f"; with the thrust held at X_prop (the fin alone) {_f(b_nom)} m" if b_nom is not None else ""
+        )
+        lines += [
+            f"Scenario: {src}. Bound (clairvoyant optimum, `auv bound`): "
+            f"**{_f(b_rms)} m** RMS over t >= 10 s"
+            + (f" ({', '.join(b['status'])})" if b else "")
+            + nom_txt
+            + ".",
+            "",
+        ]
+        lines += [
+            "| controller | verdict | RMS e [m] | RMS / bound | RMS / fin-only bound | max e [m] "
+            "| fin use int(delta_s^2) [rad^2 s] "
+            "| saturated [%] | real-time factor | solve time mean/max [ms] |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        order = sorted(
+            rows,
+            key=lambda n: (
+                rows[n]["rms_depth_error"] if math.isfinite(rows[n]["rms_depth_error"]) else math.inf
+            ),
+        )
+        for name in order:
+            r = rows[name]
+            st = (
+                f"{1e3 * r['solve_time_mean']:.0f} / {1e3 * r['solve_time_max']:.0f}"
+                if math.isfinite(r.get("solve_time_mean", math.nan))
+                else "-"
+            )
+            worst = f" (worst {_f(r['rms_depth_error_worst'])})" if "rms_depth_error_worst" in r else ""
+            lines.append(
+                f"| `{name}` | {r['verdict']} | {_f(r['rms_depth_error'])}{worst} | "
+                f"{_ratio(r['rms_depth_error'], b_rms)} | {_ratio(r['rms_depth_error'], b_nom)} | "
+                f"{_f(r['max_depth_error'])} | "
+                f"{_f(r['control_effort'])} | "
+                f"{_f(100 * r['saturation_fraction'], 3)} | {_f(r['real_time_factor'])} | {st} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_markdown(results: Mapping[str, Any], path: pathlib.Path) -> pathlib.Path:
+    """Replaces the generated part of ``docs/leaderboard.md`` (between its markers) with :func:`render`."""
+    begin, end = "<!-- leaderboard:begin -->", "<!-- leaderboard:end -->"
+    text = path.read_text() if path.exists() else f"# Leaderboard\n\n{begin}\n{end}\n"
+    head, _, rest = text.partition(begin)
+    _, _, tail = rest.partition(end)
+    path.write_text(f"{head}{begin}\n{render(results)}\n{end}{tail}")
+    return path
+
+
+def save(results: Mapping[str, Any], path: pathlib.Path | None = None) -> pathlib.Path:
+    """Writes the results file (atomically)."""
+    from auv_env import outputs
+
+    return outputs.atomic_write_json(path or results_path(), results)
+
+
+def figures(folder: pathlib.Path, out: pathlib.Path) -> list[pathlib.Path]:
+    """``bound_vs_controllers.png`` (depth error over time) and ``fin_bound_vs_atsmc_ndo_sat.png``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pyarrow.parquet as pq
+
+    from auv_env import outputs
+
+    if not (folder / "bound.parquet").exists():
+        return []
+    series = {
+        p.stem: {k: np.asarray(v) for k, v in pq.read_table(p).to_pydict().items()}
+        for p in sorted(folder.glob("*.parquet"))
+    }
+    written = []
+    fig, ax = plt.subplots(figsize=(10, 4.2), constrained_layout=True)
+    for name, c in sorted(series.items(), key=lambda kv: kv[0] != "bound"):
+        e = c["z"] - c["z_ref"]
+        if name == "bound":
+            ax.plot(c["t"], e, "k", lw=2.0, label="bound (clairvoyant optimum)", zorder=5)
+        else:
+            ax.plot(c["t"], e, lw=1.0, label=name)
+    ax.axvspan(20, 40, color="0.9", zorder=0, label="D_out acts")
+    ax.set_ylim(-4, 4)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("depth error z - z_d [m]")
+    ax.set_title("The paper's task on the 6-DOF plant with +-13.6 deg fins and the speed loop")
+    ax.legend(loc="lower right", ncol=3, fontsize=8)
+    ax.grid(alpha=0.3)
+    written.append(outputs.write_png(fig, out / "bound_vs_controllers.png", dpi=110))
+    plt.close(fig)
+    if "atsmc_ndo_sat" in series:
+        fig, ax = plt.subplots(figsize=(10, 3.6), constrained_layout=True)
+        for name, style in (
+            ("bound", dict(color="k", lw=1.6)),
+            ("atsmc_ndo_sat", dict(color="tab:orange", lw=1.0)),
+        ):
+            c = series[name]
+            ax.plot(
+                c["t"], np.degrees(c["delta_s"]), label="optimal fin" if name == "bound" else name, **style
+            )
+        ax.axvspan(20, 40, color="0.9", zorder=0)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("stern plane [deg]")
+        ax.set_title("Stern plane: the optimum against atsmc_ndo_sat (same task)")
+        ax.legend(loc="lower right")
+        ax.grid(alpha=0.3)
+        written.append(outputs.write_png(fig, out / "fin_bound_vs_atsmc_ndo_sat.png", dpi=110))
+        plt.close(fig)
+    return written
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m auv_env.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound] [--runs N]``."""
+    ap = argparse.ArgumentParser(prog="auv leaderboard", description=__doc__.splitlines()[0])
+    ap.add_argument("--add", metavar="NAME", help="run only this controller (registry name) and add its rows")
+    ap.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a setting of the added controller, e.g. --set k1=1.5 (repeatable)",
+    )
+    ap.add_argument("--only", action="append", metavar="KEY", help="only these benchmarks (repeatable)")
+    ap.add_argument("--no-bound", action="store_true", help="keep the stored bounds")
+    ap.add_argument("--runs", type=int, default=None, help="Monte Carlo runs (default: the benchmark's)")
+    ap.add_argument(
+        "--results", type=pathlib.Path, default=None, help="results file [docs/leaderboard/results.json]"
+    )
+    ap.add_argument("--markdown", type=pathlib.Path, default=None, help="markdown file [docs/leaderboard.md]")
+    args = ap.parse_args(argv)
+    res_path = args.results or results_path()
+    md_path = args.markdown or res_path.parent.parent / "leaderboard.md"
+    results = load_results(res_path)
+    names = [args.add] if args.add else list(CONTROLLERS)
+    benches = [b for b in BENCHMARKS if not args.only or b.key in args.only]
+    if args.runs is not None:
+        benches = [dataclasses.replace(b, runs=args.runs) if b.runs else b for b in benches]
+    for bench in benches:
+        keep = series_dir(res_path) / bench.key if bench.key == FIGURE_BENCHMARK else None
+        if not args.no_bound and not args.add:
+            results["bounds"][bench.key] = bound_benchmark(bench, keep)
+            print(f"bound {bench.key}: {results['bounds'][bench.key]['rms_depth_error']:.4g} m", flush=True)
+        for name in names:
+            row = run_benchmark(bench, name, args.settings, keep)
+            results["runs"].setdefault(bench.key, {})[name] = row
+            print(f"{bench.key} {name}: rms {row['rms_depth_error']:.4g} m, {row['verdict']}", flush=True)
+            save(results, res_path)
+    save(results, res_path)
+    figures(series_dir(res_path) / FIGURE_BENCHMARK, res_path.parent)
+    write_markdown(results, md_path)
+    print(f"leaderboard: {md_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
