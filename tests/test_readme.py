@@ -90,3 +90,10 @@ def test_external_package_pyproject_is_complete():
         "my_pitch_pd": "my_package.pitch_pd:PitchPd"
     }
     assert "src/my_package/pitch_pd.py" in section
+
+
+def test_readme_option_tables_are_generated_from_the_cli():
+    from auv_env import cli_docs
+
+    readme = (ROOT / "README.md").read_text()
+    assert cli_docs.rewrite(readme) == readme, "run python -m auv_env.cli_docs --write"
