@@ -324,7 +324,11 @@ def _loop(
         base[k, i_applied : i_applied + 3] = (applied.delta_s, applied.delta_r, applied.thrust)
         done = k + 1
         if progress is not None and done % progress_every == 0:
-            progress(done * period, duration)
+            try:
+                progress(done * period, duration)
+            except Exception as exc:  # e.g. the run's wall-clock limit: it fails, keeping its rows
+                status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", done * period
+                break
         if observer is not None and done % progress_every == 0:
             logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
             observed = _observe(observer, logs, observed, done, progress_every)
@@ -418,7 +422,11 @@ def _fast_loop(
         base[k, i_applied : i_applied + 3] = applied
         done = k + 1
         if progress is not None and done % progress_every == 0:
-            progress(done * period, duration)
+            try:
+                progress(done * period, duration)
+            except Exception as exc:  # e.g. the run's wall-clock limit: it fails, keeping its rows
+                status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", done * period
+                break
         if observer is not None and done % progress_every == 0:
             logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
             observed = _observe(observer, logs, observed, done, progress_every)

@@ -142,8 +142,13 @@ def test_a_hanging_run_times_out_and_the_sweep_finishes(tmp_path, fault_plan, cl
     # (a runner that records a controller's exception may prefix the reason: only its text is fixed)
     assert "timeout: the run exceeded its wall-clock limit of 2 s (limits.run_timeout)" in bad["error"]
     assert bad["failed_at"] == pytest.approx(0.3)  # the simulated time it had reached
-    assert fault_plan.tries(CULPRIT) == 1  # a timeout is the run's own failure: not retried
+    # a timeout is the run's own failure: not retried. The batch engine takes no per-run limit: its
+    # batch passes the hard deadline, and the unfinished runs are run again alone (the culprit times out)
+    assert fault_plan.tries(CULPRIT) == (1 if engine[0] == "pool" else 2)
     assert_rows_equal(table(tmp_path), table(clean[0]), skip_ids={culprit_id()})
+    # the timed-out run keeps its time series up to the period it hung in
+    kept = outputs.read_timeseries(outputs.run_dir(tmp_path, culprit_id()))
+    assert kept["t"][0] == 0.0 and kept["t"][-1] == pytest.approx(0.3 - 0.01)
 
 
 def test_a_run_stuck_outside_python_is_killed_at_its_hard_deadline(tmp_path, fault_plan, clean):  # noqa: F811
@@ -362,7 +367,12 @@ def test_workers_exit_when_the_main_process_is_killed(tmp_path, fault_plan):  # 
 def test_dask_retries_a_lost_worker_and_times_out_a_hang(tmp_path, fault_plan, clean, local_dask_cluster):  # noqa: F811
     fault_plan.set({0.01: {"fault": "kill", "at": 0.3, "times": 1}, CULPRIT: {"fault": "hang", "at": 0.3}})
     report = batch.run_many(
-        specs(), tmp_path, scheduler=local_dask_cluster.scheduler_address, progress=False, run_timeout=5.0
+        specs(),
+        tmp_path,
+        scheduler=local_dask_cluster.scheduler_address,
+        progress=False,
+        run_timeout=5.0,
+        engine="pool",  # one run per task: the try count below is exact (a batch reruns its unfinished runs)
     )
     outputs.write_sweep_summary(tmp_path, report.summaries, ["controller.delta_s"])
     bad = [s for s in report.summaries if s["status"] == "failed"]
