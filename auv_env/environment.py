@@ -130,7 +130,8 @@ def scene_levels(settings: Mapping) -> dict[str, float | None]:
         and ``floor_depth`` (NED depth of the floor [m], None when there is none).
     """
     env = settings.get("environment", {})
-    floor = env.get("floor_depth", math.inf)
+    floor = env.get("floor_depth")
+    floor = math.inf if floor is None else float(floor)  # float(): also "inf" as summary.json holds it
     return {
         "surface_depth": SURFACE_DEPTH if env.get("surface", True) else None,
         "floor_depth": float(floor) if floor is not None and math.isfinite(floor) else None,

@@ -87,6 +87,14 @@ _AXES = model_lib.AXES
 # Vehicle geometry from the compiled MJCF
 
 
+
+def _floor_depth(settings: Mapping[str, object]) -> float | None:
+    """``environment.floor_depth`` [m] of resolved settings (also "inf" as in summary.json), or None."""
+    from auv_env.outputs import from_json_float
+
+    value = (settings.get("environment", {}) or {}).get("floor_depth")
+    return None if value is None else from_json_float(value)
+
 def _rgba8(rgba: np.ndarray) -> list[int]:
     return [int(round(255 * float(c))) for c in rgba]
 
@@ -685,7 +693,7 @@ def write_run_recording(run_folder: str | pathlib.Path, run_id: str, settings: M
         fin_limit=settings.get("actuators", {}).get("fin_limit"),
         camera_rate_hz=float(log.get("camera_rate", 0.0)),
         camera_size=parse_size(str(log.get("camera_size", "320x240"))),
-        floor_depth=(settings.get("environment", {}) or {}).get("floor_depth"),
+        floor_depth=_floor_depth(settings),
     )
 
 
@@ -862,7 +870,7 @@ def live_stream(settings: Mapping, run_id: str, *, spawn: bool = False, url: str
     """A :class:`LiveStream` for a scenario run (application id, fin limit and floor from its settings)."""
     return LiveStream(run_id, application_id=str(settings.get("name") or DEFAULT_APPLICATION_ID), spawn=spawn,
                       url=url, fin_limit=_finite_or_none(settings.get("actuators", {}).get("fin_limit")),
-                      floor_depth=(settings.get("environment", {}) or {}).get("floor_depth"))
+                      floor_depth=_floor_depth(settings))
 
 
 def _finite_or_none(value) -> float | None:
@@ -879,7 +887,7 @@ def send_run(settings: Mapping, run_id: str, columns: Mapping[str, np.ndarray], 
                              recording_id=run_id, send_properties=True)
     rec.connect_grpc(url)
     fin = _finite_or_none(settings.get("actuators", {}).get("fin_limit"))
-    floor = (settings.get("environment", {}) or {}).get("floor_depth")
+    floor = _floor_depth(settings)
     m = model_lib.build_model(scene=True)
     groups = _log_run(rec, m, columns, run_name=run_id, fin_limit=fin, floor_depth=floor)
     rec.send_blueprint(run_blueprint(columns, groups, fin_limit=fin, floor_depth=floor))

@@ -184,7 +184,8 @@ def test_write_run_writes_run_rrd_when_asked(run_columns, tmp_path):
 
     settings = {"name": "demo", "logging": {"rerun": True, "camera_rate": 0.0},
                 "actuators": {"fin_limit": FIN_LIMIT}}
-    d = outputs.write_run(tmp_path, "demo-abc", {"status": "ok", "settings": settings}, run_columns)
+    outputs.write_run(tmp_path, "demo-abc", {"status": "ok", "settings": settings}, run_columns)
+    d = outputs.run_dir(tmp_path, "demo-abc")
     rrd = d / recording.RUN_FILE
     (entry,) = rr.chunk.RrdReader(rrd).recordings()
     assert (entry.application_id, entry.recording_id) == ("demo", "demo-abc")
@@ -192,7 +193,8 @@ def test_write_run_writes_run_rrd_when_asked(run_columns, tmp_path):
     _, z = recording.read_scalars(rrd, "/plots/depth/z")
     np.testing.assert_array_equal(z, outputs.read_timeseries(d)["z"])
     settings["logging"]["rerun"] = False
-    d2 = outputs.write_run(tmp_path, "demo-off", {"status": "ok", "settings": settings}, run_columns)
+    outputs.write_run(tmp_path, "demo-off", {"status": "ok", "settings": settings}, run_columns)
+    d2 = outputs.run_dir(tmp_path, "demo-off")
     assert not (d2 / recording.RUN_FILE).exists()
 
 
@@ -237,8 +239,9 @@ def test_cluster_path_writes_the_recording_too(tmp_path):
 
     sets = ["duration=1", "logging.rerun=true", "logging.camera_rate=2", "logging.camera_size=32x24"]
     spec = expand(load_scenario(_sweep_file(tmp_path), sets))[0]
-    summary, data = batch.execute_remote(spec)
-    batch._write_remote(tmp_path, spec, summary, data)
+    ((run_id, summary, data),) = batch.execute_remote(spec)
+    assert run_id == spec.run_id
+    outputs.write_run(tmp_path, spec.run_id, summary, None, timeseries_bytes=data)  # as _run_dask does
     d = outputs.run_dir(tmp_path, spec.run_id)
     _, z = recording.read_scalars(d / recording.RUN_FILE, "/plots/depth/z")
     np.testing.assert_array_equal(z, outputs.read_timeseries(d)["z"])
