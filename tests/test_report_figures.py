@@ -81,7 +81,10 @@ def test_depth_points_down_with_the_surface_and_the_peak_named(limited):
     top, bottom = ax.get_ylim()[1], ax.get_ylim()[0]
     assert bottom > top  # inverted: depth grows downwards
     assert top < 0.0 < bottom  # the surface (0 m) is shown
-    assert any("peak z = -35.9 m" in t for t in _texts(ax))  # the vehicle left the water (no sea model)
+    # the paper's unbounded water (environment.surface = false, no floor): the whole path is shown,
+    # up to where the vehicle flew 35.9 m above the (absent) surface, and nothing is off scale
+    assert top <= cols["z"].min() == pytest.approx(-35.9, abs=0.05)
+    assert not any("peak z" in t for t in _texts(ax))
 
 
 def test_heading_is_unwrapped():
