@@ -143,10 +143,11 @@ def test_bad_policies_are_named(tmp_path, agent_module):
     with pytest.raises(SettingsError, match=r"PolicySettings.channels = 'fins' is out of range"):
         make_controller("policy", channels="fins")
     ctrl = make_controller("policy", policy="my_agents:wrong_size")
-    with pytest.raises(
-        ValueError, match=r"returned 2 values; channels = 'all' needs 3: delta_s, delta_r, thrust"
-    ):
-        run_closed_loop(Reduced3(), ctrl, duration=0.01, depth_ref=Constant(5.0))
+    # the runner records a controller's exception as the run's failure (issue 9), at t = 0
+    res = run_closed_loop(Reduced3(), ctrl, duration=0.01, depth_ref=Constant(5.0))
+    assert (res.status, res.failed_at) == ("failed", 0.0)
+    assert res.error.startswith("ValueError: policy ")
+    assert res.error.endswith("returned 2 values; channels = 'all' needs 3: delta_s, delta_r, thrust")
     p = scenario(tmp_path, '[controller.depth]\nname = "policy"\npolicy = "nope:f"\n')
     res = invoke("run", str(p), "--out", str(tmp_path / "o"))
     assert res.exit_code == 2

@@ -201,7 +201,7 @@ def test_auv_render_runs_a_scenario_first(tmp_path):
         "--set", "duration=1", "--fps", "4", "--size", "32x24", "--runs-dir", str(tmp_path / "runs"),
         "--no-progress"])
     assert res.exit_code == 0, res.output
-    (run,) = (tmp_path / "runs").iterdir()
+    (run,) = (p for p in (tmp_path / "runs").iterdir() if p.is_dir())  # (beside the folder's .lock)
     t = outputs.read_timeseries(run)["t"]
     n = math.floor((t[-1] - t[0]) * 4 + 1e-9) + 1  # frames at 4 fps over the logged time
     assert (run / outputs.SUMMARY).exists() and f"{n} frames, 32x24" in res.output

@@ -32,7 +32,8 @@ def _random_inputs(rng, n):
 
 def _mujoco_derivatives(x, a, d):
     """(u', w', q', z', theta') from mj_forward on the 6-DOF model (v = p = r = 0, phi = psi = 0)."""
-    m, dat = vehicle_model(overrides={"fin_limit": math.inf})
+    # the plane model is that of unbounded water: the plugin's free surface off (the states reach z = 0)
+    m, dat = vehicle_model(overrides={"fin_limit": math.inf, "surface": "off"})
     out = np.empty_like(x)
     for i, (xi, ai, di) in enumerate(zip(x, a, d)):
         u, w, q, z, th = xi
