@@ -126,12 +126,10 @@ def _simulate(
         run_observer: called with each block of new rows (see ``auv_env.runner.run_closed_loop``),
             e.g. a live Rerun stream, or None.
     """
-    from auv_env import verdict
+    from auv_env import engine
     from auv_env.scenario import build
 
     settings = spec.settings
-    want_columns = bool(settings.get("logging", {}).get("timeseries", True))
-    columns = None
     last = [0.0]
 
     def progress(done: float, total: float) -> None:
@@ -145,52 +143,11 @@ def _simulate(
         # the observer only when there is one: build.run's two-argument form stays the common call
         extra = {"observer": run_observer} if run_observer is not None else {}
         result = build.run(settings, progress=progress, **extra)
-        status, error, failed_at = result.status, result.error, result.failed_at
-        metrics, wall, rtf = result.metrics, result.wall_time_s, result.real_time_factor
-        columns = result.columns if want_columns else None
-        if status == "ok":
-            bad = _first_nonfinite(result.columns)
-            if bad is not None:
-                status, error, failed_at = "failed", f"non-finite value in column {bad[0]!r}", bad[1]
     except RunTimeout as exc:
-        status, error, failed_at = "failed", str(exc), last[0]
-        metrics, wall, rtf = {}, None, None
+        return engine.summarize(spec, None, exc, error=str(exc), failed_at=last[0])
     except Exception as exc:  # a run that raises is recorded, not propagated
-        status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", None
-        metrics, wall, rtf = {}, None, None
-    summary = outputs.make_summary(
-        run_id=spec.run_id,
-        settings=settings,
-        swept=spec.swept,
-        source=spec.source,
-        status=status,
-        error=error,
-        failed_at=failed_at,
-        metrics=metrics,
-        wall_time_s=wall,
-        real_time_factor=rtf,
-        timeseries=columns is not None,
-        verdict=verdict.judge(status, result.columns if status == "ok" else None, settings),
-    )
-    return summary, columns
-
-
-def _first_nonfinite(columns: dict[str, Any]) -> tuple[str, float | None] | None:
-    """(column, time [s]) of the first NaN or inf in the state and the applied command, if any."""
-    import numpy as np
-
-    from auv_env.runner import STATE_AND_APPLIED
-
-    t = columns.get("t")
-    for name in STATE_AND_APPLIED:
-        col = columns.get(name)
-        if col is None or not len(col):
-            continue
-        bad = ~np.isfinite(col)
-        if bad.any():
-            i = int(np.argmax(bad))
-            return name, float(t[i]) if t is not None else None
-    return None
+        return engine.summarize(spec, None, exc)
+    return engine.summarize(spec, result)
 
 
 def _failed_summary(spec: RunSpec, error: str, failed_at: float | None = None) -> dict[str, Any]:

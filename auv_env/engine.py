@@ -72,9 +72,19 @@ def first_nonfinite(columns: dict[str, Any]) -> tuple[str, float | None] | None:
 
 
 def summarize(
-    spec: RunSpec, result: RunResult | None, exc: BaseException | None = None
+    spec: RunSpec,
+    result: RunResult | None,
+    exc: BaseException | None = None,
+    *,
+    error: str | None = None,
+    failed_at: float | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray] | None]:
-    """(summary, columns or None) of a run from its result, or from the exception that stopped it."""
+    """(summary, columns or None) of a run from its result, or from the exception that stopped it.
+
+    Without a result, ``error`` (default ``"<ExceptionType>: <message>"`` of ``exc``) and
+    ``failed_at`` [s] are the failure's. The one summary of a run on either engine
+    (:func:`auv_env.batch._simulate` uses it too).
+    """
     from auv_env import verdict
 
     settings = spec.settings
@@ -89,7 +99,8 @@ def summarize(
             if bad is not None:
                 status, error, failed_at = "failed", f"non-finite value in column {bad[0]!r}", bad[1]
     else:
-        status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", None
+        status = "failed"
+        error = error if error is not None else f"{type(exc).__name__}: {exc}"
         metrics, wall, rtf = {}, None, None
     summary = outputs.make_summary(
         run_id=spec.run_id,
