@@ -103,12 +103,25 @@ def _rows(logs: list[tuple[list[str], np.ndarray]], lo: int, hi: int) -> dict[st
     return {name: log[lo:hi, i].copy() for names, log in logs for i, name in enumerate(names)}
 
 
-def _observe(observer, logs, observed: int, done: int, every: int, final: bool = False) -> int:  # noqa: ANN001
-    """Passes the rows logged since ``observed`` to ``observer`` every ``every`` periods (and at the end)."""
-    if observer is not None and done > observed and (final or done % every == 0):
+def _observe(observer, logs, observed: int, done: int) -> int:  # noqa: ANN001
+    """Passes the rows logged since ``observed`` (up to ``done``) to ``observer``; returns ``done``."""
+    if done > observed:
         observer(_rows(logs, observed, done))
-        return done
-    return observed
+    return done
+
+
+def _extra_logs(plant, n: int, log_hydro: bool):  # noqa: ANN001, ANN202
+    """The hydro-part and ``env.*`` log blocks of a run of ``n`` periods, and the plant's env reader.
+
+    Returns:
+        (hydro names, hydro block, env reader or None, env names, env block); the ``env.*``
+        columns (water surface, floor, waves) come from plants that model the sea.
+    """
+    hydro_names = [f"hydro.{part}.{ax}" for part in plant.hydro_parts() for ax in _AXES] if log_hydro else []
+    env_of = getattr(plant, "environment", None)
+    env_names = list(env_of()) if env_of is not None else []
+    hydro_log = np.full((n, len(hydro_names)), np.nan)
+    return hydro_names, hydro_log, env_of, env_names, np.full((n, len(env_names)), np.nan)
 
 
 def run_closed_loop(
@@ -236,12 +249,7 @@ def _loop(
     i_applied = BASE_COLUMNS.index("delta_s")
     sig_names: list[str] | None = None
     sig_log: np.ndarray | None = None
-    hydro_names = [f"hydro.{part}.{ax}" for part in plant.hydro_parts() for ax in _AXES] if log_hydro else []
-    hydro_log = np.full((n, len(hydro_names)), np.nan)
-    # env.* columns (water surface, floor, waves) from plants that model the sea
-    env_of = getattr(plant, "environment", None)
-    env_names = list(env_of()) if env_of is not None else []
-    env_log = np.full((n, len(env_names)), np.nan)
+    hydro_names, hydro_log, env_of, env_names, env_log = _extra_logs(plant, n, log_hydro)
     observed = 0  # rows already passed to the observer
     status, error, failed_at = "ok", None, None
     done = 0
@@ -331,9 +339,10 @@ def _loop(
                 break
         if observer is not None and done % progress_every == 0:
             logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
-            observed = _observe(observer, logs, observed, done, progress_every)
+            observed = _observe(observer, logs, observed, done)
     logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
-    _observe(observer, logs, observed, done, progress_every, final=True)
+    if observer is not None:
+        _observe(observer, logs, observed, done)
     return logs, status, error, failed_at, done
 
 
@@ -367,12 +376,7 @@ def _fast_loop(
     i_applied = BASE_COLUMNS.index("delta_s")
     sig_names: list[str] | None = None
     sig_log: np.ndarray | None = None
-    hydro_names = [f"hydro.{part}.{ax}" for part in plant.hydro_parts() for ax in _AXES] if log_hydro else []
-    hydro_log = np.full((n, len(hydro_names)), np.nan)
-    # env.* columns (water surface, floor, waves) from plants that model the sea
-    env_of = getattr(plant, "environment", None)
-    env_names = list(env_of()) if env_of is not None else []
-    env_log = np.full((n, len(env_names)), np.nan)
+    hydro_names, hydro_log, env_of, env_names, env_log = _extra_logs(plant, n, log_hydro)
     observed = 0  # rows already passed to the observer
     applied = plant.applied_view()
     status, error, failed_at = "ok", None, None
@@ -429,7 +433,8 @@ def _fast_loop(
                 break
         if observer is not None and done % progress_every == 0:
             logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
-            observed = _observe(observer, logs, observed, done, progress_every)
+            observed = _observe(observer, logs, observed, done)
     logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
-    _observe(observer, logs, observed, done, progress_every, final=True)
+    if observer is not None:
+        _observe(observer, logs, observed, done)
     return logs, status, error, failed_at, done
