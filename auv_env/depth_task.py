@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-#: the measured channels of an observation, in order (``controllers.base.Measurement`` but t)
+#: the measured channels of an observation, in order (``auv_env.contracts.Measurement`` but t)
 MEASURED = ("depth", "depth_rate", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 #: the reference channels of an observation, in order
 REFERENCED = ("z_ref", "z_ref_dot", "z_ref_ddot", "psi_ref", "u_ref")
@@ -50,8 +50,8 @@ def observation_of(meas: Any, ref: Any) -> np.ndarray:
     """The observation vector, shape (16,), of one ``Measurement`` and one ``Reference``.
 
     Args:
-        meas: a :class:`controllers.base.Measurement`.
-        ref: a :class:`controllers.base.Reference`; a ``speed`` of None reads as the measured u.
+        meas: a :class:`auv_env.contracts.Measurement`.
+        ref: a :class:`auv_env.contracts.Reference`; a ``speed`` of None reads as the measured u.
     """
     speed = meas.u if ref.speed is None else ref.speed
     return np.array(

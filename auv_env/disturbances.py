@@ -1,6 +1,6 @@
 """Disturbances and measurement noise as composable pieces.
 
-A disturbance source maps time to a :class:`~auv_env.plants.base.Disturbance` (pitch moment D_out
+A disturbance source maps time to a :class:`~auv_env.contracts.Disturbance` (pitch moment D_out
 [N m] and water current in NED [m/s]); sources add with ``+``. Stochastic pieces draw from a
 generator handed to :meth:`DisturbanceSource.reset` by the runner (seeded from its ``seed``), or
 from their own ``seed`` if one is given, so a run is reproducible bit for bit. Measurement noise
@@ -16,9 +16,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from auv_env.plants.base import Disturbance
+from auv_env.contracts import Disturbance
 
-#: the measurement channels noise can act on (the fields of ``controllers.base.Measurement`` but t)
+#: the measurement channels noise can act on (the fields of ``auv_env.contracts.Measurement`` but t)
 NOISE_CHANNELS = ("depth", "depth_rate", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 
 

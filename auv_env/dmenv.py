@@ -25,9 +25,9 @@ from dm_env import specs
 
 from auv_env import frames
 from auv_env import model as model_lib
+from auv_env.contracts import InitialState
 from auv_env.disturbances import NOISE_CHANNELS as _NOISE_ORDER
 from auv_env.disturbances import DisturbanceSource, MeasurementNoise
-from auv_env.plants.base import InitialState
 from auv_env.vehicle import load_vehicle_params
 
 #: observation keys the measurement noise acts on -> their channels (``disturbances.NOISE_CHANNELS``)

@@ -46,9 +46,10 @@ except ImportError as exc:  # the optional dependency of the `gym` extra
     ) from exc
 
 from auv_env import depth_task as task
+from auv_env.contracts import Command, Disturbance, PlantState
 from auv_env.depth_task import OBSERVATION, LossLimits, RewardWeights, thrust_limits
 from auv_env.gym_registration import ENV_ID
-from auv_env.plants.base import Command, Disturbance, PlantDivergedError, PlantState, steps_for
+from auv_env.plants.base import PlantDivergedError, steps_for
 from auv_env.references import Constant
 
 __all__ = ["ENV_ID", "DepthTrackingEnv", "helper_controller", "thrust_limits"]
@@ -192,7 +193,7 @@ class DepthTrackingEnv(gymnasium.Env):
     # ------------------------------------------------------------------------------------------
     def _measure(self, state: PlantState, t: float) -> tuple[Any, Any]:
         """The measurement (noise drawn as the runner draws it) and the reference sample at ``t``."""
-        from controllers.base import Measurement, Reference
+        from auv_env.contracts import Measurement, Reference
 
         meas = Measurement.from_state(state)
         if self._noise_std is not None:

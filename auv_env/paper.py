@@ -26,8 +26,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402 (after the backend choice)
 import numpy as np  # noqa: E402
 
+from auv_env.contracts import InitialState  # noqa: E402
 from auv_env.disturbances import paper_disturbance  # noqa: E402
-from auv_env.plants.base import InitialState  # noqa: E402
 from auv_env.plants.reduced3 import Reduced3  # noqa: E402
 from auv_env.references import paper_depth_reference  # noqa: E402
 from auv_env.runner import RunResult, run_closed_loop  # noqa: E402

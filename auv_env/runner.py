@@ -18,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from auv_env import metrics as metrics_lib
+from auv_env.contracts import CHANNELS, Measurement, Reference
 from auv_env.disturbances import DisturbanceSource, MeasurementNoise
 from auv_env.plants.base import (
     STATE_NAMES,
@@ -29,7 +30,9 @@ from auv_env.plants.base import (
     steps_for,
 )
 from auv_env.references import Constant, Signal
-from controllers.base import CHANNELS, Controller, Measurement, Reference
+
+#: the columns of the state (x ... r) and of the applied command (delta_s, delta_r, thrust)
+from controllers.base import Controller
 
 #: the columns of the state (x ... r) and of the applied command (delta_s, delta_r, thrust)
 STATE_AND_APPLIED = (*STATE_NAMES, *CHANNELS)

@@ -189,7 +189,7 @@ class _Probe:
     def __call__(
         self, theta: float, u: float, w: float, q: float, delta_s: float, thrust: float
     ) -> tuple[np.ndarray, float]:
-        from auv_env.plants.base import Command, InitialState
+        from auv_env.contracts import Command, InitialState
 
         self.plant.reset(
             InitialState(position_ned=(0.0, 0.0, 50.0), euler=(0.0, theta, 0.0), nu=(u, 0.0, w, 0.0, q, 0.0))

@@ -47,7 +47,7 @@ def wave_moment_series(
         times: sample times [s].
         thrust: propeller thrust [N] (it only enters the calm-water moment, which cancels).
     """
-    from auv_env.plants.base import Command, InitialState
+    from auv_env.contracts import Command, InitialState
     from auv_env.plants.mujoco6dof import Mujoco6DOF
 
     calm = Mujoco6DOF(fin_limit=None)

@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from reference import prestero_ode as ref  # noqa: E402
 
-from auv_env.plants.base import Command, InitialState  # noqa: E402
+from auv_env.contracts import Command, InitialState  # noqa: E402
 from auv_env.plants.mujoco6dof import Mujoco6DOF  # noqa: E402
 
 
@@ -60,7 +60,7 @@ def open_loop(
 
 
 def _measurement(t: float, x: np.ndarray):  # noqa: ANN202
-    from controllers.base import Measurement
+    from auv_env.contracts import Measurement
 
     phi, theta, psi = x[3:6]
     depth_rate = float((ref.rotation(phi, theta, psi) @ x[6:9])[2])
@@ -69,9 +69,9 @@ def _measurement(t: float, x: np.ndarray):  # noqa: ANN202
 
 def closed_loop(dt: float, duration: float, period: float = 0.02) -> tuple[float, float]:
     """Largest (position [m], angle [rad]) difference of the two closed loops, every control period."""
+    from auv_env.contracts import Reference
     from auv_env.references import paper_depth_reference
     from controllers import make_composite
-    from controllers.base import Reference
 
     zref = paper_depth_reference()
     params = ref.canonical_params()
@@ -86,7 +86,7 @@ def closed_loop(dt: float, duration: float, period: float = 0.02) -> tuple[float
     )
     x = ref.trim_state(depth=5.0, u=1.5436)
     pos = ang = 0.0
-    from controllers.base import Measurement
+    from auv_env.contracts import Measurement
 
     for k in range(round(duration / period)):
         t = k * period

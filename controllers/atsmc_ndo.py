@@ -68,7 +68,7 @@ from typing import Any, ClassVar
 import numpy as np
 import scipy.linalg
 
-from auv_env.plants.base import Command
+from auv_env.contracts import Command
 from auv_env.plants.reduced3 import ReducedModel
 from auv_env.vehicle import load_vehicle_params
 from controllers import batched

@@ -58,7 +58,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from auv_env.plants.base import Command
+from auv_env.contracts import Command
 from auv_env.plants.reduced3 import ReducedModel
 from auv_env.vehicle import load_vehicle_params
 from controllers import atsmc_ndo, batched

@@ -3,7 +3,7 @@
 A controller is a function of time, measurement and its own state (it never reaches into the
 plant). It sees a :class:`Measurement` (what a real vehicle measures, in the paper's frames: NED
 world, depth positive down, SNAME body axes, pitch positive nose up, SI units, radians) and a
-:class:`Reference` sample, and returns a :class:`~auv_env.plants.base.Command`. Its settings are
+:class:`Reference` sample, and returns a :class:`~auv_env.contracts.Command`. Its settings are
 one frozen dataclass, validated at construction: an unknown or out-of-range setting raises
 :class:`SettingsError` naming it.
 """
@@ -15,113 +15,12 @@ import dataclasses
 import math
 from typing import Any, ClassVar
 
-from auv_env.plants.base import Command, PlantState
+from auv_env.contracts import CHANNELS, Command, Measurement, Reference
 from auv_env.vehicle import load_vehicle_params
-
-#: the actuator channels of a :class:`~auv_env.plants.base.Command`
-CHANNELS = ("delta_s", "delta_r", "thrust")
 
 
 class SettingsError(ValueError):
     """A controller setting is unknown or out of range; the message names it."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Measurement:
-    """What the vehicle's sensors report at one sample (paper frames, SI units, radians).
-
-    Attributes:
-        t: time [s].
-        depth: depth z [m], positive down.
-        depth_rate: z' [m/s], positive diving.
-        phi: roll [rad].
-        theta: pitch [rad], positive nose up.
-        psi: yaw (heading) [rad], from north towards east.
-        u: surge velocity [m/s], body x.
-        v: sway velocity [m/s], body y (starboard).
-        w: heave velocity [m/s], body z (down).
-        p: roll rate [rad/s].
-        q: pitch rate [rad/s].
-        r: yaw rate [rad/s].
-
-    """
-
-    t: float
-    depth: float
-    depth_rate: float
-    phi: float
-    theta: float
-    psi: float
-    u: float
-    v: float
-    w: float
-    p: float
-    q: float
-    r: float
-
-    #: field names in order (the order of :meth:`as_tuple` and of measurement-noise vectors)
-    FIELDS: ClassVar[tuple[str, ...]] = (
-        "t",
-        "depth",
-        "depth_rate",
-        "phi",
-        "theta",
-        "psi",
-        "u",
-        "v",
-        "w",
-        "p",
-        "q",
-        "r",
-    )
-
-    @classmethod
-    def from_state(cls, state: PlantState) -> Measurement:
-        """The noise-free measurement of a plant state."""
-        phi, theta, psi = (float(a) for a in state.euler)
-        u, v, w, p, q, r = (float(a) for a in state.nu)
-        return cls(
-            t=float(state.t),
-            depth=float(state.position_ned[2]),
-            depth_rate=float(state.position_dot[2]),
-            phi=phi,
-            theta=theta,
-            psi=psi,
-            u=u,
-            v=v,
-            w=w,
-            p=p,
-            q=q,
-            r=r,
-        )
-
-    def as_tuple(self) -> tuple[float, ...]:
-        """The values in :attr:`FIELDS` order."""
-        return tuple(getattr(self, f) for f in self.FIELDS)
-
-
-@dataclasses.dataclass(frozen=True)
-class Reference:
-    """The references at one sample, with the derivatives model-based controllers need.
-
-    Attributes:
-        depth: desired depth z_d [m], positive down.
-        depth_dot: z_d' [m/s].
-        depth_ddot: z_d'' [m/s^2].
-        depth_dddot: z_d''' [m/s^3] (the analytic alpha_2' of ``atsmc_ndo`` uses it).
-        heading: desired yaw psi_d [rad].
-        heading_dot: psi_d' [rad/s].
-        speed: desired surge speed [m/s]; None: the controller's own setpoint.
-
-    """
-
-    depth: float
-    depth_dot: float = 0.0
-    depth_ddot: float = 0.0
-    depth_dddot: float = 0.0
-    heading: float = 0.0
-    heading_dot: float = 0.0
-    speed: float | None = None
 
 
 # --------------------------------------------------------------------------------------------

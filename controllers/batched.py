@@ -30,14 +30,15 @@ from typing import Any
 
 import numpy as np
 
-from controllers.base import Controller, Measurement, Reference
+from auv_env.contracts import Measurement, Reference
+from controllers.base import Controller
 
 
 @dataclasses.dataclass
 class BatchMeasurement:
     """What the sensors of N runs report at one sample; each field an ``(N,)`` array.
 
-    Fields and units as in :class:`controllers.base.Measurement` (paper frames, SI, radians).
+    Fields and units as in :class:`auv_env.contracts.Measurement` (paper frames, SI, radians).
     """
 
     t: np.ndarray
@@ -54,7 +55,7 @@ class BatchMeasurement:
     r: np.ndarray
 
     def row(self, i: int) -> Measurement:
-        """Run ``i``'s scalar :class:`~controllers.base.Measurement`."""
+        """Run ``i``'s scalar :class:`~auv_env.contracts.Measurement`."""
         return Measurement(*(float(getattr(self, f)[i]) for f in Measurement.FIELDS))
 
 
@@ -62,7 +63,7 @@ class BatchMeasurement:
 class BatchReference:
     """The references of N runs at one sample; each field an ``(N,)`` array.
 
-    Fields and units as in :class:`controllers.base.Reference`; ``speed`` is NaN where a run's
+    Fields and units as in :class:`auv_env.contracts.Reference`; ``speed`` is NaN where a run's
     reference carries no speed (the scalar ``None``).
     """
 
@@ -75,7 +76,7 @@ class BatchReference:
     speed: np.ndarray
 
     def row(self, i: int) -> Reference:
-        """Run ``i``'s scalar :class:`~controllers.base.Reference`."""
+        """Run ``i``'s scalar :class:`~auv_env.contracts.Reference`."""
         sp = float(self.speed[i])
         return Reference(
             depth=float(self.depth[i]),

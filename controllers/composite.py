@@ -15,9 +15,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from auv_env.plants.base import Command
+from auv_env.contracts import Command, Measurement, Reference
 from controllers import batched
-from controllers.base import Controller, ControllerSettings, Measurement, Reference, vehicle_thrust
+from controllers.base import Controller, ControllerSettings, vehicle_thrust
 
 _ROLES = (("depth", "delta_s"), ("heading", "delta_r"), ("speed", "thrust"))
 

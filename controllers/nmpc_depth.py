@@ -15,7 +15,7 @@ sets only the stern plane). The first move is applied. Warm start: the previous 
 by one step.
 
 The future reference is the Taylor series of the reference's value and its three derivatives
-(what :class:`~controllers.base.Reference` carries); for the paper's sine over a 3 s horizon it is
+(what :class:`~auv_env.contracts.Reference` carries); for the paper's sine over a 3 s horizon it is
 within 2 cm of the true reference.
 
 The disturbance is not known: an NDO (discrete disturbance observer) estimates a pitch moment
@@ -40,7 +40,7 @@ import casadi as ca
 import numpy as np
 
 from auv_env import vplane
-from auv_env.plants.base import Command
+from auv_env.contracts import Command
 from controllers.base import (
     Controller,
     ControllerSettings,

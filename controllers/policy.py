@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_env.plants.base import Command
+from auv_env.contracts import Command
 from controllers.base import (
     CHANNELS,
     Controller,

@@ -16,10 +16,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from auv_env.plants.base import Command
+from auv_env.contracts import Command, Measurement, Reference
 from auv_env.vehicle import load_vehicle_params
 from controllers import batched
-from controllers.base import Controller, ControllerSettings, Measurement, Reference, require, require_finite
+from controllers.base import Controller, ControllerSettings, require, require_finite
 
 
 def _thrust_min() -> float:

@@ -4,10 +4,9 @@ import numpy as np
 import pytest
 
 from auv_env import bound
-from auv_env.plants.base import Command
+from auv_env.contracts import Command, Measurement, Reference
 from auv_env.scenario import build
 from auv_env.scenario.load import load_scenario
-from controllers.base import Measurement, Reference
 from controllers.heading_pd import HeadingPd
 
 # 20 s of the paper's task on the 6-DOF plant with real fins, D_out (at 0.4 of the paper's

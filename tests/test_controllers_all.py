@@ -9,7 +9,7 @@ and ``heading_pd``. A controller of every channel (``constant``) flies alone.
 import numpy as np
 import pytest
 
-from auv_env.plants.base import InitialState
+from auv_env.contracts import InitialState
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.plants.reduced3 import Reduced3
 from auv_env.references import Constant, Waypoints

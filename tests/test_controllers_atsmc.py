@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
+from auv_env.contracts import InitialState, Measurement, Reference
 from auv_env.disturbances import ConstantMoment
-from auv_env.plants.base import InitialState
 from auv_env.plants.reduced3 import Reduced3
 from auv_env.references import Constant, paper_depth_reference
 from auv_env.runner import run_closed_loop
 from controllers import SettingsError, make_controller
 from controllers.atsmc_ndo import AtsmcNdo, AtsmcNdoSettings
-from controllers.base import Measurement, Reference, sig, sign
+from controllers.base import sig, sign
 
 START = InitialState(position_ned=(0.0, 0.0, 4.0), nu=(1.54, 0.0, 0.0, 0.0, 0.0, 0.0))
 

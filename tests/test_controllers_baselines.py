@@ -5,13 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from auv_env.plants.base import Command, InitialState
+from auv_env.contracts import Command, InitialState, Measurement, Reference
 from auv_env.plants.reduced3 import Reduced3
 from auv_env.references import Constant, Step
 from auv_env.runner import run_closed_loop
 from auv_env.vehicle import load_vehicle_params
 from controllers import Composite, SettingsError, make_composite, make_controller
-from controllers.base import Measurement, Reference
 
 P = load_vehicle_params()
 

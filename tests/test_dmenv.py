@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from auv_env import disturbances as dist_lib
+from auv_env.contracts import Command, InitialState
 from auv_env.dmenv import make_environment
-from auv_env.plants.base import Command, InitialState
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.scenario.load import load_scenario
 from auv_env.vehicle import load_vehicle_params

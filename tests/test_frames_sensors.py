@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from auv_env import frames
+from auv_env.contracts import Command, Disturbance, InitialState
 from auv_env.dmenv import make_environment
-from auv_env.plants.base import Command, Disturbance, InitialState
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 
 RNG = np.random.default_rng(7)

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from auv_env.contracts import InitialState
 from auv_env.disturbances import ConstantMoment
-from auv_env.plants.base import InitialState
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.references import Constant
 from auv_env.runner import run_closed_loop

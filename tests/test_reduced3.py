@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from auv_env.plants.base import Command, Disturbance, InitialState, PlantDivergedError
+from auv_env.contracts import Command, Disturbance, InitialState
+from auv_env.plants.base import PlantDivergedError
 from auv_env.plants.reduced3 import Reduced3
 
 # The paper's Tables 1 and 2, typed here on purpose: an independent check of the model file.

@@ -44,7 +44,7 @@ def _install_dist(tmp_path, monkeypatch, name, module_code, entry_points):
 
 EXTERNAL = """
     import dataclasses
-    from auv_env.plants.base import Command
+    from auv_env.contracts import Command
     from controllers.base import Controller, ControllerSettings, require
 
     @dataclasses.dataclass(frozen=True)

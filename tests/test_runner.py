@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from auv_env import metrics
+from auv_env.contracts import Command, InitialState
 from auv_env.disturbances import (
     ConstantCurrent,
     ConstantMoment,
@@ -15,7 +16,7 @@ from auv_env.disturbances import (
     PitchMoment,
     paper_disturbance,
 )
-from auv_env.plants.base import Command, InitialState, Plant, PlantDivergedError
+from auv_env.plants.base import Plant, PlantDivergedError
 from auv_env.plants.reduced3 import Reduced3
 from auv_env.references import Constant, Ramp, Sine, Step, Waypoints, paper_depth_reference
 from auv_env.runner import BASE_COLUMNS, run_closed_loop

@@ -15,7 +15,7 @@ from scipy.optimize import brentq
 
 from auv_env import environment
 from auv_env import waves as waves_lib
-from auv_env.plants.base import Command, InitialState
+from auv_env.contracts import Command, InitialState
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.vehicle import load_vehicle_params
 from tests.reference import prestero_ode as ref

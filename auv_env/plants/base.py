@@ -7,10 +7,21 @@ All quantities use the paper's frames: NED world (x north, y east, z down), SNAM
 from __future__ import annotations
 
 import abc
-import dataclasses
 from collections.abc import Callable
 
 import numpy as np
+
+from auv_env.contracts import STATE_NAMES, Command, Disturbance, InitialState, PlantState
+
+__all__ = [
+    "STATE_NAMES",
+    "Command",
+    "Disturbance",
+    "InitialState",
+    "Plant",
+    "PlantDivergedError",
+    "PlantState",
+]
 
 
 class PlantDivergedError(RuntimeError):
@@ -29,86 +40,6 @@ class PlantDivergedError(RuntimeError):
         self.state = np.asarray(state, dtype=float).copy()
 
 
-@dataclasses.dataclass(frozen=True)
-class Command:
-    """Actuator command.
-
-    Attributes:
-        delta_s: stern-plane deflection [rad]; positive gives a nose-down pitch moment.
-        delta_r: rudder deflection [rad].
-        thrust: propeller thrust [N] along body x.
-    """
-
-    delta_s: float = 0.0
-    delta_r: float = 0.0
-    thrust: float = 3.86
-
-    def as_array(self) -> np.ndarray:
-        """(delta_s [rad], delta_r [rad], thrust [N]) as one array."""
-        return np.array([self.delta_s, self.delta_r, self.thrust], dtype=float)
-
-
-@dataclasses.dataclass(frozen=True)
-class Disturbance:
-    """Exogenous inputs acting on the plant during one advance.
-
-    Attributes:
-        d_out: pitch moment about body y [N m] (the paper's D_out).
-        current_ned: water current velocity in NED [m/s] (north, east, down).
-    """
-
-    d_out: float = 0.0
-    current_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-
-@dataclasses.dataclass(frozen=True)
-class InitialState:
-    """Initial condition in the paper's frames.
-
-    Attributes:
-        position_ned: body-origin position (x north, y east, z depth) [m].
-        euler: (phi, theta, psi) roll, pitch (nose up positive), yaw [rad].
-        nu: body velocities (u, v, w) [m/s] and rates (p, q, r) [rad/s].
-    """
-
-    position_ned: tuple[float, float, float] = (0.0, 0.0, 5.0)
-    euler: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    nu: tuple[float, float, float, float, float, float] = (1.5436, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-
-@dataclasses.dataclass(frozen=True)
-class PlantState:
-    """Plant state in the paper's frames.
-
-    Attributes:
-        t: time [s].
-        position_ned: body-origin position, NED [m]; position_ned[2] is depth (positive down).
-        euler: (phi, theta, psi) [rad], ZYX convention, pitch positive nose up.
-        quat: unit quaternion (w, x, y, z) rotating SNAME body vectors into NED.
-        nu: (u, v, w, p, q, r), body-frame linear [m/s] and angular [rad/s] velocities.
-        nu_dot: time derivative of nu [m/s^2, rad/s^2].
-        position_dot: NED velocity of the body origin [m/s]; position_dot[2] is the depth rate.
-    """
-
-    t: float
-    position_ned: np.ndarray
-    euler: np.ndarray
-    quat: np.ndarray
-    nu: np.ndarray
-    nu_dot: np.ndarray
-    position_dot: np.ndarray
-
-    @property
-    def depth(self) -> float:
-        """Depth z [m], NED, positive down."""
-        return float(self.position_ned[2])
-
-    def vector(self) -> np.ndarray:
-        """(x, y, z, phi, theta, psi, u, v, w, p, q, r) as one array."""
-        return np.concatenate([self.position_ned, self.euler, self.nu])
-
-
-STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 
 
 class Plant(abc.ABC):

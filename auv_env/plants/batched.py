@@ -17,7 +17,7 @@ API (the Gymnasium vector environment builds on it)::
 
 ``commands`` holds (delta_s [rad], delta_r [rad], thrust [N]) per run; ``dist`` holds per run and
 physics step (D_out [N m], current north, east, down [m/s]); ``None`` is no disturbance. A
-:class:`BatchState` is the batched :class:`~auv_env.plants.base.PlantState` (same fields, each
+:class:`BatchState` is the batched :class:`~auv_env.contracts.PlantState` (same fields, each
 with a leading run axis) plus the applied command and the hydrodynamic parts. ``advance`` takes an
 optional index array to advance only some runs (the others keep their state).
 
@@ -46,7 +46,8 @@ import mujoco.rollout
 import numpy as np
 
 from auv_env import model as model_lib
-from auv_env.plants.base import Command, Disturbance, InitialState, Plant, PlantDivergedError, steps_for
+from auv_env.contracts import Command, Disturbance, InitialState
+from auv_env.plants.base import Plant, PlantDivergedError, steps_for
 from auv_env.plants.mujoco6dof import MAX_RATE, MAX_SPEED, Mujoco6DOF
 
 _S = mujoco.mjtState

@@ -13,7 +13,7 @@ with, writing I' = I_yy - M_qdot (8.33 kg m^2 for the REMUS 100),
 Every number comes from the vehicle's model file through :func:`auv_env.vehicle.load_vehicle_params`.
 
 The north position x' = U_c cos(theta) is integrated alongside (it does not feed back); the
-water current of a :class:`~auv_env.plants.base.Disturbance` has no effect on this model (it has
+water current of a :class:`~auv_env.contracts.Disturbance` has no effect on this model (it has
 no heave or surge dynamics to act on).
 """
 

@@ -3,7 +3,7 @@
 Settings are those returned by :func:`auv_env.scenario.load.resolve` (every key present). The
 objects are the testbed's own: a plant (:mod:`auv_env.plants`), a controller (through the
 registry), reference signals (:mod:`auv_env.references`), disturbance sources and measurement
-noise (:mod:`auv_env.disturbances`), and an :class:`~auv_env.plants.base.InitialState`.
+noise (:mod:`auv_env.disturbances`), and an :class:`~auv_env.contracts.InitialState`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ from typing import Any
 
 from auv_env import disturbances as dist_lib
 from auv_env import references as ref_lib
-from auv_env.plants.base import InitialState, Plant
+from auv_env.contracts import InitialState
+from auv_env.plants.base import Plant
 
 
 def make_plant(settings: Mapping[str, Any]) -> Plant:
