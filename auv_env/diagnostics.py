@@ -52,30 +52,12 @@ from typing import Any
 
 import numpy as np
 
+from auv_env import columns as columns_lib
 from auv_env.plants.reduced3 import ReducedModel
 from auv_env.vehicle import VehicleParams, load_vehicle_params
 
 #: the columns :func:`add_diagnostics` adds (those that need a controller signal only when it exists)
-NAMES = (
-    "diag.w",
-    "diag.w_dot",
-    "diag.u_error",
-    "diag.aoa",
-    "diag.D1",
-    "diag.depth_rate_model",
-    "diag.depth_rate_error",
-    "diag.q_dot_model",
-    "diag.pitch_residual",
-    "diag.pitch_residual_moment",
-    "diag.d_out_applied",
-    "diag.lumped_d_out",
-    "diag.D_out_hat",
-    "diag.ndo_error",
-    "diag.ndo_lumped_error",
-    "diag.fin_saturated",
-    "diag.fin_excess",
-    "diag.phi",
-)
+NAMES = tuple(c.name for c in columns_lib.DIAG)
 
 #: default surge speed of the paper [m/s]
 PAPER_U_C = 1.54

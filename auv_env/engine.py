@@ -42,8 +42,9 @@ import numpy as np
 from auv_env import metrics as metrics_lib
 from auv_env import outputs
 from auv_env import references as ref_lib
+from auv_env.columns import hydro_columns
 from auv_env.plants.base import steps_for
-from auv_env.runner import _AXES, BASE_COLUMNS, RunResult, _seed_rngs
+from auv_env.runner import BASE_COLUMNS, RunResult, _seed_rngs
 from auv_env.scenario.sweep import RunSpec
 from auv_env.tabulate import tabulate_disturbance, tabulate_signal
 from controllers import batched
@@ -362,7 +363,7 @@ class _Batch:
             from auv_env import model as model_lib
 
             parts = model_lib.HYDRO_PARTS if not loop_plant else list(plant.plants[0].hydro_parts())
-            hydro_names = [f"hydro.{part}.{ax}" for part in parts for ax in _AXES]
+            hydro_names = [c.name for c in hydro_columns(list(parts))]
         fin_limits = plant.fin_limits
         for i in np.flatnonzero(active):
             i = int(i)

@@ -33,6 +33,7 @@ from collections.abc import Mapping
 import numpy as np
 from dm_control import mjcf
 
+from auv_env import columns as columns_lib
 from auv_env import paths
 
 #: the sea-floor geom's name (in scene.xml, and when added to the bare vehicle)
@@ -42,17 +43,7 @@ SURFACE_GEOM = "water_surface"
 #: the still-water surface's NED depth [m] (the plugin's free surface is the MuJoCo plane z = 0)
 SURFACE_DEPTH = 0.0
 #: env.* columns, in order
-COLUMNS = (
-    "env.eta",
-    "env.submerged_fraction",
-    "env.hull_top",
-    "env.broached",
-    "env.floating",
-    "env.floor_contact",
-    "env.wave_n",
-    "env.wave_e",
-    "env.wave_d",
-)
+COLUMNS = tuple(c.name for c in columns_lib.ENV)
 #: layout of the plugin sensor's environment block (after 8 parts x 6, 3 applied values, 6 wave force)
 ENV_OFFSET = 57
 ENV_FIELDS = (

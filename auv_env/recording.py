@@ -24,6 +24,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from auv_env import columns as columns_lib
 from auv_env import frames
 from auv_env import model as model_lib
 
@@ -32,23 +33,9 @@ TIMELINE = "sim_time"
 #: default application id; a sweep passes its scenario name so its runs open side by side
 DEFAULT_APPLICATION_ID = "auv-testbed"
 
-#: time-series groups: entity folder -> (column, series label) pairs, in plotting order
-PLOT_GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
-    "depth": (("z", "z [m]"), ("z_ref", "z_ref [m]")),
-    "attitude": (("phi", "phi [rad]"), ("theta", "theta [rad]"), ("psi", "psi (unwrapped) [rad]"),
-                 ("psi_ref", "psi_ref (unwrapped) [rad]")),
-    "velocity": (("u", "u [m/s]"), ("v", "v [m/s]"), ("w", "w [m/s]"), ("u_ref", "u_ref [m/s]"),
-                 ("z_dot", "z_dot [m/s]")),
-    "rates": (("p", "p [rad/s]"), ("q", "q [rad/s]"), ("r", "r [rad/s]")),
-    "fins": (("delta_s", "delta_s [rad]"), ("delta_s_cmd", "delta_s_cmd [rad]"),
-             ("delta_r", "delta_r [rad]"), ("delta_r_cmd", "delta_r_cmd [rad]")),
-    "thrust": (("thrust", "thrust [N]"), ("thrust_cmd", "thrust_cmd [N]")),
-    "disturbance": (("d_out", "D_out [N m]"),),
-    "current": (("current_n", "north [m/s]"), ("current_e", "east [m/s]"), ("current_d", "down [m/s]")),
-    "acceleration": (("u_dot", "u_dot [m/s^2]"), ("v_dot", "v_dot [m/s^2]"), ("w_dot", "w_dot [m/s^2]"),
-                     ("p_dot", "p_dot [rad/s^2]"), ("q_dot", "q_dot [rad/s^2]"),
-                     ("r_dot", "r_dot [rad/s^2]")),
-}
+#: time-series groups: entity folder -> (column, series label) pairs, in plotting order (from the
+#: column table, :func:`auv_env.columns.plot_groups`)
+PLOT_GROUPS: dict[str, tuple[tuple[str, str], ...]] = columns_lib.plot_groups()
 #: the controller signal whose last name part is this is logged as the D_out estimate
 D_OUT_ESTIMATE = "D_out_hat"
 
@@ -79,9 +66,6 @@ ENTITY_DOCS: dict[str, str] = {
     "/plots/<prefix>/<name>": "Scalars, any other column <prefix>.<name> (e.g. diag.w); undotted: other",
     "/camera/<name>": "EncodedImage (JPEG) from headless rendering at the camera rate",
 }
-
-_AXES = model_lib.AXES
-
 
 # ------------------------------------------------------------------------------------------------
 # Vehicle geometry from the compiled MJCF
@@ -276,7 +260,8 @@ def _log_plots(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[st
             groups["controller"].append(folder)
     for c in ctrl:
         if c.rsplit(".", 1)[-1] == D_OUT_ESTIMATE:
-            _scalar_series(rec, "/plots/disturbance/d_out_hat", time, columns[c], f"{c[5:]} [N m]",
+            _scalar_series(rec, "/plots/disturbance/d_out_hat", time, columns[c],
+                           f"{c[5:]} [{columns_lib.unit('d_out')}]",
                            style=style)
             break
     parts = []
@@ -286,11 +271,11 @@ def _log_plots(rec: rr.RecordingStream, time: rr.TimeColumn, columns: Mapping[st
             if part not in parts:
                 parts.append(part)
     for part in parts:
-        keys = [f"hydro.{part}.{ax}" for ax in _AXES]
+        keys = [c.name for c in columns_lib.hydro_columns([part])]
         if all(k in columns for k in keys):
             vals = np.stack([np.asarray(columns[k], dtype=float) for k in keys], axis=1)
             _scalar_series(rec, f"/plots/hydro/{part}", time, vals,
-                           [f"{ax} [{'N' if i < 3 else 'N m'}]" for i, ax in enumerate(_AXES)], style=style)
+                           [f"{ax} [{u}]" for ax, u in columns_lib.AXIS_UNITS.items()], style=style)
             groups.setdefault("hydro", []).append(f"/plots/hydro/{part}")
     # any other column (e.g. diag.* diagnostics): /plots/<prefix>/<name>, one panel per prefix
     known = {"t"} | {col for entries in PLOT_GROUPS.values() for col, _ in entries}

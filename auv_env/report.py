@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_env import outputs, plotting
+from auv_env import columns, outputs, plotting
 
 #: units of the runner's metrics (see auv_env.metrics.compute_metrics)
 METRIC_UNITS = {
@@ -168,12 +168,10 @@ def run_figure_set(
 
     fig, ax = plotting.figure(3)
     ax = ax[:, 0]
-    for a, (name, label, unit) in zip(
-        ax, (("w", "w [m/s]", "m/s"), ("theta", "theta [rad]", "rad"), ("q", "q [rad/s]", "rad/s"))
-    ):
+    for a, name in zip(ax, ("w", "theta", "q")):
         a.plot(t, cols[name], lw=1.2)
-        plotting.clip_axis(a, t, {name: cols[name]}, unit, include=(0.0,))
-        a.set_ylabel(label)
+        plotting.clip_axis(a, t, {name: cols[name]}, columns.unit(name), include=(0.0,))
+        a.set_ylabel(columns.lookup(name).plot_label)
         a.grid(alpha=0.3)
     plotting.degrees_twin(ax[1])
     plotting.degrees_twin(ax[2])
@@ -204,11 +202,12 @@ def run_figure_set(
     fig, ax = plotting.figure(3)
     ax = ax[:, 0]
     rows = (
-        ("delta_s", "rad", (-lim["fin_limit"], lim["fin_limit"]), "fin limit"),
-        ("delta_r", "rad", (-lim["fin_limit"], lim["fin_limit"]), "fin limit"),
-        ("thrust", "N", lim["thrust"], "thrust limits"),
+        ("delta_s", (-lim["fin_limit"], lim["fin_limit"]), "fin limit"),
+        ("delta_r", (-lim["fin_limit"], lim["fin_limit"]), "fin limit"),
+        ("thrust", lim["thrust"], "thrust limits"),
     )
-    for a, (name, unit, (lo, hi), what) in zip(ax, rows):
+    for a, (name, (lo, hi), what) in zip(ax, rows):
+        unit = columns.unit(name)
         a.plot(t, cols[f"{name}_cmd"], "C1", lw=0.8, alpha=0.8, label="commanded")
         a.plot(t, cols[name], "C0", lw=1.2, label="applied")
         plotting.limit_lines(a, lo, hi, what)

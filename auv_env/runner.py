@@ -18,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from auv_env import metrics as metrics_lib
+from auv_env.columns import BASE_COLUMNS, hydro_columns
 from auv_env.contracts import CHANNELS, Measurement, Reference
 from auv_env.disturbances import DisturbanceSource, MeasurementNoise
 from auv_env.plants.base import (
@@ -36,30 +37,6 @@ from controllers.base import Controller
 
 #: the columns of the state (x ... r) and of the applied command (delta_s, delta_r, thrust)
 STATE_AND_APPLIED = (*STATE_NAMES, *CHANNELS)
-#: the fixed columns of a run, in order
-BASE_COLUMNS = (
-    "t",
-    *STATE_NAMES,
-    "u_dot",
-    "v_dot",
-    "w_dot",
-    "p_dot",
-    "q_dot",
-    "r_dot",
-    "z_dot",
-    *CHANNELS,
-    "delta_s_cmd",
-    "delta_r_cmd",
-    "thrust_cmd",
-    "z_ref",
-    "psi_ref",
-    "u_ref",
-    "d_out",
-    "current_n",
-    "current_e",
-    "current_d",
-)
-_AXES = ("X", "Y", "Z", "K", "M", "N")
 
 
 @dataclasses.dataclass
@@ -120,7 +97,7 @@ def _extra_logs(plant, n: int, log_hydro: bool):  # noqa: ANN001, ANN202
         (hydro names, hydro block, env reader or None, env names, env block); the ``env.*``
         columns (water surface, floor, waves) come from plants that model the sea.
     """
-    hydro_names = [f"hydro.{part}.{ax}" for part in plant.hydro_parts() for ax in _AXES] if log_hydro else []
+    hydro_names = [c.name for c in hydro_columns(list(plant.hydro_parts()))] if log_hydro else []
     env_of = getattr(plant, "environment", None)
     env_names = list(env_of()) if env_of is not None else []
     hydro_log = np.full((n, len(hydro_names)), np.nan)
