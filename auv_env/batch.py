@@ -34,7 +34,6 @@ import collections
 import contextlib
 import ctypes
 import dataclasses
-import io
 import math
 import multiprocessing
 import multiprocessing.connection
@@ -539,8 +538,6 @@ def execute_remote(
     a run still going then is reported with a None summary, and the client retries it alone (a
     batch of one that times out is recorded as timed out). The stuck thread stays in the worker.
     """
-    import pyarrow.parquet as pq
-
     import auv_env.plants.mujoco6dof  # noqa: F401 (imported before the clocks start: a fresh
     import auv_env.plants.reduced3  # noqa: F401   worker's imports are not the run's time)
     from auv_env.scenario import build  # noqa: F401
@@ -552,11 +549,7 @@ def execute_remote(
     results: dict[str, tuple[dict[str, Any], bytes | None]] = {}
 
     def on_result(spec: RunSpec, summary: dict, columns: dict | None) -> None:
-        data = None
-        if columns is not None:
-            buf = io.BytesIO()
-            pq.write_table(outputs.timeseries_table(columns, {"run_id": spec.run_id}), buf)
-            data = buf.getvalue()
+        data = outputs.encode_timeseries(columns, spec.run_id) if columns is not None else None
         results[spec.run_id] = (summary, data)
 
     def work() -> None:

@@ -23,6 +23,7 @@ import contextlib
 import fcntl
 import hashlib
 import importlib.metadata
+import io
 import json
 import math
 import os
@@ -272,6 +273,25 @@ def timeseries_table(columns: Mapping[str, np.ndarray], metadata: Mapping[str, s
     return table
 
 
+def _run_table(columns: Mapping[str, np.ndarray], run_id: str) -> Any:
+    """The table of a run's ``timeseries.parquet``: its columns, and its id in the schema metadata."""
+    return timeseries_table(columns, {"run_id": run_id})
+
+
+def encode_timeseries(columns: Mapping[str, np.ndarray], run_id: str) -> bytes:
+    """A run's ``timeseries.parquet`` as bytes, for a process that does not write the files.
+
+    A cluster worker sends these to the process that writes the run (:func:`write_run`'s
+    ``timeseries_bytes``): the file is then byte for byte the one :func:`write_run` writes from
+    the columns.
+    """
+    import pyarrow.parquet as pq
+
+    buf = io.BytesIO()
+    pq.write_table(_run_table(columns, run_id), buf)
+    return buf.getvalue()
+
+
 def write_run(
     out_dir: str | os.PathLike,
     run_id: str,
@@ -279,46 +299,67 @@ def write_run(
     columns: Mapping[str, np.ndarray] | None,
     timeseries_bytes: bytes | None = None,
 ) -> dict[str, Any]:
-    """Writes one run's files: ``timeseries.parquet`` (if ``columns``), then ``summary.json``.
+    """Writes one run's files: the one output pipeline of every executor (in process, workers, Dask).
 
-    The files are written into a temporary folder and swapped in when complete: an existing
-    folder of the same run is replaced only by a complete new one (a kill at any moment leaves
-    the old run or the new one, never a mix).
+    The protocol, in order (a kill at any moment leaves the old run or the new one, never a mix):
+
+    1. stage: a fresh folder ``.<run id>.<pid>.tmp`` beside the run's folder;
+    2. data: ``timeseries.parquet`` (if ``columns`` or ``timeseries_bytes``), then the files
+       derived from it (``run.rrd`` when ``logging.rerun`` is set), each written atomically;
+    3. commit: ``summary.json`` last, with ``files`` (size and SHA-256 of every other file): a
+       summary with a status marks the run complete, and :func:`verify_run` checks the files
+       against it;
+    4. swap: the staging folder replaces the run's folder (:func:`_swap_in`); on any error the
+       staging folder is removed and an existing run folder stays as it was.
 
     Args:
         out_dir: the output folder.
         run_id: the run's id (its folder name).
         summary: the content of ``summary.json`` (see :func:`make_summary`).
         columns: the time series, or None not to write them.
-        timeseries_bytes: the time series already encoded as Parquet (instead of ``columns``).
+        timeseries_bytes: the time series already encoded by :func:`encode_timeseries` (instead
+            of ``columns``).
 
     Returns:
         The summary as written, with ``files`` (name -> size and SHA-256) added.
     """
     final = run_dir(out_dir, run_id)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    d = final.with_name(f".{run_id}.{os.getpid()}.tmp")
-    if d.exists():
-        shutil.rmtree(d)
-    d.mkdir()
-    try:
+    with _staged(final) as stage:
         if timeseries_bytes is not None:
-            atomic_write_bytes(d / TIMESERIES, timeseries_bytes)
+            atomic_write_bytes(stage / TIMESERIES, timeseries_bytes)
         elif columns is not None:
-            atomic_write_parquet(d / TIMESERIES, timeseries_table(columns, {"run_id": run_id}))
-        if (d / TIMESERIES).exists() and summary.get("settings", {}).get("logging", {}).get("rerun"):
+            atomic_write_parquet(stage / TIMESERIES, _run_table(columns, run_id))
+        if (stage / TIMESERIES).exists() and summary.get("settings", {}).get("logging", {}).get("rerun"):
             from auv_env import recording  # run.rrd (logging.rerun = true)
 
             if columns is None:
-                columns = read_timeseries(d)
-            recording.write_run_recording(d, run_id, summary["settings"], columns)
-        files = {p.name: file_record(p) for p in sorted(d.iterdir()) if p.is_file()}
-        written = {**summary, "files": files}
-        atomic_write_json(d / SUMMARY, written)
-        _swap_in(d, final)
+                columns = read_timeseries(stage)
+            recording.write_run_recording(stage, run_id, summary["settings"], columns)
+        written = _commit(stage, summary)
+    return written
+
+
+@contextlib.contextmanager
+def _staged(final: pathlib.Path) -> Iterator[pathlib.Path]:
+    """A fresh staging folder for the run at ``final``: swapped in if the block succeeds, else removed."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    stage = final.with_name(f".{final.name}.{os.getpid()}.tmp")
+    if stage.exists():
+        shutil.rmtree(stage)
+    stage.mkdir()
+    try:
+        yield stage
+        _swap_in(stage, final)
     finally:
-        if d.exists():
-            shutil.rmtree(d, ignore_errors=True)
+        if stage.exists():
+            shutil.rmtree(stage, ignore_errors=True)
+
+
+def _commit(stage: pathlib.Path, summary: Mapping[str, Any]) -> dict[str, Any]:
+    """Writes ``summary.json`` into ``stage``, last, with the manifest of every file written before it."""
+    files = {p.name: file_record(p) for p in sorted(stage.iterdir()) if p.is_file()}
+    written = {**summary, "files": files}
+    atomic_write_json(stage / SUMMARY, written)
     return written
 
 
@@ -547,6 +588,7 @@ __all__ = [
     "atomic_write_parquet",
     "check_run_name",
     "default_out_dir",
+    "encode_timeseries",
     "file_record",
     "make_summary",
     "read_summary",
