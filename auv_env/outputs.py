@@ -15,6 +15,10 @@ SHA-256 of every other file of the run (``files``); :func:`verify_run` checks th
 recomputes a run whose files were truncated or deleted since. Temporaries left by a killed
 process (``.<name>.<pid>.tmp``) are removed by :func:`remove_stale_temporaries` when a sweep
 starts again. :func:`sweep_lock` admits one sweep per output folder at a time.
+
+:func:`write_run` is the one output pipeline (stage, data, commit the summary last, swap in): the
+process that ran the run calls it with the columns, the Dask client with the bytes a worker made
+with :func:`encode_timeseries`; ``docs/outputs.md`` describes the protocol and every column.
 """
 
 from __future__ import annotations
