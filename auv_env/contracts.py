@@ -10,6 +10,11 @@ SNAME body axes (x forward, y starboard, z down), pitch positive nose up, SI uni
 - :class:`PlantState`: the plant's true state at one instant.
 - :class:`Measurement`: what the vehicle's sensors report (the controller's observation).
 - :class:`Reference`: the references at one sample, with the derivatives controllers need.
+
+The defaults of :class:`Command` (the nominal thrust) and :class:`InitialState` (the trim speed)
+are the default vehicle's (``models/remus100``), read from its model file; for another vehicle use
+its own (:meth:`auv_env.vehicle.Vehicle.nominal_command`, :meth:`~auv_env.vehicle.Vehicle.trim_state`;
+``Plant.reset()`` without an argument starts at the plant's vehicle's trim state).
 """
 
 from __future__ import annotations
@@ -18,6 +23,11 @@ import dataclasses
 from typing import ClassVar
 
 import numpy as np
+
+from auv_env.vehicle import load_vehicle
+
+#: the default vehicle, whose nominal values are the defaults below (read from its model file)
+_DEFAULT_VEHICLE = load_vehicle()
 
 #: the actuator channels of a :class:`Command`
 CHANNELS = ("delta_s", "delta_r", "thrust")
@@ -30,12 +40,13 @@ class Command:
     Attributes:
         delta_s: stern-plane deflection [rad]; positive gives a nose-down pitch moment.
         delta_r: rudder deflection [rad].
-        thrust: propeller thrust [N] along body x.
+        thrust: propeller thrust [N] along body x (default: the default vehicle's nominal thrust
+            X_prop).
     """
 
     delta_s: float = 0.0
     delta_r: float = 0.0
-    thrust: float = 3.86
+    thrust: float = _DEFAULT_VEHICLE.nominal_thrust
 
     def as_array(self) -> np.ndarray:
         """(delta_s [rad], delta_r [rad], thrust [N]) as one array."""
@@ -62,12 +73,13 @@ class InitialState:
     Attributes:
         position_ned: body-origin position (x north, y east, z depth) [m].
         euler: (phi, theta, psi) roll, pitch (nose up positive), yaw [rad].
-        nu: body velocities (u, v, w) [m/s] and rates (p, q, r) [rad/s].
+        nu: body velocities (u, v, w) [m/s] and rates (p, q, r) [rad/s] (default: the default
+            vehicle's trim state, its ``trim`` keyframe).
     """
 
     position_ned: tuple[float, float, float] = (0.0, 0.0, 5.0)
     euler: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    nu: tuple[float, float, float, float, float, float] = (1.5436, 0.0, 0.0, 0.0, 0.0, 0.0)
+    nu: tuple[float, float, float, float, float, float] = _DEFAULT_VEHICLE.trim_nu
 
 
 @dataclasses.dataclass(frozen=True)

@@ -13,6 +13,8 @@ Quaternions are (w, x, y, z) and rotate body vectors into the world frame.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: rotation between NED and the MuJoCo world (its own inverse): a half turn about x
@@ -107,3 +109,47 @@ def body_acceleration(R_mj: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> n
     v_b = R_mj.T @ qvel[:3]
     omega = qvel[3:6]
     return np.concatenate([R_mj.T @ qacc[:3] - np.cross(omega, v_b), qacc[3:6]])
+
+
+def state_row(
+    time: float, qpos: list[float], qvel: list[float], qacc: list[float], xmat: list[float]
+) -> tuple[float, ...]:
+    """The vehicle's state in the paper's frames from its free joint, as plain floats.
+
+    Plain floats, not arrays: a plant reads this once per control period, where numpy's per-call
+    cost would dominate.
+
+    Args:
+        time: simulation time [s].
+        qpos: free-joint qpos (MuJoCo world position [m], world quaternion w, x, y, z).
+        qvel: free-joint qvel (world linear [m/s], body angular [rad/s]).
+        qacc: free-joint qacc (world linear [m/s^2], body angular [rad/s^2]).
+        xmat: the body's rotation matrix (body to MuJoCo world), row-major, 9 values.
+
+    Returns:
+        (t, x, y, z, phi, theta, psi, u, v, w, p, q, r, u_dot ... r_dot, x_dot, y_dot, z_dot, quaternion
+        w, x, y, z): NED position [m], ZYX Euler angles [rad], SNAME body velocities [m/s, rad/s],
+        their derivatives, the NED velocity [m/s] and the body-to-NED quaternion (w >= 0).
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat
+    x, y, z, qw, qx, qy, qz = qpos[0:7]
+    vx, vy, vz, p, q, r = qvel
+    ax, ay, az, pd, qd, rd = qacc
+    # body velocity and acceleration: R^T v, R^T a - omega x v_b
+    u = r00 * vx + r10 * vy + r20 * vz
+    v = r01 * vx + r11 * vy + r21 * vz
+    w = r02 * vx + r12 * vy + r22 * vz
+    ud = r00 * ax + r10 * ay + r20 * az - (q * w - r * v)
+    vd = r01 * ax + r11 * ay + r21 * az - (r * u - p * w)
+    wd = r02 * ax + r12 * ay + r22 * az - (p * v - q * u)
+    # NED quaternion = (0 1 0 0) * q_mj, see quat_mj_to_ned
+    nw, nx, ny, nz = -qx, qw, -qz, qy
+    if nw < 0:
+        nw, nx, ny, nz = -nw, -nx, -ny, -nz
+    phi = math.atan2(2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
+    theta = math.asin(max(-1.0, min(1.0, 2 * (nw * ny - nz * nx))))
+    psi = math.atan2(2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
+    return (
+        float(time), x, -y, -z, phi, theta, psi, u, v, w, p, q, r,
+        ud, vd, wd, pd, qd, rd, vx, -vy, -vz, nw, nx, ny, nz,
+    )  # fmt: skip

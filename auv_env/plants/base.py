@@ -40,8 +40,6 @@ class PlantDivergedError(RuntimeError):
         self.state = np.asarray(state, dtype=float).copy()
 
 
-
-
 class Plant(abc.ABC):
     """A vehicle model that can be reset and advanced under a command."""
 
@@ -54,8 +52,8 @@ class Plant(abc.ABC):
         """Physics step [s]; a control period must be a whole multiple of it."""
 
     @abc.abstractmethod
-    def reset(self, initial: InitialState = InitialState()) -> PlantState:
-        """Reset to ``initial`` at t = 0 and return the state."""
+    def reset(self, initial: InitialState | None = None) -> PlantState:
+        """Reset to ``initial`` at t = 0 (None: the plant's vehicle's trim state) and return the state."""
 
     @abc.abstractmethod
     def advance(

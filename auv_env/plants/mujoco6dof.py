@@ -15,6 +15,7 @@ from dm_control import mjcf
 
 from auv_env import environment, frames
 from auv_env import model as model_lib
+from auv_env.physics import VehiclePhysics
 from auv_env.plants.base import (
     Command,
     Disturbance,
@@ -24,6 +25,7 @@ from auv_env.plants.base import (
     PlantState,
     steps_for,
 )
+from auv_env.vehicle import Vehicle, load_vehicle
 from auv_env.waves import WaveField
 
 #: a state beyond these bounds is reported as diverged (the vehicle has left any sane regime)
@@ -38,17 +40,22 @@ _BAD = (
 )
 
 
+#: ``fin_limit`` default: the vehicle's own limit, from its model file
+VEHICLE_LIMIT = "vehicle"
+
+
 def _limit(value: float | None) -> float:
     return math.inf if value is None else float(value)
 
 
 class Mujoco6DOF(Plant):
-    """REMUS 100 in MuJoCo with every term of Prestero's combined model.
+    """A vehicle (default the REMUS 100) in MuJoCo with every term of Prestero's combined model.
 
     Args:
         timestep: physics step [s].
         integrator: ``RK4`` (default), ``Euler``, ``implicit`` or ``implicitfast``.
-        fin_limit: fin deflection limit [rad]; None or inf for unlimited fins.
+        fin_limit: fin deflection limit [rad]; None or inf for unlimited fins; ``"vehicle"`` (the
+            default): the vehicle's, from its model file.
         fin_tau: first-order lag time constant of the fins [s]; 0 for none.
         fin_rate: fin rate limit [rad/s]; inf for none.
         thrust_limits: (min, max) thrust [N]; None keeps the model file's values.
@@ -59,6 +66,13 @@ class Mujoco6DOF(Plant):
         surface: a free surface at NED depth 0 (the plugin's ``surface`` key); False: unbounded water.
         floor_depth: NED depth [m] of a rigid sea floor (MuJoCo contacts); None: no floor.
         waves: the wave field (:mod:`auv_env.waves`); None: calm water.
+        vehicle: the vehicle (a :class:`~auv_env.vehicle.Vehicle`, or a name or folder for
+            :func:`~auv_env.vehicle.load_vehicle`); None: the default vehicle (``models/remus100``).
+
+    Attributes:
+        vehicle: the vehicle with this plant's settings and overrides applied (its numbers are the
+            ones the plugin uses: fin and thrust limits, coefficients).
+        physics: the named access to the model and data (:class:`~auv_env.physics.VehiclePhysics`).
     """
 
     kind = "mujoco6dof"
@@ -67,7 +81,7 @@ class Mujoco6DOF(Plant):
         self,
         timestep: float = 0.005,
         integrator: str = "RK4",
-        fin_limit: float | None = 0.2374,
+        fin_limit: float | str | None = VEHICLE_LIMIT,
         fin_tau: float = 0.0,
         fin_rate: float | None = math.inf,
         thrust_limits: tuple[float, float] | None = None,
@@ -77,9 +91,11 @@ class Mujoco6DOF(Plant):
         surface: bool = True,
         floor_depth: float | None = None,
         waves: WaveField | None = None,
+        vehicle: Vehicle | str | None = None,
     ):
+        base = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
         cfg: dict[str, float | str] = {
-            "fin_limit": _limit(fin_limit),
+            "fin_limit": base.fin_limit if fin_limit == VEHICLE_LIMIT else _limit(fin_limit),
             "fin_tau": float(fin_tau),
             "fin_rate": _limit(fin_rate),
         }
@@ -89,34 +105,27 @@ class Mujoco6DOF(Plant):
         if waves is not None and waves.n:
             cfg["waves"] = waves.config()
         cfg.update(overrides or {})
+        self.vehicle = base.with_overrides(cfg)
         self.mjcf_root = model_lib.compose(
-            scene=scene, timestep=timestep, integrator=integrator, overrides=cfg
+            scene=scene, timestep=timestep, integrator=integrator, overrides=cfg,
+            path=base.scene if scene else base.mjcf,
         )
         if floor_depth is not None and math.isfinite(floor_depth):
             environment.add_floor(self.mjcf_root, float(floor_depth))
         if edit is not None:
             edit(self.mjcf_root)
         self.model = model_lib.compile_model(self.mjcf_root)
-        self._fin_limit = float(model_lib.plugin_config(self.mjcf_root)["fin_limit"].value)
         self.data = mujoco.MjData(self.model)
+        self.physics = phys = VehiclePhysics(self.model, self.data, self.vehicle)
+        self._fin_limit = self.vehicle.fin_limit
+        self._body = phys.body_id
         m = self.model
-        self._body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, model_lib.VEHICLE_BODY)
-        self._act = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in model_lib.ACTUATORS]
-        sensor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")
-        adr = m.sensor_adr[sensor]
-        self._parts_flat = self.data.sensordata[adr : adr + 6 * len(model_lib.HYDRO_PARTS)]
+        self._parts_flat = phys.sensor["parts"]
         self._parts = self._parts_flat.reshape(-1, 6)
-        self._applied = self.data.sensordata[
-            adr + 6 * len(model_lib.HYDRO_PARTS) : adr + 6 * len(model_lib.HYDRO_PARTS) + 3
-        ]
-        self._wave_force = self.data.sensordata[
-            adr + environment.WAVE_FORCE_OFFSET : adr + environment.WAVE_FORCE_OFFSET + 6
-        ]
-        self._env = self.data.sensordata[
-            adr + environment.ENV_OFFSET : adr + environment.ENV_OFFSET + len(environment.ENV_FIELDS)
-        ]
-        cfg_now = model_lib.plugin_config(self.mjcf_root)
-        self._weight, self._buoyancy = float(cfg_now["W"].value), float(cfg_now["B"].value)
+        self._applied = phys.sensor["applied"]
+        self._wave_force = phys.sensor["wave_force"]
+        self._env = phys.sensor["environment"]
+        self._weight, self._buoyancy = self.vehicle.coef["W"], self.vehicle.coef["B"]
         self._floor_geom = (
             mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, environment.FLOOR_GEOM)
             if environment.floor_depth(m) is not None
@@ -124,23 +133,9 @@ class Mujoco6DOF(Plant):
         )
         self.waves = waves
         self._has_waves = waves is not None and waves.n > 0
-        # fin bodies, their actuator, turning axis, rest quaternion (identity: checked below)
-        self._fins = [
-            (
-                mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name),
-                model_lib.ACTUATORS.index(act),
-                axis,
-                m.body_quat[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)].copy(),
-            )
-            for name, (act, axis) in model_lib.FIN_BODIES.items()
-        ]
-        if any(not np.array_equal(q0, (1, 0, 0, 0)) for *_, q0 in self._fins):
-            raise ValueError("fin bodies must have the identity rest orientation in the MJCF")
         self._state: PlantState | None = None
         self._row: tuple[float, ...] = ()
         self._warnings = [(self.data.warning[kind], what) for kind, what in _BAD]  # live views
-        self._fin_quats = [(m.body_quat[body], act, axis) for body, act, axis, _ in self._fins]  # views
-        self._fin_shown: tuple[float, float] | None = None
         self.reset()
 
     # ---------------------------------------------------------------------------------------
@@ -149,21 +144,13 @@ class Mujoco6DOF(Plant):
         """MuJoCo's physics step [s] (``model.opt.timestep``)."""
         return float(self.model.opt.timestep)
 
-    def reset(self, initial: InitialState = InitialState()) -> PlantState:
-        """Resets MuJoCo's data to ``initial`` (paper frames) at t = 0, nominal command, no disturbance."""
-        m, d = self.model, self.data
-        mujoco.mj_resetData(m, d)
-        q_ned = frames.quat_from_euler(*initial.euler)
-        q_mj = frames.quat_ned_to_mj(q_ned)
-        d.qpos[0:3] = frames.ned_to_mj_vec(initial.position_ned)
-        d.qpos[3:7] = q_mj
-        R = np.empty(9)
-        mujoco.mju_quat2Mat(R, q_mj)
-        d.qvel[0:6] = frames.free_qvel(R.reshape(3, 3), initial.nu)
-        d.ctrl[self._act] = Command().as_array()
-        self._set_disturbance(Disturbance())
-        mujoco.mj_forward(m, d)
-        self._update_fins()
+    def reset(self, initial: InitialState | None = None) -> PlantState:
+        """Resets MuJoCo's data to ``initial`` (paper frames; None: the vehicle's trim state) at t = 0.
+
+        The actuators hold the vehicle's nominal command (fins at zero, the nominal thrust); no
+        disturbance.
+        """
+        self.physics.reset(initial)
         self._row = self._read_row()
         self._state = None
         return self.state
@@ -187,7 +174,7 @@ class Mujoco6DOF(Plant):
         t0, before = d.time, self._row
         if not all(math.isfinite(c) for c in cmd):
             raise PlantDivergedError(f"non-finite command {Command(*cmd)}", t0, np.array(before[1:13]))
-        d.ctrl[self._act] = cmd
+        d.ctrl[self.physics.actuator_ids] = cmd
         return t0, before
 
     def _finish_advance(self, t0: float, before: tuple[float, ...]) -> PlantState:
@@ -245,11 +232,10 @@ class Mujoco6DOF(Plant):
         n, t_start, before = self._start_advance(duration, command)
         dt = self.timestep
         m, d = self.model, self.data
-        userdata = d.userdata
+        set_disturbance = self.physics.set_disturbance
         for j in range(n):
             dist = disturbance_at(t0 + j * dt)
-            userdata[0:3] = dist.current_ned
-            userdata[7] = dist.d_out
+            set_disturbance(dist.d_out, dist.current_ned)
             mujoco.mj_step(m, d)
         return self._finish_advance(t_start, before)
 
@@ -330,10 +316,7 @@ class Mujoco6DOF(Plant):
 
     # ---------------------------------------------------------------------------------------
     def _set_disturbance(self, dist: Disturbance) -> None:
-        d = self.data
-        d.userdata[model_lib.USERDATA_CURRENT] = dist.current_ned
-        # D_out: a pure moment about body y, applied by the plugin in the body frame at every stage
-        d.userdata[7] = dist.d_out
+        self.physics.set_disturbance(dist.d_out, dist.current_ned)
 
     def _raw(self) -> np.ndarray:
         """MuJoCo's qpos and qvel (MuJoCo frames), for states that cannot be converted."""
@@ -355,16 +338,7 @@ class Mujoco6DOF(Plant):
 
     def _update_fins(self) -> None:
         """Turns the welded, massless fin bodies to the applied angles (visual only)."""
-        applied = tuple(self._applied[0:2].tolist())
-        if applied == self._fin_shown:
-            return
-        self._fin_shown = applied
-        # the fin bodies' rest orientation is the identity: the turned quaternion is (cos, 0.., sin, ..)
-        turns = [(math.cos(0.5 * a), math.sin(0.5 * a)) for a in applied]
-        for quat, act, axis in self._fin_quats:
-            vals = [turns[act][0], 0.0, 0.0, 0.0]
-            vals[1 + axis] = turns[act][1]
-            quat[:] = vals
+        self.physics.show_applied_fins()
 
     def _read_state(self) -> PlantState:
         self._row = self._read_row()
@@ -374,27 +348,6 @@ class Mujoco6DOF(Plant):
     def _read_row(self) -> tuple[float, ...]:
         # plain floats: this runs once per control period and numpy's per-call cost dominates
         d = self.data
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = d.xmat[self._body].tolist()
         self._qpos_list = qpos = d.qpos.tolist()
         self._qvel_list = qvel = d.qvel[0:6].tolist()
-        x, y, z, qw, qx, qy, qz = qpos[0:7]
-        vx, vy, vz, p, q, r = qvel
-        ax, ay, az, pd, qd, rd = d.qacc[0:6].tolist()
-        # body velocity and acceleration: R^T v, R^T a - omega x v_b
-        u = r00 * vx + r10 * vy + r20 * vz
-        v = r01 * vx + r11 * vy + r21 * vz
-        w = r02 * vx + r12 * vy + r22 * vz
-        ud = r00 * ax + r10 * ay + r20 * az - (q * w - r * v)
-        vd = r01 * ax + r11 * ay + r21 * az - (r * u - p * w)
-        wd = r02 * ax + r12 * ay + r22 * az - (p * v - q * u)
-        # NED quaternion = (0 1 0 0) * q_mj, see frames.quat_mj_to_ned
-        nw, nx, ny, nz = -qx, qw, -qz, qy
-        if nw < 0:
-            nw, nx, ny, nz = -nw, -nx, -ny, -nz
-        phi = math.atan2(2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
-        theta = math.asin(max(-1.0, min(1.0, 2 * (nw * ny - nz * nx))))
-        psi = math.atan2(2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
-        return (
-            float(d.time), x, -y, -z, phi, theta, psi, u, v, w, p, q, r,
-            ud, vd, wd, pd, qd, rd, vx, -vy, -vz, nw, nx, ny, nz,
-        )  # fmt: skip
+        return frames.state_row(d.time, qpos, qvel, d.qacc[0:6].tolist(), d.xmat[self._body].tolist())

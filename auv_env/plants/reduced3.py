@@ -34,7 +34,7 @@ from auv_env.plants.base import (
     PlantState,
     steps_for,
 )
-from auv_env.vehicle import VehicleParams, load_vehicle_params
+from auv_env.vehicle import Vehicle, VehicleParams, load_vehicle, load_vehicle_params
 
 #: a pitch rate beyond this is reported as diverged [rad/s]
 MAX_RATE = 1.0e3
@@ -98,7 +98,9 @@ class Reduced3(Plant):
         timestep: RK4 step [s].
         U_c: constant surge speed [m/s] (the paper's 1.54).
         fin_limit: stern-plane limit [rad]; None or inf for an unlimited fin (the paper's case).
-        params: vehicle parameters (default: read from the model file).
+        params: vehicle parameters (default: those of ``vehicle``, read from its model file).
+        vehicle: the vehicle (a :class:`~auv_env.vehicle.Vehicle`, a name or a folder); None: the
+            default vehicle. Its nominal command is the applied command after a reset.
 
     The command and the disturbance are held constant over each ``advance``; the rudder and the
     thrust of a command have no effect (they are reported as applied, unchanged).
@@ -113,6 +115,7 @@ class Reduced3(Plant):
         U_c: float = 1.54,  # noqa: N803
         fin_limit: float | None = None,
         params: VehicleParams | None = None,
+        vehicle: Vehicle | str | None = None,
     ):
         if not (timestep > 0 and math.isfinite(timestep)):
             raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
@@ -123,10 +126,11 @@ class Reduced3(Plant):
             raise ValueError(f"fin_limit must be positive [rad] (None or inf: unlimited), got {fin_limit!r}")
         self._dt = float(timestep)
         self.fin_limit = limit
-        self.model = ReducedModel.from_params(U_c, params)
+        self.vehicle = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
+        self.model = ReducedModel.from_params(U_c, params if params is not None else self.vehicle.params)
         self._y = np.zeros(4)  # x, z, theta, q
         self._steps = 0
-        self._applied = Command()
+        self._applied = self.vehicle.nominal_command()
         self._d_out = 0.0
         self._state: PlantState | None = None
         self.reset()
@@ -142,13 +146,18 @@ class Reduced3(Plant):
         """Constant surge speed [m/s]."""
         return self.model.U_c
 
-    def reset(self, initial: InitialState = InitialState()) -> PlantState:
-        """Resets to ``initial``; only x, z, theta and q are used (u is U_c, w = 0)."""
+    def reset(self, initial: InitialState | None = None) -> PlantState:
+        """Resets to ``initial`` (None: the vehicle's trim state).
+
+        Only x, z, theta and q are used (u is U_c, w = 0).
+        """
+        if initial is None:
+            initial = self.vehicle.trim_state()
         self._steps = 0
         self._y = np.array(
             [initial.position_ned[0], initial.position_ned[2], initial.euler[1], initial.nu[4]], dtype=float
         )
-        self._applied = Command()
+        self._applied = self.vehicle.nominal_command()
         self._d_out = 0.0
         self._state = self._make_state()
         return self._state
