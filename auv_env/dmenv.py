@@ -23,12 +23,12 @@ from dm_control import mujoco as dm_mujoco
 from dm_control.rl import control
 from dm_env import specs
 
-from auv_env import frames
 from auv_env import model as model_lib
 from auv_env.contracts import InitialState
 from auv_env.disturbances import NOISE_CHANNELS as _NOISE_ORDER
 from auv_env.disturbances import DisturbanceSource, MeasurementNoise
-from auv_env.vehicle import load_vehicle_params
+from auv_env.physics import VehiclePhysics
+from auv_env.vehicle import Vehicle, load_vehicle
 
 #: observation keys the measurement noise acts on -> their channels (``disturbances.NOISE_CHANNELS``)
 _NOISY = {
@@ -41,51 +41,70 @@ _NOISY = {
 
 
 class AUVPhysics(dm_mujoco.Physics):
-    """dm_control Physics with accessors in the paper's frames, and a disturbance input.
+    """dm_control Physics with the vehicle's named access (paper frames) and a disturbance input.
 
+    The vehicle's reset, state read, plugin inputs and fins go through
+    :class:`~auv_env.physics.VehiclePhysics` (:attr:`vehicle_physics`), the same code as the plant.
     With :meth:`set_disturbance` given a source, every physics step first applies the source's
     disturbance at the step's start time (the water current, NED [m/s], and D_out [N m]), as the
     runner does.
     """
 
     _disturbance: DisturbanceSource | None = None
+    _vehicle: Vehicle | None = None
+    _vehicle_physics: VehiclePhysics | None = None
+
+    def set_vehicle(self, vehicle: Vehicle) -> None:
+        """The vehicle this model is (its descriptor, with the overrides it was compiled with)."""
+        self._vehicle = vehicle
+        self._vehicle_physics = None
+
+    @property
+    def vehicle_physics(self) -> VehiclePhysics:
+        """The named access to this physics' model and data (rebuilt if dm_control replaced the data)."""
+        vp = self._vehicle_physics
+        if vp is None or vp.data is not self.data.ptr or vp.model is not self.model.ptr:
+            if self._vehicle is None:
+                self._vehicle = load_vehicle()
+            vp = self._vehicle_physics = VehiclePhysics(self.model.ptr, self.data.ptr, self._vehicle)
+        return vp
 
     def set_disturbance(self, source: DisturbanceSource | None) -> None:
         """The disturbance source applied from the next step on (None: none)."""
         self._disturbance = source
-        self.data.userdata[model_lib.USERDATA_WRENCH] = 0.0
-        self.data.userdata[model_lib.USERDATA_CURRENT] = 0.0
+        self.vehicle_physics.clear_disturbance()
 
     def step(self, nstep: int = 1) -> None:
         """Advances ``nstep`` physics steps, sampling the disturbance at the start of each."""
+        vp = self.vehicle_physics
         if self._disturbance is None:
             super().step(nstep)
-            return
-        for _ in range(nstep):
-            dist = self._disturbance.at(float(self.data.time))
-            self.data.userdata[model_lib.USERDATA_CURRENT] = dist.current_ned
-            self.data.userdata[model_lib.USERDATA_WRENCH.start + 4] = dist.d_out  # M, about body y
-            super().step(1)
+        else:
+            for _ in range(nstep):
+                dist = self._disturbance.at(float(self.data.time))
+                vp.set_disturbance(dist.d_out, dist.current_ned)
+                super().step(1)
+        vp.show_applied_fins()
 
-    def _body(self) -> int:
-        return self.model.name2id(model_lib.VEHICLE_BODY, "body")
+    def state_row(self) -> tuple[float, ...]:
+        """The state in the paper's frames as plain floats (:func:`auv_env.frames.state_row`)."""
+        return self.vehicle_physics.state_row()
 
     def position_ned(self) -> np.ndarray:
         """Body-origin position, NED [m]."""
-        return frames.mj_to_ned_vec(self.data.qpos[0:3])
+        return np.array(self.state_row()[1:4])
 
     def euler(self) -> np.ndarray:
         """(phi, theta, psi) [rad]."""
-        return frames.euler_from_quat(frames.quat_mj_to_ned(self.data.qpos[3:7]))
+        return np.array(self.state_row()[4:7])
 
     def nu(self) -> np.ndarray:
         """Body velocities (u, v, w, p, q, r) [m/s, rad/s]."""
-        R = self.data.xmat[self._body()].reshape(3, 3)
-        return frames.body_velocity(R, self.data.qvel[0:6])
+        return np.array(self.state_row()[7:13])
 
     def depth_rate(self) -> float:
         """dz/dt [m/s], positive descending."""
-        return float(-self.data.qvel[2])
+        return self.state_row()[21]
 
 
 class DepthTrackingTask(control.Task):
@@ -93,7 +112,7 @@ class DepthTrackingTask(control.Task):
 
     Args:
         depth_ref: z_ref(t) [m], NED (positive down).
-        initial: initial state in the paper's frames.
+        initial: initial state in the paper's frames (None: the vehicle's trim state).
         fin_limit: action bound for both fins [rad] (the plant applies its own limits too); None:
             the vehicle's, from its model file.
         thrust_range: action bounds for thrust [N]; None: the vehicle's ``thrust_min``, ``thrust_max``.
@@ -101,26 +120,29 @@ class DepthTrackingTask(control.Task):
         noise: measurement noise added to the observations (None: none).
         seed: seeds the noise and stochastic disturbances of the first episode as ``auv run`` with
             this seed does; later episodes use seeds derived from it.
+        vehicle: the vehicle (its limits, trim state and nominal thrust); None: the default vehicle.
     """
 
     def __init__(
         self,
         depth_ref: Callable[[float], float] = lambda t: 5.0,
-        initial: InitialState = InitialState(),
+        initial: InitialState | None = None,
         fin_limit: float | None = None,
         thrust_range: tuple[float, float] | None = None,
         disturbance: DisturbanceSource | None = None,
         noise: MeasurementNoise | None = None,
         seed: int = 0,
+        vehicle: Vehicle | None = None,
     ):
-        vehicle = load_vehicle_params()
+        vehicle = vehicle if vehicle is not None else load_vehicle()
+        self.vehicle = vehicle
         self._depth_ref = depth_ref
-        self._initial = initial
+        self._initial = initial if initial is not None else vehicle.trim_state()
         self._fin_limit = float(vehicle.fin_limit if fin_limit is None else fin_limit)
         if thrust_range is None:
-            thrust_range = (vehicle.coef["thrust_min"], vehicle.coef["thrust_max"])
+            thrust_range = vehicle.thrust_limits
         self._thrust_range = (float(thrust_range[0]), float(thrust_range[1]))
-        self._nominal = (0.0, 0.0, vehicle.coef["X_prop"])
+        self._nominal = vehicle.nominal_command().as_array()
         self._disturbance = disturbance
         self._noise = noise
         self._seed = int(seed)
@@ -141,14 +163,8 @@ class DepthTrackingTask(control.Task):
         if self._disturbance is not None:
             self._disturbance.reset(dist_rng)
         physics.set_disturbance(self._disturbance)
-        i = self._initial
-        with physics.reset_context():
-            q_mj = frames.quat_ned_to_mj(frames.quat_from_euler(*i.euler))
-            physics.data.qpos[0:3] = frames.ned_to_mj_vec(i.position_ned)
-            physics.data.qpos[3:7] = q_mj
-            R = frames.rotation_from_euler(*i.euler)
-            physics.data.qvel[0:6] = frames.free_qvel(frames.R_NED_MJ @ R, i.nu)
-            physics.data.ctrl[:] = self._nominal
+        with physics.reset_context():  # the plant's reset (Mujoco6DOF.reset), the same code
+            physics.vehicle_physics.reset(self._initial, self._nominal)
 
     def action_spec(self, physics: AUVPhysics) -> specs.BoundedArray:
         """(delta_s, delta_r [rad] within the fin limit, thrust [N] within the thrust range)."""
@@ -163,21 +179,21 @@ class DepthTrackingTask(control.Task):
 
     def before_step(self, action, physics: AUVPhysics) -> None:
         """Applies the action (delta_s, delta_r [rad], thrust [N]) to the actuators."""
-        physics.data.ctrl[:] = action
+        physics.vehicle_physics.set_command(action)
 
     def get_observation(self, physics: AUVPhysics) -> collections.OrderedDict:
         """Depth [m], depth rate [m/s], depth reference [m], attitude [rad], body velocities and rates.
 
         The measured entries carry the measurement noise (if any).
         """
-        pos, eul, nu = physics.position_ned(), physics.euler(), physics.nu()
+        row = physics.state_row()
         obs = collections.OrderedDict(
-            depth=np.array([pos[2]]),
-            depth_rate=np.array([physics.depth_rate()]),
+            depth=np.array([row[3]]),
+            depth_rate=np.array([row[21]]),
             depth_ref=np.array([self._depth_ref(physics.data.time)]),
-            attitude=eul,
-            body_velocity=nu[:3],
-            body_rates=nu[3:],
+            attitude=np.array(row[4:7]),
+            body_velocity=np.array(row[7:10]),
+            body_rates=np.array(row[10:13]),
         )
         if self._noise is not None and self._noise_rng is not None:
             noise = dict(zip(_NOISE_ORDER, self._noise.sample(self._noise_rng)))
@@ -187,7 +203,7 @@ class DepthTrackingTask(control.Task):
 
     def get_reward(self, physics: AUVPhysics) -> float:
         """Minus the squared depth error [m^2]."""
-        return -float((physics.position_ned()[2] - self._depth_ref(physics.data.time)) ** 2)
+        return -float((physics.state_row()[3] - self._depth_ref(physics.data.time)) ** 2)
 
 
 def make_environment(
@@ -199,6 +215,7 @@ def make_environment(
     integrator: str = "RK4",
     overrides: dict | None = None,
     task: DepthTrackingTask | None = None,
+    vehicle: Vehicle | str | None = None,
 ) -> control.Environment:
     """The dm_env environment; ``control_period`` must be a whole multiple of ``timestep``.
 
@@ -215,6 +232,8 @@ def make_environment(
         integrator: MuJoCo integrator (ignored with a scenario).
         overrides: plugin coefficients by config key (added to the scenario's).
         task: the task (None: a :class:`DepthTrackingTask`, from the scenario if given).
+        vehicle: the vehicle (a :class:`~auv_env.vehicle.Vehicle`, a name or a folder); None: the
+            default vehicle. The overrides are applied to it, and the task gets the result.
 
     Raises:
         ValueError: the control period is not a whole multiple of the physics step, or the scenario's
@@ -255,15 +274,25 @@ def make_environment(
                 disturbance=objs.disturbance,
                 noise=objs.noise,
                 seed=objs.seed,
+                vehicle=_resolved(vehicle, overrides),
             )
     control_period = 0.05 if control_period is None else control_period
     time_limit = 100.0 if time_limit is None else time_limit
-    root = model_lib.compose(scene=True, timestep=timestep, integrator=integrator, overrides=overrides)
+    resolved = _resolved(vehicle, overrides)
+    root = model_lib.compose(
+        scene=True, timestep=timestep, integrator=integrator, overrides=overrides, path=resolved.scene
+    )
     model_lib.load_plugin()
     physics = AUVPhysics.from_xml_string(root.to_xml_string(), assets=root.get_assets())
+    physics.set_vehicle(resolved)
     return control.Environment(
         physics,
-        task or DepthTrackingTask(),
+        task or DepthTrackingTask(vehicle=resolved),
         time_limit=time_limit,
         control_timestep=control_period,
     )
+
+
+def _resolved(vehicle: Vehicle | str | None, overrides: dict | None) -> Vehicle:
+    base = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
+    return base.with_overrides(overrides)

@@ -1,4 +1,4 @@
-"""Composes the REMUS 100 MuJoCo model with dm_control's PyMJCF.
+"""Composes a vehicle's MuJoCo model (default the REMUS 100) with dm_control's PyMJCF.
 
 PyMJCF keeps the model editable from Python (coefficients, fin limits, sensors, cameras) before it
 is compiled; the MJCF files stay the single source of the vehicle's numbers and every change made
@@ -14,8 +14,8 @@ from collections.abc import Mapping
 import mujoco
 from dm_control import mjcf
 
-from auv_env import paths
 from auv_env._plugin import load_plugin
+from auv_env.vehicle import Vehicle, load_vehicle
 
 INTEGRATORS = {
     "Euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -24,23 +24,23 @@ INTEGRATORS = {
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
 
+#: the default vehicle's names (read from models/remus100; code that takes a vehicle uses its own,
+#: through auv_env.physics.VehiclePhysics); kept for modules that index the default model directly
+_DEFAULT = load_vehicle()
 #: names of the three command actuators, in Command order
-ACTUATORS = ("stern_plane", "rudder", "thrust")
+ACTUATORS = _DEFAULT.actuators
 #: force parts published by the plugin sensor, in its output order
 HYDRO_PARTS = ("added_mass", "drag", "lift", "fins", "propulsion", "hydrostatics", "transport", "disturbance")
 #: userdata layout read by the plugin: current in NED, then the body-frame disturbance wrench
+#: (by name: auv_env.physics.USERDATA)
 USERDATA_CURRENT = slice(0, 3)
 USERDATA_WRENCH = slice(3, 9)
 #: body-frame force components of each part
 AXES = ("X", "Y", "Z", "K", "M", "N")
-#: welded, massless fin bodies and the body axis each turns about (y: stern planes, z: rudders)
-FIN_BODIES = {
-    "stern_plane_starboard": ("stern_plane", 1),
-    "stern_plane_port": ("stern_plane", 1),
-    "rudder_top": ("rudder", 2),
-    "rudder_bottom": ("rudder", 2),
-}
-VEHICLE_BODY = "remus100"
+#: welded, massless fin bodies: their actuator and the body axis each turns about (1: y, 2: z)
+FIN_BODIES = {f.body: (ACTUATORS[f.command_index], f.axis) for f in _DEFAULT.fins}
+#: the vehicle body (the one carrying the plugin instance)
+VEHICLE_BODY = _DEFAULT.body
 
 
 def _format(value: float | str) -> str:
@@ -77,6 +77,7 @@ def compose(
     integrator: str = "RK4",
     overrides: Mapping[str, float | str] | None = None,
     path: str | pathlib.Path | None = None,
+    vehicle: Vehicle | str | None = None,
 ) -> mjcf.RootElement:
     """The model as a PyMJCF tree, with the given options and coefficient overrides.
 
@@ -85,13 +86,17 @@ def compose(
         timestep: physics step [s].
         integrator: one of ``Euler``, ``RK4``, ``implicit``, ``implicitfast``.
         overrides: plugin config key -> value (e.g. ``{"B": 302, "fin_limit": "inf"}``).
-        path: an MJCF file to load instead of the shipped one.
+        path: an MJCF file to load instead of the vehicle's.
+        vehicle: the vehicle whose ``scene.xml`` or MJCF is loaded (a
+            :class:`~auv_env.vehicle.Vehicle`, a name or a folder); None: the default vehicle.
     """
     if integrator not in INTEGRATORS:
         raise ValueError(f"unknown integrator {integrator!r}; choose one of {', '.join(INTEGRATORS)}")
     if not (timestep > 0 and math.isfinite(timestep)):
         raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
-    path = path or (paths.scene_xml() if scene else paths.remus100_xml())
+    if path is None:
+        v = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
+        path = v.scene if scene else v.mjcf
     root = mjcf.from_path(str(path))
     root.option.timestep = timestep
     root.option.integrator = integrator

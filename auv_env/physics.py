@@ -45,6 +45,25 @@ def fin_turn(q0: np.ndarray, axis: int, angle: np.ndarray | float) -> np.ndarray
     return frames.quat_mul(q0, dq)
 
 
+def fin_rows(model: mujoco.MjModel, vehicle: Vehicle | None = None) -> list[tuple[int, int, int, np.ndarray]]:
+    """The vehicle's fin bodies in a compiled model: (body id, command index, axis, rest quaternion).
+
+    The command index is 0 for the fins turned by delta_s, 1 for those turned by delta_r; the axis
+    is the SNAME body axis the fin turns about (1: y, 2: z), as the vehicle's descriptor lists them.
+
+    Raises:
+        ValueError: the model has no body of that name.
+    """
+    vehicle = vehicle if vehicle is not None else load_vehicle()
+    rows = []
+    for fin in vehicle.fins:
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, fin.body)
+        if body < 0:
+            raise ValueError(f"the model of vehicle {vehicle.name!r} has no fin body {fin.body!r}")
+        rows.append((body, fin.command_index, fin.axis, model.body_quat[body].copy()))
+    return rows
+
+
 class VehiclePhysics:
     """Named access to one vehicle's MuJoCo model and data.
 
@@ -70,10 +89,8 @@ class VehiclePhysics:
         #: live views of the plugin's inputs, by :data:`USERDATA` name
         self.userdata = {name: data.userdata[s] for name, s in USERDATA.items()}
         self._d_out_index = USERDATA["wrench"].start + model_lib.AXES.index("M")
-        self.fins = []  # (body id, command index, axis, rest quaternion)
-        for fin in v.fins:
-            body = self._id(mujoco.mjtObj.mjOBJ_BODY, fin.body, "fin body")
-            self.fins.append((body, fin.command_index, fin.axis, model.body_quat[body].copy()))
+        #: (body id, command index, axis, rest quaternion) per fin (:func:`fin_rows`)
+        self.fins = fin_rows(model, v)
         if any(not np.array_equal(q0, (1, 0, 0, 0)) for *_, q0 in self.fins):
             raise ValueError("fin bodies must have the identity rest orientation in the MJCF")
         self._fin_quats = [(model.body_quat[body], act, axis) for body, act, axis, _ in self.fins]  # views

@@ -26,6 +26,8 @@ import rerun.blueprint as rrb
 
 from auv_env import frames
 from auv_env import model as model_lib
+from auv_env import physics as physics_lib
+from auv_env.vehicle import Vehicle, load_vehicle
 
 #: the timeline every entity is logged on (a duration, seconds of simulated time)
 TIMELINE = "sim_time"
@@ -156,29 +158,24 @@ def _log_geoms(rec: rr.RecordingStream, path: str, m: mujoco.MjModel, body: int)
 
 
 def _log_vehicle(rec: rr.RecordingStream, m: mujoco.MjModel, time: rr.TimeColumn,
-                 columns: Mapping[str, np.ndarray], n: int, static: bool = True) -> None:
-    vehicle = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, model_lib.VEHICLE_BODY)
+                 columns: Mapping[str, np.ndarray], n: int, static: bool = True,
+                 vehicle_desc: Vehicle | None = None) -> None:
+    desc = vehicle_desc if vehicle_desc is not None else load_vehicle()
+    vehicle = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, desc.body)
     pos = np.stack([columns["x"], columns["y"], columns["z"]], axis=1)
     q_ned = frames.quat_from_euler(columns["phi"], columns["theta"], columns["psi"])  # (4, n) w x y z
     rec.send_columns("/world/auv", indexes=[time],
                      columns=rr.Transform3D.columns(translation=pos, quaternion=_quat_xyzw(q_ned.T)))
     if static:
         _log_geoms(rec, "/world/auv", m, vehicle)
-    fins = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name): (name, act, axis)
-            for name, (act, axis) in model_lib.FIN_BODIES.items()}
-    angles = {
-        "stern_plane": np.asarray(columns.get("delta_s", np.zeros(n)), dtype=float),
-        "rudder": np.asarray(columns.get("delta_r", np.zeros(n)), dtype=float),
-    }
+    fins = {body: (act, axis) for body, act, axis, _ in physics_lib.fin_rows(m, desc)}
+    angles = [np.asarray(columns.get(c, np.zeros(n)), dtype=float) for c in ("delta_s", "delta_r")]
     for child in np.flatnonzero(m.body_parentid == vehicle):
         name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, child)
         if child in fins:
-            _, act, axis = fins[child]
+            act, axis = fins[child]
             path = f"/world/auv/fins/{name}"
-            a = np.nan_to_num(angles[act])
-            dq = np.zeros((4, n))
-            dq[0], dq[1 + axis] = np.cos(0.5 * a), np.sin(0.5 * a)
-            q = frames.quat_mul(m.body_quat[child], dq)  # rest pose, then the deflection
+            q = physics_lib.fin_turn(m.body_quat[child], axis, np.nan_to_num(angles[act]))  # rest, then turn
             rec.send_columns(path, indexes=[time], columns=rr.Transform3D.columns(
                 translation=np.repeat(m.body_pos[child][None], n, axis=0), quaternion=_quat_xyzw(q.T)))
         elif static:
@@ -548,10 +545,8 @@ def _log_block(rec: rr.RecordingStream, m: mujoco.MjModel, columns: Mapping[str,
 
 
 def _thrust_limits() -> tuple[float, float]:
-    from auv_env.vehicle import load_vehicle_params
-
-    vp = load_vehicle_params()
-    return float(vp["thrust_min"]), float(vp["thrust_max"])
+    lo, hi = load_vehicle().thrust_limits
+    return float(lo), float(hi)
 
 
 # ------------------------------------------------------------------------------------------------

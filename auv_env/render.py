@@ -24,6 +24,8 @@ import numpy as np
 
 from auv_env import frames
 from auv_env import model as model_lib
+from auv_env import physics as physics_lib
+from auv_env.vehicle import Vehicle, load_vehicle
 
 #: cameras defined in scene.xml
 CAMERAS = ("chase", "side")
@@ -76,19 +78,16 @@ class WaterLook:
 # Shared helpers (pure functions of the model; a plant may call them too)
 
 
-def fin_table(model: mujoco.MjModel) -> list[tuple[int, int, int, np.ndarray]]:
+def fin_table(
+    model: mujoco.MjModel, vehicle: Vehicle | None = None
+) -> list[tuple[int, int, int, np.ndarray]]:
     """The fin bodies of a compiled model: (body id, command index, turning axis, rest quaternion).
 
     The command index is 0 for the stern planes (delta_s) and 1 for the rudders (delta_r); the axis
-    is the SNAME body axis the fin turns about (1: y, 2: z), as listed in ``model.FIN_BODIES``.
+    is the SNAME body axis the fin turns about (1: y, 2: z), as the vehicle's descriptor lists them
+    (:func:`auv_env.physics.fin_rows`; ``vehicle`` None: the default vehicle).
     """
-    rows = []
-    for name, (act, axis) in model_lib.FIN_BODIES.items():
-        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-        if body < 0:
-            raise ValueError(f"model has no fin body {name!r}")
-        rows.append((body, model_lib.ACTUATORS.index(act), axis, model.body_quat[body].copy()))
-    return rows
+    return physics_lib.fin_rows(model, vehicle)
 
 
 def fin_quaternions(
@@ -97,8 +96,8 @@ def fin_quaternions(
     """Body quaternions (w, x, y, z, relative to the hull) that show the given fin deflections.
 
     Each fin turns by its deflection about its body axis, the same convention as the plant
-    (``Mujoco6DOF._update_fins``): a positive stern-plane angle turns the fin about +y (leading edge
-    up), which gives the nose-down pitch moment of a positive delta_s.
+    (:func:`auv_env.physics.fin_turn`): a positive stern-plane angle turns the fin about +y (leading
+    edge up), which gives the nose-down pitch moment of a positive delta_s.
 
     Args:
         table: from :func:`fin_table`.
@@ -110,13 +109,7 @@ def fin_quaternions(
 
     """
     angles = (float(delta_s), float(delta_r))
-    out = []
-    for body, act, axis, q0 in table:
-        half = 0.5 * angles[act]
-        dq = np.array([math.cos(half), 0.0, 0.0, 0.0])
-        dq[1 + axis] = math.sin(half)
-        out.append((body, frames.quat_mul(q0, dq)))
-    return out
+    return [(body, physics_lib.fin_turn(q0, axis, angles[act])) for body, act, axis, q0 in table]
 
 
 def free_qpos(position_ned: Sequence[float], euler: Sequence[float]) -> np.ndarray:
@@ -233,7 +226,9 @@ class VehicleRenderer:
         height: frame height [px].
         camera: default camera name (``chase`` or ``side``, from scene.xml).
         look: water look.
-        model: a compiled scene model to copy (None: scene.xml).
+        model: a compiled scene model to copy (None: the vehicle's scene.xml).
+        vehicle: the vehicle drawn (its fin bodies; a :class:`~auv_env.vehicle.Vehicle`, a name or a
+            folder); None: the default vehicle.
 
     Example:
         >>> with VehicleRenderer(320, 240) as r:
@@ -249,12 +244,16 @@ class VehicleRenderer:
         camera: str = "chase",
         look: WaterLook = WaterLook(),
         model: mujoco.MjModel | None = None,
+        vehicle: Vehicle | str | None = None,
     ):
         if width < 1 or height < 1:
             raise ValueError(f"frame size must be positive, got {width}x{height}")
+        self.vehicle = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
+        if model is None:
+            model = model_lib.build_model(scene=True, vehicle=self.vehicle)
         self.model = render_model(width, height, look, model)
         self.data = mujoco.MjData(self.model)
-        self._fins = fin_table(self.model)
+        self.physics = physics_lib.VehiclePhysics(self.model, self.data, self.vehicle)
         self._cameras = {
             mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_CAMERA, i): i for i in range(self.model.ncam)
         }
@@ -283,7 +282,7 @@ class VehicleRenderer:
         """
         m, d = self.model, self.data
         d.qpos[0:7] = free_qpos(position_ned, euler)
-        for body, quat in fin_quaternions(self._fins, delta_s, delta_r):
+        for body, quat in self.physics.fin_quaternions(delta_s, delta_r):
             m.body_quat[body] = quat
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)  # the cameras track the centre of mass
@@ -457,7 +456,9 @@ def render_trajectory(
         camera: camera name.
         size: (width, height) [px].
         look: water look.
-        model: a compiled scene model to copy (None: scene.xml).
+        model: a compiled scene model to copy (None: the vehicle's scene.xml).
+        vehicle: the vehicle drawn (its fin bodies; a :class:`~auv_env.vehicle.Vehicle`, a name or a
+            folder); None: the default vehicle.
         annotate: draw the trail (the last :data:`TRAIL_SECONDS` s), a line at the reference depth
             and the status line (:func:`status_line`) on each frame.
 
