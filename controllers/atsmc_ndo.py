@@ -70,7 +70,6 @@ import scipy.linalg
 
 from auv_env.contracts import Command
 from auv_env.plants.reduced3 import ReducedModel
-from auv_env.vehicle import load_vehicle_params
 from controllers import batched
 from controllers.base import (
     Controller,
@@ -320,9 +319,8 @@ class AtsmcNdo(Controller):
 
     def _configure(self, settings: ControllerSettings) -> None:
         self._g = self._gains(settings)
-        params = load_vehicle_params()
-        self.model = ReducedModel.from_params(self._g.U_c, params)
-        self._thrust = params.coef["X_prop"]
+        self.model = ReducedModel.from_params(self._g.U_c, self.vehicle.params)
+        self._thrust = self.vehicle.nominal_thrust
         self._filters = tuple(
             _CommandFilter(self._g.filter_omega, self._g.filter_zeta, settings.sample_time) for _ in range(2)
         )

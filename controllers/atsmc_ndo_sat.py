@@ -60,7 +60,6 @@ import numpy as np
 
 from auv_env.contracts import Command
 from auv_env.plants.reduced3 import ReducedModel
-from auv_env.vehicle import load_vehicle_params
 from controllers import atsmc_ndo, batched
 from controllers.base import (
     Controller,
@@ -190,9 +189,9 @@ class AtsmcNdoSat(Controller):
 
     def _configure(self, settings: ControllerSettings) -> None:
         assert isinstance(settings, AtsmcNdoSatSettings)
-        params = load_vehicle_params()
+        params = self.vehicle.params
         self.model = ReducedModel.from_params(settings.U_c, params)
-        self._thrust = params.coef["X_prop"]
+        self._thrust = self.vehicle.nominal_thrust
         c, ie = params.coef, self.model.I_eff
         # the measured-u,w pitch model, per unit pitch inertia (I_yy - M_qdot)
         self._a_uq = c["M_uq"] / ie

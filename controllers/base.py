@@ -16,7 +16,7 @@ import math
 from typing import Any, ClassVar
 
 from auv_env.contracts import CHANNELS, Command, Measurement, Reference
-from auv_env.vehicle import load_vehicle_params
+from auv_env.vehicle import Vehicle, load_vehicle, load_vehicle_params
 
 
 class SettingsError(ValueError):
@@ -63,12 +63,16 @@ def require_choice(settings: Any, name: str, choices: tuple[str, ...]) -> None:
 
 
 def vehicle_fin_limit() -> float:
-    """The vehicle's fin deflection limit [rad] from its model file (default of ``delta_max`` settings)."""
+    """The default vehicle's fin deflection limit [rad] from its model file (default of ``delta_max``)."""
     return load_vehicle_params().fin_limit
 
 
 def vehicle_thrust() -> float:
-    """The vehicle's nominal thrust X_prop [N] from its model file (held by controllers not setting it)."""
+    """The default vehicle's nominal thrust X_prop [N] from its model file (a settings default).
+
+    A controller's own vehicle (with a scenario's overrides) is ``self.vehicle``; its nominal
+    thrust is ``self.vehicle.nominal_thrust``.
+    """
     return load_vehicle_params().coef["X_prop"]
 
 
@@ -119,6 +123,13 @@ class Controller(abc.ABC):
 
     Args:
         settings: an instance of :attr:`settings_class` (default: its defaults).
+        vehicle: the vehicle whose model the controller uses (its coefficients, nominal thrust),
+            with the scenario's overrides applied (:class:`~auv_env.vehicle.Vehicle`); None: the
+            default vehicle, read from its model file.
+
+    Attributes:
+        settings: the validated settings.
+        vehicle: the vehicle (model constants are derived from it in :meth:`_configure`).
 
     """
 
@@ -129,7 +140,8 @@ class Controller(abc.ABC):
     #: the command channels this controller sets (a subset of :data:`CHANNELS`)
     channels: ClassVar[frozenset[str]] = frozenset(CHANNELS)
 
-    def __init__(self, settings: ControllerSettings | None = None):
+    def __init__(self, settings: ControllerSettings | None = None, vehicle: Vehicle | None = None):
+        self.vehicle = vehicle if vehicle is not None else load_vehicle()
         if settings is None:
             settings = self.settings_class()
         if not isinstance(settings, self.settings_class):
@@ -144,9 +156,15 @@ class Controller(abc.ABC):
         """Hook: derives constant data (model constants, filters) from validated settings."""
 
     @classmethod
-    def from_params(cls, **params: Any) -> Controller:
-        """Builds the controller from keyword settings (validated; unknown names are errors)."""
-        return cls(cls.settings_class.from_params(**params))
+    def from_params(cls, vehicle: Vehicle | None = None, **params: Any) -> Controller:
+        """Builds the controller from keyword settings (validated; unknown names are errors).
+
+        Args:
+            vehicle: the vehicle of the controller's model (None: the default vehicle).
+            **params: the settings.
+        """
+        settings = cls.settings_class.from_params(**params)
+        return cls(settings) if vehicle is None else cls(settings, vehicle=vehicle)
 
     @property
     def sample_time(self) -> float:

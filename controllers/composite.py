@@ -16,8 +16,9 @@ from typing import ClassVar
 import numpy as np
 
 from auv_env.contracts import Command, Measurement, Reference
+from auv_env.vehicle import Vehicle
 from controllers import batched
-from controllers.base import Controller, ControllerSettings, vehicle_thrust
+from controllers.base import Controller, ControllerSettings
 
 _ROLES = (("depth", "delta_s"), ("heading", "delta_r"), ("speed", "thrust"))
 
@@ -51,6 +52,7 @@ class Composite(Controller):
         depth: Controller | None = None,
         heading: Controller | None = None,
         speed: Controller | None = None,
+        vehicle: Vehicle | None = None,
     ):
         self.children: dict[str, Controller] = {}
         for (role, channel), child in zip(_ROLES, (depth, heading, speed)):
@@ -73,9 +75,11 @@ class Composite(Controller):
                     f"of the shortest child's {base!r} s"
                 )
             self._every[role] = ratio
-        self._fixed = Command(delta_s=0.0, delta_r=0.0, thrust=vehicle_thrust())
+        if vehicle is None:  # the children's (they were built for one vehicle)
+            vehicle = next(iter(self.children.values())).vehicle
+        self._fixed = vehicle.nominal_command()
         self._plan = [(role, child, self._every[role]) for role, child in self.children.items()]
-        super().__init__(CompositeSettings(sample_time=base))
+        super().__init__(CompositeSettings(sample_time=base), vehicle=vehicle)
 
     @classmethod
     def from_params(cls, **params: object) -> Composite:

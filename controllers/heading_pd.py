@@ -25,7 +25,6 @@ from controllers.base import (
     require_finite,
     require_limit,
     vehicle_fin_limit,
-    vehicle_thrust,
     wrap_angle,
 )
 
@@ -65,7 +64,7 @@ class HeadingPd(Controller):
     channels = frozenset({"delta_r"})
 
     def _configure(self, settings: ControllerSettings) -> None:
-        self._thrust = vehicle_thrust()
+        self._thrust = self.vehicle.nominal_thrust
 
     def reset(self) -> None:
         """Forgets the latest signals (the controller has no other state)."""

@@ -36,7 +36,6 @@ from controllers.base import (
     require_finite,
     require_limit,
     vehicle_fin_limit,
-    vehicle_thrust,
 )
 
 
@@ -89,7 +88,7 @@ class PidDepth(Controller):
     channels = frozenset({"delta_s"})
 
     def _configure(self, settings: ControllerSettings) -> None:
-        self._thrust = vehicle_thrust()
+        self._thrust = self.vehicle.nominal_thrust
 
     def reset(self) -> None:
         """Zeroes both integrators."""

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from auv_env.contracts import Command
+from auv_env.vehicle import Vehicle
 from controllers.base import (
     CHANNELS,
     Controller,
@@ -43,7 +44,6 @@ from controllers.base import (
     SettingsError,
     require,
     require_choice,
-    vehicle_thrust,
 )
 
 _IMPORT_PATH = re.compile(r"[A-Za-z_][\w.]*:[A-Za-z_][\w.]*")
@@ -152,9 +152,14 @@ class Policy(Controller):
     name = "policy"
     settings_class = PolicySettings
 
-    def __init__(self, settings: PolicySettings | None = None, fn: Callable[[np.ndarray], Any] | None = None):
+    def __init__(
+        self,
+        settings: PolicySettings | None = None,
+        fn: Callable[[np.ndarray], Any] | None = None,
+        vehicle: Vehicle | None = None,
+    ):
         self._fn = fn
-        super().__init__(settings)
+        super().__init__(settings, vehicle=vehicle)
 
     @classmethod
     def wrap(cls, fn: Callable[[np.ndarray], Any], **settings: Any) -> Policy:
@@ -172,7 +177,7 @@ class Policy(Controller):
         self._channels = POLICY_CHANNELS[settings.channels]
         #: the channels this instance sets (all three, or delta_s only)
         self.channels = frozenset(self._channels)
-        self._thrust = vehicle_thrust()
+        self._thrust = self.vehicle.nominal_thrust
 
     def reset(self) -> None:
         """Calls the policy's own ``reset()`` if it has one."""

@@ -131,9 +131,17 @@ class ControllerRegistry:
             )
         return obj
 
-    def make(self, name: str, **params: Any) -> Controller:
-        """A new controller ``name`` with the given settings (validated)."""
-        return self.get(name).from_params(**params)
+    def make(self, name: str, vehicle: Any = None, **params: Any) -> Controller:
+        """A new controller ``name`` with the given settings (validated).
+
+        Args:
+            name: registry name.
+            vehicle: the vehicle of the controller's model (:class:`~auv_env.vehicle.Vehicle`);
+                None: the default vehicle.
+            **params: the settings.
+        """
+        cls = self.get(name)
+        return cls.from_params(**params) if vehicle is None else cls.from_params(vehicle=vehicle, **params)
 
 
 def default_registry(group: str = ENTRY_POINT_GROUP) -> ControllerRegistry:
@@ -150,15 +158,15 @@ def available_controllers() -> list[str]:
     return default_registry().names()
 
 
-def make_controller(name: str, **params: Any) -> Controller:
-    """A new controller by registry name, configured by keyword settings.
+def make_controller(name: str, vehicle: Any = None, **params: Any) -> Controller:
+    """A new controller by registry name, configured by keyword settings (and for ``vehicle``).
 
     Raises:
         ControllerRegistryError: unknown name (the message suggests close matches).
         controllers.base.SettingsError: unknown or out-of-range setting (the message names it).
 
     """
-    return default_registry().make(name, **params)
+    return default_registry().make(name, vehicle, **params)
 
 
 def make_composite(
@@ -169,11 +177,15 @@ def make_composite(
     depth_params: dict[str, Any] | None = None,
     heading_params: dict[str, Any] | None = None,
     speed_params: dict[str, Any] | None = None,
+    vehicle: Any = None,
 ) -> Composite:
-    """A :class:`~controllers.composite.Composite` of controllers given by name (None: role left out)."""
+    """A :class:`~controllers.composite.Composite` of controllers given by name (None: role left out).
+
+    ``vehicle``: the vehicle of every child's model (None: the default vehicle).
+    """
     reg = default_registry()
     kids = [
-        reg.make(n, **(p or {})) if n is not None else None
+        reg.make(n, vehicle, **(p or {})) if n is not None else None
         for n, p in ((depth, depth_params), (heading, heading_params), (speed, speed_params))
     ]
-    return Composite(depth=kids[0], heading=kids[1], speed=kids[2])
+    return Composite(depth=kids[0], heading=kids[1], speed=kids[2], vehicle=vehicle)

@@ -73,7 +73,7 @@ class SpeedPi(Controller):
     channels = frozenset({"thrust"})
 
     def _configure(self, settings: ControllerSettings) -> None:
-        self._x_uu = load_vehicle_params().coef["X_uabsu"]
+        self._x_uu = self.vehicle.coef["X_uabsu"]
 
     def reset(self) -> None:
         """Zeroes the integrator."""

@@ -143,7 +143,7 @@ def make_controller(settings: Mapping[str, Any]) -> Any:
     """The controller (a composite, or one registered controller)."""
     from auv_env.scenario import controllers as ctl
 
-    return ctl.make(settings["controller"])
+    return ctl.make(settings["controller"], vehicle=ctl.vehicle_of(settings))
 
 
 @dataclasses.dataclass

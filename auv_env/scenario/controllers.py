@@ -145,20 +145,37 @@ def check_params(name: str, params: Mapping[str, Any], registry: Any = None) -> 
     cls.settings_class.from_params(**params)
 
 
-def make(controller: Mapping[str, Any], registry: Any = None) -> Any:
+def vehicle_of(settings: Mapping[str, Any]) -> Any:
+    """The vehicle a resolved scenario flies: the default vehicle with the scenario's overrides.
+
+    The overrides are those the plant compiles (``plant.overrides`` and the actuators' fin limit,
+    lag and rate limit), so the controllers' model constants are the plant's.
+    """
+    from auv_env.vehicle import load_vehicle
+
+    act = settings.get("actuators", {})
+    overrides = {k: act[k] for k in ("fin_limit", "fin_tau", "fin_rate") if act.get(k) is not None}
+    overrides.update(settings.get("plant", {}).get("overrides", {}) or {})
+    return load_vehicle().with_overrides(overrides)
+
+
+def make(controller: Mapping[str, Any], registry: Any = None, vehicle: Any = None) -> Any:
     """The controller a resolved ``controller`` table describes (a composite or one controller).
 
     Args:
         controller: the resolved ``controller`` table.
         registry: the registry to use (default: a fresh one).
+        vehicle: the vehicle of the controllers' models (:func:`vehicle_of` a scenario); None: the
+            default vehicle.
     """
     from controllers.composite import Composite
 
     reg = registry or _registry()
     if controller["name"] != "composite":
-        return reg.make(controller["name"], **settings_params(controller))
-    kids = {}
+        return reg.make(controller["name"], vehicle, **settings_params(controller))
+    kids: dict[str, Any] = {"depth": None, "heading": None, "speed": None}
     for role in ("depth", "heading", "speed"):
         slot = controller[role]
-        kids[role] = None if slot["name"] == "none" else reg.make(slot["name"], **settings_params(slot))
-    return Composite(**kids)
+        if slot["name"] != "none":
+            kids[role] = reg.make(slot["name"], vehicle, **settings_params(slot))
+    return Composite(**kids, vehicle=vehicle)
