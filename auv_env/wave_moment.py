@@ -17,7 +17,6 @@ from collections.abc import Mapping, Sequence
 import mujoco
 import numpy as np
 
-from auv_env import frames
 from auv_env.waves import WaveField
 
 #: index of the pitch moment M in a body-frame wrench [X, Y, Z, K, M, N]
@@ -35,7 +34,7 @@ def wave_moment_series(
     speed: float,
     heading: float = 0.0,
     times: Sequence[float],
-    thrust: float = 3.86,
+    thrust: float | None = None,
 ) -> np.ndarray:
     """The wave pitch moment [N m] at ``times`` [s] on the straight, level path (see the module doc).
 
@@ -45,31 +44,28 @@ def wave_moment_series(
         speed: surge speed [m/s] (the path runs along ``heading`` from the origin).
         heading: heading psi [rad].
         times: sample times [s].
-        thrust: propeller thrust [N] (it only enters the calm-water moment, which cancels).
+        thrust: propeller thrust [N] (it only enters the calm-water moment, which cancels); None:
+            the vehicle's nominal thrust.
     """
-    from auv_env.contracts import Command, InitialState
+    from auv_env.contracts import InitialState
     from auv_env.plants.mujoco6dof import Mujoco6DOF
 
     calm = Mujoco6DOF(fin_limit=None)
     wavy = Mujoco6DOF(fin_limit=None, waves=waves)
     out = np.empty(len(times))
-    q_mj = frames.quat_ned_to_mj(frames.quat_from_euler(0.0, 0.0, heading))
-    R = np.empty(9)
-    mujoco.mju_quat2Mat(R, q_mj)
+    euler = (0.0, 0.0, heading)
+    nu = np.array([speed, 0, 0, 0, 0, 0])
     for plant in (calm, wavy):
-        plant.reset(
-            InitialState(position_ned=(0.0, 0.0, depth), euler=(0.0, 0.0, heading), nu=(speed, 0, 0, 0, 0, 0))
-        )
-        plant.data.ctrl[2] = Command(thrust=thrust).thrust
+        plant.reset(InitialState(position_ned=(0.0, 0.0, depth), euler=euler, nu=(speed, 0, 0, 0, 0, 0)))
+        nominal = plant.vehicle.nominal_command()
+        plant.physics.set_command((0.0, 0.0, nominal.thrust if thrust is None else thrust))
     for i, t in enumerate(times):
         pos = np.array([speed * t * math.cos(heading), speed * t * math.sin(heading), depth])
         vals = []
         for plant in (calm, wavy):
             d = plant.data
             d.time = float(t)
-            d.qpos[0:3] = frames.ned_to_mj_vec(pos)
-            d.qpos[3:7] = q_mj
-            d.qvel[0:6] = frames.free_qvel(R.reshape(3, 3), np.array([speed, 0, 0, 0, 0, 0]))
+            plant.physics.set_pose(pos, euler, nu)
             mujoco.mj_forward(plant.model, d)
             vals.append(_total(plant)[_M])
         out[i] = vals[1] - vals[0]

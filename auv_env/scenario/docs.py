@@ -7,12 +7,14 @@ settings or a shipped scenario; a test fails while the README is out of date.
 from __future__ import annotations
 
 import argparse
+import math
 import pathlib
 import sys
 
 from auv_env import paths
 from auv_env.scenario import schema
 from auv_env.scenario.fields import Field, Table, format_value
+from auv_env.vehicle import load_vehicle
 
 _INTRO = """\
 # Scenario files
@@ -33,7 +35,7 @@ auv list scenarios
 
 **Frames and units** are the paper's everywhere: NED world (x north, y east, z down: z is depth,
 positive down), SNAME body axes (x forward, y starboard, z down), pitch positive nose up, SI units,
-angles in radians (13.6 deg = 0.2374 rad). TOML takes `inf` for "unlimited".
+angles in radians ({fin_deg:.1f} deg = {fin_rad!r} rad). TOML takes `inf` for "unlimited".
 
 **Validation** happens before anything runs. An unknown key (with a did-you-mean), a value of the
 wrong type, a value out of range or a missing required key is an error naming the file, the key
@@ -180,7 +182,9 @@ def shipped_docs() -> list[str]:
 
 def render() -> str:
     """The whole README."""
-    lines = [_INTRO, *shipped_docs(), "## Keys", ""]
+    fin = load_vehicle().fin_limit  # the default vehicle's, as an example of degrees and radians
+    intro = _INTRO.replace("{fin_deg:.1f}", f"{math.degrees(fin):.1f}").replace("{fin_rad!r}", repr(fin))
+    lines = [intro, *shipped_docs(), "## Keys", ""]
     lines += fields_table(schema.ROOT.fields, "") + [""]
     for child in schema.ROOT.children:
         lines += _table_docs(child, child.name, 3)

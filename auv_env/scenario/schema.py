@@ -19,6 +19,10 @@ import typing
 from typing import Any
 
 from auv_env.scenario.fields import REQUIRED, Field, FieldError, Table, Variant
+from auv_env.vehicle import load_vehicle
+
+#: the default vehicle: its trim speed and fin limit are the defaults below (read from its model file)
+_VEHICLE = load_vehicle()
 
 INF = math.inf
 
@@ -129,7 +133,7 @@ REFERENCE = Table(
         _reference_table(
             "heading", "rad", "Heading reference psi_d (from north, positive towards east).", "none", 0.0
         ),
-        _reference_table("speed", "m/s", "Surge speed reference u_d.", "none", 1.5436),
+        _reference_table("speed", "m/s", "Surge speed reference u_d.", "none", _VEHICLE.trim_speed),
     ),
 )
 
@@ -467,10 +471,10 @@ ACTUATORS = Table(
         Field(
             "fin_limit",
             "float",
-            0.2374,
+            _VEHICLE.fin_limit,
             "rad",
-            "stern-plane and rudder deflection limit (13.6 deg = 0.2374 rad; "
-            "inf: unlimited, as in the paper)",
+            f"stern-plane and rudder deflection limit ({math.degrees(_VEHICLE.fin_limit):.1f} deg = "
+            f"{_VEHICLE.fin_limit!r} rad; inf: unlimited, as in the paper)",
             low=0.0,
             high=INF,
             low_open=True,
@@ -507,7 +511,7 @@ INITIAL = Table(
         Field(
             "nu",
             "float[6]",
-            [1.5436, 0.0, 0.0, 0.0, 0.0, 0.0],
+            list(_VEHICLE.trim_nu),
             "m/s, rad/s",
             "body velocities u, v, w [m/s] and rates p, q, r [rad/s]",
         ),
