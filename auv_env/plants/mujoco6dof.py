@@ -119,6 +119,7 @@ class Mujoco6DOF(Plant):
         self.physics = phys = VehiclePhysics(self.model, self.data, self.vehicle)
         self._fin_limit = self.vehicle.fin_limit
         self._body = phys.body_id
+        self._act = phys.actuator_ids  # actuator ids in Command order (read by plants.batched)
         m = self.model
         self._parts_flat = phys.sensor["parts"]
         self._parts = self._parts_flat.reshape(-1, 6)
@@ -174,7 +175,7 @@ class Mujoco6DOF(Plant):
         t0, before = d.time, self._row
         if not all(math.isfinite(c) for c in cmd):
             raise PlantDivergedError(f"non-finite command {Command(*cmd)}", t0, np.array(before[1:13]))
-        d.ctrl[self.physics.actuator_ids] = cmd
+        d.ctrl[self._act] = cmd
         return t0, before
 
     def _finish_advance(self, t0: float, before: tuple[float, ...]) -> PlantState:
