@@ -5,8 +5,8 @@
 state in the paper's frames, the state read (converted by :func:`auv_env.frames.state_row`), the
 plugin's inputs (``userdata``: the water current and the disturbance wrench, by name), the plugin
 sensor's outputs (force parts, applied command, wave force, environment, by name) and the fin
-bodies turned to a deflection. The plant, the dm_env, rendering and recording use it; nothing else
-reads raw ``userdata`` or ``sensordata`` indices.
+bodies turned to a deflection. The plant, the dm_env, rendering and recording use it instead of
+raw ``userdata`` or ``sensordata`` indices.
 """
 
 from __future__ import annotations

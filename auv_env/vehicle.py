@@ -336,7 +336,7 @@ def load_vehicle(
     if not body:
         raise ValueError(f"{mjcf}: the body carrying the plugin instance has no name")
     bodies = {b.get("name") for b in root.iter("body")}
-    actuator_names = {a.get("name") for a in root.find("actuator") or ()}
+    actuator_names = {a.get("name") for a in root.findall("./actuator/*")}
     actuators = []
     for key in ACTUATOR_KEYS:
         name = params.strings.get(key)
