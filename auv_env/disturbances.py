@@ -4,7 +4,14 @@ A disturbance source maps time to a :class:`~auv_env.contracts.Disturbance` (pit
 [N m] and water current in NED [m/s]); sources add with ``+``. Stochastic pieces draw from a
 generator handed to :meth:`DisturbanceSource.reset` by the runner (seeded from its ``seed``), or
 from their own ``seed`` if one is given, so a run is reproducible bit for bit. Measurement noise
-is a separate piece (:class:`MeasurementNoise`) that the runner adds to what the controller sees.
+is a separate piece (:class:`MeasurementNoise`) that the sensor layer (:mod:`auv_env.sensors`) adds
+to what the controller sees.
+
+A scenario builds its sources through the disturbance registry (:func:`registry`): one typed
+settings class per kind and slot (``d_out``: the pitch moment; ``current``; ``waves``), each a
+frozen dataclass of documented fields (:func:`auv_env.settings.setting`) with a ``build`` method;
+the scenario schema's ``[disturbance.*]`` tables are derived from them. Third parties add kinds
+through the entry-point group ``auv_testbed.disturbances`` (names ``<slot>.<kind>``).
 """
 
 from __future__ import annotations
@@ -12,14 +19,16 @@ from __future__ import annotations
 import abc
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
 
 import numpy as np
 
-from auv_env.contracts import Disturbance
+from auv_env.contracts import Disturbance, Measurement
+from auv_env.settings import Settings, setting
 
 #: the measurement channels noise can act on (the fields of ``auv_env.contracts.Measurement`` but t)
-NOISE_CHANNELS = ("depth", "depth_rate", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+NOISE_CHANNELS = Measurement.FIELDS[1:]
 
 
 class DisturbanceSource(abc.ABC):
@@ -230,6 +239,12 @@ class GaussMarkovCurrent(DisturbanceSource):
         return Disturbance(current_ned=(n, e, d))
 
 
+def _std(channel: str, unit: str) -> Any:
+    return setting(
+        0.0, unit=unit, doc=f"standard deviation of {channel}", low=0.0, high=math.inf, high_open=True
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class MeasurementNoise:
     """White Gaussian noise added to the measurement, one standard deviation per channel.
@@ -249,17 +264,22 @@ class MeasurementNoise:
 
     """
 
-    depth: float = 0.0
-    depth_rate: float = 0.0
-    phi: float = 0.0
-    theta: float = 0.0
-    psi: float = 0.0
-    u: float = 0.0
-    v: float = 0.0
-    w: float = 0.0
-    p: float = 0.0
-    q: float = 0.0
-    r: float = 0.0
+    #: scenario name (``noise.kind``) and place in the sensor registry
+    kind: ClassVar[str] = "gaussian"
+    slot: ClassVar[str] = "noise"
+    scenario_doc: ClassVar[str] = "white Gaussian noise, one standard deviation per measured quantity"
+
+    depth: float = _std("depth", "m")
+    depth_rate: float = _std("depth_rate", "m/s")
+    phi: float = _std("phi", "rad")
+    theta: float = _std("theta", "rad")
+    psi: float = _std("psi", "rad")
+    u: float = _std("u", "m/s")
+    v: float = _std("v", "m/s")
+    w: float = _std("w", "m/s")
+    p: float = _std("p", "rad/s")
+    q: float = _std("q", "rad/s")
+    r: float = _std("r", "rad/s")
 
     def __post_init__(self) -> None:
         for name in NOISE_CHANNELS:
@@ -276,3 +296,298 @@ class MeasurementNoise:
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         """One noise vector in :data:`NOISE_CHANNELS` order."""
         return self.std() * rng.standard_normal(len(NOISE_CHANNELS))
+
+
+# ------------------------------------------------------------------------------------------
+# the registered kinds: typed settings that build a source (or a wave field)
+
+#: the paper's D_out as sines: 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2)
+#: = sum a_i sin(2 pi t / T_i + phi_i) with cos(x + pi/2) = sin(x + pi)
+PAPER_HARMONICS = {
+    "amplitudes": (20.0, 10.0, 6.0),
+    "periods": (20.0, 30.0, 40.0),
+    "phases": (0.0, 0.0, math.pi),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class DisturbanceKind(Settings):
+    """Base of a registered disturbance kind: its settings, and how they build the source."""
+
+    #: scenario name (``disturbance.<slot>.kind``)
+    kind: ClassVar[str] = ""
+    #: which table of ``[disturbance]`` it belongs to: ``d_out``, ``current`` or ``waves``
+    slot: ClassVar[str] = ""
+    #: what the kind is, one sentence for the scenario docs
+    scenario_doc: ClassVar[str] = ""
+
+    def build(self) -> Any:
+        """The source (:class:`DisturbanceSource`; for ``waves``, an ``auv_env.waves.WaveField``)."""
+        raise NotImplementedError
+
+    @classmethod
+    def scenario_problems(cls, table: Mapping[str, Any], path: str) -> list[tuple[str, str]]:
+        """Checks among several settings of a resolved table: (key path, message) per problem."""
+        return []
+
+
+def _t_start() -> Any:
+    return setting(20.0, unit="s", doc="the moment acts from this time on (inclusive)", low=0.0)
+
+
+def _t_end() -> Any:
+    return setting(
+        40.0, unit="s", doc="until this time (exclusive; inf: never stops)", low=0.0, high=math.inf
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class _Windowed(DisturbanceKind):
+    """A pitch moment acting in [t_start, t_end)."""
+
+    @classmethod
+    def scenario_problems(cls, table: Mapping[str, Any], path: str) -> list[tuple[str, str]]:
+        """``t_end`` must not be before ``t_start``."""
+        from auv_env.scenario.fields import format_value
+
+        t0, t1 = table.get("t_start"), table.get("t_end")
+        if isinstance(t0, float) and isinstance(t1, float) and t1 < t0:
+            return [
+                (
+                    f"{path}.t_end",
+                    f"{path}.t_end = {format_value(t1)}: must be >= {path}.t_start = {format_value(t0)} s",
+                )
+            ]
+        return []
+
+
+@dataclasses.dataclass(frozen=True)
+class PaperMomentKind(_Windowed):
+    """The paper's D_out, scaled, in a time window."""
+
+    kind = "paper"
+    slot = "d_out"
+    scenario_doc = (
+        "the paper's D_out = 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2) [N m], times `scale`"
+    )
+
+    scale: float = setting(1.0, doc="factor on the paper's amplitudes")
+    t_start: float = _t_start()
+    t_end: float = _t_end()
+
+    def build(self) -> PitchMoment:
+        """:class:`PitchMoment` of :data:`PAPER_TERMS`."""
+        return PitchMoment(PAPER_TERMS, t_start=self.t_start, t_end=self.t_end, scale=self.scale)
+
+
+@dataclasses.dataclass(frozen=True)
+class HarmonicMomentKind(_Windowed):
+    """A sum of sines as D_out, in a time window."""
+
+    kind = "harmonics"
+    slot = "d_out"
+    scenario_doc = (
+        "sum of amplitudes[i] sin(2 pi t / periods[i] + phases[i]) times `scale` (defaults: the paper's "
+        "three terms)"
+    )
+
+    amplitudes: tuple[float, ...] = setting(
+        PAPER_HARMONICS["amplitudes"], type="float[]", unit="N m", doc="amplitudes", min_len=1
+    )
+    periods: tuple[float, ...] = setting(
+        PAPER_HARMONICS["periods"],
+        type="float[]",
+        unit="s",
+        doc="periods",
+        low=0.0,
+        high=math.inf,
+        low_open=True,
+        high_open=True,
+        min_len=1,
+    )
+    phases: tuple[float, ...] = setting(
+        PAPER_HARMONICS["phases"], type="float[]", unit="rad", doc="phases", min_len=1
+    )
+    scale: float = setting(1.0, doc="factor on every amplitude")
+    t_start: float = _t_start()
+    t_end: float = _t_end()
+
+    def build(self) -> PitchMoment:
+        """:class:`PitchMoment` of the sines."""
+        terms = tuple(
+            Harmonic(a, p, ph, "sin") for a, p, ph in zip(self.amplitudes, self.periods, self.phases)
+        )
+        return PitchMoment(terms, t_start=self.t_start, t_end=self.t_end, scale=self.scale)
+
+    @classmethod
+    def scenario_problems(cls, table: Mapping[str, Any], path: str) -> list[tuple[str, str]]:
+        """The three lists have one entry per term; the window is ordered."""
+        lens = {
+            k: len(table[k]) for k in ("amplitudes", "periods", "phases") if isinstance(table.get(k), list)
+        }
+        out = []
+        if len(set(lens.values())) > 1:
+            out.append(
+                (
+                    path,
+                    f"{path}: amplitudes, periods and phases must have the same length, got "
+                    + ", ".join(f"{k}: {n}" for k, n in lens.items()),
+                )
+            )
+        return out + super().scenario_problems(table, path)
+
+
+@dataclasses.dataclass(frozen=True)
+class ConstantMomentKind(_Windowed):
+    """A constant D_out in a time window."""
+
+    kind = "constant"
+    slot = "d_out"
+    scenario_doc = "a constant moment"
+
+    d_out: float = setting(unit="N m", doc="the moment")
+    t_start: float = _t_start()
+    t_end: float = _t_end()
+
+    def build(self) -> ConstantMoment:
+        """:class:`ConstantMoment`."""
+        return ConstantMoment(self.d_out, t_start=self.t_start, t_end=self.t_end)
+
+
+@dataclasses.dataclass(frozen=True)
+class ConstantCurrentKind(DisturbanceKind):
+    """A uniform, steady current."""
+
+    kind = "constant"
+    slot = "current"
+    scenario_doc = "a uniform, steady current"
+
+    ned: tuple[float, float, float] = setting(
+        (0.0, 0.0, 0.0), type="float[3]", unit="m/s", doc="current velocity (north, east, down)"
+    )
+
+    def build(self) -> ConstantCurrent:
+        """:class:`ConstantCurrent`."""
+        return ConstantCurrent(tuple(self.ned))
+
+
+@dataclasses.dataclass(frozen=True)
+class GaussMarkovCurrentKind(DisturbanceKind):
+    """A Gauss-Markov current drawn from the run's seed."""
+
+    kind = "gauss_markov"
+    slot = "current"
+    scenario_doc = "first-order Gauss-Markov process per NED axis around `mean`, drawn from the run's seed"
+
+    mean: tuple[float, float, float] = setting(
+        (0.0, 0.0, 0.0), type="float[3]", unit="m/s", doc="mean current (north, east, down)"
+    )
+    sigma: tuple[float, float, float] = setting(
+        (0.05, 0.05, 0.0), type="float[3]", unit="m/s", doc="stationary standard deviation per axis", low=0.0
+    )
+    tau: float = setting(
+        60.0, unit="s", doc="correlation time", low=0.0, high=math.inf, low_open=True, high_open=True
+    )
+
+    def build(self) -> GaussMarkovCurrent:
+        """:class:`GaussMarkovCurrent` (drawing from the runner's generator)."""
+        return GaussMarkovCurrent(mean=list(self.mean), sigma=list(self.sigma), tau=self.tau)
+
+
+def _direction() -> Any:
+    return setting(0.0, unit="rad", doc="direction the waves travel toward (from north)")
+
+
+def _gravity() -> float:
+    from auv_env.vehicle import load_vehicle_params
+
+    return load_vehicle_params().coef["g"]
+
+
+@dataclasses.dataclass(frozen=True)
+class RegularWavesKind(DisturbanceKind):
+    """One Airy wave."""
+
+    kind = "regular"
+    slot = "waves"
+    scenario_doc = "one Airy wave of crest-to-trough `height` and `period`"
+
+    height: float = setting(unit="m", doc="wave height (crest to trough)", low=0.0, high=30.0)
+    period: float = setting(unit="s", doc="wave period", low=0.5, high=30.0)
+    direction: float = _direction()
+    phase: float = setting(0.0, unit="rad", doc="phase at t = 0 and the origin (crest there for 0)")
+
+    def build(self) -> Any:
+        """The wave field (``auv_env.waves.regular``, g from the vehicle's model file)."""
+        from auv_env import waves
+
+        return waves.regular(self.height, self.period, self.direction, self.phase, g=_gravity())
+
+
+@dataclasses.dataclass(frozen=True)
+class IrregularWavesKind(DisturbanceKind):
+    """A seeded irregular sea."""
+
+    kind = "irregular"
+    slot = "waves"
+    scenario_doc = (
+        "long-crested irregular sea: `components` waves of a JONSWAP or Pierson-Moskowitz spectrum, "
+        "random phases and frequencies in 0.5-3 times the peak frequency, drawn from `seed`"
+    )
+
+    height: float = setting(unit="m", doc="significant wave height H_s", low=0.0, high=30.0)
+    period: float = setting(unit="s", doc="peak period T_p", low=0.5, high=30.0)
+    spectrum: str = setting(
+        "jonswap",
+        doc="wave spectrum (DNV-RP-C205 sec. 3.5.5)",
+        choices=("jonswap", "pierson_moskowitz"),
+    )
+    gamma: float = setting(3.3, doc="JONSWAP peak enhancement factor", low=1.0, high=7.0)
+    components: int = setting(32, doc="number of wave components", low=1, high=512)
+    direction: float = _direction()
+    seed: int = setting(0, doc="seed of the components' phases and frequencies", low=0)
+
+    def build(self) -> Any:
+        """The wave field (``auv_env.waves.irregular``, g from the vehicle's model file)."""
+        from auv_env import waves
+
+        return waves.irregular(
+            self.height,
+            self.period,
+            spectrum=self.spectrum,
+            components=self.components,
+            direction=self.direction,
+            seed=self.seed,
+            gamma=self.gamma,
+            g=_gravity(),
+        )
+
+
+#: the built-in kinds, in the order the scenario docs list them
+BUILTINS: tuple[type[DisturbanceKind], ...] = (
+    PaperMomentKind,
+    HarmonicMomentKind,
+    ConstantMomentKind,
+    ConstantCurrentKind,
+    GaussMarkovCurrentKind,
+    RegularWavesKind,
+    IrregularWavesKind,
+)
+
+
+def registry(entry_points: bool = True) -> Any:
+    """The disturbance kinds by ``<slot>.<kind>``: built-ins and ``auv_testbed.disturbances`` entry points."""
+    from auv_env import registry as registry_lib
+
+    return registry_lib.build(
+        "disturbance", BUILTINS, DisturbanceKind, slotted=True, entry_points=entry_points
+    )
+
+
+def make(slot: str, table: Mapping[str, Any], registry_: Any = None) -> Any:
+    """What a resolved ``disturbance.<slot>`` table builds (None for kind ``none``)."""
+    kind = table["kind"]
+    if kind == "none":
+        return None
+    cls = (registry_ or registry()).kind(kind, slot)
+    return cls.from_params(**{k: v for k, v in table.items() if k != "kind"}).build()

@@ -3,6 +3,12 @@
 Every signal gives its value and first three time derivatives at t (model-based controllers such
 as ``atsmc_ndo`` need z_d', z_d'' and z_d'''). Signals are immutable and hold no state, so one
 object can serve any number of runs.
+
+Each signal class is its own typed settings: a frozen dataclass whose fields carry unit, range and
+meaning (:func:`auv_env.settings.setting`), registered by its ``kind`` in :func:`registry` (with
+third-party signals from the entry-point group ``auv_testbed.references``). A scenario's
+``[reference.<channel>]`` tables and their documentation are derived from these classes; ``{unit}``
+in a field's unit stands for the channel's unit (m, rad, m/s).
 """
 
 from __future__ import annotations
@@ -11,7 +17,10 @@ import abc
 import bisect
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
+
+from auv_env.settings import setting
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,7 +42,21 @@ class RefValue:
 
 
 class Signal(abc.ABC):
-    """A reference signal of time."""
+    """A reference signal of time.
+
+    Registered subclasses set :attr:`kind` (the scenario name) and :attr:`scenario_doc`, and are
+    frozen dataclasses of their settings.
+    """
+
+    #: registry name (``reference.<channel>.kind`` in scenario files)
+    kind: ClassVar[str] = ""
+    #: what the kind is, one sentence for the scenario docs
+    scenario_doc: ClassVar[str] = ""
+
+    @classmethod
+    def scenario_problems(cls, table: Mapping[str, Any], path: str) -> list[tuple[str, str]]:
+        """Checks among several settings of a resolved table: (key path, message) per problem."""
+        return []
 
     @abc.abstractmethod
     def at(self, t: float) -> RefValue:
@@ -53,7 +76,10 @@ class Constant(Signal):
 
     """
 
-    value: float
+    kind = "constant"
+    scenario_doc = "a constant set point"
+
+    value: float = setting(unit="{unit}", doc="the set point", channel_default=True)
 
     def at(self, t: float) -> RefValue:
         """``value`` at any ``t`` [s], derivatives zero."""
@@ -73,9 +99,12 @@ class Step(Signal):
 
     """
 
-    before: float
-    after: float
-    t_step: float = 0.0
+    kind = "step"
+    scenario_doc = "a step from `before` to `after` at `t_step`"
+
+    before: float = setting(unit="{unit}", doc="value for t < t_step")
+    after: float = setting(unit="{unit}", doc="value for t >= t_step")
+    t_step: float = setting(0.0, unit="s", doc="time of the step", low=0.0)
 
     def at(self, t: float) -> RefValue:
         """``before`` for ``t`` < ``t_step`` [s], ``after`` from then on; derivatives zero."""
@@ -94,14 +123,39 @@ class Ramp(Signal):
 
     """
 
-    start: float
-    rate: float
-    t_start: float = 0.0
-    t_end: float = math.inf
+    kind = "ramp"
+    scenario_doc = "`start` until `t_start`, then changing at `rate` until `t_end`, then held"
+
+    start: float = setting(unit="{unit}", doc="value before the ramp")
+    rate: float = setting(unit="{unit}/s", doc="slope of the ramp")
+    t_start: float = setting(0.0, unit="s", doc="time the ramp starts", low=0.0)
+    t_end: float = setting(
+        math.inf,
+        unit="s",
+        doc="time the ramp ends (inf: never; must be after t_start)",
+        low=0.0,
+        high=math.inf,
+        low_open=True,
+    )
 
     def __post_init__(self) -> None:
         if not self.t_end > self.t_start:
             raise ValueError(f"Ramp t_end ({self.t_end!r} s) must be after t_start ({self.t_start!r} s)")
+
+    @classmethod
+    def scenario_problems(cls, table: Mapping[str, Any], path: str) -> list[tuple[str, str]]:
+        """``t_end`` must be after ``t_start``."""
+        from auv_env.scenario.fields import format_value
+
+        t0, t1 = table.get("t_start"), table.get("t_end")
+        if isinstance(t0, float) and isinstance(t1, float) and not t1 > t0:
+            return [
+                (
+                    f"{path}.t_end",
+                    f"{path}.t_end = {format_value(t1)}: must be after {path}.t_start = {format_value(t0)} s",
+                )
+            ]
+        return []
 
     def at(self, t: float) -> RefValue:
         """The ramp's value at ``t`` [s], with slope ``rate`` [unit/s] while it ramps."""
@@ -124,10 +178,13 @@ class Sine(Signal):
 
     """
 
-    offset: float
-    amplitude: float
-    period: float
-    phase: float = 0.0
+    kind = "sine"
+    scenario_doc = "`offset + amplitude sin(2 pi t / period + phase)`"
+
+    offset: float = setting(unit="{unit}", doc="mean value")
+    amplitude: float = setting(unit="{unit}", doc="amplitude")
+    period: float = setting(unit="s", doc="period", low=0.0, high=math.inf, low_open=True, high_open=True)
+    phase: float = setting(0.0, unit="rad", doc="phase at t = 0")
 
     def __post_init__(self) -> None:
         if not self.period > 0:
@@ -155,9 +212,40 @@ class Waypoints(Signal):
 
     """
 
-    times: Sequence[float]
-    values: Sequence[float]
-    shape: str = "linear"
+    kind = "waypoints"
+    scenario_doc = "through (`times[i]`, `values[i]`), held before the first and after the last"
+
+    times: Sequence[float] = setting(
+        type="float[]", unit="s", doc="strictly increasing times of the waypoints", low=0.0, min_len=1
+    )
+    values: Sequence[float] = setting(
+        type="float[]", unit="{unit}", doc="values at those times (one per time)", min_len=1
+    )
+    shape: str = setting(
+        "linear",
+        doc="`linear` segments, or `smooth` (quintic: continuous first and second derivatives)",
+        choices=("linear", "smooth"),
+    )
+
+    @classmethod
+    def scenario_problems(cls, table: Mapping[str, Any], path: str) -> list[tuple[str, str]]:
+        """One value per time; times increasing."""
+        from auv_env.scenario.fields import format_value
+
+        t, v = table.get("times"), table.get("values")
+        if not (isinstance(t, list) and isinstance(v, list)):
+            return []
+        if len(t) != len(v):
+            return [
+                (
+                    f"{path}.values",
+                    f"{path}.values = {format_value(v)}: expected {len(t)} "
+                    f"numbers (one per time in {path}.times), got {len(v)}",
+                )
+            ]
+        if any(b <= a for a, b in zip(t, t[1:])):
+            return [(f"{path}.times", f"{path}.times = {format_value(t)}: must be increasing")]
+        return []
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "times", tuple(float(t) for t in self.times))
@@ -194,3 +282,28 @@ class Waypoints(Signal):
 def paper_depth_reference() -> Sine:
     """The paper's desired depth z_d = 5 + 1.5 sin(pi t / 10) [m] (period 20 s)."""
     return Sine(offset=5.0, amplitude=1.5, period=20.0)
+
+
+#: the built-in signals, in the order the scenario docs list them
+BUILTINS: tuple[type[Signal], ...] = (Constant, Step, Ramp, Sine, Waypoints)
+
+
+def registry(entry_points: bool = True) -> Any:
+    """The reference signals by kind: the built-ins and the entry points of ``auv_testbed.references``."""
+    from auv_env import registry as registry_lib
+
+    return registry_lib.build("reference", BUILTINS, Signal, entry_points=entry_points)
+
+
+def make(table: Mapping[str, Any], registry_: Any = None) -> Signal | None:
+    """The signal of a resolved ``reference.<channel>`` table (None for kind ``none``).
+
+    Args:
+        table: the table: ``kind`` and the kind's settings.
+        registry_: the registry to look the kind up in (default: a fresh one).
+    """
+    kind = table["kind"]
+    if kind == "none":
+        return None
+    cls = (registry_ or registry()).kind(kind)
+    return cls(**{k: v for k, v in table.items() if k != "kind"})

@@ -1,0 +1,175 @@
+"""Parts of a run by name: built-ins, and third-party ones through package entry points.
+
+Plants, reference signals, disturbances and sensors are looked up in registries as controllers
+are (``controllers.registry``). A registered part is a class with a ``kind`` class attribute (its
+name in scenario files), a one-line docstring and, for parts that occupy one of several places of
+a scenario, a ``slot`` (e.g. a disturbance's ``d_out``, ``current`` or ``waves``). A third-party
+package adds one in its ``pyproject.toml``, without editing this repository::
+
+    [project.entry-points."auv_testbed.references"]
+    chirp = "my_package.refs:Chirp"
+
+In a family with slots an entry point's name is ``<slot>.<kind>`` (``d_out.chirp``); names are
+unique within a slot: an entry point repeating a built-in's name is refused
+(:class:`DuplicateNameError`). Entry points are read each time a registry is built (nothing is
+cached process-wide) and loaded only when their name is asked for (or the schema lists them).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import importlib.metadata
+import inspect
+from typing import Any
+
+#: entry-point group of each family of parts
+GROUPS = {
+    "plant": "auv_testbed.plants",
+    "reference": "auv_testbed.references",
+    "disturbance": "auv_testbed.disturbances",
+    "sensor": "auv_testbed.sensors",
+}
+
+
+class RegistryError(LookupError):
+    """A name is unknown, or an entry point does not give a usable class."""
+
+
+class DuplicateNameError(ValueError):
+    """Two parts claim the same name (in the same slot)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _Entry:
+    name: str
+    source: str
+    cls: type | None = None
+    entry_point: importlib.metadata.EntryPoint | None = None
+
+
+def doc_line(cls: type) -> str:
+    """The first line of a class's docstring."""
+    lines = inspect.cleandoc(cls.__doc__ or "").splitlines()
+    return lines[0] if lines else ""
+
+
+class Registry:
+    """Parts of one family by name.
+
+    Args:
+        family: ``plant``, ``reference``, ``disturbance`` or ``sensor`` (used in messages).
+        base: the class every entry must subclass (None: any class with a ``kind``).
+        group: the entry-point group (default: :data:`GROUPS` of ``family``).
+        slotted: parts have a ``slot``; they are registered as ``<slot>.<kind>``.
+    """
+
+    def __init__(
+        self, family: str, base: type | None = None, group: str | None = None, slotted: bool = False
+    ):
+        self.family = family
+        self.base = base
+        self.group = group or GROUPS[family]
+        self.slotted = slotted
+        self._entries: dict[str, _Entry] = {}
+
+    def key(self, cls: type) -> str:
+        """The registry name of a part class: its ``kind``, or ``<slot>.<kind>`` in a slotted family."""
+        return f"{cls.slot}.{cls.kind}" if self.slotted else cls.kind
+
+    def _add(self, entry: _Entry) -> None:
+        if entry.name in self._entries:
+            raise DuplicateNameError(
+                f"{self.family} name {entry.name!r} is taken: "
+                f"{self._entries[entry.name].source} and {entry.source}"
+            )
+        self._entries[entry.name] = entry
+
+    def add(self, cls: type, name: str | None = None) -> None:
+        """Registers ``cls`` under ``name`` (default :meth:`key`); duplicates are refused."""
+        self._check(cls, name or "?", f"{getattr(cls, '__module__', '?')}")
+        name = name or self.key(cls)
+        self._add(_Entry(name=name, source=f"{cls.__module__}.{cls.__qualname__}", cls=cls))
+
+    def add_entry_points(self) -> None:
+        """Registers every entry point of the group (loaded lazily, on first use)."""
+        for ep in importlib.metadata.entry_points(group=self.group):
+            dist = getattr(ep, "dist", None)
+            where = f" from {dist.name}" if dist is not None and getattr(dist, "name", None) else ""
+            self._add(_Entry(name=ep.name, source=f"entry point {ep.value!r}{where}", entry_point=ep))
+
+    def _check(self, obj: Any, name: str, source: str) -> None:
+        ok = isinstance(obj, type) and (self.base is None or issubclass(obj, self.base))
+        if not ok or not getattr(obj, "kind", ""):
+            need = self.base.__name__ if self.base is not None else "class"
+            raise RegistryError(f"{self.family} {name!r} ({source}) is {obj!r}, not a {need} with a kind")
+        if self.slotted and not getattr(obj, "slot", ""):
+            raise RegistryError(f"{self.family} {name!r} ({source}) has no slot")
+
+    def names(self) -> list[str]:
+        """The registered names, in registration order (built-ins first)."""
+        return list(self._entries)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._entries
+
+    def get(self, name: str) -> type:
+        """The class registered as ``name``.
+
+        Raises:
+            RegistryError: unknown name (with close matches), or an entry point that fails to load
+                or does not give a class of the family.
+        """
+        entry = self._entries.get(name)
+        if entry is None:
+            close = difflib.get_close_matches(name, self.names(), n=3, cutoff=0.5)
+            hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+            raise RegistryError(f"unknown {self.family} {name!r}{hint} Known: {', '.join(self.names())}")
+        if entry.cls is not None:
+            return entry.cls
+        assert entry.entry_point is not None
+        try:
+            obj = entry.entry_point.load()
+        except Exception as exc:  # noqa: BLE001 (report any import failure with its source)
+            raise RegistryError(f"{self.family} {name!r} ({entry.source}) failed to load: {exc}") from exc
+        self._check(obj, name, entry.source)
+        if self.slotted and self.key(obj) != name:
+            raise RegistryError(
+                f"{self.family} {name!r} ({entry.source}) is {self.key(obj)!r}: an entry point's name "
+                "must be <slot>.<kind> of its class"
+            )
+        return obj
+
+    def classes(self, slot: str | None = None) -> dict[str, type]:
+        """Kind -> class of every entry (of ``slot``, if given); entry points that fail are skipped."""
+        out = {}
+        for name in self.names():
+            if slot is not None and not name.startswith(slot + "."):
+                continue
+            try:
+                cls = self.get(name)
+            except RegistryError:
+                continue
+            out[cls.kind] = cls
+        return out
+
+    def kind(self, kind: str, slot: str | None = None) -> type:
+        """The class of ``kind`` (in ``slot`` for a slotted family); see :meth:`get`."""
+        return self.get(f"{slot}.{kind}" if self.slotted else kind)
+
+
+def build(
+    family: str,
+    builtins: tuple[type, ...],
+    base: type | None = None,
+    *,
+    slotted: bool = False,
+    entry_points: bool = True,
+) -> Registry:
+    """A registry of ``builtins`` (and the installed entry points of the family's group)."""
+    reg = Registry(family, base, slotted=slotted)
+    for cls in builtins:
+        reg.add(cls)
+    if entry_points:
+        reg.add_entry_points()
+    return reg

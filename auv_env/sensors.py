@@ -1,0 +1,395 @@
+"""The sensor layer: what the controller measures, from the plant's true state or MuJoCo's sensors.
+
+Three sensors fill the :class:`~auv_env.contracts.Measurement`, each in its slot:
+
+==============  =====================  ============================================================
+slot            built-in sensor        channels
+==============  =====================  ============================================================
+``depth``       ``pressure``           depth [m], depth_rate [m/s]
+``attitude``    ``imu``                phi, theta, psi [rad]; p, q, r [rad/s]
+``velocity``    ``dvl``                u, v, w [m/s] (body axes)
+==============  =====================  ============================================================
+
+A slot's sensor is ``ideal`` by default: the channel is the true state, exactly today's
+measurement. A non-ideal sensor reads the true value (from MuJoCo's own sensors ``pressure_pos``,
+``imu_quat``, ``imu_gyro``, ``dvl_velocity`` on the 6-DOF plant, converted with
+:mod:`auv_env.frames`; from the true state on the reduced plant), then applies, at its own
+sample times:
+
+* a first-order lag of time constant ``tau`` [s] (0: none), y_k = x_k + exp(-h/tau) (y_{k-1} - x_k)
+  over the time h since its previous sample (exact for an input that changes right after a sample:
+  a step's response is 1 - exp(-t/tau) at the sample times); the lag starts at the first reading;
+* a constant ``bias`` and white Gaussian ``noise`` (one standard deviation per channel), drawn
+  from its own generator (the run's seed, spawn key (2, slot index)), so the draws of
+  ``[noise]`` and of the disturbances are those of a run without sensors;
+* a ``sample_rate`` [Hz] (inf: every control period): a new sample at the first control time at
+  or after each multiple of 1/sample_rate, held in between.
+
+Angles are lagged along the shorter way round (wrapped differences). The scenario's white
+``[noise]`` (:class:`~auv_env.disturbances.MeasurementNoise`, today's measurement noise) is added
+after the sensors, with the same random draws as before. Sensor kinds are registered
+(:func:`registry`, slots ``depth``, ``attitude``, ``velocity``, ``noise``); third parties add
+theirs through the entry-point group ``auv_testbed.sensors`` (names ``<slot>.<kind>``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from auv_env import frames
+from auv_env.contracts import Measurement
+from auv_env.disturbances import NOISE_CHANNELS, MeasurementNoise
+from auv_env.settings import Settings, setting
+
+#: the measurement channels each slot fills (together: every field of Measurement but t)
+SLOTS: dict[str, tuple[str, ...]] = {
+    "depth": NOISE_CHANNELS[0:2],
+    "attitude": NOISE_CHANNELS[2:5] + NOISE_CHANNELS[8:11],
+    "velocity": NOISE_CHANNELS[5:8],
+}
+#: the angle channels (lagged along wrapped differences)
+ANGLES = frozenset(NOISE_CHANNELS[2:5])
+#: the spawn-key head of the sensors' generators (0: noise, 1: disturbances, see runner._seed_rngs)
+SPAWN_KEY = 2
+_EPS = 1e-9
+
+
+def _tau() -> Any:
+    return setting(0.0, unit="s", doc="first-order lag time constant (0: none)", low=0.0, high=1000.0)
+
+
+def _rate() -> Any:
+    return setting(
+        math.inf,
+        unit="Hz",
+        doc="sample rate; the reading is held between samples (inf: every control period)",
+        low=0.0,
+        high=math.inf,
+        low_open=True,
+    )
+
+
+def _noise(unit: str, what: str, n: int = 1) -> Any:
+    kw: dict[str, Any] = {"unit": unit, "doc": f"standard deviation of the white noise on {what}", "low": 0.0}
+    if n == 1:
+        return setting(0.0, high=math.inf, high_open=True, **kw)
+    return setting((0.0,) * n, type=f"float[{n}]", **kw)
+
+
+def _bias(unit: str, what: str, n: int = 1) -> Any:
+    if n == 1:
+        return setting(0.0, unit=unit, doc=f"constant bias of {what}")
+    return setting((0.0,) * n, type=f"float[{n}]", unit=unit, doc=f"constant bias of {what}")
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorKind(Settings):
+    """Base of a registered sensor: its settings and how it reads the truth.
+
+    Subclasses set :attr:`kind`, :attr:`slot` and :attr:`scenario_doc`, have ``tau`` and
+    ``sample_rate`` settings, and give :meth:`noise_std`, :meth:`bias_vector` and :meth:`read`.
+    """
+
+    #: scenario name (``sensors.<slot>.kind``)
+    kind: ClassVar[str] = ""
+    #: the slot it fills (a key of :data:`SLOTS`)
+    slot: ClassVar[str] = ""
+    #: what it is, one sentence for the scenario docs
+    scenario_doc: ClassVar[str] = ""
+
+    def noise_std(self) -> np.ndarray:
+        """Standard deviations of the white noise, in the slot's channel order."""
+        raise NotImplementedError
+
+    def bias_vector(self) -> np.ndarray:
+        """The constant biases, in the slot's channel order."""
+        raise NotImplementedError
+
+    def read(self, plant: Any, meas: Measurement) -> np.ndarray:
+        """The true values of the slot's channels: from MuJoCo's sensors where the plant has them.
+
+        Args:
+            plant: the plant (its ``model`` and ``data`` are read if it has them).
+            meas: the true-state measurement (used by plants without MuJoCo sensors).
+        """
+        return np.array([getattr(meas, c) for c in SLOTS[self.slot]])
+
+
+def _sensor(plant: Any, name: str) -> np.ndarray | None:
+    """The live ``sensordata`` slice of the MuJoCo sensor ``name``, or None if the plant has none."""
+    model, data = getattr(plant, "model", None), getattr(plant, "data", None)
+    if model is None or data is None or not hasattr(model, "sensor_adr"):
+        return None
+    import mujoco
+
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+    if i < 0:
+        return None
+    adr, dim = int(model.sensor_adr[i]), int(model.sensor_dim[i])
+    return data.sensordata[adr : adr + dim]
+
+
+def mujoco_truth(plant: Any) -> dict[str, float] | None:
+    """Every measurement channel from the MJCF's sensors (None if the plant has not all of them).
+
+    depth from ``pressure_pos`` (MuJoCo z up -> NED depth); phi, theta, psi from ``imu_quat``;
+    p, q, r from ``imu_gyro`` and u, v, w from ``dvl_velocity`` (body axes are SNAME already);
+    depth_rate the NED vertical velocity of the sensors' site, R(imu_quat) (u, v, w).
+    """
+    got = {n: _sensor(plant, n) for n in ("pressure_pos", "imu_quat", "imu_gyro", "dvl_velocity")}
+    if any(v is None for v in got.values()):
+        return None
+    q_ned = frames.quat_mj_to_ned(got["imu_quat"])
+    euler = frames.euler_from_quat(q_ned)
+    vel = np.asarray(got["dvl_velocity"], dtype=float)
+    gyro = np.asarray(got["imu_gyro"], dtype=float)
+    rate_ned = frames.rotation_from_euler(*euler) @ vel
+    values = [
+        frames.mj_to_ned_vec(got["pressure_pos"])[2],
+        rate_ned[2],
+        *euler,
+        *vel,
+        *gyro,
+    ]
+    return dict(zip(NOISE_CHANNELS, (float(v) for v in values)))
+
+
+@dataclasses.dataclass(frozen=True)
+class PressureSensor(SensorKind):
+    """A pressure (depth) sensor."""
+
+    kind = "pressure"
+    slot = "depth"
+    scenario_doc = "a pressure sensor: depth and its rate, with noise, bias, lag and a sample rate"
+
+    depth_noise: float = _noise("m", "depth")
+    depth_bias: float = _bias("m", "depth")
+    depth_rate_noise: float = _noise("m/s", "depth_rate")
+    depth_rate_bias: float = _bias("m/s", "depth_rate")
+    tau: float = _tau()
+    sample_rate: float = _rate()
+
+    def noise_std(self) -> np.ndarray:
+        """(depth [m], depth_rate [m/s])."""
+        return np.array([self.depth_noise, self.depth_rate_noise])
+
+    def bias_vector(self) -> np.ndarray:
+        """(depth [m], depth_rate [m/s])."""
+        return np.array([self.depth_bias, self.depth_rate_bias])
+
+    def read(self, plant: Any, meas: Measurement) -> np.ndarray:
+        """Depth from ``pressure_pos`` (and its rate), else from the true state."""
+        truth = mujoco_truth(plant)
+        if truth is None:
+            return super().read(plant, meas)
+        return np.array([truth[c] for c in SLOTS[self.slot]])
+
+
+@dataclasses.dataclass(frozen=True)
+class Imu(SensorKind):
+    """An inertial measurement unit: attitude and body rates."""
+
+    kind = "imu"
+    slot = "attitude"
+    scenario_doc = "an IMU: roll, pitch, yaw and body rates p, q, r, with noise, bias, lag and a sample rate"
+
+    attitude_noise: tuple[float, float, float] = _noise("rad", "phi, theta, psi", 3)
+    attitude_bias: tuple[float, float, float] = _bias("rad", "phi, theta, psi", 3)
+    rate_noise: tuple[float, float, float] = _noise("rad/s", "p, q, r", 3)
+    rate_bias: tuple[float, float, float] = _bias("rad/s", "p, q, r", 3)
+    tau: float = _tau()
+    sample_rate: float = _rate()
+
+    def noise_std(self) -> np.ndarray:
+        """(phi, theta, psi [rad], p, q, r [rad/s])."""
+        return np.array([*self.attitude_noise, *self.rate_noise])
+
+    def bias_vector(self) -> np.ndarray:
+        """(phi, theta, psi [rad], p, q, r [rad/s])."""
+        return np.array([*self.attitude_bias, *self.rate_bias])
+
+    def read(self, plant: Any, meas: Measurement) -> np.ndarray:
+        """Attitude from ``imu_quat``, rates from ``imu_gyro``, else from the true state."""
+        truth = mujoco_truth(plant)
+        if truth is None:
+            return super().read(plant, meas)
+        return np.array([truth[c] for c in SLOTS[self.slot]])
+
+
+@dataclasses.dataclass(frozen=True)
+class Dvl(SensorKind):
+    """A Doppler velocity log: body-axis velocities."""
+
+    kind = "dvl"
+    slot = "velocity"
+    scenario_doc = "a DVL: body velocities u, v, w, with noise, bias, lag and a sample rate"
+
+    noise: tuple[float, float, float] = _noise("m/s", "u, v, w", 3)
+    bias: tuple[float, float, float] = _bias("m/s", "u, v, w", 3)
+    tau: float = _tau()
+    sample_rate: float = _rate()
+
+    def noise_std(self) -> np.ndarray:
+        """(u, v, w) [m/s]."""
+        return np.array(self.noise, dtype=float)
+
+    def bias_vector(self) -> np.ndarray:
+        """(u, v, w) [m/s]."""
+        return np.array(self.bias, dtype=float)
+
+    def read(self, plant: Any, meas: Measurement) -> np.ndarray:
+        """Velocities from ``dvl_velocity``, else from the true state."""
+        truth = mujoco_truth(plant)
+        if truth is None:
+            return super().read(plant, meas)
+        return np.array([truth[c] for c in SLOTS[self.slot]])
+
+
+#: the built-in sensors (and the white measurement noise, slot ``noise``)
+BUILTINS: tuple[type, ...] = (PressureSensor, Imu, Dvl, MeasurementNoise)
+
+
+def registry(entry_points: bool = True) -> Any:
+    """The sensors by ``<slot>.<kind>``: built-ins and the entry points of ``auv_testbed.sensors``."""
+    from auv_env import registry as registry_lib
+
+    return registry_lib.build("sensor", BUILTINS, None, slotted=True, entry_points=entry_points)
+
+
+class SensorState:
+    """One sensor during a run: its lag, sample-and-hold and noise.
+
+    Args:
+        sensor: the sensor's settings.
+        rng: its noise generator.
+    """
+
+    def __init__(self, sensor: SensorKind, rng: np.random.Generator):
+        self.sensor = sensor
+        self.rng = rng
+        self.channels = SLOTS[sensor.slot]
+        self.index = [NOISE_CHANNELS.index(c) for c in self.channels]
+        self.angles = np.array([c in ANGLES for c in self.channels])
+        self.std = sensor.noise_std()
+        self.bias = sensor.bias_vector()
+        self.noisy = bool(np.any(self.std != 0))
+        self.biased = bool(np.any(self.bias != 0))
+        self.tau = float(getattr(sensor, "tau", 0.0))
+        self.rate = float(getattr(sensor, "sample_rate", math.inf))
+        self._y: np.ndarray | None = None  # lag state
+        self._t = 0.0  # time of the last sample [s]
+        self._held: np.ndarray | None = None
+        self._next = -math.inf  # time of the next sample [s]
+
+    def due(self, t: float) -> bool:
+        """Whether a new sample is taken at ``t`` [s]."""
+        return self._held is None or t >= self._next - _EPS
+
+    def sample(self, t: float, x: np.ndarray | None) -> np.ndarray:
+        """The reading at ``t`` [s] of true values ``x`` (a new sample when due, else the held one).
+
+        ``x`` may be None when no sample is due (:meth:`due`), sparing the read.
+        """
+        if not self.due(t):
+            assert self._held is not None
+            return self._held
+        assert x is not None, "a sample is due: pass the true values"
+        if self._y is None or self.tau == 0.0:
+            y = x
+        else:
+            d = self._y - x
+            d = np.where(self.angles, (d + math.pi) % (2.0 * math.pi) - math.pi, d)
+            y = x + math.exp(-(t - self._t) / self.tau) * d
+        self._y, self._t = y, t
+        out = y
+        if self.biased:
+            out = out + self.bias
+        if self.noisy:
+            out = out + self.std * self.rng.standard_normal(len(self.std))
+        self._held = out
+        if math.isfinite(self.rate):
+            self._next = (math.floor(t * self.rate + _EPS) + 1) / self.rate
+        return out
+
+
+class Sensing:
+    """What the controller measures: the sensors' readings of the plant, then the white noise.
+
+    Args:
+        sensors: slot -> sensor settings (a missing slot or None: ideal, the true state).
+        noise: the white measurement noise of ``[noise]`` (None: none).
+    """
+
+    def __init__(
+        self, sensors: Mapping[str, SensorKind | None] | None = None, noise: MeasurementNoise | None = None
+    ):
+        self.sensors = {s: v for s, v in (sensors or {}).items() if v is not None}
+        for slot, sensor in self.sensors.items():
+            if slot not in SLOTS or sensor.slot != slot:
+                raise ValueError(f"sensor {sensor.kind!r} (slot {sensor.slot!r}) cannot fill slot {slot!r}")
+        self.noise = noise
+        self._states: list[SensorState] = []
+        self._noise_rng: np.random.Generator | None = None
+
+    @property
+    def ideal(self) -> bool:
+        """Every slot ideal and no noise: the measurement is the true state."""
+        return not self.sensors and self.noise is None
+
+    def reset(self, noise_rng: np.random.Generator | None, seed: int = 0) -> None:
+        """Restarts the sensors for a run of ``seed`` (the noise draws from ``noise_rng``)."""
+        self._noise_rng = noise_rng
+        slots = list(SLOTS)
+        self._states = [
+            SensorState(
+                sensor,
+                np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(SPAWN_KEY, slots.index(slot)))),
+            )
+            for slot, sensor in self.sensors.items()
+        ]
+
+    def measure(self, plant: Any, truth: Measurement) -> Measurement:
+        """The controller's measurement of the plant whose true-state measurement is ``truth``."""
+        if self.ideal:
+            return truth
+        if self._states:
+            vals = list(truth.as_tuple()[1:])
+            for st in self._states:
+                x = st.sensor.read(plant, truth) if st.due(truth.t) else None
+                for i, v in zip(st.index, st.sample(truth.t, x)):
+                    vals[i] = float(v)
+            meas = Measurement(truth.t, *vals)
+        else:
+            meas = truth
+        if self.noise is not None:
+            assert self._noise_rng is not None, "reset() first"
+            v = np.array(meas.as_tuple()[1:]) + self.noise.sample(self._noise_rng)
+            meas = Measurement(meas.t, *(float(x) for x in v))
+        return meas
+
+
+def make(tables: Mapping[str, Any], noise: Mapping[str, Any] | None = None, registry_: Any = None) -> Sensing:
+    """The sensing of resolved ``[sensors]`` and ``[noise]`` tables.
+
+    Args:
+        tables: slot -> resolved table (``kind`` and the sensor's settings); ``ideal``: true state.
+        noise: the resolved ``[noise]`` table (kind ``none`` or a registered noise).
+        registry_: the sensor registry (default: a fresh one).
+    """
+    reg = registry_ or registry()
+    sensors: dict[str, SensorKind] = {}
+    for slot, table in tables.items():
+        if table["kind"] == "ideal":
+            continue
+        cls = reg.kind(table["kind"], slot)
+        sensors[slot] = cls.from_params(**{k: v for k, v in table.items() if k != "kind"})
+    white = None
+    if noise is not None and noise["kind"] != "none":
+        cls = reg.kind(noise["kind"], "noise")
+        white = cls(**{k: v for k, v in noise.items() if k != "kind"})
+    return Sensing(sensors, white)
