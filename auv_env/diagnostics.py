@@ -173,10 +173,21 @@ def add_diagnostics(
     return columns
 
 
+def _flies_at_surge_speed(plant: Mapping[str, Any]) -> bool:
+    """Whether the plant kind of a resolved ``[plant]`` table flies at ``plant.surge_speed``."""
+    from auv_env import plant_kinds
+
+    try:
+        return "kind" in plant and plant_kinds.kind_of(plant).constant_surge
+    except LookupError:
+        return False
+
+
 def settings_u_c(settings: Mapping[str, Any]) -> float:
     """The reduced model's U_c [m/s] for a run's resolved settings.
 
-    The depth controller's ``U_c`` setting if it has one; else the reduced plant's ``surge_speed``;
+    The depth controller's ``U_c`` setting if it has one; else the ``surge_speed`` of a plant kind
+    that flies at one (the reduced plant);
     else a constant speed reference; else the paper's 1.54 m/s.
     """
     ctl = settings.get("controller", {})
@@ -185,7 +196,7 @@ def settings_u_c(settings: Mapping[str, Any]) -> float:
         if isinstance(v, int | float) and not isinstance(v, bool) and v > 0:
             return float(v)
     plant = settings.get("plant", {})
-    if plant.get("kind") == "reduced3" and isinstance(plant.get("surge_speed"), int | float):
+    if _flies_at_surge_speed(plant) and isinstance(plant.get("surge_speed"), int | float):
         return float(plant["surge_speed"])
     speed = settings.get("reference", {}).get("speed", {})
     if speed.get("kind") == "constant" and isinstance(speed.get("value"), int | float):

@@ -589,5 +589,7 @@ def make(slot: str, table: Mapping[str, Any], registry_: Any = None) -> Any:
     kind = table["kind"]
     if kind == "none":
         return None
-    cls = (registry_ or registry()).kind(kind, slot)
+    from auv_env import registry as registry_lib
+
+    cls = registry_lib.lookup(registry, f"{slot}.{kind}", registry_)
     return cls.from_params(**{k: v for k, v in table.items() if k != "kind"}).build()

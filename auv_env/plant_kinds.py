@@ -159,8 +159,10 @@ def registry(entry_points: bool = True) -> Any:
 
 def kind_of(settings: Mapping[str, Any], registry_: Any = None) -> type[PlantKind]:
     """The plant kind of a resolved scenario (or of its ``[plant]`` table)."""
+    from auv_env import registry as registry_lib
+
     plant = settings.get("plant", settings)
-    return (registry_ or registry()).kind(plant["kind"])
+    return registry_lib.lookup(registry, plant["kind"], registry_)
 
 
 def first_with(capability: str, registry_: Any = None) -> str:

@@ -305,5 +305,7 @@ def make(table: Mapping[str, Any], registry_: Any = None) -> Signal | None:
     kind = table["kind"]
     if kind == "none":
         return None
-    cls = (registry_ or registry()).kind(kind)
+    from auv_env import registry as registry_lib
+
+    cls = registry_lib.lookup(registry, kind, registry_)
     return cls(**{k: v for k, v in table.items() if k != "kind"})

@@ -91,9 +91,17 @@ class Registry:
         name = name or self.key(cls)
         self._add(_Entry(name=name, source=f"{cls.__module__}.{cls.__qualname__}", cls=cls))
 
-    def add_entry_points(self) -> None:
-        """Registers every entry point of the group (loaded lazily, on first use)."""
-        for ep in importlib.metadata.entry_points(group=self.group):
+    def add_entry_points(self, snapshot: Any = None) -> None:
+        """Registers every entry point of the group (loaded lazily, on first use).
+
+        Args:
+            snapshot: the installed entry points read once (``importlib.metadata.entry_points()``)
+                to share between the registries of one validation pass; None: read now.
+        """
+        eps = snapshot.select(group=self.group) if snapshot is not None else None
+        if eps is None:
+            eps = importlib.metadata.entry_points(group=self.group)
+        for ep in eps:
             dist = getattr(ep, "dist", None)
             where = f" from {dist.name}" if dist is not None and getattr(dist, "name", None) else ""
             self._add(_Entry(name=ep.name, source=f"entry point {ep.value!r}{where}", entry_point=ep))
@@ -164,12 +172,40 @@ def build(
     base: type | None = None,
     *,
     slotted: bool = False,
-    entry_points: bool = True,
+    entry_points: Any = True,
 ) -> Registry:
-    """A registry of ``builtins`` (and the installed entry points of the family's group)."""
+    """A registry of ``builtins`` and the installed entry points of the family's group.
+
+    Args:
+        family: the family (a key of :data:`GROUPS`).
+        builtins: the built-in classes.
+        base: the class every entry must subclass.
+        slotted: parts have slots (names ``<slot>.<kind>``).
+        entry_points: True: read the entry points now; False: built-ins only; an
+            ``importlib.metadata.EntryPoints`` snapshot: take them from it.
+    """
     reg = Registry(family, base, slotted=slotted)
     for cls in builtins:
         reg.add(cls)
-    if entry_points:
+    if entry_points is True:
         reg.add_entry_points()
+    elif entry_points is not False:
+        reg.add_entry_points(entry_points)
     return reg
+
+
+def lookup(make_registry: Any, name: str, registry: Registry | None = None) -> type:
+    """The class ``name`` of a family, from ``registry`` or else the built-ins.
+
+    The entry points are read only for a name that is not built in, so that building a run's
+    objects stays cheap (an entry-point scan costs about 0.1 s).
+
+    Args:
+        make_registry: the family's registry function (``entry_points=`` keyword).
+        name: the registry name (``<slot>.<kind>`` in a slotted family).
+        registry: a registry to use instead.
+    """
+    reg = registry if registry is not None else make_registry(entry_points=False)
+    if registry is None and name not in reg:
+        reg = make_registry(entry_points=True)
+    return reg.get(name)

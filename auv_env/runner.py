@@ -30,6 +30,7 @@ from auv_env.plants.base import (
     steps_for,
 )
 from auv_env.references import Constant, Signal
+from auv_env.sensors import Sensing
 
 #: the columns of the state (x ... r) and of the applied command (delta_s, delta_r, thrust)
 from controllers.base import Controller
@@ -138,6 +139,7 @@ def run_closed_loop(
     speed_ref: Signal | None = None,
     disturbance: DisturbanceSource | None = None,
     noise: MeasurementNoise | None = None,
+    sensors: Sensing | None = None,
     seed: int = 0,
     initial: InitialState = InitialState(),
     log_hydro: bool = True,
@@ -156,7 +158,9 @@ def run_closed_loop(
         heading_ref: desired heading [rad]; None holds the initial heading.
         speed_ref: desired surge speed [m/s]; None holds the initial surge speed ``initial.nu[0]``.
         disturbance: disturbance source (None: none).
-        noise: measurement noise (None: none).
+        noise: white measurement noise added after the sensors (None: none).
+        sensors: the sensor layer (:class:`auv_env.sensors.Sensing`; None: ideal sensors, the
+            measurement is the true state); its own ``noise`` is replaced by ``noise``.
         seed: seeds the noise and any stochastic disturbance that has no seed of its own.
         initial: initial state.
         log_hydro: log the plant's hydrodynamic force parts.
@@ -197,21 +201,22 @@ def run_closed_loop(
     heading_ref = heading_ref if heading_ref is not None else Constant(float(initial.euler[2]))
     speed_ref = speed_ref if speed_ref is not None else Constant(float(initial.nu[0]))
     noise_rng, dist_rng = _seed_rngs(seed)
-    noise_std = noise.std() if noise is not None else None
+    sensing = Sensing(sensors.sensors if sensors is not None else None, noise)
+    sensing.reset(noise_rng, seed)
 
     wall0 = time.perf_counter()
     fast = getattr(plant, "advance_table", None) is not None and plant.data.userdata.shape[0] >= 9
     if fast:
         loop = _fast_loop(
-            plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
-            noise_rng, dist_rng, initial, log_hydro, progress, duration, observer,
+            plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, sensing,
+            dist_rng, initial, log_hydro, progress, duration, observer,
         )  # fmt: skip
     else:
         if disturbance is not None:
             disturbance.reset(dist_rng)
         loop = _loop(
-            plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
-            noise_rng, initial, log_hydro, progress, duration, observer,
+            plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, sensing,
+            initial, log_hydro, progress, duration, observer,
         )  # fmt: skip
     logs, status, error, failed_at, done = loop
     wall = time.perf_counter() - wall0
@@ -241,8 +246,8 @@ def _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log):
 
 
 def _loop(
-    plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
-    noise_rng, initial, log_hydro, progress, duration, observer,
+    plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, sensing,
+    initial, log_hydro, progress, duration, observer,
 ):  # fmt: skip  # noqa: ANN001, ANN202
     """The loop for any plant: references and disturbances sampled as the loop goes."""
     state = plant.reset(initial)
@@ -261,10 +266,7 @@ def _loop(
     progress_every = max(1, n // 200)
     for k in range(n):
         t = k * period
-        meas = Measurement.from_state(state)
-        if noise_std is not None:
-            vals = np.array(meas.as_tuple()[1:]) + noise_std * noise_rng.standard_normal(len(noise_std))
-            meas = Measurement(meas.t, *(float(v) for v in vals))
+        meas = sensing.measure(plant, Measurement.from_state(state))
         zr, hr, sr = depth_ref.at(t), heading_ref.at(t), speed_ref.at(t)
         ref = Reference(
             depth=zr.value,
@@ -350,8 +352,8 @@ def _loop(
 
 
 def _fast_loop(
-    plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, noise_std,
-    noise_rng, dist_rng, initial, log_hydro, progress, duration, observer,
+    plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, sensing,
+    dist_rng, initial, log_hydro, progress, duration, observer,
 ):  # fmt: skip  # noqa: ANN001, ANN202
     """The loop for the 6-DOF plant: the same numbers as :func:`_loop`, less Python per period.
 
@@ -387,12 +389,12 @@ def _fast_loop(
     nan = math.nan
     isfinite = math.isfinite
     progress_every = max(1, n // 200)
+    ideal = sensing.ideal
     for k in range(n):
         t = k * period
-        meas = Measurement(row[0], row[3], row[21], *row[4:13])
-        if noise_std is not None:
-            vals = np.array(meas.as_tuple()[1:]) + noise_std * noise_rng.standard_normal(len(noise_std))
-            meas = Measurement(meas.t, *(float(v) for v in vals))
+        meas = Measurement(row[0], row[3], row[21], *row[4:13])  # the true state
+        if not ideal:
+            meas = sensing.measure(plant, meas)
         zr, hr, sr = zr_t[k], hr_t[k], sr_t[k]
         ref = Reference(zr[0], zr[1], zr[2], zr[3], hr[0], hr[1], sr[0])
         try:

@@ -381,15 +381,16 @@ def make(tables: Mapping[str, Any], noise: Mapping[str, Any] | None = None, regi
         noise: the resolved ``[noise]`` table (kind ``none`` or a registered noise).
         registry_: the sensor registry (default: a fresh one).
     """
-    reg = registry_ or registry()
+    from auv_env import registry as registry_lib
+
     sensors: dict[str, SensorKind] = {}
     for slot, table in tables.items():
         if table["kind"] == "ideal":
             continue
-        cls = reg.kind(table["kind"], slot)
+        cls = registry_lib.lookup(registry, f"{slot}.{table['kind']}", registry_)
         sensors[slot] = cls.from_params(**{k: v for k, v in table.items() if k != "kind"})
     white = None
     if noise is not None and noise["kind"] != "none":
-        cls = reg.kind(noise["kind"], "noise")
+        cls = registry_lib.lookup(registry, f"noise.{noise['kind']}", registry_)
         white = cls(**{k: v for k, v in noise.items() if k != "kind"})
     return Sensing(sensors, white)

@@ -16,12 +16,8 @@ import math
 from typing import Any, ClassVar
 
 from auv_env.contracts import CHANNELS, Command, Measurement, Reference
+from auv_env.settings import SettingsError  # re-exported: it carries the key and value as data
 from auv_env.vehicle import load_vehicle_params
-
-
-class SettingsError(ValueError):
-    """A controller setting is unknown or out of range; the message names it."""
-
 
 # --------------------------------------------------------------------------------------------
 # settings
@@ -39,7 +35,14 @@ def require(settings: Any, name: str, ok: bool, must: str) -> None:
     """
     if not ok:
         value = getattr(settings, name)
-        raise SettingsError(f"{type(settings).__name__}.{name} = {value!r} is out of range: must be {must}")
+        owner = type(settings).__name__
+        raise SettingsError(
+            f"{owner}.{name} = {value!r} is out of range: must be {must}",
+            key=name,
+            value=value,
+            must=must,
+            owner=owner,
+        )
 
 
 def require_finite(settings: Any, *names: str) -> None:
@@ -98,7 +101,10 @@ class ControllerSettings:
         for key in params:
             if key not in known:
                 raise SettingsError(
-                    f"unknown setting {key!r} for {cls.__name__}; known settings: {', '.join(known)}"
+                    f"unknown setting {key!r} for {cls.__name__}; known settings: {', '.join(known)}",
+                    key=key,
+                    value=params[key],
+                    owner=cls.__name__,
                 )
         return cls(**params)
 

@@ -1,123 +1,55 @@
 """From resolved scenario settings to the objects of a run, and the run itself.
 
-Settings are those returned by :func:`auv_env.scenario.load.resolve` (every key present). The
-objects are the testbed's own: a plant (:mod:`auv_env.plants`), a controller (through the
-registry), reference signals (:mod:`auv_env.references`), disturbance sources and measurement
-noise (:mod:`auv_env.disturbances`), and an :class:`~auv_env.contracts.InitialState`.
+Settings are those returned by :func:`auv_env.scenario.load.resolve` (every key present). Every
+object is looked up by its kind in a registry and built from typed settings: the plant
+(:mod:`auv_env.plant_kinds`), the controller (``controllers.registry``), reference signals
+(:mod:`auv_env.references`), disturbance sources and the wave field (:mod:`auv_env.disturbances`),
+the sensors and measurement noise (:mod:`auv_env.sensors`), and an
+:class:`~auv_env.contracts.InitialState`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
 from auv_env import disturbances as dist_lib
+from auv_env import plant_kinds
 from auv_env import references as ref_lib
+from auv_env import sensors as sensors_lib
 from auv_env.contracts import InitialState
 from auv_env.plants.base import Plant
 
 
 def make_plant(settings: Mapping[str, Any]) -> Plant:
-    """The plant of ``settings["plant"]`` with the actuator settings and vehicle overrides."""
-    plant, act = settings["plant"], settings["actuators"]
-    overrides = dict(plant["overrides"])
-    if plant["kind"] == "mujoco6dof":
-        from auv_env.plants.mujoco6dof import Mujoco6DOF
+    """The plant of ``settings["plant"]``, its kind looked up in the plant registry.
 
-        env = settings.get("environment", {})
-        floor = env.get("floor_depth", math.inf)
-        return Mujoco6DOF(
-            timestep=plant["timestep"],
-            integrator=plant["integrator"],
-            fin_limit=act["fin_limit"],
-            fin_tau=act["fin_tau"],
-            fin_rate=act["fin_rate"],
-            overrides=overrides,
-            scene=False,
-            surface=bool(env.get("surface", True)),
-            floor_depth=floor if math.isfinite(floor) else None,
-            waves=make_waves(settings),
-        )
-    if plant["kind"] == "reduced3":
-        from auv_env.plants.reduced3 import Reduced3
-        from auv_env.vehicle import load_vehicle_params
-
-        params = load_vehicle_params()
-        if overrides:
-            coef = dict(params.coef)
-            strings = dict(params.strings)
-            for k, v in overrides.items():
-                (strings if isinstance(v, str) else coef)[k] = v
-            params = dataclasses.replace(params, coef=coef, strings=strings)
-        return Reduced3(
-            timestep=plant["timestep"], U_c=plant["surge_speed"], fin_limit=act["fin_limit"], params=params
-        )
-    raise ValueError(f"unknown plant kind {plant['kind']!r}")
+    Built with the actuator settings, the environment, the wave field and the vehicle overrides.
+    """
+    kind = plant_kinds.kind_of(settings)
+    waves = make_waves(settings) if kind.sea else None
+    return kind.make(plant_kinds.PlantSettings.from_scenario(settings, waves))
 
 
 def make_waves(settings: Mapping[str, Any]) -> Any:
     """The wave field of ``disturbance.waves`` (None for kind ``none``)."""
-    from auv_env import waves as waves_lib
-    from auv_env.vehicle import load_vehicle_params
-
     w = settings["disturbance"].get("waves", {"kind": "none"})
-    if w["kind"] == "none":
-        return None
-    g = load_vehicle_params().coef["g"]
-    if w["kind"] == "regular":
-        return waves_lib.regular(w["height"], w["period"], w["direction"], w["phase"], g=g)
-    return waves_lib.irregular(
-        w["height"],
-        w["period"],
-        spectrum=w["spectrum"],
-        components=w["components"],
-        direction=w["direction"],
-        seed=w["seed"],
-        gamma=w["gamma"],
-        g=g,
-    )
+    return dist_lib.make("waves", w)
 
 
 def make_signal(table: Mapping[str, Any]) -> ref_lib.Signal | None:
     """A reference signal from a resolved ``reference.<channel>`` table (None for kind ``none``)."""
-    kind = table["kind"]
-    params = {k: v for k, v in table.items() if k != "kind"}
-    if kind == "none":
-        return None
-    classes = {
-        "constant": ref_lib.Constant,
-        "step": ref_lib.Step,
-        "ramp": ref_lib.Ramp,
-        "sine": ref_lib.Sine,
-        "waypoints": ref_lib.Waypoints,
-    }
-    return classes[kind](**params)
+    return ref_lib.make(table)
 
 
 def make_disturbance(settings: Mapping[str, Any]) -> dist_lib.DisturbanceSource | None:
     """The sum of the pitch-moment and current sources (None when both are ``none``)."""
-    parts: list[dist_lib.DisturbanceSource] = []
-    d = settings["disturbance"]["d_out"]
-    if d["kind"] == "paper":
-        parts.append(
-            dist_lib.PitchMoment(
-                dist_lib.PAPER_TERMS, t_start=d["t_start"], t_end=d["t_end"], scale=d["scale"]
-            )
-        )
-    elif d["kind"] == "harmonics":
-        terms = tuple(
-            dist_lib.Harmonic(a, p, ph, "sin") for a, p, ph in zip(d["amplitudes"], d["periods"], d["phases"])
-        )
-        parts.append(dist_lib.PitchMoment(terms, t_start=d["t_start"], t_end=d["t_end"], scale=d["scale"]))
-    elif d["kind"] == "constant":
-        parts.append(dist_lib.ConstantMoment(d["d_out"], t_start=d["t_start"], t_end=d["t_end"]))
-    c = settings["disturbance"]["current"]
-    if c["kind"] == "constant":
-        parts.append(dist_lib.ConstantCurrent(tuple(c["ned"])))
-    elif c["kind"] == "gauss_markov":
-        parts.append(dist_lib.GaussMarkovCurrent(mean=c["mean"], sigma=c["sigma"], tau=c["tau"]))
+    parts = [
+        source
+        for slot in ("d_out", "current")
+        if (source := dist_lib.make(slot, settings["disturbance"][slot])) is not None
+    ]
     if not parts:
         return None
     if len(parts) == 1:
@@ -127,10 +59,12 @@ def make_disturbance(settings: Mapping[str, Any]) -> dist_lib.DisturbanceSource 
 
 def make_noise(settings: Mapping[str, Any]) -> dist_lib.MeasurementNoise | None:
     """Measurement noise (None for kind ``none``)."""
-    n = settings["noise"]
-    if n["kind"] == "none":
-        return None
-    return dist_lib.MeasurementNoise(**{k: v for k, v in n.items() if k != "kind"})
+    return make_sensors(settings).noise
+
+
+def make_sensors(settings: Mapping[str, Any]) -> sensors_lib.Sensing:
+    """The sensor layer: the ``[sensors]`` slots (ideal when absent) and the ``[noise]`` table."""
+    return sensors_lib.make(settings.get("sensors", {}), settings["noise"])
 
 
 def make_initial(settings: Mapping[str, Any]) -> InitialState:
@@ -161,6 +95,8 @@ class RunObjects:
     duration: float
     seed: int
     log_hydro: bool
+    #: the sensor layer (None: every sensor ideal; ``noise`` is then the only measurement error)
+    sensors: sensors_lib.Sensing | None = None
 
     def run(self, progress: Callable[[float, float], None] | None = None, observer: Any = None) -> Any:
         """Runs these objects with :func:`auv_env.runner.run_closed_loop`; returns its ``RunResult``.
@@ -180,6 +116,7 @@ class RunObjects:
             speed_ref=self.speed_ref,
             disturbance=self.disturbance,
             noise=self.noise,
+            sensors=self.sensors,
             seed=self.seed,
             initial=self.initial,
             log_hydro=self.log_hydro,
@@ -199,6 +136,7 @@ def make_run(settings: Mapping[str, Any]) -> RunObjects:
     if depth_ref is None:
         # no depth reference: hold the initial depth
         depth_ref = ref_lib.Constant(float(settings["initial"]["position"][2]))
+    sensing = make_sensors(settings)
     return RunObjects(
         plant=make_plant(settings),
         controller=make_controller(settings),
@@ -206,11 +144,12 @@ def make_run(settings: Mapping[str, Any]) -> RunObjects:
         heading_ref=make_signal(refs["heading"]),
         speed_ref=make_signal(refs["speed"]),
         disturbance=make_disturbance(settings),
-        noise=make_noise(settings),
+        noise=sensing.noise,
         initial=make_initial(settings),
         duration=float(settings["duration"]),
         seed=int(settings["seed"]),
         log_hydro=bool(settings["logging"]["hydro"]),
+        sensors=sensing if sensing.sensors else None,
     )
 
 
@@ -229,7 +168,7 @@ def run(
     """
     o = make_run(settings)
     result = o.run(progress, observer)
-    if o.plant.kind == "mujoco6dof":  # diag.* columns: the paper's assumptions measured
+    if plant_kinds.kind_of(settings).assumption_diagnostics:  # diag.* columns: the paper's assumptions
         from auv_env import diagnostics, environment
 
         diagnostics.attach(result, settings)

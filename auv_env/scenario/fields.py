@@ -97,6 +97,8 @@ class Field:
         low_open: the bound ``low`` itself is excluded.
         high_open: the bound ``high`` itself is excluded.
         choices: allowed strings (``str`` fields).
+        choices_from: allowed strings from a registry: a function of the value (None: the names
+            to document) returning the names it may be among (``str`` fields).
         pattern: a regular expression the whole string must match (``str`` fields).
         min_len: shortest allowed list (``float[]`` fields).
         finite: numbers must be finite, unless a bound admits inf (``high=math.inf``,
@@ -116,6 +118,7 @@ class Field:
     pattern: str | None = None
     min_len: int = 0
     finite: bool = True
+    choices_from: Callable[[str | None], tuple[str, ...]] | None = None
 
     @property
     def required(self) -> bool:
@@ -140,10 +143,19 @@ class Field:
             return f"a list of {n} numbers"
         return TYPE_TEXT[self.type]
 
-    def range_text(self) -> str:
-        """The allowed values in words ("> 0", "in [0, 10]", "one of ..."), or ``""``."""
+    def allowed(self, value: str | None = None) -> tuple[str, ...] | None:
+        """The allowed strings (for ``value``: a registry's names may include its entry points)."""
         if self.choices:
-            return "one of " + ", ".join(f'"{c}"' for c in self.choices)
+            return self.choices
+        if self.choices_from is not None:
+            return self.choices_from(value)
+        return None
+
+    def range_text(self, value: str | None = None) -> str:
+        """The allowed values in words ("> 0", "in [0, 10]", "one of ..."), or ``""``."""
+        choices = self.allowed(value)
+        if choices:
+            return "one of " + ", ".join(f'"{c}"' for c in choices)
         lo, hi = self.low, self.high
         if lo is None and hi is None:
             return ""
@@ -199,8 +211,9 @@ class Field:
         if t == "str":
             if not isinstance(value, str):
                 raise FieldError(f"expected a string, got {describe_type(value)}")
-            if self.choices and value not in self.choices:
-                raise FieldError(f"must be {self.range_text()}")
+            choices = self.allowed(value)
+            if choices and value not in choices:
+                raise FieldError(f"must be {self.range_text(value)}")
             if self.pattern and not re.fullmatch(self.pattern, value):
                 raise FieldError(f"must match the pattern {self.pattern}")
             return value
@@ -283,10 +296,11 @@ class Table:
             return {}
         if not callable(v):
             return v
+        takes_memo = getattr(v, "takes_memo", False)
         if memo is None:
-            return v()
+            return v({}) if takes_memo else v()
         if v not in memo:
-            memo[v] = v()
+            memo[v] = v(memo) if takes_memo else v()
         return memo[v]
 
     def field(self, name: str) -> Field | None:

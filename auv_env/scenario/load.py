@@ -17,7 +17,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from auv_env.scenario import schema
-from auv_env.scenario.errors import ScenarioError
+from auv_env.scenario.errors import Problem, ScenarioError
 from auv_env.scenario.fields import Field, FieldError, Table, describe_type, format_value
 
 _SEGMENT = re.compile(r"([A-Za-z0-9_]+)(?:\[(\d+)\])?")
@@ -242,8 +242,9 @@ class _Problems:
                 best = p
         return self.origins[best] if best else self.source
 
-    def add(self, path: str, message: str) -> None:
-        self.items.append(f"{self.origin(path)}: {message}")
+    def add(self, path: str, message: str, value: Any = Problem.NO_VALUE) -> None:
+        source = self.origin(path)
+        self.items.append(Problem(f"{source}: {message}", source=source, key=path, value=value))
 
 
 def _join(path: str, key: str) -> str:
@@ -255,9 +256,10 @@ def _check_field(f: Field, value: Any, path: str, problems: _Problems) -> Any:
         return f.check(value)
     except FieldError as e:
         msg = f"{path} = {format_value(value)}: {e}"
-        if f.choices and isinstance(value, str):
-            msg += schema.suggestion_text(value, f.choices).replace("'", '"')
-        problems.add(path, msg)
+        choices = f.allowed(value) if isinstance(value, str) else None
+        if choices:
+            msg += schema.suggestion_text(value, choices).replace("'", '"')
+        problems.add(path, msg, value)
         return None
 
 
@@ -273,9 +275,9 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
                 out[k] = table.mapping_check(k, v) if table.mapping_check else v
             except KeyError as e:
                 what = "key" if e.args[0].startswith(" cannot") else "unknown key"
-                problems.add(p, f"{what} '{p}' (= {format_value(v)}){e.args[0]}")
+                problems.add(p, f"{what} '{p}' (= {format_value(v)}){e.args[0]}", v)
             except FieldError as e:
-                problems.add(p, f"{p} = {format_value(v)}: {e}")
+                problems.add(p, f"{p} = {format_value(v)}: {e}", v)
         return dict(sorted(out.items()))
 
     resolved: dict[str, Any] = {}
@@ -290,7 +292,9 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
             value = raw[table.discriminator]
             if not isinstance(value, str):
                 problems.add(
-                    dpath, f"{dpath} = {format_value(value)}: expected a string, got {describe_type(value)}"
+                    dpath,
+                    f"{dpath} = {format_value(value)}: expected a string, got {describe_type(value)}",
+                    value,
                 )
             elif value not in variants:
                 choices = ", ".join(f'"{c}"' for c in variants)
@@ -298,6 +302,7 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
                     dpath,
                     f"{dpath} = {format_value(value)}: must be one of {choices}"
                     + schema.suggestion_text(value, variants).replace("'", '"'),
+                    value,
                 )
             else:
                 variant = value
@@ -330,7 +335,7 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
             else:
                 names = list(fields) + list(children)
                 hint = schema.suggestion_text(p, [_join(path, n) for n in names])
-            problems.add(p, f"unknown key '{p}' (= {format_value(value)}){context}{hint}")
+            problems.add(p, f"unknown key '{p}' (= {format_value(value)}){context}{hint}", value)
     for name, f in fields.items():
         if name in resolved or name == table.discriminator:
             continue
@@ -344,9 +349,6 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
         if name not in resolved and not child.custom:
             resolved[name] = _walk(child, {}, _join(path, name), problems)
     return resolved
-
-
-_SETTINGS_ERROR = re.compile(r"^\w+\.(\w+) = .* is out of range: (.*)$", re.S)
 
 
 def _controller_slots(settings: Mapping[str, Any]) -> list[tuple[str, Mapping[str, Any]]]:
@@ -376,10 +378,11 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
             ctl.check_params(name, params, reg)
         except ValueError as e:
             ok = False
-            m = _SETTINGS_ERROR.match(str(e))
-            if m and m.group(1) in params:
-                key = _join(path, m.group(1))
-                problems.add(key, f"{key} = {format_value(params[m.group(1)])}: out of range: {m.group(2)}")
+            key_of = getattr(e, "key", None)  # a SettingsError names its setting as data
+            if key_of in params and getattr(e, "must", ""):
+                key = _join(path, key_of)
+                value = params[key_of]
+                problems.add(key, f"{key} = {format_value(value)}: out of range: must be {e.must}", value)
             else:
                 problems.add(path, f'{path} (controller "{name}"): {e}')
     if ok:
@@ -424,28 +427,34 @@ def _check_plant(settings: dict[str, Any], problems: _Problems) -> None:
 
 
 # ---- the sea (issue 11): environment and disturbance.waves
-def _check_sea(settings: dict[str, Any], problems: _Problems) -> None:
-    """Waves need the 6-DOF plant and the free surface; the reduced plant has no environment."""
+def _check_sea(settings: dict[str, Any], problems: _Problems, plant: Any) -> None:
+    """Waves need a plant that models the sea and the free surface; so does a sea floor."""
+    from auv_env import plant_kinds
+
     waves = settings.get("disturbance", {}).get("waves", {})
     env = settings.get("environment", {})
     kind = waves.get("kind", "none") if isinstance(waves, Mapping) else "none"
-    if kind != "none" and settings["plant"]["kind"] == "reduced3":
+    name = settings["plant"]["kind"]
+    if kind != "none" and not plant.sea:
         problems.add(
             "disturbance.waves.kind",
-            f'disturbance.waves.kind = "{kind}": the reduced3 plant has no waves; '
-            'use plant.kind = "mujoco6dof"',
+            f'disturbance.waves.kind = "{kind}": the {name} plant has no waves; '
+            f'use plant.kind = "{plant_kinds.first_with("sea")}"',
+            kind,
         )
     elif kind != "none" and env.get("surface") is False:
         problems.add(
             "disturbance.waves.kind",
             f'disturbance.waves.kind = "{kind}": waves need the free surface; set environment.surface = true',
+            kind,
         )
     floor = env.get("floor_depth")
-    if settings["plant"]["kind"] == "reduced3" and isinstance(floor, float) and math.isfinite(floor):
+    if not plant.sea and isinstance(floor, float) and math.isfinite(floor):
         problems.add(
             "environment.floor_depth",
-            f"environment.floor_depth = {format_value(floor)}: the reduced3 plant has no sea floor; "
-            'use plant.kind = "mujoco6dof"',
+            f"environment.floor_depth = {format_value(floor)}: the {name} plant has no sea floor; "
+            f'use plant.kind = "{plant_kinds.first_with("sea")}"',
+            floor,
         )
 
 
@@ -465,60 +474,55 @@ def _check_consistency(settings: dict[str, Any], problems: _Problems) -> None:
                     f"{path}.sample_time = {format_value(period)}: must be a "
                     f"whole multiple of plant.timestep = {format_value(dt)} s",
                 )
-    if settings["plant"]["kind"] == "reduced3":
+    from auv_env import plant_kinds
+
+    try:
+        plant = plant_kinds.kind_of(settings)
+    except LookupError as e:
+        name = settings["plant"]["kind"]
+        problems.add("plant.kind", f'plant.kind = "{name}": {e}', name)
+        return
+    if not plant.fin_dynamics:
         act = settings["actuators"]
         for key, default in (("fin_tau", 0.0), ("fin_rate", math.inf)):
             if act[key] != default:
                 problems.add(
                     f"actuators.{key}",
-                    f"actuators.{key} = {format_value(act[key])}: the reduced3 plant "
+                    f"actuators.{key} = {format_value(act[key])}: the {settings['plant']['kind']} plant "
                     f"has no fin dynamics; leave it at {format_value(default)} or use plant.kind = "
-                    '"mujoco6dof"',
+                    f'"{plant_kinds.first_with("fin_dynamics")}"',
+                    act[key],
                 )
-    _check_sea(settings, problems)
-    for path in ("reference.depth", "reference.heading", "reference.speed"):
-        ref = get_path(settings, KeyPath.parse(path)) if settings.get("reference") else {}
-        if isinstance(ref, Mapping) and ref.get("kind") == "waypoints":
-            t, v = ref.get("times"), ref.get("values")
-            if isinstance(t, list) and isinstance(v, list):
-                if len(t) != len(v):
-                    problems.add(
-                        f"{path}.values",
-                        f"{path}.values = {format_value(v)}: expected {len(t)} "
-                        f"numbers (one per time in {path}.times), got {len(v)}",
-                    )
-                elif any(b <= a for a, b in zip(t, t[1:])):
-                    problems.add(f"{path}.times", f"{path}.times = {format_value(t)}: must be increasing")
-        if isinstance(ref, Mapping) and ref.get("kind") == "ramp":
-            if (
-                isinstance(ref.get("t_start"), float)
-                and isinstance(ref.get("t_end"), float)
-                and not ref["t_end"] > ref["t_start"]
-            ):
-                problems.add(
-                    f"{path}.t_end",
-                    f"{path}.t_end = {format_value(ref['t_end'])}: must be after "
-                    f"{path}.t_start = {format_value(ref['t_start'])} s",
-                )
-    d = settings.get("disturbance", {}).get("d_out", {})
-    if d.get("kind") == "harmonics":
-        lens = {k: len(d[k]) for k in ("amplitudes", "periods", "phases") if isinstance(d.get(k), list)}
-        if len(set(lens.values())) > 1:
-            problems.add(
-                "disturbance.d_out",
-                "disturbance.d_out: amplitudes, periods and phases must have "
-                "the same length, got " + ", ".join(f"{k}: {n}" for k, n in lens.items()),
-            )
-    if (
-        isinstance(d.get("t_start"), float)
-        and isinstance(d.get("t_end"), float)
-        and d["t_end"] < d["t_start"]
-    ):
-        problems.add(
-            "disturbance.d_out.t_end",
-            f"disturbance.d_out.t_end = {format_value(d['t_end'])}: must be >= "
-            f"disturbance.d_out.t_start = {format_value(d['t_start'])} s",
-        )
+    _check_sea(settings, problems, plant)
+    _check_kinds(settings, problems)
+
+
+def _kind_tables(settings: Mapping[str, Any]) -> list[tuple[str, str, str | None, Mapping[str, Any]]]:
+    """(family, key path, slot, resolved table) of every registry-backed table of a scenario."""
+    out: list[tuple[str, str, str | None, Mapping[str, Any]]] = []
+    for channel, table in settings.get("reference", {}).items():
+        out.append(("reference", f"reference.{channel}", None, table))
+    for slot, table in settings.get("disturbance", {}).items():
+        out.append(("disturbance", f"disturbance.{slot}", slot, table))
+    for slot, table in settings.get("sensors", {}).items():
+        out.append(("sensor", f"sensors.{slot}", slot, table))
+    return out
+
+
+def _check_kinds(settings: dict[str, Any], problems: _Problems) -> None:
+    """Each kind's own checks among its settings (e.g. a ramp ends after it starts)."""
+    for family, path, slot, table in _kind_tables(settings):
+        if not isinstance(table, Mapping) or table.get("kind") in (None, "none", "ideal"):
+            continue
+        reg = schema.family_registry(family, problems.memo)
+        try:
+            cls = reg.get(f"{slot}.{table['kind']}" if reg.slotted else table["kind"])
+        except LookupError as e:
+            problems.add(f"{path}.kind", f'{path}.kind = "{table["kind"]}": {e}', table["kind"])
+            continue
+        check = getattr(cls, "scenario_problems", None)
+        for key, message in check(table, path) if check is not None else ():
+            problems.add(key, message)
 
 
 def resolve(

@@ -4,6 +4,9 @@ This table is the single description of the scenario format. :mod:`auv_env.scena
 validates files against it and :mod:`auv_env.scenario.docs` generates ``scenarios/README.md``
 from it. Controller parameters come from the controllers' own settings dataclasses through the
 registry (see :func:`controller_variants`), so a controller's gains are described in one place.
+The kinds of plant, reference, disturbance, sensor and measurement noise come the same way from
+their registries (:class:`RegistryVariants`): each kind's typed settings class
+(:mod:`auv_env.settings`) gives its keys.
 
 Frames and units are the paper's: NED world (z is depth, positive down), SNAME body axes, pitch
 positive nose up, SI units, angles in radians.
@@ -14,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import functools
+import importlib.metadata
 import math
 import typing
 from typing import Any
@@ -23,99 +27,117 @@ from auv_env.scenario.fields import REQUIRED, Field, FieldError, Table, Variant
 INF = math.inf
 
 # ------------------------------------------------------------------------------------------
+# kinds from the registries
+
+
+def _family_module(family: str) -> Any:
+    import importlib
+
+    return importlib.import_module(
+        {
+            "plant": "auv_env.plant_kinds",
+            "reference": "auv_env.references",
+            "disturbance": "auv_env.disturbances",
+            "sensor": "auv_env.sensors",
+        }[family]
+    )
+
+
+def family_registry(family: str, memo: dict[Any, Any] | None = None, builtins_only: bool = False) -> Any:
+    """The registry of a family of parts (``plant``, ``reference``, ``disturbance``, ``sensor``).
+
+    Args:
+        family: the family.
+        memo: a validation pass's cache: the entry points are read once per pass and each
+            family's registry is built once.
+        builtins_only: only the parts shipped with the testbed (the generated docs).
+    """
+    key = ("registry", family, builtins_only)
+    if memo is not None and key in memo:
+        return memo[key]
+    eps: Any = False
+    if not builtins_only:
+        if memo is None:
+            eps = True
+        else:
+            if "entry_points" not in memo:
+                memo["entry_points"] = importlib.metadata.entry_points()
+            eps = memo["entry_points"]
+    reg = _family_module(family).registry(entry_points=eps)
+    if memo is not None:
+        memo[key] = reg
+    return reg
+
+
+class RegistryVariants:
+    """The variants of a table, one per registered kind of a family's slot (computed per pass).
+
+    Args:
+        family: the registry family.
+        slot: the slot within it (None: a family without slots).
+        fixed: variants that are not registered (``none``, ``ideal``), listed first.
+        unit: replaces ``{unit}`` in the kinds' units (a reference channel's unit).
+        channel_default: the default of fields marked ``channel_default``.
+    """
+
+    #: :meth:`auv_env.scenario.fields.Table.get_variants` passes its memo
+    takes_memo = True
+
+    def __init__(
+        self,
+        family: str,
+        slot: str | None = None,
+        fixed: tuple[Variant, ...] = (),
+        unit: str = "",
+        channel_default: Any = dataclasses.MISSING,
+    ):
+        self.family, self.slot, self.fixed = family, slot, fixed
+        self.unit, self.channel_default = unit, channel_default
+
+    def classes(self, memo: dict[Any, Any] | None = None, builtins_only: bool = False) -> dict[str, type]:
+        """Kind -> class of the registered kinds."""
+        return family_registry(self.family, memo, builtins_only).classes(self.slot)
+
+    def __call__(self, memo: dict[Any, Any] | None = None, builtins_only: bool = False) -> dict[str, Variant]:
+        """Name -> variant: the fixed ones, then one per registered kind (fields from its settings)."""
+        from auv_env.registry import doc_line
+        from auv_env.settings import schema_fields
+
+        out = {v.name: v for v in self.fixed}
+        for kind, cls in self.classes(memo, builtins_only).items():
+            doc = getattr(cls, "scenario_doc", "") or doc_line(cls)
+            fields = schema_fields(cls, unit=self.unit, channel_default=self.channel_default)
+            out[kind] = Variant(kind, doc, fields)
+        return out
+
+    def names(self, value: str | None = None) -> tuple[str, ...]:
+        """The kind names: the built-ins; with a ``value`` that is not built in, the entry points too."""
+        names = (*(v.name for v in self.fixed), *self.classes(builtins_only=True))
+        if value is None or value in names:
+            return names
+        return (*(v.name for v in self.fixed), *self.classes())
+
+
+def _kind_field(variants: RegistryVariants, default: Any, doc: str) -> Field:
+    return Field("kind", "str", default, "", doc, choices_from=variants.names)
+
+
+# ------------------------------------------------------------------------------------------
 # references: one table per channel, the same kinds with the channel's unit
 
 
 def _reference_table(name: str, unit: str, doc: str, default_kind: str, default_value: float) -> Table:
-    # field names are those of auv_env.references (Constant, Step, Ramp, Sine, Waypoints)
-    variants = {
-        "none": Variant(
-            "none",
-            "no reference: the initial value is held (depth: initial depth; heading: "
-            "initial yaw; speed: initial u)",
-        ),
-        "constant": Variant(
-            "constant",
-            "a constant set point",
-            (Field("value", "float", default_value, unit, "the set point"),),
-        ),
-        "step": Variant(
-            "step",
-            "a step from `before` to `after` at `t_step`",
-            (
-                Field("before", "float", REQUIRED, unit, "value for t < t_step"),
-                Field("after", "float", REQUIRED, unit, "value for t >= t_step"),
-                Field("t_step", "float", 0.0, "s", "time of the step", low=0.0),
-            ),
-        ),
-        "ramp": Variant(
-            "ramp",
-            "`start` until `t_start`, then changing at `rate` until `t_end`, then held",
-            (
-                Field("start", "float", REQUIRED, unit, "value before the ramp"),
-                Field("rate", "float", REQUIRED, f"{unit}/s", "slope of the ramp"),
-                Field("t_start", "float", 0.0, "s", "time the ramp starts", low=0.0),
-                Field(
-                    "t_end",
-                    "float",
-                    INF,
-                    "s",
-                    "time the ramp ends (inf: never; must be after t_start)",
-                    low=0.0,
-                    high=INF,
-                    low_open=True,
-                ),
-            ),
-        ),
-        "sine": Variant(
-            "sine",
-            "`offset + amplitude sin(2 pi t / period + phase)`",
-            (
-                Field("offset", "float", REQUIRED, unit, "mean value"),
-                Field("amplitude", "float", REQUIRED, unit, "amplitude"),
-                Field(
-                    "period",
-                    "float",
-                    REQUIRED,
-                    "s",
-                    "period",
-                    low=0.0,
-                    high=INF,
-                    low_open=True,
-                    high_open=True,
-                ),
-                Field("phase", "float", 0.0, "rad", "phase at t = 0"),
-            ),
-        ),
-        "waypoints": Variant(
-            "waypoints",
-            "through (`times[i]`, `values[i]`), held before the first and after the last",
-            (
-                Field(
-                    "times",
-                    "float[]",
-                    REQUIRED,
-                    "s",
-                    "strictly increasing times of the waypoints",
-                    low=0.0,
-                    min_len=1,
-                ),
-                Field("values", "float[]", REQUIRED, unit, "values at those times (one per time)", min_len=1),
-                Field(
-                    "shape",
-                    "str",
-                    "linear",
-                    "",
-                    "`linear` segments, or `smooth` (quintic: continuous first and second derivatives)",
-                    choices=("linear", "smooth"),
-                ),
-            ),
-        ),
-    }
+    # the kinds are the registered signals (auv_env.references: Constant, Step, Ramp, Sine, Waypoints)
+    none = Variant(
+        "none",
+        "no reference: the initial value is held (depth: initial depth; heading: "
+        "initial yaw; speed: initial u)",
+    )
+    variants = RegistryVariants("reference", None, (none,), unit=unit, channel_default=default_value)
     return Table(
         name,
         doc,
-        fields=(Field("kind", "str", default_kind, "", "kind of reference", choices=tuple(variants)),),
+        fields=(_kind_field(variants, default_kind, "kind of reference"),),
         discriminator="kind",
         variants=variants,
     )
@@ -136,168 +158,49 @@ REFERENCE = Table(
 # ------------------------------------------------------------------------------------------
 # disturbances (auv_env.disturbances)
 
-#: the paper's D_out as sines: 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2)
-#: = sum a_i sin(2 pi t / T_i + phi_i) with cos(x + pi/2) = sin(x + pi)
+#: the paper's D_out as sines (auv_env.disturbances.PAPER_HARMONICS, as lists)
 PAPER_HARMONICS = {
     "amplitudes": [20.0, 10.0, 6.0],
     "periods": [20.0, 30.0, 40.0],
     "phases": [0.0, 0.0, math.pi],
 }
 
-_WINDOW = (
-    Field("t_start", "float", 20.0, "s", "the moment acts from this time on (inclusive)", low=0.0),
-    Field("t_end", "float", 40.0, "s", "until this time (exclusive; inf: never stops)", low=0.0, high=INF),
-)
 
-D_OUT = Table(
+def _disturbance_table(slot: str, doc: str, kind_doc: str, none: Variant) -> Table:
+    variants = RegistryVariants("disturbance", slot, (none,))
+    return Table(
+        slot,
+        doc,
+        fields=(_kind_field(variants, "none", kind_doc),),
+        discriminator="kind",
+        variants=variants,
+    )
+
+
+D_OUT = _disturbance_table(
     "d_out",
     "External pitch moment D_out about body y (the paper's eq. 1), acting in t_start <= t < t_end.",
-    fields=(
-        Field(
-            "kind",
-            "str",
-            "none",
-            "",
-            "kind of pitch disturbance",
-            choices=("none", "paper", "harmonics", "constant"),
-        ),
-    ),
-    discriminator="kind",
-    variants={
-        "none": Variant("none", "no pitch disturbance"),
-        "paper": Variant(
-            "paper",
-            "the paper's D_out = 20 sin(pi t/10) + 10 sin(pi t/15) + 6 cos(pi t/20 + pi/2) "
-            "[N m], times `scale`",
-            (Field("scale", "float", 1.0, "", "factor on the paper's amplitudes"),) + _WINDOW,
-        ),
-        "harmonics": Variant(
-            "harmonics",
-            "sum of amplitudes[i] sin(2 pi t / periods[i] + phases[i]) times "
-            "`scale` (defaults: the paper's three terms)",
-            (
-                Field("amplitudes", "float[]", PAPER_HARMONICS["amplitudes"], "N m", "amplitudes", min_len=1),
-                Field(
-                    "periods",
-                    "float[]",
-                    PAPER_HARMONICS["periods"],
-                    "s",
-                    "periods",
-                    low=0.0,
-                    high=INF,
-                    low_open=True,
-                    high_open=True,
-                    min_len=1,
-                ),
-                Field("phases", "float[]", PAPER_HARMONICS["phases"], "rad", "phases", min_len=1),
-                Field("scale", "float", 1.0, "", "factor on every amplitude"),
-            )
-            + _WINDOW,
-        ),
-        "constant": Variant(
-            "constant",
-            "a constant moment",
-            (Field("d_out", "float", REQUIRED, "N m", "the moment"),) + _WINDOW,
-        ),
-    },
+    "kind of pitch disturbance",
+    Variant("none", "no pitch disturbance"),
 )
 
-CURRENT = Table(
+CURRENT = _disturbance_table(
     "current",
     "Water current in NED; every hydrodynamic term of the 6-DOF plant uses the velocity relative to it "
     "(the reduced plant ignores it).",
-    fields=(
-        Field("kind", "str", "none", "", "kind of current", choices=("none", "constant", "gauss_markov")),
-    ),
-    discriminator="kind",
-    variants={
-        "none": Variant("none", "still water"),
-        "constant": Variant(
-            "constant",
-            "a uniform, steady current",
-            (Field("ned", "float[3]", [0.0, 0.0, 0.0], "m/s", "current velocity (north, east, down)"),),
-        ),
-        "gauss_markov": Variant(
-            "gauss_markov",
-            "first-order Gauss-Markov process per NED axis around `mean`, drawn from the run's seed",
-            (
-                Field("mean", "float[3]", [0.0, 0.0, 0.0], "m/s", "mean current (north, east, down)"),
-                Field(
-                    "sigma",
-                    "float[3]",
-                    [0.05, 0.05, 0.0],
-                    "m/s",
-                    "stationary standard deviation per axis",
-                    low=0.0,
-                ),
-                Field(
-                    "tau",
-                    "float",
-                    60.0,
-                    "s",
-                    "correlation time",
-                    low=0.0,
-                    high=INF,
-                    low_open=True,
-                    high_open=True,
-                ),
-            ),
-        ),
-    },
+    "kind of current",
+    Variant("none", "still water"),
 )
 
 # ---- the sea (issue 11): waves (auv_env.waves), applied by the plugin at every integrator stage
-WAVES = Table(
+WAVES = _disturbance_table(
     "waves",
     "Ocean waves (mujoco6dof only, needs `environment.surface = true`): linear deep-water (Airy) "
     "waves; their orbital velocity, decaying as exp(-k z), enters every hydrodynamic term as a "
     "relative velocity and their acceleration gives the Froude-Krylov and added-mass forces, "
     "evaluated at the vehicle's position at every integrator stage (auv_env/waves.py).",
-    fields=(
-        Field(
-            "kind",
-            "str",
-            "none",
-            "",
-            "kind of sea: `regular` one Airy wave; `irregular` a seeded set of components of a spectrum",
-            choices=("none", "regular", "irregular"),
-        ),
-    ),
-    discriminator="kind",
-    variants={
-        "none": Variant("none", "calm water"),
-        "regular": Variant(
-            "regular",
-            "one Airy wave of crest-to-trough `height` and `period`",
-            (
-                Field("height", "float", REQUIRED, "m", "wave height (crest to trough)", low=0.0, high=30.0),
-                Field("period", "float", REQUIRED, "s", "wave period", low=0.5, high=30.0),
-                Field("direction", "float", 0.0, "rad", "direction the waves travel toward (from north)"),
-                Field("phase", "float", 0.0, "rad", "phase at t = 0 and the origin (crest there for 0)"),
-            ),
-        ),
-        "irregular": Variant(
-            "irregular",
-            "long-crested irregular sea: `components` waves of a JONSWAP or Pierson-Moskowitz spectrum, "
-            "random phases and frequencies in 0.5-3 times the peak frequency, drawn from `seed`",
-            (
-                Field("height", "float", REQUIRED, "m", "significant wave height H_s", low=0.0, high=30.0),
-                Field("period", "float", REQUIRED, "s", "peak period T_p", low=0.5, high=30.0),
-                Field(
-                    "spectrum",
-                    "str",
-                    "jonswap",
-                    "",
-                    "wave spectrum (DNV-RP-C205 sec. 3.5.5)",
-                    choices=("jonswap", "pierson_moskowitz"),
-                ),
-                Field("gamma", "float", 3.3, "", "JONSWAP peak enhancement factor", low=1.0, high=7.0),
-                Field("components", "int", 32, "", "number of wave components", low=1, high=512),
-                Field("direction", "float", 0.0, "rad", "direction the waves travel toward (from north)"),
-                Field("seed", "int", 0, "", "seed of the components' phases and frequencies", low=0),
-            ),
-        ),
-    },
+    "kind of sea: `regular` one Airy wave; `irregular` a seeded set of components of a spectrum",
+    Variant("none", "calm water"),
 )
 # ---- end of the sea (waves)
 
@@ -305,38 +208,41 @@ DISTURBANCE = Table(
     "disturbance", "Exogenous inputs acting on the plant (they add).", children=(D_OUT, CURRENT, WAVES)
 )
 
-_NOISE_CHANNELS = (
-    ("depth", "m"),
-    ("depth_rate", "m/s"),
-    ("phi", "rad"),
-    ("theta", "rad"),
-    ("psi", "rad"),
-    ("u", "m/s"),
-    ("v", "m/s"),
-    ("w", "m/s"),
-    ("p", "rad/s"),
-    ("q", "rad/s"),
-    ("r", "rad/s"),
-)
+_NOISE_VARIANTS = RegistryVariants("sensor", "noise", (Variant("none", "perfect measurements"),))
 
 NOISE = Table(
     "noise",
-    "Measurement noise added to what the controller sees, drawn from the run's seed.",
-    fields=(Field("kind", "str", "none", "", "kind of noise", choices=("none", "gaussian")),),
+    "Measurement noise added to what the controller sees (after the sensors), drawn from the run's seed.",
+    fields=(_kind_field(_NOISE_VARIANTS, "none", "kind of noise"),),
     discriminator="kind",
-    variants={
-        "none": Variant("none", "perfect measurements"),
-        "gaussian": Variant(
-            "gaussian",
-            "white Gaussian noise, one standard deviation per measured quantity",
-            tuple(
-                Field(
-                    ch, "float", 0.0, unit, f"standard deviation of {ch}", low=0.0, high=INF, high_open=True
-                )
-                for ch, unit in _NOISE_CHANNELS
-            ),
-        ),
-    },
+    variants=_NOISE_VARIANTS,
+)
+
+
+def _sensor_slot(slot: str, doc: str) -> Table:
+    ideal = Variant("ideal", "the true state: a perfect measurement")
+    variants = RegistryVariants("sensor", slot, (ideal,))
+    return Table(
+        slot,
+        doc,
+        fields=(_kind_field(variants, "ideal", "kind of sensor (`ideal`: the true state)"),),
+        discriminator="kind",
+        variants=variants,
+    )
+
+
+SENSORS = Table(
+    "sensors",
+    "The sensors that fill the measurement (auv_env/sensors.py): each slot is `ideal` (the true "
+    "state) unless a sensor is chosen. A sensor reads the truth (MuJoCo's own sensors on the "
+    "6-DOF plant, the true state on the reduced one) and applies a first-order lag `tau`, a "
+    "`bias`, white `noise` and a `sample_rate` with hold, each drawn from its own generator of the "
+    "run's seed; `[noise]` is added after it.",
+    children=(
+        _sensor_slot("depth", "Depth and depth rate (`pressure`: a pressure sensor)."),
+        _sensor_slot("attitude", "Roll, pitch, yaw and body rates p, q, r (`imu`)."),
+        _sensor_slot("velocity", "Body velocities u, v, w (`dvl`: a Doppler velocity log)."),
+    ),
 )
 
 # ------------------------------------------------------------------------------------------
@@ -407,19 +313,21 @@ def suggestion_text(key: str, candidates: typing.Iterable[str]) -> str:
     return f"; did you mean '{close[0]}'?" if close else ""
 
 
+def _plant_kind_doc() -> str:
+    from auv_env.plant_kinds import BUILTINS
+
+    return "; ".join(f"`{c.kind}`: {c.scenario_doc}" for c in BUILTINS)
+
+
+#: the plant kinds (auv_env.plant_kinds): validated against the registry, not a discriminator (every
+#: kind has the same keys)
+PLANT_KINDS = RegistryVariants("plant")
+
 PLANT = Table(
     "plant",
     "The vehicle model.",
     fields=(
-        Field(
-            "kind",
-            "str",
-            REQUIRED,
-            "",
-            "`reduced3`: the paper's eq. (2) (z, theta, q at constant surge speed); "
-            "`mujoco6dof`: the full 6-DOF MuJoCo model",
-            choices=("reduced3", "mujoco6dof"),
-        ),
+        Field("kind", "str", REQUIRED, "", _plant_kind_doc(), choices_from=PLANT_KINDS.names),
         Field(
             "timestep",
             "float",
@@ -814,8 +722,19 @@ ROOT = Table(
         ),
     ),
     children=(
-        PLANT, ACTUATORS, INITIAL, REFERENCE, DISTURBANCE, ENVIRONMENT, NOISE, CONTROLLER, LOGGING, VERDICT,
-        LIMITS, SWEEP,
+        PLANT,
+        ACTUATORS,
+        INITIAL,
+        REFERENCE,
+        DISTURBANCE,
+        ENVIRONMENT,
+        SENSORS,
+        NOISE,
+        CONTROLLER,
+        LOGGING,
+        VERDICT,
+        LIMITS,
+        SWEEP,
     ),
 )
 
@@ -836,11 +755,14 @@ __all__ = [
     "PLANT",
     "REFERENCE",
     "ROOT",
+    "RegistryVariants",
+    "SENSORS",
     "SWEEP",
     "VERDICT",
     "WAVES",
     "check_override",
     "controller_variants",
+    "family_registry",
     "suggestion_text",
     "vehicle_keys",
 ]

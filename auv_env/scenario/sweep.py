@@ -89,8 +89,14 @@ NOT_HASHED = ("description", "limits")
 
 
 def settings_hash(settings: Mapping[str, Any]) -> str:
-    """SHA-256 (hex) of the settings that determine a run's results (not ``description``, ``limits``)."""
+    """SHA-256 (hex) of the settings that determine a run's results (not ``description``, ``limits``).
+
+    A ``[sensors]`` table with every slot ideal is left out, so runs keep the ids they had before
+    the sensor layer.
+    """
     material = {k: v for k, v in settings.items() if k not in NOT_HASHED}
+    if all(t.get("kind") == "ideal" for t in material.get("sensors", {}).values()):
+        material.pop("sensors", None)  # ideal sensors (the default): the ids runs had before sensors
     return hashlib.sha256(canonical_json(material).encode()).hexdigest()
 
 
