@@ -285,22 +285,27 @@ class Table:
     custom: bool = False
     children_variant: str | None = None
 
-    def get_variants(self, memo: dict[Any, Mapping[str, Variant]] | None = None) -> Mapping[str, Variant]:
+    def get_variants(
+        self, memo: dict[Any, Mapping[str, Variant]] | None = None, value: Any = None
+    ) -> Mapping[str, Variant]:
         """The variants by name.
 
         Args:
             memo: a cache for computed variants (registry-backed), shared by one validation pass.
+            value: the discriminator's value, if known: registry-backed variants then read the
+                installed entry points only when it is not a built-in kind.
         """
         v = self.variants
         if v is None:
             return {}
         if not callable(v):
             return v
-        takes_memo = getattr(v, "takes_memo", False)
+        if getattr(v, "takes_memo", False):
+            return v({} if memo is None else memo, value=value)
         if memo is None:
-            return v({}) if takes_memo else v()
+            return v()
         if v not in memo:
-            memo[v] = v(memo) if takes_memo else v()
+            memo[v] = v()
         return memo[v]
 
     def field(self, name: str) -> Field | None:
@@ -329,5 +334,5 @@ class Table:
         """The table's fields plus those of ``variant`` (if it is one of its variants)."""
         if variant is None:
             return self.fields
-        var = self.get_variants(memo).get(variant)
+        var = self.get_variants(memo, variant).get(variant)
         return self.fields + (var.fields if var else ())

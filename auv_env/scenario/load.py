@@ -110,7 +110,7 @@ def get_path(data: Mapping[str, Any], path: KeyPath) -> Any:
 
 def _discriminator_changed(table: Table, node: dict[str, Any], key: str, value: Any) -> list[str]:
     """Drops the keys of ``node`` that the new variant ``value`` does not have; returns their names."""
-    variants = table.get_variants()
+    variants = table.get_variants(None, value)
     if value not in variants:
         return []
     keep = {f.name for f in table.fields_for(value)} | {c.name for c in table.children_for(value)}
@@ -122,9 +122,7 @@ def _discriminator_changed(table: Table, node: dict[str, Any], key: str, value: 
     return dropped
 
 
-def set_path(
-    raw: dict[str, Any], path: KeyPath, value: Any, defaults_from: Table = schema.ROOT
-) -> list[str]:
+def set_path(raw: dict[str, Any], path: KeyPath, value: Any, defaults_from: Table = schema.ROOT) -> list[str]:
     """Sets ``path`` in nested dicts, creating tables on the way.
 
     Setting a table's ``kind`` (or a controller's ``name``) to another variant drops the keys the
@@ -283,7 +281,8 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
     resolved: dict[str, Any] = {}
     variant: str | None = None
     context = ""
-    variants = table.get_variants(problems.memo)
+    given = _variant_of(table, raw)  # the kind asked for (or the default): see get_variants
+    variants = table.get_variants(problems.memo, given if isinstance(given, str) else None)
     if table.discriminator is not None:
         dpath = _join(path, table.discriminator)
         dfield = table.field(table.discriminator)
@@ -514,9 +513,12 @@ def _check_kinds(settings: dict[str, Any], problems: _Problems) -> None:
     for family, path, slot, table in _kind_tables(settings):
         if not isinstance(table, Mapping) or table.get("kind") in (None, "none", "ideal"):
             continue
-        reg = schema.family_registry(family, problems.memo)
+        reg = schema.family_registry(family, problems.memo, builtins_only=True)
+        name = f"{slot}.{table['kind']}" if reg.slotted else table["kind"]
+        if name not in reg:  # a third-party kind: read the entry points
+            reg = schema.family_registry(family, problems.memo)
         try:
-            cls = reg.get(f"{slot}.{table['kind']}" if reg.slotted else table["kind"])
+            cls = reg.get(name)
         except LookupError as e:
             problems.add(f"{path}.kind", f'{path}.kind = "{table["kind"]}": {e}', table["kind"])
             continue

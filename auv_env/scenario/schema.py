@@ -98,16 +98,32 @@ class RegistryVariants:
         """Kind -> class of the registered kinds."""
         return family_registry(self.family, memo, builtins_only).classes(self.slot)
 
-    def __call__(self, memo: dict[Any, Any] | None = None, builtins_only: bool = False) -> dict[str, Variant]:
-        """Name -> variant: the fixed ones, then one per registered kind (fields from its settings)."""
+    def __call__(
+        self, memo: dict[Any, Any] | None = None, builtins_only: bool = False, value: Any = None
+    ) -> dict[str, Variant]:
+        """Name -> variant: the fixed ones, then one per registered kind (fields from its settings).
+
+        Args:
+            memo: the validation pass's cache (variants, registries, the entry points read once).
+            builtins_only: only the kinds shipped with the testbed.
+            value: the kind asked for, if known: when it is a built-in (or fixed) kind, the entry
+                points are not read (that costs about 0.1 s).
+        """
         from auv_env.registry import doc_line
         from auv_env.settings import schema_fields
 
+        if value is not None and not builtins_only and value in self.names():
+            builtins_only = True
+        key = (self, builtins_only)
+        if memo is not None and key in memo:
+            return memo[key]
         out = {v.name: v for v in self.fixed}
         for kind, cls in self.classes(memo, builtins_only).items():
             doc = getattr(cls, "scenario_doc", "") or doc_line(cls)
             fields = schema_fields(cls, unit=self.unit, channel_default=self.channel_default)
             out[kind] = Variant(kind, doc, fields)
+        if memo is not None:
+            memo[key] = out
         return out
 
     def names(self, value: str | None = None) -> tuple[str, ...]:
