@@ -1,4 +1,7 @@
-"""Generates ``scenarios/README.md`` from the schema, the built-in controllers and the shipped files.
+"""Generates ``scenarios/README.md`` from the schema, the built-in parts and the shipped files.
+
+The kinds of plant, reference, disturbance, sensor and noise are documented from their registries'
+built-ins (their typed settings), the controllers from their settings dataclasses.
 
 Run ``python -m auv_env.scenario.docs --write`` after changing the schema, a controller's
 settings or a shipped scenario; a test fails while the README is out of date.
@@ -13,6 +16,7 @@ import sys
 from auv_env import paths
 from auv_env.scenario import schema
 from auv_env.scenario.fields import Field, Table, format_value
+from auv_env.scenario.schema import RegistryVariants
 
 _INTRO = """\
 # Scenario files
@@ -132,9 +136,13 @@ def _table_docs(table: Table, prefix: str, level: int) -> list[str]:
     out += fields_table(table.fields, prefix)
     if out and out[-1] != "":
         out.append("")
-    if table.discriminator and not callable(table.variants):
-        # static variants (controllers' come from the registry: see controllers_docs)
-        for v in table.get_variants().values():
+    if table.discriminator and (not callable(table.variants) or isinstance(table.variants, RegistryVariants)):
+        # static variants, and the built-in kinds of a registry (controllers: see controllers_docs)
+        if isinstance(table.variants, RegistryVariants):
+            variants = table.variants(builtins_only=True)
+        else:
+            variants = table.get_variants()
+        for v in variants.values():
             out += [f'{"#" * min(level + 1, 6)} `{table.discriminator} = "{v.name}"`', "", v.doc, ""]
             rows = fields_table(v.fields, prefix)
             out += (rows + [""]) if rows else []
