@@ -110,14 +110,20 @@ class SensorKind(Settings):
         """The constant biases, in the slot's channel order."""
         raise NotImplementedError
 
-    def read(self, plant: Any, meas: Measurement) -> np.ndarray:
+    def read(self, meas: Measurement, mujoco: Mapping[str, float] | None) -> np.ndarray:
         """The true values of the slot's channels: from MuJoCo's sensors where the plant has them.
 
         Args:
-            plant: the plant (its ``model`` and ``data`` are read if it has them).
-            meas: the true-state measurement (used by plants without MuJoCo sensors).
+            meas: the true-state measurement (used for plants without MuJoCo sensors).
+            mujoco: every channel as MuJoCo's sensors give it (:func:`mujoco_truth`), or None.
         """
+        if mujoco is not None:
+            return np.array([mujoco[c] for c in SLOTS[self.slot]])
         return np.array([getattr(meas, c) for c in SLOTS[self.slot]])
+
+
+#: the MJCF sensors the built-in sensors read (models/remus100/remus100.xml)
+MUJOCO_SENSORS = ("pressure_pos", "imu_quat", "imu_gyro", "dvl_velocity")
 
 
 def _sensor(plant: Any, name: str) -> np.ndarray | None:
@@ -134,15 +140,25 @@ def _sensor(plant: Any, name: str) -> np.ndarray | None:
     return data.sensordata[adr : adr + dim]
 
 
-def mujoco_truth(plant: Any) -> dict[str, float] | None:
+def mujoco_sensors(plant: Any) -> dict[str, np.ndarray] | None:
+    """The live ``sensordata`` slices of :data:`MUJOCO_SENSORS` (None if the plant lacks one)."""
+    got = {n: _sensor(plant, n) for n in MUJOCO_SENSORS}
+    return None if any(v is None for v in got.values()) else got  # type: ignore[return-value]
+
+
+def mujoco_truth(plant: Any, sensors: Mapping[str, np.ndarray] | None = None) -> dict[str, float] | None:
     """Every measurement channel from the MJCF's sensors (None if the plant has not all of them).
+
+    Args:
+        plant: the plant (its public ``model`` and ``data``).
+        sensors: the slices of :func:`mujoco_sensors`, if already found.
 
     depth from ``pressure_pos`` (MuJoCo z up -> NED depth); phi, theta, psi from ``imu_quat``;
     p, q, r from ``imu_gyro`` and u, v, w from ``dvl_velocity`` (body axes are SNAME already);
     depth_rate the NED vertical velocity of the sensors' site, R(imu_quat) (u, v, w).
     """
-    got = {n: _sensor(plant, n) for n in ("pressure_pos", "imu_quat", "imu_gyro", "dvl_velocity")}
-    if any(v is None for v in got.values()):
+    got = sensors if sensors is not None else mujoco_sensors(plant)
+    if got is None:
         return None
     q_ned = frames.quat_mj_to_ned(got["imu_quat"])
     euler = frames.euler_from_quat(q_ned)
@@ -182,13 +198,6 @@ class PressureSensor(SensorKind):
         """(depth [m], depth_rate [m/s])."""
         return np.array([self.depth_bias, self.depth_rate_bias])
 
-    def read(self, plant: Any, meas: Measurement) -> np.ndarray:
-        """Depth from ``pressure_pos`` (and its rate), else from the true state."""
-        truth = mujoco_truth(plant)
-        if truth is None:
-            return super().read(plant, meas)
-        return np.array([truth[c] for c in SLOTS[self.slot]])
-
 
 @dataclasses.dataclass(frozen=True)
 class Imu(SensorKind):
@@ -213,13 +222,6 @@ class Imu(SensorKind):
         """(phi, theta, psi [rad], p, q, r [rad/s])."""
         return np.array([*self.attitude_bias, *self.rate_bias])
 
-    def read(self, plant: Any, meas: Measurement) -> np.ndarray:
-        """Attitude from ``imu_quat``, rates from ``imu_gyro``, else from the true state."""
-        truth = mujoco_truth(plant)
-        if truth is None:
-            return super().read(plant, meas)
-        return np.array([truth[c] for c in SLOTS[self.slot]])
-
 
 @dataclasses.dataclass(frozen=True)
 class Dvl(SensorKind):
@@ -241,13 +243,6 @@ class Dvl(SensorKind):
     def bias_vector(self) -> np.ndarray:
         """(u, v, w) [m/s]."""
         return np.array(self.bias, dtype=float)
-
-    def read(self, plant: Any, meas: Measurement) -> np.ndarray:
-        """Velocities from ``dvl_velocity``, else from the true state."""
-        truth = mujoco_truth(plant)
-        if truth is None:
-            return super().read(plant, meas)
-        return np.array([truth[c] for c in SLOTS[self.slot]])
 
 
 #: the built-in sensors (and the white measurement noise, slot ``noise``)
@@ -335,6 +330,8 @@ class Sensing:
         self.noise = noise
         self._states: list[SensorState] = []
         self._noise_rng: np.random.Generator | None = None
+        self._plant: Any = None  # the plant whose MuJoCo sensors were looked up
+        self._mj: dict[str, np.ndarray] | None = None
 
     @property
     def ideal(self) -> bool:
@@ -358,9 +355,13 @@ class Sensing:
         if self.ideal:
             return truth
         if self._states:
+            if plant is not self._plant:
+                self._plant, self._mj = plant, mujoco_sensors(plant)
+            due = [st.due(truth.t) for st in self._states]
+            mj = mujoco_truth(plant, self._mj) if self._mj is not None and any(due) else None
             vals = list(truth.as_tuple()[1:])
-            for st in self._states:
-                x = st.sensor.read(plant, truth) if st.due(truth.t) else None
+            for st, is_due in zip(self._states, due):
+                x = st.sensor.read(truth, mj) if is_due else None
                 for i, v in zip(st.index, st.sample(truth.t, x)):
                     vals[i] = float(v)
             meas = Measurement(truth.t, *vals)
