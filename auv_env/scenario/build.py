@@ -57,9 +57,25 @@ def make_disturbance(settings: Mapping[str, Any]) -> dist_lib.DisturbanceSource 
     return dist_lib.DisturbanceSum(tuple(parts))
 
 
+class SensorsNotIdealError(ValueError):
+    """A caller asked for the white noise alone, but the scenario has non-ideal sensors."""
+
+
 def make_noise(settings: Mapping[str, Any]) -> dist_lib.MeasurementNoise | None:
-    """Measurement noise (None for kind ``none``)."""
-    return make_sensors(settings).noise
+    """The white measurement noise of a run whose sensors are all ideal (None for kind ``none``).
+
+    For callers that apply only the white noise to the true state (the batch engine).
+
+    Raises:
+        SensorsNotIdealError: a ``[sensors]`` slot is not ideal: such a caller would drop the
+            sensors, so it must take the one-run path (:func:`make_sensors`, the runner).
+    """
+    sensing = make_sensors(settings)
+    if sensing.sensors:
+        raise SensorsNotIdealError(
+            f"sensors {', '.join(sorted(sensing.sensors))} are not ideal: build them with make_sensors"
+        )
+    return sensing.noise
 
 
 def make_sensors(settings: Mapping[str, Any]) -> sensors_lib.Sensing:
