@@ -250,3 +250,13 @@ def test_the_engine_cannot_take_non_ideal_sensors_silently():
         build.make_noise(sc.settings)
     assert build.make_noise(loads_scenario(BASE).settings) is None
     assert np.isfinite(build.run(sc.settings).columns["z"]).all()
+
+
+def test_the_entry_point_groups_are_declared_in_pyproject():
+    import pathlib
+    import tomllib
+
+    from controllers.registry import ENTRY_POINT_GROUP
+
+    data = tomllib.loads((pathlib.Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())
+    assert data["tool"]["auv_testbed"]["entry-point-groups"] == {"controller": ENTRY_POINT_GROUP, **GROUPS}
