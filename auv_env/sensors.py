@@ -92,7 +92,8 @@ class SensorKind(Settings):
     """Base of a registered sensor: its settings and how it reads the truth.
 
     Subclasses set :attr:`kind`, :attr:`slot` and :attr:`scenario_doc`, have ``tau`` and
-    ``sample_rate`` settings, and give :meth:`noise_std`, :meth:`bias_vector` and :meth:`read`.
+    ``sample_rate`` settings, and give :meth:`noise_std` and :meth:`bias_vector`; :meth:`read`
+    (the true values: MuJoCo's sensors, else the true state) may be overridden (e.g. to quantize).
     """
 
     #: scenario name (``sensors.<slot>.kind``)

@@ -273,6 +273,6 @@ def test_readme_registry_example_runs():
     exec(compile(block.replace("print(", "(lambda *a: a)("), "README.md", "exec"), ns)
     chirp = ns["Chirp"](offset=5.0, amplitude=2.0, rate=0.01)
     assert chirp.at(5.0).value == pytest.approx(5.0 + 2.0 * np.sin(np.pi * 0.25))
-    (toml_block, _) = re.findall(r"```toml\n(.*?)```", section, flags=re.S)[0], None
+    toml_block = re.findall(r"```toml\n(.*?)```", section, flags=re.S)[0]
     sc = loads_scenario(BASE + toml_block)
     assert sc.settings["sensors"]["velocity"]["sample_rate"] == 5.0
