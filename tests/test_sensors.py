@@ -148,3 +148,18 @@ def test_sensors_refuse_a_wrong_slot_and_bad_settings():
         sensors.Sensing({"depth": sensors.Dvl()})
     with pytest.raises(ValueError, match=r"Dvl.sample_rate = 0.0: out of range: must be in \(0, inf\] Hz"):
         sensors.Dvl(sample_rate=0.0)
+
+
+def test_the_batch_engine_gives_the_one_run_result_with_sensors():
+    """The batch engine adds only white noise: a run with non-ideal sensors takes the one-run path."""
+    from auv_env import engine
+    from auv_env.scenario import expand
+
+    text = BASE + '[sensors.depth]\nkind = "pressure"\ndepth_noise = 0.01\n[sweep.grid]\n"seed" = [1, 2]\n'
+    specs = expand(loads_scenario(text.replace("duration = 4.0", "duration = 1.0")))
+    got = {}
+    engine.simulate_batch(specs, lambda spec, summary, cols: got.__setitem__(spec.run_id, cols), min_batch=1)
+    for spec in specs:
+        _, cols = engine.simulate_one(spec)
+        assert np.array_equal(cols["delta_s_cmd"], got[spec.run_id]["delta_s_cmd"])
+    assert not np.array_equal(got[specs[0].run_id]["delta_s_cmd"], got[specs[1].run_id]["delta_s_cmd"])
