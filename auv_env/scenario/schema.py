@@ -174,12 +174,14 @@ REFERENCE = Table(
 # ------------------------------------------------------------------------------------------
 # disturbances (auv_env.disturbances)
 
+def _paper_harmonics() -> dict[str, list[float]]:
+    from auv_env.disturbances import PAPER_HARMONICS as TERMS
+
+    return {k: list(v) for k, v in TERMS.items()}
+
+
 #: the paper's D_out as sines (auv_env.disturbances.PAPER_HARMONICS, as lists)
-PAPER_HARMONICS = {
-    "amplitudes": [20.0, 10.0, 6.0],
-    "periods": [20.0, 30.0, 40.0],
-    "phases": [0.0, 0.0, math.pi],
-}
+PAPER_HARMONICS = _paper_harmonics()
 
 
 def _disturbance_table(slot: str, doc: str, kind_doc: str, none: Variant) -> Table:
