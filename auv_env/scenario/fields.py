@@ -97,6 +97,8 @@ class Field:
         low_open: the bound ``low`` itself is excluded.
         high_open: the bound ``high`` itself is excluded.
         choices: allowed strings (``str`` fields).
+        choices_from: allowed strings from a registry: a function of the value (None: the names
+            to document) returning the names it may be among (``str`` fields).
         pattern: a regular expression the whole string must match (``str`` fields).
         min_len: shortest allowed list (``float[]`` fields).
         finite: numbers must be finite, unless a bound admits inf (``high=math.inf``,
@@ -116,6 +118,7 @@ class Field:
     pattern: str | None = None
     min_len: int = 0
     finite: bool = True
+    choices_from: Callable[[str | None], tuple[str, ...]] | None = None
 
     @property
     def required(self) -> bool:
@@ -140,10 +143,19 @@ class Field:
             return f"a list of {n} numbers"
         return TYPE_TEXT[self.type]
 
-    def range_text(self) -> str:
-        """The allowed values in words ("> 0", "in [0, 10]", "one of ..."), or ``""``."""
+    def allowed(self, value: str | None = None) -> tuple[str, ...] | None:
+        """The allowed strings (for ``value``: a registry's names may include its entry points)."""
         if self.choices:
-            return "one of " + ", ".join(f'"{c}"' for c in self.choices)
+            return self.choices
+        if self.choices_from is not None:
+            return self.choices_from(value)
+        return None
+
+    def range_text(self, value: str | None = None) -> str:
+        """The allowed values in words ("> 0", "in [0, 10]", "one of ..."), or ``""``."""
+        choices = self.allowed(value)
+        if choices:
+            return "one of " + ", ".join(f'"{c}"' for c in choices)
         lo, hi = self.low, self.high
         if lo is None and hi is None:
             return ""
@@ -199,8 +211,9 @@ class Field:
         if t == "str":
             if not isinstance(value, str):
                 raise FieldError(f"expected a string, got {describe_type(value)}")
-            if self.choices and value not in self.choices:
-                raise FieldError(f"must be {self.range_text()}")
+            choices = self.allowed(value)
+            if choices and value not in choices:
+                raise FieldError(f"must be {self.range_text(value)}")
             if self.pattern and not re.fullmatch(self.pattern, value):
                 raise FieldError(f"must match the pattern {self.pattern}")
             return value
@@ -272,17 +285,23 @@ class Table:
     custom: bool = False
     children_variant: str | None = None
 
-    def get_variants(self, memo: dict[Any, Mapping[str, Variant]] | None = None) -> Mapping[str, Variant]:
+    def get_variants(
+        self, memo: dict[Any, Mapping[str, Variant]] | None = None, value: Any = None
+    ) -> Mapping[str, Variant]:
         """The variants by name.
 
         Args:
             memo: a cache for computed variants (registry-backed), shared by one validation pass.
+            value: the discriminator's value, if known: registry-backed variants then read the
+                installed entry points only when it is not a built-in kind.
         """
         v = self.variants
         if v is None:
             return {}
         if not callable(v):
             return v
+        if getattr(v, "takes_memo", False):
+            return v({} if memo is None else memo, value=value)
         if memo is None:
             return v()
         if v not in memo:
@@ -315,5 +334,5 @@ class Table:
         """The table's fields plus those of ``variant`` (if it is one of its variants)."""
         if variant is None:
             return self.fields
-        var = self.get_variants(memo).get(variant)
+        var = self.get_variants(memo, variant).get(variant)
         return self.fields + (var.fields if var else ())
