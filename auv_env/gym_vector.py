@@ -1,0 +1,694 @@
+"""``auv_testbed/DepthTracking-v0`` as a Gymnasium vector environment: N vehicles in one call.
+
+``gymnasium.make_vec("auv_testbed/DepthTracking-v0", num_envs=N, vectorization_mode="vector_entry_point",
+scenario=...)`` builds :class:`DepthTrackingVectorEnv`: N copies of the single environment
+(:class:`auv_env.gym_env.DepthTrackingEnv`, same options, same spaces) advanced together on the
+batch engine, the 6-DOF plant in ``mujoco.rollout``
+(:class:`~auv_env.plants.batched.MujocoBatch`), the reduced plant in a loop
+(:class:`~auv_env.plants.batched.LoopPlant`), and with ``channels="depth"`` the scenario's heading
+and speed loops vectorized (:mod:`controllers.batched`). Env ``i`` gives, step by step, the
+observation, reward, ``terminated``, ``truncated`` and info of the single environment with the same
+seed and actions, bit for bit (tested against Gymnasium's ``SyncVectorEnv`` over the single env).
+
+- Spaces: ``single_observation_space`` and ``single_action_space`` are the single env's;
+  ``observation_space`` and ``action_space`` are them batched (leading axis N).
+- Seeds: ``reset(seed=s)`` gives env ``i`` the seed ``s + i``; ``reset(seed=[s_0, ..., s_N-1])`` one
+  each (None: as the single env, the scenario's seed at the first reset, a fresh draw from the env's
+  own generator afterwards). Env ``i`` with seed ``s`` is the single env with ``reset(seed=s)``.
+- Autoreset (``metadata["autoreset_mode"]``, option ``autoreset_mode``): ``NEXT_STEP`` (default):
+  the step after an env terminates or truncates resets it (its action is ignored, reward 0, both
+  flags False, info the reset's); ``SAME_STEP``: the env is reset in the step that ends its episode,
+  the returned observation is the new episode's first, the last one is in ``info["final_obs"]``
+  and its info in ``info["final_info"]``; ``DISABLED``: the caller resets with
+  ``reset(options={"reset_mask": mask})``. The rules are those of Gymnasium 1.x
+  (https://farama.org/Vector-Autoreset-Mode) as ``SyncVectorEnv`` implements them.
+- Infos are dicts of arrays, each key ``k`` with a boolean mask ``_k`` of the envs that have it
+  (Gymnasium's layout): after a step ``t``, ``reward_parts`` (a dict of the same form),
+  ``applied`` (N, 3), ``depth_error``, ``lost``, and ``diverged`` (the reason, where a plant diverged);
+  after a reset ``t`` and ``seed``. The wording of a ``diverged`` reason is the batch plant's.
+- ``render_mode="rgb_array"``: ``render()`` gives a tuple of N frames.
+
+The sea. :class:`~auv_env.plants.batched.MujocoBatch` does not read the plugin's environment block
+yet (free surface, waves, sea floor), so a 6-DOF scenario with the sea (``environment.surface``
+true, a finite ``environment.floor_depth`` or waves) runs as N single environments stepped in a
+loop (``engine="loop"``: the same numbers, at the single env's speed). ``engine="batch"`` asks for
+the batch engine and raises for such a scenario; ``engine="auto"`` (default) chooses.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+try:
+    import gymnasium
+    from gymnasium.utils import seeding
+    from gymnasium.vector import AutoresetMode
+    from gymnasium.vector.utils import batch_space
+except ImportError as exc:  # the optional dependency of the `gym` extra
+    raise ImportError(
+        "auv_env.gym_vector needs Gymnasium: pip install 'auv-testbed[gym]' (or pip install gymnasium)"
+    ) from exc
+
+from auv_env import depth_task as task
+from auv_env.depth_task import LossLimits, RewardWeights
+from auv_env.gym_env import DepthTrackingEnv, helper_controller
+from auv_env.plants.batched import LoopPlant, MujocoBatch
+from controllers import batched
+
+__all__ = ["DepthTrackingVectorEnv", "sea_reason"]
+
+#: engine option values
+ENGINES = ("auto", "batch", "loop")
+
+
+def sea_reason(settings: Mapping[str, Any]) -> str | None:
+    """Why a scenario needs the one-env loop (None: the batch engine can step it).
+
+    The batch plant does not read the plugin's environment block yet: a 6-DOF scenario with a free
+    surface, a sea floor or waves is stepped as single environments.
+    """
+    if settings["plant"]["kind"] != "mujoco6dof":
+        return None
+    env = settings.get("environment", {}) or {}
+    why = []
+    if bool(env.get("surface", True)):
+        why.append("environment.surface = true")
+    floor = env.get("floor_depth", math.inf)
+    if floor is not None and math.isfinite(float(floor)):
+        why.append(f"environment.floor_depth = {float(floor):g}")
+    waves = (settings.get("disturbance", {}) or {}).get("waves", {"kind": "none"})
+    if waves.get("kind", "none") != "none":
+        why.append(f"disturbance.waves.kind = {waves['kind']!r}")
+    if not why:
+        return None
+    return (
+        ", ".join(why) + ": the batch plant (MujocoBatch) does not read the sea (free surface, floor, "
+        "waves) yet"
+    )
+
+
+# ------------------------------------------------------------------------------------------
+# per-env resets of the batch engine's parts
+
+
+class _Mujoco(MujocoBatch):
+    """:class:`MujocoBatch` with a reset of some runs (the others keep their state)."""
+
+    def reset_rows(self, rows: np.ndarray, initial: Any) -> None:
+        """Runs ``rows`` to ``initial`` at t = 0, as :meth:`MujocoBatch.reset` sets every run."""
+        import mujoco
+
+        from auv_env.plants.batched import _FULL, CONTROL_SPEC, BatchState
+
+        k = len(rows)
+        qacc, xmat, sens = np.empty((k, 6)), np.empty((k, 9)), np.empty((k, self._nhydro + 3))
+        for r, i in enumerate(rows.tolist()):
+            p = self.plants[i]
+            p.reset(initial)
+            d = p.data
+            mujoco.mj_getState(p.model, d, self._phys[i], _FULL)
+            mujoco.mj_getState(p.model, d, self._last_ctrl[i], CONTROL_SPEC)
+            qacc[r], xmat[r], sens[r] = d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]
+            self.diverged[i] = False
+            self.errors.pop(i, None)
+        if k == self.n:
+            self.state = BatchState.empty(self.n, self._nhydro)
+        self._read(rows, qacc, xmat, sens, self.state)
+
+
+class _Loop(LoopPlant):
+    """:class:`LoopPlant` with a reset of some runs and runs advanced from their own start times."""
+
+    def reset_rows(self, rows: np.ndarray, initial: Any) -> None:
+        """Runs ``rows`` to ``initial`` at t = 0 (each run's own plant reset)."""
+        for i in rows.tolist():
+            p = self.plants[i]
+            self._store(i, p, p.reset(initial))
+            self.diverged[i] = False
+            self.errors.pop(i, None)
+
+
+def _copy_rows(old: Any, new: Any, rows: np.ndarray, n: int) -> None:
+    """``old[rows] = new`` for each per-run array attribute (leading axis n) of a batch controller."""
+    for name, val in vars(new).items():
+        cur = getattr(old, name, None)
+        if isinstance(val, np.ndarray) and isinstance(cur, np.ndarray):
+            if val.ndim and cur.ndim and cur.shape[0] == n and val.shape[0] == len(rows):
+                cur[rows] = val
+        elif isinstance(val, dict) and isinstance(cur, dict):
+            for key, v in val.items():
+                c = cur.get(key)
+                if isinstance(v, np.ndarray) and isinstance(c, np.ndarray):
+                    if v.ndim and c.ndim and c.shape[0] == n and v.shape[0] == len(rows):
+                        c[rows] = v
+
+
+class _Helpers:
+    """The heading and speed loops of N envs (``channels="depth"``), with per-env resets.
+
+    Each role's controllers form a vectorized batch (:func:`controllers.batched.make_batch`) whose
+    per-run state lives in arrays with a leading run axis (as every vectorized class of
+    ``controllers/`` keeps it): an env's reset copies its rows from a freshly reset batch of its own
+    controllers. A role without a vectorized class, or a child slower than the control period
+    (the composite holds its output over several periods), steps one scalar controller per env.
+    """
+
+    def __init__(self, helpers: Sequence[Any], period: float):
+        from auv_env.contracts import Command
+        from controllers.base import vehicle_thrust
+
+        self.n = len(helpers)
+        self.helpers = list(helpers)
+        first = helpers[0]
+        self._fixed = np.array(Command(0.0, 0.0, vehicle_thrust()).as_array())
+        self._roles: list[tuple[int, Any]] = []  # (command column, batch) per role
+        self._scalar = any(
+            abs(c.sample_time - period) > 1e-12 * period for c in first.children.values()
+        )
+        if self._scalar:  # one composite per env, called in a loop
+            return
+        for col, role in enumerate(("depth", "heading", "speed")):
+            if role in first.children:
+                kids = [h.children[role] for h in helpers]
+                self._roles.append((col, batched.make_batch(kids)))
+
+    def reset_rows(self, rows: np.ndarray) -> None:
+        """Resets the loops of the envs ``rows``."""
+        if self._scalar:
+            for i in rows.tolist():
+                self.helpers[i].reset()
+            return
+        for _, b in self._roles:
+            if isinstance(b, batched.ScalarLoop):  # stepped per env below: the scalar resets
+                for i in rows.tolist():
+                    b.controllers[i].reset()
+            elif len(rows) == self.n:
+                b.reset()
+            else:
+                _copy_rows(b, type(b)([b.controllers[i] for i in rows.tolist()]), rows, self.n)
+
+    def step(self, meas: batched.BatchMeasurement, ref: batched.BatchReference) -> np.ndarray:
+        """The (N, 3) command of every env's loops (channels they do not set: rudder 0, nominal thrust)."""
+        out = np.empty((self.n, 3))
+        out[:] = self._fixed
+        with np.errstate(all="ignore"):
+            if self._scalar:
+                for i, h in enumerate(self.helpers):
+                    out[i] = h.step(meas.row(i), ref.row(i)).as_array()
+                return out
+            for col, b in self._roles:
+                if isinstance(b, batched.ScalarLoop):  # per env, with the env's own exceptions
+                    for i, c in enumerate(b.controllers):
+                        out[i, col] = c.step(meas.row(i), ref.row(i)).as_array()[col]
+                else:
+                    out[:, col] = b.step(meas, ref)[:, col]
+        return out
+
+
+# ------------------------------------------------------------------------------------------
+# the two engines: arrays over N vehicles, or N single envs
+
+
+class _Batch:
+    """N envs on the batch engine: the single env's arithmetic, array by array."""
+
+    def __init__(self, proto: DepthTrackingEnv, n: int, threads: int):
+        from auv_env.runner import _seed_rngs  # the runner's split of a seed into noise and disturbance
+        from auv_env.scenario import build
+        from auv_env.tabulate import tabulate_signal
+
+        self._seed_rngs = _seed_rngs
+        s = proto.settings
+        self.n, self.period, self.n_steps = n, proto.control_period, proto.n_steps
+        self.channels, self.weights, self.limits = proto.channels, proto.weights, proto.limits
+        self.low, self.high = proto.action_space.low, proto.action_space.high
+        self.initial = proto._initial
+        self.noise_std = proto._noise_std
+        if s["plant"]["kind"] == "mujoco6dof":
+            self.plant: Any = _Mujoco([proto.plant] * n, threads=threads)
+            self._loop = False
+        else:
+            self.plant = _Loop([proto.plant] + [build.make_plant(s) for _ in range(n - 1)])
+            self._loop = True
+        self.dt = self.plant.timestep
+        self.steps = round(self.period / self.dt)
+        self.dist = [proto._disturbance] + [build.make_disturbance(s) for _ in range(n - 1)]
+        self.helpers = None
+        if proto._helper is not None:
+            comps = [proto._helper] + [
+                helper_controller(build.make_controller(s), proto.channels) for _ in range(n - 1)
+            ]
+            self.helpers = _Helpers(comps, self.period)
+        # z, z', z'', z''', psi, psi', u at k T for k = 0 .. n_steps, as the single env samples them
+        self.refs = np.empty((self.n_steps + 1, 7))
+        for sig, cols in ((proto._depth_ref, slice(0, 4)), (proto._heading_ref, slice(4, 6)),
+                          (proto._speed_ref, slice(6, 7))):  # fmt: skip
+            tab = tabulate_signal(sig, self.n_steps + 1, self.period)
+            self.refs[:, cols] = tab[:, : cols.stop - cols.start]
+        self.k = np.zeros(n, dtype=np.int64)
+        self.resets = np.zeros(n, dtype=np.int64)
+        self.gym_rng: list[np.random.Generator | None] = [None] * n
+        self.noise_rng: list[np.random.Generator | None] = [None] * n
+        self.scenario_seed = proto._scenario_seed
+        self.meas = np.full((n, 11), math.nan)
+        self.obs = np.full((n, len(task.OBSERVATION)), math.nan)
+        self.applied = np.zeros((n, 3))
+        self.started = False
+
+    def state_of(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Env ``i``'s (position NED [m], euler [rad], applied command) for a picture."""
+        st = self.plant.state
+        return st.position_ned[i], st.euler[i], self.applied[i]
+
+    def _observe(self, rows: np.ndarray) -> None:
+        """Measures the envs ``rows`` (noise drawn from each env's stream) and samples their references."""
+        if not len(rows):
+            return
+        st = self.plant.state
+        vals = np.concatenate(
+            [st.position_ned[rows, 2:3], st.position_dot[rows, 2:3], st.euler[rows], st.nu[rows]], axis=1
+        )
+        if self.noise_std is not None:
+            z = np.stack([self.noise_rng[i].standard_normal(len(self.noise_std)) for i in rows.tolist()])
+            vals = vals + self.noise_std * z
+        self.meas[rows] = vals
+        ref = self.refs[self.k[rows]]
+        self.obs[rows] = task.observation(vals, ref[:, [0, 1, 2, 4, 6]])
+
+    def reset(self, rows: np.ndarray, seeds: Sequence[int | None]) -> dict[str, Any]:
+        """Resets the envs ``rows`` (seeds as the single env's ``reset(seed=...)``); their infos."""
+        episode = np.empty(len(rows), dtype=np.int64)
+        for r, (i, seed) in enumerate(zip(rows.tolist(), seeds)):
+            if seed is not None:
+                self.gym_rng[i], _ = seeding.np_random(seed)
+                episode_seed = int(seed)
+            elif self.resets[i] == 0:
+                episode_seed = self.scenario_seed
+            else:
+                if self.gym_rng[i] is None:
+                    self.gym_rng[i], _ = seeding.np_random()
+                episode_seed = int(self.gym_rng[i].integers(2**63 - 1))
+            self.resets[i] += 1
+            self.noise_rng[i], dist_rng = self._seed_rngs(episode_seed)
+            if self.dist[i] is not None:
+                self.dist[i].reset(dist_rng)
+            episode[r] = episode_seed
+        self.plant.reset_rows(rows, self.initial)
+        if self.helpers is not None:
+            self.helpers.reset_rows(rows)
+        self.k[rows] = 0
+        self.applied[rows] = self.plant.state.applied[rows]
+        self._observe(rows)
+        self.started = True
+        return {"t": np.zeros(len(rows)), "seed": episode}
+
+    def step(self, rows: np.ndarray, actions: np.ndarray) -> tuple[Any, ...]:
+        """Steps the envs ``rows``: (reward, terminated, truncated, put), rows in order.
+
+        ``put(infos, sel)`` puts the infos of the envs ``rows[sel]`` into a vector info dict.
+        """
+        a = np.clip(np.asarray(actions, dtype=float), self.low, self.high)
+        t = self.k[rows] * self.period
+        if self.helpers is not None:
+            st = self.plant.state
+            m = self.meas.T
+            ref = self.refs[self.k]
+            meas = batched.BatchMeasurement(st.t.copy(), *m)
+            bref = batched.BatchReference(*(ref[:, j] for j in range(7)))
+            others = self.helpers.step(meas, bref)[rows]
+        else:
+            others = np.tile(self._fixed_others(), (len(rows), 1))
+        cmd = task.full_command(a, others, self.channels)
+        plant = self.plant
+        if self._loop:
+            ats = [d.at if d is not None else None for d in self.dist]
+            for k in np.unique(self.k[rows]).tolist():
+                sub = rows[self.k[rows] == k]
+                plant.advance_each(self.period, cmd[np.isin(rows, sub)], ats, k * self.period, sub)
+        else:
+            dist = None
+            if any(self.dist[i] is not None for i in rows.tolist()):
+                dist = np.zeros((len(rows), self.steps, 4))
+                dt = self.dt
+                for r, i in enumerate(rows.tolist()):
+                    src = self.dist[i]
+                    if src is None:
+                        continue
+                    t0 = float(t[r])
+                    for j in range(self.steps):
+                        x = src.at(t0 + j * dt)
+                        dist[r, j, 0] = x.d_out
+                        dist[r, j, 1:] = x.current_ned
+            plant.advance(self.period, cmd, dist, rows)
+        diverged = plant.diverged[rows].copy()
+        ok = rows[~diverged]
+        self.k[ok] += 1
+        self.applied[ok] = plant.state.applied[ok]
+        self._observe(ok)
+        st = plant.state
+        t1 = self.k[rows] * self.period
+        ref = self.obs[rows][:, len(task.MEASURED) :]
+        z = st.position_ned[rows, 2]
+        e_z = z - ref[:, 0]
+        theta = st.euler[rows, 1]
+        lost = task.lost(t1, e_z, theta, self.limits)
+        true = np.stack([z, theta, st.euler[rows, 2], st.nu[rows, 0]], axis=1)
+        parts = task.reward_parts(true, ref, self.applied[rows], lost | diverged, self.weights, self.period)
+        reward = sum(parts.values())
+        terminated = diverged | lost
+        truncated = ~terminated & (self.k[rows] >= self.n_steps)
+        info = {
+            "t": t1,
+            "reward_parts": parts,
+            "applied": self.applied[rows].copy(),
+            "depth_error": e_z,
+            "lost": lost,
+        }
+        why = {i: plant.errors.get(i, "diverged") for i in rows[diverged].tolist()}
+        n = self.n
+
+        def put(infos: dict[str, Any], sel: np.ndarray) -> None:
+            """Puts the infos of ``rows[sel]`` (as the single env's, with masks)."""
+            if not sel.any():
+                return
+            bad = sel & diverged
+            if bad.any():
+                _put(infos, "diverged", [why[i] for i in rows[bad].tolist()], rows[bad], n)
+            for key, val in info.items():
+                picked = {k: v[sel] for k, v in val.items()} if isinstance(val, dict) else val[sel]
+                _put(infos, key, picked, rows[sel], n)
+
+        return reward, terminated, truncated, put
+
+    def _fixed_others(self) -> np.ndarray:
+        from controllers.base import vehicle_thrust
+
+        return np.array([0.0, 0.0, vehicle_thrust()])
+
+    def close(self) -> None:
+        """Stops the rollout's threads."""
+        self.plant.close()
+
+
+class _Envs:
+    """N single environments stepped one after the other (the sea's fallback: the same numbers)."""
+
+    def __init__(self, proto: DepthTrackingEnv, n: int, make: Any):
+        self.envs = [proto] + [make() for _ in range(n - 1)]
+        self.n = n
+        self.obs = np.full((n, len(task.OBSERVATION)), math.nan)
+
+    def state_of(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Env ``i``'s (position NED [m], euler [rad], applied command) for a picture."""
+        e = self.envs[i]
+        return e.plant.state.position_ned, e.plant.state.euler, e._applied
+
+    def reset(self, rows: np.ndarray, seeds: Sequence[int | None]) -> list[dict[str, Any]]:
+        """Resets the envs ``rows``; their infos, one dict each."""
+        infos = []
+        for i, seed in zip(rows.tolist(), seeds):
+            self.obs[i], info = self.envs[i].reset(seed=seed)
+            infos.append(info)
+        return infos
+
+    def step(self, rows: np.ndarray, actions: np.ndarray) -> tuple[Any, ...]:
+        """Steps the envs ``rows``: (reward, terminated, truncated, put) as :meth:`_Batch.step`."""
+        out = [self.envs[i].step(a) for i, a in zip(rows.tolist(), actions)]
+        for i, o in zip(rows.tolist(), out):
+            self.obs[i] = o[0]
+
+        def put(infos: dict[str, Any], sel: np.ndarray) -> None:
+            for i, o, s in zip(rows.tolist(), out, sel.tolist()):
+                if s:
+                    _add_info(infos, o[4], i, self.n)
+
+        return (
+            np.array([o[1] for o in out], dtype=float),
+            np.array([o[2] for o in out], dtype=bool),
+            np.array([o[3] for o in out], dtype=bool),
+            put,
+        )
+
+    def close(self) -> None:
+        """Closes every env."""
+        for e in self.envs:
+            e.close()
+
+
+# ------------------------------------------------------------------------------------------
+# infos as Gymnasium lays them out: dicts of arrays, each key with a mask
+
+
+def _put(infos: dict[str, Any], key: str, values: Any, rows: np.ndarray, n: int) -> None:
+    """``infos[key][rows] = values`` with its mask ``_key``, creating both as ``VectorEnv._add_info`` does."""
+    if isinstance(values, dict):
+        sub = infos.get(key, {})
+        for k, v in values.items():
+            _put(sub, k, v, rows, n)
+        infos[key] = sub
+    else:
+        values = np.asarray(values) if not isinstance(values, list) else values
+        if key not in infos:
+            if isinstance(values, list):  # strings, observations: objects
+                infos[key] = np.full(n, None, dtype=object)
+            else:
+                infos[key] = np.zeros((n, *values.shape[1:]), dtype=values.dtype)
+        arr = infos[key]
+        if isinstance(values, list):
+            for i, v in zip(rows.tolist(), values):
+                arr[i] = v
+        else:
+            arr[rows] = values
+    mask = infos.get(f"_{key}")
+    if mask is None:
+        mask = infos[f"_{key}"] = np.zeros(n, dtype=np.bool_)
+    mask[rows] = True
+
+
+def _add_info(infos: dict[str, Any], info: dict[str, Any], i: int, n: int) -> None:
+    """One env's info dict into the vector infos, as ``VectorEnv._add_info`` (SyncVectorEnv) lays it."""
+    for key, value in info.items():
+        if isinstance(value, dict):
+            sub = infos.get(key, {})
+            _add_info(sub, value, i, n)
+            infos[key] = sub
+        else:
+            if key not in infos:
+                if type(value) in (int, float, bool) or isinstance(value, np.number):
+                    infos[key] = np.zeros(n, dtype=type(value))
+                elif isinstance(value, np.ndarray):
+                    infos[key] = np.zeros((n, *value.shape), dtype=value.dtype)
+                else:
+                    infos[key] = np.full(n, None, dtype=object)
+            infos[key][i] = value
+        mask = infos.get(f"_{key}")
+        if mask is None:
+            mask = infos[f"_{key}"] = np.zeros(n, dtype=np.bool_)
+        mask[i] = True
+
+
+class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
+    """N depth-tracking environments of one scenario stepped together (see the module docstring).
+
+    Args:
+        num_envs: N.
+        scenario: a scenario file (path), a loaded :class:`~auv_env.scenario.load.Scenario`, or
+            resolved settings (as :class:`~auv_env.gym_env.DepthTrackingEnv`).
+        overrides, channels, control_period, reward_weights, loss_limits, render_mode, render_size,
+            camera: as :class:`~auv_env.gym_env.DepthTrackingEnv` (the same checks and messages).
+        autoreset_mode: an :class:`gymnasium.vector.AutoresetMode` or its value (default NEXT_STEP).
+        engine: ``"auto"`` (the batch engine unless the scenario has the sea), ``"batch"``
+            (raises for a scenario with the sea) or ``"loop"`` (N single envs in a loop).
+        threads: rollout threads of the 6-DOF batch (1: the calling thread).
+
+    Raises:
+        ValueError: bad options (the message names the option and its value).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario: Any = None,
+        *,
+        overrides: Iterable[str] = (),
+        channels: str = "all",
+        control_period: float | None = None,
+        reward_weights: RewardWeights | Mapping[str, float] | None = None,
+        loss_limits: LossLimits | Mapping[str, float] | None = None,
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (320, 240),
+        camera: str = "chase",
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        engine: str = "auto",
+        threads: int = 1,
+    ):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs = {num_envs!r}: must be an integer >= 1")
+        if scenario is None:
+            raise ValueError("scenario = None: give a scenario file (path), a Scenario or resolved settings")
+        if engine not in ENGINES:
+            raise ValueError(f"engine = {engine!r}: must be one of {ENGINES}")
+        try:
+            self.autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(
+                f"autoreset_mode = {autoreset_mode!r}: must be one of {[m.value for m in AutoresetMode]}"
+            ) from None
+        overrides = list(overrides)
+        kwargs = dict(
+            channels=channels,
+            control_period=control_period,
+            reward_weights=reward_weights,
+            loss_limits=loss_limits,
+            render_mode=render_mode,
+            render_size=render_size,
+            camera=camera,
+        )
+        proto = DepthTrackingEnv(scenario, overrides=overrides, **kwargs)
+        self.num_envs = n = int(num_envs)
+        self.settings = proto.settings
+        why = sea_reason(proto.settings)
+        if engine == "batch" and why is not None:
+            raise ValueError(f"engine = 'batch' cannot step scenario {_name(scenario)}: {why}")
+        self.engine = "loop" if engine == "loop" or why is not None else "batch"
+        if self.engine == "batch":
+            self._impl: Any = _Batch(proto, n, threads)
+        else:
+            settings = proto.settings
+            self._impl = _Envs(proto, n, lambda: DepthTrackingEnv(settings, **kwargs))
+        self.single_observation_space = proto.observation_space
+        self.single_action_space = proto.action_space
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self.control_period, self.n_steps, self.duration = proto.control_period, proto.n_steps, proto.duration
+        self.render_mode = render_mode
+        self._render_args = (proto.render_size, proto.camera)
+        self._renderer = None
+        self.metadata = {
+            **self.metadata,
+            "render_fps": 1.0 / proto.control_period,
+            "autoreset_mode": self.autoreset_mode,
+        }
+        self._done = np.zeros(n, dtype=bool)  # ended in the last step (NEXT_STEP resets it now)
+        self._started = False
+
+    # ------------------------------------------------------------------------------------------
+    def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
+        n = self.num_envs
+        if seed is None:
+            return [None] * n
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            return [int(seed) + i for i in range(n)]
+        seeds = list(seed)
+        if len(seeds) != n:
+            raise ValueError(f"seed: a list of {len(seeds)} seeds for num_envs = {n}")
+        return seeds
+
+    def _reset_rows(self, rows: np.ndarray, seeds: Sequence[int | None], infos: dict[str, Any]) -> None:
+        got = self._impl.reset(rows, seeds)
+        if isinstance(got, dict):
+            for key, vals in got.items():
+                _put(infos, key, vals, rows, self.num_envs)
+        else:
+            for i, info in zip(rows.tolist(), got):
+                _add_info(infos, info, i, self.num_envs)
+        self._done[rows] = False
+
+    def reset(
+        self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Resets the envs: (observations (N, 16), infos).
+
+        Args:
+            seed: None, an int ``s`` (env ``i`` gets ``s + i``) or one seed (or None) per env.
+            options: ``{"reset_mask": mask}`` (bool, shape (N,)) resets only the envs where it is
+                True (the others keep their episode); nothing else is read.
+        """
+        n = self.num_envs
+        seeds = self._seeds(seed)
+        mask = np.ones(n, dtype=bool)
+        if options is not None and "reset_mask" in options:
+            mask = options["reset_mask"]
+            if not isinstance(mask, np.ndarray) or mask.shape != (n,) or mask.dtype != np.bool_:
+                raise ValueError(f"options['reset_mask'] must be a bool numpy array of shape ({n},)")
+            if not mask.any():
+                raise ValueError("options['reset_mask'] resets no env: at least one value must be True")
+        rows = np.flatnonzero(mask)
+        infos: dict[str, Any] = {}
+        self._reset_rows(rows, [seeds[i] for i in rows.tolist()], infos)
+        self._started = True
+        return self._impl.obs.copy(), infos
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Steps every env one control period: (observations, rewards, terminated, truncated, infos)."""
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        n = self.num_envs
+        a = np.asarray(actions, dtype=float).reshape(n, *self.single_action_space.shape)
+        rewards = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        infos: dict[str, Any] = {}
+        mode = self.autoreset_mode
+        if mode == AutoresetMode.DISABLED and self._done.any():
+            raise RuntimeError(
+                f"autoreset_mode DISABLED: envs {np.flatnonzero(self._done).tolist()} ended; reset them "
+                "with reset(options={'reset_mask': mask}) before stepping"
+            )
+        resetting = self._done.copy() if mode == AutoresetMode.NEXT_STEP else np.zeros(n, dtype=bool)
+        rows = np.flatnonzero(~resetting)
+        if len(rows):
+            reward, term, trunc, put = self._impl.step(rows, a[rows])
+            rewards[rows], terminated[rows], truncated[rows] = reward, term, trunc
+            ended = term | trunc
+            if mode == AutoresetMode.SAME_STEP and ended.any():
+                # the ended envs' step: final_obs and final_info; their new episode's info on top
+                put(infos, ~ended)
+                done = rows[ended]
+                final: dict[str, Any] = {}
+                put(final, ended)
+                _put(infos, "final_obs", [self._impl.obs[i].copy() for i in done.tolist()], done, n)
+                infos["final_info"] = final
+                infos["_final_info"] = np.zeros(n, dtype=np.bool_)
+                infos["_final_info"][done] = True
+                self._reset_rows(done, [None] * len(done), infos)
+            else:
+                put(infos, np.ones(len(rows), dtype=bool))
+        if resetting.any():
+            self._reset_rows(np.flatnonzero(resetting), [None] * int(resetting.sum()), infos)
+        self._done = (terminated | truncated) if mode != AutoresetMode.SAME_STEP else np.zeros(n, dtype=bool)
+        return self._impl.obs.copy(), rewards, terminated, truncated, infos
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One RGB frame (height, width, 3), uint8, per env (``render_mode="rgb_array"``)."""
+        if self.render_mode is None:
+            return None
+        if not self._started:
+            raise RuntimeError("call reset() before render()")
+        if self._renderer is None:
+            from auv_env.render import VehicleRenderer
+
+            size, camera = self._render_args
+            self._renderer = VehicleRenderer(*size, camera=camera)
+        frames = []
+        for i in range(self.num_envs):
+            pos, euler, applied = self._impl.state_of(i)
+            frames.append(self._renderer.render(pos, euler, float(applied[0]), float(applied[1])))
+        return tuple(frames)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Frees the batch's threads and the renderer's OpenGL context."""
+        self._impl.close()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def _name(scenario: Any) -> str:
+    return str(scenario) if not isinstance(scenario, Mapping) else "(settings)"
