@@ -576,7 +576,7 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
             "autoreset_mode": self.autoreset_mode,
         }
         self._done = np.zeros(n, dtype=bool)  # ended in the last step (NEXT_STEP resets it now)
-        self._started = False
+        self._ever = np.zeros(n, dtype=bool)  # reset at least once
 
     # ------------------------------------------------------------------------------------------
     def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
@@ -599,6 +599,7 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
             for i, info in zip(rows.tolist(), got):
                 _add_info(infos, info, i, self.num_envs)
         self._done[rows] = False
+        self._ever[rows] = True
 
     def reset(
         self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
@@ -622,12 +623,11 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         rows = np.flatnonzero(mask)
         infos: dict[str, Any] = {}
         self._reset_rows(rows, [seeds[i] for i in rows.tolist()], infos)
-        self._started = True
         return self._impl.obs.copy(), infos
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every env one control period: (observations, rewards, terminated, truncated, infos)."""
-        if not self._started:
+        if not self._ever.all():
             raise RuntimeError("call reset() before step()")
         n = self.num_envs
         a = np.asarray(actions, dtype=float).reshape(n, *self.single_action_space.shape)
@@ -669,7 +669,7 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         """One RGB frame (height, width, 3), uint8, per env (``render_mode="rgb_array"``)."""
         if self.render_mode is None:
             return None
-        if not self._started:
+        if not self._ever.all():
             raise RuntimeError("call reset() before render()")
         if self._renderer is None:
             from auv_env.render import VehicleRenderer
