@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from auv_env.verdict import DEFAULTS as _VERDICT
+
 #: the measured channels of an observation, in order (``auv_env.contracts.Measurement`` but t)
 MEASURED = ("depth", "depth_rate", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 #: the reference channels of an observation, in order
@@ -208,8 +210,12 @@ def reward_parts(
 class LossLimits:
     """When a run counts as lost: the depth error after a settling time, or the pitch, too large.
 
-    The same definition as the ``lost`` verdict of the run reports: max |z - z_d| over t >= after
-    above ``depth_error``, or |theta| beyond ``pitch`` at any time.
+    Lost now: |z - z_d| above ``depth_error`` at t >= ``after``, or |theta| beyond ``pitch`` at any
+    time. The defaults are the thresholds of the run verdicts (:data:`auv_env.verdict.DEFAULTS`),
+    but not quite their definition: the ``lost`` verdict (:func:`auv_env.verdict.judge`) counts the
+    pitch only over t >= ``t_start`` as well, and reads its thresholds from the scenario's
+    ``[verdict]`` table; an episode also ends on a pitch beyond the limit in the first seconds,
+    where the vehicle is already looping (tests/test_gym_env.py pins both definitions).
 
     Attributes:
         depth_error: largest depth error [m] after ``after``.
@@ -217,9 +223,9 @@ class LossLimits:
         pitch: largest |pitch| [rad] (60 deg).
     """
 
-    depth_error: float = 5.0
-    after: float = 10.0
-    pitch: float = math.radians(60.0)
+    depth_error: float = _VERDICT["max_depth_error"]
+    after: float = _VERDICT["t_start"]
+    pitch: float = _VERDICT["max_pitch"]
 
     def __post_init__(self) -> None:
         for name in ("depth_error", "after", "pitch"):

@@ -237,6 +237,7 @@ class _Batch:
         self.dt = self.plant.timestep
         self.steps = round(self.period / self.dt)
         self.dist = [proto._disturbance] + [build.make_disturbance(s) for _ in range(n - 1)]
+        self._fixed = proto._fixed[0]  # rudder 0, nominal thrust: the channels no loop sets
         self.helpers = None
         if proto._helper is not None:
             comps = [proto._helper] + [
@@ -321,7 +322,7 @@ class _Batch:
             bref = batched.BatchReference(*(ref[:, j] for j in range(7)))
             others = self.helpers.step(meas, bref)[rows]
         else:
-            others = np.tile(self._fixed_others(), (len(rows), 1))
+            others = np.broadcast_to(self._fixed, (len(rows), 3))
         cmd = task.full_command(a, others, self.channels)
         plant = self.plant
         if self._loop:
@@ -384,11 +385,6 @@ class _Batch:
 
         return reward, terminated, truncated, put
 
-    def _fixed_others(self) -> np.ndarray:
-        from controllers.base import vehicle_thrust
-
-        return np.array([0.0, 0.0, vehicle_thrust()])
-
     def close(self) -> None:
         """Stops the rollout's threads."""
         self.plant.close()
@@ -450,6 +446,10 @@ def _put(infos: dict[str, Any], key: str, values: Any, rows: np.ndarray, n: int)
         for k, v in values.items():
             _put(sub, k, v, rows, n)
         infos[key] = sub
+    elif len(rows) == n and key not in infos and isinstance(values, np.ndarray):  # every env: as given
+        infos[key] = values.copy()
+        infos[f"_{key}"] = np.ones(n, dtype=np.bool_)
+        return
     else:
         values = np.asarray(values) if not isinstance(values, list) else values
         if key not in infos:

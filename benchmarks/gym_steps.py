@@ -1,12 +1,15 @@
-"""Environment steps per second of auv_testbed/DepthTracking-v0: one env, and Gymnasium's SyncVectorEnv.
+"""Vehicle steps per second of auv_testbed/DepthTracking-v0: the batch vector env against SyncVectorEnv.
 
-Not part of the test run. Usage: python benchmarks/gym_steps.py [--num-envs 1 8 64] [--steps N]
-[--scenario FILE] [--set KEY=VALUE ...]
+Not part of the test run. Usage: taskset -c 0 python benchmarks/gym_steps.py [--num-envs 1 8 64]
+[--steps N] [--channels all|depth] [--scenario FILE] [--set KEY=VALUE ...]
 
 Each env step is one control period (the scenario controller's sample time) with a constant trim
-action. ``SyncVectorEnv`` steps N copies of the single env one after the other in this process: the
-baseline a vector environment on a batch engine is to beat (vehicle steps per second = N x vector
-steps per second). Every N is measured in the same process; the best of three repeats is reported.
+action. For every N, in the same process: Gymnasium's ``SyncVectorEnv`` over N single envs (the
+baseline: N copies stepped one after the other) and the vector env of
+``make_vec(..., vectorization_mode="vector_entry_point")`` (N vehicles per call on the batch
+engine). Vehicle steps per second = N x vector steps per second; the ratio is vector env /
+SyncVectorEnv. Episodes autoreset as they end (NEXT_STEP). The best of three repeats is reported;
+pin the process to one core (``taskset -c 0``) and read the ratios, not the absolute rates.
 """
 
 from __future__ import annotations
@@ -35,22 +38,24 @@ def _rate(step, steps: int, repeats: int = 3) -> float:
 def main(argv: list[str] | None = None) -> int:
     ap = scenario_parser(__doc__, "scenarios/paper_case1_6dof_limited.toml", "scenario")
     ap.add_argument("--num-envs", type=int, nargs="+", default=[1, 8, 64], help="N (default: 1 8 64)")
-    ap.add_argument("--steps", type=int, default=200, help="vector steps per repeat (default: 200)")
+    ap.add_argument(
+        "--steps", type=int, default=1280, help="vehicle steps per repeat, split over N (default: 1280)"
+    )
+    ap.add_argument("--channels", default="all", help="the env's channels option (default: all)")
     args = ap.parse_args(argv)
-    single = gymnasium.make(ENV_ID, scenario=args.scenario, overrides=args.overrides)
-    trim = np.array([0.0, 0.0, 3.86])[: single.action_space.shape[0]]
-    single.reset(seed=0)
-    rate = _rate(lambda: single.step(trim), args.steps)
-    print(f"single env: {rate:9.0f} steps/s")
+    kw = dict(scenario=args.scenario, overrides=args.overrides, channels=args.channels)
+    print(f"scenario {args.scenario} {' '.join(args.overrides)} channels={args.channels}")
+    print(f"{'N':>4} {'SyncVectorEnv':>16} {'vector env':>16} {'ratio':>7}   (vehicle steps/s)")
     for n in args.num_envs:
-        vec = gymnasium.vector.SyncVectorEnv(
-            [lambda: gymnasium.make(ENV_ID, scenario=args.scenario, overrides=args.overrides)] * n
-        )
-        vec.reset(seed=list(range(n)))
-        actions = np.tile(trim, (n, 1))
-        r = _rate(lambda: vec.step(actions), max(1, args.steps // n))
-        print(f"SyncVectorEnv N={n:3d}: {r:9.1f} vector steps/s = {n * r:9.0f} vehicle steps/s")
-        vec.close()
+        rates = []
+        for mode in ("sync", "vector_entry_point"):
+            vec = gymnasium.make_vec(ENV_ID, num_envs=n, vectorization_mode=mode, **kw)
+            trim = np.array([0.0, 0.0, 3.86])[: vec.single_action_space.shape[0]]
+            vec.reset(seed=list(range(n)))
+            actions = np.tile(trim, (n, 1))
+            rates.append(n * _rate(lambda: vec.step(actions), max(1, args.steps // n)))
+            vec.close()
+        print(f"{n:4d} {rates[0]:16.0f} {rates[1]:16.0f} {rates[1] / rates[0]:7.2f}")
     return 0
 
 

@@ -170,6 +170,33 @@ def test_lost_is_the_verdict_definition():
     np.testing.assert_array_equal(task.lost(t, e, theta, limits), [False, False, True, True, False])
 
 
+def test_lost_and_the_lost_verdict_differ_only_in_the_pitch_before_t_start():
+    """Why ``terminated`` keeps depth_task.lost: the verdict counts the pitch only after t_start.
+
+    Over t >= t_start the two agree sample by sample (any lost sample <=> the verdict ``lost``); a
+    pitch beyond 60 deg before t_start ends an episode but leaves the verdict ``controlled``.
+    """
+    from auv_env import verdict
+
+    limits = task.LossLimits()
+    th = verdict.thresholds(None)
+    assert (limits.depth_error, limits.after, limits.pitch) == (
+        th["max_depth_error"], th["t_start"], th["max_pitch"]
+    )
+    rng = np.random.default_rng(0)
+    t = np.arange(10.0, 30.0, 0.5)
+    for _ in range(200):
+        e = rng.normal(0, 3.0, t.size)
+        theta = rng.normal(0, 0.6, t.size)
+        cols = {"t": t, "z": 5.0 + e, "z_ref": np.full(t.size, 5.0), "theta": theta}
+        assert task.lost(t, e, theta, limits).any() == (verdict.judge("ok", cols) == "lost")
+    early = np.arange(0.0, 30.0, 0.5)
+    theta = np.where(early == 3.0, math.radians(70.0), 0.0)
+    cols = {"t": early, "z": np.full(early.size, 5.0), "z_ref": np.full(early.size, 5.0), "theta": theta}
+    assert task.lost(early, np.zeros(early.size), theta, limits).any()
+    assert verdict.judge("ok", cols) == "controlled"
+
+
 def test_divergence_terminates_with_the_reason():
     env = gymnasium.make(ENV_ID, scenario=LIMITED)
     env.reset()
