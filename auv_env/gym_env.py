@@ -24,6 +24,9 @@ physics step, the action held over the period), so that with the same actions th
   (``info["diverged"]`` says why). ``truncated``: the scenario's duration is reached.
 - ``render_mode="rgb_array"``: headless frames of the vehicle (:class:`auv_env.render.VehicleRenderer`).
 
+N environments in one call: ``gymnasium.make_vec("auv_testbed/DepthTracking-v0", num_envs=N,
+vectorization_mode="vector_entry_point", scenario=...)`` (:mod:`auv_env.gym_vector`, the batch engine).
+
 Seeds: ``reset(seed=s)`` seeds the noise and the stochastic disturbances exactly as ``auv run`` with
 ``seed = s``; the first reset without a seed uses the scenario's seed; later resets without a seed
 draw a new one from the environment's generator.

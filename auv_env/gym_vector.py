@@ -32,7 +32,8 @@ The sea. :class:`~auv_env.plants.batched.MujocoBatch` does not read the plugin's
 yet (free surface, waves, sea floor), so a 6-DOF scenario with the sea (``environment.surface``
 true, a finite ``environment.floor_depth`` or waves) runs as N single environments stepped in a
 loop (``engine="loop"``: the same numbers, at the single env's speed). ``engine="batch"`` asks for
-the batch engine and raises for such a scenario; ``engine="auto"`` (default) chooses.
+the batch engine and raises for such a scenario; ``engine="auto"`` (default) chooses, and takes
+the loop for N = 1 too (one vehicle is faster on the single env's own path).
 """
 
 from __future__ import annotations
@@ -238,6 +239,18 @@ class _Batch:
         self.steps = round(self.period / self.dt)
         self.dist = [proto._disturbance] + [build.make_disturbance(s) for _ in range(n - 1)]
         self._fixed = proto._fixed[0]  # rudder 0, nominal thrust: the channels no loop sets
+        # a deterministic disturbance (the same in every env) tabulated once per physics step of
+        # the episode, with the arithmetic of its ``at`` (auv_env.tabulate); stochastic ones are
+        # sampled per env as the single env samples them
+        self._dist_tab = None
+        if not self._loop and proto._disturbance is not None:
+            from auv_env.tabulate import _tabulate_known
+
+            tk = np.arange(self.n_steps) * self.period
+            times = tk[:, None] + np.arange(self.steps)[None, :] * self.dt
+            known = _tabulate_known(proto._disturbance, times)
+            if known is not None:
+                self._dist_tab = np.concatenate([known[0][..., None], known[1]], axis=-1)
         self.helpers = None
         if proto._helper is not None:
             comps = [proto._helper] + [
@@ -332,7 +345,9 @@ class _Batch:
                 plant.advance_each(self.period, cmd[np.isin(rows, sub)], ats, k * self.period, sub)
         else:
             dist = None
-            if any(self.dist[i] is not None for i in rows.tolist()):
+            if self._dist_tab is not None:
+                dist = self._dist_tab[self.k[rows]]
+            elif any(self.dist[i] is not None for i in rows.tolist()):
                 dist = np.zeros((len(rows), self.steps, 4))
                 dt = self.dt
                 for r, i in enumerate(rows.tolist()):
@@ -501,8 +516,9 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         overrides, channels, control_period, reward_weights, loss_limits, render_mode, render_size,
             camera: as :class:`~auv_env.gym_env.DepthTrackingEnv` (the same checks and messages).
         autoreset_mode: an :class:`gymnasium.vector.AutoresetMode` or its value (default NEXT_STEP).
-        engine: ``"auto"`` (the batch engine unless the scenario has the sea), ``"batch"``
-            (raises for a scenario with the sea) or ``"loop"`` (N single envs in a loop).
+        engine: ``"auto"`` (the batch engine unless the scenario has the sea or N = 1, where
+            the single env is faster), ``"batch"`` (raises for a scenario with the sea) or
+            ``"loop"`` (N single envs in a loop).
         threads: rollout threads of the 6-DOF batch (1: the calling thread).
 
     Raises:
@@ -556,7 +572,9 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         why = sea_reason(proto.settings)
         if engine == "batch" and why is not None:
             raise ValueError(f"engine = 'batch' cannot step scenario {_name(scenario)}: {why}")
-        self.engine = "loop" if engine == "loop" or why is not None else "batch"
+        # one env: the single env's own loop is faster (as the batch engine's min_batch)
+        single = engine == "auto" and n == 1
+        self.engine = "loop" if engine == "loop" or why is not None or single else "batch"
         if self.engine == "batch":
             self._impl: Any = _Batch(proto, n, threads)
         else:

@@ -8,8 +8,10 @@ action. For every N, in the same process: Gymnasium's ``SyncVectorEnv`` over N s
 baseline: N copies stepped one after the other) and the vector env of
 ``make_vec(..., vectorization_mode="vector_entry_point")`` (N vehicles per call on the batch
 engine). Vehicle steps per second = N x vector steps per second; the ratio is vector env /
-SyncVectorEnv. Episodes autoreset as they end (NEXT_STEP). The best of three repeats is reported;
-pin the process to one core (``taskset -c 0``) and read the ratios, not the absolute rates.
+SyncVectorEnv. For N = 1 the vector env's default engine is the single env's own loop (faster for
+one vehicle); the batch engine is measured beside it. Episodes autoreset as they end (NEXT_STEP).
+The best of three repeats is reported; pin the process to one core (``taskset -c 0``) and read
+the ratios, not the absolute rates.
 """
 
 from __future__ import annotations
@@ -45,17 +47,22 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     kw = dict(scenario=args.scenario, overrides=args.overrides, channels=args.channels)
     print(f"scenario {args.scenario} {' '.join(args.overrides)} channels={args.channels}")
-    print(f"{'N':>4} {'SyncVectorEnv':>16} {'vector env':>16} {'ratio':>7}   (vehicle steps/s)")
+    print(f"{'N':>4} {'SyncVectorEnv':>14} {'vector env':>12} {'ratio':>6}  engine   (vehicle steps/s)")
     for n in args.num_envs:
-        rates = []
-        for mode in ("sync", "vector_entry_point"):
-            vec = gymnasium.make_vec(ENV_ID, num_envs=n, vectorization_mode=mode, **kw)
+        cases = [("sync", {}), ("vector_entry_point", {})]
+        if n == 1:  # make_vec's default takes the single env's loop; the batch engine beside it
+            cases.append(("vector_entry_point", {"engine": "batch"}))
+        rates, engines = [], []
+        for mode, extra in cases:
+            vec = gymnasium.make_vec(ENV_ID, num_envs=n, vectorization_mode=mode, **kw, **extra)
+            engines.append(getattr(vec.unwrapped, "engine", "sync"))
             trim = np.array([0.0, 0.0, 3.86])[: vec.single_action_space.shape[0]]
             vec.reset(seed=list(range(n)))
             actions = np.tile(trim, (n, 1))
             rates.append(n * _rate(lambda: vec.step(actions), max(1, args.steps // n)))
             vec.close()
-        print(f"{n:4d} {rates[0]:16.0f} {rates[1]:16.0f} {rates[1] / rates[0]:7.2f}")
+        for r, e in zip(rates[1:], engines[1:]):
+            print(f"{n:4d} {rates[0]:14.0f} {r:12.0f} {r / rates[0]:6.2f}  {e}")
     return 0
 
 

@@ -298,3 +298,5 @@ def test_the_readme_example_runs():
     assert ns["frame"].shape == (240, 320, 3)
     assert set(ns["info"]["reward_parts"]) == set(task.REWARD_PARTS)
     ns["env"].close()
+    assert ns["obs"].shape == (8, 16) and ns["infos"]["reward_parts"]["_depth"].all()
+    ns["vec"].close()
