@@ -51,7 +51,7 @@ try:
     from gymnasium.vector.utils import batch_space
 except ImportError as exc:  # the optional dependency of the `gym` extra
     raise ImportError(
-        "auv_env.gym_vector needs Gymnasium: pip install 'auv-testbed[gym]' (or pip install gymnasium)"
+        "auv_env.gym_vector needs Gymnasium >= 1.1 (autoreset modes): pip install 'auv-testbed[gym]'"
     ) from exc
 
 from auv_env import depth_task as task
@@ -648,7 +648,11 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         if not self._ever.all():
             raise RuntimeError("call reset() before step()")
         n = self.num_envs
-        a = np.asarray(actions, dtype=float).reshape(n, *self.single_action_space.shape)
+        a = np.asarray(actions, dtype=float)
+        want = (n, *self.single_action_space.shape)
+        if a.size != math.prod(want):
+            raise ValueError(f"actions of shape {a.shape}: the vector env takes {want} (num_envs, action)")
+        a = a.reshape(want)
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)

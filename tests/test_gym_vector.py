@@ -213,6 +213,8 @@ def test_bad_options_and_calls_are_named():
     with pytest.raises(ValueError, match=r"reset_mask'\] must be a bool numpy array of shape \(2,\)"):
         vec.reset(options={"reset_mask": [True, False]})
     vec.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions of shape \(3,\): the vector env takes \(2, 3\)"):
+        vec.step(np.zeros(3))
     vec.step(np.zeros((2, 3)))  # one step: both truncated
     with pytest.raises(RuntimeError, match=r"autoreset_mode DISABLED: envs \[0, 1\] ended; reset them"):
         vec.step(np.zeros((2, 3)))
