@@ -10,7 +10,7 @@ baseline: N copies stepped one after the other) and the vector env of
 engine). Vehicle steps per second = N x vector steps per second; the ratio is vector env /
 SyncVectorEnv. For N = 1 the vector env's default engine is the single env's own loop (faster for
 one vehicle); the batch engine is measured beside it. Episodes autoreset as they end (NEXT_STEP).
-The best of three repeats is reported; pin the process to one core (``taskset -c 0``) and read
+The best of three repeats, interleaved, is reported; pin the process to one core (``taskset -c 0``) and read
 the ratios, not the absolute rates.
 """
 
@@ -27,13 +27,15 @@ import auv_env  # noqa: F401 (registers the environment)
 from auv_env.gym_registration import ENV_ID
 
 
-def _rate(step, steps: int, repeats: int = 3) -> float:
-    best = 0.0
+def _rates(steppers: list, steps: int, repeats: int = 3) -> list[float]:
+    """Best steps per second of each stepper, repeats interleaved (others' load weighs on all alike)."""
+    best = [0.0] * len(steppers)
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            step()
-        best = max(best, steps / (time.perf_counter() - t0))
+        for i, step in enumerate(steppers):
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                step()
+            best[i] = max(best[i], steps / (time.perf_counter() - t0))
     return best
 
 
@@ -52,15 +54,18 @@ def main(argv: list[str] | None = None) -> int:
         cases = [("sync", {}), ("vector_entry_point", {})]
         if n == 1:  # make_vec's default takes the single env's loop; the batch engine beside it
             cases.append(("vector_entry_point", {"engine": "batch"}))
-        rates, engines = [], []
+        envs, steppers = [], []
         for mode, extra in cases:
             vec = gymnasium.make_vec(ENV_ID, num_envs=n, vectorization_mode=mode, **kw, **extra)
-            engines.append(getattr(vec.unwrapped, "engine", "sync"))
             trim = np.array([0.0, 0.0, 3.86])[: vec.single_action_space.shape[0]]
             vec.reset(seed=list(range(n)))
             actions = np.tile(trim, (n, 1))
-            rates.append(n * _rate(lambda: vec.step(actions), max(1, args.steps // n)))
-            vec.close()
+            envs.append(vec)
+            steppers.append(lambda vec=vec, actions=actions: vec.step(actions))
+        rates = [n * r for r in _rates(steppers, max(1, args.steps // n))]
+        engines = [getattr(v.unwrapped, "engine", "sync") for v in envs]
+        for v in envs:
+            v.close()
         for r, e in zip(rates[1:], engines[1:]):
             print(f"{n:4d} {rates[0]:14.0f} {r:12.0f} {r / rates[0]:6.2f}  {e}")
     return 0
