@@ -10,8 +10,9 @@ baseline: N copies stepped one after the other) and the vector env of
 engine). Vehicle steps per second = N x vector steps per second; the ratio is vector env /
 SyncVectorEnv. For N = 1 the vector env's default engine is the single env's own loop (faster for
 one vehicle); the batch engine is measured beside it. Episodes autoreset as they end (NEXT_STEP).
-The best of three repeats, interleaved, is reported; pin the process to one core (``taskset -c 0``) and read
-the ratios, not the absolute rates.
+Rates are per second of this process's CPU time (``time.process_time``: the time other jobs take
+from a shared core is not counted), the best of three repeats, interleaved; pin the process to one
+core (``taskset -c 0``) and read the ratios, not the absolute rates.
 """
 
 from __future__ import annotations
@@ -32,10 +33,10 @@ def _rates(steppers: list, steps: int, repeats: int = 3) -> list[float]:
     best = [0.0] * len(steppers)
     for _ in range(repeats):
         for i, step in enumerate(steppers):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             for _ in range(steps):
                 step()
-            best[i] = max(best[i], steps / (time.perf_counter() - t0))
+            best[i] = max(best[i], steps / (time.process_time() - t0))
     return best
 
 
