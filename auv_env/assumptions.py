@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from auv_env import diagnostics, outputs, plotting
+from auv_env.plotting import format_number
 from auv_env.vehicle import load_vehicle_params
 
 #: evaluation windows [s]: (label, t_min, t_max)
@@ -336,7 +337,7 @@ def check_run(
                 note=f"RMS over the window: {rms_e:.3g} N m against D_out, {rms_l:.3g} N m against the "
                 "lumped D_out + pitch residual (what an NDO on eq. 2 actually estimates); the first failure "
                 "and the time failing count the samples beyond the threshold",
-                threshold_text=f"RMS over {lo:g}-{hi:g} s <= {_f(bound)} N m",
+                threshold_text=f"RMS over {lo:g}-{hi:g} s <= {format_number(bound)} N m",
             )
         )
     return checks, sc
@@ -360,13 +361,8 @@ def parameter_checks() -> list[tuple[str, str, bool]]:
 # figures
 
 
-def _figure(rows: int, cols: int = 1, height: float = 1.9, width: float = 9.0) -> Any:
-    return plotting.figure(rows, cols, height=height, width=width)
-
-
-def _save(fig: Any, path: pathlib.Path) -> pathlib.Path:
-    return plotting.save(fig, path, dpi=100)
-
+#: resolution of the report's PNGs [dots per inch]
+DPI = 100
 
 _PLOTTED = (
     ("w", "diag.w", "w [m/s]"),
@@ -384,13 +380,12 @@ def assumption_figure(
 ) -> pathlib.Path:
     """One panel per time-series assumption: the neglected term and its threshold (dashed)."""
     by_key = {c.key: c for c in checks}
-    fig, axes = _figure(4, 2, height=1.7)
+    fig, axes = plotting.figure(4, 2, height=1.7)
     t = cols["t"]
     for ax, (key, col, label) in zip(axes.flat, _PLOTTED):
         ax.plot(t, cols[col], lw=0.9, color="C0")
         th = by_key[key].threshold
-        ax.axhline(th, color="C3", ls="--", lw=0.8)
-        ax.axhline(-th, color="C3", ls="--", lw=0.8)
+        plotting.limit_lines(ax, -th, th, None)
         ff = by_key[key].first_failure
         if ff is not None:
             ax.axvline(ff, color="C3", lw=0.6, alpha=0.6)
@@ -421,14 +416,14 @@ def assumption_figure(
     for ax in axes[-1]:
         ax.set_xlabel("t [s]", fontsize=8)
     fig.suptitle(title, fontsize=9)
-    return _save(fig, path)
+    return plotting.save(fig, path, dpi=DPI)
 
 
 def ndo_figure(cols: Mapping[str, np.ndarray], path: pathlib.Path, title: str) -> pathlib.Path | None:
     """D_out applied, the lumped D_out (D_out + pitch residual) and the NDO's D_out_hat."""
     if "diag.D_out_hat" not in cols:
         return None
-    fig, axes = _figure(2, height=2.0)
+    fig, axes = plotting.figure(2, height=2.0)
     t = cols["t"]
     ax = axes[0, 0]
     ax.plot(t, cols["d_out"], lw=1.0, label="D_out applied")
@@ -447,7 +442,7 @@ def ndo_figure(cols: Mapping[str, np.ndarray], path: pathlib.Path, title: str) -
     ax.legend(fontsize=7, loc="upper right")
     ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=9)
-    return _save(fig, path)
+    return plotting.save(fig, path, dpi=DPI)
 
 
 # ------------------------------------------------------------------------------------------
@@ -502,21 +497,6 @@ def load_run(folder: str | pathlib.Path) -> Run:
 # markdown
 
 
-def _f(v: Any, digits: int = 3) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    v = float(v)
-    if math.isnan(v):
-        return "-"
-    if math.isinf(v):
-        return "inf"
-    if v != 0 and (abs(v) >= 1e4 or abs(v) < 1e-3):
-        return f"{v:.{digits - 1}e}"
-    return f"{v:.{digits}g}"
-
-
 def checks_table(checks: Sequence[Check]) -> list[str]:
     """The checks as a markdown table (max abs and RMS per window, threshold, verdict, first failure)."""
     wl = [w[0] for w in WINDOWS]
@@ -527,12 +507,13 @@ def checks_table(checks: Sequence[Check]) -> list[str]:
     )
     lines = [head, "|" + "---|" * (6 + len(wl))]
     for c in checks:
-        cells = [f"{_f(c.stats[w][0])}, {_f(c.stats[w][1])}" for w in wl]
+        cells = [f"{format_number(c.stats[w][0])}, {format_number(c.stats[w][1])}" for w in wl]
         verdict = "-" if c.holds is None else ("**holds**" if c.holds else "**fails**")
         lines.append(
             f"| {c.assumption} | {c.signal} [{c.unit}] | "
             + " | ".join(cells)
-            + f" | {c.threshold_text or _f(c.threshold)} | {verdict} | {_f(c.first_failure)}"
+            + f" | {c.threshold_text or format_number(c.threshold)} | {verdict} | "
+            + f"{format_number(c.first_failure)}"
             + f" | {c.fraction_failing:.1%} |"
         )
     return lines
@@ -543,7 +524,8 @@ def _verdict_sentence(checks: Sequence[Check]) -> str:
     if not failing:
         return "Every measured assumption holds on this run."
     parts = [
-        f"{c.key} (from t = {_f(c.first_failure)} s, {c.fraction_failing:.0%} of the time)" for c in failing
+        f"{c.key} (from t = {format_number(c.first_failure)} s, {c.fraction_failing:.0%} of the time)"
+        for c in failing
     ]
     return "Failing: " + "; ".join(parts) + "."
 
@@ -563,11 +545,11 @@ def run_section(
         "",
         f"Run folder: `{run.folder}`; status: {s.get('status', '?')}"
         + (
-            f" (failed at t = {_f(s.get('failed_at'))} s: {str(s.get('error'))[:160]})"
+            f" (failed at t = {format_number(s.get('failed_at'))} s: {str(s.get('error'))[:160]})"
             if s.get("status") == "failed"
             else ""
         )
-        + f"; {len(run.columns['t'])} samples to t = {_f(t_end)} s.",
+        + f"; {len(run.columns['t'])} samples to t = {format_number(t_end)} s.",
         "",
         f"Scales: U_c = {sc['U_c']:.3g} m/s; peak reference depth rate {sc['depth_rate']:.3g} m/s; fin "
         f"pitch authority {sc['fin_moment']:.3g} N m (fin limit {sc['fin_limit']:.4g} rad).",
@@ -579,7 +561,8 @@ def run_section(
     lines += ["", "Thresholds and why:", ""]
     for c in checks:
         lines.append(
-            f"- {c.key}: {c.threshold_text or (_f(c.threshold) + ' ' + c.unit)}: {c.justification}."
+            f"- {c.key}: {c.threshold_text or (format_number(c.threshold) + ' ' + c.unit)}: "
+            + f"{c.justification}."
             + (f" Note: {c.note}." if c.note else "")
         )
     lines += ["", "From the model file:", ""]
@@ -617,7 +600,7 @@ COMPARED_METRICS = (
 
 def comparison_figure(runs: Sequence[Run], path: pathlib.Path, title: str = "") -> pathlib.Path:
     """Overlays of depth (and reference), pitch, fin and the estimates D_out_hat and D1_hat."""
-    fig, axes = _figure(5, height=1.8)
+    fig, axes = plotting.figure(5, height=1.8)
     ax = axes[:, 0]
     for i, r in enumerate(runs):
         c, t = r.columns, r.columns["t"]
@@ -635,8 +618,7 @@ def comparison_figure(runs: Sequence[Run], path: pathlib.Path, title: str = "") 
     ax[0].plot(r0.columns["t"], r0.columns["z_ref"], "k--", lw=0.8, label="z_d")
     ax[3].plot(r0.columns["t"], r0.columns["d_out"], "k--", lw=0.8, label="D_out")
     lim = load_vehicle_params().fin_limit
-    for y in (lim, -lim):
-        ax[2].axhline(y, color="C3", ls=":", lw=0.7)
+    plotting.limit_lines(ax[2], -lim, lim, None)
     zs = np.concatenate([r.columns["z"] for r in runs] + [r0.columns["z_ref"]])
     lo, hi = np.nanmin(zs), np.nanmax(zs)
     ax[0].set_ylim(hi + 0.05 * (hi - lo + 1), lo - 0.05 * (hi - lo + 1))  # depth axis points down
@@ -671,7 +653,7 @@ def comparison_figure(runs: Sequence[Run], path: pathlib.Path, title: str = "") 
     ax[-1].set_xlabel("t [s]", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=9)
-    return _save(fig, path)
+    return plotting.save(fig, path, dpi=DPI)
 
 
 def comparison_table(runs: Sequence[Run]) -> list[str]:
@@ -679,7 +661,7 @@ def comparison_table(runs: Sequence[Run]) -> list[str]:
     lines = ["| metric | " + " | ".join(r.label for r in runs) + " |", "|---|" + "---|" * len(runs)]
     mets = [_metrics(r) for r in runs]
     for key, label in COMPARED_METRICS:
-        lines.append(f"| {label} | " + " | ".join(_f(m.get(key)) for m in mets) + " |")
+        lines.append(f"| {label} | " + " | ".join(format_number(m.get(key)) for m in mets) + " |")
     lines.append("| status | " + " | ".join(str((r.summary or {}).get("status", "?")) for r in runs) + " |")
     return lines
 

@@ -1,4 +1,4 @@
-"""The plotting layer shared by every report figure (``auv report``, ``auv assumptions``).
+"""The plotting layer shared by every figure: ``auv report``, ``auv assumptions`` and ``studies/``.
 
 Figures are matplotlib :class:`~matplotlib.figure.Figure` objects on the Agg canvas (no pyplot,
 no process-wide figure state). The rules every figure follows:
@@ -77,6 +77,25 @@ def quantile_band(values: Sequence[np.ndarray], q: float = QUANTILE) -> tuple[fl
 
 def _fmt(v: float) -> str:
     return f"{v:.3g}"
+
+
+def format_number(v: Any, digits: int = 3) -> str:
+    """A number as figures and tables print it: ``digits`` significant digits, e-notation if tiny or huge.
+
+    None and NaN print as ``-``, infinity as ``inf``, booleans as ``yes`` / ``no``.
+    """
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    v = float(v)
+    if math.isnan(v):
+        return "-"
+    if math.isinf(v):
+        return "inf"
+    if v != 0 and (abs(v) >= 1e4 or abs(v) < 1e-3):
+        return f"{v:.{digits - 1}e}"
+    return f"{v:.{digits}g}"
 
 
 def clip_axis(
@@ -198,6 +217,7 @@ __all__ = [
     "degrees_twin",
     "depth_axis",
     "figure",
+    "format_number",
     "limit_lines",
     "quantile_band",
     "save",

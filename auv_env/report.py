@@ -47,10 +47,6 @@ class ReportError(ValueError):
     """The folder holds neither a run nor a sweep."""
 
 
-def _save(fig: Any, path: pathlib.Path) -> pathlib.Path:
-    return plotting.save(fig, path, dpi=110)
-
-
 def _fmt(value: Any) -> str:
     if value is None:
         return "-"
@@ -252,7 +248,8 @@ def run_figures(
     cols: Mapping[str, np.ndarray], out: pathlib.Path, title: str, settings: Mapping[str, Any] | None = None
 ) -> list[pathlib.Path]:
     """Draws the figures of one run (:func:`run_figure_set`) as ``out/<name>.png``."""
-    return [_save(fig, out / f"{name}.png") for name, fig in run_figure_set(cols, settings, title).items()]
+    figs = run_figure_set(cols, settings, title)
+    return [plotting.save(fig, out / f"{name}.png") for name, fig in figs.items()]
 
 
 def _metrics_table(metrics: Mapping[str, Any]) -> list[str]:
@@ -430,7 +427,7 @@ def sweep_figures(
         ax[-1].set_xlabel(_key_label(key, settings))
         ax[0].set_title(f"{_sweep_title(summaries, folder)}: metrics against {key}", fontsize=10)
         safe = key.replace(".", "_").replace("[", "_").replace("]", "")
-        paths.append(_save(fig, out / f"metrics_vs_{safe}.png"))
+        paths.append(plotting.save(fig, out / f"metrics_vs_{safe}.png"))
     fig, ax = plotting.figure(1, height=3.0)
     ax = ax[0, 0]
     shown = 0
@@ -460,7 +457,7 @@ def sweep_figures(
             f"{_sweep_title(summaries, folder)}: depth error of {shown} runs (red: failed)", fontsize=10
         )
         ax.grid(alpha=0.3)
-        paths.append(_save(fig, out / "depth_error_runs.png"))
+        paths.append(plotting.save(fig, out / "depth_error_runs.png"))
     return paths
 
 
