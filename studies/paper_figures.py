@@ -30,6 +30,15 @@ def d_out_window(settings: Mapping[str, Any]) -> Window:
     return run_limits(settings)["d_out_window"]
 
 
+def _signal(c: Mapping[str, np.ndarray], name: str) -> np.ndarray:
+    from auv_env.diagnostics import controller_signal
+
+    x = controller_signal(c, name)
+    if x is None:
+        raise KeyError(f"the run has no controller signal {name!r}")
+    return x
+
+
 def _shade(ax: Any, window: Window) -> None:
     if window is not None:
         plotting.shade(ax, window[0], window[1], "D_out acts")
@@ -152,7 +161,7 @@ def paper_figures(runs: Mapping[str, RunResult], settings: Mapping[str, Any], ou
         ),
         series(
             t,
-            [(c["d_out"], "k--", "D_out"), (c["ctrl.D_out_hat"], "C0", "D_out_hat")],
+            [(c["d_out"], "k--", "D_out"), (_signal(c, "D_out_hat"), "C0", "D_out_hat")],
             "pitch moment [N m]",
             "Fig. 5: external disturbance D_out and its NDO estimate",
             window,
@@ -162,7 +171,7 @@ def paper_figures(runs: Mapping[str, RunResult], settings: Mapping[str, Any], ou
             t,
             [
                 (u_c * (c["theta"] - np.sin(c["theta"])), "k--", "D_1 = U_c (theta - sin theta)"),
-                (c["ctrl.D1_hat"], "C0", "D1_hat"),
+                (_signal(c, "D1_hat"), "C0", "D1_hat"),
             ],
             "D_1 [m/s]",
             "Fig. 6: internal disturbance D_1 and its estimate",
@@ -172,7 +181,7 @@ def paper_figures(runs: Mapping[str, RunResult], settings: Mapping[str, Any], ou
         ),
         series(
             t,
-            [(c["ctrl.S1"], "C0", "S1"), (c["ctrl.S2"], "C1", "S2"), (c["ctrl.S3"], "C2", "S3")],
+            [(_signal(c, "S1"), "C0", "S1"), (_signal(c, "S2"), "C1", "S2"), (_signal(c, "S3"), "C2", "S3")],
             "sliding surfaces",
             "Fig. 7: sliding surfaces S1, S2, S3",
             window,
@@ -181,7 +190,7 @@ def paper_figures(runs: Mapping[str, RunResult], settings: Mapping[str, Any], ou
         ),
         series(
             t,
-            [(c["ctrl.sigma"], "C0", "sigma")],
+            [(_signal(c, "sigma"), "C0", "sigma")],
             "sigma",
             "Fig. 8: terminal sliding surface sigma",
             window,
@@ -190,7 +199,7 @@ def paper_figures(runs: Mapping[str, RunResult], settings: Mapping[str, Any], ou
         ),
         series(
             t,
-            [(c["ctrl.W_sigma"], "C0", "W_sigma")],
+            [(_signal(c, "W_sigma"), "C0", "W_sigma")],
             "W_sigma",
             "Fig. 9: weighted integral W_sigma",
             window,

@@ -2,14 +2,15 @@
 
 Runs: Case 1 (``atsmc_ndo``, the paper's parameters), Case 2 (``smc``; ``atsmc_ndo`` with
 K_Omega1 = 0), z(0) = 4 m, z_d = 5 + 1.5 sin(pi t/10), D_out in 20 <= t < 40 s, unlimited fins,
-100 s (see :mod:`auv_env.paper`). The figures measured when the tests were written are given
+100 s (see :mod:`studies.paper`). The figures measured when the tests were written are given
 beside each bound.
 """
 
 import numpy as np
 import pytest
 
-from auv_env import paper
+from auv_env.diagnostics import controller_signal
+from studies import paper
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +47,7 @@ def test_atsmc_ndo_tracks_through_the_disturbance(runs):
 
 def test_ndo_estimate_converges_to_d_out(runs):
     c = runs["atsmc_ndo"].columns
-    t, est, d = c["t"], c["ctrl.D_out_hat"], c["d_out"]
+    t, est, d = c["t"], controller_signal(c, "D_out_hat"), c["d_out"]
     # eq. (7): D2_hat' = h3 (D2 - D2_hat), so the estimate is D_out through a first-order lag of
     # time constant 1/h3 = 1 s. Measured: within 0.015 N m of that lag for 15 <= t < 50 s.
     lag = np.zeros_like(d)
@@ -70,11 +71,11 @@ def test_sliding_variables_converge_towards_zero_without_disturbance(calm):
     # S3 4.25 / 3.7e-5, sigma 4.33 / 3.1e-2
     bounds = {"S1": 5e-3, "S2": 5e-3, "S3": 1e-4, "sigma": 0.05}
     for name, bound in bounds.items():
-        x = np.abs(c[f"ctrl.{name}"])
+        x = np.abs(controller_signal(c, name))
         assert np.max(x[first]) > 1.0
         assert np.max(x[late]) < bound, name
     # sigma keeps decreasing (its slow mode is set by eps2 = 0.01): max 0.038 on [40, 60), 0.026 on [80, 100)
-    sigma = np.abs(c["ctrl.sigma"])
+    sigma = np.abs(controller_signal(c, "sigma"))
     assert np.max(sigma[t >= 80]) < 0.8 * np.max(sigma[(t >= 40) & (t < 60)])
 
 
