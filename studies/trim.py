@@ -29,13 +29,18 @@ class Probe:
     """Body accelerations of the 6-DOF model at a vertical-plane state, through the plant's public API.
 
     A plant with a 1 microsecond Euler step is reset to the state and advanced one step under the
-    command: the accelerations it reports belong to that state to within 1e-6 relative.
+    command: the accelerations it reports belong to that state to within 1e-6 relative (they are
+    those of the state one step later: a linearization's eigenvalue lambda comes out as
+    lambda + STEP lambda^2).
     """
+
+    #: the Euler step [s]
+    STEP = 1e-6
 
     def __init__(self) -> None:
         from auv_env.plants.mujoco6dof import Mujoco6DOF
 
-        self.plant = Mujoco6DOF(timestep=1e-6, integrator="Euler", fin_limit=None, scene=False)
+        self.plant = Mujoco6DOF(timestep=self.STEP, integrator="Euler", fin_limit=None, scene=False)
 
     def __call__(
         self, theta: float, u: float, w: float, q: float, delta_s: float, thrust: float
@@ -55,7 +60,7 @@ class Probe:
         self.plant.reset(
             InitialState(position_ned=(0.0, 0.0, 50.0), euler=(0.0, theta, 0.0), nu=(u, 0.0, w, 0.0, q, 0.0))
         )
-        s = self.plant.advance(1e-6, Command(delta_s=delta_s, delta_r=0.0, thrust=thrust))
+        s = self.plant.advance(self.STEP, Command(delta_s=delta_s, delta_r=0.0, thrust=thrust))
         return np.asarray(s.nu_dot), float(s.position_dot[2])
 
 

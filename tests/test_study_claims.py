@@ -120,9 +120,14 @@ def test_open_loop_eigenvalues_match_the_reference_linearization(vp, cond, probe
     a_ref = _reference_linearization(vp, cond["U_c"], level)
     ev = np.sort_complex(np.linalg.eigvals(a))
     ev_ref = np.sort_complex(np.linalg.eigvals(a_ref))
-    # both are central differences with h = 1e-5 (truncation ~h^2 |f'''| ~ 1e-10) of models that
-    # agree to rounding; the probe's 1 us step shifts each entry by < 1e-6 of the dynamics' scale
-    np.testing.assert_allclose(ev, ev_ref, rtol=0, atol=1e-6)
+    # The probe reports the accelerations one Euler step dt = 1 us after the state it is given,
+    # f(x + dt F(x)), so its Jacobian is J + dt J^2 plus dt times the couplings through the states
+    # the 4-state model holds (u, the kinematics): each eigenvalue moves by dt lambda^2 (6e-6 for
+    # the fast mode) and by less than dt |J|^2 ~ 1e-6 more. The two linearizations agree to that:
+    # to 1e-6 once the known shift dt lambda^2 is taken off, to 2 dt max |lambda|^2 without.
+    dt = trim.Probe.STEP
+    np.testing.assert_allclose(ev, ev_ref + dt * ev_ref**2, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(ev, ev_ref, rtol=0, atol=2 * dt * np.max(np.abs(ev_ref)) ** 2)
     # depth does not act on the dynamics in unbounded water: one eigenvalue is exactly the integrator
     assert np.min(np.abs(ev)) < 1e-9
     # the docs' values: a fast stable heave-pitch mode and an unstable oscillation (period 17 s)
