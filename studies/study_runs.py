@@ -34,7 +34,7 @@ class StudyRun:
 
     Attributes:
         key: identifier (tables, files).
-        label: human-readable name.
+        label: human-readable name (``{fins}``: the fin limit in degrees, as ``+-13.6 deg``).
         scenario: scenario file name in ``scenarios/``.
         overrides: ``--set`` style overrides; ``{fin_limit}`` and ``{U_c}`` are filled in (:func:`values`).
     """
@@ -47,6 +47,10 @@ class StudyRun:
     def resolved_overrides(self) -> list[str]:
         """The overrides with the vehicle's and the paper's values filled in."""
         return [o.format(**values()) for o in self.overrides]
+
+    def text(self) -> str:
+        """The label with the fin limit filled in."""
+        return self.label.format(fins=f"+-{math.degrees(values()['fin_limit']):.1f} deg")
 
 
 @functools.cache
@@ -61,13 +65,13 @@ RUNS = (
     StudyRun("reduced_case1", "reduced3, paper's Case 1 (unlimited fins)", "paper_case1.toml"),
     StudyRun(
         "reduced_case1_limited",
-        "reduced3, Case 1 with +-13.6 deg fins",
+        "reduced3, Case 1 with {fins} fins",
         "paper_case1.toml",
         ("actuators.fin_limit={fin_limit!r}",),
     ),
     StudyRun("case1", "case 1: 6-DOF, unlimited fins, constant thrust", "study_case1_unlimited.toml"),
-    StudyRun("case2", "case 2: 6-DOF, +-13.6 deg fins, constant thrust", "study_case2_limited.toml"),
-    StudyRun("case3", "case 3: 6-DOF, +-13.6 deg fins, speed loop", "study_case3_speed_loop.toml"),
+    StudyRun("case2", "case 2: 6-DOF, {fins} fins, constant thrust", "study_case2_limited.toml"),
+    StudyRun("case3", "case 3: 6-DOF, {fins} fins, speed loop", "study_case3_speed_loop.toml"),
     StudyRun(
         "case3_unlimited",
         "case 3 with unlimited fins (= paper_case1_6dof)",
@@ -88,7 +92,7 @@ RUNS = (
     ),
     StudyRun(
         "sat_reduced",
-        "reduced3, atsmc_ndo_sat, +-13.6 deg fins",
+        "reduced3, atsmc_ndo_sat, {fins} fins",
         "study_case2_limited.toml",
         ("plant.kind=reduced3", "plant.surge_speed={U_c!r}", _SAT),
     ),
@@ -165,7 +169,7 @@ CONTROLLER_LABELS = {
 
 def labels() -> dict[str, str]:
     """Run key -> label, for :data:`RUNS` and the runs of case 4 (``ctl_<controller>_<case>``)."""
-    lab = {r.key: r.label for r in RUNS}
+    lab = {r.key: r.text() for r in RUNS}
     for name in CONTROLLERS:
         lab[f"ctl_{name}_case2"] = f"{CONTROLLER_LABELS[name]}, case 2"
         lab[f"ctl_{name}_case3"] = f"{CONTROLLER_LABELS[name]}, case 3"
