@@ -18,6 +18,7 @@ tolerance argued from the physics or the numerics, not from the last measurement
 from __future__ import annotations
 
 import math
+import pathlib
 
 import numpy as np
 import pytest
@@ -204,3 +205,12 @@ def test_saturation_aware_variant_is_controlled_on_case3(vp):
     assert f["verdict"] == "controlled"
     assert_printed(r.metrics["rms_depth_error"], "0.735")
     assert_printed(r.metrics["rms_depth_error_late"], "0.29")
+
+
+def test_the_published_physical_limits_are_what_the_code_gives():
+    """docs/assumptions/results.md's "The physical limit" section is up to date (no runs needed)."""
+    from studies import markdown
+
+    page = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "assumptions" / "results.md").read_text()
+    for line in markdown.limits_lines(trim.physical_limits()):
+        assert line in page, line
