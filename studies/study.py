@@ -1,7 +1,7 @@
 """The study of ``docs/assumptions.md``: the paper's assumptions and controller on the full 6-DOF plant.
 
 Regenerates every number and figure of that page (131 runs: 37 min on a shared 2-core machine; about
-80 s when the runs in ``--runs`` are complete and reused)::
+208 s when the runs in ``--runs`` are complete and reused)::
 
     python -m studies.study docs/assumptions --runs runs/study
 
