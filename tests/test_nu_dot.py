@@ -73,8 +73,9 @@ def test_nu_dot_equals_the_reference_right_hand_side_at_random_states():
         expected = np.linalg.solve(m, tau)
         # Rounding: each side sums forces of size |tau| (a few eps relative each) and solves with
         # M_RB + M_A (condition number c ~ 270): the two agree to a small multiple of eps c |M^-1 tau|
-        # (measured: 3e-13 m/s^2 at most). 16 eps c |nu_dot| (~1e-11) allows that; the smallest
-        # modelling difference that matters (a coefficient off in its 9th digit) is 1e-8.
+        # (measured: 7e-13 m/s^2 at most, 0.12 of the bound). 16 eps c |nu_dot| (~1e-11) allows
+        # that; the smallest modelling difference that matters (a coefficient off in its 9th digit,
+        # as Prestero's canonical I_yy against the model file's) is 1e-8.
         scale = np.max(np.abs(np.linalg.solve(m, np.abs(tau)))) + np.max(np.abs(expected))
         bound = 16 * np.finfo(float).eps * np.linalg.cond(m) * scale
         err = float(np.max(np.abs(np.asarray(s.nu_dot) - expected)))
