@@ -142,10 +142,13 @@ class _Run:
     objects: Any  # build.RunObjects
     period: float
     n: int
+    waves: bool = False
 
 
 def _model_key(settings: dict[str, Any]) -> str:
-    return json.dumps([settings["plant"], settings["actuators"]], sort_keys=True, default=str)
+    """What build.make_plant reads: runs with equal keys share one compiled plant."""
+    sea = [settings.get("environment", {}), settings["disturbance"].get("waves", {"kind": "none"})]
+    return json.dumps([settings["plant"], settings["actuators"], *sea], sort_keys=True, default=str)
 
 
 def _controller_key(c: Any) -> Any:
@@ -161,11 +164,10 @@ def _prepare(spec: RunSpec) -> _Run | None:
 
     try:
         settings = spec.settings
-        if settings["plant"]["kind"] == "mujoco6dof":
-            # the sea (issue 11) logs env.* columns and events that MujocoBatch does not read yet
-            # (the plugin sensor's environment block, floor contacts, the wave force): until it
-            # does, 6-DOF runs take the one-run path, so both engines give the same files
-            return None
+        waves = False
+        if settings["plant"]["kind"] == "mujoco6dof":  # with waves, the hydro parts end with theirs
+            field = build.make_waves(settings)
+            waves = field is not None and field.n > 0
         refs = settings["reference"]
         depth_ref = build.make_signal(refs["depth"])
         if depth_ref is None:  # as build.make_run: hold the initial depth
@@ -190,7 +192,7 @@ def _prepare(spec: RunSpec) -> _Run | None:
             return None
     except Exception:  # the one-run path records exactly what goes wrong
         return None
-    return _Run(spec, objs, period, n)
+    return _Run(spec, objs, period, n, waves)
 
 
 def _group_key(run: _Run) -> Any:
@@ -201,6 +203,7 @@ def _group_key(run: _Run) -> Any:
         run.period,
         run.n,
         run.objects.log_hydro,
+        run.waves,
         _controller_key(run.objects.controller),
     )
 
@@ -219,6 +222,7 @@ class _Batch:
         self.steps = steps_for(self.period, self.dt)
         self.kind = first.spec.settings["plant"]["kind"]
         self.log_hydro = first.objects.log_hydro
+        self.waves = first.waves
         if self.kind == "mujoco6dof":
             from auv_env.plants.batched import MujocoBatch
 
@@ -275,8 +279,9 @@ class _Batch:
         ctl.reset()
         base = np.full((n, nb, len(BASE_COLUMNS)), np.nan)
         i_applied = BASE_COLUMNS.index("delta_s")
-        nhydro = plant.state.hydro.shape[1] if self.log_hydro else 0
+        nhydro = plant.state.hydro.shape[1] + (6 if self.waves else 0) if self.log_hydro else 0
         hydro = np.full((n, nb, nhydro), np.nan) if self.log_hydro else None
+        env = np.full((n, nb, plant.state.env.shape[1]), np.nan) if not loop_plant else None
         sig_names: list[str] | None = None
         sig_log: np.ndarray | None = None
         active = np.ones(nb, dtype=bool)
@@ -326,7 +331,13 @@ class _Batch:
                         dist_log[i, k] = (x.d_out, *x.current_ned)
             row[:, 29:33] = dist_log[:, k]
             if hydro is not None:
-                hydro[k] = st.hydro
+                if self.waves:
+                    hydro[k, :, : st.hydro.shape[1]] = st.hydro
+                    hydro[k, :, st.hydro.shape[1] :] = st.wave_force
+                else:
+                    hydro[k] = st.hydro
+            if env is not None:
+                env[k] = st.env
             # a run whose command or signals are not finite, or whose controller raised, stops here
             bad = ~np.isfinite(cmd).all(axis=1)
             if sig_row is not None:
@@ -361,7 +372,10 @@ class _Batch:
         if self.log_hydro:
             from auv_env import model as model_lib
 
-            parts = model_lib.HYDRO_PARTS if not loop_plant else list(plant.plants[0].hydro_parts())
+            if loop_plant:
+                parts = list(plant.plants[0].hydro_parts())
+            else:
+                parts = [*model_lib.HYDRO_PARTS, *(["waves"] if self.waves else [])]
             hydro_names = [f"hydro.{part}.{ax}" for part in parts for ax in _AXES]
         fin_limits = plant.fin_limits
         for i in np.flatnonzero(active):
@@ -379,6 +393,10 @@ class _Batch:
                 )
             if hydro is not None:
                 columns.update({name: hydro[:done, i, c].copy() for c, name in enumerate(hydro_names)})
+            if env is not None:
+                from auv_env import environment
+
+                columns.update({name: env[:done, i, c].copy() for c, name in enumerate(environment.COLUMNS)})
             met = metrics_lib.compute_metrics(columns, fin_limit=float(fin_limits[i]))
             emit(
                 i,
@@ -413,7 +431,8 @@ def simulate_batch(
         threads: rollout threads per batch of 6-DOF runs (1: this thread).
         min_batch: a group of fewer runs takes the one-run path (which is faster for a single run).
         stats: if given, wall times [s] are added to it: ``loop_s`` (the batches' loops), ``step_s``
-            (MuJoCo's rollouts: mj_step), ``forward_s`` (the end-of-period mj_forward calls).
+            (MuJoCo's rollouts: mj_step), ``forward_s`` (the end-of-period mj_forward calls); and
+            ``batched_runs``, the number of runs whose result came from a batch (not the one-run path).
     """
     groups: dict[Any, list[_Run]] = {}
     models: dict[str, Any] = {}  # one compiled plant per distinct plant settings, shared by the batches
@@ -434,8 +453,9 @@ def simulate_batch(
             for r in runs:
                 on_result(r.spec, *simulate_one(r.spec))
             continue
-        _run_group(batch, on_result, run_progress)
+        batched_runs = _run_group(batch, on_result, run_progress)
         if stats is not None:
+            stats["batched_runs"] = stats.get("batched_runs", 0) + batched_runs
             stats["loop_s"] = stats.get("loop_s", 0.0) + getattr(batch, "loop_s", 0.0)
             for key in ("step_s", "forward_s"):
                 stats[key] = stats.get(key, 0.0) + getattr(batch.plant, key, 0.0)
@@ -443,10 +463,12 @@ def simulate_batch(
 
 def _run_group(
     batch: _Batch, on_result: OnResult, run_progress: Callable[[float, float], None] | None
-) -> None:
+) -> int:
+    """Runs one batch, reporting every run; returns how many results came from the batch itself."""
     from auv_env import diagnostics, environment
 
     reported: set[int] = set()
+    from_batch = [0]
 
     def emit(i: int, result: RunResult | None) -> None:
         spec = batch.runs[i].spec
@@ -457,6 +479,7 @@ def _run_group(
         if batch.kind == "mujoco6dof":
             diagnostics.attach(result, spec.settings)
         result.metrics.update(environment.event_metrics(result.columns))  # as build.run does
+        from_batch[0] += 1
         on_result(spec, *summarize(spec, result))
 
     try:
@@ -466,6 +489,7 @@ def _run_group(
             if i not in reported:
                 reported.add(i)
                 on_result(r.spec, *simulate_one(r.spec))
+    return from_batch[0]
 
 
 __all__ = ["simulate_batch", "simulate_one", "summarize", "tabulate_disturbance"]

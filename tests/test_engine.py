@@ -66,8 +66,41 @@ def _check_identical(specs, **kw):
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_every_shipped_scenario_is_bit_identical(path):
     specs = expand(load_scenario(path, ["duration=1.0"]))[:3]
-    got = _check_identical(specs)
+    stats = {}
+    got = _check_identical(specs, stats=stats)
     assert all(s["status"] == "ok" for s, _ in got.values())
+    assert stats["batched_runs"] == len(specs)  # every run came from a batch, 6-DOF and the sea included
+
+
+def _sea(text, grid):
+    return expand(loads_scenario(text + "[sweep.grid]\n" + grid))
+
+
+def test_the_sea_in_a_batch_events_waves_and_the_floor_are_bit_identical():
+    # surface_float from 0.15 and 0.25 m: the hull breaks the surface and floats (env.broached, env.floating)
+    text = (ROOT / "scenarios" / "surface_float.toml").read_text()
+    text = text.replace("duration = 150.0", "duration = 2.5").replace("[0.0, 0.0, 2.0]", "[0.0, 0.0, 0.3]")
+    specs = _sea(text, '"initial.position" = [[0.0, 0.0, 0.15], [0.0, 0.0, 0.25]]\n')
+    # near the surface under waves whose seed differs per run (each run its own compiled model)
+    waves = ["duration=1.0", "disturbance.waves.height=2.0", "environment.allow_surfacing=true"]
+    specs += expand(load_scenario(ROOT / "scenarios" / "monte_carlo_waves.toml", waves))[3:5]
+    # a 19 N heavy vehicle sinking onto a floor at 2.6 m (MuJoCo contacts: each run on its own data)
+    floor = text.replace("[0.0, 0.0, 0.3]", "[0.0, 0.0, 2.0]").replace(
+        "allow_surfacing", "floor_depth = 2.6\nallow_surfacing"
+    )
+    floor = floor.replace("[plant]\n", "[plant]\noverrides = { B = 280.0 }\n").replace(
+        "duration = 2.5", "duration = 3.0"
+    )
+    specs += _sea(floor, '"initial.euler" = [[0.0, 0.0, 0.0], [0.0, 0.1, 0.0]]\n')
+    stats = {}
+    got = _check_identical(specs, stats=stats)
+    assert stats["batched_runs"] == len(specs)
+    met = [got[s.run_id][0]["metrics"] for s in specs]
+    assert all(m["env.broached_time"] > 0 and m["env.floating_time"] > 0 for m in met[:2])
+    assert all("hydro.waves.M" in got[s.run_id][1] for s in specs[2:4])
+    assert got[specs[2].run_id][1]["env.eta"][-1] != got[specs[3].run_id][1]["env.eta"][-1]  # own seas
+    assert all(m["env.floor_contact_time"] > 0 for m in met[4:])
+    assert all(math.isnan(m["env.floor_contact_first_t"]) for m in met[:4])
 
 
 def test_6dof_runs_are_bit_identical_with_noise_and_a_gauss_markov_current():

@@ -6,7 +6,15 @@
 control vector (``ctrl`` and ``userdata``, :data:`CONTROL_SPEC`), so each run sees a disturbance
 sampled at every physics step, exactly as :meth:`Mujoco6DOF.advance_sampled` applies it. After the
 period each run's end state goes through one ``mj_forward`` (as the one-run plant does) for its
-accelerations and the plugin's sensor (hydrodynamic parts, applied command).
+accelerations and the plugin's sensor: the hydrodynamic parts, the applied command, the wave force
+and the environment block (:data:`auv_env.environment.ENV_FIELDS`), from which the ``env.*``
+signals are computed with the arithmetic of :func:`auv_env.environment.signals` (floor contact
+from MuJoCo's contacts).
+
+Models with MuJoCo's contacts on (a sea floor): the constraint solver warm-starts from the previous
+step's accelerations, which a rollout does not carry from one call to the next, so the runs of such
+a model are stepped on their own ``MjData`` each (``mj_step`` per physics step, as the one-run
+plant steps), which keeps them bit-identical; their cost is Python's, not the rollout's.
 
 API (the Gymnasium vector environment builds on it)::
 
@@ -14,11 +22,13 @@ API (the Gymnasium vector environment builds on it)::
     state = batch.reset([InitialState(), ...])        # BatchState, paper frames
     state = batch.advance(0.01, commands, dist)       # commands (n, 3); dist (n, steps, 4)
     batch.diverged                                    # (n,) bool: runs whose period failed
+    state.env, state.wave_force, state.env_raw        # env.* signals, wave force, plugin env block
 
 ``commands`` holds (delta_s [rad], delta_r [rad], thrust [N]) per run; ``dist`` holds per run and
 physics step (D_out [N m], current north, east, down [m/s]); ``None`` is no disturbance. A
 :class:`BatchState` is the batched :class:`~auv_env.contracts.PlantState` (same fields, each
-with a leading run axis) plus the applied command and the hydrodynamic parts. ``advance`` takes an
+with a leading run axis) plus the applied command, the hydrodynamic parts, the wave force and the
+``env.*`` signals. ``advance`` takes an
 optional index array to advance only some runs (the others keep their state).
 
 Per-run models. The plugin reads its coefficients into each ``MjData`` when the data is made, so
@@ -36,6 +46,7 @@ have no batched form (the reduced plant, whose step is a few microseconds of Pyt
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -45,6 +56,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
+from auv_env import environment
 from auv_env import model as model_lib
 from auv_env.contracts import Command, Disturbance, InitialState
 from auv_env.plants.base import Plant, PlantDivergedError, steps_for
@@ -75,6 +87,9 @@ class BatchState:
         position_dot: NED velocity [m/s], (N, 3).
         applied: the applied (delta_s [rad], delta_r [rad], thrust [N]), (N, 3).
         hydro: the hydrodynamic parts [X Y Z K M N] per part, concatenated, (N, 6 * parts).
+        wave_force: the wave acceleration's force [X..N] [N, N m] (zero in calm water), (N, 6).
+        env: the ``env.*`` signals in :data:`auv_env.environment.COLUMNS` order, (N, 9).
+        env_raw: the plugin's environment block (:data:`auv_env.environment.ENV_FIELDS`), (N, 12).
     """
 
     t: np.ndarray
@@ -86,6 +101,9 @@ class BatchState:
     position_dot: np.ndarray
     applied: np.ndarray
     hydro: np.ndarray
+    wave_force: np.ndarray | None = None
+    env: np.ndarray | None = None
+    env_raw: np.ndarray | None = None
 
     @classmethod
     def empty(cls, n: int, nhydro: int) -> BatchState:
@@ -94,8 +112,31 @@ class BatchState:
         nan = math.nan
         return cls(
             f(n, nan), f((n, 3), nan), f((n, 3), nan), f((n, 4), nan), f((n, 6), nan), f((n, 6), nan),
-            f((n, 3), nan), f((n, 3), nan), f((n, nhydro), nan),
+            f((n, 3), nan), f((n, 3), nan), f((n, nhydro), nan), f((n, 6), nan),
+            f((n, len(environment.COLUMNS)), nan), f((n, len(environment.ENV_FIELDS)), nan),
         )  # fmt: skip
+
+
+def env_signals(
+    raw: np.ndarray, weight: np.ndarray, buoyancy: np.ndarray, floor_contact: np.ndarray
+) -> np.ndarray:
+    """:func:`auv_env.environment.signals` for N runs at once (the same arithmetic), (N, 9).
+
+    Args:
+        raw: the plugin's environment blocks, (N, 12).
+        weight: W [N], (N,).
+        buoyancy: B [N], (N,).
+        floor_contact: whether each hull touches the floor, (N,) bool.
+    """
+    surface, frac, eta, top = raw[:, 0], raw[:, 1], raw[:, 2], raw[:, 3]
+    broached = (surface != 0) & (top > 0)
+    floating = broached & (buoyancy > weight) & ((1 - frac) * buoyancy >= 0.5 * (buoyancy - weight))
+    out = np.empty((len(raw), len(environment.COLUMNS)))
+    out[:, 0], out[:, 1], out[:, 2] = eta, frac, top
+    out[:, 3], out[:, 4] = broached, floating
+    out[:, 5] = floor_contact
+    out[:, 6:9] = raw[:, 4:7]
+    return out
 
 
 def _component_offsets(m: mujoco.MjModel, spec: int) -> dict[int, tuple[int, int]]:
@@ -158,15 +199,28 @@ class MujocoBatch:
         sensor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")
         adr = int(m.sensor_adr[sensor])
         self._nhydro = 6 * len(model_lib.HYDRO_PARTS)
-        self._sens = slice(adr, adr + self._nhydro + 3)
+        # the plugin sensor: parts, applied command (3), wave force (6), environment block
+        self._nsens = environment.ENV_OFFSET + len(environment.ENV_FIELDS)
+        self._sens = slice(adr, adr + self._nsens)
         self._body = first._body
+        self._weight = np.array([p._weight for p in self.plants])
+        self._buoyancy = np.array([p._buoyancy for p in self.plants])
+        no_contact = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        #: per model: whether MuJoCo's contacts are on (those runs step on their own MjData)
+        self._contacts = [not (p.model.opt.disableflags & no_contact) for p in self._models]
+        self._floor_geom = [p._floor_geom if c else -1 for p, c in zip(self._models, self._contacts)]
+        self._own: dict[int, mujoco.MjData] = {}  # run -> its MjData, for models with contacts
         self._rollout = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
-        self._thread_data = [[mujoco.MjData(p.model) for _ in range(self.threads)] for p in self._models]
+        self._thread_data = [
+            [mujoco.MjData(p.model) for _ in range(self.threads)] if not c else []
+            for p, c in zip(self._models, self._contacts)
+        ]
         bad = (
             mujoco.mjtWarning.mjWARN_BADQPOS,
             mujoco.mjtWarning.mjWARN_BADQVEL,
             mujoco.mjtWarning.mjWARN_BADQACC,
         )
+        self._bad = bad
         # live views of the thread data's bad-state warning counters, per model
         self._warnings = [[d.warning[k] for d in datas for k in bad] for datas in self._thread_data]
         self._scratch = [mujoco.MjData(p.model) for p in self._models]
@@ -189,25 +243,43 @@ class MujocoBatch:
         """Each run's fin deflection limit [rad] (inf: unlimited), (N,)."""
         return np.array([p.fin_limit for p in self.plants])
 
+    @property
+    def has_waves(self) -> np.ndarray:
+        """Whether each run's model has waves (its hydro parts then end with the wave force), (N,)."""
+        return np.array([p._has_waves for p in self.plants])
+
     def close(self) -> None:
         """Stops the rollout's thread pool."""
         self._rollout.close()
+
+    def _floor_contact(self, g: int, d: mujoco.MjData) -> bool:
+        """Whether the hull touches the floor in ``d`` (a data of model ``g``)."""
+        geom = self._floor_geom[g]
+        return bool(geom >= 0 and d.ncon and (d.contact.geom[: d.ncon] == geom).any())
 
     # -------------------------------------------------------------------------------------
     def reset(self, initials: Sequence[InitialState]) -> BatchState:
         """Every run to its initial state (paper frames) at t = 0, nominal command, no disturbance."""
         if len(initials) != self.n:
             raise ValueError(f"reset needs {self.n} initial states, got {len(initials)}")
-        qacc, xmat, sens = np.empty((self.n, 6)), np.empty((self.n, 9)), np.empty((self.n, self._nhydro + 3))
+        qacc, xmat, sens = np.empty((self.n, 6)), np.empty((self.n, 9)), np.empty((self.n, self._nsens))
+        floor = np.zeros(self.n, dtype=bool)
+        self._own = {}
         for i, (p, init) in enumerate(zip(self.plants, initials)):
             p.reset(init)  # the one-run plant's reset (and its mj_forward)
             d = p.data
             mujoco.mj_getState(p.model, d, self._phys[i], _FULL)
             mujoco.mj_getState(p.model, d, self._last_ctrl[i], CONTROL_SPEC)
             qacc[i], xmat[i], sens[i] = d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]
+            g = int(self._group[i])
+            if self._contacts[g]:
+                self._own[i] = own = copy.copy(d)  # mj_copyData: the warm start included
+                floor[i] = self._floor_contact(g, own)
         self.diverged[:] = False
         self.errors = {}
-        self.state = self._read(np.arange(self.n), qacc, xmat, sens, BatchState.empty(self.n, self._nhydro))
+        self.state = self._read(
+            np.arange(self.n), qacc, xmat, sens, floor, BatchState.empty(self.n, self._nhydro)
+        )
         return self.state
 
     def advance(
@@ -251,9 +323,16 @@ class MujocoBatch:
         t_end = self._phys[idx, 0].copy()
         for _ in range(nstep):  # the clock as MuJoCo advances it, one addition per step
             t_end += self.timestep
+        own_rows: list[int] = []
         for g, p in enumerate(self._models):
             rows = np.flatnonzero(self._group[idx] == g)
             if not len(rows):
+                continue
+            if self._contacts[g]:
+                own_rows += rows.tolist()
+                c0 = time.perf_counter()
+                self._step_own(p, idx[rows], control[rows], end, rows, nstep)
+                self.step_s += time.perf_counter() - c0
                 continue
             nb = len(rows)
             c0 = time.perf_counter()
@@ -295,30 +374,71 @@ class MujocoBatch:
         vecs = np.empty((na, len(self._fwd_full) + len(self._fwd_ctrl)))
         vecs[:, self._fwd_full] = end
         vecs[:, self._fwd_ctrl] = control[:, -1]
-        out = np.empty((na, 15 + self._nhydro + 3))  # qacc (6), xmat (9), sensor
+        out = np.empty((na, 15 + self._nsens))  # qacc (6), xmat (9), sensor
+        floor = np.zeros(na, dtype=bool)
         groups = self._group[idx].tolist()
+        own = self._own
         c0 = time.perf_counter()
         for r in range(na):
-            m, d, (v_acc, v_mat, v_sens) = self._fwd[groups[r]]
-            mujoco.mj_setState(m, d, vecs[r], _FORWARD)
-            mujoco.mj_forward(m, d)
+            g = groups[r]
+            m, d, (v_acc, v_mat, v_sens) = self._fwd[g]
+            i = int(idx[r])
+            if i in own:  # its own data, stepped in place: mj_forward on it, as the one-run plant
+                d = own[i]
+                mujoco.mj_forward(m, d)
+                v_acc, v_mat, v_sens = d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]
+                floor[r] = self._floor_contact(g, d)
+            else:
+                mujoco.mj_setState(m, d, vecs[r], _FORWARD)
+                mujoco.mj_forward(m, d)
             row = out[r]
             row[0:6], row[6:15], row[15:] = v_acc, v_mat, v_sens
         self.forward_s += time.perf_counter() - c0
         qacc, xmat, sens = out[:, 0:6], out[:, 6:15], out[:, 15:]
-        self._read(idx, qacc, xmat, sens, self.state)
+        self._read(idx, qacc, xmat, sens, floor, self.state)
         speed = np.abs(qvel[:, 0:3]).max(axis=1)
         rate = np.abs(qvel[:, 3:6]).max(axis=1)
         for i in idx[(speed > MAX_SPEED) | (rate > MAX_RATE)]:
             self._fail(int(i), f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)")
         return self.state
 
+    def _step_own(
+        self,
+        p: Mujoco6DOF,
+        runs: np.ndarray,
+        control: np.ndarray,
+        end: np.ndarray,
+        rows: np.ndarray,
+        nstep: int,
+    ) -> None:
+        """Steps runs with their own MjData (models with contacts), as the one-run plant steps."""
+        m = p.model
+        ud0 = int(self._ud_current[0])
+        nud = m.nuserdata
+        for r, i in zip(rows.tolist(), runs.tolist()):
+            d = self._own[i]
+            d.ctrl[self._act] = control[r, 0, self._act]
+            ud = d.userdata
+            for j in range(nstep):
+                ud[:] = control[r, j, ud0 : ud0 + nud]
+                mujoco.mj_step(m, d)
+            if any(d.warning[k].number > 0 for k in self._bad):
+                end[r] = math.nan
+                continue
+            mujoco.mj_getState(m, d, end[r], _FULL)
+
     def _fail(self, i: int, why: str) -> None:
         self.diverged[i] = True
         self.errors.setdefault(i, f"{why} at t = {self._phys[i, 0]:.6g} s")
 
     def _read(
-        self, idx: np.ndarray, qacc: np.ndarray, xmat: np.ndarray, sens: np.ndarray, out: BatchState
+        self,
+        idx: np.ndarray,
+        qacc: np.ndarray,
+        xmat: np.ndarray,
+        sens: np.ndarray,
+        floor: np.ndarray,
+        out: BatchState,
     ) -> BatchState:
         """Fills ``out`` rows ``idx`` from MuJoCo's arrays, as :meth:`Mujoco6DOF._read_state` does."""
         ph = self._phys[idx]
@@ -357,8 +477,14 @@ class MujocoBatch:
                 block[:, j] = c
             if rows is idx:
                 arr[idx] = block
-        out.hydro[rows] = sens[:, : self._nhydro]
-        out.applied[rows] = sens[:, self._nhydro :]
+        nh = self._nhydro
+        wf = environment.WAVE_FORCE_OFFSET
+        env_raw = sens[:, environment.ENV_OFFSET :]
+        out.hydro[rows] = sens[:, :nh]
+        out.applied[rows] = sens[:, nh : nh + 3]
+        out.wave_force[rows] = sens[:, wf : wf + 6]
+        out.env_raw[rows] = env_raw
+        out.env[rows] = env_signals(env_raw, self._weight[idx], self._buoyancy[idx], floor)
         return out
 
 
