@@ -35,9 +35,12 @@ Per-run models. The plugin reads its coefficients into each ``MjData`` when the 
 runs with different vehicle overrides (different ``Mujoco6DOF`` objects) are advanced in one
 rollout call per model, each with its own thread data; runs of one model share one call.
 
-The fin bodies of the one-run plant are turned to the applied angles for pictures; they are
-welded and massless, and a batch (which renders nothing) leaves them at rest: the numbers are the
-same bit for bit (tested).
+What the rollout steps is :func:`physics_model` of each plant: the welded, massless fin and
+propeller bodies (turned to the applied angles by the one-run plant, for pictures) folded into the
+vehicle body, the command actuators transmitting to the free joint (their gain is 0: the plugin
+reads their ``ctrl``), MuJoCo's sensors off while stepping; the end-of-period ``mj_forward`` runs
+on the plant's own model. The numbers are the same bit for bit (tested), at about 0.7 of the
+step's cost (``benchmarks/step_cost.py``).
 
 :class:`LoopPlant` runs any :class:`~auv_env.plants.base.Plant` (one object per run) in a loop,
 with the one-run plant's own ``advance`` and ``advance_sampled``: the fallback for plants that
@@ -139,6 +142,46 @@ def env_signals(
     return out
 
 
+def _turned(e) -> bool:  # noqa: ANN001
+    return any(getattr(e, k, None) is not None for k in ("quat", "axisangle", "euler", "xyaxes", "zaxis"))
+
+
+def physics_model(plant: Mujoco6DOF) -> mujoco.MjModel:
+    """The plant's model with only what its physics needs, for stepping (the same numbers).
+
+    From a copy of the plant's MJCF: the welded, massless fin and propeller bodies are folded into
+    the vehicle body (their sites kept where they were: no mass, no joint, nothing to integrate),
+    the command actuators (gain 0: the plugin reads their ``ctrl``) transmit to the free joint
+    rather than to sites (no site Jacobian per stage), and MuJoCo's sensors are off while stepping
+    (the end-of-period ``mj_forward`` on the plant's own model computes them). The state vector
+    (time, qpos, qvel, act, plugin state) and the control vector are those of the plant's model.
+    """
+    m = plant.model
+    root = copy.deepcopy(plant.mjcf_root)
+    main = root.find("body", model_lib.VEHICLE_BODY)
+    for act in root.actuator.all_children():
+        act.site = None
+        act.joint = main.freejoint
+    for child in list(main.body):
+        b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, child.name)
+        geoms = range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b])
+        if (
+            m.body_mass[b] != 0
+            or m.body_jntnum[b]
+            or (m.body_parentid == b).any()
+            or any(m.geom_contype[g] or m.geom_conaffinity[g] for g in geoms)
+            or any(_turned(e) for e in (child, *child.site))
+        ):
+            continue  # not a bare welded, massless, non-colliding body at rest orientation: kept
+        sites = [(s.name, child.pos) for s in child.site]
+        child.remove()
+        for name, pos in sites:
+            main.add("site", name=name, pos=pos)
+    model = model_lib.compile_model(root)
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    return model
+
+
 def _component_offsets(m: mujoco.MjModel, spec: int) -> dict[int, tuple[int, int]]:
     """(start, size) of each state component in a vector of ``spec`` (MuJoCo orders them by bit)."""
     out, start, bit = {}, 0, 1
@@ -211,9 +254,13 @@ class MujocoBatch:
         self._floor_geom = [p._floor_geom if c else -1 for p, c in zip(self._models, self._contacts)]
         self._own: dict[int, mujoco.MjData] = {}  # run -> its MjData, for models with contacts
         self._rollout = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
+        #: per model: what the rollout steps (:func:`physics_model`; None for models with contacts)
+        self._step_models = [
+            None if c else self._stepping_model(p) for p, c in zip(self._models, self._contacts)
+        ]
         self._thread_data = [
-            [mujoco.MjData(p.model) for _ in range(self.threads)] if not c else []
-            for p, c in zip(self._models, self._contacts)
+            [mujoco.MjData(sm) for _ in range(self.threads)] if sm is not None else []
+            for sm in self._step_models
         ]
         bad = (
             mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -237,6 +284,19 @@ class MujocoBatch:
         #: wall time [s] spent in MuJoCo: the rollouts (mj_step) and the end-of-period mj_forward calls
         self.step_s = 0.0
         self.forward_s = 0.0
+
+    @staticmethod
+    def _stepping_model(p: Mujoco6DOF) -> mujoco.MjModel:
+        """:func:`physics_model` of ``p``, or ``p``'s own model where its state would differ."""
+        try:
+            sm = physics_model(p)
+        except Exception:  # an edited model this cannot fold: step the plant's own
+            return p.model
+        same = all(
+            mujoco.mj_stateSize(sm, spec) == mujoco.mj_stateSize(p.model, spec)
+            for spec in (_FULL, CONTROL_SPEC)
+        )
+        return sm if same and sm.nv == p.model.nv else p.model
 
     @property
     def fin_limits(self) -> np.ndarray:
@@ -338,9 +398,9 @@ class MujocoBatch:
             c0 = time.perf_counter()
             warned = sum(w.number for w in self._warnings[g])
             st = np.empty((nb, nstep, self._nstate))
-            sd = np.empty((nb, nstep, p.model.nsensordata))
+            sd = np.empty((nb, nstep, self._step_models[g].nsensordata))
             self._rollout.rollout(
-                [p.model] * nb,
+                [self._step_models[g]] * nb,
                 self._thread_data[g],
                 np.ascontiguousarray(self._phys[idx[rows]]),
                 np.ascontiguousarray(control[rows]),
