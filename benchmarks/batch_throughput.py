@@ -11,7 +11,8 @@ Every figure comes from a fresh child process pinned to one core (``taskset``-li
 * ``one at a time``: ``auv_env.engine.simulate_one`` in a loop over the specs, i.e. what
   ``auv_env.batch._simulate`` (the pool engine of ``auv sweep``) does per run, files not written;
 * ``batch B``: ``auv_env.engine.simulate_batch`` over the same specs in chunks of B runs
-  (``min_batch=1``: B = 1 goes through the batch engine too);
+  (``min_batch=1``: B = 1 goes through the batch engine too); a size B above the sweep's runs
+  runs B draws of the same scenario in one batch (the line says so);
 * ``2 workers``: the specs split in two halves, each half in its own process on its own core,
   for both engines (wall time of the slower half).
 
@@ -57,6 +58,8 @@ def child(scenario: str, overrides: list[str], runs: int, mode: str, part: str) 
     """One measurement in this process (pinned to one core): mode ``one`` or ``batch:<B>``."""
     from auv_env import engine
 
+    if mode.startswith("batch:"):
+        runs = max(runs, int(mode.split(":")[1]))
     specs = specs_for(scenario, overrides, runs)
     if part != "all":
         i, k = (int(v) for v in part.split("/"))
@@ -129,14 +132,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     lines = [("one at a time, 1 core", [("one", "all", allowed[0])])]
     for b in (int(v) for v in args.sizes.split(",")):
-        lines.append((f"batch {b}, 1 core", [(f"batch:{b}", "all", allowed[0])]))
+        label = f"batch {b}, 1 core" + (f" ({b} runs)" if b > args.runs else "")
+        lines.append((label, [(f"batch:{b}", "all", allowed[0])]))
     if not args.no_two_workers and len(allowed) >= 2:
         lines.append(("one at a time, 2 workers", [("one", f"{i}/2", allowed[i]) for i in range(2)]))
-        big = max(int(v) for v in args.sizes.split(","))
+        big = min(args.runs // 2, max(int(v) for v in args.sizes.split(",")))
         lines.append((f"batch {big}, 2 workers", [(f"batch:{big}", f"{i}/2", allowed[i]) for i in range(2)]))
     base_rtf = None
     print(
-        f"{'':26}{'wall s':>9}{'agg. RTF':>10}{'x one':>8}{'CPU RTF':>9}{'MuJoCo':>8}{'step':>7}"
+        f"{'':34}{'wall s':>9}{'agg. RTF':>10}{'x one':>8}{'CPU RTF':>9}{'MuJoCo':>8}{'step':>7}"
         f"{'RSS MiB':>9}"
     )
     for label, parts in lines:
@@ -152,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         step = [r["step_share"] for r in res if r["step_share"] is not None]
         cpu_rtf = sim / cpu / len(res)
         print(
-            f"{label:26}{wall:9.2f}{rtf:9.0f}x{rtf / base_rtf:7.2f}x{cpu_rtf:8.0f}x"
+            f"{label:34}{wall:9.2f}{rtf:9.0f}x{rtf / base_rtf:7.2f}x{cpu_rtf:8.0f}x"
             f"{(f'{100 * sum(share) / len(share):.0f} %' if share else '-'):>8}"
             f"{(f'{100 * sum(step) / len(step):.0f} %' if step else '-'):>7}"
             f"{max(r['peak_rss_mib'] for r in res):9.0f}"
