@@ -12,7 +12,10 @@ with the fins at +5 deg / 0 (the vehicle is open-loop unstable, so differences g
 controller at 20 ms (the longest step studied must divide the control period), the reference ODE
 integrated over each control period from its own state with the command the controller computed
 from that state. Reported: the largest position [m] and Euler-angle [rad] difference over the run,
-sampled every control period (open loop: every 0.5 s), and the goal (1 mm, 1e-4 rad).
+sampled every control period (open loop: every 0.5 s), and the goal (1 mm, 1e-4 rad). The plant
+runs in unbounded water (``surface=False``), as the reference ODE does. The reference runs (open
+and closed loop) do not depend on the step studied: each is integrated once and compared with
+every step.
 """
 
 from __future__ import annotations
@@ -41,6 +44,9 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 START = InitialState(position_ned=(0, 0, 5.0), euler=(0, 0, 0), nu=(1.5436, 0, 0, 0, 0, 0))
 
 
+_REFERENCE: dict[tuple, np.ndarray] = {}  # the reference runs, integrated once per setting
+
+
 def open_loop(
     dt: float, duration: float, ds: float = math.radians(5), dr: float = 0.0
 ) -> tuple[float, float]:
@@ -48,8 +54,13 @@ def open_loop(
     params = ref.canonical_params()
     t_eval = np.arange(0.0, duration + 1e-9, 0.5)
     controls = dict(delta_s=ds, delta_r=dr, thrust=3.86, d_out=0.0, current_ned=(0.0, 0.0, 0.0))
-    _, X = ref.simulate(ref.trim_state(depth=5.0, u=1.5436), duration, params, controls, t_eval=t_eval)
-    plant = Mujoco6DOF(timestep=dt, integrator="RK4", fin_limit=None)
+    key = ("open", duration, ds, dr)
+    if key not in _REFERENCE:
+        _REFERENCE[key] = ref.simulate(
+            ref.trim_state(depth=5.0, u=1.5436), duration, params, controls, t_eval=t_eval
+        )[1]
+    X = _REFERENCE[key]
+    plant = Mujoco6DOF(timestep=dt, integrator="RK4", fin_limit=None, surface=False)
     plant.reset(START)
     pos = ang = 0.0
     for k in range(1, len(t_eval)):
@@ -75,32 +86,45 @@ def closed_loop(dt: float, duration: float, period: float = 0.02) -> tuple[float
 
     zref = paper_depth_reference()
     params = ref.canonical_params()
-    plant = Mujoco6DOF(timestep=dt, integrator="RK4", fin_limit=None)
-    state = plant.reset(START)
+    n = round(duration / period)
     kw = {"sample_time": period}
-    c_mj = make_composite(
-        "pid_depth", "heading_pd", "speed_pi", depth_params=kw, heading_params=kw, speed_params=kw
-    )
-    c_ref = make_composite(
-        "pid_depth", "heading_pd", "speed_pi", depth_params=kw, heading_params=kw, speed_params=kw
-    )
-    x = ref.trim_state(depth=5.0, u=1.5436)
+
+    def composite():  # noqa: ANN202
+        return make_composite(
+            "pid_depth", "heading_pd", "speed_pi", depth_params=kw, heading_params=kw, speed_params=kw
+        )
+
+    def reference(k: int) -> Reference:
+        z = zref.at(k * period)
+        return Reference(z.value, z.d1, z.d2, z.d3, 0.0, 0.0, 1.5436)
+
+    key = ("closed", duration, period)
+    if key not in _REFERENCE:  # the reference closed loop: the ODE flown by its own controller
+        c_ref = composite()
+        x = ref.trim_state(depth=5.0, u=1.5436)
+        xs = np.empty((n, len(x)))
+        for k in range(n):
+            cmd_ref = c_ref.step(_measurement(k * period, x), reference(k))
+            controls = dict(
+                delta_s=cmd_ref.delta_s, delta_r=cmd_ref.delta_r, thrust=cmd_ref.thrust, d_out=0.0,
+                current_ned=(0.0, 0.0, 0.0),
+            )  # fmt: skip
+            _, X = ref.simulate(
+                x, period, params, controls, t_eval=np.array([period]), rtol=1e-10, atol=1e-12
+            )
+            x = xs[k] = X[-1]
+        _REFERENCE[key] = xs
+    xs = _REFERENCE[key]
+    plant = Mujoco6DOF(timestep=dt, integrator="RK4", fin_limit=None, surface=False)
+    state = plant.reset(START)
+    c_mj = composite()
     pos = ang = 0.0
     from auv_env.contracts import Measurement
 
-    for k in range(round(duration / period)):
-        t = k * period
-        z = zref.at(t)
-        r = Reference(z.value, z.d1, z.d2, z.d3, 0.0, 0.0, 1.5436)
-        cmd = c_mj.step(Measurement.from_state(state), r)
-        cmd_ref = c_ref.step(_measurement(t, x), r)
+    for k in range(n):
+        cmd = c_mj.step(Measurement.from_state(state), reference(k))
         state = plant.advance(period, cmd)
-        controls = dict(
-            delta_s=cmd_ref.delta_s, delta_r=cmd_ref.delta_r, thrust=cmd_ref.thrust, d_out=0.0,
-            current_ned=(0.0, 0.0, 0.0),
-        )  # fmt: skip
-        _, X = ref.simulate(x, period, params, controls, t_eval=np.array([period]), rtol=1e-10, atol=1e-12)
-        x = X[-1]
+        x = xs[k]
         pos = max(pos, float(np.max(np.abs(state.position_ned - x[:3]))))
         ang = max(ang, float(np.max(np.abs(_wrap(state.euler - x[3:6])))))
     return pos, ang
