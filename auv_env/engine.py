@@ -272,6 +272,7 @@ class _Batch:
                     o.disturbance, dist_rng, n, period, dt, steps
                 )
         has_noise = np.array([r.objects.noise is not None for r in self.runs])
+        dist_at = [d.at if d is not None else None for d in dist_live]  # LoopPlant samples these
 
         wall0 = time.perf_counter()
         plant, ctl = self.plant, self.controller
@@ -338,10 +339,9 @@ class _Batch:
                     hydro[k] = st.hydro
             if env is not None:
                 env[k] = st.env
-            # a run whose command or signals are not finite, or whose controller raised, stops here
+            # a run whose command is not finite, or whose controller raised, stops here (as on the
+            # one-run path: a signal may be NaN, e.g. a quantity a controller does not have yet)
             bad = ~np.isfinite(cmd).all(axis=1)
-            if sig_row is not None:
-                bad |= ~np.isfinite(sig_row).all(axis=1)
             for i in ctl.failed():
                 bad[i] = True
             for i in np.flatnonzero(bad & active):
@@ -351,7 +351,7 @@ class _Batch:
             if not len(idx):
                 break
             if loop_plant:
-                plant.advance_each(period, cmd[idx], dist_live, t, idx)
+                plant.advance_each(period, cmd[idx], dist_at, t, idx)
             else:
                 plant.advance(period, cmd[idx], dist_steps[idx, k], idx)
             for i in np.flatnonzero(plant.diverged & active):

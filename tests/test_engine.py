@@ -140,7 +140,9 @@ def test_specs_of_different_plants_controllers_and_durations_in_one_call():
         BASE.replace('name = "atsmc_ndo"', 'name = "pid_depth"'),
     ):
         specs += expand(loads_scenario(text + '[sweep.grid]\n"seed" = [1, 2]\n'))
-    _check_identical(specs)
+    stats = {}
+    _check_identical(specs, stats=stats)
+    assert stats["batched_runs"] == len(specs)  # D_out reaches the looped reduced plant in the batch
 
 
 def test_a_diverging_run_fails_alone_with_the_one_run_record():
