@@ -17,7 +17,7 @@ For every spec, ``on_result(spec, summary, columns)`` receives what :func:`simul
 one-run path, the same as ``auv_env.batch._simulate``) returns for it: the same summary keys and
 values (but the timing: a batched run's ``wall_time_s`` is its share, 1/N, of its batch's loop),
 the same columns, ``columns`` None when ``logging.timeseries`` is false. A run that fails in a
-batch (non-finite command, signal or state, a diverged plant, a controller that raised) is stopped
+batch (non-finite command or state, a diverged plant, a controller that raised) is stopped
 there and then replayed alone on the one-run path, which records its reason, time and columns up
 to the failure exactly as a single run would; the rest of the batch goes on. Specs the engine
 cannot batch (settings that do not build, a control period that does not fit the timestep) also
