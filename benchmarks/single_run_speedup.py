@@ -69,8 +69,12 @@ def main(argv: list[str] | None = None) -> int:
         )
         subprocess.run(["tar", "-x", "-C", str(base)], input=archive.stdout, check=True)
         res: dict[str, list[dict]] = {"baseline": [], "this tree": []}
+        # each tree reads its own copy of a shipped scenario (the schema changes between revisions)
+        path = pathlib.Path(scenario)
+        rel = path.relative_to(ROOT) if path.is_relative_to(ROOT) else None
+        base_scenario = str(base / rel) if rel is not None and (base / rel).exists() else scenario
         for _ in range(args.rounds):
-            res["baseline"].append(_measure(base, scenario, args.overrides, cpu))
+            res["baseline"].append(_measure(base, base_scenario, args.overrides, cpu))
             res["this tree"].append(_measure(ROOT, scenario, args.overrides, cpu))
     print(f"scenario {args.scenario}, pinned to cpu {cpu}, load average {os.getloadavg()[0]:.2f}")
     med = {}
