@@ -188,7 +188,8 @@ def test_nan_in_a_run_is_recorded_as_failed(tmp_path, monkeypatch):
 
     monkeypatch.setattr(build, "run", nan_run)
     specs = specs_of(SWEEP.replace('"plant.kind" = ["reduced3", "mujoco6dof"]\n', ""))
-    report = batch.run_many(specs, tmp_path, workers=1, progress=False)
+    # the pool engine: the patched build.run is the one-run path's (the batch engine steps these runs itself)
+    report = batch.run_many(specs, tmp_path, workers=1, progress=False, engine="pool")
     by_k1 = {s["swept"]["controller.depth.k1"]: s for s in report.summaries}
     assert by_k1[1.0]["status"] == "ok"
     assert by_k1[1.4]["status"] == "failed"
