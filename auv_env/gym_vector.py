@@ -69,68 +69,13 @@ ENGINES = ("auto", "batch", "loop")
 def sea_reason(settings: Mapping[str, Any]) -> str | None:
     """Why a scenario needs the one-env loop (None: the batch engine can step it).
 
-    The batch plant does not read the plugin's environment block yet: a 6-DOF scenario with a free
-    surface, a sea floor or waves is stepped as single environments.
+    Every scenario can be batched since the batch plant reads the sea (free surface, floor, waves).
     """
-    if settings["plant"]["kind"] != "mujoco6dof":
-        return None
-    env = settings.get("environment", {}) or {}
-    why = []
-    if bool(env.get("surface", True)):
-        why.append("environment.surface = true")
-    floor = env.get("floor_depth", math.inf)
-    if floor is not None and math.isfinite(float(floor)):
-        why.append(f"environment.floor_depth = {float(floor):g}")
-    waves = (settings.get("disturbance", {}) or {}).get("waves", {"kind": "none"})
-    if waves.get("kind", "none") != "none":
-        why.append(f"disturbance.waves.kind = {waves['kind']!r}")
-    if not why:
-        return None
-    return (
-        ", ".join(why) + ": the batch plant (MujocoBatch) does not read the sea (free surface, floor, "
-        "waves) yet"
-    )
+    return None
 
 
 # ------------------------------------------------------------------------------------------
 # per-env resets of the batch engine's parts
-
-
-class _Mujoco(MujocoBatch):
-    """:class:`MujocoBatch` with a reset of some runs (the others keep their state)."""
-
-    def reset_rows(self, rows: np.ndarray, initial: Any) -> None:
-        """Runs ``rows`` to ``initial`` at t = 0, as :meth:`MujocoBatch.reset` sets every run."""
-        import mujoco
-
-        from auv_env.plants.batched import _FULL, CONTROL_SPEC, BatchState
-
-        k = len(rows)
-        qacc, xmat, sens = np.empty((k, 6)), np.empty((k, 9)), np.empty((k, self._nhydro + 3))
-        for r, i in enumerate(rows.tolist()):
-            p = self.plants[i]
-            p.reset(initial)
-            d = p.data
-            mujoco.mj_getState(p.model, d, self._phys[i], _FULL)
-            mujoco.mj_getState(p.model, d, self._last_ctrl[i], CONTROL_SPEC)
-            qacc[r], xmat[r], sens[r] = d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]
-            self.diverged[i] = False
-            self.errors.pop(i, None)
-        if k == self.n:
-            self.state = BatchState.empty(self.n, self._nhydro)
-        self._read(rows, qacc, xmat, sens, self.state)
-
-
-class _Loop(LoopPlant):
-    """:class:`LoopPlant` with a reset of some runs and runs advanced from their own start times."""
-
-    def reset_rows(self, rows: np.ndarray, initial: Any) -> None:
-        """Runs ``rows`` to ``initial`` at t = 0 (each run's own plant reset)."""
-        for i in rows.tolist():
-            p = self.plants[i]
-            self._store(i, p, p.reset(initial))
-            self.diverged[i] = False
-            self.errors.pop(i, None)
 
 
 def _copy_rows(old: Any, new: Any, rows: np.ndarray, n: int) -> None:
@@ -230,10 +175,10 @@ class _Batch:
         self.initial = proto._initial
         self.noise_std = proto._noise_std
         if s["plant"]["kind"] == "mujoco6dof":
-            self.plant: Any = _Mujoco([proto.plant] * n, threads=threads)
+            self.plant: Any = MujocoBatch([proto.plant] * n, threads=threads)
             self._loop = False
         else:
-            self.plant = _Loop([proto.plant] + [build.make_plant(s) for _ in range(n - 1)])
+            self.plant = LoopPlant([proto.plant] + [build.make_plant(s) for _ in range(n - 1)])
             self._loop = True
         self.dt = self.plant.timestep
         self.steps = round(self.period / self.dt)
@@ -311,7 +256,7 @@ class _Batch:
             if self.dist[i] is not None:
                 self.dist[i].reset(dist_rng)
             episode[r] = episode_seed
-        self.plant.reset_rows(rows, self.initial)
+        self.plant.reset_rows(rows, [self.initial] * len(rows))
         if self.helpers is not None:
             self.helpers.reset_rows(rows)
         self.k[rows] = 0
@@ -406,7 +351,7 @@ class _Batch:
 
 
 class _Envs:
-    """N single environments stepped one after the other (the sea's fallback: the same numbers)."""
+    """N single environments stepped one after the other (engine = "loop", and N = 1 by default)."""
 
     def __init__(self, proto: DepthTrackingEnv, n: int, make: Any):
         self.envs = [proto] + [make() for _ in range(n - 1)]

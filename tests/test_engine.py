@@ -69,7 +69,10 @@ def test_every_shipped_scenario_is_bit_identical(path):
     stats = {}
     got = _check_identical(specs, stats=stats)
     assert all(s["status"] == "ok" for s, _ in got.values())
-    assert stats["batched_runs"] == len(specs)  # every run came from a batch, 6-DOF and the sea included
+    # every run comes from a batch, 6-DOF and the sea included; a run with non-ideal sensors takes
+    # the one-run path (the sensors read each run's own MuJoCo sensors, which the batch does not step)
+    sensors = any(s.get("kind", "ideal") != "ideal" for s in specs[0].settings.get("sensors", {}).values())
+    assert stats.get("batched_runs", 0) == (0 if sensors else len(specs))
 
 
 def _sea(text, grid):

@@ -149,17 +149,13 @@ def test_env_i_with_seed_s_is_the_single_env_with_seed_s():
     vec.close()
 
 
-def test_sea_scenarios_step_single_envs_with_the_same_numbers():
-    kw = dict(scenario="scenarios/waves_depth_hold.toml", overrides=["duration=0.1"], channels="depth")
+@pytest.mark.parametrize("scenario", ["waves_depth_hold", "surface_float"])
+def test_sea_scenarios_on_the_batch_engine_equal_single_envs(scenario):
+    # the batch plant reads the sea: surface, waves (waves_depth_hold), floating at the surface
+    kw = dict(scenario=f"scenarios/{scenario}.toml", overrides=["duration=0.1"], channels="depth")
     vec, sync = _pair(2, AutoresetMode.NEXT_STEP, **kw)
-    assert vec.unwrapped.engine == "loop"
+    assert vec.unwrapped.engine == "batch"
     assert _compare(vec, sync, 12, seed=0) == 2
-    with pytest.raises(
-        ValueError,
-        match=r"engine = 'batch' cannot step scenario scenarios/waves_depth_hold.toml: "
-        r"environment.surface = true, disturbance.waves.kind = 'regular': the batch plant",
-    ):
-        DepthTrackingVectorEnv(2, engine="batch", **kw)
 
 
 def test_gymnasium_vector_wrappers_read_the_infos_and_episodes():

@@ -322,24 +322,39 @@ class MujocoBatch:
         """Every run to its initial state (paper frames) at t = 0, nominal command, no disturbance."""
         if len(initials) != self.n:
             raise ValueError(f"reset needs {self.n} initial states, got {len(initials)}")
-        qacc, xmat, sens = np.empty((self.n, 6)), np.empty((self.n, 9)), np.empty((self.n, self._nsens))
-        floor = np.zeros(self.n, dtype=bool)
         self._own = {}
-        for i, (p, init) in enumerate(zip(self.plants, initials)):
+        self.errors = {}
+        self.state = BatchState.empty(self.n, self._nhydro)
+        return self.reset_rows(np.arange(self.n), initials)
+
+    def reset_rows(self, rows: np.ndarray, initials: Sequence[InitialState]) -> BatchState:
+        """Runs ``rows`` to their initial states at t = 0, as :meth:`reset` does; the others keep theirs.
+
+        Args:
+            rows: the run indices to reset.
+            initials: one initial state per row (paper frames).
+        """
+        rows = np.asarray(rows, dtype=int)
+        if len(initials) != len(rows):
+            raise ValueError(f"reset_rows needs {len(rows)} initial states, got {len(initials)}")
+        k = len(rows)
+        qacc, xmat, sens = np.empty((k, 6)), np.empty((k, 9)), np.empty((k, self._nsens))
+        floor = np.zeros(k, dtype=bool)
+        for r, (i, init) in enumerate(zip(rows.tolist(), initials)):
+            p = self.plants[i]
             p.reset(init)  # the one-run plant's reset (and its mj_forward)
             d = p.data
             mujoco.mj_getState(p.model, d, self._phys[i], _FULL)
             mujoco.mj_getState(p.model, d, self._last_ctrl[i], CONTROL_SPEC)
-            qacc[i], xmat[i], sens[i] = d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]
+            qacc[r], xmat[r], sens[r] = d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]
+            self._own.pop(i, None)
             g = int(self._group[i])
             if self._contacts[g]:
                 self._own[i] = own = copy.copy(d)  # mj_copyData: the warm start included
-                floor[i] = self._floor_contact(g, own)
-        self.diverged[:] = False
-        self.errors = {}
-        self.state = self._read(
-            np.arange(self.n), qacc, xmat, sens, floor, BatchState.empty(self.n, self._nhydro)
-        )
+                floor[r] = self._floor_contact(g, own)
+            self.diverged[i] = False
+            self.errors.pop(i, None)
+        self.state = self._read(rows, qacc, xmat, sens, floor, self.state)
         return self.state
 
     def advance(
@@ -574,10 +589,16 @@ class LoopPlant:
 
     def reset(self, initials: Sequence[InitialState]) -> BatchState:
         """Resets every run's plant to its initial state."""
-        for i, (p, init) in enumerate(zip(self.plants, initials)):
-            self._store(i, p, p.reset(init))
-        self.diverged[:] = False
         self.errors = {}
+        return self.reset_rows(np.arange(self.n), initials)
+
+    def reset_rows(self, rows: np.ndarray, initials: Sequence[InitialState]) -> BatchState:
+        """Resets runs ``rows`` (one initial state each); the others keep their state."""
+        for i, init in zip(np.asarray(rows, dtype=int).tolist(), initials):
+            p = self.plants[i]
+            self._store(i, p, p.reset(init))
+            self.diverged[i] = False
+            self.errors.pop(i, None)
         return self.state
 
     def advance_each(
