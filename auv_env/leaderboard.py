@@ -27,13 +27,6 @@ import numpy as np
 
 from auv_env import paths
 
-#: the verdict looks at t >= this [s] (the run metrics' window)
-WINDOW_START = 10.0
-#: a run is lost when max |e| over t >= 10 s is above this [m] ...
-LOST_DEPTH_ERROR = 5.0
-#: ... or when |pitch| over t >= 10 s goes beyond this [rad]
-LOST_PITCH = math.radians(60.0)
-
 #: the shipped depth controllers, in table order
 CONTROLLERS = ("atsmc_ndo", "smc", "pid_depth", "atsmc_ndo_sat", "nmpc_depth")
 
@@ -49,6 +42,8 @@ class Benchmark:
         slot: the scenario key of the depth controller (``controller`` or ``controller.depth``).
         runs: for a scenario with a sweep, how many of its runs (None: one run, the file as it is).
         overrides: ``--set`` style overrides applied first.
+        bound: whether ``auv bound`` applies (False: the vertical-plane model lacks the scenario's
+            physics, e.g. the free surface and the waves, so the rows have no bound).
     """
 
     key: str
@@ -57,9 +52,10 @@ class Benchmark:
     slot: str = "controller.depth"
     runs: int | None = None
     overrides: tuple[str, ...] = ()
+    bound: bool = True
 
 
-#: the fixed benchmark set (add wave scenarios here when they exist)
+#: the fixed benchmark set
 BENCHMARKS: list[Benchmark] = [
     Benchmark(
         "paper_reduced",
@@ -83,16 +79,33 @@ BENCHMARKS: list[Benchmark] = [
         "monte_carlo_disturbance.toml",
         runs=16,
     ),
+    Benchmark(
+        "waves_depth_hold",
+        "depth hold at 5 m under regular head-sea waves (6-DOF, real fins, free surface)",
+        "waves_depth_hold.toml",
+        bound=False,
+    ),
+    Benchmark(
+        "near_surface_transit",
+        "transit at 2 m under an irregular sea (JONSWAP H_s = 1 m, T_p = 6 s; 6-DOF, real fins)",
+        "near_surface_transit.toml",
+        bound=False,
+    ),
+    Benchmark(
+        "monte_carlo_waves",
+        "Monte Carlo over wave seeds of the near-surface transit (6-DOF, real fins)",
+        "monte_carlo_waves.toml",
+        runs=16,
+        bound=False,
+    ),
 ]
 
-
-def verdict(status: str, max_depth_error: float, max_abs_theta: float) -> str:
-    """``diverged`` (the plant failed), ``lost`` (max |e| over t >= 10 s above 5 m or |pitch| beyond 60 deg), or ``controlled``."""  # noqa: E501
-    if status != "ok":
-        return "diverged"
-    if not (max_depth_error <= LOST_DEPTH_ERROR) or not (max_abs_theta <= LOST_PITCH):
-        return "lost"
-    return "controlled"
+#: why the wave benchmarks have no bound (shown on the page)
+NO_BOUND_REASON = (
+    "No bound: the vertical-plane model of `auv bound` has no free surface and no waves (no wave "
+    "orbital velocity or pressure, no buoyancy lost near the surface, no broaching), so its "
+    "optimum would not bound these runs."
+)
 
 
 # ------------------------------------------------------------------------------------------
@@ -111,16 +124,34 @@ def _controller_overrides(bench: Benchmark, name: str, extra: Sequence[str]) -> 
     return out + [f"{bench.slot}.{e}" for e in extra]
 
 
-def benchmark_settings(bench: Benchmark, overrides: Sequence[str] = ()) -> list[dict[str, Any]]:
-    """The resolved settings of each run of ``bench`` (its sweep's first ``runs``), with ``overrides``."""
+def benchmark_specs(bench: Benchmark, overrides: Sequence[str] = ()) -> list[Any]:
+    """The runs of ``bench`` with a sweep (its first ``runs``), with ``overrides``, as sweep specs."""
     from auv_env.scenario import sweep as sweep_lib
     from auv_env.scenario.load import load_scenario
 
     sc = load_scenario(paths.scenarios_dir() / bench.scenario, [*bench.overrides, *overrides])
-    if bench.runs is None:
-        return [copy.deepcopy(sc.settings)]
-    return [spec.settings for spec in sweep_lib.expand(sc)[: bench.runs]]
+    return sweep_lib.expand(sc)[: bench.runs]
 
+
+def benchmark_settings(bench: Benchmark, overrides: Sequence[str] = ()) -> list[dict[str, Any]]:
+    """The resolved settings of each run of ``bench`` (its sweep's first ``runs``), with ``overrides``."""
+    from auv_env.scenario.load import load_scenario
+
+    if bench.runs is None:
+        sc = load_scenario(paths.scenarios_dir() / bench.scenario, [*bench.overrides, *overrides])
+        return [copy.deepcopy(sc.settings)]
+    return [spec.settings for spec in benchmark_specs(bench, overrides)]
+
+
+#: the run metrics a row keeps
+METRIC_KEYS = (
+    "rms_depth_error",
+    "max_depth_error",
+    "control_effort",
+    "saturation_fraction",
+    "chattering_index",
+    "max_abs_delta_s",
+)
 
 #: the benchmark whose time series are kept for the figures
 FIGURE_BENCHMARK = "paper_6dof_speed"
@@ -150,49 +181,89 @@ def run_one(settings: Mapping[str, Any], keep: pathlib.Path | None = None) -> di
         keep: write the run's depth, reference, fin and pitch series here (Parquet) if given.
     """
     from auv_env.scenario import build
-    from controllers.nmpc_depth import solve_time_summary
 
     result = build.run(settings)
-    c = result.columns
     if keep is not None:
-        _save_series(c, keep)
-    late = np.asarray(c["t"]) >= WINDOW_START
-    theta = np.asarray(c["theta"])[late]
-    max_theta = float(np.max(np.abs(theta))) if len(theta) else math.nan
-    m = dict(result.metrics)
+        _save_series(result.columns, keep)
+    return _row(
+        settings, result.status, result.columns, result.metrics, result.wall_time_s, result.real_time_factor
+    )
+
+
+def _row(
+    settings: Mapping[str, Any],
+    status: str,
+    c: Mapping[str, np.ndarray] | None,
+    m: Mapping[str, Any],
+    wall: float | None,
+    rtf: float | None,
+) -> dict[str, Any]:
+    """A run's row: the verdict of :mod:`auv_env.verdict`, its metrics, wall time and solve times."""
+    from auv_env import verdict
+    from controllers.nmpc_depth import solve_time_summary
+
+    ok = status == "ok" and c is not None
+    facts = verdict.facts(c, settings) if ok else {"max_abs_pitch": math.nan}
     return {
-        "status": result.status,
-        "verdict": verdict(result.status, m["max_depth_error"], max_theta),
-        "max_abs_theta": max_theta,  # over t >= 10 s
-        "wall_time_s": result.wall_time_s,
-        "real_time_factor": result.real_time_factor,
-        **{
-            k: m[k]
-            for k in (
-                "rms_depth_error",
-                "max_depth_error",
-                "control_effort",
-                "saturation_fraction",
-                "chattering_index",
-                "max_abs_delta_s",
-            )
-        },
-        **solve_time_summary(c),
+        "status": status,
+        "verdict": verdict.judge(status, c if ok else None, settings),
+        "max_abs_theta": facts["max_abs_pitch"],  # over t >= the verdict's t_start (10 s)
+        "wall_time_s": math.nan if wall is None else wall,
+        "real_time_factor": math.nan if rtf is None else rtf,
+        **{k: m.get(k, math.nan) for k in METRIC_KEYS},
+        **solve_time_summary(c if c is not None else {}),
     }
 
 
+def run_sweep(specs: Sequence[Any], workers: int | None = None) -> list[dict[str, Any]]:
+    """The rows of the runs of a sweep, run by the sweep engine (:func:`auv_env.batch.run_many`).
+
+    The runs go to a temporary folder on the engine's workers (one per core by default), as
+    ``auv sweep`` runs them; each row is read back from the run's ``summary.json`` and time series.
+    """
+    import tempfile
+
+    from auv_env import batch, outputs
+
+    with tempfile.TemporaryDirectory(prefix="leaderboard-") as tmp:
+        batch.run_many(list(specs), tmp, workers=workers, progress=False)
+        rows = []
+        for spec in specs:
+            d = outputs.run_dir(tmp, spec.run_id)
+            summ = json.loads((d / outputs.SUMMARY).read_text())
+            cols = outputs.read_timeseries(d) if (d / outputs.TIMESERIES).exists() else None
+            m = {k: _from_json(v) for k, v in (summ.get("metrics") or {}).items()}
+            m = {k: m.get(k, math.nan) for k in METRIC_KEYS}
+            rows.append(
+                _row(
+                    spec.settings,
+                    summ["status"],
+                    cols,
+                    m,
+                    _from_json(summ.get("wall_time_s")),
+                    _from_json(summ.get("real_time_factor")),
+                )
+            )
+    return rows
+
+
 def run_benchmark(
-    bench: Benchmark, name: str, extra: Sequence[str] = (), keep: pathlib.Path | None = None
+    bench: Benchmark,
+    name: str,
+    extra: Sequence[str] = (),
+    keep: pathlib.Path | None = None,
+    workers: int | None = None,
 ) -> dict[str, Any]:
     """Every run of ``bench`` with depth controller ``name``; the mean of each number over the runs.
 
-    ``keep``: a folder for the first run's time series (``<name>.parquet``).
+    ``keep``: a folder for the time series of a one-run benchmark (``<name>.parquet``);
+    ``workers``: the sweep engine's worker processes for a benchmark of several runs.
     """
-    settings = benchmark_settings(bench, _controller_overrides(bench, name, extra))
-    runs = [
-        run_one(s, keep / f"{name}.parquet" if keep is not None and i == 0 else None)
-        for i, s in enumerate(settings)
-    ]
+    over = _controller_overrides(bench, name, extra)
+    if bench.runs is None:
+        runs = [run_one(benchmark_settings(bench, over)[0], keep / f"{name}.parquet" if keep else None)]
+    else:  # a sweep: on the sweep engine's workers
+        runs = run_sweep(benchmark_specs(bench, over), workers)
     out: dict[str, Any] = {"runs": len(runs)}
     for k in runs[0]:
         if k in ("status", "verdict"):
@@ -202,11 +273,18 @@ def run_benchmark(
         if len(runs) > 1 and k in ("rms_depth_error", "max_depth_error"):
             out[k + "_worst"] = float(np.max(vals))
     verdicts = [r["verdict"] for r in runs]
-    out["verdict"] = (
-        verdicts[0] if len(runs) == 1 else f"{verdicts.count('controlled')}/{len(runs)} controlled"
-    )
+    out["verdict"] = verdicts[0] if len(runs) == 1 else verdict_counts(verdicts)
     out["per_run_rms"] = [r["rms_depth_error"] for r in runs]
     return out
+
+
+def verdict_counts(verdicts: Sequence[str]) -> str:
+    """``"12/16 controlled"``, then the other verdicts that occur, e.g. ``", 4 surfaced"``."""
+    from auv_env.verdict import VERDICTS
+
+    n = len(verdicts)
+    text = f"{verdicts.count('controlled')}/{n} controlled"
+    return text + "".join(f", {verdicts.count(v)} {v}" for v in VERDICTS[1:] if v in verdicts)
 
 
 def bound_benchmark(bench: Benchmark, keep: pathlib.Path | None = None) -> dict[str, Any]:
@@ -303,19 +381,24 @@ def render(results: Mapping[str, Any]) -> str:
                 "",
             ]
             continue
+        if not bench.bound:
+            b = None
         b_rms = b["rms_depth_error"] if b else None
         b_nom = b.get("rms_depth_error_nominal_thrust") if b else None
         nom_txt = (
             f"; with the thrust held at X_prop (the fin alone) {_f(b_nom)} m" if b_nom is not None else ""
         )
-        lines += [
-            f"Scenario: {src}. Bound (clairvoyant optimum, `auv bound`): "
-            f"**{_f(b_rms)} m** RMS over t >= 10 s"
-            + (f" ({', '.join(b['status'])})" if b else "")
-            + nom_txt
-            + ".",
-            "",
-        ]
+        if bench.bound:
+            lines += [
+                f"Scenario: {src}. Bound (clairvoyant optimum, `auv bound`): "
+                f"**{_f(b_rms)} m** RMS over t >= 10 s"
+                + (f" ({', '.join(b['status'])})" if b else "")
+                + nom_txt
+                + ".",
+                "",
+            ]
+        else:
+            lines += [f"Scenario: {src}. {NO_BOUND_REASON}", ""]
         lines += [
             "| controller | verdict | RMS e [m] | RMS / bound | RMS / fin-only bound | max e [m] "
             "| fin use int(delta_s^2) [rad^2 s] "
@@ -419,7 +502,7 @@ def figures(folder: pathlib.Path, out: pathlib.Path) -> list[pathlib.Path]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m auv_env.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound] [--runs N]``."""
+    """``python -m auv_env.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound] [--runs N] [--workers N]``."""  # noqa: E501
     ap = argparse.ArgumentParser(prog="auv leaderboard", description=__doc__.splitlines()[0])
     ap.add_argument("--add", metavar="NAME", help="run only this controller (registry name) and add its rows")
     ap.add_argument(
@@ -434,6 +517,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--no-bound", action="store_true", help="keep the stored bounds")
     ap.add_argument("--runs", type=int, default=None, help="Monte Carlo runs (default: the benchmark's)")
     ap.add_argument(
+        "--workers", type=int, default=None, help="sweep-engine workers for Monte Carlo runs [one per core]"
+    )
+    ap.add_argument(
         "--results", type=pathlib.Path, default=None, help="results file [docs/leaderboard/results.json]"
     )
     ap.add_argument("--markdown", type=pathlib.Path, default=None, help="markdown file [docs/leaderboard.md]")
@@ -447,11 +533,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         benches = [dataclasses.replace(b, runs=args.runs) if b.runs else b for b in benches]
     for bench in benches:
         keep = series_dir(res_path) / bench.key if bench.key == FIGURE_BENCHMARK else None
-        if not args.no_bound and not args.add:
+        if not args.no_bound and not args.add and bench.bound:
             results["bounds"][bench.key] = bound_benchmark(bench, keep)
             print(f"bound {bench.key}: {results['bounds'][bench.key]['rms_depth_error']:.4g} m", flush=True)
         for name in names:
-            row = run_benchmark(bench, name, args.settings, keep)
+            row = run_benchmark(bench, name, args.settings, keep, args.workers)
             results["runs"].setdefault(bench.key, {})[name] = row
             print(f"{bench.key} {name}: rms {row['rms_depth_error']:.4g} m, {row['verdict']}", flush=True)
             save(results, res_path)

@@ -97,6 +97,12 @@ class NmpcDepthSettings(ControllerSettings):
     ndo_gain: float = 0.3
     disturbance_model: str = "ramp"
     rate_filter: float = 0.05
+    disturbance_periods: tuple[float, ...] = (20.0, 30.0, 40.0)
+    kf_bias_noise: float = 10.0
+    kf_harmonic_noise: float = 1.0
+    kf_measurement_noise: float = 1.0
+    move_block: int = 1
+    fine_steps: int = 0
     max_iter: int = 50
     tol: float = 1e-6
     log_solve_time: bool = False
@@ -119,7 +125,23 @@ class NmpcDepthSettings(ControllerSettings):
         require(self, "ndo_gain", 0 <= self.ndo_gain <= 1, "in [0, 1]")
         require(self, "tol", self.tol > 0, "> 0")
         require(self, "log_solve_time", isinstance(self.log_solve_time, bool), "true or false")
-        require_choice(self, "disturbance_model", ("constant", "ramp"))
+        require_choice(self, "disturbance_model", ("constant", "ramp", "harmonic"))
+        periods = self.disturbance_periods
+        require(
+            self,
+            "disturbance_periods",
+            isinstance(periods, (tuple, list))
+            and all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in periods),
+            "a list of periods > 0 [s]",
+        )
+        require_finite(self, "kf_bias_noise", "kf_harmonic_noise", "kf_measurement_noise")
+        for name in ("kf_bias_noise", "kf_harmonic_noise"):
+            require(self, name, getattr(self, name) >= 0, ">= 0 [N m / s^0.5]")
+        require(self, "kf_measurement_noise", self.kf_measurement_noise > 0, "> 0 [N m]")
+        for name in ("move_block", "fine_steps"):
+            v = getattr(self, name)
+            require(self, name, isinstance(v, int) and not isinstance(v, bool) and v >= 0, "an integer >= 0")
+        require(self, "move_block", self.move_block >= 1, "an integer >= 1")
         require_finite(self, "rate_filter")
         require(self, "rate_filter", 0 < self.rate_filter <= 1, "in (0, 1]")
 
@@ -139,12 +161,27 @@ class NmpcDepth(Controller):
         step = model.rk4(h, s.substeps)
         x = ca.SX.sym("x", vplane.NX)
         a = ca.SX.sym("a", vplane.NA)
-        d = ca.SX.sym("d", vplane.ND)
-        xn = step(x, a, a, d, d, d)
-        #: one prediction step and its sensitivity to D_out (for the NDO)
-        self._step = ca.Function("nmpc_step", [x, a, d], [xn, ca.jacobian(xn[2], d[0])])
+        d0, dm, d1 = (ca.SX.sym(f"d{i}", vplane.ND) for i in range(3))
+        shift = ca.SX.sym("shift")
+        e0 = ca.vertcat(shift, 0.0, 0.0)
+        xn = step(x, a, a, d0 + e0, dm + e0, d1 + e0)
+        #: one prediction step (D_out through its start, middle and end values) and the
+        #: sensitivity of the pitch rate to a constant shift of D_out over the step (for the NDO)
+        self._step = ca.Function(
+            "nmpc_step",
+            [x, a, d0, dm, d1],
+            [ca.substitute(xn, shift, 0.0), ca.substitute(ca.jacobian(xn[2], shift), shift, 0.0)],
+        )
+        # move blocking: steps 0 .. fine_steps - 1 each have a move, then blocks of move_block steps
+        blk = _blocks(n, s.fine_steps, s.move_block)
+        nb = int(blk[-1]) + 1
+        self._blk = blk
+        self._block_first = np.array([int(np.argmax(blk == b)) for b in range(nb)])
+        expand = np.zeros((nb, n))
+        expand[blk, np.arange(n)] = 1.0
         X = ca.MX.sym("X", vplane.NX, n + 1)
-        DS = ca.MX.sym("DS", 1, n)
+        DB = ca.MX.sym("DB", 1, nb)
+        DS = ca.mtimes(DB, ca.DM(expand))
         P = ca.MX.sym("P", vplane.NX + 1 + (n + 1) + (n + 1))  # x0, delta_prev, z_d, D_out over the horizon
         x0, dprev = P[: vplane.NX], P[vplane.NX]
         zd = P[vplane.NX + 1 : vplane.NX + 2 + n]
@@ -152,31 +189,32 @@ class NmpcDepth(Controller):
         thrust = s.thrust
         A = ca.vertcat(DS, ca.DM.ones(1, n) * thrust)
         zeros = ca.DM.zeros(2, n)
-        d0, d1 = ca.vertcat(dh[:, :-1], zeros), ca.vertcat(dh[:, 1:], zeros)
-        xnext = step.map(n)(X[:, :-1], A, A, d0, 0.5 * (d0 + d1), d1)
+        dd0, dd1 = ca.vertcat(dh[:, :-1], zeros), ca.vertcat(dh[:, 1:], zeros)
+        xnext = step.map(n)(X[:, :-1], A, A, dd0, 0.5 * (dd0 + dd1), dd1)
         g = [X[:, 0] - x0, ca.reshape(X[:, 1:] - xnext, -1, 1)]
         e = X[3, :].T - zd
-        moves = ca.horzcat(DS[0] - dprev, DS[:, 1:] - DS[:, :-1])
+        moves = ca.horzcat(DB[0] - dprev, DB[:, 1:] - DB[:, :-1])
         j = h * ca.sumsqr(e[1:]) + s.w_end * e[-1] ** 2 + s.w_rate * ca.sumsqr(moves) / h
         self._ng_dyn = vplane.NX * (n + 1)
         lbg, ubg = [0.0] * self._ng_dyn, [0.0] * self._ng_dyn
         if math.isfinite(s.fin_rate):
             g.append(moves.T)
-            lbg += [-s.fin_rate * h] * n
-            ubg += [s.fin_rate * h] * n
+            lbg += [-s.fin_rate * h] * nb
+            ubg += [s.fin_rate * h] * nb
         # soft pitch bound: |theta_k| <= theta_max + s_k, s_k >= 0, penalty w_pitch s_k^2 h
         S = ca.MX.sym("S", 1, n)
         g += [(X[4, 1:] - S).T, (X[4, 1:] + S).T]
         lbg += [-np.inf] * n + [-s.theta_max] * n
         ubg += [s.theta_max] * n + [np.inf] * n
         j += s.w_pitch * h * ca.sumsqr(S)
-        w = ca.vertcat(ca.reshape(X, -1, 1), DS.T, S.T)
-        self._nw = vplane.NX * (n + 1) + 2 * n
+        w = ca.vertcat(ca.reshape(X, -1, 1), DB.T, S.T)
+        self._nb = nb
+        self._nw = vplane.NX * (n + 1) + nb + n
         self._lbg, self._ubg = np.array(lbg), np.array(ubg)
         lim = s.delta_max if math.isfinite(s.delta_max) else 1e20
-        self._lbx = np.concatenate([np.full(vplane.NX * (n + 1), -np.inf), np.full(n, -lim), np.zeros(n)])
+        self._lbx = np.concatenate([np.full(vplane.NX * (n + 1), -np.inf), np.full(nb, -lim), np.zeros(n)])
         self._ubx = np.concatenate(
-            [np.full(vplane.NX * (n + 1), np.inf), np.full(n, lim), np.full(n, np.inf)]
+            [np.full(vplane.NX * (n + 1), np.inf), np.full(nb, lim), np.full(n, np.inf)]
         )
         self._solver = ca.nlpsol(
             "nmpc_depth",
@@ -195,6 +233,7 @@ class NmpcDepth(Controller):
             },
         )
         self._tau = h * np.arange(n + 1)
+        self._omega = np.array([2 * math.pi / T for T in s.disturbance_periods], dtype=float)
 
     def reset(self) -> None:
         """Clears the warm start, the observer and the last command."""
@@ -203,7 +242,14 @@ class NmpcDepth(Controller):
         self._lam_x: np.ndarray | None = None
         self._d_hat = 0.0
         self._d_rate = 0.0
-        self._prev: tuple[np.ndarray, float] | None = None  # (state, applied fin) of the last sample
+        # (state, applied fin, D_out used over the step: start, middle, end) of the last sample
+        self._prev: tuple[np.ndarray, float, tuple[float, float, float]] | None = None
+        s = self.settings
+        assert isinstance(s, NmpcDepthSettings)
+        m = len(s.disturbance_periods)
+        #: the harmonic observer's state (bias, then (x1, x2) per period: D_out = bias + sum x1)
+        self._xi = np.zeros(1 + 2 * m)
+        self._P = np.diag([s.kf_measurement_noise**2 * 100.0] * (1 + 2 * m))
         self._delta = 0.0
         self._signals: dict[str, float] = {}
 
@@ -219,31 +265,37 @@ class NmpcDepth(Controller):
         x = self._state(meas)
         # NDO: the pitch-rate prediction error of the last step, mapped to a pitch moment
         if self._prev is not None and s.ndo_gain > 0:
-            xp, dp = self._prev
-            pred, sens = self._step(xp, [dp, s.thrust], [self._d_hat, 0.0, 0.0])
+            xp, dp, prof = self._prev
+            pred, sens = self._step(xp, [dp, s.thrust], *([v, 0.0, 0.0] for v in prof))
             b = float(sens)
             if abs(b) > 0:
-                step_d = s.ndo_gain * (meas.q - float(pred[2])) / b
-                self._d_hat += step_d
-                if s.disturbance_model == "ramp":
-                    beta = s.rate_filter
-                    self._d_rate += beta * (step_d / s.sample_time - self._d_rate)
+                innov = (meas.q - float(pred[2])) / b
+                if s.disturbance_model == "harmonic":
+                    self._kalman(prof[1] + innov)
+                else:
+                    step_d = s.ndo_gain * innov
+                    self._d_hat += step_d
+                    if s.disturbance_model == "ramp":
+                        beta = s.rate_filter
+                        self._d_rate += beta * (step_d / s.sample_time - self._d_rate)
         tau = self._tau
         zd = ref.depth + ref.depth_dot * tau + ref.depth_ddot * tau**2 / 2 + ref.depth_dddot * tau**3 / 6
+        nb = self._nb
         if self._w0 is None:
             xs = np.tile(x, n + 1)
-            w0 = np.concatenate([xs, np.full(n, self._delta), np.zeros(n)])
+            w0 = np.concatenate([xs, np.full(nb, self._delta), np.zeros(n)])
         else:
             # shift the previous solution by one step, its first node replaced by the measurement
+            # (the fin plan step by step, then back onto the blocks: each block's first step)
             nx = vplane.NX
             xs = self._w0[: nx * (n + 1)].reshape(n + 1, nx)
-            ds = self._w0[nx * (n + 1) : nx * (n + 1) + n]
-            sl = self._w0[nx * (n + 1) + n :]
+            ds = self._w0[nx * (n + 1) : nx * (n + 1) + nb][self._blk]
+            sl = self._w0[nx * (n + 1) + nb :]
             xs = np.vstack([x, xs[2:], xs[-1:]])
-            ds = np.concatenate([ds[1:], ds[-1:]])
+            ds = np.concatenate([ds[1:], ds[-1:]])[self._block_first]
             sl = np.concatenate([sl[1:], sl[-1:]])
             w0 = np.concatenate([xs.ravel(), ds, sl])
-        d_pred = self._d_hat + self._d_rate * tau
+        d_pred = self._forecast(meas.t, tau)
         p = np.concatenate([x, [self._delta], zd, d_pred])
         args = {"x0": w0, "p": p, "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg}
         if self._lam_g is not None:
@@ -263,7 +315,9 @@ class NmpcDepth(Controller):
             self._w0 = self._lam_g = self._lam_x = None
             delta = self._delta
         delta = clip(delta, s.delta_max)
-        self._prev = (x, delta)
+        self._prev = (x, delta, (float(d_pred[0]), 0.5 * float(d_pred[0] + d_pred[1]), float(d_pred[1])))
+        if s.disturbance_model != "harmonic":  # the NDO's own step model: its estimate held
+            self._prev = (x, delta, (self._d_hat,) * 3)
         self._delta = delta
         self._signals = {
             "D_out_hat": self._d_hat,
@@ -278,6 +332,59 @@ class NmpcDepth(Controller):
     def signals(self) -> dict[str, float]:
         """The signals of the last sample (see :data:`SIGNALS`)."""
         return dict(self._signals)
+
+    # ---------------------------------------------------------------------------------------
+    def _rotation(self, dt: float) -> np.ndarray:
+        """The harmonic observer's transition over ``dt`` [s] (bias held, each pair rotated)."""
+        m = len(self._omega)
+        phi = np.eye(1 + 2 * m)
+        for i, om in enumerate(self._omega):
+            c, sn = math.cos(om * dt), math.sin(om * dt)
+            phi[1 + 2 * i : 3 + 2 * i, 1 + 2 * i : 3 + 2 * i] = [[c, sn], [-sn, c]]
+        return phi
+
+    def _kalman(self, y: float) -> None:
+        """One Kalman step of the harmonic observer with ``y``, D_out measured over the last step [N m].
+
+        The measurement is the step's mean moment, taken at the step's middle (h/2 before now).
+        """
+        s = self.settings
+        assert isinstance(s, NmpcDepthSettings)
+        h = s.sample_time
+        m = len(self._omega)
+        phi = self._rotation(h)
+        q = np.diag([s.kf_bias_noise**2] + [s.kf_harmonic_noise**2] * (2 * m)) * h
+        xi = phi @ self._xi
+        p = phi @ self._P @ phi.T + q
+        hv = np.zeros(1 + 2 * m)
+        hv[0] = 1.0
+        hv[1::2] = 1.0
+        hm = hv @ self._rotation(-h / 2)
+        sv = float(hm @ p @ hm) + s.kf_measurement_noise**2
+        k = p @ hm / sv
+        xi = xi + k * (y - float(hm @ xi))
+        self._P = p - np.outer(k, hm @ p)
+        self._xi = xi
+        self._d_hat = float(hv @ xi)
+
+    def _forecast(self, t: float, tau: np.ndarray) -> np.ndarray:
+        """D_out over the horizon, at ``t + tau`` [N m], from what the observer knows at ``t``."""
+        s = self.settings
+        assert isinstance(s, NmpcDepthSettings)
+        if s.disturbance_model != "harmonic":
+            return self._d_hat + self._d_rate * tau
+        xi = self._xi
+        out = np.full(len(tau), xi[0])
+        for i, om in enumerate(self._omega):
+            out += np.cos(om * tau) * xi[1 + 2 * i] + np.sin(om * tau) * xi[2 + 2 * i]
+        return out
+
+
+def _blocks(n: int, fine_steps: int, move_block: int) -> np.ndarray:
+    """The block index of each of the ``n`` steps (``fine_steps`` single steps, then blocks)."""
+    k = np.arange(n)
+    fine = min(fine_steps, n) if move_block > 1 else n
+    return np.where(k < fine, k, fine + (k - fine) // move_block)
 
 
 def solve_time_summary(columns: dict[str, np.ndarray]) -> dict[str, float]:

@@ -3,6 +3,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 
 from auv_env import leaderboard
@@ -20,12 +21,56 @@ TINY = [
 ]
 
 
-def test_verdicts():
-    assert leaderboard.verdict("ok", 0.5, 0.3) == "controlled"
-    assert leaderboard.verdict("ok", 5.1, 0.3) == "lost"
-    assert leaderboard.verdict("ok", 0.5, math.radians(61)) == "lost"
-    assert leaderboard.verdict("ok", math.nan, 0.3) == "lost"
-    assert leaderboard.verdict("failed", 0.5, 0.3) == "diverged"
+def _columns(err: float, pitch: float, broached: float = 0.0) -> dict[str, np.ndarray]:
+    t = np.arange(0.0, 20.0, 0.5)
+    late = t >= 10.0
+    return {
+        "t": t,
+        "z": 5.0 + np.where(late, err, 9.0),  # a 9 m error before t = 10 s does not count
+        "z_ref": np.full_like(t, 5.0),
+        "theta": np.where(late, pitch, 1.5),
+        "env.broached": np.where(t == 15.0, broached, 0.0),
+    }
+
+
+def test_rows_take_the_verdict_of_auv_env_verdict():
+    def row(status, cols, settings=None):
+        return leaderboard._row(settings or {}, status, cols, {"rms_depth_error": 0.1}, 1.0, 2.0)
+
+    assert row("ok", _columns(0.5, 0.3))["verdict"] == "controlled"
+    assert row("ok", _columns(5.1, 0.3))["verdict"] == "lost"
+    assert row("ok", _columns(0.5, math.radians(61)))["verdict"] == "lost"
+    assert row("ok", _columns(0.5, 0.3, broached=1.0))["verdict"] == "surfaced"
+    allowed = {"environment": {"allow_surfacing": True}}
+    assert row("ok", _columns(0.5, 0.3, broached=1.0), allowed)["verdict"] == "controlled"
+    # the scenario's own thresholds ([verdict]) are used
+    assert row("ok", _columns(5.1, 0.3), {"verdict": {"max_depth_error": 6.0}})["verdict"] == "controlled"
+    assert row("failed", None)["verdict"] == "diverged"
+    r = row("ok", _columns(0.5, 0.3))
+    assert r["max_abs_theta"] == pytest.approx(0.3) and r["max_depth_error"] != r["max_depth_error"]  # NaN
+    assert leaderboard.verdict_counts(["controlled", "surfaced", "controlled", "lost"]) == (
+        "2/4 controlled, 1 lost, 1 surfaced"
+    )
+
+
+def test_the_wave_benchmarks_are_in_the_set_without_a_bound():
+    keys = {b.key: b for b in leaderboard.BENCHMARKS}
+    for key in ("waves_depth_hold", "near_surface_transit", "monte_carlo_waves"):
+        assert not keys[key].bound
+    assert keys["monte_carlo_waves"].runs == keys["monte_carlo"].runs == 16
+    text = leaderboard.render({"bounds": {}, "runs": {"waves_depth_hold": {"pid_depth": _ROW}}})
+    assert leaderboard.NO_BOUND_REASON in text
+
+
+_ROW = {
+    "runs": 1,
+    "verdict": "controlled",
+    "rms_depth_error": 0.1,
+    "max_depth_error": 0.2,
+    "control_effort": 1.0,
+    "saturation_fraction": 0.0,
+    "real_time_factor": 3.0,
+}
 
 
 def test_rows_are_the_runs_and_a_controller_is_added_by_one_command(tmp_path, monkeypatch):
