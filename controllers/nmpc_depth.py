@@ -97,7 +97,8 @@ class NmpcDepthSettings(ControllerSettings):
     ndo_gain: float = 0.3
     disturbance_model: str = "ramp"
     rate_filter: float = 0.05
-    disturbance_periods: tuple[float, ...] = (20.0, 30.0, 40.0)
+    disturbance_periods: str = "20, 30, 40"
+    reference_model: str = "taylor"
     kf_bias_noise: float = 10.0
     kf_harmonic_noise: float = 1.0
     kf_measurement_noise: float = 1.0
@@ -126,14 +127,13 @@ class NmpcDepthSettings(ControllerSettings):
         require(self, "tol", self.tol > 0, "> 0")
         require(self, "log_solve_time", isinstance(self.log_solve_time, bool), "true or false")
         require_choice(self, "disturbance_model", ("constant", "ramp", "harmonic"))
-        periods = self.disturbance_periods
         require(
             self,
             "disturbance_periods",
-            isinstance(periods, (tuple, list))
-            and all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in periods),
-            "a list of periods > 0 [s]",
+            isinstance(self.disturbance_periods, str) and _periods(self.disturbance_periods) is not None,
+            "comma-separated periods > 0 [s], e.g. '20, 30, 40'",
         )
+        require_choice(self, "reference_model", ("taylor", "harmonic"))
         require_finite(self, "kf_bias_noise", "kf_harmonic_noise", "kf_measurement_noise")
         for name in ("kf_bias_noise", "kf_harmonic_noise"):
             require(self, name, getattr(self, name) >= 0, ">= 0 [N m / s^0.5]")
@@ -233,7 +233,7 @@ class NmpcDepth(Controller):
             },
         )
         self._tau = h * np.arange(n + 1)
-        self._omega = np.array([2 * math.pi / T for T in s.disturbance_periods], dtype=float)
+        self._omega = np.array([2 * math.pi / T for T in _periods(s.disturbance_periods) or ()], dtype=float)
 
     def reset(self) -> None:
         """Clears the warm start, the observer and the last command."""
@@ -246,7 +246,8 @@ class NmpcDepth(Controller):
         self._prev: tuple[np.ndarray, float, tuple[float, float, float]] | None = None
         s = self.settings
         assert isinstance(s, NmpcDepthSettings)
-        m = len(s.disturbance_periods)
+        m = len(_periods(s.disturbance_periods) or ())
+        self._ref_omega = 0.0
         #: the harmonic observer's state (bias, then (x1, x2) per period: D_out = bias + sum x1)
         self._xi = np.zeros(1 + 2 * m)
         self._P = np.diag([s.kf_measurement_noise**2 * 100.0] * (1 + 2 * m))
@@ -279,7 +280,7 @@ class NmpcDepth(Controller):
                         beta = s.rate_filter
                         self._d_rate += beta * (step_d / s.sample_time - self._d_rate)
         tau = self._tau
-        zd = ref.depth + ref.depth_dot * tau + ref.depth_ddot * tau**2 / 2 + ref.depth_dddot * tau**3 / 6
+        zd = self._reference_forecast(ref, tau)
         nb = self._nb
         if self._w0 is None:
             xs = np.tile(x, n + 1)
@@ -367,6 +368,27 @@ class NmpcDepth(Controller):
         self._xi = xi
         self._d_hat = float(hv @ xi)
 
+    def _reference_forecast(self, ref: Reference, tau: np.ndarray) -> np.ndarray:
+        """z_d at ``t + tau`` [m] from the reference's value and derivatives at ``t``.
+
+        ``taylor``: the cubic Taylor series. ``harmonic``: the reference taken as an offset plus a
+        sinusoid, whose frequency is omega^2 = -z_d(3) / z_d(1) (kept from the last sample where
+        z_d(1) is not about zero): z_d + z_d(1) sin(omega tau) / omega + z_d(2) (1 - cos(omega tau))
+        / omega^2, exact for a sine, and the quadratic Taylor series for omega = 0 (a constant or
+        a ramp).
+        """
+        s = self.settings
+        assert isinstance(s, NmpcDepthSettings)
+        z, z1, z2, z3 = ref.depth, ref.depth_dot, ref.depth_ddot, ref.depth_dddot
+        if s.reference_model == "taylor":
+            return z + z1 * tau + z2 * tau**2 / 2 + z3 * tau**3 / 6
+        if abs(z1) > 1e-6:
+            self._ref_omega = math.sqrt(max(-z3 / z1, 0.0))
+        om = self._ref_omega
+        if om * tau[-1] < 1e-6:
+            return z + z1 * tau + z2 * tau**2 / 2
+        return z + z1 * np.sin(om * tau) / om + z2 * (1 - np.cos(om * tau)) / om**2
+
     def _forecast(self, t: float, tau: np.ndarray) -> np.ndarray:
         """D_out over the horizon, at ``t + tau`` [N m], from what the observer knows at ``t``."""
         s = self.settings
@@ -378,6 +400,15 @@ class NmpcDepth(Controller):
         for i, om in enumerate(self._omega):
             out += np.cos(om * tau) * xi[1 + 2 * i] + np.sin(om * tau) * xi[2 + 2 * i]
         return out
+
+
+def _periods(text: str) -> tuple[float, ...] | None:
+    """The periods [s] of a comma-separated list, or None if it is not one of positive numbers."""
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        return None
+    return vals if vals and all(math.isfinite(v) and v > 0 for v in vals) else None
 
 
 def _blocks(n: int, fine_steps: int, move_block: int) -> np.ndarray:

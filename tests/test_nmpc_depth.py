@@ -69,3 +69,57 @@ def test_solve_time_is_logged_and_summarized(held_against_a_constant_moment):
     summary = solve_time_summary(c)
     assert 0 < summary["solve_time_mean"] <= summary["solve_time_p95"] <= summary["solve_time_max"]
     assert math.isnan(solve_time_summary({"t": np.zeros(3)})["solve_time_mean"])
+
+
+def test_move_blocks():
+    from controllers.nmpc_depth import _blocks
+
+    np.testing.assert_array_equal(_blocks(10, 3, 3), [0, 1, 2, 3, 3, 3, 4, 4, 4, 5])
+    np.testing.assert_array_equal(_blocks(6, 0, 2), [0, 0, 1, 1, 2, 2])
+    np.testing.assert_array_equal(_blocks(5, 2, 1), np.arange(5))  # no blocking
+    ctl = make_controller("nmpc_depth", horizon=10, fine_steps=3, move_block=3)
+    assert ctl._nb == 6 and list(ctl._block_first) == [0, 1, 2, 3, 6, 9]
+    with pytest.raises(SettingsError, match=r"NmpcDepthSettings\.move_block = 0 is out of range"):
+        make_controller("nmpc_depth", move_block=0)
+    with pytest.raises(
+        SettingsError,
+        match=r"NmpcDepthSettings\.disturbance_periods = '20, -1' is out of range: "
+        r"must be comma-separated periods > 0 \[s\], e.g. '20, 30, 40'",
+    ):
+        make_controller("nmpc_depth", disturbance_periods="20, -1")
+
+
+def test_the_harmonic_observer_learns_a_moment_of_its_periods_and_predicts_it():
+    # D = 3 + 8 sin(2 pi t / 20 + 0.4) + 5 cos(2 pi t / 30), measured as the mean over each step
+    # (taken at the step's middle), low process noise: after two of the longest periods the
+    # observer's forecast over 12 s equals the moment to 0.01 N m (holding the estimate is 5 N m off)
+    h = 0.2
+    ctl = make_controller(
+        "nmpc_depth",
+        horizon=5,
+        sample_time=h,
+        disturbance_model="harmonic",
+        disturbance_periods="20, 30",
+        kf_bias_noise=0.1,
+        kf_harmonic_noise=0.1,
+    )
+    ctl.reset()
+
+    def d(t):
+        return 3.0 + 8.0 * np.sin(2 * np.pi * t / 20 + 0.4) + 5.0 * np.cos(2 * np.pi * t / 30)
+
+    t = 0.0
+    for _ in range(300):  # 60 s
+        t += h
+        ctl._kalman(float(d(t - h / 2)))
+    tau = np.linspace(0.0, 12.0, 61)
+    np.testing.assert_allclose(ctl._forecast(t, tau), d(t + tau), atol=0.01)
+    assert ctl._d_hat == pytest.approx(d(t), abs=0.01)
+    assert np.max(np.abs(d(t) - d(t + tau))) > 5.0
+
+
+def test_constant_and_ramp_forecasts():
+    ctl = make_controller("nmpc_depth", horizon=5)
+    ctl.reset()
+    ctl._d_hat, ctl._d_rate = 2.0, 0.5
+    np.testing.assert_allclose(ctl._forecast(7.0, np.array([0.0, 1.0, 2.0])), [2.0, 2.5, 3.0])
