@@ -106,3 +106,18 @@ def test_each_controller_runs_on_its_own_defaults():
     ctrl = leaderboard.benchmark_settings(bench, over)[0]["controller"]
     assert ctrl["name"] == "atsmc_ndo_sat"
     assert (ctrl["k1"], ctrl["h3"], ctrl["k2"]) == (0.85, 7.0, 0.4)
+
+
+def test_a_sweep_benchmark_runs_on_the_sweep_engine_and_its_rows_are_the_runs():
+    # two draws of the Monte Carlo over D_out, 10.5 s each (the metrics start at 10 s)
+    bench = leaderboard.Benchmark(
+        "mc", "two draws", "monte_carlo_disturbance.toml", runs=2, overrides=("duration=10.5",)
+    )
+    row = leaderboard.run_benchmark(bench, "pid_depth", workers=2)
+    specs = leaderboard.benchmark_specs(bench, leaderboard._controller_overrides(bench, "pid_depth", []))
+    direct = [build.run(s.settings).metrics["rms_depth_error"] for s in specs]
+    assert row["runs"] == 2 and len(set(direct)) == 2  # two different draws
+    np.testing.assert_allclose(row["per_run_rms"], direct, rtol=1e-12)
+    assert row["rms_depth_error"] == pytest.approx(np.mean(direct), rel=1e-12)
+    assert row["rms_depth_error_worst"] == pytest.approx(max(direct), rel=1e-12)
+    assert row["verdict"] == "2/2 controlled"
