@@ -365,6 +365,14 @@ def _ratio(rms: float, bound_rms: float | None) -> str:
     return f"{rms / bound_rms:.2f}x"
 
 
+def merge(results: dict[str, Any], other: Mapping[str, Any]) -> dict[str, Any]:
+    """Adds ``other``'s bounds and rows to ``results`` (``other``'s win), benchmark by benchmark."""
+    results["bounds"].update(other.get("bounds", {}))
+    for key, rows in other.get("runs", {}).items():
+        results["runs"].setdefault(key, {}).update(rows)
+    return results
+
+
 def render(results: Mapping[str, Any]) -> str:
     """The leaderboard's markdown tables, one per benchmark."""
     lines: list[str] = []
@@ -515,6 +523,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--only", action="append", metavar="KEY", help="only these benchmarks (repeatable)")
     ap.add_argument("--no-bound", action="store_true", help="keep the stored bounds")
+    ap.add_argument(
+        "--merge",
+        action="append",
+        default=[],
+        type=pathlib.Path,
+        metavar="FILE",
+        help="add the rows and bounds of another results file (repeatable), then write the page",
+    )
+    ap.add_argument(
+        "--render",
+        action="store_true",
+        help="run nothing: write the page and figures from the stored results",
+    )
     ap.add_argument("--runs", type=int, default=None, help="Monte Carlo runs (default: the benchmark's)")
     ap.add_argument(
         "--workers", type=int, default=None, help="sweep-engine workers for Monte Carlo runs [one per core]"
@@ -527,8 +548,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     res_path = args.results or results_path()
     md_path = args.markdown or res_path.parent.parent / "leaderboard.md"
     results = load_results(res_path)
+    for other in args.merge:
+        merge(results, load_results(other))
     names = [args.add] if args.add else list(CONTROLLERS)
     benches = [b for b in BENCHMARKS if not args.only or b.key in args.only]
+    if args.render or args.merge:
+        benches = []
     if args.runs is not None:
         benches = [dataclasses.replace(b, runs=args.runs) if b.runs else b for b in benches]
     for bench in benches:
