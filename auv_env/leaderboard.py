@@ -373,6 +373,21 @@ def merge(results: dict[str, Any], other: Mapping[str, Any]) -> dict[str, Any]:
     return results
 
 
+def matched(row: Mapping[str, Any], b: Mapping[str, Any] | None) -> tuple[float, float | None]:
+    """(row RMS, bound RMS) over the same runs: the first k of both, k the fewer of the two counts.
+
+    A benchmark of several runs may hold rows and a bound over different numbers of its runs (a
+    row added later, a bound computed on fewer draws): the ratio compares like with like.
+    """
+    if not b:
+        return row["rms_depth_error"], None
+    r_runs, b_runs = row.get("per_run_rms"), b.get("per_run_rms")
+    if not r_runs or not b_runs or len(r_runs) == len(b_runs):
+        return row["rms_depth_error"], b["rms_depth_error"]
+    k = min(len(r_runs), len(b_runs))
+    return float(np.mean(r_runs[:k])), float(np.mean(b_runs[:k]))
+
+
 def render(results: Mapping[str, Any]) -> str:
     """The leaderboard's markdown tables, one per benchmark."""
     lines: list[str] = []
@@ -429,7 +444,7 @@ def render(results: Mapping[str, Any]) -> str:
             worst = f" (worst {_f(r['rms_depth_error_worst'])})" if "rms_depth_error_worst" in r else ""
             lines.append(
                 f"| `{name}` | {r['verdict']} | {_f(r['rms_depth_error'])}{worst} | "
-                f"{_ratio(r['rms_depth_error'], b_rms)} | {_ratio(r['rms_depth_error'], b_nom)} | "
+                f"{_ratio(*matched(r, b))} | {_ratio(r['rms_depth_error'], b_nom)} | "
                 f"{_f(r['max_depth_error'])} | "
                 f"{_f(r['control_effort'])} | "
                 f"{_f(100 * r['saturation_fraction'], 3)} | {_f(r['real_time_factor'])} | {st} |"

@@ -121,3 +121,11 @@ def test_a_sweep_benchmark_runs_on_the_sweep_engine_and_its_rows_are_the_runs():
     assert row["rms_depth_error"] == pytest.approx(np.mean(direct), rel=1e-12)
     assert row["rms_depth_error_worst"] == pytest.approx(max(direct), rel=1e-12)
     assert row["verdict"] == "2/2 controlled"
+
+
+def test_the_ratio_compares_the_same_runs():
+    bound = {"rms_depth_error": 0.15, "per_run_rms": [0.1, 0.2]}
+    row = {"rms_depth_error": 2.0, "per_run_rms": [1.0, 3.0, 2.0, 2.0]}
+    assert leaderboard.matched(row, bound) == (2.0, pytest.approx(0.15))  # the first two of each
+    assert leaderboard.matched({**row, "per_run_rms": [1.0, 3.0]}, bound) == (2.0, 0.15)
+    assert leaderboard.matched(row, None) == (2.0, None)
