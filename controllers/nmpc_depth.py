@@ -16,13 +16,27 @@ by one step.
 
 The future reference is the Taylor series of the reference's value and its three derivatives
 (what :class:`~auv_env.contracts.Reference` carries); for the paper's sine over a 3 s horizon it is
-within 2 cm of the true reference.
+within 2 cm of the true reference, but metres off over 12 s: ``reference_model = "harmonic"`` takes
+the reference as an offset plus a sinusoid whose frequency follows from the derivatives
+(omega^2 = -z_d(3) / z_d(1)), exact for a sine, the quadratic Taylor series for a constant or a ramp.
+
+Move blocking (``fine_steps``, ``move_block``): the first ``fine_steps`` steps have a fin move each,
+then one move per ``move_block`` steps, so that a long horizon keeps few fin variables.
 
 The disturbance is not known: an NDO (discrete disturbance observer) estimates a pitch moment
 D_out_hat from the one-step prediction error of the pitch rate,
 ``D_out_hat += ndo_gain (q_measured - q_predicted) / (dq/dD_out)``, which also absorbs what the
 model lacks (roll coupling, the speed loop's thrust). Over the horizon the estimate is held
 (``disturbance_model = "constant"``) or extrapolated with its filtered rate of change (``"ramp"``).
+
+``disturbance_model = "harmonic"`` assumes D_out = b(t) + sum_i a_i(t) sin(2 pi t / T_i + phi_i)
+with the periods T_i given (``disturbance_periods``, default the paper's 20, 30, 40 s: the family
+of the paper's D_out and of ``monte_carlo_disturbance``), the bias b and the amplitudes and
+phases unknown, drifting as random walks (``kf_bias_noise``, ``kf_harmonic_noise``). A linear
+Kalman filter on (b, and two states per harmonic, rotating at 2 pi / T_i) takes as its measurement
+the moment that explains the last step's pitch-rate prediction error (the step's mean, taken at
+its middle, ``kf_measurement_noise``), and predicts D_out over the horizon from its estimate. It
+knows nothing of when D_out starts or stops (it sees D_out only through the pitch rate).
 
 Signals: ``D_out_hat`` [N m], ``solve_time`` [s] (wall clock of the IPOPT call, logged with
 ``log_solve_time = true``: it is not reproducible, so it is off by default and absent),
@@ -78,6 +92,17 @@ class NmpcDepthSettings(ControllerSettings):
         disturbance_model: the estimate over the horizon: ``"constant"`` (held) or ``"ramp"``
             (extrapolated with its filtered rate of change).
         rate_filter: per-sample smoothing factor of that rate [-] (in (0, 1]).
+        disturbance_periods: ``"harmonic"`` only: the periods of D_out's harmonics, comma-separated
+            [s] (the paper's D_out family).
+        kf_bias_noise: ``"harmonic"``: process noise of the observer's bias [N m / s^0.5] (>= 0).
+        kf_harmonic_noise: ``"harmonic"``: process noise of each harmonic's two states
+            [N m / s^0.5] (>= 0).
+        kf_measurement_noise: ``"harmonic"``: standard deviation of one step's measured moment
+            [N m] (> 0).
+        move_block: steps per fin move after the first ``fine_steps`` (1: a move every step) (>= 1).
+        fine_steps: the first steps with a move each, when ``move_block`` > 1 (>= 0).
+        reference_model: the future reference: ``"taylor"`` (cubic Taylor series of the sample) or
+            ``"harmonic"`` (offset + sinusoid fitted to the sample's derivatives).
         max_iter: IPOPT iteration limit per sample (>= 1).
         tol: IPOPT tolerance (> 0).
         log_solve_time: whether to log each solve's wall-clock time as the signal ``solve_time``
