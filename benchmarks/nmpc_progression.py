@@ -1,0 +1,84 @@
+"""nmpc_depth on paper_case1_6dof_limited: RMS depth error (t >= 10 s) of one setting, and its speed.
+
+    python3 benchmarks/nmpc_progression.py [--duration S] [--oracle exact|post] [KEY=VALUE ...]
+
+KEY=VALUE are ``nmpc_depth`` settings (``controller.depth.KEY``), e.g. ``disturbance_model=harmonic
+horizon=60 fine_steps=10 move_block=5 reference_model=harmonic``. Prints one JSON line: the RMS and
+max depth error over t >= 10 s, the RMS over 10-50 s, the wall time and the real-time factor (noisy
+on a shared machine: pin it with ``taskset -c 0`` and compare runs made together).
+
+``--oracle`` is a diagnostic, not a controller: it replaces the observer's forecast with the true
+D_out over the horizon (``exact``: clairvoyant, including when D_out starts and stops; ``post``:
+exact, but only once D_out has started, zero before), to measure how much of the gap to the bound
+a better disturbance forecast could close. Those runs are not causal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from auv_env import paths
+from auv_env.disturbances import paper_disturbance
+from auv_env.scenario import build
+from auv_env.scenario.load import load_scenario
+from controllers import nmpc_depth
+
+
+def _oracle(kind: str) -> None:
+    src = paper_disturbance()
+
+    def forecast(self, t, tau):  # noqa: ANN001, ANN202 (replaces NmpcDepth._forecast)
+        if kind == "post" and t < src.t_start:
+            return np.zeros(len(tau))
+        return np.array([src.at(float(t + x)).d_out for x in tau])
+
+    nmpc_depth.NmpcDepth._forecast = forecast
+
+
+def main() -> None:
+    """Runs one setting and prints its numbers."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=100.0)
+    ap.add_argument("--oracle", choices=("exact", "post"), default=None)
+    ap.add_argument("settings", nargs="*", metavar="KEY=VALUE")
+    args = ap.parse_args()
+    if args.oracle:
+        _oracle(args.oracle)
+    over = [
+        "controller.depth.name=constant",
+        "controller.depth.name=nmpc_depth",
+        "controller.depth.sample_time=0.2",
+        f"duration={args.duration}",
+        *(f"controller.depth.{s}" for s in args.settings),
+    ]
+    sc = load_scenario(paths.scenarios_dir() / "paper_case1_6dof_limited.toml", over)
+    t0 = time.perf_counter()
+    r = build.run(sc.settings)
+    wall = time.perf_counter() - t0
+    t = np.asarray(r.columns["t"])
+    e = np.asarray(r.columns["z"]) - np.asarray(r.columns["z_ref"])
+    w, w2 = t >= 10.0, (t >= 10.0) & (t < 50.0)
+    if not w.any():
+        raise SystemExit(f"--duration {args.duration} s: the metrics window starts at 10 s")
+    print(
+        json.dumps(
+            {
+                "settings": args.settings,
+                "oracle": args.oracle,
+                "status": r.status,
+                "rms_depth_error": float(np.sqrt(np.mean(e[w] ** 2))),
+                "max_depth_error": float(np.max(np.abs(e[w]))),
+                "rms_10_50": float(np.sqrt(np.mean(e[w2] ** 2))),
+                "wall_s": wall,
+                "real_time_factor": args.duration / wall,
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
