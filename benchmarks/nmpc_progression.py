@@ -1,6 +1,8 @@
 """nmpc_depth on paper_case1_6dof_limited: RMS depth error (t >= 10 s) of one setting, and its speed.
 
-    python3 benchmarks/nmpc_progression.py [--duration S] [--oracle exact|post] [KEY=VALUE ...]
+    python3 benchmarks/nmpc_progression.py [--duration S] [--oracle exact|post]
+        [--series F.npz] [KEY=VALUE ...]
+    python3 benchmarks/nmpc_progression.py --plot OUT.png F.npz=LABEL ...
 
 KEY=VALUE are ``nmpc_depth`` settings (``controller.depth.KEY``), e.g. ``disturbance_model=harmonic
 horizon=60 fine_steps=10 move_block=5 reference_model=harmonic``. Prints one JSON line: the RMS and
@@ -39,13 +41,43 @@ def _oracle(kind: str) -> None:
     nmpc_depth.NmpcDepth._forecast = forecast
 
 
+def plot(out: str, items: list[str]) -> None:
+    """The depth error of saved runs (``F.npz=LABEL``) over time, the last one in black."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(10, 4.2), constrained_layout=True)
+    for i, item in enumerate(items):
+        path, _, label = item.partition("=")
+        d = np.load(path)
+        last = i == len(items) - 1
+        ax.plot(d["t"], d["e"], label=label, color="k" if last else None, lw=1.4 if last else 1.0)
+    ax.axvspan(20, 40, color="0.9", zorder=0, label="D_out acts")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("depth error z - z_d [m]")
+    ax.set_title(
+        "nmpc_depth on paper_case1_6dof_limited (RMS over t >= 10 s; bound 0.203 m, fin-only 0.274 m)"
+    )
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.set_xlim(0, float(d["t"][-1]))
+    fig.savefig(out, dpi=110)
+
+
 def main() -> None:
     """Runs one setting and prints its numbers."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=100.0)
     ap.add_argument("--oracle", choices=("exact", "post"), default=None)
+    ap.add_argument("--series", default=None, help="save t and the depth error here (.npz)")
+    ap.add_argument("--plot", default=None, metavar="OUT.png", help="plot saved series (F.npz=LABEL ...)")
     ap.add_argument("settings", nargs="*", metavar="KEY=VALUE")
     args = ap.parse_args()
+    if args.plot:
+        plot(args.plot, args.settings)
+        return
     if args.oracle:
         _oracle(args.oracle)
     over = [
@@ -64,6 +96,8 @@ def main() -> None:
     w, w2 = t >= 10.0, (t >= 10.0) & (t < 50.0)
     if not w.any():
         raise SystemExit(f"--duration {args.duration} s: the metrics window starts at 10 s")
+    if args.series:
+        np.savez(args.series, t=t, e=e)
     print(
         json.dumps(
             {
