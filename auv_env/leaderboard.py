@@ -396,7 +396,17 @@ def render(results: Mapping[str, Any]) -> str:
         b = results["bounds"].get(bench.key)
         n_runs = b.get("runs") if b else next(iter(rows.values()), {}).get("runs")
         lines += [f"### {bench.label}", ""]
-        src = f"`scenarios/{bench.scenario}`" + (f", its first {n_runs} runs (means)" if bench.runs else "")
+        src = f"`scenarios/{bench.scenario}`"
+        if bench.runs:
+            counts = sorted({r.get("runs") for r in rows.values()} - {None})
+            if b and bench.bound and counts != [b.get("runs")]:
+                src += (
+                    f": each row over the draws its verdict column counts ({' or '.join(map(str, counts))}), "
+                    f"means; the bound over the first {b.get('runs')} draws, and RMS / bound over those "
+                    "same draws"
+                )
+            else:
+                src += f", its first {counts[-1] if counts else n_runs} draws (means)"
         if not rows and not b:
             lines += [
                 "Not in this generation of the page (the runs did not fit its time): "
