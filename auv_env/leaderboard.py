@@ -215,18 +215,22 @@ def _row(
     }
 
 
-def run_sweep(specs: Sequence[Any], workers: int | None = None) -> list[dict[str, Any]]:
+def run_sweep(
+    specs: Sequence[Any], workers: int | None = None, run_timeout: float | None = None
+) -> list[dict[str, Any]]:
     """The rows of the runs of a sweep, run by the sweep engine (:func:`auv_env.batch.run_many`).
 
     The runs go to a temporary folder on the engine's workers (one per core by default), as
     ``auv sweep`` runs them; each row is read back from the run's ``summary.json`` and time series.
+    ``run_timeout``: every run's wall-clock limit [s] (default: the engine's, from its predicted
+    cost); a run past it fails (``diverged``, its error kept in the row).
     """
     import tempfile
 
     from auv_env import batch, outputs
 
     with tempfile.TemporaryDirectory(prefix="leaderboard-") as tmp:
-        batch.run_many(list(specs), tmp, workers=workers, progress=False)
+        batch.run_many(list(specs), tmp, workers=workers, progress=False, run_timeout=run_timeout)
         rows = []
         for spec in specs:
             d = outputs.run_dir(tmp, spec.run_id)
@@ -234,16 +238,17 @@ def run_sweep(specs: Sequence[Any], workers: int | None = None) -> list[dict[str
             cols = outputs.read_timeseries(d) if (d / outputs.TIMESERIES).exists() else None
             m = {k: _from_json(v) for k, v in (summ.get("metrics") or {}).items()}
             m = {k: m.get(k, math.nan) for k in METRIC_KEYS}
-            rows.append(
-                _row(
-                    spec.settings,
-                    summ["status"],
-                    cols,
-                    m,
-                    _from_json(summ.get("wall_time_s")),
-                    _from_json(summ.get("real_time_factor")),
-                )
+            row = _row(
+                spec.settings,
+                summ["status"],
+                cols,
+                m,
+                _from_json(summ.get("wall_time_s")),
+                _from_json(summ.get("real_time_factor")),
             )
+            if summ["status"] != "ok":
+                row["error"] = str(summ.get("error"))
+            rows.append(row)
     return rows
 
 
@@ -253,6 +258,7 @@ def run_benchmark(
     extra: Sequence[str] = (),
     keep: pathlib.Path | None = None,
     workers: int | None = None,
+    run_timeout: float | None = None,
 ) -> dict[str, Any]:
     """Every run of ``bench`` with depth controller ``name``; the mean of each number over the runs.
 
@@ -263,10 +269,10 @@ def run_benchmark(
     if bench.runs is None:
         runs = [run_one(benchmark_settings(bench, over)[0], keep / f"{name}.parquet" if keep else None)]
     else:  # a sweep: on the sweep engine's workers
-        runs = run_sweep(benchmark_specs(bench, over), workers)
+        runs = run_sweep(benchmark_specs(bench, over), workers, run_timeout)
     out: dict[str, Any] = {"runs": len(runs)}
     for k in runs[0]:
-        if k in ("status", "verdict"):
+        if k in ("status", "verdict", "error"):
             continue
         vals = np.array([r[k] for r in runs], dtype=float)
         out[k] = float(np.mean(vals))
@@ -275,6 +281,9 @@ def run_benchmark(
     verdicts = [r["verdict"] for r in runs]
     out["verdict"] = verdicts[0] if len(runs) == 1 else verdict_counts(verdicts)
     out["per_run_rms"] = [r["rms_depth_error"] for r in runs]
+    errors = sorted({r["error"] for r in runs if "error" in r})
+    if errors:
+        out["errors"] = errors
     return out
 
 
@@ -566,6 +575,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--workers", type=int, default=None, help="sweep-engine workers for Monte Carlo runs [one per core]"
     )
     ap.add_argument(
+        "--run-timeout", type=float, default=None, help="wall-clock limit of each Monte Carlo run [s]"
+    )
+    ap.add_argument(
         "--results", type=pathlib.Path, default=None, help="results file [docs/leaderboard/results.json]"
     )
     ap.add_argument("--markdown", type=pathlib.Path, default=None, help="markdown file [docs/leaderboard.md]")
@@ -587,7 +599,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             results["bounds"][bench.key] = bound_benchmark(bench, keep)
             print(f"bound {bench.key}: {results['bounds'][bench.key]['rms_depth_error']:.4g} m", flush=True)
         for name in names:
-            row = run_benchmark(bench, name, args.settings, keep, args.workers)
+            row = run_benchmark(bench, name, args.settings, keep, args.workers, args.run_timeout)
             results["runs"].setdefault(bench.key, {})[name] = row
             print(f"{bench.key} {name}: rms {row['rms_depth_error']:.4g} m, {row['verdict']}", flush=True)
             save(results, res_path)
