@@ -3,6 +3,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 
 from auv_env import leaderboard
@@ -20,12 +21,56 @@ TINY = [
 ]
 
 
-def test_verdicts():
-    assert leaderboard.verdict("ok", 0.5, 0.3) == "controlled"
-    assert leaderboard.verdict("ok", 5.1, 0.3) == "lost"
-    assert leaderboard.verdict("ok", 0.5, math.radians(61)) == "lost"
-    assert leaderboard.verdict("ok", math.nan, 0.3) == "lost"
-    assert leaderboard.verdict("failed", 0.5, 0.3) == "diverged"
+def _columns(err: float, pitch: float, broached: float = 0.0) -> dict[str, np.ndarray]:
+    t = np.arange(0.0, 20.0, 0.5)
+    late = t >= 10.0
+    return {
+        "t": t,
+        "z": 5.0 + np.where(late, err, 9.0),  # a 9 m error before t = 10 s does not count
+        "z_ref": np.full_like(t, 5.0),
+        "theta": np.where(late, pitch, 1.5),
+        "env.broached": np.where(t == 15.0, broached, 0.0),
+    }
+
+
+def test_rows_take_the_verdict_of_auv_env_verdict():
+    def row(status, cols, settings=None):
+        return leaderboard._row(settings or {}, status, cols, {"rms_depth_error": 0.1}, 1.0, 2.0)
+
+    assert row("ok", _columns(0.5, 0.3))["verdict"] == "controlled"
+    assert row("ok", _columns(5.1, 0.3))["verdict"] == "lost"
+    assert row("ok", _columns(0.5, math.radians(61)))["verdict"] == "lost"
+    assert row("ok", _columns(0.5, 0.3, broached=1.0))["verdict"] == "surfaced"
+    allowed = {"environment": {"allow_surfacing": True}}
+    assert row("ok", _columns(0.5, 0.3, broached=1.0), allowed)["verdict"] == "controlled"
+    # the scenario's own thresholds ([verdict]) are used
+    assert row("ok", _columns(5.1, 0.3), {"verdict": {"max_depth_error": 6.0}})["verdict"] == "controlled"
+    assert row("failed", None)["verdict"] == "diverged"
+    r = row("ok", _columns(0.5, 0.3))
+    assert r["max_abs_theta"] == pytest.approx(0.3) and r["max_depth_error"] != r["max_depth_error"]  # NaN
+    assert leaderboard.verdict_counts(["controlled", "surfaced", "controlled", "lost"]) == (
+        "2/4 controlled, 1 lost, 1 surfaced"
+    )
+
+
+def test_the_wave_benchmarks_are_in_the_set_without_a_bound():
+    keys = {b.key: b for b in leaderboard.BENCHMARKS}
+    for key in ("waves_depth_hold", "near_surface_transit", "monte_carlo_waves"):
+        assert not keys[key].bound
+    assert keys["monte_carlo_waves"].runs == keys["monte_carlo"].runs == 16
+    text = leaderboard.render({"bounds": {}, "runs": {"waves_depth_hold": {"pid_depth": _ROW}}})
+    assert leaderboard.NO_BOUND_REASON in text
+
+
+_ROW = {
+    "runs": 1,
+    "verdict": "controlled",
+    "rms_depth_error": 0.1,
+    "max_depth_error": 0.2,
+    "control_effort": 1.0,
+    "saturation_fraction": 0.0,
+    "real_time_factor": 3.0,
+}
 
 
 def test_rows_are_the_runs_and_a_controller_is_added_by_one_command(tmp_path, monkeypatch):
@@ -61,3 +106,26 @@ def test_each_controller_runs_on_its_own_defaults():
     ctrl = leaderboard.benchmark_settings(bench, over)[0]["controller"]
     assert ctrl["name"] == "atsmc_ndo_sat"
     assert (ctrl["k1"], ctrl["h3"], ctrl["k2"]) == (0.85, 7.0, 0.4)
+
+
+def test_a_sweep_benchmark_runs_on_the_sweep_engine_and_its_rows_are_the_runs():
+    # two draws of the Monte Carlo over D_out, 10.5 s each (the metrics start at 10 s)
+    bench = leaderboard.Benchmark(
+        "mc", "two draws", "monte_carlo_disturbance.toml", runs=2, overrides=("duration=10.5",)
+    )
+    row = leaderboard.run_benchmark(bench, "pid_depth", workers=2)
+    specs = leaderboard.benchmark_specs(bench, leaderboard._controller_overrides(bench, "pid_depth", []))
+    direct = [build.run(s.settings).metrics["rms_depth_error"] for s in specs]
+    assert row["runs"] == 2 and len(set(direct)) == 2  # two different draws
+    np.testing.assert_allclose(row["per_run_rms"], direct, rtol=1e-12)
+    assert row["rms_depth_error"] == pytest.approx(np.mean(direct), rel=1e-12)
+    assert row["rms_depth_error_worst"] == pytest.approx(max(direct), rel=1e-12)
+    assert row["verdict"] == "2/2 controlled"
+
+
+def test_the_ratio_compares_the_same_runs():
+    bound = {"rms_depth_error": 0.15, "per_run_rms": [0.1, 0.2]}
+    row = {"rms_depth_error": 2.0, "per_run_rms": [1.0, 3.0, 2.0, 2.0]}
+    assert leaderboard.matched(row, bound) == (2.0, pytest.approx(0.15))  # the first two of each
+    assert leaderboard.matched({**row, "per_run_rms": [1.0, 3.0]}, bound) == (2.0, 0.15)
+    assert leaderboard.matched(row, None) == (2.0, None)
