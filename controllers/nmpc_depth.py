@@ -182,7 +182,8 @@ class NmpcDepth(Controller):
         assert isinstance(settings, NmpcDepthSettings)
         s = settings
         n, h = s.horizon, s.sample_time
-        model = vplane.PlaneModel("mujoco6dof", self.vehicle.params)  # the scenario's vehicle, its overrides included
+        # the scenario's vehicle, its plant.overrides included
+        model = vplane.PlaneModel("mujoco6dof", self.vehicle.params)
         step = model.rk4(h, s.substeps)
         x = ca.SX.sym("x", vplane.NX)
         a = ca.SX.sym("a", vplane.NA)
