@@ -3,13 +3,14 @@
 ``gymnasium.make("auv_testbed/DepthTracking-v0", scenario="scenarios/paper_case1_6dof_limited.toml")``
 takes everything from the file: the plant (``mujoco6dof`` or ``reduced3``) with its vehicle
 overrides and actuator limits, the initial state, the depth, heading and speed references, the
-disturbances, the measurement noise, the seed and the duration. An episode is the scenario's run,
+disturbances, the sensors and measurement noise, the seed and the duration. An episode is the scenario's run,
 one environment step per control period (default: the scenario controller's sample time), timed
 exactly as :func:`auv_env.runner.run_closed_loop` times a run (the disturbance is sampled every
 physics step, the action held over the period), so that with the same actions the environment and
 ``auv run`` give the same numbers bit for bit.
 
-- Observation (Box, float64, 16): what the vehicle measures, with the scenario's noise (depth [m],
+- Observation (Box, float64, 16): what the vehicle measures, through the scenario's ``[sensors]``
+  (:mod:`auv_env.sensors`: noise, bias, lag, sample rate) and its white ``[noise]`` (depth [m],
   depth rate [m/s], phi, theta, psi [rad], u, v, w [m/s], p, q, r [rad/s]), then the reference
   (z_d [m], z_d' [m/s], z_d'' [m/s^2], psi_d [rad], u_d [m/s]); names in :data:`OBSERVATION`.
 - Action (Box, float64): ``channels="all"``: (delta_s [rad], delta_r [rad], thrust [N]) within the
@@ -27,9 +28,9 @@ physics step, the action held over the period), so that with the same actions th
 N environments in one call: ``gymnasium.make_vec("auv_testbed/DepthTracking-v0", num_envs=N,
 vectorization_mode="vector_entry_point", scenario=...)`` (:mod:`auv_env.gym_vector`, the batch engine).
 
-Seeds: ``reset(seed=s)`` seeds the noise and the stochastic disturbances exactly as ``auv run`` with
-``seed = s``; the first reset without a seed uses the scenario's seed; later resets without a seed
-draw a new one from the environment's generator.
+Seeds: ``reset(seed=s)`` seeds the sensors, the noise and the stochastic disturbances exactly as
+``auv run`` with ``seed = s``; the first reset without a seed uses the scenario's seed; later resets
+without a seed draw a new one from the environment's generator.
 """
 
 from __future__ import annotations
@@ -175,7 +176,7 @@ class DepthTrackingEnv(gymnasium.Env):
         self._heading_ref = objs.heading_ref or Constant(float(objs.initial.euler[2]))
         self._speed_ref = objs.speed_ref or Constant(float(objs.initial.nu[0]))
         self._disturbance = objs.disturbance
-        self._noise_std = objs.noise.std() if objs.noise is not None else None
+        self._sensing = build.make_sensors(self.settings)  # the runner's sensor layer and [noise]
         self._scenario_seed = objs.seed
         from controllers.base import vehicle_thrust
 
@@ -195,15 +196,10 @@ class DepthTrackingEnv(gymnasium.Env):
 
     # ------------------------------------------------------------------------------------------
     def _measure(self, state: PlantState, t: float) -> tuple[Any, Any]:
-        """The measurement (noise drawn as the runner draws it) and the reference sample at ``t``."""
+        """The measurement (the sensor layer, drawn as the runner draws it) and the reference at ``t``."""
         from auv_env.contracts import Measurement, Reference
 
-        meas = Measurement.from_state(state)
-        if self._noise_std is not None:
-            vals = np.array(meas.as_tuple()[1:]) + self._noise_std * self._noise_rng.standard_normal(
-                len(self._noise_std)
-            )
-            meas = Measurement(meas.t, *(float(v) for v in vals))
+        meas = self._sensing.measure(self.plant, Measurement.from_state(state))
         zr, hr, sr = self._depth_ref.at(t), self._heading_ref.at(t), self._speed_ref.at(t)
         ref = Reference(
             depth=zr.value,
@@ -240,7 +236,8 @@ class DepthTrackingEnv(gymnasium.Env):
         else:
             episode_seed = int(self.np_random.integers(2**63 - 1))
         self._resets += 1
-        self._noise_rng, dist_rng = _seed_rngs(episode_seed)
+        noise_rng, dist_rng = _seed_rngs(episode_seed)
+        self._sensing.reset(noise_rng, episode_seed)
         if self._disturbance is not None:
             self._disturbance.reset(dist_rng)
         self._state = self.plant.reset(self._initial)

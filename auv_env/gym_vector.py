@@ -28,12 +28,13 @@ seed and actions, bit for bit (tested against Gymnasium's ``SyncVectorEnv`` over
   after a reset ``t`` and ``seed``. The wording of a ``diverged`` reason is the batch plant's.
 - ``render_mode="rgb_array"``: ``render()`` gives a tuple of N frames.
 
-The sea. :class:`~auv_env.plants.batched.MujocoBatch` does not read the plugin's environment block
-yet (free surface, waves, sea floor), so a 6-DOF scenario with the sea (``environment.surface``
-true, a finite ``environment.floor_depth`` or waves) runs as N single environments stepped in a
-loop (``engine="loop"``: the same numbers, at the single env's speed). ``engine="batch"`` asks for
-the batch engine and raises for such a scenario; ``engine="auto"`` (default) chooses, and takes
-the loop for N = 1 too (one vehicle is faster on the single env's own path).
+Sensors. The batch engine measures the true state plus the white ``[noise]``; a scenario whose
+``[sensors]`` are not all ideal (:mod:`auv_env.sensors`: bias, lag, sample rate, sensor noise) runs
+as N single environments stepped in a loop (``engine="loop"``: the same numbers, at the single
+env's speed). ``engine="batch"`` asks for the batch engine and raises for such a scenario, naming
+it and the sensors; ``engine="auto"`` (default) chooses, and takes the loop for N = 1 too (one
+vehicle is faster on the single env's own path). (:func:`sea_reason` is kept for the sea, which
+the batch plant now reads: it never asks for the loop.)
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ from auv_env.gym_env import DepthTrackingEnv, helper_controller
 from auv_env.plants.batched import LoopPlant, MujocoBatch
 from controllers import batched
 
-__all__ = ["DepthTrackingVectorEnv", "sea_reason"]
+__all__ = ["DepthTrackingVectorEnv", "sea_reason", "sensors_reason"]
 
 #: engine option values
 ENGINES = ("auto", "batch", "loop")
@@ -72,6 +73,21 @@ def sea_reason(settings: Mapping[str, Any]) -> str | None:
     Every scenario can be batched since the batch plant reads the sea (free surface, floor, waves).
     """
     return None
+
+
+def sensors_reason(sensing: Any) -> str | None:
+    """Why a scenario's sensors need the one-env loop (None: every slot ideal, the batch engine can).
+
+    Args:
+        sensing: the scenario's sensor layer (:func:`auv_env.scenario.build.make_sensors`).
+
+    The batch engine measures the true state plus the white ``[noise]`` only; a non-ideal sensor
+    (noise, bias, lag, sample rate of :mod:`auv_env.sensors`) is stepped by the single env.
+    """
+    if not sensing.sensors:
+        return None
+    slots = ", ".join(f"sensors.{slot}.kind = {s.kind!r}" for slot, s in sensing.sensors.items())
+    return f"{slots} not ideal (the batch engine measures the true state and [noise] only)"
 
 
 # ------------------------------------------------------------------------------------------
@@ -173,7 +189,9 @@ class _Batch:
         self.channels, self.weights, self.limits = proto.channels, proto.weights, proto.limits
         self.low, self.high = proto.action_space.low, proto.action_space.high
         self.initial = proto._initial
-        self.noise_std = proto._noise_std
+        assert not proto._sensing.sensors, "non-ideal sensors: the loop engine steps them"
+        noise = proto._sensing.noise
+        self.noise_std = noise.std() if noise is not None else None
         if s["plant"]["kind"] == "mujoco6dof":
             self.plant: Any = MujocoBatch([proto.plant] * n, threads=threads)
             self._loop = False
@@ -461,9 +479,9 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         overrides, channels, control_period, reward_weights, loss_limits, render_mode, render_size,
             camera: as :class:`~auv_env.gym_env.DepthTrackingEnv` (the same checks and messages).
         autoreset_mode: an :class:`gymnasium.vector.AutoresetMode` or its value (default NEXT_STEP).
-        engine: ``"auto"`` (the batch engine unless the scenario has the sea or N = 1, where
-            the single env is faster), ``"batch"`` (raises for a scenario with the sea) or
-            ``"loop"`` (N single envs in a loop).
+        engine: ``"auto"`` (the batch engine unless the scenario's sensors are not all ideal or
+            N = 1, where the single env is faster), ``"batch"`` (raises for a scenario with
+            non-ideal sensors) or ``"loop"`` (N single envs in a loop).
         threads: rollout threads of the 6-DOF batch (1: the calling thread).
 
     Raises:
@@ -514,7 +532,7 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         proto = DepthTrackingEnv(scenario, overrides=overrides, **kwargs)
         self.num_envs = n = int(num_envs)
         self.settings = proto.settings
-        why = sea_reason(proto.settings)
+        why = sea_reason(proto.settings) or sensors_reason(proto._sensing)
         if engine == "batch" and why is not None:
             raise ValueError(f"engine = 'batch' cannot step scenario {_name(scenario)}: {why}")
         # one env: the single env's own loop is faster (as the batch engine's min_batch)

@@ -16,6 +16,7 @@ from auv_env.scenario.load import load_scenario
 from controllers.policy import linear_depth_feedback, linear_feedback
 
 LIMITED = "scenarios/paper_case1_6dof_limited.toml"
+SENSORS = "scenarios/sensors_realistic.toml"
 #: 10 s of the limited Case 1 with half the paper's D_out from 2 s, noise and a Gauss-Markov current
 NOISY = [
     "duration=10.0",
@@ -300,3 +301,42 @@ def test_the_readme_example_runs():
     ns["env"].close()
     assert ns["obs"].shape == (8, 16) and ns["infos"]["reward_parts"]["_depth"].all()
     ns["vec"].close()
+
+
+def test_non_ideal_sensors_give_the_measurements_and_commands_of_auv_run_bit_for_bit():
+    """sensors_realistic (pressure, IMU, DVL with noise, bias, lag, rates): env == auv run exactly."""
+    from controllers.policy import Policy
+
+    short = ["duration=2.0"]
+    seen = []
+
+    def recording(obs):
+        seen.append(np.array(obs))
+        return linear_feedback(obs)
+
+    objs = build.make_run(load_scenario(SENSORS, short).settings)
+    assert objs.sensors is not None and set(objs.sensors.sensors) == {"depth", "attitude", "velocity"}
+    objs.controller = Policy.wrap(recording, sample_time=0.01)
+    result = objs.run()
+    assert result.status == "ok" and len(result.t) == 200
+    env = gymnasium.make(ENV_ID, scenario=SENSORS, overrides=short, control_period=0.01)
+    obs, _ = env.reset()
+    observed, applied, zs = [obs], [], []
+    while True:
+        zs.append(env.unwrapped.plant.state.position_ned[2])
+        obs, _, terminated, truncated, info = env.step(linear_feedback(obs))
+        applied.append(info["applied"])
+        if terminated or truncated:
+            break
+        observed.append(obs)
+    np.testing.assert_array_equal(np.array(observed), np.array(seen))
+    applied = np.array(applied)
+    for i, c in enumerate(("delta_s", "delta_r", "thrust")):
+        np.testing.assert_array_equal(applied[:, i], result.columns[c])
+    np.testing.assert_array_equal(zs, result.columns["z"])
+    # the sensors are in the observation: the depth reads the true z + 5 cm bias at t = 0 (no lag yet,
+    # noise 2 cm), and holds between the pressure sensor's 10 Hz samples
+    depth = np.array(observed)[:, 0]
+    assert abs(depth[0] - (4.0 + 0.05)) < 5 * 0.02 and depth[0] != 4.05
+    np.testing.assert_array_equal(depth[0:10], depth[0])
+    assert depth[10] != depth[9]

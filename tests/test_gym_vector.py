@@ -214,3 +214,22 @@ def test_bad_options_and_calls_are_named():
     vec.step(np.zeros((2, 3)))  # one step: both truncated
     with pytest.raises(RuntimeError, match=r"autoreset_mode DISABLED: envs \[0, 1\] ended; reset them"):
         vec.step(np.zeros((2, 3)))
+
+
+def test_non_ideal_sensors_step_the_single_envs_and_equal_sync_vector_env():
+    # sensors_realistic: pressure sensor, IMU, DVL with bias, lag and sample rates (auv_env.sensors)
+    kw = dict(scenario="scenarios/sensors_realistic.toml", overrides=["duration=0.1"], channels="depth")
+    vec, sync = _pair(2, AutoresetMode.NEXT_STEP, **kw)
+    assert vec.unwrapped.engine == "loop"
+    assert _compare(vec, sync, 12, seed=0) == 2
+    with pytest.raises(
+        ValueError,
+        match=r"engine = 'batch' cannot step scenario scenarios/sensors_realistic.toml: "
+        r"sensors.depth.kind = 'pressure', sensors.attitude.kind = 'imu', sensors.velocity.kind = 'dvl' "
+        r"not ideal \(the batch engine measures the true state and \[noise\] only\)",
+    ):
+        DepthTrackingVectorEnv(2, engine="batch", **kw)
+    # the same scenario on ideal sensors keeps the batch engine
+    ideal = [f"sensors.{s}.kind=ideal" for s in ("depth", "attitude", "velocity")]
+    on_batch = DepthTrackingVectorEnv(2, **{**kw, "overrides": ["duration=0.1", *ideal]})
+    assert on_batch.engine == "batch"
