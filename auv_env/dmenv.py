@@ -8,8 +8,9 @@ engine plugin included).
 
 ``make_environment(scenario="scenarios/paper_case1_6dof_limited.toml")`` builds it from a scenario
 file (a ``mujoco6dof`` one): timestep, integrator, vehicle overrides, fin limit and servo dynamics,
-initial state, depth reference, disturbances (sampled every physics step), measurement noise, seed
-and duration. For Gymnasium, see :mod:`auv_env.gym_env`.
+initial state, depth reference, disturbances (sampled every physics step), sensors (the
+``[sensors]`` slots of :mod:`auv_env.sensors`, read from the model's MuJoCo sensors) and white
+measurement noise, seed and duration. For Gymnasium, see :mod:`auv_env.gym_env`.
 """
 
 from __future__ import annotations
@@ -24,14 +25,14 @@ from dm_control.rl import control
 from dm_env import specs
 
 from auv_env import model as model_lib
-from auv_env.contracts import InitialState
-from auv_env.disturbances import NOISE_CHANNELS as _NOISE_ORDER
+from auv_env.contracts import InitialState, Measurement
 from auv_env.disturbances import DisturbanceSource, MeasurementNoise
 from auv_env.physics import VehiclePhysics
+from auv_env.sensors import Sensing
 from auv_env.vehicle import Vehicle, load_vehicle
 
-#: observation keys the measurement noise acts on -> their channels (``disturbances.NOISE_CHANNELS``)
-_NOISY = {
+#: observation keys of the measurement -> their channels (``auv_env.contracts.Measurement`` fields)
+_MEASURED = {
     "depth": ("depth",),
     "depth_rate": ("depth_rate",),
     "attitude": ("phi", "theta", "psi"),
@@ -117,9 +118,12 @@ class DepthTrackingTask(control.Task):
             the vehicle's, from its model file.
         thrust_range: action bounds for thrust [N]; None: the vehicle's ``thrust_min``, ``thrust_max``.
         disturbance: a disturbance source applied every physics step (None: none).
-        noise: measurement noise added to the observations (None: none).
-        seed: seeds the noise and stochastic disturbances of the first episode as ``auv run`` with
-            this seed does; later episodes use seeds derived from it.
+        noise: white measurement noise added to the observations after the sensors (None: none).
+        sensors: the sensor layer (:class:`auv_env.sensors.Sensing`, e.g.
+            :func:`auv_env.scenario.build.make_sensors`; None: ideal sensors); as in the runner, its
+            own noise is replaced by ``noise``.
+        seed: seeds the sensors, the noise and stochastic disturbances of the first episode as
+            ``auv run`` with this seed does; later episodes use seeds derived from it.
         vehicle: the vehicle (its limits, trim state and nominal thrust); None: the default vehicle.
     """
 
@@ -133,6 +137,7 @@ class DepthTrackingTask(control.Task):
         noise: MeasurementNoise | None = None,
         seed: int = 0,
         vehicle: Vehicle | None = None,
+        sensors: Sensing | None = None,
     ):
         vehicle = vehicle if vehicle is not None else load_vehicle()
         self.vehicle = vehicle
@@ -144,10 +149,10 @@ class DepthTrackingTask(control.Task):
         self._thrust_range = (float(thrust_range[0]), float(thrust_range[1]))
         self._nominal = vehicle.nominal_command().as_array()
         self._disturbance = disturbance
-        self._noise = noise
+        self._sensing = Sensing(sensors.sensors if sensors is not None else None, noise)
         self._seed = int(seed)
         self._episode = 0
-        self._noise_rng: np.random.Generator | None = None
+        self._started = False
 
     def initialize_episode(self, physics: AUVPhysics) -> None:
         """Puts the vehicle in the initial state (paper frames) with the nominal thrust; seeds the episode."""
@@ -159,7 +164,9 @@ class DepthTrackingTask(control.Task):
             else int(np.random.SeedSequence((self._seed, self._episode)).generate_state(1)[0])
         )
         self._episode += 1
-        self._noise_rng, dist_rng = _seed_rngs(seed)
+        noise_rng, dist_rng = _seed_rngs(seed)
+        self._sensing.reset(noise_rng, seed)
+        self._started = True
         if self._disturbance is not None:
             self._disturbance.reset(dist_rng)
         physics.set_disturbance(self._disturbance)
@@ -184,21 +191,18 @@ class DepthTrackingTask(control.Task):
     def get_observation(self, physics: AUVPhysics) -> collections.OrderedDict:
         """Depth [m], depth rate [m/s], depth reference [m], attitude [rad], body velocities and rates.
 
-        The measured entries carry the measurement noise (if any).
+        The measured entries are the sensors' readings (:mod:`auv_env.sensors`: the true state for
+        ideal sensors) with the white measurement noise (if any), drawn as the runner draws them.
         """
         row = physics.state_row()
-        obs = collections.OrderedDict(
-            depth=np.array([row[3]]),
-            depth_rate=np.array([row[21]]),
-            depth_ref=np.array([self._depth_ref(physics.data.time)]),
-            attitude=np.array(row[4:7]),
-            body_velocity=np.array(row[7:10]),
-            body_rates=np.array(row[10:13]),
-        )
-        if self._noise is not None and self._noise_rng is not None:
-            noise = dict(zip(_NOISE_ORDER, self._noise.sample(self._noise_rng)))
-            for key, chans in _NOISY.items():
-                obs[key] = obs[key] + np.array([noise[c] for c in chans])
+        meas = Measurement(row[0], row[3], row[21], *row[4:13])  # the true state
+        if self._started:
+            meas = self._sensing.measure(physics.vehicle_physics, meas)
+        obs: collections.OrderedDict = collections.OrderedDict()
+        for key, chans in _MEASURED.items():
+            obs[key] = np.array([getattr(meas, c) for c in chans])
+            if key == "depth_rate":
+                obs["depth_ref"] = np.array([self._depth_ref(physics.data.time)])
         return obs
 
     def get_reward(self, physics: AUVPhysics) -> float:
@@ -223,7 +227,7 @@ def make_environment(
         scenario: a scenario file (path) or a loaded :class:`~auv_env.scenario.load.Scenario` (load
             one with ``--set``-style overrides through ``load_scenario(path, overrides)``) of the
             ``mujoco6dof`` plant; it sets the timestep, integrator, vehicle overrides, actuators,
-            initial state, depth reference, disturbances, noise, seed and, unless given, the control
+            initial state, depth reference, disturbances, sensors, noise, seed and, unless given, the control
             period (the controller's sample time) and the time limit (the duration). None: the
             keyword defaults below, and the vehicle's own fin limit and thrust limits.
         control_period: one environment step [s] (default 0.05 s without a scenario).
@@ -275,6 +279,7 @@ def make_environment(
                 noise=objs.noise,
                 seed=objs.seed,
                 vehicle=_resolved(vehicle, overrides),
+                sensors=objs.sensors,
             )
     control_period = 0.05 if control_period is None else control_period
     time_limit = 100.0 if time_limit is None else time_limit

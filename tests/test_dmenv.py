@@ -1,5 +1,7 @@
 """The dm_env environment built from a scenario: the vehicle's limits, the disturbance, the noise."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -62,3 +64,30 @@ def test_only_the_6dof_plant():
         ValueError, match=r"plant.kind = 'reduced3': the dm_env environment needs \"mujoco6dof\""
     ):
         make_environment(scenario="scenarios/paper_case1.toml")
+
+
+def test_the_observation_is_the_sensor_layers_reading():
+    # a pressure sensor with a 5 cm bias and a 0.1 s lag: the first sample is the true depth + bias
+    # (the lag starts at the first reading), later ones the first-order lag of the MuJoCo pressure
+    # sensor's depth, behind the rising vehicle; the ideal IMU and DVL slots read the true state
+    over = ["duration=0.2", "sensors.depth.kind=pressure", "sensors.depth.depth_bias=0.05"]
+    over.append("sensors.depth.tau=0.1")
+    env = make_environment(scenario=load_scenario(LIMITED, over))
+    ts = env.reset()
+    assert ts.observation["depth"][0] == 4.0 + 0.05
+    y, decay = 4.0, math.exp(-0.01 / 0.1)  # the lag state; one control period is 0.01 s
+    for _ in range(5):
+        ts = env.step([0.1, 0.0, 3.86])
+        row = env.physics.state_row()
+        assert row[3] < 4.0  # rising
+        y = row[3] + decay * (y - row[3])  # y_k = x_k + exp(-h/tau) (y_k-1 - x_k)
+        assert ts.observation["depth"][0] == pytest.approx(y + 0.05, abs=1e-12)
+        assert ts.observation["depth"][0] > row[3] + 0.05 + 1e-6  # behind the rising vehicle
+        np.testing.assert_array_equal(ts.observation["attitude"], row[4:7])
+        np.testing.assert_array_equal(ts.observation["body_velocity"], row[7:10])
+    # without the lag, every sample is the true depth + bias
+    env = make_environment(scenario=load_scenario(LIMITED, [*over[:-1], "sensors.depth.tau=0.0"]))
+    env.reset()
+    for _ in range(5):
+        ts = env.step([0.1, 0.0, 3.86])
+        assert ts.observation["depth"][0] == pytest.approx(env.physics.state_row()[3] + 0.05, abs=1e-12)
