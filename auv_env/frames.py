@@ -153,3 +153,73 @@ def state_row(
         float(time), x, -y, -z, phi, theta, psi, u, v, w, p, q, r,
         ud, vd, wd, pd, qd, rd, vx, -vy, -vz, nw, nx, ny, nz,
     )  # fmt: skip
+
+
+#: where each field of a :func:`state_row` (and of each row of :func:`state_rows`) sits
+STATE_ROW = {
+    "t": 0,
+    "position_ned": slice(1, 4),
+    "euler": slice(4, 7),
+    "nu": slice(7, 13),
+    "nu_dot": slice(13, 19),
+    "position_dot": slice(19, 22),
+    "quat": slice(22, 26),
+}
+
+
+def _libm(fn, *xs: np.ndarray) -> np.ndarray:  # noqa: ANN001
+    """``fn`` (a scalar ``math`` function) over arrays, element by element: the scalar's exact bits."""
+    return np.array(list(map(fn, *(np.asarray(x).tolist() for x in xs))), dtype=float)
+
+
+def _asin_clipped(s: float) -> float:
+    return math.asin(max(-1.0, min(1.0, s)))
+
+
+def state_rows(
+    time: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray, xmat: np.ndarray
+) -> np.ndarray:
+    """:func:`state_row` for N states at once, bit for bit the same numbers, (N, 26).
+
+    The same arithmetic in the same order, on arrays (numpy's element-wise ``+``, ``-``, ``*``
+    round as Python's floats do); the angles go through the scalar ``math`` functions, as
+    :func:`state_row` computes them (numpy's ``arctan2`` may differ in the last bit).
+
+    Args:
+        time: simulation times [s], (N,).
+        qpos: free-joint qpos, (N, >= 7).
+        qvel: free-joint qvel, (N, 6).
+        qacc: free-joint qacc, (N, 6).
+        xmat: the body's rotation matrices, row-major, (N, 9).
+
+    Returns:
+        One :func:`state_row` per row, its fields at :data:`STATE_ROW`.
+    """
+    qpos, qvel = np.asarray(qpos, dtype=float), np.asarray(qvel, dtype=float)
+    qacc, xmat = np.asarray(qacc, dtype=float), np.asarray(xmat, dtype=float)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat.T
+    x, y, z, qw, qx, qy, qz = qpos[:, 0:7].T
+    vx, vy, vz, p, q, r = qvel.T
+    ax, ay, az, pd, qd, rd = qacc.T
+    u = r00 * vx + r10 * vy + r20 * vz
+    v = r01 * vx + r11 * vy + r21 * vz
+    w = r02 * vx + r12 * vy + r22 * vz
+    ud = r00 * ax + r10 * ay + r20 * az - (q * w - r * v)
+    vd = r01 * ax + r11 * ay + r21 * az - (r * u - p * w)
+    wd = r02 * ax + r12 * ay + r22 * az - (p * v - q * u)
+    flip = -qx < 0  # state_row's ``if nw < 0``: the sign with w >= 0
+    nw = np.where(flip, qx, -qx)
+    nx = np.where(flip, -qw, qw)
+    ny = np.where(flip, qz, -qz)
+    nz = np.where(flip, -qy, qy)
+    phi = _libm(math.atan2, 2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
+    theta = _libm(_asin_clipped, 2 * (nw * ny - nz * nx))
+    psi = _libm(math.atan2, 2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
+    cols = (
+        np.asarray(time, dtype=float), x, -y, -z, phi, theta, psi, u, v, w, p, q, r,
+        ud, vd, wd, pd, qd, rd, vx, -vy, -vz, nw, nx, ny, nz,
+    )  # fmt: skip
+    out = np.empty((len(qvel), len(cols)))
+    for j, c in enumerate(cols):
+        out[:, j] = c
+    return out

@@ -30,6 +30,14 @@ SENSOR_LAYOUT = {
     "wave_force": (environment.WAVE_FORCE_OFFSET, len(model_lib.AXES)),
     "environment": (environment.ENV_OFFSET, len(environment.ENV_FIELDS)),
 }
+#: the length of the plugin sensor's block of ``sensordata`` (every :data:`SENSOR_LAYOUT` entry in it)
+SENSOR_SIZE = max(o + n for o, n in SENSOR_LAYOUT.values())
+
+
+def sensor_slice(name: str) -> slice:
+    """Where the plugin sensor's output ``name`` (:data:`SENSOR_LAYOUT`) sits within its block."""
+    o, n = SENSOR_LAYOUT[name]
+    return slice(o, o + n)
 
 
 def fin_turn(q0: np.ndarray, axis: int, angle: np.ndarray | float) -> np.ndarray:
@@ -84,6 +92,8 @@ class VehiclePhysics:
         self.body_id = self._id(mujoco.mjtObj.mjOBJ_BODY, v.body, "body")
         self.actuator_ids = [self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, n, "actuator") for n in v.actuators]
         adr = int(model.sensor_adr[self._id(mujoco.mjtObj.mjOBJ_SENSOR, v.parts_sensor, "sensor")])
+        #: the plugin sensor's block in ``sensordata`` (:data:`SENSOR_LAYOUT` offsets are within it)
+        self.sensor_block = slice(adr, adr + SENSOR_SIZE)
         #: live views of the plugin sensor's outputs, by :data:`SENSOR_LAYOUT` name
         self.sensor = {name: data.sensordata[adr + o : adr + o + n] for name, (o, n) in SENSOR_LAYOUT.items()}
         #: live views of the plugin's inputs, by :data:`USERDATA` name
@@ -95,6 +105,8 @@ class VehiclePhysics:
             raise ValueError("fin bodies must have the identity rest orientation in the MJCF")
         self._fin_quats = [(model.body_quat[body], act, axis) for body, act, axis, _ in self.fins]  # views
         self._fins_shown: tuple[float, float] | None = None
+        floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, environment.FLOOR_GEOM)
+        self._floor_geom = floor if environment.floor_depth(model) is not None else -1
 
     def _id(self, kind: mujoco.mjtObj, name: str, what: str) -> int:
         i = mujoco.mj_name2id(self.model, kind, name)
@@ -111,6 +123,12 @@ class VehiclePhysics:
     def d_out_index(self) -> int:
         """Index in ``userdata`` of the wrench's pitch moment M (the paper's D_out)."""
         return self._d_out_index
+
+    @property
+    def current_index(self) -> np.ndarray:
+        """Indices in ``userdata`` of the water current (north, east, down) [m/s]."""
+        s = USERDATA["current"]
+        return np.arange(s.start, s.stop)
 
     def set_disturbance(self, d_out: float, current_ned: Sequence[float]) -> None:
         """Sets the plugin's inputs: D_out [N m] about body y and the water current, NED [m/s]."""
@@ -165,6 +183,36 @@ class VehiclePhysics:
         return frames.state_row(
             d.time, d.qpos.tolist(), d.qvel[0:6].tolist(), d.qacc[0:6].tolist(), d.xmat[self.body_id].tolist()
         )
+
+    # -- the vehicle and its scene -------------------------------------------------------------
+    @property
+    def weight(self) -> float:
+        """The vehicle's weight W [N] (the plugin's, overrides applied)."""
+        return self.vehicle.coef["W"]
+
+    @property
+    def buoyancy(self) -> float:
+        """The vehicle's buoyancy B [N] (the plugin's, overrides applied)."""
+        return self.vehicle.coef["B"]
+
+    @property
+    def floor_geom(self) -> int:
+        """The id of the colliding sea-floor geom (:data:`auv_env.environment.FLOOR_GEOM`), or -1."""
+        return self._floor_geom
+
+    @property
+    def has_waves(self) -> bool:
+        """Whether the plugin has wave components (its ``waves`` config is not ``none``)."""
+        return self.vehicle.params.strings.get("waves", "none") != "none"
+
+    def forward_views(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Live views of what a state read needs, in any data of this model.
+
+        Returns:
+            The free joint's qacc (6), the vehicle body's rotation matrix (9, row-major) and the
+            plugin sensor's block (:attr:`sensor_block`).
+        """
+        return data.qacc[0:6], data.xmat[self.body_id], data.sensordata[self.sensor_block]
 
     # -- outputs --------------------------------------------------------------------------------
     @property

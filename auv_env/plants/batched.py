@@ -59,8 +59,9 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from auv_env import environment
+from auv_env import environment, frames
 from auv_env import model as model_lib
+from auv_env import physics as physics_lib
 from auv_env.contracts import Command, Disturbance, InitialState
 from auv_env.plants.base import Plant, PlantDivergedError, steps_for
 from auv_env.plants.mujoco6dof import MAX_RATE, MAX_SPEED, Mujoco6DOF
@@ -70,10 +71,6 @@ _S = mujoco.mjtState
 CONTROL_SPEC = int(_S.mjSTATE_CTRL | _S.mjSTATE_USERDATA)
 _FULL = int(_S.mjSTATE_FULLPHYSICS)
 _FORWARD = _FULL | CONTROL_SPEC
-
-
-def _libm(fn: Callable[..., float], *xs: np.ndarray) -> np.ndarray:
-    return np.array(list(map(fn, *(x.tolist() for x in xs))), dtype=float)
 
 
 @dataclasses.dataclass
@@ -158,7 +155,7 @@ def physics_model(plant: Mujoco6DOF) -> mujoco.MjModel:
     """
     m = plant.model
     root = copy.deepcopy(plant.mjcf_root)
-    main = root.find("body", model_lib.VEHICLE_BODY)
+    main = root.find("body", plant.physics.vehicle.body)
     for act in root.actuator.all_children():
         act.site = None
         act.joint = main.freejoint
@@ -226,7 +223,7 @@ class MujocoBatch:
         m = first.model
         self._nstate = mujoco.mj_stateSize(m, _FULL)
         self._nctrl = mujoco.mj_stateSize(m, CONTROL_SPEC)
-        self._act = list(first._act)
+        phys = first.physics
         off = _component_offsets(m, _FORWARD)
         # where the full-physics state and the control vector sit in an mj_setState vector of both
         self._fwd_full = np.concatenate(
@@ -235,23 +232,28 @@ class MujocoBatch:
         self._fwd_ctrl = np.concatenate(
             [np.arange(s, s + z) for b, (s, z) in off.items() if b & CONTROL_SPEC and z] or [np.arange(0)]
         )
+        # the full-physics state vector: time, qpos, qvel, ... (the free joint leads qpos and qvel)
+        foff = _component_offsets(m, _FULL)
+        self._t_col = foff[int(_S.mjSTATE_TIME)][0]
+        q0, v0 = foff[int(_S.mjSTATE_QPOS)][0], foff[int(_S.mjSTATE_QVEL)][0]
+        self._qpos_cols, self._qvel_cols = slice(q0, q0 + 7), slice(v0, v0 + 6)
+        # the control vector: ctrl, then userdata; the plugin's inputs by the adapter's names
         coff = _component_offsets(m, CONTROL_SPEC)
-        ud0 = coff[int(_S.mjSTATE_USERDATA)][0]
-        self._ud_current = ud0 + np.arange(3)  # userdata[0:3]: current, NED
-        self._ud_dout = ud0 + model_lib.USERDATA_WRENCH.start + 4  # userdata[7]: M of the wrench
-        sensor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")
-        adr = int(m.sensor_adr[sensor])
-        self._nhydro = 6 * len(model_lib.HYDRO_PARTS)
-        # the plugin sensor: parts, applied command (3), wave force (6), environment block
-        self._nsens = environment.ENV_OFFSET + len(environment.ENV_FIELDS)
-        self._sens = slice(adr, adr + self._nsens)
-        self._body = first._body
-        self._weight = np.array([p._weight for p in self.plants])
-        self._buoyancy = np.array([p._buoyancy for p in self.plants])
+        ctrl0 = coff[int(_S.mjSTATE_CTRL)][0]
+        self._ud0, self._nud = coff[int(_S.mjSTATE_USERDATA)]
+        self._act_ids = np.asarray(phys.actuator_ids)  # in ``ctrl``, Command order
+        self._act = ctrl0 + self._act_ids  # in the control vector
+        self._ud_current = self._ud0 + phys.current_index
+        self._ud_dout = self._ud0 + phys.d_out_index
+        self._nhydro = len(phys.sensor["parts"])
+        self._nsens = physics_lib.SENSOR_SIZE
+        self._views = phys.forward_views  # (qacc, body xmat, plugin sensor block) of a data
+        self._weight = np.array([p.physics.weight for p in self.plants])
+        self._buoyancy = np.array([p.physics.buoyancy for p in self.plants])
         no_contact = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         #: per model: whether MuJoCo's contacts are on (those runs step on their own MjData)
         self._contacts = [not (p.model.opt.disableflags & no_contact) for p in self._models]
-        self._floor_geom = [p._floor_geom if c else -1 for p, c in zip(self._models, self._contacts)]
+        self._floor_geom = [p.physics.floor_geom if c else -1 for p, c in zip(self._models, self._contacts)]
         self._own: dict[int, mujoco.MjData] = {}  # run -> its MjData, for models with contacts
         self._rollout = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
         #: per model: what the rollout steps (:func:`physics_model`; None for models with contacts)
@@ -273,7 +275,7 @@ class MujocoBatch:
         self._scratch = [mujoco.MjData(p.model) for p in self._models]
         # (model, scratch data, views of its qacc, body xmat and plugin sensor) per model
         self._fwd = [
-            (p.model, d, (d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]))
+            (p.model, d, self._views(d))
             for p, d in zip(self._models, self._scratch)
         ]
         self._phys = np.zeros((self.n, self._nstate))
@@ -306,7 +308,7 @@ class MujocoBatch:
     @property
     def has_waves(self) -> np.ndarray:
         """Whether each run's model has waves (its hydro parts then end with the wave force), (N,)."""
-        return np.array([p._has_waves for p in self.plants])
+        return np.array([p.physics.has_waves for p in self.plants])
 
     def close(self) -> None:
         """Stops the rollout's thread pool."""
@@ -346,7 +348,7 @@ class MujocoBatch:
             d = p.data
             mujoco.mj_getState(p.model, d, self._phys[i], _FULL)
             mujoco.mj_getState(p.model, d, self._last_ctrl[i], CONTROL_SPEC)
-            qacc[r], xmat[r], sens[r] = d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]
+            qacc[r], xmat[r], sens[r] = self._views(d)
             self._own.pop(i, None)
             g = int(self._group[i])
             if self._contacts[g]:
@@ -438,7 +440,7 @@ class MujocoBatch:
         for i in idx[~good]:
             self._fail(int(i), "MuJoCo found a non-finite or huge state in the period")
         idx, end, control = idx[good], end[good], control[good]
-        qvel = end[:, 8:14]
+        qvel = end[:, self._qvel_cols]
         finite = np.isfinite(end).all(axis=1)
         for i in idx[~finite]:
             self._fail(int(i), "non-finite state (qpos, qvel)")
@@ -461,7 +463,7 @@ class MujocoBatch:
             if i in own:  # its own data, stepped in place: mj_forward on it, as the one-run plant
                 d = own[i]
                 mujoco.mj_forward(m, d)
-                v_acc, v_mat, v_sens = d.qacc[0:6], d.xmat[self._body], d.sensordata[self._sens]
+                v_acc, v_mat, v_sens = self._views(d)
                 floor[r] = self._floor_contact(g, d)
             else:
                 mujoco.mj_setState(m, d, vecs[r], _FORWARD)
@@ -488,11 +490,10 @@ class MujocoBatch:
     ) -> None:
         """Steps runs with their own MjData (models with contacts), as the one-run plant steps."""
         m = p.model
-        ud0 = int(self._ud_current[0])
-        nud = m.nuserdata
+        ud0, nud = self._ud0, self._nud
         for r, i in zip(rows.tolist(), runs.tolist()):
             d = self._own[i]
-            d.ctrl[self._act] = control[r, 0, self._act]
+            d.ctrl[self._act_ids] = control[r, 0, self._act]
             ud = d.userdata
             for j in range(nstep):
                 ud[:] = control[r, j, ud0 : ud0 + nud]
@@ -517,47 +518,16 @@ class MujocoBatch:
     ) -> BatchState:
         """Fills ``out`` rows ``idx`` from MuJoCo's arrays, as :meth:`Mujoco6DOF._read_state` does."""
         ph = self._phys[idx]
-        x, y, z = ph[:, 1], ph[:, 2], ph[:, 3]
-        qw, qx, qy, qz = ph[:, 4], ph[:, 5], ph[:, 6], ph[:, 7]
-        vx, vy, vz, p, q, r = (ph[:, 8 + j] for j in range(6))
-        ax, ay, az, pd, qd, rd = (qacc[:, j] for j in range(6))
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (xmat[:, j] for j in range(9))
-        u = r00 * vx + r10 * vy + r20 * vz
-        v = r01 * vx + r11 * vy + r21 * vz
-        w = r02 * vx + r12 * vy + r22 * vz
-        ud = r00 * ax + r10 * ay + r20 * az - (q * w - r * v)
-        vd = r01 * ax + r11 * ay + r21 * az - (r * u - p * w)
-        wd = r02 * ax + r12 * ay + r22 * az - (p * v - q * u)
-        flip = -qx < 0
-        nw = np.where(flip, qx, -qx)
-        nx = np.where(flip, -qw, qw)
-        ny = np.where(flip, qz, -qz)
-        nz = np.where(flip, -qy, qy)
-        phi = _libm(math.atan2, 2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
-        s = 2 * (nw * ny - nz * nx)
-        theta = _libm(math.asin, np.maximum(-1.0, np.minimum(1.0, s)))
-        psi = _libm(math.atan2, 2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
+        table = frames.state_rows(
+            ph[:, self._t_col], ph[:, self._qpos_cols], ph[:, self._qvel_cols], qacc, xmat
+        )
         rows = slice(None) if len(idx) == self.n else idx
-        out.t[rows] = ph[:, 0]
-        for arr, cols in (
-            (out.position_ned, (x, -y, -z)),
-            (out.euler, (phi, theta, psi)),
-            (out.quat, (nw, nx, ny, nz)),
-            (out.nu, (u, v, w, p, q, r)),
-            (out.nu_dot, (ud, vd, wd, pd, qd, rd)),
-            (out.position_dot, (vx, -vy, -vz)),
-        ):
-            block = arr[rows] if rows is not idx else np.empty((len(idx), arr.shape[1]))
-            for j, c in enumerate(cols):
-                block[:, j] = c
-            if rows is idx:
-                arr[idx] = block
-        nh = self._nhydro
-        wf = environment.WAVE_FORCE_OFFSET
-        env_raw = sens[:, environment.ENV_OFFSET :]
-        out.hydro[rows] = sens[:, :nh]
-        out.applied[rows] = sens[:, nh : nh + 3]
-        out.wave_force[rows] = sens[:, wf : wf + 6]
+        for name, cols in frames.STATE_ROW.items():
+            getattr(out, name)[rows] = table[:, cols]
+        env_raw = sens[:, physics_lib.sensor_slice("environment")]
+        out.hydro[rows] = sens[:, physics_lib.sensor_slice("parts")]
+        out.applied[rows] = sens[:, physics_lib.sensor_slice("applied")]
+        out.wave_force[rows] = sens[:, physics_lib.sensor_slice("wave_force")]
         out.env_raw[rows] = env_raw
         out.env[rows] = env_signals(env_raw, self._weight[idx], self._buoyancy[idx], floor)
         return out

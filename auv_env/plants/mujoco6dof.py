@@ -118,22 +118,19 @@ class Mujoco6DOF(Plant):
         self.data = mujoco.MjData(self.model)
         self.physics = phys = VehiclePhysics(self.model, self.data, self.vehicle)
         self._fin_limit = self.vehicle.fin_limit
+        # private aliases of the adapter's layout for the hot paths below; other modules (the batch
+        # plant, the engine) read them from ``self.physics`` by name
         self._body = phys.body_id
-        self._act = phys.actuator_ids  # actuator ids in Command order (read by plants.batched)
-        m = self.model
+        self._act = phys.actuator_ids  # actuator ids in Command order
         self._parts_flat = phys.sensor["parts"]
         self._parts = self._parts_flat.reshape(-1, 6)
         self._applied = phys.sensor["applied"]
         self._wave_force = phys.sensor["wave_force"]
         self._env = phys.sensor["environment"]
-        self._weight, self._buoyancy = self.vehicle.coef["W"], self.vehicle.coef["B"]
-        self._floor_geom = (
-            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, environment.FLOOR_GEOM)
-            if environment.floor_depth(m) is not None
-            else -1
-        )
+        self._weight, self._buoyancy = phys.weight, phys.buoyancy
+        self._floor_geom = phys.floor_geom
         self.waves = waves
-        self._has_waves = waves is not None and waves.n > 0
+        self._has_waves = phys.has_waves
         self._state: PlantState | None = None
         self._row: tuple[float, ...] = ()
         self._warnings = [(self.data.warning[kind], what) for kind, what in _BAD]  # live views
