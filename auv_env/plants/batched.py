@@ -274,10 +274,7 @@ class MujocoBatch:
         self._warnings = [[d.warning[k] for d in datas for k in bad] for datas in self._thread_data]
         self._scratch = [mujoco.MjData(p.model) for p in self._models]
         # (model, scratch data, views of its qacc, body xmat and plugin sensor) per model
-        self._fwd = [
-            (p.model, d, self._views(d))
-            for p, d in zip(self._models, self._scratch)
-        ]
+        self._fwd = [(p.model, d, self._views(d)) for p, d in zip(self._models, self._scratch)]
         self._phys = np.zeros((self.n, self._nstate))
         self._last_ctrl = np.zeros((self.n, self._nctrl))
         self.state = BatchState.empty(self.n, self._nhydro)
