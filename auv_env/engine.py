@@ -281,7 +281,8 @@ class _Batch:
         ctl.reset()
         base = np.full((n, nb, len(BASE_COLUMNS)), np.nan)
         i_applied = BASE_COLUMNS.index("delta_s")
-        nhydro = plant.state.hydro.shape[1] + (6 if self.waves else 0) if self.log_hydro else 0
+        nwave = plant.state.wave_force.shape[1] if self.waves else 0  # the wave force ends the parts
+        nhydro = plant.state.hydro.shape[1] + nwave if self.log_hydro else 0
         hydro = np.full((n, nb, nhydro), np.nan) if self.log_hydro else None
         env = np.full((n, nb, plant.state.env.shape[1]), np.nan) if not loop_plant else None
         sig_names: list[str] | None = None
@@ -370,14 +371,8 @@ class _Batch:
         share = wall / nb
         sim_time = done * period
         hydro_names = []
-        if self.log_hydro:
-            from auv_env import model as model_lib
-
-            if loop_plant:
-                parts = list(plant.plants[0].hydro_parts())
-            else:
-                parts = [*model_lib.HYDRO_PARTS, *(["waves"] if self.waves else [])]
-            hydro_names = [c.name for c in hydro_columns(parts)]
+        if self.log_hydro:  # the part names as the plant gives them (with waves: "waves" last)
+            hydro_names = [c.name for c in hydro_columns(list(plant.plants[0].hydro_parts()))]
         fin_limits = plant.fin_limits
         for i in np.flatnonzero(active):
             i = int(i)
