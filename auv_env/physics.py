@@ -137,6 +137,22 @@ class VehiclePhysics:
         # D_out: a pure moment about body y, applied by the plugin in the body frame at every stage
         ud[self._d_out_index] = d_out
 
+    def userdata_rows(self, disturbance: np.ndarray) -> np.ndarray:
+        """The plugin's ``userdata`` for rows of (D_out [N m], current north, east, down [m/s]).
+
+        Args:
+            disturbance: (..., 4) disturbance samples (e.g. one per physics step).
+
+        Returns:
+            (..., nuserdata): the current at :attr:`current_index`, D_out at :attr:`d_out_index`,
+            zero elsewhere (what :meth:`set_disturbance` writes).
+        """
+        disturbance = np.asarray(disturbance, dtype=float)
+        out = np.zeros((*disturbance.shape[:-1], self.model.nuserdata))
+        out[..., self.current_index] = disturbance[..., 1:4]
+        out[..., self._d_out_index] = disturbance[..., 0]
+        return out
+
     def clear_disturbance(self) -> None:
         """No current and no disturbance wrench."""
         self.data.userdata[USERDATA["current"]] = 0.0

@@ -346,9 +346,7 @@ def _fast_loop(
     hr_t = tabulate.tabulate_signal(heading_ref, n, period).tolist()
     sr_t = tabulate.tabulate_signal(speed_ref, n, period).tolist()
     dist_log, dist_steps = tabulate.tabulate_disturbance(disturbance, dist_rng, n, period, dt, steps)
-    ud = np.zeros((n, steps, plant.data.userdata.shape[0]))
-    ud[:, :, 0:3] = dist_steps[:, :, 1:4]
-    ud[:, :, 7] = dist_steps[:, :, 0]
+    ud = plant.physics.userdata_rows(dist_steps)  # the plugin's inputs by the adapter's layout
     dist_rows = dist_log.tolist()
 
     plant.reset(initial)

@@ -134,3 +134,16 @@ def test_no_raw_plugin_offsets_outside_the_adapter(module):
     text = (ROOT / module).read_text()
     for raw in ("sensordata[", "userdata[", "ENV_OFFSET", "WAVE_FORCE_OFFSET", "USERDATA_", '"hydro_parts"'):
         assert raw not in text, f"{module} indexes the plugin's layout itself ({raw})"
+
+
+def test_userdata_rows_are_what_set_disturbance_writes():
+    p = Mujoco6DOF(scene=False)
+    ph = p.physics
+    dist = np.random.default_rng(3).normal(0, 5, (4, 3, 4))  # (periods, steps, D_out + current NED)
+    rows = ph.userdata_rows(dist)
+    assert rows.shape == (4, 3, p.model.nuserdata)
+    for k in range(4):
+        for j in range(3):
+            ph.set_disturbance(dist[k, j, 0], dist[k, j, 1:4])
+            assert np.array_equal(p.data.userdata, rows[k, j])
+            ph.clear_disturbance()
