@@ -31,6 +31,12 @@ with a leading run axis) plus the applied command, the hydrodynamic parts, the w
 ``env.*`` signals. ``advance`` takes an
 optional index array to advance only some runs (the others keep their state).
 
+Layout. Every index comes from the first plant's physics adapter
+(:class:`~auv_env.physics.VehiclePhysics`): the actuator ids, the userdata indices of the current
+and D_out, the plugin sensor's block and its named slices (:func:`auv_env.physics.sensor_slice`),
+the vehicle body, weight, buoyancy, floor geom and waves; the states are converted by
+:func:`auv_env.frames.state_rows` (bit for bit :func:`auv_env.frames.state_row`).
+
 Per-run models. The plugin reads its coefficients into each ``MjData`` when the data is made, so
 runs with different vehicle overrides (different ``Mujoco6DOF`` objects) are advanced in one
 rollout call per model, each with its own thread data; runs of one model share one call.
