@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from typing import Any, ClassVar
 
 from auv_env.plants.base import Plant
+from auv_env.vehicle import DEFAULT_VEHICLE
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,6 +30,7 @@ class PlantSettings:
         timestep: physics step [s].
         integrator: MuJoCo integrator name (plants that integrate otherwise ignore it).
         surge_speed: constant surge speed [m/s] of plants that fly at one (:attr:`PlantKind.constant_surge`).
+        vehicle: the vehicle (``plant.vehicle``: a folder of ``models/`` by name, or a vehicle folder).
         overrides: vehicle coefficients replacing the model file's, by plugin config key.
         fin_limit: fin deflection limit [rad] (inf: unlimited).
         fin_tau: fin lag time constant [s] (0: none).
@@ -42,6 +44,7 @@ class PlantSettings:
     timestep: float = 0.005
     integrator: str = "RK4"
     surge_speed: float = 1.54
+    vehicle: str = DEFAULT_VEHICLE
     overrides: Mapping[str, float | str] = dataclasses.field(default_factory=dict)
     fin_limit: float = math.inf
     fin_tau: float = 0.0
@@ -60,6 +63,7 @@ class PlantSettings:
             timestep=plant["timestep"],
             integrator=plant["integrator"],
             surge_speed=plant["surge_speed"],
+            vehicle=plant.get("vehicle", DEFAULT_VEHICLE),
             overrides=dict(plant["overrides"]),
             fin_limit=act["fin_limit"],
             fin_tau=act["fin_tau"],
@@ -103,9 +107,10 @@ class Reduced3Kind(PlantKind):
     def make(cls, settings: PlantSettings) -> Plant:
         """:class:`~auv_env.plants.reduced3.Reduced3`, the overrides applied to the model file's values."""
         from auv_env.plants.reduced3 import Reduced3
-        from auv_env.vehicle import load_vehicle_params
+        from auv_env.vehicle import load_vehicle
 
-        params = load_vehicle_params()
+        vehicle = load_vehicle(settings.vehicle)
+        params = vehicle.params
         if settings.overrides:
             coef = dict(params.coef)
             strings = dict(params.strings)
@@ -113,7 +118,11 @@ class Reduced3Kind(PlantKind):
                 (strings if isinstance(v, str) else coef)[k] = v
             params = dataclasses.replace(params, coef=coef, strings=strings)
         return Reduced3(
-            timestep=settings.timestep, U_c=settings.surge_speed, fin_limit=settings.fin_limit, params=params
+            timestep=settings.timestep,
+            U_c=settings.surge_speed,
+            fin_limit=settings.fin_limit,
+            params=params,
+            vehicle=vehicle,
         )
 
 
@@ -143,6 +152,7 @@ class Mujoco6dofKind(PlantKind):
             surface=settings.surface,
             floor_depth=floor if math.isfinite(floor) else None,
             waves=settings.waves,
+            vehicle=settings.vehicle,
         )
 
 

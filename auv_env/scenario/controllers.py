@@ -146,7 +146,7 @@ def check_params(name: str, params: Mapping[str, Any], registry: Any = None) -> 
 
 
 def vehicle_of(settings: Mapping[str, Any]) -> Any:
-    """The vehicle a resolved scenario flies: the default vehicle with the scenario's overrides.
+    """The vehicle a resolved scenario flies: ``plant.vehicle`` with the scenario's overrides.
 
     The overrides are those the plant compiles (``plant.overrides`` and the actuators' fin limit,
     lag and rate limit), so the controllers' model constants are the plant's.
@@ -156,7 +156,7 @@ def vehicle_of(settings: Mapping[str, Any]) -> Any:
     act = settings.get("actuators", {})
     overrides = {k: act[k] for k in ("fin_limit", "fin_tau", "fin_rate") if act.get(k) is not None}
     overrides.update(settings.get("plant", {}).get("overrides", {}) or {})
-    return load_vehicle().with_overrides(overrides)
+    return load_vehicle(settings.get("plant", {}).get("vehicle")).with_overrides(overrides)
 
 
 def make(controller: Mapping[str, Any], registry: Any = None, vehicle: Any = None) -> Any:

@@ -418,6 +418,23 @@ def _check_memory(settings: dict[str, Any], period: float, problems: _Problems) 
         )
 
 
+def _resolve_vehicle(settings: dict[str, Any], raw: Mapping[str, Any], problems: _Problems) -> None:
+    """Reads ``plant.vehicle`` and, for a vehicle other than the default, its defaults."""
+    from auv_env.scenario import vehicle_defaults
+    from auv_env.vehicle import DEFAULT_VEHICLE
+
+    value = settings["plant"]["vehicle"]
+    if value == DEFAULT_VEHICLE:
+        return
+    try:
+        canonical, vehicle = vehicle_defaults.resolve_vehicle(value, problems.source)
+    except (FileNotFoundError, ValueError) as e:
+        problems.add("plant.vehicle", f"plant.vehicle = {format_value(value)}: {e}", value)
+        return
+    settings["plant"]["vehicle"] = canonical
+    vehicle_defaults.apply(settings, raw, vehicle, problems.memo)
+
+
 def _check_plant(settings: dict[str, Any], problems: _Problems) -> None:
     """The plugin's config rules and physically possible coefficients, for both plants."""
     from auv_env.scenario import plant_checks
@@ -552,6 +569,8 @@ def resolve(
     problems = _Problems(source, origins or {}, memo)
     raw = {k: v for k, v in raw.items() if k != "sweep"}
     settings = _walk(schema.ROOT, raw, "", problems)
+    if not problems.items:
+        _resolve_vehicle(settings, raw, problems)
     if not problems.items:
         _check_consistency(settings, problems)
         _check_plant(settings, problems)

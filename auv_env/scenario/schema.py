@@ -23,7 +23,7 @@ import typing
 from typing import Any
 
 from auv_env.scenario.fields import REQUIRED, Field, FieldError, Table, Variant
-from auv_env.vehicle import load_vehicle
+from auv_env.vehicle import DEFAULT_VEHICLE, load_vehicle
 
 #: the default vehicle: its trim speed and fin limit are the defaults below (read from its model file)
 _VEHICLE = load_vehicle()
@@ -350,6 +350,16 @@ PLANT = Table(
     "The vehicle model.",
     fields=(
         Field("kind", "str", REQUIRED, "", _plant_kind_doc(), choices_from=PLANT_KINDS.names),
+        Field(
+            "vehicle",
+            "str",
+            DEFAULT_VEHICLE,
+            "",
+            "the vehicle: a folder of models/ by name, or a vehicle folder (a descriptor vehicle.toml "
+            "and its MJCF) by path, relative to the scenario file's folder. The defaults marked "
+            "\"the vehicle's\" (actuators.fin_limit, initial.nu, plant.surge_speed, a speed "
+            "reference's value, the controllers' delta_max and thrust) are then that vehicle's",
+        ),
         Field(
             "timestep",
             "float",

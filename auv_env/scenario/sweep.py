@@ -33,6 +33,7 @@ from auv_env.scenario import schema
 from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.fields import Field, FieldError, describe_type, format_value
 from auv_env.scenario.load import KeyPath, Scenario, lookup_field, resolve, set_path
+from auv_env.vehicle import DEFAULT_VEHICLE
 
 #: keys a ``[sweep.random]`` distribution table may hold, by ``dist``
 DISTRIBUTIONS = {
@@ -91,12 +92,16 @@ NOT_HASHED = ("description", "limits")
 def settings_hash(settings: Mapping[str, Any]) -> str:
     """SHA-256 (hex) of the settings that determine a run's results (not ``description``, ``limits``).
 
-    A ``[sensors]`` table with every slot ideal is left out, so runs keep the ids they had before
-    the sensor layer.
+    A ``[sensors]`` table with every slot ideal is left out, and so is ``plant.vehicle`` when it is
+    the default vehicle, so runs keep the ids they had before the sensor layer and the vehicle key.
     """
     material = {k: v for k, v in settings.items() if k not in NOT_HASHED}
     if all(t.get("kind") == "ideal" for t in material.get("sensors", {}).values()):
         material.pop("sensors", None)  # ideal sensors (the default): the ids runs had before sensors
+    plant = material.get("plant")
+    if isinstance(plant, Mapping) and plant.get("vehicle") == DEFAULT_VEHICLE:
+        # the default vehicle: the ids runs had before plant.vehicle
+        material["plant"] = {k: v for k, v in plant.items() if k != "vehicle"}
     return hashlib.sha256(canonical_json(material).encode()).hexdigest()
 
 

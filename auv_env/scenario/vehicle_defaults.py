@@ -1,0 +1,119 @@
+"""The scenario's vehicle (``plant.vehicle``) and the defaults that come from it.
+
+A scenario flies the vehicle ``plant.vehicle`` names: a folder of ``models/`` by name (default
+``remus100``) or a vehicle folder by path, relative to the scenario file's folder. The schema's
+defaults of the keys whose value is the vehicle's (the fin limit, the initial velocities at the
+trim speed, the reduced plant's surge speed, a speed reference's value, the controllers' fin
+limit and thrust) are the default vehicle's; for another vehicle, :func:`apply` replaces those the
+scenario does not set by that vehicle's, so that a resolved scenario holds the numbers it flies.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from auv_env.vehicle import DEFAULT_VEHICLE, Vehicle, load_vehicle
+
+
+def _is_name(value: str) -> bool:
+    """A vehicle name (a folder of ``models/``) rather than a path."""
+    return "/" not in value and "\\" not in value and not value.startswith(".")
+
+
+def resolve_vehicle(value: str, source: str) -> tuple[str, Vehicle]:
+    """The canonical ``plant.vehicle`` (a name, or an absolute folder) and the vehicle it names.
+
+    Args:
+        value: the scenario's ``plant.vehicle``.
+        source: the scenario file (relative folders are resolved against its folder; a source that
+            is not a file, such as ``<string>``: against the working directory).
+
+    Raises:
+        FileNotFoundError: no such vehicle.
+        ValueError: its descriptor or MJCF is malformed (the message names the file and the key).
+    """
+    if _is_name(value):
+        return value, load_vehicle(value)
+    path = pathlib.Path(value).expanduser()
+    if not path.is_absolute():
+        src = pathlib.Path(source)
+        base = src.parent if src.is_file() else pathlib.Path.cwd()
+        path = base / path
+    path = path.resolve()
+    if not path.exists():
+        raise FileNotFoundError(f"no vehicle folder at {path}")
+    vehicle = load_vehicle(path)
+    return str(vehicle.folder), vehicle
+
+
+def _vehicle_factories() -> dict[Callable[[], Any], Callable[[Vehicle], Any]]:
+    """Settings default factories whose value is the default vehicle's -> that value of a vehicle."""
+    from controllers.base import vehicle_fin_limit, vehicle_thrust
+
+    return {vehicle_fin_limit: lambda v: v.fin_limit, vehicle_thrust: lambda v: v.nominal_thrust}
+
+
+def _given(raw: Mapping[str, Any], *keys: str) -> bool:
+    node: Any = raw
+    for k in keys:
+        if not isinstance(node, Mapping) or k not in node:
+            return False
+        node = node[k]
+    return True
+
+
+def _controller_slots(settings: Mapping[str, Any]) -> list[tuple[tuple[str, ...], dict[str, Any]]]:
+    ctrl = settings.get("controller", {})
+    if ctrl.get("name") == "composite":
+        return [(("controller", k), ctrl[k]) for k in ("depth", "heading", "speed") if k in ctrl]
+    return [(("controller",), ctrl)]
+
+
+def apply(settings: dict[str, Any], raw: Mapping[str, Any], vehicle: Vehicle, memo: Any = None) -> None:
+    """Replaces, in resolved ``settings``, the vehicle-derived defaults the scenario did not set.
+
+    Args:
+        settings: the resolved scenario (changed in place).
+        raw: the scenario as given (overrides applied): which keys it sets.
+        vehicle: the scenario's vehicle (without overrides: a default is the model file's value).
+        memo: the validation pass's registry cache.
+    """
+    from auv_env.scenario import controllers as ctl
+    from auv_env.scenario import schema
+
+    if not _given(raw, "actuators", "fin_limit"):
+        settings["actuators"]["fin_limit"] = vehicle.fin_limit
+    if not _given(raw, "initial", "nu"):
+        settings["initial"]["nu"] = list(vehicle.trim_nu)
+    if not _given(raw, "plant", "surge_speed"):
+        settings["plant"]["surge_speed"] = vehicle.trim_speed
+    speed = settings["reference"]["speed"]
+    cls = schema.REFERENCE.child("speed").variants.classes(memo).get(speed.get("kind"))
+    if cls is not None and dataclasses.is_dataclass(cls):
+        for f in dataclasses.fields(cls):
+            if f.metadata.get("channel_default") and not _given(raw, "reference", "speed", f.name):
+                speed[f.name] = vehicle.trim_speed
+    factories = _vehicle_factories()
+    reg = ctl._registry()
+    for path, slot in _controller_slots(settings):
+        name = slot.get("name")
+        if not name or name in ("none", "composite"):
+            continue
+        try:
+            settings_cls = getattr(reg.get(name), "settings_class", None)
+        except LookupError:
+            continue
+        if settings_cls is None or not dataclasses.is_dataclass(settings_cls):
+            continue
+        for f in dataclasses.fields(settings_cls):
+            of = factories.get(f.default_factory) if f.default_factory is not dataclasses.MISSING else None
+            if of is not None and f.name in slot and not _given(raw, *path, f.name):
+                slot[f.name] = of(vehicle)
+
+
+def vehicle_name(settings: Mapping[str, Any]) -> str:
+    """The resolved scenario's ``plant.vehicle`` (default: the default vehicle)."""
+    return settings.get("plant", {}).get("vehicle", DEFAULT_VEHICLE)
