@@ -8,6 +8,7 @@ ids and resolved values do not change.
 from __future__ import annotations
 
 import pathlib
+import re
 
 import numpy as np
 import pytest
@@ -157,3 +158,13 @@ def test_a_bad_vehicle_is_one_clear_error(tmp_path):
         text = 'duration = 1.0\n[plant]\nkind = "reduced3"\nvehicle = 3\n[controller]\nname = "constant"\n'
         loads_scenario(text, "x.toml")
     assert str(e.value) == "x.toml: plant.vehicle = 3: expected a string, got an integer"
+
+
+def test_the_readme_scenario_flies_the_test_vehicle():
+    root = pathlib.Path(__file__).parent.parent
+    section = (root / "README.md").read_text().split("## Vehicles: the descriptor")[1].split("## Command line")[0]
+    (block,) = re.findall(r"```toml\n(.*?)```", section, flags=re.S)
+    s = loads_scenario(block, str(root / "scenarios" / "test_vehicle_dive.toml")).settings  # as if in scenarios/
+    assert s["plant"]["vehicle"] == str(TEST_VEHICLE.resolve())
+    assert s["controller"]["depth"]["delta_max"] == s["actuators"]["fin_limit"] == 0.35  # noqa: PLR2004
+    assert s["controller"]["speed"]["thrust"] == 5.0 and s["initial"]["nu"][0] == TRIM  # noqa: PLR2004

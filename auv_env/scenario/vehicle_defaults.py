@@ -28,8 +28,8 @@ def resolve_vehicle(value: str, source: str) -> tuple[str, Vehicle]:
 
     Args:
         value: the scenario's ``plant.vehicle``.
-        source: the scenario file (relative folders are resolved against its folder; a source that
-            is not a file, such as ``<string>``: against the working directory).
+        source: the scenario file (relative folders are resolved against its folder; a source
+            without a folder, such as ``<string>``: against the working directory).
 
     Raises:
         FileNotFoundError: no such vehicle.
@@ -39,9 +39,7 @@ def resolve_vehicle(value: str, source: str) -> tuple[str, Vehicle]:
         return value, load_vehicle(value)
     path = pathlib.Path(value).expanduser()
     if not path.is_absolute():
-        src = pathlib.Path(source)
-        base = src.parent if src.is_file() else pathlib.Path.cwd()
-        path = base / path
+        path = pathlib.Path(source).parent / path  # "<string>" or "x.toml": the working directory
     path = path.resolve()
     if not path.exists():
         raise FileNotFoundError(f"no vehicle folder at {path}")
