@@ -162,9 +162,11 @@ def test_a_bad_vehicle_is_one_clear_error(tmp_path):
 
 def test_the_readme_scenario_flies_the_test_vehicle():
     root = pathlib.Path(__file__).parent.parent
-    section = (root / "README.md").read_text().split("## Vehicles: the descriptor")[1].split("## Command line")[0]
+    readme = (root / "README.md").read_text()
+    section = readme.split("## Vehicles: the descriptor")[1].split("## Command line")[0]
     (block,) = re.findall(r"```toml\n(.*?)```", section, flags=re.S)
-    s = loads_scenario(block, str(root / "scenarios" / "test_vehicle_dive.toml")).settings  # as if in scenarios/
+    # as if the file were scenarios/test_vehicle_dive.toml
+    s = loads_scenario(block, str(root / "scenarios" / "test_vehicle_dive.toml")).settings
     assert s["plant"]["vehicle"] == str(TEST_VEHICLE.resolve())
     assert s["controller"]["depth"]["delta_max"] == s["actuators"]["fin_limit"] == 0.35  # noqa: PLR2004
     assert s["controller"]["speed"]["thrust"] == 5.0 and s["initial"]["nu"][0] == TRIM  # noqa: PLR2004
