@@ -77,6 +77,10 @@ def test_values_the_scenario_sets_are_kept(tmp_path):
     assert s["controller"]["depth"]["delta_max"] == 0.25  # noqa: PLR2004
     assert s["controller"]["speed"]["thrust"] == 4.0  # noqa: PLR2004
     assert s["reference"]["speed"]["value"] == TRIM  # not set: still the vehicle's
+    # a speed PI's thrust limits are the vehicle's (0 N, 12 N) unless set
+    pi_sets = ['controller.speed.name="speed_pi"', "controller.speed.thrust_min=1.0"]
+    pi = load_scenario(path, pi_sets).settings
+    assert (pi["controller"]["speed"]["thrust_min"], pi["controller"]["speed"]["thrust_max"]) == (1.0, 12.0)
 
 
 def test_plant_and_controller_are_the_test_vehicles(tmp_path):

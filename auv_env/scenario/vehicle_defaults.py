@@ -4,8 +4,9 @@ A scenario flies the vehicle ``plant.vehicle`` names: a folder of ``models/`` by
 ``remus100``) or a vehicle folder by path, relative to the scenario file's folder. The schema's
 defaults of the keys whose value is the vehicle's (the fin limit, the initial velocities at the
 trim speed, the reduced plant's surge speed, a speed reference's value, the controllers' fin
-limit and thrust) are the default vehicle's; for another vehicle, :func:`apply` replaces those the
-scenario does not set by that vehicle's, so that a resolved scenario holds the numbers it flies.
+limit, thrust and thrust limits) are the default vehicle's; for another vehicle, :func:`apply`
+replaces those the scenario does not set by that vehicle's, so that a resolved scenario holds the
+numbers it flies.
 """
 
 from __future__ import annotations
@@ -49,9 +50,15 @@ def resolve_vehicle(value: str, source: str) -> tuple[str, Vehicle]:
 
 def _vehicle_factories() -> dict[Callable[[], Any], Callable[[Vehicle], Any]]:
     """Settings default factories whose value is the default vehicle's -> that value of a vehicle."""
+    from controllers import speed_pi
     from controllers.base import vehicle_fin_limit, vehicle_thrust
 
-    return {vehicle_fin_limit: lambda v: v.fin_limit, vehicle_thrust: lambda v: v.nominal_thrust}
+    return {
+        vehicle_fin_limit: lambda v: v.fin_limit,
+        vehicle_thrust: lambda v: v.nominal_thrust,
+        speed_pi._thrust_min: lambda v: v.thrust_limits[0],  # noqa: SLF001 (its settings' default)
+        speed_pi._thrust_max: lambda v: v.thrust_limits[1],  # noqa: SLF001
+    }
 
 
 def _given(raw: Mapping[str, Any], *keys: str) -> bool:
