@@ -358,8 +358,8 @@ PLANT = Table(
             "the vehicle: a folder of models/ by name, or a vehicle folder (a descriptor vehicle.toml "
             "and its MJCF) by path, relative to the scenario file's folder. The defaults shown here "
             "are the default vehicle's; with another vehicle, actuators.fin_limit, initial.nu (its trim "
-            "speed), plant.surge_speed (its trim speed), a speed reference's value and the controllers' "
-            "delta_max and thrust default to that vehicle's",
+            "speed), plant.surge_speed (its trim speed), a speed reference's value, the controllers' "
+            "delta_max and thrust and a speed PI's thrust limits default to that vehicle's",
         ),
         Field(
             "timestep",
