@@ -46,6 +46,7 @@ def test_minimal_file_resolves_every_default(tmp_path):
     assert s["duration"] == 2.0 and s["seed"] == 0
     assert s["plant"] == {
         "kind": "reduced3",
+        "vehicle": "remus100",
         "timestep": 0.005,
         "integrator": "RK4",
         "surge_speed": 1.54,
