@@ -20,7 +20,7 @@ its own (:meth:`auv_env.vehicle.Vehicle.nominal_command`, :meth:`~auv_env.vehicl
 from __future__ import annotations
 
 import dataclasses
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -213,3 +213,22 @@ class Reference:
     heading: float = 0.0
     heading_dot: float = 0.0
     speed: float | None = None
+
+    @classmethod
+    def from_samples(cls, depth: Any, heading: Any, speed: Any) -> Reference:
+        """The references of three signal samples (each with ``value``, ``d1``, ``d2``, ``d3``).
+
+        Args:
+            depth: the depth signal's sample (value and three derivatives).
+            heading: the heading signal's sample (value and first derivative used).
+            speed: the speed signal's sample (its value; None: the controller's own setpoint).
+        """
+        return cls(
+            depth=depth.value,
+            depth_dot=depth.d1,
+            depth_ddot=depth.d2,
+            depth_dddot=depth.d3,
+            heading=heading.value,
+            heading_dot=heading.d1,
+            speed=speed.value,
+        )

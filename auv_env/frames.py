@@ -111,6 +111,33 @@ def body_acceleration(R_mj: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> n
     return np.concatenate([R_mj.T @ qacc[:3] - np.cross(omega, v_b), qacc[3:6]])
 
 
+def _body_motion(xmat, vx, vy, vz, p, q, r, ax, ay, az):  # noqa: ANN001, ANN202
+    """(u, v, w) = R^T v and their derivatives R^T a - omega x v_b, on floats or arrays alike.
+
+    ``xmat``: the rotation matrix's nine entries, row-major (floats, or one array per entry).
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat
+    u = r00 * vx + r10 * vy + r20 * vz
+    v = r01 * vx + r11 * vy + r21 * vz
+    w = r02 * vx + r12 * vy + r22 * vz
+    ud = r00 * ax + r10 * ay + r20 * az - (q * w - r * v)
+    vd = r01 * ax + r11 * ay + r21 * az - (r * u - p * w)
+    wd = r02 * ax + r12 * ay + r22 * az - (p * v - q * u)
+    return u, v, w, ud, vd, wd
+
+
+def _euler(nw, nx, ny, nz, atan2, asin_clipped):  # noqa: ANN001, ANN202
+    """ZYX Euler angles (phi, theta, psi) of a unit quaternion, with the given atan2 and clipped asin."""
+    phi = atan2(2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
+    theta = asin_clipped(2 * (nw * ny - nz * nx))
+    psi = atan2(2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
+    return phi, theta, psi
+
+
+def _asin_clipped(s: float) -> float:
+    return math.asin(max(-1.0, min(1.0, s)))
+
+
 def state_row(
     time: float, qpos: list[float], qvel: list[float], qacc: list[float], xmat: list[float]
 ) -> tuple[float, ...]:
@@ -131,24 +158,15 @@ def state_row(
         w, x, y, z): NED position [m], ZYX Euler angles [rad], SNAME body velocities [m/s, rad/s],
         their derivatives, the NED velocity [m/s] and the body-to-NED quaternion (w >= 0).
     """
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat
     x, y, z, qw, qx, qy, qz = qpos[0:7]
     vx, vy, vz, p, q, r = qvel
     ax, ay, az, pd, qd, rd = qacc
-    # body velocity and acceleration: R^T v, R^T a - omega x v_b
-    u = r00 * vx + r10 * vy + r20 * vz
-    v = r01 * vx + r11 * vy + r21 * vz
-    w = r02 * vx + r12 * vy + r22 * vz
-    ud = r00 * ax + r10 * ay + r20 * az - (q * w - r * v)
-    vd = r01 * ax + r11 * ay + r21 * az - (r * u - p * w)
-    wd = r02 * ax + r12 * ay + r22 * az - (p * v - q * u)
+    u, v, w, ud, vd, wd = _body_motion(xmat, vx, vy, vz, p, q, r, ax, ay, az)
     # NED quaternion = (0 1 0 0) * q_mj, see quat_mj_to_ned
     nw, nx, ny, nz = -qx, qw, -qz, qy
     if nw < 0:
         nw, nx, ny, nz = -nw, -nx, -ny, -nz
-    phi = math.atan2(2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
-    theta = math.asin(max(-1.0, min(1.0, 2 * (nw * ny - nz * nx))))
-    psi = math.atan2(2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
+    phi, theta, psi = _euler(nw, nx, ny, nz, math.atan2, _asin_clipped)
     return (
         float(time), x, -y, -z, phi, theta, psi, u, v, w, p, q, r,
         ud, vd, wd, pd, qd, rd, vx, -vy, -vz, nw, nx, ny, nz,
@@ -172,10 +190,6 @@ def _libm(fn, *xs: np.ndarray) -> np.ndarray:  # noqa: ANN001
     return np.array(list(map(fn, *(np.asarray(x).tolist() for x in xs))), dtype=float)
 
 
-def _asin_clipped(s: float) -> float:
-    return math.asin(max(-1.0, min(1.0, s)))
-
-
 def state_rows(
     time: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray, xmat: np.ndarray
 ) -> np.ndarray:
@@ -197,24 +211,18 @@ def state_rows(
     """
     qpos, qvel = np.asarray(qpos, dtype=float), np.asarray(qvel, dtype=float)
     qacc, xmat = np.asarray(qacc, dtype=float), np.asarray(xmat, dtype=float)
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat.T
     x, y, z, qw, qx, qy, qz = qpos[:, 0:7].T
     vx, vy, vz, p, q, r = qvel.T
     ax, ay, az, pd, qd, rd = qacc.T
-    u = r00 * vx + r10 * vy + r20 * vz
-    v = r01 * vx + r11 * vy + r21 * vz
-    w = r02 * vx + r12 * vy + r22 * vz
-    ud = r00 * ax + r10 * ay + r20 * az - (q * w - r * v)
-    vd = r01 * ax + r11 * ay + r21 * az - (r * u - p * w)
-    wd = r02 * ax + r12 * ay + r22 * az - (p * v - q * u)
+    u, v, w, ud, vd, wd = _body_motion(xmat.T, vx, vy, vz, p, q, r, ax, ay, az)
     flip = -qx < 0  # state_row's ``if nw < 0``: the sign with w >= 0
     nw = np.where(flip, qx, -qx)
     nx = np.where(flip, -qw, qw)
     ny = np.where(flip, qz, -qz)
     nz = np.where(flip, -qy, qy)
-    phi = _libm(math.atan2, 2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
-    theta = _libm(_asin_clipped, 2 * (nw * ny - nz * nx))
-    psi = _libm(math.atan2, 2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
+    phi, theta, psi = _euler(
+        nw, nx, ny, nz, lambda a, b: _libm(math.atan2, a, b), lambda a: _libm(_asin_clipped, a)
+    )
     cols = (
         np.asarray(time, dtype=float), x, -y, -z, phi, theta, psi, u, v, w, p, q, r,
         ud, vd, wd, pd, qd, rd, vx, -vy, -vz, nw, nx, ny, nz,

@@ -200,16 +200,7 @@ class DepthTrackingEnv(gymnasium.Env):
         from auv_env.contracts import Measurement, Reference
 
         meas = self._sensing.measure(self.plant, Measurement.from_state(state))
-        zr, hr, sr = self._depth_ref.at(t), self._heading_ref.at(t), self._speed_ref.at(t)
-        ref = Reference(
-            depth=zr.value,
-            depth_dot=zr.d1,
-            depth_ddot=zr.d2,
-            depth_dddot=zr.d3,
-            heading=hr.value,
-            heading_dot=hr.d1,
-            speed=sr.value,
-        )
+        ref = Reference.from_samples(self._depth_ref.at(t), self._heading_ref.at(t), self._speed_ref.at(t))
         return meas, ref
 
     def _observe(self) -> np.ndarray:

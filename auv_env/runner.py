@@ -245,15 +245,7 @@ def _loop(
         t = k * period
         meas = sensing.measure(plant, Measurement.from_state(state))
         zr, hr, sr = depth_ref.at(t), heading_ref.at(t), speed_ref.at(t)
-        ref = Reference(
-            depth=zr.value,
-            depth_dot=zr.d1,
-            depth_ddot=zr.d2,
-            depth_dddot=zr.d3,
-            heading=hr.value,
-            heading_dot=hr.d1,
-            speed=sr.value,
-        )
+        ref = Reference.from_samples(zr, hr, sr)
         try:
             cmd = controller.step(meas, ref)
             sigs = controller.signals()
