@@ -123,6 +123,22 @@ def schema_fields(
     return tuple(out)
 
 
+def refuse_unknown(cls: type, params: Mapping[str, Any]) -> None:
+    """Raises :class:`SettingsError` (key = the name) for a name the dataclass ``cls`` has no field for.
+
+    The message lists the known settings.
+    """
+    known = [f.name for f in dataclasses.fields(cls) if f.init]
+    for key in params:
+        if key not in known:
+            raise SettingsError(
+                f"unknown setting {key!r} for {cls.__name__}; known settings: {', '.join(known)}",
+                key=key,
+                value=params[key],
+                owner=cls.__name__,
+            )
+
+
 @dataclasses.dataclass(frozen=True)
 class Settings:
     """Base of a part's settings: validated at construction against the fields' own metadata.
@@ -157,13 +173,5 @@ class Settings:
     @classmethod
     def from_params(cls, **params: Any) -> Settings:
         """Settings from keyword values; an unknown name raises :class:`SettingsError` (key = the name)."""
-        known = [f.name for f in dataclasses.fields(cls) if f.init]
-        for key in params:
-            if key not in known:
-                raise SettingsError(
-                    f"unknown setting {key!r} for {cls.__name__}; known settings: {', '.join(known)}",
-                    key=key,
-                    value=params[key],
-                    owner=cls.__name__,
-                )
+        refuse_unknown(cls, params)
         return cls(**params)

@@ -16,7 +16,7 @@ import math
 from typing import Any, ClassVar
 
 from auv_env.contracts import CHANNELS, Command, Measurement, Reference
-from auv_env.settings import SettingsError  # re-exported: it carries the key and value as data
+from auv_env.settings import SettingsError, refuse_unknown  # SettingsError re-exported: key and value as data
 from auv_env.vehicle import Vehicle, load_vehicle, load_vehicle_params
 
 # --------------------------------------------------------------------------------------------
@@ -101,15 +101,7 @@ class ControllerSettings:
     @classmethod
     def from_params(cls, **params: Any) -> ControllerSettings:
         """Builds settings from keyword values; an unknown name raises :class:`SettingsError`."""
-        known = [f.name for f in dataclasses.fields(cls)]
-        for key in params:
-            if key not in known:
-                raise SettingsError(
-                    f"unknown setting {key!r} for {cls.__name__}; known settings: {', '.join(known)}",
-                    key=key,
-                    value=params[key],
-                    owner=cls.__name__,
-                )
+        refuse_unknown(cls, params)
         return cls(**params)
 
     def replace(self, **changes: Any) -> ControllerSettings:
