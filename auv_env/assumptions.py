@@ -41,7 +41,7 @@ import numpy as np
 
 from auv_env import diagnostics, outputs, plotting
 from auv_env.plotting import format_number
-from auv_env.vehicle import load_vehicle_params
+from auv_env.vehicle import Vehicle, VehicleParams, load_vehicle_params
 
 #: evaluation windows [s]: (label, t_min, t_max)
 WINDOWS = (
@@ -137,15 +137,23 @@ def _signal_check(
     )
 
 
-def scales(columns: Mapping[str, np.ndarray], U_c: float) -> dict[str, float]:  # noqa: N803
+def scales(
+    columns: Mapping[str, np.ndarray], U_c: float, params: VehicleParams | None = None  # noqa: N803
+) -> dict[str, float]:
     """The scales the thresholds are fractions of.
+
+    Args:
+        columns: the run's columns (``t``, ``z_ref``).
+        U_c: the reduced model's surge speed [m/s].
+        params: the run's vehicle parameters (default: the default vehicle's model file's).
 
     Returns:
         ``depth_rate``: the reference's peak depth rate max |z_d'| [m/s] (by differencing z_ref; at least
         0.05 m/s so that a constant reference has a scale); ``fin_moment``: |M_uu_ds| U_c^2 delta_max
-        [N m] with the model file's fin limit; ``fin_limit`` [rad]; ``U_c`` [m/s]; ``I_eff`` [kg m^2].
+        [N m] with the vehicle's own (model file's) fin limit; ``fin_limit`` [rad]; ``U_c`` [m/s];
+        ``I_eff`` [kg m^2].
     """
-    p = load_vehicle_params()
+    p = params if params is not None else load_vehicle_params()
     t, zr = np.asarray(columns["t"]), np.asarray(columns["z_ref"])
     rate = float(np.max(np.abs(np.gradient(zr, t)))) if len(t) > 2 else 0.0
     return {
@@ -180,6 +188,7 @@ def check_run(
     fraction: float = DEFAULT_FRACTION,
     thresholds: Mapping[str, float] | None = None,
     fin_limit: float | None = None,
+    vehicle: Vehicle | None = None,
 ) -> tuple[list[Check], dict[str, float]]:
     """Every assumption measured on a run's columns.
 
@@ -190,6 +199,8 @@ def check_run(
         thresholds: overrides by check key (``w``, ``w_dot``, ``u``, ``D1``, ``depth_rate``,
             ``pitch_residual``, ``roll``, ``fins``, ``ndo``, in the units of the report).
         fin_limit: the plant's fin limit [rad] (for the saturation column when computed here).
+        vehicle: the run's vehicle with its ``plant.overrides`` and its own fin limit (a run's:
+            :attr:`Run.vehicle`); None: the default vehicle.
 
     Returns:
         The checks, and the scales used.
@@ -199,8 +210,8 @@ def check_run(
     """
     cols = dict(columns)
     if "diag.pitch_residual" not in cols:
-        diagnostics.add_diagnostics(cols, U_c=U_c, fin_limit=fin_limit)
-    sc = scales(cols, U_c)
+        diagnostics.add_diagnostics(cols, U_c=U_c, fin_limit=fin_limit, vehicle=vehicle)
+    sc = scales(cols, U_c, vehicle.params if vehicle is not None else None)
     th = default_thresholds(sc, fraction)
     for k, v in (thresholds or {}).items():
         if k not in th:
@@ -343,9 +354,13 @@ def check_run(
     return checks, sc
 
 
-def parameter_checks() -> list[tuple[str, str, bool]]:
-    """Assumptions that are properties of the model file: (assumption, measured, holds)."""
-    p = load_vehicle_params()
+def parameter_checks(params: VehicleParams | None = None) -> list[tuple[str, str, bool]]:
+    """Assumptions that are properties of the model file: (assumption, measured, holds).
+
+    Args:
+        params: the run's vehicle parameters (default: the default vehicle's model file's).
+    """
+    p = params if params is not None else load_vehicle_params()
     r_b = np.asarray(p.r_B, dtype=float)
     return [
         (
@@ -376,9 +391,17 @@ _PLOTTED = (
 
 
 def assumption_figure(
-    cols: Mapping[str, np.ndarray], checks: Sequence[Check], path: pathlib.Path, title: str
+    cols: Mapping[str, np.ndarray],
+    checks: Sequence[Check],
+    path: pathlib.Path,
+    title: str,
+    fin_limit: float | None = None,
 ) -> pathlib.Path:
-    """One panel per time-series assumption: the neglected term and its threshold (dashed)."""
+    """One panel per time-series assumption: the neglected term and its threshold (dashed).
+
+    ``fin_limit`` [rad]: the vehicle's own fin limit drawn on the fin panel (default: the default
+    vehicle's model file's).
+    """
     by_key = {c.key: c for c in checks}
     fig, axes = plotting.figure(4, 2, height=1.7)
     t = cols["t"]
@@ -403,7 +426,7 @@ def assumption_figure(
         label="wanted",
     )
     ax.plot(t, cols["delta_s"], lw=0.9, color="C0", label="applied")
-    lim = load_vehicle_params().fin_limit
+    lim = fin_limit if fin_limit is not None else load_vehicle_params().fin_limit
     plotting.limit_lines(ax, -lim, lim, None)
     wanted = ax.lines[0].get_ydata()
     plotting.clip_axis(
@@ -459,6 +482,8 @@ class Run:
         columns: its time series, with the ``diag.*`` columns.
         U_c: the reduced model's surge speed for this run [m/s].
         label: a short name (scenario name and plant kind).
+        vehicle: the vehicle the run flew, with its ``plant.overrides`` and its own (model file's)
+            fin limit (:func:`auv_env.scenario.controllers.vehicle_of` with ``actuators=False``).
     """
 
     folder: pathlib.Path
@@ -466,6 +491,7 @@ class Run:
     columns: dict[str, np.ndarray]
     U_c: float
     label: str
+    vehicle: Vehicle | None = None
 
     @property
     def plant(self) -> str:
@@ -486,11 +512,15 @@ def load_run(folder: str | pathlib.Path) -> Run:
     settings = (summary or {}).get("settings") or {}
     cols = outputs.read_timeseries(folder)
     u_c = diagnostics.settings_u_c(settings)
+    from auv_env.scenario.controllers import vehicle_of
+
+    vehicle = vehicle_of(settings, actuators=False)
     if "diag.pitch_residual" not in cols:
-        diagnostics.add_diagnostics(cols, U_c=u_c, fin_limit=diagnostics.settings_fin_limit(settings))
+        fin = diagnostics.settings_fin_limit(settings)
+        diagnostics.add_diagnostics(cols, U_c=u_c, fin_limit=fin, vehicle=vehicle)
     name = (summary or {}).get("scenario") or folder.name
     kind = settings.get("plant", {}).get("kind", "?")
-    return Run(folder, summary, cols, u_c, f"{name} ({kind})")
+    return Run(folder, summary, cols, u_c, f"{name} ({kind})", vehicle)
 
 
 # ------------------------------------------------------------------------------------------
@@ -566,7 +596,7 @@ def run_section(
             + (f" Note: {c.note}." if c.note else "")
         )
     lines += ["", "From the model file:", ""]
-    for a, meas, ok in parameter_checks():
+    for a, meas, ok in parameter_checks(run.vehicle.params if run.vehicle is not None else None):
         lines.append(f"- {a}: {meas}: {'holds' if ok else 'fails'}.")
     lines.append("")
     for f in figures:
@@ -617,7 +647,7 @@ def comparison_figure(runs: Sequence[Run], path: pathlib.Path, title: str = "") 
     r0 = runs[0]
     ax[0].plot(r0.columns["t"], r0.columns["z_ref"], "k--", lw=0.8, label="z_d")
     ax[3].plot(r0.columns["t"], r0.columns["d_out"], "k--", lw=0.8, label="D_out")
-    lim = load_vehicle_params().fin_limit
+    lim = r0.vehicle.fin_limit if r0.vehicle is not None else load_vehicle_params().fin_limit
     plotting.limit_lines(ax[2], -lim, lim, None)
     zs = np.concatenate([r.columns["z"] for r in runs] + [r0.columns["z_ref"]])
     lo, hi = np.nanmin(zs), np.nanmax(zs)
@@ -716,9 +746,12 @@ def write_report(
     ]
     record: dict[str, Any] = {"fraction": fraction, "runs": []}
     for i, r in enumerate([run, *others]):
-        checks, sc = check_run(r.columns, U_c=r.U_c, fraction=fraction, thresholds=thresholds)
+        checks, sc = check_run(
+            r.columns, U_c=r.U_c, fraction=fraction, thresholds=thresholds, vehicle=r.vehicle
+        )
         tag = f"run{i}"
-        figs = [assumption_figure(r.columns, checks, out / f"{tag}_assumptions.png", r.label)]
+        fin = r.vehicle.fin_limit if r.vehicle is not None else None
+        figs = [assumption_figure(r.columns, checks, out / f"{tag}_assumptions.png", r.label, fin)]
         nd = ndo_figure(r.columns, out / f"{tag}_ndo.png", r.label)
         if nd is not None:
             figs.append(nd)

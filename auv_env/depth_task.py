@@ -81,12 +81,20 @@ def action_bounds(
     return np.array([low[c] for c in names], float), np.array([high[c] for c in names], float)
 
 
-def thrust_limits(settings: Mapping[str, Any]) -> tuple[float, float]:
-    """(min, max) thrust [N]: the vehicle file's ``thrust_min``, ``thrust_max`` or their plant overrides."""
-    from auv_env.vehicle import load_vehicle_params
+def thrust_limits(settings: Mapping[str, Any], vehicle: Any = None) -> tuple[float, float]:
+    """(min, max) thrust [N]: the scenario's vehicle's ``thrust_min``, ``thrust_max``, overrides applied.
 
-    coef = {**load_vehicle_params().coef, **settings["plant"]["overrides"]}
-    return float(coef["thrust_min"]), float(coef["thrust_max"])
+    Args:
+        settings: the resolved scenario.
+        vehicle: its vehicle with the overrides (:func:`auv_env.scenario.controllers.vehicle_of`,
+            the default); a :class:`~auv_env.vehicle.Vehicle`.
+    """
+    if vehicle is None:
+        from auv_env.scenario.controllers import vehicle_of
+
+        vehicle = vehicle_of(settings)
+    lo, hi = vehicle.thrust_limits
+    return float(lo), float(hi)
 
 
 def channel_names(channels: str) -> tuple[str, ...]:

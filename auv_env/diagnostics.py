@@ -54,7 +54,7 @@ import numpy as np
 
 from auv_env import columns as columns_lib
 from auv_env.plants.reduced3 import ReducedModel
-from auv_env.vehicle import VehicleParams, load_vehicle_params
+from auv_env.vehicle import Vehicle, VehicleParams, load_vehicle_params
 
 #: the columns :func:`add_diagnostics` adds (those that need a controller signal only when it exists)
 NAMES = tuple(c.name for c in columns_lib.DIAG)
@@ -86,6 +86,7 @@ def add_diagnostics(
     U_c: float,  # noqa: N803 (the paper's symbol)
     vehicle_params: VehicleParams | None = None,
     fin_limit: float | None = None,
+    vehicle: Vehicle | None = None,
 ) -> MutableMapping[str, np.ndarray]:
     """Adds the ``diag.*`` columns (see the module docstring) to a run's columns, in place.
 
@@ -94,15 +95,20 @@ def add_diagnostics(
             delta_s_cmd, d_out); ``ctrl.[depth.]D_out_hat`` and ``ctrl.[depth.]delta_s_unsat`` are
             used when present, ``hydro.disturbance.M`` likewise.
         U_c: the constant surge speed of the reduced model [m/s] (the paper's 1.54).
-        vehicle_params: the vehicle's parameters for M_1..M_5 (default: the model file's).
+        vehicle_params: the vehicle's parameters for M_1..M_5 (default: those of ``vehicle``).
         fin_limit: the plant's stern-plane limit [rad] (None or inf: only a command that differs from
             the applied fin counts as saturated).
+        vehicle: the vehicle the run flew, with its overrides (a scenario's: :func:`settings_vehicle`);
+            None: the default vehicle, read from its model file.
 
     Returns:
         ``columns``, with the diagnostic columns added (float64 arrays of the same length).
 
     """
-    params = vehicle_params if vehicle_params is not None else load_vehicle_params()
+    if vehicle_params is not None:
+        params = vehicle_params
+    else:
+        params = vehicle.params if vehicle is not None else load_vehicle_params()
     model = ReducedModel.from_params(U_c, params)
     col = {
         k: np.asarray(columns[k], dtype=float)
@@ -165,12 +171,25 @@ def _flies_at_surge_speed(plant: Mapping[str, Any]) -> bool:
         return False
 
 
+def settings_vehicle(settings: Mapping[str, Any]) -> Vehicle:
+    """The vehicle a run's resolved settings fly, with its overrides.
+
+    ``plant.vehicle`` with ``plant.overrides`` and the actuators' fin limit, lag and rate
+    (:func:`auv_env.scenario.controllers.vehicle_of`).
+    """
+    from auv_env.scenario.controllers import vehicle_of
+
+    return vehicle_of(settings)
+
+
 def settings_u_c(settings: Mapping[str, Any]) -> float:
     """The reduced model's U_c [m/s] for a run's resolved settings.
 
     The depth controller's ``U_c`` setting if it has one; else the ``surge_speed`` of a plant kind
-    that flies at one (the reduced plant);
-    else a constant speed reference; else the paper's 1.54 m/s.
+    that flies at one (the reduced plant); else a constant speed reference; else the scenario's
+    ``plant.surge_speed`` (the reduced model's surge speed of the scenario's vehicle: the paper's
+    1.54 m/s for the default vehicle, another vehicle's trim speed, see
+    :mod:`auv_env.scenario.vehicle_defaults`); else the paper's 1.54 m/s.
     """
     ctl = settings.get("controller", {})
     for table in (ctl.get("depth", {}) if isinstance(ctl.get("depth"), Mapping) else {}, ctl):
@@ -178,34 +197,39 @@ def settings_u_c(settings: Mapping[str, Any]) -> float:
         if isinstance(v, int | float) and not isinstance(v, bool) and v > 0:
             return float(v)
     plant = settings.get("plant", {})
-    if _flies_at_surge_speed(plant) and isinstance(plant.get("surge_speed"), int | float):
-        return float(plant["surge_speed"])
+    surge = plant.get("surge_speed")
+    if _flies_at_surge_speed(plant) and isinstance(surge, int | float):
+        return float(surge)
     speed = settings.get("reference", {}).get("speed", {})
     if speed.get("kind") == "constant" and isinstance(speed.get("value"), int | float):
         return float(speed["value"])
+    if isinstance(surge, int | float) and not isinstance(surge, bool) and surge > 0:
+        return float(surge)
     return PAPER_U_C
 
 
-def settings_fin_limit(settings: Mapping[str, Any]) -> float | None:
-    """The plant's stern-plane limit [rad] from resolved settings (None if not given)."""
-    v = settings.get("actuators", {}).get("fin_limit")
-    if isinstance(v, int | float) and not isinstance(v, bool):
-        return float(v)
-    if isinstance(v, str):
-        try:
-            return float(v)
-        except ValueError:
-            return None
-    return None
+def settings_fin_limit(settings: Mapping[str, Any], vehicle: Vehicle | None = None) -> float:
+    """The plant's stern-plane limit [rad]: the fin limit of the run's vehicle.
+
+    Args:
+        settings: the resolved scenario (or a run summary's settings).
+        vehicle: the run's vehicle (default: :func:`settings_vehicle` of ``settings``), whose fin
+            limit is ``actuators.fin_limit`` when the scenario sets it, else its model file's.
+    """
+    return float((vehicle if vehicle is not None else settings_vehicle(settings)).fin_limit)
 
 
 def attach(result: Any, settings: Mapping[str, Any]) -> Any:
     """Adds the diagnostics to a :class:`~auv_env.runner.RunResult` built from ``settings`` (in place).
 
-    The vehicle parameters are the model file's (scenario overrides of hydrodynamic coefficients are
-    not applied: the diagnostics measure the paper's model, whose constants come from the model file,
-    against the plant). Returns ``result``.
+    The model constants are those of the scenario's vehicle with its overrides
+    (:func:`settings_vehicle`), the plant's own: the residuals measure what the reduced model's
+    assumptions leave out, not a difference of coefficients. Returns ``result``.
     """
     if len(result.columns.get("t", ())):
-        add_diagnostics(result.columns, U_c=settings_u_c(settings), fin_limit=settings_fin_limit(settings))
+        vehicle = settings_vehicle(settings)
+        add_diagnostics(
+            result.columns, U_c=settings_u_c(settings), vehicle=vehicle,
+            fin_limit=settings_fin_limit(settings, vehicle),
+        )
     return result

@@ -91,7 +91,7 @@ def helper_controller(controller: Any, channels: str) -> Any:
     heading, speed = kids.get("heading"), kids.get("speed")
     if heading is None and speed is None:
         return None
-    return Composite(heading=heading, speed=speed)
+    return Composite(heading=heading, speed=speed, vehicle=getattr(controller, "vehicle", None))
 
 
 class DepthTrackingEnv(gymnasium.Env):
@@ -178,11 +178,13 @@ class DepthTrackingEnv(gymnasium.Env):
         self._disturbance = objs.disturbance
         self._sensing = build.make_sensors(self.settings)  # the runner's sensor layer and [noise]
         self._scenario_seed = objs.seed
-        from controllers.base import vehicle_thrust
+        from auv_env.scenario.controllers import vehicle_of
 
-        self._fixed = np.array([[0.0, 0.0, vehicle_thrust()]])
-        self.fin_limit = float(self.settings["actuators"]["fin_limit"])
-        self.thrust_limits = thrust_limits(self.settings)
+        #: the scenario's vehicle with its overrides (the plant's and the controllers')
+        self.vehicle = vehicle_of(self.settings)
+        self._fixed = np.array([self.vehicle.nominal_command().as_array()])
+        self.fin_limit = float(self.vehicle.fin_limit)
+        self.thrust_limits = thrust_limits(self.settings, self.vehicle)
         low, high = task.action_bounds(channels, self.fin_limit, self.thrust_limits)
         self.action_space = spaces.Box(low, high, dtype=np.float64)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(OBSERVATION),), dtype=np.float64)
@@ -308,7 +310,7 @@ class DepthTrackingEnv(gymnasium.Env):
         if self._renderer is None:
             from auv_env.render import VehicleRenderer
 
-            self._renderer = VehicleRenderer(*self.render_size, camera=self.camera)
+            self._renderer = VehicleRenderer(*self.render_size, camera=self.camera, vehicle=self.vehicle)
         s = self._state
         return self._renderer.render(
             s.position_ned, s.euler, float(self._applied[0]), float(self._applied[1])

@@ -120,13 +120,10 @@ class _Helpers:
     """
 
     def __init__(self, helpers: Sequence[Any], period: float):
-        from auv_env.contracts import Command
-        from controllers.base import vehicle_thrust
-
         self.n = len(helpers)
         self.helpers = list(helpers)
         first = helpers[0]
-        self._fixed = np.array(Command(0.0, 0.0, vehicle_thrust()).as_array())
+        self._fixed = np.array(first.vehicle.nominal_command().as_array())  # the scenario's vehicle
         self._roles: list[tuple[int, Any]] = []  # (command column, batch) per role
         self._scalar = any(
             abs(c.sample_time - period) > 1e-12 * period for c in first.children.values()

@@ -109,14 +109,8 @@ class Reduced3Kind(PlantKind):
         from auv_env.plants.reduced3 import Reduced3
         from auv_env.vehicle import load_vehicle
 
-        vehicle = load_vehicle(settings.vehicle)
+        vehicle = load_vehicle(settings.vehicle).with_overrides(settings.overrides)
         params = vehicle.params
-        if settings.overrides:
-            coef = dict(params.coef)
-            strings = dict(params.strings)
-            for k, v in settings.overrides.items():
-                (strings if isinstance(v, str) else coef)[k] = v
-            params = dataclasses.replace(params, coef=coef, strings=strings)
         return Reduced3(
             timestep=settings.timestep,
             U_c=settings.surge_speed,

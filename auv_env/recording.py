@@ -505,12 +505,12 @@ def _unwrapped(columns: Mapping[str, np.ndarray], before: Mapping[str, float] | 
 
 def _log_block(rec: rr.RecordingStream, m: mujoco.MjModel, columns: Mapping[str, np.ndarray],
                fin_limit: float | None, first: bool, before: np.ndarray | None = None,
-               floor_depth: float | None = None) -> dict[str, list[str]]:
+               floor_depth: float | None = None, vehicle: Vehicle | None = None) -> dict[str, list[str]]:
     """Logs rows of a run (all of it, or the next block of a live run); returns the panel groups."""
     t = np.asarray(columns["t"], dtype=float)
     n = len(t)
     time = rr.TimeColumn(TIMELINE, duration=t)
-    _log_vehicle(rec, m, time, columns, n, static=first)
+    _log_vehicle(rec, m, time, columns, n, static=first, vehicle_desc=vehicle)
     pos = np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(float)
     if first:
         rec.log("/world/trail", rr.LineStrips3D.from_fields(colors=[[255, 200, 40]], radii=[-2.5]),
@@ -529,9 +529,17 @@ def _log_block(rec: rr.RecordingStream, m: mujoco.MjModel, columns: Mapping[str,
     return _log_plots(rec, time, columns, fin_limit, style=first, floor_depth=floor_depth)
 
 
-def _thrust_limits() -> tuple[float, float]:
-    lo, hi = load_vehicle().thrust_limits
+def _thrust_limits(vehicle: Vehicle | None = None) -> tuple[float, float]:
+    """The thrust panel's limits [N]: the run's vehicle's (None: the default vehicle's)."""
+    lo, hi = (vehicle if vehicle is not None else load_vehicle()).thrust_limits
     return float(lo), float(hi)
+
+
+def _scenario_vehicle(settings: Mapping) -> Vehicle:
+    """The vehicle a scenario run flew, with its overrides (its thrust limits, its fin bodies)."""
+    from auv_env.scenario.controllers import vehicle_of
+
+    return vehicle_of(settings)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -552,6 +560,7 @@ def write_recording(
     camera_frames: Mapping[str, tuple[np.ndarray, Iterable[np.ndarray]]] | None = None,
     jpeg_quality: int = 80,
     floor_depth: float | None = None,
+    vehicle: Vehicle | None = None,
 ) -> pathlib.Path:
     """Writes a run's columns to a Rerun recording file, without a viewer.
 
@@ -573,6 +582,8 @@ def write_recording(
         camera_frames: ready frames by camera name, as (times [s], RGB frames); they replace rendering.
         jpeg_quality: JPEG quality of camera frames (1..95).
         floor_depth: the sea floor's depth [m] (None: the scene's seabed plane).
+        vehicle: the vehicle the run flew (its scene, fin bodies and thrust limits), with its
+            overrides; None: the default vehicle.
 
     Returns:
         The path written.
@@ -588,30 +599,32 @@ def write_recording(
     # the temporary name of auv_env.outputs, so a killed writer's leftover is cleaned up like theirs
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     n = len(columns["t"])
-    m = model if model is not None else model_lib.build_model(scene=True)
+    m = model if model is not None else model_lib.build_model(scene=True, vehicle=vehicle)
 
     frames_by_cam: dict[str, tuple[np.ndarray, Iterable[np.ndarray]]] = dict(camera_frames or {})
     if camera_rate_hz > 0 and n:
         for cam in cameras:
             if cam not in frames_by_cam:
-                frames_by_cam[cam] = _render_frames(columns, cam, camera_rate_hz, camera_size, m)
+                frames_by_cam[cam] = _render_frames(columns, cam, camera_rate_hz, camera_size, m, vehicle)
 
     rec = rr.RecordingStream(application_id=application_id, recording_id=recording_id or run_name,
                              send_properties=True)
     with rec:
         rec.save(tmp)
-        groups = _log_run(rec, m, columns, run_name=run_name, fin_limit=fin_limit, floor_depth=floor_depth)
+        groups = _log_run(rec, m, columns, run_name=run_name, fin_limit=fin_limit, floor_depth=floor_depth,
+                          vehicle=vehicle)
         for cam, (times, images) in frames_by_cam.items():
             _log_camera(rec, cam, np.asarray(times, dtype=float), images, jpeg_quality)
         rec.send_blueprint(run_blueprint(columns, groups, list(frames_by_cam), fin_limit=fin_limit,
-                                         floor_depth=floor_depth))
+                                         floor_depth=floor_depth, vehicle=vehicle))
     rec.flush()
     tmp.replace(path)
     return path
 
 
 def _log_run(rec: rr.RecordingStream, m: mujoco.MjModel, columns: Mapping[str, np.ndarray], *, run_name: str,
-             fin_limit: float | None, floor_depth: float | None) -> dict[str, list[str]]:
+             fin_limit: float | None, floor_depth: float | None,
+             vehicle: Vehicle | None = None) -> dict[str, list[str]]:
     """Logs a whole run (static scene and vehicle, every row); returns the panel groups."""
     rec.send_recording_name(run_name)
     rec.log("/world", rr.ViewCoordinates.FRD, static=True)
@@ -620,29 +633,36 @@ def _log_run(rec: rr.RecordingStream, m: mujoco.MjModel, columns: Mapping[str, n
         from auv_env import render
 
         floor_depth = render.scene_levels(m)["floor"]
-    return _log_block(rec, m, _unwrapped(columns), fin_limit, first=True, floor_depth=floor_depth)
+    return _log_block(rec, m, _unwrapped(columns), fin_limit, first=True, floor_depth=floor_depth,
+                      vehicle=vehicle)
 
 
 def run_blueprint(columns: Mapping[str, np.ndarray], groups: Mapping[str, Sequence[str]],
                   cameras: Sequence[str] = (), *, fin_limit: float | None = None,
-                  floor_depth: float | None = None) -> rrb.Blueprint:
-    """The blueprint of a run: :func:`blueprint` with :func:`panel_ranges` and :func:`framing`."""
+                  floor_depth: float | None = None, vehicle: Vehicle | None = None) -> rrb.Blueprint:
+    """The blueprint of a run: :func:`blueprint` with :func:`panel_ranges` and :func:`framing`.
+
+    ``vehicle``: the run's vehicle, whose thrust limits bound the thrust panel (None: the default).
+    """
     from auv_env import render
 
     floor = floor_depth if floor_depth is not None else render.scene_levels()["floor"]
-    ranges = panel_ranges(columns, fin_limit=fin_limit, thrust_limits=_thrust_limits(), floor_depth=floor)
+    ranges = panel_ranges(columns, fin_limit=fin_limit, thrust_limits=_thrust_limits(vehicle),
+                          floor_depth=floor)
     return blueprint(groups, cameras, ranges=ranges, eye=framing(columns, floor))
 
 
-def _render_frames(columns: Mapping[str, np.ndarray], camera: str, rate_hz: float,
-                   size: tuple[int, int], model: mujoco.MjModel) -> tuple[np.ndarray, Iterable[np.ndarray]]:
+def _render_frames(columns: Mapping[str, np.ndarray], camera: str, rate_hz: float, size: tuple[int, int],
+                   model: mujoco.MjModel, vehicle: Vehicle | None = None,
+                   ) -> tuple[np.ndarray, Iterable[np.ndarray]]:
     """Frame times [s] and a lazy iterator of RGB frames of ``camera`` at ``rate_hz`` [Hz]."""
     from auv_env import render
 
     times = render.frame_times(np.asarray(columns["t"], dtype=float), rate_hz)
     # no anti-aliasing: about 2.3x cheaper on a CPU, and the frames are a small panel in the viewer
     look = render.WaterLook(multisamples=0)
-    return times, render.render_trajectory(columns, times, camera=camera, size=size, model=model, look=look)
+    return times, render.render_trajectory(columns, times, camera=camera, size=size, model=model, look=look,
+                                           vehicle=vehicle)
 
 
 #: the recording's file name in a run folder
@@ -660,7 +680,8 @@ def write_run_recording(run_folder: str | pathlib.Path, run_id: str, settings: M
         run_folder: the run's output folder.
         run_id: the run's id.
         settings: the resolved scenario (reads ``name``, ``logging.camera_rate`` [Hz],
-            ``logging.camera_size`` ("WxH") and ``actuators.fin_limit`` [rad]).
+            ``logging.camera_size`` ("WxH") and ``actuators.fin_limit`` [rad]; its vehicle,
+            ``plant.vehicle`` with ``plant.overrides``, gives the scene and the thrust limits).
         columns: the run's time series.
 
     """
@@ -674,6 +695,7 @@ def write_run_recording(run_folder: str | pathlib.Path, run_id: str, settings: M
         camera_rate_hz=float(log.get("camera_rate", 0.0)),
         camera_size=parse_size(str(log.get("camera_size", "320x240"))),
         floor_depth=_floor_depth(settings),
+        vehicle=_scenario_vehicle(settings),
     )
 
 
@@ -747,11 +769,14 @@ class LiveStream:
         floor_depth: the sea floor's depth [m] (None: the scene's seabed).
         flush_interval: least wall time between two sends [s].
         stream: an existing ``rr.RecordingStream`` to log to (then ``spawn`` and ``url`` are not used).
+        vehicle: the vehicle the run flies (its scene, fin bodies and thrust limits); None: the
+            default vehicle.
     """
 
     def __init__(self, run_name: str, *, application_id: str = DEFAULT_APPLICATION_ID, spawn: bool = False,
                  url: str | None = None, fin_limit: float | None = None, floor_depth: float | None = None,
-                 flush_interval: float = 0.5, stream: rr.RecordingStream | None = None):
+                 flush_interval: float = 0.5, stream: rr.RecordingStream | None = None,
+                 vehicle: Vehicle | None = None):
         import time
 
         from auv_env import render
@@ -766,7 +791,8 @@ class LiveStream:
                 self.rec.connect_grpc(url)
             else:
                 raise ValueError("LiveStream needs spawn=True, a url or a stream")
-        self.model = model_lib.build_model(scene=True)
+        self.vehicle = vehicle
+        self.model = model_lib.build_model(scene=True, vehicle=vehicle)
         self.fin_limit = fin_limit
         floor = floor_depth if floor_depth is not None else render.scene_levels(self.model)["floor"]
         self.floor_depth = floor
@@ -805,7 +831,7 @@ class LiveStream:
                 self._psi[f"{c}:raw"] = float(block[c][-1])
                 self._psi[f"{c}:unwrapped"] = float(unwrapped[c][-1])
         groups = _log_block(self.rec, self.model, unwrapped, self.fin_limit, self._first, self._before,
-                            floor_depth=self.floor_depth)
+                            floor_depth=self.floor_depth, vehicle=self.vehicle)
         last = np.array([block["x"][-1], block["y"][-1], block["z"][-1]], dtype=float)
         ref = last.copy()
         if "z_ref" in block:
@@ -813,7 +839,7 @@ class LiveStream:
         self._before = np.stack([last, ref])
         if self._first:
             self.groups = {k: list(v) for k, v in groups.items()}
-            ranges = panel_ranges(block, fin_limit=self.fin_limit, thrust_limits=_thrust_limits(),
+            ranges = panel_ranges(block, fin_limit=self.fin_limit, thrust_limits=_thrust_limits(self.vehicle),
                                   floor_depth=self.floor_depth)
             self.rec.send_blueprint(blueprint(self.groups, ranges=ranges))
             self._keys = set(block)
@@ -837,7 +863,7 @@ class LiveStream:
                         if f not in self.groups.setdefault(k, []):
                             self.groups[k].append(f)
             self.rec.send_blueprint(run_blueprint(columns, self.groups, fin_limit=self.fin_limit,
-                                                  floor_depth=self.floor_depth))
+                                                  floor_depth=self.floor_depth, vehicle=self.vehicle))
         self.rec.flush(timeout_sec=FLUSH_TIMEOUT)
 
     def close(self) -> None:
@@ -850,7 +876,7 @@ def live_stream(settings: Mapping, run_id: str, *, spawn: bool = False, url: str
     """A :class:`LiveStream` for a scenario run (application id, fin limit and floor from its settings)."""
     return LiveStream(run_id, application_id=str(settings.get("name") or DEFAULT_APPLICATION_ID), spawn=spawn,
                       url=url, fin_limit=_finite_or_none(settings.get("actuators", {}).get("fin_limit")),
-                      floor_depth=_floor_depth(settings))
+                      floor_depth=_floor_depth(settings), vehicle=_scenario_vehicle(settings))
 
 
 def _finite_or_none(value) -> float | None:
@@ -868,8 +894,9 @@ def send_run(settings: Mapping, run_id: str, columns: Mapping[str, np.ndarray], 
     rec.connect_grpc(url)
     fin = _finite_or_none(settings.get("actuators", {}).get("fin_limit"))
     floor = _floor_depth(settings)
-    m = model_lib.build_model(scene=True)
-    groups = _log_run(rec, m, columns, run_name=run_id, fin_limit=fin, floor_depth=floor)
-    rec.send_blueprint(run_blueprint(columns, groups, fin_limit=fin, floor_depth=floor))
+    vehicle = _scenario_vehicle(settings)
+    m = model_lib.build_model(scene=True, vehicle=vehicle)
+    groups = _log_run(rec, m, columns, run_name=run_id, fin_limit=fin, floor_depth=floor, vehicle=vehicle)
+    rec.send_blueprint(run_blueprint(columns, groups, fin_limit=fin, floor_depth=floor, vehicle=vehicle))
     rec.flush(timeout_sec=FLUSH_TIMEOUT)
     rec.disconnect()

@@ -447,6 +447,7 @@ def render_trajectory(
     look: WaterLook = WaterLook(),
     model: mujoco.MjModel | None = None,
     annotate: bool = False,
+    vehicle: Vehicle | str | None = None,
 ) -> Iterator[np.ndarray]:
     """Yields one RGB frame (height, width, 3) uint8 per time in ``times`` [s] of a logged run.
 
@@ -466,7 +467,7 @@ def render_trajectory(
     times = np.asarray(times, dtype=float)
     traj = sample_trajectory(columns, times)
     ref = _interp_column(columns, "z_ref", times) if annotate else None
-    with VehicleRenderer(size[0], size[1], camera=camera, look=look, model=model) as r:
+    with VehicleRenderer(size[0], size[1], camera=camera, look=look, model=model, vehicle=vehicle) as r:
         for k in range(len(times)):
             if not annotate:
                 yield r.render(traj["position"][k], traj["euler"][k], traj["delta_s"][k], traj["delta_r"][k])
@@ -549,6 +550,7 @@ def write_video(
     look: WaterLook = WaterLook(),
     progress: Callable[[int, int], None] | None = None,
     annotate: bool = True,
+    vehicle: Vehicle | str | None = None,
 ) -> int:
     """Renders a logged run to an mp4 (H.264, via imageio-ffmpeg's bundled encoder).
 
@@ -562,6 +564,7 @@ def write_video(
         look: water look.
         progress: called as ``progress(done, total)`` after each frame.
         annotate: the trail, the reference depth and the status line on each frame.
+        vehicle: the vehicle drawn (None: the default vehicle).
 
     Returns:
         The number of frames written.
@@ -581,7 +584,8 @@ def write_video(
     # macro_block_size=1: any frame size; yuv420p plays everywhere
     with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=8, macro_block_size=1,
                             ffmpeg_log_level="error", pixelformat="yuv420p") as w:
-        frames_ = render_trajectory(columns, times, camera=camera, size=size, look=look, annotate=annotate)
+        frames_ = render_trajectory(columns, times, camera=camera, size=size, look=look, annotate=annotate,
+                                    vehicle=vehicle)
         for frame in frames_:
             w.append_data(frame)
             n += 1

@@ -79,18 +79,18 @@ def run_limits(settings: Mapping[str, Any] | None) -> dict[str, Any]:
     """What a run's figures draw besides its data, from its resolved scenario.
 
     Returns:
-        ``fin_limit`` [rad] (inf: unlimited), ``thrust`` (min, max) [N] (the model's, or the
-        scenario's ``plant.overrides``), ``d_out_window`` (t_start, t_end) [s] or None, and the
-        scene's ``surface`` and ``floor`` depths [m].
+        ``fin_limit`` [rad] (inf: unlimited) and ``thrust`` (min, max) [N] of the scenario's
+        vehicle (``plant.vehicle``) with its ``actuators`` and ``plant.overrides``,
+        ``d_out_window`` (t_start, t_end) [s] or None, and the scene's ``surface`` and ``floor``
+        depths [m].
     """
     from auv_env.render import scene_levels
-    from auv_env.vehicle import load_vehicle_params
+    from auv_env.scenario.controllers import vehicle_of
 
     settings = settings or {}
-    vp = load_vehicle_params()
-    over = settings.get("plant", {}).get("overrides", {}) or {}
-    fin = outputs.from_json_float(settings.get("actuators", {}).get("fin_limit", vp.fin_limit))
-    thrust = tuple(outputs.from_json_float(over.get(k, vp[k])) for k in ("thrust_min", "thrust_max"))
+    vehicle = vehicle_of(settings)
+    fin = float(vehicle.fin_limit)
+    thrust = tuple(float(v) for v in vehicle.thrust_limits)
     d = settings.get("disturbance", {}).get("d_out", {}) or {}
     window = None
     if d.get("kind", "none") != "none" and "t_start" in d:

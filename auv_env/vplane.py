@@ -23,8 +23,9 @@ input ``a = (delta_s, thrust)`` (applied stern plane [rad], thrust [N]) and the 
   z' = -U_c sin(theta), q' = M_1 q + M_2 sin(theta) + M_3 delta_s + M_4 |q| q + M_5 cos(theta)
   + D_out / I'; thrust and current have no effect.
 
-Every number comes from the model file (:func:`auv_env.vehicle.load_vehicle_params`) with the
-scenario's ``plant.overrides`` applied (:func:`vehicle_for`).
+Every number comes from the model file of the scenario's vehicle (``plant.vehicle``, default the
+default vehicle's, :func:`auv_env.vehicle.load_vehicle`) with the scenario's ``plant.overrides``
+applied (:func:`vehicle_for`).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from auv_env.vehicle import VehicleParams, load_vehicle_params
+from auv_env.vehicle import VehicleParams, load_vehicle, load_vehicle_params
 
 #: state, input and disturbance names, in vector order
 STATES = ("u", "w", "q", "z", "theta")
@@ -46,9 +47,18 @@ DISTURBANCES = ("d_out", "current_n", "current_d")
 NX, NA, ND = len(STATES), len(INPUTS), len(DISTURBANCES)
 
 
-def vehicle_for(overrides: Mapping[str, Any] | None = None) -> VehicleParams:
-    """The model file's parameters with coefficient ``overrides`` (a scenario's ``plant.overrides``)."""
-    params = load_vehicle_params()
+def vehicle_for(overrides: Mapping[str, Any] | None = None, vehicle: Any = None) -> VehicleParams:
+    """The model file's parameters with coefficient ``overrides`` (a scenario's ``plant.overrides``).
+
+    ``vehicle``: whose model file (a :class:`~auv_env.vehicle.Vehicle`, its params, a name or a
+    folder); None: the default vehicle.
+    """
+    if vehicle is None:
+        params = load_vehicle_params()
+    elif isinstance(vehicle, VehicleParams):
+        params = vehicle
+    else:
+        params = (vehicle if hasattr(vehicle, "params") else load_vehicle(vehicle)).params
     if not overrides:
         return params
     coef, strings = dict(params.coef), dict(params.strings)
@@ -215,7 +225,11 @@ class PlaneModel:
 
 
 def limits_for(settings: Mapping[str, Any], params: VehicleParams) -> Limits:
-    """The actuator limits of a resolved scenario (``actuators`` table, thrust from the model file)."""
+    """The actuator limits of a resolved scenario.
+
+    The fin limit and rate from its ``actuators`` table, the thrust limits from ``params``, the
+    scenario's vehicle's (:attr:`PlaneModel.params` of :func:`model_for`).
+    """
     act = settings["actuators"]
     fin_limit = act["fin_limit"]
     fin_limit = math.inf if fin_limit is None else float(fin_limit)
@@ -228,7 +242,7 @@ def limits_for(settings: Mapping[str, Any], params: VehicleParams) -> Limits:
 
 
 def model_for(settings: Mapping[str, Any]) -> PlaneModel:
-    """The plane model of a resolved scenario's plant (kind, surge speed, coefficient overrides)."""
+    """The plane model of a resolved scenario's plant (kind, surge speed, vehicle, its overrides)."""
     plant = settings["plant"]
-    params = vehicle_for(plant.get("overrides"))
+    params = vehicle_for(plant.get("overrides"), plant.get("vehicle"))
     return PlaneModel(plant["kind"], params, surge_speed=float(plant.get("surge_speed", 1.54)))

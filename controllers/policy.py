@@ -53,13 +53,18 @@ POLICY_CHANNELS = {"all": CHANNELS, "depth": ("delta_s",)}
 
 @functools.cache
 def _surge_drag() -> float:
-    """-X_u|u| [kg/m] from the vehicle's model file (read once per process)."""
+    """-X_u|u| [kg/m] from the default vehicle's model file (read once per process)."""
     from auv_env.vehicle import load_vehicle_params
 
     return -load_vehicle_params().coef["X_uabsu"]
 
 
-def linear_feedback(obs: np.ndarray) -> np.ndarray:
+def surge_drag(vehicle: Vehicle | None = None) -> float:
+    """-X_u|u| [kg/m] of ``vehicle`` (its overrides applied; None: the default vehicle's model file)."""
+    return _surge_drag() if vehicle is None else -float(vehicle.coef["X_uabsu"])
+
+
+def linear_feedback(obs: np.ndarray, drag: float | None = None) -> np.ndarray:
     """A hand-written policy of the environment's form: linear feedback from the observation.
 
     The default ``policy`` and a baseline for trained ones (all three channels):
@@ -70,6 +75,8 @@ def linear_feedback(obs: np.ndarray) -> np.ndarray:
 
     Args:
         obs: shape (16,), :data:`auv_env.depth_task.OBSERVATION`.
+        drag: -X_u|u| [kg/m] of the vehicle flown (:func:`surge_drag`); None: the default vehicle's.
+            The ``policy`` controller passes its vehicle's (:func:`for_vehicle`).
 
     Returns:
         (delta_s [rad], delta_r [rad], thrust [N]).
@@ -80,13 +87,21 @@ def linear_feedback(obs: np.ndarray) -> np.ndarray:
     theta_c = 0.3 * (o["depth"] - o["z_ref"])
     delta_s = 2.0 * (o["theta"] - theta_c) + 1.5 * o["q"]
     delta_r = -(float(wrap(o["psi_ref"] - o["psi"])) - o["r"])
-    thrust = _surge_drag() * o["u_ref"] * abs(o["u_ref"]) + 10.0 * (o["u_ref"] - o["u"])
+    drag = _surge_drag() if drag is None else drag
+    thrust = drag * o["u_ref"] * abs(o["u_ref"]) + 10.0 * (o["u_ref"] - o["u"])
     return np.array([delta_s, delta_r, thrust])
 
 
-def linear_depth_feedback(obs: np.ndarray) -> np.ndarray:
+def linear_depth_feedback(obs: np.ndarray, drag: float | None = None) -> np.ndarray:
     """The stern-plane part of :func:`linear_feedback`, (delta_s [rad],), for ``channels = "depth"``."""
-    return linear_feedback(obs)[:1]
+    return linear_feedback(obs, drag)[:1]
+
+
+def for_vehicle(fn: Callable[[np.ndarray], Any], vehicle: Vehicle) -> Callable[[np.ndarray], Any]:
+    """``fn`` flying ``vehicle``: the built-in feedbacks with its surge drag; any other callable as is."""
+    if fn is linear_feedback or fn is linear_depth_feedback:
+        return functools.partial(fn, drag=surge_drag(vehicle))
+    return fn
 
 
 def load_callable(path: str) -> Callable[[np.ndarray], Any]:
@@ -174,6 +189,7 @@ class Policy(Controller):
                     "PolicySettings.policy = '' is out of range: must be an import path 'module:attribute'"
                 )
             self._fn = load_callable(settings.policy)
+        self._fn = for_vehicle(self._fn, self.vehicle)  # the built-in feedbacks fly this vehicle
         self._channels = POLICY_CHANNELS[settings.channels]
         #: the channels this instance sets (all three, or delta_s only)
         self.channels = frozenset(self._channels)

@@ -145,15 +145,20 @@ def check_params(name: str, params: Mapping[str, Any], registry: Any = None) -> 
     cls.settings_class.from_params(**params)
 
 
-def vehicle_of(settings: Mapping[str, Any]) -> Any:
+def vehicle_of(settings: Mapping[str, Any], actuators: bool = True) -> Any:
     """The vehicle a resolved scenario flies: ``plant.vehicle`` with the scenario's overrides.
 
     The overrides are those the plant compiles (``plant.overrides`` and the actuators' fin limit,
     lag and rate limit), so the controllers' model constants are the plant's.
+
+    Args:
+        settings: the resolved scenario (or a run summary's settings).
+        actuators: apply the ``actuators`` table too; False: the vehicle's own fin limit, lag and
+            rate (its model file's, e.g. as the scale of its fin authority), ``plant.overrides`` only.
     """
     from auv_env.vehicle import load_vehicle
 
-    act = settings.get("actuators", {})
+    act = settings.get("actuators", {}) if actuators else {}
     overrides = {k: act[k] for k in ("fin_limit", "fin_tau", "fin_rate") if act.get(k) is not None}
     overrides.update(settings.get("plant", {}).get("overrides", {}) or {})
     return load_vehicle(settings.get("plant", {}).get("vehicle")).with_overrides(overrides)

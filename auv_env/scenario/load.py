@@ -439,7 +439,7 @@ def _check_plant(settings: dict[str, Any], problems: _Problems) -> None:
     """The plugin's config rules and physically possible coefficients, for both plants."""
     from auv_env.scenario import plant_checks
 
-    plant_checks.check_overrides(settings["plant"].get("overrides", {}), problems.add)
+    plant_checks.check_scenario(settings, problems.add, problems.memo)  # against plant.vehicle
 
 
 # ---- the sea (issue 11): environment and disturbance.waves

@@ -5,7 +5,8 @@ entry it refuses would surface only as a failed run at t = 0, and the reduced pl
 some entries at all. These checks apply the plugin's rules in Python (the same keys, the same
 accepted values), and refuse coefficients no vehicle can have: a weight or buoyancy below zero,
 and added-mass terms that make the vehicle's total inertia ``M_RB + M_A`` indefinite (no longer
-positive definite, so an acceleration no longer follows from a force).
+positive definite, so an acceleration no longer follows from a force). Every check is against the
+scenario's vehicle (``plant.vehicle``, :func:`check_scenario`): its mass, inertia and coefficients.
 """
 
 from __future__ import annotations
@@ -40,9 +41,17 @@ ADDED_MASS = (
 
 @functools.cache
 def _params() -> Any:
+    """The default vehicle's parameters (read once per process)."""
     from auv_env.vehicle import load_vehicle_params
 
     return load_vehicle_params()
+
+
+def _params_of(vehicle: Any) -> Any:
+    """The :class:`~auv_env.vehicle.VehicleParams` of a ``Vehicle``, of params, or the default's (None)."""
+    if vehicle is None:
+        return _params()
+    return getattr(vehicle, "params", vehicle)
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
@@ -50,9 +59,15 @@ def _skew(r: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
-def total_inertia(coef: Mapping[str, float]) -> np.ndarray:
-    """``M_RB + M_A`` (6 x 6, SNAME body axes, about the body origin) with the coefficients ``coef``."""
-    p = _params()
+def total_inertia(coef: Mapping[str, float], vehicle: Any = None) -> np.ndarray:
+    """``M_RB + M_A`` (6 x 6, SNAME body axes, about the body origin) with the coefficients ``coef``.
+
+    Args:
+        coef: the added-mass coefficients by config key.
+        vehicle: whose rigid body (mass, centre of gravity, inertia): a
+            :class:`~auv_env.vehicle.Vehicle` or its params; None: the default vehicle.
+    """
+    p = _params_of(vehicle)
     m, r_g = p.mass, p.r_G
     m_rb = np.zeros((6, 6))
     m_rb[:3, :3] = m * np.eye(3)
@@ -74,9 +89,42 @@ def total_inertia(coef: Mapping[str, float]) -> np.ndarray:
     return m_rb + m_a
 
 
-def check_overrides(overrides: Mapping[str, Any], add: Callable[[str, str], None]) -> None:
-    """Reports every refused ``plant.overrides`` entry with ``add(key path, message)``."""
-    p = _params()
+def check_scenario(settings: Mapping[str, Any], add: Callable[[str, str], None], memo: Any = None) -> None:
+    """:func:`check_overrides` of a resolved scenario's ``plant.overrides``, against its ``plant.vehicle``.
+
+    Args:
+        settings: the resolved scenario (``plant.vehicle`` canonical: a name or an absolute folder).
+        add: called with (key path, message) for each refused entry.
+        memo: a validation pass's cache (the vehicle is read once per pass).
+    """
+    from auv_env.vehicle import DEFAULT_VEHICLE, load_vehicle
+
+    plant = settings["plant"]
+    name = plant.get("vehicle", DEFAULT_VEHICLE)
+    key = ("plant_checks.vehicle", name)
+    if name == DEFAULT_VEHICLE:
+        vehicle = None  # the default vehicle's params, read once per process
+    elif memo is not None and key in memo:
+        vehicle = memo[key]
+    else:
+        vehicle = load_vehicle(name)
+        if memo is not None:
+            memo[key] = vehicle
+    check_overrides(plant.get("overrides", {}), add, vehicle)
+
+
+def check_overrides(
+    overrides: Mapping[str, Any], add: Callable[[str, str], None], vehicle: Any = None
+) -> None:
+    """Reports every refused ``plant.overrides`` entry with ``add(key path, message)``.
+
+    Args:
+        overrides: the scenario's ``plant.overrides``.
+        add: called with (key path, message) for each refused entry.
+        vehicle: the vehicle they override (a :class:`~auv_env.vehicle.Vehicle` or its params; None:
+            the default vehicle): the values the overrides leave are its.
+    """
+    p = _params_of(vehicle)
     coef = dict(p.coef)
     bad: set[str] = set()
 
@@ -132,7 +180,7 @@ def check_overrides(overrides: Mapping[str, Any], add: Callable[[str, str], None
             refuse(key, why)
     touched = [k for k in ADDED_MASS if k in overrides and k not in bad]
     if touched and not bad.intersection(ADDED_MASS):
-        sym = total_inertia(coef)
+        sym = total_inertia(coef, p)
         sym = 0.5 * (sym + sym.T)
         low = float(np.linalg.eigvalsh(sym)[0])
         if not low > 0:
