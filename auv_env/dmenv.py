@@ -237,7 +237,8 @@ def make_environment(
         overrides: plugin coefficients by config key (added to the scenario's).
         task: the task (None: a :class:`DepthTrackingTask`, from the scenario if given).
         vehicle: the vehicle (a :class:`~auv_env.vehicle.Vehicle`, a name or a folder); None: the
-            default vehicle. The overrides are applied to it, and the task gets the result.
+            scenario's ``plant.vehicle``, or the default vehicle. The overrides are applied to it,
+            and the task gets the result.
 
     Raises:
         ValueError: the control period is not a whole multiple of the physics step, or the scenario's
@@ -255,6 +256,8 @@ def make_environment(
                 f'{sc.source}: plant.kind = {plant["kind"]!r}: the dm_env environment needs "mujoco6dof"'
             )
         timestep, integrator = plant["timestep"], plant["integrator"]
+        if vehicle is None:
+            vehicle = plant.get("vehicle")  # the scenario's vehicle (a name or a folder)
         overrides = {
             **plant["overrides"],
             "fin_limit": act["fin_limit"],

@@ -363,3 +363,15 @@ def test_the_default_vehicles_numbers_are_unchanged(dv_settings):
     assert report.run_limits(None)["thrust"] == (DV["thrust_min"], DV["thrust_max"])
     assert recording._thrust_limits() == (DV["thrust_min"], DV["thrust_max"])
     assert vplane.model_for(dv_settings).params.coef == vplane.vehicle_for().coef
+
+
+def test_the_dm_env_of_a_scenario_flies_its_vehicle(tmp_path):
+    from auv_env.dmenv import make_environment
+
+    env = make_environment(scenario=_scenario(tmp_path, str(TEST_VEHICLE)), time_limit=0.1)
+    spec = env.action_spec()
+    np.testing.assert_array_equal(spec.maximum, [TV["fin_limit"], TV["fin_limit"], TV["thrust_max"]])
+    ts = env.reset()
+    np.testing.assert_array_equal(ts.observation["body_velocity"], [TV["trim_u"], 0.0, 0.0])
+    np.testing.assert_array_equal(env.physics.data.ctrl, [0.0, 0.0, TV["X_prop"]])
+    assert env.physics.vehicle_physics.vehicle.name == load_vehicle(TEST_VEHICLE).name
