@@ -20,20 +20,31 @@ def _size(ctx: click.Context, param: click.Parameter, value: str) -> tuple[int, 
         raise click.BadParameter(str(e)) from None
 
 
+def _vehicle_of(run_folder: pathlib.Path):
+    """The vehicle a run folder's run flew (its summary's ``plant.vehicle``; None: the default)."""
+    from auv_env import outputs
+    from auv_env.scenario.controllers import vehicle_of
+
+    settings = (outputs.read_summary(run_folder) or {}).get("settings")
+    return vehicle_of(settings) if settings else None
+
+
 def _columns_of(source: pathlib.Path, overrides: tuple[str, ...], runs_dir: pathlib.Path | None):
-    """The time series to render, and a description of where they came from."""
+    """The time series to render, a description of where they came from, and the run's vehicle."""
     from auv_env import outputs
 
     if source.is_dir():
         if not (source / outputs.TIMESERIES).exists():
             raise click.BadParameter(f"{source} has no {outputs.TIMESERIES} (is it a run folder?)",
                                      param_hint="RUN_DIR_OR_SCENARIO")
-        return outputs.read_timeseries(source), str(source)
+        return outputs.read_timeseries(source), str(source), _vehicle_of(source)
     if source.suffix == ".parquet":
         import pyarrow.parquet as pq
 
         table = pq.read_table(source)
-        return {n: table.column(n).to_numpy() for n in table.column_names}, str(source)
+        folder = source.parent  # a run folder's timeseries.parquet: the summary beside it
+        vehicle = _vehicle_of(folder) if (folder / outputs.SUMMARY).exists() else None
+        return {n: table.column(n).to_numpy() for n in table.column_names}, str(source), vehicle
     # a scenario: run it first (like `auv run`), then render its results
     from auv_env import batch
     from auv_env.cli import echo_notes
@@ -53,7 +64,7 @@ def _columns_of(source: pathlib.Path, overrides: tuple[str, ...], runs_dir: path
         click.echo(f"note: the run failed ({s.get('error')}); rendering what it logged", err=True)
     if not (where / outputs.TIMESERIES).exists():
         raise click.ClickException(f"the run wrote no {outputs.TIMESERIES} (logging.timeseries = false?)")
-    return outputs.read_timeseries(where), str(where)
+    return outputs.read_timeseries(where), str(where), _vehicle_of(where)
 
 
 def _source(ctx: click.Context, param: click.Parameter, value: str) -> pathlib.Path:
@@ -106,7 +117,7 @@ def render_command(source: pathlib.Path, out_file: pathlib.Path, camera: str, fp
     """
     from tqdm import tqdm
 
-    columns, origin = _columns_of(source, overrides, runs_dir)
+    columns, origin, vehicle = _columns_of(source, overrides, runs_dir)
     if speed is None:
         speed = render_lib.default_speed(columns["t"])
     total = len(render_lib.frame_times(columns["t"], fps, speed))
@@ -117,7 +128,7 @@ def render_command(source: pathlib.Path, out_file: pathlib.Path, camera: str, fp
 
     try:
         n = render_lib.write_video(out_file, columns, camera=camera, fps=fps, size=size, speed=speed,
-                                   progress=tick, annotate=annotate)
+                                   progress=tick, annotate=annotate, vehicle=vehicle)
     finally:
         bar.close()
     click.echo(f"video: {out_file} ({n} frames, {size[0]}x{size[1]}, {fps:g} fps, {speed:.3g}x real time, "

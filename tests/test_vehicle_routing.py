@@ -375,3 +375,22 @@ def test_the_dm_env_of_a_scenario_flies_its_vehicle(tmp_path):
     np.testing.assert_array_equal(ts.observation["body_velocity"], [TV["trim_u"], 0.0, 0.0])
     np.testing.assert_array_equal(env.physics.data.ctrl, [0.0, 0.0, TV["X_prop"]])
     assert env.physics.vehicle_physics.vehicle.name == load_vehicle(TEST_VEHICLE).name
+
+
+def test_auv_render_of_a_run_folder_draws_its_vehicle(tv_settings, tmp_path):
+    import json
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from auv_env import outputs
+    from auv_env.cli_render import _columns_of
+
+    run = tmp_path / "run"
+    run.mkdir()
+    pq.write_table(pa.table({k: pa.array(v) for k, v in _synthetic(n=10).items()}), run / outputs.TIMESERIES)
+    summary = {"status": "ok", "settings": outputs.to_json(tv_settings)}
+    (run / outputs.SUMMARY).write_text(json.dumps(summary))
+    for source in (run, run / outputs.TIMESERIES):
+        _, _, vehicle = _columns_of(source, (), None)
+        assert vehicle.folder == TEST_VEHICLE.resolve() and vehicle.fin_limit == TV["fin_limit"]
