@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_env.scenario import schema
+from auv_env.scenario import schema, vehicle_defaults
 from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.fields import Field, FieldError, describe_type, format_value
 from auv_env.scenario.load import KeyPath, Scenario, lookup_field, resolve, set_path
@@ -93,7 +93,8 @@ def settings_hash(settings: Mapping[str, Any]) -> str:
     """SHA-256 (hex) of the settings that determine a run's results (not ``description``, ``limits``).
 
     A ``[sensors]`` table with every slot ideal is left out, and so is ``plant.vehicle`` when it is
-    the default vehicle, so runs keep the ids they had before the sensor layer and the vehicle key.
+    the default vehicle, so runs keep the ids they had before the sensor layer and the vehicle key;
+    a vehicle folder is hashed by its content (``vehicle_defaults.hashed_form``), not its path.
     """
     material = {k: v for k, v in settings.items() if k not in NOT_HASHED}
     if all(t.get("kind") == "ideal" for t in material.get("sensors", {}).values()):
@@ -102,6 +103,9 @@ def settings_hash(settings: Mapping[str, Any]) -> str:
     if isinstance(plant, Mapping) and plant.get("vehicle") == DEFAULT_VEHICLE:
         # the default vehicle: the ids runs had before plant.vehicle
         material["plant"] = {k: v for k, v in plant.items() if k != "vehicle"}
+    elif isinstance(plant, Mapping) and isinstance(plant.get("vehicle"), str):
+        # a vehicle folder by its content, not where it lies (vehicle_defaults.hashed_form)
+        material["plant"] = {**plant, "vehicle": vehicle_defaults.hashed_form(plant["vehicle"])}
     return hashlib.sha256(canonical_json(material).encode()).hexdigest()
 
 

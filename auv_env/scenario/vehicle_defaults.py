@@ -7,16 +7,25 @@ trim speed, the reduced plant's surge speed, a speed reference's value, the cont
 limit, thrust and thrust limits) are the default vehicle's; for another vehicle, :func:`apply`
 replaces those the scenario does not set by that vehicle's, so that a resolved scenario holds the
 numbers it flies.
+
+A run's id hashes a vehicle given by name as its name, and a vehicle given by path as
+:func:`content_digest` of its folder (its descriptor and MJCF files), not as the absolute folder the
+resolved scenario holds: moving the checkout, or copying a scenario with its vehicle folder elsewhere,
+keeps the ids; changing a number in the vehicle's MJCF changes them.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import os
 import pathlib
+import tomllib
+import xml.etree.ElementTree as ET
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from auv_env.vehicle import DEFAULT_VEHICLE, Vehicle, load_vehicle
+from auv_env.vehicle import DEFAULT_VEHICLE, DESCRIPTOR, Vehicle, load_vehicle
 
 
 def _is_name(value: str) -> bool:
@@ -46,6 +55,67 @@ def resolve_vehicle(value: str, source: str) -> tuple[str, Vehicle]:
         raise FileNotFoundError(f"no vehicle folder at {path}")
     vehicle = load_vehicle(path)
     return str(vehicle.folder), vehicle
+
+
+def _mjcf_files(main: pathlib.Path) -> list[pathlib.Path]:
+    """An MJCF file and the files its ``<include>`` elements name, recursively, in document order.
+
+    MuJoCo resolves an include's ``file`` against the main file's folder; a file that does not
+    exist or does not parse is kept (its bytes, or their absence, still go into the digest).
+    """
+    out: list[pathlib.Path] = []
+    todo = [main]
+    while todo:
+        f = todo.pop(0)
+        if f in out:
+            continue
+        out.append(f)
+        try:
+            root = ET.parse(f).getroot()
+        except (OSError, ET.ParseError):
+            continue
+        todo += [main.parent / e.get("file") for e in root.iter("include") if e.get("file")]
+    return out
+
+
+def content_digest(folder: str | os.PathLike) -> str:
+    """SHA-256 (hex) of a vehicle folder's content: its descriptor and MJCF files.
+
+    The files are the descriptor ``vehicle.toml``, the MJCF and the scene it names, and every file
+    their ``<include>`` elements name, each hashed with its path relative to the folder (so the
+    digest does not depend on where the folder lies). Meshes and textures are left out: they are
+    the vehicle's look (visual geoms, no mass, no contact); its numbers are in the MJCF.
+
+    Args:
+        folder: the vehicle folder.
+    """
+    folder = pathlib.Path(folder)
+    desc_path = folder / DESCRIPTOR
+    files = [desc_path]
+    try:
+        desc = tomllib.loads(desc_path.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError):
+        desc = {}
+    for key in ("mjcf", "scene"):
+        if isinstance(desc.get(key), str):
+            files += [f for f in _mjcf_files(folder / desc[key]) if f not in files]
+    h = hashlib.sha256()
+    for f in files:
+        h.update(os.path.relpath(f, folder).replace(os.sep, "/").encode() + b"\0")
+        try:
+            data = f.read_bytes()
+        except OSError:
+            data = b""  # a missing file: its name alone
+        h.update(len(data).to_bytes(8, "little") + data)
+    return h.hexdigest()
+
+
+def hashed_form(value: str) -> str:
+    """What a run's id hashes for a resolved ``plant.vehicle``: a name as is, a folder by content.
+
+    A folder becomes ``"sha256:<content_digest>"``.
+    """
+    return value if _is_name(value) else f"sha256:{content_digest(value)}"
 
 
 def _vehicle_factories() -> dict[Callable[[], Any], Callable[[Vehicle], Any]]:
