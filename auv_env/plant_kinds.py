@@ -89,6 +89,10 @@ class PlantKind:
     constant_surge: ClassVar[bool] = False
     #: the paper's assumptions are measured on its runs (``diag.*`` columns, auv_env.diagnostics)
     assumption_diagnostics: ClassVar[bool] = False
+    #: wall time of one physics step [s] for the run-cost model (``auv_env.scenario.cost``), on
+    #: this project's machine kind (2 cores, x86_64, under load); None: not declared (the cost
+    #: model then takes the slowest built-in kind's)
+    step_cost_s: ClassVar[float | None] = None
 
     @classmethod
     def make(cls, settings: PlantSettings) -> Plant:
@@ -102,6 +106,7 @@ class Reduced3Kind(PlantKind):
     kind = "reduced3"
     scenario_doc = "the paper's eq. (2) (z, theta, q at constant surge speed)"
     constant_surge = True
+    step_cost_s = 200e-6  # the numpy RK4 step
 
     @classmethod
     def make(cls, settings: PlantSettings) -> Plant:
@@ -134,6 +139,7 @@ class Mujoco6dofKind(PlantKind):
     fin_dynamics = True
     sea = True
     assumption_diagnostics = True
+    step_cost_s = 35e-6  # RK4 with the plugin
 
     @classmethod
     def make(cls, settings: PlantSettings) -> Plant:

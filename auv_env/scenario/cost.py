@@ -1,6 +1,7 @@
 """What a run will cost before it starts: wall time, memory of its time series, its time limit.
 
-The wall-time model is deliberately simple: a cost per physics step (by plant) and a cost per
+The wall-time model is deliberately simple: a cost per physics step (each plant kind declares
+its own, ``PlantKind.step_cost_s`` in ``auv_env/plant_kinds.py``) and a cost per
 control period (controller, measurement, logging), measured on this project's machine kind (2
 cores, x86_64; ``atsmc_ndo`` with hydrodynamic logging under load from other processes, see
 ``benchmarks/fault_campaign.py``). It errs on the slow side; it only has to tell a run of
@@ -17,9 +18,11 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
-#: wall time of one physics step [s], by plant kind (mujoco6dof: RK4 with the plugin, 2 cores
-#: under load: 35 us; reduced3: the numpy RK4 step: 200 us)
-STEP_COST_S = {"mujoco6dof": 35e-6, "reduced3": 200e-6}
+from auv_env import plant_kinds
+
+#: wall time of one physics step [s] of each built-in plant kind (their ``step_cost_s``:
+#: mujoco6dof 35 us, reduced3 200 us); :func:`step_cost` asks a scenario's kind, built in or not
+STEP_COST_S = {k.kind: k.step_cost_s for k in plant_kinds.BUILTINS}
 #: wall time of one control period outside the physics [s] (controller, measurement, log row)
 PERIOD_COST_S = 500e-6
 #: the default wall-clock limit of a run: this many times its predicted wall time ...
@@ -46,6 +49,18 @@ def control_period(settings: Mapping[str, Any]) -> float:
     return min(times) if times else 0.01
 
 
+def step_cost(kind: str) -> float:
+    """Wall time of one physics step of plant ``kind`` [s]: its ``step_cost_s``.
+
+    A kind that declares none, or that is not registered, costs the slowest built-in kind's step.
+    """
+    try:
+        declared = plant_kinds.kind_of({"kind": kind}).step_cost_s
+    except LookupError:
+        declared = None
+    return declared if declared is not None else max(STEP_COST_S.values())
+
+
 def predicted_wall_time(settings: Mapping[str, Any], period: float | None = None) -> float:
     """Predicted wall time of a run [s] (see the module docstring for the model)."""
     plant = settings["plant"]
@@ -53,7 +68,7 @@ def predicted_wall_time(settings: Mapping[str, Any], period: float | None = None
     duration = float(settings["duration"])
     steps = duration / plant["timestep"]
     return (
-        steps * STEP_COST_S.get(plant["kind"], max(STEP_COST_S.values())) + duration / period * PERIOD_COST_S
+        steps * step_cost(plant["kind"]) + duration / period * PERIOD_COST_S
     )
 
 
