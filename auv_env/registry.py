@@ -1,10 +1,11 @@
 """Parts of a run by name: built-ins, and third-party ones through package entry points.
 
-Plants, reference signals, disturbances and sensors are looked up in registries as controllers
-are (``controllers.registry``). A registered part is a class with a ``kind`` class attribute (its
-name in scenario files), a one-line docstring and, for parts that occupy one of several places of
-a scenario, a ``slot`` (e.g. a disturbance's ``d_out``, ``current`` or ``waves``). A third-party
-package adds one in its ``pyproject.toml``, without editing this repository::
+Plants, reference signals, disturbances and sensors are looked up in registries of this module's
+:class:`Registry`; the controllers' (``controllers.registry.ControllerRegistry``) is one too,
+naming its parts by ``name`` instead of ``kind``. A registered part is a class with a ``kind``
+class attribute (its name in scenario files), a one-line docstring and, for parts that occupy one
+of several places of a scenario, a ``slot`` (e.g. a disturbance's ``d_out``, ``current`` or
+``waves``). A third-party package adds one in its ``pyproject.toml``, without editing this repository::
 
     [project.entry-points."auv_testbed.references"]
     chirp = "my_package.refs:Chirp"
@@ -21,7 +22,7 @@ import dataclasses
 import difflib
 import importlib.metadata
 import inspect
-from typing import Any
+from typing import Any, ClassVar
 
 #: entry-point group of each family of parts
 GROUPS = {
@@ -57,12 +58,25 @@ def doc_line(cls: type) -> str:
 class Registry:
     """Parts of one family by name.
 
+    A subclass may name its parts by another class attribute (:attr:`name_attribute`), raise its
+    own error types (:attr:`unknown_error`, :attr:`duplicate_error`) and list its names sorted
+    (:attr:`sorted_names`), as the controllers' registry does.
+
     Args:
         family: ``plant``, ``reference``, ``disturbance`` or ``sensor`` (used in messages).
         base: the class every entry must subclass (None: any class with a ``kind``).
         group: the entry-point group (default: :data:`GROUPS` of ``family``).
         slotted: parts have a ``slot``; they are registered as ``<slot>.<kind>``.
     """
+
+    #: the class attribute that holds a part's registry name
+    name_attribute: ClassVar[str] = "kind"
+    #: raised for an unknown name or an entry point that does not give a usable class
+    unknown_error: ClassVar[type[LookupError]] = RegistryError
+    #: raised when two parts claim the same name
+    duplicate_error: ClassVar[type[ValueError]] = DuplicateNameError
+    #: :meth:`names` sorted (else in registration order, built-ins first)
+    sorted_names: ClassVar[bool] = False
 
     def __init__(
         self, family: str, base: type | None = None, group: str | None = None, slotted: bool = False
@@ -75,11 +89,12 @@ class Registry:
 
     def key(self, cls: type) -> str:
         """The registry name of a part class: its ``kind``, or ``<slot>.<kind>`` in a slotted family."""
-        return f"{cls.slot}.{cls.kind}" if self.slotted else cls.kind
+        kind = getattr(cls, self.name_attribute)
+        return f"{cls.slot}.{kind}" if self.slotted else kind
 
     def _add(self, entry: _Entry) -> None:
         if entry.name in self._entries:
-            raise DuplicateNameError(
+            raise self.duplicate_error(
                 f"{self.family} name {entry.name!r} is taken: "
                 f"{self._entries[entry.name].source} and {entry.source}"
             )
@@ -91,16 +106,18 @@ class Registry:
         name = name or self.key(cls)
         self._add(_Entry(name=name, source=f"{cls.__module__}.{cls.__qualname__}", cls=cls))
 
-    def add_entry_points(self, snapshot: Any = None) -> None:
+    def add_entry_points(self, snapshot: Any = None, *, group: str | None = None) -> None:
         """Registers every entry point of the group (loaded lazily, on first use).
 
         Args:
             snapshot: the installed entry points read once (``importlib.metadata.entry_points()``)
                 to share between the registries of one validation pass; None: read now.
+            group: another entry-point group to read (default: the registry's).
         """
-        eps = snapshot.select(group=self.group) if snapshot is not None else None
+        group = group or self.group
+        eps = snapshot.select(group=group) if snapshot is not None else None
         if eps is None:
-            eps = importlib.metadata.entry_points(group=self.group)
+            eps = importlib.metadata.entry_points(group=group)
         for ep in eps:
             dist = getattr(ep, "dist", None)
             where = f" from {dist.name}" if dist is not None and getattr(dist, "name", None) else ""
@@ -108,15 +125,17 @@ class Registry:
 
     def _check(self, obj: Any, name: str, source: str) -> None:
         ok = isinstance(obj, type) and (self.base is None or issubclass(obj, self.base))
-        if not ok or not getattr(obj, "kind", ""):
+        if not ok or not getattr(obj, self.name_attribute, ""):
             need = self.base.__name__ if self.base is not None else "class"
-            raise RegistryError(f"{self.family} {name!r} ({source}) is {obj!r}, not a {need} with a kind")
+            raise self.unknown_error(
+                f"{self.family} {name!r} ({source}) is {obj!r}, not a {need} with a {self.name_attribute}"
+            )
         if self.slotted and not getattr(obj, "slot", ""):
-            raise RegistryError(f"{self.family} {name!r} ({source}) has no slot")
+            raise self.unknown_error(f"{self.family} {name!r} ({source}) has no slot")
 
     def names(self) -> list[str]:
-        """The registered names, in registration order (built-ins first)."""
-        return list(self._entries)
+        """The registered names, in registration order (built-ins first), or sorted (:attr:`sorted_names`)."""
+        return sorted(self._entries) if self.sorted_names else list(self._entries)
 
     def __contains__(self, name: object) -> bool:
         return name in self._entries
@@ -132,17 +151,18 @@ class Registry:
         if entry is None:
             close = difflib.get_close_matches(name, self.names(), n=3, cutoff=0.5)
             hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-            raise RegistryError(f"unknown {self.family} {name!r}{hint} Known: {', '.join(self.names())}")
+            raise self.unknown_error(f"unknown {self.family} {name!r}{hint} Known: {', '.join(self.names())}")
         if entry.cls is not None:
             return entry.cls
         assert entry.entry_point is not None
         try:
             obj = entry.entry_point.load()
         except Exception as exc:  # noqa: BLE001 (report any import failure with its source)
-            raise RegistryError(f"{self.family} {name!r} ({entry.source}) failed to load: {exc}") from exc
+            msg = f"{self.family} {name!r} ({entry.source}) failed to load: {exc}"
+            raise self.unknown_error(msg) from exc
         self._check(obj, name, entry.source)
         if self.slotted and self.key(obj) != name:
-            raise RegistryError(
+            raise self.unknown_error(
                 f"{self.family} {name!r} ({entry.source}) is {self.key(obj)!r}: an entry point's name "
                 "must be <slot>.<kind> of its class"
             )
@@ -156,9 +176,9 @@ class Registry:
                 continue
             try:
                 cls = self.get(name)
-            except RegistryError:
+            except self.unknown_error:
                 continue
-            out[cls.kind] = cls
+            out[getattr(cls, self.name_attribute)] = cls
         return out
 
     def kind(self, kind: str, slot: str | None = None) -> type:

@@ -9,16 +9,15 @@ A third-party package registers a :class:`~controllers.base.Controller` subclass
 Names are unique: an entry point that repeats a built-in's or another entry point's name is
 refused (:class:`DuplicateControllerError`). Entry points are read when a registry is built (every
 call of :func:`make_controller` builds a fresh one: nothing is cached process-wide) and loaded only
-when their name is asked for.
+when their name is asked for. The registry is the generic one of every kind of part
+(:class:`auv_env.registry.Registry`), naming a controller by its ``name``.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import difflib
-import importlib.metadata
 from typing import Any
 
+from auv_env.registry import DuplicateNameError, Registry, RegistryError
 from controllers.atsmc_ndo import AtsmcNdo
 from controllers.atsmc_ndo_sat import AtsmcNdoSat
 from controllers.base import Controller
@@ -48,88 +47,59 @@ BUILTINS: tuple[type[Controller], ...] = (
 )
 
 
-class ControllerRegistryError(LookupError):
+class ControllerRegistryError(RegistryError):
     """A controller name is unknown, or an entry point does not give a controller."""
 
 
-class DuplicateControllerError(ValueError):
+class DuplicateControllerError(DuplicateNameError):
     """Two controllers claim the same name."""
 
 
-@dataclasses.dataclass(frozen=True)
-class _Entry:
-    name: str
-    source: str
-    cls: type[Controller] | None = None
-    entry_point: importlib.metadata.EntryPoint | None = None
+class ControllerRegistry(Registry):
+    """Controllers by name. Build one with :func:`default_registry` (built-ins + entry points).
 
+    The generic registry of parts (:class:`auv_env.registry.Registry`: duplicate names refused,
+    entry points loaded lazily, close matches suggested) with the controllers' ways: a
+    controller is named by its ``name``, the names are listed sorted, and the errors are
+    :class:`ControllerRegistryError` and :class:`DuplicateControllerError`.
 
-class ControllerRegistry:
-    """Controllers by name. Build one with :func:`default_registry` (built-ins + entry points)."""
+    Args:
+        group: the entry-point group :meth:`add_entry_points` reads.
+    """
 
-    def __init__(self) -> None:
-        self._entries: dict[str, _Entry] = {}
+    name_attribute = "name"
+    unknown_error = ControllerRegistryError
+    duplicate_error = DuplicateControllerError
+    sorted_names = True
 
-    def _add(self, entry: _Entry) -> None:
-        if entry.name in self._entries:
-            raise DuplicateControllerError(
-                f"controller name {entry.name!r} is taken: "
-                f"{self._entries[entry.name].source} and {entry.source}"
-            )
-        self._entries[entry.name] = entry
+    def __init__(self, group: str = ENTRY_POINT_GROUP) -> None:
+        super().__init__("controller", Controller, group=group)
 
     def add(self, cls: type[Controller], name: str | None = None) -> None:
-        """Registers a controller class under ``name`` (default ``cls.name``); duplicates are refused."""
+        """Registers a controller class under ``name`` (default ``cls.name``); duplicates are refused.
+
+        Raises:
+            TypeError: ``cls`` is not a Controller subclass.
+            ValueError: it has no name.
+            DuplicateControllerError: the name is taken.
+        """
         if not (isinstance(cls, type) and issubclass(cls, Controller)):
             raise TypeError(f"{cls!r} is not a Controller subclass")
         name = name or cls.name
         if not name:
             raise ValueError(f"{cls.__name__} has no name")
-        self._add(_Entry(name=name, source=f"{cls.__module__}.{cls.__qualname__}", cls=cls))
+        super().add(cls, name)
 
-    def add_entry_points(self, group: str = ENTRY_POINT_GROUP) -> None:
-        """Registers every entry point of ``group`` (loaded lazily, on first use)."""
-        for ep in importlib.metadata.entry_points(group=group):
-            dist = getattr(ep, "dist", None)
-            where = f" from {dist.name}" if dist is not None and getattr(dist, "name", None) else ""
-            self._add(_Entry(name=ep.name, source=f"entry point {ep.value!r}{where}", entry_point=ep))
+    def add_entry_points(self, group: str | None = None, snapshot: Any = None) -> None:
+        """Registers every entry point of ``group`` (default: the registry's; loaded lazily)."""
+        super().add_entry_points(snapshot, group=group)
 
-    def names(self) -> list[str]:
-        """The registered names, sorted."""
-        return sorted(self._entries)
-
-    def __contains__(self, name: object) -> bool:
-        return name in self._entries
-
-    def get(self, name: str) -> type[Controller]:
-        """The controller class registered as ``name``.
-
-        Raises:
-            ControllerRegistryError: unknown name (with close matches), or an entry point that fails
-                to load or does not give a Controller subclass.
-
-        """
-        entry = self._entries.get(name)
-        if entry is None:
-            close = difflib.get_close_matches(name, self.names(), n=3, cutoff=0.5)
-            hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-            raise ControllerRegistryError(
-                f"unknown controller {name!r}{hint} Known: {', '.join(self.names())}"
-            )
-        if entry.cls is not None:
-            return entry.cls
-        assert entry.entry_point is not None
-        try:
-            obj = entry.entry_point.load()
-        except Exception as exc:  # noqa: BLE001 (report any import failure with its source)
-            raise ControllerRegistryError(
-                f"controller {name!r} ({entry.source}) failed to load: {exc}"
-            ) from exc
+    def _check(self, obj: Any, name: str, source: str) -> None:
+        # an entry point's class: a Controller subclass (a built-in's name may be given to add)
         if not (isinstance(obj, type) and issubclass(obj, Controller)):
             raise ControllerRegistryError(
-                f"controller {name!r} ({entry.source}) is {obj!r}, not a Controller subclass"
+                f"controller {name!r} ({source}) is {obj!r}, not a Controller subclass"
             )
-        return obj
 
     def make(self, name: str, vehicle: Any = None, **params: Any) -> Controller:
         """A new controller ``name`` with the given settings (validated).
@@ -146,10 +116,10 @@ class ControllerRegistry:
 
 def default_registry(group: str = ENTRY_POINT_GROUP) -> ControllerRegistry:
     """A registry of the built-ins and the installed entry points of ``group``."""
-    reg = ControllerRegistry()
+    reg = ControllerRegistry(group)
     for cls in BUILTINS:
         reg.add(cls)
-    reg.add_entry_points(group)
+    reg.add_entry_points()
     return reg
 
 
