@@ -88,9 +88,22 @@ def judge(
         return "diverged"
     if columns is None or not len(columns.get("t", ())):
         return "controlled"
-    f = facts(columns, settings)
+    return decide(status, facts(columns, settings), settings)
+
+
+def decide(status: str, f: Mapping[str, Any], settings: Mapping[str, Any] | None = None) -> str:
+    """The verdict rule on a run's facts (the one rule :func:`judge` and the study apply).
+
+    Args:
+        status: the run's status (``ok`` or ``failed``).
+        f: its :func:`facts`: ``max_depth_error`` [m] and ``max_abs_pitch`` [rad] over
+            t >= t_start, ``broached`` (absent: False).
+        settings: the resolved scenario (thresholds, ``environment.allow_surfacing``).
+    """
+    if status != "ok":
+        return "diverged"
     th = thresholds(settings)
-    if f["broached"] and not _surfacing_allowed(settings):
+    if f.get("broached", False) and not _surfacing_allowed(settings):
         return "surfaced"
     # a NaN error (no sample after t_start) does not make a run lost; comparisons are written so
     if f["max_depth_error"] > th["max_depth_error"] or f["max_abs_pitch"] > th["max_pitch"]:
@@ -119,4 +132,4 @@ def reason(
     return "; ".join(parts)
 
 
-__all__ = ["BROACHED", "DEFAULTS", "VERDICTS", "facts", "judge", "reason", "thresholds"]
+__all__ = ["BROACHED", "DEFAULTS", "VERDICTS", "decide", "facts", "judge", "reason", "thresholds"]

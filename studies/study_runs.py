@@ -18,14 +18,15 @@ from typing import Any
 import numpy as np
 
 from auv_env import diagnostics, outputs, paths
+from auv_env import verdict as verdict_rule
 from auv_env.vehicle import load_vehicle_params
 
 _SAT = "controller.depth.name=atsmc_ndo_sat"
-#: the study's definition of a run under control (see :func:`verdict`)
-LOST_DEPTH_ERROR = 5.0  # [m], max |z - z_d| over t >= 10 s
-LOST_PITCH_DEG = 60.0  # [deg], max |theta| over t >= 10 s
-#: start of the windows "t >= 10 s" and "steady state, t >= 60 s" [s]
-T_TRANSIENT, T_STEADY = 10.0, 60.0
+#: the study's definition of a run under control (see :func:`verdict`): the verdict's defaults
+LOST_DEPTH_ERROR = verdict_rule.DEFAULTS["max_depth_error"]  # [m], max |z - z_d| over t >= 10 s
+LOST_PITCH = verdict_rule.DEFAULTS["max_pitch"]  # [rad] (60 deg), max |theta| over t >= 10 s
+#: start of the windows "t >= 10 s" (the verdict's t_start) and "steady state, t >= 60 s" [s]
+T_TRANSIENT, T_STEADY = verdict_rule.DEFAULTS["t_start"], 60.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -269,18 +270,17 @@ def run_facts(folder: pathlib.Path) -> dict[str, Any]:
 
 
 def verdict(f: Mapping[str, Any]) -> str:
-    """The verdict on a run's facts.
+    """The verdict on a run's facts: ``auv_env.verdict``'s rule with its default thresholds.
 
-    ``diverged``: the plant failed; ``lost``: max |e| over t >= 10 s above 5 m, or the pitch beyond
-    60 deg (loops); otherwise ``controlled``.
+    ``diverged``: the plant failed; ``lost``: max |e| over t >= 10 s above 5 m, or the pitch over
+    t >= 10 s beyond 60 deg (loops); otherwise ``controlled`` (the study's scenarios have no free
+    surface, so no run is ``surfaced``).
     """
-    if f["status"] != "ok":
-        return "diverged"
-    if not (f.get("max_depth_error", math.inf) < LOST_DEPTH_ERROR) or not (
-        f["max_abs_theta_deg"] < LOST_PITCH_DEG
-    ):
-        return "lost"
-    return "controlled"
+    facts = {
+        "max_depth_error": f.get("max_depth_error", math.nan),
+        "max_abs_pitch": math.radians(f["max_abs_theta_deg"]),
+    }
+    return verdict_rule.decide(f["status"], facts)
 
 
 def sweep_grid(sweep_dir: pathlib.Path, controllers: Sequence[str] = CONTROLLERS) -> dict[str, Any]:
