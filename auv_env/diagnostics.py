@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 
 from auv_env import columns as columns_lib
+from auv_env.paper_constants import U_C
 from auv_env.plants.reduced3 import ReducedModel
 from auv_env.vehicle import VehicleParams, load_vehicle_params
 
@@ -60,7 +61,7 @@ from auv_env.vehicle import VehicleParams, load_vehicle_params
 NAMES = tuple(c.name for c in columns_lib.DIAG)
 
 #: default surge speed of the paper [m/s]
-PAPER_U_C = 1.54
+PAPER_U_C = U_C
 
 
 def controller_signal(columns: Mapping[str, np.ndarray], signal: str) -> np.ndarray | None:

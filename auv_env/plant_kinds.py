@@ -17,6 +17,7 @@ import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
+from auv_env.paper_constants import U_C
 from auv_env.plants.base import Plant
 from auv_env.vehicle import DEFAULT_VEHICLE
 
@@ -43,7 +44,7 @@ class PlantSettings:
     kind: str
     timestep: float = 0.005
     integrator: str = "RK4"
-    surge_speed: float = 1.54
+    surge_speed: float = U_C
     vehicle: str = DEFAULT_VEHICLE
     overrides: Mapping[str, float | str] = dataclasses.field(default_factory=dict)
     fin_limit: float = math.inf

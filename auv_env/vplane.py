@@ -37,6 +37,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from auv_env.paper_constants import U_C
 from auv_env.vehicle import VehicleParams, load_vehicle_params
 
 #: state, input and disturbance names, in vector order
@@ -84,7 +85,7 @@ class PlaneModel:
     """
 
     def __init__(
-        self, kind: str = "mujoco6dof", params: VehicleParams | None = None, surge_speed: float = 1.54
+        self, kind: str = "mujoco6dof", params: VehicleParams | None = None, surge_speed: float = U_C
     ):
         if kind not in ("mujoco6dof", "reduced3"):
             raise ValueError(f"unknown plane model kind {kind!r} (expected 'mujoco6dof' or 'reduced3')")
@@ -231,4 +232,4 @@ def model_for(settings: Mapping[str, Any]) -> PlaneModel:
     """The plane model of a resolved scenario's plant (kind, surge speed, coefficient overrides)."""
     plant = settings["plant"]
     params = vehicle_for(plant.get("overrides"))
-    return PlaneModel(plant["kind"], params, surge_speed=float(plant.get("surge_speed", 1.54)))
+    return PlaneModel(plant["kind"], params, surge_speed=float(plant.get("surge_speed", U_C)))

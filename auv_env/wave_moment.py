@@ -17,6 +17,7 @@ from collections.abc import Mapping, Sequence
 import mujoco
 import numpy as np
 
+from auv_env.paper_constants import U_C
 from auv_env.waves import WaveField
 
 #: index of the pitch moment M in a body-frame wrench [X, Y, Z, K, M, N]
@@ -86,7 +87,7 @@ def paper_d_out(times: Sequence[float]) -> np.ndarray:
 #: probable modal (peak) period [s]
 SEA_STATES = {3: (0.88, 7.5), 4: (1.88, 8.8), 5: (3.25, 9.7)}
 #: the paper's depth [m] and surge speed [m/s] (z_d = 5 + 1.5 sin(pi t / 10), U_c = 1.54 m/s)
-PAPER_DEPTH, PAPER_SPEED = 5.0, 1.54
+PAPER_DEPTH, PAPER_SPEED = 5.0, U_C
 
 
 def _dominant_period(t: np.ndarray, y: np.ndarray) -> float:

@@ -69,6 +69,7 @@ import numpy as np
 import scipy.linalg
 
 from auv_env.contracts import Command
+from auv_env.paper_constants import U_C
 from auv_env.plants.reduced3 import ReducedModel
 from controllers import batched
 from controllers.base import (
@@ -136,7 +137,7 @@ class _Gains:
 class _SlidingSettings(ControllerSettings):
     """Settings shared by ``atsmc_ndo`` and ``smc`` (see :class:`AtsmcNdoSettings` for their meaning)."""
 
-    U_c: float = 1.54
+    U_c: float = U_C
     h1: float = 1.0
     h2: float = 1.0
     h3: float = 1.0

@@ -59,6 +59,7 @@ from typing import ClassVar
 import numpy as np
 
 from auv_env.contracts import Command
+from auv_env.paper_constants import U_C
 from auv_env.plants.reduced3 import ReducedModel
 from controllers import atsmc_ndo, batched
 from controllers.base import (
@@ -118,7 +119,7 @@ class AtsmcNdoSatSettings(ControllerSettings):
 
     """
 
-    U_c: float = 1.54
+    U_c: float = U_C
     h1: float = 1.0
     h2: float = 1.0
     h3: float = 7.0

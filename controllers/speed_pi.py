@@ -17,6 +17,7 @@ from typing import ClassVar
 import numpy as np
 
 from auv_env.contracts import Command, Measurement, Reference
+from auv_env.paper_constants import U_C
 from auv_env.vehicle import load_vehicle_params
 from controllers import batched
 from controllers.base import Controller, ControllerSettings, require, require_finite
@@ -45,7 +46,7 @@ class SpeedPiSettings(ControllerSettings):
 
     """
 
-    U_c: float = 1.54
+    U_c: float = U_C
     kp: float = 10.0
     ki: float = 2.0
     feedforward: bool = True

@@ -25,6 +25,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from auv_env.paper_constants import U_C
 from auv_env.plants.base import (
     Command,
     Disturbance,
@@ -112,7 +113,7 @@ class Reduced3(Plant):
     def __init__(
         self,
         timestep: float = 0.005,
-        U_c: float = 1.54,  # noqa: N803
+        U_c: float = U_C,  # noqa: N803
         fin_limit: float | None = None,
         params: VehicleParams | None = None,
         vehicle: Vehicle | str | None = None,

@@ -22,6 +22,7 @@ import math
 import typing
 from typing import Any
 
+from auv_env.paper_constants import U_C
 from auv_env.scenario.fields import REQUIRED, Field, FieldError, Table, Variant
 from auv_env.vehicle import DEFAULT_VEHICLE, load_vehicle
 
@@ -382,7 +383,7 @@ PLANT = Table(
         Field(
             "surge_speed",
             "float",
-            1.54,
+            U_C,
             "m/s",
             "constant surge speed U_c of the reduced plant (reduced3 only)",
             low=0.0,
