@@ -265,8 +265,12 @@ def facts_of(summary: Mapping[str, Any], c: Mapping[str, np.ndarray], fin_limit:
 
 
 def run_facts(folder: pathlib.Path) -> dict[str, Any]:
-    """:func:`facts_of` a run folder, with the vehicle's fin limit."""
-    return facts_of(_summary(folder), outputs.read_timeseries(folder), load_vehicle_params().fin_limit)
+    """:func:`facts_of` a run folder, with its vehicle's own fin limit (its model file's)."""
+    from auv_env.scenario.controllers import vehicle_of
+
+    summary = _summary(folder)
+    fin_limit = vehicle_of(summary.get("settings", {}), actuators=False).fin_limit
+    return facts_of(summary, outputs.read_timeseries(folder), fin_limit)
 
 
 def verdict(f: Mapping[str, Any]) -> str:
