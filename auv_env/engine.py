@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from auv_env import metrics as metrics_lib
-from auv_env import outputs
+from auv_env import outputs, sensors_batch
 from auv_env import references as ref_lib
 from auv_env.columns import hydro_columns
 from auv_env.plants.base import steps_for
@@ -173,6 +173,9 @@ def _prepare(spec: RunSpec) -> _Run | None:
         depth_ref = build.make_signal(refs["depth"])
         if depth_ref is None:  # as build.make_run: hold the initial depth
             depth_ref = ref_lib.Constant(float(settings["initial"]["position"][2]))
+        sensing = build.make_sensors(settings)
+        if not sensors_batch.batchable(sensing.sensors):  # a sensor of its own reading: one run
+            return None
         objs = build.RunObjects(
             plant=None,  # type: ignore[arg-type]  (made per batch: one model per distinct plant)
             controller=build.make_controller(settings),
@@ -180,11 +183,12 @@ def _prepare(spec: RunSpec) -> _Run | None:
             heading_ref=build.make_signal(refs["heading"]),
             speed_ref=build.make_signal(refs["speed"]),
             disturbance=build.make_disturbance(settings),
-            noise=build.make_noise(settings),
+            noise=sensing.noise,
             initial=build.make_initial(settings),
             duration=float(settings["duration"]),
             seed=int(settings["seed"]),
             log_hydro=bool(settings["logging"]["hydro"]),
+            sensors=sensing if sensing.sensors else None,
         )
         period = float(objs.controller.sample_time)
         steps_for(period, float(settings["plant"]["timestep"]))
@@ -239,6 +243,13 @@ class _Batch:
 
             self.plant = LoopPlant([build.make_plant(r.spec.settings) for r in runs])
         self.controller = batched.make_batch([r.objects.controller for r in runs])
+        # the sensor layer of the runs with non-ideal sensors (None: every run measures the truth)
+        self.sensors: sensors_batch.BatchSensors | None = None
+        if any(r.objects.sensors is not None for r in runs):
+            has_mj, self.read_mujoco = sensors_batch.for_plants(self.plant)
+            self.sensors = sensors_batch.BatchSensors(
+                [r.objects.sensors.sensors if r.objects.sensors is not None else None for r in runs], has_mj
+            )
 
     def run(
         self, emit: Callable[[int, RunResult | None], None], progress: Callable[[float, float], None] | None
@@ -279,6 +290,9 @@ class _Batch:
         plant, ctl = self.plant, self.controller
         state = plant.reset([r.objects.initial for r in self.runs])
         ctl.reset()
+        sensing = self.sensors
+        if sensing is not None:
+            sensing.reset(None, [r.objects.seed for r in self.runs])
         base = np.full((n, nb, len(BASE_COLUMNS)), np.nan)
         i_applied = BASE_COLUMNS.index("delta_s")
         nwave = plant.state.wave_force.shape[1] if self.waves else 0  # the wave force ends the parts
@@ -299,6 +313,8 @@ class _Batch:
             meas_vals = np.concatenate(
                 [st.position_ned[:, 2:3], st.position_dot[:, 2:3], st.euler, st.nu], axis=1
             )  # depth, depth_rate, phi, theta, psi, u, v, w, p, q, r
+            if sensing is not None:  # the sensors read the active runs (as the runner: then the noise)
+                meas_vals[idx] = sensing.measure(st.t[idx], meas_vals[idx], idx, self.read_mujoco)
             if has_noise.any():
                 meas_vals = np.where(has_noise[:, None], meas_vals + noise[:, k], meas_vals)
             mv = meas_vals.T

@@ -156,24 +156,60 @@ def mujoco_truth(plant: Any, sensors: Mapping[str, np.ndarray] | None = None) ->
 
     depth from ``pressure_pos`` (MuJoCo z up -> NED depth); phi, theta, psi from ``imu_quat``;
     p, q, r from ``imu_gyro`` and u, v, w from ``dvl_velocity`` (body axes are SNAME already);
-    depth_rate the NED vertical velocity of the sensors' site, R(imu_quat) (u, v, w).
+    depth_rate the NED vertical velocity of the sensors' site, R(imu_quat) (u, v, w). The
+    arithmetic is :func:`truth_rows`' (the batch's), bit for bit.
     """
     got = sensors if sensors is not None else mujoco_sensors(plant)
     if got is None:
         return None
-    q_ned = frames.quat_mj_to_ned(got["imu_quat"])
-    euler = frames.euler_from_quat(q_ned)
-    vel = np.asarray(got["dvl_velocity"], dtype=float)
-    gyro = np.asarray(got["imu_gyro"], dtype=float)
-    rate_ned = frames.rotation_from_euler(*euler) @ vel
-    values = [
-        frames.mj_to_ned_vec(got["pressure_pos"])[2],
-        rate_ned[2],
-        *euler,
-        *vel,
-        *gyro,
-    ]
-    return dict(zip(NOISE_CHANNELS, (float(v) for v in values)))
+    pos, quat = got["pressure_pos"].tolist(), got["imu_quat"].tolist()
+    gyro, vel = got["imu_gyro"].tolist(), got["dvl_velocity"].tolist()
+    fns = (math.sqrt, math.atan2, frames._asin_clipped, math.sin, math.cos)
+    values = _truth(pos[2], *quat, *vel, *gyro, *fns)
+    return dict(zip(NOISE_CHANNELS, values))
+
+
+def truth_rows(raw: np.ndarray) -> np.ndarray:
+    """:func:`mujoco_truth` for N runs at once, bit for bit, (N, 11) in ``NOISE_CHANNELS`` order.
+
+    Args:
+        raw: per run the values of :data:`MUJOCO_SENSORS` one after the other (pressure_pos 3,
+            imu_quat 4, imu_gyro 3, dvl_velocity 3), (N, 13).
+
+    The same arithmetic in the same order on arrays; the angles and their sines through the
+    scalar ``math`` functions (numpy's may differ in the last bit).
+    """
+    raw = np.asarray(raw, dtype=float)
+    cols = raw.T
+    libm = frames._libm
+    values = _truth(
+        cols[2], *cols[3:7], *cols[10:13], *cols[7:10],
+        np.sqrt,
+        lambda a, b: libm(math.atan2, a, b),
+        lambda a: libm(frames._asin_clipped, a),
+        lambda a: libm(math.sin, a),
+        lambda a: libm(math.cos, a),
+    )  # fmt: skip
+    out = np.empty((len(raw), len(NOISE_CHANNELS)))
+    for j, v in enumerate(values):
+        out[:, j] = v
+    return out
+
+
+def _truth(z, qw, qx, qy, qz, u, v, w, p, q, r, sqrt, atan2, asin_clipped, sin, cos):  # noqa: ANN001, ANN202
+    """The channels from MuJoCo's sensor values, on floats or arrays alike (the functions given).
+
+    ``z``: the site's MuJoCo height [m]; ``qw .. qz``: its MuJoCo world quaternion; ``u, v, w``: the
+    DVL's body velocity [m/s]; ``p, q, r``: the gyro's body rates [rad/s].
+    """
+    # NED quaternion = (0 1 0 0) * q_mj (frames.quat_mj_to_ned; the sign does not change the angles)
+    nw, nx, ny, nz = -qx, qw, -qz, qy
+    norm = sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+    phi, theta, psi = frames._euler(nw / norm, nx / norm, ny / norm, nz / norm, atan2, asin_clipped)
+    sf, cf, st, ct = sin(phi), cos(phi), sin(theta), cos(theta)
+    # depth_rate: the last row of R(phi, theta, psi) (frames.rotation_from_euler) times (u, v, w)
+    depth_rate = -st * u + (ct * sf) * v + (ct * cf) * w
+    return (-z, depth_rate, phi, theta, psi, u, v, w, p, q, r)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -506,6 +506,40 @@ class MujocoBatch:
                 continue
             mujoco.mj_getState(m, d, end[r], _FULL)
 
+    def read_sensors(self, runs: np.ndarray, names: Sequence[str]) -> np.ndarray:
+        """MuJoCo's sensors ``names`` (MJCF sensor names) of ``runs`` now, (len(runs), their dims).
+
+        For the sensor layer (:mod:`auv_env.sensors_batch`): the values the one-run plant's data
+        holds after its end-of-period ``mj_forward``. Each run's state and last control vector are
+        set on a data of its plant's own model (sensors on) and ``mj_forward`` computes them; a run
+        on its own data (a model with contacts) reads that data, already forwarded.
+        """
+        if not hasattr(self, "_sensor_data"):
+            self._sensor_data: dict[int, tuple[mujoco.MjData, np.ndarray]] = {}
+        out = np.empty((len(runs), 0))
+        for r, i in enumerate(np.asarray(runs, dtype=int).tolist()):
+            g = int(self._group[i])
+            m = self._models[g].model
+            if g not in self._sensor_data:
+                ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name) for name in names]
+                if min(ids) < 0:
+                    raise ValueError(f"the model has no sensor {names[ids.index(min(ids))]!r}")
+                spans = [np.arange(m.sensor_adr[s], m.sensor_adr[s] + m.sensor_dim[s]) for s in ids]
+                adr = np.concatenate(spans)
+                self._sensor_data[g] = (mujoco.MjData(m), adr)
+            d, adr = self._sensor_data[g]
+            if i in self._own:
+                d = self._own[i]
+            else:
+                vec = np.empty(len(self._fwd_full) + len(self._fwd_ctrl))
+                vec[self._fwd_full], vec[self._fwd_ctrl] = self._phys[i], self._last_ctrl[i]
+                mujoco.mj_setState(m, d, vec, _FORWARD)
+                mujoco.mj_forward(m, d)
+            if not out.shape[1]:
+                out = np.empty((len(runs), len(adr)))
+            out[r] = d.sensordata[adr]
+        return out
+
     def _fail(self, i: int, why: str) -> None:
         self.diverged[i] = True
         self.errors.setdefault(i, f"{why} at t = {self._phys[i, 0]:.6g} s")
