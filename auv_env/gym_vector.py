@@ -28,12 +28,14 @@ seed and actions, bit for bit (tested against Gymnasium's ``SyncVectorEnv`` over
   after a reset ``t`` and ``seed``. The wording of a ``diverged`` reason is the batch plant's.
 - ``render_mode="rgb_array"``: ``render()`` gives a tuple of N frames.
 
-Sensors. The batch engine measures the true state plus the white ``[noise]``; a scenario whose
-``[sensors]`` are not all ideal (:mod:`auv_env.sensors`: bias, lag, sample rate, sensor noise) runs
-as N single environments stepped in a loop (``engine="loop"``: the same numbers, at the single
-env's speed). ``engine="batch"`` asks for the batch engine and raises for such a scenario, naming
-it and the sensors; ``engine="auto"`` (default) chooses, and takes the loop for N = 1 too (one
-vehicle is faster on the single env's own path). (:func:`sea_reason` is kept for the sea, which
+Sensors. The batch engine steps the scenario's ``[sensors]`` (:mod:`auv_env.sensors`: pressure,
+IMU, DVL with noise, bias, lag and sample rate) for N envs at once (:mod:`auv_env.sensors_batch`,
+MuJoCo's own sensors on the 6-DOF plant), each env's draws from its own generators, the single
+env's readings bit for bit; then the white ``[noise]``. Only a third-party sensor that overrides
+``read`` needs N single environments stepped in a loop (``engine="loop"``: the same numbers, at
+the single env's speed): ``engine="batch"`` raises for it, naming the sensor; ``engine="auto"``
+(default) chooses, and takes the loop for N = 1 too (one vehicle is faster on the single env's
+own path). (:func:`sea_reason` is kept for the sea, which
 the batch plant now reads: it never asks for the loop.)
 """
 
@@ -56,6 +58,7 @@ except ImportError as exc:  # the optional dependency of the `gym` extra
     ) from exc
 
 from auv_env import depth_task as task
+from auv_env import sensors_batch
 from auv_env.depth_task import LossLimits, RewardWeights
 from auv_env.gym_env import DepthTrackingEnv, helper_controller
 from auv_env.plants.batched import LoopPlant, MujocoBatch
@@ -76,18 +79,20 @@ def sea_reason(settings: Mapping[str, Any]) -> str | None:
 
 
 def sensors_reason(sensing: Any) -> str | None:
-    """Why a scenario's sensors need the one-env loop (None: every slot ideal, the batch engine can).
+    """Why a scenario's sensors need the one-env loop (None: the batch engine steps them).
 
     Args:
         sensing: the scenario's sensor layer (:func:`auv_env.scenario.build.make_sensors`).
 
-    The batch engine measures the true state plus the white ``[noise]`` only; a non-ideal sensor
-    (noise, bias, lag, sample rate of :mod:`auv_env.sensors`) is stepped by the single env.
+    The batch engine steps every built-in sensor (:mod:`auv_env.sensors_batch`: noise, bias, lag,
+    sample rate, bit for bit); a sensor whose class reads the truth its own way (it overrides
+    ``read``) is stepped by the single env.
     """
-    if not sensing.sensors:
+    if sensors_batch.batchable(sensing.sensors):
         return None
-    slots = ", ".join(f"sensors.{slot}.kind = {s.kind!r}" for slot, s in sensing.sensors.items())
-    return f"{slots} not ideal (the batch engine measures the true state and [noise] only)"
+    own = [(slot, s) for slot, s in sensing.sensors.items() if not sensors_batch.batchable({slot: s})]
+    slots = ", ".join(f"sensors.{slot}.kind = {s.kind!r}" for slot, s in own)
+    return f"{slots} reads the truth its own way (a read() the batch engine cannot vectorize)"
 
 
 # ------------------------------------------------------------------------------------------
@@ -189,7 +194,6 @@ class _Batch:
         self.channels, self.weights, self.limits = proto.channels, proto.weights, proto.limits
         self.low, self.high = proto.action_space.low, proto.action_space.high
         self.initial = proto._initial
-        assert not proto._sensing.sensors, "non-ideal sensors: the loop engine steps them"
         noise = proto._sensing.noise
         self.noise_std = noise.std() if noise is not None else None
         if s["plant"]["kind"] == "mujoco6dof":
@@ -198,6 +202,11 @@ class _Batch:
         else:
             self.plant = LoopPlant([proto.plant] + [build.make_plant(s) for _ in range(n - 1)])
             self._loop = True
+        # the single env's sensors (pressure, IMU, DVL), N of them, each env's draws its own
+        self.sensors: sensors_batch.BatchSensors | None = None
+        if proto._sensing.sensors:
+            has_mj, self.read_mujoco = sensors_batch.for_plants(self.plant)
+            self.sensors = sensors_batch.BatchSensors([proto._sensing.sensors] * n, has_mj)
         self.dt = self.plant.timestep
         self.steps = round(self.period / self.dt)
         self.dist = [proto._disturbance] + [build.make_disturbance(s) for _ in range(n - 1)]
@@ -249,6 +258,8 @@ class _Batch:
         vals = np.concatenate(
             [st.position_ned[rows, 2:3], st.position_dot[rows, 2:3], st.euler[rows], st.nu[rows]], axis=1
         )
+        if self.sensors is not None:  # the sensors, then the white noise (as sensors.Sensing.measure)
+            vals = self.sensors.measure(st.t[rows], vals, rows, self.read_mujoco)
         if self.noise_std is not None:
             z = np.stack([self.noise_rng[i].standard_normal(len(self.noise_std)) for i in rows.tolist()])
             vals = vals + self.noise_std * z
@@ -274,6 +285,8 @@ class _Batch:
             if self.dist[i] is not None:
                 self.dist[i].reset(dist_rng)
             episode[r] = episode_seed
+        if self.sensors is not None:
+            self.sensors.reset(rows, episode.tolist())
         self.plant.reset_rows(rows, [self.initial] * len(rows))
         if self.helpers is not None:
             self.helpers.reset_rows(rows)
@@ -479,9 +492,9 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         overrides, channels, control_period, reward_weights, loss_limits, render_mode, render_size,
             camera: as :class:`~auv_env.gym_env.DepthTrackingEnv` (the same checks and messages).
         autoreset_mode: an :class:`gymnasium.vector.AutoresetMode` or its value (default NEXT_STEP).
-        engine: ``"auto"`` (the batch engine unless the scenario's sensors are not all ideal or
-            N = 1, where the single env is faster), ``"batch"`` (raises for a scenario with
-            non-ideal sensors) or ``"loop"`` (N single envs in a loop).
+        engine: ``"auto"`` (the batch engine unless a sensor reads the truth its own way or
+            N = 1, where the single env is faster), ``"batch"`` (raises for a scenario with such a
+            sensor) or ``"loop"`` (N single envs in a loop).
         threads: rollout threads of the 6-DOF batch (1: the calling thread).
 
     Raises:

@@ -216,20 +216,66 @@ def test_bad_options_and_calls_are_named():
         vec.step(np.zeros((2, 3)))
 
 
-def test_non_ideal_sensors_step_the_single_envs_and_equal_sync_vector_env():
-    # sensors_realistic: pressure sensor, IMU, DVL with bias, lag and sample rates (auv_env.sensors)
-    kw = dict(scenario="scenarios/sensors_realistic.toml", overrides=["duration=0.1"], channels="depth")
-    vec, sync = _pair(2, AutoresetMode.NEXT_STEP, **kw)
-    assert vec.unwrapped.engine == "loop"
-    assert _compare(vec, sync, 12, seed=0) == 2
-    with pytest.raises(
-        ValueError,
-        match=r"engine = 'batch' cannot step scenario scenarios/sensors_realistic.toml: "
-        r"sensors.depth.kind = 'pressure', sensors.attitude.kind = 'imu', sensors.velocity.kind = 'dvl' "
-        r"not ideal \(the batch engine measures the true state and \[noise\] only\)",
-    ):
-        DepthTrackingVectorEnv(2, engine="batch", **kw)
-    # the same scenario on ideal sensors keeps the batch engine
-    ideal = [f"sensors.{s}.kind=ideal" for s in ("depth", "attitude", "velocity")]
-    on_batch = DepthTrackingVectorEnv(2, **{**kw, "overrides": ["duration=0.1", *ideal]})
-    assert on_batch.engine == "batch"
+#: the reduced plant measured by a pressure sensor (lag, 20 Hz), an IMU and a DVL (noise, bias), then [noise]
+REDUCED_SENSORS = [
+    "duration=0.2",
+    "sensors.depth.kind=pressure",
+    "sensors.depth.depth_noise=0.01",
+    "sensors.depth.tau=0.05",
+    "sensors.depth.sample_rate=20.0",
+    "sensors.attitude.kind=imu",
+    "sensors.attitude.attitude_bias=[0.0, 0.01, 0.0]",
+    "sensors.attitude.rate_noise=[0.001, 0.002, 0.001]",
+    "sensors.velocity.kind=dvl",
+    "sensors.velocity.noise=[0.01, 0.0, 0.0]",
+    "sensors.velocity.sample_rate=30.0",
+    "noise.kind=gaussian",
+    "noise.depth=0.01",
+]
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_non_ideal_sensors_on_the_batch_engine_equal_sync_vector_env(mode):
+    # sensors_realistic: pressure sensor, IMU, DVL with bias, lag and sample rates, read from MuJoCo's
+    # sensors (auv_env.sensors_batch); episodes end early (TIGHT) and env 1 diverges: autoresets
+    over = ["duration=0.3", "noise.kind=gaussian", "noise.depth=0.01", "noise.q=0.001"]
+    kw = dict(
+        scenario="scenarios/sensors_realistic.toml", overrides=over, channels="depth", loss_limits=TIGHT
+    )
+    vec, sync = _pair(3, mode, **kw)
+    assert vec.unwrapped.engine == "batch"
+    assert _compare(vec, sync, 40, seed=[5, 6, 5], nan_at=3, exact_reasons=False) >= 3
+    vec.close()
+    sync.close()
+    assert DepthTrackingVectorEnv(2, engine="batch", **kw).engine == "batch"
+
+
+def test_non_ideal_sensors_on_the_reduced_plant_equal_sync_vector_env():
+    vec, sync = _pair(3, AutoresetMode.NEXT_STEP, scenario=REDUCED, overrides=REDUCED_SENSORS)
+    assert vec.unwrapped.engine == "batch"
+    assert _compare(vec, sync, 45, seed=2, nan_at=5) >= 4
+    # the measured depth is not the true one (noise, lag): the sensors were stepped
+    from auv_env import depth_task
+
+    vec.reset(seed=2)
+    obs, _, _, _, info = vec.step(np.zeros((3, *vec.single_action_space.shape)))
+    measured_error = obs[:, 0] - obs[:, len(depth_task.MEASURED)]
+    assert np.all(np.abs(measured_error - info["depth_error"]) > 1e-6)
+    vec.close()
+    sync.close()
+
+
+def test_a_sensor_that_reads_its_own_way_takes_the_single_envs():
+    from auv_env import sensors
+    from auv_env.gym_vector import sensors_reason
+
+    class Quantized(sensors.PressureSensor):
+        def read(self, meas, mujoco):
+            return np.round(super().read(meas, mujoco), 2)
+
+    reason = sensors_reason(sensors.Sensing({"depth": Quantized(), "velocity": sensors.Dvl()}))
+    assert reason == (
+        "sensors.depth.kind = 'pressure' reads the truth its own way (a read() the batch engine cannot "
+        "vectorize)"
+    )
+    assert sensors_reason(sensors.Sensing({"depth": sensors.PressureSensor(tau=1.0)})) is None
