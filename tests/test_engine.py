@@ -69,10 +69,9 @@ def test_every_shipped_scenario_is_bit_identical(path):
     stats = {}
     got = _check_identical(specs, stats=stats)
     assert all(s["status"] == "ok" for s, _ in got.values())
-    # every run comes from a batch, 6-DOF and the sea included; a run with non-ideal sensors takes
-    # the one-run path (the sensors read each run's own MuJoCo sensors, which the batch does not step)
-    sensors = any(s.get("kind", "ideal") != "ideal" for s in specs[0].settings.get("sensors", {}).values())
-    assert stats.get("batched_runs", 0) == (0 if sensors else len(specs))
+    # every run comes from a batch, 6-DOF, the sea and non-ideal sensors (sensors_realistic: MuJoCo's
+    # own sensors read in the batch, auv_env.sensors_batch) included, bit-identical
+    assert stats.get("batched_runs", 0) == len(specs)
 
 
 def _sea(text, grid):

@@ -151,14 +151,17 @@ def test_sensors_refuse_a_wrong_slot_and_bad_settings():
 
 
 def test_the_batch_engine_gives_the_one_run_result_with_sensors():
-    """The batch engine adds only white noise: a run with non-ideal sensors takes the one-run path."""
+    """A run with non-ideal sensors runs in a batch (auv_env.sensors_batch): the one-run result, bit for bit."""
     from auv_env import engine
     from auv_env.scenario import expand
 
     text = BASE + '[sensors.depth]\nkind = "pressure"\ndepth_noise = 0.01\n[sweep.grid]\n"seed" = [1, 2]\n'
     specs = expand(loads_scenario(text.replace("duration = 4.0", "duration = 1.0")))
-    got = {}
-    engine.simulate_batch(specs, lambda spec, summary, cols: got.__setitem__(spec.run_id, cols), min_batch=1)
+    got, stats = {}, {}
+    engine.simulate_batch(
+        specs, lambda spec, summary, cols: got.__setitem__(spec.run_id, cols), min_batch=1, stats=stats
+    )
+    assert stats["batched_runs"] == len(specs)
     for spec in specs:
         _, cols = engine.simulate_one(spec)
         assert np.array_equal(cols["delta_s_cmd"], got[spec.run_id]["delta_s_cmd"])
