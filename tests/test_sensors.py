@@ -151,7 +151,7 @@ def test_sensors_refuse_a_wrong_slot_and_bad_settings():
 
 
 def test_the_batch_engine_gives_the_one_run_result_with_sensors():
-    """A run with non-ideal sensors runs in a batch (auv_env.sensors_batch): the one-run result, bit for bit."""
+    """Non-ideal sensors run in a batch (auv_env.sensors_batch): the one-run result, bit for bit."""
     from auv_env import engine
     from auv_env.scenario import expand
 
