@@ -11,7 +11,11 @@ controller structure) and runs each group as one batch:
   controller runs as one instance per run, called in a loop);
 * references, disturbances and measurement noise tabulated per run before the loop (they do not
   depend on the state), with the arithmetic and the call sequence of the one-run runner
-  (:func:`auv_env.runner.run_closed_loop`), so every number is the same bit for bit.
+  (:func:`auv_env.runner.run_closed_loop`), so every number is the same bit for bit;
+* the sensors of runs with non-ideal ``[sensors]`` (pressure, IMU, DVL) stepped as arrays
+  (:class:`~auv_env.sensors_batch.BatchSensors`, MuJoCo's own sensors read on the 6-DOF plant with
+  :meth:`~auv_env.plants.batched.MujocoBatch.read_sensors`), ideal and non-ideal runs in one
+  batch, with the readings of :class:`auv_env.sensors.Sensing` bit for bit.
 
 For every spec, ``on_result(spec, summary, columns)`` receives what :func:`simulate_one` (the
 one-run path, the same as ``auv_env.batch._simulate``) returns for it: the same summary keys and
@@ -21,7 +25,9 @@ batch (non-finite command or state, a diverged plant, a controller that raised) 
 there and then replayed alone on the one-run path, which records its reason, time and columns up
 to the failure exactly as a single run would; the rest of the batch goes on. Specs the engine
 cannot batch (settings that do not build, a control period that does not fit the timestep) also
-take the one-run path. Nothing a run does makes :func:`simulate_batch` raise.
+take the one-run path, and so does a run with a sensor that overrides
+:meth:`~auv_env.sensors.SensorKind.read` (:func:`auv_env.sensors_batch.batchable`). Nothing a run
+does makes :func:`simulate_batch` raise.
 
 Memory: a batch holds its runs' time series while it runs (about 120 float64 columns per control
 sample per run with hydrodynamic logging: about 10 MB per 100 s run at 100 Hz); each run's columns

@@ -206,3 +206,25 @@ def test_sensors_on_a_run_with_contacts_read_its_own_data_bit_identical():
     got = _check_identical(specs, stats=stats)
     assert stats["batched_runs"] == len(specs)
     assert all(got[s.run_id][0]["metrics"]["env.floor_contact_time"] > 0 for s in specs)
+
+
+def test_a_sensor_that_reads_its_own_way_takes_the_one_run_path(monkeypatch):
+    from auv_env import engine
+    from auv_env.scenario import build
+
+    class Quantized(sensors.PressureSensor):
+        def read(self, meas, mujoco):
+            return np.round(super().read(meas, mujoco), 1)
+
+    real = build.make_sensors
+
+    def make_sensors(settings):
+        return sensors.Sensing({"depth": Quantized()}, real(settings).noise)
+
+    monkeypatch.setattr(build, "make_sensors", make_sensors)
+    base = 'name = "q"\nduration = 0.5\n' + REDUCED3_SINE_TRACKING
+    specs = _specs([base + '\n[controller.depth]\nname = "atsmc_ndo"\n'], seeds=(1, 2))
+    stats, got = {}, {}
+    engine.simulate_batch(specs, lambda spec, s, c: got.__setitem__(spec.run_id, (s, c)), min_batch=1, stats=stats)
+    assert stats.get("batched_runs", 0) == 0  # both on the one-run path, with their quantized depth
+    assert all(got[s.run_id][0]["status"] == "ok" and len(got[s.run_id][1]["z"]) == 50 for s in specs)
