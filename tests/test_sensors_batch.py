@@ -225,6 +225,8 @@ def test_a_sensor_that_reads_its_own_way_takes_the_one_run_path(monkeypatch):
     base = 'name = "q"\nduration = 0.5\n' + REDUCED3_SINE_TRACKING
     specs = _specs([base + '\n[controller.depth]\nname = "atsmc_ndo"\n'], seeds=(1, 2))
     stats, got = {}, {}
-    engine.simulate_batch(specs, lambda spec, s, c: got.__setitem__(spec.run_id, (s, c)), min_batch=1, stats=stats)
+    engine.simulate_batch(
+        specs, lambda spec, s, c: got.__setitem__(spec.run_id, (s, c)), min_batch=1, stats=stats
+    )
     assert stats.get("batched_runs", 0) == 0  # both on the one-run path, with their quantized depth
     assert all(got[s.run_id][0]["status"] == "ok" and len(got[s.run_id][1]["z"]) == 50 for s in specs)
