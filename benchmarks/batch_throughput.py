@@ -4,6 +4,8 @@ Usage::
 
     python benchmarks/batch_throughput.py                          # 64 x 100 s monte_carlo_disturbance
     python benchmarks/batch_throughput.py --set duration=10 --sizes 1,16,64,256
+    python benchmarks/batch_throughput.py --scenario scenarios/sensors_realistic.toml --runs 16 \
+        --sizes 16 --no-two-workers --set duration=10   # a scenario without [sweep]: N seeds of it
 
 Every figure comes from a fresh child process pinned to one core (``taskset``-like, with
 ``os.sched_setaffinity``), run one after the other in this one invocation:
@@ -20,7 +22,8 @@ Reported per line: wall time, aggregate real-time factor (simulated seconds of a
 second) and its ratio to one-at-a-time, the share of the batch loop's wall time spent in MuJoCo
 (the rollouts' ``mj_step`` and the end-of-period ``mj_forward``), and the peak resident memory of
 the worker (``ru_maxrss``). ``sweep`` runs more than the scenario's 16 draws by setting
-``[sweep] runs`` in the scenario text. Goal: the batch engine at 500x or more on one core.
+``[sweep] runs`` in the scenario text (a scenario without ``[sweep]`` gets one: N seeds of it).
+Goal: the batch engine at 500x or more on one core.
 """
 
 from __future__ import annotations
@@ -49,6 +52,8 @@ def specs_for(scenario: str, overrides: list[str], runs: int) -> list:
 
     text = pathlib.Path(scenario).read_text()
     text, n = re.subn(r"(?m)^runs\s*=\s*\d+", f"runs = {runs}", text)
+    if n == 0 and not re.search(r"(?m)^\[sweep", text):  # a scenario without a sweep: N seeds of it
+        text, n = text + f"\n[sweep]\nruns = {runs}\n", 1
     if n != 1:
         raise SystemExit(f"{scenario}: no single '[sweep] runs = N' line to set")
     return expand(loads_scenario(text, scenario, overrides))
