@@ -138,6 +138,8 @@ def test_truth_rows_is_mujoco_truth_bit_for_bit_and_the_batch_reads_mujocos_sens
         expect = np.concatenate([got[name] for name in sensors_batch.MUJOCO_SENSORS])
         read = batch.read_sensors(np.array([1]), sensors_batch.MUJOCO_SENSORS)
         np.testing.assert_array_equal(_bits(read[0]), _bits(expect))
+    with pytest.raises(ValueError, match=r"read_sensors: the model of run 1 has no sensor 'sonar'"):
+        batch.read_sensors(np.array([1]), ("pressure_pos", "sonar"))
     batch.close()
 
 

@@ -521,20 +521,21 @@ class MujocoBatch:
         a third of ``mj_forward``'s cost; acceleration-stage sensors are not read); a run on its own
         data (a model with contacts) reads that data, already forwarded.
         """
-        if not hasattr(self, "_sensor_data"):
-            self._sensor_data: dict[int, tuple[mujoco.MjData, np.ndarray]] = {}
+        if not hasattr(self, "_sensor_data"):  # per (model, names): a scratch data, the addresses
+            self._sensor_data: dict[tuple[int, tuple[str, ...]], tuple[mujoco.MjData, np.ndarray]] = {}
+        names = tuple(names)
         out = np.empty((len(runs), 0))
         for r, i in enumerate(np.asarray(runs, dtype=int).tolist()):
             g = int(self._group[i])
             m = self._models[g].model
-            if g not in self._sensor_data:
+            if (g, names) not in self._sensor_data:
                 ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name) for name in names]
-                if min(ids) < 0:
-                    raise ValueError(f"the model has no sensor {names[ids.index(min(ids))]!r}")
+                missing = [name for name, s in zip(names, ids) if s < 0]
+                if missing:
+                    raise ValueError(f"read_sensors: the model of run {i} has no sensor {missing[0]!r}")
                 spans = [np.arange(m.sensor_adr[s], m.sensor_adr[s] + m.sensor_dim[s]) for s in ids]
-                adr = np.concatenate(spans)
-                self._sensor_data[g] = (mujoco.MjData(m), adr)
-            d, adr = self._sensor_data[g]
+                self._sensor_data[(g, names)] = (mujoco.MjData(m), np.concatenate(spans))
+            d, adr = self._sensor_data[(g, names)]
             if i in self._own:
                 d = self._own[i]
             else:
