@@ -127,10 +127,9 @@ class SensorKind(Settings):
 MUJOCO_SENSORS = ("pressure_pos", "imu_quat", "imu_gyro", "dvl_velocity")
 
 
-def _sensor(plant: Any, name: str) -> np.ndarray | None:
-    """The live ``sensordata`` slice of the MuJoCo sensor ``name``, or None if the plant has none."""
-    model, data = getattr(plant, "model", None), getattr(plant, "data", None)
-    if model is None or data is None or not hasattr(model, "sensor_adr"):
+def sensor_span(model: Any, name: str) -> slice | None:
+    """Where the MuJoCo sensor ``name`` sits in ``sensordata``, or None if the model has none."""
+    if not hasattr(model, "sensor_adr"):
         return None
     import mujoco
 
@@ -138,7 +137,14 @@ def _sensor(plant: Any, name: str) -> np.ndarray | None:
     if i < 0:
         return None
     adr, dim = int(model.sensor_adr[i]), int(model.sensor_dim[i])
-    return data.sensordata[adr : adr + dim]
+    return slice(adr, adr + dim)
+
+
+def _sensor(plant: Any, name: str) -> np.ndarray | None:
+    """The live ``sensordata`` slice of the MuJoCo sensor ``name``, or None if the plant has none."""
+    model, data = getattr(plant, "model", None), getattr(plant, "data", None)
+    span = sensor_span(model, name) if model is not None and data is not None else None
+    return None if span is None else data.sensordata[span]
 
 
 def mujoco_sensors(plant: Any) -> dict[str, np.ndarray] | None:

@@ -61,7 +61,16 @@ def for_plants(plant_batch: object) -> tuple[np.ndarray, MujocoReader]:
     has = np.array([sensors_lib.mujoco_sensors(p) is not None for p in plants], dtype=bool)
     read = getattr(plant_batch, "read_sensors", None)
     if read is not None:
-        return has, lambda runs: read(runs, MUJOCO_SENSORS)
+        spans: dict[int, tuple[object, list[slice]]] = {}  # per model (kept alive): the sensors' spans
+        for p, ok in zip(plants, has.tolist()):
+            if ok and id(p.model) not in spans:
+                spans[id(p.model)] = (p.model, [sensors_lib.sensor_span(p.model, n) for n in MUJOCO_SENSORS])
+
+        def values(model: object, data: object) -> np.ndarray:
+            sd = data.sensordata  # type: ignore[attr-defined]
+            return np.concatenate([sd[s] for s in spans[id(model)][1]])
+
+        return has, lambda runs: read(runs, values)
 
     def live(runs: np.ndarray) -> np.ndarray:
         rows = []

@@ -136,10 +136,15 @@ def test_truth_rows_is_mujoco_truth_bit_for_bit_and_the_batch_reads_mujocos_sens
         one.advance(0.05, Command(0.2, -0.2, 3.86))
         got = sensors.mujoco_sensors(one)
         expect = np.concatenate([got[name] for name in sensors_batch.MUJOCO_SENSORS])
-        read = batch.read_sensors(np.array([1]), sensors_batch.MUJOCO_SENSORS)
-        np.testing.assert_array_equal(_bits(read[0]), _bits(expect))
-    with pytest.raises(ValueError, match=r"read_sensors: the model of run 1 has no sensor 'sonar'"):
-        batch.read_sensors(np.array([1]), ("pressure_pos", "sonar"))
+        has, reader = sensors_batch.for_plants(batch)
+        assert has.tolist() == [True, True]
+        np.testing.assert_array_equal(_bits(reader(np.array([1]))[0]), _bits(expect))
+    # read_sensors hands each run's data to the reader (here: the vehicle's MuJoCo height)
+    def height(m, d):
+        return d.sensordata[sensors.sensor_span(m, "pressure_pos")][2:]
+
+    z = batch.read_sensors(np.array([0, 1]), height)[:, 0]
+    np.testing.assert_array_equal(-z, batch.state.position_ned[:, 2])
     batch.close()
 
 

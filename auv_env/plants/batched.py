@@ -81,6 +81,8 @@ _FORWARD = _FULL | CONTROL_SPEC
 _SENSOR_STAGES = (
     mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel, mujoco.mj_sensorPos, mujoco.mj_sensorVel
 )
+#: ``read(model, data)``: what :meth:`MujocoBatch.read_sensors` takes from each run's data
+SensorRead = Callable[[mujoco.MjModel, mujoco.MjData], np.ndarray]
 
 
 @dataclasses.dataclass
@@ -510,44 +512,37 @@ class MujocoBatch:
                 continue
             mujoco.mj_getState(m, d, end[r], _FULL)
 
-    def read_sensors(self, runs: np.ndarray, names: Sequence[str]) -> np.ndarray:
-        """MuJoCo's sensors ``names`` (MJCF sensor names) of ``runs`` now, (len(runs), their dims).
+    def read_sensors(self, runs: np.ndarray, read: SensorRead) -> np.ndarray:
+        """``read(model, data)`` of each of ``runs`` now, with MuJoCo's sensors computed: (len(runs), ...).
 
-        For the sensor layer (:mod:`auv_env.sensors_batch`): the values the one-run plant's data
-        holds after its end-of-period ``mj_forward``. Each run's state and last control vector are
-        set on a data of its plant's own model (sensors on), and the position and velocity stages
-        that position and velocity sensors need are computed (kinematics, com positions and
-        velocities, then ``mj_sensorPos``, ``mj_sensorVel``: the same functions on the same state,
-        a third of ``mj_forward``'s cost; acceleration-stage sensors are not read); a run on its own
-        data (a model with contacts) reads that data, already forwarded.
+        For the sensor layer (:mod:`auv_env.sensors_batch`, whose ``read`` takes its sensors from
+        the data by name): the data holds the sensor values the one-run plant's data holds after
+        its end-of-period ``mj_forward``. Each run's state and last control vector are set on a
+        scratch data of its plant's own model (sensors on), and the stages that position and
+        velocity sensors need are computed (kinematics, com positions and velocities, then
+        ``mj_sensorPos``, ``mj_sensorVel``: the same functions on the same state, a third of
+        ``mj_forward``'s cost; acceleration-stage sensors are not computed); a run on its own data
+        (a model with contacts) is read from that data, already forwarded.
         """
-        if not hasattr(self, "_sensor_data"):  # per (model, names): a scratch data, the addresses
-            self._sensor_data: dict[tuple[int, tuple[str, ...]], tuple[mujoco.MjData, np.ndarray]] = {}
-        names = tuple(names)
-        out = np.empty((len(runs), 0))
-        for r, i in enumerate(np.asarray(runs, dtype=int).tolist()):
+        if not hasattr(self, "_sensor_data"):  # a scratch data per model
+            self._sensor_data: dict[int, mujoco.MjData] = {}
+        rows = []
+        for i in np.asarray(runs, dtype=int).tolist():
             g = int(self._group[i])
             m = self._models[g].model
-            if (g, names) not in self._sensor_data:
-                ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name) for name in names]
-                missing = [name for name, s in zip(names, ids) if s < 0]
-                if missing:
-                    raise ValueError(f"read_sensors: the model of run {i} has no sensor {missing[0]!r}")
-                spans = [np.arange(m.sensor_adr[s], m.sensor_adr[s] + m.sensor_dim[s]) for s in ids]
-                self._sensor_data[(g, names)] = (mujoco.MjData(m), np.concatenate(spans))
-            d, adr = self._sensor_data[(g, names)]
             if i in self._own:
                 d = self._own[i]
             else:
+                d = self._sensor_data.get(g)
+                if d is None:
+                    d = self._sensor_data[g] = mujoco.MjData(m)
                 vec = np.empty(len(self._fwd_full) + len(self._fwd_ctrl))
                 vec[self._fwd_full], vec[self._fwd_ctrl] = self._phys[i], self._last_ctrl[i]
                 mujoco.mj_setState(m, d, vec, _FORWARD)
                 for stage in _SENSOR_STAGES:
                     stage(m, d)
-            if not out.shape[1]:
-                out = np.empty((len(runs), len(adr)))
-            out[r] = d.sensordata[adr]
-        return out
+            rows.append(np.array(read(m, d), dtype=float))  # a copy: the scratch data is reused
+        return np.array(rows)
 
     def _fail(self, i: int, why: str) -> None:
         self.diverged[i] = True
