@@ -30,6 +30,10 @@ Angles are lagged along the shorter way round (wrapped differences). The scenari
 after the sensors, with the same random draws as before. Sensor kinds are registered
 (:func:`registry`, slots ``depth``, ``attitude``, ``velocity``, ``noise``); third parties add
 theirs through the entry-point group ``auv_testbed.sensors`` (names ``<slot>.<kind>``).
+
+In batches (the batch engine, the Gymnasium vector env) :mod:`auv_env.sensors_batch` steps the
+same sensors for N runs at once with this module's arithmetic, bit for bit; MuJoCo's sensor values
+convert with :func:`truth_rows` there, :func:`mujoco_truth` here (the same operations).
 """
 
 from __future__ import annotations
