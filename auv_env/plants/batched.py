@@ -77,6 +77,12 @@ _S = mujoco.mjtState
 CONTROL_SPEC = int(_S.mjSTATE_CTRL | _S.mjSTATE_USERDATA)
 _FULL = int(_S.mjSTATE_FULLPHYSICS)
 _FORWARD = _FULL | CONTROL_SPEC
+#: what mj_forward computes for the position and velocity sensors, in its order (read_sensors)
+_SENSOR_STAGES = (
+    mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel, mujoco.mj_sensorPos, mujoco.mj_sensorVel
+)
+#: ``read(model, data)``: what :meth:`MujocoBatch.read_sensors` takes from each run's data
+SensorRead = Callable[[mujoco.MjModel, mujoco.MjData], np.ndarray]
 
 
 @dataclasses.dataclass
@@ -505,6 +511,38 @@ class MujocoBatch:
                 end[r] = math.nan
                 continue
             mujoco.mj_getState(m, d, end[r], _FULL)
+
+    def read_sensors(self, runs: np.ndarray, read: SensorRead) -> np.ndarray:
+        """``read(model, data)`` of each of ``runs`` now, with MuJoCo's sensors computed: (len(runs), ...).
+
+        For the sensor layer (:mod:`auv_env.sensors_batch`, whose ``read`` takes its sensors from
+        the data by name): the data holds the sensor values the one-run plant's data holds after
+        its end-of-period ``mj_forward``. Each run's state and last control vector are set on a
+        scratch data of its plant's own model (sensors on), and the stages that position and
+        velocity sensors need are computed (kinematics, com positions and velocities, then
+        ``mj_sensorPos``, ``mj_sensorVel``: the same functions on the same state, a third of
+        ``mj_forward``'s cost; acceleration-stage sensors are not computed); a run on its own data
+        (a model with contacts) is read from that data, already forwarded.
+        """
+        if not hasattr(self, "_sensor_data"):  # a scratch data per model
+            self._sensor_data: dict[int, mujoco.MjData] = {}
+        rows = []
+        for i in np.asarray(runs, dtype=int).tolist():
+            g = int(self._group[i])
+            m = self._models[g].model
+            if i in self._own:
+                d = self._own[i]
+            else:
+                d = self._sensor_data.get(g)
+                if d is None:
+                    d = self._sensor_data[g] = mujoco.MjData(m)
+                vec = np.empty(len(self._fwd_full) + len(self._fwd_ctrl))
+                vec[self._fwd_full], vec[self._fwd_ctrl] = self._phys[i], self._last_ctrl[i]
+                mujoco.mj_setState(m, d, vec, _FORWARD)
+                for stage in _SENSOR_STAGES:
+                    stage(m, d)
+            rows.append(np.array(read(m, d), dtype=float))  # a copy: the scratch data is reused
+        return np.array(rows)
 
     def _fail(self, i: int, why: str) -> None:
         self.diverged[i] = True
