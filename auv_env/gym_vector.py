@@ -559,7 +559,7 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, n)
         self.control_period, self.n_steps, self.duration = proto.control_period, proto.n_steps, proto.duration
         self.render_mode = render_mode
-        self._render_args = (proto.render_size, proto.camera)
+        self._render_args = (proto.render_size, proto.camera, proto.vehicle)
         self._renderer = None
         self.metadata = {
             **self.metadata,
@@ -669,8 +669,8 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         if self._renderer is None:
             from auv_env.render import VehicleRenderer
 
-            size, camera = self._render_args
-            self._renderer = VehicleRenderer(*size, camera=camera)
+            size, camera, vehicle = self._render_args
+            self._renderer = VehicleRenderer(*size, camera=camera, vehicle=vehicle)
         frames = []
         for i in range(self.num_envs):
             pos, euler, applied = self._impl.state_of(i)
