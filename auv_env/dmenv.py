@@ -215,7 +215,7 @@ def make_environment(
     scenario: Any = None,
     control_period: float | None = None,
     time_limit: float | None = None,
-    timestep: float = 0.005,
+    timestep: float = model_lib.DEFAULT_TIMESTEP,
     integrator: str = "RK4",
     overrides: dict | None = None,
     task: DepthTrackingTask | None = None,
@@ -232,7 +232,8 @@ def make_environment(
             keyword defaults below, and the vehicle's own fin limit and thrust limits.
         control_period: one environment step [s] (default 0.05 s without a scenario).
         time_limit: episode length [s] (default 100 s without a scenario).
-        timestep: physics step [s] (ignored with a scenario).
+        timestep: physics step [s] (default :data:`auv_env.model.DEFAULT_TIMESTEP`, 10 ms; ignored
+            with a scenario).
         integrator: MuJoCo integrator (ignored with a scenario).
         overrides: plugin coefficients by config key (added to the scenario's).
         task: the task (None: a :class:`DepthTrackingTask`, from the scenario if given).

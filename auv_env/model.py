@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import pathlib
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 
 import mujoco
@@ -41,6 +42,10 @@ AXES = ("X", "Y", "Z", "K", "M", "N")
 FIN_BODIES = {f.body: (ACTUATORS[f.command_index], f.axis) for f in _DEFAULT.fins}
 #: the vehicle body (the one carrying the plugin instance)
 VEHICLE_BODY = _DEFAULT.body
+#: the 6-DOF plant's default physics step [s]: the ``<option timestep>`` of the default vehicle's MJCF
+#: (models/remus100/remus100.xml; 10 ms RK4 is within 1e-7 m and rad of the reference ODE over 100 s,
+#: benchmarks/timestep_study.py)
+DEFAULT_TIMESTEP = float(ET.parse(_DEFAULT.mjcf).getroot().find("option").get("timestep"))
 
 
 def _format(value: float | str) -> str:
@@ -73,7 +78,7 @@ def set_plugin_config(root: mjcf.RootElement, overrides: Mapping[str, float | st
 def compose(
     *,
     scene: bool = True,
-    timestep: float = 0.005,
+    timestep: float = DEFAULT_TIMESTEP,
     integrator: str = "RK4",
     overrides: Mapping[str, float | str] | None = None,
     path: str | pathlib.Path | None = None,

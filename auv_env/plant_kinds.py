@@ -95,6 +95,11 @@ class PlantKind:
         """The plant."""
         raise NotImplementedError
 
+    @classmethod
+    def default_timestep(cls) -> float:
+        """The physics step [s] of a scenario that does not state ``plant.timestep`` (5 ms)."""
+        return PlantSettings.timestep
+
 
 class Reduced3Kind(PlantKind):
     """The reduced 3-state model of the paper's eq. (2)."""
@@ -134,6 +139,13 @@ class Mujoco6dofKind(PlantKind):
     fin_dynamics = True
     sea = True
     assumption_diagnostics = True
+
+    @classmethod
+    def default_timestep(cls) -> float:
+        """:data:`auv_env.model.DEFAULT_TIMESTEP` (10 ms, the vehicle MJCF's option)."""
+        from auv_env import model as model_lib
+
+        return model_lib.DEFAULT_TIMESTEP
 
     @classmethod
     def make(cls, settings: PlantSettings) -> Plant:

@@ -38,7 +38,7 @@ def test_a_scenario_sets_limits_timing_and_applies_the_disturbance_every_physics
     assert steps == 100  # 1 s at the controller's 0.01 s
     # the same second on the plant, with the paper's D_out from t = 0 sampled every physics step
     d_out = dist_lib.PitchMoment(dist_lib.PAPER_TERMS, t_start=0.0, t_end=40.0)
-    plant = Mujoco6DOF(fin_limit=0.2)
+    plant = Mujoco6DOF(fin_limit=0.2, timestep=sc.settings["plant"]["timestep"])  # the scenario's 5 ms
     plant.reset(START)
     s = plant.advance_sampled(1.0, Command(0.0, 0.0, 3.86), d_out.at, 0.0)
     np.testing.assert_allclose(ts.observation["attitude"], s.euler, rtol=0, atol=1e-12)

@@ -92,7 +92,7 @@ def test_applied_command_observable_and_fins_turn():
 def test_non_multiple_duration_and_nan_are_clear_errors():
     from auv_env.plants.base import PlantDivergedError
 
-    plant = Mujoco6DOF()
+    plant = Mujoco6DOF(timestep=0.005)
     plant.reset()
     with pytest.raises(
         ValueError, match=r"duration 0.0123 s is not a whole multiple of the physics timestep 0.005 s"
@@ -142,7 +142,7 @@ def test_advance_sampled_equals_stepwise_advance():
     from auv_env.disturbances import paper_disturbance
 
     dist = paper_disturbance()
-    a, b = Mujoco6DOF(fin_limit=None), Mujoco6DOF(fin_limit=None)
+    a, b = Mujoco6DOF(fin_limit=None, timestep=0.005), Mujoco6DOF(fin_limit=None, timestep=0.005)
     init = InitialState(nu=(1.54, 0, 0, 0, 0, 0))
     a.reset(init)
     b.reset(init)

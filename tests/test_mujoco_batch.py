@@ -18,17 +18,20 @@ from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.vehicle import load_vehicle_params
 
 G = load_vehicle_params().coef["g"]
+#: the physics step these tests were written for (two steps per 10 ms period)
+DT = 0.005
 
 
 def _plants():
-    calm = Mujoco6DOF(scene=False)
-    sea = Mujoco6DOF(scene=False, waves=waves.regular(1.5, 5.0, 0.0, 0.0, g=G))
-    return [calm, sea, calm], [Mujoco6DOF(scene=False), Mujoco6DOF(scene=False, waves=sea.waves)]
+    calm = Mujoco6DOF(scene=False, timestep=DT)
+    sea = Mujoco6DOF(scene=False, timestep=DT, waves=waves.regular(1.5, 5.0, 0.0, 0.0, g=G))
+    singles = [Mujoco6DOF(scene=False, timestep=DT), Mujoco6DOF(scene=False, timestep=DT, waves=sea.waves)]
+    return [calm, sea, calm], singles
 
 
 def test_the_batch_equals_one_run_plants_bit_for_bit_on_two_threads():
     plants, (calm1, sea1) = _plants()
-    singles = [calm1, sea1, Mujoco6DOF(scene=False)]
+    singles = [calm1, sea1, Mujoco6DOF(scene=False, timestep=DT)]
     initials = [
         InitialState(position_ned=(0.0, 0.0, 1.5), nu=(1.5, 0, 0, 0, 0, 0)),
         InitialState(position_ned=(0.0, 0.0, 2.0), euler=(0.05, 0.1, 0.3), nu=(1.4, 0, 0.1, 0, 0, 0)),
@@ -99,15 +102,18 @@ def test_env_signals_is_environment_signals_row_by_row():
 def test_the_stepping_model_folds_the_visual_bodies_and_keeps_the_state_layout():
     import mujoco
 
-    p = Mujoco6DOF(scene=False)
+    p = Mujoco6DOF(scene=False, timestep=DT)
     m = physics_model(p)
     full = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
     assert m.nbody == 2 and p.model.nbody == 7  # world and hull; the fins and propeller folded in
     assert mujoco.mj_stateSize(m, full) == mujoco.mj_stateSize(p.model, full)
-    assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_SENSOR
-    assert list(m.actuator_trntype) == [mujoco.mjtTrn.mjTRN_JOINT] * 3
+    assert list(m.sensor_type) == [mujoco.mjtSensor.mjSENS_PLUGIN]  # the plugin's only (issue 15)
+    # with the free surface the actuators keep their sites (the fins' and propeller's wet fraction)
+    assert list(m.actuator_trntype) == [mujoco.mjtTrn.mjTRN_SITE] * 3
+    deep = physics_model(Mujoco6DOF(scene=False, timestep=DT, surface=False))
+    assert list(deep.actuator_trntype) == [mujoco.mjtTrn.mjTRN_JOINT] * 3
 
 
 def test_a_batch_refuses_mixed_timesteps():
     with pytest.raises(ValueError, match="share one timestep"):
-        MujocoBatch([Mujoco6DOF(scene=False), Mujoco6DOF(scene=False, timestep=0.01)])
+        MujocoBatch([Mujoco6DOF(scene=False, timestep=DT), Mujoco6DOF(scene=False, timestep=2 * DT)])

@@ -154,17 +154,28 @@ def physics_model(plant: Mujoco6DOF) -> mujoco.MjModel:
 
     From a copy of the plant's MJCF: the welded, massless fin and propeller bodies are folded into
     the vehicle body (their sites kept where they were: no mass, no joint, nothing to integrate),
-    the command actuators (gain 0: the plugin reads their ``ctrl``) transmit to the free joint
-    rather than to sites (no site Jacobian per stage), and MuJoCo's sensors are off while stepping
-    (the end-of-period ``mj_forward`` on the plant's own model computes them). The state vector
-    (time, qpos, qvel, act, plugin state) and the control vector are those of the plant's model.
+    and of MuJoCo's sensors only the plugin's is kept (it copies the parts the plugin computed for
+    its force anyway; the others, an IMU or a depth sensor, are the sensor layer's, read on the
+    one-run path). Without a free surface (``surface = "off"``) the command actuators (gain 0:
+    the plugin reads their ``ctrl``) transmit to the free joint rather than to sites (no site
+    Jacobian per stage); with a surface they keep their sites, whose depth gives the plugin the
+    wet fraction of the fins and the propeller (``env.fin_wet``, ``env.prop_wet``). The state
+    vector (time, qpos, qvel, act, plugin state) and the control vector are those of the plant's
+    model; the state, the accelerations, the body's rotation and the plugin sensor's block after
+    ``mj_forward`` are those of the plant's model bit for bit (tested), so the batch steps this
+    model and takes its end-of-period state read (:class:`MujocoBatch`) from it too.
     """
     m = plant.model
     root = copy.deepcopy(plant.mjcf_root)
     main = root.find("body", plant.physics.vehicle.body)
+    to_joint = plant.vehicle.params.strings.get("surface", "on") == "off"
+    by_site: dict[str, list] = {}
     for act in root.actuator.all_children():
-        act.site = None
-        act.joint = main.freejoint
+        if to_joint:
+            act.site = None
+            act.joint = main.freejoint
+        elif act.site is not None:
+            by_site.setdefault(act.site.name, []).append(act)
     for child in list(main.body):
         b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, child.name)
         geoms = range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b])
@@ -174,15 +185,43 @@ def physics_model(plant: Mujoco6DOF) -> mujoco.MjModel:
             or (m.body_parentid == b).any()
             or any(m.geom_contype[g] or m.geom_conaffinity[g] for g in geoms)
             or any(_turned(e) for e in (child, *child.site))
+            or any(s.pos is not None and any(s.pos) for s in child.site)
         ):
             continue  # not a bare welded, massless, non-colliding body at rest orientation: kept
-        sites = [(s.name, child.pos) for s in child.site]
+        sites, pos = [s.name for s in child.site], child.pos
         child.remove()
-        for name, pos in sites:
-            main.add("site", name=name, pos=pos)
+        for name in sites:  # at the body's origin, now on the vehicle body
+            site = main.add("site", name=name, pos=pos)
+            for act in by_site.get(name, ()):
+                act.site = site
+    plugin_sensors = [e for e in root.sensor.all_children() if e.tag == "plugin"]
+    for e in root.sensor.all_children():
+        if e.tag != "plugin":
+            e.remove()
     model = model_lib.compile_model(root)
-    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    if not plugin_sensors:
+        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     return model
+
+
+def _sensors_off(m: mujoco.MjModel) -> mujoco.MjModel:
+    """A copy of ``m`` with MuJoCo's sensors off (for stepping: the state read needs them at the end only)."""
+    out = copy.copy(m)  # mj_copyModel
+    out.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    return out
+
+
+def _forward_views(
+    m: mujoco.MjModel, d: mujoco.MjData, body: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Live views of the free joint's qacc (6), the body's xmat (9) and the plugin sensor's block in ``d``.
+
+    ``m`` is a :func:`physics_model`: its one plugin sensor is the vehicle's.
+    """
+    body_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)
+    s = next(i for i in range(m.nsensor) if m.sensor_type[i] == mujoco.mjtSensor.mjSENS_PLUGIN)
+    adr = int(m.sensor_adr[s])
+    return d.qacc[0:6], d.xmat[body_id], d.sensordata[adr : adr + physics_lib.SENSOR_SIZE]
 
 
 def _component_offsets(m: mujoco.MjModel, spec: int) -> dict[int, tuple[int, int]]:
@@ -262,9 +301,14 @@ class MujocoBatch:
         self._floor_geom = [p.physics.floor_geom if c else -1 for p, c in zip(self._models, self._contacts)]
         self._own: dict[int, mujoco.MjData] = {}  # run -> its MjData, for models with contacts
         self._rollout = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
-        #: per model: what the rollout steps (:func:`physics_model`; None for models with contacts)
+        #: per model: what the end-of-period mj_forward runs on (:func:`physics_model`, its plugin
+        #: sensor on; the plant's own model for models with contacts or edits it cannot fold)
+        self._fwd_models = [
+            p.model if c else self._stepping_model(p) for p, c in zip(self._models, self._contacts)
+        ]
+        #: per model: what the rollout steps (the same, MuJoCo's sensors off; None with contacts)
         self._step_models = [
-            None if c else self._stepping_model(p) for p, c in zip(self._models, self._contacts)
+            None if c else _sensors_off(fm) for fm, c in zip(self._fwd_models, self._contacts)
         ]
         self._thread_data = [
             [mujoco.MjData(sm) for _ in range(self.threads)] if sm is not None else []
@@ -278,9 +322,12 @@ class MujocoBatch:
         self._bad = bad
         # live views of the thread data's bad-state warning counters, per model
         self._warnings = [[d.warning[k] for d in datas for k in bad] for datas in self._thread_data]
-        self._scratch = [mujoco.MjData(p.model) for p in self._models]
+        self._scratch = [mujoco.MjData(fm) for fm in self._fwd_models]
         # (model, scratch data, views of its qacc, body xmat and plugin sensor) per model
-        self._fwd = [(p.model, d, self._views(d)) for p, d in zip(self._models, self._scratch)]
+        self._fwd = [
+            (fm, d, self._views(d) if fm is p.model else _forward_views(fm, d, phys.vehicle.body))
+            for p, fm, d in zip(self._models, self._fwd_models, self._scratch)
+        ]
         self._phys = np.zeros((self.n, self._nstate))
         self._last_ctrl = np.zeros((self.n, self._nctrl))
         self.state = BatchState.empty(self.n, self._nhydro)
@@ -292,7 +339,7 @@ class MujocoBatch:
 
     @staticmethod
     def _stepping_model(p: Mujoco6DOF) -> mujoco.MjModel:
-        """:func:`physics_model` of ``p``, or ``p``'s own model where its state would differ."""
+        """:func:`physics_model` of ``p``, or ``p``'s own model where its state or sensor would differ."""
         try:
             sm = physics_model(p)
         except Exception:  # an edited model this cannot fold: step the plant's own
@@ -301,7 +348,10 @@ class MujocoBatch:
             mujoco.mj_stateSize(sm, spec) == mujoco.mj_stateSize(p.model, spec)
             for spec in (_FULL, CONTROL_SPEC)
         )
-        return sm if same and sm.nv == p.model.nv else p.model
+        plugin = [s for s in range(sm.nsensor) if sm.sensor_type[s] == mujoco.mjtSensor.mjSENS_PLUGIN]
+        one = len(plugin) == 1 and sm.sensor_dim[plugin[0]] == physics_lib.SENSOR_SIZE
+        ok = same and sm.nv == p.model.nv and one
+        return sm if ok else p.model
 
     @property
     def fin_limits(self) -> np.ndarray:
@@ -454,27 +504,29 @@ class MujocoBatch:
         vecs = np.empty((na, len(self._fwd_full) + len(self._fwd_ctrl)))
         vecs[:, self._fwd_full] = end
         vecs[:, self._fwd_ctrl] = control[:, -1]
-        out = np.empty((na, 15 + self._nsens))  # qacc (6), xmat (9), sensor
+        qacc, xmat, sens = np.empty((na, 6)), np.empty((na, 9)), np.empty((na, self._nsens))
         floor = np.zeros(na, dtype=bool)
-        groups = self._group[idx].tolist()
+        groups = self._group[idx]
         own = self._own
+        set_state, forward = mujoco.mj_setState, mujoco.mj_forward
         c0 = time.perf_counter()
-        for r in range(na):
-            g = groups[r]
+        for g in np.unique(groups).tolist():
             m, d, (v_acc, v_mat, v_sens) = self._fwd[g]
-            i = int(idx[r])
-            if i in own:  # its own data, stepped in place: mj_forward on it, as the one-run plant
-                d = own[i]
-                mujoco.mj_forward(m, d)
-                v_acc, v_mat, v_sens = self._views(d)
-                floor[r] = self._floor_contact(g, d)
-            else:
-                mujoco.mj_setState(m, d, vecs[r], _FORWARD)
-                mujoco.mj_forward(m, d)
-            row = out[r]
-            row[0:6], row[6:15], row[15:] = v_acc, v_mat, v_sens
+            rows = np.flatnonzero(groups == g).tolist() if len(self._models) > 1 else range(na)
+            if self._contacts[g]:  # each run on its own data, stepped in place: mj_forward on it
+                for r in rows:
+                    d = own[int(idx[r])]
+                    forward(m, d)
+                    qacc[r], xmat[r], sens[r] = self._views(d)
+                    floor[r] = self._floor_contact(g, d)
+                continue
+            for r in rows:  # the state and the period's last command, then the state read
+                set_state(m, d, vecs[r], _FORWARD)
+                forward(m, d)
+                qacc[r] = v_acc
+                xmat[r] = v_mat
+                sens[r] = v_sens
         self.forward_s += time.perf_counter() - c0
-        qacc, xmat, sens = out[:, 0:6], out[:, 6:15], out[:, 15:]
         self._read(idx, qacc, xmat, sens, floor, self.state)
         speed = np.abs(qvel[:, 0:3]).max(axis=1)
         rate = np.abs(qvel[:, 3:6]).max(axis=1)

@@ -52,7 +52,7 @@ class Mujoco6DOF(Plant):
     """A vehicle (default the REMUS 100) in MuJoCo with every term of Prestero's combined model.
 
     Args:
-        timestep: physics step [s].
+        timestep: physics step [s] (default :data:`auv_env.model.DEFAULT_TIMESTEP`, 10 ms).
         integrator: ``RK4`` (default), ``Euler``, ``implicit`` or ``implicitfast``.
         fin_limit: fin deflection limit [rad]; None or inf for unlimited fins; ``"vehicle"`` (the
             default): the vehicle's, from its model file.
@@ -79,7 +79,7 @@ class Mujoco6DOF(Plant):
 
     def __init__(
         self,
-        timestep: float = 0.005,
+        timestep: float = model_lib.DEFAULT_TIMESTEP,
         integrator: str = "RK4",
         fin_limit: float | str | None = VEHICLE_LIMIT,
         fin_tau: float = 0.0,

@@ -571,6 +571,11 @@ def resolve(
     settings = _walk(schema.ROOT, raw, "", problems)
     if not problems.items:
         _resolve_vehicle(settings, raw, problems)
+    if not problems.items:  # plant.timestep not stated: the plant kind's default (issue 15)
+        from auv_env.scenario import timestep_default
+
+        sample_times = [t.get("sample_time") for _, t in _controller_slots(settings)]
+        timestep_default.apply(settings, raw, sample_times)
     if not problems.items:
         _check_consistency(settings, problems)
         _check_plant(settings, problems)

@@ -364,9 +364,11 @@ PLANT = Table(
         Field(
             "timestep",
             "float",
-            0.005,
+            0.01,
             "s",
-            "physics step; every controller's sample_time must be a whole multiple of it",
+            "physics step; every controller's sample_time must be a whole multiple of it. Not stated: "
+            "the plant kind's default (mujoco6dof 0.01, reduced3 0.005), or the largest of 0.005, 0.002 "
+            "and 0.001 that divides every controller's sample_time",
             low=0.0,
             high=0.1,
             low_open=True,

@@ -17,7 +17,7 @@
 -->
 <mujoco model="remus100">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.005" integrator="RK4" gravity="0 0 0" density="0" viscosity="0">
+  <option timestep="0.01" integrator="RK4" gravity="0 0 0" density="0" viscosity="0">
     <flag contact="disable"/>
   </option>
   <!-- read by the plugin: userdata[0:3] water current in NED [m/s]; userdata[3:9] external
