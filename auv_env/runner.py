@@ -328,9 +328,15 @@ def _fast_loop(
 
     References and disturbances do not depend on the state: they are tabulated first
     (:mod:`auv_env.tabulate`, the same arithmetic and call order), the plant steps through a
-    table of its per-step inputs and hands back its state as plain floats.
+    table of its per-step inputs (one MuJoCo call for a period whose inputs do not change) and
+    hands back its state as plain floats. A period's log row is one tuple appended to a list
+    (the blocks are built when the run ends, or when the observer asks); the ``env.*`` signals are
+    computed from the plugin's environment blocks after the loop with the arithmetic of
+    :func:`auv_env.environment.signals` (:func:`auv_env.plants.batched.env_signals`); the visual
+    fin bodies are turned once, at the end.
     """
     from auv_env import tabulate
+    from auv_env.plants.batched import env_signals
 
     dt = plant.timestep
     steps = steps_for(period, dt)
@@ -339,16 +345,36 @@ def _fast_loop(
     sr_t = tabulate.tabulate_signal(speed_ref, n, period).tolist()
     dist_log, dist_steps = tabulate.tabulate_disturbance(disturbance, dist_rng, n, period, dt, steps)
     ud = plant.physics.userdata_rows(dist_steps)  # the plugin's inputs by the adapter's layout
+    uniform = (ud == ud[:, :1]).all(axis=(1, 2)).tolist()  # periods whose inputs do not change
     dist_rows = dist_log.tolist()
 
     plant.reset(initial)
     row = plant.row()
     controller.reset()
-    base = np.full((n, len(BASE_COLUMNS)), np.nan)
-    i_applied = BASE_COLUMNS.index("delta_s")
+    nbase = len(BASE_COLUMNS)
+    base_rows: list[tuple[float, ...]] = []
     sig_names: list[str] | None = None
-    sig_log: np.ndarray | None = None
-    hydro_names, hydro_log, env_of, env_names, env_log = _extra_logs(plant, n, log_hydro)
+    sig_rows: list[list[float]] = []
+    hydro_names, hydro_log, env_of, env_names, _ = _extra_logs(plant, n, log_hydro)
+    phys = plant.physics
+    env_view = phys.sensor["environment"]
+    env_raw = np.full((n, len(env_view)), np.nan) if env_names else None
+    floor = np.zeros(n, dtype=bool)
+    has_floor = phys.floor_geom >= 0
+    weight, buoyancy = phys.weight, phys.buoyancy
+
+    def logs_of(lo: int, hi: int) -> list[tuple[list[str], np.ndarray]]:
+        """The log blocks of rows lo..hi-1 (:func:`_logs`' pairs)."""
+        base = np.array(base_rows[lo:hi], dtype=float).reshape(hi - lo, nbase)
+        sig_log = None
+        if sig_names is not None:
+            sig_log = np.array(sig_rows[lo:hi], dtype=float).reshape(hi - lo, len(sig_names))
+        env_log = np.empty((hi - lo, len(env_names)))
+        if env_names:
+            k = hi - lo
+            env_log = env_signals(env_raw[lo:hi], np.full(k, weight), np.full(k, buoyancy), floor[lo:hi])
+        return _logs(base, sig_names, sig_log, hydro_names, hydro_log[lo:hi], env_names, env_log)
+
     observed = 0  # rows already passed to the observer
     applied = plant.applied_view()
     status, error, failed_at = "ok", None, None
@@ -357,6 +383,7 @@ def _fast_loop(
     isfinite = math.isfinite
     progress_every = max(1, n // 200)
     ideal = sensing.ideal
+    advance = plant.advance_table
     for k in range(n):
         t = k * period
         meas = Measurement(row[0], row[3], row[21], *row[4:13])  # the true state
@@ -372,14 +399,16 @@ def _fast_loop(
             break
         if sig_names is None:
             sig_names = list(sigs)
-            sig_log = np.full((n, len(sig_names)), np.nan)
+        vals = list(sigs.values())
+        if len(vals) != len(sig_names) or list(sigs) != sig_names:  # other keys: by name
+            vals = [sigs.get(name, nan) for name in sig_names]
         c = (cmd.delta_s, cmd.delta_r, cmd.thrust)
-        base[k] = (t, *row[1:19], row[21], nan, nan, nan, *c, zr[0], hr[0], sr[0], *dist_rows[k])
-        sig_log[k] = [sigs.get(name, nan) for name in sig_names]
         if log_hydro:
             hydro_log[k] = plant.hydro_parts_vector()
-        if env_names:
-            env_log[k] = list(env_of().values())
+        if env_raw is not None:
+            env_raw[k] = env_view
+            if has_floor:
+                floor[k] = plant.floor_contact()
         if not (isfinite(c[0]) and isfinite(c[1]) and isfinite(c[2])):
             status, error, failed_at = (
                 "failed",
@@ -388,14 +417,17 @@ def _fast_loop(
             )
             break
         try:
-            row = plant.advance_table(c, ud[k])
+            new = advance(c, ud[k], uniform=uniform[k], show_fins=False)
         except PlantDivergedError as exc:
             status, error, failed_at = "failed", str(exc), exc.time
             break
         except Exception as exc:  # anything else the plant raises ends this run only
             status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
             break
-        base[k, i_applied : i_applied + 3] = applied
+        a = applied.tolist()
+        base_rows.append((t, *row[1:19], row[21], a[0], a[1], a[2], *c, zr[0], hr[0], sr[0], *dist_rows[k]))
+        sig_rows.append(vals)
+        row = new
         done = k + 1
         if progress is not None and done % progress_every == 0:
             try:
@@ -404,9 +436,9 @@ def _fast_loop(
                 status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", done * period
                 break
         if observer is not None and done % progress_every == 0:
-            logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
-            observed = _observe(observer, logs, observed, done)
-    logs = _logs(base, sig_names, sig_log, hydro_names, hydro_log, env_names, env_log)
-    if observer is not None:
-        _observe(observer, logs, observed, done)
-    return logs, status, error, failed_at, done
+            observer(_rows(logs_of(observed, done), 0, done - observed))
+            observed = done
+    plant.show_fins()
+    if observer is not None and done > observed:
+        observer(_rows(logs_of(observed, done), 0, done - observed))
+    return logs_of(0, done), status, error, failed_at, done

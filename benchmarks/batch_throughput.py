@@ -4,6 +4,7 @@ Usage::
 
     python benchmarks/batch_throughput.py                          # 64 x 100 s monte_carlo_disturbance
     python benchmarks/batch_throughput.py --set duration=10 --sizes 1,16,64,256
+    taskset -c 0 python benchmarks/batch_throughput.py --sizes 64,256 --timesteps 0.005,0.01 --no-two-workers
 
 Every figure comes from a fresh child process pinned to one core (``taskset``-like, with
 ``os.sched_setaffinity``), run one after the other in this one invocation:
@@ -16,10 +17,14 @@ Every figure comes from a fresh child process pinned to one core (``taskset``-li
 * ``2 workers``: the specs split in two halves, each half in its own process on its own core,
   for both engines (wall time of the slower half).
 
+With ``--timesteps`` the lines are repeated for each physics step (``--set plant.timestep=...``),
+each block with its own one-at-a-time line, all in this one invocation.
+
 Reported per line: wall time, aggregate real-time factor (simulated seconds of all runs per wall
-second) and its ratio to one-at-a-time, the share of the batch loop's wall time spent in MuJoCo
-(the rollouts' ``mj_step`` and the end-of-period ``mj_forward``), and the peak resident memory of
-the worker (``ru_maxrss``). ``sweep`` runs more than the scenario's 16 draws by setting
+second), its ratio to one-at-a-time at the same step (``x one``) and to the first one-at-a-time
+line (``x first``), the share of the batch loop's wall time spent in MuJoCo (the rollouts'
+``mj_step`` and the end-of-period ``mj_forward``) and in ``mj_step`` alone, and the peak resident
+memory of the worker (``ru_maxrss``). ``sweep`` runs more than the scenario's 16 draws by setting
 ``[sweep] runs`` in the scenario text. Goal: the batch engine at 500x or more on one core.
 """
 
@@ -94,10 +99,12 @@ def child(scenario: str, overrides: list[str], runs: int, mode: str, part: str) 
     }
 
 
-def _spawn(args: argparse.Namespace, mode: str, part: str, cpu: int) -> subprocess.Popen:
+def _spawn(
+    args: argparse.Namespace, overrides: list[str], mode: str, part: str, cpu: int
+) -> subprocess.Popen:
     cmd = [sys.executable, __file__, "--scenario", args.scenario, "--runs", str(args.runs)]
     cmd += ["--child", mode, "--part", part, "--cpu", str(cpu)]
-    for o in args.overrides:
+    for o in overrides:
         cmd += ["--set", o]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
 
@@ -115,6 +122,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=64, help="runs of the sweep (default: %(default)s)")
     ap.add_argument("--sizes", default="1,16,64,256", help="batch sizes (default: %(default)s)")
     ap.add_argument("--no-two-workers", action="store_true", help="skip the 2-worker lines")
+    ap.add_argument(
+        "--timesteps", default=None, help="physics steps [s], comma-separated (default: the scenario's)"
+    )
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--part", default="all", help=argparse.SUPPRESS)
     ap.add_argument("--cpu", type=int, default=None, help=argparse.SUPPRESS)
@@ -130,38 +140,50 @@ def main(argv: list[str] | None = None) -> int:
         f"machine  {platform.machine()}, {len(allowed)} cores available, Python {platform.python_version()}, "
         f"load average {os.getloadavg()[0]:.2f}"
     )
-    lines = [("one at a time, 1 core", [("one", "all", allowed[0])])]
-    for b in (int(v) for v in args.sizes.split(",")):
-        label = f"batch {b}, 1 core" + (f" ({b} runs)" if b > args.runs else "")
-        lines.append((label, [(f"batch:{b}", "all", allowed[0])]))
-    if not args.no_two_workers and len(allowed) >= 2:
-        lines.append(("one at a time, 2 workers", [("one", f"{i}/2", allowed[i]) for i in range(2)]))
-        big = min(args.runs // 2, max(int(v) for v in args.sizes.split(",")))
-        lines.append((f"batch {big}, 2 workers", [(f"batch:{big}", f"{i}/2", allowed[i]) for i in range(2)]))
-    base_rtf = None
+    steps = [None] if args.timesteps is None else [float(v) for v in args.timesteps.split(",")]
     print(
-        f"{'':34}{'wall s':>9}{'agg. RTF':>10}{'x one':>8}{'CPU RTF':>9}{'MuJoCo':>8}{'step':>7}"
-        f"{'RSS MiB':>9}"
+        f"{'':40}{'wall s':>9}{'agg. RTF':>10}{'x one':>8}{'x first':>9}{'CPU RTF':>9}{'MuJoCo':>8}"
+        f"{'step':>7}{'RSS MiB':>9}"
     )
-    for label, parts in lines:
-        procs = [_spawn(args, mode, part, cpu) for mode, part, cpu in parts]
-        res = [_result(p) for p in procs]
-        wall = max(r["wall_s"] for r in res)
-        sim = sum(r["sim_s"] for r in res)
-        cpu = max(r["cpu_s"] for r in res)
-        rtf = sim / wall
-        if base_rtf is None:
-            base_rtf = rtf
-        share = [r["mujoco_share"] for r in res if r["mujoco_share"] is not None]
-        step = [r["step_share"] for r in res if r["step_share"] is not None]
-        cpu_rtf = sim / cpu / len(res)
-        print(
-            f"{label:34}{wall:9.2f}{rtf:9.0f}x{rtf / base_rtf:7.2f}x{cpu_rtf:8.0f}x"
-            f"{(f'{100 * sum(share) / len(share):.0f} %' if share else '-'):>8}"
-            f"{(f'{100 * sum(step) / len(step):.0f} %' if step else '-'):>7}"
-            f"{max(r['peak_rss_mib'] for r in res):9.0f}"
-            + (f"  ({sum(r['failed'] for r in res)} failed)" if any(r["failed"] for r in res) else "")
-        )
+    first = None
+    for dt in steps:
+        over = list(args.overrides) + ([f"plant.timestep={dt}"] if dt is not None else [])
+        tag = f"{dt * 1000:g} ms, " if dt is not None else ""
+        lines = [(f"{tag}one at a time, 1 core", [("one", "all", allowed[0])])]
+        for b in (int(v) for v in args.sizes.split(",")):
+            label = f"{tag}batch {b}, 1 core" + (f" ({b} runs)" if b > args.runs else "")
+            lines.append((label, [(f"batch:{b}", "all", allowed[0])]))
+        if not args.no_two_workers and len(allowed) >= 2:
+            lines.append(
+                (f"{tag}one at a time, 2 workers", [("one", f"{i}/2", allowed[i]) for i in range(2)])
+            )
+            big = min(args.runs // 2, max(int(v) for v in args.sizes.split(",")))
+            lines.append(
+                (f"{tag}batch {big}, 2 workers", [(f"batch:{big}", f"{i}/2", allowed[i]) for i in range(2)])
+            )
+        base_rtf = None
+        for label, parts in lines:
+            procs = [_spawn(args, over, mode, part, cpu) for mode, part, cpu in parts]
+            res = [_result(p) for p in procs]
+            wall = max(r["wall_s"] for r in res)
+            sim = sum(r["sim_s"] for r in res)
+            cpu = max(r["cpu_s"] for r in res)
+            rtf = sim / wall
+            if base_rtf is None:
+                base_rtf = rtf
+            if first is None:
+                first = rtf
+            share = [r["mujoco_share"] for r in res if r["mujoco_share"] is not None]
+            step = [r["step_share"] for r in res if r["step_share"] is not None]
+            cpu_rtf = sim / cpu / len(res)
+            print(
+                f"{label:40}{wall:9.2f}{rtf:9.0f}x{rtf / base_rtf:7.2f}x{rtf / first:8.2f}x{cpu_rtf:8.0f}x"
+                f"{(f'{100 * sum(share) / len(share):.0f} %' if share else '-'):>8}"
+                f"{(f'{100 * sum(step) / len(step):.0f} %' if step else '-'):>7}"
+                f"{max(r['peak_rss_mib'] for r in res):9.0f}"
+                + (f"  ({sum(r['failed'] for r in res)} failed)" if any(r["failed"] for r in res) else ""),
+                flush=True,
+            )
     print(
         "agg. RTF: simulated seconds of all runs per wall second; CPU RTF: per CPU second of a worker "
         "(less sensitive to other load); MuJoCo/step: share of the batch loop's wall time in MuJoCo "

@@ -122,6 +122,10 @@ class Mujoco6DOF(Plant):
         # plant, the engine) read them from ``self.physics`` by name
         self._body = phys.body_id
         self._act = phys.actuator_ids  # actuator ids in Command order
+        lo = self._act[0]
+        # the same actuators as a slice where they are consecutive (a slice assignment is cheaper)
+        if list(self._act) == list(range(lo, lo + len(self._act))):
+            self._act = slice(lo, lo + len(self._act))
         self._parts_flat = phys.sensor["parts"]
         self._parts = self._parts_flat.reshape(-1, 6)
         self._applied = phys.sensor["applied"]
@@ -134,6 +138,10 @@ class Mujoco6DOF(Plant):
         self._state: PlantState | None = None
         self._row: tuple[float, ...] = ()
         self._warnings = [(self.data.warning[kind], what) for kind, what in _BAD]  # live views
+        # live views of the arrays a state read takes (an MjData attribute costs a view per access)
+        d = self.data
+        self._ctrl, self._ud = d.ctrl, d.userdata
+        self._views = (d.qpos, d.qvel[0:6], d.qacc[0:6], d.xmat[self._body])
         self.reset()
 
     # ---------------------------------------------------------------------------------------
@@ -172,14 +180,14 @@ class Mujoco6DOF(Plant):
         t0, before = d.time, self._row
         if not all(math.isfinite(c) for c in cmd):
             raise PlantDivergedError(f"non-finite command {Command(*cmd)}", t0, np.array(before[1:13]))
-        d.ctrl[self._act] = cmd
+        self._ctrl[self._act] = cmd
         return t0, before
 
     def _finish_advance(self, t0: float, before: tuple[float, ...]) -> PlantState:
         self._finish_row(t0, before)
         return self.state
 
-    def _finish_row(self, t0: float, before: tuple[float, ...]) -> tuple[float, ...]:
+    def _finish_row(self, t0: float, before: tuple[float, ...], show_fins: bool = True) -> tuple[float, ...]:
         m, d = self.model, self.data
         for warning, what in self._warnings:
             if warning.number > 0:
@@ -192,28 +200,48 @@ class Mujoco6DOF(Plant):
         mujoco.mj_forward(m, d)
         row = self._read_row()
         self._check_row(d, row)
-        self._update_fins()
+        if show_fins:
+            self._update_fins()
         self._row = row
         self._state = None
         return row
 
-    def advance_table(self, command: tuple[float, float, float], userdata: np.ndarray) -> tuple[float, ...]:
+    def advance_table(
+        self,
+        command: tuple[float, float, float],
+        userdata: np.ndarray,
+        *,
+        uniform: bool = False,
+        show_fins: bool = True,
+    ) -> tuple[float, ...]:
         """One physics step per row of ``userdata`` holding ``command``; the runner's fast path.
 
         Args:
             command: (delta_s [rad], delta_r [rad], thrust [N]).
             userdata: (steps, nuserdata): the plugin's inputs of each step (current NED, wrench).
+            uniform: every row of ``userdata`` is the same: set once, then MuJoCo steps them all in
+                one call (the same numbers).
+            show_fins: turn the visual fin bodies to the applied angles (False: leave them; they
+                have no mass and no effect on the physics; :meth:`show_fins` does it later).
 
         Returns:
             The state row of :meth:`row`.
         """
         t0, before = self._start_row(command)
         m, d = self.model, self.data
-        ud = d.userdata
-        for row in userdata:
-            ud[:] = row
-            mujoco.mj_step(m, d)
-        return self._finish_row(t0, before)
+        ud = self._ud
+        if uniform:
+            ud[:] = userdata[0]
+            mujoco.mj_step(m, d, len(userdata))
+        else:
+            for row in userdata:
+                ud[:] = row
+                mujoco.mj_step(m, d)
+        return self._finish_row(t0, before, show_fins)
+
+    def show_fins(self) -> None:
+        """Turns the visual fin bodies to the applied angles (after :meth:`advance_table` without it)."""
+        self._update_fins()
 
     def row(self) -> tuple[float, ...]:
         """The state as plain floats, paper frames (see :class:`PlantState`).
@@ -345,7 +373,7 @@ class Mujoco6DOF(Plant):
 
     def _read_row(self) -> tuple[float, ...]:
         # plain floats: this runs once per control period and numpy's per-call cost dominates
-        d = self.data
-        self._qpos_list = qpos = d.qpos.tolist()
-        self._qvel_list = qvel = d.qvel[0:6].tolist()
-        return frames.state_row(d.time, qpos, qvel, d.qacc[0:6].tolist(), d.xmat[self._body].tolist())
+        qpos, qvel, qacc, xmat = self._views
+        self._qpos_list = qpos = qpos.tolist()
+        self._qvel_list = qvel = qvel.tolist()
+        return frames.state_row(self.data.time, qpos, qvel, qacc.tolist(), xmat.tolist())
