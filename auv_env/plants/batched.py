@@ -43,10 +43,14 @@ rollout call per model, each with its own thread data; runs of one model share o
 
 What the rollout steps is :func:`physics_model` of each plant: the welded, massless fin and
 propeller bodies (turned to the applied angles by the one-run plant, for pictures) folded into the
-vehicle body, the command actuators transmitting to the free joint (their gain is 0: the plugin
-reads their ``ctrl``), MuJoCo's sensors off while stepping; the end-of-period ``mj_forward`` runs
-on the plant's own model. The numbers are the same bit for bit (tested), at about 0.7 of the
-step's cost (``benchmarks/step_cost.py``).
+vehicle body, of MuJoCo's sensors only the plugin's (off while stepping), and, without a free
+surface, the command actuators transmitting to the free joint (their gain is 0: the plugin reads
+their ``ctrl``; with a surface they keep their sites, whose depth gives the plugin the fins' and
+propeller's wet fraction). The end-of-period ``mj_forward`` runs on the same model (its plugin
+sensor on): the accelerations, the body's rotation and the plugin's block are the plant model's
+bit for bit (tested); only a forward evaluation at the end state and the period's last command
+gives the accelerations, so it stays. Stepping costs about 0.7-0.8 of the plant model's step
+(``benchmarks/step_cost.py``).
 
 :class:`LoopPlant` runs any :class:`~auv_env.plants.base.Plant` (one object per run) in a loop,
 with the one-run plant's own ``advance`` and ``advance_sampled``: the fallback for plants that
