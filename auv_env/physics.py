@@ -53,6 +53,20 @@ def fin_turn(q0: np.ndarray, axis: int, angle: np.ndarray | float) -> np.ndarray
     return frames.quat_mul(q0, dq)
 
 
+def state_read_views(
+    model: mujoco.MjModel, data: mujoco.MjData, vehicle: Vehicle
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`VehiclePhysics.forward_views` in a model without the visual bodies (the batch stepping model).
+
+    Returns:
+        Live views of the free joint's qacc (6), the vehicle body's rotation matrix (9) and the
+        plugin sensor's block, found by the vehicle's names.
+    """
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, vehicle.body)
+    adr = int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, vehicle.parts_sensor)])
+    return data.qacc[0:6], data.xmat[body], data.sensordata[adr : adr + SENSOR_SIZE]
+
+
 def fin_rows(model: mujoco.MjModel, vehicle: Vehicle | None = None) -> list[tuple[int, int, int, np.ndarray]]:
     """The vehicle's fin bodies in a compiled model: (body id, command index, axis, rest quaternion).
 

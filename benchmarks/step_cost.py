@@ -52,17 +52,18 @@ def per_step_us(m: mujoco.MjModel, steps: int, repeats: int = 5) -> float:
     return best
 
 
-def per_read_us(m: mujoco.MjModel, body: str, reads: int, repeats: int = 5) -> float:
+def per_read_us(m: mujoco.MjModel, vehicle, reads: int, repeats: int = 5) -> float:  # noqa: ANN001
     """Microseconds per end-of-period state read, as ``MujocoBatch.advance`` does it (from Python)."""
     import numpy as np
 
-    from auv_env.plants.batched import _FORWARD, _forward_views
+    from auv_env.physics import state_read_views
+    from auv_env.plants.batched import _FORWARD
 
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0)
     vec = np.empty(mujoco.mj_stateSize(m, _FORWARD))
     mujoco.mj_getState(m, d, vec, _FORWARD)
-    v_acc, v_mat, v_sens = _forward_views(m, d, body)
+    v_acc, v_mat, v_sens = state_read_views(m, d, vehicle)
     acc, mat, sens = np.empty((reads, 6)), np.empty((reads, 9)), np.empty((reads, len(v_sens)))
     set_state, forward = mujoco.mj_setState, mujoco.mj_forward
     best = float("inf")
@@ -91,7 +92,7 @@ def ceiling(steps: int, period: float) -> None:
         step = batched._sensors_off(fwd)  # noqa: SLF001 (what the rollout steps)
         k = round(period / dt)
         s = per_step_us(step, steps)
-        r = per_read_us(fwd, plant.physics.vehicle.body, max(1000, steps // 4))
+        r = per_read_us(fwd, plant.vehicle, max(1000, steps // 4))
         total = k * s + r
         print(f"{dt * 1000:<7g} ms{k:>6}{s:>9.2f}{r:>9.2f}{total:>15.2f}{period * 1e6 / total:>12.0f}x")
 

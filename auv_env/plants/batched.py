@@ -215,19 +215,6 @@ def _sensors_off(m: mujoco.MjModel) -> mujoco.MjModel:
     return out
 
 
-def _forward_views(
-    m: mujoco.MjModel, d: mujoco.MjData, body: str
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Live views of the free joint's qacc (6), the body's xmat (9) and the plugin sensor's block in ``d``.
-
-    ``m`` is a :func:`physics_model`: its one plugin sensor is the vehicle's.
-    """
-    body_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)
-    s = next(i for i in range(m.nsensor) if m.sensor_type[i] == mujoco.mjtSensor.mjSENS_PLUGIN)
-    adr = int(m.sensor_adr[s])
-    return d.qacc[0:6], d.xmat[body_id], d.sensordata[adr : adr + physics_lib.SENSOR_SIZE]
-
-
 def _component_offsets(m: mujoco.MjModel, spec: int) -> dict[int, tuple[int, int]]:
     """(start, size) of each state component in a vector of ``spec`` (MuJoCo orders them by bit)."""
     out, start, bit = {}, 0, 1
@@ -329,7 +316,7 @@ class MujocoBatch:
         self._scratch = [mujoco.MjData(fm) for fm in self._fwd_models]
         # (model, scratch data, views of its qacc, body xmat and plugin sensor) per model
         self._fwd = [
-            (fm, d, self._views(d) if fm is p.model else _forward_views(fm, d, phys.vehicle.body))
+            (fm, d, self._views(d) if fm is p.model else physics_lib.state_read_views(fm, d, p.vehicle))
             for p, fm, d in zip(self._models, self._fwd_models, self._scratch)
         ]
         self._phys = np.zeros((self.n, self._nstate))

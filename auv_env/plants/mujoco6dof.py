@@ -229,12 +229,12 @@ class Mujoco6DOF(Plant):
         """
         t0, before = self._start_row(command)
         m, d = self.model, self.data
-        ud = self._ud
+        ud, rows = self._ud, userdata
         if uniform:
-            ud[:] = userdata[0]
-            mujoco.mj_step(m, d, len(userdata))
+            ud[:] = rows[0]
+            mujoco.mj_step(m, d, len(rows))
         else:
-            for row in userdata:
+            for row in rows:
                 ud[:] = row
                 mujoco.mj_step(m, d)
         return self._finish_row(t0, before, show_fins)
