@@ -100,6 +100,11 @@ class PlantKind:
         """The plant."""
         raise NotImplementedError
 
+    @classmethod
+    def default_timestep(cls) -> float:
+        """The physics step [s] of a scenario that does not state ``plant.timestep`` (5 ms)."""
+        return PlantSettings.timestep
+
 
 class Reduced3Kind(PlantKind):
     """The reduced 3-state model of the paper's eq. (2)."""
@@ -135,6 +140,13 @@ class Mujoco6dofKind(PlantKind):
     sea = True
     assumption_diagnostics = True
     step_cost_s = 35e-6  # RK4 with the plugin
+
+    @classmethod
+    def default_timestep(cls) -> float:
+        """:data:`auv_env.model.DEFAULT_TIMESTEP` (10 ms, the vehicle MJCF's option)."""
+        from auv_env import model as model_lib
+
+        return model_lib.DEFAULT_TIMESTEP
 
     @classmethod
     def make(cls, settings: PlantSettings) -> Plant:
