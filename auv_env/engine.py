@@ -165,7 +165,7 @@ def _controller_key(c: Any) -> Any:
     return (type(c).__module__, type(c).__qualname__, c.sample_time)
 
 
-def _prepare(spec: RunSpec) -> _Run | None:
+def _prepare(spec: RunSpec, registry: Any = None) -> _Run | None:
     """The run's objects and its loop sizes, or None where only the one-run path can tell what happens."""
     from auv_env.scenario import build
 
@@ -184,7 +184,7 @@ def _prepare(spec: RunSpec) -> _Run | None:
             return None
         objs = build.RunObjects(
             plant=None,  # type: ignore[arg-type]  (made per batch: one model per distinct plant)
-            controller=build.make_controller(settings),
+            controller=build.make_controller(settings, registry),
             depth_ref=depth_ref,
             heading_ref=build.make_signal(refs["heading"]),
             speed_ref=build.make_signal(refs["speed"]),
@@ -454,8 +454,11 @@ def simulate_batch(
     """
     groups: dict[Any, list[_Run]] = {}
     models: dict[str, Any] = {}  # one compiled plant per distinct plant settings, shared by the batches
+    from auv_env.scenario.controllers import registry as controller_registry
+
+    registry = controller_registry()  # one look at the installed entry points for the whole call
     for spec in specs:
-        run = _prepare(spec)
+        run = _prepare(spec, registry)
         if run is None:
             on_result(spec, *simulate_one(spec))
             continue

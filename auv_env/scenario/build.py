@@ -89,11 +89,17 @@ def make_initial(settings: Mapping[str, Any]) -> InitialState:
     return InitialState(position_ned=tuple(i["position"]), euler=tuple(i["euler"]), nu=tuple(i["nu"]))
 
 
-def make_controller(settings: Mapping[str, Any]) -> Any:
-    """The controller (a composite, or one registered controller)."""
+def make_controller(settings: Mapping[str, Any], registry: Any = None) -> Any:
+    """The controller (a composite, or one registered controller).
+
+    Args:
+        settings: the resolved scenario.
+        registry: the controller registry to look the names up in (default: a fresh one, which
+            reads the installed entry points; a batch of runs shares one).
+    """
     from auv_env.scenario import controllers as ctl
 
-    return ctl.make(settings["controller"], vehicle=ctl.vehicle_of(settings))
+    return ctl.make(settings["controller"], registry=registry, vehicle=ctl.vehicle_of(settings))
 
 
 @dataclasses.dataclass
