@@ -498,7 +498,10 @@ def _direction() -> Any:
     return setting(0.0, unit="rad", doc="direction the waves travel toward (from north)")
 
 
-def _gravity() -> float:
+def _gravity(g: float | None) -> float:
+    """``g`` [m/s^2] as given (the scenario's vehicle's), else the default vehicle's model file's."""
+    if g is not None:
+        return float(g)
     from auv_env.vehicle import load_vehicle_params
 
     return load_vehicle_params().coef["g"]
@@ -517,11 +520,11 @@ class RegularWavesKind(DisturbanceKind):
     direction: float = _direction()
     phase: float = setting(0.0, unit="rad", doc="phase at t = 0 and the origin (crest there for 0)")
 
-    def build(self) -> Any:
-        """The wave field (``auv_env.waves.regular``, g from the vehicle's model file)."""
+    def build(self, g: float | None = None) -> Any:
+        """The wave field (``auv_env.waves.regular``; ``g`` the scenario vehicle's, None: the default's)."""
         from auv_env import waves
 
-        return waves.regular(self.height, self.period, self.direction, self.phase, g=_gravity())
+        return waves.regular(self.height, self.period, self.direction, self.phase, g=_gravity(g))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -547,8 +550,8 @@ class IrregularWavesKind(DisturbanceKind):
     direction: float = _direction()
     seed: int = setting(0, doc="seed of the components' phases and frequencies", low=0)
 
-    def build(self) -> Any:
-        """The wave field (``auv_env.waves.irregular``, g from the vehicle's model file)."""
+    def build(self, g: float | None = None) -> Any:
+        """The wave field (``auv_env.waves.irregular``; ``g`` the scenario vehicle's, None: the default's)."""
         from auv_env import waves
 
         return waves.irregular(
@@ -559,7 +562,7 @@ class IrregularWavesKind(DisturbanceKind):
             direction=self.direction,
             seed=self.seed,
             gamma=self.gamma,
-            g=_gravity(),
+            g=_gravity(g),
         )
 
 
@@ -584,12 +587,25 @@ def registry(entry_points: bool = True) -> Any:
     )
 
 
-def make(slot: str, table: Mapping[str, Any], registry_: Any = None) -> Any:
-    """What a resolved ``disturbance.<slot>`` table builds (None for kind ``none``)."""
+def make(slot: str, table: Mapping[str, Any], registry_: Any = None, g: float | None = None) -> Any:
+    """What a resolved ``disturbance.<slot>`` table builds (None for kind ``none``).
+
+    Args:
+        slot: the table's slot (``d_out``, ``current``, ``waves``).
+        table: the resolved table.
+        registry_: the registry to look the kind up in (default: the built-ins, then entry points).
+        g: the scenario vehicle's gravity [m/s^2], given to a kind whose ``build`` takes ``g`` (the
+            wave kinds: their dispersion relation); None: the default vehicle's.
+    """
     kind = table["kind"]
     if kind == "none":
         return None
+    import inspect
+
     from auv_env import registry as registry_lib
 
     cls = registry_lib.lookup(registry, f"{slot}.{kind}", registry_)
-    return cls.from_params(**{k: v for k, v in table.items() if k != "kind"}).build()
+    part = cls.from_params(**{k: v for k, v in table.items() if k != "kind"})
+    if g is not None and "g" in inspect.signature(part.build).parameters:
+        return part.build(g=g)
+    return part.build()

@@ -394,3 +394,15 @@ def test_auv_render_of_a_run_folder_draws_its_vehicle(tv_settings, tmp_path):
     for source in (run, run / outputs.TIMESERIES):
         _, _, vehicle = _columns_of(source, (), None)
         assert vehicle.folder == TEST_VEHICLE.resolve() and vehicle.fin_limit == TV["fin_limit"]
+
+
+@pytest.mark.parametrize("scenario", ["waves_depth_hold", "near_surface_transit"])
+def test_the_wave_field_takes_the_scenarios_gravity(scenario):
+    """Deep-water dispersion k = omega^2 / g with the scenario vehicle's g (an override of it too)."""
+    from auv_env.scenario import build
+
+    for extra, g in ((["plant.overrides.g=9.7"], 9.7), ([], load_vehicle().coef["g"])):
+        settings = load_scenario(ROOT / "scenarios" / f"{scenario}.toml", extra).settings
+        comps = np.asarray(build.make_waves(settings).components)
+        omega, k = comps[:, 1], comps[:, 2]
+        assert len(k) >= 1 and np.allclose(k, omega**2 / g, rtol=1e-14, atol=0)

@@ -33,9 +33,13 @@ def make_plant(settings: Mapping[str, Any]) -> Plant:
 
 
 def make_waves(settings: Mapping[str, Any]) -> Any:
-    """The wave field of ``disturbance.waves`` (None for kind ``none``)."""
+    """The wave field of ``disturbance.waves`` (None for kind ``none``), with the vehicle's g."""
+    from auv_env.scenario.controllers import vehicle_of
+
     w = settings["disturbance"].get("waves", {"kind": "none"})
-    return dist_lib.make("waves", w)
+    if w["kind"] == "none":
+        return None
+    return dist_lib.make("waves", w, g=vehicle_of(settings).coef["g"])
 
 
 def make_signal(table: Mapping[str, Any]) -> ref_lib.Signal | None:
