@@ -212,7 +212,22 @@ def _row(
         "real_time_factor": math.nan if rtf is None else rtf,
         **{k: m.get(k, math.nan) for k in METRIC_KEYS},
         **solve_time_summary(c if c is not None else {}),
+        **sea_facts(c if ok else None),
     }
+
+
+def sea_facts(c: Mapping[str, np.ndarray] | None) -> dict[str, float]:
+    """Did the run stay fully submerged: the least ``env.submerged_fraction``, the largest ``env.hull_top``.
+
+    Both over every logged sample (NaN where the run logs no sea columns, e.g. a plant without a
+    free surface). A run stayed submerged when the first is 1 and the second is below 0 [m].
+    """
+    out = {"min_submerged_fraction": math.nan, "max_hull_top": math.nan}
+    if c is not None and "env.submerged_fraction" in c and len(c["env.submerged_fraction"]):
+        out["min_submerged_fraction"] = float(np.min(c["env.submerged_fraction"]))
+    if c is not None and "env.hull_top" in c and len(c["env.hull_top"]):
+        out["max_hull_top"] = float(np.max(c["env.hull_top"]))
+    return out
 
 
 def run_sweep(
@@ -281,6 +296,15 @@ def run_benchmark(
     verdicts = [r["verdict"] for r in runs]
     out["verdict"] = verdicts[0] if len(runs) == 1 else verdict_counts(verdicts)
     out["per_run_rms"] = [r["rms_depth_error"] for r in runs]
+    # the sea: the worst over the runs, and each run's "stayed fully submerged" (None: not logged)
+    fr = np.array([r["min_submerged_fraction"] for r in runs], dtype=float)
+    top = np.array([r["max_hull_top"] for r in runs], dtype=float)
+    out["min_submerged_fraction"] = float(np.min(fr))
+    out["max_hull_top"] = float(np.max(top))
+    out["per_run_submerged"] = [
+        None if not (math.isfinite(f) and math.isfinite(h)) else bool(f == 1.0 and h < 0.0)
+        for f, h in zip(fr, top)
+    ]
     errors = sorted({r["error"] for r in runs if "error" in r})
     if errors:
         out["errors"] = errors

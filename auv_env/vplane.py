@@ -23,6 +23,22 @@ input ``a = (delta_s, thrust)`` (applied stern plane [rad], thrust [N]) and the 
   z' = -U_c sin(theta), q' = M_1 q + M_2 sin(theta) + M_3 delta_s + M_4 |q| q + M_5 cos(theta)
   + D_out / I'; thrust and current have no effect.
 
+**Waves** (``PlaneModel(..., waves=field)``, ``mujoco6dof`` only): the plugin's Airy/JONSWAP field
+(:class:`auv_env.waves.WaveField`, the same components the plant is given) for a hull *fully
+submerged* (submerged fraction 1, every fin and the propeller wet: the plugin's f = 1 exactly).
+The state gains the north position ``x_n`` [m] (``x_n' = u cos(theta) + w sin(theta)``: the wave
+phase depends on it) and the disturbance gains the time ``t`` [s] (so the quadratic interpolation
+of :meth:`PlaneModel.rk4` carries it exactly). As the plugin applies them, at the centre of
+buoyancy (the body origin, depth z):
+
+- the orbital velocity ``v_w(x_n, z, t)`` adds to the current (the relative velocity, the added
+  mass's transport term);
+- the local acceleration ``a_w`` (body axes) gives the force ``(B / g) a_w`` at r_B (Froude-Krylov)
+  plus ``M_A [a_w; 0]`` (added mass), for the surge, heave and pitch rows.
+
+Valid only while the whole hull is below the surface: :meth:`PlaneModel.hull_top` gives the height
+of the hull above the local wave surface at stations along it, which the bound keeps below 0.
+
 Every number comes from the model file (:func:`auv_env.vehicle.load_vehicle_params`) with the
 scenario's ``plant.overrides`` applied (:func:`vehicle_for`).
 """
@@ -44,6 +60,57 @@ STATES = ("u", "w", "q", "z", "theta")
 INPUTS = ("delta_s", "thrust")
 DISTURBANCES = ("d_out", "current_n", "current_d")
 NX, NA, ND = len(STATES), len(INPUTS), len(DISTURBANCES)
+#: what the wave model adds: the north position (a state) and the time (a disturbance)
+WAVE_STATES = (*STATES, "x_n")
+WAVE_DISTURBANCES = (*DISTURBANCES, "t")
+#: stations along the hull where :meth:`PlaneModel.hull_top` measures the height above the surface
+HULL_STATIONS = 17
+
+
+def myring_radius(coef: Mapping[str, float], xi: float) -> float:
+    """Hull radius [m] at ``xi`` [m] aft of the nose tip (Myring profile, ``hull_*`` of the model file).
+
+    The same profile as the plugin's (``myring_radius`` in ``src/remus_hydro.c``).
+    """
+    a, aoff, b, cc = coef["hull_a"], coef["hull_a_offset"], coef["hull_b"], coef["hull_c"]
+    n, th, dd = coef["hull_n"], coef["hull_theta"], coef["hull_d"]
+    l_nose, l_f = a - aoff, a - aoff + b
+    if xi <= l_nose:
+        e = (xi + aoff - a) / a
+        return 0.5 * dd * max(1.0 - e * e, 0.0) ** (1.0 / n)
+    if xi <= l_f:
+        return 0.5 * dd
+    s = xi - l_f
+    return 0.5 * dd - (3 * dd / (2 * cc * cc) - math.tan(th) / cc) * s * s + (
+        dd / cc**3 - math.tan(th) / cc**2
+    ) * s**3
+
+
+def hull_length(coef: Mapping[str, float]) -> float:
+    """Nose tip to the truncated tail [m]."""
+    return coef["hull_a"] - coef["hull_a_offset"] + coef["hull_b"] + coef["hull_c"] - coef["hull_c_offset"]
+
+
+def wave_kinematics(field: Any, xn: Any, z: Any, t: Any) -> tuple[Any, Any, Any, Any, Any]:
+    """(eta, v_n, v_d, a_n, a_d) of a wave field at north ``xn``, depth ``z`` (east 0), time ``t``.
+
+    The plugin's sums (``wave_at`` in ``src/remus_hydro.c``: deep water, decay exp(-k z), the
+    components' direction cosines); CasADi expressions for CasADi arguments. The east components
+    (sway) are left out: the plane model has no sway. The depth is used as given (the model holds
+    only for z > 0).
+    """
+    eta = v_n = v_d = a_n = a_d = 0.0
+    for amp, om, k, beta, eps in np.asarray(field.components, dtype=float):
+        cb = math.cos(beta)
+        th = k * (xn * cb) - om * t + eps
+        c, sn = ca.cos(th), ca.sin(th)
+        aw = amp * om * ca.exp(-k * z)
+        eta += amp * c
+        v_n += aw * c * cb
+        v_d -= aw * sn
+        a_n += aw * om * sn * cb
+        a_d += aw * om * c
+    return eta, v_n, v_d, a_n, a_d
 
 
 def vehicle_for(overrides: Mapping[str, Any] | None = None) -> VehicleParams:
@@ -81,20 +148,40 @@ class PlaneModel:
         kind: ``"mujoco6dof"`` or ``"reduced3"`` (see the module docstring).
         params: vehicle parameters (default: the model file's).
         surge_speed: U_c of the reduced model [m/s] (``reduced3`` only).
+        waves: a wave field (:class:`auv_env.waves.WaveField`; ``mujoco6dof`` only). With one of at
+            least one component the state is :data:`WAVE_STATES` and the disturbance
+            :data:`WAVE_DISTURBANCES`; None or an empty field: :data:`STATES`, :data:`DISTURBANCES`.
+
+    Attributes:
+        states: the state names in vector order (``nx`` of them).
+        disturbances: the disturbance names in vector order (``nd`` of them).
     """
 
     def __init__(
-        self, kind: str = "mujoco6dof", params: VehicleParams | None = None, surge_speed: float = 1.54
+        self,
+        kind: str = "mujoco6dof",
+        params: VehicleParams | None = None,
+        surge_speed: float = 1.54,
+        waves: Any = None,
     ):
         if kind not in ("mujoco6dof", "reduced3"):
             raise ValueError(f"unknown plane model kind {kind!r} (expected 'mujoco6dof' or 'reduced3')")
         self.kind = kind
         self.params = params if params is not None else load_vehicle_params()
         self.surge_speed = float(surge_speed)
-        x, a, d = ca.SX.sym("x", NX), ca.SX.sym("a", NA), ca.SX.sym("d", ND)
+        self.waves = waves if waves is not None and waves.n else None
+        if self.waves is not None and kind != "mujoco6dof":
+            raise ValueError(f"plane model kind {kind!r} has no waves (only 'mujoco6dof' does)")
+        self.states = WAVE_STATES if self.waves is not None else STATES
+        self.disturbances = WAVE_DISTURBANCES if self.waves is not None else DISTURBANCES
+        self.nx, self.nd = len(self.states), len(self.disturbances)
+        x, a, d = ca.SX.sym("x", self.nx), ca.SX.sym("a", NA), ca.SX.sym("d", self.nd)
         xdot = self._rhs_6dof(x, a, d) if kind == "mujoco6dof" else self._rhs_reduced(x, a, d)
         #: CasADi Function f(x, a, d) -> x'
         self.f = ca.Function("plane_rhs", [x, a, d], [xdot], ["x", "a", "d"], ["xdot"])
+        #: CasADi Function hull_top(x, t) -> heights [m] of the hull above the local surface at
+        #: HULL_STATIONS stations (nose tip to tail; < 0: under water); None without waves
+        self.hull_top = self._hull_top() if self.waves is not None else None
 
     # ---------------------------------------------------------------------------------------
     def _rhs_6dof(self, x: ca.SX, a: ca.SX, d: ca.SX) -> ca.SX:
@@ -103,6 +190,19 @@ class PlaneModel:
         ds, thrust = a[0], a[1]
         d_out, cn, cd = d[0], d[1], d[2]
         s, co = ca.sin(th), ca.cos(th)
+        wave_x = wave_z = 0.0  # wave force (X, Z), wave moment M
+        wave_m = 0.0
+        if self.waves is not None:
+            # the wave velocity at the centre of buoyancy joins the current; its acceleration
+            # gives the Froude-Krylov force (B/g) a at r_B and the added-mass force M_A [a; 0]
+            _, vwn, vwd, awn, awd = wave_kinematics(self.waves, x[5], z, d[3])
+            cn, cd = cn + vwn, cd + vwd
+            ax_b, az_b = awn * co - awd * s, awn * s + awd * co
+            mfk = c["B"] / c["g"]
+            xb_, zb_ = float(p.r_B[0]), float(p.r_B[2])
+            wave_x = mfk * ax_b - c["X_udot"] * ax_b
+            wave_z = mfk * az_b - c["Z_wdot"] * az_b
+            wave_m = zb_ * mfk * ax_b - xb_ * mfk * az_b - c["M_wdot"] * az_b
         # current in body axes (psi = phi = 0) and the relative velocity
         cu, cw = cn * co - cd * s, cn * s + cd * co
         ur, wr = u - cu, w - cw
@@ -154,15 +254,38 @@ class PlaneModel:
         )
         oxc = (q * cw, -q * cu)  # (x, z) components of omega x c_b, omega = (0, q, 0)
         rhs = ca.vertcat(
-            fx - (ma[0, 0] * oxc[0]),
-            fz - (ma[1, 1] * oxc[1]),
-            my - (ma[2, 1] * oxc[1]),
+            fx - (ma[0, 0] * oxc[0]) + wave_x,
+            fz - (ma[1, 1] * oxc[1]) + wave_z,
+            my - (ma[2, 1] * oxc[1]) + wave_m,
         )
         mrb = np.array([[m, 0.0, m * zg], [0.0, m, -m * xg], [m * zg, -m * xg, iyy]])
         minv = np.linalg.inv(mrb + ma)
         nudot = ca.mtimes(ca.DM(minv), rhs)
         zdot = -u * s + w * co
-        return ca.vertcat(nudot, zdot, q)
+        if self.waves is None:
+            return ca.vertcat(nudot, zdot, q)
+        return ca.vertcat(nudot, zdot, q, u * co + w * s)
+
+    def _hull_top(self) -> ca.Function:
+        """hull_top(x, t): the height above the local surface of the hull's top at each station.
+
+        At ``HULL_STATIONS`` stations evenly from the nose tip to the tail, each with its Myring
+        radius: ``-z + x_b sin(theta) + r cos(theta) - eta(x_n + x_b cos(theta), t)`` (the
+        plugin's ``E_TOP`` at those stations, phi = 0). The whole hull is under water only if
+        every one is below 0 (the plugin checks its quadrature stations and the ends, so this is
+        a necessary condition: a constraint on it relaxes, never tightens, "stayed submerged").
+        """
+        c = self.params.coef
+        length = hull_length(c)
+        x, t = ca.SX.sym("x", self.nx), ca.SX.sym("t")
+        z, th, xn = x[3], x[4], x[5]
+        s, co = ca.sin(th), ca.cos(th)
+        tops = []
+        for xi in np.linspace(0.0, length, HULL_STATIONS):
+            xb, r = c["hull_x_nose"] - xi, myring_radius(c, xi)
+            eta = wave_kinematics(self.waves, xn + xb * co, 0.0, t)[0]
+            tops.append(-z + xb * s + r * co - eta)
+        return ca.Function("hull_top", [x, t], [ca.vertcat(*tops)], ["x", "t"], ["top"])
 
     def _rhs_reduced(self, x: ca.SX, a: ca.SX, d: ca.SX) -> ca.SX:
         from auv_env.plants.reduced3 import ReducedModel
@@ -187,9 +310,9 @@ class PlaneModel:
         rate; pass a0 = a1 for a held input) and the disturbance is quadratic through ``d0``, ``dm``,
         ``d1`` (its values at the start, middle and end of the step).
         """
-        x = ca.SX.sym("x", NX)
+        x = ca.SX.sym("x", self.nx)
         a0, a1 = ca.SX.sym("a0", NA), ca.SX.sym("a1", NA)
-        d0, dm, d1 = ca.SX.sym("d0", ND), ca.SX.sym("dm", ND), ca.SX.sym("d1", ND)
+        d0, dm, d1 = ca.SX.sym("d0", self.nd), ca.SX.sym("dm", self.nd), ca.SX.sym("d1", self.nd)
 
         def a_at(s: float) -> ca.SX:
             return a0 + s * (a1 - a0)
@@ -209,7 +332,7 @@ class PlaneModel:
         return ca.Function("plane_rk4", [x, a0, a1, d0, dm, d1], [xk])
 
     def derivatives(self, x: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
-        """The derivatives x' for states ``x`` (n, 5), inputs ``a`` (n, 2), disturbances ``d`` (n, 3)."""
+        """The derivatives x' for states ``x`` (n, nx), inputs ``a`` (n, 2), disturbances ``d`` (n, nd)."""
         fm = self.f.map(len(x))
         return np.asarray(fm(np.asarray(x).T, np.asarray(a).T, np.asarray(d).T)).T
 
@@ -228,7 +351,10 @@ def limits_for(settings: Mapping[str, Any], params: VehicleParams) -> Limits:
 
 
 def model_for(settings: Mapping[str, Any]) -> PlaneModel:
-    """The plane model of a resolved scenario's plant (kind, surge speed, coefficient overrides)."""
+    """The plane model of a resolved scenario's plant (kind, surge speed, coefficient overrides, waves)."""
+    from auv_env.scenario.build import make_waves
+
     plant = settings["plant"]
     params = vehicle_for(plant.get("overrides"))
-    return PlaneModel(plant["kind"], params, surge_speed=float(plant.get("surge_speed", 1.54)))
+    waves = make_waves(settings) if plant["kind"] == "mujoco6dof" else None
+    return PlaneModel(plant["kind"], params, surge_speed=float(plant.get("surge_speed", 1.54)), waves=waves)
