@@ -66,6 +66,11 @@ class BoundOptions:
             does use steep dives where the horizon ends (it slows the vehicle down).
         thrust: ``"free"`` (any history within the thrust limits: the bound of the issue) or
             ``"nominal"`` (held at X_prop: what the stern plane alone can do).
+        hull_clearance: with waves, the hull's top stays at least this far below the local wave
+            surface at every node and hull station (:meth:`auv_env.vplane.PlaneModel.hull_top`)
+            [m]; 0: the bound of the runs that stay submerged.
+        hull_constraint: ``"auto"`` (solve without the hull-top constraint, impose it only if that
+            optimum breaks the surface: the same optimum, cheaper) or ``"always"``.
     """
 
     interval: float = 0.1
@@ -76,6 +81,8 @@ class BoundOptions:
     window_start: float = WINDOW_START
     max_pitch: float = MAX_PITCH
     thrust: str = "free"
+    hull_clearance: float = 0.0
+    hull_constraint: str = "auto"
 
     def __post_init__(self) -> None:
         for name, ok, must in (
@@ -86,6 +93,8 @@ class BoundOptions:
             ("max_iter", isinstance(self.max_iter, int) and self.max_iter >= 1, "an integer >= 1"),
             ("max_pitch", self.max_pitch > 0, "> 0 [rad] (inf: free)"),
             ("thrust", self.thrust in ("free", "nominal"), "'free' or 'nominal'"),
+            ("hull_clearance", self.hull_clearance >= 0, ">= 0 [m]"),
+            ("hull_constraint", self.hull_constraint in ("auto", "always"), "'auto' or 'always'"),
         ):
             if not ok:
                 raise ValueError(
@@ -147,8 +156,13 @@ def _dist_rng(seed: int) -> np.random.Generator:
     return np.random.default_rng(dist_ss)
 
 
-def scenario_inputs(settings: Mapping[str, Any], dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """(z_ref [m], d (n+1, 3)) at t = 0, dt, ..., n dt, sampled in time order as the runner does."""
+def scenario_inputs(
+    settings: Mapping[str, Any], dt: float, n: int, nd: int = vplane.ND
+) -> tuple[np.ndarray, np.ndarray]:
+    """(z_ref [m], d (n+1, nd)) at t = 0, dt, ..., n dt, sampled in time order as the runner does.
+
+    ``nd`` = 4 (a plane model with waves): the fourth column is the time.
+    """
     from auv_env.scenario import build
 
     ref = build.make_signal(settings["reference"]["depth"])
@@ -161,7 +175,9 @@ def scenario_inputs(settings: Mapping[str, Any], dt: float, n: int) -> tuple[np.
         source.reset(_dist_rng(int(settings["seed"])))
     t = np.arange(n + 1) * dt
     z_ref = np.array([ref.at(float(tk)).value for tk in t])
-    d = np.zeros((n + 1, vplane.ND))
+    d = np.zeros((n + 1, nd))
+    if nd > vplane.ND:
+        d[:, vplane.ND] = t
     if source is not None:
         for k, tk in enumerate(t):
             s = source.at(float(tk))
@@ -169,22 +185,23 @@ def scenario_inputs(settings: Mapping[str, Any], dt: float, n: int) -> tuple[np.
     return z_ref, d
 
 
-def initial_state(settings: Mapping[str, Any]) -> np.ndarray:
-    """(u, w, q, z, theta) of the scenario's initial state."""
+def initial_state(settings: Mapping[str, Any], nx: int = vplane.NX) -> np.ndarray:
+    """(u, w, q, z, theta) of the scenario's initial state (and x_n for ``nx`` = 6: with waves)."""
     i = settings["initial"]
-    return np.array([i["nu"][0], i["nu"][2], i["nu"][4], i["position"][2], i["euler"][1]], dtype=float)
+    x = [i["nu"][0], i["nu"][2], i["nu"][4], i["position"][2], i["euler"][1], i["position"][0]]
+    return np.array(x[:nx], dtype=float)
 
 
 def _pd_guess(
     step: ca.Function, x0: np.ndarray, z_ref: np.ndarray, d: np.ndarray, lim: vplane.Limits, thrust: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Warm start: the model flown by a saturated cascaded PD; (states (N+1, 5), fins (N+1,))."""
+    """Warm start: the model flown by a saturated cascaded PD; (states (N+1, nx), fins (N+1,))."""
     n = len(z_ref) - 1
     fin_lim = min(lim.fin_limit, 0.5)
-    xs, ds = np.empty((n + 1, vplane.NX)), np.zeros(n + 1)
+    xs, ds = np.empty((n + 1, len(x0))), np.zeros(n + 1)
     xs[0] = x0
     for k in range(n):
-        u, w, q, z, th = xs[k]
+        u, w, q, z, th = xs[k][: vplane.NX]
         th_d = float(np.clip(0.3 * (z - z_ref[k]), -0.4, 0.4))  # too deep: nose up
         ds[k] = float(np.clip(1.5 * (th - th_d) + 1.5 * q, -fin_lim, fin_lim))
         a = [ds[k], thrust]
@@ -197,12 +214,44 @@ def _pd_guess(
 # ------------------------------------------------------------------------------------------
 
 
-def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOptions()) -> BoundResult:
+def warm_start(
+    warm: Mapping[str, np.ndarray], t_nodes: np.ndarray, x0: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(states (N+1, nx), fins (N+1,), thrusts (N,)) at ``t_nodes`` from another trajectory.
+
+    ``warm`` holds ``t`` and the columns ``u, w, q, z, theta, delta_s, thrust`` (a
+    :attr:`BoundResult.nodes`, e.g. the no-wave optimum, or a run's columns), linearly
+    interpolated; a missing ``x_n`` (north position) is integrated from x0's along the path.
+    """
+    t = np.asarray(warm["t"], dtype=float)
+    cols = [np.interp(t_nodes, t, np.asarray(warm[k], dtype=float)) for k in vplane.STATES]
+    if len(x0) > vplane.NX:
+        if "x_n" in warm:
+            cols.append(np.interp(t_nodes, t, np.asarray(warm["x_n"], dtype=float)))
+        else:
+            u, w, th = cols[0], cols[1], cols[4]
+            rate = u * np.cos(th) + w * np.sin(th)
+            steps = 0.5 * (rate[1:] + rate[:-1]) * np.diff(t_nodes)
+            cols.append(x0[vplane.NX] + np.concatenate([[0.0], np.cumsum(steps)]))
+    xs = np.column_stack(cols)
+    xs[0] = x0
+    ds = np.interp(t_nodes, t, np.asarray(warm["delta_s"], dtype=float))
+    th = np.interp(t_nodes[:-1], t, np.asarray(warm["thrust"], dtype=float))
+    return xs, ds, th
+
+
+def compute_bound(
+    settings: Mapping[str, Any],
+    options: BoundOptions = BoundOptions(),
+    warm: Mapping[str, np.ndarray] | None = None,
+) -> BoundResult:
     """Solves the scenario's clairvoyant optimal-tracking problem (see the module docstring).
 
     Args:
         settings: a resolved scenario (:func:`auv_env.scenario.load.load_scenario`).
         options: the transcription and solver settings.
+        warm: a trajectory to start IPOPT from (see :func:`warm_start`; default: the model flown
+            by a saturated cascaded PD).
 
     Raises:
         ValueError: the interval is not a whole multiple of the plant timestep, or the duration not a
@@ -220,7 +269,8 @@ def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOpti
     if abs(n * h - duration) > 1e-9 * max(1.0, duration):
         raise ValueError(f"duration {duration!r} s is not a whole number of bound intervals ({h!r} s)")
     fine_n = n * per
-    z_ref_fine, d_fine = scenario_inputs(settings, dt, fine_n)
+    nx = model.nx
+    z_ref_fine, d_fine = scenario_inputs(settings, dt, fine_n, model.nd)
     half = per // 2
     d_half = d_fine[::half]  # values at t = 0, h/2, h, ...
     z_ref = z_ref_fine[::per]
@@ -229,11 +279,15 @@ def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOpti
     reduced = model.kind == "reduced3"
 
     step = model.rk4(h, options.substeps)
-    x0 = initial_state(settings)
-    x_guess, ds_guess = _pd_guess(step, x0, z_ref, d_half, lim, thrust_nom)
+    x0 = initial_state(settings, nx)
+    if warm is None:
+        x_guess, ds_guess = _pd_guess(step, x0, z_ref, d_half, lim, thrust_nom)
+        th_guess = np.full(n, np.clip(thrust_nom, lim.thrust_min, lim.thrust_max))
+    else:
+        x_guess, ds_guess, th_guess = warm_start(warm, t_nodes, x0)
 
-    # variables: X (5 x N+1), delta (N+1), thrust (N)
-    X = ca.MX.sym("X", vplane.NX, n + 1)
+    # variables: X (nx x N+1), delta (N+1), thrust (N)
+    X = ca.MX.sym("X", nx, n + 1)
     DS = ca.MX.sym("DS", 1, n + 1)
     TH = ca.MX.sym("TH", 1, n)
     D0 = ca.DM(d_half[0:-1:2].T)
@@ -243,8 +297,8 @@ def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOpti
     a1 = ca.vertcat(DS[:, 1:], TH)
     x_next = step.map(n, "serial")(X[:, :-1], a0, a1, D0, DM_, D1)
     g = [ca.reshape(X[:, 0] - x0, -1, 1), ca.reshape(X[:, 1:] - x_next, -1, 1)]
-    lbg = [np.zeros(vplane.NX * (n + 1))]
-    ubg = [np.zeros(vplane.NX * (n + 1))]
+    lbg = [np.zeros(nx * (n + 1))]
+    ubg = [np.zeros(nx * (n + 1))]
     dds = DS[:, 1:] - DS[:, :-1]
     if math.isfinite(lim.fin_rate):
         g.append(ca.reshape(dds, -1, 1))
@@ -262,44 +316,66 @@ def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOpti
     fin = lim.fin_limit if math.isfinite(lim.fin_limit) else 1e20
     # the pitch bound holds where the verdict looks (t >= window_start)
     pitch_lim = np.where(t_nodes >= options.window_start - 1e-9, options.max_pitch, np.inf)
-    x_lo = np.column_stack([np.full((n + 1, 4), -np.inf), -pitch_lim]).ravel()
-    x_hi = np.column_stack([np.full((n + 1, 4), np.inf), pitch_lim]).ravel()
+    free = np.full((n + 1, nx - vplane.NX), np.inf)
+    x_lo = np.column_stack([np.full((n + 1, 4), -np.inf), -pitch_lim, -free]).ravel()
+    x_hi = np.column_stack([np.full((n + 1, 4), np.inf), pitch_lim, free]).ravel()
     lbx = np.concatenate([x_lo, np.full(n + 1, -fin), np.full(n, lim.thrust_min)])
     ubx = np.concatenate([x_hi, np.full(n + 1, fin), np.full(n, lim.thrust_max)])
     if reduced or options.thrust == "nominal":  # eq. (2) has no thrust: hold it at the nominal value
         lbx[-n:] = ubx[-n:] = thrust_nom
     if math.isfinite(lim.fin_rate):  # the servo state starts at 0 (plugin reset)
-        lbx[vplane.NX * (n + 1)] = ubx[vplane.NX * (n + 1)] = 0.0
-    w0 = np.concatenate(
-        [
-            x_guess.T.ravel(order="F"),
-            ds_guess,
-            np.full(n, np.clip(thrust_nom, lim.thrust_min, lim.thrust_max)),
-        ]
-    )
-    nlp = {"x": w, "f": j_track + j_fin, "g": ca.vertcat(*g)}
-    solver = ca.nlpsol(
-        "bound",
-        "ipopt",
-        nlp,
-        {
+        lbx[nx * (n + 1)] = ubx[nx * (n + 1)] = 0.0
+    w0 = np.concatenate([x_guess.T.ravel(order="F"), ds_guess, np.clip(th_guess, lbx[-n:], ubx[-n:])])
+    nxs = nx * (n + 1)
+
+    def solve(with_hull: bool, start: np.ndarray) -> tuple[dict[str, Any], dict[str, Any]]:
+        gs, lo, hi = list(g), list(lbg), list(ubg)
+        if with_hull:  # the model holds only with the whole hull under water: its top below the surface
+            tops = model.hull_top.map(n + 1, "serial")(X, ca.DM(t_nodes).T)
+            gs.append(ca.reshape(tops, -1, 1))
+            lo.append(np.full(tops.numel(), -np.inf))
+            hi.append(np.full(tops.numel(), -options.hull_clearance))
+        nlp = {"x": w, "f": j_track + j_fin, "g": ca.vertcat(*gs)}
+        ipopt = {
             "ipopt.tol": options.tol,
             "ipopt.max_iter": options.max_iter,
             "ipopt.print_level": 0,
             "print_time": False,
-            "expand": True,
+            # the calm model: one SX graph (fast to evaluate); with waves its symbolic expansion
+            # takes minutes (stations x components), so the MX graph maps the SX step instead
+            "expand": model.waves is None,
             "ipopt.sb": "yes",
-        },
-    )
+        }
+        solver = ca.nlpsol("bound", "ipopt", nlp, ipopt)
+        out = solver(x0=start, lbx=lbx, ubx=ubx, lbg=np.concatenate(lo), ubg=np.concatenate(hi))
+        return out, solver.stats()
+
+    def node_top(wv: np.ndarray) -> float:
+        xs_ = wv[:nxs].reshape((n + 1, nx)).T
+        return float(np.max(np.asarray(model.hull_top.map(n + 1)(xs_, t_nodes))))
+
     wall0 = time.perf_counter()
-    sol = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
-    wall = time.perf_counter() - wall0
-    stats = solver.stats()
+    # the hull-top constraint is costly (stations x wave components at every node): solve without
+    # it first; if that optimum keeps the hull under water it is also the optimum with it (the
+    # constrained problem's feasible set holds it and is smaller); otherwise re-solve with it
+    hull = "none (no waves)"
+    with_hull = model.hull_top is not None and options.hull_constraint == "always"
+    sol, stats = solve(with_hull, w0)
     wopt = np.asarray(sol["x"]).ravel()
-    nx = vplane.NX * (n + 1)
-    x_opt = wopt[:nx].reshape((n + 1, vplane.NX))
-    ds_opt = wopt[nx : nx + n + 1]
-    th_opt = wopt[nx + n + 1 :]
+    if model.hull_top is not None:
+        hull = "imposed"
+        if not with_hull:
+            hull = "inactive (the optimum without it keeps the hull under water)"
+            if node_top(wopt) > -options.hull_clearance:
+                hull = "imposed (the optimum without it broke the surface)"
+                first_iter = int(stats["iter_count"])
+                sol, stats = solve(True, wopt)
+                stats["iter_count"] = int(stats["iter_count"]) + first_iter
+                wopt = np.asarray(sol["x"]).ravel()
+    wall = time.perf_counter() - wall0
+    x_opt = wopt[:nxs].reshape((n + 1, nx))
+    ds_opt = wopt[nxs : nxs + n + 1]
+    th_opt = wopt[nxs + n + 1 :]
     e_opt = x_opt[:, 3] - z_ref
     cost_track = float(np.sum(wts * e_opt**2))
     cost_fin = float(options.fin_rate_weight * np.sum(np.diff(ds_opt) ** 2) / h)
@@ -311,9 +387,11 @@ def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOpti
             np.mean(np.abs(columns["delta_s"]) >= lim.fin_limit - SATURATION_TOL)
         )
     met["max_abs_theta"] = float(np.max(np.abs(columns["theta"])))
+    if "env.hull_top" in columns:
+        met["max_hull_top"] = float(np.max(columns["env.hull_top"]))
     nodes = {
         "t": t_nodes,
-        **{name: x_opt[:, i] for i, name in enumerate(vplane.STATES)},
+        **{name: x_opt[:, i] for i, name in enumerate(model.states)},
         "delta_s": ds_opt,
         "thrust": np.append(th_opt, th_opt[-1]),
         "z_ref": z_ref,
@@ -332,6 +410,9 @@ def compute_bound(settings: Mapping[str, Any], options: BoundOptions = BoundOpti
         "intervals": n,
         **dataclasses.asdict(options),
         "model": model.kind,
+        "waves": model.waves is not None,
+        "hull_constraint": hull,
+        "warm_start": "given trajectory" if warm is not None else "saturated cascaded PD",
         "limits": dataclasses.asdict(lim),
     }
     return BoundResult(
@@ -379,7 +460,7 @@ def _resimulate(
     a1 = np.vstack([ds_fine[1:], th_fine[:-1]])
     d0, d1 = d_fine[:-1].T, d_fine[1:].T
     out = inner.map(n)(x_nodes[:-1].T, a0, a1, d0, 0.5 * (d0 + d1), d1)
-    xs = np.empty((fine_n + 1, vplane.NX))
+    xs = np.empty((fine_n + 1, model.nx))
     xs[0] = x0
     xs[1:] = np.asarray(out).T
     ends = xs[per::per, 3]
@@ -402,6 +483,10 @@ def _resimulate(
         "current_n": d_fine[idx, 1],
         "current_d": d_fine[idx, 2],
     }
+    if model.hull_top is not None:  # the height of the hull's top above the local surface
+        tops = np.asarray(model.hull_top.map(len(idx))(xs[idx].T, idx * dt))
+        cols["x_n"] = xs[idx, vplane.NX]
+        cols["env.hull_top"] = np.max(tops, axis=0)
     return cols, np.concatenate([[x0[3]], ends])
 
 
