@@ -43,7 +43,10 @@ class Benchmark:
         runs: for a scenario with a sweep, how many of its runs (None: one run, the file as it is).
         overrides: ``--set`` style overrides applied first.
         bound: whether ``auv bound`` applies (False: the vertical-plane model lacks the scenario's
-            physics, e.g. the free surface and the waves, so the rows have no bound).
+            physics, so the rows have no bound).
+        sea: the scenario has a free surface and waves: the bound (the vertical-plane model with
+            the waves, valid while the hull is under water) bounds only the runs that stay
+            submerged, so RMS / bound is shown only for those.
     """
 
     key: str
@@ -53,6 +56,7 @@ class Benchmark:
     runs: int | None = None
     overrides: tuple[str, ...] = ()
     bound: bool = True
+    sea: bool = False
 
 
 #: the fixed benchmark set
@@ -83,28 +87,32 @@ BENCHMARKS: list[Benchmark] = [
         "waves_depth_hold",
         "depth hold at 5 m under regular head-sea waves (6-DOF, real fins, free surface)",
         "waves_depth_hold.toml",
-        bound=False,
+        sea=True,
     ),
     Benchmark(
         "near_surface_transit",
         "transit at 2 m under an irregular sea (JONSWAP H_s = 1 m, T_p = 6 s; 6-DOF, real fins)",
         "near_surface_transit.toml",
-        bound=False,
+        sea=True,
     ),
     Benchmark(
         "monte_carlo_waves",
         "Monte Carlo over wave seeds of the near-surface transit (6-DOF, real fins)",
         "monte_carlo_waves.toml",
         runs=16,
-        bound=False,
+        sea=True,
     ),
 ]
 
-#: why the wave benchmarks have no bound (shown on the page)
-NO_BOUND_REASON = (
-    "No bound: the vertical-plane model of `auv bound` has no free surface and no waves (no wave "
-    "orbital velocity or pressure, no buoyancy lost near the surface, no broaching), so its "
-    "optimum would not bound these runs."
+#: why a benchmark has no bound (shown on the page)
+NO_BOUND_REASON = "No bound: the vertical-plane model of `auv bound` lacks this scenario's physics."
+#: what the bound of a wave benchmark bounds (shown on the page)
+SEA_NOTE = (
+    "The bound's model (the vertical-plane model with the waves, [bound.md](bound.md#waves)) holds "
+    "while the whole hull is under water, and the optimum keeps the hull's top below the wave "
+    "surface: it bounds the runs that stay fully submerged. RMS / bound is shown only for rows "
+    "whose runs did (no `surfaced` verdict: the hull top below the surface at every logged sample); "
+    "`(surfaced)` otherwise."
 )
 
 
@@ -338,14 +346,21 @@ def bound_benchmark(bench: Benchmark, keep: pathlib.Path | None = None) -> dict[
                 "status": r.solver["status"],
                 "max_depth_error": r.metrics["max_depth_error"],
                 "cost": r.cost,
+                "max_hull_top": r.metrics.get("max_hull_top", math.nan),
+                "hull_constraint": r.solver.get("hull_constraint", ""),
             }
         )
+        last = rows[-1]
+        print(f"bound {bench.key} run {i}: {last['rms_depth_error']:.4g} m, {last['status']}", flush=True)
     out = {
         "rms_depth_error": float(np.mean([r["rms_depth_error"] for r in rows])),
         "per_run_rms": [r["rms_depth_error"] for r in rows],
         "status": sorted({r["status"] for r in rows}),
         "runs": len(rows),
     }
+    if bench.sea:
+        out["max_hull_top"] = float(np.max([r["max_hull_top"] for r in rows]))
+        out["hull_constraint"] = sorted({r["hull_constraint"] for r in rows})
     first = benchmark_settings(bench)[0]
     if bench.runs is None and first["plant"]["kind"] == "mujoco6dof":
         # the fin alone (thrust held at X_prop): the fair bound for a fin-only design
@@ -421,6 +436,19 @@ def matched(row: Mapping[str, Any], b: Mapping[str, Any] | None) -> tuple[float,
     return float(np.mean(r_runs[:k])), float(np.mean(b_runs[:k]))
 
 
+def stayed_submerged(row: Mapping[str, Any], k: int | None = None) -> bool:
+    """Whether the row's runs (its first ``k``) kept the whole hull under water.
+
+    From each run's sea facts (``per_run_submerged``: least submerged fraction 1, largest hull top
+    below 0) where the row has them; otherwise from its verdict (``surfaced`` when
+    ``env.broached``, the hull top above the local surface, is 1 at some logged sample).
+    """
+    per = row.get("per_run_submerged")
+    if per and all(v is not None for v in per[:k]):
+        return all(per[:k])
+    return "surfaced" not in str(row.get("verdict", ""))
+
+
 def render(results: Mapping[str, Any]) -> str:
     """The leaderboard's markdown tables, one per benchmark."""
     lines: list[str] = []
@@ -465,6 +493,8 @@ def render(results: Mapping[str, Any]) -> str:
             ]
         else:
             lines += [f"Scenario: {src}. {NO_BOUND_REASON}", ""]
+        if bench.sea and b:
+            lines += [SEA_NOTE, ""]
         lines += [
             "| controller | verdict | RMS e [m] | RMS / bound | RMS / fin-only bound | max e [m] "
             "| fin use int(delta_s^2) [rad^2 s] "
@@ -485,9 +515,16 @@ def render(results: Mapping[str, Any]) -> str:
                 else "-"
             )
             worst = f" (worst {_f(r['rms_depth_error_worst'])})" if "rms_depth_error_worst" in r else ""
+            ratio, ratio_nom = _ratio(*matched(r, b)), _ratio(r["rms_depth_error"], b_nom)
+            if bench.sea and b:
+                k = min(len(r.get("per_run_rms") or [1]), len(b.get("per_run_rms") or [1]))
+                if not stayed_submerged(r, k):
+                    ratio = "(surfaced)"
+                if not stayed_submerged(r):
+                    ratio_nom = "(surfaced)" if b_nom is not None else ratio_nom
             lines.append(
                 f"| `{name}` | {r['verdict']} | {_f(r['rms_depth_error'])}{worst} | "
-                f"{_ratio(*matched(r, b))} | {_ratio(r['rms_depth_error'], b_nom)} | "
+                f"{ratio} | {ratio_nom} | "
                 f"{_f(r['max_depth_error'])} | "
                 f"{_f(r['control_effort'])} | "
                 f"{_f(100 * r['saturation_fraction'], 3)} | {_f(r['real_time_factor'])} | {st} |"
@@ -568,7 +605,7 @@ def figures(folder: pathlib.Path, out: pathlib.Path) -> list[pathlib.Path]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m auv_env.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound] [--runs N] [--workers N]``."""  # noqa: E501
+    """``python -m auv_env.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound | --bounds-only] [--runs N]``."""  # noqa: E501
     ap = argparse.ArgumentParser(prog="auv leaderboard", description=__doc__.splitlines()[0])
     ap.add_argument("--add", metavar="NAME", help="run only this controller (registry name) and add its rows")
     ap.add_argument(
@@ -581,6 +618,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--only", action="append", metavar="KEY", help="only these benchmarks (repeatable)")
     ap.add_argument("--no-bound", action="store_true", help="keep the stored bounds")
+    ap.add_argument(
+        "--bounds-only", action="store_true", help="compute the bounds only (keep the stored rows)"
+    )
     ap.add_argument(
         "--merge",
         action="append",
@@ -612,6 +652,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     for other in args.merge:
         merge(results, load_results(other))
     names = [args.add] if args.add else list(CONTROLLERS)
+    if args.bounds_only:
+        if args.add or args.no_bound:
+            ap.error("--bounds-only runs no controller: not with --add or --no-bound")
+        names = []
     benches = [b for b in BENCHMARKS if not args.only or b.key in args.only]
     if args.render or args.merge:
         benches = []
@@ -622,6 +666,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not args.no_bound and not args.add and bench.bound:
             results["bounds"][bench.key] = bound_benchmark(bench, keep)
             print(f"bound {bench.key}: {results['bounds'][bench.key]['rms_depth_error']:.4g} m", flush=True)
+            save(results, res_path)
         for name in names:
             row = run_benchmark(bench, name, args.settings, keep, args.workers, args.run_timeout)
             results["runs"].setdefault(bench.key, {})[name] = row
