@@ -22,6 +22,13 @@ The optimal inputs are then re-simulated on the plant's timestep and sampled at 
 sample time of the scenario, and the run metrics (:func:`auv_env.metrics.compute_metrics`) are
 computed from those samples, so the RMS values use the same windows and rectangle sums as a run's.
 
+With waves (a scenario with ``[disturbance.waves]``) the model is the vertical-plane model with the
+plugin's wave field (:mod:`auv_env.vplane`: the north position joins the state, the time the
+disturbance), valid while the whole hull is under water; the optimum keeps the hull's top below
+the wave surface at every node (:meth:`auv_env.vplane.PlaneModel.hull_top`), so it bounds every run
+that stays fully submerged. That constraint is imposed only when the optimum without it breaks the
+surface (``hull_constraint = "auto"``: then the two optima are the same).
+
 ``w_delta`` (``fin_rate_weight``, default 1e-3 m^2 s^2 / rad^2) only regularizes the fin (an
 unweighted optimum may chatter where it does not matter); at 0.1 rad/s of fin motion over 90 s it
 adds 1e-3 m^2 s to a tracking cost of order 10 m^2 s.

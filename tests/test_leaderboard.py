@@ -53,13 +53,40 @@ def test_rows_take_the_verdict_of_auv_env_verdict():
     )
 
 
-def test_the_wave_benchmarks_are_in_the_set_without_a_bound():
+def test_the_wave_benchmarks_have_a_bound_for_the_runs_that_stay_submerged():
     keys = {b.key: b for b in leaderboard.BENCHMARKS}
     for key in ("waves_depth_hold", "near_surface_transit", "monte_carlo_waves"):
-        assert not keys[key].bound
+        assert keys[key].bound and keys[key].sea
     assert keys["monte_carlo_waves"].runs == keys["monte_carlo"].runs == 16
-    text = leaderboard.render({"bounds": {}, "runs": {"waves_depth_hold": {"pid_depth": _ROW}}})
-    assert leaderboard.NO_BOUND_REASON in text
+    b = {"rms_depth_error": 0.05, "per_run_rms": [0.05], "status": ["Solve_Succeeded"], "runs": 1}
+    rows = {
+        "pid_depth": _ROW,  # stored before the sea facts: its verdict says it stayed under water
+        "smc": {**_ROW, "verdict": "surfaced", "rms_depth_error": 2.0},
+        "new": {**_ROW, "rms_depth_error": 0.2, "per_run_submerged": [True]},
+    }
+    text = leaderboard.render({"bounds": {"waves_depth_hold": b}, "runs": {"waves_depth_hold": rows}})
+    assert leaderboard.SEA_NOTE in text
+    assert "| `pid_depth` | controlled | 0.1 | 2.00x |" in text
+    assert "| `new` | controlled | 0.2 | 4.00x |" in text
+    assert "| `smc` | surfaced | 2 | (surfaced) |" in text
+    # a Monte Carlo: over the first k draws of the row and the bound, all of them submerged
+    mc = {"rms_depth_error": 0.1, "per_run_rms": [0.1, 0.1], "status": ["Solve_Succeeded"], "runs": 2}
+    row = {**_ROW, "runs": 3, "per_run_rms": [0.2, 0.4, 9.0], "rms_depth_error": 3.2}
+    one_broke = {**row, "per_run_submerged": [True, False, True]}
+    third_broke = {**row, "per_run_submerged": [True, True, False]}
+    runs = {"monte_carlo_waves": {"a": one_broke, "b": third_broke}}
+    text = leaderboard.render({"bounds": {"monte_carlo_waves": mc}, "runs": runs})
+    assert "| `a` | controlled | 3.2 | (surfaced) |" in text
+    assert "| `b` | controlled | 3.2 | 3.00x |" in text  # the third draw is not among the bound's two
+
+
+def test_a_rows_sea_facts_are_the_least_submerged_fraction_and_the_highest_hull_top():
+    cols = {**_columns(0.5, 0.3), "env.submerged_fraction": np.linspace(1.0, 0.9, 40)}
+    cols["env.hull_top"] = np.linspace(-2.0, 0.1, 40)
+    r = leaderboard._row({}, "ok", cols, {"rms_depth_error": 0.1}, 1.0, 2.0)
+    assert r["min_submerged_fraction"] == pytest.approx(0.9) and r["max_hull_top"] == pytest.approx(0.1)
+    r = leaderboard._row({}, "ok", _columns(0.5, 0.3), {"rms_depth_error": 0.1}, 1.0, 2.0)
+    assert math.isnan(r["min_submerged_fraction"]) and math.isnan(r["max_hull_top"])
 
 
 _ROW = {
