@@ -20,7 +20,7 @@ import json
 import math
 import pathlib
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -85,7 +85,7 @@ BENCHMARKS: list[Benchmark] = [
     ),
     Benchmark(
         "waves_depth_hold",
-        "depth hold at 5 m under regular head-sea waves (6-DOF, real fins, free surface)",
+        "depth hold at 5 m under regular following-sea waves (H = 2 m, T = 6 s; 6-DOF, real fins)",
         "waves_depth_hold.toml",
         sea=True,
     ),
@@ -328,10 +328,16 @@ def verdict_counts(verdicts: Sequence[str]) -> str:
     return text + "".join(f", {verdicts.count(v)} {v}" for v in VERDICTS[1:] if v in verdicts)
 
 
-def bound_benchmark(bench: Benchmark, keep: pathlib.Path | None = None) -> dict[str, Any]:
+def bound_benchmark(
+    bench: Benchmark,
+    keep: pathlib.Path | None = None,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
     """The bound of each run of ``bench``: the mean RMS, and the per-run values.
 
-    ``keep``: a folder for the first run's optimal series (``bound.parquet``).
+    ``keep``: a folder for the first run's optimal series (``bound.parquet``); ``progress``: called
+    with the bound over the runs solved so far after each run (a long Monte Carlo keeps its first
+    draws if stopped).
     """
     from auv_env import bound
 
@@ -352,6 +358,19 @@ def bound_benchmark(bench: Benchmark, keep: pathlib.Path | None = None) -> dict[
         )
         last = rows[-1]
         print(f"bound {bench.key} run {i}: {last['rms_depth_error']:.4g} m, {last['status']}", flush=True)
+        if progress is not None:
+            progress(_bound_summary(bench, rows))
+    out = _bound_summary(bench, rows)
+    first = benchmark_settings(bench)[0]
+    if bench.runs is None and first["plant"]["kind"] == "mujoco6dof":
+        # the fin alone (thrust held at X_prop): the fair bound for a fin-only design
+        nom = bound.compute_bound(first, bound.BoundOptions(thrust="nominal"))
+        out["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"]
+    return out
+
+
+def _bound_summary(bench: Benchmark, rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The bound over the solved runs ``rows``: mean RMS, per-run values, statuses."""
     out = {
         "rms_depth_error": float(np.mean([r["rms_depth_error"] for r in rows])),
         "per_run_rms": [r["rms_depth_error"] for r in rows],
@@ -361,11 +380,6 @@ def bound_benchmark(bench: Benchmark, keep: pathlib.Path | None = None) -> dict[
     if bench.sea:
         out["max_hull_top"] = float(np.max([r["max_hull_top"] for r in rows]))
         out["hull_constraint"] = sorted({r["hull_constraint"] for r in rows})
-    first = benchmark_settings(bench)[0]
-    if bench.runs is None and first["plant"]["kind"] == "mujoco6dof":
-        # the fin alone (thrust held at X_prop): the fair bound for a fin-only design
-        nom = bound.compute_bound(first, bound.BoundOptions(thrust="nominal"))
-        out["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"]
     return out
 
 
@@ -664,7 +678,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     for bench in benches:
         keep = series_dir(res_path) / bench.key if bench.key == FIGURE_BENCHMARK else None
         if not args.no_bound and not args.add and bench.bound:
-            results["bounds"][bench.key] = bound_benchmark(bench, keep)
+            def partial(b: dict[str, Any], key: str = bench.key) -> None:
+                results["bounds"][key] = b
+                save(results, res_path)
+
+            results["bounds"][bench.key] = bound_benchmark(bench, keep, partial)
             print(f"bound {bench.key}: {results['bounds'][bench.key]['rms_depth_error']:.4g} m", flush=True)
             save(results, res_path)
         for name in names:
