@@ -419,10 +419,15 @@ def _f(v: Any, digits: int = 3) -> str:
     return f"{v:.{digits}g}"
 
 
+#: a bound below this [m] counts as about zero and gets no ratio (the reduced plant with unlimited
+#: fins: 1e-3 m, any error can be removed); the waves_depth_hold bound, 6.8 mm, is above it
+ABOUT_ZERO = 2e-3
+
+
 def _ratio(rms: float, bound_rms: float | None) -> str:
     if bound_rms is None or not math.isfinite(rms):
         return "-"
-    if bound_rms < 1e-2:
+    if bound_rms < ABOUT_ZERO:
         return "(bound ~0)"
     return f"{rms / bound_rms:.2f}x"
 
@@ -496,7 +501,13 @@ def render(results: Mapping[str, Any]) -> str:
         nom_txt = (
             f"; with the thrust held at X_prop (the fin alone) {_f(b_nom)} m" if b_nom is not None else ""
         )
-        if bench.bound:
+        if bench.bound and not b:
+            lines += [
+                f"Scenario: {src}. Bound: not computed in this generation of the page "
+                f"(`python3 -m auv_env.leaderboard --only {bench.key} --bounds-only` computes it).",
+                "",
+            ]
+        elif bench.bound:
             lines += [
                 f"Scenario: {src}. Bound (clairvoyant optimum, `auv bound`): "
                 f"**{_f(b_rms)} m** RMS over t >= 10 s"
