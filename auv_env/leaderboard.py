@@ -163,6 +163,8 @@ METRIC_KEYS = (
 
 #: the benchmark whose time series are kept for the figures
 FIGURE_BENCHMARK = "paper_6dof_speed"
+#: the wave benchmark whose time series are kept for its figure (the bounds against the controllers)
+WAVE_FIGURE_BENCHMARK = "waves_depth_hold"
 _SERIES = ("t", "z", "z_ref", "delta_s", "theta")
 
 
@@ -366,6 +368,8 @@ def bound_benchmark(
         # the fin alone (thrust held at X_prop): the fair bound for a fin-only design
         nom = bound.compute_bound(first, bound.BoundOptions(thrust="nominal"))
         out["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"]
+        if keep is not None and bench.sea:
+            _save_series(nom.columns, keep / "bound_fin.parquet")
     return out
 
 
@@ -629,6 +633,44 @@ def figures(folder: pathlib.Path, out: pathlib.Path) -> list[pathlib.Path]:
     return written
 
 
+def wave_figure(folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path | None:
+    """``bound_vs_controllers_waves.png``: depth error over time, the two bounds and the controllers.
+
+    From the series in ``folder`` (``bound.parquet``, ``bound_fin.parquet`` and one per controller);
+    None if the bound's series is not there.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pyarrow.parquet as pq
+
+    from auv_env import outputs
+
+    if not (folder / "bound.parquet").exists():
+        return None
+    series = {
+        p.stem: {k: np.asarray(v) for k, v in pq.read_table(p).to_pydict().items()}
+        for p in sorted(folder.glob("*.parquet"))
+    }
+    fig, ax = plt.subplots(figsize=(10, 4.2), constrained_layout=True)
+    styles = {
+        "bound": dict(color="k", lw=2.0, label="bound (thrust free)", zorder=5),
+        "bound_fin": dict(color="0.45", lw=2.0, ls="--", label="bound, thrust at X_prop", zorder=4),
+    }
+    for name, c in sorted(series.items(), key=lambda kv: (kv[0] not in styles, kv[0])):
+        ax.plot(c["t"], c["z"] - c["z_ref"], **styles.get(name, dict(lw=1.0, label=name)))
+    ax.axvline(10.0, color="0.6", lw=0.8, ls=":")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("depth error z - z_d [m]")
+    ax.set_title("waves_depth_hold (5 m, regular waves H = 2 m, T = 6 s): the bounds against the controllers")
+    ax.legend(loc="lower right", ncol=2, fontsize=8)
+    ax.grid(alpha=0.3)
+    path = outputs.write_png(fig, out / "bound_vs_controllers_waves.png", dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m auv_env.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound | --bounds-only] [--runs N]``."""  # noqa: E501
     ap = argparse.ArgumentParser(prog="auv leaderboard", description=__doc__.splitlines()[0])
@@ -687,7 +729,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.runs is not None:
         benches = [dataclasses.replace(b, runs=args.runs) if b.runs else b for b in benches]
     for bench in benches:
-        keep = series_dir(res_path) / bench.key if bench.key == FIGURE_BENCHMARK else None
+        keep = (
+            series_dir(res_path) / bench.key
+            if bench.key in (FIGURE_BENCHMARK, WAVE_FIGURE_BENCHMARK)
+            else None
+        )
         if not args.no_bound and not args.add and bench.bound:
             def partial(b: dict[str, Any], key: str = bench.key) -> None:
                 results["bounds"][key] = b
@@ -703,6 +749,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             save(results, res_path)
     save(results, res_path)
     figures(series_dir(res_path) / FIGURE_BENCHMARK, res_path.parent)
+    wave_figure(series_dir(res_path) / WAVE_FIGURE_BENCHMARK, res_path.parent)
     write_markdown(results, md_path)
     print(f"leaderboard: {md_path}")
     return 0
