@@ -20,7 +20,7 @@ import json
 import math
 import pathlib
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -43,7 +43,10 @@ class Benchmark:
         runs: for a scenario with a sweep, how many of its runs (None: one run, the file as it is).
         overrides: ``--set`` style overrides applied first.
         bound: whether ``auv bound`` applies (False: the vertical-plane model lacks the scenario's
-            physics, e.g. the free surface and the waves, so the rows have no bound).
+            physics, so the rows have no bound).
+        sea: the scenario has a free surface and waves: the bound (the vertical-plane model with
+            the waves, valid while the hull is under water) bounds only the runs that stay
+            submerged, so RMS / bound is shown only for those.
     """
 
     key: str
@@ -53,6 +56,7 @@ class Benchmark:
     runs: int | None = None
     overrides: tuple[str, ...] = ()
     bound: bool = True
+    sea: bool = False
 
 
 #: the fixed benchmark set
@@ -81,30 +85,34 @@ BENCHMARKS: list[Benchmark] = [
     ),
     Benchmark(
         "waves_depth_hold",
-        "depth hold at 5 m under regular head-sea waves (6-DOF, real fins, free surface)",
+        "depth hold at 5 m under regular following-sea waves (H = 2 m, T = 6 s; 6-DOF, real fins)",
         "waves_depth_hold.toml",
-        bound=False,
+        sea=True,
     ),
     Benchmark(
         "near_surface_transit",
         "transit at 2 m under an irregular sea (JONSWAP H_s = 1 m, T_p = 6 s; 6-DOF, real fins)",
         "near_surface_transit.toml",
-        bound=False,
+        sea=True,
     ),
     Benchmark(
         "monte_carlo_waves",
         "Monte Carlo over wave seeds of the near-surface transit (6-DOF, real fins)",
         "monte_carlo_waves.toml",
         runs=16,
-        bound=False,
+        sea=True,
     ),
 ]
 
-#: why the wave benchmarks have no bound (shown on the page)
-NO_BOUND_REASON = (
-    "No bound: the vertical-plane model of `auv bound` has no free surface and no waves (no wave "
-    "orbital velocity or pressure, no buoyancy lost near the surface, no broaching), so its "
-    "optimum would not bound these runs."
+#: why a benchmark has no bound (shown on the page)
+NO_BOUND_REASON = "No bound: the vertical-plane model of `auv bound` lacks this scenario's physics."
+#: what the bound of a wave benchmark bounds (shown on the page)
+SEA_NOTE = (
+    "The bound's model (the vertical-plane model with the waves, [bound.md](bound.md#waves)) holds "
+    "while the whole hull is under water, and the optimum keeps the hull's top below the wave "
+    "surface: it bounds the runs that stay fully submerged. RMS / bound is shown only for rows "
+    "whose runs did (no `surfaced` verdict: the hull top below the surface at every logged sample); "
+    "`(surfaced)` otherwise."
 )
 
 
@@ -155,6 +163,8 @@ METRIC_KEYS = (
 
 #: the benchmark whose time series are kept for the figures
 FIGURE_BENCHMARK = "paper_6dof_speed"
+#: the wave benchmark whose time series are kept for its figure (the bounds against the controllers)
+WAVE_FIGURE_BENCHMARK = "waves_depth_hold"
 _SERIES = ("t", "z", "z_ref", "delta_s", "theta")
 
 
@@ -212,7 +222,22 @@ def _row(
         "real_time_factor": math.nan if rtf is None else rtf,
         **{k: m.get(k, math.nan) for k in METRIC_KEYS},
         **solve_time_summary(c if c is not None else {}),
+        **sea_facts(c if ok else None),
     }
+
+
+def sea_facts(c: Mapping[str, np.ndarray] | None) -> dict[str, float]:
+    """Did the run stay fully submerged: the least ``env.submerged_fraction``, the largest ``env.hull_top``.
+
+    Both over every logged sample (NaN where the run logs no sea columns, e.g. a plant without a
+    free surface). A run stayed submerged when the first is 1 and the second is below 0 [m].
+    """
+    out = {"min_submerged_fraction": math.nan, "max_hull_top": math.nan}
+    if c is not None and "env.submerged_fraction" in c and len(c["env.submerged_fraction"]):
+        out["min_submerged_fraction"] = float(np.min(c["env.submerged_fraction"]))
+    if c is not None and "env.hull_top" in c and len(c["env.hull_top"]):
+        out["max_hull_top"] = float(np.max(c["env.hull_top"]))
+    return out
 
 
 def run_sweep(
@@ -281,6 +306,15 @@ def run_benchmark(
     verdicts = [r["verdict"] for r in runs]
     out["verdict"] = verdicts[0] if len(runs) == 1 else verdict_counts(verdicts)
     out["per_run_rms"] = [r["rms_depth_error"] for r in runs]
+    # the sea: the worst over the runs, and each run's "stayed fully submerged" (None: not logged)
+    fr = np.array([r["min_submerged_fraction"] for r in runs], dtype=float)
+    top = np.array([r["max_hull_top"] for r in runs], dtype=float)
+    out["min_submerged_fraction"] = float(np.min(fr))
+    out["max_hull_top"] = float(np.max(top))
+    out["per_run_submerged"] = [
+        None if not (math.isfinite(f) and math.isfinite(h)) else bool(f == 1.0 and h < 0.0)
+        for f, h in zip(fr, top)
+    ]
     errors = sorted({r["error"] for r in runs if "error" in r})
     if errors:
         out["errors"] = errors
@@ -296,10 +330,16 @@ def verdict_counts(verdicts: Sequence[str]) -> str:
     return text + "".join(f", {verdicts.count(v)} {v}" for v in VERDICTS[1:] if v in verdicts)
 
 
-def bound_benchmark(bench: Benchmark, keep: pathlib.Path | None = None) -> dict[str, Any]:
+def bound_benchmark(
+    bench: Benchmark,
+    keep: pathlib.Path | None = None,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
     """The bound of each run of ``bench``: the mean RMS, and the per-run values.
 
-    ``keep``: a folder for the first run's optimal series (``bound.parquet``).
+    ``keep``: a folder for the first run's optimal series (``bound.parquet``); ``progress``: called
+    with the bound over the runs solved so far after each run (a long Monte Carlo keeps its first
+    draws if stopped).
     """
     from auv_env import bound
 
@@ -314,19 +354,36 @@ def bound_benchmark(bench: Benchmark, keep: pathlib.Path | None = None) -> dict[
                 "status": r.solver["status"],
                 "max_depth_error": r.metrics["max_depth_error"],
                 "cost": r.cost,
+                "max_hull_top": r.metrics.get("max_hull_top", math.nan),
+                "hull_constraint": r.solver.get("hull_constraint", ""),
             }
         )
+        last = rows[-1]
+        print(f"bound {bench.key} run {i}: {last['rms_depth_error']:.4g} m, {last['status']}", flush=True)
+        if progress is not None:
+            progress(_bound_summary(bench, rows))
+    out = _bound_summary(bench, rows)
+    first = benchmark_settings(bench)[0]
+    if bench.runs is None and first["plant"]["kind"] == "mujoco6dof":
+        # the fin alone (thrust held at X_prop): the fair bound for a fin-only design
+        nom = bound.compute_bound(first, bound.BoundOptions(thrust="nominal"))
+        out["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"]
+        if keep is not None and bench.sea:
+            _save_series(nom.columns, keep / "bound_fin.parquet")
+    return out
+
+
+def _bound_summary(bench: Benchmark, rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The bound over the solved runs ``rows``: mean RMS, per-run values, statuses."""
     out = {
         "rms_depth_error": float(np.mean([r["rms_depth_error"] for r in rows])),
         "per_run_rms": [r["rms_depth_error"] for r in rows],
         "status": sorted({r["status"] for r in rows}),
         "runs": len(rows),
     }
-    first = benchmark_settings(bench)[0]
-    if bench.runs is None and first["plant"]["kind"] == "mujoco6dof":
-        # the fin alone (thrust held at X_prop): the fair bound for a fin-only design
-        nom = bound.compute_bound(first, bound.BoundOptions(thrust="nominal"))
-        out["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"]
+    if bench.sea:
+        out["max_hull_top"] = float(np.max([r["max_hull_top"] for r in rows]))
+        out["hull_constraint"] = sorted({r["hull_constraint"] for r in rows})
     return out
 
 
@@ -366,10 +423,15 @@ def _f(v: Any, digits: int = 3) -> str:
     return f"{v:.{digits}g}"
 
 
+#: a bound below this [m] counts as about zero and gets no ratio (the reduced plant with unlimited
+#: fins: 1e-3 m, any error can be removed); the waves_depth_hold bound, 6.8 mm, is above it
+ABOUT_ZERO = 2e-3
+
+
 def _ratio(rms: float, bound_rms: float | None) -> str:
     if bound_rms is None or not math.isfinite(rms):
         return "-"
-    if bound_rms < 1e-2:
+    if bound_rms < ABOUT_ZERO:
         return "(bound ~0)"
     return f"{rms / bound_rms:.2f}x"
 
@@ -395,6 +457,19 @@ def matched(row: Mapping[str, Any], b: Mapping[str, Any] | None) -> tuple[float,
         return row["rms_depth_error"], b["rms_depth_error"]
     k = min(len(r_runs), len(b_runs))
     return float(np.mean(r_runs[:k])), float(np.mean(b_runs[:k]))
+
+
+def stayed_submerged(row: Mapping[str, Any], k: int | None = None) -> bool:
+    """Whether the row's runs (its first ``k``) kept the whole hull under water.
+
+    From each run's sea facts (``per_run_submerged``: least submerged fraction 1, largest hull top
+    below 0) where the row has them; otherwise from its verdict (``surfaced`` when
+    ``env.broached``, the hull top above the local surface, is 1 at some logged sample).
+    """
+    per = row.get("per_run_submerged")
+    if per and all(v is not None for v in per[:k]):
+        return all(per[:k])
+    return "surfaced" not in str(row.get("verdict", ""))
 
 
 def render(results: Mapping[str, Any]) -> str:
@@ -430,7 +505,13 @@ def render(results: Mapping[str, Any]) -> str:
         nom_txt = (
             f"; with the thrust held at X_prop (the fin alone) {_f(b_nom)} m" if b_nom is not None else ""
         )
-        if bench.bound:
+        if bench.bound and not b:
+            lines += [
+                f"Scenario: {src}. Bound: not computed in this generation of the page "
+                f"(`python3 -m auv_env.leaderboard --only {bench.key} --bounds-only` computes it).",
+                "",
+            ]
+        elif bench.bound:
             lines += [
                 f"Scenario: {src}. Bound (clairvoyant optimum, `auv bound`): "
                 f"**{_f(b_rms)} m** RMS over t >= 10 s"
@@ -441,6 +522,8 @@ def render(results: Mapping[str, Any]) -> str:
             ]
         else:
             lines += [f"Scenario: {src}. {NO_BOUND_REASON}", ""]
+        if bench.sea and b:
+            lines += [SEA_NOTE, ""]
         lines += [
             "| controller | verdict | RMS e [m] | RMS / bound | RMS / fin-only bound | max e [m] "
             "| fin use int(delta_s^2) [rad^2 s] "
@@ -461,9 +544,16 @@ def render(results: Mapping[str, Any]) -> str:
                 else "-"
             )
             worst = f" (worst {_f(r['rms_depth_error_worst'])})" if "rms_depth_error_worst" in r else ""
+            ratio, ratio_nom = _ratio(*matched(r, b)), _ratio(r["rms_depth_error"], b_nom)
+            if bench.sea and b:
+                k = min(len(r.get("per_run_rms") or [1]), len(b.get("per_run_rms") or [1]))
+                if not stayed_submerged(r, k):
+                    ratio = "(surfaced)"
+                if not stayed_submerged(r):
+                    ratio_nom = "(surfaced)" if b_nom is not None else ratio_nom
             lines.append(
                 f"| `{name}` | {r['verdict']} | {_f(r['rms_depth_error'])}{worst} | "
-                f"{_ratio(*matched(r, b))} | {_ratio(r['rms_depth_error'], b_nom)} | "
+                f"{ratio} | {ratio_nom} | "
                 f"{_f(r['max_depth_error'])} | "
                 f"{_f(r['control_effort'])} | "
                 f"{_f(100 * r['saturation_fraction'], 3)} | {_f(r['real_time_factor'])} | {st} |"
@@ -543,8 +633,46 @@ def figures(folder: pathlib.Path, out: pathlib.Path) -> list[pathlib.Path]:
     return written
 
 
+def wave_figure(folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path | None:
+    """``bound_vs_controllers_waves.png``: depth error over time, the two bounds and the controllers.
+
+    From the series in ``folder`` (``bound.parquet``, ``bound_fin.parquet`` and one per controller);
+    None if the bound's series is not there.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pyarrow.parquet as pq
+
+    from auv_env import outputs
+
+    if not (folder / "bound.parquet").exists():
+        return None
+    series = {
+        p.stem: {k: np.asarray(v) for k, v in pq.read_table(p).to_pydict().items()}
+        for p in sorted(folder.glob("*.parquet"))
+    }
+    fig, ax = plt.subplots(figsize=(10, 4.2), constrained_layout=True)
+    styles = {
+        "bound": dict(color="k", lw=2.0, label="bound (thrust free)", zorder=5),
+        "bound_fin": dict(color="0.45", lw=2.0, ls="--", label="bound, thrust at X_prop", zorder=4),
+    }
+    for name, c in sorted(series.items(), key=lambda kv: (kv[0] not in styles, kv[0])):
+        ax.plot(c["t"], c["z"] - c["z_ref"], **styles.get(name, dict(lw=1.0, label=name)))
+    ax.axvline(10.0, color="0.6", lw=0.8, ls=":")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("depth error z - z_d [m]")
+    ax.set_title("waves_depth_hold (5 m, regular waves H = 2 m, T = 6 s): the bounds against the controllers")
+    ax.legend(loc="lower right", ncol=2, fontsize=8)
+    ax.grid(alpha=0.3)
+    path = outputs.write_png(fig, out / "bound_vs_controllers_waves.png", dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m auv_env.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound] [--runs N] [--workers N]``."""  # noqa: E501
+    """``python -m auv_env.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound | --bounds-only] [--runs N]``."""  # noqa: E501
     ap = argparse.ArgumentParser(prog="auv leaderboard", description=__doc__.splitlines()[0])
     ap.add_argument("--add", metavar="NAME", help="run only this controller (registry name) and add its rows")
     ap.add_argument(
@@ -557,6 +685,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--only", action="append", metavar="KEY", help="only these benchmarks (repeatable)")
     ap.add_argument("--no-bound", action="store_true", help="keep the stored bounds")
+    ap.add_argument(
+        "--bounds-only", action="store_true", help="compute the bounds only (keep the stored rows)"
+    )
     ap.add_argument(
         "--merge",
         action="append",
@@ -588,16 +719,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     for other in args.merge:
         merge(results, load_results(other))
     names = [args.add] if args.add else list(CONTROLLERS)
+    if args.bounds_only:
+        if args.add or args.no_bound:
+            ap.error("--bounds-only runs no controller: not with --add or --no-bound")
+        names = []
     benches = [b for b in BENCHMARKS if not args.only or b.key in args.only]
     if args.render or args.merge:
         benches = []
     if args.runs is not None:
         benches = [dataclasses.replace(b, runs=args.runs) if b.runs else b for b in benches]
     for bench in benches:
-        keep = series_dir(res_path) / bench.key if bench.key == FIGURE_BENCHMARK else None
+        keep = (
+            series_dir(res_path) / bench.key
+            if bench.key in (FIGURE_BENCHMARK, WAVE_FIGURE_BENCHMARK)
+            else None
+        )
         if not args.no_bound and not args.add and bench.bound:
-            results["bounds"][bench.key] = bound_benchmark(bench, keep)
+            def partial(b: dict[str, Any], key: str = bench.key) -> None:
+                results["bounds"][key] = b
+                save(results, res_path)
+
+            results["bounds"][bench.key] = bound_benchmark(bench, keep, partial)
             print(f"bound {bench.key}: {results['bounds'][bench.key]['rms_depth_error']:.4g} m", flush=True)
+            save(results, res_path)
         for name in names:
             row = run_benchmark(bench, name, args.settings, keep, args.workers, args.run_timeout)
             results["runs"].setdefault(bench.key, {})[name] = row
@@ -605,6 +749,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             save(results, res_path)
     save(results, res_path)
     figures(series_dir(res_path) / FIGURE_BENCHMARK, res_path.parent)
+    wave_figure(series_dir(res_path) / WAVE_FIGURE_BENCHMARK, res_path.parent)
     write_markdown(results, md_path)
     print(f"leaderboard: {md_path}")
     return 0
