@@ -161,7 +161,14 @@ def hydro_columns(parts: tuple[str, ...] | list[str] = HYDRO_PARTS) -> tuple[Col
 ENV: tuple[Column, ...] = (
     Column("env.eta", "m", "env", "wave elevation upward at the vehicle's horizontal position"),
     Column("env.submerged_fraction", "-", "env", "submerged volume of the hull / whole hull volume"),
-    Column("env.hull_top", "m", "env", "height of the hull's highest point above the local surface"),
+    Column(
+        "env.hull_top",
+        "m",
+        "env",
+        "height of the hull's highest point above the local surface (while the whole hull is deeper "
+        "than the lowest possible trough: an upper bound of it, the hull's top plus the waves' summed "
+        "amplitudes)",
+    ),
     Column("env.broached", "-", "env", "1.0 while any part of the hull is above the local surface"),
     Column("env.floating", "-", "env", "1.0 while the vehicle floats (broached, positively buoyant)"),
     Column("env.floor_contact", "-", "env", "1.0 while the hull touches the sea floor"),
