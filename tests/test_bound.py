@@ -4,10 +4,8 @@ import numpy as np
 import pytest
 
 from auv_env import bound
-from auv_env.contracts import Command, Measurement, Reference
-from auv_env.scenario import build
 from auv_env.scenario.load import load_scenario
-from controllers.heading_pd import HeadingPd
+from tests.bound_helpers import fly_optimum
 
 # 20 s of the paper's task on the 6-DOF plant with real fins, D_out (at 0.4 of the paper's
 # amplitudes) from t = 8 s, the cost window from t = 5 s: short enough for the suite
@@ -48,26 +46,8 @@ def test_ipopt_converges_and_the_cost_is_the_samples_cost(solved):
     assert np.all((r.nodes["thrust"] >= -1e-8) & (r.nodes["thrust"] <= 10 + 1e-8))
 
 
-def _fly(settings, r, gains=(2.0, 1.0, 2.0)):
-    """The optimal fin and thrust on the 6-DOF plant, with a small feedback along the optimum."""
-    kt, kz, kq = gains
-    nodes = r.nodes
-    plant = build.make_plant(settings)
-    dist = build.make_disturbance(settings)
-    state = plant.reset(build.make_initial(settings))
-    heading = HeadingPd()
-    ts, errs = 0.01, []
-    for k in range(round(settings["duration"] / ts)):
-        t = k * ts
-        z, th, q = (np.interp(t, nodes["t"], nodes[n]) for n in ("z", "theta", "q"))
-        meas = Measurement.from_state(state)
-        errs.append(meas.depth - z)
-        ds = np.interp(t + ts / 2, nodes["t"], nodes["delta_s"])
-        ds += kt * (meas.theta - th) - kz * (meas.depth - z) + kq * (meas.q - q)
-        thrust = nodes["thrust"][min(int(t / OPTIONS.interval), len(nodes["thrust"]) - 1)]
-        dr = heading.step(meas, Reference(depth=0.0)).delta_r
-        state = plant.advance_sampled(ts, Command(delta_s=ds, delta_r=dr, thrust=thrust), dist.at, t)
-    return np.max(np.abs(errs))
+def _fly(settings, r):
+    return fly_optimum(settings, r, OPTIONS.interval)
 
 
 def test_the_optimum_is_achieved_on_the_6dof_plant_without_the_propeller_roll_torque():

@@ -10,40 +10,19 @@ import numpy as np
 import pytest
 
 from auv_env import bound, vplane
-from auv_env.contracts import Command, Disturbance, Measurement, Reference
-from auv_env.scenario import build
 from auv_env.scenario.load import load_scenario
-from controllers.heading_pd import HeadingPd
+from tests.bound_helpers import fly_optimum
 
 # 8 s of the regular-wave depth hold (H = 2 m, T = 6 s at 5 m), the cost window from t = 3 s
 OPTIONS = bound.BoundOptions(window_start=3.0)
-CALM = Disturbance()  # no D_out, no current: the waves are the plant's own
 
 
 def _settings(extra=()):
     return load_scenario("scenarios/waves_depth_hold.toml", ["duration=8", *extra]).settings
 
 
-def _fly(settings, r, gains=(2.0, 1.0, 2.0)):
-    """The optimal fin and thrust on the 6-DOF plant (its own sea), with a small feedback along it."""
-    kt, kz, kq = gains
-    nodes = r.nodes
-    plant = build.make_plant(settings)
-    state = plant.reset(build.make_initial(settings))
-    heading = HeadingPd()
-    ts, errs = 0.01, []
-    for k in range(round(settings["duration"] / ts)):
-        t = k * ts
-        z, th, q = (np.interp(t, nodes["t"], nodes[n]) for n in ("z", "theta", "q"))
-        meas = Measurement.from_state(state)
-        errs.append(meas.depth - z)
-        ds = np.interp(t + ts / 2, nodes["t"], nodes["delta_s"])
-        ds += kt * (meas.theta - th) - kz * (meas.depth - z) + kq * (meas.q - q)
-        thrust = nodes["thrust"][min(int(t / OPTIONS.interval), len(nodes["thrust"]) - 1)]
-        dr = heading.step(meas, Reference(depth=0.0)).delta_r
-        cmd = Command(delta_s=ds, delta_r=dr, thrust=thrust)
-        state = plant.advance_sampled(ts, cmd, lambda _t: CALM, t)
-    return float(np.max(np.abs(errs)))
+def _fly(settings, r):
+    return fly_optimum(settings, r, OPTIONS.interval)
 
 
 def test_the_wave_optimum_is_achieved_on_the_6dof_plant_with_the_same_sea():
