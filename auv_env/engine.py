@@ -49,7 +49,7 @@ from auv_env import metrics as metrics_lib
 from auv_env import outputs, sensors_batch
 from auv_env import references as ref_lib
 from auv_env.columns import hydro_columns
-from auv_env.plants.base import steps_for
+from auv_env.plants.base import steps_for, whole_steps
 from auv_env.runner import BASE_COLUMNS, RunResult, _seed_rngs
 from auv_env.scenario.sweep import RunSpec
 from auv_env.tabulate import tabulate_disturbance, tabulate_signal
@@ -198,8 +198,8 @@ def _prepare(spec: RunSpec, registry: Any = None) -> _Run | None:
         )
         period = float(objs.controller.sample_time)
         steps_for(period, float(settings["plant"]["timestep"]))
-        n = round(objs.duration / period)
-        if n < 1 or abs(n * period - objs.duration) > 1e-9 * max(1.0, objs.duration):
+        n = whole_steps(objs.duration, period)
+        if not n:
             return None
     except Exception:  # the one-run path records exactly what goes wrong
         return None

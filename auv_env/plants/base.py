@@ -106,11 +106,21 @@ class Plant(abc.ABC):
         return np.concatenate(list(parts.values())) if parts else np.empty(0)
 
 
+def whole_steps(span: float, step: float) -> int:
+    """How many ``step`` make ``span`` (to 1e-9 relative), or 0 where it is not a whole multiple.
+
+    The one rule behind every "whole multiple" check: a duration of control periods, a control
+    period of physics steps.
+    """
+    n = round(span / step)
+    return int(n) if n >= 1 and abs(n * step - span) <= 1e-9 * max(1.0, span) else 0
+
+
 def steps_for(duration: float, timestep: float) -> int:
     """Number of physics steps in ``duration``; refuses a non-integer multiple of ``timestep``."""
-    n = round(duration / timestep)
-    if n < 1 or abs(n * timestep - duration) > 1e-9 * max(1.0, duration):
+    n = whole_steps(duration, timestep)
+    if not n:
         raise ValueError(
             f"duration {duration!r} s is not a whole multiple of the physics timestep {timestep!r} s"
         )
-    return int(n)
+    return n

@@ -16,6 +16,7 @@ import tomllib
 from collections.abc import Iterable, Mapping
 from typing import Any
 
+from auv_env.plants.base import whole_steps
 from auv_env.scenario import schema
 from auv_env.scenario.errors import Problem, ScenarioError
 from auv_env.scenario.fields import Field, FieldError, Table, describe_type, format_value
@@ -391,8 +392,7 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
             problems.add("controller", f"controller: {e}")
             return
         period, duration = controller.sample_time, settings["duration"]
-        n = round(duration / period)
-        if n < 1 or abs(n * period - duration) > 1e-9 * max(1.0, duration):
+        if not whole_steps(duration, period):
             problems.add(
                 "duration",
                 f"duration = {format_value(duration)}: must be a whole number of control "
@@ -483,8 +483,7 @@ def _check_consistency(settings: dict[str, Any], problems: _Problems) -> None:
     for path, table in _controller_slots(settings):
         period = table.get("sample_time")
         if isinstance(period, float) and period > 0:
-            n = round(period / dt)
-            if n < 1 or abs(n * dt - period) > 1e-9 * max(1.0, period):
+            if not whole_steps(period, dt):
                 problems.add(
                     f"{path}.sample_time",
                     f"{path}.sample_time = {format_value(period)}: must be a "

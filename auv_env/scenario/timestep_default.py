@@ -15,14 +15,10 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
+from auv_env.plants.base import whole_steps
+
 #: the physics steps [s] a default is chosen from, longest first (those up to the kind's default)
 LADDER = (0.01, 0.005, 0.002, 0.001)
-
-
-def divides(dt: float, period: float) -> bool:
-    """Whether ``period`` is a whole multiple of ``dt`` (the scenario check's tolerance)."""
-    n = round(period / dt)
-    return n >= 1 and abs(n * dt - period) <= 1e-9 * max(1.0, period)
 
 
 def default_timestep(kind_default: float, sample_times: Iterable[float]) -> float:
@@ -37,7 +33,7 @@ def default_timestep(kind_default: float, sample_times: Iterable[float]) -> floa
     """
     periods = [float(p) for p in sample_times if isinstance(p, float | int) and p > 0]
     for dt in (kind_default, *(s for s in LADDER if s < kind_default)):
-        if all(divides(dt, p) for p in periods):
+        if all(whole_steps(p, dt) for p in periods):
             return dt
     return kind_default
 
