@@ -175,11 +175,16 @@ def test_scheduler_addresses(scenario, tmp_path, silent_port):
         ),
         ("plant.overrides.B=-1", "plant.overrides.B = -1.0: must be >= 0 [N] (the buoyancy)"),
         (
+            "plant.overrides.g=0",
+            "plant.overrides.g = 0.0: must be > 0 [m/s^2] (gravity: the Froude-Krylov mass B / g, "
+            "wave dispersion)",
+        ),
+        (
             "plant.overrides.N_vdot=5",
             "plant.overrides.N_vdot = 5.0: must equal Y_rdot = 1.93 (M_A is symmetric)",
         ),
     ],
-    ids=["terms", "r_B", "thrust_max", "W", "B", "symmetry"],
+    ids=["terms", "r_B", "thrust_max", "W", "B", "g", "symmetry"],
 )
 def test_plugin_settings_and_impossible_coefficients_on_both_plants(
     scenario, tmp_path, plant, setting, message

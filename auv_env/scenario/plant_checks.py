@@ -153,6 +153,7 @@ def check_overrides(
                 coef[key] = value
     for key, ok, why in (
         ("W", coef["W"] > 0, "must be > 0 [N] (the weight; a vehicle has positive mass)"),
+        ("g", coef["g"] > 0, "must be > 0 [m/s^2] (gravity: the Froude-Krylov mass B / g, wave dispersion)"),
         ("B", coef["B"] >= 0, "must be >= 0 [N] (the buoyancy)"),
         (
             "thrust_max",
