@@ -23,9 +23,10 @@ def test_shipped_scenario_by_name():
 
 def test_run_prints_status_verdict_units_and_where_to_look(tmp_path):
     res = invoke("run", "paper_case1", "--out", str(tmp_path), "--set", "duration=12", "--quiet")
-    folder = res.output.strip()
+    folder = res.stdout.strip()
     res = invoke("run", "paper_case1", "--out", str(tmp_path), "--set", "duration=12")
-    line, results, look = res.output.splitlines()[-3:]
+    # stdout only: stderr may carry log lines of other tests' background threads (Dask) under xdist
+    line, results, look = res.stdout.splitlines()[-3:]
     assert line.startswith("ok  paper_case1-") and "  verdict=controlled  " in line
     assert " m  max_depth_error=" in line and "max_abs_delta_s=36.21 rad" in line
     assert "chattering_index=" in line and " rad/s" in line

@@ -43,7 +43,7 @@ def test_links_exist():
 def test_quick_start_commands_match_ci():
     readme = (ROOT / "README.md").read_text()
     ci = (ROOT / ".ci" / "run").read_text()
-    test_cmd = 'python3 -m pip install ".[test]" && python3 -m pytest'
+    test_cmd = 'python3 -m pip install ".[test]" && python3 -m pytest -n auto'
     assert test_cmd in readme and test_cmd in ci
     assert "python3 -m pip install . && auv run scenarios/paper_case1.toml" in readme
 
