@@ -124,6 +124,9 @@ typedef struct {
   mjtNum r_B[3];
   mjtNum Ma[6][6];   // body-frame added-mass matrix (positive definite), about the origin
   mjtNum lastM[21];  // values this plugin last left in d->M (idempotency check)
+  // the terms of T' Ma T that are not identically zero (see am_terms), per lower-triangle entry
+  int am_n[21];
+  unsigned char am_kl[21][9];  // 3 k + l, in the order of the full double sum
   int haveLast;
   mjtNum parts[NPART][6];
   mjtNum applied[3];
@@ -351,6 +354,24 @@ static int parse_sea(const mjModel* m, int instance, Hydro* h) {
   return 0;
 }
 
+// the terms of each lower-triangle entry of T' Ma T (add_added_mass) that are not identically
+// zero: Ma[3 bi + k][3 bj + l] != 0, and k = i in the lower blocks (bi = 1), l = j in the right
+// ones (bj = 1), where the other factor is 0
+static void am_terms(Hydro* h) {
+  int e = 0;
+  for (int I = 0; I < 6; I++) {
+    const int bi = I / 3, i = I % 3;
+    for (int J = 0; J <= I; J++, e++) {
+      const int bj = J / 3, j = J % 3;
+      h->am_n[e] = 0;
+      for (int k = 0; k < 3; k++)
+        for (int l = 0; l < 3; l++)
+          if (h->Ma[3 * bi + k][3 * bj + l] != 0 && (bi == 0 || k == i) && (bj == 0 || l == j))
+            h->am_kl[e][h->am_n[e]++] = (unsigned char)(3 * k + l);
+    }
+  }
+}
+
 static int hydro_configure(const mjModel* m, int instance, Hydro* h) {
   for (int k = 0; k < NCOEF; k++) {
     const char* s = mj_getPluginConfig(m, instance, kCoefNames[k]);
@@ -406,6 +427,7 @@ static int hydro_configure(const mjModel* m, int instance, Hydro* h) {
   h->Ma[4][4] = -c[C_M_qdot];
   h->Ma[5][1] = -c[C_N_vdot];
   h->Ma[5][5] = -c[C_N_rdot];
+  am_terms(h);
   return 0;
 }
 
@@ -755,33 +777,26 @@ static void add_added_mass(const mjModel* m, mjData* d, Hydro* h, const mjtNum R
         }
     if (same) return;
   }
-  mjtNum A[6][6];
-  // blocks in body frame: Ma = [[A11 A12] [A21 A22]]; generalized: [[R A11 R', R A12], [A21 R', A22]]
-  mjtNum Rm[3][3];
-  for (int i = 0; i < 3; i++)
-    for (int j = 0; j < 3; j++) Rm[i][j] = R[3 * i + j];
-  for (int bi = 0; bi < 2; bi++) {
-    for (int bj = 0; bj < 2; bj++) {
-      for (int i = 0; i < 3; i++) {
-        for (int j = 0; j < 3; j++) {
-          mjtNum s = 0;
-          for (int k = 0; k < 3; k++) {
-            for (int l = 0; l < 3; l++) {
-              mjtNum left = bi == 0 ? Rm[i][k] : (i == k);
-              mjtNum right = bj == 0 ? Rm[j][l] : (j == l);
-              s += left * (f * h->Ma[3 * bi + k][3 * bj + l]) * right;
-            }
-          }
-          A[3 * bi + i][3 * bj + j] = s;
-        }
+  // entry (I, J) of the generalized added mass, I >= J, with I = 3 bi + i and J = 3 bj + j in the
+  // blocks [[R A11 R', R A12], [A21 R', A22]]: the sum over k, l of left (f Ma[3 bi + k][3 bj + l])
+  // right, left = R[i][k] (bi = 0) or 1 (bi = 1, k = i), right = R[j][l] (bj = 0) or 1 (l = j);
+  // only its terms that are not identically zero (am_terms), in the same order: the same number
+  // bit for bit (a zero term adds +-0 to a sum that starts at +0 and so is never -0)
+  int e = 0;
+  for (int I = 0; I < 6; I++) {
+    const int bi = I / 3, i = I % 3;
+    for (int J = 0; J <= I; J++, e++) {
+      const int bj = J / 3, j = J % 3;
+      mjtNum s = 0;
+      for (int t = 0; t < h->am_n[e]; t++) {
+        const int k = h->am_kl[e][t] / 3, l = h->am_kl[e][t] % 3;
+        mjtNum x = f * h->Ma[3 * bi + k][3 * bj + l];
+        if (bi == 0) x = R[3 * i + k] * x;
+        if (bj == 0) x = x * R[3 * j + l];
+        s += x;
       }
-    }
-  }
-  int k = 0;
-  for (int i = 0; i < 6; i++) {
-    for (int j = 0; j <= i; j++, k++) {
-      d->M[h->Madr[i][j]] += A[i][j];
-      h->lastM[k] = d->M[h->Madr[i][j]];
+      d->M[h->Madr[I][J]] += s;
+      h->lastM[e] = d->M[h->Madr[I][J]];
     }
   }
   h->haveLast = 1;
