@@ -9,7 +9,9 @@
 //   sensor:  publishes the parts of the body-frame force [X Y Z K M N] and the applied actuator
 //            values, computed by the same code that applies them.
 //
-// Coefficients come from the instance's <config> in the MJCF; every key is required.
+// Coefficients come from the instance's <config> in the MJCF; every key is required except
+// fin_site and prop_site (the sites of the fins' and propeller's wet fraction, by default the
+// stern-plane and thrust actuators' sites: a model whose actuators act on the joint names them).
 // Runtime inputs: d->ctrl of the three actuators named in the config (commands);
 // d->userdata[0..2] (if the model has nuserdata >= 3): water current in NED [m/s];
 // d->userdata[3..8] (if nuserdata >= 9): an external disturbance wrench in the body frame
@@ -66,9 +68,14 @@ static const char* kCoefNames[NCOEF] = {COEF_LIST(AS_STRING)};
 #undef AS_STRING
 
 // keys that are not plain numbers
-enum { K_R_B = 0, K_TERMS, K_ACT_STERN, K_ACT_RUDDER, K_ACT_THRUST, K_SURFACE, K_WAVES, NOTHER };
+enum {
+  K_R_B = 0, K_TERMS, K_ACT_STERN, K_ACT_RUDDER, K_ACT_THRUST, K_SURFACE, K_WAVES,
+  K_FIN_SITE, K_PROP_SITE,  // optional (see wet_site)
+  NOTHER
+};
 static const char* kOtherNames[NOTHER] = {"r_B", "terms", "stern_actuator", "rudder_actuator",
-                                          "thrust_actuator", "surface", "waves"};
+                                          "thrust_actuator", "surface", "waves", "fin_site",
+                                          "prop_site"};
 
 // coefficients that may be "inf"
 static int allows_inf(int c) {
@@ -118,15 +125,21 @@ typedef struct {
   int Madr[6][6];    // index into d->M of the lower-triangle entry (i >= j)
   int sensor;        // sensor id of the plugin sensor, -1 if none
   int act[3];        // actuator ids: stern plane, rudder, thrust
+  // sites whose hull station gives the wet fraction of the fins and of the propeller: the optional
+  // keys fin_site and prop_site, else the stern-plane and thrust actuators' sites (-1: none, the
+  // actuator does not act on a site)
+  int wet_site[2];
   int enabled[NPART];
   int servo;         // 1 if fin lag or rate limit is active
   mjtNum c[NCOEF];
   mjtNum r_B[3];
   mjtNum Ma[6][6];   // body-frame added-mass matrix (positive definite), about the origin
   mjtNum lastM[21];  // values this plugin last left in d->M (idempotency check)
-  // the terms of T' Ma T that are not identically zero (see am_terms), per lower-triangle entry
-  int am_n[21];
-  unsigned char am_kl[21][9];  // 3 k + l, in the order of the full double sum
+  // the terms of T' Ma T that are not identically zero (see am_terms): those of lower-triangle
+  // entry e are am_ma[t], am_left[t], am_right[t] for t in [am_first[e], am_first[e + 1])
+  int am_first[22];
+  mjtNum am_ma[21 * 9];              // Ma[3 bi + k][3 bj + l]
+  int am_left[21 * 9], am_right[21 * 9];  // R[i][k], R[j][l] as indices into R (-1: the factor 1)
   int haveLast;
   mjtNum parts[NPART][6];
   mjtNum applied[3];
@@ -355,21 +368,28 @@ static int parse_sea(const mjModel* m, int instance, Hydro* h) {
 }
 
 // the terms of each lower-triangle entry of T' Ma T (add_added_mass) that are not identically
-// zero: Ma[3 bi + k][3 bj + l] != 0, and k = i in the lower blocks (bi = 1), l = j in the right
-// ones (bj = 1), where the other factor is 0
+// zero, in the order of the double sum over k, l: Ma[3 bi + k][3 bj + l] != 0, and k = i in the
+// lower blocks (bi = 1), l = j in the right ones (bj = 1), where the other terms' factor is 0
 static void am_terms(Hydro* h) {
-  int e = 0;
-  for (int I = 0; I < 6; I++) {
+  int n = 0;
+  for (int I = 0, e = 0; I < 6; I++) {
     const int bi = I / 3, i = I % 3;
     for (int J = 0; J <= I; J++, e++) {
       const int bj = J / 3, j = J % 3;
-      h->am_n[e] = 0;
-      for (int k = 0; k < 3; k++)
-        for (int l = 0; l < 3; l++)
-          if (h->Ma[3 * bi + k][3 * bj + l] != 0 && (bi == 0 || k == i) && (bj == 0 || l == j))
-            h->am_kl[e][h->am_n[e]++] = (unsigned char)(3 * k + l);
+      h->am_first[e] = n;
+      for (int k = 0; k < 3; k++) {
+        for (int l = 0; l < 3; l++) {
+          const mjtNum ma = h->Ma[3 * bi + k][3 * bj + l];
+          if (ma == 0 || (bi == 1 && k != i) || (bj == 1 && l != j)) continue;
+          h->am_ma[n] = ma;
+          h->am_left[n] = bi == 0 ? 3 * i + k : -1;
+          h->am_right[n] = bj == 0 ? 3 * j + l : -1;
+          n++;
+        }
+      }
     }
   }
+  h->am_first[21] = n;
 }
 
 static int hydro_configure(const mjModel* m, int instance, Hydro* h) {
@@ -403,6 +423,20 @@ static int hydro_configure(const mjModel* m, int instance, Hydro* h) {
   if (find_actuator(m, instance, kOtherNames[K_ACT_STERN], &h->act[0])) return -1;
   if (find_actuator(m, instance, kOtherNames[K_ACT_RUDDER], &h->act[1])) return -1;
   if (find_actuator(m, instance, kOtherNames[K_ACT_THRUST], &h->act[2])) return -1;
+  for (int k = 0; k < 2; k++) {
+    const int act = h->act[k == 0 ? 0 : 2];
+    h->wet_site[k] = m->actuator_trntype[act] == mjTRN_SITE ? m->actuator_trnid[2 * act] : -1;
+    const char* key = kOtherNames[k == 0 ? K_FIN_SITE : K_PROP_SITE];
+    const char* name = mj_getPluginConfig(m, instance, key);
+    if (name && *name) {
+      h->wet_site[k] = mj_name2id(m, mjOBJ_SITE, name);
+      if (h->wet_site[k] < 0) {
+        mju_warning("%s: config key '%s' names site '%s', which the model does not have",
+                    PLUGIN_NAME, key, name);
+        return -1;
+      }
+    }
+  }
 
   // range checks
   if (!(h->c[C_fin_limit] > 0)) return config_error("fin_limit", mj_getPluginConfig(m, instance, "fin_limit"), "a positive angle [rad] or inf");
@@ -740,11 +774,10 @@ static mjtNum sea_state(const mjModel* m, const mjData* d, Hydro* h, const mjtNu
     if (ti > top) top = ti;
   }
   e[E_TOP] = top;
-  // fins and propeller: the wet fraction of the hull section at their actuator site's station
+  // fins and propeller: the wet fraction of the hull section at their site's station (wet_site)
   for (int k = 0; k < 2; k++) {
-    const int act = h->act[k == 0 ? 0 : 2];
-    if (m->actuator_trntype[act] != mjTRN_SITE) continue;
-    const mjtNum* sp = d->site_xpos + 3 * m->actuator_trnid[2 * act];
+    if (h->wet_site[k] < 0) continue;
+    const mjtNum* sp = d->site_xpos + 3 * h->wet_site[k];
     const mjtNum x = ax[0] * (sp[0] - pos[0]) + ax[1] * (sp[1] - pos[1]) + ax[2] * (sp[2] - pos[2]);
     const mjtNum px = pos[0] + x * ax[0], py = pos[1] + x * ax[1], pz = pos[2] + x * ax[2];
     const mjtNum eta = h->nwave ? wave_at(h, t, px, -py, 0, NULL, NULL) : 0;
@@ -780,19 +813,16 @@ static void add_added_mass(const mjModel* m, mjData* d, Hydro* h, const mjtNum R
   // entry (I, J) of the generalized added mass, I >= J, with I = 3 bi + i and J = 3 bj + j in the
   // blocks [[R A11 R', R A12], [A21 R', A22]]: the sum over k, l of left (f Ma[3 bi + k][3 bj + l])
   // right, left = R[i][k] (bi = 0) or 1 (bi = 1, k = i), right = R[j][l] (bj = 0) or 1 (l = j);
-  // only its terms that are not identically zero (am_terms), in the same order: the same number
-  // bit for bit (a zero term adds +-0 to a sum that starts at +0 and so is never -0)
-  int e = 0;
-  for (int I = 0; I < 6; I++) {
-    const int bi = I / 3, i = I % 3;
+  // only its terms that are not identically zero (am_terms), in the same order and with the same
+  // operations: the same number bit for bit (a zero term adds +-0 to a sum that starts at +0 and so
+  // is never -0; a factor 1 multiplies exactly)
+  for (int I = 0, e = 0; I < 6; I++) {
     for (int J = 0; J <= I; J++, e++) {
-      const int bj = J / 3, j = J % 3;
       mjtNum s = 0;
-      for (int t = 0; t < h->am_n[e]; t++) {
-        const int k = h->am_kl[e][t] / 3, l = h->am_kl[e][t] % 3;
-        mjtNum x = f * h->Ma[3 * bi + k][3 * bj + l];
-        if (bi == 0) x = R[3 * i + k] * x;
-        if (bj == 0) x = x * R[3 * j + l];
+      for (int t = h->am_first[e]; t < h->am_first[e + 1]; t++) {
+        mjtNum x = f * h->am_ma[t];
+        if (h->am_left[t] >= 0) x = R[h->am_left[t]] * x;
+        if (h->am_right[t] >= 0) x = x * R[h->am_right[t]];
         s += x;
       }
       d->M[h->Madr[I][J]] += s;
