@@ -948,6 +948,29 @@ static void hydro_advance(const mjModel* m, mjData* d, int instance) {
   }
 }
 
+// ---------------------------------------------------------------------------------------------
+// the batch engine's end-of-period state read (auv_env/plants/batched.py, MujocoBatch.advance), in C:
+// for each of n runs, the state vector of run i (nvec numbers of mjtState spec) set on d, mj_forward,
+// then its free joint's qacc (6 from dof qacc_adr), the rotation matrix of body `body` (9) and nsens
+// numbers of sensordata from sens_adr copied to row i of the outputs. The same MuJoCo calls in the
+// same order as the Python loop it replaces, so the same numbers bit for bit. Returns the number of
+// rows read (n), or -1 on a bad argument. Exported for ctypes; not part of the plugin interface.
+int auv_forward_rows(const mjModel* m, mjData* d, int n, const mjtNum* state, int spec, int nvec,
+                     int qacc_adr, int body, int sens_adr, int nsens, mjtNum* qacc, mjtNum* xmat,
+                     mjtNum* sens) {
+  if (!m || !d || n < 0 || nvec != mj_stateSize(m, (unsigned int)spec)) return -1;
+  if (qacc_adr < 0 || qacc_adr + 6 > m->nv || body < 0 || body >= m->nbody) return -1;
+  if (sens_adr < 0 || nsens < 0 || sens_adr + nsens > m->nsensordata) return -1;
+  for (int i = 0; i < n; i++) {
+    mj_setState(m, d, state + (size_t)i * nvec, (unsigned int)spec);
+    mj_forward(m, d);
+    memcpy(qacc + 6 * (size_t)i, d->qacc + qacc_adr, 6 * sizeof(mjtNum));
+    memcpy(xmat + 9 * (size_t)i, d->xmat + 9 * body, 9 * sizeof(mjtNum));
+    memcpy(sens + (size_t)nsens * i, d->sensordata + sens_adr, nsens * sizeof(mjtNum));
+  }
+  return n;
+}
+
 mjPLUGIN_LIB_INIT(remus_hydro) {
   for (int k = 0; k < NCOEF; k++) kAttributes[k] = kCoefNames[k];
   for (int k = 0; k < NOTHER; k++) kAttributes[NCOEF + k] = kOtherNames[k];

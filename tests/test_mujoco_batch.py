@@ -108,8 +108,9 @@ def test_the_stepping_model_folds_the_visual_bodies_and_keeps_the_state_layout()
     assert m.nbody == 2 and p.model.nbody == 7  # world and hull; the fins and propeller folded in
     assert mujoco.mj_stateSize(m, full) == mujoco.mj_stateSize(p.model, full)
     assert list(m.sensor_type) == [mujoco.mjtSensor.mjSENS_PLUGIN]  # the plugin's only (issue 15)
-    # with the free surface the actuators keep their sites (the fins' and propeller's wet fraction)
-    assert list(m.actuator_trntype) == [mujoco.mjtTrn.mjTRN_SITE] * 3
+    # the actuators transmit to the free joint (no site Jacobian per stage); with the free surface
+    # the plugin is told the sites of the fins' and propeller's wet fraction by name
+    assert list(m.actuator_trntype) == [mujoco.mjtTrn.mjTRN_JOINT] * 3
     deep = physics_model(Mujoco6DOF(scene=False, timestep=DT, surface=False))
     assert list(deep.actuator_trntype) == [mujoco.mjtTrn.mjTRN_JOINT] * 3
 

@@ -60,6 +60,7 @@ have no batched form (the reduced plant, whose step is a few microseconds of Pyt
 from __future__ import annotations
 
 import copy
+import ctypes
 import dataclasses
 import math
 import time
@@ -69,7 +70,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from auv_env import environment, frames
+from auv_env import _plugin, environment, frames
 from auv_env import model as model_lib
 from auv_env import physics as physics_lib
 from auv_env.contracts import Command, Disturbance, InitialState
@@ -159,6 +160,13 @@ def _turned(e) -> bool:  # noqa: ANN001
     return any(getattr(e, k, None) is not None for k in ("quat", "axisangle", "euler", "xyaxes", "zaxis"))
 
 
+#: what :func:`physics_model` cuts (all by default; :func:`_physics_model` takes a subset, for
+#: ``benchmarks/step_cost.py``'s breakdown): ``fold`` the visual bodies, ``sensors`` all but the
+#: plugin's, ``joint`` the actuators' site transmission, ``sites`` and ``geoms`` nothing refers to,
+#: ``flags`` MuJoCo's stages that cannot act on the vehicle (constraints, actuation)
+CUTS = ("fold", "sensors", "joint", "sites", "geoms", "flags")
+
+
 def physics_model(plant: Mujoco6DOF) -> mujoco.MjModel:
     """The plant's model with only what its physics needs, for stepping (the same numbers).
 
@@ -166,26 +174,75 @@ def physics_model(plant: Mujoco6DOF) -> mujoco.MjModel:
     the vehicle body (their sites kept where they were: no mass, no joint, nothing to integrate),
     and of MuJoCo's sensors only the plugin's is kept (it copies the parts the plugin computed for
     its force anyway; the others, an IMU or a depth sensor, are the sensor layer's, read on the
-    one-run path). Without a free surface (``surface = "off"``) the command actuators (gain 0:
-    the plugin reads their ``ctrl``) transmit to the free joint rather than to sites (no site
-    Jacobian per stage); with a surface they keep their sites, whose depth gives the plugin the
-    wet fraction of the fins and the propeller (``env.fin_wet``, ``env.prop_wet``). The state
-    vector (time, qpos, qvel, act, plugin state) and the control vector are those of the plant's
-    model; the state, the accelerations, the body's rotation and the plugin sensor's block after
-    ``mj_forward`` are those of the plant's model bit for bit (tested), so the batch steps this
-    model and takes its end-of-period state read (:class:`MujocoBatch`) from it too.
+    one-run path). The command actuators (gain 0: the plugin reads their ``ctrl``) transmit to the
+    free joint rather than to sites (no site Jacobian per stage); with a free surface the plugin is
+    told the sites of the stern planes and the propeller by name (its ``fin_site`` and
+    ``prop_site`` keys: their depth gives the wet fraction of the fins and the propeller,
+    ``env.fin_wet``, ``env.prop_wet``). Sites and geoms that nothing reads are dropped (the geoms
+    only where MuJoCo's contacts are off and the body's inertia does not come from them), and so
+    are the stages of MuJoCo that cannot act on the vehicle, by its disable flags: the constraint
+    solver (no contact, equality, limit or friction loss) and the actuation (zero gain and bias,
+    no dynamics: the force is 0 whatever the control). The
+    state vector (time, qpos, qvel, act, plugin state) and the control vector are those of the
+    plant's model; the state, the accelerations, the body's rotation and the plugin sensor's block
+    after ``mj_forward`` are those of the plant's model bit for bit (tested), so the batch steps
+    this model and takes its end-of-period state read (:class:`MujocoBatch`) from it too.
     """
+    return _physics_model(plant, CUTS)
+
+
+def _physics_model(plant: Mujoco6DOF, cuts: Sequence[str]) -> mujoco.MjModel:
+    """:func:`physics_model` with only the ``cuts`` named (a subset of :data:`CUTS`)."""
     m = plant.model
     root = copy.deepcopy(plant.mjcf_root)
     main = root.find("body", plant.physics.vehicle.body)
-    to_joint = plant.vehicle.params.strings.get("surface", "on") == "off"
+    surface = plant.vehicle.params.strings.get("surface", "on") != "off"
+    config = model_lib.plugin_config(root)
     by_site: dict[str, list] = {}
+    if "joint" in cuts:
+        # the sites the plugin reads (the stern-plane and thrust actuators'), named in its config
+        acts = {a.name: a for a in root.actuator.all_children()}
+        for key, site_key in (("stern_actuator", "fin_site"), ("thrust_actuator", "prop_site")):
+            act = acts.get(config[key].value) if key in config else None
+            if surface and site_key not in config and act is not None and act.site is not None:
+                root.extension.plugin[0].instance[0].add("config", key=site_key, value=act.site.name)
     for act in root.actuator.all_children():
-        if to_joint:
+        if "joint" in cuts or not surface:
             act.site = None
             act.joint = main.freejoint
         elif act.site is not None:
             by_site.setdefault(act.site.name, []).append(act)
+    if "fold" in cuts:
+        _fold(m, main, by_site)
+    plugin_sensors = [e for e in root.sensor.all_children() if e.tag == "plugin"]
+    if "sensors" in cuts:
+        for e in root.sensor.all_children():
+            if e.tag != "plugin":
+                e.remove()
+    if "sites" in cuts and "sensors" in cuts:
+        used = {c.value for k, c in model_lib.plugin_config(root).items() if k in ("fin_site", "prop_site")}
+        used |= {a.site.name for a in root.actuator.all_children() if a.site is not None}
+        for body in (main, *main.find_all("body")):
+            for site in list(body.site):
+                if site.name not in used:
+                    site.remove()
+    contacts = not (m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT))
+    if "geoms" in cuts and not contacts:
+        for body in (main, *main.find_all("body")):
+            for geom in list(body.geom):
+                geom.remove()
+    model = model_lib.compile_model(root)
+    if "geoms" in cuts and not contacts and not _same_inertia(model, m, plant.physics.vehicle.body):
+        return _physics_model(plant, [c for c in cuts if c != "geoms"])  # the inertia came from geoms
+    if not plugin_sensors:
+        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    if "flags" in cuts:
+        model.opt.disableflags |= _idle_stages(model)
+    return model
+
+
+def _fold(m: mujoco.MjModel, main, by_site: dict[str, list]) -> None:  # noqa: ANN001
+    """Folds the bare welded, massless, non-colliding child bodies of ``main`` into it (their sites kept)."""
     for child in list(main.body):
         b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, child.name)
         geoms = range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b])
@@ -204,14 +261,42 @@ def physics_model(plant: Mujoco6DOF) -> mujoco.MjModel:
             site = main.add("site", name=name, pos=pos)
             for act in by_site.get(name, ()):
                 act.site = site
-    plugin_sensors = [e for e in root.sensor.all_children() if e.tag == "plugin"]
-    for e in root.sensor.all_children():
-        if e.tag != "plugin":
-            e.remove()
-    model = model_lib.compile_model(root)
-    if not plugin_sensors:
-        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-    return model
+
+
+def _same_inertia(a: mujoco.MjModel, b: mujoco.MjModel, body: str) -> bool:
+    """Whether the vehicle body has the same mass, inertia and inertial frame in both models."""
+    i = mujoco.mj_name2id(a, mujoco.mjtObj.mjOBJ_BODY, body)
+    j = mujoco.mj_name2id(b, mujoco.mjtObj.mjOBJ_BODY, body)
+    fields = ("mass", "subtreemass", "inertia", "ipos", "iquat", "pos", "quat")
+    return all(np.array_equal(getattr(a, f"body_{f}")[i], getattr(b, f"body_{f}")[j]) for f in fields)
+
+
+def _idle_stages(m: mujoco.MjModel) -> int:
+    """The disable flags of MuJoCo's stages that cannot act on ``m``'s vehicle (see :func:`physics_model`)."""
+    D = mujoco.mjtDisableBit
+    out = 0
+    no_constraint = (
+        bool(m.opt.disableflags & int(D.mjDSBL_CONTACT))
+        and m.neq == 0
+        and not m.jnt_limited.any()
+        and not (m.ntendon and (m.tendon_limited.any() or m.tendon_frictionloss.any()))
+        and not m.dof_frictionloss.any()
+        and m.nflex == 0
+    )
+    if no_constraint:
+        out |= int(D.mjDSBL_CONSTRAINT)
+    idle_actuators = (
+        m.nu > 0
+        and m.na == 0
+        and not m.actuator_gainprm.any()
+        and not m.actuator_biasprm.any()
+        and (m.actuator_dyntype == mujoco.mjtDyn.mjDYN_NONE).all()
+        and (m.actuator_plugin < 0).all()
+    )
+    if idle_actuators:
+        out |= int(D.mjDSBL_ACTUATION)
+    # not mjDSBL_SPRING with mjDSBL_DAMPER: both off, MuJoCo skips mj_passive's plugins too
+    return out
 
 
 def _sensors_off(m: mujoco.MjModel) -> mujoco.MjModel:
@@ -231,6 +316,31 @@ def _component_offsets(m: mujoco.MjModel, spec: int) -> dict[int, tuple[int, int
             start += size
         bit <<= 1
     return out
+
+
+_P = ctypes.c_void_p
+_I = ctypes.c_int
+
+
+def _forward_rows() -> Callable | None:
+    """The plugin library's ``auv_forward_rows`` (the end-of-period state read's loop in C), or None.
+
+    None where the loaded library has no such function (an older build named by
+    ``AUV_PLUGIN_LIBRARY``, as the benchmarks' baselines load): the read then loops in Python, with
+    the same calls and the same numbers.
+    """
+    try:
+        fn = ctypes.CDLL(str(_plugin.load_plugin())).auv_forward_rows
+    except (AttributeError, OSError):
+        return None
+    fn.argtypes = [_P, _P, _I, _P, _I, _I, _I, _I, _I, _I, _P, _P, _P]
+    fn.restype = _I
+    return fn
+
+
+def _offset(view: np.ndarray, base: np.ndarray, size: int) -> int:
+    """Index of the live ``view``'s first element in ``base``, in units of ``size`` numbers."""
+    return (view.ctypes.data - base.ctypes.data) // (base.itemsize * size)
 
 
 class MujocoBatch:
@@ -324,6 +434,12 @@ class MujocoBatch:
         self._fwd = [
             (fm, d, self._views(d) if fm is p.model else physics_lib.state_read_views(fm, d, p.vehicle))
             for p, fm, d in zip(self._models, self._fwd_models, self._scratch)
+        ]
+        #: the end-of-period read's loop in C (None: in Python) and, per model, where its views lie
+        self._c_read = _forward_rows()
+        self._c_at = [
+            (_offset(a, d.qacc, 1), _offset(b, d.xmat, 9), _offset(c, d.sensordata, 1))
+            for _, d, (a, b, c) in self._fwd
         ]
         self._phys = np.zeros((self.n, self._nstate))
         self._last_ctrl = np.zeros((self.n, self._nctrl))
@@ -517,6 +633,9 @@ class MujocoBatch:
                     qacc[r], xmat[r], sens[r] = self._views(d)
                     floor[r] = self._floor_contact(g, d)
                 continue
+            if self._c_read is not None:  # the same calls as below, in C
+                self._read_rows_c(g, rows, vecs, qacc, xmat, sens)
+                continue
             for r in rows:  # the state and the period's last command, then the state read
                 set_state(m, d, vecs[r], _FORWARD)
                 forward(m, d)
@@ -530,6 +649,34 @@ class MujocoBatch:
         for i in idx[(speed > MAX_SPEED) | (rate > MAX_RATE)]:
             self._fail(int(i), f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)")
         return self.state
+
+    def _read_rows_c(
+        self,
+        g: int,
+        rows: Sequence[int],
+        vecs: np.ndarray,
+        qacc: np.ndarray,
+        xmat: np.ndarray,
+        sens: np.ndarray,
+    ) -> None:
+        """The end-of-period read of ``rows`` (model ``g``) by the plugin library's ``auv_forward_rows``."""
+        m, d, _ = self._fwd[g]
+        whole = isinstance(rows, range) and len(rows) == len(vecs)
+        sub = vecs if whole else np.ascontiguousarray(vecs[list(rows)])
+        n = len(sub)
+        out = (qacc, xmat, sens)
+        if not whole:
+            out = (np.empty((n, 6)), np.empty((n, 9)), np.empty((n, self._nsens)))
+        qa, body, sa = self._c_at[g]
+        got = self._c_read(
+            m._address, d._address, n, sub.ctypes.data, _FORWARD, sub.shape[1], qa, body, sa,
+            self._nsens, out[0].ctypes.data, out[1].ctypes.data, out[2].ctypes.data,
+        )  # fmt: skip
+        if got != n:
+            raise RuntimeError(f"auv_forward_rows refused its arguments (returned {got})")
+        if not whole:
+            rows = list(rows)
+            qacc[rows], xmat[rows], sens[rows] = out
 
     def _step_own(
         self,
