@@ -329,6 +329,8 @@ def _forward_rows() -> Callable | None:
     ``AUV_PLUGIN_LIBRARY``, as the benchmarks' baselines load): the read then loops in Python, with
     the same calls and the same numbers.
     """
+    if not hasattr(mujoco.MjModel, "_address"):  # the bindings' raw pointers (mujoco 4.0)
+        return None
     try:
         fn = ctypes.CDLL(str(_plugin.load_plugin())).auv_forward_rows
     except (AttributeError, OSError):
