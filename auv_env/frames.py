@@ -158,15 +158,26 @@ def state_row(
         w, x, y, z): NED position [m], ZYX Euler angles [rad], SNAME body velocities [m/s, rad/s],
         their derivatives, the NED velocity [m/s] and the body-to-NED quaternion (w >= 0).
     """
+    # _body_motion, _euler and _asin_clipped written out (the same operations in the same order):
+    # this runs once per control period, where Python's call costs count
     x, y, z, qw, qx, qy, qz = qpos[0:7]
     vx, vy, vz, p, q, r = qvel
     ax, ay, az, pd, qd, rd = qacc
-    u, v, w, ud, vd, wd = _body_motion(xmat, vx, vy, vz, p, q, r, ax, ay, az)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat
+    u = r00 * vx + r10 * vy + r20 * vz
+    v = r01 * vx + r11 * vy + r21 * vz
+    w = r02 * vx + r12 * vy + r22 * vz
+    ud = r00 * ax + r10 * ay + r20 * az - (q * w - r * v)
+    vd = r01 * ax + r11 * ay + r21 * az - (r * u - p * w)
+    wd = r02 * ax + r12 * ay + r22 * az - (p * v - q * u)
     # NED quaternion = (0 1 0 0) * q_mj, see quat_mj_to_ned
     nw, nx, ny, nz = -qx, qw, -qz, qy
     if nw < 0:
         nw, nx, ny, nz = -nw, -nx, -ny, -nz
-    phi, theta, psi = _euler(nw, nx, ny, nz, math.atan2, _asin_clipped)
+    atan2 = math.atan2
+    phi = atan2(2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
+    theta = math.asin(max(-1.0, min(1.0, 2 * (nw * ny - nz * nx))))
+    psi = atan2(2 * (nw * nz + nx * ny), 1 - 2 * (ny * ny + nz * nz))
     return (
         float(time), x, -y, -z, phi, theta, psi, u, v, w, p, q, r,
         ud, vd, wd, pd, qd, rd, vx, -vy, -vz, nw, nx, ny, nz,

@@ -35,6 +35,7 @@ from auv_env.sensors import Sensing
 
 #: the columns of the state (x ... r) and of the applied command (delta_s, delta_r, thrust)
 from controllers.base import Controller
+from controllers.composite import fast_step_of
 
 #: the columns of the state (x ... r) and of the applied command (delta_s, delta_r, thrust)
 STATE_AND_APPLIED = (*STATE_NAMES, *CHANNELS)
@@ -350,6 +351,8 @@ def _fast_loop(
 
     plant.reset(initial)
     row = plant.row()
+    if sensing.ideal:  # nothing reads MuJoCo's own sensors: step what the physics needs
+        plant.fast_stepping()
     controller.reset()
     nbase = len(BASE_COLUMNS)
     base_rows: list[tuple[float, ...]] = []
@@ -357,7 +360,7 @@ def _fast_loop(
     sig_rows: list[list[float]] = []
     hydro_names, hydro_log, env_of, env_names, _ = _extra_logs(plant, n, log_hydro)
     phys = plant.physics
-    env_view = phys.sensor["environment"]
+    env_view = plant.environment_view()
     env_raw = np.full((n, len(env_view)), np.nan) if env_names else None
     floor = np.zeros(n, dtype=bool)
     has_floor = phys.floor_geom >= 0
@@ -384,25 +387,44 @@ def _fast_loop(
     progress_every = max(1, n // 200)
     ideal = sensing.ideal
     advance = plant.advance_table
+    fast_step = fast_step_of(controller)  # the shipped controllers' tuple step, or None
+    new_object = object.__new__
+    append_base, append_sig = base_rows.append, sig_rows.append
     for k in range(n):
         t = k * period
-        meas = Measurement(row[0], row[3], row[21], *row[4:13])  # the true state
+        # the true state and the references as contract objects, built without their dataclass
+        # __init__ (the same attributes in the same order: equal objects; a frozen dataclass's
+        # __init__ costs more than the rest of the period's bookkeeping)
+        meas = new_object(Measurement)
+        m = meas.__dict__
+        m["t"], m["depth"], m["depth_rate"] = row[0], row[3], row[21]
+        m["phi"], m["theta"], m["psi"], m["u"], m["v"], m["w"], m["p"], m["q"], m["r"] = row[4:13]
         if not ideal:
             meas = sensing.measure(plant, meas)
         zr, hr, sr = zr_t[k], hr_t[k], sr_t[k]
-        ref = Reference(zr[0], zr[1], zr[2], zr[3], hr[0], hr[1], sr[0])
+        ref = new_object(Reference)
+        m = ref.__dict__
+        m["depth"], m["depth_dot"], m["depth_ddot"], m["depth_dddot"] = zr
+        m["heading"], m["heading_dot"], m["speed"] = hr[0], hr[1], sr[0]
         try:
-            cmd = controller.step(meas, ref)
-            sigs = controller.signals()
+            if fast_step is not None:
+                c = fast_step(meas, ref)
+                vals = controller._sig  # type: ignore[attr-defined]
+                if sig_names is None:
+                    sig_names = list(controller.signals())
+            else:
+                cmd = controller.step(meas, ref)
+                sigs = controller.signals()
+                c = (cmd.delta_s, cmd.delta_r, cmd.thrust)
         except Exception as exc:  # e.g. OverflowError, ValueError('math domain error'): this run fails
             status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
             break
-        if sig_names is None:
-            sig_names = list(sigs)
-        vals = list(sigs.values())
-        if len(vals) != len(sig_names) or list(sigs) != sig_names:  # other keys: by name
-            vals = [sigs.get(name, nan) for name in sig_names]
-        c = (cmd.delta_s, cmd.delta_r, cmd.thrust)
+        if fast_step is None:
+            if sig_names is None:
+                sig_names = list(sigs)
+            vals = list(sigs.values())
+            if len(vals) != len(sig_names) or list(sigs) != sig_names:  # other keys: by name
+                vals = [sigs.get(name, nan) for name in sig_names]
         if log_hydro:
             hydro_log[k] = plant.hydro_parts_vector()
         if env_raw is not None:
@@ -410,6 +432,7 @@ def _fast_loop(
             if has_floor:
                 floor[k] = plant.floor_contact()
         if not (isfinite(c[0]) and isfinite(c[1]) and isfinite(c[2])):
+            cmd = Command(*c) if fast_step is not None else cmd
             status, error, failed_at = (
                 "failed",
                 f"non-finite command {cmd} from {type(controller).__name__}",
@@ -424,20 +447,21 @@ def _fast_loop(
         except Exception as exc:  # anything else the plant raises ends this run only
             status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
             break
-        a = applied.tolist()
-        base_rows.append((t, *row[1:19], row[21], a[0], a[1], a[2], *c, zr[0], hr[0], sr[0], *dist_rows[k]))
-        sig_rows.append(vals)
+        a0, a1, a2 = applied.tolist()
+        append_base((t, *row[1:19], row[21], a0, a1, a2, *c, zr[0], hr[0], sr[0], *dist_rows[k]))
+        append_sig(vals)
         row = new
         done = k + 1
-        if progress is not None and done % progress_every == 0:
-            try:
-                progress(done * period, duration)
-            except Exception as exc:  # e.g. the run's wall-clock limit: it fails, keeping its rows
-                status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", done * period
-                break
-        if observer is not None and done % progress_every == 0:
-            observer(_rows(logs_of(observed, done), 0, done - observed))
-            observed = done
+        if done % progress_every == 0:
+            if progress is not None:
+                try:
+                    progress(done * period, duration)
+                except Exception as exc:  # e.g. the run's wall-clock limit: it fails, keeping its rows
+                    status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", done * period
+                    break
+            if observer is not None:
+                observer(_rows(logs_of(observed, done), 0, done - observed))
+                observed = done
     plant.show_fins()
     if observer is not None and done > observed:
         observer(_rows(logs_of(observed, done), 0, done - observed))

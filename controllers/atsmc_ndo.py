@@ -77,13 +77,10 @@ from controllers.base import (
     ControllerSettings,
     Measurement,
     Reference,
-    clip,
     require,
     require_choice,
     require_finite,
     require_limit,
-    sig,
-    sign,
 )
 
 SIGNALS = (
@@ -325,6 +322,15 @@ class AtsmcNdo(Controller):
         self._filters = tuple(
             _CommandFilter(self._g.filter_omega, self._g.filter_zeta, settings.sample_time) for _ in range(2)
         )
+        # the step's constants as plain tuples (unpacked once per step)
+        g, mdl = self._g, self.model
+        self._gt = (
+            g.U_c, g.h1, g.h2, g.h3, g.k1, g.k2, g.eps1, g.eps2, g.m1, g.m2, g.r1, g.r2, g.L_W,
+            g.K_sigma, g.L_weight, g.K_Omega1,
+        )  # fmt: skip
+        self._gflags = (g.adaptive_w, g.analytic, g.model_depth_rate, g.delta_max, g.eps1 + g.K_Omega1)
+        self._mt = (mdl.M1, mdl.M2, mdl.M3, mdl.M4, mdl.M5, mdl.I_eff)
+        self._ts = settings.sample_time
 
     @staticmethod
     def _gains(s: ControllerSettings) -> _Gains:
@@ -343,77 +349,79 @@ class AtsmcNdo(Controller):
         self._w_sigma = 0.0
         for f in self._filters:
             f.reset()
-        self._signals: dict[str, float] = {}
+        self._sig: tuple[float, ...] = ()  # the latest step's signals, in SIGNALS order
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
         """The stern-plane command [rad] of eq. (19) for this sample; advances the internal states."""
-        g, mdl, ts = self._g, self.model, self.sample_time
-        uc = g.U_c
+        return Command(*self._fast_step(meas, ref))
+
+    def _fast_step(self, meas: Measurement, ref: Reference) -> tuple[float, float, float]:
+        """:meth:`step`'s channels as a tuple (delta_s, delta_r, thrust); the runner's fast path.
+
+        Plain floats and local names (the gains unpacked from one tuple, ``sig`` and ``sign``
+        written out): this runs once per control period, where Python's call and attribute costs
+        dominate; the arithmetic is the same, operation by operation.
+        """
+        uc, h1, h2, h3, k1, k2, eps1, eps2, m1, m2, r1, r2, L_W, K_sigma, L_weight, K_Omega1 = self._gt
+        adaptive_w, analytic, model_depth_rate, delta_max, eps1_k = self._gflags
+        M1, M2, M3, M4, M5, I_eff = self._mt
+        ts = self._ts
         z, th, q = meas.depth, meas.theta, meas.q
         sin_t, cos_t = math.sin(th), math.cos(th)
-        h_x = g.h1 * z + g.h2 * th + g.h3 * q
-        if self._f is None:
-            self._f = -h_x
+        h_x = h1 * z + h2 * th + h3 * q
+        f = self._f
+        if f is None:
+            f = self._f = -h_x
+        d1_hat, omega1, sig_int, psi_hat = self._d1_hat, self._omega1, self._sig_int, self._psi_hat
         # surfaces and virtual controls, eqs. (9)-(16)
-        z_dot = -uc * sin_t if g.model_depth_rate else meas.depth_rate
-        s1 = z - ref.depth
-        s1_dot = z_dot - ref.depth_dot
-        alpha1 = (g.k1 * s1 + self._d1_hat + g.K_Omega1 * self._omega1 - ref.depth_dot) / uc
-        if g.analytic:
-            alpha1_dot = (g.k1 * s1_dot + (g.eps1 + g.K_Omega1) * s1 - ref.depth_ddot) / uc
+        z_dot = -uc * sin_t if model_depth_rate else meas.depth_rate
+        zd, zd1 = ref.depth, ref.depth_dot
+        s1 = z - zd
+        s1_dot = z_dot - zd1
+        alpha1 = (k1 * s1 + d1_hat + K_Omega1 * omega1 - zd1) / uc
+        if analytic:
+            alpha1_dot = (k1 * s1_dot + eps1_k * s1 - ref.depth_ddot) / uc
         else:
             alpha1_dot = self._filters[0].rate(alpha1)
         s2 = th - alpha1
-        alpha2 = -g.k2 * s2 + alpha1_dot + uc * s1
-        if g.analytic:
+        alpha2 = -k2 * s2 + alpha1_dot + uc * s1
+        if analytic:
             s1_ddot = -uc * cos_t * q - ref.depth_ddot
-            alpha1_ddot = (g.k1 * s1_ddot + (g.eps1 + g.K_Omega1) * s1_dot - ref.depth_dddot) / uc
-            alpha2_dot = -g.k2 * (q - alpha1_dot) + alpha1_ddot + uc * s1_dot
+            alpha1_ddot = (k1 * s1_ddot + eps1_k * s1_dot - ref.depth_dddot) / uc
+            alpha2_dot = -k2 * (q - alpha1_dot) + alpha1_ddot + uc * s1_dot
         else:
             alpha2_dot = self._filters[1].rate(alpha2)
         s3 = q - alpha2
-        # terminal surface (17), weighted switching gain, control law (19)
-        sigma = s3 + self._sig_int
-        reach = g.m1 * sig(s3, g.r1) + g.m2 * sig(s3, g.r2)
-        w_sigma = self._w_sigma if g.adaptive_w else 1.0
-        d2_hat = self._f + h_x
-        g3 = mdl.M1 * q + mdl.M2 * sin_t + mdl.M4 * abs(q) * q + mdl.M5 * cos_t
-        delta_unsat = (
-            -(g3 + self._psi_hat + d2_hat - alpha2_dot + reach + g.L_weight * abs(w_sigma) * sign(sigma))
-            / mdl.M3
-        )
-        delta = clip(delta_unsat, g.delta_max)
-        self._signals = {
-            "S1": s1,
-            "S2": s2,
-            "S3": s3,
-            "sigma": sigma,
-            "W_sigma": w_sigma,
-            "D1_hat": self._d1_hat,
-            "D2_hat": d2_hat,
-            "D_out_hat": d2_hat * mdl.I_eff,
-            "Psi_hat": self._psi_hat,
-            "Omega_1": self._omega1,
-            "alpha_1": alpha1,
-            "alpha_2": alpha2,
-            "alpha_1_dot": alpha1_dot,
-            "alpha_2_dot": alpha2_dot,
-            "delta_s_unsat": delta_unsat,
-        }
+        # terminal surface (17), weighted switching gain, control law (19); sig^r(x) = |x|^r sign(x)
+        sigma = s3 + sig_int
+        sign_s3 = float((s3 > 0) - (s3 < 0))
+        abs_s3 = abs(s3)
+        reach = m1 * (abs_s3**r1 * sign_s3) + m2 * (abs_s3**r2 * sign_s3)
+        w_sigma = self._w_sigma if adaptive_w else 1.0
+        d2_hat = f + h_x
+        g3 = M1 * q + M2 * sin_t + M4 * abs(q) * q + M5 * cos_t
+        sign_sigma = float((sigma > 0) - (sigma < 0))
+        switch = L_weight * abs(w_sigma) * sign_sigma
+        delta_unsat = -(g3 + psi_hat + d2_hat - alpha2_dot + reach + switch) / M3
+        delta = min(max(delta_unsat, -delta_max), delta_max)
+        self._sig = (
+            s1, s2, s3, sigma, w_sigma, d1_hat, d2_hat, d2_hat * I_eff, psi_hat, omega1,
+            alpha1, alpha2, alpha1_dot, alpha2_dot, delta_unsat,
+        )  # fmt: skip
         # advance the internal states one forward-Euler step of length ts
-        f_dot = -(g.h1 * (-uc * sin_t) + g.h2 * q + g.h3 * (g3 + mdl.M3 * delta + d2_hat))
-        self._f += ts * f_dot
-        self._d1_hat += ts * g.eps1 * s1
-        self._omega1 += ts * s1
-        self._sig_int += ts * reach
-        self._psi_hat += ts * g.eps2 * sigma
-        if g.adaptive_w:
-            self._w_sigma += ts * (g.L_W * self._w_sigma + g.K_sigma * sigma)
-        return Command(delta_s=delta, delta_r=0.0, thrust=self._thrust)
+        f_dot = -(h1 * (-uc * sin_t) + h2 * q + h3 * (g3 + M3 * delta + d2_hat))
+        self._f = f + ts * f_dot
+        self._d1_hat = d1_hat + ts * eps1 * s1
+        self._omega1 = omega1 + ts * s1
+        self._sig_int = sig_int + ts * reach
+        self._psi_hat = psi_hat + ts * eps2 * sigma
+        if adaptive_w:
+            self._w_sigma += ts * (L_W * self._w_sigma + K_sigma * sigma)
+        return (delta, 0.0, self._thrust)
 
     def signals(self) -> dict[str, float]:
         """The internal signals of the last sample, by name (see :data:`SIGNALS`)."""
-        return dict(self._signals)
+        return dict(zip(SIGNALS, self._sig))
 
 
 class AtsmcNdoBatch(batched.BatchController):

@@ -10,7 +10,7 @@ last output is held in between. Signals are named ``<role>.<signal>`` (``depth.S
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -21,6 +21,29 @@ from controllers import batched
 from controllers.base import Controller, ControllerSettings
 
 _ROLES = (("depth", "delta_s"), ("heading", "delta_r"), ("speed", "thrust"))
+
+
+FastStep = Callable[[Measurement, Reference], tuple[float, float, float]]
+
+
+def fast_step_of(controller: Controller) -> FastStep | None:
+    """The controller's fast step, where it has one that is its ``step`` and ``signals`` (else None).
+
+    The fast step (``_fast_step(meas, ref)``, the runner's per-period path) returns ``step``'s
+    command as a tuple (delta_s [rad], delta_r [rad], thrust [N]) and leaves the step's signals as a
+    tuple ``controller._sig``, in the order of the names of ``signals()`` (the same names at every
+    step); ``step`` and ``signals`` are built on it. The shipped ``atsmc_ndo`` (and ``smc``),
+    ``heading_pd`` and ``speed_pi`` have one, and a composite of such children. A subclass that
+    overrides ``step`` or ``signals`` (below the class that defines the fast step) has none: it
+    runs through its own ``step``, as any third-party controller does.
+    """
+    cls = type(controller)
+    owner = next((c for c in cls.__mro__ if "_fast_step" in vars(c)), None)
+    if owner is None or cls.step is not owner.step or cls.signals is not owner.signals:
+        return None
+    if isinstance(controller, Composite) and controller._fast_plan is None:
+        return None
+    return controller._fast_step  # type: ignore[attr-defined]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,6 +102,15 @@ class Composite(Controller):
             vehicle = next(iter(self.children.values())).vehicle
         self._fixed = vehicle.nominal_command()
         self._plan = [(role, child, self._every[role]) for role, child in self.children.items()]
+        # the fast path (:func:`fast_step_of`) where every child has one: (channel index, child,
+        # every, its fast step) per child
+        fast = [(child, fast_step_of(child)) for child in self.children.values()]
+        self._fast_plan: tuple[tuple[int, Controller, int, FastStep], ...] | None = None
+        if all(f is not None for _, f in fast):
+            index = {role: i for i, (role, _) in enumerate(_ROLES)}
+            self._fast_plan = tuple(
+                (index[role], child, self._every[role], f) for role, (child, f) in zip(self.children, fast)
+            )
         super().__init__(CompositeSettings(sample_time=base), vehicle=vehicle)
 
     @classmethod
@@ -100,6 +132,8 @@ class Composite(Controller):
             child.reset()
         self._k = 0
         self._last: dict[str, Command] = {}
+        self._out = [self._fixed.delta_s, self._fixed.delta_r, self._fixed.thrust]  # the fast step's
+        self._sig: tuple[float, ...] = ()
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
         """Steps each child whose sample has come; their channels (fins [rad], thrust [N]) in one command."""
@@ -117,6 +151,21 @@ class Composite(Controller):
     def signals(self) -> dict[str, float]:
         """The children's signals of their latest steps, named ``<role>.<signal>``."""
         return {f"{role}.{k}": v for role, child in self.children.items() for k, v in child.signals().items()}
+
+    def _fast_step(self, meas: Measurement, ref: Reference) -> tuple[float, float, float]:
+        """:meth:`step` on the children's fast steps (:func:`fast_step_of`), as a tuple.
+
+        The signals go to ``self._sig``: the children's, in :meth:`signals`' order (a slower
+        child's held from its latest step, as :meth:`signals` gives them).
+        """
+        k, out, sig = self._k, self._out, ()
+        for i, child, every, fast in self._fast_plan:  # type: ignore[union-attr]
+            if k % every == 0:
+                out[i] = fast(meas, ref)[i]
+            sig += child._sig  # type: ignore[attr-defined]
+        self._k = k + 1
+        self._sig = sig
+        return (out[0], out[1], out[2])
 
 
 class CompositeBatch(batched.BatchController):

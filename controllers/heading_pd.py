@@ -28,6 +28,9 @@ from controllers.base import (
     wrap_angle,
 )
 
+#: the signals of a step, in order
+SIGNALS = ("e_psi", "delta_r_unsat")
+
 
 @dataclasses.dataclass(frozen=True)
 class HeadingPdSettings(ControllerSettings):
@@ -68,21 +71,25 @@ class HeadingPd(Controller):
 
     def reset(self) -> None:
         """Forgets the latest signals (the controller has no other state)."""
-        self._signals: dict[str, float] = {}
+        self._sig: tuple[float, ...] = ()  # the latest step's (e_psi, delta_r_unsat)
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
         """The rudder command [rad] for this sample (stern plane 0, nominal thrust)."""
+        return Command(*self._fast_step(meas, ref))
+
+    def _fast_step(self, meas: Measurement, ref: Reference) -> tuple[float, float, float]:
+        """:meth:`step`'s channels as a tuple (delta_s, delta_r, thrust); the runner's fast path."""
         s = self.settings
         assert isinstance(s, HeadingPdSettings)
         e = wrap_angle(ref.heading - meas.psi)
         raw = -(s.kp * e + s.kd * (ref.heading_dot - meas.r))
         delta = clip(raw, s.delta_max)
-        self._signals = {"e_psi": e, "delta_r_unsat": raw}
-        return Command(delta_s=0.0, delta_r=delta, thrust=self._thrust)
+        self._sig = (e, raw)
+        return (0.0, delta, self._thrust)
 
     def signals(self) -> dict[str, float]:
         """The last sample's heading error ``e_psi`` and unlimited rudder ``delta_r_unsat`` [rad]."""
-        return dict(self._signals)
+        return dict(zip(SIGNALS, self._sig))
 
 
 class HeadingPdBatch(batched.BatchController):

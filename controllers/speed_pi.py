@@ -22,6 +22,9 @@ from auv_env.vehicle import load_vehicle_params
 from controllers import batched
 from controllers.base import Controller, ControllerSettings, require, require_finite
 
+#: the signals of a step, in order
+SIGNALS = ("e_u", "thrust_ff", "int_u", "thrust_unsat")
+
 
 def _thrust_min() -> float:
     return load_vehicle_params().coef["thrust_min"]
@@ -79,25 +82,31 @@ class SpeedPi(Controller):
     def reset(self) -> None:
         """Zeroes the integrator."""
         self._int = 0.0
-        self._signals: dict[str, float] = {}
+        self._sig: tuple[float, ...] = ()  # the latest step's signals, in SIGNALS order
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
         """The thrust command [N] for this sample (fins 0); advances the integrator."""
+        return Command(*self._fast_step(meas, ref))
+
+    def _fast_step(self, meas: Measurement, ref: Reference) -> tuple[float, float, float]:
+        """:meth:`step`'s channels as a tuple (delta_s, delta_r, thrust); the runner's fast path."""
         s = self.settings
         assert isinstance(s, SpeedPiSettings)
-        u_d = s.U_c if ref.speed is None or not math.isfinite(ref.speed) else ref.speed
+        speed = ref.speed
+        u_d = s.U_c if speed is None or not math.isfinite(speed) else speed
         e = u_d - meas.u
         ff = -self._x_uu * u_d * abs(u_d) if s.feedforward else 0.0
-        raw = ff + s.kp * e + s.ki * self._int
+        integral = self._int
+        raw = ff + s.kp * e + s.ki * integral
         thrust = min(max(raw, s.thrust_min), s.thrust_max)
-        self._signals = {"e_u": e, "thrust_ff": ff, "int_u": self._int, "thrust_unsat": raw}
+        self._sig = (e, ff, integral, raw)
         if raw == thrust or e * (raw - thrust) < 0:
-            self._int += self.sample_time * e
-        return Command(delta_s=0.0, delta_r=0.0, thrust=thrust)
+            self._int = integral + self.sample_time * e
+        return (0.0, 0.0, thrust)
 
     def signals(self) -> dict[str, float]:
         """The last sample's speed error [m/s], integrator [m], feedforward and unlimited thrust [N]."""
-        return dict(self._signals)
+        return dict(zip(SIGNALS, self._sig))
 
 
 class SpeedPiBatch(batched.BatchController):

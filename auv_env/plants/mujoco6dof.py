@@ -6,6 +6,7 @@ MuJoCo's frames are those of :mod:`auv_env.frames`.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Mapping
 
@@ -15,6 +16,7 @@ from dm_control import mjcf
 
 from auv_env import environment, frames
 from auv_env import model as model_lib
+from auv_env import physics as physics_lib
 from auv_env.physics import VehiclePhysics
 from auv_env.plants.base import (
     Command,
@@ -126,23 +128,41 @@ class Mujoco6DOF(Plant):
         # the same actuators as a slice where they are consecutive (a slice assignment is cheaper)
         if list(self._act) == list(range(lo, lo + len(self._act))):
             self._act = slice(lo, lo + len(self._act))
-        self._parts_flat = phys.sensor["parts"]
-        self._parts = self._parts_flat.reshape(-1, 6)
-        self._applied = phys.sensor["applied"]
-        self._wave_force = phys.sensor["wave_force"]
-        self._env = phys.sensor["environment"]
         self._weight, self._buoyancy = phys.weight, phys.buoyancy
         self._floor_geom = phys.floor_geom
         self.waves = waves
         self._has_waves = phys.has_waves
         self._state: PlantState | None = None
         self._row: tuple[float, ...] = ()
-        self._warnings = [(self.data.warning[kind], what) for kind, what in _BAD]  # live views
-        # live views of the arrays a state read takes (an MjData attribute costs a view per access)
-        d = self.data
-        self._ctrl, self._ud = d.ctrl, d.userdata
-        self._views = (d.qpos, d.qvel[0:6], d.qacc[0:6], d.xmat[self._body])
+        #: the stepping model (:meth:`fast_stepping`): built on first use; False where it cannot be
+        self._stepper: _Stepper | None | bool = None
+        self._fast = False
+        self._use(self.model, self.model, self.data, self._body, phys.sensor_block)
         self.reset()
+
+    def _use(
+        self, step_model: mujoco.MjModel, fwd_model: mujoco.MjModel, d: mujoco.MjData, body: int, block: slice
+    ) -> None:
+        """Points the hot paths at a model pair and its data (the plant's own, or the stepping model's).
+
+        ``step_model`` is what ``mj_step`` advances, ``fwd_model`` what the end-of-period
+        ``mj_forward`` evaluates (the same model, or the stepping model with its plugin sensor on);
+        ``body`` is the vehicle body's id and ``block`` the plugin sensor's block in ``d``.
+        """
+        self._m_step, self._m_fwd, self._d = step_model, fwd_model, d
+        sensor = {
+            name: d.sensordata[block][physics_lib.sensor_slice(name)] for name in physics_lib.SENSOR_LAYOUT
+        }
+        self._parts_flat = sensor["parts"]
+        self._parts = self._parts_flat.reshape(-1, 6)
+        self._applied = sensor["applied"]
+        self._wave_force = sensor["wave_force"]
+        self._env = sensor["environment"]
+        self._warnings = [(d.warning[kind], what) for kind, what in _BAD]  # live views
+        self._wnum, self._bad = d.warning.number, tuple(int(kind) for kind, _ in _BAD)  # a live view
+        # live views of the arrays a state read takes (an MjData attribute costs a view per access)
+        self._ctrl, self._ud = d.ctrl, d.userdata
+        self._views = (d.qpos, d.qvel[0:6], d.qacc[0:6], d.xmat[body])
 
     # ---------------------------------------------------------------------------------------
     @property
@@ -154,8 +174,9 @@ class Mujoco6DOF(Plant):
         """Resets MuJoCo's data to ``initial`` (paper frames; None: the vehicle's trim state) at t = 0.
 
         The actuators hold the vehicle's nominal command (fins at zero, the nominal thrust); no
-        disturbance.
+        disturbance. Ends :meth:`fast_stepping`.
         """
+        self._leave_fast(sync=False)
         self.physics.reset(initial)
         self._row = self._read_row()
         self._state = None
@@ -165,6 +186,7 @@ class Mujoco6DOF(Plant):
         self, duration: float, command: Command, disturbance: Disturbance = Disturbance()
     ) -> PlantState:
         """Steps MuJoCo ``duration`` [s] holding ``command`` and ``disturbance`` (:meth:`Plant.advance`)."""
+        self._leave_fast()
         n, t0, before = self._start_advance(duration, command)
         self._set_disturbance(disturbance)
         mujoco.mj_step(self.model, self.data, n)
@@ -176,9 +198,9 @@ class Mujoco6DOF(Plant):
         return (n, *self._start_row((command.delta_s, command.delta_r, command.thrust)))
 
     def _start_row(self, cmd: tuple[float, float, float]) -> tuple[float, tuple[float, ...]]:
-        d = self.data
-        t0, before = d.time, self._row
-        if not all(math.isfinite(c) for c in cmd):
+        t0, before = self._d.time, self._row
+        isfinite = math.isfinite
+        if not (isfinite(cmd[0]) and isfinite(cmd[1]) and isfinite(cmd[2])):
             raise PlantDivergedError(f"non-finite command {Command(*cmd)}", t0, np.array(before[1:13]))
         self._ctrl[self._act] = cmd
         return t0, before
@@ -188,7 +210,7 @@ class Mujoco6DOF(Plant):
         return self.state
 
     def _finish_row(self, t0: float, before: tuple[float, ...], show_fins: bool = True) -> tuple[float, ...]:
-        m, d = self.model, self.data
+        m, d = self._m_fwd, self._d
         for warning, what in self._warnings:
             if warning.number > 0:
                 # MuJoCo has reset the data: report the period that failed and the state it began with
@@ -200,7 +222,7 @@ class Mujoco6DOF(Plant):
         mujoco.mj_forward(m, d)
         row = self._read_row()
         self._check_row(d, row)
-        if show_fins:
+        if show_fins and not self._fast:
             self._update_fins()
         self._row = row
         self._state = None
@@ -227,21 +249,98 @@ class Mujoco6DOF(Plant):
         Returns:
             The state row of :meth:`row`.
         """
-        t0, before = self._start_row(command)
-        m, d = self.model, self.data
-        ud, rows = self._ud, userdata
+        # one frame for the whole period (this runs once per control period): _start_row, the
+        # steps, _finish_row with its state read and check, written out
+        d = self._d
+        t0, before = d.time, self._row
+        isfinite = math.isfinite
+        if not (isfinite(command[0]) and isfinite(command[1]) and isfinite(command[2])):
+            raise PlantDivergedError(f"non-finite command {Command(*command)}", t0, np.array(before[1:13]))
+        self._ctrl[self._act] = command
+        m, ud = self._m_step, self._ud
         if uniform:
-            ud[:] = rows[0]
-            mujoco.mj_step(m, d, len(rows))
+            ud[:] = userdata[0]
+            mujoco.mj_step(m, d, len(userdata))
         else:
-            for row in rows:
+            for row in userdata:
                 ud[:] = row
                 mujoco.mj_step(m, d)
-        return self._finish_row(t0, before, show_fins)
+        w, (b0, b1, b2) = self._wnum, self._bad
+        if w[b0] or w[b1] or w[b2]:
+            self._finish_row(t0, before)  # raises, naming what MuJoCo found
+        mujoco.mj_forward(self._m_fwd, d)
+        qpos, qvel, qacc, xmat = self._views
+        qp, qv = qpos.tolist(), qvel.tolist()
+        row = frames.state_row(d.time, qp, qv, qacc.tolist(), xmat.tolist())
+        vx, vy, vz, p, q, r = qv
+        speed = max(abs(vx), abs(vy), abs(vz))
+        rate = max(abs(p), abs(q), abs(r))
+        finite = isfinite(speed) and isfinite(rate) and isfinite(sum(qp))
+        if not finite or speed > MAX_SPEED or rate > MAX_RATE:
+            self._qpos_list, self._qvel_list = qp, qv
+            self._check_row(d, row)  # raises
+        if show_fins and not self._fast:
+            self._update_fins()
+        self._row = row
+        self._state = None
+        return row
 
     def show_fins(self) -> None:
         """Turns the visual fin bodies to the applied angles (after :meth:`advance_table` without it)."""
+        self._leave_fast()
         self._update_fins()
+
+    def fast_stepping(self) -> bool:
+        """Makes :meth:`advance_table` step the stepping model, until :meth:`sync`.
+
+        Until the next :meth:`sync`, :meth:`reset`, :meth:`advance`, :meth:`advance_sampled` or
+        :meth:`show_fins`. The stepping model is :func:`auv_env.plants.batched.physics_model` of
+        this plant, what the batch engine steps: the visual fin and propeller bodies folded into
+        the hull, of MuJoCo's sensors only the plugin's (off while stepping, on for the
+        end-of-period ``mj_forward``), on its own ``MjData``, which starts from this plant's state.
+        The state rows, applied command, hydrodynamic parts and environment block it gives are
+        the plant model's bit for bit (``tests/test_batch_stepping.py``,
+        ``tests/test_runner_fast.py``). Meanwhile :attr:`data` keeps the state it had; :meth:`sync`
+        (or any call above) copies the stepped state back and evaluates it there (for MuJoCo's own
+        sensors, rendering, recording). The runner's loop uses it where the measurement is the
+        true state. The model is compiled on the first call and kept on the plant. A model with
+        MuJoCo's contacts on (a sea floor), or one the stepping model cannot reproduce (an edited
+        model), keeps stepping itself.
+
+        Returns:
+            Whether the stepping model is now in use.
+        """
+        if self._fast:
+            return True
+        if self._stepper is None:
+            self._stepper = _Stepper.build(self) or False
+        st = self._stepper
+        if st is False:
+            return False
+        assert isinstance(st, _Stepper)
+        st.copy_state(self.model, self.data, st.step_model, st.data)
+        mujoco.mj_forward(st.fwd_model, st.data)
+        self._use(st.step_model, st.fwd_model, st.data, st.body, st.block)
+        self._fast = True
+        return True
+
+    def sync(self) -> None:
+        """Ends :meth:`fast_stepping`: :attr:`data` takes the stepped state (``mj_forward``, fins shown)."""
+        self._leave_fast()
+
+    def _leave_fast(self, sync: bool = True) -> None:
+        if not self._fast:
+            return
+        st = self._stepper
+        assert isinstance(st, _Stepper)
+        self._fast = False
+        self._use(self.model, self.model, self.data, self._body, self.physics.sensor_block)
+        if sync:
+            st.copy_state(st.step_model, st.data, self.model, self.data)
+            for kind, _ in _BAD:  # a bad state MuJoCo found while stepping (it reset the data)
+                self.data.warning[kind].number = st.data.warning[kind].number
+            mujoco.mj_forward(self.model, self.data)
+            self._update_fins()
 
     def row(self) -> tuple[float, ...]:
         """The state as plain floats, paper frames (see :class:`PlantState`).
@@ -255,6 +354,7 @@ class Mujoco6DOF(Plant):
         self, duration: float, command: Command, disturbance_at: Callable[[float], Disturbance], t0: float
     ) -> PlantState:
         """:meth:`advance` with the disturbance sampled every physics step, in one tight loop."""
+        self._leave_fast()
         n, t_start, before = self._start_advance(duration, command)
         dt = self.timestep
         m, d = self.model, self.data
@@ -293,8 +393,18 @@ class Mujoco6DOF(Plant):
         return Command(delta_s=float(a[0]), delta_r=float(a[1]), thrust=float(a[2]))
 
     def applied_view(self) -> np.ndarray:
-        """The plugin's applied (delta_s [rad], delta_r [rad], thrust [N]) as a live view of its sensor."""
+        """The plugin's applied (delta_s [rad], delta_r [rad], thrust [N]) as a live view of its sensor.
+
+        The view of the data being stepped (:meth:`fast_stepping`'s while it is on).
+        """
         return self._applied
+
+    def environment_view(self) -> np.ndarray:
+        """The plugin's environment block (:data:`auv_env.environment.ENV_FIELDS`), a live view.
+
+        The view of the data being stepped (:meth:`fast_stepping`'s while it is on).
+        """
+        return self._env
 
     def hydro_parts(self) -> dict[str, np.ndarray]:
         """The plugin's hydrodynamic parts [X, Y, Z, K, M, N] [N, N m] at the current state, by name.
@@ -320,7 +430,7 @@ class Mujoco6DOF(Plant):
         g = self._floor_geom
         if g < 0:
             return False
-        d = self.data
+        d = self._d
         for i in range(d.ncon):
             c = d.contact[i]
             if c.geom1 == g or c.geom2 == g:
@@ -346,7 +456,7 @@ class Mujoco6DOF(Plant):
 
     def _raw(self) -> np.ndarray:
         """MuJoCo's qpos and qvel (MuJoCo frames), for states that cannot be converted."""
-        return np.concatenate([self.data.qpos, self.data.qvel])
+        return np.concatenate([self._d.qpos, self._d.qvel])
 
     def _check_row(self, d: mujoco.MjData, row: tuple[float, ...]) -> None:
         """:meth:`_check` on the floats of the state row just read."""
@@ -376,4 +486,61 @@ class Mujoco6DOF(Plant):
         qpos, qvel, qacc, xmat = self._views
         self._qpos_list = qpos = qpos.tolist()
         self._qvel_list = qvel = qvel.tolist()
-        return frames.state_row(self.data.time, qpos, qvel, qacc.tolist(), xmat.tolist())
+        return frames.state_row(self._d.time, qpos, qvel, qacc.tolist(), xmat.tolist())
+
+
+class _Stepper:
+    """The stepping model of a plant (:meth:`Mujoco6DOF.fast_stepping`): models, data, layout."""
+
+    #: the state copied between the plant's data and the stepping data (both ways)
+    SPEC = int(
+        mujoco.mjtState.mjSTATE_FULLPHYSICS
+        | mujoco.mjtState.mjSTATE_CTRL
+        | mujoco.mjtState.mjSTATE_USERDATA
+        | mujoco.mjtState.mjSTATE_WARMSTART
+    )
+
+    def __init__(self, fwd_model: mujoco.MjModel, vehicle: Vehicle):
+        self.fwd_model = fwd_model
+        self.step_model = copy.copy(fwd_model)  # mj_copyModel; MuJoCo's sensors off while stepping
+        self.step_model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        self.data = mujoco.MjData(fwd_model)
+        self.body = mujoco.mj_name2id(fwd_model, mujoco.mjtObj.mjOBJ_BODY, vehicle.body)
+        sensor = mujoco.mj_name2id(fwd_model, mujoco.mjtObj.mjOBJ_SENSOR, vehicle.parts_sensor)
+        adr = int(fwd_model.sensor_adr[sensor])
+        self.block = slice(adr, adr + physics_lib.SENSOR_SIZE)
+        self._buf = np.empty(mujoco.mj_stateSize(fwd_model, self.SPEC))
+
+    @classmethod
+    def build(cls, plant: Mujoco6DOF) -> _Stepper | None:
+        """The plant's stepping model, or None where it would not give the plant's numbers.
+
+        None for a model with MuJoCo's contacts on (the floor: kept on the plant's own model, as
+        the batch engine keeps it), one the fold fails on, or one whose state, actuators,
+        accelerations or plugin sensor would not line up with the plant's.
+        """
+        from auv_env.plants.batched import physics_model
+
+        m = plant.model
+        if not m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT):
+            return None
+        try:
+            fm = physics_model(plant)
+        except Exception:  # an edited model the fold does not know: step the plant's own
+            return None
+        v = plant.vehicle
+        same = all(mujoco.mj_stateSize(fm, spec) == mujoco.mj_stateSize(m, spec) for spec in (cls.SPEC,))
+        acts = [mujoco.mj_name2id(fm, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in v.actuators]
+        plugin = [i for i in range(fm.nsensor) if fm.sensor_type[i] == mujoco.mjtSensor.mjSENS_PLUGIN]
+        one = len(plugin) == 1 and fm.sensor_dim[plugin[0]] == physics_lib.SENSOR_SIZE
+        named = mujoco.mj_name2id(fm, mujoco.mjtObj.mjOBJ_SENSOR, v.parts_sensor) in plugin
+        if not (same and fm.nv == m.nv and one and named and acts == list(plant.physics.actuator_ids)):
+            return None
+        return cls(fm, v)
+
+    def copy_state(
+        self, m_from: mujoco.MjModel, d_from: mujoco.MjData, m_to: mujoco.MjModel, d_to: mujoco.MjData
+    ) -> None:
+        """The integration state (time, qpos, qvel, act, plugin state, warm start), ctrl and userdata."""
+        mujoco.mj_getState(m_from, d_from, self._buf, self.SPEC)
+        mujoco.mj_setState(m_to, d_to, self._buf, self.SPEC)
