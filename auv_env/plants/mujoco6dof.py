@@ -137,22 +137,21 @@ class Mujoco6DOF(Plant):
         #: the stepping model (:meth:`fast_stepping`): built on first use; False where it cannot be
         self._stepper: _Stepper | None | bool = None
         self._fast = False
-        self._use(self.model, self.model, self.data, self._body, phys.sensor_block)
+        self._use(self.model, self.model, self.data)
         self.reset()
 
-    def _use(
-        self, step_model: mujoco.MjModel, fwd_model: mujoco.MjModel, d: mujoco.MjData, body: int, block: slice
-    ) -> None:
+    def _use(self, step_model: mujoco.MjModel, fwd_model: mujoco.MjModel, d: mujoco.MjData) -> None:
         """Points the hot paths at a model pair and its data (the plant's own, or the stepping model's).
 
         ``step_model`` is what ``mj_step`` advances, ``fwd_model`` what the end-of-period
-        ``mj_forward`` evaluates (the same model, or the stepping model with its plugin sensor on);
-        ``body`` is the vehicle body's id and ``block`` the plugin sensor's block in ``d``.
+        ``mj_forward`` evaluates (the same model, or the stepping model with its plugin sensor on).
         """
         self._m_step, self._m_fwd, self._d = step_model, fwd_model, d
-        sensor = {
-            name: d.sensordata[block][physics_lib.sensor_slice(name)] for name in physics_lib.SENSOR_LAYOUT
-        }
+        if fwd_model is self.model:
+            qacc, xmat, block = self.physics.forward_views(d)
+        else:  # the adapter's names, looked up in the stepping model
+            qacc, xmat, block = physics_lib.state_read_views(fwd_model, d, self.vehicle)
+        sensor = {name: block[physics_lib.sensor_slice(name)] for name in physics_lib.SENSOR_LAYOUT}
         self._parts_flat = sensor["parts"]
         self._parts = self._parts_flat.reshape(-1, 6)
         self._applied = sensor["applied"]
@@ -162,7 +161,7 @@ class Mujoco6DOF(Plant):
         self._wnum, self._bad = d.warning.number, tuple(int(kind) for kind, _ in _BAD)  # a live view
         # live views of the arrays a state read takes (an MjData attribute costs a view per access)
         self._ctrl, self._ud = d.ctrl, d.userdata
-        self._views = (d.qpos, d.qvel[0:6], d.qacc[0:6], d.xmat[body])
+        self._views = (d.qpos, d.qvel[0:6], qacc, xmat)
 
     # ---------------------------------------------------------------------------------------
     @property
@@ -257,12 +256,12 @@ class Mujoco6DOF(Plant):
         if not (isfinite(command[0]) and isfinite(command[1]) and isfinite(command[2])):
             raise PlantDivergedError(f"non-finite command {Command(*command)}", t0, np.array(before[1:13]))
         self._ctrl[self._act] = command
-        m, ud = self._m_step, self._ud
+        m, ud, rows = self._m_step, self._ud, userdata
         if uniform:
-            ud[:] = userdata[0]
-            mujoco.mj_step(m, d, len(userdata))
+            ud[:] = rows[0]
+            mujoco.mj_step(m, d, len(rows))
         else:
-            for row in userdata:
+            for row in rows:
                 ud[:] = row
                 mujoco.mj_step(m, d)
         w, (b0, b1, b2) = self._wnum, self._bad
@@ -320,7 +319,7 @@ class Mujoco6DOF(Plant):
         assert isinstance(st, _Stepper)
         st.copy_state(self.model, self.data, st.step_model, st.data)
         mujoco.mj_forward(st.fwd_model, st.data)
-        self._use(st.step_model, st.fwd_model, st.data, st.body, st.block)
+        self._use(st.step_model, st.fwd_model, st.data)
         self._fast = True
         return True
 
@@ -334,7 +333,7 @@ class Mujoco6DOF(Plant):
         st = self._stepper
         assert isinstance(st, _Stepper)
         self._fast = False
-        self._use(self.model, self.model, self.data, self._body, self.physics.sensor_block)
+        self._use(self.model, self.model, self.data)
         if sync:
             st.copy_state(st.step_model, st.data, self.model, self.data)
             for kind, _ in _BAD:  # a bad state MuJoCo found while stepping (it reset the data)
@@ -500,15 +499,11 @@ class _Stepper:
         | mujoco.mjtState.mjSTATE_WARMSTART
     )
 
-    def __init__(self, fwd_model: mujoco.MjModel, vehicle: Vehicle):
+    def __init__(self, fwd_model: mujoco.MjModel):
         self.fwd_model = fwd_model
         self.step_model = copy.copy(fwd_model)  # mj_copyModel; MuJoCo's sensors off while stepping
         self.step_model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
         self.data = mujoco.MjData(fwd_model)
-        self.body = mujoco.mj_name2id(fwd_model, mujoco.mjtObj.mjOBJ_BODY, vehicle.body)
-        sensor = mujoco.mj_name2id(fwd_model, mujoco.mjtObj.mjOBJ_SENSOR, vehicle.parts_sensor)
-        adr = int(fwd_model.sensor_adr[sensor])
-        self.block = slice(adr, adr + physics_lib.SENSOR_SIZE)
         self._buf = np.empty(mujoco.mj_stateSize(fwd_model, self.SPEC))
 
     @classmethod
@@ -536,7 +531,7 @@ class _Stepper:
         named = mujoco.mj_name2id(fm, mujoco.mjtObj.mjOBJ_SENSOR, v.parts_sensor) in plugin
         if not (same and fm.nv == m.nv and one and named and acts == list(plant.physics.actuator_ids)):
             return None
-        return cls(fm, v)
+        return cls(fm)
 
     def copy_state(
         self, m_from: mujoco.MjModel, d_from: mujoco.MjData, m_to: mujoco.MjModel, d_to: mujoco.MjData
