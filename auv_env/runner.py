@@ -321,6 +321,22 @@ def _loop(
     return logs, status, error, failed_at, done
 
 
+def _signal_table(sig: Signal, n: int, period: float) -> list[list[float]]:
+    """:func:`auv_env.tabulate.tabulate_signal` as lists of floats (the same numbers, less numpy per row).
+
+    A :class:`~auv_env.references.Constant` (its own class, whose ``at`` ignores the time) is
+    sampled once.
+    """
+    if type(sig) is Constant:
+        r = sig.at(0.0)
+        return [[float(r.value), float(r.d1), float(r.d2), float(r.d3)]] * n
+    out = []
+    for k in range(n):
+        r = sig.at(k * period)
+        out.append([float(r.value), float(r.d1), float(r.d2), float(r.d3)])
+    return out
+
+
 def _fast_loop(
     plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, sensing,
     dist_rng, initial, log_hydro, progress, duration, observer,
@@ -341,9 +357,9 @@ def _fast_loop(
 
     dt = plant.timestep
     steps = steps_for(period, dt)
-    zr_t = tabulate.tabulate_signal(depth_ref, n, period).tolist()
-    hr_t = tabulate.tabulate_signal(heading_ref, n, period).tolist()
-    sr_t = tabulate.tabulate_signal(speed_ref, n, period).tolist()
+    zr_t = _signal_table(depth_ref, n, period)
+    hr_t = _signal_table(heading_ref, n, period)
+    sr_t = _signal_table(speed_ref, n, period)
     dist_log, dist_steps = tabulate.tabulate_disturbance(disturbance, dist_rng, n, period, dt, steps)
     ud = plant.physics.userdata_rows(dist_steps)  # the plugin's inputs by the adapter's layout
     uniform = (ud == ud[:, :1]).all(axis=(1, 2)).tolist()  # periods whose inputs do not change

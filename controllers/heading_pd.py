@@ -9,6 +9,7 @@ turning to starboard (e_psi > 0) needs a negative rudder.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import ClassVar
 
 import numpy as np
@@ -20,12 +21,10 @@ from controllers.base import (
     ControllerSettings,
     Measurement,
     Reference,
-    clip,
     require,
     require_finite,
     require_limit,
     vehicle_fin_limit,
-    wrap_angle,
 )
 
 #: the signals of a step, in order
@@ -67,7 +66,9 @@ class HeadingPd(Controller):
     channels = frozenset({"delta_r"})
 
     def _configure(self, settings: ControllerSettings) -> None:
+        assert isinstance(settings, HeadingPdSettings)
         self._thrust = self.vehicle.nominal_thrust
+        self._gains = (settings.kp, settings.kd, settings.delta_max)
 
     def reset(self) -> None:
         """Forgets the latest signals (the controller has no other state)."""
@@ -79,11 +80,11 @@ class HeadingPd(Controller):
 
     def _fast_step(self, meas: Measurement, ref: Reference) -> tuple[float, float, float]:
         """:meth:`step`'s channels as a tuple (delta_s, delta_r, thrust); the runner's fast path."""
-        s = self.settings
-        assert isinstance(s, HeadingPdSettings)
-        e = wrap_angle(ref.heading - meas.psi)
-        raw = -(s.kp * e + s.kd * (ref.heading_dot - meas.r))
-        delta = clip(raw, s.delta_max)
+        kp, kd, delta_max = self._gains
+        # wrap_angle and clip written out (the same operations): this runs once per control period
+        e = (ref.heading - meas.psi + math.pi) % (2.0 * math.pi) - math.pi
+        raw = -(kp * e + kd * (ref.heading_dot - meas.r))
+        delta = min(max(raw, -delta_max), delta_max)
         self._sig = (e, raw)
         return (0.0, delta, self._thrust)
 

@@ -77,7 +77,10 @@ class SpeedPi(Controller):
     channels = frozenset({"thrust"})
 
     def _configure(self, settings: ControllerSettings) -> None:
+        assert isinstance(settings, SpeedPiSettings)
         self._x_uu = self.vehicle.coef["X_uabsu"]
+        s = settings
+        self._gains = (s.U_c, s.kp, s.ki, s.feedforward, s.thrust_min, s.thrust_max, s.sample_time)
 
     def reset(self) -> None:
         """Zeroes the integrator."""
@@ -90,18 +93,17 @@ class SpeedPi(Controller):
 
     def _fast_step(self, meas: Measurement, ref: Reference) -> tuple[float, float, float]:
         """:meth:`step`'s channels as a tuple (delta_s, delta_r, thrust); the runner's fast path."""
-        s = self.settings
-        assert isinstance(s, SpeedPiSettings)
+        U_c, kp, ki, feedforward, thrust_min, thrust_max, ts = self._gains  # noqa: N806
         speed = ref.speed
-        u_d = s.U_c if speed is None or not math.isfinite(speed) else speed
+        u_d = U_c if speed is None or not math.isfinite(speed) else speed
         e = u_d - meas.u
-        ff = -self._x_uu * u_d * abs(u_d) if s.feedforward else 0.0
+        ff = -self._x_uu * u_d * abs(u_d) if feedforward else 0.0
         integral = self._int
-        raw = ff + s.kp * e + s.ki * integral
-        thrust = min(max(raw, s.thrust_min), s.thrust_max)
+        raw = ff + kp * e + ki * integral
+        thrust = min(max(raw, thrust_min), thrust_max)
         self._sig = (e, ff, integral, raw)
         if raw == thrust or e * (raw - thrust) < 0:
-            self._int = integral + self.sample_time * e
+            self._int = integral + ts * e
         return (0.0, 0.0, thrust)
 
     def signals(self) -> dict[str, float]:
