@@ -363,15 +363,18 @@ def _fast_loop(
     dist_log, dist_steps = tabulate.tabulate_disturbance(disturbance, dist_rng, n, period, dt, steps)
     ud = plant.physics.userdata_rows(dist_steps)  # the plugin's inputs by the adapter's layout
     uniform = (ud == ud[:, :1]).all(axis=(1, 2)).tolist()  # periods whose inputs do not change
-    dist_rows = dist_log.tolist()
 
     plant.reset(initial)
     row = plant.row()
+    nrow = len(row)
     if sensing.ideal:  # nothing reads MuJoCo's own sensors: step what the physics needs
         plant.fast_stepping()
     controller.reset()
     nbase = len(BASE_COLUMNS)
-    base_rows: list[tuple[float, ...]] = []
+    # per period: the state row at its start, the applied command at its end, the command
+    state_rows: list[tuple[float, ...]] = []
+    applied_rows: list[list[float]] = []
+    cmd_rows: list[tuple[float, float, float]] = []
     sig_names: list[str] | None = None
     sig_rows: list[list[float]] = []
     hydro_names, hydro_log, env_of, env_names, _ = _extra_logs(plant, n, log_hydro)
@@ -384,13 +387,20 @@ def _fast_loop(
 
     def logs_of(lo: int, hi: int) -> list[tuple[list[str], np.ndarray]]:
         """The log blocks of rows lo..hi-1 (:func:`_logs`' pairs)."""
-        base = np.array(base_rows[lo:hi], dtype=float).reshape(hi - lo, nbase)
+        k = hi - lo
+        base = np.empty((k, nbase))  # BASE_COLUMNS: t, state, *_dot, z_dot, applied, command, refs, dist
+        base[:, 0] = np.arange(lo, hi) * period  # k * period, as the loop's t
+        states = np.array(state_rows[lo:hi], dtype=float).reshape(k, nrow)
+        base[:, 1:19], base[:, 19] = states[:, 1:19], states[:, 21]  # x ... r_dot, z_dot
+        base[:, 20:23] = np.array(applied_rows[lo:hi], dtype=float).reshape(k, 3)
+        base[:, 23:26] = np.array(cmd_rows[lo:hi], dtype=float).reshape(k, 3)
+        base[:, 26:29] = refs[lo:hi]
+        base[:, 29:33] = dist_log[lo:hi]
         sig_log = None
         if sig_names is not None:
             sig_log = np.array(sig_rows[lo:hi], dtype=float).reshape(hi - lo, len(sig_names))
         env_log = np.empty((hi - lo, len(env_names)))
         if env_names:
-            k = hi - lo
             env_log = env_signals(env_raw[lo:hi], np.full(k, weight), np.full(k, buoyancy), floor[lo:hi])
         return _logs(base, sig_names, sig_log, hydro_names, hydro_log[lo:hi], env_names, env_log)
 
@@ -405,7 +415,9 @@ def _fast_loop(
     advance = plant.advance_table
     fast_step = fast_step_of(controller)  # the shipped controllers' tuple step, or None
     new_object = object.__new__
-    append_base, append_sig = base_rows.append, sig_rows.append
+    append_state, append_applied, append_cmd = state_rows.append, applied_rows.append, cmd_rows.append
+    append_sig = sig_rows.append
+    refs = np.array([(z[0], h[0], s[0]) for z, h, s in zip(zr_t, hr_t, sr_t)], dtype=float).reshape(n, 3)
     for k in range(n):
         t = k * period
         # the true state and the references as contract objects, built without their dataclass
@@ -463,8 +475,9 @@ def _fast_loop(
         except Exception as exc:  # anything else the plant raises ends this run only
             status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
             break
-        a0, a1, a2 = applied.tolist()
-        append_base((t, *row[1:19], row[21], a0, a1, a2, *c, zr[0], hr[0], sr[0], *dist_rows[k]))
+        append_state(row)
+        append_applied(applied.tolist())
+        append_cmd(c)
         append_sig(vals)
         row = new
         done = k + 1
