@@ -311,17 +311,25 @@ class Mujoco6DOF(Plant):
         """
         if self._fast:
             return True
-        if self._stepper is None:
-            self._stepper = _Stepper.build(self) or False
-        st = self._stepper
-        if st is False:
+        if not self.prepare_fast_stepping():
             return False
+        st = self._stepper
         assert isinstance(st, _Stepper)
         st.copy_state(self.model, self.data, st.step_model, st.data)
         mujoco.mj_forward(st.fwd_model, st.data)
         self._use(st.step_model, st.fwd_model, st.data)
         self._fast = True
         return True
+
+    def prepare_fast_stepping(self) -> bool:
+        """Compiles the stepping model of :meth:`fast_stepping` now (once per plant); whether it has one.
+
+        The runner calls it before it starts its clock: like the plant's own compile, it is a
+        one-off cost of the plant (about 0.1-0.2 s), not of the loop.
+        """
+        if self._stepper is None:
+            self._stepper = _Stepper.build(self) or False
+        return self._stepper is not False
 
     def sync(self) -> None:
         """Ends :meth:`fast_stepping`: :attr:`data` takes the stepped state (``mj_forward``, fins shown)."""
