@@ -49,6 +49,12 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     objs = build.make_run(settings)
     build_s = time.perf_counter() - t0
+    # the 6-DOF plant's stepping model (what its loop steps), compiled once per plant before the
+    # loop's clock starts (the runner does it on the plant's first run; here separately, timed)
+    prepare = getattr(objs.plant, "prepare_fast_stepping", None)
+    t0 = time.perf_counter()
+    stepping = prepare() if prepare is not None else False
+    stepping_s = time.perf_counter() - t0
 
     once = objs.run  # the closed loop alone (build.run adds the diag.* columns)
     once()  # warm-up
@@ -70,6 +76,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"status            {', '.join(sorted(status))}")
     print(f"build (once)      {build_s * 1e3:.0f} ms")
+    if stepping:
+        print(f"stepping model    {stepping_s * 1e3:.0f} ms (once per plant, before its first loop)")
     print(
         f"loop wall time    median {statistics.median(walls):.3f} s, best {min(walls):.3f} s "
         f"({args.repeats} runs)"

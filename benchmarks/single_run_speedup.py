@@ -14,10 +14,12 @@ between revisions, so a baseline model does not load with this tree's plugin. Ea
 process loads its own plugin (``AUV_PLUGIN_LIBRARY``; this tree: the installed one unless that
 variable is set). Both trees run the same scenario (recording off: ``logging.hydro = false``, no
 files; each tree reads its own copy of a shipped scenario) in fresh child processes pinned to the
-same core, alternating, ``--rounds`` times each; the loop is timed as
+same core, alternating, ``--rounds`` times each; the second run of a fresh plant is timed as
 ``RunResult.real_time_factor`` does (wall clock) and also in CPU time of the process (less
 sensitive to other load on a shared machine). Reported: the median real-time factor of each tree
-and their ratio. Goal: at least 2x on ``paper_case1_6dof_limited``.
+and their ratio, and the same for each process's first run (wall clock, with what a plant pays
+once on its first run: this tree compiles its stepping model then, see
+``Mujoco6DOF.fast_stepping``). Goal: at least 2x on ``paper_case1_6dof_limited``.
 """
 
 from __future__ import annotations
@@ -42,12 +44,14 @@ sys.path.insert(0, os.getcwd())
 from auv_env.scenario import build, load_scenario
 sc = load_scenario(SCENARIO, ["logging.hydro=false", "logging.timeseries=false", *OVERRIDES])
 o = build.make_run(sc.settings)
-o.run()  # warm-up
+w0 = time.perf_counter()
+o.run()  # warm-up; its wall time includes what a plant's first run pays once
+first = time.perf_counter() - w0
 w0, c0 = time.perf_counter(), time.process_time()
 r = o.run()
 wall, cpu = time.perf_counter() - w0, time.process_time() - c0
 print(json.dumps({"status": r.status, "wall_rtf": sc.settings["duration"] / wall,
-                  "cpu_rtf": sc.settings["duration"] / cpu}))
+                  "cpu_rtf": sc.settings["duration"] / cpu, "first_rtf": sc.settings["duration"] / first}))
 """
 
 
@@ -116,19 +120,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"scenario {args.scenario}, pinned to cpu {cpu}, load average {os.getloadavg()[0]:.2f}")
     med = {}
     for name, rs in res.items():
-        med[name] = (
-            statistics.median(r["wall_rtf"] for r in rs),
-            statistics.median(r["cpu_rtf"] for r in rs),
-        )
+        med[name] = tuple(statistics.median(r[k] for r in rs) for k in ("wall_rtf", "cpu_rtf", "first_rtf"))
         print(
             f"{name:10} ({label if name == 'baseline' else 'HEAD'}): real-time factor median "
-            f"{med[name][0]:.0f}x wall, {med[name][1]:.0f}x CPU "
-            f"({', '.join(sorted({r['status'] for r in rs}))})"
+            f"{med[name][0]:.0f}x wall, {med[name][1]:.0f}x CPU; a plant's first run {med[name][2]:.0f}x "
+            f"wall ({', '.join(sorted({r['status'] for r in rs}))})"
         )
-    print(
-        f"speed-up: {med['this tree'][0] / med['baseline'][0]:.2f}x wall clock, "
-        f"{med['this tree'][1] / med['baseline'][1]:.2f}x CPU time (goal >= 2x)"
-    )
+    ratio = [med["this tree"][i] / med["baseline"][i] for i in range(3)]
+    print(f"speed-up: {ratio[0]:.2f}x wall clock, {ratio[1]:.2f}x CPU time (goal >= 2x)")
+    print(f"a plant's first run (one-off costs included): {ratio[2]:.2f}x wall clock")
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
     return 0
 
 
