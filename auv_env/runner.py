@@ -40,6 +40,12 @@ from controllers.composite import fast_step_of
 #: the columns of the state (x ... r) and of the applied command (delta_s, delta_r, thrust)
 STATE_AND_APPLIED = (*STATE_NAMES, *CHANNELS)
 
+#: the fewest physics steps of a run for which the runner compiles the 6-DOF plant's stepping model
+#: (``Mujoco6DOF.fast_stepping``; once per plant, reused by its later runs): about where stepping it
+#: saves what compiling it costs (measured on ``paper_case1_6dof_limited`` at 5 ms: a 0.11 s
+#: compile against 0.08-0.13 s saved per 30 s run, i.e. per 6,000 steps, CPU time)
+FAST_STEPPING_MIN_STEPS = 5000
+
 
 @dataclasses.dataclass
 class RunResult:
@@ -183,13 +189,17 @@ def run_closed_loop(
     sensing.reset(noise_rng, seed)
 
     fast = getattr(plant, "advance_table", None) is not None and plant.data.userdata.shape[0] >= 9
-    if fast and sensing.ideal:  # the plant's stepping model, compiled once per plant (not the loop's cost)
-        plant.prepare_fast_stepping()
+    stepping = False  # step the plant's stepping model (Mujoco6DOF.fast_stepping)
+    if fast and sensing.ideal:  # nothing reads MuJoCo's own sensors
+        # compiled once per plant before the clock starts, where the run is long enough to pay
+        # for it (or it is there already); the numbers are the same either way
+        long_run = n * steps_for(period, dt) >= FAST_STEPPING_MIN_STEPS
+        stepping = plant.prepare_fast_stepping(build=long_run)
     wall0 = time.perf_counter()
     if fast:
         loop = _fast_loop(
             plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, sensing,
-            dist_rng, initial, log_hydro, progress, duration, observer,
+            dist_rng, initial, log_hydro, progress, duration, observer, stepping,
         )  # fmt: skip
     else:
         if disturbance is not None:
@@ -341,7 +351,7 @@ def _signal_table(sig: Signal, n: int, period: float) -> list[list[float]]:
 
 def _fast_loop(
     plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, sensing,
-    dist_rng, initial, log_hydro, progress, duration, observer,
+    dist_rng, initial, log_hydro, progress, duration, observer, stepping,
 ):  # fmt: skip  # noqa: ANN001, ANN202
     """The loop for the 6-DOF plant: the same numbers as :func:`_loop`, less Python per period.
 
@@ -369,7 +379,7 @@ def _fast_loop(
     plant.reset(initial)
     row = plant.row()
     nrow = len(row)
-    if sensing.ideal:  # nothing reads MuJoCo's own sensors: step what the physics needs
+    if stepping:  # nothing reads MuJoCo's own sensors: step what the physics needs
         plant.fast_stepping()
     controller.reset()
     nbase = len(BASE_COLUMNS)

@@ -109,10 +109,14 @@ def test_a_subclass_that_changes_step_or_signals_runs_through_them():
     assert "ctrl.speed.my_e_u" in result.columns and "ctrl.speed.e_u" not in result.columns
 
 
-def _run(overrides: list[str], fast: bool, heading: float | None = None):
-    scenario = ROOT / "scenarios" / "paper_case1_6dof_limited.toml"
+def _run(
+    overrides: list[str], fast: bool, heading: float | None = None, name: str = "paper_case1_6dof_limited"
+):
+    scenario = ROOT / "scenarios" / f"{name}.toml"
     objs = build.make_run(single_run(load_scenario(scenario, overrides)).settings)
-    if not fast:
+    if fast:  # compiled now: a run this short would not pay for it (runner.FAST_STEPPING_MIN_STEPS)
+        assert objs.plant.prepare_fast_stepping()
+    else:
         objs.plant.advance_table = None  # the generic loop, on the plant's own model
     seen: list[dict[str, np.ndarray]] = []
     heading_ref = objs.heading_ref if heading is None else Constant(heading)
@@ -124,12 +128,19 @@ def _run(overrides: list[str], fast: bool, heading: float | None = None):
     return result, objs.plant, seen
 
 
-def test_a_run_on_the_stepping_model_is_the_generic_loop_on_the_plant_model():
-    # D_out from 0.5 s (periods with a per-step disturbance) and a Gauss-Markov current, no noise:
-    # the measurement is the true state, so the loop steps the stepping model
-    overrides = ["duration=1.0", "disturbance.d_out.t_start=0.5", "disturbance.current.kind=gauss_markov"]
-    fast, plant, seen = _run(overrides, True)
-    slow, _, _ = _run(overrides, False)
+@pytest.mark.parametrize(
+    "name, overrides",
+    [
+        # D_out from 0.5 s (periods with a per-step disturbance) and a Gauss-Markov current, no
+        # noise: the measurement is the true state, so the loop steps the stepping model
+        ("paper_case1_6dof_limited",
+         ["duration=1.0", "disturbance.d_out.t_start=0.5", "disturbance.current.kind=gauss_markov"]),
+        ("near_surface_transit", ["duration=1.0"]),  # the free surface: env.* from the stepping model
+    ],
+)  # fmt: skip
+def test_a_run_on_the_stepping_model_is_the_generic_loop_on_the_plant_model(name, overrides):
+    fast, plant, seen = _run(overrides, True, name=name)
+    slow, _, _ = _run(overrides, False, name=name)
     assert plant._stepper not in (None, False)  # it stepped the stepping model
     assert fast.status == slow.status == "ok"
     assert list(fast.columns) == list(slow.columns)
@@ -144,6 +155,21 @@ def test_a_run_on_the_stepping_model_is_the_generic_loop_on_the_plant_model():
     assert plant.data.time == pytest.approx(1.0) and plant.data.time == plant.row()[0]
     assert tuple(plant.applied_view()) == (fast.columns["delta_s"][-1], fast.columns["delta_r"][-1],
                                            fast.columns["thrust"][-1])  # fmt: skip
+
+
+def test_the_runner_compiles_the_stepping_model_only_for_a_run_that_pays_for_it(monkeypatch):
+    monkeypatch.setattr(runner, "FAST_STEPPING_MIN_STEPS", 100)
+    objs = build.make_run(
+        single_run(load_scenario(ROOT / "scenarios" / "paper_case1_6dof_limited.toml")).settings
+    )
+    kw = dict(depth_ref=objs.depth_ref, initial=objs.initial, log_hydro=False)
+    short = runner.run_closed_loop(objs.plant, objs.controller, duration=0.2, **kw)  # 40 steps
+    assert objs.plant._stepper is None
+    long = runner.run_closed_loop(objs.plant, objs.controller, duration=0.5, **kw)  # 100 steps
+    assert objs.plant._stepper not in (None, False)
+    again = runner.run_closed_loop(objs.plant, objs.controller, duration=0.2, **kw)  # compiled: used
+    assert all(np.array_equal(short.columns[c], long.columns[c][:20]) for c in short.columns)
+    assert all(np.array_equal(short.columns[c], again.columns[c]) for c in short.columns)
 
 
 #: a pitch moment no vehicle survives from t = 0.2 s: MuJoCo finds a huge acceleration (and resets)

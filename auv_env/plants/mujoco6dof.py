@@ -321,15 +321,18 @@ class Mujoco6DOF(Plant):
         self._fast = True
         return True
 
-    def prepare_fast_stepping(self) -> bool:
+    def prepare_fast_stepping(self, build: bool = True) -> bool:
         """Compiles the stepping model of :meth:`fast_stepping` now (once per plant); whether it has one.
 
         The runner calls it before it starts its clock: like the plant's own compile, it is a
         one-off cost of the plant (about 0.1-0.2 s), not of the loop.
+
+        Args:
+            build: compile it if it is not there yet (False: only say whether it is there).
         """
-        if self._stepper is None:
+        if self._stepper is None and build:
             self._stepper = _Stepper.build(self) or False
-        return self._stepper is not False
+        return self._stepper not in (None, False)
 
     def sync(self) -> None:
         """Ends :meth:`fast_stepping`: :attr:`data` takes the stepped state (``mj_forward``, fins shown)."""
