@@ -35,9 +35,16 @@ from auv_env.sensors import Sensing
 
 #: the columns of the state (x ... r) and of the applied command (delta_s, delta_r, thrust)
 from controllers.base import Controller
+from controllers.composite import fast_step_of
 
 #: the columns of the state (x ... r) and of the applied command (delta_s, delta_r, thrust)
 STATE_AND_APPLIED = (*STATE_NAMES, *CHANNELS)
+
+#: the fewest physics steps of a run for which the runner compiles the 6-DOF plant's stepping model
+#: (``Mujoco6DOF.fast_stepping``; once per plant, reused by its later runs): about where stepping it
+#: saves what compiling it costs (measured on ``paper_case1_6dof_limited`` at 5 ms: a 0.11 s
+#: compile against 0.08-0.13 s saved per 30 s run, i.e. per 6,000 steps, CPU time)
+FAST_STEPPING_MIN_STEPS = 5000
 
 
 @dataclasses.dataclass
@@ -181,12 +188,18 @@ def run_closed_loop(
     sensing = Sensing(sensors.sensors if sensors is not None else None, noise)
     sensing.reset(noise_rng, seed)
 
-    wall0 = time.perf_counter()
     fast = getattr(plant, "advance_table", None) is not None and plant.data.userdata.shape[0] >= 9
+    stepping = False  # step the plant's stepping model (Mujoco6DOF.fast_stepping)
+    if fast and sensing.ideal:  # nothing reads MuJoCo's own sensors
+        # compiled once per plant before the clock starts, where the run is long enough to pay
+        # for it (or it is there already); the numbers are the same either way
+        long_run = n * steps_for(period, dt) >= FAST_STEPPING_MIN_STEPS
+        stepping = plant.prepare_fast_stepping(build=long_run)
+    wall0 = time.perf_counter()
     if fast:
         loop = _fast_loop(
             plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, sensing,
-            dist_rng, initial, log_hydro, progress, duration, observer,
+            dist_rng, initial, log_hydro, progress, duration, observer, stepping,
         )  # fmt: skip
     else:
         if disturbance is not None:
@@ -320,9 +333,25 @@ def _loop(
     return logs, status, error, failed_at, done
 
 
+def _signal_table(sig: Signal, n: int, period: float) -> list[list[float]]:
+    """:func:`auv_env.tabulate.tabulate_signal` as lists of floats (the same numbers, less numpy per row).
+
+    A :class:`~auv_env.references.Constant` (its own class, whose ``at`` ignores the time) is
+    sampled once.
+    """
+    if type(sig) is Constant:
+        r = sig.at(0.0)
+        return [[float(r.value), float(r.d1), float(r.d2), float(r.d3)]] * n
+    out = []
+    for k in range(n):
+        r = sig.at(k * period)
+        out.append([float(r.value), float(r.d1), float(r.d2), float(r.d3)])
+    return out
+
+
 def _fast_loop(
     plant, controller, n, period, depth_ref, heading_ref, speed_ref, disturbance, sensing,
-    dist_rng, initial, log_hydro, progress, duration, observer,
+    dist_rng, initial, log_hydro, progress, duration, observer, stepping,
 ):  # fmt: skip  # noqa: ANN001, ANN202
     """The loop for the 6-DOF plant: the same numbers as :func:`_loop`, less Python per period.
 
@@ -340,24 +369,29 @@ def _fast_loop(
 
     dt = plant.timestep
     steps = steps_for(period, dt)
-    zr_t = tabulate.tabulate_signal(depth_ref, n, period).tolist()
-    hr_t = tabulate.tabulate_signal(heading_ref, n, period).tolist()
-    sr_t = tabulate.tabulate_signal(speed_ref, n, period).tolist()
+    zr_t = _signal_table(depth_ref, n, period)
+    hr_t = _signal_table(heading_ref, n, period)
+    sr_t = _signal_table(speed_ref, n, period)
     dist_log, dist_steps = tabulate.tabulate_disturbance(disturbance, dist_rng, n, period, dt, steps)
     ud = plant.physics.userdata_rows(dist_steps)  # the plugin's inputs by the adapter's layout
     uniform = (ud == ud[:, :1]).all(axis=(1, 2)).tolist()  # periods whose inputs do not change
-    dist_rows = dist_log.tolist()
 
     plant.reset(initial)
     row = plant.row()
+    nrow = len(row)
+    if stepping:  # nothing reads MuJoCo's own sensors: step what the physics needs
+        plant.fast_stepping()
     controller.reset()
     nbase = len(BASE_COLUMNS)
-    base_rows: list[tuple[float, ...]] = []
+    # per period: the state row at its start, the applied command at its end, the command
+    state_rows: list[tuple[float, ...]] = []
+    applied_rows: list[list[float]] = []
+    cmd_rows: list[tuple[float, float, float]] = []
     sig_names: list[str] | None = None
     sig_rows: list[list[float]] = []
     hydro_names, hydro_log, env_of, env_names, _ = _extra_logs(plant, n, log_hydro)
     phys = plant.physics
-    env_view = phys.sensor["environment"]
+    env_view = plant.environment_view()
     env_raw = np.full((n, len(env_view)), np.nan) if env_names else None
     floor = np.zeros(n, dtype=bool)
     has_floor = phys.floor_geom >= 0
@@ -365,13 +399,20 @@ def _fast_loop(
 
     def logs_of(lo: int, hi: int) -> list[tuple[list[str], np.ndarray]]:
         """The log blocks of rows lo..hi-1 (:func:`_logs`' pairs)."""
-        base = np.array(base_rows[lo:hi], dtype=float).reshape(hi - lo, nbase)
+        k = hi - lo
+        base = np.empty((k, nbase))  # BASE_COLUMNS: t, state, *_dot, z_dot, applied, command, refs, dist
+        base[:, 0] = np.arange(lo, hi) * period  # k * period, as the loop's t
+        states = np.array(state_rows[lo:hi], dtype=float).reshape(k, nrow)
+        base[:, 1:19], base[:, 19] = states[:, 1:19], states[:, 21]  # x ... r_dot, z_dot
+        base[:, 20:23] = np.array(applied_rows[lo:hi], dtype=float).reshape(k, 3)
+        base[:, 23:26] = np.array(cmd_rows[lo:hi], dtype=float).reshape(k, 3)
+        base[:, 26:29] = refs[lo:hi]
+        base[:, 29:33] = dist_log[lo:hi]
         sig_log = None
         if sig_names is not None:
             sig_log = np.array(sig_rows[lo:hi], dtype=float).reshape(hi - lo, len(sig_names))
         env_log = np.empty((hi - lo, len(env_names)))
         if env_names:
-            k = hi - lo
             env_log = env_signals(env_raw[lo:hi], np.full(k, weight), np.full(k, buoyancy), floor[lo:hi])
         return _logs(base, sig_names, sig_log, hydro_names, hydro_log[lo:hi], env_names, env_log)
 
@@ -384,25 +425,46 @@ def _fast_loop(
     progress_every = max(1, n // 200)
     ideal = sensing.ideal
     advance = plant.advance_table
+    fast_step = fast_step_of(controller)  # the shipped controllers' tuple step, or None
+    new_object = object.__new__
+    append_state, append_applied, append_cmd = state_rows.append, applied_rows.append, cmd_rows.append
+    append_sig = sig_rows.append
+    refs = np.array([(z[0], h[0], s[0]) for z, h, s in zip(zr_t, hr_t, sr_t)], dtype=float).reshape(n, 3)
     for k in range(n):
         t = k * period
-        meas = Measurement(row[0], row[3], row[21], *row[4:13])  # the true state
+        # the true state and the references as contract objects, built without their dataclass
+        # __init__ (the same attributes in the same order: equal objects; a frozen dataclass's
+        # __init__ costs more than the rest of the period's bookkeeping)
+        meas = new_object(Measurement)
+        m = meas.__dict__
+        m["t"], m["depth"], m["depth_rate"] = row[0], row[3], row[21]
+        m["phi"], m["theta"], m["psi"], m["u"], m["v"], m["w"], m["p"], m["q"], m["r"] = row[4:13]
         if not ideal:
             meas = sensing.measure(plant, meas)
         zr, hr, sr = zr_t[k], hr_t[k], sr_t[k]
-        ref = Reference(zr[0], zr[1], zr[2], zr[3], hr[0], hr[1], sr[0])
+        ref = new_object(Reference)
+        m = ref.__dict__
+        m["depth"], m["depth_dot"], m["depth_ddot"], m["depth_dddot"] = zr
+        m["heading"], m["heading_dot"], m["speed"] = hr[0], hr[1], sr[0]
         try:
-            cmd = controller.step(meas, ref)
-            sigs = controller.signals()
+            if fast_step is not None:
+                c = fast_step(meas, ref)
+                vals = controller._sig  # type: ignore[attr-defined]
+                if sig_names is None:
+                    sig_names = list(controller.signals())
+            else:
+                cmd = controller.step(meas, ref)
+                sigs = controller.signals()
+                c = (cmd.delta_s, cmd.delta_r, cmd.thrust)
         except Exception as exc:  # e.g. OverflowError, ValueError('math domain error'): this run fails
             status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
             break
-        if sig_names is None:
-            sig_names = list(sigs)
-        vals = list(sigs.values())
-        if len(vals) != len(sig_names) or list(sigs) != sig_names:  # other keys: by name
-            vals = [sigs.get(name, nan) for name in sig_names]
-        c = (cmd.delta_s, cmd.delta_r, cmd.thrust)
+        if fast_step is None:
+            if sig_names is None:
+                sig_names = list(sigs)
+            vals = list(sigs.values())
+            if len(vals) != len(sig_names) or list(sigs) != sig_names:  # other keys: by name
+                vals = [sigs.get(name, nan) for name in sig_names]
         if log_hydro:
             hydro_log[k] = plant.hydro_parts_vector()
         if env_raw is not None:
@@ -410,6 +472,7 @@ def _fast_loop(
             if has_floor:
                 floor[k] = plant.floor_contact()
         if not (isfinite(c[0]) and isfinite(c[1]) and isfinite(c[2])):
+            cmd = Command(*c) if fast_step is not None else cmd
             status, error, failed_at = (
                 "failed",
                 f"non-finite command {cmd} from {type(controller).__name__}",
@@ -424,20 +487,22 @@ def _fast_loop(
         except Exception as exc:  # anything else the plant raises ends this run only
             status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", t
             break
-        a = applied.tolist()
-        base_rows.append((t, *row[1:19], row[21], a[0], a[1], a[2], *c, zr[0], hr[0], sr[0], *dist_rows[k]))
-        sig_rows.append(vals)
+        append_state(row)
+        append_applied(applied.tolist())
+        append_cmd(c)
+        append_sig(vals)
         row = new
         done = k + 1
-        if progress is not None and done % progress_every == 0:
-            try:
-                progress(done * period, duration)
-            except Exception as exc:  # e.g. the run's wall-clock limit: it fails, keeping its rows
-                status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", done * period
-                break
-        if observer is not None and done % progress_every == 0:
-            observer(_rows(logs_of(observed, done), 0, done - observed))
-            observed = done
+        if done % progress_every == 0:
+            if progress is not None:
+                try:
+                    progress(done * period, duration)
+                except Exception as exc:  # e.g. the run's wall-clock limit: it fails, keeping its rows
+                    status, error, failed_at = "failed", f"{type(exc).__name__}: {exc}", done * period
+                    break
+            if observer is not None:
+                observer(_rows(logs_of(observed, done), 0, done - observed))
+                observed = done
     plant.show_fins()
     if observer is not None and done > observed:
         observer(_rows(logs_of(observed, done), 0, done - observed))

@@ -9,6 +9,7 @@ turning to starboard (e_psi > 0) needs a negative rudder.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import ClassVar
 
 import numpy as np
@@ -20,13 +21,14 @@ from controllers.base import (
     ControllerSettings,
     Measurement,
     Reference,
-    clip,
     require,
     require_finite,
     require_limit,
     vehicle_fin_limit,
-    wrap_angle,
 )
+
+#: the signals of a step, in order
+SIGNALS = ("e_psi", "delta_r_unsat")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,25 +66,31 @@ class HeadingPd(Controller):
     channels = frozenset({"delta_r"})
 
     def _configure(self, settings: ControllerSettings) -> None:
+        assert isinstance(settings, HeadingPdSettings)
         self._thrust = self.vehicle.nominal_thrust
+        self._gains = (settings.kp, settings.kd, settings.delta_max)
 
     def reset(self) -> None:
         """Forgets the latest signals (the controller has no other state)."""
-        self._signals: dict[str, float] = {}
+        self._sig: tuple[float, ...] = ()  # the latest step's (e_psi, delta_r_unsat)
 
     def step(self, meas: Measurement, ref: Reference) -> Command:
         """The rudder command [rad] for this sample (stern plane 0, nominal thrust)."""
-        s = self.settings
-        assert isinstance(s, HeadingPdSettings)
-        e = wrap_angle(ref.heading - meas.psi)
-        raw = -(s.kp * e + s.kd * (ref.heading_dot - meas.r))
-        delta = clip(raw, s.delta_max)
-        self._signals = {"e_psi": e, "delta_r_unsat": raw}
-        return Command(delta_s=0.0, delta_r=delta, thrust=self._thrust)
+        return Command(*self._fast_step(meas, ref))
+
+    def _fast_step(self, meas: Measurement, ref: Reference) -> tuple[float, float, float]:
+        """:meth:`step`'s channels as a tuple (delta_s, delta_r, thrust); the runner's fast path."""
+        kp, kd, delta_max = self._gains
+        # wrap_angle and clip written out (the same operations): this runs once per control period
+        e = (ref.heading - meas.psi + math.pi) % (2.0 * math.pi) - math.pi
+        raw = -(kp * e + kd * (ref.heading_dot - meas.r))
+        delta = min(max(raw, -delta_max), delta_max)
+        self._sig = (e, raw)
+        return (0.0, delta, self._thrust)
 
     def signals(self) -> dict[str, float]:
         """The last sample's heading error ``e_psi`` and unlimited rudder ``delta_r_unsat`` [rad]."""
-        return dict(self._signals)
+        return dict(zip(SIGNALS, self._sig))
 
 
 class HeadingPdBatch(batched.BatchController):
