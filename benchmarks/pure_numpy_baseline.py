@@ -307,9 +307,10 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"{'':34}{'runs':>5}{'sim s':>9}{'wall s':>9}{'agg. RTF':>10}{'CPU RTF':>9}  notes")
     rtf: dict[str, float] = {}
+    cpu_rtf: dict[str, float] = {}
     for label, cmd, env in lines:
         r = _run_child(_pinned(cpu) + cmd, env)
-        rtf[label] = r["sim_s"] / r["wall_s"]
+        rtf[label], cpu_rtf[label] = r["sim_s"] / r["wall_s"], r["sim_s"] / r["cpu_s"]
         note = ""
         if label.startswith("PVS"):
             note = f"end depth {r['depth']:.2f} m, heading {r['psi_deg']:.1f} deg"
@@ -323,16 +324,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{label:34}{r['runs']:5d}{r['sim_s']:9.0f}{r['wall_s']:9.2f}{rtf[label]:9.1f}x"
               f"{r['sim_s'] / r['cpu_s']:8.1f}x  {note}", flush=True)  # fmt: skip
 
-    batch, one = rtf[lines[-1][0]], rtf[lines[-2][0]]
-    print("ratios (aggregate real-time factors, wall clock):")
-    print(f"  batch engine / one at a time        {batch / one:7.2f}x")
-    for label in ("PVS remus100, step loop", "PVS remus100, simulate()", "numpy closed loop, our model"):
-        if label in rtf:
-            x = rtf[label]
-            print(f"  batch engine / {label:29}{batch / x:7.2f}x   one at a time / it {one / x:6.2f}x")
-    if "PVS remus100, step loop" in rtf:
-        verdict = "met" if batch >= 5 * rtf["PVS remus100, step loop"] else "NOT met"
-        print(f"  goal: batch engine >= 5x PVS (step loop) on one core: {verdict}")
+    for name, table in (("wall clock", rtf), ("per CPU second of the child", cpu_rtf)):
+        batch, one = table[lines[-1][0]], table[lines[-2][0]]
+        print(f"ratios of the aggregate real-time factors, {name}:")
+        print(f"  {'batch engine / one at a time':46}{batch / one:7.2f}x")
+        for label in ("PVS remus100, step loop", "PVS remus100, simulate()", "numpy closed loop, our model"):
+            if label in table:
+                x = table[label]
+                print(
+                    f"  {'batch engine / ' + label:46}{batch / x:7.2f}x   one at a time / it {one / x:6.2f}x"
+                )
+        if "PVS remus100, step loop" in table:
+            met = "met" if batch >= 5 * table["PVS remus100, step loop"] else "NOT met"
+            print(f"  goal, batch engine >= 5x PVS (step loop) on one core: {met}")
     print(f"load average after (1, 5, 15 min) {_load()}")
     return 0
 
