@@ -264,6 +264,7 @@ def main(argv: list[str] | None = None) -> int:
         args.overrides.append("plant.timestep=0.01")
     if not any(o.startswith("duration=") for o in args.overrides):
         args.overrides.append("duration=40")
+    dt = float([o for o in args.overrides if o.startswith("plant.timestep=")][-1].split("=", 1)[1])
     cpu = sorted(os.sched_getaffinity(0))[0]
     if args.child is not None:
         os.sched_setaffinity(0, {cpu})
@@ -334,9 +335,19 @@ def main(argv: list[str] | None = None) -> int:
                 print(
                     f"  {'batch engine / ' + label:46}{batch / x:7.2f}x   one at a time / it {one / x:6.2f}x"
                 )
-        if "PVS remus100, step loop" in table:
-            met = "met" if batch >= 5 * table["PVS remus100, step loop"] else "NOT met"
-            print(f"  goal, batch engine >= 5x PVS (step loop) on one core: {met}")
+        for label in ("PVS remus100, step loop", "PVS remus100, simulate()"):
+            if label in table:
+                met = "met" if batch >= 5 * table[label] else "NOT met"
+                print(f"  goal, batch engine >= 5x {label} on one core: {met}")
+    if "PVS remus100, step loop" in rtf:
+        ours = 4.0 / dt  # RK4: four model evaluations a step
+        pvs = 1.0 / args.pvs_dt  # one evaluation of remus100.dynamics a sample
+        label = "PVS remus100, step loop"
+        print(
+            f"model evaluations per simulated second: PVS {pvs:g} (forward Euler, {args.pvs_dt * 1e3:g} ms), "
+            f"ours {ours:g} (RK4, {dt * 1e3:g} ms); per evaluation the batch engine runs "
+            f"{ours / pvs * rtf[lines[-1][0]] / rtf[label]:.1f}x as fast as {label} (wall clock)"
+        )
     print(f"load average after (1, 5, 15 min) {_load()}")
     return 0
 
