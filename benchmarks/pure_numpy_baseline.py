@@ -25,6 +25,8 @@ The lines:
   ``remus100.dynamics`` (one evaluation of its 6-DOF model, then forward Euler for the velocities
   and the actuator states) and one of ``gnc.attitudeEuler`` (forward Euler for position and
   attitude, with the new velocities): 50 model evaluations per simulated second, nothing logged.
+  Measured first and again last (``..., again``); the ratios take the two together (their
+  simulated seconds over their wall or CPU seconds), since the load drifts over an invocation.
 * ``PVS remus100, simulate()``: the same through its own main loop ``lib.simulate`` (no plotting,
   no animation), which also logs every sample with ``np.vstack`` onto a growing table (a cost
   that grows with the run's length: quadratic in N).
@@ -65,6 +67,7 @@ sys.path.insert(0, str(ROOT))
 from benchmarks._cli import scenario_parser  # noqa: E402
 
 PACKAGE = "python_vehicle_simulator"
+LOOP = "PVS remus100, step loop"
 
 # The PVS measurement, run as its own program (`python -c`) with PVS on its path: it calls PVS's
 # public API (the vehicle class, its autopilot and dynamics, gnc.attitudeEuler, lib.simulate).
@@ -288,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
             n = round(args.pvs_duration / args.pvs_dt)
             pv = [sys.executable, "-c", _PVS_DRIVER]
             print(f"PVS: {PACKAGE} from {where or 'the installed package'}, {n} samples of {args.pvs_dt:g} s")
-            lines.append(("PVS remus100, step loop", [*pv, "loop", str(n), str(args.pvs_dt)], env))
+            lines.append((LOOP, [*pv, "loop", str(n), str(args.pvs_dt)], env))
             if not args.no_pvs_simulate:
                 lines.append(("PVS remus100, simulate()", [*pv, "simulate", str(n), str(args.pvs_dt)], env))
     me = [
@@ -298,20 +301,30 @@ def main(argv: list[str] | None = None) -> int:
         args.scenario,
         *sum((["--set", o] for o in args.overrides), []),
     ]
+    one_label = "one at a time (pool engine)"
     if args.numpy_runs > 0:
         lines.append(
             ("numpy closed loop, our model", [*me, "--runs", str(args.numpy_runs), "--child", "numpy"], None)
         )
-    lines.append(("one at a time (pool engine)", [*me, "--runs", str(args.runs), "--child", "one"], None))
+    lines.append((one_label, [*me, "--runs", str(args.runs), "--child", "one"], None))
     b = args.batch_size
-    lines.append((f"batch engine, batch {b}", [*me, "--runs", str(b), "--child", f"batch:{b}"], None))
+    batch_label = f"batch engine, batch {b}"
+    lines.append((batch_label, [*me, "--runs", str(b), "--child", f"batch:{b}"], None))
+    if lines[0][0] == LOOP:  # PVS again at the end: the load drifts over the invocation
+        lines.append((LOOP + ", again", *lines[0][1:]))
 
     print(f"{'':34}{'runs':>5}{'sim s':>9}{'wall s':>9}{'agg. RTF':>10}{'CPU RTF':>9}  notes")
     rtf: dict[str, float] = {}
     cpu_rtf: dict[str, float] = {}
+    pvs_runs: list[dict] = []
     for label, cmd, env in lines:
         r = _run_child(_pinned(cpu) + cmd, env)
         rtf[label], cpu_rtf[label] = r["sim_s"] / r["wall_s"], r["sim_s"] / r["cpu_s"]
+        if label.startswith(LOOP):  # the ratios take both PVS step-loop lines together
+            pvs_runs.append(r)
+            sim = sum(v["sim_s"] for v in pvs_runs)
+            rtf[LOOP] = sim / sum(v["wall_s"] for v in pvs_runs)
+            cpu_rtf[LOOP] = sim / sum(v["cpu_s"] for v in pvs_runs)
         note = ""
         if label.startswith("PVS"):
             note = f"end depth {r['depth']:.2f} m, heading {r['psi_deg']:.1f} deg"
@@ -326,27 +339,28 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['sim_s'] / r['cpu_s']:8.1f}x  {note}", flush=True)  # fmt: skip
 
     for name, table in (("wall clock", rtf), ("per CPU second of the child", cpu_rtf)):
-        batch, one = table[lines[-1][0]], table[lines[-2][0]]
+        batch, one = table[batch_label], table[one_label]
         print(f"ratios of the aggregate real-time factors, {name}:")
         print(f"  {'batch engine / one at a time':46}{batch / one:7.2f}x")
-        for label in ("PVS remus100, step loop", "PVS remus100, simulate()", "numpy closed loop, our model"):
+        for label in (LOOP, "PVS remus100, simulate()", "numpy closed loop, our model"):
             if label in table:
-                x = table[label]
+                x, shown = table[label], label + (" (both)" if label == LOOP else "")
                 print(
-                    f"  {'batch engine / ' + label:46}{batch / x:7.2f}x   one at a time / it {one / x:6.2f}x"
+                    f"  {'batch engine / ' + shown:46}{batch / x:7.2f}x   one at a time / it {one / x:6.2f}x"
                 )
-        for label in ("PVS remus100, step loop", "PVS remus100, simulate()"):
+        for label in (LOOP, "PVS remus100, simulate()"):
             if label in table:
                 met = "met" if batch >= 5 * table[label] else "NOT met"
-                print(f"  goal, batch engine >= 5x {label} on one core: {met}")
-    if "PVS remus100, step loop" in rtf:
+                shown = label + (" (both)" if label == LOOP else "")
+                print(f"  goal, batch engine >= 5x {shown} on one core: {met}")
+    if LOOP in rtf:
         ours = 4.0 / dt  # RK4: four model evaluations a step
         pvs = 1.0 / args.pvs_dt  # one evaluation of remus100.dynamics a sample
-        label = "PVS remus100, step loop"
+        label = LOOP
         print(
             f"model evaluations per simulated second: PVS {pvs:g} (forward Euler, {args.pvs_dt * 1e3:g} ms), "
             f"ours {ours:g} (RK4, {dt * 1e3:g} ms); per evaluation the batch engine runs "
-            f"{ours / pvs * rtf[lines[-1][0]] / rtf[label]:.1f}x as fast as {label} (wall clock)"
+            f"{ours / pvs * rtf[batch_label] / rtf[label]:.1f}x as fast as {label} (wall clock)"
         )
     print(f"load average after (1, 5, 15 min) {_load()}")
     return 0
