@@ -317,6 +317,7 @@ def main(argv: list[str] | None = None) -> int:
     rtf: dict[str, float] = {}
     cpu_rtf: dict[str, float] = {}
     pvs_runs: list[dict] = []
+    share = None
     for label, cmd, env in lines:
         r = _run_child(_pinned(cpu) + cmd, env)
         rtf[label], cpu_rtf[label] = r["sim_s"] / r["wall_s"], r["sim_s"] / r["cpu_s"]
@@ -333,6 +334,7 @@ def main(argv: list[str] | None = None) -> int:
             note = "one-run engine differs" if d is None else f"depth within {d:.1e} m of the engine's run"
         elif r.get("mujoco_share") is not None:
             note = f"MuJoCo {100 * r['mujoco_share']:.0f} % of the loop"
+            share = r["mujoco_share"]
         if r.get("failed"):
             note += f" ({r['failed']} failed)"
         print(f"{label:34}{r['runs']:5d}{r['sim_s']:9.0f}{r['wall_s']:9.2f}{rtf[label]:9.1f}x"
@@ -353,6 +355,14 @@ def main(argv: list[str] | None = None) -> int:
                 met = "met" if batch >= 5 * table[label] else "NOT met"
                 shown = label + (" (both)" if label == LOOP else "")
                 print(f"  goal, batch engine >= 5x {shown} on one core: {met}")
+    if LOOP in rtf and "PVS remus100, simulate()" in rtf:
+        x = cpu_rtf[LOOP] / cpu_rtf["PVS remus100, simulate()"]
+        print(f"PVS simulate() takes {x:.2f}x the CPU time of its step loop (its per-sample np.vstack log)")
+    if LOOP in rtf and share:
+        print(
+            f"bound: were the batch loop MuJoCo alone ({100 * share:.0f} % now), the batch engine would run "
+            f"{rtf[batch_label] / share / rtf[LOOP]:.2f}x PVS's step loop (wall clock)"
+        )
     if LOOP in rtf:
         ours = 4.0 / dt  # RK4: four model evaluations a step
         pvs = 1.0 / args.pvs_dt  # one evaluation of remus100.dynamics a sample
