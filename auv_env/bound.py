@@ -78,6 +78,10 @@ class BoundOptions:
             [m]; 0: the bound of the runs that stay submerged.
         hull_constraint: ``"auto"`` (solve without the hull-top constraint, impose it only if that
             optimum breaks the surface: the same optimum, cheaper) or ``"always"``.
+        jit: compile the NLP's functions with the system C compiler (CasADi ``jit``, ``gcc -O1``):
+            the same numbers, each IPOPT iteration several times faster, after a compilation of
+            one to a few minutes per NLP: worth it for many solves of one structure (a
+            :class:`SolverCache` reused over a Monte Carlo's draws).
     """
 
     interval: float = 0.1
@@ -90,6 +94,7 @@ class BoundOptions:
     thrust: str = "free"
     hull_clearance: float = 0.0
     hull_constraint: str = "auto"
+    jit: bool = False
 
     def __post_init__(self) -> None:
         for name, ok, must in (
@@ -102,6 +107,7 @@ class BoundOptions:
             ("thrust", self.thrust in ("free", "nominal"), "'free' or 'nominal'"),
             ("hull_clearance", self.hull_clearance >= 0, ">= 0 [m]"),
             ("hull_constraint", self.hull_constraint in ("auto", "always"), "'auto' or 'always'"),
+            ("jit", isinstance(self.jit, bool), "True or False"),
         ):
             if not ok:
                 raise ValueError(
@@ -247,10 +253,112 @@ def warm_start(
     return xs, ds, th
 
 
+def _window_weights(t_nodes: np.ndarray, window_start: float, h: float) -> np.ndarray:
+    """Trapezoidal weights of the squared error over t >= ``window_start`` at the nodes."""
+    n = len(t_nodes) - 1
+    wts = np.where(t_nodes >= window_start - 1e-9, h, 0.0)
+    first = int(np.argmax(wts > 0)) if np.any(wts > 0) else n
+    wts[first] *= 0.5
+    wts[-1] *= 0.5
+    return wts
+
+
+#: IPOPT's settings besides the tolerance and iteration limit (BoundOptions)
+IPOPT_OPTIONS = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
+#: the C compiler's flags for ``BoundOptions.jit``
+JIT_FLAGS = ("-O1",)
+
+
+class SolverCache:
+    """The bound's NLP solvers built so far, by structure; a solve reuses one of the same structure.
+
+    The NLP's structure is the plane model (its coefficients and sea: :attr:`vplane.PlaneModel.f`
+    serialized), the number of intervals, the options that shape it (interval, substeps, cost
+    window and weight, tolerance, iteration limit, jit) and whether the fin rate limit and the
+    hull-top constraint are there. Everything else a draw changes enters as a parameter (the
+    initial state, the reference, the disturbance) or a bound (the fin, pitch and thrust limits,
+    the thrust held or free, the rate limit's value, the hull clearance), so the draws of a Monte
+    Carlo and the free and nominal-thrust bounds of one scenario share one NLP (and, with
+    ``BoundOptions.jit``, one compilation). An explicit object: pass the same one to each
+    :func:`compute_bound` call that should share it.
+
+    Attributes:
+        built: how many NLPs this cache has built.
+    """
+
+    def __init__(self) -> None:
+        self._solvers: dict[tuple[Any, ...], ca.Function] = {}
+        self.built = 0
+
+    def solver(
+        self, model: vplane.PlaneModel, options: BoundOptions, n: int, rate_limited: bool, with_hull: bool
+    ) -> ca.Function:
+        """The IPOPT solver of this structure (built on first use)."""
+        o = options
+        shape = (o.interval, o.substeps, o.window_start, o.fin_rate_weight, o.tol, o.max_iter, o.jit)
+        hull = model.hull_top.serialize() if with_hull else ""
+        key = (model.f.serialize(), hull, n, shape, rate_limited, with_hull)
+        if key not in self._solvers:
+            self._solvers[key] = _build_solver(model, options, n, rate_limited, with_hull)
+            self.built += 1
+        return self._solvers[key]
+
+
+def _build_solver(
+    model: vplane.PlaneModel, options: BoundOptions, n: int, rate_limited: bool, with_hull: bool
+) -> ca.Function:
+    """The multiple-shooting NLP (see the module docstring) as an IPOPT solver with parameters.
+
+    Variables: X (nx x N+1), delta (N+1), thrust (N). Parameters: x0 (nx), z_ref (N+1), the
+    disturbance at the start, middle and end of each interval (nd x N each, column-major).
+    Constraints: x0, the N defects, the N fin increments (if rate limited), the hull tops at the
+    nodes (if ``with_hull``).
+    """
+    nx, nd, h = model.nx, model.nd, options.interval
+    t_nodes = np.arange(n + 1) * h
+    step = model.rk4(h, options.substeps)
+    X = ca.MX.sym("X", nx, n + 1)
+    DS = ca.MX.sym("DS", 1, n + 1)
+    TH = ca.MX.sym("TH", 1, n)
+    P = ca.MX.sym("P", nx + n + 1 + 3 * nd * n)
+    x0 = P[:nx]
+    z_ref = P[nx : nx + n + 1].T
+    off = nx + n + 1
+    D0, DM_, D1 = (ca.reshape(P[off + i * nd * n : off + (i + 1) * nd * n], nd, n) for i in range(3))
+    a0 = ca.vertcat(DS[:, :-1], TH)
+    a1 = ca.vertcat(DS[:, 1:], TH)
+    x_next = step.map(n, "serial")(X[:, :-1], a0, a1, D0, DM_, D1)
+    g = [ca.reshape(X[:, 0] - x0, -1, 1), ca.reshape(X[:, 1:] - x_next, -1, 1)]
+    dds = DS[:, 1:] - DS[:, :-1]
+    if rate_limited:
+        g.append(ca.reshape(dds, -1, 1))
+    if with_hull:  # the model holds only with the whole hull under water: its top below the surface
+        tops = model.hull_top.map(n + 1, "serial")(X, ca.DM(t_nodes).T)
+        g.append(ca.reshape(tops, -1, 1))
+    wts = _window_weights(t_nodes, options.window_start, h)
+    e = X[3, :] - z_ref
+    j_track = ca.sum2(ca.DM(wts).T * e**2)
+    j_fin = options.fin_rate_weight * ca.sumsqr(dds) / h
+    w = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(DS, -1, 1), ca.reshape(TH, -1, 1))
+    nlp = {"x": w, "p": P, "f": j_track + j_fin, "g": ca.vertcat(*g)}
+    opts: dict[str, Any] = {
+        "ipopt.tol": options.tol,
+        "ipopt.max_iter": options.max_iter,
+        **IPOPT_OPTIONS,
+        # the MX graph maps the SX step over the intervals: expanding it into one SX graph made
+        # IPOPT's Hessian of 1000 intervals 5 million instructions, minutes to build
+        "expand": False,
+    }
+    if options.jit:
+        opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": list(JIT_FLAGS)}})
+    return ca.nlpsol("bound", "ipopt", nlp, opts)
+
+
 def compute_bound(
     settings: Mapping[str, Any],
     options: BoundOptions = BoundOptions(),
     warm: Mapping[str, np.ndarray] | None = None,
+    cache: SolverCache | None = None,
 ) -> BoundResult:
     """Solves the scenario's clairvoyant optimal-tracking problem (see the module docstring).
 
@@ -259,6 +367,9 @@ def compute_bound(
         options: the transcription and solver settings.
         warm: a trajectory to start IPOPT from (see :func:`warm_start`; default: the model flown
             by a saturated cascaded PD).
+        cache: the NLPs built so far (:class:`SolverCache`): a scenario family (the draws of a
+            Monte Carlo, the free and the nominal thrust) builds its NLP once and solves it per
+            draw; default: a new one (this call builds its own).
 
     Raises:
         ValueError: the interval is not a whole multiple of the plant timestep, or the duration not a
@@ -293,33 +404,7 @@ def compute_bound(
     else:
         x_guess, ds_guess, th_guess = warm_start(warm, t_nodes, x0)
 
-    # variables: X (nx x N+1), delta (N+1), thrust (N)
-    X = ca.MX.sym("X", nx, n + 1)
-    DS = ca.MX.sym("DS", 1, n + 1)
-    TH = ca.MX.sym("TH", 1, n)
-    D0 = ca.DM(d_half[0:-1:2].T)
-    DM_ = ca.DM(d_half[1::2].T)
-    D1 = ca.DM(d_half[2::2].T)
-    a0 = ca.vertcat(DS[:, :-1], TH)
-    a1 = ca.vertcat(DS[:, 1:], TH)
-    x_next = step.map(n, "serial")(X[:, :-1], a0, a1, D0, DM_, D1)
-    g = [ca.reshape(X[:, 0] - x0, -1, 1), ca.reshape(X[:, 1:] - x_next, -1, 1)]
-    lbg = [np.zeros(nx * (n + 1))]
-    ubg = [np.zeros(nx * (n + 1))]
-    dds = DS[:, 1:] - DS[:, :-1]
-    if math.isfinite(lim.fin_rate):
-        g.append(ca.reshape(dds, -1, 1))
-        lbg.append(np.full(n, -lim.fin_rate * h))
-        ubg.append(np.full(n, lim.fin_rate * h))
-    # trapezoidal weights of the squared error over t >= window_start
-    wts = np.where(t_nodes >= options.window_start - 1e-9, h, 0.0)
-    first = int(np.argmax(wts > 0)) if np.any(wts > 0) else n
-    wts[first] *= 0.5
-    wts[-1] *= 0.5
-    e = X[3, :] - ca.DM(z_ref).T
-    j_track = ca.sum2(ca.DM(wts).T * e**2)
-    j_fin = options.fin_rate_weight * ca.sumsqr(dds) / h
-    w = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(DS, -1, 1), ca.reshape(TH, -1, 1))
+    wts = _window_weights(t_nodes, options.window_start, h)
     fin = lim.fin_limit if math.isfinite(lim.fin_limit) else 1e20
     # the pitch bound holds where the verdict looks (t >= window_start)
     pitch_lim = np.where(t_nodes >= options.window_start - 1e-9, options.max_pitch, np.inf)
@@ -334,27 +419,24 @@ def compute_bound(
         lbx[nx * (n + 1)] = ubx[nx * (n + 1)] = 0.0
     w0 = np.concatenate([x_guess.T.ravel(order="F"), ds_guess, np.clip(th_guess, lbx[-n:], ubx[-n:])])
     nxs = nx * (n + 1)
+    # the parameters: the initial state, the reference at the nodes, the disturbance at the
+    # start, middle and end of each interval (column-major, as the NLP reads them)
+    d_at = (d_half[0:-1:2], d_half[1::2], d_half[2::2])
+    par = np.concatenate([x0, z_ref, *(d.ravel() for d in d_at)])
+    rate_limited = math.isfinite(lim.fin_rate)
+    cache = cache if cache is not None else SolverCache()
 
     def solve(with_hull: bool, start: np.ndarray) -> tuple[dict[str, Any], dict[str, Any]]:
-        gs, lo, hi = list(g), list(lbg), list(ubg)
-        if with_hull:  # the model holds only with the whole hull under water: its top below the surface
-            tops = model.hull_top.map(n + 1, "serial")(X, ca.DM(t_nodes).T)
-            gs.append(ca.reshape(tops, -1, 1))
-            lo.append(np.full(tops.numel(), -np.inf))
-            hi.append(np.full(tops.numel(), -options.hull_clearance))
-        nlp = {"x": w, "f": j_track + j_fin, "g": ca.vertcat(*gs)}
-        ipopt = {
-            "ipopt.tol": options.tol,
-            "ipopt.max_iter": options.max_iter,
-            "ipopt.print_level": 0,
-            "print_time": False,
-            # the calm model: one SX graph (fast to evaluate); with waves its symbolic expansion
-            # takes minutes (stations x components), so the MX graph maps the SX step instead
-            "expand": model.waves is None,
-            "ipopt.sb": "yes",
-        }
-        solver = ca.nlpsol("bound", "ipopt", nlp, ipopt)
-        out = solver(x0=start, lbx=lbx, ubx=ubx, lbg=np.concatenate(lo), ubg=np.concatenate(hi))
+        solver = cache.solver(model, options, n, rate_limited, with_hull)
+        lo = [np.zeros(nx * (n + 1))]
+        hi = [np.zeros(nx * (n + 1))]
+        if rate_limited:
+            lo.append(np.full(n, -lim.fin_rate * h))
+            hi.append(np.full(n, lim.fin_rate * h))
+        if with_hull:
+            lo.append(np.full(vplane.HULL_STATIONS * (n + 1), -np.inf))
+            hi.append(np.full(vplane.HULL_STATIONS * (n + 1), -options.hull_clearance))
+        out = solver(x0=start, p=par, lbx=lbx, ubx=ubx, lbg=np.concatenate(lo), ubg=np.concatenate(hi))
         return out, solver.stats()
 
     def node_top(wv: np.ndarray) -> float:
@@ -413,6 +495,9 @@ def compute_bound(
         "iterations": int(stats["iter_count"]),
         "tol": options.tol,
         "wall_time_s": wall,
+        # where the time went: IPOPT's calls of the NLP's functions and derivatives [s]
+        "evaluation_s": float(sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))),
+        "nlps_built": cache.built,
         "transcription": "direct multiple shooting, RK4",
         "intervals": n,
         **dataclasses.asdict(options),

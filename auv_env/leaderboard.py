@@ -335,55 +335,73 @@ def bound_benchmark(
     keep: pathlib.Path | None = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
-    """The bound of each run of ``bench``: the mean RMS, and the per-run values.
+    """The bound of each run of ``bench`` and its fin-only bound: the mean RMS, and the per-run values.
 
-    ``keep``: a folder for the first run's optimal series (``bound.parquet``); ``progress``: called
-    with the bound over the runs solved so far after each run (a long Monte Carlo keeps its first
-    draws if stopped).
+    Every draw is solved with the thrust free and with the thrust held at X_prop (the fin alone,
+    on the 6-DOF plant), on one NLP (:class:`auv_env.bound.SolverCache`: the draws differ in
+    parameters and bounds only), compiled (``BoundOptions.jit``) for a benchmark of several runs.
+
+    ``keep``: a folder for the first run's optimal series (``bound.parquet``, and
+    ``bound_fin.parquet`` for a sea benchmark); ``progress``: called with the bound over the runs
+    solved so far after each run (a long Monte Carlo keeps its first draws if stopped).
     """
     from auv_env import bound
 
+    cache = bound.SolverCache()
+    free = bound.BoundOptions(jit=bench.runs is not None and bench.runs > 1)
+    nominal = dataclasses.replace(free, thrust="nominal")
     rows = []
     for i, s in enumerate(benchmark_settings(bench)):
-        r = bound.compute_bound(s)
+        r = bound.compute_bound(s, free, cache=cache)
         if keep is not None and i == 0:
             _save_series(r.columns, keep / "bound.parquet")
-        rows.append(
-            {
-                "rms_depth_error": r.metrics["rms_depth_error"],
-                "status": r.solver["status"],
-                "max_depth_error": r.metrics["max_depth_error"],
-                "cost": r.cost,
-                "max_hull_top": r.metrics.get("max_hull_top", math.nan),
-                "hull_constraint": r.solver.get("hull_constraint", ""),
-            }
+        row = {
+            "rms_depth_error": r.metrics["rms_depth_error"],
+            "status": r.solver["status"],
+            "max_depth_error": r.metrics["max_depth_error"],
+            "cost": r.cost,
+            "max_hull_top": r.metrics.get("max_hull_top", math.nan),
+            "hull_constraint": r.solver.get("hull_constraint", ""),
+            "wall_time_s": r.solver["wall_time_s"],
+        }
+        if s["plant"]["kind"] == "mujoco6dof":  # the fin alone: the fair bound for a fin-only design
+            nom = bound.compute_bound(s, nominal, cache=cache)
+            row["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"]
+            row["status_nominal_thrust"] = nom.solver["status"]
+            if keep is not None and bench.sea and i == 0:
+                _save_series(nom.columns, keep / "bound_fin.parquet")
+        rows.append(row)
+        nom_txt = (
+            f", fin only {row['rms_depth_error_nominal_thrust']:.4g} m"
+            if "rms_depth_error_nominal_thrust" in row
+            else ""
         )
-        last = rows[-1]
-        print(f"bound {bench.key} run {i}: {last['rms_depth_error']:.4g} m, {last['status']}", flush=True)
+        print(
+            f"bound {bench.key} run {i}: {row['rms_depth_error']:.4g} m{nom_txt}, {row['status']}",
+            flush=True,
+        )
         if progress is not None:
             progress(_bound_summary(bench, rows))
-    out = _bound_summary(bench, rows)
-    first = benchmark_settings(bench)[0]
-    if bench.runs is None and first["plant"]["kind"] == "mujoco6dof":
-        # the fin alone (thrust held at X_prop): the fair bound for a fin-only design
-        nom = bound.compute_bound(first, bound.BoundOptions(thrust="nominal"))
-        out["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"]
-        if keep is not None and bench.sea:
-            _save_series(nom.columns, keep / "bound_fin.parquet")
-    return out
+    return _bound_summary(bench, rows)
 
 
 def _bound_summary(bench: Benchmark, rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """The bound over the solved runs ``rows``: mean RMS, per-run values, statuses."""
-    out = {
+    """The bound over the solved runs ``rows``: mean RMS, per-run values, statuses (and the fin-only ones)."""
+    out: dict[str, Any] = {
         "rms_depth_error": float(np.mean([r["rms_depth_error"] for r in rows])),
         "per_run_rms": [r["rms_depth_error"] for r in rows],
         "status": sorted({r["status"] for r in rows}),
         "runs": len(rows),
+        "wall_time_s": [r["wall_time_s"] for r in rows],
     }
     if bench.sea:
         out["max_hull_top"] = float(np.max([r["max_hull_top"] for r in rows]))
         out["hull_constraint"] = sorted({r["hull_constraint"] for r in rows})
+    if all("rms_depth_error_nominal_thrust" in r for r in rows):
+        per = [r["rms_depth_error_nominal_thrust"] for r in rows]
+        out["rms_depth_error_nominal_thrust"] = float(np.mean(per))
+        out["per_run_rms_nominal_thrust"] = per
+        out["status_nominal_thrust"] = sorted({r["status_nominal_thrust"] for r in rows})
     return out
 
 
@@ -437,24 +455,52 @@ def _ratio(rms: float, bound_rms: float | None) -> str:
 
 
 def merge(results: dict[str, Any], other: Mapping[str, Any]) -> dict[str, Any]:
-    """Adds ``other``'s bounds and rows to ``results`` (``other``'s win), benchmark by benchmark."""
-    results["bounds"].update(other.get("bounds", {}))
+    """Adds ``other``'s bounds and rows to ``results``, benchmark by benchmark; ``other``'s win.
+
+    A row of ``other`` replaces the row of the same (benchmark, controller). A bound of ``other``
+    replaces the benchmark's bound, unless it is the same bound over fewer draws (a stale copy:
+    its per-run values are the first ones of the stored bound's, to 1e-6 relative, and so are its
+    fin-only ones where both have them): then the stored one, over more draws, is kept.
+    """
+    for key, b in other.get("bounds", {}).items():
+        if not _fewer_draws_of(b, results["bounds"].get(key)):
+            results["bounds"][key] = b
     for key, rows in other.get("runs", {}).items():
         results["runs"].setdefault(key, {}).update(rows)
     return results
 
 
-def matched(row: Mapping[str, Any], b: Mapping[str, Any] | None) -> tuple[float, float | None]:
+def _fewer_draws_of(new: Mapping[str, Any], old: Mapping[str, Any] | None) -> bool:
+    """Whether bound ``new`` is bound ``old`` over fewer of its draws (see :func:`merge`)."""
+    if not old:
+        return False
+    for per in ("per_run_rms", "per_run_rms_nominal_thrust"):
+        a, b = new.get(per), old.get(per)
+        if per == "per_run_rms" and (not a or not b or len(a) >= len(b)):
+            return False
+        if a and b and not np.allclose(a, b[: len(a)], rtol=1e-6, atol=0.0):
+            return False
+        if a and not b:  # the new one holds what the old one lacks
+            return False
+    return True
+
+
+def matched(
+    row: Mapping[str, Any], b: Mapping[str, Any] | None, which: str = "rms_depth_error"
+) -> tuple[float, float | None]:
     """(row RMS, bound RMS) over the same runs: the first k of both, k the fewer of the two counts.
 
     A benchmark of several runs may hold rows and a bound over different numbers of its runs (a
     row added later, a bound computed on fewer draws): the ratio compares like with like.
+    ``which``: the bound's ``"rms_depth_error"`` or its fin-only ``"rms_depth_error_nominal_thrust"``
+    (per-run values under ``per_run_rms`` and ``per_run_rms_nominal_thrust``).
     """
-    if not b:
+    if not b or b.get(which) is None:
         return row["rms_depth_error"], None
-    r_runs, b_runs = row.get("per_run_rms"), b.get("per_run_rms")
+    per = "per_run_rms" + which.removeprefix("rms_depth_error")
+    r_runs, b_runs = row.get("per_run_rms"), b.get(per)
     if not r_runs or not b_runs or len(r_runs) == len(b_runs):
-        return row["rms_depth_error"], b["rms_depth_error"]
+        return row["rms_depth_error"], b[which]
     k = min(len(r_runs), len(b_runs))
     return float(np.mean(r_runs[:k])), float(np.mean(b_runs[:k]))
 
@@ -544,12 +590,14 @@ def render(results: Mapping[str, Any]) -> str:
                 else "-"
             )
             worst = f" (worst {_f(r['rms_depth_error_worst'])})" if "rms_depth_error_worst" in r else ""
-            ratio, ratio_nom = _ratio(*matched(r, b)), _ratio(r["rms_depth_error"], b_nom)
+            ratio = _ratio(*matched(r, b))
+            ratio_nom = _ratio(*matched(r, b, "rms_depth_error_nominal_thrust"))
             if bench.sea and b:
                 k = min(len(r.get("per_run_rms") or [1]), len(b.get("per_run_rms") or [1]))
                 if not stayed_submerged(r, k):
                     ratio = "(surfaced)"
-                if not stayed_submerged(r):
+                k_nom = min(len(r.get("per_run_rms") or [1]), len(b.get("per_run_rms_nominal_thrust") or [1]))
+                if not stayed_submerged(r, k_nom if b.get("per_run_rms_nominal_thrust") else None):
                     ratio_nom = "(surfaced)" if b_nom is not None else ratio_nom
             lines.append(
                 f"| `{name}` | {r['verdict']} | {_f(r['rms_depth_error'])}{worst} | "

@@ -1,5 +1,7 @@
 """The tracking bound (auv_env.bound): IPOPT converges, and the optimum is achieved on the 6-DOF plant."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -72,3 +74,30 @@ def test_bad_interval_is_refused():
         bound.compute_bound(_settings(), bound.BoundOptions(interval=0.0075))
     with pytest.raises(ValueError, match=r"BoundOptions.substeps = 0 is out of range"):
         bound.BoundOptions(substeps=0)
+
+
+def test_one_nlp_serves_every_draw_and_both_thrust_modes():
+    # 8 s (80 intervals, D_out from 2 s): two draws of the disturbance (another D_out scale, a
+    # current) and the fin-only bound solved on one cached NLP give the numbers of an NLP built
+    # for each
+    opts = bound.BoundOptions(window_start=3.0)
+    short = ["duration=8", "disturbance.d_out.t_start=2", "disturbance.d_out.t_end=8"]
+    current = ["disturbance.current.kind=constant", "disturbance.current.ned=[0.2, 0.0, 0.05]"]
+    a = load_scenario("scenarios/paper_case1_6dof_limited.toml", short).settings
+    b = load_scenario(
+        "scenarios/paper_case1_6dof_limited.toml", [*short, "disturbance.d_out.scale=0.5", *current]
+    ).settings
+    cache = bound.SolverCache()
+    ra = bound.compute_bound(a, opts, cache=cache)
+    rb = bound.compute_bound(b, opts, cache=cache)
+    rn = bound.compute_bound(b, dataclasses.replace(opts, thrust="nominal"), cache=cache)
+    assert cache.built == 1 and rn.solver["nlps_built"] == 1
+    assert ra.solver["success"] and rb.solver["success"] and rn.solver["success"]
+    assert abs(ra.cost - rb.cost) > 1e-3 * ra.cost  # two different problems
+    fresh = bound.compute_bound(b, opts)
+    assert fresh.solver["nlps_built"] == 1
+    assert rb.cost == pytest.approx(fresh.cost, rel=1e-9)
+    np.testing.assert_allclose(rb.nodes["z"], fresh.nodes["z"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(rb.nodes["delta_s"], fresh.nodes["delta_s"], rtol=0, atol=1e-9)
+    assert np.all(rn.nodes["thrust"] == pytest.approx(rn.nodes["thrust"][0]))  # held at X_prop
+    assert rn.cost >= rb.cost * (1 - 1e-6)  # the fin alone can do no better

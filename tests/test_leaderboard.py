@@ -156,3 +156,63 @@ def test_the_ratio_compares_the_same_runs():
     assert leaderboard.matched(row, bound) == (2.0, pytest.approx(0.15))  # the first two of each
     assert leaderboard.matched({**row, "per_run_rms": [1.0, 3.0]}, bound) == (2.0, 0.15)
     assert leaderboard.matched(row, None) == (2.0, None)
+
+
+def test_merge_a_later_files_rows_and_bounds_replace_the_earlier_ones():
+    old_bound = {"rms_depth_error": 0.15, "per_run_rms": [0.1, 0.2], "runs": 2}
+    results = {
+        "bounds": {"mc": old_bound, "one": {"rms_depth_error": 0.3, "per_run_rms": [0.3], "runs": 1}},
+        "runs": {"mc": {"nmpc_depth": {**_ROW, "rms_depth_error": 3.0}, "pid_depth": _ROW}},
+    }
+    new_bound = {"rms_depth_error": 0.2, "per_run_rms": [0.1, 0.2, 0.3], "runs": 3}
+    other = {
+        "bounds": {"mc": new_bound, "one": {"rms_depth_error": 0.25, "per_run_rms": [0.25], "runs": 1}},
+        "runs": {"mc": {"nmpc_depth": {**_ROW, "rms_depth_error": 2.0}}, "new": {"smc": _ROW}},
+    }
+    out = leaderboard.merge(results, other)
+    # the later row replaces the row of the same (benchmark, controller); the others stay
+    assert out["runs"]["mc"]["nmpc_depth"]["rms_depth_error"] == 2.0
+    assert out["runs"]["mc"]["pid_depth"] is _ROW and out["runs"]["new"] == {"smc": _ROW}
+    # the later bound replaces the earlier one, over more draws or recomputed over the same
+    assert out["bounds"]["mc"] is new_bound and out["bounds"]["one"]["rms_depth_error"] == 0.25
+    # but a stale copy (the same bound over fewer of its draws) does not replace it ...
+    stale = {"rms_depth_error": 0.1, "per_run_rms": [0.1 * (1 + 1e-9)], "runs": 1}
+    assert leaderboard.merge(out, {"bounds": {"mc": stale}})["bounds"]["mc"] is new_bound
+    # ... while a bound over fewer draws with other values (recomputed by other code) does
+    other_code = {"rms_depth_error": 0.09, "per_run_rms": [0.09], "runs": 1}
+    assert leaderboard.merge(out, {"bounds": {"mc": other_code}})["bounds"]["mc"] is other_code
+
+
+def test_merge_from_the_command_line_lets_a_later_files_row_replace(tmp_path, monkeypatch):
+    monkeypatch.setattr(leaderboard, "BENCHMARKS", TINY)
+    monkeypatch.setattr(leaderboard, "FIGURE_BENCHMARK", "none")
+    first, second = tmp_path / "a" / "results.json", tmp_path / "b.json"
+    first.parent.mkdir()
+    bound = {"rms_depth_error": 0.1, "per_run_rms": [0.1], "status": ["Solve_Succeeded"], "runs": 1}
+    first.write_text(json.dumps({"bounds": {"tiny": bound}, "runs": {"tiny": {"pid_depth": _ROW}}}))
+    later = {**_ROW, "rms_depth_error": 0.3}
+    second.write_text(json.dumps({"bounds": {}, "runs": {"tiny": {"pid_depth": later}}}))
+    md = tmp_path / "lb.md"
+    assert leaderboard.main(["--results", str(first), "--markdown", str(md), "--merge", str(second)]) == 0
+    stored = json.loads(first.read_text())
+    assert stored["runs"]["tiny"]["pid_depth"]["rms_depth_error"] == 0.3
+    assert "| `pid_depth` | controlled | 0.3 | 3.00x |" in md.read_text()
+
+
+def test_the_fin_only_ratio_compares_the_same_draws():
+    b = {
+        "rms_depth_error": 0.15,
+        "per_run_rms": [0.1, 0.2],
+        "rms_depth_error_nominal_thrust": 0.5,
+        "per_run_rms_nominal_thrust": [0.4, 0.6],
+    }
+    row = {"rms_depth_error": 2.0, "per_run_rms": [1.0, 3.0, 2.0, 2.0]}
+    assert leaderboard.matched(row, b, "rms_depth_error_nominal_thrust") == (2.0, pytest.approx(0.5))
+    assert leaderboard.matched({**row, "per_run_rms": [1.0]}, b, "rms_depth_error_nominal_thrust") == (
+        1.0,
+        pytest.approx(0.4),
+    )
+    assert leaderboard.matched(row, {"rms_depth_error": 0.1}, "rms_depth_error_nominal_thrust") == (2.0, None)
+    bounds = {"monte_carlo": {**b, "status": ["Solve_Succeeded"], "runs": 2}}
+    text = leaderboard.render({"bounds": bounds, "runs": {"monte_carlo": {"x": {**_ROW, "runs": 4, **row}}}})
+    assert "| `x` | controlled | 2 | 13.33x | 4.00x |" in text
