@@ -18,6 +18,13 @@ physics step) and enters each interval through its start, middle and end values.
 error is integrated with the trapezoidal rule on the nodes. IPOPT (``tol``, exact Hessian) solves
 it from a warm start: the model flown by a saturated cascaded PD (depth -> pitch -> fin).
 
+The NLP is an MX graph that maps the SX step over the intervals (not expanded into one SX graph:
+the expanded Hessian of 1000 intervals is about 5 million instructions and took minutes to build,
+most of a solve). What a draw changes enters as parameters (the initial state, the reference at
+the nodes, the disturbance) or bounds (limits, the thrust held or free), so a
+:class:`SolverCache` builds one NLP per structure and solves it for every draw of a Monte Carlo
+and both thrust modes; ``BoundOptions.jit`` compiles it (once) with the system C compiler.
+
 The optimal inputs are then re-simulated on the plant's timestep and sampled at the controller
 sample time of the scenario, and the run metrics (:func:`auv_env.metrics.compute_metrics`) are
 computed from those samples, so the RMS values use the same windows and rectangle sums as a run's.

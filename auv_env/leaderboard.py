@@ -339,7 +339,8 @@ def bound_benchmark(
 
     Every draw is solved with the thrust free and with the thrust held at X_prop (the fin alone,
     on the 6-DOF plant), on one NLP (:class:`auv_env.bound.SolverCache`: the draws differ in
-    parameters and bounds only), compiled (``BoundOptions.jit``) for a benchmark of several runs.
+    parameters and bounds only), compiled (``BoundOptions.jit``) for a calm benchmark of several
+    runs (each wave seed is another model: another NLP).
 
     ``keep``: a folder for the first run's optimal series (``bound.parquet``, and
     ``bound_fin.parquet`` for a sea benchmark); ``progress``: called with the bound over the runs
@@ -348,7 +349,9 @@ def bound_benchmark(
     from auv_env import bound
 
     cache = bound.SolverCache()
-    free = bound.BoundOptions(jit=bench.runs is not None and bench.runs > 1)
+    # compile a calm Monte Carlo's NLP (once, 1-2 min: then 5-9x faster iterations); a sea is a
+    # constant of the wave model, so each seed would compile its own (12 MB of C): not worth it
+    free = bound.BoundOptions(jit=bench.runs is not None and bench.runs > 1 and not bench.sea)
     nominal = dataclasses.replace(free, thrust="nominal")
     rows = []
     for i, s in enumerate(benchmark_settings(bench)):
@@ -366,7 +369,10 @@ def bound_benchmark(
         }
         if s["plant"]["kind"] == "mujoco6dof":  # the fin alone: the fair bound for a fin-only design
             nom = bound.compute_bound(s, nominal, cache=cache)
-            row["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"]
+            # no bound where IPOPT found no history within the limits (e.g. every fin history with
+            # the thrust held pitches beyond 60 deg: every fin-only run of the draw is lost)
+            ok = bool(nom.solver["success"])
+            row["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"] if ok else math.nan
             row["status_nominal_thrust"] = nom.solver["status"]
             if keep is not None and bench.sea and i == 0:
                 _save_series(nom.columns, keep / "bound_fin.parquet")
@@ -402,6 +408,7 @@ def _bound_summary(bench: Benchmark, rows: Sequence[Mapping[str, Any]]) -> dict[
         out["rms_depth_error_nominal_thrust"] = float(np.mean(per))
         out["per_run_rms_nominal_thrust"] = per
         out["status_nominal_thrust"] = sorted({r["status_nominal_thrust"] for r in rows})
+        out["per_run_status_nominal_thrust"] = [r["status_nominal_thrust"] for r in rows]
     return out
 
 
@@ -447,7 +454,7 @@ ABOUT_ZERO = 2e-3
 
 
 def _ratio(rms: float, bound_rms: float | None) -> str:
-    if bound_rms is None or not math.isfinite(rms):
+    if bound_rms is None or not math.isfinite(rms) or not math.isfinite(bound_rms):
         return "-"
     if bound_rms < ABOUT_ZERO:
         return "(bound ~0)"
@@ -551,6 +558,17 @@ def render(results: Mapping[str, Any]) -> str:
         nom_txt = (
             f"; with the thrust held at X_prop (the fin alone) {_f(b_nom)} m" if b_nom is not None else ""
         )
+        per_nom = (b or {}).get("per_run_rms_nominal_thrust") or []
+        no_nom = [i for i, v in enumerate(per_nom) if not math.isfinite(v)]
+        if no_nom:
+            st = sorted({(b.get("per_run_status_nominal_thrust") or ["?"] * len(per_nom))[i] for i in no_nom})
+            nom_txt = (
+                f"; with the thrust held at X_prop (the fin alone) {_f(float(np.nanmean(per_nom)))} m "
+                f"over {len(per_nom) - len(no_nom)} draws, none for draw {', '.join(map(str, no_nom))} "
+                f"(IPOPT: {', '.join(st)}: no fin history with the thrust held stays within the limits "
+                "and |pitch| <= 60 deg from t = 10 s, so every fin-only run of it is lost; the fin-only "
+                "ratio of a row over it is not shown)"
+            )
         if bench.bound and not b:
             lines += [
                 f"Scenario: {src}. Bound: not computed in this generation of the page "
