@@ -498,7 +498,8 @@ def matched(
     """(row RMS, bound RMS) over the same runs: the first k of both, k the fewer of the two counts.
 
     A benchmark of several runs may hold rows and a bound over different numbers of its runs (a
-    row added later, a bound computed on fewer draws): the ratio compares like with like.
+    row added later, a bound computed on fewer draws): the ratio compares like with like. A draw
+    whose bound is NaN (IPOPT found no solution, e.g. a fin-only bound) is left out of both.
     ``which``: the bound's ``"rms_depth_error"`` or its fin-only ``"rms_depth_error_nominal_thrust"``
     (per-run values under ``per_run_rms`` and ``per_run_rms_nominal_thrust``).
     """
@@ -506,10 +507,15 @@ def matched(
         return row["rms_depth_error"], None
     per = "per_run_rms" + which.removeprefix("rms_depth_error")
     r_runs, b_runs = row.get("per_run_rms"), b.get(per)
-    if not r_runs or not b_runs or len(r_runs) == len(b_runs):
+    if not r_runs or not b_runs:
         return row["rms_depth_error"], b[which]
     k = min(len(r_runs), len(b_runs))
-    return float(np.mean(r_runs[:k])), float(np.mean(b_runs[:k]))
+    keep = [i for i in range(k) if math.isfinite(b_runs[i])]  # a draw without a bound is left out
+    if len(r_runs) == len(b_runs) and len(keep) == k:
+        return row["rms_depth_error"], b[which]
+    if not keep:
+        return row["rms_depth_error"], None
+    return float(np.mean([r_runs[i] for i in keep])), float(np.mean([b_runs[i] for i in keep]))
 
 
 def stayed_submerged(row: Mapping[str, Any], k: int | None = None) -> bool:
@@ -566,8 +572,8 @@ def render(results: Mapping[str, Any]) -> str:
                 f"; with the thrust held at X_prop (the fin alone) {_f(float(np.nanmean(per_nom)))} m "
                 f"over {len(per_nom) - len(no_nom)} draws, none for draw {', '.join(map(str, no_nom))} "
                 f"(IPOPT: {', '.join(st)}: no fin history with the thrust held stays within the limits "
-                "and |pitch| <= 60 deg from t = 10 s, so every fin-only run of it is lost; the fin-only "
-                "ratio of a row over it is not shown)"
+                "and |pitch| <= 60 deg from t = 10 s, so every fin-only run of it is lost; RMS / fin-only "
+                "bound compares the other draws)"
             )
         if bench.bound and not b:
             lines += [

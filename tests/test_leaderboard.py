@@ -216,3 +216,22 @@ def test_the_fin_only_ratio_compares_the_same_draws():
     bounds = {"monte_carlo": {**b, "status": ["Solve_Succeeded"], "runs": 2}}
     text = leaderboard.render({"bounds": bounds, "runs": {"monte_carlo": {"x": {**_ROW, "runs": 4, **row}}}})
     assert "| `x` | controlled | 2 | 13.33x | 4.00x |" in text
+
+
+def test_a_draw_without_a_fin_only_bound_is_left_out_of_its_ratio():
+    nan, ok = float("nan"), "Solve_Succeeded"
+    b = {
+        "rms_depth_error": 0.2,
+        "per_run_rms": [0.1, 0.2, 0.3],
+        "status": ["Solve_Succeeded"],
+        "runs": 3,
+        "rms_depth_error_nominal_thrust": nan,
+        "per_run_rms_nominal_thrust": [0.5, nan, 1.5],
+        "per_run_status_nominal_thrust": [ok, "Infeasible_Problem_Detected", ok],
+    }
+    row = {**_ROW, "runs": 3, "per_run_rms": [1.0, 9.0, 3.0], "rms_depth_error": 13 / 3}
+    assert leaderboard.matched(row, b, "rms_depth_error_nominal_thrust") == (2.0, 1.0)  # draws 0 and 2
+    assert leaderboard.matched(row, b) == (13 / 3, 0.2)
+    text = leaderboard.render({"bounds": {"monte_carlo": b}, "runs": {"monte_carlo": {"x": row}}})
+    assert "(the fin alone) 1 m over 2 draws, none for draw 1 (IPOPT: Infeasible_Problem_Detected" in text
+    assert "| `x` | controlled | 4.33 | 21.67x | 2.00x |" in text
