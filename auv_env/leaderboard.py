@@ -566,6 +566,8 @@ def render(results: Mapping[str, Any]) -> str:
         )
         per_nom = (b or {}).get("per_run_rms_nominal_thrust") or []
         no_nom = [i for i, v in enumerate(per_nom) if not math.isfinite(v)]
+        if per_nom and b and len(per_nom) < (b.get("runs") or 0):
+            nom_txt += f" over the first {len(per_nom)} draw{'s' if len(per_nom) > 1 else ''}"
         if no_nom:
             st = sorted({(b.get("per_run_status_nominal_thrust") or ["?"] * len(per_nom))[i] for i in no_nom})
             nom_txt = (

@@ -235,3 +235,12 @@ def test_a_draw_without_a_fin_only_bound_is_left_out_of_its_ratio():
     text = leaderboard.render({"bounds": {"monte_carlo": b}, "runs": {"monte_carlo": {"x": row}}})
     assert "(the fin alone) 1 m over 2 draws, none for draw 1 (IPOPT: Infeasible_Problem_Detected" in text
     assert "| `x` | controlled | 4.33 | 21.67x | 2.00x |" in text
+
+
+def test_a_fin_only_bound_over_fewer_draws_says_so_and_compares_those():
+    b = {"rms_depth_error": 0.2, "per_run_rms": [0.1, 0.3], "status": ["Solve_Succeeded"], "runs": 2}
+    b.update(rms_depth_error_nominal_thrust=0.5, per_run_rms_nominal_thrust=[0.5])
+    row = {**_ROW, "runs": 2, "per_run_rms": [1.0, 3.0], "rms_depth_error": 2.0}
+    text = leaderboard.render({"bounds": {"monte_carlo": b}, "runs": {"monte_carlo": {"x": row}}})
+    assert "(the fin alone) 0.5 m over the first 1 draw." in text
+    assert "| `x` | controlled | 2 | 10.00x | 2.00x |" in text  # fin-only: the first draw of each
