@@ -465,31 +465,50 @@ def merge(results: dict[str, Any], other: Mapping[str, Any]) -> dict[str, Any]:
     """Adds ``other``'s bounds and rows to ``results``, benchmark by benchmark; ``other``'s win.
 
     A row of ``other`` replaces the row of the same (benchmark, controller). A bound of ``other``
-    replaces the benchmark's bound, unless it is the same bound over fewer draws (a stale copy:
-    its per-run values are the first ones of the stored bound's, to 1e-6 relative, and so are its
-    fin-only ones where both have them): then the stored one, over more draws, is kept.
+    replaces the benchmark's bound, unless the two are the same bound over different numbers of
+    draws (their per-run values agree, to 1e-6 relative, on the draws both have): then the merged
+    bound takes the free-thrust part of the one over more draws and the fin-only part of the one
+    with more fin-only draws (``other``'s on a tie), so a stale copy over fewer draws loses nothing
+    and adds what it has more.
     """
     for key, b in other.get("bounds", {}).items():
-        if not _fewer_draws_of(b, results["bounds"].get(key)):
-            results["bounds"][key] = b
+        results["bounds"][key] = _merged_bound(results["bounds"].get(key), b)
     for key, rows in other.get("runs", {}).items():
         results["runs"].setdefault(key, {}).update(rows)
     return results
 
 
-def _fewer_draws_of(new: Mapping[str, Any], old: Mapping[str, Any] | None) -> bool:
-    """Whether bound ``new`` is bound ``old`` over fewer of its draws (see :func:`merge`)."""
-    if not old:
-        return False
-    for per in ("per_run_rms", "per_run_rms_nominal_thrust"):
-        a, b = new.get(per), old.get(per)
-        if per == "per_run_rms" and (not a or not b or len(a) >= len(b)):
-            return False
-        if a and b and not np.allclose(a, b[: len(a)], rtol=1e-6, atol=0.0):
-            return False
-        if a and not b:  # the new one holds what the old one lacks
-            return False
-    return True
+#: the fin-only part of a bound's summary (:func:`_bound_summary`); the rest is the free-thrust part
+_NOMINAL_KEYS = (
+    "rms_depth_error_nominal_thrust",
+    "per_run_rms_nominal_thrust",
+    "status_nominal_thrust",
+    "per_run_status_nominal_thrust",
+)
+
+
+def _merged_bound(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> dict[str, Any]:
+    """Bound ``new`` merged onto ``old`` (see :func:`merge`)."""
+
+    def agree(per: str) -> bool:
+        a, b = new.get(per) or [], (old or {}).get(per) or []
+        k = min(len(a), len(b))
+        return bool(np.allclose(a[:k], b[:k], rtol=1e-6, atol=0.0, equal_nan=True))
+
+    if not old or not new.get("per_run_rms") or not old.get("per_run_rms"):
+        return dict(new)
+    if not (agree("per_run_rms") and agree("per_run_rms_nominal_thrust")):
+        return dict(new)  # another computation (other code, other options): the later one
+    longer = old if len(old["per_run_rms"]) > len(new["per_run_rms"]) else new
+    out = {k: v for k, v in longer.items() if k not in _NOMINAL_KEYS}
+
+    def n_nominal(b: Mapping[str, Any]) -> int:
+        per = b.get("per_run_rms_nominal_thrust")
+        return len(per) if per else (len(b["per_run_rms"]) if "rms_depth_error_nominal_thrust" in b else 0)
+
+    nom = old if n_nominal(old) > n_nominal(new) else new
+    out.update({k: nom[k] for k in _NOMINAL_KEYS if k in nom})
+    return out
 
 
 def matched(

@@ -173,14 +173,19 @@ def test_merge_a_later_files_rows_and_bounds_replace_the_earlier_ones():
     # the later row replaces the row of the same (benchmark, controller); the others stay
     assert out["runs"]["mc"]["nmpc_depth"]["rms_depth_error"] == 2.0
     assert out["runs"]["mc"]["pid_depth"] is _ROW and out["runs"]["new"] == {"smc": _ROW}
-    # the later bound replaces the earlier one, over more draws or recomputed over the same
-    assert out["bounds"]["mc"] is new_bound and out["bounds"]["one"]["rms_depth_error"] == 0.25
-    # but a stale copy (the same bound over fewer of its draws) does not replace it ...
+    # the later bound replaces the earlier one, over more draws or recomputed with other values
+    assert out["bounds"]["mc"] == new_bound and out["bounds"]["one"]["rms_depth_error"] == 0.25
+    # but a stale copy (the same bound over fewer of its draws) loses nothing ...
     stale = {"rms_depth_error": 0.1, "per_run_rms": [0.1 * (1 + 1e-9)], "runs": 1}
-    assert leaderboard.merge(out, {"bounds": {"mc": stale}})["bounds"]["mc"] is new_bound
-    # ... while a bound over fewer draws with other values (recomputed by other code) does
+    assert leaderboard.merge(out, {"bounds": {"mc": stale}})["bounds"]["mc"] == new_bound
+    # ... and adds what it has more (here its fin-only bound)
+    stale_nom = {**stale, "rms_depth_error_nominal_thrust": 0.5, "per_run_rms_nominal_thrust": [0.5]}
+    both = leaderboard.merge(out, {"bounds": {"mc": stale_nom}})["bounds"]["mc"]
+    assert both["per_run_rms"] == [0.1, 0.2, 0.3] and both["runs"] == 3
+    assert both["per_run_rms_nominal_thrust"] == [0.5] and both["rms_depth_error_nominal_thrust"] == 0.5
+    # while a bound over fewer draws with other values (recomputed by other code) replaces it
     other_code = {"rms_depth_error": 0.09, "per_run_rms": [0.09], "runs": 1}
-    assert leaderboard.merge(out, {"bounds": {"mc": other_code}})["bounds"]["mc"] is other_code
+    assert leaderboard.merge(out, {"bounds": {"mc": other_code}})["bounds"]["mc"] == other_code
 
 
 def test_merge_from_the_command_line_lets_a_later_files_row_replace(tmp_path, monkeypatch):
