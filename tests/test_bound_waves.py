@@ -17,8 +17,8 @@ from tests.bound_helpers import fly_optimum
 OPTIONS = bound.BoundOptions(window_start=3.0)
 
 
-def _settings(extra=()):
-    return load_scenario("scenarios/waves_depth_hold.toml", ["duration=8", *extra]).settings
+def _settings(extra=(), duration=8):
+    return load_scenario("scenarios/waves_depth_hold.toml", [f"duration={duration}", *extra]).settings
 
 
 def _fly(settings, r):
@@ -26,18 +26,19 @@ def _fly(settings, r):
 
 
 def test_the_wave_optimum_is_achieved_on_the_6dof_plant_with_the_same_sea():
-    # K_prop = 0: the plant stays in the vertical plane; the waves act on it as on the model
-    s = _settings(["plant.overrides.K_prop=0.0"])
+    # K_prop = 0: the plant stays in the vertical plane; the waves act on it as on the model.
+    # 16 s (nearly three wave periods; the fin at its limit at 62 % of the nodes)
+    s = _settings(["plant.overrides.K_prop=0.0"], duration=16)
     r = bound.compute_bound(s, OPTIONS)
     assert r.solver["success"] and r.solver["waves"]
     assert r.solver["hull_constraint"].startswith("inactive")
     assert r.node_vs_resim < 1e-5
     assert r.metrics["max_hull_top"] < -2.0  # 5 m down, 1 m waves
-    # the plant, in the same sea, follows the optimum to millimetres (measured 0.8 mm); in calm
+    # the plant, in the same sea, follows the optimum to millimetres (measured 1.9 mm); in calm
     # water the same fin and thrust history, with the same feedback, ends metres off (measured
     # 2.1 m): the model's waves are the plant's
     assert _fly(s, r) < 0.01
-    calm = _settings(["plant.overrides.K_prop=0.0", "disturbance.waves.kind=none"])
+    calm = _settings(["plant.overrides.K_prop=0.0", "disturbance.waves.kind=none"], duration=16)
     assert _fly(calm, r) > 0.5
 
 
