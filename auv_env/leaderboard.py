@@ -335,55 +335,80 @@ def bound_benchmark(
     keep: pathlib.Path | None = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
-    """The bound of each run of ``bench``: the mean RMS, and the per-run values.
+    """The bound of each run of ``bench`` and its fin-only bound: the mean RMS, and the per-run values.
 
-    ``keep``: a folder for the first run's optimal series (``bound.parquet``); ``progress``: called
-    with the bound over the runs solved so far after each run (a long Monte Carlo keeps its first
-    draws if stopped).
+    Every draw is solved with the thrust free and with the thrust held at X_prop (the fin alone,
+    on the 6-DOF plant), on one NLP (:class:`auv_env.bound.SolverCache`: the draws differ in
+    parameters and bounds only), compiled (``BoundOptions.jit``) for a calm benchmark of several
+    runs (each wave seed is another model: another NLP).
+
+    ``keep``: a folder for the first run's optimal series (``bound.parquet``, and
+    ``bound_fin.parquet`` for a sea benchmark); ``progress``: called with the bound over the runs
+    solved so far after each run (a long Monte Carlo keeps its first draws if stopped).
     """
     from auv_env import bound
 
+    cache = bound.SolverCache()
+    # compile a calm Monte Carlo's NLP (once, 1-2 min: then 5-9x faster iterations); a sea is a
+    # constant of the wave model, so each seed would compile its own (12 MB of C): not worth it
+    free = bound.BoundOptions(jit=bench.runs is not None and bench.runs > 1 and not bench.sea)
+    nominal = dataclasses.replace(free, thrust="nominal")
     rows = []
     for i, s in enumerate(benchmark_settings(bench)):
-        r = bound.compute_bound(s)
+        r = bound.compute_bound(s, free, cache=cache)
         if keep is not None and i == 0:
             _save_series(r.columns, keep / "bound.parquet")
-        rows.append(
-            {
-                "rms_depth_error": r.metrics["rms_depth_error"],
-                "status": r.solver["status"],
-                "max_depth_error": r.metrics["max_depth_error"],
-                "cost": r.cost,
-                "max_hull_top": r.metrics.get("max_hull_top", math.nan),
-                "hull_constraint": r.solver.get("hull_constraint", ""),
-            }
+        row = {
+            "rms_depth_error": r.metrics["rms_depth_error"],
+            "status": r.solver["status"],
+            "max_depth_error": r.metrics["max_depth_error"],
+            "cost": r.cost,
+            "max_hull_top": r.metrics.get("max_hull_top", math.nan),
+            "hull_constraint": r.solver.get("hull_constraint", ""),
+            "wall_time_s": r.solver["wall_time_s"],
+        }
+        if s["plant"]["kind"] == "mujoco6dof":  # the fin alone: the fair bound for a fin-only design
+            nom = bound.compute_bound(s, nominal, cache=cache)
+            # no bound where IPOPT found no history within the limits (e.g. every fin history with
+            # the thrust held pitches beyond 60 deg: every fin-only run of the draw is lost)
+            ok = bool(nom.solver["success"])
+            row["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"] if ok else math.nan
+            row["status_nominal_thrust"] = nom.solver["status"]
+            if keep is not None and bench.sea and i == 0:
+                _save_series(nom.columns, keep / "bound_fin.parquet")
+        rows.append(row)
+        nom_txt = (
+            f", fin only {row['rms_depth_error_nominal_thrust']:.4g} m"
+            if "rms_depth_error_nominal_thrust" in row
+            else ""
         )
-        last = rows[-1]
-        print(f"bound {bench.key} run {i}: {last['rms_depth_error']:.4g} m, {last['status']}", flush=True)
+        print(
+            f"bound {bench.key} run {i}: {row['rms_depth_error']:.4g} m{nom_txt}, {row['status']}",
+            flush=True,
+        )
         if progress is not None:
             progress(_bound_summary(bench, rows))
-    out = _bound_summary(bench, rows)
-    first = benchmark_settings(bench)[0]
-    if bench.runs is None and first["plant"]["kind"] == "mujoco6dof":
-        # the fin alone (thrust held at X_prop): the fair bound for a fin-only design
-        nom = bound.compute_bound(first, bound.BoundOptions(thrust="nominal"))
-        out["rms_depth_error_nominal_thrust"] = nom.metrics["rms_depth_error"]
-        if keep is not None and bench.sea:
-            _save_series(nom.columns, keep / "bound_fin.parquet")
-    return out
+    return _bound_summary(bench, rows)
 
 
 def _bound_summary(bench: Benchmark, rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """The bound over the solved runs ``rows``: mean RMS, per-run values, statuses."""
-    out = {
+    """The bound over the solved runs ``rows``: mean RMS, per-run values, statuses (and the fin-only ones)."""
+    out: dict[str, Any] = {
         "rms_depth_error": float(np.mean([r["rms_depth_error"] for r in rows])),
         "per_run_rms": [r["rms_depth_error"] for r in rows],
         "status": sorted({r["status"] for r in rows}),
         "runs": len(rows),
+        "wall_time_s": [r["wall_time_s"] for r in rows],
     }
     if bench.sea:
         out["max_hull_top"] = float(np.max([r["max_hull_top"] for r in rows]))
         out["hull_constraint"] = sorted({r["hull_constraint"] for r in rows})
+    if all("rms_depth_error_nominal_thrust" in r for r in rows):
+        per = [r["rms_depth_error_nominal_thrust"] for r in rows]
+        out["rms_depth_error_nominal_thrust"] = float(np.mean(per))
+        out["per_run_rms_nominal_thrust"] = per
+        out["status_nominal_thrust"] = sorted({r["status_nominal_thrust"] for r in rows})
+        out["per_run_status_nominal_thrust"] = [r["status_nominal_thrust"] for r in rows]
     return out
 
 
@@ -429,7 +454,7 @@ ABOUT_ZERO = 2e-3
 
 
 def _ratio(rms: float, bound_rms: float | None) -> str:
-    if bound_rms is None or not math.isfinite(rms):
+    if bound_rms is None or not math.isfinite(rms) or not math.isfinite(bound_rms):
         return "-"
     if bound_rms < ABOUT_ZERO:
         return "(bound ~0)"
@@ -437,26 +462,79 @@ def _ratio(rms: float, bound_rms: float | None) -> str:
 
 
 def merge(results: dict[str, Any], other: Mapping[str, Any]) -> dict[str, Any]:
-    """Adds ``other``'s bounds and rows to ``results`` (``other``'s win), benchmark by benchmark."""
-    results["bounds"].update(other.get("bounds", {}))
+    """Adds ``other``'s bounds and rows to ``results``, benchmark by benchmark; ``other``'s win.
+
+    A row of ``other`` replaces the row of the same (benchmark, controller). A bound of ``other``
+    replaces the benchmark's bound, unless the two are the same bound over different numbers of
+    draws (their per-run values agree, to 1e-6 relative, on the draws both have): then the merged
+    bound takes the free-thrust part of the one over more draws and the fin-only part of the one
+    with more fin-only draws (``other``'s on a tie), so a stale copy over fewer draws loses nothing
+    and adds what it has more.
+    """
+    for key, b in other.get("bounds", {}).items():
+        results["bounds"][key] = _merged_bound(results["bounds"].get(key), b)
     for key, rows in other.get("runs", {}).items():
         results["runs"].setdefault(key, {}).update(rows)
     return results
 
 
-def matched(row: Mapping[str, Any], b: Mapping[str, Any] | None) -> tuple[float, float | None]:
+#: the fin-only part of a bound's summary (:func:`_bound_summary`); the rest is the free-thrust part
+_NOMINAL_KEYS = (
+    "rms_depth_error_nominal_thrust",
+    "per_run_rms_nominal_thrust",
+    "status_nominal_thrust",
+    "per_run_status_nominal_thrust",
+)
+
+
+def _merged_bound(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> dict[str, Any]:
+    """Bound ``new`` merged onto ``old`` (see :func:`merge`)."""
+
+    def agree(per: str) -> bool:
+        a, b = new.get(per) or [], (old or {}).get(per) or []
+        k = min(len(a), len(b))
+        return bool(np.allclose(a[:k], b[:k], rtol=1e-6, atol=0.0, equal_nan=True))
+
+    if not old or not new.get("per_run_rms") or not old.get("per_run_rms"):
+        return dict(new)
+    if not (agree("per_run_rms") and agree("per_run_rms_nominal_thrust")):
+        return dict(new)  # another computation (other code, other options): the later one
+    longer = old if len(old["per_run_rms"]) > len(new["per_run_rms"]) else new
+    out = {k: v for k, v in longer.items() if k not in _NOMINAL_KEYS}
+
+    def n_nominal(b: Mapping[str, Any]) -> int:
+        per = b.get("per_run_rms_nominal_thrust")
+        return len(per) if per else (len(b["per_run_rms"]) if "rms_depth_error_nominal_thrust" in b else 0)
+
+    nom = old if n_nominal(old) > n_nominal(new) else new
+    out.update({k: nom[k] for k in _NOMINAL_KEYS if k in nom})
+    return out
+
+
+def matched(
+    row: Mapping[str, Any], b: Mapping[str, Any] | None, which: str = "rms_depth_error"
+) -> tuple[float, float | None]:
     """(row RMS, bound RMS) over the same runs: the first k of both, k the fewer of the two counts.
 
     A benchmark of several runs may hold rows and a bound over different numbers of its runs (a
-    row added later, a bound computed on fewer draws): the ratio compares like with like.
+    row added later, a bound computed on fewer draws): the ratio compares like with like. A draw
+    whose bound is NaN (IPOPT found no solution, e.g. a fin-only bound) is left out of both.
+    ``which``: the bound's ``"rms_depth_error"`` or its fin-only ``"rms_depth_error_nominal_thrust"``
+    (per-run values under ``per_run_rms`` and ``per_run_rms_nominal_thrust``).
     """
-    if not b:
+    if not b or b.get(which) is None:
         return row["rms_depth_error"], None
-    r_runs, b_runs = row.get("per_run_rms"), b.get("per_run_rms")
-    if not r_runs or not b_runs or len(r_runs) == len(b_runs):
-        return row["rms_depth_error"], b["rms_depth_error"]
+    per = "per_run_rms" + which.removeprefix("rms_depth_error")
+    r_runs, b_runs = row.get("per_run_rms"), b.get(per)
+    if not r_runs or not b_runs:
+        return row["rms_depth_error"], b[which]
     k = min(len(r_runs), len(b_runs))
-    return float(np.mean(r_runs[:k])), float(np.mean(b_runs[:k]))
+    keep = [i for i in range(k) if math.isfinite(b_runs[i])]  # a draw without a bound is left out
+    if len(r_runs) == len(b_runs) and len(keep) == k:
+        return row["rms_depth_error"], b[which]
+    if not keep:
+        return row["rms_depth_error"], None
+    return float(np.mean([r_runs[i] for i in keep])), float(np.mean([b_runs[i] for i in keep]))
 
 
 def stayed_submerged(row: Mapping[str, Any], k: int | None = None) -> bool:
@@ -505,6 +583,19 @@ def render(results: Mapping[str, Any]) -> str:
         nom_txt = (
             f"; with the thrust held at X_prop (the fin alone) {_f(b_nom)} m" if b_nom is not None else ""
         )
+        per_nom = (b or {}).get("per_run_rms_nominal_thrust") or []
+        no_nom = [i for i, v in enumerate(per_nom) if not math.isfinite(v)]
+        if per_nom and b and len(per_nom) < (b.get("runs") or 0):
+            nom_txt += f" over the first {len(per_nom)} draw{'s' if len(per_nom) > 1 else ''}"
+        if no_nom:
+            st = sorted({(b.get("per_run_status_nominal_thrust") or ["?"] * len(per_nom))[i] for i in no_nom})
+            nom_txt = (
+                f"; with the thrust held at X_prop (the fin alone) {_f(float(np.nanmean(per_nom)))} m "
+                f"over {len(per_nom) - len(no_nom)} draws, none for draw {', '.join(map(str, no_nom))} "
+                f"(IPOPT: {', '.join(st)}: no fin history with the thrust held stays within the limits "
+                "and |pitch| <= 60 deg from t = 10 s, so every fin-only run of it is lost; RMS / fin-only "
+                "bound compares the other draws)"
+            )
         if bench.bound and not b:
             lines += [
                 f"Scenario: {src}. Bound: not computed in this generation of the page "
@@ -544,12 +635,14 @@ def render(results: Mapping[str, Any]) -> str:
                 else "-"
             )
             worst = f" (worst {_f(r['rms_depth_error_worst'])})" if "rms_depth_error_worst" in r else ""
-            ratio, ratio_nom = _ratio(*matched(r, b)), _ratio(r["rms_depth_error"], b_nom)
+            ratio = _ratio(*matched(r, b))
+            ratio_nom = _ratio(*matched(r, b, "rms_depth_error_nominal_thrust"))
             if bench.sea and b:
                 k = min(len(r.get("per_run_rms") or [1]), len(b.get("per_run_rms") or [1]))
                 if not stayed_submerged(r, k):
                     ratio = "(surfaced)"
-                if not stayed_submerged(r):
+                k_nom = min(len(r.get("per_run_rms") or [1]), len(b.get("per_run_rms_nominal_thrust") or [1]))
+                if not stayed_submerged(r, k_nom if b.get("per_run_rms_nominal_thrust") else None):
                     ratio_nom = "(surfaced)" if b_nom is not None else ratio_nom
             lines.append(
                 f"| `{name}` | {r['verdict']} | {_f(r['rms_depth_error'])}{worst} | "
