@@ -68,6 +68,7 @@ from controllers.base import (
     vehicle_fin_limit,
     vehicle_thrust,
 )
+from controllers.nmpc_sqp import QP_OPTIONS, CondensedSqp, Problem
 
 #: the signals ``nmpc_depth`` logs
 SIGNALS = ("D_out_hat", "solve_time", "iterations", "solved", "z_pred_end")
@@ -129,7 +130,10 @@ class NmpcDepthSettings(ControllerSettings):
     kf_measurement_noise: float = 1.0
     move_block: int = 1
     fine_steps: int = 0
-    max_iter: int = 50
+    solver: str = "sqp"
+    qp_solver: str = "daqp"
+    max_iter: int = 2
+    step_tol: float = 1e-4
     tol: float = 1e-6
     log_solve_time: bool = False
 
@@ -159,6 +163,10 @@ class NmpcDepthSettings(ControllerSettings):
             "comma-separated periods > 0 [s], e.g. '20, 30, 40'",
         )
         require_choice(self, "reference_model", ("taylor", "harmonic"))
+        require_choice(self, "solver", ("sqp", "ipopt"))
+        require_choice(self, "qp_solver", tuple(QP_OPTIONS))
+        require_finite(self, "step_tol")
+        require(self, "step_tol", self.step_tol > 0, "> 0")
         require_finite(self, "kf_bias_noise", "kf_harmonic_noise", "kf_measurement_noise")
         for name in ("kf_bias_noise", "kf_harmonic_noise"):
             require(self, name, getattr(self, name) >= 0, ">= 0 [N m / s^0.5]")
@@ -205,19 +213,19 @@ class NmpcDepth(Controller):
         self._block_first = np.array([int(np.argmax(blk == b)) for b in range(nb)])
         expand = np.zeros((nb, n))
         expand[blk, np.arange(n)] = 1.0
-        X = ca.MX.sym("X", vplane.NX, n + 1)
-        DB = ca.MX.sym("DB", 1, nb)
+        # the NLP in SX (every function inlined): states at the nodes, fin moves, pitch slacks
+        X = ca.SX.sym("X", vplane.NX, n + 1)
+        DB = ca.SX.sym("DB", 1, nb)
         DS = ca.mtimes(DB, ca.DM(expand))
-        P = ca.MX.sym("P", vplane.NX + 1 + (n + 1) + (n + 1))  # x0, delta_prev, z_d, D_out over the horizon
+        P = ca.SX.sym("P", vplane.NX + 1 + (n + 1) + (n + 1))  # x0, delta_prev, z_d, D_out over the horizon
         x0, dprev = P[: vplane.NX], P[vplane.NX]
         zd = P[vplane.NX + 1 : vplane.NX + 2 + n]
-        dh = P[vplane.NX + 2 + n :].T
-        thrust = s.thrust
-        A = ca.vertcat(DS, ca.DM.ones(1, n) * thrust)
-        zeros = ca.DM.zeros(2, n)
-        dd0, dd1 = ca.vertcat(dh[:, :-1], zeros), ca.vertcat(dh[:, 1:], zeros)
-        xnext = step.map(n)(X[:, :-1], A, A, dd0, 0.5 * (dd0 + dd1), dd1)
-        g = [X[:, 0] - x0, ca.reshape(X[:, 1:] - xnext, -1, 1)]
+        dh = P[vplane.NX + 2 + n :]
+        g = [X[:, 0] - x0]
+        for k in range(n):
+            ak = ca.vertcat(DS[k], s.thrust)
+            d0, d1 = ca.vertcat(dh[k], 0.0, 0.0), ca.vertcat(dh[k + 1], 0.0, 0.0)
+            g.append(X[:, k + 1] - step(X[:, k], ak, ak, d0, 0.5 * (d0 + d1), d1))
         e = X[3, :].T - zd
         moves = ca.horzcat(DB[0] - dprev, DB[:, 1:] - DB[:, :-1])
         j = h * ca.sumsqr(e[1:]) + s.w_end * e[-1] ** 2 + s.w_rate * ca.sumsqr(moves) / h
@@ -228,12 +236,13 @@ class NmpcDepth(Controller):
             lbg += [-s.fin_rate * h] * nb
             ubg += [s.fin_rate * h] * nb
         # soft pitch bound: |theta_k| <= theta_max + s_k, s_k >= 0, penalty w_pitch s_k^2 h
-        S = ca.MX.sym("S", 1, n)
+        S = ca.SX.sym("S", 1, n)
         g += [(X[4, 1:] - S).T, (X[4, 1:] + S).T]
         lbg += [-np.inf] * n + [-s.theta_max] * n
         ubg += [s.theta_max] * n + [np.inf] * n
         j += s.w_pitch * h * ca.sumsqr(S)
         w = ca.vertcat(ca.reshape(X, -1, 1), DB.T, S.T)
+        gg = ca.vertcat(*g)
         self._nb = nb
         self._nw = vplane.NX * (n + 1) + nb + n
         self._lbg, self._ubg = np.array(lbg), np.array(ubg)
@@ -242,22 +251,43 @@ class NmpcDepth(Controller):
         self._ubx = np.concatenate(
             [np.full(vplane.NX * (n + 1), np.inf), np.full(nb, lim), np.full(n, np.inf)]
         )
-        self._solver = ca.nlpsol(
-            "nmpc_depth",
-            "ipopt",
-            {"x": w, "f": j, "g": ca.vertcat(*g), "p": P},
-            {
-                "ipopt.print_level": 0,
-                "ipopt.sb": "yes",
-                "print_time": False,
-                "expand": True,
-                "ipopt.max_iter": s.max_iter,
-                "ipopt.tol": s.tol,
-                "ipopt.acceptable_tol": 1e-4,
-                "ipopt.warm_start_init_point": "yes",
-                "ipopt.mu_init": 1e-3,
-            },
-        )
+        if s.solver == "sqp":
+            xs_, us_, da_, db_ = ca.SX.sym("x", vplane.NX), ca.SX.sym("u"), ca.SX.sym("d0"), ca.SX.sym("d1")
+            a_ = ca.vertcat(us_, s.thrust)
+            da3, db3 = ca.vertcat(da_, 0.0, 0.0), ca.vertcat(db_, 0.0, 0.0)
+            fstep = ca.Function(
+                "nmpc_fin_step", [xs_, us_, da_, db_], [step(xs_, a_, a_, da3, 0.5 * (da3 + db3), db3)]
+            )
+            problem = Problem(
+                n=n,
+                h=h,
+                blocks=blk,
+                w_end=s.w_end,
+                w_rate=s.w_rate,
+                w_pitch=s.w_pitch,
+                theta_max=s.theta_max,
+                delta_max=s.delta_max,
+                fin_rate=s.fin_rate,
+            )
+            self._sqp = CondensedSqp(fstep, problem, s.qp_solver)
+            self._solver = None
+        else:
+            self._sqp = None
+            self._solver = ca.nlpsol(
+                "nmpc_depth",
+                "ipopt",
+                {"x": w, "f": j, "g": gg, "p": P},
+                {
+                    "ipopt.print_level": 0,
+                    "ipopt.sb": "yes",
+                    "print_time": False,
+                    "ipopt.max_iter": s.max_iter,
+                    "ipopt.tol": s.tol,
+                    "ipopt.acceptable_tol": 1e-4,
+                    "ipopt.warm_start_init_point": "yes",
+                    "ipopt.mu_init": 1e-3,
+                },
+            )
         self._tau = h * np.arange(n + 1)
         self._omega = np.array([2 * math.pi / T for T in _periods(s.disturbance_periods) or ()], dtype=float)
 
@@ -324,19 +354,27 @@ class NmpcDepth(Controller):
             w0 = np.concatenate([xs.ravel(), ds, sl])
         d_pred = self._forecast(meas.t, tau)
         p = np.concatenate([x, [self._delta], zd, d_pred])
-        args = {"x0": w0, "p": p, "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg}
-        if self._lam_g is not None:
-            args["lam_g0"], args["lam_x0"] = self._lam_g, self._lam_x
         t0 = time.perf_counter()
-        sol = self._solver(**args)
-        wall = time.perf_counter() - t0
-        stats = self._solver.stats()
-        wopt = np.asarray(sol["x"]).ravel()
-        ok = bool(stats["success"]) and np.all(np.isfinite(wopt))
-        if np.all(np.isfinite(wopt)):
-            self._w0 = wopt
-            self._lam_g = np.asarray(sol["lam_g"]).ravel()
-            self._lam_x = np.asarray(sol["lam_x"]).ravel()
+        if self._sqp is not None:
+            lam = None if self._lam_x is None else (self._lam_x, self._lam_g)
+            res = self._sqp.solve(w0, x, self._delta, zd, d_pred, lam, s.max_iter, s.step_tol)
+            wall = time.perf_counter() - t0
+            wopt, ok, iters = res.w, res.solved, res.iterations
+            lam_g, lam_x = res.lam_g, res.lam_x
+        else:
+            args = {"x0": w0, "p": p, "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg}
+            if self._lam_g is not None:
+                args["lam_g0"], args["lam_x0"] = self._lam_g, self._lam_x
+            sol = self._solver(**args)
+            wall = time.perf_counter() - t0
+            stats = self._solver.stats()
+            wopt = np.asarray(sol["x"]).ravel()
+            ok, iters = bool(stats["success"]), int(stats["iter_count"])
+            lam_g, lam_x = np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel()
+        finite = bool(np.all(np.isfinite(wopt)))
+        ok = ok and finite
+        if finite:
+            self._w0, self._lam_g, self._lam_x = wopt, lam_g, lam_x
             delta = float(wopt[vplane.NX * (n + 1)])
         else:  # keep the last command and restart cold
             self._w0 = self._lam_g = self._lam_x = None
@@ -348,9 +386,9 @@ class NmpcDepth(Controller):
         self._delta = delta
         self._signals = {
             "D_out_hat": self._d_hat,
-            "iterations": float(stats["iter_count"]),
+            "iterations": float(iters),
             "solved": 1.0 if ok else 0.0,
-            "z_pred_end": float(wopt[vplane.NX * n + 3]) if np.all(np.isfinite(wopt)) else math.nan,
+            "z_pred_end": float(wopt[vplane.NX * n + 3]) if finite else math.nan,
         }
         if s.log_solve_time:
             self._signals["solve_time"] = wall
