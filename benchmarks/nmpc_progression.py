@@ -1,33 +1,40 @@
 """nmpc_depth on paper_case1_6dof_limited: RMS depth error (t >= 10 s) of one setting, and its speed.
 
-    python3 benchmarks/nmpc_progression.py [--duration S] [--oracle exact|post]
+    python3 benchmarks/nmpc_progression.py [--duration S] [--oracle exact|post|current]
         [--series F.npz] [KEY=VALUE ...]
     python3 benchmarks/nmpc_progression.py --plot OUT.png F.npz=LABEL ...
 
 KEY=VALUE are ``nmpc_depth`` settings (``controller.depth.KEY``), e.g. ``disturbance_model=harmonic
 horizon=60 fine_steps=10 move_block=5 reference_model=harmonic``. Prints one JSON line: the RMS and
-max depth error over t >= 10 s, the RMS over 10-50 s, the wall time and the real-time factor (noisy
-on a shared machine: pin it with ``taskset -c 0`` and compare runs made together).
+max depth error over t >= 10 s, the RMS over 10-50 s, the wall and CPU time and the real-time
+factors (wall: noisy on a shared machine, pin it with ``taskset -c 0`` and compare runs made
+together; CPU: the process's own time, less noisy).
 
 ``--oracle`` is a diagnostic, not a controller: it replaces the observer's forecast with the true
-D_out over the horizon (``exact``: clairvoyant, including when D_out starts and stops; ``post``:
-exact, but only once D_out has started, zero before), to measure how much of the gap to the bound
-a better disturbance forecast could close. Those runs are not causal.
+D_out (``exact``: over the horizon, clairvoyant, including when D_out starts and stops; ``post``:
+exact over the horizon, but only once D_out has started, zero before; ``current``: its present
+value, held over the horizon: a perfect observer that does not forecast), to measure how much of the
+gap to the bound a better disturbance estimate or forecast could close. Those runs are not causal.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import pathlib
+import sys
 import time
 
 import numpy as np
 
-from auv_env import paths
-from auv_env.disturbances import paper_disturbance
-from auv_env.scenario import build
-from auv_env.scenario.load import load_scenario
-from controllers import nmpc_depth
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # this tree's package, not an installed copy
+
+from auv_env import paths  # noqa: E402
+from auv_env.disturbances import paper_disturbance  # noqa: E402
+from auv_env.scenario import build  # noqa: E402
+from auv_env.scenario.load import load_scenario  # noqa: E402
+from controllers import nmpc_depth  # noqa: E402
 
 
 def _oracle(kind: str) -> None:
@@ -36,6 +43,8 @@ def _oracle(kind: str) -> None:
     def forecast(self, t, tau):  # noqa: ANN001, ANN202 (replaces NmpcDepth._forecast)
         if kind == "post" and t < src.t_start:
             return np.zeros(len(tau))
+        if kind == "current":
+            return np.full(len(tau), src.at(float(t)).d_out)
         return np.array([src.at(float(t + x)).d_out for x in tau])
 
     nmpc_depth.NmpcDepth._forecast = forecast
@@ -70,7 +79,7 @@ def main() -> None:
     """Runs one setting and prints its numbers."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=100.0)
-    ap.add_argument("--oracle", choices=("exact", "post"), default=None)
+    ap.add_argument("--oracle", choices=("exact", "post", "current"), default=None)
     ap.add_argument("--series", default=None, help="save t and the depth error here (.npz)")
     ap.add_argument("--plot", default=None, metavar="OUT.png", help="plot saved series (F.npz=LABEL ...)")
     ap.add_argument("settings", nargs="*", metavar="KEY=VALUE")
@@ -88,9 +97,9 @@ def main() -> None:
         *(f"controller.depth.{s}" for s in args.settings),
     ]
     sc = load_scenario(paths.scenarios_dir() / "paper_case1_6dof_limited.toml", over)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = build.run(sc.settings)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     t = np.asarray(r.columns["t"])
     e = np.asarray(r.columns["z"]) - np.asarray(r.columns["z_ref"])
     w, w2 = t >= 10.0, (t >= 10.0) & (t < 50.0)
@@ -108,7 +117,9 @@ def main() -> None:
                 "max_depth_error": float(np.max(np.abs(e[w]))),
                 "rms_10_50": float(np.sqrt(np.mean(e[w2] ** 2))),
                 "wall_s": wall,
+                "cpu_s": cpu,
                 "real_time_factor": args.duration / wall,
+                "real_time_factor_cpu": args.duration / cpu,
             }
         )
     )

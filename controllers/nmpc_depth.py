@@ -71,7 +71,7 @@ from controllers.base import (
 from controllers.nmpc_sqp import QP_OPTIONS, CondensedSqp, Problem
 
 #: the signals ``nmpc_depth`` logs
-SIGNALS = ("D_out_hat", "solve_time", "iterations", "solved", "z_pred_end")
+SIGNALS = ("D_out_hat", "thrust_hat", "solve_time", "iterations", "solved", "z_pred_end")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,6 +90,9 @@ class NmpcDepthSettings(ControllerSettings):
         theta_max: soft bound on the predicted pitch [rad] (in (0, pi/2)).
         w_pitch: weight on the squared excess of pitch over ``theta_max`` [m^2/rad^2] (>= 0).
         ndo_gain: gain of the disturbance observer per sample [-] (in [0, 1]; 0: no estimate).
+        thrust_observer_gain: gain per sample of the thrust observer [-] (in [0, 1]; 0: the
+            prediction assumes ``thrust``; > 0: the thrust the speed loop applies, estimated from
+            the surge prediction error and held over the horizon).
         disturbance_model: the estimate over the horizon: ``"constant"`` (held) or ``"ramp"``
             (extrapolated with its filtered rate of change).
         rate_filter: per-sample smoothing factor of that rate [-] (in (0, 1]).
@@ -121,6 +124,7 @@ class NmpcDepthSettings(ControllerSettings):
     theta_max: float = 0.6
     w_pitch: float = 100.0
     ndo_gain: float = 0.3
+    thrust_observer_gain: float = 0.0
     disturbance_model: str = "ramp"
     rate_filter: float = 0.05
     disturbance_periods: str = "20, 30, 40"
@@ -153,6 +157,8 @@ class NmpcDepthSettings(ControllerSettings):
         require(self, "fin_rate", self.fin_rate > 0, "> 0 [rad/s] (inf: none)")
         require(self, "thrust", self.thrust > 0, "> 0 [N]")
         require(self, "ndo_gain", 0 <= self.ndo_gain <= 1, "in [0, 1]")
+        require_finite(self, "thrust_observer_gain")
+        require(self, "thrust_observer_gain", 0 <= self.thrust_observer_gain <= 1, "in [0, 1]")
         require(self, "tol", self.tol > 0, "> 0")
         require(self, "log_solve_time", isinstance(self.log_solve_time, bool), "true or false")
         require_choice(self, "disturbance_model", ("constant", "ramp", "harmonic"))
@@ -199,12 +205,17 @@ class NmpcDepth(Controller):
         shift = ca.SX.sym("shift")
         e0 = ca.vertcat(shift, 0.0, 0.0)
         xn = step(x, a, a, d0 + e0, dm + e0, d1 + e0)
-        #: one prediction step (D_out through its start, middle and end values) and the
-        #: sensitivity of the pitch rate to a constant shift of D_out over the step (for the NDO)
+        #: one prediction step (D_out through its start, middle and end values), the sensitivity
+        #: of the pitch rate to a constant shift of D_out over the step (for the NDO) and that of
+        #: the surge speed to the thrust (for the thrust observer)
         self._step = ca.Function(
             "nmpc_step",
             [x, a, d0, dm, d1],
-            [ca.substitute(xn, shift, 0.0), ca.substitute(ca.jacobian(xn[2], shift), shift, 0.0)],
+            [
+                ca.substitute(xn, shift, 0.0),
+                ca.substitute(ca.jacobian(xn[2], shift), shift, 0.0),
+                ca.substitute(ca.jacobian(xn[0], a[1]), shift, 0.0),
+            ],
         )
         # move blocking: steps 0 .. fine_steps - 1 each have a move, then blocks of move_block steps
         blk = _blocks(n, s.fine_steps, s.move_block)
@@ -217,13 +228,15 @@ class NmpcDepth(Controller):
         X = ca.SX.sym("X", vplane.NX, n + 1)
         DB = ca.SX.sym("DB", 1, nb)
         DS = ca.mtimes(DB, ca.DM(expand))
-        P = ca.SX.sym("P", vplane.NX + 1 + (n + 1) + (n + 1))  # x0, delta_prev, z_d, D_out over the horizon
+        # x0, delta_prev, z_d and D_out over the horizon, the thrust
+        P = ca.SX.sym("P", vplane.NX + 1 + (n + 1) + (n + 1) + 1)
         x0, dprev = P[: vplane.NX], P[vplane.NX]
         zd = P[vplane.NX + 1 : vplane.NX + 2 + n]
-        dh = P[vplane.NX + 2 + n :]
+        dh = P[vplane.NX + 2 + n : vplane.NX + 3 + 2 * n]
+        thrust = P[-1]
         g = [X[:, 0] - x0]
         for k in range(n):
-            ak = ca.vertcat(DS[k], s.thrust)
+            ak = ca.vertcat(DS[k], thrust)
             d0, d1 = ca.vertcat(dh[k], 0.0, 0.0), ca.vertcat(dh[k + 1], 0.0, 0.0)
             g.append(X[:, k + 1] - step(X[:, k], ak, ak, d0, 0.5 * (d0 + d1), d1))
         e = X[3, :].T - zd
@@ -253,10 +266,11 @@ class NmpcDepth(Controller):
         )
         if s.solver == "sqp":
             xs_, us_, da_, db_ = ca.SX.sym("x", vplane.NX), ca.SX.sym("u"), ca.SX.sym("d0"), ca.SX.sym("d1")
-            a_ = ca.vertcat(us_, s.thrust)
+            th_ = ca.SX.sym("thrust")
+            a_ = ca.vertcat(us_, th_)
             da3, db3 = ca.vertcat(da_, 0.0, 0.0), ca.vertcat(db_, 0.0, 0.0)
             fstep = ca.Function(
-                "nmpc_fin_step", [xs_, us_, da_, db_], [step(xs_, a_, a_, da3, 0.5 * (da3 + db3), db3)]
+                "nmpc_fin_step", [xs_, us_, da_, db_, th_], [step(xs_, a_, a_, da3, 0.5 * (da3 + db3), db3)]
             )
             problem = Problem(
                 n=n,
@@ -289,6 +303,8 @@ class NmpcDepth(Controller):
                 },
             )
         self._tau = h * np.arange(n + 1)
+        coef = self.vehicle.params.coef
+        self._thrust_range = (float(coef["thrust_min"]), float(coef["thrust_max"]))
         self._omega = np.array([2 * math.pi / T for T in _periods(s.disturbance_periods) or ()], dtype=float)
 
     def reset(self) -> None:
@@ -308,6 +324,7 @@ class NmpcDepth(Controller):
         self._xi = np.zeros(1 + 2 * m)
         self._P = np.diag([s.kf_measurement_noise**2 * 100.0] * (1 + 2 * m))
         self._delta = 0.0
+        self._thrust_hat = s.thrust
         self._signals: dict[str, float] = {}
 
     @staticmethod
@@ -323,7 +340,11 @@ class NmpcDepth(Controller):
         # NDO: the pitch-rate prediction error of the last step, mapped to a pitch moment
         if self._prev is not None and s.ndo_gain > 0:
             xp, dp, prof = self._prev
-            pred, sens = self._step(xp, [dp, s.thrust], *([v, 0.0, 0.0] for v in prof))
+            pred, sens, sens_u = self._step(xp, [dp, self._thrust_hat], *([v, 0.0, 0.0] for v in prof))
+            if s.thrust_observer_gain > 0 and abs(float(sens_u)) > 0:
+                # the thrust the speed loop applied over the last step, from the surge prediction error
+                self._thrust_hat += s.thrust_observer_gain * (meas.u - float(pred[0])) / float(sens_u)
+                self._thrust_hat = min(max(self._thrust_hat, self._thrust_range[0]), self._thrust_range[1])
             b = float(sens)
             if abs(b) > 0:
                 innov = (meas.q - float(pred[2])) / b
@@ -353,11 +374,12 @@ class NmpcDepth(Controller):
             sl = np.concatenate([sl[1:], sl[-1:]])
             w0 = np.concatenate([xs.ravel(), ds, sl])
         d_pred = self._forecast(meas.t, tau)
-        p = np.concatenate([x, [self._delta], zd, d_pred])
+        p = np.concatenate([x, [self._delta], zd, d_pred, [self._thrust_hat]])
         t0 = time.perf_counter()
         if self._sqp is not None:
             lam = None if self._lam_x is None else (self._lam_x, self._lam_g)
-            res = self._sqp.solve(w0, x, self._delta, zd, d_pred, lam, s.max_iter, s.step_tol)
+            stage = (np.full(n, self._thrust_hat),)
+            res = self._sqp.solve(w0, x, self._delta, zd, d_pred, lam, s.max_iter, s.step_tol, stage)
             wall = time.perf_counter() - t0
             wopt, ok, iters = res.w, res.solved, res.iterations
             lam_g, lam_x = res.lam_g, res.lam_x
@@ -386,6 +408,7 @@ class NmpcDepth(Controller):
         self._delta = delta
         self._signals = {
             "D_out_hat": self._d_hat,
+            "thrust_hat": self._thrust_hat,
             "iterations": float(iters),
             "solved": 1.0 if ok else 0.0,
             "z_pred_end": float(wopt[vplane.NX * n + 3]) if finite else math.nan,

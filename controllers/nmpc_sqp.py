@@ -127,8 +127,9 @@ class CondensedSqp:
     """The Gauss-Newton SQP of the module docstring on a step function ``F(x, u, d0, d1)``.
 
     Args:
-        step: CasADi Function ``(x [nx], u [1], d0 [1], d1 [1]) -> x_next``: one step of the model
-            from ``x`` with the fin ``u`` held and D_out linear from ``d0`` to ``d1`` [N m].
+        step: CasADi Function ``(x [nx], u [1], d0 [1], d1 [1], *stage) -> x_next``: one step of
+            the model from ``x`` with the fin ``u`` held, D_out linear from ``d0`` to ``d1`` [N m]
+            and further scalar parameters of the step (``stage``, e.g. the thrust).
         problem: the horizon, weights and limits.
         qp_solver: one of :data:`QP_OPTIONS`.
 
@@ -143,13 +144,14 @@ class CondensedSqp:
         n = pr.n
         nx = step.size1_in(0)
         x, u, d0, d1 = ca.SX.sym("x", nx), ca.SX.sym("u"), ca.SX.sym("d0"), ca.SX.sym("d1")
-        xn = step(x, u, d0, d1)
+        extra = [ca.SX.sym(f"stage{i}") for i in range(step.n_in() - 4)]
+        xn = step(x, u, d0, d1, *extra)
         jac = ca.Function(
             "nmpc_step_jac",
-            [x, u, d0, d1],
+            [x, u, d0, d1, *extra],
             [xn, ca.densify(ca.jacobian(xn, x)), ca.densify(ca.jacobian(xn, u))],
         )
-        #: the n steps at once: (X[:, :n], U, D0, D1) -> (F, A_0 .. A_n-1, B_0 .. B_n-1)
+        #: the n steps at once: (X[:, :n], U, D0, D1, *stage) -> (F, A_0 .. A_n-1, B_0 .. B_n-1)
         self._jac = Buffered(jac.map(n))
         self.problem, self.nx = pr, nx
         nb = int(np.max(pr.blocks)) + 1
@@ -181,14 +183,21 @@ class CondensedSqp:
         )
 
     def _qp_data(
-        self, xs: np.ndarray, us: np.ndarray, x0: np.ndarray, dprev: float, zd: np.ndarray, dh: np.ndarray
+        self,
+        xs: np.ndarray,
+        us: np.ndarray,
+        x0: np.ndarray,
+        dprev: float,
+        zd: np.ndarray,
+        dh: np.ndarray,
+        stage: tuple[np.ndarray, ...],
     ):  # noqa: ANN202
         """The condensed QP at the iterate: node states ``xs`` (n+1, nx), step fins ``us`` (n,).
 
         None if the linearization is not finite.
         """
         pr, n, nx, nb = self.problem, self.problem.n, self.nx, self.nb
-        f, a, b = self._jac(xs[:-1].ravel(), us, dh[:-1], dh[1:])
+        f, a, b = self._jac(xs[:-1].ravel(), us, dh[:-1], dh[1:], *stage)
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
             return None
         f = f.reshape(n, nx)  # column k of (nx, n), column-major = row k here
@@ -236,6 +245,7 @@ class CondensedSqp:
         lam: tuple[np.ndarray, np.ndarray] | None,
         max_iter: int,
         step_tol: float,
+        stage: tuple[np.ndarray, ...] = (),
     ) -> SqpResult:
         """Iterates from ``w0``.
 
@@ -248,6 +258,7 @@ class CondensedSqp:
             lam: the last QP's multipliers (of the bounds, of the constraints), or None.
             max_iter: most iterations.
             step_tol: stop when the largest change of the iterate is below this.
+            stage: the step function's further parameters, each at the n steps.
         """
         n, nx, nb = self.problem.n, self.nx, self.nb
         w = np.asarray(w0, dtype=float).copy()
@@ -257,7 +268,7 @@ class CondensedSqp:
             xs = w[: nx * (n + 1)].reshape(n + 1, nx)
             q = w[nx * (n + 1) :]
             us = self._e @ q[:nb]
-            got_data = self._qp_data(xs, us, x0, dprev, zd, dh)
+            got_data = self._qp_data(xs, us, x0, dprev, zd, dh, stage)
             if got_data is None:
                 ok = False
                 break

@@ -1,0 +1,74 @@
+"""nmpc_depth's Gauss-Newton SQP against IPOPT on the same problem, and its thrust observer."""
+
+import numpy as np
+import pytest
+
+from auv_env.contracts import Measurement, Reference
+from controllers.registry import make_controller
+
+N = 30
+X0 = np.array([1.54, 0.05, 0.01, 5.3, 0.05])  # u, w, q, z, theta: off the reference, pitched
+ZD = 5.0 + np.sin(0.25 * np.arange(N + 1) * 0.2 * 5)
+
+
+def _both(**settings):
+    sqp = make_controller("nmpc_depth", horizon=N, **settings)
+    ipopt = make_controller("nmpc_depth", horizon=N, solver="ipopt", tol=1e-10, max_iter=500, **settings)
+    sqp.reset()
+    ipopt.reset()
+    return sqp, ipopt
+
+
+@pytest.mark.parametrize(
+    ("d_out", "settings"),
+    [
+        (60.0, {}),  # 60 N m: the fin is at its limit over most of the horizon
+        (20.0, {"fin_rate": 0.3}),  # the rate limit active over the first moves
+        (20.0, {"fine_steps": 4, "move_block": 5}),  # move blocking
+    ],
+)
+def test_the_sqp_converges_to_ipopts_optimum(d_out, settings):
+    sqp, ipopt = _both(**settings)
+    nb = sqp._nb
+    w0 = np.concatenate([np.tile(X0, N + 1), np.zeros(nb), np.zeros(N)])
+    dh = np.full(N + 1, d_out)
+    thrust = sqp.settings.thrust
+    res = sqp._sqp.solve(w0, X0, 0.0, ZD, dh, None, 60, 1e-9, (np.full(N, thrust),))
+    assert res.solved
+    p = np.concatenate([X0, [0.0], ZD, dh, [thrust]])
+    sol = ipopt._solver(x0=w0, p=p, lbx=ipopt._lbx, ubx=ipopt._ubx, lbg=ipopt._lbg, ubg=ipopt._ubg)
+    assert ipopt._solver.stats()["return_status"] == "Solve_Succeeded"
+    wi = np.asarray(sol["x"]).ravel()
+    nx = 5 * (N + 1)
+    # the same cost, the NLP's objective at both
+    cost = ipopt._solver.get_function("nlp_f")
+    assert float(cost(res.w, p)) == pytest.approx(float(sol["f"]), rel=1e-7)
+    # the same fin plan (IPOPT's interior point sits ~1e-8 inside the active bounds) and states
+    assert res.converged
+    np.testing.assert_allclose(res.w[nx : nx + nb], wi[nx : nx + nb], atol=1e-6)
+    np.testing.assert_allclose(res.w[:nx], wi[:nx], atol=1e-5)
+    # the fin limit holds exactly
+    assert np.max(np.abs(res.w[nx : nx + nb])) <= sqp.settings.delta_max + 1e-9
+
+
+def _meas(t, x):
+    u, w, q, z, th = (float(v) for v in x)
+    return Measurement(
+        t=t, depth=z, depth_rate=0.0, phi=0.0, theta=th, psi=0.0, u=u, v=0.0, w=w, p=0.0, q=q, r=0.0
+    )
+
+
+def test_the_thrust_observer_finds_the_thrust_the_speed_loop_applies():
+    # the "plant" is the controller's own model flown at 6.5 N while the prediction starts at X_prop
+    ctl = make_controller("nmpc_depth", horizon=5, thrust_observer_gain=1.0)
+    ctl.reset()
+    x, t, applied = X0.copy(), 0.0, 6.5
+    ref = Reference(depth=5.0)
+    for _ in range(6):
+        cmd = ctl.step(_meas(t, x), ref)
+        x = np.asarray(ctl._step(x, [cmd.delta_s, applied], *([0.0, 0.0, 0.0],) * 3)[0]).ravel()
+        t += ctl.sample_time
+    ctl.step(_meas(t, x), ref)
+    assert ctl.signals()["thrust_hat"] == pytest.approx(applied, abs=1e-5)
+    # the command's thrust stays the setting's (the speed loop sets the thrust)
+    assert cmd.thrust == ctl.settings.thrust
