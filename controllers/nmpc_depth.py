@@ -395,8 +395,9 @@ class NmpcDepth(Controller):
             lam_g, lam_x = np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel()
         finite = bool(np.all(np.isfinite(wopt)))
         ok = ok and finite
-        if finite:
-            self._w0, self._lam_g, self._lam_x = wopt, lam_g, lam_x
+        if finite:  # a failed QP's multipliers are not a warm start
+            self._w0 = wopt
+            self._lam_g, self._lam_x = (lam_g, lam_x) if ok else (None, None)
             delta = float(wopt[vplane.NX * (n + 1)])
         else:  # keep the last command and restart cold
             self._w0 = self._lam_g = self._lam_x = None

@@ -11,10 +11,13 @@ moves v expanded to the steps by move blocking ``u = E v``, pitch slacks S >= 0)
 The cost is quadratic; only the RK4 steps F are nonlinear. One SQP iteration linearizes every step
 at the current iterate (x_k+1 ~ F_k + A_k (x_k - xbar_k) + B_k (u_k - ubar_k)), eliminates the node
 states by forward substitution (x_k = M_k v + m_k: condensing) and solves the dense QP in (v, S),
-strictly convex because the cost weighs every move and every slack; the linearized trajectory is
-the next iterate (a full step on the multiple-shooting problem; the Gauss-Newton Hessian leaves out
-the constraints' curvature). Warm-started from the previous sample's solution shifted by one step,
-one or two iterations per sample suffice (the real-time iteration of Diehl et al., 2002, run here to
+strictly convex because the cost weighs every move and every slack. Its fin plan is the next
+iterate, and the node states are the model flown from the measured state under that plan (a
+rollout: every iterate is a trajectory of the model, so an iterate cannot drift into states the
+model was not linearized near; at convergence this is the multiple-shooting optimum, whose
+defects are then zero). The Gauss-Newton Hessian leaves out the constraints' curvature.
+Warm-started from the previous sample's solution shifted by one step, one or two iterations per
+sample suffice (the real-time iteration of Diehl et al., 2002, run here to
 ``max_iter`` or until the largest change of the iterate is below ``step_tol``).
 
 The QP goes to a solver shipped in the CasADi wheel (``casadi.conic``; ``daqp``, a dual active-set
@@ -153,6 +156,14 @@ class CondensedSqp:
         )
         #: the n steps at once: (X[:, :n], U, D0, D1, *stage) -> (F, A_0 .. A_n-1, B_0 .. B_n-1)
         self._jac = Buffered(jac.map(n))
+        # the rollout: (x_0, U, D0, D1, *stage) -> x_0 .. x_n
+        x0 = ca.SX.sym("x0", nx)
+        us, ds0, ds1 = ca.SX.sym("U", n), ca.SX.sym("D0", n), ca.SX.sym("D1", n)
+        st = [ca.SX.sym(f"S{i}", n) for i in range(len(extra))]
+        nodes = [x0]
+        for k in range(n):
+            nodes.append(step(nodes[-1], us[k], ds0[k], ds1[k], *(v[k] for v in st)))
+        self._rollout = Buffered(ca.Function("nmpc_rollout", [x0, us, ds0, ds1, *st], [ca.vertcat(*nodes)]))
         self.problem, self.nx = pr, nx
         nb = int(np.max(pr.blocks)) + 1
         self.nb = nb
@@ -181,6 +192,13 @@ class CondensedSqp:
                 dict(QP_OPTIONS[qp_solver]),
             )
         )
+
+    def _roll(
+        self, x0: np.ndarray, us: np.ndarray, dh: np.ndarray, stage: tuple[np.ndarray, ...]
+    ) -> np.ndarray | None:
+        """The model's states at the n + 1 nodes under the step fins ``us`` (None: not finite)."""
+        xs = self._rollout(x0, us, dh[:-1], dh[1:], *stage)[0].reshape(self.problem.n + 1, self.nx).copy()
+        return xs if np.all(np.isfinite(xs)) else None
 
     def _qp_data(
         self,
@@ -233,6 +251,12 @@ class CondensedSqp:
             lba[2 * n] += dprev
             uba[2 * n] += dprev
         data = [hq.ravel(order="F"), gq, aq.ravel(order="F"), lba, uba, self._lbq, self._ubq]
+        if (
+            not all(np.all(np.isfinite(v)) for v in data[:3])
+            or np.any(np.isnan(lba))
+            or np.any(np.isnan(uba))
+        ):
+            return None
         return data, mm, mv
 
     def solve(
@@ -261,30 +285,33 @@ class CondensedSqp:
             stage: the step function's further parameters, each at the n steps.
         """
         n, nx, nb = self.problem.n, self.nx, self.nb
-        w = np.asarray(w0, dtype=float).copy()
+        q = np.asarray(w0, dtype=float)[nx * (n + 1) :].copy()
         lx, lg = (np.zeros(self.nq), np.zeros(self.na)) if lam is None else lam
         ok, k, got, step = True, 0, False, np.inf
+        xs = None
         for k in range(1, max_iter + 1):  # noqa: B007 (k is the count)
-            xs = w[: nx * (n + 1)].reshape(n + 1, nx)
-            q = w[nx * (n + 1) :]
             us = self._e @ q[:nb]
-            got_data = self._qp_data(xs, us, x0, dprev, zd, dh, stage)
+            xs = self._roll(x0, us, dh, stage)
+            got_data = None if xs is None else self._qp_data(xs, us, x0, dprev, zd, dh, stage)
             if got_data is None:
                 ok = False
                 break
-            data, mm, mv = got_data
+            data = got_data[0]
             xq, _, lam_a, lam_x = self._qp(*data, q, lx, lg)
             ok = ok and bool(self._qp.stats()["success"])
             if not np.all(np.isfinite(xq)):
                 ok = False
                 break
-            xs_new = mm @ xq[:nb] + mv
-            wn = np.concatenate([xs_new.ravel(), xq])
-            step = float(np.max(np.abs(wn - w)))
-            w = wn
+            step = float(np.max(np.abs(xq - q)))
+            q = xq.copy()
             lx, lg, got = lam_x.copy(), lam_a.copy(), True
             if step < step_tol:
                 break
+        xs = self._roll(x0, self._e @ q[:nb], dh, stage) if got else xs
+        if xs is None:
+            xs = np.full((n + 1, nx), np.nan)
+            ok = False
+        w = np.concatenate([xs.ravel(), q])
         return SqpResult(
             w=w,
             lam_x=lx if got else None,
