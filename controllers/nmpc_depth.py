@@ -1,7 +1,7 @@
 r"""``nmpc_depth``: nonlinear model-predictive depth control on the vertical-plane model.
 
-At every sample the controller solves, with IPOPT (CasADi), a finite-horizon optimal-control
-problem on :mod:`auv_env.vplane` (the 6-DOF plant's equations in the vertical plane, the model
+At every sample the controller solves a finite-horizon optimal-control problem on
+:mod:`auv_env.vplane` (the 6-DOF plant's equations in the vertical plane, the model
 file's coefficients) from the measured state (u, w, q, z, theta)::
 
     min  sum_k (z_k - z_d,k)^2 h + w_rate sum_k (delta_k - delta_k-1)^2 / h + w_end (z_N - z_d,N)^2
@@ -13,6 +13,16 @@ over ``horizon`` steps of one sample time h, the stern plane held over each step
 holds it), the thrust at the vehicle's nominal value (a speed controller holds the speed; this one
 sets only the stern plane). The first move is applied. Warm start: the previous solution shifted
 by one step.
+
+The solver (``solver``): ``"sqp"`` (default) is the Gauss-Newton SQP of
+:mod:`controllers.nmpc_sqp`: the cost is quadratic, so each iteration linearizes the RK4 steps,
+condenses the node states away and solves a dense QP in the fin moves and pitch slacks with a QP
+solver of the CasADi wheel (``qp_solver``, default ``daqp``); ``max_iter`` iterations per sample
+(default 2: a real-time iteration with one more), each iterate's states the model rolled out under
+its fin plan. Converged, it gives IPOPT's optimum (``tests/test_nmpc_sqp.py``: to 1e-6 rad in the
+fins); on ``paper_case1_6dof_limited`` it costs about a tenth of IPOPT's CPU time per sample for the
+same tracking. ``"ipopt"``: the same NLP (multiple shooting, in SX) solved by IPOPT to ``tol``
+within ``max_iter`` iterations (the controller's behaviour before the SQP; set ``max_iter = 50``).
 
 The future reference is the Taylor series of the reference's value and its three derivatives
 (what :class:`~auv_env.contracts.Reference` carries); for the paper's sine over a 3 s horizon it is
@@ -29,6 +39,13 @@ D_out_hat from the one-step prediction error of the pitch rate,
 model lacks (roll coupling, the speed loop's thrust). Over the horizon the estimate is held
 (``disturbance_model = "constant"``) or extrapolated with its filtered rate of change (``"ramp"``).
 
+The thrust (``thrust_observer_gain`` > 0): the speed loop moves the thrust (1.7-9 N on the paper's
+task), which the prediction at ``thrust`` does not know; the thrust observer estimates the thrust
+applied over the last step from the surge prediction error (``thrust_hat += gain (u_measured -
+u_predicted) / (du/dthrust)``, within the vehicle's thrust limits) and the prediction holds it.
+Off by default: with the causal disturbance estimate it tracks worse (0.97 m against 0.88 m RMS on
+the paper's task); with the true future D_out it helps (``docs/bound.md``).
+
 ``disturbance_model = "harmonic"`` assumes D_out = b(t) + sum_i a_i(t) sin(2 pi t / T_i + phi_i)
 with the periods T_i given (``disturbance_periods``, default the paper's 20, 30, 40 s: the family
 of the paper's D_out and of ``monte_carlo_disturbance``), the bias b and the amplitudes and
@@ -38,9 +55,10 @@ the moment that explains the last step's pitch-rate prediction error (the step's
 its middle, ``kf_measurement_noise``), and predicts D_out over the horizon from its estimate. It
 knows nothing of when D_out starts or stops (it sees D_out only through the pitch rate).
 
-Signals: ``D_out_hat`` [N m], ``solve_time`` [s] (wall clock of the IPOPT call, logged with
-``log_solve_time = true``: it is not reproducible, so it is off by default and absent),
-``iterations``, ``solved`` (1 if IPOPT converged, else 0: the returned iterate is used),
+Signals: ``D_out_hat`` [N m], ``thrust_hat`` [N] (the thrust the prediction assumes), ``solve_time``
+[s] (wall clock of the solve, logged with ``log_solve_time = true``: it is not reproducible, so it
+is off by default and absent), ``iterations`` (SQP iterations or IPOPT's), ``solved`` (``sqp``: 1
+if every QP was solved; ``ipopt``: 1 if IPOPT converged; else 0, and the returned iterate is used),
 ``z_pred_end`` (predicted depth at the horizon's end [m]).
 """
 
@@ -107,8 +125,11 @@ class NmpcDepthSettings(ControllerSettings):
         fine_steps: the first steps with a move each, when ``move_block`` > 1 (>= 0).
         reference_model: the future reference: ``"taylor"`` (cubic Taylor series of the sample) or
             ``"harmonic"`` (offset + sinusoid fitted to the sample's derivatives).
-        max_iter: IPOPT iteration limit per sample (>= 1).
-        tol: IPOPT tolerance (> 0).
+        solver: ``"sqp"`` (the Gauss-Newton SQP of :mod:`controllers.nmpc_sqp`) or ``"ipopt"``.
+        qp_solver: ``"sqp"``: the QP solver of the CasADi wheel (``daqp``, ``qpoases``, ``osqp``).
+        max_iter: iterations per sample: SQP iterations (``"sqp"``) or IPOPT's limit (>= 1).
+        step_tol: ``"sqp"``: stop iterating when no fin move or slack changes by more [rad] (> 0).
+        tol: ``"ipopt"``: IPOPT's tolerance (> 0).
         log_solve_time: whether to log each solve's wall-clock time as the signal ``solve_time``
             (off by default: a wall-clock signal makes two runs differ; absent when off).
     """

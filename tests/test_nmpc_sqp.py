@@ -72,3 +72,33 @@ def test_the_thrust_observer_finds_the_thrust_the_speed_loop_applies():
     assert ctl.signals()["thrust_hat"] == pytest.approx(applied, abs=1e-5)
     # the command's thrust stays the setting's (the speed loop sets the thrust)
     assert cmd.thrust == ctl.settings.thrust
+
+
+def test_the_batch_engine_flies_it_bit_identically_to_the_one_run_path():
+    import pathlib
+
+    from auv_env import engine
+    from auv_env.scenario import expand, load_scenario
+
+    path = pathlib.Path(__file__).resolve().parents[1] / "scenarios" / "paper_case1_6dof_limited.toml"
+    over = [
+        "duration=2.0",
+        "disturbance.d_out.t_start=0.5",
+        "controller.depth.name=constant",
+        "controller.depth.name=nmpc_depth",
+        "controller.depth.sample_time=0.2",
+        "controller.depth.horizon=10",
+    ]
+    specs = expand(load_scenario(path, over))
+    got = {}
+    engine.simulate_batch(
+        specs, lambda spec, summary, columns: got.update({spec.run_id: columns}), min_batch=1
+    )
+    for spec in specs:
+        summary, columns = engine.simulate_one(spec)
+        assert summary["status"] == "ok"
+        b_columns = got[spec.run_id]
+        assert list(columns) == list(b_columns)
+        assert "ctrl.depth.D_out_hat" in columns
+        for name, col in columns.items():
+            assert np.array_equal(col, b_columns[name], equal_nan=True), name
