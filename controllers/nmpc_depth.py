@@ -17,12 +17,12 @@ by one step.
 The solver (``solver``): ``"sqp"`` (default) is the Gauss-Newton SQP of
 :mod:`controllers.nmpc_sqp`: the cost is quadratic, so each iteration linearizes the RK4 steps,
 condenses the node states away and solves a dense QP in the fin moves and pitch slacks with a QP
-solver of the CasADi wheel (``qp_solver``, default ``daqp``); ``max_iter`` iterations per sample
+solver of the CasADi wheel (``qp_solver``, default ``daqp``); ``sqp_iter`` iterations per sample
 (default 2: a real-time iteration with one more), each iterate's states the model rolled out under
 its fin plan. Converged, it gives IPOPT's optimum (``tests/test_nmpc_sqp.py``: to 1e-6 rad in the
 fins); on ``paper_case1_6dof_limited`` it costs about a tenth of IPOPT's CPU time per sample for the
 same tracking. ``"ipopt"``: the same NLP (multiple shooting, in SX) solved by IPOPT to ``tol``
-within ``max_iter`` iterations (the controller's behaviour before the SQP; set ``max_iter = 50``).
+within ``max_iter`` iterations (the controller before the SQP).
 
 The future reference is the Taylor series of the reference's value and its three derivatives
 (what :class:`~auv_env.contracts.Reference` carries); for the paper's sine over a 3 s horizon it is
@@ -127,7 +127,8 @@ class NmpcDepthSettings(ControllerSettings):
             ``"harmonic"`` (offset + sinusoid fitted to the sample's derivatives).
         solver: ``"sqp"`` (the Gauss-Newton SQP of :mod:`controllers.nmpc_sqp`) or ``"ipopt"``.
         qp_solver: ``"sqp"``: the QP solver of the CasADi wheel (``daqp``, ``qpoases``, ``osqp``).
-        max_iter: iterations per sample: SQP iterations (``"sqp"``) or IPOPT's limit (>= 1).
+        sqp_iter: ``"sqp"``: SQP iterations per sample (>= 1; 1: the real-time iteration).
+        max_iter: ``"ipopt"``: IPOPT's iteration limit per sample (>= 1).
         step_tol: ``"sqp"``: stop iterating when no fin move or slack changes by more [rad] (> 0).
         tol: ``"ipopt"``: IPOPT's tolerance (> 0).
         log_solve_time: whether to log each solve's wall-clock time as the signal ``solve_time``
@@ -157,7 +158,8 @@ class NmpcDepthSettings(ControllerSettings):
     fine_steps: int = 0
     solver: str = "sqp"
     qp_solver: str = "daqp"
-    max_iter: int = 2
+    sqp_iter: int = 2
+    max_iter: int = 50
     step_tol: float = 1e-4
     tol: float = 1e-6
     log_solve_time: bool = False
@@ -165,7 +167,7 @@ class NmpcDepthSettings(ControllerSettings):
     def validate(self) -> None:
         """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
         super().validate()
-        for name in ("horizon", "substeps", "max_iter"):
+        for name in ("horizon", "substeps", "max_iter", "sqp_iter"):
             v = getattr(self, name)
             require(self, name, isinstance(v, int) and not isinstance(v, bool) and v >= 1, "an integer >= 1")
         require(self, "horizon", self.horizon >= 2, "an integer >= 2")
@@ -400,7 +402,7 @@ class NmpcDepth(Controller):
         if self._sqp is not None:
             lam = None if self._lam_x is None else (self._lam_x, self._lam_g)
             stage = (np.full(n, self._thrust_hat),)
-            res = self._sqp.solve(w0, x, self._delta, zd, d_pred, lam, s.max_iter, s.step_tol, stage)
+            res = self._sqp.solve(w0, x, self._delta, zd, d_pred, lam, s.sqp_iter, s.step_tol, stage)
             wall = time.perf_counter() - t0
             wopt, ok, iters = res.w, res.solved, res.iterations
             lam_g, lam_x = res.lam_g, res.lam_x
