@@ -43,7 +43,7 @@ The thrust (``thrust_observer_gain`` > 0): the speed loop moves the thrust (1.7-
 task), which the prediction at ``thrust`` does not know; the thrust observer estimates the thrust
 applied over the last step from the surge prediction error (``thrust_hat += gain (u_measured -
 u_predicted) / (du/dthrust)``, within the vehicle's thrust limits) and the prediction holds it.
-Off by default: with the causal disturbance estimate it tracks worse (0.97 m against 0.88 m RMS on
+Off by default: with the causal disturbance estimate it tracks worse (0.98 m against 0.88 m RMS on
 the paper's task); with the true future D_out it helps (``docs/bound.md``).
 
 ``disturbance_model = "harmonic"`` assumes D_out = b(t) + sum_i a_i(t) sin(2 pi t / T_i + phi_i)
