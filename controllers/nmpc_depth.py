@@ -209,7 +209,7 @@ class NmpcDepthSettings(ControllerSettings):
 
 
 class NmpcDepth(Controller):
-    """Receding-horizon optimal control of the stern plane (IPOPT), with a pitch-moment NDO."""
+    """Receding-horizon optimal control of the stern plane (SQP or IPOPT), with a pitch-moment NDO."""
 
     name = "nmpc_depth"
     settings_class = NmpcDepthSettings
