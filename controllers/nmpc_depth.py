@@ -1,7 +1,7 @@
 r"""``nmpc_depth``: nonlinear model-predictive depth control on the vertical-plane model.
 
-At every sample the controller solves, with IPOPT (CasADi), a finite-horizon optimal-control
-problem on :mod:`auv_env.vplane` (the 6-DOF plant's equations in the vertical plane, the model
+At every sample the controller solves a finite-horizon optimal-control problem on
+:mod:`auv_env.vplane` (the 6-DOF plant's equations in the vertical plane, the model
 file's coefficients) from the measured state (u, w, q, z, theta)::
 
     min  sum_k (z_k - z_d,k)^2 h + w_rate sum_k (delta_k - delta_k-1)^2 / h + w_end (z_N - z_d,N)^2
@@ -13,6 +13,16 @@ over ``horizon`` steps of one sample time h, the stern plane held over each step
 holds it), the thrust at the vehicle's nominal value (a speed controller holds the speed; this one
 sets only the stern plane). The first move is applied. Warm start: the previous solution shifted
 by one step.
+
+The solver (``solver``): ``"sqp"`` (default) is the Gauss-Newton SQP of
+:mod:`controllers.nmpc_sqp`: the cost is quadratic, so each iteration linearizes the RK4 steps,
+condenses the node states away and solves a dense QP in the fin moves and pitch slacks with a QP
+solver of the CasADi wheel (``qp_solver``, default ``daqp``); ``sqp_iter`` iterations per sample
+(default 2: a real-time iteration with one more), each iterate's states the model rolled out under
+its fin plan. Converged, it gives IPOPT's optimum (``tests/test_nmpc_sqp.py``: to 1e-6 rad in the
+fins); on ``paper_case1_6dof_limited`` it costs about a tenth of IPOPT's CPU time per sample for the
+same tracking. ``"ipopt"``: the same NLP (multiple shooting, in SX) solved by IPOPT to ``tol``
+within ``max_iter`` iterations (the controller before the SQP).
 
 The future reference is the Taylor series of the reference's value and its three derivatives
 (what :class:`~auv_env.contracts.Reference` carries); for the paper's sine over a 3 s horizon it is
@@ -29,6 +39,13 @@ D_out_hat from the one-step prediction error of the pitch rate,
 model lacks (roll coupling, the speed loop's thrust). Over the horizon the estimate is held
 (``disturbance_model = "constant"``) or extrapolated with its filtered rate of change (``"ramp"``).
 
+The thrust (``thrust_observer_gain`` > 0): the speed loop moves the thrust (1.7-9 N on the paper's
+task), which the prediction at ``thrust`` does not know; the thrust observer estimates the thrust
+applied over the last step from the surge prediction error (``thrust_hat += gain (u_measured -
+u_predicted) / (du/dthrust)``, within the vehicle's thrust limits) and the prediction holds it.
+Off by default: with the causal disturbance estimate it tracks worse (0.98 m against 0.88 m RMS on
+the paper's task); with the true future D_out it helps (``docs/bound.md``).
+
 ``disturbance_model = "harmonic"`` assumes D_out = b(t) + sum_i a_i(t) sin(2 pi t / T_i + phi_i)
 with the periods T_i given (``disturbance_periods``, default the paper's 20, 30, 40 s: the family
 of the paper's D_out and of ``monte_carlo_disturbance``), the bias b and the amplitudes and
@@ -38,9 +55,10 @@ the moment that explains the last step's pitch-rate prediction error (the step's
 its middle, ``kf_measurement_noise``), and predicts D_out over the horizon from its estimate. It
 knows nothing of when D_out starts or stops (it sees D_out only through the pitch rate).
 
-Signals: ``D_out_hat`` [N m], ``solve_time`` [s] (wall clock of the IPOPT call, logged with
-``log_solve_time = true``: it is not reproducible, so it is off by default and absent),
-``iterations``, ``solved`` (1 if IPOPT converged, else 0: the returned iterate is used),
+Signals: ``D_out_hat`` [N m], ``thrust_hat`` [N] (the thrust the prediction assumes), ``solve_time``
+[s] (wall clock of the solve, logged with ``log_solve_time = true``: it is not reproducible, so it
+is off by default and absent), ``iterations`` (SQP iterations or IPOPT's), ``solved`` (``sqp``: 1
+if every QP was solved; ``ipopt``: 1 if IPOPT converged; else 0, and the returned iterate is used),
 ``z_pred_end`` (predicted depth at the horizon's end [m]).
 """
 
@@ -68,9 +86,10 @@ from controllers.base import (
     vehicle_fin_limit,
     vehicle_thrust,
 )
+from controllers.nmpc_sqp import QP_OPTIONS, CondensedSqp, Problem
 
 #: the signals ``nmpc_depth`` logs
-SIGNALS = ("D_out_hat", "solve_time", "iterations", "solved", "z_pred_end")
+SIGNALS = ("D_out_hat", "thrust_hat", "solve_time", "iterations", "solved", "z_pred_end")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,6 +108,9 @@ class NmpcDepthSettings(ControllerSettings):
         theta_max: soft bound on the predicted pitch [rad] (in (0, pi/2)).
         w_pitch: weight on the squared excess of pitch over ``theta_max`` [m^2/rad^2] (>= 0).
         ndo_gain: gain of the disturbance observer per sample [-] (in [0, 1]; 0: no estimate).
+        thrust_observer_gain: gain per sample of the thrust observer [-] (in [0, 1]; 0: the
+            prediction assumes ``thrust``; > 0: the thrust the speed loop applies, estimated from
+            the surge prediction error and held over the horizon).
         disturbance_model: the estimate over the horizon: ``"constant"`` (held) or ``"ramp"``
             (extrapolated with its filtered rate of change).
         rate_filter: per-sample smoothing factor of that rate [-] (in (0, 1]).
@@ -103,8 +125,12 @@ class NmpcDepthSettings(ControllerSettings):
         fine_steps: the first steps with a move each, when ``move_block`` > 1 (>= 0).
         reference_model: the future reference: ``"taylor"`` (cubic Taylor series of the sample) or
             ``"harmonic"`` (offset + sinusoid fitted to the sample's derivatives).
-        max_iter: IPOPT iteration limit per sample (>= 1).
-        tol: IPOPT tolerance (> 0).
+        solver: ``"sqp"`` (the Gauss-Newton SQP of :mod:`controllers.nmpc_sqp`) or ``"ipopt"``.
+        qp_solver: ``"sqp"``: the QP solver of the CasADi wheel (``daqp``, ``qpoases``, ``osqp``).
+        sqp_iter: ``"sqp"``: SQP iterations per sample (>= 1; 1: the real-time iteration).
+        max_iter: ``"ipopt"``: IPOPT's iteration limit per sample (>= 1).
+        step_tol: ``"sqp"``: stop iterating when no fin move or slack changes by more [rad] (> 0).
+        tol: ``"ipopt"``: IPOPT's tolerance (> 0).
         log_solve_time: whether to log each solve's wall-clock time as the signal ``solve_time``
             (off by default: a wall-clock signal makes two runs differ; absent when off).
     """
@@ -120,6 +146,7 @@ class NmpcDepthSettings(ControllerSettings):
     theta_max: float = 0.6
     w_pitch: float = 100.0
     ndo_gain: float = 0.3
+    thrust_observer_gain: float = 0.0
     disturbance_model: str = "ramp"
     rate_filter: float = 0.05
     disturbance_periods: str = "20, 30, 40"
@@ -129,14 +156,18 @@ class NmpcDepthSettings(ControllerSettings):
     kf_measurement_noise: float = 1.0
     move_block: int = 1
     fine_steps: int = 0
+    solver: str = "sqp"
+    qp_solver: str = "daqp"
+    sqp_iter: int = 2
     max_iter: int = 50
+    step_tol: float = 1e-4
     tol: float = 1e-6
     log_solve_time: bool = False
 
     def validate(self) -> None:
         """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
         super().validate()
-        for name in ("horizon", "substeps", "max_iter"):
+        for name in ("horizon", "substeps", "max_iter", "sqp_iter"):
             v = getattr(self, name)
             require(self, name, isinstance(v, int) and not isinstance(v, bool) and v >= 1, "an integer >= 1")
         require(self, "horizon", self.horizon >= 2, "an integer >= 2")
@@ -149,6 +180,8 @@ class NmpcDepthSettings(ControllerSettings):
         require(self, "fin_rate", self.fin_rate > 0, "> 0 [rad/s] (inf: none)")
         require(self, "thrust", self.thrust > 0, "> 0 [N]")
         require(self, "ndo_gain", 0 <= self.ndo_gain <= 1, "in [0, 1]")
+        require_finite(self, "thrust_observer_gain")
+        require(self, "thrust_observer_gain", 0 <= self.thrust_observer_gain <= 1, "in [0, 1]")
         require(self, "tol", self.tol > 0, "> 0")
         require(self, "log_solve_time", isinstance(self.log_solve_time, bool), "true or false")
         require_choice(self, "disturbance_model", ("constant", "ramp", "harmonic"))
@@ -159,6 +192,10 @@ class NmpcDepthSettings(ControllerSettings):
             "comma-separated periods > 0 [s], e.g. '20, 30, 40'",
         )
         require_choice(self, "reference_model", ("taylor", "harmonic"))
+        require_choice(self, "solver", ("sqp", "ipopt"))
+        require_choice(self, "qp_solver", tuple(QP_OPTIONS))
+        require_finite(self, "step_tol")
+        require(self, "step_tol", self.step_tol > 0, "> 0")
         require_finite(self, "kf_bias_noise", "kf_harmonic_noise", "kf_measurement_noise")
         for name in ("kf_bias_noise", "kf_harmonic_noise"):
             require(self, name, getattr(self, name) >= 0, ">= 0 [N m / s^0.5]")
@@ -172,7 +209,7 @@ class NmpcDepthSettings(ControllerSettings):
 
 
 class NmpcDepth(Controller):
-    """Receding-horizon optimal control of the stern plane (IPOPT), with a pitch-moment NDO."""
+    """Receding-horizon optimal control of the stern plane (SQP or IPOPT), with a pitch-moment NDO."""
 
     name = "nmpc_depth"
     settings_class = NmpcDepthSettings
@@ -191,12 +228,17 @@ class NmpcDepth(Controller):
         shift = ca.SX.sym("shift")
         e0 = ca.vertcat(shift, 0.0, 0.0)
         xn = step(x, a, a, d0 + e0, dm + e0, d1 + e0)
-        #: one prediction step (D_out through its start, middle and end values) and the
-        #: sensitivity of the pitch rate to a constant shift of D_out over the step (for the NDO)
+        #: one prediction step (D_out through its start, middle and end values), the sensitivity
+        #: of the pitch rate to a constant shift of D_out over the step (for the NDO) and that of
+        #: the surge speed to the thrust (for the thrust observer)
         self._step = ca.Function(
             "nmpc_step",
             [x, a, d0, dm, d1],
-            [ca.substitute(xn, shift, 0.0), ca.substitute(ca.jacobian(xn[2], shift), shift, 0.0)],
+            [
+                ca.substitute(xn, shift, 0.0),
+                ca.substitute(ca.jacobian(xn[2], shift), shift, 0.0),
+                ca.substitute(ca.jacobian(xn[0], a[1]), shift, 0.0),
+            ],
         )
         # move blocking: steps 0 .. fine_steps - 1 each have a move, then blocks of move_block steps
         blk = _blocks(n, s.fine_steps, s.move_block)
@@ -205,19 +247,21 @@ class NmpcDepth(Controller):
         self._block_first = np.array([int(np.argmax(blk == b)) for b in range(nb)])
         expand = np.zeros((nb, n))
         expand[blk, np.arange(n)] = 1.0
-        X = ca.MX.sym("X", vplane.NX, n + 1)
-        DB = ca.MX.sym("DB", 1, nb)
+        # the NLP in SX (every function inlined): states at the nodes, fin moves, pitch slacks
+        X = ca.SX.sym("X", vplane.NX, n + 1)
+        DB = ca.SX.sym("DB", 1, nb)
         DS = ca.mtimes(DB, ca.DM(expand))
-        P = ca.MX.sym("P", vplane.NX + 1 + (n + 1) + (n + 1))  # x0, delta_prev, z_d, D_out over the horizon
+        # x0, delta_prev, z_d and D_out over the horizon, the thrust
+        P = ca.SX.sym("P", vplane.NX + 1 + (n + 1) + (n + 1) + 1)
         x0, dprev = P[: vplane.NX], P[vplane.NX]
         zd = P[vplane.NX + 1 : vplane.NX + 2 + n]
-        dh = P[vplane.NX + 2 + n :].T
-        thrust = s.thrust
-        A = ca.vertcat(DS, ca.DM.ones(1, n) * thrust)
-        zeros = ca.DM.zeros(2, n)
-        dd0, dd1 = ca.vertcat(dh[:, :-1], zeros), ca.vertcat(dh[:, 1:], zeros)
-        xnext = step.map(n)(X[:, :-1], A, A, dd0, 0.5 * (dd0 + dd1), dd1)
-        g = [X[:, 0] - x0, ca.reshape(X[:, 1:] - xnext, -1, 1)]
+        dh = P[vplane.NX + 2 + n : vplane.NX + 3 + 2 * n]
+        thrust = P[-1]
+        g = [X[:, 0] - x0]
+        for k in range(n):
+            ak = ca.vertcat(DS[k], thrust)
+            d0, d1 = ca.vertcat(dh[k], 0.0, 0.0), ca.vertcat(dh[k + 1], 0.0, 0.0)
+            g.append(X[:, k + 1] - step(X[:, k], ak, ak, d0, 0.5 * (d0 + d1), d1))
         e = X[3, :].T - zd
         moves = ca.horzcat(DB[0] - dprev, DB[:, 1:] - DB[:, :-1])
         j = h * ca.sumsqr(e[1:]) + s.w_end * e[-1] ** 2 + s.w_rate * ca.sumsqr(moves) / h
@@ -228,12 +272,13 @@ class NmpcDepth(Controller):
             lbg += [-s.fin_rate * h] * nb
             ubg += [s.fin_rate * h] * nb
         # soft pitch bound: |theta_k| <= theta_max + s_k, s_k >= 0, penalty w_pitch s_k^2 h
-        S = ca.MX.sym("S", 1, n)
+        S = ca.SX.sym("S", 1, n)
         g += [(X[4, 1:] - S).T, (X[4, 1:] + S).T]
         lbg += [-np.inf] * n + [-s.theta_max] * n
         ubg += [s.theta_max] * n + [np.inf] * n
         j += s.w_pitch * h * ca.sumsqr(S)
         w = ca.vertcat(ca.reshape(X, -1, 1), DB.T, S.T)
+        gg = ca.vertcat(*g)
         self._nb = nb
         self._nw = vplane.NX * (n + 1) + nb + n
         self._lbg, self._ubg = np.array(lbg), np.array(ubg)
@@ -242,23 +287,47 @@ class NmpcDepth(Controller):
         self._ubx = np.concatenate(
             [np.full(vplane.NX * (n + 1), np.inf), np.full(nb, lim), np.full(n, np.inf)]
         )
-        self._solver = ca.nlpsol(
-            "nmpc_depth",
-            "ipopt",
-            {"x": w, "f": j, "g": ca.vertcat(*g), "p": P},
-            {
-                "ipopt.print_level": 0,
-                "ipopt.sb": "yes",
-                "print_time": False,
-                "expand": True,
-                "ipopt.max_iter": s.max_iter,
-                "ipopt.tol": s.tol,
-                "ipopt.acceptable_tol": 1e-4,
-                "ipopt.warm_start_init_point": "yes",
-                "ipopt.mu_init": 1e-3,
-            },
-        )
+        if s.solver == "sqp":
+            xs_, us_, da_, db_ = ca.SX.sym("x", vplane.NX), ca.SX.sym("u"), ca.SX.sym("d0"), ca.SX.sym("d1")
+            th_ = ca.SX.sym("thrust")
+            a_ = ca.vertcat(us_, th_)
+            da3, db3 = ca.vertcat(da_, 0.0, 0.0), ca.vertcat(db_, 0.0, 0.0)
+            fstep = ca.Function(
+                "nmpc_fin_step", [xs_, us_, da_, db_, th_], [step(xs_, a_, a_, da3, 0.5 * (da3 + db3), db3)]
+            )
+            problem = Problem(
+                n=n,
+                h=h,
+                blocks=blk,
+                w_end=s.w_end,
+                w_rate=s.w_rate,
+                w_pitch=s.w_pitch,
+                theta_max=s.theta_max,
+                delta_max=s.delta_max,
+                fin_rate=s.fin_rate,
+            )
+            self._sqp = CondensedSqp(fstep, problem, s.qp_solver)
+            self._solver = None
+        else:
+            self._sqp = None
+            self._solver = ca.nlpsol(
+                "nmpc_depth",
+                "ipopt",
+                {"x": w, "f": j, "g": gg, "p": P},
+                {
+                    "ipopt.print_level": 0,
+                    "ipopt.sb": "yes",
+                    "print_time": False,
+                    "ipopt.max_iter": s.max_iter,
+                    "ipopt.tol": s.tol,
+                    "ipopt.acceptable_tol": 1e-4,
+                    "ipopt.warm_start_init_point": "yes",
+                    "ipopt.mu_init": 1e-3,
+                },
+            )
         self._tau = h * np.arange(n + 1)
+        coef = self.vehicle.params.coef
+        self._thrust_range = (float(coef["thrust_min"]), float(coef["thrust_max"]))
         self._omega = np.array([2 * math.pi / T for T in _periods(s.disturbance_periods) or ()], dtype=float)
 
     def reset(self) -> None:
@@ -278,6 +347,7 @@ class NmpcDepth(Controller):
         self._xi = np.zeros(1 + 2 * m)
         self._P = np.diag([s.kf_measurement_noise**2 * 100.0] * (1 + 2 * m))
         self._delta = 0.0
+        self._thrust_hat = s.thrust
         self._signals: dict[str, float] = {}
 
     @staticmethod
@@ -293,7 +363,11 @@ class NmpcDepth(Controller):
         # NDO: the pitch-rate prediction error of the last step, mapped to a pitch moment
         if self._prev is not None and s.ndo_gain > 0:
             xp, dp, prof = self._prev
-            pred, sens = self._step(xp, [dp, s.thrust], *([v, 0.0, 0.0] for v in prof))
+            pred, sens, sens_u = self._step(xp, [dp, self._thrust_hat], *([v, 0.0, 0.0] for v in prof))
+            if s.thrust_observer_gain > 0 and abs(float(sens_u)) > 0:
+                # the thrust the speed loop applied over the last step, from the surge prediction error
+                self._thrust_hat += s.thrust_observer_gain * (meas.u - float(pred[0])) / float(sens_u)
+                self._thrust_hat = min(max(self._thrust_hat, self._thrust_range[0]), self._thrust_range[1])
             b = float(sens)
             if abs(b) > 0:
                 innov = (meas.q - float(pred[2])) / b
@@ -323,20 +397,30 @@ class NmpcDepth(Controller):
             sl = np.concatenate([sl[1:], sl[-1:]])
             w0 = np.concatenate([xs.ravel(), ds, sl])
         d_pred = self._forecast(meas.t, tau)
-        p = np.concatenate([x, [self._delta], zd, d_pred])
-        args = {"x0": w0, "p": p, "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg}
-        if self._lam_g is not None:
-            args["lam_g0"], args["lam_x0"] = self._lam_g, self._lam_x
+        p = np.concatenate([x, [self._delta], zd, d_pred, [self._thrust_hat]])
         t0 = time.perf_counter()
-        sol = self._solver(**args)
-        wall = time.perf_counter() - t0
-        stats = self._solver.stats()
-        wopt = np.asarray(sol["x"]).ravel()
-        ok = bool(stats["success"]) and np.all(np.isfinite(wopt))
-        if np.all(np.isfinite(wopt)):
+        if self._sqp is not None:
+            lam = None if self._lam_x is None else (self._lam_x, self._lam_g)
+            stage = (np.full(n, self._thrust_hat),)
+            res = self._sqp.solve(w0, x, self._delta, zd, d_pred, lam, s.sqp_iter, s.step_tol, stage)
+            wall = time.perf_counter() - t0
+            wopt, ok, iters = res.w, res.solved, res.iterations
+            lam_g, lam_x = res.lam_g, res.lam_x
+        else:
+            args = {"x0": w0, "p": p, "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg}
+            if self._lam_g is not None:
+                args["lam_g0"], args["lam_x0"] = self._lam_g, self._lam_x
+            sol = self._solver(**args)
+            wall = time.perf_counter() - t0
+            stats = self._solver.stats()
+            wopt = np.asarray(sol["x"]).ravel()
+            ok, iters = bool(stats["success"]), int(stats["iter_count"])
+            lam_g, lam_x = np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel()
+        finite = bool(np.all(np.isfinite(wopt)))
+        ok = ok and finite
+        if finite:  # a failed QP's multipliers are not a warm start
             self._w0 = wopt
-            self._lam_g = np.asarray(sol["lam_g"]).ravel()
-            self._lam_x = np.asarray(sol["lam_x"]).ravel()
+            self._lam_g, self._lam_x = (lam_g, lam_x) if ok else (None, None)
             delta = float(wopt[vplane.NX * (n + 1)])
         else:  # keep the last command and restart cold
             self._w0 = self._lam_g = self._lam_x = None
@@ -348,9 +432,10 @@ class NmpcDepth(Controller):
         self._delta = delta
         self._signals = {
             "D_out_hat": self._d_hat,
-            "iterations": float(stats["iter_count"]),
+            "thrust_hat": self._thrust_hat,
+            "iterations": float(iters),
             "solved": 1.0 if ok else 0.0,
-            "z_pred_end": float(wopt[vplane.NX * n + 3]) if np.all(np.isfinite(wopt)) else math.nan,
+            "z_pred_end": float(wopt[vplane.NX * n + 3]) if finite else math.nan,
         }
         if s.log_solve_time:
             self._signals["solve_time"] = wall
