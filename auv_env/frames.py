@@ -138,6 +138,18 @@ def _asin_clipped(s: float) -> float:
     return math.asin(max(-1.0, min(1.0, s)))
 
 
+def _asin_clipped_rows(s: np.ndarray) -> np.ndarray:
+    """:func:`_asin_clipped` over an array, bit for bit: the clip on the array, the asin by ``math``.
+
+    ``max(-1.0, min(1.0, nan))`` is 1.0 (a comparison with NaN is false), so a NaN maps to 1.0 here
+    too; clipping moves no bits otherwise.
+    """
+    s = np.asarray(s, dtype=float)
+    c = np.clip(s, -1.0, 1.0)
+    c[np.isnan(s)] = 1.0
+    return _libm(math.asin, c)
+
+
 def state_row(
     time: float, qpos: list[float], qvel: list[float], qacc: list[float], xmat: list[float]
 ) -> tuple[float, ...]:
@@ -232,7 +244,7 @@ def state_rows(
     ny = np.where(flip, qz, -qz)
     nz = np.where(flip, -qy, qy)
     phi, theta, psi = _euler(
-        nw, nx, ny, nz, lambda a, b: _libm(math.atan2, a, b), lambda a: _libm(_asin_clipped, a)
+        nw, nx, ny, nz, lambda a, b: _libm(math.atan2, a, b), _asin_clipped_rows
     )
     cols = (
         np.asarray(time, dtype=float), x, -y, -z, phi, theta, psi, u, v, w, p, q, r,

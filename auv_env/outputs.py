@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import hashlib
 import importlib.metadata
 import io
@@ -50,7 +51,17 @@ SWEEP_COLUMNS = (
 
 
 def versions() -> dict[str, str]:
-    """Versions of the testbed and of the libraries that determine the numbers."""
+    """Versions of the testbed and of the libraries that determine the numbers (a fresh dict)."""
+    return dict(_versions())
+
+
+@functools.cache
+def _versions() -> dict[str, str]:
+    """The versions, read once per process.
+
+    The installed package's metadata does not change while the process runs, and reading it
+    (``importlib.metadata.version``) took about 10 ms a run, paid by every run of a batch.
+    """
     import mujoco
 
     try:

@@ -42,6 +42,15 @@ def test_known_orientations():
     np.testing.assert_allclose(frames.ned_to_mj_vec([1, 2, 3]), [1, -2, -3])
 
 
+def test_the_array_clipped_asin_has_the_scalar_bits_nan_and_signed_zero_included():
+    rng = np.random.default_rng(0)
+    edges = [np.nan, np.inf, -np.inf, -0.0, 0.0, 1.0, -1.0, 1 + 2e-16, -1 - 2e-16]
+    x = np.concatenate([rng.uniform(-1.2, 1.2, 20000), edges])
+    scalar = np.array([frames._asin_clipped(v) for v in x.tolist()])
+    assert np.array_equal(frames._asin_clipped_rows(x).view(np.int64), scalar.view(np.int64))
+    assert frames._asin_clipped_rows(np.array([np.nan]))[0] == math.pi / 2  # max(-1, min(1, nan)) is 1
+
+
 def test_body_velocity_and_acceleration_conversions():
     q = frames.quat_ned_to_mj(frames.quat_from_euler(0.2, -0.3, 1.1))
     R = np.empty(9)
