@@ -299,12 +299,12 @@ class _Batch:
         sensing = self.sensors
         if sensing is not None:
             sensing.reset(None, [r.objects.seed for r in self.runs])
-        base = np.full((n, nb, len(BASE_COLUMNS)), np.nan)
+        base = np.empty((n, nb, len(BASE_COLUMNS)))
         i_applied = BASE_COLUMNS.index("delta_s")
         nwave = plant.state.wave_force.shape[1] if self.waves else 0  # the wave force ends the parts
         nhydro = plant.state.hydro.shape[1] + nwave if self.log_hydro else 0
-        hydro = np.full((n, nb, nhydro), np.nan) if self.log_hydro else None
-        env = np.full((n, nb, plant.state.env.shape[1]), np.nan) if not loop_plant else None
+        hydro = np.empty((n, nb, nhydro)) if self.log_hydro else None
+        env = np.empty((n, nb, plant.state.env.shape[1])) if not loop_plant else None
         sig_names: list[str] | None = None
         sig_log: np.ndarray | None = None
         active = np.ones(nb, dtype=bool)
@@ -332,7 +332,7 @@ class _Batch:
             sigs = ctl.signals()
             if sig_names is None:
                 sig_names = list(sigs)
-                sig_log = np.full((n, nb, len(sig_names)), np.nan)
+                sig_log = np.empty((n, nb, len(sig_names)))
             sig_row = sig_log[k] if sig_names else None
             if sig_row is not None:
                 for c, name in enumerate(sig_names):
@@ -396,25 +396,23 @@ class _Batch:
         if self.log_hydro:  # the part names as the plant gives them (with waves: "waves" last)
             hydro_names = [c.name for c in hydro_columns(list(plant.plants[0].hydro_parts()))]
         fin_limits = plant.fin_limits
+        env_names = ()
+        if env is not None:
+            from auv_env import environment
+
+            env_names = environment.COLUMNS
         for i in np.flatnonzero(active):
             i = int(i)
-            columns = {name: base[:done, i, c].copy() for c, name in enumerate(BASE_COLUMNS)}
+            columns = _run_columns(base, i, done, BASE_COLUMNS)
             if sig_names:
                 own = ctl.run_signal_names(i)
                 own = sig_names if own is None else own
-                columns.update(
-                    {
-                        f"ctrl.{name}": sig_log[:done, i, c].copy()
-                        for c, name in enumerate(sig_names)
-                        if name in own
-                    }
-                )
+                sig = _run_columns(sig_log, i, done, [f"ctrl.{name}" for name in sig_names])
+                columns.update({f"ctrl.{name}": sig[f"ctrl.{name}"] for name in sig_names if name in own})
             if hydro is not None:
-                columns.update({name: hydro[:done, i, c].copy() for c, name in enumerate(hydro_names)})
+                columns.update(_run_columns(hydro, i, done, hydro_names))
             if env is not None:
-                from auv_env import environment
-
-                columns.update({name: env[:done, i, c].copy() for c, name in enumerate(environment.COLUMNS)})
+                columns.update(_run_columns(env, i, done, env_names))
             met = metrics_lib.compute_metrics(columns, fin_limit=float(fin_limits[i]))
             emit(
                 i,
@@ -428,6 +426,17 @@ class _Batch:
                     real_time_factor=sim_time / share if share > 0 else math.inf,
                 ),
             )
+
+
+def _run_columns(table: np.ndarray, i: int, done: int, names: Sequence[str]) -> dict[str, np.ndarray]:
+    """Run ``i``'s columns of a (sample, run, column) log: rows of one contiguous copy, by name.
+
+    The run's rows first (contiguous runs of the log's memory), then their transpose in cache: each
+    column a contiguous row of the run's own block. A strided copy per column (or a transposing
+    copy straight from the log) reads one element per page and took about 4x as long.
+    """
+    block = np.ascontiguousarray(table[:done, i, :].copy().T)
+    return {name: block[c] for c, name in enumerate(names)}
 
 
 def simulate_batch(

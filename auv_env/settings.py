@@ -11,6 +11,7 @@ message).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import typing
 from collections.abc import Mapping
 from typing import Any
@@ -139,6 +140,15 @@ def refuse_unknown(cls: type, params: Mapping[str, Any]) -> None:
             )
 
 
+@functools.cache
+def _check_fields(cls: type) -> tuple[Any, ...]:
+    """:func:`schema_fields` of ``cls``, built once per class, to check values (not to hand out defaults).
+
+    ``typing.get_type_hints`` is costly, and a batch builds its settings once per run.
+    """
+    return schema_fields(cls)
+
+
 @dataclasses.dataclass(frozen=True)
 class Settings:
     """Base of a part's settings: validated at construction against the fields' own metadata.
@@ -149,7 +159,7 @@ class Settings:
 
     def __post_init__(self) -> None:
         normalized = {}
-        for sf in schema_fields(type(self)):
+        for sf in _check_fields(type(self)):
             value = getattr(self, sf.name)
             if isinstance(value, tuple):
                 value = list(value)

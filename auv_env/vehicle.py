@@ -12,6 +12,7 @@ This module never retypes a value: a number lives in one model file only.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import pathlib
 import tomllib
@@ -319,17 +320,50 @@ def load_vehicle(
     folder = vehicle_folder(name_or_path)
     desc_path = folder / DESCRIPTOR
     try:
-        desc = tomllib.loads(desc_path.read_text(encoding="utf-8"))
+        text = desc_path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise FileNotFoundError(f"{folder}: no vehicle descriptor {DESCRIPTOR}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{desc_path}: {exc}") from None
+    desc = _descriptor(text, desc_path)
     mjcf = folder / _require(desc, "mjcf", str, desc_path)
     scene = folder / _require(desc, "scene", str, desc_path)
     for key, f in (("mjcf", mjcf), ("scene", scene)):
         if not f.is_file():
             raise ValueError(f"{desc_path}: key {key!r}: no file {f}")
-    root = ET.parse(mjcf).getroot()
+    vehicle = _parsed(folder, desc_path, text, mjcf, scene, mjcf.read_bytes())
+    return _unshared(vehicle).with_overrides(overrides)
+
+
+@functools.lru_cache(maxsize=16)
+def _descriptor(text: str, desc_path: pathlib.Path) -> dict:
+    """The parsed ``vehicle.toml`` (read-only: shared by the calls with the same text)."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{desc_path}: {exc}") from None
+
+
+def _unshared(vehicle: Vehicle) -> Vehicle:
+    """A copy of a cached vehicle whose mutable parts (coefficient dicts, arrays) are its own."""
+    p = vehicle.params
+    params = dataclasses.replace(
+        p, coef=dict(p.coef), strings=dict(p.strings), r_G=p.r_G.copy(), r_B=p.r_B.copy(),
+        inertia_origin=p.inertia_origin.copy(), inertia_cg=p.inertia_cg.copy(),
+    )  # fmt: skip
+    return dataclasses.replace(vehicle, params=params)
+
+
+@functools.lru_cache(maxsize=16)
+def _parsed(
+    folder: pathlib.Path, desc_path: pathlib.Path, text: str, mjcf: pathlib.Path, scene: pathlib.Path,
+    mjcf_bytes: bytes,
+) -> Vehicle:  # fmt: skip
+    """The vehicle the descriptor ``text`` and the MJCF's bytes describe, parsed once per content.
+
+    Keyed by the files' contents (not their times): a batch of runs reads the same vehicle once
+    (its parse was about 2 ms a run), and an edited file is parsed again.
+    """
+    desc = _descriptor(text, desc_path)
+    root = ET.fromstring(mjcf_bytes)
     plugin, inst = _plugin_instance(root, mjcf)
     params = _params_from_root(root, mjcf)
     body = _vehicle_body(root, inst, mjcf).get("name")
@@ -384,4 +418,4 @@ def load_vehicle(
         params=params,
         overrides=types.MappingProxyType({}),
     )
-    return vehicle.with_overrides(overrides)
+    return vehicle

@@ -202,3 +202,17 @@ def test_a_spec_that_does_not_build_is_recorded_by_the_one_run_path():
     summary, columns = got[specs[0].run_id]
     assert summary["status"] == "failed" and "not a whole multiple of the plant timestep" in summary["error"]
     assert columns is None
+
+
+def test_a_runs_columns_are_its_own_contiguous_copies_of_the_batch_log():
+    """engine._run_columns: each column the run's strided slice of the log, bit for bit, contiguous."""
+    rng = np.random.default_rng(3)
+    table = rng.standard_normal((50, 7, 4))
+    table[5, 2, 1] = np.nan
+    cols = engine._run_columns(table, 2, 40, ["a", "b", "c", "d"])
+    assert list(cols) == ["a", "b", "c", "d"]
+    for c, name in enumerate(cols):
+        assert cols[name].flags.c_contiguous and cols[name].shape == (40,)
+        assert np.array_equal(cols[name], table[:40, 2, c], equal_nan=True)
+    table[:] = 0.0  # a copy: the log is reused or freed after the batch
+    assert np.isnan(cols["b"][5])

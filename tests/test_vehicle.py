@@ -290,3 +290,25 @@ def test_the_readme_example_flies_the_test_vehicle():
     exec(compile(block.replace("print(", "(lambda *a: a)("), "README.md", "exec"), ns)
     assert ns["plant"].applied_command == Command(0.35, 0.0, 5.0)
     assert ns["controller"].step(_meas(), _ref()).thrust == 5.0  # noqa: PLR2004
+
+
+def test_a_vehicle_read_again_sees_its_edited_files_and_shares_nothing_mutable(tmp_path):
+    """load_vehicle parses a vehicle once per content: an edit is seen, a caller's change is its own."""
+    import shutil
+
+    folder = tmp_path / "v"
+    shutil.copytree(pathlib.Path(__file__).parent / "vehicles" / "remus_test", folder)
+    first = load_vehicle(folder)
+    again = load_vehicle(folder)
+    assert again.params.coef == first.params.coef and again.params.coef is not first.params.coef
+    first.params.coef["X_prop"] = -1.0  # a caller's own copy: nothing cached changes
+    first.params.r_G[:] = 9.0
+    third = load_vehicle(folder)
+    assert third.params.coef["X_prop"] == again.params.coef["X_prop"] != -1.0
+    np.testing.assert_array_equal(third.params.r_G, again.params.r_G)
+    mjcf = folder / again.mjcf.name
+    old = again.params.mass
+    mjcf.write_text(mjcf.read_text().replace(f'mass="{old:g}"', 'mass="31.5"', 1))  # same size or not
+    assert load_vehicle(folder).params.mass == 31.5
+    mjcf.write_text(mjcf.read_text().replace('mass="31.5"', f'mass="{old:g}"', 1))
+    assert load_vehicle(folder).params.mass == old
