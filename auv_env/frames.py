@@ -209,8 +209,10 @@ STATE_ROW = {
 
 
 def _libm(fn, *xs: np.ndarray) -> np.ndarray:  # noqa: ANN001
-    """``fn`` (a scalar ``math`` function) over arrays, element by element: the scalar's exact bits."""
-    return np.array(list(map(fn, *(np.asarray(x).tolist() for x in xs))), dtype=float)
+    """``fn`` (a scalar ``math`` function) over 1-D arrays, element by element: the scalar's exact bits."""
+    from auv_env import libm
+
+    return libm.rows(fn, *xs)
 
 
 def state_rows(

@@ -155,8 +155,14 @@ def commands(n: int, delta_s: Any = 0.0, delta_r: Any = 0.0, thrust: Any = 0.0) 
 
 
 def libm(fn: Callable[[float], float], x: np.ndarray) -> np.ndarray:
-    """``fn`` (a ``math`` function) applied element by element: the C library's result, bit for bit."""
-    return np.array(list(map(fn, x.tolist())), dtype=float)
+    """``fn`` (a ``math`` function) applied element by element: the C library's result, bit for bit.
+
+    ``x``: a 1-D array. :func:`auv_env.libm.rows` (a C loop for ``asin``, ``sin``, ``cos``,
+    ``tanh``; Python's ``math`` for any other function and wherever ``math`` would decide).
+    """
+    from auv_env import libm as libm_rows
+
+    return libm_rows.rows(fn, x)
 
 
 def _pow_or_inf(a: float, r: float) -> float:

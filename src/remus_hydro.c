@@ -971,6 +971,30 @@ int auv_forward_rows(const mjModel* m, mjData* d, int n, const mjtNum* state, in
   return n;
 }
 
+// the C library's atan2, asin, sin, cos and tanh element by element over arrays (auv_env/libm.py):
+// out[i] = f(a[i]) (atan2: f(a[i], b[i])) where every argument is finite, NaN elsewhere; the caller
+// recomputes with Python's math any element whose arguments are not finite or whose result is NaN,
+// so this only takes the path on which Python's math calls the same libm function directly (the
+// same bits). Returns n, or -1 for an unknown function code. Exported for ctypes.
+int auv_libm_rows(int fn, int n, const double* a, const double* b, double* out) {
+  if (fn < 0 || fn > 4 || n < 0) return -1;
+  for (int i = 0; i < n; i++) {
+    const double x = a[i];
+    if (!isfinite(x) || (fn == 0 && !isfinite(b[i]))) {
+      out[i] = NAN;
+      continue;
+    }
+    switch (fn) {
+      case 0: out[i] = atan2(x, b[i]); break;
+      case 1: out[i] = asin(x); break;
+      case 2: out[i] = sin(x); break;
+      case 3: out[i] = cos(x); break;
+      default: out[i] = tanh(x); break;
+    }
+  }
+  return n;
+}
+
 mjPLUGIN_LIB_INIT(remus_hydro) {
   for (int k = 0; k < NCOEF; k++) kAttributes[k] = kCoefNames[k];
   for (int k = 0; k < NOTHER; k++) kAttributes[NCOEF + k] = kOtherNames[k];
