@@ -290,6 +290,7 @@ class _Batch:
                     o.disturbance, dist_rng, n, period, dt, steps
                 )
         has_noise = np.array([r.objects.noise is not None for r in self.runs])
+        any_noise = bool(has_noise.any())
         dist_at = [d.at if d is not None else None for d in dist_live]  # LoopPlant samples these
 
         wall0 = time.perf_counter()
@@ -321,7 +322,7 @@ class _Batch:
             )  # depth, depth_rate, phi, theta, psi, u, v, w, p, q, r
             if sensing is not None:  # the sensors read the active runs (as the runner: then the noise)
                 meas_vals[idx] = sensing.measure(st.t[idx], meas_vals[idx], idx, self.read_mujoco)
-            if has_noise.any():
+            if any_noise:
                 meas_vals = np.where(has_noise[:, None], meas_vals + noise[:, k], meas_vals)
             mv = meas_vals.T
             meas = batched.BatchMeasurement(st.t, *mv)

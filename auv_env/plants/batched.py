@@ -419,6 +419,7 @@ class MujocoBatch:
         self._step_models = [
             None if c else _sensors_off(fm) for fm, c in zip(self._fwd_models, self._contacts)
         ]
+        self._model_lists: dict[tuple[int, int], list[mujoco.MjModel]] = {}  # the rollout's, per size
         self._thread_data = [
             [mujoco.MjData(sm) for _ in range(self.threads)] if sm is not None else []
             for sm in self._step_models
@@ -552,11 +553,14 @@ class MujocoBatch:
         idx = np.arange(self.n) if idx is None else np.asarray(idx, dtype=int)
         commands = np.asarray(commands, dtype=float).reshape(len(idx), 3)
         ok_cmd = np.isfinite(commands).all(axis=1)
-        for i in idx[~ok_cmd]:
-            self._fail(int(i), "non-finite command")
-        idx, commands = idx[ok_cmd], commands[ok_cmd]
         if disturbance is not None:
-            disturbance = np.asarray(disturbance, dtype=float)[ok_cmd]
+            disturbance = np.asarray(disturbance, dtype=float)
+        if not ok_cmd.all():  # (the filters below copy only where a run fails)
+            for i in idx[~ok_cmd]:
+                self._fail(int(i), "non-finite command")
+            idx, commands = idx[ok_cmd], commands[ok_cmd]
+            if disturbance is not None:
+                disturbance = disturbance[ok_cmd]
         if not len(idx):
             return self.state
         control = np.zeros((len(idx), nstep, self._nctrl))
@@ -583,17 +587,19 @@ class MujocoBatch:
             c0 = time.perf_counter()
             warned = sum(w.number for w in self._warnings[g])
             st = np.empty((nb, nstep, self._nstate))
-            sd = np.empty((nb, nstep, self._step_models[g].nsensordata))
+            whole = nb == len(idx)  # every row: no gathering copies
+            models = self._model_lists.get((g, nb))
+            if models is None:
+                models = self._model_lists[(g, nb)] = [self._step_models[g]] * nb
             self._rollout.rollout(
-                [self._step_models[g]] * nb,
+                models,
                 self._thread_data[g],
-                np.ascontiguousarray(self._phys[idx[rows]]),
-                np.ascontiguousarray(control[rows]),
+                self._phys[idx] if whole else np.ascontiguousarray(self._phys[idx[rows]]),
+                control if whole else np.ascontiguousarray(control[rows]),
                 control_spec=CONTROL_SPEC,
                 nstep=nstep,
                 skip_checks=True,
-                state=st,
-                sensordata=sd,
+                state=st,  # no sensordata: the end-of-period read computes what is logged
             )
             end[rows] = st[:, -1, :]
             if sum(w.number for w in self._warnings[g]) != warned:
@@ -605,14 +611,16 @@ class MujocoBatch:
             self.step_s += time.perf_counter() - c0
         # MuJoCo resets a run whose state goes bad (its clock restarts): that period failed
         good = end[:, 0] == t_end  # (NaN: marked bad above)
-        for i in idx[~good]:
-            self._fail(int(i), "MuJoCo found a non-finite or huge state in the period")
-        idx, end, control = idx[good], end[good], control[good]
+        if not good.all():
+            for i in idx[~good]:
+                self._fail(int(i), "MuJoCo found a non-finite or huge state in the period")
+            idx, end, control = idx[good], end[good], control[good]
         qvel = end[:, self._qvel_cols]
         finite = np.isfinite(end).all(axis=1)
-        for i in idx[~finite]:
-            self._fail(int(i), "non-finite state (qpos, qvel)")
-        idx, end, control, qvel = idx[finite], end[finite], control[finite], qvel[finite]
+        if not finite.all():
+            for i in idx[~finite]:
+                self._fail(int(i), "non-finite state (qpos, qvel)")
+            idx, end, control, qvel = idx[finite], end[finite], control[finite], qvel[finite]
         self._phys[idx] = end
         self._last_ctrl[idx] = control[:, -1, :]
         na = len(idx)
