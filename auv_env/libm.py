@@ -52,18 +52,24 @@ def rows(fn: Callable[..., float], *xs: np.ndarray) -> np.ndarray:
     c = _c_rows() if code is not None else None
     if c is None or len(xs) != (2 if code == 0 else 1):
         return by_map(fn, *xs)
-    args = [np.ascontiguousarray(x, dtype=float).ravel() for x in xs]
-    a = args[0]
-    b = args[1] if code == 0 else a
+    a = _flat(xs[0])
+    b = _flat(xs[1]) if code == 0 else a
     if b.shape != a.shape:
         raise ValueError(f"{fn.__name__}: arrays of {a.shape} and {b.shape} elements")
     out = np.empty(a.shape)
     if c(code, len(a), a.ctypes.data, b.ctypes.data, out.ctypes.data) != len(a):
-        return by_map(fn, *args)
-    redo = np.flatnonzero(np.isnan(out))  # a non-finite argument, or a NaN result: math decides
-    if len(redo):
-        out[redo] = by_map(fn, *(x[redo] for x in args))
+        return by_map(fn, *xs)
+    nan = np.isnan(out)
+    if nan.any():  # a non-finite argument, or a NaN result: math decides
+        redo = np.flatnonzero(nan)
+        out[redo] = by_map(fn, *(x[redo] for x in ((a, b) if code == 0 else (a,))))
     return out
 
+
+def _flat(x: np.ndarray) -> np.ndarray:
+    """``x`` as a contiguous 1-D float64 array (itself where it is one already)."""
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.flags.c_contiguous:
+        return x
+    return np.ascontiguousarray(x, dtype=float).ravel()
 
 __all__ = ["by_map", "rows"]
