@@ -408,8 +408,8 @@ class _Batch:
             if sig_names:
                 own = ctl.run_signal_names(i)
                 own = sig_names if own is None else own
-                sig = _run_columns(sig_log, i, done, [f"ctrl.{name}" for name in sig_names])
-                columns.update({f"ctrl.{name}": sig[f"ctrl.{name}"] for name in sig_names if name in own})
+                sig = _run_columns(sig_log, i, done, sig_names)
+                columns.update({f"ctrl.{name}": sig[name] for name in sig_names if name in own})
             if hydro is not None:
                 columns.update(_run_columns(hydro, i, done, hydro_names))
             if env is not None:

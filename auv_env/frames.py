@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from auv_env import libm
+
 #: rotation between NED and the MuJoCo world (its own inverse): a half turn about x
 R_NED_MJ = np.diag([1.0, -1.0, -1.0])
 #: the same rotation as a quaternion (w, x, y, z)
@@ -210,8 +212,6 @@ STATE_ROW = {
 
 def _libm(fn, *xs: np.ndarray) -> np.ndarray:  # noqa: ANN001
     """``fn`` (a scalar ``math`` function) over 1-D arrays, element by element: the scalar's exact bits."""
-    from auv_env import libm
-
     return libm.rows(fn, *xs)
 
 

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from auv_env import libm as libm_rows
 from auv_env.contracts import Measurement, Reference
 from controllers.base import Controller
 
@@ -160,8 +161,6 @@ def libm(fn: Callable[[float], float], x: np.ndarray) -> np.ndarray:
     ``x``: a 1-D array. :func:`auv_env.libm.rows` (a C loop for ``asin``, ``sin``, ``cos``,
     ``tanh``; Python's ``math`` for any other function and wherever ``math`` would decide).
     """
-    from auv_env import libm as libm_rows
-
     return libm_rows.rows(fn, x)
 
 
