@@ -6,7 +6,7 @@ Usage::
     python benchmarks/batch_memory.py --runs 128 --batch-sizes 64
 
 Runs the sweep as ``auv sweep --workers 1 --engine batch --batch-size B`` does
-(:func:`auv_env.batch.run_many`: one supervised worker process, each run's files written when it
+(:func:`auv_env.runs.batch.run_many`: one supervised worker process, each run's files written when it
 ends) into a temporary folder, deleted afterwards, once per batch size B, pinned to one core. The
 worker's peak resident set size is read after it exits (``RUSAGE_CHILDREN``'s ``ru_maxrss`` of a
 fresh child process per measurement). A batch holds its runs' time series while it runs and hands
@@ -35,7 +35,7 @@ from benchmarks.batch_throughput import specs_for  # noqa: E402
 
 def child(scenario: str, overrides: list[str], runs: int, size: int) -> dict:
     """One sweep in this process's worker: wall time, worker peak RSS, the run's columns."""
-    from auv_env import batch
+    from auv_env.runs import batch
 
     specs = specs_for(scenario, overrides, runs)
     with tempfile.TemporaryDirectory(prefix="auv-mem-") as out:

@@ -11,9 +11,9 @@ Usage::
 Every figure comes from a fresh child process pinned to one core (``taskset``-like, with
 ``os.sched_setaffinity``), run one after the other in this one invocation:
 
-* ``one at a time``: ``auv_env.engine.simulate_one`` in a loop over the specs, i.e. what
-  ``auv_env.batch._simulate`` (the pool engine of ``auv sweep``) does per run, files not written;
-* ``batch B``: ``auv_env.engine.simulate_batch`` over the same specs in chunks of B runs
+* ``one at a time``: ``auv_env.runs.engine.simulate_one`` in a loop over the specs, i.e. what
+  ``auv_env.runs.batch._simulate`` (the pool engine of ``auv sweep``) does per run, files not written;
+* ``batch B``: ``auv_env.runs.engine.simulate_batch`` over the same specs in chunks of B runs
   (``min_batch=1``: B = 1 goes through the batch engine too); a size B above the sweep's runs
   runs B draws of the same scenario in one batch (the line says so);
 * ``2 workers``: the specs split in two halves, each half in its own process on its own core,
@@ -66,7 +66,7 @@ def specs_for(scenario: str, overrides: list[str], runs: int) -> list:
 
 def child(scenario: str, overrides: list[str], runs: int, mode: str, part: str) -> dict:
     """One measurement in this process (pinned to one core): mode ``one`` or ``batch:<B>``."""
-    from auv_env import engine
+    from auv_env.runs import engine
 
     if mode.startswith("batch:"):
         runs = max(runs, int(mode.split(":")[1]))

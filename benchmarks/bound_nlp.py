@@ -3,10 +3,10 @@
 For one scenario (default: the first draw of ``monte_carlo_disturbance``, ``--set duration=30``
 for a quick look) it builds the bound's NLP and solves it from the same warm start:
 
-- ``expanded``: the NLP expanded into one SX graph (what ``auv_env.bound`` did before: IPOPT's
+- ``expanded``: the NLP expanded into one SX graph (what ``auv_env.analysis.bound`` did before: IPOPT's
   Hessian of 1000 intervals became about 5 million SX instructions, built before the first
   iteration);
-- ``mx``: the MX graph mapping the SX step over the intervals (``auv_env.bound`` now);
+- ``mx``: the MX graph mapping the SX step over the intervals (``auv_env.analysis.bound`` now);
 - ``jit``: the same, compiled by the system C compiler (``BoundOptions.jit``, ``gcc -O1``).
 
 Each line: the build time (with the compilation), IPOPT's time, of which the calls of the NLP's
@@ -21,7 +21,7 @@ import time
 
 import casadi as ca
 
-from auv_env import bound, leaderboard
+from auv_env.analysis import bound, leaderboard
 from benchmarks._cli import scenario_parser
 
 

@@ -35,7 +35,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests"), str(FAULTS)]
 import numpy as np  # noqa: E402
 from fault_fixtures import Plan, grid_scenario  # noqa: E402
 
-from auv_env import batch, outputs  # noqa: E402
+from auv_env.runs import batch, outputs  # noqa: E402
 from auv_env.scenario import expand, loads_scenario  # noqa: E402
 
 VALUES = [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]
@@ -268,7 +268,7 @@ class _Campaign:
                 [
                     sys.executable,
                     "-c",
-                    "import sys,time; from auv_env import outputs\n"
+                    "import sys,time; from auv_env.runs import outputs\n"
                     "with outputs.sweep_lock(sys.argv[1]):\n print('held', flush=True); time.sleep(60)",
                     str(out),
                 ],

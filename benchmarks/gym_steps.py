@@ -25,7 +25,7 @@ import numpy as np
 from _cli import scenario_parser
 
 import auv_env  # noqa: F401 (registers the environment)
-from auv_env.gym_registration import ENV_ID
+from auv_env.envs.gym_registration import ENV_ID
 
 
 def _rates(steppers: list, steps: int, repeats: int = 3) -> list[float]:

@@ -30,10 +30,10 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # this tree's package, not an installed copy
 
-from auv_env import paths  # noqa: E402
-from auv_env.disturbances import paper_disturbance  # noqa: E402
+from auv_env.core import paths  # noqa: E402
 from auv_env.scenario import build  # noqa: E402
 from auv_env.scenario.load import load_scenario  # noqa: E402
+from auv_env.sim.disturbances import paper_disturbance  # noqa: E402
 from controllers import nmpc_depth  # noqa: E402
 
 

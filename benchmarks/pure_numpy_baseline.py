@@ -38,8 +38,8 @@ The lines:
   second at 10 ms); ``--numpy-runs`` runs of the sweep. Its depth is compared with the one-run
   engine's for the first run (printed: the largest difference) to show it is the same closed loop.
 * ``one at a time`` and ``batch B``: ``benchmarks/batch_throughput.py``'s measurement (``child``):
-  ``auv_env.engine.simulate_one`` in a loop (the pool engine's per-run path, files not written;
-  ``--runs`` runs) and ``auv_env.engine.simulate_batch`` in batches of B (``--batch-size``; B
+  ``auv_env.runs.engine.simulate_one`` in a loop (the pool engine's per-run path, files not written;
+  ``--runs`` runs) and ``auv_env.runs.engine.simulate_batch`` in batches of B (``--batch-size``; B
   draws of the sweep), with the share of the batch loop in MuJoCo.
 
 Defaults: ``monte_carlo_disturbance`` at the 10 ms physics step (``--set plant.timestep=0.01``
@@ -137,12 +137,12 @@ def numpy_loop(spec, dt: float) -> tuple[dict, "object"]:  # noqa: ANN001
     sys.path.insert(0, str(ROOT / "tests"))
     from reference import prestero_ode as ref
 
-    from auv_env import references as ref_lib
-    from auv_env.contracts import Measurement, Reference
+    from auv_env.core.contracts import Measurement, Reference
+    from auv_env.core.vehicle import vehicle_of
+    from auv_env.loop.tabulate import tabulate_disturbance
     from auv_env.plants.base import steps_for, whole_steps
     from auv_env.scenario import build
-    from auv_env.scenario.controllers import vehicle_of
-    from auv_env.tabulate import tabulate_disturbance
+    from auv_env.sim import references as ref_lib
 
     s = spec.settings
     vehicle = vehicle_of(s)
@@ -206,7 +206,7 @@ def child(args: argparse.Namespace) -> dict:
         return bt.child(args.scenario, args.overrides, args.runs, args.child, "all")
     import numpy as np
 
-    from auv_env import engine
+    from auv_env.runs import engine
 
     specs = bt.specs_for(args.scenario, args.overrides, args.runs)
     dt = float(specs[0].settings["plant"]["timestep"])

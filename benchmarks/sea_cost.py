@@ -11,10 +11,10 @@ import argparse
 import math
 import time
 
-from auv_env import waves as waves_lib
-from auv_env.contracts import Command, InitialState
+from auv_env.core.contracts import Command, InitialState
+from auv_env.core.vehicle import load_vehicle_params
 from auv_env.plants.mujoco6dof import Mujoco6DOF
-from auv_env.vehicle import load_vehicle_params
+from auv_env.sim import waves as waves_lib
 
 
 def main() -> None:

@@ -7,11 +7,11 @@ Not part of the test run. Usage::
 
 "bare" is the same vehicle MJCF with the plugin removed (rigid body, no forces): MuJoCo's own
 step cost. "full" is the shipped model with every term of Prestero's model applied by the plugin.
-"batch" is what the batch engine steps (``auv_env.plants.batched.physics_model``, MuJoCo's
+"batch" is what the batch engine steps (``auv_env.plants.stepping.physics_model``, MuJoCo's
 sensors off while stepping: the same numbers). All are measured in the same process, each timing
 repeated and the best kept, and the ratios are reported.
 
-Then what each cut of ``physics_model`` saves (``batched.CUTS``, added one at a time to the plant's
+Then what each cut of ``physics_model`` saves (``stepping.CUTS``, added one at a time to the plant's
 model with its sensors off: the visual bodies folded, the sensors but the plugin's, the site
 transmission, the unused sites and geoms, the idle stages), and the end-of-period state read
 (``mj_setState`` + ``mj_forward`` and the views copied) as ``MujocoBatch.advance`` does it: in C
@@ -48,7 +48,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import auv_env  # noqa: E402, F401
-from auv_env import model as model_lib  # noqa: E402
+from auv_env.sim import model as model_lib  # noqa: E402
 
 #: the cuts of the batch's stepping model before this round's (7decb0f's physics_model)
 OLD_CUTS = ("fold", "sensors")
@@ -75,8 +75,8 @@ def per_step_us(m: mujoco.MjModel, steps: int, repeats: int = 5) -> float:
 
 def per_read_us(m: mujoco.MjModel, vehicle, reads: int, in_c: bool, repeats: int = 5) -> float:  # noqa: ANN001
     """Microseconds per end-of-period state read, as ``MujocoBatch.advance`` does it (C or Python loop)."""
-    from auv_env.physics import state_read_views
     from auv_env.plants.batched import _FORWARD, _forward_rows, _offset
+    from auv_env.sim.physics import state_read_views
 
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0)
@@ -109,15 +109,15 @@ def per_read_us(m: mujoco.MjModel, vehicle, reads: int, in_c: bool, repeats: int
 
 def measure(steps: int, cuts: tuple[str, ...], in_c: bool) -> dict[str, float]:
     """Step and read costs [us] with the loaded plugin: full model, stepping model (``cuts``), read."""
-    from auv_env.plants import batched
+    from auv_env.plants import stepping
     from auv_env.plants.mujoco6dof import Mujoco6DOF
 
     out: dict[str, float] = {}
     for dt in (0.005, 0.01):
         plant = Mujoco6DOF(scene=False, timestep=dt)
-        fwd = batched._physics_model(plant, cuts)  # noqa: SLF001
+        fwd = stepping.physics_model_with(plant, cuts)
         out[f"full_{dt}"] = per_step_us(plant.model, steps)
-        out[f"step_{dt}"] = per_step_us(batched._sensors_off(fwd), steps)  # noqa: SLF001
+        out[f"step_{dt}"] = per_step_us(stepping.sensors_off(fwd), steps)
         out[f"read_{dt}"] = per_read_us(fwd, plant.vehicle, max(1000, steps // 4), in_c)
     return out
 
@@ -128,38 +128,38 @@ def ceiling_rtf(step_us: float, read_us: float, dt: float, period: float) -> flo
 
 def ceiling(steps: int, period: float) -> None:
     """Prints the batch engine's MuJoCo-only ceiling at 5 and 10 ms RK4 for a control ``period`` [s]."""
-    from auv_env.plants import batched
+    from auv_env.plants import batched, stepping
     from auv_env.plants.mujoco6dof import Mujoco6DOF
 
     print(f"\nbatch engine, MuJoCo only, per run and {period * 1000:g} ms control period (RK4):")
     print(f"{'timestep':<10}{'steps':>6}{'step us':>9}{'read us':>9}{'per period us':>15}{'ceiling RTF':>13}")
     for dt in (0.005, 0.01):
         plant = Mujoco6DOF(scene=False, timestep=dt)
-        fwd = batched.physics_model(plant)
-        step = batched._sensors_off(fwd)  # noqa: SLF001 (what the rollout steps)
+        fwd = stepping.physics_model(plant)
+        step = stepping.sensors_off(fwd)  # what the rollout steps
         k = round(period / dt)
         s = per_step_us(step, steps)
-        r = per_read_us(fwd, plant.vehicle, max(1000, steps // 4), in_c=batched._forward_rows() is not None)  # noqa: SLF001
+        r = per_read_us(fwd, plant.vehicle, max(1000, steps // 4), in_c=batched._forward_rows() is not None)
         total = k * s + r
         print(f"{dt * 1000:<7g} ms{k:>6}{s:>9.2f}{r:>9.2f}{total:>15.2f}{period * 1e6 / total:>12.0f}x")
 
 
 def breakdown(steps: int) -> None:
     """Prints the RK4 step of the stepping model as each cut is added, and the read in C and Python."""
-    from auv_env.plants import batched
+    from auv_env.plants import stepping
     from auv_env.plants.mujoco6dof import Mujoco6DOF
 
     plant = Mujoco6DOF(scene=False)
     print("\nstepping model, RK4, each cut added in turn (MuJoCo's sensors off while stepping):")
     print(f"{'model':<34}{'us/step':>9}{'vs plant':>10}")
-    plant_us = per_step_us(batched._sensors_off(plant.model), steps)  # noqa: SLF001
+    plant_us = per_step_us(stepping.sensors_off(plant.model), steps)
     print(f"{'plant model, sensors off':<34}{plant_us:>9.2f}{1:>10.2f}")
-    for n in range(1, len(batched.CUTS) + 1):
-        cuts = batched.CUTS[:n]
-        m = batched._sensors_off(batched._physics_model(plant, cuts))  # noqa: SLF001
+    for n in range(1, len(stepping.CUTS) + 1):
+        cuts = stepping.CUTS[:n]
+        m = stepping.sensors_off(stepping.physics_model_with(plant, cuts))
         us = per_step_us(m, steps)
         print(f"{'+ ' + cuts[-1]:<34}{us:>9.2f}{us / plant_us:>10.2f}")
-    fwd = batched.physics_model(plant)
+    fwd = stepping.physics_model(plant)
     reads = max(1000, steps // 4)
     py = per_read_us(fwd, plant.vehicle, reads, in_c=False)
     c = per_read_us(fwd, plant.vehicle, reads, in_c=True)
@@ -228,8 +228,8 @@ def main() -> None:
         before = args.child == "before"
         print(json.dumps(measure(args.steps, OLD_CUTS if before else CUTS, in_c=not before)))
         return
-    from auv_env.plants.batched import _sensors_off, physics_model
     from auv_env.plants.mujoco6dof import Mujoco6DOF
+    from auv_env.plants.stepping import physics_model, sensors_off
 
     print(
         f"{'integrator':<14}{'bare us/step':>14}{'full us/step':>14}{'full/bare':>11}"
@@ -238,7 +238,7 @@ def main() -> None:
     for integrator in ("RK4", "Euler"):
         bare = bare_model(integrator)
         full = model_lib.build_model(scene=False, integrator=integrator)
-        batch = _sensors_off(physics_model(Mujoco6DOF(scene=False, integrator=integrator)))
+        batch = sensors_off(physics_model(Mujoco6DOF(scene=False, integrator=integrator)))
         b = per_step_us(bare, args.steps)
         f = per_step_us(full, args.steps)
         s = per_step_us(batch, args.steps)

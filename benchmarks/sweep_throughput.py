@@ -36,7 +36,7 @@ from benchmarks._cli import scenario_parser  # noqa: E402
 
 def child(scenario: str, overrides: list[str], workers: int) -> dict:
     """Runs the sweep once (in this process) and returns its figures."""
-    from auv_env import batch
+    from auv_env.runs import batch
     from auv_env.scenario import expand, load_scenario
 
     specs = expand(load_scenario(scenario, overrides))

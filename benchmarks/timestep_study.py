@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from reference import prestero_ode as ref  # noqa: E402
 
-from auv_env.contracts import Command, InitialState  # noqa: E402
+from auv_env.core.contracts import Command, InitialState  # noqa: E402
 from auv_env.plants.mujoco6dof import Mujoco6DOF  # noqa: E402
 
 
@@ -71,7 +71,7 @@ def open_loop(
 
 
 def _measurement(t: float, x: np.ndarray):  # noqa: ANN202
-    from auv_env.contracts import Measurement
+    from auv_env.core.contracts import Measurement
 
     phi, theta, psi = x[3:6]
     depth_rate = float((ref.rotation(phi, theta, psi) @ x[6:9])[2])
@@ -80,8 +80,8 @@ def _measurement(t: float, x: np.ndarray):  # noqa: ANN202
 
 def closed_loop(dt: float, duration: float, period: float = 0.02) -> tuple[float, float]:
     """Largest (position [m], angle [rad]) difference of the two closed loops, every control period."""
-    from auv_env.contracts import Reference
-    from auv_env.references import paper_depth_reference
+    from auv_env.core.contracts import Reference
+    from auv_env.sim.references import paper_depth_reference
     from controllers import make_composite
 
     zref = paper_depth_reference()
@@ -119,7 +119,7 @@ def closed_loop(dt: float, duration: float, period: float = 0.02) -> tuple[float
     state = plant.reset(START)
     c_mj = composite()
     pos = ang = 0.0
-    from auv_env.contracts import Measurement
+    from auv_env.core.contracts import Measurement
 
     for k in range(n):
         cmd = c_mj.step(Measurement.from_state(state), reference(k))

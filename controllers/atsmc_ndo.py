@@ -68,8 +68,8 @@ from typing import Any, ClassVar
 import numpy as np
 import scipy.linalg
 
-from auv_env.contracts import Command
-from auv_env.paper_constants import U_C
+from auv_env.core.contracts import Command
+from auv_env.core.paper_constants import U_C
 from auv_env.plants.reduced3 import ReducedModel
 from controllers import batched
 from controllers.base import (
@@ -103,7 +103,7 @@ SIGNALS = (
 
 
 @dataclasses.dataclass(frozen=True)
-class _Gains:
+class SlidingGains:
     """The gains the sliding-mode core runs with (after a controller's own settings are applied)."""
 
     U_c: float
@@ -131,7 +131,7 @@ class _Gains:
 
 
 @dataclasses.dataclass(frozen=True)
-class _SlidingSettings(ControllerSettings):
+class SlidingSettings(ControllerSettings):
     """Settings shared by ``atsmc_ndo`` and ``smc`` (see :class:`AtsmcNdoSettings` for their meaning)."""
 
     U_c: float = U_C
@@ -151,6 +151,7 @@ class _SlidingSettings(ControllerSettings):
     delta_max: float = math.inf
 
     def validate(self) -> None:
+        """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
         super().validate()
         require_finite(
             self,
@@ -188,7 +189,7 @@ class _SlidingSettings(ControllerSettings):
 
 
 @dataclasses.dataclass(frozen=True)
-class AtsmcNdoSettings(_SlidingSettings):
+class AtsmcNdoSettings(SlidingSettings):
     """Settings of ``atsmc_ndo``; defaults are the paper's Case 1.
 
     Attributes:
@@ -243,8 +244,8 @@ def _require_reaching_law(s: Any) -> None:
     require(s, "L_W", s.L_W < 0, "< 0")
 
 
-def _sliding_gains(
-    s: _SlidingSettings,
+def sliding_gains(
+    s: SlidingSettings,
     *,
     m1: float,
     m2: float,
@@ -253,9 +254,9 @@ def _sliding_gains(
     L_W: float,  # noqa: N803 (the paper's symbol)
     K_sigma: float,  # noqa: N803
     adaptive_w: bool,
-) -> _Gains:
+) -> SlidingGains:
     """The core's gains: the settings ``atsmc_ndo`` and ``smc`` share, plus the reaching law given."""
-    return _Gains(
+    return SlidingGains(
         U_c=s.U_c,
         h1=s.h1,
         h2=s.h2,
@@ -333,9 +334,9 @@ class AtsmcNdo(Controller):
         self._ts = settings.sample_time
 
     @staticmethod
-    def _gains(s: ControllerSettings) -> _Gains:
+    def _gains(s: ControllerSettings) -> SlidingGains:
         assert isinstance(s, AtsmcNdoSettings)
-        return _sliding_gains(
+        return sliding_gains(
             s, m1=s.m1, m2=s.m2, r1=s.r1, r2=s.r2, L_W=s.L_W, K_sigma=s.K_sigma, adaptive_w=True
         )
 

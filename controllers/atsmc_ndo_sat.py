@@ -58,8 +58,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from auv_env.contracts import Command
-from auv_env.paper_constants import U_C
+from auv_env.core.contracts import Command
+from auv_env.core.paper_constants import U_C
 from auv_env.plants.reduced3 import ReducedModel
 from controllers import atsmc_ndo, batched
 from controllers.base import (

@@ -3,7 +3,7 @@
 A controller is a function of time, measurement and its own state (it never reaches into the
 plant). It sees a :class:`Measurement` (what a real vehicle measures, in the paper's frames: NED
 world, depth positive down, SNAME body axes, pitch positive nose up, SI units, radians) and a
-:class:`Reference` sample, and returns a :class:`~auv_env.contracts.Command`. Its settings are
+:class:`Reference` sample, and returns a :class:`~auv_env.core.contracts.Command`. Its settings are
 one frozen dataclass, validated at construction: an unknown or out-of-range setting raises
 :class:`SettingsError` naming it.
 """
@@ -15,9 +15,12 @@ import dataclasses
 import math
 from typing import Any, ClassVar
 
-from auv_env.contracts import CHANNELS, Command, Measurement, Reference
-from auv_env.settings import SettingsError, refuse_unknown  # SettingsError re-exported: key and value as data
-from auv_env.vehicle import Vehicle, load_vehicle, load_vehicle_params
+from auv_env.core.contracts import CHANNELS, Command, Measurement, Reference
+from auv_env.core.settings import (  # SettingsError re-exported: key and value as data
+    SettingsError,
+    refuse_unknown,
+)
+from auv_env.core.vehicle import Vehicle, load_vehicle, load_vehicle_params
 
 # --------------------------------------------------------------------------------------------
 # settings
@@ -122,7 +125,7 @@ class Controller(abc.ABC):
     Args:
         settings: an instance of :attr:`settings_class` (default: its defaults).
         vehicle: the vehicle whose model the controller uses (its coefficients, nominal thrust),
-            with the scenario's overrides applied (:class:`~auv_env.vehicle.Vehicle`); None: the
+            with the scenario's overrides applied (:class:`~auv_env.core.vehicle.Vehicle`); None: the
             default vehicle, read from its model file.
 
     Attributes:

@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from auv_env import libm as libm_rows
-from auv_env.contracts import Measurement, Reference
+from auv_env.core import libm as libm_rows
+from auv_env.core.contracts import Measurement, Reference
 from controllers.base import Controller
 
 
@@ -39,7 +39,7 @@ from controllers.base import Controller
 class BatchMeasurement:
     """What the sensors of N runs report at one sample; each field an ``(N,)`` array.
 
-    Fields and units as in :class:`auv_env.contracts.Measurement` (paper frames, SI, radians).
+    Fields and units as in :class:`auv_env.core.contracts.Measurement` (paper frames, SI, radians).
     """
 
     t: np.ndarray
@@ -56,7 +56,7 @@ class BatchMeasurement:
     r: np.ndarray
 
     def row(self, i: int) -> Measurement:
-        """Run ``i``'s scalar :class:`~auv_env.contracts.Measurement`."""
+        """Run ``i``'s scalar :class:`~auv_env.core.contracts.Measurement`."""
         return Measurement(*(float(getattr(self, f)[i]) for f in Measurement.FIELDS))
 
 
@@ -64,7 +64,7 @@ class BatchMeasurement:
 class BatchReference:
     """The references of N runs at one sample; each field an ``(N,)`` array.
 
-    Fields and units as in :class:`auv_env.contracts.Reference`; ``speed`` is NaN where a run's
+    Fields and units as in :class:`auv_env.core.contracts.Reference`; ``speed`` is NaN where a run's
     reference carries no speed (the scalar ``None``).
     """
 
@@ -77,7 +77,7 @@ class BatchReference:
     speed: np.ndarray
 
     def row(self, i: int) -> Reference:
-        """Run ``i``'s scalar :class:`~auv_env.contracts.Reference`."""
+        """Run ``i``'s scalar :class:`~auv_env.core.contracts.Reference`."""
         sp = float(self.speed[i])
         return Reference(
             depth=float(self.depth[i]),
@@ -158,7 +158,7 @@ def commands(n: int, delta_s: Any = 0.0, delta_r: Any = 0.0, thrust: Any = 0.0) 
 def libm(fn: Callable[[float], float], x: np.ndarray) -> np.ndarray:
     """``fn`` (a ``math`` function) applied element by element: the C library's result, bit for bit.
 
-    ``x``: a 1-D array. :func:`auv_env.libm.rows` (a C loop for ``asin``, ``sin``, ``cos``,
+    ``x``: a 1-D array. :func:`auv_env.core.libm.rows` (a C loop for ``asin``, ``sin``, ``cos``,
     ``tanh``; Python's ``math`` for any other function and wherever ``math`` would decide).
     """
     return libm_rows.rows(fn, x)

@@ -15,8 +15,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from auv_env.contracts import Command, Measurement, Reference
-from auv_env.vehicle import Vehicle
+from auv_env.core.contracts import Command, Measurement, Reference
+from auv_env.core.vehicle import Vehicle
 from controllers import batched
 from controllers.base import Controller, ControllerSettings
 
@@ -100,7 +100,7 @@ class Composite(Controller):
             self._every[role] = ratio
         if vehicle is None:  # the children's (they were built for one vehicle)
             vehicle = next(iter(self.children.values())).vehicle
-        self._fixed = vehicle.nominal_command()
+        self._fixed = Command.nominal(vehicle)
         self._plan = [(role, child, self._every[role]) for role, child in self.children.items()]
         # the fast path (:func:`fast_step_of`) where every child has one: (channel index, child,
         # every, its fast step) per child

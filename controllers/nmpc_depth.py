@@ -1,7 +1,7 @@
 r"""``nmpc_depth``: nonlinear model-predictive depth control on the vertical-plane model.
 
 At every sample the controller solves a finite-horizon optimal-control problem on
-:mod:`auv_env.vplane` (the 6-DOF plant's equations in the vertical plane, the model
+:mod:`auv_env.plants.vplane` (the 6-DOF plant's equations in the vertical plane, the model
 file's coefficients) from the measured state (u, w, q, z, theta)::
 
     min  sum_k (z_k - z_d,k)^2 h + w_rate sum_k (delta_k - delta_k-1)^2 / h + w_end (z_N - z_d,N)^2
@@ -25,7 +25,7 @@ same tracking. ``"ipopt"``: the same NLP (multiple shooting, in SX) solved by IP
 within ``max_iter`` iterations (the controller before the SQP).
 
 The future reference is the Taylor series of the reference's value and its three derivatives
-(what :class:`~auv_env.contracts.Reference` carries); for the paper's sine over a 3 s horizon it is
+(what :class:`~auv_env.core.contracts.Reference` carries); for the paper's sine over a 3 s horizon it is
 within 2 cm of the true reference, but metres off over 12 s: ``reference_model = "harmonic"`` takes
 the reference as an offset plus a sinusoid whose frequency follows from the derivatives
 (omega^2 = -z_d(3) / z_d(1)), exact for a sine, the quadratic Taylor series for a constant or a ramp.
@@ -68,11 +68,9 @@ import dataclasses
 import math
 import time
 
-import casadi as ca
 import numpy as np
 
-from auv_env import vplane
-from auv_env.contracts import Command
+from auv_env.core.contracts import Command
 from controllers.base import (
     Controller,
     ControllerSettings,
@@ -86,7 +84,7 @@ from controllers.base import (
     vehicle_fin_limit,
     vehicle_thrust,
 )
-from controllers.nmpc_sqp import QP_OPTIONS, CondensedSqp, Problem
+from controllers.qp_solvers import QP_OPTIONS
 
 #: the signals ``nmpc_depth`` logs
 SIGNALS = ("D_out_hat", "thrust_hat", "solve_time", "iterations", "solved", "z_pred_end")
@@ -219,112 +217,15 @@ class NmpcDepth(Controller):
         assert isinstance(settings, NmpcDepthSettings)
         s = settings
         n, h = s.horizon, s.sample_time
-        # the scenario's vehicle, its plant.overrides included
-        model = vplane.PlaneModel("mujoco6dof", self.vehicle.params)
-        step = model.rk4(h, s.substeps)
-        x = ca.SX.sym("x", vplane.NX)
-        a = ca.SX.sym("a", vplane.NA)
-        d0, dm, d1 = (ca.SX.sym(f"d{i}", vplane.ND) for i in range(3))
-        shift = ca.SX.sym("shift")
-        e0 = ca.vertcat(shift, 0.0, 0.0)
-        xn = step(x, a, a, d0 + e0, dm + e0, d1 + e0)
-        #: one prediction step (D_out through its start, middle and end values), the sensitivity
-        #: of the pitch rate to a constant shift of D_out over the step (for the NDO) and that of
-        #: the surge speed to the thrust (for the thrust observer)
-        self._step = ca.Function(
-            "nmpc_step",
-            [x, a, d0, dm, d1],
-            [
-                ca.substitute(xn, shift, 0.0),
-                ca.substitute(ca.jacobian(xn[2], shift), shift, 0.0),
-                ca.substitute(ca.jacobian(xn[0], a[1]), shift, 0.0),
-            ],
-        )
-        # move blocking: steps 0 .. fine_steps - 1 each have a move, then blocks of move_block steps
+        # casadi (a heavy optional dependency) loads only when an nmpc_depth controller is built
+        from controllers import nmpc_problem
+
         blk = _blocks(n, s.fine_steps, s.move_block)
-        nb = int(blk[-1]) + 1
-        self._blk = blk
-        self._block_first = np.array([int(np.argmax(blk == b)) for b in range(nb)])
-        expand = np.zeros((nb, n))
-        expand[blk, np.arange(n)] = 1.0
-        # the NLP in SX (every function inlined): states at the nodes, fin moves, pitch slacks
-        X = ca.SX.sym("X", vplane.NX, n + 1)
-        DB = ca.SX.sym("DB", 1, nb)
-        DS = ca.mtimes(DB, ca.DM(expand))
-        # x0, delta_prev, z_d and D_out over the horizon, the thrust
-        P = ca.SX.sym("P", vplane.NX + 1 + (n + 1) + (n + 1) + 1)
-        x0, dprev = P[: vplane.NX], P[vplane.NX]
-        zd = P[vplane.NX + 1 : vplane.NX + 2 + n]
-        dh = P[vplane.NX + 2 + n : vplane.NX + 3 + 2 * n]
-        thrust = P[-1]
-        g = [X[:, 0] - x0]
-        for k in range(n):
-            ak = ca.vertcat(DS[k], thrust)
-            d0, d1 = ca.vertcat(dh[k], 0.0, 0.0), ca.vertcat(dh[k + 1], 0.0, 0.0)
-            g.append(X[:, k + 1] - step(X[:, k], ak, ak, d0, 0.5 * (d0 + d1), d1))
-        e = X[3, :].T - zd
-        moves = ca.horzcat(DB[0] - dprev, DB[:, 1:] - DB[:, :-1])
-        j = h * ca.sumsqr(e[1:]) + s.w_end * e[-1] ** 2 + s.w_rate * ca.sumsqr(moves) / h
-        self._ng_dyn = vplane.NX * (n + 1)
-        lbg, ubg = [0.0] * self._ng_dyn, [0.0] * self._ng_dyn
-        if math.isfinite(s.fin_rate):
-            g.append(moves.T)
-            lbg += [-s.fin_rate * h] * nb
-            ubg += [s.fin_rate * h] * nb
-        # soft pitch bound: |theta_k| <= theta_max + s_k, s_k >= 0, penalty w_pitch s_k^2 h
-        S = ca.SX.sym("S", 1, n)
-        g += [(X[4, 1:] - S).T, (X[4, 1:] + S).T]
-        lbg += [-np.inf] * n + [-s.theta_max] * n
-        ubg += [s.theta_max] * n + [np.inf] * n
-        j += s.w_pitch * h * ca.sumsqr(S)
-        w = ca.vertcat(ca.reshape(X, -1, 1), DB.T, S.T)
-        gg = ca.vertcat(*g)
-        self._nb = nb
-        self._nw = vplane.NX * (n + 1) + nb + n
-        self._lbg, self._ubg = np.array(lbg), np.array(ubg)
-        lim = s.delta_max if math.isfinite(s.delta_max) else 1e20
-        self._lbx = np.concatenate([np.full(vplane.NX * (n + 1), -np.inf), np.full(nb, -lim), np.zeros(n)])
-        self._ubx = np.concatenate(
-            [np.full(vplane.NX * (n + 1), np.inf), np.full(nb, lim), np.full(n, np.inf)]
-        )
-        if s.solver == "sqp":
-            xs_, us_, da_, db_ = ca.SX.sym("x", vplane.NX), ca.SX.sym("u"), ca.SX.sym("d0"), ca.SX.sym("d1")
-            th_ = ca.SX.sym("thrust")
-            a_ = ca.vertcat(us_, th_)
-            da3, db3 = ca.vertcat(da_, 0.0, 0.0), ca.vertcat(db_, 0.0, 0.0)
-            fstep = ca.Function(
-                "nmpc_fin_step", [xs_, us_, da_, db_, th_], [step(xs_, a_, a_, da3, 0.5 * (da3 + db3), db3)]
-            )
-            problem = Problem(
-                n=n,
-                h=h,
-                blocks=blk,
-                w_end=s.w_end,
-                w_rate=s.w_rate,
-                w_pitch=s.w_pitch,
-                theta_max=s.theta_max,
-                delta_max=s.delta_max,
-                fin_rate=s.fin_rate,
-            )
-            self._sqp = CondensedSqp(fstep, problem, s.qp_solver)
-            self._solver = None
-        else:
-            self._sqp = None
-            self._solver = ca.nlpsol(
-                "nmpc_depth",
-                "ipopt",
-                {"x": w, "f": j, "g": gg, "p": P},
-                {
-                    "ipopt.print_level": 0,
-                    "ipopt.sb": "yes",
-                    "print_time": False,
-                    "ipopt.max_iter": s.max_iter,
-                    "ipopt.tol": s.tol,
-                    "ipopt.acceptable_tol": 1e-4,
-                    "ipopt.warm_start_init_point": "yes",
-                    "ipopt.mu_init": 1e-3,
-                },
-            )
+        nlp = nmpc_problem.build(s, self.vehicle.params, blk)
+        self._step, self._nx, self._nb, self._nw, self._ng_dyn = nlp.step, nlp.nx, nlp.nb, nlp.nw, nlp.ng_dyn
+        self._blk, self._block_first = blk, nlp.block_first
+        self._lbg, self._ubg, self._lbx, self._ubx = nlp.lbg, nlp.ubg, nlp.lbx, nlp.ubx
+        self._sqp, self._solver = nlp.sqp, nlp.solver
         self._tau = h * np.arange(n + 1)
         coef = self.vehicle.params.coef
         self._thrust_range = (float(coef["thrust_min"]), float(coef["thrust_max"]))
@@ -388,7 +289,7 @@ class NmpcDepth(Controller):
         else:
             # shift the previous solution by one step, its first node replaced by the measurement
             # (the fin plan step by step, then back onto the blocks: each block's first step)
-            nx = vplane.NX
+            nx = self._nx
             xs = self._w0[: nx * (n + 1)].reshape(n + 1, nx)
             ds = self._w0[nx * (n + 1) : nx * (n + 1) + nb][self._blk]
             sl = self._w0[nx * (n + 1) + nb :]
@@ -421,7 +322,7 @@ class NmpcDepth(Controller):
         if finite:  # a failed QP's multipliers are not a warm start
             self._w0 = wopt
             self._lam_g, self._lam_x = (lam_g, lam_x) if ok else (None, None)
-            delta = float(wopt[vplane.NX * (n + 1)])
+            delta = float(wopt[self._nx * (n + 1)])
         else:  # keep the last command and restart cold
             self._w0 = self._lam_g = self._lam_x = None
             delta = self._delta
@@ -435,7 +336,7 @@ class NmpcDepth(Controller):
             "thrust_hat": self._thrust_hat,
             "iterations": float(iters),
             "solved": 1.0 if ok else 0.0,
-            "z_pred_end": float(wopt[vplane.NX * n + 3]) if finite else math.nan,
+            "z_pred_end": float(wopt[self._nx * n + 3]) if finite else math.nan,
         }
         if s.log_solve_time:
             self._signals["solve_time"] = wall

@@ -35,15 +35,7 @@ import math
 import casadi as ca
 import numpy as np
 
-#: the QP solvers of the CasADi wheel that ``nmpc_depth`` accepts, and their quiet options
-QP_OPTIONS: dict[str, dict[str, object]] = {
-    "daqp": {"error_on_fail": False},
-    "qpoases": {"printLevel": "none", "error_on_fail": False},
-    "osqp": {
-        "osqp": {"verbose": False, "eps_abs": 1e-8, "eps_rel": 1e-8, "max_iter": 20000},
-        "error_on_fail": False,
-    },
-}
+from controllers.qp_solvers import QP_OPTIONS
 
 
 @dataclasses.dataclass
@@ -134,7 +126,7 @@ class CondensedSqp:
             the model from ``x`` with the fin ``u`` held, D_out linear from ``d0`` to ``d1`` [N m]
             and further scalar parameters of the step (``stage``, e.g. the thrust).
         problem: the horizon, weights and limits.
-        qp_solver: one of :data:`QP_OPTIONS`.
+        qp_solver: one of :data:`~controllers.qp_solvers.QP_OPTIONS`.
 
     The iterate is ``w = (x_0 .. x_n node by node, v, S)`` (the layout of ``nmpc_depth``'s NLP).
     """

@@ -24,7 +24,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from auv_env.contracts import Command
+from auv_env.core.contracts import Command
 from controllers import batched
 from controllers.base import (
     Controller,

@@ -1,7 +1,7 @@
 """A controller from a trained policy: any callable observation -> action.
 
 The policy sees the observation vector of the Gymnasium environment ``auv_testbed/DepthTracking-v0``
-(:data:`auv_env.depth_task.OBSERVATION`: the measurement, then the reference) and returns that
+(:data:`auv_env.task.depth_task.OBSERVATION`: the measurement, then the reference) and returns that
 environment's action: (delta_s [rad], delta_r [rad], thrust [N]) for ``channels = "all"``, or
 (delta_s,) for ``channels = "depth"`` (then the controller sets the stern plane only and goes in the
 depth slot of a composite, with ``heading_pd`` and ``speed_pi`` flying the other channels). A policy
@@ -33,8 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from auv_env.contracts import Command
-from auv_env.vehicle import Vehicle
+from auv_env.core.contracts import Command
+from auv_env.core.vehicle import Vehicle, load_vehicle_params
+from auv_env.task.depth_task import OBSERVATION, observation_of, wrap
 from controllers.base import (
     CHANNELS,
     Controller,
@@ -54,8 +55,6 @@ POLICY_CHANNELS = {"all": CHANNELS, "depth": ("delta_s",)}
 @functools.cache
 def _surge_drag() -> float:
     """-X_u|u| [kg/m] from the default vehicle's model file (read once per process)."""
-    from auv_env.vehicle import load_vehicle_params
-
     return -load_vehicle_params().coef["X_uabsu"]
 
 
@@ -74,15 +73,13 @@ def linear_feedback(obs: np.ndarray, drag: float | None = None) -> np.ndarray:
     No integral action: on the 6-DOF plant it keeps a steady depth offset that ``pid_depth`` removes.
 
     Args:
-        obs: shape (16,), :data:`auv_env.depth_task.OBSERVATION`.
+        obs: shape (16,), :data:`auv_env.task.depth_task.OBSERVATION`.
         drag: -X_u|u| [kg/m] of the vehicle flown (:func:`surge_drag`); None: the default vehicle's.
             The ``policy`` controller passes its vehicle's (:func:`for_vehicle`).
 
     Returns:
         (delta_s [rad], delta_r [rad], thrust [N]).
     """
-    from auv_env.depth_task import OBSERVATION, wrap
-
     o = dict(zip(OBSERVATION, np.asarray(obs, dtype=float)))
     theta_c = 0.3 * (o["depth"] - o["z_ref"])
     delta_s = 2.0 * (o["theta"] - theta_c) + 1.5 * o["q"]
@@ -208,8 +205,6 @@ class Policy(Controller):
         Raises:
             ValueError: the policy returned an action of the wrong size.
         """
-        from auv_env.depth_task import observation_of
-
         action = np.asarray(self._fn(observation_of(meas, ref)), dtype=float).reshape(-1)
         if action.shape != (len(self._channels),):
             raise ValueError(

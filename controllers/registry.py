@@ -10,41 +10,33 @@ Names are unique: an entry point that repeats a built-in's or another entry poin
 refused (:class:`DuplicateControllerError`). Entry points are read when a registry is built (every
 call of :func:`make_controller` builds a fresh one: nothing is cached process-wide) and loaded only
 when their name is asked for. The registry is the generic one of every kind of part
-(:class:`auv_env.registry.Registry`), naming a controller by its ``name``.
+(:class:`auv_env.core.registry.Registry`), naming a controller by its ``name``.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from auv_env.registry import DuplicateNameError, Registry, RegistryError
-from controllers.atsmc_ndo import AtsmcNdo
-from controllers.atsmc_ndo_sat import AtsmcNdoSat
+from auv_env.core.registry import DuplicateNameError, Registry, RegistryError, add_builtins
 from controllers.base import Controller
 from controllers.composite import Composite
-from controllers.constant import ConstantCommand
-from controllers.heading_pd import HeadingPd
-from controllers.nmpc_depth import NmpcDepth
-from controllers.pid_depth import PidDepth
-from controllers.policy import Policy
-from controllers.smc import Smc
-from controllers.speed_pi import SpeedPi
 
 #: the entry-point group third-party controllers register under
 ENTRY_POINT_GROUP = "auv_testbed.controllers"
 
-#: the built-in controllers (each class carries its registry name)
-BUILTINS: tuple[type[Controller], ...] = (
-    AtsmcNdo,
-    Smc,
-    PidDepth,
-    HeadingPd,
-    SpeedPi,
-    ConstantCommand,
-    AtsmcNdoSat,
-    Policy,
-    NmpcDepth,
-)
+#: the built-in controllers: name -> "module:attribute" of the class (imported on first use, so
+#: that the registry loads no controller's dependencies, CasADi among them, until one is asked for)
+BUILTINS: dict[str, str] = {
+    "atsmc_ndo": "controllers.atsmc_ndo:AtsmcNdo",
+    "smc": "controllers.smc:Smc",
+    "pid_depth": "controllers.pid_depth:PidDepth",
+    "heading_pd": "controllers.heading_pd:HeadingPd",
+    "speed_pi": "controllers.speed_pi:SpeedPi",
+    "constant": "controllers.constant:ConstantCommand",
+    "atsmc_ndo_sat": "controllers.atsmc_ndo_sat:AtsmcNdoSat",
+    "policy": "controllers.policy:Policy",
+    "nmpc_depth": "controllers.nmpc_depth:NmpcDepth",
+}
 
 
 class ControllerRegistryError(RegistryError):
@@ -58,7 +50,7 @@ class DuplicateControllerError(DuplicateNameError):
 class ControllerRegistry(Registry):
     """Controllers by name. Build one with :func:`default_registry` (built-ins + entry points).
 
-    The generic registry of parts (:class:`auv_env.registry.Registry`: duplicate names refused,
+    The generic registry of parts (:class:`auv_env.core.registry.Registry`: duplicate names refused,
     entry points loaded lazily, close matches suggested) with the controllers' ways: a
     controller is named by its ``name``, the names are listed sorted, and the errors are
     :class:`ControllerRegistryError` and :class:`DuplicateControllerError`.
@@ -106,7 +98,7 @@ class ControllerRegistry(Registry):
 
         Args:
             name: registry name.
-            vehicle: the vehicle of the controller's model (:class:`~auv_env.vehicle.Vehicle`);
+            vehicle: the vehicle of the controller's model (:class:`~auv_env.core.vehicle.Vehicle`);
                 None: the default vehicle.
             **params: the settings.
         """
@@ -117,8 +109,7 @@ class ControllerRegistry(Registry):
 def default_registry(group: str = ENTRY_POINT_GROUP) -> ControllerRegistry:
     """A registry of the built-ins and the installed entry points of ``group``."""
     reg = ControllerRegistry(group)
-    for cls in BUILTINS:
-        reg.add(cls)
+    add_builtins(reg, BUILTINS)
     reg.add_entry_points()
     return reg
 

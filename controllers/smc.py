@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 
-from controllers.atsmc_ndo import AtsmcNdo, AtsmcNdoBatch, _Gains, _sliding_gains, _SlidingSettings
+from controllers.atsmc_ndo import AtsmcNdo, AtsmcNdoBatch, SlidingGains, SlidingSettings, sliding_gains
 from controllers.base import ControllerSettings
 
 
 @dataclasses.dataclass(frozen=True)
-class SmcSettings(_SlidingSettings):
+class SmcSettings(SlidingSettings):
     """Settings of ``smc``: those of ``atsmc_ndo`` without m1, m2, r1, r2, L_W and K_sigma.
 
     Attributes:
@@ -49,7 +49,7 @@ class Smc(AtsmcNdo):
     batch_class = AtsmcNdoBatch
 
     @staticmethod
-    def _gains(s: ControllerSettings) -> _Gains:
+    def _gains(s: ControllerSettings) -> SlidingGains:
         assert isinstance(s, SmcSettings)
         # m_1 = m_2 = 0 and W_sigma = 1 (r1, r2, L_W and K_sigma then play no part)
-        return _sliding_gains(s, m1=0.0, m2=0.0, r1=1.0, r2=0.5, L_W=-1.0, K_sigma=0.0, adaptive_w=False)
+        return sliding_gains(s, m1=0.0, m2=0.0, r1=1.0, r2=0.5, L_W=-1.0, K_sigma=0.0, adaptive_w=False)

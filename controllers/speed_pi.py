@@ -16,9 +16,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from auv_env.contracts import Command, Measurement, Reference
-from auv_env.paper_constants import U_C
-from auv_env.vehicle import load_vehicle_params
+from auv_env.core.contracts import Command, Measurement, Reference
+from auv_env.core.paper_constants import U_C
+from auv_env.core.vehicle import load_vehicle_params
 from controllers import batched
 from controllers.base import Controller, ControllerSettings, require, require_finite
 

@@ -971,7 +971,7 @@ int auv_forward_rows(const mjModel* m, mjData* d, int n, const mjtNum* state, in
   return n;
 }
 
-// the C library's atan2, asin, sin, cos and tanh element by element over arrays (auv_env/libm.py):
+// the C library's atan2, asin, sin, cos and tanh element by element over arrays (auv_env/core/libm.py):
 // out[i] = f(a[i]) (atan2: f(a[i], b[i])) where every argument is finite, NaN elsewhere; the caller
 // recomputes with Python's math any element whose arguments are not finite or whose result is NaN,
 // so this only takes the path on which Python's math calls the same libm function directly (the

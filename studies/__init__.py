@@ -9,6 +9,6 @@ Not part of the library (``auv_env``); run from a checkout:
   :mod:`studies.trim`, figures in :mod:`studies.figures`, tables in :mod:`studies.markdown`), page
   ``docs/assumptions.md``.
 
-Every figure is drawn with :mod:`auv_env.plotting`, the layer ``auv report`` and
+Every figure is drawn with :mod:`auv_env.views.plotting`, the layer ``auv report`` and
 ``auv assumptions`` use.
 """

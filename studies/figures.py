@@ -1,4 +1,4 @@
-"""The figures of the study (``docs/assumptions/fig_*.png``), drawn with :mod:`auv_env.plotting`.
+"""The figures of the study (``docs/assumptions/fig_*.png``), drawn with :mod:`auv_env.views.plotting`.
 
 Each function draws one figure and writes it as a PNG. The fin limit drawn is the vehicle's (the
 model file); the window where D_out acts comes from each run's resolved scenario.
@@ -13,9 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from auv_env import outputs, plotting
-from auv_env.plotting import format_number
-from auv_env.vehicle import load_vehicle_params
+from auv_env.core.vehicle import load_vehicle_params
+from auv_env.runs import outputs
+from auv_env.views import plotting
+from auv_env.views.plotting import format_number
 from studies.study_runs import CONTROLLER_LABELS, CONTROLLERS
 
 #: resolution of the PNGs [dots per inch]
@@ -23,7 +24,7 @@ DPI = 100
 
 
 def _window(folder: pathlib.Path) -> tuple[float, float] | None:
-    from auv_env.report import run_limits
+    from auv_env.analysis.report import run_limits
 
     return run_limits((outputs.read_summary(folder) or {}).get("settings"))["d_out_window"]
 

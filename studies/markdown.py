@@ -9,7 +9,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from auv_env.plotting import format_number as fmt
+from auv_env.views.plotting import format_number as fmt
 
 #: the paper reproduction's table: metric, header, format
 PAPER_TABLE = (
@@ -66,7 +66,7 @@ def assumption_matrix(checks: Mapping[str, Sequence[Any]], labels: Mapping[str, 
     """Markdown: per assumption, max abs size (whole run) and verdict for each run, and the threshold.
 
     Args:
-        checks: run key -> its :class:`auv_env.assumptions.Check` list (same order for every run).
+        checks: run key -> its :class:`auv_env.analysis.assumptions.Check` list (same order for every run).
         labels: run key -> column header.
     """
     keys = list(checks)

@@ -22,9 +22,9 @@ import pathlib
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from auv_env import paths
-from auv_env.runner import RunResult
-from auv_env.vehicle import load_vehicle_params
+from auv_env.core import paths
+from auv_env.core.vehicle import load_vehicle_params
+from auv_env.loop.runner import RunResult
 from studies import markdown, paper_figures
 
 #: the vehicle's stern-plane limit [rad] (from the model file)

@@ -1,4 +1,4 @@
-"""The figures of the paper reproduction (``docs/paper/``), drawn with :mod:`auv_env.plotting`.
+"""The figures of the paper reproduction (``docs/paper/``), drawn with :mod:`auv_env.views.plotting`.
 
 Each function draws one figure from runs' columns and writes it as a PNG. The window where D_out
 acts (shaded grey) and U_c are read from the scenario the runs come from.
@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from auv_env import plotting
-from auv_env.runner import RunResult
+from auv_env.loop.runner import RunResult
+from auv_env.views import plotting
 
 #: resolution of the PNGs [dots per inch]
 DPI = 110
@@ -25,13 +25,13 @@ Window = tuple[float, float] | None
 
 def d_out_window(settings: Mapping[str, Any]) -> Window:
     """(t_start, t_end) [s] of the scenario's D_out, None when it has none."""
-    from auv_env.report import run_limits
+    from auv_env.analysis.report import run_limits
 
     return run_limits(settings)["d_out_window"]
 
 
 def _signal(c: Mapping[str, np.ndarray], name: str) -> np.ndarray:
-    from auv_env.diagnostics import controller_signal
+    from auv_env.loop.diagnostics import controller_signal
 
     x = controller_signal(c, name)
     if x is None:

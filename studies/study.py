@@ -17,7 +17,7 @@ D_out and z(0) = 4 m unless noted; the list of runs is :data:`studies.study_runs
    conditions, no D_out, started on the reference).
 6. Waves (no runs): the pitch moment that real seas exert on the vehicle on the paper's path
    (sea states 3-5, head and following, 5 m and 2 m), against the paper's D_out
-   (:func:`auv_env.wave_moment.wave_case`).
+   (:func:`auv_env.analysis.wave_moment.wave_case`).
 
 Alongside: the same scenario on the reduced plant (``paper_case1``), the paper's controller told
 the fin limit, an ablation of the saturation-aware variant, and the physical limits (steady trim of
@@ -38,8 +38,9 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from auv_env import assumptions, outputs
-from auv_env.vehicle import load_vehicle_params
+from auv_env.analysis import assumptions
+from auv_env.core.jsonvalues import to_json
+from auv_env.core.vehicle import load_vehicle_params
 from studies import figures, markdown, trim
 from studies.study_runs import CONTROLLER_LABELS, CONTROLLERS, labels, run_facts, run_study, sweep_grid
 
@@ -136,7 +137,7 @@ def results_page(
     lim: Mapping[str, Any],
 ) -> list[str]:
     """The lines of ``results.md`` (every table of the study), without the wall-time line."""
-    from auv_env import wave_moment
+    from auv_env.analysis import wave_moment
 
     lab = labels()
     fin = load_vehicle_params().fin_limit
@@ -173,7 +174,7 @@ def results_page(
 
 def write_study(out: pathlib.Path, runs_dir: pathlib.Path, workers: int | None = None) -> pathlib.Path:
     """Runs the study and writes its tables, numbers, figures and reports into ``out``."""
-    from auv_env import wave_moment
+    from auv_env.analysis import wave_moment
 
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
@@ -198,7 +199,7 @@ def write_study(out: pathlib.Path, runs_dir: pathlib.Path, workers: int | None =
         "figures": {k: str(p.name) for k, p in figs.items()},
         "run_folders": {k: str(v) for k, v in folders.items()},
     }
-    (out / "results.json").write_text(json.dumps(outputs.to_json(record), indent=1) + "\n", encoding="utf-8")
+    (out / "results.json").write_text(json.dumps(to_json(record), indent=1) + "\n", encoding="utf-8")
     return out / "results.md"
 
 

@@ -17,9 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from auv_env import diagnostics, outputs, paths
-from auv_env import verdict as verdict_rule
-from auv_env.vehicle import load_vehicle_params
+from auv_env.core import paths
+from auv_env.core.jsonvalues import from_json_float
+from auv_env.core.vehicle import load_vehicle_params
+from auv_env.loop import diagnostics
+from auv_env.runs import outputs
+from auv_env.task import verdict as verdict_rule
 
 _SAT = "controller.depth.name=atsmc_ndo_sat"
 #: the study's definition of a run under control (see :func:`verdict`): the verdict's defaults
@@ -197,7 +200,7 @@ def run_study(runs_dir: pathlib.Path, workers: int | None = None) -> dict[str, A
         ``folders`` (run key -> run folder), ``sweep_dir``, ``swept`` (the sweep's keys) and
         ``wall_time_s``.
     """
-    from auv_env import batch
+    from auv_env.runs import batch
     from auv_env.scenario import expand, load_scenario
 
     runs_dir.mkdir(parents=True, exist_ok=True)
@@ -236,7 +239,7 @@ def facts_of(summary: Mapping[str, Any], c: Mapping[str, np.ndarray], fin_limit:
         fin_limit: the vehicle's stern-plane limit [rad] (``fin_beyond_limit_fraction``: the share
             of samples whose unsaturated command exceeds it).
     """
-    m = {k: outputs.from_json_float(v) for k, v in summary.get("metrics", {}).items()}
+    m = {k: from_json_float(v) for k, v in summary.get("metrics", {}).items()}
     t = c["t"]
     late = t >= T_TRANSIENT
     steady = t >= T_STEADY
@@ -266,7 +269,7 @@ def facts_of(summary: Mapping[str, Any], c: Mapping[str, np.ndarray], fin_limit:
 
 def run_facts(folder: pathlib.Path) -> dict[str, Any]:
     """:func:`facts_of` a run folder, with its vehicle's own fin limit (its model file's)."""
-    from auv_env.scenario.controllers import vehicle_of
+    from auv_env.core.vehicle import vehicle_of
 
     summary = _summary(folder)
     fin_limit = vehicle_of(summary.get("settings", {}), actuators=False).fin_limit
@@ -274,7 +277,7 @@ def run_facts(folder: pathlib.Path) -> dict[str, Any]:
 
 
 def verdict(f: Mapping[str, Any]) -> str:
-    """The verdict on a run's facts: ``auv_env.verdict``'s rule with its default thresholds.
+    """The verdict on a run's facts: ``auv_env.task.verdict``'s rule with its default thresholds.
 
     ``diverged``: the plant failed; ``lost``: max |e| over t >= 10 s above 5 m, or the pitch over
     t >= 10 s beyond 60 deg (loops); otherwise ``controlled`` (the study's scenarios have no free

@@ -2,7 +2,7 @@
 
 Everything here goes through the plant's public API (:class:`~auv_env.plants.mujoco6dof.Mujoco6DOF`:
 ``reset``, ``advance``, ``state.nu_dot``), so it is the model the runs fly. The vehicle's numbers
-come from the model file (:func:`auv_env.vehicle.load_vehicle_params`), the paper's speed and
+come from the model file (:func:`auv_env.core.vehicle.load_vehicle_params`), the paper's speed and
 reference from the study's scenario file (:func:`paper_conditions`).
 """
 
@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from auv_env import paths
-from auv_env.vehicle import load_vehicle_params
+from auv_env.core import paths
+from auv_env.core.vehicle import load_vehicle_params
 
 #: the scenario whose speed and depth reference the limits are computed for
 SCENARIO = "study_case3_speed_loop"
@@ -55,7 +55,7 @@ class Probe:
             delta_s: stern plane [rad].
             thrust: propeller thrust [N].
         """
-        from auv_env.contracts import Command, InitialState
+        from auv_env.core.contracts import Command, InitialState
 
         self.plant.reset(
             InitialState(position_ned=(0.0, 0.0, 50.0), euler=(0.0, theta, 0.0), nu=(u, 0.0, w, 0.0, q, 0.0))
@@ -189,7 +189,7 @@ def reference_rates(amplitude: float, period: float, u: float) -> dict[str, floa
 
 def paper_d_out_peak() -> float:
     """The largest |D_out| [N m] of the paper's disturbance over its window (10 ms grid)."""
-    from auv_env.disturbances import paper_disturbance
+    from auv_env.sim.disturbances import paper_disturbance
 
     d = paper_disturbance()
     return float(max(abs(d.at(t).d_out) for t in np.arange(20.0, 40.0, 0.01)))

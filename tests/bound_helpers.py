@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from auv_env.contracts import Command, Disturbance, Measurement, Reference
+from auv_env.core.contracts import Command, Disturbance, Measurement, Reference
 from auv_env.scenario import build
 from controllers.heading_pd import HeadingPd
 
@@ -18,7 +18,7 @@ def fly_optimum(settings, result, interval: float, gains=(2.0, 1.0, 2.0)) -> flo
 
     Args:
         settings: the resolved scenario the bound was computed for.
-        result: the bound (:func:`auv_env.bound.compute_bound`).
+        result: the bound (:func:`auv_env.analysis.bound.compute_bound`).
         interval: the bound's shooting interval [s] (its thrust is held per interval).
         gains: feedback gains on (pitch, depth, pitch rate).
     """

@@ -5,8 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from auv_env import frames
-from auv_env import model as model_lib
+from auv_env.core import frames
+from auv_env.sim import model as model_lib
 
 
 def vehicle_model(*, integrator="RK4", timestep=0.005, overrides=None, cg=None, edit=None):

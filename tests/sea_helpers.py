@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from auv_env.vehicle import load_vehicle_params
+from auv_env.core.vehicle import load_vehicle_params
 from tests.reference import prestero_ode as ref
 
 HULL_KEYS = ("a", "a_offset", "b", "c", "c_offset", "n", "theta", "d", "x_nose")

@@ -6,7 +6,8 @@ import pathlib
 import shutil
 import tempfile
 
-from auv_env import outputs, paths
+from auv_env.core import paths
+from auv_env.runs import outputs
 
 
 @functools.cache
@@ -19,7 +20,7 @@ def _out() -> str:
 @functools.cache
 def shipped_run(name: str) -> pathlib.Path:
     """Runs ``scenarios/<name>.toml`` as `auv run` does; returns its run folder."""
-    from auv_env import batch
+    from auv_env.runs import batch
     from auv_env.scenario import load_scenario, single_run
 
     spec = single_run(load_scenario(paths.scenarios_dir() / f"{name}.toml"))

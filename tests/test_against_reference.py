@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from reference import prestero_ode as ref
 
-from auv_env.contracts import Command, Disturbance, InitialState
+from auv_env.core.contracts import Command, Disturbance, InitialState
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 
 DURATION = 30.0

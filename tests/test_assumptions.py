@@ -1,4 +1,4 @@
-"""auv_env.assumptions and `auv assumptions`: verdicts on both plants, thresholds, the report's files."""
+"""analysis.assumptions and `auv assumptions`: verdicts on both plants, thresholds, the report's files."""
 
 import json
 import math
@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from auv_env import assumptions, batch, cli, paths
+from auv_env import cli
+from auv_env.analysis import assumptions
+from auv_env.core import paths
+from auv_env.runs import batch
 from auv_env.scenario import load_scenario, single_run
 
 

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from auv_env import paths
-from auv_env.contracts import InitialState
+from auv_env.core import paths
+from auv_env.core.contracts import InitialState
+from auv_env.loop.runner import run_closed_loop
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.plants.reduced3 import Reduced3
-from auv_env.references import Constant, paper_depth_reference
-from auv_env.runner import run_closed_loop
 from auv_env.scenario import build, load_scenario, single_run
+from auv_env.sim.references import Constant, paper_depth_reference
 from controllers import SettingsError, make_controller
 from controllers.atsmc_ndo_sat import SIGNALS
 

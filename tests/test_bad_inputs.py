@@ -198,8 +198,8 @@ def test_plugin_settings_and_impossible_coefficients_on_both_plants(
 def test_added_mass_that_makes_the_inertia_indefinite(scenario, tmp_path, plant):
     import numpy as np
 
+    from auv_env.core.vehicle import load_vehicle_params
     from auv_env.scenario import plant_checks
-    from auv_env.vehicle import load_vehicle_params
 
     p = load_vehicle_params()
     # the pitch entry of M_RB + M_A is I_yy - M_qdot: positive for the vehicle, negative beyond I_yy
@@ -279,7 +279,7 @@ def test_a_timestep_that_cannot_finish_is_warned_about(scenario, tmp_path):
 
 
 def test_a_truncated_result_given_to_report(tmp_path):
-    from auv_env import batch, outputs
+    from auv_env.runs import batch, outputs
     from auv_env.scenario import expand, loads_scenario
 
     specs = expand(

@@ -18,7 +18,7 @@ import pytest
 from fault_fixtures import fault_plan, grid_scenario  # noqa: F401 (a fixture)
 from scenario_texts import REDUCED3_SINE_TRACKING
 
-from auv_env import batch, outputs
+from auv_env.runs import batch, outputs
 from auv_env.scenario import ScenarioError, expand, loads_scenario
 
 SWEEP = f"""\

@@ -1,7 +1,7 @@
 """The batch plant's layout comes from the physics adapter, and its state read is frames.state_row's.
 
-:func:`auv_env.frames.state_rows` (the vectorized conversion :class:`MujocoBatch` reads with) must
-give :func:`auv_env.frames.state_row`'s numbers bit for bit, on any state: random free-joint
+:func:`auv_env.core.frames.state_rows` (the vectorized conversion :class:`MujocoBatch` reads with) must
+give :func:`auv_env.core.frames.state_row`'s numbers bit for bit, on any state: random free-joint
 states and rotation matrices, both quaternion hemispheres, signed zeros, the pitch clamp at
 +-90 deg and non-finite values. The adapter's named layout must be the MJCF's and the plugin's.
 """
@@ -15,11 +15,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_env import environment, frames, physics, waves
-from auv_env.contracts import InitialState
+from auv_env.core import frames
+from auv_env.core.contracts import InitialState
+from auv_env.core.vehicle import load_vehicle_params
 from auv_env.plants.batched import MujocoBatch
 from auv_env.plants.mujoco6dof import Mujoco6DOF
-from auv_env.vehicle import load_vehicle_params
+from auv_env.sim import environment, physics, waves
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from auv_env.contracts import InitialState
+from auv_env.core.contracts import InitialState
 from auv_env.plants.batched import MujocoBatch
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 

@@ -1,11 +1,11 @@
-"""The tracking bound (auv_env.bound): IPOPT converges, and the optimum is achieved on the 6-DOF plant."""
+"""The tracking bound (analysis.bound): IPOPT converges, and the optimum is achieved on the 6-DOF plant."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
-from auv_env import bound
+from auv_env.analysis import bound
 from auv_env.scenario.load import load_scenario
 from tests.bound_helpers import fly_optimum
 

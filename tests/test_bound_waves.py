@@ -1,4 +1,4 @@
-"""The bound under waves (auv_env.bound with the vplane wave model).
+"""The bound under waves (auv_env.analysis.bound with the vplane wave model).
 
 The optimum is achieved on the 6-DOF plant with the same sea, and the hull-top constraint keeps
 the optimum under the wave surface where tracking the reference would break it.
@@ -9,7 +9,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from auv_env import bound, vplane
+from auv_env.analysis import bound
+from auv_env.plants import vplane
 from auv_env.scenario.load import load_scenario
 from tests.bound_helpers import fly_optimum
 

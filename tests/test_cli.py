@@ -10,7 +10,9 @@ import pytest
 from click.testing import CliRunner
 from scenario_texts import REDUCED3_SINE_TRACKING
 
-from auv_env import cli, outputs, paths
+from auv_env import cli
+from auv_env.core import paths
+from auv_env.runs import outputs
 from auv_env.scenario import docs
 from controllers import available_controllers
 
@@ -204,8 +206,7 @@ def test_sweep_then_report(tmp_path):
     assert md.startswith(f"# Sweep s\n\nResults in `{out}`. 4 runs, 4 ok, 0 failed. Verdicts: 4 controlled.")
     assert (
         "| run_id | status | verdict | `controller.depth.k1` [1/s] | `controller.depth.K_Omega1` [1/s^2] | "
-        "rms_depth_error [m] |"
-        in md
+        "rms_depth_error [m] |" in md
     )
     for fig in (
         "metrics_vs_controller_depth_k1.png",

@@ -3,8 +3,10 @@
 import pytest
 from click.testing import CliRunner
 
-from auv_env import cli, paths, render
+from auv_env import cli
+from auv_env.core import paths
 from auv_env.scenario.errors import ScenarioError
+from auv_env.views import render
 
 
 def invoke(*args: str):

@@ -1,4 +1,4 @@
-"""The column table (auv_env/columns.py) against what runs write, and the one output pipeline.
+"""The column table (auv_env/core/columns.py) against what runs write, and the one output pipeline.
 
 The table must describe every column of a real run's ``timeseries.parquet`` in the order the file
 holds them; recordings and reports must take their groups and units from it; and the two ways a
@@ -21,9 +21,14 @@ import pyarrow.parquet as pq
 import pytest
 from scenario_texts import REDUCED3_SINE_TRACKING
 
-from auv_env import batch, columns, diagnostics, environment, outputs, recording, runner
-from auv_env.model import HYDRO_PARTS
+from auv_env.core import columns
+from auv_env.core.files import atomic_write_json
+from auv_env.core.plugin import HYDRO_PARTS
+from auv_env.loop import diagnostics, runner
+from auv_env.runs import batch, outputs
 from auv_env.scenario import load_scenario, loads_scenario, single_run
+from auv_env.sim import environment
+from auv_env.views import recording
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -141,7 +146,7 @@ def test_units_are_si_and_consistent():
 
 def test_outputs_doc_table_is_generated_from_the_table():
     doc = (ROOT / "docs" / "outputs.md").read_text(encoding="utf-8")
-    assert columns.rewrite(doc) == doc, "run python -m auv_env.columns --write"
+    assert columns.rewrite(doc) == doc, "run python -m auv_env.core.columns --write"
     for c in (*columns.BASE, *columns.ENV, *columns.DIAG):
         assert f"| `{c.name}` | {c.unit} |" in doc
 
@@ -190,7 +195,7 @@ def test_the_dask_workers_bytes_equal_the_local_files(tmp_path, one_run):
 _KILLED_WRITE = """
 import os, pathlib, sys, time
 sys.path.insert(0, {root!r})
-from auv_env import outputs
+from auv_env.runs import outputs
 real = outputs.atomic_write_json
 def slow(path, obj):
     if pathlib.Path(path).name == "summary.json":
@@ -227,7 +232,7 @@ def test_a_failed_commit_keeps_the_previous_run(tmp_path, one_run, monkeypatch):
     spec, summary, cols = one_run
     outputs.write_run(tmp_path, spec.run_id, summary, cols)
     before = _files(tmp_path / spec.run_id)
-    real = outputs.atomic_write_json
+    real = atomic_write_json
 
     def failing(path, obj):
         if pathlib.Path(path).name == outputs.SUMMARY:

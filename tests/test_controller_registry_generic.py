@@ -1,6 +1,6 @@
 """The controllers' registry is the generic registry of parts (one duplicate check, one loader).
 
-``controllers.registry.ControllerRegistry`` subclasses ``auv_env.registry.Registry``: controllers
+``controllers.registry.ControllerRegistry`` subclasses ``auv_env.core.registry.Registry``: controllers
 are named by ``name``, listed sorted, and its errors are the generic ones' subclasses, with the
 messages tests/test_registry.py pins.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pytest
 
-from auv_env import registry as generic
+from auv_env.core import registry as generic
 from controllers import registry
 from controllers.smc import Smc
 
@@ -23,7 +23,7 @@ def test_the_controller_registry_is_the_generic_one():
         assert method not in vars(registry.ControllerRegistry), method
     reg = registry.default_registry()
     assert reg.family == "controller" and reg.group == registry.ENTRY_POINT_GROUP
-    assert reg.names() == sorted(c.name for c in registry.BUILTINS)
+    assert reg.names() == sorted(registry.BUILTINS)
     assert reg.classes()["smc"] is Smc and reg.key(Smc) == "smc"
 
 

@@ -9,11 +9,11 @@ and ``heading_pd``. A controller of every channel (``constant``) flies alone.
 import numpy as np
 import pytest
 
-from auv_env.contracts import InitialState
+from auv_env.core.contracts import InitialState
+from auv_env.loop.runner import run_closed_loop
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.plants.reduced3 import Reduced3
-from auv_env.references import Constant, Waypoints
-from auv_env.runner import run_closed_loop
+from auv_env.sim.references import Constant, Waypoints
 from controllers import Composite, available_controllers, make_controller
 
 START = InitialState(position_ned=(0.0, 0.0, 5.0))

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from auv_env.contracts import InitialState, Measurement, Reference
-from auv_env.disturbances import ConstantMoment
+from auv_env.core.contracts import InitialState, Measurement, Reference
+from auv_env.loop.runner import run_closed_loop
 from auv_env.plants.reduced3 import Reduced3
-from auv_env.references import Constant, paper_depth_reference
-from auv_env.runner import run_closed_loop
+from auv_env.sim.disturbances import ConstantMoment
+from auv_env.sim.references import Constant, paper_depth_reference
 from controllers import SettingsError, make_controller
 from controllers.atsmc_ndo import AtsmcNdo, AtsmcNdoSettings
 from controllers.base import sig, sign

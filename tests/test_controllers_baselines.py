@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from auv_env.contracts import Command, InitialState, Measurement, Reference
+from auv_env.core.contracts import Command, InitialState, Measurement, Reference
+from auv_env.core.vehicle import load_vehicle_params
+from auv_env.loop.runner import run_closed_loop
 from auv_env.plants.reduced3 import Reduced3
-from auv_env.references import Constant, Step
-from auv_env.runner import run_closed_loop
-from auv_env.vehicle import load_vehicle_params
+from auv_env.sim.references import Constant, Step
 from controllers import Composite, SettingsError, make_composite, make_controller
 
 P = load_vehicle_params()

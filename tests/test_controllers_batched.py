@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from auv_env.contracts import Measurement
+from auv_env.core.contracts import Measurement
 from controllers import batched, make_composite, make_controller
 
 #: one maker per shipped controller; run i of a batch gets its own settings
@@ -83,7 +83,7 @@ def test_filtered_alpha_derivatives_and_unknown_controllers_run_as_a_scalar_loop
             self.k += 1
             if self.k == 3 and meas.depth > 100:
                 raise OverflowError("boom")
-            from auv_env.contracts import Command
+            from auv_env.core.contracts import Command
 
             return Command(delta_s=0.1 * self.k)
 

@@ -9,7 +9,7 @@ import types
 import pytest
 
 from controllers import SettingsError
-from controllers.registry import BUILTINS
+from controllers.registry import BUILTINS, default_registry
 
 DOC = pathlib.Path(__file__).resolve().parents[1] / "docs" / "controllers.md"
 
@@ -40,7 +40,7 @@ def test_the_write_your_own_example_works(monkeypatch):
         ns["PitchPd"].from_params(kz=-1)
 
 
-@pytest.mark.parametrize("cls", BUILTINS, ids=lambda c: c.name)
+@pytest.mark.parametrize("cls", [default_registry().get(name) for name in BUILTINS], ids=lambda c: c.name)
 def test_every_setting_is_documented_with_its_default(cls):
     text = DOC.read_text()
     section = text.split(f"### `{cls.name}`", 1)[1].split("\n### ", 1)[0]

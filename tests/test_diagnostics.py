@@ -1,11 +1,12 @@
-"""auv_env.diagnostics: hand-computed values on synthetic columns, exact on the reduced plant, 6-DOF hook."""
+"""loop.diagnostics: hand-computed values on synthetic columns, exact on the reduced plant, 6-DOF hook."""
 
 import math
 
 import numpy as np
 import pytest
 
-from auv_env import diagnostics, paths
+from auv_env.core import paths
+from auv_env.loop import diagnostics
 from auv_env.scenario import build, load_scenario, single_run
 
 # the model file's numbers, typed here on purpose (the test must not reuse the code under test)

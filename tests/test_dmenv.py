@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from auv_env import disturbances as dist_lib
-from auv_env.contracts import Command, InitialState
-from auv_env.dmenv import make_environment
+from auv_env.core.contracts import Command, InitialState
+from auv_env.core.vehicle import load_vehicle_params
+from auv_env.envs.dmenv import make_environment
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.scenario.load import load_scenario
-from auv_env.vehicle import load_vehicle_params
+from auv_env.sim import disturbances as dist_lib
 
 LIMITED = "scenarios/paper_case1_6dof_limited.toml"
 START = InitialState(position_ned=(0.0, 0.0, 4.0), nu=(1.54, 0.0, 0.0, 0.0, 0.0, 0.0))

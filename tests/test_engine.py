@@ -1,7 +1,7 @@
 """The batch engine gives, run by run, exactly what the one-run path gives.
 
 Every shipped scenario (shortened) and every shipped controller, batched, against
-:func:`auv_env.engine.simulate_one` (the one-run path of ``auv_env.batch._simulate``): the same
+:func:`auv_env.runs.engine.simulate_one` (the one-run path of ``auv_env.runs.batch._simulate``): the same
 summary (timing aside), the same columns bit for bit. Failures stay per run and are recorded as a
 single run records them.
 """
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scenario_texts import REDUCED3_SINE_TRACKING
 
-from auv_env import engine
+from auv_env.runs import engine
 from auv_env.scenario import expand, load_scenario, loads_scenario
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -70,7 +70,7 @@ def test_every_shipped_scenario_is_bit_identical(path):
     got = _check_identical(specs, stats=stats)
     assert all(s["status"] == "ok" for s, _ in got.values())
     # every run comes from a batch, 6-DOF, the sea and non-ideal sensors (sensors_realistic: MuJoCo's
-    # own sensors read in the batch, auv_env.sensors_batch) included, bit-identical
+    # own sensors read in the batch, auv_env.sim.sensors_batch) included, bit-identical
     assert stats.get("batched_runs", 0) == len(specs)
 
 

@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 from fault_fixtures import FAULTS_DIR, Plan, fault_plan, grid_scenario  # noqa: F401 (a fixture)
 
-from auv_env import batch, outputs
+from auv_env.core.files import atomic_write_json
+from auv_env.runs import batch, outputs
 from auv_env.scenario import ScenarioError, expand, loads_scenario
 
 VALUES = [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]
@@ -40,7 +41,7 @@ ENGINES = [
 def engine(request):
     name, size = request.param
     if name == "batch":
-        pytest.importorskip("auv_env.engine")
+        pytest.importorskip("auv_env.runs.engine")
     return name, size
 
 
@@ -195,7 +196,7 @@ def test_a_run_folder_is_replaced_only_by_a_complete_run(tmp_path):
     folder = tmp_path / spec.run_id
     before = {p.name: p.read_bytes() for p in folder.iterdir()}
     # a new run of the same id that cannot be written: the old folder stays as it was
-    real = outputs.atomic_write_json
+    real = atomic_write_json
 
     def failing(path, obj):
         if pathlib.Path(path).name == "summary.json":
@@ -230,7 +231,7 @@ def test_one_sweep_per_output_folder(tmp_path, fault_plan):  # noqa: F811
         [
             sys.executable,
             "-c",
-            "import sys, time; from auv_env import outputs\n"
+            "import sys, time; from auv_env.runs import outputs\n"
             "with outputs.sweep_lock(sys.argv[1]):\n    print('held', flush=True); time.sleep(60)",
             str(tmp_path),
         ],

@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_env import frames
-from auv_env.contracts import Command, Disturbance, InitialState
-from auv_env.dmenv import make_environment
+from auv_env.core import frames
+from auv_env.core.contracts import Command, Disturbance, InitialState
+from auv_env.envs.dmenv import make_environment
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 
 RNG = np.random.default_rng(7)
@@ -148,7 +148,7 @@ def test_pymjcf_edit_adds_a_sensor():
 
 def test_advance_sampled_equals_stepwise_advance():
     """The tight loop of advance_sampled gives the same numbers as one advance per physics step."""
-    from auv_env.disturbances import paper_disturbance
+    from auv_env.sim.disturbances import paper_disturbance
 
     dist = paper_disturbance()
     a, b = Mujoco6DOF(fin_limit=None, timestep=0.005), Mujoco6DOF(fin_limit=None, timestep=0.005)

@@ -9,10 +9,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import auv_env  # noqa: F401 (registers the environment)
-from auv_env import depth_task as task
-from auv_env.gym_registration import ENV_ID
+from auv_env.envs.gym_registration import ENV_ID
 from auv_env.scenario import build
 from auv_env.scenario.load import load_scenario
+from auv_env.task import depth_task as task
 from controllers.policy import linear_depth_feedback, linear_feedback
 
 LIMITED = "scenarios/paper_case1_6dof_limited.toml"
@@ -177,12 +177,14 @@ def test_lost_and_the_lost_verdict_differ_only_in_the_pitch_before_t_start():
     Over t >= t_start the two agree sample by sample (any lost sample <=> the verdict ``lost``); a
     pitch beyond 60 deg before t_start ends an episode but leaves the verdict ``controlled``.
     """
-    from auv_env import verdict
+    from auv_env.task import verdict
 
     limits = task.LossLimits()
     th = verdict.thresholds(None)
     assert (limits.depth_error, limits.after, limits.pitch) == (
-        th["max_depth_error"], th["t_start"], th["max_pitch"]
+        th["max_depth_error"],
+        th["t_start"],
+        th["max_pitch"],
     )
     rng = np.random.default_rng(0)
     t = np.arange(10.0, 30.0, 0.5)

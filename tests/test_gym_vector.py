@@ -17,8 +17,8 @@ from gymnasium.utils.env_checker import data_equivalence
 from gymnasium.vector import AutoresetMode
 
 import auv_env  # noqa: F401 (registers the environments)
-from auv_env.gym_registration import ENV_ID
-from auv_env.gym_vector import DepthTrackingVectorEnv
+from auv_env.envs.gym_registration import ENV_ID
+from auv_env.envs.gym_vector import DepthTrackingVectorEnv
 
 LIMITED = "scenarios/paper_case1_6dof_limited.toml"
 REDUCED = "scenarios/paper_case1.toml"
@@ -237,7 +237,7 @@ REDUCED_SENSORS = [
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 def test_non_ideal_sensors_on_the_batch_engine_equal_sync_vector_env(mode):
     # sensors_realistic: pressure sensor, IMU, DVL with bias, lag and sample rates, read from MuJoCo's
-    # sensors (auv_env.sensors_batch); episodes end early (TIGHT) and env 1 diverges: autoresets
+    # sensors (auv_env.sim.sensors_batch); episodes end early (TIGHT) and env 1 diverges: autoresets
     over = ["duration=0.3", "noise.kind=gaussian", "noise.depth=0.01", "noise.q=0.001"]
     kw = dict(
         scenario="scenarios/sensors_realistic.toml", overrides=over, channels="depth", loss_limits=TIGHT
@@ -255,7 +255,7 @@ def test_non_ideal_sensors_on_the_reduced_plant_equal_sync_vector_env():
     assert vec.unwrapped.engine == "batch"
     assert _compare(vec, sync, 45, seed=2, nan_at=5) >= 4
     # the measured depth is not the true one (noise, lag): the sensors were stepped
-    from auv_env import depth_task
+    from auv_env.task import depth_task
 
     vec.reset(seed=2)
     obs, _, _, _, info = vec.step(np.zeros((3, *vec.single_action_space.shape)))
@@ -266,8 +266,8 @@ def test_non_ideal_sensors_on_the_reduced_plant_equal_sync_vector_env():
 
 
 def test_a_sensor_that_reads_its_own_way_takes_the_single_envs():
-    from auv_env import sensors
-    from auv_env.gym_vector import sensors_reason
+    from auv_env.envs.gym_vector import sensors_reason
+    from auv_env.sim import sensors
 
     class Quantized(sensors.PressureSensor):
         def read(self, meas, mujoco):

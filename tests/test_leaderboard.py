@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from auv_env import leaderboard
+from auv_env.analysis import leaderboard
 from auv_env.scenario import build
 
 # the paper's task on the reduced plant, 12 s (the metrics start at 10 s): short enough for the suite

@@ -1,4 +1,4 @@
-"""auv_env.libm.rows: Python's math functions over arrays, the same bits element by element.
+"""auv_env.core.libm.rows: Python's math functions over arrays, the same bits element by element.
 
 The batch engine's Euler angles and the vectorized controllers take their atan2, asin, sin, cos and
 tanh from it; the one-run path takes them from ``math``. Checked on random arguments over wide
@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from auv_env import libm
+from auv_env.core import libm
 
 SPECIAL = [0.0, -0.0, 1.0, -1.0, math.inf, -math.inf, math.nan, 1e-310, -1e-310, 5e-324, 1e300, -1e300]
 
@@ -58,6 +58,7 @@ def test_asin_has_maths_bits_in_its_domain_and_nan_outside_is_maths_error():
 
 def test_atan2_has_maths_bits_every_quadrant_zero_and_infinity_included():
     rng = np.random.default_rng(3)
+
     def wide(n: int) -> np.ndarray:
         return rng.standard_normal(n) * 10.0 ** rng.integers(-5, 5, n)
 

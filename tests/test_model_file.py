@@ -9,9 +9,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_env import model as model_lib
-from auv_env import paths
-from auv_env.vehicle import load_vehicle_params
+from auv_env.core import paths
+from auv_env.core.vehicle import load_vehicle_params
+from auv_env.sim import model as model_lib
 
 
 def test_readme_parameter_table_matches_the_model_file():
@@ -71,4 +71,4 @@ def test_unlimited_fins_accept_inf():
     d.ctrl[:] = (1.0, -1.0, 3.86)
     mujoco.mj_forward(m, d)
     adr = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")]
-    np.testing.assert_allclose(d.sensordata[adr + 48: adr + 51], (1.0, -1.0, 3.86))
+    np.testing.assert_allclose(d.sensordata[adr + 48 : adr + 51], (1.0, -1.0, 3.86))

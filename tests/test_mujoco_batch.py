@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from auv_env import environment, waves
-from auv_env.contracts import InitialState
+from auv_env.core.contracts import InitialState
+from auv_env.core.vehicle import load_vehicle_params
 from auv_env.plants.batched import MujocoBatch, env_signals, physics_model
 from auv_env.plants.mujoco6dof import Mujoco6DOF
-from auv_env.vehicle import load_vehicle_params
+from auv_env.sim import environment, waves
 
 G = load_vehicle_params().coef["g"]
 #: the physics step these tests were written for (two steps per 10 ms period)

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from auv_env.contracts import InitialState
-from auv_env.disturbances import ConstantMoment
+from auv_env.core.contracts import InitialState
+from auv_env.loop.runner import run_closed_loop
 from auv_env.plants.mujoco6dof import Mujoco6DOF
-from auv_env.references import Constant
-from auv_env.runner import run_closed_loop
+from auv_env.sim.disturbances import ConstantMoment
+from auv_env.sim.references import Constant
 from controllers import SettingsError
 from controllers.nmpc_depth import SIGNALS, NmpcDepth, solve_time_summary
 from controllers.registry import make_controller

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from auv_env.contracts import Measurement, Reference
+from auv_env.core.contracts import Measurement, Reference
 from controllers.registry import make_controller
 
 N = 30
@@ -77,7 +77,7 @@ def test_the_thrust_observer_finds_the_thrust_the_speed_loop_applies():
 def test_the_batch_engine_flies_it_bit_identically_to_the_one_run_path():
     import pathlib
 
-    from auv_env import engine
+    from auv_env.runs import engine
     from auv_env.scenario import expand, load_scenario
 
     path = pathlib.Path(__file__).resolve().parents[1] / "scenarios" / "paper_case1_6dof_limited.toml"

@@ -1,13 +1,13 @@
 """No vehicle number is spelled as a literal in ``auv_env/``, ``controllers/`` or ``src/``.
 
 The vehicle's numbers live in its model files (``models/remus100/remus100.xml``, each with its
-source) and are read from there (``auv_env.vehicle``). This test takes every number of the default
+source) and are read from there (``auv_env.core.vehicle``). This test takes every number of the default
 vehicle's MJCF with at least three significant digits, those rounded to three and four, and the
 numbers derived from them that the docs quote (nominal thrust, fin limit and its degrees, trim
 speed, the reduced model's I_yy - M_qdot), and looks for them among the numeric literals of the
 code: Python number tokens (docstrings and comments are text, not code) and the C plugin's numbers
 outside comments and strings. The paper's own constant surge speed U_c = 1.54 m/s is not a vehicle
-number; its one home is ``auv_env/paper_constants.py``.
+number; its one home is ``auv_env/core/paper_constants.py``.
 """
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ import re
 import tokenize
 import xml.etree.ElementTree as ET
 
-from auv_env import paths
-from auv_env.paper_constants import U_C
-from auv_env.vehicle import load_vehicle
+from auv_env.core import paths
+from auv_env.core.paper_constants import U_C
+from auv_env.core.vehicle import load_vehicle
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 FOLDERS = ("auv_env", "controllers", "src")
@@ -103,7 +103,7 @@ def test_the_scanner_finds_a_vehicle_number_in_code_and_not_in_text():
     assert U_C not in numbers
     py = 'x = 0.2374  # the fin limit 3.86\ny = "1.5436"\n"""30.48"""\nz = 1_000\n'
     assert [s for _, s in python_numbers(py) if _value(s) in numbers] == ["0.2374"]
-    c = "/* 30.48 kg */ double m = 30.48; // 3.86\nprintf(\"%g 0.2374\", 1.62e0);\n"
+    c = '/* 30.48 kg */ double m = 30.48; // 3.86\nprintf("%g 0.2374", 1.62e0);\n'
     assert [(i, s) for i, s in c_numbers(c) if _value(s) in numbers] == [(1, "30.48"), (2, "1.62e0")]
 
 
@@ -114,4 +114,4 @@ def test_no_vehicle_number_is_a_literal_in_the_code():
 
 def test_the_papers_surge_speed_has_one_home():
     hits = literals({U_C})
-    assert [h.split(":")[0] for h in hits] == ["auv_env/paper_constants.py"], hits
+    assert [h.split(":")[0] for h in hits] == ["auv_env/core/paper_constants.py"], hits

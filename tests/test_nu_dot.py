@@ -15,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 from reference import prestero_ode as ref
 
-from auv_env.contracts import Command, Disturbance, InitialState
+from auv_env.core.contracts import Command, Disturbance, InitialState
+from auv_env.core.vehicle import load_vehicle_params
 from auv_env.plants.mujoco6dof import Mujoco6DOF
-from auv_env.vehicle import load_vehicle_params
 
 N_STATES = 300
 #: a step short against every time scale of the vehicle (the fastest eigenvalue is about 2.4 /s)

@@ -16,7 +16,9 @@ import pyarrow.parquet as pq
 import pytest
 from scenario_texts import REDUCED3_SINE_TRACKING
 
-from auv_env import batch, outputs
+from auv_env.core.files import atomic_write_json
+from auv_env.core.jsonvalues import from_json_float, to_json
+from auv_env.runs import batch, outputs
 from auv_env.scenario import loads_scenario, single_run
 
 SCENARIO = f"""\
@@ -87,7 +89,7 @@ def test_timeseries_holds_every_column(run_folder):
 def test_summary_json(run_folder):
     folder, spec, summary = run_folder
     data = json.loads((folder / "summary.json").read_text())
-    assert data == outputs.to_json(summary)
+    assert data == to_json(summary)
     assert set(data) == {
         "run_id",
         "scenario",
@@ -134,7 +136,7 @@ def test_summary_json(run_folder):
 
 
 def test_to_json_maps_non_finite_numbers():
-    assert outputs.to_json(
+    assert to_json(
         {
             "a": math.inf,
             "b": -math.inf,
@@ -144,23 +146,23 @@ def test_to_json_maps_non_finite_numbers():
             "f": np.bool_(True),
         }
     ) == {"a": "inf", "b": "-inf", "c": None, "d": 1.5, "e": [2, [1.0]], "f": True}
-    assert outputs.from_json_float(None) != outputs.from_json_float(None)  # NaN
-    assert outputs.from_json_float("inf") == math.inf
+    assert from_json_float(None) != from_json_float(None)  # NaN
+    assert from_json_float("inf") == math.inf
 
 
 def test_atomic_write_replaces_and_leaves_no_temporary(tmp_path):
     p = tmp_path / "a" / "f.json"
-    outputs.atomic_write_json(p, {"x": 1})
-    outputs.atomic_write_json(p, {"x": 2})
+    atomic_write_json(p, {"x": 1})
+    atomic_write_json(p, {"x": 2})
     assert json.loads(p.read_text()) == {"x": 2}
     assert sorted(os.listdir(p.parent)) == ["f.json"]
 
 
 def test_a_failed_write_leaves_the_old_file(tmp_path):
     p = tmp_path / "f.json"
-    outputs.atomic_write_json(p, {"x": 1})
+    atomic_write_json(p, {"x": 1})
     with pytest.raises(TypeError):
-        outputs.atomic_write_json(p, {"x": object()})
+        atomic_write_json(p, {"x": object()})
     assert json.loads(p.read_text()) == {"x": 1}
     assert sorted(os.listdir(tmp_path)) == ["f.json"]
 

@@ -9,7 +9,7 @@ beside each bound.
 import numpy as np
 import pytest
 
-from auv_env.diagnostics import controller_signal
+from auv_env.loop.diagnostics import controller_signal
 from studies import paper
 
 

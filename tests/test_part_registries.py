@@ -12,11 +12,12 @@ import textwrap
 import numpy as np
 import pytest
 
-from auv_env import disturbances, plant_kinds, references, sensors
-from auv_env.registry import GROUPS, DuplicateNameError, RegistryError
+from auv_env.core.registry import GROUPS, DuplicateNameError, RegistryError
+from auv_env.core.settings import SettingsError
+from auv_env.plants import kinds as plant_kinds
 from auv_env.scenario import ScenarioError, build, loads_scenario, schema
 from auv_env.scenario.errors import Problem
-from auv_env.settings import SettingsError
+from auv_env.sim import disturbances, references, sensors
 from controllers import SettingsError as ControllerSettingsError
 from controllers import make_controller
 from tests.scenario_texts import REDUCED3_SINE_TRACKING
@@ -48,11 +49,11 @@ THIRD_PARTY = """
 
     import numpy as np
 
-    from auv_env.disturbances import ConstantMoment, DisturbanceKind
-    from auv_env.plant_kinds import Reduced3Kind
-    from auv_env.references import RefValue, Signal
-    from auv_env.sensors import SensorKind
-    from auv_env.settings import setting
+    from auv_env.sim.disturbances import ConstantMoment, DisturbanceKind
+    from auv_env.plants.kinds import Reduced3Kind
+    from auv_env.sim.references import RefValue, Signal
+    from auv_env.sim.sensors import SensorKind
+    from auv_env.core.settings import setting
 
     class FastReduced(Reduced3Kind):
         '''The reduced plant flying 5 % faster than plant.surge_speed.'''

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import pytest
 
-from auv_env import plant_kinds
+from auv_env.plants import kinds as plant_kinds
 from auv_env.scenario import cost, loads_scenario
 from tests.scenario_texts import REDUCED3_SINE_TRACKING
 from tests.test_part_registries import _install
 
 SLOW = """
-    from auv_env.plant_kinds import PlantKind, Reduced3Kind
+    from auv_env.plants.kinds import PlantKind, Reduced3Kind
 
     class SlowReduced(Reduced3Kind):
         '''The reduced plant, declared 5 ms a step.'''
@@ -40,7 +40,10 @@ def test_the_builtin_kinds_keep_their_step_costs():
 
 def test_a_third_party_kind_gives_its_own_step_cost(tmp_path, monkeypatch):
     _install(
-        tmp_path, monkeypatch, "tp_cost", SLOW,
+        tmp_path,
+        monkeypatch,
+        "tp_cost",
+        SLOW,
         {"plant": {"slow_reduced": "tp_cost:SlowReduced", "undeclared": "tp_cost:Undeclared"}},
     )
     ctrl = '\n[controller.depth]\nname = "atsmc_ndo"\n'

@@ -10,9 +10,9 @@ import pytest
 from mj_helpers import added_mass_body, body_nu, full_M, rigid_mass_body, set_state, vehicle_model
 
 import auv_env  # noqa: F401  (registers the plugin)
-from auv_env import frames
-from auv_env import model as model_lib
-from auv_env.vehicle import load_vehicle_params
+from auv_env.core import frames
+from auv_env.core.plugin import HYDRO_PARTS
+from auv_env.core.vehicle import load_vehicle_params
 
 P = load_vehicle_params()
 # no added-mass couplings, and the cross terms they imply (X_qq = Z_qdot, X_rr = -Y_rdot, ...) zeroed
@@ -128,12 +128,12 @@ def test_parts_add_up_to_the_applied_generalized_force():
     d.userdata[3:9] = (0.5, -0.4, 0.3, 0.02, 3.0, -0.1)
     mujoco.mj_forward(m, d)
     adr = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "hydro_parts")]
-    parts = d.sensordata[adr : adr + 6 * len(model_lib.HYDRO_PARTS)].reshape(-1, 6)
+    parts = d.sensordata[adr : adr + 6 * len(HYDRO_PARTS)].reshape(-1, 6)
     tau = parts.sum(axis=0)
     R = d.xmat[1].reshape(3, 3)
     generalized = np.concatenate([R @ tau[:3], tau[3:]])
     np.testing.assert_allclose(d.qfrc_passive, generalized, rtol=0, atol=1e-12)
-    assert np.count_nonzero(np.abs(parts).sum(axis=1) > 1e-6) == len(model_lib.HYDRO_PARTS)
+    assert np.count_nonzero(np.abs(parts).sum(axis=1) > 1e-6) == len(HYDRO_PARTS)
     np.testing.assert_allclose(d.sensordata[adr + 48 : adr + 51], (0.1, -0.07, 3.5))
 
 

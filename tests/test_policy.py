@@ -8,11 +8,12 @@ import pytest
 from click.testing import CliRunner
 from scenario_texts import REDUCED3_SINE_TRACKING
 
-from auv_env import cli, outputs
-from auv_env.depth_task import OBSERVATION
+from auv_env import cli
+from auv_env.loop.runner import run_closed_loop
 from auv_env.plants.reduced3 import Reduced3
-from auv_env.references import Constant
-from auv_env.runner import run_closed_loop
+from auv_env.runs import outputs
+from auv_env.sim.references import Constant
+from auv_env.task.depth_task import OBSERVATION
 from controllers import SettingsError, make_controller
 from controllers.composite import Composite
 from controllers.policy import Policy, linear_feedback

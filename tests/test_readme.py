@@ -93,7 +93,7 @@ def test_external_package_pyproject_is_complete():
 
 
 def test_readme_option_tables_are_generated_from_the_cli():
-    from auv_env import cli_docs
+    from auv_env.cli import docs as cli_docs
 
     readme = (ROOT / "README.md").read_text()
-    assert cli_docs.rewrite(readme) == readme, "run python -m auv_env.cli_docs --write"
+    assert cli_docs.rewrite(readme) == readme, "run python -m auv_env.cli.docs --write"

@@ -13,11 +13,12 @@ import pytest
 import rerun as rr
 
 import auv_env  # noqa: F401  (registers the plugin, sets MUJOCO_GL)
-from auv_env import frames, recording
-from auv_env.disturbances import paper_disturbance
+from auv_env.core import frames
+from auv_env.loop.runner import run_closed_loop
 from auv_env.plants.mujoco6dof import Mujoco6DOF
-from auv_env.references import Step
-from auv_env.runner import run_closed_loop
+from auv_env.sim.disturbances import paper_disturbance
+from auv_env.sim.references import Step
+from auv_env.views import recording
 from controllers.registry import make_composite
 
 DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs" / "rerun.md"
@@ -27,8 +28,13 @@ FIN_LIMIT = 0.2374
 @pytest.fixture(scope="module")
 def run_columns() -> dict[str, np.ndarray]:
     """A short 6-DOF run with a depth step (fins move) and the paper's disturbance."""
-    res = run_closed_loop(Mujoco6DOF(fin_limit=FIN_LIMIT), make_composite(), duration=3.0,
-                          depth_ref=Step(5.0, 6.0, 0.5), disturbance=paper_disturbance())
+    res = run_closed_loop(
+        Mujoco6DOF(fin_limit=FIN_LIMIT),
+        make_composite(),
+        duration=3.0,
+        depth_ref=Step(5.0, 6.0, 0.5),
+        disturbance=paper_disturbance(),
+    )
     assert res.status == "ok"
     return res.columns
 
@@ -39,9 +45,15 @@ def rrd(run_columns, tmp_path_factory) -> tuple[pathlib.Path, pathlib.Path]:
     d = tmp_path_factory.mktemp("run")
     parquet = d / "timeseries.parquet"
     pq.write_table(pa.table({k: pa.array(v) for k, v in run_columns.items()}), parquet)
-    path = recording.write_recording(d / "run.rrd", run_columns, run_name="test-run",
-                                     application_id="test-app", fin_limit=FIN_LIMIT,
-                                     camera_rate_hz=2.0, camera_size=(64, 48))
+    path = recording.write_recording(
+        d / "run.rrd",
+        run_columns,
+        run_name="test-run",
+        application_id="test-app",
+        fin_limit=FIN_LIMIT,
+        camera_rate_hz=2.0,
+        camera_size=(64, 48),
+    )
     return path, parquet
 
 
@@ -49,17 +61,35 @@ def test_documented_entities_exist(rrd, run_columns):
     path, _ = rrd
     ents = recording.entity_paths(path)
     expected = {
-        "/world", "/world/auv", "/world/auv/hull", "/world/auv/propeller", "/world/trail", "/world/reference",
+        "/world",
+        "/world/auv",
+        "/world/auv/hull",
+        "/world/auv/propeller",
+        "/world/trail",
+        "/world/reference",
         "/camera/chase",
     }
-    expected |= {f"/world/auv/fins/{f}" for f in ("stern_plane_starboard", "stern_plane_port",
-                                                   "rudder_top", "rudder_bottom")}
+    expected |= {
+        f"/world/auv/fins/{f}"
+        for f in ("stern_plane_starboard", "stern_plane_port", "rudder_top", "rudder_bottom")
+    }
     for group, entries in recording.PLOT_GROUPS.items():
         expected |= {f"/plots/{group}/{col}" for col, _ in entries}
     expected |= {"/plots/fins/limit_upper", "/plots/fins/limit_lower", "/plots/disturbance/d_out_hat"}
     expected |= {"/plots/controller/" + c[5:].replace(".", "/") for c in run_columns if c.startswith("ctrl.")}
-    expected |= {f"/plots/hydro/{p}" for p in ("added_mass", "drag", "lift", "fins", "propulsion",
-                                                "hydrostatics", "transport", "disturbance")}
+    expected |= {
+        f"/plots/hydro/{p}"
+        for p in (
+            "added_mass",
+            "drag",
+            "lift",
+            "fins",
+            "propulsion",
+            "hydrostatics",
+            "transport",
+            "disturbance",
+        )
+    }
     assert expected <= ents, sorted(expected - ents)
 
 
@@ -158,8 +188,9 @@ def test_blueprint_is_stored(rrd):
 def test_runs_of_a_sweep_share_the_application_id(run_columns, tmp_path):
     ids = []
     for k in range(2):
-        p = recording.write_recording(tmp_path / f"r{k}" / "run.rrd", run_columns, run_name=f"run{k}",
-                                      application_id="sweep-x")
+        p = recording.write_recording(
+            tmp_path / f"r{k}" / "run.rrd", run_columns, run_name=f"run{k}", application_id="sweep-x"
+        )
         (entry,) = rr.chunk.RrdReader(p).recordings()
         ids.append((entry.application_id, entry.recording_id))
     assert ids == [("sweep-x", "run0"), ("sweep-x", "run1")]
@@ -168,8 +199,11 @@ def test_runs_of_a_sweep_share_the_application_id(run_columns, tmp_path):
 
 def test_missing_pose_columns_refused(tmp_path):
     with pytest.raises(KeyError, match="phi"):
-        recording.write_recording(tmp_path / "x.rrd", {"t": np.zeros(2), "x": np.zeros(2), "y": np.zeros(2),
-                                                        "z": np.zeros(2)}, run_name="x")
+        recording.write_recording(
+            tmp_path / "x.rrd",
+            {"t": np.zeros(2), "x": np.zeros(2), "y": np.zeros(2), "z": np.zeros(2)},
+            run_name="x",
+        )
 
 
 def test_docs_list_every_entity():
@@ -180,10 +214,13 @@ def test_docs_list_every_entity():
 
 def test_write_run_writes_run_rrd_when_asked(run_columns, tmp_path):
     """outputs.write_run writes run.rrd (logging.rerun = true) before summary.json; none otherwise."""
-    from auv_env import outputs
+    from auv_env.runs import outputs
 
-    settings = {"name": "demo", "logging": {"rerun": True, "camera_rate": 0.0},
-                "actuators": {"fin_limit": FIN_LIMIT}}
+    settings = {
+        "name": "demo",
+        "logging": {"rerun": True, "camera_rate": 0.0},
+        "actuators": {"fin_limit": FIN_LIMIT},
+    }
     outputs.write_run(tmp_path, "demo-abc", {"status": "ok", "settings": settings}, run_columns)
     d = outputs.run_dir(tmp_path, "demo-abc")
     rrd = d / recording.RUN_FILE
@@ -199,7 +236,7 @@ def test_write_run_writes_run_rrd_when_asked(run_columns, tmp_path):
 
 
 def _sweep_file(tmp_path: pathlib.Path) -> pathlib.Path:
-    from auv_env import paths
+    from auv_env.core import paths
 
     text = (paths.scenarios_dir() / "paper_case1.toml").read_text()
     text += '\n[sweep.grid]\n"controller.depth.k1" = [1.0, 1.2]\n'
@@ -212,15 +249,29 @@ def test_sweep_writes_one_recording_per_run_under_one_application_id(tmp_path):
     """`auv sweep` with logging.rerun = true: run.rrd in every run folder, app id = scenario name."""
     from click.testing import CliRunner
 
-    from auv_env import cli, outputs
+    from auv_env import cli
+    from auv_env.runs import outputs
     from auv_env.scenario import load_scenario
 
     scenario = _sweep_file(tmp_path)
     name = load_scenario(scenario).name
     out = tmp_path / "out"
-    res = CliRunner().invoke(cli.main, ["sweep", str(scenario), "--workers", "1", "--out", str(out),
-                                        "--set", "duration=1", "--set", "logging.rerun=true",
-                                        "--no-progress"])
+    res = CliRunner().invoke(
+        cli.main,
+        [
+            "sweep",
+            str(scenario),
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--set",
+            "duration=1",
+            "--set",
+            "logging.rerun=true",
+            "--no-progress",
+        ],
+    )
     assert res.exit_code == 0, res.output
     runs = sorted(p for p in out.iterdir() if p.is_dir())
     assert len(runs) == 2
@@ -234,7 +285,7 @@ def test_sweep_writes_one_recording_per_run_under_one_application_id(tmp_path):
 
 def test_cluster_path_writes_the_recording_too(tmp_path):
     """Runs on a Dask worker send Parquet bytes back; the client writes run.rrd from them."""
-    from auv_env import batch, outputs
+    from auv_env.runs import batch, outputs
     from auv_env.scenario import expand, load_scenario
 
     sets = ["duration=1", "logging.rerun=true", "logging.camera_rate=2", "logging.camera_size=32x24"]
@@ -339,8 +390,13 @@ def test_live_stream_logs_what_the_file_holds(tmp_path):
     rec = rr.RecordingStream(application_id="a", recording_id="r")
     rec.save(live_file)
     live = recording.LiveStream("r", stream=rec, fin_limit=FIN_LIMIT, flush_interval=0.3)
-    res = run_closed_loop(Mujoco6DOF(fin_limit=FIN_LIMIT), make_composite(), duration=2.0,
-                          depth_ref=Step(5.0, 6.0, 0.5), observer=live)
+    res = run_closed_loop(
+        Mujoco6DOF(fin_limit=FIN_LIMIT),
+        make_composite(),
+        duration=2.0,
+        depth_ref=Step(5.0, 6.0, 0.5),
+        observer=live,
+    )
     live.finish(res.columns)
     rec.flush()
     assert live.rows == len(res.columns["t"]) == 200

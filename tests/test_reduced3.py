@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from auv_env.contracts import Command, Disturbance, InitialState
+from auv_env.core.contracts import Command, Disturbance, InitialState
 from auv_env.plants.base import PlantDivergedError
 from auv_env.plants.reduced3 import Reduced3
 

@@ -34,7 +34,7 @@ def _upward_crossings(t: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def test_canonical_params_match_the_model_file():
     """The MJCF's numbers equal the reference document's canonical column (to 1e-6)."""
-    from auv_env.vehicle import load_vehicle_params
+    from auv_env.core.vehicle import load_vehicle_params
 
     from_file = ref.params_from_vehicle(load_vehicle_params())
     assert set(CANON) == set(ref.PARAM_KEYS) == set(from_file)

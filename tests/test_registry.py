@@ -4,9 +4,9 @@ import textwrap
 
 import pytest
 
+from auv_env.loop.runner import run_closed_loop
 from auv_env.plants.reduced3 import Reduced3
-from auv_env.references import Constant
-from auv_env.runner import run_closed_loop
+from auv_env.sim.references import Constant
 from controllers import SettingsError, available_controllers, make_controller
 from controllers.base import Controller
 from controllers.registry import (
@@ -44,7 +44,7 @@ def _install_dist(tmp_path, monkeypatch, name, module_code, entry_points):
 
 EXTERNAL = """
     import dataclasses
-    from auv_env.contracts import Command
+    from auv_env.core.contracts import Command
     from controllers.base import Controller, ControllerSettings, require
 
     @dataclasses.dataclass(frozen=True)

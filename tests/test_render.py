@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import auv_env  # noqa: F401  (registers the plugin, sets MUJOCO_GL)
-from auv_env import frames, render
+from auv_env.core import frames
+from auv_env.views import render
 
 W, H = 160, 120
 POS = (0.0, 0.0, 5.0)  # NED [m]: 5 m deep
@@ -38,7 +39,7 @@ def test_frame_shows_the_vehicle(renderer, camera):
     col, row = renderer.project(POS, camera=camera)  # the body origin (centre of buoyancy)
     assert 0 <= col < W and 0 <= row < H
     r0, c0 = int(round(row)), int(round(col))
-    assert mask[max(r0 - 2, 0): r0 + 3, max(c0 - 2, 0): c0 + 3].any()
+    assert mask[max(r0 - 2, 0) : r0 + 3, max(c0 - 2, 0) : c0 + 3].any()
     # the hull is yellow (MJCF material 0.95 0.75 0.1): red and green well above blue
     rgb = img[mask].astype(float).mean(axis=0)
     assert rgb[0] > rgb[2] + 40 and rgb[1] > rgb[2] + 20, rgb
@@ -48,9 +49,12 @@ def test_frame_shows_the_vehicle(renderer, camera):
 
 def test_vehicle_moves_in_the_frame_with_its_pose(renderer):
     """The cameras track the vehicle's position but keep their orientation: a yaw turns the image."""
+
     def vehicle_mask(pos, euler):
-        return _diff_mask(renderer.render(pos, euler, camera="side"),
-                          renderer.render(pos, euler, camera="side", show_vehicle=False))
+        return _diff_mask(
+            renderer.render(pos, euler, camera="side"),
+            renderer.render(pos, euler, camera="side", show_vehicle=False),
+        )
 
     base = vehicle_mask(POS, LEVEL)
     far = vehicle_mask((100.0, -40.0, 12.0), LEVEL)
@@ -59,8 +63,9 @@ def test_vehicle_moves_in_the_frame_with_its_pose(renderer):
     assert yawed.sum() < 0.5 * base.sum()
 
 
-@pytest.mark.parametrize("fin,kwargs", [("stern_plane_starboard", {"delta_s": 0.3}),
-                                        ("rudder_top", {"delta_r": 0.3})])
+@pytest.mark.parametrize(
+    "fin,kwargs", [("stern_plane_starboard", {"delta_s": 0.3}), ("rudder_top", {"delta_r": 0.3})]
+)
 def test_fin_deflection_changes_the_frame_at_the_fins(renderer, fin, kwargs):
     rest = renderer.render(POS, LEVEL, camera="chase")
     turned = renderer.render(POS, LEVEL, camera="chase", **kwargs)
@@ -85,8 +90,10 @@ def test_fin_bodies_turn_about_their_axes(renderer):
         b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
         rel = R_hull.T @ d.xmat[b].reshape(3, 3)
         c, s = math.cos(angle), math.sin(angle)
-        expected = {1: np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
-                    2: np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])}[axis]
+        expected = {
+            1: np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
+            2: np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]),
+        }[axis]
         np.testing.assert_allclose(rel, expected, atol=1e-12)
 
 
@@ -116,9 +123,16 @@ def test_unknown_camera_refused(renderer):
 
 
 def test_sample_trajectory_interpolates_and_unwraps():
-    cols = {"t": np.array([0.0, 1.0]), "x": np.array([0.0, 2.0]), "y": np.zeros(2), "z": np.array([5.0, 7.0]),
-            "phi": np.zeros(2), "theta": np.zeros(2), "psi": np.array([3.1, -3.1]),
-            "delta_s": np.array([0.0, 0.2])}
+    cols = {
+        "t": np.array([0.0, 1.0]),
+        "x": np.array([0.0, 2.0]),
+        "y": np.zeros(2),
+        "z": np.array([5.0, 7.0]),
+        "phi": np.zeros(2),
+        "theta": np.zeros(2),
+        "psi": np.array([3.1, -3.1]),
+        "delta_s": np.array([0.0, 0.2]),
+    }
     s = render.sample_trajectory(cols, np.array([0.5]))
     np.testing.assert_allclose(s["position"][0], [1.0, 0.0, 6.0])
     assert abs(s["euler"][0, 2]) == pytest.approx(3.1 + (2 * math.pi - 6.2) / 2)  # through +-pi, not 0
@@ -127,8 +141,9 @@ def test_sample_trajectory_interpolates_and_unwraps():
 
 def test_frame_times():
     np.testing.assert_allclose(render.frame_times(np.array([0.0, 0.01, 1.0]), fps=10), np.arange(11) / 10)
-    np.testing.assert_allclose(render.frame_times(np.arange(0, 2.01, 0.01), fps=5, speed=2.0),
-                               np.arange(6) * 0.4)
+    np.testing.assert_allclose(
+        render.frame_times(np.arange(0, 2.01, 0.01), fps=5, speed=2.0), np.arange(6) * 0.4
+    )
 
 
 def test_parse_size():
@@ -140,16 +155,30 @@ def test_parse_size():
 
 def _columns(n: int = 21, dt: float = 0.05) -> dict[str, np.ndarray]:
     t = np.arange(n) * dt
-    return {"t": t, "x": 1.5 * t, "y": np.zeros(n), "z": 5.0 + 0.2 * t, "phi": np.zeros(n),
-            "theta": 0.1 * np.sin(t), "psi": 0.2 * t, "delta_s": 0.2 * np.sin(5 * t), "delta_r": np.zeros(n)}
+    return {
+        "t": t,
+        "x": 1.5 * t,
+        "y": np.zeros(n),
+        "z": 5.0 + 0.2 * t,
+        "phi": np.zeros(n),
+        "theta": 0.1 * np.sin(t),
+        "psi": 0.2 * t,
+        "delta_s": 0.2 * np.sin(5 * t),
+        "delta_r": np.zeros(n),
+    }
 
 
 def test_write_video(tmp_path):
     import imageio.v3 as iio
 
     seen = []
-    n = render.write_video(tmp_path / "v.mp4", _columns(), fps=10, size=(64, 48),
-                           progress=lambda done, total: seen.append((done, total)))
+    n = render.write_video(
+        tmp_path / "v.mp4",
+        _columns(),
+        fps=10,
+        size=(64, 48),
+        progress=lambda done, total: seen.append((done, total)),
+    )
     assert n == 11 and seen[-1] == (11, 11)
     video = tmp_path / "v.mp4"
     frames_ = iio.imread(video, plugin="pyav") if _has_pyav() else _read_ffmpeg(video)
@@ -175,31 +204,50 @@ def _read_ffmpeg(path) -> list[np.ndarray]:
 def test_render_cli_on_a_run_folder(tmp_path):
     from click.testing import CliRunner
 
-    from auv_env import cli, outputs
-    from auv_env.cli_render import render_command
+    from auv_env import cli
+    from auv_env.cli.render import render_command
+    from auv_env.runs import outputs
 
     run = tmp_path / "run1"
     outputs.write_run(tmp_path, "run1", {"status": "ok"}, _columns(11))
     out = tmp_path / "clip.mp4"
-    res = CliRunner().invoke(render_command, [str(run), "--out", str(out), "--fps", "10", "--size", "48x32",
-                                              "--camera", "side", "--no-progress"])
+    res = CliRunner().invoke(
+        render_command,
+        [str(run), "--out", str(out), "--fps", "10", "--size", "48x32", "--camera", "side", "--no-progress"],
+    )
     assert res.exit_code == 0, res.output
     assert out.stat().st_size > 0 and "6 frames, 48x32" in res.output
     bad = CliRunner().invoke(render_command, [str(run), "--out", str(out), "--size", "big"])
     assert bad.exit_code == 2 and "WIDTHxHEIGHT" in bad.output
-    assert cli.COMMANDS.get("render") == "auv_env.cli_render:render_command"
+    assert cli.COMMANDS.get("render") == "auv_env.cli.render:render_command"
 
 
 def test_auv_render_runs_a_scenario_first(tmp_path):
     from click.testing import CliRunner
 
-    from auv_env import cli, outputs, paths
+    from auv_env import cli
+    from auv_env.core import paths
+    from auv_env.runs import outputs
 
     out = tmp_path / "trim.mp4"
-    res = CliRunner().invoke(cli.main, [
-        "render", str(paths.scenarios_dir() / "open_loop_trim.toml"), "--out", str(out),
-        "--set", "duration=1", "--fps", "4", "--size", "32x24", "--runs-dir", str(tmp_path / "runs"),
-        "--no-progress"])
+    res = CliRunner().invoke(
+        cli.main,
+        [
+            "render",
+            str(paths.scenarios_dir() / "open_loop_trim.toml"),
+            "--out",
+            str(out),
+            "--set",
+            "duration=1",
+            "--fps",
+            "4",
+            "--size",
+            "32x24",
+            "--runs-dir",
+            str(tmp_path / "runs"),
+            "--no-progress",
+        ],
+    )
     assert res.exit_code == 0, res.output
     (run,) = (p for p in (tmp_path / "runs").iterdir() if p.is_dir())  # (beside the folder's .lock)
     t = outputs.read_timeseries(run)["t"]

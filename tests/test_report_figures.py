@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 from shipped_runs import shipped_run
 
-from auv_env import outputs, plotting, report
+from auv_env.analysis import report
+from auv_env.runs import outputs
+from auv_env.views import plotting
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +95,7 @@ def test_heading_is_unwrapped():
 
 
 def test_clip_axis_uses_quantiles_without_a_band():
-    from auv_env.plotting import clip_axis, figure
+    from auv_env.views.plotting import clip_axis, figure
 
     fig, ax = figure(1)
     t = np.arange(1000.0)

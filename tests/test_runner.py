@@ -5,9 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from auv_env import metrics
-from auv_env.contracts import Command, InitialState
-from auv_env.disturbances import (
+from auv_env.core.contracts import Command, InitialState
+from auv_env.loop.runner import BASE_COLUMNS, run_closed_loop
+from auv_env.plants.base import Plant, PlantDivergedError
+from auv_env.plants.reduced3 import Reduced3
+from auv_env.sim.disturbances import (
     ConstantCurrent,
     ConstantMoment,
     GaussMarkovCurrent,
@@ -16,10 +18,8 @@ from auv_env.disturbances import (
     PitchMoment,
     paper_disturbance,
 )
-from auv_env.plants.base import Plant, PlantDivergedError
-from auv_env.plants.reduced3 import Reduced3
-from auv_env.references import Constant, Ramp, Sine, Step, Waypoints, paper_depth_reference
-from auv_env.runner import BASE_COLUMNS, run_closed_loop
+from auv_env.sim.references import Constant, Ramp, Sine, Step, Waypoints, paper_depth_reference
+from auv_env.task import metrics
 from controllers import make_controller
 from controllers.base import Controller, ControllerSettings
 

@@ -1,6 +1,6 @@
 """The runner's fast loop for the 6-DOF plant gives the generic loop's columns bit for bit.
 
-``auv_env.runner._fast_loop`` (tabulated inputs, one MuJoCo call per period whose inputs do not
+``auv_env.loop.runner._fast_loop`` (tabulated inputs, one MuJoCo call per period whose inputs do not
 change, log rows as tuples, ``env.*`` computed after the loop) against ``_loop`` (every input
 sampled as the loop goes, one numpy row per period), on the same scenarios: the paper's limited
 case with D_out, noise and a Gauss-Markov current, and the sea (near the surface, waves) with the
@@ -14,7 +14,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from auv_env import runner
+from auv_env.loop import runner
 from auv_env.scenario import build, load_scenario, single_run
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

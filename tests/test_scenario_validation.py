@@ -7,7 +7,7 @@ import pathlib
 
 import pytest
 
-from auv_env import paths
+from auv_env.core import paths
 from auv_env.scenario import ScenarioError, expand, load_scenario
 from controllers import available_controllers
 

@@ -13,12 +13,12 @@ import re
 import numpy as np
 import pytest
 
-from auv_env.contracts import Command
+from auv_env.core.contracts import Command
+from auv_env.core.vehicle import load_vehicle
 from auv_env.plants.reduced3 import ReducedModel
 from auv_env.scenario import build, sweep
 from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.load import load_scenario, loads_scenario
-from auv_env.vehicle import load_vehicle
 
 TEST_VEHICLE = pathlib.Path(__file__).parent / "vehicles" / "remus_test"
 TRIM = 1.7568  # the test vehicle's trim keyframe u [m/s]
@@ -67,9 +67,7 @@ def test_the_resolved_defaults_are_the_scenarios_vehicles(tmp_path):
 
 
 def test_values_the_scenario_sets_are_kept(tmp_path):
-    extra = (
-        "[actuators]\nfin_limit = 0.3\n[initial]\nnu = [1.5, 0, 0, 0, 0, 0]\n"
-    )
+    extra = "[actuators]\nfin_limit = 0.3\n[initial]\nnu = [1.5, 0, 0, 0, 0, 0]\n"
     path = _scenario(tmp_path, "reduced3", str(TEST_VEHICLE), extra)
     s = load_scenario(path, ["controller.depth.delta_max=0.25", "controller.speed.thrust=4.0"]).settings
     assert s["actuators"]["fin_limit"] == 0.3  # noqa: PLR2004
@@ -144,7 +142,7 @@ def test_a_bad_vehicle_is_one_clear_error(tmp_path):
     path = _scenario(tmp_path, "reduced3", "remus200")
     with pytest.raises(ScenarioError) as e:
         load_scenario(path)
-    msg = f'{path}: plant.vehicle = "remus200": unknown vehicle \'remus200\'; known: '
+    msg = f"{path}: plant.vehicle = \"remus200\": unknown vehicle 'remus200'; known: "
     assert str(e.value).startswith(msg) and "remus100" in str(e.value)[len(msg) :].split(", ")
     missing = tmp_path / "nowhere"
     path = _scenario(tmp_path, "reduced3", "../nowhere", name="rel")

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from auv_env import environment
-from auv_env import waves as waves_lib
-from auv_env.contracts import Command, InitialState
+from auv_env.core.contracts import Command, InitialState
+from auv_env.core.vehicle import load_vehicle_params
 from auv_env.plants.mujoco6dof import Mujoco6DOF
-from auv_env.vehicle import load_vehicle_params
+from auv_env.sim import environment
+from auv_env.sim import waves as waves_lib
 from tests.reference import prestero_ode as ref
 from tests.sea_helpers import reference_sea
 

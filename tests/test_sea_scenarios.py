@@ -8,8 +8,9 @@ import pathlib
 import numpy as np
 import pytest
 
-from auv_env import environment, paths
+from auv_env.core import paths
 from auv_env.scenario import ScenarioError, build, load_scenario, single_run
+from auv_env.sim import environment
 
 BASE = """\
 duration = 2.0
@@ -72,8 +73,7 @@ def test_irregular_waves_resolve_every_key(tmp_path):
             "mujoco6dof",
             '[disturbance.waves]\nkind = "regular"\nheight = 1.0\nperiod = 6.0\n'
             "[environment]\nsurface = false\n",
-            'disturbance.waves.kind = "regular": waves need the free surface; '
-            "set environment.surface = true",
+            'disturbance.waves.kind = "regular": waves need the free surface; set environment.surface = true',
         ),
         (
             "reduced3",

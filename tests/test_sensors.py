@@ -1,4 +1,4 @@
-"""The sensor layer (auv_env/sensors.py).
+"""The sensor layer (auv_env/sim/sensors.py).
 
 Ideal by default (today's numbers bit for bit), noise and bias statistics, the first-order lag's
 step response, sample-and-hold, MuJoCo's sensors against the true state.
@@ -11,12 +11,12 @@ import math
 import numpy as np
 import pytest
 
-from auv_env import sensors
-from auv_env.contracts import Command, Disturbance, InitialState, Measurement
-from auv_env.disturbances import MeasurementNoise
+from auv_env.core.contracts import Command, Disturbance, InitialState, Measurement
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.scenario import build, loads_scenario
 from auv_env.scenario.sweep import run_id
+from auv_env.sim import sensors
+from auv_env.sim.disturbances import MeasurementNoise
 from tests.scenario_texts import REDUCED3_SINE_TRACKING
 
 BASE = (
@@ -132,7 +132,7 @@ def test_sample_and_hold_at_the_rate():
 
 
 def test_a_realistic_suite_on_the_6dof_plant_reads_mujoco_and_stays_in_bounds():
-    from auv_env import paths
+    from auv_env.core import paths
 
     sc = loads_scenario(
         (paths.scenarios_dir() / "sensors_realistic.toml").read_text(), overrides=["duration=2"]
@@ -151,8 +151,8 @@ def test_sensors_refuse_a_wrong_slot_and_bad_settings():
 
 
 def test_the_batch_engine_gives_the_one_run_result_with_sensors():
-    """Non-ideal sensors run in a batch (auv_env.sensors_batch): the one-run result, bit for bit."""
-    from auv_env import engine
+    """Non-ideal sensors run in a batch (auv_env.sim.sensors_batch): the one-run result, bit for bit."""
+    from auv_env.runs import engine
     from auv_env.scenario import expand
 
     text = BASE + '[sensors.depth]\nkind = "pressure"\ndepth_noise = 0.01\n[sweep.grid]\n"seed" = [1, 2]\n'

@@ -1,6 +1,6 @@
-"""The sensor layer in a batch (auv_env/sensors_batch.py) reads what the one-run path reads, bit for bit.
+"""The sensor layer in a batch (auv_env/sim/sensors_batch.py) reads what the one-run path reads, bit for bit.
 
-:class:`~auv_env.sensors_batch.BatchSensors` against N :class:`~auv_env.sensors.Sensing` fed the same
+:class:`~auv_env.sim.sensors_batch.BatchSensors` against N :class:`~auv_env.sim.sensors.Sensing` fed the same
 true values; the batch engine against the one-run path on ``sensors_realistic`` (several seeds in
 one batch) and on scenarios with each sensor option alone (noise, bias, lag, rate), ideal and
 non-ideal runs mixed in one batch, on the 6-DOF plant (MuJoCo's own sensors: a rollout's runs and a
@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 from test_engine import _check_identical
 
-from auv_env import sensors, sensors_batch
-from auv_env.contracts import Command, Disturbance, InitialState, Measurement
+from auv_env.core.contracts import Command, Disturbance, InitialState, Measurement
 from auv_env.plants.batched import MujocoBatch
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.scenario import expand, loads_scenario
+from auv_env.sim import sensors, sensors_batch
 from tests.scenario_texts import REDUCED3_SINE_TRACKING
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -139,6 +139,7 @@ def test_truth_rows_is_mujoco_truth_bit_for_bit_and_the_batch_reads_mujocos_sens
         has, reader = sensors_batch.for_plants(batch)
         assert has.tolist() == [True, True]
         np.testing.assert_array_equal(_bits(reader(np.array([1]))[0]), _bits(expect))
+
     # read_sensors hands each run's data to the reader (here: the vehicle's MuJoCo height)
     def height(m, d):
         return d.sensordata[sensors.sensor_span(m, "pressure_pos")][2:]
@@ -216,7 +217,7 @@ def test_sensors_on_a_run_with_contacts_read_its_own_data_bit_identical():
 
 
 def test_a_sensor_that_reads_its_own_way_takes_the_one_run_path(monkeypatch):
-    from auv_env import engine
+    from auv_env.runs import engine
     from auv_env.scenario import build
 
     class Quantized(sensors.PressureSensor):

@@ -1,6 +1,6 @@
 """`auv run`'s loop on its fast paths gives the same numbers as the plain paths, bit for bit.
 
-The one-run loop (``auv_env.runner._fast_loop``) steps the plant's stepping model
+The one-run loop (``auv_env.loop.runner._fast_loop``) steps the plant's stepping model
 (``Mujoco6DOF.fast_stepping``: ``plants.batched.physics_model``) where the measurement is the true
 state, and calls the shipped controllers' tuple step (``controllers.composite.fast_step_of``).
 Here: each shipped controller's fast step against its ``step`` (commands and signals), the
@@ -18,11 +18,11 @@ import random
 import numpy as np
 import pytest
 
-from auv_env import runner
-from auv_env.contracts import Measurement, Reference
+from auv_env.core.contracts import Measurement, Reference
+from auv_env.loop import runner
 from auv_env.plants.mujoco6dof import Mujoco6DOF
-from auv_env.references import Constant
 from auv_env.scenario import build, load_scenario, single_run
+from auv_env.sim.references import Constant
 from controllers.atsmc_ndo import AtsmcNdo
 from controllers.composite import Composite, fast_step_of
 from controllers.heading_pd import HeadingPd

@@ -15,13 +15,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_env import model as model_lib
-from auv_env import physics as physics_lib
-from auv_env import waves
-from auv_env.contracts import InitialState
-from auv_env.plants import batched
+from auv_env.core.contracts import InitialState
+from auv_env.core.vehicle import load_vehicle_params
+from auv_env.plants import batched, stepping
 from auv_env.plants.mujoco6dof import Mujoco6DOF
-from auv_env.vehicle import load_vehicle_params
+from auv_env.sim import model as model_lib
+from auv_env.sim import physics as physics_lib
+from auv_env.sim import waves
 from tests.mj_helpers import added_mass_body, set_state, vehicle_model
 
 P = load_vehicle_params()
@@ -111,7 +111,7 @@ def test_the_stepping_model_steps_as_the_plant_model_bit_for_bit(kind):
         "euler": {"integrator": "Euler"},
     }[kind]
     p = Mujoco6DOF(scene=False, **kwargs)
-    sm = batched.physics_model(p)
+    sm = stepping.physics_model(p)
     adr = int(sm.sensor_adr[0])
     states = _random_states(p.model, 8, seed=11)
     assert _trace(sm, slice(adr, adr + physics_lib.SENSOR_SIZE), states) == _trace(
@@ -121,7 +121,7 @@ def test_the_stepping_model_steps_as_the_plant_model_bit_for_bit(kind):
 
 def test_what_the_stepping_model_leaves_out():
     p = Mujoco6DOF(scene=False)
-    m = batched.physics_model(p)
+    m = stepping.physics_model(p)
     assert m.ngeom == 0  # contacts are off and the inertia is the MJCF's <inertial>
     # the two sites the plugin reads the wet fractions at, named in its config (fin_site, prop_site)
     assert [m.site(i).name for i in range(m.nsite)] == ["fin_stern_starboard", "propeller"]
@@ -132,7 +132,7 @@ def test_what_the_stepping_model_leaves_out():
     root.actuator.general[0].gainprm = [1.0]
     root.option.flag.contact = "enable"
     busy = model_lib.compile_model(root)
-    assert batched._idle_stages(busy) == 0  # noqa: SLF001
+    assert stepping.idle_stages(busy) == 0
 
 
 def test_a_fin_site_the_model_lacks_stops_loading_naming_the_key():

@@ -25,9 +25,10 @@ import pytest
 from reference import prestero_ode as ref
 from shipped_runs import shipped_run
 
-from auv_env import outputs, paths
+from auv_env.core import paths
+from auv_env.core.vehicle import load_vehicle_params
+from auv_env.runs import outputs
 from auv_env.scenario import build, expand, load_scenario, single_run
-from auv_env.vehicle import load_vehicle_params
 from studies import study_runs, trim
 
 

@@ -1,8 +1,8 @@
-"""The study's verdict is auv_env.verdict's rule (one rule), and gives the verdicts it gave.
+"""The study's verdict is auv_env.task.verdict's rule (one rule), and gives the verdicts it gave.
 
 ``studies.study_runs.verdict`` used to repeat the rule (max |e| over t >= 10 s below 5 m and
 max |theta| over t >= 10 s below 60 deg, else lost; a failed run diverged); it now calls
-``auv_env.verdict.decide`` with the verdict's default thresholds. The two agree on every finite
+``auv_env.task.verdict.decide`` with the verdict's default thresholds. The two agree on every finite
 fact away from the exact thresholds, and on the study's runs of the reduced plant.
 """
 
@@ -13,14 +13,14 @@ import math
 import numpy as np
 import pytest
 
-from auv_env import verdict
+from auv_env.core.vehicle import load_vehicle_params
 from auv_env.scenario import build, load_scenario
-from auv_env.vehicle import load_vehicle_params
+from auv_env.task import verdict
 from studies import study_runs
 
 
 def _former_rule(f):
-    """The study's own rule before it used auv_env.verdict (copied from studies/study_runs.py)."""
+    """The study's own rule before it used auv_env.task.verdict (copied from studies/study_runs.py)."""
     if f["status"] != "ok":
         return "diverged"
     if not (f.get("max_depth_error", math.inf) < 5.0) or not (f["max_abs_theta_deg"] < 60.0):

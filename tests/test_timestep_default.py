@@ -14,11 +14,11 @@ import pathlib
 import mujoco
 import pytest
 
-from auv_env import model as model_lib
-from auv_env.dmenv import make_environment
+from auv_env.envs.dmenv import make_environment
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.scenario import ScenarioError, load_scenario, loads_scenario
 from auv_env.scenario.timestep_default import default_timestep
+from auv_env.sim import model as model_lib
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 

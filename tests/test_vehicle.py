@@ -16,15 +16,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_env import _plugin, frames, physics, render
-from auv_env import model as model_lib
-from auv_env.contracts import Command, Disturbance, InitialState
-from auv_env.dmenv import make_environment
+from auv_env.core import frames
+from auv_env.core import plugin as _plugin
+from auv_env.core.contracts import Command, Disturbance, InitialState
+from auv_env.core.vehicle import load_vehicle, load_vehicle_params
+from auv_env.envs.dmenv import make_environment
 from auv_env.plants.mujoco6dof import Mujoco6DOF
 from auv_env.plants.reduced3 import Reduced3, ReducedModel
 from auv_env.scenario import build
 from auv_env.scenario.load import load_scenario
-from auv_env.vehicle import load_vehicle, load_vehicle_params
+from auv_env.sim import model as model_lib
+from auv_env.sim import physics
+from auv_env.views import render
 from controllers.registry import make_composite, make_controller
 
 TEST_VEHICLE = pathlib.Path(__file__).parent / "vehicles" / "remus_test"
@@ -84,8 +87,11 @@ def test_a_descriptor_error_names_the_file_and_the_key(tmp_path):
     folder = tmp_path / "bad"
     folder.mkdir()
     for f in ("vehicle.xml", "scene.xml"):
-        (folder / f).write_text((TEST_VEHICLE / f).read_text().replace("../../../models", str(pathlib.Path(
-            __file__).parent.parent / "models")))
+        (folder / f).write_text(
+            (TEST_VEHICLE / f)
+            .read_text()
+            .replace("../../../models", str(pathlib.Path(__file__).parent.parent / "models"))
+        )
     desc = (TEST_VEHICLE / "vehicle.toml").read_text()
     bad_axis = desc.replace('axis = "y" }\nelevator_port', 'axis = "q" }\nelevator_port')
     (folder / "vehicle.toml").write_text(bad_axis)
@@ -177,12 +183,16 @@ def test_dm_env_reset_is_the_plants_reset():
     assert ts.observation["depth"][0] == s.depth
     np.testing.assert_array_equal(ts.observation["attitude"], s.euler)
     np.testing.assert_array_equal(ts.observation["body_velocity"], s.nu[:3])
-    np.testing.assert_array_equal(d.ctrl, load_vehicle().nominal_command().as_array())
+    np.testing.assert_array_equal(d.ctrl, Command.nominal(load_vehicle()).as_array())
 
 
 def test_dm_env_applies_the_scenarios_d_out_exactly_as_the_plant():
-    over = ["disturbance.d_out.kind=constant", "disturbance.d_out.d_out=15.0",
-            "disturbance.d_out.t_start=0.0", "duration=2.0"]
+    over = [
+        "disturbance.d_out.kind=constant",
+        "disturbance.d_out.d_out=15.0",
+        "disturbance.d_out.t_start=0.0",
+        "duration=2.0",
+    ]
     sc = load_scenario("scenarios/paper_case1_6dof_limited.toml", over)
     env = make_environment(scenario=sc)
     ts = env.reset()
@@ -271,13 +281,13 @@ def test_the_test_vehicles_numbers_take_effect_everywhere():
 
 
 def _meas():
-    from auv_env.contracts import Measurement
+    from auv_env.core.contracts import Measurement
 
     return Measurement(0.0, 5.0, 0.0, 0.0, 0.0, 0.0, 1.7568, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 def _ref():
-    from auv_env.contracts import Reference
+    from auv_env.core.contracts import Reference
 
     return Reference(depth=5.0)
 

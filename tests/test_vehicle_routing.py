@@ -2,7 +2,7 @@
 
 The test vehicle ``tests/vehicles/remus_test`` differs from the REMUS 100 in its nominal thrust,
 fin limit, thrust_max, M_uu_ds and trim speed. The expected numbers here are read from the two
-vehicles' MJCF files directly (ElementTree, not :mod:`auv_env.vehicle`), so a consumer that still
+vehicles' MJCF files directly (ElementTree, not :mod:`auv_env.core.vehicle`), so a consumer that still
 reads the default vehicle shows up as the REMUS 100's number. The default vehicle's numbers and run
 ids are unchanged.
 """
@@ -17,11 +17,16 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from auv_env import assumptions, depth_task, diagnostics, recording, report, vplane
+from auv_env.analysis import assumptions, report
+from auv_env.core.jsonvalues import to_json
+from auv_env.core.vehicle import load_vehicle
+from auv_env.loop import diagnostics
+from auv_env.plants import vplane
 from auv_env.scenario import sweep
 from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.load import load_scenario
-from auv_env.vehicle import load_vehicle
+from auv_env.task import depth_task
+from auv_env.views import recording
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TEST_VEHICLE = ROOT / "tests" / "vehicles" / "remus_test"
@@ -89,9 +94,17 @@ def _synthetic(n: int = 200, fin: float = 0.3) -> dict[str, np.ndarray]:
     names = ("theta", "w", "q", "w_dot", "q_dot", "z_dot", "phi", "psi")
     c = {k: 0.1 * rng.standard_normal(n) for k in names}
     c.update(
-        t=t, u=1.6 + 0.05 * rng.standard_normal(n), delta_s=np.full(n, fin), delta_s_cmd=np.full(n, fin),
-        delta_r=np.zeros(n), thrust=np.full(n, 4.0), d_out=np.zeros(n), x=1.6 * t, y=np.zeros(n),
-        z=6.0 + 0.01 * t, z_ref=np.full(n, 6.0),
+        t=t,
+        u=1.6 + 0.05 * rng.standard_normal(n),
+        delta_s=np.full(n, fin),
+        delta_s_cmd=np.full(n, fin),
+        delta_r=np.zeros(n),
+        thrust=np.full(n, 4.0),
+        d_out=np.zeros(n),
+        x=1.6 * t,
+        y=np.zeros(n),
+        z=6.0 + 0.01 * t,
+        z_ref=np.full(n, 6.0),
     )
     return c
 
@@ -151,7 +164,7 @@ def test_a_plant_override_reaches_the_diag_model(tmp_path):
 
 
 def test_assumption_scales_and_figures_use_the_runs_vehicle(tv_settings, tmp_path, monkeypatch):
-    from auv_env.scenario.controllers import vehicle_of
+    from auv_env.core.vehicle import vehicle_of
 
     veh = vehicle_of(tv_settings, actuators=False)
     u_c = diagnostics.settings_u_c(tv_settings)
@@ -231,7 +244,7 @@ def test_the_inertia_check_uses_the_scenarios_rigid_body(tmp_path):
 
 
 def test_gym_env_bounds_and_fixed_thrust_are_the_test_vehicles(tv_settings):
-    from auv_env.gym_env import DepthTrackingEnv
+    from auv_env.envs.gym_env import DepthTrackingEnv
 
     env = DepthTrackingEnv(tv_settings, channels="all")
     fin = TV["fin_limit"]
@@ -248,7 +261,7 @@ def test_gym_env_bounds_and_fixed_thrust_are_the_test_vehicles(tv_settings):
 
 
 def test_gym_env_takes_the_scenarios_overrides(tmp_path):
-    from auv_env.gym_env import DepthTrackingEnv
+    from auv_env.envs.gym_env import DepthTrackingEnv
 
     sets = ["plant.overrides.X_prop=4.25", "plant.overrides.thrust_max=11.0"]
     s = load_scenario(_scenario(tmp_path, str(TEST_VEHICLE)), sets).settings
@@ -258,7 +271,7 @@ def test_gym_env_takes_the_scenarios_overrides(tmp_path):
 
 
 def test_gym_vector_env_holds_the_test_vehicles_thrust(tv_settings):
-    from auv_env.gym_vector import DepthTrackingVectorEnv
+    from auv_env.envs.gym_vector import DepthTrackingVectorEnv
 
     env = DepthTrackingVectorEnv(2, tv_settings, channels="depth", engine="batch")
     env.reset(seed=0)
@@ -277,9 +290,8 @@ def test_the_report_draws_the_test_vehicles_limits(tv_settings, tmp_path):
     assert lim["fin_limit"] == TV["fin_limit"] and lim["thrust"] == (TV["thrust_min"], TV["thrust_max"])
     over = load_scenario(_scenario(tmp_path, str(TEST_VEHICLE)), ["plant.overrides.thrust_max=11.0"]).settings
     assert report.run_limits(over)["thrust"] == (TV["thrust_min"], 11.0)
-    from auv_env import outputs
 
-    as_json = outputs.to_json(tv_settings)  # as a summary holds them
+    as_json = to_json(tv_settings)  # as a summary holds them
     assert report.run_limits(as_json)["thrust"] == (TV["thrust_min"], TV["thrust_max"])
 
 
@@ -314,12 +326,19 @@ def test_vplane_model_is_the_scenarios_vehicle(tv_settings, tmp_path):
     # the derivatives are the test vehicle's model's, not the REMUS 100's (they differ in M_uu_ds:
     # the pitch acceleration of a fin deflection)
     rng = np.random.default_rng(3)
-    x = np.column_stack([1.5 + 0.1 * rng.standard_normal(8), 0.05 * rng.standard_normal((8, 2)),
-                         np.full(8, 5.0), 0.1 * rng.standard_normal(8)])
+    x = np.column_stack(
+        [
+            1.5 + 0.1 * rng.standard_normal(8),
+            0.05 * rng.standard_normal((8, 2)),
+            np.full(8, 5.0),
+            0.1 * rng.standard_normal(8),
+        ]
+    )
     a, d = np.column_stack([np.full(8, 0.2), np.full(8, TV["X_prop"])]), np.zeros((8, 3))
     ours = model.derivatives(x, a, d)
-    np.testing.assert_array_equal(ours, vplane.PlaneModel("mujoco6dof", load_vehicle(TEST_VEHICLE).params)
-                                  .derivatives(x, a, d))
+    np.testing.assert_array_equal(
+        ours, vplane.PlaneModel("mujoco6dof", load_vehicle(TEST_VEHICLE).params).derivatives(x, a, d)
+    )
     assert np.all(ours[:, 2] != vplane.PlaneModel("mujoco6dof").derivatives(x, a, d)[:, 2])
     # the default vehicle keeps its numbers (no vehicle argument: as before)
     assert vplane.vehicle_for().coef["M_uuds"] == DV["M_uuds"]
@@ -333,7 +352,7 @@ def test_the_policy_controller_flies_the_scenarios_drag(tmp_path):
         f'name = "p"\nduration = 1.0\n[plant]\nkind = "reduced3"\nvehicle = "{TEST_VEHICLE}"\n'
         '[controller]\nname = "policy"\n[reference.speed]\nkind = "constant"\n'
     )
-    from auv_env.contracts import Measurement, Reference
+    from auv_env.core.contracts import Measurement, Reference
 
     meas = Measurement(0.0, 5.0, 0.0, 0.0, 0.0, 0.0, 1.5, 0.0, 0.0, 0.0, 0.0, 0.0)
     ref = Reference(depth=5.0, speed=2.0)
@@ -349,7 +368,7 @@ def test_the_policy_controller_flies_the_scenarios_drag(tmp_path):
 
 
 def test_the_default_vehicles_numbers_are_unchanged(dv_settings):
-    from auv_env.gym_env import DepthTrackingEnv
+    from auv_env.envs.gym_env import DepthTrackingEnv
 
     assert sweep.run_id(load_scenario(ROOT / "scenarios" / "paper_case1.toml").settings) == (
         "paper_case1-0fe2b1308da8"
@@ -366,7 +385,7 @@ def test_the_default_vehicles_numbers_are_unchanged(dv_settings):
 
 
 def test_the_dm_env_of_a_scenario_flies_its_vehicle(tmp_path):
-    from auv_env.dmenv import make_environment
+    from auv_env.envs.dmenv import make_environment
 
     env = make_environment(scenario=_scenario(tmp_path, str(TEST_VEHICLE)), time_limit=0.1)
     spec = env.action_spec()
@@ -383,13 +402,13 @@ def test_auv_render_of_a_run_folder_draws_its_vehicle(tv_settings, tmp_path):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from auv_env import outputs
-    from auv_env.cli_render import _columns_of
+    from auv_env.cli.render import _columns_of
+    from auv_env.runs import outputs
 
     run = tmp_path / "run"
     run.mkdir()
     pq.write_table(pa.table({k: pa.array(v) for k, v in _synthetic(n=10).items()}), run / outputs.TIMESERIES)
-    summary = {"status": "ok", "settings": outputs.to_json(tv_settings)}
+    summary = {"status": "ok", "settings": to_json(tv_settings)}
     (run / outputs.SUMMARY).write_text(json.dumps(summary))
     for source in (run, run / outputs.TIMESERIES):
         _, _, vehicle = _columns_of(source, (), None)
@@ -399,10 +418,10 @@ def test_auv_render_of_a_run_folder_draws_its_vehicle(tv_settings, tmp_path):
 @pytest.mark.parametrize("scenario", ["waves_depth_hold", "near_surface_transit"])
 def test_the_wave_field_takes_the_scenarios_gravity(scenario):
     """Deep-water dispersion k = omega^2 / g with the scenario vehicle's g (an override of it too)."""
-    from auv_env.scenario import build
+    from auv_env.sim.disturbances import make_waves
 
     for extra, g in ((["plant.overrides.g=9.7"], 9.7), ([], load_vehicle().coef["g"])):
         settings = load_scenario(ROOT / "scenarios" / f"{scenario}.toml", extra).settings
-        comps = np.asarray(build.make_waves(settings).components)
+        comps = np.asarray(make_waves(settings).components)
         omega, k = comps[:, 1], comps[:, 2]
         assert len(k) >= 1 and np.allclose(k, omega**2 / g, rtol=1e-14, atol=0)

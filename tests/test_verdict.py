@@ -1,4 +1,4 @@
-"""Run verdicts (auv_env.verdict): synthetic runs with known answers, and the shipped scenarios."""
+"""Run verdicts (auv_env.task.verdict): synthetic runs with known answers, and the shipped scenarios."""
 
 import json
 import math
@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from shipped_runs import shipped_run
 
-from auv_env import outputs, verdict
+from auv_env.runs import outputs
+from auv_env.task import verdict
 
 
 def _cols(n=2001, dt=0.05, e=0.1, theta=0.1, **extra):

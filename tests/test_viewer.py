@@ -77,9 +77,9 @@ def _check(proc: subprocess.Popen, shot: pathlib.Path, log: pathlib.Path) -> Non
 
 @pytest.fixture(scope="module")
 def short_run():
+    from auv_env.loop.runner import run_closed_loop
     from auv_env.plants.mujoco6dof import Mujoco6DOF
-    from auv_env.references import Step
-    from auv_env.runner import run_closed_loop
+    from auv_env.sim.references import Step
     from controllers.registry import make_composite
 
     return lambda observer=None: run_closed_loop(
@@ -92,7 +92,7 @@ def short_run():
 
 
 def test_viewer_opens_a_recording(display, short_run, tmp_path):
-    from auv_env import recording
+    from auv_env.views import recording
 
     res = short_run()
     rrd = recording.write_recording(
@@ -103,7 +103,7 @@ def test_viewer_opens_a_recording(display, short_run, tmp_path):
 
 
 def test_viewer_takes_a_live_stream(display, short_run, tmp_path):
-    from auv_env import recording
+    from auv_env.views import recording
 
     port = _free_port()
     shot, log = tmp_path / "shot.png", tmp_path / "viewer.log"

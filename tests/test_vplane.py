@@ -1,4 +1,4 @@
-"""The vertical-plane model (auv_env.vplane) against the 6-DOF plugin and the reduced plant."""
+"""The vertical-plane model (auv_env.plants.vplane) against the 6-DOF plugin and the reduced plant."""
 
 import math
 
@@ -6,10 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_env import frames
-from auv_env import model as model_lib
+from auv_env.core import frames
 from auv_env.plants.reduced3 import Reduced3
-from auv_env.vplane import PlaneModel, vehicle_for
+from auv_env.plants.vplane import PlaneModel, vehicle_for
+from auv_env.sim import model as model_lib
 from tests.mj_helpers import set_state, vehicle_model
 
 N_STATES = 3000

@@ -1,4 +1,4 @@
-"""The vertical-plane model with waves (auv_env.vplane, ``waves=``) against the 6-DOF plugin's sea.
+"""The vertical-plane model with waves (auv_env.plants.vplane, ``waves=``) against the 6-DOF plugin's sea.
 
 The plane model's wave terms (orbital velocity at the centre of buoyancy joining the current; the
 wave acceleration as Froude-Krylov plus added-mass force) must be the plugin's for a fully
@@ -13,9 +13,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_env import environment, frames, waves
-from auv_env import model as model_lib
-from auv_env.vplane import PlaneModel, hull_length, vehicle_for, wave_kinematics
+from auv_env.core import frames
+from auv_env.plants.vplane import PlaneModel, hull_length, vehicle_for, wave_kinematics
+from auv_env.sim import environment, waves
+from auv_env.sim import model as model_lib
 from tests.mj_helpers import set_state, vehicle_model
 
 N_STATES = 2000

@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from auv_env.contracts import STATE_NAMES, Command, Disturbance, InitialState, PlantState
+from auv_env.core.contracts import STATE_NAMES, Command, Disturbance, InitialState, PlantState
 
 __all__ = [
     "STATE_NAMES",

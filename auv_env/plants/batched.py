@@ -7,8 +7,8 @@ control vector (``ctrl`` and ``userdata``, :data:`CONTROL_SPEC`), so each run se
 sampled at every physics step, exactly as :meth:`Mujoco6DOF.advance_sampled` applies it. After the
 period each run's end state goes through one ``mj_forward`` (as the one-run plant does) for its
 accelerations and the plugin's sensor: the hydrodynamic parts, the applied command, the wave force
-and the environment block (:data:`auv_env.environment.ENV_FIELDS`), from which the ``env.*``
-signals are computed with the arithmetic of :func:`auv_env.environment.signals` (floor contact
+and the environment block (:data:`auv_env.sim.environment.ENV_FIELDS`), from which the ``env.*``
+signals are computed with the arithmetic of :func:`auv_env.sim.environment.signals` (floor contact
 from MuJoCo's contacts).
 
 Models with MuJoCo's contacts on (a sea floor): the constraint solver warm-starts from the previous
@@ -26,16 +26,16 @@ API (the Gymnasium vector environment builds on it)::
 
 ``commands`` holds (delta_s [rad], delta_r [rad], thrust [N]) per run; ``dist`` holds per run and
 physics step (D_out [N m], current north, east, down [m/s]); ``None`` is no disturbance. A
-:class:`BatchState` is the batched :class:`~auv_env.contracts.PlantState` (same fields, each
+:class:`BatchState` is the batched :class:`~auv_env.core.contracts.PlantState` (same fields, each
 with a leading run axis) plus the applied command, the hydrodynamic parts, the wave force and the
 ``env.*`` signals. ``advance`` takes an
 optional index array to advance only some runs (the others keep their state).
 
 Layout. Every index comes from the first plant's physics adapter
-(:class:`~auv_env.physics.VehiclePhysics`): the actuator ids, the userdata indices of the current
-and D_out, the plugin sensor's block and its named slices (:func:`auv_env.physics.sensor_slice`),
+(:class:`~auv_env.sim.physics.VehiclePhysics`): the actuator ids, the userdata indices of the current
+and D_out, the plugin sensor's block and its named slices (:func:`auv_env.sim.physics.sensor_slice`),
 the vehicle body, weight, buoyancy, floor geom and waves; the states are converted by
-:func:`auv_env.frames.state_rows` (bit for bit :func:`auv_env.frames.state_row`).
+:func:`auv_env.core.frames.state_rows` (bit for bit :func:`auv_env.core.frames.state_row`).
 
 Per-run models. The plugin reads its coefficients into each ``MjData`` when the data is made, so
 runs with different vehicle overrides (different ``Mujoco6DOF`` objects) are advanced in one
@@ -70,12 +70,14 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from auv_env import _plugin, environment, frames
-from auv_env import model as model_lib
-from auv_env import physics as physics_lib
-from auv_env.contracts import Command, Disturbance, InitialState
+from auv_env.core import frames
+from auv_env.core import plugin as _plugin
+from auv_env.core.contracts import Command, Disturbance, InitialState
 from auv_env.plants.base import Plant, PlantDivergedError, steps_for
 from auv_env.plants.mujoco6dof import MAX_RATE, MAX_SPEED, Mujoco6DOF
+from auv_env.plants.stepping import physics_model, sensors_off
+from auv_env.sim import environment
+from auv_env.sim import physics as physics_lib
 
 _S = mujoco.mjtState
 #: what the rollout's per-step control vector sets: the actuator commands and the userdata
@@ -84,7 +86,11 @@ _FULL = int(_S.mjSTATE_FULLPHYSICS)
 _FORWARD = _FULL | CONTROL_SPEC
 #: what mj_forward computes for the position and velocity sensors, in its order (read_sensors)
 _SENSOR_STAGES = (
-    mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel, mujoco.mj_sensorPos, mujoco.mj_sensorVel
+    mujoco.mj_kinematics,
+    mujoco.mj_comPos,
+    mujoco.mj_comVel,
+    mujoco.mj_sensorPos,
+    mujoco.mj_sensorVel,
 )
 #: ``read(model, data)``: what :meth:`MujocoBatch.read_sensors` takes from each run's data
 SensorRead = Callable[[mujoco.MjModel, mujoco.MjData], np.ndarray]
@@ -105,8 +111,8 @@ class BatchState:
         applied: the applied (delta_s [rad], delta_r [rad], thrust [N]), (N, 3).
         hydro: the hydrodynamic parts [X Y Z K M N] per part, concatenated, (N, 6 * parts).
         wave_force: the wave acceleration's force [X..N] [N, N m] (zero in calm water), (N, 6).
-        env: the ``env.*`` signals in :data:`auv_env.environment.COLUMNS` order, (N, 9).
-        env_raw: the plugin's environment block (:data:`auv_env.environment.ENV_FIELDS`), (N, 12).
+        env: the ``env.*`` signals in :data:`auv_env.sim.environment.COLUMNS` order, (N, 9).
+        env_raw: the plugin's environment block (:data:`auv_env.sim.environment.ENV_FIELDS`), (N, 12).
     """
 
     t: np.ndarray
@@ -137,7 +143,7 @@ class BatchState:
 def env_signals(
     raw: np.ndarray, weight: np.ndarray, buoyancy: np.ndarray, floor_contact: np.ndarray
 ) -> np.ndarray:
-    """:func:`auv_env.environment.signals` for N runs at once (the same arithmetic), (N, 9).
+    """:func:`auv_env.sim.environment.signals` for N runs at once (the same arithmetic), (N, 9).
 
     Args:
         raw: the plugin's environment blocks, (N, 12).
@@ -153,156 +159,6 @@ def env_signals(
     out[:, 3], out[:, 4] = broached, floating
     out[:, 5] = floor_contact
     out[:, 6:9] = raw[:, 4:7]
-    return out
-
-
-def _turned(e) -> bool:  # noqa: ANN001
-    return any(getattr(e, k, None) is not None for k in ("quat", "axisangle", "euler", "xyaxes", "zaxis"))
-
-
-#: what :func:`physics_model` cuts (all by default; :func:`_physics_model` takes a subset, for
-#: ``benchmarks/step_cost.py``'s breakdown): ``fold`` the visual bodies, ``sensors`` all but the
-#: plugin's, ``joint`` the actuators' site transmission, ``sites`` and ``geoms`` nothing refers to,
-#: ``flags`` MuJoCo's stages that cannot act on the vehicle (constraints, actuation)
-CUTS = ("fold", "sensors", "joint", "sites", "geoms", "flags")
-
-
-def physics_model(plant: Mujoco6DOF) -> mujoco.MjModel:
-    """The plant's model with only what its physics needs, for stepping (the same numbers).
-
-    From a copy of the plant's MJCF: the welded, massless fin and propeller bodies are folded into
-    the vehicle body (their sites kept where they were: no mass, no joint, nothing to integrate),
-    and of MuJoCo's sensors only the plugin's is kept (it copies the parts the plugin computed for
-    its force anyway; the others, an IMU or a depth sensor, are the sensor layer's, read on the
-    one-run path). The command actuators (gain 0: the plugin reads their ``ctrl``) transmit to the
-    free joint rather than to sites (no site Jacobian per stage); with a free surface the plugin is
-    told the sites of the stern planes and the propeller by name (its ``fin_site`` and
-    ``prop_site`` keys: their depth gives the wet fraction of the fins and the propeller,
-    ``env.fin_wet``, ``env.prop_wet``). Sites and geoms that nothing reads are dropped (the geoms
-    only where MuJoCo's contacts are off and the body's inertia does not come from them), and so
-    are the stages of MuJoCo that cannot act on the vehicle, by its disable flags: the constraint
-    solver (no contact, equality, limit or friction loss) and the actuation (zero gain and bias,
-    no dynamics: the force is 0 whatever the control). The
-    state vector (time, qpos, qvel, act, plugin state) and the control vector are those of the
-    plant's model; the state, the accelerations, the body's rotation and the plugin sensor's block
-    after ``mj_forward`` are those of the plant's model bit for bit (tested), so the batch steps
-    this model and takes its end-of-period state read (:class:`MujocoBatch`) from it too.
-    """
-    return _physics_model(plant, CUTS)
-
-
-def _physics_model(plant: Mujoco6DOF, cuts: Sequence[str]) -> mujoco.MjModel:
-    """:func:`physics_model` with only the ``cuts`` named (a subset of :data:`CUTS`)."""
-    m = plant.model
-    root = copy.deepcopy(plant.mjcf_root)
-    main = root.find("body", plant.physics.vehicle.body)
-    surface = plant.vehicle.params.strings.get("surface", "on") != "off"
-    config = model_lib.plugin_config(root)
-    by_site: dict[str, list] = {}
-    if "joint" in cuts:
-        # the sites the plugin reads (the stern-plane and thrust actuators'), named in its config
-        acts = {a.name: a for a in root.actuator.all_children()}
-        for key, site_key in (("stern_actuator", "fin_site"), ("thrust_actuator", "prop_site")):
-            act = acts.get(config[key].value) if key in config else None
-            if surface and site_key not in config and act is not None and act.site is not None:
-                root.extension.plugin[0].instance[0].add("config", key=site_key, value=act.site.name)
-    for act in root.actuator.all_children():
-        if "joint" in cuts or not surface:
-            act.site = None
-            act.joint = main.freejoint
-        elif act.site is not None:
-            by_site.setdefault(act.site.name, []).append(act)
-    if "fold" in cuts:
-        _fold(m, main, by_site)
-    plugin_sensors = [e for e in root.sensor.all_children() if e.tag == "plugin"]
-    if "sensors" in cuts:
-        for e in root.sensor.all_children():
-            if e.tag != "plugin":
-                e.remove()
-    if "sites" in cuts and "sensors" in cuts:
-        used = {c.value for k, c in model_lib.plugin_config(root).items() if k in ("fin_site", "prop_site")}
-        used |= {a.site.name for a in root.actuator.all_children() if a.site is not None}
-        for body in (main, *main.find_all("body")):
-            for site in list(body.site):
-                if site.name not in used:
-                    site.remove()
-    contacts = not (m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT))
-    if "geoms" in cuts and not contacts:
-        for body in (main, *main.find_all("body")):
-            for geom in list(body.geom):
-                geom.remove()
-    model = model_lib.compile_model(root)
-    if "geoms" in cuts and not contacts and not _same_inertia(model, m, plant.physics.vehicle.body):
-        return _physics_model(plant, [c for c in cuts if c != "geoms"])  # the inertia came from geoms
-    if not plugin_sensors:
-        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-    if "flags" in cuts:
-        model.opt.disableflags |= _idle_stages(model)
-    return model
-
-
-def _fold(m: mujoco.MjModel, main, by_site: dict[str, list]) -> None:  # noqa: ANN001
-    """Folds the bare welded, massless, non-colliding child bodies of ``main`` into it (their sites kept)."""
-    for child in list(main.body):
-        b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, child.name)
-        geoms = range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b])
-        if (
-            m.body_mass[b] != 0
-            or m.body_jntnum[b]
-            or (m.body_parentid == b).any()
-            or any(m.geom_contype[g] or m.geom_conaffinity[g] for g in geoms)
-            or any(_turned(e) for e in (child, *child.site))
-            or any(s.pos is not None and any(s.pos) for s in child.site)
-        ):
-            continue  # not a bare welded, massless, non-colliding body at rest orientation: kept
-        sites, pos = [s.name for s in child.site], child.pos
-        child.remove()
-        for name in sites:  # at the body's origin, now on the vehicle body
-            site = main.add("site", name=name, pos=pos)
-            for act in by_site.get(name, ()):
-                act.site = site
-
-
-def _same_inertia(a: mujoco.MjModel, b: mujoco.MjModel, body: str) -> bool:
-    """Whether the vehicle body has the same mass, inertia and inertial frame in both models."""
-    i = mujoco.mj_name2id(a, mujoco.mjtObj.mjOBJ_BODY, body)
-    j = mujoco.mj_name2id(b, mujoco.mjtObj.mjOBJ_BODY, body)
-    fields = ("mass", "subtreemass", "inertia", "ipos", "iquat", "pos", "quat")
-    return all(np.array_equal(getattr(a, f"body_{f}")[i], getattr(b, f"body_{f}")[j]) for f in fields)
-
-
-def _idle_stages(m: mujoco.MjModel) -> int:
-    """The disable flags of MuJoCo's stages that cannot act on ``m``'s vehicle (see :func:`physics_model`)."""
-    D = mujoco.mjtDisableBit
-    out = 0
-    no_constraint = (
-        bool(m.opt.disableflags & int(D.mjDSBL_CONTACT))
-        and m.neq == 0
-        and not m.jnt_limited.any()
-        and not (m.ntendon and (m.tendon_limited.any() or m.tendon_frictionloss.any()))
-        and not m.dof_frictionloss.any()
-        and m.nflex == 0
-    )
-    if no_constraint:
-        out |= int(D.mjDSBL_CONSTRAINT)
-    idle_actuators = (
-        m.nu > 0
-        and m.na == 0
-        and not m.actuator_gainprm.any()
-        and not m.actuator_biasprm.any()
-        and (m.actuator_dyntype == mujoco.mjtDyn.mjDYN_NONE).all()
-        and (m.actuator_plugin < 0).all()
-    )
-    if idle_actuators:
-        out |= int(D.mjDSBL_ACTUATION)
-    # not mjDSBL_SPRING with mjDSBL_DAMPER: both off, MuJoCo skips mj_passive's plugins too
-    return out
-
-
-def _sensors_off(m: mujoco.MjModel) -> mujoco.MjModel:
-    """A copy of ``m`` with MuJoCo's sensors off (for stepping: the state read needs them at the end only)."""
-    out = copy.copy(m)  # mj_copyModel
-    out.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     return out
 
 
@@ -417,7 +273,7 @@ class MujocoBatch:
         ]
         #: per model: what the rollout steps (the same, MuJoCo's sensors off; None with contacts)
         self._step_models = [
-            None if c else _sensors_off(fm) for fm, c in zip(self._fwd_models, self._contacts)
+            None if c else sensors_off(fm) for fm, c in zip(self._fwd_models, self._contacts)
         ]
         self._model_lists: dict[tuple[int, int], list[mujoco.MjModel]] = {}  # the rollout's, per size
         self._thread_data = [
@@ -715,7 +571,7 @@ class MujocoBatch:
     def read_sensors(self, runs: np.ndarray, read: SensorRead) -> np.ndarray:
         """``read(model, data)`` of each of ``runs`` now, with MuJoCo's sensors computed: (len(runs), ...).
 
-        For the sensor layer (:mod:`auv_env.sensors_batch`, whose ``read`` takes its sensors from
+        For the sensor layer (:mod:`auv_env.sim.sensors_batch`, whose ``read`` takes its sensors from
         the data by name): the data holds the sensor values the one-run plant's data holds after
         its end-of-period ``mj_forward``. Each run's state and last control vector are set on a
         scratch data of its plant's own model (sensors on), and the stages that position and

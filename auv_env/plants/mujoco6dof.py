@@ -1,7 +1,7 @@
 """The full 6-DOF plant: the REMUS 100 MJCF with Prestero's hydrodynamics (engine plugin).
 
 State, commands and disturbances cross this class in the paper's frames; the conversions to
-MuJoCo's frames are those of :mod:`auv_env.frames`.
+MuJoCo's frames are those of :mod:`auv_env.core.frames`.
 """
 
 from __future__ import annotations
@@ -14,10 +14,9 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from auv_env import environment, frames
-from auv_env import model as model_lib
-from auv_env import physics as physics_lib
-from auv_env.physics import VehiclePhysics
+from auv_env.core import frames
+from auv_env.core.plugin import HYDRO_PARTS
+from auv_env.core.vehicle import Vehicle, load_vehicle
 from auv_env.plants.base import (
     Command,
     Disturbance,
@@ -27,8 +26,12 @@ from auv_env.plants.base import (
     PlantState,
     steps_for,
 )
-from auv_env.vehicle import Vehicle, load_vehicle
-from auv_env.waves import WaveField
+from auv_env.plants.stepping import physics_model
+from auv_env.sim import environment
+from auv_env.sim import model as model_lib
+from auv_env.sim import physics as physics_lib
+from auv_env.sim.physics import VehiclePhysics
+from auv_env.sim.waves import WaveField
 
 #: a state beyond these bounds is reported as diverged (the vehicle has left any sane regime)
 MAX_SPEED = 50.0  # m/s
@@ -54,7 +57,7 @@ class Mujoco6DOF(Plant):
     """A vehicle (default the REMUS 100) in MuJoCo with every term of Prestero's combined model.
 
     Args:
-        timestep: physics step [s] (default :data:`auv_env.model.DEFAULT_TIMESTEP`, 10 ms).
+        timestep: physics step [s] (default :data:`auv_env.sim.model.DEFAULT_TIMESTEP`, 10 ms).
         integrator: ``RK4`` (default), ``Euler``, ``implicit`` or ``implicitfast``.
         fin_limit: fin deflection limit [rad]; None or inf for unlimited fins; ``"vehicle"`` (the
             default): the vehicle's, from its model file.
@@ -67,14 +70,14 @@ class Mujoco6DOF(Plant):
             geoms or anything else (e.g. ``lambda root: root.worldbody.add("camera", ...)``).
         surface: a free surface at NED depth 0 (the plugin's ``surface`` key); False: unbounded water.
         floor_depth: NED depth [m] of a rigid sea floor (MuJoCo contacts); None: no floor.
-        waves: the wave field (:mod:`auv_env.waves`); None: calm water.
-        vehicle: the vehicle (a :class:`~auv_env.vehicle.Vehicle`, or a name or folder for
-            :func:`~auv_env.vehicle.load_vehicle`); None: the default vehicle (``models/remus100``).
+        waves: the wave field (:mod:`auv_env.sim.waves`); None: calm water.
+        vehicle: the vehicle (a :class:`~auv_env.core.vehicle.Vehicle`, or a name or folder for
+            :func:`~auv_env.core.vehicle.load_vehicle`); None: the default vehicle (``models/remus100``).
 
     Attributes:
         vehicle: the vehicle with this plant's settings and overrides applied (its numbers are the
             ones the plugin uses: fin and thrust limits, coefficients).
-        physics: the named access to the model and data (:class:`~auv_env.physics.VehiclePhysics`).
+        physics: the named access to the model and data (:class:`~auv_env.sim.physics.VehiclePhysics`).
     """
 
     kind = "mujoco6dof"
@@ -109,7 +112,10 @@ class Mujoco6DOF(Plant):
         cfg.update(overrides or {})
         self.vehicle = base.with_overrides(cfg)
         self.mjcf_root = model_lib.compose(
-            scene=scene, timestep=timestep, integrator=integrator, overrides=cfg,
+            scene=scene,
+            timestep=timestep,
+            integrator=integrator,
+            overrides=cfg,
             path=base.scene if scene else base.mjcf,
         )
         if floor_depth is not None and math.isfinite(floor_depth):
@@ -293,7 +299,7 @@ class Mujoco6DOF(Plant):
         """Makes :meth:`advance_table` step the stepping model, until :meth:`sync`.
 
         Until the next :meth:`sync`, :meth:`reset`, :meth:`advance`, :meth:`advance_sampled` or
-        :meth:`show_fins`. The stepping model is :func:`auv_env.plants.batched.physics_model` of
+        :meth:`show_fins`. The stepping model is :func:`auv_env.plants.stepping.physics_model` of
         this plant, what the batch engine steps: the visual fin and propeller bodies folded into
         the hull, of MuJoCo's sensors only the plugin's (off while stepping, on for the
         end-of-period ``mj_forward``), on its own ``MjData``, which starts from this plant's state.
@@ -410,7 +416,7 @@ class Mujoco6DOF(Plant):
         return self._applied
 
     def environment_view(self) -> np.ndarray:
-        """The plugin's environment block (:data:`auv_env.environment.ENV_FIELDS`), a live view.
+        """The plugin's environment block (:data:`auv_env.sim.environment.ENV_FIELDS`), a live view.
 
         The view of the data being stepped (:meth:`fast_stepping`'s while it is on).
         """
@@ -422,7 +428,7 @@ class Mujoco6DOF(Plant):
         With waves, a last part ``waves``: the Froude-Krylov and added-mass force of the wave
         acceleration (the wave velocity enters the other parts as a relative velocity).
         """
-        parts = {name: self._parts[i].copy() for i, name in enumerate(model_lib.HYDRO_PARTS)}
+        parts = {name: self._parts[i].copy() for i, name in enumerate(HYDRO_PARTS)}
         if self._has_waves:
             parts["waves"] = self._wave_force.copy()
         return parts
@@ -432,7 +438,7 @@ class Mujoco6DOF(Plant):
         return self._wave_force.copy()
 
     def environment_raw(self) -> dict[str, float]:
-        """The plugin's environment outputs by name (:data:`auv_env.environment.ENV_FIELDS`)."""
+        """The plugin's environment outputs by name (:data:`auv_env.sim.environment.ENV_FIELDS`)."""
         return dict(zip(environment.ENV_FIELDS, self._env.tolist()))
 
     def floor_contact(self) -> bool:
@@ -448,7 +454,7 @@ class Mujoco6DOF(Plant):
         return False
 
     def environment(self) -> dict[str, float]:
-        """The ``env.*`` signals now (:data:`auv_env.environment.COLUMNS`)."""
+        """The ``env.*`` signals now (:data:`auv_env.sim.environment.COLUMNS`)."""
         vals = environment.signals(
             self._env, weight=self._weight, buoyancy=self._buoyancy, floor_contact=self.floor_contact()
         )
@@ -525,8 +531,6 @@ class _Stepper:
         the batch engine keeps it), one the fold fails on, or one whose state, actuators,
         accelerations or plugin sensor would not line up with the plant's.
         """
-        from auv_env.plants.batched import physics_model
-
         m = plant.model
         if not m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT):
             return None

@@ -10,10 +10,10 @@ x3 = q (pitch rate [rad/s]) at a constant surge speed U_c [m/s]::
 with, writing I' = I_yy - M_qdot (8.33 kg m^2 for the REMUS 100),
 ``M_1 = M_uq U_c / I'``, ``M_2 = -z_G W / I'``, ``M_3 = M_uu_ds U_c^2 / I'``,
 ``M_4 = M_q|q| / I'``, ``M_5 = -x_G W / I'`` and ``D_2 = D_out / I'`` (D_out a pitch moment [N m]).
-Every number comes from the vehicle's model file through :func:`auv_env.vehicle.load_vehicle_params`.
+Every number comes from the vehicle's model file through :func:`auv_env.core.vehicle.load_vehicle_params`.
 
 The north position x' = U_c cos(theta) is integrated alongside (it does not feed back); the
-water current of a :class:`~auv_env.contracts.Disturbance` has no effect on this model (it has
+water current of a :class:`~auv_env.core.contracts.Disturbance` has no effect on this model (it has
 no heave or surge dynamics to act on).
 """
 
@@ -25,7 +25,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from auv_env.paper_constants import U_C
+from auv_env.core.paper_constants import U_C
+from auv_env.core.vehicle import Vehicle, VehicleParams, load_vehicle, load_vehicle_params
 from auv_env.plants.base import (
     Command,
     Disturbance,
@@ -35,7 +36,6 @@ from auv_env.plants.base import (
     PlantState,
     steps_for,
 )
-from auv_env.vehicle import Vehicle, VehicleParams, load_vehicle, load_vehicle_params
 
 #: a pitch rate beyond this is reported as diverged [rad/s]
 MAX_RATE = 1.0e3
@@ -100,7 +100,7 @@ class Reduced3(Plant):
         U_c: constant surge speed [m/s] (the paper's 1.54).
         fin_limit: stern-plane limit [rad]; None or inf for an unlimited fin (the paper's case).
         params: vehicle parameters (default: those of ``vehicle``, read from its model file).
-        vehicle: the vehicle (a :class:`~auv_env.vehicle.Vehicle`, a name or a folder); None: the
+        vehicle: the vehicle (a :class:`~auv_env.core.vehicle.Vehicle`, a name or a folder); None: the
             default vehicle. Its nominal command is the applied command after a reset.
 
     The command and the disturbance are held constant over each ``advance``; the rudder and the
@@ -131,7 +131,7 @@ class Reduced3(Plant):
         self.model = ReducedModel.from_params(U_c, params if params is not None else self.vehicle.params)
         self._y = np.zeros(4)  # x, z, theta, q
         self._steps = 0
-        self._applied = self.vehicle.nominal_command()
+        self._applied = Command.nominal(self.vehicle)
         self._d_out = 0.0
         self._state: PlantState | None = None
         self.reset()
@@ -153,12 +153,12 @@ class Reduced3(Plant):
         Only x, z, theta and q are used (u is U_c, w = 0).
         """
         if initial is None:
-            initial = self.vehicle.trim_state()
+            initial = InitialState.trim(self.vehicle)
         self._steps = 0
         self._y = np.array(
             [initial.position_ned[0], initial.position_ned[2], initial.euler[1], initial.nu[4]], dtype=float
         )
-        self._applied = self.vehicle.nominal_command()
+        self._applied = Command.nominal(self.vehicle)
         self._d_out = 0.0
         self._state = self._make_state()
         return self._state

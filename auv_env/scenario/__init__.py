@@ -1,9 +1,15 @@
 """Scenario files: one TOML file describes a run (or, with ``[sweep]``, many).
 
 * :mod:`~auv_env.scenario.schema`: every key, with type, unit, default, range and meaning.
-* :mod:`~auv_env.scenario.load`: reading, validation, ``--set`` overrides.
+* :mod:`~auv_env.scenario.load`: reading a file or TOML text into a :class:`Scenario`.
+* :mod:`~auv_env.scenario.resolve`: key paths, ``--set`` overrides, validation and resolution.
 * :mod:`~auv_env.scenario.sweep`: grids and Monte Carlo draws, run ids and seeds.
 * :mod:`~auv_env.scenario.build`: settings -> plant, controller, references, disturbances; the run.
+* :mod:`~auv_env.scenario.controllers`: controller tables -> controllers (through the registry).
+* :mod:`~auv_env.scenario.vehicle_defaults`, :mod:`~auv_env.scenario.timestep_default`,
+  :mod:`~auv_env.scenario.plant_checks`, :mod:`~auv_env.scenario.cost`: defaults that follow the
+  vehicle and plant, checks of overrides, the predicted cost of a run.
+* :mod:`~auv_env.scenario.errors`: :class:`ScenarioError`, every problem in one message.
 * :mod:`~auv_env.scenario.docs`: ``scenarios/README.md`` generated from the schema.
 """
 

@@ -2,10 +2,10 @@
 
 Settings are those returned by :func:`auv_env.scenario.load.resolve` (every key present). Every
 object is looked up by its kind in a registry and built from typed settings: the plant
-(:mod:`auv_env.plant_kinds`), the controller (``controllers.registry``), reference signals
-(:mod:`auv_env.references`), disturbance sources and the wave field (:mod:`auv_env.disturbances`),
-the sensors and measurement noise (:mod:`auv_env.sensors`), and an
-:class:`~auv_env.contracts.InitialState`.
+(:mod:`auv_env.plants.kinds`), the controller (``controllers.registry``), reference signals
+(:mod:`auv_env.sim.references`), disturbance sources and the wave field (:mod:`auv_env.sim.disturbances`),
+the sensors and measurement noise (:mod:`auv_env.sim.sensors`), and an
+:class:`~auv_env.core.contracts.InitialState`.
 """
 
 from __future__ import annotations
@@ -14,12 +14,17 @@ import dataclasses
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from auv_env import disturbances as dist_lib
-from auv_env import plant_kinds
-from auv_env import references as ref_lib
-from auv_env import sensors as sensors_lib
-from auv_env.contracts import InitialState
+from auv_env.core.contracts import InitialState
+from auv_env.core.vehicle import vehicle_of
+from auv_env.loop import diagnostics
+from auv_env.loop.runner import run_closed_loop
+from auv_env.plants import kinds as plant_kinds
 from auv_env.plants.base import Plant
+from auv_env.scenario import controllers as ctl
+from auv_env.sim import disturbances as dist_lib
+from auv_env.sim import environment
+from auv_env.sim import references as ref_lib
+from auv_env.sim import sensors as sensors_lib
 
 
 def make_plant(settings: Mapping[str, Any]) -> Plant:
@@ -28,18 +33,8 @@ def make_plant(settings: Mapping[str, Any]) -> Plant:
     Built with the actuator settings, the environment, the wave field and the vehicle overrides.
     """
     kind = plant_kinds.kind_of(settings)
-    waves = make_waves(settings) if kind.sea else None
+    waves = dist_lib.make_waves(settings) if kind.sea else None
     return kind.make(plant_kinds.PlantSettings.from_scenario(settings, waves))
-
-
-def make_waves(settings: Mapping[str, Any]) -> Any:
-    """The wave field of ``disturbance.waves`` (None for kind ``none``), with the vehicle's g."""
-    from auv_env.scenario.controllers import vehicle_of
-
-    w = settings["disturbance"].get("waves", {"kind": "none"})
-    if w["kind"] == "none":
-        return None
-    return dist_lib.make("waves", w, g=vehicle_of(settings).coef["g"])
 
 
 def make_signal(table: Mapping[str, Any]) -> ref_lib.Signal | None:
@@ -101,9 +96,7 @@ def make_controller(settings: Mapping[str, Any], registry: Any = None) -> Any:
         registry: the controller registry to look the names up in (default: a fresh one, which
             reads the installed entry points; a batch of runs shares one).
     """
-    from auv_env.scenario import controllers as ctl
-
-    return ctl.make(settings["controller"], registry=registry, vehicle=ctl.vehicle_of(settings))
+    return ctl.make(settings["controller"], registry=registry, vehicle=vehicle_of(settings))
 
 
 @dataclasses.dataclass
@@ -125,14 +118,12 @@ class RunObjects:
     sensors: sensors_lib.Sensing | None = None
 
     def run(self, progress: Callable[[float, float], None] | None = None, observer: Any = None) -> Any:
-        """Runs these objects with :func:`auv_env.runner.run_closed_loop`; returns its ``RunResult``.
+        """Runs these objects with :func:`auv_env.loop.runner.run_closed_loop`; returns its ``RunResult``.
 
         Args:
             progress: passed to the runner: called with (simulated time done, duration) [s].
             observer: passed to the runner: called with each block of new rows.
         """
-        from auv_env.runner import run_closed_loop
-
         return run_closed_loop(
             self.plant,
             self.controller,
@@ -182,7 +173,7 @@ def make_run(settings: Mapping[str, Any]) -> RunObjects:
 def run(
     settings: Mapping[str, Any], progress: Callable[[float, float], None] | None = None, observer: Any = None
 ) -> Any:
-    """Builds the run and executes it with :func:`auv_env.runner.run_closed_loop`.
+    """Builds the run and executes it with :func:`auv_env.loop.runner.run_closed_loop`.
 
     Args:
         settings: the resolved scenario.
@@ -190,13 +181,11 @@ def run(
         observer: passed to the runner: called with each block of new rows (column -> array).
 
     Returns:
-        The :class:`~auv_env.runner.RunResult`.
+        The :class:`~auv_env.loop.runner.RunResult`.
     """
     o = make_run(settings)
     result = o.run(progress, observer)
     if plant_kinds.kind_of(settings).assumption_diagnostics:  # diag.* columns: the paper's assumptions
-        from auv_env import diagnostics, environment
-
         diagnostics.attach(result, settings)
         result.metrics.update(environment.event_metrics(result.columns))
     return result

@@ -15,6 +15,10 @@ import re
 from collections.abc import Mapping
 from typing import Any
 
+from auv_env.core.registry import add_builtins
+from controllers.composite import Composite
+from controllers.registry import BUILTINS, ControllerRegistry, default_registry
+
 #: the table keys of a controller slot that are not the controller's settings
 RESERVED = ("name", "depth", "heading", "speed")
 
@@ -41,7 +45,6 @@ class ControllerInfo:
 
 
 def _registry() -> Any:
-    from controllers.registry import default_registry
 
     return default_registry()
 
@@ -96,11 +99,8 @@ def registered(builtins_only: bool = False) -> list[ControllerInfo]:
     """
     reg = _registry()
     if builtins_only:
-        from controllers.registry import BUILTINS, ControllerRegistry
-
         reg = ControllerRegistry()
-        for cls in BUILTINS:
-            reg.add(cls)
+        add_builtins(reg, BUILTINS)
     out = []
     for name in reg.names():
         try:
@@ -145,36 +145,15 @@ def check_params(name: str, params: Mapping[str, Any], registry: Any = None) -> 
     cls.settings_class.from_params(**params)
 
 
-def vehicle_of(settings: Mapping[str, Any], actuators: bool = True) -> Any:
-    """The vehicle a resolved scenario flies: ``plant.vehicle`` with the scenario's overrides.
-
-    The overrides are those the plant compiles (``plant.overrides`` and the actuators' fin limit,
-    lag and rate limit), so the controllers' model constants are the plant's.
-
-    Args:
-        settings: the resolved scenario (or a run summary's settings).
-        actuators: apply the ``actuators`` table too; False: the vehicle's own fin limit, lag and
-            rate (its model file's, e.g. as the scale of its fin authority), ``plant.overrides`` only.
-    """
-    from auv_env.vehicle import load_vehicle
-
-    act = settings.get("actuators", {}) if actuators else {}
-    overrides = {k: act[k] for k in ("fin_limit", "fin_tau", "fin_rate") if act.get(k) is not None}
-    overrides.update(settings.get("plant", {}).get("overrides", {}) or {})
-    return load_vehicle(settings.get("plant", {}).get("vehicle")).with_overrides(overrides)
-
-
 def make(controller: Mapping[str, Any], registry: Any = None, vehicle: Any = None) -> Any:
     """The controller a resolved ``controller`` table describes (a composite or one controller).
 
     Args:
         controller: the resolved ``controller`` table.
         registry: the registry to use (default: a fresh one).
-        vehicle: the vehicle of the controllers' models (:func:`vehicle_of` a scenario); None: the
-            default vehicle.
+        vehicle: the vehicle of the controllers' models (:func:`~auv_env.core.vehicle.vehicle_of` a
+            scenario); None: the default vehicle.
     """
-    from controllers.composite import Composite
-
     reg = registry or _registry()
     if controller["name"] != "composite":
         return reg.make(controller["name"], vehicle, **settings_params(controller))

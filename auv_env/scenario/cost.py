@@ -1,7 +1,7 @@
 """What a run will cost before it starts: wall time, memory of its time series, its time limit.
 
 The wall-time model is deliberately simple: a cost per physics step (each plant kind declares
-its own, ``PlantKind.step_cost_s`` in ``auv_env/plant_kinds.py``) and a cost per
+its own, ``PlantKind.step_cost_s`` in ``auv_env/plants/kinds.py``) and a cost per
 control period (controller, measurement, logging), measured on this project's machine kind (2
 cores, x86_64; ``atsmc_ndo`` with hydrodynamic logging under load from other processes, see
 ``benchmarks/fault_campaign.py``). It errs on the slow side; it only has to tell a run of
@@ -18,7 +18,9 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
-from auv_env import plant_kinds
+from auv_env.core.columns import BASE_COLUMNS
+from auv_env.core.plugin import HYDRO_PARTS
+from auv_env.plants import kinds as plant_kinds
 
 #: wall time of one physics step [s] of each built-in plant kind (their ``step_cost_s``:
 #: mujoco6dof 35 us, reduced3 200 us); :func:`step_cost` asks a scenario's kind, built in or not
@@ -67,9 +69,7 @@ def predicted_wall_time(settings: Mapping[str, Any], period: float | None = None
     period = period if period is not None else control_period(settings)
     duration = float(settings["duration"])
     steps = duration / plant["timestep"]
-    return (
-        steps * step_cost(plant["kind"]) + duration / period * PERIOD_COST_S
-    )
+    return steps * step_cost(plant["kind"]) + duration / period * PERIOD_COST_S
 
 
 def default_run_timeout(settings: Mapping[str, Any]) -> float:
@@ -85,9 +85,6 @@ def run_timeout(settings: Mapping[str, Any]) -> float:
 
 def log_columns(settings: Mapping[str, Any]) -> int:
     """An upper estimate of the number of columns a run logs."""
-    from auv_env.model import HYDRO_PARTS
-    from auv_env.runner import BASE_COLUMNS
-
     hydro = 6 * len(HYDRO_PARTS) if settings.get("logging", {}).get("hydro", True) else 0
     return len(BASE_COLUMNS) + hydro + EXTRA_COLUMNS
 

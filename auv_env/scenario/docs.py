@@ -14,11 +14,12 @@ import math
 import pathlib
 import sys
 
-from auv_env import paths
-from auv_env.scenario import schema
-from auv_env.scenario.fields import Field, Table, format_value
+from auv_env.core import paths
+from auv_env.core.fields import Field, Table, format_value
+from auv_env.core.vehicle import load_vehicle, load_vehicle_params
+from auv_env.scenario import controllers as ctl
+from auv_env.scenario import expand, load_scenario, schema
 from auv_env.scenario.schema import RegistryVariants
-from auv_env.vehicle import load_vehicle
 
 _INTRO = """\
 # Scenario files
@@ -125,7 +126,6 @@ def _table_docs(table: Table, prefix: str, level: int) -> list[str]:
         return out
     if table.mapping:
         keys = schema.overridable_keys()
-        from auv_env.vehicle import load_vehicle_params
 
         p = load_vehicle_params()
         values = {
@@ -157,8 +157,6 @@ def _table_docs(table: Table, prefix: str, level: int) -> list[str]:
 
 def controllers_docs(level: int = 3) -> list[str]:
     """One table per built-in controller: its settings with defaults, units and meaning."""
-    from auv_env.scenario import controllers as ctl
-
     out = [
         "## Controller parameters",
         "",
@@ -177,8 +175,6 @@ def controllers_docs(level: int = 3) -> list[str]:
 
 def shipped_docs() -> list[str]:
     """The shipped scenario files with their descriptions and run counts."""
-    from auv_env.scenario import expand, load_scenario
-
     out = ["## Shipped scenarios", "", "| file | runs | description |", "|---|---:|---|"]
     for f in sorted(paths.scenarios_dir().glob("*.toml")):
         sc = load_scenario(f)

@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from auv_env.scenario.fields import format_value
+from auv_env.core.fields import format_value
+from auv_env.core.vehicle import DEFAULT_VEHICLE, load_vehicle, load_vehicle_params
 
 #: force parts ``terms`` may name (besides ``all`` and ``none``), as the plugin parses them
 TERMS = ("added_mass", "drag", "lift", "fins", "propulsion", "hydrostatics")
@@ -42,13 +43,11 @@ ADDED_MASS = (
 @functools.cache
 def _params() -> Any:
     """The default vehicle's parameters (read once per process)."""
-    from auv_env.vehicle import load_vehicle_params
-
     return load_vehicle_params()
 
 
 def _params_of(vehicle: Any) -> Any:
-    """The :class:`~auv_env.vehicle.VehicleParams` of a ``Vehicle``, of params, or the default's (None)."""
+    """The ``VehicleParams`` of a ``Vehicle``, of params, or the default's (None)."""
     if vehicle is None:
         return _params()
     return getattr(vehicle, "params", vehicle)
@@ -65,7 +64,7 @@ def total_inertia(coef: Mapping[str, float], vehicle: Any = None) -> np.ndarray:
     Args:
         coef: the added-mass coefficients by config key.
         vehicle: whose rigid body (mass, centre of gravity, inertia): a
-            :class:`~auv_env.vehicle.Vehicle` or its params; None: the default vehicle.
+            :class:`~auv_env.core.vehicle.Vehicle` or its params; None: the default vehicle.
     """
     p = _params_of(vehicle)
     m, r_g = p.mass, p.r_G
@@ -97,8 +96,6 @@ def check_scenario(settings: Mapping[str, Any], add: Callable[[str, str], None],
         add: called with (key path, message) for each refused entry.
         memo: a validation pass's cache (the vehicle is read once per pass).
     """
-    from auv_env.vehicle import DEFAULT_VEHICLE, load_vehicle
-
     plant = settings["plant"]
     name = plant.get("vehicle", DEFAULT_VEHICLE)
     key = ("plant_checks.vehicle", name)
@@ -121,7 +118,7 @@ def check_overrides(
     Args:
         overrides: the scenario's ``plant.overrides``.
         add: called with (key path, message) for each refused entry.
-        vehicle: the vehicle they override (a :class:`~auv_env.vehicle.Vehicle` or its params; None:
+        vehicle: the vehicle they override (a :class:`~auv_env.core.vehicle.Vehicle` or its params; None:
             the default vehicle): the values the overrides leave are its.
     """
     p = _params_of(vehicle)

@@ -6,7 +6,7 @@ from it. Controller parameters come from the controllers' own settings dataclass
 registry (see :func:`controller_variants`), so a controller's gains are described in one place.
 The kinds of plant, reference, disturbance, sensor and measurement noise come the same way from
 their registries (:class:`RegistryVariants`): each kind's typed settings class
-(:mod:`auv_env.settings`) gives its keys.
+(:mod:`auv_env.core.settings`) gives its keys.
 
 Frames and units are the paper's: NED world (z is depth, positive down), SNAME body axes, pitch
 positive nose up, SI units, angles in radians.
@@ -22,9 +22,15 @@ import math
 import typing
 from typing import Any
 
-from auv_env.paper_constants import U_C
-from auv_env.scenario.fields import REQUIRED, Field, FieldError, Table, Variant
-from auv_env.vehicle import DEFAULT_VEHICLE, load_vehicle
+from auv_env.core.fields import REQUIRED, Field, FieldError, Table, Variant
+from auv_env.core.paper_constants import U_C
+from auv_env.core.registry import doc_line
+from auv_env.core.settings import schema_fields
+from auv_env.core.vehicle import DEFAULT_VEHICLE, load_vehicle, load_vehicle_params
+from auv_env.plants.kinds import BUILTINS
+from auv_env.scenario import controllers as ctl
+from auv_env.scenario.controllers import unit_of
+from auv_env.sim.disturbances import PAPER_HARMONICS as TERMS
 
 #: the default vehicle: its trim speed and fin limit are the defaults below (read from its model file)
 _VEHICLE = load_vehicle()
@@ -40,10 +46,10 @@ def _family_module(family: str) -> Any:
 
     return importlib.import_module(
         {
-            "plant": "auv_env.plant_kinds",
-            "reference": "auv_env.references",
-            "disturbance": "auv_env.disturbances",
-            "sensor": "auv_env.sensors",
+            "plant": "auv_env.plants.kinds",
+            "reference": "auv_env.sim.references",
+            "disturbance": "auv_env.sim.disturbances",
+            "sensor": "auv_env.sim.sensors",
         }[family]
     )
 
@@ -85,7 +91,7 @@ class RegistryVariants:
         channel_default: the default of fields marked ``channel_default``.
     """
 
-    #: :meth:`auv_env.scenario.fields.Table.get_variants` passes its memo
+    #: :meth:`auv_env.core.fields.Table.get_variants` passes its memo
     takes_memo = True
 
     def __init__(
@@ -114,9 +120,6 @@ class RegistryVariants:
             value: the kind asked for, if known: when it is a built-in (or fixed) kind, the entry
                 points are not read (that costs about 0.1 s).
         """
-        from auv_env.registry import doc_line
-        from auv_env.settings import schema_fields
-
         if value is not None and not builtins_only and value in self.names():
             builtins_only = True
         key = (self, builtins_only)
@@ -148,7 +151,7 @@ def _kind_field(variants: RegistryVariants, default: Any, doc: str) -> Field:
 
 
 def _reference_table(name: str, unit: str, doc: str, default_kind: str, default_value: float) -> Table:
-    # the kinds are the registered signals (auv_env.references: Constant, Step, Ramp, Sine, Waypoints)
+    # the kinds are the registered signals (auv_env.sim.references: Constant, Step, Ramp, Sine, Waypoints)
     none = Variant(
         "none",
         "no reference: the initial value is held (depth: initial depth; heading: "
@@ -166,7 +169,7 @@ def _reference_table(name: str, unit: str, doc: str, default_kind: str, default_
 
 REFERENCE = Table(
     "reference",
-    "Set points the controllers track (auv_env.references).",
+    "Set points the controllers track (auv_env.sim.references).",
     children=(
         _reference_table("depth", "m", "Depth reference z_d (NED, positive down).", "constant", 5.0),
         _reference_table(
@@ -177,15 +180,15 @@ REFERENCE = Table(
 )
 
 # ------------------------------------------------------------------------------------------
-# disturbances (auv_env.disturbances)
+# disturbances (auv_env.sim.disturbances)
+
 
 def _paper_harmonics() -> dict[str, list[float]]:
-    from auv_env.disturbances import PAPER_HARMONICS as TERMS
 
     return {k: list(v) for k, v in TERMS.items()}
 
 
-#: the paper's D_out as sines (auv_env.disturbances.PAPER_HARMONICS, as lists)
+#: the paper's D_out as sines (auv_env.sim.disturbances.PAPER_HARMONICS, as lists)
 PAPER_HARMONICS = _paper_harmonics()
 
 
@@ -215,13 +218,13 @@ CURRENT = _disturbance_table(
     Variant("none", "still water"),
 )
 
-# ---- the sea (issue 11): waves (auv_env.waves), applied by the plugin at every integrator stage
+# ---- the sea (issue 11): waves (auv_env.sim.waves), applied by the plugin at every integrator stage
 WAVES = _disturbance_table(
     "waves",
     "Ocean waves (mujoco6dof only, needs `environment.surface = true`): linear deep-water (Airy) "
     "waves; their orbital velocity, decaying as exp(-k z), enters every hydrodynamic term as a "
     "relative velocity and their acceleration gives the Froude-Krylov and added-mass forces, "
-    "evaluated at the vehicle's position at every integrator stage (auv_env/waves.py).",
+    "evaluated at the vehicle's position at every integrator stage (auv_env/sim/waves.py).",
     "kind of sea: `regular` one Airy wave; `irregular` a seeded set of components of a spectrum",
     Variant("none", "calm water"),
 )
@@ -256,7 +259,7 @@ def _sensor_slot(slot: str, doc: str) -> Table:
 
 SENSORS = Table(
     "sensors",
-    "The sensors that fill the measurement (auv_env/sensors.py): each slot is `ideal` (the true "
+    "The sensors that fill the measurement (auv_env/sim/sensors.py): each slot is `ideal` (the true "
     "state) unless a sensor is chosen. A sensor reads the truth (MuJoCo's own sensors on the "
     "6-DOF plant, the true state on the reduced one) and applies a first-order lag `tau`, a "
     "`bias`, white `noise` and a `sample_rate` with hold, each drawn from its own generator of the "
@@ -280,8 +283,6 @@ def overridable_keys() -> dict[str, str]:
 @functools.cache
 def vehicle_keys() -> dict[str, str]:
     """The vehicle's coefficient names (the plugin config keys) and their type (float or str)."""
-    from auv_env.vehicle import load_vehicle_params
-
     p = load_vehicle_params()
     keys = {k: "float" for k in p.coef}
     keys.update({k: "str" for k in p.strings})
@@ -337,12 +338,11 @@ def suggestion_text(key: str, candidates: typing.Iterable[str]) -> str:
 
 
 def _plant_kind_doc() -> str:
-    from auv_env.plant_kinds import BUILTINS
 
     return "; ".join(f"`{c.kind}`: {c.scenario_doc}" for c in BUILTINS)
 
 
-#: the plant kinds (auv_env.plant_kinds): validated against the registry, not a discriminator (every
+#: the plant kinds (auv_env.plants.kinds): validated against the registry, not a discriminator (every
 #: kind has the same keys)
 PLANT_KINDS = RegistryVariants("plant")
 
@@ -538,7 +538,6 @@ def _field_from_dataclass(f: dataclasses.Field, hints: dict[str, Any], doc: str)
         default = REQUIRED
     if typ == "float" and isinstance(default, int) and not isinstance(default, bool):
         default = float(default)
-    from auv_env.scenario.controllers import unit_of
 
     return Field(
         f.name,
@@ -571,8 +570,6 @@ def controller_variant(name: str, doc: str, settings_cls: type | None, field_doc
 
 def controller_variants() -> dict[str, Variant]:
     """Every registered controller (built-ins and entry points, read now) as a variant."""
-    from auv_env.scenario import controllers as ctl
-
     return {c.name: controller_variant(c.name, c.doc, c.settings, c.field_docs) for c in ctl.registered()}
 
 
@@ -624,12 +621,12 @@ CONTROLLER = Table(
 )
 
 # ------------------------------------------------------------------------------------------
-# verdict thresholds (auv_env.verdict): they judge a run, the simulation does not read them
+# verdict thresholds (auv_env.task.verdict): they judge a run, the simulation does not read them
 
 VERDICT = Table(
     "verdict",
     "Thresholds of the run's verdict (`controlled`, `lost`, `surfaced`, `diverged`; see "
-    "auv_env/verdict.py). A completed run is `lost` when, over t >= `t_start`, max |z - z_ref| exceeds "
+    "auv_env/task/verdict.py). A completed run is `lost` when, over t >= `t_start`, max |z - z_ref| exceeds "
     "`max_depth_error` or max |pitch| exceeds `max_pitch`.",
     fields=(
         Field(
@@ -698,7 +695,7 @@ SWEEP = Table(
     custom=True,
 )
 
-# ---- the sea (issue 11): water surface and floor (auv_env.environment)
+# ---- the sea (issue 11): water surface and floor (auv_env.sim.environment)
 ENVIRONMENT = Table(
     "environment",
     "The water around the vehicle (mujoco6dof; the reduced plant has no surface or floor). "

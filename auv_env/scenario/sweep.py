@@ -29,11 +29,11 @@ from typing import Any
 
 import numpy as np
 
+from auv_env.core.fields import Field, FieldError, describe_type, format_value
+from auv_env.core.vehicle import DEFAULT_VEHICLE
 from auv_env.scenario import schema, vehicle_defaults
 from auv_env.scenario.errors import ScenarioError
-from auv_env.scenario.fields import Field, FieldError, describe_type, format_value
-from auv_env.scenario.load import KeyPath, Scenario, lookup_field, resolve, set_path
-from auv_env.vehicle import DEFAULT_VEHICLE
+from auv_env.scenario.resolve import KeyPath, Scenario, lookup_field, resolve, set_path
 
 #: keys a ``[sweep.random]`` distribution table may hold, by ``dist``
 DISTRIBUTIONS = {

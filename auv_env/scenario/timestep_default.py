@@ -1,6 +1,6 @@
 """``plant.timestep`` when a scenario does not state it: its plant kind's default physics step.
 
-The 6-DOF plant's default is :data:`auv_env.model.DEFAULT_TIMESTEP` (10 ms, the ``<option>`` of
+The 6-DOF plant's default is :data:`auv_env.sim.model.DEFAULT_TIMESTEP` (10 ms, the ``<option>`` of
 ``models/remus100/remus100.xml``; RK4 at 10 ms stays within 1e-7 m and rad of the reference ODE
 over 100 s, ``benchmarks/timestep_study.py``); the reduced plant keeps 5 ms. Every controller's
 ``sample_time`` must be a whole multiple of the physics step, so the default is the largest of
@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
+from auv_env.plants import kinds as plant_kinds
 from auv_env.plants.base import whole_steps
 
 #: the physics steps [s] a default is chosen from, longest first (those up to the kind's default)
@@ -49,7 +50,6 @@ def apply(settings: dict[str, Any], raw: Mapping[str, Any], sample_times: Iterab
     plant = raw.get("plant")
     if isinstance(plant, Mapping) and "timestep" in plant:
         return
-    from auv_env import plant_kinds
 
     try:
         kind = plant_kinds.kind_of(settings)

@@ -25,7 +25,11 @@ import xml.etree.ElementTree as ET
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from auv_env.vehicle import DEFAULT_VEHICLE, DESCRIPTOR, Vehicle, load_vehicle
+from auv_env.core.vehicle import DEFAULT_VEHICLE, DESCRIPTOR, Vehicle, load_vehicle
+from auv_env.scenario import controllers as ctl
+from auv_env.scenario import schema
+from controllers import speed_pi
+from controllers.base import vehicle_fin_limit, vehicle_thrust
 
 
 def _is_name(value: str) -> bool:
@@ -120,9 +124,6 @@ def hashed_form(value: str) -> str:
 
 def _vehicle_factories() -> dict[Callable[[], Any], Callable[[Vehicle], Any]]:
     """Settings default factories whose value is the default vehicle's -> that value of a vehicle."""
-    from controllers import speed_pi
-    from controllers.base import vehicle_fin_limit, vehicle_thrust
-
     return {
         vehicle_fin_limit: lambda v: v.fin_limit,
         vehicle_thrust: lambda v: v.nominal_thrust,
@@ -156,9 +157,6 @@ def apply(settings: dict[str, Any], raw: Mapping[str, Any], vehicle: Vehicle, me
         vehicle: the scenario's vehicle (without overrides: a default is the model file's value).
         memo: the validation pass's registry cache.
     """
-    from auv_env.scenario import controllers as ctl
-    from auv_env.scenario import schema
-
     if not _given(raw, "actuators", "fin_limit"):
         settings["actuators"]["fin_limit"] = vehicle.fin_limit
     if not _given(raw, "initial", "nu"):

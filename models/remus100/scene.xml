@@ -37,7 +37,7 @@
     <geom name="water_surface" type="plane" size="200 200 10" pos="0 0 0" material="surface"
           contype="0" conaffinity="0" group="1"/>
     <!-- seabed: visual at 30 m unless a scenario sets environment.floor_depth; then it is moved
-         there and collides with the hull capsule (auv_env/environment.py), with this friction
+         there and collides with the hull capsule (auv_env/sim/environment.py), with this friction
          (sliding, torsional, rolling: a hull on sand, project choice, no data in [P]/[C]) and
          MuJoCo's default contact softness -->
     <geom name="seabed" type="plane" size="200 200 10" pos="0 0 -30" material="seabed"

@@ -116,7 +116,7 @@ def params_from_vehicle(vp) -> dict:
     """Builds a parameter dict from the model file's numbers.
 
     Args:
-        vp: an ``auv_env.vehicle.VehicleParams`` (``.mass`` [kg], ``.r_G``, ``.r_B`` [m],
+        vp: an ``auv_env.core.vehicle.VehicleParams`` (``.mass`` [kg], ``.r_G``, ``.r_B`` [m],
             ``.inertia_origin`` [kg m^2] about the body origin, ``.coef`` keyed as in
             :data:`PARAM_KEYS`, including ``W`` and ``B`` [N]).
 
@@ -431,10 +431,20 @@ class Sea:
         th = k * (pos_ned[0] * np.cos(b) + pos_ned[1] * np.sin(b)) - w * t + e
         amp = a * w * np.exp(-k * max(float(pos_ned[2]), 0.0))
         horiz = np.array([np.cos(b), np.sin(b)])
-        vel = np.array([np.sum(amp * np.cos(th) * horiz[0]), np.sum(amp * np.cos(th) * horiz[1]),
-                        -np.sum(amp * np.sin(th))])
-        acc = np.array([np.sum(amp * w * np.sin(th) * horiz[0]), np.sum(amp * w * np.sin(th) * horiz[1]),
-                        np.sum(amp * w * np.cos(th))])
+        vel = np.array(
+            [
+                np.sum(amp * np.cos(th) * horiz[0]),
+                np.sum(amp * np.cos(th) * horiz[1]),
+                -np.sum(amp * np.sin(th)),
+            ]
+        )
+        acc = np.array(
+            [
+                np.sum(amp * w * np.sin(th) * horiz[0]),
+                np.sum(amp * w * np.sin(th) * horiz[1]),
+                np.sum(amp * w * np.cos(th)),
+            ]
+        )
         return vel, acc
 
 

@@ -1,0 +1,99 @@
+"""What the verbs share: the ``--set`` option, scenario arguments, output folders, one-line errors."""
+
+from __future__ import annotations
+
+import difflib
+import os
+import pathlib
+import tempfile
+from typing import Any
+
+import click
+
+from auv_env.core import paths
+from auv_env.scenario import cost
+from auv_env.scenario.errors import ScenarioError
+
+EXIT_OK, EXIT_RUN_FAILED, EXIT_INPUT, EXIT_INFRASTRUCTURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+
+class InputError(Exception):
+    """A user error found by the command line itself (one line; exit status 2)."""
+
+
+set_option = click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Override a scenario key, type-checked like the file (repeatable), e.g. "
+    "--set duration=2 --set controller.depth.k1=1.5 --set actuators.fin_limit=inf.",
+)
+
+
+def resolve_scenario(value: str | pathlib.Path) -> pathlib.Path:
+    """A scenario argument: a file path, or the name of a shipped scenario (``paper_case1``).
+
+    A path that exists, or one with a folder part, is used as it is (a missing file is reported by
+    the loader); a bare ``NAME`` or ``NAME.toml`` that does not exist here is looked up in the
+    shipped ``scenarios/`` folder (`auv list scenarios` prints where it is).
+
+    Raises:
+        ScenarioError: a bare name that is neither a file here nor a shipped scenario (with the
+            closest shipped names).
+    """
+    p = pathlib.Path(value)
+    if p.exists() or p.parent != pathlib.Path("."):
+        return p
+    shipped = paths.scenarios_dir() / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
+    if shipped.is_file():
+        return shipped
+    names = sorted(f.stem for f in paths.scenarios_dir().glob("*.toml"))
+    close = difflib.get_close_matches(p.stem, names, n=3)
+    hint = f"; did you mean {', '.join(close)}?" if close else f" (shipped: {', '.join(names)})"
+    raise ScenarioError(f"{value}: no such scenario file, nor a shipped scenario of that name{hint}")
+
+
+def scenario_path(ctx: click.Context, param: click.Parameter, value: str) -> pathlib.Path:
+    """The click callback of a SCENARIO argument: a file, or a shipped scenario's name."""
+    return resolve_scenario(value)
+
+
+def echo_notes(sc: Any) -> None:
+    """Prints a scenario's notes (e.g. keys a ``--set`` dropped) on stderr."""
+    for note in getattr(sc, "notes", ()):
+        click.echo(f"note: {note}", err=True)
+
+
+def one_line(text: Any) -> str:
+    """An error message on one line (a diverged state's array spans several)."""
+    return " ".join(str(text).split())
+
+
+def check_out_dir(out: pathlib.Path, option: str = "--out") -> pathlib.Path:
+    """Creates the output folder if needed and checks that files can be written there.
+
+    Raises:
+        InputError: a file is there, it cannot be created, or it is not writable (one line).
+    """
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{option} {out}: not a folder (a file of that name exists)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"{option} {out}: cannot create the folder ({e.strerror or e})") from None
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".probe.", suffix=".tmp", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise InputError(f"{option} {out}: cannot write there ({e.strerror or e})") from None
+    return out
+
+
+def print_warnings(settings_list: Any, source: str, timeout: float | None) -> None:
+    """Prints the cost warnings of the costliest of the runs (predicted wall time against the limit)."""
+    worst = max(settings_list, key=cost.predicted_wall_time, default=None)
+    if worst is not None:
+        for w in cost.warnings(worst, source, timeout):
+            click.echo(f"warning: {w}", err=True)

@@ -1,0 +1,71 @@
+"""Files written whole or not at all: a temporary file beside the target, fsync, rename.
+
+A reader never sees a half-written file; a writer killed mid-way leaves only its temporary
+(``.<name>.<pid>.tmp``), which :func:`auv_env.runs.outputs.remove_stale_temporaries` clears.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import pathlib
+from collections.abc import Iterator
+from typing import Any
+
+from auv_env.core.jsonvalues import to_json
+
+
+def temp_path(path: pathlib.Path) -> pathlib.Path:
+    """The temporary file a writer in this process uses for ``path``: ``.<name>.<pid>.tmp`` beside it."""
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+@contextlib.contextmanager
+def replacing(path: pathlib.Path) -> Iterator[pathlib.Path]:
+    """Yields a temporary file beside ``path``; renamed onto ``path`` if the block succeeds, else removed."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temp_path(path)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> pathlib.Path:
+    """Writes ``data`` to ``path`` atomically (temporary file, fsync, rename)."""
+    path = pathlib.Path(path)
+    with replacing(path) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+    return path
+
+
+def atomic_write_json(path: str | os.PathLike, obj: Any) -> pathlib.Path:
+    """Writes ``obj`` as indented JSON (non-finite floats as strings, see :func:`to_json`)."""
+    return atomic_write_bytes(path, (json.dumps(to_json(obj), indent=2, allow_nan=False) + "\n").encode())
+
+
+def atomic_write_parquet(path: str | os.PathLike, table: Any) -> pathlib.Path:
+    """Writes a ``pyarrow.Table`` to ``path`` atomically."""
+    import pyarrow.parquet as pq
+
+    path = pathlib.Path(path)
+    with replacing(path) as tmp:
+        pq.write_table(table, tmp)
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+    return path
+
+
+def write_png(fig: Any, path: pathlib.Path, dpi: int) -> pathlib.Path:
+    """Saves a matplotlib figure as ``path`` (PNG at ``dpi``), written as ``.<name>.tmp.png`` and renamed."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=dpi)
+    tmp.replace(path)
+    return path

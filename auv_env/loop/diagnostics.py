@@ -1,0 +1,235 @@
+r"""What the paper's simplifying assumptions leave out, measured on a run, as ``diag.<name>`` columns.
+
+Chen et al. (2016) design ATSMC + NDO on the reduced model of their eq. (2), obtained from the
+vertical-plane equations (1) by assuming w = 0 and w' = 0, u = U_c, x_B = z_B = 0, and treating
+D_1 = U_c (theta - sin theta) as a small "internal disturbance"; their fins are unbounded. Every
+quantity here is computed from a run's logged columns (:class:`auv_env.loop.runner.RunResult`), so it
+can be added to any run of either plant, after the fact:
+
+==============================  ======  ===========================================================
+column                          unit    meaning
+==============================  ======  ===========================================================
+``diag.w``                      m/s     heave velocity (eq. 2 assumes 0)
+``diag.w_dot``                  m/s^2   heave acceleration, MuJoCo's ``qacc`` in body axes (eq. 2: 0)
+``diag.u_error``                m/s     u - U_c (eq. 2 assumes u = U_c)
+``diag.aoa``                    rad     angle of attack atan2(w, u)
+``diag.D1``                     m/s     D_1 = U_c (theta - sin theta), the paper's internal disturbance
+``diag.depth_rate_model``       m/s     eq. 2's depth rate -U_c x_2 + D_1 = -U_c sin(theta)
+``diag.depth_rate_error``       m/s     z' + U_c sin(theta); w cos(theta) - (u - U_c) sin(theta) if no current
+``diag.q_dot_model``            rad/s^2 right-hand side of eq. 2 with the applied fin and D_out
+``diag.pitch_residual``         rad/s^2 measured q' minus ``diag.q_dot_model``: the pitch dynamics
+                                        the reduced model does not know (Munk moment, heave coupling,
+                                        fin effectiveness at u != U_c, roll coupling, ...)
+``diag.pitch_residual_moment``  N m     the same times I_yy - M_qdot
+``diag.d_out_applied``          N m     the D_out in effect for the row's q' (see "Timing" below)
+``diag.lumped_d_out``           N m     D_out plus the residual moment: what an NDO built on eq. 2
+                                        lumps together and estimates as "D_out"
+``diag.D_out_hat``              N m     the controller's estimate (``ctrl.[depth.]D_out_hat``), if any
+``diag.ndo_error``              N m     D_out_hat - D_out (the applied one)
+``diag.ndo_lumped_error``       N m     D_out_hat - lumped D_out
+``diag.fin_saturated``          0/1     the fin at its limit, or the applied fin differs from the
+                                        command or from the controller's unsaturated command
+``diag.fin_excess``             rad     (unsaturated) command minus applied fin
+``diag.phi``                    rad     roll (the vertical-plane model assumes none)
+==============================  ======  ===========================================================
+
+Timing. Row k of a run holds the state and its derivatives at t_k, computed by the plant with the
+actuator output and the disturbance of the interval that ended at t_k: the applied fin of row k - 1
+(0 at row 0, a plant's reset command) and the disturbance sampled at the last physics step of that
+interval. The fin of the model's right-hand side is therefore the previous row's ``delta_s``; the
+disturbance is ``hydro.disturbance.M`` when the plant logs it (the 6-DOF plant: exactly the moment
+in effect), otherwise the previous row's ``d_out`` (0 at row 0): D_out at t_k - T instead of
+t_k - dt for a control period T and a physics step dt, so that a jump of D_out is never
+misplaced; on the reduced plant the pitch residual is then at most max |D_out'| (T - dt) /
+(I_yy - M_qdot), and exactly 0 without D_out or with T = dt.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, MutableMapping
+from typing import Any
+
+import numpy as np
+
+from auv_env.core import columns as columns_lib
+from auv_env.core.paper_constants import U_C
+from auv_env.core.vehicle import Vehicle, VehicleParams, load_vehicle_params, vehicle_of
+from auv_env.plants import kinds as plant_kinds
+from auv_env.plants.reduced3 import ReducedModel
+
+#: the columns :func:`add_diagnostics` adds (those that need a controller signal only when it exists)
+NAMES = tuple(c.name for c in columns_lib.DIAG)
+
+#: default surge speed of the paper [m/s]
+PAPER_U_C = U_C
+
+
+def controller_signal(columns: Mapping[str, np.ndarray], signal: str) -> np.ndarray | None:
+    """The controller signal ``ctrl.<signal>`` or a composite's ``ctrl.depth.<signal>`` (None: absent)."""
+    for key in (f"ctrl.{signal}", f"ctrl.depth.{signal}"):
+        if key in columns:
+            return np.asarray(columns[key], dtype=float)
+    return None
+
+
+def previous_row(x: np.ndarray, first: float = 0.0) -> np.ndarray:
+    """``x`` shifted one row later: out[0] = ``first``, out[k] = x[k - 1]."""
+    out = np.empty_like(np.asarray(x, dtype=float))
+    if len(out):
+        out[0] = first
+        out[1:] = x[:-1]
+    return out
+
+
+def add_diagnostics(
+    columns: MutableMapping[str, np.ndarray],
+    *,
+    U_c: float,  # noqa: N803 (the paper's symbol)
+    vehicle_params: VehicleParams | None = None,
+    fin_limit: float | None = None,
+    vehicle: Vehicle | None = None,
+) -> MutableMapping[str, np.ndarray]:
+    """Adds the ``diag.*`` columns (see the module docstring) to a run's columns, in place.
+
+    Args:
+        columns: the run's columns (at least t, theta, u, w, q, w_dot, q_dot, z_dot, phi, delta_s,
+            delta_s_cmd, d_out); ``ctrl.[depth.]D_out_hat`` and ``ctrl.[depth.]delta_s_unsat`` are
+            used when present, ``hydro.disturbance.M`` likewise.
+        U_c: the constant surge speed of the reduced model [m/s] (the paper's 1.54).
+        vehicle_params: the vehicle's parameters for M_1..M_5 (default: those of ``vehicle``).
+        fin_limit: the plant's stern-plane limit [rad] (None or inf: only a command that differs from
+            the applied fin counts as saturated).
+        vehicle: the vehicle the run flew, with its overrides (a scenario's: :func:`settings_vehicle`);
+            None: the default vehicle, read from its model file.
+
+    Returns:
+        ``columns``, with the diagnostic columns added (float64 arrays of the same length).
+
+    """
+    if vehicle_params is not None:
+        params = vehicle_params
+    else:
+        params = vehicle.params if vehicle is not None else load_vehicle_params()
+    model = ReducedModel.from_params(U_c, params)
+    col = {
+        k: np.asarray(columns[k], dtype=float)
+        for k in ("theta", "u", "w", "q", "w_dot", "q_dot", "z_dot", "phi", "delta_s", "delta_s_cmd", "d_out")
+    }
+    theta, q = col["theta"], col["q"]
+    out: dict[str, np.ndarray] = {}
+    out["diag.w"] = col["w"].copy()
+    out["diag.w_dot"] = col["w_dot"].copy()
+    out["diag.u_error"] = col["u"] - U_c
+    out["diag.aoa"] = np.arctan2(col["w"], col["u"])
+    out["diag.D1"] = U_c * (theta - np.sin(theta))
+    out["diag.depth_rate_model"] = -U_c * np.sin(theta)
+    out["diag.depth_rate_error"] = col["z_dot"] - out["diag.depth_rate_model"]
+    fin_in_effect = previous_row(col["delta_s"])
+    if "hydro.disturbance.M" in columns:
+        d_out = np.asarray(columns["hydro.disturbance.M"], dtype=float).copy()
+    else:
+        d_out = previous_row(col["d_out"])
+    out["diag.d_out_applied"] = d_out
+    q_model = (
+        model.M1 * q
+        + model.M2 * np.sin(theta)
+        + model.M3 * fin_in_effect
+        + model.M4 * np.abs(q) * q
+        + model.M5 * np.cos(theta)
+        + d_out / model.I_eff
+    )
+    out["diag.q_dot_model"] = q_model
+    out["diag.pitch_residual"] = col["q_dot"] - q_model
+    out["diag.pitch_residual_moment"] = model.I_eff * out["diag.pitch_residual"]
+    out["diag.lumped_d_out"] = d_out + out["diag.pitch_residual_moment"]
+    est = controller_signal(columns, "D_out_hat")
+    if est is not None:
+        out["diag.D_out_hat"] = est.copy()
+        out["diag.ndo_error"] = est - col["d_out"]
+        out["diag.ndo_lumped_error"] = est - out["diag.lumped_d_out"]
+    applied, cmd = col["delta_s"], col["delta_s_cmd"]
+    unsat = controller_signal(columns, "delta_s_unsat")
+    wanted = unsat if unsat is not None else cmd
+    sat = np.abs(cmd - applied) > 1e-9
+    if unsat is not None:
+        sat |= np.abs(unsat - applied) > 1e-9
+    if fin_limit is not None and math.isfinite(fin_limit):
+        sat |= np.abs(applied) >= fin_limit * (1 - 1e-9)
+    out["diag.fin_saturated"] = sat.astype(float)
+    out["diag.fin_excess"] = wanted - applied
+    out["diag.phi"] = col["phi"].copy()
+    columns.update(out)
+    return columns
+
+
+def _flies_at_surge_speed(plant: Mapping[str, Any]) -> bool:
+    """Whether the plant kind of a resolved ``[plant]`` table flies at ``plant.surge_speed``."""
+    try:
+        return "kind" in plant and plant_kinds.kind_of(plant).constant_surge
+    except LookupError:
+        return False
+
+
+def settings_vehicle(settings: Mapping[str, Any]) -> Vehicle:
+    """The vehicle a run's resolved settings fly, with its overrides.
+
+    ``plant.vehicle`` with ``plant.overrides`` and the actuators' fin limit, lag and rate
+    (:func:`auv_env.core.vehicle.vehicle_of`).
+    """
+    return vehicle_of(settings)
+
+
+def settings_u_c(settings: Mapping[str, Any]) -> float:
+    """The reduced model's U_c [m/s] for a run's resolved settings.
+
+    The depth controller's ``U_c`` setting if it has one; else the ``surge_speed`` of a plant kind
+    that flies at one (the reduced plant); else a constant speed reference; else the scenario's
+    ``plant.surge_speed`` (the reduced model's surge speed of the scenario's vehicle: the paper's
+    1.54 m/s for the default vehicle, another vehicle's trim speed, see
+    :mod:`auv_env.scenario.vehicle_defaults`); else the paper's 1.54 m/s.
+    """
+    ctl = settings.get("controller", {})
+    for table in (ctl.get("depth", {}) if isinstance(ctl.get("depth"), Mapping) else {}, ctl):
+        v = table.get("U_c") if isinstance(table, Mapping) else None
+        if isinstance(v, int | float) and not isinstance(v, bool) and v > 0:
+            return float(v)
+    plant = settings.get("plant", {})
+    surge = plant.get("surge_speed")
+    if _flies_at_surge_speed(plant) and isinstance(surge, int | float):
+        return float(surge)
+    speed = settings.get("reference", {}).get("speed", {})
+    if speed.get("kind") == "constant" and isinstance(speed.get("value"), int | float):
+        return float(speed["value"])
+    if isinstance(surge, int | float) and not isinstance(surge, bool) and surge > 0:
+        return float(surge)
+    return PAPER_U_C
+
+
+def settings_fin_limit(settings: Mapping[str, Any], vehicle: Vehicle | None = None) -> float:
+    """The plant's stern-plane limit [rad]: the fin limit of the run's vehicle.
+
+    Args:
+        settings: the resolved scenario (or a run summary's settings).
+        vehicle: the run's vehicle (default: :func:`settings_vehicle` of ``settings``), whose fin
+            limit is ``actuators.fin_limit`` when the scenario sets it, else its model file's.
+    """
+    return float((vehicle if vehicle is not None else settings_vehicle(settings)).fin_limit)
+
+
+def attach(result: Any, settings: Mapping[str, Any]) -> Any:
+    """Adds the diagnostics to a :class:`~auv_env.loop.runner.RunResult` built from ``settings`` (in place).
+
+    The model constants are those of the scenario's vehicle with its overrides
+    (:func:`settings_vehicle`), the plant's own: the residuals measure what the reduced model's
+    assumptions leave out, not a difference of coefficients. Returns ``result``.
+    """
+    if len(result.columns.get("t", ())):
+        vehicle = settings_vehicle(settings)
+        add_diagnostics(
+            result.columns,
+            U_c=settings_u_c(settings),
+            vehicle=vehicle,
+            fin_limit=settings_fin_limit(settings, vehicle),
+        )
+    return result

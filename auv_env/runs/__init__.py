@@ -1,0 +1,10 @@
+"""Runs at scale and their files: the batch engine, supervised sweeps, the result folders.
+
+* :mod:`~auv_env.runs.engine`: many runs of a scenario family advanced together.
+* :mod:`~auv_env.runs.batch`: a sweep on supervised local workers or a Dask cluster, losing nothing.
+* :mod:`~auv_env.runs.outputs`: ``timeseries.parquet``, ``summary.json``, ``summary.parquet``.
+* :mod:`~auv_env.runs.interrupts`: SIGTERM/SIGINT and a lost scheduler, as exceptions.
+
+Nothing is re-exported: :mod:`~auv_env.runs.outputs` is light and the command line reads it
+without loading the engines.
+"""

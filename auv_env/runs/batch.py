@@ -1,0 +1,909 @@
+"""Running many scenario runs on supervised local workers or a Dask cluster, losing nothing.
+
+* Every run is independent and deterministic, so the results (time series and metrics) are the
+  same whatever the number of workers, the engine or the executor.
+* A run's own failure (it diverges, produces NaN, its controller or plant raises, or it exceeds
+  its wall-clock limit) is recorded as failed with its reason (in its ``summary.json``); the
+  other runs go on.
+* Infrastructure failures (a worker process killed by the OOM killer or ``kill -9``, a crash of
+  the interpreter, a lost Dask worker) are not the run's fault: the unfinished runs are retried on
+  a fresh worker, one per worker, up to ``retries`` times; only a run that kills its worker every
+  time is recorded as failed, named as the culprit. ``workers=1`` runs in one supervised worker
+  process too, so a crash cannot end the sweep.
+* A run is complete when its ``summary.json`` holds a status and its files match the sizes and
+  checksums recorded there. Starting a sweep again skips complete runs and recomputes damaged
+  ones; files are written atomically (see :mod:`auv_env.runs.outputs`).
+* SIGTERM and SIGINT stop the whole process tree (:class:`Interrupted`); workers also exit when
+  their parent dies (``PR_SET_PDEATHSIG`` and a parent check).
+
+Execution: each worker receives a batch of specs and runs it with an engine function
+``engine(specs, on_result, run_progress=None)``: ``pool`` is a loop over :func:`_simulate` (one
+run at a time), ``batch`` is ``auv_env.runs.engine.simulate_batch`` (runs stepped together), used when
+that module is available. The worker writes each run's files as it ends (``on_result``), so a
+batch killed at its deadline keeps the runs it finished; the others are retried one per worker,
+so that only the culprit is recorded as timed out.
+
+Dask: ``scheduler`` is the address of a ``dask.distributed`` scheduler (``tcp://host:port``); its
+workers need this package importable. They send each run's results back and this process writes
+the files, so the cluster needs no shared file system.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import ctypes
+import dataclasses
+import math
+import multiprocessing
+import multiprocessing.connection
+import os
+import pathlib
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+# imported here, before any clock starts, so that forked workers inherit them and a fresh worker's
+# imports are not a run's time
+import auv_env.plants.mujoco6dof  # noqa: F401
+import auv_env.plants.reduced3  # noqa: F401
+from auv_env.core.jsonvalues import to_json
+from auv_env.runs import engine, outputs
+from auv_env.runs.engine import simulate_batch
+from auv_env.runs.interrupts import SchedulerLost, signals_raise
+from auv_env.scenario import build, cost
+from auv_env.scenario.sweep import RunSpec
+
+ENGINES = ("batch", "pool")
+#: runs per batch of the ``batch`` engine (the ``pool`` engine takes one run at a time)
+DEFAULT_BATCH_SIZE = 64
+#: retries of a run whose worker died (so a run is tried at most ``1 + DEFAULT_RETRIES`` times alone)
+DEFAULT_RETRIES = 2
+#: a hard deadline this much after the soft one (the run's limit) kills a worker that did not stop
+KILL_GRACE_S = 2.0
+
+Engine = Callable[..., None]
+
+
+class RunTimeout(Exception):  # noqa: N818 (a run's own failure, recorded with its reason)
+    """A run exceeded its wall-clock limit."""
+
+
+def default_workers() -> int:
+    """One worker per core available to this process."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover (not Linux)
+        return max(1, os.cpu_count() or 1)
+
+
+def timeout_of(spec: RunSpec, override: float | None = None) -> float:
+    """The wall-clock limit of one run [s]: ``override``, else the scenario's, else derived.
+
+    See :func:`auv_env.scenario.cost.default_run_timeout` for the derived limit.
+    """
+    if override is not None:
+        return float(override)
+    return cost.run_timeout(spec.settings)
+
+
+# ------------------------------------------------------------------------------------------
+# one run
+
+
+def _timeout_text(limit: float) -> str:
+    return f"timeout: the run exceeded its wall-clock limit of {limit:.6g} s (limits.run_timeout)"
+
+
+def _simulate(
+    spec: RunSpec,
+    run_progress: Callable[[float, float], None] | None = None,
+    deadline: float | None = None,
+    limit: float | None = None,
+    run_observer: Any = None,
+) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    """Runs one spec: (summary, columns or None). Never raises for a failing run.
+
+    Args:
+        spec: the run.
+        run_progress: called with (simulated time done, duration) [s] during the run.
+        deadline: ``time.monotonic()`` after which the run stops with a timeout (checked whenever
+            the runner reports progress, about 200 times per run), or None.
+        limit: the wall-clock limit behind ``deadline`` [s], for the message.
+        run_observer: called with each block of new rows (see ``auv_env.loop.runner.run_closed_loop``),
+            e.g. a live Rerun stream, or None.
+    """
+    settings = spec.settings
+    last = [0.0]
+
+    def progress(done: float, total: float) -> None:
+        last[0] = done
+        if deadline is not None and time.monotonic() > deadline:
+            raise RunTimeout(_timeout_text(limit if limit is not None else math.nan))
+        if run_progress is not None:
+            run_progress(done, total)
+
+    try:
+        # the observer only when there is one: build.run's two-argument form stays the common call
+        extra = {"observer": run_observer} if run_observer is not None else {}
+        result = build.run(settings, progress=progress, **extra)
+    except RunTimeout as exc:
+        return engine.summarize(spec, None, exc, error=str(exc), failed_at=last[0])
+    except Exception as exc:  # a run that raises is recorded, not propagated
+        return engine.summarize(spec, None, exc)
+    return engine.summarize(spec, result)
+
+
+def _failed_summary(spec: RunSpec, error: str, failed_at: float | None = None) -> dict[str, Any]:
+    return outputs.make_summary(
+        run_id=spec.run_id,
+        settings=spec.settings,
+        swept=spec.swept,
+        source=spec.source,
+        status="failed",
+        error=error,
+        failed_at=failed_at,
+        metrics={},
+        wall_time_s=None,
+        real_time_factor=None,
+        timeseries=False,
+    )
+
+
+def execute(
+    spec: RunSpec, out_dir: str, run_progress: Callable[[float, float], None] | None = None
+) -> dict[str, Any]:
+    """Runs one spec in this process and writes its files into ``out_dir``; returns its summary.
+
+    ``run_progress`` is called with (simulated time done, duration) [s] during the run. No wall-clock
+    limit and no isolation: :func:`run_many` provides those.
+    """
+    summary, columns = _simulate(spec, run_progress)
+    return outputs.write_run(out_dir, spec.run_id, summary, columns)
+
+
+# ------------------------------------------------------------------------------------------
+# engines
+
+
+def _alarm(limit: float | None) -> Callable[[], None]:
+    """Arms SIGALRM to raise :class:`RunTimeout` after ``limit`` s (main thread only); returns the disarm."""
+    if limit is None or threading.current_thread() is not threading.main_thread():
+        return lambda: None
+
+    def on_alarm(signum: int, frame: Any) -> None:
+        raise RunTimeout(_timeout_text(limit))
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, limit)
+
+    def disarm() -> None:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+    return disarm
+
+
+def simulate_pool(
+    specs: Sequence[RunSpec],
+    on_result: Callable[[RunSpec, dict, dict | None], None],
+    *,
+    run_progress: Callable[[float, float], None] | None = None,
+    limits: Sequence[float] | None = None,
+    run_observer: Any = None,
+) -> None:
+    """The ``pool`` engine: the runs one after the other, each with its own wall-clock limit.
+
+    Args:
+        specs: the runs.
+        on_result: called with (spec, summary, columns) as each run ends.
+        run_progress: called with (simulated time done, duration) [s] during each run.
+        limits: each run's wall-clock limit [s] (None: none). The limit interrupts a controller
+            that sleeps (SIGALRM, main thread) and a loop that reports progress.
+        run_observer: passed to each run (see :func:`_simulate`).
+    """
+    for i, spec in enumerate(specs):
+        limit = limits[i] if limits is not None else None
+        deadline = time.monotonic() + limit if limit is not None else None
+        disarm = _alarm(limit)
+        try:
+            try:
+                summary, columns = _simulate(spec, run_progress, deadline, limit, run_observer)
+            except RunTimeout as exc:  # the alarm arrived outside the run's own try
+                summary, columns = _failed_summary(spec, str(exc)), None
+        finally:
+            disarm()
+        on_result(spec, summary, columns)
+
+
+def resolve_engine(engine: str) -> tuple[str, Engine]:
+    """The engine function for ``engine`` (``batch`` or ``pool``), and the name actually used.
+
+    Raises:
+        ValueError: an unknown engine name.
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine == "batch":
+        return "batch", simulate_batch
+    return "pool", simulate_pool
+
+
+def _run_engine(
+    name: str,
+    fn: Engine,
+    specs: Sequence[RunSpec],
+    on_result: Callable[[RunSpec, dict, dict | None], None],
+    limits: Sequence[float],
+    run_progress: Callable[[float, float], None] | None,
+) -> None:
+    if name == "pool":
+        fn(specs, on_result, run_progress=run_progress, limits=limits)
+        return
+    # the batch engine steps its runs together: a limit applies to a batch of one run (the
+    # supervisor gives a batch of several a deadline and retries its unfinished runs alone)
+    disarm = _alarm(limits[0] if len(specs) == 1 else None)
+    try:
+        try:
+            fn(specs, on_result, run_progress=run_progress)
+        except RunTimeout as exc:
+            on_result(specs[0], _failed_summary(specs[0], str(exc)), None)
+    finally:
+        disarm()
+
+
+# ------------------------------------------------------------------------------------------
+# supervised local workers
+
+
+def _die_with_parent(parent: int) -> None:
+    """Asks the kernel to kill this process when its parent dies (Linux), then checks the parent."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # pragma: no cover (not Linux): the idle loop's check remains
+        pass
+    if os.getppid() != parent:
+        os._exit(0)
+
+
+def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progress: bool) -> None:
+    """A worker: runs the batches it receives, writes each run's files as it ends, reports back."""
+    _die_with_parent(parent)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it kills this process
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    name, fn = resolve_engine(engine)
+    last = [0.0]
+
+    def progress(done: float, total: float) -> None:
+        now = time.monotonic()
+        if now - last[0] > 0.1 or done >= total:
+            last[0] = now
+            conn.send(("progress", done, total))
+
+    while True:
+        while not conn.poll(1.0):
+            if os.getppid() != parent:
+                os._exit(0)
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            os._exit(0)
+        if msg is None:
+            os._exit(0)
+        specs, limits = msg
+
+        def on_result(spec: RunSpec, summary: dict, columns: dict | None) -> None:
+            signal.setitimer(signal.ITIMER_REAL, 0)  # no timeout while writing
+            try:
+                written = outputs.write_run(out_dir, spec.run_id, summary, columns)
+            except Exception as exc:  # noqa: BLE001 (a write that fails is reported with its reason)
+                conn.send(("write_error", spec.run_id, f"{type(exc).__name__}: {exc}"))
+                return
+            conn.send(("result", spec.run_id, written))
+
+        try:
+            _run_engine(name, fn, specs, on_result, limits, progress if want_progress else None)
+        except Exception as exc:  # noqa: BLE001 (the engine itself failed: the parent retries alone)
+            conn.send(("engine_error", f"{type(exc).__name__}: {exc}"))
+        conn.send(("done",))
+
+
+def _describe_exit(code: int | None) -> str:
+    if code is None:
+        return "did not exit"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exited with status {code}"
+
+
+@dataclasses.dataclass
+class _Task:
+    specs: list[RunSpec]
+    alone: bool  # a retry of one run (after its batch's worker died or timed out)
+
+
+class _Worker:
+    def __init__(self, ctx: Any, out: pathlib.Path, engine: str, want_progress: bool):
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(
+            target=_worker_main, args=(child, os.getpid(), str(out), engine, want_progress), daemon=True
+        )
+        self.proc.start()
+        child.close()
+        self.task: _Task | None = None
+        self.pending: dict[str, RunSpec] = {}
+        self.deadline = math.inf
+        self.limit = 0.0
+
+    def assign(self, task: _Task, limits: list[float]) -> None:
+        self.task = task
+        self.pending = {s.run_id: s for s in task.specs}
+        self.limit = sum(limits)
+        self.deadline = time.monotonic() + self.limit + KILL_GRACE_S
+        self.conn.send((task.specs, limits))
+
+    def kill(self) -> None:
+        if self.proc.is_alive():
+            with contextlib.suppress(OSError):
+                os.kill(self.proc.pid, signal.SIGKILL)
+        self.proc.join(5)
+        self.conn.close()
+
+
+class _Supervisor:
+    """Hands batches to worker processes, watches their deadlines, replaces the dead."""
+
+    def __init__(
+        self,
+        out: pathlib.Path,
+        n: int,
+        engine: str,
+        limit_of: Callable[[RunSpec], float],
+        retries: int,
+        done: Callable[[RunSpec, dict[str, Any]], None],
+        run_progress: Callable[[float, float], None] | None,
+        notes: list[str],
+    ):
+        if "fork" in multiprocessing.get_all_start_methods():
+            # fork: workers inherit the imported modules (MuJoCo, dm_control, the plugin registration,
+            # the plants: all imported by this module) instead of importing them anew (about 2 s
+            # per worker with spawn)
+
+            self.ctx = multiprocessing.get_context("fork")
+        else:  # pragma: no cover (not Linux)
+            self.ctx = multiprocessing.get_context("spawn")
+        self.out, self.n, self.engine = out, n, engine
+        self.limit_of, self.retries, self.done = limit_of, retries, done
+        self.run_progress, self.notes = run_progress, notes
+        self.queue: collections.deque[_Task] = collections.deque()
+        self.workers: list[_Worker] = []
+        self.deaths: dict[str, list[str]] = collections.defaultdict(list)
+
+    def run(self, batches: list[list[RunSpec]]) -> None:
+        self.queue.extend(_Task(b, alone=False) for b in batches)
+        try:
+            while self.queue or any(w.task is not None for w in self.workers):
+                self._start_tasks()
+                self._wait()
+        finally:
+            for w in self.workers:
+                w.kill()
+            self.workers.clear()
+
+    def _start_tasks(self) -> None:
+        for w in [w for w in self.workers if w.task is None and not w.proc.is_alive()]:
+            w.kill()  # died while idle (killed from outside): replaced below
+            self.workers.remove(w)
+        idle = [w for w in self.workers if w.task is None]
+        while self.queue and (idle or len(self.workers) < self.n):
+            if idle:
+                w = idle.pop()
+            else:
+                w = _Worker(self.ctx, self.out, self.engine, self.run_progress is not None)
+                self.workers.append(w)
+            task = self.queue.popleft()
+            try:
+                w.assign(task, [self.limit_of(s) for s in task.specs])
+            except OSError:  # the worker died before it could take the task: a fresh one takes it
+                self.queue.appendleft(task)
+                w.kill()
+                self.workers.remove(w)
+
+    def _wait(self) -> None:
+        busy = [w for w in self.workers if w.task is not None]
+        timeout = max(0.0, min(w.deadline for w in busy) - time.monotonic()) if busy else 0.0
+        ready = multiprocessing.connection.wait(
+            [w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout=min(timeout, 1.0)
+        )
+        for w in busy:
+            if w.conn in ready:
+                self._drain(w)
+        now = time.monotonic()
+        for w in list(self.workers):
+            if w.task is None:
+                continue
+            if not w.proc.is_alive():
+                self._drain(w)
+                if w.task is not None:
+                    self._lost(w, _describe_exit(w.proc.exitcode), timed_out=False)
+            elif now > w.deadline:
+                self._drain(w)
+                if w.task is not None:
+                    self._lost(w, "deadline", timed_out=True)
+
+    def _drain(self, w: _Worker) -> None:
+        """Handles every message the worker sent (also those left by a worker that died since)."""
+        while True:
+            try:
+                if not w.conn.poll(0):
+                    return
+                msg = w.conn.recv()
+            except (EOFError, OSError):
+                return
+            kind = msg[0]
+            if kind == "progress":
+                if self.run_progress is not None:
+                    self.run_progress(msg[1], msg[2])
+            elif kind in ("result", "write_error"):
+                spec = w.pending.pop(msg[1], None)
+                if spec is None:
+                    continue
+                if kind == "result":
+                    self.done(spec, msg[2])
+                else:
+                    self._record(spec, _failed_summary(spec, f"could not write the results: {msg[2]}"))
+            elif kind == "engine_error":
+                self.notes.append(f"engine error, runs retried alone: {msg[1]}")
+            elif kind == "done":
+                task, unfinished = w.task, list(w.pending.values())
+                w.task, w.pending, w.deadline = None, {}, math.inf
+                if unfinished:  # an engine that did not report every run: retry them alone
+                    assert task is not None
+                    self._retry(unfinished, task, "the engine returned without this run's result")
+
+    def _record(self, spec: RunSpec, summary: dict[str, Any]) -> None:
+        try:
+            summary = outputs.write_run(self.out, spec.run_id, summary, None)
+        except OSError as exc:
+            self.notes.append(f"{spec.run_id}: could not write its summary: {exc}")
+        self.done(spec, summary)
+
+    def _lost(self, w: _Worker, why: str, timed_out: bool) -> None:
+        """A worker died or passed its deadline with runs unfinished."""
+        task, unfinished, limit = w.task, list(w.pending.values()), w.limit
+        assert task is not None
+        w.kill()
+        self.workers.remove(w)
+        if timed_out and len(task.specs) == 1:  # the run's own failure
+            spec = task.specs[0]
+            self._record(spec, _failed_summary(spec, _timeout_text(limit) + "; its worker was killed"))
+            return
+        self._retry(unfinished, task, why)
+
+    def _retry(self, unfinished: list[RunSpec], task: _Task, why: str) -> None:
+        if len(task.specs) > 1:
+            # which run is to blame is not known: each is tried alone, and this try does not count
+            self.queue.extendleft(_Task([s], alone=True) for s in reversed(unfinished))
+            return
+        for spec in unfinished:
+            self.deaths[spec.run_id].append(why)
+            if len(self.deaths[spec.run_id]) <= self.retries:
+                self.queue.appendleft(_Task([spec], alone=True))
+                continue
+            tries = len(self.deaths[spec.run_id])
+            error = (
+                f"worker died: this run killed its worker process each of the {tries} times it ran alone "
+                f"({why}); the run is the culprit (a crash in its controller or plant, or out of memory)"
+            )
+            self._record(spec, _failed_summary(spec, error))
+
+
+# ------------------------------------------------------------------------------------------
+# Dask
+
+
+def execute_remote(
+    specs: Sequence[RunSpec] | RunSpec, limits: Sequence[float] | None = None, engine: str = "pool"
+) -> list[tuple[str, dict[str, Any] | None, bytes | None]]:
+    """Runs a batch on a cluster worker; returns (run id, summary, Parquet bytes) per run.
+
+    Each batch runs in a thread of its own, joined at its deadline (the sum of the runs' limits):
+    a run still going then is reported with a None summary, and the client retries it alone (a
+    batch of one that times out is recorded as timed out). The stuck thread stays in the worker.
+    """
+    if isinstance(specs, RunSpec):
+        specs = [specs]
+    _warm_up(specs[0])
+    limits = list(limits) if limits is not None else [None] * len(specs)
+    results: dict[str, tuple[dict[str, Any], bytes | None]] = {}
+
+    def on_result(spec: RunSpec, summary: dict, columns: dict | None) -> None:
+        data = outputs.encode_timeseries(columns, spec.run_id) if columns is not None else None
+        results[spec.run_id] = (summary, data)
+
+    def work() -> None:
+        name, fn = resolve_engine(engine)
+        if name == "pool":  # in a thread: the limit is checked at each progress report
+            for spec, limit in zip(specs, limits, strict=True):
+                deadline = time.monotonic() + limit if limit is not None else None
+                on_result(spec, *_simulate(spec, None, deadline, limit))
+        else:
+            fn(specs, on_result)
+
+    thread = threading.Thread(target=work, daemon=True, name="auv-run")
+    thread.start()
+    total = sum(x for x in limits if x is not None) if all(x is not None for x in limits) else None
+    # the backstop for a thread that never reports progress again (a sleeping controller)
+    thread.join(None if total is None else total + max(KILL_GRACE_S, total / len(specs)))
+    out: list[tuple[str, dict[str, Any] | None, bytes | None]] = []
+    for spec, limit in zip(specs, limits, strict=True):
+        if spec.run_id in results:
+            out.append((spec.run_id, *results[spec.run_id]))
+        elif len(specs) == 1:
+            summary = _failed_summary(spec, _timeout_text(limit) + "; its thread was abandoned")
+            out.append((spec.run_id, summary, None))
+        else:
+            out.append((spec.run_id, None, None))
+    return out
+
+
+_WARM: set[str] = set()
+
+
+def _warm_up(spec: RunSpec) -> None:
+    """Builds one run's objects once per worker process and plant kind, before any clock starts.
+
+    A fresh cluster worker's first run otherwise pays for reading the model, the controller
+    registry and first calls into the libraries, which on a loaded machine can exceed a short limit.
+    """
+    kind = spec.settings["plant"]["kind"]
+    if kind in _WARM:
+        return
+
+    with contextlib.suppress(Exception):  # a run that cannot be built fails in its own right later
+        build.make_run(spec.settings)
+    _WARM.add(kind)
+
+
+def check_scheduler(address: str, timeout: float = 3.0) -> None:
+    """Checks that a Dask scheduler answers at ``address`` (``tcp://host:port``).
+
+    Raises:
+        ValueError: a malformed address, nothing listening there, or no scheduler answering within
+            ``timeout`` seconds (one line, naming the address).
+    """
+    import socket
+    import urllib.parse
+
+    u = urllib.parse.urlsplit(address if "://" in address else f"tcp://{address}")
+    if u.scheme not in ("tcp", "tls"):  # inproc://, ucx://: left to Dask
+        return
+    try:
+        port = u.port
+    except ValueError:
+        port = None
+    if not u.hostname or port is None or u.path not in ("", "/"):
+        raise ValueError(f"--scheduler {address}: not a scheduler address; expected tcp://host:port")
+    try:
+        with socket.create_connection((u.hostname, port), timeout=timeout):
+            pass
+    except OSError as e:
+        why = e.strerror or type(e).__name__
+        raise ValueError(f"--scheduler {address}: cannot connect ({why})") from None
+    if u.scheme == "tls":
+        return
+    import asyncio
+
+    from distributed.comm.core import CommClosedError, connect
+
+    async def handshake() -> None:
+        comm = await connect(address if "://" in address else f"tcp://{address}", timeout=timeout)
+        try:
+            await comm.write({"op": "identity"})
+            reply = await asyncio.wait_for(comm.read(), timeout)
+        finally:
+            await comm.close()
+        if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+            raise OSError("it is not a Dask scheduler")
+
+    try:
+        asyncio.run(asyncio.wait_for(handshake(), timeout + 1))
+    except (OSError, CommClosedError, asyncio.TimeoutError, TimeoutError) as e:
+        why = str(e) or "no answer"
+        if isinstance(e, asyncio.TimeoutError | TimeoutError):
+            why = f"no answer within {timeout:g} s"
+        raise ValueError(f"--scheduler {address}: no Dask scheduler answered ({why})") from None
+
+
+def _run_dask(
+    batches: list[list[RunSpec]],
+    out: pathlib.Path,
+    scheduler: str,
+    engine: str,
+    limit_of: Callable[[RunSpec], float],
+    retries: int,
+    done: Callable[[RunSpec, dict], None],
+) -> None:
+    from dask.distributed import Client, as_completed
+
+    def write(spec: RunSpec, summary: dict[str, Any], data: bytes | None) -> None:
+        try:
+            summary = outputs.write_run(out, spec.run_id, summary, None, timeseries_bytes=data)
+        except OSError as exc:
+            summary = outputs.write_run(
+                out, spec.run_id, _failed_summary(spec, f"could not write the results: {exc}"), None
+            )
+        done(spec, summary)
+
+    deaths: dict[str, int] = collections.defaultdict(int)
+    with Client(scheduler, set_as_default=False, timeout="10s") as client:
+        futures: dict[Any, list[RunSpec]] = {}
+        seq = iter(range(1 << 62))
+
+        def submit(specs: list[RunSpec]) -> Any:
+            key = f"auv-{specs[0].run_id}-{len(specs)}-{next(seq)}"
+            fut = client.submit(
+                execute_remote, specs, [limit_of(s) for s in specs], engine, key=key, pure=False, retries=0
+            )
+            futures[fut] = specs
+            return fut
+
+        ac = as_completed([submit(b) for b in batches], loop=client.loop)
+        try:
+            for fut in ac:
+                specs = futures.pop(fut)
+                try:
+                    results = fut.result()
+                except Exception as exc:  # noqa: BLE001 (never the run's own: execute_remote catches those)
+                    if client.status not in ("running", "connecting") or "scheduler" in str(exc).lower():
+                        raise SchedulerLost(
+                            f"lost the Dask scheduler {scheduler} ({type(exc).__name__}: {exc})"
+                        ) from None
+                    if len(specs) > 1:
+                        for s in specs:
+                            ac.add(submit([s]))
+                        continue
+                    spec = specs[0]
+                    deaths[spec.run_id] += 1
+                    if deaths[spec.run_id] <= retries:
+                        ac.add(submit([spec]))
+                    else:
+                        n = deaths[spec.run_id]
+                        error = (
+                            f"worker died: this run lost its Dask worker each of the {n} times it ran "
+                            f"alone ({type(exc).__name__}); the run is the culprit"
+                        )
+                        write(spec, _failed_summary(spec, error), None)
+                    continue
+                by_id = {s.run_id: s for s in specs}
+                for rid, summary, data in results:
+                    if summary is None:
+                        ac.add(submit([by_id[rid]]))  # unfinished in a batch at its deadline: alone
+                    else:
+                        write(by_id[rid], summary, data)
+                fut.release()
+        except BaseException:
+            with contextlib.suppress(Exception):
+                client.cancel(list(futures))
+            raise
+
+
+# ------------------------------------------------------------------------------------------
+# the batch
+
+
+@dataclasses.dataclass
+class BatchReport:
+    """What a batch did.
+
+    Attributes:
+        summaries: every run's summary, in the order of the specs, as its summary.json holds it
+            (NaN as None, inf as "inf").
+        skipped: how many runs were already complete and not run again.
+        failed: how many runs (skipped ones included) have status ``failed``.
+        wall_time_s: wall-clock time of this batch [s].
+        damaged: run ids found complete but with damaged files (recomputed).
+        engine: the engine used (``batch`` or ``pool``; ``batch`` falls back to ``pool`` when
+            ``auv_env.runs.engine`` is missing).
+        notes: things worth telling the user (one line each).
+    """
+
+    summaries: list[dict[str, Any]]
+    skipped: int
+    failed: int
+    wall_time_s: float
+    damaged: list[str] = dataclasses.field(default_factory=list)
+    engine: str = "pool"
+    notes: list[str] = dataclasses.field(default_factory=list)
+
+
+class _Progress:
+    """A tqdm bar (runs done, failed, rate, time left), shown only after a few seconds."""
+
+    def __init__(self, total: int, initial: int, failed: int, enabled: bool, delay: float = 2.0):
+        self.failed = failed
+        self.bar = None
+        if enabled and total:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=total,
+                initial=initial,
+                unit="run",
+                delay=delay,
+                file=sys.stderr,
+                dynamic_ncols=True,
+                desc="runs",
+                smoothing=0.1,
+            )
+            self.bar.set_postfix(failed=failed, refresh=False)
+
+    def update(self, summary: dict[str, Any]) -> None:
+        if summary.get("status") != "ok":
+            self.failed += 1
+        if self.bar is not None:
+            self.bar.set_postfix(failed=self.failed, refresh=False)
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def completed_summary(out_dir: pathlib.Path, spec: RunSpec) -> dict[str, Any] | None:
+    """The summary of ``spec``'s run if it is complete in ``out_dir`` (files verified), else None."""
+    folder = outputs.run_dir(out_dir, spec.run_id)
+    s = outputs.read_summary(folder)
+    if s is None or s.get("run_id") != spec.run_id:
+        return None
+    if outputs.verify_run(folder, s) is not None:
+        return None
+    return s
+
+
+def _batches(todo: list[RunSpec], size: int, workers: int) -> list[list[RunSpec]]:
+    """``todo`` in batches of at most ``size``, small enough to keep every worker busy."""
+    size = max(1, min(size, math.ceil(len(todo) / max(1, workers))))
+    return [todo[i : i + size] for i in range(0, len(todo), size)]
+
+
+def run_many(
+    specs: Sequence[RunSpec],
+    out_dir: str | os.PathLike,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = True,
+    rerun_failed: bool = False,
+    force: bool = False,
+    on_done: Callable[[dict[str, Any]], None] | None = None,
+    progress_delay: float = 2.0,
+    run_progress: Callable[[float, float], None] | None = None,
+    engine: str = "batch",
+    batch_size: int | None = None,
+    run_timeout: float | None = None,
+    retries: int = DEFAULT_RETRIES,
+    run_observer: Any = None,
+) -> BatchReport:
+    """Runs every spec not already complete in ``out_dir``.
+
+    Args:
+        specs: the runs (ids unique).
+        out_dir: output folder; each run writes ``out_dir/<run id>/``.
+        workers: local worker processes (default: one per core). Ignored with ``scheduler``.
+        scheduler: address of a Dask scheduler (``tcp://host:port``), or None for local workers.
+        progress: show a progress bar (after a few seconds) on stderr.
+        rerun_failed: run again the runs recorded as failed.
+        force: run every spec, complete or not (a complete run's folder is replaced when the new
+            run completes).
+        on_done: called with each new summary as its run completes.
+        progress_delay: seconds before the progress bar appears (short batches show none).
+        run_progress: called with (simulated time done, duration) [s] during each run (local
+            workers only; meant for a single run).
+        engine: ``batch`` (runs stepped together by ``auv_env.runs.engine``, if available; else
+            ``pool``) or ``pool`` (one run at a time per worker).
+        batch_size: runs per batch (default: :data:`DEFAULT_BATCH_SIZE` for ``batch``, 1 for
+            ``pool``).
+        run_timeout: wall-clock limit of every run [s] (default: each run's ``limits.run_timeout``,
+            or one derived from its predicted cost).
+        retries: how many times a run whose worker died is retried alone before it is recorded as
+            the culprit.
+        run_observer: called with each block of new rows of every run (see
+            ``auv_env.loop.runner.run_closed_loop``), e.g. a live Rerun stream. The runs then execute in
+            this process, one after the other (the stream's connection lives here), with their
+            wall-clock limits but without a worker's isolation. Ignored with ``scheduler``.
+
+    Returns:
+        A :class:`BatchReport`.
+
+    Raises:
+        ValueError: ``workers`` < 1, ``batch_size`` < 1, ``run_timeout`` <= 0, ``retries`` < 0,
+            an unknown engine, or duplicate run ids.
+        outputs.FolderBusyError: another sweep is writing into ``out_dir``.
+        Interrupted: SIGTERM or SIGINT (complete runs are kept; workers are stopped).
+        SchedulerLost: the Dask scheduler went away (nothing recorded for the runs in flight).
+    """
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    if batch_size is not None and batch_size < 1:
+        raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+    if run_timeout is not None and not run_timeout > 0:
+        raise ValueError(f"run_timeout must be > 0 [s], got {run_timeout}")
+    if retries < 0:
+        raise ValueError(f"retries must be >= 0, got {retries}")
+    used_engine, _ = resolve_engine(engine)
+    notes: list[str] = []
+    if used_engine != engine:
+        notes.append(f"engine {engine!r} is not available (no auv_env.runs.engine); using {used_engine!r}")
+    size = batch_size or (DEFAULT_BATCH_SIZE if used_engine == "batch" else 1)
+    ids = [s.run_id for s in specs]
+    if len(set(ids)) != len(ids):
+        raise ValueError("duplicate run ids in a batch")
+    for i in ids:
+        outputs.check_run_name(i)
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    with outputs.sweep_lock(out), signals_raise():
+        outputs.remove_stale_temporaries(out)
+        results: dict[str, dict[str, Any]] = {}
+        todo: list[RunSpec] = []
+        damaged: list[str] = []
+        for spec in specs:
+            s = None if force else completed_summary(out, spec)
+            if s is not None and not (rerun_failed and s["status"] == "failed"):
+                results[spec.run_id] = s
+            else:
+                if not force and s is None and outputs.read_summary(outputs.run_dir(out, spec.run_id)):
+                    damaged.append(spec.run_id)
+                todo.append(spec)
+        if damaged:
+            notes.append(f"{len(damaged)} complete runs had damaged or missing files; recomputed")
+        skipped = len(results)
+        prior_failed = sum(1 for s in results.values() if s["status"] != "ok")
+        bar = _Progress(len(specs), skipped, prior_failed, progress, progress_delay)
+
+        def done(spec: RunSpec, summary: dict[str, Any]) -> None:
+            summary = to_json(summary)  # as summary.json holds it, whether new or read back
+            results[spec.run_id] = summary
+            bar.update(summary)
+            if on_done is not None:
+                on_done(summary)
+
+        def limit_of(spec: RunSpec) -> float:
+            return timeout_of(spec, run_timeout)
+
+        try:
+            if not todo:
+                pass
+            elif run_observer is not None and scheduler is None:
+
+                def on_result(spec: RunSpec, summary: dict[str, Any], columns: dict | None) -> None:
+                    done(spec, outputs.write_run(out, spec.run_id, summary, columns))
+
+                limits = [limit_of(s) for s in todo]
+                simulate_pool(
+                    todo, on_result, run_progress=run_progress, limits=limits, run_observer=run_observer
+                )
+            elif scheduler is not None:
+                # Dask batches: one per run unless the batch engine steps several together
+                n = len(todo) if used_engine == "pool" else max(1, math.ceil(len(todo) / size))
+                _run_dask(_batches(todo, size, n), out, scheduler, used_engine, limit_of, retries, done)
+            else:
+                n = min(workers or default_workers(), len(todo))
+                sup = _Supervisor(out, n, used_engine, limit_of, retries, done, run_progress, notes)
+                sup.run(_batches(todo, size, n))
+        finally:
+            bar.close()
+            # temporaries of writers that died meanwhile (killed workers)
+            outputs.remove_stale_temporaries(out)
+    summaries = [results[i] for i in ids if i in results]
+    failed = sum(1 for s in summaries if s["status"] != "ok")
+    return BatchReport(summaries, skipped, failed, time.perf_counter() - t0, damaged, used_engine, notes)

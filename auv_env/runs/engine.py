@@ -1,0 +1,516 @@
+"""The batch engine: many runs of a scenario family advanced together, one control period at a time.
+
+:func:`simulate_batch` takes run specs (:class:`~auv_env.scenario.sweep.RunSpec`), groups those it
+can advance together (same plant kind and timestep, control period, duration, hydro logging and
+controller structure) and runs each group as one batch:
+
+* the physics of all runs of a group in C (:class:`~auv_env.plants.batched.MujocoBatch`:
+  ``mujoco.rollout`` with per-step commands and disturbances), or in a loop for plants without a
+  batched form (:class:`~auv_env.plants.batched.LoopPlant`);
+* the controllers vectorized (:func:`controllers.batched.make_batch`; a third-party scalar
+  controller runs as one instance per run, called in a loop);
+* references, disturbances and measurement noise tabulated per run before the loop (they do not
+  depend on the state), with the arithmetic and the call sequence of the one-run runner
+  (:func:`auv_env.loop.runner.run_closed_loop`), so every number is the same bit for bit;
+* the sensors of runs with non-ideal ``[sensors]`` (pressure, IMU, DVL) stepped as arrays
+  (:class:`~auv_env.sim.sensors_batch.BatchSensors`, MuJoCo's own sensors read on the 6-DOF plant with
+  :meth:`~auv_env.plants.batched.MujocoBatch.read_sensors`), ideal and non-ideal runs in one
+  batch, with the readings of :class:`auv_env.sim.sensors.Sensing` bit for bit.
+
+For every spec, ``on_result(spec, summary, columns)`` receives what :func:`simulate_one` (the
+one-run path, the same as ``auv_env.runs.batch._simulate``) returns for it: the same summary keys and
+values (but the timing: a batched run's ``wall_time_s`` is its share, 1/N, of its batch's loop),
+the same columns, ``columns`` None when ``logging.timeseries`` is false. A run that fails in a
+batch (non-finite command or state, a diverged plant, a controller that raised) is stopped
+there and then replayed alone on the one-run path, which records its reason, time and columns up
+to the failure exactly as a single run would; the rest of the batch goes on. Specs the engine
+cannot batch (settings that do not build, a control period that does not fit the timestep) also
+take the one-run path, and so does a run with a sensor that overrides
+:meth:`~auv_env.sim.sensors.SensorKind.read` (:func:`auv_env.sim.sensors_batch.batchable`). Nothing a run
+does makes :func:`simulate_batch` raise.
+
+Memory: a batch holds its runs' time series while it runs (about 120 float64 columns per control
+sample per run with hydrodynamic logging: about 10 MB per 100 s run at 100 Hz); each run's columns
+are handed to ``on_result`` and dropped when its batch ends.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from auv_env.core.columns import hydro_columns
+from auv_env.core.seeding import seed_rngs
+from auv_env.loop import diagnostics
+from auv_env.loop.runner import BASE_COLUMNS, STATE_AND_APPLIED, RunResult
+from auv_env.loop.tabulate import tabulate_disturbance, tabulate_signal
+from auv_env.plants.base import steps_for, whole_steps
+from auv_env.plants.batched import LoopPlant, MujocoBatch
+from auv_env.runs import outputs
+from auv_env.scenario import build
+from auv_env.scenario.controllers import registry as controller_registry
+from auv_env.scenario.sweep import RunSpec
+from auv_env.sim import disturbances as dist_lib
+from auv_env.sim import environment, sensors_batch
+from auv_env.sim import references as ref_lib
+from auv_env.task import metrics as metrics_lib
+from auv_env.task import verdict
+from controllers import batched
+
+OnResult = Callable[[RunSpec, dict[str, Any], "dict[str, np.ndarray] | None"], None]
+
+
+# ------------------------------------------------------------------------------------------
+# one run, the one-run path
+
+
+def first_nonfinite(columns: dict[str, Any]) -> tuple[str, float | None] | None:
+    """(column, time [s]) of the first NaN or inf in the state and the applied command, if any."""
+    t = columns.get("t")
+    for name in STATE_AND_APPLIED:
+        col = columns.get(name)
+        if col is None or not len(col):
+            continue
+        bad = ~np.isfinite(col)
+        if bad.any():
+            i = int(np.argmax(bad))
+            return name, float(t[i]) if t is not None else None
+    return None
+
+
+def summarize(
+    spec: RunSpec,
+    result: RunResult | None,
+    exc: BaseException | None = None,
+    *,
+    error: str | None = None,
+    failed_at: float | None = None,
+) -> tuple[dict[str, Any], dict[str, np.ndarray] | None]:
+    """(summary, columns or None) of a run from its result, or from the exception that stopped it.
+
+    Without a result, ``error`` (default ``"<ExceptionType>: <message>"`` of ``exc``) and
+    ``failed_at`` [s] are the failure's. The one summary of a run on either engine
+    (:func:`auv_env.runs.batch._simulate` uses it too).
+    """
+    settings = spec.settings
+    want_columns = bool(settings.get("logging", {}).get("timeseries", True))
+    columns = None
+    if result is not None:
+        status, error, failed_at = result.status, result.error, result.failed_at
+        metrics, wall, rtf = result.metrics, result.wall_time_s, result.real_time_factor
+        columns = result.columns if want_columns else None
+        if status == "ok":
+            bad = first_nonfinite(result.columns)
+            if bad is not None:
+                status, error, failed_at = "failed", f"non-finite value in column {bad[0]!r}", bad[1]
+    else:
+        status = "failed"
+        error = error if error is not None else f"{type(exc).__name__}: {exc}"
+        metrics, wall, rtf = {}, None, None
+    summary = outputs.make_summary(
+        run_id=spec.run_id,
+        settings=settings,
+        swept=spec.swept,
+        source=spec.source,
+        status=status,
+        error=error,
+        failed_at=failed_at,
+        metrics=metrics,
+        wall_time_s=wall,
+        real_time_factor=rtf,
+        timeseries=columns is not None,
+        verdict=verdict.judge(status, result.columns if status == "ok" else None, settings),
+    )
+    return summary, columns
+
+
+def simulate_one(
+    spec: RunSpec, run_progress: Callable[[float, float], None] | None = None
+) -> tuple[dict[str, Any], dict[str, np.ndarray] | None]:
+    """Runs one spec on the one-run path: (summary, columns or None). Never raises for a failing run."""
+    try:
+        result = build.run(spec.settings, progress=run_progress)
+    except Exception as exc:  # a run that raises is recorded, not propagated
+        return summarize(spec, None, exc)
+    return summarize(spec, result)
+
+
+# ------------------------------------------------------------------------------------------
+# a batch
+
+
+@dataclasses.dataclass
+class _Run:
+    spec: RunSpec
+    objects: Any  # build.RunObjects
+    period: float
+    n: int
+    waves: bool = False
+
+
+def _model_key(settings: dict[str, Any]) -> str:
+    """What build.make_plant reads: runs with equal keys share one compiled plant."""
+    sea = [settings.get("environment", {}), settings["disturbance"].get("waves", {"kind": "none"})]
+    return json.dumps([settings["plant"], settings["actuators"], *sea], sort_keys=True, default=str)
+
+
+def _controller_key(c: Any) -> Any:
+    kids = getattr(c, "children", None)
+    if kids is not None:
+        return ("composite", tuple((r, _controller_key(k)) for r, k in kids.items()))
+    return (type(c).__module__, type(c).__qualname__, c.sample_time)
+
+
+def _prepare(spec: RunSpec, registry: Any = None) -> _Run | None:
+    """The run's objects and its loop sizes, or None where only the one-run path can tell what happens."""
+    try:
+        settings = spec.settings
+        waves = False
+        if settings["plant"]["kind"] == "mujoco6dof":  # with waves, the hydro parts end with theirs
+            field = dist_lib.make_waves(settings)
+            waves = field is not None and field.n > 0
+        refs = settings["reference"]
+        depth_ref = build.make_signal(refs["depth"])
+        if depth_ref is None:  # as build.make_run: hold the initial depth
+            depth_ref = ref_lib.Constant(float(settings["initial"]["position"][2]))
+        sensing = build.make_sensors(settings)
+        if not sensors_batch.batchable(sensing.sensors):  # a sensor of its own reading: one run
+            return None
+        objs = build.RunObjects(
+            plant=None,  # type: ignore[arg-type]  (made per batch: one model per distinct plant)
+            controller=build.make_controller(settings, registry),
+            depth_ref=depth_ref,
+            heading_ref=build.make_signal(refs["heading"]),
+            speed_ref=build.make_signal(refs["speed"]),
+            disturbance=build.make_disturbance(settings),
+            noise=sensing.noise,
+            initial=build.make_initial(settings),
+            duration=float(settings["duration"]),
+            seed=int(settings["seed"]),
+            log_hydro=bool(settings["logging"]["hydro"]),
+            sensors=sensing if sensing.sensors else None,
+        )
+        period = float(objs.controller.sample_time)
+        steps_for(period, float(settings["plant"]["timestep"]))
+        n = whole_steps(objs.duration, period)
+        if not n:
+            return None
+    except Exception:  # the one-run path records exactly what goes wrong
+        return None
+    return _Run(spec, objs, period, n, waves)
+
+
+def _group_key(run: _Run) -> Any:
+    s = run.spec.settings
+    return (
+        s["plant"]["kind"],
+        float(s["plant"]["timestep"]),
+        run.period,
+        run.n,
+        run.objects.log_hydro,
+        run.waves,
+        _controller_key(run.objects.controller),
+    )
+
+
+class _Batch:
+    """One group of runs advanced together."""
+
+    def __init__(self, runs: list[_Run], threads: int, models: dict[str, Any]):
+
+        self.runs = runs
+        self.size = len(runs)
+        first = runs[0]
+        self.period, self.n = first.period, first.n
+        self.dt = float(first.spec.settings["plant"]["timestep"])
+        self.steps = steps_for(self.period, self.dt)
+        self.kind = first.spec.settings["plant"]["kind"]
+        self.log_hydro = first.objects.log_hydro
+        self.waves = first.waves
+        if self.kind == "mujoco6dof":
+            plants = []
+            for r in runs:
+                key = _model_key(r.spec.settings)
+                if key not in models:
+                    models[key] = build.make_plant(r.spec.settings)
+                plants.append(models[key])
+            self.plant: Any = MujocoBatch(plants, threads=threads)
+        else:
+            self.plant = LoopPlant([build.make_plant(r.spec.settings) for r in runs])
+        self.controller = batched.make_batch([r.objects.controller for r in runs])
+        # the sensor layer of the runs with non-ideal sensors (None: every run measures the truth)
+        self.sensors: sensors_batch.BatchSensors | None = None
+        if any(r.objects.sensors is not None for r in runs):
+            has_mj, self.read_mujoco = sensors_batch.for_plants(self.plant)
+            self.sensors = sensors_batch.BatchSensors(
+                [r.objects.sensors.sensors if r.objects.sensors is not None else None for r in runs], has_mj
+            )
+
+    def run(
+        self, emit: Callable[[int, RunResult | None], None], progress: Callable[[float, float], None] | None
+    ) -> None:
+        """Runs the batch; ``emit(i, result)`` for each run as it ends (None: replay it alone)."""
+        nb, n, period, dt, steps = self.size, self.n, self.period, self.dt, self.steps
+        loop_plant = self.kind != "mujoco6dof"
+        # inputs that do not depend on the state, tabulated per run as the one-run runner computes them
+        refs = np.empty((nb, n, 7))  # z, z', z'', z''', psi, psi', u
+        cache: dict[Any, np.ndarray] = {}
+        noise = np.zeros((nb, n, 11))
+        dist_log = np.zeros((nb, n, 4))
+        dist_steps = np.zeros((nb, n, steps, 4)) if not loop_plant else None
+        dist_live: list[Any] = []
+        for i, r in enumerate(self.runs):
+            o = r.objects
+            hr = o.heading_ref if o.heading_ref is not None else ref_lib.Constant(float(o.initial.euler[2]))
+            sr = o.speed_ref if o.speed_ref is not None else ref_lib.Constant(float(o.initial.nu[0]))
+            for sig, cols in ((o.depth_ref, slice(0, 4)), (hr, slice(4, 6)), (sr, slice(6, 7))):
+                if sig not in cache:
+                    cache[sig] = tabulate_signal(sig, n, period)
+                refs[i, :, cols] = cache[sig][:, : cols.stop - cols.start]
+            noise_rng, dist_rng = seed_rngs(o.seed)
+            if o.noise is not None:
+                noise[i] = o.noise.std() * noise_rng.standard_normal((n, 11))
+            if loop_plant:
+                if o.disturbance is not None:
+                    o.disturbance.reset(dist_rng)
+                dist_live.append(o.disturbance)
+            else:
+                dist_log[i], dist_steps[i] = tabulate_disturbance(
+                    o.disturbance, dist_rng, n, period, dt, steps
+                )
+        has_noise = np.array([r.objects.noise is not None for r in self.runs])
+        any_noise = bool(has_noise.any())
+        dist_at = [d.at if d is not None else None for d in dist_live]  # LoopPlant samples these
+
+        wall0 = time.perf_counter()
+        plant, ctl = self.plant, self.controller
+        state = plant.reset([r.objects.initial for r in self.runs])
+        ctl.reset()
+        sensing = self.sensors
+        if sensing is not None:
+            sensing.reset(None, [r.objects.seed for r in self.runs])
+        base = np.empty((n, nb, len(BASE_COLUMNS)))
+        i_applied = BASE_COLUMNS.index("delta_s")
+        nwave = plant.state.wave_force.shape[1] if self.waves else 0  # the wave force ends the parts
+        nhydro = plant.state.hydro.shape[1] + nwave if self.log_hydro else 0
+        hydro = np.empty((n, nb, nhydro)) if self.log_hydro else None
+        env = np.empty((n, nb, plant.state.env.shape[1])) if not loop_plant else None
+        sig_names: list[str] | None = None
+        sig_log: np.ndarray | None = None
+        active = np.ones(nb, dtype=bool)
+        progress_every = max(1, n // 200)
+        done = 0
+        for k in range(n):
+            t = k * period
+            idx = np.flatnonzero(active)
+            if not len(idx):
+                break
+            st = state
+            meas_vals = np.concatenate(
+                [st.position_ned[:, 2:3], st.position_dot[:, 2:3], st.euler, st.nu], axis=1
+            )  # depth, depth_rate, phi, theta, psi, u, v, w, p, q, r
+            if sensing is not None:  # the sensors read the active runs (as the runner: then the noise)
+                meas_vals[idx] = sensing.measure(st.t[idx], meas_vals[idx], idx, self.read_mujoco)
+            if any_noise:
+                meas_vals = np.where(has_noise[:, None], meas_vals + noise[:, k], meas_vals)
+            mv = meas_vals.T
+            meas = batched.BatchMeasurement(st.t, *mv)
+            rk = refs[:, k]
+            ref = batched.BatchReference(rk[:, 0], rk[:, 1], rk[:, 2], rk[:, 3], rk[:, 4], rk[:, 5], rk[:, 6])
+            with np.errstate(all="ignore"):
+                cmd = ctl.step(meas, ref)
+            sigs = ctl.signals()
+            if sig_names is None:
+                sig_names = list(sigs)
+                sig_log = np.empty((n, nb, len(sig_names)))
+            sig_row = sig_log[k] if sig_names else None
+            if sig_row is not None:
+                for c, name in enumerate(sig_names):
+                    v = sigs.get(name)
+                    sig_row[:, c] = math.nan if v is None else v
+            row = base[k]
+            row[:, 0] = t
+            row[:, 1:4] = st.position_ned
+            row[:, 4:7] = st.euler
+            row[:, 7:13] = st.nu
+            row[:, 13:19] = st.nu_dot
+            row[:, 19] = st.position_dot[:, 2]
+            row[:, 23:26] = cmd
+            row[:, 26] = rk[:, 0]
+            row[:, 27] = rk[:, 4]
+            row[:, 28] = rk[:, 6]
+            if loop_plant:  # the one-run order: the logged sample, then the plant's per-step samples
+                for i in idx.tolist():
+                    if dist_live[i] is not None:
+                        x = dist_live[i].at(t)
+                        dist_log[i, k] = (x.d_out, *x.current_ned)
+            row[:, 29:33] = dist_log[:, k]
+            if hydro is not None:
+                if self.waves:
+                    hydro[k, :, : st.hydro.shape[1]] = st.hydro
+                    hydro[k, :, st.hydro.shape[1] :] = st.wave_force
+                else:
+                    hydro[k] = st.hydro
+            if env is not None:
+                env[k] = st.env
+            # a run whose command is not finite, or whose controller raised, stops here (as on the
+            # one-run path: a signal may be NaN, e.g. a quantity a controller does not have yet)
+            bad = ~np.isfinite(cmd).all(axis=1)
+            for i in ctl.failed():
+                bad[i] = True
+            for i in np.flatnonzero(bad & active):
+                active[i] = False
+                emit(int(i), None)
+            idx = np.flatnonzero(active)
+            if not len(idx):
+                break
+            if loop_plant:
+                plant.advance_each(period, cmd[idx], dist_at, t, idx)
+            else:
+                plant.advance(period, cmd[idx], dist_steps[idx, k], idx)
+            for i in np.flatnonzero(plant.diverged & active):
+                active[i] = False
+                emit(int(i), None)
+            idx = np.flatnonzero(active)
+            state = plant.state
+            base[k, idx, i_applied : i_applied + 3] = state.applied[idx]
+            done = k + 1
+            if progress is not None and done % progress_every == 0:
+                progress(done * period, n * period)
+        wall = time.perf_counter() - wall0
+        plant.close()
+        self.loop_s = wall
+        share = wall / nb
+        sim_time = done * period
+        hydro_names = []
+        if self.log_hydro:  # the part names as the plant gives them (with waves: "waves" last)
+            hydro_names = [c.name for c in hydro_columns(list(plant.plants[0].hydro_parts()))]
+        fin_limits = plant.fin_limits
+        env_names = ()
+        if env is not None:
+            env_names = environment.COLUMNS
+        for i in np.flatnonzero(active):
+            i = int(i)
+            columns = _run_columns(base, i, done, BASE_COLUMNS)
+            if sig_names:
+                own = ctl.run_signal_names(i)
+                own = sig_names if own is None else own
+                sig = _run_columns(sig_log, i, done, sig_names)
+                columns.update({f"ctrl.{name}": sig[name] for name in sig_names if name in own})
+            if hydro is not None:
+                columns.update(_run_columns(hydro, i, done, hydro_names))
+            if env is not None:
+                columns.update(_run_columns(env, i, done, env_names))
+            met = metrics_lib.compute_metrics(columns, fin_limit=float(fin_limits[i]))
+            emit(
+                i,
+                RunResult(
+                    columns=columns,
+                    metrics=met,
+                    status="ok",
+                    error=None,
+                    failed_at=None,
+                    wall_time_s=share,
+                    real_time_factor=sim_time / share if share > 0 else math.inf,
+                ),
+            )
+
+
+def _run_columns(table: np.ndarray, i: int, done: int, names: Sequence[str]) -> dict[str, np.ndarray]:
+    """Run ``i``'s columns of a (sample, run, column) log: rows of one contiguous copy, by name.
+
+    The run's rows first (contiguous runs of the log's memory), then their transpose in cache: each
+    column a contiguous row of the run's own block. A strided copy per column (or a transposing
+    copy straight from the log) reads one element per page and took about 4x as long.
+    """
+    block = np.ascontiguousarray(table[:done, i, :].copy().T)
+    return {name: block[c] for c, name in enumerate(names)}
+
+
+def simulate_batch(
+    specs: Sequence[RunSpec],
+    on_result: OnResult,
+    *,
+    run_progress: Callable[[float, float], None] | None = None,
+    threads: int = 1,
+    min_batch: int = 2,
+    stats: dict[str, float] | None = None,
+) -> None:
+    """Runs the specs together; calls ``on_result(spec, summary, columns)`` as each run ends.
+
+    Args:
+        specs: the runs (any scenarios; grouped into batches of runs that can advance together).
+        on_result: called once per spec, in order of completion, with what :func:`simulate_one`
+            gives for it (``columns`` None when ``logging.timeseries`` is false).
+        run_progress: called with (simulated time done, duration) [s] about 200 times per batch.
+        threads: rollout threads per batch of 6-DOF runs (1: this thread).
+        min_batch: a group of fewer runs takes the one-run path (which is faster for a single run).
+        stats: if given, wall times [s] are added to it: ``loop_s`` (the batches' loops), ``step_s``
+            (MuJoCo's rollouts: mj_step), ``forward_s`` (the end-of-period mj_forward calls); and
+            ``batched_runs``, the number of runs whose result came from a batch (not the one-run path).
+    """
+    groups: dict[Any, list[_Run]] = {}
+    models: dict[str, Any] = {}  # one compiled plant per distinct plant settings, shared by the batches
+
+    registry = controller_registry()  # one look at the installed entry points for the whole call
+    for spec in specs:
+        run = _prepare(spec, registry)
+        if run is None:
+            on_result(spec, *simulate_one(spec))
+            continue
+        groups.setdefault(_group_key(run), []).append(run)
+    for runs in groups.values():
+        if len(runs) < min_batch:
+            for r in runs:
+                on_result(r.spec, *simulate_one(r.spec, run_progress))
+            continue
+        try:
+            batch = _Batch(runs, threads, models)
+        except Exception:  # e.g. a plant that does not build: each run records its own failure
+            for r in runs:
+                on_result(r.spec, *simulate_one(r.spec))
+            continue
+        batched_runs = _run_group(batch, on_result, run_progress)
+        if stats is not None:
+            stats["batched_runs"] = stats.get("batched_runs", 0) + batched_runs
+            stats["loop_s"] = stats.get("loop_s", 0.0) + getattr(batch, "loop_s", 0.0)
+            for key in ("step_s", "forward_s"):
+                stats[key] = stats.get(key, 0.0) + getattr(batch.plant, key, 0.0)
+
+
+def _run_group(
+    batch: _Batch, on_result: OnResult, run_progress: Callable[[float, float], None] | None
+) -> int:
+    """Runs one batch, reporting every run; returns how many results came from the batch itself."""
+    reported: set[int] = set()
+    from_batch = [0]
+
+    def emit(i: int, result: RunResult | None) -> None:
+        spec = batch.runs[i].spec
+        reported.add(i)
+        if result is None:  # failed in the batch: the one-run path records it exactly
+            on_result(spec, *simulate_one(spec))
+            return
+        if batch.kind == "mujoco6dof":
+            diagnostics.attach(result, spec.settings)
+        result.metrics.update(environment.event_metrics(result.columns))  # as build.run does
+        from_batch[0] += 1
+        on_result(spec, *summarize(spec, result))
+
+    try:
+        batch.run(emit, run_progress)
+    except Exception:  # the engine itself failed: the runs not yet reported go the one-run way
+        for i, r in enumerate(batch.runs):
+            if i not in reported:
+                reported.add(i)
+                on_result(r.spec, *simulate_one(r.spec))
+    return from_batch[0]
+
+
+__all__ = ["simulate_batch", "simulate_one", "summarize", "tabulate_disturbance"]

@@ -1,0 +1,47 @@
+"""How a sweep ends early: SIGTERM or SIGINT (:class:`Interrupted`), a lost Dask scheduler.
+
+A module of its own, light, so that the command line can turn these into exit statuses without
+loading the run machinery (:mod:`auv_env.runs.batch` raises them).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+from typing import Any
+
+
+class Interrupted(Exception):  # noqa: N818 (an event, like KeyboardInterrupt)
+    """SIGTERM or SIGINT arrived; the sweep stopped, complete runs are kept.
+
+    Attributes:
+        signum: the signal number.
+    """
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+
+
+class SchedulerLost(RuntimeError):  # noqa: N818
+    """The Dask scheduler went away mid-sweep; nothing was recorded for the runs in flight."""
+
+
+@contextlib.contextmanager
+def signals_raise() -> Iterator[None]:
+    """SIGTERM and SIGINT raise :class:`Interrupted` in this (main) thread while the block runs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Interrupted(signum)
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)

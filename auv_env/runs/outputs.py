@@ -1,0 +1,542 @@
+"""Result files: per run ``timeseries.parquet`` and ``summary.json``, per sweep ``summary.parquet``.
+
+Layout of an output folder ``DIR``::
+
+    DIR/<run id>/timeseries.parquet   every column of the run (one row per control sample)
+    DIR/<run id>/summary.json         resolved scenario, status, metrics, versions, seed, timing
+    DIR/summary.parquet               (sweeps) one row per run: run_id, status, error, swept values, metrics
+
+Every file is written under a temporary name in the same folder and then renamed
+(``os.replace``), so a reader, or a sweep killed at any instant, never sees a half-written file.
+A run's files are written into a temporary folder ``.<run id>.<pid>.tmp`` beside its folder and
+swapped in when they are all written, so an existing run folder is replaced only by a complete
+new run. A run's ``summary.json`` (written last) marks it complete and records the size and
+SHA-256 of every other file of the run (``files``); :func:`verify_run` checks them, so a restart
+recomputes a run whose files were truncated or deleted since. Temporaries left by a killed
+process (``.<name>.<pid>.tmp``) are removed by :func:`remove_stale_temporaries` when a sweep
+starts again. :func:`sweep_lock` admits one sweep per output folder at a time.
+
+:func:`write_run` is the one output pipeline (stage, data, commit the summary last, swap in): the
+process that ran the run calls it with the columns, the Dask client with the bytes a worker made
+with :func:`encode_timeseries`; ``docs/outputs.md`` describes the protocol and every column.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import functools
+import hashlib
+import importlib.metadata
+import io
+import json
+import os
+import pathlib
+import platform
+import shutil
+import time
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from auv_env.core.files import (
+    atomic_write_bytes,
+    atomic_write_json,
+    atomic_write_parquet,
+)
+from auv_env.core.jsonvalues import from_json_float, to_json
+from auv_env.core.version import __version__
+
+TIMESERIES = "timeseries.parquet"
+SUMMARY = "summary.json"
+SWEEP_SUMMARY = "summary.parquet"
+#: the fixed leading columns of a sweep summary
+SWEEP_COLUMNS = (
+    "run_id",
+    "status",
+    "verdict",
+    "error",
+    "failed_at",
+    "seed",
+    "wall_time_s",
+    "real_time_factor",
+)
+
+
+def versions() -> dict[str, str]:
+    """Versions of the testbed and of the libraries that determine the numbers (a fresh dict)."""
+    return dict(_versions())
+
+
+@functools.cache
+def _versions() -> dict[str, str]:
+    """The versions, read once per process.
+
+    The installed package's metadata does not change while the process runs, and reading it
+    (``importlib.metadata.version``) took about 10 ms a run, paid by every run of a batch.
+    """
+    import mujoco
+
+    try:
+        testbed = importlib.metadata.version("auv-testbed")
+    except importlib.metadata.PackageNotFoundError:  # a source checkout, not installed
+        testbed = __version__
+    return {
+        "auv-testbed": testbed,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def _pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs on this machine (a zombie, killed but not reaped, does not)."""
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        stat = pathlib.Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return True  # no /proc: trust the signal check
+    return stat.rpartition(")")[2].split()[0] != "Z"
+
+
+def remove_stale_temporaries(out_dir: str | os.PathLike) -> list[pathlib.Path]:
+    """Removes the temporary files a killed writer left in ``out_dir`` and its run folders.
+
+    A temporary file whose writer (the pid in its name) is still running on this machine is kept.
+
+    Returns:
+        The files removed.
+    """
+    out = pathlib.Path(out_dir)
+    removed: list[pathlib.Path] = []
+    if not out.is_dir():
+        return removed
+    for pattern in (".*.tmp", "*/.*.tmp"):
+        for p in out.glob(pattern):
+            parts = p.name.rsplit(".", 2)
+            if len(parts) == 3 and parts[1].isdigit() and _pid_alive(int(parts[1])):
+                continue
+            if p.is_dir() and not p.is_symlink():
+                old = p.name.endswith(f"{_OLD}.{parts[1]}.tmp") if len(parts) == 3 else False
+                target = p.parent / p.name[1:].rsplit(".", 3 if old else 2)[0]
+                if old and not target.exists():  # killed between the two renames of a swap
+                    os.replace(p, target)
+                else:
+                    shutil.rmtree(p, ignore_errors=True)
+                removed.append(p)
+            elif p.is_file():
+                p.unlink(missing_ok=True)
+                removed.append(p)
+    return removed
+
+
+# ------------------------------------------------------------------------------------------
+# per run
+
+
+_OLD = ".old"
+
+
+def check_run_name(run_id: str) -> str:
+    """``run_id`` if it is a safe folder name (one path component, not hidden, printable).
+
+    Raises:
+        ValueError: a name that would leave the output folder or clash with temporaries.
+    """
+    if (
+        not isinstance(run_id, str)
+        or not run_id
+        or run_id in (".", "..")
+        or run_id.startswith(".")
+        or any(c in run_id for c in "/\\\0")
+        or not run_id.isprintable()
+        or len(run_id.encode()) > 200
+    ):
+        raise ValueError(f"run id {run_id!r} is not a safe folder name")
+    return run_id
+
+
+def run_dir(out_dir: str | os.PathLike, run_id: str) -> pathlib.Path:
+    """The folder of one run.
+
+    Raises:
+        ValueError: ``run_id`` is not a safe folder name (see :func:`check_run_name`).
+    """
+    return pathlib.Path(out_dir) / check_run_name(run_id)
+
+
+def file_record(path: pathlib.Path) -> dict[str, Any]:
+    """``{"size": bytes, "sha256": hex}`` of a file."""
+    h = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+            size += len(chunk)
+    return {"size": size, "sha256": h.hexdigest()}
+
+
+def verify_run(folder: str | os.PathLike, summary: Mapping[str, Any]) -> str | None:
+    """Checks a complete run's files against the sizes and checksums its summary records.
+
+    Returns:
+        None if every recorded file is there, whole and unchanged; else what is wrong (one line).
+    """
+    folder = pathlib.Path(folder)
+    files = summary.get("files")
+    if not isinstance(files, Mapping):  # a summary from before checksums: the files must exist
+        name = summary.get("timeseries")
+        if isinstance(name, str) and not (folder / name).is_file():
+            return f"{name} is missing"
+        return None
+    for name, rec in files.items():
+        p = folder / name
+        if not p.is_file():
+            return f"{name} is missing"
+        if not isinstance(rec, Mapping):
+            return f"{name}: no size and checksum recorded"
+        size = p.stat().st_size
+        if size != rec.get("size"):
+            return f"{name} has {size} bytes, {rec.get('size')} recorded"
+        if file_record(p)["sha256"] != rec.get("sha256"):
+            return f"{name} differs from its recorded checksum"
+    return None
+
+
+def timeseries_table(columns: Mapping[str, np.ndarray], metadata: Mapping[str, str] | None = None) -> Any:
+    """The columns of a run as a ``pyarrow.Table`` (float64 columns, in the run's order)."""
+    import pyarrow as pa
+
+    arrays = {k: pa.array(np.asarray(v, dtype=float)) for k, v in columns.items()}
+    table = pa.table(arrays)
+    if metadata:
+        table = table.replace_schema_metadata({k: str(v) for k, v in metadata.items()})
+    return table
+
+
+def _run_table(columns: Mapping[str, np.ndarray], run_id: str) -> Any:
+    """The table of a run's ``timeseries.parquet``: its columns, and its id in the schema metadata."""
+    return timeseries_table(columns, {"run_id": run_id})
+
+
+def encode_timeseries(columns: Mapping[str, np.ndarray], run_id: str) -> bytes:
+    """A run's ``timeseries.parquet`` as bytes, for a process that does not write the files.
+
+    A cluster worker sends these to the process that writes the run (:func:`write_run`'s
+    ``timeseries_bytes``): the file is then byte for byte the one :func:`write_run` writes from
+    the columns.
+    """
+    import pyarrow.parquet as pq
+
+    buf = io.BytesIO()
+    pq.write_table(_run_table(columns, run_id), buf)
+    return buf.getvalue()
+
+
+def write_run(
+    out_dir: str | os.PathLike,
+    run_id: str,
+    summary: Mapping[str, Any],
+    columns: Mapping[str, np.ndarray] | None,
+    timeseries_bytes: bytes | None = None,
+) -> dict[str, Any]:
+    """Writes one run's files: the one output pipeline of every executor (in process, workers, Dask).
+
+    The protocol, in order (a kill at any moment leaves the old run or the new one, never a mix):
+
+    1. stage: a fresh folder ``.<run id>.<pid>.tmp`` beside the run's folder;
+    2. data: ``timeseries.parquet`` (if ``columns`` or ``timeseries_bytes``), then the files
+       derived from it (``run.rrd`` when ``logging.rerun`` is set), each written atomically;
+    3. commit: ``summary.json`` last, with ``files`` (size and SHA-256 of every other file): a
+       summary with a status marks the run complete, and :func:`verify_run` checks the files
+       against it;
+    4. swap: the staging folder replaces the run's folder (:func:`_swap_in`); on any error the
+       staging folder is removed and an existing run folder stays as it was.
+
+    Args:
+        out_dir: the output folder.
+        run_id: the run's id (its folder name).
+        summary: the content of ``summary.json`` (see :func:`make_summary`).
+        columns: the time series, or None not to write them.
+        timeseries_bytes: the time series already encoded by :func:`encode_timeseries` (instead
+            of ``columns``).
+
+    Returns:
+        The summary as written, with ``files`` (name -> size and SHA-256) added.
+    """
+    final = run_dir(out_dir, run_id)
+    with _staged(final) as stage:
+        if timeseries_bytes is not None:
+            atomic_write_bytes(stage / TIMESERIES, timeseries_bytes)
+        elif columns is not None:
+            atomic_write_parquet(stage / TIMESERIES, _run_table(columns, run_id))
+        if (stage / TIMESERIES).exists() and summary.get("settings", {}).get("logging", {}).get("rerun"):
+            # rerun-sdk is heavy (about 0.8 s): loaded only for a run that asks for run.rrd
+            from auv_env.views import recording
+
+            if columns is None:
+                columns = read_timeseries(stage)
+            recording.write_run_recording(stage, run_id, summary["settings"], columns)
+        written = _commit(stage, summary)
+    return written
+
+
+@contextlib.contextmanager
+def _staged(final: pathlib.Path) -> Iterator[pathlib.Path]:
+    """A fresh staging folder for the run at ``final``: swapped in if the block succeeds, else removed."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    stage = final.with_name(f".{final.name}.{os.getpid()}.tmp")
+    if stage.exists():
+        shutil.rmtree(stage)
+    stage.mkdir()
+    try:
+        yield stage
+        _swap_in(stage, final)
+    finally:
+        if stage.exists():
+            shutil.rmtree(stage, ignore_errors=True)
+
+
+def _commit(stage: pathlib.Path, summary: Mapping[str, Any]) -> dict[str, Any]:
+    """Writes ``summary.json`` into ``stage``, last, with the manifest of every file written before it."""
+    files = {p.name: file_record(p) for p in sorted(stage.iterdir()) if p.is_file()}
+    written = {**summary, "files": files}
+    atomic_write_json(stage / SUMMARY, written)
+    return written
+
+
+def _swap_in(new: pathlib.Path, final: pathlib.Path) -> None:
+    """Puts the complete folder ``new`` at ``final``, replacing what was there."""
+    if final.is_dir() and not final.is_symlink():
+        old = final.with_name(f".{final.name}{_OLD}.{os.getpid()}.tmp")
+        os.replace(final, old)
+        os.replace(new, final)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        if final.exists() or final.is_symlink():
+            final.unlink()
+        os.replace(new, final)
+
+
+# ------------------------------------------------------------------------------------------
+# one sweep per output folder
+
+LOCK = ".lock"
+_HELD: dict[str, list[Any]] = {}
+
+
+class FolderBusyError(RuntimeError):
+    """Another process is writing into the output folder."""
+
+
+@contextlib.contextmanager
+def sweep_lock(out_dir: str | os.PathLike) -> Iterator[None]:
+    """Holds ``DIR/.lock`` (an advisory ``flock``, released by the kernel when the process dies).
+
+    Re-entrant within a process.
+
+    Raises:
+        FolderBusyError: another process holds it (the message names that process).
+    """
+    out = pathlib.Path(out_dir)
+    key = str(out.resolve())
+    if key in _HELD:
+        _HELD[key][1] += 1
+        try:
+            yield
+        finally:
+            _HELD[key][1] -= 1
+        return
+    path = out / LOCK
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        try:
+            holder = os.pread(fd, 4096, 0).decode(errors="replace").strip()
+        finally:
+            os.close(fd)
+        who = f" ({holder})" if holder else ""
+        raise FolderBusyError(
+            f"{out}: another sweep is writing into this folder{who}; wait for it to finish or use "
+            "another --out"
+        ) from None
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"pid {os.getpid()}, since {time.strftime('%Y-%m-%d %H:%M:%S')}".encode(), 0)
+        _HELD[key] = [fd, 0]
+        yield
+    finally:
+        _HELD.pop(key, None)
+        os.close(fd)  # releases the lock (children that inherited the descriptor hold it on)
+
+
+def make_summary(
+    *,
+    run_id: str,
+    settings: Mapping[str, Any],
+    swept: Mapping[str, Any],
+    source: str,
+    status: str,
+    error: str | None,
+    failed_at: float | None,
+    metrics: Mapping[str, float],
+    wall_time_s: float | None,
+    real_time_factor: float | None,
+    timeseries: bool,
+    verdict: str | None = None,
+) -> dict[str, Any]:
+    """The content of a run's ``summary.json``.
+
+    Keys: ``run_id``, ``scenario`` (name), ``source`` (file), ``status`` (``ok`` or ``failed``),
+    ``verdict`` (``controlled``, ``lost``, ``surfaced`` or ``diverged``: see :mod:`auv_env.task.verdict`;
+    None gives the one the status alone implies), ``error`` (the reason, or null), ``failed_at``
+    (simulation time [s] of the failure, or null), ``seed``, ``wall_time_s`` (the simulation loop
+    [s]), ``real_time_factor``, ``metrics``,
+    ``swept`` (key path -> value), ``versions``, ``timeseries`` (file name or null) and
+    ``settings`` (the resolved scenario).
+    """
+    return {
+        "run_id": run_id,
+        "scenario": settings.get("name"),
+        "source": source,
+        "status": status,
+        "verdict": verdict if verdict is not None else ("controlled" if status == "ok" else "diverged"),
+        "error": error,
+        "failed_at": failed_at,
+        "seed": int(settings.get("seed", 0)),
+        "wall_time_s": wall_time_s,
+        "real_time_factor": real_time_factor,
+        "metrics": dict(metrics),
+        "swept": dict(swept),
+        "versions": versions(),
+        "timeseries": TIMESERIES if timeseries else None,
+        "settings": dict(settings),
+    }
+
+
+def read_summary(path: str | os.PathLike) -> dict[str, Any] | None:
+    """Reads a run's summary (``path`` is the run folder or its summary.json).
+
+    Returns:
+        The summary, or None if it is missing, unreadable or has no status (an incomplete run).
+    """
+    p = pathlib.Path(path)
+    if p.is_dir():
+        p = p / SUMMARY
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or data.get("status") not in ("ok", "failed"):
+        return None
+    return data
+
+
+def read_timeseries(run_folder: str | os.PathLike) -> dict[str, np.ndarray]:
+    """A run's time series by column name."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(pathlib.Path(run_folder) / TIMESERIES)
+    return {name: table.column(name).to_numpy() for name in table.column_names}
+
+
+# ------------------------------------------------------------------------------------------
+# per sweep
+
+
+def sweep_rows(summaries: Iterable[Mapping[str, Any]], swept_keys: Sequence[str]) -> dict[str, list[Any]]:
+    """Columns of a sweep summary from run summaries (each metric a column)."""
+    summaries = list(summaries)
+    metric_names: list[str] = []
+    for s in summaries:
+        for k in s.get("metrics", {}):
+            if k not in metric_names:
+                metric_names.append(k)
+    cols: dict[str, list[Any]] = {k: [] for k in SWEEP_COLUMNS}
+    for k in swept_keys:
+        cols[k] = []
+    for k in metric_names:
+        cols.setdefault(k, [])
+    for s in summaries:
+        cols["run_id"].append(s["run_id"])
+        cols["status"].append(s["status"])
+        cols["verdict"].append(s.get("verdict") or ("controlled" if s["status"] == "ok" else "diverged"))
+        cols["error"].append(s.get("error"))
+        cols["failed_at"].append(from_json_float(s.get("failed_at")))
+        cols["seed"].append(int(s.get("seed", 0)))
+        cols["wall_time_s"].append(from_json_float(s.get("wall_time_s")))
+        cols["real_time_factor"].append(from_json_float(s.get("real_time_factor")))
+        swept = s.get("swept", {})
+        for k in swept_keys:
+            v = swept.get(k)
+            cols[k].append(
+                from_json_float(v) if isinstance(v, int | float | None) and not isinstance(v, bool) else v
+            )
+        metrics = s.get("metrics", {})
+        for k in metric_names:
+            cols[k].append(from_json_float(metrics.get(k)))
+    return cols
+
+
+def write_sweep_summary(
+    out_dir: str | os.PathLike, summaries: Iterable[Mapping[str, Any]], swept_keys: Sequence[str]
+) -> pathlib.Path:
+    """Writes ``DIR/summary.parquet``, one row per run.
+
+    Columns: run_id, status, verdict, error, failed_at, seed, wall_time_s, real_time_factor, the swept
+    values, every metric.
+    """
+    import pyarrow as pa
+
+    cols = sweep_rows(summaries, swept_keys)
+    arrays = {}
+    for k, values in cols.items():
+        if k in swept_keys and any(isinstance(v, list | str | bool) for v in values):
+            arrays[k] = pa.array([json.dumps(to_json(v)) if isinstance(v, list) else v for v in values])
+        else:
+            arrays[k] = pa.array(values)
+    return atomic_write_parquet(pathlib.Path(out_dir) / SWEEP_SUMMARY, pa.table(arrays))
+
+
+def read_sweep_summary(out_dir: str | os.PathLike) -> dict[str, np.ndarray]:
+    """A sweep summary by column."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(pathlib.Path(out_dir) / SWEEP_SUMMARY)
+    return {name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names}
+
+
+def default_out_dir() -> pathlib.Path:
+    """``runs/`` under the current directory."""
+    return pathlib.Path.cwd() / "runs"
+
+
+__all__ = [
+    "SUMMARY",
+    "SWEEP_SUMMARY",
+    "TIMESERIES",
+    "check_run_name",
+    "default_out_dir",
+    "encode_timeseries",
+    "file_record",
+    "make_summary",
+    "read_summary",
+    "read_sweep_summary",
+    "read_timeseries",
+    "remove_stale_temporaries",
+    "run_dir",
+    "sweep_lock",
+    "verify_run",
+    "versions",
+    "write_run",
+    "write_sweep_summary",
+]
