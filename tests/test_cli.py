@@ -267,10 +267,13 @@ def test_list_controllers_and_scenarios():
     assert res.exit_code == 2
 
 
-def test_scenarios_readme_is_up_to_date():
+def test_scenarios_readme_and_its_site_copy_are_up_to_date():
     assert docs.readme_path().read_text(encoding="utf-8") == docs.render(), (
         "scenarios/README.md is out of date: run python -m auv_env.scenario.docs --write"
     )
+    site = docs.site_path().read_text(encoding="utf-8")
+    assert site == docs.render_site(), "docs/reference/scenarios.md is out of date: run the same"
+    assert "](" not in site.split("## Keys")[0] and "`scenarios/paper_case1.toml`" in site
 
 
 SHIPPED = sorted(paths.scenarios_dir().glob("*.toml"))

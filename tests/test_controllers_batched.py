@@ -110,16 +110,16 @@ def test_a_subclass_that_changes_step_does_not_inherit_the_vectorized_class():
     assert not isinstance(batched.make_batch([PidDepth(), PidDepth()]), batched.ScalarLoop)
 
 
-def test_the_readme_example_of_a_vectorized_controller_is_bit_identical():
+def test_the_guide_example_of_a_vectorized_controller_is_bit_identical():
     import pathlib
     import re
 
-    readme = (pathlib.Path(__file__).resolve().parents[1] / "README.md").read_text()
-    own = readme.split("### Write your own controller")[1].split("## The paper reproduced")[0]
-    vec = readme.split("### Vectorize a controller")[1].split("## Benchmarks")[0]
+    guide = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "guide" / "controller.md").read_text()
+    own = guide.split("## Write your own controller")[1].split("\n## ")[0]
+    vec = guide.split("## Vectorize a controller")[1].split("\n## ")[0]
     blocks = [re.findall(r"```python\n(.*?)```", t, re.S)[0] for t in (own, vec)]
     ns: dict = {}
-    exec(compile(blocks[0] + blocks[1], "README.md", "exec"), ns)
+    exec(compile(blocks[0] + blocks[1], "docs/guide/controller.md", "exec"), ns)
     pitch_pd = ns["PitchPd"]
     n, rng = 4, np.random.default_rng(3)
     scalar = [pitch_pd.from_params(kz=0.1 * (i + 1)) for i in range(n)]

@@ -289,15 +289,15 @@ def test_task_functions_work_on_batches():
     assert task.observation(rng.normal(size=(n, 11)), ref).shape == (n, 16)
 
 
-def test_the_readme_example_runs():
+def test_the_guide_example_runs():
     import pathlib
     import re
 
-    readme = (pathlib.Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = readme.split("## Learning-based control")[1].split("\n## ")[0]
+    guide = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "guide" / "learning.md").read_text()
+    section = guide.split("## A Gymnasium environment from a scenario")[1].split("\n## ")[0]
     (block,) = re.findall(r"```python\n(.*?)```", section, flags=re.S)
     ns: dict = {}
-    exec(compile(block.replace("print(", "(lambda *a: a)("), "README.md", "exec"), ns)
+    exec(compile(block.replace("print(", "(lambda *a: a)("), "docs/guide/learning.md", "exec"), ns)
     assert ns["frame"].shape == (240, 320, 3)
     assert set(ns["info"]["reward_parts"]) == set(task.REWARD_PARTS)
     ns["env"].close()

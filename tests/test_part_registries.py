@@ -263,15 +263,15 @@ def test_the_entry_point_groups_are_declared_in_pyproject():
     assert data["tool"]["auv_testbed"]["entry-point-groups"] == {"controller": ENTRY_POINT_GROUP, **GROUPS}
 
 
-def test_readme_registry_example_runs():
+def test_the_guide_registry_example_runs():
     import pathlib
     import re
 
-    readme = (pathlib.Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = readme.split("## Sensors and registries of parts")[1].split("\n## ")[0]
+    guide = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "guide" / "vehicle.md").read_text()
+    section = guide.split("## Sensors and registries of parts")[1].split("\n## ")[0]
     (block,) = re.findall(r"```python\n(.*?)```", section, flags=re.S)
     ns: dict = {}
-    exec(compile(block.replace("print(", "(lambda *a: a)("), "README.md", "exec"), ns)
+    exec(compile(block.replace("print(", "(lambda *a: a)("), "docs/guide/vehicle.md", "exec"), ns)
     chirp = ns["Chirp"](offset=5.0, amplitude=2.0, rate=0.01)
     assert chirp.at(5.0).value == pytest.approx(5.0 + 2.0 * np.sin(np.pi * 0.25))
     toml_block = re.findall(r"```toml\n(.*?)```", section, flags=re.S)[0]

@@ -1,11 +1,22 @@
-"""The README: its controller example is the tested one, and it links what exists."""
+"""The README and the guides: their examples run, their links exist, the CLI reference is generated."""
 
 from __future__ import annotations
 
 import pathlib
 import re
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+GUIDE = ROOT / "docs" / "guide"
+CLI_PAGE = ROOT / "docs" / "reference" / "cli.md"
+
+
+def section(path: pathlib.Path, heading: str) -> str:
+    """The text of ``path`` from ``heading`` to the next heading of the same or a higher level."""
+    level = heading.split()[0]
+    text = path.read_text(encoding="utf-8").split(heading + "\n", 1)[1]
+    return re.split(rf"\n#{{1,{len(level)}}} ", "\n" + text, maxsplit=1)[0]
 
 
 def _python_blocks(text: str) -> list[str]:
@@ -13,13 +24,11 @@ def _python_blocks(text: str) -> list[str]:
 
 
 def test_write_your_own_controller_example_runs():
-    readme = (ROOT / "README.md").read_text()
-    section = readme.split("### Write your own controller")[1].split("## The paper reproduced")[0]
-    blocks = _python_blocks(section)
+    blocks = _python_blocks(section(GUIDE / "controller.md", "## Write your own controller"))
     assert len(blocks) == 2
     assert 25 <= len(blocks[0].strip().splitlines()) <= 45  # "about 30 lines"
     ns: dict = {}
-    exec(compile(blocks[0] + blocks[1], "README.md", "exec"), ns)
+    exec(compile(blocks[0] + blocks[1], "docs/guide/controller.md", "exec"), ns)
     result = ns["result"]
     assert result.status == "ok"
     assert abs(result.columns["z"][-1] - 7.0) < 0.05  # the 2 m step is reached
@@ -27,9 +36,8 @@ def test_write_your_own_controller_example_runs():
 
 
 def test_plant_example_runs():
-    readme = (ROOT / "README.md").read_text()
-    block = _python_blocks(readme.split("## Plants")[1].split("## Command line")[0])[0]
-    exec(compile(block.replace("print(", "(lambda *a: a)("), "README.md", "exec"), {})
+    block = _python_blocks(section(GUIDE / "vehicle.md", "## Plants"))[0]
+    exec(compile(block.replace("print(", "(lambda *a: a)("), "docs/guide/vehicle.md", "exec"), {})
 
 
 def test_links_exist():
@@ -48,37 +56,36 @@ def test_quick_start_commands_match_ci():
     assert "python3 -m pip install . && auv run scenarios/paper_case1.toml" in readme
 
 
-def _readme_options(readme: str) -> dict[str, set[str]]:
-    """Verb -> the options its table in "Every option of every verb" lists."""
-    section = readme.split("### Every option of every verb")[1].split("\n## ")[0]
+def _page_options(page: str) -> dict[str, set[str]]:
+    """Verb -> the options its table in the command-line reference lists."""
     out = {}
-    for part in section.split("#### `auv ")[1:]:
+    for part in page.split("\n## `auv ")[1:]:
         verb = part.split()[0]
         out[verb] = set(re.findall(r"`(-{1,2}[a-z][a-z-]*)`", part.split("\n", 1)[1]))
     return out
 
 
-def test_readme_lists_every_option_of_every_verb():
+def test_the_cli_reference_lists_every_option_of_every_verb():
     import click
 
     from auv_env import cli
 
-    readme = (ROOT / "README.md").read_text()
-    documented = _readme_options(readme)
+    page = CLI_PAGE.read_text(encoding="utf-8")
+    documented = _page_options(page)
     ctx = click.Context(cli.main)
     assert set(documented) == set(cli.COMMANDS)
     for verb in cli.COMMANDS:
         cmd = cli.main.get_command(ctx, verb)
         options = {o for p in cmd.params if isinstance(p, click.Option) for o in p.opts + p.secondary_opts}
         assert documented[verb] == options, verb
-        assert f"#### `auv {verb} " in readme
+        assert f"\n## `auv {verb}" in page
 
 
 def test_external_package_pyproject_is_complete():
     import tomllib
 
-    section = (ROOT / "README.md").read_text().split("### Write your own controller")[1].split("\n## ")[0]
-    (block,) = re.findall(r"```toml\n(.*?)```", section, flags=re.S)
+    text = section(GUIDE / "controller.md", "## Write your own controller")
+    (block,) = re.findall(r"```toml\n(.*?)```", text, flags=re.S)
     data = tomllib.loads(block)
     assert data["build-system"]["build-backend"] and data["build-system"]["requires"]
     assert (
@@ -89,11 +96,61 @@ def test_external_package_pyproject_is_complete():
     assert data["project"]["entry-points"]["auv_testbed.controllers"] == {
         "my_pitch_pd": "my_package.pitch_pd:PitchPd"
     }
-    assert "src/my_package/pitch_pd.py" in section
+    assert "src/my_package/pitch_pd.py" in text
 
 
-def test_readme_option_tables_are_generated_from_the_cli():
+def test_the_cli_reference_is_generated_from_the_cli():
     from auv_env.cli import docs as cli_docs
 
-    readme = (ROOT / "README.md").read_text()
-    assert cli_docs.rewrite(readme) == readme, "run python -m auv_env.cli.docs --write"
+    assert cli_docs.page_path() == CLI_PAGE
+    assert CLI_PAGE.read_text(encoding="utf-8") == cli_docs.render(), "run python -m auv_env.cli.docs --write"
+
+
+def _readme_block(heading: str, lang: str = "python") -> str:
+    (block,) = re.findall(rf"```{lang}\n(.*?)```", section(ROOT / "README.md", heading), flags=re.S)
+    return block
+
+
+def test_readme_controller_example_reaches_the_step():
+    ns: dict = {}
+    exec(compile(_readme_block("### Plug in a controller"), "README.md", "exec"), ns)
+    result = ns["result"]
+    assert result.status == "ok"
+    assert abs(result.columns["z"][-1] - 7.0) < 0.05  # the 2 m step is reached
+    assert abs(result.columns["ctrl.e_z"][-1]) < 0.05
+
+
+def test_readme_gymnasium_example_steps_the_scenario():
+    ns: dict = {}
+    exec(compile(_readme_block("### Make a Gymnasium environment"), "README.md", "exec"), ns)
+    assert ns["obs"].shape == (16,)
+    # the return is minus the integral of the squared depth error (default weights: depth 1)
+    assert ns["reward"] == ns["info"]["reward_parts"]["depth"] <= 0.0
+
+
+def test_readme_sweep_and_pandas_example_reads_the_sweep(tmp_path, monkeypatch):
+    import subprocess
+    import sys
+
+    (command,) = [
+        ln.split("#")[0].strip()
+        for ln in _readme_block("### Run a sweep and load its results with pandas", "sh").splitlines()
+        if ln.strip()
+    ]
+    assert command == "auv sweep scenarios/gain_sweep_atsmc.toml"
+    out = tmp_path / "runs" / "gain_sweep_atsmc"
+    args = [*command.split()[1:], "--out", str(out), "--workers", "1", "--set", "duration=12"]
+    res = subprocess.run(
+        [sys.executable, "-m", "auv_env.cli", *args], cwd=ROOT, capture_output=True, text=True
+    )
+    assert res.returncode == 0, res.stderr
+    monkeypatch.chdir(tmp_path)  # the example reads runs/gain_sweep_atsmc/ from where it runs
+    ns: dict = {}
+    block = _readme_block("### Run a sweep and load its results with pandas").replace(
+        "print(", "(lambda *a: a)("
+    )
+    exec(compile(block, "README.md", "exec"), ns)
+    summary, best = ns["summary"], ns["best"]
+    assert len(summary) == 18  # noqa: PLR2004  (the 3 x 3 x 2 grid)
+    assert best["rms_depth_error"] == summary.loc[summary["verdict"] == "controlled", "rms_depth_error"].min()
+    assert ns["one"]["t"].iloc[-1] == pytest.approx(12.0, abs=0.011)  # one sample period short of it

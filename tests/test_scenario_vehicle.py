@@ -162,10 +162,10 @@ def test_a_bad_vehicle_is_one_clear_error(tmp_path):
     assert str(e.value) == "x.toml: plant.vehicle = 3: expected a string, got an integer"
 
 
-def test_the_readme_scenario_flies_the_test_vehicle():
+def test_the_guide_scenario_flies_the_test_vehicle():
     root = pathlib.Path(__file__).parent.parent
-    readme = (root / "README.md").read_text()
-    section = readme.split("## Vehicles: the descriptor")[1].split("## Command line")[0]
+    guide = (root / "docs" / "guide" / "vehicle.md").read_text()
+    section = guide.split("## Vehicles: the descriptor")[1].split("\n## ")[0]
     (block,) = re.findall(r"```toml\n(.*?)```", section, flags=re.S)
     # as if the file were scenarios/test_vehicle_dive.toml
     s = loads_scenario(block, str(root / "scenarios" / "test_vehicle_dive.toml")).settings

@@ -292,12 +292,12 @@ def _ref():
     return Reference(depth=5.0)
 
 
-def test_the_readme_example_flies_the_test_vehicle():
-    readme = (pathlib.Path(__file__).parent.parent / "README.md").read_text()
-    section = readme.split("## Vehicles: the descriptor")[1].split("## Command line")[0]
+def test_the_guide_example_flies_the_test_vehicle():
+    guide = (pathlib.Path(__file__).parent.parent / "docs" / "guide" / "vehicle.md").read_text()
+    section = guide.split("## Vehicles: the descriptor")[1].split("\n## ")[0]
     block = section.split("```python\n")[1].split("```")[0]
     ns: dict = {}
-    exec(compile(block.replace("print(", "(lambda *a: a)("), "README.md", "exec"), ns)
+    exec(compile(block.replace("print(", "(lambda *a: a)("), "docs/guide/vehicle.md", "exec"), ns)
     assert ns["plant"].applied_command == Command(0.35, 0.0, 5.0)
     assert ns["controller"].step(_meas(), _ref()).thrust == 5.0  # noqa: PLR2004
 

@@ -5,7 +5,7 @@
 * :mod:`~auv_env.cli.run`, :mod:`~auv_env.cli.sweep`, :mod:`~auv_env.cli.listing`,
   :mod:`~auv_env.cli.report`, :mod:`~auv_env.cli.render`, :mod:`~auv_env.cli.assumptions`,
   :mod:`~auv_env.cli.bound`, :mod:`~auv_env.cli.leaderboard`: the verbs.
-* :mod:`~auv_env.cli.docs`: the README's option tables, generated from the verbs' help.
+* :mod:`~auv_env.cli.docs`: the command-line reference page, generated from the verbs' help.
 """
 
 from auv_env.cli.app import COMMANDS, main

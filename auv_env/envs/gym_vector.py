@@ -485,8 +485,9 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         num_envs: N.
         scenario: a scenario file (path), a loaded :class:`~auv_env.scenario.load.Scenario`, or
             resolved settings (as :class:`~auv_env.envs.gym_env.DepthTrackingEnv`).
-        overrides, channels, control_period, reward_weights, loss_limits, render_mode, render_size,
-            camera: as :class:`~auv_env.envs.gym_env.DepthTrackingEnv` (the same checks and messages).
+        overrides: as :class:`~auv_env.envs.gym_env.DepthTrackingEnv` (the same checks and messages),
+            and so are ``channels``, ``control_period``, ``reward_weights``, ``loss_limits``,
+            ``render_mode``, ``render_size`` and ``camera``.
         autoreset_mode: an :class:`gymnasium.vector.AutoresetMode` or its value (default NEXT_STEP).
         engine: ``"auto"`` (the batch engine unless a sensor reads the truth its own way or
             N = 1, where the single env is faster), ``"batch"`` (raises for a scenario with such a

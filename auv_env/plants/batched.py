@@ -110,7 +110,7 @@ class BatchState:
         position_dot: NED velocity [m/s], (N, 3).
         applied: the applied (delta_s [rad], delta_r [rad], thrust [N]), (N, 3).
         hydro: the hydrodynamic parts [X Y Z K M N] per part, concatenated, (N, 6 * parts).
-        wave_force: the wave acceleration's force [X..N] [N, N m] (zero in calm water), (N, 6).
+        wave_force: the wave acceleration's force (X..N) [N, N m] (zero in calm water), (N, 6).
         env: the ``env.*`` signals in :data:`auv_env.sim.environment.COLUMNS` order, (N, 9).
         env_raw: the plugin's environment block (:data:`auv_env.sim.environment.ENV_FIELDS`), (N, 12).
     """

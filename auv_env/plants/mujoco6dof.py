@@ -423,7 +423,7 @@ class Mujoco6DOF(Plant):
         return self._env
 
     def hydro_parts(self) -> dict[str, np.ndarray]:
-        """The plugin's hydrodynamic parts [X, Y, Z, K, M, N] [N, N m] at the current state, by name.
+        """The plugin's hydrodynamic parts (X, Y, Z, K, M, N) [N, N m] at the current state, by name.
 
         With waves, a last part ``waves``: the Froude-Krylov and added-mass force of the wave
         acceleration (the wave velocity enters the other parts as a relative velocity).
@@ -434,7 +434,7 @@ class Mujoco6DOF(Plant):
         return parts
 
     def wave_force(self) -> np.ndarray:
-        """The wave acceleration's Froude-Krylov and added-mass force [X..N] [N, N m] (body frame)."""
+        """The wave acceleration's Froude-Krylov and added-mass force (X..N) [N, N m] (body frame)."""
         return self._wave_force.copy()
 
     def environment_raw(self) -> dict[str, float]:

@@ -1,4 +1,4 @@
-"""Generates ``scenarios/README.md`` from the schema, the built-in parts and the shipped files.
+"""Generates ``scenarios/README.md`` (and the docs site's copy) from the schema, parts and files.
 
 The kinds of plant, reference, disturbance, sensor and noise are documented from their registries'
 built-ins (their typed settings), the controllers from their settings dataclasses.
@@ -199,28 +199,47 @@ def render() -> str:
     return text.rstrip() + "\n"
 
 
+def render_site() -> str:
+    """The docs site's copy (``docs/reference/scenarios.md``): the README with plain file names.
+
+    The README links each shipped file beside it; the site, which holds no scenario files, names
+    them as ``scenarios/<file>`` instead.
+    """
+    text = render()
+    for f in sorted(paths.scenarios_dir().glob("*.toml")):
+        text = text.replace(f"[`{f.name}`]({f.name})", f"`scenarios/{f.name}`")
+    return text
+
+
 def readme_path() -> pathlib.Path:
     """``scenarios/README.md``."""
     return paths.scenarios_dir() / "README.md"
+
+
+def site_path() -> pathlib.Path:
+    """``docs/reference/scenarios.md``, the docs site's copy of the README."""
+    return pathlib.Path(__file__).resolve().parents[2] / "docs" / "reference" / "scenarios.md"
 
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m auv_env.scenario.docs [--write | --check]``."""
     ap = argparse.ArgumentParser(description=__doc__)
     g = ap.add_mutually_exclusive_group()
-    g.add_argument("--write", action="store_true", help="write scenarios/README.md")
-    g.add_argument("--check", action="store_true", help="exit 1 if scenarios/README.md is out of date")
+    g.add_argument("--write", action="store_true", help="write scenarios/README.md and its site copy")
+    g.add_argument("--check", action="store_true", help="exit 1 if either is out of date")
     args = ap.parse_args(argv)
     text = render()
+    outputs = ((readme_path(), text), (site_path(), render_site()))
     if args.write:
-        readme_path().write_text(text, encoding="utf-8")
-        print(f"wrote {readme_path()}")
+        for path, content in outputs:
+            path.write_text(content, encoding="utf-8")
+            print(f"wrote {path}")
         return 0
     if args.check:
-        current = readme_path().read_text(encoding="utf-8") if readme_path().exists() else ""
-        if current != text:
-            print(f"{readme_path()} is out of date; run python -m auv_env.scenario.docs --write")
-            return 1
+        for path, content in outputs:
+            if (path.read_text(encoding="utf-8") if path.exists() else "") != content:
+                print(f"{path} is out of date; run python -m auv_env.scenario.docs --write")
+                return 1
         return 0
     sys.stdout.write(text)
     return 0

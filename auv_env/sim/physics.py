@@ -192,7 +192,7 @@ class VehiclePhysics:
         mujoco.mju_quat2Mat(R, q_mj)
         d.qvel[0:6] = frames.free_qvel(R.reshape(3, 3), nu)
 
-    def reset(self, initial=None, command: Sequence[float] | None = None) -> None:
+    def reset(self, initial: InitialState | None = None, command: Sequence[float] | None = None) -> None:
         """Resets the data to ``initial`` at t = 0, holding ``command``, without disturbance.
 
         Args:
@@ -254,7 +254,7 @@ class VehiclePhysics:
         return self.sensor["applied"]
 
     def parts(self) -> dict[str, np.ndarray]:
-        """The force parts [X..N] [N, N m] (body frame, about the origin) by name (copies)."""
+        """The force parts (X..N) [N, N m] (body frame, about the origin) by name (copies)."""
         flat = self.sensor["parts"].reshape(-1, len(AXES))
         return {name: flat[i].copy() for i, name in enumerate(HYDRO_PARTS)}
 
