@@ -564,7 +564,7 @@ def render(results: Mapping[str, Any]) -> str:
                 src += f", its first {counts[-1] if counts else n_runs} draws (means)"
         if not rows and not b:
             lines += [
-                "Not in this generation of the page (the runs did not fit its time): "
+                "Not on this page yet: "
                 f"`python3 -m auv_env.analysis.leaderboard --only {bench.key}` fills it.",
                 "",
             ]
@@ -591,7 +591,7 @@ def render(results: Mapping[str, Any]) -> str:
             )
         if bench.bound and not b:
             lines += [
-                f"Scenario: {src}. Bound: not computed in this generation of the page "
+                f"Scenario: {src}. Bound: not computed for this page "
                 f"(`python3 -m auv_env.analysis.leaderboard --only {bench.key} --bounds-only` computes it).",
                 "",
             ]
