@@ -128,7 +128,9 @@ def test_readme_gymnasium_example_steps_the_scenario():
     assert ns["reward"] == ns["info"]["reward_parts"]["depth"] <= 0.0
 
 
-def test_readme_sweep_and_pandas_example_reads_the_sweep(tmp_path, monkeypatch):
+@pytest.fixture(scope="module")
+def sweep_dir(tmp_path_factory) -> pathlib.Path:
+    """The README's sweep command, run (12 s runs, one worker) into a temporary runs/ folder."""
     import subprocess
     import sys
 
@@ -138,19 +140,56 @@ def test_readme_sweep_and_pandas_example_reads_the_sweep(tmp_path, monkeypatch):
         if ln.strip()
     ]
     assert command == "auv sweep scenarios/gain_sweep_atsmc.toml"
-    out = tmp_path / "runs" / "gain_sweep_atsmc"
+    out = tmp_path_factory.mktemp("sweep") / "runs" / "gain_sweep_atsmc"
     args = [*command.split()[1:], "--out", str(out), "--workers", "1", "--set", "duration=12"]
     res = subprocess.run(
         [sys.executable, "-m", "auv_env.cli", *args], cwd=ROOT, capture_output=True, text=True
     )
     assert res.returncode == 0, res.stderr
-    monkeypatch.chdir(tmp_path)  # the example reads runs/gain_sweep_atsmc/ from where it runs
+    return out
+
+
+def test_readme_sweep_and_pandas_example_reads_the_sweep(sweep_dir):
     ns: dict = {}
     block = _readme_block("### Run a sweep and load its results with pandas").replace(
         "print(", "(lambda *a: a)("
     )
-    exec(compile(block, "README.md", "exec"), ns)
+    exec(compile(block.replace("runs/gain_sweep_atsmc", str(sweep_dir)), "README.md", "exec"), ns)
     summary, best = ns["summary"], ns["best"]
     assert len(summary) == 18  # noqa: PLR2004  (the 3 x 3 x 2 grid)
     assert best["rms_depth_error"] == summary.loc[summary["verdict"] == "controlled", "rms_depth_error"].min()
     assert ns["one"]["t"].iloc[-1] == pytest.approx(12.0, abs=0.011)  # one sample period short of it
+
+
+GUIDES = sorted(GUIDE.glob("*.md"))
+
+
+@pytest.mark.parametrize("page", GUIDES, ids=lambda p: p.name)
+def test_every_python_block_of_every_guide_runs(page, sweep_dir, capsys):
+    """The blocks of a page run in order in one namespace (a later block may use an earlier one's names)."""
+    blocks = _python_blocks(page.read_text(encoding="utf-8"))
+    ns: dict = {}
+    for block in blocks:
+        exec(
+            compile(
+                block.replace("runs/gain_sweep_atsmc", str(sweep_dir)), str(page.relative_to(ROOT)), "exec"
+            ),
+            ns,
+        )
+    if page.name == "sweeps.md":  # the sweep read back: one row per run of the 3 x 3 x 2 grid
+        assert len(ns["summary"]) == 18 and len(ns["specs"]) == 16  # noqa: PLR2004
+
+
+def test_the_sweeps_guide_table_expands_to_the_runs_it_states():
+    from auv_env.scenario import expand
+    from auv_env.scenario.load import loads_scenario
+
+    text = section(GUIDE / "sweeps.md", "## Grids and Monte Carlo draws")
+    (block,) = re.findall(r"```toml\n(.*?)```", text, flags=re.S)
+    assert "to `scenarios/paper_case1.toml`, this table gives 3 x 2 grid points x 4 draws = 24 runs" in text
+    base = (ROOT / "scenarios" / "paper_case1.toml").read_text(encoding="utf-8")
+    specs = expand(loads_scenario(base + "\n" + block, str(ROOT / "scenarios" / "x.toml")))
+    assert len(specs) == 24  # noqa: PLR2004
+    k2 = [s.settings["controller"]["depth"]["k2"] for s in specs]
+    # the same 4 draws at every one of the 6 grid points
+    assert len(set(k2)) == 4 and all(k2.count(v) == 6 for v in k2) and all(0.9 <= v <= 3.6 for v in k2)  # noqa: PLR2004
