@@ -10,7 +10,7 @@ Run from the repository root (it uses the ``faulty`` test controller of ``tests/
 
     python benchmarks/fault_campaign.py [--keep DIR]
 
-It prints one line per case and the counts for the README.
+It prints one line per case and the counts of the benchmarks page (docs/benchmarks.md).
 """
 
 from __future__ import annotations
