@@ -1,11 +1,11 @@
-"""The headline numbers of the study (``docs/assumptions.md``, README), computed and checked.
+"""The headline numbers of the study (``docs/assumptions.md``, ``docs/results/index.md``), checked.
 
 Each number is recomputed here the way ``python -m studies.study`` computes it, and held to a
 tolerance argued from the physics or the numerics, not from the last measurement:
 
 * run outcomes (the paper's controller diverges on case 1 at t = 20.6 s; 25.2 m RMS on case 3;
   ``atsmc_ndo_sat`` 0.735 m RMS; the 22 N m pitch residual): the runs are deterministic and RK4 at
-  5 ms follows the reference ODE to < 1e-8 m over 30 s (README, benchmarks/timestep_study.py), so
+  5 ms follows the reference ODE to < 1e-8 m over 30 s (``docs/benchmarks.md``, ``timestep_study.py``), so
   the integrator moves no printed digit: each number is held to half a unit of its last printed
   digit, and its physical claim (diverges after D_out sets in, before the pitch can swing once; lost;
   controlled; beyond the fin's authority) is checked on its own;
@@ -72,7 +72,7 @@ def test_fin_authority_is_the_coefficients_product(vp, cond):
     a = trim.fin_authority(u, fin)
     assert a["fin_moment_authority"] == pytest.approx(abs(vp.coef["M_uuds"]) * u**2 * fin, rel=1e-15)
     assert_printed(a["fin_moment_authority"], "3.46")
-    # the Munk moment M_uw U_c w matches the fin's whole authority at w = 0.094 m/s (README)
+    # the Munk moment M_uw U_c w matches the fin's whole authority at w = 0.094 m/s (docs/results/index.md)
     assert a["w_munk_equals_fin"] * a["munk_per_w"] == pytest.approx(a["fin_moment_authority"], rel=1e-15)
     assert_printed(a["w_munk_equals_fin"], "0.094")
     # the paper's D_out peaks at 16.4 N m = 4.75 x the fin authority
