@@ -184,7 +184,7 @@ def test_sweep_then_report(tmp_path):
     out = tmp_path / "sweep"
     res = invoke("sweep", str(p), "--out", str(out), "--workers", "1", "--no-progress")
     assert res.exit_code == 0, res.output
-    assert "4 ok, 0 failed, 0 already complete" in res.output
+    assert "4 runs: 4 controlled, 0 lost, 0 surfaced, 0 diverged; 0 failed (0 already complete" in res.output
     assert f"summary: {out / 'summary.parquet'}" in res.output
     cols = outputs.read_sweep_summary(out)
     assert list(cols["controller.depth.k1"]) == [1.0, 1.0, 1.4, 1.4]
@@ -198,7 +198,7 @@ def test_sweep_then_report(tmp_path):
     ):
         assert m in cols
     again = invoke("sweep", str(p), "--out", str(out), "--workers", "2", "--no-progress")
-    assert "4 ok, 0 failed, 4 already complete" in again.output
+    assert "4 runs: 4 controlled, 0 lost, 0 surfaced, 0 diverged; 0 failed (4 already complete" in again.output
     rep = invoke("report", str(out))
     assert rep.exit_code == 0 and rep.output == f"report: {out / 'report' / 'report.md'}\n"
     md = (out / "report" / "report.md").read_text()
@@ -238,7 +238,7 @@ def test_sweep_with_a_failing_run_exits_1(tmp_path):
         cli.main, ["sweep", str(p), "--out", str(tmp_path / "o"), "--workers", "1", "--no-progress"]
     )
     assert res.exit_code == 1
-    assert "1 ok, 1 failed, 0 already complete" in res.output
+    assert "2 runs: 1 controlled, 0 lost, 0 surfaced, 1 diverged; 1 failed (0 already complete" in res.output
     cols = outputs.read_sweep_summary(tmp_path / "o")
     assert list(cols["status"]) == ["ok", "failed"]
     assert cols["error"][1].startswith("reduced3: non-finite or diverged state at t = 0.235 s")
@@ -314,5 +314,5 @@ def test_sweep_on_a_dask_scheduler(tmp_path, local_dask_cluster):
     res = invoke("sweep", str(p), "--out", str(tmp_path / "o"), "--scheduler", address, "--no-progress")
     assert res.exit_code == 0, res.output
     assert res.output.startswith(f"s: 2 runs on Dask scheduler {address} -> {tmp_path / 'o'}\n")
-    assert "2 ok, 0 failed, 0 already complete" in res.output
+    assert "2 runs: 2 controlled, 0 lost, 0 surfaced, 0 diverged; 0 failed (0 already complete" in res.output
     assert list(outputs.read_sweep_summary(tmp_path / "o")["status"]) == ["ok", "ok"]

@@ -29,7 +29,10 @@ def test_run_prints_status_verdict_units_and_where_to_look(tmp_path):
     res = invoke("run", "paper_case1", "--out", str(tmp_path), "--set", "duration=12")
     # stdout only: stderr may carry log lines of other tests' background threads (Dask) under xdist
     line, results, look = res.stdout.splitlines()[-3:]
-    assert line.startswith("ok  paper_case1-") and "  verdict=controlled  " in line
+    # the paper's unlimited fins: a fin angle no fin can turn, flagged beside the verdict
+    assert line.startswith("ok  paper_case1-") and (
+        "  verdict=controlled (fin demand 36.2 rad = 2075 deg: unlimited fins, not realisable)  " in line
+    )
     assert " m  max_depth_error=" in line and "max_abs_delta_s=36.21 rad" in line
     assert "chattering_index=" in line and " rad/s" in line
     assert results == f"results: {folder}"
@@ -92,7 +95,7 @@ def test_sweep_connect_sends_each_finished_run(tmp_path):
         ["sweep", str(p), "--out", str(tmp_path / "o"), "--workers", "1", "--no-progress", "--connect", url],
     )
     assert res.exit_code == 0, res.output
-    assert "2 ok, 0 failed" in res.stdout
+    assert "; 0 failed (" in res.stdout
     assert "could not send" not in res.stderr
 
 

@@ -105,6 +105,8 @@ def test_summary_json(run_folder):
         "swept",
         "versions",
         "timeseries",
+        "overrides",  # what the command line set (--set, --runs)
+        "flags",  # warnings beside the verdict (fin demand, metrics left out)
         "settings",
         "files",
     }

@@ -119,7 +119,7 @@ def test_auv_sweep_compares_a_policy_with_the_others_in_one_report(tmp_path):
     out = tmp_path / "sweep"
     res = invoke("sweep", str(p), "--out", str(out), "--workers", "1", "--no-progress")
     assert res.exit_code == 0, res.output
-    assert "2 ok, 0 failed" in res.output
+    assert "; 0 failed (" in res.output
     cols = outputs.read_sweep_summary(out)
     assert list(cols["controller.depth.name"]) == ["pid_depth", "policy"]
     assert invoke("report", str(out)).exit_code == 0

@@ -23,7 +23,7 @@ from auv_env.scenario.resolve import lookup_field
 from auv_env.task import verdict as verdict_lib
 from auv_env.task.metrics import METRIC_UNITS
 from auv_env.views import plotting
-from auv_env.views.render import scene_levels
+from auv_env.views.render import water_levels
 
 #: metrics shown in a sweep's table
 HEADLINE = (
@@ -75,8 +75,9 @@ def run_limits(settings: Mapping[str, Any] | None) -> dict[str, Any]:
     Returns:
         ``fin_limit`` [rad] (inf: unlimited) and ``thrust`` (min, max) [N] of the scenario's
         vehicle (``plant.vehicle``) with its ``actuators`` and ``plant.overrides``,
-        ``d_out_window`` (t_start, t_end) [s] or None, and the scene's ``surface`` and ``floor``
-        depths [m].
+        ``d_out_window`` (t_start, t_end) [s] or None, and the ``surface`` and ``floor`` depths [m]
+        the scenario simulates (None where it has none: see
+        :func:`auv_env.views.render.water_levels`).
     """
     settings = settings or {}
     vehicle = vehicle_of(settings)
@@ -86,7 +87,7 @@ def run_limits(settings: Mapping[str, Any] | None) -> dict[str, Any]:
     window = None
     if d.get("kind", "none") != "none" and "t_start" in d:
         window = (from_json_float(d["t_start"]), from_json_float(d.get("t_end", math.inf)))
-    return {"fin_limit": fin, "thrust": thrust, "d_out_window": window, **scene_levels(settings=settings)}
+    return {"fin_limit": fin, "thrust": thrust, "d_out_window": window, **water_levels(settings or None)}
 
 
 def _fin_band(limit: float, applied: np.ndarray) -> tuple[float, float] | None:
@@ -126,7 +127,7 @@ def run_figure_set(
     ax = ax[:, 0]
     ax[0].plot(t, cols["z_ref"], "k--", lw=1, label="z_ref")
     ax[0].plot(t, cols["z"], "C0", lw=1.4, label="z")
-    plotting.depth_axis(ax[0], t, {"z": cols["z"], "z_ref": cols["z_ref"]}, lim["floor"])
+    plotting.depth_axis(ax[0], t, {"z": cols["z"], "z_ref": cols["z_ref"]}, lim["floor"], lim["surface"])
     ax[0].set_ylabel("depth z [m] (down)")
     ax[0].set_title(title, fontsize=10)
     e = np.asarray(cols["z"], dtype=float) - np.asarray(cols["z_ref"], dtype=float)

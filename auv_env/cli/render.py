@@ -29,6 +29,12 @@ def _vehicle_of(run_folder: pathlib.Path):
     return vehicle_of(settings) if settings else None
 
 
+def _water_of(run_folder: pathlib.Path):
+    """The water surface and floor a run folder's run had (None without a summary: the scene's)."""
+    settings = (outputs.read_summary(run_folder) or {}).get("settings")
+    return render_lib.water_levels(settings) if settings else None
+
+
 def _columns_of(source: pathlib.Path, overrides: tuple[str, ...], runs_dir: pathlib.Path | None):
     """The time series to render, a description of where they came from, and the run's vehicle."""
     if source.is_dir():
@@ -157,13 +163,16 @@ def render_command(
     RUN_DIR_OR_SCENARIO is a run folder (with timeseries.parquet), a timeseries.parquet file, a
     scenario file or a shipped scenario's name, which is run first (its results go to --runs-dir
     like `auv run`). The vehicle is drawn at the logged NED pose with its fins at the applied
-    deflections, under water (fog, skybox, the scene's water surface and sea floor), with its
+    deflections, under water (fog, skybox; the water surface and sea floor only where the run has
+    them, else "unbounded water" on the status line), with its
     trail, the reference depth and a status line. Rendering uses MUJOCO_GL (egl by default;
     osmesa where installed).
     """
     from tqdm import tqdm
 
     columns, origin, vehicle = _columns_of(source, overrides, runs_dir)
+    folder = pathlib.Path(origin)
+    water = _water_of(folder if folder.is_dir() else folder.parent)
     if speed is None:
         speed = render_lib.default_speed(columns["t"])
     total = len(render_lib.frame_times(columns["t"], fps, speed))
@@ -183,6 +192,7 @@ def render_command(
             progress=tick,
             annotate=annotate,
             vehicle=vehicle,
+            water=water,
         )
     finally:
         bar.close()

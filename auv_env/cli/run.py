@@ -19,17 +19,18 @@ from auv_env.cli.common import (
     set_option,
 )
 from auv_env.runs import outputs
-from auv_env.task.metrics import METRIC_UNITS
+from auv_env.task.metrics import METRIC_UNITS, left_out
 
 
-def _fmt_metric(name: str, value: Any) -> str:
-
+def _fmt_metric(name: str, value: Any, duration: Any = None) -> str:
+    """``name=value unit``; a metric without a value says why when the run ends before its window."""
     unit = METRIC_UNITS.get(name, "")
     unit = f" {unit}" if unit and unit != "-" else ""
-    if isinstance(value, float):
+    if isinstance(value, float) and value == value:
         return f"{name}={value:.4g}{unit}"
-    if value is None:
-        return f"{name}=-"
+    if value is None or isinstance(value, float):
+        why = left_out(name, float(duration)) if isinstance(duration, int | float) else None
+        return f"{name}=-" + (f" ({why})" if why else "")
     return f"{name}={value}{unit}"
 
 
@@ -44,9 +45,12 @@ def _result_lines(s: dict[str, Any], where: pathlib.Path) -> list[str]:
 
     verdict = s.get("verdict") or ("controlled" if s["status"] == "ok" else "diverged")
     line = f"{s['status']}  {s['run_id']}  verdict={verdict}"
+    fins = [f for f in s.get("flags", ()) if f.startswith("fin demand")]
+    line += f" ({'; '.join(fins)})" if fins else ""
     if s["status"] == "ok":
         m = s.get("metrics", {})
-        line += "  " + "  ".join(_fmt_metric(k, m[k]) for k in _HEADLINE if k in m)
+        duration = (s.get("settings") or {}).get("duration")
+        line += "  " + "  ".join(_fmt_metric(k, m[k], duration) for k in _HEADLINE if k in m)
         rtf = s.get("real_time_factor")
         if isinstance(rtf, float):
             line += f"  ({rtf:.0f}x real time)"
@@ -54,12 +58,23 @@ def _result_lines(s: dict[str, Any], where: pathlib.Path) -> list[str]:
         at = s.get("failed_at")
         line += f"  at t = {at:.6g} s" if isinstance(at, float) else ""
         line += f": {one_line(s.get('error'))}"
+    return [line, f"results: {where}", _look_line(where, recording.viewer_problem())]
+
+
+def _look_line(where: pathlib.Path, viewer_problem: str | None) -> str:
+    """What to look at next, suggesting only what works on this machine (a viewer needs a display)."""
+    # rerun-sdk is heavy (about 0.8 s): loaded only to print or stream a recording
+    from auv_env.views import recording
+
     look = f"look: auv report {where}"
-    if (where / recording.RUN_FILE).exists():
-        look += f"   or   rerun {where / recording.RUN_FILE}"
-    else:
-        look += "   (add --viewer to watch it live in Rerun)"
-    return [line, f"results: {where}", look]
+    rrd = where / recording.RUN_FILE
+    if rrd.exists() and viewer_problem is None:
+        return look + f"   or   rerun {rrd}"
+    if rrd.exists():
+        return look + f"   (Rerun recording {rrd}: open it with `rerun {rrd}` where there is a display)"
+    if viewer_problem is None:
+        return look + "   (add --viewer to watch it live in Rerun)"
+    return look + "   (add --set logging.rerun=true to record it for Rerun)"
 
 
 _HEADLINE = (
@@ -172,7 +187,9 @@ def run_command(
     check_out_dir(out)
     if not quiet:
         print_warnings([spec.settings], str(scenario), run_timeout)
-    live = _live_stream(spec, viewer, connect_url)
+    where = outputs.run_dir(out, spec.run_id)
+    record_after = _viewer_fallback(viewer and connect_url is None, where)
+    live = _live_stream(spec, viewer and not record_after, connect_url)
     # a single run always runs (and replaces an earlier result with the same id once it completes)
     with _run_progress_bar(enabled=not quiet) as on_progress:
         report = batch.run_many(
@@ -186,7 +203,8 @@ def run_command(
             run_observer=live,
         )
     s = report.summaries[0]
-    where = outputs.run_dir(out, spec.run_id)
+    if record_after:
+        _record(spec, where)
     if quiet:
         click.echo(str(where))
     else:
@@ -209,6 +227,35 @@ def _finish_live(live: Any, where: pathlib.Path) -> None:
         click.echo(
             f"warning: the live Rerun stream failed ({one_line(e)}); the results are complete", err=True
         )
+
+
+def _viewer_fallback(viewer: bool, where: pathlib.Path) -> bool:
+    """`--viewer` where no viewer can open: says so in one line; True: record run.rrd instead."""
+    if not viewer:
+        return False
+    # rerun-sdk is heavy (about 0.8 s): loaded only to print or stream a recording
+    from auv_env.views import recording
+
+    problem = recording.viewer_problem()
+    if problem is None:
+        return False
+    rrd = where / recording.RUN_FILE
+    click.echo(
+        f"warning: --viewer: {problem}; recording the run to {rrd} instead "
+        f"(open it with `rerun {rrd}` where there is a display)",
+        err=True,
+    )
+    return True
+
+
+def _record(spec: Any, where: pathlib.Path) -> None:
+    """Writes the run's run.rrd from its results (`--viewer` without a display)."""
+    # rerun-sdk is heavy (about 0.8 s): loaded only to print or stream a recording
+    from auv_env.views import recording
+
+    if (where / outputs.TIMESERIES).exists():
+        cols = outputs.read_timeseries(where)
+        recording.write_run_recording(where, spec.run_id, spec.settings, cols)
 
 
 def _live_stream(spec: Any, viewer: bool, url: str | None) -> Any:

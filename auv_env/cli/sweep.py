@@ -19,6 +19,7 @@ from auv_env.cli.common import (
     set_option,
 )
 from auv_env.runs import outputs
+from auv_env.task import verdict as verdict_lib
 
 
 @click.command("sweep")
@@ -45,6 +46,15 @@ from auv_env.runs import outputs
     help="Output folder [default: runs/<scenario name>/ under the current directory].",
 )
 @set_option
+@click.option(
+    "--runs",
+    "draws",
+    type=click.IntRange(min=1),
+    default=None,
+    metavar="N",
+    help="Run the first N Monte Carlo draws per grid point [default: the file's sweep.runs]; they have "
+    "the same values, seeds and run ids as the full sweep's first N (an error without [sweep.random]).",
+)
 @click.option("--rerun-failed", is_flag=True, help="Run again the runs recorded as failed.")
 @click.option(
     "--engine",
@@ -102,6 +112,7 @@ def sweep_command(
     scheduler: str | None,
     out_dir: pathlib.Path | None,
     overrides: tuple[str, ...],
+    draws: int | None,
     rerun_failed: bool,
     engine: str,
     batch_size: int | None,
@@ -120,7 +131,8 @@ def sweep_command(
     as failed (timeout); a run whose worker dies is retried alone on a fresh worker, and recorded as
     failed (the culprit) only if it kills its worker every time. SIGTERM or SIGINT stop every
     worker (exit 143 / 130); complete runs stay complete. Exit status 1 if any run failed (the
-    others finish).
+    others finish). The closing line counts the verdicts (controlled, lost, surfaced, diverged) and
+    the failures; the exit status is about failures only.
     """
     # lazy verb: `auv --help` imports every verb module; the run machinery loads when this verb runs
     from auv_env.runs import batch
@@ -128,6 +140,8 @@ def sweep_command(
     from auv_env.scenario import sweep as sweep_lib
 
     sc = load_scenario(scenario, overrides)
+    if draws is not None:
+        sc = sweep_lib.first_draws(sc, draws)
     echo_notes(sc)
     n = sweep_lib.check_sweep_size(sc, max_runs)
     if scheduler is not None:
@@ -143,6 +157,9 @@ def sweep_command(
         f"Dask scheduler {scheduler}" if scheduler else f"{workers or batch.default_workers()} local workers"
     )
     click.echo(f"{sc.name}: {len(specs)} runs on {where} -> {out}", err=True)
+    changed = sweep_lib.command_line_overrides(sc)
+    if changed:
+        click.echo("overridden on the command line: " + "; ".join(changed.values()), err=True)
     report = batch.run_many(
         specs,
         out,
@@ -160,9 +177,10 @@ def sweep_command(
         click.echo(f"note: {note}", err=True)
     swept = list(sc.sweep["grid"]) + sorted(sc.sweep["random"]) if sc.sweep else []
     path = outputs.write_sweep_summary(out, report.summaries, swept)
-    ok = len(report.summaries) - report.failed
+    verdicts = [verdict_lib.of_summary(s) for s in report.summaries]
     click.echo(
-        f"{ok} ok, {report.failed} failed, {report.skipped} already complete ({report.wall_time_s:.1f} s)"
+        f"{len(report.summaries)} runs: {verdict_lib.counts_text(verdicts, report.failed)} "
+        f"({report.skipped} already complete, {report.wall_time_s:.1f} s)"
     )
     for s in report.summaries:
         if s["status"] != "ok":

@@ -56,6 +56,7 @@ from auv_env.runs.engine import simulate_batch
 from auv_env.runs.interrupts import SchedulerLost, signals_raise
 from auv_env.scenario import build, cost
 from auv_env.scenario.sweep import RunSpec
+from auv_env.task import verdict as verdict_lib
 
 ENGINES = ("batch", "pool")
 #: runs per batch of the ``batch`` engine (the ``pool`` engine takes one run at a time)
@@ -150,6 +151,7 @@ def _failed_summary(spec: RunSpec, error: str, failed_at: float | None = None) -
         wall_time_s=None,
         real_time_factor=None,
         timeseries=False,
+        overrides=spec.overrides,
     )
 
 
@@ -725,10 +727,13 @@ class BatchReport:
 
 
 class _Progress:
-    """A tqdm bar (runs done, failed, rate, time left), shown only after a few seconds."""
+    """A tqdm bar (runs done, verdict counts, failed, rate, time left), shown only after a few seconds."""
 
-    def __init__(self, total: int, initial: int, failed: int, enabled: bool, delay: float = 2.0):
+    def __init__(
+        self, total: int, initial: int, failed: int, enabled: bool, delay: float = 2.0, verdicts: Any = ()
+    ):
         self.failed = failed
+        self.verdicts = list(verdicts)
         self.bar = None
         if enabled and total:
             from tqdm import tqdm
@@ -743,13 +748,18 @@ class _Progress:
                 desc="runs",
                 smoothing=0.1,
             )
-            self.bar.set_postfix(failed=failed, refresh=False)
+            self.bar.set_postfix_str(self.text(), refresh=False)
+
+    def text(self) -> str:
+        """The bar's counts: ``3 controlled, 2 lost, 0 surfaced, 0 diverged; 0 failed``."""
+        return verdict_lib.counts_text(self.verdicts, self.failed)
 
     def update(self, summary: dict[str, Any]) -> None:
         if summary.get("status") != "ok":
             self.failed += 1
+        self.verdicts.append(verdict_lib.of_summary(summary))
         if self.bar is not None:
-            self.bar.set_postfix(failed=self.failed, refresh=False)
+            self.bar.set_postfix_str(self.text(), refresh=False)
             self.bar.update(1)
 
     def close(self) -> None:
@@ -868,7 +878,8 @@ def run_many(
             notes.append(f"{len(damaged)} complete runs had damaged or missing files; recomputed")
         skipped = len(results)
         prior_failed = sum(1 for s in results.values() if s["status"] != "ok")
-        bar = _Progress(len(specs), skipped, prior_failed, progress, progress_delay)
+        prior = [verdict_lib.of_summary(s) for s in results.values()]
+        bar = _Progress(len(specs), skipped, prior_failed, progress, progress_delay, prior)
 
         def done(spec: RunSpec, summary: dict[str, Any]) -> None:
             summary = to_json(summary)  # as summary.json holds it, whether new or read back

@@ -126,6 +126,7 @@ def summarize(
         real_time_factor=rtf,
         timeseries=columns is not None,
         verdict=verdict.judge(status, result.columns if status == "ok" else None, settings),
+        overrides=spec.overrides,
     )
     return summary, columns
 

@@ -47,6 +47,7 @@ from auv_env.core.files import (
 )
 from auv_env.core.jsonvalues import from_json_float, to_json
 from auv_env.core.version import __version__
+from auv_env.task import verdict as verdict_lib
 
 TIMESERIES = "timeseries.parquet"
 SUMMARY = "summary.json"
@@ -393,6 +394,7 @@ def make_summary(
     real_time_factor: float | None,
     timeseries: bool,
     verdict: str | None = None,
+    overrides: Mapping[str, str] | None = None,
 ) -> dict[str, Any]:
     """The content of a run's ``summary.json``.
 
@@ -401,7 +403,9 @@ def make_summary(
     None gives the one the status alone implies), ``error`` (the reason, or null), ``failed_at``
     (simulation time [s] of the failure, or null), ``seed``, ``wall_time_s`` (the simulation loop
     [s]), ``real_time_factor``, ``metrics``,
-    ``swept`` (key path -> value), ``versions``, ``timeseries`` (file name or null) and
+    ``swept`` (key path -> value), ``versions``, ``timeseries`` (file name or null),
+    ``overrides`` (key path -> the command-line option that set it: ``--set KEY=VALUE``, ``--runs N``),
+    ``flags`` (warnings beside the verdict, see :func:`auv_env.task.verdict.flags`) and
     ``settings`` (the resolved scenario).
     """
     return {
@@ -419,6 +423,8 @@ def make_summary(
         "swept": dict(swept),
         "versions": versions(),
         "timeseries": TIMESERIES if timeseries else None,
+        "overrides": dict(overrides or {}),
+        "flags": verdict_lib.flags(metrics, settings) if status == "ok" else [],
         "settings": dict(settings),
     }
 

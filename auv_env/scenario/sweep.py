@@ -53,6 +53,8 @@ class RunSpec:
         settings: resolved settings of this run (its seed included).
         swept: key path -> value of the swept keys of this run (empty for a single run).
         source: the scenario file.
+        overrides: key path -> what on the command line set it (``--set KEY=VALUE``, ``--runs N``);
+            recorded in the run's summary, not part of its id.
     """
 
     run_id: str
@@ -60,6 +62,7 @@ class RunSpec:
     settings: dict[str, Any]
     swept: dict[str, Any]
     source: str
+    overrides: dict[str, str] = dataclasses.field(default_factory=dict)
 
     @property
     def seed(self) -> int:
@@ -312,7 +315,40 @@ def _overlaps(a: str, b: str) -> bool:
 def single_run(scenario: Scenario) -> RunSpec:
     """The scenario's one run (its sweep table, if any, ignored)."""
     settings = copy.deepcopy(scenario.settings)
-    return RunSpec(run_id(settings), 0, settings, {}, scenario.source)
+    return RunSpec(run_id(settings), 0, settings, {}, scenario.source, dict(scenario.origins))
+
+
+#: the origin label of ``auv sweep --runs N``
+RUNS_LABEL = "--runs"
+
+
+def first_draws(scenario: Scenario, runs: int) -> Scenario:
+    """The scenario with ``runs`` Monte Carlo draws per grid point (``auv sweep --runs N``).
+
+    Draw ``i`` depends only on (``sweep.seed``, ``i``, the key), so the first ``runs`` draws have the
+    same values, seeds and run ids as in the full sweep; ``runs`` above the file's count adds draws.
+
+    Raises:
+        ScenarioError: the scenario has no ``[sweep.random]`` draws (one line), or ``runs`` < 1.
+    """
+    random = (scenario.sweep or {}).get("random") or {}
+    if not random:
+        what = "its [sweep] has no [sweep.random] table" if scenario.sweep else "it has no [sweep] table"
+        raise ScenarioError(
+            f"{scenario.source}: {RUNS_LABEL} {runs}: {what}, so there are no random draws to count "
+            "(--runs sets how many Monte Carlo draws run)"
+        )
+    if runs < 1:
+        raise ScenarioError(f"{scenario.source}: {RUNS_LABEL} {runs}: must be >= 1")
+    sweep = {**scenario.sweep, "runs": int(runs)}
+    label = f"{RUNS_LABEL} {runs} (the file has {scenario.sweep['runs']})"
+    origins = {**scenario.origins, "sweep.runs": label}
+    return dataclasses.replace(scenario, sweep=sweep, origins=origins)
+
+
+def command_line_overrides(scenario: Scenario) -> dict[str, str]:
+    """Key path -> what on the command line set it (``--set KEY=VALUE``, ``--runs N``), in order."""
+    return dict(scenario.origins)
 
 
 #: the most runs :func:`expand` expands unless told otherwise (``auv sweep --max-runs``)
@@ -373,6 +409,8 @@ def expand(
     rnd: dict[str, dict[str, Any]] = sw["random"]
     clashes = []
     for path, origin in scenario.origins.items():
+        if path.startswith("sweep."):
+            continue  # --runs: the sweep's own table
         for key in list(grid) + list(rnd):
             if _overlaps(path, key):
                 table = "sweep.grid" if key in grid else "sweep.random"
@@ -421,7 +459,7 @@ def expand(
                 # the same settings twice (e.g. a grid value listed twice): one run
                 continue
             seen[rid] = len(specs)
-            specs.append(RunSpec(rid, len(specs), settings, swept, scenario.source))
+            specs.append(RunSpec(rid, len(specs), settings, swept, scenario.source, dict(scenario.origins)))
     if problems:
         raise ScenarioError(list(dict.fromkeys(problems)))
     return specs

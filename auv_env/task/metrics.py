@@ -103,6 +103,36 @@ def chattering_index(t: np.ndarray, delta: np.ndarray) -> float:
     return float(np.sum(np.abs(np.diff(delta))) / (t[-1] - t[0]))
 
 
+#: the time window [s] (t_min, t_max) of each metric that does not cover the whole run
+METRIC_WINDOWS = {
+    "rms_depth_error": (10.0, math.inf),
+    "max_depth_error": (10.0, math.inf),
+    "rms_depth_error_disturbance": (20.0, 40.0),
+    "rms_depth_error_late": (60.0, math.inf),
+}
+
+
+def window_text(name: str) -> str:
+    """A metric's time window in words (``t >= 10 s``, ``20 <= t < 40 s``); "" for the whole run."""
+    lo, hi = METRIC_WINDOWS.get(name, (-math.inf, math.inf))
+    if math.isinf(lo) and math.isinf(hi):
+        return ""
+    return f"t >= {lo:g} s" if math.isinf(hi) else f"{lo:g} <= t < {hi:g} s"
+
+
+def left_out(name: str, duration: float) -> str | None:
+    """Why a metric has no value, when the run ends before its window starts; else None.
+
+    Args:
+        name: the metric.
+        duration: the run's duration [s].
+    """
+    lo, _ = METRIC_WINDOWS.get(name, (-math.inf, math.inf))
+    if math.isfinite(lo) and not duration > lo:
+        return f"needs {window_text(name)}; the run lasts {duration:g} s"
+    return None
+
+
 def compute_metrics(columns: Mapping[str, np.ndarray], *, fin_limit: float | None = None) -> dict[str, float]:
     """All metrics of a run.
 

@@ -23,6 +23,12 @@ from typing import Any
 
 import numpy as np
 
+from auv_env.task.metrics import left_out
+
+#: the largest angle a stern plane can physically turn [rad] (90 deg); a larger |delta_s| is only
+#: possible with unlimited fins (``actuators.fin_limit = inf``, the paper's setting)
+FIN_REALISABLE = math.pi / 2
+
 #: every verdict, best first
 VERDICTS = ("controlled", "lost", "surfaced", "diverged")
 #: default thresholds (the [verdict] table's defaults): t_start [s], max_depth_error [m], max_pitch [rad]
@@ -132,4 +138,60 @@ def reason(
     return "; ".join(parts)
 
 
-__all__ = ["BROACHED", "DEFAULTS", "VERDICTS", "decide", "facts", "judge", "reason", "thresholds"]
+def of_summary(summary: Mapping[str, Any]) -> str:
+    """A run summary's verdict (the one its status implies where it records none)."""
+    return summary.get("verdict") or ("controlled" if summary.get("status") == "ok" else "diverged")
+
+
+def counts_text(verdicts: Any, failed: int | None = None) -> str:
+    """Verdict counts in words: ``5 controlled, 11 lost, 0 surfaced, 0 diverged; 0 failed``.
+
+    Args:
+        verdicts: the runs' verdicts (an iterable of :data:`VERDICTS` names).
+        failed: how many runs failed (status, not verdict); None leaves the part out.
+    """
+    vs = list(verdicts)
+    text = ", ".join(f"{vs.count(v)} {v}" for v in VERDICTS)
+    return text if failed is None else f"{text}; {failed} failed"
+
+
+def flags(metrics: Mapping[str, Any], settings: Mapping[str, Any] | None = None) -> list[str]:
+    """Warnings to print beside a completed run's verdict (one line each; empty when none).
+
+    * ``fin demand 36.2 rad = 2075 deg: unlimited fins, not realisable``: max |delta_s| above 90 deg
+      (:data:`FIN_REALISABLE`), which only a plant with unlimited fins can apply;
+    * ``rms_depth_error left out: needs t >= 10 s; the run lasts 5 s``: a metric whose window
+      starts after the run ends (its value is NaN / ``-``).
+
+    Args:
+        metrics: the run's metrics (``max_abs_delta_s`` [rad], ...; NaN or None where missing).
+        settings: the resolved scenario (reads ``duration`` [s]).
+    """
+    out = []
+    d = metrics.get("max_abs_delta_s")
+    if isinstance(d, int | float) and math.isfinite(d) and abs(d) > FIN_REALISABLE:
+        deg = math.degrees(abs(d))
+        out.append(f"fin demand {abs(d):.1f} rad = {deg:.0f} deg: unlimited fins, not realisable")
+    duration = (settings or {}).get("duration")
+    if isinstance(duration, int | float):
+        for name in metrics:
+            why = left_out(name, float(duration))
+            if why is not None:
+                out.append(f"{name} left out: {why}")
+    return out
+
+
+__all__ = [
+    "BROACHED",
+    "DEFAULTS",
+    "FIN_REALISABLE",
+    "VERDICTS",
+    "counts_text",
+    "decide",
+    "facts",
+    "flags",
+    "judge",
+    "of_summary",
+    "reason",
+    "thresholds",
+]

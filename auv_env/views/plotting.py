@@ -9,7 +9,7 @@ no process-wide figure state). The rules every figure follows:
   (``peak delta_s_cmd = 2.5e+06 rad at t = 100 s (off scale)``), never silently cut.
 * **Limits are drawn** (:func:`limit_lines`): fin and thrust limits, thresholds.
 * **Depth points down** (NED, :func:`depth_axis`), with the water surface and the sea floor drawn
-  where the axis reaches them.
+  where the scenario has them and the axis reaches them ("unbounded water" where it has neither).
 * **Angles are unwrapped** (:func:`unwrap`) so a heading crossing +-pi is a continuous line.
 * **Units are SI and radians**, as in the metrics tables; an angle axis carries degrees on its
   right-hand side (:func:`degrees_twin`) for the reader.
@@ -180,24 +180,44 @@ def degrees_twin(ax: Any) -> Any:
 
 
 def depth_axis(
-    ax: Any, t: np.ndarray, series: Mapping[str, np.ndarray], floor_depth: float | None = None
+    ax: Any,
+    t: np.ndarray,
+    series: Mapping[str, np.ndarray],
+    floor_depth: float | None = None,
+    surface_depth: float | None = 0.0,
 ) -> list[str]:
-    """Depth [m] pointing down, from the water surface (0, always shown) to the data or the floor.
+    """Depth [m] pointing down, from the water surface (where there is one) to the data or the floor.
 
-    The range is the data's (surface included), cut at the sea floor and at one floor depth above
-    the surface; a vehicle that leaves that (a plant without a sea flies out of the water) is named
-    as off scale. The surface and the floor are drawn as lines where the axis reaches them.
+    The range is the data's (the surface included where there is one), cut at the sea floor and at
+    one floor depth above the surface; a vehicle that leaves that is named as off scale. The surface
+    and the floor are drawn as lines only where the scenario has them (``surface_depth`` and
+    ``floor_depth`` None: it has none); with neither, the axis says ``unbounded water``.
     """
     band = quantile_band(list(series.values()), q=0.0) or (0.0, 1.0)
-    lo, hi = min(band[0], 0.0), max(band[1], 0.0)
-    if floor_depth is not None and math.isfinite(floor_depth):
+    lo, hi = band
+    if surface_depth is not None:
+        lo, hi = min(lo, surface_depth), max(hi, surface_depth)
+    has_floor = floor_depth is not None and math.isfinite(floor_depth)
+    if has_floor:
         hi = min(hi, floor_depth)
         lo = max(lo, -0.1 * floor_depth)
     notes = clip_axis(ax, t, series, "m", band=(lo, hi), invert=True)
     top, bottom = ax.get_ylim()[1], ax.get_ylim()[0]
-    ax.axhline(0.0, color="C9", lw=1.0, label="surface")
-    if floor_depth is not None and math.isfinite(floor_depth) and top <= floor_depth <= bottom:
+    if surface_depth is not None:
+        ax.axhline(surface_depth, color="C9", lw=1.0, label="surface")
+    if has_floor and top <= floor_depth <= bottom:
         ax.axhline(floor_depth, color="0.45", lw=1.5, label="sea floor")
+    if surface_depth is None and not has_floor:
+        ax.text(
+            0.995,
+            0.03,
+            "unbounded water",
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize=7,
+            color="0.35",
+        )
     return notes
 
 

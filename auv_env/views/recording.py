@@ -26,7 +26,6 @@ import rerun.blueprint as rrb
 
 from auv_env.core import columns as columns_lib
 from auv_env.core import frames
-from auv_env.core.jsonvalues import from_json_float
 from auv_env.core.vehicle import Vehicle, load_vehicle, vehicle_of
 from auv_env.sim import model as model_lib
 from auv_env.sim import physics as physics_lib
@@ -51,8 +50,8 @@ ENTITY_DOCS: dict[str, str] = {
     "/world/auv/hull": "Mesh3D of the hull (MJCF mesh geom), body frame, static",
     "/world/auv/propeller": "Transform3D + Cylinders3D (MJCF geoms), static",
     "/world/auv/fins/<fin body>": "Transform3D per step (turned by the applied deflection) + Boxes3D",
-    "/world/scene/surface": "Boxes3D, static: the scene's water surface plane",
-    "/world/scene/floor": "Boxes3D, static: the scene's sea floor (environment.floor_depth if set)",
+    "/world/scene/surface": "Boxes3D, static: the water surface plane, only where the run has a surface",
+    "/world/scene/floor": "Boxes3D, static: the sea floor, only where environment.floor_depth is finite",
     "/world/trail": "LineStrips3D, one segment per step: the path so far (3D view shows -inf..cursor)",
     "/world/reference": "LineStrips3D, one segment per step at the desired depth z_ref under the path",
     "/plots/depth/z, z_ref": "Scalars [m]",
@@ -76,10 +75,15 @@ ENTITY_DOCS: dict[str, str] = {
 # Vehicle geometry from the compiled MJCF
 
 
-def _floor_depth(settings: Mapping[str, object]) -> float | None:
-    """``environment.floor_depth`` [m] of resolved settings (also "inf" as in summary.json), or None."""
-    value = (settings.get("environment", {}) or {}).get("floor_depth")
-    return None if value is None else from_json_float(value)
+def _water(settings: Mapping[str, object]) -> dict[str, object]:
+    """``surface`` (bool) and ``floor_depth`` [m] (inf: none) of the water a scenario simulates.
+
+    See :func:`auv_env.views.render.water_levels`: a surface only where the plant models the sea and
+    ``environment.surface`` is true, a floor only where ``environment.floor_depth`` is finite.
+    """
+    levels = render.water_levels(settings)
+    floor = levels["floor"]
+    return {"surface": levels["surface"] is not None, "floor_depth": math.inf if floor is None else floor}
 
 
 def _rgba8(rgba: np.ndarray) -> list[int]:
@@ -250,6 +254,7 @@ def _log_depth_down(
     columns: Mapping[str, np.ndarray],
     floor_depth: float | None,
     style: bool,
+    surface: bool = True,
 ) -> None:
     """``/plots/depth/down/*``: -z and -z_ref, the surface and the floor, for a panel where deeper is lower.
 
@@ -267,7 +272,7 @@ def _log_depth_down(
     if not t.size:
         return
     ends = rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])
-    levels = [("surface", 0.0, [70, 160, 210])]
+    levels = [("surface", 0.0, [70, 160, 210])] if surface else []
     if floor_depth is not None and math.isfinite(floor_depth):
         levels.append(("floor", floor_depth, [150, 130, 95]))
     for name, depth, colour in levels:
@@ -284,6 +289,7 @@ def _log_plots(
     fin_limit: float | None,
     style: bool = True,
     floor_depth: float | None = None,
+    surface: bool = True,
 ) -> dict[str, list[str]]:
     """Logs the time series; returns the entity folders per panel group (for the blueprint)."""
     groups: dict[str, list[str]] = {}
@@ -293,7 +299,7 @@ def _log_plots(
                 _scalar_series(rec, f"/plots/{group}/{col}", time, columns[col], label, style=style)
                 if f"/plots/{group}" not in groups.setdefault("motion", []):
                     groups["motion"].append(f"/plots/{group}")
-    _log_depth_down(rec, time, columns, floor_depth, style)
+    _log_depth_down(rec, time, columns, floor_depth, style, surface)
     t = np.asarray(columns["t"], dtype=float)
     if fin_limit is not None and math.isfinite(fin_limit) and t.size:
         ends = rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])
@@ -404,6 +410,7 @@ def panel_ranges(
     fin_limit: float | None = None,
     thrust_limits: tuple[float, float] | None = None,
     floor_depth: float | None = None,
+    surface: bool = True,
 ) -> dict[str, tuple[float, float]]:
     """Explicit y-ranges of the time-series panels, where the data's own range would mislead.
 
@@ -411,8 +418,8 @@ def panel_ranges(
       lines stay readable whatever the controller commands;
     * ``/plots/thrust``: the thrust limits;
     * ``/plots/disturbance``: the applied D_out (when nonzero), not its estimate;
-    * ``/plots/depth``: from the surface (0) to the data, at most to the sea floor, in -z (the panel
-      draws -z so that deeper is lower);
+    * ``/plots/depth``: from the surface (0, where there is one) to the data, at most to the sea
+      floor, in -z (the panel draws -z so that deeper is lower);
     * any other panel (controller, hydrodynamics, ...) whose full range is more than
       :data:`MISLEADING_RATIO` times its 0.5-99.5 % quantile range: that quantile range.
 
@@ -421,6 +428,7 @@ def panel_ranges(
         fin_limit: fin limit [rad] (None or inf: none).
         thrust_limits: (min, max) thrust [N].
         floor_depth: the sea floor's depth [m], or None.
+        surface: the scenario has a water surface (at depth 0).
 
     Returns:
         Panel entity folder -> (first, second) value of the y-axis range (bottom to top).
@@ -436,7 +444,7 @@ def panel_ranges(
     depth = [np.asarray(columns[c], dtype=float) for c in ("z", "z_ref") if c in columns]
     band = _band(depth, q=0.0)
     if band is not None:
-        lo, hi = min(band[0], 0.0), max(band[1], 0.0)
+        lo, hi = (min(band[0], 0.0), max(band[1], 0.0)) if surface else band
         if floor_depth is not None and math.isfinite(floor_depth):
             lo, hi = max(lo, -0.1 * floor_depth), min(hi, floor_depth)
         lo, hi = _padded(lo, hi, 0.05)
@@ -467,27 +475,32 @@ def panel_ranges(
     return out
 
 
-#: the 3D view's eye relative to the vehicle (NED [m]): 14 m aft, 10 m to starboard, 2 m above
-EYE_OFFSET = (-14.0, 10.0, -2.0)
+#: the 3D view's eye relative to the vehicle (NED [m]): 4 m aft, 3.5 m to starboard, 1 m above, so
+#: the 1.6 m hull spans about a fifth of the view's width and the last seconds of its trail show
+EYE_OFFSET = (-4.0, 3.5, -1.0)
 
 
-def framing(columns: Mapping[str, np.ndarray], floor_depth: float | None = None) -> dict[str, list[float]]:
+def framing(
+    columns: Mapping[str, np.ndarray], floor_depth: float | None = None, surface: bool = True
+) -> dict[str, list[float]]:
     """Where the 3D view's eye starts (NED [m]); the view then follows the vehicle at that offset.
 
-    The eye sits :data:`EYE_OFFSET` from the vehicle's first position (aft, to starboard and a little
-    above), far enough to show the trail behind it and the surface above, and always under water.
+    The eye sits :data:`EYE_OFFSET` from the vehicle's last position (aft, to starboard and a little
+    above: the recording opens at the end of the run), close enough for the hull to fill a fifth of
+    the view's width with its trail behind it; under water where the run has a surface, above the floor.
 
     Returns:
-        ``look_target`` (the vehicle's first position) and ``position``.
+        ``look_target`` (the vehicle's last position) and ``position``.
     """
     pts = np.stack([np.asarray(columns[c], dtype=float) for c in ("x", "y", "z")], axis=1)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
-    start = pts[0].copy() if len(pts) else np.zeros(3)
+    target = pts[-1].copy() if len(pts) else np.zeros(3)
     bottom = floor_depth if floor_depth is not None and math.isfinite(floor_depth) else math.inf
-    start[2] = min(max(start[2], 0.0), bottom)
-    eye = start + np.asarray(EYE_OFFSET)
-    eye[2] = min(max(eye[2], 0.3), bottom - 0.3)
-    return {"look_target": start.tolist(), "position": eye.tolist()}
+    top = 0.0 if surface else -math.inf
+    target[2] = min(max(target[2], top), bottom)
+    eye = target + np.asarray(EYE_OFFSET)
+    eye[2] = min(max(eye[2], top + 0.3), bottom - 0.3)
+    return {"look_target": target.tolist(), "position": eye.tolist()}
 
 
 def blueprint(
@@ -495,8 +508,13 @@ def blueprint(
     cameras: Sequence[str] = (),
     ranges: Mapping[str, tuple[float, float]] | None = None,
     eye: Mapping[str, Sequence[float]] | None = None,
+    water: str = "surface, sea floor",
 ) -> rrb.Blueprint:
     """The default layout: 3D view and camera on the left, tabs of time-series grids on the right.
+
+    Every time-series panel shows the whole run (not up to the time cursor) with its legend small in
+    its top-right corner, and the time panel follows the data, so a file opens at the end of the run
+    with every panel full; the 3D view shows the trail from the start up to the cursor.
 
     Args:
         groups: panel group ("motion", "controller", "hydro", "more") -> entity folders, one time-series
@@ -505,6 +523,8 @@ def blueprint(
         ranges: panel folder -> explicit y-range (see :func:`panel_ranges`); other panels fit their data.
         eye: the 3D view's starting ``position`` and ``look_target`` (see :func:`framing`); the view
             follows the vehicle either way.
+        water: the water the run has, in words (:func:`auv_env.views.render.water_text`), named in
+            the 3D view's and the depth panel's titles (``unbounded water`` where it has neither).
 
     """
     if eye is not None:
@@ -518,7 +538,7 @@ def blueprint(
         controls = rrb.EyeControls3D(tracking_entity="/world/auv", eye_up=[0.0, 0.0, -1.0])
     view3d = rrb.Spatial3DView(
         origin="/world",
-        name="vehicle (NED; surface, sea floor, trail, reference depth)",
+        name=f"vehicle, trail, z_ref (NED; {water})",
         time_ranges=rrb.VisibleTimeRange(
             TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()
         ),
@@ -526,6 +546,11 @@ def blueprint(
     )
     left = [view3d] + [rrb.Spatial2DView(origin=f"/camera/{c}", name=f"camera {c}") for c in cameras]
     ranges = ranges or {}
+    whole_run = rrb.VisibleTimeRange(
+        TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite()
+    )
+    legend = rrb.PlotLegend(corner="RightTop")
+    depth_title = "-z [m], down" + ("; unbounded water" if water == render.UNBOUNDED_WATER else "")
     tabs = []
     for key, title in (
         ("motion", "motion"),
@@ -544,16 +569,26 @@ def blueprint(
                             origin=f,
                             contents=f"{f}/down/**",
                             axis_y=axis,
-                            name="depth, deeper is lower (axis: -z [m])",
+                            name=depth_title,
+                            plot_legend=legend,
+                            time_ranges=whole_run,
                         )
                     )
                 else:
-                    views.append(rrb.TimeSeriesView(origin=f, name=f.removeprefix("/plots/"), axis_y=axis))
+                    views.append(
+                        rrb.TimeSeriesView(
+                            origin=f,
+                            name=f.removeprefix("/plots/"),
+                            axis_y=axis,
+                            plot_legend=legend,
+                            time_ranges=whole_run,
+                        )
+                    )
             tabs.append(rrb.Grid(*views, name=title))
     right = rrb.Tabs(*tabs, active_tab=0) if tabs else rrb.TextDocumentView(origin="/", name="no plots")
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(*left, row_shares=[2] + [1] * len(cameras)), right, column_shares=[2, 3]),
-        rrb.TimePanel(timeline=TIMELINE),
+        rrb.TimePanel(timeline=TIMELINE, play_state="following"),
         collapse_panels=True,
     )
 
@@ -562,14 +597,22 @@ def blueprint(
 # The scene around the vehicle: water surface and sea floor (from scene.xml)
 
 
-def _log_scene(rec: rr.RecordingStream, m: mujoco.MjModel, floor_depth: float | None) -> None:
-    """The scene's water surface and sea floor planes as static boxes in NED (``/world/scene``)."""
+def _log_scene(
+    rec: rr.RecordingStream, m: mujoco.MjModel, floor_depth: float | None, surface: bool = True
+) -> None:
+    """The water surface and sea floor planes as static boxes in NED (``/world/scene``).
+
+    Each only where the run has it: no surface with ``surface`` false, no floor with an infinite
+    ``floor_depth`` (None: the scene's seabed plane).
+    """
     for name, entity, rgba, thick in (
         (render.SURFACE_GEOM, "surface", [70, 160, 210, 70], 0.02),
         (render.FLOOR_GEOM, "floor", [150, 130, 95, 255], 0.3),
     ):
         g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)
-        if g < 0:
+        if g < 0 or (entity == "surface" and not surface):
+            continue
+        if entity == "floor" and floor_depth is not None and not math.isfinite(floor_depth):
             continue
         centre = frames.mj_to_ned_vec(m.geom_pos[g]).astype(float)
         if entity == "floor" and floor_depth is not None:
@@ -609,6 +652,7 @@ def _log_block(
     before: np.ndarray | None = None,
     floor_depth: float | None = None,
     vehicle: Vehicle | None = None,
+    surface: bool = True,
 ) -> dict[str, list[str]]:
     """Logs rows of a run (all of it, or the next block of a live run); returns the panel groups."""
     t = np.asarray(columns["t"], dtype=float)
@@ -636,7 +680,7 @@ def _log_block(
             indexes=[time],
             columns=rr.LineStrips3D.columns(strips=_segments(ref, None if before is None else before[1])),
         )
-    return _log_plots(rec, time, columns, fin_limit, style=first, floor_depth=floor_depth)
+    return _log_plots(rec, time, columns, fin_limit, style=first, floor_depth=floor_depth, surface=surface)
 
 
 def _thrust_limits(vehicle: Vehicle | None = None) -> tuple[float, float]:
@@ -669,6 +713,7 @@ def write_recording(
     jpeg_quality: int = 80,
     floor_depth: float | None = None,
     vehicle: Vehicle | None = None,
+    surface: bool = True,
 ) -> pathlib.Path:
     """Writes a run's columns to a Rerun recording file, without a viewer.
 
@@ -689,9 +734,11 @@ def write_recording(
         camera_size: (width, height) of rendered frames [px].
         camera_frames: ready frames by camera name, as (times [s], RGB frames); they replace rendering.
         jpeg_quality: JPEG quality of camera frames (1..95).
-        floor_depth: the sea floor's depth [m] (None: the scene's seabed plane).
+        floor_depth: the sea floor's depth [m] (None: the scene's seabed plane; inf: none).
         vehicle: the vehicle the run flew (its scene, fin bodies and thrust limits), with its
             overrides; None: the default vehicle.
+        surface: the run has a water surface (false: none is drawn; with no floor either, the
+            views say "unbounded water").
 
     Returns:
         The path written.
@@ -721,7 +768,14 @@ def write_recording(
     with rec:
         rec.save(tmp)
         groups = _log_run(
-            rec, m, columns, run_name=run_name, fin_limit=fin_limit, floor_depth=floor_depth, vehicle=vehicle
+            rec,
+            m,
+            columns,
+            run_name=run_name,
+            fin_limit=fin_limit,
+            floor_depth=floor_depth,
+            vehicle=vehicle,
+            surface=surface,
         )
         for cam, (times, images) in frames_by_cam.items():
             _log_camera(rec, cam, np.asarray(times, dtype=float), images, jpeg_quality)
@@ -733,6 +787,7 @@ def write_recording(
                 fin_limit=fin_limit,
                 floor_depth=floor_depth,
                 vehicle=vehicle,
+                surface=surface,
             )
         )
     rec.flush()
@@ -749,15 +804,23 @@ def _log_run(
     fin_limit: float | None,
     floor_depth: float | None,
     vehicle: Vehicle | None = None,
+    surface: bool = True,
 ) -> dict[str, list[str]]:
     """Logs a whole run (static scene and vehicle, every row); returns the panel groups."""
     rec.send_recording_name(run_name)
     rec.log("/world", rr.ViewCoordinates.FRD, static=True)
-    _log_scene(rec, m, floor_depth)
+    _log_scene(rec, m, floor_depth, surface)
     if floor_depth is None:
         floor_depth = render.scene_levels(m)["floor"]
     return _log_block(
-        rec, m, _unwrapped(columns), fin_limit, first=True, floor_depth=floor_depth, vehicle=vehicle
+        rec,
+        m,
+        _unwrapped(columns),
+        fin_limit,
+        first=True,
+        floor_depth=floor_depth,
+        vehicle=vehicle,
+        surface=surface,
     )
 
 
@@ -769,16 +832,24 @@ def run_blueprint(
     fin_limit: float | None = None,
     floor_depth: float | None = None,
     vehicle: Vehicle | None = None,
+    surface: bool = True,
 ) -> rrb.Blueprint:
     """The blueprint of a run: :func:`blueprint` with :func:`panel_ranges` and :func:`framing`.
 
-    ``vehicle``: the run's vehicle, whose thrust limits bound the thrust panel (None: the default).
+    ``vehicle``: the run's vehicle, whose thrust limits bound the thrust panel (None: the default);
+    ``surface`` and ``floor_depth`` (inf: none): the water the run has, named in the views' titles.
     """
     floor = floor_depth if floor_depth is not None else render.scene_levels()["floor"]
     ranges = panel_ranges(
-        columns, fin_limit=fin_limit, thrust_limits=_thrust_limits(vehicle), floor_depth=floor
+        columns,
+        fin_limit=fin_limit,
+        thrust_limits=_thrust_limits(vehicle),
+        floor_depth=floor,
+        surface=surface,
     )
-    return blueprint(groups, cameras, ranges=ranges, eye=framing(columns, floor))
+    has_floor = floor is not None and math.isfinite(floor)
+    water = render.water_text({"surface": 0.0 if surface else None, "floor": floor if has_floor else None})
+    return blueprint(groups, cameras, ranges=ranges, eye=framing(columns, floor, surface), water=water)
 
 
 def _render_frames(
@@ -829,8 +900,8 @@ def write_run_recording(
         fin_limit=settings.get("actuators", {}).get("fin_limit"),
         camera_rate_hz=float(log.get("camera_rate", 0.0)),
         camera_size=parse_size(str(log.get("camera_size", "320x240"))),
-        floor_depth=_floor_depth(settings),
         vehicle=_scenario_vehicle(settings),
+        **_water(settings),
     )
 
 
@@ -902,11 +973,12 @@ class LiveStream:
         spawn: start a viewer (the ``rerun`` executable) and stream to it.
         url: stream to a running viewer or server instead (e.g. ``rerun+http://127.0.0.1:9876/proxy``).
         fin_limit: fin limit [rad], drawn on the fin panel.
-        floor_depth: the sea floor's depth [m] (None: the scene's seabed).
+        floor_depth: the sea floor's depth [m] (None: the scene's seabed; inf: none).
         flush_interval: least wall time between two sends [s].
         stream: an existing ``rr.RecordingStream`` to log to (then ``spawn`` and ``url`` are not used).
         vehicle: the vehicle the run flies (its scene, fin bodies and thrust limits); None: the
             default vehicle.
+        surface: the run has a water surface (false: none is drawn).
     """
 
     def __init__(
@@ -921,6 +993,7 @@ class LiveStream:
         flush_interval: float = 0.5,
         stream: rr.RecordingStream | None = None,
         vehicle: Vehicle | None = None,
+        surface: bool = True,
     ):
         import time
 
@@ -944,6 +1017,7 @@ class LiveStream:
         self.fin_limit = fin_limit
         floor = floor_depth if floor_depth is not None else render.scene_levels(self.model)["floor"]
         self.floor_depth = floor
+        self.surface = surface
         self.flush_interval = flush_interval
         self._pending: list[Mapping[str, np.ndarray]] = []
         self._last_flush = -math.inf
@@ -955,7 +1029,7 @@ class LiveStream:
         self.rows = 0
         self.rec.send_recording_name(run_name)
         self.rec.log("/world", rr.ViewCoordinates.FRD, static=True)
-        _log_scene(self.rec, self.model, floor_depth)
+        _log_scene(self.rec, self.model, floor_depth, surface)
 
     def __call__(self, rows: Mapping[str, np.ndarray]) -> None:
         """Takes the next block of rows (column -> array); sends when ``flush_interval`` has passed."""
@@ -989,6 +1063,7 @@ class LiveStream:
             self._before,
             floor_depth=self.floor_depth,
             vehicle=self.vehicle,
+            surface=self.surface,
         )
         last = np.array([block["x"][-1], block["y"][-1], block["z"][-1]], dtype=float)
         ref = last.copy()
@@ -1002,6 +1077,7 @@ class LiveStream:
                 fin_limit=self.fin_limit,
                 thrust_limits=_thrust_limits(self.vehicle),
                 floor_depth=self.floor_depth,
+                surface=self.surface,
             )
             self.rec.send_blueprint(blueprint(self.groups, ranges=ranges))
             self._keys = set(block)
@@ -1031,6 +1107,7 @@ class LiveStream:
                     fin_limit=self.fin_limit,
                     floor_depth=self.floor_depth,
                     vehicle=self.vehicle,
+                    surface=self.surface,
                 )
             )
         self.rec.flush(timeout_sec=FLUSH_TIMEOUT)
@@ -1041,6 +1118,28 @@ class LiveStream:
         self.rec.disconnect()
 
 
+def viewer_problem(environ: Mapping[str, str] | None = None) -> str | None:
+    """Why a Rerun viewer cannot open on this machine (one line), or None where it can.
+
+    A viewer needs the ``rerun`` executable on ``PATH`` and, on Linux and the BSDs, a display
+    (``DISPLAY`` or ``WAYLAND_DISPLAY`` set); macOS and Windows always have one.
+
+    Args:
+        environ: the environment to read (None: ``os.environ``).
+    """
+    import shutil
+    import sys
+
+    env = os.environ if environ is None else environ
+    if shutil.which("rerun", path=env.get("PATH")) is None:
+        return "no `rerun` executable on PATH (pip install rerun-sdk)"
+    if sys.platform.startswith(("linux", "freebsd", "openbsd", "netbsd")) and not (
+        env.get("DISPLAY") or env.get("WAYLAND_DISPLAY")
+    ):
+        return "no display (DISPLAY and WAYLAND_DISPLAY are unset)"
+    return None
+
+
 def live_stream(settings: Mapping, run_id: str, *, spawn: bool = False, url: str | None = None) -> LiveStream:
     """A :class:`LiveStream` for a scenario run (application id, fin limit and floor from its settings)."""
     return LiveStream(
@@ -1049,8 +1148,8 @@ def live_stream(settings: Mapping, run_id: str, *, spawn: bool = False, url: str
         spawn=spawn,
         url=url,
         fin_limit=_finite_or_none(settings.get("actuators", {}).get("fin_limit")),
-        floor_depth=_floor_depth(settings),
         vehicle=_scenario_vehicle(settings),
+        **_water(settings),
     )
 
 
@@ -1071,10 +1170,10 @@ def send_run(settings: Mapping, run_id: str, columns: Mapping[str, np.ndarray], 
     )
     rec.connect_grpc(url)
     fin = _finite_or_none(settings.get("actuators", {}).get("fin_limit"))
-    floor = _floor_depth(settings)
+    water = _water(settings)
     vehicle = _scenario_vehicle(settings)
     m = model_lib.build_model(scene=True, vehicle=vehicle)
-    groups = _log_run(rec, m, columns, run_name=run_id, fin_limit=fin, floor_depth=floor, vehicle=vehicle)
-    rec.send_blueprint(run_blueprint(columns, groups, fin_limit=fin, floor_depth=floor, vehicle=vehicle))
+    groups = _log_run(rec, m, columns, run_name=run_id, fin_limit=fin, vehicle=vehicle, **water)
+    rec.send_blueprint(run_blueprint(columns, groups, fin_limit=fin, vehicle=vehicle, **water))
     rec.flush(timeout_sec=FLUSH_TIMEOUT)
     rec.disconnect()

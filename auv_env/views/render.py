@@ -24,6 +24,8 @@ import numpy as np
 
 from auv_env.core import frames
 from auv_env.core.vehicle import Vehicle, load_vehicle
+from auv_env.plants import kinds as plant_kinds
+from auv_env.sim import environment as environment_lib
 from auv_env.sim import model as model_lib
 from auv_env.sim import physics as physics_lib
 
@@ -172,6 +174,72 @@ def scene_levels(
     if env.get("floor_depth") is not None:
         out["floor"] = float(env["floor_depth"])
     return out
+
+
+#: what a view says where the scenario has neither a water surface nor a sea floor
+UNBOUNDED_WATER = "unbounded water"
+
+
+def water_levels(settings: Mapping | None) -> dict[str, float | None]:
+    """Depths [m] (NED, positive down) of the water surface and sea floor a scenario simulates.
+
+    A view draws a surface and a floor only where the run had them: the surface where the plant
+    models the sea (``mujoco6dof``) and ``environment.surface`` is true, the floor where
+    ``environment.floor_depth`` is finite. A plant without a sea (``reduced3``) flies in unbounded
+    water. Without settings: the scene's planes (:func:`scene_levels`).
+
+    Returns:
+        ``surface`` and ``floor`` depths [m], None where the scenario has none.
+    """
+    if settings is None:
+        return scene_levels()
+    try:
+        sea = plant_kinds.kind_of(settings).sea
+    except (KeyError, LookupError, TypeError, ValueError):  # an unknown or missing plant kind
+        sea = True
+    if not sea:
+        return {"surface": None, "floor": None}
+    levels = environment_lib.scene_levels(settings)
+    return {"surface": levels["surface_depth"], "floor": levels["floor_depth"]}
+
+
+def water_text(levels: Mapping[str, float | None]) -> str:
+    """The water of a view in words: ``surface 0 m, sea floor 30 m``, ``surface 0 m, no floor``, ...
+
+    ``unbounded water`` (:data:`UNBOUNDED_WATER`) where there is neither.
+    """
+    surface, floor = levels.get("surface"), levels.get("floor")
+    if surface is None and floor is None:
+        return UNBOUNDED_WATER
+    parts = [f"surface {surface:g} m" if surface is not None else "no surface"]
+    parts.append(f"sea floor {floor:g} m" if floor is not None else "no floor")
+    return ", ".join(parts)
+
+
+#: the geom group of a plane a scenario does not have (MuJoCo draws groups 0-2 by default)
+HIDDEN_GROUP = 5
+
+
+def water_model(levels: Mapping[str, float | None], vehicle: Vehicle | str | None = None) -> mujoco.MjModel:
+    """The scene (scene.xml) with only the water a scenario has: for videos and camera frames.
+
+    Args:
+        levels: ``surface`` and ``floor`` depths [m] (:func:`water_levels`), None for a plane the
+            scenario does not have (that plane is hidden); the seabed is moved to ``floor``.
+        vehicle: the vehicle drawn (None: the default vehicle).
+    """
+    m = model_lib.build_model(scene=True, vehicle=vehicle)
+    for key, name in (("surface", SURFACE_GEOM), ("floor", FLOOR_GEOM)):
+        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)
+        if g < 0:
+            continue
+        if levels.get(key) is None:
+            m.geom_group[g] = HIDDEN_GROUP
+        else:
+            pos = frames.mj_to_ned_vec(m.geom_pos[g]).astype(float)
+            pos[2] = float(levels[key])
+            m.geom_pos[g] = frames.ned_to_mj_vec(pos)
+    return m
 
 
 _SCENE: list[mujoco.MjModel] = []
@@ -470,6 +538,7 @@ def render_trajectory(
     model: mujoco.MjModel | None = None,
     annotate: bool = False,
     vehicle: Vehicle | str | None = None,
+    note: str = "",
 ) -> Iterator[np.ndarray]:
     """Yields one RGB frame (height, width, 3) uint8 per time in ``times`` [s] of a logged run.
 
@@ -484,6 +553,7 @@ def render_trajectory(
             folder); None: the default vehicle.
         annotate: draw the trail (the last :data:`TRAIL_SECONDS` s), a line at the reference depth
             and the status line (:func:`status_line`) on each frame.
+        note: words appended to the status line (e.g. "unbounded water").
 
     """
     times = np.asarray(times, dtype=float)
@@ -513,7 +583,8 @@ def render_trajectory(
                     traj["position"][k][2],
                     None if ref is None else float(ref[k]),
                     traj["delta_s"][k],
-                ),
+                )
+                + (f"   {note}" if note else ""),
             )
 
 
@@ -590,6 +661,7 @@ def write_video(
     progress: Callable[[int, int], None] | None = None,
     annotate: bool = True,
     vehicle: Vehicle | str | None = None,
+    water: Mapping[str, float | None] | None = None,
 ) -> int:
     """Renders a logged run to an mp4 (H.264, via imageio-ffmpeg's bundled encoder).
 
@@ -604,6 +676,9 @@ def write_video(
         progress: called as ``progress(done, total)`` after each frame.
         annotate: the trail, the reference depth and the status line on each frame.
         vehicle: the vehicle drawn (None: the default vehicle).
+        water: the run's ``surface`` and ``floor`` depths [m] (:func:`water_levels`; None where it
+            has none: that plane is not drawn, and with neither the status line says "unbounded
+            water"); None: the scene's planes.
 
     Returns:
         The number of frames written.
@@ -631,7 +706,15 @@ def write_video(
         pixelformat="yuv420p",
     ) as w:
         frames_ = render_trajectory(
-            columns, times, camera=camera, size=size, look=look, annotate=annotate, vehicle=vehicle
+            columns,
+            times,
+            camera=camera,
+            size=size,
+            look=look,
+            annotate=annotate,
+            vehicle=vehicle,
+            model=None if water is None else water_model(water, vehicle),
+            note=UNBOUNDED_WATER if water is not None and water_text(water) == UNBOUNDED_WATER else "",
         )
         for frame in frames_:
             w.append_data(frame)
