@@ -253,7 +253,10 @@ def test_a_sweep_killed_with_sigkill_resumes_without_loss(tmp_path):
                     json.loads(f.read_text())
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
-    assert f"10 runs: 10 controlled, 0 lost, 0 surfaced, 0 diverged; 0 failed ({len(done_before)} already complete" in res.stdout
+    assert (
+        "10 runs: 10 controlled, 0 lost, 0 surfaced, 0 diverged; 0 failed "
+        f"({len(done_before)} already complete" in res.stdout
+    )
     assert len(_complete(out)) == 10
     assert list(out.glob("**/*.tmp")) == []
     cols = outputs.read_sweep_summary(out)

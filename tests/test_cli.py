@@ -198,12 +198,16 @@ def test_sweep_then_report(tmp_path):
     ):
         assert m in cols
     again = invoke("sweep", str(p), "--out", str(out), "--workers", "2", "--no-progress")
-    assert "4 runs: 4 controlled, 0 lost, 0 surfaced, 0 diverged; 0 failed (4 already complete" in again.output
+    assert (
+        "4 runs: 4 controlled, 0 lost, 0 surfaced, 0 diverged; 0 failed (4 already complete" in again.output
+    )
     rep = invoke("report", str(out))
     assert rep.exit_code == 0 and rep.output == f"report: {out / 'report' / 'report.md'}\n"
     md = (out / "report" / "report.md").read_text()
     # titled by the scenario that was swept (its name is "s"), not by the results folder ("sweep")
-    assert md.startswith(f"# Sweep s\n\nResults in `{out}`. 4 runs, 4 ok, 0 failed. Verdicts: 4 controlled.")
+    assert md.startswith(
+        f"# Sweep s\n\nResults in `{out}`. 4 runs: 4 controlled, 0 lost, 0 surfaced, 0 diverged; 0 failed."
+    )
     assert (
         "| run_id | status | verdict | `controller.depth.k1` [1/s] | `controller.depth.K_Omega1` [1/s^2] | "
         "rms_depth_error [m] |" in md

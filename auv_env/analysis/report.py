@@ -282,6 +282,8 @@ def run_report(run_folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
         lines += ["Status: ok (the run completed)", ""]
     verdict = s.get("verdict") or ("controlled" if status == "ok" else "diverged")
     lines += [f"**Verdict: {verdict}**{_verdict_reason(run_folder, s, verdict)}", ""]
+    lines += [f"- flag: {f}" for f in s.get("flags", ())] + ([""] if s.get("flags") else [])
+    lines += _overrides_lines([s])
     plant = settings.get("plant", {})
     ctrl = settings.get("controller", {})
     names = ctrl.get("name")
@@ -351,6 +353,280 @@ def _key_label(key: str, settings: Mapping[str, Any] | None) -> str:
 
 #: marker per verdict in sweep figures
 _MARKERS = {"controlled": "o", "lost": "^", "surfaced": "s", "diverged": "x"}
+#: colour per verdict in sweep figures
+VERDICT_COLOURS = {"controlled": "C0", "lost": "C1", "surfaced": "C4", "diverged": "C3"}
+#: a sweep whose other swept values make more colour keys than this is drawn by verdict only
+MAX_COLOUR_KEYS = 10
+#: how many worst runs a sweep's report names
+WORST_RUNS = 5
+#: the metric that ranks the worst runs (diverged runs, which have none, rank first)
+WORST_BY = "max_depth_error"
+
+
+def _verdicts(cols: Mapping[str, Sequence[Any]]) -> list[str]:
+    return list(cols.get("verdict", ["controlled" if st == "ok" else "diverged" for st in cols["status"]]))
+
+
+def _marker_size(n: int) -> float:
+    """Marker size [pt] for n points: readable at 8, not a blot at 1,000."""
+    return 6.0 if n <= 64 else max(2.5, 6.0 * math.sqrt(64.0 / n))
+
+
+def _verdict_handles(verdicts: Sequence[str], lines: bool = False) -> list[Any]:
+    """Legend entries of the verdicts present, with their counts: ``lost (6)``."""
+    from matplotlib.lines import Line2D
+
+    return [
+        Line2D(
+            [],
+            [],
+            ls="-" if lines else "",
+            marker=None if lines else _MARKERS[v],
+            color=VERDICT_COLOURS[v],
+            label=f"{v} ({sum(1 for x in verdicts if x == v)})",
+        )
+        for v in _MARKERS
+        if v in verdicts
+    ]
+
+
+def _scatter_by_verdict(a: Any, x: np.ndarray, y: np.ndarray, verdicts: Sequence[str]) -> None:
+    """Points coloured and shaped by verdict; runs without a value (diverged) at the axis bottom."""
+    finite = y[np.isfinite(y)]
+    bottom = float(finite.min()) if finite.size else 0.0
+    yy = np.where(np.isfinite(y), y, bottom)
+    v = np.asarray(verdicts)
+    ms = _marker_size(len(x))
+    for name in _MARKERS:
+        k = v == name
+        if k.any():
+            a.scatter(
+                x[k],
+                yy[k],
+                s=ms**2,
+                marker=_MARKERS[name],
+                c=VERDICT_COLOURS[name],
+                alpha=0.85 if len(x) <= 64 else 0.6,
+                linewidths=1.0 if _MARKERS[name] == "x" else 0.0,
+                zorder=3 if name != "controlled" else 2,
+            )
+
+
+def sweep_figure_set(
+    cols: Mapping[str, Sequence[Any]],
+    swept: Sequence[str],
+    summaries: Sequence[Mapping[str, Any]],
+    folder: pathlib.Path,
+) -> dict[str, Any]:
+    """The figures of a sweep (file stem -> matplotlib Figure).
+
+    * ``metrics_vs_<key>``: each headline metric against each numeric swept key (with its unit),
+      shaped by the run's verdict. A grid of a few factors is coloured by the other swept keys'
+      values (so its points do not merge); a sweep with more than :data:`MAX_COLOUR_KEYS` such
+      values, or one per run (a Monte Carlo), is coloured by verdict, with one legend of the
+      verdict counts. Diverged
+      runs, which have no metrics, are drawn at the axis bottom.
+    * ``metric_distributions``: each headline metric's histogram over the runs, stacked by verdict.
+    * ``verdict_counts``: the runs per verdict.
+    * ``depth_error_runs``: the depth error of up to :data:`MAX_OVERLAID` runs (the worst first),
+      coloured by verdict.
+    """
+    figs: dict[str, Any] = {}
+    settings = summaries[0].get("settings") if summaries else None
+    title = _sweep_title(summaries, folder)
+    verdicts = _verdicts(cols)
+    n = len(verdicts)
+    metrics = [m for m in HEADLINE if m in cols]
+    numeric = [k for k in swept if all(isinstance(v, float | int) for v in cols[k]) and len(set(cols[k])) > 1]
+    varying = [k for k in swept if len({str(v) for v in cols[k]}) > 1]
+    for key in numeric:
+        x = np.asarray(cols[key], dtype=float)
+        others = [k for k in varying if k != key]
+        combo = [", ".join(f"{k.rsplit('.', 1)[-1]}={_fmt(cols[k][i])}" for k in others) for i in range(n)]
+        colours, legend = plotting.colour_key(combo)
+        # one colour per run (every draw its own values) or too many keys: the colours would tell nothing
+        by_verdict = not others or len(legend) > MAX_COLOUR_KEYS or len(legend) == n
+        fig, ax = plotting.figure(len(metrics), height=1.8)
+        ax = ax[:, 0]
+        for a, m in zip(ax, metrics):
+            y = np.asarray(cols[m], dtype=float)
+            if by_verdict:
+                _scatter_by_verdict(a, x, y, verdicts)
+            else:
+                finite = y[np.isfinite(y)]
+                bottom = float(finite.min()) if finite.size else 0.0
+                for i in range(n):
+                    v = verdicts[i]
+                    a.plot(
+                        x[i],
+                        y[i] if np.isfinite(y[i]) else bottom,
+                        _MARKERS.get(v, "o"),
+                        ms=5,
+                        color=colours[i],
+                        mfc="none" if v != "controlled" else colours[i],
+                    )
+            a.set_ylabel(f"{m}\n[{METRIC_UNITS.get(m, '')}]", fontsize=8)
+            a.grid(alpha=0.3)
+        from matplotlib.lines import Line2D
+
+        if by_verdict:
+            handles = _verdict_handles(verdicts)
+        else:
+            handles = [Line2D([], [], ls="", marker="o", color=c, label=lab) for lab, c in legend.items()]
+            handles += [
+                Line2D([], [], ls="", marker=_MARKERS[v], color="0.3", mfc="none", label=v)
+                for v in _MARKERS
+                if v in verdicts
+            ]
+        if by_verdict:  # below the axes, off the data
+            fig.legend(handles=handles, loc="outside lower center", fontsize=7, ncol=4, frameon=False)
+        else:
+            ax[0].legend(
+                handles=handles, loc="upper right", fontsize=7, ncol=min(4, len(handles)), framealpha=0.8
+            )
+        ax[-1].set_xlabel(_key_label(key, settings))
+        ax[0].set_title(f"{title}: metrics against {key} ({n} runs)", fontsize=10)
+        safe = key.replace(".", "_").replace("[", "_").replace("]", "")
+        figs[f"metrics_vs_{safe}"] = fig
+    if metrics and n:
+        figs["metric_distributions"] = _distributions(cols, metrics, verdicts, title)
+        figs["verdict_counts"] = _verdict_counts(verdicts, title)
+    depth = _depth_error_figure(summaries, folder, title, verdicts, cols)
+    if depth is not None:
+        figs["depth_error_runs"] = depth
+    return figs
+
+
+def _distributions(
+    cols: Mapping[str, Sequence[Any]], metrics: Sequence[str], verdicts: Sequence[str], title: str
+) -> Any:
+    """Each metric's histogram over the runs that have it, stacked by verdict."""
+    from matplotlib.ticker import MaxNLocator  # matplotlib loads only to draw (as plotting.figure)
+
+    n = len(verdicts)
+    rows = len(metrics)
+    fig, ax = plotting.figure(rows, height=1.6, sharex=False)
+    ax = ax[:, 0]
+    bins = int(min(40, max(6, round(math.sqrt(n) * 1.5))))
+    for a, m in zip(ax, metrics):
+        y = np.asarray(cols[m], dtype=float)
+        ok = np.isfinite(y)
+        names = [v for v in _MARKERS if any(ok[i] and verdicts[i] == v for i in range(n))]
+        if not names:
+            a.text(0.5, 0.5, "no run has this metric", transform=a.transAxes, ha="center", fontsize=8)
+            a.set_yticks([])
+        else:
+            lo, hi = float(y[ok].min()), float(y[ok].max())
+            if hi > lo:
+                edges = np.linspace(lo, hi, bins + 1)
+            else:  # every run the same value: one bar at it, and the value said
+                half = 0.02 * max(abs(lo), 1e-9)
+                edges = np.array([lo - half, lo + half])
+                a.set_xlim(lo - 25 * half, lo + 25 * half)
+                a.text(0.01, 0.9, f"every run: {_fmt(lo)}", transform=a.transAxes, fontsize=7, va="top")
+            data = [y[ok & (np.asarray(verdicts) == v)] for v in names]
+            a.hist(data, bins=edges, stacked=True, color=[VERDICT_COLOURS[v] for v in names], label=names)
+            a.yaxis.set_major_locator(MaxNLocator(nbins=4, integer=True))
+            a.set_ylabel("runs", fontsize=8)
+        missing = int(np.sum(~ok))
+        note = f" ({missing} runs without a value)" if missing else ""
+        a.set_xlabel(f"{m} [{METRIC_UNITS.get(m, '')}]{note}", fontsize=8)
+        a.grid(alpha=0.3)
+    fig.legend(
+        handles=_verdict_handles(verdicts), loc="outside lower center", fontsize=7, ncol=4, frameon=False
+    )
+    ax[0].set_title(f"{title}: distribution of each metric over {n} runs", fontsize=10)
+    return fig
+
+
+def _verdict_counts(verdicts: Sequence[str], title: str) -> Any:
+    """Runs per verdict, as bars with their counts."""
+    fig, ax = plotting.figure(1, height=2.0)
+    a = ax[0, 0]
+    counts = [sum(1 for v in verdicts if v == name) for name in _MARKERS]
+    bars = a.barh(list(_MARKERS), counts, color=[VERDICT_COLOURS[v] for v in _MARKERS])
+    a.bar_label(bars, labels=[str(c) for c in counts], padding=3, fontsize=8)
+    a.invert_yaxis()
+    a.set_xlim(0, max(counts + [1]) * 1.15)
+    a.set_xlabel("runs")
+    a.grid(alpha=0.3, axis="x")
+    a.set_title(f"{title}: verdicts of {len(verdicts)} runs", fontsize=10)
+    return fig
+
+
+def worst_runs(cols: Mapping[str, Sequence[Any]], k: int = WORST_RUNS) -> list[int]:
+    """Indices of the ``k`` worst runs: diverged first, then by :data:`WORST_BY`, largest first."""
+    verdicts = _verdicts(cols)
+    rank = {v: i for i, v in enumerate(reversed(verdict_lib.VERDICTS))}  # diverged 0, ..., controlled 3
+    score = np.asarray(cols.get(WORST_BY, [math.nan] * len(verdicts)), dtype=float)
+
+    def key(i: int) -> tuple[float, float]:
+        s = score[i] if np.isfinite(score[i]) else math.inf
+        return (rank.get(verdicts[i], 0), -s)
+
+    order = sorted(range(len(verdicts)), key=key)
+    return order[:k]
+
+
+def _depth_error_figure(
+    summaries: Sequence[Mapping[str, Any]],
+    folder: pathlib.Path,
+    title: str,
+    verdicts: Sequence[str],
+    cols: Mapping[str, Sequence[Any]],
+) -> Any:
+    """The depth error of up to :data:`MAX_OVERLAID` runs (the worst first), coloured by verdict."""
+    from matplotlib.lines import Line2D  # matplotlib loads only to draw (as plotting.figure)
+
+    worst = worst_runs(cols, min(10, MAX_OVERLAID))
+    order = worst + [i for i in range(len(summaries)) if i not in worst]
+    fig, ax = plotting.figure(1, height=3.0)
+    ax = ax[0, 0]
+    shown: list[int] = []
+    t_all: list[np.ndarray] = []
+    e_all: list[np.ndarray] = []
+    for i in order:
+        if len(shown) >= MAX_OVERLAID:
+            break
+        d = folder / summaries[i]["run_id"]
+        if not (d / outputs.TIMESERIES).exists():
+            continue
+        c = outputs.read_timeseries(d)
+        if not len(c.get("t", [])):
+            continue
+        e = c["z"] - c["z_ref"]
+        v = verdicts[i]
+        ax.plot(
+            c["t"],
+            e,
+            lw=0.8,
+            alpha=0.7,
+            color=VERDICT_COLOURS.get(v, "C0"),
+            zorder=3 if v != "controlled" else 2,
+        )
+        t_all.append(c["t"])
+        e_all.append(e)
+        shown.append(i)
+    if not shown:
+        return None
+    plotting.clip_axis(ax, np.concatenate(t_all), {"z - z_ref": np.concatenate(e_all)}, "m", include=(0.0,))
+    ax.set_ylabel("z - z_ref [m]")
+    ax.set_xlabel("t [s]")
+    of = (
+        f"{len(shown)} of {len(summaries)} runs, the worst first"
+        if len(shown) < len(summaries)
+        else f"{len(shown)} runs"
+    )
+    ax.set_title(f"{title}: depth error of {of}", fontsize=10)
+    th = verdict_lib.thresholds(summaries[shown[0]].get("settings"))
+    limit = th["max_depth_error"]
+    plotting.limit_lines(ax, -limit, limit, "")
+    handles = _verdict_handles([verdicts[i] for i in shown], lines=True)
+    label = f"+-{limit:g} m: lost beyond, t >= {th['t_start']:g} s"
+    handles.append(Line2D([], [], color=plotting.LIMIT_COLOUR, ls="--", lw=0.8, label=label))
+    ax.legend(handles=handles, loc="upper right", fontsize=7, ncol=5)
+    ax.grid(alpha=0.3)
+    return fig
 
 
 def sweep_figures(
@@ -360,93 +636,43 @@ def sweep_figures(
     folder: pathlib.Path,
     out: pathlib.Path,
 ) -> list[pathlib.Path]:
-    """Draws the figures of a sweep.
+    """Draws the figures of a sweep (:func:`sweep_figure_set`) as ``out/<name>.png``."""
+    figs = sweep_figure_set(cols, swept, summaries, folder)
+    return [plotting.save(fig, out / f"{name}.png") for name, fig in figs.items()]
 
-    Each headline metric against each numeric swept key (with its unit), coloured by the other
-    swept keys' values (so the points of a 2- or 3-factor grid do not merge) and shaped by the
-    run's verdict (diverged runs, which have no metrics, are drawn at the axis bottom); and the
-    depth error of (up to :data:`MAX_OVERLAID`) runs overlaid.
-    """
-    paths = []
-    settings = summaries[0].get("settings") if summaries else None
-    verdicts = list(
-        cols.get("verdict", ["controlled" if st == "ok" else "diverged" for st in cols["status"]])
-    )
-    numeric = [k for k in swept if all(isinstance(v, float | int) for v in cols[k]) and len(set(cols[k])) > 1]
-    varying = [k for k in swept if len({str(v) for v in cols[k]}) > 1]
-    for key in numeric:
-        x = np.asarray(cols[key], dtype=float)
-        others = [k for k in varying if k != key]
-        combo = [
-            ", ".join(f"{k.rsplit('.', 1)[-1]}={_fmt(cols[k][i])}" for k in others) for i in range(len(x))
-        ]
-        colours, legend = plotting.colour_key(combo)
-        metrics = [m for m in HEADLINE if m in cols]
-        fig, ax = plotting.figure(len(metrics), height=1.8)
-        ax = ax[:, 0]
-        for a, m in zip(ax, metrics):
-            y = np.asarray(cols[m], dtype=float)
-            finite = y[np.isfinite(y)]
-            bottom = float(finite.min()) if finite.size else 0.0
-            for i in range(len(x)):
-                v = verdicts[i]
-                yi = y[i] if np.isfinite(y[i]) else bottom
-                a.plot(
-                    x[i],
-                    yi,
-                    _MARKERS.get(v, "o"),
-                    ms=5,
-                    color=colours[i],
-                    mfc="none" if v != "controlled" else colours[i],
-                )
-            a.set_ylabel(f"{m}\n[{METRIC_UNITS.get(m, '')}]", fontsize=8)
-            a.grid(alpha=0.3)
-        handles = []
-        from matplotlib.lines import Line2D
 
-        if others and len(legend) <= 12:
-            handles += [Line2D([], [], ls="", marker="o", color=c, label=lab) for lab, c in legend.items()]
-        handles += [
-            Line2D([], [], ls="", marker=_MARKERS[v], color="0.3", mfc="none", label=v)
-            for v in _MARKERS
-            if v in verdicts
-        ]
-        ax[0].legend(handles=handles, loc="best", fontsize=7, ncol=2)
-        ax[-1].set_xlabel(_key_label(key, settings))
-        ax[0].set_title(f"{_sweep_title(summaries, folder)}: metrics against {key}", fontsize=10)
-        safe = key.replace(".", "_").replace("[", "_").replace("]", "")
-        paths.append(plotting.save(fig, out / f"metrics_vs_{safe}.png"))
-    fig, ax = plotting.figure(1, height=3.0)
-    ax = ax[0, 0]
-    shown = 0
-    t_all: list[np.ndarray] = []
-    e_all: list[np.ndarray] = []
+def _overrides_lines(summaries: Sequence[Mapping[str, Any]]) -> list[str]:
+    """What the command line changed (``--set``, ``--runs``), said under the file's description."""
+    seen: dict[str, str] = {}
     for s in summaries:
-        if shown >= MAX_OVERLAID:
-            break
-        d = folder / s["run_id"]
-        if not (d / outputs.TIMESERIES).exists():
-            continue
-        c = outputs.read_timeseries(d)
-        if not len(c.get("t", [])):
-            continue
-        e = c["z"] - c["z_ref"]
-        ax.plot(c["t"], e, lw=0.8, alpha=0.7, color="C0" if s["status"] == "ok" else "C3")
-        t_all.append(c["t"])
-        e_all.append(e)
-        shown += 1
-    if shown:
-        if t_all:
-            t_cat, e_cat = np.concatenate(t_all), np.concatenate(e_all)
-            plotting.clip_axis(ax, t_cat, {"z - z_ref": e_cat}, "m", include=(0.0,))
-        ax.set_ylabel("z - z_ref [m]")
-        ax.set_xlabel("t [s]")
-        ax.set_title(
-            f"{_sweep_title(summaries, folder)}: depth error of {shown} runs (red: failed)", fontsize=10
-        )
-        ax.grid(alpha=0.3)
-        paths.append(plotting.save(fig, out / "depth_error_runs.png"))
-    return paths
+        for k, v in (s.get("overrides") or {}).items():
+            seen.setdefault(k, v)
+    if not seen:
+        return []
+    text = "; ".join(f"`{v}`" for v in seen.values())
+    return [f"Overridden on the command line (the description above is the file's): {text}.", ""]
+
+
+def _worst_lines(
+    cols: Mapping[str, Sequence[Any]], folder: pathlib.Path, metrics: Sequence[str]
+) -> list[str]:
+    """The worst runs (diverged first, then by :data:`WORST_BY`), each with the command that opens it."""
+    n = len(cols["run_id"])
+    if n < 2:
+        return []
+    worst = worst_runs(cols, min(WORST_RUNS, n))
+    lines = [
+        "",
+        f"## Worst runs (diverged first, then by {WORST_BY})",
+        "",
+        f"| run_id | verdict | {WORST_BY} [{METRIC_UNITS.get(WORST_BY, '')}] | open it with |",
+        "|---|---|---:|---|",
+    ]
+    for i in worst:
+        rid = cols["run_id"][i]
+        value = _fmt(cols[WORST_BY][i]) if WORST_BY in cols else "-"
+        lines.append(f"| {rid} | {cols['verdict'][i]} | {value} | `auv report {folder / rid}` |")
+    return lines
 
 
 def _sweep_title(summaries: Sequence[Mapping[str, Any]], folder: pathlib.Path) -> str:
@@ -464,14 +690,12 @@ def sweep_report(folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
     failed = sum(1 for s in summaries if s["status"] != "ok")
     settings = summaries[0].get("settings", {})
     verdicts = cols["verdict"]
-    counts = ", ".join(
-        f"{sum(1 for v in verdicts if v == name)} {name}" for name in _MARKERS if name in verdicts
-    )
     lines = [f"# Sweep {_sweep_title(summaries, folder)}", ""]
     if settings.get("description"):
         lines += [settings["description"], ""]
+    lines += _overrides_lines(summaries)
     lines += [
-        f"Results in `{folder}`. {n} runs, {n - failed} ok, {failed} failed. Verdicts: {counts}.",
+        f"Results in `{folder}`. {n} runs: {verdict_lib.counts_text(verdicts, failed)}.",
         "",
     ]
     metrics = [m for m in HEADLINE if m in cols]
@@ -490,6 +714,12 @@ def sweep_report(folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
             + [_fmt(cols[m][i]) for m in metrics]
         )
         lines.append("| " + " | ".join(str(v) for v in row) + " |")
+    lines += _worst_lines(cols, folder, metrics)
+    flagged = [(s["run_id"], f) for s in summaries for f in s.get("flags", ()) if f.startswith("fin demand")]
+    if flagged:
+        lines += ["", "## Flags", ""] + [f"- `{rid}`: {f}" for rid, f in flagged[:WORST_RUNS]]
+        if len(flagged) > WORST_RUNS:
+            lines.append(f"- and {len(flagged) - WORST_RUNS} more runs with a fin demand above 90 deg")
     errors = [(s["run_id"], _one_line(s.get("error"))) for s in summaries if s["status"] != "ok"]
     if errors:
         lines += ["", "## Failed runs", ""] + [f"- `{rid}`: {err}" for rid, err in errors]
