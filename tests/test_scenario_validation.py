@@ -308,7 +308,10 @@ def test_set_errors_name_the_override(tmp_path):
         "--set a..b=1: 'a..b' is not a key path (dotted keys, optionally ending in [index])"
     ]
     assert problems(p, ("sweep.runs=3",)) == [
-        "--set sweep.runs=3: 'sweep.runs' cannot be set; sweep tables are edited in the file"
+        "--set sweep.runs=3: 'sweep.runs' cannot be set; auv sweep --runs N runs the first N draws"
+    ]
+    assert problems(p, ("sweep.seed=3",)) == [
+        "--set sweep.seed=3: 'sweep.seed' cannot be set; sweep tables are edited in the file"
     ]
 
 

@@ -627,6 +627,8 @@ def apply_overrides(raw: dict[str, Any], overrides: Iterable[str], origins: dict
             problems.extend(e.problems)
             continue
         try:
+            if str(kp) == "sweep.runs":
+                raise KeyError(f"'{kp}' cannot be set; auv sweep --runs N runs the first N draws")
             if kp.keys[0] == "sweep":
                 raise KeyError(f"'{kp}' cannot be set; sweep tables are edited in the file")
             dropped = set_path(raw, kp, value)

@@ -262,8 +262,8 @@ def _log_depth_down(
     values under ``/plots/depth/z`` and ``z_ref`` stay the parquet columns).
     """
     for col, label, colour in (
-        ("z", "z, drawn as -z [m]", [90, 170, 255]),
-        ("z_ref", "z_ref, drawn as -z_ref [m]", [240, 240, 240]),
+        ("z", "-z [m]", [90, 170, 255]),
+        ("z_ref", "-z_ref [m]", [240, 240, 240]),
     ):
         if col in columns:
             down = -np.asarray(columns[col], dtype=float)
@@ -475,9 +475,9 @@ def panel_ranges(
     return out
 
 
-#: the 3D view's eye relative to the vehicle (NED [m]): 4 m aft, 3.5 m to starboard, 1 m above, so
+#: the 3D view's eye relative to the vehicle (NED [m]): 3 m aft, 2.5 m to starboard, 0.8 m above, so
 #: the 1.6 m hull spans about a fifth of the view's width and the last seconds of its trail show
-EYE_OFFSET = (-4.0, 3.5, -1.0)
+EYE_OFFSET = (-3.0, 2.5, -0.8)
 
 
 def framing(
@@ -509,6 +509,7 @@ def blueprint(
     ranges: Mapping[str, tuple[float, float]] | None = None,
     eye: Mapping[str, Sequence[float]] | None = None,
     water: str = "surface, sea floor",
+    t_range: tuple[float, float] | None = None,
 ) -> rrb.Blueprint:
     """The default layout: 3D view and camera on the left, tabs of time-series grids on the right.
 
@@ -525,6 +526,7 @@ def blueprint(
             follows the vehicle either way.
         water: the water the run has, in words (:func:`auv_env.views.render.water_text`), named in
             the 3D view's and the depth panel's titles (``unbounded water`` where it has neither).
+        t_range: (first, last) sample time [s]: every time-series panel's x-axis spans exactly it.
 
     """
     if eye is not None:
@@ -543,6 +545,8 @@ def blueprint(
             TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()
         ),
         eye_controls=controls,
+        # the viewer's grid lies at z = 0, the surface: drawn only as the run's own surface box
+        line_grid=rrb.LineGrid3D(visible=False),
     )
     left = [view3d] + [rrb.Spatial2DView(origin=f"/camera/{c}", name=f"camera {c}") for c in cameras]
     ranges = ranges or {}
@@ -550,6 +554,14 @@ def blueprint(
         TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite()
     )
     legend = rrb.PlotLegend(corner="RightTop")
+    x_axis = None
+    if t_range is not None and t_range[1] > t_range[0]:
+        x_axis = rrb.TimeAxis(
+            view_range=rr.encodings.TimeRange(
+                start=rrb.TimeRangeBoundary.absolute(seconds=float(t_range[0])),
+                end=rrb.TimeRangeBoundary.absolute(seconds=float(t_range[1])),
+            )
+        )
     depth_title = "-z [m], down" + ("; unbounded water" if water == render.UNBOUNDED_WATER else "")
     tabs = []
     for key, title in (
@@ -572,6 +584,7 @@ def blueprint(
                             name=depth_title,
                             plot_legend=legend,
                             time_ranges=whole_run,
+                            axis_x=x_axis,
                         )
                     )
                 else:
@@ -582,6 +595,7 @@ def blueprint(
                             axis_y=axis,
                             plot_legend=legend,
                             time_ranges=whole_run,
+                            axis_x=x_axis,
                         )
                     )
             tabs.append(rrb.Grid(*views, name=title))
@@ -849,7 +863,11 @@ def run_blueprint(
     )
     has_floor = floor is not None and math.isfinite(floor)
     water = render.water_text({"surface": 0.0 if surface else None, "floor": floor if has_floor else None})
-    return blueprint(groups, cameras, ranges=ranges, eye=framing(columns, floor, surface), water=water)
+    t = np.asarray(columns.get("t", []), dtype=float)
+    t = t[np.isfinite(t)]
+    span = (float(t[0]), float(t[-1])) if t.size else None
+    eye = framing(columns, floor, surface)
+    return blueprint(groups, cameras, ranges=ranges, eye=eye, water=water, t_range=span)
 
 
 def _render_frames(
