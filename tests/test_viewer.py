@@ -123,3 +123,41 @@ def test_viewer_takes_a_live_stream(display, short_run, tmp_path):
     live.close()
     assert live.rows == len(res.columns["t"])
     _check(proc, shot, log)
+
+
+def _hull_width_share(shot: pathlib.Path) -> float:
+    """The share of the 3D view's width (the window's left 40 %) where the yellow hull shows.
+
+    A column counts where the yellow pixels run at least 1.2 % of the window height down it: the
+    hull (about 2.5 %), not the trail (a 5-point line, about 0.5 %).
+    """
+    from PIL import Image
+
+    img = np.asarray(Image.open(shot).convert("RGB"), dtype=int)
+    h, w, _ = img.shape
+    view = img[int(0.05 * h) : int(0.84 * h), : int(0.40 * w)]
+    r, g, b = view[..., 0], view[..., 1], view[..., 2]
+    yellow = (r > 150) & (g > 100) & (b < 90) & (r > b + 80)
+    need = max(3, int(0.012 * h))
+    wide = 0
+    for x in range(view.shape[1]):
+        d = np.diff(np.concatenate([[0], yellow[:, x].astype(int), [0]]))
+        starts, ends = np.where(d == 1)[0], np.where(d == -1)[0]
+        if starts.size and (ends - starts).max() >= need:
+            wide += 1
+    return wide / view.shape[1]
+
+
+def test_viewer_opens_a_scenario_recording_at_the_end_with_the_vehicle_framed(display, tmp_path):
+    """The blueprint frames the vehicle: its hull fills at least a tenth of the 3D view's width."""
+    from auv_env.core import paths
+    from auv_env.scenario import build, load_scenario, single_run
+    from auv_env.views import recording
+
+    sc = load_scenario(paths.scenarios_dir() / "paper_case1_6dof_limited.toml", ["duration=4"])
+    spec = single_run(sc)
+    cols = build.run(spec.settings).columns
+    rrd = recording.write_run_recording(tmp_path, spec.run_id, spec.settings, cols)
+    shot, log = tmp_path / "shot.png", tmp_path / "viewer.log"
+    _check(_viewer(display, ["--screenshot-to", str(shot), str(rrd)], log), shot, log)
+    assert _hull_width_share(shot) >= 0.1

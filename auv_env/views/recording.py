@@ -540,7 +540,7 @@ def blueprint(
         controls = rrb.EyeControls3D(tracking_entity="/world/auv", eye_up=[0.0, 0.0, -1.0])
     view3d = rrb.Spatial3DView(
         origin="/world",
-        name=f"vehicle, trail, z_ref (NED; {water})",
+        name=f"3D, NED: {water}",
         time_ranges=rrb.VisibleTimeRange(
             TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()
         ),
@@ -562,7 +562,7 @@ def blueprint(
                 end=rrb.TimeRangeBoundary.absolute(seconds=float(t_range[1])),
             )
         )
-    depth_title = "-z [m], down" + ("; unbounded water" if water == render.UNBOUNDED_WATER else "")
+    depth_title = "depth, -z [m]"
     tabs = []
     for key, title in (
         ("motion", "motion"),
