@@ -270,6 +270,8 @@ def test_progress_bar_shows_done_failed_rate_and_time_left(tmp_path, capsys):
     batch.run_many(specs, tmp_path, workers=1, progress=True, progress_delay=0.0)
     err = capsys.readouterr().err
     final = err.replace("\r", "\n").strip().splitlines()[-1]
-    # e.g. "runs: 100%|##########| 2/2 [00:00<00:00, 9.1run/s, failed=1]"
-    assert final.startswith("runs: 100%") and " 2/2 [" in final and "run/s, failed=1]" in final
+    # e.g. "runs: 100%|##########| 2/2 [00:00<00:00, 9.1run/s, 1 controlled, 0 lost, 0 surfaced, 1 diverged;
+    # 1 failed]": the verdict counts beside the failures
+    assert final.startswith("runs: 100%") and " 2/2 [" in final
+    assert "run/s, 1 controlled, 0 lost, 0 surfaced, 1 diverged; 1 failed]" in final
     assert "<00:00" in final  # elapsed<remaining

@@ -210,11 +210,11 @@ def depth_axis(
     if surface_depth is None and not has_floor:
         ax.text(
             0.995,
-            0.03,
+            0.97,
             "unbounded water",
             transform=ax.transAxes,
             ha="right",
-            va="bottom",
+            va="top",
             fontsize=7,
             color="0.35",
         )
