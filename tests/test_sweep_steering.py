@@ -246,3 +246,29 @@ def test_viewer_without_a_display_records_the_run_and_says_how_to_open_it(tmp_pa
         "a display)"
     )
     assert "ERROR" not in res.stderr and "winit" not in res.stderr
+
+
+def test_run_report_says_the_controller_set_on_the_command_line(tmp_path):
+    res = CliRunner().invoke(
+        cli.main,
+        [
+            "run",
+            "paper_case1_6dof_limited",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "duration=2",
+            "--set",
+            "controller.depth.name=pid_depth",
+            "-q",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    folder = next(d for d in tmp_path.iterdir() if d.is_dir())
+    md = report.write_report(folder).read_text()
+    # the file's description still names atsmc_ndo: the line under it says what the command line changed
+    assert (
+        "+ speed_pi\n\nOverridden on the command line (the description above is the file's): "
+        "`--set duration=2`; `--set controller.depth.name=pid_depth`.\n"
+    ) in md
+    assert "- controller: depth: pid_depth, heading: heading_pd, speed: speed_pi\n" in md

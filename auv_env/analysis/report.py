@@ -270,6 +270,7 @@ def run_report(run_folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
     settings = s.get("settings", {})
     if settings.get("description"):
         lines += [settings["description"], ""]
+    lines += _overrides_lines([s])
     status = s["status"]
     if status != "ok":
         at = s.get("failed_at")
@@ -283,7 +284,6 @@ def run_report(run_folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
     verdict = s.get("verdict") or ("controlled" if status == "ok" else "diverged")
     lines += [f"**Verdict: {verdict}**{_verdict_reason(run_folder, s, verdict)}", ""]
     lines += [f"- flag: {f}" for f in s.get("flags", ())] + ([""] if s.get("flags") else [])
-    lines += _overrides_lines([s])
     plant = settings.get("plant", {})
     ctrl = settings.get("controller", {})
     names = ctrl.get("name")
