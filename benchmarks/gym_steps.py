@@ -48,7 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--channels", default="all", help="the env's channels option (default: all)")
     args = ap.parse_args(argv)
-    kw = dict(scenario=args.scenario, overrides=args.overrides, channels=args.channels)
+    kw = dict(
+        scenario=args.scenario, overrides=args.overrides, channels=args.channels, action_scale="physical"
+    )
     print(f"scenario {args.scenario} {' '.join(args.overrides)} channels={args.channels}")
     print(f"{'N':>4} {'SyncVectorEnv':>14} {'vector env':>12} {'ratio':>6}  engine   (vehicle steps/s)")
     for n in args.num_envs:

@@ -9,14 +9,18 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import auv_env  # noqa: F401 (registers the environment)
+from auv_env.envs.gym_env import DEFAULT_SCENARIO
 from auv_env.envs.gym_registration import ENV_ID
 from auv_env.scenario import build
+from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.load import load_scenario
 from auv_env.task import depth_task as task
 from controllers.policy import linear_depth_feedback, linear_feedback
 
 LIMITED = "scenarios/paper_case1_6dof_limited.toml"
 SENSORS = "scenarios/sensors_realistic.toml"
+#: actions in rad and N (the policies below output physical commands)
+PHYSICAL = {"action_scale": "physical"}
 #: 10 s of the limited Case 1 with half the paper's D_out from 2 s, noise and a Gauss-Markov current
 NOISY = [
     "duration=10.0",
@@ -30,12 +34,6 @@ NOISY = [
     "disturbance.current.sigma=[0.05, 0.05, 0.0]",
     "disturbance.current.tau=5.0",
 ]
-#: Gymnasium's advice for spaces it cannot know are physical (real units, unbounded measurements)
-ADVICE = (
-    "For Box action spaces, we recommend using a symmetric and normalized space",
-    "A Box observation space minimum value is -infinity",
-    "A Box observation space maximum value is infinity",
-)
 
 
 def fly(env, policy, seed=None):
@@ -66,14 +64,93 @@ def test_gymnasium_env_checker_passes(channels):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped, skip_render_check=channels == "depth")
-    others = [str(w.message) for w in caught if not any(a in str(w.message) for a in ADVICE)]
-    assert others == []
+    assert [str(w.message) for w in caught] == []
     env.close()
+
+
+def test_made_with_no_arguments_the_checker_gives_no_warning():
+    """What a new user tries first: the id alone, Gymnasium's own checker, not one warning."""
+    env = gymnasium.make(ENV_ID)
+    assert env.unwrapped.settings["name"] == DEFAULT_SCENARIO == "paper_case1_6dof_limited"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    assert [str(w.message) for w in caught] == []
+    vec = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point")
+    assert vec.single_action_space == env.action_space
+    env.close()
+    vec.close()
+
+
+def test_shipped_scenarios_resolve_by_name_as_auv_run_does():
+    by_name = gymnasium.make(ENV_ID, scenario="paper_case1_6dof_limited", overrides=["duration=1.0"])
+    by_path = gymnasium.make(ENV_ID, scenario=LIMITED, overrides=["duration=1.0"])
+    assert by_name.unwrapped.settings == by_path.unwrapped.settings
+    with pytest.raises(
+        ScenarioError,
+        match=r"paper_case1_6dof_limted: no such scenario file, nor a shipped "
+        r"scenario of that name; did you mean paper_case1_6dof_limited",
+    ):
+        gymnasium.make(ENV_ID, scenario="paper_case1_6dof_limted")
+
+
+def test_normalized_actions_map_onto_the_actuator_limits():
+    """-1 and 1 are the limits, 0 their middle; a normalized run equals the physical run bit for bit."""
+    env = gymnasium.make(ENV_ID, scenario=LIMITED, overrides=["duration=0.5"])
+    assert env.unwrapped.action_scale == "normalized"
+    box = env.unwrapped.physical_action_space
+    np.testing.assert_array_equal(box.low, [-0.2374, -0.2374, 0.0])
+    np.testing.assert_array_equal(env.unwrapped.physical_action([-1, 0, 1]), [-0.2374, 0.0, 10.0])
+    np.testing.assert_array_equal(env.unwrapped.physical_action([1, -1, -1]), [0.2374, -0.2374, 0.0])
+    np.testing.assert_array_equal(env.unwrapped.physical_action([0.5, 2.0, 0.0]), [0.1187, 0.2374, 5.0])
+    phys = gymnasium.make(ENV_ID, scenario=LIMITED, overrides=["duration=0.5"], **PHYSICAL)
+    assert phys.action_space == box
+    actions = np.random.default_rng(0).uniform(-1, 1, (50, 3))
+    env.reset(seed=1)
+    phys.reset(seed=1)
+    for a in actions:
+        o1, r1, *_, i1 = env.step(a)
+        o2, r2, *_, i2 = phys.step(task.to_physical(a, box.low, box.high))
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2
+        np.testing.assert_array_equal(i1["applied"], i2["applied"])
+    np.testing.assert_allclose(
+        task.to_normalized(task.to_physical(actions, box.low, box.high), box.low, box.high),
+        actions,
+        rtol=0,
+        atol=1e-15,
+    )
+    with pytest.raises(
+        ValueError,
+        match=r"action_scale = 'normalized': delta_s has no finite limits "
+        r"\(-inf, inf\); give the scenario finite actuator limits",
+    ):
+        gymnasium.make(ENV_ID, scenario="paper_case1")
+    with pytest.raises(ValueError, match=r"action_scale = 'newtons': must be one of"):
+        gymnasium.make(ENV_ID, action_scale="newtons")
+
+
+def test_observation_bounds_are_the_euler_ranges_and_the_envelope():
+    b = task.OBSERVATION_BOUNDS
+    assert b["phi"] == b["psi"] == b["psi_ref"] == (-math.pi, math.pi)
+    assert b["theta"] == (-math.pi / 2, math.pi / 2)
+    assert np.all(np.isfinite(task.OBSERVATION_LOW)) and np.all(np.isfinite(task.OBSERVATION_HIGH))
+    env = gymnasium.make(ENV_ID)
+    np.testing.assert_array_equal(env.observation_space.low, task.OBSERVATION_LOW)
+    obs = np.zeros(16)
+    obs[task.OBSERVATION.index("theta")] = 1.6  # beyond pi/2 (noise at the end of the range)
+    obs[task.OBSERVATION.index("psi_ref")] = 3 * math.pi / 2  # a heading reference wound past pi
+    obs[task.OBSERVATION.index("u")] = 50.0
+    c = dict(zip(task.OBSERVATION, task.clip_observation(obs)))
+    assert c["theta"] == math.pi / 2 and c["u"] == task.ENVELOPE_SPEED
+    assert c["psi_ref"] == pytest.approx(-math.pi / 2, abs=1e-15)
 
 
 def test_spaces_come_from_the_scenario_and_the_vehicle_file():
     env = gymnasium.make(ENV_ID, scenario=LIMITED)
-    a, o = env.action_space, env.observation_space
+    a, o = env.unwrapped.physical_action_space, env.observation_space
+    np.testing.assert_array_equal(env.action_space.low, [-1.0, -1.0, -1.0])
+    np.testing.assert_array_equal(env.action_space.high, [1.0, 1.0, 1.0])
     # fins +-13.6 deg from [actuators], thrust 0..10 N from models/remus100/remus100.xml
     np.testing.assert_array_equal(a.low, [-0.2374, -0.2374, 0.0])
     np.testing.assert_array_equal(a.high, [0.2374, 0.2374, 10.0])
@@ -85,9 +162,9 @@ def test_spaces_come_from_the_scenario_and_the_vehicle_file():
     assert m["z_ref_dot"] == pytest.approx(1.5 * math.pi / 10)
     assert info == {"t": 0.0, "seed": 0}
     depth = gymnasium.make(ENV_ID, scenario=LIMITED, channels="depth", overrides=["actuators.fin_limit=0.1"])
-    np.testing.assert_array_equal(depth.action_space.low, [-0.1])
+    np.testing.assert_array_equal(depth.unwrapped.physical_action_space.low, [-0.1])
     wide = gymnasium.make(ENV_ID, scenario=LIMITED, overrides=["plant.overrides.thrust_max=20.0"])
-    assert wide.action_space.high[2] == 20.0
+    assert wide.unwrapped.physical_action_space.high[2] == 20.0
 
 
 def test_same_actions_give_the_numbers_of_auv_run_bit_for_bit():
@@ -95,7 +172,7 @@ def test_same_actions_give_the_numbers_of_auv_run_bit_for_bit():
     settings = load_scenario(LIMITED, [*NOISY, "controller.name=policy"]).settings
     result = build.run(settings)
     assert result.status == "ok"
-    env = gymnasium.make(ENV_ID, scenario=LIMITED, overrides=NOISY, control_period=0.01)
+    env = gymnasium.make(ENV_ID, scenario=LIMITED, overrides=NOISY, control_period=0.01, **PHYSICAL)
     zs, rewards, infos, (terminated, truncated) = fly(env, linear_feedback)
     assert (terminated, truncated) == (False, True)
     assert len(zs) == len(result.t) == 1000
@@ -122,7 +199,7 @@ def test_seeds_reproduce_and_differ():
 
 def test_reward_parts_add_up_and_are_the_documented_squares():
     weights = {"depth": 2.0, "heading": 3.0, "speed": 5.0, "fins": 7.0}
-    env = gymnasium.make(ENV_ID, scenario=LIMITED, reward_weights=weights)
+    env = gymnasium.make(ENV_ID, scenario=LIMITED, reward_weights=weights, **PHYSICAL)
     env.reset()
     obs, reward, *_, info = env.step(np.array([0.1, -0.05, 3.86]))
     p = info["reward_parts"]
@@ -220,7 +297,7 @@ def test_depth_channel_uses_the_scenarios_heading_and_speed_loops():
         "controller.depth.policy=controllers.policy:linear_depth_feedback",
     ]
     result = build.run(load_scenario(LIMITED, [*short, *depth_only]).settings)
-    env = gymnasium.make(ENV_ID, scenario=LIMITED, channels="depth", overrides=short)
+    env = gymnasium.make(ENV_ID, scenario=LIMITED, channels="depth", overrides=short, **PHYSICAL)
     assert env.action_space.shape == (1,)
     zs, _, infos, flags = fly(env, linear_depth_feedback)
     assert flags == (False, True)
@@ -235,7 +312,9 @@ def test_depth_channel_uses_the_scenarios_heading_and_speed_loops():
 
 
 def test_reduced_plant_scenario():
-    env = gymnasium.make(ENV_ID, scenario="scenarios/paper_case1.toml", overrides=["duration=10.0"])
+    env = gymnasium.make(
+        ENV_ID, scenario="scenarios/paper_case1.toml", overrides=["duration=10.0"], **PHYSICAL
+    )
     zs, _, _, flags = fly(env, linear_feedback)
     assert flags == (False, True)
     assert env.unwrapped.plant.kind == "reduced3"
@@ -321,7 +400,7 @@ def test_non_ideal_sensors_give_the_measurements_and_commands_of_auv_run_bit_for
     objs.controller = Policy.wrap(recording, sample_time=0.01)
     result = objs.run()
     assert result.status == "ok" and len(result.t) == 200
-    env = gymnasium.make(ENV_ID, scenario=SENSORS, overrides=short, control_period=0.01)
+    env = gymnasium.make(ENV_ID, scenario=SENSORS, overrides=short, control_period=0.01, **PHYSICAL)
     obs, _ = env.reset()
     observed, applied, zs = [obs], [], []
     while True:

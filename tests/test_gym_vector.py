@@ -36,6 +36,8 @@ NOISY = [
 ]
 #: a depth error above 0.1 m ends an episode early (at a different step in each env)
 TIGHT = {"depth_error": 0.1, "after": 0.0}
+#: actions in rad and N (the reduced scenario has no fin limit to normalize onto)
+PHYSICAL = {"action_scale": "physical"}
 
 
 def _pair(n, mode, **kw):
@@ -99,13 +101,14 @@ def test_make_vec_builds_the_batch_env_with_the_single_envs_spaces():
     assert vec.single_observation_space == single.observation_space
     assert vec.single_action_space == single.action_space
     assert vec.action_space.shape == (4, 1) and vec.observation_space.shape == (4, 16)
-    np.testing.assert_array_equal(vec.action_space.low, np.full((4, 1), -0.2374))
+    np.testing.assert_array_equal(vec.action_space.low, np.full((4, 1), -1.0))
+    np.testing.assert_array_equal(single.unwrapped.physical_action_space.low, [-0.2374])
     vec.close()
 
 
 @pytest.mark.parametrize("mode", list(AutoresetMode))
 def test_reduced_plant_equals_sync_vector_env_in_every_autoreset_mode(mode):
-    vec, sync = _pair(3, mode, scenario=REDUCED, overrides=["duration=0.2"], loss_limits=TIGHT)
+    vec, sync = _pair(3, mode, scenario=REDUCED, **PHYSICAL, overrides=["duration=0.2"], loss_limits=TIGHT)
     ends = _compare(vec, sync, 45, seed=11, nan_at=5)
     assert ends >= 6  # the NaN action, early losses and truncations at 20 steps
     vec.close()
@@ -159,8 +162,8 @@ def test_sea_scenarios_on_the_batch_engine_equal_single_envs(scenario):
 
 
 def test_gymnasium_vector_wrappers_read_the_infos_and_episodes():
-    vec = gymnasium.make_vec(ENV_ID, num_envs=2, scenario=REDUCED, overrides=["duration=0.05"])
-    single = gymnasium.make(ENV_ID, scenario=REDUCED, overrides=["duration=0.05"])
+    vec = gymnasium.make_vec(ENV_ID, num_envs=2, scenario=REDUCED, **PHYSICAL, overrides=["duration=0.05"])
+    single = gymnasium.make(ENV_ID, scenario=REDUCED, **PHYSICAL, overrides=["duration=0.05"])
     stats = gymnasium.wrappers.vector.RecordEpisodeStatistics(vec)
     lists = gymnasium.wrappers.vector.DictInfoToList(stats)
     _, infos = lists.reset(seed=[5, 5])
@@ -192,15 +195,15 @@ def test_frames_one_per_env():
 
 def test_bad_options_and_calls_are_named():
     with pytest.raises(ValueError, match=r"num_envs = 0: must be an integer >= 1"):
-        DepthTrackingVectorEnv(0, scenario=REDUCED)
+        DepthTrackingVectorEnv(0, scenario=REDUCED, **PHYSICAL)
     with pytest.raises(ValueError, match=r"engine = 'gpu': must be one of \('auto', 'batch', 'loop'\)"):
-        DepthTrackingVectorEnv(2, scenario=REDUCED, engine="gpu")
+        DepthTrackingVectorEnv(2, scenario=REDUCED, **PHYSICAL, engine="gpu")
     with pytest.raises(ValueError, match=r"autoreset_mode = 'Sometimes': must be one of"):
-        DepthTrackingVectorEnv(2, scenario=REDUCED, autoreset_mode="Sometimes")
+        DepthTrackingVectorEnv(2, scenario=REDUCED, **PHYSICAL, autoreset_mode="Sometimes")
     with pytest.raises(ValueError, match=r"channels = 'fins': must be one of"):
-        DepthTrackingVectorEnv(2, scenario=REDUCED, channels="fins")
+        DepthTrackingVectorEnv(2, scenario=REDUCED, **PHYSICAL, channels="fins")
     vec = DepthTrackingVectorEnv(
-        2, scenario=REDUCED, overrides=["duration=0.01"], autoreset_mode=AutoresetMode.DISABLED
+        2, scenario=REDUCED, **PHYSICAL, overrides=["duration=0.01"], autoreset_mode=AutoresetMode.DISABLED
     )
     with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
         vec.step(np.zeros((2, 3)))
@@ -251,7 +254,7 @@ def test_non_ideal_sensors_on_the_batch_engine_equal_sync_vector_env(mode):
 
 
 def test_non_ideal_sensors_on_the_reduced_plant_equal_sync_vector_env():
-    vec, sync = _pair(3, AutoresetMode.NEXT_STEP, scenario=REDUCED, overrides=REDUCED_SENSORS)
+    vec, sync = _pair(3, AutoresetMode.NEXT_STEP, scenario=REDUCED, **PHYSICAL, overrides=REDUCED_SENSORS)
     assert vec.unwrapped.engine == "batch"
     assert _compare(vec, sync, 45, seed=2, nan_at=5) >= 4
     # the measured depth is not the true one (noise, lag): the sensors were stepped

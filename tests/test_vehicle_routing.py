@@ -246,14 +246,14 @@ def test_the_inertia_check_uses_the_scenarios_rigid_body(tmp_path):
 def test_gym_env_bounds_and_fixed_thrust_are_the_test_vehicles(tv_settings):
     from auv_env.envs.gym_env import DepthTrackingEnv
 
-    env = DepthTrackingEnv(tv_settings, channels="all")
+    env = DepthTrackingEnv(tv_settings, channels="all", action_scale="physical")
     fin = TV["fin_limit"]
     np.testing.assert_array_equal(env.action_space.high, [fin, fin, TV["thrust_max"]])
     np.testing.assert_array_equal(env.action_space.low, [-fin, -fin, TV["thrust_min"]])
     np.testing.assert_array_equal(env._fixed, [[0.0, 0.0, TV["X_prop"]]])
     assert depth_task.thrust_limits(tv_settings) == (TV["thrust_min"], TV["thrust_max"])
     # channels = "depth": the heading loop flies, the thrust no loop sets is the vehicle's nominal
-    env = DepthTrackingEnv(tv_settings, channels="depth")
+    env = DepthTrackingEnv(tv_settings, channels="depth", action_scale="physical")
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([0.1]))
     assert info["applied"][2] == TV["X_prop"]
@@ -265,7 +265,7 @@ def test_gym_env_takes_the_scenarios_overrides(tmp_path):
 
     sets = ["plant.overrides.X_prop=4.25", "plant.overrides.thrust_max=11.0"]
     s = load_scenario(_scenario(tmp_path, str(TEST_VEHICLE)), sets).settings
-    env = DepthTrackingEnv(s, channels="all")
+    env = DepthTrackingEnv(s, channels="all", action_scale="physical")
     assert env.action_space.high[2] == 11.0 and env._fixed[0, 2] == 4.25  # noqa: PLR2004
     assert depth_task.thrust_limits(s) == (TV["thrust_min"], 11.0)
 
@@ -273,7 +273,7 @@ def test_gym_env_takes_the_scenarios_overrides(tmp_path):
 def test_gym_vector_env_holds_the_test_vehicles_thrust(tv_settings):
     from auv_env.envs.gym_vector import DepthTrackingVectorEnv
 
-    env = DepthTrackingVectorEnv(2, tv_settings, channels="depth", engine="batch")
+    env = DepthTrackingVectorEnv(2, tv_settings, channels="depth", engine="batch", action_scale="physical")
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.full((2, 1), 0.05))
     np.testing.assert_array_equal(info["applied"][:, 2], [TV["X_prop"]] * 2)
@@ -373,7 +373,7 @@ def test_the_default_vehicles_numbers_are_unchanged(dv_settings):
     assert sweep.run_id(load_scenario(ROOT / "scenarios" / "paper_case1.toml").settings) == (
         "paper_case1-0fe2b1308da8"
     )
-    env = DepthTrackingEnv(dv_settings, channels="all")
+    env = DepthTrackingEnv(dv_settings, channels="all", action_scale="physical")
     np.testing.assert_array_equal(env.action_space.high, [DV["fin_limit"], DV["fin_limit"], DV["thrust_max"]])
     np.testing.assert_array_equal(env._fixed, [[0.0, 0.0, DV["X_prop"]]])
     assert depth_task.thrust_limits(dv_settings) == (DV["thrust_min"], DV["thrust_max"])

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 import os
 import pathlib
 import tempfile
@@ -10,9 +9,8 @@ from typing import Any
 
 import click
 
-from auv_env.core import paths
 from auv_env.scenario import cost
-from auv_env.scenario.errors import ScenarioError
+from auv_env.scenario.load import find_scenario
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_INPUT, EXIT_INFRASTRUCTURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -32,26 +30,8 @@ set_option = click.option(
 
 
 def resolve_scenario(value: str | pathlib.Path) -> pathlib.Path:
-    """A scenario argument: a file path, or the name of a shipped scenario (``paper_case1``).
-
-    A path that exists, or one with a folder part, is used as it is (a missing file is reported by
-    the loader); a bare ``NAME`` or ``NAME.toml`` that does not exist here is looked up in the
-    shipped ``scenarios/`` folder (`auv list scenarios` prints where it is).
-
-    Raises:
-        ScenarioError: a bare name that is neither a file here nor a shipped scenario (with the
-            closest shipped names).
-    """
-    p = pathlib.Path(value)
-    if p.exists() or p.parent != pathlib.Path("."):
-        return p
-    shipped = paths.scenarios_dir() / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
-    if shipped.is_file():
-        return shipped
-    names = sorted(f.stem for f in paths.scenarios_dir().glob("*.toml"))
-    close = difflib.get_close_matches(p.stem, names, n=3)
-    hint = f"; did you mean {', '.join(close)}?" if close else f" (shipped: {', '.join(names)})"
-    raise ScenarioError(f"{value}: no such scenario file, nor a shipped scenario of that name{hint}")
+    """A scenario argument: a file path, or a shipped scenario's name (see ``find_scenario``)."""
+    return find_scenario(value)
 
 
 def scenario_path(ctx: click.Context, param: click.Parameter, value: str) -> pathlib.Path:

@@ -1,7 +1,9 @@
 """``auv_testbed/DepthTracking-v0``: the Gymnasium environment built from a scenario file.
 
-``gymnasium.make("auv_testbed/DepthTracking-v0", scenario="scenarios/paper_case1_6dof_limited.toml")``
-takes everything from the file: the plant (``mujoco6dof`` or ``reduced3``) with its vehicle
+``gymnasium.make("auv_testbed/DepthTracking-v0")`` flies :data:`DEFAULT_SCENARIO` (the paper's case 1
+on the 6-DOF plant with the fin limit); ``scenario=`` takes a file or a shipped scenario's name
+(``scenario="paper_case1"``, as ``auv run`` takes it).
+Everything comes from the scenario: the plant (``mujoco6dof`` or ``reduced3``) with its vehicle
 overrides and actuator limits, the initial state, the depth, heading and speed references, the
 disturbances, the sensors and measurement noise, the seed and the duration. An episode is the scenario's run,
 one environment step per control period (default: the scenario controller's sample time), timed
@@ -13,10 +15,17 @@ physics step, the action held over the period), so that with the same actions th
   (:mod:`auv_env.sim.sensors`: noise, bias, lag, sample rate) and its white ``[noise]`` (depth [m],
   depth rate [m/s], phi, theta, psi [rad], u, v, w [m/s], p, q, r [rad/s]), then the reference
   (z_d [m], z_d' [m/s], z_d'' [m/s^2], psi_d [rad], u_d [m/s]); names in :data:`OBSERVATION`.
-- Action (Box, float64): ``channels="all"``: (delta_s [rad], delta_r [rad], thrust [N]) within the
-  scenario's fin limit and the vehicle's thrust limits; ``channels="depth"``: (delta_s,) only, with
-  the rudder and thrust from the heading and speed controllers of the scenario's composite (rudder 0
-  and the nominal thrust where it has none). Actions outside the box are clipped to it.
+  Finite bounds (:data:`auv_env.task.depth_task.OBSERVATION_BOUNDS`): the Euler angles' own ranges
+  (phi, psi, psi_d in [-pi, pi], theta in [-pi/2, pi/2]); depths from 100 m above the surface to
+  11 km, speeds within 20 m/s, rates within 4 pi rad/s (an envelope, not physics); a reading outside
+  is clipped to the box.
+- Action (Box, float64): ``channels="all"``: (delta_s, delta_r, thrust); ``channels="depth"``:
+  (delta_s,) only, with the rudder and thrust from the heading and speed controllers of the
+  scenario's composite (rudder 0 and the nominal thrust where it has none). ``action_scale="normalized"``
+  (default): each channel in [-1, 1], mapped linearly onto the scenario's fin limit (-1: -fin_limit,
+  1: +fin_limit) and the vehicle's thrust limits (-1: thrust_min, 1: thrust_max);
+  ``action_scale="physical"``: rad and N within those limits (``physical_action_space``).
+  Actions outside the box are clipped to it.
 - Reward: minus weighted squares times the control period (:class:`~auv_env.task.depth_task.RewardWeights`;
   default: minus the squared depth error times dt, so the return is minus the integral of the
   squared depth error [m^2 s]); its parts are in ``info["reward_parts"]``.
@@ -55,21 +64,25 @@ from auv_env.core.vehicle import vehicle_of
 from auv_env.envs.gym_registration import ENV_ID
 from auv_env.plants.base import PlantDivergedError, steps_for
 from auv_env.scenario import build
-from auv_env.scenario.load import Scenario, load_scenario
+from auv_env.scenario.load import Scenario, find_scenario, load_scenario
 from auv_env.sim.references import Constant
 from auv_env.task import depth_task as task
 from auv_env.task.depth_task import OBSERVATION, LossLimits, RewardWeights, thrust_limits
 from auv_env.views.render import VehicleRenderer
 from controllers.composite import Composite
 
-__all__ = ["ENV_ID", "DepthTrackingEnv", "helper_controller", "thrust_limits"]
+__all__ = ["DEFAULT_SCENARIO", "ENV_ID", "DepthTrackingEnv", "helper_controller", "thrust_limits"]
+
+#: the scenario of ``gymnasium.make(ENV_ID)`` with no arguments: the paper's case 1 on the 6-DOF
+#: plant with the fin limit, 100 s (a shipped scenario's name)
+DEFAULT_SCENARIO = "paper_case1_6dof_limited"
 
 
 def _settings(scenario: Any, overrides: Iterable[str]) -> dict[str, Any]:
-    """Resolved settings from a path, a :class:`~auv_env.scenario.load.Scenario` or resolved settings."""
+    """Resolved settings from a path or shipped name, a loaded ``Scenario`` or resolved settings."""
     overrides = list(overrides)
     if isinstance(scenario, (str, pathlib.Path)):
-        return load_scenario(scenario, overrides).settings
+        return load_scenario(find_scenario(scenario), overrides).settings
     if overrides:
         raise ValueError("overrides apply to a scenario file: pass scenario as a path")
     if isinstance(scenario, Scenario):
@@ -100,11 +113,15 @@ class DepthTrackingEnv(gymnasium.Env):
     """Depth tracking with the vehicle, references, disturbances and noise of a scenario file.
 
     Args:
-        scenario: a scenario file (path), a loaded :class:`~auv_env.scenario.load.Scenario`, or
-            resolved settings.
+        scenario: a scenario file (path), the name of a shipped scenario (``"paper_case1"``, as
+            ``auv run`` takes it), a loaded :class:`~auv_env.scenario.load.Scenario`, or resolved
+            settings; default :data:`DEFAULT_SCENARIO`.
         overrides: ``KEY=VALUE`` settings applied to the file, as ``auv run --set`` does.
         channels: ``"all"`` (the action is delta_s, delta_r, thrust) or ``"depth"`` (delta_s only;
             heading and speed from the scenario's controllers).
+        action_scale: ``"normalized"`` (default): each action channel in [-1, 1], mapped linearly
+            onto the actuator limits (-1: the low limit, 1: the high one); ``"physical"``: the
+            channels in rad and N within those limits (:attr:`physical_action_space` either way).
         control_period: one environment step [s], a whole multiple of the plant timestep; None: the
             scenario controller's sample time. With ``channels="depth"`` it must equal the heading
             and speed controllers' sample time.
@@ -123,10 +140,11 @@ class DepthTrackingEnv(gymnasium.Env):
 
     def __init__(
         self,
-        scenario: Any,
+        scenario: Any = DEFAULT_SCENARIO,
         *,
         overrides: Iterable[str] = (),
         channels: str = "all",
+        action_scale: str = "normalized",
         control_period: float | None = None,
         reward_weights: RewardWeights | Mapping[str, float] | None = None,
         loss_limits: LossLimits | Mapping[str, float] | None = None,
@@ -140,6 +158,7 @@ class DepthTrackingEnv(gymnasium.Env):
         self.settings = _settings(scenario, overrides)
         self.channels = channels
         self._names = task.channel_names(channels)
+        self.action_scale = task.check_action_scale(action_scale)
         self.weights = (
             reward_weights
             if isinstance(reward_weights, RewardWeights)
@@ -186,8 +205,17 @@ class DepthTrackingEnv(gymnasium.Env):
         self.fin_limit = float(self.vehicle.fin_limit)
         self.thrust_limits = thrust_limits(self.settings, self.vehicle)
         low, high = task.action_bounds(channels, self.fin_limit, self.thrust_limits)
-        self.action_space = spaces.Box(low, high, dtype=np.float64)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(OBSERVATION),), dtype=np.float64)
+        #: the actions in rad and N (the action space itself with ``action_scale="physical"``)
+        self.physical_action_space = spaces.Box(low, high, dtype=np.float64)
+        if self.action_scale == "normalized":
+            task.normalizable(low, high, self._names)
+            ones = np.ones(len(self._names))
+            self.action_space = spaces.Box(-ones, ones, dtype=np.float64)
+        else:
+            self.action_space = self.physical_action_space
+        self.observation_space = spaces.Box(
+            task.OBSERVATION_LOW, task.OBSERVATION_HIGH, shape=(len(OBSERVATION),), dtype=np.float64
+        )
         self.render_mode = render_mode
         self.render_size = (int(render_size[0]), int(render_size[1]))
         self.camera = camera
@@ -205,7 +233,15 @@ class DepthTrackingEnv(gymnasium.Env):
 
     def _observe(self) -> np.ndarray:
         self._meas, self._ref = self._measure(self._state, self._k * self.control_period)
-        return task.observation_of(self._meas, self._ref)
+        return task.clip_observation(task.observation_of(self._meas, self._ref))
+
+    def physical_action(self, action: Any) -> np.ndarray:
+        """An action (shape (k,) or (N, k)) of :attr:`action_space` in rad and N, clipped to the limits."""
+        a = np.asarray(action, dtype=float)
+        box = self.physical_action_space
+        if self.action_scale == "normalized":
+            return task.to_physical(a, box.low, box.high)
+        return np.clip(a, box.low, box.high)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -246,8 +282,7 @@ class DepthTrackingEnv(gymnasium.Env):
         """
         if self._state is None:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=float).reshape(len(self._names))
-        a = np.clip(a, self.action_space.low, self.action_space.high)
+        a = self.physical_action(np.asarray(action, dtype=float).reshape(len(self._names)))
         t = self._k * self.control_period
         others = self._fixed
         if self._helper is not None:
@@ -272,7 +307,7 @@ class DepthTrackingEnv(gymnasium.Env):
         if not diverged:
             obs = self._observe()
         else:
-            obs = task.observation_of(self._meas, self._ref)
+            obs = task.clip_observation(task.observation_of(self._meas, self._ref))
         ref = np.array([[*obs[len(task.MEASURED) :]]])
         e_z = float(s.position_ned[2]) - float(ref[0, 0])
         is_lost = bool(task.lost(np.array([t1]), np.array([e_z]), np.array([s.euler[1]]), self.limits)[0])

@@ -60,7 +60,7 @@ except ImportError as exc:  # the optional dependency of the `gym` extra
     ) from exc
 
 from auv_env.core.seeding import seed_rngs
-from auv_env.envs.gym_env import DepthTrackingEnv, helper_controller
+from auv_env.envs.gym_env import DEFAULT_SCENARIO, DepthTrackingEnv, helper_controller
 from auv_env.loop.tabulate import tabulate_known, tabulate_signal
 from auv_env.plants.batched import LoopPlant, MujocoBatch
 from auv_env.scenario import build
@@ -190,7 +190,7 @@ class _Batch:
         s = proto.settings
         self.n, self.period, self.n_steps = n, proto.control_period, proto.n_steps
         self.channels, self.weights, self.limits = proto.channels, proto.weights, proto.limits
-        self.low, self.high = proto.action_space.low, proto.action_space.high
+        self.physical_action = proto.physical_action  # the action space -> rad and N, clipped
         self.initial = proto._initial
         noise = proto._sensing.noise
         self.noise_std = noise.std() if noise is not None else None
@@ -261,7 +261,7 @@ class _Batch:
             vals = vals + self.noise_std * z
         self.meas[rows] = vals
         ref = self.refs[self.k[rows]]
-        self.obs[rows] = task.observation(vals, ref[:, [0, 1, 2, 4, 6]])
+        self.obs[rows] = task.clip_observation(task.observation(vals, ref[:, [0, 1, 2, 4, 6]]))
 
     def reset(self, rows: np.ndarray, seeds: Sequence[int | None]) -> dict[str, Any]:
         """Resets the envs ``rows`` (seeds as the single env's ``reset(seed=...)``); their infos."""
@@ -297,7 +297,7 @@ class _Batch:
 
         ``put(infos, sel)`` puts the infos of the envs ``rows[sel]`` into a vector info dict.
         """
-        a = np.clip(np.asarray(actions, dtype=float), self.low, self.high)
+        a = self.physical_action(np.asarray(actions, dtype=float))
         t = self.k[rows] * self.period
         if self.helpers is not None:
             st = self.plant.state
@@ -502,10 +502,11 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        scenario: Any = None,
+        scenario: Any = DEFAULT_SCENARIO,
         *,
         overrides: Iterable[str] = (),
         channels: str = "all",
+        action_scale: str = "normalized",
         control_period: float | None = None,
         reward_weights: RewardWeights | Mapping[str, float] | None = None,
         loss_limits: LossLimits | Mapping[str, float] | None = None,
@@ -531,6 +532,7 @@ class DepthTrackingVectorEnv(gymnasium.vector.VectorEnv):
         overrides = list(overrides)
         kwargs = dict(
             channels=channels,
+            action_scale=action_scale,
             control_period=control_period,
             reward_weights=reward_weights,
             loss_limits=loss_limits,

@@ -8,16 +8,41 @@ where the value came from (the file, or ``--set``), the key path and the value.
 
 from __future__ import annotations
 
+import difflib
 import pathlib
 import tomllib
 from collections.abc import Iterable
 from typing import Any
 
+from auv_env.core import paths
 from auv_env.scenario import sweep as sweep_lib
 from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.resolve import Scenario, apply_overrides, resolve
 
-__all__ = ["Scenario", "decode_text", "load_scenario", "loads_scenario"]
+__all__ = ["Scenario", "decode_text", "find_scenario", "load_scenario", "loads_scenario"]
+
+
+def find_scenario(value: str | pathlib.Path) -> pathlib.Path:
+    """A scenario argument: a file path, or the name of a shipped scenario (``paper_case1``).
+
+    A path that exists, or one with a folder part, is used as it is (a missing file is reported by
+    the loader); a bare ``NAME`` or ``NAME.toml`` that does not exist here is looked up in the
+    shipped ``scenarios/`` folder (`auv list scenarios` prints where it is).
+
+    Raises:
+        ScenarioError: a bare name that is neither a file here nor a shipped scenario (with the
+            closest shipped names).
+    """
+    p = pathlib.Path(value)
+    if p.exists() or p.parent != pathlib.Path("."):
+        return p
+    shipped = paths.scenarios_dir() / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
+    if shipped.is_file():
+        return shipped
+    names = sorted(f.stem for f in paths.scenarios_dir().glob("*.toml"))
+    close = difflib.get_close_matches(p.stem, names, n=3)
+    hint = f"; did you mean {', '.join(close)}?" if close else f" (shipped: {', '.join(names)})"
+    raise ScenarioError(f"{value}: no such scenario file, nor a shipped scenario of that name{hint}")
 
 
 def loads_scenario(

@@ -34,6 +34,100 @@ COMMANDS = ("delta_s", "delta_r", "thrust")
 CHANNEL_SETS = {"all": COMMANDS, "depth": ("delta_s",)}
 
 
+#: the largest speed [m/s] and angular rate [rad/s] of the observation box: an envelope far beyond
+#: what a propeller-driven AUV reaches (REMUS 100 tops out near 2.5 m/s), not a limit of the physics
+ENVELOPE_SPEED = 20.0
+ENVELOPE_RATE = 4.0 * math.pi
+#: the depth range [m] of the observation box: 100 m above the surface to the deepest ocean (11 km)
+ENVELOPE_DEPTH = (-100.0, 11_000.0)
+#: channel -> (low, high) of the observation box. The Euler angles' are the physics' (phi, psi from
+#: atan2 in [-pi, pi], theta from asin in [-pi/2, pi/2], as the plant reports them); the others are
+#: the envelope above. A reading outside (sensor noise at an angle's end, a diverging run) is
+#: clipped to the box (:func:`clip_observation`).
+OBSERVATION_BOUNDS: dict[str, tuple[float, float]] = {
+    "depth": ENVELOPE_DEPTH,
+    "depth_rate": (-ENVELOPE_SPEED, ENVELOPE_SPEED),
+    "phi": (-math.pi, math.pi),
+    "theta": (-math.pi / 2.0, math.pi / 2.0),
+    "psi": (-math.pi, math.pi),
+    **{c: (-ENVELOPE_SPEED, ENVELOPE_SPEED) for c in ("u", "v", "w")},
+    **{c: (-ENVELOPE_RATE, ENVELOPE_RATE) for c in ("p", "q", "r")},
+    "z_ref": ENVELOPE_DEPTH,
+    "z_ref_dot": (-ENVELOPE_SPEED, ENVELOPE_SPEED),
+    "z_ref_ddot": (-ENVELOPE_SPEED, ENVELOPE_SPEED),
+    "psi_ref": (-math.pi, math.pi),
+    "u_ref": (-ENVELOPE_SPEED, ENVELOPE_SPEED),
+}
+#: the observation box, in :data:`OBSERVATION` order
+OBSERVATION_LOW = np.array([OBSERVATION_BOUNDS[c][0] for c in OBSERVATION])
+OBSERVATION_HIGH = np.array([OBSERVATION_BOUNDS[c][1] for c in OBSERVATION])
+#: ``action_scale`` option values: ``normalized`` ([-1, 1] per channel), ``physical`` (rad, N)
+ACTION_SCALES = ("normalized", "physical")
+
+
+def clip_observation(obs: np.ndarray) -> np.ndarray:
+    """Observations (shape (..., 16)) clipped to :data:`OBSERVATION_LOW`, :data:`OBSERVATION_HIGH`.
+
+    The reference's heading psi_d is wrapped to [-pi, pi) first (a heading reference may wind
+    past pi); every other channel is clipped.
+    """
+    obs = np.array(obs, dtype=float, copy=True)
+    i = OBSERVATION.index("psi_ref")
+    psi_d = obs[..., i]
+    outside = np.abs(psi_d) > math.pi
+    if np.any(outside):
+        obs[..., i] = np.where(outside, wrap(psi_d), psi_d)
+    return np.clip(obs, OBSERVATION_LOW, OBSERVATION_HIGH)
+
+
+def check_action_scale(action_scale: str) -> str:
+    """``action_scale`` itself.
+
+    Raises:
+        ValueError: not one of :data:`ACTION_SCALES`.
+    """
+    if action_scale not in ACTION_SCALES:
+        raise ValueError(f"action_scale = {action_scale!r}: must be one of {ACTION_SCALES}")
+    return action_scale
+
+
+def normalizable(low: np.ndarray, high: np.ndarray, names: tuple[str, ...]) -> None:
+    """Checks that every channel of a physical action box is finite, so [-1, 1] can map onto it.
+
+    Raises:
+        ValueError: an infinite limit (e.g. ``actuators.fin_limit = inf``), naming the channel.
+    """
+    for c, lo, hi in zip(names, low, high):
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise ValueError(
+                f"action_scale = 'normalized': {c} has no finite limits ({float(lo)!r}, {float(hi)!r}); "
+                "give the scenario finite actuator limits (actuators.fin_limit) "
+                "or use action_scale = 'physical'"
+            )
+
+
+def to_physical(action: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Normalized actions in [-1, 1] (clipped to it) -> physical ones in [low, high].
+
+    ``mid + a * half`` with ``mid = (low + high) / 2``, ``half = (high - low) / 2``: -1 -> low,
+    0 -> mid, 1 -> high; a symmetric fin box maps exactly (``a * fin_limit``).
+
+    Args:
+        action: shape (..., k), normalized.
+        low: shape (k,), the physical box's low end (delta_s, delta_r [rad], thrust [N]).
+        high: shape (k,), its high end.
+    """
+    a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+    low, high = np.asarray(low, float), np.asarray(high, float)
+    return (low + high) / 2.0 + a * ((high - low) / 2.0)
+
+
+def to_normalized(action: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Physical actions in [low, high] -> normalized ones in [-1, 1] (the inverse of :func:`to_physical`)."""
+    low, high = np.asarray(low, float), np.asarray(high, float)
+    return (np.asarray(action, dtype=float) - (low + high) / 2.0) / ((high - low) / 2.0)
+
+
 def observation(measured: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Observation vectors from measurements and reference samples.
 
