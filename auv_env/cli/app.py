@@ -36,6 +36,7 @@ COMMANDS: dict[str, str] = {
     "assumptions": "auv_env.cli.assumptions:assumptions_command",
     "bound": "auv_env.cli.bound:bound_command",
     "leaderboard": "auv_env.cli.leaderboard:leaderboard_command",
+    "tune": "auv_env.cli.tune:tune_command",
 }
 
 
