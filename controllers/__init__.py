@@ -10,7 +10,8 @@
   :mod:`controllers.speed_pi`, :mod:`controllers.constant`.
 * Model-predictive: :mod:`controllers.nmpc_depth`, its CasADi problem :mod:`controllers.nmpc_problem`,
   SQP :mod:`controllers.nmpc_sqp` and QP solvers :mod:`controllers.qp_solvers`.
-* Learned: :mod:`controllers.policy` (a policy callable, e.g. a trained network).
+* Learned: :mod:`controllers.policy` (a policy callable, e.g. a trained network),
+  :mod:`controllers.nn_depth` (a small tanh network with shipped, trained weights).
 """
 
 from controllers.base import Controller, ControllerSettings, Measurement, Reference, SettingsError

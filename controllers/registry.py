@@ -36,6 +36,7 @@ BUILTINS: dict[str, str] = {
     "atsmc_ndo_sat": "controllers.atsmc_ndo_sat:AtsmcNdoSat",
     "policy": "controllers.policy:Policy",
     "nmpc_depth": "controllers.nmpc_depth:NmpcDepth",
+    "nn_depth": "controllers.nn_depth:NnDepth",
 }
 
 

@@ -513,7 +513,8 @@ def tune(
         _write_history(hist_path, history)
         flown += 1
         best = min(history, key=lambda r: r["score"])
-        write_best(folder / "best.toml", setup, best)
+        if all(p.key.startswith("controller.") for p in setup.params):  # scenario keys: a table
+            write_best(folder / "best.toml", setup, best)
         convergence_figure(history, folder / "convergence.png", setup)
         if progress is not None:
             tot: dict[str, int] = {}
@@ -521,9 +522,12 @@ def tune(
                 for k, n in c.items():
                     tot[k] = tot.get(k, 0) + n
             verdicts = ", ".join(f"{k} {n}" for k, n in sorted(tot.items()))
+            shown = ", ".join(f"{p.key}={best[p.key]:.4g}" for p in setup.params[:4])
+            if len(setup.params) > 4:
+                shown += f", ... ({len(setup.params)} settings)"
             progress(
                 f"generation {g + 1}/{setup.generations}: best of generation {min(scores):.4g}, best "
-                f"{best['score']:.4g} ({', '.join(f'{p.key}={best[p.key]:.4g}' for p in setup.params)}); "
+                f"{best['score']:.4g} ({shown}); "
                 f"runs: {verdicts}; {time.perf_counter() - t0:.1f} s"
             )
     if not history:

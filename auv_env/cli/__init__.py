@@ -4,7 +4,7 @@
 * :mod:`~auv_env.cli.common`: what the verbs share (``--set``, scenario arguments, one-line errors).
 * :mod:`~auv_env.cli.run`, :mod:`~auv_env.cli.sweep`, :mod:`~auv_env.cli.listing`,
   :mod:`~auv_env.cli.report`, :mod:`~auv_env.cli.render`, :mod:`~auv_env.cli.assumptions`,
-  :mod:`~auv_env.cli.bound`, :mod:`~auv_env.cli.leaderboard`: the verbs.
+  :mod:`~auv_env.cli.bound`, :mod:`~auv_env.cli.leaderboard`, :mod:`~auv_env.cli.tune`: the verbs.
 * :mod:`~auv_env.cli.docs`: the README's option tables, generated from the verbs' help.
 """
 

@@ -1,0 +1,94 @@
+"""nn_depth, the learned depth policy: registered, shipped, vectorized bit for bit, trained reproducibly."""
+
+import json
+
+import numpy as np
+import pytest
+
+from auv_env.analysis.tune import Objective
+from auv_env.core.jsonvalues import to_json
+from auv_env.runs import engine
+from auv_env.scenario.load import load_scenario
+from auv_env.scenario.sweep import single_run
+from controllers import SettingsError, nn_depth
+from controllers.registry import default_registry
+
+LIMITED = "scenarios/paper_case1_6dof_limited.toml"
+NN = ["controller.depth.name=constant", "controller.depth.name=nn_depth"]
+
+
+def _weights(tmp_path, k, scale=0.3):
+    w = np.array(nn_depth.linear_start()) + scale * np.random.default_rng(k).standard_normal(
+        nn_depth.N_WEIGHTS
+    )
+    return nn_depth.save_net(tmp_path / f"w{k}.json", w.tolist())
+
+
+def test_registered_and_the_shipped_weights_load():
+    cls = default_registry().get("nn_depth")
+    assert cls is nn_depth.NnDepth and cls.channels == {"delta_s"}
+    net = nn_depth.load_net("")
+    assert len(net.vector()) == nn_depth.N_WEIGHTS == 48
+    doc = json.loads(nn_depth.SHIPPED.read_text())
+    assert doc["features"] == list(nn_depth.FEATURES) and doc["hidden"] == nn_depth.HIDDEN
+    # shipped inside the controllers package (wheel.packages copies the package folder)
+    assert nn_depth.SHIPPED.parent.parent.name == "controllers"
+
+
+def test_a_bad_weights_file_is_named(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"weights": [1, 2, 3]}')
+    with pytest.raises(
+        SettingsError, match=r"weights = '.*bad.json': not an nn_depth weights file \(3 weights"
+    ):
+        nn_depth.NnDepthSettings(weights=str(bad))
+
+
+def test_the_network_is_the_documented_formula(tmp_path):
+    net = nn_depth.load_net(_weights(tmp_path, 1, scale=1.0))
+    x = [0.3, -0.2, 0.1, 0.05, -1.0]
+    a, c, W, b, v = (np.array(t, dtype=float) for t in (net.a, net.c, net.W, net.b, net.v))
+    expect = a @ x + c + v @ np.tanh(W @ x + b)
+    assert nn_depth._forward(x, net, np.tanh) == pytest.approx(expect, rel=1e-13)
+
+
+def test_batch_engine_equals_one_run_at_a_time_bit_for_bit(tmp_path):
+    """Three runs, each with its own weights, stepped together: every column as its own run gives."""
+    specs = []
+    for k in range(3):
+        over = ["duration=4.0", *NN, f"controller.depth.weights={json.dumps(str(_weights(tmp_path, k)))}"]
+        specs.append(single_run(load_scenario(LIMITED, over)))
+    together = {}
+    engine.simulate_batch(specs, lambda s, summ, cols: together.setdefault(s.run_id, (summ, cols)))
+    for spec in specs:
+        alone, cols = engine.simulate_one(spec)
+        summ, batch_cols = together[spec.run_id]
+        assert to_json(summ)["metrics"] == to_json(alone)["metrics"]
+        assert set(batch_cols) == set(cols)
+        for name in ("z", "delta_s", "theta", "ctrl.depth.nn_out", "ctrl.depth.int_e_z"):
+            np.testing.assert_array_equal(batch_cols[name], cols[name], err_msg=name)
+    assert len({float(together[s.run_id][1]["delta_s"][-1]) for s in specs}) == 3
+
+
+def test_a_short_training_run_is_reproducible(tmp_path):
+    """The whole training path (weights files, runs on the batch engine, CMA-ES) in seconds, twice."""
+    pytest.importorskip("cma")
+    from auv_env.analysis import train_policy
+
+    kw = dict(
+        popsize=3,
+        generations=2,
+        overrides=["duration=11.0"],
+        training=(("paper_case1_6dof_limited", (0, 1)),),
+        workers=1,
+    )
+    best1, r1 = train_policy.train(tmp_path / "a", **kw)
+    best2, r2 = train_policy.train(tmp_path / "b", **kw)
+    assert best1 == best2 and [r["score"] for r in r1.history] == [r["score"] for r in r2.history]
+    assert len(set(r["score"] for r in r1.history)) > 1  # the candidates' weights differ and matter
+    assert len(list((tmp_path / "a" / "weights").glob("*.json"))) == 6
+    # the best weights, flown alone by the scalar controller, give the training's best score
+    path = nn_depth.save_net(tmp_path / "best.json", best1)
+    over = ["duration=11.0", *NN, f"controller.depth.weights={json.dumps(str(path))}"]
+    summary, _ = engine.simulate_one(single_run(load_scenario(LIMITED, over)))
+    assert Objective().of([to_json(summary)]) == r1.score
