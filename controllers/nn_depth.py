@@ -3,14 +3,14 @@
 Inputs (what the vehicle measures, and the reference; never D_out), each divided by a fixed
 scale (:data:`SCALES`)::
 
-    x = (e_z / 1 m, e_z' / 0.5 m/s, theta / 0.3 rad, q / 0.2 rad/s, I / 5 m s)
+    x = (e_z / 1 m, e_z' / 0.5 m/s, theta / 0.3 rad, q / 0.2 rad/s, I / 5 m s, z_d' / 0.5 m/s)
     e_z = depth - z_d,  e_z' = depth_rate - z_d',  I = clip(int e_z dt, +-int_limit)
 
 One hidden layer of :data:`HIDDEN` tanh units beside a linear path::
 
     delta_s = delta_max tanh(a . x + c + v . tanh(W x + b))
 
-(48 weights: a (5), c, W (6 x 5), b (6), v (6)). The integral I is the only state; it advances
+(55 weights: a (6), c, W (6 x 6), b (6), v (6)). The integral I is the only state; it advances
 by forward Euler at the sample time and holds at +-int_limit. Positive delta_s pitches the nose
 down, as every depth controller here.
 
@@ -48,8 +48,8 @@ from controllers.base import (
 )
 
 #: the input features, in order, and their scales (feature / scale is the network's input)
-FEATURES = ("e_z", "e_z_dot", "theta", "q", "int_e_z")
-SCALES = (1.0, 0.5, 0.3, 0.2, 5.0)
+FEATURES = ("e_z", "e_z_dot", "theta", "q", "int_e_z", "z_ref_dot")
+SCALES = (1.0, 0.5, 0.3, 0.2, 5.0, 0.5)
 #: hidden tanh units
 HIDDEN = 6
 #: the shipped weights
@@ -60,7 +60,7 @@ N_WEIGHTS = len(FEATURES) + 1 + HIDDEN * len(FEATURES) + 2 * HIDDEN
 
 @dataclasses.dataclass(frozen=True)
 class Net:
-    """The network's weights (see the module docstring): a (5,), c, W (6, 5), b (6,), v (6,)."""
+    """The network's weights (see the module docstring): a (6,), c, W (6, 6), b (6,), v (6,)."""
 
     a: tuple[float, ...]
     c: float
@@ -89,10 +89,11 @@ class Net:
 def linear_start(delta_max: float = 0.2374) -> list[float]:
     """The weights the training starts from: the linear path of a PD pitch-depth loop, no hidden part.
 
-    delta_s ~ 2 (theta - 0.3 e_z) + 1.5 q - 0.04 int e_z (``pid_depth``'s default gains without its
-    limits), written in the scaled inputs and divided by ``delta_max`` (the tanh's argument).
+    delta_s ~ 2 (theta - 0.3 e_z + z_d' / 1.54) + 1.5 q - 0.04 int e_z (``pid_depth``'s default
+    gains and its feedforward at the paper's 1.54 m/s, without its limits), written in the scaled
+    inputs and divided by ``delta_max`` (the tanh's argument).
     """
-    a = [-0.6 * SCALES[0], 0.0, 2.0 * SCALES[2], 1.5 * SCALES[3], -0.04 * SCALES[4]]
+    a = [-0.6 * SCALES[0], 0.0, 2.0 * SCALES[2], 1.5 * SCALES[3], -0.04 * SCALES[4], 2.0 / 1.54 * SCALES[5]]
     a = [x / delta_max for x in a]
     return [*a, 0.0, *([0.0] * (HIDDEN * len(FEATURES))), *([0.0] * HIDDEN), *([0.0] * HIDDEN)]
 
@@ -189,7 +190,7 @@ class NnDepth(Controller):
         s = self.settings
         assert isinstance(s, NnDepthSettings)
         e = meas.depth - ref.depth
-        feats = [e, meas.depth_rate - ref.depth_dot, meas.theta, meas.q, self._int]
+        feats = [e, meas.depth_rate - ref.depth_dot, meas.theta, meas.q, self._int, ref.depth_dot]
         x = [f / sc for f, sc in zip(feats, SCALES)]
         pre = _forward(x, self._net, math.tanh)
         delta = s.delta_max * math.tanh(pre)
@@ -208,7 +209,7 @@ class NnDepthBatch(batched.BatchController):
     def reset(self) -> None:
         """Zeroes every run's integral; stacks the runs' weights."""
         nets = [c._net for c in self.controllers]  # type: ignore[attr-defined]
-        vecs = np.array([n.vector() for n in nets])  # (N, 48)
+        vecs = np.array([n.vector() for n in nets])  # (N, N_WEIGHTS)
         k, h = len(FEATURES), HIDDEN
         cols = [vecs[:, i] for i in range(vecs.shape[1])]
         self._net = Net(
@@ -227,7 +228,7 @@ class NnDepthBatch(batched.BatchController):
     def step(self, meas: batched.BatchMeasurement, ref: batched.BatchReference) -> np.ndarray:
         """The stern-plane command of every run; advances the integrals (see :meth:`NnDepth.step`)."""
         e = meas.depth - ref.depth
-        feats = [e, meas.depth_rate - ref.depth_dot, meas.theta, meas.q, self._int]
+        feats = [e, meas.depth_rate - ref.depth_dot, meas.theta, meas.q, self._int, ref.depth_dot]
         x = [f / sc for f, sc in zip(feats, SCALES)]
 
         def tanh(a: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ def test_registered_and_the_shipped_weights_load():
     cls = default_registry().get("nn_depth")
     assert cls is nn_depth.NnDepth and cls.channels == {"delta_s"}
     net = nn_depth.load_net("")
-    assert len(net.vector()) == nn_depth.N_WEIGHTS == 48
+    assert len(net.vector()) == nn_depth.N_WEIGHTS == 55
     doc = json.loads(nn_depth.SHIPPED.read_text())
     assert doc["features"] == list(nn_depth.FEATURES) and doc["hidden"] == nn_depth.HIDDEN
     # shipped inside the controllers package (wheel.packages copies the package folder)
@@ -46,7 +46,7 @@ def test_a_bad_weights_file_is_named(tmp_path):
 
 def test_the_network_is_the_documented_formula(tmp_path):
     net = nn_depth.load_net(_weights(tmp_path, 1, scale=1.0))
-    x = [0.3, -0.2, 0.1, 0.05, -1.0]
+    x = [0.3, -0.2, 0.1, 0.05, -1.0, 0.4]
     a, c, W, b, v = (np.array(t, dtype=float) for t in (net.a, net.c, net.W, net.b, net.v))
     expect = a @ x + c + v @ np.tanh(W @ x + b)
     assert nn_depth._forward(x, net, np.tanh) == pytest.approx(expect, rel=1e-13)

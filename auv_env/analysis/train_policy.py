@@ -1,6 +1,6 @@
 """Training ``nn_depth``'s weights with the tuner's CMA-ES, every candidate flown on the batch engine.
 
-:func:`train` is :func:`auv_env.analysis.tune.tune` over the network's 48 weights (each searched
+:func:`train` is :func:`auv_env.analysis.tune.tune` over the network's 55 weights (each searched
 in [-8, 8], starting from :func:`controllers.nn_depth.linear_start`, a PD pitch-depth loop): each
 generation writes every candidate's weights file and flies candidates x training runs as one
 :func:`~auv_env.runs.batch.run_many` call, scored by the tuner's objective (mean RMS depth error over
@@ -10,7 +10,8 @@ the same weights. Resume, history, convergence figure: as ``auv tune``.
 Command (the shipped weights' command, seed, budget and wall time are in the weights file's
 ``training`` table and in docs/learning.md)::
 
-    python3 -m auv_env.analysis.train_policy --out runs/train-nn_depth --popsize 10 --generations 8 --install
+    python3 -m auv_env.analysis.train_policy --out runs/train-nn_depth --popsize 8 --generations 6 \
+        --seed 1 --sigma0 0.01 --install
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ RANGE = (-8.0, 8.0)
 def setup_of(
     popsize: int, generations: int, seed: int, sigma0: float, overrides: Sequence[str] = ()
 ) -> tune_lib.TuneSetup:
-    """The tuning setup of a training (the weights as 48 params ``nn_depth.w<i>``)."""
+    """The tuning setup of a training (the weights as 55 params ``nn_depth.w<i>``)."""
     params = tuple(tune_lib.Param(f"nn_depth.w{i:02d}", *RANGE) for i in range(nn_depth.N_WEIGHTS))
     x0 = tuple(p.unit(w) for p, w in zip(params, nn_depth.linear_start()))
     return tune_lib.TuneSetup(
@@ -57,10 +58,10 @@ def setup_of(
 def train(
     out: str | pathlib.Path,
     *,
-    popsize: int = 10,
-    generations: int = 8,
+    popsize: int = 8,
+    generations: int = 6,
     seed: int = 1,
-    sigma0: float = 0.05,
+    sigma0: float = 0.01,
     overrides: Sequence[str] = (),
     training: Sequence[tuple[str, tuple[int, int]]] = TRAINING,
     workers: int | None = None,
@@ -110,10 +111,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument(
         "--out", type=pathlib.Path, default=pathlib.Path("runs/train-nn_depth"), help="output folder"
     )
-    ap.add_argument("--popsize", type=int, default=10, help="candidates per generation [10]")
-    ap.add_argument("--generations", type=int, default=8, help="generations [8]")
+    ap.add_argument("--popsize", type=int, default=8, help="candidates per generation [8]")
+    ap.add_argument("--generations", type=int, default=6, help="generations [6]")
     ap.add_argument("--seed", type=int, default=1, help="CMA-ES's seed [1]")
-    ap.add_argument("--sigma0", type=float, default=0.05, help="initial step, fraction of each range [0.05]")
+    ap.add_argument("--sigma0", type=float, default=0.01, help="initial step, fraction of each range [0.01]")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--workers", "-j", type=int, default=None, help="local worker processes")
     ap.add_argument("--install", action="store_true", help="write the best weights to the shipped file")
