@@ -92,3 +92,17 @@ def test_a_short_training_run_is_reproducible(tmp_path):
     over = ["duration=11.0", *NN, f"controller.depth.weights={json.dumps(str(path))}"]
     summary, _ = engine.simulate_one(single_run(load_scenario(LIMITED, over)))
     assert Objective().of([to_json(summary)]) == r1.score
+
+
+def test_the_shipped_policy_reproduces_its_leaderboard_figure():
+    """The 6-DOF paper task: the shipped weights fly the leaderboard row's RMS and verdict."""
+    from auv_env.analysis import leaderboard
+
+    row = leaderboard.load_results()["runs"]["paper_6dof_speed"]["nn_depth"]
+    bench = next(b for b in leaderboard.BENCHMARKS if b.key == "paper_6dof_speed")
+    over = [f"{bench.slot}.name=constant", f"{bench.slot}.name=nn_depth", f"{bench.slot}.sample_time=0.01"]
+    (settings,) = leaderboard.benchmark_settings(bench, over)
+    summary, _ = engine.simulate_one(single_run(load_scenario(LIMITED, over)))
+    assert settings["controller"]["depth"]["name"] == "nn_depth"
+    assert summary["verdict"] == row["verdict"] == "controlled"
+    assert summary["metrics"]["rms_depth_error"] == pytest.approx(row["rms_depth_error"], rel=1e-12)

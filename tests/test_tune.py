@@ -94,6 +94,22 @@ def test_interrupted_tuning_resumes_to_the_same_result(tmp_path):
         T.tune(T.TuneSetup(**{**CONSTANT, "seed": 4}, generations=3), tmp_path / "part", workers=1)
 
 
+def test_include_start_flies_the_start_first(tmp_path):
+    setup = T.TuneSetup(
+        scenario="paper_case1",
+        params=(T.Param("controller.depth.k1", 0.0, 2.0), T.Param("controller.depth.k2", 0.0, 2.0)),
+        popsize=4,
+        generations=2,
+        x0=(0.3, 0.7),
+        include_start=True,
+    )
+    evaluate, _ = _quadratic((0.5, 0.5))
+    r = T.tune(setup, tmp_path, evaluate=evaluate)
+    first = r.history[0]
+    assert (first["u:controller.depth.k1"], first["u:controller.depth.k2"]) == (0.3, 0.7)
+    assert r.score <= first["score"]
+
+
 def test_a_closed_form_tuning_resumes_bit_for_bit(tmp_path):
     setup = T.TuneSetup(
         scenario="paper_case1",

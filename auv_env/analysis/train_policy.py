@@ -1,7 +1,8 @@
 """Training ``nn_depth``'s weights with the tuner's CMA-ES, every candidate flown on the batch engine.
 
 :func:`train` is :func:`auv_env.analysis.tune.tune` over the network's 55 weights (each searched
-in [-8, 8], starting from :func:`controllers.nn_depth.linear_start`, a PD pitch-depth loop): each
+in [-8, 8], starting from :func:`controllers.nn_depth.linear_start`, a PD pitch-depth loop, which is flown
+as the first candidate, so the result is never worse than it on the training runs): each
 generation writes every candidate's weights file and flies candidates x training runs as one
 :func:`~auv_env.runs.batch.run_many` call, scored by the tuner's objective (mean RMS depth error over
 t >= 10 s plus a penalty per run not ``controlled``). Everything is seeded: the same command gives
@@ -10,7 +11,7 @@ the same weights. Resume, history, convergence figure: as ``auv tune``.
 Command (the shipped weights' command, seed, budget and wall time are in the weights file's
 ``training`` table and in docs/learning.md)::
 
-    python3 -m auv_env.analysis.train_policy --out runs/train-nn_depth --popsize 8 --generations 6 \
+    python3 -m auv_env.analysis.train_policy --out runs/train-nn_depth --popsize 8 --generations 8 \
         --seed 1 --sigma0 0.01 --install
 """
 
@@ -28,9 +29,8 @@ from typing import Any
 from auv_env.analysis import tune as tune_lib
 from controllers import nn_depth
 
-#: the training runs: (scenario, draws): the paper's 6-DOF task and two Monte Carlo draws outside
-#: the leaderboard's evaluation draws 0-15
-TRAINING = (("paper_case1_6dof_limited", (0, 1)), ("monte_carlo_disturbance", (16, 17)))
+#: the training runs: (scenario, draws): the paper's 6-DOF task (one run, 100 s)
+TRAINING = (("paper_case1_6dof_limited", (0, 1)),)
 #: each weight's search range
 RANGE = (-8.0, 8.0)
 
@@ -52,6 +52,7 @@ def setup_of(
         sigma0=sigma0,
         seed=seed,
         x0=x0,
+        include_start=True,
     )
 
 
@@ -59,7 +60,7 @@ def train(
     out: str | pathlib.Path,
     *,
     popsize: int = 8,
-    generations: int = 6,
+    generations: int = 8,
     seed: int = 1,
     sigma0: float = 0.01,
     overrides: Sequence[str] = (),
@@ -112,7 +113,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--out", type=pathlib.Path, default=pathlib.Path("runs/train-nn_depth"), help="output folder"
     )
     ap.add_argument("--popsize", type=int, default=8, help="candidates per generation [8]")
-    ap.add_argument("--generations", type=int, default=6, help="generations [6]")
+    ap.add_argument("--generations", type=int, default=8, help="generations [8]")
     ap.add_argument("--seed", type=int, default=1, help="CMA-ES's seed [1]")
     ap.add_argument("--sigma0", type=float, default=0.01, help="initial step, fraction of each range [0.01]")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")

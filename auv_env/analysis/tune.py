@@ -185,6 +185,8 @@ class TuneSetup:
         seed: CMA-ES's seed.
         objective: the score.
         x0: the start in the unit cube (None: the scenario's values of the settings, clipped).
+        include_start: fly the start itself as the first generation's first candidate (the best
+            is then never worse than the start on the tuning draws).
     """
 
     scenario: str
@@ -198,6 +200,7 @@ class TuneSetup:
     seed: int = 1
     objective: Objective = Objective()
     x0: tuple[float, ...] | None = None
+    include_start: bool = False
 
     def __post_init__(self) -> None:
         if not self.params:
@@ -231,6 +234,14 @@ class TuneSetup:
         d["draws"] = tuple(d["draws"])
         d["x0"] = None if d.get("x0") is None else tuple(d["x0"])
         return cls(**d)
+
+    def key(self) -> dict[str, Any]:
+        """What a resume must match (:meth:`to_json` without ``generations``, defaults omitted)."""
+        d = self.to_json()
+        d.pop("generations")
+        if not d["include_start"]:
+            d.pop("include_start")
+        return d
 
 
 # ------------------------------------------------------------------------------------------
@@ -450,9 +461,8 @@ def tune(
     folder.mkdir(parents=True, exist_ok=True)
     meta = folder / "tune.json"
     if meta.is_file():
-        old, new = json.loads(meta.read_text()), setup.to_json()
-        old.pop("generations", None)
-        new.pop("generations", None)
+        old = TuneSetup.from_json(json.loads(meta.read_text())).key()
+        new = setup.key()
         if old != new:
             differ = sorted(k for k in new if old.get(k) != new[k])
             raise TuneError(
@@ -486,6 +496,8 @@ def tune(
     es = _new_es(setup, x0)
     flown = 0
     for g in range(setup.generations):
+        if g == 0 and setup.include_start:
+            es.inject([list(x0)], force=True)
         X = [np.asarray(x, float) for x in es.ask()]
         rows = [r for r in history if r["generation"] == g]
         if rows:  # a finished generation: replayed
@@ -592,7 +604,9 @@ def convergence_figure(
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("generation")
     ax.set_ylabel(f"score: {setup.objective.metric} + penalties")
-    ax.set_title(f"{setup.scenario}: {', '.join(p.key.rsplit('.', 1)[-1] for p in setup.params)}", fontsize=9)
+    names = [p.key.rsplit(".", 1)[-1] for p in setup.params]
+    what = ", ".join(names) if len(names) <= 4 else f"{len(names)} settings"
+    ax.set_title(f"{setup.scenario}: {what}", fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
