@@ -34,6 +34,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from auv_env.core.contracts import Command
+from auv_env.core.paper_constants import U_C
 from controllers import batched
 from controllers.base import (
     Controller,
@@ -86,14 +87,15 @@ class Net:
         return [*self.a, self.c, *(x for row in self.W for x in row), *self.b, *self.v]
 
 
-def linear_start(delta_max: float = 0.2374) -> list[float]:
+def linear_start(delta_max: float | None = None) -> list[float]:
     """The weights the training starts from: the linear path of a PD pitch-depth loop, no hidden part.
 
     delta_s ~ 2 (theta - 0.3 e_z + z_d' / 1.54) + 1.5 q - 0.04 int e_z (``pid_depth``'s default
     gains and its feedforward at the paper's 1.54 m/s, without its limits), written in the scaled
-    inputs and divided by ``delta_max`` (the tanh's argument).
+    inputs and divided by ``delta_max`` (the tanh's argument; None: the default vehicle's fin limit).
     """
-    a = [-0.6 * SCALES[0], 0.0, 2.0 * SCALES[2], 1.5 * SCALES[3], -0.04 * SCALES[4], 2.0 / 1.54 * SCALES[5]]
+    delta_max = vehicle_fin_limit() if delta_max is None else delta_max
+    a = [-0.6 * SCALES[0], 0.0, 2.0 * SCALES[2], 1.5 * SCALES[3], -0.04 * SCALES[4], 2.0 / U_C * SCALES[5]]
     a = [x / delta_max for x in a]
     return [*a, 0.0, *([0.0] * (HIDDEN * len(FEATURES))), *([0.0] * HIDDEN), *([0.0] * HIDDEN)]
 

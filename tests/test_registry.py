@@ -23,6 +23,7 @@ BUILTIN_NAMES = [
     "constant",
     "heading_pd",
     "nmpc_depth",
+    "nn_depth",
     "pid_depth",
     "policy",
     "smc",
