@@ -59,6 +59,7 @@ nav:
       - Your own vehicle: guide/vehicle.md
       - Sweeps and clusters: guide/sweeps.md
       - Learning-based control: guide/learning.md
+      - Tuning a controller: guide/tuning.md
       - Rerun recordings: rerun.md
       - Headless rendering: rendering.md
       - Development and packaging: guide/development.md

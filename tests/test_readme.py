@@ -61,7 +61,7 @@ def _page_options(page: str) -> dict[str, set[str]]:
     out = {}
     for part in page.split("\n## `auv ")[1:]:
         verb = part.split()[0]
-        out[verb] = set(re.findall(r"`(-{1,2}[a-z][a-z-]*)`", part.split("\n", 1)[1]))
+        out[verb] = set(re.findall(r"`(-{1,2}[a-z][a-z0-9-]*)`", part.split("\n", 1)[1]))
     return out
 
 
