@@ -7,14 +7,17 @@ its line.
 
 Exit status: 0 success; 1 a run failed (its results are recorded); 2 invalid input (a scenario
 error naming the file, key and value, a bad option, an unusable output folder or scheduler
-address, a folder another sweep is writing into); 3 the Dask scheduler was lost mid-sweep (nothing
-wrong recorded: run the command again); 130 interrupted (SIGINT), 143 terminated (SIGTERM).
+address, a folder another sweep is writing into); 3 the infrastructure failed: the Dask scheduler
+was lost mid-sweep, or a file could not be written (disk full, read-only or failing disk, quota);
+nothing wrong is recorded for any run and complete runs are kept: run the same command again;
+130 interrupted (SIGINT), 143 terminated (SIGTERM).
 Input errors print one line, never a traceback (``auv --debug ...`` shows one). The command never
 prompts.
 """
 
 from __future__ import annotations
 
+import errno
 import importlib
 import signal
 from typing import Any
@@ -22,9 +25,12 @@ from typing import Any
 import click
 
 from auv_env.cli.common import EXIT_INFRASTRUCTURE, EXIT_INPUT, InputError, one_line
-from auv_env.runs.interrupts import Interrupted, SchedulerLost, signals_raise
+from auv_env.runs.interrupts import Interrupted, SchedulerLost, WriteFailed, signals_raise
 from auv_env.runs.outputs import FolderBusyError
 from auv_env.scenario.errors import ScenarioError
+
+#: OSErrors that are the disk's failure, whatever the verb was writing: exit status 3
+_DISK_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO})
 
 #: verb -> "module:attribute" of its click.Command; one line per verb
 COMMANDS: dict[str, str] = {
@@ -81,6 +87,21 @@ class _LazyGroup(click.Group):
             if debug:
                 raise
             click.echo(f"error: {one_line(e)}; complete runs are kept (run the same command again)", err=True)
+            ctx.exit(EXIT_INFRASTRUCTURE)
+        except WriteFailed as e:
+            if debug:
+                raise
+            click.echo(f"error: {one_line(e)}", err=True)
+            ctx.exit(EXIT_INFRASTRUCTURE)
+        except OSError as e:  # a write any verb makes (a page, a figure, summary.parquet) on a full disk
+            if debug or e.errno not in _DISK_ERRNOS:
+                raise
+            where = f"{e.filename}: " if e.filename else ""
+            click.echo(
+                f"error: {where}{e.strerror or e}; nothing more was written (free space, then run the "
+                "same command again)",
+                err=True,
+            )
             ctx.exit(EXIT_INFRASTRUCTURE)
         except (KeyboardInterrupt, Interrupted) as e:
             signum = e.signum if isinstance(e, Interrupted) else signal.SIGINT

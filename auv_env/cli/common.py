@@ -21,6 +21,25 @@ class InputError(Exception):
     """A user error found by the command line itself (one line; exit status 2)."""
 
 
+class Seconds(click.FloatRange):
+    """A time limit option [s]: a number > 0 (``inf`` allowed), never NaN."""
+
+    name = "seconds"
+
+    def __init__(self) -> None:
+        super().__init__(min=0, min_open=True)
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        """The value as a float; NaN is refused like any other value out of range."""
+        out = super().convert(value, param, ctx)
+        if out != out:  # NaN compares unequal to itself and passes every range check
+            self.fail(f"{value!r} is not a number of seconds (NaN); give a number > 0, or inf", param, ctx)
+        return out
+
+
+#: the type of every wall-clock limit option (``--run-timeout``)
+SECONDS = Seconds()
+
 set_option = click.option(
     "--set",
     "overrides",

@@ -11,6 +11,7 @@ import click
 
 from auv_env.cli.common import (
     EXIT_RUN_FAILED,
+    SECONDS,
     check_out_dir,
     echo_notes,
     one_line,
@@ -118,7 +119,7 @@ def _run_progress_bar(enabled: bool):
 @set_option
 @click.option(
     "--run-timeout",
-    type=click.FloatRange(min=0, min_open=True),
+    type=SECONDS,
     default=None,
     metavar="SECONDS",
     help="Wall-clock limit of the run [default: limits.run_timeout, or 60 s + 10x its predicted time].",
@@ -150,8 +151,9 @@ def run_command(
     Writes OUT/<run id>/timeseries.parquet and summary.json, and prints where they are. A run id
     is the scenario name and a hash of its resolved settings. A scenario with a [sweep] table runs
     its base settings once (use `auv sweep` for all its runs). SCENARIO is a file or the name of a
-    shipped scenario (`auv list scenarios`). An earlier result with the same id is replaced only
-    when the new run completes. The printed line gives the status (ok: the run completed), the
+    shipped scenario (`auv list scenarios`). An earlier result with the same id is replaced by the
+    new one, except that a failed run never replaces a complete ok one (the failure's summary goes
+    to failed.json beside it). The printed line gives the status (ok: the run completed), the
     verdict (controlled, lost, surfaced or diverged) and the headline metrics with units. Exit
     status 1 if the run failed (diverged, NaN, raised or timed out: the reason is in
     summary.json), 2 for an invalid scenario.
@@ -194,6 +196,12 @@ def run_command(
             click.echo(line)
     if live is not None:
         _finish_live(live, where)
+    if s.get("failed_file"):  # the failure did not replace a complete result of the same id
+        click.echo(
+            f"note: the complete earlier result in {where} is kept; this failure is in "
+            f"{where / s['failed_file']}",
+            err=True,
+        )
     echo_notes(sc)  # after the result line, which stays the first line of the output
     if s["status"] != "ok":
         sys.exit(EXIT_RUN_FAILED)

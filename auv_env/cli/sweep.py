@@ -10,6 +10,7 @@ import click
 
 from auv_env.cli.common import (
     EXIT_RUN_FAILED,
+    SECONDS,
     InputError,
     check_out_dir,
     echo_notes,
@@ -62,7 +63,7 @@ from auv_env.runs import outputs
 )
 @click.option(
     "--run-timeout",
-    type=click.FloatRange(min=0, min_open=True),
+    type=SECONDS,
     default=None,
     metavar="SECONDS",
     help="Wall-clock limit of each run [default: limits.run_timeout, or 60 s + 10x its predicted "

@@ -13,6 +13,9 @@
 * A run is complete when its ``summary.json`` holds a status and its files match the sizes and
   checksums recorded there. Starting a sweep again skips complete runs and recomputes damaged
   ones; files are written atomically (see :mod:`auv_env.runs.outputs`).
+* A results file that cannot be written (disk full, read-only or failing disk) is the
+  infrastructure's failure too, never the run's: the sweep stops (:class:`WriteFailed`) with
+  nothing recorded for that run, and running it again finishes it.
 * SIGTERM and SIGINT stop the whole process tree (:class:`Interrupted`); workers also exit when
   their parent dies (``PR_SET_PDEATHSIG`` and a parent check).
 
@@ -43,7 +46,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 # imported here, before any clock starts, so that forked workers inherit them and a fresh worker's
@@ -53,7 +56,7 @@ import auv_env.plants.reduced3  # noqa: F401
 from auv_env.core.jsonvalues import to_json
 from auv_env.runs import engine, outputs
 from auv_env.runs.engine import simulate_batch
-from auv_env.runs.interrupts import SchedulerLost, signals_raise
+from auv_env.runs.interrupts import SchedulerLost, WriteFailed, signals_raise
 from auv_env.scenario import build, cost
 from auv_env.scenario.sweep import RunSpec
 
@@ -64,6 +67,9 @@ DEFAULT_BATCH_SIZE = 64
 DEFAULT_RETRIES = 2
 #: a hard deadline this much after the soft one (the run's limit) kills a worker that did not stop
 KILL_GRACE_S = 2.0
+#: the longest wall-clock limit [s] (about 31.7 years): a longer one, ``inf`` included, is this one,
+#: since the OS timers behind a limit (SIGALRM's ``setitimer``, a thread's join) overflow above ~1e9 s
+MAX_LIMIT_S = 1e9
 
 Engine = Callable[..., None]
 
@@ -85,9 +91,13 @@ def timeout_of(spec: RunSpec, override: float | None = None) -> float:
 
     See :func:`auv_env.scenario.cost.default_run_timeout` for the derived limit.
     """
-    if override is not None:
-        return float(override)
-    return cost.run_timeout(spec.settings)
+    limit = float(override) if override is not None else cost.run_timeout(spec.settings)
+    return clamp_limit(limit)
+
+
+def clamp_limit(limit: float) -> float:
+    """``limit`` [s] capped at :data:`MAX_LIMIT_S` (``inf`` too), so that no OS timer overflows."""
+    return min(float(limit), MAX_LIMIT_S)
 
 
 # ------------------------------------------------------------------------------------------
@@ -153,6 +163,38 @@ def _failed_summary(spec: RunSpec, error: str, failed_at: float | None = None) -
     )
 
 
+def write_failure_text(exc: OSError) -> str:
+    """An OSError of a write, in one line: its reason and the file (``No space left on device: f``)."""
+    why = exc.strerror or str(exc) or type(exc).__name__
+    return f"{why}: {exc.filename}" if getattr(exc, "filename", None) else why
+
+
+def _write_failed_text(run_id: str, out: pathlib.Path, why: str) -> str:
+    return (
+        f"could not write the results of {run_id} into {out} ({why}); the sweep stopped and "
+        "recorded nothing for that run; complete runs are kept (free space, then run the same "
+        "command again)"
+    )
+
+
+def _write(
+    out: pathlib.Path,
+    spec: RunSpec,
+    summary: dict[str, Any],
+    columns: dict | None,
+    timeseries_bytes: bytes | None = None,
+) -> dict[str, Any]:
+    """:func:`outputs.write_run` in this process; an OSError (a disk full) stops the sweep.
+
+    Raises:
+        WriteFailed: the files could not be written (nothing is recorded for the run).
+    """
+    try:
+        return outputs.write_run(out, spec.run_id, summary, columns, timeseries_bytes=timeseries_bytes)
+    except OSError as exc:
+        raise WriteFailed(_write_failed_text(spec.run_id, out, write_failure_text(exc))) from None
+
+
 def execute(
     spec: RunSpec, out_dir: str, run_progress: Callable[[float, float], None] | None = None
 ) -> dict[str, Any]:
@@ -178,7 +220,7 @@ def _alarm(limit: float | None) -> Callable[[], None]:
         raise RunTimeout(_timeout_text(limit))
 
     previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, limit)
+    signal.setitimer(signal.ITIMER_REAL, clamp_limit(limit))
 
     def disarm() -> None:
         signal.setitimer(signal.ITIMER_REAL, 0)
@@ -300,6 +342,9 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
             signal.setitimer(signal.ITIMER_REAL, 0)  # no timeout while writing
             try:
                 written = outputs.write_run(out_dir, spec.run_id, summary, columns)
+            except OSError as exc:  # the disk's failure, not the run's: the parent stops the sweep
+                conn.send(("write_failed", spec.run_id, write_failure_text(exc)))
+                return
             except Exception as exc:  # noqa: BLE001 (a write that fails is reported with its reason)
                 conn.send(("write_error", spec.run_id, f"{type(exc).__name__}: {exc}"))
                 return
@@ -459,6 +504,8 @@ class _Supervisor:
                     self.done(spec, msg[2])
                 else:
                     self._record(spec, _failed_summary(spec, f"could not write the results: {msg[2]}"))
+            elif kind == "write_failed":
+                raise WriteFailed(_write_failed_text(msg[1], self.out, msg[2]))
             elif kind == "engine_error":
                 self.notes.append(f"engine error, runs retried alone: {msg[1]}")
             elif kind == "done":
@@ -469,10 +516,7 @@ class _Supervisor:
                     self._retry(unfinished, task, "the engine returned without this run's result")
 
     def _record(self, spec: RunSpec, summary: dict[str, Any]) -> None:
-        try:
-            summary = outputs.write_run(self.out, spec.run_id, summary, None)
-        except OSError as exc:
-            self.notes.append(f"{spec.run_id}: could not write its summary: {exc}")
+        summary = _write(self.out, spec, summary, None)
         self.done(spec, summary)
 
     def _lost(self, w: _Worker, why: str, timed_out: bool) -> None:
@@ -541,7 +585,7 @@ def execute_remote(
     thread.start()
     total = sum(x for x in limits if x is not None) if all(x is not None for x in limits) else None
     # the backstop for a thread that never reports progress again (a sleeping controller)
-    thread.join(None if total is None else total + max(KILL_GRACE_S, total / len(specs)))
+    thread.join(None if total is None else clamp_limit(total + max(KILL_GRACE_S, total / len(specs))))
     out: list[tuple[str, dict[str, Any] | None, bytes | None]] = []
     for spec, limit in zip(specs, limits, strict=True):
         if spec.run_id in results:
@@ -634,13 +678,7 @@ def _run_dask(
     from dask.distributed import Client, as_completed
 
     def write(spec: RunSpec, summary: dict[str, Any], data: bytes | None) -> None:
-        try:
-            summary = outputs.write_run(out, spec.run_id, summary, None, timeseries_bytes=data)
-        except OSError as exc:
-            summary = outputs.write_run(
-                out, spec.run_id, _failed_summary(spec, f"could not write the results: {exc}"), None
-            )
-        done(spec, summary)
+        done(spec, _write(out, spec, summary, None, data))
 
     deaths: dict[str, int] = collections.defaultdict(int)
     with Client(scheduler, set_as_default=False, timeout="10s") as client:
@@ -774,6 +812,26 @@ def _batches(todo: list[RunSpec], size: int, workers: int) -> list[list[RunSpec]
     return [todo[i : i + size] for i in range(0, len(todo), size)]
 
 
+@contextlib.contextmanager
+def _start_writing(out: pathlib.Path) -> Iterator[None]:
+    """Creates ``out`` and holds its sweep lock; a disk that cannot take the lock file stops here.
+
+    Raises:
+        WriteFailed: the folder or its lock file cannot be written (disk full, read-only).
+        outputs.FolderBusyError: another sweep holds the lock.
+    """
+    with contextlib.ExitStack() as stack:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            stack.enter_context(outputs.sweep_lock(out))
+        except OSError as exc:
+            raise WriteFailed(
+                f"{out}: cannot start writing there ({write_failure_text(exc)}); nothing was run "
+                "(free space, then run the same command again)"
+            ) from None
+        yield
+
+
 def run_many(
     specs: Sequence[RunSpec],
     out_dir: str | os.PathLike,
@@ -829,12 +887,14 @@ def run_many(
         outputs.FolderBusyError: another sweep is writing into ``out_dir``.
         Interrupted: SIGTERM or SIGINT (complete runs are kept; workers are stopped).
         SchedulerLost: the Dask scheduler went away (nothing recorded for the runs in flight).
+        WriteFailed: a results file could not be written (disk full, read-only): nothing recorded
+            for that run; the runs complete before it are kept.
     """
     if workers is not None and workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     if batch_size is not None and batch_size < 1:
         raise ValueError(f"batch_size must be >= 1, got {batch_size}")
-    if run_timeout is not None and not run_timeout > 0:
+    if run_timeout is not None and not run_timeout > 0:  # NaN too
         raise ValueError(f"run_timeout must be > 0 [s], got {run_timeout}")
     if retries < 0:
         raise ValueError(f"retries must be >= 0, got {retries}")
@@ -849,9 +909,8 @@ def run_many(
     for i in ids:
         outputs.check_run_name(i)
     out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    with outputs.sweep_lock(out), signals_raise():
+    with _start_writing(out), signals_raise():
         outputs.remove_stale_temporaries(out)
         results: dict[str, dict[str, Any]] = {}
         todo: list[RunSpec] = []
@@ -886,7 +945,7 @@ def run_many(
             elif run_observer is not None and scheduler is None:
 
                 def on_result(spec: RunSpec, summary: dict[str, Any], columns: dict | None) -> None:
-                    done(spec, outputs.write_run(out, spec.run_id, summary, columns))
+                    done(spec, _write(out, spec, summary, columns))
 
                 limits = [limit_of(s) for s in todo]
                 simulate_pool(

@@ -1,4 +1,4 @@
-"""How a sweep ends early: SIGTERM or SIGINT (:class:`Interrupted`), a lost Dask scheduler.
+"""How a sweep ends early: SIGTERM or SIGINT (:class:`Interrupted`), a lost Dask scheduler, a disk full.
 
 A module of its own, light, so that the command line can turn these into exit statuses without
 loading the run machinery (:mod:`auv_env.runs.batch` raises them).
@@ -27,6 +27,14 @@ class Interrupted(Exception):  # noqa: N818 (an event, like KeyboardInterrupt)
 
 class SchedulerLost(RuntimeError):  # noqa: N818
     """The Dask scheduler went away mid-sweep; nothing was recorded for the runs in flight."""
+
+
+class WriteFailed(RuntimeError):  # noqa: N818 (an event of the infrastructure)
+    """The results could not be written (disk full, read-only or failing disk, quota).
+
+    Never the run's own failure: the sweep stops, nothing is recorded for the run, complete runs
+    are kept, and running the same command again (with space freed) finishes the sweep.
+    """
 
 
 @contextlib.contextmanager

@@ -4,17 +4,20 @@ Layout of an output folder ``DIR``::
 
     DIR/<run id>/timeseries.parquet   every column of the run (one row per control sample)
     DIR/<run id>/summary.json         resolved scenario, status, metrics, versions, seed, timing
+    DIR/<run id>/failed.json          a failed rerun of a complete ``ok`` run: its summary (kept beside it)
     DIR/summary.parquet               (sweeps) one row per run: run_id, status, error, swept values, metrics
 
 Every file is written under a temporary name in the same folder and then renamed
 (``os.replace``), so a reader, or a sweep killed at any instant, never sees a half-written file.
 A run's files are written into a temporary folder ``.<run id>.<pid>.tmp`` beside its folder and
 swapped in when they are all written, so an existing run folder is replaced only by a complete
-new run. A run's ``summary.json`` (written last) marks it complete and records the size and
-SHA-256 of every other file of the run (``files``); :func:`verify_run` checks them, so a restart
-recomputes a run whose files were truncated or deleted since. Temporaries left by a killed
-process (``.<name>.<pid>.tmp``) are removed by :func:`remove_stale_temporaries` when a sweep
-starts again. :func:`sweep_lock` admits one sweep per output folder at a time.
+new run; a failed run never replaces a complete ``ok`` one: its summary goes to ``failed.json``
+in the ``ok`` run's folder instead. A run's ``summary.json`` (written last) marks it complete and
+records the size and SHA-256 of every other file of the run (``files``); :func:`verify_run`
+checks them, so a restart recomputes a run whose files were truncated or deleted since.
+Temporaries left by a killed process (``.<name>.<pid>.tmp``) are removed by
+:func:`remove_stale_temporaries` when a sweep starts again. :func:`sweep_lock` admits one sweep
+per output folder at a time.
 
 :func:`write_run` is the one output pipeline (stage, data, commit the summary last, swap in): the
 process that ran the run calls it with the columns, the Dask client with the bytes a worker made
@@ -50,6 +53,8 @@ from auv_env.core.version import __version__
 
 TIMESERIES = "timeseries.parquet"
 SUMMARY = "summary.json"
+#: the summary of a failed run whose folder holds a complete ``ok`` run of the same id (kept)
+FAILED = "failed.json"
 SWEEP_SUMMARY = "summary.parquet"
 #: the fixed leading columns of a sweep summary
 SWEEP_COLUMNS = (
@@ -261,6 +266,12 @@ def write_run(
     4. swap: the staging folder replaces the run's folder (:func:`_swap_in`); on any error the
        staging folder is removed and an existing run folder stays as it was.
 
+    A failed run (``summary["status"] == "failed"``) whose folder holds a complete ``ok`` run of
+    the same id (its files verified) does not replace it: only its summary is written, atomically,
+    to ``failed.json`` in that folder (no time series), and the returned summary says so with
+    ``"failed_file": "failed.json"``. A later complete run replaces the folder, ``failed.json``
+    with it.
+
     Args:
         out_dir: the output folder.
         run_id: the run's id (its folder name).
@@ -273,6 +284,10 @@ def write_run(
         The summary as written, with ``files`` (name -> size and SHA-256) added.
     """
     final = run_dir(out_dir, run_id)
+    if summary.get("status") == "failed" and _complete_ok(final, run_id):
+        kept = {**summary, "timeseries": None, "files": {}}
+        atomic_write_json(final / FAILED, kept)
+        return {**kept, "failed_file": FAILED}
     with _staged(final) as stage:
         if timeseries_bytes is not None:
             atomic_write_bytes(stage / TIMESERIES, timeseries_bytes)
@@ -287,6 +302,17 @@ def write_run(
             recording.write_run_recording(stage, run_id, summary["settings"], columns)
         written = _commit(stage, summary)
     return written
+
+
+def _complete_ok(folder: pathlib.Path, run_id: str) -> bool:
+    """Whether ``folder`` holds a complete ``ok`` run of ``run_id`` (its files verified)."""
+    s = read_summary(folder)
+    return (
+        s is not None
+        and s.get("status") == "ok"
+        and s.get("run_id") == run_id
+        and verify_run(folder, s) is None
+    )
 
 
 @contextlib.contextmanager
@@ -521,6 +547,7 @@ def default_out_dir() -> pathlib.Path:
 
 
 __all__ = [
+    "FAILED",
     "SUMMARY",
     "SWEEP_SUMMARY",
     "TIMESERIES",
