@@ -291,3 +291,108 @@ def test_a_disk_full_before_the_start_is_one_line_and_exit_3(tmp_path, small_tmp
             f"error: {out}: cannot start writing there (No space left on device); nothing was run "
             "(free space, then run the same command again)"
         )
+
+
+# ------------------------------------------------------------------------------------------
+# the leaderboard's results file
+
+
+@pytest.fixture()
+def stored_results(tmp_path):
+    """A copy of the shipped results file, its page beside it; (results, markdown, bytes before)."""
+    from auv_env.analysis import leaderboard
+
+    res = tmp_path / "lb" / "results.json"
+    res.parent.mkdir()
+    res.write_bytes(leaderboard.results_path().read_bytes())
+    md = tmp_path / "leaderboard.md"
+    return res, md, res.read_bytes()
+
+
+@pytest.mark.parametrize(
+    "args, line",
+    [
+        (["--runs", "0"], "--runs 0: Monte Carlo runs must be at least 1"),
+        (["--only", "monte_carlo", "--runs", "-3"], "--runs -3: Monte Carlo runs must be at least 1"),
+        (["--workers", "0"], "--workers 0: must be at least 1"),
+        (["--run-timeout", "nan"], "--run-timeout nan: must be a number of seconds > 0"),
+        (["--runs", "abc"], "argument --runs: invalid int value: 'abc' (see 'auv leaderboard --help')"),
+        (["--bogus"], "unrecognized arguments: --bogus (see 'auv leaderboard --help')"),
+        (
+            ["--only", "nosuch"],
+            "--only nosuch: no such benchmark; known: paper_reduced, paper_6dof_speed, paper_6dof_thrust, "
+            "monte_carlo, waves_depth_hold, near_surface_transit, monte_carlo_waves",
+        ),
+        (["--merge", "/nonexistent.json"], "--merge /nonexistent.json: no such results file"),
+        (
+            ["--add", "pid_depth", "--set", "nosuch=1", "--no-bound"],
+            "--set controller.nosuch=1: unknown key 'controller.nosuch' (= 1) for name \"pid_depth\"; did "
+            "you mean 'controller.name'?",
+        ),
+    ],
+)
+def test_bad_leaderboard_calls_are_refused_before_anything_runs(stored_results, monkeypatch, args, line):
+    from auv_env.analysis import leaderboard
+
+    res, md, before = stored_results
+
+    def never(*a, **k):
+        raise AssertionError("nothing may run")
+
+    monkeypatch.setattr(leaderboard, "run_benchmark", never)
+    monkeypatch.setattr(leaderboard, "bound_benchmark", never)
+    got = invoke("leaderboard", *args, "--results", res, "--markdown", md)
+    assert got.exit_code == 2, got.output
+    assert got.output == f"error: {line}\n"
+    assert res.read_bytes() == before and not md.exists()
+
+
+def test_an_unknown_controller_for_the_leaderboard_is_one_line(stored_results):
+    res, md, before = stored_results
+    got = invoke("leaderboard", "--add", "nosuch", "--results", res, "--markdown", md)
+    assert got.exit_code == 2, got.output
+    assert got.output.startswith("error: --add nosuch: unknown controller 'nosuch'")
+    assert got.output.count("\n") == 1 and res.read_bytes() == before and not md.exists()
+
+
+@pytest.mark.parametrize(
+    "text, why",
+    [
+        ("{bad", "not JSON: Expecting property name enclosed in double quotes: line 1 column 2 (char 1)"),
+        ("[1, 2]", 'expected {"bounds": {...}, "runs": {...}}, a table per benchmark'),
+        ('{"runs": {"x": 3}}', 'expected {"bounds": {...}, "runs": {...}}, a table per benchmark'),
+        ("[" * 100_000 + "]" * 100_000, "not JSON: maximum recursion depth exceeded"),
+    ],
+    ids=["broken", "a-list", "a-number-for-a-table", "nested-100000-deep"],
+)
+@pytest.mark.parametrize("option", ["--results", "--merge"])
+def test_a_broken_results_file_is_one_line(tmp_path, stored_results, text, why, option):
+    res, md, before = stored_results
+    bad = tmp_path / "bad.json"
+    bad.write_text(text)
+    args = ["--render", "--results", bad] if option == "--results" else ["--merge", bad, "--results", res]
+    got = invoke("leaderboard", *args, "--markdown", md)
+    assert got.exit_code == 2, got.output
+    prefix = "--merge " if option == "--merge" else ""
+    assert got.output.startswith(f"error: {prefix}{bad}: not a results file (")
+    assert why in got.output and got.output.count("\n") == 1
+    assert bad.read_text() == text and res.read_bytes() == before and not md.exists()
+
+
+def test_a_stopped_bound_never_replaces_a_bound_over_more_runs(stored_results, monkeypatch):
+    from auv_env.analysis import leaderboard
+
+    res, md, before = stored_results
+    stored = json.loads(before)["bounds"]["monte_carlo"]
+    assert stored["runs"] == 16
+
+    def first_draw_then_stopped(bench, keep=None, progress=None):
+        progress({**stored, "runs": 1, "per_run_rms": stored["per_run_rms"][:1]})
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(leaderboard, "bound_benchmark", first_draw_then_stopped)
+    with pytest.raises(KeyboardInterrupt):
+        leaderboard.main(
+            ["--bounds-only", "--only", "monte_carlo", "--results", str(res), "--markdown", str(md)]
+        )
+    assert res.read_bytes() == before

@@ -30,6 +30,7 @@ from auv_env.core.files import atomic_write_json, atomic_write_parquet, write_pn
 from auv_env.runs import batch, outputs
 from auv_env.scenario import build
 from auv_env.scenario import sweep as sweep_lib
+from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.load import load_scenario
 from auv_env.task import verdict
 from auv_env.task.verdict import VERDICTS
@@ -414,12 +415,42 @@ def results_path() -> pathlib.Path:
     return paths.models_dir().parent / "docs" / "leaderboard" / "results.json"
 
 
-def load_results(path: pathlib.Path | None = None) -> dict[str, Any]:
-    """The stored results (empty tables if there are none)."""
+class LeaderboardInputError(ValueError):
+    """A bad option or file given to ``auv leaderboard`` (one line; exit status 2, nothing run or written)."""
+
+
+def load_results(path: pathlib.Path | None = None, must_exist: bool = False) -> dict[str, Any]:
+    """The stored results (empty tables if there are none and ``must_exist`` is false).
+
+    Raises:
+        LeaderboardInputError: the file is not a results file (not JSON, not ``{"bounds": {...},
+            "runs": {...}}``), cannot be read, or is missing while ``must_exist``.
+    """
     path = path or results_path()
-    if path.exists():
-        return _from_json(json.loads(path.read_text()))
-    return {"bounds": {}, "runs": {}}
+    if not path.exists():
+        if must_exist:
+            raise LeaderboardInputError(f"{path}: no such results file")
+        return {"bounds": {}, "runs": {}}
+    try:
+        data = json.loads(path.read_bytes())
+    except OSError as e:
+        raise LeaderboardInputError(f"{path}: cannot be read ({e.strerror or e})") from None
+    except (ValueError, RecursionError) as e:
+        raise LeaderboardInputError(f"{path}: not a results file (not JSON: {e})") from None
+    if not (
+        isinstance(data, dict)
+        and isinstance(data.get("bounds", {}), dict)
+        and isinstance(data.get("runs", {}), dict)
+        and all(isinstance(rows, dict) for rows in data.get("runs", {}).values())
+        and all(isinstance(b, dict) for b in data.get("bounds", {}).values())
+    ):
+        raise LeaderboardInputError(
+            f'{path}: not a results file (expected {{"bounds": {{...}}, "runs": {{...}}}}, a table '
+            "per benchmark)"
+        )
+    data.setdefault("bounds", {})
+    data.setdefault("runs", {})
+    return _from_json(data)
 
 
 def _from_json(value: Any) -> Any:
@@ -751,9 +782,56 @@ def wave_figure(folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path | None:
     return path
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line (:class:`LeaderboardInputError`), not usage and exit."""
+
+    def error(self, message: str) -> Any:  # noqa: D102 (argparse's hook)
+        raise LeaderboardInputError(f"{message} (see 'auv leaderboard --help')")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m auv_env.analysis.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound | --bounds-only] [--runs N]``."""  # noqa: E501
-    ap = argparse.ArgumentParser(prog="auv leaderboard", description=__doc__.splitlines()[0])
+    """``python -m auv_env.analysis.leaderboard [--add NAME] [--set K=V] [--only KEY] [--no-bound | --bounds-only] [--runs N]``.
+
+    Every option and file is checked before anything runs: a bad one prints one line and returns
+    2, with nothing run and nothing written. The results file is replaced (atomically) only by
+    results at least as complete as the stored ones.
+    """  # noqa: E501
+    try:
+        return _main(argv)
+    except (LeaderboardInputError, ScenarioError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+def _check(args: argparse.Namespace, benches: Sequence[Benchmark], names: Sequence[str]) -> None:
+    """Refuses bad options before anything runs (one line each).
+
+    Raises:
+        LeaderboardInputError: a count or limit out of range, an unknown benchmark or controller.
+        ScenarioError: a ``--set`` the benchmarks' scenarios refuse.
+    """
+    if args.runs is not None and args.runs < 1:
+        raise LeaderboardInputError(f"--runs {args.runs}: Monte Carlo runs must be at least 1")
+    if args.workers is not None and args.workers < 1:
+        raise LeaderboardInputError(f"--workers {args.workers}: must be at least 1")
+    if args.run_timeout is not None and not args.run_timeout > 0:
+        raise LeaderboardInputError(f"--run-timeout {args.run_timeout}: must be a number of seconds > 0")
+    known = [b.key for b in BENCHMARKS]
+    for key in args.only or ():
+        if key not in known:
+            raise LeaderboardInputError(f"--only {key}: no such benchmark; known: {', '.join(known)}")
+    if args.add:
+        try:
+            default_registry().get(args.add)
+        except LookupError as e:
+            raise LeaderboardInputError(f"--add {args.add}: {e}") from None
+    for bench in benches if args.settings else ():
+        for name in names:
+            benchmark_settings(bench, _controller_overrides(bench, name, args.settings))
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    ap = _Parser(prog="auv leaderboard", description=__doc__.splitlines()[0])
     ap.add_argument("--add", metavar="NAME", help="run only this controller (registry name) and add its rows")
     ap.add_argument(
         "--set",
@@ -797,7 +875,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     md_path = args.markdown or res_path.parent.parent / "leaderboard.md"
     results = load_results(res_path)
     for other in args.merge:
-        merge(results, load_results(other))
+        try:
+            merge(results, load_results(other, must_exist=True))
+        except LeaderboardInputError as e:
+            raise LeaderboardInputError(f"--merge {e}") from None
     names = [args.add] if args.add else list(CONTROLLERS)
     if args.bounds_only:
         if args.add or args.no_bound:
@@ -806,6 +887,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     benches = [b for b in BENCHMARKS if not args.only or b.key in args.only]
     if args.render or args.merge:
         benches = []
+    _check(args, benches, names)
     if args.runs is not None:
         benches = [dataclasses.replace(b, runs=args.runs) if b.runs else b for b in benches]
     for bench in benches:
@@ -817,8 +899,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not args.no_bound and not args.add and bench.bound:
 
             def partial(b: dict[str, Any], key: str = bench.key) -> None:
-                results["bounds"][key] = b
-                save(results, res_path)
+                # the first draws of a long bound, kept if it is stopped; never over a bound of more
+                stored = results["bounds"].get(key)
+                if stored is None or b["runs"] >= (stored.get("runs") or 0):
+                    results["bounds"][key] = b
+                    save(results, res_path)
 
             results["bounds"][bench.key] = bound_benchmark(bench, keep, partial)
             print(f"bound {bench.key}: {results['bounds'][bench.key]['rms_depth_error']:.4g} m", flush=True)
