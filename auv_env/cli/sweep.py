@@ -137,8 +137,8 @@ def sweep_command(
         except ValueError as e:
             raise InputError(str(e)) from None
     out = out_dir if out_dir is not None else outputs.default_out_dir() / sc.name
-    check_out_dir(out)
     specs = _expand_with_progress(sc, n, max_runs, progress)
+    check_out_dir(out)  # after the runs are validated: a refused sweep leaves no folder behind
     print_warnings([s.settings for s in specs], str(scenario), run_timeout)
     where = (
         f"Dask scheduler {scheduler}" if scheduler else f"{workers or batch.default_workers()} local workers"

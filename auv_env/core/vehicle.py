@@ -224,6 +224,50 @@ def _vehicle_body(root: ET.Element, inst: ET.Element, path: pathlib.Path) -> ET.
     raise ValueError(f"{path}: no body carries the plugin instance {name!r}")
 
 
+def _check_body(root: ET.Element, body: ET.Element, path: pathlib.Path) -> None:
+    """Refuses what MuJoCo would compile into a vehicle that cannot fly, naming the element and value.
+
+    The vehicle body's ``<inertial>``: a mass > 0 and principal moments > 0 that obey the triangle
+    inequality (``diaginertia``); every ``<mesh file>`` of the model: a file that exists (beside the
+    MJCF, or under ``<compiler meshdir/assetdir>``).
+
+    Raises:
+        ValueError: the first such problem (one line, naming the file, the element and the value).
+    """
+    inertial = body.find("inertial")
+    name = body.get("name", "?")
+    if inertial is not None:
+        where = f"{path}: <body name={name!r}> <inertial>"
+        try:
+            mass = float(inertial.get("mass", "nan"))
+        except ValueError:
+            mass = math.nan
+        if not (math.isfinite(mass) and mass > 0):
+            raise ValueError(f"{where} mass = {inertial.get('mass')!r}: must be a number > 0 [kg]")
+        diag = inertial.get("diaginertia")
+        if diag is not None:
+            try:
+                i = [float(v) for v in diag.split()]
+            except ValueError:
+                i = []
+            ok = len(i) == 3 and all(math.isfinite(v) and v > 0 for v in i)
+            if not (ok and i[0] + i[1] >= i[2] and i[1] + i[2] >= i[0] and i[0] + i[2] >= i[1]):
+                raise ValueError(
+                    f"{where} diaginertia = {diag!r}: must be three moments > 0 [kg m^2], each at most "
+                    "the sum of the other two"
+                )
+    compiler = root.find("compiler")
+    base = path.parent
+    meshdir = compiler.get("meshdir", compiler.get("assetdir", "")) if compiler is not None else ""
+    for mesh in root.iter("mesh"):
+        file = mesh.get("file")
+        if file and not (base / meshdir / file).is_file():
+            raise ValueError(
+                f"{path}: <mesh name={mesh.get('name', '?')!r}> file = {file!r}: no such file "
+                f"{base / meshdir / file}"
+            )
+
+
 def _params_from_root(root: ET.Element, path: pathlib.Path) -> VehicleParams:
     _, inst = _plugin_instance(root, path)
     coef: dict[str, float] = {}
@@ -335,6 +379,8 @@ def _descriptor(text: str, desc_path: pathlib.Path) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{desc_path}: {exc}") from None
+    except RecursionError:
+        raise ValueError(f"{desc_path}: arrays or tables nested too deep") from None
 
 
 def _unshared(vehicle: Vehicle) -> Vehicle:
@@ -358,9 +404,13 @@ def _parsed(
     (its parse was about 2 ms a run), and an edited file is parsed again.
     """
     desc = _descriptor(text, desc_path)
-    root = ET.fromstring(mjcf_bytes)
+    try:
+        root = ET.fromstring(mjcf_bytes)
+    except ET.ParseError as exc:  # malformed or truncated: the message gives the line and column
+        raise ValueError(f"{mjcf}: not valid XML ({exc})") from None
     plugin, inst = _plugin_instance(root, mjcf)
     params = _params_from_root(root, mjcf)
+    _check_body(root, _vehicle_body(root, inst, mjcf), mjcf)
     body = _vehicle_body(root, inst, mjcf).get("name")
     if not body:
         raise ValueError(f"{mjcf}: the body carrying the plugin instance has no name")

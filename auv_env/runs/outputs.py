@@ -460,7 +460,7 @@ def read_summary(path: str | os.PathLike) -> dict[str, Any] | None:
         p = p / SUMMARY
     try:
         data = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):  # unreadable, not JSON, nested too deep
         return None
     if not isinstance(data, dict) or data.get("status") not in ("ok", "failed"):
         return None

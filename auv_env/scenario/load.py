@@ -28,6 +28,8 @@ def loads_scenario(
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{source}: not valid TOML: {e}") from None
+    except RecursionError:  # arrays or inline tables nested thousands deep
+        raise ScenarioError(f"{source}: not a scenario: its arrays or tables are nested too deep") from None
     return _from_raw(raw, source, overrides, default_name)
 
 
@@ -45,6 +47,8 @@ def load_scenario(path: str | pathlib.Path, overrides: Iterable[str] = ()) -> Sc
     p = pathlib.Path(path)
     source = str(path)
     try:
+        if p.exists() and not p.is_dir() and not p.is_file():  # reading a FIFO would block forever
+            raise ScenarioError(f"{source}: not a regular file (a pipe, socket or device)")
         data = p.read_bytes()
     except FileNotFoundError:
         raise ScenarioError(f"{source}: no such scenario file") from None

@@ -88,6 +88,10 @@ def total_inertia(coef: Mapping[str, float], vehicle: Any = None) -> np.ndarray:
     return m_rb + m_a
 
 
+#: the hull's lengths [m] (``hull_d`` its diameter), each > 0
+HULL_LENGTHS = ("hull_a", "hull_b", "hull_c", "hull_d")
+
+
 def check_scenario(settings: Mapping[str, Any], add: Callable[[str, str], None], memo: Any = None) -> None:
     """:func:`check_overrides` of a resolved scenario's ``plant.overrides``, against its ``plant.vehicle``.
 
@@ -157,12 +161,30 @@ def check_overrides(
             coef["thrust_max"] >= coef["thrust_min"],
             f"must be >= thrust_min = {coef['thrust_min']:g} [N]",
         ),
-        (
+        (  # one conflict, reported once: at thrust_max when both are set
             "thrust_min",
-            coef["thrust_min"] <= coef["thrust_max"],
+            coef["thrust_min"] <= coef["thrust_max"] or "thrust_max" in overrides,
             f"must be <= thrust_max = {coef['thrust_max']:g} [N]",
         ),
         ("X_prop", coef["X_prop"] != 0, "must be non-zero (the nominal thrust [N])"),
+        # the hull profile of the sea's forces (the plugin's own checks, before anything compiles)
+        *((k, coef[k] > 0, "must be > 0 [m] (a hull dimension)") for k in HULL_LENGTHS if k in coef),
+        ("hull_n", coef.get("hull_n", 1.0) > 0, "must be > 0 (the nose profile's exponent)"),
+        (
+            "hull_a_offset",
+            0 <= coef.get("hull_a_offset", 0.0) < coef.get("hull_a", math.inf),
+            f"must be in [0, hull_a = {coef.get('hull_a', math.inf):g}) [m]",
+        ),
+        (
+            "hull_c_offset",
+            0 <= coef.get("hull_c_offset", 0.0) < coef.get("hull_c", math.inf),
+            f"must be in [0, hull_c = {coef.get('hull_c', math.inf):g}) [m]",
+        ),
+        (
+            "hull_panels",
+            float(coef.get("hull_panels", 1.0)).is_integer() and 1 <= coef.get("hull_panels", 1.0) <= 32,
+            "must be a whole number from 1 to 32 (Gauss-Legendre panels per hull segment)",
+        ),
         (
             "N_vdot",
             coef["N_vdot"] == coef["Y_rdot"],

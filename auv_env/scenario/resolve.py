@@ -464,6 +464,23 @@ def _check_sea(settings: dict[str, Any], problems: _Problems, plant: Any) -> Non
             f'use plant.kind = "{plant_kinds.first_with("sea")}"',
             floor,
         )
+    elif isinstance(floor, float) and math.isfinite(floor):
+        z0 = settings.get("initial", {}).get("position", [0.0, 0.0, 0.0])[2]
+        height = waves.get("height") if kind != "none" else None
+        if isinstance(z0, float) and z0 >= floor:
+            problems.add(
+                "environment.floor_depth",
+                f"environment.floor_depth = {format_value(floor)}: the vehicle starts below the floor "
+                f"(initial.position[2] = {format_value(z0)} m, depth positive down)",
+                floor,
+            )
+        elif isinstance(height, float) and height >= floor:
+            problems.add(
+                "environment.floor_depth",
+                f"environment.floor_depth = {format_value(floor)}: the waves are higher than the water "
+                f"is deep (disturbance.waves.height = {format_value(height)} m; deep-water waves)",
+                floor,
+            )
 
 
 # ---- end of the sea
@@ -569,11 +586,21 @@ def resolve(
         _check_plant(settings, problems)
     if not problems.items:
         _check_controllers(settings, problems)
-    if problems.items:
-        raise ScenarioError(problems.items)
     if not settings.get("name"):
         settings["name"] = default_name or "scenario"
+        if re.fullmatch(_name_pattern(), settings["name"]) is None:  # the file name: the key's rule
+            problems.items.append(
+                f"{source}: no `name` key, and the file name {settings['name']!r} is not a scenario "
+                "name (letters, digits, `_`, `.`, `-`, not starting with `.`); add a `name` key"
+            )
+    if problems.items:
+        raise ScenarioError(problems.items)
     return settings
+
+
+def _name_pattern() -> str:
+    """The rule of the ``name`` key (its schema pattern), which a file name used as the name obeys too."""
+    return next(f.pattern for f in schema.ROOT.fields if f.name == "name")
 
 
 # ------------------------------------------------------------------------------------------
@@ -588,7 +615,7 @@ def parse_value(text: str) -> Any:
     """
     try:
         return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):  # not TOML, or nested too deep: the text
         return text
 
 

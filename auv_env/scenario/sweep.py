@@ -406,9 +406,12 @@ def expand(
             raw = copy.deepcopy(scenario.raw)
             origins = dict(scenario.origins)
             ordered = sorted(swept, key=lambda k: not _is_discriminator(k))
-            for key in ordered:
-                set_path(raw, KeyPath.parse(key), swept[key])
-                origins[key] = label
+            try:
+                for key in ordered:
+                    set_path(raw, KeyPath.parse(key), swept[key])
+                    origins[key] = label
+            except ValueError as e:  # an index past the end of the list it names
+                raise ScenarioError(f"{label}: '{key}' = {swept[key]!r}: {e}") from None
             raw["seed"] = base_seed if sw["seeds"] == "common" else derived_seed(base_seed, draw, swept)
             origins["seed"] = label
             try:
