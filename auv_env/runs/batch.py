@@ -67,6 +67,8 @@ DEFAULT_BATCH_SIZE = 64
 DEFAULT_RETRIES = 2
 #: a hard deadline this much after the soft one (the run's limit) kills a worker that did not stop
 KILL_GRACE_S = 2.0
+#: seconds between a worker's heartbeats (its engine's progress reports) when no one shows progress
+HEARTBEAT_S = 0.5
 #: the longest wall-clock limit [s] (about 31.7 years): a longer one, ``inf`` included, is this one,
 #: since the OS timers behind a limit (SIGALRM's ``setitimer``, a thread's join) overflow above ~1e9 s
 MAX_LIMIT_S = 1e9
@@ -319,10 +321,12 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     name, fn = resolve_engine(engine)
     last = [0.0]
+    # the progress reports are also the heartbeat the parent's stall deadline watches
+    every = 0.1 if want_progress else HEARTBEAT_S
 
     def progress(done: float, total: float) -> None:
         now = time.monotonic()
-        if now - last[0] > 0.1 or done >= total:
+        if now - last[0] > every or (want_progress and done >= total):
             last[0] = now
             conn.send(("progress", done, total))
 
@@ -351,7 +355,7 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
             conn.send(("result", spec.run_id, written))
 
         try:
-            _run_engine(name, fn, specs, on_result, limits, progress if want_progress else None)
+            _run_engine(name, fn, specs, on_result, limits, progress)
         except Exception as exc:  # noqa: BLE001 (the engine itself failed: the parent retries alone)
             conn.send(("engine_error", f"{type(exc).__name__}: {exc}"))
         conn.send(("done",))
@@ -384,15 +388,31 @@ class _Worker:
         child.close()
         self.task: _Task | None = None
         self.pending: dict[str, RunSpec] = {}
-        self.deadline = math.inf
+        self.limits: dict[str, float] = {}
         self.limit = 0.0
+        self.started = self.seen = 0.0
 
     def assign(self, task: _Task, limits: list[float]) -> None:
         self.task = task
         self.pending = {s.run_id: s for s in task.specs}
+        self.limits = {s.run_id: x for s, x in zip(task.specs, limits, strict=True)}
         self.limit = sum(limits)
-        self.deadline = time.monotonic() + self.limit + KILL_GRACE_S
+        self.started = self.seen = time.monotonic()
         self.conn.send((task.specs, limits))
+
+    def deadline(self) -> float:
+        """When the task is overdue: its runs' summed limits; for a batch, also a stall.
+
+        A batch of several runs that reports no progress and no result for as long as the longest
+        limit of its unfinished runs is stuck: it is found within about one run's limit, not the
+        sum of them (its unfinished runs are then retried alone, which does not count against them).
+        """
+        if self.task is None:
+            return math.inf
+        hard = self.started + self.limit + KILL_GRACE_S
+        if len(self.task.specs) == 1 or not self.pending:
+            return hard
+        return min(hard, self.seen + max(self.limits[r] for r in self.pending) + KILL_GRACE_S)
 
     def kill(self) -> None:
         if self.proc.is_alive():
@@ -463,7 +483,7 @@ class _Supervisor:
 
     def _wait(self) -> None:
         busy = [w for w in self.workers if w.task is not None]
-        timeout = max(0.0, min(w.deadline for w in busy) - time.monotonic()) if busy else 0.0
+        timeout = max(0.0, min(w.deadline() for w in busy) - time.monotonic()) if busy else 0.0
         ready = multiprocessing.connection.wait(
             [w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout=min(timeout, 1.0)
         )
@@ -478,7 +498,7 @@ class _Supervisor:
                 self._drain(w)
                 if w.task is not None:
                     self._lost(w, _describe_exit(w.proc.exitcode), timed_out=False)
-            elif now > w.deadline:
+            elif now > w.deadline():
                 self._drain(w)
                 if w.task is not None:
                     self._lost(w, "deadline", timed_out=True)
@@ -493,6 +513,7 @@ class _Supervisor:
             except (EOFError, OSError):
                 return
             kind = msg[0]
+            w.seen = time.monotonic()  # any message: the worker's batch is moving
             if kind == "progress":
                 if self.run_progress is not None:
                     self.run_progress(msg[1], msg[2])
@@ -510,7 +531,7 @@ class _Supervisor:
                 self.notes.append(f"engine error, runs retried alone: {msg[1]}")
             elif kind == "done":
                 task, unfinished = w.task, list(w.pending.values())
-                w.task, w.pending, w.deadline = None, {}, math.inf
+                w.task, w.pending = None, {}
                 if unfinished:  # an engine that did not report every run: retry them alone
                     assert task is not None
                     self._retry(unfinished, task, "the engine returned without this run's result")
