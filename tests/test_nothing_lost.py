@@ -396,3 +396,44 @@ def test_a_stopped_bound_never_replaces_a_bound_over_more_runs(stored_results, m
             ["--bounds-only", "--only", "monte_carlo", "--results", str(res), "--markdown", str(md)]
         )
     assert res.read_bytes() == before
+
+
+# ------------------------------------------------------------------------------------------
+# a hung batch
+
+
+def test_a_stalled_batch_is_due_after_one_runs_limit_not_the_sum(fault_plan):  # noqa: F811
+    runs = specs()
+    w = object.__new__(batch._Worker)  # its deadline alone, without a process
+    w.task = batch._Task(runs, alone=False)
+    w.pending = {s.run_id: s for s in runs}
+    w.limits = {s.run_id: 10.0 + i for i, s in enumerate(runs)}
+    w.limit = sum(w.limits.values())
+    w.started, w.seen = 100.0, 130.0
+    # the last heartbeat plus the longest limit of the runs still to finish, before the summed limits
+    assert w.deadline() == 130.0 + 13.0 + batch.KILL_GRACE_S
+    del w.pending[runs[3].run_id]
+    assert w.deadline() == 130.0 + 12.0 + batch.KILL_GRACE_S
+    w.seen = 200.0  # a batch that keeps reporting still ends at its summed limits
+    assert w.deadline() == 100.0 + 46.0 + batch.KILL_GRACE_S
+    # a run alone: its own limit, however often it reports
+    w.task = batch._Task(runs[:1], alone=True)
+    w.pending, w.limit = {runs[0].run_id: runs[0]}, 10.0
+    assert w.deadline() == 100.0 + 10.0 + batch.KILL_GRACE_S
+
+
+@pytest.mark.parametrize("engine", [("pool", 6), ("batch", 6)], ids=["pool-batch-of-6", "batch-engine"])
+def test_a_hung_batch_is_found_within_about_one_runs_limit(tmp_path, fault_plan, engine):  # noqa: F811
+    # SIGALRM blocked: only the supervisor's deadline can stop it. Six runs of a 10 s limit: the
+    # summed deadline would be 62 s before the retries alone even start
+    values = [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]
+    fault_plan.set({0.02: {"fault": "hang_hard", "at": 0.3}})
+    runs = specs(values)
+    report = batch.run_many(
+        runs, tmp_path, workers=1, progress=False, engine=engine[0], batch_size=engine[1], run_timeout=10.0
+    )
+    bad = [s for s in report.summaries if s["status"] == "failed"]
+    assert [s["swept"]["controller.delta_s"] for s in bad] == [0.02]
+    assert "timeout: the run exceeded its wall-clock limit of 10 s" in bad[0]["error"]
+    # the stall (about 12 s), then the culprit alone (about 12 s); the summed limits alone are 62 s
+    assert report.wall_time_s < 50.0
