@@ -581,8 +581,34 @@ def execute_remote(
 
     Each batch runs in a thread of its own, joined at its deadline (the sum of the runs' limits):
     a run still going then is reported with a None summary, and the client retries it alone (a
-    batch of one that times out is recorded as timed out). The stuck thread stays in the worker.
+    batch of one that times out is recorded as timed out). A thread cannot be stopped: the client
+    restarts the worker that holds one (see :func:`_remote_task`), so it burns no CPU afterwards.
     """
+    return _execute_in_thread(specs, limits, engine)[0]
+
+
+def _remote_task(
+    specs: Sequence[RunSpec], limits: Sequence[float], engine: str
+) -> tuple[list[tuple[str, dict[str, Any] | None, bytes | None]], str | None]:
+    """What the client submits: :func:`execute_remote`'s results and where a thread is stuck.
+
+    Returns:
+        The results, and this worker's address if a run's thread still runs here (the client then
+        restarts this worker), else None.
+    """
+    out, stuck = _execute_in_thread(specs, limits, engine)
+    if not stuck:
+        return out, None
+    # dask.distributed: optional and heavy, loaded only on a cluster worker that ran this task
+    from distributed import get_worker
+
+    return out, get_worker().address
+
+
+def _execute_in_thread(
+    specs: Sequence[RunSpec] | RunSpec, limits: Sequence[float] | None, engine: str
+) -> tuple[list[tuple[str, dict[str, Any] | None, bytes | None]], bool]:
+    """:func:`execute_remote`'s results, and whether the batch's thread was still running at its deadline."""
     if isinstance(specs, RunSpec):
         specs = [specs]
     _warm_up(specs[0])
@@ -612,14 +638,27 @@ def execute_remote(
         if spec.run_id in results:
             out.append((spec.run_id, *results[spec.run_id]))
         elif len(specs) == 1:
-            summary = _failed_summary(spec, _timeout_text(limit) + "; its thread was abandoned")
+            summary = _failed_summary(spec, _timeout_text(limit) + _ABANDONED)
             out.append((spec.run_id, summary, None))
         else:
             out.append((spec.run_id, None, None))
-    return out
+    return out, thread.is_alive()
 
 
 _WARM: set[str] = set()
+#: the end of the reason of a run whose thread was still running at its batch's deadline
+_ABANDONED = "; its thread was abandoned"
+
+
+def _restart_worker(client: Any, address: str, notes: list[str]) -> None:
+    """Restarts a Dask worker (through its nanny): a stuck run's thread dies with its process."""
+    try:
+        client.restart_workers([address], raise_for_error=True)
+    except Exception as exc:  # noqa: BLE001 (no nanny, or it did not come back: say so, go on)
+        notes.append(
+            f"could not restart the Dask worker of a timed-out run ({type(exc).__name__}: {exc}); "
+            "its thread may go on using a core"
+        )
 
 
 def _warm_up(spec: RunSpec) -> None:
@@ -695,6 +734,7 @@ def _run_dask(
     limit_of: Callable[[RunSpec], float],
     retries: int,
     done: Callable[[RunSpec, dict], None],
+    notes: list[str],
 ) -> None:
     from dask.distributed import Client, as_completed
 
@@ -709,7 +749,7 @@ def _run_dask(
         def submit(specs: list[RunSpec]) -> Any:
             key = f"auv-{specs[0].run_id}-{len(specs)}-{next(seq)}"
             fut = client.submit(
-                execute_remote, specs, [limit_of(s) for s in specs], engine, key=key, pure=False, retries=0
+                _remote_task, specs, [limit_of(s) for s in specs], engine, key=key, pure=False, retries=0
             )
             futures[fut] = specs
             return fut
@@ -719,7 +759,7 @@ def _run_dask(
             for fut in ac:
                 specs = futures.pop(fut)
                 try:
-                    results = fut.result()
+                    results, stuck = fut.result()
                 except Exception as exc:  # noqa: BLE001 (never the run's own: execute_remote catches those)
                     if client.status not in ("running", "connecting") or "scheduler" in str(exc).lower():
                         raise SchedulerLost(
@@ -741,6 +781,8 @@ def _run_dask(
                         )
                         write(spec, _failed_summary(spec, error), None)
                     continue
+                if stuck is not None:
+                    _restart_worker(client, stuck, notes)  # its stuck thread would burn on
                 by_id = {s.run_id: s for s in specs}
                 for rid, summary, data in results:
                     if summary is None:
@@ -975,7 +1017,9 @@ def run_many(
             elif scheduler is not None:
                 # Dask batches: one per run unless the batch engine steps several together
                 n = len(todo) if used_engine == "pool" else max(1, math.ceil(len(todo) / size))
-                _run_dask(_batches(todo, size, n), out, scheduler, used_engine, limit_of, retries, done)
+                _run_dask(
+                    _batches(todo, size, n), out, scheduler, used_engine, limit_of, retries, done, notes
+                )
             else:
                 n = min(workers or default_workers(), len(todo))
                 sup = _Supervisor(out, n, used_engine, limit_of, retries, done, run_progress, notes)

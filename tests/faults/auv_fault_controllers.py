@@ -11,7 +11,8 @@ Faults at simulated time ``at`` [s]: ``hang`` (sleeps, interruptible by signals)
 (sleeps with SIGALRM blocked, as C code that never returns to the interpreter), ``spin`` (a busy
 loop), ``crash`` (a segmentation fault of the interpreter), ``kill`` (SIGKILL to its own process,
 as the OOM killer does), ``raise`` (ValueError), ``overflow`` (OverflowError). ``times``: how many
-tries of the run fault (-1: every try); tries are counted with files beside the plan.
+tries of the run fault (-1: every try); tries are counted with files beside the plan, each holding
+the pid of the process that made it.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ def _claim_try(folder: pathlib.Path, key: str, times: int) -> bool:
     while True:
         try:
             fd = os.open(folder / f"try-{key}-{n}", os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            os.write(fd, str(os.getpid()).encode())  # the process that made the try
             os.close(fd)
             break
         except FileExistsError:
