@@ -593,8 +593,8 @@ def _remote_task(
     """What the client submits: :func:`execute_remote`'s results and where a thread is stuck.
 
     Returns:
-        The results, and this worker's address if a run's thread still runs here (the client then
-        restarts this worker), else None.
+        The results, and this worker's address if a run's thread still runs here using the CPU
+        (the client then restarts this worker), else None (a thread that sleeps costs nothing).
     """
     out, stuck = _execute_in_thread(specs, limits, engine)
     if not stuck:
@@ -642,7 +642,27 @@ def _execute_in_thread(
             out.append((spec.run_id, summary, None))
         else:
             out.append((spec.run_id, None, None))
-    return out, thread.is_alive()
+    return out, thread.is_alive() and _burning(thread)
+
+
+def _burning(thread: threading.Thread, window: float = 0.5) -> bool:
+    """Whether ``thread`` uses the CPU (a busy loop), not just waits (a sleep), over ``window`` s.
+
+    Linux: its CPU time from ``/proc/self/task/<id>/stat``; elsewhere, True (restart to be safe).
+    """
+
+    def cpu() -> float | None:
+        try:
+            stat = pathlib.Path(f"/proc/self/task/{thread.native_id}/stat").read_text()
+        except OSError:
+            return None
+        fields = stat.rpartition(")")[2].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+
+    before = cpu()
+    time.sleep(window)
+    after = cpu()
+    return before is None or after is None or after - before > 0.05 * window
 
 
 _WARM: set[str] = set()
