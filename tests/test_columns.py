@@ -241,6 +241,7 @@ def test_a_failed_commit_keeps_the_previous_run(tmp_path, one_run, monkeypatch):
 
     monkeypatch.setattr(outputs, "atomic_write_json", failing)
     with pytest.raises(OSError, match="No space left"):
-        outputs.write_run(tmp_path, spec.run_id, {**summary, "status": "failed"}, {"t": [0.0]})
+        # a new complete run (a failed one would go to failed.json beside the ok run)
+        outputs.write_run(tmp_path, spec.run_id, {**summary, "wall_time_s": 1.0}, {"t": [0.0]})
     assert _files(tmp_path / spec.run_id) == before
     assert [p.name for p in tmp_path.iterdir()] == [spec.run_id]

@@ -170,13 +170,8 @@ def test_a_truncated_mjcf_is_one_line_naming_the_file_and_line(tmp_path, vehicle
             "<body name='remus100'> <inertial> diaginertia = '0.1 -3.4 3.45': must be three moments > 0 "
             "[kg m^2], each at most the sum of the other two",
         ),
-        (
-            'file="assets/hull.obj"',
-            'file="assets/nosuch.obj"',
-            "<mesh name='hull'> file = 'assets/nosuch.obj': no such file ",
-        ),
     ],
-    ids=["negative-mass", "inertia-triangle", "negative-moment", "missing-mesh"],
+    ids=["negative-mass", "inertia-triangle", "negative-moment"],
 )
 def test_a_vehicle_that_cannot_fly_is_refused_before_it_runs(tmp_path, vehicle, old, new, why):
     def edit(text):

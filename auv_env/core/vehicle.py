@@ -228,8 +228,7 @@ def _check_body(root: ET.Element, body: ET.Element, path: pathlib.Path) -> None:
     """Refuses what MuJoCo would compile into a vehicle that cannot fly, naming the element and value.
 
     The vehicle body's ``<inertial>``: a mass > 0 and principal moments > 0 that obey the triangle
-    inequality (``diaginertia``); every ``<mesh file>`` of the model: a file that exists (beside the
-    MJCF, or under ``<compiler meshdir/assetdir>``).
+    inequality (``diaginertia``).
 
     Raises:
         ValueError: the first such problem (one line, naming the file, the element and the value).
@@ -256,16 +255,6 @@ def _check_body(root: ET.Element, body: ET.Element, path: pathlib.Path) -> None:
                     f"{where} diaginertia = {diag!r}: must be three moments > 0 [kg m^2], each at most "
                     "the sum of the other two"
                 )
-    compiler = root.find("compiler")
-    base = path.parent
-    meshdir = compiler.get("meshdir", compiler.get("assetdir", "")) if compiler is not None else ""
-    for mesh in root.iter("mesh"):
-        file = mesh.get("file")
-        if file and not (base / meshdir / file).is_file():
-            raise ValueError(
-                f"{path}: <mesh name={mesh.get('name', '?')!r}> file = {file!r}: no such file "
-                f"{base / meshdir / file}"
-            )
 
 
 def _params_from_root(root: ET.Element, path: pathlib.Path) -> VehicleParams:
