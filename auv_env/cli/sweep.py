@@ -10,6 +10,7 @@ import click
 
 from auv_env.cli.common import (
     EXIT_RUN_FAILED,
+    SECONDS,
     InputError,
     check_out_dir,
     echo_notes,
@@ -72,7 +73,7 @@ from auv_env.task import verdict as verdict_lib
 )
 @click.option(
     "--run-timeout",
-    type=click.FloatRange(min=0, min_open=True),
+    type=SECONDS,
     default=None,
     metavar="SECONDS",
     help="Wall-clock limit of each run [default: limits.run_timeout, or 60 s + 10x its predicted "
@@ -150,8 +151,8 @@ def sweep_command(
         except ValueError as e:
             raise InputError(str(e)) from None
     out = out_dir if out_dir is not None else outputs.default_out_dir() / sc.name
-    check_out_dir(out)
     specs = _expand_with_progress(sc, n, max_runs, progress)
+    check_out_dir(out)  # after the runs are validated: a refused sweep leaves no folder behind
     print_warnings([s.settings for s in specs], str(scenario), run_timeout)
     where = (
         f"Dask scheduler {scheduler}" if scheduler else f"{workers or batch.default_workers()} local workers"

@@ -13,6 +13,9 @@
 * A run is complete when its ``summary.json`` holds a status and its files match the sizes and
   checksums recorded there. Starting a sweep again skips complete runs and recomputes damaged
   ones; files are written atomically (see :mod:`auv_env.runs.outputs`).
+* A results file that cannot be written (disk full, read-only or failing disk) is the
+  infrastructure's failure too, never the run's: the sweep stops (:class:`WriteFailed`) with
+  nothing recorded for that run, and running it again finishes it.
 * SIGTERM and SIGINT stop the whole process tree (:class:`Interrupted`); workers also exit when
   their parent dies (``PR_SET_PDEATHSIG`` and a parent check).
 
@@ -43,7 +46,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 # imported here, before any clock starts, so that forked workers inherit them and a fresh worker's
@@ -53,7 +56,7 @@ import auv_env.plants.reduced3  # noqa: F401
 from auv_env.core.jsonvalues import to_json
 from auv_env.runs import engine, outputs
 from auv_env.runs.engine import simulate_batch
-from auv_env.runs.interrupts import SchedulerLost, signals_raise
+from auv_env.runs.interrupts import SchedulerLost, WriteFailed, signals_raise
 from auv_env.scenario import build, cost
 from auv_env.scenario.sweep import RunSpec
 from auv_env.task import verdict as verdict_lib
@@ -65,6 +68,11 @@ DEFAULT_BATCH_SIZE = 64
 DEFAULT_RETRIES = 2
 #: a hard deadline this much after the soft one (the run's limit) kills a worker that did not stop
 KILL_GRACE_S = 2.0
+#: seconds between a worker's heartbeats (its engine's progress reports) when no one shows progress
+HEARTBEAT_S = 0.5
+#: the longest wall-clock limit [s] (about 31.7 years): a longer one, ``inf`` included, is this one,
+#: since the OS timers behind a limit (SIGALRM's ``setitimer``, a thread's join) overflow above ~1e9 s
+MAX_LIMIT_S = 1e9
 
 Engine = Callable[..., None]
 
@@ -86,9 +94,13 @@ def timeout_of(spec: RunSpec, override: float | None = None) -> float:
 
     See :func:`auv_env.scenario.cost.default_run_timeout` for the derived limit.
     """
-    if override is not None:
-        return float(override)
-    return cost.run_timeout(spec.settings)
+    limit = float(override) if override is not None else cost.run_timeout(spec.settings)
+    return clamp_limit(limit)
+
+
+def clamp_limit(limit: float) -> float:
+    """``limit`` [s] capped at :data:`MAX_LIMIT_S` (``inf`` too), so that no OS timer overflows."""
+    return min(float(limit), MAX_LIMIT_S)
 
 
 # ------------------------------------------------------------------------------------------
@@ -155,6 +167,38 @@ def _failed_summary(spec: RunSpec, error: str, failed_at: float | None = None) -
     )
 
 
+def write_failure_text(exc: OSError) -> str:
+    """An OSError of a write, in one line: its reason and the file (``No space left on device: f``)."""
+    why = exc.strerror or str(exc) or type(exc).__name__
+    return f"{why}: {exc.filename}" if getattr(exc, "filename", None) else why
+
+
+def _write_failed_text(run_id: str, out: pathlib.Path, why: str) -> str:
+    return (
+        f"could not write the results of {run_id} into {out} ({why}); the sweep stopped and "
+        "recorded nothing for that run; complete runs are kept (free space, then run the same "
+        "command again)"
+    )
+
+
+def _write(
+    out: pathlib.Path,
+    spec: RunSpec,
+    summary: dict[str, Any],
+    columns: dict | None,
+    timeseries_bytes: bytes | None = None,
+) -> dict[str, Any]:
+    """:func:`outputs.write_run` in this process; an OSError (a disk full) stops the sweep.
+
+    Raises:
+        WriteFailed: the files could not be written (nothing is recorded for the run).
+    """
+    try:
+        return outputs.write_run(out, spec.run_id, summary, columns, timeseries_bytes=timeseries_bytes)
+    except OSError as exc:
+        raise WriteFailed(_write_failed_text(spec.run_id, out, write_failure_text(exc))) from None
+
+
 def execute(
     spec: RunSpec, out_dir: str, run_progress: Callable[[float, float], None] | None = None
 ) -> dict[str, Any]:
@@ -180,7 +224,7 @@ def _alarm(limit: float | None) -> Callable[[], None]:
         raise RunTimeout(_timeout_text(limit))
 
     previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, limit)
+    signal.setitimer(signal.ITIMER_REAL, clamp_limit(limit))
 
     def disarm() -> None:
         signal.setitimer(signal.ITIMER_REAL, 0)
@@ -279,10 +323,12 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     name, fn = resolve_engine(engine)
     last = [0.0]
+    # the progress reports are also the heartbeat the parent's stall deadline watches
+    every = 0.1 if want_progress else HEARTBEAT_S
 
     def progress(done: float, total: float) -> None:
         now = time.monotonic()
-        if now - last[0] > 0.1 or done >= total:
+        if now - last[0] > every or (want_progress and done >= total):
             last[0] = now
             conn.send(("progress", done, total))
 
@@ -302,13 +348,16 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
             signal.setitimer(signal.ITIMER_REAL, 0)  # no timeout while writing
             try:
                 written = outputs.write_run(out_dir, spec.run_id, summary, columns)
+            except OSError as exc:  # the disk's failure, not the run's: the parent stops the sweep
+                conn.send(("write_failed", spec.run_id, write_failure_text(exc)))
+                return
             except Exception as exc:  # noqa: BLE001 (a write that fails is reported with its reason)
                 conn.send(("write_error", spec.run_id, f"{type(exc).__name__}: {exc}"))
                 return
             conn.send(("result", spec.run_id, written))
 
         try:
-            _run_engine(name, fn, specs, on_result, limits, progress if want_progress else None)
+            _run_engine(name, fn, specs, on_result, limits, progress)
         except Exception as exc:  # noqa: BLE001 (the engine itself failed: the parent retries alone)
             conn.send(("engine_error", f"{type(exc).__name__}: {exc}"))
         conn.send(("done",))
@@ -341,15 +390,31 @@ class _Worker:
         child.close()
         self.task: _Task | None = None
         self.pending: dict[str, RunSpec] = {}
-        self.deadline = math.inf
+        self.limits: dict[str, float] = {}
         self.limit = 0.0
+        self.started = self.seen = 0.0
 
     def assign(self, task: _Task, limits: list[float]) -> None:
         self.task = task
         self.pending = {s.run_id: s for s in task.specs}
+        self.limits = {s.run_id: x for s, x in zip(task.specs, limits, strict=True)}
         self.limit = sum(limits)
-        self.deadline = time.monotonic() + self.limit + KILL_GRACE_S
+        self.started = self.seen = time.monotonic()
         self.conn.send((task.specs, limits))
+
+    def deadline(self) -> float:
+        """When the task is overdue: its runs' summed limits; for a batch, also a stall.
+
+        A batch of several runs that reports no progress and no result for as long as the longest
+        limit of its unfinished runs is stuck: it is found within about one run's limit, not the
+        sum of them (its unfinished runs are then retried alone, which does not count against them).
+        """
+        if self.task is None:
+            return math.inf
+        hard = self.started + self.limit + KILL_GRACE_S
+        if len(self.task.specs) == 1 or not self.pending:
+            return hard
+        return min(hard, self.seen + max(self.limits[r] for r in self.pending) + KILL_GRACE_S)
 
     def kill(self) -> None:
         if self.proc.is_alive():
@@ -420,7 +485,7 @@ class _Supervisor:
 
     def _wait(self) -> None:
         busy = [w for w in self.workers if w.task is not None]
-        timeout = max(0.0, min(w.deadline for w in busy) - time.monotonic()) if busy else 0.0
+        timeout = max(0.0, min(w.deadline() for w in busy) - time.monotonic()) if busy else 0.0
         ready = multiprocessing.connection.wait(
             [w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout=min(timeout, 1.0)
         )
@@ -435,7 +500,7 @@ class _Supervisor:
                 self._drain(w)
                 if w.task is not None:
                     self._lost(w, _describe_exit(w.proc.exitcode), timed_out=False)
-            elif now > w.deadline:
+            elif now > w.deadline():
                 self._drain(w)
                 if w.task is not None:
                     self._lost(w, "deadline", timed_out=True)
@@ -450,6 +515,7 @@ class _Supervisor:
             except (EOFError, OSError):
                 return
             kind = msg[0]
+            w.seen = time.monotonic()  # any message: the worker's batch is moving
             if kind == "progress":
                 if self.run_progress is not None:
                     self.run_progress(msg[1], msg[2])
@@ -461,20 +527,19 @@ class _Supervisor:
                     self.done(spec, msg[2])
                 else:
                     self._record(spec, _failed_summary(spec, f"could not write the results: {msg[2]}"))
+            elif kind == "write_failed":
+                raise WriteFailed(_write_failed_text(msg[1], self.out, msg[2]))
             elif kind == "engine_error":
                 self.notes.append(f"engine error, runs retried alone: {msg[1]}")
             elif kind == "done":
                 task, unfinished = w.task, list(w.pending.values())
-                w.task, w.pending, w.deadline = None, {}, math.inf
+                w.task, w.pending = None, {}
                 if unfinished:  # an engine that did not report every run: retry them alone
                     assert task is not None
                     self._retry(unfinished, task, "the engine returned without this run's result")
 
     def _record(self, spec: RunSpec, summary: dict[str, Any]) -> None:
-        try:
-            summary = outputs.write_run(self.out, spec.run_id, summary, None)
-        except OSError as exc:
-            self.notes.append(f"{spec.run_id}: could not write its summary: {exc}")
+        summary = _write(self.out, spec, summary, None)
         self.done(spec, summary)
 
     def _lost(self, w: _Worker, why: str, timed_out: bool) -> None:
@@ -518,8 +583,34 @@ def execute_remote(
 
     Each batch runs in a thread of its own, joined at its deadline (the sum of the runs' limits):
     a run still going then is reported with a None summary, and the client retries it alone (a
-    batch of one that times out is recorded as timed out). The stuck thread stays in the worker.
+    batch of one that times out is recorded as timed out). A thread cannot be stopped: the client
+    restarts the worker that holds one (see :func:`_remote_task`), so it burns no CPU afterwards.
     """
+    return _execute_in_thread(specs, limits, engine)[0]
+
+
+def _remote_task(
+    specs: Sequence[RunSpec], limits: Sequence[float], engine: str
+) -> tuple[list[tuple[str, dict[str, Any] | None, bytes | None]], str | None]:
+    """What the client submits: :func:`execute_remote`'s results and where a thread is stuck.
+
+    Returns:
+        The results, and this worker's address if a run's thread still runs here using the CPU
+        (the client then restarts this worker), else None (a thread that sleeps costs nothing).
+    """
+    out, stuck = _execute_in_thread(specs, limits, engine)
+    if not stuck:
+        return out, None
+    # dask.distributed: optional and heavy, loaded only on a cluster worker that ran this task
+    from distributed import get_worker
+
+    return out, get_worker().address
+
+
+def _execute_in_thread(
+    specs: Sequence[RunSpec] | RunSpec, limits: Sequence[float] | None, engine: str
+) -> tuple[list[tuple[str, dict[str, Any] | None, bytes | None]], bool]:
+    """:func:`execute_remote`'s results, and whether the batch's thread was still running at its deadline."""
     if isinstance(specs, RunSpec):
         specs = [specs]
     _warm_up(specs[0])
@@ -543,20 +634,53 @@ def execute_remote(
     thread.start()
     total = sum(x for x in limits if x is not None) if all(x is not None for x in limits) else None
     # the backstop for a thread that never reports progress again (a sleeping controller)
-    thread.join(None if total is None else total + max(KILL_GRACE_S, total / len(specs)))
+    thread.join(None if total is None else clamp_limit(total + max(KILL_GRACE_S, total / len(specs))))
     out: list[tuple[str, dict[str, Any] | None, bytes | None]] = []
     for spec, limit in zip(specs, limits, strict=True):
         if spec.run_id in results:
             out.append((spec.run_id, *results[spec.run_id]))
         elif len(specs) == 1:
-            summary = _failed_summary(spec, _timeout_text(limit) + "; its thread was abandoned")
+            summary = _failed_summary(spec, _timeout_text(limit) + _ABANDONED)
             out.append((spec.run_id, summary, None))
         else:
             out.append((spec.run_id, None, None))
-    return out
+    return out, thread.is_alive() and _burning(thread)
+
+
+def _burning(thread: threading.Thread, window: float = 0.5) -> bool:
+    """Whether ``thread`` uses the CPU (a busy loop), not just waits (a sleep), over ``window`` s.
+
+    Linux: its CPU time from ``/proc/self/task/<id>/stat``; elsewhere, True (restart to be safe).
+    """
+
+    def cpu() -> float | None:
+        try:
+            stat = pathlib.Path(f"/proc/self/task/{thread.native_id}/stat").read_text()
+        except OSError:
+            return None
+        fields = stat.rpartition(")")[2].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+
+    before = cpu()
+    time.sleep(window)
+    after = cpu()
+    return before is None or after is None or after - before > 0.05 * window
 
 
 _WARM: set[str] = set()
+#: the end of the reason of a run whose thread was still running at its batch's deadline
+_ABANDONED = "; its thread was abandoned"
+
+
+def _restart_worker(client: Any, address: str, notes: list[str]) -> None:
+    """Restarts a Dask worker (through its nanny): a stuck run's thread dies with its process."""
+    try:
+        client.restart_workers([address], raise_for_error=True)
+    except Exception as exc:  # noqa: BLE001 (no nanny, or it did not come back: say so, go on)
+        notes.append(
+            f"could not restart the Dask worker of a timed-out run ({type(exc).__name__}: {exc}); "
+            "its thread may go on using a core"
+        )
 
 
 def _warm_up(spec: RunSpec) -> None:
@@ -632,17 +756,12 @@ def _run_dask(
     limit_of: Callable[[RunSpec], float],
     retries: int,
     done: Callable[[RunSpec, dict], None],
+    notes: list[str],
 ) -> None:
     from dask.distributed import Client, as_completed
 
     def write(spec: RunSpec, summary: dict[str, Any], data: bytes | None) -> None:
-        try:
-            summary = outputs.write_run(out, spec.run_id, summary, None, timeseries_bytes=data)
-        except OSError as exc:
-            summary = outputs.write_run(
-                out, spec.run_id, _failed_summary(spec, f"could not write the results: {exc}"), None
-            )
-        done(spec, summary)
+        done(spec, _write(out, spec, summary, None, data))
 
     deaths: dict[str, int] = collections.defaultdict(int)
     with Client(scheduler, set_as_default=False, timeout="10s") as client:
@@ -652,7 +771,7 @@ def _run_dask(
         def submit(specs: list[RunSpec]) -> Any:
             key = f"auv-{specs[0].run_id}-{len(specs)}-{next(seq)}"
             fut = client.submit(
-                execute_remote, specs, [limit_of(s) for s in specs], engine, key=key, pure=False, retries=0
+                _remote_task, specs, [limit_of(s) for s in specs], engine, key=key, pure=False, retries=0
             )
             futures[fut] = specs
             return fut
@@ -662,7 +781,7 @@ def _run_dask(
             for fut in ac:
                 specs = futures.pop(fut)
                 try:
-                    results = fut.result()
+                    results, stuck = fut.result()
                 except Exception as exc:  # noqa: BLE001 (never the run's own: execute_remote catches those)
                     if client.status not in ("running", "connecting") or "scheduler" in str(exc).lower():
                         raise SchedulerLost(
@@ -684,6 +803,8 @@ def _run_dask(
                         )
                         write(spec, _failed_summary(spec, error), None)
                     continue
+                if stuck is not None:
+                    _restart_worker(client, stuck, notes)  # its stuck thread would burn on
                 by_id = {s.run_id: s for s in specs}
                 for rid, summary, data in results:
                     if summary is None:
@@ -784,6 +905,26 @@ def _batches(todo: list[RunSpec], size: int, workers: int) -> list[list[RunSpec]
     return [todo[i : i + size] for i in range(0, len(todo), size)]
 
 
+@contextlib.contextmanager
+def _start_writing(out: pathlib.Path) -> Iterator[None]:
+    """Creates ``out`` and holds its sweep lock; a disk that cannot take the lock file stops here.
+
+    Raises:
+        WriteFailed: the folder or its lock file cannot be written (disk full, read-only).
+        outputs.FolderBusyError: another sweep holds the lock.
+    """
+    with contextlib.ExitStack() as stack:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            stack.enter_context(outputs.sweep_lock(out))
+        except OSError as exc:
+            raise WriteFailed(
+                f"{out}: cannot start writing there ({write_failure_text(exc)}); nothing was run "
+                "(free space, then run the same command again)"
+            ) from None
+        yield
+
+
 def run_many(
     specs: Sequence[RunSpec],
     out_dir: str | os.PathLike,
@@ -839,12 +980,14 @@ def run_many(
         outputs.FolderBusyError: another sweep is writing into ``out_dir``.
         Interrupted: SIGTERM or SIGINT (complete runs are kept; workers are stopped).
         SchedulerLost: the Dask scheduler went away (nothing recorded for the runs in flight).
+        WriteFailed: a results file could not be written (disk full, read-only): nothing recorded
+            for that run; the runs complete before it are kept.
     """
     if workers is not None and workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     if batch_size is not None and batch_size < 1:
         raise ValueError(f"batch_size must be >= 1, got {batch_size}")
-    if run_timeout is not None and not run_timeout > 0:
+    if run_timeout is not None and not run_timeout > 0:  # NaN too
         raise ValueError(f"run_timeout must be > 0 [s], got {run_timeout}")
     if retries < 0:
         raise ValueError(f"retries must be >= 0, got {retries}")
@@ -859,9 +1002,8 @@ def run_many(
     for i in ids:
         outputs.check_run_name(i)
     out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    with outputs.sweep_lock(out), signals_raise():
+    with _start_writing(out), signals_raise():
         outputs.remove_stale_temporaries(out)
         results: dict[str, dict[str, Any]] = {}
         todo: list[RunSpec] = []
@@ -897,7 +1039,7 @@ def run_many(
             elif run_observer is not None and scheduler is None:
 
                 def on_result(spec: RunSpec, summary: dict[str, Any], columns: dict | None) -> None:
-                    done(spec, outputs.write_run(out, spec.run_id, summary, columns))
+                    done(spec, _write(out, spec, summary, columns))
 
                 limits = [limit_of(s) for s in todo]
                 simulate_pool(
@@ -906,7 +1048,9 @@ def run_many(
             elif scheduler is not None:
                 # Dask batches: one per run unless the batch engine steps several together
                 n = len(todo) if used_engine == "pool" else max(1, math.ceil(len(todo) / size))
-                _run_dask(_batches(todo, size, n), out, scheduler, used_engine, limit_of, retries, done)
+                _run_dask(
+                    _batches(todo, size, n), out, scheduler, used_engine, limit_of, retries, done, notes
+                )
             else:
                 n = min(workers or default_workers(), len(todo))
                 sup = _Supervisor(out, n, used_engine, limit_of, retries, done, run_progress, notes)
