@@ -271,7 +271,8 @@ def test_a_sweep_that_fills_a_real_disk_stops_with_exit_3_and_a_rerun_finishes(t
     resize(64)
     res = CliRunner().invoke(cli.main, args)
     assert res.exit_code == 0, res.output
-    assert res.stdout.splitlines()[0].startswith(f"24 ok, 0 failed, {len(done)} already complete")
+    first = res.stdout.splitlines()[0]
+    assert first.startswith("24 runs: 24 controlled") and f"; 0 failed ({len(done)} already complete" in first
 
 
 def test_a_disk_full_before_the_start_is_one_line_and_exit_3(tmp_path, small_tmpfs):
