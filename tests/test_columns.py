@@ -63,7 +63,9 @@ def reduced3(tmp_path_factory):
 
 
 def _blocks(names: list[str]) -> dict[str, list[str]]:
-    """A run's columns split into the runner's blocks, each in file order."""
+    """A run's columns split into the runner's blocks, each in file order (after the key, run_id)."""
+    assert names[: len(columns.KEY)] == ["run_id"]
+    names = names[len(columns.KEY) :]
     fixed = names[: len(columns.BASE_COLUMNS)]
     rest = names[len(columns.BASE_COLUMNS) :]
     out = {"fixed": fixed}
@@ -147,7 +149,7 @@ def test_units_are_si_and_consistent():
 def test_outputs_doc_table_is_generated_from_the_table():
     doc = (ROOT / "docs" / "outputs.md").read_text(encoding="utf-8")
     assert columns.rewrite(doc) == doc, "run python -m auv_env.core.columns --write"
-    for c in (*columns.BASE, *columns.ENV, *columns.DIAG):
+    for c in (*columns.KEY, *columns.BASE, *columns.ENV, *columns.DIAG):
         assert f"| `{c.name}` | {c.unit} |" in doc
 
 

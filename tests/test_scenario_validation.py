@@ -72,6 +72,9 @@ def test_minimal_file_resolves_every_default(tmp_path):
     assert s["logging"] == {
         "hydro": True,
         "timeseries": True,
+        "columns": ["all"],
+        "every": 1,
+        "dtype": "float64",
         "rerun": False,
         "camera_rate": 0.0,
         "camera_size": "320x240",

@@ -9,6 +9,10 @@ and :func:`lookup`, reports their axis labels, and ``docs/outputs.md`` its table
 (:func:`markdown`; ``python -m auv_env.core.columns --write`` regenerates it, ``tests/test_columns.py``
 checks it is current).
 
+A run's file holds its ``run_id`` first (:data:`KEY`, written by the output pipeline, not the
+runner), so the files of a sweep read as one table; ``logging.columns`` names the sets of
+:data:`LOG_SETS` (:func:`log_set` gives a column's) to keep a file to what a study needs.
+
 Frames and units as everywhere in the testbed: NED world (z depth, positive down), SNAME body axes
 (x forward, y starboard, z down), SI units, angles in radians; ``-`` marks a dimensionless column.
 """
@@ -32,9 +36,12 @@ __all__ = [
     "ENV",
     "GROUPS",
     "HYDRO_PART_DOCS",
+    "KEY",
+    "LOG_SETS",
     "PATTERNS",
     "Column",
     "hydro_columns",
+    "log_set",
     "lookup",
     "markdown",
     "plot_groups",
@@ -68,7 +75,7 @@ class Column:
 
 #: column groups -> (what they hold, whether a recording draws them as one panel of fixed columns)
 GROUPS: dict[str, tuple[str, bool]] = {
-    "time": ("sample time", False),
+    "time": ("the run's id and the sample time", False),
     "position": ("horizontal position, NED", False),
     "depth": ("depth and its reference", True),
     "attitude": ("Euler angles and the heading reference", True),
@@ -84,6 +91,36 @@ GROUPS: dict[str, tuple[str, bool]] = {
     "env": ("the sea: surface, waves, floor (plants that model the sea)", False),
     "diag": ("what the paper's assumptions leave out, measured on the run (6-DOF runs)", False),
 }
+
+#: what ``logging.columns`` may name: a set of columns -> what it holds (``t`` and ``run_id`` are in
+#: every file); each column's set follows from its group (:func:`log_set`)
+LOG_SETS: dict[str, str] = {
+    "state": "position, attitude, body velocities and rates, their derivatives, the depth rate",
+    "commands": "fins and thrust, applied and commanded",
+    "references": "the depth, heading and speed references",
+    "inputs": "the applied disturbance moment and the water current",
+    "controller": "the controller's signals (`ctrl.*`)",
+    "hydro": "the hydrodynamic force parts (`hydro.*`)",
+    "env": "the sea's columns (`env.*`)",
+    "diag": "the assumption diagnostics (`diag.*`)",
+}
+_SET_OF_GROUP = {
+    "position": "state",
+    "depth": "state",
+    "attitude": "state",
+    "velocity": "state",
+    "rates": "state",
+    "acceleration": "state",
+    "fins": "commands",
+    "thrust": "commands",
+    "disturbance": "inputs",
+    "current": "inputs",
+    "controller": "controller",
+    "hydro": "hydro",
+    "env": "env",
+    "diag": "diag",
+}
+_REFERENCES = ("z_ref", "psi_ref", "u_ref")
 
 _STATE = {
     "x": ("m", "position", "north position of the body origin, NED"),
@@ -226,7 +263,17 @@ PATTERNS: tuple[Column, ...] = (
     ),
 )
 
-_KNOWN = (*BASE, *hydro_columns(tuple(HYDRO_PART_DOCS)), *ENV, *DIAG)
+#: the columns the output pipeline puts before the runner's, in every time-series file
+KEY: tuple[Column, ...] = (
+    Column(
+        "run_id",
+        "-",
+        "time",
+        "the run's id, the same in every row (a dictionary-encoded string): a sweep's files are one table",
+    ),
+)
+
+_KNOWN = (*KEY, *BASE, *hydro_columns(tuple(HYDRO_PART_DOCS)), *ENV, *DIAG)
 _BY_NAME: dict[str, Column] = {c.name: c for c in _KNOWN}
 _HYDRO = re.compile(r"hydro\.([^.]+)\.([XYZKMN])")
 
@@ -246,6 +293,17 @@ def lookup(name: str) -> Column:
     if name.startswith("ctrl.") and len(name) > len("ctrl."):
         return dataclasses.replace(PATTERNS[0], name=name)
     raise KeyError(f"column {name!r} is not in the column table (auv_env/core/columns.py)")
+
+
+def log_set(name: str) -> str | None:
+    """The set of :data:`LOG_SETS` column ``name`` belongs to (None: ``t`` and ``run_id``, always written).
+
+    Raises:
+        KeyError: a name the table does not describe (see :func:`lookup`).
+    """
+    if name in _REFERENCES:
+        return "references"
+    return _SET_OF_GROUP.get(lookup(name).group)
 
 
 def unit(name: str) -> str:
@@ -280,7 +338,7 @@ def _row(c: Column) -> str:
 def markdown() -> str:
     """The column table as markdown (the generated part of ``docs/outputs.md``, markers included)."""
     head = ["| column | unit | group | what |", "|---|---|---|---|"]
-    lines = [_BEGIN, "", "Fixed columns, in file order:", "", *head, *(_row(c) for c in BASE), ""]
+    lines = [_BEGIN, "", "Fixed columns, in file order:", "", *head, *(_row(c) for c in (*KEY, *BASE)), ""]
     lines += [
         "Then, in this order: the controller's signals, the plant's hydrodynamic parts (six "
         "components each, part by part), the sea's and the diagnostics' columns:",
@@ -296,8 +354,17 @@ def markdown() -> str:
         "|---|---|",
     ]
     lines += [*(f"| `{p}` | {_cell(d)} |" for p, d in HYDRO_PART_DOCS.items()), ""]
-    lines += ["Groups:", "", "| group | what |", "|---|---|"]
-    lines += [f"| {g} | {d} |" for g, (d, _) in GROUPS.items()]
+    lines += ["Groups:", "", "| group | what | logged with |", "|---|---|---|"]
+    lines += [f"| {g} | {d} | {_SET_OF_GROUP.get(g, 'always')} |" for g, (d, _) in GROUPS.items()]
+    lines += [
+        "",
+        "Sets `logging.columns` names (`t` and `run_id` are in every file; `z_ref`, `psi_ref` and "
+        "`u_ref` belong to `references`, whatever their group):",
+        "",
+        "| set | what |",
+        "|---|---|",
+    ]
+    lines += [f"| `{k}` | {_cell(d)} |" for k, d in LOG_SETS.items()]
     return "\n".join([*lines, "", _END])
 
 

@@ -31,6 +31,7 @@ TYPE_TEXT = {
     "bool": "true or false",
     "str": "a string",
     "float[]": "a list of numbers",
+    "str[]": "a list of strings",
 }
 
 
@@ -87,7 +88,8 @@ class Field:
     Attributes:
         name: the key's name within its table.
         type: ``float``, ``int``, ``bool``, ``str``, ``float[N]`` (a list of N numbers) or
-            ``float[]`` (a list of numbers of any length, at least ``min_len``).
+            ``float[]`` (a list of numbers of any length, at least ``min_len``) or ``str[]`` (a
+            list of distinct strings, each among ``choices`` if given).
         default: the value when the key is absent; ``REQUIRED`` if it must be given.
         unit: SI unit of the value (``""`` for none); shown in docs and messages.
         doc: one-sentence description.
@@ -96,7 +98,7 @@ class Field:
             allows inf itself (e.g. "unlimited").
         low_open: the bound ``low`` itself is excluded.
         high_open: the bound ``high`` itself is excluded.
-        choices: allowed strings (``str`` fields).
+        choices: allowed strings (``str`` fields; each element of a ``str[]`` field).
         choices_from: allowed strings from a registry: a function of the value (None: the names
             to document) returning the names it may be among (``str`` fields).
         pattern: a regular expression the whole string must match (``str`` fields).
@@ -155,7 +157,8 @@ class Field:
         """The allowed values in words ("> 0", "in [0, 10]", "one of ..."), or ``""``."""
         choices = self.allowed(value)
         if choices:
-            return "one of " + ", ".join(f'"{c}"' for c in choices)
+            each = "each " if self.type == "str[]" else ""
+            return f"{each}one of " + ", ".join(f'"{c}"' for c in choices)
         lo, hi = self.low, self.high
         if lo is None and hi is None:
             return ""
@@ -217,6 +220,20 @@ class Field:
             if self.pattern and not re.fullmatch(self.pattern, value):
                 raise FieldError(f"must match the pattern {self.pattern}")
             return value
+        if t == "str[]":
+            if not isinstance(value, list | tuple):
+                raise FieldError(f"expected a list of strings, got {describe_type(value)}")
+            for i, v in enumerate(value):
+                if not isinstance(v, str):
+                    raise FieldError(
+                        f"element [{i}] = {format_value(v)}: expected a string, got {describe_type(v)}"
+                    )
+                if self.choices and v not in self.choices:
+                    names = ", ".join(f'"{c}"' for c in self.choices)
+                    raise FieldError(f"element [{i}] = {format_value(v)}: must be one of {names}")
+                if v in value[:i]:
+                    raise FieldError(f"element [{i}] = {format_value(v)}: given twice")
+            return list(value)
         if self.is_list:
             if not isinstance(value, list | tuple):
                 raise FieldError(f"expected {self.type_text()}, got {describe_type(value)}")

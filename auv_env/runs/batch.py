@@ -525,7 +525,8 @@ def execute_remote(
     results: dict[str, tuple[dict[str, Any], bytes | None]] = {}
 
     def on_result(spec: RunSpec, summary: dict, columns: dict | None) -> None:
-        data = outputs.encode_timeseries(columns, spec.run_id) if columns is not None else None
+        logging = spec.settings.get("logging")
+        data = outputs.encode_timeseries(columns, spec.run_id, logging) if columns is not None else None
         results[spec.run_id] = (summary, data)
 
     def work() -> None:

@@ -52,7 +52,7 @@ from auv_env.loop.runner import BASE_COLUMNS, STATE_AND_APPLIED, RunResult
 from auv_env.loop.tabulate import tabulate_disturbance, tabulate_signal
 from auv_env.plants.base import steps_for, whole_steps
 from auv_env.plants.batched import LoopPlant, MujocoBatch
-from auv_env.runs import outputs
+from auv_env.runs import logged, outputs
 from auv_env.scenario import build
 from auv_env.scenario.controllers import registry as controller_registry
 from auv_env.scenario.sweep import RunSpec
@@ -99,7 +99,7 @@ def summarize(
     (:func:`auv_env.runs.batch._simulate` uses it too).
     """
     settings = spec.settings
-    want_columns = bool(settings.get("logging", {}).get("timeseries", True))
+    want_columns = logged.writes_timeseries(settings.get("logging"))
     columns = None
     if result is not None:
         status, error, failed_at = result.status, result.error, result.failed_at

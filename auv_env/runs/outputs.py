@@ -2,7 +2,7 @@
 
 Layout of an output folder ``DIR``::
 
-    DIR/<run id>/timeseries.parquet   every column of the run (one row per control sample)
+    DIR/<run id>/timeseries.parquet   run_id, then the run's logged columns (one row per logged sample)
     DIR/<run id>/summary.json         resolved scenario, status, metrics, versions, seed, timing
     DIR/summary.parquet               (sweeps) one row per run: run_id, status, error, swept values, metrics
 
@@ -28,7 +28,6 @@ import fcntl
 import functools
 import hashlib
 import importlib.metadata
-import io
 import json
 import os
 import pathlib
@@ -47,6 +46,7 @@ from auv_env.core.files import (
 )
 from auv_env.core.jsonvalues import from_json_float, to_json
 from auv_env.core.version import __version__
+from auv_env.runs import logged
 
 TIMESERIES = "timeseries.parquet"
 SUMMARY = "summary.json"
@@ -222,23 +222,17 @@ def timeseries_table(columns: Mapping[str, np.ndarray], metadata: Mapping[str, s
     return table
 
 
-def _run_table(columns: Mapping[str, np.ndarray], run_id: str) -> Any:
-    """The table of a run's ``timeseries.parquet``: its columns, and its id in the schema metadata."""
-    return timeseries_table(columns, {"run_id": run_id})
+def encode_timeseries(
+    columns: Mapping[str, np.ndarray], run_id: str, logging: Mapping[str, Any] | None = None
+) -> bytes:
+    """A run's ``timeseries.parquet`` as bytes (:func:`auv_env.runs.logged.encode`).
 
-
-def encode_timeseries(columns: Mapping[str, np.ndarray], run_id: str) -> bytes:
-    """A run's ``timeseries.parquet`` as bytes, for a process that does not write the files.
-
-    A cluster worker sends these to the process that writes the run (:func:`write_run`'s
-    ``timeseries_bytes``): the file is then byte for byte the one :func:`write_run` writes from
-    the columns.
+    ``run_id`` first, then the columns ``logging`` (the run's ``[logging]`` settings) keeps. A
+    cluster worker sends these to the process that writes the run (:func:`write_run`'s
+    ``timeseries_bytes``): :func:`write_run` encodes the columns it is given the same way, so the
+    file is byte for byte the same.
     """
-    import pyarrow.parquet as pq
-
-    buf = io.BytesIO()
-    pq.write_table(_run_table(columns, run_id), buf)
-    return buf.getvalue()
+    return logged.encode(columns, run_id, logging)
 
 
 def write_run(
@@ -265,7 +259,8 @@ def write_run(
         out_dir: the output folder.
         run_id: the run's id (its folder name).
         summary: the content of ``summary.json`` (see :func:`make_summary`).
-        columns: the time series, or None not to write them.
+        columns: the time series (full rate: the file keeps what the summary's
+            ``settings.logging`` asks, see :mod:`auv_env.runs.logged`), or None not to write them.
         timeseries_bytes: the time series already encoded by :func:`encode_timeseries` (instead
             of ``columns``).
 
@@ -277,7 +272,8 @@ def write_run(
         if timeseries_bytes is not None:
             atomic_write_bytes(stage / TIMESERIES, timeseries_bytes)
         elif columns is not None:
-            atomic_write_parquet(stage / TIMESERIES, _run_table(columns, run_id))
+            logging = summary.get("settings", {}).get("logging")
+            atomic_write_bytes(stage / TIMESERIES, encode_timeseries(columns, run_id, logging))
         if (stage / TIMESERIES).exists() and summary.get("settings", {}).get("logging", {}).get("rerun"):
             # rerun-sdk is heavy (about 0.8 s): loaded only for a run that asks for run.rrd
             from auv_env.views import recording
@@ -442,11 +438,15 @@ def read_summary(path: str | os.PathLike) -> dict[str, Any] | None:
 
 
 def read_timeseries(run_folder: str | os.PathLike) -> dict[str, np.ndarray]:
-    """A run's time series by column name."""
+    """A run's time series by column name (float64 arrays; the ``run_id`` column left out)."""
     import pyarrow.parquet as pq
 
     table = pq.read_table(pathlib.Path(run_folder) / TIMESERIES)
-    return {name: table.column(name).to_numpy() for name in table.column_names}
+    return {
+        name: table.column(name).to_numpy().astype(float, copy=False)
+        for name in table.column_names
+        if name not in logged.KEY_COLUMNS
+    }
 
 
 # ------------------------------------------------------------------------------------------

@@ -259,7 +259,9 @@ def _check_field(f: Field, value: Any, path: str, problems: _Problems) -> Any:
     except FieldError as e:
         msg = f"{path} = {format_value(value)}: {e}"
         choices = f.allowed(value) if isinstance(value, str) else None
-        if choices:
+        if choices and f.type == "str[]" and value in choices:  # one set, not a list of them
+            msg += f'; did you mean ["{value}"]?'
+        elif choices:
             msg += schema.suggestion_text(value, choices).replace("'", '"')
         problems.add(path, msg, value)
         return None

@@ -22,6 +22,7 @@ import math
 import typing
 from typing import Any
 
+from auv_env.core.columns import LOG_SETS
 from auv_env.core.fields import REQUIRED, Field, FieldError, Table, Variant
 from auv_env.core.paper_constants import U_C
 from auv_env.core.registry import doc_line
@@ -466,6 +467,31 @@ LOGGING = Table(
             "hydro", "bool", True, "", "record the hydrodynamic force parts (`hydro.<part>.<axis>` columns)"
         ),
         Field("timeseries", "bool", True, "", "write timeseries.parquet (summary.json is always written)"),
+        Field(
+            "columns",
+            "str[]",
+            ["all"],
+            "",
+            "the column sets timeseries.parquet keeps (`t` and `run_id` always; `[]`: no file, the summary "
+            "only; the sets' columns in docs/outputs.md)",
+            choices=("all", *LOG_SETS),
+        ),
+        Field(
+            "every",
+            "int",
+            1,
+            "",
+            "timeseries.parquet keeps every N-th control sample (metrics always use every sample)",
+            low=1,
+        ),
+        Field(
+            "dtype",
+            "str",
+            "float64",
+            "",
+            "storage type of the logged numbers in timeseries.parquet",
+            choices=("float64", "float32"),
+        ),
         Field("rerun", "bool", False, "", "also write a Rerun recording run.rrd (see docs/rerun.md)"),
         Field(
             "camera_rate",

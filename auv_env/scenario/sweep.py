@@ -87,6 +87,10 @@ def canonical_json(value: Any) -> str:
 
 #: top-level keys that do not determine a run's results (not hashed into its id)
 NOT_HASHED = ("description", "limits")
+#: ``[logging]`` keys left out of the hash at these values (what the file holds: every column, every
+#: sample, float64), so runs keep the ids they had before the keys
+LOGGING_DEFAULTS: dict[str, Any] = {"every": 1, "columns": ["all"], "dtype": "float64"}
+_UNSET = object()
 
 
 def settings_hash(settings: Mapping[str, Any]) -> str:
@@ -99,6 +103,9 @@ def settings_hash(settings: Mapping[str, Any]) -> str:
     material = {k: v for k, v in settings.items() if k not in NOT_HASHED}
     if all(t.get("kind") == "ideal" for t in material.get("sensors", {}).values()):
         material.pop("sensors", None)  # ideal sensors (the default): the ids runs had before sensors
+    logging = material.get("logging")
+    if isinstance(logging, Mapping):  # the file-shaping keys at their defaults: the ids runs had before them
+        material["logging"] = {k: v for k, v in logging.items() if LOGGING_DEFAULTS.get(k, _UNSET) != v}
     plant = material.get("plant")
     if isinstance(plant, Mapping) and plant.get("vehicle") == DEFAULT_VEHICLE:
         # the default vehicle: the ids runs had before plant.vehicle
