@@ -107,7 +107,8 @@ def test_complete_runs_are_skipped(one_worker):
     before = {s.run_id: (out / s.run_id / "summary.json").stat().st_mtime_ns for s in specs}
     report = batch.run_many(specs, out, workers=2, progress=False)
     assert report.skipped == 4 and report.failed == 0
-    assert report.summaries == first.summaries
+    # from the sweep index: each summary as summary.json holds it, less its settings
+    assert report.summaries == [{k: v for k, v in s.items() if k != "settings"} for s in first.summaries]
     assert {s.run_id: (out / s.run_id / "summary.json").stat().st_mtime_ns for s in specs} == before
 
 

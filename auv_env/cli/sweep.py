@@ -84,6 +84,13 @@ from auv_env.runs import outputs
     help="Refuse a sweep of more runs (its size is computed before it is expanded).",
 )
 @click.option(
+    "--verify",
+    is_flag=True,
+    help="Check every complete run's files against their recorded sizes and SHA-256 before "
+    "resuming (else the sweep's index.jsonl and a stat of each run's files decide); a damaged "
+    "run is recomputed.",
+)
+@click.option(
     "--progress/--no-progress",
     default=True,
     show_default=True,
@@ -110,6 +117,7 @@ def sweep_command(
     max_runs: int,
     progress: bool,
     connect_url: str | None = None,
+    verify: bool = False,
 ) -> None:
     """Run every run of a scenario's [sweep] (grid and/or Monte Carlo draws).
 
@@ -155,6 +163,7 @@ def sweep_command(
         run_timeout=run_timeout,
         retries=retries,
         on_done=_sender(out, connect_url),
+        verify=verify,
     )
     for note in report.notes:
         click.echo(f"note: {note}", err=True)

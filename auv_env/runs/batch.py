@@ -52,6 +52,7 @@ import auv_env.plants.mujoco6dof  # noqa: F401
 import auv_env.plants.reduced3  # noqa: F401
 from auv_env.core.jsonvalues import to_json
 from auv_env.runs import engine, outputs
+from auv_env.runs import index as run_index
 from auv_env.runs.engine import simulate_batch
 from auv_env.runs.interrupts import SchedulerLost, signals_raise
 from auv_env.scenario import build, cost
@@ -706,7 +707,8 @@ class BatchReport:
 
     Attributes:
         summaries: every run's summary, in the order of the specs, as its summary.json holds it
-            (NaN as None, inf as "inf").
+            (NaN as None, inf as "inf"); a run found complete in the sweep index: without
+            ``settings`` (they stay in its summary.json).
         skipped: how many runs were already complete and not run again.
         failed: how many runs (skipped ones included) have status ``failed``.
         wall_time_s: wall-clock time of this batch [s].
@@ -792,6 +794,7 @@ def run_many(
     run_timeout: float | None = None,
     retries: int = DEFAULT_RETRIES,
     run_observer: Any = None,
+    verify: bool = False,
 ) -> BatchReport:
     """Runs every spec not already complete in ``out_dir``.
 
@@ -820,6 +823,9 @@ def run_many(
             ``auv_env.loop.runner.run_closed_loop``), e.g. a live Rerun stream. The runs then execute in
             this process, one after the other (the stream's connection lives here), with their
             wall-clock limits but without a worker's isolation. Ignored with ``scheduler``.
+        verify: check every complete run's files against their recorded sizes and SHA-256 (else
+            a run the sweep index holds counts as complete while its files keep the sizes and
+            modification times the index records: see :mod:`auv_env.runs.index`).
 
     Returns:
         A :class:`BatchReport`.
@@ -854,11 +860,16 @@ def run_many(
     t0 = time.perf_counter()
     with outputs.sweep_lock(out), signals_raise():
         outputs.remove_stale_temporaries(out)
+        idx = run_index.Index(out)
         results: dict[str, dict[str, Any]] = {}
         todo: list[RunSpec] = []
         damaged: list[str] = []
         for spec in specs:
-            s = None if force else completed_summary(out, spec)
+            s = None if force or verify else idx.complete(spec.run_id)
+            if s is None and not force:
+                s = completed_summary(out, spec)
+                if s is not None:  # complete, checked in full: indexed for the next resume
+                    idx.add(s)
             if s is not None and not (rerun_failed and s["status"] == "failed"):
                 results[spec.run_id] = s
             else:
@@ -873,6 +884,7 @@ def run_many(
 
         def done(spec: RunSpec, summary: dict[str, Any]) -> None:
             summary = to_json(summary)  # as summary.json holds it, whether new or read back
+            idx.add(summary)  # after the run's folder is committed and swapped in
             results[spec.run_id] = summary
             bar.update(summary)
             if on_done is not None:
@@ -903,6 +915,7 @@ def run_many(
                 sup.run(_batches(todo, size, n))
         finally:
             bar.close()
+            idx.close()
             # temporaries of writers that died meanwhile (killed workers)
             outputs.remove_stale_temporaries(out)
     summaries = [results[i] for i in ids if i in results]

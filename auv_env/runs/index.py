@@ -1,0 +1,125 @@
+"""The index of a sweep's complete runs, ``DIR/index.jsonl``: a resume reads one file, not every run folder.
+
+One JSON line per run committed, appended by the process that runs the sweep after the run's folder
+is committed (``summary.json`` last) and swapped in (:func:`auv_env.runs.outputs.write_run`): the
+run's summary without its ``settings`` (they stay in its ``summary.json``), and the size and
+modification time [ns] of ``summary.json`` and of every file its manifest lists. A later line for
+the same run replaces an earlier one.
+
+The index is a cache of the run folders, never their truth. An entry counts only while each of
+those files still has the size and modification time it records (a few ``stat`` calls a run): a
+run whose file was deleted, truncated or rewritten since is not in the index any more, and the
+sweep reads its folder and checks it in full (:func:`auv_env.runs.outputs.verify_run`: sizes and
+SHA-256), as it does for a run the index does not hold (killed between the commit and the append,
+or written by an older version). ``auv sweep --verify`` checks every run's checksums whatever the
+index says. A line cut short by a kill is skipped; the index is rewritten (atomically) without
+such lines and superseded entries when the sweep ends.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+from collections.abc import Mapping
+from typing import Any
+
+from auv_env.core.files import atomic_write_bytes
+
+__all__ = ["INDEX", "Index"]
+
+INDEX = "index.jsonl"
+_SUMMARY = "summary.json"  # outputs.SUMMARY (outputs imports this module's layer peers, not the reverse)
+
+
+def _stat(path: pathlib.Path) -> list[int] | None:
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return [st.st_size, st.st_mtime_ns]
+
+
+class Index:
+    """A sweep folder's index: read when the sweep starts, appended as its runs complete.
+
+    Args:
+        out_dir: the sweep's output folder (its ``index.jsonl`` need not exist).
+    """
+
+    def __init__(self, out_dir: str | os.PathLike):
+        self.out = pathlib.Path(out_dir)
+        self.path = self.out / INDEX
+        self.entries: dict[str, dict[str, Any]] = {}
+        self._stale = False  # lines to drop when the index is rewritten (cut short, superseded)
+        self._file: Any = None
+        try:
+            data = self.path.read_bytes()
+        except OSError:
+            return
+        for line in data.splitlines():
+            try:
+                entry = json.loads(line)
+                rid = entry["summary"]["run_id"]
+            except (ValueError, KeyError, TypeError):
+                self._stale = True
+                continue
+            if rid in self.entries:
+                self._stale = True
+            self.entries[rid] = entry
+        if data and not data.endswith(b"\n"):
+            self._stale = True
+
+    def complete(self, run_id: str) -> dict[str, Any] | None:
+        """The run's summary (without ``settings``) if its entry still matches its files, else None."""
+        entry = self.entries.get(run_id)
+        if entry is None:
+            return None
+        folder = self.out / run_id
+        for name, recorded in entry["stat"].items():
+            if _stat(folder / name) != recorded:
+                return None
+        return entry["summary"]
+
+    def add(self, summary: Mapping[str, Any]) -> None:
+        """Appends the entry of a run whose folder was just committed (a summary with ``files``).
+
+        A summary that was not written (no ``files``: its write failed) or whose ``summary.json``
+        is not there is not indexed.
+        """
+        files = summary.get("files")
+        if not isinstance(files, Mapping):
+            return
+        rid = summary["run_id"]
+        folder = self.out / rid
+        stat = {}
+        for name in (_SUMMARY, *files):
+            s = _stat(folder / name)
+            if s is None:
+                return
+            stat[name] = s
+        entry = {"summary": {k: v for k, v in summary.items() if k != "settings"}, "stat": stat}
+        if rid in self.entries:
+            self._stale = True
+        self.entries[rid] = entry
+        if self._file is None:
+            self._file = open(self.path, "ab+")  # noqa: SIM115 (held for the sweep, closed by close())
+            if self._file.tell():
+                self._file.seek(-1, os.SEEK_END)
+                if self._file.read(1) != b"\n":
+                    self._file.write(b"\n")  # after a line cut short by a kill
+        self._file.write(json.dumps(entry, separators=(",", ":"), allow_nan=False).encode() + b"\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        """Flushes the appended lines to disk; rewrites the index without stale lines if it has some."""
+        if self._file is not None:
+            os.fsync(self._file.fileno())
+            self._file.close()
+            self._file = None
+        if self._stale and self.out.is_dir():
+            lines = (
+                json.dumps(e, separators=(",", ":"), allow_nan=False) + "\n" for e in self.entries.values()
+            )
+            atomic_write_bytes(self.path, "".join(lines).encode())
+            self._stale = False

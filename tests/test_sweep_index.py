@@ -1,0 +1,133 @@
+"""The sweep index (DIR/index.jsonl): a resume reads one file, and still finds every damaged run.
+
+A complete sweep resumes without opening a run folder; a run file deleted, truncated or rewritten
+since is found by the stat check and recomputed; a same-size corruption that keeps the file's
+modification time is found by ``verify=True`` (``auv sweep --verify``); an index cut short by a kill,
+or missing, loses nothing (the folders are read and the index rebuilt).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+from scenario_texts import REDUCED3_SINE_TRACKING
+
+from auv_env.runs import batch, outputs
+from auv_env.runs import index as run_index
+from auv_env.scenario import expand, loads_scenario
+
+SWEEP = f"""\
+name = "ix"
+duration = 0.5
+
+{REDUCED3_SINE_TRACKING}
+[controller.depth]
+name = "atsmc_ndo"
+
+[sweep.grid]
+"controller.depth.k1" = [1.0, 1.1, 1.2, 1.3]
+"""
+
+
+@pytest.fixture()
+def swept(tmp_path):
+    specs = expand(loads_scenario(SWEEP, "ix.toml"))
+    report = batch.run_many(specs, tmp_path, workers=1, progress=False)
+    assert report.failed == 0 and report.skipped == 0
+    return specs, tmp_path
+
+
+def _lines(out):
+    return (out / run_index.INDEX).read_text().splitlines()
+
+
+def _no_folder_reads(monkeypatch):
+    def refuse(*a, **k):
+        raise AssertionError("a run folder was read")
+
+    monkeypatch.setattr(outputs, "read_summary", refuse)
+    monkeypatch.setattr(outputs, "verify_run", refuse)
+
+
+def test_a_complete_sweep_resumes_from_the_index_alone(swept, monkeypatch):
+    specs, out = swept
+    lines = [json.loads(x) for x in _lines(out)]
+    assert sorted(e["summary"]["run_id"] for e in lines) == sorted(s.run_id for s in specs)
+    for e in lines:  # the summary as summary.json holds it, less its settings; stats of every file
+        on_disk = json.loads((out / e["summary"]["run_id"] / outputs.SUMMARY).read_text())
+        assert e["summary"] == {k: v for k, v in on_disk.items() if k != "settings"}
+        assert sorted(e["stat"]) == [outputs.SUMMARY, outputs.TIMESERIES]
+    _no_folder_reads(monkeypatch)
+    again = batch.run_many(specs, out, workers=1, progress=False)
+    assert again.skipped == len(specs) and again.damaged == []
+    assert [s["metrics"] for s in again.summaries] == [e["summary"]["metrics"] for e in lines]
+    assert len(_lines(out)) == len(specs)  # nothing appended, nothing rewritten
+
+
+def test_a_deleted_or_truncated_file_is_found_and_recomputed(swept):
+    specs, out = swept
+    (out / specs[0].run_id / outputs.TIMESERIES).unlink()
+    with open(out / specs[1].run_id / outputs.TIMESERIES, "r+b") as f:
+        f.truncate(100)
+    before = outputs.read_summary(out / specs[2].run_id)
+    again = batch.run_many(specs, out, workers=1, progress=False)
+    assert sorted(again.damaged) == sorted([specs[0].run_id, specs[1].run_id])
+    assert again.skipped == len(specs) - 2
+    for s in specs[:2]:
+        assert outputs.verify_run(out / s.run_id, outputs.read_summary(out / s.run_id)) is None
+    assert outputs.read_summary(out / specs[2].run_id) == before
+    # the two new entries replace the old ones: the index is rewritten with one line per run
+    assert len(_lines(out)) == len(specs)
+
+
+def test_a_same_size_corruption_is_found_by_verify(swept):
+    specs, out = swept
+    path = out / specs[0].run_id / outputs.TIMESERIES
+    st = path.stat()
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))  # same size, same modification time
+    trusted = batch.run_many(specs, out, workers=1, progress=False)
+    assert trusted.skipped == len(specs)  # the stat check cannot see it
+    checked = batch.run_many(specs, out, workers=1, progress=False, verify=True)
+    assert checked.damaged == [specs[0].run_id] and checked.skipped == len(specs) - 1
+    assert outputs.verify_run(path.parent, outputs.read_summary(path.parent)) is None
+
+
+def test_an_index_cut_short_or_missing_loses_nothing(swept, monkeypatch):
+    specs, out = swept
+    text = (out / run_index.INDEX).read_bytes()
+    (out / run_index.INDEX).write_bytes(text[: len(text) - 40])  # the last line cut by a kill
+    again = batch.run_many(specs, out, workers=1, progress=False)
+    assert again.skipped == len(specs) and again.damaged == []
+    assert len(_lines(out)) == len(specs)  # rebuilt: every line whole
+    assert all(json.loads(x) for x in _lines(out))
+    (out / run_index.INDEX).unlink()
+    again = batch.run_many(specs, out, workers=1, progress=False)
+    assert again.skipped == len(specs)
+    _no_folder_reads(monkeypatch)  # the folders were read once, and indexed
+    assert batch.run_many(specs, out, workers=1, progress=False).skipped == len(specs)
+
+
+def test_the_cli_verify_flag_checks_every_run(swept, tmp_path):
+    from click.testing import CliRunner
+
+    from auv_env.cli.app import main
+
+    specs, out = swept
+    path = out / specs[0].run_id / outputs.TIMESERIES
+    st = path.stat()
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    scn = tmp_path / "ix.toml"
+    scn.write_text(SWEEP)
+    args = ["sweep", str(scn), "-j", "1", "--out", str(out), "--no-progress"]
+    res = CliRunner().invoke(main, [*args, "--verify"])
+    assert res.exit_code == 0, res.output
+    assert "note: 1 complete runs had damaged or missing files; recomputed" in res.output
+    assert f"{len(specs)} ok, 0 failed, {len(specs) - 1} already complete" in res.output
