@@ -199,11 +199,11 @@ import os, pathlib, sys, time
 sys.path.insert(0, {root!r})
 from auv_env.runs import outputs
 real = outputs.atomic_write_json
-def slow(path, obj):
+def slow(path, obj, sync=True):
     if pathlib.Path(path).name == "summary.json":
         print("staged", flush=True)
         time.sleep(60)
-    return real(path, obj)
+    return real(path, obj, sync)
 outputs.atomic_write_json = slow
 outputs.write_run(sys.argv[1], "r-1", {{"status": "ok", "run_id": "r-1"}}, {{"t": [0.0, 1.0]}})
 """
@@ -236,10 +236,10 @@ def test_a_failed_commit_keeps_the_previous_run(tmp_path, one_run, monkeypatch):
     before = _files(tmp_path / spec.run_id)
     real = atomic_write_json
 
-    def failing(path, obj):
+    def failing(path, obj, sync=True):
         if pathlib.Path(path).name == outputs.SUMMARY:
             raise OSError(28, "No space left on device")
-        return real(path, obj)
+        return real(path, obj, sync)
 
     monkeypatch.setattr(outputs, "atomic_write_json", failing)
     with pytest.raises(OSError, match="No space left"):

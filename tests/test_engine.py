@@ -216,3 +216,33 @@ def test_a_runs_columns_are_its_own_contiguous_copies_of_the_batch_log():
         assert np.array_equal(cols[name], table[:40, 2, c], equal_nan=True)
     table[:] = 0.0  # a copy: the log is reused or freed after the batch
     assert np.isnan(cols["b"][5])
+
+
+def test_a_models_cache_kept_across_calls_compiles_once_and_changes_nothing(monkeypatch):
+    """A sweep worker's ``models`` across its batches: the plant and its stepping model built once."""
+    from auv_env.plants import batched as batched_plants
+    from auv_env.scenario import build
+
+    text = (ROOT / "scenarios" / "monte_carlo_disturbance.toml").read_text().replace("runs = 16", "runs = 4")
+    specs = expand(loads_scenario(text, "mc.toml", ["duration=0.5"]))
+    fresh = _batched(specs)  # one call, its own cache
+    made, compiled = [], []
+    real_make, real_compile = build.make_plant, batched_plants.MujocoBatch._stepping_model
+    monkeypatch.setattr(build, "make_plant", lambda s: made.append(1) or real_make(s))
+    monkeypatch.setattr(
+        batched_plants.MujocoBatch,
+        "_stepping_model",
+        staticmethod(lambda p: compiled.append(1) or real_compile(p)),
+    )
+    models: dict = {}
+    first = _batched(specs[:2], models=models)
+    second = _batched(specs[2:], models=models)
+    assert (len(made), len(compiled)) == (1, 1)  # one plant settings: compiled by the first batch only
+    for rid, (summary, columns) in {**first, **second}.items():
+        _same(summary, fresh[rid][0])
+        for name, col in columns.items():
+            assert np.array_equal(col, fresh[rid][1][name], equal_nan=True), name
+    # a cache past its bound is emptied before the next call fills it again
+    models.update({f"plant {i}": None for i in range(engine.MAX_MODELS + 1)})
+    _batched(specs[:2], models=models)
+    assert len(made) == 2 and not any(k.startswith("plant ") for k in models if isinstance(k, str))

@@ -198,10 +198,10 @@ def test_a_run_folder_is_replaced_only_by_a_complete_run(tmp_path):
     # a new run of the same id that cannot be written: the old folder stays as it was
     real = atomic_write_json
 
-    def failing(path, obj):
+    def failing(path, obj, sync=True):
         if pathlib.Path(path).name == "summary.json":
             raise OSError(28, "No space left on device")
-        return real(path, obj)
+        return real(path, obj, sync)
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(outputs, "atomic_write_json", failing)

@@ -258,3 +258,20 @@ def test_a_zombie_writer_counts_as_dead(tmp_path):
         assert outputs.remove_stale_temporaries(tmp_path) == [stale]
     finally:
         child.wait()
+
+
+def test_a_sweeps_unsynced_write_is_the_same_files_without_fsync(run_folder, tmp_path, monkeypatch):
+    """write_run(sync=False), as a sweep writes: the same bytes, the same manifest, no fsync."""
+    folder, spec, summary = run_folder
+    cols = outputs.read_timeseries(folder)
+    synced = outputs.write_run(tmp_path / "a", spec.run_id, summary, cols)
+    calls = []
+    real = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: calls.append(fd) or real(fd))
+    unsynced = outputs.write_run(tmp_path / "b", spec.run_id, summary, cols, sync=False)
+    assert calls == []
+    assert synced["files"] == unsynced["files"]
+    for name in ("summary.json", "timeseries.parquet"):
+        assert (tmp_path / "a" / spec.run_id / name).read_bytes() == (
+            tmp_path / "b" / spec.run_id / name
+        ).read_bytes()

@@ -34,20 +34,27 @@ def replacing(path: pathlib.Path) -> Iterator[pathlib.Path]:
             tmp.unlink()
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> pathlib.Path:
-    """Writes ``data`` to ``path`` atomically (temporary file, fsync, rename)."""
+def atomic_write_bytes(path: str | os.PathLike, data: bytes, sync: bool = True) -> pathlib.Path:
+    """Writes ``data`` to ``path`` atomically (temporary file, fsync unless ``sync`` is False, rename).
+
+    Without the fsync a reader, or a process killed at any instant, still sees the old file or the
+    new one whole; only an operating-system crash or power loss may then leave the new name with
+    less data (a writer that records sizes and checksums, as a run's manifest does, finds it).
+    """
     path = pathlib.Path(path)
     with replacing(path) as tmp:
         with open(tmp, "wb") as f:
             f.write(data)
             f.flush()
-            os.fsync(f.fileno())
+            if sync:
+                os.fsync(f.fileno())
     return path
 
 
-def atomic_write_json(path: str | os.PathLike, obj: Any) -> pathlib.Path:
+def atomic_write_json(path: str | os.PathLike, obj: Any, sync: bool = True) -> pathlib.Path:
     """Writes ``obj`` as indented JSON (non-finite floats as strings, see :func:`to_json`)."""
-    return atomic_write_bytes(path, (json.dumps(to_json(obj), indent=2, allow_nan=False) + "\n").encode())
+    text = json.dumps(to_json(obj), indent=2, allow_nan=False) + "\n"
+    return atomic_write_bytes(path, text.encode(), sync)
 
 
 def atomic_write_parquet(path: str | os.PathLike, table: Any) -> pathlib.Path:

@@ -65,6 +65,7 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import mujoco
 import mujoco.rollout
@@ -207,9 +208,16 @@ class MujocoBatch:
     Args:
         plants: one plant per run; runs of the same object share its model. Their timesteps must agree.
         threads: rollout threads (1: the calling thread).
+        compiled: a cache of the models compiled for stepping, by plant, shared by the batches of
+            one caller (a sweep worker keeps one across its batches); None: compile them here.
     """
 
-    def __init__(self, plants: Sequence[Mujoco6DOF], threads: int = 1):
+    def __init__(
+        self,
+        plants: Sequence[Mujoco6DOF],
+        threads: int = 1,
+        compiled: dict[Any, Any] | None = None,
+    ):
         if not plants:
             raise ValueError("a batch needs at least one run")
         self.plants = list(plants)
@@ -269,7 +277,8 @@ class MujocoBatch:
         #: per model: what the end-of-period mj_forward runs on (:func:`physics_model`, its plugin
         #: sensor on; the plant's own model for models with contacts or edits it cannot fold)
         self._fwd_models = [
-            p.model if c else self._stepping_model(p) for p, c in zip(self._models, self._contacts)
+            p.model if c else self._stepping_model_of(p, compiled)
+            for p, c in zip(self._models, self._contacts)
         ]
         #: per model: what the rollout steps (the same, MuJoCo's sensors off; None with contacts)
         self._step_models = [
@@ -308,6 +317,17 @@ class MujocoBatch:
         #: wall time [s] spent in MuJoCo: the rollouts (mj_step) and the end-of-period mj_forward calls
         self.step_s = 0.0
         self.forward_s = 0.0
+
+    @classmethod
+    def _stepping_model_of(cls, p: Mujoco6DOF, compiled: dict[Any, Any] | None) -> mujoco.MjModel:
+        """:meth:`_stepping_model` of ``p``, kept in ``compiled`` (with ``p``) for later batches."""
+        if compiled is None:
+            return cls._stepping_model(p)
+        key = ("stepping", id(p))
+        held = compiled.get(key)
+        if held is None or held[0] is not p:
+            held = compiled[key] = (p, cls._stepping_model(p))
+        return held[1]
 
     @staticmethod
     def _stepping_model(p: Mujoco6DOF) -> mujoco.MjModel:

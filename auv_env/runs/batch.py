@@ -34,6 +34,7 @@ import collections
 import contextlib
 import ctypes
 import dataclasses
+import functools
 import math
 import multiprocessing
 import multiprocessing.connection
@@ -277,6 +278,8 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it kills this process
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     name, fn = resolve_engine(engine)
+    if name == "batch":  # the compiled models stay with the worker, from one batch to the next
+        fn = functools.partial(fn, models={})
     last = [0.0]
 
     def progress(done: float, total: float) -> None:
@@ -300,7 +303,7 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
         def on_result(spec: RunSpec, summary: dict, columns: dict | None) -> None:
             signal.setitimer(signal.ITIMER_REAL, 0)  # no timeout while writing
             try:
-                written = outputs.write_run(out_dir, spec.run_id, summary, columns)
+                written = outputs.write_run(out_dir, spec.run_id, summary, columns, sync=False)
             except Exception as exc:  # noqa: BLE001 (a write that fails is reported with its reason)
                 conn.send(("write_error", spec.run_id, f"{type(exc).__name__}: {exc}"))
                 return
@@ -637,7 +640,7 @@ def _run_dask(
 
     def write(spec: RunSpec, summary: dict[str, Any], data: bytes | None) -> None:
         try:
-            summary = outputs.write_run(out, spec.run_id, summary, None, timeseries_bytes=data)
+            summary = outputs.write_run(out, spec.run_id, summary, None, timeseries_bytes=data, sync=False)
         except OSError as exc:
             summary = outputs.write_run(
                 out, spec.run_id, _failed_summary(spec, f"could not write the results: {exc}"), None

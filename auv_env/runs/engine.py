@@ -63,6 +63,9 @@ from auv_env.task import metrics as metrics_lib
 from auv_env.task import verdict
 from controllers import batched
 
+#: the most compiled plants a caller's ``models`` cache keeps between calls of :func:`simulate_batch`
+MAX_MODELS = 64
+
 OnResult = Callable[[RunSpec, dict[str, Any], "dict[str, np.ndarray] | None"], None]
 
 
@@ -240,7 +243,7 @@ class _Batch:
                 if key not in models:
                     models[key] = build.make_plant(r.spec.settings)
                 plants.append(models[key])
-            self.plant: Any = MujocoBatch(plants, threads=threads)
+            self.plant: Any = MujocoBatch(plants, threads=threads, compiled=models)
         else:
             self.plant = LoopPlant([build.make_plant(r.spec.settings) for r in runs])
         self.controller = batched.make_batch([r.objects.controller for r in runs])
@@ -441,6 +444,7 @@ def simulate_batch(
     threads: int = 1,
     min_batch: int = 2,
     stats: dict[str, float] | None = None,
+    models: dict[Any, Any] | None = None,
 ) -> None:
     """Runs the specs together; calls ``on_result(spec, summary, columns)`` as each run ends.
 
@@ -454,9 +458,16 @@ def simulate_batch(
         stats: if given, wall times [s] are added to it: ``loop_s`` (the batches' loops), ``step_s``
             (MuJoCo's rollouts: mj_step), ``forward_s`` (the end-of-period mj_forward calls); and
             ``batched_runs``, the number of runs whose result came from a batch (not the one-run path).
+        models: the compiled plants and stepping models by plant settings, to share with later
+            calls (a sweep worker passes one across its batches: a scenario family's model is
+            compiled once per worker); emptied when it holds more than :data:`MAX_MODELS` plants.
+            None: a fresh one for this call.
     """
     groups: dict[Any, list[_Run]] = {}
-    models: dict[str, Any] = {}  # one compiled plant per distinct plant settings, shared by the batches
+    if models is None:
+        models = {}  # one compiled plant per distinct plant settings, shared by the batches
+    elif sum(isinstance(k, str) for k in models) > MAX_MODELS:  # a sweep over the plant's settings
+        models.clear()
 
     registry = controller_registry()  # one look at the installed entry points for the whole call
     for spec in specs:

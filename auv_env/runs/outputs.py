@@ -241,6 +241,7 @@ def write_run(
     summary: Mapping[str, Any],
     columns: Mapping[str, np.ndarray] | None,
     timeseries_bytes: bytes | None = None,
+    sync: bool = True,
 ) -> dict[str, Any]:
     """Writes one run's files: the one output pipeline of every executor (in process, workers, Dask).
 
@@ -263,6 +264,10 @@ def write_run(
             ``settings.logging`` asks, see :mod:`auv_env.runs.logged`), or None not to write them.
         timeseries_bytes: the time series already encoded by :func:`encode_timeseries` (instead
             of ``columns``).
+        sync: fsync each file before its rename. A sweep passes False: a kill still leaves the
+            old run or the new one, and a run an operating-system crash cut short fails its
+            manifest's size or checksum check and is recomputed (two fsyncs cost a 1 s run more
+            than its physics).
 
     Returns:
         The summary as written, with ``files`` (name -> size and SHA-256) added.
@@ -270,10 +275,10 @@ def write_run(
     final = run_dir(out_dir, run_id)
     with _staged(final) as stage:
         if timeseries_bytes is not None:
-            atomic_write_bytes(stage / TIMESERIES, timeseries_bytes)
+            atomic_write_bytes(stage / TIMESERIES, timeseries_bytes, sync)
         elif columns is not None:
             logging = summary.get("settings", {}).get("logging")
-            atomic_write_bytes(stage / TIMESERIES, encode_timeseries(columns, run_id, logging))
+            atomic_write_bytes(stage / TIMESERIES, encode_timeseries(columns, run_id, logging), sync)
         if (stage / TIMESERIES).exists() and summary.get("settings", {}).get("logging", {}).get("rerun"):
             # rerun-sdk is heavy (about 0.8 s): loaded only for a run that asks for run.rrd
             from auv_env.views import recording
@@ -281,7 +286,7 @@ def write_run(
             if columns is None:
                 columns = read_timeseries(stage)
             recording.write_run_recording(stage, run_id, summary["settings"], columns)
-        written = _commit(stage, summary)
+        written = _commit(stage, summary, sync)
     return written
 
 
@@ -301,11 +306,11 @@ def _staged(final: pathlib.Path) -> Iterator[pathlib.Path]:
             shutil.rmtree(stage, ignore_errors=True)
 
 
-def _commit(stage: pathlib.Path, summary: Mapping[str, Any]) -> dict[str, Any]:
+def _commit(stage: pathlib.Path, summary: Mapping[str, Any], sync: bool = True) -> dict[str, Any]:
     """Writes ``summary.json`` into ``stage``, last, with the manifest of every file written before it."""
     files = {p.name: file_record(p) for p in sorted(stage.iterdir()) if p.is_file()}
     written = {**summary, "files": files}
-    atomic_write_json(stage / SUMMARY, written)
+    atomic_write_json(stage / SUMMARY, written, sync)
     return written
 
 
