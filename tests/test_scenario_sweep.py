@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 import subprocess
 import sys
 
@@ -11,6 +12,8 @@ import pytest
 
 from auv_env.scenario import ScenarioError, expand, load_scenario, loads_scenario, run_id
 from auv_env.scenario.sweep import derived_seed, settings_hash
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 BASE = """\
 name = "s"
@@ -203,3 +206,30 @@ def test_set_on_a_swept_key_is_refused(tmp_path):
     ]
     # a single run of the same file takes the override (its sweep table is not used)
     assert load_scenario(p, ("controller.depth.k1=2.0",)).settings["controller"]["depth"]["k1"] == 2.0
+
+
+def test_expansion_from_the_memo_equals_each_run_resolved_alone(monkeypatch):
+    """Runs resolved with the pass's memo are exactly the runs resolved alone, ids included.
+
+    The memo holds the tables and controllers earlier runs resolved; a bad value after good ones
+    is still refused with its message.
+    """
+    from auv_env.scenario import resolve as resolve_mod
+    from auv_env.scenario import sweep as sweep_mod
+
+    text = (ROOT / "scenarios" / "monte_carlo_disturbance.toml").read_text().replace("runs = 16", "runs = 6")
+    text = text.replace("[sweep]\n", '[sweep]\ngrid = { "controller.depth.sample_time" = [0.01, 0.02] }\n')
+    sc = loads_scenario(text, "mc.toml", ["duration=1"])
+    memo_specs = sweep_mod.expand(sc)
+    real = resolve_mod.resolve
+    monkeypatch.setattr(
+        sweep_mod, "resolve", lambda raw, src, origins, name, memo: real(raw, src, origins, name)
+    )
+    alone = sweep_mod.expand(sc)
+    assert [s.run_id for s in memo_specs] == [s.run_id for s in alone] and len(alone) == 12
+    assert [s.settings for s in memo_specs] == [s.settings for s in alone]
+    monkeypatch.undo()
+    bad = text.replace("[0.01, 0.02]", "[0.01, 0.015]")
+    with pytest.raises(ScenarioError) as e:
+        sweep_mod.expand(loads_scenario(bad, "mc.toml", ["duration=1"]))
+    assert "sample time 0.015 s is not a whole multiple of the shortest child's" in str(e.value)

@@ -267,7 +267,37 @@ def _check_field(f: Field, value: Any, path: str, problems: _Problems) -> Any:
         return None
 
 
+def tree_copy(value: Any) -> Any:
+    """A copy of resolved settings (dicts and lists of plain values), faster than ``copy.deepcopy``."""
+    if isinstance(value, dict):
+        return {k: tree_copy(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [tree_copy(v) for v in value]
+    return value
+
+
 def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, Any]:
+    """The resolved table at ``path``: its values checked, its defaults filled in.
+
+    A table of the first two levels whose raw value an earlier run of a sweep resolved without a
+    problem is resolved from the validation pass's memo (a copy): the walk is a function of the
+    table, the raw value and the registries, which the memo also holds. Its key is the raw value's
+    ``repr``, which tells ``1``, ``1.0`` and ``true`` apart.
+    """
+    if path and path.count(".") <= 1 and isinstance(raw, Mapping):
+        key = ("walk", path, repr(raw))
+        hit = problems.memo.get(key)
+        if hit is not None:
+            return tree_copy(hit)
+        before = len(problems.items)
+        resolved = _walk_table(table, raw, path, problems)
+        if len(problems.items) == before:
+            problems.memo[key] = tree_copy(resolved)
+        return resolved
+    return _walk_table(table, raw, path, problems)
+
+
+def _walk_table(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, Any]:
     if not isinstance(raw, Mapping):
         problems.add(path, f"{path} = {format_value(raw)}: expected a table, got {describe_type(raw)}")
         return {}
@@ -371,6 +401,12 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
     if "registry" not in problems.memo:
         problems.memo["registry"] = ctl.registry()
     reg = problems.memo["registry"]
+    # a controller table an earlier run of the sweep built without a problem: its sample time
+    memo_key = ("controller", repr(settings.get("controller")))
+    period = problems.memo.get(memo_key)
+    if period is not None:
+        _check_period(settings, period, problems)
+        return
     ok = True
     for path, table in _controller_slots(settings):
         name = table.get("name")
@@ -394,15 +430,21 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
         except ValueError as e:
             problems.add("controller", f"controller: {e}")
             return
-        period, duration = controller.sample_time, settings["duration"]
-        if not whole_steps(duration, period):
-            problems.add(
-                "duration",
-                f"duration = {format_value(duration)}: must be a whole number of control "
-                f"periods ({format_value(period)} s, the controller's sample time)",
-            )
-        else:
-            _check_memory(settings, period, problems)
+        problems.memo[memo_key] = controller.sample_time
+        _check_period(settings, controller.sample_time, problems)
+
+
+def _check_period(settings: dict[str, Any], period: float, problems: _Problems) -> None:
+    """Refuses a duration that is not a whole number of control periods, or too long a log."""
+    duration = settings["duration"]
+    if not whole_steps(duration, period):
+        problems.add(
+            "duration",
+            f"duration = {format_value(duration)}: must be a whole number of control "
+            f"periods ({format_value(period)} s, the controller's sample time)",
+        )
+    else:
+        _check_memory(settings, period, problems)
 
 
 def _check_memory(settings: dict[str, Any], period: float, problems: _Problems) -> None:

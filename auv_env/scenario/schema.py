@@ -137,10 +137,16 @@ class RegistryVariants:
 
     def names(self, value: str | None = None) -> tuple[str, ...]:
         """The kind names: the built-ins; with a ``value`` that is not built in, the entry points too."""
-        names = (*(v.name for v in self.fixed), *self.classes(builtins_only=True))
+        names = (*(v.name for v in self.fixed), *_builtin_kinds(self.family, self.slot))
         if value is None or value in names:
             return names
         return (*(v.name for v in self.fixed), *self.classes())
+
+
+@functools.cache
+def _builtin_kinds(family: str, slot: str | None) -> tuple[str, ...]:
+    """The built-in kinds of a family's slot, in order (registered in code: read once per process)."""
+    return tuple(family_registry(family, None, builtins_only=True).classes(slot))
 
 
 def _kind_field(variants: RegistryVariants, default: Any, doc: str) -> Field:

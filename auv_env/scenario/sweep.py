@@ -33,7 +33,7 @@ from auv_env.core.fields import Field, FieldError, describe_type, format_value
 from auv_env.core.vehicle import DEFAULT_VEHICLE
 from auv_env.scenario import schema, vehicle_defaults
 from auv_env.scenario.errors import ScenarioError
-from auv_env.scenario.resolve import KeyPath, Scenario, lookup_field, resolve, set_path
+from auv_env.scenario.resolve import KeyPath, Scenario, lookup_field, resolve, set_path, tree_copy
 
 #: keys a ``[sweep.random]`` distribution table may hold, by ``dist``
 DISTRIBUTIONS = {
@@ -410,7 +410,7 @@ def expand(
             for key in sorted(rnd):
                 rng = np.random.default_rng(np.random.SeedSequence([sw["seed"], draw, _key_int(key)]))
                 swept[key] = _draw(rnd[key], fields[key], rng)
-            raw = copy.deepcopy(scenario.raw)
+            raw = tree_copy(scenario.raw)
             origins = dict(scenario.origins)
             ordered = sorted(swept, key=lambda k: not _is_discriminator(k))
             for key in ordered:
