@@ -208,7 +208,7 @@ def test_a_run_folder_is_replaced_only_by_a_complete_run(tmp_path):
         with pytest.raises(OSError):
             outputs.write_run(tmp_path, spec.run_id, first, outputs.read_timeseries(folder))
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock", spec.run_id]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock", "index.jsonl", spec.run_id]
     # a complete new run replaces it
     forced = batch.run_many([spec], tmp_path, workers=1, progress=False, force=True)
     assert forced.skipped == 0 and outputs.verify_run(folder, outputs.read_summary(folder)) is None
