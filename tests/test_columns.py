@@ -63,7 +63,9 @@ def reduced3(tmp_path_factory):
 
 
 def _blocks(names: list[str]) -> dict[str, list[str]]:
-    """A run's columns split into the runner's blocks, each in file order."""
+    """A run's columns split into the runner's blocks, each in file order (after the key, run_id)."""
+    assert names[: len(columns.KEY)] == ["run_id"]
+    names = names[len(columns.KEY) :]
     fixed = names[: len(columns.BASE_COLUMNS)]
     rest = names[len(columns.BASE_COLUMNS) :]
     out = {"fixed": fixed}
@@ -147,7 +149,7 @@ def test_units_are_si_and_consistent():
 def test_outputs_doc_table_is_generated_from_the_table():
     doc = (ROOT / "docs" / "outputs.md").read_text(encoding="utf-8")
     assert columns.rewrite(doc) == doc, "run python -m auv_env.core.columns --write"
-    for c in (*columns.BASE, *columns.ENV, *columns.DIAG):
+    for c in (*columns.KEY, *columns.BASE, *columns.ENV, *columns.DIAG):
         assert f"| `{c.name}` | {c.unit} |" in doc
 
 
@@ -197,11 +199,11 @@ import os, pathlib, sys, time
 sys.path.insert(0, {root!r})
 from auv_env.runs import outputs
 real = outputs.atomic_write_json
-def slow(path, obj):
+def slow(path, obj, sync=True):
     if pathlib.Path(path).name == "summary.json":
         print("staged", flush=True)
         time.sleep(60)
-    return real(path, obj)
+    return real(path, obj, sync)
 outputs.atomic_write_json = slow
 outputs.write_run(sys.argv[1], "r-1", {{"status": "ok", "run_id": "r-1"}}, {{"t": [0.0, 1.0]}})
 """
@@ -234,10 +236,10 @@ def test_a_failed_commit_keeps_the_previous_run(tmp_path, one_run, monkeypatch):
     before = _files(tmp_path / spec.run_id)
     real = atomic_write_json
 
-    def failing(path, obj):
+    def failing(path, obj, sync=True):
         if pathlib.Path(path).name == outputs.SUMMARY:
             raise OSError(28, "No space left on device")
-        return real(path, obj)
+        return real(path, obj, sync)
 
     monkeypatch.setattr(outputs, "atomic_write_json", failing)
     with pytest.raises(OSError, match="No space left"):

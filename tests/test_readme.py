@@ -23,6 +23,17 @@ def _python_blocks(text: str) -> list[str]:
     return re.findall(r"```python\n(.*?)```", text, flags=re.S)
 
 
+def test_the_only_python_blocks_not_run_are_cluster_scripts():
+    """A block with a title is a script for another machine (a cluster's login node), not run here."""
+    titled = [
+        (page.name, title)
+        for page in sorted(GUIDE.glob("*.md"))
+        for title in re.findall(r"```python (title=.*)\n", page.read_text(encoding="utf-8"))
+    ]
+    title = 'title="cluster.py (on the cluster\'s login node: not run by the tests)"'
+    assert titled == [("sweeps.md", title)]
+
+
 def test_write_your_own_controller_example_runs():
     blocks = _python_blocks(section(GUIDE / "controller.md", "## Write your own controller"))
     assert len(blocks) == 2

@@ -37,6 +37,7 @@ import collections
 import contextlib
 import ctypes
 import dataclasses
+import functools
 import math
 import multiprocessing
 import multiprocessing.connection
@@ -55,6 +56,7 @@ import auv_env.plants.mujoco6dof  # noqa: F401
 import auv_env.plants.reduced3  # noqa: F401
 from auv_env.core.jsonvalues import to_json
 from auv_env.runs import engine, outputs
+from auv_env.runs import index as run_index
 from auv_env.runs.engine import simulate_batch
 from auv_env.runs.interrupts import SchedulerLost, WriteFailed, signals_raise
 from auv_env.scenario import build, cost
@@ -187,6 +189,7 @@ def _write(
     summary: dict[str, Any],
     columns: dict | None,
     timeseries_bytes: bytes | None = None,
+    sync: bool = True,
 ) -> dict[str, Any]:
     """:func:`outputs.write_run` in this process; an OSError (a disk full) stops the sweep.
 
@@ -194,7 +197,9 @@ def _write(
         WriteFailed: the files could not be written (nothing is recorded for the run).
     """
     try:
-        return outputs.write_run(out, spec.run_id, summary, columns, timeseries_bytes=timeseries_bytes)
+        return outputs.write_run(
+            out, spec.run_id, summary, columns, timeseries_bytes=timeseries_bytes, sync=sync
+        )
     except OSError as exc:
         raise WriteFailed(_write_failed_text(spec.run_id, out, write_failure_text(exc))) from None
 
@@ -322,6 +327,8 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it kills this process
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     name, fn = resolve_engine(engine)
+    if name == "batch":  # the compiled models stay with the worker, from one batch to the next
+        fn = functools.partial(fn, models={})
     last = [0.0]
     # the progress reports are also the heartbeat the parent's stall deadline watches
     every = 0.1 if want_progress else HEARTBEAT_S
@@ -347,7 +354,7 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
         def on_result(spec: RunSpec, summary: dict, columns: dict | None) -> None:
             signal.setitimer(signal.ITIMER_REAL, 0)  # no timeout while writing
             try:
-                written = outputs.write_run(out_dir, spec.run_id, summary, columns)
+                written = outputs.write_run(out_dir, spec.run_id, summary, columns, sync=False)
             except OSError as exc:  # the disk's failure, not the run's: the parent stops the sweep
                 conn.send(("write_failed", spec.run_id, write_failure_text(exc)))
                 return
@@ -618,7 +625,8 @@ def _execute_in_thread(
     results: dict[str, tuple[dict[str, Any], bytes | None]] = {}
 
     def on_result(spec: RunSpec, summary: dict, columns: dict | None) -> None:
-        data = outputs.encode_timeseries(columns, spec.run_id) if columns is not None else None
+        logging = spec.settings.get("logging")
+        data = outputs.encode_timeseries(columns, spec.run_id, logging) if columns is not None else None
         results[spec.run_id] = (summary, data)
 
     def work() -> None:
@@ -761,7 +769,7 @@ def _run_dask(
     from dask.distributed import Client, as_completed
 
     def write(spec: RunSpec, summary: dict[str, Any], data: bytes | None) -> None:
-        done(spec, _write(out, spec, summary, None, data))
+        done(spec, _write(out, spec, summary, None, data, sync=False))
 
     deaths: dict[str, int] = collections.defaultdict(int)
     with Client(scheduler, set_as_default=False, timeout="10s") as client:
@@ -828,7 +836,8 @@ class BatchReport:
 
     Attributes:
         summaries: every run's summary, in the order of the specs, as its summary.json holds it
-            (NaN as None, inf as "inf").
+            (NaN as None, inf as "inf"); a run found complete in the sweep index: without
+            ``settings`` (they stay in its summary.json).
         skipped: how many runs were already complete and not run again.
         failed: how many runs (skipped ones included) have status ``failed``.
         wall_time_s: wall-clock time of this batch [s].
@@ -942,6 +951,7 @@ def run_many(
     run_timeout: float | None = None,
     retries: int = DEFAULT_RETRIES,
     run_observer: Any = None,
+    verify: bool = False,
 ) -> BatchReport:
     """Runs every spec not already complete in ``out_dir``.
 
@@ -970,6 +980,9 @@ def run_many(
             ``auv_env.loop.runner.run_closed_loop``), e.g. a live Rerun stream. The runs then execute in
             this process, one after the other (the stream's connection lives here), with their
             wall-clock limits but without a worker's isolation. Ignored with ``scheduler``.
+        verify: check every complete run's files against their recorded sizes and SHA-256 (else
+            a run the sweep index holds counts as complete while its files keep the sizes and
+            modification times the index records: see :mod:`auv_env.runs.index`).
 
     Returns:
         A :class:`BatchReport`.
@@ -1005,11 +1018,16 @@ def run_many(
     t0 = time.perf_counter()
     with _start_writing(out), signals_raise():
         outputs.remove_stale_temporaries(out)
+        idx = run_index.Index(out)
         results: dict[str, dict[str, Any]] = {}
         todo: list[RunSpec] = []
         damaged: list[str] = []
         for spec in specs:
-            s = None if force else completed_summary(out, spec)
+            s = None if force or verify else idx.complete(spec.run_id)
+            if s is None and not force:
+                s = completed_summary(out, spec)
+                if s is not None:  # complete, checked in full: indexed for the next resume
+                    idx.add(s)
             if s is not None and not (rerun_failed and s["status"] == "failed"):
                 results[spec.run_id] = s
             else:
@@ -1025,6 +1043,7 @@ def run_many(
 
         def done(spec: RunSpec, summary: dict[str, Any]) -> None:
             summary = to_json(summary)  # as summary.json holds it, whether new or read back
+            idx.add(summary)  # after the run's folder is committed and swapped in
             results[spec.run_id] = summary
             bar.update(summary)
             if on_done is not None:
@@ -1057,6 +1076,7 @@ def run_many(
                 sup.run(_batches(todo, size, n))
         finally:
             bar.close()
+            idx.close()
             # temporaries of writers that died meanwhile (killed workers)
             outputs.remove_stale_temporaries(out)
     summaries = [results[i] for i in ids if i in results]

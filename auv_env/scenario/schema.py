@@ -22,6 +22,7 @@ import math
 import typing
 from typing import Any
 
+from auv_env.core.columns import LOG_SETS
 from auv_env.core.fields import REQUIRED, Field, FieldError, Table, Variant
 from auv_env.core.paper_constants import U_C
 from auv_env.core.registry import doc_line
@@ -136,10 +137,16 @@ class RegistryVariants:
 
     def names(self, value: str | None = None) -> tuple[str, ...]:
         """The kind names: the built-ins; with a ``value`` that is not built in, the entry points too."""
-        names = (*(v.name for v in self.fixed), *self.classes(builtins_only=True))
+        names = (*(v.name for v in self.fixed), *_builtin_kinds(self.family, self.slot))
         if value is None or value in names:
             return names
         return (*(v.name for v in self.fixed), *self.classes())
+
+
+@functools.cache
+def _builtin_kinds(family: str, slot: str | None) -> tuple[str, ...]:
+    """The built-in kinds of a family's slot, in order (registered in code: read once per process)."""
+    return tuple(family_registry(family, None, builtins_only=True).classes(slot))
 
 
 def _kind_field(variants: RegistryVariants, default: Any, doc: str) -> Field:
@@ -466,6 +473,31 @@ LOGGING = Table(
             "hydro", "bool", True, "", "record the hydrodynamic force parts (`hydro.<part>.<axis>` columns)"
         ),
         Field("timeseries", "bool", True, "", "write timeseries.parquet (summary.json is always written)"),
+        Field(
+            "columns",
+            "str[]",
+            ["all"],
+            "",
+            "the column sets timeseries.parquet keeps (`t` and `run_id` always; `[]`: no file, the summary "
+            "only; the sets' columns in docs/outputs.md)",
+            choices=("all", *LOG_SETS),
+        ),
+        Field(
+            "every",
+            "int",
+            1,
+            "",
+            "timeseries.parquet keeps every N-th control sample (metrics always use every sample)",
+            low=1,
+        ),
+        Field(
+            "dtype",
+            "str",
+            "float64",
+            "",
+            "storage type of the logged numbers in timeseries.parquet",
+            choices=("float64", "float32"),
+        ),
         Field("rerun", "bool", False, "", "also write a Rerun recording run.rrd (see docs/rerun.md)"),
         Field(
             "camera_rate",

@@ -33,7 +33,7 @@ from auv_env.core.fields import Field, FieldError, describe_type, format_value
 from auv_env.core.vehicle import DEFAULT_VEHICLE
 from auv_env.scenario import schema, vehicle_defaults
 from auv_env.scenario.errors import ScenarioError
-from auv_env.scenario.resolve import KeyPath, Scenario, lookup_field, resolve, set_path
+from auv_env.scenario.resolve import KeyPath, Scenario, lookup_field, resolve, set_path, tree_copy
 
 #: keys a ``[sweep.random]`` distribution table may hold, by ``dist``
 DISTRIBUTIONS = {
@@ -90,6 +90,10 @@ def canonical_json(value: Any) -> str:
 
 #: top-level keys that do not determine a run's results (not hashed into its id)
 NOT_HASHED = ("description", "limits")
+#: ``[logging]`` keys left out of the hash at these values (what the file holds: every column, every
+#: sample, float64), so runs keep the ids they had before the keys
+LOGGING_DEFAULTS: dict[str, Any] = {"every": 1, "columns": ["all"], "dtype": "float64"}
+_UNSET = object()
 
 
 def settings_hash(settings: Mapping[str, Any]) -> str:
@@ -102,6 +106,9 @@ def settings_hash(settings: Mapping[str, Any]) -> str:
     material = {k: v for k, v in settings.items() if k not in NOT_HASHED}
     if all(t.get("kind") == "ideal" for t in material.get("sensors", {}).values()):
         material.pop("sensors", None)  # ideal sensors (the default): the ids runs had before sensors
+    logging = material.get("logging")
+    if isinstance(logging, Mapping):  # the file-shaping keys at their defaults: the ids runs had before them
+        material["logging"] = {k: v for k, v in logging.items() if LOGGING_DEFAULTS.get(k, _UNSET) != v}
     plant = material.get("plant")
     if isinstance(plant, Mapping) and plant.get("vehicle") == DEFAULT_VEHICLE:
         # the default vehicle: the ids runs had before plant.vehicle
@@ -441,7 +448,7 @@ def expand(
             for key in sorted(rnd):
                 rng = np.random.default_rng(np.random.SeedSequence([sw["seed"], draw, _key_int(key)]))
                 swept[key] = _draw(rnd[key], fields[key], rng)
-            raw = copy.deepcopy(scenario.raw)
+            raw = tree_copy(scenario.raw)
             origins = dict(scenario.origins)
             ordered = sorted(swept, key=lambda k: not _is_discriminator(k))
             try:
