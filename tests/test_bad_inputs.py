@@ -89,18 +89,46 @@ def test_output_folders(scenario, tmp_path):
 
 
 def test_a_read_only_output_folder(scenario, tmp_path):
+    """Refused with the OS's reason; as root, the command runs without the capability to override it.
+
+    Root writes into a 0555 folder through CAP_DAC_OVERRIDE, so there the command runs in a child
+    that dropped that capability (and CAP_DAC_READ_SEARCH) from its bounding set with ``setpriv``:
+    the same uid, the same files readable, and a folder it cannot write into.
+    """
     import os
+    import shutil
+    import subprocess
+    import sys
 
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o555)
+    args = ["run", str(scenario()), "--out", str(ro)]
+    line = f"--out {ro}: cannot write there (Permission denied)"
     try:
-        if os.access(ro, os.W_OK):
-            pytest.skip("this user can write into a read-only folder (root)")
-        refused(
-            invoke("run", str(scenario()), "--out", str(ro)),
-            f"--out {ro}: cannot write there (Permission denied)",
+        if not os.access(ro, os.W_OK):
+            refused(invoke(*args), line)
+            return
+        setpriv = shutil.which("setpriv")
+        assert setpriv is not None, "root runs this test through setpriv (util-linux): not on PATH"
+        drop = "-dac_override,-dac_read_search"
+        res = subprocess.run(
+            [
+                setpriv,
+                f"--bounding-set={drop}",
+                f"--inh-caps={drop}",
+                sys.executable,
+                "-m",
+                "auv_env.cli",
+                *args,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
         )
+        assert res.returncode == 2, res.stdout + res.stderr
+        assert res.stdout + res.stderr == f"error: {line}\n"
+        assert list(ro.iterdir()) == []
     finally:
         ro.chmod(0o755)
 

@@ -10,7 +10,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -197,52 +196,41 @@ def test_nan_in_a_run_is_recorded_as_failed(tmp_path, monkeypatch):
     assert by_k1[1.4]["failed_at"] == pytest.approx(0.37)
 
 
-KILL_SWEEP = """\
-name = "k"
-duration = 20.0
-
-[plant]
-kind = "reduced3"
-
-[controller.depth]
-name = "atsmc_ndo"
-
-[sweep.grid]
-"controller.depth.k1" = [0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7]
-"""
-
-
 def _complete(out):
     return sorted(p.parent.name for p in out.glob("*/summary.json") if outputs.read_summary(p) is not None)
 
 
-def test_a_sweep_killed_with_sigkill_resumes_without_loss(tmp_path):
+KILLER = 0.04  # the 5th of 10 runs kills the sweep's whole process group (the sweep and its workers)
+
+
+def test_a_sweep_killed_with_sigkill_resumes_without_loss(tmp_path, fault_plan):  # noqa: F811
+    """SIGKILL at a known point (a gate, not a timer): the 5th run kills the sweep and its workers.
+
+    One worker and the pool engine run the grid in order, so exactly the 4 runs before the killer
+    are complete when it fires; the same command then finishes the other 6, and nothing is lost.
+    """
+    values = [0.0, 0.01, 0.02, 0.03, KILLER, 0.05, 0.06, 0.07, 0.08, 0.09]
     scenario = tmp_path / "k.toml"
-    scenario.write_text(KILL_SWEEP)
+    scenario.write_text(grid_scenario("k", values, duration=20.0))
     out = tmp_path / "out"
-    cmd = [
-        sys.executable,
-        "-m",
-        "auv_env.cli",
-        "sweep",
-        str(scenario),
-        "--out",
-        str(out),
-        "--workers",
-        "2",
-        "--no-progress",
-    ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    cmd = [sys.executable, "-m", "auv_env.cli", "sweep", str(scenario), "--out", str(out), "--no-progress"]
+    fault_plan.set({KILLER: {"fault": "kill_group", "at": 10.0, "times": 1}})
+    proc = subprocess.Popen(
+        [*cmd, "--workers", "1", "--engine", "pool"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
     try:
-        deadline = time.monotonic() + 60
-        while len(_complete(out)) < 2 and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.02)
-        assert proc.poll() is None, "the sweep finished before it could be killed"
-        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its workers, mid-run
+        proc.wait(timeout=120)
     finally:
-        proc.wait(timeout=30)
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    assert fault_plan.tries(KILLER) == 1
     done_before = _complete(out)
-    assert 2 <= len(done_before) < 10
+    assert len(done_before) == 4
     assert not (out / "summary.parquet").exists()
     for d in out.iterdir():  # every file there is whole: summaries parse, parquet files read
         if d.is_dir():
@@ -251,9 +239,9 @@ def test_a_sweep_killed_with_sigkill_resumes_without_loss(tmp_path):
                     pq.read_table(f)
                 elif f.name == "summary.json":
                     json.loads(f.read_text())
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    res = subprocess.run([*cmd, "--workers", "2"], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
-    assert f"10 ok, 0 failed, {len(done_before)} already complete" in res.stdout
+    assert "10 ok, 0 failed, 4 already complete" in res.stdout
     assert len(_complete(out)) == 10
     assert list(out.glob("**/*.tmp")) == []
     cols = outputs.read_sweep_summary(out)

@@ -3,17 +3,31 @@
 These start the `rerun` executable with Mesa's software Vulkan driver, which takes a minute or
 more on 2 CPU cores, so they are marked ``viewer`` and left out of the default run (see
 pyproject.toml); `.ci/run` runs them as a step of their own after installing xvfb and
-mesa-vulkan-drivers. They skip when the executable or a display cannot start.
+mesa-vulkan-drivers.
+
+They skip only where the viewer cannot run here: no `rerun` executable, no display and no Xvfb,
+or a viewer log that names one of :data:`NO_VIEWER_HERE` (no X server, no display, no graphics
+adapter or Vulkan driver). Any other non-zero exit fails with the viewer's log.
+
+A viewer started with ``--screenshot-to`` takes its screenshot and quits when it has drawn a few
+frames, whatever is still arriving, so the live stream does not go to it: the run streams live to
+a ``rerun --serve-grpc`` proxy (as ``auv run --connect`` streams to any viewer or server); a
+recorder connected to the proxy must receive the stream's last row, and then the viewer connects
+to the same proxy, takes the stream and its screenshot. Every wait is on a condition (the display
+named by Xvfb, the proxy's port accepting a connection, the last row on disk), with a deadline.
 """
 
 from __future__ import annotations
 
 import os
 import pathlib
+import re
+import select
 import shutil
 import socket
 import subprocess
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -22,17 +36,35 @@ pytestmark = pytest.mark.viewer
 
 WINDOW = "900x560"
 TIMEOUT = 400  # s, per viewer
+#: viewer log lines that mean it cannot run on this machine (the only reasons to skip)
+NO_VIEWER_HERE = (
+    "Failed to open connection to X server",
+    "neither WAYLAND_DISPLAY nor WAYLAND_SOCKET nor DISPLAY is set",
+    "Failed to create surface for any enabled backend",
+    "Failed to find a suitable adapter",
+    "NoSuitableAdapterFound",
+)
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def _wait_for(condition, timeout: float, what: str, proc: subprocess.Popen | None = None, log=None):
+    """Polls ``condition()`` until it returns a true value (returned) or fails after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = condition()
+        if value:
+            return value
+        if proc is not None and proc.poll() is not None:
+            text = log.read_text(errors="replace") if log is not None else ""
+            pytest.fail(f"{what}: the process exited ({proc.returncode}) first\n{text[-2000:]}")
+        if time.monotonic() > deadline:
+            text = log.read_text(errors="replace") if log is not None else ""
+            pytest.fail(f"{what}: not within {timeout} s\n{text[-2000:]}")
+        time.sleep(0.05)
 
 
 @pytest.fixture(scope="module")
 def display():
-    """A display for the viewer: $DISPLAY if set, else an Xvfb started here."""
+    """A display for the viewer: $DISPLAY if set, else an Xvfb started here (on a display it picks)."""
     if shutil.which("rerun") is None:
         pytest.skip("no `rerun` executable on PATH (pip install rerun-sdk)")
     if os.environ.get("DISPLAY"):
@@ -40,32 +72,49 @@ def display():
         return
     if shutil.which("Xvfb") is None:
         pytest.skip("no display and no Xvfb (apt-get install xvfb)")
-    num = 90 + os.getpid() % 900
+    read, write = os.pipe()
     proc = subprocess.Popen(
-        ["Xvfb", f":{num}", "-screen", "0", "1600x1000x24"],
+        ["Xvfb", "-displayfd", str(write), "-screen", "0", "1600x1000x24"],
+        pass_fds=(write,),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    time.sleep(1.5)
-    if proc.poll() is not None:
-        pytest.skip(f"Xvfb :{num} did not start")
-    yield f":{num}"
+    os.close(write)
+    name = b""
+    deadline = time.monotonic() + 60
+    while not name.endswith(b"\n") and time.monotonic() < deadline:
+        ready, _, _ = select.select([read], [], [], 1.0)
+        if ready:
+            chunk = os.read(read, 64)
+            if not chunk:
+                break
+            name += chunk
+    os.close(read)
+    assert name.strip().isdigit(), f"Xvfb named no display (exit {proc.poll()})"
+    yield f":{name.decode().strip()}"
     proc.terminate()
     proc.wait(timeout=10)
 
 
+def _rerun(args: list[str], log: pathlib.Path, display: str | None = None) -> subprocess.Popen:
+    env = dict(os.environ, WGPU_BACKEND=os.environ.get("WGPU_BACKEND", "vulkan"))
+    if display is not None:
+        env["DISPLAY"] = display
+    return subprocess.Popen(["rerun", *args], env=env, stdout=log.open("w"), stderr=subprocess.STDOUT)
+
+
 def _viewer(display: str, args: list[str], log: pathlib.Path) -> subprocess.Popen:
-    env = dict(os.environ, DISPLAY=display, WGPU_BACKEND=os.environ.get("WGPU_BACKEND", "vulkan"))
-    return subprocess.Popen(
-        ["rerun", "--window-size", WINDOW, *args], env=env, stdout=log.open("w"), stderr=subprocess.STDOUT
-    )
+    # --port 0: its own server on a free port, never a viewer already listening on 9876
+    return _rerun(["--window-size", WINDOW, "--port", "0", *args], log, display)
 
 
 def _check(proc: subprocess.Popen, shot: pathlib.Path, log: pathlib.Path) -> None:
     rc = proc.wait(timeout=TIMEOUT)
     text = log.read_text(errors="replace")
-    if rc != 0 and "wgpu adapter backend" not in text:
-        pytest.skip(f"the viewer could not start here (exit {rc}): {text.strip().splitlines()[-1:]}")
+    if rc != 0:
+        reason = next((r for r in NO_VIEWER_HERE if r in text), None)
+        if reason is not None:
+            pytest.skip(f"the viewer cannot run here (exit {rc}): {reason}")
     assert rc == 0, text[-2000:]
     assert " ERROR " not in text, text[-2000:]
     from PIL import Image
@@ -73,6 +122,42 @@ def _check(proc: subprocess.Popen, shot: pathlib.Path, log: pathlib.Path) -> Non
     img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
     assert img.shape[0] > 100 and img.shape[1] > 100
     assert img.std() > 5.0  # not a blank window
+
+
+def _proxy_port(log: pathlib.Path) -> int | None:
+    """The port a ``rerun --serve-grpc --port 0`` proxy listens on, once it accepts a connection."""
+    found = re.search(r"Listening for gRPC connections on [^ ]*:(\d+)", log.read_text(errors="replace"))
+    if found is None:
+        return None
+    port = int(found.group(1))
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=1.0):
+            return port
+    except OSError:
+        return None
+
+
+def _last_time(path: pathlib.Path) -> float | None:
+    """The latest ``sim_time`` [s] in a ``.rrd`` file being written (None: nothing readable yet)."""
+    import rerun as rr
+
+    from auv_env.views.recording import TIMELINE
+
+    if not path.exists():
+        return None
+    last = None
+    try:
+        with warnings.catch_warnings():  # a file still being written has no footer yet
+            warnings.simplefilter("ignore")
+            chunks = list(rr.chunk.RrdReader(path).stream())
+        for chunk in chunks:
+            batch = chunk.to_record_batch()
+            if TIMELINE in batch.schema.names and batch.num_rows:
+                t = float(np.max(batch.column(TIMELINE).cast("int64").to_numpy())) * 1e-9
+                last = t if last is None else max(last, t)
+    except Exception:  # a chunk still being written: not yet
+        return last
+    return last
 
 
 @pytest.fixture(scope="module")
@@ -105,21 +190,36 @@ def test_viewer_opens_a_recording(display, short_run, tmp_path):
 def test_viewer_takes_a_live_stream(display, short_run, tmp_path):
     from auv_env.views import recording
 
-    port = _free_port()
-    shot, log = tmp_path / "shot.png", tmp_path / "viewer.log"
-    proc = _viewer(display, ["--port", str(port), "--screenshot-to", str(shot)], log)
-    time.sleep(3.0)
-    if proc.poll() is not None:
-        _check(proc, shot, log)  # it exited at once: skip or fail with its log
-    live = recording.LiveStream(
-        "live-test",
-        application_id="viewer-test",
-        fin_limit=0.2374,
-        url=f"rerun+http://127.0.0.1:{port}/proxy",
-        flush_interval=0.5,
-    )
-    res = short_run(live)
-    live.finish(res.columns)
-    live.close()
-    assert live.rows == len(res.columns["t"])
-    _check(proc, shot, log)
+    proxy_log, saver_log = tmp_path / "proxy.log", tmp_path / "recorder.log"
+    proxy = _rerun(["--serve-grpc", "--port", "0"], proxy_log)
+    saver = None
+    try:
+        port = _wait_for(lambda: _proxy_port(proxy_log), 60, "the proxy's port", proxy, proxy_log)
+        url = f"rerun+http://127.0.0.1:{port}/proxy"
+        live = recording.LiveStream(
+            "live-test", application_id="viewer-test", fin_limit=0.2374, url=url, flush_interval=0.5
+        )
+        res = short_run(live)
+        live.finish(res.columns)
+        live.close()
+        t = np.asarray(res.columns["t"])
+        assert live.rows == len(t)
+        # the proxy holds the whole stream: a recorder connected to it receives the last row
+        got = tmp_path / "received.rrd"
+        saver = _rerun(["--connect", url, "--save", str(got)], saver_log)
+        last = _wait_for(
+            lambda: (v := _last_time(got)) is not None and abs(v - t[-1]) < 1e-6 and v,
+            120,
+            f"the stream's last row (t = {t[-1]} s) at the recorder",
+            saver,
+            saver_log,
+        )
+        assert last == pytest.approx(t[-1], abs=1e-6)
+        # the viewer takes the same stream from the proxy and draws it
+        shot, log = tmp_path / "shot.png", tmp_path / "viewer.log"
+        _check(_viewer(display, ["--connect", url, "--screenshot-to", str(shot)], log), shot, log)
+    finally:
+        for p in (saver, proxy):
+            if p is not None and p.poll() is None:
+                p.terminate()
+                p.wait(timeout=30)

@@ -10,8 +10,10 @@ from the JSON file named by ``$AUV_FAULT_PLAN`` (no plan: no fault), keyed by th
 Faults at simulated time ``at`` [s]: ``hang`` (sleeps, interruptible by signals), ``hang_hard``
 (sleeps with SIGALRM blocked, as C code that never returns to the interpreter), ``spin`` (a busy
 loop), ``crash`` (a segmentation fault of the interpreter), ``kill`` (SIGKILL to its own process,
-as the OOM killer does), ``raise`` (ValueError), ``overflow`` (OverflowError). ``times``: how many
-tries of the run fault (-1: every try); tries are counted with files beside the plan.
+as the OOM killer does), ``kill_group`` (SIGKILL to its whole process group: the sweep that runs it
+and every worker, as ``kill -9 -PGID`` does), ``raise`` (ValueError), ``overflow`` (OverflowError).
+``times``: how many tries of the run fault (-1: every try); tries are counted with files beside the
+plan.
 """
 
 from __future__ import annotations
@@ -83,6 +85,8 @@ class Faulty(ConstantCommand):
             ctypes.string_at(0)
         elif kind == "kill":
             os.kill(os.getpid(), signal.SIGKILL)
+        elif kind == "kill_group":
+            os.killpg(os.getpgrp(), signal.SIGKILL)
         elif kind == "raise":
             raise ValueError("injected fault")
         elif kind == "overflow":
