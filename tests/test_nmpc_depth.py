@@ -1,5 +1,6 @@
 """nmpc_depth: its settings, its disturbance observer and its closed loop on the 6-DOF plant."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -123,3 +124,46 @@ def test_constant_and_ramp_forecasts():
     ctl.reset()
     ctl._d_hat, ctl._d_rate = 2.0, 0.5
     np.testing.assert_allclose(ctl._forecast(7.0, np.array([0.0, 1.0, 2.0])), [2.0, 2.5, 3.0])
+
+
+def test_a_non_finite_solve_keeps_the_last_command_and_restarts_cold():
+    """A solve that returns NaN: the last command is kept, and the next sample restarts cold.
+
+    The warm start is dropped: the next solve starts from the cold guess (every node at the
+    measured state) and steers again.
+    """
+    ctl = make_controller("nmpc_depth", horizon=10)
+    ctl.reset()
+    real = ctl._sqp.solve
+    calls = []  # (w0, result) of every solve, in order
+    fail_at = 30  # the 31st sample's solve returns NaN
+
+    def solve(w0, x0, *args, **kwargs):
+        res = real(w0, x0, *args, **kwargs)
+        if len(calls) == fail_at:
+            res = dataclasses.replace(res, w=np.full_like(res.w, math.nan), solved=True)
+        calls.append((np.array(w0), np.array(x0), res))
+        return res
+
+    ctl._sqp.solve = solve
+    r = run_closed_loop(
+        Mujoco6DOF(overrides={"K_prop": 0.0}, scene=False),
+        ctl,
+        duration=12.0,
+        depth_ref=Constant(5.5),
+        initial=INITIAL,
+        log_hydro=False,
+    )
+    assert r.status == "ok", r.error
+    c = r.columns
+    k = fail_at  # one logged row per sample (0.2 s): row k is the k-th solve
+    assert np.all(c["ctrl.solved"][:k] == 1.0) and c["ctrl.solved"][k] == 0.0
+    assert np.all(c["ctrl.solved"][k + 1 :] == 1.0)
+    assert c["delta_s"][k] == c["delta_s"][k - 1]  # the last command kept
+    assert math.isnan(c["ctrl.z_pred_end"][k]) and np.all(np.isfinite(c["ctrl.z_pred_end"][k + 1 :]))
+    nx, n = ctl._nx, ctl.settings.horizon
+    w0, x0, _ = calls[k + 1]
+    np.testing.assert_array_equal(w0[: nx * (n + 1)], np.tile(x0, n + 1))  # cold: the state everywhere
+    warm, x_warm, _ = calls[k]
+    assert not np.array_equal(warm[: nx * (n + 1)], np.tile(x_warm, n + 1))  # before, a warm start
+    assert c["delta_s"][k + 1] != c["delta_s"][k]  # and it steers again

@@ -230,6 +230,64 @@ def test_wave_velocity_and_forces_decay_as_exp_minus_k_z():
     assert rows[0][1][2] == pytest.approx((VP.B / G - VP.coef["Z_wdot"]) * acc[2], rel=1e-12)
 
 
+def _dnv_pm(omega, hs, tp):
+    """Pierson-Moskowitz, DNV-RP-C205 eq. 3.5.5: 5/16 Hs^2 wp^4 w^-5 exp(-5/4 (w/wp)^-4)."""
+    wp = 2 * math.pi / tp
+    return 5.0 / 16.0 * hs**2 * wp**4 * omega**-5 * np.exp(-5.0 / 4.0 * (omega / wp) ** -4)
+
+
+def _dnv_jonswap(omega, hs, tp, gamma):
+    """JONSWAP, DNV-RP-C205 eq. 3.5.5: A_g S_PM gamma^exp(-0.5 ((w - wp) / (sigma wp))^2).
+
+    A_g = 1 - 0.287 ln(gamma); sigma = 0.07 for w <= wp and 0.09 above.
+    """
+    wp = 2 * math.pi / tp
+    sigma = np.where(omega <= wp, 0.07, 0.09)
+    a_gamma = 1.0 - 0.287 * math.log(gamma)
+    return a_gamma * _dnv_pm(omega, hs, tp) * gamma ** np.exp(-0.5 * ((omega - wp) / (sigma * wp)) ** 2)
+
+
+@pytest.mark.parametrize(
+    "hs, tp, gamma", [(1.0, 6.0, 3.3), (2.5, 9.0, 1.0), (0.7, 4.5, 5.0), (3.0, 11.0, 2.0)]
+)
+def test_spectral_density_is_the_dnv_formula(hs, tp, gamma):
+    wp = 2 * math.pi / tp
+    omega = wp * np.concatenate([np.linspace(0.3, 4.0, 371), [1.0, 0.93, 1.07]])
+    pm = waves_lib.spectral_density(omega, hs, tp, "pierson_moskowitz")
+    js = waves_lib.spectral_density(omega, hs, tp, "jonswap", gamma)
+    np.testing.assert_allclose(pm, _dnv_pm(omega, hs, tp), rtol=1e-13, atol=0)
+    np.testing.assert_allclose(js, _dnv_jonswap(omega, hs, tp, gamma), rtol=1e-13, atol=0)
+    # the peak of both at wp: S(wp) by hand, and a maximum there
+    s_pm_peak = 5.0 / 16.0 * hs**2 / wp * math.exp(-1.25)
+    assert pm[-3] == pytest.approx(s_pm_peak, rel=1e-13)
+    assert js[-3] == pytest.approx((1 - 0.287 * math.log(gamma)) * gamma * s_pm_peak, rel=1e-13)
+    fine = wp * np.linspace(0.6, 1.6, 20001)
+    for name in SPECTRA_ARGS:
+        assert fine[np.argmax(waves_lib.spectral_density(fine, hs, tp, name, gamma))] == pytest.approx(
+            wp, rel=1e-3
+        )
+    # m0: exactly Hs^2 / 16 for PM (its closed-form integral); for JONSWAP within the accuracy
+    # of DNV's normalising factor A_g (a fit: within 1 % for 1 <= gamma <= 7)
+    from scipy.integrate import quad
+
+    m0_pm = quad(lambda w: waves_lib.spectral_density(w, hs, tp, "pierson_moskowitz"), 0.0, np.inf)[0]
+    assert m0_pm == pytest.approx(hs**2 / 16.0, rel=1e-9)
+    m0_js = sum(
+        quad(lambda w: waves_lib.spectral_density(w, hs, tp, "jonswap", gamma), lo, hi, limit=200)[0]
+        for lo, hi in ((1e-6, wp), (wp, 3 * wp), (3 * wp, np.inf))
+    )
+    assert m0_js == pytest.approx(hs**2 / 16.0, rel=0.01)
+    if gamma == 1.0:  # JONSWAP with gamma = 1 is Pierson-Moskowitz
+        np.testing.assert_allclose(js, pm, rtol=1e-15)
+    with pytest.raises(
+        ValueError, match="unknown spectrum 'bretschneider'; choose one of jonswap, pierson_moskowitz"
+    ):
+        waves_lib.spectral_density(omega, hs, tp, "bretschneider")
+
+
+SPECTRA_ARGS = ("pierson_moskowitz", "jonswap")
+
+
 def test_irregular_sea_has_the_spectrum_significant_height_and_is_seeded():
     sea = waves_lib.irregular(1.5, 7.0, components=200, seed=4, g=G)
     assert sea.significant_height == pytest.approx(1.5, rel=0.03)  # 4 sqrt(m0) of the discretized spectrum
