@@ -25,7 +25,8 @@
 // the centroid of the submerged part (shifted from r_B by the centroid's move); added mass, drag,
 // lift and the added-mass velocity terms scale with f, the fins and the propeller with the wet
 // fraction of the hull section at their station. A vehicle whose whole hull lies below the lowest
-// possible surface gets f = 1 exactly and no wave-free number changes. Waves (Airy, deep water) add
+// possible surface gets f = 1 exactly and no wave-free number changes. Waves (Airy, over water of
+// depth water_depth: cosh / sinh profiles, exp(-k z) in deep water) add
 // their orbital velocity at the centre of buoyancy to the current (relative velocity) and their
 // local acceleration a gives the force f (M_A + rho V [I; S(r_CB)]) [R' a; 0] (Froude-Krylov plus
 // added mass), evaluated at every call (every integrator stage) from d->time and the pose.
@@ -71,11 +72,12 @@ static const char* kCoefNames[NCOEF] = {COEF_LIST(AS_STRING)};
 enum {
   K_R_B = 0, K_TERMS, K_ACT_STERN, K_ACT_RUDDER, K_ACT_THRUST, K_SURFACE, K_WAVES,
   K_FIN_SITE, K_PROP_SITE,  // optional (see wet_site)
+  K_WATER_DEPTH,            // optional: water depth for the waves [m] (absent or inf: deep water)
   NOTHER
 };
 static const char* kOtherNames[NOTHER] = {"r_B", "terms", "stern_actuator", "rudder_actuator",
                                           "thrust_actuator", "surface", "waves", "fin_site",
-                                          "prop_site"};
+                                          "prop_site", "water_depth"};
 
 // coefficients that may be "inf"
 static int allows_inf(int c) {
@@ -146,7 +148,10 @@ typedef struct {
   // the sea
   int surface;                  // 1: free surface at world z = 0
   int nwave;                    // wave components: amplitude [m], omega [rad/s], k [rad/m],
-  mjtNum wave[MAXWAVE][6];      //   cos and sin of the direction (toward, from north), phase [rad]
+  mjtNum wave[MAXWAVE][7];      //   cos and sin of the direction (toward, from north), phase [rad],
+                                //   1 / (1 - exp(-2 k h)) (1 in deep water)
+  mjtNum water_depth;           // h [m]: the depth profiles cosh / sinh (k (h - z)) / sinh (k h);
+  int finite_depth;             //   inf (finite_depth 0): deep water, exp(-k z)
   mjtNum eta_max;               // sum of the amplitudes [m]
   int nst;                      // hull quadrature stations: body x [m], weight [m], radius [m]
   mjtNum st_x[MAXSTATION], st_w[MAXSTATION], st_r[MAXSTATION];
@@ -328,6 +333,14 @@ static int parse_sea(const mjModel* m, int instance, Hydro* h) {
   // wave components: "none" or groups of five numbers
   //   amplitude [m], omega [rad/s], wavenumber k [rad/m], direction [rad] (toward, from north,
   //   positive toward east), phase [rad]; elevation eta = sum a cos(k (x cos b + y sin b) - w t + e)
+  //   over water of depth water_depth (absent or "inf": deep water), k from
+  //   omega^2 = g k tanh(k h), checked to 1e-9
+  s = mj_getPluginConfig(m, instance, kOtherNames[K_WATER_DEPTH]);
+  h->water_depth = INFINITY;
+  if (s && *s && !parse_number(s, &h->water_depth, 1))
+    return config_error("water_depth", s, "a positive depth [m] or inf");
+  if (!(h->water_depth > 0)) return config_error("water_depth", s, "a positive depth [m] or inf");
+  h->finite_depth = isfinite(h->water_depth);
   s = mj_getPluginConfig(m, instance, kOtherNames[K_WAVES]);
   if (!s || !*s) return config_error("waves", NULL, "none or groups of five numbers");
   h->nwave = 0;
@@ -354,6 +367,14 @@ static int parse_sea(const mjModel* m, int instance, Hydro* h) {
         w[3] = cos(vals[3]);
         w[4] = sin(vals[3]);
         w[5] = vals[4];
+        w[6] = 1;
+        if (h->finite_depth) {
+          const mjtNum kh = vals[2] * h->water_depth;
+          const mjtNum w2 = c[C_g] * vals[2] * tanh(kh);
+          if (!(fabs(w2 - vals[1] * vals[1]) <= 1e-9 * vals[1] * vals[1]))
+            return config_error("waves", s, "components whose k satisfies omega^2 = g k tanh(k h) at water_depth");
+          w[6] = 1 / (1 - exp(-2 * kh));
+        }
         h->eta_max += vals[0];
         nv = 0;
       }
@@ -648,13 +669,16 @@ static void compute_parts(const mjModel* m, const mjData* d, Hydro* h, const mjt
 }
 
 // wave elevation (upward) [m] at NED (xn, ye) and, if v is not NULL, the orbital velocity v and local
-// acceleration a (NED) at depth zd below the mean surface (deep water, decay exp(-k zd); above the
-// mean surface the values at zd = 0 are used)
+// acceleration a (NED) at depth zd below the mean surface: horizontal profile cosh(k (h - zd)) /
+// sinh(k h), vertical sinh(k (h - zd)) / sinh(k h), evaluated as (e^{-k zd} +- e^{-k (2h - zd)}) /
+// (1 - e^{-2 k h}); both exactly exp(-k zd) in deep water. Above the mean surface the values at
+// zd = 0 are used, below the floor those at zd = h.
 static mjtNum wave_at(const Hydro* h, mjtNum t, mjtNum xn, mjtNum ye, mjtNum zd, mjtNum v[3],
                       mjtNum a[3]) {
   mjtNum eta = 0;
   if (v) v[0] = v[1] = v[2] = a[0] = a[1] = a[2] = 0;
-  const mjtNum depth = zd > 0 ? zd : 0;
+  mjtNum depth = zd > 0 ? zd : 0;
+  if (depth > h->water_depth) depth = h->water_depth;
   for (int i = 0; i < h->nwave; i++) {
     const mjtNum* w = h->wave[i];
     const mjtNum th = w[2] * (xn * w[3] + ye * w[4]) - w[1] * t + w[5];
@@ -662,13 +686,21 @@ static mjtNum wave_at(const Hydro* h, mjtNum t, mjtNum xn, mjtNum ye, mjtNum zd,
     eta += w[0] * c;
     if (v) {
       const mjtNum sn = sin(th);
-      const mjtNum aw = w[0] * w[1] * exp(-w[2] * depth), aww = aw * w[1];
+      const mjtNum ez = exp(-w[2] * depth);
+      mjtNum ch = ez, sh = ez;
+      if (h->finite_depth) {
+        const mjtNum eb = exp(-w[2] * (2 * h->water_depth - depth));
+        ch = (ez + eb) * w[6];
+        sh = (ez - eb) * w[6];
+      }
+      const mjtNum aw = w[0] * w[1] * ch, aww = aw * w[1];
+      const mjtNum av = w[0] * w[1] * sh, avw = av * w[1];
       v[0] += aw * c * w[3];
       v[1] += aw * c * w[4];
-      v[2] -= aw * sn;
+      v[2] -= av * sn;
       a[0] += aww * sn * w[3];
       a[1] += aww * sn * w[4];
-      a[2] += aww * c;
+      a[2] += avw * c;
     }
   }
   return eta;

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from auv_env.core.vehicle import load_vehicle_params
@@ -15,4 +17,5 @@ def reference_sea(waves=None, slices: int = 2000) -> ref.Sea:
     vp = load_vehicle_params()
     hull = {k: vp.coef[f"hull_{k}"] for k in HULL_KEYS}
     comps = np.zeros((0, 5)) if waves is None else np.asarray(waves.components)
-    return ref.Sea(hull=hull, g=vp.coef["g"], waves=comps, slices=slices)
+    depth = math.inf if waves is None else waves.depth
+    return ref.Sea(hull=hull, g=vp.coef["g"], waves=comps, slices=slices, depth=depth)

@@ -230,6 +230,119 @@ def test_wave_velocity_and_forces_decay_as_exp_minus_k_z():
     assert rows[0][1][2] == pytest.approx((VP.B / G - VP.coef["Z_wdot"]) * acc[2], rel=1e-12)
 
 
+# ------------------------------------------------------------------------------------------------
+# waves over a floor: finite-depth Airy theory
+
+
+KH = (0.1, 0.6, 1.0, 3.0, 10.0, 40.0)
+
+
+@pytest.mark.parametrize("kh", KH)
+def test_the_wavenumber_satisfies_the_finite_depth_dispersion_relation(kh):
+    h = 8.0
+    k_true = kh / h
+    omega = math.sqrt(G * k_true * math.tanh(kh))
+    k = float(waves_lib.wavenumber(omega, G, h))
+    assert k == pytest.approx(k_true, rel=1e-14)
+    assert omega**2 == pytest.approx(G * k * math.tanh(k * h), rel=1e-14)
+    # above both the deep-water k = omega^2 / g and the shallow-water k = omega / sqrt(g h)
+    assert k >= omega**2 / G * (1 - 1e-15) and k >= omega / math.sqrt(G * h) * (1 - 1e-15)
+
+
+def test_the_wavenumber_limits():
+    omega = 2 * math.pi / 10.0
+    deep = omega**2 / G
+    assert float(waves_lib.wavenumber(omega, G)) == deep  # no floor: deep water exactly
+    assert float(waves_lib.wavenumber(omega, G, 5000.0)) == pytest.approx(deep, rel=1e-15)  # k h -> inf
+    h = 0.05  # k h = 0.03: shallow water, k -> omega / sqrt(g h) (1 + (k h)^2 / 6)
+    k = float(waves_lib.wavenumber(omega, G, h))
+    assert k == pytest.approx(omega / math.sqrt(G * h) * (1 + (k * h) ** 2 / 6), rel=1e-6)
+    with pytest.raises(ValueError, match="water depth must be a positive number of metres, got -3.0"):
+        waves_lib.wavenumber(omega, G, -3.0)
+
+
+@pytest.mark.parametrize("kh", KH)
+def test_finite_depth_kinematics_and_pressure_are_the_closed_forms(kh):
+    h, a, beta, eps, t, x, y = 8.0, 0.6, 0.4, 0.3, 2.7, 3.1, -1.2
+    k = kh / h
+    omega = math.sqrt(G * k * math.tanh(kh))
+    wave = waves_lib.WaveField(np.array([[a, omega, k, beta, eps]]), depth=h)
+    th = k * (x * math.cos(beta) + y * math.sin(beta)) - omega * t + eps
+    for z in (0.0, 0.3 * h, 0.7 * h, h):
+        vel, acc = wave.kinematics(t, (x, y, z))
+        ch, sh = math.cosh(k * (h - z)) / math.sinh(kh), math.sinh(k * (h - z)) / math.sinh(kh)
+        u = a * omega * ch * math.cos(th)  # horizontal, along beta
+        w_up = a * omega * sh * math.sin(th)
+        du = a * omega**2 * ch * math.sin(th)
+        dw_up = -a * omega**2 * sh * math.cos(th)
+        want_v = [u * math.cos(beta), u * math.sin(beta), -w_up]
+        want_a = [du * math.cos(beta), du * math.sin(beta), -dw_up]
+        np.testing.assert_allclose(vel, want_v, rtol=1e-12, atol=1e-15 * a * omega)
+        np.testing.assert_allclose(acc, want_a, rtol=1e-12, atol=1e-15 * a * omega**2)
+        p = wave.pressure(t, (x, y, z), rho=1000.0, g=G)
+        assert p == pytest.approx(
+            1000.0 * G * a * math.cosh(k * (h - z)) / math.cosh(kh) * math.cos(th), rel=1e-12
+        )
+    # no flow through the floor: the vertical velocity and acceleration vanish at z = h
+    vel, acc = wave.kinematics(t, (x, y, h))
+    assert vel[2] == 0.0 and acc[2] == 0.0
+    # the pressure gradient is -rho times the local acceleration (the linearised Euler equation)
+    z, dx = 0.4 * h, 1e-4 / k
+    grad = [
+        (wave.pressure(t, (x + dx, y, z), 1.0, G) - wave.pressure(t, (x - dx, y, z), 1.0, G)) / (2 * dx),
+        (wave.pressure(t, (x, y + dx, z), 1.0, G) - wave.pressure(t, (x, y - dx, z), 1.0, G)) / (2 * dx),
+        (wave.pressure(t, (x, y, z + dx), 1.0, G) - wave.pressure(t, (x, y, z - dx), 1.0, G)) / (2 * dx),
+    ]
+    _, acc = wave.kinematics(t, (x, y, z))
+    np.testing.assert_allclose(grad, -acc + [0, 0, 0], rtol=1e-6, atol=1e-9 * a * omega**2)
+
+
+def test_deep_water_is_the_limit_of_a_deep_floor():
+    deep = waves_lib.regular(2.0, 10.0, 0.3, 0.7, g=G)
+    far = deep.at_depth(4000.0)  # k h = 160
+    assert far.depth == 4000.0 and deep.at_depth(None) is deep
+    for z in (0.0, 5.0, 40.0):
+        for got, want in zip(
+            far.kinematics(1.3, (2.0, 1.0, z)), deep.kinematics(1.3, (2.0, 1.0, z)), strict=True
+        ):
+            np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-17)
+
+
+@pytest.mark.parametrize("floor", [8.0, 12.0, 30.0])
+def test_the_plugin_applies_finite_depth_waves_over_the_floor(floor):
+    # the issue's case: T = 10 s over 8 m (k h = 0.6): k 46 % above omega^2 / g, the orbital
+    # velocity at 5 m twice the deep-water value
+    deep = waves_lib.regular(2.0, 10.0, 0.3, 0.7, g=G)
+    p = Mujoco6DOF(waves=deep, floor_depth=floor, scene=False)
+    field = p.waves
+    assert field.depth == floor
+    k = field.components[0, 2]
+    assert field.components[0, 1] ** 2 == pytest.approx(G * k * math.tanh(k * floor), rel=1e-14)
+    for z in (1.0, 5.0, floor - 0.2, floor):
+        p.reset(InitialState(position_ned=(3.0, -2.0, z), nu=(0.0,) * 6))
+        raw = p.environment_raw()
+        vel, acc = field.kinematics(0.0, (3.0, -2.0, z))
+        np.testing.assert_allclose([raw["vw_n"], raw["vw_e"], raw["vw_d"]], vel, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose([raw["aw_n"], raw["aw_e"], raw["aw_d"]], acc, rtol=1e-12, atol=1e-15)
+        if z == floor:  # no vertical flow at the floor
+            assert raw["vw_d"] == 0.0 and raw["aw_d"] == 0.0
+    if floor == 8.0:  # the horizontal orbital velocity's amplitude at 5 m: 1.0125 m/s, deep 0.5138
+        a, omega = field.components[0, :2]
+        assert a * omega * math.cosh(k * 3.0) / math.sinh(k * 8.0) == pytest.approx(1.0125, abs=5e-5)
+        assert a * omega * math.exp(-deep.components[0, 2] * 5.0) == pytest.approx(0.5138, abs=5e-5)
+        assert k / deep.components[0, 2] == pytest.approx(1.863, abs=1e-3)  # deep water: 46 % low
+    # the wave force: Froude-Krylov + added mass of the finite-depth acceleration (level body at rest)
+    p.reset(InitialState(position_ned=(0.0, 0.0, 4.0), nu=(0.0,) * 6))
+    _, acc = field.kinematics(0.0, (0.0, 0.0, 4.0))
+    assert p.wave_force()[2] == pytest.approx((VP.B / G - VP.coef["Z_wdot"]) * acc[2], rel=1e-12)
+
+
+def test_the_plugin_refuses_waves_whose_k_is_not_of_its_water_depth():
+    deep = waves_lib.regular(2.0, 10.0, g=G)
+    with pytest.raises(Exception, match="water_depth"):
+        Mujoco6DOF(waves=deep, overrides={"water_depth": 8.0}, scene=False)
+
+
 def _dnv_pm(omega, hs, tp):
     """Pierson-Moskowitz, DNV-RP-C205 eq. 3.5.5: 5/16 Hs^2 wp^4 w^-5 exp(-5/4 (w/wp)^-4)."""
     wp = 2 * math.pi / tp
@@ -286,6 +399,45 @@ def test_spectral_density_is_the_dnv_formula(hs, tp, gamma):
 
 
 SPECTRA_ARGS = ("pierson_moskowitz", "jonswap")
+
+
+@pytest.mark.parametrize("spectrum, ratio", [("jonswap", 0.99617), ("pierson_moskowitz", 0.99231)])
+def test_every_seed_has_the_requested_significant_height(spectrum, ratio):
+    """Each component carries its whole bin's energy: H_s is the same for every seed.
+
+    It is 4 sqrt(m0) of the spectrum over the band 0.5-3 wp, below the requested H_s by the band's
+    truncation only: JONSWAP (gamma 3.3) 0.38 %, Pierson-Moskowitz 0.77 % (its tail above 3 wp).
+    """
+    from scipy.integrate import quad
+
+    hs, tp = 1.0, 6.0
+    wp = 2 * math.pi / tp
+
+    def dens(w):
+        return waves_lib.spectral_density(w, hs, tp, spectrum)
+
+    band_m0 = (
+        quad(dens, 0.5 * wp, wp, epsabs=0, epsrel=1e-13)[0]
+        + quad(dens, wp, 3 * wp, epsabs=0, epsrel=1e-13)[0]
+    )
+    assert waves_lib.band_height(hs, tp, spectrum) == pytest.approx(4 * math.sqrt(band_m0), rel=1e-11)
+    assert waves_lib.band_height(hs, tp, spectrum) == pytest.approx(ratio * hs, abs=1e-5)
+    heights = []
+    for seed in range(200):
+        sea = waves_lib.irregular(hs, tp, spectrum=spectrum, seed=seed, g=G)  # the default 32 components
+        heights.append(sea.significant_height)
+        if seed < 3:  # each amplitude from its bin's energy (scipy's quadrature, independently)
+            edges = np.linspace(0.5 * wp, 3 * wp, 33)
+            want = [
+                quad(dens, lo, hi, points=[wp] if lo < wp < hi else None, epsrel=1e-13)[0]
+                for lo, hi in zip(edges[:-1], edges[1:], strict=True)
+            ]
+            np.testing.assert_allclose(sea.components[:, 0] ** 2 / 2, want, rtol=1e-10)
+            assert np.all((sea.components[:, 1] >= edges[:-1]) & (sea.components[:, 1] <= edges[1:]))
+    heights = np.array(heights)
+    np.testing.assert_allclose(heights, 4 * math.sqrt(band_m0), rtol=1e-11)  # every seed the same
+    if spectrum == "jonswap":  # the default sea: within 0.5 % of the requested H_s, truncation included
+        assert np.all(np.abs(heights / hs - 1) < 0.005)
 
 
 def test_irregular_sea_has_the_spectrum_significant_height_and_is_seeded():

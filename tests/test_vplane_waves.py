@@ -26,6 +26,10 @@ SEAS = {
     "regular": waves.regular(2.0, 6.0, direction=0.3, phase=0.7, g=G),
     # near_surface_transit's sea: JONSWAP H_s = 1 m, T_p = 6 s, 32 components, head seas
     "jonswap": waves.irregular(1.0, 6.0, components=32, direction=math.pi, seed=3, g=G),
+    # over a 40 m floor (finite-depth dispersion and profiles): a 10 s swell (k h = 1.7) and a
+    # JONSWAP sea of T_p = 9 s
+    "regular_40m": waves.regular(2.0, 10.0, direction=0.3, phase=0.7, g=G, depth=40.0),
+    "jonswap_40m": waves.irregular(1.0, 9.0, components=32, direction=math.pi, seed=3, g=G, depth=40.0),
 }
 FRACTION = environment.ENV_OFFSET + environment.ENV_FIELDS.index("fraction")
 TOP = environment.ENV_OFFSET + environment.ENV_FIELDS.index("top")
@@ -55,7 +59,8 @@ def _random_inputs(rng, n, z_lo):
 
 
 def _sea_model(field):
-    return vehicle_model(overrides={"fin_limit": math.inf, "surface": "on", "waves": field.config()})
+    cfg = {"fin_limit": math.inf, "surface": "on", "waves": field.config(), "water_depth": field.depth}
+    return vehicle_model(overrides=cfg)
 
 
 def _env(m, dat, offset):
@@ -101,9 +106,10 @@ def test_wave_plane_model_equals_the_plugin_at_random_states(sea):
     assert np.max(np.abs(calm[:, 2] - theirs[:, 2])) > 1e-3
 
 
-def test_wave_kinematics_equal_the_python_wave_field():
-    field = SEAS["jonswap"]
-    for xn, z, t in ((3.0, 2.5, 11.0), (-40.0, 7.0, 93.2)):
+@pytest.mark.parametrize("sea", ["jonswap", "jonswap_40m"])
+def test_wave_kinematics_equal_the_python_wave_field(sea):
+    field = SEAS[sea]
+    for xn, z, t in ((3.0, 2.5, 11.0), (-40.0, 7.0, 93.2), (5.0, 39.0, 4.0)):
         vel, acc = field.kinematics(t, (xn, 0.0, z))
         eta, vn, vd, an, ad = (float(v) for v in wave_kinematics(field, xn, z, t))
         assert eta == pytest.approx(field.elevation(t, xn, 0.0), abs=1e-13)

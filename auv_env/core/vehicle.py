@@ -25,7 +25,16 @@ import numpy as np
 
 from auv_env.core import paths
 
-_STRING_KEYS = {"terms", "stern_actuator", "rudder_actuator", "thrust_actuator", "r_B", "surface", "waves"}
+_STRING_KEYS = {
+    "terms",
+    "stern_actuator",
+    "rudder_actuator",
+    "thrust_actuator",
+    "r_B",
+    "surface",
+    "waves",
+    "water_depth",
+}
 #: the plugin config keys naming the actuator of each command channel (delta_s, delta_r, thrust)
 ACTUATOR_KEYS = ("stern_actuator", "rudder_actuator", "thrust_actuator")
 #: the command channels, in Command order

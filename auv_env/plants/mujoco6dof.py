@@ -70,7 +70,9 @@ class Mujoco6DOF(Plant):
             geoms or anything else (e.g. ``lambda root: root.worldbody.add("camera", ...)``).
         surface: a free surface at NED depth 0 (the plugin's ``surface`` key); False: unbounded water.
         floor_depth: NED depth [m] of a rigid sea floor (MuJoCo contacts); None: no floor.
-        waves: the wave field (:mod:`auv_env.sim.waves`); None: calm water.
+        waves: the wave field (:mod:`auv_env.sim.waves`); None: calm water. Its wavenumbers are
+            those over this plant's water (:meth:`~auv_env.sim.waves.WaveField.at_depth` of
+            ``floor_depth``: finite-depth dispersion over a floor, deep water without one).
         vehicle: the vehicle (a :class:`~auv_env.core.vehicle.Vehicle`, or a name or folder for
             :func:`~auv_env.core.vehicle.load_vehicle`); None: the default vehicle (``models/remus100``).
 
@@ -107,8 +109,13 @@ class Mujoco6DOF(Plant):
         if thrust_limits is not None:
             cfg["thrust_min"], cfg["thrust_max"] = map(float, thrust_limits)
         cfg["surface"] = "on" if surface else "off"
+        floor = float(floor_depth) if floor_depth is not None and math.isfinite(floor_depth) else None
+        if waves is not None:  # the waves over this plant's water: k from the floor's depth
+            waves = waves.at_depth(floor)
         if waves is not None and waves.n:
             cfg["waves"] = waves.config()
+            if floor is not None:
+                cfg["water_depth"] = floor
         cfg.update(overrides or {})
         self.vehicle = base.with_overrides(cfg)
         self.mjcf_root = model_lib.compose(

@@ -100,22 +100,30 @@ def hull_length(coef: Mapping[str, float]) -> float:
 def wave_kinematics(field: Any, xn: Any, z: Any, t: Any) -> tuple[Any, Any, Any, Any, Any]:
     """(eta, v_n, v_d, a_n, a_d) of a wave field at north ``xn``, depth ``z`` (east 0), time ``t``.
 
-    The plugin's sums (``wave_at`` in ``src/remus_hydro.c``: deep water, decay exp(-k z), the
-    components' direction cosines); CasADi expressions for CasADi arguments. The east components
-    (sway) are left out: the plane model has no sway. The depth is used as given (the model holds
-    only for z > 0).
+    The plugin's sums (``wave_at`` in ``src/remus_hydro.c``: over water of the field's depth h,
+    the profiles cosh(k (h - z)) / sinh(k h) for the horizontal and sinh(k (h - z)) / sinh(k h) for
+    the vertical terms, exp(-k z) in deep water; the components' direction cosines); CasADi
+    expressions for CasADi arguments. The east components (sway) are left out: the plane model has
+    no sway. The depth is used as given (the model holds only for 0 < z < h).
     """
+    h = float(getattr(field, "depth", math.inf))
     eta = v_n = v_d = a_n = a_d = 0.0
     for amp, om, k, beta, eps in np.asarray(field.components, dtype=float):
         cb = math.cos(beta)
         th = k * (xn * cb) - om * t + eps
         c, sn = ca.cos(th), ca.sin(th)
-        aw = amp * om * ca.exp(-k * z)
+        ez = ca.exp(-k * z)
+        if math.isinf(h):
+            ch = sh = ez
+        else:
+            eb, den = ca.exp(-k * (2.0 * h - z)), 1.0 - math.exp(-2.0 * k * h)
+            ch, sh = (ez + eb) / den, (ez - eb) / den
+        aw, av = amp * om * ch, amp * om * sh
         eta += amp * c
         v_n += aw * c * cb
-        v_d -= aw * sn
+        v_d -= av * sn
         a_n += aw * om * sn * cb
-        a_d += aw * om * c
+        a_d += av * om * c
     return eta, v_n, v_d, a_n, a_d
 
 

@@ -221,8 +221,10 @@ CURRENT = _disturbance_table(
 # ---- the sea (issue 11): waves (auv_env.sim.waves), applied by the plugin at every integrator stage
 WAVES = _disturbance_table(
     "waves",
-    "Ocean waves (mujoco6dof only, needs `environment.surface = true`): linear deep-water (Airy) "
-    "waves; their orbital velocity, decaying as exp(-k z), enters every hydrodynamic term as a "
+    "Ocean waves (mujoco6dof only, needs `environment.surface = true`): linear (Airy) waves, over "
+    "deep water or, with `environment.floor_depth`, over water of that depth (omega^2 = g k tanh(k h), "
+    "cosh/sinh depth profiles; exp(-k z) in deep water); their orbital velocity enters every "
+    "hydrodynamic term as a "
     "relative velocity and their acceleration gives the Froude-Krylov and added-mass forces, "
     "evaluated at the vehicle's position at every integrator stage (auv_env/sim/waves.py).",
     "kind of sea: `regular` one Airy wave; `irregular` a seeded set of components of a spectrum",

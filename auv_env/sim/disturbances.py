@@ -533,8 +533,10 @@ class IrregularWavesKind(DisturbanceKind):
     kind = "irregular"
     slot = "waves"
     scenario_doc = (
-        "long-crested irregular sea: `components` waves of a JONSWAP or Pierson-Moskowitz spectrum, "
-        "random phases and frequencies in 0.5-3 times the peak frequency, drawn from `seed`"
+        "long-crested irregular sea: `components` waves of a JONSWAP or Pierson-Moskowitz spectrum "
+        "over 0.5-3 times the peak frequency, each with its frequency bin's energy (every seed's H_s "
+        "the spectrum's over that band: JONSWAP 0.9962 `height`), random phases and frequencies "
+        "inside the bins drawn from `seed`"
     )
 
     height: float = setting(unit="m", doc="significant wave height H_s", low=0.0, high=30.0)
@@ -605,8 +607,15 @@ def make(slot: str, table: Mapping[str, Any], registry_: Any = None, g: float | 
 
 
 def make_waves(settings: Mapping[str, Any]) -> Any:
-    """The wave field of ``disturbance.waves`` (None for kind ``none``), with the vehicle's g."""
+    """The wave field of ``disturbance.waves`` (None for kind ``none``), with the vehicle's g.
+
+    Over the scenario's floor (``environment.floor_depth``): the finite-depth dispersion relation
+    and profiles (:meth:`~auv_env.sim.waves.WaveField.at_depth`); deep water without one.
+    """
     w = settings["disturbance"].get("waves", {"kind": "none"})
     if w["kind"] == "none":
         return None
-    return make("waves", w, g=vehicle_of(settings).coef["g"])
+    field = make("waves", w, g=vehicle_of(settings).coef["g"])
+    floor = settings.get("environment", {}).get("floor_depth")
+    floor = math.inf if floor is None else float(floor)
+    return field.at_depth(floor if math.isfinite(floor) else None)

@@ -373,7 +373,7 @@ _STATIONS: dict = {}
 
 @dataclasses.dataclass(frozen=True)
 class Sea:
-    """Free surface (NED depth 0) and deep-water waves around the hull.
+    """Free surface (NED depth 0) and linear waves around the hull, over water of depth ``depth``.
 
     Attributes:
         hull: Myring profile ``a, a_offset, b, c, c_offset, n, theta, d`` [m, -, rad] and ``x_nose``
@@ -384,6 +384,8 @@ class Sea:
         x_fin: body x of the fins [m].
         x_prop: body x of the propeller [m].
         slices: number of equal slices of the hull (midpoint rule).
+        depth: water depth h [m] (inf: deep water); the orbital motion follows
+            cosh(k (h - z)) / sinh(k h) (horizontal) and sinh(k (h - z)) / sinh(k h) (vertical).
     """
 
     hull: Mapping
@@ -392,6 +394,7 @@ class Sea:
     x_fin: float = -0.638
     x_prop: float = -0.73
     slices: int = 4000
+    depth: float = math.inf
 
     def length(self) -> float:
         """Hull length [m]: a + b + c - a_offset - c_offset."""
@@ -429,20 +432,26 @@ class Sea:
         """Orbital velocity and local acceleration (NED) at a point; above depth 0 those at depth 0."""
         a, w, k, b, e = np.asarray(self.waves, dtype=float).reshape(-1, 5).T
         th = k * (pos_ned[0] * np.cos(b) + pos_ned[1] * np.sin(b)) - w * t + e
-        amp = a * w * np.exp(-k * max(float(pos_ned[2]), 0.0))
+        z = min(max(float(pos_ned[2]), 0.0), self.depth)
+        if math.isinf(self.depth):
+            amp = vamp = a * w * np.exp(-k * z)
+        else:  # the textbook forms (moderate k h only)
+            h = self.depth
+            amp = a * w * np.cosh(k * (h - z)) / np.sinh(k * h)
+            vamp = a * w * np.sinh(k * (h - z)) / np.sinh(k * h)
         horiz = np.array([np.cos(b), np.sin(b)])
         vel = np.array(
             [
                 np.sum(amp * np.cos(th) * horiz[0]),
                 np.sum(amp * np.cos(th) * horiz[1]),
-                -np.sum(amp * np.sin(th)),
+                -np.sum(vamp * np.sin(th)),
             ]
         )
         acc = np.array(
             [
                 np.sum(amp * w * np.sin(th) * horiz[0]),
                 np.sum(amp * w * np.sin(th) * horiz[1]),
-                np.sum(amp * w * np.cos(th)),
+                np.sum(vamp * w * np.cos(th)),
             ]
         )
         return vel, acc

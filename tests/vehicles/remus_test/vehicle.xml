@@ -94,9 +94,11 @@
         <!-- the sea (environment; set by the scenario's environment and disturbance.waves tables):
              free surface at NED depth 0, on or off; wave components "none" or five numbers each:
              amplitude [m], omega [rad/s], wavenumber [rad/m], direction toward [rad, from north,
-             positive east], phase [rad]; g for the displaced mass B / g of the Froude-Krylov force -->
+             positive east], phase [rad], each k from omega^2 = g k tanh(k h) over water_depth h (the
+             floor's depth; inf: deep water, k = omega^2 / g); g for the displaced mass B / g of the Froude-Krylov force -->
         <config key="surface" value="on"/>
         <config key="waves" value="none"/>
+        <config key="water_depth" value="inf"/>       <!-- m; the floor's depth under waves (inf: deep) -->
         <config key="g" value="9.81"/>                <!-- m/s^2 -->
         <config key="terms" value="all"/>             <!-- force parts applied (for ablations) -->
         <config key="stern_actuator" value="elevator"/>
