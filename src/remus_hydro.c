@@ -155,6 +155,10 @@ typedef struct {
   mjtNum eta_max;               // sum of the amplitudes [m]
   int nst;                      // hull quadrature stations: body x [m], weight [m], radius [m]
   mjtNum st_x[MAXSTATION], st_w[MAXSTATION], st_r[MAXSTATION];
+  // buoyancy quadrature weights st_w * (1 + alpha (x - xc0)): the displaced volume weighted along
+  // the hull so that its total is V0 and its centroid x_B (see parse_sea)
+  mjtNum st_bw[MAXSTATION];
+  mjtNum f_buoy;                // buoyancy fraction at the current call (weighted wet volume / V0)
   // the elevation along the hull: exact at NCHEB Chebyshev nodes (body x), interpolated to the
   // stations (interp[i][j]); the error is below ((k L / 2)^NCHEB / NCHEB!) of each amplitude
   int cheb;
@@ -305,6 +309,25 @@ static int parse_sea(const mjModel* m, int instance, Hydro* h) {
   h->x_nose = c[C_hull_x_nose];
   h->x_tail = c[C_hull_x_nose] - length;
   h->r_tail = myring_radius(c, length);
+  // buoyancy weight along the hull, w(x) = 1 + alpha (x - xc0) with alpha = V0 (x_B - xc0) / I2,
+  // I2 = int (x - xc0)^2 dV: int w dV = V0 and int w x dV = V0 x_B, so the submerged hull's buoyancy
+  // acts at Prestero's r_B (x_B differs from the Myring centroid xc0). Each element of the hull
+  // carries the buoyancy w rho g dV while wet: the hydrostatic wrench is the gradient of the
+  // potential -sum_wet w rho g dV (height below the surface), so it is conservative (a symmetric
+  // stiffness at every equilibrium), which a fixed offset of the wet centroid is not.
+  {
+    mjtNum I2 = 0;
+    for (int i = 0; i < h->nst; i++) {
+      const mjtNum dx = h->st_x[i] - h->xc0;
+      I2 += M_PI * h->st_r[i] * h->st_r[i] * h->st_w[i] * dx * dx;
+    }
+    const mjtNum alpha = h->V0 * (h->r_B[0] - h->xc0) / I2;
+    const mjtNum w_nose = 1 + alpha * (h->x_nose - h->xc0), w_tail = 1 + alpha * (h->x_tail - h->xc0);
+    if (!(w_nose > 0 && w_tail > 0))
+      return config_error("r_B", mj_getPluginConfig(m, instance, kOtherNames[K_R_B]),
+                          "a centre of buoyancy close enough to the hull's centroid for a positive buoyancy weight along the hull");
+    for (int i = 0; i < h->nst; i++) h->st_bw[i] = h->st_w[i] * (1 + alpha * (h->st_x[i] - h->xc0));
+  }
   // Chebyshev nodes (first kind) over the hull and the barycentric interpolation to the stations
   {
     const mjtNum mid = 0.5 * (h->x_nose + h->x_tail), half = 0.5 * (h->x_nose - h->x_tail);
@@ -608,7 +631,7 @@ static void compute_parts(const mjModel* m, const mjData* d, Hydro* h, const mjt
   // hydrostatics: weight W at the centre of gravity, buoyancy B at the centre of buoyancy
   f = h->parts[P_HYDROSTATICS];
   const mjtNum* rG = m->body_ipos + 3 * h->body;
-  const mjtNum Bf = f_sub * c[C_B];  // buoyancy of the submerged part, at its centroid
+  const mjtNum Bf = h->f_buoy * c[C_B];  // buoyancy of the wet part, at its weighted centroid
   const mjtNum rB[3] = {h->r_B[0] + shift[0], h->r_B[1] + shift[1], h->r_B[2] + shift[2]};
   mjtNum Wg[3] = {c[C_W] * g_b[0], c[C_W] * g_b[1], c[C_W] * g_b[2]};
   mjtNum Bg[3] = {-Bf * g_b[0], -Bf * g_b[1], -Bf * g_b[2]};
@@ -743,6 +766,7 @@ static mjtNum sea_state(const mjModel* m, const mjData* d, Hydro* h, const mjtNu
   shift[0] = shift[1] = shift[2] = 0;
   vw_world[0] = vw_world[1] = vw_world[2] = aw_world[0] = aw_world[1] = aw_world[2] = 0;
   e[E_FRACTION] = 1;
+  h->f_buoy = 1;
   e[E_FIN_WET] = 1;
   e[E_PROP_WET] = 1;
   e[E_SURFACE] = h->surface;
@@ -768,7 +792,7 @@ static mjtNum sea_state(const mjModel* m, const mjData* d, Hydro* h, const mjtNu
     e[E_TOP] = bound + h->eta_max;     // an upper bound of the height above the local surface
     return 1;
   }
-  mjtNum V = 0, mxx = 0, mup = 0, top = -INFINITY;
+  mjtNum V = 0, Vb = 0, mxx = 0, mup = 0, top = -INFINITY;
   int all_wet = 1;
   mjtNum eta_node[NCHEB];
   const int cheb = h->nwave && h->cheb;
@@ -791,8 +815,9 @@ static mjtNum sea_state(const mjModel* m, const mjData* d, Hydro* h, const mjtNu
     const mjtNum area = section_wet(r, eta - pz, s, &mom);
     if (area != M_PI * r * r) all_wet = 0;
     V += area * h->st_w[i];
-    mxx += area * h->st_w[i] * x;
-    mup += mom * h->st_w[i];
+    Vb += area * h->st_bw[i];
+    mxx += area * h->st_bw[i] * x;
+    mup += mom * h->st_bw[i];
     const mjtNum ti = pz + r * s - eta;
     if (ti > top) top = ti;
   }
@@ -817,12 +842,13 @@ static mjtNum sea_state(const mjModel* m, const mjData* d, Hydro* h, const mjtNu
   }
   if (all_wet) return 1;
   e[E_FRACTION] = V / h->V0;
-  if (V > 0) {
-    // centroid of the wet part, less the centroid of the whole hull (body frame)
-    shift[0] = mxx / V - h->xc0;
+  h->f_buoy = Vb / h->V0;
+  if (Vb > 0) {
+    // the weighted centroid of the wet part, less x_B (body frame)
+    shift[0] = mxx / Vb - h->r_B[0];
     if (s >= 1e-12) {
-      shift[1] = mup / V * up[1] / s;
-      shift[2] = mup / V * up[2] / s;
+      shift[1] = mup / Vb * up[1] / s;
+      shift[2] = mup / Vb * up[2] / s;
     }
   }
   return e[E_FRACTION];

@@ -18,4 +18,5 @@ def reference_sea(waves=None, slices: int = 2000) -> ref.Sea:
     hull = {k: vp.coef[f"hull_{k}"] for k in HULL_KEYS}
     comps = np.zeros((0, 5)) if waves is None else np.asarray(waves.components)
     depth = math.inf if waves is None else waves.depth
-    return ref.Sea(hull=hull, g=vp.coef["g"], waves=comps, slices=slices, depth=depth)
+    x_b = float(np.asarray(vp.r_B, dtype=float)[0])
+    return ref.Sea(hull=hull, g=vp.coef["g"], waves=comps, slices=slices, depth=depth, x_b=x_b)

@@ -476,3 +476,117 @@ def test_no_floor_keeps_contacts_off():
     p = Mujoco6DOF()
     assert environment.floor_depth(p.model) is None
     assert p.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+
+
+# ------------------------------------------------------------------------------------------------
+# conservative partial buoyancy
+
+
+def _hydrostatic_q(plant, z, theta):
+    """Generalised hydrostatic forces (world-down force [N], pitch moment [N m]) at (z, theta), phi = 0."""
+    plant.reset(InitialState(position_ned=(0.0, 0.0, z), euler=(0.0, theta, 0.0), nu=(0.0,) * 6))
+    f = plant.hydro_parts()["hydrostatics"]
+    return np.array([-math.sin(theta) * f[0] + math.cos(theta) * f[2], f[4]])
+
+
+def test_the_hydrostatic_stiffness_at_the_floating_equilibrium_is_symmetric():
+    """The hydrostatics are the gradient of a potential: K_z,theta = K_theta,z (to 1e-6 relative).
+
+    A fixed offset of the wet part's centroid (the former r_B + (wet centroid - hull centroid))
+    gave K_z,theta = -18.0 against K_theta,z = -13.5 here; the buoyancy weight along the hull
+    gives one number.
+    """
+    from scipy.optimize import fsolve
+
+    p = Mujoco6DOF(scene=False, overrides={"terms": "hydrostatics"})
+    eq = fsolve(lambda v: _hydrostatic_q(p, *v), [0.08, 0.0], xtol=1e-14)
+    assert np.max(np.abs(_hydrostatic_q(p, *eq))) < 1e-9
+    assert 0.07 < eq[0] < 0.09 and abs(eq[1]) < 0.01  # afloat, ~8 cm draft, nearly level
+    K = np.zeros((2, 2))
+    for j, h in enumerate((1e-5, 1e-5)):
+        e = np.zeros(2)
+        e[j] = h
+        K[:, j] = -(_hydrostatic_q(p, *(eq + e)) - _hydrostatic_q(p, *(eq - e))) / (2 * h)
+    assert K[0, 0] > 0 and K[1, 1] > 0 and np.linalg.det(K) > 0  # a stable equilibrium
+    assert abs(K[0, 1] - K[1, 0]) <= 1e-6 * np.max(np.abs(K))
+    assert K[0, 1] == pytest.approx(-14.06, abs=0.01)
+
+
+def _plugin_stations():
+    """The plugin's hull quadrature: x [m], weight [m], radius [m] of its Gauss-Legendre stations.
+
+    3 x hull_panels panels (nose, mid-body, tail) of 4 points each, as ``parse_sea`` builds them.
+    """
+    sea = reference_sea()
+    h = sea.hull
+    l_nose = h["a"] - h["a_offset"]
+    seg = [0.0, l_nose, l_nose + h["b"], sea.length()]
+    gx, gw = np.polynomial.legendre.leggauss(4)
+    panels = int(VP.coef["hull_panels"])
+    xi, wq = [], []
+    for a, b in zip(seg[:-1], seg[1:], strict=True):
+        ln = (b - a) / panels
+        for k in range(panels):
+            mid = a + (k + 0.5) * ln
+            xi.extend(mid + 0.5 * ln * gx)
+            wq.extend(0.5 * ln * gw)
+    xi, wq = np.array(xi), np.array(wq)
+    return h["x_nose"] - xi, wq, np.array([sea.radius(v) for v in xi])
+
+
+def _hydrostatic_potential(x_state):
+    """Weight and buoyancy potential [J] in calm water: -W depth(CG) + (B/V0) sum_wet w depth dV."""
+    xs, wq, rs = _plugin_stations()
+    full = math.pi * rs**2
+    v0 = float(np.sum(full * wq))
+    xc0 = float(np.sum(full * wq * xs)) / v0
+    alpha = v0 * (VP.r_B[0] - xc0) / float(np.sum(full * wq * (xs - xc0) ** 2))
+    bw = wq * (1 + alpha * (xs - xc0))
+    rot = ref.rotation(*x_state[3:6])
+    depth = x_state[2] + xs * rot[2, 0]  # station centres below the still surface
+    up_b = rot.T @ np.array([0.0, 0.0, -1.0])
+    s = math.hypot(up_b[1], up_b[2])
+    wet, off = ref.wet_slices(rs, depth, s)
+    u_b = VP.B / v0 * float(np.sum(bw * wet * (depth - s * off)))
+    u_w = -VP.W * float(x_state[2] + (rot @ VP.r_G)[2])
+    return u_b + u_w
+
+
+def _energy_drift(dt):
+    p = Mujoco6DOF(scene=False, timestep=dt, overrides={"terms": "hydrostatics"})
+    x0 = np.r_[0.0, 0.0, 0.3, 0.02, 0.06, np.zeros(7)]  # under its float, pitched, rolled
+    p.reset(InitialState(position_ned=tuple(x0[:3]), euler=tuple(x0[3:6]), nu=tuple(x0[6:])))
+    m, d = p.model, p.data
+    full_m = np.zeros((m.nv, m.nv))
+
+    def energy():
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, full_m)
+        return 0.5 * d.qvel @ full_m @ d.qvel + _hydrostatic_potential(_state(p))
+
+    e0, worst, swing = energy(), 0.0, 0.0
+    for _ in range(round(6.0 / 0.5)):
+        p.advance(0.5, Command(0.0, 0.0, 0.0))
+        e = energy()
+        worst = max(worst, abs(e - e0))
+        swing = max(swing, abs(_hydrostatic_potential(_state(p)) - _hydrostatic_potential(x0)))
+    return worst, swing
+
+
+def test_a_floating_vehicle_without_damping_conserves_its_energy_to_the_integrators_order():
+    """Rigid-body kinetic plus hydrostatic potential energy, with every hydrodynamic term off.
+
+    Released 30 cm deep, pitched and rolled, the buoyant vehicle rises through the surface and
+    heaves, pitches and rolls about its float (its potential energy swings by joules). The energy
+    error vanishes with the step: a section's wet area has a square-root edge where its rim crosses
+    the waterline, so the force's second derivative is unbounded there and RK4 runs at about second
+    order (5.4x, 6.3x, 4.6x per halving of 10 ms): a conservative force, whose work around a cycle is
+    zero. (The added mass is left out: at the surface it is f M_A, a mass matrix that changes with
+    the pose, whose rate the model does not carry.)
+    """
+    errs = {}
+    for dt in (0.01, 0.00125):
+        errs[dt], swing = _energy_drift(dt)
+    assert swing > 1.0  # the potential energy exchanged [J]
+    assert errs[0.01] < 1e-5 * swing
+    assert errs[0.01] / errs[0.00125] > 30.0  # order > 1.6 over three halvings

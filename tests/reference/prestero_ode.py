@@ -21,7 +21,9 @@ The sea (``sea=``, a :class:`Sea`; None: unbounded, calm water as before): a fre
 depth 0 displaced by deep-water Airy wave components. The hull (Myring profile, Prestero Table 2.1)
 is cut into thin slices; each circular slice is cut by the local waterline plane (a circular
 segment), which gives the submerged fraction ``f = V_sub / V_hull`` and the centroid of the wet
-part. Then: buoyancy ``f B`` at ``r_B`` plus the centroid's move; ``M_A``, the added-mass velocity
+part. Then: buoyancy ``f_B B`` at ``r_B`` plus the move of the wet part's centroid, both with the
+buoyancy weight ``1 + alpha (x - x_c)`` along the hull (``f_B`` the weighted wet fraction; the
+weight puts the submerged hull's centroid at ``r_B``, conservatively); ``M_A``, the added-mass velocity
 terms, drag and lift times ``f``; fins and propeller times the wet fraction of the slice at their
 station; the wave orbital velocity at the origin adds to the current (relative velocity) and the
 wave acceleration ``a`` adds ``f (B/g) a`` at the centre of buoyancy and ``f M_A [a; 0]``.
@@ -384,6 +386,8 @@ class Sea:
         x_fin: body x of the fins [m].
         x_prop: body x of the propeller [m].
         slices: number of equal slices of the hull (midpoint rule).
+        x_b: body x of the centre of buoyancy [m] (Prestero's r_B): the buoyancy weight
+            ``1 + alpha (x - x_c)`` along the hull moves the displaced volume's centroid x_c there.
         depth: water depth h [m] (inf: deep water); the orbital motion follows
             cosh(k (h - z)) / sinh(k h) (horizontal) and sinh(k (h - z)) / sinh(k h) (vertical).
     """
@@ -395,6 +399,7 @@ class Sea:
     x_prop: float = -0.73
     slices: int = 4000
     depth: float = math.inf
+    x_b: float = 0.0
 
     def length(self) -> float:
         """Hull length [m]: a + b + c - a_offset - c_offset."""
@@ -507,16 +512,22 @@ def submersion(x: np.ndarray, t: float, sea: Sea) -> dict:
     depth = below_surface(xs)
     wet, off = wet_slices(rs, depth, s)
     vol = float(np.sum(wet) * width)
+    # the buoyancy weight along the hull: total V0, centroid at x_b when submerged
+    full = math.pi * rs**2
+    alpha = v0 / width * (sea.x_b - xc0) / float(np.sum(full * (xs - xc0) ** 2))
+    wts = 1.0 + alpha * (xs - xc0)
+    bvol = float(np.sum(wet * wts))
     shift = np.zeros(3)
-    if vol > 0:
-        shift[0] = float(np.sum(wet * xs) * width) / vol - xc0
+    if bvol > 0:
+        shift[0] = float(np.sum(wet * wts * xs)) / bvol - sea.x_b
         if s >= 1e-12:
-            shift[1:] = float(np.sum(wet * off) * width) / vol * up_b[1:] / s
+            shift[1:] = float(np.sum(wet * wts * off)) / bvol * up_b[1:] / s
     stations = np.array([sea.x_fin, sea.x_prop])
     r_st = np.array([sea.radius(min(max(sea.hull["x_nose"] - xb, 0.0), sea.length())) for xb in stations])
     wet_st, _ = wet_slices(r_st, below_surface(stations), s)
     return {
         "fraction": vol / v0,
+        "buoyancy_fraction": bvol * width / v0,
         "shift": shift,
         "fin_wet": float(wet_st[0] / (math.pi * r_st[0] ** 2)),
         "prop_wet": float(wet_st[1] / (math.pi * r_st[1] ** 2)),
@@ -596,10 +607,12 @@ def force_parts(
     nu = x[6:12]
     rot = rotation(phi, theta, psi)
     frac, shift, fin_wet, prop_wet = 1.0, np.zeros(3), 1.0, 1.0
+    b_frac = 1.0
     a_wave = np.zeros(3)
     if sea is not None:
         sub = submersion(x, t, sea)
         frac, shift, fin_wet, prop_wet = sub["fraction"], sub["shift"], sub["fin_wet"], sub["prop_wet"]
+        b_frac = sub["buoyancy_fraction"]
         if len(sea.waves):
             v_wave, a_wave = sea.kinematics(t, x[0:3])
             c_ned = c_ned + v_wave
@@ -612,7 +625,7 @@ def force_parts(
     g_b = rot.T @ np.array([0.0, 0.0, 1.0])
     r_g = np.asarray(p["r_G"], dtype=float)
     r_b = np.asarray(p["r_B"], dtype=float) + shift
-    b_sub = frac * p["B"]
+    b_sub = b_frac * p["B"]
     parts["hydrostatics"] = np.concatenate(
         [(p["W"] - b_sub) * g_b, np.cross(r_g, p["W"] * g_b) + np.cross(r_b, -b_sub * g_b)]
     )
