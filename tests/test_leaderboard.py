@@ -1,5 +1,6 @@
 """The leaderboard: verdicts, one controller's rows equal its run, a controller added by one command."""
 
+import copy
 import json
 import math
 
@@ -249,3 +250,59 @@ def test_a_fin_only_bound_over_fewer_draws_says_so_and_compares_those():
     text = leaderboard.render({"bounds": {"monte_carlo": b}, "runs": {"monte_carlo": {"x": row}}})
     assert "(the fin alone) 0.5 m over the first 1 draw." in text
     assert "| `x` | controlled | 2 | 10.00x | 2.00x |" in text  # fin-only: the first draw of each
+
+
+# ------------------------------------------------------------------------------------------
+# a bound that is always a bound
+
+
+def test_no_stored_row_beats_its_bound_on_any_draw_it_shares():
+    results = leaderboard.load_results()
+    assert leaderboard.violations(results) == []
+    # and the check is live: every stored benchmark with a bound has rows and per-draw values
+    for key, b in results["bounds"].items():
+        assert results["runs"].get(key), key
+        per = b.get("per_run_rms")
+        assert per and all(math.isfinite(v) for v in per), key
+
+
+def test_the_page_refuses_a_ratio_below_one_naming_the_row_and_the_bound():
+    results = copy.deepcopy(leaderboard.load_results())
+    b = results["bounds"]["paper_6dof_speed"]
+    b["per_run_rms"], b["rms_depth_error"] = [1.0], 1.0  # a bound IPOPT left at a local optimum
+    row = results["runs"]["paper_6dof_speed"]["atsmc_ndo_sat"]["rms_depth_error"]
+    with pytest.raises(leaderboard.BoundViolation) as err:
+        leaderboard.render(results)
+    assert str(err.value).endswith(
+        f"paper_6dof_speed: row atsmc_ndo_sat beats the bound on draw 0 (RMS {row:.6g} m < bound 1 m, "
+        f"ratio {row:.3f}x); paper_6dof_speed: row nmpc_depth beats the bound on draw 0 "
+        f"(RMS {results['runs']['paper_6dof_speed']['nmpc_depth']['rms_depth_error']:.6g} m < bound 1 m, "
+        f"ratio {results['runs']['paper_6dof_speed']['nmpc_depth']['rms_depth_error']:.3f}x)"
+    )
+    assert str(err.value).startswith("the leaderboard does not publish a ratio below 1")
+
+
+def test_a_beaten_bound_is_re_solved_from_the_rows_flown_trajectory():
+    results = copy.deepcopy(leaderboard.load_results())
+    results["runs"] = {"paper_reduced": {"atsmc_ndo": results["runs"]["paper_reduced"]["atsmc_ndo"]}}
+    stored = results["bounds"]["paper_reduced"]["rms_depth_error"]
+    results["bounds"] = {"paper_reduced": {"rms_depth_error": 0.02, "per_run_rms": [0.02], "runs": 1}}
+    assert [v["controller"] for v in leaderboard.violations(results)] == ["atsmc_ndo"]
+    assert leaderboard.resolve_violations(results) == []
+    b = results["bounds"]["paper_reduced"]
+    assert b["per_run_start"] == ["atsmc_ndo's flown trajectory"]
+    # from the flown trajectory IPOPT finds the stored optimum again (the reduced plant's NLP)
+    assert b["rms_depth_error"] == pytest.approx(stored, rel=0.02)
+    assert b["rms_depth_error"] < results["runs"]["paper_reduced"]["atsmc_ndo"]["rms_depth_error"]
+
+
+def test_the_bound_is_also_solved_from_the_best_rows_flown_trajectory():
+    results = leaderboard.load_results()
+    rows = results["runs"]["paper_reduced"]
+    assert leaderboard.best_row(rows, 0) == "atsmc_ndo"  # the least RMS on the one draw
+    bench = next(b for b in leaderboard.BENCHMARKS if b.key == "paper_reduced")
+    out = leaderboard.bound_benchmark(bench, rows=rows)
+    assert out["per_run_start"][0] in ("saturated cascaded PD", "atsmc_ndo's flown trajectory")
+    stored = results["bounds"]["paper_reduced"]["rms_depth_error"]
+    assert out["rms_depth_error"] <= stored * (1 + 1e-3)  # the least of the two solves
+    assert out["rms_depth_error"] < rows["atsmc_ndo"]["rms_depth_error"]

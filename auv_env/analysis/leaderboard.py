@@ -322,10 +322,46 @@ def verdict_counts(verdicts: Sequence[str]) -> str:
     return text + "".join(f", {verdicts.count(v)} {v}" for v in VERDICTS[1:] if v in verdicts)
 
 
+def flown_trajectory(bench: Benchmark, name: str, draw: int) -> dict[str, np.ndarray]:
+    """The trajectory controller ``name`` flies on draw ``draw`` of ``bench``: a start for the bound's NLP.
+
+    The columns :func:`auv_env.analysis.bound.warm_start` takes (``t``, the plane states, ``x_n``,
+    the applied fin and thrust), from the same run the row holds (same settings, same seed).
+    """
+    settings = benchmark_settings(bench, _controller_overrides(bench, name, ()))[draw]
+    c = build.run(settings).columns
+    out = {k: np.asarray(c[k], dtype=float) for k in ("t", "u", "w", "q", "z", "theta", "delta_s")}
+    out["x_n"] = np.asarray(c["x"], dtype=float)
+    out["thrust"] = np.asarray(c["thrust"], dtype=float) if "thrust" in c else np.zeros_like(out["t"])
+    return out
+
+
+def best_row(rows: Mapping[str, Mapping[str, Any]] | None, draw: int, sea: bool = False) -> str | None:
+    """The controller whose row has the least RMS depth error on draw ``draw`` (a sea: of those submerged)."""
+    best, best_rms = None, math.inf
+    for name, row in (rows or {}).items():
+        per = row.get("per_run_rms") or [row.get("rms_depth_error", math.nan)]
+        if draw < len(per) and math.isfinite(per[draw]) and per[draw] < best_rms:
+            if sea and not _draw_submerged(row, draw):
+                continue
+            best, best_rms = name, per[draw]
+    return best
+
+
+def _least_of(first: Any, other: Any) -> Any:
+    """The better of two bound solves: a successful one, then the lower optimal cost."""
+    if other is None or not other.solver["success"]:
+        return first
+    if not first.solver["success"] or other.cost < first.cost:
+        return other
+    return first
+
+
 def bound_benchmark(
     bench: Benchmark,
     keep: pathlib.Path | None = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
+    rows: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """The bound of each run of ``bench`` and its fin-only bound: the mean RMS, and the per-run values.
 
@@ -333,6 +369,11 @@ def bound_benchmark(
     on the 6-DOF plant), on one NLP (:class:`auv_env.analysis.bound.SolverCache`: the draws differ in
     parameters and bounds only), compiled (``BoundOptions.jit``) for a calm benchmark of several
     runs (each wave seed is another model: another NLP).
+
+    The NLP is not convex and IPOPT can stop at a local optimum: with ``rows`` (the stored rows of
+    the benchmark), each draw is also solved from the flown trajectory of the row best on that draw
+    (:func:`best_row`, :func:`flown_trajectory`), and the solve of least cost is kept (its start is
+    recorded in ``per_run_start``).
 
     ``keep``: a folder for the first run's optimal series (``bound.parquet``, and
     ``bound_fin.parquet`` for a sea benchmark); ``progress``: called with the bound over the runs
@@ -349,6 +390,12 @@ def bound_benchmark(
     rows = []
     for i, s in enumerate(benchmark_settings(bench)):
         r = bound.compute_bound(s, free, cache=cache)
+        start = r.solver["warm_start"]
+        name = best_row(rows, i, bench.sea)
+        if name is not None:
+            other = bound.compute_bound(s, free, warm=flown_trajectory(bench, name, i), cache=cache)
+            if _least_of(r, other) is other:
+                r, start = other, f"{name}'s flown trajectory"
         if keep is not None and i == 0:
             _save_series(r.columns, keep / "bound.parquet")
         row = {
@@ -359,6 +406,7 @@ def bound_benchmark(
             "max_hull_top": r.metrics.get("max_hull_top", math.nan),
             "hull_constraint": r.solver.get("hull_constraint", ""),
             "wall_time_s": r.solver["wall_time_s"],
+            "start": start,
         }
         if s["plant"]["kind"] == "mujoco6dof":  # the fin alone: the fair bound for a fin-only design
             nom = bound.compute_bound(s, nominal, cache=cache)
@@ -393,6 +441,8 @@ def _bound_summary(bench: Benchmark, rows: Sequence[Mapping[str, Any]]) -> dict[
         "runs": len(rows),
         "wall_time_s": [r["wall_time_s"] for r in rows],
     }
+    if all("start" in r for r in rows):
+        out["per_run_start"] = [r["start"] for r in rows]
     if bench.sea:
         out["max_hull_top"] = float(np.max([r["max_hull_top"] for r in rows]))
         out["hull_constraint"] = sorted({r["hull_constraint"] for r in rows})
@@ -543,8 +593,99 @@ def stayed_submerged(row: Mapping[str, Any], k: int | None = None) -> bool:
     return "surfaced" not in str(row.get("verdict", ""))
 
 
+def _draw_submerged(row: Mapping[str, Any], draw: int) -> bool:
+    """Whether the row's run on draw ``draw`` kept the hull under water (as :func:`stayed_submerged`)."""
+    per = row.get("per_run_submerged")
+    if per and draw < len(per) and per[draw] is not None:
+        return bool(per[draw])
+    return "surfaced" not in str(row.get("verdict", ""))
+
+
+class BoundViolation(ValueError):
+    """A row beats its bound on a draw they share: the bound is not a bound (a local optimum)."""
+
+
+def violations(results: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Every (benchmark, row, draw) whose RMS depth error is below the bound's on that draw.
+
+    Over the draws a row and its bound share (the first k of both); on a sea benchmark only the
+    draws the row flew fully submerged (the bound's model holds only there). Each entry:
+    ``benchmark``, ``controller``, ``draw``, ``row_rms``, ``bound_rms`` [m].
+    """
+    out = []
+    for bench in BENCHMARKS:
+        b = results["bounds"].get(bench.key)
+        if not b or not bench.bound:
+            continue
+        b_runs = b.get("per_run_rms") or [b.get("rms_depth_error", math.nan)]
+        for name, row in results["runs"].get(bench.key, {}).items():
+            r_runs = row.get("per_run_rms") or [row.get("rms_depth_error", math.nan)]
+            for i in range(min(len(r_runs), len(b_runs))):
+                r, bb = r_runs[i], b_runs[i]
+                if not (math.isfinite(r) and math.isfinite(bb)) or r >= bb:
+                    continue
+                if bench.sea and not _draw_submerged(row, i):
+                    continue
+                out.append(
+                    {"benchmark": bench.key, "controller": name, "draw": i, "row_rms": r, "bound_rms": bb}
+                )
+    return out
+
+
+def violation_text(v: Mapping[str, Any]) -> str:
+    """One line naming the row and the bound it beats."""
+    ratio = v["row_rms"] / v["bound_rms"]
+    return (
+        f"{v['benchmark']}: row {v['controller']} beats the bound on draw {v['draw']} "
+        f"(RMS {v['row_rms']:.6g} m < bound {v['bound_rms']:.6g} m, ratio {ratio:.3f}x)"
+    )
+
+
+def resolve_violations(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """Re-solves each beaten bound from the beating row's flown trajectory; the violations left.
+
+    The re-solve replaces the draw's bound when it is lower (the least of the solves), and the
+    bound's mean is recomputed; its start is recorded in ``per_run_start``.
+    """
+    # CasADi: the bound's NLP loads only when a bound is solved
+    from auv_env.analysis import bound
+
+    by_key = {b.key: b for b in BENCHMARKS}
+    for v in violations(results):
+        bench, i, name = by_key[v["benchmark"]], v["draw"], v["controller"]
+        b = results["bounds"][bench.key]
+        per = b.get("per_run_rms") or [b["rms_depth_error"]]
+        if per[i] <= v["row_rms"]:  # an earlier re-solve of this draw already holds
+            continue
+        print(f"re-solving: {violation_text(v)}", flush=True)
+        s = benchmark_settings(bench)[i]
+        r = bound.compute_bound(s, bound.BoundOptions(), warm=flown_trajectory(bench, name, i))
+        rms = r.metrics["rms_depth_error"]
+        if r.solver["success"] and rms < per[i]:
+            per = list(per)
+            per[i] = rms
+            b["per_run_rms"] = per
+            b["rms_depth_error"] = float(np.mean(per))
+            starts = list(b.get("per_run_start") or ["saturated cascaded PD"] * len(per))
+            starts[i] = f"{name}'s flown trajectory"
+            b["per_run_start"] = starts
+    return violations(results)
+
+
 def render(results: Mapping[str, Any]) -> str:
-    """The leaderboard's markdown tables, one per benchmark."""
+    """The leaderboard's markdown tables, one per benchmark.
+
+    Raises:
+        BoundViolation: a row beats its bound on a draw they share (:func:`violations`): the page
+            would print a ratio below 1, so it is not written; the message names the rows and bounds.
+    """
+    beaten = violations(results)
+    if beaten:
+        raise BoundViolation(
+            "the leaderboard does not publish a ratio below 1 (the bound's NLP stopped at a local "
+            "optimum; `auv leaderboard --render` re-solves it from the row's flown trajectory): "
+            + "; ".join(violation_text(v) for v in beaten)
+        )
     lines: list[str] = []
     for bench in BENCHMARKS:
         rows = results["runs"].get(bench.key, {})
@@ -820,7 +961,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 results["bounds"][key] = b
                 save(results, res_path)
 
-            results["bounds"][bench.key] = bound_benchmark(bench, keep, partial)
+            stored = results["runs"].get(bench.key)
+            results["bounds"][bench.key] = bound_benchmark(bench, keep, partial, stored)
             print(f"bound {bench.key}: {results['bounds'][bench.key]['rms_depth_error']:.4g} m", flush=True)
             save(results, res_path)
         for name in names:
@@ -828,7 +970,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             results["runs"].setdefault(bench.key, {})[name] = row
             print(f"{bench.key} {name}: rms {row['rms_depth_error']:.4g} m, {row['verdict']}", flush=True)
             save(results, res_path)
+    left = resolve_violations(results) if violations(results) else []
     save(results, res_path)
+    if left:
+        for v in left:
+            print(
+                f"error: {violation_text(v)}, also after re-solving from its flown trajectory",
+                file=sys.stderr,
+            )
+        return 2
     figures(series_dir(res_path) / FIGURE_BENCHMARK, res_path.parent)
     wave_figure(series_dir(res_path) / WAVE_FIGURE_BENCHMARK, res_path.parent)
     write_markdown(results, md_path)
