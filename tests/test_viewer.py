@@ -24,6 +24,7 @@ import pathlib
 import re
 import select
 import shutil
+import signal
 import socket
 import subprocess
 import time
@@ -100,7 +101,11 @@ def _rerun(args: list[str], log: pathlib.Path, display: str | None = None) -> su
     env = dict(os.environ, WGPU_BACKEND=os.environ.get("WGPU_BACKEND", "vulkan"))
     if display is not None:
         env["DISPLAY"] = display
-    return subprocess.Popen(["rerun", *args], env=env, stdout=log.open("w"), stderr=subprocess.STDOUT)
+    # its own session: the `rerun` on PATH may be a shim whose child is the real executable, and
+    # the whole group is stopped at the end
+    return subprocess.Popen(
+        ["rerun", *args], env=env, stdout=log.open("w"), stderr=subprocess.STDOUT, start_new_session=True
+    )
 
 
 def _viewer(display: str, args: list[str], log: pathlib.Path) -> subprocess.Popen:
@@ -220,6 +225,9 @@ def test_viewer_takes_a_live_stream(display, short_run, tmp_path):
         _check(_viewer(display, ["--connect", url, "--screenshot-to", str(shot)], log), shot, log)
     finally:
         for p in (saver, proxy):
-            if p is not None and p.poll() is None:
-                p.terminate()
+            if p is not None:
+                try:
+                    os.killpg(p.pid, signal.SIGTERM)
+                except ProcessLookupError:
+                    pass
                 p.wait(timeout=30)
