@@ -25,7 +25,8 @@
 // the centroid of the submerged part (shifted from r_B by the centroid's move); added mass, drag,
 // lift and the added-mass velocity terms scale with f, the fins and the propeller with the wet
 // fraction of the hull section at their station. A vehicle whose whole hull lies below the lowest
-// possible surface gets f = 1 exactly and no wave-free number changes. Waves (Airy, deep water) add
+// possible surface gets f = 1 exactly and no wave-free number changes. Waves (Airy, over water of
+// depth water_depth: cosh / sinh profiles, exp(-k z) in deep water) add
 // their orbital velocity at the centre of buoyancy to the current (relative velocity) and their
 // local acceleration a gives the force f (M_A + rho V [I; S(r_CB)]) [R' a; 0] (Froude-Krylov plus
 // added mass), evaluated at every call (every integrator stage) from d->time and the pose.
@@ -71,11 +72,12 @@ static const char* kCoefNames[NCOEF] = {COEF_LIST(AS_STRING)};
 enum {
   K_R_B = 0, K_TERMS, K_ACT_STERN, K_ACT_RUDDER, K_ACT_THRUST, K_SURFACE, K_WAVES,
   K_FIN_SITE, K_PROP_SITE,  // optional (see wet_site)
+  K_WATER_DEPTH,            // optional: water depth for the waves [m] (absent or inf: deep water)
   NOTHER
 };
 static const char* kOtherNames[NOTHER] = {"r_B", "terms", "stern_actuator", "rudder_actuator",
                                           "thrust_actuator", "surface", "waves", "fin_site",
-                                          "prop_site"};
+                                          "prop_site", "water_depth"};
 
 // coefficients that may be "inf"
 static int allows_inf(int c) {
@@ -146,10 +148,17 @@ typedef struct {
   // the sea
   int surface;                  // 1: free surface at world z = 0
   int nwave;                    // wave components: amplitude [m], omega [rad/s], k [rad/m],
-  mjtNum wave[MAXWAVE][6];      //   cos and sin of the direction (toward, from north), phase [rad]
+  mjtNum wave[MAXWAVE][7];      //   cos and sin of the direction (toward, from north), phase [rad],
+                                //   1 / (1 - exp(-2 k h)) (1 in deep water)
+  mjtNum water_depth;           // h [m]: the depth profiles cosh / sinh (k (h - z)) / sinh (k h);
+  int finite_depth;             //   inf (finite_depth 0): deep water, exp(-k z)
   mjtNum eta_max;               // sum of the amplitudes [m]
   int nst;                      // hull quadrature stations: body x [m], weight [m], radius [m]
   mjtNum st_x[MAXSTATION], st_w[MAXSTATION], st_r[MAXSTATION];
+  // buoyancy quadrature weights st_w * (1 + alpha (x - xc0)): the displaced volume weighted along
+  // the hull so that its total is V0 and its centroid x_B (see parse_sea)
+  mjtNum st_bw[MAXSTATION];
+  mjtNum f_buoy;                // buoyancy fraction at the current call (weighted wet volume / V0)
   // the elevation along the hull: exact at NCHEB Chebyshev nodes (body x), interpolated to the
   // stations (interp[i][j]); the error is below ((k L / 2)^NCHEB / NCHEB!) of each amplitude
   int cheb;
@@ -300,6 +309,25 @@ static int parse_sea(const mjModel* m, int instance, Hydro* h) {
   h->x_nose = c[C_hull_x_nose];
   h->x_tail = c[C_hull_x_nose] - length;
   h->r_tail = myring_radius(c, length);
+  // buoyancy weight along the hull, w(x) = 1 + alpha (x - xc0) with alpha = V0 (x_B - xc0) / I2,
+  // I2 = int (x - xc0)^2 dV: int w dV = V0 and int w x dV = V0 x_B, so the submerged hull's buoyancy
+  // acts at Prestero's r_B (x_B differs from the Myring centroid xc0). Each element of the hull
+  // carries the buoyancy w rho g dV while wet: the hydrostatic wrench is the gradient of the
+  // potential -sum_wet w rho g dV (height below the surface), so it is conservative (a symmetric
+  // stiffness at every equilibrium), which a fixed offset of the wet centroid is not.
+  {
+    mjtNum I2 = 0;
+    for (int i = 0; i < h->nst; i++) {
+      const mjtNum dx = h->st_x[i] - h->xc0;
+      I2 += M_PI * h->st_r[i] * h->st_r[i] * h->st_w[i] * dx * dx;
+    }
+    const mjtNum alpha = h->V0 * (h->r_B[0] - h->xc0) / I2;
+    const mjtNum w_nose = 1 + alpha * (h->x_nose - h->xc0), w_tail = 1 + alpha * (h->x_tail - h->xc0);
+    if (!(w_nose > 0 && w_tail > 0))
+      return config_error("r_B", mj_getPluginConfig(m, instance, kOtherNames[K_R_B]),
+                          "a centre of buoyancy close enough to the hull's centroid for a positive buoyancy weight along the hull");
+    for (int i = 0; i < h->nst; i++) h->st_bw[i] = h->st_w[i] * (1 + alpha * (h->st_x[i] - h->xc0));
+  }
   // Chebyshev nodes (first kind) over the hull and the barycentric interpolation to the stations
   {
     const mjtNum mid = 0.5 * (h->x_nose + h->x_tail), half = 0.5 * (h->x_nose - h->x_tail);
@@ -328,6 +356,14 @@ static int parse_sea(const mjModel* m, int instance, Hydro* h) {
   // wave components: "none" or groups of five numbers
   //   amplitude [m], omega [rad/s], wavenumber k [rad/m], direction [rad] (toward, from north,
   //   positive toward east), phase [rad]; elevation eta = sum a cos(k (x cos b + y sin b) - w t + e)
+  //   over water of depth water_depth (absent or "inf": deep water), k from
+  //   omega^2 = g k tanh(k h), checked to 1e-9
+  s = mj_getPluginConfig(m, instance, kOtherNames[K_WATER_DEPTH]);
+  h->water_depth = INFINITY;
+  if (s && *s && !parse_number(s, &h->water_depth, 1))
+    return config_error("water_depth", s, "a positive depth [m] or inf");
+  if (!(h->water_depth > 0)) return config_error("water_depth", s, "a positive depth [m] or inf");
+  h->finite_depth = isfinite(h->water_depth);
   s = mj_getPluginConfig(m, instance, kOtherNames[K_WAVES]);
   if (!s || !*s) return config_error("waves", NULL, "none or groups of five numbers");
   h->nwave = 0;
@@ -354,6 +390,14 @@ static int parse_sea(const mjModel* m, int instance, Hydro* h) {
         w[3] = cos(vals[3]);
         w[4] = sin(vals[3]);
         w[5] = vals[4];
+        w[6] = 1;
+        if (h->finite_depth) {
+          const mjtNum kh = vals[2] * h->water_depth;
+          const mjtNum w2 = c[C_g] * vals[2] * tanh(kh);
+          if (!(fabs(w2 - vals[1] * vals[1]) <= 1e-9 * vals[1] * vals[1]))
+            return config_error("waves", s, "components whose k satisfies omega^2 = g k tanh(k h) at water_depth");
+          w[6] = 1 / (1 - exp(-2 * kh));
+        }
         h->eta_max += vals[0];
         nv = 0;
       }
@@ -587,7 +631,7 @@ static void compute_parts(const mjModel* m, const mjData* d, Hydro* h, const mjt
   // hydrostatics: weight W at the centre of gravity, buoyancy B at the centre of buoyancy
   f = h->parts[P_HYDROSTATICS];
   const mjtNum* rG = m->body_ipos + 3 * h->body;
-  const mjtNum Bf = f_sub * c[C_B];  // buoyancy of the submerged part, at its centroid
+  const mjtNum Bf = h->f_buoy * c[C_B];  // buoyancy of the wet part, at its weighted centroid
   const mjtNum rB[3] = {h->r_B[0] + shift[0], h->r_B[1] + shift[1], h->r_B[2] + shift[2]};
   mjtNum Wg[3] = {c[C_W] * g_b[0], c[C_W] * g_b[1], c[C_W] * g_b[2]};
   mjtNum Bg[3] = {-Bf * g_b[0], -Bf * g_b[1], -Bf * g_b[2]};
@@ -648,13 +692,16 @@ static void compute_parts(const mjModel* m, const mjData* d, Hydro* h, const mjt
 }
 
 // wave elevation (upward) [m] at NED (xn, ye) and, if v is not NULL, the orbital velocity v and local
-// acceleration a (NED) at depth zd below the mean surface (deep water, decay exp(-k zd); above the
-// mean surface the values at zd = 0 are used)
+// acceleration a (NED) at depth zd below the mean surface: horizontal profile cosh(k (h - zd)) /
+// sinh(k h), vertical sinh(k (h - zd)) / sinh(k h), evaluated as (e^{-k zd} +- e^{-k (2h - zd)}) /
+// (1 - e^{-2 k h}); both exactly exp(-k zd) in deep water. Above the mean surface the values at
+// zd = 0 are used, below the floor those at zd = h.
 static mjtNum wave_at(const Hydro* h, mjtNum t, mjtNum xn, mjtNum ye, mjtNum zd, mjtNum v[3],
                       mjtNum a[3]) {
   mjtNum eta = 0;
   if (v) v[0] = v[1] = v[2] = a[0] = a[1] = a[2] = 0;
-  const mjtNum depth = zd > 0 ? zd : 0;
+  mjtNum depth = zd > 0 ? zd : 0;
+  if (depth > h->water_depth) depth = h->water_depth;
   for (int i = 0; i < h->nwave; i++) {
     const mjtNum* w = h->wave[i];
     const mjtNum th = w[2] * (xn * w[3] + ye * w[4]) - w[1] * t + w[5];
@@ -662,13 +709,21 @@ static mjtNum wave_at(const Hydro* h, mjtNum t, mjtNum xn, mjtNum ye, mjtNum zd,
     eta += w[0] * c;
     if (v) {
       const mjtNum sn = sin(th);
-      const mjtNum aw = w[0] * w[1] * exp(-w[2] * depth), aww = aw * w[1];
+      const mjtNum ez = exp(-w[2] * depth);
+      mjtNum ch = ez, sh = ez;
+      if (h->finite_depth) {
+        const mjtNum eb = exp(-w[2] * (2 * h->water_depth - depth));
+        ch = (ez + eb) * w[6];
+        sh = (ez - eb) * w[6];
+      }
+      const mjtNum aw = w[0] * w[1] * ch, aww = aw * w[1];
+      const mjtNum av = w[0] * w[1] * sh, avw = av * w[1];
       v[0] += aw * c * w[3];
       v[1] += aw * c * w[4];
-      v[2] -= aw * sn;
+      v[2] -= av * sn;
       a[0] += aww * sn * w[3];
       a[1] += aww * sn * w[4];
-      a[2] += aww * c;
+      a[2] += avw * c;
     }
   }
   return eta;
@@ -711,6 +766,7 @@ static mjtNum sea_state(const mjModel* m, const mjData* d, Hydro* h, const mjtNu
   shift[0] = shift[1] = shift[2] = 0;
   vw_world[0] = vw_world[1] = vw_world[2] = aw_world[0] = aw_world[1] = aw_world[2] = 0;
   e[E_FRACTION] = 1;
+  h->f_buoy = 1;
   e[E_FIN_WET] = 1;
   e[E_PROP_WET] = 1;
   e[E_SURFACE] = h->surface;
@@ -736,7 +792,7 @@ static mjtNum sea_state(const mjModel* m, const mjData* d, Hydro* h, const mjtNu
     e[E_TOP] = bound + h->eta_max;     // an upper bound of the height above the local surface
     return 1;
   }
-  mjtNum V = 0, mxx = 0, mup = 0, top = -INFINITY;
+  mjtNum V = 0, Vb = 0, mxx = 0, mup = 0, top = -INFINITY;
   int all_wet = 1;
   mjtNum eta_node[NCHEB];
   const int cheb = h->nwave && h->cheb;
@@ -759,8 +815,9 @@ static mjtNum sea_state(const mjModel* m, const mjData* d, Hydro* h, const mjtNu
     const mjtNum area = section_wet(r, eta - pz, s, &mom);
     if (area != M_PI * r * r) all_wet = 0;
     V += area * h->st_w[i];
-    mxx += area * h->st_w[i] * x;
-    mup += mom * h->st_w[i];
+    Vb += area * h->st_bw[i];
+    mxx += area * h->st_bw[i] * x;
+    mup += mom * h->st_bw[i];
     const mjtNum ti = pz + r * s - eta;
     if (ti > top) top = ti;
   }
@@ -785,12 +842,13 @@ static mjtNum sea_state(const mjModel* m, const mjData* d, Hydro* h, const mjtNu
   }
   if (all_wet) return 1;
   e[E_FRACTION] = V / h->V0;
-  if (V > 0) {
-    // centroid of the wet part, less the centroid of the whole hull (body frame)
-    shift[0] = mxx / V - h->xc0;
+  h->f_buoy = Vb / h->V0;
+  if (Vb > 0) {
+    // the weighted centroid of the wet part, less x_B (body frame)
+    shift[0] = mxx / Vb - h->r_B[0];
     if (s >= 1e-12) {
-      shift[1] = mup / V * up[1] / s;
-      shift[2] = mup / V * up[2] / s;
+      shift[1] = mup / Vb * up[1] / s;
+      shift[2] = mup / Vb * up[2] / s;
     }
   }
   return e[E_FRACTION];
