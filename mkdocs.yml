@@ -99,6 +99,7 @@ nav:
       - The bound and the NMPC: bound.md
       - The leaderboard: leaderboard.md
       - Evidence that the physics is right: results/evidence.md
+      - "The sea: waves, sea states, buoyancy": sea.md
       - Benchmarks: benchmarks.md
       - The physics step: physics_step.md
       - A single run's speed: single_run.md

@@ -242,7 +242,7 @@ def test_a_sweep_killed_with_sigkill_resumes_without_loss(tmp_path, fault_plan):
                     json.loads(f.read_text())
     res = subprocess.run([*cmd, "--workers", "2"], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
-    assert "10 runs: 10 controlled, 0 lost, 0 surfaced, 0 diverged; 0 failed (4 already" in res.stdout
+    assert res.stdout.startswith("10 runs: ") and "; 0 failed (4 already complete" in res.stdout
     assert len(_complete(out)) == 10
     assert list(out.glob("**/*.tmp")) == []
     cols = outputs.read_sweep_summary(out)

@@ -93,6 +93,16 @@ BANDS = {
         {"max_e": 0.0485, "end_e": 9.88e-4, "max_psi": 0.0419},
         "its prediction model is this plant's vertical plane and it sees the whole reference ahead",
     ),
+    ("nn_depth", "reduced3"): (
+        {"max_e": 0.132, "end_e": 0.0102},
+        "the shipped weights are the training's linear start, a feedback at pid_depth's gains (the "
+        "hidden layer at zero): pid_depth's lag on a moving reference",
+    ),
+    ("nn_depth", "mujoco6dof"): (
+        {"max_e": 0.201, "end_e": 0.201, "max_psi": 0.0369},
+        "the same linear start on the 6-DOF plant: it lags the moving reference and is still 0.2 m "
+        "behind at 10 s (docs/guide/learning.md: 1.83x the best controller on the paper's 6-DOF task)",
+    ),
     ("pid_depth", "reduced3"): (
         {"max_e": 0.139, "end_e": 8.52e-3},
         "a PID lags a moving reference: the error of a type-1 loop on a ramp-like change",

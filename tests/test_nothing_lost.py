@@ -387,7 +387,7 @@ def test_a_stopped_bound_never_replaces_a_bound_over_more_runs(stored_results, m
     stored = json.loads(before)["bounds"]["monte_carlo"]
     assert stored["runs"] == 16
 
-    def first_draw_then_stopped(bench, keep=None, progress=None):
+    def first_draw_then_stopped(bench, keep=None, progress=None, rows=None):
         progress({**stored, "runs": 1, "per_run_rms": stored["per_run_rms"][:1]})
         raise KeyboardInterrupt
 
