@@ -78,6 +78,24 @@ def test_a_sweep_key_past_the_end_of_its_list_is_refused(tmp_path, table, value)
     assert res.output.count("\n") == 1 and not out.exists()
 
 
+@pytest.mark.parametrize(
+    "table, value",
+    [("grid", "[1.0, 2.0]"), ("random", '{dist = "uniform", low = 0.5, high = 1.5}')],
+)
+def test_a_sweep_key_that_the_runs_kind_lacks_is_refused(tmp_path, table, value):
+    """The default pitch moment (kind none) has no amplitudes: one line naming the key, no folder."""
+    p = tmp_path / "s.toml"
+    p.write_text(
+        BASE.format(plant="reduced3") + f'\n[sweep.{table}]\n"disturbance.d_out.amplitudes[0]" = {value}\n'
+    )
+    out = tmp_path / "o"
+    res = invoke("sweep", p, "--out", out)
+    assert res.exit_code == 2, res.output
+    assert res.output.startswith(f"error: {p} [sweep]: 'disturbance.d_out.amplitudes[0]' = ")
+    assert "is not a key of this run's settings: unknown key 'disturbance.d_out.amplitudes'" in res.output
+    assert res.output.count("\n") == 1 and not out.exists()
+
+
 def test_a_refused_sweep_leaves_no_folder(tmp_path):
     p = tmp_path / "s.toml"
     p.write_text(BASE.format(plant="reduced3") + "\n[sweep.grid]\nduration = [1.0, -1.0]\n")

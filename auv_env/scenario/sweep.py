@@ -457,6 +457,10 @@ def expand(
                     origins[key] = label
             except ValueError as e:  # an index past the end of the list it names
                 raise ScenarioError(f"{label}: '{key}' = {swept[key]!r}: {e}") from None
+            except KeyError as e:  # a key the run's variant lacks (its kind is another one)
+                raise ScenarioError(
+                    f"{label}: '{key}' = {swept[key]!r} is not a key of this run's settings: {e.args[0]}"
+                ) from None
             raw["seed"] = base_seed if sw["seeds"] == "common" else derived_seed(base_seed, draw, swept)
             origins["seed"] = label
             try:
