@@ -13,6 +13,7 @@ group ``auv_testbed.plants``::
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
@@ -153,7 +154,7 @@ class Mujoco6dofKind(PlantKind):
     @classmethod
     def default_timestep(cls) -> float:
         """The default vehicle MJCF's ``<option timestep>`` (10 ms, ``sim.model.DEFAULT_TIMESTEP``)."""
-        return model_timestep(load_vehicle().mjcf)
+        return _default_vehicle_timestep()
 
     @classmethod
     def make(cls, settings: PlantSettings) -> Plant:
@@ -172,6 +173,12 @@ class Mujoco6dofKind(PlantKind):
             waves=settings.waves,
             vehicle=settings.vehicle,
         )
+
+
+@functools.cache
+def _default_vehicle_timestep() -> float:
+    """The default vehicle MJCF's step, read once per process (each scenario resolve asks for it)."""
+    return model_timestep(load_vehicle().mjcf)
 
 
 #: the built-in kinds, in the order the scenario docs list them
