@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import importlib
 import re
 from collections.abc import Callable
 from typing import Any
@@ -34,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from auv_env.core.contracts import Command
+from auv_env.core.registry import load_target
 from auv_env.core.vehicle import Vehicle, load_vehicle_params
 from auv_env.task.depth_task import OBSERVATION, observation_of, wrap
 from controllers.base import (
@@ -109,10 +109,7 @@ def load_callable(path: str) -> Callable[[np.ndarray], Any]:
         AttributeError: the module has no such attribute.
         TypeError: the object is not callable.
     """
-    module_name, _, attr = path.partition(":")
-    obj: Any = importlib.import_module(module_name)
-    for part in attr.split("."):
-        obj = getattr(obj, part)
+    obj = load_target(path)
     if not callable(obj):
         raise TypeError(f"{path} is {type(obj).__name__}, not a callable")
     return obj

@@ -18,13 +18,13 @@ prompts.
 from __future__ import annotations
 
 import errno
-import importlib
 import signal
 from typing import Any
 
 import click
 
 from auv_env.cli.common import EXIT_INFRASTRUCTURE, EXIT_INPUT, InputError, one_line
+from auv_env.core.registry import load_target
 from auv_env.runs.interrupts import Interrupted, SchedulerLost, WriteFailed, signals_raise
 from auv_env.runs.outputs import FolderBusyError
 from auv_env.scenario.errors import ScenarioError
@@ -59,8 +59,7 @@ class _LazyGroup(click.Group):
         target = COMMANDS.get(name)
         if target is None:
             return None
-        module, _, attr = target.partition(":")
-        cmd = getattr(importlib.import_module(module), attr)
+        cmd = load_target(target)
         if not isinstance(cmd, click.Command):
             raise TypeError(f"{target} is not a click.Command")
         return cmd

@@ -57,7 +57,7 @@ class _Entry:
 
 
 def load_target(target: str) -> Any:
-    """The object a ``"module:attribute"`` string names (the module imported)."""
+    """The object a ``"module:attribute"`` string names (the module imported; ``attribute`` may be dotted)."""
     module, sep, attr = target.partition(":")
     if not sep or not module or not attr:
         raise ValueError(f"{target!r} is not 'module:attribute'")
