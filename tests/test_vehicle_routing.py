@@ -133,7 +133,9 @@ def test_diag_columns_are_the_scenarios_vehicles(which, tv_settings, dv_settings
     u_c = diagnostics.settings_u_c(settings)
     assert u_c == settings["controller"]["depth"]["U_c"]  # the depth controller's model speed
     assert diagnostics.settings_fin_limit(settings) == v["fin_limit"]
-    veh = diagnostics.settings_vehicle(settings)
+    from auv_env.core.vehicle import vehicle_of
+
+    veh = vehicle_of(settings)
     assert veh.params.mass == v["mass"] and veh.nominal_thrust == v["X_prop"]
     result = types.SimpleNamespace(columns=_synthetic(fin=0.3))
     diagnostics.attach(result, settings)

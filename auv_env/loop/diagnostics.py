@@ -100,7 +100,7 @@ def add_diagnostics(
         vehicle_params: the vehicle's parameters for M_1..M_5 (default: those of ``vehicle``).
         fin_limit: the plant's stern-plane limit [rad] (None or inf: only a command that differs from
             the applied fin counts as saturated).
-        vehicle: the vehicle the run flew, with its overrides (a scenario's: :func:`settings_vehicle`);
+        vehicle: the vehicle the run flew, with its overrides (a scenario's: ``vehicle_of``);
             None: the default vehicle, read from its model file.
 
     Returns:
@@ -171,15 +171,6 @@ def _flies_at_surge_speed(plant: Mapping[str, Any]) -> bool:
         return False
 
 
-def settings_vehicle(settings: Mapping[str, Any]) -> Vehicle:
-    """The vehicle a run's resolved settings fly, with its overrides.
-
-    ``plant.vehicle`` with ``plant.overrides`` and the actuators' fin limit, lag and rate
-    (:func:`auv_env.core.vehicle.vehicle_of`).
-    """
-    return vehicle_of(settings)
-
-
 def settings_u_c(settings: Mapping[str, Any]) -> float:
     """The reduced model's U_c [m/s] for a run's resolved settings.
 
@@ -211,21 +202,21 @@ def settings_fin_limit(settings: Mapping[str, Any], vehicle: Vehicle | None = No
 
     Args:
         settings: the resolved scenario (or a run summary's settings).
-        vehicle: the run's vehicle (default: :func:`settings_vehicle` of ``settings``), whose fin
+        vehicle: the run's vehicle (default: ``vehicle_of`` of ``settings``), whose fin
             limit is ``actuators.fin_limit`` when the scenario sets it, else its model file's.
     """
-    return float((vehicle if vehicle is not None else settings_vehicle(settings)).fin_limit)
+    return float((vehicle if vehicle is not None else vehicle_of(settings)).fin_limit)
 
 
 def attach(result: Any, settings: Mapping[str, Any]) -> Any:
     """Adds the diagnostics to a :class:`~auv_env.loop.runner.RunResult` built from ``settings`` (in place).
 
     The model constants are those of the scenario's vehicle with its overrides
-    (:func:`settings_vehicle`), the plant's own: the residuals measure what the reduced model's
+    (``vehicle_of``), the plant's own: the residuals measure what the reduced model's
     assumptions leave out, not a difference of coefficients. Returns ``result``.
     """
     if len(result.columns.get("t", ())):
-        vehicle = settings_vehicle(settings)
+        vehicle = vehicle_of(settings)
         add_diagnostics(
             result.columns,
             U_c=settings_u_c(settings),
