@@ -44,14 +44,9 @@ class ControllerInfo:
     error: str | None = None
 
 
-def _registry() -> Any:
-
-    return default_registry()
-
-
 def registry() -> Any:
     """A fresh registry (built-ins and the entry points installed now)."""
-    return _registry()
+    return default_registry()
 
 
 _ATTR = re.compile(r"^(\s*)(\w+):\s*(.*)$")
@@ -97,7 +92,7 @@ def registered(builtins_only: bool = False) -> list[ControllerInfo]:
     Args:
         builtins_only: only the controllers shipped with the testbed (for the generated docs).
     """
-    reg = _registry()
+    reg = default_registry()
     if builtins_only:
         reg = ControllerRegistry()
         add_builtins(reg, BUILTINS)
@@ -139,7 +134,7 @@ def check_params(name: str, params: Mapping[str, Any], registry: Any = None) -> 
         ValueError: unknown controller, or a setting the controller refuses (its message).
     """
     try:
-        cls = (registry or _registry()).get(name)
+        cls = (registry or default_registry()).get(name)
     except LookupError as exc:
         raise ValueError(str(exc)) from None
     cls.settings_class.from_params(**params)
@@ -154,7 +149,7 @@ def make(controller: Mapping[str, Any], registry: Any = None, vehicle: Any = Non
         vehicle: the vehicle of the controllers' models (:func:`~auv_env.core.vehicle.vehicle_of` a
             scenario); None: the default vehicle.
     """
-    reg = registry or _registry()
+    reg = registry or default_registry()
     if controller["name"] != "composite":
         return reg.make(controller["name"], vehicle, **settings_params(controller))
     kids: dict[str, Any] = {"depth": None, "heading": None, "speed": None}

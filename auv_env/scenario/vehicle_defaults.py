@@ -170,7 +170,7 @@ def apply(settings: dict[str, Any], raw: Mapping[str, Any], vehicle: Vehicle, me
             if f.metadata.get("channel_default") and not _given(raw, "reference", "speed", f.name):
                 speed[f.name] = vehicle.trim_speed
     factories = _vehicle_factories()
-    reg = ctl._registry()
+    reg = ctl.registry()
     for path, slot in _controller_slots(settings):
         name = slot.get("name")
         if not name or name in ("none", "composite"):
