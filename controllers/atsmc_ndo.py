@@ -231,11 +231,11 @@ class AtsmcNdoSettings(SlidingSettings):
         """Raises :class:`~controllers.base.SettingsError` naming the first bad setting."""
         super().validate()
         require_finite(self, "m1", "m2", "r1", "r2", "L_W", "K_sigma")
-        _require_reaching_law(self)
+        require_reaching_law(self)
         require(self, "K_sigma", self.K_sigma > 0, "> 0")
 
 
-def _require_reaching_law(s: Any) -> None:
+def require_reaching_law(s: Any) -> None:
     """The ranges of m1, m2 (>= 0), r1 (>= 1), r2 (in (0, 1)) and L_W (< 0), in that order."""
     require(s, "m1", s.m1 >= 0, ">= 0")
     require(s, "m2", s.m2 >= 0, ">= 0")

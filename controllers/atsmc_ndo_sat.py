@@ -169,7 +169,7 @@ class AtsmcNdoSatSettings(ControllerSettings):
         require_finite(self, *names)
         for name in ("U_c", "h1", "h2", "h3", "k1", "k2", "eps1", "eps2", "K_sigma", "L_weight", "q_max"):
             require(self, name, getattr(self, name) > 0, "> 0")
-        atsmc_ndo._require_reaching_law(self)
+        atsmc_ndo.require_reaching_law(self)
         require(self, "K_Omega1", self.K_Omega1 >= 0, ">= 0")
         require_limit(self, "delta_max")
         require(self, "theta_max", 0 < self.theta_max < math.pi / 2, "in (0, pi/2) [rad]")

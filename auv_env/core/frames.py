@@ -134,7 +134,7 @@ def _body_motion(xmat, vx, vy, vz, p, q, r, ax, ay, az):  # noqa: ANN001, ANN202
     return u, v, w, ud, vd, wd
 
 
-def _euler(nw, nx, ny, nz, atan2, asin_clipped):  # noqa: ANN001, ANN202
+def euler_zyx(nw, nx, ny, nz, atan2, asin_clipped):  # noqa: ANN001, ANN202
     """ZYX Euler angles (phi, theta, psi) of a unit quaternion, with the given atan2 and clipped asin."""
     phi = atan2(2 * (nw * nx + ny * nz), 1 - 2 * (nx * nx + ny * ny))
     theta = asin_clipped(2 * (nw * ny - nz * nx))
@@ -178,7 +178,7 @@ def state_row(
         w, x, y, z): NED position [m], ZYX Euler angles [rad], SNAME body velocities [m/s, rad/s],
         their derivatives, the NED velocity [m/s] and the body-to-NED quaternion (w >= 0).
     """
-    # _body_motion, _euler and _asin_clipped written out (the same operations in the same order):
+    # _body_motion, euler_zyx and _asin_clipped written out (the same operations in the same order):
     # this runs once per control period, where Python's call costs count
     x, y, z, qw, qx, qy, qz = qpos[0:7]
     vx, vy, vz, p, q, r = qvel
@@ -251,7 +251,7 @@ def state_rows(
     nx = np.where(flip, -qw, qw)
     ny = np.where(flip, qz, -qz)
     nz = np.where(flip, -qy, qy)
-    phi, theta, psi = _euler(nw, nx, ny, nz, lambda a, b: _libm(math.atan2, a, b), _asin_clipped_rows)
+    phi, theta, psi = euler_zyx(nw, nx, ny, nz, lambda a, b: _libm(math.atan2, a, b), _asin_clipped_rows)
     cols = (
         np.asarray(time, dtype=float), x, -y, -z, phi, theta, psi, u, v, w, p, q, r,
         ud, vd, wd, pd, qd, rd, vx, -vy, -vz, nw, nx, ny, nz,

@@ -216,7 +216,7 @@ def _truth(z, qw, qx, qy, qz, u, v, w, p, q, r, sqrt, atan2, asin_clipped, sin, 
     # NED quaternion = (0 1 0 0) * q_mj (frames.quat_mj_to_ned; the sign does not change the angles)
     nw, nx, ny, nz = -qx, qw, -qz, qy
     norm = sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
-    phi, theta, psi = frames._euler(nw / norm, nx / norm, ny / norm, nz / norm, atan2, asin_clipped)
+    phi, theta, psi = frames.euler_zyx(nw / norm, nx / norm, ny / norm, nz / norm, atan2, asin_clipped)
     sf, cf, st, ct = sin(phi), cos(phi), sin(theta), cos(theta)
     # depth_rate: the last row of R(phi, theta, psi) (frames.rotation_from_euler) times (u, v, w)
     depth_rate = -st * u + (ct * sf) * v + (ct * cf) * w

@@ -29,7 +29,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from auv_env.core import frames
+from auv_env.core import libm
 from auv_env.sim import sensors as sensors_lib
 from auv_env.sim.disturbances import NOISE_CHANNELS
 
@@ -149,7 +149,7 @@ class _Slot:
             d = np.where(self.angles, (d + math.pi) % (2.0 * math.pi) - math.pi, d)
             arg = -(t[lag] - self.t[lr]) / self.tau[lr]
             vals, inverse = np.unique(arg, return_inverse=True)  # the lag factor, as math.exp gives it
-            factor = frames._libm(math.exp, vals)[inverse]
+            factor = libm.rows(math.exp, vals)[inverse]
             y[lag] = x[lag] + factor[:, None] * d
         self.y[runs], self.t[runs], self.started[runs] = y, t, True
         out = np.where(self.biased[runs][:, None], y + self.bias[runs], y)
