@@ -1029,6 +1029,62 @@ int auv_forward_rows(const mjModel* m, mjData* d, int n, const mjtNum* state, in
   return n;
 }
 
+// the batch engine's state read in the paper's frames (auv_env/core/frames.py, state_rows, for
+// auv_env/plants/batched.py, MujocoBatch._read), in C: for each of n runs, from its full-physics state
+// row (time at column t_col, the free joint's qpos at q_col and qvel at v_col, `stride` numbers a row),
+// its free joint's qacc (6) and the body's rotation matrix (9), the 26 numbers of frames.state_row:
+// t, NED position, ZYX Euler angles, SNAME body velocities and their derivatives, NED velocity and the
+// body-to-NED quaternion with w >= 0. The same operations in the same order as state_rows (numpy's
+// element-wise + - * on doubles, the angles by the C library's atan2 and asin, as Python's math calls
+// them for finite arguments), so the same numbers bit for bit; contraction to fused multiply-adds is
+// off for this function. Returns n, or -1 where an angle's argument is not finite in some row (the
+// caller then computes every row in Python, whose math decides those cases) or on a bad argument.
+// Exported for ctypes; not part of the plugin interface.
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("fp-contract=off")))
+#endif
+int auv_state_rows(int n, const double* phys, int stride, int t_col, int q_col, int v_col,
+                   const double* qacc, const double* xmat, double* out) {
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#endif
+  if (n < 0 || t_col < 0 || q_col < 0 || v_col < 0) return -1;
+  if (t_col >= stride || q_col + 7 > stride || v_col + 6 > stride) return -1;
+  for (int i = 0; i < n; i++) {
+    const double* ph = phys + (size_t)i * stride;
+    const double* qp = ph + q_col;
+    const double* qv = ph + v_col;
+    const double* qa = qacc + 6 * (size_t)i;
+    const double* r = xmat + 9 * (size_t)i;
+    double* o = out + 26 * (size_t)i;
+    const double vx = qv[0], vy = qv[1], vz = qv[2], p = qv[3], q = qv[4], rr = qv[5];
+    const double ax = qa[0], ay = qa[1], az = qa[2];
+    const double u = r[0] * vx + r[3] * vy + r[6] * vz;
+    const double v = r[1] * vx + r[4] * vy + r[7] * vz;
+    const double w = r[2] * vx + r[5] * vy + r[8] * vz;
+    const double ud = r[0] * ax + r[3] * ay + r[6] * az - (q * w - rr * v);
+    const double vd = r[1] * ax + r[4] * ay + r[7] * az - (rr * u - p * w);
+    const double wd = r[2] * ax + r[5] * ay + r[8] * az - (p * v - q * u);
+    const double qw = qp[3], qx = qp[4], qy = qp[5], qz = qp[6];
+    const int flip = -qx < 0;  // state_row's "if nw < 0": the sign with w >= 0
+    const double nw = flip ? qx : -qx, nx = flip ? -qw : qw;
+    const double ny = flip ? qz : -qz, nz = flip ? -qy : qy;
+    const double a1 = 2 * (nw * nx + ny * nz), b1 = 1 - 2 * (nx * nx + ny * ny);
+    const double s = 2 * (nw * ny - nz * nx);
+    const double a3 = 2 * (nw * nz + nx * ny), b3 = 1 - 2 * (ny * ny + nz * nz);
+    if (!isfinite(a1) || !isfinite(b1) || !isfinite(s) || !isfinite(a3) || !isfinite(b3)) return -1;
+    const double c = s > 1.0 ? 1.0 : (s < -1.0 ? -1.0 : s);
+    o[0] = ph[t_col];
+    o[1] = qp[0], o[2] = -qp[1], o[3] = -qp[2];
+    o[4] = atan2(a1, b1), o[5] = asin(c), o[6] = atan2(a3, b3);
+    o[7] = u, o[8] = v, o[9] = w, o[10] = p, o[11] = q, o[12] = rr;
+    o[13] = ud, o[14] = vd, o[15] = wd, o[16] = qa[3], o[17] = qa[4], o[18] = qa[5];
+    o[19] = vx, o[20] = -vy, o[21] = -vz;
+    o[22] = nw, o[23] = nx, o[24] = ny, o[25] = nz;
+  }
+  return n;
+}
+
 // the C library's atan2, asin, sin, cos and tanh element by element over arrays (auv_env/core/libm.py):
 // out[i] = f(a[i]) (atan2: f(a[i], b[i])) where every argument is finite, NaN elsewhere; the caller
 // recomputes with Python's math any element whose arguments are not finite or whose result is NaN,

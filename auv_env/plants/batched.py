@@ -197,6 +197,21 @@ def _forward_rows() -> Callable | None:
     return fn
 
 
+def _state_rows_c() -> Callable | None:
+    """The plugin library's ``auv_state_rows`` (:func:`auv_env.core.frames.state_rows` in C), or None.
+
+    None where the loaded library has no such function (an older build): :meth:`MujocoBatch._read`
+    then calls :func:`~auv_env.core.frames.state_rows` itself, the same numbers bit for bit.
+    """
+    try:
+        fn = ctypes.CDLL(str(_plugin.load_plugin())).auv_state_rows
+    except (AttributeError, OSError):
+        return None
+    fn.argtypes = [_I, _P, _I, _I, _I, _I, _P, _P, _P]
+    fn.restype = _I
+    return fn
+
+
 def _offset(view: np.ndarray, base: np.ndarray, size: int) -> int:
     """Index of the live ``view``'s first element in ``base``, in units of ``size`` numbers."""
     return (view.ctypes.data - base.ctypes.data) // (base.itemsize * size)
@@ -305,6 +320,8 @@ class MujocoBatch:
         ]
         #: the end-of-period read's loop in C (None: in Python) and, per model, where its views lie
         self._c_read = _forward_rows()
+        #: the conversion to the paper's frames in C (None: frames.state_rows in numpy)
+        self._c_rows = _state_rows_c()
         self._c_at = [
             (_offset(a, d.qacc, 1), _offset(b, d.xmat, 9), _offset(c, d.sensordata, 1))
             for _, d, (a, b, c) in self._fwd
@@ -624,6 +641,21 @@ class MujocoBatch:
         self.diverged[i] = True
         self.errors.setdefault(i, f"{why} at t = {self._phys[i, 0]:.6g} s")
 
+    def _state_rows(self, ph: np.ndarray, qacc: np.ndarray, xmat: np.ndarray) -> np.ndarray:
+        """:func:`auv_env.core.frames.state_rows` of full-physics state rows ``ph``, in C where it can."""
+        c = self._c_rows
+        if c is not None:
+            ph, qacc, xmat = (np.ascontiguousarray(a, dtype=float) for a in (ph, qacc, xmat))
+            out = np.empty((len(ph), 26))
+            got = c(
+                len(ph), ph.ctypes.data, ph.shape[1], self._t_col, self._qpos_cols.start,
+                self._qvel_cols.start, qacc.ctypes.data, xmat.ctypes.data, out.ctypes.data,
+            )  # fmt: skip
+            if got == len(ph):
+                return out
+        t, qpos, qvel = ph[:, self._t_col], ph[:, self._qpos_cols], ph[:, self._qvel_cols]
+        return frames.state_rows(t, qpos, qvel, qacc, xmat)
+
     def _read(
         self,
         idx: np.ndarray,
@@ -635,9 +667,7 @@ class MujocoBatch:
     ) -> BatchState:
         """Fills ``out`` rows ``idx`` from MuJoCo's arrays, as :meth:`Mujoco6DOF._read_state` does."""
         ph = self._phys[idx]
-        table = frames.state_rows(
-            ph[:, self._t_col], ph[:, self._qpos_cols], ph[:, self._qvel_cols], qacc, xmat
-        )
+        table = self._state_rows(ph, qacc, xmat)
         rows = slice(None) if len(idx) == self.n else idx
         for name, cols in frames.STATE_ROW.items():
             getattr(out, name)[rows] = table[:, cols]
