@@ -4,6 +4,7 @@ Not part of the test run. Usage::
 
     python benchmarks/step_cost.py [--steps N] [--period 0.01]
     python benchmarks/step_cost.py --steps 5000 --baseline 7decb0f    # before/after, one run
+    taskset -c 0 python benchmarks/step_cost.py --engines 64,256 --timer
 
 "bare" is the same vehicle MJCF with the plugin removed (rigid body, no forces): MuJoCo's own
 step cost. "full" is the shipped model with every term of Prestero's model applied by the plugin.
@@ -22,6 +23,14 @@ the stepping model plus the end-of-period state read, at 5 and 10 ms RK4: the ag
 factor one core would reach if the batch engine spent nothing but MuJoCo's time (the figure
 ``benchmarks/batch_throughput.py`` is compared with).
 
+``--engines 64,256``: only the stepping engines, per run and 10 ms period on one thread at each
+batch size: ``mujoco.rollout`` as ``MujocoBatch.advance`` calls it (the state vectors in and out)
+against ``mujoco.batch.Batch`` (MuJoCo 4.0: ``rollout`` recording the full-physics state, and
+``step`` with the commands written to its bound ``ctrl``), in alternating rounds, best kept, and
+whether Batch's end states equal the rollout's bit for bit. ``--timer``: only the stepping
+model's RK4 step with the ``mujoco`` bindings' ``mjcb_time`` profiler timer and with it unset in
+this process (restored after).
+
 ``--baseline REV``: the same step and read timings for an older revision's plugin
 (``git show REV:src/remus_hydro.c``, compiled here with the flags of this tree's, as this tree's
 is for the comparison) with the stepping model and Python read that revision had (the visual
@@ -33,6 +42,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import pathlib
 import re
@@ -214,14 +224,112 @@ def compare(rev: str, steps: int, rounds: int, period: float) -> None:
         print(f"{dt * 1000:<7g} ms" + "".join(f"{c:>24}" for c in cells))
 
 
+def engines(sizes: list[int], periods: int, rounds: int) -> None:
+    """Prints ``mujoco.rollout`` (what ``MujocoBatch.advance`` steps with) against ``mujoco.batch.Batch``.
+
+    Per run and 10 ms period (one RK4 step of the stepping model, the command and userdata as the
+    per-step control vector), one thread, each size's engines timed in alternating rounds of
+    ``periods`` periods, best kept; then whether Batch's end states equal the rollout's bit for bit.
+    """
+    import mujoco.batch
+    import mujoco.rollout
+
+    from auv_env.plants import batched, stepping
+    from auv_env.plants.mujoco6dof import Mujoco6DOF
+
+    plant = Mujoco6DOF(scene=False, timestep=0.01)
+    m = stepping.sensors_off(stepping.physics_model(plant))
+    full, spec = batched._FULL, batched.CONTROL_SPEC  # noqa: SLF001
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    nstate, nctrl = mujoco.mj_stateSize(m, full), mujoco.mj_stateSize(m, spec)
+    row = np.empty(nstate)
+    mujoco.mj_getState(m, d, row, full)
+    act = np.asarray(plant.physics.actuator_ids)
+    print("\nstepping engines, one thread, us per run and 10 ms period (one RK4 step), best of rounds:")
+    print(f"{'runs':>6}{'rollout':>10}{'Batch.rollout':>15}{'Batch.step':>12}{'Batch/rollout':>15}  same")
+    for n in sizes:
+        control = np.zeros((n, 1, nctrl))
+        control[:, 0, act] = (0.05, 0.0, 9.0)
+        ro, datas, models = mujoco.rollout.Rollout(nthread=0), [mujoco.MjData(m)], [m] * n
+        state0 = np.ascontiguousarray(np.broadcast_to(row, (n, nstate)))
+        out = np.empty((n, 1, nstate))
+        b = mujoco.batch.Batch(m, n, nthread=1)
+        b.reset(keyframe=0)
+        bs = mujoco.batch.Batch(m, n, nthread=1)
+        bs.reset(keyframe=0)
+        b_ctrl = bs.bind("ctrl")
+        best = {"rollout": math.inf, "batch": math.inf, "step": math.inf}
+        for _ in range(rounds):
+            t0 = time.perf_counter()
+            for _ in range(periods):
+                ro.rollout(
+                    models, datas, state0, control, control_spec=spec, nstep=1, skip_checks=True, state=out
+                )
+                state0[:] = out[:, -1]
+            best["rollout"] = min(best["rollout"], time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            for _ in range(periods):
+                got = b.rollout(1, control, control_spec=spec, record=(full,))
+            best["batch"] = min(best["batch"], time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            for _ in range(periods):
+                b_ctrl[:, act] = control[:, 0, act]
+                bs.step()
+            best["step"] = min(best["step"], time.perf_counter() - t0)
+        ro.close()
+        same = np.array_equal(got[full][:, -1], out[:, -1])
+        us = {k: v / periods / n * 1e6 for k, v in best.items()}
+        print(
+            f"{n:>6}{us['rollout']:>10.2f}{us['batch']:>15.2f}{us['step']:>12.2f}"
+            f"{us['batch'] / us['rollout']:>16.2f}x  {'yes' if same else 'NO'}"
+        )
+
+
+def timer_cost(steps: int, rounds: int) -> None:
+    """Prints the stepping model's RK4 step with and without the bindings' ``mjcb_time`` (restored after)."""
+    import ctypes
+
+    from auv_env.plants import stepping
+    from auv_env.plants.mujoco6dof import Mujoco6DOF
+
+    lib = ctypes.CDLL(str(next(pathlib.Path(mujoco.__file__).parent.glob("libmujoco.so.*"))))
+    cb = ctypes.c_void_p.in_dll(lib, "mjcb_time")
+    m = stepping.sensors_off(stepping.physics_model(Mujoco6DOF(scene=False, timestep=0.01)))
+    saved, on, off = cb.value, math.inf, math.inf
+    if not saved:
+        print("\nmjcb_time is not set in this process: nothing to compare")
+        return
+    try:
+        for _ in range(rounds):
+            on = min(on, per_step_us(m, steps, 1))
+            cb.value = None
+            off = min(off, per_step_us(m, steps, 1))
+            cb.value = saved
+    finally:
+        cb.value = saved
+    print(f"\nstepping model, RK4: {on:.2f} us a step with the bindings' mjcb_time timer, {off:.2f} us "
+          f"without: {on / off:.2f}x")  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=20000, help="physics steps per timing (default 20000)")
     ap.add_argument("--period", type=float, default=0.01, help="control period [s] of the ceiling (0.01)")
     ap.add_argument("--baseline", metavar="REV", help="also time REV's plugin, stepping model and read")
     ap.add_argument("--rounds", type=int, default=3, help="alternating child processes each (--baseline)")
+    ap.add_argument(
+        "--engines", metavar="SIZES", help="only rollout against mujoco.batch.Batch at these sizes"
+    )
+    ap.add_argument("--timer", action="store_true", help="only the step with and without mjcb_time")
     ap.add_argument("--child", choices=("before", "after"), help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.engines or args.timer:
+        if args.engines:
+            engines([int(x) for x in args.engines.split(",")], max(10, args.steps // 200), args.rounds * 3)
+        if args.timer:
+            timer_cost(args.steps // 4, args.rounds * 3)
+        return
     if args.child:
         from auv_env.plants.batched import CUTS
 
