@@ -34,8 +34,9 @@ optional index array to advance only some runs (the others keep their state).
 Layout. Every index comes from the first plant's physics adapter
 (:class:`~auv_env.sim.physics.VehiclePhysics`): the actuator ids, the userdata indices of the current
 and D_out, the plugin sensor's block and its named slices (:func:`auv_env.sim.physics.sensor_slice`),
-the vehicle body, weight, buoyancy, floor geom and waves; the states are converted by
-:func:`auv_env.core.frames.state_rows` (bit for bit :func:`auv_env.core.frames.state_row`).
+the vehicle body, weight, buoyancy, floor geom and waves; the states are converted as
+:func:`auv_env.core.frames.state_rows` converts them (bit for bit :func:`auv_env.core.frames.state_row`),
+in C by the plugin library's ``auv_state_rows`` where the library has it.
 
 Per-run models. The plugin reads its coefficients into each ``MjData`` when the data is made, so
 runs with different vehicle overrides (different ``Mujoco6DOF`` objects) are advanced in one
