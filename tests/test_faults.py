@@ -378,9 +378,9 @@ def test_dask_retries_a_lost_worker_and_times_out_a_hang(tmp_path, fault_plan, c
     outputs.write_sweep_summary(tmp_path, report.summaries, ["controller.delta_s"])
     bad = [s for s in report.summaries if s["status"] == "failed"]
     assert [s["run_id"] for s in bad] == [culprit_id()]
-    assert bad[0]["error"] == (
-        "timeout: the run exceeded its wall-clock limit of 5 s (limits.run_timeout); its thread was abandoned"
-    )
+    # the run's process on the worker is stopped where it is, as on a local worker
+    assert "timeout: the run exceeded its wall-clock limit of 5 s (limits.run_timeout)" in bad[0]["error"]
+    assert bad[0]["failed_at"] == pytest.approx(0.3)
     assert fault_plan.tries(0.01) == 2  # killed once, then done on a fresh worker
     assert_rows_equal(table(tmp_path), table(clean[0]), skip_ids={culprit_id()})
     assert_same_series(tmp_path, clean[1], skip_ids={culprit_id()})

@@ -438,38 +438,3 @@ def test_a_hung_batch_is_found_within_about_one_runs_limit(tmp_path, fault_plan,
     assert "timeout: the run exceeded its wall-clock limit of 10 s" in bad[0]["error"]
     # the stall (about 12 s), then the culprit alone (about 12 s); the summed limits alone are 62 s
     assert report.wall_time_s < 50.0
-
-
-def test_dask_restarts_the_worker_of_a_run_past_its_limit(
-    tmp_path,
-    fault_plan,  # noqa: F811
-    local_dask_cluster,
-    monkeypatch,
-):
-    # a busy loop never reports progress again: its thread cannot be stopped, its worker can
-    seen = []
-    restart = batch._restart_worker
-
-    def watched(client, address, notes):
-        before = client.run(os.getpid)
-        restart(client, address, notes)
-        seen.append((address, before[address], set(client.run(os.getpid).values())))
-
-    monkeypatch.setattr(batch, "_restart_worker", watched)
-    fault_plan.set({0.01: {"fault": "spin", "at": 0.3}})
-    report = batch.run_many(
-        specs([0.01]),
-        tmp_path,
-        scheduler=local_dask_cluster.scheduler_address,
-        progress=False,
-        run_timeout=2.0,
-        engine="pool",
-    )
-    [bad] = report.summaries
-    assert bad["status"] == "failed" and bad["error"].endswith("its thread was abandoned")
-    assert not any("could not restart" in n for n in report.notes), report.notes
-    # the worker whose thread was stuck is a fresh process afterwards
-    [(address, pid, pids_after)] = seen
-    assert pid not in pids_after
-    tried = {int(f.read_text()) for f in fault_plan.folder.glob("try-0.01-*")}
-    assert pid in tried

@@ -55,7 +55,7 @@ from typing import Any
 import auv_env.plants.mujoco6dof  # noqa: F401
 import auv_env.plants.reduced3  # noqa: F401
 from auv_env.core.jsonvalues import to_json
-from auv_env.runs import engine, outputs
+from auv_env.runs import engine, isolated, outputs
 from auv_env.runs import index as run_index
 from auv_env.runs.engine import simulate_batch
 from auv_env.runs.interrupts import SchedulerLost, WriteFailed, signals_raise
@@ -586,109 +586,125 @@ class _Supervisor:
 def execute_remote(
     specs: Sequence[RunSpec] | RunSpec, limits: Sequence[float] | None = None, engine: str = "pool"
 ) -> list[tuple[str, dict[str, Any] | None, bytes | None]]:
-    """Runs a batch on a cluster worker; returns (run id, summary, Parquet bytes) per run.
+    """Runs a batch as a cluster worker does; returns (run id, summary, Parquet bytes) per run.
 
-    Each batch runs in a thread of its own, joined at its deadline (the sum of the runs' limits):
-    a run still going then is reported with a None summary, and the client retries it alone (a
-    batch of one that times out is recorded as timed out). A thread cannot be stopped: the client
-    restarts the worker that holds one (see :func:`_remote_task`), so it burns no CPU afterwards.
+    The batch runs in a child process of this one (:mod:`auv_env.runs.isolated`, reused from one
+    batch to the next), with the local workers' limits: a run alone past its limit (plus
+    :data:`KILL_GRACE_S`) has its child killed and is recorded as timed out, so it uses no CPU
+    afterwards; a run still unfinished in a batch of several at the batch's deadline (its summed
+    limits, or a stall as long as the longest limit of its unfinished runs) is reported with a
+    None summary, and the client retries it alone.
+
+    Raises:
+        auv_env.runs.isolated.ChildLost: the child died (a crash, out of memory): an
+            infrastructure failure, which the client retries.
     """
-    return _execute_in_thread(specs, limits, engine)[0]
+    return _execute_in_child(specs, limits, engine)
 
 
 def _remote_task(
     specs: Sequence[RunSpec], limits: Sequence[float], engine: str
-) -> tuple[list[tuple[str, dict[str, Any] | None, bytes | None]], str | None]:
-    """What the client submits: :func:`execute_remote`'s results and where a thread is stuck.
-
-    Returns:
-        The results, and this worker's address if a run's thread still runs here using the CPU
-        (the client then restarts this worker), else None (a thread that sleeps costs nothing).
-    """
-    out, stuck = _execute_in_thread(specs, limits, engine)
-    if not stuck:
-        return out, None
-    # dask.distributed: optional and heavy, loaded only on a cluster worker that ran this task
-    from distributed import get_worker
-
-    return out, get_worker().address
+) -> list[tuple[str, dict[str, Any] | None, bytes | None]]:
+    """What the client submits to a Dask worker: :func:`execute_remote`."""
+    return _execute_in_child(specs, limits, engine)
 
 
-def _execute_in_thread(
-    specs: Sequence[RunSpec] | RunSpec, limits: Sequence[float] | None, engine: str
-) -> tuple[list[tuple[str, dict[str, Any] | None, bytes | None]], bool]:
-    """:func:`execute_remote`'s results, and whether the batch's thread was still running at its deadline."""
-    if isinstance(specs, RunSpec):
-        specs = [specs]
-    _warm_up(specs[0])
+def _execute_in_child(
+    specs: Sequence[RunSpec] | RunSpec, limits: Sequence[float | None] | None, engine: str
+) -> list[tuple[str, dict[str, Any] | None, bytes | None]]:
+    """:func:`execute_remote`: the batch in a pooled child, its deadline watched here."""
+    specs = [specs] if isinstance(specs, RunSpec) else list(specs)
     limits = list(limits) if limits is not None else [None] * len(specs)
+    pending = {s.run_id: x for s, x in zip(specs, limits, strict=True)}
     results: dict[str, tuple[dict[str, Any], bytes | None]] = {}
+    clock: dict[str, float | None] = {"sent": None, "started": None, "seen": None, "ending": None}
 
-    def on_result(spec: RunSpec, summary: dict, columns: dict | None) -> None:
-        logging = spec.settings.get("logging")
-        data = outputs.encode_timeseries(columns, spec.run_id, logging) if columns is not None else None
-        results[spec.run_id] = (summary, data)
+    def on_message(msg: tuple) -> None:
+        now = clock["seen"] = time.monotonic()
+        if msg[0] == "started":  # the warm-up is done: the runs' clock starts
+            clock["started"] = now
+        elif msg[0] == "ending":  # a run ended (past its limit, maybe): its results are encoded
+            clock["ending"] = now
+        elif msg[0] == "result":
+            results[msg[1]] = (msg[2], msg[3])
+            pending.pop(msg[1], None)
 
-    def work() -> None:
-        name, fn = resolve_engine(engine)
-        if name == "pool":  # in a thread: the limit is checked at each progress report
-            for spec, limit in zip(specs, limits, strict=True):
-                deadline = time.monotonic() + limit if limit is not None else None
-                on_result(spec, *_simulate(spec, None, deadline, limit))
-        else:
-            fn(specs, on_result)
+    def deadline() -> float:
+        if clock["sent"] is None:
+            clock["sent"] = time.monotonic()
+        if any(x is None for x in limits):
+            return math.inf
+        total = clamp_limit(sum(x for x in limits if x is not None))
+        if clock["started"] is None:  # a fresh child's warm-up (its first model, the registries)
+            return clock["sent"] + total + _SETUP_S
+        start = clock["started"]
+        hard = start + total + KILL_GRACE_S
+        if clock["ending"] is not None:  # a run that stopped is not killed while its files are encoded
+            hard = max(hard, clock["ending"] + _SETUP_S)
+        if len(specs) == 1 or not pending:
+            return hard
+        # a batch that reports nothing for as long as the longest limit of its unfinished runs is stuck
+        seen = clock["seen"] or start
+        return min(hard, seen + max(x for x in pending.values() if x is not None) + KILL_GRACE_S)
 
-    thread = threading.Thread(target=work, daemon=True, name="auv-run")
-    thread.start()
-    total = sum(x for x in limits if x is not None) if all(x is not None for x in limits) else None
-    # the backstop for a thread that never reports progress again (a sleeping controller)
-    thread.join(None if total is None else clamp_limit(total + max(KILL_GRACE_S, total / len(specs))))
+    why = None
+    with _CHILDREN.lease() as child:
+        try:
+            child.call(_child_batch, (specs, limits, engine), on_message, deadline)
+        except isolated.ChildTimedOut:
+            why = "timeout"
+        except RuntimeError as exc:  # the engine itself failed: runs alone, or this one recorded
+            why = f"the engine failed: {exc}"
     out: list[tuple[str, dict[str, Any] | None, bytes | None]] = []
     for spec, limit in zip(specs, limits, strict=True):
         if spec.run_id in results:
             out.append((spec.run_id, *results[spec.run_id]))
-        elif len(specs) == 1:
-            summary = _failed_summary(spec, _timeout_text(limit) + _ABANDONED)
-            out.append((spec.run_id, summary, None))
+        elif len(specs) > 1:
+            out.append((spec.run_id, None, None))  # the client retries it alone
+        elif why == "timeout":
+            text = _timeout_text(limit if limit is not None else math.nan) + "; its process was killed"
+            out.append((spec.run_id, _failed_summary(spec, text), None))
         else:
-            out.append((spec.run_id, None, None))
-    return out, thread.is_alive() and _burning(thread)
+            error = why or "the engine returned without this run's result"
+            out.append((spec.run_id, _failed_summary(spec, error), None))
+    return out
 
 
-def _burning(thread: threading.Thread, window: float = 0.5) -> bool:
-    """Whether ``thread`` uses the CPU (a busy loop), not just waits (a sleep), over ``window`` s.
+def _child_batch(
+    specs: list[RunSpec], limits: list[float | None], engine: str, send: Callable[[tuple], None]
+) -> None:
+    """A batch in the child process: ``started`` after the warm-up, heartbeats, each run's result.
 
-    Linux: its CPU time from ``/proc/self/task/<id>/stat``; elsewhere, True (restart to be safe).
+    The child runs it in its main thread, so the local workers' limits apply as they do there
+    (SIGALRM for a run that sleeps, the progress check for a loop).
     """
+    _warm_up(specs[0])
+    send(("started",))
+    name, fn = resolve_engine(engine)
+    last = [time.monotonic()]
 
-    def cpu() -> float | None:
-        try:
-            stat = pathlib.Path(f"/proc/self/task/{thread.native_id}/stat").read_text()
-        except OSError:
-            return None
-        fields = stat.rpartition(")")[2].split()
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+    def progress(done: float, total: float) -> None:
+        now = time.monotonic()
+        if now - last[0] > HEARTBEAT_S:
+            last[0] = now
+            send(("progress",))
 
-    before = cpu()
-    time.sleep(window)
-    after = cpu()
-    return before is None or after is None or after - before > 0.05 * window
+    def on_result(spec: RunSpec, summary: dict, columns: dict | None) -> None:
+        signal.setitimer(signal.ITIMER_REAL, 0)  # no timeout while encoding
+        send(("ending", spec.run_id))
+        logging = spec.settings.get("logging")
+        data = outputs.encode_timeseries(columns, spec.run_id, logging) if columns is not None else None
+        send(("result", spec.run_id, summary, data))
+
+    _run_engine(name, fn, specs, on_result, limits, progress)
 
 
 _WARM: set[str] = set()
-#: the end of the reason of a run whose thread was still running at its batch's deadline
-_ABANDONED = "; its thread was abandoned"
-
-
-def _restart_worker(client: Any, address: str, notes: list[str]) -> None:
-    """Restarts a Dask worker (through its nanny): a stuck run's thread dies with its process."""
-    try:
-        client.restart_workers([address], raise_for_error=True)
-    except Exception as exc:  # noqa: BLE001 (no nanny, or it did not come back: say so, go on)
-        notes.append(
-            f"could not restart the Dask worker of a timed-out run ({type(exc).__name__}: {exc}); "
-            "its thread may go on using a core"
-        )
+#: seconds a child's warm-up (see :func:`_warm_up`), or the encoding of a run's results that ended,
+#: may take beyond the limits before the child is killed
+_SETUP_S = 60.0
+#: this process's child processes for Dask batches, one per thread running them
+_CHILDREN = isolated.ChildPool(preload=("auv_env.runs.batch", "pyarrow.parquet"))
 
 
 def _warm_up(spec: RunSpec) -> None:
@@ -789,7 +805,7 @@ def _run_dask(
             for fut in ac:
                 specs = futures.pop(fut)
                 try:
-                    results, stuck = fut.result()
+                    results = fut.result()
                 except Exception as exc:  # noqa: BLE001 (never the run's own: execute_remote catches those)
                     if client.status not in ("running", "connecting") or "scheduler" in str(exc).lower():
                         raise SchedulerLost(
@@ -805,14 +821,19 @@ def _run_dask(
                         ac.add(submit([spec]))
                     else:
                         n = deaths[spec.run_id]
-                        error = (
-                            f"worker died: this run lost its Dask worker each of the {n} times it ran "
-                            f"alone ({type(exc).__name__}); the run is the culprit"
-                        )
+                        if isinstance(exc, isolated.ChildLost):  # its process on the worker died
+                            error = (
+                                f"worker died: this run killed its process on a Dask worker each of the "
+                                f"{n} times it ran alone ({exc}); the run is the culprit (a crash in its "
+                                "controller or plant, or out of memory)"
+                            )
+                        else:
+                            error = (
+                                f"worker died: this run lost its Dask worker each of the {n} times it "
+                                f"ran alone ({type(exc).__name__}); the run is the culprit"
+                            )
                         write(spec, _failed_summary(spec, error), None)
                     continue
-                if stuck is not None:
-                    _restart_worker(client, stuck, notes)  # its stuck thread would burn on
                 by_id = {s.run_id: s for s in specs}
                 for rid, summary, data in results:
                     if summary is None:

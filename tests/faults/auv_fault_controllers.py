@@ -9,7 +9,8 @@ from the JSON file named by ``$AUV_FAULT_PLAN`` (no plan: no fault), keyed by th
 
 Faults at simulated time ``at`` [s]: ``hang`` (sleeps, interruptible by signals), ``hang_hard``
 (sleeps with SIGALRM blocked, as C code that never returns to the interpreter), ``spin`` (a busy
-loop), ``crash`` (a segmentation fault of the interpreter), ``kill`` (SIGKILL to its own process,
+loop), ``spin_c`` (a busy loop inside one long C call, a NumPy sum that no signal interrupts),
+``crash`` (a segmentation fault of the interpreter), ``kill`` (SIGKILL to its own process,
 as the OOM killer does), ``kill_group`` (SIGKILL to its whole process group: the sweep that runs it
 and every worker, as ``kill -9 -PGID`` does), ``raise`` (ValueError), ``overflow`` (OverflowError).
 ``times``: how many tries of the run fault (-1: every try); tries are counted with files beside the
@@ -25,6 +26,8 @@ import os
 import pathlib
 import signal
 import time
+
+import numpy as np
 
 from controllers.constant import ConstantCommand
 
@@ -81,6 +84,8 @@ class Faulty(ConstantCommand):
         elif kind == "spin":
             while True:
                 pass
+        elif kind == "spin_c":
+            np.broadcast_to(np.float64(1.0), (1 << 50,)).sum()  # 2**50 additions, no memory
         elif kind == "crash":
             faulthandler.disable()  # no traceback dump (pytest enables it): a plain crash
             ctypes.string_at(0)
