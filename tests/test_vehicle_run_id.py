@@ -24,6 +24,10 @@ def _copy(root: pathlib.Path) -> pathlib.Path:
     """A scenario file and a copy of the test vehicle beside it, under ``root``; the scenario's path."""
     root.mkdir(parents=True)
     shutil.copytree(TEST_VEHICLE, root / "remus_test")
+    # its hull mesh is the repository's REMUS one, by a path relative to tests/vehicles/: absolute here
+    xml = root / "remus_test" / "vehicle.xml"
+    hull = (TEST_VEHICLE / "../../../models/remus100/assets/hull.obj").resolve()
+    xml.write_text(xml.read_text().replace('"../../../models/remus100/assets/hull.obj"', f'"{hull}"'))
     path = root / "moved.toml"
     path.write_text(SCENARIO.replace('"remus_test"', '"./remus_test"'))
     return path

@@ -9,6 +9,7 @@
 * :mod:`~auv_env.scenario.vehicle_defaults`, :mod:`~auv_env.scenario.timestep_default`,
   :mod:`~auv_env.scenario.plant_checks`, :mod:`~auv_env.scenario.cost`: defaults that follow the
   vehicle and plant, checks of overrides, the predicted cost of a run.
+* :mod:`~auv_env.scenario.vehicle_model`: a vehicle folder's scene compiled once at validation.
 * :mod:`~auv_env.scenario.errors`: :class:`ScenarioError`, every problem in one message.
 * :mod:`~auv_env.scenario.docs`: ``scenarios/README.md`` generated from the schema.
 """

@@ -21,7 +21,7 @@ from auv_env.core.vehicle import DEFAULT_VEHICLE
 from auv_env.plants import kinds as plant_kinds
 from auv_env.plants.base import whole_steps
 from auv_env.scenario import controllers as ctl
-from auv_env.scenario import cost, plant_checks, schema, timestep_default, vehicle_defaults
+from auv_env.scenario import cost, plant_checks, schema, timestep_default, vehicle_defaults, vehicle_model
 from auv_env.scenario.errors import Problem, ScenarioError
 
 _SEGMENT = re.compile(r"([A-Za-z0-9_]+)(?:\[(\d+)\])?")
@@ -472,6 +472,10 @@ def _resolve_vehicle(settings: dict[str, Any], raw: Mapping[str, Any], problems:
         problems.add("plant.vehicle", f"plant.vehicle = {format_value(value)}: {e}", value)
         return
     settings["plant"]["vehicle"] = canonical
+    why = vehicle_model.compile_problem(canonical)  # what only MuJoCo's compiler sees (a missing mesh)
+    if why is not None:
+        problems.add("plant.vehicle", f"plant.vehicle = {format_value(value)}: {why}", value)
+        return
     vehicle_defaults.apply(settings, raw, vehicle, problems.memo)
 
 
