@@ -10,6 +10,8 @@ import sys
 
 import click
 
+from auv_env.cli.common import Number, check_out_dir
+
 
 @click.command("bound")
 @click.argument("scenario", type=click.Path(path_type=pathlib.Path))
@@ -28,17 +30,23 @@ import click
     metavar="KEY=VALUE",
     help="Override a scenario key, as for auv run (repeatable).",
 )
-@click.option("--interval", type=float, default=0.1, show_default=True, help="Shooting interval [s].")
+@click.option(
+    "--interval",
+    type=Number(min=0.0, min_open=True),
+    default=0.1,
+    show_default=True,
+    help="Shooting interval [s].",
+)
 @click.option(
     "--fin-rate-weight",
-    type=click.FloatRange(min=0.0),
+    type=Number(min=0.0),
     default=1e-3,
     show_default=True,
     help="Weight on the integral of the squared fin rate [m^2 s^2/rad^2].",
 )
 @click.option(
     "--tol",
-    type=click.FloatRange(min=0.0, min_open=True),
+    type=Number(min=0.0, min_open=True),
     default=1e-8,
     show_default=True,
     help="IPOPT tolerance.",
@@ -72,6 +80,8 @@ def bound_command(
     from auv_env.scenario.load import load_scenario
 
     sc = load_scenario(scenario, overrides)
+    out = out_dir if out_dir is not None else pathlib.Path("bounds") / str(sc.settings["name"])
+    check_out_dir(out)  # before the solve: its results are never lost to an unusable folder
     try:
         options = bound.BoundOptions(
             interval=interval, fin_rate_weight=fin_rate_weight, tol=tol, thrust=thrust
@@ -80,7 +90,6 @@ def bound_command(
     except ValueError as e:
         click.echo(f"error: {scenario}: {e}", err=True)
         sys.exit(2)
-    out = out_dir if out_dir is not None else pathlib.Path("bounds") / str(sc.settings["name"])
     path = bound.write_bound(result, out)
     m = result.metrics
     click.echo(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import pathlib
 import tempfile
@@ -38,6 +39,20 @@ class Seconds(click.FloatRange):
 #: the type of every wall-clock limit option (``--run-timeout``)
 SECONDS = Seconds()
 
+
+class Number(click.FloatRange):
+    """A finite number option in a range: NaN and the infinities are refused in one line."""
+
+    name = "number"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        """The value as a float, finite and in range."""
+        out = super().convert(value, param, ctx)
+        if not math.isfinite(out):  # NaN passes every range check; inf passes a range with no bound
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return out
+
+
 set_option = click.option(
     "--set",
     "overrides",
@@ -46,6 +61,20 @@ set_option = click.option(
     help="Override a scenario key, type-checked like the file (repeatable), e.g. "
     "--set duration=2 --set controller.depth.k1=1.5 --set actuators.fin_limit=inf.",
 )
+
+
+#: the address schemes a Rerun viewer or server takes (``--connect``)
+RERUN_SCHEMES = ("rerun://", "rerun+http://", "rerun+https://")
+
+
+def rerun_url(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    """The click callback of ``--connect URL``: a Rerun address, checked before anything runs."""
+    if value is not None and not value.startswith(RERUN_SCHEMES):
+        raise click.BadParameter(
+            f"{value!r} is not a Rerun address; expected e.g. rerun+http://127.0.0.1:9876/proxy "
+            f"(schemes {', '.join(RERUN_SCHEMES)})"
+        )
+    return value
 
 
 def resolve_scenario(value: str | pathlib.Path) -> pathlib.Path:

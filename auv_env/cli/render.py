@@ -10,17 +10,23 @@ import sys
 
 import click
 
-from auv_env.cli.common import echo_notes, resolve_scenario
+from auv_env.cli.common import InputError, Number, check_out_dir, echo_notes, resolve_scenario
 from auv_env.core.vehicle import vehicle_of
 from auv_env.runs import outputs
 from auv_env.views import render as render_lib
 
+#: the largest frame side [px] (an offscreen framebuffer larger than the GL driver's fails in MuJoCo)
+MAX_SIDE = 8192
+
 
 def _size(ctx: click.Context, param: click.Parameter, value: str) -> tuple[int, int]:
     try:
-        return render_lib.parse_size(value)
+        size = render_lib.parse_size(value)
     except ValueError as e:
         raise click.BadParameter(str(e)) from None
+    if max(size) > MAX_SIDE:
+        raise click.BadParameter(f"size must be at most {MAX_SIDE}x{MAX_SIDE} pixels, got {value!r}")
+    return size
 
 
 def _vehicle_of(run_folder: pathlib.Path):
@@ -69,7 +75,10 @@ def _columns_of(source: pathlib.Path, overrides: tuple[str, ...], runs_dir: path
     if s["status"] != "ok":
         click.echo(f"note: the run failed ({s.get('error')}); rendering what it logged", err=True)
     if not (where / outputs.TIMESERIES).exists():
-        raise click.ClickException(f"the run wrote no {outputs.TIMESERIES} (logging.timeseries = false?)")
+        raise InputError(
+            f"{where}: the run wrote no {outputs.TIMESERIES} (logging.timeseries = false, or "
+            "logging.columns = []?): nothing to render"
+        )
     return outputs.read_timeseries(where), str(where), _vehicle_of(where)
 
 
@@ -107,7 +116,7 @@ def _video_path(ctx: click.Context, param: click.Parameter, value: pathlib.Path)
     "--fps",
     default=30.0,
     show_default=True,
-    type=click.FloatRange(min=1.0, max=240.0),
+    type=Number(min=1.0, max=240.0),
     help="Video frames per second.",
 )
 @click.option(
@@ -116,12 +125,12 @@ def _video_path(ctx: click.Context, param: click.Parameter, value: pathlib.Path)
     show_default=True,
     callback=_size,
     metavar="WxH",
-    help="Frame size in pixels.",
+    help=f"Frame size in pixels (at most {MAX_SIDE} a side).",
 )
 @click.option(
     "--speed",
     default=None,
-    type=click.FloatRange(min=0.01, max=1000.0),
+    type=Number(min=0.01, max=1000.0),
     help="Simulated seconds per second of video (1: real time) [default: 1 for runs up to "
     f"{render_lib.DEFAULT_VIDEO_LENGTH:g} s, faster for longer ones so the video lasts "
     f"{render_lib.DEFAULT_VIDEO_LENGTH:g} s].",
@@ -170,6 +179,10 @@ def render_command(
     """
     from tqdm import tqdm
 
+    try:  # before a scenario runs or a frame is drawn
+        check_out_dir(out_file.parent, "--out")
+    except InputError as e:
+        raise InputError(f"--out {out_file}: {str(e).split(': ', 1)[1]}") from None
     columns, origin, vehicle = _columns_of(source, overrides, runs_dir)
     folder = pathlib.Path(origin)
     water = _water_of(folder if folder.is_dir() else folder.parent)

@@ -7,7 +7,7 @@ import sys
 
 import click
 
-from auv_env.cli.common import EXIT_INPUT, one_line
+from auv_env.cli.common import EXIT_INPUT, check_out_dir, one_line
 
 
 @click.command("report")
@@ -28,6 +28,8 @@ def report_command(directory: pathlib.Path, out_dir: pathlib.Path | None) -> Non
     # lazy verb: `auv --help` imports every verb module; this verb's machinery loads when it runs (matplotlib)
     from auv_env.analysis import report
 
+    if out_dir is not None:  # one that cannot be written is the option's fault, not the results'
+        check_out_dir(out_dir)
     try:
         path = report.write_report(directory, out_dir)
     except report.ReportError as e:

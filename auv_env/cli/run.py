@@ -16,6 +16,7 @@ from auv_env.cli.common import (
     echo_notes,
     one_line,
     print_warnings,
+    rerun_url,
     scenario_path,
     set_option,
 )
@@ -150,6 +151,7 @@ def _run_progress_bar(enabled: bool):
     "connect_url",
     metavar="URL",
     default=None,
+    callback=rerun_url,
     help="Stream the run live to a running Rerun viewer or server, e.g. rerun+http://127.0.0.1:9876/proxy.",
 )
 def run_command(

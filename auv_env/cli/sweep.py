@@ -16,6 +16,7 @@ from auv_env.cli.common import (
     echo_notes,
     one_line,
     print_warnings,
+    rerun_url,
     scenario_path,
     set_option,
 )
@@ -112,6 +113,7 @@ from auv_env.task import verdict as verdict_lib
     "connect_url",
     metavar="URL",
     default=None,
+    callback=rerun_url,
     help="Send each finished run to a running Rerun viewer or server (e.g. rerun+http://127.0.0.1:9876/proxy).",
 )
 def sweep_command(

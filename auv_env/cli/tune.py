@@ -150,6 +150,14 @@ def tune_command(
         )
         if controller is not None:
             tune_lib.controller_overrides(slot, controller)
+        for table in ("grid", "random"):  # the sweep would replace a tuned value in every run
+            swept = (sc.sweep or {}).get(table) or {}
+            for p in setup.params:
+                if p.key in swept:
+                    raise tune_lib.TuneError(
+                        f"--param {p.key}: swept by sweep.{table} of {sc.name}; tune a setting the "
+                        "sweep does not set (or remove it from the sweep table)"
+                    )
         start = tune_lib.scenario_values(setup)
         if edraws is not None and edraws[0] < tdraws[1] and tdraws[0] < edraws[1]:
             raise tune_lib.TuneError(
