@@ -98,7 +98,7 @@ def test_connect_to_something_that_is_no_rerun_address_is_refused_before_running
 def test_leaderboard_render_of_a_missing_results_file_writes_nothing(tmp_path):
     res, md = tmp_path / "nosuch.json", tmp_path / "lb.md"
     out = invoke("leaderboard", "--render", "--results", res, "--markdown", md)
-    assert_refused(out, f"--results {res}: no such results file")
+    assert_refused(out, f"{res}: no such results file")
     assert not res.exists() and not md.exists()
 
 

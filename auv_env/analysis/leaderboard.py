@@ -1014,10 +1014,8 @@ def _main(argv: Sequence[str] | None) -> int:
     args = ap.parse_args(argv)
     res_path = args.results or results_path()
     md_path = args.markdown or res_path.parent.parent / "leaderboard.md"
-    try:  # --render draws the stored results: a missing file is an error, not an empty page
-        results = load_results(res_path, must_exist=args.render)
-    except LeaderboardInputError as e:
-        raise LeaderboardInputError(f"--results {e}" if args.results else str(e)) from None
+    # --render draws the stored results: a missing file is an error, not an empty page
+    results = load_results(res_path, must_exist=args.render)
     for other in args.merge:
         try:
             merge(results, load_results(other, must_exist=True))
