@@ -48,9 +48,9 @@ _REFERENCE: dict[tuple, np.ndarray] = {}  # the reference runs, integrated once 
 
 
 def open_loop(
-    dt: float, duration: float, ds: float = math.radians(5), dr: float = 0.0
+    dt: float, duration: float, ds: float = math.radians(5), dr: float = 0.0, integrator: str = "RK4"
 ) -> tuple[float, float]:
-    """Largest (position [m], angle [rad]) difference, every 0.5 s, fins held."""
+    """Largest (position [m], angle [rad]) difference, every 0.5 s, fins held (MuJoCo's ``integrator``)."""
     params = ref.canonical_params()
     t_eval = np.arange(0.0, duration + 1e-9, 0.5)
     controls = dict(delta_s=ds, delta_r=dr, thrust=3.86, d_out=0.0, current_ned=(0.0, 0.0, 0.0))
@@ -60,7 +60,7 @@ def open_loop(
             ref.trim_state(depth=5.0, u=1.5436), duration, params, controls, t_eval=t_eval
         )[1]
     X = _REFERENCE[key]
-    plant = Mujoco6DOF(timestep=dt, integrator="RK4", fin_limit=None, surface=False)
+    plant = Mujoco6DOF(timestep=dt, integrator=integrator, fin_limit=None, surface=False)
     plant.reset(START)
     pos = ang = 0.0
     for k in range(1, len(t_eval)):
@@ -78,7 +78,9 @@ def _measurement(t: float, x: np.ndarray):  # noqa: ANN202
     return Measurement(t, float(x[2]), depth_rate, *(float(v) for v in x[3:6]), *(float(v) for v in x[6:12]))
 
 
-def closed_loop(dt: float, duration: float, period: float = 0.02) -> tuple[float, float]:
+def closed_loop(
+    dt: float, duration: float, period: float = 0.02, integrator: str = "RK4"
+) -> tuple[float, float]:
     """Largest (position [m], angle [rad]) difference of the two closed loops, every control period."""
     from auv_env.core.contracts import Reference
     from auv_env.sim.references import paper_depth_reference
@@ -115,7 +117,7 @@ def closed_loop(dt: float, duration: float, period: float = 0.02) -> tuple[float
             x = xs[k] = X[-1]
         _REFERENCE[key] = xs
     xs = _REFERENCE[key]
-    plant = Mujoco6DOF(timestep=dt, integrator="RK4", fin_limit=None, surface=False)
+    plant = Mujoco6DOF(timestep=dt, integrator=integrator, fin_limit=None, surface=False)
     state = plant.reset(START)
     c_mj = composite()
     pos = ang = 0.0
