@@ -90,8 +90,11 @@ def test_the_engine_runs_a_scenario_with_the_integrator_and_step_it_sets():
     for integ in ("Euler", "RK4"):
         sets = ["duration=2.0", f"plant.integrator={integ}", "plant.timestep=0.002"]
         spec = expand(load_scenario("scenarios/study_case2_limited.toml", sets))[0]
-        got = {}
-        engine.simulate_batch([spec], lambda sp, summary, cols: got.update(cols=cols), min_batch=1)
+        got, stats = {}, {}
+        engine.simulate_batch(
+            [spec], lambda sp, summary, cols: got.update(cols=cols), min_batch=1, stats=stats
+        )
+        assert stats["batched_runs"] == 1  # the batch's own result, not the one-run fallback
         _, one = engine.simulate_one(spec)
         for name in ("z", "theta", "u", "delta_s"):
             assert np.array_equal(got["cols"][name], one[name]), name
