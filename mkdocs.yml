@@ -102,4 +102,5 @@ nav:
       - "The sea: waves, sea states, buoyancy": sea.md
       - Benchmarks: benchmarks.md
       - The physics step: physics_step.md
+      - "Integrators: accuracy against cost": results/integrators.md
       - A single run's speed: single_run.md

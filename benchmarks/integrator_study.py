@@ -28,12 +28,14 @@ MuJoCo's (semi-implicit) Euler and implicitfast at 2, 5 and 10 ms. For each, thr
     change over every scenario, run and metric, and where. A setting whose step does not divide the
     scenarios' control period (10 ms) is refused by the scenario check and reported so.
 (c) **Cost**, on one core (the process pins itself to CPU 0, as ``taskset -c 0``): wall time per
-    simulated second, as a ratio to RK4 at 10 ms measured in the same process, the settings
-    interleaved, ``--rounds`` rounds, the median ratio: the one-run path (``study_case2_limited``,
-    ``--cost-duration`` s), the batch engine (the 16 runs of ``monte_carlo_disturbance`` in one
-    batch, ``--cost-duration`` s each) and the plant alone (``Mujoco6DOF.advance`` over 20 ms
-    periods, fins held, open loop: the only cost RK4 at 20 ms has where the scenarios control at
-    10 ms).
+    simulated second of the loop (the one-run path's ``RunResult.wall_time_s``, the batch
+    engine's ``loop_s``: a plant's compile, once per plant, left out; ``--clock cpu``: the
+    process's CPU time over the whole call instead), as a ratio to RK4 at 10 ms measured in the
+    same process, the settings interleaved, ``--rounds`` rounds, the median ratio: the one-run
+    path (``study_case2_limited``, ``--cost-duration`` s), the batch engine (the 16 runs of
+    ``monte_carlo_disturbance`` in one batch, ``--cost-duration`` s each) and the plant alone
+    (``Mujoco6DOF.advance`` over 20 ms periods, fins held, open loop: the only cost RK4 at 20 ms
+    has where the scenarios control at 10 ms).
 
 Model evaluations per simulated second: RK4 four per step (400 at 10 ms), Euler and implicitfast
 one (500 at 2 ms, 100 at 10 ms).
@@ -87,6 +89,8 @@ METRICS = (
 LENGTHS = ("rms_depth_error", "max_depth_error")
 LENGTH_TOLERANCE = 1e-3  # [m]
 TOLERANCE = 0.01  # relative
+#: the clock of part (c): wall time (``--clock wall``) or the process's CPU time (``--clock cpu``)
+CLOCK = [time.perf_counter]
 COST_SINGLE = "scenarios/study_case2_limited.toml"
 COST_BATCH = "scenarios/monte_carlo_disturbance.toml"
 
@@ -129,7 +133,7 @@ def scenario_runs(integrator: str, dt: float, sweep_runs: int) -> dict[tuple[str
             sc = load_scenario(path, overrides(integrator, dt))
             specs = expand(sc)
         except ScenarioError as exc:
-            out[(name, -1)] = str(exc).splitlines()[0]
+            out[(name, -1)] = str(exc).splitlines()[0].replace(f"{ROOT}/", "")
             continue
         specs = [specs[i] for i in _pick(len(specs), sweep_runs)]
         got: dict[int, dict] = {}
@@ -164,28 +168,71 @@ def change(name: str, a: Any, b: Any) -> float:
     return rel
 
 
-def worst_change(ref: dict, got: dict) -> dict[str, tuple[float, str]]:
-    """Worst change of ``got`` against ``ref`` and where (``scenario[run] metric a -> b``).
+#: parts of the (b) comparison: runs the reference flies under control, all their metrics; the same
+#: without the ill-conditioned ones (see :func:`sensitive`); runs it loses or that diverge
+PARTS = ("controlled", "conditioned", "other")
 
-    Keyed ``controlled`` (the runs the reference flies under control) and ``other`` (those it
-    loses or that diverge: chaotic, so any change of step moves them); (inf, why) where refused.
+
+def sensitive(ref: dict, perturbed: dict) -> set[tuple[str, int, str]]:
+    """(scenario, run, metric) that RK4 at 10 ms moves by more than 1 % from RK4 at 5 ms.
+
+    Both are within 1e-7 m and rad of the reference ODE (part (a)): a number that a change of the
+    state at that level moves by more than 1 % is ill-conditioned (a chattering index, a run that
+    loses control), and no integrator can be judged on it.
+    """
+    out = set()
+    for key, r in ref.items():
+        g = perturbed.get(key)
+        for name in (*METRICS, "failed_at", "verdict", "status"):
+            if g is None or change(name, r[name], g[name]) > TOLERANCE:
+                out.add((*key, name))
+    return out
+
+
+def worst_change(ref: dict, got: dict, skip: set = frozenset()) -> dict[str, tuple[float, str]]:
+    """Worst change of ``got`` against ``ref`` and where (``scenario[run] metric a -> b``), per part.
+
+    Keyed by :data:`PARTS`: ``controlled`` (the runs the reference flies under control),
+    ``conditioned`` (the same but the (scenario, run, metric) in ``skip``) and ``other`` (the
+    runs it loses or that diverge); (inf, why) where the setting is refused.
     """
     refused = [v for k, v in got.items() if k[1] == -1]
     if refused:
-        return {k: (math.inf, f"refused: {refused[0]}") for k in ("controlled", "other")}
-    out = {"controlled": (0.0, "-"), "other": (0.0, "-")}
+        n = len({k[0] for k in ref})
+        return dict.fromkeys(PARTS, (math.inf, f"refused by {len(refused)} of {n} scenarios: {refused[0]}"))
+    out = dict.fromkeys(PARTS, (0.0, "-"))
     for key, r in ref.items():
-        part = "controlled" if r["status"] == "ok" and r["verdict"] == "controlled" else "other"
+        ok = r["status"] == "ok" and r["verdict"] == "controlled"
         g = got.get(key)
-        if g is None:
-            out[part] = (math.inf, f"{key[0]}[{key[1]}] missing")
-            continue
+        label = f"{key[0]}[{key[1]}]" if _is_sweep(ref, key[0]) else key[0]
         for name in (*METRICS, "failed_at", "verdict", "status"):
-            c = change(name, r[name], g[name])
-            if c > out[part][0]:
-                label = f"{key[0]}[{key[1]}]" if _is_sweep(ref, key[0]) else key[0]
-                out[part] = (c, f"{label} {name} {_fmt(r[name])} -> {_fmt(g[name])}")
+            c = math.inf if g is None else change(name, r[name], g[name])
+            where = f"{label} {name} {_fmt(r[name])} -> {_fmt(g[name]) if g else 'missing'}"
+            parts = ("controlled", "conditioned") if ok else ("other",)
+            for part in parts:
+                if part == "conditioned" and (*key, name) in skip:
+                    continue
+                if c > out[part][0]:
+                    out[part] = (c, where)
     return out
+
+
+def _key(setting: tuple[str, float]) -> str:
+    return f"{setting[0]}:{setting[1]!r}"
+
+
+def cached_runs(setting: tuple[str, float], sweep_runs: int, cache: pathlib.Path | None) -> dict:
+    """:func:`scenario_runs` of a setting, read from / written to the JSON file ``cache`` (None: none)."""
+    import json
+
+    held = json.loads(cache.read_text()) if cache is not None and cache.exists() else {}
+    key = f"{_key(setting)} sweep_runs={sweep_runs}"
+    if key not in held:
+        runs = scenario_runs(*setting, sweep_runs)
+        held[key] = [[k[0], k[1], v] for k, v in runs.items()]
+        if cache is not None:
+            cache.write_text(json.dumps(held))
+    return {(n, i): v for n, i, v in held[key]}
 
 
 def _is_sweep(ref: dict, name: str) -> bool:
@@ -194,7 +241,7 @@ def _is_sweep(ref: dict, name: str) -> bool:
 
 def _pct(w: tuple[float, str]) -> str:
     if math.isinf(w[0]):
-        return "refused" if w[1].startswith("refused") else "inf"
+        return "refused" if w[1].startswith("refused") else "changed"
     return f"{w[0] * 100:.3g} %"
 
 
@@ -211,9 +258,11 @@ def _single_cost(integrator: str, dt: float, duration: float) -> float | None:
     except ScenarioError:
         return None
     spec = expand(sc)[0]
-    t0 = time.perf_counter()
+    if CLOCK[0] is time.perf_counter:  # the run's loop (RunResult.wall_time_s): its compile left out
+        return simulate_one(spec)[0]["wall_time_s"] / duration
+    t0 = CLOCK[0]()
     simulate_one(spec)
-    return (time.perf_counter() - t0) / duration
+    return (CLOCK[0]() - t0) / duration
 
 
 def _batch_cost(integrator: str, dt: float, duration: float) -> float | None:
@@ -222,9 +271,11 @@ def _batch_cost(integrator: str, dt: float, duration: float) -> float | None:
     except ScenarioError:
         return None
     specs = expand(sc)
-    t0 = time.perf_counter()
-    simulate_batch(specs, lambda *a: None)
-    return (time.perf_counter() - t0) / (duration * len(specs))
+    stats: dict[str, float] = {}
+    t0 = CLOCK[0]()
+    simulate_batch(specs, lambda *a: None, stats=stats)
+    spent = stats["loop_s"] if CLOCK[0] is time.perf_counter else CLOCK[0]() - t0  # wall: the loop
+    return spent / (duration * len(specs))
 
 
 def _plant_cost(integrator: str, dt: float, duration: float) -> float:
@@ -232,10 +283,10 @@ def _plant_cost(integrator: str, dt: float, duration: float) -> float:
     plant.reset(timestep_study.START)
     cmd = Command(math.radians(5), 0.0, 3.86)
     plant.advance(0.02, cmd)  # the stepping model compiled before the clock starts
-    t0 = time.perf_counter()
+    t0 = CLOCK[0]()
     for _ in range(round(duration / 0.02)):
         plant.advance(0.02, cmd)
-    return (time.perf_counter() - t0) / duration
+    return (CLOCK[0]() - t0) / duration
 
 
 def costs(settings, duration: float, rounds: int) -> dict[tuple[str, float], dict[str, float | None]]:
@@ -271,7 +322,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--cost-duration", type=float, default=20.0, help="(c): run length [s] (default: %(default)s)"
     )
+    ap.add_argument(
+        "--clock", choices=("wall", "cpu"), default="wall", help="(c): what is timed (default: %(default)s)"
+    )
     ap.add_argument("--rounds", type=int, default=3, help="(c): interleaved rounds (default: %(default)s)")
+    ap.add_argument("--cache", default=None, help="(b): a JSON file keeping each setting's runs (reused)")
     ap.add_argument("--skip", default="", help="parts to skip: any of a,b,c (comma-separated)")
     args = ap.parse_args(argv)
     skip = set(filter(None, args.skip.split(",")))
@@ -289,43 +344,57 @@ def main(argv: list[str] | None = None) -> int:
                 *timestep_study.closed_loop(dt, args.ode_duration, integrator=integ),
             )
             print(f"(a) {integ} {dt * 1e3:g} ms: {' '.join(f'{v:.2e}' for v in ode[s])}", file=sys.stderr)
-    worst: dict[tuple, tuple[float, str]] = {}
+    worst: dict[tuple, dict] = {}
+    skip_b: set = set()
     if "b" not in skip:
-        ref = scenario_runs(*SETTINGS[0], args.sweep_runs)
+        cache = pathlib.Path(args.cache) if args.cache else None
+        ref = cached_runs(SETTINGS[0], args.sweep_runs, cache)
+        if BASELINE in settings:
+            skip_b = sensitive(ref, cached_runs(BASELINE, args.sweep_runs, cache))
         for s in settings:
             if s == SETTINGS[0]:
-                worst[s] = {k: (0.0, "the reference") for k in ("controlled", "other")}
+                worst[s] = dict.fromkeys(PARTS, (0.0, "the reference"))
             else:
-                worst[s] = worst_change(ref, scenario_runs(*s, args.sweep_runs))
+                worst[s] = worst_change(ref, cached_runs(s, args.sweep_runs, cache), skip_b)
             print(f"(b) {s[0]} {s[1] * 1e3:g} ms: {worst[s]}", file=sys.stderr)
         n_ok = sum(r["verdict"] == "controlled" and r["status"] == "ok" for r in ref.values())
-        print(f"(b) runs: {len(ref)}, {n_ok} controlled at RK4 5 ms", file=sys.stderr)
+        print(f"(b) {len(ref)} runs, {n_ok} controlled at RK4 5 ms", file=sys.stderr)
     cost: dict[tuple, dict] = {}
     if "c" not in skip:
         os.sched_setaffinity(0, {0})
+        CLOCK[0] = time.perf_counter if args.clock == "wall" else time.process_time
         cost = costs(settings, args.cost_duration, args.rounds)
 
     print(
         f"integrators: (a) against the reference ODE over {args.ode_duration:g} s, max position [m] / "
         f"Euler angle [rad]; (b) worst change of a printed metric over the shipped 6-DOF scenarios "
         f"against RK4 5 ms (lengths: 1 mm = 1 %; sweeps: {args.sweep_runs or 'all'} runs each); "
-        f"(c) wall time per simulated second on CPU 0 / RK4 10 ms's, median of {args.rounds}"
+        f"(c) {args.clock} time per simulated second on CPU 0 / RK4 10 ms's, median of {args.rounds}"
     )
     head = ("setting", "evals/s", "open pos", "open ang", "closed pos", "closed ang")
-    head += ("worst change, controlled", "worst change, lost or diverged", "single-run", "batch", "plant")
-    print("| " + " | ".join(head) + " | where (controlled) | where (lost or diverged) |")
-    print("|" + "---|" * (len(head) + 2))
+    head += ("controlled runs", "well-conditioned", "lost or diverged runs", "one-run", "batch", "plant")
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
     for s in settings:
         integ, dt = s
         a = ode.get(s)
         cells = [f"{integ} {dt * 1e3:g} ms", str(evaluations(*s))]
         cells += [f"{v:.1e}" for v in a] if a else ["-"] * 4
         w = worst.get(s)
-        cells += [_pct(w[k]) if w else "-" for k in ("controlled", "other")]
+        cells += [_pct(w[k]) if w else "-" for k in PARTS]
         c = cost.get(s, {})
         cells += [f"{c[p]:.2f}" if c.get(p) is not None else "-" for p in ("single", "batch", "plant")]
-        cells += [w[k][1] if w else "-" for k in ("controlled", "other")]
         print("| " + " | ".join(cells) + " |")
+    if worst:
+        print("\nwhere the worst change is (controlled runs; well-conditioned; lost or diverged runs):")
+        for s, w in worst.items():
+            where = [w[k][1] for k in PARTS]
+            print(f"- {s[0]} {s[1] * 1e3:g} ms: " + (where[0] if len(set(where)) == 1 else "; ".join(where)))
+        print(
+            f"\nill-conditioned (moved over 1 % by RK4 10 ms), left out of 'well-conditioned': {len(skip_b)}"
+        )
+        for item in sorted(skip_b):
+            print(f"- {item[0]}[{item[1]}] {item[2]}")
     return 0
 
 
