@@ -89,8 +89,13 @@ def add_diagnostics(
     vehicle_params: VehicleParams | None = None,
     fin_limit: float | None = None,
     vehicle: Vehicle | None = None,
+    before: Mapping[str, float] | None = None,
 ) -> MutableMapping[str, np.ndarray]:
     """Adds the ``diag.*`` columns (see the module docstring) to a run's columns, in place.
+
+    Every column is computed row by row (from the row and the one before it), so the columns of a
+    run given in consecutive chunks, each with ``before`` from the one before, are those of the
+    whole run (:class:`DiagnosticsStream`).
 
     Args:
         columns: the run's columns (at least t, theta, u, w, q, w_dot, q_dot, z_dot, phi, delta_s,
@@ -102,6 +107,8 @@ def add_diagnostics(
             the applied fin counts as saturated).
         vehicle: the vehicle the run flew, with its overrides (a scenario's: ``vehicle_of``);
             None: the default vehicle, read from its model file.
+        before: the row before the first one given, for columns that read the previous row:
+            ``delta_s`` and ``d_out`` (None: the run's first row; both 0, as a plant's reset).
 
     Returns:
         ``columns``, with the diagnostic columns added (float64 arrays of the same length).
@@ -125,11 +132,12 @@ def add_diagnostics(
     out["diag.D1"] = U_c * (theta - np.sin(theta))
     out["diag.depth_rate_model"] = -U_c * np.sin(theta)
     out["diag.depth_rate_error"] = col["z_dot"] - out["diag.depth_rate_model"]
-    fin_in_effect = previous_row(col["delta_s"])
+    before = before or {}
+    fin_in_effect = previous_row(col["delta_s"], float(before.get("delta_s", 0.0)))
     if "hydro.disturbance.M" in columns:
         d_out = np.asarray(columns["hydro.disturbance.M"], dtype=float).copy()
     else:
-        d_out = previous_row(col["d_out"])
+        d_out = previous_row(col["d_out"], float(before.get("d_out", 0.0)))
     out["diag.d_out_applied"] = d_out
     q_model = (
         model.M1 * q
@@ -161,6 +169,30 @@ def add_diagnostics(
     out["diag.phi"] = col["phi"].copy()
     columns.update(out)
     return columns
+
+
+class DiagnosticsStream:
+    """:func:`add_diagnostics` over a run given in consecutive chunks of rows (the same numbers).
+
+    Args:
+        settings: the run's resolved scenario (its vehicle, U_c and fin limit, as :func:`attach`).
+    """
+
+    def __init__(self, settings: Mapping[str, Any]):
+        self.vehicle = vehicle_of(settings)
+        self.u_c = settings_u_c(settings)
+        self.fin_limit = settings_fin_limit(settings, self.vehicle)
+        self.before: dict[str, float] | None = None
+
+    def add(self, columns: MutableMapping[str, np.ndarray]) -> MutableMapping[str, np.ndarray]:
+        """Adds the ``diag.*`` columns to the next chunk of rows, in place; returns ``columns``."""
+        if not len(columns.get("t", ())):
+            return columns
+        add_diagnostics(
+            columns, U_c=self.u_c, vehicle=self.vehicle, fin_limit=self.fin_limit, before=self.before
+        )
+        self.before = {"delta_s": float(columns["delta_s"][-1]), "d_out": float(columns["d_out"][-1])}
+        return columns
 
 
 def _flies_at_surge_speed(plant: Mapping[str, Any]) -> bool:

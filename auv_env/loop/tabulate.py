@@ -55,19 +55,28 @@ def tabulate_known(src: DisturbanceSource, t: np.ndarray) -> tuple[np.ndarray, n
 
 
 def tabulate_disturbance(
-    src: DisturbanceSource | None, rng: np.random.Generator, n: int, period: float, dt: float, steps: int
+    src: DisturbanceSource | None,
+    rng: np.random.Generator | None,
+    n: int,
+    period: float,
+    dt: float,
+    steps: int,
+    start: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """A run's disturbance: (logged (n, 4), per physics step (n, steps, 4)); columns D_out, current NED.
 
     The source is reset with ``rng`` and sampled as the one-run runner samples it: at t_k = k period
     for the log, then at t_k + j dt for each physics step. Deterministic sources are evaluated as
-    arrays (same arithmetic); any other is called in that same order.
+    arrays (same arithmetic); any other is called in that same order. ``start``: the first sample
+    k of these n (a run tabulated in consecutive pieces, the first with ``start = 0``; the source is
+    reset only there, ``rng`` may be None for the others): the same numbers as in one piece.
     """
     logged, per_step = np.zeros((n, 4)), np.zeros((n, steps, 4))
     if src is None:
         return logged, per_step
-    src.reset(rng)
-    tk = np.arange(n) * period
+    if start == 0:
+        src.reset(rng)
+    tk = np.arange(start, start + n) * period
     times = tk[:, None] + np.arange(steps)[None, :] * dt
     known = tabulate_known(src, np.concatenate([tk[:, None], times], axis=1))
     if known is not None:
@@ -76,7 +85,7 @@ def tabulate_disturbance(
         per_step[:, :, 0], per_step[:, :, 1:] = d[:, 1:], cur[:, 1:]
         return logged, per_step
     for k in range(n):
-        t = k * period
+        t = (start + k) * period
         x = src.at(t)
         logged[k] = (x.d_out, *x.current_ned)
         for j in range(steps):
@@ -85,10 +94,10 @@ def tabulate_disturbance(
     return logged, per_step
 
 
-def tabulate_signal(sig: ref_lib.Signal, n: int, period: float) -> np.ndarray:
-    """(n, 4): value and three derivatives of a reference at t_k = k period."""
+def tabulate_signal(sig: ref_lib.Signal, n: int, period: float, start: int = 0) -> np.ndarray:
+    """(n, 4): value and three derivatives of a reference at t_k = k period, k = start .. start + n - 1."""
     out = np.empty((n, 4))
     for k in range(n):
-        r = sig.at(k * period)
+        r = sig.at((start + k) * period)
         out[k] = (r.value, r.d1, r.d2, r.d3)
     return out

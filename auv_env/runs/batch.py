@@ -43,8 +43,10 @@ import multiprocessing
 import multiprocessing.connection
 import os
 import pathlib
+import shutil
 import signal
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -328,7 +330,7 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     name, fn = resolve_engine(engine)
     if name == "batch":  # the compiled models stay with the worker, from one batch to the next
-        fn = functools.partial(fn, models={})
+        fn = functools.partial(fn, models={}, spool=out_dir)  # series written as the batch goes
     last = [0.0]
     # the progress reports are also the heartbeat the parent's stall deadline watches
     every = 0.1 if want_progress else HEARTBEAT_S
@@ -629,14 +631,19 @@ def _execute_in_thread(
         data = outputs.encode_timeseries(columns, spec.run_id, logging) if columns is not None else None
         results[spec.run_id] = (summary, data)
 
+    spool = tempfile.mkdtemp(prefix="auv-series-")  # the batch engine's series, written as it goes
+
     def work() -> None:
         name, fn = resolve_engine(engine)
-        if name == "pool":  # in a thread: the limit is checked at each progress report
-            for spec, limit in zip(specs, limits, strict=True):
-                deadline = time.monotonic() + limit if limit is not None else None
-                on_result(spec, *_simulate(spec, None, deadline, limit))
-        else:
-            fn(specs, on_result)
+        try:
+            if name == "pool":  # in a thread: the limit is checked at each progress report
+                for spec, limit in zip(specs, limits, strict=True):
+                    deadline = time.monotonic() + limit if limit is not None else None
+                    on_result(spec, *_simulate(spec, None, deadline, limit))
+            else:
+                fn(specs, on_result, spool=spool)
+        finally:
+            shutil.rmtree(spool, ignore_errors=True)
 
     thread = threading.Thread(target=work, daemon=True, name="auv-run")
     thread.start()

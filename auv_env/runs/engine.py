@@ -29,16 +29,24 @@ take the one-run path, and so does a run with a sensor that overrides
 :meth:`~auv_env.sim.sensors.SensorKind.read` (:func:`auv_env.sim.sensors_batch.batchable`). Nothing a run
 does makes :func:`simulate_batch` raise.
 
-Memory: a batch holds its runs' time series while it runs (about 120 float64 columns per control
-sample per run with hydrodynamic logging: about 10 MB per 100 s run at 100 Hz); each run's columns
-are handed to ``on_result`` and dropped when its batch ends.
+Memory: a batch holds one chunk of its runs' logs, :data:`auv_env.task.metrics.CHUNK` control
+samples (about 120 float64 columns per sample per run with hydrodynamic logging: about 1 MB per
+run), whatever the duration. At the end of each chunk, each run's rows feed its
+:class:`~auv_env.loop.streaming.RunStream` (metrics, verdict, diagnostics, all from the full-rate
+signals) and, with ``spool`` set (a sweep worker's output folder), are appended to its
+``timeseries.parquet`` as a row group, written under a temporary name; ``on_result`` then receives a
+:class:`~auv_env.runs.logged.SeriesFile`, which :func:`auv_env.runs.outputs.write_run` renames into
+the run's folder before it commits the summary. Without ``spool`` (a caller that wants the columns
+in memory) the chunks are kept and joined at the run's end, as large as the run's whole series.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -47,7 +55,7 @@ import numpy as np
 
 from auv_env.core.columns import hydro_columns
 from auv_env.core.seeding import seed_rngs
-from auv_env.loop import diagnostics
+from auv_env.loop import streaming
 from auv_env.loop.runner import BASE_COLUMNS, STATE_AND_APPLIED, RunResult
 from auv_env.loop.tabulate import tabulate_disturbance, tabulate_signal
 from auv_env.plants.base import steps_for, whole_steps
@@ -94,12 +102,15 @@ def summarize(
     *,
     error: str | None = None,
     failed_at: float | None = None,
-) -> tuple[dict[str, Any], dict[str, np.ndarray] | None]:
+    stream: streaming.RunStream | None = None,
+) -> tuple[dict[str, Any], Any]:
     """(summary, columns or None) of a run from its result, or from the exception that stopped it.
 
     Without a result, ``error`` (default ``"<ExceptionType>: <message>"`` of ``exc``) and
     ``failed_at`` [s] are the failure's. The one summary of a run on either engine
-    (:func:`auv_env.runs.batch._simulate` uses it too).
+    (:func:`auv_env.runs.batch._simulate` uses it too). ``stream``: the run's
+    :class:`~auv_env.loop.streaming.RunStream` where the batch engine fed it (its first non-finite
+    value and its verdict's facts, instead of reading the result's columns).
     """
     settings = spec.settings
     want_columns = logged.writes_timeseries(settings.get("logging"))
@@ -109,7 +120,7 @@ def summarize(
         metrics, wall, rtf = result.metrics, result.wall_time_s, result.real_time_factor
         columns = result.columns if want_columns else None
         if status == "ok":
-            bad = first_nonfinite(result.columns)
+            bad = first_nonfinite(result.columns) if stream is None else stream.nonfinite.result()
             if bad is not None:
                 status, error, failed_at = "failed", f"non-finite value in column {bad[0]!r}", bad[1]
     else:
@@ -128,10 +139,20 @@ def summarize(
         wall_time_s=wall,
         real_time_factor=rtf,
         timeseries=columns is not None,
-        verdict=verdict.judge(status, result.columns if status == "ok" else None, settings),
+        verdict=_verdict(status, result, stream, settings),
         overrides=spec.overrides,
     )
     return summary, columns
+
+
+def _verdict(
+    status: str, result: RunResult | None, stream: streaming.RunStream | None, settings: dict[str, Any]
+) -> str:
+    if stream is None:
+        return verdict.judge(status, result.columns if status == "ok" and result else None, settings)
+    if status != "ok" or not stream.rows:
+        return verdict.judge(status, None, settings)
+    return verdict.decide(status, stream.facts.result(), settings)
 
 
 def simulate_one(
@@ -256,38 +277,62 @@ class _Batch:
                 [r.objects.sensors.sensors if r.objects.sensors is not None else None for r in runs], has_mj
             )
 
-    def run(
-        self, emit: Callable[[int, RunResult | None], None], progress: Callable[[float, float], None] | None
-    ) -> None:
-        """Runs the batch; ``emit(i, result)`` for each run as it ends (None: replay it alone)."""
-        nb, n, period, dt, steps = self.size, self.n, self.period, self.dt, self.steps
+    def _inputs(self, lo: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+        """Samples lo .. lo + m - 1 of the inputs that do not depend on the state, per run.
+
+        References (nb, m, 7: z, its three derivatives, psi, psi', u), noise (nb, m, 11), the
+        logged disturbance (nb, m, 4) and the one per physics step (nb, m, steps, 4; None on a
+        loop plant), as the one-run runner computes them: a run's inputs tabulated in consecutive
+        pieces are the same numbers as in one piece (its random generators are drawn in order).
+        """
+        nb, period, dt, steps = self.size, self.period, self.dt, self.steps
         loop_plant = self.kind != "mujoco6dof"
-        # inputs that do not depend on the state, tabulated per run as the one-run runner computes them
-        refs = np.empty((nb, n, 7))  # z, z', z'', z''', psi, psi', u
+        refs = np.empty((nb, m, 7))
         cache: dict[Any, np.ndarray] = {}
-        noise = np.zeros((nb, n, 11))
-        dist_log = np.zeros((nb, n, 4))
-        dist_steps = np.zeros((nb, n, steps, 4)) if not loop_plant else None
-        dist_live: list[Any] = []
+        noise = np.zeros((nb, m, 11))
+        dist_log = np.zeros((nb, m, 4))
+        dist_steps = np.zeros((nb, m, steps, 4)) if not loop_plant else None
         for i, r in enumerate(self.runs):
             o = r.objects
             hr = o.heading_ref if o.heading_ref is not None else ref_lib.Constant(float(o.initial.euler[2]))
             sr = o.speed_ref if o.speed_ref is not None else ref_lib.Constant(float(o.initial.nu[0]))
             for sig, cols in ((o.depth_ref, slice(0, 4)), (hr, slice(4, 6)), (sr, slice(6, 7))):
                 if sig not in cache:
-                    cache[sig] = tabulate_signal(sig, n, period)
+                    cache[sig] = tabulate_signal(sig, m, period, lo)
                 refs[i, :, cols] = cache[sig][:, : cols.stop - cols.start]
-            noise_rng, dist_rng = seed_rngs(o.seed)
+            noise_rng, dist_rng = self._rngs[i]
             if o.noise is not None:
-                noise[i] = o.noise.std() * noise_rng.standard_normal((n, 11))
+                noise[i] = o.noise.std() * noise_rng.standard_normal((m, 11))
             if loop_plant:
-                if o.disturbance is not None:
+                if lo == 0 and o.disturbance is not None:
                     o.disturbance.reset(dist_rng)
-                dist_live.append(o.disturbance)
             else:
                 dist_log[i], dist_steps[i] = tabulate_disturbance(
-                    o.disturbance, dist_rng, n, period, dt, steps
+                    o.disturbance, dist_rng, m, period, dt, steps, lo
                 )
+        return refs, noise, dist_log, dist_steps
+
+    def run(
+        self,
+        emit: Callable[[int, RunResult | None], None],
+        progress: Callable[[float, float], None] | None,
+        spool: str | None = None,
+    ) -> None:
+        """Runs the batch; ``emit(i, result)`` for each run as it ends (None: replay it alone).
+
+        Every :data:`~auv_env.task.metrics.CHUNK` control samples, each running run's new rows go to
+        its :class:`~auv_env.loop.streaming.RunStream` (metrics, verdict, diagnostics) and then to
+        its ``timeseries.parquet``, written in ``spool`` as a row group (the result's ``columns`` a
+        :class:`~auv_env.runs.logged.SeriesFile`), or, with ``spool`` None, kept in memory (the
+        result's ``columns`` the full-rate arrays). Nothing else grows with the duration.
+        """
+        nb, n, period = self.size, self.n, self.period
+        loop_plant = self.kind != "mujoco6dof"
+        #: the streams of the runs that ended in the batch (what their summaries read), by run
+        self.finished: dict[int, streaming.RunStream] = {}
+        chunk = min(metrics_lib.CHUNK, n)
+        self._rngs = [seed_rngs(r.objects.seed) for r in self.runs]
+        dist_live = [r.objects.disturbance for r in self.runs] if loop_plant else []
         has_noise = np.array([r.objects.noise is not None for r in self.runs])
         any_noise = bool(has_noise.any())
         dist_at = [d.at if d is not None else None for d in dist_live]  # LoopPlant samples these
@@ -299,131 +344,235 @@ class _Batch:
         sensing = self.sensors
         if sensing is not None:
             sensing.reset(None, [r.objects.seed for r in self.runs])
-        base = np.empty((n, nb, len(BASE_COLUMNS)))
+        # the logs of one chunk: (sample in the chunk, run, column)
+        base = np.empty((chunk, nb, len(BASE_COLUMNS)))
         i_applied = BASE_COLUMNS.index("delta_s")
         nwave = plant.state.wave_force.shape[1] if self.waves else 0  # the wave force ends the parts
         nhydro = plant.state.hydro.shape[1] + nwave if self.log_hydro else 0
-        hydro = np.empty((n, nb, nhydro)) if self.log_hydro else None
-        env = np.empty((n, nb, plant.state.env.shape[1])) if not loop_plant else None
+        hydro = np.empty((chunk, nb, nhydro)) if self.log_hydro else None
+        env = np.empty((chunk, nb, plant.state.env.shape[1])) if not loop_plant else None
+        hydro_names: list[str] = []
+        if self.log_hydro:  # the part names as the plant gives them (with waves: "waves" last)
+            hydro_names = [c.name for c in hydro_columns(list(plant.plants[0].hydro_parts()))]
+        logs = _ChunkLogs(base, hydro, hydro_names, env)
+        sinks = _Sinks(self.runs, plant.fin_limits, self.kind == "mujoco6dof", spool)
         sig_names: list[str] | None = None
         sig_log: np.ndarray | None = None
         active = np.ones(nb, dtype=bool)
         progress_every = max(1, n // 200)
         done = 0
-        for k in range(n):
-            t = k * period
-            idx = np.flatnonzero(active)
-            if not len(idx):
-                break
-            st = state
-            meas_vals = np.concatenate(
-                [st.position_ned[:, 2:3], st.position_dot[:, 2:3], st.euler, st.nu], axis=1
-            )  # depth, depth_rate, phi, theta, psi, u, v, w, p, q, r
-            if sensing is not None:  # the sensors read the active runs (as the runner: then the noise)
-                meas_vals[idx] = sensing.measure(st.t[idx], meas_vals[idx], idx, self.read_mujoco)
-            if any_noise:
-                meas_vals = np.where(has_noise[:, None], meas_vals + noise[:, k], meas_vals)
-            mv = meas_vals.T
-            meas = batched.BatchMeasurement(st.t, *mv)
-            rk = refs[:, k]
-            ref = batched.BatchReference(rk[:, 0], rk[:, 1], rk[:, 2], rk[:, 3], rk[:, 4], rk[:, 5], rk[:, 6])
-            with np.errstate(all="ignore"):
-                cmd = ctl.step(meas, ref)
-            sigs = ctl.signals()
-            if sig_names is None:
-                sig_names = list(sigs)
-                sig_log = np.empty((n, nb, len(sig_names)))
-            sig_row = sig_log[k] if sig_names else None
-            if sig_row is not None:
-                for c, name in enumerate(sig_names):
-                    v = sigs.get(name)
-                    sig_row[:, c] = math.nan if v is None else v
-            row = base[k]
-            row[:, 0] = t
-            row[:, 1:4] = st.position_ned
-            row[:, 4:7] = st.euler
-            row[:, 7:13] = st.nu
-            row[:, 13:19] = st.nu_dot
-            row[:, 19] = st.position_dot[:, 2]
-            row[:, 23:26] = cmd
-            row[:, 26] = rk[:, 0]
-            row[:, 27] = rk[:, 4]
-            row[:, 28] = rk[:, 6]
-            if loop_plant:  # the one-run order: the logged sample, then the plant's per-step samples
-                for i in idx.tolist():
-                    if dist_live[i] is not None:
-                        x = dist_live[i].at(t)
-                        dist_log[i, k] = (x.d_out, *x.current_ned)
-            row[:, 29:33] = dist_log[:, k]
-            if hydro is not None:
-                if self.waves:
-                    hydro[k, :, : st.hydro.shape[1]] = st.hydro
-                    hydro[k, :, st.hydro.shape[1] :] = st.wave_force
+        lo = 0
+        refs = noise = dist_log = dist_steps = None
+        try:
+            for k in range(n):
+                t = k * period
+                j = k - lo
+                if j == chunk:  # the chunk is full: each running run takes its rows
+                    self._flush(sinks, active, chunk, logs)
+                    lo, j = k, 0
+                if j == 0:
+                    refs, noise, dist_log, dist_steps = self._inputs(k, min(chunk, n - k))
+                idx = np.flatnonzero(active)
+                if not len(idx):
+                    break
+                st = state
+                meas_vals = np.concatenate(
+                    [st.position_ned[:, 2:3], st.position_dot[:, 2:3], st.euler, st.nu], axis=1
+                )  # depth, depth_rate, phi, theta, psi, u, v, w, p, q, r
+                if sensing is not None:  # the sensors read the active runs (as the runner: then the noise)
+                    meas_vals[idx] = sensing.measure(st.t[idx], meas_vals[idx], idx, self.read_mujoco)
+                if any_noise:
+                    meas_vals = np.where(has_noise[:, None], meas_vals + noise[:, j], meas_vals)
+                mv = meas_vals.T
+                meas = batched.BatchMeasurement(st.t, *mv)
+                rk = refs[:, j]
+                ref = batched.BatchReference(
+                    rk[:, 0], rk[:, 1], rk[:, 2], rk[:, 3], rk[:, 4], rk[:, 5], rk[:, 6]
+                )
+                with np.errstate(all="ignore"):
+                    cmd = ctl.step(meas, ref)
+                sigs = ctl.signals()
+                if sig_names is None:
+                    sig_names = list(sigs)
+                    sig_log = np.empty((chunk, nb, len(sig_names)))
+                    logs.signals(sig_names, sig_log)
+                sig_row = sig_log[j] if sig_names else None
+                if sig_row is not None:
+                    for c, name in enumerate(sig_names):
+                        v = sigs.get(name)
+                        sig_row[:, c] = math.nan if v is None else v
+                row = base[j]
+                row[:, 0] = t
+                row[:, 1:4] = st.position_ned
+                row[:, 4:7] = st.euler
+                row[:, 7:13] = st.nu
+                row[:, 13:19] = st.nu_dot
+                row[:, 19] = st.position_dot[:, 2]
+                row[:, 23:26] = cmd
+                row[:, 26] = rk[:, 0]
+                row[:, 27] = rk[:, 4]
+                row[:, 28] = rk[:, 6]
+                if loop_plant:  # the one-run order: the logged sample, then the plant's per-step samples
+                    for i in idx.tolist():
+                        if dist_live[i] is not None:
+                            x = dist_live[i].at(t)
+                            dist_log[i, j] = (x.d_out, *x.current_ned)
+                row[:, 29:33] = dist_log[:, j]
+                if hydro is not None:
+                    if self.waves:
+                        hydro[j, :, : st.hydro.shape[1]] = st.hydro
+                        hydro[j, :, st.hydro.shape[1] :] = st.wave_force
+                    else:
+                        hydro[j] = st.hydro
+                if env is not None:
+                    env[j] = st.env
+                # a run whose command is not finite, or whose controller raised, stops here (as on the
+                # one-run path: a signal may be NaN, e.g. a quantity a controller does not have yet)
+                bad = ~np.isfinite(cmd).all(axis=1)
+                for i in ctl.failed():
+                    bad[i] = True
+                for i in np.flatnonzero(bad & active):
+                    active[i] = False
+                    sinks.drop(int(i))
+                    emit(int(i), None)
+                idx = np.flatnonzero(active)
+                if not len(idx):
+                    break
+                if loop_plant:
+                    plant.advance_each(period, cmd[idx], dist_at, t, idx)
                 else:
-                    hydro[k] = st.hydro
-            if env is not None:
-                env[k] = st.env
-            # a run whose command is not finite, or whose controller raised, stops here (as on the
-            # one-run path: a signal may be NaN, e.g. a quantity a controller does not have yet)
-            bad = ~np.isfinite(cmd).all(axis=1)
-            for i in ctl.failed():
-                bad[i] = True
-            for i in np.flatnonzero(bad & active):
-                active[i] = False
-                emit(int(i), None)
-            idx = np.flatnonzero(active)
-            if not len(idx):
-                break
-            if loop_plant:
-                plant.advance_each(period, cmd[idx], dist_at, t, idx)
-            else:
-                plant.advance(period, cmd[idx], dist_steps[idx, k], idx)
-            for i in np.flatnonzero(plant.diverged & active):
-                active[i] = False
-                emit(int(i), None)
-            idx = np.flatnonzero(active)
-            state = plant.state
-            base[k, idx, i_applied : i_applied + 3] = state.applied[idx]
-            done = k + 1
-            if progress is not None and done % progress_every == 0:
-                progress(done * period, n * period)
-        wall = time.perf_counter() - wall0
-        plant.close()
-        self.loop_s = wall
-        share = wall / nb
-        sim_time = done * period
-        hydro_names = []
-        if self.log_hydro:  # the part names as the plant gives them (with waves: "waves" last)
-            hydro_names = [c.name for c in hydro_columns(list(plant.plants[0].hydro_parts()))]
-        fin_limits = plant.fin_limits
-        env_names = ()
-        if env is not None:
-            env_names = environment.COLUMNS
+                    plant.advance(period, cmd[idx], dist_steps[idx, j], idx)
+                for i in np.flatnonzero(plant.diverged & active):
+                    active[i] = False
+                    sinks.drop(int(i))
+                    emit(int(i), None)
+                idx = np.flatnonzero(active)
+                state = plant.state
+                base[j, idx, i_applied : i_applied + 3] = state.applied[idx]
+                done = k + 1
+                if progress is not None and done % progress_every == 0:
+                    progress(done * period, n * period)
+            if done == n and active.any():  # the last chunk
+                self._flush(sinks, active, n - lo, logs)
+            wall = time.perf_counter() - wall0
+            plant.close()
+            self.loop_s = wall
+            share = wall / nb
+            sim_time = done * period
+            for i in np.flatnonzero(active):
+                i = int(i)
+                columns, met = sinks.finish(i)
+                self.finished[i] = sinks.streams[i]
+                emit(
+                    i,
+                    RunResult(
+                        columns=columns,
+                        metrics=met,
+                        status="ok",
+                        error=None,
+                        failed_at=None,
+                        wall_time_s=share,
+                        real_time_factor=sim_time / share if share > 0 else math.inf,
+                    ),
+                )
+        finally:
+            sinks.close()
+
+    def _flush(self, sinks: _Sinks, active: np.ndarray, rows: int, logs: _ChunkLogs) -> None:
+        """Hands the first ``rows`` rows of the chunk's logs to each running run's sink."""
         for i in np.flatnonzero(active):
             i = int(i)
-            columns = _run_columns(base, i, done, BASE_COLUMNS)
-            if sig_names:
-                own = ctl.run_signal_names(i)
-                own = sig_names if own is None else own
-                sig = _run_columns(sig_log, i, done, sig_names)
-                columns.update({f"ctrl.{name}": sig[name] for name in sig_names if name in own})
-            if hydro is not None:
-                columns.update(_run_columns(hydro, i, done, hydro_names))
-            if env is not None:
-                columns.update(_run_columns(env, i, done, env_names))
-            met = metrics_lib.compute_metrics(columns, fin_limit=float(fin_limits[i]))
-            emit(
-                i,
-                RunResult(
-                    columns=columns,
-                    metrics=met,
-                    status="ok",
-                    error=None,
-                    failed_at=None,
-                    wall_time_s=share,
-                    real_time_factor=sim_time / share if share > 0 else math.inf,
-                ),
+            columns = _run_columns(logs.base, i, rows, BASE_COLUMNS)
+            if logs.sig_names:
+                own = self.controller.run_signal_names(i)
+                own = logs.sig_names if own is None else own
+                sig = _run_columns(logs.sig_log, i, rows, logs.sig_names)
+                columns.update({f"ctrl.{name}": sig[name] for name in logs.sig_names if name in own})
+            if logs.hydro is not None:
+                columns.update(_run_columns(logs.hydro, i, rows, logs.hydro_names))
+            if logs.env is not None:
+                columns.update(_run_columns(logs.env, i, rows, environment.COLUMNS))
+            sinks.take(i, columns)
+
+
+@dataclasses.dataclass
+class _ChunkLogs:
+    """A batch's logs of one chunk, (sample in the chunk, run, column) each."""
+
+    base: np.ndarray
+    hydro: np.ndarray | None
+    hydro_names: Sequence[str]
+    env: np.ndarray | None
+    sig_names: list[str] = dataclasses.field(default_factory=list)
+    sig_log: np.ndarray | None = None
+
+    def signals(self, names: list[str], log: np.ndarray) -> None:
+        """The controller signals' names and their log (known at the first control step)."""
+        self.sig_names, self.sig_log = names, log
+
+
+class _Sinks:
+    """Where each run of a batch sends its rows: its stream, then its file (or its parts in memory)."""
+
+    def __init__(self, runs: list[_Run], fin_limits: Any, diagnose: bool, spool: str | None):
+        self.runs = runs
+        self.spool = spool
+        self.streams = [
+            streaming.RunStream(r.spec.settings, float(fin_limits[i]), diagnose) for i, r in enumerate(runs)
+        ]
+        self.want = [logged.writes_timeseries(r.spec.settings.get("logging")) for r in runs]
+        self.writers: dict[int, logged.SeriesWriter] = {}
+        self.paths: dict[int, str] = {}
+        self.parts: dict[int, list[dict[str, np.ndarray]]] = {}
+
+    def take(self, i: int, columns: dict[str, np.ndarray]) -> None:
+        """Run ``i``'s next rows: into its stream (diagnostics added), then its file or its parts."""
+        self.streams[i].feed(columns)
+        if not self.want[i]:
+            return
+        if self.spool is None:
+            self.parts.setdefault(i, []).append(columns)
+            return
+        if i not in self.writers:
+            spec = self.runs[i].spec
+            path = os.path.join(self.spool, f".{spec.run_id}.series.{os.getpid()}.tmp")
+            self.paths[i] = path
+            self.writers[i] = logged.SeriesWriter(
+                path, list(columns), spec.run_id, spec.settings.get("logging")
             )
+        self.writers[i].write(columns)
+
+    def drop(self, i: int) -> None:
+        """Forgets run ``i``'s rows (it failed in the batch and is replayed alone): its file removed."""
+        self.parts.pop(i, None)
+        self._remove(i)
+
+    def finish(self, i: int) -> tuple[Any, dict[str, float]]:
+        """(columns, metrics) of run ``i`` at its end: its finished file, its arrays, or None."""
+        met = self.streams[i].result()
+        if not self.want[i]:
+            return None, met
+        if self.spool is None:
+            parts = self.parts.pop(i, [])
+            names = list(parts[0]) if parts else []
+            return {k: np.concatenate([p[k] for p in parts]) for k in names}, met
+        self.writers.pop(i).close()
+        return logged.SeriesFile(self.paths.pop(i)), met
+
+    def _remove(self, i: int) -> None:
+        w = self.writers.pop(i, None)
+        if w is not None:
+            with contextlib.suppress(Exception):
+                w.close()
+        path = self.paths.pop(i, None)
+        if path is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(path)
+
+    def close(self) -> None:
+        """Removes the files of the runs not finished (the batch stopped)."""
+        for i in list(self.writers):
+            self._remove(i)
 
 
 def _run_columns(table: np.ndarray, i: int, done: int, names: Sequence[str]) -> dict[str, np.ndarray]:
@@ -446,6 +595,7 @@ def simulate_batch(
     min_batch: int = 2,
     stats: dict[str, float] | None = None,
     models: dict[Any, Any] | None = None,
+    spool: str | os.PathLike | None = None,
 ) -> None:
     """Runs the specs together; calls ``on_result(spec, summary, columns)`` as each run ends.
 
@@ -463,6 +613,11 @@ def simulate_batch(
             calls (a sweep worker passes one across its batches: a scenario family's model is
             compiled once per worker); emptied when it holds more than :data:`MAX_MODELS` plants.
             None: a fresh one for this call.
+        spool: a folder where a batched run's ``timeseries.parquet`` is written chunk by chunk as
+            its batch goes (hidden temporary names, ``.<run id>.series.<pid>.tmp``): its ``columns``
+            are then a :class:`~auv_env.runs.logged.SeriesFile` that the caller renames or reads
+            (the batch's memory does not grow with the duration). None: the columns in memory.
+            Runs on the one-run path give their columns in memory either way.
     """
     groups: dict[Any, list[_Run]] = {}
     if models is None:
@@ -488,7 +643,7 @@ def simulate_batch(
             for r in runs:
                 on_result(r.spec, *simulate_one(r.spec))
             continue
-        batched_runs = _run_group(batch, on_result, run_progress)
+        batched_runs = _run_group(batch, on_result, run_progress, None if spool is None else os.fspath(spool))
         if stats is not None:
             stats["batched_runs"] = stats.get("batched_runs", 0) + batched_runs
             stats["loop_s"] = stats.get("loop_s", 0.0) + getattr(batch, "loop_s", 0.0)
@@ -497,7 +652,10 @@ def simulate_batch(
 
 
 def _run_group(
-    batch: _Batch, on_result: OnResult, run_progress: Callable[[float, float], None] | None
+    batch: _Batch,
+    on_result: OnResult,
+    run_progress: Callable[[float, float], None] | None,
+    spool: str | None = None,
 ) -> int:
     """Runs one batch, reporting every run; returns how many results came from the batch itself."""
     reported: set[int] = set()
@@ -509,14 +667,11 @@ def _run_group(
         if result is None:  # failed in the batch: the one-run path records it exactly
             on_result(spec, *simulate_one(spec))
             return
-        if batch.kind == "mujoco6dof":
-            diagnostics.attach(result, spec.settings)
-        result.metrics.update(environment.event_metrics(result.columns))  # as build.run does
-        from_batch[0] += 1
-        on_result(spec, *summarize(spec, result))
+        from_batch[0] += 1  # its metrics and diagnostics (as build.run's) come from its stream
+        on_result(spec, *summarize(spec, result, stream=batch.finished.pop(i)))
 
     try:
-        batch.run(emit, run_progress)
+        batch.run(emit, run_progress, spool)
     except Exception:  # the engine itself failed: the runs not yet reported go the one-run way
         for i, r in enumerate(batch.runs):
             if i not in reported:

@@ -238,6 +238,8 @@ def encode_timeseries(
     ``timeseries_bytes``): :func:`write_run` encodes the columns it is given the same way, so the
     file is byte for byte the same.
     """
+    if isinstance(columns, logged.SeriesFile):  # written already, chunk by chunk: its bytes
+        return columns.read_bytes()
     return logged.encode(columns, run_id, logging)
 
 
@@ -245,7 +247,7 @@ def write_run(
     out_dir: str | os.PathLike,
     run_id: str,
     summary: Mapping[str, Any],
-    columns: Mapping[str, np.ndarray] | None,
+    columns: Mapping[str, np.ndarray] | logged.SeriesFile | None,
     timeseries_bytes: bytes | None = None,
     sync: bool = True,
 ) -> dict[str, Any]:
@@ -273,7 +275,9 @@ def write_run(
         run_id: the run's id (its folder name).
         summary: the content of ``summary.json`` (see :func:`make_summary`).
         columns: the time series (full rate: the file keeps what the summary's
-            ``settings.logging`` asks, see :mod:`auv_env.runs.logged`), or None not to write them.
+            ``settings.logging`` asks, see :mod:`auv_env.runs.logged`), or the file the batch
+            engine wrote for them (a :class:`~auv_env.runs.logged.SeriesFile`, renamed into the
+            run's folder), or None not to write them.
         timeseries_bytes: the time series already encoded by :func:`encode_timeseries` (instead
             of ``columns``).
         sync: fsync each file before its rename. A sweep passes False: a kill still leaves the
@@ -286,12 +290,20 @@ def write_run(
     """
     final = run_dir(out_dir, run_id)
     if summary.get("status") == "failed" and _complete_ok(final, run_id):
+        if isinstance(columns, logged.SeriesFile):  # not kept: the complete run stays
+            pathlib.Path(columns.path).unlink(missing_ok=True)
         kept = {**summary, "timeseries": None, "files": {}}
         atomic_write_json(final / FAILED, kept)
         return {**kept, "failed_file": FAILED}
     with _staged(final) as stage:
         if timeseries_bytes is not None:
             atomic_write_bytes(stage / TIMESERIES, timeseries_bytes, sync)
+        elif isinstance(columns, logged.SeriesFile):  # written chunk by chunk: renamed into place
+            if sync:
+                with open(columns.path, "rb") as f:
+                    os.fsync(f.fileno())
+            os.replace(columns.path, stage / TIMESERIES)
+            columns = None
         elif columns is not None:
             logging = summary.get("settings", {}).get("logging")
             atomic_write_bytes(stage / TIMESERIES, encode_timeseries(columns, run_id, logging), sync)

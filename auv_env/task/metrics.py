@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -88,12 +89,7 @@ def saturation_fraction(
     """
     if not len(cmd):
         return math.nan
-    sat = np.abs(cmd - applied) > 1e-9
-    if unsat is not None:
-        sat |= np.abs(unsat - applied) > 1e-9
-    if limit is not None and math.isfinite(limit):
-        sat |= np.abs(applied) >= limit * (1 - 1e-9)
-    return float(np.mean(sat))
+    return float(np.mean(_saturated(cmd, applied, limit, unsat)))
 
 
 def chattering_index(t: np.ndarray, delta: np.ndarray) -> float:
@@ -133,6 +129,150 @@ def left_out(name: str, duration: float) -> str | None:
     return None
 
 
+#: the samples of one chunk: every engine feeds a run's signals to :class:`MetricsStream` in chunks of
+#: this many control samples (rows 0..CHUNK-1, CHUNK..2 CHUNK-1, ...), so the sums, and so every
+#: metric, are the same bit for bit whichever engine ran the run
+CHUNK = 1000
+
+
+def chunks(n: int, size: int = CHUNK) -> range:
+    """The first rows of the chunks of ``n`` samples (0, CHUNK, 2 CHUNK, ...)."""
+    return range(0, n, size)
+
+
+#: the columns :class:`MetricsStream` reads (besides the controller's ``delta_s_unsat`` and ``D_out_hat``)
+FED = ("t", "z", "z_ref", "delta_s", "delta_s_cmd", "d_out")
+
+
+class MetricsStream:
+    """The metrics of :func:`compute_metrics` from a run's columns fed chunk by chunk.
+
+    Each chunk is a mapping of columns holding consecutive rows (the rows of chunk c are
+    c CHUNK .. (c + 1) CHUNK - 1 of the run: :data:`CHUNK`); the state kept between chunks is a few
+    numbers (sums, counts, maxima, the last row), whatever the duration. Sums are sums of the
+    chunks' numpy sums, in chunk order; maxima, counts and the settling time are exact.
+
+    Args:
+        fin_limit: the plant's stern-plane limit [rad] if known.
+    """
+
+    def __init__(self, fin_limit: float | None = None):
+        self.fin_limit = fin_limit
+        self.n = 0
+        self.t0 = self.t1 = self.t_last = math.nan
+        #: per window metric: [sum of squares, count, max abs]
+        self.win: dict[str, list[Any]] = {name: [0.0, 0, None] for name in METRIC_WINDOWS}
+        self.abs_e = self.sq_e = self.sq_ds = self.tv = 0.0
+        self.max_ds: float | None = None
+        self.sat = 0
+        self.est_sq = 0.0
+        self.est_key: str | None = None
+        self.unsat_key: str | None = None
+        self.outside_t: float | None = None  # t of the row after the last one outside the band
+        self.ends_outside = False
+        self.last_ds = math.nan
+
+    def feed(self, columns: Mapping[str, np.ndarray]) -> None:
+        """Adds the next chunk of rows (at least t, z, z_ref, delta_s, delta_s_cmd, d_out)."""
+        t = np.asarray(columns["t"])
+        m = len(t)
+        if not m:
+            return
+        if self.n == 0:
+            self.t0 = float(t[0])
+            self.unsat_key = _key(columns, "delta_s_unsat")
+            self.est_key = _key(columns, "D_out_hat")
+        if self.n == 1 or (self.n == 0 and m > 1):
+            self.t1 = float(t[1 - self.n])
+        e = depth_error(columns)
+        ds = np.asarray(columns["delta_s"])
+        for name, (lo, hi) in METRIC_WINDOWS.items():
+            x = e[window(t, lo, hi)]
+            if len(x):
+                acc = self.win[name]
+                acc[0] += float(np.sum(x * x))
+                acc[1] += len(x)
+                acc[2] = max_so_far(acc[2], float(np.max(np.abs(x))))
+        self.abs_e += float(np.sum(np.abs(e)))
+        self.sq_e += float(np.sum(e * e))
+        self.sq_ds += float(np.sum(ds * ds))
+        self.max_ds = max_so_far(self.max_ds, float(np.max(np.abs(ds))))
+        unsat = np.asarray(columns[self.unsat_key]) if self.unsat_key else None
+        self.sat += int(
+            np.count_nonzero(_saturated(np.asarray(columns["delta_s_cmd"]), ds, self.fin_limit, unsat))
+        )
+        steps = np.abs(np.diff(ds)) if self.n == 0 else np.abs(np.diff(ds, prepend=self.last_ds))
+        self.tv += float(np.sum(steps))
+        outside = np.nonzero(np.abs(e) >= SETTLING_BAND)[0]
+        if self.ends_outside:  # the previous chunk ended outside the band: settled, if at all, here
+            self.outside_t, self.ends_outside = float(t[0]), False
+        if len(outside):
+            last = int(outside[-1])
+            if last + 1 < m:
+                self.outside_t = float(t[last + 1])
+            else:
+                self.ends_outside = True
+        if self.est_key is not None:
+            d = np.asarray(columns[self.est_key]) - np.asarray(columns["d_out"])
+            self.est_sq += float(np.sum(d * d))
+        self.n += m
+        self.t_last = float(t[-1])
+        self.last_ds = float(ds[-1])
+
+    def result(self) -> dict[str, float]:
+        """The metrics of the rows fed so far (see :func:`compute_metrics`)."""
+        n, nan = self.n, math.nan
+        dt = self.t1 - self.t0 if n > 1 else nan
+
+        def rms(name: str) -> float:
+            s, c, _ = self.win[name]
+            return float(np.sqrt(s / c)) if c else nan
+
+        if self.ends_outside or not n:
+            settle = nan
+        else:
+            settle = self.outside_t if self.outside_t is not None else self.t0
+        return {
+            "rms_depth_error": rms("rms_depth_error"),
+            "max_depth_error": self.win["max_depth_error"][2] if self.win["max_depth_error"][1] else nan,
+            "rms_depth_error_disturbance": rms("rms_depth_error_disturbance"),
+            "rms_depth_error_late": rms("rms_depth_error_late"),
+            "iae": float(self.abs_e * dt) if n else nan,
+            "ise": float(self.sq_e * dt) if n else nan,
+            "settling_time": settle,
+            "max_abs_delta_s": self.max_ds if self.max_ds is not None else nan,
+            "saturation_fraction": self.sat / n if n else nan,
+            "control_effort": float(self.sq_ds * dt) if n else nan,
+            "chattering_index": float(self.tv / (self.t_last - self.t0)) if n > 1 else nan,
+            "disturbance_estimate_rms_error": (
+                float(np.sqrt(self.est_sq / n)) if self.est_key is not None and n else nan
+            ),
+        }
+
+
+def _key(columns: Mapping[str, np.ndarray], signal: str) -> str | None:
+    for key in (f"ctrl.{signal}", f"ctrl.depth.{signal}"):
+        if key in columns:
+            return key
+    return None
+
+
+def max_so_far(a: float | None, b: float) -> float:
+    """max(a, b) with numpy's rule (a NaN wins); ``a`` None: nothing seen yet, so ``b``."""
+    return b if a is None else float(np.maximum(a, b))
+
+
+def _saturated(
+    cmd: np.ndarray, applied: np.ndarray, limit: float | None = None, unsat: np.ndarray | None = None
+) -> np.ndarray:
+    sat = np.abs(cmd - applied) > 1e-9
+    if unsat is not None:
+        sat |= np.abs(unsat - applied) > 1e-9
+    if limit is not None and math.isfinite(limit):
+        sat |= np.abs(applied) >= limit * (1 - 1e-9)
+    return sat
+
+
 def compute_metrics(columns: Mapping[str, np.ndarray], *, fin_limit: float | None = None) -> dict[str, float]:
     """All metrics of a run.
 
@@ -149,28 +289,12 @@ def compute_metrics(columns: Mapping[str, np.ndarray], *, fin_limit: float | Non
         ``chattering_index`` [rad/s]; ``disturbance_estimate_rms_error`` = RMS of D_out_hat - D_out
         [N m] over the whole run (NaN if the controller has no D_out_hat signal).
 
+        Computed by :class:`MetricsStream` over chunks of :data:`CHUNK` rows, as every engine
+        computes them (the sums are sums of chunk sums).
     """
-    t = np.asarray(columns["t"])
-    e = depth_error(columns)
-    ds = np.asarray(columns["delta_s"])
-    dt = _dt(t)
-    unsat = _first(columns, "delta_s_unsat")
-    after10 = window(t, 10.0)
-    out = {
-        "rms_depth_error": _rms(e[after10]),
-        "max_depth_error": _max_abs(e[after10]),
-        "rms_depth_error_disturbance": _rms(e[window(t, 20.0, 40.0)]),
-        "rms_depth_error_late": _rms(e[window(t, 60.0)]),
-        "iae": float(np.sum(np.abs(e)) * dt) if len(t) else math.nan,
-        "ise": float(np.sum(e * e) * dt) if len(t) else math.nan,
-        "settling_time": settling_time(t, e),
-        "max_abs_delta_s": _max_abs(ds),
-        "saturation_fraction": saturation_fraction(np.asarray(columns["delta_s_cmd"]), ds, fin_limit, unsat),
-        "control_effort": float(np.sum(ds * ds) * dt) if len(t) else math.nan,
-        "chattering_index": chattering_index(t, ds),
-    }
-    est = _first(columns, "D_out_hat")
-    out["disturbance_estimate_rms_error"] = (
-        _rms(np.asarray(est) - np.asarray(columns["d_out"])) if est is not None else math.nan
-    )
-    return out
+    stream = MetricsStream(fin_limit)
+    keys = [k for k in (*FED, *(_key(columns, s) for s in ("delta_s_unsat", "D_out_hat"))) if k is not None]
+    cols = {k: np.asarray(columns[k]) for k in keys}
+    for lo in chunks(len(cols["t"])):
+        stream.feed({k: v[lo : lo + CHUNK] for k, v in cols.items()})
+    return stream.result()

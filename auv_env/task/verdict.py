@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_env.task.metrics import left_out
+from auv_env.task.metrics import CHUNK, left_out, max_so_far
 
 #: the largest angle a stern plane can physically turn [rad] (90 deg); a larger |delta_s| is only
 #: possible with unlimited fins (``actuators.fin_limit = inf``, the paper's setting)
@@ -61,23 +61,51 @@ def facts(columns: Mapping[str, np.ndarray], settings: Mapping[str, Any] | None 
         ``broached`` (bool: ``env.broached`` is 1 at some sample; False without the column) and
         ``first_broach`` (t [s] of the first such sample, or None).
     """
-    th = thresholds(settings)
-    t = np.asarray(columns["t"], dtype=float)
-    e = np.asarray(columns["z"], dtype=float) - np.asarray(columns["z_ref"], dtype=float)
-    late = e[t >= th["t_start"]]
-    theta = np.asarray(columns["theta"], dtype=float)[t >= th["t_start"]]
-    out: dict[str, Any] = {
-        "max_depth_error": float(np.max(np.abs(late))) if late.size else math.nan,
-        "max_abs_pitch": float(np.max(np.abs(theta))) if theta.size else math.nan,
-        "broached": False,
-        "first_broach": None,
-    }
-    if BROACHED in columns:
-        b = np.asarray(columns[BROACHED], dtype=float) >= 0.5
-        if b.any():
-            out["broached"] = True
-            out["first_broach"] = float(t[int(np.argmax(b))])
-    return out
+    stream = FactsStream(settings)
+    t = np.asarray(columns["t"])
+    keys = [k for k in ("t", "z", "z_ref", "theta", BROACHED) if k in columns]
+    for lo in range(0, len(t), CHUNK):
+        stream.feed({k: np.asarray(columns[k])[lo : lo + CHUNK] for k in keys})
+    return stream.result()
+
+
+class FactsStream:
+    """The :func:`facts` of a run from its columns fed chunk by chunk (consecutive rows each time).
+
+    Maxima and the first broach are exact, so the facts equal those of the whole columns.
+
+    Args:
+        settings: the resolved scenario (reads ``verdict.t_start``).
+    """
+
+    def __init__(self, settings: Mapping[str, Any] | None = None):
+        self.t_start = thresholds(settings)["t_start"]
+        self.max_e: float | None = None
+        self.max_pitch: float | None = None
+        self.first_broach: float | None = None
+
+    def feed(self, columns: Mapping[str, np.ndarray]) -> None:
+        """Adds the next rows (at least ``t``, ``z``, ``z_ref``, ``theta``; ``env.broached`` if logged)."""
+        t = np.asarray(columns["t"], dtype=float)
+        late = t >= self.t_start
+        if late.any():
+            e = np.asarray(columns["z"], dtype=float) - np.asarray(columns["z_ref"], dtype=float)
+            theta = np.asarray(columns["theta"], dtype=float)
+            self.max_e = max_so_far(self.max_e, float(np.max(np.abs(e[late]))))
+            self.max_pitch = max_so_far(self.max_pitch, float(np.max(np.abs(theta[late]))))
+        if self.first_broach is None and BROACHED in columns:
+            b = np.asarray(columns[BROACHED], dtype=float) >= 0.5
+            if b.any():
+                self.first_broach = float(t[int(np.argmax(b))])
+
+    def result(self) -> dict[str, Any]:
+        """The facts of the rows fed so far (see :func:`facts`)."""
+        return {
+            "max_depth_error": self.max_e if self.max_e is not None else math.nan,
+            "max_abs_pitch": self.max_pitch if self.max_pitch is not None else math.nan,
+            "broached": self.first_broach is not None,
+            "first_broach": self.first_broach,
+        }
 
 
 def judge(
@@ -185,6 +213,7 @@ __all__ = [
     "BROACHED",
     "DEFAULTS",
     "FIN_REALISABLE",
+    "FactsStream",
     "VERDICTS",
     "counts_text",
     "decide",
