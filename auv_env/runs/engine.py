@@ -521,7 +521,7 @@ class _Sinks:
             streaming.RunStream(r.spec.settings, float(fin_limits[i]), diagnose) for i, r in enumerate(runs)
         ]
         self.want = [logged.writes_timeseries(r.spec.settings.get("logging")) for r in runs]
-        self.writers: dict[int, logged.SeriesWriter] = {}
+        self.writers: dict[int, logged.SeriesSpool] = {}
         self.paths: dict[int, str] = {}
         self.parts: dict[int, list[dict[str, np.ndarray]]] = {}
 
@@ -535,10 +535,10 @@ class _Sinks:
             return
         if i not in self.writers:
             spec = self.runs[i].spec
-            path = os.path.join(self.spool, f".{spec.run_id}.series.{os.getpid()}.tmp")
-            self.paths[i] = path
-            self.writers[i] = logged.SeriesWriter(
-                path, list(columns), spec.run_id, spec.settings.get("logging")
+            raw = os.path.join(self.spool, f".{spec.run_id}.raw.{os.getpid()}.tmp")
+            self.paths[i] = os.path.join(self.spool, f".{spec.run_id}.series.{os.getpid()}.tmp")
+            self.writers[i] = logged.SeriesSpool(
+                raw, list(columns), spec.run_id, spec.settings.get("logging")
             )
         self.writers[i].write(columns)
 
@@ -556,14 +556,12 @@ class _Sinks:
             parts = self.parts.pop(i, [])
             names = list(parts[0]) if parts else []
             return {k: np.concatenate([p[k] for p in parts]) for k in names}, met
-        self.writers.pop(i).close()
-        return logged.SeriesFile(self.paths.pop(i)), met
+        return self.writers.pop(i).finish(self.paths.pop(i)), met
 
     def _remove(self, i: int) -> None:
         w = self.writers.pop(i, None)
         if w is not None:
-            with contextlib.suppress(Exception):
-                w.close()
+            w.discard()
         path = self.paths.pop(i, None)
         if path is not None:
             with contextlib.suppress(OSError):

@@ -10,11 +10,11 @@ scenario's ``[logging]`` table shapes only the file:
 * ``logging.every``: keep every N-th control sample (rows 0, N, 2N, ...).
 * ``logging.dtype``: ``float64`` (the default, the logged numbers themselves) or ``float32``.
 
-The file is written in row groups, one per chunk of :data:`auv_env.task.metrics.CHUNK` control
-samples (the rows of that chunk that ``logging.every`` keeps), by :class:`SeriesWriter`: the batch
-engine writes each chunk as its batch goes, so a worker holds one chunk per run whatever the
-duration, and :func:`encode` writes a run held in memory in the same chunks, so the bytes are the
-same whichever engine ran it.
+The file is written in row groups of :data:`ROW_GROUP` kept rows by :class:`SeriesWriter`. The
+batch engine appends each run's kept rows to a raw spool file as its batch goes
+(:class:`SeriesSpool`: a worker holds one chunk of rows per run, whatever the duration) and writes
+the Parquet file from it when the run ends; :func:`encode` writes a run held in memory with the
+same writer, so the bytes are the same whichever engine ran it.
 
 Every file starts with ``run_id``, a dictionary-encoded string column (one dictionary entry, an
 int32 index per row: a few bytes a file once compressed), so the files of a sweep concatenate into
@@ -24,6 +24,7 @@ that writes a run's files and a Dask worker that sends them both use it, so the 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
 import os
@@ -33,12 +34,13 @@ from typing import Any
 import numpy as np
 
 from auv_env.core.columns import KEY, log_set
-from auv_env.task.metrics import CHUNK, chunks
 
 __all__ = [
     "DTYPES",
     "KEY_COLUMNS",
+    "ROW_GROUP",
     "SeriesFile",
+    "SeriesSpool",
     "SeriesWriter",
     "encode",
     "file_names",
@@ -51,6 +53,8 @@ DTYPES = ("float64", "float32")
 #: the columns the file holds before the run's own (``run_id``)
 KEY_COLUMNS: tuple[str, ...] = tuple(c.name for c in KEY)
 _ALL = "all"
+#: rows of a ``timeseries.parquet`` row group (of the rows the file keeps; the last one shorter)
+ROW_GROUP = 10_000
 
 
 def writes_timeseries(logging: Mapping[str, Any] | None) -> bool:
@@ -115,7 +119,11 @@ def table(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | 
 
 
 class SeriesWriter:
-    """Writes a run's ``timeseries.parquet`` chunk by chunk, one row group per chunk.
+    """Writes a run's ``timeseries.parquet`` from its full-rate rows given in order, in row groups.
+
+    The rows ``logging.every`` keeps go into row groups of :data:`ROW_GROUP` rows each (the last
+    one shorter), whatever pieces the rows come in: the file's bytes depend only on the run.
+    At most one row group is buffered.
 
     Args:
         sink: a path or a writable binary file.
@@ -136,23 +144,99 @@ class SeriesWriter:
         empty = _table([np.empty(0, self.dtype) for _ in self.names], self.names, run_id, self.every)
         self._writer = pq.ParquetWriter(sink, empty.schema)
         self.rows = 0  # full-rate rows given so far
+        self._pending: list[np.ndarray] = []  # kept rows not yet written: (columns, rows) blocks
+        self._pending_rows = 0
+
+    def kept(self, columns: Mapping[str, Any]) -> np.ndarray:
+        """The next full-rate rows' kept rows as one (columns, rows) block of the file's dtype."""
+        n = len(columns["t"])
+        first = -self.rows % self.every  # the first kept row: a multiple of ``every`` in the run
+        self.rows += n
+        out = np.empty((len(self.names), len(range(first, n, self.every))), self.dtype)
+        for c, k in enumerate(self.names):
+            out[c] = np.asarray(columns[k], dtype=float)[first :: self.every]
+        return out
 
     def write(self, columns: Mapping[str, Any]) -> None:
-        """Writes the run's next full-rate rows (one row group of those ``logging.every`` keeps)."""
-        n = len(columns["t"])
-        first = -self.rows % self.every  # the chunk's first kept row: a multiple of every in the run
-        self.rows += n
-        if first >= n:
-            return
-        data = [
-            np.asarray(columns[k], dtype=float)[first :: self.every].astype(self.dtype, copy=False)
-            for k in self.names
-        ]
-        self._writer.write_table(_table(data, self.names, self.run_id, self.every))
+        """Adds the run's next full-rate rows (at least ``t`` and the kept columns)."""
+        self.write_kept(self.kept(columns))
+
+    def write_kept(self, block: np.ndarray) -> None:
+        """Adds kept rows already cast, a (columns, rows) block (see :meth:`kept`)."""
+        if block.shape[1]:
+            self._pending.append(block)
+            self._pending_rows += block.shape[1]
+        while self._pending_rows >= ROW_GROUP:
+            self._flush(ROW_GROUP)
+
+    def _flush(self, rows: int) -> None:
+        block = np.concatenate(self._pending, axis=1) if len(self._pending) > 1 else self._pending[0]
+        head, rest = block[:, :rows], block[:, rows:]
+        self._writer.write_table(_table(list(head), self.names, self.run_id, self.every))
+        self._pending = [rest] if rest.shape[1] else []
+        self._pending_rows = rest.shape[1]
 
     def close(self) -> None:
-        """Finishes the file (a run with no rows: a file of no row, with the schema)."""
+        """Writes the last row group and finishes the file (no row: a file of none, with the schema)."""
+        if self._pending_rows:
+            self._flush(self._pending_rows)
         self._writer.close()
+
+
+class SeriesSpool:
+    """A run's kept rows appended to a raw file as its batch goes, made its Parquet file at the end.
+
+    A Parquet writer holds the metadata of every row group it wrote until it closes (about 0.8 kB a
+    column per row group), so a batch of many runs keeping one writer open each would hold memory
+    that grows with the duration; a spool keeps only an open file. :meth:`finish` then writes the
+    run's ``timeseries.parquet`` with one :class:`SeriesWriter` (the same bytes as :func:`encode`),
+    one run at a time, reading the raw rows back one row group at a time.
+
+    Args:
+        raw: the path of the raw file (removed by :meth:`finish` and :meth:`discard`).
+        names, run_id, logging: as for :class:`SeriesWriter`.
+    """
+
+    def __init__(self, raw: str, names: Sequence[str], run_id: str, logging: Mapping[str, Any] | None = None):
+        self.raw = raw
+        self.args = (list(names), run_id, logging)
+        self._rows = _RowCounter(names, logging)
+        self._file = open(raw, "wb")  # noqa: SIM115 (open across the batch's chunks; closed in finish)
+
+    def write(self, columns: Mapping[str, Any]) -> None:
+        """Appends the run's next full-rate rows (the kept rows, row-major, in the file's dtype)."""
+        block = self._rows.kept(columns)
+        self._file.write(np.ascontiguousarray(block.T).tobytes())
+
+    def finish(self, path: str) -> SeriesFile:
+        """Writes the run's Parquet file at ``path`` from the raw rows; removes the raw file."""
+        self._file.close()
+        writer = SeriesWriter(path, *self.args)
+        width = len(writer.names)
+        rows = os.path.getsize(self.raw) // max(1, width * writer.dtype.itemsize) if width else 0
+        if rows:
+            data = np.memmap(self.raw, dtype=writer.dtype, mode="r", shape=(rows, width))
+            for lo in range(0, rows, ROW_GROUP):
+                writer.write_kept(np.ascontiguousarray(data[lo : lo + ROW_GROUP].T))
+            del data
+        writer.close()
+        os.unlink(self.raw)
+        return SeriesFile(path)
+
+    def discard(self) -> None:
+        """Closes and removes the raw file (the run did not finish in its batch)."""
+        self._file.close()
+        with contextlib.suppress(OSError):
+            os.unlink(self.raw)
+
+
+class _RowCounter(SeriesWriter):
+    """:meth:`SeriesWriter.kept` without a file (what a :class:`SeriesSpool` appends)."""
+
+    def __init__(self, names: Sequence[str], logging: Mapping[str, Any] | None):  # noqa: D107
+        self.every, self.dtype, sets = _settings(logging)
+        self.names = file_names(names, sets)
+        self.rows = 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -177,14 +261,16 @@ class SeriesFile:
 def encode(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | None = None) -> bytes:
     """A run's full-rate columns as the bytes of its Parquet file (the one encoder of ``timeseries.parquet``).
 
-    Written by :class:`SeriesWriter` in chunks of :data:`~auv_env.task.metrics.CHUNK` rows, as the
-    batch engine writes them: the bytes are the same whichever engine ran the run.
+    Written by :class:`SeriesWriter` in row groups of :data:`ROW_GROUP` rows, as the batch engine
+    writes them: the bytes are the same whichever engine ran the run.
     """
     buf = io.BytesIO()
     names = list(columns)
     writer = SeriesWriter(buf, names, run_id, logging)
     n = len(columns["t"]) if "t" in columns else 0
-    for lo in chunks(n):
-        writer.write({k: np.asarray(columns[k])[lo : lo + CHUNK] for k in writer.names + ["t"]})
+    for lo in range(0, n, ROW_GROUP * writer.every):
+        writer.write(
+            {k: np.asarray(columns[k])[lo : lo + ROW_GROUP * writer.every] for k in {*writer.names, "t"}}
+        )
     writer.close()
     return buf.getvalue()
