@@ -19,6 +19,10 @@ Every figure comes from a fresh child process pinned to one core (``taskset``-li
 * ``2 workers``: the specs split in two halves, each half in its own process on its own core,
   for both engines (wall time of the slower half).
 
+With ``--spool`` the batches write each run's series chunk by chunk into a temporary folder, as a
+sweep worker does (``simulate_batch(spool=...)``), and drop the files; without it they keep the
+columns in memory.
+
 With ``--timesteps`` the lines are repeated for each physics step (``--set plant.timestep=...``),
 each block with its own one-at-a-time line, all in this one invocation.
 
@@ -41,6 +45,7 @@ import platform
 import resource
 import subprocess
 import sys
+import tempfile
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -64,9 +69,9 @@ def specs_for(scenario: str, overrides: list[str], runs: int) -> list:
     return expand(loads_scenario(text, scenario, overrides))
 
 
-def child(scenario: str, overrides: list[str], runs: int, mode: str, part: str) -> dict:
+def child(scenario: str, overrides: list[str], runs: int, mode: str, part: str, spool: bool = False) -> dict:
     """One measurement in this process (pinned to one core): mode ``one`` or ``batch:<B>``."""
-    from auv_env.runs import engine
+    from auv_env.runs import engine, logged
 
     if mode.startswith("batch:"):
         runs = max(runs, int(mode.split(":")[1]))
@@ -80,6 +85,8 @@ def child(scenario: str, overrides: list[str], runs: int, mode: str, part: str) 
     def on_result(spec, summary, columns) -> None:  # noqa: ANN001
         nonlocal failed
         failed += summary["status"] != "ok"
+        if isinstance(columns, logged.SeriesFile):  # written as a sweep worker writes it: dropped
+            os.unlink(columns.path)
 
     t0, c0 = time.perf_counter(), time.process_time()
     if mode == "one":
@@ -87,8 +94,11 @@ def child(scenario: str, overrides: list[str], runs: int, mode: str, part: str) 
             on_result(spec, *engine.simulate_one(spec))
     else:
         size = int(mode.split(":")[1])
-        for j in range(0, len(specs), size):
-            engine.simulate_batch(specs[j : j + size], on_result, min_batch=1, stats=stats)
+        with tempfile.TemporaryDirectory(prefix="auv-spool-") as d:
+            for j in range(0, len(specs), size):
+                engine.simulate_batch(
+                    specs[j : j + size], on_result, min_batch=1, stats=stats, spool=d if spool else None
+                )
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {
         "runs": len(specs),
@@ -108,7 +118,7 @@ def _spawn(
     args: argparse.Namespace, overrides: list[str], mode: str, part: str, cpu: int
 ) -> subprocess.Popen:
     cmd = [sys.executable, __file__, "--scenario", args.scenario, "--runs", str(args.runs)]
-    cmd += ["--child", mode, "--part", part, "--cpu", str(cpu)]
+    cmd += ["--child", mode, "--part", part, "--cpu", str(cpu)] + (["--spool"] if args.spool else [])
     for o in overrides:
         cmd += ["--set", o]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
@@ -130,6 +140,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--timesteps", default=None, help="physics steps [s], comma-separated (default: the scenario's)"
     )
+    ap.add_argument(
+        "--spool",
+        action="store_true",
+        help="batches write their series as a sweep worker does (then drop them)",
+    )
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--part", default="all", help=argparse.SUPPRESS)
     ap.add_argument("--cpu", type=int, default=None, help=argparse.SUPPRESS)
@@ -137,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     allowed = sorted(os.sched_getaffinity(0))
     if args.child is not None:
         os.sched_setaffinity(0, {args.cpu if args.cpu is not None else allowed[0]})
-        print(json.dumps(child(args.scenario, args.overrides, args.runs, args.child, args.part)))
+        print(json.dumps(child(args.scenario, args.overrides, args.runs, args.child, args.part, args.spool)))
         return 0
 
     print(f"scenario {args.scenario}, {args.runs} runs {' '.join('--set ' + o for o in args.overrides)}")

@@ -45,6 +45,7 @@ __all__ = [
     "encode",
     "file_names",
     "table",
+    "write",
     "writes_timeseries",
 ]
 
@@ -258,19 +259,24 @@ class SeriesFile:
         return data
 
 
-def encode(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | None = None) -> bytes:
-    """A run's full-rate columns as the bytes of its Parquet file (the one encoder of ``timeseries.parquet``).
+def write(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | None, sink: Any) -> None:
+    """Writes a run's full-rate columns as its Parquet file to ``sink`` (a path or a binary file).
 
-    Written by :class:`SeriesWriter` in row groups of :data:`ROW_GROUP` rows, as the batch engine
-    writes them: the bytes are the same whichever engine ran the run.
+    Row groups of :data:`ROW_GROUP` rows by :class:`SeriesWriter`, as the batch engine writes them:
+    the bytes are the same whichever engine ran the run; at most one row group is held beside the
+    columns.
     """
-    buf = io.BytesIO()
     names = list(columns)
-    writer = SeriesWriter(buf, names, run_id, logging)
+    writer = SeriesWriter(sink, names, run_id, logging)
     n = len(columns["t"]) if "t" in columns else 0
-    for lo in range(0, n, ROW_GROUP * writer.every):
-        writer.write(
-            {k: np.asarray(columns[k])[lo : lo + ROW_GROUP * writer.every] for k in {*writer.names, "t"}}
-        )
+    step = ROW_GROUP * writer.every
+    for lo in range(0, n, step):
+        writer.write({k: np.asarray(columns[k])[lo : lo + step] for k in {*writer.names, "t"}})
     writer.close()
+
+
+def encode(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | None = None) -> bytes:
+    """A run's full-rate columns as the bytes of its Parquet file (the bytes :func:`write` writes)."""
+    buf = io.BytesIO()
+    write(columns, run_id, logging, buf)
     return buf.getvalue()

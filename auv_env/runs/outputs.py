@@ -46,6 +46,7 @@ from auv_env.core.files import (
     atomic_write_bytes,
     atomic_write_json,
     atomic_write_parquet,
+    replacing,
 )
 from auv_env.core.jsonvalues import from_json_float, to_json
 from auv_env.core.version import __version__
@@ -304,9 +305,13 @@ def write_run(
                     os.fsync(f.fileno())
             os.replace(columns.path, stage / TIMESERIES)
             columns = None
-        elif columns is not None:
+        elif columns is not None:  # written row group by row group: no second copy of the file in memory
             logging = summary.get("settings", {}).get("logging")
-            atomic_write_bytes(stage / TIMESERIES, encode_timeseries(columns, run_id, logging), sync)
+            with replacing(stage / TIMESERIES) as tmp, open(tmp, "wb") as f:
+                logged.write(columns, run_id, logging, f)
+                f.flush()
+                if sync:
+                    os.fsync(f.fileno())
         if (stage / TIMESERIES).exists() and summary.get("settings", {}).get("logging", {}).get("rerun"):
             # rerun-sdk is heavy (about 0.8 s): loaded only for a run that asks for run.rrd
             from auv_env.views import recording
