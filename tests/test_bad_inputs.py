@@ -258,17 +258,17 @@ def test_a_run_that_would_not_fit_in_memory(scenario, tmp_path):
     res = invoke(
         "run", str(s), "--out", str(tmp_path), "--set", "duration=1e5", "--set", "limits.memory=4096"
     )
-    need = 1e7 * settings_cols * cost.BYTES_PER_VALUE
+    need = cost.PROCESS_BYTES + 1e7 * settings_cols * cost.BYTES_PER_VALUE
     refused(
         res,
-        "--set duration=1e5: duration = 100000.0: the run's time series would need about "
-        f"{cost.gib(need)} of memory (10000000 samples of 0.01 s x about {settings_cols} columns), more "
-        "than 4 GiB (limits.memory = 4096 MiB); shorten duration, lengthen the controller's sample_time, set "
-        "logging.hydro = false or raise limits.memory",
+        "--set duration=1e5: duration = 100000.0: the run would need about "
+        f"{cost.gib(need)} of memory (10000000 samples of 0.01 s x about {settings_cols} columns, and the "
+        "process), more than 4 GiB (limits.memory = 4096 MiB); shorten duration, lengthen the controller's "
+        "sample_time, set logging.hydro = false or raise limits.memory",
     )
-    assert need == pytest.approx(
-        1e7 * (33 + 48 + 40) * 16
-    )  # 18 GiB: what the 7.2 GiB in 25 s grew towards
+    # 41 GiB: the process and 36 bytes per logged value, the bound of the measured peak of a one-run
+    # process (benchmarks/batch_memory.py --single)
+    assert need == pytest.approx(384 * 2**20 + 1e7 * (33 + 48 + 40) * 36)
 
 
 def test_a_sweep_too_large_is_refused_before_it_is_expanded(tmp_path):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import math
 import os
 import pathlib
@@ -316,3 +317,28 @@ def test_a_killed_batch_leaves_no_partial_run_counted_complete(tmp_path):
     assert list(out.glob("**/*.tmp")) == []
     for d in (d for d in out.iterdir() if d.is_dir()):
         assert pq.read_table(d / "timeseries.parquet").num_rows == 20000
+
+
+def test_the_memory_estimate_bounds_a_one_run_process(tmp_path):
+    """A 6-DOF run of 300 s with its files, as ``auv run`` runs it: its peak RSS under ``log_bytes``."""
+    code = (
+        "import json, resource, sys\n"
+        "from auv_env.runs import batch\n"
+        "from auv_env.scenario import cost, expand, load_scenario\n"
+        "spec = expand(load_scenario(sys.argv[1], ['duration=300', 'plant.timestep=0.01']))[0]\n"
+        "s = batch.execute(spec, sys.argv[2])\n"
+        "print(json.dumps([s['status'], cost.log_bytes(spec.settings)[0],"
+        " resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024]))\n"
+    )
+    scenario = str(ROOT / "scenarios" / "monte_carlo_disturbance.toml")
+    res = subprocess.run(
+        [sys.executable, "-c", code, scenario, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr
+    status, estimate, peak = json.loads(res.stdout.splitlines()[-1])
+    assert status == "ok"
+    assert peak < estimate < 3 * peak  # a bound, and not a vacuous one

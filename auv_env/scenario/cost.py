@@ -7,8 +7,14 @@ cores, x86_64; ``atsmc_ndo`` with hydrodynamic logging under load from other pro
 ``benchmarks/fault_campaign.py``). It errs on the slow side; it only has to tell a run of
 seconds from a run of hours, and give each run a wall-clock limit it cannot reach by accident.
 
-The memory model: the runner preallocates every column for the whole duration and copies the
-columns once at the end, so a run holds about ``2 x samples x columns x 8`` bytes at its peak.
+The memory model bounds the peak resident memory of a run on the one-run path (``auv run``, the
+``pool`` engine), which holds its whole time series: the runner preallocates every column for the
+whole duration, copies the columns once at the end, and tabulates its inputs (references, noise,
+disturbances) for the whole run; the file is then written one row group at a time. Measured with
+``benchmarks/batch_memory.py --single`` (6-DOF ``monte_carlo_disturbance``, 250 to 4,000 s), the
+peak is the process itself (:data:`PROCESS_BYTES`) plus about 31 bytes per logged value
+(:data:`BYTES_PER_VALUE` is the bound). A sweep's batch worker holds one chunk of each run's
+logs, whatever the duration (``auv_env.runs.engine``), so the one-run figure bounds it too.
 """
 
 from __future__ import annotations
@@ -36,8 +42,12 @@ WARN_WALL_S = 600.0
 #: columns a run logs besides the fixed ones and the hydrodynamic parts (controller signals,
 #: the 6-DOF plant's diagnostics), an upper estimate
 EXTRA_COLUMNS = 40
-#: peak memory of the log per stored value [bytes]: float64, preallocated then copied once
-BYTES_PER_VALUE = 16
+#: peak memory of a one-run process per logged value [bytes]: the float64 log preallocated, its copy
+#: as columns, the tabulated inputs (an upper bound of the measured 26-31 bytes)
+BYTES_PER_VALUE = 36
+#: peak memory of the process beside the run's log [bytes] (interpreter, NumPy, MuJoCo, the model;
+#: measured 200-330 MiB on the 6-DOF plant)
+PROCESS_BYTES = 384 * 2**20
 
 
 def control_period(settings: Mapping[str, Any]) -> float:
@@ -90,11 +100,15 @@ def log_columns(settings: Mapping[str, Any]) -> int:
 
 
 def log_bytes(settings: Mapping[str, Any], period: float | None = None) -> tuple[float, int, int]:
-    """(peak bytes, samples, columns) of the run's in-memory time series."""
+    """(peak bytes, samples, columns) of a process running the run on the one-run path.
+
+    Peak bytes: :data:`PROCESS_BYTES` plus ``samples x columns x`` :data:`BYTES_PER_VALUE`, an
+    upper bound of the measured peak resident memory (see the module docstring).
+    """
     period = period if period is not None else control_period(settings)
     samples = int(math.ceil(float(settings["duration"]) / period))
     cols = log_columns(settings)
-    return float(samples) * cols * BYTES_PER_VALUE, samples, cols
+    return PROCESS_BYTES + float(samples) * cols * BYTES_PER_VALUE, samples, cols
 
 
 def memory_limit(settings: Mapping[str, Any]) -> tuple[float, str]:

@@ -448,15 +448,15 @@ def _check_period(settings: dict[str, Any], period: float, problems: _Problems) 
 
 
 def _check_memory(settings: dict[str, Any], period: float, problems: _Problems) -> None:
-    """Refuses a run whose time series would not fit the memory limit (it is preallocated)."""
+    """Refuses a run whose estimated peak memory (the process and its whole series) exceeds the limit."""
     need, samples, cols = cost.log_bytes(settings, period)
     limit, how = cost.memory_limit(settings)
     if need > limit:
         problems.add(
             "duration",
-            f"duration = {format_value(settings['duration'])}: the run's time series would need about "
+            f"duration = {format_value(settings['duration'])}: the run would need about "
             f"{cost.gib(need)} of memory ({samples} samples of {format_value(period)} s x about {cols} "
-            f"columns), more than {cost.gib(limit)} ({how}); shorten duration, lengthen the "
+            f"columns, and the process), more than {cost.gib(limit)} ({how}); shorten duration, lengthen the "
             "controller's sample_time, set logging.hydro = false or raise limits.memory",
         )
 

@@ -524,8 +524,8 @@ LOGGING = Table(
 LIMITS = Table(
     "limits",
     "What a run may cost (execution policy: not part of the run id). A run past its wall-clock "
-    "limit is recorded as failed (timeout) and the sweep goes on; a run whose time series would "
-    "not fit the memory limit is refused when the scenario is loaded.",
+    "limit is recorded as failed (timeout) and the sweep goes on; a run whose estimated peak memory "
+    "would not fit the memory limit is refused when the scenario is loaded.",
     fields=(
         Field(
             "run_timeout",
@@ -541,7 +541,8 @@ LIMITS = Table(
             "float",
             0.0,
             "MiB",
-            "memory the run's in-memory time series may take (0: half of this machine's memory)",
+            "memory a run may take at its peak, estimated for a process that holds its whole time "
+            "series, as `auv run` does (0: half of this machine's memory)",
             low=0.0,
         ),
     ),
