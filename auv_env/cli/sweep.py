@@ -69,7 +69,7 @@ from auv_env.task import verdict as verdict_lib
     "--batch-size",
     type=click.IntRange(min=1),
     default=None,
-    help="Runs per batch [default: 64 for the batch engine, 1 for pool].",
+    help="Runs per batch [default: 256 for the batch engine, 1 for pool].",
 )
 @click.option(
     "--run-timeout",

@@ -66,8 +66,10 @@ from auv_env.scenario.sweep import RunSpec
 from auv_env.task import verdict as verdict_lib
 
 ENGINES = ("batch", "pool")
-#: runs per batch of the ``batch`` engine (the ``pool`` engine takes one run at a time)
-DEFAULT_BATCH_SIZE = 64
+#: runs per batch of the ``batch`` engine (the ``pool`` engine takes one run at a time): the fastest
+#: size measured (per CPU second, 20 s runs at 10 ms: 254x at 64, 274x at 128, 304x at 256;
+#: ``benchmarks/batch_memory.py``); a worker's memory does not grow with the runs' duration
+DEFAULT_BATCH_SIZE = 256
 #: retries of a run whose worker died (so a run is tried at most ``1 + DEFAULT_RETRIES`` times alone)
 DEFAULT_RETRIES = 2
 #: a hard deadline this much after the soft one (the run's limit) kills a worker that did not stop

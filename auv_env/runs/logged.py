@@ -1,8 +1,8 @@
 """What a run's ``timeseries.parquet`` holds: its run id, the logged sets, every N-th sample, its dtype.
 
 The runner and the batch engine log every column at every control sample, and a run's metrics,
-verdict and diagnostics are computed from those full-rate signals before anything is written; the
-scenario's ``[logging]`` table shapes only the file:
+verdict and diagnostics are computed from those full-rate signals (chunk by chunk on the batch
+engine), whatever the file keeps; the scenario's ``[logging]`` table shapes only the file:
 
 * ``logging.columns``: the sets of :data:`auv_env.core.columns.LOG_SETS` to keep (``["all"]``, the
   default: every column; ``[]``: no time-series file, the summary only). ``t`` and ``run_id`` are
