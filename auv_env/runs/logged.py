@@ -215,11 +215,10 @@ class SeriesSpool:
         writer = SeriesWriter(path, *self.args)
         width = len(writer.names)
         rows = os.path.getsize(self.raw) // max(1, width * writer.dtype.itemsize) if width else 0
-        if rows:
-            data = np.memmap(self.raw, dtype=writer.dtype, mode="r", shape=(rows, width))
+        with open(self.raw, "rb") as f:  # one row group read at a time (a memory map would count it all)
             for lo in range(0, rows, ROW_GROUP):
-                writer.write_kept(np.ascontiguousarray(data[lo : lo + ROW_GROUP].T))
-            del data
+                block = np.fromfile(f, writer.dtype, min(ROW_GROUP, rows - lo) * width)
+                writer.write_kept(np.ascontiguousarray(block.reshape(-1, width).T))
         writer.close()
         os.unlink(self.raw)
         return SeriesFile(path)
