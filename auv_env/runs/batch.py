@@ -43,8 +43,10 @@ import multiprocessing
 import multiprocessing.connection
 import os
 import pathlib
+import shutil
 import signal
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -64,8 +66,10 @@ from auv_env.scenario.sweep import RunSpec
 from auv_env.task import verdict as verdict_lib
 
 ENGINES = ("batch", "pool")
-#: runs per batch of the ``batch`` engine (the ``pool`` engine takes one run at a time)
-DEFAULT_BATCH_SIZE = 64
+#: runs per batch of the ``batch`` engine (the ``pool`` engine takes one run at a time): the fastest
+#: size measured (per CPU second, 20 s runs at 10 ms: 254x at 64, 274x at 128, 304x at 256;
+#: ``benchmarks/batch_memory.py``); a worker's memory does not grow with the runs' duration
+DEFAULT_BATCH_SIZE = 256
 #: retries of a run whose worker died (so a run is tried at most ``1 + DEFAULT_RETRIES`` times alone)
 DEFAULT_RETRIES = 2
 #: a hard deadline this much after the soft one (the run's limit) kills a worker that did not stop
@@ -328,7 +332,7 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     name, fn = resolve_engine(engine)
     if name == "batch":  # the compiled models stay with the worker, from one batch to the next
-        fn = functools.partial(fn, models={})
+        fn = functools.partial(fn, models={}, spool=out_dir)  # series written as the batch goes
     last = [0.0]
     # the progress reports are also the heartbeat the parent's stall deadline watches
     every = 0.1 if want_progress else HEARTBEAT_S
@@ -696,7 +700,14 @@ def _child_batch(
         data = outputs.encode_timeseries(columns, spec.run_id, logging) if columns is not None else None
         send(("result", spec.run_id, summary, data))
 
-    _run_engine(name, fn, specs, on_result, limits, progress)
+    if name == "pool":
+        _run_engine(name, fn, specs, on_result, limits, progress)
+        return
+    spool = tempfile.mkdtemp(prefix="auv-series-")  # the batch engine's series, written as it goes
+    try:
+        _run_engine(name, functools.partial(fn, spool=spool), specs, on_result, limits, progress)
+    finally:
+        shutil.rmtree(spool, ignore_errors=True)
 
 
 _WARM: set[str] = set()

@@ -1,14 +1,20 @@
 """What a run's ``timeseries.parquet`` holds: its run id, the logged sets, every N-th sample, its dtype.
 
 The runner and the batch engine log every column at every control sample, and a run's metrics,
-verdict and diagnostics are computed from those full-rate signals before anything is written; the
-scenario's ``[logging]`` table shapes only the file:
+verdict and diagnostics are computed from those full-rate signals (chunk by chunk on the batch
+engine), whatever the file keeps; the scenario's ``[logging]`` table shapes only the file:
 
 * ``logging.columns``: the sets of :data:`auv_env.core.columns.LOG_SETS` to keep (``["all"]``, the
   default: every column; ``[]``: no time-series file, the summary only). ``t`` and ``run_id`` are
   in every file; a column the column table does not describe is kept only with ``"all"``.
 * ``logging.every``: keep every N-th control sample (rows 0, N, 2N, ...).
 * ``logging.dtype``: ``float64`` (the default, the logged numbers themselves) or ``float32``.
+
+The file is written in row groups of :data:`ROW_GROUP` kept rows by :class:`SeriesWriter`. The
+batch engine appends each run's kept rows to a raw spool file as its batch goes
+(:class:`SeriesSpool`: a worker holds one chunk of rows per run, whatever the duration) and writes
+the Parquet file from it when the run ends; :func:`encode` writes a run held in memory with the
+same writer, so the bytes are the same whichever engine ran it.
 
 Every file starts with ``run_id``, a dictionary-encoded string column (one dictionary entry, an
 int32 index per row: a few bytes a file once compressed), so the files of a sweep concatenate into
@@ -18,21 +24,38 @@ that writes a run's files and a Dask worker that sends them both use it, so the 
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import io
-from collections.abc import Mapping
+import os
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from auv_env.core.columns import KEY, log_set
 
-__all__ = ["DTYPES", "KEY_COLUMNS", "encode", "file_names", "table", "writes_timeseries"]
+__all__ = [
+    "DTYPES",
+    "KEY_COLUMNS",
+    "ROW_GROUP",
+    "SeriesFile",
+    "SeriesSpool",
+    "SeriesWriter",
+    "encode",
+    "file_names",
+    "table",
+    "write",
+    "writes_timeseries",
+]
 
 #: the storage types ``logging.dtype`` may name
 DTYPES = ("float64", "float32")
 #: the columns the file holds before the run's own (``run_id``)
 KEY_COLUMNS: tuple[str, ...] = tuple(c.name for c in KEY)
 _ALL = "all"
+#: rows of a ``timeseries.parquet`` row group (of the rows the file keeps; the last one shorter)
+ROW_GROUP = 10_000
 
 
 def writes_timeseries(logging: Mapping[str, Any] | None) -> bool:
@@ -63,6 +86,24 @@ def file_names(names: Any, sets: Any = (_ALL,)) -> list[str]:
     return out
 
 
+def _settings(logging: Mapping[str, Any] | None) -> tuple[int, np.dtype, Any]:
+    logging = logging or {}
+    return (
+        int(logging.get("every", 1)),
+        np.dtype(logging.get("dtype", "float64")),
+        logging.get("columns", [_ALL]),
+    )
+
+
+def _table(data: Sequence[np.ndarray], names: Sequence[str], run_id: str, every: int) -> Any:
+    import pyarrow as pa
+
+    rows = len(data[0]) if len(data) else 0
+    ids = pa.DictionaryArray.from_arrays(pa.array(np.zeros(rows, np.int32)), pa.array([run_id], pa.string()))
+    out = pa.table([ids, *(pa.array(a) for a in data)], names=[*KEY_COLUMNS, *names])
+    return out.replace_schema_metadata({"run_id": run_id, "every": str(every)})
+
+
 def table(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | None = None) -> Any:
     """A run's ``timeseries.parquet`` as a ``pyarrow.Table``: ``run_id``, then the kept columns.
 
@@ -72,23 +113,169 @@ def table(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | 
         logging: the run's ``[logging]`` settings (``columns``, ``every``, ``dtype``; absent keys
             take their defaults: every column, every sample, float64).
     """
-    import pyarrow as pa
-
-    logging = logging or {}
-    every = int(logging.get("every", 1))
-    dtype = np.dtype(logging.get("dtype", "float64"))
-    names = file_names(columns, logging.get("columns", [_ALL]))
+    every, dtype, sets = _settings(logging)
+    names = file_names(columns, sets)
     data = [np.asarray(columns[k], dtype=float)[::every].astype(dtype, copy=False) for k in names]
-    rows = len(data[0]) if data else 0
-    ids = pa.DictionaryArray.from_arrays(pa.array(np.zeros(rows, np.int32)), pa.array([run_id], pa.string()))
-    out = pa.table([ids, *(pa.array(a) for a in data)], names=[*KEY_COLUMNS, *names])
-    return out.replace_schema_metadata({"run_id": run_id, "every": str(every)})
+    return _table(data, names, run_id, every)
+
+
+class SeriesWriter:
+    """Writes a run's ``timeseries.parquet`` from its full-rate rows given in order, in row groups.
+
+    The rows ``logging.every`` keeps go into row groups of :data:`ROW_GROUP` rows each (the last
+    one shorter), whatever pieces the rows come in: the file's bytes depend only on the run.
+    At most one row group is buffered.
+
+    Args:
+        sink: a path or a writable binary file.
+        names: the run's full-rate column names, in the runner's order (the file keeps those
+            ``logging.columns`` asks for, :func:`file_names`).
+        run_id: the run's id.
+        logging: the run's ``[logging]`` settings (``columns``, ``every``, ``dtype``).
+    """
+
+    def __init__(
+        self, sink: Any, names: Sequence[str], run_id: str, logging: Mapping[str, Any] | None = None
+    ):
+        import pyarrow.parquet as pq
+
+        self.every, self.dtype, sets = _settings(logging)
+        self.names = file_names(names, sets)
+        self.run_id = run_id
+        empty = _table([np.empty(0, self.dtype) for _ in self.names], self.names, run_id, self.every)
+        self._writer = pq.ParquetWriter(sink, empty.schema)
+        self.rows = 0  # full-rate rows given so far
+        self._pending: list[np.ndarray] = []  # kept rows not yet written: (columns, rows) blocks
+        self._pending_rows = 0
+
+    def kept(self, columns: Mapping[str, Any]) -> np.ndarray:
+        """The next full-rate rows' kept rows as one (columns, rows) block of the file's dtype."""
+        n = len(columns["t"])
+        first = -self.rows % self.every  # the first kept row: a multiple of ``every`` in the run
+        self.rows += n
+        out = np.empty((len(self.names), len(range(first, n, self.every))), self.dtype)
+        for c, k in enumerate(self.names):
+            out[c] = np.asarray(columns[k], dtype=float)[first :: self.every]
+        return out
+
+    def write(self, columns: Mapping[str, Any]) -> None:
+        """Adds the run's next full-rate rows (at least ``t`` and the kept columns)."""
+        self.write_kept(self.kept(columns))
+
+    def write_kept(self, block: np.ndarray) -> None:
+        """Adds kept rows already cast, a (columns, rows) block (see :meth:`kept`)."""
+        if block.shape[1]:
+            self._pending.append(block)
+            self._pending_rows += block.shape[1]
+        while self._pending_rows >= ROW_GROUP:
+            self._flush(ROW_GROUP)
+
+    def _flush(self, rows: int) -> None:
+        block = np.concatenate(self._pending, axis=1) if len(self._pending) > 1 else self._pending[0]
+        head, rest = block[:, :rows], block[:, rows:]
+        self._writer.write_table(_table(list(head), self.names, self.run_id, self.every))
+        self._pending = [rest] if rest.shape[1] else []
+        self._pending_rows = rest.shape[1]
+
+    def close(self) -> None:
+        """Writes the last row group and finishes the file (no row: a file of none, with the schema)."""
+        if self._pending_rows:
+            self._flush(self._pending_rows)
+        self._writer.close()
+
+
+class SeriesSpool:
+    """A run's kept rows appended to a raw file as its batch goes, made its Parquet file at the end.
+
+    A Parquet writer holds the metadata of every row group it wrote until it closes (about 0.8 kB a
+    column per row group), so a batch of many runs keeping one writer open each would hold memory
+    that grows with the duration; a spool keeps only an open file. :meth:`finish` then writes the
+    run's ``timeseries.parquet`` with one :class:`SeriesWriter` (the same bytes as :func:`encode`),
+    one run at a time, reading the raw rows back one row group at a time.
+
+    Args:
+        raw: the path of the raw file (removed by :meth:`finish` and :meth:`discard`).
+        names, run_id, logging: as for :class:`SeriesWriter`.
+    """
+
+    def __init__(self, raw: str, names: Sequence[str], run_id: str, logging: Mapping[str, Any] | None = None):
+        self.raw = raw
+        self.args = (list(names), run_id, logging)
+        self._rows = _RowCounter(names, logging)
+        self._file = open(raw, "wb")  # noqa: SIM115 (open across the batch's chunks; closed in finish)
+
+    def write(self, columns: Mapping[str, Any]) -> None:
+        """Appends the run's next full-rate rows (the kept rows, row-major, in the file's dtype)."""
+        block = self._rows.kept(columns)
+        self._file.write(np.ascontiguousarray(block.T).tobytes())
+
+    def finish(self, path: str) -> SeriesFile:
+        """Writes the run's Parquet file at ``path`` from the raw rows; removes the raw file."""
+        self._file.close()
+        writer = SeriesWriter(path, *self.args)
+        width = len(writer.names)
+        rows = os.path.getsize(self.raw) // max(1, width * writer.dtype.itemsize) if width else 0
+        with open(self.raw, "rb") as f:  # one row group read at a time (a memory map would count it all)
+            for lo in range(0, rows, ROW_GROUP):
+                block = np.fromfile(f, writer.dtype, min(ROW_GROUP, rows - lo) * width)
+                writer.write_kept(np.ascontiguousarray(block.reshape(-1, width).T))
+        writer.close()
+        os.unlink(self.raw)
+        return SeriesFile(path)
+
+    def discard(self) -> None:
+        """Closes and removes the raw file (the run did not finish in its batch)."""
+        self._file.close()
+        with contextlib.suppress(OSError):
+            os.unlink(self.raw)
+
+
+class _RowCounter(SeriesWriter):
+    """:meth:`SeriesWriter.kept` without a file (what a :class:`SeriesSpool` appends)."""
+
+    def __init__(self, names: Sequence[str], logging: Mapping[str, Any] | None):  # noqa: D107
+        self.every, self.dtype, sets = _settings(logging)
+        self.names = file_names(names, sets)
+        self.rows = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class SeriesFile:
+    """A run's ``timeseries.parquet`` already written by :class:`SeriesWriter`, at a temporary path.
+
+    What the batch engine hands on for a run it spooled (``simulate_batch(spool=...)``):
+    :func:`auv_env.runs.outputs.write_run` renames it into the run's folder.
+    """
+
+    path: str
+
+    def read_bytes(self, remove: bool = True) -> bytes:
+        """The file's bytes (and the file removed, unless ``remove`` is false)."""
+        with open(self.path, "rb") as f:
+            data = f.read()
+        if remove:
+            os.unlink(self.path)
+        return data
+
+
+def write(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | None, sink: Any) -> None:
+    """Writes a run's full-rate columns as its Parquet file to ``sink`` (a path or a binary file).
+
+    Row groups of :data:`ROW_GROUP` rows by :class:`SeriesWriter`, as the batch engine writes them:
+    the bytes are the same whichever engine ran the run; at most one row group is held beside the
+    columns.
+    """
+    names = list(columns)
+    writer = SeriesWriter(sink, names, run_id, logging)
+    n = len(columns["t"]) if "t" in columns else 0
+    step = ROW_GROUP * writer.every
+    for lo in range(0, n, step):
+        writer.write({k: np.asarray(columns[k])[lo : lo + step] for k in {*writer.names, "t"}})
+    writer.close()
 
 
 def encode(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | None = None) -> bytes:
-    """:func:`table` as the bytes of a Parquet file (the one encoder of ``timeseries.parquet``)."""
-    import pyarrow.parquet as pq
-
+    """A run's full-rate columns as the bytes of its Parquet file (the bytes :func:`write` writes)."""
     buf = io.BytesIO()
-    pq.write_table(table(columns, run_id, logging), buf)
+    write(columns, run_id, logging, buf)
     return buf.getvalue()

@@ -46,6 +46,7 @@ from auv_env.core.files import (
     atomic_write_bytes,
     atomic_write_json,
     atomic_write_parquet,
+    replacing,
 )
 from auv_env.core.jsonvalues import from_json_float, to_json
 from auv_env.core.version import __version__
@@ -238,6 +239,8 @@ def encode_timeseries(
     ``timeseries_bytes``): :func:`write_run` encodes the columns it is given the same way, so the
     file is byte for byte the same.
     """
+    if isinstance(columns, logged.SeriesFile):  # written already, chunk by chunk: its bytes
+        return columns.read_bytes()
     return logged.encode(columns, run_id, logging)
 
 
@@ -245,7 +248,7 @@ def write_run(
     out_dir: str | os.PathLike,
     run_id: str,
     summary: Mapping[str, Any],
-    columns: Mapping[str, np.ndarray] | None,
+    columns: Mapping[str, np.ndarray] | logged.SeriesFile | None,
     timeseries_bytes: bytes | None = None,
     sync: bool = True,
 ) -> dict[str, Any]:
@@ -273,7 +276,9 @@ def write_run(
         run_id: the run's id (its folder name).
         summary: the content of ``summary.json`` (see :func:`make_summary`).
         columns: the time series (full rate: the file keeps what the summary's
-            ``settings.logging`` asks, see :mod:`auv_env.runs.logged`), or None not to write them.
+            ``settings.logging`` asks, see :mod:`auv_env.runs.logged`), or the file the batch
+            engine wrote for them (a :class:`~auv_env.runs.logged.SeriesFile`, renamed into the
+            run's folder), or None not to write them.
         timeseries_bytes: the time series already encoded by :func:`encode_timeseries` (instead
             of ``columns``).
         sync: fsync each file before its rename. A sweep passes False: a kill still leaves the
@@ -286,15 +291,27 @@ def write_run(
     """
     final = run_dir(out_dir, run_id)
     if summary.get("status") == "failed" and _complete_ok(final, run_id):
+        if isinstance(columns, logged.SeriesFile):  # not kept: the complete run stays
+            pathlib.Path(columns.path).unlink(missing_ok=True)
         kept = {**summary, "timeseries": None, "files": {}}
         atomic_write_json(final / FAILED, kept)
         return {**kept, "failed_file": FAILED}
     with _staged(final) as stage:
         if timeseries_bytes is not None:
             atomic_write_bytes(stage / TIMESERIES, timeseries_bytes, sync)
-        elif columns is not None:
+        elif isinstance(columns, logged.SeriesFile):  # written chunk by chunk: renamed into place
+            if sync:
+                with open(columns.path, "rb") as f:
+                    os.fsync(f.fileno())
+            os.replace(columns.path, stage / TIMESERIES)
+            columns = None
+        elif columns is not None:  # written row group by row group: no second copy of the file in memory
             logging = summary.get("settings", {}).get("logging")
-            atomic_write_bytes(stage / TIMESERIES, encode_timeseries(columns, run_id, logging), sync)
+            with replacing(stage / TIMESERIES) as tmp, open(tmp, "wb") as f:
+                logged.write(columns, run_id, logging, f)
+                f.flush()
+                if sync:
+                    os.fsync(f.fileno())
         if (stage / TIMESERIES).exists() and summary.get("settings", {}).get("logging", {}).get("rerun"):
             # rerun-sdk is heavy (about 0.8 s): loaded only for a run that asks for run.rrd
             from auv_env.views import recording
