@@ -187,13 +187,24 @@ class NnDepth(Controller):
         self._int = 0.0
         self._signals: dict[str, float] = {}
 
+    def inputs(self, meas: Measurement, ref: Reference) -> list[float]:
+        """The network's inputs now: :data:`FEATURES` / :data:`SCALES` (the integral before this step)."""
+        feats = [
+            meas.depth - ref.depth,
+            meas.depth_rate - ref.depth_dot,
+            meas.theta,
+            meas.q,
+            self._int,
+            ref.depth_dot,
+        ]
+        return [f / sc for f, sc in zip(feats, SCALES)]
+
     def step(self, meas: Measurement, ref: Reference) -> Command:
         """The stern-plane command [rad] (rudder 0, nominal thrust); advances the integral one sample."""
         s = self.settings
         assert isinstance(s, NnDepthSettings)
         e = meas.depth - ref.depth
-        feats = [e, meas.depth_rate - ref.depth_dot, meas.theta, meas.q, self._int, ref.depth_dot]
-        x = [f / sc for f, sc in zip(feats, SCALES)]
+        x = self.inputs(meas, ref)
         pre = _forward(x, self._net, math.tanh)
         delta = s.delta_max * math.tanh(pre)
         self._signals = {"e_z": e, "int_e_z": self._int, "nn_out": pre}

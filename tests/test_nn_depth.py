@@ -106,3 +106,42 @@ def test_the_shipped_policy_reproduces_its_leaderboard_figure():
     assert settings["controller"]["depth"]["name"] == "nn_depth"
     assert summary["verdict"] == row["verdict"] == "controlled"
     assert summary["metrics"]["rms_depth_error"] == pytest.approx(row["rms_depth_error"], rel=1e-12)
+
+
+def test_the_fit_recovers_a_network_that_made_the_data():
+    """Cloning's least squares: fins made by a known network are fitted to within 1e-3 rad."""
+    from auv_env.analysis import train_policy
+
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-1.5, 1.5, (4000, len(nn_depth.FEATURES)))
+    true = np.array(nn_depth.linear_start()) + 0.2 * rng.standard_normal(nn_depth.N_WEIGHTS)
+    dmax = nn_depth.NnDepthSettings().delta_max
+    y = np.array(
+        [dmax * np.tanh(nn_depth._forward(list(r), nn_depth.Net.from_vector(true), np.tanh)) for r in x]
+    )
+    start = np.array(nn_depth.linear_start())
+    start[len(nn_depth.FEATURES) + 1 :] = 0.1 * rng.standard_normal(
+        nn_depth.N_WEIGHTS - len(nn_depth.FEATURES) - 1
+    )
+    assert train_policy.fit_loss(x, y, dmax, start) > 0.02
+    w = train_policy.fit(x, y, dmax, start.tolist(), iterations=3000, l2=0.0)
+    assert train_policy.fit_loss(x, y, dmax, w) < 1e-3
+
+
+def test_cloning_flies_the_expert_first_and_is_reproducible(tmp_path):
+    """DAgger's iteration 0 (beta = 1) is the expert's own run bit for bit; the cloning repeats exactly."""
+    from auv_env.analysis import train_policy
+
+    runs = (("paper_case1_6dof_limited", (0, 1)),)
+    kw = dict(iterations=2, runs=runs, fit_iterations=200, overrides=["duration=11.0"])
+    w1, rec1 = train_policy.clone(tmp_path / "a", **kw)
+    w2, rec2 = train_policy.clone(tmp_path / "b", **kw)
+    assert w1 == w2 and rec1 == rec2
+    assert [r["beta"] for r in rec1] == [1.0, 0.5] and rec1[1]["samples"] == 2 * rec1[0]["samples"] == 2200
+    over = ["duration=11.0", *NN[:1], f"controller.depth.name={train_policy.EXPERT}"]
+    summary, cols = engine.simulate_one(single_run(load_scenario(LIMITED, over)))
+    assert rec1[0]["flown_rms"] == [summary["metrics"]["rms_depth_error"]]
+    # the recorded expert fins are the expert's commands of its own run
+    x, y, _ = train_policy.collect(w1, 1.0, tmp_path / "c", runs, overrides=["duration=11.0"])
+    np.testing.assert_array_equal(y, cols["delta_s_cmd"][: len(y)])
+    assert x.shape == (1100, len(nn_depth.FEATURES))

@@ -982,6 +982,13 @@ def _main(argv: Sequence[str] | None) -> int:
         metavar="KEY=VALUE",
         help="a setting of the added controller, e.g. --set k1=1.5 (repeatable)",
     )
+    ap.add_argument(
+        "--as",
+        dest="label",
+        default=None,
+        metavar="LABEL",
+        help="with --add: store its rows under LABEL, e.g. --as 'pid_depth, tuned' [NAME]",
+    )
     ap.add_argument("--only", action="append", metavar="KEY", help="only these benchmarks (repeatable)")
     ap.add_argument("--no-bound", action="store_true", help="keep the stored bounds")
     ap.add_argument(
@@ -1020,6 +1027,8 @@ def _main(argv: Sequence[str] | None) -> int:
             merge(results, load_results(other, must_exist=True))
         except LeaderboardInputError as e:
             raise LeaderboardInputError(f"--merge {e}") from None
+    if args.label is not None and not args.add:
+        raise LeaderboardInputError(f"--as {args.label!r}: names the rows of --add NAME; give --add")
     names = [args.add] if args.add else list(CONTROLLERS)
     if args.bounds_only:
         if args.add or args.no_bound:
@@ -1051,9 +1060,15 @@ def _main(argv: Sequence[str] | None) -> int:
             print(f"bound {bench.key}: {results['bounds'][bench.key]['rms_depth_error']:.4g} m", flush=True)
             save(results, res_path)
         for name in names:
-            row = run_benchmark(bench, name, args.settings, keep, args.workers, args.run_timeout)
-            results["runs"].setdefault(bench.key, {})[name] = row
-            print(f"{bench.key} {name}: rms {row['rms_depth_error']:.4g} m, {row['verdict']}", flush=True)
+            # a relabelled row keeps no time series: the figures' series are the named controllers'
+            row = run_benchmark(
+                bench, name, args.settings, None if args.label else keep, args.workers, args.run_timeout
+            )
+            results["runs"].setdefault(bench.key, {})[args.label or name] = row
+            print(
+                f"{bench.key} {args.label or name}: rms {row['rms_depth_error']:.4g} m, {row['verdict']}",
+                flush=True,
+            )
             save(results, res_path)
     left = resolve_violations(results) if violations(results) else []
     save(results, res_path)

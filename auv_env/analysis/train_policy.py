@@ -26,21 +26,37 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from auv_env.analysis import tune as tune_lib
-from controllers import nn_depth
+import numpy as np
 
-#: the training runs: (scenario, draws): the paper's 6-DOF task (one run, 100 s)
-TRAINING = (("paper_case1_6dof_limited", (0, 1)),)
+from auv_env.analysis import tune as tune_lib
+from auv_env.core.contracts import Command
+from auv_env.scenario import build
+from controllers import nn_depth
+from controllers.base import Controller, Measurement, Reference
+from controllers.composite import Composite
+
+#: the training runs: (scenario, draws): the paper's 6-DOF task, with the speed loop and with
+#: constant thrust (one run of 100 s each)
+TRAINING = (("paper_case1_6dof_limited", (0, 1)), ("study_case2_limited", (0, 1)))
 #: each weight's search range
 RANGE = (-8.0, 8.0)
 
 
 def setup_of(
-    popsize: int, generations: int, seed: int, sigma0: float, overrides: Sequence[str] = ()
+    popsize: int,
+    generations: int,
+    seed: int,
+    sigma0: float,
+    overrides: Sequence[str] = (),
+    start: Sequence[float] | None = None,
 ) -> tune_lib.TuneSetup:
-    """The tuning setup of a training (the weights as 55 params ``nn_depth.w<i>``)."""
+    """The tuning setup of a training (the weights as 55 params ``nn_depth.w<i>``), from ``start``.
+
+    ``start`` None: :func:`controllers.nn_depth.linear_start`.
+    """
     params = tuple(tune_lib.Param(f"nn_depth.w{i:02d}", *RANGE) for i in range(nn_depth.N_WEIGHTS))
-    x0 = tuple(p.unit(w) for p, w in zip(params, nn_depth.linear_start()))
+    start = nn_depth.linear_start() if start is None else start
+    x0 = tuple(p.unit(w) for p, w in zip(params, start))
     return tune_lib.TuneSetup(
         scenario="+".join(f"{s}[{a}:{b}]" for s, (a, b) in TRAINING),
         params=params,
@@ -67,10 +83,11 @@ def train(
     training: Sequence[tuple[str, tuple[int, int]]] = TRAINING,
     workers: int | None = None,
     progress: Any = None,
+    start: Sequence[float] | None = None,
 ) -> tuple[list[float], tune_lib.TuneResult]:
-    """Trains the weights; returns (the best weights, the tuning's result). Outputs go into ``out``."""
+    """Trains the weights from ``start``; returns (the best weights, the tuning's result) into ``out``."""
     folder = pathlib.Path(out)
-    setup = setup_of(popsize, generations, seed, sigma0, overrides)
+    setup = setup_of(popsize, generations, seed, sigma0, overrides, start)
     wdir = folder / "weights"
     wdir.mkdir(parents=True, exist_ok=True)
     bases = {}
@@ -104,6 +121,189 @@ def train(
     return best, result
 
 
+# ------------------------------------------------------------------------------------------
+# behaviour cloning (DAgger) from the expert, the start of the CMA-ES fine-tuning
+
+#: the controller the network is cloned from: the best shipped one on the training task
+EXPERT = "atsmc_ndo_sat"
+#: the runs the cloning collects its (input, expert fin) pairs on
+CLONING = (("paper_case1_6dof_limited", (0, 1)), ("study_case2_limited", (0, 1)))
+
+
+class Shadow(Controller):
+    """Flies ``beta`` expert + (1 - beta) learner on the stern plane and records what the learner sees.
+
+    Both controllers are stepped every sample with the same measurement and reference (the expert
+    keeps its own observer and integrators along the flown trajectory); each sample records the
+    learner's inputs (:meth:`controllers.nn_depth.NnDepth.inputs`) and the expert's fin command.
+    """
+
+    name = "nn_depth_shadow"
+    settings_class = nn_depth.NnDepthSettings
+    channels = frozenset({"delta_s"})
+
+    def __init__(self, learner: nn_depth.NnDepth, expert: Controller, beta: float):
+        if abs(learner.sample_time - expert.sample_time) > 1e-12:
+            raise ValueError(
+                f"expert sample time {expert.sample_time!r} s differs from the learner's "
+                f"{learner.sample_time!r} s"
+            )
+        self.learner, self.expert, self.beta = learner, expert, float(beta)
+        self.x: list[list[float]] = []
+        self.y: list[float] = []
+        super().__init__(learner.settings, vehicle=learner.vehicle)
+
+    def reset(self) -> None:
+        """Resets both controllers (the records are kept)."""
+        self.learner.reset()
+        self.expert.reset()
+
+    def step(self, meas: Measurement, ref: Reference) -> Command:
+        """The mixed stern plane [rad]; records (learner inputs, expert fin)."""
+        x = self.learner.inputs(meas, ref)
+        de = self.expert.step(meas, ref).delta_s
+        cl = self.learner.step(meas, ref)
+        self.x.append(x)
+        self.y.append(de)
+        return Command(delta_s=self.beta * de + (1.0 - self.beta) * cl.delta_s, delta_r=0.0, thrust=cl.thrust)
+
+
+def collect(
+    weights: Sequence[float],
+    beta: float,
+    folder: pathlib.Path,
+    runs: Sequence[tuple[str, tuple[int, int]]] = CLONING,
+    expert: str = EXPERT,
+    overrides: Sequence[str] = (),
+) -> tuple[np.ndarray, np.ndarray, list[float]]:
+    """Flies ``runs`` with the shadow controller; returns (inputs (n, 6), expert fin (n,), RMS per run)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = nn_depth.save_net(folder / "collect.json", weights).resolve()
+    xs, ys, rms = [], [], []
+    for scen, draws in runs:
+        one = tune_lib.TuneSetup(  # the params are not flown here: only the controller switch is used
+            scenario=scen,
+            params=(tune_lib.Param("nn_depth.w00", *RANGE),),
+            controller="nn_depth",
+            overrides=tuple(overrides),
+            draws=draws,
+        )
+        over = [*tune_lib.base_overrides(one), f"controller.depth.weights={json.dumps(str(path))}"]
+        ex = dataclasses.replace(one, controller=expert)
+        learn_specs = tune_lib.run_specs(scen, over, draws)
+        expert_specs = tune_lib.run_specs(scen, tune_lib.base_overrides(ex), draws)
+        for ls, es in zip(learn_specs, expert_specs):
+            objs = build.make_run(ls.settings)
+            kids = objs.controller.children
+            shadow = Shadow(kids["depth"], build.make_controller(es.settings).children["depth"], beta)
+            objs.controller = Composite(depth=shadow, heading=kids.get("heading"), speed=kids.get("speed"))
+            res = objs.run()
+            rms.append(float(res.metrics.get("rms_depth_error", float("nan"))))
+            xs.append(np.array(shadow.x))
+            ys.append(np.array(shadow.y))
+    return np.concatenate(xs), np.concatenate(ys), rms
+
+
+def _unpack(w: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray]:
+    k, h = len(nn_depth.FEATURES), nn_depth.HIDDEN
+    return w[:k], w[k], w[k + 1 : k + 1 + h * k].reshape(h, k), w[k + 1 + h * k : k + 1 + h * k + h], w[-h:]
+
+
+def fit(
+    x: np.ndarray,
+    y: np.ndarray,
+    delta_max: float,
+    start: Sequence[float],
+    *,
+    iterations: int = 3000,
+    rate: float = 0.01,
+    l2: float = 1e-4,
+) -> list[float]:
+    """Least squares of the network's fin on the expert's fin y [rad].
+
+    Adam on mean (tanh(pre) - y / delta_max)^2 + l2 |w|^2 (pre: the tanh's argument of the network).
+
+    Full batch, deterministic (no sampling): the same data and start give the same weights. The
+    weights are kept in the training's range (:data:`RANGE`).
+    """
+    w = np.array(start, dtype=float)
+    t = np.clip(y / delta_max, -1.0, 1.0)
+    m, v2 = np.zeros_like(w), np.zeros_like(w)
+    n = len(t)
+    for i in range(1, iterations + 1):
+        a, c, wm, b, v = _unpack(w)
+        hid = np.tanh(x @ wm.T + b)
+        o = np.tanh(x @ a + c + hid @ v)
+        g_pre = 2.0 / n * (o - t) * (1.0 - o * o)
+        g_z = g_pre[:, None] * v[None, :] * (1.0 - hid * hid)
+        grad = np.concatenate([x.T @ g_pre, [g_pre.sum()], (g_z.T @ x).ravel(), g_z.sum(0), hid.T @ g_pre])
+        grad += 2.0 * l2 * w
+        m = 0.9 * m + 0.1 * grad
+        v2 = 0.999 * v2 + 0.001 * grad * grad
+        w = w - rate * (m / (1 - 0.9**i)) / (np.sqrt(v2 / (1 - 0.999**i)) + 1e-8)
+        w = np.clip(w, *RANGE)
+    return [float(z) for z in w]
+
+
+def fit_loss(x: np.ndarray, y: np.ndarray, delta_max: float, weights: Sequence[float]) -> float:
+    """The RMS of the network's fin minus the expert's over the data [rad]."""
+    a, c, wm, b, v = _unpack(np.asarray(weights, dtype=float))
+    o = delta_max * np.tanh(x @ a + c + np.tanh(x @ wm.T + b) @ v)
+    return float(np.sqrt(np.mean((o - y) ** 2)))
+
+
+def clone(
+    out: str | pathlib.Path,
+    *,
+    iterations: int = 4,
+    seed: int = 1,
+    runs: Sequence[tuple[str, tuple[int, int]]] = CLONING,
+    expert: str = EXPERT,
+    fit_iterations: int = 3000,
+    overrides: Sequence[str] = (),
+    progress: Any = None,
+) -> tuple[list[float], list[dict[str, Any]]]:
+    """Behaviour cloning of ``expert`` with DAgger; returns (the weights, one record per iteration).
+
+    Iteration 0 flies the expert alone (beta = 1) and records the learner's inputs along its
+    trajectory; iteration i >= 1 flies beta = 0.5^i expert + (1 - beta) of the last fit, so the
+    data come more and more from the states the learner itself reaches. Every iteration's data
+    are kept (aggregated) and the network is refitted to all of them (:func:`fit`, from the last
+    fit; the first fit from :func:`controllers.nn_depth.linear_start` with the hidden weights drawn
+    from ``seed``). Deterministic: the same arguments give the same weights.
+    """
+    folder = pathlib.Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    dmax = nn_depth.NnDepthSettings().delta_max
+    rng = np.random.default_rng(seed)
+    w = np.array(nn_depth.linear_start(dmax))
+    k, h = len(nn_depth.FEATURES), nn_depth.HIDDEN
+    w[k + 1 : k + 1 + h * k] = rng.normal(0.0, 0.5, h * k)
+    w[-h:] = rng.normal(0.0, 0.1, h)
+    weights = [float(z) for z in w]
+    xs, ys, records = [], [], []
+    for i in range(iterations):
+        beta = 0.5**i
+        x, y, rms = collect(weights, beta, folder, runs, expert, overrides)
+        xs.append(x)
+        ys.append(y)
+        weights = fit(np.concatenate(xs), np.concatenate(ys), dmax, weights, iterations=fit_iterations)
+        rec = {
+            "iteration": i,
+            "beta": beta,
+            "samples": int(sum(len(a) for a in ys)),
+            "flown_rms": rms,
+            "fit_rms_rad": fit_loss(np.concatenate(xs), np.concatenate(ys), dmax, weights),
+        }
+        records.append(rec)
+        if progress:
+            progress(
+                f"cloning iteration {i}: beta {beta:.3g}, {rec['samples']} samples, fit RMS "
+                f"{rec['fit_rms_rad']:.4f} rad, flown RMS " + ", ".join(f"{r:.3f}" for r in rms) + " m"
+            )
+    return weights, records
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """The training command (``--help``)."""
     ap = argparse.ArgumentParser(
@@ -114,13 +314,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--popsize", type=int, default=8, help="candidates per generation [8]")
     ap.add_argument("--generations", type=int, default=8, help="generations [8]")
-    ap.add_argument("--seed", type=int, default=1, help="CMA-ES's seed [1]")
+    ap.add_argument("--seed", type=int, default=1, help="CMA-ES's and the cloning's seed [1]")
     ap.add_argument("--sigma0", type=float, default=0.01, help="initial step, fraction of each range [0.01]")
+    ap.add_argument(
+        "--clone-iterations",
+        type=int,
+        default=4,
+        help=f"DAgger iterations of behaviour cloning from {EXPERT} before CMA-ES [4]; 0: start from "
+        "the linear start",
+    )
+    ap.add_argument("--fit-iterations", type=int, default=3000, help="Adam steps of each cloning fit [3000]")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--workers", "-j", type=int, default=None, help="local worker processes")
     ap.add_argument("--install", action="store_true", help="write the best weights to the shipped file")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
+    start, cloning = None, []
+    if args.clone_iterations > 0:
+        cached = args.out / "cloned.json"
+        key = {"iterations": args.clone_iterations, "seed": args.seed, "fit": args.fit_iterations}
+        key.update(expert=EXPERT, runs=[list(map(str, r)) for r in CLONING], overrides=list(args.overrides))
+        doc = json.loads(cached.read_text()) if cached.is_file() else {}
+        if doc.get("key") == key:  # a resumed training: the cloning is deterministic, keep it
+            start, cloning = doc["weights"], doc["cloning"]
+        else:
+            start, cloning = clone(
+                args.out,
+                iterations=args.clone_iterations,
+                seed=args.seed,
+                fit_iterations=args.fit_iterations,
+                overrides=args.overrides,
+                progress=lambda line: print(line, flush=True),
+            )
+            files_doc = {"key": key, "weights": start, "cloning": cloning}
+            cached.write_text(json.dumps(files_doc, indent=1) + "\n")
+    t_clone = time.perf_counter() - t0
     best, result = train(
         args.out,
         popsize=args.popsize,
@@ -130,19 +358,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         overrides=args.overrides,
         workers=args.workers,
         progress=lambda line: print(line, flush=True),
+        start=start,
     )
     wall = time.perf_counter() - t0
-    start = [r for r in result.history if r["generation"] == 0]
+    first = [r for r in result.history if r["generation"] == 0]
     meta = {
         "training": {
             "command": "python3 -m auv_env.analysis.train_policy "
             f"--popsize {args.popsize} --generations {args.generations} --seed {args.seed} "
-            f"--sigma0 {args.sigma0}" + "".join(f" --set {o}" for o in args.overrides),
+            f"--sigma0 {args.sigma0} --clone-iterations {args.clone_iterations} "
+            f"--fit-iterations {args.fit_iterations}" + "".join(f" --set {o}" for o in args.overrides),
+            "cloning": {
+                "expert": EXPERT,
+                "runs": [f"{s} draws {a}-{b - 1}" for s, (a, b) in CLONING],
+                "iterations": cloning,
+            }
+            if args.clone_iterations > 0
+            else None,
             "runs": [f"{s} draws {a}-{b - 1}" for s, (a, b) in TRAINING],
             "objective": tune_lib.Objective().describe(),
             "score": result.score,
-            "generation_1_best": min(r["score"] for r in start) if start else None,
+            "start_score": first[0]["score"] if first else None,
             "candidates_flown": len(result.history),
+            "wall_s_cloning": round(t_clone, 1),
             "wall_s_this_call": round(wall, 1),
         }
     }
