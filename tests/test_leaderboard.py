@@ -125,6 +125,22 @@ def test_rows_are_the_runs_and_a_controller_is_added_by_one_command(tmp_path, mo
     text = md.read_text()
     assert text.startswith("# Leaderboard\n\nintro\n") and text.rstrip().endswith("after")
     assert "| `pid_depth` |" in text and "| `smc` |" in text
+    # --as stores the added controller's rows under a label, beside the row of its defaults
+    assert (
+        leaderboard.main([*args, "--add", "pid_depth", "--set", "kp_z=0.2", "--as", "pid_depth, tuned"]) == 0
+    )
+    stored = json.loads(res.read_text())
+    assert set(stored["runs"]["tiny"]) == {"pid_depth", "smc", "pid_depth, tuned"}
+    assert stored["runs"]["tiny"]["pid_depth"]["rms_depth_error"] == row["rms_depth_error"]
+    assert stored["runs"]["tiny"]["pid_depth, tuned"]["rms_depth_error"] != row["rms_depth_error"]
+    assert "| `pid_depth, tuned` |" in md.read_text()
+
+
+def test_as_without_add_is_one_line_and_exit_2(tmp_path, capsys):
+    res = tmp_path / "results.json"
+    assert leaderboard.main(["--results", str(res), "--as", "x, tuned"]) == 2
+    assert capsys.readouterr().err == "error: --as 'x, tuned': names the rows of --add NAME; give --add\n"
+    assert not res.exists()
 
 
 def test_each_controller_runs_on_its_own_defaults():
