@@ -106,6 +106,8 @@ def test_the_shipped_policy_reproduces_its_leaderboard_figure():
     assert settings["controller"]["depth"]["name"] == "nn_depth"
     assert summary["verdict"] == row["verdict"] == "controlled"
     assert summary["metrics"]["rms_depth_error"] == pytest.approx(row["rms_depth_error"], rel=1e-12)
+    # the figure the docs state (docs/guide/learning.md): 0.8225 m, 1.12x atsmc_ndo_sat's 0.735 m
+    assert row["rms_depth_error"] == pytest.approx(0.8225, abs=5e-5)
 
 
 def test_the_fit_recovers_a_network_that_made_the_data():
@@ -145,3 +147,21 @@ def test_cloning_flies_the_expert_first_and_is_reproducible(tmp_path):
     x, y, _ = train_policy.collect(w1, 1.0, tmp_path / "c", runs, overrides=["duration=11.0"])
     np.testing.assert_array_equal(y, cols["delta_s_cmd"][: len(y)])
     assert x.shape == (1100, len(nn_depth.FEATURES))
+    # the CMA-ES fine-tuning starts from the cloned weights: its first candidate is the clone itself
+    pytest.importorskip("cma")
+    best, res = train_policy.train(
+        tmp_path / "t",
+        popsize=3,
+        generations=1,
+        overrides=["duration=11.0"],
+        training=runs,
+        workers=1,
+        start=w1,
+    )
+    path = nn_depth.save_net(tmp_path / "clone.json", w1)
+    over = ["duration=11.0", *NN, f"controller.depth.weights={json.dumps(str(path))}"]
+    alone, _ = engine.simulate_one(single_run(load_scenario(LIMITED, over)))
+    first = min(res.history, key=lambda r: r["candidate"])
+    # (equal up to the unit-cube round trip of the weights, ~1e-15 a weight)
+    assert first["score"] == pytest.approx(Objective().of([to_json(alone)]), rel=1e-9)
+    assert res.score <= first["score"]

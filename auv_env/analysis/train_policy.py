@@ -1,18 +1,24 @@
-"""Training ``nn_depth``'s weights with the tuner's CMA-ES, every candidate flown on the batch engine.
+"""Training ``nn_depth``'s weights: behaviour cloning, then the tuner's CMA-ES on the batch engine.
 
-:func:`train` is :func:`auv_env.analysis.tune.tune` over the network's 55 weights (each searched
-in [-8, 8], starting from :func:`controllers.nn_depth.linear_start`, a PD pitch-depth loop, which is flown
-as the first candidate, so the result is never worse than it on the training runs): each
-generation writes every candidate's weights file and flies candidates x training runs as one
-:func:`~auv_env.runs.batch.run_many` call, scored by the tuner's objective (mean RMS depth error over
-t >= 10 s plus a penalty per run not ``controlled``). Everything is seeded: the same command gives
-the same weights. Resume, history, convergence figure: as ``auv tune``.
+:func:`clone` clones :data:`EXPERT` (``atsmc_ndo_sat``, the best shipped controller on the paper's
+6-DOF task) DAgger-style on :data:`CLONING`: iteration i flies 0.5^i of the expert's fin plus the
+rest of the network's last fit, the expert stepped in the shadow of the flown states
+(:class:`Shadow`), and refits the network to every (input, expert fin) pair so far (:func:`fit`,
+full-batch Adam in numpy). :func:`train` is :func:`auv_env.analysis.tune.tune` over the network's
+55 weights (each searched in [-8, 8], starting from the cloned weights, or
+:func:`controllers.nn_depth.linear_start` without cloning, flown as the first candidate, so the
+result is never worse than the start on the training runs): each generation writes every
+candidate's weights file and flies candidates x training runs as one
+:func:`~auv_env.runs.batch.run_many` call, scored by the tuner's objective (mean RMS depth error
+over t >= 10 s plus a penalty per run not ``controlled``). Everything is seeded: the same command
+gives the same weights. Resume (the cloning kept in ``OUT/cloned.json``), history, convergence
+figure: as ``auv tune``.
 
 Command (the shipped weights' command, seed, budget and wall time are in the weights file's
 ``training`` table and in docs/guide/learning.md)::
 
-    python3 -m auv_env.analysis.train_policy --out runs/train-nn_depth --popsize 8 --generations 8 \
-        --seed 1 --sigma0 0.01 --install
+    python3 -m auv_env.analysis.train_policy --out runs/train-nn_depth --popsize 10 --generations 4 \
+        --seed 1 --sigma0 0.01 --clone-iterations 4 --install
 """
 
 from __future__ import annotations
@@ -304,6 +310,13 @@ def clone(
     return weights, records
 
 
+def _by_generation(result: tune_lib.TuneResult) -> list[list[dict[str, Any]]]:
+    gens: dict[int, list[dict[str, Any]]] = {}
+    for r in result.history:
+        gens.setdefault(int(r["generation"]), []).append(r)
+    return [gens[g] for g in sorted(gens)]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """The training command (``--help``)."""
     ap = argparse.ArgumentParser(
@@ -329,14 +342,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--install", action="store_true", help="write the best weights to the shipped file")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    start, cloning = None, []
+    start, cloning, t_clone = None, [], 0.0
     if args.clone_iterations > 0:
         cached = args.out / "cloned.json"
         key = {"iterations": args.clone_iterations, "seed": args.seed, "fit": args.fit_iterations}
         key.update(expert=EXPERT, runs=[list(map(str, r)) for r in CLONING], overrides=list(args.overrides))
         doc = json.loads(cached.read_text()) if cached.is_file() else {}
         if doc.get("key") == key:  # a resumed training: the cloning is deterministic, keep it
-            start, cloning = doc["weights"], doc["cloning"]
+            start, cloning, t_clone = doc["weights"], doc["cloning"], doc["wall_s"]
         else:
             start, cloning = clone(
                 args.out,
@@ -346,9 +359,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 overrides=args.overrides,
                 progress=lambda line: print(line, flush=True),
             )
-            files_doc = {"key": key, "weights": start, "cloning": cloning}
+            t_clone = time.perf_counter() - t0
+            files_doc = {"key": key, "weights": start, "cloning": cloning, "wall_s": t_clone}
             cached.write_text(json.dumps(files_doc, indent=1) + "\n")
-    t_clone = time.perf_counter() - t0
     best, result = train(
         args.out,
         popsize=args.popsize,
@@ -381,6 +394,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             "start_score": first[0]["score"] if first else None,
             "candidates_flown": len(result.history),
             "wall_s_cloning": round(t_clone, 1),
+            # each generation's wall time as flown (a resumed call replays the generations flown)
+            "wall_s_cma_es": round(sum(max(r["wall_s"] for r in gen) for gen in _by_generation(result)), 1),
             "wall_s_this_call": round(wall, 1),
         }
     }
