@@ -285,15 +285,16 @@ def test_no_stored_row_beats_its_bound_on_any_draw_it_shares():
 def test_the_page_refuses_a_ratio_below_one_naming_the_row_and_the_bound():
     results = copy.deepcopy(leaderboard.load_results())
     b = results["bounds"]["paper_6dof_speed"]
-    b["per_run_rms"], b["rms_depth_error"] = [1.0], 1.0  # a bound IPOPT left at a local optimum
-    row = results["runs"]["paper_6dof_speed"]["atsmc_ndo_sat"]["rms_depth_error"]
+    b["per_run_rms"], b["rms_depth_error"] = [0.85], 0.85  # a bound IPOPT left at a local optimum
+    rows = results["runs"]["paper_6dof_speed"]
+    row, nn = rows["atsmc_ndo_sat"]["rms_depth_error"], rows["nn_depth"]["rms_depth_error"]
+    assert [k for k, r in rows.items() if r["rms_depth_error"] < 0.85] == ["atsmc_ndo_sat", "nn_depth"]
     with pytest.raises(leaderboard.BoundViolation) as err:
         leaderboard.render(results)
     assert str(err.value).endswith(
-        f"paper_6dof_speed: row atsmc_ndo_sat beats the bound on draw 0 (RMS {row:.6g} m < bound 1 m, "
-        f"ratio {row:.3f}x); paper_6dof_speed: row nmpc_depth beats the bound on draw 0 "
-        f"(RMS {results['runs']['paper_6dof_speed']['nmpc_depth']['rms_depth_error']:.6g} m < bound 1 m, "
-        f"ratio {results['runs']['paper_6dof_speed']['nmpc_depth']['rms_depth_error']:.3f}x)"
+        f"paper_6dof_speed: row atsmc_ndo_sat beats the bound on draw 0 (RMS {row:.6g} m < bound 0.85 m, "
+        f"ratio {row / 0.85:.3f}x); paper_6dof_speed: row nn_depth beats the bound on draw 0 "
+        f"(RMS {nn:.6g} m < bound 0.85 m, ratio {nn / 0.85:.3f}x)"
     )
     assert str(err.value).startswith("the leaderboard does not publish a ratio below 1")
 
