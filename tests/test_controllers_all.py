@@ -94,14 +94,14 @@ BANDS = {
         "its prediction model is this plant's vertical plane and it sees the whole reference ahead",
     ),
     ("nn_depth", "reduced3"): (
-        {"max_e": 0.132, "end_e": 0.0102},
-        "the shipped weights are the training's linear start, a feedback at pid_depth's gains (the "
-        "hidden layer at zero): pid_depth's lag on a moving reference",
+        {"max_e": 0.992, "end_e": 0.356},
+        "the shipped weights are cloned from atsmc_ndo_sat and tuned on the paper's 6-DOF sine tasks, "
+        "with the fin bounded by delta_max tanh: on reduced3 it barely starts the 1 m change in 10 s",
     ),
     ("nn_depth", "mujoco6dof"): (
-        {"max_e": 0.201, "end_e": 0.201, "max_psi": 0.0369},
-        "the same linear start on the 6-DOF plant: it lags the moving reference and is still 0.2 m "
-        "behind at 10 s (docs/guide/learning.md: 1.83x the best controller on the paper's 6-DOF task)",
+        {"max_e": 0.547, "end_e": 0.390, "max_psi": 0.0366},
+        "trained on the paper's sine references, it follows this 1 m change slowly and is still "
+        "0.39 m behind at 10 s (docs/guide/learning.md: 1.12x the best controller on the paper's task)",
     ),
     ("pid_depth", "reduced3"): (
         {"max_e": 0.139, "end_e": 8.52e-3},
