@@ -125,6 +125,22 @@ def test_rows_are_the_runs_and_a_controller_is_added_by_one_command(tmp_path, mo
     text = md.read_text()
     assert text.startswith("# Leaderboard\n\nintro\n") and text.rstrip().endswith("after")
     assert "| `pid_depth` |" in text and "| `smc` |" in text
+    # --as stores the added controller's rows under a label, beside the row of its defaults
+    assert (
+        leaderboard.main([*args, "--add", "pid_depth", "--set", "kp_z=0.2", "--as", "pid_depth, tuned"]) == 0
+    )
+    stored = json.loads(res.read_text())
+    assert set(stored["runs"]["tiny"]) == {"pid_depth", "smc", "pid_depth, tuned"}
+    assert stored["runs"]["tiny"]["pid_depth"]["rms_depth_error"] == row["rms_depth_error"]
+    assert stored["runs"]["tiny"]["pid_depth, tuned"]["rms_depth_error"] != row["rms_depth_error"]
+    assert "| `pid_depth, tuned` |" in md.read_text()
+
+
+def test_as_without_add_is_one_line_and_exit_2(tmp_path, capsys):
+    res = tmp_path / "results.json"
+    assert leaderboard.main(["--results", str(res), "--as", "x, tuned"]) == 2
+    assert capsys.readouterr().err == "error: --as 'x, tuned': names the rows of --add NAME; give --add\n"
+    assert not res.exists()
 
 
 def test_each_controller_runs_on_its_own_defaults():
@@ -269,15 +285,16 @@ def test_no_stored_row_beats_its_bound_on_any_draw_it_shares():
 def test_the_page_refuses_a_ratio_below_one_naming_the_row_and_the_bound():
     results = copy.deepcopy(leaderboard.load_results())
     b = results["bounds"]["paper_6dof_speed"]
-    b["per_run_rms"], b["rms_depth_error"] = [1.0], 1.0  # a bound IPOPT left at a local optimum
-    row = results["runs"]["paper_6dof_speed"]["atsmc_ndo_sat"]["rms_depth_error"]
+    b["per_run_rms"], b["rms_depth_error"] = [0.85], 0.85  # a bound IPOPT left at a local optimum
+    rows = results["runs"]["paper_6dof_speed"]
+    row, nn = rows["atsmc_ndo_sat"]["rms_depth_error"], rows["nn_depth"]["rms_depth_error"]
+    assert [k for k, r in rows.items() if r["rms_depth_error"] < 0.85] == ["atsmc_ndo_sat", "nn_depth"]
     with pytest.raises(leaderboard.BoundViolation) as err:
         leaderboard.render(results)
     assert str(err.value).endswith(
-        f"paper_6dof_speed: row atsmc_ndo_sat beats the bound on draw 0 (RMS {row:.6g} m < bound 1 m, "
-        f"ratio {row:.3f}x); paper_6dof_speed: row nmpc_depth beats the bound on draw 0 "
-        f"(RMS {results['runs']['paper_6dof_speed']['nmpc_depth']['rms_depth_error']:.6g} m < bound 1 m, "
-        f"ratio {results['runs']['paper_6dof_speed']['nmpc_depth']['rms_depth_error']:.3f}x)"
+        f"paper_6dof_speed: row atsmc_ndo_sat beats the bound on draw 0 (RMS {row:.6g} m < bound 0.85 m, "
+        f"ratio {row / 0.85:.3f}x); paper_6dof_speed: row nn_depth beats the bound on draw 0 "
+        f"(RMS {nn:.6g} m < bound 0.85 m, ratio {nn / 0.85:.3f}x)"
     )
     assert str(err.value).startswith("the leaderboard does not publish a ratio below 1")
 
