@@ -22,7 +22,6 @@ import pytest
 from scenario_texts import REDUCED3_SINE_TRACKING
 
 from auv_env.core import columns
-from auv_env.core.files import atomic_write_json
 from auv_env.core.plugin import HYDRO_PARTS
 from auv_env.loop import diagnostics, runner
 from auv_env.runs import batch, outputs
@@ -198,13 +197,13 @@ _KILLED_WRITE = """
 import os, pathlib, sys, time
 sys.path.insert(0, {root!r})
 from auv_env.runs import outputs
-real = outputs.atomic_write_json
-def slow(path, obj, sync=True):
+real = outputs.write_summary_file
+def slow(path, text, sync=True):
     if pathlib.Path(path).name == "summary.json":
         print("staged", flush=True)
         time.sleep(60)
-    return real(path, obj, sync)
-outputs.atomic_write_json = slow
+    return real(path, text, sync)
+outputs.write_summary_file = slow
 outputs.write_run(sys.argv[1], "r-1", {{"status": "ok", "run_id": "r-1"}}, {{"t": [0.0, 1.0]}})
 """
 
@@ -234,14 +233,14 @@ def test_a_failed_commit_keeps_the_previous_run(tmp_path, one_run, monkeypatch):
     spec, summary, cols = one_run
     outputs.write_run(tmp_path, spec.run_id, summary, cols)
     before = _files(tmp_path / spec.run_id)
-    real = atomic_write_json
+    real = outputs.write_summary_file
 
-    def failing(path, obj, sync=True):
+    def failing(path, text, sync=True):
         if pathlib.Path(path).name == outputs.SUMMARY:
             raise OSError(28, "No space left on device")
-        return real(path, obj, sync)
+        return real(path, text, sync)
 
-    monkeypatch.setattr(outputs, "atomic_write_json", failing)
+    monkeypatch.setattr(outputs, "write_summary_file", failing)
     with pytest.raises(OSError, match="No space left"):
         # a new complete run (a failed one would go to failed.json beside the ok run)
         outputs.write_run(tmp_path, spec.run_id, {**summary, "wall_time_s": 1.0}, {"t": [0.0]})

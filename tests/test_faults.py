@@ -20,7 +20,6 @@ import numpy as np
 import pytest
 from fault_fixtures import FAULTS_DIR, Plan, fault_plan, grid_scenario  # noqa: F401 (a fixture)
 
-from auv_env.core.files import atomic_write_json
 from auv_env.runs import batch, outputs
 from auv_env.scenario import ScenarioError, expand, loads_scenario
 
@@ -196,15 +195,15 @@ def test_a_run_folder_is_replaced_only_by_a_complete_run(tmp_path):
     folder = tmp_path / spec.run_id
     before = {p.name: p.read_bytes() for p in folder.iterdir()}
     # a new run of the same id that cannot be written: the old folder stays as it was
-    real = atomic_write_json
+    real = outputs.write_summary_file
 
-    def failing(path, obj, sync=True):
+    def failing(path, text, sync=True):
         if pathlib.Path(path).name == "summary.json":
             raise OSError(28, "No space left on device")
-        return real(path, obj, sync)
+        return real(path, text, sync)
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(outputs, "atomic_write_json", failing)
+        mp.setattr(outputs, "write_summary_file", failing)
         with pytest.raises(OSError):
             outputs.write_run(tmp_path, spec.run_id, first, outputs.read_timeseries(folder))
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before

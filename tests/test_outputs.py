@@ -277,3 +277,32 @@ def test_a_sweeps_unsynced_write_is_the_same_files_without_fsync(run_folder, tmp
         assert (tmp_path / "a" / spec.run_id / name).read_bytes() == (
             tmp_path / "b" / spec.run_id / name
         ).read_bytes()
+
+
+def test_summary_json_is_the_json_safe_summary_one_key_a_line(run_folder):
+    """summary.json's text: one top-level key a line; the plain (fast) and the converted path agree."""
+    folder, _, summary = run_folder
+    written = outputs.read_summary(folder)
+    safe, text = outputs.summary_json(written)  # plain values: encoded as they are
+    assert safe == written and json.loads(text) == written
+    assert (folder / "summary.json").read_bytes() == text
+    lines = text.decode().splitlines()
+    assert lines[0] == "{" and lines[-1] == "}" and len(lines) == len(written) + 2
+    # NaN, inf and numpy values: converted first, the same file as for their JSON-safe form
+    raw = {**written, "metrics": {"a": float("nan"), "b": np.float32(0.5), "c": np.int64(3)}, "x": math.inf}
+    safe, text = outputs.summary_json(raw)
+    assert safe == to_json(raw) and safe["metrics"] == {"a": None, "b": 0.5, "c": 3} and safe["x"] == "inf"
+    assert text == outputs.summary_json(to_json(raw))[1] and json.loads(text) == safe
+
+
+def test_write_run_returns_what_summary_json_holds(run_folder, tmp_path):
+    folder, spec, summary = run_folder
+    cols = outputs.read_timeseries(folder)
+    written = outputs.write_run(tmp_path, spec.run_id, {**summary, "failed_at": float("nan")}, cols)
+    assert written == outputs.read_summary(tmp_path / spec.run_id) and written["failed_at"] is None
+    ts = (tmp_path / spec.run_id / "timeseries.parquet").read_bytes()
+    assert (
+        written["files"]["timeseries.parquet"]
+        == outputs.bytes_record(ts)
+        == outputs.file_record(tmp_path / spec.run_id / "timeseries.parquet")
+    )

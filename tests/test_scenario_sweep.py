@@ -11,7 +11,7 @@ import sys
 import pytest
 
 from auv_env.scenario import ScenarioError, expand, load_scenario, loads_scenario, run_id
-from auv_env.scenario.sweep import derived_seed, settings_hash
+from auv_env.scenario.sweep import canonical_json, derived_seed, jsonable, settings_hash
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -233,3 +233,17 @@ def test_expansion_from_the_memo_equals_each_run_resolved_alone(monkeypatch):
     with pytest.raises(ScenarioError) as e:
         sweep_mod.expand(loads_scenario(bad, "mc.toml", ["duration=1"]))
     assert "sample time 0.015 s is not a whole multiple of the shortest child's" in str(e.value)
+
+
+def test_the_hashing_form_is_the_json_safe_copy_for_every_shipped_scenario():
+    """canonical_json encodes plain settings as they are: the text of their jsonable copy, so run ids stay."""
+    root = pathlib.Path(__file__).resolve().parents[1] / "scenarios"
+    n = 0
+    for path in sorted(root.glob("*.toml")):
+        for spec in expand(load_scenario(path))[:8]:
+            text = json.dumps(jsonable(spec.settings), sort_keys=True, separators=(",", ":"), allow_nan=False)
+            assert canonical_json(spec.settings) == text, path.name
+            n += 1
+    assert n > 20
+    inf = {"b": float("inf"), "a": [1, (2.5, "x")]}  # inf and a tuple: the copy, "inf" as a string
+    assert canonical_json(inf) == '{"a":[1,[2.5,"x"]],"b":"inf"}'

@@ -54,7 +54,6 @@ from typing import Any
 # imports are not a run's time
 import auv_env.plants.mujoco6dof  # noqa: F401
 import auv_env.plants.reduced3  # noqa: F401
-from auv_env.core.jsonvalues import to_json
 from auv_env.runs import engine, outputs
 from auv_env.runs import index as run_index
 from auv_env.runs.engine import simulate_batch
@@ -1042,7 +1041,7 @@ def run_many(
         bar = _Progress(len(specs), skipped, prior_failed, progress, progress_delay, prior)
 
         def done(spec: RunSpec, summary: dict[str, Any]) -> None:
-            summary = to_json(summary)  # as summary.json holds it, whether new or read back
+            # as summary.json holds it (outputs.write_run returns it so), whether new or read back
             idx.add(summary)  # after the run's folder is committed and swapped in
             results[spec.run_id] = summary
             bar.update(summary)

@@ -459,9 +459,10 @@ def simulate_batch(
         stats: if given, wall times [s] are added to it: ``loop_s`` (the batches' loops), ``step_s``
             (MuJoCo's rollouts: mj_step), ``forward_s`` (the end-of-period mj_forward calls); and
             ``batched_runs``, the number of runs whose result came from a batch (not the one-run path).
-        models: the compiled plants and stepping models by plant settings, to share with later
-            calls (a sweep worker passes one across its batches: a scenario family's model is
-            compiled once per worker); emptied when it holds more than :data:`MAX_MODELS` plants.
+        models: the compiled plants and stepping models by plant settings, and the controller
+            registry, to share with later calls (a sweep worker passes one across its batches: a
+            scenario family's model is compiled, and the installed controllers looked up, once per
+            worker); emptied when it holds more than :data:`MAX_MODELS` plants.
             None: a fresh one for this call.
     """
     groups: dict[Any, list[_Run]] = {}
@@ -470,7 +471,10 @@ def simulate_batch(
     elif sum(isinstance(k, str) for k in models) > MAX_MODELS:  # a sweep over the plant's settings
         models.clear()
 
-    registry = controller_registry()  # one look at the installed entry points for the whole call
+    # one look at the installed entry points per worker (about 10 ms a look), kept with its models
+    registry = models.get(("controller registry",)) or models.setdefault(
+        ("controller registry",), controller_registry()
+    )
     for spec in specs:
         run = _prepare(spec, registry)
         if run is None:

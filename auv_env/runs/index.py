@@ -4,7 +4,9 @@ One JSON line per run committed, appended by the process that runs the sweep aft
 is committed (``summary.json`` last) and swapped in (:func:`auv_env.runs.outputs.write_run`): the
 run's summary without its ``settings`` (they stay in its ``summary.json``), and the size and
 modification time [ns] of ``summary.json`` and of every file its manifest lists. A later line for
-the same run replaces an earlier one.
+the same run replaces an earlier one. Appends are buffered and written at least every
+:data:`FLUSH_S` seconds and when the sweep ends: a run whose entry a kill lost is found by the
+full check of its folder, as any run the index does not hold.
 
 The index is a cache of the run folders, never their truth. An entry counts only while each of
 those files still has the size and modification time it records (a few ``stat`` calls a run): a
@@ -21,6 +23,7 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import time
 from collections.abc import Mapping
 from typing import Any
 
@@ -29,6 +32,8 @@ from auv_env.core.files import atomic_write_bytes
 __all__ = ["INDEX", "Index"]
 
 INDEX = "index.jsonl"
+#: the longest time [s] an appended entry waits in the buffer before it is written to the file
+FLUSH_S = 0.5
 _SUMMARY = "summary.json"  # outputs.SUMMARY (outputs imports this module's layer peers, not the reverse)
 
 
@@ -53,6 +58,7 @@ class Index:
         self.entries: dict[str, dict[str, Any]] = {}
         self._stale = False  # lines to drop when the index is rewritten (cut short, superseded)
         self._file: Any = None
+        self._flushed = 0.0
         try:
             data = self.path.read_bytes()
         except OSError:
@@ -109,7 +115,10 @@ class Index:
                 if self._file.read(1) != b"\n":
                     self._file.write(b"\n")  # after a line cut short by a kill
         self._file.write(json.dumps(entry, separators=(",", ":"), allow_nan=False).encode() + b"\n")
-        self._file.flush()
+        now = time.monotonic()
+        if now - self._flushed > FLUSH_S:  # batched appends: an entry lost to a kill costs one full check
+            self._file.flush()
+            self._flushed = now
 
     def close(self) -> None:
         """Flushes the appended lines to disk; rewrites the index without stale lines if it has some."""

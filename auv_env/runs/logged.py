@@ -90,5 +90,14 @@ def encode(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] |
     import pyarrow.parquet as pq
 
     buf = io.BytesIO()
-    pq.write_table(table(columns, run_id, logging), buf)
+    pq.write_table(table(columns, run_id, logging), buf, **WRITE_OPTIONS)
     return buf.getvalue()
+
+
+#: Parquet writer options: dictionary encoding for ``run_id`` only (tried on every float column it
+#: found no repeats worth it and took 40 % of a 1 s run's write, 75 % of a 100 s run's), statistics
+#: (min / max, for readers that skip files or row groups) for the key columns and ``t``
+WRITE_OPTIONS: dict[str, Any] = {
+    "use_dictionary": [*KEY_COLUMNS],
+    "write_statistics": [*KEY_COLUMNS, "t"],
+}

@@ -42,11 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_env.core.files import (
-    atomic_write_bytes,
-    atomic_write_json,
-    atomic_write_parquet,
-)
+from auv_env.core.files import atomic_write_bytes, atomic_write_parquet
 from auv_env.core.jsonvalues import from_json_float, to_json
 from auv_env.core.version import __version__
 from auv_env.runs import logged
@@ -190,6 +186,11 @@ def file_record(path: pathlib.Path) -> dict[str, Any]:
     return {"size": size, "sha256": h.hexdigest()}
 
 
+def bytes_record(data: bytes) -> dict[str, Any]:
+    """:func:`file_record` of the file that holds ``data`` (without reading it back)."""
+    return {"size": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+
+
 def verify_run(folder: str | os.PathLike, summary: Mapping[str, Any]) -> str | None:
     """Checks a complete run's files against the sizes and checksums its summary records.
 
@@ -255,10 +256,11 @@ def write_run(
 
     1. stage: a fresh folder ``.<run id>.<pid>.tmp`` beside the run's folder;
     2. data: ``timeseries.parquet`` (if ``columns`` or ``timeseries_bytes``), then the files
-       derived from it (``run.rrd`` when ``logging.rerun`` is set), each written atomically;
-    3. commit: ``summary.json`` last, with ``files`` (size and SHA-256 of every other file): a
-       summary with a status marks the run complete, and :func:`verify_run` checks the files
-       against it;
+       derived from it (``run.rrd`` when ``logging.rerun`` is set), written into the staging
+       folder (no temporary names there: the folder is swapped in only when it is whole);
+    3. commit: ``summary.json`` last (:func:`write_summary_file`), with ``files`` (size and
+       SHA-256 of every other file, of the bytes written, not read back): a summary with a
+       status marks the run complete, and :func:`verify_run` checks the files against it;
     4. swap: the staging folder replaces the run's folder (:func:`_swap_in`); on any error the
        staging folder is removed and an existing run folder stays as it was.
 
@@ -276,33 +278,36 @@ def write_run(
             ``settings.logging`` asks, see :mod:`auv_env.runs.logged`), or None not to write them.
         timeseries_bytes: the time series already encoded by :func:`encode_timeseries` (instead
             of ``columns``).
-        sync: fsync each file before its rename. A sweep passes False: a kill still leaves the
+        sync: fsync each file before the swap. A sweep passes False: a kill still leaves the
             old run or the new one, and a run an operating-system crash cut short fails its
             manifest's size or checksum check and is recomputed (two fsyncs cost a 1 s run more
             than its physics).
 
     Returns:
-        The summary as written, with ``files`` (name -> size and SHA-256) added.
+        The summary as its ``summary.json`` holds it (NaN as None, inf as "inf"), with ``files``
+        (name -> size and SHA-256) added.
     """
     final = run_dir(out_dir, run_id)
     if summary.get("status") == "failed" and _complete_ok(final, run_id):
-        kept = {**summary, "timeseries": None, "files": {}}
-        atomic_write_json(final / FAILED, kept)
+        kept, text = summary_json({**summary, "timeseries": None, "files": {}})
+        atomic_write_bytes(final / FAILED, text, sync)
         return {**kept, "failed_file": FAILED}
     with _staged(final) as stage:
-        if timeseries_bytes is not None:
-            atomic_write_bytes(stage / TIMESERIES, timeseries_bytes, sync)
-        elif columns is not None:
+        records: dict[str, dict[str, Any]] = {}
+        if timeseries_bytes is None and columns is not None:
             logging = summary.get("settings", {}).get("logging")
-            atomic_write_bytes(stage / TIMESERIES, encode_timeseries(columns, run_id, logging), sync)
-        if (stage / TIMESERIES).exists() and summary.get("settings", {}).get("logging", {}).get("rerun"):
+            timeseries_bytes = encode_timeseries(columns, run_id, logging)
+        if timeseries_bytes is not None:
+            _write_new(stage / TIMESERIES, timeseries_bytes, sync)
+            records[TIMESERIES] = bytes_record(timeseries_bytes)
+        if TIMESERIES in records and summary.get("settings", {}).get("logging", {}).get("rerun"):
             # rerun-sdk is heavy (about 0.8 s): loaded only for a run that asks for run.rrd
             from auv_env.views import recording
 
             if columns is None:
                 columns = read_timeseries(stage)
             recording.write_run_recording(stage, run_id, summary["settings"], columns)
-        written = _commit(stage, summary, sync)
+        written = _commit(stage, summary, records, sync)
     return written
 
 
@@ -333,12 +338,49 @@ def _staged(final: pathlib.Path) -> Iterator[pathlib.Path]:
             shutil.rmtree(stage, ignore_errors=True)
 
 
-def _commit(stage: pathlib.Path, summary: Mapping[str, Any], sync: bool = True) -> dict[str, Any]:
-    """Writes ``summary.json`` into ``stage``, last, with the manifest of every file written before it."""
-    files = {p.name: file_record(p) for p in sorted(stage.iterdir()) if p.is_file()}
-    written = {**summary, "files": files}
-    atomic_write_json(stage / SUMMARY, written, sync)
+def _commit(
+    stage: pathlib.Path, summary: Mapping[str, Any], records: Mapping[str, Any], sync: bool = True
+) -> dict[str, Any]:
+    """Writes ``summary.json`` into ``stage``, last, with the manifest of every file written before it.
+
+    ``records`` holds the records already known (of bytes this process wrote); the other files of
+    the stage (written by a library, e.g. ``run.rrd``) are read back and hashed.
+    """
+    names = sorted(p.name for p in stage.iterdir() if p.is_file())
+    files = {n: records[n] if n in records else file_record(stage / n) for n in names}
+    written, text = summary_json({**summary, "files": files})
+    write_summary_file(stage / SUMMARY, text, sync)
     return written
+
+
+def write_summary_file(path: pathlib.Path, text: bytes, sync: bool = True) -> None:
+    """Writes a run's ``summary.json`` (its commit) into its staging folder: the run's last file."""
+    _write_new(path, text, sync)
+
+
+def _write_new(path: pathlib.Path, data: bytes, sync: bool) -> None:
+    """Writes a file of a staging folder (no temporary name: the folder is swapped in only when whole)."""
+    with open(path, "xb") as f:
+        f.write(data)
+        if sync:
+            f.flush()
+            os.fsync(f.fileno())
+
+
+def summary_json(summary: Mapping[str, Any]) -> tuple[dict[str, Any], bytes]:
+    """(the summary as its file holds it, the file's bytes): one top-level key a line, values compact.
+
+    NaN is null and +-inf is "inf" / "-inf" (:func:`auv_env.core.jsonvalues.to_json`). A summary
+    of plain finite values (the common case) is encoded as it is, by the C encoder, in about a tenth
+    of the time an indented dump took.
+    """
+    try:
+        lines = [f"  {json.dumps(k)}: {json.dumps(v, allow_nan=False)}" for k, v in summary.items()]
+        safe = dict(summary)
+    except (TypeError, ValueError):  # a NaN, an inf or a numpy value inside: made JSON-safe first
+        safe = to_json(summary)
+        lines = [f"  {json.dumps(k)}: {json.dumps(v, allow_nan=False)}" for k, v in safe.items()]
+    return safe, ("{\n" + ",\n".join(lines) + "\n}\n").encode()
 
 
 def _swap_in(new: pathlib.Path, final: pathlib.Path) -> None:
@@ -565,6 +607,7 @@ __all__ = [
     "check_run_name",
     "default_out_dir",
     "encode_timeseries",
+    "bytes_record",
     "file_record",
     "make_summary",
     "read_summary",
@@ -572,9 +615,11 @@ __all__ = [
     "read_timeseries",
     "remove_stale_temporaries",
     "run_dir",
+    "summary_json",
     "sweep_lock",
     "verify_run",
     "versions",
     "write_run",
+    "write_summary_file",
     "write_sweep_summary",
 ]

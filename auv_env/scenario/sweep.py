@@ -84,8 +84,17 @@ def jsonable(value: Any) -> Any:
 
 
 def canonical_json(value: Any) -> str:
-    """Sorted-key, compact JSON of ``jsonable(value)`` (the hashing form)."""
-    return json.dumps(jsonable(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    """Sorted-key, compact JSON of ``jsonable(value)`` (the hashing form).
+
+    Settings of plain finite values with string keys (every resolved scenario's, whose keys come
+    from TOML and the schema) are encoded as they are, by the C encoder, without the copy
+    :func:`jsonable` makes: the same text (``tests/test_sweep.py`` checks it on every shipped
+    scenario). A non-finite float or a numpy value makes ``json`` refuse, and the copy is made.
+    """
+    try:
+        return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    except (TypeError, ValueError):  # inf / NaN, numpy scalars, mixed key types: the JSON-safe copy
+        return json.dumps(jsonable(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
 #: top-level keys that do not determine a run's results (not hashed into its id)
