@@ -13,9 +13,10 @@ run writes its ``summary.json`` only), expanded and run as ``auv sweep`` does, i
 then run again (the resume: nothing left to do). Each executor runs in a fresh child process.
 Reported per executor: the wall time of the expansion, of the sweep and of the resume (each also
 per run), the runs' own share of their batches' loops (``wall_time_s`` summed), the rest per run
-(the fixed cost: set-up, controllers, files, supervision), the disk per run (every file of the
+(the fixed cost: set-up, controllers, files, supervision; in worker time, ``workers`` x the
+sweep's wall time less the loops, per run), the disk per run (every file of the
 output folder, ``summary.parquet`` and the index included) and the peak resident memory of a
-worker process.
+worker process and of the process that runs the sweep.
 
 ``--short-vs-long`` times ``auv sweep`` itself, as a user types it, on one core (``taskset -c 0``,
 ``--workers 1``, ``--set plant.timestep=0.01``, default logging: every column): 2,000 runs of 1 s
@@ -101,6 +102,7 @@ def child(runs: int, executor: str, workers: int) -> dict:
         "loop_s": loop,
         "disk_bytes": disk,
         "worker_peak_rss_mib": rss / 1024.0,
+        "main_peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
 
 
@@ -176,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     head = (
         f"{'executor':>8} {'workers':>7} {'runs':>7} {'expand [ms/run]':>15} {'sweep [s]':>9} "
         f"{'[ms/run]':>8} {'fixed [ms/run]':>14} {'resume [ms/run]':>15} {'disk [kB/run]':>13} "
-        f"{'peak RSS/worker [MiB]':>21}"
+        f"{'peak RSS/worker [MiB]':>21} {'main [MiB]':>10}"
     )
     print(head)
     for ex in args.executors.split(","):
@@ -195,10 +197,12 @@ def main(argv: list[str] | None = None) -> int:
         n = r["runs"]
         print(
             f"{ex:>8} {r['workers']:>7} {n:>7} {1e3 * r['expand_s'] / n:>15.2f} {r['sweep_s']:>9.1f} "
-            f"{1e3 * r['sweep_s'] / n:>8.2f} {1e3 * (r['sweep_s'] - r['loop_s']) / n:>14.2f} "
+            f"{1e3 * r['sweep_s'] / n:>8.2f} {1e3 * (r['workers'] * r['sweep_s'] - r['loop_s']) / n:>14.2f} "
             f"{1e3 * r['resume_s'] / n:>15.3f} {r['disk_bytes'] / n / 1e3:>13.1f} "
-            f"{r['worker_peak_rss_mib']:>21.0f}"
+            f"{r['worker_peak_rss_mib']:>21.0f} {r['main_peak_rss_mib']:>10.0f}",
+            flush=True,
         )
+        print(f"         {json.dumps(r)}", flush=True)
         assert r["failed"] == 0 and r["skipped_on_resume"] == n, r
     return 0
 
