@@ -30,7 +30,7 @@ def test_the_only_python_blocks_not_run_are_cluster_scripts():
         for page in sorted(GUIDE.glob("*.md"))
         for title in re.findall(r"```python (title=.*)\n", page.read_text(encoding="utf-8"))
     ]
-    title = 'title="cluster.py (on the cluster\'s login node: not run by the tests)"'
+    title = 'title="cluster.py (on the cluster\'s login node)"'  # tests/test_cluster_docs.py: --print
     assert titled == [("sweeps.md", title)]
 
 
