@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import pathlib
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from auv_env.scenario import ScenarioError, expand, load_scenario, loads_scenario, run_id
@@ -245,5 +247,10 @@ def test_the_hashing_form_is_the_json_safe_copy_for_every_shipped_scenario():
             assert canonical_json(spec.settings) == text, path.name
             n += 1
     assert n > 20
-    inf = {"b": float("inf"), "a": [1, (2.5, "x")]}  # inf and a tuple: the copy, "inf" as a string
+    inf = {"b": float("inf"), "a": [1, (2.5, "x")]}  # inf and a tuple: "inf" as a string, a list
     assert canonical_json(inf) == '{"a":[1,[2.5,"x"]],"b":"inf"}'
+    # the tokens of non-finite numbers are replaced outside strings only
+    tricky = {"Infinity": -math.inf, "s": ["NaN", "x:Infinity", 'q"\\"NaN', math.nan], "n": np.float64(2.5)}
+    text = json.dumps(jsonable(tricky), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    assert canonical_json(tricky) == text and '"Infinity":"-inf"' in text
+    assert canonical_json({"i": np.int64(3), "f": np.float32(0.5)}) == '{"f":0.5,"i":3}'  # numpy: the copy

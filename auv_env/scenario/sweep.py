@@ -24,6 +24,7 @@ import hashlib
 import itertools
 import json
 import math
+import re
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -83,18 +84,27 @@ def jsonable(value: Any) -> Any:
     return value
 
 
+#: a JSON string (left as it is) or a non-finite number token of ``json.dumps(allow_nan=True)``
+_NONFINITE = re.compile(r'"(?:[^"\\]|\\.)*"|(-?Infinity|NaN)')
+_NONFINITE_TEXT = {"Infinity": '"inf"', "-Infinity": '"-inf"', "NaN": '"nan"'}
+
+
 def canonical_json(value: Any) -> str:
     """Sorted-key, compact JSON of ``jsonable(value)`` (the hashing form).
 
-    Settings of plain finite values with string keys (every resolved scenario's, whose keys come
-    from TOML and the schema) are encoded as they are, by the C encoder, without the copy
-    :func:`jsonable` makes: the same text (``tests/test_sweep.py`` checks it on every shipped
-    scenario). A non-finite float or a numpy value makes ``json`` refuse, and the copy is made.
+    Settings of plain values with string keys (every resolved scenario's, whose keys come from TOML
+    and the schema) are encoded as they are, by the C encoder, without the copy :func:`jsonable`
+    makes; the non-finite numbers' tokens (``Infinity``, ``NaN``) outside strings then become the
+    strings ``jsonable`` gives them: the same text (``tests/test_scenario_sweep.py`` checks it on
+    every shipped scenario). A numpy value makes ``json`` refuse, and the copy is made.
     """
     try:
-        return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    except (TypeError, ValueError):  # inf / NaN, numpy scalars, mixed key types: the JSON-safe copy
+        text = json.dumps(value, sort_keys=True, separators=(",", ":"))
+    except (TypeError, ValueError):  # numpy scalars, mixed key types: the JSON-safe copy
         return json.dumps(jsonable(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    if "Infinity" not in text and "NaN" not in text:
+        return text
+    return _NONFINITE.sub(lambda m: _NONFINITE_TEXT[m[1]] if m[1] else m[0], text)
 
 
 #: top-level keys that do not determine a run's results (not hashed into its id)
