@@ -143,7 +143,7 @@ class SeriesWriter:
         self.names = file_names(names, sets)
         self.run_id = run_id
         empty = _table([np.empty(0, self.dtype) for _ in self.names], self.names, run_id, self.every)
-        self._writer = pq.ParquetWriter(sink, empty.schema)
+        self._writer = pq.ParquetWriter(sink, empty.schema, **WRITE_OPTIONS)
         self.rows = 0  # full-rate rows given so far
         self._pending: list[np.ndarray] = []  # kept rows not yet written: (columns, rows) blocks
         self._pending_rows = 0
@@ -279,3 +279,12 @@ def encode(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] |
     buf = io.BytesIO()
     write(columns, run_id, logging, buf)
     return buf.getvalue()
+
+
+#: Parquet writer options: dictionary encoding for ``run_id`` only (tried on every float column it
+#: found no repeats worth it and took 40 % of a 1 s run's write, 75 % of a 100 s run's), statistics
+#: (min / max, for readers that skip files or row groups) for the key columns and ``t``
+WRITE_OPTIONS: dict[str, Any] = {
+    "use_dictionary": [*KEY_COLUMNS],
+    "write_statistics": [*KEY_COLUMNS, "t"],
+}
