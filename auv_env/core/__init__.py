@@ -10,6 +10,7 @@
 * :mod:`~auv_env.core.registry`: parts by name (built-ins as ``"module:attribute"``, entry points).
 * :mod:`~auv_env.core.frames`: the paper's frames (NED, SNAME) against MuJoCo's, the one place.
 * :mod:`~auv_env.core.plugin`: loads the hydrodynamics engine plugin; its sensor layout.
+* :mod:`~auv_env.core.mujoco_timer`: MuJoCo's profiler timer, off in the sweep's own processes.
 * :mod:`~auv_env.core.columns`: every column of a run's log, with unit, group and meaning.
 * :mod:`~auv_env.core.seeding`: a run's seed split into its noise and disturbance streams.
 * :mod:`~auv_env.core.files`, :mod:`~auv_env.core.jsonvalues`: atomic writes; JSON of NaN and inf.

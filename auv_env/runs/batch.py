@@ -56,6 +56,7 @@ from typing import Any
 # imports are not a run's time
 import auv_env.plants.mujoco6dof  # noqa: F401
 import auv_env.plants.reduced3  # noqa: F401
+from auv_env.core import mujoco_timer
 from auv_env.runs import engine, isolated, outputs
 from auv_env.runs import index as run_index
 from auv_env.runs.engine import simulate_batch
@@ -329,6 +330,7 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
     _die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it kills this process
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    mujoco_timer.switch_off()  # this process is the sweep's own: no profiler clock in every step
     name, fn = resolve_engine(engine)
     if name == "batch":  # the compiled models stay with the worker, from one batch to the next
         fn = functools.partial(fn, models={}, spool=out_dir)  # series written as the batch goes
@@ -681,6 +683,7 @@ def _child_batch(
     The child runs it in its main thread, so the local workers' limits apply as they do there
     (SIGALRM for a run that sleeps, the progress check for a loop).
     """
+    mujoco_timer.switch_off()  # this child is the sweep's own: no profiler clock in every step
     _warm_up(specs[0])
     send(("started",))
     name, fn = resolve_engine(engine)
