@@ -322,13 +322,13 @@ def test_a_killed_batch_leaves_no_partial_run_counted_complete(tmp_path):
 def test_the_memory_estimate_bounds_a_one_run_process(tmp_path):
     """A 6-DOF run of 300 s with its files, as ``auv run`` runs it: its peak RSS under ``log_bytes``."""
     code = (
-        "import json, resource, sys\n"
+        "import json, sys\n"
         "from auv_env.runs import batch\n"
         "from auv_env.scenario import cost, expand, load_scenario\n"
         "spec = expand(load_scenario(sys.argv[1], ['duration=300', 'plant.timestep=0.01']))[0]\n"
         "s = batch.execute(spec, sys.argv[2])\n"
-        "print(json.dumps([s['status'], cost.log_bytes(spec.settings)[0],"
-        " resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024]))\n"
+        "hwm = [x for x in open('/proc/self/status') if x.startswith('VmHWM:')][0].split()[1]\n"
+        "print(json.dumps([s['status'], cost.log_bytes(spec.settings)[0], int(hwm) * 1024]))\n"
     )
     scenario = str(ROOT / "scenarios" / "monte_carlo_disturbance.toml")
     res = subprocess.run(
