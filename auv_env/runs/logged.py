@@ -195,7 +195,9 @@ class SeriesSpool:
 
     Args:
         raw: the path of the raw file (removed by :meth:`finish` and :meth:`discard`).
-        names, run_id, logging: as for :class:`SeriesWriter`.
+        names: as for :class:`SeriesWriter`.
+        run_id: as for :class:`SeriesWriter`.
+        logging: as for :class:`SeriesWriter`.
     """
 
     def __init__(self, raw: str, names: Sequence[str], run_id: str, logging: Mapping[str, Any] | None = None):
