@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import collections
 import contextlib
-import ctypes
 import dataclasses
 import functools
 import math
@@ -314,20 +313,9 @@ def _run_engine(
 # supervised local workers
 
 
-def _die_with_parent(parent: int) -> None:
-    """Asks the kernel to kill this process when its parent dies (Linux), then checks the parent."""
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):  # pragma: no cover (not Linux): the idle loop's check remains
-        pass
-    if os.getppid() != parent:
-        os._exit(0)
-
-
 def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progress: bool) -> None:
     """A worker: runs the batches it receives, writes each run's files as it ends, reports back."""
-    _die_with_parent(parent)
+    isolated.die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it kills this process
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     mujoco_timer.switch_off()  # this process is the sweep's own: no profiler clock in every step
@@ -373,17 +361,6 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
         except Exception as exc:  # noqa: BLE001 (the engine itself failed: the parent retries alone)
             conn.send(("engine_error", f"{type(exc).__name__}: {exc}"))
         conn.send(("done",))
-
-
-def _describe_exit(code: int | None) -> str:
-    if code is None:
-        return "did not exit"
-    if code < 0:
-        try:
-            return f"killed by {signal.Signals(-code).name}"
-        except ValueError:
-            return f"killed by signal {-code}"
-    return f"exited with status {code}"
 
 
 @dataclasses.dataclass
@@ -511,7 +488,7 @@ class _Supervisor:
             if not w.proc.is_alive():
                 self._drain(w)
                 if w.task is not None:
-                    self._lost(w, _describe_exit(w.proc.exitcode), timed_out=False)
+                    self._lost(w, isolated.describe_exit(w.proc.exitcode), timed_out=False)
             elif now > w.deadline():
                 self._drain(w)
                 if w.task is not None:

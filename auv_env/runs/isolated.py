@@ -214,8 +214,11 @@ class ChildPool:
 # the child's side
 
 
-def _die_with_parent(parent: int) -> None:
-    """Asks the kernel to kill this process when its parent (thread) dies, then checks the parent."""
+def die_with_parent(parent: int) -> None:
+    """Asks the kernel to kill this process when its parent dies (Linux), then checks the parent.
+
+    Used by this module's children and by a local sweep's worker processes.
+    """
     with contextlib.suppress(OSError, AttributeError):  # not Linux: the idle loop's EOF remains
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
     if os.getppid() != parent:
@@ -225,7 +228,7 @@ def _die_with_parent(parent: int) -> None:
 def child_main() -> None:
     """The child's loop (``argv``: socket fd, parent pid, modules to import): one call at a time."""
     fd, parent, preload = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3:]
-    _die_with_parent(parent)
+    die_with_parent(parent)
     # a child inherits the signal mask of the thread that started it (a Dask worker's task thread
     # blocks SIGALRM, which stops a run at its limit): cleared, so the limits work as in a process
     signal.pthread_sigmask(signal.SIG_SETMASK, ())
