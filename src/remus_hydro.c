@@ -1029,6 +1029,72 @@ int auv_forward_rows(const mjModel* m, mjData* d, int n, const mjtNum* state, in
   return n;
 }
 
+// the batch engine's period (auv_env/plants/batched.py, MujocoBatch.advance) in one C call: for each
+// of n runs, what mujoco.rollout does for one trajectory on (ms, ds), then the end-of-period read of
+// auv_forward_rows on (mf, df). The rollout part: ds's qfrc_applied and xfrc_applied cleared (once),
+// the mocap bodies and active equalities of ms's defaults, the full-physics state state0[i] set, the
+// warm start and the warning counters cleared, then nstep times: control[i][j] (spec control_spec)
+// set and mj_step, stopping at the first warning. The run's end state goes to state_end[i]; a run
+// stopped by a warning, with a bad-state warning (MuJoCo's reset), a clock that is not t_end[i], or a
+// non-finite end state gets
+// status[i] 1 (bad state) or 2 (non-finite state) and is not read. A good run is read as
+// auv_forward_rows reads it: its end state and its last control vector set on df, mj_forward on mf,
+// then qacc, the body's xmat and the sensor block copied to row i. The same MuJoCo calls in the same
+// order as the rollout and the read it replaces, so the same numbers bit for bit. Returns n, or -1 on a
+// bad argument. Exported for ctypes; not part of the plugin interface.
+int auv_advance_rows(const mjModel* ms, mjData* ds, const mjModel* mf, mjData* df, int n, int nstep,
+                     const mjtNum* state0, const mjtNum* control, int control_spec,
+                     const mjtNum* t_end, int t_col, mjtNum* state_end, int qacc_adr, int body,
+                     int sens_adr, int nsens, mjtNum* qacc, mjtNum* xmat, mjtNum* sens, int* status) {
+  const unsigned int full = mjSTATE_FULLPHYSICS, cspec = (unsigned int)control_spec;
+  if (!ms || !ds || !mf || !df || n < 0 || nstep < 1) return -1;
+  const int nstate = mj_stateSize(ms, full), nctrl = mj_stateSize(ms, cspec);
+  if (nstate != mj_stateSize(mf, full) || nctrl != mj_stateSize(mf, cspec) || ms->nv != mf->nv) return -1;
+  if (t_col < 0 || t_col >= nstate) return -1;
+  if (qacc_adr < 0 || qacc_adr + 6 > mf->nv || body < 0 || body >= mf->nbody) return -1;
+  if (sens_adr < 0 || nsens < 0 || sens_adr + nsens > mf->nsensordata) return -1;
+  if (!(cspec & mjSTATE_CTRL)) mju_zero(ds->ctrl, ms->nu);
+  if (!(cspec & mjSTATE_QFRC_APPLIED)) mju_zero(ds->qfrc_applied, ms->nv);
+  if (!(cspec & mjSTATE_XFRC_APPLIED)) mju_zero(ds->xfrc_applied, 6 * ms->nbody);
+  for (int i = 0; i < n; i++) {
+    for (int b = 0; b < ms->nbody; b++) {
+      const int id = ms->body_mocapid[b];
+      if (id < 0) continue;
+      if (!(cspec & mjSTATE_MOCAP_POS)) mju_copy3(ds->mocap_pos + 3 * id, ms->body_pos + 3 * b);
+      if (!(cspec & mjSTATE_MOCAP_QUAT)) mju_copy4(ds->mocap_quat + 4 * id, ms->body_quat + 4 * b);
+    }
+    if (!(cspec & mjSTATE_EQ_ACTIVE))
+      for (int e = 0; e < ms->neq; e++) ds->eq_active[e] = ms->eq_active0[e];
+    mj_setState(ms, ds, state0 + (size_t)i * nstate, full);
+    mju_zero(ds->qacc_warmstart, ms->nv);
+    for (int w = 0; w < mjNWARNING; w++) ds->warning[w].number = 0;
+    int warned = 0;
+    for (int j = 0; j < nstep; j++) {
+      for (int w = 0; w < mjNWARNING; w++) warned |= ds->warning[w].number != 0;
+      if (warned) break;
+      mj_setState(ms, ds, control + ((size_t)i * nstep + j) * nctrl, cspec);
+      mj_step(ms, ds);
+    }
+    // a bad state in the last step (MuJoCo reset the run; in a run's first period its clock still
+    // reads right); the rollout does not look at the other warnings after the last step
+    warned |= ds->warning[mjWARN_BADQPOS].number || ds->warning[mjWARN_BADQVEL].number ||
+              ds->warning[mjWARN_BADQACC].number;
+    mjtNum* end = state_end + (size_t)i * nstate;
+    mj_getState(ms, ds, end, full);
+    int finite = 1;
+    for (int k = 0; k < nstate; k++) finite &= isfinite(end[k]) != 0;
+    status[i] = (warned || end[t_col] != t_end[i]) ? 1 : (finite ? 0 : 2);
+    if (status[i]) continue;
+    mj_setState(mf, df, end, full);
+    mj_setState(mf, df, control + ((size_t)i * nstep + nstep - 1) * nctrl, cspec);
+    mj_forward(mf, df);
+    memcpy(qacc + 6 * (size_t)i, df->qacc + qacc_adr, 6 * sizeof(mjtNum));
+    memcpy(xmat + 9 * (size_t)i, df->xmat + 9 * body, 9 * sizeof(mjtNum));
+    memcpy(sens + (size_t)nsens * i, df->sensordata + sens_adr, nsens * sizeof(mjtNum));
+  }
+  return n;
+}
+
 // the batch engine's state read in the paper's frames (auv_env/core/frames.py, state_rows, for
 // auv_env/plants/batched.py, MujocoBatch._read), in C: for each of n runs, from its full-physics state
 // row (time at column t_col, the free joint's qpos at q_col and qvel at v_col, `stride` numbers a row),

@@ -206,3 +206,24 @@ def test_bad_logging_settings_are_refused_by_name(override, message):
     with pytest.raises(ScenarioError) as e:
         load.loads_scenario(SWEEP, "lg.toml", [override])
     assert message in str(e.value)
+
+
+@pytest.mark.parametrize("logging", [None, {"every": 3, "dtype": "float32", "columns": ["state"]}])
+def test_a_file_written_to_a_path_is_the_encoded_bytes_whatever_the_row_groups(tmp_path, logging):
+    """SeriesWriter's buffered file and its schema cache change no byte: the file at a path, the
+    bytes encode gives and a second run's file (the cached schema, another run id) all agree."""
+    rng = np.random.default_rng(4)
+    rows = logged.ROW_GROUP * 3 + 17  # three whole row groups and a short one (every sample kept)
+    cols = {"t": np.arange(rows) * 0.01, "z": rng.standard_normal(rows), "w": rng.standard_normal(rows)}
+    for rid in ("run-a", "run-b"):
+        path = tmp_path / f"{rid}.parquet"
+        logged.write(cols, rid, logging, str(path))
+        assert path.read_bytes() == logged.encode(cols, rid, logging)
+        table = pq.read_table(path)
+        assert table.schema.metadata[b"run_id"] == rid.encode()
+        every = (logging or {}).get("every", 1)
+        assert table.num_rows == len(range(0, rows, every))
+        assert np.array_equal(
+            table.column("t").to_numpy(), cols["t"][::every].astype(table.column("t").type.to_pandas_dtype())
+        )
+    assert pq.ParquetFile(tmp_path / "run-a.parquet").num_row_groups == (4 if logging is None else 2)

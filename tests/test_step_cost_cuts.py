@@ -142,7 +142,7 @@ def test_a_fin_site_the_model_lacks_stops_loading_naming_the_key():
         model_lib.compile_model(root)
 
 
-def test_the_state_read_in_c_equals_the_python_loop():
+def test_the_period_in_c_equals_the_rollout_and_the_read_in_c_or_python():
     g = P.coef["g"]
     calm, sea = Mujoco6DOF(scene=False), Mujoco6DOF(scene=False, waves=waves.regular(1.0, 5.0, g=g))
     plants = [calm, sea, calm, sea]
@@ -150,18 +150,31 @@ def test_the_state_read_in_c_equals_the_python_loop():
         InitialState(position_ned=(0.0, 0.0, 0.3 * i), euler=(0.1, -0.2 * i, 0.3), nu=(1.5, 0, 0.1, 0, 0, 0))
         for i in range(4)
     ]
-    in_c, in_python = batched.MujocoBatch(plants), batched.MujocoBatch(plants)
-    assert in_c._c_read is not None  # noqa: SLF001 (the shipped plugin has it)
-    in_python._c_read = None  # noqa: SLF001
+    in_c, read_in_c, in_python = (batched.MujocoBatch(plants) for _ in range(3))
+    assert in_c._c_advance is not None and in_c._c_read is not None  # noqa: SLF001 (the shipped plugin has them)
+    read_in_c._c_advance = None  # noqa: SLF001 (mujoco.rollout, then auv_forward_rows)
+    in_python._c_advance = in_python._c_read = None  # noqa: SLF001 (mujoco.rollout, then mj_forward in Python)
+    batches = (in_c, read_in_c, in_python)
     rng = np.random.default_rng(2)
-    in_c.reset(initials)
-    in_python.reset(initials)
-    for _ in range(4):  # all runs, then some (in another order)
+    for b in batches:
+        b.reset(initials)
+    for k in range(4):  # all runs, then some (in another order); one, two physics steps a period
         for idx in (np.arange(4), np.array([3, 0, 1])):
+            steps = 1 + k % 2
             cmd = rng.uniform(-0.2, 0.2, (len(idx), 3)) + (0, 0, 9.0)
-            dist = rng.uniform(-1, 1, (len(idx), 1, 4))
-            a, b = in_c.advance(0.01, cmd, dist, idx=idx), in_python.advance(0.01, cmd, dist, idx=idx)
-            for field in FIELDS:
-                assert np.array_equal(getattr(a, field), getattr(b, field)), field
-    in_c.close()
-    in_python.close()
+            dist = rng.uniform(-1, 1, (len(idx), steps, 4))
+            a, *others = (b.advance(0.01 * steps, cmd, dist, idx=idx) for b in batches)
+            for b in others:
+                for field in FIELDS:
+                    assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    # a pitch moment MuJoCo cannot integrate (its reset) fails that run alone, with the same words
+    dist = np.zeros((4, 1, 4))
+    dist[2, 0, 0] = 1e300
+    for b in batches:
+        b.advance(0.01, np.tile([0.0, 0.0, 9.0], (4, 1)), dist)
+    for b in batches:
+        assert list(b.diverged) == [False, False, True, False]
+        assert b.errors == in_c.errors
+        assert b.errors[2].startswith("MuJoCo found a non-finite or huge state in the period at t = ")
+    for b in batches:
+        b.close()

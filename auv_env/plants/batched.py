@@ -198,6 +198,23 @@ def _forward_rows() -> Callable | None:
     return fn
 
 
+def _advance_rows() -> Callable | None:
+    """The plugin library's ``auv_advance_rows`` (a period's rollout and read in one C loop), or None.
+
+    None where the loaded library has no such function (an older build) or the bindings give no raw
+    pointers: :meth:`MujocoBatch.advance` then calls ``mujoco.rollout`` and the read, the same calls.
+    """
+    if not hasattr(mujoco.MjModel, "_address"):
+        return None
+    try:
+        fn = ctypes.CDLL(str(_plugin.load_plugin())).auv_advance_rows
+    except (AttributeError, OSError):
+        return None
+    fn.argtypes = [_P, _P, _P, _P, _I, _I, _P, _P, _I, _P, _I, _P, _I, _I, _I, _I, _P, _P, _P, _P]
+    fn.restype = _I
+    return fn
+
+
 def _state_rows_c() -> Callable | None:
     """The plugin library's ``auv_state_rows`` (:func:`auv_env.core.frames.state_rows` in C), or None.
 
@@ -323,6 +340,8 @@ class MujocoBatch:
         self._c_read = _forward_rows()
         #: the conversion to the paper's frames in C (None: frames.state_rows in numpy)
         self._c_rows = _state_rows_c()
+        #: the whole period of the runs without contacts in C (None: the rollout, then the read)
+        self._c_advance = _advance_rows() if self._c_read is not None else None
         self._c_at = [
             (_offset(a, d.qacc, 1), _offset(b, d.xmat, 9), _offset(c, d.sensordata, 1))
             for _, d, (a, b, c) in self._fwd
@@ -466,6 +485,10 @@ class MujocoBatch:
         t_end = self._phys[idx, 0].copy()
         for _ in range(nstep):  # the clock as MuJoCo advances it, one addition per step
             t_end += self.timestep
+        if self._c_advance is not None and not any(
+            self._contacts[g] for g in np.unique(self._group[idx]).tolist()
+        ):
+            return self._advance_c(idx, control, t_end, end, nstep)
         own_rows: list[int] = []
         for g, p in enumerate(self._models):
             rows = np.flatnonzero(self._group[idx] == g)
@@ -548,6 +571,62 @@ class MujocoBatch:
                 sens[r] = v_sens
         self.forward_s += time.perf_counter() - c0
         self._read(idx, qacc, xmat, sens, floor, self.state)
+        speed = np.abs(qvel[:, 0:3]).max(axis=1)
+        rate = np.abs(qvel[:, 3:6]).max(axis=1)
+        for i in idx[(speed > MAX_SPEED) | (rate > MAX_RATE)]:
+            self._fail(int(i), f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)")
+        return self.state
+
+    def _advance_c(
+        self, idx: np.ndarray, control: np.ndarray, t_end: np.ndarray, end: np.ndarray, nstep: int
+    ) -> BatchState:
+        """:meth:`advance` of runs without contacts by ``auv_advance_rows``, one C call per model.
+
+        The call steps the model's runs as the rollout does and reads the good ones as the
+        end-of-period read does: the same MuJoCo calls, the same numbers.
+        """
+        na = len(idx)
+        qacc, xmat, sens = np.empty((na, 6)), np.empty((na, 9)), np.empty((na, self._nsens))
+        status = np.zeros(na, dtype=np.intc)
+        c0 = time.perf_counter()
+        for g in np.unique(self._group[idx]).tolist() if len(self._models) > 1 else (0,):
+            rows = np.flatnonzero(self._group[idx] == g) if len(self._models) > 1 else None
+            part = (self._phys[idx], control, t_end, end, qacc, xmat, sens, status)
+            if rows is not None:  # the model's rows, each a contiguous copy (the C call's inputs and outputs)
+                part = tuple(np.ascontiguousarray(a[rows]) for a in part)
+            ph, ctl, te, en, qa_out, xm_out, se_out, st_out = part
+            fm, fd, _ = self._fwd[g]
+            qa, body, sa = self._c_at[g]
+            got = self._c_advance(
+                self._step_models[g]._address, self._thread_data[g][0]._address, fm._address,
+                fd._address, len(ph), nstep, ph.ctypes.data, ctl.ctypes.data, CONTROL_SPEC,
+                te.ctypes.data, self._t_col, en.ctypes.data, qa, body, sa, self._nsens,
+                qa_out.ctypes.data, xm_out.ctypes.data, se_out.ctypes.data, st_out.ctypes.data,
+            )  # fmt: skip
+            if got != len(ph):
+                raise RuntimeError(f"auv_advance_rows refused its arguments (returned {got})")
+            if rows is not None:
+                end[rows], qacc[rows], xmat[rows], sens[rows], status[rows] = (
+                    en,
+                    qa_out,
+                    xm_out,
+                    se_out,
+                    st_out,
+                )
+        self.step_s += time.perf_counter() - c0
+        if status.any():
+            for i, code in zip(idx[status != 0].tolist(), status[status != 0].tolist()):
+                if code == 1:
+                    self._fail(i, "MuJoCo found a non-finite or huge state in the period")
+                else:
+                    self._fail(i, "non-finite state (qpos, qvel)")
+            good = status == 0
+            idx, end, control = idx[good], end[good], control[good]
+            qacc, xmat, sens = qacc[good], xmat[good], sens[good]
+        self._phys[idx] = end
+        self._last_ctrl[idx] = control[:, -1, :]
+        self._read(idx, qacc, xmat, sens, np.zeros(len(idx), dtype=bool), self.state)
+        qvel = end[:, self._qvel_cols]
         speed = np.abs(qvel[:, 0:3]).max(axis=1)
         rate = np.abs(qvel[:, 3:6]).max(axis=1)
         for i in idx[(speed > MAX_SPEED) | (rate > MAX_RATE)]:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import io
 import os
 from collections.abc import Mapping, Sequence
@@ -56,6 +57,8 @@ KEY_COLUMNS: tuple[str, ...] = tuple(c.name for c in KEY)
 _ALL = "all"
 #: rows of a ``timeseries.parquet`` row group (of the rows the file keeps; the last one shorter)
 ROW_GROUP = 10_000
+#: the buffer of a file :class:`SeriesWriter` writes to a path [bytes]
+_BUFFER = 1 << 20
 
 
 def writes_timeseries(logging: Mapping[str, Any] | None) -> bool:
@@ -95,13 +98,35 @@ def _settings(logging: Mapping[str, Any] | None) -> tuple[int, np.dtype, Any]:
     )
 
 
+def _run_ids(rows: int, run_id: str) -> Any:
+    import pyarrow as pa
+
+    return pa.DictionaryArray.from_arrays(pa.array(np.zeros(rows, np.int32)), pa.array([run_id], pa.string()))
+
+
+def _columns_table(block: np.ndarray, run_id: str, schema: Any) -> Any:
+    """A (columns, rows) block as the file's table of ``schema`` (the same table :func:`_table` builds)."""
+    import pyarrow as pa
+
+    arrays = [_run_ids(block.shape[1], run_id), *(pa.array(a) for a in block)]
+    return pa.Table.from_arrays(arrays, schema=schema)
+
+
 def _table(data: Sequence[np.ndarray], names: Sequence[str], run_id: str, every: int) -> Any:
     import pyarrow as pa
 
     rows = len(data[0]) if len(data) else 0
-    ids = pa.DictionaryArray.from_arrays(pa.array(np.zeros(rows, np.int32)), pa.array([run_id], pa.string()))
-    out = pa.table([ids, *(pa.array(a) for a in data)], names=[*KEY_COLUMNS, *names])
+    out = pa.table([_run_ids(rows, run_id), *(pa.array(a) for a in data)], names=[*KEY_COLUMNS, *names])
     return out.replace_schema_metadata({"run_id": run_id, "every": str(every)})
+
+
+@functools.lru_cache(maxsize=64)
+def _schema(names: tuple[str, ...], dtype: str) -> Any:
+    """The file's schema for these kept columns and storage type, without its metadata.
+
+    A sweep's runs share one: building it from an empty table took a quarter of a short run's write.
+    """
+    return _table([np.empty(0, np.dtype(dtype)) for _ in names], names, "", 1).schema.remove_metadata()
 
 
 def table(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | None = None) -> Any:
@@ -142,8 +167,14 @@ class SeriesWriter:
         self.every, self.dtype, sets = _settings(logging)
         self.names = file_names(names, sets)
         self.run_id = run_id
-        empty = _table([np.empty(0, self.dtype) for _ in self.names], self.names, run_id, self.every)
-        self._writer = pq.ParquetWriter(sink, empty.schema, **WRITE_OPTIONS)
+        schema = _schema(tuple(self.names), self.dtype.str).with_metadata(
+            {"run_id": run_id, "every": str(self.every)}
+        )
+        # a path is written through one buffered file: Arrow's own file stream makes a system call
+        # per page header and column chunk (about 3 ms of a 100-row file of 118 columns)
+        self._own = open(sink, "wb", buffering=_BUFFER) if isinstance(sink, (str, os.PathLike)) else None  # noqa: SIM115
+        self._writer = pq.ParquetWriter(self._own or sink, schema, **WRITE_OPTIONS)
+        self._schema = schema
         self.rows = 0  # full-rate rows given so far
         self._pending: list[np.ndarray] = []  # kept rows not yet written: (columns, rows) blocks
         self._pending_rows = 0
@@ -173,15 +204,19 @@ class SeriesWriter:
     def _flush(self, rows: int) -> None:
         block = np.concatenate(self._pending, axis=1) if len(self._pending) > 1 else self._pending[0]
         head, rest = block[:, :rows], block[:, rows:]
-        self._writer.write_table(_table(list(head), self.names, self.run_id, self.every))
+        self._writer.write_table(_columns_table(head, self.run_id, self._schema))
         self._pending = [rest] if rest.shape[1] else []
         self._pending_rows = rest.shape[1]
 
     def close(self) -> None:
         """Writes the last row group and finishes the file (no row: a file of none, with the schema)."""
-        if self._pending_rows:
-            self._flush(self._pending_rows)
-        self._writer.close()
+        try:
+            if self._pending_rows:
+                self._flush(self._pending_rows)
+            self._writer.close()
+        finally:
+            if self._own is not None:
+                self._own.close()
 
 
 class SeriesSpool:
