@@ -1029,34 +1029,57 @@ int auv_forward_rows(const mjModel* m, mjData* d, int n, const mjtNum* state, in
   return n;
 }
 
-// the batch engine's period (auv_env/plants/batched.py, MujocoBatch.advance) in one C call: for each
-// of n runs, what mujoco.rollout does for one trajectory on (ms, ds), then the end-of-period read of
-// auv_forward_rows on (mf, df). The rollout part: ds's qfrc_applied and xfrc_applied cleared (once),
-// the mocap bodies and active equalities of ms's defaults, the full-physics state state0[i] set, the
-// warm start and the warning counters cleared, then nstep times: control[i][j] (spec control_spec)
-// set and mj_step, stopping at the first warning. The run's end state goes to state_end[i]; a run
-// stopped by a warning, with a bad-state warning (MuJoCo's reset), a clock that is not t_end[i], or a
-// non-finite end state gets
-// status[i] 1 (bad state) or 2 (non-finite state) and is not read. A good run is read as
-// auv_forward_rows reads it: its end state and its last control vector set on df, mj_forward on mf,
-// then qacc, the body's xmat and the sensor block copied to row i. The same MuJoCo calls in the same
-// order as the rollout and the read it replaces, so the same numbers bit for bit. Returns n, or -1 on a
-// bad argument. Exported for ctypes; not part of the plugin interface.
+int auv_state_rows(int n, const double* phys, int stride, int t_col, int q_col, int v_col,
+                   const double* qacc, const double* xmat, double* out);
+
+// the batch engine's period (auv_env/plants/batched.py, MujocoBatch.advance) in one C call, for each
+// of n runs: what mujoco.rollout does for one trajectory on (ms, ds), then what the end-of-period read
+// does on (mf, df) and the state's conversion to the paper's frames (auv_state_rows).
+// The rollout part: ds's qfrc_applied and xfrc_applied cleared (once), the mocap bodies and active
+// equalities of ms's defaults, the full-physics state phys[i] set, the warm start and the warning
+// counters cleared, then nstep times: control[i][j] (spec control_spec) set and mj_step, stopping at
+// the first warning. status[i] is then 1 for a run stopped by a warning, with a bad-state warning
+// (MuJoCo's reset: in a run's first period its clock still reads right) or whose clock is not its
+// start time plus dt added nstep times; 2 for a non-finite end state; nothing of these runs is
+// written. A good run's end state replaces phys[i], its last control vector goes to last_ctrl[i], and
+// both are set on df for mj_forward on mf; row i of out (out_stride numbers) then gets the 26 numbers
+// of auv_state_rows from the end state, the free joint's qacc (6 from qacc_adr) and the rotation matrix
+// of body `body`, then the nsens numbers of sensordata from sens_adr, then the 9 env.* signals of
+// env_signals (batched.py; the environment block at env_adr of the sensor numbers, weight[i] and
+// buoyancy[i], no floor contact). status[i] is 4 for a written run whose speed or rate is above
+// max_speed or max_rate (2, nothing written, where auv_state_rows refuses the row). phys may be the
+// caller's own state table: a row is read before it is written. The same MuJoCo calls in the
+// same order as the rollout and the read it replaces, so the same numbers bit for bit. Returns n, or
+// -1 on a bad argument. Exported for ctypes; not part of the plugin interface.
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("fp-contract=off")))
+#endif
 int auv_advance_rows(const mjModel* ms, mjData* ds, const mjModel* mf, mjData* df, int n, int nstep,
-                     const mjtNum* state0, const mjtNum* control, int control_spec,
-                     const mjtNum* t_end, int t_col, mjtNum* state_end, int qacc_adr, int body,
-                     int sens_adr, int nsens, mjtNum* qacc, mjtNum* xmat, mjtNum* sens, int* status) {
+                     double dt, mjtNum* phys, const mjtNum* control, int control_spec,
+                     mjtNum* last_ctrl, int t_col, int q_col, int v_col, int qacc_adr, int body,
+                     int sens_adr, int nsens, int env_adr, const double* weight,
+                     const double* buoyancy, double max_speed, double max_rate, double* out,
+                     int out_stride, int* status) {
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#endif
   const unsigned int full = mjSTATE_FULLPHYSICS, cspec = (unsigned int)control_spec;
   if (!ms || !ds || !mf || !df || n < 0 || nstep < 1) return -1;
   const int nstate = mj_stateSize(ms, full), nctrl = mj_stateSize(ms, cspec);
   if (nstate != mj_stateSize(mf, full) || nctrl != mj_stateSize(mf, cspec) || ms->nv != mf->nv) return -1;
-  if (t_col < 0 || t_col >= nstate) return -1;
+  if (t_col < 0 || t_col >= nstate || q_col < 0 || q_col + 7 > nstate || v_col < 0 || v_col + 6 > nstate)
+    return -1;
   if (qacc_adr < 0 || qacc_adr + 6 > mf->nv || body < 0 || body >= mf->nbody) return -1;
   if (sens_adr < 0 || nsens < 0 || sens_adr + nsens > mf->nsensordata) return -1;
+  if (env_adr < 0 || env_adr + 7 > nsens || out_stride < 26 + nsens + 9) return -1;
+  mjtNum* end = (mjtNum*)malloc(sizeof(mjtNum) * (size_t)nstate);
+  if (!end) return -1;
   if (!(cspec & mjSTATE_CTRL)) mju_zero(ds->ctrl, ms->nu);
   if (!(cspec & mjSTATE_QFRC_APPLIED)) mju_zero(ds->qfrc_applied, ms->nv);
   if (!(cspec & mjSTATE_XFRC_APPLIED)) mju_zero(ds->xfrc_applied, 6 * ms->nbody);
   for (int i = 0; i < n; i++) {
+    mjtNum* row = phys + (size_t)i * nstate;
+    const mjtNum* ctl = control + (size_t)i * nstep * nctrl;
     for (int b = 0; b < ms->nbody; b++) {
       const int id = ms->body_mocapid[b];
       if (id < 0) continue;
@@ -1065,33 +1088,57 @@ int auv_advance_rows(const mjModel* ms, mjData* ds, const mjModel* mf, mjData* d
     }
     if (!(cspec & mjSTATE_EQ_ACTIVE))
       for (int e = 0; e < ms->neq; e++) ds->eq_active[e] = ms->eq_active0[e];
-    mj_setState(ms, ds, state0 + (size_t)i * nstate, full);
+    mj_setState(ms, ds, row, full);
     mju_zero(ds->qacc_warmstart, ms->nv);
     for (int w = 0; w < mjNWARNING; w++) ds->warning[w].number = 0;
+    double t_end = row[t_col];
     int warned = 0;
     for (int j = 0; j < nstep; j++) {
+      t_end += dt;  // the clock as MuJoCo advances it, one addition per step
       for (int w = 0; w < mjNWARNING; w++) warned |= ds->warning[w].number != 0;
-      if (warned) break;
-      mj_setState(ms, ds, control + ((size_t)i * nstep + j) * nctrl, cspec);
+      if (warned) continue;
+      mj_setState(ms, ds, ctl + (size_t)j * nctrl, cspec);
       mj_step(ms, ds);
     }
-    // a bad state in the last step (MuJoCo reset the run; in a run's first period its clock still
-    // reads right); the rollout does not look at the other warnings after the last step
     warned |= ds->warning[mjWARN_BADQPOS].number || ds->warning[mjWARN_BADQVEL].number ||
               ds->warning[mjWARN_BADQACC].number;
-    mjtNum* end = state_end + (size_t)i * nstate;
     mj_getState(ms, ds, end, full);
     int finite = 1;
     for (int k = 0; k < nstate; k++) finite &= isfinite(end[k]) != 0;
-    status[i] = (warned || end[t_col] != t_end[i]) ? 1 : (finite ? 0 : 2);
+    status[i] = (warned || end[t_col] != t_end) ? 1 : (finite ? 0 : 2);
     if (status[i]) continue;
+    const mjtNum* last = ctl + (size_t)(nstep - 1) * nctrl;
     mj_setState(mf, df, end, full);
-    mj_setState(mf, df, control + ((size_t)i * nstep + nstep - 1) * nctrl, cspec);
+    mj_setState(mf, df, last, cspec);
     mj_forward(mf, df);
-    memcpy(qacc + 6 * (size_t)i, df->qacc + qacc_adr, 6 * sizeof(mjtNum));
-    memcpy(xmat + 9 * (size_t)i, df->xmat + 9 * body, 9 * sizeof(mjtNum));
-    memcpy(sens + (size_t)nsens * i, df->sensordata + sens_adr, nsens * sizeof(mjtNum));
+    double srow[26];
+    if (auv_state_rows(1, end, nstate, t_col, q_col, v_col, df->qacc + qacc_adr, df->xmat + 9 * body, srow) != 1) {
+      status[i] = 2;  // an attitude that is not finite: nothing of the run written
+      continue;
+    }
+    memcpy(row, end, sizeof(mjtNum) * (size_t)nstate);
+    memcpy(last_ctrl + (size_t)i * nctrl, last, sizeof(mjtNum) * (size_t)nctrl);
+    double* o = out + (size_t)i * out_stride;
+    const double* sens = df->sensordata + sens_adr;
+    memcpy(o, srow, sizeof srow);
+    memcpy(o + 26, sens, sizeof(double) * (size_t)nsens);
+    const double* raw = sens + env_adr;
+    const double surface = raw[0], frac = raw[1], eta = raw[2], top = raw[3];
+    const double wgt = weight[i], buoy = buoyancy[i];
+    const int broached = surface != 0 && top > 0;
+    const int floating = broached && buoy > wgt && (1 - frac) * buoy >= 0.5 * (buoy - wgt);
+    double* env = o + 26 + nsens;
+    env[0] = eta, env[1] = frac, env[2] = top, env[3] = broached, env[4] = floating, env[5] = 0.0;
+    env[6] = raw[4], env[7] = raw[5], env[8] = raw[6];
+    const double* qv = end + v_col;
+    double speed = 0, rate = 0;
+    for (int k = 0; k < 3; k++) {
+      speed = fabs(qv[k]) > speed ? fabs(qv[k]) : speed;
+      rate = fabs(qv[3 + k]) > rate ? fabs(qv[3 + k]) : rate;
+    }
+    if (speed > max_speed || rate > max_rate) status[i] = 4;
   }
+  free(end);
   return n;
 }
 

@@ -142,10 +142,11 @@ def test_a_fin_site_the_model_lacks_stops_loading_naming_the_key():
         model_lib.compile_model(root)
 
 
-def test_the_period_in_c_equals_the_rollout_and_the_read_in_c_or_python():
+@pytest.mark.parametrize("models", ["one", "two"])
+def test_the_period_in_c_equals_the_rollout_and_the_read_in_c_or_python(models):
     g = P.coef["g"]
     calm, sea = Mujoco6DOF(scene=False), Mujoco6DOF(scene=False, waves=waves.regular(1.0, 5.0, g=g))
-    plants = [calm, sea, calm, sea]
+    plants = [calm, sea, calm, sea] if models == "two" else [calm] * 4
     initials = [
         InitialState(position_ned=(0.0, 0.0, 0.3 * i), euler=(0.1, -0.2 * i, 0.3), nu=(1.5, 0, 0.1, 0, 0, 0))
         for i in range(4)
@@ -167,14 +168,17 @@ def test_the_period_in_c_equals_the_rollout_and_the_read_in_c_or_python():
             for b in others:
                 for field in FIELDS:
                     assert np.array_equal(getattr(a, field), getattr(b, field)), field
-    # a pitch moment MuJoCo cannot integrate (its reset) fails that run alone, with the same words
+    # a pitch moment MuJoCo cannot integrate (its reset) fails that run alone, one that spins the hull
+    # past the rate limit fails it after its state is written: the same words and states every way
     dist = np.zeros((4, 1, 4))
-    dist[2, 0, 0] = 1e300
-    for b in batches:
-        b.advance(0.01, np.tile([0.0, 0.0, 9.0], (4, 1)), dist)
-    for b in batches:
-        assert list(b.diverged) == [False, False, True, False]
+    dist[2, 0, 0], dist[1, 0, 0] = 1e300, 1e7
+    states = [b.advance(0.01, np.tile([0.0, 0.0, 9.0], (4, 1)), dist) for b in batches]
+    for b, st in zip(batches, states):
+        assert list(b.diverged) == [False, True, True, False]
         assert b.errors == in_c.errors
         assert b.errors[2].startswith("MuJoCo found a non-finite or huge state in the period at t = ")
+        assert b.errors[1].startswith("state diverged (speed above ")
+        for field in FIELDS:
+            assert np.array_equal(getattr(st, field), getattr(states[0], field)), field
     for b in batches:
         b.close()

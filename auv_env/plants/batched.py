@@ -210,7 +210,11 @@ def _advance_rows() -> Callable | None:
         fn = ctypes.CDLL(str(_plugin.load_plugin())).auv_advance_rows
     except (AttributeError, OSError):
         return None
-    fn.argtypes = [_P, _P, _P, _P, _I, _I, _P, _P, _I, _P, _I, _P, _I, _I, _I, _I, _P, _P, _P, _P]
+    _D = ctypes.c_double
+    fn.argtypes = [
+        _P, _P, _P, _P, _I, _I, _D, _P, _P, _I, _P, _I, _I, _I, _I, _I, _I, _I, _I, _P, _P, _D, _D,
+        _P, _I, _P,
+    ]  # fmt: skip
     fn.restype = _I
     return fn
 
@@ -233,6 +237,16 @@ def _state_rows_c() -> Callable | None:
 def _offset(view: np.ndarray, base: np.ndarray, size: int) -> int:
     """Index of the live ``view``'s first element in ``base``, in units of ``size`` numbers."""
     return (view.ctypes.data - base.ctypes.data) // (base.itemsize * size)
+
+
+#: where the environment block sits in the plugin sensor's (``auv_advance_rows`` reads it there)
+_ENV_AT = physics_lib.sensor_slice("environment").start
+#: what each ``auv_advance_rows`` status means, as the Python path words it
+_ADVANCE_FAILURES = {
+    1: "MuJoCo found a non-finite or huge state in the period",
+    2: "non-finite state (qpos, qvel)",
+    4: f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)",
+}
 
 
 class MujocoBatch:
@@ -304,6 +318,7 @@ class MujocoBatch:
         no_contact = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         #: per model: whether MuJoCo's contacts are on (those runs step on their own MjData)
         self._contacts = [not (p.model.opt.disableflags & no_contact) for p in self._models]
+        self._any_contacts = any(self._contacts)
         self._floor_geom = [p.physics.floor_geom if c else -1 for p, c in zip(self._models, self._contacts)]
         self._own: dict[int, mujoco.MjData] = {}  # run -> its MjData, for models with contacts
         self._rollout = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
@@ -348,12 +363,36 @@ class MujocoBatch:
         ]
         self._phys = np.zeros((self.n, self._nstate))
         self._last_ctrl = np.zeros((self.n, self._nctrl))
-        self.state = BatchState.empty(self.n, self._nhydro)
+        self._status = np.zeros(self.n, dtype=np.intc)
+        self._arange = np.arange(self.n)
+        self.state = self._new_state()
         self.diverged = np.zeros(self.n, dtype=bool)
         self.errors: dict[int, str] = {}
         #: wall time [s] spent in MuJoCo: the rollouts (mj_step) and the end-of-period mj_forward calls
         self.step_s = 0.0
         self.forward_s = 0.0
+
+    def _new_state(self) -> BatchState:
+        """A NaN state whose fields are views of one table, a row per run (``self._table``).
+
+        A row: the 26 numbers of :data:`auv_env.core.frames.STATE_ROW`, the plugin sensor's block
+        (the hydro parts, applied command, wave force and environment at their
+        :func:`~auv_env.sim.physics.sensor_slice`), then the 9 ``env.*`` signals: what
+        ``auv_advance_rows`` writes, a run's row in one piece.
+        """
+        nsens = self._nsens
+        table = self._table = np.full((self.n, 26 + nsens + len(environment.COLUMNS)), math.nan)
+        fields = {name: table[:, cols] for name, cols in frames.STATE_ROW.items()}
+        sensor = {k: physics_lib.sensor_slice(k) for k in ("parts", "applied", "wave_force", "environment")}
+        part = {k: table[:, 26 + v.start : 26 + v.stop] for k, v in sensor.items()}
+        if part["parts"].shape[1] != self._nhydro or part["environment"].shape[1] != len(
+            environment.ENV_FIELDS
+        ):
+            raise RuntimeError("the plugin sensor's layout does not match the state's fields")
+        return BatchState(
+            **fields, applied=part["applied"], hydro=part["parts"], wave_force=part["wave_force"],
+            env=table[:, 26 + nsens :], env_raw=part["environment"],
+        )  # fmt: skip
 
     @classmethod
     def _stepping_model_of(cls, p: Mujoco6DOF, compiled: dict[Any, Any] | None) -> mujoco.MjModel:
@@ -408,7 +447,7 @@ class MujocoBatch:
             raise ValueError(f"reset needs {self.n} initial states, got {len(initials)}")
         self._own = {}
         self.errors = {}
-        self.state = BatchState.empty(self.n, self._nhydro)
+        self.state = self._new_state()
         return self.reset_rows(np.arange(self.n), initials)
 
     def reset_rows(self, rows: np.ndarray, initials: Sequence[InitialState]) -> BatchState:
@@ -481,14 +520,12 @@ class MujocoBatch:
         if disturbance is not None:
             control[:, :, self._ud_dout] = disturbance[:, :, 0]
             control[:, :, self._ud_current] = disturbance[:, :, 1:4]
+        if self._c_advance is not None and not self._any_contacts:
+            return self._advance_c(idx, control, nstep)
         end = np.empty((len(idx), self._nstate))
         t_end = self._phys[idx, 0].copy()
         for _ in range(nstep):  # the clock as MuJoCo advances it, one addition per step
             t_end += self.timestep
-        if self._c_advance is not None and not any(
-            self._contacts[g] for g in np.unique(self._group[idx]).tolist()
-        ):
-            return self._advance_c(idx, control, t_end, end, nstep)
         own_rows: list[int] = []
         for g, p in enumerate(self._models):
             rows = np.flatnonzero(self._group[idx] == g)
@@ -577,60 +614,52 @@ class MujocoBatch:
             self._fail(int(i), f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)")
         return self.state
 
-    def _advance_c(
-        self, idx: np.ndarray, control: np.ndarray, t_end: np.ndarray, end: np.ndarray, nstep: int
-    ) -> BatchState:
+    def _advance_c(self, idx: np.ndarray, control: np.ndarray, nstep: int) -> BatchState:
         """:meth:`advance` of runs without contacts by ``auv_advance_rows``, one C call per model.
 
-        The call steps the model's runs as the rollout does and reads the good ones as the
-        end-of-period read does: the same MuJoCo calls, the same numbers.
+        The call steps the model's runs as the rollout does, reads the good ones as the
+        end-of-period read does and writes their rows of the state table: the same MuJoCo calls,
+        the same numbers. With every run advanced (a batch's usual period) it works in place.
         """
         na = len(idx)
-        qacc, xmat, sens = np.empty((na, 6)), np.empty((na, 9)), np.empty((na, self._nsens))
-        status = np.zeros(na, dtype=np.intc)
+        whole = na == self.n and len(self._models) == 1 and bool((idx == self._arange).all())
+        status = self._status if whole else np.zeros(na, dtype=np.intc)
         c0 = time.perf_counter()
-        for g in np.unique(self._group[idx]).tolist() if len(self._models) > 1 else (0,):
-            rows = np.flatnonzero(self._group[idx] == g) if len(self._models) > 1 else None
-            part = (self._phys[idx], control, t_end, end, qacc, xmat, sens, status)
-            if rows is not None:  # the model's rows, each a contiguous copy (the C call's inputs and outputs)
-                part = tuple(np.ascontiguousarray(a[rows]) for a in part)
-            ph, ctl, te, en, qa_out, xm_out, se_out, st_out = part
+        for g in (0,) if whole else np.unique(self._group[idx]).tolist():
+            rows = self._arange if whole else np.flatnonzero(self._group[idx] == g)
+            runs = idx[rows]
+            if whole:
+                phys, last, table, st, ctl = self._phys, self._last_ctrl, self._table, status, control
+                weight, buoyancy = self._weight, self._buoyancy
+            else:  # the model's runs: copies, written back below for the good ones
+                phys, last, table = self._phys[runs], self._last_ctrl[runs], self._table[runs]
+                st, ctl = np.zeros(len(runs), dtype=np.intc), np.ascontiguousarray(control[rows])
+                weight, buoyancy = self._weight[runs], self._buoyancy[runs]
             fm, fd, _ = self._fwd[g]
             qa, body, sa = self._c_at[g]
             got = self._c_advance(
                 self._step_models[g]._address, self._thread_data[g][0]._address, fm._address,
-                fd._address, len(ph), nstep, ph.ctypes.data, ctl.ctypes.data, CONTROL_SPEC,
-                te.ctypes.data, self._t_col, en.ctypes.data, qa, body, sa, self._nsens,
-                qa_out.ctypes.data, xm_out.ctypes.data, se_out.ctypes.data, st_out.ctypes.data,
+                fd._address, len(runs), nstep, self.timestep, phys.ctypes.data, ctl.ctypes.data,
+                CONTROL_SPEC, last.ctypes.data, self._t_col, self._qpos_cols.start,
+                self._qvel_cols.start, qa, body, sa, self._nsens, _ENV_AT, weight.ctypes.data,
+                buoyancy.ctypes.data, MAX_SPEED, MAX_RATE, table.ctypes.data, table.shape[1],
+                st.ctypes.data,
             )  # fmt: skip
-            if got != len(ph):
+            if got != len(runs):
                 raise RuntimeError(f"auv_advance_rows refused its arguments (returned {got})")
-            if rows is not None:
-                end[rows], qacc[rows], xmat[rows], sens[rows], status[rows] = (
-                    en,
-                    qa_out,
-                    xm_out,
-                    se_out,
-                    st_out,
+            if not whole:
+                written = (st == 0) | (st == 4)
+                w = runs[written]
+                self._phys[w], self._last_ctrl[w], self._table[w] = (
+                    phys[written],
+                    last[written],
+                    table[written],
                 )
+                status[rows] = st
         self.step_s += time.perf_counter() - c0
         if status.any():
             for i, code in zip(idx[status != 0].tolist(), status[status != 0].tolist()):
-                if code == 1:
-                    self._fail(i, "MuJoCo found a non-finite or huge state in the period")
-                else:
-                    self._fail(i, "non-finite state (qpos, qvel)")
-            good = status == 0
-            idx, end, control = idx[good], end[good], control[good]
-            qacc, xmat, sens = qacc[good], xmat[good], sens[good]
-        self._phys[idx] = end
-        self._last_ctrl[idx] = control[:, -1, :]
-        self._read(idx, qacc, xmat, sens, np.zeros(len(idx), dtype=bool), self.state)
-        qvel = end[:, self._qvel_cols]
-        speed = np.abs(qvel[:, 0:3]).max(axis=1)
-        rate = np.abs(qvel[:, 3:6]).max(axis=1)
-        for i in idx[(speed > MAX_SPEED) | (rate > MAX_RATE)]:
-            self._fail(int(i), f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)")
+                self._fail(i, _ADVANCE_FAILURES[code])
         return self.state
 
     def _read_rows_c(
