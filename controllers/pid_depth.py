@@ -141,17 +141,21 @@ class PidDepthBatch(batched.BatchController):
         self._thrust = np.array([float(c._thrust) for c in self.controllers])  # type: ignore[attr-defined]
         self._int_z = np.zeros(self.n)
         self._int_t = np.zeros(self.n)
+        self._ones = np.ones(self.n)
         self._signals: dict[str, np.ndarray] = {}
 
     def step(self, meas: batched.BatchMeasurement, ref: batched.BatchReference) -> np.ndarray:
         """The stern-plane command of every run; advances the integrators (see :meth:`PidDepth.step`)."""
         s, ts = self._k, self.sample_time
         e_z = meas.depth - ref.depth
-        ff = np.zeros(self.n)
         use = self._ff & (meas.u > 0.1)
-        if use.any():
-            ratio = batched.clip(ref.depth_dot[use] / meas.u[use], np.ones(int(use.sum())))
-            ff[use] = -batched.libm(math.asin, ratio)
+        if use.all():  # every run (the usual case): no masked copies
+            ff = -batched.libm(math.asin, batched.clip(ref.depth_dot / meas.u, self._ones))
+        else:
+            ff = np.zeros(self.n)
+            if use.any():
+                ratio = batched.clip(ref.depth_dot[use] / meas.u[use], np.ones(int(use.sum())))
+                ff[use] = -batched.libm(math.asin, ratio)
         theta_raw = (
             ff + s["kp_z"] * e_z + s["ki_z"] * self._int_z + s["kd_z"] * (meas.depth_rate - ref.depth_dot)
         )
