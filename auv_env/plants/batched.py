@@ -1,15 +1,19 @@
 """Many runs of a plant advanced together: the 6-DOF vehicle in MuJoCo's C rollout, others in a loop.
 
-:class:`MujocoBatch` advances N runs of the 6-DOF plant one control period at a time with
-``mujoco.rollout.Rollout`` (the stepping loop in C, on a thread pool when ``threads`` > 1, one
-``MjData`` per thread). The command and the disturbance reach MuJoCo as the rollout's per-step
-control vector (``ctrl`` and ``userdata``, :data:`CONTROL_SPEC`), so each run sees a disturbance
-sampled at every physics step, exactly as :meth:`Mujoco6DOF.advance_sampled` applies it. After the
-period each run's end state goes through one ``mj_forward`` (as the one-run plant does) for its
-accelerations and the plugin's sensor: the hydrodynamic parts, the applied command, the wave force
-and the environment block (:data:`auv_env.sim.environment.ENV_FIELDS`), from which the ``env.*``
-signals are computed with the arithmetic of :func:`auv_env.sim.environment.signals` (floor contact
-from MuJoCo's contacts).
+:class:`MujocoBatch` advances N runs of the 6-DOF plant one control period at a time, each
+period in one call of the plugin library's ``auv_advance_rows`` (a C loop over the runs: what
+``mujoco.rollout`` does for each run's trajectory, then the end-of-period read below, then the
+state in the paper's frames and the ``env.*`` signals, written in place into one state table whose
+views are :attr:`state`'s fields). Where the library lacks that function, or with ``threads`` > 1,
+the period is ``mujoco.rollout.Rollout`` (on a thread pool when ``threads`` > 1, one ``MjData`` per
+thread) and then the read: the same MuJoCo calls in the same order, the same numbers bit for bit
+(tested). The command and the disturbance reach MuJoCo as the per-step control vector (``ctrl`` and
+``userdata``, :data:`CONTROL_SPEC`), so each run sees a disturbance sampled at every physics step,
+exactly as :meth:`Mujoco6DOF.advance_sampled` applies it. After the period each run's end state
+goes through one ``mj_forward`` (as the one-run plant does) for its accelerations and the plugin's
+sensor: the hydrodynamic parts, the applied command, the wave force and the environment block
+(:data:`auv_env.sim.environment.ENV_FIELDS`), from which the ``env.*`` signals are computed with the
+arithmetic of :func:`auv_env.sim.environment.signals` (floor contact from MuJoCo's contacts).
 
 Models with MuJoCo's contacts on (a sea floor): the constraint solver warm-starts from the previous
 step's accelerations, which a rollout does not carry from one call to the next, so the runs of such
@@ -355,8 +359,9 @@ class MujocoBatch:
         self._c_read = _forward_rows()
         #: the conversion to the paper's frames in C (None: frames.state_rows in numpy)
         self._c_rows = _state_rows_c()
-        #: the whole period of the runs without contacts in C (None: the rollout, then the read)
-        self._c_advance = _advance_rows() if self._c_read is not None else None
+        #: the whole period of the runs without contacts in C, on this thread (None: the rollout,
+        #: on its thread pool with ``threads`` > 1, then the read)
+        self._c_advance = _advance_rows() if self._c_read is not None and self.threads == 1 else None
         self._c_at = [
             (_offset(a, d.qacc, 1), _offset(b, d.xmat, 9), _offset(c, d.sensordata, 1))
             for _, d, (a, b, c) in self._fwd

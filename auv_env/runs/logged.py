@@ -226,10 +226,13 @@ class SeriesSpool:
     column per row group), so a batch of many runs keeping one writer open each would hold memory
     that grows with the duration; a spool keeps only an open file. :meth:`finish` then writes the
     run's ``timeseries.parquet`` with one :class:`SeriesWriter` (the same bytes as :func:`encode`),
-    one run at a time, reading the raw rows back one row group at a time.
+    one run at a time, reading the raw rows back one row group at a time. A run whose rows come in
+    one piece (a run of one chunk: a short run) is held as that piece and written from it, with no
+    raw file at all.
 
     Args:
-        raw: the path of the raw file (removed by :meth:`finish` and :meth:`discard`).
+        raw: the path of the raw file (made at the second piece; removed by :meth:`finish` and
+            :meth:`discard`).
         names: as for :class:`SeriesWriter`.
         run_id: as for :class:`SeriesWriter`.
         logging: as for :class:`SeriesWriter`.
@@ -239,17 +242,31 @@ class SeriesSpool:
         self.raw = raw
         self.args = (list(names), run_id, logging)
         self._rows = _RowCounter(names, logging)
-        self._file = open(raw, "wb")  # noqa: SIM115 (open across the batch's chunks; closed in finish)
+        self._held: np.ndarray | None = None  # the first piece's kept rows, until a second one comes
+        self._file: Any = None
 
     def write(self, columns: Mapping[str, Any]) -> None:
         """Appends the run's next full-rate rows (the kept rows, row-major, in the file's dtype)."""
         block = self._rows.kept(columns)
+        if self._file is None and self._held is None:
+            self._held = block
+            return
+        if self._file is None:
+            self._file = open(self.raw, "wb")  # noqa: SIM115 (open across the batch's chunks; closed in finish)
+            self._file.write(np.ascontiguousarray(self._held.T).tobytes())
+            self._held = None
         self._file.write(np.ascontiguousarray(block.T).tobytes())
 
     def finish(self, path: str) -> SeriesFile:
         """Writes the run's Parquet file at ``path`` from the raw rows; removes the raw file."""
-        self._file.close()
         writer = SeriesWriter(path, *self.args)
+        if self._file is None:  # one piece, held: no raw file
+            if self._held is not None:
+                writer.write_kept(self._held)
+                self._held = None
+            writer.close()
+            return SeriesFile(path)
+        self._file.close()
         width = len(writer.names)
         rows = os.path.getsize(self.raw) // max(1, width * writer.dtype.itemsize) if width else 0
         with open(self.raw, "rb") as f:  # one row group read at a time (a memory map would count it all)
@@ -262,9 +279,11 @@ class SeriesSpool:
 
     def discard(self) -> None:
         """Closes and removes the raw file (the run did not finish in its batch)."""
-        self._file.close()
-        with contextlib.suppress(OSError):
-            os.unlink(self.raw)
+        self._held = None
+        if self._file is not None:
+            self._file.close()
+            with contextlib.suppress(OSError):
+                os.unlink(self.raw)
 
 
 class _RowCounter(SeriesWriter):
