@@ -322,3 +322,27 @@ def test_a_vehicle_read_again_sees_its_edited_files_and_shares_nothing_mutable(t
     assert load_vehicle(folder).params.mass == 31.5
     mjcf.write_text(mjcf.read_text().replace('mass="31.5"', f'mass="{old:g}"', 1))
     assert load_vehicle(folder).params.mass == old
+
+
+def test_vehicle_of_reads_a_changed_vehicle_again_and_gives_each_caller_its_own(tmp_path):
+    """vehicle_of keeps what it read per setting and overrides, checked against the files' stamps."""
+    import os
+    import shutil
+
+    from auv_env.core import paths
+    from auv_env.core.vehicle import vehicle_of
+
+    folder = tmp_path / "veh"
+    shutil.copytree(paths.models_dir() / "remus100", folder)
+    settings = {"plant": {"vehicle": str(folder), "overrides": {}}, "actuators": {"fin_limit": 0.2}}
+    first = vehicle_of(settings)
+    assert first.params.coef["fin_limit"] == 0.2
+    first.params.coef["fin_limit"] = 9.0  # a caller's change stays its own
+    again = vehicle_of(settings)
+    assert again.params.coef["fin_limit"] == 0.2 and again.name == first.name
+    desc = folder / "vehicle.toml"
+    text = desc.read_text()
+    desc.write_text(text.replace(f'name = "{first.name}"', 'name = "renamed"', 1))
+    st = desc.stat()
+    os.utime(desc, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))  # a later time, whatever the clock's grain
+    assert vehicle_of(settings).name == "renamed"

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import os
 import pathlib
 import tomllib
 import types
@@ -479,7 +480,35 @@ def vehicle_of(settings: Mapping[str, Any], actuators: bool = True) -> Vehicle:
     act = settings.get("actuators", {}) if actuators else {}
     overrides = {k: act[k] for k in ("fin_limit", "fin_tau", "fin_rate") if act.get(k) is not None}
     overrides.update(settings.get("plant", {}).get("overrides", {}) or {})
-    return load_vehicle(settings.get("plant", {}).get("vehicle")).with_overrides(overrides)
+    name = settings.get("plant", {}).get("vehicle")
+    key = (os.getcwd(), str(name), tuple(sorted((k, repr(v)) for k, v in overrides.items())))
+    hit = _VEHICLES.get(key)
+    if hit is not None and hit[0] == _stamp(hit[1]):
+        return _unshared(hit[1])
+    vehicle = load_vehicle(name).with_overrides(overrides)
+    if len(_VEHICLES) >= 64:
+        _VEHICLES.clear()
+    _VEHICLES[key] = (_stamp(vehicle), vehicle)
+    return _unshared(vehicle)
+
+
+#: the vehicles :func:`vehicle_of` made, by working folder, vehicle setting and overrides, with the
+#: stamp of their files: each run of a sweep asks twice (its controllers, its task), and a read of
+#: the folder took about 0.2 ms; a file that changed (its time or size) is read again
+_VEHICLES: dict[tuple, tuple[tuple, Vehicle]] = {}
+
+
+def _stamp(vehicle: Vehicle) -> tuple:
+    """(path, modification time, size) of the vehicle's descriptor, MJCF and scene (None: gone)."""
+    out = []
+    for path in (vehicle.folder / DESCRIPTOR, vehicle.mjcf, vehicle.scene):
+        try:
+            st = os.stat(path)
+        except OSError:
+            out.append((str(path), None))
+            continue
+        out.append((str(path), st.st_mtime_ns, st.st_size))
+    return tuple(out)
 
 
 def model_timestep(mjcf: str | pathlib.Path) -> float:
