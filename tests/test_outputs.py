@@ -306,3 +306,48 @@ def test_write_run_returns_what_summary_json_holds(run_folder, tmp_path):
         == outputs.bytes_record(ts)
         == outputs.file_record(tmp_path / spec.run_id / "timeseries.parquet")
     )
+
+
+SUMMARY_VALUES = [
+    [1.0, None, 2.5], [1, 2, 3], [1, None, 3], [None, None], ["a", None, "bé"], [1, 2.5],
+    [float("nan"), 1.0], [True, None], [float("inf"), None], [],
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("values", SUMMARY_VALUES)
+def test_a_summary_column_is_what_pa_array_infers(values):
+    import pyarrow as pa
+
+    got, want = outputs._column(values), pa.array(values)
+    assert got.type == want.type and got.null_count == want.null_count
+    assert str(got.to_pylist()) == str(want.to_pylist())  # (NaN compares unequal to itself)
+
+
+def test_a_summary_column_of_mixed_kinds_raises_as_pa_array_does():
+    import pyarrow as pa
+
+    with pytest.raises(pa.ArrowTypeError):
+        outputs._column(["x", True])
+
+
+def test_a_sweep_writes_its_files_without_importing_pandas(tmp_path):
+    """pa.array imports pandas (0.4-0.5 s a process); the run files and the sweep summary never call it."""
+    code = (
+        "import sys\n"
+        "from auv_env.runs import engine, outputs\n"
+        "from auv_env.scenario import expand, load_scenario, sweep\n"
+        "scenario = load_scenario(sys.argv[2],\n"
+        "                         ['duration=0.5', 'plant.timestep=0.01'])\n"
+        "specs = expand(sweep.first_draws(scenario, 3))\n"
+        "done = []\n"
+        "def on(spec, summary, columns):\n"
+        "    done.append(outputs.write_run(sys.argv[1], spec.run_id, summary, columns, sync=False))\n"
+        "engine.simulate_batch(specs, on, spool=sys.argv[1])\n"
+        "outputs.write_sweep_summary(sys.argv[1], done, [])\n"
+        "print(len(done), 'pandas' in sys.modules)\n"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=300
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["3", "False"]

@@ -45,6 +45,8 @@ __all__ = [
     "SeriesWriter",
     "encode",
     "file_names",
+    "numeric_array",
+    "string_array",
     "table",
     "write",
     "writes_timeseries",
@@ -98,19 +100,49 @@ def _settings(logging: Mapping[str, Any] | None) -> tuple[int, np.dtype, Any]:
     )
 
 
+def numeric_array(a: np.ndarray) -> Any:
+    """A 1-D float64, float32 or int32 NumPy array as an Arrow array of the same values, no nulls.
+
+    Built from the array's buffer, as ``pa.array`` builds it (NaN stays a value), without
+    ``pa.array``'s look for pandas objects, which imports pandas into the process at its first
+    call (0.4-0.5 s: every sweep worker paid it).
+    """
+    import pyarrow as pa
+
+    a = np.ascontiguousarray(a)
+    kinds = {"float64": pa.float64, "float32": pa.float32, "int32": pa.int32, "int64": pa.int64}
+    return pa.Array.from_buffers(kinds[a.dtype.name](), len(a), [None, pa.py_buffer(a)])
+
+
+def string_array(values: Sequence[str | None]) -> Any:
+    """Python strings (None: null) as an Arrow string array from its buffers (see :func:`numeric_array`)."""
+    import pyarrow as pa
+
+    data = [v.encode() if v is not None else b"" for v in values]
+    offsets = np.zeros(len(data) + 1, np.int32)
+    np.cumsum([len(d) for d in data], out=offsets[1:])
+    valid = np.array([v is not None for v in values], dtype=bool)
+    nulls = int(len(values) - valid.sum())
+    bitmap = pa.py_buffer(np.packbits(valid, bitorder="little")) if nulls else None
+    return pa.Array.from_buffers(
+        pa.string(),
+        len(values),
+        [bitmap, pa.py_buffer(offsets), pa.py_buffer(b"".join(data))],
+        null_count=nulls,
+    )
+
+
 def _run_ids(rows: int, run_id: str) -> Any:
     import pyarrow as pa
 
-    # typed: an untyped pa.array of an int32 array took about 0.2 ms, a float column's 40 times
-    indices = pa.array(np.zeros(rows, np.int32), pa.int32())
-    return pa.DictionaryArray.from_arrays(indices, pa.array([run_id], pa.string()))
+    return pa.DictionaryArray.from_arrays(numeric_array(np.zeros(rows, np.int32)), string_array([run_id]))
 
 
 def _columns_table(block: np.ndarray, run_id: str, schema: Any) -> Any:
     """A (columns, rows) block as the file's table of ``schema`` (the same table :func:`_table` builds)."""
     import pyarrow as pa
 
-    arrays = [_run_ids(block.shape[1], run_id), *(pa.array(a) for a in block)]
+    arrays = [_run_ids(block.shape[1], run_id), *(numeric_array(a) for a in block)]
     return pa.Table.from_arrays(arrays, schema=schema)
 
 
@@ -118,7 +150,7 @@ def _table(data: Sequence[np.ndarray], names: Sequence[str], run_id: str, every:
     import pyarrow as pa
 
     rows = len(data[0]) if len(data) else 0
-    out = pa.table([_run_ids(rows, run_id), *(pa.array(a) for a in data)], names=[*KEY_COLUMNS, *names])
+    out = pa.table([_run_ids(rows, run_id), *(numeric_array(a) for a in data)], names=[*KEY_COLUMNS, *names])
     return out.replace_schema_metadata({"run_id": run_id, "every": str(every)})
 
 

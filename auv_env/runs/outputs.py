@@ -596,10 +596,38 @@ def write_sweep_summary(
     arrays = {}
     for k, values in cols.items():
         if k in swept_keys and any(isinstance(v, list | str | bool) for v in values):
-            arrays[k] = pa.array([json.dumps(to_json(v)) if isinstance(v, list) else v for v in values])
-        else:
-            arrays[k] = pa.array(values)
+            values = [json.dumps(to_json(v)) if isinstance(v, list) else v for v in values]
+        arrays[k] = _column(values)
     return atomic_write_parquet(pathlib.Path(out_dir) / SWEEP_SUMMARY, pa.table(arrays))
+
+
+def _column(values: list[Any]) -> Any:
+    """A summary column as the Arrow array ``pa.array(values)`` infers, built from buffers where it can.
+
+    Strings, numbers and None (null) are built from their buffers (:func:`logged.numeric_array`,
+    :func:`logged.string_array`), which keeps pandas out of the process (``pa.array`` imports it);
+    anything else (booleans, mixed kinds, integers past int64) goes through ``pa.array``.
+    """
+    import pyarrow as pa
+
+    present = [v for v in values if v is not None]
+    if not present:
+        return pa.nulls(len(values))
+    if all(type(v) is str for v in present):
+        return logged.string_array(values)
+    ints = all(type(v) is int for v in present)
+    if ints and not all(-(2**63) <= v < 2**63 for v in present):
+        return pa.array(values)
+    if ints or all(type(v) in (int, float) for v in present):
+        kind = np.int64 if ints else np.float64
+        data = logged.numeric_array(np.array([0 if v is None else v for v in values], kind))
+        if len(present) == len(values):
+            return data
+        valid = pa.py_buffer(np.packbits(np.array([v is not None for v in values]), bitorder="little"))
+        return pa.Array.from_buffers(
+            data.type, len(values), [valid, data.buffers()[1]], len(values) - len(present)
+        )
+    return pa.array(values)
 
 
 def read_sweep_summary(out_dir: str | os.PathLike) -> dict[str, np.ndarray]:
