@@ -346,8 +346,8 @@ def test_a_sweep_writes_its_files_without_importing_pandas(tmp_path):
         "outputs.write_sweep_summary(sys.argv[1], done, [])\n"
         "print(len(done), 'pandas' in sys.modules)\n"
     )
-    res = subprocess.run(
-        [sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=300
-    )
+    scenario = pathlib.Path(__file__).resolve().parents[1] / "scenarios" / "monte_carlo_disturbance.toml"
+    cmd = [sys.executable, "-c", code, str(tmp_path), str(scenario)]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == ["3", "False"]
