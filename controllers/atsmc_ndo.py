@@ -66,7 +66,6 @@ from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
-import scipy.linalg
 
 from auv_env.core.contracts import Command
 from auv_env.core.paper_constants import U_C
@@ -286,6 +285,8 @@ class _CommandFilter:
     """Second-order filter y'' = w^2 (u - y) - 2 zeta w y', zero-order-hold discretized; gives y'."""
 
     def __init__(self, omega: float, zeta: float, dt: float):
+        import scipy.linalg  # here, not at import: every command that reads a scenario imports this module
+
         a = np.array([[0.0, 1.0], [-(omega**2), -2.0 * zeta * omega]])
         b = np.array([[0.0], [omega**2]])
         big = np.zeros((3, 3))
