@@ -19,6 +19,12 @@ over the CPU time of the command and its worker). The baseline is PVS's step loo
 ``depthHeadingAutopilot``, one model evaluation and forward Euler per 20 ms sample, nothing
 logged), measured first and again last on the same core; the ratios take both PVS runs together.
 
+``--baseline REV``: the same command of another git revision as an extra line (``baseline``),
+alternating with this tree's: the revision is extracted with ``git archive`` and its plugin built
+(``--baseline-tree DIR`` and ``--baseline-plugin LIB`` name ones already there); every command runs
+from a temporary folder, so each imports its own tree; the last line gives this tree's best wall
+time over the baseline's.
+
 ``--batch-size``: comma-separated batch sizes, ``default`` for the command as typed (the sweep's
 default batch). ``--plugin``: comma-separated plugin libraries to compare, each as
 ``AUV_PLUGIN_LIBRARY`` for its lines (``installed``: the installed package's library, i.e. the
@@ -63,10 +69,10 @@ def _children_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def timed(cmd: list[str], env: dict[str, str]) -> tuple[float, float]:
-    """(wall, CPU) seconds of ``cmd`` and its children; exits on a failure."""
+def timed(cmd: list[str], env: dict[str, str], cwd: str | None = None) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``cmd`` (run in ``cwd``) and its children; exits on a failure."""
     c0, t0 = _children_cpu(), time.perf_counter()
-    p = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    p = subprocess.run(cmd, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
     if p.returncode:
         raise SystemExit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-2000:]}")
@@ -77,6 +83,9 @@ def main(argv: list[str] | None = None) -> int:
     """Runs the benchmark and prints its figures."""
     ap = scenario_parser(__doc__, str(ROOT / "scenarios" / "monte_carlo_disturbance.toml"), "sweep scenario")
     ap.add_argument("--pvs", default=None, metavar="DIR", help="a PythonVehicleSimulator checkout")
+    ap.add_argument("--baseline", default=None, metavar="REV", help="a git revision to time beside this tree")
+    ap.add_argument("--baseline-tree", default=None, metavar="DIR", help="a checkout of the baseline")
+    ap.add_argument("--baseline-plugin", default=None, metavar="LIB", help="the baseline's built plugin")
     ap.add_argument("--pvs-duration", type=float, default=200.0, help="PVS run length [s]")
     ap.add_argument("--runs", type=int, default=64, help="sweep.runs of the copy (default: %(default)s)")
     ap.add_argument("--batch-size", default="default", help="batch sizes, or 'default'")
@@ -101,6 +110,20 @@ def main(argv: list[str] | None = None) -> int:
           f"load average (1, 5, 15 min) {pnb._load()}")  # noqa: SLF001  # fmt: skip
     pvs = [pnb._run_child(pvs_cmd, pvs_env)]  # noqa: SLF001
     with tempfile.TemporaryDirectory() as tmp:
+        trees = [(None, ROOT, None)]  # (label, tree, plugin: None = this tree's setting)
+        if args.baseline or args.baseline_tree:
+            if args.baseline_tree:
+                btree = pathlib.Path(args.baseline_tree).resolve()
+            else:
+                btree = pathlib.Path(tmp) / "baseline"
+                btree.mkdir()
+                archive = subprocess.run(
+                    ["git", "-C", str(ROOT), "archive", args.baseline], capture_output=True, check=True
+                )
+                subprocess.run(["tar", "-x", "-C", str(btree)], input=archive.stdout, check=True)
+            from benchmarks.single_run_speedup import build_plugin
+
+            trees.append(("baseline", btree, args.baseline_plugin or build_plugin(btree)))
         copy, duration = scenario_copy(pathlib.Path(args.scenario), args.runs, pathlib.Path(tmp))
         sim = args.runs * duration
         base = [*pin, sys.executable, "-m", "auv_env.cli", "sweep", str(copy), "--workers", "1"]
@@ -109,11 +132,12 @@ def main(argv: list[str] | None = None) -> int:
         name = pathlib.Path(args.scenario).name
         print(f"command  python -m auv_env.cli sweep <{args.runs}-run copy of {name}> --workers 1 {sets} "
               f"--out TMP; {sim:.0f} simulated s")  # fmt: skip
-        lines = [(plug, size) for plug in plugins for size in sizes]
+        lines = [(plug, size, ROOT) for plug in plugins for size in sizes]
+        lines += [(bplug, size, btree) for label, btree, bplug in trees[1:] for size in sizes]
         best: dict[tuple, tuple[float, float]] = {}
         for r in range(max(1, args.repeat)):
-            for plug, size in lines:
-                env = dict(os.environ, PYTHONPATH=str(ROOT))
+            for plug, size, tree in lines:
+                env = dict(os.environ, PYTHONPATH=str(tree))
                 env.pop("AUV_PLUGIN_LIBRARY", None)
                 if plug not in (None, "installed"):
                     env["AUV_PLUGIN_LIBRARY"] = str(pathlib.Path(plug).resolve())
@@ -121,8 +145,8 @@ def main(argv: list[str] | None = None) -> int:
                     env["AUV_PLUGIN_LIBRARY"] = os.environ["AUV_PLUGIN_LIBRARY"]
                 out = pathlib.Path(tmp) / f"out-{r}-{len(best)}"
                 cmd = [*base, "--out", str(out)] + ([] if size == "default" else ["--batch-size", size])
-                wall, cpu_s = timed(cmd, env)
-                key = (plug, size)
+                wall, cpu_s = timed(cmd, env, cwd=tmp)
+                key = (plug if tree == ROOT else "baseline", size)
                 old = best.get(key)
                 best[key] = (wall, cpu_s) if old is None else (min(old[0], wall), min(old[1], cpu_s))
     pvs.append(pnb._run_child(pvs_cmd, pvs_env))  # noqa: SLF001
@@ -135,10 +159,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'plugin':>28} {'batch':>8} {'wall s':>8} {'CPU s':>8} {'RTF wall':>9} {'RTF CPU':>8} "
           f"{'/ PVS wall':>10} {'/ PVS CPU':>10}")  # fmt: skip
     for (plug, size), (wall, cpu_s) in best.items():
-        name = "as set" if plug is None else pathlib.Path(plug).name
+        name = "as set" if plug is None else plug if plug == "baseline" else pathlib.Path(plug).name
         ratio, cratio = sim / wall / pvs_rtf, sim / cpu_s / pvs_cpu_rtf
         print(f"{name[-28:]:>28} {size:>8} {wall:8.2f} {cpu_s:8.2f} {sim / wall:8.1f}x {sim / cpu_s:7.1f}x "
               f"{ratio:9.2f}x {cratio:9.2f}x   goal 5x: {'met' if ratio >= 5 else 'NOT met'}")  # fmt: skip
+    for (plug, size), (wall, _) in best.items():
+        if plug == "baseline" and (None, size) in best:
+            ratio = wall / best[(None, size)][0]
+            print(f"batch {size}: this tree {ratio:.3f}x as fast as the baseline (best walls)")
     print(f"load average after (1, 5, 15 min) {pnb._load()}")  # noqa: SLF001
     return 0
 
