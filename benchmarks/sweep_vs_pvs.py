@@ -33,6 +33,7 @@ variable unset). ``--repeat``: each sweep line that many times, alternating, the
 
 from __future__ import annotations
 
+import itertools
 import os
 import pathlib
 import platform
@@ -135,6 +136,7 @@ def main(argv: list[str] | None = None) -> int:
         lines = [(plug, size, ROOT) for plug in plugins for size in sizes]
         lines += [(bplug, size, btree) for label, btree, bplug in trees[1:] for size in sizes]
         best: dict[tuple, tuple[float, float]] = {}
+        fresh = itertools.count()  # a new output folder for every command (a used one would resume)
         for r in range(max(1, args.repeat)):
             for plug, size, tree in lines:
                 env = dict(os.environ, PYTHONPATH=str(tree))
@@ -143,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
                     env["AUV_PLUGIN_LIBRARY"] = str(pathlib.Path(plug).resolve())
                 elif plug is None and "AUV_PLUGIN_LIBRARY" in os.environ:
                     env["AUV_PLUGIN_LIBRARY"] = os.environ["AUV_PLUGIN_LIBRARY"]
-                out = pathlib.Path(tmp) / f"out-{r}-{len(best)}"
+                out = pathlib.Path(tmp) / f"out-{r}-{next(fresh)}"
                 cmd = [*base, "--out", str(out)] + ([] if size == "default" else ["--batch-size", size])
                 wall, cpu_s = timed(cmd, env, cwd=tmp)
                 key = (plug if tree == ROOT else "baseline", size)
