@@ -130,3 +130,23 @@ def test_tune_refuses_a_param_the_sweep_draws_before_anything_runs(tmp_path):
         "set (or remove it from the sweep table)",
     )
     assert not (tmp_path / "t").exists()
+
+
+@pytest.mark.parametrize("engine", ["batch", "pool"])
+def test_a_limit_that_fires_at_once_is_the_runs_timeout_not_a_worker_death(tmp_path, engine):
+    """--run-timeout 1e-9: the alarm rings before the run's own try; the run is a timeout, nothing else."""
+    import subprocess
+    import sys
+
+    scenario = tmp_path / "one.toml"
+    scenario.write_text(SCENARIO + '[sweep.grid]\n"controller.delta_s" = [0.0]\n')
+    cmd = [sys.executable, "-m", "auv_env.cli", "sweep", str(scenario), "--workers", "1", "--engine", engine]
+    cmd += ["--run-timeout", "1e-9", "--out", str(tmp_path / "out"), "--no-progress"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 1, res.stderr
+    said = res.stdout + res.stderr
+    failed = [line for line in said.splitlines() if line.startswith("failed")]
+    assert len(failed) == 1 and failed[0].endswith(
+        ": timeout: the run exceeded its wall-clock limit of 1e-09 s (limits.run_timeout)"
+    ), said
+    assert "engine error" not in said and "worker died" not in said

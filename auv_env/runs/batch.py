@@ -223,22 +223,31 @@ def execute(
 # engines
 
 
-def _alarm(limit: float | None) -> Callable[[], None]:
-    """Arms SIGALRM to raise :class:`RunTimeout` after ``limit`` s (main thread only); returns the disarm."""
+@contextlib.contextmanager
+def _alarm(limit: float | None) -> Iterator[None]:
+    """SIGALRM armed to raise :class:`RunTimeout` once after ``limit`` s (main thread only) while inside.
+
+    Armed inside the block's own ``try``: an alarm that fires at once (a limit of a nanosecond) is
+    raised from the ``with`` statement, where the caller's ``except RunTimeout`` is, and the
+    previous handler is back whatever happens.
+    """
     if limit is None or threading.current_thread() is not threading.main_thread():
-        return lambda: None
+        yield
+        return
+    fired = [False]
 
     def on_alarm(signum: int, frame: Any) -> None:
-        raise RunTimeout(_timeout_text(limit))
+        if not fired[0]:  # once: never again from the block's own clean-up
+            fired[0] = True
+            raise RunTimeout(_timeout_text(limit))
 
     previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, clamp_limit(limit))
-
-    def disarm() -> None:
+    try:
+        signal.setitimer(signal.ITIMER_REAL, clamp_limit(limit))
+        yield
+    finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
-
-    return disarm
 
 
 def simulate_pool(
@@ -262,14 +271,11 @@ def simulate_pool(
     for i, spec in enumerate(specs):
         limit = limits[i] if limits is not None else None
         deadline = time.monotonic() + limit if limit is not None else None
-        disarm = _alarm(limit)
         try:
-            try:
+            with _alarm(limit):
                 summary, columns = _simulate(spec, run_progress, deadline, limit, run_observer)
-            except RunTimeout as exc:  # the alarm arrived outside the run's own try
-                summary, columns = _failed_summary(spec, str(exc)), None
-        finally:
-            disarm()
+        except RunTimeout as exc:  # the alarm arrived outside the run's own try
+            summary, columns = _failed_summary(spec, str(exc)), None
         on_result(spec, summary, columns)
 
 
@@ -299,14 +305,11 @@ def _run_engine(
         return
     # the batch engine steps its runs together: a limit applies to a batch of one run (the
     # supervisor gives a batch of several a deadline and retries its unfinished runs alone)
-    disarm = _alarm(limits[0] if len(specs) == 1 else None)
     try:
-        try:
+        with _alarm(limits[0] if len(specs) == 1 else None):
             fn(specs, on_result, run_progress=run_progress)
-        except RunTimeout as exc:
-            on_result(specs[0], _failed_summary(specs[0], str(exc)), None)
-    finally:
-        disarm()
+    except RunTimeout as exc:
+        on_result(specs[0], _failed_summary(specs[0], str(exc)), None)
 
 
 # ------------------------------------------------------------------------------------------
