@@ -281,22 +281,22 @@ class SeriesSpool:
 
     def write(self, columns: Mapping[str, Any]) -> None:
         """Appends the run's next full-rate rows (the kept rows, row-major, in the file's dtype)."""
-        block = self._rows.kept(columns)
+        block = self._rows.kept_rows(columns)
         if self._file is None and self._held is None:
             self._held = block
             return
         if self._file is None:
             self._file = open(self.raw, "wb")  # noqa: SIM115 (open across the batch's chunks; closed in finish)
-            self._file.write(np.ascontiguousarray(self._held.T).tobytes())
+            self._file.write(memoryview(self._held))
             self._held = None
-        self._file.write(np.ascontiguousarray(block.T).tobytes())
+        self._file.write(memoryview(block))
 
     def finish(self, path: str) -> SeriesFile:
         """Writes the run's Parquet file at ``path`` from the raw rows; removes the raw file."""
         writer = SeriesWriter(path, *self.args)
         if self._file is None:  # one piece, held: no raw file
             if self._held is not None:
-                writer.write_kept(self._held)
+                writer.write_kept(self._held.T)
                 self._held = None
             writer.close()
             return SeriesFile(path)
@@ -321,12 +321,26 @@ class SeriesSpool:
 
 
 class _RowCounter(SeriesWriter):
-    """:meth:`SeriesWriter.kept` without a file (what a :class:`SeriesSpool` appends)."""
+    """:meth:`SeriesWriter.kept` without a file (what a :class:`SeriesSpool` appends), row-major."""
 
     def __init__(self, names: Sequence[str], logging: Mapping[str, Any] | None):  # noqa: D107
         self.every, self.dtype, sets = _settings(logging)
         self.names = file_names(names, sets)
         self.rows = 0
+
+    def kept_rows(self, columns: Mapping[str, Any]) -> np.ndarray:
+        """:meth:`SeriesWriter.kept`'s rows as one contiguous (rows, columns) block: the spool's layout.
+
+        Stacked in one call and handed to the file as a buffer: the column-major block, its
+        transposed copy and its ``bytes`` copy took about 2 ms a chunk of a 118-column run.
+        """
+        n = len(columns["t"])
+        first = -self.rows % self.every
+        self.rows += n
+        if not self.names:
+            return np.empty((len(range(first, n, self.every)), 0), self.dtype)
+        kept = [np.asarray(columns[k], dtype=float)[first :: self.every] for k in self.names]
+        return np.stack(kept, axis=1).astype(self.dtype, copy=False)
 
 
 @dataclasses.dataclass(frozen=True)
