@@ -20,6 +20,7 @@ from fault_fixtures import Plan, fault_plan, grid_scenario  # noqa: F401 (a fixt
 
 from auv_env import cli
 from auv_env.runs import batch, outputs
+from auv_env.runs import index as run_index
 from auv_env.runs.interrupts import WriteFailed
 from auv_env.scenario import expand, loads_scenario
 
@@ -265,7 +266,15 @@ def test_a_sweep_that_fills_a_real_disk_stops_with_exit_3_and_a_rerun_finishes(t
     res = CliRunner().invoke(cli.main, args)
     assert res.exit_code == 3, res.output
     last = res.stderr.splitlines()[-1]
-    assert last.startswith("error: could not write the results of sw-") and "No space left on device" in last
+    # whichever write meets the full disk first: a run's files (a worker's), or the index (this process's)
+    index_full = (
+        f"error: {out / run_index.INDEX}: No space left on device; nothing more was written (free space, "
+        "then run the same command again)"
+    )
+    run_full = (
+        last.startswith("error: could not write the results of sw-") and "No space left on device" in last
+    )
+    assert run_full or last == index_full, last
     done = [outputs.read_summary(d) for d in out.iterdir() if d.is_dir()]
     assert 0 < len(done) < 24 and all(s["status"] == "ok" for s in done)
     resize(64)

@@ -131,3 +131,28 @@ def test_the_cli_verify_flag_checks_every_run(swept, tmp_path):
     assert res.exit_code == 0, res.output
     assert "note: 1 complete runs had damaged or missing files; recomputed" in res.output
     assert f"; 0 failed ({len(specs) - 1} already complete" in res.output
+
+
+def test_a_full_disk_under_the_index_names_the_index_file(tmp_path):
+    """A buffered write's ENOSPC has no file name; the index gives it its own, for the one-line error."""
+    import errno
+
+    class Full:
+        def write(self, data):
+            return len(data)
+
+        def flush(self):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        def fileno(self):
+            raise AssertionError("not reached")
+
+        def close(self):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    idx = run_index.Index(tmp_path)
+    idx._file = Full()  # noqa: SLF001
+    with pytest.raises(OSError) as err:
+        idx.close()
+    assert err.value.errno == errno.ENOSPC and err.value.filename == str(tmp_path / run_index.INDEX)
+    assert idx._file is None  # noqa: SLF001 (closed, not retried)

@@ -20,11 +20,12 @@ such lines and superseded entries when the sweep ends.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import pathlib
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 from auv_env.core.files import atomic_write_bytes
@@ -108,24 +109,40 @@ class Index:
         if rid in self.entries:
             self._stale = True
         self.entries[rid] = entry
-        if self._file is None:
-            self._file = open(self.path, "ab+")  # noqa: SIM115 (held for the sweep, closed by close())
-            if self._file.tell():
-                self._file.seek(-1, os.SEEK_END)
-                if self._file.read(1) != b"\n":
-                    self._file.write(b"\n")  # after a line cut short by a kill
-        self._file.write(json.dumps(entry, separators=(",", ":"), allow_nan=False).encode() + b"\n")
-        now = time.monotonic()
-        if now - self._flushed > FLUSH_S:  # batched appends: an entry lost to a kill costs one full check
-            self._file.flush()
-            self._flushed = now
+        with self._named():
+            if self._file is None:
+                self._file = open(self.path, "ab+")  # noqa: SIM115 (held for the sweep, closed by close())
+                if self._file.tell():
+                    self._file.seek(-1, os.SEEK_END)
+                    if self._file.read(1) != b"\n":
+                        self._file.write(b"\n")  # after a line cut short by a kill
+            self._file.write(json.dumps(entry, separators=(",", ":"), allow_nan=False).encode() + b"\n")
+            now = time.monotonic()
+            if now - self._flushed > FLUSH_S:  # batched appends: an entry lost to a kill costs one full check
+                self._file.flush()
+                self._flushed = now
+
+    @contextlib.contextmanager
+    def _named(self) -> Iterator[None]:
+        """An OSError inside (a buffered write or flush on a full disk has no file name) names the index."""
+        try:
+            yield
+        except OSError as exc:
+            if exc.filename:
+                raise
+            raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from exc
 
     def close(self) -> None:
         """Flushes the appended lines to disk; rewrites the index without stale lines if it has some."""
         if self._file is not None:
-            os.fsync(self._file.fileno())
-            self._file.close()
-            self._file = None
+            f, self._file = self._file, None
+            with self._named():
+                try:
+                    f.flush()
+                    os.fsync(f.fileno())
+                finally:
+                    with contextlib.suppress(OSError):  # its buffer could not be written: dropped
+                        f.close()
         if self._stale and self.out.is_dir():
             lines = (
                 json.dumps(e, separators=(",", ":"), allow_nan=False) + "\n" for e in self.entries.values()
