@@ -210,8 +210,11 @@ def test_bad_logging_settings_are_refused_by_name(override, message):
 
 @pytest.mark.parametrize("logging", [None, {"every": 3, "dtype": "float32", "columns": ["state"]}])
 def test_a_file_written_to_a_path_is_the_encoded_bytes_whatever_the_row_groups(tmp_path, logging):
-    """SeriesWriter's buffered file and its schema cache change no byte: the file at a path, the
-    bytes encode gives and a second run's file (the cached schema, another run id) all agree."""
+    """A file written to a path is the bytes encode gives, for a second run too (the cached schema).
+
+    SeriesWriter's buffered file, its schema cache and its Arrow arrays built from buffers change
+    no byte, whatever the row groups.
+    """
     rng = np.random.default_rng(4)
     rows = logged.ROW_GROUP * 3 + 17  # three whole row groups and a short one (every sample kept)
     cols = {"t": np.arange(rows) * 0.01, "z": rng.standard_normal(rows), "w": rng.standard_normal(rows)}
