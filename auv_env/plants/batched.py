@@ -245,7 +245,7 @@ def _offset(view: np.ndarray, base: np.ndarray, size: int) -> int:
 
 #: where the environment block sits in the plugin sensor's (``auv_advance_rows`` reads it there)
 _ENV_AT = physics_lib.sensor_slice("environment").start
-#: what each ``auv_advance_rows`` status means, as the Python path words it
+#: why a run's period failed, by ``auv_advance_rows``'s status (the Python path words them the same)
 _ADVANCE_FAILURES = {
     1: "MuJoCo found a non-finite or huge state in the period",
     2: "non-finite state (qpos, qvel)",
@@ -373,7 +373,8 @@ class MujocoBatch:
         self.state = self._new_state()
         self.diverged = np.zeros(self.n, dtype=bool)
         self.errors: dict[int, str] = {}
-        #: wall time [s] spent in MuJoCo: the rollouts (mj_step) and the end-of-period mj_forward calls
+        #: wall time [s] spent in MuJoCo: the rollouts (mj_step) and the end-of-period mj_forward calls;
+        #: a period in ``auv_advance_rows`` counts whole in ``step_s`` (its read is not timed apart)
         self.step_s = 0.0
         self.forward_s = 0.0
 
@@ -572,13 +573,13 @@ class MujocoBatch:
         good = end[:, 0] == t_end  # (NaN: marked bad above)
         if not good.all():
             for i in idx[~good]:
-                self._fail(int(i), "MuJoCo found a non-finite or huge state in the period")
+                self._fail(int(i), _ADVANCE_FAILURES[1])
             idx, end, control = idx[good], end[good], control[good]
         qvel = end[:, self._qvel_cols]
         finite = np.isfinite(end).all(axis=1)
         if not finite.all():
             for i in idx[~finite]:
-                self._fail(int(i), "non-finite state (qpos, qvel)")
+                self._fail(int(i), _ADVANCE_FAILURES[2])
             idx, end, control, qvel = idx[finite], end[finite], control[finite], qvel[finite]
         self._phys[idx] = end
         self._last_ctrl[idx] = control[:, -1, :]
@@ -616,7 +617,7 @@ class MujocoBatch:
         speed = np.abs(qvel[:, 0:3]).max(axis=1)
         rate = np.abs(qvel[:, 3:6]).max(axis=1)
         for i in idx[(speed > MAX_SPEED) | (rate > MAX_RATE)]:
-            self._fail(int(i), f"state diverged (speed above {MAX_SPEED} m/s or rate above {MAX_RATE} rad/s)")
+            self._fail(int(i), _ADVANCE_FAILURES[4])
         return self.state
 
     def _advance_c(self, idx: np.ndarray, control: np.ndarray, nstep: int) -> BatchState:
