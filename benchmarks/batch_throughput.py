@@ -29,7 +29,8 @@ each block with its own one-at-a-time line, all in this one invocation.
 Reported per line: wall time, aggregate real-time factor (simulated seconds of all runs per wall
 second), its ratio to one-at-a-time at the same step (``x one``) and to the first one-at-a-time
 line (``x first``), the share of the batch loop's wall time spent in MuJoCo (the rollouts'
-``mj_step`` and the end-of-period ``mj_forward``) and in ``mj_step`` alone, and the peak resident
+``mj_step`` and the end-of-period ``mj_forward``) and in ``mj_step`` alone (``-`` where a period
+runs in one C call, ``auv_advance_rows``, which is timed as a whole), and the peak resident
 memory of the worker (``ru_maxrss``). ``sweep`` runs more than the scenario's 16 draws by setting
 ``[sweep] runs`` in the scenario text (a scenario without ``[sweep]`` gets one: N seeds of
 it). Goal: the batch engine at 500x or more on one core.
@@ -109,7 +110,10 @@ def child(scenario: str, overrides: list[str], runs: int, mode: str, part: str, 
         "mujoco_share": (stats.get("step_s", 0.0) + stats.get("forward_s", 0.0)) / stats["loop_s"]
         if stats.get("loop_s")
         else None,
-        "step_share": stats.get("step_s", 0.0) / stats["loop_s"] if stats.get("loop_s") else None,
+        # mj_step alone only where the read was timed apart (a period in one C call times both as one)
+        "step_share": stats.get("step_s", 0.0) / stats["loop_s"]
+        if stats.get("loop_s") and stats.get("forward_s", 0.0) > 0
+        else None,
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
 
@@ -207,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         "agg. RTF: simulated seconds of all runs per wall second; CPU RTF: per CPU second of a worker "
         "(less sensitive to other load); MuJoCo/step: share of the batch loop's wall time in MuJoCo "
-        "(mj_step + mj_forward) and in mj_step alone"
+        "(mj_step + mj_forward) and in mj_step alone (-: the period in one C call, timed as a whole)"
     )
     return 0
 

@@ -605,7 +605,8 @@ def simulate_batch(
         threads: rollout threads per batch of 6-DOF runs (1: this thread).
         min_batch: a group of fewer runs takes the one-run path (which is faster for a single run).
         stats: if given, wall times [s] are added to it: ``loop_s`` (the batches' loops), ``step_s``
-            (MuJoCo's rollouts: mj_step), ``forward_s`` (the end-of-period mj_forward calls); and
+            (MuJoCo's rollouts: mj_step; a period in one C call, its read included, counts here),
+            ``forward_s`` (the end-of-period mj_forward calls made apart from the steps); and
             ``batched_runs``, the number of runs whose result came from a batch (not the one-run path).
         models: the compiled plants and stepping models by plant settings, and the controller
             registry, to share with later calls (a sweep worker passes one across its batches: a
