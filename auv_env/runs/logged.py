@@ -24,6 +24,7 @@ that writes a run's files and a Dask worker that sends them both use it, so the 
 
 from __future__ import annotations
 
+import base64
 import contextlib
 import dataclasses
 import functools
@@ -35,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from auv_env.core.columns import KEY, log_set
+from auv_env.runs.parquet_file import ParquetFile
 
 __all__ = [
     "DTYPES",
@@ -42,6 +44,7 @@ __all__ = [
     "ROW_GROUP",
     "SeriesFile",
     "SeriesSpool",
+    "STATISTICS",
     "SeriesWriter",
     "encode",
     "file_names",
@@ -138,14 +141,6 @@ def _run_ids(rows: int, run_id: str) -> Any:
     return pa.DictionaryArray.from_arrays(numeric_array(np.zeros(rows, np.int32)), string_array([run_id]))
 
 
-def _columns_table(block: np.ndarray, run_id: str, schema: Any) -> Any:
-    """A (columns, rows) block as the file's table of ``schema`` (the same table :func:`_table` builds)."""
-    import pyarrow as pa
-
-    arrays = [_run_ids(block.shape[1], run_id), *(numeric_array(a) for a in block)]
-    return pa.Table.from_arrays(arrays, schema=schema)
-
-
 def _table(data: Sequence[np.ndarray], names: Sequence[str], run_id: str, every: int) -> Any:
     import pyarrow as pa
 
@@ -196,19 +191,16 @@ class SeriesWriter:
     def __init__(
         self, sink: Any, names: Sequence[str], run_id: str, logging: Mapping[str, Any] | None = None
     ):
-        import pyarrow.parquet as pq
-
         self.every, self.dtype, sets = _settings(logging)
         self.names = file_names(names, sets)
         self.run_id = run_id
-        schema = _schema(tuple(self.names), self.dtype.str).with_metadata(
-            {"run_id": run_id, "every": str(self.every)}
-        )
-        # a path is written through one buffered file: Arrow's own file stream makes a system call
-        # per page header and column chunk (about 3 ms of a 100-row file of 118 columns)
+        metadata = {"run_id": run_id, "every": str(self.every)}
+        schema = _schema(tuple(self.names), self.dtype.str).with_metadata(metadata)
+        footer = {k: v.encode() for k, v in metadata.items()}
+        footer["ARROW:schema"] = base64.b64encode(schema.serialize().to_pybytes())  # as Arrow stores it
+        # a path is written through one buffered file (one system call per buffer, not per page)
         self._own = open(sink, "wb", buffering=_BUFFER) if isinstance(sink, (str, os.PathLike)) else None  # noqa: SIM115
-        self._writer = pq.ParquetWriter(self._own or sink, schema, **WRITE_OPTIONS)
-        self._schema = schema
+        self._writer = ParquetFile(self._own or sink, self.names, self.dtype, run_id, footer, STATISTICS)
         self.rows = 0  # full-rate rows given so far
         self._pending: list[np.ndarray] = []  # kept rows not yet written: (columns, rows) blocks
         self._pending_rows = 0
@@ -238,7 +230,7 @@ class SeriesWriter:
     def _flush(self, rows: int) -> None:
         block = np.concatenate(self._pending, axis=1) if len(self._pending) > 1 else self._pending[0]
         head, rest = block[:, :rows], block[:, rows:]
-        self._writer.write_table(_columns_table(head, self.run_id, self._schema))
+        self._writer.write_group(head)
         self._pending = [rest] if rest.shape[1] else []
         self._pending_rows = rest.shape[1]
 
@@ -385,10 +377,6 @@ def encode(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] |
     return buf.getvalue()
 
 
-#: Parquet writer options: dictionary encoding for ``run_id`` only (tried on every float column it
-#: found no repeats worth it and took 40 % of a 1 s run's write, 75 % of a 100 s run's), statistics
-#: (min / max, for readers that skip files or row groups) for the key columns and ``t``
-WRITE_OPTIONS: dict[str, Any] = {
-    "use_dictionary": [*KEY_COLUMNS],
-    "write_statistics": [*KEY_COLUMNS, "t"],
-}
+#: the kept columns given min / max statistics (for readers that skip files or row groups);
+#: ``run_id`` always has them
+STATISTICS = ("t",)

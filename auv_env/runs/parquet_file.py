@@ -1,0 +1,280 @@
+"""The Parquet encoder of a run's time series: a ``run_id`` column, then float columns, no nulls.
+
+A ``timeseries.parquet`` has one shape: ``run_id`` (a string, dictionary-encoded with its one
+entry), then the kept columns, all float64 or all float32, every value present. :class:`ParquetFile`
+writes exactly that shape, row group by row group, as the Parquet format specifies it
+(https://parquet.apache.org/docs/file-format/): one snappy-compressed PLAIN data page per column
+per row group (``run_id``: a dictionary page and an RLE_DICTIONARY data page), min / max statistics
+for the columns it is told to keep them for, and the footer in Thrift's compact protocol. The
+Arrow schema rides in the footer's ``ARROW:schema`` entry, as Arrow's own writer stores it, so an
+Arrow reader gets the same table back (``run_id`` a dictionary column, the schema's metadata).
+
+It exists for speed. A general writer costs about 18 µs per column chunk whatever its length:
+3 ms for a 100-row file of 119 columns, more than the physics of a 1 s run. The bytes of a file
+here depend only on its columns' names, values and type, its run id and metadata: everything
+that varies from file to file is a number in a fixed layout (a page's sizes, a chunk's offsets),
+and the rest is put together once per set of column names.
+"""
+
+from __future__ import annotations
+
+import functools
+import struct
+from collections.abc import Collection, Mapping, Sequence
+from typing import Any, BinaryIO
+
+import numpy as np
+
+__all__ = ["CREATED_BY", "ParquetFile"]
+
+#: the footer's ``created_by``
+CREATED_BY = b"auv-testbed series writer"
+_MAGIC = b"PAR1"
+
+# Thrift compact protocol: a field's header byte is (id delta << 4) | type
+_I16, _I32, _I64, _BINARY, _LIST, _STRUCT = 4, 5, 6, 8, 9, 12
+_TRUE = 1
+# Parquet's enums
+_DOUBLE, _FLOAT, _BYTE_ARRAY = 5, 4, 6
+_OPTIONAL = 1
+_PLAIN, _RLE, _RLE_DICTIONARY = 0, 3, 8
+_DATA_PAGE, _DICTIONARY_PAGE = 0, 2
+_SNAPPY = 1
+
+
+def _uvarint(n: int) -> bytes:
+    out = bytearray()
+    while n > 0x7F:
+        out.append((n & 0x7F) | 0x80)
+        n >>= 7
+    out.append(n)
+    return bytes(out)
+
+
+_ZZ = [_uvarint(n << 1) for n in range(1 << 13)]  # the small numbers' encodings (sizes, counts)
+
+
+def _zz(n: int) -> bytes:
+    """A non-negative i32 / i64 as the compact protocol writes it (zigzag, then a varint)."""
+    return _ZZ[n] if n < 8192 else _uvarint(n << 1)
+
+
+def _binary(b: bytes) -> bytes:
+    return _uvarint(len(b)) + b
+
+
+def _list_header(size: int, kind: int) -> bytes:
+    return bytes([(size << 4) | kind]) if size < 15 else bytes([0xF0 | kind]) + _uvarint(size)
+
+
+def _levels(rows: int) -> bytes:
+    """The definition levels of ``rows`` present values: one RLE run of 1s, with its length prefix."""
+    run = _uvarint(rows << 1) + b"\x01"
+    return struct.pack("<I", len(run)) + run
+
+
+def _data_page_header(uncompressed: int, compressed: int, rows: int, encoding: int) -> bytes:
+    return b"".join(
+        (
+            b"\x15\x00",  # 1: type DATA_PAGE
+            b"\x15", _zz(uncompressed),  # 2: uncompressed_page_size
+            b"\x15", _zz(compressed),  # 3: compressed_page_size
+            b"\x2c",  # 5: data_page_header
+            b"\x15", _zz(rows),  # 1: num_values
+            b"\x15", _zz(encoding),  # 2: encoding
+            b"\x15\x06\x15\x06",  # 3, 4: definition / repetition level encodings: RLE
+            b"\x00\x00",
+        )
+    )  # fmt: skip
+
+
+def _statistics(low: bytes, high: bytes) -> bytes:
+    """A column chunk's Statistics struct: null_count 0, max_value, min_value, both exact."""
+    return b"".join((b"\x36\x00", b"\x28", _binary(high), b"\x18", _binary(low), b"\x11\x11\x00"))
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(names: tuple[str, ...], dtype: str) -> tuple[bytes, list[bytes], bytes, bytes]:
+    """What every file with these columns shares: its schema, its chunks' fixed heads, orders.
+
+    Returns the footer's schema field (a list of SchemaElement), each column's ColumnChunk head
+    (up to its ``num_values``), the ``run_id`` chunk's head and the ``column_orders`` field.
+    """
+    kind = _DOUBLE if np.dtype(dtype) == np.float64 else _FLOAT
+    string = b"\x25\x00\x4c\x1c\x00\x00"  # 6: converted_type UTF8, 10: logicalType STRING
+    leaves = [b"\x15" + _zz(_BYTE_ARRAY) + b"\x25\x02\x18" + _binary(b"run_id") + string + b"\x00"]
+    leaves += [b"\x15" + _zz(kind) + b"\x25\x02\x18" + _binary(n.encode()) + b"\x00" for n in names]
+    root = b"\x35\x00\x18" + _binary(b"schema") + b"\x15" + _zz(len(names) + 1) + b"\x00"
+    schema = b"\x19" + _list_header(len(leaves) + 1, _STRUCT) + root + b"".join(leaves)
+
+    def head(name: str, physical: int, encodings: Sequence[int]) -> bytes:
+        return b"".join(
+            (
+                b"\x26\x00",  # ColumnChunk 2: file_offset 0
+                b"\x1c",  # 3: meta_data
+                b"\x15", _zz(physical),  # 1: type
+                b"\x19", _list_header(len(encodings), _I32), *(_zz(e) for e in encodings),  # 2: encodings
+                b"\x19", _list_header(1, _BINARY), _binary(name.encode()),  # 3: path_in_schema
+                b"\x15", _zz(_SNAPPY),  # 4: codec
+                b"\x16",  # 5: num_values (what follows)
+            )
+        )  # fmt: skip
+
+    heads = [head(n, kind, (_PLAIN, _RLE)) for n in names]
+    run_id = head("run_id", _BYTE_ARRAY, (_PLAIN, _RLE, _RLE_DICTIONARY))
+    orders = b"\x19" + _list_header(len(names) + 1, _STRUCT) + b"\x1c\x00\x00" * (len(names) + 1)
+    return schema, heads, run_id, orders
+
+
+# ColumnMetaData 13: encoding_stats (after its field header), then the ColumnMetaData's and the
+# ColumnChunk's ends: one PLAIN data page; run_id: one PLAIN dictionary page, one RLE_DICTIONARY page
+_FLOAT_TAIL = b"\x1c\x15\x00\x15\x00\x15\x02\x00" + b"\x00\x00"
+_RUN_ID_TAIL = b"\x19\x2c\x15\x04\x15\x00\x15\x02\x00\x15\x00\x15\x10\x15\x02\x00" + b"\x00\x00"
+
+
+class ParquetFile:
+    """Writes one time-series file to an open binary file, a row group per :meth:`write_group`.
+
+    Args:
+        f: the binary file to write to (written at its current position, which is taken as 0).
+        names: the float columns' names, in order (``run_id`` comes first, before them).
+        dtype: their storage type, float64 or float32.
+        run_id: the value of every row's ``run_id``.
+        metadata: the footer's key-value metadata (the Arrow schema's metadata and
+            ``ARROW:schema``), written in this order.
+        stats: the float columns given min / max statistics (``run_id`` always has them).
+    """
+
+    def __init__(
+        self,
+        f: BinaryIO,
+        names: Sequence[str],
+        dtype: Any,
+        run_id: str,
+        metadata: Mapping[str, bytes],
+        stats: Collection[str] = (),
+    ):
+        self._f = f
+        self._names = tuple(names)
+        self._dtype = np.dtype(dtype)
+        self._schema, self._heads, self._run_id_head, self._orders = _layout(self._names, self._dtype.str)
+        self._stats = [n in stats for n in self._names]
+        self._run_id = run_id.encode()
+        self._metadata = metadata
+        self._groups: list[bytes] = []
+        self._rows = 0
+        self._offset = len(_MAGIC)
+        f.write(_MAGIC)
+
+    def write_group(self, block: np.ndarray) -> None:
+        """Writes a (columns, rows) block of the file's dtype as the next row group."""
+        rows = block.shape[1]
+        if block.shape[0] != len(self._names) or rows == 0:
+            raise ValueError(f"a row group is ({len(self._names)}, rows >= 1), not {block.shape}")
+        compress = _snappy()
+        levels = _levels(rows)
+        start = offset = self._offset
+        pages: list[bytes] = []
+        chunks: list[bytes] = []
+
+        # run_id: a dictionary page of its one value, then every row's index into it (bit width 1)
+        plain = struct.pack("<I", len(self._run_id)) + self._run_id
+        body = compress(plain)
+        dict_header = b"\x4c\x15\x02\x15\x00\x12\x00\x00"  # 7: one PLAIN value, not sorted
+        dict_page = b"".join((b"\x15\x04\x15", _zz(len(plain)), b"\x15", _zz(len(body)), dict_header, body))
+        indices = levels + b"\x01" + _uvarint(rows << 1) + b"\x00"
+        body_i = compress(indices)
+        data_page = _data_page_header(len(indices), len(body_i), rows, _RLE_DICTIONARY) + body_i
+        unc = len(dict_page) - len(body) + len(plain) + len(data_page) - len(body_i) + len(indices)
+        comp = len(dict_page) + len(data_page)
+        chunks.append(
+            b"".join(
+                (
+                    self._run_id_head, _zz(rows), b"\x16", _zz(unc), b"\x16", _zz(comp),
+                    b"\x26", _zz(offset + len(dict_page)),  # 9: data_page_offset
+                    b"\x26", _zz(offset),  # 11: dictionary_page_offset
+                    b"\x1c", _statistics(self._run_id, self._run_id), _RUN_ID_TAIL,
+                )
+            )
+        )  # fmt: skip
+        pages += (dict_page, data_page)
+        offset += comp
+        total_unc = unc
+
+        width = len(levels) + rows * self._dtype.itemsize
+        rows_zz = _zz(rows)
+        page_head = b"\x15\x00\x15" + _zz(width) + b"\x15"  # a data page header up to its compressed size
+        page_tail = b"\x2c\x15" + rows_zz + b"\x15\x00\x15\x06\x15\x06\x00\x00"  # and after it
+        fixed = len(page_head) + len(page_tail) + width
+        for head, keep, values in zip(self._heads, self._stats, block, strict=True):
+            body = compress(levels + values.tobytes())
+            compressed = _zz(len(body))
+            size = fixed - width + len(compressed) + len(body)
+            unc = fixed + len(compressed)
+            parts = [head, rows_zz, b"\x16", _zz(unc), b"\x16", _zz(size), b"\x26", _zz(offset)]
+            if keep and (low_high := _low_high(values)) is not None:
+                parts += (b"\x3c", _statistics(*low_high), b"\x19", _FLOAT_TAIL)  # 12: statistics, 13
+            else:
+                parts += (b"\x49", _FLOAT_TAIL)  # 13: encoding_stats (delta 4 from 9)
+            chunks.append(b"".join(parts))
+            pages += (page_head, compressed, page_tail, body)
+            offset += size
+            total_unc += unc
+
+        self._f.write(b"".join(pages))
+        self._groups.append(
+            b"".join(
+                (
+                    b"\x19", _list_header(len(chunks), _STRUCT), *chunks,  # 1: columns
+                    b"\x16", _zz(total_unc),  # 2: total_byte_size
+                    b"\x16", _zz(rows),  # 3: num_rows
+                    b"\x26", _zz(start),  # 5: file_offset
+                    b"\x16", _zz(offset - start),  # 6: total_compressed_size
+                    b"\x14", _zz(len(self._groups)),  # 7: ordinal
+                    b"\x00",
+                )
+            )
+        )  # fmt: skip
+        self._offset = offset
+        self._rows += rows
+
+    def close(self) -> None:
+        """Writes the footer (the file's metadata) and the closing magic; the file stays open."""
+        kv = [b"\x18%s\x18%s\x00" % (_binary(k.encode()), _binary(v)) for k, v in self._metadata.items()]
+        footer = b"".join(
+            (
+                b"\x15", _zz(2),  # 1: version
+                self._schema,  # 2: schema
+                b"\x16", _zz(self._rows),  # 3: num_rows
+                b"\x19", _list_header(len(self._groups), _STRUCT), *self._groups,  # 4: row_groups
+                b"\x19", _list_header(len(kv), _STRUCT), *kv,  # 5: key_value_metadata
+                b"\x18", _binary(CREATED_BY),  # 6: created_by
+                self._orders,  # 7: column_orders (TYPE_ORDER each)
+                b"\x00",
+            )
+        )  # fmt: skip
+        self._f.write(footer + struct.pack("<I", len(footer)) + _MAGIC)
+
+
+@functools.cache
+def _snappy() -> Any:
+    """Snappy compression of a bytes-like object to bytes (Arrow's codec: pyarrow is a dependency)."""
+    import pyarrow as pa
+
+    return functools.partial(pa.Codec("snappy").compress, asbytes=True)
+
+
+def _low_high(values: np.ndarray) -> tuple[bytes, bytes] | None:
+    """The PLAIN bytes of a float column's min and max over its non-NaN values (None: all NaN).
+
+    A zero minimum is written -0.0 and a zero maximum +0.0, as the format asks of floats.
+    """
+    finite = values[~np.isnan(values)]
+    if not finite.size:
+        return None
+    low, high = finite.min(), finite.max()
+    if low == 0:
+        low = -values.dtype.type(0.0)
+    if high == 0:
+        high = values.dtype.type(0.0)
+    return low.tobytes(), high.tobytes()

@@ -1,0 +1,129 @@
+"""The time-series Parquet encoder against Arrow's own writer, and read by DuckDB and Polars."""
+
+from __future__ import annotations
+
+import io
+import math
+import struct
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from auv_env.runs import logged
+from auv_env.runs.parquet_file import ParquetFile
+
+NAMES = ["t", "z", "theta", "delta_s", "hydro.drag.Z"]
+
+
+def _columns(rows: int, seed: int = 0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    cols = {"t": np.arange(rows) * 0.01}
+    cols.update({n: rng.normal(size=rows) for n in NAMES[1:]})
+    if rows > 3:  # the values a float column must keep bit for bit
+        cols["z"][:4] = [np.nan, np.inf, -np.inf, -0.0]
+        cols["delta_s"][:] = 0.0
+    return cols
+
+
+def _arrow_file(cols: dict[str, np.ndarray], run_id: str, logging: dict | None) -> bytes:
+    """The same run written by Arrow's general writer (the independent implementation)."""
+    buf = io.BytesIO()
+    pq.write_table(logged.table(cols, run_id, logging), buf, row_group_size=logged.ROW_GROUP)
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize("rows", [0, 1, 100, 25_000])
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+@pytest.mark.parametrize("run_id", ["paper_case1-0fe2b1308da8", "sweep-ü-ε"])
+def test_a_file_reads_back_as_arrows_own_writer_writes_it(rows, dtype, run_id):
+    cols = _columns(rows)
+    logging = {"dtype": dtype}
+    ours = pq.read_table(io.BytesIO(logged.encode(cols, run_id, logging)))
+    theirs = pq.read_table(io.BytesIO(_arrow_file(cols, run_id, logging)))
+    assert ours.schema.equals(theirs.schema, check_metadata=True)
+    assert ours.schema.field("run_id").type == pa.dictionary(pa.int32(), pa.string())
+    assert ours.column_names == theirs.column_names == ["run_id", *NAMES]
+    for name in NAMES:  # bit for bit: NaN, the infinities and -0.0 included (Table.equals has NaN != NaN)
+        a = ours[name].to_numpy()
+        assert a.dtype == np.dtype(dtype)
+        assert a.tobytes() == theirs[name].to_numpy().tobytes() == cols[name].astype(dtype).tobytes()
+    assert ours["run_id"].equals(theirs["run_id"])
+    assert ours["run_id"].to_pylist() == [run_id] * rows
+
+
+def test_the_footer_describes_the_row_groups_the_file_holds():
+    rows = 2 * logged.ROW_GROUP + 7
+    cols = _columns(rows)
+    data = logged.encode(cols, "r-1")
+    meta = pq.ParquetFile(io.BytesIO(data)).metadata
+    assert (meta.num_rows, meta.num_row_groups, meta.num_columns) == (rows, 3, len(NAMES) + 1)
+    chunks = 0
+    for g in range(meta.num_row_groups):
+        group = meta.row_group(g)
+        lo, hi = g * logged.ROW_GROUP, min(rows, (g + 1) * logged.ROW_GROUP)
+        assert group.num_rows == hi - lo
+        t = group.column(1).statistics  # ``t`` keeps statistics: readers skip row groups by time
+        assert (t.min, t.max, t.null_count) == (cols["t"][lo], cols["t"][hi - 1], 0)
+        rid = group.column(0).statistics
+        assert (rid.min, rid.max) == ("r-1", "r-1")
+        assert not any(group.column(c).is_stats_set for c in range(2, group.num_columns))
+        for c in range(group.num_columns):
+            col = group.column(c)
+            assert col.compression == "SNAPPY"
+            assert col.num_values == hi - lo
+            chunks += col.total_compressed_size
+        assert group.column(0).encodings == ("PLAIN", "RLE", "RLE_DICTIONARY")
+        assert group.column(0).has_dictionary_page
+    # every byte accounted for: magic, the chunks, the footer, its length, magic
+    (footer,) = struct.unpack("<I", data[-8:-4])
+    assert footer == meta.serialized_size
+    assert len(data) == 4 + chunks + footer + 8
+    assert data[:4] == data[-4:] == b"PAR1"
+
+
+def test_a_row_groups_statistics_follow_the_formats_rules_for_floats():
+    out = io.BytesIO()
+    f = ParquetFile(out, ["t", "x"], np.float64, "r", {}, stats=("t", "x"))
+    f.write_group(np.array([[0.0, 1.0, 2.0], [np.nan, np.nan, np.nan]]))  # a zero minimum, an all-NaN column
+    f.write_group(np.array([[-3.0, np.nan, -0.0], [1.0, 2.0, 3.0]]))  # NaN is left out of min / max
+    f.close()
+    meta = pq.ParquetFile(io.BytesIO(out.getvalue())).metadata
+    t0, x0 = meta.row_group(0).column(1).statistics, meta.row_group(0).column(2)
+    assert math.copysign(1.0, t0.min) == -1.0 and t0.min == 0.0 and t0.max == 2.0  # a zero minimum is -0.0
+    assert not x0.is_stats_set  # all NaN: no min / max
+    t1 = meta.row_group(1).column(1).statistics
+    assert (t1.min, t1.max) == (-3.0, 0.0) and math.copysign(1.0, t1.max) == 1.0  # a zero maximum is +0.0
+    x1 = meta.row_group(1).column(2).statistics
+    assert (x1.min, x1.max) == (1.0, 3.0)
+
+
+def test_a_block_of_the_wrong_shape_is_refused_with_its_shape():
+    f = ParquetFile(io.BytesIO(), ["t", "x"], np.float64, "r", {})
+    with pytest.raises(ValueError, match=r"a row group is \(2, rows >= 1\), not \(3, 4\)"):
+        f.write_group(np.zeros((3, 4)))
+    with pytest.raises(ValueError, match=r"not \(2, 0\)"):
+        f.write_group(np.zeros((2, 0)))
+
+
+def test_duckdb_and_polars_read_a_folder_of_files_as_one_table(tmp_path):
+    duckdb = pytest.importorskip("duckdb")
+    pl = pytest.importorskip("polars")
+    runs = {"run-a": _columns(250, seed=1), "run-b": _columns(40, seed=2)}
+    for i, (rid, cols) in enumerate(runs.items()):
+        logged.write(cols, rid, {"dtype": "float32"} if i else None, str(tmp_path / f"{rid}.parquet"))
+    files = f"read_parquet('{tmp_path}/*.parquet', union_by_name = true)"
+    rows = duckdb.sql(
+        f"SELECT run_id, count(*), sum(theta), max(t) FROM {files} GROUP BY run_id ORDER BY run_id"
+    ).fetchall()
+    for (rid, n, theta, t_max), (name, cols) in zip(rows, runs.items(), strict=True):
+        dtype = np.float32 if name == "run-b" else np.float64
+        assert (rid, n) == (name, len(cols["t"]))
+        assert theta == pytest.approx(float(cols["theta"].astype(dtype).astype(float).sum()), rel=1e-12)
+        assert t_max == pytest.approx(float(cols["t"].astype(dtype)[-1]), rel=1e-7)
+    frame = pl.read_parquet(tmp_path / "run-a.parquet")
+    assert frame.columns == ["run_id", *NAMES]
+    for name in NAMES:
+        assert frame[name].to_numpy().tobytes() == runs["run-a"][name].tobytes()
+    assert frame["run_id"].unique().to_list() == ["run-a"]
