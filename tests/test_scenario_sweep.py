@@ -253,4 +253,7 @@ def test_the_hashing_form_is_the_json_safe_copy_for_every_shipped_scenario():
     tricky = {"Infinity": -math.inf, "s": ["NaN", "x:Infinity", 'q"\\"NaN', math.nan], "n": np.float64(2.5)}
     text = json.dumps(jsonable(tricky), sort_keys=True, separators=(",", ":"), allow_nan=False)
     assert canonical_json(tricky) == text and '"Infinity":"-inf"' in text
+    plain = {"Infinity": -math.inf, "NaN": [math.inf, "NaN", "x:-Infinity", math.nan]}  # no escapes in it
+    text = json.dumps(jsonable(plain), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    assert canonical_json(plain) == text == '{"Infinity":"-inf","NaN":["inf","NaN","x:-Infinity","nan"]}'
     assert canonical_json({"i": np.int64(3), "f": np.float32(0.5)}) == '{"f":0.5,"i":3}'  # numpy: the copy

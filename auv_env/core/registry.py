@@ -268,7 +268,15 @@ def lookup(make_registry: Any, name: str, registry: Registry | None = None) -> t
         name: the registry name (``<slot>.<kind>`` in a slotted family).
         registry: a registry to use instead.
     """
-    reg = registry if registry is not None else make_registry(entry_points=False)
-    if registry is None and name not in reg:
+    if registry is not None:
+        return registry.get(name)
+    reg = _BUILT_INS.get(make_registry)
+    if reg is None:  # the built-ins do not change: one registry of them per family and process
+        reg = _BUILT_INS[make_registry] = make_registry(entry_points=False)
+    if name not in reg:
         reg = make_registry(entry_points=True)
     return reg.get(name)
+
+
+#: the built-ins-only registry of each family :func:`lookup` was asked (by registry function)
+_BUILT_INS: dict[Any, Registry] = {}

@@ -62,8 +62,6 @@ KEY_COLUMNS: tuple[str, ...] = tuple(c.name for c in KEY)
 _ALL = "all"
 #: rows of a ``timeseries.parquet`` row group (of the rows the file keeps; the last one shorter)
 ROW_GROUP = 10_000
-#: the buffer of a file :class:`SeriesWriter` writes to a path [bytes]
-_BUFFER = 1 << 20
 
 
 def writes_timeseries(logging: Mapping[str, Any] | None) -> bool:
@@ -198,8 +196,8 @@ class SeriesWriter:
         schema = _schema(tuple(self.names), self.dtype.str).with_metadata(metadata)
         footer = {k: v.encode() for k, v in metadata.items()}
         footer["ARROW:schema"] = base64.b64encode(schema.serialize().to_pybytes())  # as Arrow stores it
-        # a path is written through one buffered file (one system call per buffer, not per page)
-        self._own = open(sink, "wb", buffering=_BUFFER) if isinstance(sink, (str, os.PathLike)) else None  # noqa: SIM115
+        # a path: the encoder writes a row group or the footer at a time, each straight through
+        self._own = open(sink, "wb") if isinstance(sink, (str, os.PathLike)) else None  # noqa: SIM115
         self._writer = ParquetFile(self._own or sink, self.names, self.dtype, run_id, footer, STATISTICS)
         self.rows = 0  # full-rate rows given so far
         self._pending: list[np.ndarray] = []  # kept rows not yet written: (columns, rows) blocks

@@ -386,16 +386,20 @@ def _write_new(path: pathlib.Path, data: bytes, sync: bool) -> None:
 def summary_json(summary: Mapping[str, Any]) -> tuple[dict[str, Any], bytes]:
     """(the summary as its file holds it, the file's bytes): one top-level key a line, values compact.
 
-    NaN is null and +-inf is "inf" / "-inf" (:func:`auv_env.core.jsonvalues.to_json`). A summary
-    of plain finite values (the common case) is encoded as it is, by the C encoder, in about a tenth
-    of the time an indented dump took.
+    NaN is null and +-inf is "inf" / "-inf" (:func:`auv_env.core.jsonvalues.to_json`). A value of
+    plain finite numbers (the common case) is encoded as it is, by the C encoder; only a top-level
+    value with a NaN, an inf or a numpy value inside (a run's metrics, often) is made JSON-safe first.
     """
-    try:
-        lines = [f"  {json.dumps(k)}: {json.dumps(v, allow_nan=False)}" for k, v in summary.items()]
-        safe = dict(summary)
-    except (TypeError, ValueError):  # a NaN, an inf or a numpy value inside: made JSON-safe first
-        safe = to_json(summary)
-        lines = [f"  {json.dumps(k)}: {json.dumps(v, allow_nan=False)}" for k, v in safe.items()]
+    safe: dict[str, Any] = {}
+    lines = []
+    for k, v in summary.items():
+        try:
+            text = json.dumps(v, allow_nan=False)
+        except (TypeError, ValueError):
+            v = to_json(v)
+            text = json.dumps(v, allow_nan=False)
+        safe[k] = v
+        lines.append(f"  {json.dumps(k)}: {text}")
     return safe, ("{\n" + ",\n".join(lines) + "\n}\n").encode()
 
 

@@ -158,7 +158,8 @@ class ParquetFile:
         self._names = tuple(names)
         self._dtype = np.dtype(dtype)
         self._schema, self._heads, self._run_id_head, self._orders = _layout(self._names, self._dtype.str)
-        self._stats = [n in stats for n in self._names]
+        self._stat_columns = [c for c, n in enumerate(self._names) if n in stats]
+        self._tails = [b"\x49" + _FLOAT_TAIL] * len(self._names)  # 13: encoding_stats (delta 4 from 9)
         self._run_id = run_id.encode()
         self._metadata = metadata
         self._groups: list[bytes] = []
@@ -201,22 +202,27 @@ class ParquetFile:
         offset += comp
         total_unc = unc
 
+        # the columns' uncompressed pages (definition levels, then the values) in one array, then each
+        # one compressed: the varying part of a column is its compressed size and its offset
         width = len(levels) + rows * self._dtype.itemsize
+        raw = np.empty((len(self._names), width), np.uint8)
+        raw[:, : len(levels)] = np.frombuffer(levels, np.uint8)
+        raw[:, len(levels) :] = np.ascontiguousarray(block, self._dtype).view(np.uint8)
+        bodies = list(map(compress, raw))
+        tails = list(self._tails)
+        for c in self._stat_columns:
+            if (low_high := _low_high(block[c])) is not None:
+                tails[c] = b"\x3c" + _statistics(*low_high) + b"\x19" + _FLOAT_TAIL  # 12: statistics, 13
         rows_zz = _zz(rows)
         page_head = b"\x15\x00\x15" + _zz(width) + b"\x15"  # a data page header up to its compressed size
         page_tail = b"\x2c\x15" + rows_zz + b"\x15\x00\x15\x06\x15\x06\x00\x00"  # and after it
         fixed = len(page_head) + len(page_tail) + width
-        for head, keep, values in zip(self._heads, self._stats, block, strict=True):
-            body = compress(levels + values.tobytes())
+        values = rows_zz + b"\x16"  # 5: num_values, then 6's header
+        for head, tail, body in zip(self._heads, tails, bodies, strict=True):
             compressed = _zz(len(body))
-            size = fixed - width + len(compressed) + len(body)
             unc = fixed + len(compressed)
-            parts = [head, rows_zz, b"\x16", _zz(unc), b"\x16", _zz(size), b"\x26", _zz(offset)]
-            if keep and (low_high := _low_high(values)) is not None:
-                parts += (b"\x3c", _statistics(*low_high), b"\x19", _FLOAT_TAIL)  # 12: statistics, 13
-            else:
-                parts += (b"\x49", _FLOAT_TAIL)  # 13: encoding_stats (delta 4 from 9)
-            chunks.append(b"".join(parts))
+            size = unc - width + len(body)
+            chunks.append(b"".join((head, values, _zz(unc), b"\x16", _zz(size), b"\x26", _zz(offset), tail)))
             pages += (page_head, compressed, page_tail, body)
             offset += size
             total_unc += unc

@@ -104,7 +104,18 @@ def canonical_json(value: Any) -> str:
         return json.dumps(jsonable(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
     if "Infinity" not in text and "NaN" not in text:
         return text
-    return _NONFINITE.sub(lambda m: _NONFINITE_TEXT[m[1]] if m[1] else m[0], text)
+    if "\\" in text:  # an escaped quote may hide in a string: the scanner tells strings from tokens
+        return _NONFINITE.sub(lambda m: _NONFINITE_TEXT[m[1]] if m[1] else m[0], text)
+    parts = text.split('"')  # no escapes: the even parts lie outside strings, the odd ones inside
+    for i in range(0, len(parts), 2):
+        if "Infinity" in parts[i] or "NaN" in parts[i]:
+            parts[i] = _nonfinite_tokens(parts[i])
+    return '"'.join(parts)
+
+
+def _nonfinite_tokens(text: str) -> str:
+    """JSON text outside strings with its non-finite number tokens made the strings of ``jsonable``."""
+    return text.replace("-Infinity", '"-inf"').replace("Infinity", '"inf"').replace("NaN", '"nan"')
 
 
 #: top-level keys that do not determine a run's results (not hashed into its id)
