@@ -5,6 +5,7 @@
 * :mod:`~auv_env.runs.outputs`: ``timeseries.parquet``, ``summary.json``, ``summary.parquet``.
 * :mod:`~auv_env.runs.index`: ``index.jsonl``, the complete runs a resume need not read again.
 * :mod:`~auv_env.runs.logged`: what a ``timeseries.parquet`` keeps (run id, sets, every N-th row, dtype).
+* :mod:`~auv_env.runs.parquet_file`: the Parquet encoder of that file's one shape.
 * :mod:`~auv_env.runs.interrupts`: SIGTERM/SIGINT and a lost scheduler, as exceptions.
 * :mod:`~auv_env.runs.isolated`: calls in a child process that is killed at its deadline (Dask batches).
 
