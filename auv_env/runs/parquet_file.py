@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import struct
+import threading
 from collections.abc import Collection, Mapping, Sequence
 from typing import Any, BinaryIO
 
@@ -175,7 +176,7 @@ class ParquetFile:
         compress = _snappy()
         levels = _levels(rows)
         start = offset = self._offset
-        pages: list[bytes] = []
+        pages: list[Any] = []  # bytes, and Arrow buffers (the compressed bodies)
         chunks: list[bytes] = []
 
         # run_id: a dictionary page of its one value, then every row's index into it (bit width 1)
@@ -205,7 +206,7 @@ class ParquetFile:
         # the columns' uncompressed pages (definition levels, then the values) in one array, then each
         # one compressed: the varying part of a column is its compressed size and its offset
         width = len(levels) + rows * self._dtype.itemsize
-        raw = np.empty((len(self._names), width), np.uint8)
+        raw = _scratch(len(self._names) * width).reshape(len(self._names), width)
         raw[:, : len(levels)] = np.frombuffer(levels, np.uint8)
         raw[:, len(levels) :] = np.ascontiguousarray(block, self._dtype).view(np.uint8)
         bodies = list(map(compress, raw))
@@ -227,7 +228,10 @@ class ParquetFile:
             offset += size
             total_unc += unc
 
-        self._f.write(b"".join(pages))
+        if offset - start < _JOINED:
+            self._f.write(b"".join(pages))
+        else:  # a long row group: its pages as they are, not copied into one more buffer
+            self._f.writelines(pages)
         self._groups.append(
             b"".join(
                 (
@@ -264,10 +268,31 @@ class ParquetFile:
 
 @functools.cache
 def _snappy() -> Any:
-    """Snappy compression of a bytes-like object to bytes (Arrow's codec: pyarrow is a dependency)."""
+    """Snappy compression of a bytes-like object to an Arrow buffer (pyarrow is a dependency).
+
+    The buffer comes from Arrow's memory pool, which reuses its memory: a long row group's pages
+    cost no fresh pages of memory, and no copy into ``bytes``.
+    """
     import pyarrow as pa
 
-    return functools.partial(pa.Codec("snappy").compress, asbytes=True)
+    return functools.partial(pa.Codec("snappy").compress, asbytes=False)
+
+
+#: a row group up to this size is written as one joined buffer, a longer one page by page [bytes]
+_JOINED = 1 << 20
+_LOCAL = threading.local()
+
+
+def _scratch(size: int) -> np.ndarray:
+    """A reusable byte array of ``size`` bytes, one per thread (the uncompressed pages of a row group).
+
+    A fresh array of a long row group's size (9.4 MB at 10,000 rows of 119 float64 columns) is
+    new memory from the system every time, and its first touch costs more than the copy.
+    """
+    buf = getattr(_LOCAL, "buf", None)
+    if buf is None or buf.size < size:
+        buf = _LOCAL.buf = np.empty(size, np.uint8)
+    return buf[:size]
 
 
 def _low_high(values: np.ndarray) -> tuple[bytes, bytes] | None:
