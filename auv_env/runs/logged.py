@@ -246,9 +246,10 @@ class SeriesWriter:
 class SeriesSpool:
     """A run's kept rows appended to a raw file as its batch goes, made its Parquet file at the end.
 
-    A Parquet writer holds the metadata of every row group it wrote until it closes (about 0.8 kB a
-    column per row group), so a batch of many runs keeping one writer open each would hold memory
-    that grows with the duration; a spool keeps only an open file. :meth:`finish` then writes the
+    A Parquet writer holds the footer entries of every row group it wrote until it closes (about
+    40 bytes a column per row group here, 0.8 kB in Arrow's writer), so a batch of many runs keeping
+    one writer open each would hold memory that grows with the duration; a spool keeps only an open
+    file. :meth:`finish` then writes the
     run's ``timeseries.parquet`` with one :class:`SeriesWriter` (the same bytes as :func:`encode`),
     one run at a time, reading the raw rows back one row group at a time. A run whose rows come in
     one piece (a run of one chunk: a short run) is held as that piece and written from it, with no
@@ -296,7 +297,7 @@ class SeriesSpool:
         with open(self.raw, "rb") as f:  # one row group read at a time (a memory map would count it all)
             for lo in range(0, rows, ROW_GROUP):
                 block = np.fromfile(f, writer.dtype, min(ROW_GROUP, rows - lo) * width)
-                writer.write_kept(np.ascontiguousarray(block.reshape(-1, width).T))
+                writer.write_kept(block.reshape(-1, width).T)  # the encoder copies it into its pages
         writer.close()
         os.unlink(self.raw)
         return SeriesFile(path)

@@ -169,7 +169,7 @@ class ParquetFile:
         f.write(_MAGIC)
 
     def write_group(self, block: np.ndarray) -> None:
-        """Writes a (columns, rows) block of the file's dtype as the next row group."""
+        """Writes a (columns, rows) block of the file's dtype as the next row group (any memory layout)."""
         rows = block.shape[1]
         if block.shape[0] != len(self._names) or rows == 0:
             raise ValueError(f"a row group is ({len(self._names)}, rows >= 1), not {block.shape}")
@@ -208,7 +208,7 @@ class ParquetFile:
         width = len(levels) + rows * self._dtype.itemsize
         raw = _scratch(len(self._names) * width).reshape(len(self._names), width)
         raw[:, : len(levels)] = np.frombuffer(levels, np.uint8)
-        raw[:, len(levels) :] = np.ascontiguousarray(block, self._dtype).view(np.uint8)
+        np.copyto(raw[:, len(levels) :].view(self._dtype), block)  # any layout: a transposed view copies once
         bodies = list(map(compress, raw))
         tails = list(self._tails)
         for c in self._stat_columns:
