@@ -127,3 +127,21 @@ def test_duckdb_and_polars_read_a_folder_of_files_as_one_table(tmp_path):
     for name in NAMES:
         assert frame[name].to_numpy().tobytes() == runs["run-a"][name].tobytes()
     assert frame["run_id"].unique().to_list() == ["run-a"]
+
+
+def test_a_row_group_written_page_by_page_is_the_same_file_to_a_path_and_to_memory(tmp_path):
+    """A row group over 1 MiB goes out page by page (the encoder's buffers as they are), not joined."""
+    names = ["t", *(f"c{i}" for i in range(130))]
+    rows = logged.ROW_GROUP
+    rng = np.random.default_rng(3)
+    cols = {n: rng.normal(size=rows) for n in names}
+    cols["t"] = np.arange(rows) * 0.01
+    assert 8 * rows * len(names) > 1 << 20
+    path = tmp_path / "long.parquet"
+    logged.write(cols, "r-long", None, str(path))
+    data = logged.encode(cols, "r-long")
+    assert path.read_bytes() == data
+    table = pq.read_table(io.BytesIO(data))
+    assert table.num_rows == rows and table.column_names == ["run_id", *names]
+    for n in names:
+        assert table[n].to_numpy().tobytes() == cols[n].tobytes()
