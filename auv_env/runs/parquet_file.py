@@ -209,7 +209,7 @@ class ParquetFile:
         raw = _scratch(len(self._names) * width).reshape(len(self._names), width)
         raw[:, : len(levels)] = np.frombuffer(levels, np.uint8)
         np.copyto(raw[:, len(levels) :].view(self._dtype), block)  # any layout: a transposed view copies once
-        bodies = list(map(compress, raw))
+        bodies = list(map(compress if len(raw) * width >= _JOINED else _snappy_bytes(), raw))
         tails = list(self._tails)
         for c in self._stat_columns:
             if (low_high := _low_high(block[c])) is not None:
@@ -276,6 +276,14 @@ def _snappy() -> Any:
     import pyarrow as pa
 
     return functools.partial(pa.Codec("snappy").compress, asbytes=False)
+
+
+@functools.cache
+def _snappy_bytes() -> Any:
+    """Snappy compression to ``bytes``: cheaper than a pooled buffer for a short row group's pages."""
+    import pyarrow as pa
+
+    return functools.partial(pa.Codec("snappy").compress, asbytes=True)
 
 
 #: a row group up to this size is written as one joined buffer, a longer one page by page [bytes]
