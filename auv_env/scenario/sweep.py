@@ -33,6 +33,7 @@ import numpy as np
 from auv_env.core.fields import Field, FieldError, describe_type, format_value
 from auv_env.core.vehicle import DEFAULT_VEHICLE
 from auv_env.scenario import schema, vehicle_defaults
+from auv_env.scenario.draws import uniform_draws
 from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.resolve import KeyPath, Scenario, lookup_field, resolve, set_path, tree_copy
 
@@ -469,6 +470,14 @@ def expand(
     label = f"{scenario.source} [sweep]"
     every = max(1, total // 200)
     count = 0
+    # the uniform keys' draws for every draw index at once (the same numbers, draws.py)
+    uniform = {
+        key: uniform_draws(sw["seed"], runs, _key_int(key), float(spec["low"]), float(spec["high"]))
+        for key, spec in rnd.items()
+        if spec["dist"] == "uniform"
+        and sw["seed"] >= 0
+        and 0 <= float(spec["high"]) - float(spec["low"]) < math.inf
+    }  # else (a range NumPy refuses): its own path, and its own error
     for point in points:
         for draw in range(runs):
             count += 1
@@ -476,6 +485,10 @@ def expand(
                 progress(count, total)
             swept: dict[str, Any] = dict(zip(grid_keys, point))
             for key in sorted(rnd):
+                if key in uniform:
+                    v = uniform[key][draw]
+                    swept[key] = int(round(v)) if fields[key].type == "int" else v
+                    continue
                 rng = np.random.default_rng(np.random.SeedSequence([sw["seed"], draw, _key_int(key)]))
                 swept[key] = _draw(rnd[key], fields[key], rng)
             raw = tree_copy(scenario.raw)
