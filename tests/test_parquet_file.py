@@ -145,3 +145,22 @@ def test_a_row_group_written_page_by_page_is_the_same_file_to_a_path_and_to_memo
     assert table.num_rows == rows and table.column_names == ["run_id", *names]
     for n in names:
         assert table[n].to_numpy().tobytes() == cols[n].tobytes()
+
+
+@pytest.mark.parametrize("pieces", [1, 3])
+def test_a_spooled_files_record_is_the_one_its_bytes_give(tmp_path, pieces):
+    """The manifest's size and SHA-256 of a spooled file come from the bytes as written, not read back."""
+    from auv_env.runs.outputs import file_record
+
+    names = ["t", *(f"c{i}" for i in range(117))]
+    rows = 4_000  # three pieces of 4,000: a row group of 10,000 rows of 118 columns goes out page by page
+    spool = logged.SeriesSpool(str(tmp_path / "raw"), names, "r-1")
+    rng = np.random.default_rng(4)
+    for p in range(pieces):
+        cols = {n: rng.normal(size=rows) for n in names}
+        cols["t"] = (p * rows + np.arange(rows)) * 0.01
+        spool.write(cols)
+    written = spool.finish(str(tmp_path / "timeseries.parquet"))
+    assert written.record == file_record(tmp_path / "timeseries.parquet")
+    assert written.record["size"] == (tmp_path / "timeseries.parquet").stat().st_size
+    assert pq.read_metadata(written.path).num_rows == pieces * rows

@@ -28,6 +28,7 @@ import base64
 import contextlib
 import dataclasses
 import functools
+import hashlib
 import io
 import os
 from collections.abc import Mapping, Sequence
@@ -196,8 +197,9 @@ class SeriesWriter:
         schema = _schema(tuple(self.names), self.dtype.str).with_metadata(metadata)
         footer = {k: v.encode() for k, v in metadata.items()}
         footer["ARROW:schema"] = base64.b64encode(schema.serialize().to_pybytes())  # as Arrow stores it
-        # a path: the encoder writes a row group or the footer at a time, each straight through
-        self._own = open(sink, "wb") if isinstance(sink, (str, os.PathLike)) else None  # noqa: SIM115
+        # a path: the encoder writes a row group or the footer at a time, each straight through, and
+        # the bytes are hashed as they go (the run's manifest record, without reading the file back)
+        self._own = _HashedFile(sink) if isinstance(sink, (str, os.PathLike)) else None
         self._writer = ParquetFile(self._own or sink, self.names, self.dtype, run_id, footer, STATISTICS)
         self.rows = 0  # full-rate rows given so far
         self._pending: list[np.ndarray] = []  # kept rows not yet written: (columns, rows) blocks
@@ -242,6 +244,11 @@ class SeriesWriter:
             if self._own is not None:
                 self._own.close()
 
+    @property
+    def record(self) -> dict[str, Any] | None:
+        """``{"size", "sha256"}`` of the file written to a path (None: written to a file object)."""
+        return self._own.record() if self._own is not None else None
+
 
 class SeriesSpool:
     """A run's kept rows appended to a raw file as its batch goes, made its Parquet file at the end.
@@ -267,18 +274,19 @@ class SeriesSpool:
         self.raw = raw
         self.args = (list(names), run_id, logging)
         self._rows = _RowCounter(names, logging)
-        self._held: np.ndarray | None = None  # the first piece's kept rows, until a second one comes
+        self._held: np.ndarray | None = None  # the first piece's (columns, rows), until a second one comes
         self._file: Any = None
 
     def write(self, columns: Mapping[str, Any]) -> None:
         """Appends the run's next full-rate rows (the kept rows, row-major, in the file's dtype)."""
-        block = self._rows.kept_rows(columns)
-        if self._file is None and self._held is None:
+        first = self._file is None and self._held is None
+        block = self._rows.kept_rows(columns, by_column=first)
+        if first:  # held column by column, as the file's pages take it
             self._held = block
             return
         if self._file is None:
             self._file = open(self.raw, "wb")  # noqa: SIM115 (open across the batch's chunks; closed in finish)
-            self._file.write(memoryview(self._held))
+            self._file.write(memoryview(np.ascontiguousarray(self._held.T)))
             self._held = None
         self._file.write(memoryview(block))
 
@@ -287,10 +295,10 @@ class SeriesSpool:
         writer = SeriesWriter(path, *self.args)
         if self._file is None:  # one piece, held: no raw file
             if self._held is not None:
-                writer.write_kept(self._held.T)
+                writer.write_kept(self._held)
                 self._held = None
             writer.close()
-            return SeriesFile(path)
+            return SeriesFile(path, writer.record)
         self._file.close()
         width = len(writer.names)
         rows = os.path.getsize(self.raw) // max(1, width * writer.dtype.itemsize) if width else 0
@@ -300,7 +308,7 @@ class SeriesSpool:
                 writer.write_kept(block.reshape(-1, width).T)  # the encoder copies it into its pages
         writer.close()
         os.unlink(self.raw)
-        return SeriesFile(path)
+        return SeriesFile(path, writer.record)
 
     def discard(self) -> None:
         """Closes and removes the raw file (the run did not finish in its batch)."""
@@ -319,19 +327,21 @@ class _RowCounter(SeriesWriter):
         self.names = file_names(names, sets)
         self.rows = 0
 
-    def kept_rows(self, columns: Mapping[str, Any]) -> np.ndarray:
+    def kept_rows(self, columns: Mapping[str, Any], by_column: bool = False) -> np.ndarray:
         """:meth:`SeriesWriter.kept`'s rows as one contiguous (rows, columns) block: the spool's layout.
 
         Stacked in one call and handed to the file as a buffer: the column-major block, its
         transposed copy and its ``bytes`` copy took about 2 ms a chunk of a 118-column run.
+        ``by_column``: a contiguous (columns, rows) block instead (a piece held in memory).
         """
         n = len(columns["t"])
         first = -self.rows % self.every
         self.rows += n
         if not self.names:
-            return np.empty((len(range(first, n, self.every)), 0), self.dtype)
+            shape = (len(range(first, n, self.every)), 0)
+            return np.empty(shape[::-1] if by_column else shape, self.dtype)
         kept = [np.asarray(columns[k], dtype=float)[first :: self.every] for k in self.names]
-        return np.stack(kept, axis=1).astype(self.dtype, copy=False)
+        return np.stack(kept, axis=0 if by_column else 1).astype(self.dtype, copy=False)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -343,6 +353,8 @@ class SeriesFile:
     """
 
     path: str
+    #: ``{"size", "sha256"}`` of the bytes written (the manifest's record), if known
+    record: dict[str, Any] | None = None
 
     def read_bytes(self, remove: bool = True) -> bytes:
         """The file's bytes (and the file removed, unless ``remove`` is false)."""
@@ -351,6 +363,33 @@ class SeriesFile:
         if remove:
             os.unlink(self.path)
         return data
+
+
+class _HashedFile:
+    """A binary file opened for writing that hashes what is written to it (SHA-256) as it goes."""
+
+    def __init__(self, path: str | os.PathLike):
+        self._f = open(path, "wb")  # noqa: SIM115 (closed by close())
+        self._hash = hashlib.sha256()
+        self._size = 0
+
+    def write(self, data: Any) -> None:  # noqa: D102
+        self._hash.update(data)
+        self._size += memoryview(data).nbytes
+        self._f.write(data)
+
+    def writelines(self, pieces: Sequence[Any]) -> None:  # noqa: D102
+        for data in pieces:
+            self._hash.update(data)
+            self._size += memoryview(data).nbytes
+        self._f.writelines(pieces)
+
+    def close(self) -> None:  # noqa: D102
+        self._f.close()
+
+    def record(self) -> dict[str, Any]:
+        """The written bytes' ``{"size", "sha256"}`` (as :func:`auv_env.runs.outputs.file_record`)."""
+        return {"size": self._size, "sha256": self._hash.hexdigest()}
 
 
 def write(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | None, sink: Any) -> None:

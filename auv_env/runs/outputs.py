@@ -308,6 +308,8 @@ def write_run(
                 with open(columns.path, "rb") as f:
                     os.fsync(f.fileno())
             os.replace(columns.path, stage / TIMESERIES)
+            if columns.record is not None:  # hashed as it was written: not read back
+                records[TIMESERIES] = columns.record
             columns = None
         elif columns is not None:  # written row group by row group: no second copy of the file in memory
             logging = summary.get("settings", {}).get("logging")

@@ -267,12 +267,16 @@ def _check_field(f: Field, value: Any, path: str, problems: _Problems) -> Any:
         return None
 
 
+#: the types of a settings tree's leaves, which :func:`tree_copy` shares instead of visiting
+_LEAVES = frozenset({str, int, float, bool, type(None)})
+
+
 def tree_copy(value: Any) -> Any:
     """A copy of resolved settings (dicts and lists of plain values), faster than ``copy.deepcopy``."""
     if isinstance(value, dict):
-        return {k: tree_copy(v) for k, v in value.items()}
+        return {k: v if type(v) in _LEAVES else tree_copy(v) for k, v in value.items()}
     if isinstance(value, list):
-        return [tree_copy(v) for v in value]
+        return [v if type(v) in _LEAVES else tree_copy(v) for v in value]
     return value
 
 
