@@ -164,3 +164,12 @@ def test_a_spooled_files_record_is_the_one_its_bytes_give(tmp_path, pieces):
     assert written.record == file_record(tmp_path / "timeseries.parquet")
     assert written.record["size"] == (tmp_path / "timeseries.parquet").stat().st_size
     assert pq.read_metadata(written.path).num_rows == pieces * rows
+
+
+@pytest.mark.parametrize("run_id", ["r", "monte_carlo_disturbance-0017d9561861", "sweep-ü-ε", "\x7f\x7f"])
+@pytest.mark.parametrize("every", [1, 10])
+def test_the_stored_arrow_schema_is_the_one_arrow_serializes(run_id, every):
+    """ARROW:schema is made from a cached serialization with the run id written over a stand-in."""
+    names = ("t", "z", "run_id_like")
+    schema = logged._schema(names, "<f8").with_metadata({"run_id": run_id, "every": str(every)})
+    assert logged._arrow_schema(names, "<f8", run_id, every) == schema.serialize().to_pybytes()

@@ -157,6 +157,31 @@ def _schema(names: tuple[str, ...], dtype: str) -> Any:
     return _table([np.empty(0, np.dtype(dtype)) for _ in names], names, "", 1).schema.remove_metadata()
 
 
+def _arrow_schema(names: tuple[str, ...], dtype: str, run_id: str, every: int) -> bytes:
+    """The file's Arrow schema with its metadata, serialized as Arrow stores it (``ARROW:schema``).
+
+    Serializing it took about 0.1 ms a file; the run id is the one part that changes within a sweep,
+    so the bytes are made once per run-id length with a stand-in of that length, and the run's id
+    written over it (the same bytes as serializing, tested).
+    """
+    encoded = run_id.encode()
+    blob, stand_in = _arrow_schema_with(names, dtype, len(encoded), every)
+    if blob is None:  # the stand-in also occurs elsewhere: serialized for this run
+        schema = _schema(names, dtype).with_metadata({"run_id": run_id, "every": str(every)})
+        return schema.serialize().to_pybytes()
+    return blob.replace(stand_in, encoded)
+
+
+@functools.lru_cache(maxsize=64)
+def _arrow_schema_with(
+    names: tuple[str, ...], dtype: str, length: int, every: int
+) -> tuple[bytes | None, bytes]:
+    stand_in = b"\x7f" * length
+    schema = _schema(names, dtype).with_metadata({"run_id": stand_in.decode(), "every": str(every)})
+    blob = schema.serialize().to_pybytes()
+    return (blob if blob.count(stand_in) == 1 else None), stand_in
+
+
 def table(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | None = None) -> Any:
     """A run's ``timeseries.parquet`` as a ``pyarrow.Table``: ``run_id``, then the kept columns.
 
@@ -193,10 +218,10 @@ class SeriesWriter:
         self.every, self.dtype, sets = _settings(logging)
         self.names = file_names(names, sets)
         self.run_id = run_id
-        metadata = {"run_id": run_id, "every": str(self.every)}
-        schema = _schema(tuple(self.names), self.dtype.str).with_metadata(metadata)
-        footer = {k: v.encode() for k, v in metadata.items()}
-        footer["ARROW:schema"] = base64.b64encode(schema.serialize().to_pybytes())  # as Arrow stores it
+        footer = {"run_id": run_id.encode(), "every": str(self.every).encode()}
+        footer["ARROW:schema"] = base64.b64encode(
+            _arrow_schema(tuple(self.names), self.dtype.str, run_id, self.every)
+        )
         # a path: the encoder writes a row group or the footer at a time, each straight through, and
         # the bytes are hashed as they go (the run's manifest record, without reading the file back)
         self._own = _HashedFile(sink) if isinstance(sink, (str, os.PathLike)) else None
