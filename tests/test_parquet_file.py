@@ -27,6 +27,15 @@ def _columns(rows: int, seed: int = 0) -> dict[str, np.ndarray]:
     return cols
 
 
+def _read(data: bytes) -> pa.Table:
+    """A file's table, read through Arrow's own buffer reader.
+
+    Not through a Python file object: pyarrow's thread pool can then abort the process at exit
+    (apache/arrow#50482).
+    """
+    return pq.read_table(pa.BufferReader(data))
+
+
 def _arrow_file(cols: dict[str, np.ndarray], run_id: str, logging: dict | None) -> bytes:
     """The same run written by Arrow's general writer (the independent implementation)."""
     buf = io.BytesIO()
@@ -40,8 +49,8 @@ def _arrow_file(cols: dict[str, np.ndarray], run_id: str, logging: dict | None) 
 def test_a_file_reads_back_as_arrows_own_writer_writes_it(rows, dtype, run_id):
     cols = _columns(rows)
     logging = {"dtype": dtype}
-    ours = pq.read_table(io.BytesIO(logged.encode(cols, run_id, logging)))
-    theirs = pq.read_table(io.BytesIO(_arrow_file(cols, run_id, logging)))
+    ours = _read(logged.encode(cols, run_id, logging))
+    theirs = _read(_arrow_file(cols, run_id, logging))
     assert ours.schema.equals(theirs.schema, check_metadata=True)
     assert ours.schema.field("run_id").type == pa.dictionary(pa.int32(), pa.string())
     assert ours.column_names == theirs.column_names == ["run_id", *NAMES]
@@ -141,7 +150,7 @@ def test_a_row_group_written_page_by_page_is_the_same_file_to_a_path_and_to_memo
     logged.write(cols, "r-long", None, str(path))
     data = logged.encode(cols, "r-long")
     assert path.read_bytes() == data
-    table = pq.read_table(io.BytesIO(data))
+    table = _read(data)
     assert table.num_rows == rows and table.column_names == ["run_id", *names]
     for n in names:
         assert table[n].to_numpy().tobytes() == cols[n].tobytes()
