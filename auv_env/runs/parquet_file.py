@@ -57,7 +57,12 @@ _ZZ = [_uvarint(n << 1) for n in range(1 << 13)]  # the small numbers' encodings
 
 def _zz(n: int) -> bytes:
     """A non-negative i32 / i64 as the compact protocol writes it (zigzag, then a varint)."""
-    return _ZZ[n] if n < 8192 else _uvarint(n << 1)
+    if n < 8192:
+        return _ZZ[n]
+    v = n << 1
+    if v < 1 << 21:  # three bytes: a file's offsets up to 1 MiB
+        return bytes(((v & 0x7F) | 0x80, ((v >> 7) & 0x7F) | 0x80, v >> 14))
+    return _uvarint(v)
 
 
 def _binary(b: bytes) -> bytes:
