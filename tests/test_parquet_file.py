@@ -182,3 +182,16 @@ def test_the_stored_arrow_schema_is_the_one_arrow_serializes(run_id, every):
     names = ("t", "z", "run_id_like")
     schema = logged._schema(names, "<f8").with_metadata({"run_id": run_id, "every": str(every)})
     assert logged._arrow_schema(names, "<f8", run_id, every) == schema.serialize().to_pybytes()
+
+
+def test_a_block_of_another_float_type_is_stored_and_summarized_in_the_files():
+    """The statistics come from the values as stored: a float64 block in a float32 file gives float32 ones."""
+    out = io.BytesIO()
+    f = ParquetFile(out, ["t"], np.float32, "r", {}, stats=("t",))
+    f.write_group(np.array([[0.1, 2.5, -1.0 / 3.0]]))
+    f.close()
+    group = pq.ParquetFile(pa.BufferReader(out.getvalue())).metadata.row_group(0)
+    t = group.column(1).statistics
+    assert t.physical_type == "FLOAT"
+    assert (t.min, t.max) == (float(np.float32(-1.0 / 3.0)), 2.5)
+    assert _read(out.getvalue())["t"].to_numpy().tobytes() == np.float32([0.1, 2.5, -1.0 / 3.0]).tobytes()

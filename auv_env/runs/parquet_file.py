@@ -32,14 +32,11 @@ __all__ = ["CREATED_BY", "ParquetFile"]
 CREATED_BY = b"auv-testbed series writer"
 _MAGIC = b"PAR1"
 
-# Thrift compact protocol: a field's header byte is (id delta << 4) | type
-_I16, _I32, _I64, _BINARY, _LIST, _STRUCT = 4, 5, 6, 8, 9, 12
-_TRUE = 1
+# Thrift compact protocol: a field's header byte is (id delta << 4) | type; the element types of lists
+_I32, _BINARY, _STRUCT = 5, 8, 12
 # Parquet's enums
 _DOUBLE, _FLOAT, _BYTE_ARRAY = 5, 4, 6
-_OPTIONAL = 1
 _PLAIN, _RLE, _RLE_DICTIONARY = 0, 3, 8
-_DATA_PAGE, _DICTIONARY_PAGE = 0, 2
 _SNAPPY = 1
 
 
@@ -79,12 +76,12 @@ def _levels(rows: int) -> bytes:
     return struct.pack("<I", len(run)) + run
 
 
-def _data_page_header(uncompressed: int, compressed: int, rows: int, encoding: int) -> bytes:
-    return b"".join(
+def _data_page_header(uncompressed: int, rows: int, encoding: int) -> tuple[bytes, bytes]:
+    """A data page's PageHeader, in two parts: the compressed size goes between them (as ``_zz``)."""
+    # 1: type DATA_PAGE, 2: uncompressed_page_size, then 3's header (compressed_page_size)
+    head = b"\x15\x00" + b"\x15" + _zz(uncompressed) + b"\x15"
+    tail = b"".join(
         (
-            b"\x15\x00",  # 1: type DATA_PAGE
-            b"\x15", _zz(uncompressed),  # 2: uncompressed_page_size
-            b"\x15", _zz(compressed),  # 3: compressed_page_size
             b"\x2c",  # 5: data_page_header
             b"\x15", _zz(rows),  # 1: num_values
             b"\x15", _zz(encoding),  # 2: encoding
@@ -92,6 +89,7 @@ def _data_page_header(uncompressed: int, compressed: int, rows: int, encoding: i
             b"\x00\x00",
         )
     )  # fmt: skip
+    return head, tail
 
 
 def _statistics(low: bytes, high: bytes) -> bytes:
@@ -178,7 +176,7 @@ class ParquetFile:
         rows = block.shape[1]
         if block.shape[0] != len(self._names) or rows == 0:
             raise ValueError(f"a row group is ({len(self._names)}, rows >= 1), not {block.shape}")
-        compress = _snappy()
+        compress = _snappy(asbytes=True)
         levels = _levels(rows)
         start = offset = self._offset
         pages: list[Any] = []  # bytes, and Arrow buffers (the compressed bodies)
@@ -191,7 +189,8 @@ class ParquetFile:
         dict_page = b"".join((b"\x15\x04\x15", _zz(len(plain)), b"\x15", _zz(len(body)), dict_header, body))
         indices = levels + b"\x01" + _uvarint(rows << 1) + b"\x00"
         body_i = compress(indices)
-        data_page = _data_page_header(len(indices), len(body_i), rows, _RLE_DICTIONARY) + body_i
+        head, tail = _data_page_header(len(indices), rows, _RLE_DICTIONARY)
+        data_page = head + _zz(len(body_i)) + tail + body_i
         unc = len(dict_page) - len(body) + len(plain) + len(data_page) - len(body_i) + len(indices)
         comp = len(dict_page) + len(data_page)
         chunks.append(
@@ -213,22 +212,22 @@ class ParquetFile:
         width = len(levels) + rows * self._dtype.itemsize
         raw = _scratch(len(self._names) * width).reshape(len(self._names), width)
         raw[:, : len(levels)] = np.frombuffer(levels, np.uint8)
-        np.copyto(raw[:, len(levels) :].view(self._dtype), block)  # any layout: a transposed view copies once
-        bodies = list(map(compress if len(raw) * width >= _JOINED else _snappy_bytes(), raw))
+        values = raw[:, len(levels) :].view(self._dtype)
+        np.copyto(values, block)  # any layout: a transposed view copies once
+        bodies = list(map(_snappy(asbytes=len(raw) * width < _JOINED), raw))
         tails = list(self._tails)
         for c in self._stat_columns:
-            if (low_high := _low_high(block[c])) is not None:
+            if (low_high := _low_high(values[c])) is not None:
                 tails[c] = b"\x3c" + _statistics(*low_high) + b"\x19" + _FLOAT_TAIL  # 12: statistics, 13
         rows_zz = _zz(rows)
-        page_head = b"\x15\x00\x15" + _zz(width) + b"\x15"  # a data page header up to its compressed size
-        page_tail = b"\x2c\x15" + rows_zz + b"\x15\x00\x15\x06\x15\x06\x00\x00"  # and after it
+        page_head, page_tail = _data_page_header(width, rows, _PLAIN)
         fixed = len(page_head) + len(page_tail) + width
-        values = rows_zz + b"\x16"  # 5: num_values, then 6's header
+        count = rows_zz + b"\x16"  # 5: num_values, then 6's header
         for head, tail, body in zip(self._heads, tails, bodies, strict=True):
             compressed = _zz(len(body))
             unc = fixed + len(compressed)
             size = unc - width + len(body)
-            chunks.append(b"".join((head, values, _zz(unc), b"\x16", _zz(size), b"\x26", _zz(offset), tail)))
+            chunks.append(b"".join((head, count, _zz(unc), b"\x16", _zz(size), b"\x26", _zz(offset), tail)))
             pages += (page_head, compressed, page_tail, body)
             offset += size
             total_unc += unc
@@ -272,23 +271,16 @@ class ParquetFile:
 
 
 @functools.cache
-def _snappy() -> Any:
-    """Snappy compression of a bytes-like object to an Arrow buffer (pyarrow is a dependency).
+def _snappy(asbytes: bool) -> Any:
+    """Snappy compression of a bytes-like object (Arrow's codec: pyarrow is a dependency).
 
-    The buffer comes from Arrow's memory pool, which reuses its memory: a long row group's pages
-    cost no fresh pages of memory, and no copy into ``bytes``.
+    ``asbytes``: to ``bytes`` (cheaper for a short row group's pages); else to an Arrow buffer from
+    Arrow's memory pool, which reuses its memory: a long row group's pages then cost no fresh pages
+    of memory, and no copy into ``bytes``.
     """
     import pyarrow as pa
 
-    return functools.partial(pa.Codec("snappy").compress, asbytes=False)
-
-
-@functools.cache
-def _snappy_bytes() -> Any:
-    """Snappy compression to ``bytes``: cheaper than a pooled buffer for a short row group's pages."""
-    import pyarrow as pa
-
-    return functools.partial(pa.Codec("snappy").compress, asbytes=True)
+    return functools.partial(pa.Codec("snappy").compress, asbytes=asbytes)
 
 
 #: a row group up to this size is written as one joined buffer, a longer one page by page [bytes]
