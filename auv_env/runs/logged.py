@@ -230,15 +230,21 @@ class SeriesWriter:
         self._pending: list[np.ndarray] = []  # kept rows not yet written: (columns, rows) blocks
         self._pending_rows = 0
 
-    def kept(self, columns: Mapping[str, Any]) -> np.ndarray:
-        """The next full-rate rows' kept rows as one (columns, rows) block of the file's dtype."""
+    def kept(self, columns: Mapping[str, Any], rows_first: bool = False) -> np.ndarray:
+        """The next full-rate rows' kept rows as one contiguous block of the file's dtype.
+
+        (columns, rows), as the file's pages take them, or with ``rows_first`` (rows, columns), the
+        layout a :class:`SeriesSpool` appends: stacked in one call (a column-major block, its
+        transposed copy and its ``bytes`` copy took about 2 ms a chunk of a 118-column run).
+        """
         n = len(columns["t"])
         first = -self.rows % self.every  # the first kept row: a multiple of ``every`` in the run
         self.rows += n
-        out = np.empty((len(self.names), len(range(first, n, self.every))), self.dtype)
-        for c, k in enumerate(self.names):
-            out[c] = np.asarray(columns[k], dtype=float)[first :: self.every]
-        return out
+        shape = (len(self.names), len(range(first, n, self.every)))
+        if not self.names:
+            return np.empty(shape[::-1] if rows_first else shape, self.dtype)
+        kept = [np.asarray(columns[k], dtype=float)[first :: self.every] for k in self.names]
+        return np.stack(kept, axis=1 if rows_first else 0).astype(self.dtype, copy=False)
 
     def write(self, columns: Mapping[str, Any]) -> None:
         """Adds the run's next full-rate rows (at least ``t`` and the kept columns)."""
@@ -281,9 +287,9 @@ class SeriesSpool:
     A Parquet writer holds the footer entries of every row group it wrote until it closes (about
     40 bytes a column per row group here, 0.8 kB in Arrow's writer), so a batch of many runs keeping
     one writer open each would hold memory that grows with the duration; a spool keeps only an open
-    file. :meth:`finish` then writes the
-    run's ``timeseries.parquet`` with one :class:`SeriesWriter` (the same bytes as :func:`encode`),
-    one run at a time, reading the raw rows back one row group at a time. A run whose rows come in
+    file. :meth:`finish` then writes the run's ``timeseries.parquet`` with one :class:`SeriesWriter`
+    (the same bytes as :func:`encode`), one run at a time, reading the raw rows back one row group
+    at a time. A run whose rows come in
     one piece (a run of one chunk: a short run) is held as that piece and written from it, with no
     raw file at all.
 
@@ -305,7 +311,7 @@ class SeriesSpool:
     def write(self, columns: Mapping[str, Any]) -> None:
         """Appends the run's next full-rate rows (the kept rows, row-major, in the file's dtype)."""
         first = self._file is None and self._held is None
-        block = self._rows.kept_rows(columns, by_column=first)
+        block = self._rows.kept(columns, rows_first=not first)
         if first:  # held column by column, as the file's pages take it
             self._held = block
             return
@@ -345,28 +351,12 @@ class SeriesSpool:
 
 
 class _RowCounter(SeriesWriter):
-    """:meth:`SeriesWriter.kept` without a file (what a :class:`SeriesSpool` appends), row-major."""
+    """:meth:`SeriesWriter.kept` without a file (what a :class:`SeriesSpool` holds and appends)."""
 
     def __init__(self, names: Sequence[str], logging: Mapping[str, Any] | None):  # noqa: D107
         self.every, self.dtype, sets = _settings(logging)
         self.names = file_names(names, sets)
         self.rows = 0
-
-    def kept_rows(self, columns: Mapping[str, Any], by_column: bool = False) -> np.ndarray:
-        """:meth:`SeriesWriter.kept`'s rows as one contiguous (rows, columns) block: the spool's layout.
-
-        Stacked in one call and handed to the file as a buffer: the column-major block, its
-        transposed copy and its ``bytes`` copy took about 2 ms a chunk of a 118-column run.
-        ``by_column``: a contiguous (columns, rows) block instead (a piece held in memory).
-        """
-        n = len(columns["t"])
-        first = -self.rows % self.every
-        self.rows += n
-        if not self.names:
-            shape = (len(range(first, n, self.every)), 0)
-            return np.empty(shape[::-1] if by_column else shape, self.dtype)
-        kept = [np.asarray(columns[k], dtype=float)[first :: self.every] for k in self.names]
-        return np.stack(kept, axis=0 if by_column else 1).astype(self.dtype, copy=False)
 
 
 @dataclasses.dataclass(frozen=True)
