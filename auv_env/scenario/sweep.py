@@ -18,6 +18,7 @@ settings always give the same id, whatever the sweep they come from.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import hashlib
@@ -337,7 +338,25 @@ def _draw(spec: Mapping[str, Any], field: Field, rng: np.random.Generator) -> An
         v = float(rng.normal(spec["mean"], spec["std"]))
     else:
         return copy.deepcopy(spec["values"][int(rng.integers(len(spec["values"])))])
+    return _typed(v, field)
+
+
+def _typed(v: float, field: Field) -> Any:
+    """A drawn number as the key's type (an int key: rounded)."""
     return int(round(v)) if field.type == "int" else v
+
+
+def _uniform_draws(seed: int, runs: int, rnd: Mapping[str, Mapping[str, Any]]) -> dict[str, list[float]]:
+    """Every draw index's value of each uniform key, at once (:mod:`auv_env.scenario.draws`).
+
+    A key whose range NumPy refuses is left out: its runs take NumPy's own path, and its error.
+    """
+    out = {}
+    for key, spec in rnd.items():
+        if spec["dist"] == "uniform":
+            with contextlib.suppress(ValueError):
+                out[key] = uniform_draws(seed, runs, _key_int(key), float(spec["low"]), float(spec["high"]))
+    return out
 
 
 def _is_discriminator(key: str) -> bool:
@@ -470,14 +489,7 @@ def expand(
     label = f"{scenario.source} [sweep]"
     every = max(1, total // 200)
     count = 0
-    # the uniform keys' draws for every draw index at once (the same numbers, draws.py)
-    uniform = {
-        key: uniform_draws(sw["seed"], runs, _key_int(key), float(spec["low"]), float(spec["high"]))
-        for key, spec in rnd.items()
-        if spec["dist"] == "uniform"
-        and sw["seed"] >= 0
-        and 0 <= float(spec["high"]) - float(spec["low"]) < math.inf
-    }  # else (a range NumPy refuses): its own path, and its own error
+    uniform = _uniform_draws(sw["seed"], runs, rnd)
     for point in points:
         for draw in range(runs):
             count += 1
@@ -486,8 +498,7 @@ def expand(
             swept: dict[str, Any] = dict(zip(grid_keys, point))
             for key in sorted(rnd):
                 if key in uniform:
-                    v = uniform[key][draw]
-                    swept[key] = int(round(v)) if fields[key].type == "int" else v
+                    swept[key] = _typed(uniform[key][draw], fields[key])
                     continue
                 rng = np.random.default_rng(np.random.SeedSequence([sw["seed"], draw, _key_int(key)]))
                 swept[key] = _draw(rnd[key], fields[key], rng)
