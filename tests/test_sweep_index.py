@@ -156,3 +156,44 @@ def test_a_full_disk_under_the_index_names_the_index_file(tmp_path):
         idx.close()
     assert err.value.errno == errno.ENOSPC and err.value.filename == str(tmp_path / run_index.INDEX)
     assert idx._file is None  # noqa: SLF001 (closed, not retried)
+
+
+def test_a_worker_reports_a_batchs_written_runs_in_one_message_before_done(tmp_path):
+    # the worker protocol: the runs of a batch that end together come in one "results" message, in
+    # the order they were written, each committed in its folder before the parent hears of it
+    import multiprocessing
+
+    specs = expand(loads_scenario(SWEEP, "ix.toml"))
+    ctx = multiprocessing.get_context("fork")
+    parent, child = ctx.Pipe()
+    proc = ctx.Process(target=batch._worker_main, args=(child, os.getpid(), str(tmp_path), "batch", False))
+    proc.start()
+    try:
+        parent.send((specs, [60.0] * len(specs)))
+        msgs = []
+        while not msgs or msgs[-1] != ("done",):
+            assert parent.poll(60), msgs
+            msgs.append(parent.recv())
+        parent.send(None)
+    finally:
+        proc.join(10)
+        if proc.is_alive():
+            proc.kill()
+    kinds = [m[0] for m in msgs]
+    assert kinds.count("results") == 1 and kinds[-2:] == ["results", "done"], kinds
+    reported = msgs[-2][1]
+    assert [rid for rid, _ in reported] == [s.run_id for s in specs]
+    for rid, written in reported:
+        assert written == outputs.read_summary(outputs.run_dir(tmp_path, rid))
+        assert written["status"] == "ok" and set(written["files"]) == {"timeseries.parquet"}
+
+
+def test_the_progress_bar_counts_verdicts_as_runs_end():
+    # kept as counts (a Counter), so a run's update does not recount every run before it
+    from auv_env.task import verdict as verdict_lib
+
+    bar = batch._Progress(10**5, 0, 0, enabled=False)
+    for i in range(10**5):
+        bar.update({"status": "ok", "verdict": verdict_lib.VERDICTS[i % 3]})
+    assert dict(bar.verdicts) == {"controlled": 33334, "lost": 33333, "surfaced": 33333}
+    assert bar.text() == "33334 controlled, 33333 lost, 33333 surfaced, 0 diverged; 0 failed"

@@ -75,6 +75,12 @@ DEFAULT_RETRIES = 2
 KILL_GRACE_S = 2.0
 #: seconds between a worker's heartbeats (its engine's progress reports) when no one shows progress
 HEARTBEAT_S = 0.5
+#: a worker reports its written runs together, in one message of at most this many runs, sent when
+#: it is full, when the first run in it has waited :data:`RESULTS_WAIT_S`, and before any other
+#: message (a message per run cost a 1 s run about 0.3 ms of pickling and process switches)
+RESULTS_PER_MESSAGE = 64
+#: the longest time [s] a written run waits in its worker before the parent hears of it
+RESULTS_WAIT_S = 0.2
 #: the longest wall-clock limit [s] (about 31.7 years): a longer one, ``inf`` included, is this one,
 #: since the OS timers behind a limit (SIGALRM's ``setitimer``, a thread's join) overflow above ~1e9 s
 MAX_LIMIT_S = 1e9
@@ -328,12 +334,25 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
     last = [0.0]
     # the progress reports are also the heartbeat the parent's stall deadline watches
     every = 0.1 if want_progress else HEARTBEAT_S
+    written_runs: list[tuple[str, dict]] = []  # reported together (RESULTS_PER_MESSAGE)
+    first_written = [0.0]
+
+    def report_written() -> None:
+        if written_runs:
+            conn.send(("results", written_runs.copy()))
+            written_runs.clear()
+
+    def send(msg: tuple) -> None:
+        """Sends ``msg`` after the written runs not yet reported (the parent sees them in order)."""
+        report_written()
+        conn.send(msg)
 
     def progress(done: float, total: float) -> None:
         now = time.monotonic()
-        if now - last[0] > every or (want_progress and done >= total):
+        waited = bool(written_runs) and now - first_written[0] > RESULTS_WAIT_S
+        if waited or now - last[0] > every or (want_progress and done >= total):
             last[0] = now
-            conn.send(("progress", done, total))
+            send(("progress", done, total))
 
     while True:
         while not conn.poll(1.0):
@@ -352,18 +371,23 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
             try:
                 written = outputs.write_run(out_dir, spec.run_id, summary, columns, sync=False)
             except OSError as exc:  # the disk's failure, not the run's: the parent stops the sweep
-                conn.send(("write_failed", spec.run_id, write_failure_text(exc)))
+                send(("write_failed", spec.run_id, write_failure_text(exc)))
                 return
             except Exception as exc:  # noqa: BLE001 (a write that fails is reported with its reason)
-                conn.send(("write_error", spec.run_id, f"{type(exc).__name__}: {exc}"))
+                send(("write_error", spec.run_id, f"{type(exc).__name__}: {exc}"))
                 return
-            conn.send(("result", spec.run_id, written))
+            now = time.monotonic()
+            if not written_runs:
+                first_written[0] = now
+            written_runs.append((spec.run_id, written))
+            if len(written_runs) >= RESULTS_PER_MESSAGE or now - first_written[0] > RESULTS_WAIT_S:
+                report_written()
 
         try:
             _run_engine(name, fn, specs, on_result, limits, progress)
         except Exception as exc:  # noqa: BLE001 (the engine itself failed: the parent retries alone)
-            conn.send(("engine_error", f"{type(exc).__name__}: {exc}"))
-        conn.send(("done",))
+            send(("engine_error", f"{type(exc).__name__}: {exc}"))
+        send(("done",))
 
 
 @dataclasses.dataclass
@@ -511,13 +535,14 @@ class _Supervisor:
             if kind == "progress":
                 if self.run_progress is not None:
                     self.run_progress(msg[1], msg[2])
-            elif kind in ("result", "write_error"):
+            elif kind == "results":  # runs written and committed by the worker, in order
+                for run_id, written in msg[1]:
+                    spec = w.pending.pop(run_id, None)
+                    if spec is not None:
+                        self.done(spec, written)
+            elif kind == "write_error":
                 spec = w.pending.pop(msg[1], None)
-                if spec is None:
-                    continue
-                if kind == "result":
-                    self.done(spec, msg[2])
-                else:
+                if spec is not None:
                     self._record(spec, _failed_summary(spec, f"could not write the results: {msg[2]}"))
             elif kind == "write_failed":
                 raise WriteFailed(_write_failed_text(msg[1], self.out, msg[2]))
@@ -877,7 +902,7 @@ class _Progress:
         self, total: int, initial: int, failed: int, enabled: bool, delay: float = 2.0, verdicts: Any = ()
     ):
         self.failed = failed
-        self.verdicts = list(verdicts)
+        self.verdicts = collections.Counter(verdicts)  # counted as runs end: O(1) a run, not O(runs)
         self.bar = None
         if enabled and total:
             from tqdm import tqdm
@@ -901,7 +926,7 @@ class _Progress:
     def update(self, summary: dict[str, Any]) -> None:
         if summary.get("status") != "ok":
             self.failed += 1
-        self.verdicts.append(verdict_lib.of_summary(summary))
+        self.verdicts[verdict_lib.of_summary(summary)] += 1
         if self.bar is not None:
             self.bar.set_postfix_str(self.text(), refresh=False)
             self.bar.update(1)

@@ -17,6 +17,7 @@ thresholds are scenario settings (table ``[verdict]``); their defaults are the s
 
 from __future__ import annotations
 
+import collections
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -175,11 +176,12 @@ def counts_text(verdicts: Any, failed: int | None = None) -> str:
     """Verdict counts in words: ``5 controlled, 11 lost, 0 surfaced, 0 diverged; 0 failed``.
 
     Args:
-        verdicts: the runs' verdicts (an iterable of :data:`VERDICTS` names).
+        verdicts: the runs' verdicts (an iterable of :data:`VERDICTS` names), or their counts (a
+            mapping from name to count, as a ``collections.Counter`` of them holds).
         failed: how many runs failed (status, not verdict); None leaves the part out.
     """
-    vs = list(verdicts)
-    text = ", ".join(f"{vs.count(v)} {v}" for v in VERDICTS)
+    counts = verdicts if isinstance(verdicts, Mapping) else collections.Counter(verdicts)
+    text = ", ".join(f"{counts.get(v, 0)} {v}" for v in VERDICTS)
     return text if failed is None else f"{text}; {failed} failed"
 
 
