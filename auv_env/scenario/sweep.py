@@ -490,13 +490,17 @@ def expand(
     every = max(1, total // 200)
     count = 0
     uniform = _uniform_draws(sw["seed"], runs, rnd)
+    rnd_keys = sorted(rnd)
+    # every run sets the same keys: parsed, and put discriminators first, once
+    ordered = sorted([*grid_keys, *rnd_keys], key=lambda k: not _is_discriminator(k))
+    paths = {key: KeyPath.parse(key) for key in ordered}
     for point in points:
         for draw in range(runs):
             count += 1
             if progress is not None and (count % every == 0 or count == total):
                 progress(count, total)
             swept: dict[str, Any] = dict(zip(grid_keys, point))
-            for key in sorted(rnd):
+            for key in rnd_keys:
                 if key in uniform:
                     swept[key] = _typed(uniform[key][draw], fields[key])
                     continue
@@ -504,10 +508,9 @@ def expand(
                 swept[key] = _draw(rnd[key], fields[key], rng)
             raw = tree_copy(scenario.raw)
             origins = dict(scenario.origins)
-            ordered = sorted(swept, key=lambda k: not _is_discriminator(k))
             try:
                 for key in ordered:
-                    set_path(raw, KeyPath.parse(key), swept[key])
+                    set_path(raw, paths[key], swept[key])
                     origins[key] = label
             except ValueError as e:  # an index past the end of the list it names
                 raise ScenarioError(f"{label}: '{key}' = {swept[key]!r}: {e}") from None
