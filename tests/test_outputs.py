@@ -351,3 +351,34 @@ def test_a_sweep_writes_its_files_without_importing_pandas(tmp_path):
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == ["3", "False"]
+
+
+def test_summary_json_replaces_nonfinite_tokens_outside_strings_only():
+    """The encoder's NaN/Infinity tokens made null/"inf"/"-inf": the file and values of the converted copy."""
+    import random
+
+    def reference(summary):  # every value converted first, then encoded
+        safe = {k: to_json(v) for k, v in summary.items()}
+        lines = [f"  {json.dumps(k)}: {json.dumps(v, allow_nan=False)}" for k, v in safe.items()]
+        return safe, ("{\n" + ",\n".join(lines) + "\n}\n").encode()
+
+    rng = random.Random(3)
+    atoms = [math.nan, math.inf, -math.inf, 0.1, -0.0, 1e300, 3, True, None, "NaN", "x Infinity", "-Infinity"]
+    atoms += ['q"\\"NaN', "é-Infinity", '"', 'NaN"NaN']  # escapes, non-ASCII, quotes in strings
+    keys = ["a", "NaN", "Infinity", 'k\\"', "ü", 'x"y']
+
+    def value(depth):
+        r = rng.random()
+        if depth > 3 or r < 0.4:
+            return rng.choice(atoms)
+        if r < 0.7:
+            return [value(depth + 1) for _ in range(rng.randint(0, 4))]
+        return {rng.choice(keys) + str(i): value(depth + 1) for i in range(rng.randint(0, 4))}
+
+    for _ in range(2000):
+        summary = {f"k{j}": value(0) for j in range(3)}
+        assert outputs.summary_json(summary) == reference(summary), summary
+    settings = {"limits": {"run_timeout": math.inf}, "x": [-math.inf, math.nan, "NaN"], "s": "Infinity"}
+    safe, text = outputs.summary_json({"settings": settings})
+    line = '{"limits": {"run_timeout": "inf"}, "x": ["-inf", null, "NaN"], "s": "Infinity"}'
+    assert text == b'{\n  "settings": ' + line.encode() + b"\n}\n" and safe == {"settings": json.loads(line)}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from typing import Any
 
@@ -27,6 +28,33 @@ def to_json(value: Any) -> Any:
     if isinstance(value, list | tuple | np.ndarray):
         return [to_json(v) for v in value]
     return value
+
+
+#: :func:`replace_nonfinite`'s tokens for :func:`to_json`'s values (NaN null, +-inf "inf"/"-inf")
+TO_JSON_TOKENS = {"NaN": "null", "Infinity": '"inf"', "-Infinity": '"-inf"'}
+_STRING_OR_TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|(-?Infinity|NaN)')
+
+
+def replace_nonfinite(text: str, tokens: Mapping[str, str]) -> str:
+    """JSON text with its non-finite number tokens outside strings replaced: ``tokens[token]``.
+
+    ``text`` is what ``json.dumps`` writes with ``allow_nan`` (``NaN``, ``Infinity``, ``-Infinity``
+    for the non-finite floats); ``tokens`` maps those three to their replacements. The C encoder and
+    this replacement are several times faster than encoding a converted copy, and give the same text.
+    Text without escapes is split on its quotes (the even parts lie outside strings); text with an
+    escape is scanned string by string. Returns ``text`` itself when it has no such token.
+    """
+    if "Infinity" not in text and "NaN" not in text:
+        return text
+    if "\\" in text:  # an escaped quote may hide in a string: the scanner tells strings from tokens
+        return _STRING_OR_TOKEN.sub(lambda m: tokens[m[1]] if m[1] else m[0], text)
+    parts = text.split('"')  # no escapes: the even parts lie outside strings, the odd ones inside
+    for i in range(0, len(parts), 2):
+        part = parts[i]
+        if "Infinity" in part or "NaN" in part:
+            part = part.replace("-Infinity", tokens["-Infinity"]).replace("Infinity", tokens["Infinity"])
+            parts[i] = part.replace("NaN", tokens["NaN"])
+    return '"'.join(parts)
 
 
 def from_json_float(value: Any) -> float:

@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from auv_env.core.files import atomic_write_bytes, atomic_write_parquet, replacing
-from auv_env.core.jsonvalues import from_json_float, to_json
+from auv_env.core.jsonvalues import TO_JSON_TOKENS, from_json_float, replace_nonfinite, to_json
 from auv_env.core.version import __version__
 from auv_env.runs import logged
 from auv_env.task import verdict as verdict_lib
@@ -388,18 +388,23 @@ def _write_new(path: pathlib.Path, data: bytes, sync: bool) -> None:
 def summary_json(summary: Mapping[str, Any]) -> tuple[dict[str, Any], bytes]:
     """(the summary as its file holds it, the file's bytes): one top-level key a line, values compact.
 
-    NaN is null and +-inf is "inf" / "-inf" (:func:`auv_env.core.jsonvalues.to_json`). A value of
-    plain finite numbers (the common case) is encoded as it is, by the C encoder; only a top-level
-    value with a NaN, an inf or a numpy value inside (a run's metrics, often) is made JSON-safe first.
+    NaN is null and +-inf is "inf" / "-inf" (:func:`auv_env.core.jsonvalues.to_json`). Each
+    top-level value is encoded as it is, by the C encoder; one with a NaN or an inf inside (a run's
+    metrics, its settings' infinite limits) then has those tokens replaced in its text, and its
+    JSON-safe value is that text read back. Only a value with a numpy number in it is converted first.
     """
     safe: dict[str, Any] = {}
     lines = []
     for k, v in summary.items():
         try:
-            text = json.dumps(v, allow_nan=False)
-        except (TypeError, ValueError):
+            text = json.dumps(v)
+        except (TypeError, ValueError):  # numpy values, mixed key types: the JSON-safe copy
             v = to_json(v)
             text = json.dumps(v, allow_nan=False)
+        else:
+            fixed = replace_nonfinite(text, TO_JSON_TOKENS)
+            if fixed is not text:
+                v, text = json.loads(fixed), fixed
         safe[k] = v
         lines.append(f"  {json.dumps(k)}: {text}")
     return safe, ("{\n" + ",\n".join(lines) + "\n}\n").encode()

@@ -25,13 +25,13 @@ import hashlib
 import itertools
 import json
 import math
-import re
 from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 
 from auv_env.core.fields import Field, FieldError, describe_type, format_value
+from auv_env.core.jsonvalues import replace_nonfinite
 from auv_env.core.vehicle import DEFAULT_VEHICLE
 from auv_env.scenario import schema, vehicle_defaults
 from auv_env.scenario.draws import uniform_draws
@@ -86,8 +86,7 @@ def jsonable(value: Any) -> Any:
     return value
 
 
-#: a JSON string (left as it is) or a non-finite number token of ``json.dumps(allow_nan=True)``
-_NONFINITE = re.compile(r'"(?:[^"\\]|\\.)*"|(-?Infinity|NaN)')
+#: jsonable's strings for the non-finite numbers' tokens (:func:`canonical_json`)
 _NONFINITE_TEXT = {"Infinity": '"inf"', "-Infinity": '"-inf"', "NaN": '"nan"'}
 
 
@@ -104,20 +103,7 @@ def canonical_json(value: Any) -> str:
         text = json.dumps(value, sort_keys=True, separators=(",", ":"))
     except (TypeError, ValueError):  # numpy scalars, mixed key types: the JSON-safe copy
         return json.dumps(jsonable(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
-    if "Infinity" not in text and "NaN" not in text:
-        return text
-    if "\\" in text:  # an escaped quote may hide in a string: the scanner tells strings from tokens
-        return _NONFINITE.sub(lambda m: _NONFINITE_TEXT[m[1]] if m[1] else m[0], text)
-    parts = text.split('"')  # no escapes: the even parts lie outside strings, the odd ones inside
-    for i in range(0, len(parts), 2):
-        if "Infinity" in parts[i] or "NaN" in parts[i]:
-            parts[i] = _nonfinite_tokens(parts[i])
-    return '"'.join(parts)
-
-
-def _nonfinite_tokens(text: str) -> str:
-    """JSON text outside strings with its non-finite number tokens made the strings of ``jsonable``."""
-    return text.replace("-Infinity", '"-inf"').replace("Infinity", '"inf"').replace("NaN", '"nan"')
+    return replace_nonfinite(text, _NONFINITE_TEXT)
 
 
 #: top-level keys that do not determine a run's results (not hashed into its id)
