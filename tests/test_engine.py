@@ -204,18 +204,25 @@ def test_a_spec_that_does_not_build_is_recorded_by_the_one_run_path():
     assert columns is None
 
 
-def test_a_runs_columns_are_its_own_contiguous_copies_of_the_batch_log():
-    """engine._run_columns: each column the run's strided slice of the log, bit for bit, contiguous."""
+def test_a_runs_block_is_its_own_contiguous_copy_of_the_batch_logs():
+    """engine._run_block: the run's columns of every log, in the layout's order, bit for bit, contiguous."""
     rng = np.random.default_rng(3)
-    table = rng.standard_normal((50, 7, 4))
-    table[5, 2, 1] = np.nan
-    cols = engine._run_columns(table, 2, 40, ["a", "b", "c", "d"])
-    assert list(cols) == ["a", "b", "c", "d"]
-    for c, name in enumerate(cols):
-        assert cols[name].flags.c_contiguous and cols[name].shape == (40,)
-        assert np.array_equal(cols[name], table[:40, 2, c], equal_nan=True)
-    table[:] = 0.0  # a copy: the log is reused or freed after the batch
-    assert np.isnan(cols["b"][5])
+    base = rng.standard_normal((50, 7, len(engine.BASE_COLUMNS)))
+    sig, hydro = rng.standard_normal((50, 7, 3)), rng.standard_normal((50, 7, 2))
+    base[5, 2, 1] = np.nan
+    logs = engine._ChunkLogs(base, hydro, ["h.a", "h.b"], None)
+    logs.signals(["s0", "s1", "s2"], sig)
+    names, at = logs.layout(["s2", "s0"])  # a run whose controller has two of the three signals
+    assert names == [*engine.BASE_COLUMNS, "ctrl.s0", "ctrl.s2", "h.a", "h.b"] and at.tolist() == [0, 2]
+    assert logs.layout(None)[1] is None
+    block = engine._run_block(logs, 2, 40, at)
+    assert block.flags.c_contiguous and block.shape == (len(names), 40)
+    expected = [base[:40, 2, c] for c in range(base.shape[2])] + [sig[:40, 2, 0], sig[:40, 2, 2]]
+    expected += [hydro[:40, 2, 0], hydro[:40, 2, 1]]
+    for row, column in zip(block, expected, strict=True):
+        assert np.array_equal(row, column, equal_nan=True)
+    base[:] = 0.0  # a copy: the log is reused or freed after the batch
+    assert np.isnan(block[1, 5])
 
 
 def test_a_models_cache_kept_across_calls_compiles_once_and_changes_nothing(monkeypatch):

@@ -9,6 +9,7 @@ one-run path, the batch engine and a Dask worker's bytes alike.
 from __future__ import annotations
 
 import json
+import pathlib
 
 import numpy as np
 import pyarrow as pa
@@ -230,3 +231,28 @@ def test_a_file_written_to_a_path_is_the_encoded_bytes_whatever_the_row_groups(t
             table.column("t").to_numpy(), cols["t"][::every].astype(table.column("t").type.to_pandas_dtype())
         )
     assert pq.ParquetFile(tmp_path / "run-a.parquet").num_row_groups == (4 if logging is None else 2)
+
+
+@pytest.mark.parametrize(
+    "logging", [None, {"every": 3, "dtype": "float32", "columns": ["state"]}, {"columns": ["t", "diag"]}]
+)
+def test_a_spool_fed_blocks_writes_the_encoded_bytes(tmp_path, logging):
+    """The batch engine's chunks as (column, row) blocks with diag.* columns added after: the same file."""
+    rng = np.random.default_rng(5)
+    names = ["t", "z", "theta", "delta_s"]
+    rows = [1, logged.ROW_GROUP + 5, 7, 0, 30]  # chunks of a run, a row group crossed, an empty one
+    full = {name: rng.standard_normal(sum(rows)) for name in names + ["diag.a", "diag.b"]}
+    full["t"] = np.arange(sum(rows)) * 0.01
+    for one_piece in (True, False):
+        spool = logged.SeriesSpool(str(tmp_path / "raw"), [*names, "diag.a", "diag.b"], "r-1", logging)
+        lo = 0
+        for n in rows[:1] if one_piece else rows:
+            n = sum(rows) if one_piece else n
+            block = np.stack([full[k][lo : lo + n] for k in names])
+            chunk = dict(zip(names, block))
+            chunk.update({k: full[k][lo : lo + n] for k in ("diag.a", "diag.b")})  # added by the stream
+            spool.write(chunk, block)
+            lo += n
+        got = spool.finish(str(tmp_path / "f.parquet"))
+        assert pathlib.Path(got.path).read_bytes() == logged.encode(full, "r-1", logging), one_piece
+        assert not (tmp_path / "raw").exists()

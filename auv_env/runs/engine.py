@@ -479,20 +479,21 @@ class _Batch:
             sinks.close()
 
     def _flush(self, sinks: _Sinks, active: np.ndarray, rows: int, logs: _ChunkLogs) -> None:
-        """Hands the first ``rows`` rows of the chunk's logs to each running run's sink."""
+        """Hands the first ``rows`` rows of the chunk's logs to each running run's sink.
+
+        A run's rows come as one (column, row) block of all its columns (the column names' order),
+        and its columns are that block's rows: the file's pages are taken from it as it is.
+        """
+        layouts: dict[Any, tuple[list[str], np.ndarray | None]] = {}
         for i in np.flatnonzero(active):
             i = int(i)
-            columns = _run_columns(logs.base, i, rows, BASE_COLUMNS)
-            if logs.sig_names:
-                own = self.controller.run_signal_names(i)
-                own = logs.sig_names if own is None else own
-                sig = _run_columns(logs.sig_log, i, rows, logs.sig_names)
-                columns.update({f"ctrl.{name}": sig[name] for name in logs.sig_names if name in own})
-            if logs.hydro is not None:
-                columns.update(_run_columns(logs.hydro, i, rows, logs.hydro_names))
-            if logs.env is not None:
-                columns.update(_run_columns(logs.env, i, rows, environment.COLUMNS))
-            sinks.take(i, columns)
+            own = self.controller.run_signal_names(i) if logs.sig_names else None
+            key = None if own is None else tuple(own)
+            if key not in layouts:
+                layouts[key] = logs.layout(own)
+            names, sig_at = layouts[key]
+            block = _run_block(logs, i, rows, sig_at)
+            sinks.take(i, dict(zip(names, block)), block)
 
 
 @dataclasses.dataclass
@@ -510,6 +511,23 @@ class _ChunkLogs:
         """The controller signals' names and their log (known at the first control step)."""
         self.sig_names, self.sig_log = names, log
 
+    def layout(self, own: Sequence[str] | None) -> tuple[list[str], np.ndarray | None]:
+        """(a run's column names, the indices of its signals in the signal log; None: all of them).
+
+        ``own``: the signals the run's controller has (None: every logged one).
+        """
+        names = list(BASE_COLUMNS)
+        at = None
+        if self.sig_names:
+            mine = [c for c, name in enumerate(self.sig_names) if own is None or name in own]
+            names += [f"ctrl.{self.sig_names[c]}" for c in mine]
+            at = None if len(mine) == len(self.sig_names) else np.array(mine, dtype=np.intp)
+        if self.hydro is not None:
+            names += list(self.hydro_names)
+        if self.env is not None:
+            names += list(environment.COLUMNS)
+        return names, at
+
 
 class _Sinks:
     """Where each run of a batch sends its rows: its stream, then its file (or its parts in memory)."""
@@ -525,8 +543,11 @@ class _Sinks:
         self.paths: dict[int, str] = {}
         self.parts: dict[int, list[dict[str, np.ndarray]]] = {}
 
-    def take(self, i: int, columns: dict[str, np.ndarray]) -> None:
-        """Run ``i``'s next rows: into its stream (diagnostics added), then its file or its parts."""
+    def take(self, i: int, columns: dict[str, np.ndarray], block: np.ndarray | None = None) -> None:
+        """Run ``i``'s next rows: into its stream (diagnostics added), then its file or its parts.
+
+        ``block``: the rows as one (column, row) array whose rows ``columns`` are, in their order.
+        """
         self.streams[i].feed(columns)
         if not self.want[i]:
             return
@@ -540,7 +561,7 @@ class _Sinks:
             self.writers[i] = logged.SeriesSpool(
                 raw, list(columns), spec.run_id, spec.settings.get("logging")
             )
-        self.writers[i].write(columns)
+        self.writers[i].write(columns, block)
 
     def drop(self, i: int) -> None:
         """Forgets run ``i``'s rows (it failed in the batch and is replayed alone): its file removed."""
@@ -573,15 +594,22 @@ class _Sinks:
             self._remove(i)
 
 
-def _run_columns(table: np.ndarray, i: int, done: int, names: Sequence[str]) -> dict[str, np.ndarray]:
-    """Run ``i``'s columns of a (sample, run, column) log: rows of one contiguous copy, by name.
+def _run_block(logs: _ChunkLogs, i: int, done: int, sig_at: np.ndarray | None) -> np.ndarray:
+    """Run ``i``'s first ``done`` rows of the chunk's (sample, run, column) logs: one (column, row) block.
 
-    The run's rows first (contiguous runs of the log's memory), then their transpose in cache: each
-    column a contiguous row of the run's own block. A strided copy per column (or a transposing
-    copy straight from the log) reads one element per page and took about 4x as long.
+    Its rows are the run's columns in :meth:`_ChunkLogs.layout`'s order: the base columns, the
+    controller signals (those at ``sig_at``; None: all), the hydrodynamic parts, the environment.
+    The run's rows are gathered first (contiguous runs of the logs' memory), then transposed in
+    cache: a strided copy per column reads one element per page and took about 4x as long.
     """
-    block = np.ascontiguousarray(table[:done, i, :].copy().T)
-    return {name: block[c] for c, name in enumerate(names)}
+    parts = [logs.base[:done, i]]
+    if logs.sig_names:
+        parts.append(logs.sig_log[:done, i] if sig_at is None else logs.sig_log[:done, i, sig_at])
+    if logs.hydro is not None:
+        parts.append(logs.hydro[:done, i])
+    if logs.env is not None:
+        parts.append(logs.env[:done, i])
+    return np.ascontiguousarray(np.concatenate(parts, axis=1).T)
 
 
 def simulate_batch(

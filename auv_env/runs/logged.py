@@ -230,12 +230,18 @@ class SeriesWriter:
         self._pending: list[np.ndarray] = []  # kept rows not yet written: (columns, rows) blocks
         self._pending_rows = 0
 
-    def kept(self, columns: Mapping[str, Any], rows_first: bool = False) -> np.ndarray:
+    def kept(
+        self, columns: Mapping[str, Any], rows_first: bool = False, block: np.ndarray | None = None
+    ) -> np.ndarray:
         """The next full-rate rows' kept rows as one contiguous block of the file's dtype.
 
         (columns, rows), as the file's pages take them, or with ``rows_first`` (rows, columns), the
         layout a :class:`SeriesSpool` appends: stacked in one call (a column-major block, its
         transposed copy and its ``bytes`` copy took about 2 ms a chunk of a 118-column run).
+
+        ``block``: the first columns of ``columns`` as one float64 (column, row) array, in their
+        order (the batch engine's chunk of a run); the kept rows are then taken from it with one
+        index, not column by column, and are ``block`` itself where it is all that is kept.
         """
         n = len(columns["t"])
         first = -self.rows % self.every  # the first kept row: a multiple of ``every`` in the run
@@ -243,8 +249,19 @@ class SeriesWriter:
         shape = (len(self.names), len(range(first, n, self.every)))
         if not self.names:
             return np.empty(shape[::-1] if rows_first else shape, self.dtype)
-        kept = [np.asarray(columns[k], dtype=float)[first :: self.every] for k in self.names]
-        return np.stack(kept, axis=1 if rows_first else 0).astype(self.dtype, copy=False)
+        if block is None:
+            kept = [np.asarray(columns[k], dtype=float)[first :: self.every] for k in self.names]
+            return np.stack(kept, axis=1 if rows_first else 0).astype(self.dtype, copy=False)
+        given = tuple(columns)
+        if len(given) > len(block):  # columns added to the chunk after it was gathered (diag.*)
+            more = [np.asarray(columns[k], dtype=float) for k in given[len(block) :]]
+            block = np.concatenate((block, np.stack(more)))
+        at = _kept_rows(given, tuple(self.names))
+        out = block if at is None else block[at]
+        if first or self.every > 1:
+            out = out[:, first :: self.every]
+        out = out.astype(self.dtype, copy=False)
+        return np.ascontiguousarray(out.T) if rows_first else np.ascontiguousarray(out)
 
     def write(self, columns: Mapping[str, Any]) -> None:
         """Adds the run's next full-rate rows (at least ``t`` and the kept columns)."""
@@ -281,6 +298,15 @@ class SeriesWriter:
         return self._own.record() if self._own is not None else None
 
 
+@functools.lru_cache(maxsize=64)
+def _kept_rows(given: tuple[str, ...], kept: tuple[str, ...]) -> np.ndarray | None:
+    """The rows of a block of the ``given`` columns that are the ``kept`` ones (None: all, in order)."""
+    if kept == given:
+        return None
+    at = {name: r for r, name in enumerate(given)}
+    return np.array([at[name] for name in kept], dtype=np.intp)
+
+
 class SeriesSpool:
     """A run's kept rows appended to a raw file as its batch goes, made its Parquet file at the end.
 
@@ -308,10 +334,13 @@ class SeriesSpool:
         self._held: np.ndarray | None = None  # the first piece's (columns, rows), until a second one comes
         self._file: Any = None
 
-    def write(self, columns: Mapping[str, Any]) -> None:
-        """Appends the run's next full-rate rows (the kept rows, row-major, in the file's dtype)."""
+    def write(self, columns: Mapping[str, Any], block: np.ndarray | None = None) -> None:
+        """Appends the run's next full-rate rows (the kept rows, row-major, in the file's dtype).
+
+        ``block``: as for :meth:`SeriesWriter.kept`.
+        """
         first = self._file is None and self._held is None
-        block = self._rows.kept(columns, rows_first=not first)
+        block = self._rows.kept(columns, rows_first=not first, block=block)
         if first:  # held column by column, as the file's pages take it
             self._held = block
             return
