@@ -1,4 +1,4 @@
-"""benchmarks/sweep_vs_pvs.py: the scenario copy it times (its sweep's runs set, its duration read)."""
+"""benchmarks/sweep_vs_pvs.py: the scenario copy it times; benchmarks/sweep_instructions.py: its counts."""
 
 from __future__ import annotations
 
@@ -28,3 +28,15 @@ def test_a_scenario_without_a_sweep_is_refused_by_name(tmp_path):
     out.mkdir()
     with pytest.raises(SystemExit, match="one.toml: no \\[sweep\\] runs = N line to change"):
         scenario_copy(src, 8, out)
+
+
+def test_the_instruction_count_sums_every_process_and_names_a_file_without_totals(tmp_path):
+    from benchmarks.sweep_instructions import total_instructions
+
+    (tmp_path / "cg.101").write_text("events: Ir\nfn=main\n5 10\ntotals: 1234\n")
+    (tmp_path / "cg.102").write_text("events: Ir\nsummary: 66\n")
+    (tmp_path / "other.txt").write_text("totals: 1000000\n")  # not a callgrind output file: not counted
+    assert total_instructions(tmp_path) == 1300
+    (tmp_path / "cg.103").write_text("events: Ir\n")  # a process cut short writes no totals
+    with pytest.raises(SystemExit, match="cg.103: no totals line"):
+        total_instructions(tmp_path)
