@@ -63,6 +63,9 @@ def counted(tree: pathlib.Path, scenario: pathlib.Path, duration: float, work: p
     p = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
     if p.returncode:
         raise SystemExit(f"failed ({p.returncode}) in {tree}: {' '.join(cmd)}\n{p.stderr[-2000:]}")
+    files = len(list(work.glob("cg.*")))
+    if files < 2:  # the sweep process and at least one worker
+        raise SystemExit(f"{tree}: {files} process counted, not the sweep's and its worker's")
     return total_instructions(work)
 
 

@@ -439,6 +439,19 @@ class _Worker:
         self.proc.join(5)
         self.conn.close()
 
+    def stop(self) -> None:
+        """Ends an idle worker by its own exit (told there is no more work), else kills it.
+
+        A process that exits (not killed) lets a tool that watches it finish its work: callgrind
+        writes the worker's counts (``benchmarks/sweep_instructions.py``). A worker that has not
+        exited within :data:`KILL_GRACE_S`, or a busy one, is killed.
+        """
+        if self.task is None and self.proc.is_alive():
+            with contextlib.suppress(OSError):
+                self.conn.send(None)
+                self.proc.join(KILL_GRACE_S)
+        self.kill()
+
 
 class _Supervisor:
     """Hands batches to worker processes, watches their deadlines, replaces the dead."""
@@ -475,9 +488,9 @@ class _Supervisor:
             while self.queue or any(w.task is not None for w in self.workers):
                 self._start_tasks()
                 self._wait()
-        finally:
+        finally:  # idle workers told to end (the sweep is done), busy ones (it was stopped) killed
             for w in self.workers:
-                w.kill()
+                w.stop()
             self.workers.clear()
 
     def _start_tasks(self) -> None:
