@@ -77,7 +77,7 @@ KILL_GRACE_S = 2.0
 HEARTBEAT_S = 0.5
 #: a worker reports its written runs together, in one message of at most this many runs, sent when
 #: it is full, when the first run in it has waited :data:`RESULTS_WAIT_S`, and before any other
-#: message (a message per run cost a 1 s run about 0.3 ms of pickling and process switches)
+#: message (a message per run cost a 1 s run 0.1-0.3 ms of pickling and process switches)
 RESULTS_PER_MESSAGE = 64
 #: the longest time [s] a written run waits in its worker before the parent hears of it
 RESULTS_WAIT_S = 0.2
