@@ -318,7 +318,7 @@ def write_run(
                 f.flush()
                 if sync:
                     os.fsync(f.fileno())
-        if (stage / TIMESERIES).exists() and summary.get("settings", {}).get("logging", {}).get("rerun"):
+        if summary.get("settings", {}).get("logging", {}).get("rerun") and (stage / TIMESERIES).exists():
             # rerun-sdk is heavy (about 0.8 s): loaded only for a run that asks for run.rrd
             from auv_env.views import recording
 
@@ -385,6 +385,12 @@ def _write_new(path: pathlib.Path, data: bytes, sync: bool) -> None:
             os.fsync(f.fileno())
 
 
+@functools.lru_cache(maxsize=256)
+def _key_text(key: str) -> str:
+    """A top-level key's part of its ``summary.json`` line (the keys are the same in every run)."""
+    return f"  {json.dumps(key)}: "
+
+
 def summary_json(summary: Mapping[str, Any]) -> tuple[dict[str, Any], bytes]:
     """(the summary as its file holds it, the file's bytes): one top-level key a line, values compact.
 
@@ -406,7 +412,7 @@ def summary_json(summary: Mapping[str, Any]) -> tuple[dict[str, Any], bytes]:
             if fixed is not text:
                 v, text = json.loads(fixed), fixed
         safe[k] = v
-        lines.append(f"  {json.dumps(k)}: {text}")
+        lines.append(_key_text(k) + text)
     return safe, ("{\n" + ",\n".join(lines) + "\n}\n").encode()
 
 
