@@ -5,6 +5,7 @@ Usage::
     python benchmarks/sweep_instructions.py                       # 1 s runs: 128 and 384 of them
     python benchmarks/sweep_instructions.py --baseline-tree DIR   # and another checkout, the same counts
     python benchmarks/sweep_instructions.py --duration 100 --runs 2,6
+    python benchmarks/sweep_instructions.py --short-vs-long       # 2,000 x 1 s and 20 x 100 s themselves
 
 It runs the command a user types, on a copy of the scenario (default: ``monte_carlo_disturbance``)
 with ``sweep.runs = N``::
@@ -20,6 +21,9 @@ which do not depend on the other work on the machine, so two trees compare to a 
 percent in one invocation; they leave out what an instruction count does not see (cache misses,
 time in the kernel's disk work, waiting). Each command takes about 50x its usual time; the
 ``(N1, N2)`` pairs of all trees run two at a time.
+
+``--short-vs-long`` counts instead the two sweeps ``benchmarks/campaign.py --short-vs-long`` times
+(2,000 runs of 1 s and 20 runs of 100 s, the same simulated time) and their ratio.
 """
 
 from __future__ import annotations
@@ -69,6 +73,30 @@ def counted(tree: pathlib.Path, scenario: pathlib.Path, duration: float, work: p
     return total_instructions(work)
 
 
+def short_vs_long(scenario: pathlib.Path, baseline: str | None) -> int:
+    """Counts the 2,000 x 1 s and the 20 x 100 s sweeps of ``scenario`` and prints their ratio."""
+    trees = {"this tree": ROOT, **({"baseline": pathlib.Path(baseline).resolve()} if baseline else {})}
+    sweeps = {"2000 x 1 s": (2000, 1.0), "20 x 100 s": (20, 100.0)}
+    with tempfile.TemporaryDirectory() as tmp:
+        jobs = {}
+        for i, (name, tree) in enumerate(trees.items()):
+            for label, (runs, duration) in sweeps.items():
+                folder = pathlib.Path(tmp) / f"{i}-{runs}"
+                folder.mkdir()
+                copy = scenario_copy(scenario, runs, folder)[0]
+                jobs[(name, label)] = (tree, copy, duration, folder / "work")
+        with concurrent.futures.ThreadPoolExecutor(2) as pool:
+            futures = {key: pool.submit(counted, *job) for key, job in jobs.items()}
+            got = {key: f.result() for key, f in futures.items()}
+    print(f"auv sweep {scenario.name}: 2,000 x 1 s and 20 x 100 s, --set plant.timestep=0.01 -j 1; "
+          "instructions (callgrind)")  # fmt: skip
+    print(f"{'tree':>10} {'2000 x 1 s':>18} {'20 x 100 s':>18} {'ratio':>8}")
+    for name in trees:
+        a, b = got[(name, "2000 x 1 s")], got[(name, "20 x 100 s")]
+        print(f"{name:>10} {a:>18,} {b:>18,} {a / b:>8.4f}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Counts and prints the figures."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -76,7 +104,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", default="128,384", help="the two run counts N1,N2 (default: %(default)s)")
     ap.add_argument("--duration", type=float, default=1.0, help="each run's duration [s] (default: 1)")
     ap.add_argument("--baseline-tree", default=None, metavar="DIR", help="another checkout to count beside")
+    ap.add_argument("--short-vs-long", action="store_true", help="count 2,000 x 1 s and 20 x 100 s")
     args = ap.parse_args(argv)
+    if args.short_vs_long:
+        return short_vs_long(pathlib.Path(args.scenario), args.baseline_tree)
     n1, n2 = (int(x) for x in args.runs.split(","))
     if not 0 < n1 < n2:
         raise SystemExit(f"--runs: two counts 0 < N1 < N2, got {args.runs}")
