@@ -39,14 +39,18 @@ def _words(n: int) -> list[int]:
 
 
 class _Hash:
-    """SeedSequence's ``hashmix``, whose multiplier advances with every call (the same for all draws)."""
+    """SeedSequence's hash of a word, whose constant advances with every call (the same for all draws).
 
-    def __init__(self, init: int):
-        self.const = init
+    ``hashmix`` (``_INIT_A``, ``_MULT_A``) while mixing the entropy, and the same hash with
+    ``_INIT_B``, ``_MULT_B`` while generating the state.
+    """
+
+    def __init__(self, init: int, mult: int):
+        self.const, self.mult = init, mult
 
     def __call__(self, value: np.ndarray) -> np.ndarray:
         value = value ^ np.uint32(self.const)
-        self.const = (self.const * _MULT_A) & _M32
+        self.const = (self.const * self.mult) & _M32
         value = value * np.uint32(self.const)
         return value ^ (value >> np.uint32(16))
 
@@ -58,7 +62,7 @@ def _mix(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def _pools(entropy: list[np.ndarray]) -> list[np.ndarray]:
     """SeedSequence's ``mix_entropy``: the four pool words of every draw, from its entropy words."""
-    hashmix = _Hash(_INIT_A)
+    hashmix = _Hash(_INIT_A, _MULT_A)
     zero = np.zeros_like(entropy[0])
     pool = [hashmix(entropy[i] if i < len(entropy) else zero) for i in range(_POOL)]
     for src in range(_POOL):
@@ -73,14 +77,8 @@ def _pools(entropy: list[np.ndarray]) -> list[np.ndarray]:
 
 def _state_words(pool: list[np.ndarray], n: int) -> list[np.ndarray]:
     """SeedSequence's ``generate_state``: ``n`` 32-bit words of every draw, cycling through its pool."""
-    const = _INIT_B
-    out = []
-    for i in range(n):
-        value = pool[i % _POOL] ^ np.uint32(const)
-        const = (const * _MULT_B) & _M32
-        value = value * np.uint32(const)
-        out.append(value ^ (value >> np.uint32(16)))
-    return out
+    hash_b = _Hash(_INIT_B, _MULT_B)
+    return [hash_b(pool[i % _POOL]) for i in range(n)]
 
 
 def uniform_draws(seed: int, draws: int, key: int, low: float, high: float) -> list[float]:
