@@ -36,6 +36,7 @@ import re
 import subprocess
 import sys
 import tempfile
+from typing import Any
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -73,28 +74,21 @@ def counted(tree: pathlib.Path, scenario: pathlib.Path, duration: float, work: p
     return total_instructions(work)
 
 
-def short_vs_long(scenario: pathlib.Path, baseline: str | None) -> int:
-    """Counts the 2,000 x 1 s and the 20 x 100 s sweeps of ``scenario`` and prints their ratio."""
-    trees = {"this tree": ROOT, **({"baseline": pathlib.Path(baseline).resolve()} if baseline else {})}
-    sweeps = {"2000 x 1 s": (2000, 1.0), "20 x 100 s": (20, 100.0)}
+def count_sweeps(
+    scenario: pathlib.Path, trees: dict[str, pathlib.Path], sweeps: dict[Any, tuple[int, float]]
+) -> dict[tuple[str, Any], int]:
+    """Each tree's instructions for each sweep (label -> (runs, duration [s])), two sweeps at a time."""
     with tempfile.TemporaryDirectory() as tmp:
         jobs = {}
-        for i, (name, tree) in enumerate(trees.items()):
-            for label, (runs, duration) in sweeps.items():
-                folder = pathlib.Path(tmp) / f"{i}-{runs}"
+        for i, name in enumerate(trees):
+            for j, (label, (runs, duration)) in enumerate(sweeps.items()):
+                folder = pathlib.Path(tmp) / f"{i}-{j}"
                 folder.mkdir()
                 copy = scenario_copy(scenario, runs, folder)[0]
-                jobs[(name, label)] = (tree, copy, duration, folder / "work")
+                jobs[(name, label)] = (trees[name], copy, duration, folder / "work")
         with concurrent.futures.ThreadPoolExecutor(2) as pool:
             futures = {key: pool.submit(counted, *job) for key, job in jobs.items()}
-            got = {key: f.result() for key, f in futures.items()}
-    print(f"auv sweep {scenario.name}: 2,000 x 1 s and 20 x 100 s, --set plant.timestep=0.01 -j 1; "
-          "instructions (callgrind)")  # fmt: skip
-    print(f"{'tree':>10} {'2000 x 1 s':>18} {'20 x 100 s':>18} {'ratio':>8}")
-    for name in trees:
-        a, b = got[(name, "2000 x 1 s")], got[(name, "20 x 100 s")]
-        print(f"{name:>10} {a:>18,} {b:>18,} {a / b:>8.4f}")
-    return 0
+            return {key: f.result() for key, f in futures.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -106,26 +100,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline-tree", default=None, metavar="DIR", help="another checkout to count beside")
     ap.add_argument("--short-vs-long", action="store_true", help="count 2,000 x 1 s and 20 x 100 s")
     args = ap.parse_args(argv)
-    if args.short_vs_long:
-        return short_vs_long(pathlib.Path(args.scenario), args.baseline_tree)
-    n1, n2 = (int(x) for x in args.runs.split(","))
-    if not 0 < n1 < n2:
-        raise SystemExit(f"--runs: two counts 0 < N1 < N2, got {args.runs}")
+    scenario = pathlib.Path(args.scenario)
     trees = {"this tree": ROOT}
     if args.baseline_tree:
         trees["baseline"] = pathlib.Path(args.baseline_tree).resolve()
-    with tempfile.TemporaryDirectory() as tmp:
-        copies = {}
-        for n in (n1, n2):
-            folder = pathlib.Path(tmp) / f"runs{n}"
-            folder.mkdir()
-            copies[n] = scenario_copy(pathlib.Path(args.scenario), n, folder)[0]
-        jobs = {(name, n): (tree, copies[n], args.duration, pathlib.Path(tmp) / f"{i}-{n}")
-                for i, (name, tree) in enumerate(trees.items()) for n in (n1, n2)}  # fmt: skip
-        with concurrent.futures.ThreadPoolExecutor(2) as pool:
-            futures = {key: pool.submit(counted, *job) for key, job in jobs.items()}
-            got = {key: f.result() for key, f in futures.items()}
-    print(f"auv sweep {pathlib.Path(args.scenario).name} with sweep.runs = {n1} and {n2}, --set "
+    if args.short_vs_long:
+        got = count_sweeps(scenario, trees, {"2000 x 1 s": (2000, 1.0), "20 x 100 s": (20, 100.0)})
+        print(f"auv sweep {scenario.name}: 2,000 x 1 s and 20 x 100 s, --set plant.timestep=0.01 -j 1; "
+              "instructions (callgrind)")  # fmt: skip
+        print(f"{'tree':>10} {'2000 x 1 s':>18} {'20 x 100 s':>18} {'ratio':>8}")
+        for name in trees:
+            a, b = got[(name, "2000 x 1 s")], got[(name, "20 x 100 s")]
+            print(f"{name:>10} {a:>18,} {b:>18,} {a / b:>8.4f}")
+        return 0
+    n1, n2 = (int(x) for x in args.runs.split(","))
+    if not 0 < n1 < n2:
+        raise SystemExit(f"--runs: two counts 0 < N1 < N2, got {args.runs}")
+    got = count_sweeps(scenario, trees, {n: (n, args.duration) for n in (n1, n2)})
+    print(f"auv sweep {scenario.name} with sweep.runs = {n1} and {n2}, --set "
           f"duration={args.duration:g} --set plant.timestep=0.01 -j 1; instructions (callgrind)")  # fmt: skip
     print(f"{'tree':>10} {'at N1':>16} {'at N2':>16} {'a run':>14} {'fixed':>16}")
     per = {}
