@@ -41,20 +41,32 @@ def replace_nonfinite(text: str, tokens: Mapping[str, str]) -> str:
     ``text`` is what ``json.dumps`` writes with ``allow_nan`` (``NaN``, ``Infinity``, ``-Infinity``
     for the non-finite floats); ``tokens`` maps those three to their replacements. The C encoder and
     this replacement are several times faster than encoding a converted copy, and give the same text.
-    Text without escapes is split on its quotes (the even parts lie outside strings); text with an
-    escape is scanned string by string. Returns ``text`` itself when it has no such token.
+    In text without escapes, a token lies outside the strings where an even number of quotes
+    precede it (counted from one token to the next); text with an escape is scanned string by
+    string. Returns ``text`` itself when it has no such token outside its strings.
     """
     if "Infinity" not in text and "NaN" not in text:
         return text
     if "\\" in text:  # an escaped quote may hide in a string: the scanner tells strings from tokens
         return _STRING_OR_TOKEN.sub(lambda m: tokens[m[1]] if m[1] else m[0], text)
-    parts = text.split('"')  # no escapes: the even parts lie outside strings, the odd ones inside
-    for i in range(0, len(parts), 2):
-        part = parts[i]
-        if "Infinity" in part or "NaN" in part:
-            part = part.replace("-Infinity", tokens["-Infinity"]).replace("Infinity", tokens["Infinity"])
-            parts[i] = part.replace("NaN", tokens["NaN"])
-    return '"'.join(parts)
+    pieces: list[str] = []
+    taken = counted = quotes = 0  # text before ``taken`` is in pieces; ``quotes`` quotes before ``counted``
+    inf, nan = text.find("Infinity"), text.find("NaN")
+    while inf >= 0 or nan >= 0:
+        if nan < 0 or 0 <= inf < nan:
+            start, end, token = inf, inf + 8, "Infinity"
+            if start and text[start - 1] == "-":
+                start, token = start - 1, "-Infinity"
+            inf = text.find("Infinity", end)
+        else:
+            start, end, token = nan, nan + 3, "NaN"
+            nan = text.find("NaN", end)
+        quotes += text.count('"', counted, start)
+        counted = start
+        if quotes % 2 == 0:  # outside a string: replaced (a token holds no quote)
+            pieces += (text[taken:start], tokens[token])
+            taken = end
+    return "".join((*pieces, text[taken:])) if pieces else text
 
 
 def from_json_float(value: Any) -> float:

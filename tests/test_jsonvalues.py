@@ -1,0 +1,43 @@
+"""core.jsonvalues: the non-finite tokens replaced in JSON text, as a converted copy would encode them."""
+
+import json
+import math
+import random
+
+from auv_env.core.jsonvalues import TO_JSON_TOKENS, replace_nonfinite, to_json
+
+#: strings that hold the tokens, quotes and minus signs (kept as they are: inside strings)
+_TRICKY = ["NaN", "-Infinity", "a Infinity b", 'q"x', "NaNInfinity-Infinity", "x-NaN", "", "\u00e9", '"']
+
+
+def _value(rng: random.Random, depth: int = 0):
+    r = rng.random()
+    if depth < 3 and r < 0.3:
+        return {rng.choice(_TRICKY) + str(i): _value(rng, depth + 1) for i in range(rng.randint(0, 4))}
+    if depth < 3 and r < 0.5:
+        return [_value(rng, depth + 1) for _ in range(rng.randint(0, 4))]
+    return rng.choice([math.inf, -math.inf, math.nan, 1.5, -2.0, 0, None, True, *_TRICKY])
+
+
+def test_replace_nonfinite_gives_the_text_of_the_converted_copy():
+    """20,000 random values: the C encoder's text with its tokens replaced is to_json's text."""
+    rng = random.Random(26)
+    replaced = kept = 0
+    for _ in range(20_000):
+        value = _value(rng)
+        text = json.dumps(value)
+        fixed = replace_nonfinite(text, TO_JSON_TOKENS)
+        assert fixed == json.dumps(to_json(value), allow_nan=False)
+        if "\\" not in text:  # without escapes: the text itself back when nothing outside strings changed
+            assert (fixed is text) == (fixed == text)
+        replaced += fixed != text
+        kept += fixed == text and ("NaN" in text or "Infinity" in text)
+    assert replaced > 1000 and kept > 100  # both kinds of text were met
+
+
+def test_replace_nonfinite_replaces_each_token_where_it_stands():
+    tokens = {"NaN": "N", "Infinity": "I", "-Infinity": "M"}
+    assert replace_nonfinite('[NaN, -Infinity, "NaN", Infinity]', tokens) == '[N, M, "NaN", I]'
+    assert replace_nonfinite('{"a-Infinity": -Infinity}', tokens) == '{"a-Infinity": M}'
+    text = '{"x": "NaN and Infinity"}'
+    assert replace_nonfinite(text, tokens) is text
