@@ -346,3 +346,37 @@ def test_vehicle_of_reads_a_changed_vehicle_again_and_gives_each_caller_its_own(
     st = desc.stat()
     os.utime(desc, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))  # a later time, whatever the clock's grain
     assert vehicle_of(settings).name == "renamed"
+
+
+def test_vehicle_of_within_files_pinned_reads_the_files_once_and_still_gives_copies(tmp_path, monkeypatch):
+    """Inside files_pinned, vehicle_of checks the files' stamps once per vehicle, not per call."""
+    import os
+    import shutil
+
+    from auv_env.core import paths
+    from auv_env.core import vehicle as vehicle_mod
+
+    folder = tmp_path / "veh"
+    shutil.copytree(paths.models_dir() / "remus100", folder)
+    settings = {"plant": {"vehicle": str(folder), "overrides": {}}, "actuators": {"fin_limit": 0.2}}
+    stamps = []
+    real = vehicle_mod._stamp
+    monkeypatch.setattr(vehicle_mod, "_stamp", lambda v: stamps.append(v.name) or real(v))
+    vehicle_mod.vehicle_of(settings)  # read and cached: stamped once
+    assert len(stamps) == 1
+    with vehicle_mod.files_pinned():
+        first = vehicle_mod.vehicle_of(settings)  # checked once against the files
+        with vehicle_mod.files_pinned():  # nested: the outer block's
+            inner = [vehicle_mod.vehicle_of(settings) for _ in range(5)]
+        desc = folder / "vehicle.toml"
+        desc.write_text(desc.read_text().replace(f'name = "{first.name}"', 'name = "renamed"', 1))
+        st = desc.stat()
+        os.utime(desc, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+        during = vehicle_mod.vehicle_of(settings)
+    assert len(stamps) == 2
+    assert during.name == first.name  # the files as the block first read them
+    first.params.coef["fin_limit"] = 9.0  # each caller's copy is its own
+    assert all(v.params.coef["fin_limit"] == 0.2 for v in inner)
+    assert during.params.coef["fin_limit"] == 0.2
+    assert vehicle_mod._PINNED.get() is None
+    assert vehicle_mod.vehicle_of(settings).name == "renamed"  # outside: the edit is seen

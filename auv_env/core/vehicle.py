@@ -11,6 +11,8 @@ This module never retypes a value: a number lives in one model file only.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses
 import functools
 import math
@@ -19,7 +21,7 @@ import pathlib
 import tomllib
 import types
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -482,20 +484,44 @@ def vehicle_of(settings: Mapping[str, Any], actuators: bool = True) -> Vehicle:
     overrides.update(settings.get("plant", {}).get("overrides", {}) or {})
     name = settings.get("plant", {}).get("vehicle")
     key = (os.getcwd(), str(name), tuple(sorted((k, repr(v)) for k, v in overrides.items())))
+    pinned = _PINNED.get()
+    if pinned is not None and key in pinned:
+        return _unshared(pinned[key])
     hit = _VEHICLES.get(key)
     if hit is not None and hit[0] == _stamp(hit[1]):
-        return _unshared(hit[1])
-    vehicle = load_vehicle(name).with_overrides(overrides)
-    if len(_VEHICLES) >= 64:
-        _VEHICLES.clear()
-    _VEHICLES[key] = (_stamp(vehicle), vehicle)
+        vehicle = hit[1]
+    else:
+        vehicle = load_vehicle(name).with_overrides(overrides)
+        if len(_VEHICLES) >= 64:
+            _VEHICLES.clear()
+        _VEHICLES[key] = (_stamp(vehicle), vehicle)
+    if pinned is not None:
+        pinned[key] = vehicle
     return _unshared(vehicle)
+
+
+@contextlib.contextmanager
+def files_pinned() -> Iterator[None]:
+    """Within the block, :func:`vehicle_of` looks at a vehicle's files once, not at every call.
+
+    Outside it, each call checks the files' stamps (three ``stat`` calls, about 14 µs) so that an
+    edited model file is read again; a batch of runs, which reads the vehicle several times a run,
+    holds its files as they were when it first read them. Nested blocks share the outer one's.
+    """
+    token = _PINNED.set({}) if _PINNED.get() is None else None
+    try:
+        yield
+    finally:
+        if token is not None:
+            _PINNED.reset(token)
 
 
 #: the vehicles :func:`vehicle_of` made, by working folder, vehicle setting and overrides, with the
 #: stamp of their files: each run of a sweep asks twice (its controllers, its task), and a read of
 #: the folder took about 0.2 ms; a file that changed (its time or size) is read again
 _VEHICLES: dict[tuple, tuple[tuple, Vehicle]] = {}
+#: the vehicles :func:`vehicle_of` gave within a :func:`files_pinned` block (None: outside one)
+_PINNED: contextvars.ContextVar[dict[tuple, Vehicle] | None] = contextvars.ContextVar("pinned", default=None)
 
 
 def _stamp(vehicle: Vehicle) -> tuple:

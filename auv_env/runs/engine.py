@@ -55,6 +55,7 @@ import numpy as np
 
 from auv_env.core.columns import hydro_columns
 from auv_env.core.seeding import seed_rngs
+from auv_env.core.vehicle import files_pinned
 from auv_env.loop import streaming
 from auv_env.loop.runner import BASE_COLUMNS, STATE_AND_APPLIED, RunResult
 from auv_env.loop.tabulate import tabulate_disturbance, tabulate_signal
@@ -647,6 +648,20 @@ def simulate_batch(
             (the batch's memory does not grow with the duration). None: the columns in memory.
             Runs on the one-run path give their columns in memory either way.
     """
+    with files_pinned():  # the batch's runs read their vehicle's files once
+        _simulate_batch(specs, on_result, run_progress, threads, min_batch, stats, models, spool)
+
+
+def _simulate_batch(
+    specs: Sequence[RunSpec],
+    on_result: OnResult,
+    run_progress: Callable[[float, float], None] | None,
+    threads: int,
+    min_batch: int,
+    stats: dict[str, float] | None,
+    models: dict[Any, Any] | None,
+    spool: str | os.PathLike | None,
+) -> None:
     groups: dict[Any, list[_Run]] = {}
     if models is None:
         models = {}  # one compiled plant per distinct plant settings, shared by the batches
