@@ -382,3 +382,50 @@ def test_summary_json_replaces_nonfinite_tokens_outside_strings_only():
     safe, text = outputs.summary_json({"settings": settings})
     line = '{"limits": {"run_timeout": "inf"}, "x": ["-inf", null, "NaN"], "s": "Infinity"}'
     assert text == b'{\n  "settings": ' + line.encode() + b"\n}\n" and safe == {"settings": json.loads(line)}
+
+
+def test_a_staged_run_replaces_what_is_at_its_folder_and_a_failed_one_leaves_it(tmp_path):
+    """The swap puts the staged folder at the run's folder whatever was there; a failure changes nothing."""
+    import os
+
+    import pytest
+
+    from auv_env.runs import outputs
+
+    def staged(final, name, fail=False):
+        with outputs._staged(final) as stage:
+            (stage / name).write_text(name)
+            if fail:
+                raise RuntimeError("stop")
+
+    out = tmp_path / "out" / "deeper"  # not there yet: made
+    final = out / "run-a"
+    staged(final, "first")
+    assert sorted(p.name for p in final.iterdir()) == ["first"]
+    staged(final, "second")  # a run's folder: replaced whole
+    assert sorted(p.name for p in final.iterdir()) == ["second"]
+    with pytest.raises(RuntimeError, match="stop"):
+        staged(final, "third", fail=True)
+    assert sorted(p.name for p in final.iterdir()) == ["second"]
+    empty = out / "run-b"
+    empty.mkdir()
+    staged(empty, "x")
+    assert sorted(p.name for p in empty.iterdir()) == ["x"]
+    a_file = out / "run-c"
+    a_file.write_text("not a folder")
+    staged(a_file, "y")
+    assert a_file.is_dir() and sorted(p.name for p in a_file.iterdir()) == ["y"]
+    target = tmp_path / "elsewhere"
+    target.mkdir()
+    (target / "kept").write_text("kept")
+    link = out / "run-d"
+    link.symlink_to(target)
+    staged(link, "z")
+    assert not link.is_symlink() and sorted(p.name for p in link.iterdir()) == ["z"]
+    assert sorted(p.name for p in target.iterdir()) == ["kept"]  # the link's target untouched
+    left = out / f".run-e.{os.getpid()}.tmp"  # a stage a killed process of this id left
+    left.mkdir()
+    (left / "stale").write_text("stale")
+    staged(out / "run-e", "w")
+    assert sorted(p.name for p in (out / "run-e").iterdir()) == ["w"]
+    assert sorted(p.name for p in out.iterdir()) == ["run-a", "run-b", "run-c", "run-d", "run-e"]

@@ -343,16 +343,22 @@ def _complete_ok(folder: pathlib.Path, run_id: str) -> bool:
 @contextlib.contextmanager
 def _staged(final: pathlib.Path) -> Iterator[pathlib.Path]:
     """A fresh staging folder for the run at ``final``: swapped in if the block succeeds, else removed."""
-    final.parent.mkdir(parents=True, exist_ok=True)
     stage = final.with_name(f".{final.name}.{os.getpid()}.tmp")
-    if stage.exists():
+    try:
+        os.mkdir(stage)
+    except FileNotFoundError:  # the output folder is not there yet
+        final.parent.mkdir(parents=True, exist_ok=True)
+        os.mkdir(stage)
+    except FileExistsError:  # left by a process of this id that was killed
         shutil.rmtree(stage)
-    stage.mkdir()
+        os.mkdir(stage)
+    swapped = False
     try:
         yield stage
         _swap_in(stage, final)
+        swapped = True
     finally:
-        if stage.exists():
+        if not swapped:
             shutil.rmtree(stage, ignore_errors=True)
 
 
@@ -364,7 +370,8 @@ def _commit(
     ``records`` holds the records already known (of bytes this process wrote); the other files of
     the stage (written by a library, e.g. ``run.rrd``) are read back and hashed.
     """
-    names = sorted(p.name for p in stage.iterdir() if p.is_file())
+    with os.scandir(stage) as entries:
+        names = sorted(e.name for e in entries if e.is_file())
     files = {n: records[n] if n in records else file_record(stage / n) for n in names}
     written, text = summary_json({**summary, "files": files})
     write_summary_file(stage / SUMMARY, text, sync)
@@ -418,6 +425,11 @@ def summary_json(summary: Mapping[str, Any]) -> tuple[dict[str, Any], bytes]:
 
 def _swap_in(new: pathlib.Path, final: pathlib.Path) -> None:
     """Puts the complete folder ``new`` at ``final``, replacing what was there."""
+    try:  # nothing at final (a new run), or an empty folder: one rename
+        os.rename(new, final)
+        return
+    except OSError:  # a run's folder (not empty), a file or a link there
+        pass
     if final.is_dir() and not final.is_symlink():
         old = final.with_name(f".{final.name}{_OLD}.{os.getpid()}.tmp")
         os.replace(final, old)
