@@ -118,6 +118,34 @@ def test_6dof_runs_are_bit_identical_with_noise_and_a_gauss_markov_current():
     assert len(set(z)) == 3
 
 
+def test_a_batch_makes_generators_only_for_runs_that_draw(monkeypatch):
+    """A deterministic disturbance without noise needs no generators; a stochastic current does."""
+    from auv_env.sim import disturbances as dist_lib
+
+    made = []
+    real = engine.seed_rngs
+    monkeypatch.setattr(engine, "seed_rngs", lambda seed: made.append(seed) or real(seed))
+    text = (ROOT / "scenarios" / "paper_case1_6dof_limited.toml").read_text()
+    text = text.replace("duration = 100.0", "duration = 4.0").replace("t_start = 20.0", "t_start = 1.0")
+    steady = text + '[sweep.grid]\n"seed" = [1, 2]\n'
+    _check_identical(expand(loads_scenario(steady)))
+    assert made == []  # the paper's moment draws nothing
+    drifting = text + '[disturbance.current]\nkind = "gauss_markov"\n[sweep.grid]\n"seed" = [1, 2]\n'
+    specs = expand(loads_scenario(drifting))
+    got = _check_identical(specs)
+    assert sorted(made) == sorted(s.seed for s in specs)  # the batch's own, one per run
+    assert got[specs[0].run_id][1]["current_n"][-1] != got[specs[1].run_id][1]["current_n"][-1]
+    assert not dist_lib.paper_disturbance().draws
+    assert not (dist_lib.ConstantMoment(1.0) + dist_lib.ConstantCurrent()).draws
+    assert (dist_lib.ConstantMoment(1.0) + dist_lib.GaussMarkovCurrent()).draws
+
+    class Theirs(dist_lib.DisturbanceSource):  # a third party's source: taken to draw
+        def at(self, t):
+            return dist_lib.Disturbance()
+
+    assert Theirs().draws and (dist_lib.ConstantCurrent() + Theirs()).draws
+
+
 BASE = f"""\
 name = "e"
 duration = 2.0

@@ -232,6 +232,12 @@ def _prepare(spec: RunSpec, registry: Any = None) -> _Run | None:
     return _Run(spec, objs, period, n, waves)
 
 
+def _draws(objects: Any) -> bool:
+    """Whether a run takes numbers from its (noise, disturbance) generators."""
+    d = objects.disturbance
+    return objects.noise is not None or (d is not None and d.draws)
+
+
 def _group_key(run: _Run) -> Any:
     s = run.spec.settings
     return (
@@ -332,7 +338,9 @@ class _Batch:
         #: the streams of the runs that ended in the batch (what their summaries read), by run
         self.finished: dict[int, streaming.RunStream] = {}
         chunk = min(metrics_lib.CHUNK, n)
-        self._rngs = [seed_rngs(r.objects.seed) for r in self.runs]
+        # a run's generators only where it draws (noise, a stochastic disturbance): the others'
+        # numbers are the same without them (about 40 us a run to make, 70 us to spawn from)
+        self._rngs = [seed_rngs(r.objects.seed) if _draws(r.objects) else (None, None) for r in self.runs]
         dist_live = [r.objects.disturbance for r in self.runs] if loop_plant else []
         has_noise = np.array([r.objects.noise is not None for r in self.runs])
         any_noise = bool(has_noise.any())

@@ -38,6 +38,11 @@ NOISE_CHANNELS = Measurement.FIELDS[1:]
 class DisturbanceSource(abc.ABC):
     """Something that produces a disturbance as a function of time."""
 
+    #: whether :meth:`reset` takes numbers from the generator it is given (a source that does not,
+    #: a deterministic one, lets the engines skip making and spawning generators for it); a source
+    #: of a third party is taken to draw unless it says otherwise
+    draws: bool = True
+
     def reset(self, rng: np.random.Generator | None = None) -> None:  # noqa: B027 (optional hook)
         """Restarts the source for a new run (stateless sources ignore this).
 
@@ -65,9 +70,15 @@ class DisturbanceSum(DisturbanceSource):
 
     parts: tuple[DisturbanceSource, ...]
 
+    @property
+    def draws(self) -> bool:  # type: ignore[override]  (the parts' answer)
+        """Whether a part draws from the generator."""
+        return any(p.draws for p in self.parts)
+
     def reset(self, rng: np.random.Generator | None = None) -> None:
-        """Resets every part, each with its own generator spawned from ``rng``."""
-        children = rng.spawn(len(self.parts)) if rng is not None else [None] * len(self.parts)
+        """Resets every part, each with its own generator spawned from ``rng`` (if one draws)."""
+        drawn = rng is not None and self.draws
+        children = rng.spawn(len(self.parts)) if drawn else [None] * len(self.parts)
         for part, child in zip(self.parts, children):
             part.reset(child)
 
@@ -129,6 +140,7 @@ class PitchMoment(DisturbanceSource):
 
     """
 
+    draws: ClassVar[bool] = False  # deterministic
     terms: tuple[Harmonic, ...] = PAPER_TERMS
     t_start: float = 20.0
     t_end: float = 40.0
@@ -157,6 +169,7 @@ class ConstantMoment(DisturbanceSource):
 
     """
 
+    draws: ClassVar[bool] = False  # deterministic
     d_out: float
     t_start: float = 0.0
     t_end: float = math.inf
@@ -175,6 +188,7 @@ class ConstantCurrent(DisturbanceSource):
 
     """
 
+    draws: ClassVar[bool] = False  # deterministic
     ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def at(self, t: float) -> Disturbance:
