@@ -29,11 +29,19 @@ def tabulate_known(src: DisturbanceSource, t: np.ndarray) -> tuple[np.ndarray, n
         d = np.zeros(t.shape)
         inside = (src.t_start <= t) & (t < src.t_end)
         tt = t[inside]
+        if not tt.size:  # no time inside the window (a run that ends before it)
+            return d, np.zeros((*t.shape, 3))
+        # each kind's terms in one C loop (the same element-wise libm calls), summed in term order
+        values: dict[int, np.ndarray] = {}
+        for kind, fn in (("sin", math.sin), ("cos", math.cos)):
+            at = [i for i, h in enumerate(src.terms) if h.kind == kind]
+            if at:
+                x = [2.0 * math.pi * tt / src.terms[i].period + src.terms[i].phase for i in at]
+                f = batched.libm(fn, np.concatenate(x)).reshape(len(at), tt.size)
+                values.update(zip(at, f, strict=True))
         total = np.zeros(tt.shape)
-        for h in src.terms:
-            x = 2.0 * math.pi * tt / h.period + h.phase
-            f = batched.libm(math.sin if h.kind == "sin" else math.cos, x)
-            total = total + h.amplitude * f
+        for i, h in enumerate(src.terms):
+            total = total + h.amplitude * values[i]
         d[inside] = src.scale * total
         return d, np.zeros((*t.shape, 3))
     if isinstance(src, ConstantMoment):
