@@ -88,6 +88,9 @@ class NonfiniteStream:
     def feed(self, columns: Mapping[str, np.ndarray]) -> None:
         """Adds the next rows."""
         t = columns.get("t")
+        looked = [c for n in CHECKED if n not in self.first and (c := columns.get(n)) is not None]
+        if looked and np.isfinite(np.concatenate(looked)).all():  # the usual case: one check
+            return
         for name in CHECKED:
             col = columns.get(name)
             if name in self.first or col is None or not len(col):
