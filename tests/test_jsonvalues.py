@@ -41,3 +41,30 @@ def test_replace_nonfinite_replaces_each_token_where_it_stands():
     assert replace_nonfinite('{"a-Infinity": -Infinity}', tokens) == '{"a-Infinity": M}'
     text = '{"x": "NaN and Infinity"}'
     assert replace_nonfinite(text, tokens) is text
+
+
+def test_dumps_gives_json_dumps_text_and_errors_for_every_option():
+    """The kept encoder: json.dumps's text (20,000 random values x 3 option sets) and its errors."""
+    import numpy as np
+    import pytest
+
+    from auv_env.core.jsonvalues import dumps
+
+    rng = random.Random(27)
+    for _ in range(20_000):
+        value = _value(rng)
+        assert dumps(value) == json.dumps(value)
+        assert dumps(value, sort_keys=True, compact=True) == json.dumps(
+            value, sort_keys=True, separators=(",", ":")
+        )
+        finite = to_json(value)
+        assert dumps(finite, compact=True, allow_nan=False) == json.dumps(finite, separators=(",", ":"))
+    for bad in (np.float32(1.0), {"a": np.int64(3)}, {"a": {1, 2}}):
+        with pytest.raises(TypeError) as theirs:
+            json.dumps(bad)
+        with pytest.raises(TypeError, match=str(theirs.value)):
+            dumps(bad)
+    with pytest.raises(ValueError, match="Out of range float values"):
+        dumps({"x": [math.inf]}, allow_nan=False)
+    with pytest.raises(TypeError):  # keys of mixed types cannot be sorted
+        dumps({"a": 1, 2: 3}, sort_keys=True)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import json
 import math
 import re
 from collections.abc import Mapping
@@ -76,3 +78,45 @@ def from_json_float(value: Any) -> float:
     if isinstance(value, str):
         return float(value)
     return float(value)
+
+
+def dumps(value: Any, *, sort_keys: bool = False, compact: bool = False, allow_nan: bool = True) -> str:
+    """``json.dumps(value)`` with these options, through one kept encoder (the same text).
+
+    ``compact``: the separators ``(",", ":")``. ``json.dumps`` makes a new C encoder at every call
+    of a value that is not a string (about 2.4 us here, more than a number's or a small table's
+    encoding); this one is made once per set of options. Where the C encoder is missing or does
+    not give ``json.dumps``'s text (another Python), ``json.dumps`` itself.
+
+    Raises:
+        TypeError: a value JSON cannot hold (as ``json.dumps``).
+        ValueError: a NaN or an inf with ``allow_nan`` false (as ``json.dumps``).
+    """
+    if type(value) is str:
+        return json.encoder.encode_basestring_ascii(value)
+    encode = _encoder(sort_keys, compact, allow_nan)
+    if encode is None:
+        separators = (",", ":") if compact else None
+        return json.dumps(value, sort_keys=sort_keys, separators=separators, allow_nan=allow_nan)
+    return "".join(encode(value, 0))
+
+
+@functools.cache
+def _encoder(sort_keys: bool, compact: bool, allow_nan: bool) -> Any:
+    """The C encoder of these options (no circular-reference check: a summary has no cycle), or None."""
+    make = getattr(json.encoder, "c_make_encoder", None)
+    if make is None:
+        return None
+    key_sep, item_sep = (":", ",") if compact else (": ", ", ")
+    try:
+        encode = make(
+            None, json.JSONEncoder().default, json.encoder.encode_basestring_ascii, None,
+            key_sep, item_sep, sort_keys, False, allow_nan,
+        )  # fmt: skip
+        probe = {"b": [1.5, -0.0, 3, True, None, "\u00e9"], "a": {"x": 1e300}}
+        separators = (item_sep, key_sep)
+        if "".join(encode(probe, 0)) != json.dumps(probe, sort_keys=sort_keys, separators=separators):
+            return None
+    except Exception:  # noqa: BLE001 (another Python's encoder: json.dumps does the work)
+        return None
+    return encode

@@ -28,6 +28,7 @@ import time
 from collections.abc import Iterator, Mapping
 from typing import Any
 
+from auv_env.core import jsonvalues
 from auv_env.core.files import atomic_write_bytes
 
 __all__ = ["INDEX", "Index"]
@@ -116,7 +117,7 @@ class Index:
                     self._file.seek(-1, os.SEEK_END)
                     if self._file.read(1) != b"\n":
                         self._file.write(b"\n")  # after a line cut short by a kill
-            self._file.write(json.dumps(entry, separators=(",", ":"), allow_nan=False).encode() + b"\n")
+            self._file.write(jsonvalues.dumps(entry, compact=True, allow_nan=False).encode() + b"\n")
             now = time.monotonic()
             if now - self._flushed > FLUSH_S:  # batched appends: an entry lost to a kill costs one full check
                 self._file.flush()

@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from auv_env.core import jsonvalues
 from auv_env.core.files import atomic_write_bytes, atomic_write_parquet, replacing
 from auv_env.core.jsonvalues import TO_JSON_TOKENS, from_json_float, replace_nonfinite, to_json
 from auv_env.core.version import __version__
@@ -410,7 +411,7 @@ def summary_json(summary: Mapping[str, Any]) -> tuple[dict[str, Any], bytes]:
     lines = []
     for k, v in summary.items():
         try:
-            text = json.dumps(v)
+            text = jsonvalues.dumps(v)
         except (TypeError, ValueError):  # numpy values, mixed key types: the JSON-safe copy
             v = to_json(v)
             text = json.dumps(v, allow_nan=False)

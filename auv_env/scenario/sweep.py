@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from auv_env.core import jsonvalues
 from auv_env.core.fields import Field, FieldError, describe_type, format_value
 from auv_env.core.jsonvalues import replace_nonfinite
 from auv_env.core.vehicle import DEFAULT_VEHICLE
@@ -100,7 +101,7 @@ def canonical_json(value: Any) -> str:
     every shipped scenario). A numpy value makes ``json`` refuse, and the copy is made.
     """
     try:
-        text = json.dumps(value, sort_keys=True, separators=(",", ":"))
+        text = jsonvalues.dumps(value, sort_keys=True, compact=True)
     except (TypeError, ValueError):  # numpy scalars, mixed key types: the JSON-safe copy
         return json.dumps(jsonable(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
     return replace_nonfinite(text, _NONFINITE_TEXT)
