@@ -301,6 +301,7 @@ def write_run(
         return {**kept, "failed_file": FAILED}
     with _staged(final) as stage:
         records: dict[str, dict[str, Any]] = {}
+        unrecorded = False  # a file in the stage that ``records`` does not hold
         if timeseries_bytes is not None:
             _write_new(stage / TIMESERIES, timeseries_bytes, sync)
             records[TIMESERIES] = bytes_record(timeseries_bytes)
@@ -311,6 +312,7 @@ def write_run(
             os.replace(columns.path, stage / TIMESERIES)
             if columns.record is not None:  # hashed as it was written: not read back
                 records[TIMESERIES] = columns.record
+            unrecorded = columns.record is None
             columns = None
         elif columns is not None:  # written row group by row group: no second copy of the file in memory
             logging = summary.get("settings", {}).get("logging")
@@ -319,6 +321,7 @@ def write_run(
                 f.flush()
                 if sync:
                     os.fsync(f.fileno())
+            unrecorded = True
         if summary.get("settings", {}).get("logging", {}).get("rerun") and (stage / TIMESERIES).exists():
             # rerun-sdk is heavy (about 0.8 s): loaded only for a run that asks for run.rrd
             from auv_env.views import recording
@@ -326,7 +329,10 @@ def write_run(
             if columns is None:
                 columns = read_timeseries(stage)
             recording.write_run_recording(stage, run_id, summary["settings"], columns)
-        written = _commit(stage, summary, records, sync)
+            unrecorded = True
+        # the stage holds only the files recorded here, unless one was written without a record
+        # (the columns encoded into it, a spooled file not hashed, run.rrd): then it is listed
+        written = _commit(stage, summary, records, sync, scan=unrecorded)
     return written
 
 
@@ -364,15 +370,23 @@ def _staged(final: pathlib.Path) -> Iterator[pathlib.Path]:
 
 
 def _commit(
-    stage: pathlib.Path, summary: Mapping[str, Any], records: Mapping[str, Any], sync: bool = True
+    stage: pathlib.Path,
+    summary: Mapping[str, Any],
+    records: Mapping[str, Any],
+    sync: bool = True,
+    scan: bool = True,
 ) -> dict[str, Any]:
     """Writes ``summary.json`` into ``stage``, last, with the manifest of every file written before it.
 
-    ``records`` holds the records already known (of bytes this process wrote); the other files of
-    the stage (written by a library, e.g. ``run.rrd``) are read back and hashed.
+    ``records`` holds the records already known (of bytes this process wrote); with ``scan``, the
+    other files of the stage (written by a library, e.g. ``run.rrd``) are found, read back and
+    hashed; without it, the stage holds the recorded files alone.
     """
-    with os.scandir(stage) as entries:
-        names = sorted(e.name for e in entries if e.is_file())
+    if scan:
+        with os.scandir(stage) as entries:
+            names = sorted(e.name for e in entries if e.is_file())
+    else:
+        names = sorted(records)
     files = {n: records[n] if n in records else file_record(stage / n) for n in names}
     written, text = summary_json({**summary, "files": files})
     write_summary_file(stage / SUMMARY, text, sync)
