@@ -68,3 +68,7 @@ def test_dumps_gives_json_dumps_text_and_errors_for_every_option():
         dumps({"x": [math.inf]}, allow_nan=False)
     with pytest.raises(TypeError):  # keys of mixed types cannot be sorted
         dumps({"a": 1, 2: 3}, sort_keys=True)
+    itself: list = []
+    itself.append(itself)
+    with pytest.raises(RecursionError):  # no cycle check: a value that holds itself
+        dumps(itself)

@@ -91,6 +91,8 @@ def dumps(value: Any, *, sort_keys: bool = False, compact: bool = False, allow_n
     Raises:
         TypeError: a value JSON cannot hold (as ``json.dumps``).
         ValueError: a NaN or an inf with ``allow_nan`` false (as ``json.dumps``).
+        RecursionError: a value that holds itself (``json.dumps``: ValueError; the kept encoder
+            does not look for cycles, which settings and summaries do not have).
     """
     if type(value) is str:
         return json.encoder.encode_basestring_ascii(value)
