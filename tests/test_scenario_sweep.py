@@ -257,3 +257,32 @@ def test_the_hashing_form_is_the_json_safe_copy_for_every_shipped_scenario():
     text = json.dumps(jsonable(plain), sort_keys=True, separators=(",", ":"), allow_nan=False)
     assert canonical_json(plain) == text == '{"Infinity":"-inf","NaN":["inf","NaN","x:-Infinity","nan"]}'
     assert canonical_json({"i": np.int64(3), "f": np.float32(0.5)}) == '{"f":0.5,"i":3}'  # numpy: the copy
+
+
+def test_a_sweeps_runs_share_no_table_with_each_other_or_the_scenario():
+    """Expansion copies only what a run sets; every run's settings are its own, the scenario unchanged."""
+    from auv_env.core.paths import scenarios_dir
+
+    text = (scenarios_dir() / "monte_carlo_disturbance.toml").read_text()
+    grid = '"initial.position[2]" = [5.0, 10.0]\n"controller.depth.name" = ["pid_depth", "atsmc_ndo_sat"]\n'
+    text = text.replace("[sweep]", "[sweep.grid]\n" + grid + "[sweep]")
+    scenario = loads_scenario(text, "m.toml")
+    before = repr(scenario.raw)
+    specs = expand(scenario)
+    assert repr(scenario.raw) == before and len(specs) == 64
+
+    def containers(value, out):
+        if isinstance(value, dict | list):
+            out.add(id(value))
+            for v in value.values() if isinstance(value, dict) else value:
+                containers(v, out)
+        return out
+
+    raw_ids = containers(scenario.raw, set())
+    seen: set[int] = set()
+    for s in specs:
+        own = containers(s.settings, set())
+        assert not own & raw_ids and not own & seen
+        seen |= own
+    assert len({s.run_id for s in specs}) == 64
+    assert {s.settings["initial"]["position"][2] for s in specs} == {5.0, 10.0}

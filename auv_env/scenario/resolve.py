@@ -289,7 +289,15 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
     ``repr``, which tells ``1``, ``1.0`` and ``true`` apart.
     """
     if path and path.count(".") <= 1 and isinstance(raw, Mapping):
-        key = ("walk", path, repr(raw))
+        # a table a sweep's runs share (sweep._path_copy) is the same object run after run: its
+        # text is made once (the last one seen at each path is kept, with the table itself)
+        seen = problems.memo.get(("repr", path))
+        if seen is not None and seen[0] is raw:
+            text = seen[1]
+        else:
+            text = repr(raw)
+            problems.memo[("repr", path)] = (raw, text)
+        key = ("walk", path, text)
         hit = problems.memo.get(key)
         if hit is not None:
             return tree_copy(hit)

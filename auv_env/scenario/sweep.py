@@ -37,7 +37,7 @@ from auv_env.core.vehicle import DEFAULT_VEHICLE
 from auv_env.scenario import schema, vehicle_defaults
 from auv_env.scenario.draws import uniform_draws
 from auv_env.scenario.errors import ScenarioError
-from auv_env.scenario.resolve import KeyPath, Scenario, lookup_field, resolve, set_path, tree_copy
+from auv_env.scenario.resolve import KeyPath, Scenario, lookup_field, resolve, set_path
 
 #: keys a ``[sweep.random]`` distribution table may hold, by ``dist``
 DISTRIBUTIONS = {
@@ -409,6 +409,33 @@ def sweep_size(scenario: Scenario) -> int:
     return n
 
 
+def _path_copy(raw: dict[str, Any], paths: list[KeyPath]) -> dict[str, Any]:
+    """``raw`` with the tables and lists on ``paths`` copied, the rest shared with ``raw``.
+
+    :func:`~auv_env.scenario.resolve.set_path` changes only those (the tables down to a key, the
+    list of an element), so the sweep's runs share the tables they do not set: a copy of the whole
+    scenario per run cost about 15 us, and the validation looks at a shared table once (its text,
+    its memo entry).
+    """
+    out = dict(raw)
+    fresh = {id(out)}  # the copies made here (alive in ``out``): copied once
+    for path in paths:
+        node = out
+        for k in path.keys if path.index is not None else path.keys[:-1]:
+            nxt = node.get(k)
+            if id(nxt) not in fresh:
+                if isinstance(nxt, dict):
+                    nxt = dict(nxt)
+                elif isinstance(nxt, list):
+                    nxt = list(nxt)
+                else:
+                    break  # absent, or not a table: set_path makes it
+                node[k] = nxt
+                fresh.add(id(nxt))
+            node = nxt
+    return out
+
+
 def check_sweep_size(scenario: Scenario, max_runs: int = DEFAULT_MAX_RUNS) -> int:
     """The sweep's size, if at most ``max_runs``.
 
@@ -481,6 +508,7 @@ def expand(
     # every run sets the same keys: parsed, and put discriminators first, once
     ordered = sorted([*grid_keys, *rnd_keys], key=lambda k: not _is_discriminator(k))
     paths = {key: KeyPath.parse(key) for key in ordered}
+    ordered_paths = [paths[key] for key in ordered]
     for point in points:
         for draw in range(runs):
             count += 1
@@ -493,7 +521,7 @@ def expand(
                     continue
                 rng = np.random.default_rng(np.random.SeedSequence([sw["seed"], draw, _key_int(key)]))
                 swept[key] = _draw(rnd[key], fields[key], rng)
-            raw = tree_copy(scenario.raw)
+            raw = _path_copy(scenario.raw, ordered_paths)
             origins = dict(scenario.origins)
             try:
                 for key in ordered:
