@@ -62,10 +62,4 @@ def fault_plan(tmp_path_factory, monkeypatch):
     )
     plan = Plan(folder)
     monkeypatch.setenv("AUV_FAULT_PLAN", str(plan.path))
-    # a pooled child (execute_remote's) started by an earlier test has the environment of then:
-    # without the plan and the faults on its path ('faulty' unknown there); it goes, here and after
-    from auv_env.runs import batch
-
-    batch._CHILDREN.close()
-    yield plan
-    batch._CHILDREN.close()
+    return plan

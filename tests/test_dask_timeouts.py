@@ -191,3 +191,23 @@ def test_a_child_that_dies_is_lost_with_its_exit_status():
     with pytest.raises(isolated.ChildLost, match=r"^exited with status 7$"), pool.lease() as child:
         child.call(calls.exit_hard, (), print, lambda: float("inf"))
     assert pool.idle == []
+
+
+def test_a_pooled_child_started_with_another_environment_is_not_reused(monkeypatch):
+    """A child keeps the environment and sys.path it started with: after a change, a fresh one."""
+    pool = isolated.ChildPool()
+    try:
+        with pool.lease() as first:
+            pass
+        with pool.lease() as same:
+            assert same is first  # nothing changed: reused
+        monkeypatch.setenv("AUV_TEST_POOLED_CHILD", "1")
+        with pool.lease() as fresh:
+            got = []
+            fresh.call(calls.send_and_return, (1,), got.append, lambda: float("inf"))
+        assert fresh is not first and not first.alive() and pool.idle == [fresh]
+        monkeypatch.syspath_prepend(os.getcwd())
+        with pool.lease() as other:
+            assert other is not fresh and not fresh.alive()
+    finally:
+        pool.close()

@@ -68,6 +68,8 @@ class Child:
     """
 
     def __init__(self, preload: Sequence[str] = ()):
+        #: what the child took from this process when it started: its environment and sys.path
+        self.inherited = _inherited()
         mine, theirs = socket.socketpair()
         # the child sees this process's sys.path (as multiprocessing's spawn does), so what imports
         # here (a source tree, a test's plugin folder) imports there
@@ -171,6 +173,11 @@ class Child:
             on_message(msg)
 
 
+def _inherited() -> tuple[dict[str, str], list[str]]:
+    """What a child takes from this process when it starts: the environment and ``sys.path``."""
+    return dict(os.environ), list(sys.path)
+
+
 class ChildPool:
     """Idle children of this process, one per concurrent caller, started when first needed."""
 
@@ -182,12 +189,17 @@ class ChildPool:
 
     @contextlib.contextmanager
     def lease(self) -> Iterator[Child]:
-        """An idle live child (or a fresh one) for one call; given back to the pool if it survives."""
+        """An idle live child (or a fresh one) for one call; given back to the pool if it survives.
+
+        An idle child started with another environment or ``sys.path`` than this process has now
+        (changed since: a plugin folder, ``AUV_PLUGIN_LIBRARY``) is ended, not reused.
+        """
+        now = _inherited()
         with self.lock:
             child = None
             while self.idle and child is None:
                 c = self.idle.pop()
-                if c.alive():
+                if c.alive() and c.inherited == now:
                     child = c
                 else:
                     c.kill()
