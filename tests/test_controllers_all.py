@@ -94,14 +94,15 @@ BANDS = {
         "its prediction model is this plant's vertical plane and it sees the whole reference ahead",
     ),
     ("nn_depth", "reduced3"): (
-        {"max_e": 0.992, "end_e": 0.356},
-        "the shipped weights are cloned from atsmc_ndo_sat and tuned on the paper's 6-DOF sine tasks, "
-        "with the fin bounded by delta_max tanh: on reduced3 it barely starts the 1 m change in 10 s",
+        {"max_e": 0.234, "end_e": 0.0263},
+        "trained on the 6-DOF plant's sine tasks, sea and pitch moments, with the fin bounded by "
+        "delta_max tanh: on reduced3 it lags the 1 m change and is 0.026 m off at 20 s",
     ),
     ("nn_depth", "mujoco6dof"): (
-        {"max_e": 0.547, "end_e": 0.390, "max_psi": 0.0366},
-        "trained on the paper's sine references, it follows this 1 m change slowly and is still "
-        "0.39 m behind at 10 s (docs/guide/learning.md: 1.12x the best controller on the paper's task)",
+        {"max_e": 0.335, "end_e": 0.133, "max_psi": 0.0266},
+        "trained on sine references and a constant depth at sea, it follows this 1 m change slowly "
+        "and is still 0.13 m behind at 10 s (docs/guide/learning.md: 1.05x the best controller on "
+        "the paper's task)",
     ),
     ("pid_depth", "reduced3"): (
         {"max_e": 0.139, "end_e": 8.52e-3},

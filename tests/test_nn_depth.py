@@ -94,6 +94,51 @@ def test_a_short_training_run_is_reproducible(tmp_path):
     assert Objective().of([to_json(summary)]) == r1.score
 
 
+def test_a_stage_over_some_weights_holds_the_others_and_flies_each_runs_own_overrides(tmp_path):
+    """The sea stage's path: part of the weights searched, a run with its own override, scaled scores."""
+    pytest.importorskip("cma")
+    from auv_env.analysis import train_policy
+
+    start = json.loads(nn_depth.SHIPPED.read_text())["weights"]
+    runs = (
+        ("paper_case1_6dof_limited", (0, 1), ()),
+        ("near_surface_transit", (0, 1), ("disturbance.waves.seed=100",)),
+    )
+    scales = (0.7, 0.25)
+    best, res = train_policy.train(
+        tmp_path / "s",
+        popsize=3,
+        generations=1,
+        overrides=["duration=11.0"],
+        training=runs,
+        workers=1,
+        start=start,
+        searched=train_policy.SEA_SEARCHED,
+        objective=Objective(scales=scales),
+    )
+    held = [i for i in range(nn_depth.N_WEIGHTS) if i not in train_policy.SEA_SEARCHED]
+    assert len(held) == 42 and len(train_policy.SEA_SEARCHED) == 13  # W and b held; a, c, v searched
+    files = sorted((tmp_path / "s" / "weights").glob("*.json"))
+    assert len(files) == 3
+    for f in files:
+        w = json.loads(f.read_text())["weights"]
+        assert [w[i] for i in held] == [start[i] for i in held]
+    assert [best[i] for i in held] == [start[i] for i in held]
+    # the first candidate is the start: its score is each run flown alone, over its scale
+    alone = []
+    for (scen, _, own), scale in zip(runs, scales):
+        over = ["duration=11.0", "controller.depth.name=nn_depth", *own]
+        summary, _ = engine.simulate_one(single_run(load_scenario(f"scenarios/{scen}.toml", over)))
+        alone.append(to_json(summary))
+    assert alone[1]["settings"]["disturbance"]["waves"]["seed"] == 100
+    first = min(res.history, key=lambda r: r["candidate"])
+    assert first["score"] == pytest.approx(Objective(scales=scales).of(alone), rel=1e-9)
+    assert res.score <= first["score"]
+    assert train_policy.runs_label(runs) == (
+        "paper_case1_6dof_limited[0:1]+near_surface_transit{disturbance.waves.seed=100}[0:1]"
+    )
+
+
 def test_the_shipped_policy_reproduces_its_leaderboard_figure():
     """The 6-DOF paper task: the shipped weights fly the leaderboard row's RMS and verdict."""
     from auv_env.analysis import leaderboard
@@ -106,8 +151,8 @@ def test_the_shipped_policy_reproduces_its_leaderboard_figure():
     assert settings["controller"]["depth"]["name"] == "nn_depth"
     assert summary["verdict"] == row["verdict"] == "controlled"
     assert summary["metrics"]["rms_depth_error"] == pytest.approx(row["rms_depth_error"], rel=1e-12)
-    # the figure the docs state (docs/guide/learning.md): 0.8225 m, 1.12x atsmc_ndo_sat's 0.735 m
-    assert row["rms_depth_error"] == pytest.approx(0.8225, abs=5e-5)
+    # the figure the docs state (docs/guide/learning.md): 0.7720 m, 1.05x atsmc_ndo_sat's 0.735 m
+    assert row["rms_depth_error"] == pytest.approx(0.7720, abs=5e-5)
 
 
 def test_the_fit_recovers_a_network_that_made_the_data():

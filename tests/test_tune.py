@@ -183,6 +183,27 @@ def test_objective_is_the_mean_metric_plus_a_penalty_per_run_not_controlled():
     assert math.isclose(T.Param.parse("controller.k1=0:1").value(0.25), 0.25)
 
 
+def test_a_scaled_objective_divides_each_runs_metric_by_its_scale():
+    runs = [
+        {"metrics": {"rms_depth_error": 0.5}, "verdict": "controlled"},
+        {"metrics": {"rms_depth_error": 1.5}, "verdict": "lost"},
+        {"metrics": {}, "verdict": "diverged"},
+    ]
+    obj = T.Objective(penalty=1.0, scales=[0.25, 3.0, 2.0])
+    assert obj.scales == (0.25, 3.0, 2.0)
+    assert obj.of(runs) == pytest.approx((0.5 / 0.25 + (1.5 / 3.0 + 1.0) + (5.0 / 2.0 + 1.0)) / 3)
+    assert "rms_depth_error / scale (scales 0.25, 3, 2)" in obj.describe()
+    # kept in tune.json and read back equal (the key a resume compares)
+    setup = T.TuneSetup(scenario="x", params=(T.Param.parse("kp_z=0.05:2"),), objective=obj)
+    assert T.TuneSetup.from_json(setup.to_json()).key() == setup.key()
+    with pytest.raises(T.TuneError, match=r"objective: 3 scales for 2 runs"):
+        obj.of(runs[:2])
+    with pytest.raises(T.TuneError, match=r"objective scales \[1.0, 0.0\]: need finite numbers > 0"):
+        T.Objective(scales=[1.0, 0.0])
+    with pytest.raises(T.TuneError, match=r"objective scales \[\]: need finite numbers > 0"):
+        T.Objective(scales=[])
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

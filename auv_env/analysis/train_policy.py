@@ -14,11 +14,19 @@ over t >= 10 s plus a penalty per run not ``controlled``). Everything is seeded:
 gives the same weights. Resume (the cloning kept in ``OUT/cloned.json``), history, convergence
 figure: as ``auv tune``.
 
+The sea stage (``--sea-generations N``) goes on from the first CMA-ES's best: N more generations
+that search only the network's output side (:data:`SEA_SEARCHED`: the linear path and the hidden
+units' output weights; the hidden layer is held) on :data:`SEA_TRAINING`, the training runs plus
+near_surface_transit's irregular sea at wave seeds no benchmark flies (:data:`SEA_SEEDS`), each
+run's RMS divided by the best hand-set controller's on its task (:data:`SEA_SCALES`) and the three
+tasks (the speed loop, constant thrust, the sea) weighing alike (:data:`SEA_WEIGHTS`), in
+``OUT/sea``.
+
 Command (the shipped weights' command, seed, budget and wall time are in the weights file's
 ``training`` table and in docs/guide/learning.md)::
 
     python3 -m auv_env.analysis.train_policy --out runs/train-nn_depth --popsize 10 --generations 4 \
-        --seed 1 --sigma0 0.01 --clone-iterations 4 --install
+        --seed 1 --sigma0 0.01 --clone-iterations 4 --sea-generations 12 --install
 """
 
 from __future__ import annotations
@@ -41,11 +49,72 @@ from controllers import nn_depth
 from controllers.base import Controller, Measurement, Reference
 from controllers.composite import Composite
 
-#: the training runs: (scenario, draws): the paper's 6-DOF task, with the speed loop and with
-#: constant thrust (one run of 100 s each)
-TRAINING = (("paper_case1_6dof_limited", (0, 1)), ("study_case2_limited", (0, 1)))
+#: a training run: (scenario, its draws [start, stop), overrides of this run only); a pair
+#: (scenario, draws) has no overrides of its own
+TrainingRun = tuple[str, tuple[int, int], tuple[str, ...]]
+#: the training runs: the paper's 6-DOF task, with the speed loop and with constant thrust (one run
+#: of 100 s each)
+TRAINING: tuple[TrainingRun, ...] = (
+    ("paper_case1_6dof_limited", (0, 1), ()),
+    ("study_case2_limited", (0, 1), ()),
+)
 #: each weight's search range
 RANGE = (-8.0, 8.0)
+
+#: the sea stage's wave seeds: near_surface_transit's irregular sea (JONSWAP, Hs 1 m, Tp 6 s) drawn
+#: with seeds that no benchmark flies (near_surface_transit flies seed 0, monte_carlo_waves 0-15)
+SEA_SEEDS = (100, 101, 102, 103, 104)
+#: the sea stage's runs: the training runs and one run of near_surface_transit per sea seed
+SEA_TRAINING: tuple[TrainingRun, ...] = TRAINING + tuple(
+    ("near_surface_transit", (0, 1), (f"disturbance.waves.seed={s}",)) for s in SEA_SEEDS
+)
+#: the sea stage's divisor of each run's RMS: the best hand-set leaderboard row's RMS on the task
+#: of the run [m] (``atsmc_ndo_sat`` 0.735 on paper_6dof_speed, ``nmpc_depth`` 1.231 on
+#: paper_6dof_thrust, ``pid_depth`` 0.248 on near_surface_transit), so the score is the mean
+#: multiple of the best hand-set controller and the small RMS of a run at sea weighs as much as
+#: the paper task's
+SEA_SCALES = (0.735, 1.231, *(0.248,) * len(SEA_SEEDS))
+#: the sea stage's weight of each run in the mean: the three tasks weigh alike (each paper run as
+#: much as the sea runs together)
+SEA_WEIGHTS = (float(len(SEA_SEEDS)), float(len(SEA_SEEDS)), *(1.0,) * len(SEA_SEEDS))
+
+#: the disturbance stage's draws of monte_carlo_disturbance (the tuner's draws, not the
+#: leaderboard's 0-15): pitch moments D_out of random size and phase, most beyond the fin
+DISTURBANCE_DRAWS = (16, 20)
+#: the disturbance stage's runs: the sea stage's and the Monte Carlo's draws
+DISTURBANCE_TRAINING: tuple[TrainingRun, ...] = SEA_TRAINING + (
+    ("monte_carlo_disturbance", DISTURBANCE_DRAWS, ()),
+)
+#: its divisors: the sea stage's, and the best hand-set row's mean RMS on the Monte Carlo for each
+#: draw (``nmpc_depth``, 3.35 m)
+DISTURBANCE_SCALES = (*SEA_SCALES, *(3.35,) * (DISTURBANCE_DRAWS[1] - DISTURBANCE_DRAWS[0]))
+#: its weights: the four tasks (the speed loop, constant thrust, the sea, the pitch moment) weigh alike
+_ND = DISTURBANCE_DRAWS[1] - DISTURBANCE_DRAWS[0]
+DISTURBANCE_WEIGHTS = tuple(
+    [float(len(SEA_SEEDS) * _ND)] * 2 + [float(_ND)] * len(SEA_SEEDS) + [float(len(SEA_SEEDS))] * _ND
+)
+#: the weights the sea stage searches (indices into the flat vector): the linear path a and c and
+#: the hidden units' output weights v; the hidden layer's W and b keep the first stage's values
+SEA_SEARCHED = (
+    *range(len(nn_depth.FEATURES) + 1),
+    *range(nn_depth.N_WEIGHTS - nn_depth.HIDDEN, nn_depth.N_WEIGHTS),
+)
+
+
+def training_runs(training: Sequence[Sequence[Any]]) -> tuple[TrainingRun, ...]:
+    """``training``'s runs as (scenario, draws, overrides) triples (a pair has no overrides)."""
+    out = []
+    for run in training:
+        scen, draws, *rest = run
+        out.append((str(scen), (int(draws[0]), int(draws[1])), tuple(rest[0]) if rest else ()))
+    return tuple(out)
+
+
+def runs_label(training: Sequence[Sequence[Any]]) -> str:
+    """The runs as one text (the tuning setup's ``scenario``): ``name[a:b]``, a run's overrides in braces."""
+    return "+".join(
+        f"{s}{'{' + ','.join(o) + '}' if o else ''}[{a}:{b}]" for s, (a, b), o in training_runs(training)
+    )
 
 
 def setup_of(
@@ -55,16 +124,22 @@ def setup_of(
     sigma0: float,
     overrides: Sequence[str] = (),
     start: Sequence[float] | None = None,
+    training: Sequence[Sequence[Any]] = TRAINING,
+    searched: Sequence[int] | None = None,
+    objective: tune_lib.Objective | None = None,
 ) -> tune_lib.TuneSetup:
-    """The tuning setup of a training (the weights as 55 params ``nn_depth.w<i>``), from ``start``.
+    """The tuning setup of a training (weights as params ``nn_depth.w<i>``), from ``start``.
 
-    ``start`` None: :func:`controllers.nn_depth.linear_start`.
+    ``start`` None: :func:`controllers.nn_depth.linear_start`. ``searched``: the indices of the
+    weights searched (None: all 55); the others keep ``start``'s values. ``objective`` None: the
+    tuner's default.
     """
-    params = tuple(tune_lib.Param(f"nn_depth.w{i:02d}", *RANGE) for i in range(nn_depth.N_WEIGHTS))
     start = nn_depth.linear_start() if start is None else start
-    x0 = tuple(p.unit(w) for p, w in zip(params, start))
+    idx = range(nn_depth.N_WEIGHTS) if searched is None else searched
+    params = tuple(tune_lib.Param(f"nn_depth.w{i:02d}", *RANGE) for i in idx)
+    x0 = tuple(p.unit(start[i]) for p, i in zip(params, idx))
     return tune_lib.TuneSetup(
-        scenario="+".join(f"{s}[{a}:{b}]" for s, (a, b) in TRAINING),
+        scenario=runs_label(training),
         params=params,
         controller="nn_depth",
         overrides=tuple(overrides),
@@ -73,6 +148,7 @@ def setup_of(
         generations=generations,
         sigma0=sigma0,
         seed=seed,
+        objective=tune_lib.Objective() if objective is None else objective,
         x0=x0,
         include_start=True,
     )
@@ -86,20 +162,35 @@ def train(
     seed: int = 1,
     sigma0: float = 0.01,
     overrides: Sequence[str] = (),
-    training: Sequence[tuple[str, tuple[int, int]]] = TRAINING,
+    training: Sequence[Sequence[Any]] = TRAINING,
     workers: int | None = None,
     progress: Any = None,
     start: Sequence[float] | None = None,
+    searched: Sequence[int] | None = None,
+    objective: tune_lib.Objective | None = None,
 ) -> tuple[list[float], tune_lib.TuneResult]:
-    """Trains the weights from ``start``; returns (the best weights, the tuning's result) into ``out``."""
+    """Trains the weights from ``start``; returns (the best weights, the tuning's result) into ``out``.
+
+    ``training``: the runs, (scenario, draws) or (scenario, draws, overrides of that run);
+    ``searched``, ``objective``: as for :func:`setup_of` (``objective.scales``: one per run).
+    """
     folder = pathlib.Path(out)
-    setup = setup_of(popsize, generations, seed, sigma0, overrides, start)
+    runs = training_runs(training)
+    start = nn_depth.linear_start() if start is None else [float(w) for w in start]
+    idx = list(range(nn_depth.N_WEIGHTS)) if searched is None else [int(i) for i in searched]
+    setup = setup_of(popsize, generations, seed, sigma0, overrides, start, runs, idx, objective)
     wdir = folder / "weights"
     wdir.mkdir(parents=True, exist_ok=True)
-    bases = {}
-    for scen, _ in training:
-        one = dataclasses.replace(setup, scenario=scen)
-        bases[scen] = tune_lib.base_overrides(one)
+    bases = []
+    for scen, _, own in runs:
+        one = dataclasses.replace(setup, scenario=scen, overrides=(*setup.overrides, *own))
+        bases.append(tune_lib.base_overrides(one))
+
+    def weights_of(values: Sequence[float]) -> list[float]:
+        w = list(start)
+        for i, v in zip(idx, values):
+            w[i] = float(v)
+        return w
 
     def weights_file(values: Sequence[float]) -> pathlib.Path:
         text = json.dumps([float(v) for v in values])
@@ -109,10 +200,10 @@ def train(
         return p
 
     def specs_of(values: Sequence[float]) -> list[Any]:
-        path = weights_file(values).resolve()
+        path = weights_file(weights_of(values)).resolve()
         out_specs = []
-        for scen, draws in training:
-            over = [*bases[scen], f"controller.depth.weights={json.dumps(str(path))}"]
+        for (scen, draws, _), base in zip(runs, bases):
+            over = [*base, f"controller.depth.weights={json.dumps(str(path))}"]
             out_specs += tune_lib.run_specs(scen, over, draws)
         return out_specs
 
@@ -123,7 +214,7 @@ def train(
         return scores, counts
 
     result = tune_lib.tune(setup, folder, evaluate=evaluate, progress=progress)
-    best = [result.best[p.key] for p in setup.params]
+    best = weights_of([result.best[p.key] for p in setup.params])
     return best, result
 
 
@@ -317,6 +408,30 @@ def _by_generation(result: tune_lib.TuneResult) -> list[list[dict[str, Any]]]:
     return [gens[g] for g in sorted(gens)]
 
 
+def _run_text(run: Sequence[Any]) -> str:
+    ((scen, (a, b), own),) = training_runs([run])
+    return f"{scen} draws {a}-{b - 1}" + (f" with {', '.join(own)}" if own else "")
+
+
+def _stage_record(
+    result: tune_lib.TuneResult,
+    training: Sequence[Sequence[Any]],
+    searched: Sequence[int],
+    objective: tune_lib.Objective,
+) -> dict[str, Any]:
+    """What the weights file's ``training`` table says of a later CMA-ES stage."""
+    first = [r for r in result.history if r["generation"] == 0]
+    return {
+        "runs": [_run_text(r) for r in training],
+        "searched": [f"w{i:02d}" for i in searched],
+        "objective": objective.describe(),
+        "score": result.score,
+        "start_score": first[0]["score"] if first else None,
+        "candidates_flown": len(result.history),
+        "wall_s_cma_es": round(sum(max(r["wall_s"] for r in gen) for gen in _by_generation(result)), 1),
+    }
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """The training command (``--help``)."""
     ap = argparse.ArgumentParser(
@@ -337,6 +452,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         "the linear start",
     )
     ap.add_argument("--fit-iterations", type=int, default=3000, help="Adam steps of each cloning fit [3000]")
+    ap.add_argument(
+        "--sea-generations",
+        type=int,
+        default=0,
+        help="generations of the sea stage after the first CMA-ES [0: none]: the linear path and the "
+        f"output weights searched on the training runs and near_surface_transit at wave seeds "
+        f"{', '.join(map(str, SEA_SEEDS))}, each run's RMS over the best hand-set row's, the three tasks "
+        "weighing alike",
+    )
+    ap.add_argument(
+        "--disturbance-generations",
+        type=int,
+        default=0,
+        help="generations of the disturbance stage after the sea stage [0: none]: the sea stage's "
+        f"runs and monte_carlo_disturbance's draws {DISTURBANCE_DRAWS[0]}-{DISTURBANCE_DRAWS[1] - 1}, "
+        "the four tasks weighing alike",
+    )
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--workers", "-j", type=int, default=None, help="local worker processes")
     ap.add_argument("--install", action="store_true", help="write the best weights to the shipped file")
@@ -373,14 +505,48 @@ def main(argv: Sequence[str] | None = None) -> int:
         progress=lambda line: print(line, flush=True),
         start=start,
     )
+    stages: list[tuple[str, tune_lib.TuneResult, tuple[TrainingRun, ...], tune_lib.Objective]] = []
+    for name, generations, runs, scales, weights in (
+        ("sea", args.sea_generations, SEA_TRAINING, SEA_SCALES, SEA_WEIGHTS),
+        ("disturbance", args.disturbance_generations, DISTURBANCE_TRAINING, DISTURBANCE_SCALES,
+         DISTURBANCE_WEIGHTS),
+    ):  # fmt: skip
+        if generations <= 0:
+            continue
+        objective = tune_lib.Objective(scales=scales, weights=weights)
+        best, res = train(
+            args.out / name,
+            popsize=args.popsize,
+            generations=generations,
+            seed=args.seed,
+            sigma0=args.sigma0,
+            overrides=args.overrides,
+            training=runs,
+            workers=args.workers,
+            progress=lambda line, name=name: print(f"{name} stage: {line}", flush=True),
+            start=best,
+            searched=SEA_SEARCHED,
+            objective=objective,
+        )
+        stages.append((name, res, runs, objective))
     wall = time.perf_counter() - t0
     first = [r for r in result.history if r["generation"] == 0]
+    command = (
+        "python3 -m auv_env.analysis.train_policy "
+        f"--popsize {args.popsize} --generations {args.generations} --seed {args.seed} "
+        f"--sigma0 {args.sigma0} --clone-iterations {args.clone_iterations} "
+        f"--fit-iterations {args.fit_iterations}"
+        + (f" --sea-generations {args.sea_generations}" if args.sea_generations > 0 else "")
+        + (
+            f" --disturbance-generations {args.disturbance_generations}"
+            if args.disturbance_generations > 0
+            else ""
+        )
+        + "".join(f" --set {o}" for o in args.overrides)
+    )
     meta = {
         "training": {
-            "command": "python3 -m auv_env.analysis.train_policy "
-            f"--popsize {args.popsize} --generations {args.generations} --seed {args.seed} "
-            f"--sigma0 {args.sigma0} --clone-iterations {args.clone_iterations} "
-            f"--fit-iterations {args.fit_iterations}" + "".join(f" --set {o}" for o in args.overrides),
+            "command": command,
             "cloning": {
                 "expert": EXPERT,
                 "runs": [f"{s} draws {a}-{b - 1}" for s, (a, b) in CLONING],
@@ -388,7 +554,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             }
             if args.clone_iterations > 0
             else None,
-            "runs": [f"{s} draws {a}-{b - 1}" for s, (a, b) in TRAINING],
+            "runs": [_run_text(r) for r in TRAINING],
             "objective": tune_lib.Objective().describe(),
             "score": result.score,
             "start_score": first[0]["score"] if first else None,
@@ -397,12 +563,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             # each generation's wall time as flown (a resumed call replays the generations flown)
             "wall_s_cma_es": round(sum(max(r["wall_s"] for r in gen) for gen in _by_generation(result)), 1),
             "wall_s_this_call": round(wall, 1),
+            "stages": {
+                name: _stage_record(res, runs, SEA_SEARCHED, objective)
+                for name, res, runs, objective in stages
+            },
         }
     }
     path = nn_depth.save_net(args.out / "nn_depth.json", best, **meta)
-    print(
-        f"best score {result.score:.4g} (generation {result.generation + 1}); weights: {path}; {wall:.0f} s"
-    )
+    last = stages[-1][1] if stages else result
+    print(f"best score {last.score:.4g} (generation {last.generation + 1}); weights: {path}; {wall:.0f} s")
     if args.install:
         print(f"installed: {nn_depth.save_net(nn_depth.SHIPPED, best, **meta)}")
     return 0

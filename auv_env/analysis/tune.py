@@ -9,8 +9,9 @@ own folder, so an interrupted generation keeps its finished runs.
 
 The objective (:class:`Objective`, smaller is better) of a candidate is the mean over its runs of
 the run's metric (default ``rms_depth_error``: the RMS depth error over t >= 10 s [m]; a failed
-run, with no metric, counts ``failed_value``) plus ``penalty`` for every run whose verdict is not
-``controlled``.
+run, with no metric, counts ``failed_value``), divided by the run's scale where the objective gives
+one per run, plus ``penalty`` for every run whose verdict is not ``controlled``; a weighted mean
+where the objective gives a weight per run.
 
 Tuning draws and evaluation draws are disjoint index ranges of the scenario's sweep (a Monte
 Carlo's draw i is the same run whatever the sweep's size): by default draws 16-31 tune and 0-15
@@ -137,36 +138,78 @@ class Param:
 class Objective:
     """A candidate's score over its runs (smaller is better).
 
-    ``mean_i(metric_i + penalty * [verdict_i != "controlled"])``, a failed run's metric taken as
-    ``failed_value``.
+    ``sum_i w_i (metric_i / scale_i + penalty * [verdict_i != "controlled"]) / sum_i w_i``, a failed
+    run's metric taken as ``failed_value``; every scale and weight is 1 (the plain mean) unless
+    ``scales`` or ``weights`` give one per run.
 
     Attributes:
         metric: a run metric of ``summary.json`` (default ``rms_depth_error``: RMS of z - z_d over
             t >= 10 s [m]).
-        penalty: added per run that is not ``controlled`` (the metric's unit).
+        penalty: added per run that is not ``controlled`` (the metric's unit, or the scaled
+            metric's where ``scales`` are given).
         failed_value: the metric of a run that has none (a failed run; the metric's unit).
+        scales: each run's metric is divided by its scale (the candidate's runs in order; None:
+            all 1), so that runs whose metrics differ in size weigh alike: for example each run's
+            metric as a multiple of a reference controller's.
+        weights: each run's weight in the mean (the candidate's runs in order; None: all 1).
     """
 
     metric: str = "rms_depth_error"
     penalty: float = 1.0
     failed_value: float = 5.0
+    scales: tuple[float, ...] | None = None
+    weights: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("scales", "weights"):
+            given = getattr(self, name)
+            if given is None:
+                continue
+            values = tuple(float(x) for x in given)
+            if not values or not all(math.isfinite(x) and x > 0 for x in values):
+                raise TuneError(f"objective {name} {list(given)!r}: need finite numbers > 0")
+            object.__setattr__(self, name, values)
+        if self.scales is not None and self.weights is not None and len(self.scales) != len(self.weights):
+            raise TuneError(f"objective: {len(self.scales)} scales but {len(self.weights)} weights")
 
     def describe(self) -> str:
         """One line for humans."""
+        what = self.metric
+        if self.scales is not None:
+            what = f"{self.metric} / scale (scales {', '.join(f'{x:g}' for x in self.scales)})"
+        mean = (
+            "mean"
+            if self.weights is None
+            else f"weighted mean (weights {', '.join(f'{x:g}' for x in self.weights)})"
+        )
         return (
-            f"mean {self.metric} + {self.penalty:g} per run not controlled "
+            f"{mean} {what} + {self.penalty:g} per run not controlled "
             f"(a failed run's {self.metric} counts {self.failed_value:g})"
         )
 
-    def per_run(self, summary: Mapping[str, Any]) -> float:
-        """One run's part."""
+    def per_run(self, summary: Mapping[str, Any], scale: float = 1.0) -> float:
+        """One run's part (its metric divided by ``scale``)."""
         m = summary.get("metrics", {}).get(self.metric)
         m = float(m) if isinstance(m, (int, float)) and math.isfinite(m) else self.failed_value
-        return m + (self.penalty if summary.get("verdict") != GOOD else 0.0)
+        return m / scale + (self.penalty if summary.get("verdict") != GOOD else 0.0)
 
     def of(self, summaries: Sequence[Mapping[str, Any]]) -> float:
-        """The candidate's score over its runs."""
-        return float(np.mean([self.per_run(s) for s in summaries]))
+        """The candidate's score over its runs.
+
+        Raises:
+            TuneError: ``scales`` or ``weights`` that are not one per run.
+        """
+        if self.scales is None and self.weights is None:
+            return float(np.mean([self.per_run(s) for s in summaries]))
+        for name in ("scales", "weights"):
+            given = getattr(self, name)
+            if given is not None and len(given) != len(summaries):
+                raise TuneError(f"objective: {len(given)} {name} for {len(summaries)} runs")
+        scales = self.scales or (1.0,) * len(summaries)
+        parts = [self.per_run(s, x) for s, x in zip(summaries, scales)]
+        if self.weights is None:
+            return float(np.mean(parts))
+        return float(np.dot(self.weights, parts) / sum(self.weights))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -229,7 +272,7 @@ class TuneSetup:
         """The setup from :meth:`to_json`'s dict."""
         d = dict(d)
         d["params"] = tuple(Param(**p) for p in d["params"])
-        d["objective"] = Objective(**d["objective"])
+        d["objective"] = Objective(**d["objective"])  # scales: a list in JSON, a tuple here
         d["overrides"] = tuple(d["overrides"])
         d["draws"] = tuple(d["draws"])
         d["x0"] = None if d.get("x0") is None else tuple(d["x0"])
@@ -603,10 +646,13 @@ def convergence_figure(
         ax.set_yscale("log")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("generation")
-    ax.set_ylabel(f"score: {setup.objective.metric} + penalties")
+    scaled = " / scale" if setup.objective.scales is not None else ""
+    ax.set_ylabel(f"score: {setup.objective.metric}{scaled} + penalties")
     names = [p.key.rsplit(".", 1)[-1] for p in setup.params]
     what = ", ".join(names) if len(names) <= 4 else f"{len(names)} settings"
-    ax.set_title(f"{setup.scenario}: {what}", fontsize=9)
+    runs = setup.scenario.split("+")
+    where = setup.scenario if len(runs) <= 3 else f"{runs[0]} + {len(runs) - 1} more"
+    ax.set_title(f"{where}: {what}", fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
