@@ -1,5 +1,6 @@
 """``auv tune``: CMA-ES finds known optima, flies on the batch engine as one run at a time does, resumes."""
 
+import dataclasses
 import math
 import subprocess
 import sys
@@ -198,6 +199,18 @@ def test_a_scaled_objective_divides_each_runs_metric_by_its_scale():
     assert T.TuneSetup.from_json(setup.to_json()).key() == setup.key()
     with pytest.raises(T.TuneError, match=r"objective: 3 scales for 2 runs"):
         obj.of(runs[:2])
+    # weights: a weighted mean of the same parts
+    w = T.Objective(penalty=1.0, scales=[0.25, 3.0, 2.0], weights=[2, 1, 1])
+    assert w.of(runs) == pytest.approx((2 * 2.0 + 1.5 + 3.5) / 4)
+    assert T.Objective(weights=[1, 3]).of(runs[:2]) == pytest.approx((0.5 + 3 * 2.5) / 4)
+    assert w.describe().startswith("weighted mean (weights 2, 1, 1) rms_depth_error / scale")
+    assert T.TuneSetup.from_json(dataclasses.replace(setup, objective=w).to_json()).objective == w
+    with pytest.raises(T.TuneError, match=r"objective: 3 scales but 2 weights"):
+        T.Objective(scales=[1, 2, 3], weights=[1, 1])
+    with pytest.raises(T.TuneError, match=r"objective: 2 weights for 3 runs"):
+        T.Objective(weights=[1, 1]).of(runs)
+    with pytest.raises(T.TuneError, match=r"objective weights \[1, -1\]: need finite numbers > 0"):
+        T.Objective(weights=[1, -1])
     with pytest.raises(T.TuneError, match=r"objective scales \[1.0, 0.0\]: need finite numbers > 0"):
         T.Objective(scales=[1.0, 0.0])
     with pytest.raises(T.TuneError, match=r"objective scales \[\]: need finite numbers > 0"):
