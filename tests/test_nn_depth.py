@@ -15,6 +15,8 @@ from controllers.registry import default_registry
 
 LIMITED = "scenarios/paper_case1_6dof_limited.toml"
 NN = ["controller.depth.name=constant", "controller.depth.name=nn_depth"]
+#: a training of one generation of 3 candidates over 11 s runs, on one worker (seconds)
+ONE_SHORT_GENERATION = dict(popsize=3, generations=1, overrides=["duration=11.0"], workers=1)
 
 
 def _weights(tmp_path, k, scale=0.3):
@@ -107,11 +109,8 @@ def test_a_stage_over_some_weights_holds_the_others_and_flies_each_runs_own_over
     scales = (0.7, 0.25)
     best, res = train_policy.train(
         tmp_path / "s",
-        popsize=3,
-        generations=1,
-        overrides=["duration=11.0"],
+        **ONE_SHORT_GENERATION,
         training=runs,
-        workers=1,
         start=start,
         searched=train_policy.SEA_SEARCHED,
         objective=Objective(scales=scales),
@@ -194,15 +193,7 @@ def test_cloning_flies_the_expert_first_and_is_reproducible(tmp_path):
     assert x.shape == (1100, len(nn_depth.FEATURES))
     # the CMA-ES fine-tuning starts from the cloned weights: its first candidate is the clone itself
     pytest.importorskip("cma")
-    best, res = train_policy.train(
-        tmp_path / "t",
-        popsize=3,
-        generations=1,
-        overrides=["duration=11.0"],
-        training=runs,
-        workers=1,
-        start=w1,
-    )
+    best, res = train_policy.train(tmp_path / "t", **ONE_SHORT_GENERATION, training=runs, start=w1)
     path = nn_depth.save_net(tmp_path / "clone.json", w1)
     over = ["duration=11.0", *NN, f"controller.depth.weights={json.dumps(str(path))}"]
     alone, _ = engine.simulate_one(single_run(load_scenario(LIMITED, over)))
