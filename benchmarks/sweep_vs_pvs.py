@@ -25,6 +25,12 @@ alternating with this tree's: the revision is extracted with ``git archive`` and
 from a temporary folder, so each imports its own tree; the last line gives this tree's best wall
 time over the baseline's.
 
+``--installed``: the same command of the installed package as an extra line (``installed``),
+alternating with this tree's: run with no ``PYTHONPATH`` from the temporary folder, so it imports
+what ``pip install .`` put in site-packages, with the bytecode pip compiled there. This tree's own
+line compiles its modules from source at each start where ``PYTHONDONTWRITEBYTECODE`` is set (in
+both the command and its worker), which an installed package does not.
+
 ``--batch-size``: comma-separated batch sizes, ``default`` for the command as typed (the sweep's
 default batch). ``--plugin``: comma-separated plugin libraries to compare, each as
 ``AUV_PLUGIN_LIBRARY`` for its lines (``installed``: the installed package's library, i.e. the
@@ -87,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", default=None, metavar="REV", help="a git revision to time beside this tree")
     ap.add_argument("--baseline-tree", default=None, metavar="DIR", help="a checkout of the baseline")
     ap.add_argument("--baseline-plugin", default=None, metavar="LIB", help="the baseline's built plugin")
+    ap.add_argument("--installed", action="store_true", help="also time the installed package's command")
     ap.add_argument("--pvs-duration", type=float, default=200.0, help="PVS run length [s]")
     ap.add_argument("--runs", type=int, default=64, help="sweep.runs of the copy (default: %(default)s)")
     ap.add_argument("--batch-size", default="default", help="batch sizes, or 'default'")
@@ -135,11 +142,15 @@ def main(argv: list[str] | None = None) -> int:
               f"--out TMP; {sim:.0f} simulated s")  # fmt: skip
         lines = [(plug, size, ROOT) for plug in plugins for size in sizes]
         lines += [(bplug, size, btree) for label, btree, bplug in trees[1:] for size in sizes]
+        if args.installed:
+            lines += [("installed", size, None) for size in sizes]
         best: dict[tuple, tuple[float, float]] = {}
         fresh = itertools.count()  # a new output folder for every command (a used one would resume)
         for r in range(max(1, args.repeat)):
             for plug, size, tree in lines:
                 env = dict(os.environ, PYTHONPATH=str(tree))
+                if tree is None:  # the installed package: nothing of a tree on the path
+                    env.pop("PYTHONPATH")
                 env.pop("AUV_PLUGIN_LIBRARY", None)
                 if plug not in (None, "installed"):
                     env["AUV_PLUGIN_LIBRARY"] = str(pathlib.Path(plug).resolve())
@@ -148,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
                 out = pathlib.Path(tmp) / f"out-{r}-{next(fresh)}"
                 cmd = [*base, "--out", str(out)] + ([] if size == "default" else ["--batch-size", size])
                 wall, cpu_s = timed(cmd, env, cwd=tmp)
-                key = (plug if tree == ROOT else "baseline", size)
+                key = (plug if tree == ROOT else "installed package" if tree is None else "baseline", size)
                 old = best.get(key)
                 best[key] = (wall, cpu_s) if old is None else (min(old[0], wall), min(old[1], cpu_s))
     pvs.append(pnb._run_child(pvs_cmd, pvs_env))  # noqa: SLF001
@@ -161,11 +172,20 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'plugin':>28} {'batch':>8} {'wall s':>8} {'CPU s':>8} {'RTF wall':>9} {'RTF CPU':>8} "
           f"{'/ PVS wall':>10} {'/ PVS CPU':>10}")  # fmt: skip
     for (plug, size), (wall, cpu_s) in best.items():
-        name = "as set" if plug is None else plug if plug == "baseline" else pathlib.Path(plug).name
+        name = (
+            "as set"
+            if plug is None
+            else plug
+            if plug in ("baseline", "installed package")
+            else pathlib.Path(plug).name
+        )
         ratio, cratio = sim / wall / pvs_rtf, sim / cpu_s / pvs_cpu_rtf
         print(f"{name[-28:]:>28} {size:>8} {wall:8.2f} {cpu_s:8.2f} {sim / wall:8.1f}x {sim / cpu_s:7.1f}x "
               f"{ratio:9.2f}x {cratio:9.2f}x   goal 5x: {'met' if ratio >= 5 else 'NOT met'}")  # fmt: skip
     for (plug, size), (wall, _) in best.items():
+        if plug == "installed package" and (None, size) in best:
+            ratio = best[(None, size)][0] / wall
+            print(f"batch {size}: the installed package {ratio:.3f}x as fast as this tree (best walls)")
         if plug == "baseline" and (None, size) in best:
             ratio = wall / best[(None, size)][0]
             print(f"batch {size}: this tree {ratio:.3f}x as fast as the baseline (best walls)")
