@@ -20,13 +20,17 @@ units' output weights; the hidden layer is held) on :data:`SEA_TRAINING`, the tr
 near_surface_transit's irregular sea at wave seeds no benchmark flies (:data:`SEA_SEEDS`), each
 run's RMS divided by the best hand-set controller's on its task (:data:`SEA_SCALES`) and the three
 tasks (the speed loop, constant thrust, the sea) weighing alike (:data:`SEA_WEIGHTS`), in
-``OUT/sea``.
+``OUT/sea``. The disturbance stage (``--disturbance-generations N``) then searches the same weights
+on :data:`DISTURBANCE_TRAINING`, the sea stage's runs plus monte_carlo_disturbance's draws
+:data:`DISTURBANCE_DRAWS` (pitch moments mostly beyond the fin), the four tasks weighing alike, in
+``OUT/disturbance``. Each stage starts from the one before it and resumes on its own.
 
 Command (the shipped weights' command, seed, budget and wall time are in the weights file's
 ``training`` table and in docs/guide/learning.md)::
 
     python3 -m auv_env.analysis.train_policy --out runs/train-nn_depth --popsize 10 --generations 4 \
-        --seed 1 --sigma0 0.01 --clone-iterations 4 --sea-generations 12 --install
+        --seed 1 --sigma0 0.01 --clone-iterations 4 --sea-generations 24 --disturbance-generations 16 \
+        --install
 """
 
 from __future__ import annotations
@@ -93,8 +97,9 @@ _ND = DISTURBANCE_DRAWS[1] - DISTURBANCE_DRAWS[0]
 DISTURBANCE_WEIGHTS = tuple(
     [float(len(SEA_SEEDS) * _ND)] * 2 + [float(_ND)] * len(SEA_SEEDS) + [float(len(SEA_SEEDS))] * _ND
 )
-#: the weights the sea stage searches (indices into the flat vector): the linear path a and c and
-#: the hidden units' output weights v; the hidden layer's W and b keep the first stage's values
+#: the weights the sea and disturbance stages search (indices into the flat vector): the linear
+#: path a and c and the hidden units' output weights v; the hidden layer's W and b keep the values
+#: of the first CMA-ES
 SEA_SEARCHED = (
     *range(len(nn_depth.FEATURES) + 1),
     *range(nn_depth.N_WEIGHTS - nn_depth.HIDDEN, nn_depth.N_WEIGHTS),
@@ -172,7 +177,8 @@ def train(
     """Trains the weights from ``start``; returns (the best weights, the tuning's result) into ``out``.
 
     ``training``: the runs, (scenario, draws) or (scenario, draws, overrides of that run);
-    ``searched``, ``objective``: as for :func:`setup_of` (``objective.scales``: one per run).
+    ``searched``, ``objective``: as for :func:`setup_of` (``objective.scales`` and ``weights``: one
+    per run, in the order of ``training``'s runs).
     """
     folder = pathlib.Path(out)
     runs = training_runs(training)
@@ -465,7 +471,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--disturbance-generations",
         type=int,
         default=0,
-        help="generations of the disturbance stage after the sea stage [0: none]: the sea stage's "
+        help="generations of the disturbance stage after the sea stage (or the first CMA-ES without "
+        "one) [0: none]: the sea stage's "
         f"runs and monte_carlo_disturbance's draws {DISTURBANCE_DRAWS[0]}-{DISTURBANCE_DRAWS[1] - 1}, "
         "the four tasks weighing alike",
     )
