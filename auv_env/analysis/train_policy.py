@@ -89,11 +89,11 @@ DISTURBANCE_DRAWS = (16, 20)
 DISTURBANCE_TRAINING: tuple[TrainingRun, ...] = SEA_TRAINING + (
     ("monte_carlo_disturbance", DISTURBANCE_DRAWS, ()),
 )
+_ND = DISTURBANCE_DRAWS[1] - DISTURBANCE_DRAWS[0]  # how many draws
 #: its divisors: the sea stage's, and the best hand-set row's mean RMS on the Monte Carlo for each
 #: draw (``nmpc_depth``, 3.35 m)
-DISTURBANCE_SCALES = (*SEA_SCALES, *(3.35,) * (DISTURBANCE_DRAWS[1] - DISTURBANCE_DRAWS[0]))
+DISTURBANCE_SCALES = (*SEA_SCALES, *(3.35,) * _ND)
 #: its weights: the four tasks (the speed loop, constant thrust, the sea, the pitch moment) weigh alike
-_ND = DISTURBANCE_DRAWS[1] - DISTURBANCE_DRAWS[0]
 DISTURBANCE_WEIGHTS = tuple(
     [float(len(SEA_SEEDS) * _ND)] * 2 + [float(_ND)] * len(SEA_SEEDS) + [float(len(SEA_SEEDS))] * _ND
 )
@@ -422,18 +422,19 @@ def _run_text(run: Sequence[Any]) -> str:
 def _stage_record(
     result: tune_lib.TuneResult,
     training: Sequence[Sequence[Any]],
-    searched: Sequence[int],
+    searched: Sequence[int] | None,
     objective: tune_lib.Objective,
 ) -> dict[str, Any]:
-    """What the weights file's ``training`` table says of a later CMA-ES stage."""
+    """What the weights file's ``training`` table says of a CMA-ES stage (``searched`` None: all weights)."""
     first = [r for r in result.history if r["generation"] == 0]
     return {
         "runs": [_run_text(r) for r in training],
-        "searched": [f"w{i:02d}" for i in searched],
+        **({} if searched is None else {"searched": [f"w{i:02d}" for i in searched]}),
         "objective": objective.describe(),
         "score": result.score,
         "start_score": first[0]["score"] if first else None,
         "candidates_flown": len(result.history),
+        # each generation's wall time as flown (a resumed call replays the generations flown)
         "wall_s_cma_es": round(sum(max(r["wall_s"] for r in gen) for gen in _by_generation(result)), 1),
     }
 
@@ -537,7 +538,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         stages.append((name, res, runs, objective))
     wall = time.perf_counter() - t0
-    first = [r for r in result.history if r["generation"] == 0]
     command = (
         "python3 -m auv_env.analysis.train_policy "
         f"--popsize {args.popsize} --generations {args.generations} --seed {args.seed} "
@@ -561,14 +561,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             }
             if args.clone_iterations > 0
             else None,
-            "runs": [_run_text(r) for r in TRAINING],
-            "objective": tune_lib.Objective().describe(),
-            "score": result.score,
-            "start_score": first[0]["score"] if first else None,
-            "candidates_flown": len(result.history),
+            **_stage_record(result, TRAINING, None, tune_lib.Objective()),
             "wall_s_cloning": round(t_clone, 1),
-            # each generation's wall time as flown (a resumed call replays the generations flown)
-            "wall_s_cma_es": round(sum(max(r["wall_s"] for r in gen) for gen in _by_generation(result)), 1),
             "wall_s_this_call": round(wall, 1),
             "stages": {
                 name: _stage_record(res, runs, SEA_SEARCHED, objective)

@@ -199,13 +199,11 @@ class Objective:
         Raises:
             TuneError: ``scales`` or ``weights`` that are not one per run.
         """
-        if self.scales is None and self.weights is None:
-            return float(np.mean([self.per_run(s) for s in summaries]))
         for name in ("scales", "weights"):
             given = getattr(self, name)
             if given is not None and len(given) != len(summaries):
                 raise TuneError(f"objective: {len(given)} {name} for {len(summaries)} runs")
-        scales = self.scales or (1.0,) * len(summaries)
+        scales = self.scales or (1.0,) * len(summaries)  # a metric / 1.0 is the metric itself
         parts = [self.per_run(s, x) for s, x in zip(summaries, scales)]
         if self.weights is None:
             return float(np.mean(parts))
