@@ -201,3 +201,23 @@ def test_cloning_flies_the_expert_first_and_is_reproducible(tmp_path):
     # (equal up to the unit-cube round trip of the weights, ~1e-15 a weight)
     assert first["score"] == pytest.approx(Objective().of([to_json(alone)]), rel=1e-9)
     assert res.score <= first["score"]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            ["--set", "duraton=11"],
+            "error: --set duraton=11: unknown key 'duraton' (= 11); did you mean 'duration'?",
+        ),
+        (["--popsize", "1"], "error: --popsize 1: must be >= 2"),
+    ],
+)
+def test_the_training_command_names_a_bad_setting_in_one_line(tmp_path, capsys, args, message):
+    pytest.importorskip("cma")
+    from auv_env.analysis import train_policy
+
+    out = tmp_path / "t"
+    assert train_policy.main(["--out", str(out), "--clone-iterations", "0", "--generations", "1", *args]) == 2
+    assert capsys.readouterr().err.strip() == message
+    assert not (out / "nn_depth.json").exists()  # nothing trained, no weights written

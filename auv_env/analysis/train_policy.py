@@ -40,6 +40,7 @@ import dataclasses
 import hashlib
 import json
 import pathlib
+import sys
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -49,8 +50,9 @@ import numpy as np
 from auv_env.analysis import tune as tune_lib
 from auv_env.core.contracts import Command
 from auv_env.scenario import build
+from auv_env.scenario.errors import ScenarioError
 from controllers import nn_depth
-from controllers.base import Controller, Measurement, Reference
+from controllers.base import Controller, Measurement, Reference, SettingsError
 from controllers.composite import Composite
 
 #: a training run: (scenario, its draws [start, stop), overrides of this run only); a pair
@@ -440,7 +442,19 @@ def _stage_record(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """The training command (``--help``)."""
+    """The training command (``--help``).
+
+    A bad setting (an override, a weights value, a tuning argument) prints one ``error:`` line
+    naming it and returns 2, as the ``auv`` commands do; what finished before it stays in ``--out``.
+    """
+    try:
+        return _main(argv)
+    except (ScenarioError, SettingsError, tune_lib.TuneError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+def _main(argv: Sequence[str] | None) -> int:
     ap = argparse.ArgumentParser(
         prog="python3 -m auv_env.analysis.train_policy", description=__doc__.split("\n")[0]
     )
