@@ -25,7 +25,7 @@ alternating with this tree's: the revision is extracted with ``git archive`` and
 from a temporary folder, so each imports its own tree; the last line gives this tree's best wall
 time over the baseline's.
 
-``--installed``: the same command of the installed package as an extra line (``installed``),
+``--installed``: the same command of the installed package as an extra line (``installed package``),
 alternating with this tree's: run with no ``PYTHONPATH`` from the temporary folder, so it imports
 what ``pip install .`` put in site-packages, with the bytecode pip compiled there. This tree's own
 line compiles its modules from source at each start where ``PYTHONDONTWRITEBYTECODE`` is set (in
@@ -148,9 +148,11 @@ def main(argv: list[str] | None = None) -> int:
         fresh = itertools.count()  # a new output folder for every command (a used one would resume)
         for r in range(max(1, args.repeat)):
             for plug, size, tree in lines:
-                env = dict(os.environ, PYTHONPATH=str(tree))
+                env = dict(os.environ)
                 if tree is None:  # the installed package: nothing of a tree on the path
-                    env.pop("PYTHONPATH")
+                    env.pop("PYTHONPATH", None)
+                else:
+                    env["PYTHONPATH"] = str(tree)
                 env.pop("AUV_PLUGIN_LIBRARY", None)
                 if plug not in (None, "installed"):
                     env["AUV_PLUGIN_LIBRARY"] = str(pathlib.Path(plug).resolve())
