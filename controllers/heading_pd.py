@@ -115,5 +115,9 @@ class HeadingPdBatch(batched.BatchController):
         """The last sample's ``e_psi`` and ``delta_r_unsat`` [rad], each ``(N,)``."""
         return dict(self._signals)
 
+    def native_settings(self) -> np.ndarray:
+        """``(N, 3)``: kp, kd, delta_max, what :mod:`auv_env.runs.native_loop`'s C step takes."""
+        return np.column_stack(list(self._k.values()))
+
 
 HeadingPd.batch_class = HeadingPdBatch

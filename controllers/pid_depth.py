@@ -182,5 +182,13 @@ class PidDepthBatch(batched.BatchController):
         """The last sample's signals (as the scalar's), each ``(N,)``."""
         return dict(self._signals)
 
+    def native_settings(self) -> np.ndarray:
+        """``(N, 9)``: kp_z, ki_z, kd_z, theta_max, kp_theta, ki_theta, kd_theta, delta_max, feedforward.
+
+        What :mod:`auv_env.runs.native_loop`'s C step of this class takes (feedforward 1 or 0; its
+        integrators start at 0).
+        """
+        return np.column_stack([*self._k.values(), self._ff.astype(float)])
+
 
 PidDepth.batch_class = PidDepthBatch

@@ -139,5 +139,12 @@ class SpeedPiBatch(batched.BatchController):
         """The last sample's signals (as the scalar's), each ``(N,)``."""
         return dict(self._signals)
 
+    def native_settings(self) -> np.ndarray:
+        """``(N, 7)``: U_c, kp, ki, thrust_min, thrust_max, feedforward (1/0), X_u|u|.
+
+        What :mod:`auv_env.runs.native_loop`'s C step of this class takes (its integrator starts at 0).
+        """
+        return np.column_stack([*self._k.values(), self._ff.astype(float), self._x_uu])
+
 
 SpeedPi.batch_class = SpeedPiBatch

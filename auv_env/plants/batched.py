@@ -620,6 +620,43 @@ class MujocoBatch:
             self._fail(int(i), _ADVANCE_FAILURES[4])
         return self.state
 
+    def native_fields(self) -> dict[str, Any] | None:
+        """What ``auv_chunk_rows`` (:mod:`auv_env.runs.native_loop`) takes of this plant, or None.
+
+        The arguments :meth:`advance` gives ``auv_advance_rows``, by the C structure's field names
+        (the models and data as one pointer per run), for a plant whose every period that function
+        can step: no contacts, one thread, the same read offsets in every model. None otherwise (the
+        engine's periods then go through :meth:`advance`).
+        """
+        if self._c_advance is None or self._any_contacts or len(set(self._c_at)) != 1:
+            return None
+        qa, body, sa = self._c_at[0]
+        groups = self._group.tolist()
+        per_run = {
+            "ms": [self._step_models[g]._address for g in groups],
+            "ds": [self._thread_data[g][0]._address for g in groups],
+            "mf": [self._fwd[g][0]._address for g in groups],
+            "df": [self._fwd[g][1]._address for g in groups],
+        }
+        sens = {k: physics_lib.sensor_slice(k).start for k in ("applied", "parts", "wave_force")}
+        return {
+            **{k: np.array(v, dtype=np.uintp) for k, v in per_run.items()},
+            "n": self.n, "control_spec": CONTROL_SPEC, "nctrl": self._nctrl, "nstate": self._nstate,
+            "dt": self.timestep, "phys": self._phys, "last_ctrl": self._last_ctrl,
+            "act": list(self._act), "ud_dout": int(self._ud_dout), "ud_cur": list(self._ud_current),
+            "t_col": self._t_col, "q_col": self._qpos_cols.start, "v_col": self._qvel_cols.start,
+            "qacc_adr": qa, "body": body, "sens_adr": sa, "nsens": self._nsens, "env_adr": _ENV_AT,
+            "weight": self._weight, "buoyancy": self._buoyancy, "max_speed": MAX_SPEED,
+            "max_rate": MAX_RATE, "table": self._table, "stride": self._table.shape[1],
+            "applied_col": 26 + sens["applied"], "parts_col": 26 + sens["parts"],
+            "nparts": self._nhydro, "wave_col": 26 + sens["wave_force"],
+            "env_col": 26 + self._nsens, "nenv": len(environment.COLUMNS), "status": self._status,
+        }  # fmt: skip
+
+    def fail_native(self, i: int, status: int) -> None:
+        """Records run ``i``'s failed period as :meth:`advance` does (``auv_advance_rows``'s status)."""
+        self._fail(i, _ADVANCE_FAILURES[status])
+
     def _advance_c(self, idx: np.ndarray, control: np.ndarray, nstep: int) -> BatchState:
         """:meth:`advance` of runs without contacts by ``auv_advance_rows``, one C call per model.
 

@@ -1,6 +1,7 @@
 """Runs at scale and their files: the batch engine, supervised sweeps, the result folders.
 
 * :mod:`~auv_env.runs.engine`: many runs of a scenario family advanced together.
+* :mod:`~auv_env.runs.native_loop`: the engine's periods in C for the shipped classical autopilot.
 * :mod:`~auv_env.runs.batch`: a sweep on supervised local workers or a Dask cluster, losing nothing.
 * :mod:`~auv_env.runs.outputs`: ``timeseries.parquet``, ``summary.json``, ``summary.parquet``.
 * :mod:`~auv_env.runs.index`: ``index.jsonl``, the complete runs a resume need not read again.

@@ -61,7 +61,7 @@ from auv_env.loop.runner import BASE_COLUMNS, STATE_AND_APPLIED, RunResult
 from auv_env.loop.tabulate import tabulate_disturbance, tabulate_signal
 from auv_env.plants.base import steps_for, whole_steps
 from auv_env.plants.batched import LoopPlant, MujocoBatch
-from auv_env.runs import logged, outputs
+from auv_env.runs import logged, native_loop, outputs
 from auv_env.scenario import build
 from auv_env.scenario.controllers import registry as controller_registry
 from auv_env.scenario.sweep import RunSpec
@@ -372,8 +372,15 @@ class _Batch:
         done = 0
         lo = 0
         refs = noise = dist_log = dist_steps = None
+        native = self.native = native_loop.NativeLoop.of(plant, ctl, sensing)
+        if native is not None:  # the periods in C: the signals' names known before the first step
+            sig_names = native.sig_names
+            sig_log = np.empty((chunk, nb, len(sig_names)))
+            logs.signals(sig_names, sig_log)
+            native.logs(base, sig_log, hydro, env)
         try:
-            for k in range(n):
+            k = 0
+            while k < n:
                 t = k * period
                 j = k - lo
                 if j == chunk:  # the chunk is full: each running run takes its rows
@@ -381,9 +388,23 @@ class _Batch:
                     lo, j = k, 0
                 if j == 0:
                     refs, noise, dist_log, dist_steps = self._inputs(k, min(chunk, n - k))
+                    if native is not None:
+                        native.inputs(refs, noise, has_noise, dist_log, dist_steps)
                 idx = np.flatnonzero(active)
                 if not len(idx):
                     break
+                if native is not None:  # up to the chunk's end or the next progress report
+                    m = min(chunk - j, n - k, progress_every - k % progress_every)
+                    for i, code in native.run(k, j, m, period, active):
+                        if code != native_loop.BAD_COMMAND:
+                            plant.fail_native(i, code)
+                        sinks.drop(i)
+                        emit(i, None)
+                    k += m
+                    done = k
+                    if progress is not None and done % progress_every == 0:
+                        progress(done * period, n * period)
+                    continue
                 st = state
                 meas_vals = np.concatenate(
                     [st.position_ned[:, 2:3], st.position_dot[:, 2:3], st.euler, st.nu], axis=1
@@ -461,6 +482,7 @@ class _Batch:
                 done = k + 1
                 if progress is not None and done % progress_every == 0:
                     progress(done * period, n * period)
+                k += 1
             if done == n and active.any():  # the last chunk
                 self._flush(sinks, active, n - lo, logs)
             wall = time.perf_counter() - wall0
@@ -496,7 +518,8 @@ class _Batch:
         layouts: dict[Any, tuple[list[str], np.ndarray | None]] = {}
         for i in np.flatnonzero(active):
             i = int(i)
-            own = self.controller.run_signal_names(i) if logs.sig_names else None
+            # (the C loop's runs log every name: its controllers' Python objects never step)
+            own = self.controller.run_signal_names(i) if logs.sig_names and self.native is None else None
             key = None if own is None else tuple(own)
             if key not in layouts:
                 layouts[key] = logs.layout(own)
