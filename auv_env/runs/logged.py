@@ -230,14 +230,11 @@ class SeriesWriter:
         self._pending: list[np.ndarray] = []  # kept rows not yet written: (columns, rows) blocks
         self._pending_rows = 0
 
-    def kept(
-        self, columns: Mapping[str, Any], rows_first: bool = False, block: np.ndarray | None = None
-    ) -> np.ndarray:
+    def kept(self, columns: Mapping[str, Any], block: np.ndarray | None = None) -> np.ndarray:
         """The next full-rate rows' kept rows as one contiguous block of the file's dtype.
 
-        (columns, rows), as the file's pages take them, or with ``rows_first`` (rows, columns), the
-        layout a :class:`SeriesSpool` appends: stacked in one call (a column-major block, its
-        transposed copy and its ``bytes`` copy took about 2 ms a chunk of a 118-column run).
+        (columns, rows), as the file's pages take them and as a :class:`SeriesSpool` appends them:
+        stacked in one call.
 
         ``block``: the first columns of ``columns`` as one float64 (column, row) array, in their
         order (the batch engine's chunk of a run); the kept rows are then taken from it with one
@@ -248,10 +245,10 @@ class SeriesWriter:
         self.rows += n
         shape = (len(self.names), len(range(first, n, self.every)))
         if not self.names:
-            return np.empty(shape[::-1] if rows_first else shape, self.dtype)
+            return np.empty(shape, self.dtype)
         if block is None:
             kept = [np.asarray(columns[k], dtype=float)[first :: self.every] for k in self.names]
-            return np.stack(kept, axis=1 if rows_first else 0).astype(self.dtype, copy=False)
+            return np.stack(kept).astype(self.dtype, copy=False)
         given = tuple(columns)
         if len(given) > len(block):  # columns added to the chunk after it was gathered (diag.*)
             more = [np.asarray(columns[k], dtype=float) for k in given[len(block) :]]
@@ -261,7 +258,7 @@ class SeriesWriter:
         if first or self.every > 1:
             out = out[:, first :: self.every]
         out = out.astype(self.dtype, copy=False)
-        return np.ascontiguousarray(out.T) if rows_first else np.ascontiguousarray(out)
+        return np.ascontiguousarray(out)
 
     def write(self, columns: Mapping[str, Any]) -> None:
         """Adds the run's next full-rate rows (at least ``t`` and the kept columns)."""
@@ -310,14 +307,14 @@ def _kept_rows(given: tuple[str, ...], kept: tuple[str, ...]) -> np.ndarray | No
 class SeriesSpool:
     """A run's kept rows appended to a raw file as its batch goes, made its Parquet file at the end.
 
-    A Parquet writer holds the footer entries of every row group it wrote until it closes (about
-    40 bytes a column per row group here, 0.8 kB in Arrow's writer), so a batch of many runs keeping
-    one writer open each would hold memory that grows with the duration; a spool keeps only an open
-    file. :meth:`finish` then writes the run's ``timeseries.parquet`` with one :class:`SeriesWriter`
-    (the same bytes as :func:`encode`), one run at a time, reading the raw rows back one row group
-    at a time. A run whose rows come in
-    one piece (a run of one chunk: a short run) is held as that piece and written from it, with no
-    raw file at all.
+    A Parquet row group needs all its rows of a column together, and a batch of many runs holding
+    a row group of rows each would hold memory that grows with the batch (9 MB a run of 118
+    columns); a spool keeps only an open file. Each piece goes to the raw file as it comes, a
+    (column, row) block of the file's dtype, and :meth:`finish` then writes the run's
+    ``timeseries.parquet`` with one :class:`SeriesWriter` (the same bytes as :func:`encode`), one
+    run at a time, reading the pieces back one at a time: neither side transposes a piece. A run
+    whose rows come in one piece (a run of one chunk: a short run) is held as that piece and
+    written from it, with no raw file at all.
 
     Args:
         raw: the path of the raw file (made at the second piece; removed by :meth:`finish` and
@@ -331,24 +328,29 @@ class SeriesSpool:
         self.raw = raw
         self.args = (list(names), run_id, logging)
         self._rows = _RowCounter(names, logging)
-        self._held: np.ndarray | None = None  # the first piece's (columns, rows), until a second one comes
+        self._held: np.ndarray | None = None  # the first piece, until a second one comes
         self._file: Any = None
+        self._pieces: list[int] = []  # the rows of each piece in the raw file, in order
 
     def write(self, columns: Mapping[str, Any], block: np.ndarray | None = None) -> None:
-        """Appends the run's next full-rate rows (the kept rows, row-major, in the file's dtype).
+        """Appends the run's next full-rate rows (their kept rows, in the file's dtype).
 
         ``block``: as for :meth:`SeriesWriter.kept`.
         """
-        first = self._file is None and self._held is None
-        block = self._rows.kept(columns, rows_first=not first, block=block)
-        if first:  # held column by column, as the file's pages take it
-            self._held = block
+        piece = self._rows.kept(columns, block=block)
+        if self._file is None and self._held is None:
+            self._held = piece
             return
         if self._file is None:
             self._file = open(self.raw, "wb")  # noqa: SIM115 (open across the batch's chunks; closed in finish)
-            self._file.write(memoryview(np.ascontiguousarray(self._held.T)))
+            self._append(self._held)
             self._held = None
-        self._file.write(memoryview(block))
+        self._append(piece)
+
+    def _append(self, piece: np.ndarray) -> None:
+        if piece.shape[1]:
+            self._file.write(memoryview(np.ascontiguousarray(piece)))
+            self._pieces.append(piece.shape[1])
 
     def finish(self, path: str) -> SeriesFile:
         """Writes the run's Parquet file at ``path`` from the raw rows; removes the raw file."""
@@ -361,11 +363,9 @@ class SeriesSpool:
             return SeriesFile(path, writer.record)
         self._file.close()
         width = len(writer.names)
-        rows = os.path.getsize(self.raw) // max(1, width * writer.dtype.itemsize) if width else 0
-        with open(self.raw, "rb") as f:  # one row group read at a time (a memory map would count it all)
-            for lo in range(0, rows, ROW_GROUP):
-                block = np.fromfile(f, writer.dtype, min(ROW_GROUP, rows - lo) * width)
-                writer.write_kept(block.reshape(-1, width).T)  # the encoder copies it into its pages
+        with open(self.raw, "rb") as f:  # one piece read at a time (a memory map would count it all)
+            for rows in self._pieces:
+                writer.write_kept(np.fromfile(f, writer.dtype, rows * width).reshape(width, rows))
         writer.close()
         os.unlink(self.raw)
         return SeriesFile(path, writer.record)
