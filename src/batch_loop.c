@@ -59,12 +59,10 @@ typedef struct {
   const unsigned char* has_noise;  // (n)
   const double* dist_log;    // (n, nin, 4)
   const double* dist_steps;  // (n, nin, nstep, 4)
-  double* base;              // (nlog, n, 33)
-  double* sig;               // (nlog, n, nsig)
-  int nsig, sig_at[3];       // where each role's signals start in a row (depth 7, heading 2, speed 4)
-  double* hydro;             // (nlog, n, nhydro), or NULL
-  int nhydro;
-  double* env;               // (nlog, n, nenv), or NULL
+  // the logs: run i's column c at sample j is log[(i * ncol + c) * nlog + j], its columns the 33
+  // base columns, the 13 signals (each role's from sig_at), the nhydro parts, then the nenv env.*
+  double* log;
+  int ncol, nsig, sig_at[3], nhydro, has_env;
   // the controllers: their settings per run, their state per run, the roles' sample counts
   int every[3];
   const double* pid;  // (n, 9): kp_z ki_z kd_z theta_max kp_theta ki_theta kd_theta delta_max ff
@@ -144,6 +142,7 @@ int auv_chunk_rows(const AuvChunk* c) {
 #endif
   if (!c || c->n < 0 || c->m < 0 || c->nstep < 1 || c->nctrl < 1 || c->j0 < 0) return -1;
   if (c->j0 + c->m > c->nin || c->j0 + c->m > c->nlog || c->nsig != 13) return -1;
+  if (c->ncol != NBASE + c->nsig + c->nhydro + (c->has_env ? c->nenv : 0)) return -1;
   for (int r = 0; r < 3; r++)
     if (c->every[r] < 1 || c->sig_at[r] < 0) return -1;
   const int n = c->n, nstep = c->nstep, nctrl = c->nctrl;
@@ -159,7 +158,7 @@ int auv_chunk_rows(const AuvChunk* c) {
     static const int held_at[3] = {0, 7, 9};
     for (int p = 0; p < c->m; p++) {
       const int k = c->k0 + p, j = c->j0 + p;
-      const size_t in = (size_t)i * c->nin + j, log = (size_t)j * n + i;
+      const size_t in = (size_t)i * c->nin + j;
       // the measurement: depth, depth rate, phi, theta, psi, u, v, w, p, q, r (and the noise)
       double y[11] = {row[3], row[21], row[4], row[5], row[6], row[7], row[8], row[9], row[10],
                       row[11], row[12]};
@@ -172,21 +171,27 @@ int auv_chunk_rows(const AuvChunk* c) {
       if (k % c->every[2] == 0)
         cmd[2] = speed_step(c->spd + (size_t)i * 7, cs + 2, y, ref, c->ts_spd, held + held_at[2]);
       // the period's log rows
-      double* b = c->base + log * NBASE;
-      b[0] = (double)k * c->period;
-      memcpy(b + 1, row + 1, sizeof(double) * 18);  // position, Euler angles, nu, nu_dot
-      b[19] = row[21];
-      memcpy(b + 23, cmd, sizeof(double) * 3);
-      b[26] = ref[0], b[27] = ref[4], b[28] = ref[6];
-      memcpy(b + 29, c->dist_log + in * 4, sizeof(double) * 4);
-      double* sg = c->sig + log * c->nsig;
-      for (int r = 0; r < 3; r++) memcpy(sg + c->sig_at[r], held + held_at[r], sizeof(double) * width[r]);
-      if (c->hydro) {
-        double* h = c->hydro + log * c->nhydro;
-        memcpy(h, row + c->parts_col, sizeof(double) * c->nparts);
-        if (c->wave_col >= 0) memcpy(h + c->nparts, row + c->wave_col, sizeof(double) * 6);
+      double* L = c->log + (size_t)i * c->ncol * c->nlog + j;  // column col at L[col * nlog]
+      const size_t nl = (size_t)c->nlog;
+      L[0] = (double)k * c->period;
+      for (int v = 1; v < 19; v++) L[v * nl] = row[v];  // position, Euler angles, nu, nu_dot
+      L[19 * nl] = row[21];
+      for (int a = 0; a < 3; a++) L[(23 + a) * nl] = cmd[a];
+      L[26 * nl] = ref[0], L[27 * nl] = ref[4], L[28 * nl] = ref[6];
+      for (int v = 0; v < 4; v++) L[(29 + v) * nl] = c->dist_log[in * 4 + v];
+      double* sg = L + NBASE * nl;
+      for (int r = 0; r < 3; r++)
+        for (int v = 0; v < width[r]; v++) sg[(c->sig_at[r] + v) * nl] = held[held_at[r] + v];
+      double* h = sg + (size_t)c->nsig * nl;
+      if (c->nhydro) {
+        for (int v = 0; v < c->nparts; v++) h[v * nl] = row[c->parts_col + v];
+        if (c->wave_col >= 0)
+          for (int v = 0; v < 6; v++) h[(c->nparts + v) * nl] = row[c->wave_col + v];
       }
-      if (c->env) memcpy(c->env + log * c->nenv, row + c->env_col, sizeof(double) * c->nenv);
+      if (c->has_env) {
+        double* e = h + (size_t)c->nhydro * nl;
+        for (int v = 0; v < c->nenv; v++) e[v * nl] = row[c->env_col + v];
+      }
       if (!(isfinite(cmd[0]) && isfinite(cmd[1]) && isfinite(cmd[2]))) {
         c->status[i] = 5, c->active[i] = 0, c->stop_k[i] = k;
         break;
@@ -213,7 +218,7 @@ int auv_chunk_rows(const AuvChunk* c) {
         c->status[i] = st, c->active[i] = 0, c->stop_k[i] = k;
         break;
       }
-      memcpy(b + 20, row + c->applied_col, sizeof(double) * 3);
+      for (int a = 0; a < 3; a++) L[(20 + a) * nl] = row[c->applied_col + a];
     }
   }
   free(control);

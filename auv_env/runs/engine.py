@@ -353,13 +353,16 @@ class _Batch:
         sensing = self.sensors
         if sensing is not None:
             sensing.reset(None, [r.objects.seed for r in self.runs])
-        # the logs of one chunk: (sample in the chunk, run, column)
-        base = np.empty((chunk, nb, len(BASE_COLUMNS)))
+        # the periods in C where they can be (then into a log of the C loop's own, see below)
+        native = self.native = native_loop.NativeLoop.of(plant, ctl, sensing)
+        # the logs of one chunk: (sample in the chunk, run, column); none with the C loop
+        log_rows = 0 if native is not None else chunk
+        base = np.empty((log_rows, nb, len(BASE_COLUMNS)))
         i_applied = BASE_COLUMNS.index("delta_s")
         nwave = plant.state.wave_force.shape[1] if self.waves else 0  # the wave force ends the parts
         nhydro = plant.state.hydro.shape[1] + nwave if self.log_hydro else 0
-        hydro = np.empty((chunk, nb, nhydro)) if self.log_hydro else None
-        env = np.empty((chunk, nb, plant.state.env.shape[1])) if not loop_plant else None
+        hydro = np.empty((log_rows, nb, nhydro)) if self.log_hydro else None
+        env = np.empty((log_rows, nb, plant.state.env.shape[1])) if not loop_plant else None
         hydro_names: list[str] = []
         if self.log_hydro:  # the part names as the plant gives them (with waves: "waves" last)
             hydro_names = [c.name for c in hydro_columns(list(plant.plants[0].hydro_parts()))]
@@ -372,12 +375,10 @@ class _Batch:
         done = 0
         lo = 0
         refs = noise = dist_log = dist_steps = None
-        native = self.native = native_loop.NativeLoop.of(plant, ctl, sensing)
-        if native is not None:  # the periods in C: the signals' names known before the first step
+        if native is not None:  # the C loop's log: (run, column, sample)
             sig_names = native.sig_names
-            sig_log = np.empty((chunk, nb, len(sig_names)))
-            logs.signals(sig_names, sig_log)
-            native.logs(base, sig_log, hydro, env)
+            logs.signals(sig_names, None)
+            logs.runs = native.log(chunk, nhydro, env is not None)
         try:
             k = 0
             while k < n:
@@ -524,7 +525,10 @@ class _Batch:
             if key not in layouts:
                 layouts[key] = logs.layout(own)
             names, sig_at = layouts[key]
-            block = _run_block(logs, i, rows, sig_at)
+            if logs.runs is not None:  # a copy: the log is the next chunk's
+                block = logs.runs[i, :, :rows].copy()
+            else:
+                block = _run_block(logs, i, rows, sig_at)
             sinks.take(i, dict(zip(names, block)), block)
 
 
@@ -538,8 +542,10 @@ class _ChunkLogs:
     env: np.ndarray | None
     sig_names: list[str] = dataclasses.field(default_factory=list)
     sig_log: np.ndarray | None = None
+    #: the C loop's log of the chunk, (run, column, sample) in the layout's order (None: the above)
+    runs: np.ndarray | None = None
 
-    def signals(self, names: list[str], log: np.ndarray) -> None:
+    def signals(self, names: list[str], log: np.ndarray | None) -> None:
         """The controller signals' names and their log (known at the first control step)."""
         self.sig_names, self.sig_log = names, log
 

@@ -26,6 +26,7 @@ from controllers import heading_pd, pid_depth, speed_pi
 from controllers.composite import CompositeBatch
 
 _P, _I, _D = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
+_NBASE = 33  # the base columns (auv_env.loop.runner.BASE_COLUMNS)
 #: the status of a run stopped by a command that is not finite (the others: ``auv_advance_rows``'s)
 BAD_COMMAND = 5
 #: by role: the batch class the C step reproduces, its command channel and its signals' names in the
@@ -55,8 +56,7 @@ class _Chunk(ctypes.Structure):
         ("wave_col", _I), ("env_col", _I), ("nenv", _I),
         ("k0", _I), ("m", _I), ("j0", _I), ("nin", _I), ("nlog", _I), ("period", _D),
         ("refs", _P), ("noise", _P), ("has_noise", _P), ("dist_log", _P), ("dist_steps", _P),
-        ("base", _P), ("sig", _P), ("nsig", _I), ("sig_at", _I * 3),
-        ("hydro", _P), ("nhydro", _I), ("env", _P),
+        ("log", _P), ("ncol", _I), ("nsig", _I), ("sig_at", _I * 3), ("nhydro", _I), ("has_env", _I),
         ("every", _I * 3), ("pid", _P), ("hdg", _P), ("spd", _P), ("ts_pid", _D), ("ts_spd", _D),
         ("cstate", _P), ("active", _P), ("status", _P), ("stop_k", _P),
     ]  # fmt: skip
@@ -136,20 +136,22 @@ class NativeLoop:
             return None
         return cls(fn, fields, kids, controller._every)
 
-    def logs(
-        self, base: np.ndarray, sig: np.ndarray, hydro: np.ndarray | None, env: np.ndarray | None
-    ) -> None:
-        """The chunk's log arrays the periods' rows go to: (sample, run, column) each, contiguous."""
+    def log(self, chunk: int, hydro: int, env: bool) -> np.ndarray:
+        """A new log of one chunk, ``(run, column, sample)``, that the periods' rows go to.
+
+        Its columns: the base columns, :attr:`sig_names`, ``hydro`` hydrodynamic parts (the parts,
+        then the wave force where ``hydro`` holds more than the parts), then the ``env.*`` signals
+        (``env``): a run's block of a chunk is ``log[i, :, :rows]``, its columns contiguous.
+        """
         c = self._c
-        for a in (base, sig, hydro, env):
-            if a is not None and not a.flags.c_contiguous:
-                raise ValueError("a log array is not contiguous")
-        c.base, c.sig, c.hydro, c.env = _ptr(base), _ptr(sig), _ptr(hydro), _ptr(env)
-        c.nlog = len(base)
-        c.nhydro = 0 if hydro is None else hydro.shape[2]
-        if hydro is not None and hydro.shape[2] == c.nparts:
+        c.nhydro, c.has_env = hydro, int(env)
+        if hydro and hydro == c.nparts:
             c.wave_col = -1  # no waves: the parts alone
-        self._logs = (base, sig, hydro, env)
+        c.ncol = _NBASE + c.nsig + hydro + (c.nenv if env else 0)
+        c.nlog = chunk
+        self._log = np.empty((self.n, c.ncol, chunk))
+        c.log = self._log.ctypes.data
+        return self._log
 
     def inputs(
         self,
