@@ -224,3 +224,7 @@ int auv_chunk_rows(const AuvChunk* c) {
   free(control);
   return n;
 }
+
+// sizeof(AuvChunk): native_loop.py takes the C loop only from a library whose structure is the size
+// of its own (an older build with another layout is left to the Python loop)
+int auv_chunk_size(void) { return (int)sizeof(AuvChunk); }

@@ -181,3 +181,13 @@ def test_bad_arguments_are_refused():
     assert loop._fn(native_loop.ctypes.byref(c)) == -1
     c.m, c.nsig = 1, 12  # a signal layout that is not the 13 signals
     assert loop._fn(native_loop.ctypes.byref(c)) == -1
+
+
+def test_a_library_with_another_structure_is_not_called(monkeypatch):
+    assert native_loop._function() is not None
+
+    class Longer(native_loop._Chunk):
+        _fields_ = [("extra", native_loop.ctypes.c_double)]
+
+    monkeypatch.setattr(native_loop, "_Chunk", Longer)
+    assert native_loop._function() is None

@@ -63,9 +63,14 @@ class _Chunk(ctypes.Structure):
 
 
 def _function() -> Any:
+    """The library's ``auv_chunk_rows``, or None (none there, or another layout of its structure)."""
     try:
-        fn = ctypes.CDLL(str(_plugin.load_plugin())).auv_chunk_rows
+        lib = ctypes.CDLL(str(_plugin.load_plugin()))
+        fn, size = lib.auv_chunk_rows, lib.auv_chunk_size
     except (AttributeError, OSError):
+        return None
+    size.restype = _I
+    if size() != ctypes.sizeof(_Chunk):
         return None
     fn.argtypes = [ctypes.POINTER(_Chunk)]
     fn.restype = _I
