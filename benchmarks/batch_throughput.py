@@ -108,14 +108,23 @@ def child(scenario: str, overrides: list[str], runs: int, mode: str, part: str, 
         "cpu_s": cpu,
         "sim_s": sum(float(s.settings["duration"]) for s in specs),
         "mujoco_share": (stats.get("step_s", 0.0) + stats.get("forward_s", 0.0)) / stats["loop_s"]
-        if stats.get("loop_s")
+        if stats.get("loop_s") and not stats.get("native_s")
         else None,
+        # the classical autopilot's C loop (MuJoCo, the controllers and the log rows, timed as one)
+        "native_share": stats["native_s"] / stats["loop_s"] if stats.get("native_s") else None,
         # mj_step alone only where the read was timed apart (a period in one C call times both as one)
         "step_share": stats.get("step_s", 0.0) / stats["loop_s"]
         if stats.get("loop_s") and stats.get("forward_s", 0.0) > 0
         else None,
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
+
+
+def _share(mujoco: list[float], native: list[float]) -> str:
+    """The MuJoCo column: MuJoCo's mean share, or the C loop's (``C``), or ``-``."""
+    if mujoco:
+        return f"{100 * sum(mujoco) / len(mujoco):.0f} %"
+    return f"C {100 * sum(native) / len(native):.0f} %" if native else "-"
 
 
 def _spawn(
@@ -198,11 +207,12 @@ def main(argv: list[str] | None = None) -> int:
             if first is None:
                 first = rtf
             share = [r["mujoco_share"] for r in res if r["mujoco_share"] is not None]
+            native = [r["native_share"] for r in res if r["native_share"] is not None]
             step = [r["step_share"] for r in res if r["step_share"] is not None]
             cpu_rtf = sim / cpu / len(res)
             print(
                 f"{label:40}{wall:9.2f}{rtf:9.0f}x{rtf / base_rtf:7.2f}x{rtf / first:8.2f}x{cpu_rtf:8.0f}x"
-                f"{(f'{100 * sum(share) / len(share):.0f} %' if share else '-'):>8}"
+                f"{_share(share, native):>8}"
                 f"{(f'{100 * sum(step) / len(step):.0f} %' if step else '-'):>7}"
                 f"{max(r['peak_rss_mib'] for r in res):9.0f}"
                 + (f"  ({sum(r['failed'] for r in res)} failed)" if any(r["failed"] for r in res) else ""),
@@ -211,7 +221,8 @@ def main(argv: list[str] | None = None) -> int:
     print(
         "agg. RTF: simulated seconds of all runs per wall second; CPU RTF: per CPU second of a worker "
         "(less sensitive to other load); MuJoCo/step: share of the batch loop's wall time in MuJoCo "
-        "(mj_step + mj_forward) and in mj_step alone (-: the period in one C call, timed as a whole)"
+        "(mj_step + mj_forward) and in mj_step alone (-: the period in one C call, timed as a whole; "
+        "C: the classical autopilot's C loop, MuJoCo, the controllers and the log rows timed as one)"
     )
     return 0
 

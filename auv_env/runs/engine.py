@@ -672,7 +672,9 @@ def simulate_batch(
         min_batch: a group of fewer runs takes the one-run path (which is faster for a single run).
         stats: if given, wall times [s] are added to it: ``loop_s`` (the batches' loops), ``step_s``
             (MuJoCo's rollouts: mj_step; a period in one C call, its read included, counts here),
-            ``forward_s`` (the end-of-period mj_forward calls made apart from the steps); and
+            ``forward_s`` (the end-of-period mj_forward calls made apart from the steps),
+            ``native_s`` (the C loop of :mod:`~auv_env.runs.native_loop`: MuJoCo, the controllers
+            and the log rows together, where a batch took it); and
             ``batched_runs``, the number of runs whose result came from a batch (not the one-run path).
         models: the compiled plants and stepping models by plant settings, and the controller
             registry, to share with later calls (a sweep worker passes one across its batches: a
@@ -732,6 +734,9 @@ def _simulate_batch(
             stats["loop_s"] = stats.get("loop_s", 0.0) + getattr(batch, "loop_s", 0.0)
             for key in ("step_s", "forward_s"):
                 stats[key] = stats.get(key, 0.0) + getattr(batch.plant, key, 0.0)
+            native = getattr(batch, "native", None)
+            if native is not None:
+                stats["native_s"] = stats.get("native_s", 0.0) + native.loop_s
 
 
 def _run_group(

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import time
 from typing import Any
 
 import numpy as np
@@ -86,6 +87,8 @@ class NativeLoop:
 
     def __init__(self, fn: Any, fields: dict[str, Any], kids: dict[str, Any], every: dict[str, int]):
         self._fn = fn
+        #: wall time [s] in ``auv_chunk_rows`` (MuJoCo, the controllers and the log rows together)
+        self.loop_s = 0.0
         self._held: list[np.ndarray] = []  # the arrays the structure points into
         c = self._c = _Chunk()
         for name, value in fields.items():
@@ -186,7 +189,10 @@ class NativeLoop:
         self.active[:] = active
         c.k0, c.j0, c.m, c.period = k0, j0, m, period
         self.status[:] = 0
-        if self._fn(ctypes.byref(c)) != self.n:
+        c0 = time.perf_counter()
+        got = self._fn(ctypes.byref(c))
+        self.loop_s += time.perf_counter() - c0
+        if got != self.n:
             raise RuntimeError("auv_chunk_rows refused its arguments")
         stopped = np.flatnonzero(active & (self.active == 0))
         active[:] = self.active.astype(bool)
