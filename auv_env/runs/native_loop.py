@@ -78,10 +78,6 @@ def _function() -> Any:
     return fn
 
 
-def _ptr(a: np.ndarray | None) -> int | None:
-    return None if a is None else a.ctypes.data
-
-
 class NativeLoop:
     """A batch's periods in C (see the module docstring); build it with :meth:`of`."""
 
