@@ -167,7 +167,8 @@ int auv_chunk_rows(const AuvChunk* c) {
       const double* ref = c->refs + in * 7;
       if (k % c->every[0] == 0)
         cmd[0] = pid_step(c->pid + (size_t)i * 9, cs, y, ref, c->ts_pid, held + held_at[0]);
-      if (k % c->every[1] == 0) cmd[1] = heading_step(c->hdg + (size_t)i * 3, y, ref, held + held_at[1]);
+      if (k % c->every[1] == 0)
+        cmd[1] = heading_step(c->hdg + (size_t)i * 3, y, ref, held + held_at[1]);
       if (k % c->every[2] == 0)
         cmd[2] = speed_step(c->spd + (size_t)i * 7, cs + 2, y, ref, c->ts_spd, held + held_at[2]);
       // the period's log rows
@@ -206,11 +207,12 @@ int auv_chunk_rows(const AuvChunk* c) {
         for (int a = 0; a < 3; a++) cv[c->ud_cur[a]] = ds[4 * s + 1 + a];
       }
       int st = 0;
-      if (auv_advance_rows(c->ms[i], c->ds[i], c->mf[i], c->df[i], 1, nstep, c->dt, c->phys + (size_t)i * c->nstate,
-                           control, c->control_spec, c->last_ctrl + (size_t)i * nctrl, c->t_col,
-                           c->q_col, c->v_col, c->qacc_adr, c->body, c->sens_adr, c->nsens, c->env_adr,
-                           c->weight + i, c->buoyancy + i, c->max_speed, c->max_rate, row, c->stride,
-                           &st) != 1) {
+      double* phys = c->phys + (size_t)i * c->nstate;
+      double* last = c->last_ctrl + (size_t)i * nctrl;
+      if (auv_advance_rows(c->ms[i], c->ds[i], c->mf[i], c->df[i], 1, nstep, c->dt, phys, control,
+                           c->control_spec, last, c->t_col, c->q_col, c->v_col, c->qacc_adr,
+                           c->body, c->sens_adr, c->nsens, c->env_adr, c->weight + i,
+                           c->buoyancy + i, c->max_speed, c->max_rate, row, c->stride, &st) != 1) {
         free(control);
         return -1;
       }
