@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from auv_env.runs import engine, native_loop
 from auv_env.scenario import expand, load_scenario, loads_scenario
@@ -191,3 +192,27 @@ def test_a_library_with_another_structure_is_not_called(monkeypatch):
 
     monkeypatch.setattr(native_loop, "_Chunk", Longer)
     assert native_loop._function() is None
+
+
+def test_a_command_that_is_not_finite_stops_its_run_unstepped():
+    # run 0's depth is NaN in its state row: its pid_depth command is NaN, so the C loop stops it
+    # before its period (status BAD_COMMAND, its state untouched); run 1 flies its periods
+    specs = _specs("scenarios/monte_carlo_disturbance.toml", ["plant.timestep=0.01"], runs=2)
+    runs = [engine._prepare(s) for s in specs]
+    batch = engine._Batch(runs, 1, {})
+    plant = batch.plant
+    plant.reset([r.objects.initial for r in runs])
+    batch.controller.reset()
+    batch._rngs = [(None, None), (None, None)]
+    loop = native_loop.NativeLoop.of(plant, batch.controller, batch.sensors)
+    loop.log(4, 0, True)
+    refs, noise, dist_log, dist_steps = batch._inputs(0, 4)
+    loop.inputs(refs, noise, np.zeros(2, dtype=bool), dist_log, dist_steps)
+    plant._table[0, 3] = np.nan
+    before = plant._phys.copy()
+    active = np.ones(2, dtype=bool)
+    stopped = loop.run(0, 0, 4, batch.period, active)
+    assert stopped == [(0, native_loop.BAD_COMMAND)]
+    assert active.tolist() == [False, True] and loop.stop_k[0] == 0
+    assert plant._phys[0].tobytes() == before[0].tobytes()
+    assert plant._phys[1, plant._t_col] == pytest.approx(4 * batch.period, abs=1e-12)
