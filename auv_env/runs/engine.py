@@ -517,15 +517,15 @@ class _Batch:
         and its columns are that block's rows: the file's pages are taken from it as it is.
         """
         layouts: dict[Any, tuple[list[str], np.ndarray | None]] = {}
+        native = logs.runs is not None  # the C loop's log: every run logs every signal name
         for i in np.flatnonzero(active):
             i = int(i)
-            # (the C loop's runs log every name: its controllers' Python objects never step)
-            own = self.controller.run_signal_names(i) if logs.sig_names and self.native is None else None
+            own = self.controller.run_signal_names(i) if logs.sig_names and not native else None
             key = None if own is None else tuple(own)
             if key not in layouts:
                 layouts[key] = logs.layout(own)
             names, sig_at = layouts[key]
-            if logs.runs is not None:  # a copy: the log is the next chunk's
+            if native:  # a copy: the log is the next chunk's
                 block = logs.runs[i, :, :rows].copy()
             else:
                 block = _run_block(logs, i, rows, sig_at)
