@@ -27,7 +27,7 @@ endif()
 find_library(MUJOCO_LIB NAMES "libmujoco.so.${MUJOCO_VERSION}" mujoco PATHS "${MUJOCO_DIR}" NO_DEFAULT_PATH REQUIRED)
 message(STATUS "MuJoCo ${MUJOCO_VERSION}: ${MUJOCO_DIR}")
 
-add_library(remus_hydro SHARED src/remus_hydro.c src/batch_loop.c)
+add_library(remus_hydro SHARED src/remus_hydro.c src/batch_loop.c src/parquet_pages.c)
 target_include_directories(remus_hydro PRIVATE "${MUJOCO_DIR}/include")
 target_link_libraries(remus_hydro PRIVATE "${MUJOCO_LIB}" m)
 target_compile_options(remus_hydro PRIVATE -O2 -Wall -Wextra -Wno-unused-parameter)

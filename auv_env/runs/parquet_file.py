@@ -13,18 +13,26 @@ It exists for speed. A general writer costs about 18 µs per column chunk whatev
 3 ms for a 100-row file of 119 columns, more than the physics of a 1 s run. The bytes of a file
 here depend only on its columns' names, values and type, its run id and metadata: everything
 that varies from file to file is a number in a fixed layout (a page's sizes, a chunk's offsets),
-and the rest is put together once per set of column names.
+and the rest is put together once per set of column names. The float columns' pages (Snappy
+compression included) and column chunks are written by one call of the plugin library's
+``auv_parquet_columns`` (``src/parquet_pages.c``) per row group; where the library lacks it (or
+``AUV_NATIVE_PARQUET=0`` is set) they are written here with Arrow's Snappy, the same layout with
+other compressed bytes (Snappy encoders differ in the matches they pick; every reader decodes both).
 """
 
 from __future__ import annotations
 
+import ctypes
 import functools
+import os
 import struct
 import threading
 from collections.abc import Collection, Mapping, Sequence
 from typing import Any, BinaryIO
 
 import numpy as np
+
+from auv_env.core import plugin as _plugin
 
 __all__ = ["CREATED_BY", "ParquetFile"]
 
@@ -162,6 +170,7 @@ class ParquetFile:
         self._names = tuple(names)
         self._dtype = np.dtype(dtype)
         self._schema, self._heads, self._run_id_head, self._orders = _layout(self._names, self._dtype.str)
+        self._packed = _packed_heads(self._names, self._dtype.str) if _native() is not None else None
         self._stat_columns = [c for c, n in enumerate(self._names) if n in stats]
         self._tails = [b"\x49" + _FLOAT_TAIL] * len(self._names)  # 13: encoding_stats (delta 4 from 9)
         self._run_id = run_id.encode()
@@ -176,7 +185,8 @@ class ParquetFile:
         rows = block.shape[1]
         if block.shape[0] != len(self._names) or rows == 0:
             raise ValueError(f"a row group is ({len(self._names)}, rows >= 1), not {block.shape}")
-        compress = _snappy(asbytes=True)
+        native = _native()
+        compress = native.snappy if native is not None else _snappy(asbytes=True)
         levels = _levels(rows)
         start = offset = self._offset
         pages: list[Any] = []  # bytes, and Arrow buffers (the compressed bodies)
@@ -203,7 +213,6 @@ class ParquetFile:
                 )
             )
         )  # fmt: skip
-        pages += (dict_page, data_page)
         offset += comp
         total_unc = unc
 
@@ -214,23 +223,31 @@ class ParquetFile:
         raw[:, : len(levels)] = np.frombuffer(levels, np.uint8)
         values = raw[:, len(levels) :].view(self._dtype)
         np.copyto(values, block)  # any layout: a transposed view copies once
-        bodies = list(map(_snappy(asbytes=len(raw) * width < _JOINED), raw))
         tails = list(self._tails)
         for c in self._stat_columns:
             if (low_high := _low_high(values[c])) is not None:
                 tails[c] = b"\x3c" + _statistics(*low_high) + b"\x19" + _FLOAT_TAIL  # 12: statistics, 13
-        rows_zz = _zz(rows)
         page_head, page_tail = _data_page_header(width, rows, _PLAIN)
-        fixed = len(page_head) + len(page_tail) + width
-        count = rows_zz + b"\x16"  # 5: num_values, then 6's header
-        for head, tail, body in zip(self._heads, tails, bodies, strict=True):
-            compressed = _zz(len(body))
-            unc = fixed + len(compressed)
-            size = unc - width + len(body)
-            chunks.append(b"".join((head, count, _zz(unc), b"\x16", _zz(size), b"\x26", _zz(offset), tail)))
-            pages += (page_head, compressed, page_tail, body)
-            offset += size
+        count = _zz(rows) + b"\x16"  # 5: num_values, then 6's header
+        pages += (dict_page, data_page)
+        if native is not None:  # the columns' pages and chunks in one call of the plugin library's
+            body, meta, unc = native.columns(raw, page_head, page_tail, self._packed, count, tails, offset)
+            pages.append(body)
+            chunks.append(meta)
+            offset += len(body)
             total_unc += unc
+        else:
+            bodies = list(map(_snappy(asbytes=len(raw) * width < _JOINED), raw))
+            fixed = len(page_head) + len(page_tail) + width
+            for head, tail, body in zip(self._heads, tails, bodies, strict=True):
+                compressed = _zz(len(body))
+                unc = fixed + len(compressed)
+                size = unc - width + len(body)
+                sizes = (_zz(unc), b"\x16", _zz(size), b"\x26", _zz(offset))
+                chunks.append(b"".join((head, count, *sizes, tail)))
+                pages += (page_head, compressed, page_tail, body)
+                offset += size
+                total_unc += unc
 
         if offset - start < _JOINED:
             self._f.write(b"".join(pages))
@@ -239,7 +256,7 @@ class ParquetFile:
         self._groups.append(
             b"".join(
                 (
-                    b"\x19", _list_header(len(chunks), _STRUCT), *chunks,  # 1: columns
+                    b"\x19", _list_header(len(self._names) + 1, _STRUCT), *chunks,  # 1: columns
                     b"\x16", _zz(total_unc),  # 2: total_byte_size
                     b"\x16", _zz(rows),  # 3: num_rows
                     b"\x26", _zz(start),  # 5: file_offset
@@ -270,6 +287,85 @@ class ParquetFile:
         self._f.write(footer + struct.pack("<I", len(footer)) + _MAGIC)
 
 
+def _pack(parts: Sequence[bytes]) -> tuple[bytes, np.ndarray]:
+    """Byte strings as one, with where each starts (and the last ends): int32, ``len(parts) + 1``."""
+    at = np.zeros(len(parts) + 1, np.int32)
+    np.cumsum([len(p) for p in parts], out=at[1:])
+    return b"".join(parts), at
+
+
+@functools.lru_cache(maxsize=64)
+def _packed_heads(names: tuple[str, ...], dtype: str) -> tuple[bytes, np.ndarray]:
+    return _pack(_layout(names, dtype)[1])
+
+
+class _Native:
+    """The plugin library's Snappy and float column chunks (``src/parquet_pages.c``), through ctypes."""
+
+    def __init__(self, lib: Any):
+        p, i, i64 = ctypes.c_void_p, ctypes.c_int, ctypes.c_int64
+        self._snappy = lib.auv_snappy
+        self._snappy.argtypes, self._snappy.restype = [ctypes.c_char_p, i64, p], i64
+        self._columns = lib.auv_parquet_columns
+        self._columns.argtypes = [p, i, i, ctypes.c_char_p, i, ctypes.c_char_p, i, ctypes.c_char_p, p]
+        self._columns.argtypes += [ctypes.c_char_p, i, ctypes.c_char_p, p, i64, p, i64, p, i64, p]
+        self._columns.restype = i
+        self._out = np.zeros(3, np.int64)
+
+    def snappy(self, data: bytes) -> bytes:
+        """``data`` compressed (a Snappy stream, as Parquet's SNAPPY codec stores a page)."""
+        buf = _scratch(_bound(len(data)), "snappy")
+        return buf[: self._snappy(data, len(data), buf.ctypes.data)].tobytes()
+
+    def columns(
+        self,
+        raw: np.ndarray,
+        page_head: bytes,
+        page_tail: bytes,
+        heads: tuple[bytes, np.ndarray],
+        count: bytes,
+        tails: Sequence[bytes],
+        offset: int,
+    ) -> tuple[memoryview, bytes, int]:
+        """(pages, column chunks, uncompressed size) of the columns whose pages are ``raw``'s rows.
+
+        The pages are a view of this thread's buffer, valid until the next call.
+        """
+        ncol, width = raw.shape
+        head_bytes, head_at = heads
+        tail_bytes, tail_at = _pack(tails)
+        cap = ncol * (len(page_head) + len(page_tail) + 10 + _bound(width))
+        pages = _scratch(cap, "pages")
+        room = len(head_bytes) + len(tail_bytes) + ncol * (len(count) + 32)
+        meta = _scratch(room, "meta")
+        out = self._out
+        status = self._columns(
+            raw.ctypes.data, ncol, width, page_head, len(page_head), page_tail, len(page_tail),
+            head_bytes, head_at.ctypes.data, count, len(count), tail_bytes, tail_at.ctypes.data, offset,
+            pages.ctypes.data, cap, meta.ctypes.data, room, out.ctypes.data,
+        )  # fmt: skip
+        if status:  # the capacities above are the most the library writes
+            raise RuntimeError("auv_parquet_columns: the buffers are too small (an encoder bug)")
+        return memoryview(pages)[: out[0]], meta[: out[1]].tobytes(), int(out[2])
+
+
+def _bound(n: int) -> int:
+    """The most bytes ``auv_snappy`` writes for ``n`` bytes (``auv_snappy_bound``)."""
+    return 32 + n + n // 6
+
+
+@functools.cache
+def _native() -> _Native | None:
+    """The plugin library's encoder, or None where the library lacks it (then Arrow's Snappy, in Python)."""
+    if os.environ.get("AUV_NATIVE_PARQUET") == "0":
+        return None
+    try:
+        lib = ctypes.CDLL(str(_plugin.plugin_library_path()))
+        return _Native(lib)
+    except (AttributeError, OSError):
+        return None
+
+
 @functools.cache
 def _snappy(asbytes: bool) -> Any:
     """Snappy compression of a bytes-like object (Arrow's codec: pyarrow is a dependency).
@@ -288,15 +384,16 @@ _JOINED = 1 << 20
 _LOCAL = threading.local()
 
 
-def _scratch(size: int) -> np.ndarray:
-    """A reusable byte array of ``size`` bytes, one per thread (the uncompressed pages of a row group).
+def _scratch(size: int, name: str = "buf") -> np.ndarray:
+    """A reusable byte array of ``size`` bytes, one per thread and name (the pages of a row group).
 
     A fresh array of a long row group's size (9.4 MB at 10,000 rows of 119 float64 columns) is
     new memory from the system every time, and its first touch costs more than the copy.
     """
-    buf = getattr(_LOCAL, "buf", None)
+    buf = getattr(_LOCAL, name, None)
     if buf is None or buf.size < size:
-        buf = _LOCAL.buf = np.empty(size, np.uint8)
+        buf = np.empty(size, np.uint8)
+        setattr(_LOCAL, name, buf)
     return buf[:size]
 
 
