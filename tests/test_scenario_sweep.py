@@ -227,6 +227,7 @@ def test_expansion_from_the_memo_equals_each_run_resolved_alone(monkeypatch):
     monkeypatch.setattr(
         sweep_mod, "resolve", lambda raw, src, origins, name, memo: real(raw, src, origins, name)
     )
+    monkeypatch.setattr(sweep_mod.SweepTemplate, "of", classmethod(lambda cls, *a: None))  # each run walked
     alone = sweep_mod.expand(sc)
     assert [s.run_id for s in memo_specs] == [s.run_id for s in alone] and len(alone) == 12
     assert [s.settings for s in memo_specs] == [s.settings for s in alone]

@@ -165,7 +165,8 @@ def set_path(raw: dict[str, Any], path: KeyPath, value: Any, defaults_from: Tabl
     return []
 
 
-def _variant_of(table: Table, node: Any) -> str | None:
+def variant_of(table: Table, node: Any) -> str | None:
+    """The variant ``node`` (a raw table of ``table``) asks for: its variant key, else the default."""
     if table.discriminator is None:
         return None
     f = table.field(table.discriminator)
@@ -187,7 +188,7 @@ def lookup_field(path: str, raw: Mapping[str, Any] | None, memo: dict[Any, Any] 
     node: Any = raw
     for depth, k in enumerate(kp.keys):
         last = depth == len(kp.keys) - 1
-        variant = _variant_of(table, node) if raw is not None else None
+        variant = variant_of(table, node) if raw is not None else None
         if raw is not None:
             fields = table.fields_for(variant, memo)
             children = table.children_for(variant)
@@ -329,7 +330,7 @@ def _walk_table(table: Table, raw: Any, path: str, problems: _Problems) -> dict[
     resolved: dict[str, Any] = {}
     variant: str | None = None
     context = ""
-    given = _variant_of(table, raw)  # the kind asked for (or the default): see get_variants
+    given = variant_of(table, raw)  # the kind asked for (or the default): see get_variants
     variants = table.get_variants(problems.memo, given if isinstance(given, str) else None)
     if table.discriminator is not None:
         dpath = _join(path, table.discriminator)
@@ -611,12 +612,34 @@ def _check_kinds(settings: dict[str, Any], problems: _Problems) -> None:
             problems.add(key, message)
 
 
+def walk_settings(
+    raw: Mapping[str, Any],
+    source: str,
+    origins: Mapping[str, str] | None = None,
+    memo: dict[Any, Any] | None = None,
+) -> dict[str, Any]:
+    """The first step of :func:`resolve`: ``raw``'s tables walked against the schema.
+
+    Every value checked by its field, every default filled in, the variants chosen; not yet the
+    checks of the whole settings (vehicle, timestep default, consistency, plant, controllers).
+
+    Raises:
+        ScenarioError: every problem the walk found, one per line.
+    """
+    problems = _Problems(source, origins or {}, memo)
+    settings = _walk(schema.ROOT, {k: v for k, v in raw.items() if k != "sweep"}, "", problems)
+    if problems.items:
+        raise ScenarioError(problems.items)
+    return settings
+
+
 def resolve(
     raw: Mapping[str, Any],
     source: str,
     origins: Mapping[str, str] | None = None,
     default_name: str = "",
     memo: dict[Any, Any] | None = None,
+    walked: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Validates a scenario (without its sweep table) and fills in every default.
 
@@ -626,6 +649,9 @@ def resolve(
         origins: key path -> label for values not from the file (``--set``, the sweep).
         default_name: the name when the scenario has none (the file's stem).
         memo: cache of registry-backed variants, to share between the runs of a sweep.
+        walked: what :func:`walk_settings` gives for ``raw`` (a sweep's run made from its first
+            run's, :mod:`auv_env.scenario.sweep_template`), taken in place of walking ``raw``
+            (and changed in place).
 
     Returns:
         The resolved settings: every schema key with its value.
@@ -635,7 +661,7 @@ def resolve(
     """
     problems = _Problems(source, origins or {}, memo)
     raw = {k: v for k, v in raw.items() if k != "sweep"}
-    settings = _walk(schema.ROOT, raw, "", problems)
+    settings = _walk(schema.ROOT, raw, "", problems) if walked is None else walked
     if not problems.items:
         _resolve_vehicle(settings, raw, problems)
     if not problems.items:  # plant.timestep not stated: the plant kind's default (issue 15)

@@ -38,6 +38,7 @@ from auv_env.scenario import schema, vehicle_defaults
 from auv_env.scenario.draws import uniform_draws
 from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.resolve import KeyPath, Scenario, lookup_field, resolve, set_path
+from auv_env.scenario.sweep_template import SweepTemplate
 
 #: keys a ``[sweep.random]`` distribution table may hold, by ``dist``
 DISTRIBUTIONS = {
@@ -346,6 +347,10 @@ def _uniform_draws(seed: int, runs: int, rnd: Mapping[str, Mapping[str, Any]]) -
     return out
 
 
+#: the key every run of a sweep sets besides the swept ones
+SEED = KeyPath(("seed",))
+
+
 def _is_discriminator(key: str) -> bool:
     return key.endswith(".kind") or key.endswith(".name") or key == "controller.name"
 
@@ -509,6 +514,7 @@ def expand(
     ordered = sorted([*grid_keys, *rnd_keys], key=lambda k: not _is_discriminator(k))
     paths = {key: KeyPath.parse(key) for key in ordered}
     ordered_paths = [paths[key] for key in ordered]
+    template: SweepTemplate | None = None  # the swept keys and the seed vary from run to run
     for point in points:
         for draw in range(runs):
             count += 1
@@ -536,7 +542,15 @@ def expand(
             raw["seed"] = base_seed if sw["seeds"] == "common" else derived_seed(base_seed, draw, swept)
             origins["seed"] = label
             try:
-                settings = resolve(raw, scenario.source, origins, scenario.name, memo)
+                if count == 1:  # the first run: walked once for the others (sweep_template)
+                    template = SweepTemplate.of(raw, [*ordered_paths, SEED], scenario.source, origins, memo)
+                if template is None:
+                    settings = resolve(raw, scenario.source, origins, scenario.name, memo)
+                else:
+                    settings = template.resolve(raw, scenario.source, origins, scenario.name, memo)
+                    if count == 2 and settings != resolve(raw, scenario.source, origins, scenario.name, memo):
+                        template = None  # a run the template does not make as a walk does: none
+                        settings = resolve(raw, scenario.source, origins, scenario.name, memo)
             except ScenarioError as e:
                 problems.extend(e.problems)
                 continue

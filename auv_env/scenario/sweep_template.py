@@ -1,0 +1,122 @@
+"""A sweep's runs resolved from its first run's walk: only their swept fields are checked anew.
+
+The runs of a sweep differ only in the values of its swept keys. Where each swept key is a plain
+field of a table (not a table's ``kind`` or a controller's ``name``, which choose its variant, and
+not inside a free-form table such as ``[vehicle]``), the schema walk of a run
+(:func:`~auv_env.scenario.resolve.walk_settings`) is the first run's with those fields' checked
+values in their places: the variants, the defaults and the other fields' checks do not look at
+them. :class:`SweepTemplate` makes a run's walk that way, a copy and a check per swept field in
+place of the walk of every table, and :func:`~auv_env.scenario.resolve.resolve` then makes the checks
+of the whole settings (vehicle, timestep default, consistency, plant, controllers) on each run as
+it does for any scenario. The settings are the same as resolving the run from scratch
+(``tests/test_sweep_template.py`` checks every shipped sweep run by run); a run whose swept value
+fails its check is resolved from scratch, for the full messages.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from auv_env.core.fields import Field, FieldError
+from auv_env.scenario import schema
+from auv_env.scenario.resolve import KeyPath, resolve, tree_copy, variant_of, walk_settings
+
+__all__ = ["SweepTemplate"]
+
+
+def field_site(
+    path: KeyPath, raw: Mapping[str, Any], memo: dict[Any, Any]
+) -> tuple[tuple[str, ...], Field] | None:
+    """(the keys of the field a swept key sets, the field), or None where the key is not a plain field.
+
+    The field is the whole list for a ``key[i]`` path. None: a table's variant key, a key inside a
+    free-form or custom table, or a key the run's variants lack.
+    """
+    table = schema.ROOT
+    node: Any = raw
+    for depth, key in enumerate(path.keys):
+        if table.mapping or table.custom:
+            return None
+        variant = variant_of(table, node)
+        if depth == len(path.keys) - 1:
+            if key == table.discriminator:
+                return None
+            field = next((f for f in table.fields_for(variant, memo) if f.name == key), None)
+            return (path.keys, field) if field is not None else None
+        child = next((c for c in table.children_for(variant) if c.name == key), None)
+        if child is None:
+            return None
+        table = child
+        node = node.get(key) if isinstance(node, Mapping) else None
+    return None
+
+
+class SweepTemplate:
+    """The walked settings of a sweep's first run, from which its other runs are resolved.
+
+    Args:
+        walked: the first run's :func:`~auv_env.scenario.resolve.walk_settings` (not changed).
+        sites: the swept fields, each (its keys, its field).
+    """
+
+    def __init__(self, walked: dict[str, Any], sites: Sequence[tuple[tuple[str, ...], Field]]):
+        self._walked = tree_copy(walked)
+        self._sites = list(sites)
+
+    @classmethod
+    def of(
+        cls,
+        raw: Mapping[str, Any],
+        paths: Sequence[KeyPath],
+        source: str,
+        origins: Mapping[str, str],
+        memo: dict[Any, Any],
+    ) -> SweepTemplate | None:
+        """The template of a sweep whose first run's raw settings are ``raw`` (its swept keys set).
+
+        None where a swept key is not a plain field, or the first run's walk finds a problem.
+        """
+        sites: dict[tuple[str, ...], Field] = {}
+        for path in paths:
+            site = field_site(path, raw, memo)
+            if site is None:
+                return None
+            sites[site[0]] = site[1]
+        try:
+            walked = walk_settings(raw, source, origins, memo)
+        except Exception:  # noqa: BLE001 (the run's own resolve reports it)
+            return None
+        return cls(walked, list(sites.items()))
+
+    def walked(self, raw: Mapping[str, Any]) -> dict[str, Any] | None:
+        """The walk of a run whose raw settings are ``raw`` (None: a swept value fails its check)."""
+        settings = tree_copy(self._walked)
+        for keys, field in self._sites:
+            value: Any = raw
+            node = settings
+            try:
+                for k in keys:
+                    value = value[k]
+                for k in keys[:-1]:
+                    node = node[k]
+                node[keys[-1]] = field.check(value)
+            except (KeyError, TypeError, FieldError):
+                return None
+        return settings
+
+    def resolve(
+        self,
+        raw: Mapping[str, Any],
+        source: str,
+        origins: Mapping[str, str],
+        default_name: str,
+        memo: dict[Any, Any],
+    ) -> dict[str, Any]:
+        """A run's settings, as :func:`~auv_env.scenario.resolve.resolve` gives them for ``raw``.
+
+        Raises:
+            ScenarioError: as :func:`~auv_env.scenario.resolve.resolve` does.
+        """
+        walked = self.walked(raw)
+        return resolve(raw, source, origins, default_name, memo, walked=walked)

@@ -1,0 +1,94 @@
+"""A sweep's runs resolved from its first run's walk are the runs resolved from scratch."""
+
+from __future__ import annotations
+
+import pathlib
+
+import pytest
+
+from auv_env.scenario import ScenarioError, load_scenario, loads_scenario
+from auv_env.scenario import resolve as resolve_mod
+from auv_env.scenario import sweep as sweep_mod
+from auv_env.scenario.resolve import KeyPath
+from auv_env.scenario.sweep_template import SweepTemplate, field_site
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+MC = (ROOT / "scenarios" / "monte_carlo_disturbance.toml").read_text().replace("runs = 16", "runs = 6")
+
+
+def _from_scratch(monkeypatch, scenario):
+    """The sweep expanded with every run walked (no template, no memo)."""
+    with monkeypatch.context() as m:
+        m.setattr(SweepTemplate, "of", classmethod(lambda cls, *a: None))
+        real = resolve_mod.resolve
+        m.setattr(sweep_mod, "resolve", lambda raw, src, origins, name, memo: real(raw, src, origins, name))
+        return sweep_mod.expand(scenario)
+
+
+def _same(a, b):
+    assert [s.run_id for s in a] == [s.run_id for s in b]
+    assert [s.settings for s in a] == [s.settings for s in b]
+    assert [list(s.settings) for s in a] == [list(s.settings) for s in b]  # the keys' order too
+    assert [s.swept for s in a] == [s.swept for s in b]
+
+
+def _scenarios():
+    shipped = sorted(p for p in (ROOT / "scenarios").glob("*.toml") if "[sweep" in p.read_text())
+    yield from ((p.name, load_scenario(p)) for p in shipped)
+    grid = '"initial.position[2]" = [5.0, 10.0]\n"controller.depth.name" = ["pid_depth", "atsmc_ndo_sat"]\n'
+    yield "kinds swept", loads_scenario(MC.replace("[sweep]", "[sweep.grid]\n" + grid + "[sweep]"), "m.toml")
+    sample = '[sweep]\ngrid = { "controller.depth.sample_time" = [0.01, 0.02] }\n'
+    yield "sample time swept", loads_scenario(MC.replace("[sweep]\n", sample), "mc.toml", ["duration=1"])
+    vehicle = '[sweep.grid]\n"plant.overrides.B" = [300.0, 302.0]\n[sweep]'
+    yield "vehicle swept", loads_scenario(MC.replace("[sweep]", vehicle), "v.toml", ["duration=1"])
+
+
+@pytest.mark.parametrize("label, scenario", list(_scenarios()), ids=lambda v: v if isinstance(v, str) else "")
+def test_the_runs_are_those_resolved_from_scratch(monkeypatch, label, scenario):
+    specs = sweep_mod.expand(scenario)
+    assert len(specs) > 1
+    _same(specs, _from_scratch(monkeypatch, scenario))
+
+
+def test_the_template_makes_the_monte_carlo_runs_without_walking_them(monkeypatch):
+    """One walk for the first run and one for the second's check; the others are copies."""
+    scenario = loads_scenario(MC, "mc.toml")
+    walks = []
+    real = resolve_mod._walk
+    monkeypatch.setattr(resolve_mod, "_walk", lambda t, raw, p, pr: walks.append(p) or real(t, raw, p, pr))
+    specs = sweep_mod.expand(scenario)
+    assert len(specs) == 6 and walks.count("") == 2
+
+
+def test_a_swept_key_is_a_site_only_where_it_is_a_plain_field():
+    raw = loads_scenario(MC, "mc.toml").raw
+    memo: dict = {}
+    assert field_site(KeyPath.parse("disturbance.d_out.amplitudes[0]"), raw, memo)[0] == (
+        "disturbance", "d_out", "amplitudes",
+    )  # fmt: skip
+    assert field_site(KeyPath.parse("controller.depth.k_p"), raw, memo) is None  # not pid_depth's key
+    assert field_site(KeyPath.parse("controller.depth.name"), raw, memo) is None  # the variant's key
+    assert field_site(KeyPath.parse("plant.overrides.B"), raw, memo) is None  # a free-form table
+    assert field_site(KeyPath.parse("disturbance.d_out"), raw, memo) is None  # a table
+
+
+def test_a_bad_value_in_a_later_run_is_refused_with_the_message_of_a_walk(monkeypatch):
+    bad = MC.replace("[sweep]\n", '[sweep]\ngrid = { "controller.depth.sample_time" = [0.01, 0.015] }\n')
+    scenario = loads_scenario(bad, "bad.toml", ["duration=1"])
+    with pytest.raises(ScenarioError) as ours:
+        sweep_mod.expand(scenario)
+    with pytest.raises(ScenarioError) as walked:
+        _from_scratch(monkeypatch, scenario)
+    assert ours.value.problems == walked.value.problems
+    assert "sample time 0.015 s is not a whole multiple of the shortest child's" in str(ours.value)
+
+
+def test_a_value_its_field_refuses_is_walked_for_its_message():
+    scenario = loads_scenario(MC, "mc.toml")
+    raw = scenario.raw
+    template = SweepTemplate.of(raw, [KeyPath.parse("initial.position[2]")], "mc.toml", {}, {})
+    assert template is not None and template.walked(raw) == resolve_mod.walk_settings(raw, "mc.toml")
+    wrong = {**raw, "initial": {**raw.get("initial", {}), "position": [0.0, 0.0, "deep"]}}
+    assert template.walked(wrong) is None
+    with pytest.raises(ScenarioError, match="initial.position"):
+        template.resolve(wrong, "mc.toml", {}, "mc", {})
