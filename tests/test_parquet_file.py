@@ -195,3 +195,61 @@ def test_a_block_of_another_float_type_is_stored_and_summarized_in_the_files():
     assert t.physical_type == "FLOAT"
     assert (t.min, t.max) == (float(np.float32(-1.0 / 3.0)), 2.5)
     assert _read(out.getvalue())["t"].to_numpy().tobytes() == np.float32([0.1, 2.5, -1.0 / 3.0]).tobytes()
+
+
+def _snappy_inputs() -> list[bytes]:
+    rng = np.random.default_rng(5)
+    out = [b"", b"a", b"abcd" * 3, bytes(70_000), bytes(200_000), rng.bytes(100_000), b"xyz" * 50_000]
+    out.append(np.repeat(np.frombuffer(rng.bytes(5_000), np.uint8), 7).tobytes())  # runs of 7
+    out.append((np.arange(30_000) * 0.01).tobytes())  # a time column: short matches in every value
+    out += [rng.integers(0, 3, n, dtype=np.uint8).tobytes() for n in [*range(0, 80), 65_535, 65_536, 65_537]]
+    return out
+
+
+def test_the_libraries_snappy_is_read_back_by_arrows_decoder():
+    """Every length and kind of data: literals of each length form, copies near and far, 64 KiB fragments."""
+    from auv_env.runs import parquet_file
+
+    native = parquet_file._native()
+    assert native is not None, "the plugin library lacks auv_parquet_columns: rebuild the package"
+    codec = pa.Codec("snappy")
+    for data in _snappy_inputs():
+        packed = native.snappy(data)
+        assert len(packed) <= parquet_file._bound(len(data))
+        assert codec.decompress(packed, decompressed_size=len(data), asbytes=True) == data, len(data)
+    assert len(native.snappy(bytes(65_536))) < 3_100  # a page of zeros: 64-byte copies, 3 bytes each
+
+
+@pytest.mark.parametrize("rows", [1, 101, 25_000])
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_the_c_and_the_python_encoder_write_the_same_table_in_the_same_layout(monkeypatch, rows, dtype):
+    """The library's pages and Arrow's Snappy in Python: the same values, schema, chunks and statistics."""
+    from auv_env.runs import parquet_file
+
+    cols = _columns(rows, seed=6)
+    c_file = logged.encode(cols, "r-1", {"dtype": dtype})
+    monkeypatch.setenv("AUV_NATIVE_PARQUET", "0")
+    parquet_file._native.cache_clear()
+    try:
+        assert parquet_file._native() is None
+        py_file = logged.encode(cols, "r-1", {"dtype": dtype})
+    finally:
+        monkeypatch.delenv("AUV_NATIVE_PARQUET")
+        parquet_file._native.cache_clear()
+    ours, theirs = _read(c_file), _read(py_file)
+    assert ours.schema.equals(theirs.schema, check_metadata=True)
+    for name in ours.column_names[1:]:
+        assert ours[name].to_numpy().tobytes() == theirs[name].to_numpy().tobytes()
+    a, b = pq.ParquetFile(pa.BufferReader(c_file)).metadata, pq.ParquetFile(pa.BufferReader(py_file)).metadata
+    assert (a.num_rows, a.num_row_groups, a.num_columns) == (b.num_rows, b.num_row_groups, b.num_columns)
+    for g in range(a.num_row_groups):
+        for c in range(a.num_columns):
+            x, y = a.row_group(g).column(c), b.row_group(g).column(c)
+            assert (x.compression, x.encodings, x.num_values) == (y.compression, y.encodings, y.num_values)
+            assert x.total_uncompressed_size == y.total_uncompressed_size
+            assert x.is_stats_set == y.is_stats_set and (not x.is_stats_set or x.statistics == y.statistics)
+        # the compressed sizes differ by the encoders' choice of matches, within a few percent
+        size = sum(a.row_group(g).column(c).total_compressed_size for c in range(a.num_columns))
+        assert size == pytest.approx(
+            sum(b.row_group(g).column(c).total_compressed_size for c in range(b.num_columns)), rel=0.05
+        )
