@@ -89,19 +89,24 @@ static const uint8_t* match_end(const uint8_t* s, const uint8_t* c, const uint8_
   return s;
 }
 
-static uint32_t hash(uint32_t v) { return (v * 0x1e35a7bdu) >> (32 - HASH_BITS); }
+static uint32_t hash(uint32_t v, int shift) { return (v * 0x1e35a7bdu) >> shift; }
 
 static uint8_t* fragment(const uint8_t* in, int len, uint8_t* op, uint16_t* table) {
   const uint8_t* end = in + len;
   const uint8_t* lit = in;  // the first byte not yet written
   if (len >= 8) {
-    memset(table, 0, sizeof(uint16_t) << HASH_BITS);
+    // a table about as long as the fragment, 256 to 2^HASH_BITS entries: cleared per fragment, so
+    // that a short page (a 1 s run's column: 800 bytes) costs no clearing of the largest table
+    int bits = 8;
+    while (bits < HASH_BITS && (1 << bits) < len) bits++;
+    int shift = 32 - bits;
+    memset(table, 0, sizeof(uint16_t) << bits);
     const uint8_t* ip = in + 1;
     const uint8_t* last = end - 4;  // the last position a 4-byte match can start at
     uint32_t skip = 32;
     while (ip <= last) {
       uint32_t v = load32(ip);
-      uint32_t h = hash(v);
+      uint32_t h = hash(v, shift);
       const uint8_t* cand = in + table[h];
       table[h] = (uint16_t)(ip - in);
       if (cand >= ip || load32(cand) != v) {
@@ -116,9 +121,9 @@ static uint8_t* fragment(const uint8_t* in, int len, uint8_t* op, uint16_t* tabl
         op = copy(op, (int)(ip - cand), (int)(s - ip));
         ip = lit = s;
         if (ip > last) break;
-        table[hash(load32(ip - 1))] = (uint16_t)(ip - 1 - in);
+        table[hash(load32(ip - 1), shift)] = (uint16_t)(ip - 1 - in);
         v = load32(ip);
-        h = hash(v);
+        h = hash(v, shift);
         cand = in + table[h];
         table[h] = (uint16_t)(ip - in);
       } while (cand < ip && load32(cand) == v);
