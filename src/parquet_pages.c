@@ -18,8 +18,10 @@
 #define HASH_BITS 14
 #define FRAGMENT 65536
 
-// the most bytes auv_snappy writes for n bytes of input
-int64_t auv_snappy_bound(int64_t n) { return 32 + n + n / 6; }
+// the room auv_snappy needs for n bytes of input: the most it writes (32 + n + n / 6), and the 16
+// bytes past its end a short literal may touch
+#define AUV_SLACK 16
+int64_t auv_snappy_bound(int64_t n) { return 32 + n + n / 6 + AUV_SLACK; }
 
 static uint8_t* put_varint(uint8_t* p, uint64_t v) {
   while (v >= 0x80) {
@@ -36,8 +38,15 @@ static uint32_t load32(const uint8_t* p) {
   return v;
 }
 
-static uint8_t* literal(uint8_t* op, const uint8_t* from, int64_t len) {
+// a literal of len bytes from `from`; `room`: from + 16 is still inside the input (and the output
+// has 16 bytes to spare, AUV_SLACK), so a short literal is copied as 16 bytes at once
+static uint8_t* literal(uint8_t* op, const uint8_t* from, int64_t len, int room) {
   uint64_t n = (uint64_t)(len - 1);
+  if (n < 16 && room) {
+    *op++ = (uint8_t)(n << 2);
+    memcpy(op, from, 16);
+    return op + len;
+  }
   if (n < 60) {
     *op++ = (uint8_t)(n << 2);
   } else {  // tag 60 + (bytes - 1), then len - 1 in that many little-endian bytes
@@ -114,7 +123,7 @@ static uint8_t* fragment(const uint8_t* in, int len, uint8_t* op, uint16_t* tabl
         skip += skip >> 5;
         continue;
       }
-      if (ip > lit) op = literal(op, lit, ip - lit);
+      if (ip > lit) op = literal(op, lit, ip - lit, end - lit >= 16);
       // the match, and as long as the bytes right after a match match again, the next one
       do {
         const uint8_t* s = match_end(ip + 4, cand + 4, end);
@@ -131,7 +140,7 @@ static uint8_t* fragment(const uint8_t* in, int len, uint8_t* op, uint16_t* tabl
       ip++;
     }
   }
-  if (lit < end) op = literal(op, lit, end - lit);
+  if (lit < end) op = literal(op, lit, end - lit, end - lit >= 16);
   return op;
 }
 

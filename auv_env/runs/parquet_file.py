@@ -350,8 +350,8 @@ class _Native:
 
 
 def _bound(n: int) -> int:
-    """The most bytes ``auv_snappy`` writes for ``n`` bytes (``auv_snappy_bound``)."""
-    return 32 + n + n // 6
+    """The room ``auv_snappy`` needs for ``n`` bytes (``auv_snappy_bound``: what it may touch)."""
+    return 32 + n + n // 6 + 16
 
 
 @functools.cache
