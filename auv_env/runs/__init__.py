@@ -3,6 +3,7 @@
 * :mod:`~auv_env.runs.engine`: many runs of a scenario family advanced together.
 * :mod:`~auv_env.runs.native_loop`: the engine's periods in C for the shipped classical autopilot.
 * :mod:`~auv_env.runs.batch`: a sweep on supervised local workers or a Dask cluster, losing nothing.
+* :mod:`~auv_env.runs.frozen_heap`: the sweep process's heap out of the collector while workers run.
 * :mod:`~auv_env.runs.outputs`: ``timeseries.parquet``, ``summary.json``, ``summary.parquet``.
 * :mod:`~auv_env.runs.index`: ``index.jsonl``, the complete runs a resume need not read again.
 * :mod:`~auv_env.runs.logged`: what a ``timeseries.parquet`` keeps (run id, sets, every N-th row, dtype).

@@ -59,6 +59,7 @@ from auv_env.core import mujoco_timer
 from auv_env.runs import engine, isolated, outputs
 from auv_env.runs import index as run_index
 from auv_env.runs.engine import simulate_batch
+from auv_env.runs.frozen_heap import frozen_heap
 from auv_env.runs.interrupts import SchedulerLost, WriteFailed, signals_raise
 from auv_env.scenario import build, cost
 from auv_env.scenario.sweep import RunSpec
@@ -484,14 +485,16 @@ class _Supervisor:
 
     def run(self, batches: list[list[RunSpec]]) -> None:
         self.queue.extend(_Task(b, alone=False) for b in batches)
-        try:
-            while self.queue or any(w.task is not None for w in self.workers):
-                self._start_tasks()
-                self._wait()
-        finally:  # idle workers told to end (the sweep is done), busy ones (it was stopped) killed
-            for w in self.workers:
-                w.stop()
-            self.workers.clear()
+        # the specs and modules out of the collector's traversals, here and in the forked workers
+        with frozen_heap():
+            try:
+                while self.queue or any(w.task is not None for w in self.workers):
+                    self._start_tasks()
+                    self._wait()
+            finally:  # idle workers told to end (the sweep is done), busy ones (it was stopped) killed
+                for w in self.workers:
+                    w.stop()
+                self.workers.clear()
 
     def _start_tasks(self) -> None:
         for w in [w for w in self.workers if w.task is None and not w.proc.is_alive()]:
