@@ -147,59 +147,65 @@ def sweep_command(
     """
     # lazy verb: `auv --help` imports every verb module; the run machinery loads when this verb runs
     from auv_env.runs import batch
+    from auv_env.runs.frozen_heap import frozen_heap
     from auv_env.scenario import load_scenario
     from auv_env.scenario import sweep as sweep_lib
 
-    sc = load_scenario(scenario, overrides)
-    if draws is not None:
-        sc = sweep_lib.first_draws(sc, draws)
-    echo_notes(sc)
-    n = sweep_lib.check_sweep_size(sc, max_runs)
-    if scheduler is not None:
-        try:
-            batch.check_scheduler(scheduler)
-        except ValueError as e:
-            raise InputError(str(e)) from None
-    out = out_dir if out_dir is not None else outputs.default_out_dir() / sc.name
-    specs = _expand_with_progress(sc, n, max_runs, progress)
-    check_out_dir(out)  # after the runs are validated: a refused sweep leaves no folder behind
-    print_warnings([s.settings for s in specs], str(scenario), run_timeout)
-    where = (
-        f"Dask scheduler {scheduler}" if scheduler else f"{workers or batch.default_workers()} local workers"
-    )
-    click.echo(f"{sc.name}: {len(specs)} runs on {where} -> {out}", err=True)
-    changed = sweep_lib.command_line_overrides(sc)
-    if changed:
-        click.echo("overridden on the command line: " + "; ".join(changed.values()), err=True)
-    report = batch.run_many(
-        specs,
-        out,
-        workers=workers,
-        scheduler=scheduler,
-        progress=progress,
-        rerun_failed=rerun_failed,
-        engine=engine,
-        batch_size=batch_size,
-        run_timeout=run_timeout,
-        retries=retries,
-        on_done=_sender(out, connect_url),
-        verify=verify,
-    )
-    for note in report.notes:
-        click.echo(f"note: {note}", err=True)
-    swept = list(sc.sweep["grid"]) + sorted(sc.sweep["random"]) if sc.sweep else []
-    path = outputs.write_sweep_summary(out, report.summaries, swept)
-    verdicts = [verdict_lib.of_summary(s) for s in report.summaries]
-    click.echo(
-        f"{len(report.summaries)} runs: {verdict_lib.counts_text(verdicts, report.failed)} "
-        f"({report.skipped} already complete, {report.wall_time_s:.1f} s)"
-    )
-    for s in report.summaries:
-        if s["status"] != "ok":
-            click.echo(f"failed  {s['run_id']}: {one_line(s.get('error'))}", err=True)
-    click.echo(f"summary: {path}")
-    if report.failed:
-        sys.exit(EXIT_RUN_FAILED)
+    # what this process holds from here (the modules, each run's settings, then its summary) out of
+    # the cyclic collector's full traversals until the sweep is written (auv_env.runs.frozen_heap)
+    with frozen_heap():
+        sc = load_scenario(scenario, overrides)
+        if draws is not None:
+            sc = sweep_lib.first_draws(sc, draws)
+        echo_notes(sc)
+        n = sweep_lib.check_sweep_size(sc, max_runs)
+        if scheduler is not None:
+            try:
+                batch.check_scheduler(scheduler)
+            except ValueError as e:
+                raise InputError(str(e)) from None
+        out = out_dir if out_dir is not None else outputs.default_out_dir() / sc.name
+        specs = _expand_with_progress(sc, n, max_runs, progress)
+        check_out_dir(out)  # after the runs are validated: a refused sweep leaves no folder behind
+        print_warnings([s.settings for s in specs], str(scenario), run_timeout)
+        where = (
+            f"Dask scheduler {scheduler}"
+            if scheduler
+            else f"{workers or batch.default_workers()} local workers"
+        )
+        click.echo(f"{sc.name}: {len(specs)} runs on {where} -> {out}", err=True)
+        changed = sweep_lib.command_line_overrides(sc)
+        if changed:
+            click.echo("overridden on the command line: " + "; ".join(changed.values()), err=True)
+        report = batch.run_many(
+            specs,
+            out,
+            workers=workers,
+            scheduler=scheduler,
+            progress=progress,
+            rerun_failed=rerun_failed,
+            engine=engine,
+            batch_size=batch_size,
+            run_timeout=run_timeout,
+            retries=retries,
+            on_done=_sender(out, connect_url),
+            verify=verify,
+        )
+        for note in report.notes:
+            click.echo(f"note: {note}", err=True)
+        swept = list(sc.sweep["grid"]) + sorted(sc.sweep["random"]) if sc.sweep else []
+        path = outputs.write_sweep_summary(out, report.summaries, swept)
+        verdicts = [verdict_lib.of_summary(s) for s in report.summaries]
+        click.echo(
+            f"{len(report.summaries)} runs: {verdict_lib.counts_text(verdicts, report.failed)} "
+            f"({report.skipped} already complete, {report.wall_time_s:.1f} s)"
+        )
+        for s in report.summaries:
+            if s["status"] != "ok":
+                click.echo(f"failed  {s['run_id']}: {one_line(s.get('error'))}", err=True)
+        click.echo(f"summary: {path}")
+        if report.failed:
+            sys.exit(EXIT_RUN_FAILED)
 
 
 def _expand_with_progress(sc: Any, n: int, max_runs: int, enabled: bool) -> list[Any]:
