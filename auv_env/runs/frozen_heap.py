@@ -7,7 +7,8 @@ oldest generation at each full collection, in the sweep process and in every wor
 worker they also write to the inherited pages (copy-on-write). :func:`frozen_heap` moves the
 objects alive when the workers start into the collector's permanent generation
 (:func:`gc.freeze`, as the Python documentation advises before a ``fork``), and back when the
-sweep ends (:func:`gc.unfreeze`). The objects are freed as before when their last reference goes
+sweep ends (:func:`gc.unfreeze`); ``auv sweep`` also holds its whole command in one (the
+expansion's runs, then their summaries, out of the sweep process's full collections). The objects are freed as before when their last reference goes
 (the settings are trees of dicts and lists, without cycles); only a cycle among them waits for the
 end of the sweep to be collected.
 """
