@@ -92,3 +92,35 @@ def test_a_value_its_field_refuses_is_walked_for_its_message():
     assert template.walked(wrong) is None
     with pytest.raises(ScenarioError, match="initial.position"):
         template.resolve(wrong, "mc.toml", {}, "mc", {})
+
+
+#: a swept key of each kind of table: plain fields (the template), variant keys and a free-form table
+#: (the full walk), values that move the checks of the whole settings (timestep, sample time, fins)
+SWEPT = {
+    "plant.timestep": "[0.01, 0.005]",
+    "duration": "[1.0, 2.0]",
+    "initial.position[2]": "[5.0, 6.0]",
+    "actuators.fin_limit": "[0.2, 0.237]",
+    "noise.kind": '["none", "gaussian"]',
+    "controller.depth.sample_time": "[0.01, 0.02]",
+    "reference.depth.amplitude": "[1.0, 2.0]",
+    "controller.speed.U_c": "[1.5, 1.54]",
+    "environment.surface": "[false, true]",
+    "logging.every": "[1, 10]",
+    "logging.dtype": '["float64", "float32"]',
+    "limits.memory": "[1e9, 2e9]",
+    "sensors.depth.kind": '["ideal", "pressure"]',
+    "disturbance.d_out.t_start": "[0.0, 0.5]",
+    "plant.overrides.W": "[299.0, 300.0]",
+}
+
+
+@pytest.mark.parametrize("key", list(SWEPT))
+def test_a_grid_over_any_kind_of_key_gives_the_runs_resolved_from_scratch(monkeypatch, key):
+    text = MC.replace("runs = 6", "runs = 3").replace(
+        "[sweep]", f'[sweep.grid]\n"{key}" = {SWEPT[key]}\n[sweep]'
+    )
+    scenario = loads_scenario(text, "g.toml", [] if key == "duration" else ["duration=1"])
+    specs = sweep_mod.expand(scenario)
+    assert len(specs) == 6
+    _same(specs, _from_scratch(monkeypatch, scenario))
