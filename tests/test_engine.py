@@ -232,6 +232,28 @@ def test_a_spec_that_does_not_build_is_recorded_by_the_one_run_path():
     assert columns is None
 
 
+@pytest.mark.parametrize("where", ["_prepare", "_Batch"])
+def test_a_runs_alarm_while_the_engine_sets_it_up_is_not_run_again_alone(monkeypatch, where):
+    """A timeout in the set-up stops the call (its caller records it); no one-run path without a limit."""
+    from auv_env.runs import interrupts
+    from auv_env.scenario import build
+
+    def alarm(*args, **kwargs):
+        raise interrupts.RunTimeout("timeout: the run exceeded its wall-clock limit of 0.01 s")
+
+    if where == "_prepare":
+        monkeypatch.setattr(build, "make_controller", alarm)
+    else:
+        monkeypatch.setattr(engine._Batch, "__init__", alarm)
+    alone = []
+    monkeypatch.setattr(engine, "simulate_one", lambda *a, **k: alone.append(a) or (None, None))
+    specs = expand(loads_scenario(BASE))[:1] * 2
+    got = []
+    with pytest.raises(interrupts.RunTimeout, match="0.01 s"):
+        engine.simulate_batch(specs, lambda *a: got.append(a))
+    assert got == [] and alone == []
+
+
 def test_a_runs_block_is_its_own_contiguous_copy_of_the_batch_logs():
     """engine._run_block: the run's columns of every log, in the layout's order, bit for bit, contiguous."""
     rng = np.random.default_rng(3)

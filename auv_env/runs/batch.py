@@ -60,7 +60,7 @@ from auv_env.runs import engine, isolated, outputs
 from auv_env.runs import index as run_index
 from auv_env.runs.engine import simulate_batch
 from auv_env.runs.frozen_heap import frozen_heap
-from auv_env.runs.interrupts import SchedulerLost, WriteFailed, signals_raise
+from auv_env.runs.interrupts import RunTimeout, SchedulerLost, WriteFailed, signals_raise
 from auv_env.scenario import build, cost
 from auv_env.scenario.sweep import RunSpec
 from auv_env.task import verdict as verdict_lib
@@ -87,10 +87,6 @@ RESULTS_WAIT_S = 0.2
 MAX_LIMIT_S = 1e9
 
 Engine = Callable[..., None]
-
-
-class RunTimeout(Exception):  # noqa: N818 (a run's own failure, recorded with its reason)
-    """A run exceeded its wall-clock limit."""
 
 
 def default_workers() -> int:

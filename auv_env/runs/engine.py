@@ -62,6 +62,7 @@ from auv_env.loop.tabulate import tabulate_disturbance, tabulate_signal
 from auv_env.plants.base import steps_for, whole_steps
 from auv_env.plants.batched import LoopPlant, MujocoBatch
 from auv_env.runs import logged, native_loop, outputs
+from auv_env.runs.interrupts import RunTimeout
 from auv_env.scenario import build
 from auv_env.scenario.controllers import registry as controller_registry
 from auv_env.scenario.sweep import RunSpec
@@ -227,6 +228,8 @@ def _prepare(spec: RunSpec, registry: Any = None) -> _Run | None:
         n = whole_steps(objs.duration, period)
         if not n:
             return None
+    except RunTimeout:  # the run's alarm: not a reason to run it again alone, without one
+        raise
     except Exception:  # the one-run path records exactly what goes wrong
         return None
     return _Run(spec, objs, period, n, waves)
@@ -724,6 +727,8 @@ def _simulate_batch(
             continue
         try:
             batch = _Batch(runs, threads, models)
+        except RunTimeout:
+            raise
         except Exception:  # e.g. a plant that does not build: each run records its own failure
             for r in runs:
                 on_result(r.spec, *simulate_one(r.spec))
@@ -760,6 +765,8 @@ def _run_group(
 
     try:
         batch.run(emit, run_progress, spool)
+    except RunTimeout:
+        raise
     except Exception:  # the engine itself failed: the runs not yet reported go the one-run way
         for i, r in enumerate(batch.runs):
             if i not in reported:

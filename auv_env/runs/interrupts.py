@@ -1,4 +1,7 @@
-"""How a sweep ends early: SIGTERM or SIGINT (:class:`Interrupted`), a lost Dask scheduler, a disk full.
+"""How a sweep or a run ends early: SIGTERM or SIGINT, a lost scheduler, a full disk, a run's limit.
+
+:class:`Interrupted`, :class:`SchedulerLost`, :class:`WriteFailed` end a sweep; :class:`RunTimeout`
+ends a run (its wall-clock limit).
 
 A module of its own, light, so that the command line can turn these into exit statuses without
 loading the run machinery (:mod:`auv_env.runs.batch` raises them).
@@ -23,6 +26,14 @@ class Interrupted(Exception):  # noqa: N818 (an event, like KeyboardInterrupt)
     def __init__(self, signum: int):
         self.signum = signum
         super().__init__(f"interrupted by {signal.Signals(signum).name}")
+
+
+class RunTimeout(Exception):  # noqa: N818 (a run's own failure, recorded with its reason)
+    """A run exceeded its wall-clock limit.
+
+    Raised by the run's alarm wherever the run is; the batch engine lets it through the handlers
+    that send a run it cannot batch to the one-run path (which would then run it without a limit).
+    """
 
 
 class SchedulerLost(RuntimeError):  # noqa: N818
