@@ -447,3 +447,28 @@ def test_a_hung_batch_is_found_within_about_one_runs_limit(tmp_path, fault_plan,
     assert "timeout: the run exceeded its wall-clock limit of 10 s" in bad[0]["error"]
     # the stall (about 12 s), then the culprit alone (about 12 s); the summed limits alone are 62 s
     assert report.wall_time_s < 50.0
+
+
+def test_a_runs_alarm_lost_in_a_finalizer_fires_again_until_the_run_stops():
+    """An exception raised inside a ``__del__`` is dropped; the limit still stops the run."""
+    import gc
+    import time
+
+    from auv_env.runs.interrupts import RunTimeout
+
+    class Finalized:
+        def __del__(self):  # where the first alarm lands, and is lost
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 0.05:
+                pass
+
+    lost = []
+    t0 = time.monotonic()
+    with pytest.raises(RunTimeout, match="limit of 0.01 s"):
+        with batch._alarm(0.01):
+            Finalized()  # its __del__ runs now, across the limit
+            lost.append(time.monotonic() - t0)
+            while time.monotonic() - t0 < 5.0:  # a run that goes on
+                gc.collect(0)
+    assert lost and lost[0] >= 0.01  # the first alarm fired inside __del__ and was dropped
+    assert time.monotonic() - t0 < 0.01 + 0.05 + 2 * batch.ALARM_REPEAT_S + 0.5

@@ -226,27 +226,32 @@ def execute(
 # engines
 
 
+#: how often a run's alarm fires again after its limit while the run goes on [s]
+ALARM_REPEAT_S = 0.1
+
+
 @contextlib.contextmanager
 def _alarm(limit: float | None) -> Iterator[None]:
-    """SIGALRM armed to raise :class:`RunTimeout` once after ``limit`` s (main thread only) while inside.
+    """SIGALRM armed to raise :class:`RunTimeout` after ``limit`` s (main thread only) while inside.
 
     Armed inside the block's own ``try``: an alarm that fires at once (a limit of a nanosecond) is
     raised from the ``with`` statement, where the caller's ``except RunTimeout`` is, and the
-    previous handler is back whatever happens.
+    previous handler is back whatever happens. The alarm fires again every
+    :data:`ALARM_REPEAT_S` while the block goes on: Python runs a signal's handler wherever the
+    main thread is, and an exception raised in a finalizer (a ``__del__``, a weak reference's
+    callback, which the collector may run at any moment) is printed and dropped, so a single
+    alarm could be lost and the run go on with no limit.
     """
     if limit is None or threading.current_thread() is not threading.main_thread():
         yield
         return
-    fired = [False]
 
     def on_alarm(signum: int, frame: Any) -> None:
-        if not fired[0]:  # once: never again from the block's own clean-up
-            fired[0] = True
-            raise RunTimeout(_timeout_text(limit))
+        raise RunTimeout(_timeout_text(limit))
 
     previous = signal.signal(signal.SIGALRM, on_alarm)
     try:
-        signal.setitimer(signal.ITIMER_REAL, clamp_limit(limit))
+        signal.setitimer(signal.ITIMER_REAL, clamp_limit(limit), ALARM_REPEAT_S)
         yield
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
