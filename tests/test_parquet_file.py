@@ -253,3 +253,15 @@ def test_the_c_and_the_python_encoder_write_the_same_table_in_the_same_layout(mo
         assert size == pytest.approx(
             sum(b.row_group(g).column(c).total_compressed_size for c in range(b.num_columns)), rel=0.05
         )
+
+
+def test_threads_writing_files_at_once_write_each_one_whole():
+    """The encoder's buffers are per thread: eight threads, each its own files, every file as alone."""
+    import concurrent.futures
+
+    runs = {f"r-{i}": _columns(300 + 37 * i, seed=10 + i) for i in range(8)}
+    alone = {rid: logged.encode(cols, rid) for rid, cols in runs.items()}
+    with concurrent.futures.ThreadPoolExecutor(8) as pool:
+        for _ in range(5):
+            together = dict(zip(runs, pool.map(lambda kv: logged.encode(kv[1], kv[0]), runs.items())))
+            assert together == alone

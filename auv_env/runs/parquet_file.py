@@ -310,7 +310,6 @@ class _Native:
         self._columns.argtypes = [p, i, i, ctypes.c_char_p, i, ctypes.c_char_p, i, ctypes.c_char_p, p]
         self._columns.argtypes += [ctypes.c_char_p, i, ctypes.c_char_p, p, i64, p, i64, p, i64, p]
         self._columns.restype = i
-        self._out = np.zeros(3, np.int64)
 
     def snappy(self, data: bytes) -> bytes:
         """``data`` compressed (a Snappy stream, as Parquet's SNAPPY codec stores a page)."""
@@ -338,7 +337,7 @@ class _Native:
         pages = _scratch(cap, "pages")
         room = len(head_bytes) + len(tail_bytes) + ncol * (len(count) + 32)
         meta = _scratch(room, "meta")
-        out = self._out
+        out = np.zeros(3, np.int64)  # this call's own (threads may encode files at once)
         status = self._columns(
             raw.ctypes.data, ncol, width, page_head, len(page_head), page_tail, len(page_tail),
             head_bytes, head_at.ctypes.data, count, len(count), tail_bytes, tail_at.ctypes.data, offset,
