@@ -215,7 +215,7 @@ def test_the_libraries_snappy_is_read_back_by_arrows_decoder():
     codec = pa.Codec("snappy")
     for data in _snappy_inputs():
         packed = native.snappy(data)
-        assert len(packed) <= parquet_file._bound(len(data))
+        assert len(packed) <= native.bound(len(data)) - 16  # the 16 bytes a short literal may touch
         assert codec.decompress(packed, decompressed_size=len(data), asbytes=True) == data, len(data)
     assert len(native.snappy(bytes(65_536))) < 3_100  # a page of zeros: 64-byte copies, 3 bytes each
 

@@ -170,7 +170,8 @@ class ParquetFile:
         self._names = tuple(names)
         self._dtype = np.dtype(dtype)
         self._schema, self._heads, self._run_id_head, self._orders = _layout(self._names, self._dtype.str)
-        self._packed = _packed_heads(self._names, self._dtype.str) if _native() is not None else None
+        self._native = _native()  # the encoder of every row group of this file
+        self._packed = _packed_heads(self._names, self._dtype.str) if self._native is not None else None
         self._stat_columns = [c for c, n in enumerate(self._names) if n in stats]
         self._tails = [b"\x49" + _FLOAT_TAIL] * len(self._names)  # 13: encoding_stats (delta 4 from 9)
         self._run_id = run_id.encode()
@@ -185,7 +186,7 @@ class ParquetFile:
         rows = block.shape[1]
         if block.shape[0] != len(self._names) or rows == 0:
             raise ValueError(f"a row group is ({len(self._names)}, rows >= 1), not {block.shape}")
-        native = _native()
+        native = self._native
         compress = native.snappy if native is not None else _snappy(asbytes=True)
         levels = _levels(rows)
         start = offset = self._offset
@@ -310,10 +311,16 @@ class _Native:
         self._columns.argtypes = [p, i, i, ctypes.c_char_p, i, ctypes.c_char_p, i, ctypes.c_char_p, p]
         self._columns.argtypes += [ctypes.c_char_p, i, ctypes.c_char_p, p, i64, p, i64, p, i64, p]
         self._columns.restype = i
+        self._bound = lib.auv_snappy_bound
+        self._bound.argtypes, self._bound.restype = [i64], i64
+
+    def bound(self, n: int) -> int:
+        """The room ``auv_snappy`` needs for ``n`` bytes of input (what it may write or touch)."""
+        return self._bound(n)
 
     def snappy(self, data: bytes) -> bytes:
         """``data`` compressed (a Snappy stream, as Parquet's SNAPPY codec stores a page)."""
-        buf = _scratch(_bound(len(data)), "snappy")
+        buf = _scratch(self.bound(len(data)), "snappy")
         return buf[: self._snappy(data, len(data), buf.ctypes.data)].tobytes()
 
     def columns(
@@ -333,7 +340,7 @@ class _Native:
         ncol, width = raw.shape
         head_bytes, head_at = heads
         tail_bytes, tail_at = _pack(tails)
-        cap = ncol * (len(page_head) + len(page_tail) + 10 + _bound(width))
+        cap = ncol * (len(page_head) + len(page_tail) + 10 + self.bound(width))
         pages = _scratch(cap, "pages")
         room = len(head_bytes) + len(tail_bytes) + ncol * (len(count) + 32)
         meta = _scratch(room, "meta")
@@ -348,19 +355,13 @@ class _Native:
         return memoryview(pages)[: out[0]], meta[: out[1]].tobytes(), int(out[2])
 
 
-def _bound(n: int) -> int:
-    """The room ``auv_snappy`` needs for ``n`` bytes (``auv_snappy_bound``: what it may touch)."""
-    return 32 + n + n // 6 + 16
-
-
 @functools.cache
 def _native() -> _Native | None:
     """The plugin library's encoder, or None where the library lacks it (then Arrow's Snappy, in Python)."""
     if os.environ.get("AUV_NATIVE_PARQUET") == "0":
         return None
     try:
-        lib = ctypes.CDLL(str(_plugin.plugin_library_path()))
-        return _Native(lib)
+        return _Native(ctypes.CDLL(str(_plugin.load_plugin())))
     except (AttributeError, OSError):
         return None
 
