@@ -124,3 +124,17 @@ def test_a_grid_over_any_kind_of_key_gives_the_runs_resolved_from_scratch(monkey
     specs = sweep_mod.expand(scenario)
     assert len(specs) == 6
     _same(specs, _from_scratch(monkeypatch, scenario))
+
+
+def test_a_template_that_makes_the_second_run_wrong_is_dropped_for_the_sweep(monkeypatch):
+    """The second run is checked against a full walk; on a difference every later run is walked."""
+    from auv_env.scenario.resolve import tree_copy
+
+    scenario = loads_scenario(MC, "mc.toml")
+    # a template that leaves every run with the first run's swept values (a dependency it missed):
+    # right for the first run, wrong from the second on
+    monkeypatch.setattr(SweepTemplate, "walked", lambda self, raw: tree_copy(self._walked))
+    specs = sweep_mod.expand(scenario)
+    monkeypatch.undo()
+    assert len({s.run_id for s in specs}) == 6
+    _same(specs, _from_scratch(monkeypatch, scenario))

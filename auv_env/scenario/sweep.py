@@ -548,9 +548,10 @@ def expand(
                     settings = resolve(raw, scenario.source, origins, scenario.name, memo)
                 else:
                     settings = template.resolve(raw, scenario.source, origins, scenario.name, memo)
-                    if count == 2 and settings != resolve(raw, scenario.source, origins, scenario.name, memo):
-                        template = None  # a run the template does not make as a walk does: none
-                        settings = resolve(raw, scenario.source, origins, scenario.name, memo)
+                    if count == 2:  # checked once against a full walk
+                        walked = resolve(raw, scenario.source, origins, scenario.name, memo)
+                        if settings != walked:  # a run the template does not make as a walk does: none
+                            template, settings = None, walked
             except ScenarioError as e:
                 problems.extend(e.problems)
                 continue

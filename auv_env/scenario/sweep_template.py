@@ -2,7 +2,7 @@
 
 The runs of a sweep differ only in the values of its swept keys. Where each swept key is a plain
 field of a table (not a table's ``kind`` or a controller's ``name``, which choose its variant, and
-not inside a free-form table such as ``[vehicle]``), the schema walk of a run
+not inside a free-form table such as ``[plant.overrides]``), the schema walk of a run
 (:func:`~auv_env.scenario.resolve.walk_settings`) is the first run's with those fields' checked
 values in their places: the variants, the defaults and the other fields' checks do not look at
 them. :class:`SweepTemplate` makes a run's walk that way, a copy and a check per swept field in
@@ -20,6 +20,7 @@ from typing import Any
 
 from auv_env.core.fields import Field, FieldError
 from auv_env.scenario import schema
+from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.resolve import KeyPath, resolve, tree_copy, variant_of, walk_settings
 
 __all__ = ["SweepTemplate"]
@@ -85,7 +86,7 @@ class SweepTemplate:
             sites[site[0]] = site[1]
         try:
             walked = walk_settings(raw, source, origins, memo)
-        except Exception:  # noqa: BLE001 (the run's own resolve reports it)
+        except ScenarioError:  # the run's own resolve reports it
             return None
         return cls(walked, list(sites.items()))
 
