@@ -17,6 +17,7 @@ import pytest
 from fault_fixtures import fault_plan, grid_scenario  # noqa: F401 (a fixture)
 from scenario_texts import REDUCED3_SINE_TRACKING
 
+from auv_env.core.jsonvalues import to_json
 from auv_env.runs import batch, outputs
 from auv_env.scenario import ScenarioError, expand, loads_scenario
 
@@ -106,8 +107,12 @@ def test_complete_runs_are_skipped(one_worker):
     before = {s.run_id: (out / s.run_id / "summary.json").stat().st_mtime_ns for s in specs}
     report = batch.run_many(specs, out, workers=2, progress=False)
     assert report.skipped == 4 and report.failed == 0
-    # from the sweep index: each summary as summary.json holds it, less its settings
-    assert report.summaries == [{k: v for k, v in s.items() if k != "settings"} for s in first.summaries]
+    # from the sweep index: each summary as summary.json holds it, less its settings (as the first time)
+    assert all("settings" not in s for s in first.summaries)
+    assert report.summaries == first.summaries
+    on_disk = [outputs.read_summary(out / s.run_id) for s in specs]
+    assert report.summaries == [{k: v for k, v in s.items() if k != "settings"} for s in on_disk]
+    assert [s["settings"] for s in on_disk] == [json.loads(json.dumps(to_json(s.settings))) for s in specs]
     assert {s.run_id: (out / s.run_id / "summary.json").stat().st_mtime_ns for s in specs} == before
 
 

@@ -72,3 +72,35 @@ def test_dumps_gives_json_dumps_text_and_errors_for_every_option():
     itself.append(itself)
     with pytest.raises(RecursionError):  # no cycle check: a value that holds itself
         dumps(itself)
+
+
+def test_dumps_tables_gives_json_dumps_text_whatever_its_memo_holds():
+    """Tables of random values, each encoded twice (the second from the kept texts): json.dumps's text.
+
+    Values a memo keyed by equality would mix up (0.0 and -0.0, 1, 1.0 and True, NaN, a list and a
+    tuple, the same keys in another order) each keep their own text; a table with a value marshal
+    cannot write (numpy) or a key that is not a string is encoded as it is; the memo stays bounded.
+    """
+    import numpy as np
+    import pytest
+
+    from auv_env.core import jsonvalues
+    from auv_env.core.jsonvalues import TABLE_TEXTS, dumps_tables
+
+    rng = random.Random(28)
+    confusable = [0.0, -0.0, 1, 1.0, True, math.nan, [1, 2], (1, 2), {"a": 1, "b": 2}, {"b": 2, "a": 1}]
+    tables = [{"x": v, "y": 3} for v in confusable] + [{"b": v, "a": 1} for v in confusable]
+    tables += [{str(i): _value(rng) for i in range(rng.randint(0, 5))} for _ in range(3_000)]
+    for _ in range(2):
+        for table in tables:
+            assert dumps_tables(table) == json.dumps(table)
+            assert dumps_tables(table, sort_keys=True, compact=True) == json.dumps(
+                table, sort_keys=True, separators=(",", ":")
+            )
+    assert len(jsonvalues._TEXTS) <= TABLE_TEXTS
+    for other in ({"a": np.float64(1.5)}, {1: 2}, [1, {"a": 2}], "text", 3.5):
+        assert dumps_tables(other) == json.dumps(other)
+    with pytest.raises(TypeError):
+        dumps_tables({"a": np.int64(3)})  # json's own refusal
+    with pytest.raises(ValueError, match="Out of range float values"):
+        dumps_tables({"x": [math.inf]}, allow_nan=False)

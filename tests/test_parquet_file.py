@@ -265,3 +265,27 @@ def test_threads_writing_files_at_once_write_each_one_whole():
         for _ in range(5):
             together = dict(zip(runs, pool.map(lambda kv: logged.encode(kv[1], kv[0]), runs.items())))
             assert together == alone
+
+
+def test_packed_tails_are_the_tails_packed_with_the_changed_ones_in_place():
+    """A row group's chunk tails: the plain ones packed once, the statistics' columns spliced in."""
+    from auv_env.runs import parquet_file as pf
+
+    plain = pf._PLAIN_TAIL
+    for ncol, changed in (
+        (1, {}),
+        (1, {0: b"abc"}),
+        (5, {0: b"x" * 40, 3: b"", 4: b"yz"}),
+        (119, {7: b"q" * 3}),
+    ):
+        tails = [changed.get(c, plain) for c in range(ncol)]
+        joined, at = pf._packed_tails(ncol, changed)
+        want_joined, want_at = pf._pack(tails)
+        assert joined == want_joined and at.tolist() == want_at.tolist()
+    assert pf._packed_tails(4, {})[1].tolist() == [
+        0,
+        len(plain),
+        2 * len(plain),
+        3 * len(plain),
+        4 * len(plain),
+    ]

@@ -51,6 +51,33 @@ def _no_folder_reads(monkeypatch):
     monkeypatch.setattr(outputs, "verify_run", refuse)
 
 
+def test_an_index_line_is_the_written_summarys_own_text(tmp_path):
+    # write_run's summary carries its one-line JSON (the values as summary.json holds them): the index
+    # stores that text as it is; a summary without it (read back from the folder) is encoded: one entry
+    spec = expand(loads_scenario(SWEEP, "ix.toml"))[0]
+    summary = {"run_id": spec.run_id, "status": "ok", "metrics": {"a": float("nan"), "b": float("inf")}}
+    written = outputs.write_run(
+        tmp_path / "w", spec.run_id, {**summary, "settings": spec.settings}, None, with_settings=False
+    )
+    assert written == {**summary, "metrics": {"a": None, "b": "inf"}, "files": {}}
+    assert json.loads(written.text) == written
+    read_back = outputs.read_summary(tmp_path / "w" / spec.run_id)
+    assert read_back["settings"]["actuators"]["fin_rate"] == "inf"
+    entries = []
+    for folder, s in (("w", written), ("r", {k: v for k, v in read_back.items() if k != "settings"})):
+        (tmp_path / folder / spec.run_id).mkdir(parents=True, exist_ok=True)
+        (tmp_path / folder / spec.run_id / outputs.SUMMARY).write_bytes(
+            (tmp_path / "w" / spec.run_id / outputs.SUMMARY).read_bytes()
+        )
+        idx = run_index.Index(tmp_path / folder)
+        idx.add(s)
+        idx.close()
+        (line,) = _lines(tmp_path / folder)
+        entries.append(json.loads(line))
+    assert written.text in _lines(tmp_path / "w")[0]
+    assert entries[0]["summary"] == entries[1]["summary"] == written
+
+
 def test_a_complete_sweep_resumes_from_the_index_alone(swept, monkeypatch):
     specs, out = swept
     lines = [json.loads(x) for x in _lines(out)]
@@ -184,7 +211,8 @@ def test_a_worker_reports_a_batchs_written_runs_in_one_message_before_done(tmp_p
     reported = msgs[-2][1]
     assert [rid for rid, _ in reported] == [s.run_id for s in specs]
     for rid, written in reported:
-        assert written == outputs.read_summary(outputs.run_dir(tmp_path, rid))
+        on_disk = outputs.read_summary(outputs.run_dir(tmp_path, rid))  # less its settings
+        assert "settings" in on_disk and written == {k: v for k, v in on_disk.items() if k != "settings"}
         assert written["status"] == "ok" and set(written["files"]) == {"timeseries.parquet"}
 
 

@@ -36,7 +36,7 @@ def _fmt_metric(name: str, value: Any, duration: Any = None) -> str:
     return f"{name}={value}{unit}"
 
 
-def _result_lines(s: dict[str, Any], where: pathlib.Path) -> list[str]:
+def _result_lines(s: dict[str, Any], where: pathlib.Path, duration: float) -> list[str]:
     """What `auv run` prints: status, run id, verdict and headline metrics; the folder; what to look at next.
 
     The status says whether the run completed (``ok``) or the plant failed; the verdict (see
@@ -51,7 +51,6 @@ def _result_lines(s: dict[str, Any], where: pathlib.Path) -> list[str]:
     line += f" ({'; '.join(fins)})" if fins else ""
     if s["status"] == "ok":
         m = s.get("metrics", {})
-        duration = (s.get("settings") or {}).get("duration")
         line += "  " + "  ".join(_fmt_metric(k, m[k], duration) for k in _HEADLINE if k in m)
         rtf = s.get("real_time_factor")
         if isinstance(rtf, float):
@@ -212,7 +211,7 @@ def run_command(
     if quiet:
         click.echo(str(where))
     else:
-        for line in _result_lines(s, where):
+        for line in _result_lines(s, where, spec.settings["duration"]):
             click.echo(line)
     if live is not None:
         _finish_live(live, where)

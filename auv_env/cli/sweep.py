@@ -237,7 +237,8 @@ def _sender(out: pathlib.Path, url: str | None) -> Any:
             return
         try:
             cols = outputs.read_timeseries(d)
-            recording.send_run(summary.get("settings", {}), summary["run_id"], cols, url)
+            settings = (outputs.read_summary(d) or {}).get("settings", {})
+            recording.send_run(settings, summary["run_id"], cols, url)
         except Exception as e:  # the viewer went away: the sweep goes on
             click.echo(f"warning: could not send {summary['run_id']} to {url}: {one_line(e)}", err=True)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import json
+import marshal
 import math
 import re
 from collections.abc import Mapping
@@ -122,3 +123,44 @@ def _encoder(sort_keys: bool, compact: bool, allow_nan: bool) -> Any:
     except Exception:  # noqa: BLE001 (another Python's encoder: json.dumps does the work)
         return None
     return encode
+
+
+#: the most texts :func:`dumps_tables` keeps (the oldest is dropped first)
+TABLE_TEXTS = 512
+_TEXTS: dict[tuple[bool, bool, bool, str, bytes], str] = {}
+
+
+def dumps_tables(
+    value: Any, *, sort_keys: bool = False, compact: bool = False, allow_nan: bool = True
+) -> str:
+    """:func:`dumps` of a table (a dict with string keys), each top-level value's text kept for the next.
+
+    The settings of a sweep's runs differ in a few tables (the swept ones); the others' texts are
+    the same from run to run and are encoded once. A value's text is kept by its ``marshal`` form,
+    which is the value exactly (types, order, every float's bits): the same form, the same value,
+    the same text. A value ``marshal`` cannot write (numpy, other objects) is encoded each time;
+    anything but a dict with string keys is :func:`dumps` itself. The same text as :func:`dumps`.
+
+    Raises:
+        TypeError, ValueError, RecursionError: as :func:`dumps`.
+    """
+    if type(value) is not dict or not all(type(k) is str for k in value):
+        return dumps(value, sort_keys=sort_keys, compact=compact, allow_nan=allow_nan)
+    key_sep, item_sep = (":", ",") if compact else (": ", ", ")
+    items = sorted(value.items()) if sort_keys else value.items()
+    parts = []
+    for k, v in items:
+        try:
+            form = marshal.dumps(v, 2)  # version 2: no back-references (the same value, the same form)
+        except ValueError:  # not marshal's: encoded each time
+            text = dumps(v, sort_keys=sort_keys, compact=compact, allow_nan=allow_nan)
+        else:
+            memo = (sort_keys, compact, allow_nan, k, form)
+            text = _TEXTS.get(memo)
+            if text is None:
+                text = dumps(v, sort_keys=sort_keys, compact=compact, allow_nan=allow_nan)
+                if len(_TEXTS) >= TABLE_TEXTS:
+                    del _TEXTS[next(iter(_TEXTS))]
+                _TEXTS[memo] = text
+        parts.append(json.encoder.encode_basestring_ascii(k) + key_sep + text)
+    return "{" + item_sep.join(parts) + "}"

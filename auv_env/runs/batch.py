@@ -197,15 +197,18 @@ def _write(
     timeseries_bytes: bytes | None = None,
     sync: bool = True,
 ) -> dict[str, Any]:
-    """:func:`outputs.write_run` in this process; an OSError (a disk full) stops the sweep.
+    """:func:`outputs.write_run` in this process (the summary without its settings, as a sweep keeps it).
+
+    An OSError (a disk full) stops the sweep.
 
     Raises:
         WriteFailed: the files could not be written (nothing is recorded for the run).
     """
     try:
         return outputs.write_run(
-            out, spec.run_id, summary, columns, timeseries_bytes=timeseries_bytes, sync=sync
-        )
+            out, spec.run_id, summary, columns, timeseries_bytes=timeseries_bytes, sync=sync,
+            with_settings=False,
+        )  # fmt: skip
     except OSError as exc:
         raise WriteFailed(_write_failed_text(spec.run_id, out, write_failure_text(exc))) from None
 
@@ -371,7 +374,9 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
         def on_result(spec: RunSpec, summary: dict, columns: dict | None) -> None:
             signal.setitimer(signal.ITIMER_REAL, 0)  # no timeout while writing
             try:
-                written = outputs.write_run(out_dir, spec.run_id, summary, columns, sync=False)
+                written = outputs.write_run(
+                    out_dir, spec.run_id, summary, columns, sync=False, with_settings=False
+                )
             except OSError as exc:  # the disk's failure, not the run's: the parent stops the sweep
                 send(("write_failed", spec.run_id, write_failure_text(exc)))
                 return
@@ -892,8 +897,8 @@ class BatchReport:
 
     Attributes:
         summaries: every run's summary, in the order of the specs, as its summary.json holds it
-            (NaN as None, inf as "inf"); a run found complete in the sweep index: without
-            ``settings`` (they stay in its summary.json).
+            (NaN as None, inf as "inf"), without its ``settings`` (they stay in its summary.json;
+            the spec holds them too).
         skipped: how many runs were already complete and not run again.
         failed: how many runs (skipped ones included) have status ``failed``.
         wall_time_s: wall-clock time of this batch [s].
@@ -1084,6 +1089,7 @@ def run_many(
                 s = completed_summary(out, spec)
                 if s is not None:  # complete, checked in full: indexed for the next resume
                     idx.add(s)
+                    s = {k: v for k, v in s.items() if k != "settings"}
             if s is not None and not (rerun_failed and s["status"] == "failed"):
                 results[spec.run_id] = s
             else:

@@ -47,6 +47,19 @@ def _stat(path: pathlib.Path) -> list[int] | None:
     return [st.st_size, st.st_mtime_ns]
 
 
+def _entry_text(entry: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
+    """An entry's line: the summary's own one-line text where it has one without settings.
+
+    A summary :func:`auv_env.runs.outputs.write_run` returned (``text``: its values as the run's
+    ``summary.json`` holds them) is not encoded again.
+    """
+    text = getattr(summary, "text", None)
+    if isinstance(text, str) and "settings" not in summary:
+        stat = jsonvalues.dumps(entry["stat"], compact=True, allow_nan=False)
+        return f'{{"summary":{text},"stat":{stat}}}'
+    return jsonvalues.dumps(entry, compact=True, allow_nan=False)
+
+
 class Index:
     """A sweep folder's index: read when the sweep starts, appended as its runs complete.
 
@@ -117,7 +130,7 @@ class Index:
                     self._file.seek(-1, os.SEEK_END)
                     if self._file.read(1) != b"\n":
                         self._file.write(b"\n")  # after a line cut short by a kill
-            self._file.write(jsonvalues.dumps(entry, compact=True, allow_nan=False).encode() + b"\n")
+            self._file.write(_entry_text(entry, summary).encode() + b"\n")
             now = time.monotonic()
             if now - self._flushed > FLUSH_S:  # batched appends: an entry lost to a kill costs one full check
                 self._file.flush()

@@ -37,7 +37,7 @@ import pathlib
 import platform
 import shutil
 import time
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Collection, Iterable, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -252,6 +252,7 @@ def write_run(
     columns: Mapping[str, np.ndarray] | logged.SeriesFile | None,
     timeseries_bytes: bytes | None = None,
     sync: bool = True,
+    with_settings: bool = True,
 ) -> dict[str, Any]:
     """Writes one run's files: the one output pipeline of every executor (in process, workers, Dask).
 
@@ -287,16 +288,20 @@ def write_run(
             old run or the new one, and a run an operating-system crash cut short fails its
             manifest's size or checksum check and is recomputed (two fsyncs cost a 1 s run more
             than its physics).
+        with_settings: return the summary with its ``settings``. A sweep passes False: what it
+            keeps of a run (:attr:`auv_env.runs.batch.BatchReport.summaries`, the index) leaves
+            them in the run's ``summary.json``, and their JSON-safe copy costs a 1 s run more than
+            the rest of its summary.
 
     Returns:
         The summary as its ``summary.json`` holds it (NaN as None, inf as "inf"), with ``files``
-        (name -> size and SHA-256) added.
+        (name -> size and SHA-256) added; without ``settings`` where ``with_settings`` is False.
     """
     final = run_dir(out_dir, run_id)
     if summary.get("status") == "failed" and _complete_ok(final, run_id):
         if isinstance(columns, logged.SeriesFile):  # not kept: the complete run stays
             pathlib.Path(columns.path).unlink(missing_ok=True)
-        kept, text = summary_json({**summary, "timeseries": None, "files": {}})
+        kept, text = summary_json({**summary, "timeseries": None, "files": {}}, _text_only(with_settings))
         atomic_write_bytes(final / FAILED, text, sync)
         return {**kept, "failed_file": FAILED}
     with _staged(final) as stage:
@@ -332,7 +337,7 @@ def write_run(
             unrecorded = True
         # the stage holds only the files recorded here, unless one was written without a record
         # (the columns encoded into it, a spooled file not hashed, run.rrd): then it is listed
-        written = _commit(stage, summary, records, sync, scan=unrecorded)
+        written = _commit(stage, summary, records, sync, scan=unrecorded, with_settings=with_settings)
     return written
 
 
@@ -375,6 +380,7 @@ def _commit(
     records: Mapping[str, Any],
     sync: bool = True,
     scan: bool = True,
+    with_settings: bool = True,
 ) -> dict[str, Any]:
     """Writes ``summary.json`` into ``stage``, last, with the manifest of every file written before it.
 
@@ -388,9 +394,13 @@ def _commit(
     else:
         names = sorted(records)
     files = {n: records[n] if n in records else file_record(stage / n) for n in names}
-    written, text = summary_json({**summary, "files": files})
+    written, text = summary_json({**summary, "files": files}, _text_only(with_settings))
     write_summary_file(stage / SUMMARY, text, sync)
     return written
+
+
+def _text_only(with_settings: bool) -> tuple[str, ...]:
+    return () if with_settings else ("settings",)
 
 
 def write_summary_file(path: pathlib.Path, text: bytes, sync: bool = True) -> None:
@@ -413,28 +423,48 @@ def _key_text(key: str) -> str:
     return f"  {json.dumps(key)}: "
 
 
-def summary_json(summary: Mapping[str, Any]) -> tuple[dict[str, Any], bytes]:
+class WrittenSummary(dict):
+    """A summary as :func:`summary_json` returns it, with ``text``: its JSON on one line.
+
+    The text of the returned keys (those of ``text_only`` left out), each value as the file holds
+    it: what the sweep index stores of the run (:class:`auv_env.runs.index.Index`), without encoding
+    the summary again in the process that keeps the index.
+    """
+
+    __slots__ = ("text",)
+
+
+def summary_json(summary: Mapping[str, Any], text_only: Collection[str] = ()) -> tuple[WrittenSummary, bytes]:
     """(the summary as its file holds it, the file's bytes): one top-level key a line, values compact.
 
     NaN is null and +-inf is "inf" / "-inf" (:func:`auv_env.core.jsonvalues.to_json`). Each
     top-level value is encoded as it is, by the C encoder; one with a NaN or an inf inside (a run's
     metrics, its settings' infinite limits) then has those tokens replaced in its text, and its
     JSON-safe value is that text read back. Only a value with a numpy number in it is converted first.
+    The keys in ``text_only`` are written but left out of the returned summary (their JSON-safe
+    values are not made).
     """
-    safe: dict[str, Any] = {}
+    safe = WrittenSummary()
     lines = []
+    kept_lines = []
     for k, v in summary.items():
-        try:
-            text = jsonvalues.dumps(v)
+        try:  # the settings' tables mostly the same from run to run: their texts kept
+            text = jsonvalues.dumps_tables(v) if k == "settings" else jsonvalues.dumps(v)
         except (TypeError, ValueError):  # numpy values, mixed key types: the JSON-safe copy
             v = to_json(v)
             text = json.dumps(v, allow_nan=False)
         else:
             fixed = replace_nonfinite(text, TO_JSON_TOKENS)
             if fixed is not text:
-                v, text = json.loads(fixed), fixed
-        safe[k] = v
-        lines.append(_key_text(k) + text)
+                text = fixed
+                if k not in text_only:
+                    v = json.loads(fixed)
+        line = _key_text(k) + text
+        if k not in text_only:
+            safe[k] = v
+            kept_lines.append(line)
+        lines.append(line)
+    safe.text = "{" + ",".join(kept_lines) + "}"
     return safe, ("{\n" + ",\n".join(lines) + "\n}\n").encode()
 
 

@@ -172,8 +172,8 @@ class ParquetFile:
         self._schema, self._heads, self._run_id_head, self._orders = _layout(self._names, self._dtype.str)
         self._native = _native()  # the encoder of every row group of this file
         self._packed = _packed_heads(self._names, self._dtype.str) if self._native is not None else None
-        self._stat_columns = [c for c, n in enumerate(self._names) if n in stats]
-        self._tails = [b"\x49" + _FLOAT_TAIL] * len(self._names)  # 13: encoding_stats (delta 4 from 9)
+        self._stat_columns = _stat_columns(self._names, tuple(stats))
+        self._tails = [_PLAIN_TAIL] * len(self._names)
         self._run_id = run_id.encode()
         self._metadata = metadata
         self._groups: list[bytes] = []
@@ -225,14 +225,16 @@ class ParquetFile:
         values = raw[:, len(levels) :].view(self._dtype)
         np.copyto(values, block)  # any layout: a transposed view copies once
         tails = list(self._tails)
+        changed: dict[int, bytes] = {}
         for c in self._stat_columns:
             if (low_high := _low_high(values[c])) is not None:
-                tails[c] = b"\x3c" + _statistics(*low_high) + b"\x19" + _FLOAT_TAIL  # 12: statistics, 13
+                changed[c] = tails[c] = b"\x3c" + _statistics(*low_high) + b"\x19" + _FLOAT_TAIL  # 12, 13
         page_head, page_tail = _data_page_header(width, rows, _PLAIN)
         count = _zz(rows) + b"\x16"  # 5: num_values, then 6's header
         pages += (dict_page, data_page)
         if native is not None:  # the columns' pages and chunks in one call of the plugin library's
-            body, meta, unc = native.columns(raw, page_head, page_tail, self._packed, count, tails, offset)
+            packed = _packed_tails(len(self._names), changed)
+            body, meta, unc = native.columns(raw, page_head, page_tail, self._packed, count, packed, offset)
             pages.append(body)
             chunks.append(meta)
             offset += len(body)
@@ -295,6 +297,35 @@ def _pack(parts: Sequence[bytes]) -> tuple[bytes, np.ndarray]:
     return b"".join(parts), at
 
 
+#: a float column's ColumnChunk tail without statistics: 13: encoding_stats (delta 4 from 9), the ends
+_PLAIN_TAIL = b"\x49" + _FLOAT_TAIL
+
+
+@functools.lru_cache(maxsize=64)
+def _stat_columns(names: tuple[str, ...], stats: tuple[str, ...]) -> list[int]:
+    return [c for c, n in enumerate(names) if n in stats]
+
+
+@functools.lru_cache(maxsize=64)
+def _plain_tails(ncol: int) -> tuple[bytes, np.ndarray]:
+    return _pack([_PLAIN_TAIL] * ncol)
+
+
+def _packed_tails(ncol: int, changed: Mapping[int, bytes]) -> tuple[bytes, np.ndarray]:
+    """:func:`_pack` of ``ncol`` plain tails with those of ``changed`` (column -> tail) in their place."""
+    plain, at = _plain_tails(ncol)
+    if not changed:
+        return plain, at
+    pieces, taken, at = [], 0, at.copy()
+    size = len(_PLAIN_TAIL)
+    for c in sorted(changed):
+        pieces += (plain[taken : c * size], changed[c])
+        taken = (c + 1) * size
+        at[c + 1 :] += len(changed[c]) - size
+    pieces.append(plain[taken:])
+    return b"".join(pieces), at
+
+
 @functools.lru_cache(maxsize=64)
 def _packed_heads(names: tuple[str, ...], dtype: str) -> tuple[bytes, np.ndarray]:
     return _pack(_layout(names, dtype)[1])
@@ -330,16 +361,18 @@ class _Native:
         page_tail: bytes,
         heads: tuple[bytes, np.ndarray],
         count: bytes,
-        tails: Sequence[bytes],
+        tails: tuple[bytes, np.ndarray],
         offset: int,
     ) -> tuple[memoryview, bytes, int]:
         """(pages, column chunks, uncompressed size) of the columns whose pages are ``raw``'s rows.
+
+        ``heads`` and ``tails``: each column's chunk head and tail, packed (:func:`_pack`).
 
         The pages are a view of this thread's buffer, valid until the next call.
         """
         ncol, width = raw.shape
         head_bytes, head_at = heads
-        tail_bytes, tail_at = _pack(tails)
+        tail_bytes, tail_at = tails
         cap = ncol * (len(page_head) + len(page_tail) + 10 + self.bound(width))
         pages = _scratch(cap, "pages")
         room = len(head_bytes) + len(tail_bytes) + ncol * (len(count) + 32)

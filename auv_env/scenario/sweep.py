@@ -102,7 +102,7 @@ def canonical_json(value: Any) -> str:
     every shipped scenario). A numpy value makes ``json`` refuse, and the copy is made.
     """
     try:
-        text = jsonvalues.dumps(value, sort_keys=True, compact=True)
+        text = jsonvalues.dumps_tables(value, sort_keys=True, compact=True)  # a sweep's unswept tables once
     except (TypeError, ValueError):  # numpy scalars, mixed key types: the JSON-safe copy
         return json.dumps(jsonable(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
     return replace_nonfinite(text, _NONFINITE_TEXT)
