@@ -18,6 +18,7 @@ from typing import Any, ClassVar
 from auv_env.core.contracts import CHANNELS, Command, Measurement, Reference
 from auv_env.core.settings import (  # SettingsError re-exported: key and value as data
     SettingsError,
+    built_once,
     refuse_unknown,
 )
 from auv_env.core.vehicle import Vehicle, load_vehicle, load_vehicle_params
@@ -103,13 +104,21 @@ class ControllerSettings:
 
     @classmethod
     def from_params(cls, **params: Any) -> ControllerSettings:
-        """Builds settings from keyword values; an unknown name raises :class:`SettingsError`."""
-        refuse_unknown(cls, params)
-        return cls(**params)
+        """Builds settings from keyword values; an unknown name raises :class:`SettingsError`.
+
+        Equal values give the one (frozen) instance, validated once
+        (:func:`~auv_env.core.settings.built_once`).
+        """
+        return built_once(cls, params, lambda: _checked_settings(cls, params))
 
     def replace(self, **changes: Any) -> ControllerSettings:
         """A validated copy with ``changes`` applied (unknown names raise :class:`SettingsError`)."""
         return self.from_params(**{**dataclasses.asdict(self), **changes})
+
+
+def _checked_settings(cls: type[ControllerSettings], params: dict[str, Any]) -> ControllerSettings:
+    refuse_unknown(cls, params)
+    return cls(**params)
 
 
 # --------------------------------------------------------------------------------------------

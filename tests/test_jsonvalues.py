@@ -78,8 +78,9 @@ def test_dumps_tables_gives_json_dumps_text_whatever_its_memo_holds():
     """Tables of random values, each encoded twice (the second from the kept texts): json.dumps's text.
 
     Values a memo keyed by equality would mix up (0.0 and -0.0, 1, 1.0 and True, NaN, a list and a
-    tuple, the same keys in another order) each keep their own text; a table with a value marshal
-    cannot write (numpy) or a key that is not a string is encoded as it is; the memo stays bounded.
+    tuple, the same keys in another order, numpy values of the same bytes) each keep their own text
+    or error; a value that does not pickle or a key that is not a string is encoded as it is; the
+    memo stays bounded.
     """
     import numpy as np
     import pytest
@@ -100,7 +101,13 @@ def test_dumps_tables_gives_json_dumps_text_whatever_its_memo_holds():
     assert len(jsonvalues._TEXTS) <= TABLE_TEXTS
     for other in ({"a": np.float64(1.5)}, {1: 2}, [1, {"a": 2}], "text", 3.5):
         assert dumps_tables(other) == json.dumps(other)
+    same_bytes = np.float64(1.0).view(np.int64)
+    assert dumps_tables({"a": np.float64(1.0)}) == '{"a": 1.0}'
+    for refused in ({"a": same_bytes}, {"a": np.array([1.0])}, {"a": b"\x00" * 7 + b"\xf0?"}):
+        with pytest.raises(TypeError):
+            dumps_tables(refused)  # json's own refusal, whatever was encoded before
+    unpicklable = {"a": [1.5], "f": json}  # a module does not pickle: json's refusal, not pickle's
     with pytest.raises(TypeError):
-        dumps_tables({"a": np.int64(3)})  # json's own refusal
+        dumps_tables(unpicklable)
     with pytest.raises(ValueError, match="Out of range float values"):
         dumps_tables({"x": [math.inf]}, allow_nan=False)

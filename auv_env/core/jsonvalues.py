@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import functools
 import json
-import marshal
 import math
+import pickle
 import re
 from collections.abc import Mapping
 from typing import Any
@@ -136,10 +136,11 @@ def dumps_tables(
     """:func:`dumps` of a table (a dict with string keys), each top-level value's text kept for the next.
 
     The settings of a sweep's runs differ in a few tables (the swept ones); the others' texts are
-    the same from run to run and are encoded once. A value's text is kept by its ``marshal`` form,
-    which is the value exactly (types, order, every float's bits): the same form, the same value,
-    the same text. A value ``marshal`` cannot write (numpy, other objects) is encoded each time;
-    anything but a dict with string keys is :func:`dumps` itself. The same text as :func:`dumps`.
+    the same from run to run and are encoded once. A value's text is kept by its pickle, which
+    gives the value back exactly (types, classes, order, every float's bits): the same pickle, the
+    same value, the same text (a key by equality would mix up 1, 1.0 and True, or 0.0 and -0.0). A
+    value that does not pickle is encoded each time; anything but a dict with string keys is
+    :func:`dumps` itself. The same text as :func:`dumps`.
 
     Raises:
         TypeError, ValueError, RecursionError: as :func:`dumps`.
@@ -151,8 +152,8 @@ def dumps_tables(
     parts = []
     for k, v in items:
         try:
-            form = marshal.dumps(v, 2)  # version 2: no back-references (the same value, the same form)
-        except ValueError:  # not marshal's: encoded each time
+            form = pickle.dumps(v, 5)
+        except Exception:  # noqa: BLE001 (a value that does not pickle, whatever it raises: encoded each time)
             text = dumps(v, sort_keys=sort_keys, compact=compact, allow_nan=allow_nan)
         else:
             memo = (sort_keys, compact, allow_nan, k, form)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import pickle
 import typing
 from collections.abc import Mapping
 from typing import Any
@@ -182,6 +183,41 @@ class Settings:
 
     @classmethod
     def from_params(cls, **params: Any) -> Settings:
-        """Settings from keyword values; an unknown name raises :class:`SettingsError` (key = the name)."""
-        refuse_unknown(cls, params)
-        return cls(**params)
+        """Settings from keyword values; an unknown name raises :class:`SettingsError` (key = the name).
+
+        Equal values give the one instance, validated once (:func:`built_once`).
+        """
+        return built_once(cls, params, lambda: _checked(cls, params))
+
+
+def _checked(cls: type, params: Mapping[str, Any]) -> Any:
+    refuse_unknown(cls, params)
+    return cls(**params)
+
+
+#: the most settings :func:`built_once` keeps
+BUILT_ONCE = 256
+_BUILT: dict[tuple[type, bytes], Any] = {}
+
+
+def built_once(cls: type, params: Mapping[str, Any], build: Any) -> Any:
+    """``build()``, the frozen settings of ``cls`` from ``params``, made once for the same values.
+
+    A sweep builds the same settings (a controller's gains, a disturbance's table) for every run;
+    their validation took more than the rest of a run's set-up. The values are kept by their
+    pickle, which gives them back exactly (types, classes, order, every float's bits), so the
+    settings handed back are those ``build()`` gives for them; values that do not pickle are built
+    each time, and so is anything that raises (the error each time).
+    """
+    try:
+        form = pickle.dumps(params, 5)
+    except Exception:  # noqa: BLE001 (values that do not pickle, whatever it raises: built each time)
+        return build()
+    key = (cls, form)
+    made = _BUILT.get(key)
+    if made is None:
+        made = build()
+        if len(_BUILT) >= BUILT_ONCE:
+            _BUILT.clear()
+        _BUILT[key] = made
+    return made

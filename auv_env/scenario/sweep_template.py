@@ -15,6 +15,7 @@ fails its check is resolved from scratch, for the full messages.
 
 from __future__ import annotations
 
+import pickle
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -64,6 +65,15 @@ class SweepTemplate:
     def __init__(self, walked: dict[str, Any], sites: Sequence[tuple[tuple[str, ...], Field]]):
         self._walked = tree_copy(walked)
         self._sites = list(sites)
+        # each run's copy read back from the walk's pickle (half the time of a copy of the tree); a
+        # walk that does not come back equal (a value that does not pickle as itself) is copied
+        self._pickle: bytes | None = None
+        try:
+            kept = pickle.dumps(self._walked, 5)
+            if pickle.loads(kept) == self._walked:
+                self._pickle = kept
+        except Exception:  # noqa: BLE001 (a value that does not pickle, whatever it raises: copied)
+            pass
 
     @classmethod
     def of(
@@ -92,7 +102,7 @@ class SweepTemplate:
 
     def walked(self, raw: Mapping[str, Any]) -> dict[str, Any] | None:
         """The walk of a run whose raw settings are ``raw`` (None: a swept value fails its check)."""
-        settings = tree_copy(self._walked)
+        settings = tree_copy(self._walked) if self._pickle is None else pickle.loads(self._pickle)
         for keys, field in self._sites:
             value: Any = raw
             node = settings
