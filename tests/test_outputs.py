@@ -183,6 +183,21 @@ def test_stale_temporaries_are_removed_but_live_ones_kept(tmp_path):
     assert not dead.exists() and not top.exists() and live.exists()
 
 
+def test_stale_temporaries_of_the_named_run_folders_only(tmp_path):
+    # a sweep that ends looks into the folders of its runs that did not end ok (and the top level)
+    stale = {}
+    for name in ("r-1", "r-2"):
+        (tmp_path / name).mkdir()
+        stale[name] = tmp_path / name / ".failed.json.999999999.tmp"
+        stale[name].write_bytes(b"half")
+    top = tmp_path / ".r-3.999999998.tmp"
+    top.mkdir()
+    removed = outputs.remove_stale_temporaries(tmp_path, ["r-1", "missing"])
+    assert sorted(p.name for p in removed) == sorted([stale["r-1"].name, top.name])
+    assert not stale["r-1"].exists() and stale["r-2"].exists() and not top.exists()
+    assert outputs.remove_stale_temporaries(tmp_path) == [stale["r-2"]]
+
+
 def test_read_summary_refuses_incomplete_runs(tmp_path):
     assert outputs.read_summary(tmp_path / "missing") is None
     (tmp_path / "summary.json").write_text("{not json")

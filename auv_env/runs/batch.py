@@ -1139,8 +1139,10 @@ def run_many(
         finally:
             bar.close()
             idx.close()
-            # temporaries of writers that died meanwhile (killed workers)
-            outputs.remove_stale_temporaries(out)
+            # temporaries of writers that died meanwhile (killed workers): in the output folder, and in
+            # the folders of runs that did not end ok (a failed rerun's failed.json is written there)
+            unfinished = [s.run_id for s in todo if results.get(s.run_id, {}).get("status") != "ok"]
+            outputs.remove_stale_temporaries(out, unfinished)
     summaries = [results[i] for i in ids if i in results]
     failed = sum(1 for s in summaries if s["status"] != "ok")
     return BatchReport(summaries, skipped, failed, time.perf_counter() - t0, damaged, used_engine, notes)

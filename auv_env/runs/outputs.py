@@ -110,10 +110,18 @@ def _pid_alive(pid: int) -> bool:
     return stat.rpartition(")")[2].split()[0] != "Z"
 
 
-def remove_stale_temporaries(out_dir: str | os.PathLike) -> list[pathlib.Path]:
+def remove_stale_temporaries(
+    out_dir: str | os.PathLike, runs: Iterable[str] | None = None
+) -> list[pathlib.Path]:
     """Removes the temporary files a killed writer left in ``out_dir`` and its run folders.
 
     A temporary file whose writer (the pid in its name) is still running on this machine is kept.
+
+    Args:
+        out_dir: the output folder.
+        runs: the run folders to look into (None: every one). Inside a run's folder a writer makes
+            a temporary only for a failed rerun's ``failed.json``; a sweep that ends looks into the
+            folders of its runs that did not end ``ok`` (each folder listed cost about 40 us a run).
 
     Returns:
         The files removed.
@@ -122,8 +130,11 @@ def remove_stale_temporaries(out_dir: str | os.PathLike) -> list[pathlib.Path]:
     removed: list[pathlib.Path] = []
     if not out.is_dir():
         return removed
-    for pattern in (".*.tmp", "*/.*.tmp"):
-        for p in out.glob(pattern):
+    inside: Iterable[pathlib.Path] = out.glob("*/.*.tmp")
+    if runs is not None:
+        inside = [p for r in runs if (out / r).is_dir() for p in (out / r).glob(".*.tmp")]
+    for found in (out.glob(".*.tmp"), inside):
+        for p in found:
             parts = p.name.rsplit(".", 2)
             if len(parts) == 3 and parts[1].isdigit() and _pid_alive(int(parts[1])):
                 continue
