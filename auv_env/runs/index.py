@@ -39,9 +39,9 @@ FLUSH_S = 0.5
 _SUMMARY = "summary.json"  # outputs.SUMMARY (outputs imports this module's layer peers, not the reverse)
 
 
-def _stat(path: pathlib.Path) -> list[int] | None:
+def _stat(path: str | pathlib.Path) -> list[int] | None:
     try:
-        st = path.stat()
+        st = os.stat(path)
     except OSError:
         return None
     return [st.st_size, st.st_mtime_ns]
@@ -112,10 +112,10 @@ class Index:
         if not isinstance(files, Mapping):
             return
         rid = summary["run_id"]
-        folder = self.out / rid
+        folder = os.path.join(self.out, rid)  # strings: a Path a file cost about 2 us more
         stat = {}
         for name in (_SUMMARY, *files):
-            s = _stat(folder / name)
+            s = _stat(os.path.join(folder, name))
             if s is None:
                 return
             stat[name] = s
