@@ -188,7 +188,6 @@ def test_a_full_disk_under_the_index_names_the_index_file(tmp_path):
 def test_a_worker_reports_a_batchs_written_runs_in_one_message_before_done(tmp_path):
     # the worker protocol: the runs of a batch that end together come in one "results" message, in
     # the order they were written, each committed in its folder before the parent hears of it
-    import multiprocessing
 
     specs = expand(loads_scenario(SWEEP, "ix.toml"))
     ctx = multiprocessing.get_context("fork")
@@ -225,3 +224,27 @@ def test_the_progress_bar_counts_verdicts_as_runs_end():
         bar.update({"status": "ok", "verdict": verdict_lib.VERDICTS[i % 3]})
     assert dict(bar.verdicts) == {"controlled": 33334, "lost": 33333, "surfaced": 33333}
     assert bar.text() == "33334 controlled, 33333 lost, 33333 surfaced, 0 diverged; 0 failed"
+
+
+def test_a_forked_worker_gets_its_batches_as_positions_in_the_specs_it_inherited(tmp_path):
+    # the specs a forked worker started with are not pickled again: their positions are sent; a spec
+    # that is not one of them (an equal copy) goes as itself; the worker runs what it is given
+    import copy
+
+    specs = expand(loads_scenario(SWEEP, "ix.toml"))
+    positions = {id(s): i for i, s in enumerate(specs)}
+    sent = []
+
+    class Conn:
+        def send(self, msg):
+            sent.append(msg)
+
+    w = object.__new__(batch._Worker)
+    w.conn, w.known, w.positions = Conn(), specs, positions
+    w.assign(batch._Task([specs[2], specs[0]], alone=False), [1.0, 1.0])
+    w.assign(batch._Task([copy.copy(specs[1])], alone=True), [1.0])
+    (first, _), (second, _) = sent
+    assert isinstance(first, batch._Known) and first.at == [2, 0]
+    assert isinstance(second, list) and second[0].run_id == specs[1].run_id
+    report = batch.run_many(specs, tmp_path, workers=2, progress=False)  # forked workers, positions
+    assert report.failed == 0 and [s["run_id"] for s in report.summaries] == [s.run_id for s in specs]

@@ -48,7 +48,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 # imported here, before any clock starts, so that forked workers inherit them and a fresh worker's
@@ -327,8 +327,19 @@ def _run_engine(
 # supervised local workers
 
 
-def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progress: bool) -> None:
-    """A worker: runs the batches it receives, writes each run's files as it ends, reports back."""
+def _worker_main(
+    conn: Any,
+    parent: int,
+    out_dir: str,
+    engine: str,
+    want_progress: bool,
+    known: Sequence[RunSpec] = (),
+) -> None:
+    """A worker: runs the batches it receives, writes each run's files as it ends, reports back.
+
+    ``known``: the sweep's specs as the worker was forked with them; a batch of those comes as
+    their positions in it (a batch of others, or of a spawned worker's, as the specs themselves).
+    """
     isolated.die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it kills this process
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -370,6 +381,8 @@ def _worker_main(conn: Any, parent: int, out_dir: str, engine: str, want_progres
         if msg is None:
             os._exit(0)
         specs, limits = msg
+        if isinstance(specs, _Known):
+            specs = [known[i] for i in specs.at]
 
         def on_result(spec: RunSpec, summary: dict, columns: dict | None) -> None:
             signal.setitimer(signal.ITIMER_REAL, 0)  # no timeout while writing
@@ -403,11 +416,32 @@ class _Task:
     alone: bool  # a retry of one run (after its batch's worker died or timed out)
 
 
+@dataclasses.dataclass(frozen=True)
+class _Known:
+    """A batch of specs a forked worker has: their positions in the sweep's specs."""
+
+    at: list[int]
+
+
 class _Worker:
-    def __init__(self, ctx: Any, out: pathlib.Path, engine: str, want_progress: bool):
+    def __init__(
+        self,
+        ctx: Any,
+        out: pathlib.Path,
+        engine: str,
+        want_progress: bool,
+        known: Sequence[RunSpec] = (),
+        positions: Mapping[int, int] | None = None,
+    ):
+        """A worker process; forked, it starts with the sweep's specs ``known`` (``positions``: by id)."""
         self.conn, child = ctx.Pipe()
+        # a forked worker inherits the specs (not pickled): its batches are sent as their positions
+        self.positions = positions if positions is not None and ctx.get_start_method() == "fork" else None
+        known = self.known = known if self.positions is not None else ()
         self.proc = ctx.Process(
-            target=_worker_main, args=(child, os.getpid(), str(out), engine, want_progress), daemon=True
+            target=_worker_main,
+            args=(child, os.getpid(), str(out), engine, want_progress, known),
+            daemon=True,
         )
         self.proc.start()
         child.close()
@@ -423,7 +457,12 @@ class _Worker:
         self.limits = {s.run_id: x for s, x in zip(task.specs, limits, strict=True)}
         self.limit = sum(limits)
         self.started = self.seen = time.monotonic()
-        self.conn.send((task.specs, limits))
+        at = [self.positions.get(id(s)) for s in task.specs] if self.positions is not None else [None]
+        if None not in at and any(self.known[i] is not s for i, s in zip(at, task.specs, strict=True)):
+            at = [None]  # not the worker's own specs (the positions are by id): sent as they are
+        # the specs' positions where the worker has them all (a fifth of their pickle's cost), else them
+        sent: Any = task.specs if None in at else _Known(at)  # type: ignore[arg-type]
+        self.conn.send((sent, limits))
 
     def deadline(self) -> float:
         """When the task is overdue: its runs' summed limits; for a batch, also a stall.
@@ -487,10 +526,14 @@ class _Supervisor:
         self.run_progress, self.notes = run_progress, notes
         self.queue: collections.deque[_Task] = collections.deque()
         self.workers: list[_Worker] = []
+        self.known: list[RunSpec] = []  # the sweep's specs, which a forked worker starts with
+        self.positions: dict[int, int] = {}  # their positions there, by id
         self.deaths: dict[str, list[str]] = collections.defaultdict(list)
 
     def run(self, batches: list[list[RunSpec]]) -> None:
         self.queue.extend(_Task(b, alone=False) for b in batches)
+        self.known = [s for b in batches for s in b]
+        self.positions = {id(s): i for i, s in enumerate(self.known)}
         # the specs and modules out of the collector's traversals, here and in the forked workers
         with frozen_heap():
             try:
@@ -511,7 +554,9 @@ class _Supervisor:
             if idle:
                 w = idle.pop()
             else:
-                w = _Worker(self.ctx, self.out, self.engine, self.run_progress is not None)
+                w = _Worker(
+                    self.ctx, self.out, self.engine, self.run_progress is not None, self.known, self.positions
+                )
                 self.workers.append(w)
             task = self.queue.popleft()
             try:
