@@ -188,6 +188,7 @@ def test_a_full_disk_under_the_index_names_the_index_file(tmp_path):
 def test_a_worker_reports_a_batchs_written_runs_in_one_message_before_done(tmp_path):
     # the worker protocol: the runs of a batch that end together come in one "results" message, in
     # the order they were written, each committed in its folder before the parent hears of it
+    import multiprocessing
 
     specs = expand(loads_scenario(SWEEP, "ix.toml"))
     ctx = multiprocessing.get_context("fork")
