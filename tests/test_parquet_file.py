@@ -279,10 +279,10 @@ def test_packed_tails_are_the_tails_packed_with_the_changed_ones_in_place():
         (119, {7: b"q" * 3}),
     ):
         tails = [changed.get(c, plain) for c in range(ncol)]
-        joined, at = pf._packed_tails(ncol, changed)
+        joined, at, address = pf._packed_tails(ncol, tuple(sorted(changed.items())))
         want_joined, want_at = pf._pack(tails)
-        assert joined == want_joined and at.tolist() == want_at.tolist()
-    assert pf._packed_tails(4, {})[1].tolist() == [
+        assert joined == want_joined and at.tolist() == want_at.tolist() and address == at.ctypes.data
+    assert pf._packed_tails(4, ())[1].tolist() == [
         0,
         len(plain),
         2 * len(plain),

@@ -198,11 +198,8 @@ class ParquetFile:
         body = compress(plain)
         dict_header = b"\x4c\x15\x02\x15\x00\x12\x00\x00"  # 7: one PLAIN value, not sorted
         dict_page = b"".join((b"\x15\x04\x15", _zz(len(plain)), b"\x15", _zz(len(body)), dict_header, body))
-        indices = levels + b"\x01" + _uvarint(rows << 1) + b"\x00"
-        body_i = compress(indices)
-        head, tail = _data_page_header(len(indices), rows, _RLE_DICTIONARY)
-        data_page = head + _zz(len(body_i)) + tail + body_i
-        unc = len(dict_page) - len(body) + len(plain) + len(data_page) - len(body_i) + len(indices)
+        indices, data_page, body_i = _index_page(rows, native is not None)  # the same for every file
+        unc = len(dict_page) - len(body) + len(plain) + len(data_page) - body_i + len(indices)
         comp = len(dict_page) + len(data_page)
         chunks.append(
             b"".join(
@@ -220,7 +217,8 @@ class ParquetFile:
         # the columns' uncompressed pages (definition levels, then the values) in one array, then each
         # one compressed: the varying part of a column is its compressed size and its offset
         width = len(levels) + rows * self._dtype.itemsize
-        raw = _scratch(len(self._names) * width).reshape(len(self._names), width)
+        raw, raw_at = _scratch_at(len(self._names) * width)
+        raw = raw.reshape(len(self._names), width)
         raw[:, : len(levels)] = np.frombuffer(levels, np.uint8)
         values = raw[:, len(levels) :].view(self._dtype)
         np.copyto(values, block)  # any layout: a transposed view copies once
@@ -233,8 +231,10 @@ class ParquetFile:
         count = _zz(rows) + b"\x16"  # 5: num_values, then 6's header
         pages += (dict_page, data_page)
         if native is not None:  # the columns' pages and chunks in one call of the plugin library's
-            packed = _packed_tails(len(self._names), changed)
-            body, meta, unc = native.columns(raw, page_head, page_tail, self._packed, count, packed, offset)
+            packed = _packed_tails(len(self._names), tuple(sorted(changed.items())))
+            body, meta, unc = native.columns(
+                raw, raw_at, page_head, page_tail, self._packed, count, packed, offset
+            )
             pages.append(body)
             chunks.append(meta)
             offset += len(body)
@@ -311,24 +311,40 @@ def _plain_tails(ncol: int) -> tuple[bytes, np.ndarray]:
     return _pack([_PLAIN_TAIL] * ncol)
 
 
-def _packed_tails(ncol: int, changed: Mapping[int, bytes]) -> tuple[bytes, np.ndarray]:
-    """:func:`_pack` of ``ncol`` plain tails with those of ``changed`` (column -> tail) in their place."""
+@functools.lru_cache(maxsize=64)
+def _packed_tails(ncol: int, changed: tuple[tuple[int, bytes], ...]) -> tuple[bytes, np.ndarray, int]:
+    """:func:`_pack` of ``ncol`` plain tails, those of ``changed`` in their place; the positions' address.
+
+    ``changed``: (column, tail) pairs in column order. The address is what the library is given.
+    Kept: a sweep's runs of one duration have the same statistics of ``t``, so the same tails.
+    """
     plain, at = _plain_tails(ncol)
-    if not changed:
-        return plain, at
-    pieces, taken, at = [], 0, at.copy()
-    size = len(_PLAIN_TAIL)
-    for c in sorted(changed):
-        pieces += (plain[taken : c * size], changed[c])
-        taken = (c + 1) * size
-        at[c + 1 :] += len(changed[c]) - size
-    pieces.append(plain[taken:])
-    return b"".join(pieces), at
+    if changed:
+        pieces, taken, at = [], 0, at.copy()
+        size = len(_PLAIN_TAIL)
+        for c, tail in changed:
+            pieces += (plain[taken : c * size], tail)
+            taken = (c + 1) * size
+            at[c + 1 :] += len(tail) - size
+        pieces.append(plain[taken:])
+        plain = b"".join(pieces)
+    return plain, at, at.ctypes.data
 
 
 @functools.lru_cache(maxsize=64)
-def _packed_heads(names: tuple[str, ...], dtype: str) -> tuple[bytes, np.ndarray]:
-    return _pack(_layout(names, dtype)[1])
+def _index_page(rows: int, native: bool) -> tuple[bytes, bytes, int]:
+    """The ``run_id`` column's indices (every row's 0, bit width 1), their data page, its body's size."""
+    indices = _levels(rows) + b"\x01" + _uvarint(rows << 1) + b"\x00"
+    lib = _native() if native else None
+    body = lib.snappy(indices) if lib is not None else bytes(_snappy(asbytes=True)(indices))
+    head, tail = _data_page_header(len(indices), rows, _RLE_DICTIONARY)
+    return indices, head + _zz(len(body)) + tail + body, len(body)
+
+
+@functools.lru_cache(maxsize=64)
+def _packed_heads(names: tuple[str, ...], dtype: str) -> tuple[bytes, np.ndarray, int]:
+    heads, at = _pack(_layout(names, dtype)[1])
+    return heads, at, at.ctypes.data
 
 
 class _Native:
@@ -351,38 +367,42 @@ class _Native:
 
     def snappy(self, data: bytes) -> bytes:
         """``data`` compressed (a Snappy stream, as Parquet's SNAPPY codec stores a page)."""
-        buf = _scratch(self.bound(len(data)), "snappy")
-        return buf[: self._snappy(data, len(data), buf.ctypes.data)].tobytes()
+        buf, at = _scratch_at(self.bound(len(data)), "snappy")
+        return buf[: self._snappy(data, len(data), at)].tobytes()
 
     def columns(
         self,
         raw: np.ndarray,
+        raw_at: int,
         page_head: bytes,
         page_tail: bytes,
-        heads: tuple[bytes, np.ndarray],
+        heads: tuple[bytes, np.ndarray, int],
         count: bytes,
-        tails: tuple[bytes, np.ndarray],
+        tails: tuple[bytes, np.ndarray, int],
         offset: int,
     ) -> tuple[memoryview, bytes, int]:
         """(pages, column chunks, uncompressed size) of the columns whose pages are ``raw``'s rows.
 
-        ``heads`` and ``tails``: each column's chunk head and tail, packed (:func:`_pack`).
+        ``raw_at``: the address of ``raw``'s first byte (a C-contiguous array). ``heads`` and
+        ``tails``: each column's chunk head and tail, packed (:func:`_pack`), with the address of
+        the positions' array.
 
         The pages are a view of this thread's buffer, valid until the next call.
         """
         ncol, width = raw.shape
-        head_bytes, head_at = heads
-        tail_bytes, tail_at = tails
+        head_bytes, _, head_at = heads
+        tail_bytes, _, tail_at = tails
         cap = ncol * (len(page_head) + len(page_tail) + 10 + self.bound(width))
-        pages = _scratch(cap, "pages")
+        pages, pages_at = _scratch_at(cap, "pages")
         room = len(head_bytes) + len(tail_bytes) + ncol * (len(count) + 32)
-        meta = _scratch(room, "meta")
-        out = np.zeros(3, np.int64)  # this call's own (threads may encode files at once)
+        meta, meta_at = _scratch_at(room, "meta")
+        out, out_at = _scratch_at(24, "out")  # this thread's own (threads may encode files at once)
         status = self._columns(
-            raw.ctypes.data, ncol, width, page_head, len(page_head), page_tail, len(page_tail),
-            head_bytes, head_at.ctypes.data, count, len(count), tail_bytes, tail_at.ctypes.data, offset,
-            pages.ctypes.data, cap, meta.ctypes.data, room, out.ctypes.data,
+            raw_at, ncol, width, page_head, len(page_head), page_tail, len(page_tail),
+            head_bytes, head_at, count, len(count), tail_bytes, tail_at, offset,
+            pages_at, cap, meta_at, room, out_at,
         )  # fmt: skip
+        out = out.view(np.int64)
         if status:  # the capacities above are the most the library writes
             raise RuntimeError("auv_parquet_columns: the buffers are too small (an encoder bug)")
         return memoryview(pages)[: out[0]], meta[: out[1]].tobytes(), int(out[2])
@@ -417,6 +437,12 @@ _JOINED = 1 << 20
 _LOCAL = threading.local()
 
 
+def _scratch_at(size: int, name: str = "buf") -> tuple[np.ndarray, int]:
+    """:func:`_scratch` and its first byte's address (for the library: a ctypes view costs 2 us)."""
+    buf = _scratch(size, name)
+    return buf, getattr(_LOCAL, name + " at")
+
+
 def _scratch(size: int, name: str = "buf") -> np.ndarray:
     """A reusable byte array of ``size`` bytes, one per thread and name (the pages of a row group).
 
@@ -427,6 +453,7 @@ def _scratch(size: int, name: str = "buf") -> np.ndarray:
     if buf is None or buf.size < size:
         buf = np.empty(size, np.uint8)
         setattr(_LOCAL, name, buf)
+        setattr(_LOCAL, name + " at", buf.ctypes.data)
     return buf[:size]
 
 
@@ -435,10 +462,12 @@ def _low_high(values: np.ndarray) -> tuple[bytes, bytes] | None:
 
     A zero minimum is written -0.0 and a zero maximum +0.0, as the format asks of floats.
     """
-    finite = values[~np.isnan(values)]
-    if not finite.size:
-        return None
-    low, high = finite.min(), finite.max()
+    low, high = values.min(), values.max()  # NaN if there is one: then over the others
+    if low != low or high != high:
+        finite = values[~np.isnan(values)]
+        if not finite.size:
+            return None
+        low, high = finite.min(), finite.max()
     if low == 0:
         low = -values.dtype.type(0.0)
     if high == 0:
