@@ -98,6 +98,9 @@ def test_dumps_tables_gives_json_dumps_text_whatever_its_memo_holds():
             assert dumps_tables(table, sort_keys=True, compact=True) == json.dumps(
                 table, sort_keys=True, separators=(",", ":")
             )
+            # with the tokens replaced: each value's text replaced (and kept so) is the whole text's
+            replaced = replace_nonfinite(json.dumps(table), TO_JSON_TOKENS)
+            assert dumps_tables(table, tokens=TO_JSON_TOKENS) == replaced
     assert len(jsonvalues._TEXTS) <= TABLE_TEXTS
     for other in ({"a": np.float64(1.5)}, {1: 2}, [1, {"a": 2}], "text", 3.5):
         assert dumps_tables(other) == json.dumps(other)

@@ -434,6 +434,15 @@ def _key_text(key: str) -> str:
     return f"  {json.dumps(key)}: "
 
 
+#: the JSON text of a summary's scalar values of these types, as the C encoder writes it (no call)
+_SCALARS: dict[type, Any] = {
+    str: json.encoder.encode_basestring_ascii,
+    type(None): lambda v: "null",
+    bool: lambda v: "true" if v else "false",
+    int: int.__repr__,
+}
+
+
 class WrittenSummary(dict):
     """A summary as :func:`summary_json` returns it, with ``text``: its JSON on one line.
 
@@ -459,13 +468,18 @@ def summary_json(summary: Mapping[str, Any], text_only: Collection[str] = ()) ->
     lines = []
     kept_lines = []
     for k, v in summary.items():
-        try:  # the settings' tables mostly the same from run to run: their texts kept
-            text = jsonvalues.dumps_tables(v) if k == "settings" else jsonvalues.dumps(v)
+        try:
+            if k == "settings" and k in text_only:  # tables mostly the same from run to run: kept
+                text = jsonvalues.dumps_tables(v, tokens=TO_JSON_TOKENS)
+            elif k == "settings":
+                text = jsonvalues.dumps_tables(v)
+            else:
+                text = _SCALARS[type(v)](v) if type(v) in _SCALARS else jsonvalues.dumps(v)
         except (TypeError, ValueError):  # numpy values, mixed key types: the JSON-safe copy
             v = to_json(v)
             text = json.dumps(v, allow_nan=False)
         else:
-            fixed = replace_nonfinite(text, TO_JSON_TOKENS)
+            fixed = text if k == "settings" and k in text_only else replace_nonfinite(text, TO_JSON_TOKENS)
             if fixed is not text:
                 text = fixed
                 if k not in text_only:
