@@ -497,7 +497,7 @@ class _Batch:
                     progress(done * period, n * period)
                 k += 1
             if done == n and active.any():  # the last chunk
-                self._flush(sinks, active, n - lo, logs)
+                self._flush(sinks, active, n - lo, logs, last=True)
             wall = time.perf_counter() - wall0
             plant.close()
             self.loop_s = wall
@@ -522,11 +522,14 @@ class _Batch:
         finally:
             sinks.close()
 
-    def _flush(self, sinks: _Sinks, active: np.ndarray, rows: int, logs: _ChunkLogs) -> None:
+    def _flush(
+        self, sinks: _Sinks, active: np.ndarray, rows: int, logs: _ChunkLogs, last: bool = False
+    ) -> None:
         """Hands the first ``rows`` rows of the chunk's logs to each running run's sink.
 
         A run's rows come as one (column, row) block of all its columns (the column names' order),
-        and its columns are that block's rows: the file's pages are taken from it as it is.
+        and its columns are that block's rows: the file's pages are taken from it as it is. The
+        ``last`` chunk's blocks are views of the C loop's log, which no period writes again.
         """
         layouts: dict[Any, tuple[list[str], np.ndarray | None]] = {}
         native = logs.runs is not None  # the C loop's log: every run logs every signal name
@@ -537,8 +540,8 @@ class _Batch:
             if key not in layouts:
                 layouts[key] = logs.layout(own)
             names, sig_at = layouts[key]
-            if native:  # a copy: the log is the next chunk's
-                block = logs.runs[i, :, :rows].copy()
+            if native:  # a copy (the log is the next chunk's), but of the last chunk
+                block = logs.runs[i, :, :rows] if last else logs.runs[i, :, :rows].copy()
             else:
                 block = _run_block(logs, i, rows, sig_at)
             sinks.take(i, dict(zip(names, block)), block)
