@@ -378,5 +378,13 @@ def test_vehicle_of_within_files_pinned_reads_the_files_once_and_still_gives_cop
     first.params.coef["fin_limit"] = 9.0  # each caller's copy is its own
     assert all(v.params.coef["fin_limit"] == 0.2 for v in inner)
     assert during.params.coef["fin_limit"] == 0.2
+    # shared: the kept vehicle itself (for readers), the one a copy is made from, in a block and out
+    with vehicle_mod.files_pinned():
+        kept = vehicle_mod.vehicle_of(settings, shared=True)
+        assert vehicle_mod.vehicle_of(settings, shared=True) is kept
+        copy = vehicle_mod.vehicle_of(settings)
+    assert copy is not kept and copy.params.coef == kept.params.coef
+    assert copy.params.coef is not kept.params.coef
+    assert vehicle_mod.vehicle_of(settings, shared=True).params.coef["fin_limit"] == 0.2
     assert vehicle_mod._PINNED.get() is None
     assert vehicle_mod.vehicle_of(settings).name == "renamed"  # outside: the edit is seen

@@ -468,7 +468,7 @@ def _parsed(
     return vehicle
 
 
-def vehicle_of(settings: Mapping[str, Any], actuators: bool = True) -> Vehicle:
+def vehicle_of(settings: Mapping[str, Any], actuators: bool = True, shared: bool = False) -> Vehicle:
     """The vehicle a resolved scenario flies: ``plant.vehicle`` with the scenario's overrides.
 
     The overrides are those the plant compiles (``plant.overrides`` and the actuators' fin limit,
@@ -478,6 +478,8 @@ def vehicle_of(settings: Mapping[str, Any], actuators: bool = True) -> Vehicle:
         settings: the resolved scenario (or a run summary's settings).
         actuators: apply the ``actuators`` table too; False: the vehicle's own fin limit, lag and
             rate (its model file's, e.g. as the scale of its fin authority), ``plant.overrides`` only.
+        shared: the kept vehicle itself, not a copy whose coefficients and arrays are the caller's
+            own (for a caller that only reads it: a copy costs about 10 us).
     """
     act = settings.get("actuators", {}) if actuators else {}
     overrides = {k: act[k] for k in ("fin_limit", "fin_tau", "fin_rate") if act.get(k) is not None}
@@ -486,7 +488,7 @@ def vehicle_of(settings: Mapping[str, Any], actuators: bool = True) -> Vehicle:
     key = (os.getcwd(), str(name), tuple(sorted((k, repr(v)) for k, v in overrides.items())))
     pinned = _PINNED.get()
     if pinned is not None and key in pinned:
-        return _unshared(pinned[key])
+        return pinned[key] if shared else _unshared(pinned[key])
     hit = _VEHICLES.get(key)
     if hit is not None and hit[0] == _stamp(hit[1]):
         vehicle = hit[1]
@@ -497,7 +499,7 @@ def vehicle_of(settings: Mapping[str, Any], actuators: bool = True) -> Vehicle:
         _VEHICLES[key] = (_stamp(vehicle), vehicle)
     if pinned is not None:
         pinned[key] = vehicle
-    return _unshared(vehicle)
+    return vehicle if shared else _unshared(vehicle)
 
 
 @contextlib.contextmanager

@@ -179,7 +179,7 @@ class DiagnosticsStream:
     """
 
     def __init__(self, settings: Mapping[str, Any]):
-        self.vehicle = vehicle_of(settings)
+        self.vehicle = vehicle_of(settings, shared=True)  # read only
         self.u_c = settings_u_c(settings)
         self.fin_limit = settings_fin_limit(settings, self.vehicle)
         self.before: dict[str, float] | None = None
