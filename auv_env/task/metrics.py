@@ -190,20 +190,21 @@ class MetricsStream:
             x = e[window(t, lo, hi)]
             if len(x):
                 acc = self.win[name]
-                acc[0] += float(np.sum(x * x))
+                acc[0] += float((x * x).sum())  # the arrays' own reductions: np.sum's, without its wrapper
                 acc[1] += len(x)
-                acc[2] = max_so_far(acc[2], float(np.max(np.abs(x))))
-        self.abs_e += float(np.sum(np.abs(e)))
-        self.sq_e += float(np.sum(e * e))
-        self.sq_ds += float(np.sum(ds * ds))
-        self.max_ds = max_so_far(self.max_ds, float(np.max(np.abs(ds))))
+                acc[2] = max_so_far(acc[2], float(np.abs(x).max()))
+        abs_e = np.abs(e)
+        self.abs_e += float(abs_e.sum())
+        self.sq_e += float((e * e).sum())
+        self.sq_ds += float((ds * ds).sum())
+        self.max_ds = max_so_far(self.max_ds, float(np.abs(ds).max()))
         unsat = np.asarray(columns[self.unsat_key]) if self.unsat_key else None
         self.sat += int(
             np.count_nonzero(_saturated(np.asarray(columns["delta_s_cmd"]), ds, self.fin_limit, unsat))
         )
         steps = np.abs(np.diff(ds)) if self.n == 0 else np.abs(np.diff(ds, prepend=self.last_ds))
-        self.tv += float(np.sum(steps))
-        outside = np.nonzero(np.abs(e) >= SETTLING_BAND)[0]
+        self.tv += float(steps.sum())
+        outside = np.nonzero(abs_e >= SETTLING_BAND)[0]
         if self.ends_outside:  # the previous chunk ended outside the band: settled, if at all, here
             self.outside_t, self.ends_outside = float(t[0]), False
         if len(outside):
