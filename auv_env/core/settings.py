@@ -203,8 +203,8 @@ _BUILT: dict[tuple[type, bytes], Any] = {}
 def built_once(cls: type, params: Mapping[str, Any], build: Any) -> Any:
     """``build()``, the frozen settings of ``cls`` from ``params``, made once for the same values.
 
-    A sweep builds the same settings (a controller's gains, a disturbance's table) for every run;
-    their validation took more than the rest of a run's set-up. The values are kept by their
+    A sweep builds the same settings (a controller's gains, a disturbance's table) for every run,
+    and validates them each time (every field's check, then the settings' own). The values are kept by their
     pickle, which gives them back exactly (types, classes, order, every float's bits), so the
     settings handed back are those ``build()`` gives for them; values that do not pickle are built
     each time, and so is anything that raises (the error each time).

@@ -460,7 +460,7 @@ class _Worker:
         at = [self.positions.get(id(s)) for s in task.specs] if self.positions is not None else [None]
         if None not in at and any(self.known[i] is not s for i, s in zip(at, task.specs, strict=True)):
             at = [None]  # not the worker's own specs (the positions are by id): sent as they are
-        # the specs' positions where the worker has them all (a fifth of their pickle's cost), else them
+        # the specs' positions where the worker has them all (not their pickle), else the specs
         sent: Any = task.specs if None in at else _Known(at)  # type: ignore[arg-type]
         self.conn.send((sent, limits))
 

@@ -185,8 +185,8 @@ class _Run:
 def _model_key(settings: dict[str, Any]) -> bytes | str:
     """What build.make_plant reads: runs with equal keys share one compiled plant.
 
-    The pickle of those tables (exact: types, order, every float's bits; a fifth of their JSON's
-    cost), or their JSON where they do not pickle.
+    The pickle of those tables (exact: types, order, every float's bits; cheaper than their sorted
+    JSON), or their JSON where they do not pickle.
     """
     sea = [settings.get("environment", {}), settings["disturbance"].get("waves", {"kind": "none"})]
     parts = [settings["plant"], settings["actuators"], *sea]
