@@ -287,3 +287,34 @@ def test_a_sweeps_runs_share_no_table_with_each_other_or_the_scenario():
         seen |= own
     assert len({s.run_id for s in specs}) == 64
     assert {s.settings["initial"]["position"][2] for s in specs} == {5.0, 10.0}
+
+
+def test_a_table_checked_once_still_refuses_each_runs_bad_values():
+    # the checks of a kind's table and of [plant] are skipped for a table an earlier run passed with
+    # the same values; a run whose values fail is refused, with every failing run named
+    text = (
+        BASE
+        + """
+[reference.depth]
+kind = "ramp"
+start = 0.0
+rate = 0.1
+t_start = 5.0
+
+[sweep.grid]
+"reference.depth.t_end" = [10.0, 20.0, 4.0, 30.0, 3.0]
+"plant.overrides.W" = [299.0, 300.0, -1.0]
+"""
+    )
+    with pytest.raises(ScenarioError) as e:
+        expand(loads_scenario(text, "s.toml"))
+    msgs = [str(p) for p in e.value.problems]
+    assert sorted(m for m in msgs if "t_end" in m) == sorted(
+        f"s.toml [sweep]: reference.depth.t_end = {v}: must be after reference.depth.t_start = 5.0 s"
+        for v in ("4.0", "3.0")
+    )
+    assert [m for m in msgs if "plant.overrides.W" in m] == [
+        "s.toml [sweep]: plant.overrides.W = -1.0: must be > 0 [N] (the weight; a vehicle has positive mass)"
+    ]
+    fine = text.replace("4.0, 30.0, 3.0", "30.0").replace(", -1.0]", "]")
+    assert len(expand(loads_scenario(fine, "s.toml"))) == 6

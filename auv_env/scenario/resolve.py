@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import pickle
 import re
 import tomllib
 from collections.abc import Iterable, Mapping
@@ -415,7 +416,7 @@ def _check_controllers(settings: dict[str, Any], problems: _Problems) -> None:
         problems.memo["registry"] = ctl.registry()
     reg = problems.memo["registry"]
     # a controller table an earlier run of the sweep built without a problem: its sample time
-    memo_key = ("controller", repr(settings.get("controller")))
+    memo_key = ("controller", _exact_key(settings.get("controller")))
     period = problems.memo.get(memo_key)
     if period is not None:
         _check_period(settings, period, problems)
@@ -493,8 +494,28 @@ def _resolve_vehicle(settings: dict[str, Any], raw: Mapping[str, Any], problems:
 
 
 def _check_plant(settings: dict[str, Any], problems: _Problems) -> None:
-    """The plugin's config rules and physically possible coefficients, for both plants."""
+    """The plugin's config rules and physically possible coefficients, for both plants.
+
+    A ``[plant]`` table an earlier run of the pass checked without a problem is not checked again.
+    """
+    passed = ("plant checked", _exact_key(settings["plant"]))
+    if passed in problems.memo:
+        return
+    before = len(problems.items)
     plant_checks.check_scenario(settings, problems.add, problems.memo)  # against plant.vehicle
+    if len(problems.items) == before:
+        problems.memo[passed] = True
+
+
+def _exact_key(value: Any) -> Any:
+    """A memo key of a settings table: its pickle (its values exactly: types, order, every float's bits).
+
+    ``repr`` where it does not pickle (the same for equal plain values).
+    """
+    try:
+        return pickle.dumps(value, 5)
+    except Exception:  # noqa: BLE001 (a value that does not pickle, whatever it raises)
+        return repr(value)
 
 
 # ---- the sea (issue 11): environment and disturbance.waves
@@ -594,10 +615,18 @@ def _kind_tables(settings: Mapping[str, Any]) -> list[tuple[str, str, str | None
 
 
 def _check_kinds(settings: dict[str, Any], problems: _Problems) -> None:
-    """Each kind's own checks among its settings (e.g. a ramp ends after it starts)."""
+    """Each kind's own checks among its settings (e.g. a ramp ends after it starts).
+
+    A table an earlier run of the pass checked without a problem (the same values) is not checked
+    again.
+    """
     for family, path, slot, table in _kind_tables(settings):
         if not isinstance(table, Mapping) or table.get("kind") in (None, "none", "ideal"):
             continue
+        passed = ("kind checked", family, path, _exact_key(table))
+        if passed in problems.memo:
+            continue
+        before = len(problems.items)
         reg = schema.family_registry(family, problems.memo, builtins_only=True)
         name = f"{slot}.{table['kind']}" if reg.slotted else table["kind"]
         if name not in reg:  # a third-party kind: read the entry points
@@ -610,6 +639,8 @@ def _check_kinds(settings: dict[str, Any], problems: _Problems) -> None:
         check = getattr(cls, "scenario_problems", None)
         for key, message in check(table, path) if check is not None else ():
             problems.add(key, message)
+        if len(problems.items) == before:
+            problems.memo[passed] = True
 
 
 def walk_settings(
