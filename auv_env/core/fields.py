@@ -9,6 +9,7 @@ selects a :class:`Variant` with further fields). The same objects drive validati
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 from collections.abc import Callable, Mapping
@@ -130,8 +131,7 @@ class Field:
     @property
     def length(self) -> int | None:
         """N of a ``float[N]`` field, else None."""
-        m = re.fullmatch(r"float\[(\d+)\]", self.type)
-        return int(m.group(1)) if m else None
+        return _list_length(self.type)
 
     @property
     def is_list(self) -> bool:
@@ -353,3 +353,10 @@ class Table:
             return self.fields
         var = self.get_variants(memo, variant).get(variant)
         return self.fields + (var.fields if var else ())
+
+
+@functools.lru_cache(maxsize=64)
+def _list_length(type_name: str) -> int | None:
+    """N of the type ``float[N]``, else None (read once per type: every check of a list asks)."""
+    m = re.fullmatch(r"float\[(\d+)\]", type_name)
+    return int(m.group(1)) if m else None
