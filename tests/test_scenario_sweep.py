@@ -290,8 +290,8 @@ def test_a_sweeps_runs_share_no_table_with_each_other_or_the_scenario():
 
 
 def test_a_table_checked_once_still_refuses_each_runs_bad_values():
-    # the checks of a kind's table and of [plant] are skipped for a table an earlier run passed with
-    # the same values; a run whose values fail is refused, with every failing run named
+    # the checks of [plant] are skipped for a table an earlier run passed with the same values; a run
+    # whose values fail (its plant, its kind's table) is refused, with every failing run named
     text = (
         BASE
         + """

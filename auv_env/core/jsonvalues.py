@@ -5,7 +5,6 @@ from __future__ import annotations
 import functools
 import json
 import math
-import pickle
 import re
 from collections.abc import Mapping
 from typing import Any
@@ -123,56 +122,3 @@ def _encoder(sort_keys: bool, compact: bool, allow_nan: bool) -> Any:
     except Exception:  # noqa: BLE001 (another Python's encoder: json.dumps does the work)
         return None
     return encode
-
-
-#: the most texts :func:`dumps_tables` keeps (the oldest is dropped first)
-TABLE_TEXTS = 512
-_TEXTS: dict[tuple[Any, ...], str] = {}
-
-
-def dumps_tables(
-    value: Any,
-    *,
-    sort_keys: bool = False,
-    compact: bool = False,
-    allow_nan: bool = True,
-    tokens: Mapping[str, str] | None = None,
-) -> str:
-    """:func:`dumps` of a table (a dict with string keys), each top-level value's text kept for the next.
-
-    The settings of a sweep's runs differ in a few tables (the swept ones); the others' texts are
-    the same from run to run and are encoded once. A value's text is kept by its pickle, which
-    gives the value back exactly (types, classes, order, every float's bits): the same pickle, the
-    same value, the same text (a key by equality would mix up 1, 1.0 and True, or 0.0 and -0.0). A
-    value that does not pickle is encoded each time; anything but a dict with string keys is
-    :func:`dumps` itself. The same text as :func:`dumps`; with ``tokens``, that text with its
-    non-finite tokens replaced (:func:`replace_nonfinite`; each value's text replaced once, and kept so).
-
-    Raises:
-        TypeError, ValueError, RecursionError: as :func:`dumps`.
-    """
-    if type(value) is not dict or not all(type(k) is str for k in value):
-        text = dumps(value, sort_keys=sort_keys, compact=compact, allow_nan=allow_nan)
-        return text if tokens is None else replace_nonfinite(text, tokens)
-    key_sep, item_sep = (":", ",") if compact else (": ", ", ")
-    items = sorted(value.items()) if sort_keys else value.items()
-    parts = []
-    for k, v in items:
-        try:
-            form = pickle.dumps(v, 5)
-        except Exception:  # noqa: BLE001 (a value that does not pickle, whatever it raises: encoded each time)
-            text = dumps(v, sort_keys=sort_keys, compact=compact, allow_nan=allow_nan)
-            if tokens is not None:
-                text = replace_nonfinite(text, tokens)
-        else:
-            memo = (sort_keys, compact, allow_nan, None if tokens is None else tuple(tokens.items()), k, form)
-            text = _TEXTS.get(memo)
-            if text is None:
-                text = dumps(v, sort_keys=sort_keys, compact=compact, allow_nan=allow_nan)
-                if tokens is not None:
-                    text = replace_nonfinite(text, tokens)
-                if len(_TEXTS) >= TABLE_TEXTS:
-                    del _TEXTS[next(iter(_TEXTS))]
-                _TEXTS[memo] = text
-        parts.append(json.encoder.encode_basestring_ascii(k) + key_sep + text)
-    return "{" + item_sep.join(parts) + "}"

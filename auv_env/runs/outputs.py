@@ -469,17 +469,12 @@ def summary_json(summary: Mapping[str, Any], text_only: Collection[str] = ()) ->
     kept_lines = []
     for k, v in summary.items():
         try:
-            if k == "settings" and k in text_only:  # tables mostly the same from run to run: kept
-                text = jsonvalues.dumps_tables(v, tokens=TO_JSON_TOKENS)
-            elif k == "settings":
-                text = jsonvalues.dumps_tables(v)
-            else:
-                text = _SCALARS[type(v)](v) if type(v) in _SCALARS else jsonvalues.dumps(v)
+            text = _SCALARS[type(v)](v) if type(v) in _SCALARS else jsonvalues.dumps(v)
         except (TypeError, ValueError):  # numpy values, mixed key types: the JSON-safe copy
             v = to_json(v)
             text = json.dumps(v, allow_nan=False)
         else:
-            fixed = text if k == "settings" and k in text_only else replace_nonfinite(text, TO_JSON_TOKENS)
+            fixed = replace_nonfinite(text, TO_JSON_TOKENS)
             if fixed is not text:
                 text = fixed
                 if k not in text_only:

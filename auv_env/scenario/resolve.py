@@ -615,18 +615,10 @@ def _kind_tables(settings: Mapping[str, Any]) -> list[tuple[str, str, str | None
 
 
 def _check_kinds(settings: dict[str, Any], problems: _Problems) -> None:
-    """Each kind's own checks among its settings (e.g. a ramp ends after it starts).
-
-    A table an earlier run of the pass checked without a problem (the same values) is not checked
-    again.
-    """
+    """Each kind's own checks among its settings (e.g. a ramp ends after it starts)."""
     for family, path, slot, table in _kind_tables(settings):
         if not isinstance(table, Mapping) or table.get("kind") in (None, "none", "ideal"):
             continue
-        passed = ("kind checked", family, path, _exact_key(table))
-        if passed in problems.memo:
-            continue
-        before = len(problems.items)
         reg = schema.family_registry(family, problems.memo, builtins_only=True)
         name = f"{slot}.{table['kind']}" if reg.slotted else table["kind"]
         if name not in reg:  # a third-party kind: read the entry points
@@ -639,8 +631,6 @@ def _check_kinds(settings: dict[str, Any], problems: _Problems) -> None:
         check = getattr(cls, "scenario_problems", None)
         for key, message in check(table, path) if check is not None else ():
             problems.add(key, message)
-        if len(problems.items) == before:
-            problems.memo[passed] = True
 
 
 def walk_settings(

@@ -92,19 +92,16 @@ def jsonable(value: Any) -> Any:
 _NONFINITE_TEXT = {"Infinity": '"inf"', "-Infinity": '"-inf"', "NaN": '"nan"'}
 
 
-def canonical_json(value: Any, tables: bool = False) -> str:
+def canonical_json(value: Any) -> str:
     """Sorted-key, compact JSON of ``jsonable(value)`` (the hashing form).
 
     Settings of plain values with string keys (every resolved scenario's, whose keys come from TOML
     and the schema) are encoded as they are, by the C encoder, without the copy :func:`jsonable`
     makes; the non-finite numbers' tokens (``Infinity``, ``NaN``) outside strings then become the
     strings ``jsonable`` gives them: the same text (``tests/test_scenario_sweep.py`` checks it on
-    every shipped scenario). A numpy value makes ``json`` refuse, and the copy is made. ``tables``:
-    a run's settings, whose tables' texts are kept from run to run (:func:`jsonvalues.dumps_tables`).
+    every shipped scenario). A numpy value makes ``json`` refuse, and the copy is made.
     """
     try:
-        if tables:  # a run's settings: the tables a sweep does not change encoded (and replaced) once
-            return jsonvalues.dumps_tables(value, sort_keys=True, compact=True, tokens=_NONFINITE_TEXT)
         text = jsonvalues.dumps(value, sort_keys=True, compact=True)
     except (TypeError, ValueError):  # numpy scalars, mixed key types: the JSON-safe copy
         return json.dumps(jsonable(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
@@ -139,7 +136,7 @@ def settings_hash(settings: Mapping[str, Any]) -> str:
     elif isinstance(plant, Mapping) and isinstance(plant.get("vehicle"), str):
         # a vehicle folder by its content, not where it lies (vehicle_defaults.hashed_form)
         material["plant"] = {**plant, "vehicle": vehicle_defaults.hashed_form(plant["vehicle"])}
-    return hashlib.sha256(canonical_json(material, tables=True).encode()).hexdigest()
+    return hashlib.sha256(canonical_json(material).encode()).hexdigest()
 
 
 def run_id(settings: Mapping[str, Any]) -> str:
