@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def on_result(spec: Any, summary: dict, columns: Any) -> None:
         failed[0] += summary["status"] != "ok"
-        outputs.write_run(out, spec.run_id, summary, columns, sync=False)
+        outputs.write_run(out, spec.run_id, summary, columns, sync=False, with_settings=False)
 
     models: dict = {}
     t0 = time.perf_counter()
