@@ -301,8 +301,8 @@ def write_run(
             than its physics).
         with_settings: return the summary with its ``settings``. A sweep passes False: what it
             keeps of a run (:attr:`auv_env.runs.batch.BatchReport.summaries`, the index) leaves
-            them in the run's ``summary.json``, and their JSON-safe copy costs a 1 s run more than
-            the rest of its summary.
+            them in the run's ``summary.json``, and their JSON-safe copy (their text read back) is
+            work it does not need.
 
     Returns:
         The summary as its ``summary.json`` holds it (NaN as None, inf as "inf"), with ``files``
@@ -645,8 +645,7 @@ def read_timeseries(run_folder: str | os.PathLike) -> dict[str, np.ndarray]:
 def sweep_rows(summaries: Iterable[Mapping[str, Any]], swept_keys: Sequence[str]) -> dict[str, list[Any]]:
     """Columns of a sweep summary from run summaries (each metric a column).
 
-    Built column by column (a list per column in one pass over the runs): about 20 us a run less
-    than row by row at 10^5 runs.
+    Built column by column (a list per column in one pass over the runs).
     """
     summaries = list(summaries)
     metric_names: list[str] = []
