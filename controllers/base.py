@@ -19,7 +19,6 @@ from auv_env.core.contracts import CHANNELS, Command, Measurement, Reference
 from auv_env.core.settings import (  # SettingsError re-exported: key and value as data
     SettingsError,
     built_once,
-    refuse_unknown,
 )
 from auv_env.core.vehicle import Vehicle, load_vehicle, load_vehicle_params
 
@@ -109,16 +108,11 @@ class ControllerSettings:
         Equal values give the one (frozen) instance, validated once
         (:func:`~auv_env.core.settings.built_once`).
         """
-        return built_once(cls, params, lambda: _checked_settings(cls, params))
+        return built_once(cls, params)
 
     def replace(self, **changes: Any) -> ControllerSettings:
         """A validated copy with ``changes`` applied (unknown names raise :class:`SettingsError`)."""
         return self.from_params(**{**dataclasses.asdict(self), **changes})
-
-
-def _checked_settings(cls: type[ControllerSettings], params: dict[str, Any]) -> ControllerSettings:
-    refuse_unknown(cls, params)
-    return cls(**params)
 
 
 # --------------------------------------------------------------------------------------------

@@ -48,6 +48,17 @@ def test_controllers_built_from_kept_settings_are_their_own_and_the_memo_is_boun
     one, two = (reg.make("pid_depth", kp_z=0.25) for _ in range(2))
     assert one is not two and one.settings is two.settings
     calls = []
+
+    @dataclasses.dataclass(frozen=True)
+    class Counted:
+        v: float
+
+        def __post_init__(self):
+            calls.append(self.v)
+
     for i in range(BUILT_ONCE + 10):
-        built_once(float, {"v": float(i)}, lambda: calls.append(1) or object())
+        built_once(Counted, {"v": float(i)})
     assert len(settings_lib._BUILT) <= BUILT_ONCE and len(calls) == BUILT_ONCE + 10
+    assert built_once(Counted, {"v": 3.0}) == Counted(3.0)  # made again after the memo was cleared
+    with pytest.raises(SettingsError, match="unknown setting 'w' for Counted"):
+        built_once(Counted, {"w": 1.0})

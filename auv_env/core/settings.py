@@ -187,12 +187,19 @@ class Settings:
 
         Equal values give the one instance, validated once (:func:`built_once`).
         """
-        return built_once(cls, params, lambda: _checked(cls, params))
+        return built_once(cls, params)
 
 
-def _checked(cls: type, params: Mapping[str, Any]) -> Any:
-    refuse_unknown(cls, params)
-    return cls(**params)
+def exact_key(value: Any) -> bytes | None:
+    """A memo key that is ``value`` exactly: its pickle (types, classes, order, every float's bits).
+
+    Equality would mix up 1, 1.0 and True, or 0.0 and -0.0; the same pickle gives back the same
+    value. None where ``value`` does not pickle (the caller then does without its memo).
+    """
+    try:
+        return pickle.dumps(value, 5)
+    except Exception:  # noqa: BLE001 (a value that does not pickle, whatever it raises)
+        return None
 
 
 #: the most settings :func:`built_once` keeps
@@ -200,24 +207,25 @@ BUILT_ONCE = 256
 _BUILT: dict[tuple[type, bytes], Any] = {}
 
 
-def built_once(cls: type, params: Mapping[str, Any], build: Any) -> Any:
-    """``build()``, the frozen settings of ``cls`` from ``params``, made once for the same values.
+def built_once(cls: type, params: Mapping[str, Any]) -> Any:
+    """``cls(**params)`` (an unknown name refused first), the frozen settings made once for the same values.
 
     A sweep builds the same settings (a controller's gains, a disturbance's table) for every run,
-    and validates them each time (every field's check, then the settings' own). The values are kept by their
-    pickle, which gives them back exactly (types, classes, order, every float's bits), so the
-    settings handed back are those ``build()`` gives for them; values that do not pickle are built
-    each time, and so is anything that raises (the error each time).
+    and validates them each time (every field's check, then the settings' own). The values are kept
+    by their :func:`exact_key`, so the settings handed back are those ``cls(**params)`` gives for
+    them; values that do not pickle are built each time, and so is anything that raises (the error
+    each time).
+
+    Raises:
+        SettingsError: an unknown name (key = the name), or a value the settings refuse.
     """
-    try:
-        form = pickle.dumps(params, 5)
-    except Exception:  # noqa: BLE001 (values that do not pickle, whatever it raises: built each time)
-        return build()
-    key = (cls, form)
-    made = _BUILT.get(key)
+    form = exact_key(params)
+    made = _BUILT.get((cls, form)) if form is not None else None
     if made is None:
-        made = build()
-        if len(_BUILT) >= BUILT_ONCE:
-            _BUILT.clear()
-        _BUILT[key] = made
+        refuse_unknown(cls, params)
+        made = cls(**params)
+        if form is not None:
+            if len(_BUILT) >= BUILT_ONCE:
+                _BUILT.clear()
+            _BUILT[(cls, form)] = made
     return made

@@ -47,7 +47,6 @@ import dataclasses
 import json
 import math
 import os
-import pickle
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -56,6 +55,7 @@ import numpy as np
 
 from auv_env.core.columns import hydro_columns
 from auv_env.core.seeding import seed_rngs
+from auv_env.core.settings import exact_key
 from auv_env.core.vehicle import files_pinned
 from auv_env.loop import streaming
 from auv_env.loop.runner import BASE_COLUMNS, STATE_AND_APPLIED, RunResult
@@ -190,10 +190,8 @@ def _model_key(settings: dict[str, Any]) -> bytes | str:
     """
     sea = [settings.get("environment", {}), settings["disturbance"].get("waves", {"kind": "none"})]
     parts = [settings["plant"], settings["actuators"], *sea]
-    try:
-        return pickle.dumps(parts, 5)
-    except Exception:  # noqa: BLE001 (tables that do not pickle, whatever it raises)
-        return json.dumps(parts, sort_keys=True, default=str)
+    key = exact_key(parts)
+    return key if key is not None else json.dumps(parts, sort_keys=True, default=str)
 
 
 def _controller_key(c: Any) -> Any:

@@ -11,13 +11,13 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-import pickle
 import re
 import tomllib
 from collections.abc import Iterable, Mapping
 from typing import Any
 
 from auv_env.core.fields import Field, FieldError, Table, describe_type, format_value
+from auv_env.core.settings import exact_key
 from auv_env.core.vehicle import DEFAULT_VEHICLE
 from auv_env.plants import kinds as plant_kinds
 from auv_env.plants.base import whole_steps
@@ -508,14 +508,9 @@ def _check_plant(settings: dict[str, Any], problems: _Problems) -> None:
 
 
 def _exact_key(value: Any) -> Any:
-    """A memo key of a settings table: its pickle (its values exactly: types, order, every float's bits).
-
-    ``repr`` where it does not pickle (the same for equal plain values).
-    """
-    try:
-        return pickle.dumps(value, 5)
-    except Exception:  # noqa: BLE001 (a value that does not pickle, whatever it raises)
-        return repr(value)
+    """A memo key of a settings table: :func:`~auv_env.core.settings.exact_key`, else its ``repr``."""
+    key = exact_key(value)
+    return key if key is not None else repr(value)
 
 
 # ---- the sea (issue 11): environment and disturbance.waves
