@@ -37,7 +37,7 @@ import pathlib
 import platform
 import shutil
 import time
-from collections.abc import Collection, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -657,16 +657,7 @@ def sweep_rows(summaries: Iterable[Mapping[str, Any]], swept_keys: Sequence[str]
                 seen.add(k)
                 metric_names.append(k)
     num = _summary_float
-    cols: dict[str, list[Any]] = {
-        "run_id": [s["run_id"] for s in summaries],
-        "status": [s["status"] for s in summaries],
-        "verdict": [_verdict_of(s) for s in summaries],
-        "error": [s.get("error") for s in summaries],
-        "failed_at": [num(s.get("failed_at")) for s in summaries],
-        "seed": [int(s.get("seed", 0)) for s in summaries],
-        "wall_time_s": [num(s.get("wall_time_s")) for s in summaries],
-        "real_time_factor": [num(s.get("real_time_factor")) for s in summaries],
-    }
+    cols: dict[str, list[Any]] = {k: [_FIXED[k](s) for s in summaries] for k in SWEEP_COLUMNS}
     swept = [s.get("swept", {}) for s in summaries]
     for k in swept_keys:
         values = [sw.get(k) for sw in swept]
@@ -677,13 +668,22 @@ def sweep_rows(summaries: Iterable[Mapping[str, Any]], swept_keys: Sequence[str]
     return cols
 
 
-def _verdict_of(s: Mapping[str, Any]) -> str:
-    return s.get("verdict") or ("controlled" if s["status"] == "ok" else "diverged")
-
-
 def _summary_float(value: Any) -> float:
     """:func:`~auv_env.core.jsonvalues.from_json_float`, a float as it is (most values)."""
     return value if type(value) is float else from_json_float(value)
+
+
+#: each fixed column's value of a run summary (:data:`SWEEP_COLUMNS`)
+_FIXED: dict[str, Callable[[Mapping[str, Any]], Any]] = {
+    "run_id": lambda s: s["run_id"],
+    "status": lambda s: s["status"],
+    "verdict": verdict_lib.of_summary,
+    "error": lambda s: s.get("error"),
+    "failed_at": lambda s: _summary_float(s.get("failed_at")),
+    "seed": lambda s: int(s.get("seed", 0)),
+    "wall_time_s": lambda s: _summary_float(s.get("wall_time_s")),
+    "real_time_factor": lambda s: _summary_float(s.get("real_time_factor")),
+}
 
 
 def write_sweep_summary(
