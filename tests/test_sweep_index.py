@@ -241,7 +241,7 @@ def test_a_forked_worker_gets_its_batches_as_positions_in_the_specs_it_inherited
             sent.append(msg)
 
     w = object.__new__(batch._Worker)
-    w.conn, w.known, w.positions = Conn(), specs, positions
+    w.conn, w.positions = Conn(), positions
     w.assign(batch._Task([specs[2], specs[0]], alone=False), [1.0, 1.0])
     w.assign(batch._Task([copy.copy(specs[1])], alone=True), [1.0])
     (first, _), (second, _) = sent

@@ -433,11 +433,15 @@ class _Worker:
         known: Sequence[RunSpec] = (),
         positions: Mapping[int, int] | None = None,
     ):
-        """A worker process; forked, it starts with the sweep's specs ``known`` (``positions``: by id)."""
+        """A worker process; forked, it starts with the sweep's specs ``known`` (``positions``: by id).
+
+        ``positions`` maps the id of each spec of ``known`` to its place there; ``known`` holds them
+        alive, so an id found there is that spec.
+        """
         self.conn, child = ctx.Pipe()
         # a forked worker inherits the specs (not pickled): its batches are sent as their positions
         self.positions = positions if positions is not None and ctx.get_start_method() == "fork" else None
-        known = self.known = known if self.positions is not None else ()
+        known = known if self.positions is not None else ()
         self.proc = ctx.Process(
             target=_worker_main,
             args=(child, os.getpid(), str(out), engine, want_progress, known),
@@ -458,8 +462,6 @@ class _Worker:
         self.limit = sum(limits)
         self.started = self.seen = time.monotonic()
         at = [self.positions.get(id(s)) for s in task.specs] if self.positions is not None else [None]
-        if None not in at and any(self.known[i] is not s for i, s in zip(at, task.specs, strict=True)):
-            at = [None]  # not the worker's own specs (the positions are by id): sent as they are
         # the specs' positions where the worker has them all (not their pickle), else the specs
         sent: Any = task.specs if None in at else _Known(at)  # type: ignore[arg-type]
         self.conn.send((sent, limits))
