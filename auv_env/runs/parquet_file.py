@@ -173,7 +173,6 @@ class ParquetFile:
         self._native = _native()  # the encoder of every row group of this file
         self._packed = _packed_heads(self._names, self._dtype.str) if self._native is not None else None
         self._stat_columns = _stat_columns(self._names, tuple(stats))
-        self._tails = [_PLAIN_TAIL] * len(self._names)
         self._run_id = run_id.encode()
         self._metadata = metadata
         self._groups: list[bytes] = []
@@ -222,11 +221,10 @@ class ParquetFile:
         raw[:, : len(levels)] = np.frombuffer(levels, np.uint8)
         values = raw[:, len(levels) :].view(self._dtype)
         np.copyto(values, block)  # any layout: a transposed view copies once
-        tails = list(self._tails)
-        changed: dict[int, bytes] = {}
+        changed: dict[int, bytes] = {}  # the tails of the columns with statistics (the others: plain)
         for c in self._stat_columns:
             if (low_high := _low_high(values[c])) is not None:
-                changed[c] = tails[c] = b"\x3c" + _statistics(*low_high) + b"\x19" + _FLOAT_TAIL  # 12, 13
+                changed[c] = b"\x3c" + _statistics(*low_high) + b"\x19" + _FLOAT_TAIL  # 12: statistics, 13
         page_head, page_tail = _data_page_header(width, rows, _PLAIN)
         count = _zz(rows) + b"\x16"  # 5: num_values, then 6's header
         pages += (dict_page, data_page)
@@ -242,6 +240,7 @@ class ParquetFile:
         else:
             bodies = list(map(_snappy(asbytes=len(raw) * width < _JOINED), raw))
             fixed = len(page_head) + len(page_tail) + width
+            tails = [changed.get(c, _PLAIN_TAIL) for c in range(len(self._names))]
             for head, tail, body in zip(self._heads, tails, bodies, strict=True):
                 compressed = _zz(len(body))
                 unc = fixed + len(compressed)
