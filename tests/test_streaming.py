@@ -272,6 +272,49 @@ def test_a_spooled_file_is_renamed_into_the_run_folder(tmp_path):
     assert pq.read_table(folder / "timeseries.parquet").num_rows == math.ceil(2500 / 7)
 
 
+def test_a_spooled_files_staging_folder_is_the_one_write_run_swaps_in(tmp_path):
+    """Spooled into the output folder, the series is written into the run's staging folder (its only
+    file), and write_run commits that folder as it is: no second folder, no rename of the file."""
+    spec = _specs()[-1]
+    got = []
+    engine.simulate_batch(
+        [spec], lambda s, summary, cols: got.append((summary, cols)), min_batch=1, spool=tmp_path
+    )
+    summary, series = got[0]
+    assert series.folder == outputs.stage_folder(tmp_path, spec.run_id)
+    assert series.path == os.path.join(series.folder, "timeseries.parquet")
+    assert os.listdir(series.folder) == ["timeseries.parquet"]
+    folder_inode, file_inode = os.stat(series.folder).st_ino, os.stat(series.path).st_ino
+    written = outputs.write_run(tmp_path, spec.run_id, summary, series, sync=False)
+    final = tmp_path / spec.run_id
+    assert os.stat(final).st_ino == folder_inode and os.stat(final / "timeseries.parquet").st_ino == file_inode
+    assert sorted(os.listdir(final)) == ["summary.json", "timeseries.parquet"]
+    assert outputs.verify_run(final, written) is None
+    assert sorted(p.name for p in tmp_path.iterdir()) == [spec.run_id]  # nothing left beside it
+
+
+def test_a_spooled_file_in_another_folder_is_moved_and_its_folder_removed(tmp_path):
+    """A series written in a staging folder that is not this run's (another output folder) is moved
+    into a fresh one; its own folder goes; read_bytes removes the folder with the file."""
+    spec = _specs()[-1]
+    got = []
+    spool = tmp_path / "spool"
+    spool.mkdir()
+    engine.simulate_batch(
+        [spec], lambda s, summary, cols: got.append((summary, cols)), min_batch=1, spool=spool
+    )
+    summary, series = got[0]
+    data = pathlib.Path(series.path).read_bytes()
+    written = outputs.write_run(tmp_path / "out", spec.run_id, summary, series, sync=False)
+    assert list(spool.iterdir()) == []
+    assert (tmp_path / "out" / spec.run_id / "timeseries.parquet").read_bytes() == data
+    assert outputs.verify_run(tmp_path / "out" / spec.run_id, written) is None
+    engine.simulate_batch(
+        [spec], lambda s, summary, cols: got.append((summary, cols)), min_batch=1, spool=spool
+    )
+    assert got[-1][1].read_bytes() == data and list(spool.iterdir()) == []
+
+
 def test_no_series_written_with_no_columns(tmp_path):
     spec = expand(loads_scenario(_specs_text(columns="[]"), "n.toml"))[0]
     got = []

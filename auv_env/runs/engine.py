@@ -34,19 +34,19 @@ samples (about 120 float64 columns per sample per run with hydrodynamic logging:
 run), whatever the duration. At the end of each chunk, each run's rows feed its
 :class:`~auv_env.loop.streaming.RunStream` (metrics, verdict, diagnostics, all from the full-rate
 signals) and, with ``spool`` set (a sweep worker's output folder), are appended to its
-``timeseries.parquet`` as a row group, written under a temporary name; ``on_result`` then receives a
-:class:`~auv_env.runs.logged.SeriesFile`, which :func:`auv_env.runs.outputs.write_run` renames into
-the run's folder before it commits the summary. Without ``spool`` (a caller that wants the columns
+``timeseries.parquet`` as a row group, written into the run's staging folder; ``on_result`` then
+receives a :class:`~auv_env.runs.logged.SeriesFile`, whose folder :func:`auv_env.runs.outputs.write_run`
+commits (the summary last) and swaps in. Without ``spool`` (a caller that wants the columns
 in memory) the chunks are kept and joined at the run's end, as large as the run's whole series.
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
 import os
+import shutil
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -608,7 +608,7 @@ class _Sinks:
         if i not in self.writers:
             spec = self.runs[i].spec
             raw = os.path.join(self.spool, f".{spec.run_id}.raw.{os.getpid()}.tmp")
-            self.paths[i] = os.path.join(self.spool, f".{spec.run_id}.series.{os.getpid()}.tmp")
+            self.paths[i] = outputs.stage_folder(self.spool, spec.run_id)
             self.writers[i] = logged.SeriesSpool(
                 raw, list(columns), spec.run_id, spec.settings.get("logging")
             )
@@ -628,16 +628,20 @@ class _Sinks:
             parts = self.parts.pop(i, [])
             names = list(parts[0]) if parts else []
             return {k: np.concatenate([p[k] for p in parts]) for k in names}, met
-        return self.writers.pop(i).finish(self.paths.pop(i)), met
+        # written straight into the run's staging folder, which write_run then commits and swaps in
+        stage = self.paths.pop(i)
+        outputs.make_stage(stage)
+        try:
+            return self.writers.pop(i).finish(os.path.join(stage, outputs.TIMESERIES), stage), met
+        except BaseException:
+            shutil.rmtree(stage, ignore_errors=True)
+            raise
 
     def _remove(self, i: int) -> None:
         w = self.writers.pop(i, None)
         if w is not None:
             w.discard()
-        path = self.paths.pop(i, None)
-        if path is not None:
-            with contextlib.suppress(OSError):
-                os.unlink(path)
+        self.paths.pop(i, None)  # its staging folder is made only when it finishes
 
     def close(self) -> None:
         """Removes the files of the runs not finished (the batch stopped)."""
@@ -695,9 +699,11 @@ def simulate_batch(
             worker); emptied when it holds more than :data:`MAX_MODELS` plants.
             None: a fresh one for this call.
         spool: a folder where a batched run's ``timeseries.parquet`` is written chunk by chunk as
-            its batch goes (hidden temporary names, ``.<run id>.series.<pid>.tmp``): its ``columns``
-            are then a :class:`~auv_env.runs.logged.SeriesFile` that the caller renames or reads
-            (the batch's memory does not grow with the duration). None: the columns in memory.
+            its batch goes (into the run's staging folder there, ``.<run id>.<pid>.tmp``, see
+            :func:`~auv_env.runs.outputs.stage_folder`): its ``columns`` are then a
+            :class:`~auv_env.runs.logged.SeriesFile` that :func:`~auv_env.runs.outputs.write_run`
+            commits in place, or that the caller reads (the batch's memory does not grow with the
+            duration). None: the columns in memory.
             Runs on the one-run path give their columns in memory either way.
     """
     with files_pinned():  # the batch's runs read their vehicle's files once

@@ -31,6 +31,7 @@ import functools
 import hashlib
 import io
 import os
+import shutil
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -352,15 +353,18 @@ class SeriesSpool:
             self._file.write(memoryview(np.ascontiguousarray(piece)))
             self._pieces.append(piece.shape[1])
 
-    def finish(self, path: str) -> SeriesFile:
-        """Writes the run's Parquet file at ``path`` from the raw rows; removes the raw file."""
+    def finish(self, path: str, folder: str | None = None) -> SeriesFile:
+        """Writes the run's Parquet file at ``path`` from the raw rows; removes the raw file.
+
+        ``folder``: the staging folder ``path`` lies in, as its only file (:attr:`SeriesFile.folder`).
+        """
         writer = SeriesWriter(path, *self.args)
         if self._file is None:  # one piece, held: no raw file
             if self._held is not None:
                 writer.write_kept(self._held)
                 self._held = None
             writer.close()
-            return SeriesFile(path, writer.record)
+            return SeriesFile(path, writer.record, folder)
         self._file.close()
         width = len(writer.names)
         with open(self.raw, "rb") as f:  # one piece read at a time (a memory map would count it all)
@@ -368,7 +372,7 @@ class SeriesSpool:
                 writer.write_kept(np.fromfile(f, writer.dtype, rows * width).reshape(width, rows))
         writer.close()
         os.unlink(self.raw)
-        return SeriesFile(path, writer.record)
+        return SeriesFile(path, writer.record, folder)
 
     def discard(self) -> None:
         """Closes and removes the raw file (the run did not finish in its batch)."""
@@ -393,20 +397,31 @@ class SeriesFile:
     """A run's ``timeseries.parquet`` already written by :class:`SeriesWriter`, at a temporary path.
 
     What the batch engine hands on for a run it spooled (``simulate_batch(spool=...)``):
-    :func:`auv_env.runs.outputs.write_run` renames it into the run's folder.
+    :func:`auv_env.runs.outputs.write_run` takes it into the run's folder.
     """
 
     path: str
     #: ``{"size", "sha256"}`` of the bytes written (the manifest's record), if known
     record: dict[str, Any] | None = None
+    #: the run's staging folder that the file was written into, its only file
+    #: (:func:`auv_env.runs.outputs.stage_folder`; None: the file lies on its own)
+    folder: str | None = None
 
     def read_bytes(self, remove: bool = True) -> bytes:
-        """The file's bytes (and the file removed, unless ``remove`` is false)."""
+        """The file's bytes (and the file and its folder removed, unless ``remove`` is false)."""
         with open(self.path, "rb") as f:
             data = f.read()
         if remove:
-            os.unlink(self.path)
+            self.remove()
         return data
+
+    def remove(self) -> None:
+        """Removes the file, and its staging folder with it."""
+        if self.folder is not None:
+            shutil.rmtree(self.folder, ignore_errors=True)
+        else:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self.path)
 
 
 class _HashedFile:

@@ -291,8 +291,9 @@ def write_run(
         summary: the content of ``summary.json`` (see :func:`make_summary`).
         columns: the time series (full rate: the file keeps what the summary's
             ``settings.logging`` asks, see :mod:`auv_env.runs.logged`), or the file the batch
-            engine wrote for them (a :class:`~auv_env.runs.logged.SeriesFile`, renamed into the
-            run's folder), or None not to write them.
+            engine wrote for them (a :class:`~auv_env.runs.logged.SeriesFile`: written into
+            this run's staging folder, :func:`stage_folder`, that folder is the stage; else the
+            file is renamed into a fresh one), or None not to write them.
         timeseries_bytes: the time series already encoded by :func:`encode_timeseries` (instead
             of ``columns``).
         sync: fsync each file before the swap. A sweep passes False: a kill still leaves the
@@ -311,21 +312,25 @@ def write_run(
     final = run_dir(out_dir, run_id)
     if summary.get("status") == "failed" and _complete_ok(final, run_id):
         if isinstance(columns, logged.SeriesFile):  # not kept: the complete run stays
-            pathlib.Path(columns.path).unlink(missing_ok=True)
+            columns.remove()
         kept, text = summary_json({**summary, "timeseries": None, "files": {}}, _text_only(with_settings))
         atomic_write_bytes(final / FAILED, text, sync)
         return {**kept, "failed_file": FAILED}
-    with _staged(final) as stage:
+    # a file the batch engine wrote into this run's staging folder: that folder is the stage
+    with _staged(final, columns.folder if isinstance(columns, logged.SeriesFile) else None) as stage:
         records: dict[str, dict[str, Any]] = {}
         unrecorded = False  # a file in the stage that ``records`` does not hold
         if timeseries_bytes is not None:
             _write_new(stage / TIMESERIES, timeseries_bytes, sync)
             records[TIMESERIES] = bytes_record(timeseries_bytes)
-        elif isinstance(columns, logged.SeriesFile):  # written chunk by chunk: renamed into place
+        elif isinstance(columns, logged.SeriesFile):  # written chunk by chunk: in place, or renamed there
             if sync:
                 with open(columns.path, "rb") as f:
                     os.fsync(f.fileno())
-            os.replace(columns.path, stage / TIMESERIES)
+            if columns.folder is None or not _same_folder(columns.folder, stage):
+                os.replace(columns.path, stage / TIMESERIES)
+                if columns.folder is not None:
+                    shutil.rmtree(columns.folder, ignore_errors=True)
             if columns.record is not None:  # hashed as it was written: not read back
                 records[TIMESERIES] = columns.record
             unrecorded = columns.record is None
@@ -363,18 +368,33 @@ def _complete_ok(folder: pathlib.Path, run_id: str) -> bool:
     )
 
 
-@contextlib.contextmanager
-def _staged(final: pathlib.Path) -> Iterator[pathlib.Path]:
-    """A fresh staging folder for the run at ``final``: swapped in if the block succeeds, else removed."""
-    stage = final.with_name(f".{final.name}.{os.getpid()}.tmp")
+def stage_folder(out_dir: str | os.PathLike, run_id: str) -> str:
+    """The staging folder of this process for run ``run_id`` in ``out_dir``: ``.<run id>.<pid>.tmp``."""
+    return os.path.join(out_dir, f".{run_id}.{os.getpid()}.tmp")
+
+
+def make_stage(stage: str | os.PathLike) -> None:
+    """Makes the staging folder ``stage`` (:func:`stage_folder`) anew, and its output folder if missing."""
     try:
         os.mkdir(stage)
     except FileNotFoundError:  # the output folder is not there yet
-        final.parent.mkdir(parents=True, exist_ok=True)
+        pathlib.Path(stage).parent.mkdir(parents=True, exist_ok=True)
         os.mkdir(stage)
     except FileExistsError:  # left by a process of this id that was killed
         shutil.rmtree(stage)
         os.mkdir(stage)
+
+
+@contextlib.contextmanager
+def _staged(final: pathlib.Path, made: str | None = None) -> Iterator[pathlib.Path]:
+    """A staging folder for the run at ``final``: swapped in if the block succeeds, else removed.
+
+    ``made``: a folder already made, holding the run's time series: the stage where it is this
+    one (:func:`stage_folder`); else a fresh one is made.
+    """
+    stage = final.with_name(f".{final.name}.{os.getpid()}.tmp")
+    if made is None or not _same_folder(made, stage):
+        make_stage(stage)
     swapped = False
     try:
         yield stage
@@ -383,6 +403,12 @@ def _staged(final: pathlib.Path) -> Iterator[pathlib.Path]:
     finally:
         if not swapped:
             shutil.rmtree(stage, ignore_errors=True)
+
+
+def _same_folder(a: str, b: pathlib.Path) -> bool:
+    if os.path.abspath(a) == os.path.abspath(b):
+        return True
+    return os.path.lexists(b) and os.path.samefile(a, b)  # one folder by two names (a link)
 
 
 def _commit(
@@ -757,9 +783,11 @@ __all__ = [
     "encode_timeseries",
     "bytes_record",
     "file_record",
+    "make_stage",
     "make_summary",
     "read_summary",
     "read_sweep_summary",
+    "stage_folder",
     "read_timeseries",
     "remove_stale_temporaries",
     "run_dir",
