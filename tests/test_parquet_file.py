@@ -184,6 +184,22 @@ def test_the_stored_arrow_schema_is_the_one_arrow_serializes(run_id, every):
     assert logged._arrow_schema(names, "<f8", run_id, every) == schema.serialize().to_pybytes()
 
 
+@pytest.mark.parametrize("length", range(1, 40))
+def test_the_footers_arrow_schema_text_is_the_base64_of_the_schema(length):
+    """The footer's ARROW:schema text is the base64 of the whole schema.
+
+    Made from the cached base64 with the run id's groups of three bytes encoded anew: the same text
+    wherever the id falls in a group and however long it is.
+    """
+    import base64
+
+    names = ("t", "z")
+    for k in range(3):
+        run_id = "".join("abc-9"[(i + k) % 5] for i in range(length)) if k < 2 else "ü" * (length // 2 + 1)
+        whole = base64.b64encode(logged._arrow_schema(names, "<f8", run_id, 1 + k))
+        assert logged._arrow_schema_text(names, "<f8", run_id, 1 + k) == whole
+
+
 def test_a_block_of_another_float_type_is_stored_and_summarized_in_the_files():
     """The statistics come from the values as stored: a float64 block in a float32 file gives float32 ones."""
     out = io.BytesIO()

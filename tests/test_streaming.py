@@ -273,8 +273,10 @@ def test_a_spooled_file_is_renamed_into_the_run_folder(tmp_path):
 
 
 def test_a_spooled_files_staging_folder_is_the_one_write_run_swaps_in(tmp_path):
-    """Spooled into the output folder, the series is written into the run's staging folder (its only
-    file), and write_run commits that folder as it is: no second folder, no rename of the file."""
+    """Spooled into the output folder, the series goes straight into the run's staging folder.
+
+    Its only file; write_run commits that folder as it is: no second folder, no rename of the file.
+    """
     spec = _specs()[-1]
     got = []
     engine.simulate_batch(
@@ -287,15 +289,18 @@ def test_a_spooled_files_staging_folder_is_the_one_write_run_swaps_in(tmp_path):
     folder_inode, file_inode = os.stat(series.folder).st_ino, os.stat(series.path).st_ino
     written = outputs.write_run(tmp_path, spec.run_id, summary, series, sync=False)
     final = tmp_path / spec.run_id
-    assert os.stat(final).st_ino == folder_inode and os.stat(final / "timeseries.parquet").st_ino == file_inode
+    assert os.stat(final).st_ino == folder_inode
+    assert os.stat(final / "timeseries.parquet").st_ino == file_inode
     assert sorted(os.listdir(final)) == ["summary.json", "timeseries.parquet"]
     assert outputs.verify_run(final, written) is None
     assert sorted(p.name for p in tmp_path.iterdir()) == [spec.run_id]  # nothing left beside it
 
 
 def test_a_spooled_file_in_another_folder_is_moved_and_its_folder_removed(tmp_path):
-    """A series written in a staging folder that is not this run's (another output folder) is moved
-    into a fresh one; its own folder goes; read_bytes removes the folder with the file."""
+    """A series in a staging folder that is not this run's is moved into a fresh one, its folder removed.
+
+    (Another output folder's, as a Dask worker's spool.) read_bytes removes the folder with the file.
+    """
     spec = _specs()[-1]
     got = []
     spool = tmp_path / "spool"

@@ -173,6 +173,28 @@ def _arrow_schema(names: tuple[str, ...], dtype: str, run_id: str, every: int) -
     return blob.replace(stand_in, encoded)
 
 
+def _arrow_schema_text(names: tuple[str, ...], dtype: str, run_id: str, every: int) -> bytes:
+    """The footer's ``ARROW:schema``: :func:`_arrow_schema`'s bytes in base64.
+
+    The base64 of the stand-in's bytes is made once too; a run's text is that with the groups of
+    three bytes that hold its run id encoded anew (about 10 us a file for the whole text).
+    """
+    encoded = run_id.encode()
+    blob, stand_in = _arrow_schema_with(names, dtype, len(encoded), every)
+    if blob is None:
+        return base64.b64encode(_arrow_schema(names, dtype, run_id, every))
+    text, at = _schema_text_of(blob, stand_in)
+    lo, hi = at - at % 3, min(len(blob), -(-(at + len(encoded)) // 3) * 3)
+    window = blob[lo:at] + encoded + blob[at + len(encoded) : hi]
+    return text[: lo // 3 * 4] + base64.b64encode(window) + text[-(-hi // 3) * 4 :]
+
+
+@functools.lru_cache(maxsize=64)
+def _schema_text_of(blob: bytes, stand_in: bytes) -> tuple[bytes, int]:
+    """(the base64 of ``blob``, where ``stand_in`` starts in it)."""
+    return base64.b64encode(blob), blob.index(stand_in)
+
+
 @functools.lru_cache(maxsize=64)
 def _arrow_schema_with(
     names: tuple[str, ...], dtype: str, length: int, every: int
@@ -220,9 +242,7 @@ class SeriesWriter:
         self.names = file_names(names, sets)
         self.run_id = run_id
         footer = {"run_id": run_id.encode(), "every": str(self.every).encode()}
-        footer["ARROW:schema"] = base64.b64encode(
-            _arrow_schema(tuple(self.names), self.dtype.str, run_id, self.every)
-        )
+        footer["ARROW:schema"] = _arrow_schema_text(tuple(self.names), self.dtype.str, run_id, self.every)
         # a path: the encoder writes a row group or the footer at a time, each straight through, and
         # the bytes are hashed as they go (the run's manifest record, without reading the file back)
         self._own = _HashedFile(sink) if isinstance(sink, (str, os.PathLike)) else None
