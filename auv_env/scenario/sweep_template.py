@@ -75,6 +75,11 @@ class SweepTemplate:
         except Exception:  # noqa: BLE001 (a value that does not pickle, whatever it raises: copied)
             pass
 
+    @property
+    def sites(self) -> list[tuple[tuple[str, ...], Field]]:
+        """The swept fields, each (its keys, its field), as the template was made with them."""
+        return list(self._sites)
+
     @classmethod
     def of(
         cls,
