@@ -444,3 +444,27 @@ def test_a_staged_run_replaces_what_is_at_its_folder_and_a_failed_one_leaves_it(
     staged(out / "run-e", "w")
     assert sorted(p.name for p in (out / "run-e").iterdir()) == ["w"]
     assert sorted(p.name for p in out.iterdir()) == ["run-a", "run-b", "run-c", "run-d", "run-e"]
+
+
+def test_a_sweeps_settings_text_is_made_in_pieces_and_is_the_text_of_the_whole():
+    """A sweep's summary.json: its settings' text in pieces, byte for byte the whole's.
+
+    The pieces lie around the swept fields and the seed; the file is the text each value encoded
+    whole gives.
+    """
+    from auv_env.runs import engine
+    from auv_env.scenario import expand
+
+    mc = pathlib.Path(__file__).resolve().parents[1] / "scenarios" / "monte_carlo_disturbance.toml"
+    text = mc.read_text().replace("runs = 16", "runs = 8")
+    specs = expand(loads_scenario(text, str(mc), ["duration=0.2", "plant.timestep=0.01"]))
+    got = []
+    engine.simulate_batch(specs, lambda spec, summary, cols: got.append(summary))
+    pieced = outputs._settings_text(tuple(got[0]["swept"]))
+    before = pieced.pieced
+    for summary in got:
+        written, data = outputs.summary_json(summary, ("settings",))
+        lines = [f"  {json.dumps(k)}: {json.dumps(to_json(v), allow_nan=False)}" for k, v in summary.items()]
+        assert data == ("{\n" + ",\n".join(lines) + "\n}\n").encode()
+        assert "settings" not in written
+    assert pieced.pieced - before == len(got) - 1

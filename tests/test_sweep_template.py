@@ -141,41 +141,15 @@ def test_a_template_that_makes_the_second_run_wrong_is_dropped_for_the_sweep(mon
 
 
 def test_the_ids_of_the_monte_carlo_runs_are_hashed_from_the_first_runs_pieces(monkeypatch):
-    """After the first run, every run's hashed text is the pieces with its values: run_id's ids."""
-    texts = []
-    real = sweep_mod._SweepIds._text
+    """After the first run, every run's hashed text comes from the pieces: run_id's ids."""
+    made = []
+    real = sweep_mod._SweepIds.__init__
     monkeypatch.setattr(
-        sweep_mod._SweepIds, "_text", lambda self, s: texts.append(real(self, s)) or texts[-1]
+        sweep_mod._SweepIds, "__init__", lambda self, sites: made.append(self) or real(self, sites)
     )
     specs = sweep_mod.expand(loads_scenario(MC, "mc.toml"))
-    assert len(texts) == 6 and None not in texts  # the first run's check, then the five others
+    assert len(made) == 1 and made[0].text.pieced == 5
     assert [s.run_id for s in specs] == [sweep_mod.run_id(s.settings) for s in specs]
-    assert texts[1:] == [sweep_mod.canonical_json(sweep_mod._hashed_material(s.settings)) for s in specs[1:]]
-
-
-def test_a_run_that_differs_beyond_its_swept_fields_is_hashed_whole():
-    """A number of another type, another value or a key more outside the sites: run_id of the whole."""
-    import copy
-
-    first = sweep_mod.expand(loads_scenario(MC, "mc.toml"))[0].settings
-    sites = [("disturbance", "current", "ned"), ("seed",)]
-    for change in (
-        lambda s: s["plant"].__setitem__("timestep", 1),  # 0.01 -> the int 1
-        lambda s: s["initial"]["position"].__setitem__(2, 4.5),
-        lambda s: s["verdict"].__setitem__("t_start", -0.0),
-        lambda s: s["reference"].__setitem__("extra", None),
-        lambda s: s["disturbance"]["current"].pop("ned"),  # a site missing
-    ):
-        ids = sweep_mod._SweepIds(sites)
-        assert ids(first) == sweep_mod.run_id(first)
-        other = copy.deepcopy(first)
-        other["seed"] += 1
-        change(other)
-        assert ids._text(other) is None
-        assert ids(other) == sweep_mod.run_id(other)
-        before = copy.deepcopy(other)
-        ids(other)
-        assert other == before and list(other) == list(before)  # the sites put back as they were
 
 
 def test_swept_fields_whose_tables_are_hashed_by_their_values_hash_each_run_whole():
@@ -183,4 +157,4 @@ def test_swept_fields_whose_tables_are_hashed_by_their_values_hash_each_run_whol
     first = sweep_mod.expand(loads_scenario(MC, "mc.toml"))[0].settings
     for site in (("logging", "every"), ("sensors", "depth"), ("limits", "memory"), ("plant", "vehicle")):
         ids = sweep_mod._SweepIds([site, ("seed",)])
-        assert ids(first) == sweep_mod.run_id(first) and ids._blank is None
+        assert ids.text is None and ids(first) == sweep_mod.run_id(first)

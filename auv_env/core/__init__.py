@@ -14,6 +14,8 @@
 * :mod:`~auv_env.core.columns`: every column of a run's log, with unit, group and meaning.
 * :mod:`~auv_env.core.seeding`: a run's seed split into its noise and disturbance streams.
 * :mod:`~auv_env.core.files`, :mod:`~auv_env.core.jsonvalues`: atomic writes; JSON of NaN and inf.
+* :mod:`~auv_env.core.pieced_text`: the JSON text of a sweep's tables, made in pieces around the
+  fields that change.
 * :mod:`~auv_env.core.libm`, :mod:`~auv_env.core.paths`, :mod:`~auv_env.core.paper_constants`,
   :mod:`~auv_env.core.version`: array libm, data-file locations, the paper's constants, the version.
 """

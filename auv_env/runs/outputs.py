@@ -45,6 +45,7 @@ import numpy as np
 from auv_env.core import jsonvalues
 from auv_env.core.files import atomic_write_bytes, atomic_write_parquet, replacing
 from auv_env.core.jsonvalues import TO_JSON_TOKENS, from_json_float, replace_nonfinite, to_json
+from auv_env.core.pieced_text import PiecedText
 from auv_env.core.version import __version__
 from auv_env.runs import logged
 from auv_env.task import verdict as verdict_lib
@@ -493,9 +494,13 @@ def summary_json(summary: Mapping[str, Any], text_only: Collection[str] = ()) ->
     safe = WrittenSummary()
     lines = []
     kept_lines = []
+    swept = summary.get("swept")
     for k, v in summary.items():
         try:
-            text = _SCALARS[type(v)](v) if type(v) in _SCALARS else jsonvalues.dumps(v)
+            if k == "settings" and k in text_only and type(v) is dict and type(swept) is dict:
+                text = _settings_text(tuple(swept)).text(v)  # a sweep's: in pieces around its swept fields
+            else:
+                text = _SCALARS[type(v)](v) if type(v) in _SCALARS else jsonvalues.dumps(v)
         except (TypeError, ValueError):  # numpy values, mixed key types: the JSON-safe copy
             v = to_json(v)
             text = json.dumps(v, allow_nan=False)
@@ -512,6 +517,21 @@ def summary_json(summary: Mapping[str, Any], text_only: Collection[str] = ()) ->
         lines.append(line)
     safe.text = "{" + ",".join(kept_lines) + "}"
     return safe, ("{\n" + ",\n".join(lines) + "\n}\n").encode()
+
+
+def _settings_encode(value: Any) -> str:
+    return jsonvalues.dumps(value)
+
+
+@functools.lru_cache(maxsize=64)
+def _settings_text(swept: tuple[str, ...]) -> PiecedText:
+    """The settings' text of a sweep's runs, whose swept keys are ``swept``: in pieces around them.
+
+    Each swept key's field (the whole list for ``key[i]``) and the seed are the fields; the text
+    is the encoder's, the non-finite tokens replaced after (as for any value of the summary).
+    """
+    sites = {tuple(key.split("[", 1)[0].split(".")) for key in swept}
+    return PiecedText([*sorted(sites), ("seed",)], _settings_encode)
 
 
 def _swap_in(new: pathlib.Path, final: pathlib.Path) -> None:

@@ -25,7 +25,6 @@ import hashlib
 import itertools
 import json
 import math
-import pickle
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -34,6 +33,7 @@ import numpy as np
 from auv_env.core import jsonvalues
 from auv_env.core.fields import Field, FieldError, describe_type, format_value
 from auv_env.core.jsonvalues import replace_nonfinite
+from auv_env.core.pieced_text import PiecedText
 from auv_env.core.vehicle import DEFAULT_VEHICLE
 from auv_env.scenario import schema, vehicle_defaults
 from auv_env.scenario.draws import uniform_draws
@@ -158,100 +158,23 @@ _SHAPED = frozenset((*NOT_HASHED, "sensors", "logging"))
 class _SweepIds:
     """The :func:`run_id` of each run of a sweep whose runs differ only at its swept fields.
 
-    The first run's hashed text is kept in pieces around the swept fields' values (and the seed's):
-    a later run's text is those pieces with its own values' text between them, where the run's
-    settings, with those fields blanked, pickle to the same bytes as the first run's (the same
-    keys, order, types and numbers everywhere else: the same text there). Else, or where a swept
-    field lies in a table whose hashed form depends on its values, the run's settings are hashed
-    whole. The ids are :func:`run_id`'s (``tests/test_scenario_sweep.py``); the text of a run's
-    values is about a tenth of its settings' text.
+    Each run's hashed text is made by a :class:`~auv_env.core.pieced_text.PiecedText` around the
+    swept fields' values and the seed (a run whose settings differ elsewhere too is hashed whole);
+    where a swept field lies in a table whose hashed form depends on its values, each run's
+    settings are hashed whole. The ids are :func:`run_id`'s (``tests/test_sweep_template.py``).
 
     Args:
         sites: the keys of each swept field (the whole field for a ``key[i]``) and of the seed.
     """
 
     def __init__(self, sites: list[tuple[str, ...]]):
-        self._sites = sites
-        self._usable = all(k and k[0] not in _SHAPED and k[:2] != ("plant", "vehicle") for k in sites)
-        self._blank: bytes | None = None  # the first run's settings with the sites blanked, pickled
-        self._pieces: list[str] = []  # the hashed text between the sites' values, in text order
-        self._order: list[int] = []  # the site whose value follows each piece but the last
+        usable = all(k and k[0] not in _SHAPED and k[:2] != ("plant", "vehicle") for k in sites)
+        self.text = PiecedText(sites, canonical_json, _hashed_material) if usable else None
 
     def __call__(self, settings: dict[str, Any]) -> str:
-        if self._usable:
-            if self._blank is None:
-                self._learn(settings)
-            else:
-                text = self._text(settings)
-                if text is not None:
-                    return f"{settings['name']}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
-        return run_id(settings)
-
-    def _nodes(self, settings: dict[str, Any]) -> list[tuple[Any, str]] | None:
-        """(the table holding each site, its key), or None where a run lacks one."""
-        out = []
-        for keys in self._sites:
-            node: Any = settings
-            for k in keys[:-1]:
-                node = node.get(k) if isinstance(node, dict) else None
-            if not isinstance(node, dict) or keys[-1] not in node:
-                return None
-            out.append((node, keys[-1]))
-        return out
-
-    def _blanked(self, settings: dict[str, Any], nodes: list[tuple[Any, str]]) -> bytes | None:
-        """The pickle of ``settings`` with every site None (the settings as they were after)."""
-        values = [node[k] for node, k in nodes]
-        try:
-            for node, k in nodes:
-                node[k] = None
-            return pickle.dumps(settings, 5)
-        except Exception:  # noqa: BLE001 (a value that does not pickle, whatever it raises)
-            return None
-        finally:
-            for (node, k), v in zip(nodes, values):
-                node[k] = v
-
-    def _learn(self, settings: dict[str, Any]) -> None:
-        """The pieces, from the first run's settings (a copy with marks at the sites is hashed)."""
-        self._usable = False
-        nodes = self._nodes(settings)
-        blank = self._blanked(settings, nodes) if nodes is not None else None
-        if blank is None:
-            return
-        marked = pickle.loads(blank)
-        marks = [f"\x00swept {i}\x00" for i in range(len(self._sites))]
-        for (node, k), mark in zip(self._nodes(marked) or [], marks):
-            node[k] = mark
-        try:
-            text = canonical_json(_hashed_material(marked))
-        except (TypeError, ValueError):
-            return
-        found = sorted((text.find(jsonvalues.dumps(m)), i) for i, m in enumerate(marks))
-        if any(at < 0 or text.count(jsonvalues.dumps(marks[i])) != 1 for at, i in found):
-            return
-        pieces, taken = [], 0
-        for at, i in found:
-            pieces.append(text[taken:at])
-            taken = at + len(jsonvalues.dumps(marks[i]))
-        pieces.append(text[taken:])
-        self._blank, self._pieces, self._order = blank, pieces, [i for _, i in found]
-        self._usable = self._text(settings) == canonical_json(_hashed_material(settings))
-
-    def _text(self, settings: dict[str, Any]) -> str | None:
-        """The run's hashed text from the pieces, or None where its settings differ elsewhere."""
-        nodes = self._nodes(settings)
-        if nodes is None or self._blanked(settings, nodes) != self._blank:
-            return None
-        parts = [self._pieces[0]]
-        for i, piece in zip(self._order, self._pieces[1:]):
-            node, k = nodes[i]
-            try:
-                value = jsonvalues.dumps(node[k], sort_keys=True, compact=True)
-            except (TypeError, ValueError):  # a numpy value: hashed whole, through its JSON-safe copy
-                return None
-            parts += (replace_nonfinite(value, _NONFINITE_TEXT), piece)
-        return "".join(parts)
+        if self.text is None:
+            return run_id(settings)
+        return f"{settings['name']}-{hashlib.sha256(self.text.text(settings).encode()).hexdigest()[:12]}"
 
 
 def _key_int(text: str) -> int:
