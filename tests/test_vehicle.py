@@ -388,3 +388,30 @@ def test_vehicle_of_within_files_pinned_reads_the_files_once_and_still_gives_cop
     assert vehicle_mod.vehicle_of(settings, shared=True).params.coef["fin_limit"] == 0.2
     assert vehicle_mod._PINNED.get() is None
     assert vehicle_mod.vehicle_of(settings).name == "renamed"  # outside: the edit is seen
+
+
+def test_a_callers_copy_of_a_vehicle_holds_the_fields_replace_gives():
+    """The copy vehicle_of hands out holds every field dataclasses.replace would give it.
+
+    Those of the vehicle and of its params; its mutable parts (coefficients, strings, arrays) its
+    own, the rest shared.
+    """
+    import dataclasses
+
+    from auv_env.core import vehicle as vehicle_mod
+
+    kept = vehicle_mod.vehicle_of({"plant": {"overrides": {}}}, shared=True)
+    copy = vehicle_mod.vehicle_of({"plant": {"overrides": {}}})
+    ref = dataclasses.replace(kept, params=dataclasses.replace(kept.params))
+    assert type(copy) is type(kept) and type(copy.params) is type(kept.params)
+    assert vars(copy).keys() == vars(ref).keys() and vars(copy.params).keys() == vars(ref.params).keys()
+    own = {"coef", "strings", "r_G", "r_B", "inertia_origin", "inertia_cg"}
+    for f in dataclasses.fields(kept.params):
+        mine, theirs = getattr(copy.params, f.name), getattr(kept.params, f.name)
+        assert np.array_equal(mine, theirs) if isinstance(mine, np.ndarray) else mine == theirs, f.name
+        assert (mine is not theirs) == (f.name in own), f.name
+    for f in dataclasses.fields(kept):
+        if f.name != "params":
+            assert getattr(copy, f.name) is getattr(kept, f.name), f.name
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        copy.params.coef = {}

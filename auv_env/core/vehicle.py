@@ -387,11 +387,32 @@ def _descriptor(text: str, desc_path: pathlib.Path) -> dict:
 def _unshared(vehicle: Vehicle) -> Vehicle:
     """A copy of a cached vehicle whose mutable parts (coefficient dicts, arrays) are its own."""
     p = vehicle.params
-    params = dataclasses.replace(
+    params = _with_fields(
         p, coef=dict(p.coef), strings=dict(p.strings), r_G=p.r_G.copy(), r_B=p.r_B.copy(),
         inertia_origin=p.inertia_origin.copy(), inertia_cg=p.inertia_cg.copy(),
     )  # fmt: skip
-    return dataclasses.replace(vehicle, params=params)
+    return _with_fields(vehicle, params=params)
+
+
+def _with_fields(obj: Any, **changes: Any) -> Any:
+    """``dataclasses.replace(obj, **changes)`` of a vehicle's frozen dataclass, without its ``__init__``.
+
+    The classes have no ``__post_init__`` (nothing to check or derive): the copy holds the same
+    fields' values, which ``replace`` took about three times as long to put there.
+    """
+    new = object.__new__(type(obj))
+    values = new.__dict__
+    for name in _field_names(type(obj)):
+        values[name] = getattr(obj, name)
+    values.update(changes)
+    return new
+
+
+@functools.cache
+def _field_names(cls: type) -> tuple[str, ...]:
+    if hasattr(cls, "__post_init__"):
+        raise TypeError(f"{cls.__name__} has a __post_init__: copy it with dataclasses.replace")
+    return tuple(f.name for f in dataclasses.fields(cls))
 
 
 @functools.lru_cache(maxsize=16)
