@@ -18,6 +18,7 @@ thresholds are scenario settings (table ``[verdict]``); their defaults are the s
 from __future__ import annotations
 
 import collections
+import functools
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -204,11 +205,14 @@ def flags(metrics: Mapping[str, Any], settings: Mapping[str, Any] | None = None)
         out.append(f"fin demand {abs(d):.1f} rad = {deg:.0f} deg: unlimited fins, not realisable")
     duration = (settings or {}).get("duration")
     if isinstance(duration, int | float):
-        for name in metrics:
-            why = left_out(name, float(duration))
-            if why is not None:
-                out.append(f"{name} left out: {why}")
+        out += _left_out_lines(tuple(metrics), float(duration))
     return out
+
+
+@functools.lru_cache(maxsize=256)
+def _left_out_lines(names: tuple[str, ...], duration: float) -> tuple[str, ...]:
+    """The ``left out`` lines of these metrics for a run of ``duration`` (the same for a sweep's runs)."""
+    return tuple(f"{name} left out: {why}" for name in names if (why := left_out(name, duration)) is not None)
 
 
 __all__ = [
