@@ -17,9 +17,15 @@ MC = (ROOT / "scenarios" / "monte_carlo_disturbance.toml").read_text().replace("
 
 
 def _from_scratch(monkeypatch, scenario):
-    """The sweep expanded with every run walked (no template, no memo)."""
+    """The sweep expanded with every run walked (no template, no memo, each raw run by set_path)."""
+
+    def general_copy(self, raw):
+        self._fast = False
+        return sweep_mod._path_copy(raw, self.paths)
+
     with monkeypatch.context() as m:
         m.setattr(SweepTemplate, "of", classmethod(lambda cls, *a: None))
+        m.setattr(sweep_mod._RunRaw, "copy", general_copy)
         real = resolve_mod.resolve
         m.setattr(sweep_mod, "resolve", lambda raw, src, origins, name, memo: real(raw, src, origins, name))
         return sweep_mod.expand(scenario)
@@ -158,3 +164,43 @@ def test_swept_fields_whose_tables_are_hashed_by_their_values_hash_each_run_whol
     for site in (("logging", "every"), ("sensors", "depth"), ("limits", "memory"), ("plant", "vehicle")):
         ids = sweep_mod._SweepIds([site, ("seed",)])
         assert ids.text is None and ids(first) == sweep_mod.run_id(first)
+
+
+def test_a_runs_raw_settings_are_those_path_copy_and_set_path_make():
+    """_RunRaw against the general way: values, shared tables, a new variant, errors, absent tables."""
+    import copy
+
+    from auv_env.scenario.resolve import set_path
+
+    raw = loads_scenario(MC, "mc.toml").raw
+    keys = [
+        "disturbance.d_out.amplitudes[1]", "disturbance.current.ned[0]", "initial.position[2]",
+        "controller.depth.kp_z", "reference.depth.kind", "plant.timestep", "disturbance.d_out.periods",
+        "actuators.fin_limit",
+    ]  # fmt: skip
+    values = [3.0, -0.1, 7.5, 0.4, "step", 0.02, [10.0, 20.0, 30.0], 0.2]
+    paths = [KeyPath.parse(k) for k in keys]
+    before = copy.deepcopy(raw)
+    made = sweep_mod._RunRaw(paths)
+    fast = made.copy(raw)
+    assert made._fast  # every table and list on the paths is there: set in place
+    for i, v in enumerate(values):
+        made.set(fast, i, v)
+    general = sweep_mod._path_copy(raw, paths)
+    for path, v in zip(paths, values):
+        set_path(general, path, v)
+    assert fast == general and raw == before
+    assert (
+        fast["plant"] is not raw["plant"] and fast["environment"] is raw["environment"]
+    )  # shared, as _path_copy
+    assert fast["disturbance"]["d_out"]["periods"] is not values[6]  # a list set is a copy
+    # an element past the end of its list: set_path's message
+    made = sweep_mod._RunRaw([KeyPath.parse("initial.position[5]")])
+    with pytest.raises(ValueError, match="past the end of the 3-element list"):
+        made.set(made.copy(raw), 0, 1.0)
+    # a table the raw settings lack: made by set_path
+    made = sweep_mod._RunRaw([KeyPath.parse("disturbance.waves.height")])
+    out = made.copy({k: v for k, v in raw.items() if k != "disturbance"})
+    assert not made._fast
+    made.set(out, 0, 1.5)
+    assert out["disturbance"] == {"waves": {"height": 1.5}}
