@@ -19,6 +19,7 @@ logs, whatever the duration (``auv_env.runs.engine``), so the one-run figure bou
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from collections.abc import Mapping
@@ -116,11 +117,19 @@ def memory_limit(settings: Mapping[str, Any]) -> tuple[float, str]:
     mib = float(settings.get("limits", {}).get("memory", 0.0) or 0.0)
     if mib > 0:
         return mib * 2**20, f"limits.memory = {mib:g} MiB"
+    return physical_memory() / 2, "limits.memory = 0: half of this machine's memory"
+
+
+@functools.cache
+def physical_memory() -> int:
+    """This machine's memory [bytes] (8 GiB where the system does not tell), asked once a process.
+
+    ``SC_PHYS_PAGES`` is a ``sysinfo`` call each time, which a sweep's expansion made for every run.
+    """
     try:
-        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # pragma: no cover (not POSIX)
-        total = 8 * 2**30
-    return total / 2, "limits.memory = 0: half of this machine's memory"
+        return 8 * 2**30
 
 
 def gib(n: float) -> str:
