@@ -10,7 +10,7 @@ import contextlib
 import json
 import os
 import pathlib
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 from auv_env.core.jsonvalues import to_json
@@ -67,6 +67,39 @@ def atomic_write_parquet(path: str | os.PathLike, table: Any) -> pathlib.Path:
         with open(tmp, "rb+") as f:
             os.fsync(f.fileno())
     return path
+
+
+#: the most buffers one ``writev`` call takes (POSIX's IOV_MAX on Linux)
+_IOV_MAX = 1024
+
+
+def create_new(path: str | os.PathLike, exclusive: bool = False) -> int:
+    """A file descriptor open for writing at ``path``, a new empty file (``exclusive``: none may be there).
+
+    Without Python's file object around it: :func:`write_all` writes to it, ``os.close`` closes it
+    (the object's ``fstat``, ``isatty`` and ``tell`` calls are three system calls a file).
+
+    Raises:
+        FileExistsError: ``exclusive`` and a file is there; OSError as ``open`` raises it.
+    """
+    flags = os.O_WRONLY | os.O_CREAT | os.O_CLOEXEC | (os.O_EXCL if exclusive else os.O_TRUNC)
+    return os.open(path, flags, 0o666)
+
+
+def write_all(fd: int, pieces: Sequence[Any]) -> None:
+    """Writes every byte of ``pieces`` (bytes-like, each contiguous) to ``fd``, in order.
+
+    One ``writev`` call for up to :data:`_IOV_MAX` pieces; a short write is carried on from where it
+    stopped.
+    """
+    views = [v for v in (memoryview(p).cast("B") for p in pieces) if len(v)]
+    while views:
+        batch = views[:_IOV_MAX]
+        done = os.writev(fd, batch) if len(batch) > 1 else os.write(fd, batch[0])
+        while views and done >= len(views[0]):
+            done -= len(views.pop(0))
+        if views and done:
+            views[0] = views[0][done:]
 
 
 def write_png(fig: Any, path: pathlib.Path, dpi: int) -> pathlib.Path:

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from auv_env.core import files
 from auv_env.core.columns import KEY, log_set
 from auv_env.runs.parquet_file import ParquetFile
 
@@ -448,23 +449,25 @@ class _HashedFile:
     """A binary file opened for writing that hashes what is written to it (SHA-256) as it goes."""
 
     def __init__(self, path: str | os.PathLike):
-        self._f = open(path, "wb")  # noqa: SIM115 (closed by close())
+        self._fd: int | None = files.create_new(path)  # each write straight to the file: no buffer
         self._hash = hashlib.sha256()
         self._size = 0
 
     def write(self, data: Any) -> None:  # noqa: D102
-        self._hash.update(data)
-        self._size += memoryview(data).nbytes
-        self._f.write(data)
+        self.writelines((data,))
 
     def writelines(self, pieces: Sequence[Any]) -> None:  # noqa: D102
         for data in pieces:
             self._hash.update(data)
             self._size += memoryview(data).nbytes
-        self._f.writelines(pieces)
+        if self._fd is None:
+            raise ValueError("write to a closed file")
+        files.write_all(self._fd, pieces)
 
     def close(self) -> None:  # noqa: D102
-        self._f.close()
+        if self._fd is not None:
+            fd, self._fd = self._fd, None
+            os.close(fd)
 
     def record(self) -> dict[str, Any]:
         """The written bytes' ``{"size", "sha256"}`` (as :func:`auv_env.runs.outputs.file_record`)."""

@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from auv_env.core import jsonvalues
-from auv_env.core.files import atomic_write_bytes, atomic_write_parquet, replacing
+from auv_env.core.files import atomic_write_bytes, atomic_write_parquet, create_new, replacing, write_all
 from auv_env.core.jsonvalues import TO_JSON_TOKENS, from_json_float, replace_nonfinite, to_json
 from auv_env.core.pieced_text import PiecedText
 from auv_env.core.version import __version__
@@ -448,11 +448,13 @@ def write_summary_file(path: pathlib.Path, text: bytes, sync: bool = True) -> No
 
 def _write_new(path: pathlib.Path, data: bytes, sync: bool) -> None:
     """Writes a file of a staging folder (no temporary name: the folder is swapped in only when whole)."""
-    with open(path, "xb") as f:
-        f.write(data)
+    fd = create_new(path, exclusive=True)
+    try:
+        write_all(fd, (data,))
         if sync:
-            f.flush()
-            os.fsync(f.fileno())
+            os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 @functools.lru_cache(maxsize=256)
