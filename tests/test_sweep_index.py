@@ -9,6 +9,7 @@ or missing, loses nothing (the folders are read and the index rebuilt).
 from __future__ import annotations
 
 import json
+import pickle
 import os
 
 import pytest
@@ -76,6 +77,11 @@ def test_an_index_line_is_the_written_summarys_own_text(tmp_path):
         entries.append(json.loads(line))
     assert written.text in _lines(tmp_path / "w")[0]
     assert entries[0]["summary"] == entries[1]["summary"] == written
+    # as a worker reports it to the sweep process: pickled with its text, a WrittenSummary again
+    sent = pickle.loads(pickle.dumps(written, 5))
+    assert type(sent) is outputs.WrittenSummary and sent == written and list(sent) == list(written)
+    assert sent.text == written.text
+    assert not hasattr(pickle.loads(pickle.dumps(outputs.WrittenSummary(summary))), "text")
 
 
 def test_a_complete_sweep_resumes_from_the_index_alone(swept, monkeypatch):

@@ -482,6 +482,17 @@ class WrittenSummary(dict):
 
     __slots__ = ("text",)
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # as a plain dict and its text (a dict subclass's default pickle took twice as long)
+        return _written_summary, (dict(self), getattr(self, "text", None))
+
+
+def _written_summary(values: dict[str, Any], text: str | None) -> WrittenSummary:
+    out = WrittenSummary(values)
+    if text is not None:
+        out.text = text
+    return out
+
 
 def summary_json(summary: Mapping[str, Any], text_only: Collection[str] = ()) -> tuple[WrittenSummary, bytes]:
     """(the summary as its file holds it, the file's bytes): one top-level key a line, values compact.
