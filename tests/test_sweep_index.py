@@ -9,8 +9,8 @@ or missing, loses nothing (the folders are read and the index rebuilt).
 from __future__ import annotations
 
 import json
-import pickle
 import os
+import pickle
 
 import pytest
 from scenario_texts import REDUCED3_SINE_TRACKING
