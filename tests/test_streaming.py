@@ -390,3 +390,21 @@ def test_the_memory_estimate_bounds_a_one_run_process(tmp_path):
     status, estimate, peak = json.loads(res.stdout.splitlines()[-1])
     assert status == "ok"
     assert peak < estimate < 3 * peak  # a bound, and not a vacuous one
+
+
+def test_a_spooled_file_that_fails_to_be_written_leaves_no_staging_folder(tmp_path, monkeypatch):
+    """The staging folder the series was being written into goes with the error."""
+    spec = _specs()[-1]
+
+    def broken(self, path, folder=None):
+        with open(path, "wb") as f:
+            f.write(b"PAR1 half")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(logged.SeriesSpool, "finish", broken)
+    sinks = engine._Sinks([engine._prepare(spec)], np.array([0.2374]), False, str(tmp_path))
+    names = ("t", "z", "z_ref", "delta_s", "delta_s_cmd", "d_out", "theta")
+    sinks.take(0, {k: np.arange(3) * 0.1 if k == "t" else np.zeros(3) for k in names})
+    with pytest.raises(OSError, match="No space left"):
+        sinks.finish(0)
+    assert list(tmp_path.iterdir()) == []
