@@ -21,14 +21,18 @@ def _expected(pieces):
     return b"".join(memoryview(p).cast("B").tobytes() for p in pieces)
 
 
-def test_write_all_writes_every_piece_in_order(tmp_path):
-    pieces = _pieces()
-    fd = files.create_new(tmp_path / "f")
+def _written(path, pieces):
+    fd = files.create_new(path)
     try:
         files.write_all(fd, pieces)
     finally:
         os.close(fd)
-    assert (tmp_path / "f").read_bytes() == _expected(pieces)
+    return path.read_bytes()
+
+
+def test_write_all_writes_every_piece_in_order(tmp_path):
+    pieces = _pieces()
+    assert _written(tmp_path / "f", pieces) == _expected(pieces)
 
 
 @pytest.mark.parametrize("most", [1, 7, 4096])
@@ -47,12 +51,7 @@ def test_write_all_carries_on_after_short_writes(tmp_path, monkeypatch, most):
     monkeypatch.setattr(os, "write", short_write)
     monkeypatch.setattr(os, "writev", short_writev)
     pieces = _pieces()[:40]
-    fd = files.create_new(tmp_path / "f")
-    try:
-        files.write_all(fd, pieces)
-    finally:
-        os.close(fd)
-    assert (tmp_path / "f").read_bytes() == _expected(pieces)
+    assert _written(tmp_path / "f", pieces) == _expected(pieces)
     assert max(calls) <= 1024
 
 
