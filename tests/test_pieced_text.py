@@ -99,3 +99,39 @@ def test_a_value_that_does_not_pickle_is_encoded_whole(runs):
     other["description"] = lambda: None  # noqa: E731 (a value pickle refuses)
     assert text.text(other) == json.dumps(other, default=str)
     assert text.text(runs[2]) == json.dumps(runs[2], default=str)
+
+
+def test_a_table_is_read_not_changed_while_its_text_is_made(runs, monkeypatch):
+    """A table is read, never changed, not even for a moment.
+
+    Each time it is pickled or encoded, every table and list in it is as it was.
+    """
+    import pickle
+
+    tables = []
+
+    def walk(v):
+        if isinstance(v, dict | list):
+            tables.append((v, copy.copy(v)))
+            for x in v.values() if isinstance(v, dict) else v:
+                walk(x)
+
+    def unchanged():
+        for obj, was in tables:
+            assert obj == was and type(obj) is type(was)
+
+    real_dumps, checks = pickle.dumps, []
+
+    def dumps(obj, *a, **k):
+        unchanged()
+        checks.append(1)
+        return real_dumps(obj, *a, **k)
+
+    monkeypatch.setattr(pickle, "dumps", dumps)
+    text = PiecedText(SITES, lambda v: (unchanged(), _sorted(v))[1])
+    for s in runs[:3]:
+        tables.clear()
+        walk(s)
+        assert text.text(s) == _sorted(s)
+        unchanged()
+    assert text.pieced == 2 and len(checks) >= 3

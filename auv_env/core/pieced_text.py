@@ -34,6 +34,8 @@ class PiecedText:
             text within the table's must be its own (as ``json`` writes a value wherever it is).
         shape: what of a table is encoded, where not the table itself; it must not look at the
             fields' values (a key of it that does is not a field to name in ``sites``).
+
+    A table is only read. The pieces are replaced at once (one attribute), so threads may share one.
     """
 
     def __init__(
@@ -45,9 +47,9 @@ class PiecedText:
         self.sites = [tuple(keys) for keys in sites]
         self._encode = encode
         self._shape = shape if shape is not None else (lambda table: table)
-        self._blank: bytes | None = None  # the pieces' table with its fields blanked, pickled
-        self._pieces: list[str] = []  # the text between the fields' values, in the text's order
-        self._order: list[int] = []  # the field whose value follows each piece but the last
+        # (the pieces' table with its fields blanked, pickled; the text between the fields' values,
+        # in the text's order; the field whose value follows each piece but the last), set at once
+        self._state: tuple[bytes, list[str], list[int]] | None = None
         self._misses = 0  # tables in a row encoded whole; at MISSES, no more pieces
         #: the tables whose text came from the pieces
         self.pieced = 0
@@ -55,20 +57,22 @@ class PiecedText:
     def text(self, table: dict[str, Any]) -> str:
         """``encode(shape(table))``: from the pieces where ``table`` is theirs but for the fields.
 
-        Raises what ``encode`` raises for the table.
+        ``table`` is read, never changed (its fields are blanked in a copy of the tables that hold
+        them). Raises what ``encode`` raises for the table.
         """
         if self._misses >= MISSES:
             return self._encode(self._shape(table))
         nodes = self._nodes(table)
-        blank = self._blanked(table, nodes) if nodes is not None else None
-        if blank is not None and blank == self._blank:
-            text = self._joined(nodes)
+        blank = self._blanked(table) if nodes is not None else None
+        state = self._state
+        if blank is not None and state is not None and blank == state[0]:
+            text = self._joined(state, nodes)
             if text is not None:
                 self.pieced += 1
                 self._misses = 0
                 return text
         whole = self._encode(self._shape(table))
-        self._misses += self._blank is not None
+        self._misses += state is not None
         if blank is not None and self._misses < MISSES:  # this table's pieces, for those that follow
             self._learn(table, blank, whole)
         return whole
@@ -85,23 +89,30 @@ class PiecedText:
             out.append((node, keys[-1]))
         return out
 
-    @staticmethod
-    def _blanked(table: dict[str, Any], nodes: list[tuple[dict[str, Any], str]]) -> bytes | None:
-        """The pickle of ``table`` with every field None (None: it does not pickle), then as it was."""
-        values = [node[k] for node, k in nodes]
+    def _blanked(self, table: dict[str, Any]) -> bytes | None:
+        """The pickle of ``table`` with every field None (None: it does not pickle).
+
+        The tables on the fields' paths are copied (the others shared), so ``table`` is not changed.
+        """
+        out = dict(table)
+        fresh = {id(out)}
+        for keys in self.sites:
+            node = out
+            for k in keys[:-1]:
+                child = node[k]
+                if id(child) not in fresh:
+                    child = node[k] = dict(child)
+                    fresh.add(id(child))
+                node = child
+            node[keys[-1]] = None
         try:
-            for node, k in nodes:
-                node[k] = None
-            return pickle.dumps(table, 5)
+            return pickle.dumps(out, 5)
         except Exception:  # noqa: BLE001 (a value that does not pickle, whatever it raises)
             return None
-        finally:
-            for (node, k), v in zip(nodes, values):
-                node[k] = v
 
     def _learn(self, table: dict[str, Any], blank: bytes, whole: str) -> None:
         """The pieces of ``table`` (a copy with a mark in each field encoded), kept if they give ``whole``."""
-        self._blank = None
+        self._state = None
         marked = pickle.loads(blank)
         marks = [_MARK.format(i) for i in range(len(self.sites))]
         for (node, k), mark in zip(self._nodes(marked) or [], marks):
@@ -119,16 +130,19 @@ class PiecedText:
             pieces.append(text[taken:at])
             taken = at + len(quoted[i])
         pieces.append(text[taken:])
-        self._pieces, self._order = pieces, [i for _, i in found]
+        state = (blank, pieces, [i for _, i in found])
         nodes = self._nodes(table)
-        if nodes is not None and self._joined(nodes) == whole:
-            self._blank = blank
+        if nodes is not None and self._joined(state, nodes) == whole:
+            self._state = state
 
-    def _joined(self, nodes: list[tuple[dict[str, Any], str]]) -> str | None:
+    def _joined(
+        self, state: tuple[bytes, list[str], list[int]], nodes: list[tuple[dict[str, Any], str]]
+    ) -> str | None:
         """The pieces with the fields' text between them (None: a field's value ``encode`` refuses)."""
-        parts = [self._pieces[0]]
+        _, pieces, order = state
+        parts = [pieces[0]]
         try:
-            for i, piece in zip(self._order, self._pieces[1:]):
+            for i, piece in zip(order, pieces[1:]):
                 node, k = nodes[i]
                 parts += (self._encode(node[k]), piece)
         except (TypeError, ValueError):
