@@ -6,7 +6,7 @@ import pathlib
 
 import pytest
 
-from auv_env.scenario import ScenarioError, load_scenario, loads_scenario
+from auv_env.scenario import ScenarioError, load_scenario, loads_scenario, run_raw
 from auv_env.scenario import resolve as resolve_mod
 from auv_env.scenario import sweep as sweep_mod
 from auv_env.scenario.resolve import KeyPath
@@ -21,11 +21,11 @@ def _from_scratch(monkeypatch, scenario):
 
     def general_copy(self, raw):
         self._fast = False
-        return sweep_mod._path_copy(raw, self.paths)
+        return run_raw.path_copy(raw, self.paths)
 
     with monkeypatch.context() as m:
         m.setattr(SweepTemplate, "of", classmethod(lambda cls, *a: None))
-        m.setattr(sweep_mod._RunRaw, "copy", general_copy)
+        m.setattr(run_raw.RunRaw, "copy", general_copy)
         real = resolve_mod.resolve
         m.setattr(sweep_mod, "resolve", lambda raw, src, origins, name, memo: real(raw, src, origins, name))
         return sweep_mod.expand(scenario)
@@ -167,7 +167,7 @@ def test_swept_fields_whose_tables_are_hashed_by_their_values_hash_each_run_whol
 
 
 def test_a_runs_raw_settings_are_those_path_copy_and_set_path_make():
-    """_RunRaw against the general way: values, shared tables, a new variant, errors, absent tables."""
+    """RunRaw against the general way: values, shared tables, a new variant, errors, absent tables."""
     import copy
 
     from auv_env.scenario.resolve import set_path
@@ -181,25 +181,25 @@ def test_a_runs_raw_settings_are_those_path_copy_and_set_path_make():
     values = [3.0, -0.1, 7.5, 0.4, "step", 0.02, [10.0, 20.0, 30.0], 0.2]
     paths = [KeyPath.parse(k) for k in keys]
     before = copy.deepcopy(raw)
-    made = sweep_mod._RunRaw(paths)
+    made = run_raw.RunRaw(paths)
     fast = made.copy(raw)
     assert made._fast  # every table and list on the paths is there: set in place
     for i, v in enumerate(values):
         made.set(fast, i, v)
-    general = sweep_mod._path_copy(raw, paths)
+    general = run_raw.path_copy(raw, paths)
     for path, v in zip(paths, values):
         set_path(general, path, v)
     assert fast == general and raw == before
     assert (
         fast["plant"] is not raw["plant"] and fast["environment"] is raw["environment"]
-    )  # shared, as _path_copy
+    )  # shared, as path_copy
     assert fast["disturbance"]["d_out"]["periods"] is not values[6]  # a list set is a copy
     # an element past the end of its list: set_path's message
-    made = sweep_mod._RunRaw([KeyPath.parse("initial.position[5]")])
+    made = run_raw.RunRaw([KeyPath.parse("initial.position[5]")])
     with pytest.raises(ValueError, match="past the end of the 3-element list"):
         made.set(made.copy(raw), 0, 1.0)
     # a table the raw settings lack: made by set_path
-    made = sweep_mod._RunRaw([KeyPath.parse("disturbance.waves.height")])
+    made = run_raw.RunRaw([KeyPath.parse("disturbance.waves.height")])
     out = made.copy({k: v for k, v in raw.items() if k != "disturbance"})
     assert not made._fast
     made.set(out, 0, 1.5)

@@ -5,6 +5,7 @@
 * :mod:`~auv_env.scenario.resolve`: key paths, ``--set`` overrides, validation and resolution.
 * :mod:`~auv_env.scenario.sweep`: grids and Monte Carlo draws, run ids and seeds.
 * :mod:`~auv_env.scenario.sweep_template`: a sweep's runs resolved from its first run's walk.
+* :mod:`~auv_env.scenario.run_raw`: a sweep's runs' raw settings, its swept values set on their paths.
 * :mod:`~auv_env.scenario.draws`: a uniform key's draws for all draw indices at once (NumPy's numbers).
 * :mod:`~auv_env.scenario.build`: settings -> plant, controller, references, disturbances; the run.
 * :mod:`~auv_env.scenario.controllers`: controller tables -> controllers (through the registry).

@@ -291,7 +291,7 @@ def _walk(table: Table, raw: Any, path: str, problems: _Problems) -> dict[str, A
     ``repr``, which tells ``1``, ``1.0`` and ``true`` apart.
     """
     if path and path.count(".") <= 1 and isinstance(raw, Mapping):
-        # a table a sweep's runs share (sweep._path_copy) is the same object run after run: its
+        # a table a sweep's runs share (run_raw.path_copy) is the same object run after run: its
         # text is made once (the last one seen at each path is kept, with the table itself)
         seen = problems.memo.get(("repr", path))
         if seen is not None and seen[0] is raw:

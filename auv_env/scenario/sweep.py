@@ -38,7 +38,8 @@ from auv_env.core.vehicle import DEFAULT_VEHICLE
 from auv_env.scenario import schema, vehicle_defaults
 from auv_env.scenario.draws import uniform_draws
 from auv_env.scenario.errors import ScenarioError
-from auv_env.scenario.resolve import KeyPath, Scenario, lookup_field, resolve, set_path
+from auv_env.scenario.resolve import KeyPath, Scenario, lookup_field, resolve
+from auv_env.scenario.run_raw import RunRaw
 from auv_env.scenario.sweep_template import SweepTemplate
 
 #: keys a ``[sweep.random]`` distribution table may hold, by ``dist``
@@ -447,104 +448,6 @@ def sweep_size(scenario: Scenario) -> int:
     return n
 
 
-def _path_copy(raw: dict[str, Any], paths: list[KeyPath]) -> dict[str, Any]:
-    """``raw`` with the tables and lists on ``paths`` copied, the rest shared with ``raw``.
-
-    :func:`~auv_env.scenario.resolve.set_path` changes only those (the tables down to a key, the
-    list of an element), so the sweep's runs share the tables they do not set: a copy of the whole
-    scenario per run cost about 15 us, and the validation looks at a shared table once (its text,
-    its memo entry).
-    """
-    out = dict(raw)
-    fresh = {id(out)}  # the copies made here (alive in ``out``): copied once
-    for path in paths:
-        node = out
-        for k in path.keys if path.index is not None else path.keys[:-1]:
-            nxt = node.get(k)
-            if id(nxt) not in fresh:
-                if isinstance(nxt, dict):
-                    nxt = dict(nxt)
-                elif isinstance(nxt, list):
-                    nxt = list(nxt)
-                else:
-                    break  # absent, or not a table: set_path makes it
-                node[k] = nxt
-                fresh.add(id(nxt))
-            node = nxt
-    return out
-
-
-class _RunRaw:
-    """A sweep's runs' raw settings made as :func:`_path_copy` and :func:`set_path` make them.
-
-    What those look up is found once for the sweep: the tables and lists to copy (in order, each
-    once), and which paths set a plain field or a list element (not a variant key, whose new value
-    drops the old variant's keys), whose value is then put in its place directly. A run whose raw
-    settings lack a table or list on a path, or hold something else there, takes the general way
-    (set_path makes or refuses it).
-    """
-
-    def __init__(self, paths: list[KeyPath]):
-        self.paths = paths
-        plan: dict[tuple[str, ...], None] = {}
-        for path in paths:
-            keys = path.keys if path.index is not None else path.keys[:-1]
-            plan.update((keys[: i + 1], None) for i in range(len(keys)))
-        self._plan = list(plan)
-        self._plain = [path.index is not None or not _picks_variant(path) for path in paths]
-        self._fast = False
-
-    def copy(self, raw: dict[str, Any]) -> dict[str, Any]:
-        """``raw`` with the tables and lists on the paths copied (:func:`_path_copy`)."""
-        out = dict(raw)
-        try:
-            for keys in self._plan:
-                node: Any = out
-                for k in keys[:-1]:
-                    node = node[k]
-                nxt = node.get(keys[-1])
-                if type(nxt) is dict:
-                    node[keys[-1]] = dict(nxt)
-                elif type(nxt) is list:
-                    node[keys[-1]] = list(nxt)
-                else:
-                    raise KeyError(keys[-1])
-        except (KeyError, TypeError, AttributeError):  # absent, or not a table or list: the general way
-            self._fast = False
-            return _path_copy(raw, self.paths)
-        self._fast = True
-        return out
-
-    def set(self, raw: dict[str, Any], i: int, value: Any) -> None:
-        """Sets path ``i`` of the copy :meth:`copy` made (:func:`set_path`, and its errors)."""
-        path = self.paths[i]
-        if not (self._fast and self._plain[i]):
-            set_path(raw, path, value)
-            return
-        node: Any = raw
-        for k in path.keys[:-1]:
-            node = node[k]
-        last = path.keys[-1]
-        if path.index is None:
-            node[last] = value if type(value) in _ATOMS else copy.deepcopy(value)
-        elif path.index < len(node[last]):
-            node[last][path.index] = value
-        else:
-            set_path(raw, path, value)  # its message
-
-
-#: values set_path puts in place as they are (a deep copy of one is itself)
-_ATOMS = frozenset((str, int, float, bool, type(None)))
-
-
-def _picks_variant(path: KeyPath) -> bool:
-    """Whether ``path`` sets its table's variant key (set_path then drops the old variant's keys)."""
-    table: Any = schema.ROOT
-    for k in path.keys[:-1]:
-        table = table.child(k) if table is not None else None
-    return table is not None and table.discriminator == path.keys[-1]
-
-
 def check_sweep_size(scenario: Scenario, max_runs: int = DEFAULT_MAX_RUNS) -> int:
     """The sweep's size, if at most ``max_runs``.
 
@@ -618,7 +521,7 @@ def expand(
     ordered = sorted([*grid_keys, *rnd_keys], key=lambda k: not _is_discriminator(k))
     paths = {key: KeyPath.parse(key) for key in ordered}
     ordered_paths = [paths[key] for key in ordered]
-    run_raw = _RunRaw(ordered_paths)
+    run_raw = RunRaw(ordered_paths)
     template: SweepTemplate | None = None  # the swept keys and the seed vary from run to run
     ids: Callable[[dict[str, Any]], str] = run_id
     for point in points:
