@@ -591,7 +591,6 @@ class _Sinks:
         ]
         self.want = [logged.writes_timeseries(r.spec.settings.get("logging")) for r in runs]
         self.writers: dict[int, logged.SeriesSpool] = {}
-        self.paths: dict[int, str] = {}
         self.parts: dict[int, list[dict[str, np.ndarray]]] = {}
 
     def take(self, i: int, columns: dict[str, np.ndarray], block: np.ndarray | None = None) -> None:
@@ -608,7 +607,6 @@ class _Sinks:
         if i not in self.writers:
             spec = self.runs[i].spec
             raw = os.path.join(self.spool, f".{spec.run_id}.raw.{os.getpid()}.tmp")
-            self.paths[i] = outputs.stage_folder(self.spool, spec.run_id)
             self.writers[i] = logged.SeriesSpool(
                 raw, list(columns), spec.run_id, spec.settings.get("logging")
             )
@@ -629,7 +627,7 @@ class _Sinks:
             names = list(parts[0]) if parts else []
             return {k: np.concatenate([p[k] for p in parts]) for k in names}, met
         # written straight into the run's staging folder, which write_run then commits and swaps in
-        stage = self.paths.pop(i)
+        stage = outputs.stage_folder(self.spool, self.runs[i].spec.run_id)
         outputs.make_stage(stage)
         try:
             return self.writers.pop(i).finish(os.path.join(stage, outputs.TIMESERIES), stage), met
@@ -640,8 +638,7 @@ class _Sinks:
     def _remove(self, i: int) -> None:
         w = self.writers.pop(i, None)
         if w is not None:
-            w.discard()
-        self.paths.pop(i, None)  # its staging folder is made only when it finishes
+            w.discard()  # its staging folder is made only when it finishes
 
     def close(self) -> None:
         """Removes the files of the runs not finished (the batch stopped)."""
