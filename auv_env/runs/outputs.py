@@ -48,6 +48,7 @@ from auv_env.core.jsonvalues import TO_JSON_TOKENS, from_json_float, replace_non
 from auv_env.core.pieced_text import PiecedText
 from auv_env.core.version import __version__
 from auv_env.runs import logged
+from auv_env.scenario.resolve import KeyPath
 from auv_env.task import verdict as verdict_lib
 
 TIMESERIES = "timeseries.parquet"
@@ -330,8 +331,7 @@ def write_run(
                     os.fsync(f.fileno())
             if columns.folder is None or not _same_folder(columns.folder, stage):
                 os.replace(columns.path, stage / TIMESERIES)
-                if columns.folder is not None:
-                    shutil.rmtree(columns.folder, ignore_errors=True)
+                columns.remove()  # its own folder, if it had one
             if columns.record is not None:  # hashed as it was written: not read back
                 records[TIMESERIES] = columns.record
             unrecorded = columns.record is None
@@ -543,7 +543,7 @@ def _settings_text(swept: tuple[str, ...]) -> PiecedText:
     Each swept key's field (the whole list for ``key[i]``) and the seed are the fields; the text
     is the encoder's, the non-finite tokens replaced after (as for any value of the summary).
     """
-    sites = {tuple(key.split("[", 1)[0].split(".")) for key in swept}
+    sites = {KeyPath.parse(key).keys for key in swept}
     return PiecedText([*sorted(sites), ("seed",)], _settings_encode)
 
 
