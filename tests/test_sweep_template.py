@@ -9,7 +9,7 @@ import pytest
 from auv_env.scenario import ScenarioError, load_scenario, loads_scenario, run_raw
 from auv_env.scenario import resolve as resolve_mod
 from auv_env.scenario import sweep as sweep_mod
-from auv_env.scenario.resolve import KeyPath
+from auv_env.scenario.resolve import KeyPath, set_path
 from auv_env.scenario.sweep_template import SweepTemplate, field_site
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -18,14 +18,10 @@ MC = (ROOT / "scenarios" / "monte_carlo_disturbance.toml").read_text().replace("
 
 def _from_scratch(monkeypatch, scenario):
     """The sweep expanded with every run walked (no template, no memo, each raw run by set_path)."""
-
-    def general_copy(self, raw):
-        self._fast = False
-        return run_raw.path_copy(raw, self.paths)
-
     with monkeypatch.context() as m:
         m.setattr(SweepTemplate, "of", classmethod(lambda cls, *a: None))
-        m.setattr(run_raw.RunRaw, "copy", general_copy)
+        m.setattr(run_raw.RunRaw, "copy", lambda self, raw: run_raw.path_copy(raw, self.paths))
+        m.setattr(run_raw.RunRaw, "set", lambda self, raw, i, value: set_path(raw, self.paths[i], value))
         real = resolve_mod.resolve
         m.setattr(sweep_mod, "resolve", lambda raw, src, origins, name, memo: real(raw, src, origins, name))
         return sweep_mod.expand(scenario)
@@ -154,7 +150,7 @@ def test_the_ids_of_the_monte_carlo_runs_are_hashed_from_the_first_runs_pieces(m
         sweep_mod._SweepIds, "__init__", lambda self, sites: made.append(self) or real(self, sites)
     )
     specs = sweep_mod.expand(loads_scenario(MC, "mc.toml"))
-    assert len(made) == 1 and made[0].text.pieced == 5
+    assert len(made) == 1 and made[0].hashed.pieced == 5
     assert [s.run_id for s in specs] == [sweep_mod.run_id(s.settings) for s in specs]
 
 
@@ -163,15 +159,15 @@ def test_swept_fields_whose_tables_are_hashed_by_their_values_hash_each_run_whol
     first = sweep_mod.expand(loads_scenario(MC, "mc.toml"))[0].settings
     for site in (("logging", "every"), ("sensors", "depth"), ("limits", "memory"), ("plant", "vehicle")):
         ids = sweep_mod._SweepIds([site, ("seed",)])
-        assert ids.text is None and ids(first) == sweep_mod.run_id(first)
+        assert ids.hashed is None and ids(first) == sweep_mod.run_id(first)
 
 
-def test_a_runs_raw_settings_are_those_path_copy_and_set_path_make():
+def test_a_runs_raw_settings_are_those_path_copy_and_set_path_make(monkeypatch):
     """RunRaw against the general way: values, shared tables, a new variant, errors, absent tables."""
     import copy
 
-    from auv_env.scenario.resolve import set_path
-
+    general_calls = []
+    monkeypatch.setattr(run_raw, "set_path", lambda *a: general_calls.append(a[1]) or set_path(*a))
     raw = loads_scenario(MC, "mc.toml").raw
     keys = [
         "disturbance.d_out.amplitudes[1]", "disturbance.current.ned[0]", "initial.position[2]",
@@ -183,9 +179,10 @@ def test_a_runs_raw_settings_are_those_path_copy_and_set_path_make():
     before = copy.deepcopy(raw)
     made = run_raw.RunRaw(paths)
     fast = made.copy(raw)
-    assert made._fast  # every table and list on the paths is there: set in place
     for i, v in enumerate(values):
         made.set(fast, i, v)
+    # every table and list on the paths is there: each set in place, but the variant key's
+    assert general_calls == [KeyPath.parse("reference.depth.kind")]
     general = run_raw.path_copy(raw, paths)
     for path, v in zip(paths, values):
         set_path(general, path, v)
@@ -201,6 +198,7 @@ def test_a_runs_raw_settings_are_those_path_copy_and_set_path_make():
     # a table the raw settings lack: made by set_path
     made = run_raw.RunRaw([KeyPath.parse("disturbance.waves.height")])
     out = made.copy({k: v for k, v in raw.items() if k != "disturbance"})
-    assert not made._fast
+    general_calls.clear()
     made.set(out, 0, 1.5)
     assert out["disturbance"] == {"waves": {"height": 1.5}}
+    assert general_calls == [KeyPath.parse("disturbance.waves.height")]

@@ -61,7 +61,6 @@ class RunRaw:
             plan.update((keys[: i + 1], None) for i in range(len(keys)))
         self._plan = list(plan)
         self._plain = [path.index is not None or not _picks_variant(path) for path in paths]
-        self._fast = False
 
     def copy(self, raw: dict[str, Any]) -> dict[str, Any]:
         """``raw`` with the tables and lists on the paths copied (:func:`path_copy`)."""
@@ -79,27 +78,28 @@ class RunRaw:
                 else:
                     raise KeyError(keys[-1])
         except (KeyError, TypeError, AttributeError):  # absent, or not a table or list: the general way
-            self._fast = False
             return path_copy(raw, self.paths)
-        self._fast = True
         return out
 
     def set(self, raw: dict[str, Any], i: int, value: Any) -> None:
-        """Sets path ``i`` of the copy :meth:`copy` made (:func:`set_path`, and its errors)."""
+        """Sets path ``i`` in a copy :meth:`copy` made, as :func:`set_path` does (and its errors).
+
+        In place where the tables down to the field (and an element's list) are there, which a copy
+        holds as its own; else by :func:`set_path`.
+        """
         path = self.paths[i]
-        if not (self._fast and self._plain[i]):
-            set_path(raw, path, value)
-            return
         node: Any = raw
         for k in path.keys[:-1]:
-            node = node[k]
+            node = node.get(k) if type(node) is dict else None
         last = path.keys[-1]
-        if path.index is None:
+        if not self._plain[i] or type(node) is not dict:
+            set_path(raw, path, value)
+        elif path.index is None:
             node[last] = value if type(value) in _ATOMS else copy.deepcopy(value)
-        elif path.index < len(node[last]):
+        elif type(node.get(last)) is list and path.index < len(node[last]):
             node[last][path.index] = value
         else:
-            set_path(raw, path, value)  # its message
+            set_path(raw, path, value)  # made from the default, or its message
 
 
 #: values set_path puts in place as they are (a deep copy of one is itself)

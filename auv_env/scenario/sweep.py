@@ -125,7 +125,12 @@ def settings_hash(settings: Mapping[str, Any]) -> str:
     the default vehicle, so runs keep the ids they had before the sensor layer and the vehicle key;
     a vehicle folder is hashed by its content (``vehicle_defaults.hashed_form``), not its path.
     """
-    return hashlib.sha256(canonical_json(_hashed_material(settings)).encode()).hexdigest()
+    return _hex(canonical_json(_hashed_material(settings)))
+
+
+def _hex(text: str) -> str:
+    """The SHA-256 (hex) of a hashed text."""
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _hashed_material(settings: Mapping[str, Any]) -> dict[str, Any]:
@@ -148,7 +153,11 @@ def _hashed_material(settings: Mapping[str, Any]) -> dict[str, Any]:
 
 def run_id(settings: Mapping[str, Any]) -> str:
     """The stable id of a run: ``<name>-<first 12 hex digits of settings_hash>``."""
-    return f"{settings['name']}-{settings_hash(settings)[:12]}"
+    return _id_of(settings, settings_hash(settings))
+
+
+def _id_of(settings: Mapping[str, Any], digest: str) -> str:
+    return f"{settings['name']}-{digest[:12]}"
 
 
 #: top-level keys whose hashed form depends on their values (:func:`_hashed_material`), and the
@@ -170,12 +179,13 @@ class _SweepIds:
 
     def __init__(self, sites: list[tuple[str, ...]]):
         usable = all(k and k[0] not in _SHAPED and k[:2] != ("plant", "vehicle") for k in sites)
-        self.text = PiecedText(sites, canonical_json, _hashed_material) if usable else None
+        #: the runs' hashed texts (None: each run's settings hashed whole)
+        self.hashed = PiecedText(sites, canonical_json, _hashed_material) if usable else None
 
     def __call__(self, settings: dict[str, Any]) -> str:
-        if self.text is None:
+        if self.hashed is None:
             return run_id(settings)
-        return f"{settings['name']}-{hashlib.sha256(self.text.text(settings).encode()).hexdigest()[:12]}"
+        return _id_of(settings, _hex(self.hashed.text(settings)))
 
 
 def _key_int(text: str) -> int:
