@@ -108,6 +108,51 @@ def test_a_row_groups_statistics_follow_the_formats_rules_for_floats():
     assert (x1.min, x1.max) == (1.0, 3.0)
 
 
+class _Calls(io.BytesIO):
+    """A file that counts the calls that write to it."""
+
+    def __init__(self):
+        super().__init__()
+        self.calls = 0
+
+    def write(self, b):
+        self.calls += 1
+        return super().write(b)
+
+    def writelines(self, lines):
+        self.calls += 1
+        for b in lines:
+            super().write(b)
+
+
+@pytest.mark.parametrize("groups", [0, 1, 3])
+def test_short_row_groups_are_held_and_a_one_group_file_is_written_at_once(groups):
+    # a short group waits for the next write (the next group or the footer): the same bytes, fewer calls
+    blocks = [np.arange(6.0).reshape(2, 3) + g for g in range(groups)]
+    held = _Calls()
+    f = ParquetFile(held, ["t", "x"], np.float64, "r", {})
+    for b in blocks:
+        f.write_group(b)
+        assert held.calls == 0
+    f.close()
+    assert held.calls == 1
+    table = pq.read_table(io.BytesIO(held.getvalue()))
+    assert (
+        table.num_rows == 3 * groups and pq.ParquetFile(io.BytesIO(held.getvalue())).num_row_groups == groups
+    )
+    if groups:
+        assert table.column("x").to_pylist() == [v for b in blocks for v in b[1]]
+
+
+def test_a_long_row_group_is_written_when_it_is_made():
+    out = _Calls()
+    f = ParquetFile(out, ["t"], np.float64, "r", {})
+    f.write_group(np.random.default_rng(0).random((1, 200_000)))  # 1.6 MB of pages
+    assert out.calls == 1
+    f.close()
+    assert out.calls == 2 and pq.read_table(io.BytesIO(out.getvalue())).num_rows == 200_000
+
+
 def test_a_block_of_the_wrong_shape_is_refused_with_its_shape():
     f = ParquetFile(io.BytesIO(), ["t", "x"], np.float64, "r", {})
     with pytest.raises(ValueError, match=r"a row group is \(2, rows >= 1\), not \(3, 4\)"):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import shutil
 
 import pytest
 from scenario_texts import REDUCED3_SINE_TRACKING
@@ -97,6 +98,25 @@ def test_a_complete_sweep_resumes_from_the_index_alone(swept, monkeypatch):
     assert again.skipped == len(specs) and again.damaged == []
     assert [s["metrics"] for s in again.summaries] == [e["summary"]["metrics"] for e in lines]
     assert len(_lines(out)) == len(specs)  # nothing appended, nothing rewritten
+
+
+def test_a_fresh_sweep_reads_no_run_folder(tmp_path, monkeypatch):
+    # the output folder is listed once: a run whose folder is not there is not looked for
+    specs = expand(loads_scenario(SWEEP, "ix.toml"))
+    _no_folder_reads(monkeypatch)
+    report = batch.run_many(specs, tmp_path / "new", workers=1, progress=False)
+    assert report.failed == 0 and report.skipped == 0 and report.damaged == []
+    assert sorted(json.loads(x)["summary"]["run_id"] for x in _lines(tmp_path / "new")) == sorted(
+        s.run_id for s in specs
+    )
+
+
+def test_a_removed_run_folder_is_run_again_and_not_counted_damaged(swept):
+    specs, out = swept
+    shutil.rmtree(out / specs[3].run_id)
+    again = batch.run_many(specs, out, workers=1, progress=False)
+    assert again.skipped == len(specs) - 1 and again.damaged == []
+    assert outputs.verify_run(out / specs[3].run_id, outputs.read_summary(out / specs[3].run_id)) is None
 
 
 def test_a_deleted_or_truncated_file_is_found_and_recomputed(swept):

@@ -244,8 +244,8 @@ class SeriesWriter:
         self.run_id = run_id
         footer = {"run_id": run_id.encode(), "every": str(self.every).encode()}
         footer["ARROW:schema"] = _arrow_schema_text(tuple(self.names), self.dtype.str, run_id, self.every)
-        # a path: the encoder writes a row group or the footer at a time, each straight through, and
-        # the bytes are hashed as they go (the run's manifest record, without reading the file back)
+        # a path: the encoder's writes (a long row group, or the short ones held with the footer) go
+        # straight through, hashed as they go (the run's manifest record, without reading the file back)
         self._own = _HashedFile(sink) if isinstance(sink, (str, os.PathLike)) else None
         self._writer = ParquetFile(self._own or sink, self.names, self.dtype, run_id, footer, STATISTICS)
         self.rows = 0  # full-rate rows given so far

@@ -147,6 +147,9 @@ _RUN_ID_TAIL = b"\x19\x2c\x15\x04\x15\x00\x15\x02\x00\x15\x00\x15\x10\x15\x02\x0
 class ParquetFile:
     """Writes one time-series file to an open binary file, a row group per :meth:`write_group`.
 
+    A row group under 1 MiB is held until the next one or the footer and written with it: the
+    whole file is written by :meth:`close` at the latest.
+
     Args:
         f: the binary file to write to (written at its current position, which is taken as 0).
         names: the float columns' names, in order (``run_id`` comes first, before them).
@@ -178,7 +181,9 @@ class ParquetFile:
         self._groups: list[bytes] = []
         self._rows = 0
         self._offset = len(_MAGIC)
-        f.write(_MAGIC)
+        # bytes not yet written: the magic, then a short row group until the next write or the
+        # footer (a one-group file goes out in one write: a short run's file in one system call)
+        self._held: list[bytes] = [_MAGIC]
 
     def write_group(self, block: np.ndarray) -> None:
         """Writes a (columns, rows) block of the file's dtype as the next row group (any memory layout)."""
@@ -251,10 +256,13 @@ class ParquetFile:
                 offset += size
                 total_unc += unc
 
-        if offset - start < _JOINED:
-            self._f.write(b"".join(pages))
+        if offset - start < _JOINED:  # held: written with what comes next
+            self._held.append(b"".join(pages))
+            if sum(map(len, self._held)) >= _JOINED:
+                self._write_held()
         else:  # a long row group: its pages as they are, not copied into one more buffer
-            self._f.writelines(pages)
+            self._f.writelines([*self._held, *pages])
+            self._held = []
         self._groups.append(
             b"".join(
                 (
@@ -272,7 +280,7 @@ class ParquetFile:
         self._rows += rows
 
     def close(self) -> None:
-        """Writes the footer (the file's metadata) and the closing magic; the file stays open."""
+        """Writes what is held, the footer (the metadata) and the closing magic; the file stays open."""
         kv = [b"\x18%s\x18%s\x00" % (_binary(k.encode()), _binary(v)) for k, v in self._metadata.items()]
         footer = b"".join(
             (
@@ -286,7 +294,15 @@ class ParquetFile:
                 b"\x00",
             )
         )  # fmt: skip
-        self._f.write(footer + struct.pack("<I", len(footer)) + _MAGIC)
+        self._held.append(footer + struct.pack("<I", len(footer)) + _MAGIC)
+        self._write_held()
+
+    def _write_held(self) -> None:
+        if len(self._held) == 1:
+            self._f.write(self._held[0])
+        else:
+            self._f.writelines(self._held)
+        self._held = []
 
 
 def _pack(parts: Sequence[bytes]) -> tuple[bytes, np.ndarray]:
