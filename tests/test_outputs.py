@@ -393,6 +393,12 @@ def test_summary_json_replaces_nonfinite_tokens_outside_strings_only():
     for _ in range(2000):
         summary = {f"k{j}": value(0) for j in range(3)}
         assert outputs.summary_json(summary) == reference(summary), summary
+    for _ in range(500):  # tables of plain values (a run's metrics): their NaN and inf converted first
+        table = {rng.choice(keys) + str(i): rng.choice(atoms) for i in range(rng.randint(0, 8))}
+        summary = {"metrics": table}
+        assert outputs.summary_json(summary) == reference(summary), summary
+    finite = {"iae": 1.5, "n": 3, "ok": True, "name": "NaN"}
+    assert outputs.summary_json({"metrics": finite})[0]["metrics"] is finite  # nothing to convert: as it is
     settings = {"limits": {"run_timeout": math.inf}, "x": [-math.inf, math.nan, "NaN"], "s": "Infinity"}
     safe, text = outputs.summary_json({"settings": settings})
     line = '{"limits": {"run_timeout": "inf"}, "x": ["-inf", null, "NaN"], "s": "Infinity"}'

@@ -119,7 +119,8 @@ class Index:
             if s is None:
                 return
             stat[name] = s
-        entry = {"summary": {k: v for k, v in summary.items() if k != "settings"}, "stat": stat}
+        kept = summary if "settings" not in summary else {k: v for k, v in summary.items() if k != "settings"}
+        entry = {"summary": kept, "stat": stat}
         if rid in self.entries:
             self._stale = True
         self.entries[rid] = entry

@@ -512,6 +512,13 @@ def summary_json(summary: Mapping[str, Any], text_only: Collection[str] = ()) ->
         try:
             if k == "settings" and k in text_only and type(v) is dict and type(swept) is dict:
                 text = _settings_text(tuple(swept)).text(v)  # a sweep's: in pieces around its swept fields
+            elif type(v) is dict and (flat := _flat_json_safe(v)) is not None:  # metrics: no tokens
+                line = _key_text(k) + jsonvalues.dumps(flat)
+                if k not in text_only:
+                    safe[k] = flat
+                    kept_lines.append(line)
+                lines.append(line)
+                continue
             else:
                 text = _SCALARS[type(v)](v) if type(v) in _SCALARS else jsonvalues.dumps(v)
         except (TypeError, ValueError):  # numpy values, mixed key types: the JSON-safe copy
@@ -530,6 +537,32 @@ def summary_json(summary: Mapping[str, Any], text_only: Collection[str] = ()) ->
         lines.append(line)
     safe.text = "{" + ",".join(kept_lines) + "}"
     return safe, ("{\n" + ",\n".join(lines) + "\n}\n").encode()
+
+
+_PLAIN = (str, int, bool, type(None))
+
+
+def _flat_json_safe(table: dict[str, Any]) -> dict[str, Any] | None:
+    """A table of plain values with its NaNs None and its infs "inf" / "-inf", as :func:`to_json` has them.
+
+    The table itself where it has none; None where a value is not a float, int, bool, string or
+    None (a nested table, a list, a numpy number) or a key is not a string. Its JSON is then what
+    the C encoder writes, with no token to replace and no text to read back (a run's metrics: about
+    20 numbers, half of them NaN in a short run).
+    """
+    out = None
+    for key, v in table.items():
+        if type(key) is not str:
+            return None
+        if type(v) is float:
+            if v - v == 0.0:  # finite
+                continue
+            if out is None:
+                out = dict(table)
+            out[key] = None if v != v else ("inf" if v > 0 else "-inf")
+        elif type(v) not in _PLAIN:
+            return None
+    return table if out is None else out
 
 
 def _settings_encode(value: Any) -> str:
