@@ -142,6 +142,63 @@ def test_a_template_that_makes_the_second_run_wrong_is_dropped_for_the_sweep(mon
     _same(specs, _from_scratch(monkeypatch, scenario))
 
 
+def _tables(value, keys=()):
+    """Every table of resolved settings, by its keys (the top level's are ())."""
+    if type(value) is dict:
+        yield keys, value
+        for k, v in value.items():
+            yield from _tables(v, (*keys, k))
+
+
+def test_the_runs_share_the_tables_they_do_not_change_and_nothing_changes_them(tmp_path):
+    """A run's own tables are those on the way to its swept fields; the others are one for the sweep."""
+    import pickle
+
+    from auv_env.runs import engine, outputs
+
+    specs = sweep_mod.expand(loads_scenario(MC, "mc.toml", ["duration=1", "plant.timestep=0.01"]))
+    first, second = dict(_tables(specs[0].settings)), dict(_tables(specs[1].settings))
+    own = sorted(k for k in first if first[k] is not second[k])
+    assert own == [(), ("disturbance",), ("disturbance", "current"), ("disturbance", "d_out")]
+    assert all(
+        dict(_tables(s.settings))[("controller", "depth")] is first[("controller", "depth")] for s in specs
+    )
+    before = [pickle.dumps(s.settings, 5) for s in specs]
+    # the runs flown in this process, as a sweep's worker flies them and writes their files
+    written = []
+
+    def on_result(spec, summary, columns):
+        written.append(
+            outputs.write_run(tmp_path, spec.run_id, summary, columns, sync=False, with_settings=False)
+        )
+
+    engine.simulate_batch(specs, on_result, models={}, spool=str(tmp_path))
+    engine.simulate_one(specs[0])
+    assert len(written) == len(specs) and all(w["status"] == "ok" for w in written)
+    assert [pickle.dumps(s.settings, 5) for s in specs] == before
+
+
+def test_a_resolve_that_changes_a_shared_table_leaves_the_runs_sharing_nothing(monkeypatch):
+    """Each shared table is checked when the sweep is expanded; one changed: the sweep expanded again."""
+    from auv_env.scenario import sweep_template
+
+    scenario = loads_scenario(MC, "mc.toml")
+    real, calls = sweep_template.resolve, []
+
+    def resolve(*a, **k):  # from the third run on, it writes into a table the first two left alone
+        out = real(*a, **k)
+        calls.append(1)
+        if len(calls) > 3:
+            out["reference"]["depth"]["seen"] = len(calls)
+        return out
+
+    monkeypatch.setattr(sweep_template, "resolve", resolve)
+    specs = sweep_mod.expand(scenario)
+    tables = [dict(_tables(s.settings)) for s in specs]
+    for keys in tables[0]:
+        assert len({id(t[keys]) for t in tables}) == len(specs), keys  # no table is two runs'
+
+
 def test_the_ids_of_the_monte_carlo_runs_are_hashed_from_the_first_runs_pieces(monkeypatch):
     """After the first run, every run's hashed text comes from the pieces: run_id's ids."""
     made = []

@@ -57,7 +57,9 @@ class RunSpec:
     Attributes:
         run_id: ``<scenario name>-<12 hex digits of the settings hash>``.
         index: position in the sweep (0 for a single run).
-        settings: resolved settings of this run (its seed included).
+        settings: resolved settings of this run (its seed included). The runs of a sweep share
+            the tables they have alike (:mod:`auv_env.scenario.sweep_template`): read them, and
+            change a copy (:func:`~auv_env.scenario.resolve.tree_copy`), never the run's own.
         swept: key path -> value of the swept keys of this run (empty for a single run).
         source: the scenario file.
         overrides: key path -> what on the command line set it (``--set KEY=VALUE``, ``--runs N``);
@@ -496,6 +498,19 @@ def expand(
     """
     if scenario.sweep is None:
         return [single_run(scenario)]
+    specs, template = _expanded(scenario, max_runs, progress, share=True)
+    if template is not None and not template.intact():  # a resolve changed a shared table: none shared
+        specs, _ = _expanded(scenario, max_runs, progress, share=False)
+    return specs
+
+
+def _expanded(
+    scenario: Scenario,
+    max_runs: int,
+    progress: Callable[[int, int], None] | None,
+    share: bool,
+) -> tuple[list[RunSpec], SweepTemplate | None]:
+    """:func:`expand` of a sweep, and the template its runs were resolved from (None: each walked)."""
     total = check_sweep_size(scenario, max_runs)
     sw = scenario.sweep
     grid: dict[str, list[Any]] = sw["grid"]
@@ -562,7 +577,9 @@ def expand(
             origins["seed"] = label
             try:
                 if count == 1:  # the first run: walked once for the others (sweep_template)
-                    template = SweepTemplate.of(raw, [*ordered_paths, SEED], scenario.source, origins, memo)
+                    template = SweepTemplate.of(
+                        raw, [*ordered_paths, SEED], scenario.source, origins, memo, share
+                    )
                     if template is not None:  # and its ids hashed from the first run's text
                         ids = _SweepIds([keys for keys, _ in template.sites])
                 if template is None:
@@ -584,4 +601,4 @@ def expand(
             specs.append(RunSpec(rid, len(specs), settings, swept, scenario.source, dict(scenario.origins)))
     if problems:
         raise ScenarioError(list(dict.fromkeys(problems)))
-    return specs
+    return specs, template
