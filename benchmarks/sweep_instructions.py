@@ -6,6 +6,7 @@ Usage::
     python benchmarks/sweep_instructions.py --baseline-tree DIR   # and another checkout, the same counts
     python benchmarks/sweep_instructions.py --duration 100 --runs 2,6
     python benchmarks/sweep_instructions.py --short-vs-long       # 2,000 x 1 s and 20 x 100 s themselves
+    python benchmarks/sweep_instructions.py --expansion --runs 200,1000   # the expansion alone
 
 It runs the command a user types, on a copy of the scenario (default: ``monte_carlo_disturbance``)
 with ``sweep.runs = N``::
@@ -21,6 +22,10 @@ which do not depend on the other work on the machine, so two trees compare to a 
 percent in one invocation; they leave out what an instruction count does not see (cache misses,
 time in the kernel's disk work, waiting). Each command takes about 50x its usual time; the
 ``(N1, N2)`` pairs of all trees run two at a time.
+
+``--expansion`` counts the sweep's expansion alone instead (``auv_env.scenario.expand`` of the
+copy with ``duration = 1`` and ``plant.timestep = 0.01`` in one process, its heap frozen as
+``auv sweep`` freezes it), at N1 and N2 runs: a run's share of it and the fixed part.
 
 ``--short-vs-long`` counts instead the two sweeps ``benchmarks/campaign.py --short-vs-long`` times
 (2,000 runs of 1 s and 20 runs of 100 s, the same simulated time) and their ratio.
@@ -74,10 +79,39 @@ def counted(tree: pathlib.Path, scenario: pathlib.Path, duration: float, work: p
     return total_instructions(work)
 
 
+#: the expansion alone, as ``auv sweep`` makes it (its heap frozen): argv[1] the scenario copy
+_EXPAND = """
+import sys
+from auv_env.runs.frozen_heap import frozen_heap
+from auv_env.scenario import expand, load_scenario
+with frozen_heap():
+    expand(load_scenario(sys.argv[1], ["duration=1", "plant.timestep=0.01"]), max_runs=10**6)
+"""
+
+
+def counted_expansion(tree: pathlib.Path, scenario: pathlib.Path, work: pathlib.Path) -> int:
+    """The instructions of one process that expands ``scenario`` (a sweep) with ``tree``'s code."""
+    work.mkdir(parents=True)
+    cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={work}/cg.%p"]
+    cmd += [sys.executable, "-c", _EXPAND, str(scenario)]
+    p = subprocess.run(
+        cmd, cwd=tree, env=dict(os.environ, PYTHONPATH=str(tree)), capture_output=True, text=True
+    )
+    if p.returncode:
+        raise SystemExit(f"failed ({p.returncode}) in {tree}: the expansion\n{p.stderr[-2000:]}")
+    return total_instructions(work)
+
+
 def count_sweeps(
-    scenario: pathlib.Path, trees: dict[str, pathlib.Path], sweeps: dict[Any, tuple[int, float]]
+    scenario: pathlib.Path,
+    trees: dict[str, pathlib.Path],
+    sweeps: dict[Any, tuple[int, float]],
+    expansion: bool = False,
 ) -> dict[tuple[str, Any], int]:
-    """Each tree's instructions for each sweep (label -> (runs, duration [s])), two sweeps at a time."""
+    """Each tree's instructions for each sweep (label -> (runs, duration [s])), two sweeps at a time.
+
+    ``expansion``: the sweeps' expansions alone (:data:`_EXPAND`), not the sweeps.
+    """
     with tempfile.TemporaryDirectory() as tmp:
         jobs = {}
         for i, name in enumerate(trees):
@@ -87,7 +121,10 @@ def count_sweeps(
                 copy = scenario_copy(scenario, runs, folder)[0]
                 jobs[(name, label)] = (trees[name], copy, duration, folder / "work")
         with concurrent.futures.ThreadPoolExecutor(2) as pool:
-            futures = {key: pool.submit(counted, *job) for key, job in jobs.items()}
+            if expansion:
+                jobs = {key: (tree, copy, work) for key, (tree, copy, _, work) in jobs.items()}
+            count = counted_expansion if expansion else counted
+            futures = {key: pool.submit(count, *job) for key, job in jobs.items()}
             return {key: f.result() for key, f in futures.items()}
 
 
@@ -99,6 +136,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=1.0, help="each run's duration [s] (default: 1)")
     ap.add_argument("--baseline-tree", default=None, metavar="DIR", help="another checkout to count beside")
     ap.add_argument("--short-vs-long", action="store_true", help="count 2,000 x 1 s and 20 x 100 s")
+    ap.add_argument(
+        "--expansion", action="store_true", help="count the sweep's expansion alone (in one process)"
+    )
     args = ap.parse_args(argv)
     scenario = pathlib.Path(args.scenario)
     trees = {"this tree": ROOT}
@@ -116,8 +156,9 @@ def main(argv: list[str] | None = None) -> int:
     n1, n2 = (int(x) for x in args.runs.split(","))
     if not 0 < n1 < n2:
         raise SystemExit(f"--runs: two counts 0 < N1 < N2, got {args.runs}")
-    got = count_sweeps(scenario, trees, {n: (n, args.duration) for n in (n1, n2)})
-    print(f"auv sweep {scenario.name} with sweep.runs = {n1} and {n2}, --set "
+    got = count_sweeps(scenario, trees, {n: (n, args.duration) for n in (n1, n2)}, args.expansion)
+    what = "the expansion of" if args.expansion else "auv sweep"
+    print(f"{what} {scenario.name} with sweep.runs = {n1} and {n2}, --set "
           f"duration={args.duration:g} --set plant.timestep=0.01 -j 1; instructions (callgrind)")  # fmt: skip
     print(f"{'tree':>10} {'at N1':>16} {'at N2':>16} {'a run':>14} {'fixed':>16}")
     per = {}
