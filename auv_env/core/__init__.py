@@ -16,6 +16,7 @@
 * :mod:`~auv_env.core.files`, :mod:`~auv_env.core.jsonvalues`: atomic writes; JSON of NaN and inf.
 * :mod:`~auv_env.core.pieced_text`: the JSON text of a sweep's tables, made in pieces around the
   fields that change.
+* :mod:`~auv_env.core.tables`: copies of nested tables that share what they do not change.
 * :mod:`~auv_env.core.libm`, :mod:`~auv_env.core.paths`, :mod:`~auv_env.core.paper_constants`,
   :mod:`~auv_env.core.version`: array libm, data-file locations, the paper's constants, the version.
 """

@@ -17,6 +17,8 @@ import pickle
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from auv_env.core.tables import copied_on
+
 __all__ = ["MISSES", "PiecedText"]
 
 #: tables in a row that are not the pieces' (but for their fields) before the pieces are given up
@@ -94,16 +96,11 @@ class PiecedText:
 
         The tables on the fields' paths are copied (the others shared), so ``table`` is not changed.
         """
-        out = dict(table)
-        fresh = {id(out)}
+        out = copied_on(table, (keys[:-1] for keys in self.sites))
         for keys in self.sites:
             node = out
             for k in keys[:-1]:
-                child = node[k]
-                if id(child) not in fresh:
-                    child = node[k] = dict(child)
-                    fresh.add(id(child))
-                node = child
+                node = node[k]
             node[keys[-1]] = None
         try:
             return pickle.dumps(out, 5)

@@ -27,6 +27,7 @@ from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 from auv_env.core.fields import Field, FieldError
+from auv_env.core.tables import copied_on
 from auv_env.scenario import schema
 from auv_env.scenario.errors import ScenarioError
 from auv_env.scenario.resolve import KeyPath, resolve, tree_copy, variant_of, walk_settings
@@ -166,16 +167,8 @@ class SweepTemplate:
         """
         if self._own is None:
             settings = tree_copy(self._walked) if self._pickle is None else pickle.loads(self._pickle)
-        else:
-            settings = dict(self._walked)
-            for keys in self._own:
-                node, base = settings, self._walked
-                for k in keys:
-                    base = base[k]
-                    child = node[k]
-                    if child is base:  # the template's: this run's own copy
-                        child = node[k] = dict(base)
-                    node = child
+        else:  # the run's own tables copied, the others the template's
+            settings = copied_on(self._walked, self._own)
         for keys, field in self._sites:
             value: Any = raw
             node = settings
