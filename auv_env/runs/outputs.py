@@ -319,7 +319,9 @@ def write_run(
         atomic_write_bytes(final / FAILED, text, sync)
         return {**kept, "failed_file": FAILED}
     # a file the batch engine wrote into this run's staging folder: that folder is the stage
-    with _staged(final, columns.folder if isinstance(columns, logged.SeriesFile) else None) as stage:
+    series = columns if isinstance(columns, logged.SeriesFile) else None
+    in_stage = series is not None and series.folder is not None and _is_stage_of(series.folder, final)
+    with _staged(final, made=in_stage) as stage:
         records: dict[str, dict[str, Any]] = {}
         unrecorded = False  # a file in the stage that ``records`` does not hold
         if timeseries_bytes is not None:
@@ -329,7 +331,7 @@ def write_run(
             if sync:
                 with open(columns.path, "rb") as f:
                     os.fsync(f.fileno())
-            if columns.folder is None or not _same_folder(columns.folder, stage):
+            if not in_stage:
                 os.replace(columns.path, stage / TIMESERIES)
                 columns.remove()  # its own folder, if it had one
             if columns.record is not None:  # hashed as it was written: not read back
@@ -387,14 +389,14 @@ def make_stage(stage: str | os.PathLike) -> None:
 
 
 @contextlib.contextmanager
-def _staged(final: pathlib.Path, made: str | None = None) -> Iterator[pathlib.Path]:
-    """A staging folder for the run at ``final``: swapped in if the block succeeds, else removed.
+def _staged(final: pathlib.Path, made: bool = False) -> Iterator[pathlib.Path]:
+    """The run's staging folder (:func:`stage_folder`): swapped in at ``final`` if the block succeeds.
 
-    ``made``: a folder already made, holding the run's time series: the stage where it is this
-    one (:func:`stage_folder`); else a fresh one is made.
+    Made anew, unless ``made`` (the batch engine made it, holding the run's time series); removed if
+    the block fails.
     """
-    stage = final.with_name(f".{final.name}.{os.getpid()}.tmp")
-    if made is None or not _same_folder(made, stage):
+    stage = pathlib.Path(stage_folder(final.parent, final.name))
+    if not made:
         make_stage(stage)
     swapped = False
     try:
@@ -406,10 +408,12 @@ def _staged(final: pathlib.Path, made: str | None = None) -> Iterator[pathlib.Pa
             shutil.rmtree(stage, ignore_errors=True)
 
 
-def _same_folder(a: str, b: pathlib.Path) -> bool:
-    if os.path.abspath(a) == os.path.abspath(b):
+def _is_stage_of(folder: str, final: pathlib.Path) -> bool:
+    """Whether ``folder`` is the staging folder of the run at ``final`` (the same path, or a link)."""
+    stage = stage_folder(final.parent, final.name)
+    if os.path.abspath(folder) == os.path.abspath(stage):
         return True
-    return os.path.lexists(b) and os.path.samefile(a, b)  # one folder by two names (a link)
+    return os.path.lexists(stage) and os.path.samefile(folder, stage)
 
 
 def _commit(
