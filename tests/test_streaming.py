@@ -20,15 +20,17 @@ import signal
 import subprocess
 import sys
 import time
+import types
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from scenario_texts import REDUCED3_SINE_TRACKING
 
-from auv_env.loop import diagnostics
+from auv_env.loop import diagnostics, streaming
 from auv_env.runs import engine, logged, outputs
 from auv_env.scenario import expand, load_scenario, loads_scenario
+from auv_env.sim import environment
 from auv_env.task import metrics, verdict
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -404,7 +406,78 @@ def test_a_spooled_file_that_fails_to_be_written_leaves_no_staging_folder(tmp_pa
     monkeypatch.setattr(logged.SeriesSpool, "finish", broken)
     sinks = engine._Sinks([engine._prepare(spec)], np.array([0.2374]), False, str(tmp_path))
     names = ("t", "z", "z_ref", "delta_s", "delta_s_cmd", "d_out", "theta")
-    sinks.take(0, {k: np.arange(3) * 0.1 if k == "t" else np.zeros(3) for k in names})
+    block = np.zeros((1, len(names), 3))
+    block[0, 0] = np.arange(3) * 0.1
+    sinks.take(np.array([0]), list(names), block)
     with pytest.raises(OSError, match="No space left"):
         sinks.finish(0)
     assert list(tmp_path.iterdir()) == []
+
+
+def _batch_columns(n_runs, n, rng):
+    """Random columns of ``n_runs`` runs of ``n`` rows each (what the streams read, the sea's included)."""
+    names = (*streaming.CHECKED, "w_dot", "q_dot", "z_dot", "z_ref", "delta_s_cmd", "d_out")
+    names += ("ctrl.depth.D_out_hat", "ctrl.depth.delta_s_unsat", *environment.COLUMNS)
+    runs = []
+    for _ in range(n_runs):
+        c = {"t": np.arange(n) * 0.05}
+        c.update({k: rng.standard_normal(n) * 0.2 for k in names})
+        for k in environment.COLUMNS:
+            c[k] = (rng.random(n) > 0.7).astype(float)
+        c["delta_s_cmd"] = c["delta_s"] * (1 + (rng.random(n) > 0.8))  # saturated at some rows
+        runs.append(c)
+    return runs
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # the inf pitch
+def test_a_batchs_streams_give_each_run_the_numbers_of_its_own_columns_bit_for_bit():
+    """(run, row) arrays of five runs: each run's metrics, facts, events, diagnostics and first NaN.
+
+    The runs differ in fin limit (one unlimited), verdict start, a NaN at one row, their times
+    (run 4's start later: its windows are its own); run 1 is dropped after its first chunk (fed
+    no more, as the engine drops a failed run).
+    """
+    rng = np.random.default_rng(11)
+    n = 2 * K + 300
+    runs = _batch_columns(5, n, rng)
+    runs[2]["z"][K + 40] = math.nan
+    runs[3]["theta"][7] = math.inf
+    runs[4]["t"] = runs[4]["t"] + 9.5
+    runs[0]["z"][K + 500 :] = runs[0]["z_ref"][K + 500 :] + 0.01  # settles in its second chunk
+    path = ROOT / "scenarios" / "monte_carlo_disturbance.toml"
+    sets = [["actuators.fin_limit=0.15"], ["verdict.t_start=3"], ["actuators.fin_limit=inf"], [], []]
+    settings = [expand(load_scenario(path, ["duration=1", *s]))[0].settings for s in sets]
+    limits = [diagnostics.settings_fin_limit(s) for s in settings]
+    streams = streaming.BatchStreams(settings, limits, diagnose=True)
+    diag = [[] for _ in runs]
+    for lo in range(0, n, K):
+        at = np.array([0, 2, 3, 4] if lo else [0, 1, 2, 3, 4])
+        chunk = {k: np.stack([runs[i][k][lo : lo + K] for i in at]) for k in runs[0]}
+        got = streams.feed(chunk, at)
+        for r, i in enumerate(at):
+            diag[i].append({k: v[r] for k, v in got.items()})
+    runs[1] = {k: v[:K] for k, v in runs[1].items()}
+    for i, (c, s) in enumerate(zip(runs, settings, strict=True)):
+        own = streams.run(i)
+        want = {**metrics.compute_metrics(c, fin_limit=limits[i]), **environment.event_metrics(c)}
+        _equal(want, own.result())
+        got, e, t, ds = own.result(), c["z"] - c["z_ref"], c["t"], c["delta_s"]
+        # and the definitions, computed here from the whole columns
+        late = t >= 10.0
+        _equal(got["max_depth_error"], float(np.max(np.abs(e[late]))) if late.any() else math.nan)
+        assert got["max_abs_delta_s"] == np.max(np.abs(ds))
+        _equal(got["settling_time"], metrics.settling_time(t, e))
+        assert got["saturation_fraction"] == metrics.saturation_fraction(
+            c["delta_s_cmd"], ds, limits[i], c["ctrl.depth.delta_s_unsat"]
+        )
+        assert got["chattering_index"] == pytest.approx(metrics.chattering_index(t, ds), rel=1e-14)
+        _equal(verdict.facts(c, s), own.facts())
+        assert own.first_nonfinite() == engine.first_nonfinite(c)
+        whole = diagnostics.attach(types.SimpleNamespace(columns=dict(c)), s).columns
+        for name in diag[i][0]:
+            fed = np.concatenate([d[name] for d in diag[i]])
+            assert np.array_equal(fed, whole[name], equal_nan=True), (i, name)
+    assert streams.run(3).first_nonfinite() == ("theta", 7 * 0.05)
+    assert math.isnan(streams.run(2).result()["max_depth_error"])
+    assert streams.run(1).rows == K
+    assert streams.run(0).result()["settling_time"] == (K + 500) * 0.05

@@ -47,8 +47,8 @@ misplaced; on the reduced plant the pitch residual is then at most max |D_out'| 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, MutableMapping
-from typing import Any
+from collections.abc import Mapping, MutableMapping, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -73,12 +73,15 @@ def controller_signal(columns: Mapping[str, np.ndarray], signal: str) -> np.ndar
     return None
 
 
-def previous_row(x: np.ndarray, first: float = 0.0) -> np.ndarray:
-    """``x`` shifted one row later: out[0] = ``first``, out[k] = x[k - 1]."""
+def previous_row(x: np.ndarray, first: Any = 0.0) -> np.ndarray:
+    """``x`` shifted one row later along its last axis: out[..., 0] = ``first``, out[..., k] = x[..., k - 1].
+
+    ``first``: a number, or one per run of a (run, row) ``x``.
+    """
     out = np.empty_like(np.asarray(x, dtype=float))
-    if len(out):
-        out[0] = first
-        out[1:] = x[:-1]
+    if out.shape[-1]:
+        out[..., 0] = first
+        out[..., 1:] = x[..., :-1]
     return out
 
 
@@ -119,37 +122,76 @@ def add_diagnostics(
     else:
         params = vehicle.params if vehicle is not None else load_vehicle_params()
     model = ReducedModel.from_params(U_c, params)
+    before = before or {}
+    consts = Constants(model.U_c, model.I_eff, model.M1, model.M2, model.M3, model.M4, model.M5, fin_limit)
+    columns.update(
+        diagnostics_of(columns, consts, float(before.get("delta_s", 0.0)), float(before.get("d_out", 0.0)))
+    )
+    return columns
+
+
+class Constants(NamedTuple):
+    """What the diagnostics of a run need besides its columns: eq. (2)'s constants and the fin limit.
+
+    Numbers for one run, or (run, 1) arrays for the runs of a batch (:class:`DiagnosticsStream`).
+    """
+
+    U_c: Any  # noqa: N815 (the paper's symbol)
+    I_eff: Any  # noqa: N815
+    M1: Any
+    M2: Any
+    M3: Any
+    M4: Any
+    M5: Any
+    #: the stern-plane limit [rad]; None, inf or NaN: none
+    fin_limit: Any
+
+
+def diagnostics_of(
+    columns: Mapping[str, np.ndarray], c: Constants, before_delta_s: Any = 0.0, before_d_out: Any = 0.0
+) -> dict[str, np.ndarray]:
+    """The ``diag.*`` columns of rows given as 1-D columns (one run) or (run, row) arrays (a batch).
+
+    Each value is computed from its row and the one before it, element by element, so a run's row
+    of a batch's arrays is the same, bit for bit, as the run's own 1-D columns give.
+
+    Args:
+        columns: as for :func:`add_diagnostics`.
+        c: the constants (numbers, or (run, 1) arrays for (run, row) columns).
+        before_delta_s: ``delta_s`` of the row before the first one (a number, or one per run).
+        before_d_out: ``d_out`` of that row.
+    """
     col = {
         k: np.asarray(columns[k], dtype=float)
         for k in ("theta", "u", "w", "q", "w_dot", "q_dot", "z_dot", "phi", "delta_s", "delta_s_cmd", "d_out")
     }
     theta, q = col["theta"], col["q"]
+    u_c = c.U_c
     out: dict[str, np.ndarray] = {}
     out["diag.w"] = col["w"].copy()
     out["diag.w_dot"] = col["w_dot"].copy()
-    out["diag.u_error"] = col["u"] - U_c
+    out["diag.u_error"] = col["u"] - u_c
     out["diag.aoa"] = np.arctan2(col["w"], col["u"])
-    out["diag.D1"] = U_c * (theta - np.sin(theta))
-    out["diag.depth_rate_model"] = -U_c * np.sin(theta)
+    out["diag.D1"] = u_c * (theta - np.sin(theta))
+    out["diag.depth_rate_model"] = -u_c * np.sin(theta)
     out["diag.depth_rate_error"] = col["z_dot"] - out["diag.depth_rate_model"]
-    before = before or {}
-    fin_in_effect = previous_row(col["delta_s"], float(before.get("delta_s", 0.0)))
+    fin_in_effect = previous_row(col["delta_s"], before_delta_s)
     if "hydro.disturbance.M" in columns:
         d_out = np.asarray(columns["hydro.disturbance.M"], dtype=float).copy()
     else:
-        d_out = previous_row(col["d_out"], float(before.get("d_out", 0.0)))
+        d_out = previous_row(col["d_out"], before_d_out)
     out["diag.d_out_applied"] = d_out
     q_model = (
-        model.M1 * q
-        + model.M2 * np.sin(theta)
-        + model.M3 * fin_in_effect
-        + model.M4 * np.abs(q) * q
-        + model.M5 * np.cos(theta)
-        + d_out / model.I_eff
+        c.M1 * q
+        + c.M2 * np.sin(theta)
+        + c.M3 * fin_in_effect
+        + c.M4 * np.abs(q) * q
+        + c.M5 * np.cos(theta)
+        + d_out / c.I_eff
     )
     out["diag.q_dot_model"] = q_model
     out["diag.pitch_residual"] = col["q_dot"] - q_model
-    out["diag.pitch_residual_moment"] = model.I_eff * out["diag.pitch_residual"]
+    out["diag.pitch_residual_moment"] = c.I_eff * out["diag.pitch_residual"]
     out["diag.lumped_d_out"] = d_out + out["diag.pitch_residual_moment"]
     est = controller_signal(columns, "D_out_hat")
     if est is not None:
@@ -162,37 +204,67 @@ def add_diagnostics(
     sat = np.abs(cmd - applied) > 1e-9
     if unsat is not None:
         sat |= np.abs(unsat - applied) > 1e-9
-    if fin_limit is not None and math.isfinite(fin_limit):
-        sat |= np.abs(applied) >= fin_limit * (1 - 1e-9)
+    limit = c.fin_limit
+    if np.ndim(limit):  # one per run: a run without a finite limit compares with nothing
+        finite = np.isfinite(limit)
+        if finite.any():
+            with np.errstate(invalid="ignore"):
+                sat |= (np.abs(applied) >= limit * (1 - 1e-9)) & finite
+    elif limit is not None and math.isfinite(limit):
+        sat |= np.abs(applied) >= limit * (1 - 1e-9)
     out["diag.fin_saturated"] = sat.astype(float)
     out["diag.fin_excess"] = wanted - applied
     out["diag.phi"] = col["phi"].copy()
-    columns.update(out)
-    return columns
+    return out
 
 
 class DiagnosticsStream:
-    """:func:`add_diagnostics` over a run given in consecutive chunks of rows (the same numbers).
+    """:func:`add_diagnostics` over one run or a batch given in consecutive chunks of rows (the same numbers).
 
     Args:
-        settings: the run's resolved scenario (its vehicle, U_c and fin limit, as :func:`attach`).
+        settings: the run's resolved scenario (its vehicle, U_c and fin limit, as :func:`attach`),
+            or one per run of a batch, whose chunks :meth:`rows` takes as (run, row) arrays.
     """
 
-    def __init__(self, settings: Mapping[str, Any]):
-        self.vehicle = vehicle_of(settings, shared=True)  # read only
-        self.u_c = settings_u_c(settings)
-        self.fin_limit = settings_fin_limit(settings, self.vehicle)
-        self.before: dict[str, float] | None = None
+    def __init__(self, settings: Mapping[str, Any] | Sequence[Mapping[str, Any]]):
+        runs = [settings] if isinstance(settings, Mapping) else list(settings)
+        self.size = len(runs)
+        made: dict[tuple[int, float, float], tuple[float, ...]] = {}  # a sweep's runs share their vehicle
+        per_run, vehicles = [], []  # the vehicles held: their ids stay theirs
+        for s in runs:
+            vehicle = vehicle_of(s, shared=True)  # read only
+            vehicles.append(vehicle)
+            key = (id(vehicle), settings_u_c(s), settings_fin_limit(s, vehicle))
+            if key not in made:
+                m = ReducedModel.from_params(key[1], vehicle.params)
+                made[key] = (m.U_c, m.I_eff, m.M1, m.M2, m.M3, m.M4, m.M5, key[2])
+            per_run.append(made[key])
+        self._consts = np.array(per_run, dtype=float).reshape(self.size, len(Constants._fields))
+        self.vehicle = vehicle_of(runs[0], shared=True) if runs else None
+        self.u_c, self.fin_limit = (
+            (float(self._consts[0, 0]), float(self._consts[0, 7])) if runs else (0.0, 0.0)
+        )
+        self.before = np.zeros((self.size, 2))  # delta_s, d_out of each run's last row (0: a plant's reset)
 
     def add(self, columns: MutableMapping[str, np.ndarray]) -> MutableMapping[str, np.ndarray]:
-        """Adds the ``diag.*`` columns to the next chunk of rows, in place; returns ``columns``."""
+        """Adds the ``diag.*`` columns to a one-run stream's next chunk, in place; returns ``columns``."""
         if not len(columns.get("t", ())):
             return columns
-        add_diagnostics(
-            columns, U_c=self.u_c, vehicle=self.vehicle, fin_limit=self.fin_limit, before=self.before
-        )
-        self.before = {"delta_s": float(columns["delta_s"][-1]), "d_out": float(columns["d_out"][-1])}
+        c = Constants(*self._consts[0].tolist())
+        columns.update(diagnostics_of(columns, c, float(self.before[0, 0]), float(self.before[0, 1])))
+        self.before[0] = float(columns["delta_s"][-1]), float(columns["d_out"][-1])
         return columns
+
+    def rows(self, columns: Mapping[str, np.ndarray], at: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The ``diag.*`` columns of the next chunk of (run, row) columns of the runs ``at`` (None: all)."""
+        sel = slice(None) if at is None else np.asarray(at)
+        consts = self._consts[sel]
+        c = Constants(*(consts[:, [k]] for k in range(len(Constants._fields))))
+        before = self.before[sel]
+        out = diagnostics_of(columns, c, before[:, 0], before[:, 1])
+        self.before[sel, 0] = np.asarray(columns["delta_s"])[:, -1]
+        self.before[sel, 1] = np.asarray(columns["d_out"])[:, -1]
+        return out
 
 
 def _flies_at_surge_speed(plant: Mapping[str, Any]) -> bool:

@@ -15,7 +15,7 @@ numbers bit for bit.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, MutableMapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -32,46 +32,60 @@ CHECKED = (*STATE_NAMES, *CHANNELS)
 
 
 class EventsStream:
-    """:func:`auv_env.sim.environment.event_metrics` over consecutive chunks (exact: counts, maxima)."""
+    """:func:`auv_env.sim.environment.event_metrics` over consecutive chunks (exact: counts, maxima).
 
-    def __init__(self) -> None:
-        self.on = {name: 0 for name in environment.EVENTS}
-        self.first: dict[str, float] = {}
-        self.max_eta: float | None = None
-        self.t0 = self.t1 = math.nan
-        self.n = 0
-        self.logged = False
+    Of one run (1-D columns) or of the ``n`` runs of a batch ((run, row) columns, see
+    :class:`~auv_env.task.metrics.MetricsStream`).
+    """
 
-    def feed(self, columns: Mapping[str, np.ndarray]) -> None:
-        """Adds the next rows (``t`` and the ``env.*`` columns, where the plant logs them)."""
-        t = np.asarray(columns["t"])
-        if not len(t):
+    def __init__(self, n: int = 1) -> None:
+        self.size = n
+        self.on = {name: np.zeros(n, np.int64) for name in environment.EVENTS}
+        self.first = {name: np.full(n, math.nan) for name in environment.EVENTS}  # NaN: not yet
+        self.max_eta = np.full(n, math.nan)
+        self.eta_seen = np.zeros(n, bool)
+        self.t0, self.t1 = np.full(n, math.nan), np.full(n, math.nan)
+        self.rows = np.zeros(n, np.int64)
+        self.logged = np.zeros(n, bool)
+
+    def feed(self, columns: Mapping[str, np.ndarray], at: np.ndarray | None = None) -> None:
+        """Adds the runs ``at``'s next rows (``t``, and the ``env.*`` columns where the plant logs them)."""
+        t = metrics_lib.as_rows(columns["t"])
+        m = t.shape[1]
+        if not m or not t.shape[0]:
             return
-        if self.n == 0:
-            self.logged = "env.broached" in columns
-            self.t0 = float(t[0])
-        if self.n <= 1 and self.n + len(t) > 1:
-            self.t1 = float(t[1 - self.n])
-        self.n += len(t)
-        if not self.logged:
+        runs = np.arange(self.size) if at is None else np.asarray(at)
+        sel = slice(None) if at is None else runs
+        fed = int(self.rows[runs[0]])
+        if fed == 0:
+            self.logged[sel] = "env.broached" in columns
+            self.t0[sel] = t[:, 0]
+        if fed <= 1 and fed + m > 1:
+            self.t1[sel] = t[:, 1 - fed]
+        self.rows[sel] += m
+        if not self.logged[runs[0]]:
             return
         for name in environment.EVENTS:
-            on = np.asarray(columns[f"env.{name}"]) > 0.5
-            self.on[name] += int(np.count_nonzero(on))
-            if name not in self.first and on.any():
-                self.first[name] = float(t[np.argmax(on)])
-        self.max_eta = metrics_lib.max_so_far(self.max_eta, float(np.max(np.abs(columns["env.eta"]))))
+            on = metrics_lib.as_rows(columns[f"env.{name}"]) > 0.5
+            self.on[name][sel] += np.count_nonzero(on, axis=1)
+            new = np.flatnonzero(np.isnan(self.first[name][sel]) & on.any(axis=1))
+            if len(new):
+                self.first[name][runs[new]] = t[new, np.argmax(on[new], axis=1)]
+        eta = np.abs(metrics_lib.as_rows(columns["env.eta"])).max(axis=1)
+        self.max_eta[sel], self.eta_seen[sel] = metrics_lib.running_max(
+            self.max_eta[sel], self.eta_seen[sel], eta
+        )
 
-    def result(self) -> dict[str, float]:
-        """The event metrics of the rows fed so far (empty without ``env.*`` columns)."""
-        if not self.logged:
+    def result(self, i: int = 0) -> dict[str, float]:
+        """The event metrics of run ``i``'s rows fed so far (empty without ``env.*`` columns)."""
+        if not self.logged[i]:
             return {}
-        dt = self.t1 - self.t0 if self.n > 1 else 0.0
+        dt = float(self.t1[i]) - float(self.t0[i]) if self.rows[i] > 1 else 0.0
         out: dict[str, float] = {}
         for name in environment.EVENTS:
-            out[f"env.{name}_time"] = float(self.on[name] * dt)
-            out[f"env.{name}_first_t"] = self.first.get(name, math.nan)
-        out["env.max_abs_eta"] = self.max_eta if self.max_eta is not None else math.nan
+            out[f"env.{name}_time"] = float(int(self.on[name][i]) * dt)
+            out[f"env.{name}_first_t"] = float(self.first[name][i])
+        out["env.max_abs_eta"] = float(self.max_eta[i]) if self.eta_seen[i] else math.nan
         return out
 
 
@@ -79,69 +93,110 @@ class NonfiniteStream:
     """The (column, time) of the first non-finite value of the state and the applied command.
 
     The first column of :data:`CHECKED` with a non-finite value, at its first such row (as a check
-    of the whole columns reports it).
+    of the whole columns reports it); of one run (1-D columns) or of each of the ``n`` runs of a
+    batch ((run, row) columns).
     """
 
-    def __init__(self) -> None:
-        self.first: dict[str, float | None] = {}
+    def __init__(self, n: int = 1) -> None:
+        self.size = n
+        self.first: list[dict[str, float | None]] = [{} for _ in range(n)]
 
-    def feed(self, columns: Mapping[str, np.ndarray]) -> None:
-        """Adds the next rows."""
-        t = columns.get("t")
-        looked = [c for n in CHECKED if n not in self.first and (c := columns.get(n)) is not None]
-        if looked and np.isfinite(np.concatenate(looked)).all():  # the usual case: one check
+    def feed(self, columns: Mapping[str, np.ndarray], at: np.ndarray | None = None) -> None:
+        """Adds the next rows of the runs ``at`` (None: every run)."""
+        looked = [metrics_lib.as_rows(c) for n in CHECKED if (c := columns.get(n)) is not None]
+        if looked and np.isfinite(np.concatenate(looked, axis=1)).all():  # the usual case: one check
             return
-        for name in CHECKED:
-            col = columns.get(name)
-            if name in self.first or col is None or not len(col):
-                continue
-            bad = ~np.isfinite(col)
-            if bad.any():
-                i = int(np.argmax(bad))
-                self.first[name] = float(t[i]) if t is not None else None
+        t = columns.get("t")
+        t_rows = None if t is None else metrics_lib.as_rows(t)
+        runs = range(self.size) if at is None else np.asarray(at).tolist()
+        for r, i in enumerate(runs):
+            first = self.first[i]
+            for name in CHECKED:
+                col = columns.get(name)
+                if name in first or col is None:
+                    continue
+                row = metrics_lib.as_rows(col)[r]
+                if not len(row):
+                    continue
+                bad = ~np.isfinite(row)
+                if bad.any():
+                    k = int(np.argmax(bad))
+                    first[name] = float(t_rows[r][k]) if t_rows is not None else None
 
-    def result(self) -> tuple[str, float | None] | None:
-        """(column, time [s]) of the first non-finite value, or None."""
+    def result(self, i: int = 0) -> tuple[str, float | None] | None:
+        """(column, time [s]) of run ``i``'s first non-finite value, or None."""
         for name in CHECKED:
-            if name in self.first:
-                return name, self.first[name]
+            if name in self.first[i]:
+                return name, self.first[i][name]
         return None
 
 
-class RunStream:
-    """Everything a run's summary needs from its columns, fed chunk by chunk.
+class BatchStreams:
+    """Everything the summaries of a batch's runs need from their columns, fed chunk by chunk.
+
+    The runs' rows come as (run, row) arrays (see :meth:`feed`); every quantity of a run is the
+    one its own columns give (:func:`~auv_env.task.metrics.compute_metrics`,
+    :func:`~auv_env.task.verdict.facts`, :func:`~auv_env.loop.diagnostics.add_diagnostics`), bit
+    for bit: each is computed element by element or reduced along a run's own row.
 
     Args:
-        settings: the run's resolved scenario (verdict thresholds; the vehicle for the diagnostics).
-        fin_limit: the plant's stern-plane limit [rad] (for the saturation fraction).
+        settings: the runs' resolved scenarios (verdict thresholds; the vehicles for the diagnostics).
+        fin_limits: the plants' stern-plane limits [rad] (for the saturation fraction), one per run.
         diagnose: add the ``diag.*`` columns to each chunk (the 6-DOF plant's runs).
     """
 
-    def __init__(self, settings: Mapping[str, Any], fin_limit: float | None, diagnose: bool):
-        self.metrics = metrics_lib.MetricsStream(fin_limit)
+    def __init__(self, settings: Sequence[Mapping[str, Any]], fin_limits: Any, diagnose: bool):
+        n = len(settings)
+        self.metrics = metrics_lib.MetricsStream(np.asarray(fin_limits, dtype=float), n)
         self.facts = verdict.FactsStream(settings)
-        self.events = EventsStream()
-        self.nonfinite = NonfiniteStream()
-        self.diagnostics = diagnostics.DiagnosticsStream(settings) if diagnose else None
+        self.events = EventsStream(n)
+        self.nonfinite = NonfiniteStream(n)
+        self.diagnostics = diagnostics.DiagnosticsStream(settings) if diagnose and n else None
+
+    def feed(self, columns: Mapping[str, np.ndarray], at: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Adds the next chunk of the runs ``at`` (None: every run); returns its ``diag.*`` columns.
+
+        ``columns``: (run, row) arrays, row r of each holding the rows of run ``at[r]``; the runs fed
+        together have been fed the same rows before. The ``diag.*`` columns are (run, row) arrays
+        too (none without ``diagnose``).
+        """
+        diag = {}
+        if self.diagnostics is not None and np.shape(columns["t"])[-1]:
+            diag = self.diagnostics.rows(columns, at)
+        self.metrics.feed(columns, at)
+        self.facts.feed(columns, at)
+        self.events.feed(columns, at)
+        self.nonfinite.feed(columns, at)
+        return diag
+
+    def run(self, i: int) -> RunStream:
+        """Run ``i``'s results."""
+        return RunStream(self, i)
+
+
+class RunStream:
+    """One run's results in its batch's :class:`BatchStreams`."""
+
+    def __init__(self, streams: BatchStreams, i: int):
+        self._streams, self._i = streams, i
 
     @property
     def rows(self) -> int:
         """The rows fed so far."""
-        return self.metrics.n
-
-    def feed(self, columns: MutableMapping[str, np.ndarray]) -> MutableMapping[str, np.ndarray]:
-        """Adds the next chunk of rows: the ``diag.*`` columns added to it in place; returns it."""
-        if self.diagnostics is not None:
-            self.diagnostics.add(columns)
-        self.metrics.feed(columns)
-        self.facts.feed(columns)
-        self.events.feed(columns)
-        self.nonfinite.feed(columns)
-        return columns
+        return int(self._streams.metrics.rows[self._i])
 
     def result(self) -> dict[str, float]:
         """The run's metrics (:func:`~auv_env.task.metrics.compute_metrics`'s and the sea events')."""
-        return {**self.metrics.result(), **self.events.result()}
+        s, i = self._streams, self._i
+        return {**s.metrics.result(i), **s.events.result(i)}
+
+    def facts(self) -> dict[str, Any]:
+        """The run's verdict facts (:func:`~auv_env.task.verdict.facts`)."""
+        return self._streams.facts.result(self._i)
+
+    def first_nonfinite(self) -> tuple[str, float | None] | None:
+        """(column, time [s]) of the run's first non-finite value of the state or the command, or None."""
+        return self._streams.nonfinite.result(self._i)
 
 
-__all__ = ["CHECKED", "EventsStream", "NonfiniteStream", "RunStream"]
+__all__ = ["CHECKED", "BatchStreams", "EventsStream", "NonfiniteStream", "RunStream"]

@@ -123,7 +123,7 @@ def summarize(
         metrics, wall, rtf = result.metrics, result.wall_time_s, result.real_time_factor
         columns = result.columns if want_columns else None
         if status == "ok":
-            bad = first_nonfinite(result.columns) if stream is None else stream.nonfinite.result()
+            bad = first_nonfinite(result.columns) if stream is None else stream.first_nonfinite()
             if bad is not None:
                 status, error, failed_at = "failed", f"non-finite value in column {bad[0]!r}", bad[1]
     else:
@@ -155,7 +155,7 @@ def _verdict(
         return verdict.judge(status, result.columns if status == "ok" and result else None, settings)
     if status != "ok" or not stream.rows:
         return verdict.judge(status, None, settings)
-    return verdict.decide(status, stream.facts.result(), settings)
+    return verdict.decide(status, stream.facts(), settings)
 
 
 def simulate_one(
@@ -504,7 +504,7 @@ class _Batch:
             for i in np.flatnonzero(active):
                 i = int(i)
                 columns, met = sinks.finish(i)
-                self.finished[i] = sinks.streams[i]
+                self.finished[i] = sinks.streams.run(i)
                 emit(
                     i,
                     RunResult(
@@ -525,24 +525,43 @@ class _Batch:
     ) -> None:
         """Hands the first ``rows`` rows of the chunk's logs to each running run's sink.
 
-        A run's rows come as one (column, row) block of all its columns (the column names' order),
-        and its columns are that block's rows: the file's pages are taken from it as it is. The
-        ``last`` chunk's blocks are views of the C loop's log, which no period writes again.
+        The runs of one layout of columns come together, as one (run, column, row) array (up to
+        :func:`_runs_per_feed` runs at once): a run's rows are one (column, row) block of all its
+        columns (the column names' order), and its columns are that block's rows: the file's pages
+        are taken from it as it is. The ``last`` chunk's blocks may be views of the C loop's log,
+        which no period writes again.
         """
-        layouts: dict[Any, tuple[list[str], np.ndarray | None]] = {}
         native = logs.runs is not None  # the C loop's log: every run logs every signal name
-        for i in np.flatnonzero(active):
-            i = int(i)
+        groups: dict[Any, list[int]] = {}  # the runs by their columns' layout
+        layouts: dict[Any, tuple[list[str], np.ndarray | None]] = {}
+        for i in np.flatnonzero(active).tolist():
             own = self.controller.run_signal_names(i) if logs.sig_names and not native else None
             key = None if own is None else tuple(own)
             if key not in layouts:
                 layouts[key] = logs.layout(own)
+            groups.setdefault(key, []).append(i)
+        for key, runs in groups.items():
             names, sig_at = layouts[key]
-            if native:  # a copy (the log is the next chunk's), but of the last chunk
-                block = logs.runs[i, :, :rows] if last else logs.runs[i, :, :rows].copy()
-            else:
-                block = _run_block(logs, i, rows, sig_at)
-            sinks.take(i, dict(zip(names, block)), block)
+            for lo in range(0, len(runs), _runs_per_feed(rows)):
+                at = np.array(runs[lo : lo + _runs_per_feed(rows)], dtype=np.intp)
+                if native:  # a copy where it is kept (the log is the next chunk's)
+                    first, end = int(at[0]), int(at[-1]) + 1
+                    if end - first == len(at):  # one stretch of runs: a view, copied by the sinks
+                        blocks = logs.runs[first:end, :, :rows]
+                    else:
+                        blocks = logs.runs[at, :, :rows]
+                else:
+                    blocks = np.stack([_run_block(logs, i, rows, sig_at) for i in at.tolist()])
+                sinks.take(at, names, blocks, copy=native and not last)
+
+
+#: the most values of one column a feed of :class:`_Sinks` takes at once (its runs' rows)
+FEED_VALUES = 1 << 15
+
+
+def _runs_per_feed(rows: int) -> int:
+    """The runs of one feed of ``rows`` rows: their arrays of about :data:`FEED_VALUES` values a column."""
+    return max(8, FEED_VALUES // max(rows, 1))
 
 
 @dataclasses.dataclass
@@ -586,31 +605,36 @@ class _Sinks:
     def __init__(self, runs: list[_Run], fin_limits: Any, diagnose: bool, spool: str | None):
         self.runs = runs
         self.spool = spool
-        self.streams = [
-            streaming.RunStream(r.spec.settings, float(fin_limits[i]), diagnose) for i, r in enumerate(runs)
-        ]
+        self.streams = streaming.BatchStreams([r.spec.settings for r in runs], fin_limits, diagnose)
         self.want = [logged.writes_timeseries(r.spec.settings.get("logging")) for r in runs]
         self.writers: dict[int, logged.SeriesSpool] = {}
         self.parts: dict[int, list[dict[str, np.ndarray]]] = {}
 
-    def take(self, i: int, columns: dict[str, np.ndarray], block: np.ndarray | None = None) -> None:
-        """Run ``i``'s next rows: into its stream (diagnostics added), then its file or its parts.
+    def take(self, at: np.ndarray, names: list[str], blocks: np.ndarray, copy: bool = False) -> None:
+        """The next rows of the runs ``at``: into their streams (diagnostics added), then their files.
 
-        ``block``: the rows as one (column, row) array whose rows ``columns`` are, in their order.
+        ``blocks``: (run, column, row), the rows of run ``at[r]`` in ``blocks[r]``, its columns in the
+        order of ``names``; ``copy``: the rows kept are copied (``blocks`` is written again later).
         """
-        self.streams[i].feed(columns)
-        if not self.want[i]:
-            return
-        if self.spool is None:
-            self.parts.setdefault(i, []).append(columns)
-            return
-        if i not in self.writers:
-            spec = self.runs[i].spec
-            raw = os.path.join(self.spool, f".{spec.run_id}.raw.{os.getpid()}.tmp")
-            self.writers[i] = logged.SeriesSpool(
-                raw, list(columns), spec.run_id, spec.settings.get("logging")
-            )
-        self.writers[i].write(columns, block)
+        diag = self.streams.feed({name: blocks[:, c] for c, name in enumerate(names)}, at)
+        if diag:  # each run's rows then its diagnostics, one (column, row) block a run (a new array)
+            names = [*names, *diag]
+            blocks = np.concatenate((blocks, np.stack(list(diag.values()), axis=1)), axis=1)
+        elif copy:
+            blocks = blocks.copy()
+        for r, i in enumerate(at.tolist()):
+            if not self.want[i]:
+                continue
+            block = blocks[r]
+            columns = dict(zip(names, block))
+            if self.spool is None:
+                self.parts.setdefault(i, []).append(columns)
+                continue
+            if i not in self.writers:
+                spec = self.runs[i].spec
+                raw = os.path.join(self.spool, f".{spec.run_id}.raw.{os.getpid()}.tmp")
+                self.writers[i] = logged.SeriesSpool(raw, names, spec.run_id, spec.settings.get("logging"))
+            self.writers[i].write(columns, block)
 
     def drop(self, i: int) -> None:
         """Forgets run ``i``'s rows (it failed in the batch and is replayed alone): its file removed."""
@@ -619,7 +643,7 @@ class _Sinks:
 
     def finish(self, i: int) -> tuple[Any, dict[str, float]]:
         """(columns, metrics) of run ``i`` at its end: its finished file, its arrays, or None."""
-        met = self.streams[i].result()
+        met = self.streams.run(i).result()
         if not self.want[i]:
             return None, met
         if self.spool is None:

@@ -145,110 +145,191 @@ FED = ("t", "z", "z_ref", "delta_s", "delta_s_cmd", "d_out")
 
 
 class MetricsStream:
-    """The metrics of :func:`compute_metrics` from a run's columns fed chunk by chunk.
+    """The metrics of :func:`compute_metrics` from the columns of one run or of a batch, fed chunk by chunk.
 
     Each chunk is a mapping of columns holding consecutive rows (the rows of chunk c are
-    c CHUNK .. (c + 1) CHUNK - 1 of the run: :data:`CHUNK`); the state kept between chunks is a few
-    numbers (sums, counts, maxima, the last row), whatever the duration. Sums are sums of the
-    chunks' numpy sums, in chunk order; maxima, counts and the settling time are exact.
+    c CHUNK .. (c + 1) CHUNK - 1 of the run: :data:`CHUNK`): 1-D arrays for a stream of one run,
+    or (run, row) arrays, one row of the array per run of the batch (those of ``at``, see
+    :meth:`feed`). The state kept between chunks is a few numbers per run (sums, counts, maxima,
+    the last row), whatever the duration. Sums are sums of the chunks' numpy sums, in chunk order
+    (a run's row of a (run, row) array sums as its own 1-D array: the same bits); maxima, counts
+    and the settling time are exact.
 
     Args:
-        fin_limit: the plant's stern-plane limit [rad] if known.
+        fin_limit: the plant's stern-plane limit [rad] if known: one for every run, or one per run.
+        n: the runs of the stream.
     """
 
-    def __init__(self, fin_limit: float | None = None):
-        self.fin_limit = fin_limit
-        self.n = 0
-        self.t0 = self.t1 = self.t_last = math.nan
-        #: per window metric: [sum of squares, count, max abs]
-        self.win: dict[str, list[Any]] = {name: [0.0, 0, None] for name in METRIC_WINDOWS}
-        self.abs_e = self.sq_e = self.sq_ds = self.tv = 0.0
-        self.max_ds: float | None = None
-        self.sat = 0
-        self.est_sq = 0.0
-        self.est_key: str | None = None
-        self.unsat_key: str | None = None
-        self.outside_t: float | None = None  # t of the row after the last one outside the band
-        self.ends_outside = False
-        self.last_ds = math.nan
-
-    def feed(self, columns: Mapping[str, np.ndarray]) -> None:
-        """Adds the next chunk of rows (at least t, z, z_ref, delta_s, delta_s_cmd, d_out)."""
-        t = np.asarray(columns["t"])
-        m = len(t)
-        if not m:
-            return
-        if self.n == 0:
-            self.t0 = float(t[0])
-            self.unsat_key = _key(columns, "delta_s_unsat")
-            self.est_key = _key(columns, "D_out_hat")
-        if self.n == 1 or (self.n == 0 and m > 1):
-            self.t1 = float(t[1 - self.n])
-        e = depth_error(columns)
-        ds = np.asarray(columns["delta_s"])
-        for name, (lo, hi) in METRIC_WINDOWS.items():
-            x = e[window(t, lo, hi)]
-            if len(x):
-                acc = self.win[name]
-                acc[0] += float((x * x).sum())  # the arrays' own reductions: np.sum's, without its wrapper
-                acc[1] += len(x)
-                acc[2] = max_so_far(acc[2], float(np.abs(x).max()))
-        abs_e = np.abs(e)
-        self.abs_e += float(abs_e.sum())
-        self.sq_e += float((e * e).sum())
-        self.sq_ds += float((ds * ds).sum())
-        self.max_ds = max_so_far(self.max_ds, float(np.abs(ds).max()))
-        unsat = np.asarray(columns[self.unsat_key]) if self.unsat_key else None
-        self.sat += int(
-            np.count_nonzero(_saturated(np.asarray(columns["delta_s_cmd"]), ds, self.fin_limit, unsat))
+    def __init__(self, fin_limit: Any = None, n: int = 1):
+        self.size = n
+        limit = (
+            np.full(n, math.nan) if fin_limit is None else np.broadcast_to(np.asarray(fin_limit, float), (n,))
         )
-        steps = np.abs(np.diff(ds)) if self.n == 0 else np.abs(np.diff(ds, prepend=self.last_ds))
-        self.tv += float(steps.sum())
-        outside = np.nonzero(abs_e >= SETTLING_BAND)[0]
-        if self.ends_outside:  # the previous chunk ended outside the band: settled, if at all, here
-            self.outside_t, self.ends_outside = float(t[0]), False
-        if len(outside):
-            last = int(outside[-1])
-            if last + 1 < m:
-                self.outside_t = float(t[last + 1])
-            else:
-                self.ends_outside = True
-        if self.est_key is not None:
-            d = np.asarray(columns[self.est_key]) - np.asarray(columns["d_out"])
-            self.est_sq += float(np.sum(d * d))
-        self.n += m
-        self.t_last = float(t[-1])
-        self.last_ds = float(ds[-1])
+        self.fin_limit = fin_limit
+        self._limit = np.where(np.isfinite(limit), limit * (1 - 1e-9), math.nan)  # NaN: no limit
+        nan, zero = np.full(n, math.nan), np.zeros(n)
+        self.rows = np.zeros(n, np.int64)
+        self.t0, self.t1, self.t_last = nan.copy(), nan.copy(), nan.copy()
+        #: per window metric: [sum of squares, count, max abs (NaN until seen), seen]
+        self.win: dict[str, list[np.ndarray]] = {
+            name: [zero.copy(), np.zeros(n, np.int64), nan.copy(), np.zeros(n, bool)]
+            for name in METRIC_WINDOWS
+        }
+        self.abs_e, self.sq_e, self.sq_ds, self.tv = zero.copy(), zero.copy(), zero.copy(), zero.copy()
+        self.max_ds, self.ds_seen = nan.copy(), np.zeros(n, bool)
+        self.sat = np.zeros(n, np.int64)
+        self.est_sq = zero.copy()
+        self.est_key: list[str | None] = [None] * n
+        self.unsat_key: list[str | None] = [None] * n
+        self.outside_t = nan.copy()  # t of the row after the last one outside the band (NaN: none yet)
+        self.ends_outside = np.zeros(n, bool)
+        self.last_ds = nan.copy()
 
-    def result(self) -> dict[str, float]:
-        """The metrics of the rows fed so far (see :func:`compute_metrics`)."""
-        n, nan = self.n, math.nan
-        dt = self.t1 - self.t0 if n > 1 else nan
+    @property
+    def n(self) -> int:
+        """The rows fed so far (of the first run: every run of a batch is fed the same rows)."""
+        return int(self.rows[0])
+
+    def feed(self, columns: Mapping[str, np.ndarray], at: np.ndarray | None = None) -> None:
+        """Adds the next chunk of rows (at least t, z, z_ref, delta_s, delta_s_cmd, d_out).
+
+        ``at``: the runs whose rows the (run, row) arrays hold, in order (None: every run); the
+        runs fed together must have been fed the same rows before.
+        """
+        t = as_rows(columns["t"])
+        m = t.shape[1]
+        if not m or not t.shape[0]:
+            return
+        runs = np.arange(self.size) if at is None else np.asarray(at)
+        sel = slice(None) if at is None else runs
+        first = int(runs[0])
+        fed = int(self.rows[first])
+        if fed == 0:
+            self.t0[sel] = t[:, 0]
+            unsat_key, est_key = _key(columns, "delta_s_unsat"), _key(columns, "D_out_hat")
+            for i in runs.tolist():
+                self.unsat_key[i], self.est_key[i] = unsat_key, est_key
+        if fed == 1 or (fed == 0 and m > 1):
+            self.t1[sel] = t[:, 1 - fed]
+        e = as_rows(columns["z"]) - as_rows(columns["z_ref"])
+        ds = as_rows(columns["delta_s"])
+        same_times = t.shape[0] == 1 or bool((t == t[0]).all())
+        for name, (lo, hi) in METRIC_WINDOWS.items():
+            if same_times:
+                inside = _window_of(t[0], lo, hi)
+                if inside is not None:
+                    self._add_window(name, sel, e[:, inside])
+                continue
+            for r, i in enumerate(runs.tolist()):  # the runs' times differ: each run's own window
+                x = e[r][window(t[r], lo, hi)]
+                if len(x):
+                    self._add_window(name, [i], x[None])
+        abs_e = np.abs(e)
+        self.abs_e[sel] += abs_e.sum(axis=1)
+        self.sq_e[sel] += (e * e).sum(axis=1)
+        self.sq_ds[sel] += (ds * ds).sum(axis=1)
+        self.max_ds[sel], self.ds_seen[sel] = running_max(
+            self.max_ds[sel], self.ds_seen[sel], np.abs(ds).max(axis=1)
+        )
+        unsat_key = self.unsat_key[first]
+        unsat = as_rows(columns[unsat_key]) if unsat_key else None
+        cmd = as_rows(columns["delta_s_cmd"])
+        self.sat[sel] += np.count_nonzero(_saturated_rows(cmd, ds, self._limit[sel][:, None], unsat), axis=1)
+        if fed == 0:
+            steps = np.abs(np.diff(ds, axis=1))
+        else:
+            steps = np.abs(np.diff(ds, axis=1, prepend=self.last_ds[sel][:, None]))
+        self.tv[sel] += steps.sum(axis=1)
+        # the settling time: the previous chunk ended outside the band: settled, if at all, here
+        outside = abs_e >= SETTLING_BAND
+        settled, ends = self.outside_t[sel], self.ends_outside[sel]
+        settled = np.where(ends, t[:, 0], settled)
+        last = m - 1 - np.argmax(outside[:, ::-1], axis=1)  # the last row outside, where one is
+        out_any = outside.any(axis=1)
+        before_end = out_any & (last + 1 < m)
+        at_end = np.flatnonzero(before_end)
+        settled[at_end] = t[at_end, last[at_end] + 1]
+        self.outside_t[sel], self.ends_outside[sel] = settled, out_any & ~before_end
+        est_key = self.est_key[first]
+        if est_key is not None:
+            d = as_rows(columns[est_key]) - as_rows(columns["d_out"])
+            self.est_sq[sel] += np.sum(d * d, axis=1)
+        self.rows[sel] += m
+        self.t_last[sel] = t[:, -1]
+        self.last_ds[sel] = ds[:, -1]
+
+    def _add_window(self, name: str, sel: Any, x: np.ndarray) -> None:
+        acc = self.win[name]
+        acc[0][sel] += (x * x).sum(axis=1)  # the arrays' own reductions: np.sum's, without its wrapper
+        acc[1][sel] += x.shape[1]
+        acc[2][sel], acc[3][sel] = running_max(acc[2][sel], acc[3][sel], np.abs(x).max(axis=1))
+
+    def result(self, i: int = 0) -> dict[str, float]:
+        """The metrics of run ``i``'s rows fed so far (see :func:`compute_metrics`)."""
+        n, nan = int(self.rows[i]), math.nan
+        t0 = float(self.t0[i])
+        dt = float(self.t1[i]) - t0 if n > 1 else nan
 
         def rms(name: str) -> float:
-            s, c, _ = self.win[name]
+            s, c = float(self.win[name][0][i]), int(self.win[name][1][i])
             return float(np.sqrt(s / c)) if c else nan
 
-        if self.ends_outside or not n:
+        if self.ends_outside[i] or not n:
             settle = nan
         else:
-            settle = self.outside_t if self.outside_t is not None else self.t0
+            settle = float(self.outside_t[i]) if not math.isnan(self.outside_t[i]) else t0
+        mde = self.win["max_depth_error"]
         return {
             "rms_depth_error": rms("rms_depth_error"),
-            "max_depth_error": self.win["max_depth_error"][2] if self.win["max_depth_error"][1] else nan,
+            "max_depth_error": float(mde[2][i]) if mde[1][i] else nan,
             "rms_depth_error_disturbance": rms("rms_depth_error_disturbance"),
             "rms_depth_error_late": rms("rms_depth_error_late"),
-            "iae": float(self.abs_e * dt) if n else nan,
-            "ise": float(self.sq_e * dt) if n else nan,
+            "iae": float(self.abs_e[i]) * dt if n else nan,
+            "ise": float(self.sq_e[i]) * dt if n else nan,
             "settling_time": settle,
-            "max_abs_delta_s": self.max_ds if self.max_ds is not None else nan,
-            "saturation_fraction": self.sat / n if n else nan,
-            "control_effort": float(self.sq_ds * dt) if n else nan,
-            "chattering_index": float(self.tv / (self.t_last - self.t0)) if n > 1 else nan,
+            "max_abs_delta_s": float(self.max_ds[i]) if self.ds_seen[i] else nan,
+            "saturation_fraction": int(self.sat[i]) / n if n else nan,
+            "control_effort": float(self.sq_ds[i]) * dt if n else nan,
+            "chattering_index": float(self.tv[i]) / (float(self.t_last[i]) - t0) if n > 1 else nan,
             "disturbance_estimate_rms_error": (
-                float(np.sqrt(self.est_sq / n)) if self.est_key is not None and n else nan
+                float(np.sqrt(float(self.est_sq[i]) / n)) if self.est_key[i] is not None and n else nan
             ),
         }
+
+
+def as_rows(x: Any) -> np.ndarray:
+    """A column of a chunk as (run, row): a 1-D column (one run's) as one row."""
+    a = np.asarray(x)
+    return a[None] if a.ndim == 1 else a
+
+
+def _window_of(t: np.ndarray, lo: float, hi: float) -> slice | np.ndarray | None:
+    """Where ``lo <= t < hi`` in the times ``t`` (None: nowhere): a slice where it is one stretch."""
+    inside = np.flatnonzero(window(t, lo, hi))
+    if not len(inside):
+        return None
+    if inside[-1] - inside[0] + 1 == len(inside):
+        return slice(int(inside[0]), int(inside[-1]) + 1)
+    return inside
+
+
+def running_max(a: np.ndarray, seen: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`max_so_far` per run: (the maxima, all seen); ``seen`` False: nothing seen yet, so ``b``."""
+    return np.where(seen, np.maximum(a, b), b), np.ones_like(seen)
+
+
+def _saturated_rows(
+    cmd: np.ndarray, applied: np.ndarray, limit: np.ndarray, unsat: np.ndarray | None
+) -> np.ndarray:
+    """:func:`_saturated` of (run, row) arrays; ``limit``: (run, 1) limits times (1 - 1e-9), NaN for none."""
+    sat = np.abs(cmd - applied) > 1e-9
+    if unsat is not None:
+        sat |= np.abs(unsat - applied) > 1e-9
+    finite = ~np.isnan(limit[:, 0])
+    if finite.any():
+        with np.errstate(invalid="ignore"):
+            sat |= (np.abs(applied) >= limit) & finite[:, None]
+    return sat
 
 
 def _key(columns: Mapping[str, np.ndarray], signal: str) -> str | None:

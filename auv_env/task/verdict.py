@@ -20,12 +20,12 @@ from __future__ import annotations
 import collections
 import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from auv_env.task.metrics import CHUNK, left_out, max_so_far
+from auv_env.task.metrics import CHUNK, as_rows, left_out, running_max
 
 #: the largest angle a stern plane can physically turn [rad] (90 deg); a larger |delta_s| is only
 #: possible with unlimited fins (``actuators.fin_limit = inf``, the paper's setting)
@@ -72,41 +72,66 @@ def facts(columns: Mapping[str, np.ndarray], settings: Mapping[str, Any] | None 
 
 
 class FactsStream:
-    """The :func:`facts` of a run from its columns fed chunk by chunk (consecutive rows each time).
+    """The :func:`facts` of one run or of a batch from its columns fed chunk by chunk (consecutive rows).
 
-    Maxima and the first broach are exact, so the facts equal those of the whole columns.
+    Maxima and the first broach are exact, so the facts equal those of the whole columns. The
+    columns are 1-D (one run's) or (run, row) arrays, as :class:`~auv_env.task.metrics.MetricsStream`
+    takes them.
 
     Args:
-        settings: the resolved scenario (reads ``verdict.t_start``).
+        settings: the resolved scenario (reads ``verdict.t_start``), or one per run of the batch.
+        n: the runs of the stream (one settings mapping: the same for each).
     """
 
-    def __init__(self, settings: Mapping[str, Any] | None = None):
-        self.t_start = thresholds(settings)["t_start"]
-        self.max_e: float | None = None
-        self.max_pitch: float | None = None
-        self.first_broach: float | None = None
+    def __init__(self, settings: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None, n: int = 1):
+        if settings is None or isinstance(settings, Mapping):
+            settings = [settings] * n
+        self.size = len(settings)
+        self.t_start = np.array([thresholds(s)["t_start"] for s in settings])
+        self.max_e = np.full(self.size, math.nan)
+        self.max_pitch = np.full(self.size, math.nan)
+        self.late_seen = np.zeros(self.size, bool)
+        self.first_broach = np.full(self.size, math.nan)  # NaN: not broached (yet)
 
-    def feed(self, columns: Mapping[str, np.ndarray]) -> None:
-        """Adds the next rows (at least ``t``, ``z``, ``z_ref``, ``theta``; ``env.broached`` if logged)."""
-        t = np.asarray(columns["t"], dtype=float)
-        late = t >= self.t_start
-        if late.any():
-            e = np.asarray(columns["z"], dtype=float) - np.asarray(columns["z_ref"], dtype=float)
-            theta = np.asarray(columns["theta"], dtype=float)
-            self.max_e = max_so_far(self.max_e, float(np.max(np.abs(e[late]))))
-            self.max_pitch = max_so_far(self.max_pitch, float(np.max(np.abs(theta[late]))))
-        if self.first_broach is None and BROACHED in columns:
-            b = np.asarray(columns[BROACHED], dtype=float) >= 0.5
-            if b.any():
-                self.first_broach = float(t[int(np.argmax(b))])
+    def feed(self, columns: Mapping[str, np.ndarray], at: np.ndarray | None = None) -> None:
+        """Adds the next rows (at least ``t``, ``z``, ``z_ref``, ``theta``; ``env.broached`` if logged).
 
-    def result(self) -> dict[str, Any]:
-        """The facts of the rows fed so far (see :func:`facts`)."""
+        ``at``: the runs whose rows the (run, row) arrays hold, in order (None: every run).
+        """
+        t = as_rows(columns["t"]).astype(float, copy=False)
+        if not t.size:
+            return
+        sel = slice(None) if at is None else np.asarray(at)
+        late = t >= self.t_start[sel][:, None]
+        has = late.any(axis=1)
+        if has.any():
+            e = as_rows(columns["z"]).astype(float, copy=False) - as_rows(columns["z_ref"]).astype(
+                float, copy=False
+            )
+            theta = as_rows(columns["theta"]).astype(float, copy=False)
+            rows = np.flatnonzero(has)
+            runs = rows if at is None else np.asarray(at)[rows]
+            seen = self.late_seen[runs]
+            for acc, x in ((self.max_e, e), (self.max_pitch, theta)):
+                # the maximum over the late rows (NaN wins, as numpy's max), -inf elsewhere
+                top = np.where(late[rows], np.abs(x[rows]), -math.inf).max(axis=1)
+                acc[runs], _ = running_max(acc[runs], seen, top)
+            self.late_seen[runs] = True
+        if BROACHED in columns:
+            b = as_rows(columns[BROACHED]).astype(float, copy=False) >= 0.5
+            runs = np.arange(self.size)[sel]
+            new = np.flatnonzero(np.isnan(self.first_broach[runs]) & b.any(axis=1))
+            if len(new):
+                self.first_broach[runs[new]] = t[new, np.argmax(b[new], axis=1)]
+
+    def result(self, i: int = 0) -> dict[str, Any]:
+        """The facts of run ``i``'s rows fed so far (see :func:`facts`)."""
+        seen, first = bool(self.late_seen[i]), float(self.first_broach[i])
         return {
-            "max_depth_error": self.max_e if self.max_e is not None else math.nan,
-            "max_abs_pitch": self.max_pitch if self.max_pitch is not None else math.nan,
-            "broached": self.first_broach is not None,
-            "first_broach": self.first_broach,
+            "max_depth_error": float(self.max_e[i]) if seen else math.nan,
+            "max_abs_pitch": float(self.max_pitch[i]) if seen else math.nan,
+            "broached": not math.isnan(first),
+            "first_broach": None if math.isnan(first) else first,
         }
 
 
