@@ -303,3 +303,32 @@ def test_a_models_cache_kept_across_calls_compiles_once_and_changes_nothing(monk
     models.update({f"plant {i}": None for i in range(engine.MAX_MODELS + 1)})
     _batched(specs[:2], models=models)
     assert len(made) == 2 and not any(k.startswith("plant ") for k in models if isinstance(k, str))
+
+
+def test_a_sweeps_runs_share_their_controller_where_its_batch_is_vectorized(monkeypatch):
+    """One controller object for the runs whose controller, plant and actuators tables are one.
+
+    A Monte Carlo over the disturbance shares its controller table: one object for its runs. A
+    gain sweep's runs each own theirs (each with its gains). A controller class without a
+    vectorized batch is stepped run by run, so each run gets its own object.
+    """
+    mc = expand(load_scenario(ROOT / "scenarios" / "monte_carlo_disturbance.toml", ["duration=1"]))
+    shared: dict = {}
+    runs = [engine._prepare(s, None, shared) for s in mc]
+    assert len({id(r.objects.controller) for r in runs}) == 1 and len(runs) == 16
+    grid = expand(load_scenario(ROOT / "scenarios" / "gain_sweep_atsmc.toml", ["duration=1"]))
+    shared = {}
+    gains = [engine._prepare(s, None, shared).objects.controller for s in grid]
+    assert len({id(c) for c in gains}) == len(grid) > 1
+    for spec, c in zip(grid, gains, strict=True):
+        depth = c.children["depth"] if hasattr(c, "children") else c
+        assert (depth.settings.k1, depth.settings.k2) == (
+            spec.swept["controller.depth.k1"],
+            spec.swept["controller.depth.k2"],
+        )
+    from controllers import pid_depth
+
+    monkeypatch.setattr(pid_depth.PidDepth, "batch_class", None)  # stepped as scalars: its own
+    shared = {}
+    runs = [engine._prepare(s, None, shared) for s in mc]
+    assert len({id(r.objects.controller) for r in runs}) == 16

@@ -73,6 +73,7 @@ from auv_env.sim import references as ref_lib
 from auv_env.task import metrics as metrics_lib
 from auv_env.task import verdict
 from controllers import batched
+from controllers.composite import Composite
 
 #: the most compiled plants a caller's ``models`` cache keeps between calls of :func:`simulate_batch`
 MAX_MODELS = 64
@@ -201,8 +202,11 @@ def _controller_key(c: Any) -> Any:
     return (type(c).__module__, type(c).__qualname__, c.sample_time)
 
 
-def _prepare(spec: RunSpec, registry: Any = None) -> _Run | None:
-    """The run's objects and its loop sizes, or None where only the one-run path can tell what happens."""
+def _prepare(spec: RunSpec, registry: Any = None, shared: dict[Any, Any] | None = None) -> _Run | None:
+    """The run's objects and its loop sizes, or None where only the one-run path can tell what happens.
+
+    ``shared``: the controllers made so far for the runs of one call (:func:`_controller`).
+    """
     try:
         settings = spec.settings
         waves = False
@@ -218,7 +222,7 @@ def _prepare(spec: RunSpec, registry: Any = None) -> _Run | None:
             return None
         objs = build.RunObjects(
             plant=None,  # type: ignore[arg-type]  (made per batch: one model per distinct plant)
-            controller=build.make_controller(settings, registry),
+            controller=_controller(settings, registry, shared),
             depth_ref=depth_ref,
             heading_ref=build.make_signal(refs["heading"]),
             speed_ref=build.make_signal(refs["speed"]),
@@ -240,6 +244,36 @@ def _prepare(spec: RunSpec, registry: Any = None) -> _Run | None:
     except Exception:  # the one-run path records exactly what goes wrong
         return None
     return _Run(spec, objs, period, n, waves)
+
+
+def _controller(settings: dict[str, Any], registry: Any, shared: dict[Any, Any] | None) -> Any:
+    """The run's controller: one object for the runs whose tables it is made from are the same objects.
+
+    A controller is made from the ``controller`` table and the vehicle (``plant`` and ``actuators``):
+    the runs of a sweep share those tables where they are not swept
+    (:mod:`auv_env.scenario.sweep_template`), and their controller is made once, where its batch
+    is vectorized (:func:`_vectorized`): the batch reads its settings, and never steps it or
+    changes it. ``shared`` holds the controllers by the tables' ids (the runs of one call, whose
+    tables live while it runs; None: each run its own).
+    """
+    if shared is None:
+        return build.make_controller(settings, registry)
+    key = (id(settings["controller"]), id(settings["plant"]), id(settings["actuators"]))
+    hit = shared.get(key)
+    if hit is not None:
+        return hit
+    made = build.make_controller(settings, registry)
+    if _vectorized(made):
+        shared[key] = made
+    return made
+
+
+def _vectorized(controller: Any) -> bool:
+    """Whether the batch engine's batch of ``controller`` steps it vectorized, its children too."""
+    kids = getattr(controller, "children", None)
+    if kids is not None:  # a composite: a batch of each role's children
+        return type(controller) is Composite and all(_vectorized(k) for k in kids.values())
+    return batched.is_vectorized([controller])
 
 
 def _draws(objects: Any) -> bool:
@@ -556,7 +590,7 @@ class _Batch:
 
 
 #: the most values of one column a feed of :class:`_Sinks` takes at once (its runs' rows)
-FEED_VALUES = 1 << 15
+FEED_VALUES = 1 << 14
 
 
 def _runs_per_feed(rows: int) -> int:
@@ -751,8 +785,9 @@ def _simulate_batch(
     registry = models.get(("controller registry",)) or models.setdefault(
         ("controller registry",), controller_registry()
     )
+    shared: dict[Any, Any] = {}  # the runs' controllers made once (_controller)
     for spec in specs:
-        run = _prepare(spec, registry)
+        run = _prepare(spec, registry, shared)
         if run is None:
             on_result(spec, *simulate_one(spec))
             continue
