@@ -198,6 +198,28 @@ def test_the_chunked_file_holds_the_whole_table(logging, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("logging", [{}, {"every": 3, "dtype": "float32"}, {"columns": ["state"]}])
+@pytest.mark.parametrize("n", [K - 300, 2 * K + 345])
+def test_a_stacked_block_gives_the_bytes_of_the_joined_one(logging, n, tmp_path):
+    """The batch engine's last chunk of a run: its columns and its diagnostics as two blocks."""
+    rng = np.random.default_rng(4)
+    names = ("z", "theta", "delta_s", "diag.w", "diag.aoa")
+    cols = {"t": np.arange(n) * 0.01, **{name: rng.standard_normal(n) for name in names}}
+    data = logged.encode(cols, "r-1", logging)
+    logged.encode({k: v + 1.0 for k, v in cols.items()}, "r-1", logging)  # other bytes in the page buffers
+    spool = logged.SeriesSpool(str(tmp_path / "raw"), list(cols), "r-1", logging)
+    for lo in range(0, n, K):
+        block = np.stack([v[lo : lo + K] for v in cols.values()])
+        if lo + K >= n:  # the last chunk: the rows, then the diagnostics, not joined
+            block = logged.Stacked((block[:4], block[4:]))
+            assert block.shape == (6, n - lo) and np.array_equal(
+                block.array(), np.stack([v[lo:] for v in cols.values()])
+            )
+        spool.write({k: v[lo : lo + K] for k, v in cols.items()}, block)
+    assert spool.finish(str(tmp_path / "file")).read_bytes() == data
+    assert list(tmp_path.iterdir()) == []
+
+
 def _specs():
     """Runs of two and a half chunks: the sea, noise and sensors included."""
     specs = []

@@ -648,19 +648,25 @@ class _Sinks:
         """The next rows of the runs ``at``: into their streams (diagnostics added), then their files.
 
         ``blocks``: (run, column, row), the rows of run ``at[r]`` in ``blocks[r]``, its columns in the
-        order of ``names``; ``copy``: the rows kept are copied (``blocks`` is written again later).
+        order of ``names``; ``copy``: the rows kept are copied (``blocks`` is written again later;
+        else a run's rows and its diagnostics go to its file as they are, a
+        :class:`~auv_env.runs.logged.Stacked` block).
         """
         diag = self.streams.feed({name: blocks[:, c] for c, name in enumerate(names)}, at)
-        if diag:  # each run's rows then its diagnostics, one (column, row) block a run (a new array)
-            names = [*names, *diag]
-            blocks = np.concatenate((blocks, np.stack(list(diag.values()), axis=1)), axis=1)
-        elif copy:
-            blocks = blocks.copy()
+        extra = np.stack(list(diag.values()), axis=1) if diag else None  # (run, column, row)
+        names = [*names, *diag]
+        if copy:  # the log is written again: the rows kept, their diagnostics after them, copied
+            blocks = blocks.copy() if extra is None else np.concatenate((blocks, extra), axis=1)
+            extra = None
         for r, i in enumerate(at.tolist()):
             if not self.want[i]:
                 continue
-            block = blocks[r]
-            columns = dict(zip(names, block))
+            if extra is None:
+                block: Any = blocks[r]
+                columns = dict(zip(names, block))
+            else:  # the run's rows and its diagnostics as they are: its file's pages copy them once
+                block = logged.Stacked((blocks[r], extra[r]))
+                columns = dict(zip(names, (*blocks[r], *extra[r])))
             if self.spool is None:
                 self.parts.setdefault(i, []).append(columns)
                 continue

@@ -42,6 +42,7 @@ from auv_env.core.columns import KEY, log_set
 from auv_env.runs.parquet_file import ParquetFile
 
 __all__ = [
+    "Stacked",
     "DTYPES",
     "KEY_COLUMNS",
     "ROW_GROUP",
@@ -221,6 +222,47 @@ def table(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | 
     return _table(data, names, run_id, every)
 
 
+class Stacked:
+    """(column, row) blocks of the same rows, one after the other: one block, not copied into one.
+
+    What the batch engine hands a run's file for its last chunk: the rows of its columns (a view of
+    the loop's log) and those of its diagnostics, which the file's pages then copy once. It has
+    a block's ``shape`` and ``dtype``, and its rows cut as ``block[:, a:b]`` are one again.
+    """
+
+    __slots__ = ("dtype", "parts", "shape")
+
+    def __init__(self, parts: Sequence[np.ndarray]):
+        self.parts = tuple(parts)
+        self.shape = (sum(p.shape[0] for p in self.parts), self.parts[0].shape[1])
+        self.dtype = self.parts[0].dtype
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, key: tuple[slice, slice]) -> Stacked:
+        columns, rows = key
+        if columns != slice(None):
+            raise IndexError("a Stacked block's rows are cut, not its columns")
+        return Stacked([p[:, rows] for p in self.parts])
+
+    def array(self) -> np.ndarray:
+        """The block as one array (a copy)."""
+        return np.concatenate(self.parts)
+
+    def copy_into(self, out: np.ndarray) -> None:
+        """Copies the block into ``out``, a (column, row) array of its shape."""
+        at = 0
+        for p in self.parts:
+            np.copyto(out[at : at + p.shape[0]], p)
+            at += p.shape[0]
+
+
+def _whole(block: Any) -> np.ndarray:
+    """A block as one array: a :class:`Stacked` one joined, any other as it is."""
+    return block.array() if isinstance(block, Stacked) else block
+
+
 class SeriesWriter:
     """Writes a run's ``timeseries.parquet`` from its full-rate rows given in order, in row groups.
 
@@ -259,8 +301,9 @@ class SeriesWriter:
         stacked in one call.
 
         ``block``: the first columns of ``columns`` as one float64 (column, row) array, in their
-        order (the batch engine's chunk of a run); the kept rows are then taken from it with one
-        index, not column by column, and are ``block`` itself where it is all that is kept.
+        order (the batch engine's chunk of a run), or a :class:`Stacked` one; the kept rows are then
+        taken from it with one index, not column by column, and are ``block`` itself where it is
+        all that is kept (a :class:`Stacked` block then too).
         """
         n = len(columns["t"])
         first = -self.rows % self.every  # the first kept row: a multiple of ``every`` in the run
@@ -274,8 +317,12 @@ class SeriesWriter:
         given = tuple(columns)
         if len(given) > len(block):  # columns added to the chunk after it was gathered (diag.*)
             more = [np.asarray(columns[k], dtype=float) for k in given[len(block) :]]
-            block = np.concatenate((block, np.stack(more)))
+            block = np.concatenate((_whole(block), np.stack(more)))
         at = _kept_rows(given, tuple(self.names))
+        if isinstance(block, Stacked):
+            if at is None and not first and self.every == 1 and block.dtype == self.dtype:
+                return block  # all of it, as it is: the file's pages copy it
+            block = block.array()
         out = block if at is None else block[at]
         if first or self.every > 1:
             out = out[:, first :: self.every]
@@ -295,7 +342,8 @@ class SeriesWriter:
             self._flush(ROW_GROUP)
 
     def _flush(self, rows: int) -> None:
-        block = np.concatenate(self._pending, axis=1) if len(self._pending) > 1 else self._pending[0]
+        pending = self._pending
+        block = np.concatenate([_whole(p) for p in pending], axis=1) if len(pending) > 1 else pending[0]
         head, rest = block[:, :rows], block[:, rows:]
         self._writer.write_group(head)
         self._pending = [rest] if rest.shape[1] else []
@@ -371,7 +419,8 @@ class SeriesSpool:
 
     def _append(self, piece: np.ndarray) -> None:
         if piece.shape[1]:
-            self._file.write(memoryview(np.ascontiguousarray(piece)))
+            for part in piece.parts if isinstance(piece, Stacked) else (piece,):
+                self._file.write(memoryview(np.ascontiguousarray(part)))
             self._pieces.append(piece.shape[1])
 
     def finish(self, path: str, folder: str | None = None) -> SeriesFile:

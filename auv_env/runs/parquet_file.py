@@ -186,7 +186,11 @@ class ParquetFile:
         self._held: list[bytes] = [_MAGIC]
 
     def write_group(self, block: np.ndarray) -> None:
-        """Writes a (columns, rows) block of the file's dtype as the next row group (any memory layout)."""
+        """Writes a (columns, rows) block of the file's dtype as the next row group (any memory layout).
+
+        ``block``: an array, or blocks of its columns one after the other with a ``copy_into(out)``
+        (:class:`auv_env.runs.logged.Stacked`).
+        """
         rows = block.shape[1]
         if block.shape[0] != len(self._names) or rows == 0:
             raise ValueError(f"a row group is ({len(self._names)}, rows >= 1), not {block.shape}")
@@ -225,7 +229,10 @@ class ParquetFile:
         raw = raw.reshape(len(self._names), width)
         raw[:, : len(levels)] = np.frombuffer(levels, np.uint8)
         values = raw[:, len(levels) :].view(self._dtype)
-        np.copyto(values, block)  # any layout: a transposed view copies once
+        if hasattr(block, "copy_into"):  # blocks of columns one after the other (logged.Stacked)
+            block.copy_into(values)
+        else:
+            np.copyto(values, block)  # any layout: a transposed view copies once
         changed: dict[int, bytes] = {}  # the tails of the columns with statistics (the others: plain)
         for c in self._stat_columns:
             if (low_high := _low_high(values[c])) is not None:
