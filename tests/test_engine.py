@@ -332,3 +332,20 @@ def test_a_sweeps_runs_share_their_controller_where_its_batch_is_vectorized(monk
     shared = {}
     runs = [engine._prepare(s, None, shared) for s in mc]
     assert len({id(r.objects.controller) for r in runs}) == 16
+
+
+def test_runs_sharing_a_controller_in_a_batch_that_loops_over_that_role_get_one_each():
+    """Two runs sharing an analytic ``atsmc_ndo`` batched with a filtered one: the depth role loops.
+
+    The batch steps the depth controllers one by one (its vectorized class refuses the filtered
+    one), so each run must have its own object: every run as on the one-run path.
+    """
+    path = ROOT / "scenarios" / "monte_carlo_disturbance.toml"
+    base = ["duration=3", "disturbance.d_out.t_start=0", "controller.depth.name=atsmc_ndo"]
+    specs = expand(load_scenario(path, base))[:2]
+    specs += expand(load_scenario(path, [*base, "controller.depth.alpha_derivatives=filter"]))[2:3]
+    got = {}
+    engine.simulate_batch(specs, lambda s, summary, cols: got.__setitem__(s.run_id, summary), min_batch=1)
+    for spec in specs:
+        alone, _ = engine.simulate_one(spec)
+        assert got[spec.run_id]["metrics"] == pytest.approx(alone["metrics"], rel=0, abs=0, nan_ok=True)

@@ -109,6 +109,16 @@ def test_saturation_chattering_and_effort_across_chunks():
     assert metrics.compute_metrics(c, fin_limit=lim)["saturation_fraction"] == (n - K - 3) / n
 
 
+def test_float32_columns_meet_the_fin_limit_in_their_own_type():
+    """A fin at float32(limit) is at the limit: compared in float32, as one number compares."""
+    lim = 0.2374
+    c = {k: v.astype(np.float32) for k, v in _columns(50).items()}
+    c["delta_s"][:] = c["delta_s_cmd"][:] = np.float32(lim)
+    assert float(np.float32(lim)) < lim * (1 - 1e-9)  # in float64 it would not be
+    assert metrics.compute_metrics(c, fin_limit=lim)["saturation_fraction"] == 1.0
+    assert metrics.saturation_fraction(c["delta_s_cmd"], c["delta_s"], lim) == 1.0
+
+
 def test_a_run_within_one_chunk_keeps_the_array_definitions_bit_for_bit():
     """Up to CHUNK samples the sums are numpy's over the whole window, as they were defined."""
     rng = np.random.default_rng(3)

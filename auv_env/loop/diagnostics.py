@@ -240,10 +240,6 @@ class DiagnosticsStream:
                 made[key] = (m.U_c, m.I_eff, m.M1, m.M2, m.M3, m.M4, m.M5, key[2])
             per_run.append(made[key])
         self._consts = np.array(per_run, dtype=float).reshape(self.size, len(Constants._fields))
-        self.vehicle = vehicle_of(runs[0], shared=True) if runs else None
-        self.u_c, self.fin_limit = (
-            (float(self._consts[0, 0]), float(self._consts[0, 7])) if runs else (0.0, 0.0)
-        )
         self.before = np.zeros((self.size, 2))  # delta_s, d_out of each run's last row (0: a plant's reset)
 
     def add(self, columns: MutableMapping[str, np.ndarray]) -> MutableMapping[str, np.ndarray]:

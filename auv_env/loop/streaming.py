@@ -1,15 +1,15 @@
 """A run's results from its columns fed chunk by chunk: metrics, verdict facts, events, diagnostics.
 
 The batch engine never holds a run's whole time series: every :data:`auv_env.task.metrics.CHUNK`
-control samples it hands each run's new rows (all columns, full rate) to that run's
-:class:`RunStream`, which adds the ``diag.*`` columns to them
-(:class:`~auv_env.loop.diagnostics.DiagnosticsStream`) and updates the metrics
-(:class:`~auv_env.task.metrics.MetricsStream`), the verdict's facts
-(:class:`~auv_env.task.verdict.FactsStream`), the sea events of
-:func:`auv_env.sim.environment.event_metrics` and the first non-finite value of the state and the
-applied command. What a stream keeps between chunks is a few numbers per run. The one-run path
-computes the same quantities from its whole columns with the same chunks, so both give the same
-numbers bit for bit.
+control samples it hands the new rows (all columns, full rate) of its running runs to one
+:class:`BatchStreams`, as (run, row) arrays, which makes their ``diag.*`` columns
+(:class:`~auv_env.loop.diagnostics.DiagnosticsStream`) and updates each run's metrics
+(:class:`~auv_env.task.metrics.MetricsStream`), verdict facts
+(:class:`~auv_env.task.verdict.FactsStream`), sea events (those of
+:func:`auv_env.sim.environment.event_metrics`) and first non-finite value of the state and the
+applied command; a run's :class:`RunStream` is what its summary reads. What a stream keeps
+between chunks is a few numbers per run. The one-run path computes the same quantities from its
+whole columns with the same chunks and the same classes, so both give the same numbers bit for bit.
 """
 
 from __future__ import annotations
@@ -41,7 +41,8 @@ class EventsStream:
     def __init__(self, n: int = 1) -> None:
         self.size = n
         self.on = {name: np.zeros(n, np.int64) for name in environment.EVENTS}
-        self.first = {name: np.full(n, math.nan) for name in environment.EVENTS}  # NaN: not yet
+        self.first = {name: np.full(n, math.nan) for name in environment.EVENTS}  # NaN: never
+        self.happened = {name: np.zeros(n, bool) for name in environment.EVENTS}
         self.max_eta = np.full(n, math.nan)
         self.eta_seen = np.zeros(n, bool)
         self.t0, self.t1 = np.full(n, math.nan), np.full(n, math.nan)
@@ -68,9 +69,10 @@ class EventsStream:
         for name in environment.EVENTS:
             on = metrics_lib.as_rows(columns[f"env.{name}"]) > 0.5
             self.on[name][sel] += np.count_nonzero(on, axis=1)
-            new = np.flatnonzero(np.isnan(self.first[name][sel]) & on.any(axis=1))
+            new = np.flatnonzero(~self.happened[name][sel] & on.any(axis=1))
             if len(new):
                 self.first[name][runs[new]] = t[new, np.argmax(on[new], axis=1)]
+                self.happened[name][runs[new]] = True
         eta = np.abs(metrics_lib.as_rows(columns["env.eta"])).max(axis=1)
         self.max_eta[sel], self.eta_seen[sel] = metrics_lib.running_max(
             self.max_eta[sel], self.eta_seen[sel], eta

@@ -31,9 +31,9 @@ does makes :func:`simulate_batch` raise.
 
 Memory: a batch holds one chunk of its runs' logs, :data:`auv_env.task.metrics.CHUNK` control
 samples (about 120 float64 columns per sample per run with hydrodynamic logging: about 1 MB per
-run), whatever the duration. At the end of each chunk, each run's rows feed its
-:class:`~auv_env.loop.streaming.RunStream` (metrics, verdict, diagnostics, all from the full-rate
-signals) and, with ``spool`` set (a sweep worker's output folder), are appended to its
+run), whatever the duration. At the end of each chunk, the runs' rows feed the batch's
+:class:`~auv_env.loop.streaming.BatchStreams` (each run's metrics, verdict, diagnostics, all from the
+full-rate signals) and, with ``spool`` set (a sweep worker's output folder), are appended to its
 ``timeseries.parquet`` as a row group, written into the run's staging folder; ``on_result`` then
 receives a :class:`~auv_env.runs.logged.SeriesFile`, whose folder :func:`auv_env.runs.outputs.write_run`
 commits (the summary last) and swaps in. Without ``spool`` (a caller that wants the columns
@@ -276,6 +276,29 @@ def _vectorized(controller: Any) -> bool:
     return batched.is_vectorized([controller])
 
 
+def _steps_scalars(batch: Any) -> bool:
+    """Whether a batch controller steps any of its runs' scalar controllers (a role as a loop)."""
+    if isinstance(batch, batched.ScalarLoop):
+        return True
+    return any(_steps_scalars(kid) for kid in getattr(batch, "_kids", {}).values())
+
+
+def _batch_controller(runs: list[_Run], registry: Any) -> Any:
+    """The batch controller of ``runs``; each run its own controller where the batch steps them.
+
+    A controller shared by runs (:func:`_controller`) is vectorized alone, but the batch of a group
+    whose runs differ in what a batch class supports (e.g. ``atsmc_ndo``'s ``alpha_derivatives``)
+    steps a role as a loop of its runs' objects: the runs then get a controller each.
+    """
+    controllers = [r.objects.controller for r in runs]
+    batch = batched.make_batch(controllers)
+    if len({id(c) for c in controllers}) == len(controllers) or not _steps_scalars(batch):
+        return batch
+    for r in runs:
+        r.objects.controller = build.make_controller(r.spec.settings, registry)
+    return batched.make_batch([r.objects.controller for r in runs])
+
+
 def _draws(objects: Any) -> bool:
     """Whether a run takes numbers from its (noise, disturbance) generators."""
     d = objects.disturbance
@@ -319,7 +342,7 @@ class _Batch:
             self.plant: Any = MujocoBatch(plants, threads=threads, compiled=models)
         else:
             self.plant = LoopPlant([build.make_plant(r.spec.settings) for r in runs])
-        self.controller = batched.make_batch([r.objects.controller for r in runs])
+        self.controller = _batch_controller(runs, models.get(("controller registry",)))
         # the sensor layer of the runs with non-ideal sensors (None: every run measures the truth)
         self.sensors: sensors_batch.BatchSensors | None = None
         if any(r.objects.sensors is not None for r in runs):
@@ -371,11 +394,12 @@ class _Batch:
     ) -> None:
         """Runs the batch; ``emit(i, result)`` for each run as it ends (None: replay it alone).
 
-        Every :data:`~auv_env.task.metrics.CHUNK` control samples, each running run's new rows go to
-        its :class:`~auv_env.loop.streaming.RunStream` (metrics, verdict, diagnostics) and then to
-        its ``timeseries.parquet``, written in ``spool`` as a row group (the result's ``columns`` a
-        :class:`~auv_env.runs.logged.SeriesFile`), or, with ``spool`` None, kept in memory (the
-        result's ``columns`` the full-rate arrays). Nothing else grows with the duration.
+        Every :data:`~auv_env.task.metrics.CHUNK` control samples, the running runs' new rows go to
+        the batch's :class:`~auv_env.loop.streaming.BatchStreams` (metrics, verdict, diagnostics)
+        and then each run's to its ``timeseries.parquet``, written in ``spool`` as a row group (the
+        result's ``columns`` a :class:`~auv_env.runs.logged.SeriesFile`), or, with ``spool`` None,
+        kept in memory (the result's ``columns`` the full-rate arrays). Nothing else grows with the
+        duration.
         """
         nb, n, period = self.size, self.n, self.period
         loop_plant = self.kind != "mujoco6dof"

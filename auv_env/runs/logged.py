@@ -225,8 +225,9 @@ def table(columns: Mapping[str, Any], run_id: str, logging: Mapping[str, Any] | 
 class Stacked:
     """(column, row) blocks of the same rows, one after the other: one block, not copied into one.
 
-    What the batch engine hands a run's file for its last chunk: the rows of its columns (a view of
-    the loop's log) and those of its diagnostics, which the file's pages then copy once. It has
+    What the batch engine hands a run's file for a chunk whose rows are not written again (the
+    last chunk of the C loop's log, any chunk of the Python loop's): the rows of its columns and
+    those of its diagnostics, which the file's pages then copy once. It has
     a block's ``shape`` and ``dtype``, and its rows cut as ``block[:, a:b]`` are one again.
     """
 

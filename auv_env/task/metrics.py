@@ -181,7 +181,8 @@ class MetricsStream:
         self.est_sq = zero.copy()
         self.est_key: list[str | None] = [None] * n
         self.unsat_key: list[str | None] = [None] * n
-        self.outside_t = nan.copy()  # t of the row after the last one outside the band (NaN: none yet)
+        self.outside_t = nan.copy()  # t of the row after the last one outside the band
+        self.outside_seen = np.zeros(n, bool)  # a row outside the band followed by one
         self.ends_outside = np.zeros(n, bool)
         self.last_ds = nan.copy()
 
@@ -242,7 +243,11 @@ class MetricsStream:
         self.tv[sel] += steps.sum(axis=1)
         # the settling time: the previous chunk ended outside the band: settled, if at all, here
         outside = abs_e >= SETTLING_BAND
-        settled, ends = self.outside_t[sel], self.ends_outside[sel]
+        settled, ends, seen = (
+            self.outside_t[sel],
+            self.ends_outside[sel],
+            self.outside_seen[sel] | self.ends_outside[sel],
+        )
         settled = np.where(ends, t[:, 0], settled)
         last = m - 1 - np.argmax(outside[:, ::-1], axis=1)  # the last row outside, where one is
         out_any = outside.any(axis=1)
@@ -250,6 +255,7 @@ class MetricsStream:
         at_end = np.flatnonzero(before_end)
         settled[at_end] = t[at_end, last[at_end] + 1]
         self.outside_t[sel], self.ends_outside[sel] = settled, out_any & ~before_end
+        self.outside_seen[sel] = seen | before_end
         est_key = self.est_key[first]
         if est_key is not None:
             d = as_rows(columns[est_key]) - as_rows(columns["d_out"])
@@ -277,7 +283,7 @@ class MetricsStream:
         if self.ends_outside[i] or not n:
             settle = nan
         else:
-            settle = float(self.outside_t[i]) if not math.isnan(self.outside_t[i]) else t0
+            settle = float(self.outside_t[i]) if self.outside_seen[i] else t0
         mde = self.win["max_depth_error"]
         return {
             "rms_depth_error": rms("rms_depth_error"),
@@ -314,7 +320,10 @@ def _window_of(t: np.ndarray, lo: float, hi: float) -> slice | np.ndarray | None
 
 
 def running_max(a: np.ndarray, seen: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`max_so_far` per run: (the maxima, all seen); ``seen`` False: nothing seen yet, so ``b``."""
+    """The running maxima of runs: (numpy's maximum of ``a`` and ``b``, a NaN winning, all seen).
+
+    ``seen`` False: nothing seen yet for that run, so ``b``.
+    """
     return np.where(seen, np.maximum(a, b), b), np.ones_like(seen)
 
 
@@ -327,6 +336,8 @@ def _saturated_rows(
         sat |= np.abs(unsat - applied) > 1e-9
     finite = ~np.isnan(limit[:, 0])
     if finite.any():
+        if applied.dtype.kind == "f":  # compared in the columns' type, as with one number (float32 too)
+            limit = limit.astype(applied.dtype, copy=False)
         with np.errstate(invalid="ignore"):
             sat |= (np.abs(applied) >= limit) & finite[:, None]
     return sat
@@ -337,11 +348,6 @@ def _key(columns: Mapping[str, np.ndarray], signal: str) -> str | None:
         if key in columns:
             return key
     return None
-
-
-def max_so_far(a: float | None, b: float) -> float:
-    """max(a, b) with numpy's rule (a NaN wins); ``a`` None: nothing seen yet, so ``b``."""
-    return b if a is None else float(np.maximum(a, b))
 
 
 def _saturated(

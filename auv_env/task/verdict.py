@@ -91,7 +91,8 @@ class FactsStream:
         self.max_e = np.full(self.size, math.nan)
         self.max_pitch = np.full(self.size, math.nan)
         self.late_seen = np.zeros(self.size, bool)
-        self.first_broach = np.full(self.size, math.nan)  # NaN: not broached (yet)
+        self.first_broach = np.full(self.size, math.nan)
+        self.broached = np.zeros(self.size, bool)
 
     def feed(self, columns: Mapping[str, np.ndarray], at: np.ndarray | None = None) -> None:
         """Adds the next rows (at least ``t``, ``z``, ``z_ref``, ``theta``; ``env.broached`` if logged).
@@ -120,18 +121,19 @@ class FactsStream:
         if BROACHED in columns:
             b = as_rows(columns[BROACHED]).astype(float, copy=False) >= 0.5
             runs = np.arange(self.size)[sel]
-            new = np.flatnonzero(np.isnan(self.first_broach[runs]) & b.any(axis=1))
+            new = np.flatnonzero(~self.broached[runs] & b.any(axis=1))
             if len(new):
                 self.first_broach[runs[new]] = t[new, np.argmax(b[new], axis=1)]
+                self.broached[runs[new]] = True
 
     def result(self, i: int = 0) -> dict[str, Any]:
         """The facts of run ``i``'s rows fed so far (see :func:`facts`)."""
-        seen, first = bool(self.late_seen[i]), float(self.first_broach[i])
+        seen, broached, first = bool(self.late_seen[i]), bool(self.broached[i]), float(self.first_broach[i])
         return {
             "max_depth_error": float(self.max_e[i]) if seen else math.nan,
             "max_abs_pitch": float(self.max_pitch[i]) if seen else math.nan,
-            "broached": not math.isnan(first),
-            "first_broach": None if math.isnan(first) else first,
+            "broached": broached,
+            "first_broach": first if broached else None,
         }
 
 
