@@ -46,7 +46,6 @@ misplaced; on the reduced plant the pitch residual is then at most max |D_out'| 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, MutableMapping, Sequence
 from typing import Any, NamedTuple
 
@@ -57,6 +56,7 @@ from auv_env.core.paper_constants import U_C
 from auv_env.core.vehicle import Vehicle, VehicleParams, load_vehicle_params, vehicle_of
 from auv_env.plants import kinds as plant_kinds
 from auv_env.plants.reduced3 import ReducedModel
+from auv_env.task.metrics import saturated
 
 #: the columns :func:`add_diagnostics` adds (those that need a controller signal only when it exists)
 NAMES = tuple(c.name for c in columns_lib.DIAG)
@@ -201,18 +201,7 @@ def diagnostics_of(
     applied, cmd = col["delta_s"], col["delta_s_cmd"]
     unsat = controller_signal(columns, "delta_s_unsat")
     wanted = unsat if unsat is not None else cmd
-    sat = np.abs(cmd - applied) > 1e-9
-    if unsat is not None:
-        sat |= np.abs(unsat - applied) > 1e-9
-    limit = c.fin_limit
-    if np.ndim(limit):  # one per run: a run without a finite limit compares with nothing
-        finite = np.isfinite(limit)
-        if finite.any():
-            with np.errstate(invalid="ignore"):
-                sat |= (np.abs(applied) >= limit * (1 - 1e-9)) & finite
-    elif limit is not None and math.isfinite(limit):
-        sat |= np.abs(applied) >= limit * (1 - 1e-9)
-    out["diag.fin_saturated"] = sat.astype(float)
+    out["diag.fin_saturated"] = saturated(cmd, applied, c.fin_limit, unsat).astype(float)
     out["diag.fin_excess"] = wanted - applied
     out["diag.phi"] = col["phi"].copy()
     return out

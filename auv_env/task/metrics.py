@@ -89,7 +89,7 @@ def saturation_fraction(
     """
     if not len(cmd):
         return math.nan
-    return float(np.mean(_saturated(cmd, applied, limit, unsat)))
+    return float(np.mean(saturated(cmd, applied, limit, unsat)))
 
 
 def chattering_index(t: np.ndarray, delta: np.ndarray) -> float:
@@ -166,7 +166,7 @@ class MetricsStream:
             np.full(n, math.nan) if fin_limit is None else np.broadcast_to(np.asarray(fin_limit, float), (n,))
         )
         self.fin_limit = fin_limit
-        self._limit = np.where(np.isfinite(limit), limit * (1 - 1e-9), math.nan)  # NaN: no limit
+        self._limit = np.array(limit)  # one per run (NaN, inf: none)
         nan, zero = np.full(n, math.nan), np.zeros(n)
         self.rows = np.zeros(n, np.int64)
         self.t0, self.t1, self.t_last = nan.copy(), nan.copy(), nan.copy()
@@ -235,7 +235,7 @@ class MetricsStream:
         unsat_key = self.unsat_key[first]
         unsat = as_rows(columns[unsat_key]) if unsat_key else None
         cmd = as_rows(columns["delta_s_cmd"])
-        self.sat[sel] += np.count_nonzero(_saturated_rows(cmd, ds, self._limit[sel][:, None], unsat), axis=1)
+        self.sat[sel] += np.count_nonzero(saturated(cmd, ds, self._limit[sel][:, None], unsat), axis=1)
         if fed == 0:
             steps = np.abs(np.diff(ds, axis=1))
         else:
@@ -327,22 +327,6 @@ def running_max(a: np.ndarray, seen: np.ndarray, b: np.ndarray) -> tuple[np.ndar
     return np.where(seen, np.maximum(a, b), b), np.ones_like(seen)
 
 
-def _saturated_rows(
-    cmd: np.ndarray, applied: np.ndarray, limit: np.ndarray, unsat: np.ndarray | None
-) -> np.ndarray:
-    """:func:`_saturated` of (run, row) arrays; ``limit``: (run, 1) limits times (1 - 1e-9), NaN for none."""
-    sat = np.abs(cmd - applied) > 1e-9
-    if unsat is not None:
-        sat |= np.abs(unsat - applied) > 1e-9
-    finite = ~np.isnan(limit[:, 0])
-    if finite.any():
-        if applied.dtype.kind == "f":  # compared in the columns' type, as with one number (float32 too)
-            limit = limit.astype(applied.dtype, copy=False)
-        with np.errstate(invalid="ignore"):
-            sat |= (np.abs(applied) >= limit) & finite[:, None]
-    return sat
-
-
 def _key(columns: Mapping[str, np.ndarray], signal: str) -> str | None:
     for key in (f"ctrl.{signal}", f"ctrl.depth.{signal}"):
         if key in columns:
@@ -350,13 +334,32 @@ def _key(columns: Mapping[str, np.ndarray], signal: str) -> str | None:
     return None
 
 
-def _saturated(
-    cmd: np.ndarray, applied: np.ndarray, limit: float | None = None, unsat: np.ndarray | None = None
+def saturated(
+    cmd: np.ndarray, applied: np.ndarray, limit: Any = None, unsat: np.ndarray | None = None
 ) -> np.ndarray:
+    """Where the applied fin sits at its limit or differs from the command (or the unsaturated one).
+
+    The one rule of :func:`saturation_fraction`, :class:`MetricsStream` and ``diag.fin_saturated``.
+
+    Args:
+        cmd: commanded stern plane [rad], 1-D or (run, row).
+        applied: applied stern plane [rad], the same shape.
+        limit: the fin limit [rad]: a number, or one per run as a (run, 1) array for (run, row)
+            columns; None, inf or NaN: none (only a command that differs from the applied fin counts).
+        unsat: the controller's command before its own limit [rad], if it logs one.
+    """
     sat = np.abs(cmd - applied) > 1e-9
     if unsat is not None:
         sat |= np.abs(unsat - applied) > 1e-9
-    if limit is not None and math.isfinite(limit):
+    if np.ndim(limit):  # one per run: a run without a finite limit compares with nothing
+        bound = np.asarray(limit, dtype=float) * (1 - 1e-9)
+        finite = np.isfinite(bound)
+        if finite.any():
+            if applied.dtype.kind == "f":  # compared in the columns' type, as with one number (float32 too)
+                bound = bound.astype(applied.dtype, copy=False)
+            with np.errstate(invalid="ignore"):
+                sat |= (np.abs(applied) >= bound) & finite
+    elif limit is not None and math.isfinite(limit):
         sat |= np.abs(applied) >= limit * (1 - 1e-9)
     return sat
 
