@@ -56,7 +56,7 @@ from auv_env.core.paper_constants import U_C
 from auv_env.core.vehicle import Vehicle, VehicleParams, load_vehicle_params, vehicle_of
 from auv_env.plants import kinds as plant_kinds
 from auv_env.plants.reduced3 import ReducedModel
-from auv_env.task.metrics import saturated
+from auv_env.task.metrics import fed_runs, saturated
 
 #: the columns :func:`add_diagnostics` adds (those that need a controller signal only when it exists)
 NAMES = tuple(c.name for c in columns_lib.DIAG)
@@ -242,7 +242,7 @@ class DiagnosticsStream:
 
     def rows(self, columns: Mapping[str, np.ndarray], at: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """The ``diag.*`` columns of the next chunk of (run, row) columns of the runs ``at`` (None: all)."""
-        sel = slice(None) if at is None else np.asarray(at)
+        _, sel = fed_runs(at, self.size)
         consts = self._consts[sel]
         c = Constants(*(consts[:, [k]] for k in range(len(Constants._fields))))
         before = self.before[sel]

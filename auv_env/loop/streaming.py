@@ -55,8 +55,7 @@ class EventsStream:
         m = t.shape[1]
         if not m or not t.shape[0]:
             return
-        runs = np.arange(self.size) if at is None else np.asarray(at)
-        sel = slice(None) if at is None else runs
+        runs, sel = metrics_lib.fed_runs(at, self.size)
         fed = int(self.rows[runs[0]])
         if fed == 0:
             self.logged[sel] = "env.broached" in columns
@@ -69,10 +68,7 @@ class EventsStream:
         for name in environment.EVENTS:
             on = metrics_lib.as_rows(columns[f"env.{name}"]) > 0.5
             self.on[name][sel] += np.count_nonzero(on, axis=1)
-            new = np.flatnonzero(~self.happened[name][sel] & on.any(axis=1))
-            if len(new):
-                self.first[name][runs[new]] = t[new, np.argmax(on[new], axis=1)]
-                self.happened[name][runs[new]] = True
+            metrics_lib.first_times(self.first[name], self.happened[name], runs, t, on)
         eta = np.abs(metrics_lib.as_rows(columns["env.eta"])).max(axis=1)
         self.max_eta[sel], self.eta_seen[sel] = metrics_lib.running_max(
             self.max_eta[sel], self.eta_seen[sel], eta
@@ -110,8 +106,7 @@ class NonfiniteStream:
             return
         t = columns.get("t")
         t_rows = None if t is None else metrics_lib.as_rows(t)
-        runs = range(self.size) if at is None else np.asarray(at).tolist()
-        for r, i in enumerate(runs):
+        for r, i in enumerate(metrics_lib.fed_runs(at, self.size)[0].tolist()):
             first = self.first[i]
             for name in CHECKED:
                 col = columns.get(name)

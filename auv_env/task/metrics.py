@@ -201,8 +201,7 @@ class MetricsStream:
         m = t.shape[1]
         if not m or not t.shape[0]:
             return
-        runs = np.arange(self.size) if at is None else np.asarray(at)
-        sel = slice(None) if at is None else runs
+        runs, sel = fed_runs(at, self.size)
         first = int(runs[0])
         fed = int(self.rows[first])
         if fed == 0:
@@ -307,6 +306,31 @@ def as_rows(x: Any) -> np.ndarray:
     """A column of a chunk as (run, row): a 1-D column (one run's) as one row."""
     a = np.asarray(x)
     return a[None] if a.ndim == 1 else a
+
+
+def fed_runs(at: Any, n: int) -> tuple[np.ndarray, slice | np.ndarray]:
+    """(the runs of a feed, in order; what picks them from per-run arrays) of a stream of ``n`` runs.
+
+    ``at``: the runs whose rows a feed's (run, row) arrays hold (None: every run, picked by a slice).
+    """
+    if at is None:
+        return np.arange(n), slice(None)
+    runs = np.asarray(at)
+    return runs, runs
+
+
+def first_times(
+    first: np.ndarray, happened: np.ndarray, runs: np.ndarray, t: np.ndarray, on: np.ndarray
+) -> None:
+    """Records for each of ``runs`` whose event has not happened yet the time of its first row ``on``.
+
+    ``t`` and ``on``: the feed's (run, row) times and where the event is on; ``first`` and
+    ``happened``: the per-run times and flags, updated in place.
+    """
+    new = np.flatnonzero(~happened[runs] & on.any(axis=1))
+    if len(new):
+        first[runs[new]] = t[new, np.argmax(on[new], axis=1)]
+        happened[runs[new]] = True
 
 
 def _window_of(t: np.ndarray, lo: float, hi: float) -> slice | np.ndarray | None:

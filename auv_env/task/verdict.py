@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_env.task.metrics import CHUNK, as_rows, left_out, running_max
+from auv_env.task.metrics import CHUNK, as_rows, fed_runs, first_times, left_out, running_max
 
 #: the largest angle a stern plane can physically turn [rad] (90 deg); a larger |delta_s| is only
 #: possible with unlimited fins (``actuators.fin_limit = inf``, the paper's setting)
@@ -102,7 +102,7 @@ class FactsStream:
         t = as_rows(columns["t"]).astype(float, copy=False)
         if not t.size:
             return
-        sel = slice(None) if at is None else np.asarray(at)
+        fed, sel = fed_runs(at, self.size)
         late = t >= self.t_start[sel][:, None]
         has = late.any(axis=1)
         if has.any():
@@ -111,7 +111,7 @@ class FactsStream:
             )
             theta = as_rows(columns["theta"]).astype(float, copy=False)
             rows = np.flatnonzero(has)
-            runs = rows if at is None else np.asarray(at)[rows]
+            runs = fed[rows]
             seen = self.late_seen[runs]
             for acc, x in ((self.max_e, e), (self.max_pitch, theta)):
                 # the maximum over the late rows (NaN wins, as numpy's max), -inf elsewhere
@@ -120,11 +120,7 @@ class FactsStream:
             self.late_seen[runs] = True
         if BROACHED in columns:
             b = as_rows(columns[BROACHED]).astype(float, copy=False) >= 0.5
-            runs = np.arange(self.size)[sel]
-            new = np.flatnonzero(~self.broached[runs] & b.any(axis=1))
-            if len(new):
-                self.first_broach[runs[new]] = t[new, np.argmax(b[new], axis=1)]
-                self.broached[runs[new]] = True
+            first_times(self.first_broach, self.broached, fed, t, b)
 
     def result(self, i: int = 0) -> dict[str, Any]:
         """The facts of run ``i``'s rows fed so far (see :func:`facts`)."""
