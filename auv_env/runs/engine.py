@@ -73,7 +73,6 @@ from auv_env.sim import references as ref_lib
 from auv_env.task import metrics as metrics_lib
 from auv_env.task import verdict
 from controllers import batched
-from controllers.composite import Composite
 
 #: the most compiled plants a caller's ``models`` cache keeps between calls of :func:`simulate_batch`
 MAX_MODELS = 64
@@ -252,8 +251,8 @@ def _controller(settings: dict[str, Any], registry: Any, shared: dict[Any, Any] 
     A controller is made from the ``controller`` table and the vehicle (``plant`` and ``actuators``):
     the runs of a sweep share those tables where they are not swept
     (:mod:`auv_env.scenario.sweep_template`), and their controller is made once, where its batch
-    is vectorized (:func:`_vectorized`): the batch reads its settings, and never steps it or
-    changes it. ``shared`` holds the controllers by the tables' ids (the runs of one call, whose
+    steps no scalar controller (:func:`_steps_scalars`): the batch reads its settings, and never
+    steps it or changes it. ``shared`` holds the controllers by the tables' ids (the runs of one call, whose
     tables live while it runs; None: each run its own).
     """
     if shared is None:
@@ -263,17 +262,9 @@ def _controller(settings: dict[str, Any], registry: Any, shared: dict[Any, Any] 
     if hit is not None:
         return hit
     made = build.make_controller(settings, registry)
-    if _vectorized(made):
+    if not _steps_scalars(batched.make_batch([made])):
         shared[key] = made
     return made
-
-
-def _vectorized(controller: Any) -> bool:
-    """Whether the batch engine's batch of ``controller`` steps it vectorized, its children too."""
-    kids = getattr(controller, "children", None)
-    if kids is not None:  # a composite: a batch of each role's children
-        return type(controller) is Composite and all(_vectorized(k) for k in kids.values())
-    return batched.is_vectorized([controller])
 
 
 def _steps_scalars(batch: Any) -> bool:
@@ -598,19 +589,19 @@ class _Batch:
             if key not in layouts:
                 layouts[key] = logs.layout(own)
             groups.setdefault(key, []).append(i)
+        per_feed = _runs_per_feed(rows)
         for key, runs in groups.items():
             names, sig_at = layouts[key]
-            for lo in range(0, len(runs), _runs_per_feed(rows)):
-                at = np.array(runs[lo : lo + _runs_per_feed(rows)], dtype=np.intp)
-                if native:  # a copy where it is kept (the log is the next chunk's)
+            for lo in range(0, len(runs), per_feed):
+                at = np.array(runs[lo : lo + per_feed], dtype=np.intp)
+                view = False  # the blocks are the C loop's log itself (the next chunk's: copied where kept)
+                if native:
                     first, end = int(at[0]), int(at[-1]) + 1
-                    if end - first == len(at):  # one stretch of runs: a view, copied by the sinks
-                        blocks = logs.runs[first:end, :, :rows]
-                    else:
-                        blocks = logs.runs[at, :, :rows]
+                    view = end - first == len(at)  # one stretch of runs: a view; else picked, a copy
+                    blocks = logs.runs[first:end, :, :rows] if view else logs.runs[at, :, :rows]
                 else:
                     blocks = np.stack([_run_block(logs, i, rows, sig_at) for i in at.tolist()])
-                sinks.take(at, names, blocks, copy=native and not last)
+                sinks.take(at, names, blocks, copy=view and not last)
 
 
 #: the most values of one column a feed of :class:`_Sinks` takes at once (its runs' rows)
